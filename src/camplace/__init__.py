@@ -1,0 +1,70 @@
+"""camplace: where to put motion-capture cameras.
+
+The ray projection method (Manal & Gardinier, 2006) turns recorded marker trajectories
+into occlusion maps of a lab's walls, floor and ceiling; a MILP then picks camera
+positions that avoid the dark regions while keeping cameras well apart.
+
+Everything the command line does is available from here::
+
+    import camplace
+    lab = camplace.load_lab("configs/gait-lab.yaml")
+    trial = camplace.load_trial("walk01.c3d", lab)
+    omap = camplace.occlusion_map([trial], lab)
+
+Heavy modules (numba, cvxpy, matplotlib, ezc3d) are imported only when first used.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+# public name -> module that defines it (imported on first access, so that
+# ``import camplace`` and ``camplace --help`` stay fast)
+_EXPORTS = {
+    "CamplaceError": "camplace.errors",
+    "ConfigError": "camplace.errors",
+    "C3DError": "camplace.errors",
+    "InfeasibleError": "camplace.errors",
+    "CamplaceWarning": "camplace.errors",
+    "Box": "camplace.model",
+    "Surface": "camplace.model",
+    "Trial": "camplace.model",
+    "Cones": "camplace.model",
+    "SurfaceMap": "camplace.model",
+    "OcclusionMap": "camplace.model",
+    "Camera": "camplace.model",
+    "Layout": "camplace.model",
+    "Lab": "camplace.model",
+    "Mounting": "camplace.model",
+    "Zone": "camplace.model",
+    "load_lab": "camplace.io.lab",
+    "parse_lab": "camplace.io.lab",
+    "load_trial": "camplace.io.c3d",
+    "trial_info": "camplace.io.c3d",
+    "save_map": "camplace.io.mapfile",
+    "load_map": "camplace.io.mapfile",
+    "make_cones": "camplace.cones",
+    "count_cones": "camplace.raster",
+    "default_lab": "camplace.pipeline",
+    "load_trials": "camplace.pipeline",
+    "occlusion_map": "camplace.pipeline",
+    "plot_map": "camplace.plots",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'camplace' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

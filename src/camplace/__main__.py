@@ -1,0 +1,5 @@
+import sys
+
+from camplace.cli import main
+
+sys.exit(main())

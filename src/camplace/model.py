@@ -1,0 +1,538 @@
+"""Plain data types that cross module boundaries.
+
+Frozen dataclasses of NumPy arrays and scalars: no I/O and no heavy imports here.
+Lengths are metres, angles degrees (radians only inside kernels).
+
+Geometry conventions
+--------------------
+The room (laboratory volume) and the optional capture volume are axis-aligned boxes in
+the C3D's own lab coordinates.  ``up`` names the vertical axis (``"z"`` for most labs,
+``"y"`` for Y-up data).  A box has six surfaces: ``floor`` and ``ceiling`` (the faces at
+the low and high end of the up axis) and four walls named by their axis and end, e.g.
+``x_min``, ``x_max``, ``y_min``, ``y_max`` for a Z-up lab.
+
+Each surface is a grid of square cells of side ``cell``.  Cell (row, col) has its centre at
+``origin + (col + 0.5) * cell * u + (row + 0.5) * cell * v``.  For the floor and ceiling,
+``u`` and ``v`` are the two horizontal axes in right-handed order (``x`` then ``y`` for a
+Z-up lab); for a wall, ``u`` is the other horizontal axis and ``v`` is up.  The grid
+covers the face from ``origin``; when the face length is not a whole number of cells the
+last column (row) overhangs the face by less than one cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+AXES = "xyz"
+SURFACE_NAMES_Z_UP = ("floor", "ceiling", "x_min", "x_max", "y_min", "y_max")
+
+#: Prefix of the surface names of the capture volume (``volume.floor`` ...).
+VOLUME_PREFIX = "volume."
+
+
+def _frozen_array(a, dtype=np.float64, shape=None) -> np.ndarray:
+    arr = np.array(a, dtype=dtype, copy=True)
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"expected an array of shape {shape}, got {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+def horizontal_axes(up: str) -> tuple[int, int]:
+    """Indices of the two horizontal axes in right-handed order for the ``up`` axis.
+
+    >>> horizontal_axes("z"), horizontal_axes("y")
+    ((0, 1), (2, 0))
+    """
+    k = AXES.index(up)
+    return (k + 1) % 3, (k + 2) % 3
+
+
+# ----------------------------------------------------------------------------- geometry
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box [m]: ``lo`` and ``hi`` corners, (3,) arrays, ``lo < hi``."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "lo", _frozen_array(self.lo, shape=(3,)))
+        object.__setattr__(self, "hi", _frozen_array(self.hi, shape=(3,)))
+        if not np.all(self.hi > self.lo):
+            raise ValueError(f"box corners must satisfy lo < hi, got lo={self.lo}, hi={self.hi}")
+
+    @property
+    def size(self) -> np.ndarray:
+        return self.hi - self.lo
+
+    @property
+    def centre(self) -> np.ndarray:
+        return 0.5 * (self.lo + self.hi)
+
+    def contains(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        """Boolean mask of the points (..., 3) inside the box grown by ``tol`` [m]."""
+        p = np.asarray(points, dtype=float)
+        return np.all((p >= self.lo - tol) & (p <= self.hi + tol), axis=-1)
+
+    def surfaces(self, cell: float, up: str = "z", prefix: str = "") -> tuple["Surface", ...]:
+        """The six surfaces of the box as grids of ``cell`` [m] square cells.
+
+        Order: floor, ceiling, then the walls of the first and second horizontal axes
+        (``x_min, x_max, y_min, y_max`` for a Z-up lab).
+        """
+        k = AXES.index(up)
+        h1, h2 = horizontal_axes(up)
+        e = np.eye(3)
+        lo, hi = self.lo, self.hi
+        out = []
+        for name, level in (("floor", lo[k]), ("ceiling", hi[k])):
+            origin = lo.copy()
+            origin[k] = level
+            out.append(_surface(prefix + name, origin, e[h1], e[h2], hi[h1] - lo[h1], hi[h2] - lo[h2], cell))
+        for h, other in ((h1, h2), (h2, h1)):
+            for end, level in (("min", lo[h]), ("max", hi[h])):
+                origin = lo.copy()
+                origin[h] = level
+                out.append(
+                    _surface(f"{prefix}{AXES[h]}_{end}", origin, e[other], e[k], hi[other] - lo[other], hi[k] - lo[k], cell)
+                )
+        return tuple(out)
+
+
+def _n_cells(length: float, cell: float) -> int:
+    # A face that is a whole number of cells long (up to rounding) gets exactly that many.
+    return max(1, int(np.ceil(length / cell - 1e-6)))
+
+
+def _surface(name, origin, u, v, len_u, len_v, cell) -> "Surface":
+    return Surface(name=name, origin=origin, u=u, v=v, cell=cell, shape=(_n_cells(len_v, cell), _n_cells(len_u, cell)))
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A planar grid of square cells.
+
+    Attributes
+    ----------
+    name : str
+        ``floor``, ``ceiling``, ``x_min`` ... (``volume.floor`` ... for the capture volume).
+    origin : (3,) ndarray
+        Corner of cell (0, 0) [m].
+    u, v : (3,) ndarray
+        Unit vectors along the columns and the rows.
+    cell : float
+        Cell side [m].
+    shape : (int, int)
+        Number of (rows, cols).
+    """
+
+    name: str
+    origin: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    cell: float
+    shape: tuple[int, int]
+
+    def __post_init__(self):
+        object.__setattr__(self, "origin", _frozen_array(self.origin, shape=(3,)))
+        object.__setattr__(self, "u", _frozen_array(self.u, shape=(3,)))
+        object.__setattr__(self, "v", _frozen_array(self.v, shape=(3,)))
+        object.__setattr__(self, "cell", float(self.cell))
+        object.__setattr__(self, "shape", (int(self.shape[0]), int(self.shape[1])))
+        if not self.cell > 0:
+            raise ValueError(f"cell must be positive, got {self.cell}")
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.cross(self.u, self.v)
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """Length covered along ``u`` and along ``v`` [m]."""
+        return self.shape[1] * self.cell, self.shape[0] * self.cell
+
+    def cell_centres(self, rows=None, cols=None) -> np.ndarray:
+        """Centres [m] of the cells, shape (rows, cols, 3) (or of the given index arrays)."""
+        if rows is None and cols is None:
+            rows, cols = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]), indexing="ij")
+        rows = np.asarray(rows, dtype=float)
+        cols = np.asarray(cols, dtype=float)
+        c = self.cell
+        return (
+            self.origin
+            + ((cols + 0.5) * c)[..., None] * self.u
+            + ((rows + 0.5) * c)[..., None] * self.v
+        )
+
+    def to_cell(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row, col) indices of the cells under the points (..., 3) (not clipped)."""
+        d = np.asarray(points, dtype=float) - self.origin
+        return np.floor(d @ self.v / self.cell).astype(int), np.floor(d @ self.u / self.cell).astype(int)
+
+
+# ----------------------------------------------------------------------------- markers
+
+
+@dataclass(frozen=True)
+class Trial:
+    """Marker trajectories of one recording, ready for the ray projection method.
+
+    Attributes
+    ----------
+    name : str
+        Short name (the file stem).
+    source : str
+        Path the trial was read from ('' if built in memory).
+    labels : tuple of str
+        Marker labels, unique, one per column of ``positions``.
+    positions : (n_frames, n_markers, 3) ndarray
+        Marker centres [m] in lab coordinates; NaN where the marker is missing.
+    rate : float
+        Frame rate [Hz].
+    frames : (n_frames,) ndarray of int
+        Index of each kept frame in the file (0 = first frame stored).
+    radius : (n_markers,) ndarray
+        Marker radius [m] of each marker.
+    excluded : tuple of (str, str)
+        Labels left out, with the reason.
+    units : str
+        ``POINT:UNITS`` as the file gave it.
+    camera_mask : (n_frames, n_markers) ndarray of uint8, or None
+        Cameras that contributed (bit 0 = camera 1), decoded from the C3D fourth word, or
+        None when the file carries no usable mask.
+    """
+
+    name: str
+    labels: tuple[str, ...]
+    positions: np.ndarray
+    rate: float
+    frames: np.ndarray
+    radius: np.ndarray
+    source: str = ""
+    excluded: tuple[tuple[str, str], ...] = ()
+    units: str = "m"
+    camera_mask: np.ndarray | None = None
+    first_frame: int = 1
+
+    def __post_init__(self):
+        pos = _frozen_array(self.positions)
+        if pos.ndim != 3 or pos.shape[2] != 3:
+            raise ValueError(f"positions must have shape (n_frames, n_markers, 3), got {pos.shape}")
+        object.__setattr__(self, "positions", pos)
+        object.__setattr__(self, "labels", tuple(self.labels))
+        if len(self.labels) != pos.shape[1]:
+            raise ValueError(f"{len(self.labels)} labels for {pos.shape[1]} markers")
+        object.__setattr__(self, "frames", _frozen_array(self.frames, dtype=np.int64, shape=(pos.shape[0],)))
+        radius = np.broadcast_to(np.asarray(self.radius, dtype=float), (pos.shape[1],))
+        object.__setattr__(self, "radius", _frozen_array(radius))
+        if self.camera_mask is not None:
+            object.__setattr__(self, "camera_mask", _frozen_array(self.camera_mask, dtype=np.uint8, shape=pos.shape[:2]))
+        object.__setattr__(self, "rate", float(self.rate))
+
+    @property
+    def n_frames(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def n_markers(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(n_frames, n_markers) bool: the marker was seen in that frame."""
+        return np.all(np.isfinite(self.positions), axis=-1)
+
+
+@dataclass(frozen=True)
+class Cones:
+    """Occlusion cones: a camera inside cone k is blind to what it hides.
+
+    Attributes
+    ----------
+    apex : (n, 3) ndarray
+        Apex [m].
+    axis : (n, 3) ndarray
+        Unit axis (the nappe that counts opens along it).
+    cos_half : (n,) ndarray
+        Cosine of the half-angle, in (0, 1].
+    """
+
+    apex: np.ndarray
+    axis: np.ndarray
+    cos_half: np.ndarray
+
+    def __post_init__(self):
+        apex = np.ascontiguousarray(self.apex, dtype=np.float64).reshape(-1, 3)
+        axis = np.ascontiguousarray(self.axis, dtype=np.float64).reshape(-1, 3)
+        cos_half = np.ascontiguousarray(self.cos_half, dtype=np.float64).reshape(-1)
+        if not (len(apex) == len(axis) == len(cos_half)):
+            raise ValueError("apex, axis and cos_half must have the same length")
+        for name, a in (("apex", apex), ("axis", axis), ("cos_half", cos_half)):
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    def __len__(self) -> int:
+        return len(self.cos_half)
+
+
+# ----------------------------------------------------------------------------- maps
+
+
+@dataclass(frozen=True)
+class SurfaceMap:
+    """Occlusion on one surface.
+
+    Attributes
+    ----------
+    surface : Surface
+    counts : (rows, cols) ndarray of int64
+        Number of cones whose nappe contains each cell centre, over all trials.
+    occlusion : (rows, cols) ndarray of float64
+        The composite that is drawn and optimised: ``sum_t w_t * counts_t`` (divided by
+        each trial's frame count when normalised).  Equal to ``counts`` by default.
+    """
+
+    surface: Surface
+    counts: np.ndarray
+    occlusion: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "counts", _frozen_array(self.counts, dtype=np.int64, shape=self.surface.shape))
+        object.__setattr__(self, "occlusion", _frozen_array(self.occlusion, dtype=np.float64, shape=self.surface.shape))
+
+    @property
+    def name(self) -> str:
+        return self.surface.name
+
+    def cell_centres(self) -> np.ndarray:
+        return self.surface.cell_centres()
+
+
+@dataclass(frozen=True)
+class OcclusionMap:
+    """Occlusion maps of a lab's surfaces, with what made them.
+
+    ``surfaces`` maps each surface name to its :class:`SurfaceMap`, in drawing order.
+    ``trials`` holds (name, source, n_frames, weight) of each trial used.
+    """
+
+    surfaces: Mapping[str, SurfaceMap]
+    trials: tuple[tuple[str, str, int, float], ...]
+    marker_radius: float
+    n_cones: int
+    normalised: bool = False
+    up: str = "z"
+    room: Box | None = None
+    volume: Box | None = None
+    version: str = ""
+
+    def __getitem__(self, name: str) -> SurfaceMap:
+        return self.surfaces[name]
+
+    def __iter__(self):
+        return iter(self.surfaces.values())
+
+    @property
+    def max_occlusion(self) -> float:
+        return max((float(s.occlusion.max()) for s in self.surfaces.values()), default=0.0)
+
+
+# ----------------------------------------------------------------------------- cameras
+
+
+@dataclass(frozen=True)
+class Camera:
+    """One camera: where it is and, once solved, how well it sits.
+
+    ``position`` [m] in lab coordinates; ``surface`` the name of the surface it is mounted
+    on ('' if free-standing); ``kept`` marks a camera that stays where the lab has it.
+    ``score`` is its occlusion cost (NaN if not evaluated).
+    """
+
+    name: str
+    position: np.ndarray
+    surface: str = ""
+    kept: bool = False
+    score: float = float("nan")
+    percentile: float = float("nan")
+
+    def __post_init__(self):
+        object.__setattr__(self, "position", _frozen_array(self.position, shape=(3,)))
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A set of cameras and, when it came from the optimiser, how it was found."""
+
+    cameras: tuple[Camera, ...]
+    target: np.ndarray | None = None
+    name: str = ""
+    solver: Mapping[str, object] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "cameras", tuple(self.cameras))
+        if self.target is not None:
+            object.__setattr__(self, "target", _frozen_array(self.target, shape=(3,)))
+
+    def __len__(self) -> int:
+        return len(self.cameras)
+
+    @property
+    def positions(self) -> np.ndarray:
+        return np.array([c.position for c in self.cameras]).reshape(-1, 3)
+
+
+# ----------------------------------------------------------------------------- the lab
+
+
+@dataclass(frozen=True)
+class Zone:
+    """A region where no camera may be mounted (a door, a window, a one-way mirror).
+
+    ``lo``/``hi`` bound it in lab coordinates [m] (use -inf/inf for an open side);
+    ``surface`` restricts it to one surface ('' = any surface).
+    """
+
+    name: str
+    lo: np.ndarray
+    hi: np.ndarray
+    surface: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "lo", _frozen_array(self.lo, shape=(3,)))
+        object.__setattr__(self, "hi", _frozen_array(self.hi, shape=(3,)))
+
+    def contains(self, points: np.ndarray, surface: str = "") -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        inside = np.all((p >= self.lo) & (p <= self.hi), axis=-1)
+        if self.surface and surface != self.surface:
+            return np.zeros(inside.shape, dtype=bool)
+        return inside
+
+
+@dataclass(frozen=True)
+class Mounting:
+    """Where cameras can go.
+
+    ``surfaces``: names of the room surfaces cameras can be mounted on (empty = every wall).
+    ``height``: (low, high) band [m] above the floor; None = the whole surface.
+    ``spacing``: candidate grid spacing [m].  ``exclude``: zones without cameras.
+    ``setback``: how far in front of the surface the camera centre sits [m].
+    """
+
+    surfaces: tuple[str, ...] = ()
+    height: tuple[float, float] | None = None
+    spacing: float = 0.1
+    exclude: tuple[Zone, ...] = ()
+    setback: float = 0.0
+
+
+@dataclass(frozen=True)
+class Lab:
+    """Everything camplace knows about a laboratory (a lab YAML file, or the default lab).
+
+    Attributes
+    ----------
+    room : Box
+        The laboratory volume [m], in the C3D's coordinates.
+    volume : Box or None
+        The motion-capture volume [m], if given.
+    up : {'x', 'y', 'z'}
+        Vertical axis of the data.
+    cell : float
+        Map cell side [m] (default 0.01).
+    marker_radius : float
+        Default marker radius [m] (default 0.007).
+    radius_overrides : tuple of (str, float)
+        (label glob, radius [m]) pairs; the first that matches a label wins.
+    include, exclude : tuple of str
+        Label globs: markers used (empty = all real markers) and markers left out.
+    frames : (start, stop, step) or None
+        Python-slice frame selection applied to every trial.
+    zero_is_gap : bool
+        Treat samples at exactly (0, 0, 0) as gaps (Qualisys-style).
+    map_volume : bool
+        Also map the capture volume's surfaces.
+    mounting : Mounting
+    cameras : tuple of Camera
+        The cameras the lab has now (``kept`` ones stay where they are when solving).
+    target : (3,) ndarray or None
+        Point the cameras aim at; None = capture-volume centre (or the movement's centre).
+    min_separation_deg : float
+        Minimum angle between adjacent cameras [degrees] (default 45).
+    separation : {'azimuth', '3d'}
+        How that angle is measured.
+    trial_weights : tuple of (str, float)
+        (trial-name glob, weight) pairs for composite maps.
+    normalise : bool
+        Divide each trial's counts by its frame count in composite maps.
+    name, source : str
+        Label of the lab and the file it came from ('' for the default lab).
+    is_default : bool
+        True when derived from the trajectories because no lab file was given.
+    """
+
+    room: Box
+    volume: Box | None = None
+    up: str = "z"
+    cell: float = 0.01
+    marker_radius: float = 0.007
+    radius_overrides: tuple[tuple[str, float], ...] = ()
+    include: tuple[str, ...] = ()
+    exclude: tuple[str, ...] = ()
+    frames: tuple[int | None, int | None, int | None] | None = None
+    zero_is_gap: bool = True
+    map_volume: bool = False
+    mounting: Mounting = field(default_factory=Mounting)
+    cameras: tuple[Camera, ...] = ()
+    target: np.ndarray | None = None
+    min_separation_deg: float = 45.0
+    separation: str = "azimuth"
+    trial_weights: tuple[tuple[str, float], ...] = ()
+    normalise: bool = False
+    name: str = ""
+    source: str = ""
+    is_default: bool = False
+
+    def __post_init__(self):
+        if self.up not in AXES:
+            raise ValueError(f"up must be one of x, y, z, got {self.up!r}")
+        if self.target is not None:
+            object.__setattr__(self, "target", _frozen_array(self.target, shape=(3,)))
+
+    @property
+    def floor_level(self) -> float:
+        return float(self.room.lo[AXES.index(self.up)])
+
+    def surfaces(self) -> tuple[Surface, ...]:
+        """The surfaces to map: the room's six, then the capture volume's if requested."""
+        out = self.room.surfaces(self.cell, self.up)
+        if self.map_volume and self.volume is not None:
+            out = out + self.volume.surfaces(self.cell, self.up, prefix=VOLUME_PREFIX)
+        return out
+
+    def aim_point(self) -> np.ndarray:
+        """The target point: ``target``, else the capture-volume centre, else the room's
+        centre at 1 m above the floor."""
+        if self.target is not None:
+            return np.array(self.target)
+        if self.volume is not None:
+            return self.volume.centre
+        p = self.room.centre.copy()
+        p[AXES.index(self.up)] = self.floor_level + 1.0
+        return p
+
+    def radius_of(self, label: str) -> float:
+        """Marker radius [m] for ``label`` (first matching override, else the default)."""
+        from fnmatch import fnmatchcase
+
+        for pattern, r in self.radius_overrides:
+            if fnmatchcase(label, pattern):
+                return float(r)
+        return float(self.marker_radius)
