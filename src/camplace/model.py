@@ -320,6 +320,8 @@ class OcclusionMap:
 
     ``surfaces`` maps each surface name to its :class:`SurfaceMap`, in drawing order.
     ``trials`` holds (name, source, n_frames, weight) of each trial used.
+    ``path`` is the movement's centroid path [m] (n, 3), for drawing the walking
+    direction, or None.
     """
 
     surfaces: Mapping[str, SurfaceMap]
@@ -331,6 +333,12 @@ class OcclusionMap:
     room: Box | None = None
     volume: Box | None = None
     version: str = ""
+    path: np.ndarray | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "surfaces", dict(self.surfaces))
+        if self.path is not None:
+            object.__setattr__(self, "path", _frozen_array(self.path).reshape(-1, 3))
 
     def __getitem__(self, name: str) -> SurfaceMap:
         return self.surfaces[name]
