@@ -1,0 +1,137 @@
+"""The occlusion map file (``occlusion.npz``): one documented NumPy archive.
+
+Readable without camplace::
+
+    import numpy as np
+    z = np.load("maps/occlusion.npz")
+    counts = z["floor/counts"]                 # int64 (rows, cols)
+    origin, u, v, cell = z["floor/origin"], z["floor/u"], z["floor/v"], z["floor/cell"]
+    # centre of cell (row, col): origin + (col + 0.5) * cell * u + (row + 0.5) * cell * v
+
+Arrays, for each surface NAME listed in ``surfaces``:
+
+``NAME/counts`` int64 (rows, cols)
+    cones whose nappe contains the cell centre, summed over the trials.
+``NAME/occlusion`` float64 (rows, cols)
+    the weighted (and optionally frame-normalised) composite that is drawn and optimised.
+``NAME/origin``, ``NAME/u``, ``NAME/v`` float64 (3,); ``NAME/cell`` float64 scalar [m].
+
+Metadata: ``surfaces`` (names, drawing order), ``trials``, ``trial_sources``,
+``trial_frames`` (int64), ``trial_weights``, ``frames`` (total frames, int64),
+``marker_radius`` [m], ``n_cones``, ``normalised`` (bool), ``up`` (axis letter),
+``room`` (2, 3) lo/hi corners [m], ``volume`` (2, 3) or empty, ``path`` (n, 3) movement
+centroid path [m], ``format`` (1) and ``version`` (camplace version).
+All arrays are plain (no pickles): ``np.load(..., allow_pickle=False)`` works.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CamplaceError
+from ..model import Box, OcclusionMap, Surface, SurfaceMap
+from .atomic import atomic_path
+
+FORMAT = 1
+
+
+class MapFileError(CamplaceError):
+    """An occlusion map file cannot be read."""
+
+
+def map_arrays(omap: OcclusionMap) -> dict[str, np.ndarray]:
+    """The arrays written to ``occlusion.npz`` (see the module docstring)."""
+    from .. import __version__
+
+    out: dict[str, np.ndarray] = {}
+    for name, smap in omap.surfaces.items():
+        s = smap.surface
+        out[f"{name}/counts"] = np.asarray(smap.counts, dtype=np.int64)
+        out[f"{name}/occlusion"] = np.asarray(smap.occlusion, dtype=np.float64)
+        out[f"{name}/origin"] = s.origin
+        out[f"{name}/u"] = s.u
+        out[f"{name}/v"] = s.v
+        out[f"{name}/cell"] = np.float64(s.cell)
+    out["surfaces"] = np.array(list(omap.surfaces), dtype=str)
+    out["trials"] = np.array([t[0] for t in omap.trials], dtype=str)
+    out["trial_sources"] = np.array([t[1] for t in omap.trials], dtype=str)
+    out["trial_frames"] = np.array([t[2] for t in omap.trials], dtype=np.int64)
+    out["trial_weights"] = np.array([t[3] for t in omap.trials], dtype=np.float64)
+    out["frames"] = np.int64(sum(t[2] for t in omap.trials))
+    out["marker_radius"] = np.float64(omap.marker_radius)
+    out["n_cones"] = np.int64(omap.n_cones)
+    out["normalised"] = np.bool_(omap.normalised)
+    out["up"] = np.array(omap.up)
+    out["room"] = np.stack([omap.room.lo, omap.room.hi]) if omap.room is not None else np.zeros((0, 3))
+    out["volume"] = np.stack([omap.volume.lo, omap.volume.hi]) if omap.volume is not None else np.zeros((0, 3))
+    out["path"] = omap.path if omap.path is not None else np.zeros((0, 3))
+    out["format"] = np.int64(FORMAT)
+    out["version"] = np.array(omap.version or __version__)
+    return out
+
+
+def save_map(omap: OcclusionMap, path) -> Path:
+    """Write ``omap`` to ``path`` (an ``.npz`` archive), atomically."""
+    path = Path(path)
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez_compressed(tmp, **map_arrays(omap))
+    return path
+
+
+def load_map(path) -> OcclusionMap:
+    """Read an occlusion map written by :func:`save_map`."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise MapFileError(f"{path}: no such file") from None
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise MapFileError(f"{path}: not an occlusion map archive ({exc})") from None
+    try:
+        return _parse(data)
+    except KeyError as exc:
+        raise MapFileError(f"{path}: missing array {exc.args[0]!r}; expected a camplace occlusion map") from None
+
+
+def _box(a: np.ndarray) -> Box | None:
+    return Box(a[0], a[1]) if a.shape == (2, 3) else None
+
+
+def _parse(data: dict) -> OcclusionMap:
+    surfaces = {}
+    for name in data["surfaces"].tolist():
+        counts = data[f"{name}/counts"]
+        surface = Surface(
+            name=name,
+            origin=data[f"{name}/origin"],
+            u=data[f"{name}/u"],
+            v=data[f"{name}/v"],
+            cell=float(data[f"{name}/cell"]),
+            shape=counts.shape,
+        )
+        occlusion = data.get(f"{name}/occlusion", counts.astype(np.float64))
+        surfaces[name] = SurfaceMap(surface=surface, counts=counts, occlusion=occlusion)
+    trials = tuple(
+        (str(n), str(s), int(f), float(w))
+        for n, s, f, w in zip(data["trials"], data["trial_sources"], data["trial_frames"], data["trial_weights"])
+    )
+    path = data.get("path")
+    return OcclusionMap(
+        surfaces=surfaces,
+        trials=trials,
+        marker_radius=float(data["marker_radius"]),
+        n_cones=int(data["n_cones"]),
+        normalised=bool(data["normalised"]),
+        up=str(data["up"]),
+        room=_box(data["room"]),
+        volume=_box(data["volume"]),
+        version=str(data["version"]),
+        path=path if path is not None and len(path) else None,
+    )
+
+
+__all__ = ["save_map", "load_map", "map_arrays", "MapFileError", "FORMAT"]
