@@ -1,0 +1,217 @@
+"""The few functions the command line and notebooks call.
+
+Data flows one way: trials -> cones -> surface grids -> map (-> optimiser -> report).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from fnmatch import fnmatchcase
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .cones import cones_from_positions, count_pairs, overlap_warning
+from .errors import CamplaceWarning, ConfigError
+from .model import AXES, Box, Lab, OcclusionMap, SurfaceMap, Trial, horizontal_axes
+
+#: progress(done, total, what): called as long work advances (frames done of total).
+Progress = Callable[[int, int, str], None]
+
+#: cones rasterised per kernel call: bounds the memory of one chunk (~60 bytes a cone)
+CHUNK_CONES = 1_000_000
+
+# The default lab: a room around the recorded movement.
+DEFAULT_WALL_MARGIN = 3.0  # [m] from the movement to each wall
+DEFAULT_ROOM_HEIGHT = 3.0  # [m] floor to ceiling, at least
+DEFAULT_VOLUME_MARGIN = 0.3  # [m] around the movement for the capture volume
+
+
+def load_trials(paths: Sequence, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> list[Trial]:
+    """Read C3D files into trials (see :func:`camplace.io.c3d.load_trial`)."""
+    from .io.c3d import load_trial
+
+    return [load_trial(p, lab, frames=frames, include=include, exclude=exclude) for p in paths]
+
+
+def _bounds(trials: Sequence[Trial]) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for t in trials:
+        p = t.positions.reshape(-1, 3)
+        p = p[np.all(np.isfinite(p), axis=1)]
+        if len(p):
+            lo = np.minimum(lo, p.min(axis=0))
+            hi = np.maximum(hi, p.max(axis=0))
+    if not np.all(np.isfinite(lo)):
+        raise ConfigError("no marker samples in the trials: cannot derive a default lab; give one with --lab")
+    return lo, hi
+
+
+def default_lab(trials: Sequence[Trial], *, up: str = "z", cell: float = 0.01, marker_radius: float = 0.007) -> Lab:
+    """A lab around the recorded movement, for when no lab file is given.
+
+    The room reaches ``DEFAULT_WALL_MARGIN`` (3 m) beyond the movement horizontally; its
+    floor is at 0 (or below the lowest sample, if lower) and it is at least 3 m high and
+    0.5 m above the highest marker.  The capture volume is the movement's bounding box
+    grown by 0.3 m horizontally, from the floor to 0.3 m above the highest marker.
+    """
+    lo, hi = _bounds(trials)
+    k = AXES.index(up)
+    h = list(horizontal_axes(up))
+    room_lo, room_hi = lo.copy(), hi.copy()
+    room_lo[h] = np.floor((lo[h] - DEFAULT_WALL_MARGIN) * 10) / 10
+    room_hi[h] = np.ceil((hi[h] + DEFAULT_WALL_MARGIN) * 10) / 10
+    floor = min(0.0, math.floor(lo[k] * 100) / 100)
+    room_lo[k] = floor
+    room_hi[k] = max(floor + DEFAULT_ROOM_HEIGHT, math.ceil((hi[k] + 0.5) * 10) / 10)
+    vol_lo, vol_hi = lo.copy(), hi.copy()
+    vol_lo[h] = np.round(lo[h] - DEFAULT_VOLUME_MARGIN, 2)
+    vol_hi[h] = np.round(hi[h] + DEFAULT_VOLUME_MARGIN, 2)
+    vol_lo[k] = floor
+    vol_hi[k] = round(hi[k] + DEFAULT_VOLUME_MARGIN, 2)
+    return Lab(
+        room=Box(room_lo, room_hi),
+        volume=Box(vol_lo, vol_hi),
+        up=up,
+        cell=cell,
+        marker_radius=marker_radius,
+        name="default lab (around the recorded movement)",
+        is_default=True,
+    )
+
+
+def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None) -> np.ndarray:
+    """Weight of each trial in a composite map.
+
+    ``weights`` is a sequence (one per trial), a mapping of trial-name globs to weights,
+    or None for the lab's ``trials.weights`` (default 1 each).
+    """
+    if weights is None:
+        weights = dict(lab.trial_weights) if lab is not None else {}
+    if isinstance(weights, Mapping):
+        out = []
+        for t in trials:
+            w = next((float(v) for pat, v in weights.items() if fnmatchcase(t.name, pat)), 1.0)
+            out.append(w)
+        w = np.array(out, dtype=float)
+    else:
+        w = np.asarray(list(weights), dtype=float)
+        if w.shape != (len(trials),):
+            raise ConfigError(f"trial weights: got {w.size} weights for {len(trials)} trials; expected one per trial")
+    bad = ~np.isfinite(w) | (w < 0)
+    if bad.any():
+        raise ConfigError(f"trial weights: {w[bad][0]!r} is not allowed; expected a finite number >= 0")
+    return w
+
+
+def check_in_room(trial: Trial, room: Box) -> None:
+    """Warn when samples of ``trial`` lie outside ``room``, saying how many and how far."""
+    p = trial.positions.reshape(-1, 3)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if not len(p):
+        return
+    below = np.maximum(room.lo - p, 0.0)
+    above = np.maximum(p - room.hi, 0.0)
+    dist = np.max(np.maximum(below, above), axis=1)
+    n = int(np.count_nonzero(dist > 0))
+    if n:
+        warnings.warn(
+            f"{trial.name}: {n} of {len(p)} samples ({100.0 * n / len(p):.2g}%) lie outside the room, "
+            f"up to {dist.max():.3f} m outside; their cones are still counted",
+            CamplaceWarning,
+            stacklevel=3,
+        )
+
+
+def centroid_path(trial: Trial, max_points: int = 200) -> np.ndarray:
+    """Centroid of the visible markers over time, subsampled [m] (n, 3)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # frames with no marker give NaN
+        c = np.nanmean(trial.positions, axis=1)
+    c = c[np.all(np.isfinite(c), axis=1)]
+    step = max(1, math.ceil(len(c) / max_points))
+    return c[::step]
+
+
+def occlusion_map(
+    trials: Sequence[Trial] | Trial,
+    lab: Lab | None = None,
+    *,
+    weights=None,
+    normalise: bool | None = None,
+    progress: Progress | None = None,
+) -> OcclusionMap:
+    """The ray projection method: occlusion maps of the lab's surfaces from trials.
+
+    Parameters
+    ----------
+    trials : Trial or sequence of Trial
+        Recordings to combine (a composite map, as in the paper's Discussion).
+    lab : Lab, optional
+        The lab; by default :func:`default_lab` around the movement.
+    weights : sequence of float or mapping of str to float, optional
+        Weight of each trial (or of trial-name globs); default the lab's, else 1.
+    normalise : bool, optional
+        Divide each trial's counts by its frame count so a long trial does not dominate;
+        default the lab's setting (off).
+    progress : callable(done, total, what), optional
+        Called as frames are processed.
+
+    Returns
+    -------
+    OcclusionMap
+        ``counts`` are raw cone hits summed over trials; ``occlusion`` the weighted
+        composite (equal to ``counts`` with unit weights and no normalisation).
+    """
+    from .raster import count_cones
+
+    if isinstance(trials, Trial):
+        trials = [trials]
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("no trials given; expected at least one C3D file")
+    lab = lab if lab is not None else default_lab(trials)
+    normalise = lab.normalise if normalise is None else bool(normalise)
+    w = trial_weights(trials, lab, weights)
+    surfaces = lab.surfaces()
+
+    counts = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
+    occlusion = [np.zeros(s.shape, dtype=np.float64) for s in surfaces]
+    total_frames = sum(t.n_frames for t in trials)
+    done = 0
+    n_cones = 0
+    for trial, weight in zip(trials, w):
+        check_in_room(trial, lab.room)
+        per_trial = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
+        pairs_per_frame = max(1, trial.n_markers * (trial.n_markers - 1))
+        step = max(1, CHUNK_CONES // pairs_per_frame)
+        n_overlap = 0
+        for start in range(0, trial.n_frames, step):
+            cones, skipped = cones_from_positions(trial.positions[start : start + step], trial.radius)
+            n_overlap += skipped
+            n_cones += len(cones)
+            count_cones(cones, surfaces, out=per_trial)
+            done += min(step, trial.n_frames - start)
+            if progress is not None:
+                progress(done, total_frames, trial.name)
+        if n_overlap:
+            overlap_warning(trial.name, n_overlap, count_pairs(trial))
+        scale = weight / trial.n_frames if (normalise and trial.n_frames) else weight
+        for acc, occ, c in zip(counts, occlusion, per_trial):
+            acc += c
+            occ += scale * c
+    path = np.concatenate([np.vstack([centroid_path(t), np.full((1, 3), np.nan)]) for t in trials])[:-1]
+    radii = np.concatenate([t.radius for t in trials])
+    return OcclusionMap(
+        surfaces={s.name: SurfaceMap(s, c, o) for s, c, o in zip(surfaces, counts, occlusion)},
+        trials=tuple((t.name, t.source, t.n_frames, float(wt)) for t, wt in zip(trials, w)),
+        marker_radius=float(np.median(radii)) if len(radii) else lab.marker_radius,
+        n_cones=n_cones,
+        normalised=normalise,
+        up=lab.up,
+        room=lab.room,
+        volume=lab.volume,
+        path=path,
+    )

@@ -1,0 +1,221 @@
+"""Pictures of occlusion maps (one of the two modules that import matplotlib).
+
+The room is drawn unfolded like the net of a box, as in the paper's Figure 2: the floor in
+the middle seen from above, each wall folded out flat around it (its bottom edge on the
+floor's edge), and the ceiling, seen from below, folded out from the top edge of the
+far wall of the first horizontal axis (``x_max`` for a Z-up lab).  Coordinates on the
+drawing are metres: on the floor they are lab coordinates; on a wall, distance from the
+floor's edge outwards is height above the floor.
+
+Gray levels follow the paper: white where no cone reaches, black at the largest count.
+Functions return a :class:`matplotlib.figure.Figure` built without pyplot, so they work
+headless and in notebooks alike.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from .model import AXES, VOLUME_PREFIX, Box, Camera, OcclusionMap, horizontal_axes
+
+SCALES = ("linear", "sqrt", "log")
+
+
+def _fold(points: np.ndarray, name: str, box: Box, up: str) -> np.ndarray:
+    """Drawing coordinates (n, 2) [m] of points on surface ``name`` of ``box``."""
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    k = AXES.index(up)
+    h1, h2 = horizontal_axes(up)
+    lo, hi = box.lo, box.hi
+    height = p[:, k] - lo[k]
+    base = name.removeprefix(VOLUME_PREFIX)
+    x, y = p[:, h1].copy(), p[:, h2].copy()
+    if base == f"{AXES[h1]}_min":
+        x = lo[h1] - height
+    elif base == f"{AXES[h1]}_max":
+        x = hi[h1] + height
+    elif base == f"{AXES[h2]}_min":
+        y = lo[h2] - height
+    elif base == f"{AXES[h2]}_max":
+        y = hi[h2] + height
+    elif base == "ceiling":
+        x = hi[h1] + (hi[k] - lo[k]) + (hi[h1] - p[:, h1])
+    elif base != "floor":
+        raise ValueError(f"unknown surface {name!r}")
+    return np.column_stack([x, y])
+
+
+def _panel(smap, box: Box, up: str):
+    """Image (2-D array in drawing orientation) and its extent for one surface."""
+    s = smap.surface
+    eu, ev = s.extent
+    corners = np.array([s.origin, s.origin + eu * s.u, s.origin + ev * s.v])
+    c = _fold(corners, s.name, box, up)
+    # columns run from corner 0 to 1 on the drawing, rows from 0 to 2; one of them is
+    # horizontal on the drawing and the other vertical
+    img = smap.occlusion
+    if abs(c[1, 0] - c[0, 0]) > abs(c[1, 1] - c[0, 1]):  # columns go along drawing x
+        extent = (c[0, 0], c[1, 0], c[0, 1], c[2, 1])
+    else:
+        img = img.T
+        extent = (c[0, 0], c[2, 0], c[0, 1], c[1, 1])
+    return img, extent
+
+
+def _canvas_limits(box: Box, up: str) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) [m] of the unfolded box on the drawing."""
+    k = AXES.index(up)
+    h1, h2 = horizontal_axes(up)
+    height = box.size[k]
+    return (
+        box.lo[h1] - height,
+        box.hi[h1] + height + box.size[h1],
+        box.lo[h2] - height,
+        box.hi[h2] + height,
+    )
+
+
+def _scaled(values: np.ndarray, scale: str) -> np.ndarray:
+    if scale == "linear":
+        return values
+    if scale == "sqrt":
+        return np.sqrt(values)
+    if scale == "log":
+        return np.log1p(values)
+    raise ValueError(f"scale must be one of {', '.join(SCALES)}, got {scale!r}")
+
+
+def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, scale: str, cameras, kinds):
+    from matplotlib.patches import Rectangle
+
+    up = omap.up
+    for name, smap in omap.surfaces.items():
+        if (prefix and not name.startswith(prefix)) or (not prefix and name.startswith(VOLUME_PREFIX)):
+            continue
+        img, extent = _panel(smap, box, up)
+        im = ax.imshow(
+            _scaled(img, scale),
+            origin="lower",
+            extent=extent,
+            cmap="gray_r",
+            vmin=0.0,
+            vmax=vmax,
+            interpolation="antialiased",
+        )
+        x0, x1 = sorted(extent[:2])
+        y0, y1 = sorted(extent[2:])
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=0.6, ec="0.4"))
+        label = name.removeprefix(prefix)
+        ax.text((x0 + x1) / 2, y1, label, ha="center", va="bottom", fontsize=8, color="tab:blue")
+    h1, h2 = horizontal_axes(up)
+    if not prefix and omap.volume is not None:
+        v = omap.volume
+        ax.add_patch(
+            Rectangle(
+                (v.lo[h1], v.lo[h2]), v.size[h1], v.size[h2], fill=False, ls="--", lw=0.8, ec="tab:orange",
+                label="capture volume",
+            )
+        )
+    if omap.path is not None and len(omap.path) > 1:
+        _draw_path(ax, omap.path, h1, h2)
+    for cam, kind in zip(cameras, kinds):
+        if not cam.surface or cam.surface.startswith(VOLUME_PREFIX) == (not prefix):
+            continue
+        xy = _fold(cam.position, cam.surface, box, up)[0]
+        solid = kind == "kept"
+        ax.plot(
+            xy[0], xy[1], "o", ms=9, mfc="tab:red" if solid else "none", mec="tab:red", mew=2,
+            label="kept / existing camera" if solid else "recommended camera",
+        )
+        ax.annotate(cam.name, xy, xytext=(5, 5), textcoords="offset points", fontsize=7, color="tab:red")
+    x0, x1, y0, y1 = _canvas_limits(box, up)
+    pad = 0.02 * (x1 - x0)
+    ax.set_xlim(x0 - pad, x1 + pad)
+    ax.set_ylim(y0 - pad, y1 + 3 * pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"{AXES[h1]} [m] (walls folded out flat around the floor)")
+    ax.set_ylabel(f"{AXES[h2]} [m]")
+    return im
+
+
+def _draw_path(ax, path: np.ndarray, h1: int, h2: int):
+    # one polyline per trial (NaN rows separate trials), arrow at each end: walking direction
+    segments = np.split(path, np.flatnonzero(~np.all(np.isfinite(path), axis=1)))
+    first = True
+    for seg in segments:
+        seg = seg[np.all(np.isfinite(seg), axis=1)]
+        if len(seg) < 2:
+            continue
+        ax.plot(seg[:, h1], seg[:, h2], color="tab:green", lw=1.2, label="movement (centroid)" if first else None)
+        ax.annotate(
+            "", xy=(seg[-1, h1], seg[-1, h2]), xytext=(seg[-2, h1], seg[-2, h2]),
+            arrowprops=dict(arrowstyle="-|>", color="tab:green", lw=1.2, mutation_scale=14),
+        )
+        first = False
+
+
+def plot_map(
+    omap: OcclusionMap,
+    path=None,
+    *,
+    cameras: Sequence[Camera] = (),
+    scale: str = "linear",
+    title: str | None = None,
+    dpi: int = 150,
+):
+    """Draw the occlusion map of the room (and of the capture volume, when mapped).
+
+    Parameters
+    ----------
+    omap : OcclusionMap
+    path : path-like, optional
+        Write the figure there (PNG, SVG or PDF by suffix), atomically.
+    cameras : sequence of Camera
+        Drawn as circles: solid for ``kept`` (existing) cameras, open for recommended
+        ones (the paper's Figure 2 convention).
+    scale : {'linear', 'sqrt', 'log'}
+        Gray level as a function of the occlusion; ``linear`` is the paper's.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    if omap.room is None:
+        raise ValueError("the map has no room box; cannot unfold it")
+    if scale not in SCALES:
+        raise ValueError(f"scale must be one of {', '.join(SCALES)}, got {scale!r}")
+    has_volume = omap.volume is not None and any(n.startswith(VOLUME_PREFIX) for n in omap.surfaces)
+    vmax = float(_scaled(np.array(omap.max_occlusion), scale)) or 1.0
+    kinds = ["kept" if c.kept else "recommended" for c in cameras]
+    boxes = [omap.room] + ([omap.volume] if has_volume else [])
+    ratios = [(lim[3] - lim[2]) / (lim[1] - lim[0]) for lim in (_canvas_limits(b, omap.up) for b in boxes)]
+    width = 13.0
+    fig = Figure(figsize=(width, 1.2 + width * 0.85 * sum(ratios)), layout="constrained")
+    axes = fig.subplots(len(boxes), 1, squeeze=False, height_ratios=ratios)[:, 0]
+    im = _draw_box_map(axes[0], omap, omap.room, "", vmax, scale, cameras, kinds)
+    axes[0].set_title("laboratory volume: floor in the middle, walls folded out, ceiling at the right", fontsize=9)
+    if has_volume:
+        _draw_box_map(axes[1], omap, omap.volume, VOLUME_PREFIX, vmax, scale, cameras, kinds)
+        axes[1].set_title("capture volume surfaces", fontsize=9)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        unique = dict(zip(labels, handles))
+        axes[0].legend(unique.values(), unique.keys(), loc="upper left", fontsize=7, framealpha=0.8)
+    bar = fig.colorbar(im, ax=list(axes), shrink=0.6, pad=0.01)
+    what = "weighted cones per cell" if (omap.normalised or any(t[3] != 1 for t in omap.trials)) else "cones per cell"
+    bar.set_label(f"{what} ({scale}; black = most occluded, white = none)")
+    if title is None:
+        names = ", ".join(t[0] for t in omap.trials[:4]) + (" ..." if len(omap.trials) > 4 else "")
+        title = f"Ray projection occlusion map: {names}  ({omap.n_cones:,} cones)"
+    fig.suptitle(title, fontsize=11)
+    if path is not None:
+        from .io.atomic import atomic_path
+
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=str(path).rsplit(".", 1)[-1].lower())
+    return fig
