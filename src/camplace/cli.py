@@ -1,5 +1,274 @@
-"""Command line (placeholder until the commands land)."""
+"""Command line: argument parsing, progress, messages and exit codes.  No science here.
+
+Each command is a function returning an exit code; one handler turns camplace's own
+errors into a one-line message (``camplace: error: ...``) and a non-zero exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+import time
+import warnings
+from pathlib import Path
+
+from . import __version__
+from .errors import CamplaceError, CamplaceWarning, ConfigError
+
+EXIT_OK = 0
+EXIT_INTERRUPTED = 130
+
+
+# ----------------------------------------------------------------------------- output
+
+
+def say(msg: str = "") -> None:
+    print(msg, file=sys.stdout)
+
+
+def note(msg: str) -> None:
+    print(f"camplace: {msg}", file=sys.stderr)
+
+
+class ProgressBar:
+    """A one-line progress bar on a terminal; silent when stderr is piped or --quiet."""
+
+    def __init__(self, label: str, enabled: bool | None = None, stream=None):
+        self.stream = stream or sys.stderr
+        self.enabled = (self.stream.isatty() if enabled is None else enabled)
+        self.label = label
+        self.start = time.perf_counter()
+        self._last = -1.0
+
+    def __call__(self, done: int, total: int, what: str = "") -> None:
+        if not self.enabled or total <= 0:
+            return
+        frac = min(1.0, done / total)
+        now = time.perf_counter()
+        if frac < 1.0 and now - self._last < 0.1:
+            return
+        self._last = now
+        width = 30
+        bar = "#" * int(frac * width)
+        elapsed = now - self.start
+        eta = f", {elapsed / frac - elapsed:4.0f} s left" if 0 < frac < 1 else ""
+        self.stream.write(f"\r{self.label} [{bar:<{width}}] {100 * frac:3.0f}% {what[:24]:<24}{eta}   ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self._last >= 0:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, CamplaceWarning):
+        note(f"warning: {message}")
+    else:
+        note(f"warning: {category.__name__}: {message}")
+
+
+# ----------------------------------------------------------------------------- options
+
+
+def parse_frames(text: str | None):
+    """``START:STOP:STEP`` (Python slice meaning, any part may be empty) -> triple."""
+    if text is None:
+        return None
+    parts = text.split(":")
+    if not 1 <= len(parts) <= 3:
+        raise ConfigError(f"--frames: {text!r} is not START:STOP:STEP; expected e.g. 0:300:2 or ::5")
+    try:
+        values = [int(p) if p.strip() else None for p in parts]
+    except ValueError:
+        raise ConfigError(f"--frames: {text!r} is not START:STOP:STEP; expected integers, e.g. 0:300:2") from None
+    if len(values) == 1:  # a single number means "the first N frames"
+        values = [None, values[0], None]
+    values += [None] * (3 - len(values))
+    if values[2] is not None and values[2] <= 0:
+        raise ConfigError(f"--frames: step {values[2]} must be a positive integer")
+    return tuple(values)
+
+
+def _globs(text: str | None) -> tuple[str, ...]:
+    return tuple(g.strip() for g in text.split(",") if g.strip()) if text else ()
+
+
+def parse_weights(text: str | None):
+    """``walk*=1,stairs*=2`` -> {glob: weight}; ``1,2,0.5`` -> [1, 2, 0.5]."""
+    if not text:
+        return None
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    try:
+        if all("=" in t for t in items):
+            return {k.strip(): float(v) for k, v in (t.split("=", 1) for t in items)}
+        return [float(t) for t in items]
+    except ValueError:
+        raise ConfigError(
+            f"--trial-weights: {text!r} is not understood; expected numbers (1,2,0.5) or glob=weight pairs (walk*=1,stairs*=2)"
+        ) from None
+
+
+def _add_trial_options(p: argparse.ArgumentParser, *, lab: bool = True) -> None:
+    if lab:
+        p.add_argument("--lab", metavar="LAB.yaml", help="lab config (default: a room around the recorded movement)")
+    p.add_argument("--frames", metavar="START:STOP:STEP", help="frames to use from every trial (Python slice meaning)")
+    p.add_argument("--include", metavar="GLOB[,GLOB]", help="use only these markers (label globs)")
+    p.add_argument("--exclude", metavar="GLOB[,GLOB]", help="leave these markers out (label globs)")
+
+
+def _add_map_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--trial-weights", metavar="W", help="weights per trial: 1,2,0.5 or walk*=1,stairs*=2")
+    p.add_argument("--normalise", action="store_true", help="divide each trial's counts by its frame count")
+    p.add_argument("--volume", action="store_true", help="also map the capture volume's surfaces")
+    p.add_argument("--scale", choices=("linear", "sqrt", "log"), default="linear", help="gray scale of the picture (default: linear, as in the paper)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="camplace",
+        description="Where to put motion-capture cameras: ray-projection occlusion maps from C3D trials "
+        "(Manal & Gardinier, 2006) and camera layouts that avoid them.",
+    )
+    parser.add_argument("--version", action="version", version=f"camplace {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or notes")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("map", help="occlusion maps of the lab's surfaces (map.png, occlusion.npz)")
+    p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
+    _add_trial_options(p)
+    _add_map_options(p)
+    p.add_argument("--out", default="maps", metavar="DIR", help="output folder (default: maps/)")
+    p.set_defaults(func=cmd_map)
+
+    p = sub.add_parser("info", help="what camplace sees in a C3D file")
+    p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
+    _add_trial_options(p)
+    p.set_defaults(func=cmd_info)
+    return parser
+
+
+# ----------------------------------------------------------------------------- commands
+
+
+def _load(args, quiet: bool):
+    """Lab (given or default) and trials, as the options say."""
+    from .pipeline import default_lab, load_trials
+
+    frames = parse_frames(args.frames)
+    include, exclude = _globs(args.include), _globs(args.exclude)
+    lab = None
+    if getattr(args, "lab", None):
+        from .io.lab import load_lab
+
+        lab = load_lab(args.lab)
+    if getattr(args, "volume", False) and lab is not None and lab.volume is None:
+        raise ConfigError(f"--volume: {args.lab} has no capture volume; add a 'volume:' box to map its surfaces")
+    trials = load_trials(args.trials, lab, frames=frames, include=include, exclude=exclude)
+    if lab is None:
+        lab = default_lab(trials)
+        if not quiet:
+            r = lab.room
+            note(
+                "no --lab given: using a default lab around the recorded movement, room "
+                + " ".join(f"{a} [{lo:.2f}, {hi:.2f}]" for a, lo, hi in zip("xyz", r.lo, r.hi))
+                + " m (see lab-default.yaml in the output folder)"
+            )
+    return lab, trials
+
+
+def cmd_map(args) -> int:
+    from dataclasses import replace
+
+    from .io.mapfile import save_map
+    from .pipeline import occlusion_map
+    from .plots import plot_map
+
+    lab, trials = _load(args, args.quiet)
+    if args.volume:
+        lab = replace(lab, map_volume=True)
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    bar = ProgressBar("mapping", enabled=None if not args.quiet else False)
+    try:
+        omap = occlusion_map(trials, lab, weights=parse_weights(args.trial_weights), normalise=args.normalise or None, progress=bar)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    save_map(omap, out / "occlusion.npz")
+    plot_map(omap, out / "map.png", scale=args.scale)
+    if lab.is_default:
+        _write_lab(lab, out / "lab-default.yaml")
+    _summarise_map(omap, trials, elapsed, out)
+    return EXIT_OK
+
+
+def _write_lab(lab, path: Path) -> None:
+    from .io.atomic import write_text
+    from .io.lab import dump_lab
+
+    write_text(path, "# camplace default lab, derived from the recorded movement: edit and pass with --lab\n" + dump_lab(lab))
+
+
+def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
+    import numpy as np
+
+    say(f"{len(trials)} trial(s), {sum(t.n_frames for t in trials)} frames, {omap.n_cones:,} cones, mapped in {elapsed:.1f} s")
+    for name, smap in omap.surfaces.items():
+        occ = smap.occlusion
+        r, c = np.unravel_index(int(np.argmax(occ)), occ.shape)
+        where = smap.surface.cell_centres(r, c)
+        covered = np.count_nonzero(smap.counts) / smap.counts.size
+        say(
+            f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
+            f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
+        )
+    say(f"wrote {out / 'map.png'} and {out / 'occlusion.npz'}")
+
+
+def cmd_info(args) -> int:
+    from .io.c3d import format_info, trial_info
+
+    lab = None
+    if args.lab:
+        from .io.lab import load_lab
+
+        lab = load_lab(args.lab)
+    frames = parse_frames(args.frames)
+    for i, path in enumerate(args.trials):
+        if i:
+            say()
+        say(format_info(trial_info(path, lab, frames=frames)))
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- entry
 
 
 def main(argv=None) -> int:
-    return 0
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_OK
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", CamplaceWarning)
+        warnings.showwarning = _show_warning
+        try:
+            return args.func(args)
+        except CamplaceError as exc:
+            note(f"error: {exc}")
+            return exc.exit_code
+        except KeyboardInterrupt:
+            note("interrupted")
+            return EXIT_INTERRUPTED
+        except OSError as exc:  # a folder we cannot write, a disk full...
+            note(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": :", ":"))
+            return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    with contextlib.suppress(BrokenPipeError):
+        sys.exit(main())
