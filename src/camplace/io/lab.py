@@ -131,8 +131,6 @@ def dump_lab(lab: Lab) -> str:
     aside, which are not settings).  ``map_volume`` is kept only when there is a volume.
     """
     out = ["# camplace lab: lengths in metres, angles in degrees; reference: docs/config.md"]
-    if lab.is_default:
-        out.append("# the default lab, derived from the recorded movement")
     out.append(f"name: {_q(lab.name)}")
     out.append(f"up: {lab.up}  # vertical axis of the data")
     out.append("room:  # the laboratory volume [m], in the C3D's coordinates")

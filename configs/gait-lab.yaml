@@ -1,0 +1,92 @@
+# A clinical gait laboratory: a 10 m x 8 m x 3 m room with a walkway along X.
+#
+# Coordinates are the C3D's own, in the convention of most gait labs: Z up, walking
+# along +X, the origin on the floor at the corner of the first force plate, a third of
+# the way along the walkway.  The real walks in ../shared/data/c3d (c3d.org samples,
+# Qualisys and Vicon clinical trials) have their markers between x = -2.7 and 4.0 m,
+# y = -0.6 and 1.3 m, and below z = 1.8 m: this room and capture volume enclose them.
+# Reference for every key: docs/config.md.
+
+name: clinical gait lab
+up: z
+
+room:                    # the laboratory volume [m] (wall to wall, floor to ceiling)
+  x: [-4.0, 6.0]         # 10 m along the walkway
+  y: [-4.0, 4.0]         # 8 m across it
+  z: [0.0, 3.0]          # 3 m to the ceiling
+
+volume:                  # the motion-capture volume around the walkway [m]
+  x: [-2.0, 4.0]         # 6 m of walkway: about three strides, force plates in the middle
+  y: [-0.7, 1.3]         # 2 m wide, walkway centred near y = 0.3
+  z: [0.0, 2.0]          # a standing adult with head markers
+  map: false             # true also maps the capture volume's six faces (paper, Fig. 1)
+
+grid:
+  cell: 0.01             # map cell side [m]: 1 cm gives about 2.7 M cells here
+
+markers:
+  radius: 0.007          # 14 mm markers on the body [m]
+  radius_overrides:      # label glob: radius [m]; the first matching glob wins
+    "*TOE": 0.0048       # 9.5 mm forefoot markers (quote globs that start with *)
+    "*MT?": 0.0048
+  include: []            # [] = every real marker in the file
+  exclude:               # virtual points some pipelines save among the markers
+    - "CentreOfMass*"
+  zero_is_gap: true      # samples at exactly (0, 0, 0) are gaps (older Qualisys exports)
+
+# frames: "::2"          # every other frame halves the work; Python slice START:STOP:STEP
+
+mounting:                # where cameras can go
+  surfaces: [x_min, x_max, y_min, y_max]   # the four walls, not the ceiling
+  height: [1.8, 2.9]     # band above the floor [m]: above heads and doors, below the ceiling
+  spacing: 0.1           # candidate grid on the walls [m]
+  setback: 0.1           # wall bracket: camera centre 10 cm in front of the wall [m]
+  exclude:               # no cameras here; an omitted axis is unbounded, null is an open end
+    - name: door
+      surface: y_min
+      x: [2.0, 3.2]
+      z: [null, 2.3]     # door and its closer; cameras can still go above it
+    - name: control-room window
+      surface: y_max
+      x: [-0.5, 2.5]
+      z: [0.8, 2.4]
+
+cameras:                 # the cameras the lab has now, 2.5 m up on wall brackets
+  - name: cam1           # end walls, looking along the walkway
+    position: [-3.9, 0.3, 2.5]
+    surface: x_min
+    keep: true           # shares its mount with the frontal video camera: stays
+  - name: cam2
+    position: [5.9, 0.3, 2.5]
+    surface: x_max
+    keep: true
+  - name: cam3           # the y_min wall (door side)
+    position: [-2.0, -3.9, 2.5]
+    surface: y_min
+  - name: cam4
+    position: [1.0, -3.9, 2.5]
+    surface: y_min
+  - name: cam5
+    position: [4.0, -3.9, 2.5]
+    surface: y_min
+  - name: cam6           # the y_max wall (above the control-room window)
+    position: [-2.0, 3.9, 2.5]
+    surface: y_max
+  - name: cam7
+    position: [1.0, 3.9, 2.5]
+    surface: y_max
+  - name: cam8
+    position: [4.0, 3.9, 2.5]
+    surface: y_max
+
+# target: [1.0, 0.3, 1.0] # aim point [m]; the default is the capture-volume centre
+
+separation:
+  min_deg: 45            # adjacent cameras at least 45 degrees apart, seen from the target
+  measure: azimuth       # horizontal angle; 3d for the full angle between lines of sight
+
+trials:                  # how trials combine into one composite map
+  weights:               # trial-name glob: weight; unmatched trials weigh 1
+    "Gait*": 1.0
+    "Stairs*": 2.0       # fewer stair trials, just as important
+  normalise: true        # divide each trial by its frame count: long trials do not dominate

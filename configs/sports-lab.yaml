@@ -1,0 +1,84 @@
+# A sports biomechanics laboratory: a 20 m x 12 m x 6 m hall with a running lane along X,
+# force plates in the middle of it and room to jump and cut.
+#
+# Coordinates are the C3D's own: Z up, running along +X, the origin on the floor at the
+# corner of the force plates.  Cameras sit high on the walls and on a lighting truss
+# hung 0.4 m below the ceiling.  Reference for every key: docs/config.md.
+
+name: sports lab
+up: z
+
+room:                    # the hall [m]
+  x: [-8.0, 12.0]        # 20 m along the running lane
+  y: [-6.0, 6.0]         # 12 m across it
+  z: [0.0, 6.0]          # 6 m to the ceiling
+
+volume:                  # running, jumping and cutting volume [m]
+  x: [-4.0, 8.0]         # 12 m of lane: acceleration, plates, deceleration
+  y: [-2.5, 2.5]         # 5 m wide for side-steps and cuts
+  z: [0.0, 3.0]          # jump height plus raised arms
+  map: true              # also map the volume's faces: where markers merge close to the athlete
+
+grid:
+  cell: 0.02             # 2 cm cells: this room has 3.2 times the wall area of the gait lab
+
+markers:
+  radius: 0.0095         # 19 mm markers, easier to see across a big volume [m]
+  radius_overrides:
+    "*TOE": 0.007        # 14 mm on the shoe, where big markers get knocked off
+  zero_is_gap: true
+
+mounting:
+  surfaces: [walls, ceiling]   # 'walls' is all four walls; the ceiling is the truss plane
+  height: [2.5, 5.8]     # on the walls: above ball strikes and equipment [m]
+  spacing: 0.1           # candidate grid [m]
+  setback: 0.15          # clamps and brackets [m]
+  exclude:
+    - name: roller door
+      surface: x_max
+      y: [-2.0, 2.0]
+      z: [null, 4.5]
+    - name: scoreboard
+      surface: y_max
+      x: [-1.5, 1.5]
+      z: [3.0, 4.5]
+    - name: clerestory windows     # sunlight blinds the cameras that face them, too
+      surface: y_min
+      z: [4.8, null]
+    - name: air duct
+      surface: ceiling
+      x: [1.0, 2.2]
+
+cameras:                 # the cameras the lab has now
+  # long walls, 4 m up: fixed brackets with cabling, they stay
+  - {name: w1, position: [-5.0, -5.85, 4.0], surface: y_min, keep: true}
+  - {name: w2, position: [-0.5, -5.85, 4.0], surface: y_min, keep: true}
+  - {name: w3, position: [4.0, -5.85, 4.0], surface: y_min, keep: true}
+  - {name: w4, position: [8.5, -5.85, 4.0], surface: y_min, keep: true}
+  - {name: w5, position: [-5.0, 5.85, 4.0], surface: y_max, keep: true}
+  - {name: w6, position: [-0.5, 5.85, 4.0], surface: y_max, keep: true}
+  - {name: w7, position: [4.0, 5.85, 4.0], surface: y_max, keep: true}
+  - {name: w8, position: [8.5, 5.85, 4.0], surface: y_max, keep: true}
+  # end walls: on clamps, free to move
+  - {name: e1, position: [-7.85, -3.0, 4.0], surface: x_min}
+  - {name: e2, position: [-7.85, 3.0, 4.0], surface: x_min}
+  - {name: e3, position: [11.85, -3.0, 5.0], surface: x_max}
+  - {name: e4, position: [11.85, 3.0, 5.0], surface: x_max}
+  # lighting truss 0.4 m below the ceiling: clamps slide along it
+  - {name: t1, position: [-2.0, -2.0, 5.6], surface: ceiling}
+  - {name: t2, position: [-2.0, 2.0, 5.6], surface: ceiling}
+  - {name: t3, position: [6.0, -2.0, 5.6], surface: ceiling}
+  - {name: t4, position: [6.0, 2.0, 5.6], surface: ceiling}
+
+target: [2.0, 0.0, 1.0]  # aim at the force plates, 1 m up (the volume's centre is 1.5 m up)
+
+separation:
+  min_deg: 30            # 16+ cameras cannot all be 45 degrees apart
+  measure: 3d            # full angle between lines of sight: truss and wall cameras differ in elevation
+
+trials:
+  weights:
+    "sprint*": 1.0
+    "cmj*": 1.0          # countermovement jumps
+    "cut*": 2.0          # side-step cuts: the trials where markers are lost most
+  normalise: true
