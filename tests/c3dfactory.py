@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
+
+BLOCK = 512
 
 
 def write_c3d(
@@ -17,6 +20,9 @@ def write_c3d(
     residuals=None,
     groups: dict | None = None,
     labels2=None,
+    parameters: dict | None = None,
+    first_frame: int | None = None,
+    fourth_words=None,
 ) -> Path:
     """Write ``positions`` (n_frames, n_markers, 3), in ``units``, to a C3D file.
 
@@ -24,6 +30,13 @@ def write_c3d(
     ``{"ANGLES": ["LKneeAngles"]}``.  ``residuals`` (n_frames, n_markers) overrides the
     residual written for each sample (negative = invalid).  ``labels2`` writes the labels
     past the first 255 into POINT:LABELS2.
+
+    ``parameters`` adds whole groups, ``{"MANUFACTURER": {"COMPANY": ["Qualisys"]}}``
+    (ezc3d 1.7.2 aborts the process when writing COMPANY "Vicon" without a TRIAL group).
+    ``first_frame`` (1-based) is written into the header.  ``fourth_words``
+    (n_frames, n_markers) overwrites the stored fourth word of every sample with these
+    raw values (the file is REAL, so each is stored as a float32), bypassing ezc3d,
+    which swaps the residual and camera-mask bytes.
     """
     import ezc3d
 
@@ -40,6 +53,9 @@ def write_c3d(
     c.add_parameter("POINT", "UNITS", [units])
     for name, values in (groups or {}).items():
         c.add_parameter("POINT", name, list(values))
+    for group, params in (parameters or {}).items():
+        for name, values in params.items():
+            c.add_parameter(group, name, list(values))
     pts = np.ones((4, n_markers, n_frames))
     pts[:3] = np.transpose(positions, (2, 1, 0))
     c["data"]["points"] = pts
@@ -48,4 +64,38 @@ def write_c3d(
         c["data"]["meta_points"] = {"residuals": res, "camera_masks": np.zeros((7, n_markers, n_frames), dtype=bool)}
     path = Path(path)
     c.write(str(path))
+    if first_frame is not None:
+        patch_first_frame(path, first_frame, n_frames)
+    if fourth_words is not None:
+        patch_fourth_words(path, fourth_words)
     return path
+
+
+def _layout(buf: bytes) -> tuple[int, int, int]:
+    """(data offset [bytes], points per frame, analog values per frame) of an Intel REAL file."""
+    words = struct.unpack("<12H", buf[:24])
+    return (words[8] - 1) * BLOCK, words[1], words[2]
+
+
+def patch_first_frame(path, first_frame: int, n_frames: int) -> None:
+    """Set the header's first and last frame (1-based) of a file ezc3d wrote."""
+    buf = bytearray(Path(path).read_bytes())
+    struct.pack_into("<HH", buf, 6, first_frame, first_frame + n_frames - 1)
+    Path(path).write_bytes(bytes(buf))
+
+
+def patch_fourth_words(path, words) -> None:
+    """Overwrite the fourth word of every point sample with ``words`` (n_frames, n_points)."""
+    buf = bytearray(Path(path).read_bytes())
+    start, n_points, n_analog = _layout(buf)
+    words = np.asarray(words, dtype="<f4")
+    frame = (4 * n_points + n_analog) * 4
+    for f in range(words.shape[0]):
+        for j in range(n_points):
+            struct.pack_into("<f", buf, start + f * frame + (4 * j + 3) * 4, float(words[f, j]))
+    Path(path).write_bytes(bytes(buf))
+
+
+def fourth_word(mask: int, residual_byte: int) -> int:
+    """The C3D-spec fourth word: camera mask in the high byte, residual in the low byte."""
+    return (mask & 0x7F) << 8 | (residual_byte & 0xFF)

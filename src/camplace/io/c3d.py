@@ -1008,7 +1008,7 @@ def trial_info(path, lab: Lab | None = None, frames=None) -> TrialInfo:
         cameras_seen=parsed.cameras_seen,
         residual_median=parsed.residual_median,
         manufacturer=raw.manufacturer,
-        movement=movement(trial, lab.up if lab is not None else None),
+        movement=movement(trial, _lab_value(lab, "up")),
         notes=raw.notes,
     )
 
