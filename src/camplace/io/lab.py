@@ -375,7 +375,7 @@ class _Reader:
     def mapping(self, value, path: str, section: str, required: tuple[str, ...] = ()) -> dict:
         known = SCHEMA[section]
         if not isinstance(value, dict):
-            raise self.wrong_type(value, path, f"a mapping with keys {', '.join(known)}")
+            raise self.wrong_type(value, path, f"a mapping with key{'s' * (len(known) > 1)} {', '.join(known)}")
         for key in value:
             if key not in known:
                 raise self.error(_join(path, key), f"unknown key{_suggest(str(key), section)}", f"one of {', '.join(known)}")
@@ -573,7 +573,7 @@ def _volume(r: _Reader, value, room_raw) -> tuple[Box | None, bool]:
     for a in AXES:
         if raw[a][0] < room_raw[a][0] or raw[a][1] > room_raw[a][1]:
             raise r.error(
-                f"volume.{a}", f"{_show(list(raw[a]))} reaches outside the room ({a}: {_show(list(room_raw[a]))})",
+                f"volume.{a}", f"{_show(value[a])} reaches outside the room ({a}: {_show(list(room_raw[a]))})",
                 "a capture volume inside the room",
             )
     map_volume = r.boolean(value.get("map", False), "volume.map")
@@ -678,8 +678,9 @@ def _mounting(r: _Reader, value, room_raw, up: str, cell: float) -> Mounting:
 
     spacing, spacing_raw = r.length_or(m, "spacing", "mounting.spacing", 0.1, positive=True)
     if spacing < cell:
+        shown = f"{_show(spacing_raw)} {r.unit}" if spacing_raw is not None else "the default 0.1 m"
         r.warn(
-            "mounting.spacing", f"{_show(spacing_raw)} {r.unit} is finer than the map cell",
+            "mounting.spacing", f"{shown} is finer than the map cell ({_g(cell * UNITS[r.unit])} {r.unit})",
             "candidates closer than one cell share it: use a spacing of at least grid.cell",
         )
     setback, _ = r.length_or(m, "setback", "mounting.setback", 0.0, nonnegative=True)
