@@ -559,6 +559,8 @@ ERRORS = [
     # choices
     (ROOM + "units: meters", "lab.yaml: units: 'meters' is not recognised; expected one of mm, cm, m"),
     (ROOM + "up: Z", "lab.yaml: up: 'Z' is not recognised; expected one of x, y, z"),
+    (ROOM + "up: xy", "lab.yaml: up: 'xy' is not recognised; expected one of x, y, z"),
+    (ROOM + "up: ''", "lab.yaml: up: '' is not recognised; expected one of x, y, z"),
     (ROOM + "separation: {measure: 2d}", "lab.yaml: separation.measure: '2d' is not recognised; expected one of azimuth, 3d"),
     # boxes
     ("room: {x: [8.0, -2.0], y: [-3.0, 5.0], z: [0.0, 3.0]}", "lab.yaml: room.x: [8.0, -2.0] is inverted; expected [low, high] with low < high"),

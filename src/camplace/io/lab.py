@@ -13,7 +13,7 @@ too large for memory, an exclusion zone that excludes nothing) give a
 :class:`~camplace.errors.CamplaceWarning` of the same shape.  The full reference of the
 format is ``docs/config.md``.
 
-The YAML dialect is YAML 1.1 as PyYAML reads it with three fixes that matter for lab
+The YAML dialect is YAML 1.1 as PyYAML reads it, with fixes that matter for lab
 files: ``1e-5`` is a number (not a string), ``1:30`` is a string (not the sexagesimal
 integer 90, so ``frames: 1:30`` means what it says), ``010`` is ten (not octal eight),
 and ``2024-05-01`` stays a string.  A key given twice in one mapping is an error.
@@ -438,7 +438,7 @@ class _Reader:
             raise self.wrong_type(value, path, "true or false")
         return bool(value)
 
-    def choice(self, value, path: str, options) -> str:
+    def choice(self, value, path: str, options: tuple[str, ...]) -> str:
         if not isinstance(value, str) or value not in options:
             raise self.error(path, f"{_show(value)} is not recognised", f"one of {', '.join(options)}")
         return value
@@ -517,7 +517,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         )
     top = r.mapping(data, "", "", required=("room",))
     r.unit = r.choice(top.get("units", "m"), "units", tuple(UNITS)[::-1])
-    up = r.choice(top.get("up", "z"), "up", AXES)
+    up = r.choice(top.get("up", "z"), "up", tuple(AXES))
     name = r.string(top.get("name", ""), "name", "a label for the lab", allow_empty=True)
 
     room_raw = _boxes(r, top["room"], "room", "room")
