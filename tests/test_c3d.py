@@ -67,6 +67,15 @@ def test_unknown_units_name_the_file_and_the_value(tmp_path):
     assert str(e.value) == "inches.c3d: unknown POINT:UNITS 'in'; expected mm, cm or m"
 
 
+def test_missing_units_are_taken_as_mm_with_a_warning(tmp_path):
+    path = write_c3d(tmp_path / "nounits.c3d", ["A"], walk(n_markers=1))
+    path.write_bytes(path.read_bytes().replace(b"UNITS", b"UNITZ"))
+    with pytest.warns(CamplaceWarning) as record:
+        trial = load_trial(path)
+    assert messages(record) == ["nounits.c3d: no POINT:UNITS, assuming mm"]
+    assert trial.units == "mm" and 0.04 < np.nanmin(trial.positions[..., 2]) < 0.06
+
+
 # ----------------------------------------------------------------------------- gaps
 
 
@@ -206,6 +215,13 @@ def test_renaming_avoids_labels_that_exist(tmp_path):
     with pytest.warns(CamplaceWarning, match="RKNE -> RKNE_3"):
         trial = load_trial(write_c3d(tmp_path / "dup3.c3d", ["RKNE", "RKNE_2", "RKNE"], walk(n_markers=3)))
     assert trial.labels == ("RKNE", "RKNE_2", "RKNE_3")
+
+
+def test_renamed_duplicates_keep_the_radius_of_their_label(tmp_path):
+    path = write_c3d(tmp_path / "dupr.c3d", ["RKNE", "RKNE"], walk(n_markers=2))
+    with pytest.warns(CamplaceWarning):
+        trial = load_trial(path, lab(radius_overrides=(("RKNE", 0.012),)))
+    assert trial.labels == ("RKNE", "RKNE_2") and trial.radius.tolist() == [0.012, 0.012]
 
 
 def test_more_than_255_labels_via_labels2(tmp_path):
@@ -367,6 +383,8 @@ def test_camera_mask_from_hand_made_words(tmp_path):
     assert info.residual_median == pytest.approx(np.median(residuals[words >= 0]))
     sub = load_trial(path, frames=(0, 30, 3), include=["C", "A"])
     np.testing.assert_array_equal(sub.camera_mask, expected[::3][:, [0, 2]])
+    # the kind of mask is the file's: one frame of one marker is still a per-sample mask
+    np.testing.assert_array_equal(load_trial(path, frames=(0, 1), include=["A"]).camera_mask, expected[:1, :1])
 
 
 @pytest.mark.parametrize(
@@ -387,6 +405,16 @@ def test_non_standard_fourth_words(tmp_path):
     trial = load_trial(path)
     assert trial.valid.all() and trial.camera_mask is None
     assert trial_info(path).mask_kind == "none (non-standard fourth word)"
+
+
+def test_fourth_words_out_of_step_with_ezc3d_are_not_used(tmp_path):
+    path = write_c3d(tmp_path / "step.c3d", ["A"], walk(n_markers=1))
+    buf = path.read_bytes()
+    header = c3d.parse_header(buf)
+    xyz, words = c3d.read_point_block(buf, header, header.n_frames)
+    assert c3d._words_in_step(buf, header, xyz, header.n_frames, "step.c3d") is not None
+    with pytest.warns(CamplaceWarning, match="^step.c3d: camera masks not read: the data section does not decode"):
+        assert c3d._words_in_step(buf, header, xyz + 1.0, header.n_frames, "step.c3d") is None
 
 
 # ----------------------------------------------------------------------------- errors

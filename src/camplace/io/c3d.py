@@ -13,6 +13,12 @@ What comes from where
   :func:`read_point_block`), because ezc3d 1.7.2 swaps the residual and camera-mask bytes
   of that word.  The words are only trusted when the coordinates our reader finds next to
   them equal ezc3d's: the same layout, read twice.
+- When the header's point count disagrees with ``POINT:USED`` (which ezc3d follows), the
+  header's layout is the one the data fit (kyowadengyo.c3d: 11 points, not 12, or every
+  frame after the first is shifted): points and words are then read by our reader, with a
+  :class:`~camplace.errors.CamplaceWarning`.
+- SGI/MIPS files, which ezc3d cannot read, are refused; :func:`parse_header` and
+  :func:`read_point_block` read their header and data all the same.
 
 The fourth word (C3D spec, "Integer 3D data")
 ---------------------------------------------
@@ -23,9 +29,10 @@ marker (bit 0 = camera 1 ... bit 6 = camera 7) and its low byte the residual in 
 
 Gaps
 ----
-A sample is a gap (NaN) when ezc3d gives NaN, when its fourth word is negative, or -- with
-``Lab.zero_is_gap`` (the default) -- when it sits at exactly (0, 0, 0), as some Qualisys
-exports store gaps.
+A sample is a gap (NaN) when ezc3d gives NaN, when its fourth word is negative (a REAL
+word of 32768.0 to 65535.0 counts as the unsigned form of a negative one: Qualisys 2004
+files store their gaps as (0, 0, 0) with word 65535.0, which ezc3d does not flag), or --
+with ``Lab.zero_is_gap`` (the default) -- when it sits at exactly (0, 0, 0).
 
 Which labels are markers
 ------------------------
@@ -47,11 +54,21 @@ in ``Trial.excluded``, when
    ("no valid sample in the selected frames").
 
 Remaining duplicate labels are made unique (``RKNE``, ``RKNE`` -> ``RKNE``, ``RKNE_2``)
-with a :class:`~camplace.errors.CamplaceWarning`.  Then the user's globs apply
+with a :class:`~camplace.errors.CamplaceWarning`; this comes after rules 1-4 (on the whole
+file, not the frame selection), so the empty duplicates that Cortex and EVa write are
+dropped without renaming the label that carries the data, and names do not depend on the
+frames chosen.  Then the user's globs apply
 (``Lab.include``/``Lab.exclude`` plus the ``include``/``exclude`` arguments, matched with
 :func:`fnmatch.fnmatchcase`): a glob matches a label or the part after its last ``':'``,
 so ``RKNE`` matches ``A22:RKNE``.  An include pattern without wildcards names a label
 explicitly and brings it back even if rules 2-3 left it out.
+
+Camera mask
+-----------
+``Trial.camera_mask`` is the decoded mask byte when the file carries a per-sample mask,
+and None when the valid samples of its markers all have mask 0 (Vicon Nexus, Cortex,
+Codamotion), one constant non-zero value (0x7F: QTM, EVa 3.3, some Qualisys 2004 files),
+or words that are not fourth words at all (Biogesta's 1.7e38).
 
 Errors
 ------
@@ -83,8 +100,12 @@ __all__ = [
     "MarkerInfo",
     "Movement",
     "RawC3D",
+    "Header",
     "parse_header",
     "read_point_block",
+    "parse_trial",
+    "unit_scale",
+    "movement",
 ]
 
 BLOCK = 512  # [bytes] C3D block size
@@ -255,9 +276,9 @@ def decode_fourth_word(word, scale: float):
         Fourth words as stored: 16-bit integers (INT files) or floats (REAL files, whose
         integer value holds the same 16 bits).  Float values from 32768 to 65535 are read
         as the unsigned form of the same 16 bits (Qualisys writes 65535.0 for 0xFFFF, an
-        invalid sample).  Values that are not finite or outside -32768 .. 65535 are not
-        fourth words at all (Biogesta writes 1.7e38): they are valid when positive, with
-        mask 0 and residual NaN.
+        invalid sample).  Values outside -32768 .. 65535 are not fourth words at all
+        (Biogesta writes 1.7e38 everywhere): they are valid when positive, with mask 0
+        and residual NaN.  NaN and infinities are invalid.
     scale : float
         ``POINT:SCALE``; the residual unit is ``|scale|``.
 
@@ -374,8 +395,6 @@ def _read_ezc3d(path: Path, name: str):
             if group in c["parameters"]
         }
         points = np.asarray(c["data"]["points"], dtype=np.float64)[:3].transpose(2, 1, 0)
-    except C3DError:
-        raise
     except Exception as e:  # ezc3d raises RuntimeError, OSError, ValueError...: never let one out
         raise C3DError(f"{name}: cannot read: {_ezc3d_message(e)}") from None
     return params, np.ascontiguousarray(points)
@@ -469,7 +488,7 @@ def _words_in_step(buf: bytes, header: Header, xyz: np.ndarray, fit: int, name: 
         return None
     mine, words = read_point_block(buf, header, n_frames)
     seen = np.all(np.isfinite(xyz), axis=-1)
-    tol = 1e-6 * max(1.0, float(np.nanmax(np.abs(xyz), initial=0.0)))
+    tol = 1e-6 * max(1.0, float(np.abs(xyz[seen]).max(initial=0.0)))
     if not np.allclose(mine[seen], xyz[seen], rtol=1e-6, atol=tol):
         warnings.warn(
             f"{name}: camera masks not read: the data section does not decode as ezc3d reads it",
@@ -675,18 +694,27 @@ def _user_filter(candidates, labels, valid_kept: np.ndarray, includes, excludes)
     return kept, excluded
 
 
-def _camera_mask(decoded, rows, cols, seen: np.ndarray):
-    """(kind, per-sample mask or None, cameras seen, median residual) of the kept samples."""
+def _camera_mask(decoded, valid: np.ndarray, markers, rows, cols):
+    """(kind, per-sample mask or None, cameras seen, median residual).
+
+    The kind is a property of the file: it is judged on every valid sample of the
+    ``markers`` that passed rules 1-4 (so that a short frame selection cannot make a real
+    mask look constant); the mask, cameras and residual are those of the kept samples.
+    """
     if decoded is None:
         return MASK_NOT_READ, None, (), float("nan")
     residual, mask, _ = decoded
+    kind = _mask_kind(mask[:, markers], residual[:, markers], valid[:, markers])
+    seen = valid[np.ix_(rows, cols)]
     m = np.where(seen, mask[np.ix_(rows, cols)], 0).astype(np.uint8)
     r = residual[np.ix_(rows, cols)]
-    kind, cams = _mask_kind(m, r, seen)
     good = seen & np.isfinite(r)
     # writers that leave the residual byte 0 (Vicon Nexus, Cortex) have no residual
     res_med = float(np.median(r[good])) if good.any() and r[good].any() else float("nan")
-    return kind, (m if kind == MASK_PER_SAMPLE else None), cams, res_med
+    if kind != MASK_PER_SAMPLE:
+        return kind, None, (), res_med
+    union = int(np.bitwise_or.reduce(m[good])) if good.any() else 0
+    return kind, m, tuple(b + 1 for b in range(7) if union >> b & 1), res_med
 
 
 def parse_trial(raw: RawC3D, lab: Lab | None = None, *, frames=None, include=(), exclude=(), stacklevel: int = 1):
@@ -715,14 +743,14 @@ def parse_trial(raw: RawC3D, lab: Lab | None = None, *, frames=None, include=(),
     labels = tuple(label for _, label in kept)
 
     positions = xyz[np.ix_(rows, cols)]
-    kind, cam_mask, cams, res_med = _camera_mask(decoded, rows, cols, np.all(np.isfinite(positions), axis=-1))
+    kind, cam_mask, cams, res_med = _camera_mask(decoded, valid, candidates, rows, cols)
     trial = Trial(
         name=Path(raw.name).stem,
         labels=labels,
         positions=positions,
         rate=raw.rate,
         frames=rows,
-        radius=[_radius(lab, label) for label in labels],
+        radius=[_radius(lab, raw.labels[i]) for i in cols],  # RKNE_2 is sized as RKNE
         source=raw.source,
         excluded=tuple(excluded + dropped),
         units=raw.units,
@@ -732,19 +760,18 @@ def parse_trial(raw: RawC3D, lab: Lab | None = None, *, frames=None, include=(),
     return trial, _Parsed(trial, kind, cams, res_med)
 
 
-def _mask_kind(mask: np.ndarray, residual: np.ndarray, seen: np.ndarray) -> tuple[str, tuple[int, ...]]:
-    """Classify the camera masks of the valid samples; and the cameras they name."""
+def _mask_kind(mask: np.ndarray, residual: np.ndarray, seen: np.ndarray) -> str:
+    """Classify the camera masks of the valid samples."""
     words = seen & np.isfinite(residual)
     if seen.any() and not words.any():
-        return MASK_NOT_WORDS, ()
+        return MASK_NOT_WORDS
     values = np.unique(mask[words])
     values = values[values != 0]
     if values.size == 0:
-        return MASK_ZERO, ()
+        return MASK_ZERO
     if values.size == 1:
-        return _placeholder(int(values[0])), ()
-    union = int(np.bitwise_or.reduce(values))
-    return MASK_PER_SAMPLE, tuple(b + 1 for b in range(7) if union >> b & 1)
+        return _placeholder(int(values[0]))
+    return MASK_PER_SAMPLE
 
 
 def _radius(lab: Lab | None, label: str) -> float:
