@@ -188,6 +188,23 @@ def test_a_named_include_brings_a_model_output_back(tmp_path):
     assert load_trial(path, include=["*"]).labels == ("LASI",)
 
 
+def test_parse_trial_from_arrays():
+    """Parsing needs no file: a RawC3D of plain arrays is enough."""
+    header = c3d.Header("intel", 3, 0, 5, 8, -1.0, 2, 100.0, 2)
+    xyz = walk(n_frames=4, n_markers=3)
+    words = np.array([[fourth_word(3, 1), fourth_word(5, 2), fourth_word(0, 0)]] * 4, dtype=float)
+    raw = c3d.RawC3D(
+        name="mem.c3d", source="", header=header, labels=("A22:RKNE", "RKNE", "LHipAngles"), xyz=xyz,
+        words=words, units="mm", rate=100.0, scale=-1.0, groups={"ANGLES": ("A22:LHipAngles",)},
+        declares_model_outputs=True,
+    )  # fmt: skip
+    trial, parsed = c3d.parse_trial(raw, include=["RKNE"])
+    assert trial.labels == ("A22:RKNE", "RKNE")
+    assert trial.excluded == (("LHipAngles", "model output (POINT:ANGLES)"),)  # matched without its prefix
+    assert parsed.mask_kind == "per-sample mask" and trial.first_frame == 5
+    np.testing.assert_array_equal(trial.camera_mask, [[3, 5]] * 4)
+
+
 def test_empty_and_blank_labels_are_excluded(tmp_path):
     trial = load_trial(write_c3d(tmp_path / "blank.c3d", ["A", "", "  ", "D"], walk()))
     assert trial.labels == ("A", "D")

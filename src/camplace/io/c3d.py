@@ -894,7 +894,9 @@ def walking_direction(trial: Trial, up: str = "z", min_distance: float = 0.1) ->
 
 @dataclass(frozen=True)
 class Movement:
-    """Where the markers went.
+    """Where the markers went: the displacement of the centroid of the markers seen in
+    both end frames (the first and last frames where at least half as many markers are
+    seen as in the best frame), so that markers dropping in and out do not move it.
 
     ``progression_axis`` ('x', 'y' ...) and ``direction`` (+1 or -1) of the larger
     horizontal displacement component; ``distance`` [m] along it; ``horizontal`` [m] the
