@@ -30,7 +30,7 @@ markers:
 
 mounting:
   surfaces: [walls, ceiling]   # 'walls' is all four walls; the ceiling is the truss plane
-  height: [2.5, 5.8]     # on the walls: above ball strikes and equipment [m]
+  height: [2.5, 6.0]     # above ball strikes and equipment [m]; up to 6.0 keeps the ceiling in
   spacing: 0.1           # candidate grid [m]
   setback: 0.15          # clamps and brackets [m]
   exclude:

@@ -326,7 +326,7 @@ def test_y_up_surfaces_are_named_for_the_horizontal_axes():
         + """\
 mounting:
   surfaces: [walls, ceiling]
-  height: [1.8, 2.9]
+  height: [1.8, 3.0]
   exclude: [{name: door, surface: z_min, x: [2, 3], y: [null, 2.1]}]
 cameras: [{name: c, position: [1.0, 2.5, 3.9], surface: z_max}]
 """
@@ -676,6 +676,16 @@ WARNINGS = [
         ROOM + "grid: {cell: 0.2}",
         "lab.yaml: mounting.spacing: the default 0.1 m is finer than the map cell (0.2 m); candidates closer than "
         "one cell share it: use a spacing of at least grid.cell",
+    ),
+    (
+        ROOM + "mounting: {surfaces: [walls, ceiling], height: [1.8, 2.9]}",
+        "lab.yaml: mounting.height: [1.8, 2.9] leaves out the ceiling (3.0 m above the floor); the ceiling gets no "
+        "candidates: widen the band to 3.0 or drop ceiling from mounting.surfaces",
+    ),
+    (
+        ROOM + "mounting: {surfaces: [floor], height: [0.5, 2.9]}",
+        "lab.yaml: mounting.height: [0.5, 2.9] leaves out the floor (0.0 m above the floor); the floor gets no "
+        "candidates: widen the band to 0.0 or drop floor from mounting.surfaces",
     ),
     (
         ROOM + "mounting: {exclude: [{name: door, x: [20, 21]}]}",

@@ -675,6 +675,14 @@ def _mounting(r: _Reader, value, room_raw, up: str, cell: float) -> Mounting:
         if hi > room_height:
             raise r.error("mounting.height", f"{_show(m['height'])} reaches above the ceiling", within)
         height = (r.metres(lo), r.metres(hi))
+        # The band applies to every mountable surface: the floor and ceiling each sit at
+        # one height, so a band that leaves them out leaves them without candidates.
+        for face, level, outside in (("ceiling", room_height, hi < room_height), ("floor", 0.0, lo > 0)):
+            if face in surfaces and outside:
+                r.warn(
+                    "mounting.height", f"{_show(m['height'])} leaves out the {face} ({_g(level)} {r.unit} above the floor)",
+                    f"the {face} gets no candidates: widen the band to {_g(level)} or drop {face} from mounting.surfaces",
+                )
 
     spacing, spacing_raw = r.length_or(m, "spacing", "mounting.spacing", 0.1, positive=True)
     if spacing < cell:
@@ -850,7 +858,7 @@ def _frames_text(frames) -> str:
 def _dump_mounting(m: Mounting) -> list[str]:
     out = ["mounting:  # where cameras can go"]
     out.append(f"  surfaces: {_list(m.surfaces)}" + ("  # [] = every wall" if not m.surfaces else ""))
-    height = "null  # the whole wall" if m.height is None else f"{_list(_f(h) for h in m.height)}  # above the floor [m]"
+    height = "null  # the whole surface" if m.height is None else f"{_list(_f(h) for h in m.height)}  # above the floor [m]"
     out.append(f"  height: {height}")
     out.append(f"  spacing: {_f(m.spacing)}  # candidate grid [m]")
     out.append(f"  setback: {_f(m.setback)}  # camera centre in front of the surface [m]")
