@@ -185,6 +185,7 @@ def cmd_map(args) -> int:
     from .pipeline import occlusion_map
     from .plots import plot_map
 
+    weights = parse_weights(args.trial_weights)  # bad options fail before any work
     lab, trials = _load(args, args.quiet)
     if args.volume:
         lab = replace(lab, map_volume=True)
@@ -192,7 +193,7 @@ def cmd_map(args) -> int:
     t0 = time.perf_counter()
     bar = ProgressBar("mapping", enabled=None if not args.quiet else False)
     try:
-        omap = occlusion_map(trials, lab, weights=parse_weights(args.trial_weights), normalise=args.normalise or None, progress=bar)
+        omap = occlusion_map(trials, lab, weights=weights, normalise=args.normalise or None, progress=bar)
     finally:
         bar.close()
     elapsed = time.perf_counter() - t0

@@ -102,7 +102,7 @@ def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None)
             raise ConfigError(f"trial weights: got {w.size} weights for {len(trials)} trials; expected one per trial")
     bad = ~np.isfinite(w) | (w < 0)
     if bad.any():
-        raise ConfigError(f"trial weights: {w[bad][0]!r} is not allowed; expected a finite number >= 0")
+        raise ConfigError(f"trial weights: {float(w[bad][0])!r} is not allowed; expected a finite number >= 0")
     return w
 
 
