@@ -41,6 +41,7 @@ _EXPORTS = {
     "Zone": "camplace.model",
     "load_lab": "camplace.io.lab",
     "parse_lab": "camplace.io.lab",
+    "dump_lab": "camplace.io.lab",
     "load_trial": "camplace.io.c3d",
     "trial_info": "camplace.io.c3d",
     "save_map": "camplace.io.mapfile",

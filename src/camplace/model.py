@@ -41,6 +41,32 @@ def _frozen_array(a, dtype=np.float64, shape=None) -> np.ndarray:
     return arr
 
 
+def _equal(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, float) and isinstance(b, float) and a != a and b != b:
+        return True  # NaN means "not evaluated" in both
+    return bool(a == b)
+
+
+class _ArrayEq:
+    """Value equality for dataclasses holding NumPy arrays (field by field, arrays by
+    content).  Instances are not hashable: they hold arrays."""
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __eq__(self, other):
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        from dataclasses import fields
+
+        return all(_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+
+
 def horizontal_axes(up: str) -> tuple[int, int]:
     """Indices of the two horizontal axes in right-handed order for the ``up`` axis.
 
@@ -54,8 +80,8 @@ def horizontal_axes(up: str) -> tuple[int, int]:
 # ----------------------------------------------------------------------------- geometry
 
 
-@dataclass(frozen=True)
-class Box:
+@dataclass(frozen=True, eq=False)
+class Box(_ArrayEq):
     """An axis-aligned box [m]: ``lo`` and ``hi`` corners, (3,) arrays, ``lo < hi``."""
 
     lo: np.ndarray
@@ -114,8 +140,8 @@ def _surface(name, origin, u, v, len_u, len_v, cell) -> "Surface":
     return Surface(name=name, origin=origin, u=u, v=v, cell=cell, shape=(_n_cells(len_v, cell), _n_cells(len_u, cell)))
 
 
-@dataclass(frozen=True)
-class Surface:
+@dataclass(frozen=True, eq=False)
+class Surface(_ArrayEq):
     """A planar grid of square cells.
 
     Attributes
@@ -179,8 +205,8 @@ class Surface:
 # ----------------------------------------------------------------------------- markers
 
 
-@dataclass(frozen=True)
-class Trial:
+@dataclass(frozen=True, eq=False)
+class Trial(_ArrayEq):
     """Marker trajectories of one recording, ready for the ray projection method.
 
     Attributes
@@ -249,8 +275,8 @@ class Trial:
         return np.all(np.isfinite(self.positions), axis=-1)
 
 
-@dataclass(frozen=True)
-class Cones:
+@dataclass(frozen=True, eq=False)
+class Cones(_ArrayEq):
     """Occlusion cones: a camera inside cone k is blind to what it hides.
 
     Attributes
@@ -284,8 +310,8 @@ class Cones:
 # ----------------------------------------------------------------------------- maps
 
 
-@dataclass(frozen=True)
-class SurfaceMap:
+@dataclass(frozen=True, eq=False)
+class SurfaceMap(_ArrayEq):
     """Occlusion on one surface.
 
     Attributes
@@ -314,8 +340,8 @@ class SurfaceMap:
         return self.surface.cell_centres()
 
 
-@dataclass(frozen=True)
-class OcclusionMap:
+@dataclass(frozen=True, eq=False)
+class OcclusionMap(_ArrayEq):
     """Occlusion maps of a lab's surfaces, with what made them.
 
     ``surfaces`` maps each surface name to its :class:`SurfaceMap`, in drawing order.
@@ -354,8 +380,8 @@ class OcclusionMap:
 # ----------------------------------------------------------------------------- cameras
 
 
-@dataclass(frozen=True)
-class Camera:
+@dataclass(frozen=True, eq=False)
+class Camera(_ArrayEq):
     """One camera: where it is and, once solved, how well it sits.
 
     ``position`` [m] in lab coordinates; ``surface`` the name of the surface it is mounted
@@ -374,8 +400,8 @@ class Camera:
         object.__setattr__(self, "position", _frozen_array(self.position, shape=(3,)))
 
 
-@dataclass(frozen=True)
-class Layout:
+@dataclass(frozen=True, eq=False)
+class Layout(_ArrayEq):
     """A set of cameras and, when it came from the optimiser, how it was found."""
 
     cameras: tuple[Camera, ...]
@@ -399,8 +425,8 @@ class Layout:
 # ----------------------------------------------------------------------------- the lab
 
 
-@dataclass(frozen=True)
-class Zone:
+@dataclass(frozen=True, eq=False)
+class Zone(_ArrayEq):
     """A region where no camera may be mounted (a door, a window, a one-way mirror).
 
     ``lo``/``hi`` bound it in lab coordinates [m] (use -inf/inf for an open side);
@@ -424,8 +450,8 @@ class Zone:
         return inside
 
 
-@dataclass(frozen=True)
-class Mounting:
+@dataclass(frozen=True, eq=False)
+class Mounting(_ArrayEq):
     """Where cameras can go.
 
     ``surfaces``: names of the room surfaces cameras can be mounted on (empty = every wall).
@@ -441,8 +467,8 @@ class Mounting:
     setback: float = 0.0
 
 
-@dataclass(frozen=True)
-class Lab:
+@dataclass(frozen=True, eq=False)
+class Lab(_ArrayEq):
     """Everything camplace knows about a laboratory (a lab YAML file, or the default lab).
 
     Attributes
