@@ -51,6 +51,13 @@ _EXPORTS = {
     "default_lab": "camplace.pipeline",
     "load_trials": "camplace.pipeline",
     "occlusion_map": "camplace.pipeline",
+    "solve": "camplace.pipeline",
+    "solve_layout": "camplace.optimise",
+    "evaluate_layout": "camplace.optimise",
+    "installer_info": "camplace.optimise",
+    "save_layout": "camplace.io.layout",
+    "load_layout": "camplace.io.layout",
+    "plot_top_view": "camplace.plots",
     "plot_map": "camplace.plots",
 }
 

@@ -125,6 +125,19 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scale", choices=("linear", "sqrt", "log"), default="linear", help="gray scale of the picture (default: linear, as in the paper)")
 
 
+def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True) -> None:
+    if keep:
+        p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are")
+    p.add_argument("--map", metavar="occlusion.npz", help="reuse a map from 'camplace map' instead of the trials")
+    p.add_argument("--min-separation", type=float, metavar="DEG", help="minimum angle between adjacent cameras (default: the lab's, 45)")
+    p.add_argument("--separation", choices=("azimuth", "3d"), help="how separation is measured (default: the lab's, azimuth)")
+    p.add_argument("--spacing", type=float, metavar="M", help="candidate grid spacing [m] (default: the lab's, 0.1)")
+    p.add_argument("--statistic", choices=("mean", "max", "mean+max"), default="mean", help="candidate cost over its map patch (default: mean)")
+    if keep:
+        p.add_argument("--solver", metavar="NAME", help="cvxpy MILP solver (default: HIGHS)")
+        p.add_argument("--time-limit", type=float, metavar="S", help="solver time budget [s]")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="camplace",
@@ -141,6 +154,31 @@ def build_parser() -> argparse.ArgumentParser:
     _add_map_options(p)
     p.add_argument("--out", default="maps", metavar="DIR", help="output folder (default: maps/)")
     p.set_defaults(func=cmd_map)
+
+    p = sub.add_parser("solve", help="recommend where K cameras go (layout.yaml, report.html)")
+    p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
+    p.add_argument("--cameras", "-k", type=int, required=True, metavar="K", help="total number of cameras, kept ones included")
+    _add_trial_options(p)
+    _add_map_options(p)
+    _add_solve_options(p)
+    p.add_argument("--alternatives", type=int, default=3, metavar="N", help="also report the N next best distinct layouts (default 3)")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results/)")
+    p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("evaluate", help="score a layout you give (a layout file, or a lab file's cameras)")
+    p.add_argument("layout", metavar="LAYOUT.yaml")
+    p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
+    _add_trial_options(p)
+    _add_map_options(p)
+    _add_solve_options(p, keep=False)
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results/)")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("preview", help="draw a lab config (room, volume, mountable regions, exclusions, cameras)")
+    p.add_argument("--lab", required=True, metavar="LAB.yaml")
+    p.add_argument("--spacing", type=float, metavar="M", help="candidate spacing [m] (default: the lab's)")
+    p.add_argument("--out", default="preview.png", metavar="FILE.png", help="picture to write (default: preview.png)")
+    p.set_defaults(func=cmd_preview)
 
     p = sub.add_parser("info", help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
@@ -227,6 +265,177 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
             f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
     say(f"wrote {out / 'map.png'} and {out / 'occlusion.npz'}")
+
+
+def _map_for(args, *, need_trials: bool = True):
+    """The lab, the occlusion map (computed, or read with --map) and the trials."""
+    from dataclasses import replace
+
+    from .pipeline import check_map_matches, occlusion_map
+
+    weights = parse_weights(args.trial_weights)
+    if args.map:
+        from .io.mapfile import load_map
+
+        if not args.lab:
+            raise ConfigError("--map: give the lab it was made with (--lab LAB.yaml); a map holds no mounting rules")
+        from .io.lab import load_lab
+
+        lab = load_lab(args.lab)
+        omap = load_map(args.map)
+        check_map_matches(omap, lab, args.map)
+        return lab, omap, []
+    if not args.trials:
+        raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
+    lab, trials = _load(args, args.quiet)
+    if args.volume:
+        lab = replace(lab, map_volume=True)
+    bar = ProgressBar("mapping", enabled=None if not args.quiet else False)
+    try:
+        omap = occlusion_map(trials, lab, weights=weights, normalise=args.normalise or None, progress=bar)
+    finally:
+        bar.close()
+    return lab, omap, trials
+
+
+def _inputs(args, lab, omap) -> dict:
+    inputs = {
+        "lab": lab.source or "default lab around the recorded movement",
+        "trials": ", ".join(t[1] or t[0] for t in omap.trials),
+        "frames": args.frames or "all",
+        "markers": f"include {args.include or 'all'}; exclude {args.exclude or 'none'}",
+        "map cell [m]": next(iter(omap.surfaces.values())).surface.cell,
+        "cones": f"{omap.n_cones:,}",
+        "normalised": omap.normalised,
+        "camplace": __version__,
+    }
+    if args.map:
+        inputs["map"] = args.map
+    return inputs
+
+
+def _write_solve_outputs(out: Path, omap, lab, layout, inputs: dict, title: str, scale: str) -> None:
+    from .io.atomic import write_text
+    from .io.layout import save_layout
+    from .io.mapfile import save_map
+    from .optimise import build_candidates
+    from .plots import plot_map, plot_top_view
+    from .report import png_bytes, solve_report
+
+    out.mkdir(parents=True, exist_ok=True)
+    cands = build_candidates(omap, lab, layout.solver.get("spacing"), statistic=layout.solver.get("statistic", "mean"))
+    cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]
+    figs = {
+        "map": png_bytes(
+            plot_map(omap, cameras=layout.cameras, candidates=(cands.position, cand_surfaces), zones=lab.mounting.exclude, scale=scale)
+        ),
+        "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
+    }
+    from .io.atomic import write_bytes
+
+    write_bytes(out / "map.png", figs["map"])
+    write_bytes(out / "plan.png", figs["plan"])
+    save_map(omap, out / "occlusion.npz")
+    save_layout(layout, out / "layout.yaml", lab, inputs)
+    write_text(out / "report.html", solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title))
+    if lab.is_default:
+        _write_lab(lab, out / "lab-default.yaml")
+
+
+def _say_layout(layout, lab) -> None:
+    from .optimise import installer_info
+
+    s = layout.solver
+    for cam in layout.cameras:
+        info = installer_info(cam, lab, layout.target)
+        tag = "kept" if cam.kept else "new "
+        say(
+            f"  {cam.name:<8} {tag} {info['surface']:<8} ({cam.position[0]:6.2f}, {cam.position[1]:6.2f}, {cam.position[2]:5.2f}) m  "
+            f"score {cam.score:.4g} ({cam.percentile:.0f}th pct)  pan {info['pan_deg']:4.0f}°  tilt {info['tilt_deg']:4.0f}°"
+        )
+    if "min_separation_found" in s:
+        say(f"  smallest separation {s['min_separation_found']:.0f}° ({s['separation']}, minimum {s['min_separation_deg']:.0f}°)")
+
+
+def cmd_solve(args) -> int:
+    from .optimise import solve_layout
+
+    if args.cameras < 1:
+        raise ConfigError(f"--cameras: {args.cameras} is not allowed; expected a whole number >= 1")
+    if args.alternatives < 0:
+        raise ConfigError(f"--alternatives: {args.alternatives} is not allowed; expected a whole number >= 0")
+    lab, omap, trials = _map_for(args)
+    t0 = time.perf_counter()
+    layout = solve_layout(
+        omap, lab, args.cameras, keep=_globs(args.keep), min_separation_deg=args.min_separation,
+        separation=args.separation, spacing=args.spacing, statistic=args.statistic, solver=args.solver,
+        time_limit=args.time_limit, alternatives=args.alternatives,
+    )
+    elapsed = time.perf_counter() - t0
+    out = Path(args.out)
+    _write_solve_outputs(out, omap, lab, layout, _inputs(args, lab, omap), "camplace: recommended camera layout", args.scale)
+    s = layout.solver
+    say(
+        f"{len(layout.cameras)} cameras: {s['status']}, objective {s['objective']:.6g}, gap {s['gap']:.3g}, "
+        f"{s['n_candidates']:,} candidates, solved in {elapsed:.1f} s"
+    )
+    _say_layout(layout, lab)
+    for i, alt in enumerate(s.get("alternatives", []), 1):
+        say(f"  alternative {i}: cost +{100 * alt['relative']:.2f}%, moves {', '.join(alt['moved']) or '-'}")
+    say(f"wrote {out / 'layout.yaml'}, {out / 'report.html'}, map.png, plan.png, occlusion.npz")
+    return EXIT_OK
+
+
+def cmd_evaluate(args) -> int:
+    from .io.layout import load_layout
+    from .optimise import evaluate_layout
+
+    lab, omap, trials = _map_for(args)
+    layout = evaluate_layout(
+        load_layout(args.layout, lab), omap, lab, spacing=args.spacing, statistic=args.statistic,
+        separation=args.separation, min_separation_deg=args.min_separation,
+    )
+    out = Path(args.out)
+    _write_solve_outputs(out, omap, lab, layout, _inputs(args, lab, omap) | {"layout": args.layout}, f"camplace: layout {layout.name}", args.scale)
+    s = layout.solver
+    say(f"{layout.name}: {len(layout.cameras)} cameras, summed occlusion score {s['objective']:.6g}")
+    _say_layout(layout, lab)
+    for v in s.get("violations", []):
+        say(f"  too close: {v['cameras'][0]} and {v['cameras'][1]} are {v['deg']:.0f}° apart (minimum {s['min_separation_deg']:.0f}°)")
+    say(f"wrote {out / 'report.html'}")
+    return EXIT_OK
+
+
+def cmd_preview(args) -> int:
+    from dataclasses import replace
+
+    import numpy as np
+
+    from .io.lab import load_lab
+    from .model import OcclusionMap, SurfaceMap
+    from .optimise import build_candidates
+    from .plots import plot_map
+
+    t0 = time.perf_counter()
+    lab = load_lab(args.lab)
+    coarse = replace(lab, cell=max(lab.cell, 0.05), map_volume=False)
+    surfaces = coarse.surfaces()
+    blank = OcclusionMap(
+        surfaces={s.name: SurfaceMap(s, np.zeros(s.shape, np.int64), np.zeros(s.shape)) for s in surfaces},
+        trials=(), marker_radius=lab.marker_radius, n_cones=0, up=lab.up, room=lab.room, volume=lab.volume,
+    )
+    cands = build_candidates(blank, coarse, args.spacing)
+    plot_map(
+        # every camera the lab lists is an existing one: drawn solid
+        blank, args.out, cameras=[replace(c, kept=True) for c in lab.cameras], candidates=(cands.position, [cands.surface_of(i) for i in range(cands.n)]),
+        zones=lab.mounting.exclude, title=f"lab preview: {lab.name or args.lab}",
+    )
+    say(
+        f"{args.lab}: room {lab.room.size[0]:.2f} x {lab.room.size[1]:.2f} x {lab.room.size[2]:.2f} m, "
+        f"{cands.n:,} candidate positions at {cands.spacing:.2f} m, {len(lab.mounting.exclude)} exclusion zone(s), "
+        f"{len(lab.cameras)} camera(s); wrote {args.out} in {time.perf_counter() - t0:.2f} s"
+    )
+    return EXIT_OK
 
 
 def cmd_info(args) -> int:

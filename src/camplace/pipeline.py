@@ -215,3 +215,58 @@ def occlusion_map(
         volume=lab.volume,
         path=path,
     )
+
+
+def solve(
+    map_or_trials,
+    lab: Lab | None = None,
+    cameras: int = 3,
+    *,
+    weights=None,
+    normalise: bool | None = None,
+    progress: Progress | None = None,
+    **options,
+):
+    """Recommend a layout of ``cameras`` cameras from an occlusion map or from trials.
+
+    Parameters
+    ----------
+    map_or_trials : OcclusionMap, Trial or sequence of Trial
+        A map from :func:`occlusion_map`, or trials to map first.
+    lab : Lab, optional
+        Mounting rules, existing cameras, separation; default :func:`default_lab`.
+    cameras : int
+        Total number of cameras (kept ones included).
+    weights, normalise, progress
+        As for :func:`occlusion_map` when trials are given.
+    **options
+        Passed to :func:`camplace.optimise.solve_layout`: ``keep``,
+        ``min_separation_deg``, ``separation``, ``spacing``, ``statistic``, ``solver``,
+        ``time_limit``, ``alternatives``.
+
+    Returns
+    -------
+    Layout
+    """
+    from .optimise import solve_layout
+
+    omap = map_or_trials if isinstance(map_or_trials, OcclusionMap) else None
+    if omap is None:
+        trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
+        lab = lab if lab is not None else default_lab(trials)
+        omap = occlusion_map(trials, lab, weights=weights, normalise=normalise, progress=progress)
+    elif lab is None:
+        raise ConfigError("solve: a lab is needed with a precomputed map (the map does not hold mounting rules)")
+    check_map_matches(omap, lab)
+    return solve_layout(omap, lab, cameras, **options)
+
+
+def check_map_matches(omap: OcclusionMap, lab: Lab, source: str = "the map") -> None:
+    """Raise when ``omap`` was not made for ``lab``'s room (its cells would be misplaced)."""
+    if omap.room is not None and not (np.allclose(omap.room.lo, lab.room.lo) and np.allclose(omap.room.hi, lab.room.hi)):
+        raise ConfigError(
+            f"{source}: its room {omap.room.lo.tolist()} .. {omap.room.hi.tolist()} differs from the lab's room "
+            f"{lab.room.lo.tolist()} .. {lab.room.hi.tolist()}; expected a map made with the same lab"
+        )
+    if omap.up != lab.up:
+        raise ConfigError(f"{source}: made with up axis {omap.up!r}, the lab says {lab.up!r}; expected the same")

@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .model import AXES, VOLUME_PREFIX, Box, Camera, OcclusionMap, horizontal_axes
+from .model import AXES, VOLUME_PREFIX, Box, Camera, Lab, OcclusionMap, Zone, horizontal_axes
 
 SCALES = ("linear", "sqrt", "log")
 
@@ -87,7 +87,7 @@ def _scaled(values: np.ndarray, scale: str) -> np.ndarray:
     raise ValueError(f"scale must be one of {', '.join(SCALES)}, got {scale!r}")
 
 
-def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, scale: str, cameras, kinds):
+def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, scale: str, cameras, kinds, overlay=None):
     from matplotlib.patches import Rectangle
 
     up = omap.up
@@ -120,6 +120,8 @@ def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, sc
         )
     if omap.path is not None and len(omap.path) > 1:
         _draw_path(ax, omap.path, h1, h2)
+    if overlay is not None and not prefix:
+        overlay(ax, box, up)
     for cam, kind in zip(cameras, kinds):
         if not cam.surface or cam.surface.startswith(VOLUME_PREFIX) == (not prefix):
             continue
@@ -138,6 +140,52 @@ def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, sc
     ax.set_xlabel(f"{AXES[h1]} [m] (walls folded out flat around the floor)")
     ax.set_ylabel(f"{AXES[h2]} [m]")
     return im
+
+
+def draw_candidates(ax, positions, surfaces, box: Box, up: str, **style) -> None:
+    """Candidate positions as small dots on the unfolded room."""
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    surfaces = np.asarray(surfaces)
+    first = True
+    for name in dict.fromkeys(surfaces.tolist()):
+        xy = _fold(positions[surfaces == name], name, box, up)
+        ax.plot(
+            xy[:, 0], xy[:, 1], ".", ms=style.get("ms", 1.5), color=style.get("color", "tab:cyan"),
+            alpha=style.get("alpha", 0.5), label="mountable (candidates)" if first else None, zorder=2,
+        )
+        first = False
+
+
+def zone_rectangles(zone: Zone, box: Box, up: str) -> list[tuple[str, np.ndarray]]:
+    """Where a zone crosses the surfaces of ``box``: (surface name, (4, 3) corners)."""
+    out = []
+    for s in box.surfaces(1.0, up):
+        if zone.surface and s.name != zone.surface:
+            continue
+        k = int(np.argmax(np.abs(s.normal)))
+        level = s.origin[k]
+        if not zone.lo[k] - 1e-9 <= level <= zone.hi[k] + 1e-9:
+            continue
+        lo = np.maximum(zone.lo, box.lo)
+        hi = np.minimum(zone.hi, box.hi)
+        lo[k] = hi[k] = level
+        if np.any(hi < lo):
+            continue
+        a, b = [i for i in range(3) if i != k]
+        corners = np.array([lo, lo, hi, hi], dtype=float)
+        corners[1, a], corners[3, a] = hi[a], lo[a]
+        out.append((s.name, corners))
+    return out
+
+
+def draw_zone(ax, zone: Zone, box: Box, up: str) -> None:
+    from matplotlib.patches import Polygon
+
+    for name, corners in zone_rectangles(zone, box, up):
+        xy = _fold(corners, name, box, up)
+        ax.add_patch(Polygon(xy, closed=True, fill=False, hatch="///", ec="tab:purple", lw=1.0, label="no cameras (exclusion)"))
+        c = xy.mean(axis=0)
+        ax.text(c[0], c[1], zone.name, ha="center", va="center", fontsize=7, color="tab:purple")
 
 
 def _draw_path(ax, path: np.ndarray, h1: int, h2: int):
@@ -161,6 +209,8 @@ def plot_map(
     path=None,
     *,
     cameras: Sequence[Camera] = (),
+    candidates=None,
+    zones: Sequence[Zone] = (),
     scale: str = "linear",
     title: str | None = None,
     dpi: int = 150,
@@ -175,6 +225,10 @@ def plot_map(
     cameras : sequence of Camera
         Drawn as circles: solid for ``kept`` (existing) cameras, open for recommended
         ones (the paper's Figure 2 convention).
+    candidates : (positions (n, 3), surface names (n,)), optional
+        Candidate camera positions, drawn as small dots: the mountable region.
+    zones : sequence of Zone
+        Exclusion zones (doors, windows), hatched where they cross a room surface.
     scale : {'linear', 'sqrt', 'log'}
         Gray level as a function of the occlusion; ``linear`` is the paper's.
     title : str, optional
@@ -197,7 +251,13 @@ def plot_map(
     width = 13.0
     fig = Figure(figsize=(width, 1.2 + width * 0.85 * sum(ratios)), layout="constrained")
     axes = fig.subplots(len(boxes), 1, squeeze=False, height_ratios=ratios)[:, 0]
-    im = _draw_box_map(axes[0], omap, omap.room, "", vmax, scale, cameras, kinds)
+    def overlay(ax, box, up):
+        if candidates is not None:
+            draw_candidates(ax, candidates[0], candidates[1], box, up)
+        for zone in zones:
+            draw_zone(ax, zone, box, up)
+
+    im = _draw_box_map(axes[0], omap, omap.room, "", vmax, scale, cameras, kinds, overlay)
     axes[0].set_title("laboratory volume: floor in the middle, walls folded out, ceiling at the right", fontsize=9)
     if has_volume:
         _draw_box_map(axes[1], omap, omap.volume, VOLUME_PREFIX, vmax, scale, cameras, kinds)
@@ -214,8 +274,55 @@ def plot_map(
         title = f"Ray projection occlusion map: {names}  ({omap.n_cones:,} cones)"
     fig.suptitle(title, fontsize=11)
     if path is not None:
-        from .io.atomic import atomic_path
-
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, format=str(path).rsplit(".", 1)[-1].lower())
+        _save(fig, path, dpi)
     return fig
+
+
+def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: int = 150):
+    """Plan view of the room: capture volume, target and each layout's cameras with their
+    lines of sight, so separations can be seen at a glance.
+
+    ``layouts`` is a sequence of :class:`~camplace.model.Layout`; each gets its own colour.
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    h1, h2 = horizontal_axes(lab.up)
+    room = lab.room
+    target = lab.aim_point() if target is None else np.asarray(target, dtype=float)
+    fig = Figure(figsize=(6.5, 6.5 * room.size[h2] / room.size[h1] + 0.8), layout="constrained")
+    ax = fig.subplots()
+    ax.add_patch(Rectangle((room.lo[h1], room.lo[h2]), room.size[h1], room.size[h2], fill=False, lw=1.5, ec="0.2"))
+    if lab.volume is not None:
+        v = lab.volume
+        ax.add_patch(Rectangle((v.lo[h1], v.lo[h2]), v.size[h1], v.size[h2], fill=False, ls="--", ec="tab:orange", label="capture volume"))
+    ax.plot(target[h1], target[h2], "+", color="k", ms=12, mew=2, label="target")
+    colours = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:brown"]
+    for li, layout in enumerate(layouts):
+        colour = colours[li % len(colours)]
+        for cam in layout.cameras:
+            p = cam.position
+            ax.plot([p[h1], target[h1]], [p[h2], target[h2]], "-", color=colour, lw=0.8, alpha=0.6)
+            ax.plot(
+                p[h1], p[h2], "o", ms=9, mec=colour, mew=2, mfc=colour if cam.kept else "white",
+                label=f"{layout.name or 'layout'}" if cam is layout.cameras[0] else None,
+            )
+            ax.annotate(cam.name, (p[h1], p[h2]), xytext=(6, 6), textcoords="offset points", fontsize=8, color=colour)
+    ax.set_aspect("equal")
+    pad = 0.05 * max(room.size[h1], room.size[h2])
+    ax.set_xlim(room.lo[h1] - pad, room.hi[h1] + pad)
+    ax.set_ylim(room.lo[h2] - pad, room.hi[h2] + pad)
+    ax.set_xlabel(f"{AXES[h1]} [m]")
+    ax.set_ylabel(f"{AXES[h2]} [m]")
+    ax.set_title("plan view: cameras and their lines of sight to the target (solid = kept)", fontsize=9)
+    ax.legend(loc="best", fontsize=7)
+    if path is not None:
+        _save(fig, path, dpi)
+    return fig
+
+
+def _save(fig, path, dpi: int) -> None:
+    from .io.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=str(path).rsplit(".", 1)[-1].lower())
