@@ -135,3 +135,76 @@ def test_parse_frames_and_weights():
         parse_frames("a:b")
     assert parse_weights("1,2,0.5") == [1.0, 2.0, 0.5]
     assert parse_weights("walk*=1, stairs*=2") == {"walk*": 1.0, "stairs*": 2.0}
+
+
+LAB_YAML = """
+name: test lab
+room: {x: [-2.0, 4.0], y: [-2.0, 3.0], z: [0.0, 2.5]}
+grid: {cell: 0.05}
+volume: {x: [-0.5, 1.8], y: [0.0, 1.0], z: [0.0, 1.5]}
+mounting:
+  height: [0.3, 2.5]
+  spacing: 0.25
+  exclude:
+    - {name: door, surface: x_max, y: [0.0, 1.0], z: [0.0, 2.2]}
+cameras:
+  - {name: wall1, position: [-2.0, 0.5, 2.2], surface: x_min, keep: true}
+  - {name: wall2, position: [4.0, -1.5, 2.2], surface: x_max}
+"""
+
+
+@pytest.fixture
+def lab_file(tmp_path):
+    p = tmp_path / "lab.yaml"
+    p.write_text(LAB_YAML)
+    return p
+
+
+def test_solve_writes_layout_and_report(trial_file, lab_file, tmp_path, capsys):
+    import camplace
+
+    out = tmp_path / "results"
+    assert main(["-q", "solve", "--cameras", "3", "--lab", str(lab_file), str(trial_file), "--out", str(out), "--alternatives", "2"]) == 0
+    assert {p.name for p in out.iterdir()} == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz"}
+    lab = camplace.load_lab(lab_file)
+    layout = camplace.load_layout(out / "layout.yaml", lab)
+    assert len(layout.cameras) == 3
+    assert [c.name for c in layout.cameras if c.kept] == ["wall1"]
+    html = (out / "report.html").read_text()
+    for text in ("<img", "optimal", "wall1", "Alternatives", "walk01", "optimality gap"):
+        assert text in html
+    stdout = capsys.readouterr().out
+    assert "3 cameras: optimal" in stdout and "wall1" in stdout
+
+
+def test_solve_reuses_a_map_and_evaluates_a_layout(trial_file, lab_file, tmp_path, capsys):
+    maps = tmp_path / "maps"
+    assert main(["-q", "map", "--lab", str(lab_file), str(trial_file), "--out", str(maps)]) == 0
+    out = tmp_path / "r"
+    assert main(["-q", "solve", "-k", "2", "--lab", str(lab_file), "--map", str(maps / "occlusion.npz"), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["-q", "evaluate", str(lab_file), "--lab", str(lab_file), "--map", str(maps / "occlusion.npz"), "--out", str(tmp_path / "e")]) == 0
+    stdout = capsys.readouterr().out
+    assert "lab: 2 cameras, summed occlusion score" in stdout
+    assert (tmp_path / "e" / "report.html").is_file()
+
+
+def test_solve_infeasible_is_one_line(trial_file, lab_file, tmp_path, capsys):
+    code = main(["-q", "solve", "-k", "9", "--lab", str(lab_file), str(trial_file), "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err.splitlines()
+    errors = [line for line in err if line.startswith("camplace: error: ")]
+    assert code != 0 and len(errors) == 1 and errors == err[-1:]
+    assert "9 cameras" in errors[0]
+    assert not (tmp_path / "r").exists()
+
+
+def test_solve_map_needs_lab(tmp_path, capsys):
+    assert main(["solve", "-k", "3", "--map", str(tmp_path / "x.npz")]) == 2
+    assert "--map: give the lab it was made with" in capsys.readouterr().err
+
+
+def test_preview(lab_file, tmp_path, capsys):
+    out = tmp_path / "preview.png"
+    assert main(["preview", "--lab", str(lab_file), "--out", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    assert "1 exclusion zone(s), 2 camera(s)" in capsys.readouterr().out
