@@ -1,0 +1,386 @@
+"""Numba kernels of the rasteriser: they see only arrays and scalars.
+
+A cell counts a cone when its centre ``P`` passes the membership predicate, with
+``w = P - A`` and ``d = w . a``::
+
+    d >= 0  and  d * d >= c * c * (w . w)
+
+evaluated by :func:`_inside` with the cell centre built as in
+:meth:`camplace.model.Surface.cell_centres`, term by term and in the same order, so that
+the kernel and the brute-force twin in the tests take the same decision on every cell.
+
+A single nappe with a half-angle below 90 degrees is convex, hence so is its section by a
+plane intersected with the surface rectangle, and every row of cells meets it in one run
+of columns.  Per cone and surface the kernel
+
+1. rejects surfaces the nappe cannot reach (the cone points away from the plane);
+2. bounds the rows the section can touch (:func:`_row_range`);
+3. solves, per row, the quadratic of the row line for the interval inside the nappe
+   (:func:`_line_interval`), converts it to columns and corrects both ends with the exact
+   predicate (:func:`_fix_run`);
+4. records the run in a per-row difference array.
+
+Work per cone therefore grows with the rows it touches, not with the cells it covers.
+Cones are dealt to one chunk per thread, each chunk owns a private int32 difference
+buffer, and a final pass, parallel over rows, sums the buffers and takes the prefix sums.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from camplace.raster._jit import ngjit, ngjit_parallel
+
+# Slack, in cells, when deciding whether a boundary point found by the row-range search
+# lies on the rectangle: the row range only has to contain the true one, so erring wide
+# costs a few rows and never a count.
+_EDGE_SLACK = 1.0
+
+
+@ngjit
+def _inside(origins, us, vs, cell, si, row, col, px, py, pz, ax, ay, az, c2):
+    """The membership predicate for the centre of cell (row, col) of surface ``si``."""
+    x = (col + 0.5) * cell
+    y = (row + 0.5) * cell
+    wx = ((origins[si, 0] + x * us[si, 0]) + y * vs[si, 0]) - px
+    wy = ((origins[si, 1] + x * us[si, 1]) + y * vs[si, 1]) - py
+    wz = ((origins[si, 2] + x * us[si, 2]) + y * vs[si, 2]) - pz
+    d = wx * ax + wy * ay + wz * az
+    ww = wx * wx + wy * wy + wz * wz
+    return d >= 0.0 and d * d >= c2 * ww
+
+
+@ngjit
+def _line_interval(w0x, w0y, w0z, dx, dy, dz, ax, ay, az, c2):
+    """Parameters ``s`` for which ``w0 + s * d`` lies in the nappe (apex at the origin).
+
+    Returns (lo, hi, near): the interval, possibly infinite, with ``lo > hi`` when the
+    line misses the nappe.  ``near`` is a parameter worth probing when no cell centre
+    falls in the interval: the middle of a chord (of either nappe), the start of a ray,
+    or where the line comes closest to the double cone (the maximum of Q) when it
+    misses it; NaN when there is nothing to probe.
+    With Q(s) = qa s^2 + 2 qb s + qc the double-cone test and g(s) = g0 + s da the
+    side of the apex, the nappe is {Q >= 0, g >= 0}.
+    """
+    g0 = w0x * ax + w0y * ay + w0z * az
+    da = dx * ax + dy * ay + dz * az
+    qa = da * da - c2 * (dx * dx + dy * dy + dz * dz)
+    qb = g0 * da - c2 * (w0x * dx + w0y * dy + w0z * dz)
+    qc = g0 * g0 - c2 * (w0x * w0x + w0y * w0y + w0z * w0z)
+    if qa == 0.0:
+        # The line runs parallel to a generator: Q is linear and meets the nappe in a
+        # half-line (da cannot vanish here since c > 0).
+        lo = -np.inf
+        hi = np.inf
+        if qb > 0.0:
+            lo = -qc / (2.0 * qb)
+        elif qb < 0.0:
+            hi = -qc / (2.0 * qb)
+        elif qc < 0.0:
+            return 1.0, 0.0, -g0 / da
+        if da > 0.0:
+            lo = max(lo, -g0 / da)
+        else:
+            hi = min(hi, -g0 / da)
+        if lo > hi:
+            # Only the other nappe: probe where d = 0, which is the apex when the line
+            # runs through it along a generator.
+            return lo, hi, -g0 / da
+        if lo == -np.inf:
+            return lo, hi, hi
+        if hi == np.inf:
+            return lo, hi, lo
+        return lo, hi, 0.5 * (lo + hi)
+    disc = qb * qb - qa * qc
+    if disc < 0.0:
+        if qa < 0.0:
+            # A row passing within rounding of tangency may still hold a centre that
+            # the predicate puts inside: point the caller at the nearest approach.
+            return 1.0, 0.0, -qb / qa
+        # qa > 0 means the line's direction lies inside the double cone, so it must cross
+        # both nappes and the true discriminant is >= 0: this is rounding.
+        disc = 0.0
+    # Stable roots: no cancellation between qb and sqrt(disc), and graceful as qa -> 0.
+    q = -(qb + math.copysign(math.sqrt(disc), qb))
+    if q == 0.0:
+        s1 = s2 = 0.0
+    else:
+        s1 = q / qa
+        s2 = qc / q
+    if s1 > s2:
+        s1, s2 = s2, s1
+    if qa < 0.0:
+        # A bounded chord of the double cone lies on one nappe: test its middle.
+        sm = 0.5 * (s1 + s2)
+        if g0 + sm * da < 0.0:
+            # Still probe it: a chord through the apex can land on the other nappe by
+            # rounding, and the apex itself passes the predicate.
+            return 1.0, 0.0, sm
+        return s1, s2, sm
+    # Two rays on opposite nappes; g grows along the line when da > 0.
+    if da > 0.0:
+        return s2, np.inf, s2
+    return -np.inf, s1, s1
+
+
+@ngjit
+def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist):
+    """Rows (first, last) the nappe's section can touch; first > last if none.
+
+    ``w`` = surface origin - apex; ``dist`` = signed distance of the apex from the plane.
+    The section is convex, so its extent along ``v`` inside the rectangle is reached at
+    its points with a tangent along ``u``, where it crosses the rectangle's edges, or at
+    a corner inside it (corners are covered by the edge intervals).  A superset of the
+    true range is always safe, so every test errs wide.
+    """
+    su = cols * cell
+    sv = rows * cell
+    slack = _EDGE_SLACK * cell
+    tmin = np.inf
+    tmax = -np.inf
+
+    # Edges s = 0 and s = su, parametrised by t.
+    for k in range(2):
+        s = su * k
+        lo, hi, _ = _line_interval(wx + s * ux, wy + s * uy, wz + s * uz, vx, vy, vz, ax, ay, az, c2)
+        if lo <= hi and hi >= -slack and lo <= sv + slack:
+            tmin = min(tmin, max(lo, 0.0))
+            tmax = max(tmax, min(hi, sv))
+    # Edges t = 0 and t = sv: only whether the section reaches them matters.
+    for k in range(2):
+        t = sv * k
+        lo, hi, _ = _line_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2)
+        if lo <= hi and hi >= -slack and lo <= su + slack:
+            tmin = min(tmin, t)
+            tmax = max(tmax, t)
+
+    # Interior points with a tangent along u: Q(s, t) = a11 s^2 + 2 a12 s t + a22 t^2
+    # + 2 b1 s + 2 b2 t + q0, dQ/ds = 0 at s = -(a12 t + b1) / a11, and Q = 0 there
+    # when al t^2 + 2 be t + ga = 0 (the s-discriminant of Q, as a function of t).
+    ua = ux * ax + uy * ay + uz * az
+    va = vx * ax + vy * ay + vz * az
+    wa = wx * ax + wy * ay + wz * az
+    a11 = ua * ua - c2 * (ux * ux + uy * uy + uz * uz)
+    a22 = va * va - c2 * (vx * vx + vy * vy + vz * vz)
+    a12 = ua * va - c2 * (ux * vx + uy * vy + uz * vz)
+    b1 = wa * ua - c2 * (wx * ux + wy * uy + wz * uz)
+    b2 = wa * va - c2 * (wx * vx + wy * vy + wz * vz)
+    q0 = wa * wa - c2 * (wx * wx + wy * wy + wz * wz)
+    if a11 != 0.0:
+        al = a12 * a12 - a11 * a22
+        be = a12 * b1 - a11 * b2
+        ga = b1 * b1 - a11 * q0
+        n = 0
+        t1 = 0.0
+        t2 = 0.0
+        if al == 0.0:
+            if be != 0.0:
+                n = 1
+                t1 = -ga / (2.0 * be)
+        else:
+            disc = be * be - al * ga
+            if disc >= 0.0:
+                n = 2
+                q = -(be + math.copysign(math.sqrt(disc), be))
+                if q == 0.0:
+                    t1 = t2 = 0.0
+                else:
+                    t1 = q / al
+                    t2 = ga / q
+        # Points on the other nappe have g < 0; a relative tolerance keeps the apex.
+        tol = 1e-9 * (abs(wa) + su + sv + cell)
+        for k in range(n):
+            t = t1 if k == 0 else t2
+            s = -(a12 * t + b1) / a11
+            if -slack <= s <= su + slack and -slack <= t <= sv + slack and wa + s * ua + t * va >= -tol:
+                tmin = min(tmin, max(t, 0.0))
+                tmax = max(tmax, min(t, sv))
+
+    # An apex on (or next to) the plane makes the conic degenerate and the roots above
+    # ill-conditioned; the section then starts at the apex, so keep its foot.
+    if abs(dist) <= cell:
+        sa = -(wx * ux + wy * uy + wz * uz)
+        ta = -(wx * vx + wy * vy + wz * vz)
+        if -slack <= sa <= su + slack and -slack <= ta <= sv + slack:
+            tmin = min(tmin, max(ta, 0.0))
+            tmax = max(tmax, min(ta, sv))
+
+    if tmin > tmax:
+        return 1, 0
+    # Rows whose centre (row + 0.5) * cell lies in [tmin, tmax], one more on each side.
+    first = int(math.ceil(tmin / cell - 0.5)) - 1
+    last = int(math.floor(tmax / cell - 0.5)) + 1
+    return max(first, 0), min(last, rows - 1)
+
+
+@ngjit
+def _fix_run(lo, hi, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2):
+    """Correct the columns [lo, hi] of a row with the exact predicate at both ends.
+
+    The analytic interval can be off by a cell where a centre lies within rounding of the
+    cone's boundary; growing while the outer neighbour is inside and shrinking while the
+    end is outside makes the run agree with the predicate wherever the predicate is
+    itself convex along the row.
+    """
+    if lo > hi:
+        return lo, hi
+    if _inside(origins, us, vs, cell, si, row, lo, px, py, pz, ax, ay, az, c2):
+        while lo > 0 and _inside(origins, us, vs, cell, si, row, lo - 1, px, py, pz, ax, ay, az, c2):
+            lo -= 1
+    else:
+        lo += 1
+        while lo <= hi and not _inside(origins, us, vs, cell, si, row, lo, px, py, pz, ax, ay, az, c2):
+            lo += 1
+        if lo > hi:
+            return lo, hi
+    if _inside(origins, us, vs, cell, si, row, hi, px, py, pz, ax, ay, az, c2):
+        while hi < cols - 1 and _inside(origins, us, vs, cell, si, row, hi + 1, px, py, pz, ax, ay, az, c2):
+            hi += 1
+    else:
+        hi -= 1
+        while hi > lo and not _inside(origins, us, vs, cell, si, row, hi, px, py, pz, ax, ay, az, c2):
+            hi -= 1
+    return lo, hi
+
+
+@ngjit
+def _probe(s, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2):
+    """A column next to position ``s`` along the row whose centre passes the
+    predicate, or -1 (columns are tried on either side of ``s``, clipped)."""
+    x = s / cell - 0.5
+    if not x > 0.0:
+        col = 0
+    elif x >= cols - 1:
+        col = cols - 2
+    else:
+        col = int(math.floor(x))
+    if col >= 0 and _inside(origins, us, vs, cell, si, row, col, px, py, pz, ax, ay, az, c2):
+        return col
+    if col + 1 < cols and _inside(origins, us, vs, cell, si, row, col + 1, px, py, pz, ax, ay, az, c2):
+        return col + 1
+    return -1
+
+
+@ngjit
+def _rasterise(diff, apex, axis, cos_half, i, origins, us, vs, normals, cells, n_rows, n_cols, diff_offsets, si):
+    """Add cone ``i``'s runs on surface ``si`` to ``diff``; return the rows visited."""
+    px = apex[i, 0]
+    py = apex[i, 1]
+    pz = apex[i, 2]
+    ax = axis[i, 0]
+    ay = axis[i, 1]
+    az = axis[i, 2]
+    c = cos_half[i]
+    c2 = c * c
+    cell = cells[si]
+    rows = n_rows[si]
+    cols = n_cols[si]
+    wx = origins[si, 0] - px
+    wy = origins[si, 1] - py
+    wz = origins[si, 2] - pz
+    ux = us[si, 0]
+    uy = us[si, 1]
+    uz = us[si, 2]
+    vx = vs[si, 0]
+    vy = vs[si, 1]
+    vz = vs[si, 2]
+
+    # The nappe reaches the plane only if some direction within the half-angle of the
+    # axis points towards it: n.a < sin(theta) for an apex on the positive side.  The
+    # margin keeps the rejection safe against rounding in n.a and sin(theta).
+    dist = -(wx * normals[si, 0] + wy * normals[si, 1] + wz * normals[si, 2])
+    na = ax * normals[si, 0] + ay * normals[si, 1] + az * normals[si, 2]
+    sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
+    if (dist > 1e-9 and na >= sin_half) or (dist < -1e-9 and na <= -sin_half):
+        return 0
+
+    near_apex = abs(dist) <= cell
+    sa = -(wx * ux + wy * uy + wz * uz)
+    ta = -(wx * vx + wy * vy + wz * vz)
+    first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+    width = cols + 1
+    base = diff_offsets[si]
+    for row in range(first, last + 1):
+        t = (row + 0.5) * cell
+        lo_s, hi_s, near = _line_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2)
+        lo = 1
+        hi = 0
+        if lo_s <= hi_s:
+            # Columns whose centre (col + 0.5) * cell lies in [lo_s, hi_s], clipped; the
+            # comparisons are written so that infinities clip instead of overflowing.
+            x = lo_s / cell - 0.5
+            if not x > -1.0:
+                lo = 0
+            elif x >= cols:
+                lo = cols
+            else:
+                lo = int(math.ceil(x))
+            y = hi_s / cell - 0.5
+            if not y < cols:
+                hi = cols - 1
+            elif y < 0.0:
+                hi = -1
+            else:
+                hi = int(math.floor(y))
+        if lo > hi and near == near:
+            # No centre in the analytic interval (or a near miss): a centre within
+            # rounding of the boundary may still pass the predicate, so try the two
+            # centres that bracket the nearest approach.
+            col = _probe(near, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2)
+            if col >= 0:
+                lo = hi = col
+        if lo > hi and near_apex and abs(t - ta) <= cell:
+            # Next to an apex on the plane the row's quadratic is degenerate and `near`
+            # meaningless, yet a centre at the apex itself passes the predicate.
+            col = _probe(sa, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2)
+            if col >= 0:
+                lo = hi = col
+        lo, hi = _fix_run(lo, hi, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2)
+        if lo <= hi:
+            diff[base + row * width + lo] += 1
+            diff[base + row * width + hi + 1] -= 1
+    return max(last - first + 1, 0)
+
+
+@ngjit_parallel
+def count_kernel(
+    apex, axis, cos_half, origins, us, vs, normals, cells, n_rows, n_cols,
+    diff_offsets, out_offsets, row_surface, row_index, n_chunks, out,
+):
+    """Add the counts of all cones on all surfaces into ``out`` (flat int64).
+
+    ``diff_offsets[si]`` is where surface ``si``'s (rows, cols + 1) difference block
+    starts in a chunk's buffer (the last entry is the buffer length), ``out_offsets[si]``
+    where its (rows, cols) counts start in ``out``; global row g is row ``row_index[g]``
+    of surface ``row_surface[g]``.  Returns the number of (cone, row) pairs visited.
+    """
+    n = apex.shape[0]
+    n_surfaces = origins.shape[0]
+    # int32 halves the private buffers; a chunk adds at most one per cone to an entry,
+    # and the caller keeps chunks below 2**31 cones.
+    diff = np.zeros((n_chunks, diff_offsets[n_surfaces]), dtype=np.int32)
+    visited = np.zeros(n_chunks, dtype=np.int64)
+    for k in prange(n_chunks):
+        buf = diff[k]
+        total = 0
+        # Dealing cones round-robin balances the chunks when cost drifts along the trial.
+        for i in range(k, n, n_chunks):
+            for si in range(n_surfaces):
+                total += _rasterise(buf, apex, axis, cos_half, i, origins, us, vs, normals,
+                                    cells, n_rows, n_cols, diff_offsets, si)
+        visited[k] = total
+    for g in prange(row_surface.shape[0]):
+        si = row_surface[g]
+        row = row_index[g]
+        cols = n_cols[si]
+        src = diff_offsets[si] + row * (cols + 1)
+        dst = out_offsets[si] + row * cols
+        running = 0
+        for col in range(cols):
+            for k in range(n_chunks):
+                running += diff[k, src + col]
+            out[dst + col] += running
+    return visited.sum()
