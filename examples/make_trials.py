@@ -766,7 +766,7 @@ def write_c3d(path: Path, trial: Trial) -> Path:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: trials/ beside this script)")
     args = parser.parse_args(argv)
     for trial in TRIALS:
         path = write_c3d(args.out / f"{trial.name}.c3d", trial)
