@@ -111,3 +111,16 @@ def test_save_is_atomic(tmp_path, monkeypatch):
         save_map(_map(), target)
     assert target.read_bytes() == b"the user's previous map"
     assert [p.name for p in tmp_path.iterdir()] == ["occlusion.npz"]
+
+
+def test_outputs_get_the_usual_permissions(tmp_path):
+    import os
+
+    from camplace.io.atomic import write_text
+
+    umask = os.umask(0o022)
+    try:
+        write_text(tmp_path / "a.txt", "x")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o644
