@@ -74,7 +74,7 @@ def test_default_lab_encloses_the_movement():
 
 def test_samples_outside_the_room_are_a_warning():
     trial = _trial("walk", 5, 5, offset=(0.0, 0.0, -0.95))  # some markers below the floor
-    with pytest.warns(CamplaceWarning, match=r"^walk: \d+ of 30 samples \(\d+%\) lie outside the room, up to 0\.\d{3} m outside"):
+    with pytest.warns(CamplaceWarning, match=r"^walk: \d+ of 30 samples \(\d+%\) lie outside the room: \d+ below the floor \(up to 0\.\d{3} m\); their cones are still counted$"):
         occlusion_map(trial, LAB)
 
 

@@ -106,8 +106,9 @@ def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None)
     return w
 
 
-def check_in_room(trial: Trial, room: Box) -> None:
-    """Warn when samples of ``trial`` lie outside ``room``, saying how many and how far."""
+def check_in_room(trial: Trial, room: Box, up: str = "z") -> None:
+    """Warn when samples of ``trial`` lie outside ``room``, saying how many, how far and
+    where (real files often put toe markers a few cm below the floor)."""
     p = trial.positions.reshape(-1, 3)
     p = p[np.all(np.isfinite(p), axis=1)]
     if not len(p):
@@ -116,13 +117,25 @@ def check_in_room(trial: Trial, room: Box) -> None:
     above = np.maximum(p - room.hi, 0.0)
     dist = np.max(np.maximum(below, above), axis=1)
     n = int(np.count_nonzero(dist > 0))
-    if n:
-        warnings.warn(
-            f"{trial.name}: {n} of {len(p)} samples ({100.0 * n / len(p):.2g}%) lie outside the room, "
-            f"up to {dist.max():.3f} m outside; their cones are still counted",
-            CamplaceWarning,
-            stacklevel=3,
-        )
+    if not n:
+        return
+    # the side most samples leave by
+    k = AXES.index(up)
+    sides = {}
+    for a in range(3):
+        for end, over in (("min", below[:, a]), ("max", above[:, a])):
+            if a == k:
+                name = "below the floor" if end == "min" else "above the ceiling"
+            else:
+                name = f"beyond {AXES[a]}_{end}"
+            sides[name] = (int(np.count_nonzero(over > 0)), float(over.max()))
+    where = ", ".join(f"{c} {name} (up to {d:.3f} m)" for name, (c, d) in sorted(sides.items(), key=lambda kv: -kv[1][0]) if c)
+    warnings.warn(
+        f"{trial.name}: {n} of {len(p)} samples ({100.0 * n / len(p):.2g}%) lie outside the room: {where}; "
+        "their cones are still counted",
+        CamplaceWarning,
+        stacklevel=3,
+    )
 
 
 def centroid_path(trial: Trial, max_points: int = 200) -> np.ndarray:
@@ -183,7 +196,7 @@ def occlusion_map(
     done = 0
     n_cones = 0
     for trial, weight in zip(trials, w):
-        check_in_room(trial, lab.room)
+        check_in_room(trial, lab.room, lab.up)
         per_trial = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
         pairs_per_frame = max(1, trial.n_markers * (trial.n_markers - 1))
         step = max(1, CHUNK_CONES // pairs_per_frame)
