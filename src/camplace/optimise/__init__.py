@@ -1,0 +1,45 @@
+"""Camera placement: occlusion map + constraints -> Layout.
+
+The optimiser of the ray projection method (Manal & Gardinier, 2006): candidates on the
+mountable surfaces, each with the occlusion of its patch of the map as its cost; a
+binary programme picks K of them with the least summed cost, every two at least
+``min_separation_deg`` apart as seen from the target point.
+
+Layers, bottom up:
+
+- :mod:`.candidates`: the candidate grid and its costs (NumPy only).
+- :mod:`.separation`: angles between lines of sight, the exact angular-window clique
+  cover (azimuth) and spherical-cap cliques (3-D).
+- :mod:`.milp`: the binary programme through cvxpy (HiGHS by default); the only module
+  of camplace that imports cvxpy, and only inside its functions.
+- :mod:`.placement`: least cost, then widest spread among ties, then alternatives.
+- :mod:`.layout`: :func:`solve_layout`, :func:`evaluate_layout`, :func:`installer_info`.
+
+References
+----------
+Manal, K. & Gardinier, E. S. (2006).  The ray projection method: a technique for
+determining ideal camera placement.
+"""
+
+from __future__ import annotations
+
+from camplace.optimise.candidates import STATISTICS, Candidates, build_candidates, mountable_surfaces
+from camplace.optimise.layout import evaluate_layout, installer_info, score_position, solve_layout
+from camplace.optimise.placement import Fixed, Placement, place, spread_cap
+from camplace.optimise.separation import MEASURES
+
+__all__ = [
+    "Candidates",
+    "Fixed",
+    "MEASURES",
+    "Placement",
+    "STATISTICS",
+    "build_candidates",
+    "evaluate_layout",
+    "installer_info",
+    "mountable_surfaces",
+    "place",
+    "score_position",
+    "solve_layout",
+    "spread_cap",
+]

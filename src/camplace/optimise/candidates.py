@@ -1,0 +1,440 @@
+"""Candidate camera positions and their occlusion cost.
+
+A candidate is a point of a coarse grid (``spacing``, default 0.1 m) on a surface where
+cameras can be mounted.  Its cost is a statistic of the occlusion map over its *patch*:
+the ``spacing`` x ``spacing`` square of map cells centred on it, so the candidates of a
+surface tile it and every map cell belongs to exactly one candidate.
+
+Which statistic (``statistic=``)
+--------------------------------
+``"mean"`` (default)
+    The mean occlusion over the patch.  A candidate stands for its whole patch: the
+    installer puts the camera somewhere in it, give or take a few centimetres, so the
+    cost is the *expected* occlusion (in the map's units: cones per cell, or their
+    weighted composite) of a camera dropped anywhere in the patch.  It is additive in
+    the same units as the map, so the objective of a layout is simply the summed
+    expected occlusion of its cameras, and it is the least noisy of the three.
+``"max"``
+    The worst cell of the patch: the occlusion if the camera ends up on the worst spot.
+    Robust but noisy (one cone's rim crossing the patch sets the cost), and it ties
+    often, since whole regions share the same maximum.
+``"mean+max"``
+    ``mean + MAX_WEIGHT * max`` (``MAX_WEIGHT = 0.1``): the expected occlusion, with a
+    small penalty for a patch that hides a dark line (a cone's rim) that a camera
+    mounted a few centimetres off would sit on.  Patches of equal mean are ranked by
+    their worst cell.
+
+Conventions
+-----------
+- ``height`` is measured along the up axis from ``lab.floor_level`` [m]; the
+  ``mounting.height`` band and the exclusion zones are tested at the mounting point on
+  the surface (before the setback), which is where a bracket goes.
+- ``position`` is that mounting point moved ``mounting.setback`` [m] along the surface's
+  inward normal (towards the room's centre): where the camera's centre is.
+- ``azimuth`` [degrees, 0..360) is the horizontal direction from the target point to the
+  candidate about the up axis, counter-clockwise from the first horizontal axis (from +x
+  towards +y for a Z-up lab).
+- ``direction`` is the unit vector from the candidate to the target (its line of sight).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from camplace.errors import ConfigError, InfeasibleError
+from camplace.model import AXES, VOLUME_PREFIX, Lab, OcclusionMap, Surface, horizontal_axes
+
+#: Weight of the patch maximum in the ``"mean+max"`` statistic.
+MAX_WEIGHT = 0.1
+
+STATISTICS = ("mean", "max", "mean+max")
+
+#: Room surfaces that are not walls.
+_HORIZONTAL = ("floor", "ceiling")
+
+# Metres: lengths closer than this are equal (grid sizes, height-band edges).
+_LENGTH_TOL = 1e-9
+
+
+def _frozen(a, dtype=np.float64) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=dtype)
+    arr = arr.copy()
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Candidate camera positions, one row per candidate.
+
+    Attributes
+    ----------
+    position : (n, 3) ndarray
+        Camera centre [m] in lab coordinates (mounting point plus setback).
+    surface : (n,) ndarray of int
+        Index into ``surface_names`` of the surface the candidate is mounted on.
+    surface_names : tuple of str
+        Names of the mountable surfaces, in map order.
+    cost : (n,) ndarray
+        Occlusion cost (the ``statistic`` of the map over the patch) [map units].
+    rows, cols : (n, 2) ndarray of int
+        Half-open ranges ``[start, stop)`` of map rows and columns of the patch.
+    height : (n,) ndarray
+        Height of the mounting point above the floor [m].
+    azimuth : (n,) ndarray
+        Horizontal direction from the target to the candidate [degrees, 0..360).
+    direction : (n, 3) ndarray
+        Unit vector from the candidate to the target.
+    target : (3,) ndarray
+        The target point [m].
+    up : str
+        The vertical axis.
+    spacing : float
+        Candidate grid spacing [m].
+    statistic : str
+        How ``cost`` was computed from the patch.
+    """
+
+    position: np.ndarray
+    surface: np.ndarray
+    surface_names: tuple[str, ...]
+    cost: np.ndarray
+    rows: np.ndarray
+    cols: np.ndarray
+    height: np.ndarray
+    azimuth: np.ndarray
+    direction: np.ndarray
+    target: np.ndarray
+    up: str = "z"
+    spacing: float = 0.1
+    statistic: str = "mean"
+
+    def __post_init__(self):
+        n = len(np.asarray(self.cost))
+        for name, dtype, shape in (
+            ("position", np.float64, (n, 3)),
+            ("surface", np.int64, (n,)),
+            ("cost", np.float64, (n,)),
+            ("rows", np.int64, (n, 2)),
+            ("cols", np.int64, (n, 2)),
+            ("height", np.float64, (n,)),
+            ("azimuth", np.float64, (n,)),
+            ("direction", np.float64, (n, 3)),
+        ):
+            arr = _frozen(np.reshape(getattr(self, name), shape), dtype)
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "target", _frozen(np.reshape(self.target, (3,))))
+        object.__setattr__(self, "surface_names", tuple(self.surface_names))
+
+    def __len__(self) -> int:
+        return len(self.cost)
+
+    @property
+    def n(self) -> int:
+        return len(self.cost)
+
+    @property
+    def sight(self) -> np.ndarray:
+        """(n, 3) unit vectors from the target to each candidate."""
+        return -self.direction
+
+    def surface_of(self, i: int) -> str:
+        """Name of the surface candidate ``i`` is mounted on."""
+        return self.surface_names[int(self.surface[i])]
+
+    @classmethod
+    def from_directions(
+        cls,
+        sight: np.ndarray,
+        cost: np.ndarray,
+        *,
+        target=(0.0, 0.0, 0.0),
+        distance: float = 4.0,
+        up: str = "z",
+        surface_name: str = "",
+    ) -> "Candidates":
+        """Candidates at ``distance`` [m] from ``target`` along unit ``sight`` vectors
+        (from the target outwards), with the given costs: for tests and experiments
+        without a map."""
+        sight = np.asarray(sight, dtype=float).reshape(-1, 3)
+        sight = sight / np.linalg.norm(sight, axis=1, keepdims=True)
+        target = np.asarray(target, dtype=float)
+        position = target + distance * sight
+        n = len(sight)
+        k = AXES.index(up)
+        return cls(
+            position=position,
+            surface=np.zeros(n, dtype=np.int64),
+            surface_names=(surface_name,),
+            cost=np.asarray(cost, dtype=float),
+            rows=np.zeros((n, 2), dtype=np.int64),
+            cols=np.zeros((n, 2), dtype=np.int64),
+            height=position[:, k],
+            azimuth=azimuth_deg(position, target, up),
+            direction=-sight,
+            target=target,
+            up=up,
+            spacing=0.0,
+            statistic="given",
+        )
+
+
+def azimuth_deg(points: np.ndarray, target: np.ndarray, up: str = "z") -> np.ndarray:
+    """Horizontal direction [degrees, 0..360) from ``target`` to each of ``points`` (..., 3)
+    about the ``up`` axis, counter-clockwise from the first horizontal axis.
+
+    Rounded to 1e-9 degree, so that points straight above one another (a wall's column
+    of candidates) share exactly the same azimuth.
+
+    >>> azimuth_deg(np.array([[1.0, 1.0, 2.0], [0.0, -1.0, 0.0]]), np.zeros(3)).tolist()
+    [45.0, 270.0]
+    """
+    h1, h2 = horizontal_axes(up)
+    d = np.asarray(points, dtype=float) - np.asarray(target, dtype=float)
+    az = np.degrees(np.arctan2(d[..., h2], d[..., h1]))
+    az = np.round(az, 9) % 360.0
+    return np.where(az >= 360.0, 0.0, az) + 0.0  # + 0.0: no negative zero
+
+
+def check_statistic(statistic: str) -> str:
+    if statistic not in STATISTICS:
+        raise ConfigError(f"statistic must be one of {', '.join(STATISTICS)}, got {statistic!r}")
+    return statistic
+
+
+def check_spacing(spacing) -> float:
+    try:
+        s = float(spacing)
+    except (TypeError, ValueError):
+        raise ConfigError(f"mounting.spacing must be a length in metres, got {spacing!r}") from None
+    if not (np.isfinite(s) and s > 0):
+        raise ConfigError(f"mounting.spacing must be positive, got {spacing!r}")
+    return s
+
+
+def wall_names(up: str = "z") -> tuple[str, ...]:
+    """The four walls of a room with the given up axis (``x_min, x_max, y_min, y_max``)."""
+    return tuple(f"{AXES[h]}_{end}" for h in horizontal_axes(up) for end in ("min", "max"))
+
+
+def mountable_surfaces(omap: OcclusionMap, lab: Lab) -> tuple[str, ...]:
+    """Names of the mapped surfaces cameras can go on, in map order.
+
+    ``lab.mounting.surfaces`` if given (each must be in the map), else every mapped wall
+    of the room (the four room surfaces that are neither floor nor ceiling).
+    """
+    names = tuple(omap.surfaces)
+    wanted = tuple(lab.mounting.surfaces)
+    if wanted:
+        missing = [w for w in wanted if w not in omap.surfaces]
+        if missing:
+            raise ConfigError(
+                f"mounting.surfaces: {', '.join(map(repr, missing))} "
+                f"{'is' if len(missing) == 1 else 'are'} not in the occlusion map "
+                f"(it has {', '.join(names)})"
+            )
+        return tuple(n for n in names if n in wanted)
+    walls = tuple(n for n in names if not n.startswith(VOLUME_PREFIX) and n not in _HORIZONTAL)
+    if not walls:
+        raise InfeasibleError(
+            f"no candidate left: the occlusion map has no walls to mount cameras on "
+            f"(it has {', '.join(names) or 'no surfaces'}); list surfaces in mounting.surfaces"
+        )
+    return walls
+
+
+def _face_lengths(surface: Surface, lab: Lab) -> tuple[float, float]:
+    """Lengths [m] of the face along ``u`` and ``v``: the grid's extent, trimmed to the room
+    (or capture volume) when the grid overhangs it by a fraction of a cell."""
+    ext_u, ext_v = surface.extent
+    box = lab.volume if surface.name.startswith(VOLUME_PREFIX) else lab.room
+    if box is not None:
+        ext_u = min(ext_u, float(np.abs(surface.u) @ box.size))
+        ext_v = min(ext_v, float(np.abs(surface.v) @ box.size))
+    return ext_u, ext_v
+
+
+def _grid_1d(length: float, spacing: float) -> np.ndarray:
+    """Centres of a spacing grid over [0, length], centred so the patches stay on the face."""
+    n = max(1, int(np.floor(length / spacing + 1e-9)))
+    margin = 0.5 * (length - n * spacing)
+    return margin + (np.arange(n) + 0.5) * spacing
+
+
+def _inward_normal(surface: Surface, lab: Lab) -> np.ndarray:
+    box = lab.volume if (surface.name.startswith(VOLUME_PREFIX) and lab.volume is not None) else lab.room
+    n = surface.normal / np.linalg.norm(surface.normal)
+    # Cell centre of the grid's middle, seen from the box centre.
+    mid = surface.origin + 0.5 * surface.extent[0] * surface.u + 0.5 * surface.extent[1] * surface.v
+    return n if float((box.centre - mid) @ n) >= 0 else -n
+
+
+def patch_bounds(a: np.ndarray, b: np.ndarray, spacing: float, cell: float, shape: tuple[int, int]):
+    """Map rows and columns ``[start, stop)`` of the patches centred at local coordinates
+    ``a`` (along u) and ``b`` (along v) [m]: the cells whose centres fall in the
+    ``spacing`` square, at least the one cell under the point, clipped to the grid."""
+
+    def bounds(x, n):
+        x = np.asarray(x, dtype=float)
+        lo = np.ceil((x - 0.5 * spacing) / cell - 0.5 - 1e-9).astype(np.int64)
+        hi = np.ceil((x + 0.5 * spacing) / cell - 0.5 - 1e-9).astype(np.int64)
+        under = np.floor(x / cell).astype(np.int64)
+        empty = hi <= lo
+        lo = np.where(empty, under, lo)
+        hi = np.where(empty, under + 1, hi)
+        lo = np.clip(lo, 0, n - 1)
+        hi = np.clip(hi, lo + 1, n)
+        return np.stack([lo, hi], axis=-1)
+
+    return bounds(b, shape[0]), bounds(a, shape[1])
+
+
+def patch_cost(occlusion: np.ndarray, rows: np.ndarray, cols: np.ndarray, statistic: str) -> np.ndarray:
+    """The ``statistic`` of ``occlusion`` over each patch (``rows``, ``cols``: (n, 2) ranges)."""
+    occ = np.asarray(occlusion, dtype=np.float64)
+    rows = np.asarray(rows).reshape(-1, 2)
+    cols = np.asarray(cols).reshape(-1, 2)
+    out = np.zeros(len(rows))
+    if len(rows) == 0:
+        return out
+    if statistic in ("mean", "mean+max"):
+        # Integral image: any rectangle's sum in four look-ups.
+        sat = np.zeros((occ.shape[0] + 1, occ.shape[1] + 1))
+        sat[1:, 1:] = occ.cumsum(0).cumsum(1)
+        r0, r1, c0, c1 = rows[:, 0], rows[:, 1], cols[:, 0], cols[:, 1]
+        total = sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
+        mean = total / ((r1 - r0) * (c1 - c0))
+        # Rounding in the cumulative sums must not turn an all-zero patch into 1e-17.
+        out = np.where(np.abs(mean) < 1e-12 * max(1.0, float(np.abs(occ).max())), 0.0, mean)
+    if statistic in ("max", "mean+max"):
+        peak = np.array([occ[r0:r1, c0:c1].max() for (r0, r1), (c0, c1) in zip(rows, cols)])
+        out = peak if statistic == "max" else out + MAX_WEIGHT * peak
+    return out
+
+
+def _fmt_m(x: float) -> str:
+    """A length for a message: 3.5 -> '3.5', 4 -> '4.0', 1.25 -> '1.25'."""
+    s = f"{x:.3f}".rstrip("0")
+    return s + "0" if s.endswith(".") else s
+
+
+def build_candidates(
+    omap: OcclusionMap,
+    lab: Lab,
+    spacing: float | None = None,
+    *,
+    statistic: str = "mean",
+    target: np.ndarray | None = None,
+) -> Candidates:
+    """Candidate camera positions on the mountable surfaces, with their occlusion cost.
+
+    Parameters
+    ----------
+    omap : OcclusionMap
+        The occlusion maps; candidates are made on ``mountable_surfaces(omap, lab)``.
+    lab : Lab
+        Mounting rules (surfaces, height band, setback, exclusion zones) and the target.
+    spacing : float, optional
+        Candidate grid spacing [m]; default ``lab.mounting.spacing`` (0.1 m).
+    statistic : {'mean', 'max', 'mean+max'}
+        How a candidate's cost summarises its patch (see the module docstring).
+    target : (3,) array_like, optional
+        Point the cameras aim at [m]; default ``lab.aim_point()``.
+
+    Returns
+    -------
+    Candidates
+        In map surface order, then row by row (bottom up) and column by column.
+
+    Raises
+    ------
+    InfeasibleError
+        When no candidate survives the height band and the exclusion zones; the message
+        says which of the two removed them.
+    ConfigError
+        For a bad spacing, statistic or surface name.
+    """
+    statistic = check_statistic(statistic)
+    s = check_spacing(lab.mounting.spacing if spacing is None else spacing)
+    if omap.up != lab.up:
+        raise ConfigError(f"the occlusion map was made with up={omap.up!r} but the lab has up={lab.up!r}")
+    target = lab.aim_point() if target is None else np.asarray(target, dtype=float)
+    k = AXES.index(lab.up)
+    band = lab.mounting.height
+    if band is not None:
+        band = (float(band[0]), float(band[1]))
+        if not band[0] <= band[1]:
+            raise ConfigError(f"mounting.height must be [low, high] with low <= high, got [{band[0]:g}, {band[1]:g}]")
+    names = mountable_surfaces(omap, lab)
+
+    parts = []
+    n_grid = n_band = 0
+    zone_hits: dict[str, int] = {}
+    for si, name in enumerate(names):
+        smap = omap.surfaces[name]
+        surf = smap.surface
+        len_u, len_v = _face_lengths(surf, lab)
+        a1, b1 = _grid_1d(len_u, s), _grid_1d(len_v, s)
+        b, a = (g.ravel() for g in np.meshgrid(b1, a1, indexing="ij"))
+        mount = surf.origin + a[:, None] * surf.u + b[:, None] * surf.v
+        height = mount[:, k] - lab.floor_level
+        n_grid += len(a)
+        keep = np.ones(len(a), dtype=bool)
+        if band is not None:
+            keep &= (height >= band[0] - _LENGTH_TOL) & (height <= band[1] + _LENGTH_TOL)
+        n_band += int(keep.sum())
+        for zone in lab.mounting.exclude:
+            inside = keep & zone.contains(mount, surface=name)
+            if inside.any():
+                zone_hits[zone.name] = zone_hits.get(zone.name, 0) + int(inside.sum())
+            keep &= ~inside
+        if not keep.any():
+            continue
+        a, b, mount, height = a[keep], b[keep], mount[keep], height[keep]
+        rows, cols = patch_bounds(a, b, s, surf.cell, surf.shape)
+        cost = patch_cost(smap.occlusion, rows, cols, statistic)
+        position = mount + lab.mounting.setback * _inward_normal(surf, lab)
+        parts.append((np.full(len(a), si), position, cost, rows, cols, height))
+
+    if not parts:
+        raise InfeasibleError(_no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, s))
+
+    surface, position, cost, rows, cols, height = (np.concatenate(p) for p in zip(*parts))
+    sight = position - target
+    norm = np.linalg.norm(sight, axis=1, keepdims=True)
+    if np.any(norm < 1e-9):
+        raise ConfigError("the target point lies on a candidate camera position")
+    return Candidates(
+        position=position,
+        surface=surface,
+        surface_names=names,
+        cost=cost,
+        rows=rows,
+        cols=cols,
+        height=height,
+        azimuth=azimuth_deg(position, target, lab.up),
+        direction=-sight / norm,
+        target=target,
+        up=lab.up,
+        spacing=s,
+        statistic=statistic,
+    )
+
+
+def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spacing) -> str:
+    if n_band == 0 and band is not None:
+        k = AXES.index(lab.up)
+        room_height = float(lab.room.hi[k] - lab.room.lo[k])
+        where = f"mounting.height [{_fmt_m(band[0])}, {_fmt_m(band[1])}]"
+        if band[0] > room_height + _LENGTH_TOL:
+            return f"no candidate left: {where} is above the room's ceiling ({_fmt_m(room_height)} m above the floor)"
+        if band[1] < -_LENGTH_TOL:
+            return f"no candidate left: {where} is below the floor"
+        return (
+            f"no candidate left: {where} holds no point of the {_fmt_m(spacing)} m candidate grid "
+            f"on {', '.join(names)}; widen the band or use a finer spacing"
+        )
+    zones = ", ".join(sorted(zone_hits))
+    return f"no candidate left: all candidates are inside exclusion zones {zones}"

@@ -1,0 +1,601 @@
+"""From an occlusion map and a lab to a :class:`~camplace.model.Layout`, and back.
+
+:func:`solve_layout` recommends cameras; :func:`evaluate_layout` scores a layout the user
+gives; :func:`installer_info` says where a camera goes in words a person with a tape
+measure can use.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from camplace.errors import CamplaceWarning, ConfigError
+from camplace.model import AXES, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes
+from camplace.optimise import separation as sep
+from camplace.optimise.candidates import (
+    Candidates,
+    azimuth_deg,
+    build_candidates,
+    check_spacing,
+    check_statistic,
+    patch_bounds,
+    patch_cost,
+    wall_names,
+)
+from camplace.optimise.placement import ALTERNATIVE_RADIUS, Fixed, check_request, place
+
+#: Metres: a camera further than this (beyond the setback) from every mapped surface is
+#: scored on the nearest one, with a warning.
+_FAR_FROM_SURFACE = 0.5
+
+
+# ----------------------------------------------------------------------------- scoring
+
+
+def _rectangle_distance(surface, p: np.ndarray) -> tuple[float, float, float]:
+    """(distance [m] from ``p`` to the surface's rectangle, local a, local b)."""
+    d = p - surface.origin
+    a, b = float(d @ surface.u), float(d @ surface.v)
+    n = surface.normal / np.linalg.norm(surface.normal)
+    ext_u, ext_v = surface.extent
+    out_a = max(0.0, -a, a - ext_u)
+    out_b = max(0.0, -b, b - ext_v)
+    return float(np.sqrt((d @ n) ** 2 + out_a**2 + out_b**2)), a, b
+
+
+def score_position(
+    omap: OcclusionMap,
+    lab: Lab,
+    position: np.ndarray,
+    surface: str = "",
+    *,
+    spacing: float | None = None,
+    statistic: str = "mean",
+    name: str = "camera",
+) -> tuple[float, str, float]:
+    """Occlusion cost of a camera at ``position`` [m]: the ``statistic`` over the
+    ``spacing`` square patch of map cells around its foot on ``surface`` (or on the
+    nearest mapped room surface).  Returns (cost, surface name, distance [m] from it).
+
+    The same patch rule as the candidates', so a camera at a candidate's position scores
+    that candidate's cost.
+    """
+    statistic = check_statistic(statistic)
+    s = check_spacing(lab.mounting.spacing if spacing is None else spacing)
+    p = np.asarray(position, dtype=float)
+    if surface and surface in omap.surfaces:
+        names = [surface]
+    else:
+        names = [n for n in omap.surfaces if not n.startswith(VOLUME_PREFIX)] or list(omap.surfaces)
+    if not names:
+        return float("nan"), "", float("nan")
+    dists = [(_rectangle_distance(omap.surfaces[n].surface, p), n) for n in names]
+    (dist, a, b), best = min(dists, key=lambda t: t[0][0])
+    surf = omap.surfaces[best].surface
+    rows, cols = patch_bounds(np.array([a]), np.array([b]), s, surf.cell, surf.shape)
+    cost = float(patch_cost(omap.surfaces[best].occlusion, rows, cols, statistic)[0])
+    if dist > lab.mounting.setback + _FAR_FROM_SURFACE:
+        warnings.warn(
+            f"{name} is {dist:.2f} m from the nearest mapped surface ({best}): "
+            f"its score is that of the surface behind it",
+            CamplaceWarning,
+            stacklevel=3,
+        )
+    return cost, best, dist
+
+
+def percentile_of(cost: float, candidate_costs: np.ndarray) -> float:
+    """Where ``cost`` ranks among the candidates' [percent]: 0 = cleaner than every
+    candidate, 100 = darker than every one, ties counted half (mid-rank)."""
+    c = np.asarray(candidate_costs, dtype=float)
+    if not len(c) or not np.isfinite(cost):
+        return float("nan")
+    tol = 1e-12 * max(1.0, float(np.abs(c).max()))
+    below = np.count_nonzero(c < cost - tol)
+    equal = np.count_nonzero(np.abs(c - cost) <= tol)
+    return float(100.0 * (below + 0.5 * equal) / len(c))
+
+
+# ----------------------------------------------------------------------------- separation table
+
+
+def _sight(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
+    d = np.asarray(positions, dtype=float).reshape(-1, 3) - target
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, measure: str) -> dict:
+    """Per camera: azimuth [deg], elevation [deg] and its adjacent cameras with the angle
+    to each (azimuth: the previous and next camera counter-clockwise around the target;
+    3d: the nearest camera in angle)."""
+    target = np.asarray(target, dtype=float)
+    names = [c.name for c in cameras]
+    pos = np.array([c.position for c in cameras]).reshape(-1, 3)
+    out = {}
+    if not len(names):
+        return out
+    az = azimuth_deg(pos, target, up)
+    sight = _sight(pos, target)
+    k = AXES.index(up)
+    elev = np.degrees(np.arcsin(np.clip(sight[:, k], -1, 1)))
+    for i, n in enumerate(names):
+        out[n] = {"azimuth_deg": float(az[i]), "elevation_deg": float(elev[i]), "neighbours": [], "nearest_deg": float("nan")}
+    if len(names) < 2:
+        return out
+    if measure == "azimuth":
+        order = np.lexsort((np.arange(len(names)), az))
+        for r, i in enumerate(order):
+            prev_i, next_i = order[r - 1], order[(r + 1) % len(order)]
+            nb = [
+                {"name": names[prev_i], "side": "clockwise", "deg": float(sep.circular_difference(az[i], az[prev_i]))},
+                {"name": names[next_i], "side": "counter-clockwise", "deg": float(sep.circular_difference(az[i], az[next_i]))},
+            ]
+            out[names[i]]["neighbours"] = nb
+            out[names[i]]["nearest_deg"] = min(x["deg"] for x in nb)
+    else:
+        d = sep.sight_angle(sight[:, None, :], sight[None, :, :])
+        np.fill_diagonal(d, np.inf)
+        for i in range(len(names)):
+            j = int(np.argmin(d[i]))
+            out[names[i]]["neighbours"] = [{"name": names[j], "side": "nearest", "deg": float(d[i, j])}]
+            out[names[i]]["nearest_deg"] = float(d[i, j])
+    return out
+
+
+def _violations(cameras: Sequence[Camera], target, up, measure, min_sep) -> list[dict]:
+    pos = np.array([c.position for c in cameras]).reshape(-1, 3)
+    if len(pos) < 2:
+        return []
+    if measure == "azimuth":
+        a = azimuth_deg(pos, target, up)
+        d = sep.circular_difference(a[:, None], a[None, :])
+    else:
+        s = _sight(pos, target)
+        d = sep.sight_angle(s[:, None, :], s[None, :, :])
+    i, j = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
+    return [{"cameras": (cameras[a].name, cameras[b].name), "deg": float(d[a, b])} for a, b in zip(i, j)]
+
+
+# ----------------------------------------------------------------------------- kept cameras
+
+
+def _kept_cameras(lab: Lab, keep: Iterable) -> list[Camera]:
+    by_name = {c.name: c for c in lab.cameras}
+    out = [c for c in lab.cameras if c.kept]
+    for item in keep:
+        if isinstance(item, Camera):
+            cam = item
+        else:
+            if item not in by_name:
+                have = ", ".join(by_name) or "none"
+                raise ConfigError(f"keep: no camera named {item!r} in the lab (its cameras: {have})")
+            cam = by_name[item]
+        if all(c.name != cam.name for c in out):
+            out.append(cam)
+    names = [c.name for c in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"keep: camera names must be unique, {', '.join(dup)} repeated")
+    return out
+
+
+def _equal_cost_warning(cands: Candidates) -> None:
+    c = cands.cost
+    if len(c) >= 2 and float(np.ptp(c)) <= 1e-12 * max(1.0, float(np.abs(c).max())):
+        if float(np.abs(c).max()) == 0.0:
+            what = "the occlusion map is zero at every candidate"
+        else:
+            what = f"every candidate has the same occlusion cost ({c[0]:g})"
+        warnings.warn(
+            f"{what}: every layout ties on occlusion, so the cameras are placed for the widest separation only",
+            CamplaceWarning,
+            stacklevel=3,
+        )
+
+
+# ----------------------------------------------------------------------------- solve
+
+
+def solve_layout(
+    omap: OcclusionMap,
+    lab: Lab,
+    cameras: int,
+    *,
+    keep: Iterable = (),
+    min_separation_deg: float | None = None,
+    separation: str | None = None,
+    spacing: float | None = None,
+    statistic: str = "mean",
+    solver: str | None = None,
+    time_limit: float | None = None,
+    alternatives: int = 0,
+    tie_tolerance: float = 1e-6,
+    spread: bool = True,
+    alternative_radius: float = ALTERNATIVE_RADIUS,
+) -> Layout:
+    """Recommend where ``cameras`` cameras go: least occlusion, far enough apart.
+
+    Parameters
+    ----------
+    omap : OcclusionMap
+        Occlusion maps of the lab's surfaces.
+    lab : Lab
+        Mounting rules, existing cameras, target point, separation defaults.
+    cameras : int
+        Total number of cameras, kept ones included.
+    keep : iterable of str or Camera
+        Cameras that stay where they are, by name in ``lab.cameras`` (or given whole), in
+        addition to the lab's cameras marked ``kept``.
+    min_separation_deg : float, optional
+        Minimum angle between cameras [degrees]; default ``lab.min_separation_deg`` (45).
+    separation : {'azimuth', '3d'}, optional
+        How it is measured (see :mod:`camplace.optimise.separation`); default
+        ``lab.separation``.
+    spacing : float, optional
+        Candidate grid spacing [m]; default ``lab.mounting.spacing`` (0.1).
+    statistic : {'mean', 'max', 'mean+max'}
+        Candidate cost from its patch (see :mod:`camplace.optimise.candidates`).
+    solver : str, optional
+        cvxpy MILP solver; default HiGHS.
+    time_limit : float, optional
+        Wall-time budget [s] for the whole solve.
+    alternatives : int
+        How many next-best distinct layouts to report.
+    tie_tolerance : float
+        Layouts within this relative cost of the optimum count as ties; the most spread
+        out of them is returned.
+    spread : bool
+        Break ties towards wider separation (default True).
+    alternative_radius : float
+        An alternative must move at least one camera further than this [m].
+
+    Returns
+    -------
+    Layout
+        ``cameras`` sorted by azimuth about the target; new ones named ``cam1``, ``cam2``,
+        ... (skipping kept cameras' names), with ``score`` (their cost) and
+        ``percentile`` among the candidates.  ``solver`` holds status, objective (summed
+        cost of all cameras), gap, time_s, n_candidates, n_constraints, separation,
+        min_separation_deg, statistic, spread, alternatives (list of {cost, relative,
+        cameras, moved}), stable (cameras present in every alternative) and a per-camera
+        table ``cameras`` (azimuth, elevation, neighbours).
+
+    Raises
+    ------
+    InfeasibleError
+        The request cannot be met; the message names the constraint.
+    ConfigError
+        A bad option.
+    """
+    measure = lab.separation if separation is None else separation
+    min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
+    k_total, min_sep, measure = check_request(cameras, min_sep, measure)
+    cands = build_candidates(omap, lab, spacing, statistic=statistic)
+    target = cands.target
+    kept = _kept_cameras(lab, keep)
+    kept_scored = []
+    for cam in kept:
+        score, surf, _ = score_position(omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name)
+        kept_scored.append(
+            Camera(
+                name=cam.name,
+                position=cam.position,
+                surface=cam.surface or surf,
+                kept=True,
+                score=score,
+                percentile=percentile_of(score, cands.cost),
+            )
+        )
+    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
+    fixed = Fixed(
+        names=tuple(c.name for c in kept_scored),
+        azimuth=azimuth_deg(kpos, target, lab.up) if len(kpos) else np.zeros(0),
+        sight=_sight(kpos, target) if len(kpos) else np.zeros((0, 3)),
+        cost=[c.score for c in kept_scored],
+    )
+    if k_total > len(fixed):
+        _equal_cost_warning(cands)
+    result = place(
+        cands,
+        k_total,
+        fixed=fixed,
+        measure=measure,
+        min_separation_deg=min_sep,
+        solver=solver,
+        time_limit=time_limit,
+        tie_tolerance=tie_tolerance,
+        spread=spread,
+        alternatives=alternatives,
+        alternative_radius=alternative_radius,
+    )
+    if k_total == len(fixed):
+        warnings.warn(
+            f"all {k_total} cameras are kept ({', '.join(fixed.names)}): nothing to place; "
+            f"the kept layout is evaluated as it is",
+            CamplaceWarning,
+            stacklevel=2,
+        )
+
+    taken = set(fixed.names)
+    new_names = _fresh_names(len(result.chosen), taken, cands, result.chosen)
+    placed = [_candidate_camera(cands, i, n) for i, n in zip(result.chosen, new_names)]
+    everyone = _by_azimuth(kept_scored + placed, target, lab.up)
+    kept_cost = float(np.nansum(fixed.cost)) if len(fixed) else 0.0
+    objective = kept_cost + result.cost
+
+    alts = []
+    moved_sets = []
+    for alt in result.alternatives:
+        names = _match_names(cands, result.chosen, new_names, alt.chosen)
+        cams = [_candidate_camera(cands, i, n) for i, n in zip(alt.chosen, names)]
+        total = kept_cost + alt.cost
+        best_pos = {n: cands.position[i] for n, i in zip(new_names, result.chosen)}
+        moved = sorted(
+            n for n, i in zip(names, alt.chosen)
+            if np.linalg.norm(cands.position[i] - best_pos[n]) > alternative_radius + 1e-9
+        )
+        moved_sets.append(set(moved))
+        alts.append(
+            {
+                "cost": total,
+                "relative": _relative(total, objective),
+                "cameras": tuple(_by_azimuth(kept_scored + cams, target, lab.up)),
+                "moved": moved,
+            }
+        )
+    stable = [n for n in new_names if all(n not in m for m in moved_sets)] if alts else []
+
+    info = {
+        "status": result.status,
+        "objective": objective,
+        "objective_placed": result.cost,
+        "gap": result.gap,
+        "time_s": result.time_s,
+        "solver": _solver_name(solver, time_limit),
+        "n_candidates": cands.n,
+        "n_constraints": result.n_constraints,
+        "n_variables": result.n_variables,
+        "n_solves": result.n_solves,
+        "separation": measure,
+        "min_separation_deg": min_sep,
+        "min_separation_found": _min_found(everyone, target, lab.up, measure),
+        "statistic": statistic,
+        "spacing": cands.spacing,
+        "tie_tolerance": tie_tolerance,
+        "spread": dict(result.spread),
+        "alternatives": alts,
+        "alternative_radius": alternative_radius,
+        "stable": stable,
+        "notes": list(result.notes),
+        "cameras": separation_table(everyone, target, lab.up, measure),
+    }
+    return Layout(cameras=tuple(everyone), target=target, name="recommended", solver=info)
+
+
+def _solver_name(solver, time_limit) -> str:
+    from camplace.optimise.milp import resolve_solver
+
+    return resolve_solver(solver, time_limit)
+
+
+def _relative(cost: float, best: float) -> float:
+    """(cost - best) / best, as a fraction; 0 for equal costs, inf above a zero optimum."""
+    if best > 0:
+        return (cost - best) / best
+    return 0.0 if abs(cost - best) <= 1e-12 else float("inf")
+
+
+def _min_found(cameras, target, up, measure) -> float:
+    pos = np.array([c.position for c in cameras]).reshape(-1, 3)
+    if len(pos) < 2:
+        return float("nan")
+    if measure == "azimuth":
+        a = azimuth_deg(pos, target, up)
+        d = sep.circular_difference(a[:, None], a[None, :])
+    else:
+        s = _sight(pos, target)
+        d = sep.sight_angle(s[:, None, :], s[None, :, :])
+    return float(d[np.triu_indices(len(pos), 1)].min())
+
+
+def _fresh_names(n: int, taken: set, cands: Candidates, chosen) -> list[str]:
+    """cam1, cam2, ... in azimuth order of the chosen candidates, skipping taken names."""
+    order = sorted(range(n), key=lambda r: (cands.azimuth[chosen[r]], chosen[r]))
+    names = [""] * n
+    i = 1
+    for r in order:
+        while f"cam{i}" in taken:
+            i += 1
+        names[r] = f"cam{i}"
+        i += 1
+    return names
+
+
+def _match_names(cands, best, best_names, alt) -> list[str]:
+    """Name an alternative's cameras after the optimum's cameras they replace (an
+    assignment minimising summed distance), so 'cam2 moved' reads naturally."""
+    from scipy.optimize import linear_sum_assignment
+
+    if not len(alt):
+        return []
+    d = np.linalg.norm(cands.position[list(alt)][:, None, :] - cands.position[list(best)][None, :, :], axis=2)
+    rows, cols = linear_sum_assignment(d)
+    names = [""] * len(alt)
+    for r, c in zip(rows, cols):
+        names[r] = best_names[c]
+    return names
+
+
+def _candidate_camera(cands: Candidates, i: int, name: str) -> Camera:
+    return Camera(
+        name=name,
+        position=cands.position[i],
+        surface=cands.surface_of(i),
+        kept=False,
+        score=float(cands.cost[i]),
+        percentile=percentile_of(float(cands.cost[i]), cands.cost),
+    )
+
+
+def _by_azimuth(cameras: list[Camera], target, up) -> list[Camera]:
+    if not cameras:
+        return []
+    az = azimuth_deg(np.array([c.position for c in cameras]), target, up)
+    return [cameras[i] for i in np.lexsort((np.arange(len(cameras)), az))]
+
+
+# ----------------------------------------------------------------------------- evaluate
+
+
+def evaluate_layout(
+    layout: Layout,
+    omap: OcclusionMap,
+    lab: Lab,
+    *,
+    spacing: float | None = None,
+    statistic: str = "mean",
+    separation: str | None = None,
+    min_separation_deg: float | None = None,
+) -> Layout:
+    """Score a layout the user gives against a map.
+
+    Each camera's ``score`` is the cost at its position (the ``statistic`` over the patch
+    around its foot on its surface, or on the nearest mapped surface), its
+    ``percentile`` ranks that among the lab's candidates (0 = cleanest).  Separations
+    are measured at ``lab.aim_point()``, the same for every layout compared.
+
+    Returns
+    -------
+    Layout
+        The same cameras, scored, and ``solver`` = {evaluated, objective (summed score),
+        statistic, spacing, separation, min_separation_deg, min_separation_found,
+        violations (pairs closer than the minimum), n_candidates, cameras (per-camera
+        azimuth, elevation, neighbours)}.
+    """
+    measure = lab.separation if separation is None else separation
+    min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
+    _, min_sep, measure = check_request(1, min_sep, measure)
+    cands = build_candidates(omap, lab, spacing, statistic=statistic)
+    target = lab.aim_point()
+    scored = []
+    for cam in layout.cameras:
+        score, surf, _ = score_position(omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name)
+        scored.append(
+            Camera(
+                name=cam.name,
+                position=cam.position,
+                surface=cam.surface or surf,
+                kept=cam.kept,
+                score=score,
+                percentile=percentile_of(score, cands.cost),
+            )
+        )
+    info = {
+        "evaluated": True,
+        "objective": float(np.nansum([c.score for c in scored])),
+        "statistic": statistic,
+        "spacing": cands.spacing,
+        "separation": measure,
+        "min_separation_deg": min_sep,
+        "min_separation_found": _min_found(scored, target, lab.up, measure),
+        "violations": _violations(scored, target, lab.up, measure, min_sep),
+        "n_candidates": cands.n,
+        "cameras": separation_table(scored, target, lab.up, measure),
+    }
+    return Layout(cameras=tuple(scored), target=target, name=layout.name, solver=info)
+
+
+# ----------------------------------------------------------------------------- installer
+
+
+def _room_faces(lab: Lab) -> dict[str, tuple[int, float, int]]:
+    """Face name -> (axis, level [m], +1 if the room is on the high side of it)."""
+    k = AXES.index(lab.up)
+    lo, hi = lab.room.lo, lab.room.hi
+    faces = {"floor": (k, float(lo[k]), 1), "ceiling": (k, float(hi[k]), -1)}
+    for h in horizontal_axes(lab.up):
+        faces[f"{AXES[h]}_min"] = (h, float(lo[h]), 1)
+        faces[f"{AXES[h]}_max"] = (h, float(hi[h]), -1)
+    return faces
+
+
+def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -> dict:
+    """Where to mount ``camera`` and how to aim it, for someone with a tape measure.
+
+    Returns
+    -------
+    dict
+        ``name``; ``surface``: the room face it is on (or in front of);
+        ``position_m``: [x, y, z]; ``height_m``: above the floor;
+        ``offset_m``: distance in front of that face;
+        ``corner``: the nearer corner of the wall (``"x_min/y_min"``) and
+        ``from_corner_m``: horizontal distance along the wall from it (walls only);
+        ``from_walls_m``: {wall: distance} to the two nearest walls (floor and ceiling);
+        ``pan_deg``: compass direction of the optical axis about the up axis, counter-
+        clockwise from the first horizontal axis (-180..180);
+        ``pan_from_wall_deg``: the same relative to the wall's inward normal, positive
+        turned left (counter-clockwise seen from above), walls only;
+        ``tilt_deg``: elevation of the optical axis, negative looking down;
+        ``distance_to_target_m``; ``text``: one line for the installer.
+    """
+    target = lab.aim_point() if target is None else np.asarray(target, dtype=float)
+    p = np.asarray(camera.position, dtype=float)
+    k = AXES.index(lab.up)
+    h1, h2 = horizontal_axes(lab.up)
+    faces = _room_faces(lab)
+    walls = wall_names(lab.up)
+    surface = camera.surface if camera.surface in faces else ""
+    if not surface:
+        # The nearest wall (the floor and ceiling only when named).
+        surface = min(walls, key=lambda f: abs(p[faces[f][0]] - faces[f][1]))
+    axis, level, side = faces[surface]
+    offset = float(side * (p[axis] - level))
+    d = target - p
+    horiz = np.hypot(d[h1], d[h2])
+    pan = float(np.degrees(np.arctan2(d[h2], d[h1])))
+    tilt = float(np.degrees(np.arctan2(d[k], horiz)))
+    height = float(p[k] - lab.floor_level)
+    info = {
+        "name": camera.name,
+        "surface": surface,
+        "position_m": [float(x) for x in p],
+        "height_m": height,
+        "offset_m": offset,
+        "pan_deg": pan,
+        "tilt_deg": tilt,
+        "distance_to_target_m": float(np.linalg.norm(d)),
+    }
+    stand = f"free-standing {offset:.2f} m in front of {surface}, " if offset > lab.mounting.setback + 0.05 else ""
+    if surface in walls:
+        other = h2 if axis == h1 else h1
+        from_min = float(p[other] - lab.room.lo[other])
+        from_max = float(lab.room.hi[other] - p[other])
+        end = "min" if from_min <= from_max else "max"
+        corner = f"{surface}/{AXES[other]}_{end}"
+        along = from_min if end == "min" else from_max
+        normal = np.zeros(3)
+        normal[axis] = side
+        rel = float(np.degrees(np.arctan2(normal[h1] * d[h2] - normal[h2] * d[h1], normal[h1] * d[h1] + normal[h2] * d[h2])))
+        info.update(corner=corner, from_corner_m=along, pan_from_wall_deg=rel)
+        turn = "left" if rel > 0 else "right"
+        aim = f"pan {abs(rel):.0f}° {turn} of straight out" if abs(rel) >= 0.5 else "pan straight out"
+        info["text"] = (
+            f"{camera.name}: {stand}on {surface}, {along:.2f} m from the {corner} corner, "
+            f"{height:.2f} m above the floor; {aim}, tilt {abs(tilt):.0f}° {'down' if tilt < 0 else 'up'}"
+        )
+    else:
+        dists = {}
+        for h in (h1, h2):
+            lo_d, hi_d = float(p[h] - lab.room.lo[h]), float(lab.room.hi[h] - p[h])
+            name, dist = (f"{AXES[h]}_min", lo_d) if lo_d <= hi_d else (f"{AXES[h]}_max", hi_d)
+            dists[name] = dist
+        info["from_walls_m"] = dists
+        where = " and ".join(f"{v:.2f} m from {n}" for n, v in dists.items())
+        info["text"] = (
+            f"{camera.name}: {stand}on the {surface}, {where}, {height:.2f} m above the floor; "
+            f"pan {pan:.0f}°, tilt {abs(tilt):.0f}° {'down' if tilt < 0 else 'up'}"
+        )
+    return info

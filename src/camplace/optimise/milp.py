@@ -1,0 +1,205 @@
+"""The binary programme, through cvxpy: the only module of camplace that imports cvxpy.
+
+    minimise    c @ x
+    subject to  sum(x) == k
+                A @ x <= b              (cliques, cuts, a cost bound)
+                z == G @ x, W @ z <= 1  (azimuth windows over groups of candidates)
+                x binary
+
+cvxpy is imported inside the functions, so that ``import camplace`` stays fast.  Nothing
+cvxpy-shaped leaves this module: callers get index arrays and plain numbers.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+
+from camplace.errors import CamplaceError, ConfigError
+
+DEFAULT_SOLVER = "HIGHS"
+
+# How each MILP solver that cvxpy drives takes a time limit [s].
+_TIME_LIMIT_OPTION = {
+    "HIGHS": lambda t: {"time_limit": float(t)},
+    "SCIPY": lambda t: {"scipy_options": {"time_limit": float(t)}},
+    "SCIP": lambda t: {"scip_params": {"limits/time": float(t)}},
+    "GUROBI": lambda t: {"TimeLimit": float(t)},
+    "CPLEX": lambda t: {"cplex_params": {"timelimit": float(t)}},
+    "CBC": lambda t: {"maximumSeconds": max(1, int(np.ceil(t)))},
+    "MOSEK": lambda t: {"mosek_params": {"MSK_DPAR_OPTIMIZER_MAX_TIME": float(t)}},
+    "COPT": lambda t: {"TimeLimit": float(t)},
+}
+
+# Solve to (near) proven optimality: the default 1e-4 relative gap of HiGHS would let a
+# layout 0.01 % worse than the best pass as optimal, and break exact ties arbitrarily.
+_DEFAULT_OPTIONS = {
+    "HIGHS": {"mip_rel_gap": 1e-7, "mip_abs_gap": 1e-9, "random_seed": 0},
+    "SCIPY": {"scipy_options": {"mip_rel_gap": 1e-7}},
+}
+
+_banner_silenced = False
+
+
+def installed_milp_solvers() -> list[str]:
+    """Names of the installed solvers that cvxpy can use for a MILP."""
+    from cvxpy.reductions.solvers.defines import INSTALLED_MI_SOLVERS
+
+    return list(INSTALLED_MI_SOLVERS)
+
+
+def resolve_solver(solver: str | None, time_limit: float | None = None) -> str:
+    """The cvxpy name of the MILP solver to use (HiGHS by default); ConfigError if it is
+    not installed or cannot take the time limit."""
+    installed = installed_milp_solvers()
+    if solver is None:
+        if DEFAULT_SOLVER in installed:
+            name = DEFAULT_SOLVER
+        elif installed:
+            name = installed[0]
+        else:
+            raise ConfigError("no MILP solver is installed for cvxpy: install highspy (pip install highspy)")
+    else:
+        name = str(solver).upper()
+        if name not in installed:
+            raise ConfigError(
+                f"solver {solver!r} is not an installed MILP solver "
+                f"(installed: {', '.join(installed) or 'none'})"
+            )
+    if time_limit is not None:
+        if not (np.isfinite(time_limit) and time_limit > 0):
+            raise ConfigError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+        if name not in _TIME_LIMIT_OPTION:
+            raise ConfigError(f"time_limit is not supported with solver {name}")
+    return name
+
+
+def _silence_highs_banner() -> None:
+    # HiGHS writes its copyright banner to the C-level stdout once per process, from the
+    # first instance that logs with output on; cvxpy creates an instance (for its ``inf``)
+    # before it passes any option.  Let a silent instance write it to nowhere first.
+    global _banner_silenced
+    if _banner_silenced:
+        return
+    _banner_silenced = True
+    try:
+        from highspy._core import _Highs
+
+        h = _Highs()
+        h.setOptionValue("log_to_console", False)
+        h.addVar(0.0, 1.0)
+    except Exception:  # pragma: no cover - only cosmetic
+        pass
+
+
+@dataclass(frozen=True)
+class MilpResult:
+    """Outcome of one solve.
+
+    ``chosen``: sorted indices with x = 1 (None without a solution); ``status``:
+    'optimal', 'time_limit' (a solution, not proven optimal) or 'infeasible';
+    ``objective``: c @ x of ``chosen``; ``gap``: relative optimality gap (0 when proven
+    optimal, NaN when the solver does not report it); ``time_s``: wall time including
+    the model build; ``n_rows``, ``n_vars``: size of the model.
+    """
+
+    chosen: np.ndarray | None
+    status: str
+    objective: float
+    gap: float
+    time_s: float
+    n_rows: int
+    n_vars: int
+
+
+def solve_binary(
+    cost: np.ndarray,
+    k: int,
+    *,
+    rows: sparse.spmatrix | None = None,
+    rhs: np.ndarray | None = None,
+    groups: sparse.spmatrix | None = None,
+    windows: sparse.spmatrix | None = None,
+    solver: str = DEFAULT_SOLVER,
+    time_limit: float | None = None,
+) -> MilpResult:
+    """Choose exactly ``k`` of ``n`` items minimising ``cost @ x`` under the constraints
+    described in the module docstring.  ``rows``/``rhs``: extra ``A @ x <= b`` rows;
+    ``groups`` (G, n) and ``windows`` (m, G): at most one chosen item per window of groups.
+    """
+    import cvxpy as cp
+
+    t0 = time.perf_counter()
+    cost = np.asarray(cost, dtype=float)
+    n = len(cost)
+    x = cp.Variable(n, boolean=True)
+    constraints = [cp.sum(x) == k]
+    n_rows = 1
+    n_vars = n
+    if rows is not None and rows.shape[0]:
+        constraints.append(sparse.csr_matrix(rows) @ x <= np.asarray(rhs, dtype=float))
+        n_rows += rows.shape[0]
+    if windows is not None and windows.shape[0]:
+        if groups is None:
+            constraints.append(sparse.csr_matrix(windows) @ x <= 1)
+        else:
+            z = cp.Variable(groups.shape[0])
+            constraints += [z == sparse.csr_matrix(groups) @ x, sparse.csr_matrix(windows) @ z <= 1]
+            n_rows += groups.shape[0]
+            n_vars += groups.shape[0]
+        n_rows += windows.shape[0]
+    problem = cp.Problem(cp.Minimize(cost @ x), constraints)
+
+    options = {}
+    for key, value in _DEFAULT_OPTIONS.get(solver, {}).items():
+        options[key] = dict(value) if isinstance(value, dict) else value
+    if time_limit is not None:
+        for key, value in _TIME_LIMIT_OPTION[solver](max(time_limit, 1e-3)).items():
+            if isinstance(value, dict):
+                options.setdefault(key, {}).update(value)
+            else:
+                options[key] = value
+    if solver == "HIGHS":
+        _silence_highs_banner()
+    try:
+        problem.solve(solver=solver, verbose=False, **options)
+    except cp.error.SolverError as exc:
+        if time_limit is not None:
+            # Some interfaces fail instead of reporting "no solution within the limit".
+            return MilpResult(None, "time_limit", np.nan, np.inf, time.perf_counter() - t0, n_rows, n_vars)
+        raise CamplaceError(f"the MILP solver {solver} failed: {exc}") from exc
+    elapsed = time.perf_counter() - t0
+
+    status = problem.status
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, cp.settings.INFEASIBLE_OR_UNBOUNDED):
+        return MilpResult(None, "infeasible", np.nan, np.nan, elapsed, n_rows, n_vars)
+    chosen = None
+    if x.value is not None and status in cp.settings.SOLUTION_PRESENT:
+        xv = np.asarray(x.value, dtype=float).ravel()
+        if xv.shape == (n,) and np.all(np.isfinite(xv)):
+            pick = np.flatnonzero(xv > 0.5)
+            if len(pick) == k and np.all(np.abs(xv - np.round(xv)) < 1e-3):
+                chosen = pick
+    stats = problem.solver_stats
+    extra = getattr(stats, "extra_stats", None)
+    if solver == "HIGHS" and extra is not None and getattr(extra, "primal_solution_status", 2) != 2:
+        chosen = None  # no feasible point (the time ran out first)
+    if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and chosen is not None:
+        gap = 0.0
+        reported = getattr(extra, "mip_gap", None)
+        if reported is not None and np.isfinite(reported):
+            gap = max(0.0, float(reported))
+        kind = "optimal"
+    elif chosen is not None:
+        reported = getattr(extra, "mip_gap", None)
+        gap = float(reported) if reported is not None else np.nan
+        kind = "time_limit"
+    elif status == cp.USER_LIMIT:
+        return MilpResult(None, "time_limit", np.nan, np.inf, elapsed, n_rows, n_vars)
+    else:
+        raise CamplaceError(f"the MILP solver {solver} returned status {status!r} without a solution")
+    objective = float(cost[chosen].sum())
+    return MilpResult(chosen, kind, objective, gap, elapsed, n_rows, n_vars)

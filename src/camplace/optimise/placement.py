@@ -1,0 +1,634 @@
+"""Choosing K candidates: least occlusion, then widest spread, then alternatives.
+
+This layer sees only :class:`~camplace.optimise.candidates.Candidates` (arrays) and the
+kept cameras as a :class:`Fixed` set of directions; it knows nothing of maps or labs, so
+the brute-force twin in the tests can drive it with random azimuths and costs.
+
+The programme (stage 1)
+-----------------------
+Binary ``x_i`` per candidate, ``sum x = K - (number kept)``, minimise ``sum cost_i x_i``,
+no two chosen cameras closer than ``min_separation_deg`` (and none that close to a kept
+camera: those candidates are removed before the solve).  Separation constraints are
+never listed pair by pair:
+
+- *azimuth*: candidates at the same azimuth (a wall's column) are interchangeable for
+  separation, so only the cheapest of each column can be in an optimal layout (ties: the
+  highest, then the first).  The model keeps one binary per distinct azimuth and one
+  constraint per maximal angular window (:func:`~.separation.azimuth_windows`, exact,
+  at most one row per distinct azimuth): a few hundred binaries and rows for thousands
+  of candidates.  (With ``min_separation_deg = 0`` nothing conflicts and every
+  candidate stays.)
+- *3d*: clique cuts ``sum x <= 1`` over spherical caps of diameter ``min_separation_deg``:
+  a fixed lattice of caps to start with, then lazily, for every pair of chosen cameras
+  that is too close, the cap centred on their midpoint (which contains the pair), and
+  solve again until the chosen cameras are all far enough apart.  The final solution is
+  optimal for a relaxation and feasible for the full problem, so it is optimal.
+
+Ties (stage 2)
+--------------
+Layouts whose cost is within ``tie_tolerance`` (relative) of the optimum are ties; among
+them the one with the widest smallest separation is returned (the paper: 90 degrees
+ideal, 45 the minimum; white regions "that also maximise the distance between adjacent
+cameras should be given preference").  It is a lexicographic second stage: the cost is
+bounded by ``C* (1 + tie_tolerance)``, candidates that cannot appear in such a layout are
+pruned, and the separation width is bisected (to ``SPREAD_RESOLUTION``) with the same
+exact formulation at the wider width; each probe still minimises cost.  Wider is better
+up to 360/K degrees around the target (cameras evenly spread; for ``'3d'`` the simplex
+bound ``arccos(-1/(K-1))``).  With two cameras the angle that is maximised is the one
+between their lines, ``min(a, 180 - a)``, up to 90 degrees: two cameras facing each
+other (180 degrees) see along the same line and give no depth.
+
+Alternatives (stage 3)
+----------------------
+The next best layouts, each by adding a cut to the stage-1 programme (all candidates,
+no column reduction) that forbids every layout found so far *and its near copies*:
+``sum over j in S of sum over i in N(j) of x_i <= |S| - 1``, where ``N(j)`` is every
+candidate within ``alternative_radius`` (default 0.25 m) of camera ``j``.  So an
+alternative must move at least one camera by more than that radius: sliding a camera
+one grid step (10 cm) is not an alternative.  Alternatives minimise cost only (no spread
+stage); their costs are non-decreasing, as each one adds a cut.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+
+from camplace.errors import CamplaceError, ConfigError, InfeasibleError
+from camplace.optimise import separation as sep
+from camplace.optimise.candidates import Candidates
+from camplace.optimise.milp import resolve_solver, solve_binary
+
+#: Degrees: the spread stage stops bisecting when the interval is this narrow.
+SPREAD_RESOLUTION = 0.25
+
+#: Metres: default radius of the neighbourhood an alternative must leave.
+ALTERNATIVE_RADIUS = 0.25
+
+_MAX_LAZY_ROUNDS = 200
+
+# Above this many candidates, the 3-D lazy cuts are first sought on the cheapest ones.
+_WARM_UP_SIZE = 1500
+
+
+@dataclass(frozen=True)
+class Fixed:
+    """Cameras that stay: names, azimuth (m,) [degrees], sight (m, 3) unit vectors from the
+    target, and their cost (m,) (NaN if not evaluated)."""
+
+    names: tuple[str, ...] = ()
+    azimuth: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sight: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    cost: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self):
+        m = len(self.names)
+        object.__setattr__(self, "names", tuple(self.names))
+        object.__setattr__(self, "azimuth", np.asarray(self.azimuth, dtype=float).reshape(m))
+        object.__setattr__(self, "sight", np.asarray(self.sight, dtype=float).reshape(m, 3))
+        cost = np.asarray(self.cost, dtype=float).reshape(-1)
+        object.__setattr__(self, "cost", cost if len(cost) == m else np.full(m, np.nan))
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+@dataclass(frozen=True)
+class Alternative:
+    """Another layout: the candidate indices placed, and their summed cost."""
+
+    chosen: tuple[int, ...]
+    cost: float
+
+
+@dataclass(frozen=True)
+class Placement:
+    """The outcome of :func:`place`.
+
+    ``chosen``: sorted candidate indices of the placed (new) cameras; ``cost``: their
+    summed cost; ``status``: 'optimal' or 'time_limit' (stage 1); ``gap``: stage 1's
+    relative optimality gap; ``time_s``: wall time of all stages; ``n_constraints``,
+    ``n_variables``: size of the stage-1 model as solved last; ``n_solves``: MILP solves
+    over all stages; ``min_separation_found``: smallest separation over the pairs that
+    involve a placed camera [degrees] (NaN for a single camera); ``spread``: what the
+    tie-break did; ``alternatives``: the next best distinct layouts.
+    """
+
+    chosen: tuple[int, ...]
+    cost: float
+    status: str
+    gap: float
+    time_s: float
+    n_constraints: int
+    n_variables: int
+    n_solves: int
+    min_separation_found: float
+    spread: dict
+    alternatives: tuple[Alternative, ...]
+    notes: tuple[str, ...] = ()
+
+
+def spread_cap(n_cameras: int, measure: str) -> float:
+    """Separation beyond which a wider spread is no better [degrees] (see the module
+    docstring): 90 for two cameras (their line angle), else 360/K (azimuth) or the simplex
+    angle arccos(-1/(K-1)) (3-D)."""
+    if n_cameras <= 1:
+        return 0.0
+    if n_cameras == 2:
+        return 90.0
+    if measure == "azimuth":
+        return 360.0 / n_cameras
+    return float(np.degrees(np.arccos(-1.0 / (n_cameras - 1))))
+
+
+def check_request(cameras, min_separation_deg, measure) -> tuple[int, float, str]:
+    """Validate the request's numbers; ConfigError names the option."""
+    try:
+        k = int(cameras)
+    except (TypeError, ValueError):
+        raise ConfigError(f"cameras must be a whole number, got {cameras!r}") from None
+    if k != cameras or k < 1:
+        raise ConfigError(f"cameras must be a whole number of at least 1, got {cameras!r}")
+    try:
+        s = float(min_separation_deg)
+    except (TypeError, ValueError):
+        raise ConfigError(f"min_separation_deg must be an angle in degrees, got {min_separation_deg!r}") from None
+    if not (0.0 <= s <= 180.0):
+        raise ConfigError(f"min_separation_deg must be between 0 and 180 degrees, got {min_separation_deg!r}")
+    if measure not in sep.MEASURES:
+        raise ConfigError(f"separation must be one of {', '.join(sep.MEASURES)}, got {measure!r}")
+    return k, s, measure
+
+
+def _measure_words(measure: str) -> str:
+    return "azimuth" if measure == "azimuth" else "3-D"
+
+
+class _Context:
+    """What every stage needs: the data, the options, the clock and the counters."""
+
+    def __init__(self, cands, fixed, measure, min_sep, solver, time_limit):
+        self.c = cands
+        self.fixed = fixed
+        self.measure = measure
+        self.min_sep = min_sep
+        self.solver = solver
+        self.t0 = time.perf_counter()
+        self.deadline = None if time_limit is None else self.t0 + float(time_limit)
+        positive = cands.cost[np.isfinite(cands.cost)]
+        top = float(np.abs(positive).max()) if len(positive) else 0.0
+        self.scale = top if top > 0 else 1.0
+        self.n_solves = 0
+        # Cap centres found by the lazy 3-D cuts, kept for later solves: a cap of radius
+        # w/2 is a clique at width w wherever it is centred, so they stay valid.
+        self.cap_centres = {False: [], True: []}
+
+    def remaining(self) -> float | None:
+        if self.deadline is None:
+            return None
+        return self.deadline - time.perf_counter()
+
+    def out_of_time(self) -> bool:
+        r = self.remaining()
+        return r is not None and r <= 0
+
+    # ------------------------------------------------------------------ geometry
+
+    def separations(self, idx: np.ndarray, line: bool = False) -> np.ndarray:
+        """(n, n) separations between candidates ``idx`` under the active measure."""
+        c = self.c
+        if self.measure == "azimuth":
+            return sep.circular_difference(c.azimuth[idx][:, None], c.azimuth[idx][None, :], 180.0 if line else 360.0)
+        a = sep.sight_angle(c.sight[idx][:, None, :], c.sight[idx][None, :, :])
+        return sep.line_angle(a) if line else a
+
+    def to_fixed(self, idx: np.ndarray, line: bool = False) -> np.ndarray:
+        """(n, m) separations between candidates ``idx`` and the kept cameras."""
+        c, f = self.c, self.fixed
+        if self.measure == "azimuth":
+            return sep.circular_difference(c.azimuth[idx][:, None], f.azimuth[None, :], 180.0 if line else 360.0)
+        a = sep.sight_angle(c.sight[idx][:, None, :], f.sight[None, :, :])
+        return sep.line_angle(a) if line else a
+
+    def clear_of_fixed(self, idx: np.ndarray, width: float, line: bool = False) -> np.ndarray:
+        """The candidates of ``idx`` at least ``width`` from every kept camera."""
+        if not len(self.fixed) or width <= sep.ANGLE_TOL:
+            return idx
+        d = self.to_fixed(idx, line)
+        return idx[~np.any(sep.conflicts(d, width), axis=1)]
+
+    def min_separation(self, chosen, line: bool = False) -> float:
+        """Smallest separation over pairs involving at least one placed camera."""
+        chosen = np.asarray(chosen, dtype=np.int64)
+        vals = []
+        if len(chosen) >= 2:
+            d = self.separations(chosen, line)
+            vals.append(d[np.triu_indices(len(chosen), 1)])
+        if len(chosen) and len(self.fixed):
+            vals.append(self.to_fixed(chosen, line).ravel())
+        vals = [v for v in vals if len(v)]
+        return float(np.concatenate(vals).min()) if vals else float("nan")
+
+    # ------------------------------------------------------------------ one solve
+
+    def solve(self, idx, k, width, *, line_width=None, bound=None, cuts=(), reduce=True):
+        """Cheapest ``k`` of candidates ``idx`` pairwise at least ``width`` apart and, if
+        ``line_width`` is given, with line angles at least that; with an optional cost
+        ``bound`` and no-good ``cuts`` (lists of (member indices, rhs)).  Returns (chosen
+        global indices or None, MilpResult of the last solve or None)."""
+        idx = np.asarray(idx, dtype=np.int64)
+        if self.measure == "azimuth":
+            return self._solve_azimuth(idx, k, width, line_width, bound, cuts, reduce)
+        return self._solve_3d(idx, k, width, line_width, bound, cuts)
+
+    def _extra_rows(self, idx, bound, cuts):
+        rows, rhs = [], []
+        pos = {int(g): i for i, g in enumerate(idx)}
+        if bound is not None:
+            rows.append(sparse.csr_matrix(self.c.cost[idx][None, :] / self.scale))
+            rhs.append(bound / self.scale)
+        for members, r in cuts:
+            cols = sorted({pos[int(m)] for m in members if int(m) in pos})
+            if cols:
+                rows.append(sparse.csr_matrix((np.ones(len(cols)), (np.zeros(len(cols), int), cols)), shape=(1, len(idx))))
+                rhs.append(r)
+        return rows, rhs
+
+    def _run(self, cost, k, rows, rhs, **kw):
+        self.n_solves += 1
+        a = sparse.vstack(rows).tocsr() if rows else None
+        b = np.array(rhs, dtype=float) if rows else None
+        return solve_binary(cost, k, rows=a, rhs=b, solver=self.solver, time_limit=self.remaining_for_solver(), **kw)
+
+    def remaining_for_solver(self):
+        r = self.remaining()
+        return None if r is None else max(r, 1e-3)
+
+    def _violations(self, chosen, width, line_width):
+        """Pairs (i, j) of positions in ``chosen`` that break either separation."""
+        k = len(chosen)
+        bad = np.zeros((k, k), dtype=bool)
+        if width > sep.ANGLE_TOL:
+            bad |= sep.conflicts(self.separations(chosen), width)
+        if line_width is not None and line_width > sep.ANGLE_TOL:
+            bad |= sep.conflicts(self.separations(chosen, line=True), line_width)
+        return np.nonzero(np.triu(bad, 1))
+
+    def _solve_azimuth(self, idx, k, width, line_width, bound, cuts, reduce):
+        c = self.c
+        active = width > sep.ANGLE_TOL
+        use_line = line_width is not None and line_width > sep.ANGLE_TOL
+        if reduce and (active or use_line) and not cuts:
+            # One candidate per distinct azimuth: the cheapest, then the highest, then the first.
+            group = np.unique(c.azimuth[idx], return_inverse=True)[1]
+            order = np.lexsort((idx, -c.height[idx], c.cost[idx], group))
+            first = np.ones(len(order), dtype=bool)
+            first[1:] = group[order][1:] != group[order][:-1]
+            idx = idx[order[first]]  # sorted by azimuth
+        if len(idx) < k:
+            return None, None
+        rows, rhs = self._extra_rows(idx, bound, cuts)
+        groups = windows = None
+        if active:
+            gaz, inverse = np.unique(c.azimuth[idx], return_inverse=True)
+            windows = sep.azimuth_windows(gaz, width)
+            if len(gaz) < len(idx):
+                groups = sparse.csr_matrix(
+                    (np.ones(len(idx)), (inverse, np.arange(len(idx)))), shape=(len(gaz), len(idx))
+                )
+            else:
+                windows = windows[:, inverse]  # one item per azimuth: windows on the items
+        if use_line:
+            gal, inverse = np.unique(c.azimuth[idx] % 180.0, return_inverse=True)
+            wl = sep.azimuth_windows(gal, line_width, period=180.0)
+            if wl.shape[0]:
+                rows.append(sparse.csr_matrix(wl[:, inverse]))
+                rhs.extend([1.0] * wl.shape[0])
+        res = self._run(c.cost[idx] / self.scale, k, rows, rhs, groups=groups, windows=windows)
+        if res.chosen is None:
+            return None, res
+        chosen = np.sort(idx[res.chosen])
+        if len(self._violations(chosen, width, line_width)[0]):
+            raise AssertionError("azimuth windows let a conflicting pair through")  # pragma: no cover
+        return chosen, res
+
+    def _solve_3d(self, idx, k, width, line_width, bound, cuts, warm=True):
+        c = self.c
+        if len(idx) < k:
+            return None, None
+        if warm and len(idx) > _WARM_UP_SIZE and width > sep.ANGLE_TOL:
+            # Most lazy rounds are spent where the cheap candidates are: find those cuts
+            # on the cheapest quarter first (small, fast models), then solve them all.
+            cheap = idx[np.argsort(c.cost[idx], kind="stable")[: max(_WARM_UP_SIZE, len(idx) // 4)]]
+            self._solve_3d(np.sort(cheap), k, width, line_width, None, (), warm=False)
+        base_rows, base_rhs = self._extra_rows(idx, bound, cuts)
+        sight = c.sight[idx]
+        widths = [(w, line) for w, line in ((width, False), (line_width, True)) if w is not None and w > sep.ANGLE_TOL]
+        caps = []
+        for w, line in widths:
+            # A lattice of cap centres half the width apart covers the closest pairs; the
+            # lazy cuts take the rest.  (Denser lattices cover more pairs but make every
+            # solve slower, and save few rounds: the rounds are spent on pairs just under
+            # the width, which no lattice covers.)
+            step = np.radians(w) / 2.0
+            n_centres = int(min(20000, max(12, np.ceil(4 * np.pi / step**2))))
+            centres = sep.fibonacci_sphere(n_centres)
+            if self.cap_centres[line]:
+                centres = np.vstack([centres, np.array(self.cap_centres[line])])
+            caps.append(sep.cap_cliques(sight, centres, w, line))
+        res = None
+        for _ in range(_MAX_LAZY_ROUNDS):
+            cap_rows = [m for m in caps if m.shape[0]]
+            n_caps = sum(m.shape[0] for m in cap_rows)
+            res = self._run(c.cost[idx] / self.scale, k, base_rows + cap_rows, base_rhs + [1.0] * n_caps)
+            if res.chosen is None:
+                return None, res
+            bad_i, bad_j = self._violations(idx[res.chosen], width, line_width)
+            if not len(bad_i):
+                return np.sort(idx[res.chosen]), res
+            for a, b in zip(res.chosen[bad_i], res.chosen[bad_j]):
+                s1, s2 = sight[a], sight[b]
+                for w, line in widths:
+                    if line:
+                        d = sep.line_angle(sep.sight_angle(s1, s2))
+                        centre = sep.midpoint(s1, -s2 if float(s1 @ s2) < 0 else s2)
+                    else:
+                        d = sep.sight_angle(s1, s2)
+                        centre = sep.midpoint(s1, s2)
+                    if d < w - sep.ANGLE_TOL:
+                        self.cap_centres[line].append(centre)
+                        caps.append(sep.cap_cliques(sight, centre[None, :], w, line))
+            if self.out_of_time():
+                return None, res
+        raise CamplaceError(  # pragma: no cover - a safety net
+            f"the 3-D separation cuts did not settle in {_MAX_LAZY_ROUNDS} rounds; try 'azimuth' separation"
+        )
+
+
+def place(
+    cands: Candidates,
+    cameras: int,
+    *,
+    fixed: Fixed | None = None,
+    measure: str = "azimuth",
+    min_separation_deg: float = 45.0,
+    solver: str | None = None,
+    time_limit: float | None = None,
+    tie_tolerance: float = 1e-6,
+    spread: bool = True,
+    alternatives: int = 0,
+    alternative_radius: float = ALTERNATIVE_RADIUS,
+) -> Placement:
+    """Choose ``cameras - len(fixed)`` candidates: least summed cost, every pair (and every
+    candidate to every kept camera) at least ``min_separation_deg`` apart.
+
+    Parameters
+    ----------
+    cands : Candidates
+    cameras : int
+        Total number of cameras, kept ones included.
+    fixed : Fixed, optional
+        Kept cameras.
+    measure : {'azimuth', '3d'}
+    min_separation_deg : float
+        Minimum separation [degrees].
+    solver : str, optional
+        cvxpy MILP solver name; default HiGHS.
+    time_limit : float, optional
+        Wall-time budget [s] for all stages together.
+    tie_tolerance : float
+        Relative cost tolerance of the spread stage (0 = exact ties only).
+    spread : bool
+        Run the spread stage.
+    alternatives : int
+        Number of alternative layouts wanted.
+    alternative_radius : float
+        Radius [m] an alternative must move at least one camera beyond.
+
+    Raises
+    ------
+    InfeasibleError
+        With one line naming the constraint that cannot be met.
+    """
+    fixed = Fixed() if fixed is None else fixed
+    k_total, min_sep, measure = check_request(cameras, min_separation_deg, measure)
+    solver = resolve_solver(solver, time_limit)
+    if not (tie_tolerance >= 0):
+        raise ConfigError(f"tie_tolerance must be at least 0, got {tie_tolerance!r}")
+    if int(alternatives) != alternatives or alternatives < 0:
+        raise ConfigError(f"alternatives must be a whole number of at least 0, got {alternatives!r}")
+    if not (alternative_radius >= 0):
+        raise ConfigError(f"alternative_radius must be at least 0 m, got {alternative_radius!r}")
+    ctx = _Context(cands, fixed, measure, min_sep, solver, time_limit)
+    m = len(fixed)
+    k = k_total - m
+    words = _measure_words(measure)
+    _check_fixed(ctx, k_total)
+    if k == 0:
+        return Placement((), 0.0, "optimal", 0.0, 0.0, 0, 0, 0, ctx.min_separation([]), {"stage": "none"}, ())
+
+    allowed = ctx.clear_of_fixed(np.arange(cands.n), min_sep)
+    _check_fit(ctx, k_total, k, allowed, words)
+
+    # Stage 1: least occlusion.
+    chosen, res = ctx.solve(allowed, k, min_sep)
+    if chosen is None:
+        if res is not None and res.status == "time_limit":
+            raise InfeasibleError(
+                f"no layout found within the time limit of {time_limit:g} s: "
+                f"allow more time or use a coarser candidate spacing"
+            )
+        raise InfeasibleError(_infeasible_message(ctx, k_total, k, allowed, words))
+    stage1 = res
+    cost = float(cands.cost[chosen].sum())
+    notes = []
+    if stage1.status == "time_limit":
+        notes.append("stage 1 stopped at the time limit: the layout may not be optimal")
+
+    # Stage 2: widest spread among ties.
+    spread_info = {"stage": "skipped"}
+    if spread and stage1.status == "optimal" and k_total >= 2:
+        chosen, spread_info = _spread(ctx, chosen, cost, k, k_total, allowed, tie_tolerance)
+        cost = float(cands.cost[chosen].sum())
+
+    # Stage 3: alternatives.
+    alts = []
+    if alternatives and not ctx.out_of_time():
+        alts = _alternatives(ctx, chosen, k, allowed, int(alternatives), float(alternative_radius), notes)
+
+    return Placement(
+        chosen=tuple(int(i) for i in chosen),
+        cost=cost,
+        status=stage1.status,
+        gap=stage1.gap,
+        time_s=time.perf_counter() - ctx.t0,
+        n_constraints=stage1.n_rows,
+        n_variables=stage1.n_vars,
+        n_solves=ctx.n_solves,
+        min_separation_found=ctx.min_separation(chosen),
+        spread=spread_info,
+        alternatives=tuple(alts),
+        notes=tuple(notes),
+    )
+
+
+def _check_fixed(ctx: _Context, k_total: int) -> None:
+    f = ctx.fixed
+    m = len(f)
+    if k_total < m:
+        raise InfeasibleError(
+            f"{k_total} camera{'s' if k_total != 1 else ''} requested but {m} are kept "
+            f"({', '.join(f.names)}): ask for at least {m}"
+        )
+    if m >= 2 and ctx.min_sep > sep.ANGLE_TOL:
+        if ctx.measure == "azimuth":
+            d = sep.circular_difference(f.azimuth[:, None], f.azimuth[None, :])
+        else:
+            d = sep.sight_angle(f.sight[:, None, :], f.sight[None, :, :])
+        bad = np.triu(sep.conflicts(d, ctx.min_sep), 1)
+        if bad.any():
+            dd = np.where(bad, d, np.inf)
+            i, j = np.unravel_index(np.argmin(dd), dd.shape)
+            raise InfeasibleError(
+                f"kept cameras {f.names[i]} and {f.names[j]} are {d[i, j]:.1f}° apart "
+                f"({_measure_words(ctx.measure)}), below the {ctx.min_sep:g}° minimum separation"
+            )
+
+
+def _who(k_total: int, fixed: Fixed) -> str:
+    s = f"{k_total} camera{'s' if k_total != 1 else ''}"
+    if len(fixed):
+        s += f" ({len(fixed)} kept: {', '.join(fixed.names)})"
+    return s
+
+
+def _check_fit(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: str) -> None:
+    c, f, s = ctx.c, ctx.fixed, ctx.min_sep
+    surfaces = ", ".join(c.surface_names) if any(c.surface_names) else "the candidates"
+    if len(allowed) == 0:
+        raise InfeasibleError(
+            f"no candidate left: every candidate is within {s:g}° ({words}) of a kept camera "
+            f"({', '.join(f.names)})"
+        )
+    if ctx.measure == "azimuth" and s > sep.ANGLE_TOL:
+        circle = int(np.floor(360.0 / s + 1e-9))
+        if k_total > circle:
+            raise InfeasibleError(
+                f"{k_total} cameras at {s:g}° minimum azimuth separation cannot fit: "
+                f"at most {circle} fit around the target (360°/{s:g}°)"
+            )
+        fit = sep.max_fit_azimuth(c.azimuth[allowed], s, f.azimuth)
+        if k > fit:
+            if len(f):
+                raise InfeasibleError(
+                    f"{_who(k_total, f)} at {s:g}° minimum azimuth separation cannot fit: "
+                    f"at most {fit} more fit beside the kept cameras on {surfaces}"
+                )
+            raise InfeasibleError(
+                f"{k_total} cameras at {s:g}° minimum azimuth separation cannot fit: "
+                f"at most {fit} fit on {surfaces}"
+            )
+    elif k > len(allowed):
+        raise InfeasibleError(
+            f"{_who(k_total, f)} cannot fit: only {len(allowed)} candidate"
+            f"{'s are' if len(allowed) != 1 else ' is'} left on {surfaces}"
+        )
+
+
+def _infeasible_message(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: str) -> str:
+    f = ctx.fixed
+    tail = f" and from the kept cameras {', '.join(f.names)}" if len(f) else ""
+    return (
+        f"{_who(k_total, f)} at {ctx.min_sep:g}° minimum {words} separation cannot fit: "
+        f"no {k} of the {len(allowed)} candidates are {ctx.min_sep:g}° apart from each other{tail}"
+    )
+
+
+def _spread(ctx, chosen, cost, k, k_total, allowed, tie_tolerance):
+    """Stage 2: among layouts within the tie tolerance, the widest smallest separation."""
+    c = ctx.c
+    line = k_total == 2
+    cap = spread_cap(k_total, ctx.measure)
+    bound = cost * (1.0 + tie_tolerance) + 1e-9 * ctx.scale
+    current = ctx.min_separation(chosen, line)
+    info = {"stage": "tie-break", "cap_deg": cap, "measure": "line angle" if line else "separation", "probes": 0}
+    if not np.isfinite(current) or current >= cap - 1e-9:
+        info.update(stage="already widest", min_separation_deg=current)
+        return chosen, info
+    # Candidates that can be in a layout within the bound, whatever the separation.
+    a_cost = c.cost[allowed]
+    order = np.sort(a_cost)
+    s_k, s_k1 = order[:k].sum(), order[: k - 1].sum()
+    rank = np.empty(len(allowed), dtype=np.int64)
+    rank[np.lexsort((allowed, a_cost))] = np.arange(len(allowed))
+    others = np.where(rank < k - 1, s_k - a_cost, s_k1)
+    ties = allowed[a_cost + others <= bound]
+    info["tie_candidates"] = int(len(ties))
+    if len(ties) <= k:
+        info.update(stage="unique optimum", min_separation_deg=current)
+        return chosen, info
+    # Probe just above the current spread first (a unique optimum is proven in one
+    # probe), then the cap (evenly spread ties in one more), then bisect between.
+    best, lo, hi = chosen, current, cap
+    probe = min(cap, lo + SPREAD_RESOLUTION)
+    first = True
+    while True:
+        if ctx.out_of_time():
+            info["stopped"] = "time limit"
+            break
+        pool = ctx.clear_of_fixed(ties, probe, line)
+        got = None
+        if len(pool) >= k:
+            if line:
+                got, _ = ctx.solve(pool, k, ctx.min_sep, line_width=probe, bound=bound)
+            else:
+                got, _ = ctx.solve(pool, k, max(probe, ctx.min_sep), bound=bound)
+        info["probes"] += 1
+        if got is not None and float(c.cost[got].sum()) <= bound + 1e-7 * ctx.scale:
+            best = got
+            lo = max(probe, ctx.min_separation(got, line))
+        else:
+            hi = probe
+        if hi - lo <= SPREAD_RESOLUTION or lo >= cap - 1e-9:
+            break
+        probe = cap if first else 0.5 * (lo + hi)
+        first = False
+    info["min_separation_deg"] = ctx.min_separation(best, line)
+    return best, info
+
+
+def _neighbourhoods(ctx, layout, allowed, radius):
+    pos = ctx.c.position
+    out = []
+    for j in layout:
+        d = np.linalg.norm(pos[allowed] - pos[j], axis=1)
+        members = allowed[d <= radius + 1e-9]
+        if j not in set(members.tolist()):
+            members = np.append(members, j)
+        out.append(members)
+    return out
+
+
+def _alternatives(ctx, chosen, k, allowed, count, radius, notes):
+    cuts = []
+    found = []
+    layouts = [np.asarray(chosen)]
+    for _ in range(count):
+        if ctx.out_of_time():
+            notes.append("alternatives stopped at the time limit")
+            break
+        hoods = _neighbourhoods(ctx, layouts[-1], allowed, radius)
+        cuts.append((np.concatenate(hoods), len(layouts[-1]) - 1))
+        got, res = ctx.solve(allowed, k, ctx.min_sep, cuts=cuts, reduce=False)
+        if got is None:
+            if res is not None and res.status == "time_limit":
+                notes.append("alternatives stopped at the time limit")
+            else:
+                notes.append(f"only {len(found)} alternative layout{'s' if len(found) != 1 else ''} exist")
+            break
+        found.append(Alternative(tuple(int(i) for i in got), float(ctx.c.cost[got].sum())))
+        layouts.append(got)
+    return found
