@@ -12,7 +12,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from camplace.errors import CamplaceWarning, ConfigError
+from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
 from camplace.model import AXES, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import (
@@ -21,6 +21,7 @@ from camplace.optimise.candidates import (
     build_candidates,
     check_spacing,
     check_statistic,
+    mountable_surfaces,
     patch_bounds,
     patch_cost,
     wall_names,
@@ -57,8 +58,9 @@ def score_position(
     name: str = "camera",
 ) -> tuple[float, str, float]:
     """Occlusion cost of a camera at ``position`` [m]: the ``statistic`` over the
-    ``spacing`` square patch of map cells around its foot on ``surface`` (or on the
-    nearest mapped room surface).  Returns (cost, surface name, distance [m] from it).
+    ``spacing`` square patch of map cells around its foot on ``surface`` (or, when it
+    names no mapped surface, on the nearest mountable one, where the candidates are).
+    Returns (cost, surface name, distance [m] from it).
 
     The same patch rule as the candidates', so a camera at a candidate's position scores
     that candidate's cost.
@@ -69,7 +71,10 @@ def score_position(
     if surface and surface in omap.surfaces:
         names = [surface]
     else:
-        names = [n for n in omap.surfaces if not n.startswith(VOLUME_PREFIX)] or list(omap.surfaces)
+        try:
+            names = list(mountable_surfaces(omap, lab))
+        except (ConfigError, InfeasibleError):
+            names = [n for n in omap.surfaces if not n.startswith(VOLUME_PREFIX)] or list(omap.surfaces)
     if not names:
         return float("nan"), "", float("nan")
     dists = [(_rectangle_distance(omap.surfaces[n].surface, p), n) for n in names]
