@@ -1,0 +1,456 @@
+"""Predicted visibility: hand-built geometry with known answers, the figures on literal
+arrays, the kernel against its naive twin, and agreement with the occlusion map."""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import naive_visibility
+from camplace.errors import CamplaceWarning, ConfigError
+from camplace.model import Box, Camera, Lab, Layout, Trial
+from camplace.visibility import (
+    HIDDEN,
+    MERGED,
+    MISSING,
+    OUTSIDE,
+    Visibility,
+    merge_margin_rad,
+    pixel_angle_deg,
+    predict_states,
+    visibility,
+)
+
+R = 0.007  # [m] a 14 mm marker
+
+
+def _trial(points, radius=R, name="t"):
+    pos = np.asarray(points, dtype=float)
+    if pos.ndim == 2:
+        pos = pos[None]
+    labels = [f"M{i}" for i in range(pos.shape[1])]
+    return Trial(name, labels, pos, 100.0, np.arange(pos.shape[0]), radius)
+
+
+def _layout(*positions, target=None):
+    return Layout(tuple(Camera(f"cam{i + 1}", p) for i, p in enumerate(positions)), target=target, name="L")
+
+
+# ----------------------------------------------------------------------------- known answers
+
+
+def test_marker_directly_behind_another_is_lost_and_the_near_one_seen():
+    trial = _trial([[0.0, 0, 1], [0.1, 0, 1]])
+    v = visibility(_layout([3.0, 0, 1], [-3.0, 0, 1]), trial)
+    # from +x, M0 is behind M1; from -x, M1 is behind M0
+    assert v.state[:, 0].tolist() == [[HIDDEN, 0], [0, HIDDEN]]
+    assert v.lost[:, 0].tolist() == [[True, False], [False, True]]
+
+
+def test_side_by_side_seen_from_the_front_and_from_the_side():
+    trial = _trial([[0.0, -0.05, 1], [0.0, 0.05, 1]])
+    front, side = [3.0, 0, 1], [0.0, 3.0, 1]
+    v = visibility(_layout(front, side), trial)
+    assert v.seen[0, 0].tolist() == [True, True]  # the front: both seen
+    assert v.state[1, 0].tolist() == [HIDDEN, 0]  # the side: M0 behind M1
+    assert v.n_seeing()[0].tolist() == [1, 2]
+
+
+def test_partly_overlapping_discs_merge_and_both_are_lost():
+    # seen from 3 m, 0.009 m off the line of sight: discs overlap, neither contains the other
+    trial = _trial([[0.0, 0, 1], [0.1, 0.009, 1]])
+    v = visibility(_layout([3.0, 0, 1]), trial)
+    assert v.state[0, 0].tolist() == [MERGED, MERGED]
+    # just clear of each other: the angle exceeds the summed angular radii
+    trial = _trial([[0.0, 0, 1], [0.1, 0.0145, 1]])
+    assert visibility(_layout([3.0, 0, 1]), trial).state[0, 0].tolist() == [0, 0]
+
+
+def test_hidden_needs_the_far_disc_entirely_inside_the_near_one():
+    cam = np.array([3.0, 0, 1])
+    near, far = np.array([0.1, 0, 1]), np.array([0.0, 0, 1])
+    a_near = math.asin(R / np.linalg.norm(near - cam))
+    a_far = math.asin(R / np.linalg.norm(far - cam))
+    d = np.linalg.norm(far - cam)
+    for frac, expect in ((0.9, [HIDDEN, 0]), (1.1, [MERGED, MERGED])):
+        off = d * math.tan(frac * (a_near - a_far))  # angle = frac * (a_near - a_far)
+        trial = _trial([far + [0, off, 0], near])
+        assert visibility(_layout(cam), trial).state[0, 0].tolist() == expect, frac
+
+
+def test_missing_markers_are_neither_seen_nor_lost_and_hide_nothing():
+    trial = _trial([[[0.0, 0, 1], [0.1, 0, 1]], [[0.0, 0, 1], [np.nan, np.nan, np.nan]]])
+    v = visibility(_layout([3.0, 0, 1]), trial)
+    assert v.state[0].tolist() == [[HIDDEN, 0], [0, MISSING]]
+    assert v.valid.tolist() == [[True, True], [True, False]]
+    assert not v.lost[0, 1, 1] and not v.seen[0, 1, 1]
+
+
+def test_overlapping_spheres_are_skipped_with_a_warning():
+    trial = _trial([[0.0, 0, 1], [0.005, 0, 1], [0.3, 0, 1]])
+    with pytest.warns(CamplaceWarning, match=r"skipped 1 of 3 \(frame, marker pair\) samples .* spheres overlap"):
+        v = visibility(_layout([0.0, 3.0, 1]), trial)
+    assert v.n_overlapping == 1
+    assert v.seen[0, 0].tolist() == [True, True, True]
+    visibility(_layout([0.0, 3.0, 1]), trial, warn=False)  # no warning
+
+
+def test_doctest_geometry_and_translation():
+    trial = _trial([[0.0, 0, 0], [0.1, 0, 0]])
+    shifted = _trial([[10.0, -4, 2], [10.1, -4, 2]])
+    a = visibility(_layout([3.0, 0, 0], [0.05, 3.0, 0]), trial)
+    b = visibility(_layout([13.0, -4, 2], [10.05, -1.0, 2]), shifted)
+    assert np.array_equal(a.state, b.state)
+
+
+# ----------------------------------------------------------------------------- margin and view
+
+
+def test_merge_margin_in_degrees():
+    # side by side 0.1 m apart, seen from 3 m in front: 1.909° apart, discs 0.134° each
+    trial = _trial([[0.0, -0.05, 1], [0.0, 0.05, 1]])
+    cam = [3.0, 0, 1]
+    d = math.hypot(3.0, 0.05)
+    angle = math.degrees(2 * math.atan(0.05 / 3.0))
+    discs = 2 * math.degrees(math.asin(R / d))
+    need = angle - discs  # the margin at which they start to merge
+    assert visibility(_layout(cam), trial, merge_margin_deg=need - 1e-6).seen[0, 0].all()
+    v = visibility(_layout(cam), trial, merge_margin_deg=need + 1e-6)
+    assert v.state[0, 0].tolist() == [MERGED, MERGED]
+    assert v.merge_margin_deg == pytest.approx(need + 1e-6)
+
+
+def test_merge_margin_in_pixels():
+    assert pixel_angle_deg(1000, 90) == pytest.approx(math.degrees(math.atan(2 / 1000)))
+    assert merge_margin_rad(margin_px=3, resolution_px=1000, fov_deg=90) == pytest.approx(
+        math.radians(3 * pixel_angle_deg(1000, 90))
+    )
+    trial = _trial([[0.0, -0.05, 1], [0.0, 0.05, 1]])
+    # 1.909° apart: 15 px of 0.1146° (1000 px over 90°) merge them, 14 px do not
+    lay = _layout([3.0, 0, 1], target=[0, 0, 1])
+    assert visibility(lay, trial, merge_margin_px=14, resolution_px=1000, fov_deg=90).seen.all()
+    assert visibility(lay, trial, merge_margin_px=15, resolution_px=1000, fov_deg=90).lost.all()
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(merge_margin_px=3), "needs the camera's resolution and field of view"),
+        (dict(merge_margin_deg=1, merge_margin_px=3), "in degrees or in pixels, not both"),
+        (dict(merge_margin_deg=-1), "-1° is not allowed; expected an angle >= 0 and < 90 degrees"),
+        (dict(merge_margin_deg=float("nan")), "nan° is not allowed"),
+        (dict(fov_deg=0), "field of view: 0 is not allowed"),
+        (dict(merge_margin_px=2, resolution_px=0, fov_deg=60), "resolution: 0 is not allowed"),
+    ],
+)
+def test_bad_margins_and_views_say_why(kwargs, message):
+    lay = _layout([3.0, 0, 1], target=[0, 0, 1])
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        visibility(lay, _trial([[0.0, 0, 1]]), **kwargs)
+
+
+def test_field_of_view_aimed_at_the_target():
+    trial = _trial([[0.0, 0, 0], [0.0, 3.0, 0]])  # the second is 45° off the optical axis
+    lay = _layout([3.0, 0, 0], target=[0, 0, 0])
+    assert visibility(lay, trial, fov_deg=60).state[0, 0].tolist() == [0, OUTSIDE]
+    assert visibility(lay, trial, fov_deg=100).state[0, 0].tolist() == [0, 0]
+    assert visibility(lay, trial).seen.all()
+    # the target comes from the lab when the layout has none
+    lab = Lab(room=Box([-5, -5, 0], [5, 5, 3]), target=[0, 0, 0])
+    assert visibility(_layout([3.0, 0, 0]), trial, lab=lab, fov_deg=60).state[0, 0].tolist() == [0, OUTSIDE]
+    with pytest.raises(ConfigError, match="field of view: the cameras need a target"):
+        visibility(_layout([3.0, 0, 0]), trial, fov_deg=60)
+
+
+def test_a_marker_outside_the_view_hides_nothing():
+    # camera at the origin looking along +x with a 60° view; the near marker's centre is
+    # just outside the view, the far one just inside, and their discs overlap
+    near = [math.cos(math.radians(30.1)), math.sin(math.radians(30.1)), 0]
+    far = [2 * math.cos(math.radians(29.8)), 2 * math.sin(math.radians(29.8)), 0]
+    trial = _trial([near, far])
+    lay = _layout([0.0, 0, 0], target=[5, 0, 0])
+    assert visibility(lay, trial).state[0, 0].tolist() == [MERGED, MERGED]
+    assert visibility(lay, trial, fov_deg=60).state[0, 0].tolist() == [OUTSIDE, 0]
+
+
+def test_layout_errors():
+    trial = _trial([[0.0, 0, 1]])
+    with pytest.raises(ConfigError, match="camera name 'a' is used twice"):
+        visibility(Layout((Camera("a", [1, 0, 0]), Camera("a", [2, 0, 0])), name="L"), trial)
+    with pytest.raises(ConfigError, match="no camera"):
+        visibility(Layout((), name="L"), trial)
+    with pytest.raises(ConfigError, match="sits on its target"):
+        visibility(_layout([0.0, 0, 1], target=[0, 0, 1]), trial, fov_deg=60)
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def _vis(seen_rows, valid=None, segment=None, rates=(100.0,)):
+    """A Visibility from literal rows: 1 = seen, 0 = lost (merged), per camera and frame,
+    for one marker; ``valid`` marks frames where the marker is in the data."""
+    seen = np.array(seen_rows, dtype=bool)  # (C, F)
+    n_cams, n_frames = seen.shape
+    valid = np.ones(n_frames, dtype=bool) if valid is None else np.array(valid, dtype=bool)
+    state = np.where(seen, 0, MERGED).astype(np.uint8)
+    state[:, ~valid] = MISSING
+    segment = np.zeros(n_frames, dtype=int) if segment is None else np.array(segment)
+    trials = tuple(f"t{i}" for i in range(segment.max() + 1))
+    return Visibility(
+        layout="L", cameras=tuple(f"c{i}" for i in range(n_cams)), labels=("RHEE",), state=state[:, :, None],
+        frames=np.arange(n_frames), segment=segment, trials=trials, rates=rates * len(trials),
+    )
+
+
+def test_figures_on_a_literal_pattern():
+    v = _vis([[1, 1, 0, 0, 1, 1, 1, 0],
+              [1, 0, 1, 0, 1, 1, 1, 1],
+              [1, 1, 1, 1, 0, 0, 0, 1]])
+    assert v.n_seeing()[:, 0].tolist() == [3, 2, 2, 1, 2, 2, 2, 2]
+    assert v.frames_below().tolist() == [1]  # frame 3: one camera only
+    assert v.transitions().tolist() == [[3], [4], [2]]
+    assert v.count_changes().tolist() == [3]  # 3->2, 2->1, 1->2
+    assert v.longest_gap().tolist() == [[2], [1], [3]]
+    assert v.longest_unreconstructed().tolist() == [1]
+    assert v.camera_loss_percent().tolist() == pytest.approx([300 / 8, 200 / 8, 300 / 8])
+    assert v.marker_loss_percent()[:, 0].tolist() == pytest.approx([37.5, 25.0, 37.5])
+    assert v.most_lost_marker() == "RHEE"
+
+
+def test_gaps_in_the_data_are_not_transitions_and_end_runs():
+    v = _vis([[0, 0, 1, 0, 0, 0], [0, 0, 1, 0, 0, 0]], valid=[1, 1, 0, 1, 1, 1])
+    # frame 2 is missing: the camera's 'seen' there means nothing
+    assert v.transitions().tolist() == [[0], [0]]
+    assert v.longest_gap().tolist() == [[3], [3]]
+    assert v.frames_below().tolist() == [5]
+    assert v.longest_unreconstructed().tolist() == [3]
+    assert v.marker_loss_percent()[:, 0].tolist() == [100.0, 100.0]
+
+
+def test_runs_and_transitions_stop_at_trial_boundaries():
+    v = _vis([[1, 0, 0, 0, 0, 1]], segment=[0, 0, 0, 1, 1, 1])
+    assert v.transitions().tolist() == [[2]]  # 1->0 in t0, 0->1 in t1; not across
+    assert v.longest_gap().tolist() == [[2]]  # 2 + 2, not 4
+    assert v.longest_unreconstructed().tolist() == [3]  # one camera: every frame, 3 + 3, not 6
+
+
+def test_concat_unions_labels_and_keeps_trials_apart():
+    a = visibility(_layout([3.0, 0, 1]), _trial([[0.0, 0, 1], [0.1, 0, 1]], name="a"))
+    t = Trial("b", ("M1", "X"), np.array([[[0.1, 0, 1], [0.0, 0, 1]]] * 2), 50.0, [4, 5], R)
+    b = visibility(_layout([3.0, 0, 1]), t)
+    v = Visibility.concat([a, b])
+    assert v.labels == ("M0", "M1", "X")
+    assert v.trials == ("a", "b") and v.segment.tolist() == [0, 1, 1]
+    assert v.state[0].tolist() == [[HIDDEN, 0, MISSING], [MISSING, 0, HIDDEN], [MISSING, 0, HIDDEN]]
+    assert v.times().tolist() == [0.0, 4 / 50, 5 / 50]
+    both = visibility(_layout([3.0, 0, 1]), [_trial([[0.0, 0, 1], [0.1, 0, 1]], name="a"), t])
+    assert both == v
+
+
+def test_marker_lookup_suggests_close_matches():
+    v = _vis([[1]])
+    assert v.marker_index("RHEE") == 0 and v.marker_index("rhee") == 0
+    with pytest.raises(ConfigError, match=r"t0: no marker 'RHE'; close matches: RHEE"):
+        v.marker_index("RHE")
+
+
+def test_summary_is_plain_data():
+    import json
+
+    v = _vis([[1, 1, 0, 0], [1, 1, 1, 1]])
+    s = json.loads(json.dumps(v.summary()))
+    assert s["cameras"][0] == {
+        "name": "c0", "frames_losing_a_marker_pct": 50.0, "lost_samples": {"merged": 2, "hidden": 0, "outside": 0}, "transitions": 1,
+    }
+    assert s["markers"][0]["frames_below_2"] == 2 and s["markers"][0]["longest_unreconstructed"] == 2
+    assert s["totals"]["transitions"] == 1
+
+
+# ----------------------------------------------------------------------------- naive twin
+
+
+def _random_case(rng, n_frames=3, n_markers=9, n_cams=4, gaps=0.1):
+    pos = rng.normal(0.0, 0.12, (n_frames, n_markers, 3)) + [0, 0, 1]
+    pos[rng.random((n_frames, n_markers)) < gaps] = np.nan
+    cams = rng.normal(0.0, 1.0, (n_cams, 3)) * rng.choice([0.4, 2.0, 6.0], size=(n_cams, 1))
+    radius = rng.uniform(0.004, 0.03, n_markers)
+    return cams, pos, radius
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_kernel_equals_naive_twin(seed):
+    rng = np.random.default_rng(seed)
+    cams, pos, radius = _random_case(rng)
+    aims = rng.normal(0, 1, cams.shape)
+    cases = [dict(), dict(margin_rad=float(rng.uniform(0, 0.02))), dict(aims=aims, fov_deg=float(rng.uniform(20, 200)))]
+    for kw in cases:
+        fast = predict_states(cams, pos, radius, **kw)
+        slow = naive_visibility.states(cams, pos, radius, **kw)
+        diff = fast != slow
+        if diff.any():  # only floating-point ties may differ
+            ties = naive_visibility.tie_distance(cams, pos, radius, kw.get("margin_rad", 0.0))
+            assert np.all(ties[diff] < 1e-12), (kw, np.argwhere(diff))
+
+
+def test_twin_cases_exercise_every_state():
+    seen = np.zeros(16, dtype=int)
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        cams, pos, radius = _random_case(rng)
+        for s in predict_states(cams, pos, radius, aims=-cams, fov_deg=60).ravel():
+            seen[s] += 1
+        for s in predict_states(cams, pos, radius).ravel():
+            seen[s] += 1
+    for flag in (0, MERGED, HIDDEN, OUTSIDE, MISSING):
+        assert seen[flag] > 0, flag
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    shift=st.tuples(*[st.floats(-5, 5, allow_nan=False)] * 3),
+)
+def test_translation_and_camera_order_do_not_matter(seed, shift):
+    rng = np.random.default_rng(seed)
+    cams, pos, radius = _random_case(rng, n_frames=2, n_markers=6, n_cams=3)
+    a = predict_states(cams, pos, radius)
+    b = predict_states(cams + shift, pos + shift, radius)
+    c = predict_states(cams[::-1], pos, radius)[::-1]
+    assert np.array_equal(a, c)
+    diff = a != b
+    if diff.any():
+        ties = naive_visibility.tie_distance(cams, pos, radius)
+        assert np.all(ties[diff] < 1e-9)
+
+
+# ----------------------------------------------------------------------------- the map agrees
+
+
+def _walk_trial(radius=R):
+    """A few frames of a small marker cloud in the middle of a 3 m x 3 m room."""
+    rng = np.random.default_rng(7)
+    base = rng.normal(0.0, 0.08, (6, 3))
+    frames = [base + [1.5 + 0.1 * f, 1.5, 1.0] for f in range(3)]
+    frames = np.array(frames)
+    frames[:, :, 2] += np.linspace(-0.3, 0.3, 6)  # spread in height
+    return Trial("walk", [f"M{i}" for i in range(6)], frames, 100.0, np.arange(3), radius)
+
+
+def _exact_pair_conflicts(points, trial, margin=0.0):
+    """(n,) number of (frame, unordered pair) conflicts a camera at each point would see:
+    the exact test written out in NumPy (atan2 angle, asin radii)."""
+    i, j = np.triu_indices(trial.n_markers, k=1)
+    out = np.zeros(len(points), dtype=np.int64)
+    r = trial.radius
+    for f in range(trial.n_frames):
+        p = trial.positions[f]
+        sep = np.linalg.norm(p[i] - p[j], axis=1)
+        ok = sep >= r[i] + r[j]
+        di = p[i][None] - points[:, None]
+        dj = p[j][None] - points[:, None]
+        ni, nj = np.linalg.norm(di, axis=-1), np.linalg.norm(dj, axis=-1)
+        angle = np.arctan2(np.linalg.norm(np.cross(di, dj), axis=-1), np.sum(di * dj, axis=-1))
+        out += np.sum((angle < np.arcsin(r[i] / ni) + np.arcsin(r[j] / nj) + margin) & ok, axis=1)
+    return out
+
+
+def _cells(omap):
+    pts, counts = [], []
+    for smap in omap:
+        pts.append(smap.cell_centres().reshape(-1, 3))
+        counts.append(smap.counts.ravel())
+    return np.concatenate(pts), np.concatenate(counts)
+
+
+@pytest.fixture(scope="module")
+def small_lab():
+    return Lab(room=Box([0, 0, 0], [3, 3, 2.5]), cell=0.05)
+
+
+def test_zero_count_cells_have_no_predicted_merge(small_lab):
+    from camplace.pipeline import occlusion_map
+
+    trial = _walk_trial()
+    omap = occlusion_map(trial, small_lab)
+    points, counts = _cells(omap)
+    assert 0 < np.count_nonzero(counts) < len(counts)  # the test means something
+    state = predict_states(points, trial.positions, trial.radius)  # every cell a camera
+    merged = ((state & (MERGED | HIDDEN)) != 0).any(axis=(1, 2))
+    assert not merged[counts == 0].any()
+    assert merged[counts > 0].all()
+
+
+def test_cell_counts_equal_exact_conflicts_for_equal_radii(small_lab):
+    """With equal radii and no margin the cone of the map is the exact boundary (the
+    internal common tangents of two equal spheres cross at their midpoint): each cell's
+    count is the number of (frame, pair) conflicts a camera there would suffer."""
+    from camplace.pipeline import occlusion_map
+
+    trial = _walk_trial()
+    points, counts = _cells(occlusion_map(trial, small_lab))
+    exact = _exact_pair_conflicts(points, trial)
+    assert np.array_equal(exact, counts)
+    # and far away (the far-field limit): cameras 200 m off, the cone test evaluated there
+    rng = np.random.default_rng(3)
+    far = rng.normal(0, 1, (4000, 3))
+    far = 200.0 * far / np.linalg.norm(far, axis=1, keepdims=True) + [1.5, 1.5, 1.0]
+    assert np.array_equal(_exact_pair_conflicts(far, trial), _cone_counts(far, trial))
+
+
+def _cone_counts(points, trial):
+    """(n,) cones of the map containing each point (the map's predicate, brute force)."""
+    from camplace.cones import cones_from_positions
+
+    cones, _ = cones_from_positions(trial.positions, trial.radius)
+    w = points[:, None, :] - cones.apex[None]
+    d = np.sum(w * cones.axis[None], axis=-1)
+    return np.sum((d >= 0) & (d * d >= cones.cos_half**2 * np.sum(w * w, axis=-1)), axis=1)
+
+
+def test_where_the_map_and_the_exact_test_differ(small_lab):
+    from camplace.pipeline import occlusion_map
+
+    # unequal radii: the map's cone towards j uses 2 r_j, the exact boundary r_i + r_j
+    trial = _walk_trial(radius=[0.007, 0.02, 0.007, 0.02, 0.007, 0.02])
+    points, counts = _cells(occlusion_map(trial, small_lab))
+    exact = _exact_pair_conflicts(points, trial)
+    assert np.count_nonzero(exact != counts) > 0
+    # a merge margin widens the exact region: more conflicts, never fewer
+    trial = _walk_trial()
+    points, counts = _cells(occlusion_map(trial, small_lab))
+    wide = _exact_pair_conflicts(points, trial, margin=math.radians(0.5))
+    assert np.all(wide >= counts) and np.count_nonzero(wide > counts) > 0
+    # between two markers the nappe says 'lost', the exact test 'seen'
+    pair = _trial([[0.0, 0, 1], [0.2, 0, 1]])
+    between = np.array([[0.15, 0.0, 1.0]])
+    assert visibility(Layout((Camera("c", between[0]),)), pair).seen.all()
+    from camplace.cones import cones_from_positions
+
+    cones, _ = cones_from_positions(pair.positions, pair.radius)
+    w = between[0] - cones.apex
+    d = np.sum(w * cones.axis, axis=1)
+    assert np.any((d >= 0) & (d * d >= cones.cos_half**2 * np.sum(w * w, axis=1)))
+
+
+def test_a_real_map_cell_with_zero_count_is_clean(real_data):
+    """On a real trial (equal radii by default), a camera at a white cell sees no merge."""
+    import camplace
+    from camplace.pipeline import occlusion_map
+
+    path = real_data / "c3dio/tests/c3d_org_samples/sample_03/gait-raw.c3d"
+    lab = Lab(room=Box([-3, -3, 0], [5, 4, 3]), cell=0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CamplaceWarning)
+        trial = camplace.load_trial(path, lab, frames=(None, None, 10))
+        omap = occlusion_map(trial, lab)
+    points, counts = _cells(omap)
+    state = predict_states(points, trial.positions, trial.radius)
+    merged = ((state & (MERGED | HIDDEN)) != 0).any(axis=(1, 2))
+    assert np.count_nonzero(counts == 0) > 0
+    assert not merged[counts == 0].any()
