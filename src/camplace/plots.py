@@ -326,3 +326,159 @@ def _save(fig, path, dpi: int) -> None:
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=str(path).rsplit(".", 1)[-1].lower())
+
+
+# ----------------------------------------------------------------------------- drop-out bars
+
+#: Bar colours of the paper's Figures 3 and 4: gray = camera contributed (seen),
+#: black = it did not (lost); white where the marker is not in the data at all.
+BAR_COLOURS = ("white", "0.62", "black")
+
+
+def plot_contribution_bars(
+    blocks: Sequence,
+    x: np.ndarray,
+    *,
+    xlabel: str,
+    breaks: Sequence = (),
+    title: str = "",
+    path=None,
+    dpi: int = 150,
+):
+    """Per camera, frame by frame, whether it sees a marker: the bar graph of the paper's
+    Figures 3 and 4 (gray = seen / contributed, black = lost / did not, white = the
+    marker is not in the data), under a step line of how many cameras see it.
+
+    Parameters
+    ----------
+    blocks : sequence of (heading, row names, seen (rows, T) bool, valid (T,) bool)
+        One block of bars per layout (or one for a file's observed mask).
+    x : (T,) array_like
+        Position of each frame along the time axis (seconds, or frame numbers).
+    xlabel : str
+    breaks : sequence of (x, label)
+        Vertical lines where a new trial starts, with its name.
+    title : str
+    path : path-like, optional
+        Write the figure there (PNG, SVG or PDF by suffix).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    step = float(np.median(np.diff(x))) if n > 1 else 1.0
+    edges = (x[0] - step / 2, x[-1] + step / 2) if n else (0.0, 1.0)
+    rows = [max(1, len(b[1])) for b in blocks]
+    heights = [1.6] + [0.28 * r + 0.35 for r in rows]
+    fig = Figure(figsize=(11.0, 1.0 + sum(heights)), layout="constrained")
+    axes = fig.subplots(len(blocks) + 1, 1, sharex=True, height_ratios=heights, squeeze=False)[:, 0]
+    top = axes[0]
+    cmap = ListedColormap(BAR_COLOURS)
+    most = 1
+    for k, (heading, names, seen, valid) in enumerate(blocks):
+        seen = np.asarray(seen, dtype=bool).reshape(len(names), n)
+        valid = np.asarray(valid, dtype=bool).reshape(n)
+        count = np.where(valid, seen.sum(axis=0), np.nan)
+        most = max(most, len(names))
+        top.step(x, count, where="mid", lw=1.4, label=str(heading))
+        codes = np.where(valid[None, :], np.where(seen, 1, 2), 0)
+        ax = axes[k + 1]
+        ax.imshow(
+            codes, cmap=cmap, vmin=-0.5, vmax=2.5, aspect="auto", interpolation="nearest",
+            extent=(edges[0], edges[1], len(names) - 0.5, -0.5),
+        )
+        ax.set_yticks(range(len(names)), [str(nm) for nm in names], fontsize=8)
+        ax.set_ylabel(str(heading), fontsize=8, rotation=0, ha="right", va="center")
+        for r in range(1, len(names)):
+            ax.axhline(r - 0.5, color="white", lw=1.5)
+    top.axhline(2, color="tab:red", lw=0.8, ls="--", label="2 cameras: the fewest that reconstruct")
+    top.set_ylim(-0.2, most + 0.4)
+    top.set_ylabel("cameras\nseeing it", fontsize=8)
+    top.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=7, ncol=4, frameon=False)
+    for ax in axes:
+        for bx, label in breaks:
+            ax.axvline(bx - step / 2, color="tab:blue", lw=1.0)
+            if ax is top:
+                ax.text(bx - step / 2, most + 0.35, f" {label}", fontsize=7, color="tab:blue", va="top")
+    axes[-1].set_xlabel(xlabel)
+    axes[-1].set_xlim(*edges)
+    fig.suptitle(title + "\ngray = seen (camera contributes), black = lost (does not), white = marker not in the data", fontsize=10)
+    if path is not None:
+        _save(fig, path, dpi)
+    return fig
+
+
+def _time_axis(vis) -> tuple[np.ndarray, str, list]:
+    """x positions, label and trial breaks for a Visibility (time in one trial, frame
+    numbers across several)."""
+    if len(vis.trials) == 1:
+        return vis.times(), "time [s]", []
+    x = np.arange(vis.n_frames, dtype=float)
+    starts = np.flatnonzero(np.diff(vis.segment)) + 1
+    breaks = [(0.0, vis.trials[0])] + [(float(s), vis.trials[vis.segment[s]]) for s in starts]
+    return x, "frame (trials one after another)", breaks
+
+
+def plot_visibility_bars(visibilities: Sequence, marker: str, *, path=None, title: str | None = None, dpi: int = 150):
+    """Predicted Figure 3/4 bars for ``marker``: one block per layout (:class:`~camplace.visibility.Visibility`),
+    one row per camera, over the frames of the trials."""
+    if not visibilities:
+        raise ValueError("no visibility to draw")
+    blocks = []
+    for vis in visibilities:
+        m = vis.marker_index(marker)
+        blocks.append((vis.layout, vis.cameras, vis.seen[:, :, m], vis.valid[:, m]))
+    x, xlabel, breaks = _time_axis(visibilities[0])
+    if title is None:
+        title = f"Predicted camera contributions to {marker} ({', '.join(visibilities[0].trials)})"
+    return plot_contribution_bars(blocks, x, xlabel=xlabel, breaks=breaks, title=title, path=path, dpi=dpi)
+
+
+def plot_observed_bars(contributions, *, path=None, title: str | None = None, dpi: int = 150):
+    """Observed Figure 3 bars from a C3D camera mask (:class:`~camplace.comparison.Contributions`)."""
+    c = contributions
+    names = [f"camera {k}" for k in c.cameras]
+    if title is None:
+        title = f"{c.trial}: cameras that contributed to {c.marker} (C3D camera mask)"
+    return plot_contribution_bars(
+        [("observed", names, c.contributed, c.valid)], c.times, xlabel="time [s] from the first frame stored",
+        title=title, path=path, dpi=dpi,
+    )
+
+
+def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 150):
+    """Markers x frames: how many cameras of the layout see each marker (dark gray: few,
+    light: many; red: fewer than 2, the marker cannot be reconstructed; pale blue: not
+    in the data)."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+
+    n = np.where(vis.valid, vis.n_seeing(), -1).T  # (markers, frames)
+    k = vis.n_cameras
+    # dark where a marker is in trouble, light where many cameras see it
+    grays = [str(round(g, 3)) for g in np.linspace(0.45, 0.95, max(1, k - 1))]
+    cmap = ListedColormap(["#dfe9f5", "#b2182b", "#ef8a62"] + grays[: max(0, k - 1)])
+    x, xlabel, breaks = _time_axis(vis)
+    step = float(np.median(np.diff(x))) if len(x) > 1 else 1.0
+    fig = Figure(figsize=(11.0, 1.6 + 0.16 * vis.n_markers), layout="constrained")
+    ax = fig.subplots()
+    im = ax.imshow(
+        n, cmap=cmap, vmin=-1.5, vmax=k + 0.5, aspect="auto", interpolation="nearest",
+        extent=(x[0] - step / 2, x[-1] + step / 2, vis.n_markers - 0.5, -0.5) if len(x) else None,
+    )
+    ax.set_yticks(range(vis.n_markers), vis.labels, fontsize=6)
+    for bx, label in breaks:
+        ax.axvline(bx - step / 2, color="tab:blue", lw=1.0)
+    ax.set_xlabel(xlabel)
+    bar = fig.colorbar(im, ax=ax, ticks=range(-1, k + 1), pad=0.01)
+    bar.ax.set_yticklabels(["not in data"] + [str(v) for v in range(k + 1)], fontsize=7)
+    bar.set_label("cameras seeing the marker")
+    ax.set_title(title or f"{vis.layout}: cameras seeing each marker, frame by frame (red: fewer than 2)", fontsize=10)
+    if path is not None:
+        _save(fig, path, dpi)
+    return fig

@@ -187,3 +187,158 @@ def solve_report(
         "</body></html>",
     ]
     return "\n".join(parts)
+
+
+# ----------------------------------------------------------------------------- compare
+
+
+def _pct(x) -> str:
+    return _f(x, 1, "%")
+
+
+def compare_report(
+    comparison,
+    *,
+    figures: Mapping[str, bytes],
+    inputs: Mapping[str, str],
+    title: str = "camplace: camera layouts compared",
+) -> str:
+    """HTML text of the ``camplace compare`` report (:class:`~camplace.comparison.Comparison`).
+
+    ``figures``: ``plan``, ``bars``, and per layout ``map:NAME`` and ``seeing:NAME``
+    (PNG bytes); missing ones are left out.
+    """
+    c = comparison
+    lab = c.lab
+    head = c.headline()
+    summary = c.summary()
+    best = min(head, key=lambda r: (r["marker_frames_below_2"], r["transitions"]))
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+        f"<p class='small'>{html.escape(lab.name or lab.source or 'lab')} · trials {html.escape(', '.join(c.trials))} · "
+        f"written {_dt.datetime.now().strftime('%Y-%m-%d %H:%M')} by camplace</p>",
+        f"<p class='summary'>{len(head)} layouts over {summary['frames']} frames. Fewest marker-frames that fewer than "
+        f"two cameras see: <b>{html.escape(best['layout'])}</b> ({best['marker_frames_below_2']}, "
+        f"{best['transitions']} camera drop-in/out transitions).</p>",
+    ]
+    for n in c.notes:
+        parts.append(f"<p class='warn'>{html.escape(n)}</p>")
+    rows = [
+        [
+            f"<b>{html.escape(r['layout'])}</b>",
+            str(r["cameras"]),
+            _f(r["occlusion_score"], 4),
+            _f(r["min_separation_deg"], 0) + "°" + (f" <span class='warn'>({r['separation_violations']} too close)</span>" if r["separation_violations"] else ""),
+            _pct(r["frames_losing_a_marker_pct_mean"]),
+            _pct(r["frames_losing_a_marker_pct_max"]),
+            str(r["marker_frames_below_2"]),
+            str(r["frames_with_a_marker_below_2"]),
+            str(r["transitions"]),
+            str(r["longest_unreconstructed"]),
+            f"{r['marker_frames_below_2_chosen']} / {r['marker_transitions_chosen']}",
+        ]
+        for r in head
+    ]
+    parts += [
+        "<h2>Side by side</h2>",
+        _table(
+            (
+                "layout", "cameras", "occlusion score", "smallest separation", "frames losing ≥1 marker (mean per camera)",
+                "(worst camera)", "marker-frames seen by < 2 cameras", "frames with a marker < 2", "drop-in/out transitions",
+                "longest stretch < 2 [frames]", f"{c.marker}: frames < 2 / transitions",
+            ),
+            rows,
+            numeric=tuple(range(1, 11)),
+        ),
+        "<p class='small'>Occlusion score: the summed map cost of the layout's cameras (lower is better). "
+        "A camera <i>loses</i> a marker in a frame when, seen from its position, the marker's disc "
+        "overlaps another's (merged: both lost) or lies entirely behind a nearer one (hidden: the far "
+        f"one lost){' or is outside its field of view' if c.visibility[0].fov_deg else ''}; merge margin "
+        f"{_f(c.visibility[0].merge_margin_deg, 3)}°. A marker seen by fewer than 2 cameras cannot be "
+        "reconstructed; each camera dropping in or out is a transition, where trajectories can jump "
+        "(the paper's Figure 3). See docs/compare.md.</p>",
+    ]
+    if "bars" in figures:
+        parts += [
+            f"<h2>{html.escape(c.marker)}: which camera sees it, frame by frame</h2>",
+            "<p>The paper's Figures 3 and 4, predicted: per camera, gray where it sees the marker, black where it "
+            "loses it, white where the marker is not in the data; above, how many cameras see it.</p>",
+            _img(figures["bars"], f"camera contributions to {c.marker}"),
+        ]
+    if "plan" in figures:
+        parts += ["<h2>Plan view</h2>", _img(figures["plan"], "plan view of the layouts")]
+    for layout, vis, lay in zip(c.layouts, c.visibility, summary["layouts"]):
+        name = layout.name
+        parts.append(f"<h2>Layout {html.escape(name)}</h2>")
+        if lay["source"]:
+            parts.append(f"<p class='small'>from {html.escape(lay['source'])}</p>")
+        if f"map:{name}" in figures:
+            parts.append(_img(figures[f"map:{name}"], f"occlusion map with the cameras of {name}"))
+        loss = vis.camera_loss_percent()
+        tr = vis.transitions().sum(axis=1)
+        reasons = vis.reasons()
+        table = (layout.solver or {}).get("cameras", {})
+        cam_rows = []
+        for k, cam in enumerate(layout.cameras):
+            nb = ", ".join(f"{html.escape(n['name'])} {_f(n['deg'], 0)}°" for n in table.get(cam.name, {}).get("neighbours", []))
+            cam_rows.append(
+                [
+                    f"<b>{html.escape(cam.name)}</b>", "kept" if cam.kept else "", html.escape(cam.surface or ""),
+                    ", ".join(_f(x) for x in cam.position), _f(cam.score, 4), _f(cam.percentile, 0), nb,
+                    _pct(loss[k]), str(int(reasons["merged"][k])), str(int(reasons["hidden"][k])),
+                    str(int(reasons["outside"][k])), str(int(tr[k])),
+                ]
+            )
+        parts.append(
+            _table(
+                (
+                    "camera", "", "surface", "position [m]", "occlusion score", "percentile", "adjacent cameras",
+                    "frames losing ≥1 marker", "merged samples", "hidden samples", "outside view", "transitions",
+                ),
+                cam_rows,
+                numeric=(4, 5, 7, 8, 9, 10, 11),
+            )
+        )
+        for v in (layout.solver or {}).get("violations", []):
+            parts.append(
+                f"<p class='warn'>{html.escape(v['cameras'][0])} and {html.escape(v['cameras'][1])} are "
+                f"{_f(v['deg'], 0)}° apart, below the minimum separation.</p>"
+            )
+        if f"seeing:{name}" in figures:
+            parts.append(_img(figures[f"seeing:{name}"], f"cameras seeing each marker, {name}"))
+        mloss = vis.marker_loss_percent()
+        gap = vis.longest_gap()
+        m_rows = []
+        for m, row in enumerate(lay["markers"]):
+            cs = row["cameras_seeing"]
+            m_rows.append(
+                [html.escape(row["label"]), str(row["frames"])]
+                + [_f(mloss[k, m], 0) for k in range(vis.n_cameras)]
+                + [
+                    f"{cs['min'] if cs['min'] is not None else '–'} / {_f(cs['mean'], 1)}",
+                    str(row["frames_below_2"]), str(row["transitions"]), str(row["count_changes"]),
+                    str(int(gap[:, m].max())) if vis.n_cameras else "0", str(row["longest_unreconstructed"]),
+                ]
+            )
+        parts += [
+            "<details><summary>Per marker: % of its frames lost by each camera, cameras seeing it, "
+            "transitions, gaps</summary>",
+            _table(
+                ["marker", "frames"] + [f"{cam} lost [%]" for cam in vis.cameras]
+                + ["cameras seeing (min / mean)", "frames < 2", "transitions", "camera-count changes",
+                   "longest loss, one camera [frames]", "longest stretch < 2 [frames]"],
+                m_rows,
+                numeric=tuple(range(1, 2 + vis.n_cameras + 6)),
+            ),
+            "</details>",
+        ]
+    parts += [
+        "<h2>Inputs</h2>",
+        _table(("", ""), [[html.escape(k), html.escape(str(v))] for k, v in inputs.items()]),
+        "<p class='small'>Method: the ray projection method (Manal &amp; Gardinier, 2006) for the map; "
+        "an exact pinhole test from each camera position for the drop-out; see docs/compare.md.</p>",
+        "</body></html>",
+    ]
+    return "\n".join(parts)

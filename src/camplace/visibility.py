@@ -665,3 +665,8 @@ def visibility(
             )
         )
     return parts[0] if len(parts) == 1 else Visibility.concat(parts)
+
+
+#: ``camplace.predict_visibility``: the package exports :func:`visibility` under this name,
+#: since ``camplace.visibility`` is this module.
+predict_visibility = visibility

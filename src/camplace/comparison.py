@@ -1,0 +1,446 @@
+"""Layouts side by side: occlusion scores and predicted camera drop-out (``camplace compare``).
+
+:func:`compare` computes the occlusion map once from the trials, scores every layout on
+it (:func:`camplace.optimise.evaluate_layout`: occlusion score and percentile per camera,
+separation angles between adjacent cameras, measured at the same target for every
+layout) and predicts, with the exact finite-distance test of
+:mod:`camplace.visibility`, which camera loses which marker in which frame.
+:func:`observed_contributions` reads the same picture from a C3D file's camera mask, to
+set a prediction beside what a real system recorded (the paper's Figures 3 and 4).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .errors import C3DError, ConfigError
+from .model import Box, Lab, Layout, OcclusionMap, Trial
+from .visibility import MIN_CAMERAS, Visibility, _label_index, visibility
+
+#: Metres: a default lab's room is grown to this much beyond the layouts' cameras.
+ROOM_MARGIN = 0.1
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What :func:`compare` found.
+
+    ``layouts`` are the layouts as scored on ``omap`` (each camera's ``score`` and
+    ``percentile``; ``solver`` holds the summed score, separations and violations),
+    ``sources`` where each came from, ``visibility`` the predicted visibility of each
+    over all ``trials``, ``marker`` the marker the bar graphs follow, ``lab`` the lab
+    used (a default one, grown to hold the cameras, when none was given).
+    """
+
+    layouts: tuple[Layout, ...]
+    sources: tuple[str, ...]
+    visibility: tuple[Visibility, ...]
+    omap: OcclusionMap
+    lab: Lab
+    marker: str
+    trials: tuple[str, ...]
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def headline(self) -> list[dict]:
+        """One row per layout: the figures of the comparison table."""
+        rows = []
+        for layout, vis in zip(self.layouts, self.visibility):
+            s = layout.solver or {}
+            loss = vis.camera_loss_percent()
+            below = vis.frames_below()
+            tr = vis.transitions()
+            hole = vis.longest_unreconstructed()
+            m = vis.marker_index(self.marker)
+            rows.append(
+                {
+                    "layout": layout.name,
+                    "cameras": len(layout.cameras),
+                    "occlusion_score": _num(s.get("objective", float("nan")), 6),
+                    "min_separation_deg": _num(s.get("min_separation_found", float("nan")), 1),
+                    "separation_violations": len(s.get("violations", [])),
+                    "frames_losing_a_marker_pct_mean": _num(np.nanmean(loss)) if np.isfinite(loss).any() else None,
+                    "frames_losing_a_marker_pct_max": _num(np.nanmax(loss)) if np.isfinite(loss).any() else None,
+                    "marker_frames_below_2": int(below.sum()),
+                    "frames_with_a_marker_below_2": int((vis.valid & (vis.n_seeing() < MIN_CAMERAS)).any(axis=1).sum()),
+                    "transitions": int(tr.sum()),
+                    "longest_unreconstructed": int(hole.max()) if len(hole) else 0,
+                    "marker": self.marker,
+                    "marker_frames_below_2_chosen": int(below[m]),
+                    "marker_transitions_chosen": int(tr[:, m].sum()),
+                }
+            )
+        return rows
+
+    def summary(self) -> dict:
+        """Plain data (JSON-ready): the table, and per layout its cameras and figures."""
+        from .optimise import installer_info
+
+        layouts = []
+        for layout, source, vis in zip(self.layouts, self.sources, self.visibility):
+            s = layout.solver or {}
+            table = s.get("cameras", {})
+            v = vis.summary()
+            per_cam = {c["name"]: c for c in v["cameras"]}
+            cams = []
+            for cam in layout.cameras:
+                info = installer_info(cam, self.lab, layout.target)
+                row = table.get(cam.name, {})
+                cams.append(
+                    {
+                        "name": cam.name,
+                        "position": [_num(x, 4) for x in cam.position],
+                        "surface": cam.surface or None,
+                        "kept": bool(cam.kept),
+                        "height_m": _num(info["height_m"], 2),
+                        "score": _num(cam.score, 6),
+                        "percentile": _num(cam.percentile, 1),
+                        "azimuth_deg": _num(row.get("azimuth_deg", float("nan")), 1),
+                        "neighbours": [{"name": n["name"], "deg": _num(n["deg"], 1)} for n in row.get("neighbours", [])],
+                        **{k: per_cam[cam.name][k] for k in ("frames_losing_a_marker_pct", "lost_samples", "transitions")},
+                    }
+                )
+            layouts.append(
+                {
+                    "name": layout.name,
+                    "source": source,
+                    "occlusion_score": _num(s.get("objective", float("nan")), 6),
+                    "min_separation_deg": _num(s.get("min_separation_found", float("nan")), 1),
+                    "separation": s.get("separation"),
+                    "violations": [{"cameras": list(x["cameras"]), "deg": _num(x["deg"], 1)} for x in s.get("violations", [])],
+                    "cameras": cams,
+                    "markers": v["markers"],
+                    "totals": v["totals"],
+                }
+            )
+        vis0 = self.visibility[0]
+        return {
+            "lab": self.lab.source or self.lab.name or "default lab",
+            "trials": list(self.trials),
+            "frames": vis0.n_frames,
+            "marker": self.marker,
+            "merge_margin_deg": _num(vis0.merge_margin_deg, 6),
+            "fov_deg": vis0.fov_deg,
+            "table": self.headline(),
+            "layouts": layouts,
+            "notes": list(self.notes),
+        }
+
+
+def _num(x, nd: int = 3):
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return None
+    return None if not math.isfinite(x) else round(x, nd)
+
+
+def _unique_names(layouts: list[Layout], sources: list[str]) -> list[Layout]:
+    """Give layouts that share a name (two solve outputs are both 'recommended') their
+    file's stem, else its folder and stem, else their name numbered by position."""
+    base = [l.name or Path(s).stem or f"layout{i + 1}" for i, (l, s) in enumerate(zip(layouts, sources))]
+
+    def duplicated(names):
+        return [i for i, n in enumerate(names) if names.count(n) > 1]
+
+    names = list(base)
+    for rename in (
+        lambda i: Path(sources[i]).stem if sources[i] else base[i],
+        lambda i: f"{Path(sources[i]).parent.name}/{Path(sources[i]).stem}" if sources[i] else base[i],
+        lambda i: f"{base[i]} ({i + 1})",
+    ):
+        dup = duplicated(names)
+        if not dup:
+            break
+        for i in dup:
+            names[i] = rename(i)
+    return [replace(l, name=n) for l, n in zip(layouts, names)]
+
+
+def _room_holding(lab: Lab, layouts: Sequence[Layout]) -> tuple[Lab, str | None]:
+    """The default lab grown, if need be, so that every camera is inside its room."""
+    pos = np.concatenate([l.positions for l in layouts]) if layouts else np.zeros((0, 3))
+    if not len(pos) or lab.room.contains(pos).all():
+        return lab, None
+    lo = np.minimum(lab.room.lo, pos.min(axis=0) - ROOM_MARGIN)
+    hi = np.maximum(lab.room.hi, pos.max(axis=0) + ROOM_MARGIN)
+    k = "xyz".index(lab.up)
+    lo[k] = min(lab.room.lo[k], pos[:, k].min())  # the floor stays where it is unless a camera is below it
+    room = Box(np.round(lo, 2), np.round(hi, 2))
+    note = (
+        "the default room was grown to hold the layouts' cameras: "
+        + " ".join(f"{a} [{a0:.2f}, {a1:.2f}]" for a, a0, a1 in zip("xyz", room.lo, room.hi))
+        + " m"
+    )
+    return replace(lab, room=room), note
+
+
+def load_layouts(paths: Sequence, lab: Lab | None = None) -> tuple[list[Layout], list[str]]:
+    """Read layout files (or lab files, whose cameras are the layout); names made unique."""
+    from .io.layout import load_layout
+
+    layouts, sources = [], []
+    for p in paths:
+        if isinstance(p, Layout):
+            layouts.append(p)
+            sources.append("")
+        else:
+            layouts.append(load_layout(p, lab))
+            sources.append(os.fspath(p))
+    return _unique_names(layouts, sources), sources
+
+
+def compare(
+    layouts: Sequence,
+    trials: Sequence[Trial] | Trial,
+    lab: Lab | None = None,
+    *,
+    omap: OcclusionMap | None = None,
+    marker: str | None = None,
+    merge_margin_deg: float | None = None,
+    merge_margin_px: float | None = None,
+    resolution_px: float | None = None,
+    fov_deg: float | None = None,
+    spacing: float | None = None,
+    statistic: str = "mean",
+    separation: str | None = None,
+    min_separation_deg: float | None = None,
+    weights=None,
+    normalise: bool | None = None,
+    progress=None,
+) -> Comparison:
+    """Score and predict the drop-out of several layouts on the same trials.
+
+    Parameters
+    ----------
+    layouts : sequence of Layout or path
+        The layouts (layout YAML files, or lab files whose ``cameras:`` are the layout).
+    trials : Trial or sequence of Trial
+        The recordings: the map is made from them (once), and each layout's visibility
+        is predicted over all of them.
+    lab : Lab, optional
+        The lab; by default :func:`camplace.pipeline.default_lab` around the movement,
+        grown to hold every camera.
+    omap : OcclusionMap, optional
+        A map made earlier with the same lab (skips mapping).
+    marker : str, optional
+        The marker the bar graphs follow; default the one lost most (the largest summed
+        % of its frames lost, over the cameras of all layouts).
+    merge_margin_deg, merge_margin_px, resolution_px, fov_deg
+        As for :func:`camplace.visibility.visibility`.
+    spacing, statistic, separation, min_separation_deg
+        As for :func:`camplace.optimise.evaluate_layout`.
+    weights, normalise, progress
+        As for :func:`camplace.pipeline.occlusion_map`.
+
+    Returns
+    -------
+    Comparison
+    """
+    from .optimise import evaluate_layout
+    from .pipeline import check_map_matches, default_lab, occlusion_map
+
+    if isinstance(trials, Trial):
+        trials = [trials]
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("compare: no trials given; expected C3D files")
+    if not layouts:
+        raise ConfigError("compare: no layouts given; expected layout files (or lab files with cameras)")
+    loaded, sources = load_layouts(layouts, lab)
+    notes = []
+    if lab is None:
+        lab, note = _room_holding(default_lab(trials), loaded)
+        if note:
+            notes.append(note)
+    else:
+        for layout, source in zip(loaded, sources):
+            outside = ~lab.room.contains(layout.positions, tol=1e-9)
+            if outside.any():
+                cam = layout.cameras[int(np.argmax(outside))]
+                raise ConfigError(
+                    f"{source or layout.name}: camera {cam.name} at {[round(float(x), 3) for x in cam.position]} is outside "
+                    f"the room of {lab.source or 'the lab'}; expected a point inside it"
+                )
+    if omap is None:
+        omap = occlusion_map(trials, lab, weights=weights, normalise=normalise, progress=progress)
+    else:
+        check_map_matches(omap, lab)
+    scored = [
+        evaluate_layout(
+            layout, omap, lab, spacing=spacing, statistic=statistic, separation=separation, min_separation_deg=min_separation_deg
+        )
+        for layout in loaded
+    ]
+    scored = [replace(s, name=l.name, target=l.target if l.target is not None else s.target) for s, l in zip(scored, loaded)]
+    vis = tuple(
+        visibility(
+            layout, trials, lab=lab, merge_margin_deg=merge_margin_deg, merge_margin_px=merge_margin_px,
+            resolution_px=resolution_px, fov_deg=fov_deg, warn=False,  # the map warns about overlapping pairs
+        )
+        for layout in scored
+    )
+    if marker is None:
+        total = sum(np.nan_to_num(v.marker_loss_percent(), nan=0.0).sum(axis=0) for v in vis)
+        marker = vis[0].labels[int(np.argmax(total))]
+    else:
+        marker = vis[0].labels[_label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
+    return Comparison(
+        layouts=tuple(scored),
+        sources=tuple(sources),
+        visibility=vis,
+        omap=omap,
+        lab=lab,
+        marker=marker,
+        trials=tuple(t.name for t in trials),
+        notes=tuple(notes),
+    )
+
+
+# ----------------------------------------------------------------------------- observed
+
+
+@dataclass(frozen=True)
+class Contributions:
+    """Cameras that contributed to one marker's reconstruction, from a C3D camera mask.
+
+    ``cameras`` are the camera numbers (1-7) the file's mask names anywhere;
+    ``contributed`` (n_cameras, n_frames) bool; ``valid`` (n_frames,) the marker is in
+    the data; ``times`` [s] from the start of the file.
+    """
+
+    trial: str
+    source: str
+    marker: str
+    cameras: tuple[int, ...]
+    contributed: np.ndarray
+    valid: np.ndarray
+    times: np.ndarray
+
+    @property
+    def n_contributing(self) -> np.ndarray:
+        return self.contributed.sum(axis=0)
+
+    def summary(self) -> dict:
+        valid = self.valid
+        nv = int(valid.sum())
+        both = valid[1:] & valid[:-1]
+        per_cam = []
+        for k, cam in enumerate(self.cameras):
+            c = self.contributed[k]
+            per_cam.append(
+                {
+                    "camera": cam,
+                    "contributed_pct": _num(100.0 * c[valid].sum() / nv) if nv else None,
+                    "transitions": int(((c[1:] != c[:-1]) & both).sum()),
+                }
+            )
+        n = self.n_contributing
+        return {
+            "trial": self.trial,
+            "marker": self.marker,
+            "frames": nv,
+            "cameras": per_cam,
+            "frames_below_2": int((valid & (n < MIN_CAMERAS)).sum()),
+            "count_changes": int(((n[1:] != n[:-1]) & both).sum()),
+        }
+
+
+#: What each mask kind of :func:`camplace.io.c3d.trial_info` means, for the message.
+_MASK_WHY = {
+    "none (all zero)": "the camera-mask byte is 0 in every sample (Vicon Nexus, Cortex and Codamotion files carry no mask)",
+    "none (non-standard fourth word)": "its fourth words are not C3D residual/mask words (e.g. Biogesta's 1.7e38)",
+    "none (fourth words not read)": "its fourth words could not be read in step with the coordinates",
+}
+
+
+def observed_contributions(path, marker: str | None = None, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> Contributions:
+    """The camera contributions to ``marker`` recorded in a C3D file's camera mask.
+
+    The mask is the high byte of each sample's fourth word, decoded by
+    :mod:`camplace.io.c3d` itself (ezc3d 1.7.2 swaps it with the residual byte).
+    ``marker`` None picks the marker whose number of contributing cameras changes most
+    often (where its trajectory can jump, the paper's Figure 3).
+
+    Raises
+    ------
+    C3DError
+        The file carries no usable mask (all zero, a constant placeholder such as the
+        0x7F that modern QTM files write, or no fourth words): one line saying which.
+    ConfigError
+        No such marker (the message lists close matches).
+    """
+    from .io.c3d import load_trial, trial_info
+
+    trial = load_trial(path, lab, frames=frames, include=include, exclude=exclude)
+    name = Path(os.fspath(path)).name
+    if trial.camera_mask is None:
+        kind = trial_info(path, lab, frames=frames).mask_kind
+        if kind.startswith("constant placeholder"):
+            value = kind.rsplit(" ", 1)[-1]
+            why = (
+                f"every valid sample has the same mask {value} ({'all seven cameras' if value == '0x7F' else 'one constant value'}), "
+                "a placeholder such as modern QTM files write, not which cameras saw the marker"
+            )
+        else:
+            why = _MASK_WHY.get(kind, kind)
+        raise C3DError(f"{name}: no usable camera mask: {why}")
+    if marker is None:
+        bits = np.unpackbits(trial.camera_mask[..., None], axis=-1)[..., 1:]  # the 7 camera bits
+        n = bits.sum(axis=-1)
+        valid = trial.valid
+        changes = ((n[1:] != n[:-1]) & valid[1:] & valid[:-1]).sum(axis=0)
+        marker = trial.labels[int(np.argmax(changes))]
+    m = _label_index(trial.labels, marker, name)
+    mask = trial.camera_mask
+    union = int(np.bitwise_or.reduce(mask.ravel())) if mask.size else 0
+    cams = tuple(b + 1 for b in range(7) if union >> b & 1)
+    col = mask[:, m]
+    valid = trial.valid[:, m]
+    contributed = np.array([((col >> (c - 1)) & 1).astype(bool) & valid for c in cams]).reshape(len(cams), -1)
+    return Contributions(
+        trial=trial.name,
+        source=trial.source,
+        marker=trial.labels[m],
+        cameras=cams,
+        contributed=contributed,
+        valid=valid,
+        times=trial.frames / trial.rate,
+    )
+
+
+# ----------------------------------------------------------------------------- pictures
+
+
+def file_stem(name: str) -> str:
+    """A layout name as a file-name part (``results/recommended`` -> ``results_recommended``)."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "layout"
+
+
+def comparison_figures(comparison: Comparison, *, scale: str = "linear") -> dict[str, bytes]:
+    """PNG bytes of the report's figures: ``plan``, ``bars`` (the chosen marker, every
+    layout), and per layout ``map:NAME`` (its cameras on the occlusion map, computed once
+    for all) and ``seeing:NAME`` (cameras seeing each marker, frame by frame)."""
+    from .plots import plot_cameras_seeing, plot_map, plot_top_view, plot_visibility_bars
+    from .report import png_bytes
+
+    c = comparison
+    figs = {}
+    for layout, vis in zip(c.layouts, c.visibility):
+        figs[f"map:{layout.name}"] = png_bytes(
+            plot_map(
+                c.omap, cameras=layout.cameras, zones=c.lab.mounting.exclude, scale=scale,
+                title=f"{layout.name}: its cameras on the occlusion map (solid = kept cameras, open = the others)",
+            )
+        )
+        figs[f"seeing:{layout.name}"] = png_bytes(plot_cameras_seeing(vis))
+    figs["bars"] = png_bytes(plot_visibility_bars(list(c.visibility), c.marker))
+    figs["plan"] = png_bytes(plot_top_view(c.lab, list(c.layouts)))
+    return figs
