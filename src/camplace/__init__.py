@@ -59,6 +59,13 @@ _EXPORTS = {
     "load_layout": "camplace.io.layout",
     "plot_top_view": "camplace.plots",
     "plot_map": "camplace.plots",
+    "Visibility": "camplace.visibility",
+    "predict_visibility": "camplace.visibility",
+    "Comparison": "camplace.comparison",
+    "compare": "camplace.comparison",
+    "observed_contributions": "camplace.comparison",
+    "plot_visibility_bars": "camplace.plots",
+    "plot_observed_bars": "camplace.plots",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

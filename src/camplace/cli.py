@@ -180,6 +180,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="preview.png", metavar="FILE.png", help="picture to write (default: preview.png)")
     p.set_defaults(func=cmd_preview)
 
+    p = sub.add_parser("compare", help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)")
+    p.add_argument(
+        "inputs", nargs="+", metavar="LAYOUT.yaml ... TRIAL.c3d",
+        help="layout files (from 'camplace solve', or lab files with cameras), then the trials",
+    )
+    _add_trial_options(p)
+    _add_map_options(p)
+    _add_solve_options(p, keep=False)
+    p.add_argument("--marker", metavar="LABEL", help="marker the bar graph follows (default: the one lost most)")
+    p.add_argument("--merge-margin-deg", type=float, metavar="DEG", help="blobs closer than this also merge [degrees] (default 0)")
+    p.add_argument("--merge-margin-px", type=float, metavar="PX", help="the merge margin in pixels (needs --resolution and --fov)")
+    p.add_argument("--resolution", type=float, metavar="PX", help="camera image width across its field of view [pixels]")
+    p.add_argument("--fov", type=float, metavar="DEG", help="cameras' field of view [degrees], aimed at the target (default: unlimited)")
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
+    p.add_argument("--out", default="cmp", metavar="DIR", help="output folder (default: cmp/)")
+    p.set_defaults(func=cmd_compare)
+    p.__class__ = _IntermixedParser  # layouts, then options, then trials: positionals on both sides
+
+    p = sub.add_parser("masks", help="observed camera contributions to a marker, from a C3D file's camera mask")
+    p.add_argument("trial", metavar="TRIAL.c3d")
+    p.add_argument("--marker", metavar="LABEL", help="the marker (default: the one whose camera count changes most)")
+    _add_trial_options(p)
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
+    p.add_argument("--out", default="masks.png", metavar="FILE.png", help="picture to write (default: masks.png)")
+    p.set_defaults(func=cmd_masks)
+
     p = sub.add_parser("info", help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
@@ -435,6 +461,186 @@ def cmd_preview(args) -> int:
         f"{cands.n:,} candidate positions at {cands.spacing:.2f} m, {len(lab.mounting.exclude)} exclusion zone(s), "
         f"{len(lab.cameras)} camera(s); wrote {args.out} in {time.perf_counter() - t0:.2f} s"
     )
+    return EXIT_OK
+
+
+class _IntermixedParser(argparse.ArgumentParser):
+    """A subcommand parser whose positionals may come before and after its options
+    (``compare A.yaml B.yaml --lab lab.yaml trials/*.c3d``)."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        if getattr(self, "_intermixing", False):
+            return super().parse_known_args(args, namespace)
+        self._intermixing = True
+        try:
+            return self.parse_known_intermixed_args(args, namespace)
+        finally:
+            self._intermixing = False
+
+
+def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
+    layouts, trials = [], []
+    for item in inputs:
+        suffix = Path(item).suffix.lower()
+        if suffix in (".yaml", ".yml"):
+            layouts.append(item)
+        elif suffix == ".c3d":
+            trials.append(item)
+        else:
+            raise ConfigError(f"{item}: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files")
+    if not layouts:
+        raise ConfigError("compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials")
+    if not trials:
+        raise ConfigError("compare: no trials given; expected C3D files after the layouts")
+    return layouts, trials
+
+
+def _compare_table(comparison) -> list[str]:
+    rows = comparison.headline()
+    width = max(8, max(len(r["layout"]) for r in rows))
+    lines = [
+        f"{'layout':<{width}}  cams  occlusion  min sep  lose>=1 marker  marker-frames  transitions  longest",
+        f"{'':<{width}}        score      [deg]    mean / worst     seen by <2                 <2 [frames]",
+    ]
+    for r in rows:
+        def pct(x):
+            return "   -" if x is None else f"{x:5.1f}"
+
+        score = "-" if r["occlusion_score"] is None else f"{r['occlusion_score']:.4g}"
+        sep = "-" if r["min_separation_deg"] is None else f"{r['min_separation_deg']:.0f}"
+        lines.append(
+            f"{r['layout']:<{width}}  {r['cameras']:>4}  {score:>9}  {sep:>7}  {pct(r['frames_losing_a_marker_pct_mean'])}% / "
+            f"{pct(r['frames_losing_a_marker_pct_max'])}%  {r['marker_frames_below_2']:>13}  {r['transitions']:>11}  "
+            f"{r['longest_unreconstructed']:>7}"
+        )
+    return lines
+
+
+def cmd_compare(args) -> int:
+    import json
+
+    from .comparison import compare, comparison_figures, file_stem
+    from .io.atomic import write_bytes, write_text
+    from .pipeline import load_trials
+    from .report import compare_report
+
+    weights = parse_weights(args.trial_weights)  # bad options fail before any work
+    layout_paths, trial_paths = _split_compare_inputs(args.inputs)
+    frames = parse_frames(args.frames)
+    lab = omap = None
+    if args.lab:
+        from .io.lab import load_lab
+
+        lab = load_lab(args.lab)
+        if args.volume:
+            from dataclasses import replace
+
+            if lab.volume is None:
+                raise ConfigError(f"--volume: {args.lab} has no capture volume; add a 'volume:' box to map its surfaces")
+            lab = replace(lab, map_volume=True)
+    if args.map:
+        from .io.mapfile import load_map
+
+        if lab is None:
+            raise ConfigError("--map: give the lab it was made with (--lab LAB.yaml); a map holds no mounting rules")
+        omap = load_map(args.map)
+    trials = load_trials(trial_paths, lab, frames=frames, include=_globs(args.include), exclude=_globs(args.exclude))
+    bar = ProgressBar("mapping", enabled=None if not args.quiet else False)
+    t0 = time.perf_counter()
+    try:
+        comparison = compare(
+            layout_paths, trials, lab, omap=omap, marker=args.marker, merge_margin_deg=args.merge_margin_deg,
+            merge_margin_px=args.merge_margin_px, resolution_px=args.resolution, fov_deg=args.fov,
+            spacing=args.spacing, statistic=args.statistic, separation=args.separation,
+            min_separation_deg=args.min_separation, weights=weights, normalise=args.normalise or None, progress=bar,
+        )
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - t0
+    lab = comparison.lab
+    if lab.is_default and not args.quiet:
+        r = lab.room
+        note(
+            "no --lab given: using a default lab around the recorded movement, room "
+            + " ".join(f"{a} [{lo:.2f}, {hi:.2f}]" for a, lo, hi in zip("xyz", r.lo, r.hi))
+            + " m (see lab-default.yaml in the output folder)"
+        )
+    if not args.quiet:
+        for n in comparison.notes:
+            note(n)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = comparison_figures(comparison, scale=args.scale)
+    written = {"report": str(out / "report.html"), "summary": str(out / "comparison.json")}
+    for key, png in figs.items():
+        kind, _, name = key.partition(":")
+        path = out / (f"{kind}-{file_stem(name)}.png" if name else f"{kind}.png")
+        write_bytes(path, png)
+        written[key] = str(path)
+    inputs = {
+        "layouts": ", ".join(layout_paths),
+        "lab": args.lab or "default lab around the recorded movement",
+        "trials": ", ".join(trial_paths),
+        "frames": args.frames or "all",
+        "markers": f"include {args.include or 'all'}; exclude {args.exclude or 'none'}",
+        "merge margin [°]": f"{comparison.visibility[0].merge_margin_deg:.4g}",
+        "field of view [°]": args.fov if args.fov is not None else "unlimited",
+        "map": args.map or f"computed from the trials ({comparison.omap.n_cones:,} cones)",
+        "camplace": __version__,
+    }
+    write_text(out / "report.html", compare_report(comparison, figures=figs, inputs=inputs))
+    summary = comparison.summary() | {"outputs": written}
+    write_text(out / "comparison.json", json.dumps(summary, indent=1) + "\n")
+    if lab.is_default:
+        _write_lab(lab, out / "lab-default.yaml")
+    if args.json:
+        say(json.dumps(summary, indent=1))
+        return EXIT_OK
+    vis = comparison.visibility[0]
+    say(
+        f"{len(comparison.layouts)} layouts, {len(trials)} trial(s), {vis.n_frames} frames, {vis.n_markers} markers; "
+        f"mapped and predicted in {elapsed:.1f} s"
+    )
+    for line in _compare_table(comparison):
+        say(line)
+    for layout, v in zip(comparison.layouts, comparison.visibility):
+        loss = v.camera_loss_percent()
+        say(f"  {layout.name}: " + ", ".join(f"{c} {x:.0f}%" for c, x in zip(v.cameras, loss)) + " of frames losing >= 1 marker")
+    m = comparison.marker
+    how = "" if args.marker else " (the marker lost most)"
+    say(f"bar graph for {m}{how}; wrote {out / 'report.html'}, comparison.json and {len(figs)} figures")
+    return EXIT_OK
+
+
+def cmd_masks(args) -> int:
+    import json
+
+    import numpy as np
+
+    from .comparison import observed_contributions
+    from .plots import plot_observed_bars
+
+    lab = None
+    if args.lab:
+        from .io.lab import load_lab
+
+        lab = load_lab(args.lab)
+    frames = parse_frames(args.frames)
+    contrib = observed_contributions(args.trial, args.marker, lab, frames=frames, include=_globs(args.include), exclude=_globs(args.exclude))
+    plot_observed_bars(contrib, path=args.out)
+    s = contrib.summary()
+    if args.json:
+        say(json.dumps(s | {"output": args.out}, indent=1))
+        return EXIT_OK
+    how = "" if args.marker else " (its camera count changes most)"
+    say(f"{contrib.trial}: {contrib.marker}{how}, {s['frames']} frames in the data, cameras {', '.join(map(str, contrib.cameras))} in the mask")
+    for cam in s["cameras"]:
+        pct = "-" if cam["contributed_pct"] is None else f"{cam['contributed_pct']:.1f}%"
+        say(f"  camera {cam['camera']}: contributed in {pct} of the frames, {cam['transitions']} drop-in/out transitions")
+    n = contrib.n_contributing[contrib.valid]
+    mean = f"{np.mean(n):.2f}" if n.size else "-"
+    say(f"  cameras per frame: mean {mean}; {s['frames_below_2']} frames below 2; the count changes {s['count_changes']} times")
+    say(f"wrote {args.out}")
     return EXIT_OK
 
 
