@@ -19,5 +19,9 @@ _FLAGS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 #: Serial kernels and the helpers they call.
 ngjit = numba.njit(**_FLAGS)
 
+#: Small helpers that take arrays: inlined in numba's IR, so that calling them costs no
+#: reference counting (an array argument of an ordinary call is increfed and decrefed).
+ngjit_inline = numba.njit(inline="always", **_FLAGS)
+
 #: Kernels that use ``numba.prange``; each thread must own what it writes.
 ngjit_parallel = numba.njit(parallel=True, **_FLAGS)

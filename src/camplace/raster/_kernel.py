@@ -17,7 +17,7 @@ of columns.  Per cone and surface the kernel
 2. bounds the rows the section can touch (:func:`_row_range`);
 3. solves, per row, the quadratic of the row line for the interval inside the nappe
    (:func:`_line_interval`), converts it to columns and corrects both ends with the exact
-   predicate (:func:`_fix_run`);
+   predicate (:func:`_row_run`);
 4. records the run in a per-row difference array.
 
 Work per cone therefore grows with the rows it touches, not with the cells it covers.
@@ -32,22 +32,28 @@ import math
 import numpy as np
 from numba import prange
 
-from camplace.raster._jit import ngjit, ngjit_parallel
+from camplace.raster._jit import ngjit, ngjit_inline, ngjit_parallel
 
 # Slack, in cells, when deciding whether a boundary point found by the row-range search
 # lies on the rectangle: the row range only has to contain the true one, so erring wide
 # costs a few rows and never a count.
 _EDGE_SLACK = 1.0
 
+# Rows per block of the two-pass row loop: small enough for the buffers to stay in L1.
+_BLOCK = 64
 
-@ngjit
-def _inside(origins, us, vs, cell, si, row, col, px, py, pz, ax, ay, az, c2):
-    """The membership predicate for the centre of cell (row, col) of surface ``si``."""
-    x = (col + 0.5) * cell
-    y = (row + 0.5) * cell
-    wx = ((origins[si, 0] + x * us[si, 0]) + y * vs[si, 0]) - px
-    wy = ((origins[si, 1] + x * us[si, 1]) + y * vs[si, 1]) - py
-    wz = ((origins[si, 2] + x * us[si, 2]) + y * vs[si, 2]) - pz
+
+@ngjit_inline
+def _inside(cp, col, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
+    """The membership predicate for the centre of cell ``col`` of a row.
+
+    ``cp[col]`` = origin + ((col + 0.5) * cell) * u (see :func:`column_points`), ``yv`` =
+    ((row + 0.5) * cell) * v, ``p`` the apex, ``a`` the axis and ``c2`` = c * c: the
+    centre is ``cp[col] + yv``, summed in the order of ``Surface.cell_centres``.
+    """
+    wx = (cp[col, 0] + yvx) - px
+    wy = (cp[col, 1] + yvy) - py
+    wz = (cp[col, 2] + yvz) - pz
     d = wx * ax + wy * ay + wz * az
     ww = wx * wx + wy * wy + wz * wz
     return d >= 0.0 and d * d >= c2 * ww
@@ -127,6 +133,27 @@ def _line_interval(w0x, w0y, w0z, dx, dy, dz, ax, ay, az, c2):
 
 
 @ngjit
+def _half_roots(qa, qb, qc):
+    """Real roots of qa x^2 + 2 qb x + qc = 0: (count, x1, x2) with x1 <= x2."""
+    if qa == 0.0:
+        if qb == 0.0:
+            return 0, 0.0, 0.0
+        x = -qc / (2.0 * qb)
+        return 1, x, x
+    disc = qb * qb - qa * qc
+    if disc < 0.0:
+        return 0, 0.0, 0.0
+    q = -(qb + math.copysign(math.sqrt(disc), qb))
+    if q == 0.0:
+        return 2, 0.0, 0.0
+    x1 = q / qa
+    x2 = qc / q
+    if x1 > x2:
+        x1, x2 = x2, x1
+    return 2, x1, x2
+
+
+@ngjit
 def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist):
     """Rows (first, last) the nappe's section can touch; first > last if none.
 
@@ -139,27 +166,8 @@ def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, c
     su = cols * cell
     sv = rows * cell
     slack = _EDGE_SLACK * cell
-    tmin = np.inf
-    tmax = -np.inf
-
-    # Edges s = 0 and s = su, parametrised by t.
-    for k in range(2):
-        s = su * k
-        lo, hi, _ = _line_interval(wx + s * ux, wy + s * uy, wz + s * uz, vx, vy, vz, ax, ay, az, c2)
-        if lo <= hi and hi >= -slack and lo <= sv + slack:
-            tmin = min(tmin, max(lo, 0.0))
-            tmax = max(tmax, min(hi, sv))
-    # Edges t = 0 and t = sv: only whether the section reaches them matters.
-    for k in range(2):
-        t = sv * k
-        lo, hi, _ = _line_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2)
-        if lo <= hi and hi >= -slack and lo <= su + slack:
-            tmin = min(tmin, t)
-            tmax = max(tmax, t)
-
-    # Interior points with a tangent along u: Q(s, t) = a11 s^2 + 2 a12 s t + a22 t^2
-    # + 2 b1 s + 2 b2 t + q0, dQ/ds = 0 at s = -(a12 t + b1) / a11, and Q = 0 there
-    # when al t^2 + 2 be t + ga = 0 (the s-discriminant of Q, as a function of t).
+    # In plane coordinates, Q(s, t) = a11 s^2 + 2 a12 s t + a22 t^2 + 2 b1 s + 2 b2 t + q0
+    # is the double-cone test and g(s, t) = wa + s ua + t va the side of the apex.
     ua = ux * ax + uy * ay + uz * az
     va = vx * ax + vy * ay + vz * az
     wa = wx * ax + wy * ay + wz * az
@@ -169,44 +177,66 @@ def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, c
     b1 = wa * ua - c2 * (wx * ux + wy * uy + wz * uz)
     b2 = wa * va - c2 * (wx * vx + wy * vy + wz * vz)
     q0 = wa * wa - c2 * (wx * wx + wy * wy + wz * wz)
-    if a11 != 0.0:
-        al = a12 * a12 - a11 * a22
-        be = a12 * b1 - a11 * b2
-        ga = b1 * b1 - a11 * q0
-        n = 0
-        t1 = 0.0
-        t2 = 0.0
-        if al == 0.0:
-            if be != 0.0:
-                n = 1
-                t1 = -ga / (2.0 * be)
-        else:
-            disc = be * be - al * ga
-            if disc >= 0.0:
-                n = 2
-                q = -(be + math.copysign(math.sqrt(disc), be))
-                if q == 0.0:
-                    t1 = t2 = 0.0
-                else:
-                    t1 = q / al
-                    t2 = ga / q
-        # Points on the other nappe have g < 0; a relative tolerance keeps the apex.
-        tol = 1e-9 * (abs(wa) + su + sv + cell)
-        for k in range(n):
-            t = t1 if k == 0 else t2
-            s = -(a12 * t + b1) / a11
-            if -slack <= s <= su + slack and -slack <= t <= sv + slack and wa + s * ua + t * va >= -tol:
-                tmin = min(tmin, max(t, 0.0))
-                tmax = max(tmax, min(t, sv))
+    # Where dQ/ds = 0 (tangent along u), Q = 0 when al t^2 + 2 be t + ga = 0: the
+    # s-discriminant of Q as a function of t.  al = -det of the quadratic part.
+    al = a12 * a12 - a11 * a22
+    be = a12 * b1 - a11 * b2
+    ga = b1 * b1 - a11 * q0
+    # Points on the other nappe have g < 0; a relative tolerance keeps the apex.
+    tol = 1e-9 * (abs(wa) + su + sv + cell)
+    near_apex = abs(dist) <= cell
 
-    # An apex on (or next to) the plane makes the conic degenerate and the roots above
-    # ill-conditioned; the section then starts at the apex, so keep its foot.
-    if abs(dist) <= cell:
-        sa = -(wx * ux + wy * uy + wz * uz)
-        ta = -(wx * vx + wy * vy + wz * vz)
-        if -slack <= sa <= su + slack and -slack <= ta <= sv + slack:
-            tmin = min(tmin, max(ta, 0.0))
-            tmax = max(tmax, min(ta, sv))
+    tmin = np.inf
+    tmax = -np.inf
+    if a11 < 0.0 and al < -1e-12 * (a12 * a12 + abs(a11 * a22)) and not near_apex:
+        # Every direction of the plane lies outside the double cone: the section is an
+        # ellipse on one nappe, and its bounding box bounds the rows (the common case,
+        # four times cheaper than the general one below).  An apex next to the plane
+        # (degenerate ellipse) and a failed root (rounding) take the general path.
+        n_t, t1, t2 = _half_roots(al, be, ga)
+        n_s, s1, s2 = _half_roots(al, a12 * b2 - a22 * b1, b2 * b2 - a22 * q0)
+        if n_t == 2 and n_s == 2:
+            det = -al
+            s0 = (a12 * b2 - a22 * b1) / det
+            t0 = (a12 * b1 - a11 * b2) / det
+            if wa + s0 * ua + t0 * va < -tol:
+                return 1, 0
+            if s2 < -slack or s1 > su + slack or t2 < -slack or t1 > sv + slack:
+                return 1, 0
+            tmin = max(t1, 0.0)
+            tmax = min(t2, sv)
+    if tmin > tmax:
+        # Edges s = 0 and s = su, parametrised by t.
+        for k in range(2):
+            s = su * k
+            lo, hi, _ = _line_interval(wx + s * ux, wy + s * uy, wz + s * uz, vx, vy, vz, ax, ay, az, c2)
+            if lo <= hi and hi >= -slack and lo <= sv + slack:
+                tmin = min(tmin, max(lo, 0.0))
+                tmax = max(tmax, min(hi, sv))
+        # Edges t = 0 and t = sv: only whether the section reaches them matters.
+        for k in range(2):
+            t = sv * k
+            lo, hi, _ = _line_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2)
+            if lo <= hi and hi >= -slack and lo <= su + slack:
+                tmin = min(tmin, t)
+                tmax = max(tmax, t)
+        # Interior points with a tangent along u, at s = -(a12 t + b1) / a11.
+        if a11 != 0.0:
+            n, t1, t2 = _half_roots(al, be, ga)
+            for k in range(n):
+                t = t1 if k == 0 else t2
+                s = -(a12 * t + b1) / a11
+                if -slack <= s <= su + slack and -slack <= t <= sv + slack and wa + s * ua + t * va >= -tol:
+                    tmin = min(tmin, max(t, 0.0))
+                    tmax = max(tmax, min(t, sv))
+        # An apex on (or next to) the plane makes the conic degenerate and the roots
+        # above ill-conditioned; the section then starts at the apex, so keep its foot.
+        if near_apex:
+            sa = -(wx * ux + wy * uy + wz * uz)
+            ta = -(wx * vx + wy * vy + wz * vz)
+            if -slack <= sa <= su + slack and -slack <= ta <= sv + slack:
+                tmin = min(tmin, max(ta, 0.0))
+                tmax = max(tmax, min(ta, sv))
 
     if tmin > tmax:
         return 1, 0
@@ -217,141 +247,121 @@ def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, c
 
 
 @ngjit
-def _fix_run(lo, hi, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2):
-    """Correct the columns [lo, hi] of a row with the exact predicate at both ends.
-
-    The analytic interval can be off by a cell where a centre lies within rounding of the
-    cone's boundary; growing while the outer neighbour is inside and shrinking while the
-    end is outside makes the run agree with the predicate wherever the predicate is
-    itself convex along the row.
-    """
-    if lo > hi:
-        return lo, hi
-    if _inside(origins, us, vs, cell, si, row, lo, px, py, pz, ax, ay, az, c2):
-        while lo > 0 and _inside(origins, us, vs, cell, si, row, lo - 1, px, py, pz, ax, ay, az, c2):
-            lo -= 1
-    else:
-        lo += 1
-        while lo <= hi and not _inside(origins, us, vs, cell, si, row, lo, px, py, pz, ax, ay, az, c2):
-            lo += 1
-        if lo > hi:
-            return lo, hi
-    if _inside(origins, us, vs, cell, si, row, hi, px, py, pz, ax, ay, az, c2):
-        while hi < cols - 1 and _inside(origins, us, vs, cell, si, row, hi + 1, px, py, pz, ax, ay, az, c2):
-            hi += 1
-    else:
-        hi -= 1
-        while hi > lo and not _inside(origins, us, vs, cell, si, row, hi, px, py, pz, ax, ay, az, c2):
-            hi -= 1
-    return lo, hi
+def _row_columns(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2, inv_cell, cols):
+    """First pass over a row: the analytic run of columns (lo, hi), lo > hi if none,
+    and the ``near`` position of :func:`_line_interval` to probe when it is empty."""
+    lo_s, hi_s, near = _line_interval(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2)
+    lo = 1
+    hi = 0
+    if lo_s <= hi_s:
+        # Columns whose centre (col + 0.5) * cell lies in [lo_s, hi_s], clipped; the
+        # comparisons are written so that infinities clip instead of overflowing.
+        x = lo_s * inv_cell - 0.5
+        if not x > -1.0:
+            lo = 0
+        elif x >= cols:
+            lo = cols
+        else:
+            lo = int(math.ceil(x))
+        y = hi_s * inv_cell - 0.5
+        if not y < cols:
+            hi = cols - 1
+        elif y < 0.0:
+            hi = -1
+        else:
+            hi = int(math.floor(y))
+    return lo, hi, near
 
 
-@ngjit
-def _probe(s, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2):
+@ngjit_inline
+def _probe(s, cp, inv_cell, cols, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
     """A column next to position ``s`` along the row whose centre passes the
-    predicate, or -1 (columns are tried on either side of ``s``, clipped)."""
-    x = s / cell - 0.5
+    predicate, or -1 (the columns on either side of ``s`` are tried, clipped)."""
+    x = s * inv_cell - 0.5
     if not x > 0.0:
         col = 0
     elif x >= cols - 1:
         col = cols - 2
     else:
         col = int(math.floor(x))
-    if col >= 0 and _inside(origins, us, vs, cell, si, row, col, px, py, pz, ax, ay, az, c2):
+    if col >= 0 and _inside(cp, col, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
         return col
-    if col + 1 < cols and _inside(origins, us, vs, cell, si, row, col + 1, px, py, pz, ax, ay, az, c2):
+    if col + 1 < cols and _inside(cp, col + 1, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
         return col + 1
     return -1
 
 
-@ngjit
-def _rasterise(diff, apex, axis, cos_half, i, origins, us, vs, normals, cells, n_rows, n_cols, diff_offsets, si):
-    """Add cone ``i``'s runs on surface ``si`` to ``diff``; return the rows visited."""
-    px = apex[i, 0]
-    py = apex[i, 1]
-    pz = apex[i, 2]
-    ax = axis[i, 0]
-    ay = axis[i, 1]
-    az = axis[i, 2]
-    c = cos_half[i]
-    c2 = c * c
-    cell = cells[si]
-    rows = n_rows[si]
-    cols = n_cols[si]
-    wx = origins[si, 0] - px
-    wy = origins[si, 1] - py
-    wz = origins[si, 2] - pz
-    ux = us[si, 0]
-    uy = us[si, 1]
-    uz = us[si, 2]
-    vx = vs[si, 0]
-    vy = vs[si, 1]
-    vz = vs[si, 2]
+@ngjit_inline
+def _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
+    """Second pass over a row: make the run (lo, hi) agree with the predicate.
 
-    # The nappe reaches the plane only if some direction within the half-angle of the
-    # axis points towards it: n.a < sin(theta) for an apex on the positive side.  The
-    # margin keeps the rejection safe against rounding in n.a and sin(theta).
-    dist = -(wx * normals[si, 0] + wy * normals[si, 1] + wz * normals[si, 2])
-    na = ax * normals[si, 0] + ay * normals[si, 1] + az * normals[si, 2]
-    sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
-    if (dist > 1e-9 and na >= sin_half) or (dist < -1e-9 and na <= -sin_half):
-        return 0
+    ``apex_row`` says the apex lies on (or next to) the plane within a cell of this row,
+    at position ``apex_s`` along it.
+    """
+    if lo > hi and near == near:
+        # No centre in the analytic interval (or a near miss): a centre within
+        # rounding of the boundary may still pass the predicate, so try the two
+        # centres that bracket the nearest approach.
+        col = _probe(near, cp, inv_cell, cols, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
+        if col >= 0:
+            lo = hi = col
+    if lo > hi and apex_row:
+        # Next to an apex on the plane the row's quadratic is degenerate and `near`
+        # meaningless, yet a centre at the apex itself passes the predicate.
+        col = _probe(apex_s, cp, inv_cell, cols, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
+        if col >= 0:
+            lo = hi = col
+    if lo > hi:
+        return lo, hi
+    # The analytic ends can be off by a cell where a centre lies within rounding of the
+    # cone's boundary: grow while the outer neighbour is inside, shrink while the end
+    # is outside.  The run then agrees with the predicate wherever the predicate is
+    # itself convex along the row.  The four tests of the usual case, where the ends
+    # are right, are independent so that they overlap in the pipeline.
+    in_lo = _inside(cp, lo, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
+    in_hi = _inside(cp, hi, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
+    out_lo = lo == 0 or not _inside(cp, lo - 1, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
+    out_hi = hi == cols - 1 or not _inside(cp, hi + 1, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
+    if in_lo and in_hi and out_lo and out_hi:
+        return lo, hi
+    if in_lo:
+        while lo > 0 and _inside(cp, lo - 1, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
+            lo -= 1
+    else:
+        lo += 1
+        while lo <= hi and not _inside(cp, lo, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
+            lo += 1
+        if lo > hi:
+            return lo, hi
+    if _inside(cp, hi, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
+        while hi < cols - 1 and _inside(cp, hi + 1, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
+            hi += 1
+    else:
+        hi -= 1
+        while hi > lo and not _inside(cp, hi, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
+            hi -= 1
+    return lo, hi
 
-    near_apex = abs(dist) <= cell
-    sa = -(wx * ux + wy * uy + wz * uz)
-    ta = -(wx * vx + wy * vy + wz * vz)
-    first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
-    width = cols + 1
-    base = diff_offsets[si]
-    for row in range(first, last + 1):
-        t = (row + 0.5) * cell
-        lo_s, hi_s, near = _line_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2)
-        lo = 1
-        hi = 0
-        if lo_s <= hi_s:
-            # Columns whose centre (col + 0.5) * cell lies in [lo_s, hi_s], clipped; the
-            # comparisons are written so that infinities clip instead of overflowing.
-            x = lo_s / cell - 0.5
-            if not x > -1.0:
-                lo = 0
-            elif x >= cols:
-                lo = cols
-            else:
-                lo = int(math.ceil(x))
-            y = hi_s / cell - 0.5
-            if not y < cols:
-                hi = cols - 1
-            elif y < 0.0:
-                hi = -1
-            else:
-                hi = int(math.floor(y))
-        if lo > hi and near == near:
-            # No centre in the analytic interval (or a near miss): a centre within
-            # rounding of the boundary may still pass the predicate, so try the two
-            # centres that bracket the nearest approach.
-            col = _probe(near, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2)
-            if col >= 0:
-                lo = hi = col
-        if lo > hi and near_apex and abs(t - ta) <= cell:
-            # Next to an apex on the plane the row's quadratic is degenerate and `near`
-            # meaningless, yet a centre at the apex itself passes the predicate.
-            col = _probe(sa, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2)
-            if col >= 0:
-                lo = hi = col
-        lo, hi = _fix_run(lo, hi, origins, us, vs, cell, si, row, cols, px, py, pz, ax, ay, az, c2)
-        if lo <= hi:
-            diff[base + row * width + lo] += 1
-            diff[base + row * width + hi + 1] -= 1
-    return max(last - first + 1, 0)
+
+def column_points(origins, us, cells, n_cols):
+    """(sum of cols, 3) table: ``origin + ((col + 0.5) * cell) * u`` of every column of
+    every surface, in surface order; the first term of every cell centre, computed
+    once rather than per test (same operations as ``Surface.cell_centres``)."""
+    parts = [np.zeros((0, 3))]
+    for o, u, cell, cols in zip(origins, us, cells, n_cols):
+        x = (np.arange(cols, dtype=np.float64) + 0.5) * cell
+        parts.append(o + x[:, None] * u)
+    return np.ascontiguousarray(np.concatenate(parts))
 
 
 @ngjit_parallel
 def count_kernel(
     apex, axis, cos_half, origins, us, vs, normals, cells, n_rows, n_cols,
-    diff_offsets, out_offsets, row_surface, row_index, n_chunks, out,
+    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_chunks, out,
 ):
     """Add the counts of all cones on all surfaces into ``out`` (flat int64).
 
+    ``col_points[col_offsets[si] + col]`` is :func:`column_points` of surface ``si``.
     ``diff_offsets[si]`` is where surface ``si``'s (rows, cols + 1) difference block
     starts in a chunk's buffer (the last entry is the buffer length), ``out_offsets[si]``
     where its (rows, cols) counts start in ``out``; global row g is row ``row_index[g]``
@@ -364,13 +374,82 @@ def count_kernel(
     diff = np.zeros((n_chunks, diff_offsets[n_surfaces]), dtype=np.int32)
     visited = np.zeros(n_chunks, dtype=np.int64)
     for k in prange(n_chunks):
-        buf = diff[k]
         total = 0
-        # Dealing cones round-robin balances the chunks when cost drifts along the trial.
-        for i in range(k, n, n_chunks):
-            for si in range(n_surfaces):
-                total += _rasterise(buf, apex, axis, cos_half, i, origins, us, vs, normals,
-                                    cells, n_rows, n_cols, diff_offsets, si)
+        # A cone's rows go in blocks through two passes: the analytic runs (no branch on
+        # the data, so rows overlap in the pipeline), then the checks with the predicate.
+        lo_buf = np.empty(_BLOCK, dtype=np.int64)
+        hi_buf = np.empty(_BLOCK, dtype=np.int64)
+        near_buf = np.empty(_BLOCK, dtype=np.float64)
+        for si in range(n_surfaces):
+            rows = n_rows[si]
+            cols = n_cols[si]
+            if rows == 0 or cols == 0:
+                continue
+            ox = origins[si, 0]
+            oy = origins[si, 1]
+            oz = origins[si, 2]
+            ux = us[si, 0]
+            uy = us[si, 1]
+            uz = us[si, 2]
+            vx = vs[si, 0]
+            vy = vs[si, 1]
+            vz = vs[si, 2]
+            nx = normals[si, 0]
+            ny = normals[si, 1]
+            nz = normals[si, 2]
+            cell = cells[si]
+            inv_cell = 1.0 / cell
+            width = cols + 1
+            base = diff_offsets[si]
+            cp = col_points[col_offsets[si]:col_offsets[si + 1]]
+            # Dealing cones round-robin balances the chunks when cost drifts along the
+            # trial.
+            for i in range(k, n, n_chunks):
+                px = apex[i, 0]
+                py = apex[i, 1]
+                pz = apex[i, 2]
+                ax = axis[i, 0]
+                ay = axis[i, 1]
+                az = axis[i, 2]
+                c = cos_half[i]
+                c2 = c * c
+                wx = ox - px
+                wy = oy - py
+                wz = oz - pz
+                # The nappe reaches the plane only if some direction within the
+                # half-angle of the axis points towards it: n.a < sin(theta) for an apex
+                # on the positive side.  The margin keeps the rejection safe against
+                # rounding in n.a and sin(theta).
+                dist = -(wx * nx + wy * ny + wz * nz)
+                na = ax * nx + ay * ny + az * nz
+                sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
+                if (dist > 1e-9 and na >= sin_half) or (dist < -1e-9 and na <= -sin_half):
+                    continue
+                first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+                if first > last:
+                    continue
+                total += last - first + 1
+                near_apex = abs(dist) <= cell
+                apex_s = -(wx * ux + wy * uy + wz * uz)
+                apex_t = -(wx * vx + wy * vy + wz * vz)
+                for start in range(first, last + 1, _BLOCK):
+                    stop = min(start + _BLOCK, last + 1)
+                    for row in range(start, stop):
+                        t = (row + 0.5) * cell
+                        lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
+                                                    ax, ay, az, c2, inv_cell, cols)
+                        lo_buf[row - start] = lo
+                        hi_buf[row - start] = hi
+                        near_buf[row - start] = near
+                    for row in range(start, stop):
+                        t = (row + 0.5) * cell
+                        apex_row = near_apex and abs(t - apex_t) <= cell
+                        lo, hi = _settle_run(lo_buf[row - start], hi_buf[row - start], near_buf[row - start],
+                                             apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz,
+                                             px, py, pz, ax, ay, az, c2)
+                        if lo <= hi:
+                            diff[k, base + row * width + lo] += 1
+                            diff[k, base + row * width + hi + 1] -= 1
         visited[k] = total
     for g in prange(row_surface.shape[0]):
         si = row_surface[g]

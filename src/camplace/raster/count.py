@@ -104,7 +104,7 @@ def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None):
                 apex[start:stop], axis[start:stop], cos_half[start:stop],
                 packed["origins"], packed["us"], packed["vs"], packed["normals"],
                 packed["cells"], packed["rows"], packed["cols"],
-                packed["diff_offsets"], packed["out_offsets"],
+                packed["col_points"], packed["col_offsets"], packed["diff_offsets"], packed["out_offsets"],
                 packed["row_surface"], packed["row_index"], n_chunks, flat,
             )
         )
@@ -172,6 +172,8 @@ def _pack_surfaces(surfaces: Sequence[Surface]) -> dict:
     normals = np.cross(us, vs)
     if s:
         normals /= np.linalg.norm(normals, axis=1)[:, None]
+    col_offsets = np.zeros(s + 1, dtype=np.int64)
+    np.cumsum(cols, out=col_offsets[1:])
     diff_offsets = np.zeros(s + 1, dtype=np.int64)
     np.cumsum(rows * (cols + 1), out=diff_offsets[1:])
     out_offsets = np.zeros(s + 1, dtype=np.int64)
@@ -182,7 +184,8 @@ def _pack_surfaces(surfaces: Sequence[Surface]) -> dict:
     row_index = np.concatenate([np.arange(r, dtype=np.int64) for r in rows[kept]] or [np.zeros(0, np.int64)])
     return dict(
         origins=origins, us=us, vs=vs, normals=np.ascontiguousarray(normals), cells=cells,
-        rows=rows, cols=cols, diff_offsets=diff_offsets, out_offsets=out_offsets,
+        rows=rows, cols=cols, diff_offsets=diff_offsets,
+        col_points=_kernel.column_points(origins, us, cells, cols), col_offsets=col_offsets, out_offsets=out_offsets,
         row_surface=row_surface, row_index=row_index,
         shapes=[(int(r), int(c)) for r, c in zip(rows, cols)],
     )
