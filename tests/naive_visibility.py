@@ -19,7 +19,7 @@ def _angle(a, b) -> float:
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
 
 
-def states(cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.0) -> np.ndarray:
+def states(cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.0, lost="both") -> np.ndarray:
     """(C, F, M) uint8 state flags, as :func:`camplace.visibility.predict_states`."""
     cams = np.asarray(cameras, dtype=float).reshape(-1, 3)
     pos = np.asarray(positions, dtype=float)
@@ -56,6 +56,8 @@ def states(cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.
                     near, far = (a, b) if dist[a] <= dist[b] else (b, a)
                     if angle + alpha[far] <= alpha[near]:
                         out[c, f, far] |= HIDDEN
+                    elif lost == "far":
+                        out[c, f, far] |= MERGED
                     else:
                         out[c, f, a] |= MERGED
                         out[c, f, b] |= MERGED

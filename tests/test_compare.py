@@ -274,11 +274,12 @@ def test_compare_command_json_and_options(files, capsys):
     out = files["dir"] / "cmp"
     args = [
         "compare", str(files["poor"]), str(files["good"]), str(files["trial"]), "--lab", str(files["lab"]), "--out", str(out),
-        "--json", "--marker", "LHEE", "--merge-margin-deg", "0.2", "--fov", "80",
+        "--json", "--marker", "LHEE", "--merge-margin-deg", "0.2", "--fov", "80", "--lost", "far",
     ]
     assert main(args) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["marker"] == "LHEE" and data["merge_margin_deg"] == pytest.approx(0.2) and data["fov_deg"] == 80
+    assert data["lost_rule"] == "far"
     assert data["outputs"]["report"] == str(out / "report.html")
     good = data["layouts"][1]
     assert [c["name"] for c in good["cameras"]] == ["g1", "g2", "g3"]

@@ -72,6 +72,16 @@ def test_partly_overlapping_discs_merge_and_both_are_lost():
     assert visibility(_layout([3.0, 0, 1]), trial).state[0, 0].tolist() == [0, 0]
 
 
+def test_the_far_rule_loses_only_the_farther_marker_of_a_merged_pair():
+    trial = _trial([[0.0, 0, 1], [0.1, 0.009, 1]])  # M1 is nearer the camera
+    v = visibility(_layout([3.0, 0, 1]), trial, lost="far")
+    assert v.state[0, 0].tolist() == [MERGED, 0] and v.lost_rule == "far"
+    trial = _trial([[0.0, 0, 1], [0.1, 0, 1]])  # hidden: the same under both rules
+    assert visibility(_layout([3.0, 0, 1]), trial, lost="far").state[0, 0].tolist() == [HIDDEN, 0]
+    with pytest.raises(ConfigError, match=re.escape("lost: 'near' is not a rule; expected one of both, far")):
+        visibility(_layout([3.0, 0, 1]), trial, lost="near")
+
+
 def test_hidden_needs_the_far_disc_entirely_inside_the_near_one():
     cam = np.array([3.0, 0, 1])
     near, far = np.array([0.1, 0, 1]), np.array([0.0, 0, 1])
@@ -288,7 +298,12 @@ def test_kernel_equals_naive_twin(seed):
     rng = np.random.default_rng(seed)
     cams, pos, radius = _random_case(rng)
     aims = rng.normal(0, 1, cams.shape)
-    cases = [dict(), dict(margin_rad=float(rng.uniform(0, 0.02))), dict(aims=aims, fov_deg=float(rng.uniform(20, 200)))]
+    cases = [
+        dict(),
+        dict(margin_rad=float(rng.uniform(0, 0.02))),
+        dict(aims=aims, fov_deg=float(rng.uniform(20, 200))),
+        dict(margin_rad=0.005, lost="far"),
+    ]
     for kw in cases:
         fast = predict_states(cams, pos, radius, **kw)
         slow = naive_visibility.states(cams, pos, radius, **kw)

@@ -33,13 +33,14 @@ _HALF_PI = 0.5 * math.pi
 
 
 @ngjit_parallel
-def visibility_states(cams, aims, cos_fov, margin, pos, radius, out):  # pragma: no cover - compiled
+def visibility_states(cams, aims, cos_fov, margin, pos, radius, far_only, out):  # pragma: no cover - compiled
     """Fill ``out`` (C, F, M) uint8 with the state flags of every camera, frame, marker.
 
     cams (C, 3) camera centres [m]; aims (C, 3) unit optical axes (ignored where
     ``cos_fov < -1``); cos_fov (C,) cosine of half the field of view, -2 for none;
     margin (C,) merge margin [rad]; pos (F, M, 3) marker centres [m], NaN = missing;
-    radius (M,) [m].  Pairs whose spheres overlap are skipped (they have no cone in the
+    radius (M,) [m]; far_only: a merged pair loses only its farther marker (else both).
+    Pairs whose spheres overlap are skipped (they have no cone in the
     map either).  Each (camera, frame) is one independent task writing its own row.
     """
     n_cams = cams.shape[0]
@@ -133,6 +134,8 @@ def visibility_states(cams, aims, cos_fov, margin, pos, radius, out):  # pragma:
                     hidden = chord2 <= 4.0 * t * t
                 if hidden:
                     out[c, f, far] |= HIDDEN
+                elif far_only:
+                    out[c, f, far] |= MERGED
                 else:
                     out[c, f, i] |= MERGED
                     out[c, f, j] |= MERGED

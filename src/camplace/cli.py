@@ -193,6 +193,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--merge-margin-px", type=float, metavar="PX", help="the merge margin in pixels (needs --resolution and --fov)")
     p.add_argument("--resolution", type=float, metavar="PX", help="camera image width across its field of view [pixels]")
     p.add_argument("--fov", type=float, metavar="DEG", help="cameras' field of view [degrees], aimed at the target (default: unlimited)")
+    p.add_argument(
+        "--lost", choices=("both", "far"), default="both",
+        help="markers lost when two merge: both (default) or only the farther one (optimistic)",
+    )
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
     p.add_argument("--out", default="cmp", metavar="DIR", help="output folder (default: cmp/)")
     p.set_defaults(func=cmd_compare)
@@ -550,7 +554,7 @@ def cmd_compare(args) -> int:
     try:
         comparison = compare(
             layout_paths, trials, lab, omap=omap, marker=args.marker, merge_margin_deg=args.merge_margin_deg,
-            merge_margin_px=args.merge_margin_px, resolution_px=args.resolution, fov_deg=args.fov,
+            merge_margin_px=args.merge_margin_px, resolution_px=args.resolution, fov_deg=args.fov, lost=args.lost,
             spacing=args.spacing, statistic=args.statistic, separation=args.separation,
             min_separation_deg=args.min_separation, weights=weights, normalise=args.normalise or None, progress=bar,
         )
@@ -585,6 +589,7 @@ def cmd_compare(args) -> int:
         "markers": f"include {args.include or 'all'}; exclude {args.exclude or 'none'}",
         "merge margin [°]": f"{comparison.visibility[0].merge_margin_deg:.4g}",
         "field of view [°]": args.fov if args.fov is not None else "unlimited",
+        "merged pairs lose": "both markers" if args.lost == "both" else "the farther marker only",
         "map": args.map or f"computed from the trials ({comparison.omap.n_cones:,} cones)",
         "camplace": __version__,
     }

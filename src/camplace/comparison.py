@@ -126,6 +126,7 @@ class Comparison:
             "marker": self.marker,
             "merge_margin_deg": _num(vis0.merge_margin_deg, 6),
             "fov_deg": vis0.fov_deg,
+            "lost_rule": vis0.lost_rule,
             "table": self.headline(),
             "layouts": layouts,
             "notes": list(self.notes),
@@ -206,6 +207,7 @@ def compare(
     merge_margin_px: float | None = None,
     resolution_px: float | None = None,
     fov_deg: float | None = None,
+    lost: str = "both",
     spacing: float | None = None,
     statistic: str = "mean",
     separation: str | None = None,
@@ -231,7 +233,7 @@ def compare(
     marker : str, optional
         The marker the bar graphs follow; default the one lost most (the largest summed
         % of its frames lost, over the cameras of all layouts).
-    merge_margin_deg, merge_margin_px, resolution_px, fov_deg
+    merge_margin_deg, merge_margin_px, resolution_px, fov_deg, lost
         As for :func:`camplace.visibility.visibility`.
     spacing, statistic, separation, min_separation_deg
         As for :func:`camplace.optimise.evaluate_layout`.
@@ -281,7 +283,7 @@ def compare(
     vis = tuple(
         visibility(
             layout, trials, lab=lab, merge_margin_deg=merge_margin_deg, merge_margin_px=merge_margin_px,
-            resolution_px=resolution_px, fov_deg=fov_deg, warn=False,  # the map warns about overlapping pairs
+            resolution_px=resolution_px, fov_deg=fov_deg, lost=lost, warn=False,  # the map warns about overlapping pairs
         )
         for layout in scored
     )

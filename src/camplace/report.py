@@ -254,7 +254,8 @@ def compare_report(
         ),
         "<p class='small'>Occlusion score: the summed map cost of the layout's cameras (lower is better). "
         "A camera <i>loses</i> a marker in a frame when, seen from its position, the marker's disc "
-        "overlaps another's (merged: both lost) or lies entirely behind a nearer one (hidden: the far "
+        f"overlaps another's (merged: {'both lost' if c.visibility[0].lost_rule == 'both' else 'the farther one lost'}) "
+        "or lies entirely behind a nearer one (hidden: the far "
         f"one lost){' or is outside its field of view' if c.visibility[0].fov_deg else ''}; merge margin "
         f"{_f(c.visibility[0].merge_margin_deg, 3)}°. A marker seen by fewer than 2 cameras cannot be "
         "reconstructed; each camera dropping in or out is a transition, where trajectories can jump "

@@ -25,7 +25,12 @@ For a conflicting pair, with ``n`` the marker nearer the camera and ``f`` the fa
   images ``n`` as a clean, complete disc and cannot see ``f`` at all;
 - **merged**: otherwise *both* are lost: the two discs (or, with a margin, two blobs too
   close to split) make one blob whose centroid belongs to neither marker, so the camera
-  contributes to neither reconstruction (or, worse, to a wrong one).
+  contributes to neither reconstruction (or, worse, to a wrong one).  This is the
+  conservative reading; ``lost="far"`` counts only the farther marker of a merged pair
+  as lost (an optimistic bound, for systems whose blob fitting recovers the nearer,
+  mostly visible marker).  At lab distances the discs of two markers of similar size
+  differ in angular size by very little, so a near marker almost never covers a far one
+  completely: nearly every conflict is a merge, and the rule matters.
 
 A marker is also not seen when it is **outside** the field of view (when one is given:
 a circular cone of full angle ``fov_deg`` about the optical axis, the camera aimed at
@@ -91,6 +96,7 @@ __all__ = [
     "LOST",
     "MERGED",
     "MIN_CAMERAS",
+    "LOST_RULES",
     "MISSING",
     "OUTSIDE",
     "Visibility",
@@ -136,6 +142,18 @@ def merge_margin_rad(margin_deg: float | None = None, margin_px: float | None = 
     return math.radians(margin_deg)
 
 
+#: Which markers of a merged pair are lost: ``"both"`` (the default: one blob, neither
+#: centroid right) or ``"far"`` (only the farther: an optimistic bound for cameras whose
+#: blob fitting recovers the nearer, mostly visible marker).  A hidden marker (its disc
+#: entirely behind a nearer one) is lost under both rules.
+LOST_RULES = ("both", "far")
+
+
+def _check_lost(lost) -> None:
+    if lost not in LOST_RULES:
+        raise ConfigError(f"lost: {lost!r} is not a rule; expected one of {', '.join(LOST_RULES)}")
+
+
 def _check_fov(fov_deg) -> None:
     if not (isinstance(fov_deg, (int, float)) and math.isfinite(fov_deg) and 0 < fov_deg <= 360):
         raise ConfigError(f"field of view: {fov_deg!r} is not allowed; expected an angle > 0 and <= 360 degrees")
@@ -152,6 +170,7 @@ def predict_states(
     aims: np.ndarray | None = None,
     fov_deg: float | None = None,
     margin_rad: float | np.ndarray = 0.0,
+    lost: str = "both",
 ) -> np.ndarray:
     """State flags of every camera, frame and marker (the array layer of :func:`visibility`).
 
@@ -169,6 +188,8 @@ def predict_states(
         Full angle of the circular field of view [degrees]; None = every direction.
     margin_rad : float or (C,) array_like
         Merge margin [rad] (per camera, or one for all).
+    lost : {'both', 'far'}
+        Which markers of a merged pair are lost (see :data:`LOST_RULES`).
 
     Returns
     -------
@@ -204,9 +225,10 @@ def predict_states(
         unit = np.ascontiguousarray(a / norm[:, None])
         if fov_deg < 360:
             cos_fov[:] = math.cos(math.radians(fov_deg) / 2.0)
+    _check_lost(lost)
     out = np.zeros((n, pos.shape[0], pos.shape[1]), dtype=np.uint8)
     if out.size:
-        visibility_states(cams, unit, cos_fov, margin, pos, r, out)
+        visibility_states(cams, unit, cos_fov, margin, pos, r, lost == "far", out)
     return out
 
 
@@ -276,6 +298,8 @@ class Visibility(_ArrayEq):
         Field of view used [degrees] (None = every direction).
     n_overlapping : int
         (frame, marker pair) samples skipped because the spheres overlap.
+    lost_rule : {'both', 'far'}
+        Which markers of a merged pair were counted lost (:data:`LOST_RULES`).
     """
 
     layout: str
@@ -289,6 +313,7 @@ class Visibility(_ArrayEq):
     merge_margin_deg: float = 0.0
     fov_deg: float | None = None
     n_overlapping: int = 0
+    lost_rule: str = "both"
 
     def __post_init__(self):
         object.__setattr__(self, "cameras", tuple(self.cameras))
@@ -480,6 +505,7 @@ class Visibility(_ArrayEq):
             "frames": self.n_frames,
             "merge_margin_deg": self.merge_margin_deg,
             "fov_deg": self.fov_deg,
+            "lost_rule": self.lost_rule,
             "cameras": cams,
             "markers": markers,
             "totals": {
@@ -529,6 +555,7 @@ class Visibility(_ArrayEq):
             merge_margin_deg=first.merge_margin_deg,
             fov_deg=first.fov_deg,
             n_overlapping=sum(v.n_overlapping for v in items),
+            lost_rule=first.lost_rule,
         )
 
 
@@ -571,6 +598,7 @@ def visibility(
     merge_margin_px: float | None = None,
     resolution_px: float | None = None,
     fov_deg: float | None = None,
+    lost: str = "both",
     warn: bool = True,
 ) -> Visibility:
     """Which markers each camera of ``layout`` sees in every frame of ``trials``.
@@ -594,6 +622,9 @@ def visibility(
     fov_deg : float, optional
         Full angle [degrees] of each camera's (circular) field of view, aimed at the
         target; None = the camera sees in every direction.
+    lost : {'both', 'far'}
+        Which markers of a merged pair are lost: both (default) or only the farther
+        (:data:`LOST_RULES`).
     warn : bool
         Warn (:class:`~camplace.errors.CamplaceWarning`) when marker pairs overlap and
         are skipped.
@@ -626,6 +657,7 @@ def visibility(
         dup = next(n for n in names if names.count(n) > 1)
         raise ConfigError(f"layout {layout.name}: camera name {dup!r} is used twice; expected unique names")
     margin = merge_margin_rad(merge_margin_deg, merge_margin_px, resolution_px, fov_deg)
+    _check_lost(lost)
     cams = layout.positions
     aims = None
     if fov_deg is not None:
@@ -640,7 +672,7 @@ def visibility(
             raise ConfigError(f"field of view: camera {names[int(np.argmax(close))]} sits on its target; cannot aim it")
     parts = []
     for trial in trials:
-        state = predict_states(cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, margin_rad=margin)
+        state = predict_states(cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, margin_rad=margin, lost=lost)
         n_overlap, n_pairs = overlapping_pairs(trial.positions, trial.radius)
         if warn and n_overlap:
             warnings.warn(
@@ -662,6 +694,7 @@ def visibility(
                 merge_margin_deg=math.degrees(margin),
                 fov_deg=None if fov_deg is None else float(fov_deg),
                 n_overlapping=n_overlap,
+                lost_rule=lost,
             )
         )
     return parts[0] if len(parts) == 1 else Visibility.concat(parts)
