@@ -6,6 +6,7 @@ the numba kernel in :mod:`camplace.raster._kernel`.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from typing import Sequence
 
 import numba
@@ -20,6 +21,10 @@ _UNIT_TOL = 1e-6
 
 # The private difference buffers are int32: no chunk may see 2**31 cones.
 _MAX_CONES_PER_CALL = 2**31 - 1
+
+# Below this many cones per thread, waking the thread pool costs more than it saves
+# (and on a busy machine a parallel region can wait milliseconds for a thread).
+_MIN_CONES_PER_THREAD = 1000
 
 
 def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarray] | None = None) -> list[np.ndarray]:
@@ -95,20 +100,32 @@ def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None):
     n = len(cos_half)
     if n == 0 or len(flat) == 0:
         return flat, visited
-    n_threads = numba.get_num_threads() if n_threads is None else n_threads
+    pool = numba.get_num_threads()
+    if n_threads is None:
+        n_threads = pool if n >= _MIN_CONES_PER_THREAD * pool else 1
     for start in range(0, n, _MAX_CONES_PER_CALL):
         stop = min(start + _MAX_CONES_PER_CALL, n)
         n_chunks = max(1, min(n_threads, stop - start))
-        visited += int(
-            _kernel.count_kernel(
+        with _threads(min(n_chunks, pool)):
+            visited += int(_kernel.count_kernel(
                 apex[start:stop], axis[start:stop], cos_half[start:stop],
                 packed["origins"], packed["us"], packed["vs"], packed["normals"],
                 packed["cells"], packed["rows"], packed["cols"],
                 packed["col_points"], packed["col_offsets"], packed["diff_offsets"], packed["out_offsets"],
                 packed["row_surface"], packed["row_index"], n_chunks, flat,
-            )
-        )
+            ))
     return flat, visited
+
+
+@contextmanager
+def _threads(n: int):
+    """Run numba's parallel regions on ``n`` threads (numba's setting is per thread)."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(n)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def _check_cones(cones: Cones) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -135,7 +152,7 @@ def _check_cones(cones: Cones) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     bad = ~((cos_half > 0.0) & (cos_half <= 1.0))
     if bad.any():
         k = int(np.argmax(bad))
-        raise ValueError(f"cone {k} has cos_half = {cos_half[k]!r}, expected a value in (0, 1]")
+        raise ValueError(f"cone {k} has cos_half = {float(cos_half[k])!r}, expected a value in (0, 1]")
     return apex, axis, cos_half
 
 
@@ -195,7 +212,6 @@ def _check_out(out, surfaces) -> list[np.ndarray]:
     shapes = [tuple(int(x) for x in s.shape) for s in surfaces]
     if out is None:
         return [np.zeros(shape, dtype=np.int64) for shape in shapes]
-    out = list(out)
     if len(out) != len(shapes):
         raise ValueError(f"out has {len(out)} arrays for {len(shapes)} surfaces")
     for k, (arr, shape) in enumerate(zip(out, shapes)):

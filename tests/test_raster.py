@@ -1,0 +1,345 @@
+"""The cone rasteriser against literal grids, its brute-force twin and geometric laws.
+
+Agreement with the brute force is exact for every kind of cone in ``raster_cases``
+except where float rounding makes the membership predicate itself non-convex along a
+row.  That happens only in constructed ties: a row of centres lying exactly on a
+generator of the cone (apex on the plane, the plane tangent to the cone along the row,
+every centre of the row a tie decided by rounding).  ``benchmarks/raster_agreement.py``
+measured it: over 4 x 10^5 random cones (12 kinds, 5.1 x 10^9 cone-cell pairs, seeds
+0-3) 11 cells disagreed, in 2 "lattice" cones, all with a relative predicate margin
+|d*d - c*c*w.w| / w.w below 2e-16.  The lattice test below bounds exactly that.
+"""
+
+from __future__ import annotations
+
+import doctest
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import naive
+from raster_cases import CELL, KINDS, ROOM, mixed_cones, random_cones
+
+import camplace.raster.count
+from camplace.model import Box, Cones, Surface
+from camplace.raster import count_cones
+from camplace.raster._numpy import count_cones_numpy
+from camplace.raster.count import _check_cones, _count_flat, _pack_surfaces
+
+#: A 5 x 5 floor of 1 m cells; centres at 0.5, 1.5, ... 4.5 on x and y, z = 0.
+FLOOR5 = Surface("floor", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=1.0, shape=(5, 5))
+
+
+def cone(apex, axis, half_angle_deg=None, *, tan_half=None):
+    """One cone; the half-angle by degrees or by its tangent (exact footprints)."""
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    c = np.cos(np.radians(half_angle_deg)) if tan_half is None else 1.0 / np.hypot(1.0, tan_half)
+    return Cones(apex=[apex], axis=[axis], cos_half=[c])
+
+
+def concat(*parts: Cones) -> Cones:
+    return Cones(
+        apex=np.concatenate([p.apex for p in parts]).reshape(-1, 3),
+        axis=np.concatenate([p.axis for p in parts]).reshape(-1, 3),
+        cos_half=np.concatenate([p.cos_half for p in parts]),
+    )
+
+
+# ----------------------------------------------------------------------------- literal grids
+
+
+def test_cone_straight_down_footprint_radius_1_2():
+    got = count_cones(cone((2.5, 2.5, 1.0), (0, 0, -1), tan_half=1.2), [FLOOR5])[0]
+    expected = np.array(
+        [
+            [0, 0, 0, 0, 0],
+            [0, 0, 1, 0, 0],
+            [0, 1, 1, 1, 0],
+            [0, 0, 1, 0, 0],
+            [0, 0, 0, 0, 0],
+        ]
+    )
+    np.testing.assert_array_equal(got, expected)
+    assert got.dtype == np.int64
+
+
+def test_cone_straight_down_footprint_radius_1_5():
+    got = count_cones(cone((2.5, 2.5, 1.0), (0, 0, -1), tan_half=1.5), [FLOOR5])[0]
+    expected = np.array(
+        [
+            [0, 0, 0, 0, 0],
+            [0, 1, 1, 1, 0],
+            [0, 1, 1, 1, 0],
+            [0, 1, 1, 1, 0],
+            [0, 0, 0, 0, 0],
+        ]
+    )
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_horizontal_cone_grazing_the_floor_cuts_a_hyperbola():
+    # Axis along +x, 0.5 m above the floor, 45 degrees: inside when
+    # (x + 0.5)^2 >= (y - 2.5)^2 + 0.25 at the centres.
+    got = count_cones(cone((-0.5, 2.5, 0.5), (1, 0, 0), 45.0), [FLOOR5])[0]
+    expected = np.array(
+        [
+            [0, 0, 1, 1, 1],
+            [0, 1, 1, 1, 1],
+            [1, 1, 1, 1, 1],
+            [0, 1, 1, 1, 1],
+            [0, 0, 1, 1, 1],
+        ]
+    )
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_cone_on_a_wall_grid():
+    wall = Surface("x_min", origin=(0, 0, 0), u=(0, 1, 0), v=(0, 0, 1), cell=1.0, shape=(3, 4))
+    got = count_cones(cone((2.0, 1.5, 1.5), (-1, 0, 0), tan_half=0.6), [wall])[0]
+    expected = np.array(
+        [
+            [0, 1, 0, 0],
+            [1, 1, 1, 0],
+            [0, 1, 0, 0],
+        ]
+    )
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_cone_pointing_away_counts_nothing():
+    got = count_cones(cone((2.5, 2.5, 1.0), (0, 0, 1), 30.0), [FLOOR5])[0]
+    np.testing.assert_array_equal(got, np.zeros((5, 5), dtype=np.int64))
+
+
+def test_tiny_cone_through_a_cell_centre_counts_that_cell_only():
+    got = count_cones(cone((1.5, 3.5, 2.0), (0, 0, -1), 0.1), [FLOOR5])[0]
+    expected = np.zeros((5, 5), dtype=np.int64)
+    expected[3, 1] = 1
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_counts_add_up_over_cones_and_surfaces_keep_their_order():
+    cones = concat(
+        cone((2.5, 2.5, 1.0), (0, 0, -1), tan_half=1.2),
+        cone((2.5, 2.5, 1.0), (0, 0, -1), tan_half=1.5),
+        cone((2.5, 2.5, 1.0), (0, 0, 1), 30.0),
+    )
+    wall = Surface("x_min", origin=(0, 0, 0), u=(0, 1, 0), v=(0, 0, 1), cell=1.0, shape=(3, 4))
+    floor, w = count_cones(cones, [FLOOR5, wall])
+    expected = np.array(
+        [
+            [0, 0, 0, 0, 0],
+            [0, 1, 2, 1, 0],
+            [0, 2, 2, 2, 0],
+            [0, 1, 2, 1, 0],
+            [0, 0, 0, 0, 0],
+        ]
+    )
+    np.testing.assert_array_equal(floor, expected)
+    assert w.shape == (3, 4)
+
+
+def test_docstring_example():
+    result = doctest.testmod(camplace.raster.count, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
+
+
+# ----------------------------------------------------------------------------- brute force
+
+SURFACES = ROOM.surfaces(CELL)
+EXACT_KINDS = tuple(k for k in KINDS if k != "lattice")
+
+
+def _assert_same(fast, slow):
+    for surface, f, s in zip(SURFACES, fast, slow):
+        if not np.array_equal(f, s):
+            bad = np.argwhere(f != s)
+            pytest.fail(f"{surface.name}: {len(bad)} cells differ, first {bad[:5].tolist()}")
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_matches_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    parts = [random_cones(rng, 8, kind) for kind in EXACT_KINDS]
+    cones = concat(*parts)
+    fast = count_cones(cones, SURFACES)
+    _assert_same(fast, naive.count_cones(cones, SURFACES))
+    # 'away' cones are built so that no cell of the room can count them.
+    away = parts[EXACT_KINDS.index("away")]
+    assert sum(int(c.sum()) for c in count_cones(away, SURFACES)) == 0
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_lattice_ties_disagree_only_at_tiny_margins(seed):
+    # Apices on the half-cell lattice, lattice axes and rational tangents: centres on
+    # the cone's boundary in exact arithmetic, decided by rounding.
+    cones = random_cones(np.random.default_rng(1000 + seed), 40, "lattice")
+    n_bad = 0
+    for k in range(len(cones)):
+        one = Cones(cones.apex[k:k + 1], cones.axis[k:k + 1], cones.cos_half[k:k + 1])
+        for surface, fast in zip(SURFACES, count_cones(one, SURFACES)):
+            centres = surface.cell_centres()
+            slow = naive.cone_predicate(centres, one.apex[0], one.axis[0], one.cos_half[0])
+            bad = fast != slow
+            if bad.any():
+                margin = naive.cone_margin(centres, one.apex[0], one.axis[0], one.cos_half[0])[bad]
+                # A tie (relative margin at rounding level), or a centre at the apex.
+                assert np.all((margin < 1e-14) | np.isnan(margin)), margin
+                # Along one row at most (the row lying on a generator).
+                assert len(np.unique(np.argwhere(bad)[:, 0])) == 1
+                n_bad += int(bad.sum())
+    assert n_bad <= 60
+
+
+def test_chunking_does_not_change_counts():
+    cones = mixed_cones(np.random.default_rng(7), 20)
+    packed = _pack_surfaces(SURFACES)
+    arrays = _check_cones(cones)
+    one, _ = _count_flat(*arrays, packed, n_threads=1)
+    for n_threads in (2, 3, 7):
+        many, _ = _count_flat(*arrays, packed, n_threads=n_threads)
+        np.testing.assert_array_equal(one, many)
+
+
+def test_numpy_baseline_matches_brute_force():
+    rng = np.random.default_rng(11)
+    cones = concat(*(random_cones(rng, 10, kind) for kind in EXACT_KINDS))
+    _assert_same(count_cones_numpy(cones, SURFACES), naive.count_cones(cones, SURFACES))
+
+
+@pytest.mark.realdata
+def test_real_trial_frame_matches_brute_force(real_data):
+    from camplace.cones import make_cones
+    from camplace.io.c3d import load_trial
+
+    path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    trial = load_trial(path, frames=slice(100, 101))
+    cones = make_cones(trial, warn=False)
+    room = Box((-4.5, -3.9, -0.1), (5.5, 4.1, 2.9))
+    surfaces = room.surfaces(0.1)
+    fast = count_cones(cones, surfaces)
+    slow = naive.count_cones(cones, surfaces)
+    for f, s in zip(fast, slow):
+        np.testing.assert_array_equal(f, s)
+    assert sum(int(f.sum()) for f in fast) > 0
+
+
+# ----------------------------------------------------------------------------- properties
+
+# Dyadic coordinates (multiples of 1/64, cells of 1/16 m, axis-aligned u and v) make
+# every cell centre and every w = P - A exact, so a translation changes no bit of the
+# predicate's inputs and the counts must be identical, not merely close.
+dyadic = st.integers(-64, 192).map(lambda k: k / 64.0)
+unit_axis = (
+    st.tuples(*[st.floats(-1.0, 1.0, allow_nan=False)] * 3)
+    .filter(lambda v: 0.1 < np.linalg.norm(v))
+    .map(lambda v: np.asarray(v) / np.linalg.norm(v))
+)
+cosines = st.floats(0.2, 1.0, exclude_min=True)
+cone_lists = st.lists(st.tuples(st.tuples(dyadic, dyadic, dyadic), unit_axis, cosines), min_size=1, max_size=12)
+
+
+def _cones(items) -> Cones:
+    return Cones(
+        apex=[a for a, _, _ in items], axis=[x for _, x, _ in items], cos_half=[c for _, _, c in items]
+    )
+
+
+SMALL_BOX = Box((0.0, 0.0, 0.0), (2.0, 1.5, 1.0))
+
+
+@settings(max_examples=60, deadline=None)
+@given(items=cone_lists, shift=st.tuples(*[st.integers(-40, 40).map(lambda k: k / 4.0)] * 3))
+def test_translation_invariance(items, shift):
+    cones = _cones(items)
+    shift = np.asarray(shift)
+    moved = Cones(cones.apex + shift, cones.axis, cones.cos_half)
+    moved_box = Box(SMALL_BOX.lo + shift, SMALL_BOX.hi + shift)
+    before = count_cones(cones, SMALL_BOX.surfaces(1 / 16))
+    after = count_cones(moved, moved_box.surfaces(1 / 16))
+    for b, a in zip(before, after):
+        np.testing.assert_array_equal(b, a)
+
+
+@settings(max_examples=60, deadline=None)
+@given(items=cone_lists)
+def test_counts_between_zero_and_number_of_cones(items):
+    cones = _cones(items)
+    for counts in count_cones(cones, SMALL_BOX.surfaces(1 / 16)):
+        assert counts.min() >= 0
+        assert counts.max() <= len(cones)
+
+
+@settings(max_examples=60, deadline=None)
+@given(items=cone_lists, split=st.integers(0, 12))
+def test_out_accumulates_like_the_concatenation(items, split):
+    cones = _cones(items)
+    surfaces = SMALL_BOX.surfaces(1 / 16)
+    k = min(split, len(cones))
+    first = Cones(cones.apex[:k], cones.axis[:k], cones.cos_half[:k])
+    second = Cones(cones.apex[k:], cones.axis[k:], cones.cos_half[k:])
+    out = count_cones(first, surfaces)
+    again = count_cones(second, surfaces, out=out)
+    assert again is out
+    for acc, whole in zip(out, count_cones(cones, surfaces)):
+        np.testing.assert_array_equal(acc, whole)
+
+
+# ----------------------------------------------------------------------------- inputs
+
+
+def test_no_cones_and_no_surfaces():
+    empty = Cones(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    (counts,) = count_cones(empty, [FLOOR5])
+    np.testing.assert_array_equal(counts, np.zeros((5, 5), dtype=np.int64))
+    assert count_cones(cone((0, 0, 1), (0, 0, -1), 10.0), []) == []
+
+
+@pytest.mark.parametrize(
+    "cos_half, message",
+    [
+        (0.0, r"cone 0 has cos_half = 0\.0, expected a value in \(0, 1\]"),
+        (1.5, r"cone 0 has cos_half = 1\.5, expected a value in \(0, 1\]"),
+        (np.nan, r"cone 0 has cos_half = nan, expected a value in \(0, 1\]"),
+    ],
+)
+def test_rejects_bad_half_angles(cos_half, message):
+    with pytest.raises(ValueError, match=message):
+        count_cones(Cones([[0, 0, 1]], [[0, 0, -1]], [cos_half]), [FLOOR5])
+
+
+def test_rejects_bad_axes_and_apices():
+    with pytest.raises(ValueError, match=r"cone 1 has an axis of length 2, expected a unit vector"):
+        count_cones(Cones([[0, 0, 1]] * 2, [[0, 0, -1], [0, 0, 2]], [0.9, 0.9]), [FLOOR5])
+    with pytest.raises(ValueError, match=r"cone 0 has a non-finite apex or axis"):
+        count_cones(Cones([[np.inf, 0, 1]], [[0, 0, -1]], [0.9]), [FLOOR5])
+    with pytest.raises(TypeError, match=r"cones must be a camplace.model.Cones, got list"):
+        count_cones([[0, 0, 1]], [FLOOR5])
+
+
+def test_rejects_skewed_surfaces():
+    skewed = Surface("skewed", origin=(0, 0, 0), u=(1, 0, 0), v=(0.6, 0.8, 0), cell=1.0, shape=(2, 2))
+    with pytest.raises(ValueError, match=r"surface 'skewed': u and v must be orthonormal"):
+        count_cones(cone((0, 0, 1), (0, 0, -1), 10.0), [skewed])
+
+
+def test_rejects_mismatched_out():
+    one = cone((2.5, 2.5, 1.0), (0, 0, -1), 10.0)
+    with pytest.raises(ValueError, match=r"out has 2 arrays for 1 surfaces"):
+        count_cones(one, [FLOOR5], out=[np.zeros((5, 5), np.int64)] * 2)
+    with pytest.raises(ValueError, match=r"out\[0\] must be an int64 array of shape \(5, 5\), got float64 \(5, 5\)"):
+        count_cones(one, [FLOOR5], out=[np.zeros((5, 5))])
+    with pytest.raises(ValueError, match=r"out\[0\] must be an int64 array of shape \(5, 5\), got int64 \(4, 5\)"):
+        count_cones(one, [FLOOR5], out=[np.zeros((4, 5), np.int64)])
+
+
+def test_importing_camplace_does_not_import_numba():
+    code = "import sys, camplace, camplace.model; assert 'numba' not in sys.modules, 'numba imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)
