@@ -182,8 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)")
     p.add_argument(
-        "inputs", nargs="+", metavar="LAYOUT.yaml ... TRIAL.c3d",
-        help="layout files (from 'camplace solve', or lab files with cameras), then the trials",
+        "inputs", nargs="+", metavar="FILE",
+        help="layout files (.yaml: from 'camplace solve', or lab files with cameras), then the trials (.c3d)",
     )
     _add_trial_options(p)
     _add_map_options(p)

@@ -421,7 +421,7 @@ def _time_axis(vis) -> tuple[np.ndarray, str, list]:
     x = np.arange(vis.n_frames, dtype=float)
     starts = np.flatnonzero(np.diff(vis.segment)) + 1
     breaks = [(0.0, vis.trials[0])] + [(float(s), vis.trials[vis.segment[s]]) for s in starts]
-    return x, "frame (trials one after another)", breaks
+    return x, "kept frame (the trials one after another)", breaks
 
 
 def plot_visibility_bars(visibilities: Sequence, marker: str, *, path=None, title: str | None = None, dpi: int = 150):
