@@ -247,30 +247,54 @@ def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, c
 
 
 @ngjit
-def _row_columns(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2, inv_cell, cols):
+def _to_columns(lo_s, hi_s, inv_cell, cols):
+    """Columns whose centre (col + 0.5) * cell lies in [lo_s, hi_s], clipped to the row;
+    lo > hi if none.  Written so that infinities clip instead of overflowing."""
+    if not lo_s <= hi_s:
+        return 1, 0
+    x = lo_s * inv_cell - 0.5
+    if not x > -1.0:
+        lo = 0
+    elif x >= cols:
+        lo = cols
+    else:
+        lo = int(math.ceil(x))
+    y = hi_s * inv_cell - 0.5
+    if not y < cols:
+        hi = cols - 1
+    elif y < 0.0:
+        hi = -1
+    else:
+        hi = int(math.floor(y))
+    return lo, hi
+
+
+@ngjit
+def _row_columns(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols):
     """First pass over a row: the analytic run of columns (lo, hi), lo > hi if none,
-    and the ``near`` position of :func:`_line_interval` to probe when it is empty."""
-    lo_s, hi_s, near = _line_interval(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2)
-    lo = 1
-    hi = 0
-    if lo_s <= hi_s:
-        # Columns whose centre (col + 0.5) * cell lies in [lo_s, hi_s], clipped; the
-        # comparisons are written so that infinities clip instead of overflowing.
-        x = lo_s * inv_cell - 0.5
-        if not x > -1.0:
-            lo = 0
-        elif x >= cols:
-            lo = cols
-        else:
-            lo = int(math.ceil(x))
-        y = hi_s * inv_cell - 0.5
-        if not y < cols:
-            hi = cols - 1
-        elif y < 0.0:
-            hi = -1
-        else:
-            hi = int(math.floor(y))
-    return lo, hi, near
+    and the ``near`` position of :func:`_line_interval` to probe when it is empty.
+
+    ``ua`` = u . a and ``qa`` = ua^2 - c2 u.u (with ``inv_qa`` = 1 / qa) are the same
+    for every row of a cone.
+    """
+    if not qa < -1e-6:
+        lo_s, hi_s, near = _line_interval(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2)
+        lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
+        return lo, hi, near
+    # The row's direction is clearly outside the double cone (the usual case): the
+    # row meets it in a chord, found as in _line_interval but multiplying by 1 / qa.
+    # The roots' cancellation costs an absolute error of about eps * |qb / qa|, far
+    # below a cell while |qa| is not small; the ends are checked with the predicate.
+    g0 = w0x * ax + w0y * ay + w0z * az
+    qb = g0 * ua - c2 * (w0x * ux + w0y * uy + w0z * uz)
+    qc = g0 * g0 - c2 * (w0x * w0x + w0y * w0y + w0z * w0z)
+    disc = qb * qb - qa * qc
+    middle = -qb * inv_qa
+    if disc < 0.0 or g0 + middle * ua < 0.0:
+        return 1, 0, middle
+    r = math.sqrt(disc)
+    lo, hi = _to_columns((r - qb) * inv_qa, (-qb - r) * inv_qa, inv_cell, cols)
+    return lo, hi, middle
 
 
 @ngjit_inline
@@ -432,12 +456,15 @@ def count_kernel(
                 near_apex = abs(dist) <= cell
                 apex_s = -(wx * ux + wy * uy + wz * uz)
                 apex_t = -(wx * vx + wy * vy + wz * vz)
+                ua = ux * ax + uy * ay + uz * az
+                qa = ua * ua - c2 * (ux * ux + uy * uy + uz * uz)
+                inv_qa = 1.0 / qa
                 for start in range(first, last + 1, _BLOCK):
                     stop = min(start + _BLOCK, last + 1)
                     for row in range(start, stop):
                         t = (row + 0.5) * cell
                         lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
-                                                    ax, ay, az, c2, inv_cell, cols)
+                                                    ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
                         lo_buf[row - start] = lo
                         hi_buf[row - start] = hi
                         near_buf[row - start] = near
