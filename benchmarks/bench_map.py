@@ -1,0 +1,222 @@
+"""Benchmark the rasteriser on a real gait trial: a 10 x 8 x 3 m room at 1 cm cells.
+
+    python benchmarks/bench_map.py [--runs 5] [--baseline-frames 3] [--clear-cache] [--trial PATH]
+
+Reads the trial (``camplace.io.c3d.load_trial`` when present, else ezc3d directly:
+positions / 1000, NaN gaps), builds one cone per frame and ordered pair of valid markers
+(``camplace.cones.make_cones`` when present, else the same construction here: apex at
+the midpoint, axis towards marker j, sin(theta) = r / |p_j - apex|, r = 7 mm, pairs
+closer than 2 r skipped), and counts them on the six surfaces of a box around the walk.
+
+Prints the cone and cell counts, the first call (compile, or load from numba's cache:
+said which), the median and minimum of ``--runs`` warm calls (wall and CPU time), the
+rows visited per cone, peak memory, and the plain-NumPy scanline baseline timed on two
+frame subsets and extrapolated linearly to the whole trial, with its ratio to the
+kernel.  ``--clear-cache`` deletes the kernel's cache files first, to time a cold
+compile.  On a shared machine wall times depend on the other processes: the load
+average is printed at the start and the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_TRIAL = REPO.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
+MARKER_RADIUS = 0.007  # [m]
+ROOM_SIZE = (10.0, 8.0, 3.0)  # [m] along x, y, z (Z up)
+CELL = 0.01  # [m]
+
+TARGET_WARM = 0.5  # [s]
+TARGET_COMPILE = 30.0  # [s]
+TARGET_PEAK_MB = 500.0
+
+
+def import_check() -> tuple[float, bool]:
+    """Wall time of ``python -c "import camplace"`` and whether it imported numba."""
+    code = "import sys, camplace; print('numba' in sys.modules)"
+    t = time.perf_counter()
+    res = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return time.perf_counter() - t, res.stdout.strip() == "True"
+
+
+def load_positions(path: Path) -> tuple[np.ndarray, str]:
+    """(n_frames, n_markers, 3) marker positions [m] with NaN gaps, and how they were read."""
+    try:
+        from camplace.io.c3d import load_trial
+    except ImportError:
+        load_trial = None
+    if load_trial is not None:
+        trial = load_trial(path)
+        return np.asarray(trial.positions), "camplace.io.c3d.load_trial"
+    import ezc3d
+
+    c3d = ezc3d.c3d(str(path))
+    points = c3d["data"]["points"][:3].transpose(2, 1, 0) / 1000.0  # mm -> m
+    return points, "ezc3d (all POINT entries, mm assumed)"
+
+
+def build_cones(positions: np.ndarray):
+    """Cones of every frame and ordered pair of valid markers, and how they were built."""
+    from camplace.model import Cones, Trial
+
+    try:
+        from camplace.cones import make_cones
+    except ImportError:
+        make_cones = None
+    if make_cones is not None:
+        n_markers = positions.shape[1]
+        trial = Trial(
+            name="bench", labels=[f"m{k}" for k in range(n_markers)], positions=positions,
+            rate=100.0, frames=np.arange(len(positions)), radius=MARKER_RADIUS,
+        )
+        return make_cones(trial, warn=False), "camplace.cones.make_cones"
+    n = positions.shape[1]
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    apex = 0.5 * (positions[:, i] + positions[:, j])
+    half = positions[:, j] - apex
+    d = np.linalg.norm(half, axis=-1)
+    with np.errstate(invalid="ignore"):
+        keep = np.isfinite(d) & (2.0 * d >= 2.0 * MARKER_RADIUS) & (d > MARKER_RADIUS)
+    axis = half[keep] / d[keep][:, None]
+    sin = MARKER_RADIUS / d[keep]
+    return Cones(apex[keep], axis, np.sqrt(1.0 - sin * sin)), "built here (no camplace.cones)"
+
+
+def room_around(positions: np.ndarray):
+    """A ROOM_SIZE box centred on the walk horizontally, its floor just below the lowest
+    marker."""
+    from camplace.model import Box
+
+    lo = np.nanmin(positions, axis=(0, 1))
+    hi = np.nanmax(positions, axis=(0, 1))
+    centre = 0.5 * (lo + hi)
+    size = np.array(ROOM_SIZE)
+    box_lo = np.array([centre[0] - size[0] / 2, centre[1] - size[1] / 2, min(0.0, lo[2]) - 0.05])
+    box = Box(box_lo, box_lo + size)
+    if not (np.all(box.lo < lo) and np.all(box.hi > hi)):
+        raise SystemExit(f"the {ROOM_SIZE} m room does not enclose the trial ({lo} .. {hi})")
+    return box
+
+
+def clear_kernel_cache() -> int:
+    cache = REPO / "src/camplace/raster/__pycache__"
+    removed = 0
+    for f in list(cache.glob("_kernel.*.nbi")) + list(cache.glob("_kernel.*.nbc")):
+        f.unlink()
+        removed += 1
+    return removed
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5, help="warm calls to time (default 5)")
+    parser.add_argument("--baseline-frames", type=int, default=3,
+                        help="frames in the smaller NumPy-baseline subset (the larger has twice as many)")
+    parser.add_argument("--clear-cache", action="store_true", help="delete the kernel's numba cache first")
+    parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL)
+    args = parser.parse_args(argv)
+
+    if args.clear_cache:
+        print(f"cleared {clear_kernel_cache()} cache files of camplace.raster._kernel")
+
+    import_s, imported_numba = import_check()
+
+    import numba
+
+    print(f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
+          f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}")
+    print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"import camplace: {import_s:.2f} s, numba imported: {'YES (bad)' if imported_numba else 'no'}")
+
+    t = time.perf_counter()
+    positions, how_read = load_positions(args.trial)
+    cones, how_built = build_cones(positions)
+    prep_s = time.perf_counter() - t
+    box = room_around(positions)
+    surfaces = box.surfaces(CELL)
+    n_cells = sum(s.shape[0] * s.shape[1] for s in surfaces)
+    print(f"trial: {args.trial.name}: {positions.shape[0]} frames, {positions.shape[1]} markers ({how_read})")
+    print(f"cones: {len(cones):,} ({how_built}; read + build {prep_s:.2f} s)")
+    print(f"room: lo {np.round(box.lo, 3)} hi {np.round(box.hi, 3)} m, cell {CELL} m, "
+          f"{len(surfaces)} surfaces, {n_cells:,} cells")
+    rss_before = peak_rss_mb()
+
+    from camplace.raster import _kernel, count_cones
+    from camplace.raster._numpy import count_cones_numpy
+    from camplace.raster.count import _check_cones, _count_flat, _pack_surfaces
+
+    t = time.perf_counter()
+    counts = count_cones(cones, surfaces)
+    first_s = time.perf_counter() - t
+    stats = _kernel.count_kernel.stats
+    source = "loaded from cache" if sum(stats.cache_hits.values()) else "compiled (cache miss)"
+    print(f"first call: {first_s:.2f} s ({source}; includes one count; threading layer "
+          f"{numba.threading_layer()})")
+
+    wall, cpu = [], []
+    for _ in range(args.runs):
+        t, c = time.perf_counter(), time.process_time()
+        again = count_cones(cones, surfaces)
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    assert all(np.array_equal(a, b) for a, b in zip(counts, again))
+    warm = statistics.median(wall)
+    print(f"warm count_cones ({args.runs} runs): median {warm:.3f} s, min {min(wall):.3f} s wall; "
+          f"CPU median {statistics.median(cpu):.3f} s")
+    packed = _pack_surfaces(surfaces)
+    _, visited = _count_flat(*_check_cones(cones), packed)
+    print(f"rows visited per cone: {visited / len(cones):.1f} (over all surfaces); "
+          f"total count {sum(int(c.sum()) for c in counts):,}, max per cell {max(int(c.max()) for c in counts):,}")
+    buffers = numba.get_num_threads() * int(packed["diff_offsets"][-1]) * 4 + n_cells * 8
+    peak = peak_rss_mb()
+    print(f"peak RSS: {peak:.0f} MB (before counting {rss_before:.0f} MB; kernel buffers ~{buffers / 2**20:.0f} MB)")
+
+    # NumPy baseline on two frame subsets from the middle of the trial.
+    k = args.baseline_frames
+    mid = positions.shape[0] // 2
+    sizes, times = [], []
+    for frames in (k, 2 * k):
+        sub, _ = build_cones(positions[mid:mid + frames])
+        t = time.perf_counter()
+        base = count_cones_numpy(sub, surfaces)
+        times.append(time.perf_counter() - t)
+        sizes.append(len(sub))
+        fast = count_cones(sub, surfaces)
+        n_diff = sum(int(np.abs(a - b).sum()) for a, b in zip(base, fast))
+        print(f"numpy baseline: {frames} frames, {len(sub):,} cones: {times[-1]:.2f} s "
+              f"(cells differing from the kernel: {n_diff})")
+    slope = (times[1] - times[0]) / (sizes[1] - sizes[0])
+    full = times[0] + slope * (len(cones) - sizes[0])
+    print(f"numpy baseline extrapolated to {len(cones):,} cones: {full:.0f} s "
+          f"({full / warm:.0f}x the kernel's median warm time)")
+    print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+    verdict = [
+        ("warm median", warm <= TARGET_WARM, f"{warm:.3f} s <= {TARGET_WARM} s"),
+        ("peak memory", peak <= TARGET_PEAK_MB, f"{peak:.0f} MB <= {TARGET_PEAK_MB:.0f} MB"),
+        ("import free of numba", not imported_numba, ""),
+    ]
+    if source.startswith("compiled"):
+        verdict.append(("first compile", first_s <= TARGET_COMPILE, f"{first_s:.1f} s <= {TARGET_COMPILE:.0f} s"))
+    for name, ok, detail in verdict:
+        print(f"  {'PASS' if ok else 'MISS'}  {name} {detail}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
