@@ -178,6 +178,17 @@ def main(argv=None) -> int:
     warm = statistics.median(wall)
     print(f"warm count_cones ({args.runs} runs): median {warm:.3f} s, min {min(wall):.3f} s wall; "
           f"CPU median {statistics.median(cpu):.3f} s")
+    pool = numba.get_num_threads()
+    if pool > 1:
+        one = []
+        numba.set_num_threads(1)
+        for _ in range(max(1, args.runs // 2)):
+            t = time.perf_counter()
+            count_cones(cones, surfaces)
+            one.append(time.perf_counter() - t)
+        numba.set_num_threads(pool)
+        print(f"warm count_cones on 1 thread ({len(one)} runs): median {statistics.median(one):.3f} s "
+              f"(parallel speed-up {statistics.median(one) / warm:.2f} on {pool} threads)")
     packed = _pack_surfaces(surfaces)
     _, visited = _count_flat(*_check_cones(cones), packed)
     print(f"rows visited per cone: {visited / len(cones):.1f} (over all surfaces); "

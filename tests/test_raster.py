@@ -300,6 +300,11 @@ def test_no_cones_and_no_surfaces():
     (counts,) = count_cones(empty, [FLOOR5])
     np.testing.assert_array_equal(counts, np.zeros((5, 5), dtype=np.int64))
     assert count_cones(cone((0, 0, 1), (0, 0, -1), 10.0), []) == []
+    flat = Surface("flat", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=1.0, shape=(0, 3))
+    counts = count_cones(cone((2.5, 2.5, 1.0), (0, 0, -1), 30.0), [flat, FLOOR5])
+    assert counts[0].shape == (0, 3) and counts[1].sum() > 0
+    # A generator of surfaces is read once.
+    assert len(count_cones(cone((2.5, 2.5, 1.0), (0, 0, -1), 30.0), (s for s in [FLOOR5]))) == 1
 
 
 @pytest.mark.parametrize(

@@ -14,15 +14,19 @@ plane intersected with the surface rectangle, and every row of cells meets it in
 of columns.  Per cone and surface the kernel
 
 1. rejects surfaces the nappe cannot reach (the cone points away from the plane);
-2. bounds the rows the section can touch (:func:`_row_range`);
-3. solves, per row, the quadratic of the row line for the interval inside the nappe
-   (:func:`_line_interval`), converts it to columns and corrects both ends with the exact
-   predicate (:func:`_row_run`);
-4. records the run in a per-row difference array.
+2. bounds the rows the section can touch (:func:`_row_range`), one row wider on each
+   side than the analytic extent;
+3. solves, per row, the quadratic of the row line for the interval inside the nappe and
+   converts it to a run of columns (:func:`_row_columns`, :func:`_line_interval`);
+4. corrects both ends of the run with the exact predicate, and probes the centres next
+   to a near miss when the run is empty (:func:`_settle_run`);
+5. records the run in a per-row difference array.
 
 Work per cone therefore grows with the rows it touches, not with the cells it covers.
-Cones are dealt to one chunk per thread, each chunk owns a private int32 difference
-buffer, and a final pass, parallel over rows, sums the buffers and takes the prefix sums.
+Steps 3 and 4 run as two passes over blocks of rows, so that the solves of successive
+rows, independent of one another, overlap in the pipeline.  Cones are dealt to one chunk per thread, each
+chunk owns a private int32 difference buffer, and a final pass, parallel over rows, sums
+the buffers and takes the prefix sums.
 """
 
 from __future__ import annotations
@@ -190,9 +194,10 @@ def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, c
     tmax = -np.inf
     if a11 < 0.0 and al < -1e-12 * (a12 * a12 + abs(a11 * a22)) and not near_apex:
         # Every direction of the plane lies outside the double cone: the section is an
-        # ellipse on one nappe, and its bounding box bounds the rows (the common case,
-        # four times cheaper than the general one below).  An apex next to the plane
-        # (degenerate ellipse) and a failed root (rounding) take the general path.
+        # ellipse on one nappe, and its bounding box bounds the rows and rejects the
+        # rectangles it misses (the common case, and much cheaper than the general one
+        # below).  An apex next to the plane (degenerate ellipse), a failed root
+        # (rounding) and an ellipse just outside the rectangle take the general path.
         n_t, t1, t2 = _half_roots(al, be, ga)
         n_s, s1, s2 = _half_roots(al, a12 * b2 - a22 * b1, b2 * b2 - a22 * q0)
         if n_t == 2 and n_s == 2:
@@ -340,8 +345,7 @@ def _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, yvx, yvy, yv
     # The analytic ends can be off by a cell where a centre lies within rounding of the
     # cone's boundary: grow while the outer neighbour is inside, shrink while the end
     # is outside.  The run then agrees with the predicate wherever the predicate is
-    # itself convex along the row.  The four tests of the usual case, where the ends
-    # are right, are independent so that they overlap in the pipeline.
+    # itself convex along the row.  The usual case, both ends right, costs four tests.
     in_lo = _inside(cp, lo, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
     in_hi = _inside(cp, hi, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
     out_lo = lo == 0 or not _inside(cp, lo - 1, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2)
@@ -399,8 +403,9 @@ def count_kernel(
     visited = np.zeros(n_chunks, dtype=np.int64)
     for k in prange(n_chunks):
         total = 0
-        # A cone's rows go in blocks through two passes: the analytic runs (no branch on
-        # the data, so rows overlap in the pipeline), then the checks with the predicate.
+        # A cone's rows go in blocks through two passes: the analytic runs (independent
+        # of one another, so successive rows overlap in the pipeline), then the checks
+        # with the predicate.
         lo_buf = np.empty(_BLOCK, dtype=np.int64)
         hi_buf = np.empty(_BLOCK, dtype=np.int64)
         near_buf = np.empty(_BLOCK, dtype=np.float64)

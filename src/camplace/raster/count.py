@@ -56,6 +56,9 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
 
     Raises
     ------
+    TypeError
+        If ``cones`` is not a :class:`~camplace.model.Cones` or a surface not a
+        :class:`~camplace.model.Surface`.
     ValueError
         If a cone or a surface is malformed (non-finite values, axis not of unit length,
         ``cos_half`` outside (0, 1], ``u``/``v`` not orthonormal) or ``out`` does not
@@ -65,8 +68,10 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
     -----
     Each cone costs time in proportion to the rows of cells its section touches, not
     to the cells it covers.  The result is exactly that of evaluating the predicate on
-    every cell, except at cells whose centre lies within rounding error of a cone's
-    boundary (see :mod:`camplace.raster`).
+    every cell, except where rounding makes the predicate itself non-convex along a
+    row, which takes centres lying exactly on a cone's boundary (see
+    :mod:`camplace.raster`).  Runs on numba's thread pool (``numba.set_num_threads``);
+    small jobs run on one thread.
 
     Examples
     --------
@@ -86,7 +91,7 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
     """
     apex, axis, cos_half = _check_cones(cones)
     packed = _pack_surfaces(surfaces)
-    out = _check_out(out, surfaces)
+    out = _check_out(out, packed["shapes"])
     flat, _ = _count_flat(apex, axis, cos_half, packed)
     for arr, off, shape in zip(out, packed["out_offsets"], packed["shapes"]):
         arr += flat[off:off + shape[0] * shape[1]].reshape(shape)
@@ -208,8 +213,7 @@ def _pack_surfaces(surfaces: Sequence[Surface]) -> dict:
     )
 
 
-def _check_out(out, surfaces) -> list[np.ndarray]:
-    shapes = [tuple(int(x) for x in s.shape) for s in surfaces]
+def _check_out(out, shapes) -> list[np.ndarray]:
     if out is None:
         return [np.zeros(shape, dtype=np.int64) for shape in shapes]
     if len(out) != len(shapes):
