@@ -381,7 +381,7 @@ def _say_layout(layout, lab) -> None:
         tag = "kept" if cam.kept else "new "
         say(
             f"  {cam.name:<8} {tag} {info['surface']:<8} ({cam.position[0]:6.2f}, {cam.position[1]:6.2f}, {cam.position[2]:5.2f}) m  "
-            f"score {cam.score:.4g} ({cam.percentile:.0f}th pct)  pan {info['pan_deg']:4.0f}°  tilt {info['tilt_deg']:4.0f}°"
+            f"score {cam.score:.4g} (percentile {cam.percentile:.0f})  pan {info['pan_deg']:4.0f}°  tilt {info['tilt_deg']:4.0f}°"
         )
     if "min_separation_found" in s:
         say(f"  smallest separation {s['min_separation_found']:.0f}° ({s['separation']}, minimum {s['min_separation_deg']:.0f}°)")

@@ -14,7 +14,7 @@ import numpy as np
 
 from .cones import cones_from_positions, count_pairs, overlap_warning
 from .errors import CamplaceWarning, ConfigError
-from .model import AXES, Box, Lab, OcclusionMap, SurfaceMap, Trial, horizontal_axes
+from .model import AXES, Box, Lab, Mounting, OcclusionMap, SurfaceMap, Trial, horizontal_axes
 
 #: progress(done, total, what): called as long work advances (frames done of total).
 Progress = Callable[[int, int, str], None]
@@ -26,6 +26,7 @@ CHUNK_CONES = 1_000_000
 DEFAULT_WALL_MARGIN = 3.0  # [m] from the movement to each wall
 DEFAULT_ROOM_HEIGHT = 3.0  # [m] floor to ceiling, at least
 DEFAULT_VOLUME_MARGIN = 0.3  # [m] around the movement for the capture volume
+DEFAULT_MOUNT_HEIGHT = 1.5  # [m] lowest camera mount of the default lab
 
 
 def load_trials(paths: Sequence, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> list[Trial]:
@@ -56,6 +57,8 @@ def default_lab(trials: Sequence[Trial], *, up: str = "z", cell: float = 0.01, m
     floor is at 0 (or below the lowest sample, if lower) and it is at least 3 m high and
     0.5 m above the highest marker.  The capture volume is the movement's bounding box
     grown by 0.3 m horizontally, from the floor to 0.3 m above the highest marker.
+    Cameras may be mounted on the four walls between ``DEFAULT_MOUNT_HEIGHT`` (1.5 m)
+    and 0.2 m below the ceiling, the band most gait labs use.
     """
     lo, hi = _bounds(trials)
     k = AXES.index(up)
@@ -71,9 +74,11 @@ def default_lab(trials: Sequence[Trial], *, up: str = "z", cell: float = 0.01, m
     vol_hi[h] = np.round(hi[h] + DEFAULT_VOLUME_MARGIN, 2)
     vol_lo[k] = floor
     vol_hi[k] = round(hi[k] + DEFAULT_VOLUME_MARGIN, 2)
+    height = float(room_hi[k] - room_lo[k])
     return Lab(
         room=Box(room_lo, room_hi),
         volume=Box(vol_lo, vol_hi),
+        mounting=Mounting(height=(DEFAULT_MOUNT_HEIGHT, round(height - 0.2, 2))),
         up=up,
         cell=cell,
         marker_radius=marker_radius,

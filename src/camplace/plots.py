@@ -142,16 +142,28 @@ def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, sc
     return im
 
 
-def draw_candidates(ax, positions, surfaces, box: Box, up: str, **style) -> None:
-    """Candidate positions as small dots on the unfolded room."""
+def draw_candidates(ax, positions, surfaces, box: Box, up: str, *, dots: bool = False, **style) -> None:
+    """The mountable region: on each surface, the outline of its candidate positions
+    (dashed), and with ``dots`` every candidate as a small dot."""
+    from matplotlib.patches import Rectangle
+
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
     surfaces = np.asarray(surfaces)
+    colour = style.get("color", "tab:cyan")
     first = True
     for name in dict.fromkeys(surfaces.tolist()):
         xy = _fold(positions[surfaces == name], name, box, up)
-        ax.plot(
-            xy[:, 0], xy[:, 1], ".", ms=style.get("ms", 1.5), color=style.get("color", "tab:cyan"),
-            alpha=style.get("alpha", 0.5), label="mountable (candidates)" if first else None, zorder=2,
+        if dots:
+            ax.plot(xy[:, 0], xy[:, 1], ".", ms=style.get("ms", 1.0), color=colour, alpha=style.get("alpha", 0.4), zorder=2)
+        # half the grid step, so the outline encloses the candidates' patches
+        steps = [np.diff(np.unique(np.round(xy[:, a], 6))) for a in (0, 1)]
+        pad = 0.5 * min((float(d.min()) for d in steps if len(d)), default=0.05)
+        (x0, y0), (x1, y1) = xy.min(axis=0) - pad, xy.max(axis=0) + pad
+        ax.add_patch(
+            Rectangle(
+                (x0, y0), x1 - x0, y1 - y0, fill=False, ls="--", lw=1.2, ec=colour, zorder=3,
+                label="mountable region (candidates)" if first else None,
+            )
         )
         first = False
 
