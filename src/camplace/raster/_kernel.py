@@ -371,6 +371,31 @@ def _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, yvx, yvy, yv
     return lo, hi
 
 
+# What first_invalid_cone found.
+NOT_FINITE = 1
+NOT_UNIT = 2
+BAD_COS = 3
+
+
+@ngjit
+def first_invalid_cone(apex, axis, cos_half, tol):
+    """(index, problem) of the first cone with a non-finite apex or axis, an axis whose
+    length is off 1 by more than ``tol``, or cos_half outside (0, 1]; (-1, 0) if none.
+    One pass instead of NumPy's several temporaries over the cone arrays."""
+    for k in range(cos_half.shape[0]):
+        ok = True
+        for j in range(3):
+            ok = ok and math.isfinite(apex[k, j]) and math.isfinite(axis[k, j])
+        if not ok:
+            return k, NOT_FINITE
+        norm = math.sqrt(axis[k, 0] * axis[k, 0] + axis[k, 1] * axis[k, 1] + axis[k, 2] * axis[k, 2])
+        if not abs(norm - 1.0) <= tol:
+            return k, NOT_UNIT
+        if not (cos_half[k] > 0.0 and cos_half[k] <= 1.0):
+            return k, BAD_COS
+    return -1, 0
+
+
 def column_points(origins, us, cells, n_cols):
     """(sum of cols, 3) table: ``origin + ((col + 0.5) * cell) * u`` of every column of
     every surface, in surface order; the first term of every cell centre, computed

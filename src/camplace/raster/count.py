@@ -146,17 +146,12 @@ def _check_cones(cones: Cones) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise ValueError(
             f"cones must have apex (n, 3), axis (n, 3), cos_half (n,), got {apex.shape}, {axis.shape}, {cos_half.shape}"
         )
-    bad = ~(np.isfinite(apex).all(axis=1) & np.isfinite(axis).all(axis=1))
-    if bad.any():
-        raise ValueError(f"cone {int(np.argmax(bad))} has a non-finite apex or axis")
-    norm = np.sqrt(np.einsum("ij,ij->i", axis, axis))
-    bad = ~(np.abs(norm - 1.0) <= _UNIT_TOL)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise ValueError(f"cone {k} has an axis of length {norm[k]:.9g}, expected a unit vector")
-    bad = ~((cos_half > 0.0) & (cos_half <= 1.0))
-    if bad.any():
-        k = int(np.argmax(bad))
+    k, problem = _kernel.first_invalid_cone(apex, axis, cos_half, _UNIT_TOL)
+    if problem == _kernel.NOT_FINITE:
+        raise ValueError(f"cone {k} has a non-finite apex or axis")
+    if problem == _kernel.NOT_UNIT:
+        raise ValueError(f"cone {k} has an axis of length {np.linalg.norm(axis[k]):.9g}, expected a unit vector")
+    if problem == _kernel.BAD_COS:
         raise ValueError(f"cone {k} has cos_half = {float(cos_half[k])!r}, expected a value in (0, 1]")
     return apex, axis, cos_half
 
