@@ -168,22 +168,30 @@ def _violations(cameras: Sequence[Camera], target, up, measure, min_sep) -> list
 
 
 def _kept_cameras(lab: Lab, keep: Iterable) -> list[Camera]:
-    by_name = {c.name: c for c in lab.cameras}
+    """The lab's cameras marked ``kept``, plus those named in ``keep`` (names, globs such
+    as ``cam*``, or Camera objects), in that order, each once."""
+    from fnmatch import fnmatchcase
+
     out = [c for c in lab.cameras if c.kept]
+    have = ", ".join(c.name for c in lab.cameras) or "none"
     for item in keep:
         if isinstance(item, Camera):
-            cam = item
+            found = [item]
+        elif any(ch in str(item) for ch in "*?["):
+            found = [c for c in lab.cameras if fnmatchcase(c.name, str(item))]
+            if not found:
+                raise ConfigError(f"keep: no camera in the lab matches {item!r} (its cameras: {have})")
         else:
-            if item not in by_name:
-                have = ", ".join(by_name) or "none"
+            found = [c for c in lab.cameras if c.name == item]
+            if not found:
                 raise ConfigError(f"keep: no camera named {item!r} in the lab (its cameras: {have})")
-            cam = by_name[item]
-        if all(c.name != cam.name for c in out):
-            out.append(cam)
-    names = [c.name for c in out]
-    dup = sorted({n for n in names if names.count(n) > 1})
+        for cam in found:
+            if all(c.name != cam.name for c in out):
+                out.append(cam)
+    names = [c.name for c in lab.cameras]
+    dup = sorted({c.name for c in out if names.count(c.name) > 1})
     if dup:
-        raise ConfigError(f"keep: camera names must be unique, {', '.join(dup)} repeated")
+        raise ConfigError(f"keep: camera names must be unique, {', '.join(dup)} repeated in the lab")
     return out
 
 
@@ -232,8 +240,8 @@ def solve_layout(
     cameras : int
         Total number of cameras, kept ones included.
     keep : iterable of str or Camera
-        Cameras that stay where they are, by name in ``lab.cameras`` (or given whole), in
-        addition to the lab's cameras marked ``kept``.
+        Cameras that stay where they are, by name or glob (``cam*``) in ``lab.cameras``,
+        or given whole, in addition to the lab's cameras marked ``kept``.
     min_separation_deg : float, optional
         Minimum angle between cameras [degrees]; default ``lab.min_separation_deg`` (45).
     separation : {'azimuth', '3d'}, optional

@@ -13,6 +13,7 @@ cvxpy-shaped leaves this module: callers get index arrays and plain numbers.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,10 +126,13 @@ def solve_binary(
     windows: sparse.spmatrix | None = None,
     solver: str = DEFAULT_SOLVER,
     time_limit: float | None = None,
+    presolve: bool = True,
 ) -> MilpResult:
     """Choose exactly ``k`` of ``n`` items minimising ``cost @ x`` under the constraints
     described in the module docstring.  ``rows``/``rhs``: extra ``A @ x <= b`` rows;
     ``groups`` (G, n) and ``windows`` (m, G): at most one chosen item per window of groups.
+    ``presolve=False`` skips HiGHS's MIP presolve, which on the small, dense window
+    models (a few hundred binaries) takes most of the time and removes little.
     """
     import cvxpy as cp
 
@@ -164,8 +168,13 @@ def solve_binary(
                 options[key] = value
     if solver == "HIGHS":
         _silence_highs_banner()
+        if not presolve:
+            options["presolve"] = "off"
     try:
-        problem.solve(solver=solver, verbose=False, **options)
+        with warnings.catch_warnings():
+            # "Solution may be inaccurate" after a time limit: the status says it.
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+            problem.solve(solver=solver, verbose=False, **options)
     except cp.error.SolverError as exc:
         if time_limit is not None:
             # Some interfaces fail instead of reporting "no solution within the limit".

@@ -22,7 +22,12 @@ never listed pair by pair:
   a fixed lattice of caps to start with, then lazily, for every pair of chosen cameras
   that is too close, the cap centred on their midpoint (which contains the pair), and
   solve again until the chosen cameras are all far enough apart.  The final solution is
-  optimal for a relaxation and feasible for the full problem, so it is optimal.
+  optimal for a relaxation and feasible for the full problem, so it is optimal; and a
+  relaxation with no solution proves the request infeasible.  Cap centres found once
+  are kept for the later solves (the spread probes, the alternatives), and with many
+  candidates the cuts are first sought among the cheapest quarter.  Near the most
+  cameras that fit (K = 8 at 45 degrees on four walls) the rounds multiply: give such
+  requests a time limit.
 
 Ties (stage 2)
 --------------
@@ -31,8 +36,10 @@ them the one with the widest smallest separation is returned (the paper: 90 degr
 ideal, 45 the minimum; white regions "that also maximise the distance between adjacent
 cameras should be given preference").  It is a lexicographic second stage: the cost is
 bounded by ``C* (1 + tie_tolerance)``, candidates that cannot appear in such a layout are
-pruned, and the separation width is bisected (to ``SPREAD_RESOLUTION``) with the same
-exact formulation at the wider width; each probe still minimises cost.  Wider is better
+pruned, and the separation width is searched with the same exact formulation at the
+wider width, each probe still minimising cost: first just above the optimum's own
+spread (one probe proves a unique optimum), then the most that can help, then bisection
+to ``SPREAD_RESOLUTION``.  Wider is better
 up to 360/K degrees around the target (cameras evenly spread; for ``'3d'`` the simplex
 bound ``arccos(-1/(K-1))``).  With two cameras the angle that is maximised is the one
 between their lines, ``min(a, 180 - a)``, up to 90 degrees: two cameras facing each
@@ -42,10 +49,10 @@ Alternatives (stage 3)
 ----------------------
 The next best layouts, each by adding a cut to the stage-1 programme (all candidates,
 no column reduction) that forbids every layout found so far *and its near copies*:
-``sum over j in S of sum over i in N(j) of x_i <= |S| - 1``, where ``N(j)`` is every
-candidate within ``alternative_radius`` (default 0.25 m) of camera ``j``.  So an
-alternative must move at least one camera by more than that radius: sliding a camera
-one grid step (10 cm) is not an alternative.  Alternatives minimise cost only (no spread
+``sum of x_i over U(S) <= |S| - 1``, where ``U(S)`` is the union over the layout's
+cameras ``j`` of ``N(j)``, every candidate within ``alternative_radius`` (default
+0.25 m) of ``j``.  So an alternative must move at least one camera out of those
+neighbourhoods: sliding a camera one grid step (10 cm) is not an alternative.  Alternatives minimise cost only (no spread
 stage); their costs are non-decreasing, as each one adds a cut.
 """
 
@@ -68,7 +75,7 @@ SPREAD_RESOLUTION = 0.25
 #: Metres: default radius of the neighbourhood an alternative must leave.
 ALTERNATIVE_RADIUS = 0.25
 
-_MAX_LAZY_ROUNDS = 200
+_MAX_LAZY_ROUNDS = 150
 
 # Above this many candidates, the 3-D lazy cuts are first sought on the cheapest ones.
 _WARM_UP_SIZE = 1500
@@ -281,7 +288,8 @@ class _Context:
         c = self.c
         active = width > sep.ANGLE_TOL
         use_line = line_width is not None and line_width > sep.ANGLE_TOL
-        if reduce and (active or use_line) and not cuts:
+        reduced = reduce and (active or use_line) and not cuts
+        if reduced:
             # One candidate per distinct azimuth: the cheapest, then the highest, then the first.
             group = np.unique(c.azimuth[idx], return_inverse=True)[1]
             order = np.lexsort((idx, -c.height[idx], c.cost[idx], group))
@@ -307,7 +315,7 @@ class _Context:
             if wl.shape[0]:
                 rows.append(sparse.csr_matrix(wl[:, inverse]))
                 rhs.extend([1.0] * wl.shape[0])
-        res = self._run(c.cost[idx] / self.scale, k, rows, rhs, groups=groups, windows=windows)
+        res = self._run(c.cost[idx] / self.scale, k, rows, rhs, groups=groups, windows=windows, presolve=not reduced)
         if res.chosen is None:
             return None, res
         chosen = np.sort(idx[res.chosen])
@@ -364,7 +372,9 @@ class _Context:
             if self.out_of_time():
                 return None, res
         raise CamplaceError(  # pragma: no cover - a safety net
-            f"the 3-D separation cuts did not settle in {_MAX_LAZY_ROUNDS} rounds; try 'azimuth' separation"
+            f"the 3-D separation cuts did not settle in {_MAX_LAZY_ROUNDS} rounds (the request is at or near "
+            f"the most cameras that fit): set a time limit, or ask for fewer cameras, a smaller minimum "
+            f"separation or 'azimuth' separation"
         )
 
 
@@ -436,7 +446,7 @@ def place(
     # Stage 1: least occlusion.
     chosen, res = ctx.solve(allowed, k, min_sep)
     if chosen is None:
-        if res is not None and res.status == "time_limit":
+        if ctx.out_of_time() or (res is not None and res.status == "time_limit"):
             raise InfeasibleError(
                 f"no layout found within the time limit of {time_limit:g} s: "
                 f"allow more time or use a coarser candidate spacing"
