@@ -42,8 +42,9 @@ def make_map(lab: Lab, occlusion=None) -> OcclusionMap:
     surfaces = {}
     for s in lab.surfaces():
         occ = np.zeros(s.shape) if occlusion is None else np.asarray(occlusion(s.name, s.cell_centres()), dtype=float)
-        surfaces[s.name] = SurfaceMap(s, np.round(occ).astype(np.int64), occ)
-    return OcclusionMap(surfaces=surfaces, trials=(), marker_radius=0.007, n_cones=0, room=lab.room)
+        counts = np.round(np.nan_to_num(occ, nan=0.0, posinf=0.0)).astype(np.int64)
+        surfaces[s.name] = SurfaceMap(s, counts, occ)
+    return OcclusionMap(surfaces=surfaces, trials=(), marker_radius=0.007, n_cones=0, up=lab.up, room=lab.room)
 
 
 def blob_map(lab: Lab, seed=0, blobs=6) -> OcclusionMap:
@@ -667,3 +668,33 @@ def test_import_camplace_does_not_import_cvxpy():
     code = "import sys, camplace, camplace.optimise; print('cvxpy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_y_up_lab():
+    lab = Lab(room=Box([0, 0, 0], [4, 2.5, 3]), up="y", cell=0.05, mounting=Mounting(spacing=0.25, height=(1.0, 2.0)))
+    omap = make_map(lab, lambda name, c: np.abs(c[..., 0] - 2.0) * 10)
+    c = build_candidates(omap, lab)
+    assert c.surface_names == ("z_min", "z_max", "x_min", "x_max")
+    assert np.all((c.position[:, 1] >= 1.0) & (c.position[:, 1] <= 2.0))  # heights along y
+    layout = solve_layout(omap, lab, 3, time_limit=60)
+    assert layout.solver["status"] == "optimal"
+    assert layout.solver["min_separation_found"] >= 45 - 1e-9
+    info = installer_info(layout.cameras[0], lab)
+    assert info["height_m"] == pytest.approx(layout.cameras[0].position[1])
+
+
+def test_non_finite_map_is_refused():
+    lab = make_lab()
+    omap = make_map(lab, lambda name, c: np.full(c.shape[:2], np.nan if name == "x_max" else 0.0))
+    with pytest.raises(ConfigError, match=r"^the occlusion map of x_max holds NaN or infinite values"):
+        build_candidates(omap, lab)
+
+
+def test_keep_by_glob():
+    lab0 = make_lab()
+    cams = (Camera("wall1", [0.0, 1.5, 2.0], "x_min"), Camera("wall2", [4.0, 1.5, 2.0], "x_max"), Camera("top", [2.0, 3.0, 2.0], "y_max"))
+    lab = Lab(room=lab0.room, cell=lab0.cell, mounting=lab0.mounting, cameras=cams)
+    layout = solve_layout(blob_map(lab), lab, 4, keep=["wall*"])
+    assert sorted(c.name for c in layout.cameras if c.kept) == ["wall1", "wall2"]
+    with pytest.raises(ConfigError, match=r"^keep: no camera in the lab matches 'cam\*' \(its cameras: wall1, wall2, top\)$"):
+        solve_layout(blob_map(lab), lab, 4, keep=["cam*"])

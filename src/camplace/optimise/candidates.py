@@ -393,6 +393,8 @@ def build_candidates(
         if not keep.any():
             continue
         a, b, mount, height = a[keep], b[keep], mount[keep], height[keep]
+        if not np.all(np.isfinite(smap.occlusion)):
+            raise ConfigError(f"the occlusion map of {name} holds NaN or infinite values; expected finite numbers")
         rows, cols = patch_bounds(a, b, s, surf.cell, surf.shape)
         cost = patch_cost(smap.occlusion, rows, cols, statistic)
         position = mount + lab.mounting.setback * _inward_normal(surf, lab)

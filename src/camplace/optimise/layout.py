@@ -3,10 +3,25 @@
 :func:`solve_layout` recommends cameras; :func:`evaluate_layout` scores a layout the user
 gives; :func:`installer_info` says where a camera goes in words a person with a tape
 measure can use.
+
+Errors and warnings
+-------------------
+An :class:`~camplace.errors.InfeasibleError` (one line, naming the constraint) when no
+layout meets the request: more cameras than fit at the minimum separation (around the
+target, on the mountable surfaces, or beside the kept cameras); no candidate left (the
+height band above the ceiling or between grid rows, every candidate in an exclusion
+zone, or within the minimum separation of a kept camera); fewer cameras than kept
+ones; two kept cameras closer than the minimum; no layout found within the time limit.
+A :class:`~camplace.errors.CamplaceWarning` when the layout returned is valid but says
+less than the user may think: every candidate has the same cost (an all-zero map: the
+cameras are placed for spread alone); every camera is kept (nothing placed, the kept
+layout is evaluated); a camera far from every mapped surface (scored on the nearest).
+A :class:`~camplace.errors.ConfigError` for a bad option.
 """
 
 from __future__ import annotations
 
+import time
 import warnings
 from typing import Iterable, Sequence
 
@@ -271,7 +286,8 @@ def solve_layout(
         ``cameras`` sorted by azimuth about the target; new ones named ``cam1``, ``cam2``,
         ... (skipping kept cameras' names), with ``score`` (their cost) and
         ``percentile`` among the candidates.  ``solver`` holds status, objective (summed
-        cost of all cameras), gap, time_s, n_candidates, n_constraints, separation,
+        cost of all cameras), gap, time_s (the MILP stages), time_total_s (with the
+        candidates), n_candidates, n_constraints, separation,
         min_separation_deg, statistic, spread, alternatives (list of {cost, relative,
         cameras, moved}), stable (cameras present in every alternative) and a per-camera
         table ``cameras`` (azimuth, elevation, neighbours).
@@ -283,6 +299,7 @@ def solve_layout(
     ConfigError
         A bad option.
     """
+    t0 = time.perf_counter()
     measure = lab.separation if separation is None else separation
     min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
     k_total, min_sep, measure = check_request(cameras, min_sep, measure)
@@ -367,6 +384,7 @@ def solve_layout(
         "objective_placed": result.cost,
         "gap": result.gap,
         "time_s": result.time_s,
+        "time_total_s": time.perf_counter() - t0,
         "solver": _solver_name(solver, time_limit),
         "n_candidates": cands.n,
         "n_constraints": result.n_constraints,

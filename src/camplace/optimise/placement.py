@@ -327,7 +327,7 @@ class _Context:
         c = self.c
         if len(idx) < k:
             return None, None
-        if warm and len(idx) > _WARM_UP_SIZE and width > sep.ANGLE_TOL:
+        if warm and bound is None and not cuts and len(idx) > _WARM_UP_SIZE and width > sep.ANGLE_TOL:
             # Most lazy rounds are spent where the cheap candidates are: find those cuts
             # on the cheapest quarter first (small, fast models), then solve them all.
             cheap = idx[np.argsort(c.cost[idx], kind="stable")[: max(_WARM_UP_SIZE, len(idx) // 4)]]
