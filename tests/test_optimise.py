@@ -91,6 +91,10 @@ def brute_force(cands, k_total, fixed, measure, min_sep):
     """Every feasible set of new cameras, by enumeration: (sets, costs, spread metric)."""
     m = len(fixed)
     k = k_total - m
+    if m >= 2:  # the kept cameras themselves must be far enough apart
+        kk = _pair_matrix(Candidates.from_directions(fixed.sight, np.zeros(m)), measure)
+        if np.any(kk[np.triu_indices(m, 1)] < min_sep - sep.ANGLE_TOL):
+            return [], np.zeros(0), np.zeros(0)
     d = _pair_matrix(cands, measure)
     allowed = np.arange(cands.n)
     if m:
@@ -139,7 +143,7 @@ CASES = [(seed, measure, kept) for seed in range(14) for measure in ("azimuth", 
 @pytest.mark.parametrize("seed, measure, with_kept", CASES)
 def test_milp_matches_brute_force(seed, measure, with_kept):
     cands, k_total, fixed = _random_instance(seed, measure, with_kept)
-    min_sep = 45.0
+    min_sep = (45.0, 60.0, 100.0, 45.0)[seed % 4]  # 100: often infeasible
     sets, costs, spread = brute_force(cands, k_total, fixed, measure, min_sep)
     if not sets:
         with pytest.raises(InfeasibleError):
@@ -698,3 +702,15 @@ def test_keep_by_glob():
     assert sorted(c.name for c in layout.cameras if c.kept) == ["wall1", "wall2"]
     with pytest.raises(ConfigError, match=r"^keep: no camera in the lab matches 'cam\*' \(its cameras: wall1, wall2, top\)$"):
         solve_layout(blob_map(lab), lab, 4, keep=["cam*"])
+
+
+def test_one_camera_per_column_in_every_formulation():
+    # two candidates share azimuth 0 (a wall's column), far from the third: the windows
+    # must still allow only one of them, also in the full model of the alternatives
+    c = cands_at([0, 0, 180], [0, 0, 5], elevation_deg=[0, 40, 0])
+    r = place(c, 2, min_separation_deg=45, alternatives=3, alternative_radius=0.1)
+    for chosen in [r.chosen] + [a.chosen for a in r.alternatives]:
+        assert 2 in chosen
+    assert len(r.alternatives) == 1
+    w = sep.azimuth_windows(np.array([0.0, 90.0, 180.0]), 45.0)
+    assert w.shape[0] == 3  # three lone azimuths: one window each

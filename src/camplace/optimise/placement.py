@@ -138,6 +138,12 @@ class Placement:
     notes: tuple[str, ...] = ()
 
 
+def _nontrivial(rows: sparse.spmatrix) -> sparse.csr_matrix:
+    """The rows with at least two members (``x_i <= 1`` is already a bound)."""
+    rows = sparse.csr_matrix(rows)
+    return rows[np.diff(rows.indptr) >= 2]
+
+
 def spread_cap(n_cameras: int, measure: str) -> float:
     """Separation beyond which a wider spread is no better [degrees] (see the module
     docstring): 90 for two cameras (their line angle), else 360/K (azimuth) or the simplex
@@ -307,13 +313,15 @@ class _Context:
                 groups = sparse.csr_matrix(
                     (np.ones(len(idx)), (inverse, np.arange(len(idx)))), shape=(len(gaz), len(idx))
                 )
+                size = np.bincount(inverse, minlength=len(gaz))
+                windows = windows[windows @ size >= 2]  # a window of one candidate says nothing
             else:
-                windows = windows[:, inverse]  # one item per azimuth: windows on the items
+                windows = _nontrivial(windows[:, inverse])  # one item per azimuth: on the items
         if use_line:
             gal, inverse = np.unique(c.azimuth[idx] % 180.0, return_inverse=True)
-            wl = sep.azimuth_windows(gal, line_width, period=180.0)
+            wl = _nontrivial(sep.azimuth_windows(gal, line_width, period=180.0)[:, inverse])
             if wl.shape[0]:
-                rows.append(sparse.csr_matrix(wl[:, inverse]))
+                rows.append(wl)
                 rhs.extend([1.0] * wl.shape[0])
         res = self._run(c.cost[idx] / self.scale, k, rows, rhs, groups=groups, windows=windows, presolve=not reduced)
         if res.chosen is None:

@@ -102,9 +102,11 @@ def azimuth_windows(group_azimuth: np.ndarray, width_deg: float, period: float =
     equivalent to "no conflicting pair".  The windows start at every distinct azimuth
     and wrap round past 360 (the azimuths are doubled to ``[0, 720)`` to find their
     ends); a window's open end means azimuths exactly ``width_deg`` apart never share
-    one.  Windows contained in the previous one (same end) are dropped, as are windows
-    of a single azimuth: the rows left are the maximal cliques of this circular-arc
-    graph, at most G of them.
+    one.  Windows contained in the previous one (same end) are dropped: the rows left
+    are the maximal cliques of this circular-arc graph, at most G of them.  A window of
+    a single azimuth is kept (it is maximal when its azimuth is alone within the width,
+    and still says "one camera per azimuth" when several candidates share it); a caller
+    with one item per azimuth can drop those rows.
     """
     g = np.asarray(group_azimuth, dtype=float)
     n = len(g)
@@ -117,11 +119,11 @@ def azimuth_windows(group_azimuth: np.ndarray, width_deg: float, period: float =
     length = end - np.arange(n)
     if np.any(length >= n):
         # One window holds every azimuth: they all conflict with one another.
-        return sparse.csr_matrix(np.ones((1, n))) if n > 1 else sparse.csr_matrix((0, n))
+        return sparse.csr_matrix(np.ones((1, n)))
     # W(s) is inside W(s-1) when they end at the same place (for s = 0, the previous
     # window is W(n-1), whose end is counted from the first lap).
     prev_end = np.concatenate([[end[-1] - n], end[:-1]])
-    keep = (end != prev_end) & (length > 1)
+    keep = end != prev_end
     starts = np.nonzero(keep)[0]
     rows, cols = [], []
     for r, s in enumerate(starts):
