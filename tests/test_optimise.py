@@ -281,11 +281,12 @@ def test_alternatives_differ_by_more_than_a_neighbour():
             assert any(moved)
 
 
-def test_determinism():
+@pytest.mark.parametrize("measure", ["azimuth", "3d"])
+def test_determinism(measure):
     lab = make_lab()
     omap = blob_map(lab, seed=3)
-    a = solve_layout(omap, lab, 3, alternatives=1)
-    b = solve_layout(omap, lab, 3, alternatives=1)
+    a = solve_layout(omap, lab, 3, alternatives=1, separation=measure)
+    b = solve_layout(omap, lab, 3, alternatives=1, separation=measure)
     assert [c.name for c in a.cameras] == [c.name for c in b.cameras]
     assert np.array_equal(a.positions, b.positions)
     assert a.solver["objective"] == b.solver["objective"]

@@ -45,10 +45,18 @@ _DEFAULT_OPTIONS = {
 _banner_silenced = False
 
 
+# Solvers cvxpy can drive on a MILP, for cvxpy versions without INSTALLED_MI_SOLVERS.
+_KNOWN_MILP = ("HIGHS", "SCIPY", "SCIP", "GUROBI", "CPLEX", "CBC", "GLPK_MI", "MOSEK", "XPRESS", "COPT", "CUOPT")
+
+
 def installed_milp_solvers() -> list[str]:
     """Names of the installed solvers that cvxpy can use for a MILP."""
-    from cvxpy.reductions.solvers.defines import INSTALLED_MI_SOLVERS
+    import cvxpy as cp
 
+    try:
+        from cvxpy.reductions.solvers.defines import INSTALLED_MI_SOLVERS
+    except ImportError:  # pragma: no cover - older or newer cvxpy layouts
+        return [s for s in cp.installed_solvers() if s in _KNOWN_MILP]
     return list(INSTALLED_MI_SOLVERS)
 
 
@@ -183,7 +191,8 @@ def solve_binary(
     elapsed = time.perf_counter() - t0
 
     status = problem.status
-    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, cp.settings.INFEASIBLE_OR_UNBOUNDED):
+    infeasible = (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, getattr(cp.settings, "INFEASIBLE_OR_UNBOUNDED", "infeasible_or_unbounded"))
+    if status in infeasible:
         return MilpResult(None, "infeasible", np.nan, np.nan, elapsed, n_rows, n_vars)
     chosen = None
     if x.value is not None and status in cp.settings.SOLUTION_PRESENT:
