@@ -285,8 +285,8 @@ def test_alternatives_differ_by_more_than_a_neighbour():
 def test_determinism(measure):
     lab = make_lab()
     omap = blob_map(lab, seed=3)
-    a = solve_layout(omap, lab, 3, alternatives=1, separation=measure)
-    b = solve_layout(omap, lab, 3, alternatives=1, separation=measure)
+    a = solve_layout(omap, lab, 3, alternatives=1, separation=measure, spacing=0.5)
+    b = solve_layout(omap, lab, 3, alternatives=1, separation=measure, spacing=0.5)
     assert [c.name for c in a.cameras] == [c.name for c in b.cameras]
     assert np.array_equal(a.positions, b.positions)
     assert a.solver["objective"] == b.solver["objective"]

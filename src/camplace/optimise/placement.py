@@ -77,6 +77,9 @@ ALTERNATIVE_RADIUS = 0.25
 
 _MAX_LAZY_ROUNDS = 150
 
+# A spread probe is a refinement: one that needs more rounds than this counts as failed.
+_MAX_PROBE_ROUNDS = 30
+
 # Above this many candidates, the 3-D lazy cuts are first sought on the cheapest ones.
 _WARM_UP_SIZE = 1500
 
@@ -195,6 +198,7 @@ class _Context:
         top = float(np.abs(positive).max()) if len(positive) else 0.0
         self.scale = top if top > 0 else 1.0
         self.n_solves = 0
+        self.unsettled = 0  # spread probes given up after _MAX_PROBE_ROUNDS
         # Cap centres found by the lazy 3-D cuts, kept for later solves: a cap of radius
         # w/2 is a clique at width w wherever it is centred, so they stay valid.
         self.cap_centres = {False: [], True: []}
@@ -247,7 +251,7 @@ class _Context:
 
     # ------------------------------------------------------------------ one solve
 
-    def solve(self, idx, k, width, *, line_width=None, bound=None, cuts=(), reduce=True):
+    def solve(self, idx, k, width, *, line_width=None, bound=None, cuts=(), reduce=True, max_rounds=None):
         """Cheapest ``k`` of candidates ``idx`` pairwise at least ``width`` apart and, if
         ``line_width`` is given, with line angles at least that; with an optional cost
         ``bound`` and no-good ``cuts`` (lists of (member indices, rhs)).  Returns (chosen
@@ -255,7 +259,7 @@ class _Context:
         idx = np.asarray(idx, dtype=np.int64)
         if self.measure == "azimuth":
             return self._solve_azimuth(idx, k, width, line_width, bound, cuts, reduce)
-        return self._solve_3d(idx, k, width, line_width, bound, cuts)
+        return self._solve_3d(idx, k, width, line_width, bound, cuts, max_rounds=max_rounds)
 
     def _extra_rows(self, idx, bound, cuts):
         rows, rhs = [], []
@@ -331,7 +335,7 @@ class _Context:
             raise AssertionError("azimuth windows let a conflicting pair through")  # pragma: no cover
         return chosen, res
 
-    def _solve_3d(self, idx, k, width, line_width, bound, cuts, warm=True):
+    def _solve_3d(self, idx, k, width, line_width, bound, cuts, warm=True, max_rounds=None):
         c = self.c
         if len(idx) < k:
             return None, None
@@ -356,7 +360,7 @@ class _Context:
                 centres = np.vstack([centres, np.array(self.cap_centres[line])])
             caps.append(sep.cap_cliques(sight, centres, w, line))
         res = None
-        for _ in range(_MAX_LAZY_ROUNDS):
+        for _ in range(_MAX_LAZY_ROUNDS if max_rounds is None else max_rounds):
             cap_rows = [m for m in caps if m.shape[0]]
             n_caps = sum(m.shape[0] for m in cap_rows)
             res = self._run(c.cost[idx] / self.scale, k, base_rows + cap_rows, base_rhs + [1.0] * n_caps)
@@ -379,6 +383,9 @@ class _Context:
                         caps.append(sep.cap_cliques(sight, centre[None, :], w, line))
             if self.out_of_time():
                 return None, res
+        if max_rounds is not None:
+            self.unsettled += 1
+            return None, res
         raise CamplaceError(  # pragma: no cover - a safety net
             f"the 3-D separation cuts did not settle in {_MAX_LAZY_ROUNDS} rounds (the request is at or near "
             f"the most cameras that fit): set a time limit, or ask for fewer cameras, a smaller minimum "
@@ -601,9 +608,9 @@ def _spread(ctx, chosen, cost, k, k_total, allowed, tie_tolerance):
         got = None
         if len(pool) >= k:
             if line:
-                got, _ = ctx.solve(pool, k, ctx.min_sep, line_width=probe, bound=bound)
+                got, _ = ctx.solve(pool, k, ctx.min_sep, line_width=probe, bound=bound, max_rounds=_MAX_PROBE_ROUNDS)
             else:
-                got, _ = ctx.solve(pool, k, max(probe, ctx.min_sep), bound=bound)
+                got, _ = ctx.solve(pool, k, max(probe, ctx.min_sep), bound=bound, max_rounds=_MAX_PROBE_ROUNDS)
         info["probes"] += 1
         if got is not None and float(c.cost[got].sum()) <= bound + 1e-7 * ctx.scale:
             best = got
@@ -615,6 +622,8 @@ def _spread(ctx, chosen, cost, k, k_total, allowed, tie_tolerance):
         probe = cap if first else 0.5 * (lo + hi)
         first = False
     info["min_separation_deg"] = ctx.min_separation(best, line)
+    if ctx.unsettled:
+        info["unsettled_probes"] = ctx.unsettled  # counted as failed: the spread may be a little short
     return best, info
 
 
@@ -640,7 +649,11 @@ def _alternatives(ctx, chosen, k, allowed, count, radius, notes):
             break
         hoods = _neighbourhoods(ctx, layouts[-1], allowed, radius)
         cuts.append((np.concatenate(hoods), len(layouts[-1]) - 1))
-        got, res = ctx.solve(allowed, k, ctx.min_sep, cuts=cuts, reduce=False)
+        try:
+            got, res = ctx.solve(allowed, k, ctx.min_sep, cuts=cuts, reduce=False)
+        except CamplaceError:  # the 3-D cuts did not settle: keep what was found
+            notes.append("alternatives stopped: the 3-D separation cuts did not settle")
+            break
         if got is None:
             if res is not None and res.status == "time_limit":
                 notes.append("alternatives stopped at the time limit")
