@@ -456,18 +456,19 @@ def test_height_band_zones_and_setback():
 
 
 def test_azimuth_convention():
+    # 4 m walls, 1 m grid: candidates 0.5, 1.5, 2.5, 3.5 m along, seen from the middle
     lab = Lab(room=Box([0, 0, 0], [4, 4, 2]), cell=0.05, target=[2, 2, 1], mounting=Mounting(spacing=1.0))
     c = build_candidates(make_map(lab), lab)
+    offsets = np.degrees(np.arctan2([-1.5, -0.5, 0.5, 1.5], 2.0))
     for name, az in (("x_max", 0), ("y_max", 90), ("x_min", 180), ("y_min", 270)):
-        on = c.surface == c.surface_names.index(name)
-        mid = np.argmin(np.abs(sep.circular_difference(c.azimuth[on], az)))
-        assert c.azimuth[on][mid] in (az - 14.036243468, az + 14.036243468, (az - 14.036243468) % 360)
+        got = np.unique(c.azimuth[c.surface == c.surface_names.index(name)])
+        assert np.allclose(got, np.sort((az + offsets) % 360))
 
 
 def _slow_patch(occ, centres, point, spacing, statistic):
     """Cells whose centres are in the spacing square around point, by brute force."""
     d = np.abs(centres - point)
-    inside = np.all(d < spacing / 2 + 1e-9, axis=-1) & np.all(d >= 0, axis=-1)
+    inside = np.all(d < spacing / 2 + 1e-9, axis=-1)
     vals = occ[inside]
     return {"mean": vals.mean(), "max": vals.max(), "mean+max": vals.mean() + 0.1 * vals.max()}[statistic]
 
