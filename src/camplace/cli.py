@@ -388,6 +388,8 @@ def _say_layout(layout, lab) -> None:
 
 
 def cmd_solve(args) -> int:
+    import numpy as np
+
     from .optimise import solve_layout
 
     if args.cameras < 1:
@@ -411,7 +413,8 @@ def cmd_solve(args) -> int:
     )
     _say_layout(layout, lab)
     for i, alt in enumerate(s.get("alternatives", []), 1):
-        say(f"  alternative {i}: cost +{100 * alt['relative']:.2f}%, moves {', '.join(alt['moved']) or '-'}")
+        rel = f"+{100 * alt['relative']:.2f}%" if np.isfinite(alt["relative"]) else f"{alt['cost']:.4g} (the optimum costs 0)"
+        say(f"  alternative {i}: cost {rel}, moves {', '.join(alt['moved']) or '-'}")
     say(f"wrote {out / 'layout.yaml'}, {out / 'report.html'}, map.png, plan.png, occlusion.npz")
     return EXIT_OK
 
