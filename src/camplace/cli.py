@@ -220,17 +220,21 @@ def build_parser() -> argparse.ArgumentParser:
 # ----------------------------------------------------------------------------- commands
 
 
+def _lab_or_none(args):
+    if not getattr(args, "lab", None):
+        return None
+    from .io.lab import load_lab
+
+    return load_lab(args.lab)
+
+
 def _load(args, quiet: bool):
     """Lab (given or default) and trials, as the options say."""
     from .pipeline import default_lab, load_trials
 
     frames = parse_frames(args.frames)
     include, exclude = _globs(args.include), _globs(args.exclude)
-    lab = None
-    if getattr(args, "lab", None):
-        from .io.lab import load_lab
-
-        lab = load_lab(args.lab)
+    lab = _lab_or_none(args)
     if getattr(args, "volume", False) and lab is not None and lab.volume is None:
         raise ConfigError(f"--volume: {args.lab} has no capture volume; add a 'volume:' box to map its surfaces")
     trials = load_trials(args.trials, lab, frames=frames, include=include, exclude=exclude)
@@ -628,11 +632,7 @@ def cmd_masks(args) -> int:
     from .comparison import observed_contributions
     from .plots import plot_observed_bars
 
-    lab = None
-    if args.lab:
-        from .io.lab import load_lab
-
-        lab = load_lab(args.lab)
+    lab = _lab_or_none(args)
     frames = parse_frames(args.frames)
     contrib = observed_contributions(args.trial, args.marker, lab, frames=frames, include=_globs(args.include), exclude=_globs(args.exclude))
     plot_observed_bars(contrib, path=args.out)
@@ -655,11 +655,7 @@ def cmd_masks(args) -> int:
 def cmd_info(args) -> int:
     from .io.c3d import format_info, trial_info
 
-    lab = None
-    if args.lab:
-        from .io.lab import load_lab
-
-        lab = load_lab(args.lab)
+    lab = _lab_or_none(args)
     frames = parse_frames(args.frames)
     for i, path in enumerate(args.trials):
         if i:

@@ -165,16 +165,20 @@ def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, mea
     return out
 
 
-def _violations(cameras: Sequence[Camera], target, up, measure, min_sep) -> list[dict]:
+def _pairwise_separation(cameras: Sequence[Camera], target, up, measure) -> np.ndarray:
+    """(n, n) separation [deg] between every two cameras, as ``measure`` defines it."""
     pos = np.array([c.position for c in cameras]).reshape(-1, 3)
-    if len(pos) < 2:
-        return []
     if measure == "azimuth":
         a = azimuth_deg(pos, target, up)
-        d = sep.circular_difference(a[:, None], a[None, :])
-    else:
-        s = _sight(pos, target)
-        d = sep.sight_angle(s[:, None, :], s[None, :, :])
+        return sep.circular_difference(a[:, None], a[None, :])
+    s = _sight(pos, target)
+    return sep.sight_angle(s[:, None, :], s[None, :, :])
+
+
+def _violations(cameras: Sequence[Camera], target, up, measure, min_sep) -> list[dict]:
+    if len(cameras) < 2:
+        return []
+    d = _pairwise_separation(cameras, target, up, measure)
     i, j = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
     return [{"cameras": (cameras[a].name, cameras[b].name), "deg": float(d[a, b])} for a, b in zip(i, j)]
 
@@ -420,16 +424,10 @@ def _relative(cost: float, best: float) -> float:
 
 
 def _min_found(cameras, target, up, measure) -> float:
-    pos = np.array([c.position for c in cameras]).reshape(-1, 3)
-    if len(pos) < 2:
+    if len(cameras) < 2:
         return float("nan")
-    if measure == "azimuth":
-        a = azimuth_deg(pos, target, up)
-        d = sep.circular_difference(a[:, None], a[None, :])
-    else:
-        s = _sight(pos, target)
-        d = sep.sight_angle(s[:, None, :], s[None, :, :])
-    return float(d[np.triu_indices(len(pos), 1)].min())
+    d = _pairwise_separation(cameras, target, up, measure)
+    return float(d[np.triu_indices(len(cameras), 1)].min())
 
 
 def _fresh_names(n: int, taken: set, cands: Candidates, chosen) -> list[str]:
