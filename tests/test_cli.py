@@ -208,3 +208,16 @@ def test_preview(lab_file, tmp_path, capsys):
     assert main(["preview", "--lab", str(lab_file), "--out", str(out)]) == 0
     assert out.read_bytes()[:4] == b"\x89PNG"
     assert "1 exclusion zone(s), 2 camera(s)" in capsys.readouterr().out
+
+
+def test_new_cameras_never_reuse_a_lab_camera_name(trial_file, tmp_path):
+    import camplace
+
+    lab_file = tmp_path / "lab.yaml"
+    lab_file.write_text(LAB_YAML.replace("wall1", "cam1").replace("wall2", "cam2"))
+    out = tmp_path / "r"
+    assert main(["-q", "solve", "-k", "3", "--lab", str(lab_file), str(trial_file), "--out", str(out), "--alternatives", "0"]) == 0
+    names = [c.name for c in camplace.load_layout(out / "layout.yaml").cameras]
+    assert "cam1" in names  # the kept one
+    assert "cam2" not in names  # the lab's other camera is not where a new one goes
+    assert len(set(names)) == 3

@@ -353,7 +353,9 @@ def solve_layout(
             stacklevel=2,
         )
 
-    taken = set(fixed.names)
+    # new cameras never reuse a name the lab already has, so "cam3" means one camera
+    # in the lab file, the layout and a comparison of the two
+    taken = set(fixed.names) | {c.name for c in lab.cameras}
     new_names = _fresh_names(len(result.chosen), taken, cands, result.chosen)
     placed = [_candidate_camera(cands, i, n) for i, n in zip(result.chosen, new_names)]
     everyone = _by_azimuth(kept_scored + placed, target, lab.up)
