@@ -221,3 +221,22 @@ def test_new_cameras_never_reuse_a_lab_camera_name(trial_file, tmp_path):
     assert "cam1" in names  # the kept one
     assert "cam2" not in names  # the lab's other camera is not where a new one goes
     assert len(set(names)) == 3
+
+
+def test_progress_bar_on_a_terminal_only():
+    import io
+
+    from camplace.cli import ProgressBar
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    term, pipe = Terminal(), io.StringIO()
+    for stream in (term, pipe):
+        bar = ProgressBar("mapping", stream=stream)
+        bar(5, 10, "walk01")
+        bar(10, 10, "walk01")
+        bar.close()
+    assert "mapping [" in term.getvalue() and "100%" in term.getvalue() and term.getvalue().endswith("\n")
+    assert pipe.getvalue() == ""
