@@ -1,0 +1,22 @@
+"""The examples in the docstrings run and print what they say."""
+
+import doctest
+import importlib
+
+import pytest
+
+MODULES = [
+    "camplace.model",
+    "camplace.raster.count",
+    "camplace.visibility",
+    "camplace.optimise.candidates",
+    "camplace.io.lab",
+    "camplace.io.c3d",
+]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name):
+    module = importlib.import_module(name)
+    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
