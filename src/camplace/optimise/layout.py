@@ -107,6 +107,20 @@ def score_position(
     return cost, best, dist
 
 
+def _scored(cam: Camera, omap: OcclusionMap, lab: Lab, cands: Candidates, statistic: str, *, kept: bool) -> Camera:
+    """``cam`` with its occlusion score at its position and that score's percentile among
+    the candidates."""
+    score, surf, _ = score_position(omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name)
+    return Camera(
+        name=cam.name,
+        position=cam.position,
+        surface=cam.surface or surf,
+        kept=kept,
+        score=score,
+        percentile=percentile_of(score, cands.cost),
+    )
+
+
 def percentile_of(cost: float, candidate_costs: np.ndarray) -> float:
     """Where ``cost`` ranks among the candidates' [percent]: 0 = cleaner than every
     candidate, 100 = darker than every one, ties counted half (mid-rank)."""
@@ -310,19 +324,7 @@ def solve_layout(
     cands = build_candidates(omap, lab, spacing, statistic=statistic)
     target = cands.target
     kept = _kept_cameras(lab, keep)
-    kept_scored = []
-    for cam in kept:
-        score, surf, _ = score_position(omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name)
-        kept_scored.append(
-            Camera(
-                name=cam.name,
-                position=cam.position,
-                surface=cam.surface or surf,
-                kept=True,
-                score=score,
-                percentile=percentile_of(score, cands.cost),
-            )
-        )
+    kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True) for cam in kept]
     kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
     fixed = Fixed(
         names=tuple(c.name for c in kept_scored),
@@ -511,19 +513,7 @@ def evaluate_layout(
     _, min_sep, measure = check_request(1, min_sep, measure)
     cands = build_candidates(omap, lab, spacing, statistic=statistic)
     target = lab.aim_point()
-    scored = []
-    for cam in layout.cameras:
-        score, surf, _ = score_position(omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name)
-        scored.append(
-            Camera(
-                name=cam.name,
-                position=cam.position,
-                surface=cam.surface or surf,
-                kept=cam.kept,
-                score=score,
-                percentile=percentile_of(score, cands.cost),
-            )
-        )
+    scored = [_scored(cam, omap, lab, cands, statistic, kept=cam.kept) for cam in layout.cameras]
     info = {
         "evaluated": True,
         "objective": float(np.nansum([c.score for c in scored])),
