@@ -240,3 +240,8 @@ def test_progress_bar_on_a_terminal_only():
         bar.close()
     assert "mapping [" in term.getvalue() and "100%" in term.getvalue() and term.getvalue().endswith("\n")
     assert pipe.getvalue() == ""
+
+
+def test_quiet_after_the_command(trial_file, tmp_path, capsys):
+    assert main(["map", "-q", str(trial_file), "--out", str(tmp_path / "m")]) == 0
+    assert "default lab" not in capsys.readouterr().err

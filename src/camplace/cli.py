@@ -146,16 +146,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"camplace {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or notes")
+    # -q also after the command (``camplace map -q ...``); SUPPRESS keeps the top-level value
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="no progress bar or notes")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    p = sub.add_parser("map", help="occlusion maps of the lab's surfaces (map.png, occlusion.npz)")
+    p = sub.add_parser("map", parents=[common], help="occlusion maps of the lab's surfaces (map.png, occlusion.npz)")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
     _add_map_options(p)
     p.add_argument("--out", default="maps", metavar="DIR", help="output folder (default: maps/)")
     p.set_defaults(func=cmd_map)
 
-    p = sub.add_parser("solve", help="recommend where K cameras go (layout.yaml, report.html)")
+    p = sub.add_parser("solve", parents=[common], help="recommend where K cameras go (layout.yaml, report.html)")
     p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
     p.add_argument("--cameras", "-k", type=int, required=True, metavar="K", help="total number of cameras, kept ones included")
     _add_trial_options(p)
@@ -165,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results/)")
     p.set_defaults(func=cmd_solve)
 
-    p = sub.add_parser("evaluate", help="score a layout you give (a layout file, or a lab file's cameras)")
+    p = sub.add_parser("evaluate", parents=[common], help="score a layout you give (a layout file, or a lab file's cameras)")
     p.add_argument("layout", metavar="LAYOUT.yaml")
     p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
     _add_trial_options(p)
@@ -174,13 +177,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results/)")
     p.set_defaults(func=cmd_evaluate)
 
-    p = sub.add_parser("preview", help="draw a lab config (room, volume, mountable regions, exclusions, cameras)")
+    p = sub.add_parser("preview", parents=[common], help="draw a lab config (room, volume, mountable regions, exclusions, cameras)")
     p.add_argument("--lab", required=True, metavar="LAB.yaml")
     p.add_argument("--spacing", type=float, metavar="M", help="candidate spacing [m] (default: the lab's)")
     p.add_argument("--out", default="preview.png", metavar="FILE.png", help="picture to write (default: preview.png)")
     p.set_defaults(func=cmd_preview)
 
-    p = sub.add_parser("compare", help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)")
+    p = sub.add_parser("compare", parents=[common], help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)")
     p.add_argument(
         "inputs", nargs="+", metavar="FILE",
         help="layout files (.yaml: from 'camplace solve', or lab files with cameras), then the trials (.c3d)",
@@ -202,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
     p.__class__ = _IntermixedParser  # layouts, then options, then trials: positionals on both sides
 
-    p = sub.add_parser("masks", help="observed camera contributions to a marker, from a C3D file's camera mask")
+    p = sub.add_parser("masks", parents=[common], help="observed camera contributions to a marker, from a C3D file's camera mask")
     p.add_argument("trial", metavar="TRIAL.c3d")
     p.add_argument("--marker", metavar="LABEL", help="the marker (default: the one whose camera count changes most)")
     _add_trial_options(p)
@@ -210,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="masks.png", metavar="FILE.png", help="picture to write (default: masks.png)")
     p.set_defaults(func=cmd_masks)
 
-    p = sub.add_parser("info", help="what camplace sees in a C3D file")
+    p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
     p.set_defaults(func=cmd_info)
