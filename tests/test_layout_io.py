@@ -68,3 +68,9 @@ def test_dump_is_plain_yaml():
     doc = yaml.safe_load(dump_layout(_layout(), LAB))
     assert doc["solver"]["status"] == "optimal"
     assert doc["cameras"][0]["position"] == [6.0, 0.5, 2.5]
+
+
+def test_missing_layout_file_names_what_was_expected(tmp_path):
+    with pytest.raises(ConfigError) as exc:
+        load_layout(tmp_path / "current.yaml")
+    assert str(exc.value) == f"{tmp_path / 'current.yaml'}: no such file; expected the path of a layout YAML file (or a lab file with cameras)"

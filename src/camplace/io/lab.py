@@ -183,18 +183,18 @@ def surface_names(up: str = "z") -> tuple[str, ...]:
 # ----------------------------------------------------------------------------- reading YAML
 
 
-def _read_text(source: str) -> str:
+def _read_text(source: str, what: str = "a lab YAML file") -> str:
     try:
         with open(source, encoding="utf-8-sig") as fh:
             return fh.read()
     except FileNotFoundError:
-        raise ConfigError(f"{source}: no such file; expected the path of a lab YAML file") from None
+        raise ConfigError(f"{source}: no such file; expected the path of {what}") from None
     except IsADirectoryError:
-        raise ConfigError(f"{source}: is a folder; expected the path of a lab YAML file") from None
+        raise ConfigError(f"{source}: is a folder; expected the path of {what}") from None
     except UnicodeDecodeError as e:
         raise ConfigError(f"{source}: byte {e.start} is not UTF-8 text; expected a UTF-8 YAML file") from None
     except OSError as e:
-        raise ConfigError(f"{source}: cannot be read ({e.strerror}); expected a readable lab YAML file") from None
+        raise ConfigError(f"{source}: cannot be read ({e.strerror}); expected {what} that can be read") from None
 
 
 @functools.lru_cache(maxsize=1)

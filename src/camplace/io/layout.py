@@ -137,7 +137,7 @@ def load_layout(path, lab: Lab | None = None) -> Layout:
     from .lab import _load_yaml, _read_text
 
     source = os.fspath(path)
-    data = _load_yaml(_read_text(source), source)
+    data = _load_yaml(_read_text(source, "a layout YAML file (or a lab file with cameras)"), source)
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: a layout file is a mapping with a 'cameras:' list; got {type(data).__name__}")
     if "room" in data:  # a lab file: its cameras are its current layout
