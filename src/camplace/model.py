@@ -21,10 +21,14 @@ last column (row) overhangs the face by less than one cell.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
+
+from camplace import schema
+from camplace.errors import ConfigError
 
 AXES = "xyz"
 SURFACE_NAMES_Z_UP = ("floor", "ceiling", "x_min", "x_max", "y_min", "y_max")
@@ -391,8 +395,8 @@ class Camera(_ArrayEq):
 
     name: str
     position: np.ndarray
-    surface: str = ""
-    kept: bool = False
+    surface: str = schema.default("cameras[].surface")
+    kept: bool = schema.default("cameras[].keep")
     score: float = float("nan")
     percentile: float = float("nan")
 
@@ -436,7 +440,7 @@ class Zone(_ArrayEq):
     name: str
     lo: np.ndarray
     hi: np.ndarray
-    surface: str = ""
+    surface: str = schema.default("mounting.exclude[].surface")
 
     def __post_init__(self):
         object.__setattr__(self, "lo", _frozen_array(self.lo, shape=(3,)))
@@ -460,11 +464,11 @@ class Mounting(_ArrayEq):
     ``setback``: how far in front of the surface the camera centre sits [m].
     """
 
-    surfaces: tuple[str, ...] = ()
-    height: tuple[float, float] | None = None
-    spacing: float = 0.1
-    exclude: tuple[Zone, ...] = ()
-    setback: float = 0.0
+    surfaces: tuple[str, ...] = schema.default("mounting.surfaces")
+    height: tuple[float, float] | None = schema.default("mounting.height")
+    spacing: float = schema.default("mounting.spacing")
+    exclude: tuple[Zone, ...] = schema.default("mounting.exclude")
+    setback: float = schema.default("mounting.setback")
 
 
 @dataclass(frozen=True, eq=False)
@@ -481,6 +485,9 @@ class Lab(_ArrayEq):
         Vertical axis of the data.
     cell : float
         Map cell side [m] (default 0.01).
+    max_cells : int
+        Most map cells :meth:`surfaces` makes (all mapped surfaces together); above it,
+        :meth:`surfaces` refuses before anything is allocated (default 500 million).
     marker_radius : float
         Default marker radius [m] (default 0.007).
     radius_overrides : tuple of (str, float)
@@ -513,26 +520,27 @@ class Lab(_ArrayEq):
     """
 
     room: Box
-    volume: Box | None = None
-    up: str = "z"
-    cell: float = 0.01
-    marker_radius: float = 0.007
-    radius_overrides: tuple[tuple[str, float], ...] = ()
-    include: tuple[str, ...] = ()
-    exclude: tuple[str, ...] = ()
-    frames: tuple[int | None, int | None, int | None] | None = None
-    zero_is_gap: bool = True
-    map_volume: bool = False
+    volume: Box | None = schema.default("volume")
+    up: str = schema.default("up")
+    cell: float = schema.default("grid.cell")
+    marker_radius: float = schema.default("markers.radius")
+    radius_overrides: tuple[tuple[str, float], ...] = schema.default("markers.radius_overrides")
+    include: tuple[str, ...] = schema.default("markers.include")
+    exclude: tuple[str, ...] = schema.default("markers.exclude")
+    frames: tuple[int | None, int | None, int | None] | None = schema.default("frames")
+    zero_is_gap: bool = schema.default("markers.zero_is_gap")
+    map_volume: bool = schema.default("volume.map")
     mounting: Mounting = field(default_factory=Mounting)
-    cameras: tuple[Camera, ...] = ()
-    target: np.ndarray | None = None
-    min_separation_deg: float = 45.0
-    separation: str = "azimuth"
-    trial_weights: tuple[tuple[str, float], ...] = ()
-    normalise: bool = False
-    name: str = ""
+    cameras: tuple[Camera, ...] = schema.default("cameras")
+    target: np.ndarray | None = schema.default("target")
+    min_separation_deg: float = schema.default("separation.min_deg")
+    separation: str = schema.default("separation.measure")
+    trial_weights: tuple[tuple[str, float], ...] = schema.default("trials.weights")
+    normalise: bool = schema.default("trials.normalise")
+    name: str = schema.default("name")
     source: str = ""
     is_default: bool = False
+    max_cells: int = schema.default("grid.max_cells")
 
     def __post_init__(self):
         if self.up not in AXES:
@@ -545,11 +553,58 @@ class Lab(_ArrayEq):
         return float(self.room.lo[AXES.index(self.up)])
 
     def surfaces(self) -> tuple[Surface, ...]:
-        """The surfaces to map: the room's six, then the capture volume's if requested."""
+        """The surfaces to map: the room's six, then the capture volume's if requested.
+
+        Raises
+        ------
+        ConfigError
+            When they would hold more than ``max_cells`` cells (or ``cell`` is not a
+            positive length): the message says how many cells and how much memory.
+        """
+        self.check_cells()
         out = self.room.surfaces(self.cell, self.up)
         if self.map_volume and self.volume is not None:
             out = out + self.volume.surfaces(self.cell, self.up, prefix=VOLUME_PREFIX)
         return out
+
+    def mapped_boxes(self) -> tuple[Box, ...]:
+        """The boxes whose surfaces :meth:`surfaces` maps: the room, and the capture volume
+        when ``map_volume`` is set."""
+        return (self.room,) + ((self.volume,) if self.map_volume and self.volume is not None else ())
+
+    def n_cells(self) -> float:
+        """How many map cells :meth:`surfaces` makes, computed without making them.
+
+        A whole number (as a float, exact below 2**53), or ``inf`` when the count is
+        beyond what a float holds.  ``cell`` must be positive.
+        """
+        total = 0
+        for box in self.mapped_boxes():
+            size = [float(x) for x in box.size]
+            n = [_cells_along(x, float(self.cell)) for x in size]
+            # Each pair of axes spans two faces (floor and ceiling, two opposite walls).
+            total += 2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2])
+        try:
+            return float(total)
+        except OverflowError:  # a whole number beyond the float range
+            return math.inf
+
+    def check_cells(self, shown_cell: str | None = None) -> float:
+        """Refuse a grid above ``max_cells`` cells before anything is allocated.
+
+        ``shown_cell`` is the cell as the user wrote it (default: ``cell`` in metres).
+        Returns the number of cells.
+        """
+        where = self.source or "the lab"
+        cell = float(self.cell)
+        if not (math.isfinite(cell) and cell > 0):
+            raise ConfigError(f"{where}: grid.cell: {self.cell!r} is not a positive length; expected a positive number [m]")
+        n = self.n_cells()
+        if n > self.max_cells:
+            raise ConfigError(f"{where}: grid.cell: {cells_message(n, shown_cell or _m(cell), self.map_volume and self.volume is not None)}; "
+                              f"expected at most {int(self.max_cells):,} cells (grid.max_cells): use a larger grid.cell, "
+                              f"or raise grid.max_cells on a machine with the memory")
+        return n
 
     def aim_point(self) -> np.ndarray:
         """The target point: ``target``, else the capture-volume centre, else the room's
@@ -570,3 +625,31 @@ class Lab(_ArrayEq):
             if fnmatchcase(label, pattern):
                 return float(r)
         return float(self.marker_radius)
+
+
+def _cells_along(length: float, cell: float):
+    """Cells along one side: :func:`_n_cells` without overflow (``inf`` when huge)."""
+    q = length / cell if math.isfinite(length) else math.inf
+    if not math.isfinite(q):
+        return math.inf
+    return max(1, math.ceil(q - 1e-6))
+
+
+def _m(cell: float) -> str:
+    text = repr(float(cell))
+    return f"{text} m"
+
+
+def cells_message(n: float, shown_cell: str, with_volume: bool) -> str:
+    """``<cell> makes <n> map cells on <surfaces> (about <memory>)``, for errors and warnings."""
+    where = "the room's and the capture volume's surfaces" if with_volume else "the room's surfaces"
+    if math.isinf(n):
+        return f"{shown_cell} makes more than 1e308 map cells on {where} (more memory than any machine has)"
+    return (f"{shown_cell} makes {int(n):,} map cells on {where} (about {memory_text(n * schema.BYTES_PER_CELL)} "
+            f"for the counts and the occlusion map alone)")
+
+
+def memory_text(n_bytes: float) -> str:
+    """Bytes for a message: ``4.3 GB``, ``4,288 TB``."""
+    gb = n_bytes / 1e9
+    return f"{gb:.1f} GB" if gb < 1000 else f"{gb / 1000:,.0f} TB"

@@ -9,9 +9,16 @@ with a safe loader, then validated key by key; every problem is a
 for example ``lab.yaml: room.x: [8.0, -2.0] is inverted; expected [low, high] with
 low < high``.  List items are named by their 0-based index (``cameras[2].position``).
 Values that are valid but probably not what the user meant (a 7 m marker radius, a map
-too large for memory, an exclusion zone that excludes nothing) give a
-:class:`~camplace.errors.CamplaceWarning` of the same shape.  The full reference of the
-format is ``docs/config.md``.
+that may not fit in memory, an exclusion zone that excludes nothing) give a
+:class:`~camplace.errors.CamplaceWarning` of the same shape.  The keys, their defaults,
+choices and checks are declared once in :mod:`camplace.schema`; the reader walks that
+table.  The full reference of the format is ``docs/config.md``.
+
+Nothing read can exhaust the machine: only regular files are read (a FIFO, a device or a
+folder is refused before it is opened for reading), at most
+:data:`~camplace.schema.MAX_FILE_BYTES` of them, nested at most
+:data:`~camplace.schema.MAX_DEPTH` deep, and a grid above ``grid.max_cells`` cells is
+refused before anything is allocated.
 
 The YAML dialect is YAML 1.1 as PyYAML reads it, with fixes that matter for lab
 files: ``1e-5`` is a number (not a string), ``1:30`` is a string (not the sexagesimal
@@ -27,13 +34,15 @@ import math
 import numbers
 import os
 import re
+import stat
 import warnings
 from typing import Any
 
 import numpy as np
 
+from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import AXES, Box, Camera, Lab, Mounting, Zone, horizontal_axes
+from camplace.model import AXES, Box, Camera, Lab, Mounting, Zone, cells_message, horizontal_axes
 
 __all__ = ["load_lab", "parse_lab", "dump_lab", "surface_names", "MAX_CELLS"]
 
@@ -41,10 +50,10 @@ __all__ = ["load_lab", "parse_lab", "dump_lab", "surface_names", "MAX_CELLS"]
 UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 
 #: Above this many map cells (all mapped surfaces together) loading warns about memory.
-MAX_CELLS = 50_000_000
+MAX_CELLS = schema.WARN_CELLS
 
 #: Bytes held per map cell: the int64 counts and the float64 occlusion.
-BYTES_PER_CELL = 16
+BYTES_PER_CELL = schema.BYTES_PER_CELL
 
 #: A marker radius above this [m] is almost certainly a unit slip.
 MAX_MARKER_RADIUS = 0.05
@@ -55,26 +64,12 @@ MAX_ROOM_SIDE = 100.0
 #: A camera further than this [m] (plus the setback) from its named surface is odd.
 MOUNT_TOLERANCE = 0.5
 
-# The keys each mapping accepts, in the order the reference documents them.  Keys of
-# list items are under "<list>[]".
-SCHEMA: dict[str, tuple[str, ...]] = {
-    "": (
-        "name", "units", "up", "room", "volume", "grid", "markers", "frames",
-        "mounting", "cameras", "target", "separation", "trials",
-    ),
-    "room": ("x", "y", "z"),
-    "volume": ("x", "y", "z", "map"),
-    "grid": ("cell",),
-    "markers": ("radius", "radius_overrides", "include", "exclude", "zero_is_gap"),
-    "frames": ("start", "stop", "step"),
-    "mounting": ("surfaces", "height", "spacing", "setback", "exclude"),
-    "mounting.exclude[]": ("name", "surface", "x", "y", "z"),
-    "cameras[]": ("name", "position", "surface", "keep"),
-    "separation": ("min_deg", "measure"),
-    "trials": ("weights", "normalise"),
-}
+# The keys each mapping accepts, in the order the reference documents them (from the
+# schema).  Keys of list items are under "<list>[]".
+SCHEMA: dict[str, tuple[str, ...]] = {section: schema.keys(section) for section in schema.sections("lab")}
+LAYOUT_SCHEMA: dict[str, tuple[str, ...]] = {section: schema.keys(section, "layout") for section in schema.sections("layout")}
 
-SEPARATION_MEASURES = ("azimuth", "3d")
+SEPARATION_MEASURES = schema.choices("separation.measure")
 
 _FRAMES_EXPECTED = "'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'"
 _WHOLE = re.compile(r"[-+]?[0-9]+")
@@ -127,45 +122,88 @@ def parse_lab(data: dict | str, source: str = "<string>") -> Lab:
 def dump_lab(lab: Lab) -> str:
     """The lab as commented YAML text, every key written out, lengths in metres.
 
-    :func:`load_lab` reads the text back to an equal lab (``source`` and ``is_default``
-    aside, which are not settings).  ``map_volume`` is kept only when there is a volume.
+    Written by walking :data:`camplace.schema.LAB_FIELDS`, so a new key is written as soon
+    as it is declared.  :func:`load_lab` reads the text back to an equal lab (``source``
+    and ``is_default`` aside, which are not settings).  ``map_volume`` is kept only when
+    there is a volume.
     """
     out = ["# camplace lab: lengths in metres, angles in degrees; reference: docs/config.md"]
-    out.append(f"name: {_q(lab.name)}")
-    out.append(f"up: {lab.up}  # vertical axis of the data")
-    out.append("room:  # the laboratory volume [m], in the C3D's coordinates")
-    out += _dump_box(lab.room)
-    if lab.volume is None:
-        out.append("volume: null  # no capture volume")
-    else:
-        out.append("volume:  # the motion-capture volume [m]")
-        out += _dump_box(lab.volume)
-        out.append(f"  map: {_b(lab.map_volume)}  # also map the capture volume's surfaces")
-    out.append("grid:")
-    out.append(f"  cell: {_f(lab.cell)}  # map cell side [m]")
-    out.append("markers:")
-    out.append(f"  radius: {_f(lab.marker_radius)}  # [m]")
-    out += _dump_glob_map("  radius_overrides", lab.radius_overrides, "label glob: radius [m], first match wins")
-    out.append(f"  include: {_list(_q(g) for g in lab.include)}  # label globs; [] = every real marker")
-    out.append(f"  exclude: {_list(_q(g) for g in lab.exclude)}  # label globs left out")
-    out.append(f"  zero_is_gap: {_b(lab.zero_is_gap)}  # samples at exactly (0, 0, 0) are gaps")
-    if lab.frames is None:
-        out.append("frames: null  # every frame")
-    else:
-        out.append(f"frames: {_q(_frames_text(lab.frames))}  # START:STOP:STEP, Python slice")
-    out += _dump_mounting(lab.mounting)
-    out += _dump_cameras(lab.cameras)
-    if lab.target is None:
-        out.append("target: null  # the capture-volume centre")
-    else:
-        out.append(f"target: {_list(_f(c) for c in lab.target)}  # [m]")
-    out.append("separation:")
-    out.append(f"  min_deg: {_f(lab.min_separation_deg)}  # between adjacent cameras [degrees]")
-    out.append(f"  measure: {lab.separation}")
-    out.append("trials:")
-    out += _dump_glob_map("  weights", lab.trial_weights, "trial-name glob: weight, first match wins")
-    out.append(f"  normalise: {_b(lab.normalise)}  # divide each trial by its frame count")
+    skip: tuple[str, ...] = ("units",)  # lengths are written in metres, the default unit
+    for f in schema.LAB_FIELDS:
+        if f.key in skip or f.parent.startswith(skip) or "[]" in f.key:
+            continue
+        indent = "  " * f.key.count(".")
+        if f.kind == "section":
+            if f.default is None and _attr(lab, f.key) is None:  # an optional section left out
+                out.append(f"{indent}{f.name}: null  # {_NONE_COMMENT[f.key]}")
+                skip += (f.key,)
+                continue
+            out.append(f"{indent}{f.name}:" + (f"  # {f.comment}" if f.comment else ""))
+            continue
+        if f.parent == "frames":  # frames is written as one 'START:STOP:STEP' string
+            continue
+        out += _dump_field(f, _attr(lab, f.key), indent)
     return "\n".join(out) + "\n"
+
+
+# The comment after an optional setting written as null.
+_NONE_COMMENT = {
+    "volume": "no capture volume",
+    "frames": "every frame",
+    "mounting.height": "the whole surface",
+    "target": "the capture-volume centre",
+}
+
+
+def _attr(lab: Lab, key: str):
+    """The lab's value of a key (``volume``: the box; ``room.x``: [low, high])."""
+    if key in ("room", "volume"):
+        return getattr(lab, key)
+    if key.startswith(("room.", "volume.")) and key != "volume.map":
+        box = getattr(lab, key.split(".")[0])
+        k = AXES.index(key[-1])
+        return [box.lo[k], box.hi[k]]
+    obj = lab
+    for part in schema.field(key).attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _dump_field(f: schema.Field, value, indent: str) -> list[str]:
+    comment = f"  # {f.comment}" if f.comment else ""
+    head = f"{indent}{f.name}:"
+    if value is None:
+        return [f"{head} null  # {_NONE_COMMENT[f.key]}"]
+    kind = f.kind
+    if kind == "string":
+        return [f"{head} {_q(value)}{comment}"]
+    if kind == "choice":
+        return [f"{head} {value}{comment}"]
+    if kind == "bool":
+        return [f"{head} {_b(value)}{comment}"]
+    if kind in ("length", "number"):
+        return [f"{head} {_f(value)}{comment}"]
+    if kind == "whole":
+        return [f"{head} {int(value)}{comment}"]
+    if kind == "span":
+        if f.key == "mounting.height":
+            comment = "  # above the floor [m]"
+        return [f"{head} {_list(_f(x) for x in value)}{comment}"]
+    if kind == "point":
+        return [f"{head} {_list(_f(c) for c in value)}  # [m]"]
+    if kind == "frames":
+        return [f"{head} {_q(_frames_text(value))}  # START:STOP:STEP, Python slice"]
+    if kind == "globs":
+        return [f"{head} {_list(_q(g) for g in value)}{comment}"]
+    if kind in ("glob-lengths", "glob-weights"):
+        return _dump_glob_map(f"{indent}{f.name}", value, f.comment)
+    if kind == "surfaces":
+        return [f"{head} {_list(value)}" + ("  # [] = every wall" if not value else "")]
+    if kind == "list" and f.key == "mounting.exclude":
+        return _dump_zones(value, indent)
+    if kind == "list" and f.key == "cameras":
+        return _dump_cameras(value)
+    raise TypeError(f"dump_lab cannot write {f.key} ({kind})")  # pragma: no cover - a new kind
 
 
 def surface_names(up: str = "z") -> tuple[str, ...]:
@@ -184,17 +222,78 @@ def surface_names(up: str = "z") -> tuple[str, ...]:
 
 
 def _read_text(source: str, what: str = "a lab YAML file") -> str:
+    """The file's text: a regular file of at most ``schema.MAX_FILE_BYTES``, UTF-8."""
+    data = read_bounded(source, what)
+    bom = b"\xef\xbb\xbf"
+    skip = len(bom) if data.startswith(bom) else 0
     try:
-        with open(source, encoding="utf-8-sig") as fh:
-            return fh.read()
+        return data[skip:].decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{source}: byte {e.start + skip} is not UTF-8 text; expected a UTF-8 YAML file") from None
+
+
+_SPECIAL = (
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _not_regular(mode: int) -> str:
+    for test, name in _SPECIAL:
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_bounded(source: str, what: str, limit: int | None = None) -> bytes:
+    """The bytes of a regular file, refusing anything else or anything longer than ``limit``.
+
+    A FIFO, a device (or a link to one) and a folder are refused without reading from
+    them, and never more than ``limit`` + 1 bytes are read, so a file that grows while it
+    is read cannot exhaust memory either.
+
+    Raises
+    ------
+    ConfigError
+        ``<file>: <problem>; expected the path of <what>``.
+    """
+    limit = schema.MAX_FILE_BYTES if limit is None else limit
+    try:
+        info = os.stat(source)
+    except FileNotFoundError:
+        raise ConfigError(f"{source}: no such file; expected the path of {what}") from None
+    except OSError as e:
+        raise ConfigError(f"{source}: cannot be read ({e.strerror}); expected {what} that can be read") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise ConfigError(f"{source}: is a folder; expected the path of {what}")
+    if not stat.S_ISREG(info.st_mode):
+        raise ConfigError(f"{source}: is {_not_regular(info.st_mode)}, not a file; expected the path of {what}")
+    too_big = f"expected {what} of at most {limit:,} bytes"
+    if info.st_size > limit:
+        raise ConfigError(f"{source}: is {info.st_size:,} bytes; {too_big}")
+    try:
+        # O_NONBLOCK: should the path have become a FIFO since the stat, opening it must not
+        # wait for a writer; the fstat below then refuses it.
+        fd = os.open(source, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
     except FileNotFoundError:
         raise ConfigError(f"{source}: no such file; expected the path of {what}") from None
     except IsADirectoryError:
         raise ConfigError(f"{source}: is a folder; expected the path of {what}") from None
-    except UnicodeDecodeError as e:
-        raise ConfigError(f"{source}: byte {e.start} is not UTF-8 text; expected a UTF-8 YAML file") from None
     except OSError as e:
         raise ConfigError(f"{source}: cannot be read ({e.strerror}); expected {what} that can be read") from None
+    with os.fdopen(fd, "rb") as fh:
+        mode = os.fstat(fh.fileno()).st_mode
+        if not stat.S_ISREG(mode):
+            raise ConfigError(f"{source}: is {_not_regular(mode)}, not a file; expected the path of {what}")
+        try:
+            data = fh.read(limit + 1)
+        except OSError as e:
+            raise ConfigError(f"{source}: cannot be read ({e.strerror}); expected {what} that can be read") from None
+    if len(data) > limit:
+        raise ConfigError(f"{source}: is more than {limit:,} bytes; {too_big}")
+    return data
 
 
 @functools.lru_cache(maxsize=1)
@@ -205,7 +304,20 @@ def _loader_class():
     dropped = {int_tag, float_tag, "tag:yaml.org,2002:timestamp"}
 
     class Loader(yaml.SafeLoader):
-        """Safe loader: YAML 1.2 numbers, no sexagesimal or timestamps, no duplicate keys."""
+        """Safe loader: YAML 1.2 numbers, no sexagesimal or timestamps, no duplicate keys,
+        nesting at most ``schema.MAX_DEPTH`` deep."""
+
+        _depth = 0
+
+        def compose_node(self, parent, index):
+            # The composer recurses once per level: stop long before Python's recursion limit.
+            self._depth += 1
+            try:
+                if self._depth > schema.MAX_DEPTH:
+                    raise _TooDeep(self.peek_event().start_mark)
+                return super().compose_node(parent, index)
+            finally:
+                self._depth -= 1
 
         yaml_implicit_resolvers = {
             first: [(tag, rx) for tag, rx in resolvers if tag not in dropped]
@@ -214,6 +326,8 @@ def _loader_class():
 
         def construct_yaml_int(self, node):
             text = self.construct_scalar(node).replace("_", "")
+            if len(text) > _MAX_DIGITS:
+                raise _TooLong(node.start_mark, len(text))
             sign = -1 if text.startswith("-") else 1
             digits = text.lstrip("+-")
             if digits[:2] in ("0x", "0o"):
@@ -256,11 +370,41 @@ class _DuplicateKey(Exception):
         self.key, self.mark = key, mark
 
 
-def _load_yaml(text: str, source: str, hint_path: bool = False) -> Any:
+#: Longest whole number read [digits] (Python refuses to convert more than 4,300).
+_MAX_DIGITS = 1000
+
+
+class _TooLong(Exception):
+    def __init__(self, mark, n):
+        super().__init__("too long")
+        self.mark, self.n = mark, n
+
+
+class _TooDeep(Exception):
+    def __init__(self, mark):
+        super().__init__("too deep")
+        self.mark = mark
+
+
+def _load_yaml(text: str, source: str, hint_path: bool = False, what: str = "a YAML mapping of lab settings") -> Any:
     import yaml
 
+    if len(text) > schema.MAX_FILE_BYTES:
+        raise ConfigError(f"{source}: is {len(text):,} characters; expected YAML text of at most {schema.MAX_FILE_BYTES:,}")
     try:
         data = yaml.load(text, Loader=_loader_class())  # noqa: S506 - a SafeLoader subclass
+    except _TooDeep as e:
+        raise ConfigError(
+            f"{source}: line {e.mark.line + 1}: nested more than {schema.MAX_DEPTH} levels deep; "
+            f"expected {what}, a few levels deep"
+        ) from None
+    except RecursionError:  # a deep structure the depth count did not see (e.g. in a flow scalar key)
+        raise ConfigError(f"{source}: nested too deeply to read; expected {what}, a few levels deep") from None
+    except _TooLong as e:
+        raise ConfigError(
+            f"{source}: line {e.mark.line + 1}: a whole number of {e.n:,} digits; "
+            f"expected numbers of at most {_MAX_DIGITS:,} digits"
+        ) from None
     except _DuplicateKey as e:
         raise ConfigError(
             f"{source}: line {e.mark.line + 1}: duplicate key {_show(e.key)}; expected each key once in a mapping"
@@ -269,10 +413,10 @@ def _load_yaml(text: str, source: str, hint_path: bool = False) -> Any:
         mark = e.problem_mark or e.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
         problem = e.problem or e.context or "unreadable"
-        raise ConfigError(f"{source}: {where}not valid YAML ({problem}); expected a YAML mapping of lab settings") from None
+        raise ConfigError(f"{source}: {where}not valid YAML ({problem}); expected {what}") from None
     except yaml.YAMLError as e:
-        problem = " ".join(str(e).split())
-        raise ConfigError(f"{source}: not valid YAML ({problem}); expected a YAML mapping of lab settings") from None
+        problem = " ".join(str(e).split())[:200]
+        raise ConfigError(f"{source}: not valid YAML ({problem}); expected {what}") from None
     if hint_path and isinstance(data, str) and "\n" not in text.strip() and data.endswith((".yaml", ".yml")):
         raise ConfigError(
             f"{source}: the text {_show(data)} looks like a file name; expected YAML text (use load_lab to read a file)"
@@ -305,26 +449,62 @@ def _kind(value) -> str:
 
 def _show(value, limit: int = 60) -> str:
     """A value as the user would have written it in YAML, shortened."""
-    text = _show_full(value)
+    parts: list[str] = []
+    _show_into(value, parts, [limit + 1])
+    text = "".join(parts)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _show_full(value) -> str:
+    parts: list[str] = []
+    _show_into(value, parts, [math.inf])
+    return "".join(parts)
+
+
+def _show_into(value, parts: list[str], budget: list) -> None:
+    """Append the text of ``value`` to ``parts`` until ``budget[0]`` characters are spent,
+    so that a huge or alias-laden value costs no more than the text shown."""
+    if budget[0] <= 0:
+        return
+
+    def put(text: str) -> None:
+        parts.append(text)
+        budget[0] -= len(text)
+
     if value is None:
-        return "null"
-    if isinstance(value, (bool, np.bool_)):
-        return "true" if value else "false"
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    if isinstance(value, numbers.Real):
-        return _f(value)
-    if isinstance(value, str):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_show_full(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{_show_full(k)}: {_show_full(v)}" for k, v in value.items()) + "}"
-    return repr(value)
+        put("null")
+    elif isinstance(value, (bool, np.bool_)):
+        put("true" if value else "false")
+    elif isinstance(value, numbers.Integral):
+        v = int(value)
+        # str() of a huge whole number is slow (and refused above 4,300 digits): show its size
+        put(str(v) if abs(v) < 10**50 else f"{'-' * (v < 0)}~1e{int(abs(v).bit_length() * 0.30103)}")
+    elif isinstance(value, numbers.Real):
+        put(_f(value))
+    elif isinstance(value, str):
+        put(repr(value[: int(min(budget[0], len(value))) + 1]) if len(value) > budget[0] else repr(value))
+    elif isinstance(value, (list, tuple)):
+        put("[")
+        for i, v in enumerate(value):
+            if budget[0] <= 0:
+                return
+            if i:
+                put(", ")
+            _show_into(v, parts, budget)
+        put("]")
+    elif isinstance(value, dict):
+        put("{")
+        for i, (k, v) in enumerate(value.items()):
+            if budget[0] <= 0:
+                return
+            if i:
+                put(", ")
+            _show_into(k, parts, budget)
+            put(": ")
+            _show_into(v, parts, budget)
+        put("}")
+    else:
+        put(repr(value)[: int(min(budget[0], 1000))])
 
 
 def _g(x: float) -> str:
@@ -344,8 +524,9 @@ def _is_whole(value) -> bool:
 class _Reader:
     """Validates one lab's settings: knows the file name and the file's length unit."""
 
-    def __init__(self, source: str):
+    def __init__(self, source: str, file: str = "lab"):
         self.source = source
+        self.file = file  # which schema table: "lab" or "layout"
         self.unit = "m"
         self.notes: list[str] = []
 
@@ -372,17 +553,49 @@ class _Reader:
 
     # -- structure
 
-    def mapping(self, value, path: str, section: str, required: tuple[str, ...] = ()) -> dict:
-        known = SCHEMA[section]
+    def mapping(self, value, path: str, section: str) -> dict:
+        """``value`` as the mapping of a schema section: known keys only, required ones given."""
+        table = LAYOUT_SCHEMA if self.file == "layout" else SCHEMA
+        info = {f.name for f in schema.LAYOUT_FIELDS if f.kind == "info" and f.parent == section} if self.file == "layout" else set()
+        known = tuple(k for k in table[section] if k not in info)
         if not isinstance(value, dict):
             raise self.wrong_type(value, path, f"a mapping with key{'s' * (len(known) > 1)} {', '.join(known)}")
         for key in value:
-            if key not in known:
-                raise self.error(_join(path, key), f"unknown key{_suggest(str(key), section)}", f"one of {', '.join(known)}")
-        for key in required:
+            if key not in known and key not in info:
+                raise self.error(_join(path, key), f"unknown key{_suggest(str(key), section, table)}", f"one of {', '.join(known)}")
+        for key in schema.required(section, self.file):
             if key not in value:
-                raise self.error(_join(path, key), "missing", _REQUIRED[f"{section}.{key}"].format(u=self.u))
+                missing = schema.field(_join(section, key), self.file).missing
+                raise self.error(_join(path, key), "missing", missing.format(u=self.u))
         return value
+
+    def value(self, m: dict, key: str, path: str | None = None) -> tuple[Any, Any]:
+        """The value of schema key ``key`` in mapping ``m``, checked and in metres, and the
+        raw value (None when left out, which gives the default)."""
+        f = schema.field(key, self.file)
+        path = path or key
+        if f.name not in m:
+            return f.default, None
+        raw = m[f.name]
+        if f.kind == "length":
+            kw = {"positive": f.check == "positive", "nonnegative": f.check == "non-negative"}
+            return self.metres(self.length(raw, path, **kw)), raw
+        if f.kind == "bool":
+            return self.boolean(raw, path), raw
+        if f.kind == "choice":
+            return self.choice(raw, path, f.choices), raw
+        if f.kind == "whole":
+            return self.whole(raw, path, f), raw
+        raise TypeError(f"{key}: a {f.kind} is read by its own function")  # pragma: no cover - programming error
+
+    def whole(self, value, path: str, f: schema.Field) -> int:
+        expected = f"a {'positive ' if f.check == 'positive' else ''}whole number"
+        if not _is_whole(value):
+            what = f"{_show(value)} is not a whole number" if _is_real(value) else f"{_show(value)} is {_kind(value)}"
+            raise self.error(path, what, expected)
+        if f.check == "positive" and value <= 0:
+            raise self.error(path, f"{_show(value)} is not positive", expected)
+        return int(value)
 
     def items(self, value, path: str, expected: str) -> list:
         if not isinstance(value, (list, tuple)):
@@ -405,9 +618,13 @@ class _Reader:
     def number(self, value, path: str, expected: str) -> float:
         if not _is_real(value):
             raise self.wrong_type(value, path, expected)
-        if not math.isfinite(value):
+        try:
+            x = float(value)
+        except OverflowError:  # a whole number beyond the float range
+            raise self.error(path, f"{_show(value)} is too large", expected) from None
+        if not math.isfinite(x):
             raise self.error(path, f"{_show(value)} is not finite", expected)
-        return float(value)
+        return x
 
     def length(self, value, path: str, positive: bool = False, nonnegative: bool = False) -> float:
         expected = f"a {'positive ' if positive else 'non-negative ' if nonnegative else ''}number {self.u}"
@@ -417,12 +634,6 @@ class _Reader:
         if nonnegative and x < 0:
             raise self.error(path, f"{_show(value)} is negative", expected)
         return x
-
-    def length_or(self, m: dict, key: str, path: str, default: float, **kw) -> tuple[float, Any]:
-        """The length under ``key`` in metres (``default`` [m] when absent), and its raw value."""
-        if key not in m:
-            return default, None
-        return self.metres(self.length(m[key], path, **kw)), m[key]
 
     def string(self, value, path: str, what: str, allow_empty: bool = False) -> str:
         if _is_whole(value):
@@ -458,7 +669,7 @@ class _Reader:
         for i, x in enumerate(value):
             if nullable and x is None:
                 out.append(None)
-            elif nullable and _is_real(x) and math.isinf(x):
+            elif nullable and isinstance(x, numbers.Real) and not _is_whole(x) and math.isinf(x):
                 out.append(float(x))
             else:
                 out.append(self.number(x, f"{path}[{i}]", f"a number {self.u}" + (" or null" if nullable else "")))
@@ -478,26 +689,13 @@ class _Reader:
         return self.numbers(value, path, 3, f"[x, y, z] {self.u}")
 
 
-_REQUIRED = {
-    ".room": "the laboratory volume, a mapping with x, y, z: [low, high] {u}",
-    "room.x": "[low, high] {u}",
-    "room.y": "[low, high] {u}",
-    "room.z": "[low, high] {u}",
-    "volume.x": "[low, high] {u}",
-    "volume.y": "[low, high] {u}",
-    "volume.z": "[low, high] {u}",
-    "mounting.exclude[].name": "a name for the zone, e.g. name: door",
-    "cameras[].name": "a name for the camera, e.g. name: cam1",
-    "cameras[].position": "the camera centre, position: [x, y, z] {u}",
-}
-
-
-def _suggest(key: str, section: str) -> str:
-    close = difflib.get_close_matches(key, SCHEMA[section], n=1, cutoff=0.6)
+def _suggest(key: str, section: str, table: dict[str, tuple[str, ...]] | None = None) -> str:
+    table = SCHEMA if table is None else table
+    close = difflib.get_close_matches(key, table[section], n=1, cutoff=0.6)
     if close:
         return f" (did you mean '{close[0]}'?)"
     elsewhere = [
-        _join(other, key) for other, keys in SCHEMA.items() if other != section and "[" not in other and key in keys
+        _join(other, key) for other, keys in table.items() if other != section and "[" not in other and key in keys
     ]
     if elsewhere:
         return f" (did you mean {' or '.join(elsewhere)}?)"
@@ -515,25 +713,29 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         raise ConfigError(
             f"{source}: the top level is {_kind(data)} ({_show(data)}); expected a mapping of lab settings (room, grid, markers, ...)"
         )
-    top = r.mapping(data, "", "", required=("room",))
-    r.unit = r.choice(top.get("units", "m"), "units", tuple(UNITS)[::-1])
-    up = r.choice(top.get("up", "z"), "up", tuple(AXES))
-    name = r.string(top.get("name", ""), "name", "a label for the lab", allow_empty=True)
+    top = r.mapping(data, "", "")
+    r.unit, _ = r.value(top, "units")
+    up, _ = r.value(top, "up")
+    name = r.string(top.get("name", schema.default("name")), "name", "a label for the lab", allow_empty=True)
 
     room_raw = _boxes(r, top["room"], "room", "room")
     room = _box(r, room_raw)
     volume, map_volume = _volume(r, top.get("volume"), room_raw)
-    grid = r.mapping(top.get("grid", {}), "grid", "grid")
-    cell, cell_raw = r.length_or(grid, "cell", "grid.cell", 0.01, positive=True)
-    markers = _markers(r, top.get("markers", {}))
+    grid = r.mapping(top.get("grid", schema.default("grid")), "grid", "grid")
+    cell, cell_raw = r.value(grid, "grid.cell")
+    max_cells, _ = r.value(grid, "grid.max_cells")
+    # The grid's size is known now: refuse it before anything else is done or allocated.
+    sized = Lab(room=room, volume=volume, up=up, cell=cell, map_volume=map_volume, max_cells=max_cells, source=source)
+    n_cells = sized.check_cells(_cell_text(r, cell_raw))
+    markers = _markers(r, top.get("markers", schema.default("markers")))
     frames = _frames(r, top.get("frames"))
-    mounting = _mounting(r, top.get("mounting", {}), room_raw, up, cell)
-    cameras = _cameras(r, top.get("cameras", []), room_raw, up, mounting)
+    mounting = _mounting(r, top.get("mounting", schema.default("mounting")), room_raw, up, cell)
+    cameras = _cameras(r, top.get("cameras", schema.default("cameras")), room_raw, up, mounting.setback)
     target = None
     if top.get("target") is not None:
         target = _inside_room(r, top["target"], "target", room_raw, "the target")
-    min_deg, measure = _separation(r, top.get("separation", {}))
-    weights, normalise = _trials(r, top.get("trials", {}))
+    min_deg, measure = _separation(r, top.get("separation", schema.default("separation")))
+    weights, normalise = _trials(r, top.get("trials", schema.default("trials")))
 
     lab = Lab(
         room=room,
@@ -551,14 +753,20 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         normalise=normalise,
         name=name,
         source=source,
+        max_cells=max_cells,
         **markers,
     )
-    _check_cells(r, lab, cell_raw)
+    _check_cells(r, lab, cell_raw, n_cells)
     return lab, r.notes
 
 
+def _cell_text(r: _Reader, cell_raw) -> str:
+    """grid.cell as the user gave it, for messages."""
+    return f"{_show(cell_raw)} {r.unit}" if cell_raw is not None else f"the default {_g(schema.default('grid.cell'))} m"
+
+
 def _boxes(r: _Reader, value, path: str, section: str) -> dict[str, tuple[float, float]]:
-    m = r.mapping(value, path, section, required=("x", "y", "z"))
+    m = r.mapping(value, path, section)
     return {a: r.span(m[a], f"{path}.{a}") for a in AXES}
 
 
@@ -576,13 +784,13 @@ def _volume(r: _Reader, value, room_raw) -> tuple[Box | None, bool]:
                 f"volume.{a}", f"{_show(value[a])} reaches outside the room ({a}: {_show(list(room_raw[a]))})",
                 "a capture volume inside the room",
             )
-    map_volume = r.boolean(value.get("map", False), "volume.map")
+    map_volume, _ = r.value(value, "volume.map")
     return _box(r, raw), map_volume
 
 
 def _markers(r: _Reader, value) -> dict:
     m = r.mapping(value, "markers", "markers")
-    radius, radius_raw = r.length_or(m, "radius", "markers.radius", 0.007, positive=True)
+    radius, radius_raw = r.value(m, "markers.radius")
     _check_radius(r, "markers.radius", radius_raw, radius)
     overrides = []
     for glob, v in r.glob_map(m.get("radius_overrides", {}), "markers.radius_overrides", f"radius {r.u}"):
@@ -594,7 +802,7 @@ def _markers(r: _Reader, value) -> dict:
         radius_overrides=tuple(overrides),
         include=r.globs(m.get("include", []), "markers.include"),
         exclude=r.globs(m.get("exclude", []), "markers.exclude"),
-        zero_is_gap=r.boolean(m.get("zero_is_gap", True), "markers.zero_is_gap"),
+        zero_is_gap=r.value(m, "markers.zero_is_gap")[0],
     )
 
 
@@ -637,12 +845,18 @@ def _frames(r: _Reader, value) -> tuple[int | None, int | None, int | None] | No
     return tuple(parts)
 
 
-def _surface(r: _Reader, value, path: str, up: str) -> str:
-    names = surface_names(up)
+#: Every room surface name, whichever axis is up (for a layout read without its lab).
+ANY_SURFACE = ("floor", "ceiling") + tuple(f"{a}_{end}" for a in AXES for end in ("min", "max"))
+
+
+def _surface(r: _Reader, value, path: str, up: str | None) -> str:
+    names = surface_names(up) if up is not None else ANY_SURFACE
     if isinstance(value, str) and value in names:
         return value
     if not isinstance(value, str):
         raise r.wrong_type(value, path, f"one of {', '.join(names)}")
+    if up is None:
+        raise r.error(path, f"{_show(value)} is not a surface name", f"one of {', '.join(names)}")
     hint = ""
     if value in (f"{up}_min", f"{up}_max"):
         hint = f" ({up} is up: its faces are floor and ceiling)"
@@ -684,21 +898,21 @@ def _mounting(r: _Reader, value, room_raw, up: str, cell: float) -> Mounting:
                     f"the {face} gets no candidates: widen the band to {_g(level)} or drop {face} from mounting.surfaces",
                 )
 
-    spacing, spacing_raw = r.length_or(m, "spacing", "mounting.spacing", 0.1, positive=True)
+    spacing, spacing_raw = r.value(m, "mounting.spacing")
     if spacing < cell:
-        shown = f"{_show(spacing_raw)} {r.unit}" if spacing_raw is not None else "the default 0.1 m"
+        shown = f"{_show(spacing_raw)} {r.unit}" if spacing_raw is not None else f"the default {_g(spacing)} m"
         r.warn(
             "mounting.spacing", f"{shown} is finer than the map cell ({_g(cell * UNITS[r.unit])} {r.unit})",
             "candidates closer than one cell share it: use a spacing of at least grid.cell",
         )
-    setback, _ = r.length_or(m, "setback", "mounting.setback", 0.0, nonnegative=True)
+    setback, _ = r.value(m, "mounting.setback")
     zones = r.items(m.get("exclude", []), "mounting.exclude", "a list of zones, each with name and x, y, z bounds")
     exclude = tuple(_zone(r, z, f"mounting.exclude[{i}]", room_raw, up) for i, z in enumerate(zones))
     return Mounting(surfaces=tuple(surfaces), height=height, spacing=spacing, exclude=exclude, setback=setback)
 
 
 def _zone(r: _Reader, value, path: str, room_raw, up: str) -> Zone:
-    m = r.mapping(value, path, "mounting.exclude[]", required=("name",))
+    m = r.mapping(value, path, "mounting.exclude[]")
     name = r.string(m["name"], f"{path}.name", "a name for the zone")
     surface = _surface(r, m["surface"], f"{path}.surface", up) if m.get("surface") is not None else ""
     lo, hi = [], []
@@ -732,38 +946,51 @@ def _surface_plane(surface: str, up: str, room_raw) -> tuple[str, float]:
     return axis, room_raw[axis][0 if end == "min" else 1]
 
 
-def _inside_room(r: _Reader, value, path: str, room_raw, what: str) -> list[float]:
+def _inside_room(r: _Reader, value, path: str, room_raw, what: str, room_of: str = "", tol: float = 0.0) -> list[float]:
     p = r.point(value, path)
-    for k, a in enumerate(AXES):
-        lo, hi = room_raw[a]
-        if not lo <= p[k] <= hi:
-            raise r.error(path, f"{_show(value)} puts {what} outside the room ({a}: {_show([lo, hi])})", "a point inside the room")
+    if room_raw is not None:
+        for k, a in enumerate(AXES):
+            lo, hi = room_raw[a]
+            if not lo - tol <= p[k] <= hi + tol:
+                raise r.error(
+                    path, f"{_show(value)} puts {what} outside the room{room_of} ({a}: {_show([lo, hi])})", "a point inside the room"
+                )
     return [r.metres(x) for x in p]
 
 
-def _cameras(r: _Reader, value, room_raw, up: str, mounting: Mounting) -> tuple[Camera, ...]:
-    items = r.items(value, "cameras", "a list of cameras, each with name and position")
+def _cameras(
+    r: _Reader, value, room_raw, up: str | None, setback: float | None, *, room_of: str = "", tol: float = 0.0
+) -> tuple[Camera, ...]:
+    """The ``cameras:`` list of a lab or layout file.
+
+    ``room_raw``: the room's [low, high] per axis in file units (None: positions are not
+    checked against a room); ``up``: the lab's up axis (None: any surface name of any
+    lab); ``setback`` [m]: warn about a camera far from its surface (None: do not).
+    """
+    items = r.items(value, "cameras", schema.field("cameras", "layout").missing)
     cameras: list[Camera] = []
     first: dict[str, int] = {}
     for i, item in enumerate(items):
         path = f"cameras[{i}]"
-        m = r.mapping(item, path, "cameras[]", required=("name", "position"))
+        m = r.mapping(item, path, "cameras[]")
         name = r.string(m["name"], f"{path}.name", "a name for the camera")
         if name in first:
             raise r.error(f"{path}.name", f"{_show(name)} is already the name of cameras[{first[name]}]", "a unique name")
         first[name] = i
         raw = r.point(m["position"], f"{path}.position")
-        position = _inside_room(r, m["position"], f"{path}.position", room_raw, _show(name))
-        surface = _surface(r, m["surface"], f"{path}.surface", up) if m.get("surface") is not None else ""
-        if surface:
+        position = _inside_room(r, m["position"], f"{path}.position", room_raw, _show(name), room_of, tol)
+        surface = schema.default("cameras[].surface")
+        if m.get("surface") is not None:
+            surface = _surface(r, m["surface"], f"{path}.surface", up)
+        if surface and setback is not None and room_raw is not None:
             axis, level = _surface_plane(surface, up, room_raw)
             distance = abs(raw[AXES.index(axis)] - level)
-            if r.metres(distance) > mounting.setback + MOUNT_TOLERANCE:
+            if r.metres(distance) > setback + MOUNT_TOLERANCE:
                 r.warn(
                     f"{path}.surface", f"{_show(name)} is {_g(distance)} {r.unit} from the {surface} surface it is mounted on",
                     "check its position and surface",
                 )
-        keep = r.boolean(m.get("keep", False), f"{path}.keep")
+        keep, _ = r.value(m, "cameras[].keep", f"{path}.keep")
         cameras.append(Camera(name=name, position=position, surface=surface, kept=keep))
     return tuple(cameras)
 
@@ -771,10 +998,10 @@ def _cameras(r: _Reader, value, room_raw, up: str, mounting: Mounting) -> tuple[
 def _separation(r: _Reader, value) -> tuple[float, str]:
     m = r.mapping(value, "separation", "separation")
     expected = "an angle [degrees], at least 0 and below 180"
-    min_deg = r.number(m.get("min_deg", 45.0), "separation.min_deg", expected)
+    min_deg = r.number(m.get("min_deg", schema.default("separation.min_deg")), "separation.min_deg", expected)
     if not 0 <= min_deg < 180:
         raise r.error("separation.min_deg", f"{_show(m['min_deg'])} is outside [0, 180)", expected)
-    return min_deg, r.choice(m.get("measure", "azimuth"), "separation.measure", SEPARATION_MEASURES)
+    return min_deg, r.value(m, "separation.measure")[0]
 
 
 def _trials(r: _Reader, value) -> tuple[tuple[tuple[str, float], ...], bool]:
@@ -786,10 +1013,12 @@ def _trials(r: _Reader, value) -> tuple[tuple[tuple[str, float], ...], bool]:
         if w < 0:
             raise r.error(path, f"{_show(v)} is negative", "a weight (a number >= 0)")
         weights.append((glob, w))
-    return tuple(weights), r.boolean(m.get("normalise", False), "trials.normalise")
+    return tuple(weights), r.value(m, "trials.normalise")[0]
 
 
-def _check_cells(r: _Reader, lab: Lab, cell_raw) -> None:
+def _check_cells(r: _Reader, lab: Lab, cell_raw, n: float) -> None:
+    """Warnings about size: a room side of more than any lab, a grid that may not fit.
+    (A grid above ``grid.max_cells`` was refused already.)"""
     for k, a in enumerate(AXES):
         side = float(lab.room.size[k])
         if side > MAX_ROOM_SIDE:
@@ -797,14 +1026,9 @@ def _check_cells(r: _Reader, lab: Lab, cell_raw) -> None:
                 f"room.{a}", f"spans {_g(side)} m, more than any laboratory",
                 "check the values, or set units: mm (or cm) if the file is not in metres",
             )
-    n = sum(s.shape[0] * s.shape[1] for s in lab.surfaces())
     if n > MAX_CELLS:
-        shown = f"{_show(cell_raw)} {r.unit}" if cell_raw is not None else "the default 0.01 m"
-        where = "the room's and the capture volume's surfaces" if lab.map_volume and lab.volume is not None else "the room's surfaces"
         r.warn(
-            "grid.cell",
-            f"{shown} makes {n:,} map cells on {where} (about {n * BYTES_PER_CELL / 1e9:.1f} GB for the counts "
-            f"and the occlusion map alone)",
+            "grid.cell", cells_message(n, _cell_text(r, cell_raw), lab.map_volume and lab.volume is not None),
             f"more than about {MAX_CELLS:,} may not fit in memory: use a larger cell",
         )
 
@@ -840,10 +1064,6 @@ def _list(items) -> str:
     return "[" + ", ".join(items) + "]"
 
 
-def _dump_box(box: Box) -> list[str]:
-    return [f"  {a}: {_list([_f(box.lo[k]), _f(box.hi[k])])}" for k, a in enumerate(AXES)]
-
-
 def _dump_glob_map(head: str, pairs, comment: str) -> list[str]:
     if not pairs:
         return [f"{head}: {{}}  # {comment}"]
@@ -855,27 +1075,20 @@ def _frames_text(frames) -> str:
     return f"{start}:{stop}" + (f":{step}" if step else "")
 
 
-def _dump_mounting(m: Mounting) -> list[str]:
-    out = ["mounting:  # where cameras can go"]
-    out.append(f"  surfaces: {_list(m.surfaces)}" + ("  # [] = every wall" if not m.surfaces else ""))
-    height = "null  # the whole surface" if m.height is None else f"{_list(_f(h) for h in m.height)}  # above the floor [m]"
-    out.append(f"  height: {height}")
-    out.append(f"  spacing: {_f(m.spacing)}  # candidate grid [m]")
-    out.append(f"  setback: {_f(m.setback)}  # camera centre in front of the surface [m]")
-    if not m.exclude:
-        out.append("  exclude: []  # zones without cameras (doors, windows)")
-        return out
-    out.append("  exclude:  # zones without cameras; an omitted axis or a null end is open")
-    for z in m.exclude:
-        out.append(f"    - name: {_q(z.name)}")
+def _dump_zones(zones, indent: str) -> list[str]:
+    if not zones:
+        return [f"{indent}exclude: []  # zones without cameras (doors, windows)"]
+    out = [f"{indent}exclude:  # zones without cameras; an omitted axis or a null end is open"]
+    for z in zones:
+        out.append(f"{indent}  - name: {_q(z.name)}")
         if z.surface:
-            out.append(f"      surface: {z.surface}")
+            out.append(f"{indent}    surface: {z.surface}")
         for k, a in enumerate(AXES):
             lo, hi = float(z.lo[k]), float(z.hi[k])
             if lo == -math.inf and hi == math.inf:
                 continue
             ends = ["null" if lo == -math.inf else _f(lo), "null" if hi == math.inf else _f(hi)]
-            out.append(f"      {a}: {_list(ends)}")
+            out.append(f"{indent}    {a}: {_list(ends)}")
     return out
 
 

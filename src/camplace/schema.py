@@ -1,0 +1,343 @@
+"""The config schema: every key of a lab file, of a layout file and of the command line's
+shared options, declared once.
+
+Each :class:`Field` says a key's path, what kind of value it takes, its unit, its default,
+its choices and a one-line description.  The lab reader (:mod:`camplace.io.lab`) walks
+these tables to validate a file and :func:`~camplace.io.lab.dump_lab` to write one; the
+layout reader (:mod:`camplace.io.layout`) validates layout files with the same fields;
+the :class:`~camplace.model.Lab` defaults, the command line's ``default=`` and
+``choices=``, and ``docs/config.md`` (held to the tables by a test) all read them here.
+
+Key paths are written ``section.key``; the keys of list items are under ``list[]``
+(``cameras[].position``).  Command-line options are keyed by their flag (``--scale``).
+
+>>> default("grid.cell"), choices("separation.measure")
+(0.01, ('azimuth', '3d'))
+>>> keys("grid")
+('cell', 'max_cells')
+
+This module is pure Python: no NumPy, no YAML.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = [
+    "Field", "REQUIRED", "LAB_FIELDS", "LAYOUT_FIELDS", "OPTION_FIELDS",
+    "field", "default", "choices", "keys", "required", "is_required",
+    "MAX_FILE_BYTES", "MAX_DEPTH", "WARN_CELLS", "BYTES_PER_CELL", "MAX_CANDIDATES",
+    "BYTES_PER_CANDIDATE", "MAX_ALTERNATIVES",
+]
+
+
+class _Required:
+    """The default of a key that must be given."""
+
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+#: The default of a required key.
+REQUIRED: Any = _Required()
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a config file or one shared command-line option.
+
+    Attributes
+    ----------
+    key : str
+        Key path (``grid.cell``, ``cameras[].name``) or, for options, the flag (``--scale``).
+    kind : str
+        What it holds: ``section`` (a mapping of further keys), ``list`` (of mappings, whose
+        keys are ``key[]...``), ``string``, ``choice``, ``bool``, ``length`` (a number in
+        the file's length unit), ``number``, ``whole``, ``span`` (``[low, high]`` lengths),
+        ``point`` (``[x, y, z]`` lengths), ``bounds`` (``[low, high]``, null ends open),
+        ``frames``, ``globs``, ``glob-lengths``, ``glob-weights``, ``surface``,
+        ``surfaces``, or ``info`` (read back as information only).
+    doc : str
+        One line for people.
+    default : object
+        The value when the key is left out, as the model holds it (lengths in metres,
+        tuples for lists); ``None`` = none; :data:`REQUIRED` = must be given.
+    unit : str
+        ``length`` (the file's unit, metres inside camplace), ``m``, ``degrees``,
+        ``cells`` or ``""``.
+    choices : tuple of str
+        The values a ``choice`` takes, in the order messages list them.
+    check : str
+        The condition on a number: ``positive``, ``non-negative``, ``[0, 180)``,
+        ``[0, N]``; ``""`` = any finite value.
+    attr : str
+        Where a lab keeps it (:class:`~camplace.model.Lab` attribute, dotted for
+        ``mounting.*``); ``""`` = not kept (``units``) or not a lab key.
+    comment : str
+        The comment :func:`~camplace.io.lab.dump_lab` writes after the value.
+    missing : str
+        The "expected" text of the error for a required key left out (``{u}`` = the
+        length unit).
+    """
+
+    key: str
+    kind: str
+    doc: str
+    default: Any = None
+    unit: str = ""
+    choices: tuple = ()
+    check: str = ""
+    attr: str = ""
+    comment: str = ""
+    missing: str = ""
+
+    @property
+    def name(self) -> str:
+        """The last part of the key path (``cell`` for ``grid.cell``)."""
+        return self.key.rsplit(".", 1)[-1]
+
+    @property
+    def parent(self) -> str:
+        """The section the key is in (``""`` at the top, ``cameras[]`` for camera keys)."""
+        return self.key.rsplit(".", 1)[0] if "." in self.key else ""
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+
+# ----------------------------------------------------------------------------- limits
+
+#: Largest lab or layout file read [bytes]: lab files are a few kB.
+MAX_FILE_BYTES = 10_000_000
+
+#: Deepest nesting of mappings and lists in a lab or layout file (a lab needs 4).
+MAX_DEPTH = 64
+
+#: Above this many map cells (all mapped surfaces together) loading warns about memory.
+WARN_CELLS = 50_000_000
+
+#: Bytes held per map cell: the int64 counts and the float64 occlusion.
+BYTES_PER_CELL = 16
+
+#: Most candidate camera positions built (before the height band and the zones).
+MAX_CANDIDATES = 1_000_000
+
+#: Bytes per candidate held while they are built: position, mounting point, height,
+#: patch bounds, cost and sight line (about 20 numbers).
+BYTES_PER_CANDIDATE = 160
+
+#: Most alternative layouts reported (each one is a further solve).
+MAX_ALTERNATIVES = 20
+
+_SIDES = "xyz"
+
+
+def _box(prefix: str, what: str) -> tuple[Field, ...]:
+    return tuple(
+        Field(
+            f"{prefix}.{a}", "span", f"Extent of the {what} along {a}, low < high.",
+            default=REQUIRED, unit="length", missing="[low, high] {u}",
+        )
+        for a in _SIDES
+    )
+
+
+# ----------------------------------------------------------------------------- lab files
+
+_CAMERA = (
+    Field("cameras[].name", "string", "Unique name: `camplace solve --keep cam1,cam2` names cameras by it; "
+          "whole numbers are taken as names.",
+          default=REQUIRED, missing="a name for the camera, e.g. name: cam1"),
+    Field("cameras[].position", "point", "Camera centre, inside the room.",
+          default=REQUIRED, unit="length", missing="the camera centre, position: [x, y, z] {u}"),
+    Field("cameras[].surface", "surface", "The surface it is mounted on ('' = free-standing).", default=""),
+    Field("cameras[].keep", "bool", "The camera stays where it is when solving.", default=False),
+)
+
+LAB_FIELDS: tuple[Field, ...] = (
+    Field("name", "string", "A label for the lab, shown in reports.", default="", attr="name"),
+    Field("units", "choice", "Unit of every length in this file.", default="m", choices=("mm", "cm", "m")),
+    Field("up", "choice", "The vertical axis of the data: it decides the floor, the ceiling and the wall names.",
+          default="z", choices=("x", "y", "z"), attr="up", comment="vertical axis of the data"),
+    Field("room", "section", "The laboratory volume, wall to wall and floor to ceiling, in the C3D's coordinates.",
+          default=REQUIRED, missing="the laboratory volume, a mapping with x, y, z: [low, high] {u}",
+          comment="the laboratory volume [m], in the C3D's coordinates"),
+    *_box("room", "room"),
+    Field("volume", "section", "The motion-capture volume, inside the room; null = none.", default=None,
+          comment="the motion-capture volume [m]"),
+    *_box("volume", "capture volume"),
+    Field("volume.map", "bool", "Also map the capture volume's six surfaces.", default=False, attr="map_volume",
+          comment="also map the capture volume's surfaces"),
+    Field("grid", "section", "The map grid.", default={}),
+    Field("grid.cell", "length", "Side of the square map cells.", default=0.01, unit="length", check="positive",
+          attr="cell", comment="map cell side [m]"),
+    Field("grid.max_cells", "whole", "Most map cells (all mapped surfaces together) camplace allocates; "
+          "raise it only on a machine with the memory.",
+          default=500_000_000, unit="cells", check="positive", attr="max_cells",
+          comment=f"refuse grids above this many cells ({BYTES_PER_CELL} bytes each)"),
+    Field("markers", "section", "The markers.", default={}),
+    Field("markers.radius", "length", "Marker radius (not diameter), for every marker without an override.",
+          default=0.007, unit="length", check="positive", attr="marker_radius", comment="[m]"),
+    Field("markers.radius_overrides", "glob-lengths", "Per-marker radii: label glob: radius; the first match wins.",
+          default=(), unit="length", check="positive", attr="radius_overrides",
+          comment="label glob: radius [m], first match wins"),
+    Field("markers.include", "globs", "Use only the markers that match one of these label globs ([] = every real marker).",
+          default=(), attr="include", comment="label globs; [] = every real marker"),
+    Field("markers.exclude", "globs", "Leave out the markers that match one of these label globs.",
+          default=(), attr="exclude", comment="label globs left out"),
+    Field("markers.zero_is_gap", "bool", "Treat samples at exactly (0, 0, 0) as gaps.", default=True,
+          attr="zero_is_gap", comment="samples at exactly (0, 0, 0) are gaps"),
+    Field("frames", "frames", "Frames of every trial to use: 'START:STOP:STEP' (Python slice) or a mapping; "
+          "null = every frame.", default=None, attr="frames"),
+    Field("frames.start", "whole", "First frame (0 = the first stored; negative counts from the end).", default=None),
+    Field("frames.stop", "whole", "Frame after the last one used.", default=None),
+    Field("frames.step", "whole", "Use every STEP-th frame.", default=None, check="positive"),
+    Field("mounting", "section", "Where cameras can be mounted: the candidates the optimiser chooses from.",
+          default={}, comment="where cameras can go"),
+    Field("mounting.surfaces", "surfaces", "Room surfaces that take cameras, each once; `walls` = the four walls; "
+          "[] = every wall.", default=(), attr="mounting.surfaces"),
+    Field("mounting.height", "span", "Band above the floor where cameras can go, inside [0, room height]; "
+          "null = the whole surface.", default=None, unit="length", attr="mounting.height"),
+    Field("mounting.spacing", "length", "Spacing of the candidate grid on the mountable surfaces.", default=0.1,
+          unit="length", check="positive", attr="mounting.spacing", comment="candidate grid [m]"),
+    Field("mounting.setback", "length", "How far in front of the surface the camera centre sits.", default=0.0,
+          unit="length", check="non-negative", attr="mounting.setback",
+          comment="camera centre in front of the surface [m]"),
+    Field("mounting.exclude", "list", "Zones without cameras: doors, windows, a one-way mirror.", default=(),
+          attr="mounting.exclude"),
+    Field("mounting.exclude[].name", "string", "Shown in reports and messages.", default=REQUIRED,
+          missing="a name for the zone, e.g. name: door"),
+    Field("mounting.exclude[].surface", "surface", "Restrict the zone to one surface ('' = any surface).", default=""),
+    *(
+        Field(f"mounting.exclude[].{a}", "bounds", f"The zone's bounds along {a}; null (or left out) = open.",
+              default=None, unit="length")
+        for a in _SIDES
+    ),
+    Field("cameras", "list", "The cameras the lab has now.", default=(), attr="cameras"),
+    *_CAMERA,
+    Field("target", "point", "The point cameras aim at, inside the room; null = the capture-volume centre "
+          "(without a volume: the room's centre 1 m above the floor).", default=None, unit="length", attr="target"),
+    Field("separation", "section", "How far apart cameras must be.", default={}),
+    Field("separation.min_deg", "number", "Least angle between adjacent cameras' lines of sight to the target; "
+          "0 turns the constraint off.", default=45.0, unit="degrees", check="[0, 180)", attr="min_separation_deg",
+          comment="between adjacent cameras [degrees]"),
+    Field("separation.measure", "choice", "How that angle is measured: azimuth (around the target, on the floor) "
+          "or 3d (between the lines of sight).", default="azimuth", choices=("azimuth", "3d"), attr="separation"),
+    Field("trials", "section", "How several trials combine into one composite map.", default={}),
+    Field("trials.weights", "glob-weights", "Weight of each trial's counts: trial-name glob: weight >= 0; "
+          "the first match wins, unmatched trials weigh 1.", default=(), check="non-negative", attr="trial_weights",
+          comment="trial-name glob: weight, first match wins"),
+    Field("trials.normalise", "bool", "Divide each trial's counts by its frame count.", default=False,
+          attr="normalise", comment="divide each trial by its frame count"),
+)
+
+# ----------------------------------------------------------------------------- layout files
+
+_CAMERA_INFO = (
+    "height_m", "azimuth_deg", "elevation_deg", "pan_deg", "tilt_deg", "pan_from_wall_deg", "corner",
+    "from_corner_m", "from_walls_m", "offset_m", "distance_to_target_m", "score", "percentile",
+    "neighbours", "install",
+)
+
+LAYOUT_FIELDS: tuple[Field, ...] = (
+    Field("layout", "string", "The layout's name (default: the file name without .yaml).", default=""),
+    Field("target", "point", "The point the cameras aim at [m]; null = the lab's.", default=None, unit="m"),
+    Field("cameras", "list", "The cameras of the layout.", default=REQUIRED,
+          missing="a list of cameras, each with name and position"),
+    *(f if f.key != "cameras[].position" else Field(
+        f.key, f.kind, "Camera centre [m], inside the lab's room when a lab is given.", default=REQUIRED,
+        unit="m", missing=f.missing) for f in _CAMERA),
+    *(Field(f"cameras[].{k}", "info", "Written by camplace for people; read back as information only.")
+      for k in _CAMERA_INFO),
+    Field("solver", "info", "The solver's status, objective, gap and time (information only)."),
+    Field("alternatives", "info", "The next best layouts (information only)."),
+    Field("inputs", "info", "The inputs the layout was made from (information only)."),
+)
+
+# ----------------------------------------------------------------------------- command line
+
+OPTION_FIELDS: tuple[Field, ...] = (
+    Field("--scale", "choice", "gray scale of the picture", default="linear", choices=("linear", "sqrt", "log")),
+    Field("--statistic", "choice", "candidate cost over its map patch", default="mean",
+          choices=("mean", "max", "mean+max")),
+    Field("--lost", "choice", "markers lost when two merge: both, or only the farther one (optimistic)",
+          default="both", choices=("both", "far")),
+    Field("--separation", "choice", "how separation is measured (default: the lab's separation.measure)",
+          default=None, choices=("azimuth", "3d")),
+    Field("--min-separation", "number", "minimum angle between adjacent cameras (default: the lab's "
+          "separation.min_deg)", default=None, unit="degrees", check="[0, 180)"),
+    Field("--spacing", "length", "candidate grid spacing (default: the lab's mounting.spacing)", default=None,
+          unit="m", check="positive"),
+    Field("--alternatives", "whole", "also report the N next best distinct layouts", default=3,
+          check=f"[0, {MAX_ALTERNATIVES}]"),
+    Field("--merge-margin-deg", "number", "blobs closer than this also merge", default=0.0, unit="degrees",
+          check="non-negative"),
+)
+
+_TABLES = {"lab": LAB_FIELDS, "layout": LAYOUT_FIELDS, "option": OPTION_FIELDS}
+_INDEX = {name: {f.key: f for f in table} for name, table in _TABLES.items()}
+
+
+def _table_of(key: str, file: str | None) -> dict[str, Field]:
+    if file is not None:
+        return _INDEX[file]
+    return _INDEX["option"] if key.startswith("-") else _INDEX["lab"]
+
+
+def field(key: str, file: str | None = None) -> Field:
+    """The field with this key path (``file``: ``lab`` (default), ``layout`` or ``option``;
+    keys starting with ``-`` are options)."""
+    try:
+        return _table_of(key, file)[key]
+    except KeyError:
+        raise KeyError(f"{key!r} is not a key of the {file or 'lab'} schema") from None
+
+
+def default(key: str, file: str | None = None) -> Any:
+    """The default of a key (lengths in metres).
+
+    >>> default("markers.radius"), default("mounting.spacing"), default("--lost")
+    (0.007, 0.1, 'both')
+    """
+    value = field(key, file).default
+    if value is REQUIRED:
+        raise KeyError(f"{key!r} is required: it has no default")
+    return value
+
+
+def choices(key: str, file: str | None = None) -> tuple[str, ...]:
+    """The values a choice key takes.
+
+    >>> choices("--statistic")
+    ('mean', 'max', 'mean+max')
+    """
+    f = field(key, file)
+    if not f.choices:
+        raise KeyError(f"{key!r} is not a choice")
+    return f.choices
+
+
+def keys(section: str, file: str = "lab") -> tuple[str, ...]:
+    """The keys a section accepts, in the order of the table (``""`` = the top level,
+    ``cameras[]`` = a camera entry)."""
+    return tuple(f.name for f in _TABLES[file] if f.parent == section and not f.key.startswith("-"))
+
+
+def sections(file: str = "lab") -> tuple[str, ...]:
+    """Every section that has keys: ``""``, ``room``, ..., ``cameras[]``."""
+    seen: dict[str, None] = {}
+    for f in _TABLES[file]:
+        if not f.key.startswith("-"):
+            seen.setdefault(f.parent, None)
+    return tuple(seen)
+
+
+def required(section: str, file: str = "lab") -> tuple[str, ...]:
+    """The keys of a section that must be given."""
+    return tuple(f.name for f in _TABLES[file] if f.parent == section and f.required)
+
+
+def is_required(key: str, file: str | None = None) -> bool:
+    return field(key, file).required
