@@ -43,17 +43,31 @@ def test_minimal_layout_and_lab_file(tmp_path):
     assert [c.name for c in load_layout(labfile).cameras] == ["c1"]
 
 
+LIST = "expected a list of cameras, each with name and position"
+ROOM_OF = "outside the room of lab.yaml"
+
+
 @pytest.mark.parametrize(
     "doc, message",
     [
-        ({"cameras": []}, "l.yaml: cameras: not a list of cameras; expected a list of {name, position}"),
-        ({}, "l.yaml: cameras: missing; expected a list of {name, position}"),
-        ({"cams": []}, "l.yaml: cams: unknown key; expected one of layout, target, cameras, solver, alternatives, inputs"),
-        ({"cameras": [{"name": "a"}]}, "l.yaml: cameras[0].position: None is not a point; expected [x, y, z] [m]"),
-        ({"cameras": [{"name": "a", "position": [1, 2]}]}, "l.yaml: cameras[0].position: [1, 2] is not a point; expected [x, y, z] [m]"),
-        ({"cameras": [{"name": "a", "position": [9, 0, 1]}]}, "l.yaml: cameras[0].position: [9, 0, 1] is outside the room of lab.yaml; expected a point inside it"),
-        ({"cameras": [{"name": "a", "position": [1, 0, 1]}, {"name": "a", "position": [2, 0, 1]}]}, "l.yaml: cameras[1].name: 'a' is used twice; expected unique camera names"),
+        ({"cameras": []}, f"l.yaml: cameras: [] is empty; {LIST}"),
+        ({}, f"l.yaml: cameras: missing; {LIST}"),
+        ({"cameras": {"name": "a"}}, f"l.yaml: cameras: {{'name': 'a'}} is a mapping; {LIST}"),
+        ({"cams": []}, "l.yaml: cams: unknown key (did you mean 'cameras'?); expected one of layout, target, cameras"),
+        ({"cameras": [{"name": "a"}]}, "l.yaml: cameras[0].position: missing; expected the camera centre, position: [x, y, z] [m]"),
+        ({"cameras": [{"position": [1, 0, 1]}]}, "l.yaml: cameras[0].name: missing; expected a name for the camera, e.g. name: cam1"),
+        ({"cameras": [{"name": "a", "position": [1, 2]}]}, "l.yaml: cameras[0].position: [1, 2] has 2 values; expected [x, y, z] [m]"),
+        ({"cameras": [{"name": "a", "position": [1, "x", 2]}]}, "l.yaml: cameras[0].position[1]: 'x' is a string; expected a number [m]"),
+        ({"cameras": [{"name": "a", "position": [9, 0, 1]}]}, f"l.yaml: cameras[0].position: [9, 0, 1] is {ROOM_OF} (x: [-4.0, 6.0]); expected a point inside the room"),
+        ({"cameras": [{"name": "a", "position": [1, 0, 1]}, {"name": "a", "position": [2, 0, 1]}]}, "l.yaml: cameras[1].name: 'a' is already the name of cameras[0]; expected a unique name"),
         ({"cameras": [{"name": "a", "position": [1, 0, 1], "zoom": 2}]}, "l.yaml: cameras[0].zoom: unknown key; expected one of name, position, surface, keep"),
+        ({"cameras": [{"name": "a", "position": [1, 0, 1], "keep": "yes"}]}, "l.yaml: cameras[0].keep: 'yes' is a string; expected true or false"),
+        # the campaign's tracebacks: a surface the lab does not have, a target that is a word
+        ({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "z_max"}]}, "l.yaml: cameras[0].surface: 'z_max' is not a surface of a Z-up room (z is up: its faces are floor and ceiling); expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
+        ({"cameras": [{"name": "a", "position": [1, 0, 1], "surface": 3}]}, "l.yaml: cameras[0].surface: 3 is a number; expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
+        ({"target": "centre", "cameras": [{"name": "a", "position": [1, 0, 1]}]}, "l.yaml: target: 'centre' is a string; expected [x, y, z] [m]"),
+        ({"target": [0, 0, 9], "cameras": [{"name": "a", "position": [1, 0, 1]}]}, f"l.yaml: target: [0, 0, 9] is {ROOM_OF} (z: [0.0, 3.0]); expected a point inside the room"),
+        ({"layout": ["a"], "cameras": [{"name": "a", "position": [1, 0, 1]}]}, "l.yaml: layout: ['a'] is a list; expected a name for the layout (a string; quote it)"),
     ],
 )
 def test_layout_errors(doc, message):
@@ -74,3 +88,61 @@ def test_missing_layout_file_names_what_was_expected(tmp_path):
     with pytest.raises(ConfigError) as exc:
         load_layout(tmp_path / "current.yaml")
     assert str(exc.value) == f"{tmp_path / 'current.yaml'}: no such file; expected the path of a layout YAML file (or a lab file with cameras)"
+
+
+def test_layout_errors_are_the_lab_readers_one_line_shape():
+    for bad in ({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "z_max"}]}, {"target": "centre", "cameras": []}):
+        with pytest.raises(ConfigError) as exc:
+            parse_layout(bad, "l.yaml", LAB)
+        assert "\n" not in str(exc.value) and str(exc.value).startswith("l.yaml: ")
+
+
+def test_without_a_lab_any_surface_name_of_any_lab_is_accepted():
+    lay = parse_layout({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "z_max"}]}, "l.yaml")
+    assert lay.cameras[0].surface == "z_max"
+    with pytest.raises(ConfigError) as exc:
+        parse_layout({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "north"}]}, "l.yaml")
+    assert str(exc.value) == (
+        "l.yaml: cameras[0].surface: 'north' is not a surface name; "
+        "expected one of floor, ceiling, x_min, x_max, y_min, y_max, z_min, z_max"
+    )
+
+
+def test_y_up_lab_checks_the_layouts_surfaces_against_its_own_names():
+    lab = parse_lab("up: y\nroom: {x: [-4, 6], y: [0, 3], z: [-4, 4]}\n", "ylab.yaml")
+    ok = parse_layout({"cameras": [{"name": "a", "position": [1, 2.5, 4], "surface": "z_max"}]}, "l.yaml", lab)
+    assert ok.cameras[0].surface == "z_max"
+    with pytest.raises(ConfigError, match=r"^l.yaml: cameras\[0\].surface: 'y_max' is not a surface of a Y-up room"):
+        parse_layout({"cameras": [{"name": "a", "position": [1, 2.5, 4], "surface": "y_max"}]}, "l.yaml", lab)
+
+
+def test_a_written_layout_on_the_wall_reads_back_despite_rounding(tmp_path):
+    # positions are written to 0.1 mm: a camera on a wall at x = 6.00006 m rounds to 6.0001
+    lab = parse_lab({"room": {"x": [-4, 6.00006], "y": [-4, 4], "z": [0, 3]}}, "lab.yaml")
+    cam = Camera("c", [6.00006, 0.0, 2.5], surface="x_max")
+    path = save_layout(Layout(cameras=(cam,)), tmp_path / "layout.yaml")
+    assert "6.0001" in path.read_text()
+    assert load_layout(path, lab).cameras[0].name == "c"
+
+
+def test_informational_keys_are_read_back_and_ignored(tmp_path):
+    path = save_layout(_layout(), tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"})
+    text = path.read_text()
+    assert "solver:" in text and "install:" in text
+    assert [c.name for c in load_layout(path, LAB).cameras] == ["cam1", "cam2"]
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "no settings (empty, or only comments); expected a mapping with a cameras: list"),
+        ("- a\n", "the top level is a list (['a']); expected a mapping with a cameras: list (a layout file) or a room: (a lab file)"),
+        ("cameras: [\n", "line 2, column 1: not valid YAML (expected the node content, but found '<stream end>'); expected a YAML mapping with a cameras: list"),
+    ],
+)
+def test_layout_file_problems(tmp_path, text, message):
+    path = tmp_path / "l.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        load_layout(path, LAB)
+    assert str(exc.value) == f"{path}: {message}"

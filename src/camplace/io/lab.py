@@ -952,9 +952,9 @@ def _inside_room(r: _Reader, value, path: str, room_raw, what: str, room_of: str
         for k, a in enumerate(AXES):
             lo, hi = room_raw[a]
             if not lo - tol <= p[k] <= hi + tol:
-                raise r.error(
-                    path, f"{_show(value)} puts {what} outside the room{room_of} ({a}: {_show([lo, hi])})", "a point inside the room"
-                )
+                # A lab file names what is outside; a layout file names the lab's room.
+                verb = f"is outside the room{room_of}" if room_of else f"puts {what} outside the room"
+                raise r.error(path, f"{_show(value)} {verb} ({a}: {_show([lo, hi])})", "a point inside the room")
     return [r.metres(x) for x in p]
 
 

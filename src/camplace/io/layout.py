@@ -25,18 +25,19 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import schema
 from ..errors import ConfigError
-from ..model import Camera, Lab, Layout
+from ..model import AXES, Camera, Lab, Layout
 from .atomic import write_text
 
 #: keys of a camera entry camplace reads; the informational ones it writes are ignored
-CAMERA_KEYS = ("name", "position", "surface", "keep")
-CAMERA_INFO_KEYS = (
-    "height_m", "azimuth_deg", "elevation_deg", "pan_deg", "tilt_deg", "pan_from_wall_deg", "corner",
-    "from_corner_m", "from_walls_m", "offset_m", "distance_to_target_m", "score", "percentile",
-    "neighbours", "install",
-)
-TOP_KEYS = ("layout", "target", "cameras", "solver", "alternatives", "inputs")
+CAMERA_KEYS = tuple(f.name for f in schema.LAYOUT_FIELDS if f.parent == "cameras[]" and f.kind != "info")
+CAMERA_INFO_KEYS = tuple(f.name for f in schema.LAYOUT_FIELDS if f.parent == "cameras[]" and f.kind == "info")
+TOP_KEYS = schema.keys("", "layout")
+
+#: Positions in layout files are rounded to 0.1 mm: a camera on a wall may sit this far [m]
+#: outside the room of the lab.
+POSITION_TOL = 1e-4
 
 
 def _num(x, nd=4):
@@ -132,61 +133,56 @@ def save_layout(layout: Layout, path, lab: Lab | None = None, inputs: dict | Non
 def load_layout(path, lab: Lab | None = None) -> Layout:
     """Read a layout file (or the ``cameras:`` of a lab file).
 
-    Positions are checked against ``lab.room`` when a lab is given.
+    The file is checked as a lab file is (:mod:`camplace.io.lab`: a bounded regular file,
+    the same keys, types and messages); positions are checked against ``lab.room`` and
+    surface names against ``lab.up`` when a lab is given.  Pass the lab whenever there is
+    one: without it, any surface name of any lab is accepted.
+
+    Raises
+    ------
+    ConfigError
+        ``<file>: <key.path>: <what is wrong>; expected <what>``.
     """
     from .lab import _load_yaml, _read_text
 
     source = os.fspath(path)
-    data = _load_yaml(_read_text(source, "a layout YAML file (or a lab file with cameras)"), source)
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a layout file is a mapping with a 'cameras:' list; got {type(data).__name__}")
-    if "room" in data:  # a lab file: its cameras are its current layout
+    source = source.decode() if isinstance(source, bytes) else source
+    what = "a layout YAML file (or a lab file with cameras)"
+    data = _load_yaml(_read_text(source, what), source, what="a YAML mapping with a cameras: list")
+    if isinstance(data, dict) and "room" in data:  # a lab file: its cameras are its current layout
         from .lab import parse_lab
 
         lab_here = parse_lab(data, source)
         if not lab_here.cameras:
-            raise ConfigError(f"{source}: cameras: missing; expected the lab's cameras, a list of {{name, position}}")
+            raise ConfigError(f"{source}: cameras: missing; expected the lab's cameras, a list of cameras, each with name and position")
         return Layout(cameras=lab_here.cameras, name=Path(source).stem)
     return parse_layout(data, source, lab)
 
 
-def parse_layout(data: dict, source: str = "<layout>", lab: Lab | None = None) -> Layout:
-    for key in data:
-        if key not in TOP_KEYS:
-            raise ConfigError(f"{source}: {key}: unknown key; expected one of {', '.join(TOP_KEYS)}")
-    items = data.get("cameras")
-    if not isinstance(items, list) or not items:
-        raise ConfigError(f"{source}: cameras: {'missing' if items is None else 'not a list of cameras'}; expected a list of {{name, position}}")
-    cameras, seen = [], set()
-    for i, item in enumerate(items):
-        where = f"{source}: cameras[{i}]"
-        if not isinstance(item, dict):
-            raise ConfigError(f"{where}: not a mapping; expected {{name, position}}")
-        for key in item:
-            if key not in CAMERA_KEYS + CAMERA_INFO_KEYS:
-                raise ConfigError(f"{where}.{key}: unknown key; expected one of {', '.join(CAMERA_KEYS)}")
-        name = item.get("name")
-        if not isinstance(name, (str, int)) or isinstance(name, bool) or str(name) == "":
-            raise ConfigError(f"{where}.name: missing or not a string; expected a name, e.g. name: cam1")
-        name = str(name)
-        if name in seen:
-            raise ConfigError(f"{where}.name: {name!r} is used twice; expected unique camera names")
-        seen.add(name)
-        pos = item.get("position")
-        if (
-            not isinstance(pos, (list, tuple))
-            or len(pos) != 3
-            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in pos)
-        ):
-            raise ConfigError(f"{where}.position: {pos!r} is not a point; expected [x, y, z] [m]")
-        if lab is not None and not lab.room.contains(np.asarray(pos, dtype=float), tol=1e-9):
-            raise ConfigError(f"{where}.position: {list(pos)} is outside the room of {lab.source or 'the lab'}; expected a point inside it")
-        surface = item.get("surface") or ""
-        if not isinstance(surface, str):
-            raise ConfigError(f"{where}.surface: {surface!r} is not a surface name; expected e.g. x_max")
-        keep = item.get("keep", False)
-        if not isinstance(keep, bool):
-            raise ConfigError(f"{where}.keep: {keep!r} is not true or false")
-        cameras.append(Camera(name=name, position=pos, surface=surface, kept=keep))
-    target = data.get("target")
-    return Layout(cameras=tuple(cameras), target=target, name=str(data.get("layout") or Path(source).stem))
+def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layout:
+    """Validate a layout given as the mapping its YAML loads to (see :func:`load_layout`).
+
+    Lengths are metres.  Keys camplace writes for people (heights, pan and tilt, the
+    solver's report, the alternatives) are accepted and ignored.
+    """
+    from .lab import _cameras, _inside_room, _Reader, _show, _kind
+
+    r = _Reader(source, file="layout")
+    if data is None:
+        raise ConfigError(f"{source}: no settings (empty, or only comments); expected a mapping with a cameras: list")
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"{source}: the top level is {_kind(data)} ({_show(data)}); expected a mapping with a cameras: list "
+            "(a layout file) or a room: (a lab file)"
+        )
+    top = r.mapping(data, "", "")
+    room_raw = None if lab is None else {a: (float(lab.room.lo[k]), float(lab.room.hi[k])) for k, a in enumerate(AXES)}
+    room_of = "" if lab is None else f" of {lab.source or 'the lab'}"
+    if isinstance(top["cameras"], (list, tuple)) and not top["cameras"]:
+        raise r.error("cameras", "[] is empty", schema.field("cameras", "layout").missing)
+    cameras = _cameras(r, top["cameras"], room_raw, None if lab is None else lab.up, None, room_of=room_of, tol=POSITION_TOL)
+    target = None
+    if top.get("target") is not None:
+        target = _inside_room(r, top["target"], "target", room_raw, "the target", room_of, POSITION_TOL)
+    name = r.string(top.get("layout") or Path(source).stem, "layout", "a name for the layout")
+    return Layout(cameras=cameras, target=target, name=name)
