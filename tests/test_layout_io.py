@@ -146,3 +146,14 @@ def test_layout_file_problems(tmp_path, text, message):
     with pytest.raises(ConfigError) as exc:
         load_layout(path, LAB)
     assert str(exc.value) == f"{path}: {message}"
+
+
+def test_check_layout_against_a_lab_found_later():
+    from camplace.io.layout import check_layout
+
+    lay = parse_layout({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "z_max"}]}, "l.yaml")
+    with pytest.raises(ConfigError) as exc:
+        check_layout(lay, LAB, "l.yaml")
+    assert str(exc.value).startswith("l.yaml: cameras[0].surface: 'z_max' is not a surface of a Z-up room")
+    good = parse_layout({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "ceiling"}]}, "l.yaml")
+    assert check_layout(good, LAB, "l.yaml") is good

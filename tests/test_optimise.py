@@ -335,7 +335,11 @@ def test_all_candidates_excluded():
     lab = make_lab(exclude=zones)
     with pytest.raises(InfeasibleError) as e:
         build_candidates(make_map(lab), lab)
-    assert str(e.value) == "no candidate left: all candidates are inside exclusion zones door, window"
+    assert str(e.value) == (
+        "the lab: mounting.exclude: no candidate left: every candidate position on x_min, x_max, y_min, y_max is "
+        "inside the exclusion zones door, window; expected zones that leave some of mounting.surfaces free "
+        "(shrink or remove a zone, or mount cameras on more surfaces)"
+    )
 
 
 def test_fewer_cameras_than_kept():

@@ -645,11 +645,18 @@ def cells_message(n: float, shown_cell: str, with_volume: bool) -> str:
     where = "the room's and the capture volume's surfaces" if with_volume else "the room's surfaces"
     if math.isinf(n):
         return f"{shown_cell} makes more than 1e308 map cells on {where} (more memory than any machine has)"
-    return (f"{shown_cell} makes {int(n):,} map cells on {where} (about {memory_text(n * schema.BYTES_PER_CELL)} "
+    return (f"{shown_cell} makes {count_text(n)} map cells on {where} (about {memory_text(n * schema.BYTES_PER_CELL)} "
             f"for the counts and the occlusion map alone)")
 
 
+def count_text(n: float) -> str:
+    """A count for a message: ``268,000,000``; beyond 1e15, ``2.2e+305``."""
+    return f"{int(n):,}" if n < 1e15 else f"{n:.3g}"
+
+
 def memory_text(n_bytes: float) -> str:
-    """Bytes for a message: ``4.3 GB``, ``4,288 TB``."""
+    """Bytes for a message: ``4.3 GB``, ``4,288 TB``; beyond a million TB, ``3.5e+303 TB``."""
     gb = n_bytes / 1e9
-    return f"{gb:.1f} GB" if gb < 1000 else f"{gb / 1000:,.0f} TB"
+    if gb < 1000:
+        return f"{gb:.1f} GB"
+    return f"{gb / 1000:,.0f} TB" if gb < 1e9 else f"{gb / 1000:.2g} TB"

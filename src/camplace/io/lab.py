@@ -767,7 +767,12 @@ def _cell_text(r: _Reader, cell_raw) -> str:
 
 def _boxes(r: _Reader, value, path: str, section: str) -> dict[str, tuple[float, float]]:
     m = r.mapping(value, path, section)
-    return {a: r.span(m[a], f"{path}.{a}") for a in AXES}
+    out = {}
+    for a in AXES:
+        lo, hi = out[a] = r.span(m[a], f"{path}.{a}")
+        if not math.isfinite(hi - lo):
+            raise r.error(f"{path}.{a}", f"{_show(m[a])} spans more than a number can hold", f"[low, high] {r.u} of a room")
+    return out
 
 
 def _box(r: _Reader, raw: dict[str, tuple[float, float]]) -> Box:

@@ -186,3 +186,23 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
         target = _inside_room(r, top["target"], "target", room_raw, "the target", room_of, POSITION_TOL)
     name = r.string(top.get("layout") or Path(source).stem, "layout", "a name for the layout")
     return Layout(cameras=cameras, target=target, name=name)
+
+
+def check_layout(layout: Layout, lab: Lab, source: str = "") -> Layout:
+    """Check a layout read without its lab against the lab found later (the default lab
+    of ``compare`` without ``--lab``): every camera's surface must be one of the lab's and
+    its position inside the room (to the 0.1 mm the files are written to).
+
+    Raises
+    ------
+    ConfigError
+        ``<file>: cameras[i].<key>: <what is wrong>; expected <what>``, as :func:`load_layout`.
+    """
+    doc = {"cameras": [
+        {"name": c.name, "position": [float(x) for x in c.position], "keep": bool(c.kept), **({"surface": c.surface} if c.surface else {})}
+        for c in layout.cameras
+    ]}
+    if layout.target is not None:
+        doc["target"] = [float(x) for x in layout.target]
+    parse_layout(doc, source or layout.name or "the layout", lab)
+    return layout

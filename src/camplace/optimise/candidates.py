@@ -354,7 +354,8 @@ def build_candidates(
         When no candidate survives the height band and the exclusion zones; the message
         says which of the two removed them.
     ConfigError
-        For a bad spacing, statistic or surface name.
+        For a bad spacing, statistic or surface name, or a spacing that would make more
+        than ``schema.MAX_CANDIDATES`` candidates (checked before any is made).
     """
     statistic = check_statistic(statistic)
     s = check_spacing(lab.mounting.spacing if spacing is None else spacing)
@@ -368,6 +369,7 @@ def build_candidates(
         if not band[0] <= band[1]:
             raise ConfigError(f"mounting.height must be [low, high] with low <= high, got [{band[0]:g}, {band[1]:g}]")
     names = mountable_surfaces(omap, lab)
+    _check_candidate_count(omap, lab, names, s, "mounting.spacing" if spacing is None else "spacing")
 
     parts = []
     n_grid = n_band = 0
@@ -425,6 +427,32 @@ def build_candidates(
     )
 
 
+def _check_candidate_count(omap, lab, names, spacing: float, key: str) -> None:
+    """Refuse, before anything is allocated, a spacing that makes more candidates than
+    ``schema.MAX_CANDIDATES`` (counted as :func:`_grid_1d` will make them, without overflow)."""
+    import math
+
+    from camplace import schema
+    from camplace.model import count_text, memory_text
+
+    n = 0.0
+    for name in names:
+        len_u, len_v = _face_lengths(omap.surfaces[name].surface, lab)
+        per_axis = []
+        for length in (len_u, len_v):
+            q = length / spacing
+            per_axis.append(max(1, math.floor(q + 1e-9)) if math.isfinite(q) else math.inf)
+        n += float(per_axis[0]) * float(per_axis[1])
+    if n <= schema.MAX_CANDIDATES:
+        return
+    count = "more than 1e308" if math.isinf(n) else count_text(n)
+    need = "" if math.isinf(n) else f" (about {memory_text(n * schema.BYTES_PER_CANDIDATE)} to build them)"
+    raise ConfigError(
+        f"{lab.source or 'the lab'}: {key}: {spacing!r} m makes {count} candidate positions on "
+        f"{', '.join(names)}{need}; expected at most {schema.MAX_CANDIDATES:,} candidates: use a larger {key}"
+    )
+
+
 def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spacing) -> str:
     if n_band == 0 and band is not None:
         k = AXES.index(lab.up)
@@ -439,4 +467,8 @@ def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spa
             f"on {', '.join(names)}; widen the band or use a finer spacing"
         )
     zones = ", ".join(sorted(zone_hits))
-    return f"no candidate left: all candidates are inside exclusion zones {zones}"
+    return (
+        f"{lab.source or 'the lab'}: mounting.exclude: no candidate left: every candidate position on "
+        f"{', '.join(names)} is inside the exclusion zones {zones}; expected zones that leave some of "
+        f"mounting.surfaces free (shrink or remove a zone, or mount cameras on more surfaces)"
+    )
