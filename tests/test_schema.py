@@ -223,3 +223,45 @@ def test_the_docs_limits_are_the_schemas():
     assert f"nested more than {schema.MAX_DEPTH} levels deep" in text
     assert f"above about {schema.WARN_CELLS // 1_000_000} million cells" in text
     assert f"`{schema.default('grid.max_cells')}`" in text
+
+
+# ----------------------------------------------------------------------------- command-line options
+
+
+@pytest.mark.parametrize(
+    "flag, value, message",
+    [
+        ("--alternatives", 1000, "--alternatives: 1000 is outside [0, 20]; expected a whole number in [0, 20]"),
+        ("--alternatives", -1, "--alternatives: -1 is outside [0, 20]; expected a whole number in [0, 20]"),
+        ("--alternatives", 2.5, "--alternatives: 2.5 is not a whole number; expected a whole number in [0, 20]"),
+        ("--spacing", 0.0, "--spacing: 0.0 is not positive; expected a length [m] > 0"),
+        ("--spacing", float("nan"), "--spacing: nan is not finite; expected a length [m] > 0"),
+        ("--min-separation", 180.0, "--min-separation: 180.0 is outside [0, 180); expected a number [degrees] in [0, 180)"),
+        ("--merge-margin-deg", -0.5, "--merge-margin-deg: -0.5 is negative; expected a number [degrees] >= 0"),
+        ("--scale", "loud", "--scale: 'loud' is not recognised; expected one of linear, sqrt, log"),
+        ("--lost", "near", "--lost: 'near' is not recognised; expected one of both, far"),
+    ],
+)
+def test_check_option_messages(flag, value, message):
+    from camplace.errors import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        schema.check_option(flag, value)
+    assert str(info.value) == message
+
+
+def test_check_option_passes_good_values_and_the_limits():
+    assert schema.check_option("--alternatives", 0) == 0
+    assert schema.check_option("--alternatives", schema.MAX_ALTERNATIVES) == schema.MAX_ALTERNATIVES
+    assert schema.check_option("--min-separation", 0.0) == 0.0
+    assert schema.check_option("--spacing", None) is None
+    for f in schema.OPTION_FIELDS:
+        if f.default is not None:
+            assert schema.check_option(f.key, f.default) == f.default
+
+
+def test_the_schemas_docstring_examples_run():
+    import doctest
+
+    result = doctest.testmod(schema, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 5 and result.failed == 0

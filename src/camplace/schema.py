@@ -28,7 +28,7 @@ __all__ = [
     "Field", "REQUIRED", "LAB_FIELDS", "LAYOUT_FIELDS", "OPTION_FIELDS",
     "field", "default", "choices", "keys", "required", "is_required",
     "MAX_FILE_BYTES", "MAX_DEPTH", "WARN_CELLS", "BYTES_PER_CELL", "MAX_CANDIDATES",
-    "BYTES_PER_CANDIDATE", "MAX_ALTERNATIVES",
+    "BYTES_PER_CANDIDATE", "MAX_ALTERNATIVES", "check_option", "sections",
 ]
 
 
@@ -341,3 +341,55 @@ def required(section: str, file: str = "lab") -> tuple[str, ...]:
 
 def is_required(key: str, file: str | None = None) -> bool:
     return field(key, file).required
+
+
+def _range(check: str) -> tuple[float, float, bool] | None:
+    """``[lo, hi]`` or ``[lo, hi)`` -> (lo, hi, hi included)."""
+    if not (check.startswith("[") and check[-1] in "])"):
+        return None
+    lo, hi = (float(x) for x in check[1:-1].split(","))
+    return lo, hi, check[-1] == "]"
+
+
+def check_option(flag: str, value):
+    """Check a shared command-line option's value against its field; returns the value.
+
+    ``None`` (the option not given) passes.  The error names the flag::
+
+        --alternatives: 1000 is outside [0, 20]; expected a whole number in [0, 20]
+
+    >>> check_option("--alternatives", 3), check_option("--scale", "log")
+    (3, 'log')
+    """
+    import math
+
+    from camplace.errors import ConfigError
+
+    f = field(flag, "option")
+    if value is None:
+        return value
+    shown = repr(value) if isinstance(value, str) else str(value)
+    if f.kind == "choice":
+        if value not in f.choices:
+            raise ConfigError(f"{flag}: {shown} is not recognised; expected one of {', '.join(f.choices)}")
+        return value
+    unit = {"m": " [m]", "degrees": " [degrees]"}.get(f.unit, "")
+    what = {"whole": "a whole number", "length": "a length", "number": "a number"}[f.kind]
+    limits = _range(f.check)
+    expected = f"{what}{unit}" + (
+        f" in {f.check}" if limits else " > 0" if f.check == "positive" else " >= 0" if f.check == "non-negative" else ""
+    )
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not is_number or (f.kind == "whole" and not isinstance(value, int)):
+        raise ConfigError(f"{flag}: {shown} is not {what}; expected {expected}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{flag}: {shown} is not finite; expected {expected}")
+    bad = (
+        (f.check == "positive" and not value > 0)
+        or (f.check == "non-negative" and value < 0)
+        or (limits is not None and not (limits[0] <= value and (value <= limits[1] if limits[2] else value < limits[1])))
+    )
+    if bad:
+        where = f"outside {f.check}" if limits else "not positive" if f.check == "positive" else "negative"
+        raise ConfigError(f"{flag}: {shown} is {where}; expected {expected}")
+    return value
