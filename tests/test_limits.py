@@ -21,7 +21,7 @@ from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.lab import load_lab, parse_lab
 from camplace.io.layout import load_layout
-from camplace.model import Box, Lab, Mounting, OcclusionMap, SurfaceMap, Zone
+from camplace.model import Box, Lab, Mounting, OcclusionMap, SurfaceMap
 from camplace.optimise import build_candidates
 
 ROOM = "room: {x: [0, 10], y: [0, 8], z: [0, 3]}\n"
@@ -186,8 +186,9 @@ def test_the_candidate_limit_is_exact(monkeypatch):
     monkeypatch.setattr(schema, "MAX_CANDIDATES", 800)
     assert len(build_candidates(omap, lab)) == 800
     monkeypatch.setattr(schema, "MAX_CANDIDATES", 799)
-    assert _message(lambda: build_candidates(omap, lab)).startswith(
-        "the lab: mounting.spacing: 0.35 m makes 800 candidate positions on x_min, x_max, y_min, y_max (about 0.0 GB"
+    assert _message(lambda: build_candidates(omap, lab)) == (
+        "the lab: mounting.spacing: 0.35 m makes 800 candidate positions on x_min, x_max, y_min, y_max (about 0.1 MB "
+        "to build them); expected at most 799 candidates: use a larger mounting.spacing"
     )
 
 

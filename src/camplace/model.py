@@ -655,8 +655,10 @@ def count_text(n: float) -> str:
 
 
 def memory_text(n_bytes: float) -> str:
-    """Bytes for a message: ``4.3 GB``, ``4,288 TB``; beyond a million TB, ``3.5e+303 TB``."""
+    """Bytes for a message: ``0.1 MB``, ``4.3 GB``, ``4,288 TB``; beyond a million TB, ``3.5e+303 TB``."""
     gb = n_bytes / 1e9
+    if gb < 0.1:
+        return f"{n_bytes / 1e6:.1f} MB"
     if gb < 1000:
         return f"{gb:.1f} GB"
     return f"{gb / 1000:,.0f} TB" if gb < 1e9 else f"{gb / 1000:.2g} TB"
