@@ -278,6 +278,10 @@ def test_deep_nesting_is_refused_in_one_line(tmp_path, text):
 def test_nesting_up_to_the_limit_is_read():
     deep = "[" * (schema.MAX_DEPTH - 1) + "]" * (schema.MAX_DEPTH - 1)  # plus the top-level mapping
     assert error(ROOM + f"name: {deep}").startswith("lab.yaml: name: [[[[")
+    deeper = "[" * schema.MAX_DEPTH + "]" * schema.MAX_DEPTH
+    assert error(ROOM + f"name: {deeper}") == (
+        "lab.yaml: line 2: nested more than 64 levels deep; expected a YAML mapping of lab settings, a few levels deep"
+    )
 
 
 def test_an_alias_bomb_is_shown_in_a_bounded_time():
