@@ -16,7 +16,8 @@ from conftest import REAL_DATA, real_c3d_files
 
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io import c3d
-from camplace.io.c3d import decode_fourth_word, format_info, load_trial, trial_info, walking_direction
+from camplace.io.c3d import decode_fourth_word, format_info, load_trial, trial_info
+from camplace.movement import walking_direction
 from camplace.model import Box, Lab, Trial
 
 ROOM = Box([-5.0, -5.0, 0.0], [5.0, 5.0, 3.0])
@@ -245,7 +246,7 @@ def test_more_than_255_labels_via_labels2(tmp_path):
     labels = [f"M{i:03d}" for i in range(300)]
     pos = walk(n_frames=5, n_markers=300)
     path = write_c3d(tmp_path / "many.c3d", labels, pos)
-    raw = c3d._read(path)
+    raw = c3d.read_raw(path)
     assert len(raw.labels) == 300
     trial = load_trial(path)
     assert trial.labels == tuple(labels)
@@ -492,13 +493,12 @@ def test_truncated_in_the_parameters(tmp_path):
     assert one_line_error(tmp_path / "cut.c3d") == "cut.c3d: cannot read: file is truncated (point data for 0 of 50 frames)"
 
 
-def test_sgi_mips_processor(tmp_path):
+def test_little_endian_file_claiming_sgi_mips(tmp_path):
+    # read big-endian, the header's 1 point per frame becomes 256: the data cannot fit
     buf = bytearray(write_c3d(tmp_path / "good.c3d", ["A"], walk(n_markers=1)).read_bytes())
     buf[(buf[0] - 1) * 512 + 3] = 86
     (tmp_path / "mips.c3d").write_bytes(bytes(buf))
-    assert one_line_error(tmp_path / "mips.c3d") == (
-        "mips.c3d: cannot read: SGI/MIPS processor format is not supported by ezc3d"
-    )
+    assert one_line_error(tmp_path / "mips.c3d").startswith("mips.c3d: cannot read: file is truncated")
 
 
 def test_ezc3d_errors_become_c3d_errors(tmp_path):
@@ -662,11 +662,10 @@ SOURCES_COUNT = {
 }  # fmt: skip
 SOURCES_COUNT.update({k: v[1] for k, v in DIFFERENT_COUNT.items()})
 
-#: Files that cannot be read, with the one-line error.
-UNREADABLE = {
-    "Eb015si.c3d": "Eb015si.c3d: cannot read: SGI/MIPS processor format is not supported by ezc3d",
-    "Eb015sr.c3d": "Eb015sr.c3d: cannot read: SGI/MIPS processor format is not supported by ezc3d",
-}
+SOURCES_COUNT.update({"Eb015si.c3d": 26, "Eb015sr.c3d": 26})  # SGI/MIPS: same data as Eb015pi
+
+#: Files that cannot be read, with the one-line error (none since camplace reads SGI/MIPS).
+UNREADABLE: dict[str, str] = {}
 
 #: Warnings the real files give (anything else fails the test).
 EXPECTED_WARNINGS = {
@@ -722,7 +721,7 @@ def test_metres_file_comes_out_in_metres():
 def test_qualisys_zero_gaps_are_nan(name):
     path = real(name)
     trial, _ = load_real(path)
-    raw = c3d._read(path)
+    raw = c3d.read_raw(path)
     zeros = np.all(raw.xyz == 0.0, axis=-1)
     assert zeros.any()  # ezc3d gives these back as points at the origin
     assert trial.n_markers == len(raw.labels)  # every point is a marker: same columns

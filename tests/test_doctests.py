@@ -11,7 +11,7 @@ MODULES = [
     "camplace.visibility",
     "camplace.optimise.candidates",
     "camplace.io.lab",
-    "camplace.io.c3d",
+    "camplace.io.c3d.header",
 ]
 
 
