@@ -99,3 +99,59 @@ def patch_fourth_words(path, words) -> None:
 def fourth_word(mask: int, residual_byte: int) -> int:
     """The C3D-spec fourth word: camera mask in the high byte, residual in the low byte."""
     return (mask & 0x7F) << 8 | (residual_byte & 0xFF)
+
+
+def _swap(buf: bytearray, at: int, size: int) -> None:
+    buf[at : at + size] = buf[at : at + size][::-1]
+
+
+def to_sgi_mips(buf: bytes) -> bytes:
+    """The same file as SGI/MIPS (processor type 86): every 16-bit word and 32-bit float
+    of an Intel file ezc3d wrote, in big-endian order.
+
+    Walks the parameter records itself (name length, group id, name, offset to next;
+    for parameters type, dimensions, data, description) so that the conversion does not
+    depend on camplace's reader.
+    """
+    out = bytearray(buf)
+    start = (buf[0] - 1) * BLOCK
+    assert buf[start + 3] == 84, "expected an Intel file"
+    words = struct.unpack("<12H", buf[:24])
+    # header: words 2-6, float scale (bytes 12-15), words 9-10, float rate (20-23), the rest words
+    for at in (2, 4, 6, 8, 10, 16, 18):
+        _swap(out, at, 2)
+    for at in (12, 20):
+        _swap(out, at, 4)
+    for at in range(24, BLOCK, 2):
+        _swap(out, at, 2)
+    out[start + 3] = 86
+    pos = start + 4
+    while True:
+        n_name = struct.unpack("b", buf[pos : pos + 1])[0]
+        if n_name == 0:
+            break
+        gid = struct.unpack("b", buf[pos + 1 : pos + 2])[0]
+        p = pos + 2 + abs(n_name)
+        step = struct.unpack("<H", buf[p : p + 2])[0]
+        _swap(out, p, 2)
+        nxt = p + step
+        p += 2
+        if gid > 0:
+            kind, n_dims = struct.unpack("bB", buf[p : p + 2])
+            dims = buf[p + 2 : p + 2 + n_dims]
+            p += 2 + n_dims
+            count = int(np.prod(list(dims))) if n_dims else 1
+            size = abs(kind)
+            if size in (2, 4):
+                for k in range(count):
+                    _swap(out, p + k * size, size)
+            p += count * size
+        if step == 0:
+            break
+        pos = nxt
+    # data: frames of (4 points + analogs) values, each value reversed
+    data = (words[8] - 1) * BLOCK
+    size = 4 if struct.unpack("<f", buf[12:16])[0] < 0 else 2
+    for at in range(data, len(buf) - size + 1, size):
+        _swap(out, at, size)
+    return bytes(out)

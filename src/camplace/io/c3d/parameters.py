@@ -162,6 +162,7 @@ def parse_parameters(buf: bytes, header: Header, name: str = "file") -> Paramete
     start = (header.param_block - 1) * BLOCK
     pos = start + 4  # the preamble: first block, key 0x50, number of blocks, processor
     group_names: dict[int, str] = {}
+    group_shown: dict[int, str] = {}  # the names as messages show them
     records: list[tuple[int, str, int, tuple[int, ...], bytes, int, str, bool]] = []
     n_records = 0
 
@@ -180,20 +181,21 @@ def parse_parameters(buf: bytes, header: Header, name: str = "file") -> Paramete
             break  # the end of the section
         need(where, pos + 2, abs(n_name), "its name")
         pname = _cut(buf[pos + 2 : pos + 2 + abs(n_name)].decode("latin-1")).upper()
+        shown = pname if pname.isprintable() and pname.isascii() else ascii(pname)
         p = pos + 2 + abs(n_name)
         if gid == 0:
-            fail(where, f"record {pname!r} has group id 0 (groups are numbered from 1)")
+            fail(where, f"record {shown!r} has group id 0 (groups are numbered from 1)")
         if gid < 0:
-            where = f"group {pname or '(no name)'} (byte {pos})"
+            where = f"group {shown or '(no name)'} (byte {pos})"
         else:
-            where = f"{group_names.get(gid, f'group {gid}')}:{pname or '(no name)'}"
+            where = f"{group_shown.get(gid, f'group {gid}')}:{shown or '(no name)'} (byte {pos})"
         need(where, p, 2, "the offset to the next record")
         step = struct_unpack(order, buf, p)
         next_pos = 0 if step == 0 else p + step
         p += 2
         if gid < 0:
             p, description = _description(buf, p, where, fail, need)
-            group_names[-gid] = pname
+            group_names[-gid], group_shown[-gid] = pname, shown
         else:
             need(where, p, 2, "the type and dimension count")
             kind, n_dims = _int8(buf[p]), _int8(buf[p + 1])
