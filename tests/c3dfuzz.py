@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import select
+import struct
 import subprocess
 import sys
 import textwrap
@@ -236,6 +237,35 @@ def set_dimension_count(buf: bytes, group: str, name: str, count: int = 7) -> by
     assert at >= 0, f"{group}:{name} not found"
     out = bytearray(buf)
     out[_dims_at(buf, at)] = count & 0xFF
+    return bytes(out)
+
+
+def set_value(buf: bytes, group: str, name: str, value: float) -> bytes:
+    """The first value of the numeric parameter ``group:name`` of an Intel file set to
+    ``value`` (stored in the parameter's own type)."""
+    at = find_parameter(buf, group, name)
+    assert at >= 0, f"{group}:{name} not found"
+    d = _dims_at(buf, at)
+    kind, data = _int8(buf[d - 1]), d + 1 + buf[d]
+    out = bytearray(buf)
+    fmt = {1: "<b", 2: "<h", 4: "<f"}[kind]
+    struct.pack_into(fmt, out, data, value if kind == 4 else int(value))
+    return bytes(out)
+
+
+def set_byte(buf: bytes, group: str, name: str, field: str, value: int) -> bytes:
+    """One byte of the record of ``group:name`` set to ``value``: ``field`` is 'type',
+    'dims' (the dimension count), 'dim0' (the first dimension) or 'description' (the
+    description length of a parameter with no data)."""
+    at = find_parameter(buf, group, name)
+    assert at >= 0, f"{group}:{name} not found"
+    d = _dims_at(buf, at)
+    where = {"type": d - 1, "dims": d, "dim0": d + 1}.get(field)
+    if field == "description":
+        assert buf[d] and buf[d + 1] == 0, "needs a parameter whose first dimension is 0"
+        where = d + 1 + buf[d]
+    out = bytearray(buf)
+    out[where] = value & 0xFF
     return bytes(out)
 
 

@@ -180,7 +180,8 @@ def parse_parameters(buf: bytes, header: Header, name: str = "file") -> Paramete
         if n_name == 0:
             break  # the end of the section
         need(where, pos + 2, abs(n_name), "its name")
-        pname = _cut(buf[pos + 2 : pos + 2 + abs(n_name)].decode("latin-1")).upper()
+        # names are upper-case ASCII in the format; only ASCII letters are folded
+        pname = "".join(c.upper() if c.isascii() else c for c in _cut(buf[pos + 2 : pos + 2 + abs(n_name)].decode("latin-1")))
         shown = pname if pname.isprintable() and pname.isascii() else ascii(pname)
         p = pos + 2 + abs(n_name)
         if gid == 0:
@@ -305,7 +306,8 @@ def check_data_section(section: ParameterSection, header: Header, size: int, nam
     frames_param = v.get("POINT:FRAMES", 0.0)
     if frames_param < 0:
         frames_param += 65536  # a 16-bit count past 32767 stored as a signed integer
-    if frames_param and int(frames_param) != last - first + 1:
+    from_parameter = bool(frames_param) and int(frames_param) != last - first + 1
+    if from_parameter:
         last = int(frames_param) + first - 1
     rotation = "ROTATION" in section.groups
     frames = 0 if (points == 0 and channels == 0 and not rotation) else last - first + 1
@@ -333,9 +335,10 @@ def check_data_section(section: ParameterSection, header: Header, size: int, nam
             f"more than the {max(data_bytes, 0)} bytes of the data section"
         )
     if rotation and frames * frame_bytes > data_bytes:
-        # ezc3d would then read rotations into frames it never made
+        # ezc3d would then read rotations into frames it never made (out of bounds)
+        said = "POINT:FRAMES says" if from_parameter else "the header says"
         raise C3DError(
-            f"{name}: cannot read: file is truncated (data for {data_bytes // frame_bytes} of {frames} frames "
-            f"of {layout})"
+            f"{name}: cannot read: {said} {frames} frames, but the data section holds "
+            f"{data_bytes // frame_bytes} frames of {layout}"
         )
     return found
