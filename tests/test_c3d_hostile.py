@@ -399,3 +399,14 @@ def test_seeded_mutations_of_a_generated_file(tmp_path):
 @skip_no_data
 def test_seeded_mutations_of_every_real_file(tmp_path):
     _loop(tmp_path, REAL, 300, seed=21)
+
+
+def test_a_large_file_that_is_not_c3d_is_not_read_whole(tmp_path, monkeypatch):
+    path = tmp_path / "big.c3d"
+    with open(path, "wb") as f:
+        f.truncate(1 << 30)  # 1 GiB of zeros (sparse): byte 2 is not 0x50
+    asked = []
+    real_read = os.read
+    monkeypatch.setattr(os, "read", lambda fd, n: asked.append(n) or real_read(fd, n))
+    assert one_line(path) == "big.c3d: cannot read: not a C3D file (byte 2 is 0x00, expected 0x50)"
+    assert sum(asked) <= 1 << 24

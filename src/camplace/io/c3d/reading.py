@@ -134,9 +134,14 @@ def _open_regular(path: Path, name: str):
                     break  # the file shrank meanwhile: what is there is read
                 chunks.append(chunk)
                 left -= len(chunk)
+                if len(chunks) == 1 and len(chunk) >= 2 and chunk[1] != 0x50:
+                    break  # not a C3D file: the first bytes say so, read no further
+            buf = b"".join(chunks)
         except OSError as e:
             raise _os_error(e, name) from None
-        yield fd, b"".join(chunks)
+        except MemoryError:
+            raise C3DError(f"{name}: cannot read: not enough memory for its {st.st_size} bytes") from None
+        yield fd, buf
     finally:
         os.close(fd)
 
