@@ -238,6 +238,26 @@ def _real_cases():
     return [p for p in REAL if p.name in names]
 
 
+#: Four bit flips in the first parameter block of VER4C3D.c3d that hang ezc3d 1.7.2 (found
+#: by the seeded loop): byte 869, the dimension count of SUBJECTS:DISPLAY_SETS, 2 -> 66.
+HANG_FLIPS = {622: (73, 75), 869: (2, 66), 994: (32, 34), 1011: (84, 92)}
+
+
+@pytest.mark.realdata
+@skip_no_data
+def test_four_bit_flips_that_hang_ezc3d():
+    hits = [p for p in REAL if p.name == "VER4C3D.c3d"]
+    if not hits:
+        pytest.skip("VER4C3D.c3d not found")
+    buf = bytearray(hits[0].read_bytes())
+    for at, (was, now) in HANG_FLIPS.items():
+        assert buf[at] == was and bin(was ^ now).count("1") == 1
+        buf[at] = now
+    assert refusal(bytes(buf), "VER4C3D.c3d") == (
+        "VER4C3D.c3d: cannot read: SUBJECTS:DISPLAY_SETS (byte 852): 66 dimensions, expected 0 to 7"
+    )
+
+
 @pytest.mark.realdata
 @skip_no_data
 @pytest.mark.parametrize("path", _real_cases(), ids=lambda p: p.name)
@@ -375,6 +395,35 @@ def test_own_reader_agrees_with_ezc3d(path):
     assert b.labels == a.labels
     np.testing.assert_array_equal(b.positions, a.positions)
     assert (a.camera_mask is None) == (b.camera_mask is None)
+
+
+@pytest.mark.realdata
+@skip_no_data
+def test_every_parameter_of_the_walk_equals_ezc3d():
+    """Every parameter of every Intel and DEC file, as walked by camplace, equals ezc3d's."""
+    import ezc3d
+
+    compared, differ = 0, []
+    for path in REAL:
+        buf = path.read_bytes()
+        header = parse_header(buf)
+        if header.processor == "mips":
+            continue
+        ez = ezc3d.c3d(str(path))["parameters"]
+        for group, params in parse_parameters(buf, header).groups.items():
+            for name, p in params.items():
+                if (group, name) == ("POINT", "FRAMES"):
+                    continue  # ezc3d rewrites it with the frames it read (kyowadengyo: 145, not 152)
+                mine, theirs = p.value(header.processor), ez[group][name]["value"]
+                if isinstance(theirs, list):
+                    same = mine == theirs
+                else:
+                    theirs = np.asarray(theirs, dtype=float).ravel(order="F")
+                    same = theirs.shape == mine.shape and np.allclose(mine, theirs, rtol=1e-6, equal_nan=True)
+                compared += 1
+                if not same:
+                    differ.append((path.name, p.key))
+    assert compared > 1500 and not differ, differ[:5]
 
 
 # ============================================================================ seeded mutation loop

@@ -89,11 +89,12 @@ class Parameter:
     def value(self, processor: str):
         """The value as ezc3d gives it: list of str (character) or flat float64 array."""
         if self.type == -1:
+            # ezc3d reads one character at a time into C strings: a NUL adds nothing
             text = self.data.decode("latin-1")
             if len(self.dims) <= 1:
-                return [_cut(text).rstrip(" ")] if self.dims and self.dims[0] else []
-            width = self.dims[0]
-            return [_cut(text[i : i + width]).rstrip(" ") for i in range(0, len(text), width)] if width else []
+                return [_chars(text)] if self.dims and self.dims[0] else []
+            width, n = self.dims[0], math.prod(self.dims[1:])
+            return [_chars(text[i * width : (i + 1) * width]) for i in range(n)]
         if self.type == 4:
             return numbers(self.data, processor, True)
         if self.type == 1:
@@ -106,13 +107,19 @@ class Parameter:
 
 
 def _cut(text: str) -> str:
-    # ezc3d builds each string from C strings: it ends at the first NUL
+    # ezc3d reads a name as one C string: it ends at the first NUL
     return text.split("\x00", 1)[0]
+
+
+def _chars(text: str) -> str:
+    # ezc3d reads a value one character at a time, each a C string (a NUL adds
+    # nothing), then removes trailing blanks
+    return text.replace("\x00", "").rstrip(" ")
 
 
 @dataclass(frozen=True)
 class ParameterSection:
-    """The parameters of a file by group name, then parameter name (upper case)."""
+    """The parameters of a file by group name, then parameter name (as stored)."""
 
     processor: str
     groups: dict = field(default_factory=dict)  # group name -> {parameter name -> Parameter}
@@ -180,8 +187,8 @@ def parse_parameters(buf: bytes, header: Header, name: str = "file") -> Paramete
         if n_name == 0:
             break  # the end of the section
         need(where, pos + 2, abs(n_name), "its name")
-        # names are upper-case ASCII in the format; only ASCII letters are folded
-        pname = "".join(c.upper() if c.isascii() else c for c in _cut(buf[pos + 2 : pos + 2 + abs(n_name)].decode("latin-1")))
+        # kept as stored: ezc3d looks names up by exact match too
+        pname = _cut(buf[pos + 2 : pos + 2 + abs(n_name)].decode("latin-1"))
         shown = pname if pname.isprintable() and pname.isascii() else ascii(pname)
         p = pos + 2 + abs(n_name)
         if gid == 0:
@@ -191,7 +198,7 @@ def parse_parameters(buf: bytes, header: Header, name: str = "file") -> Paramete
         else:
             where = f"{group_shown.get(gid, f'group {gid}')}:{shown or '(no name)'} (byte {pos})"
         need(where, p, 2, "the offset to the next record")
-        step = struct_unpack(order, buf, p)
+        step = _word(order, buf, p)
         next_pos = 0 if step == 0 else p + step
         p += 2
         if gid < 0:
@@ -234,7 +241,7 @@ def parse_parameters(buf: bytes, header: Header, name: str = "file") -> Paramete
     return ParameterSection(header.processor, groups, n_records)
 
 
-def struct_unpack(order: str, buf: bytes, at: int) -> int:
+def _word(order: str, buf: bytes, at: int) -> int:
     """The unsigned 16-bit word at ``at``."""
     return int.from_bytes(buf[at : at + 2], "big" if order == ">" else "little")
 
