@@ -240,16 +240,46 @@ def set_dimension_count(buf: bytes, group: str, name: str, count: int = 7) -> by
     return bytes(out)
 
 
+#: Parameters whose first values ezc3d trusts, and values to put there.
+_TRUSTED = [
+    ("POINT", "USED"),
+    ("POINT", "SCALE"),
+    ("POINT", "RATE"),
+    ("POINT", "FRAMES"),
+    ("POINT", "DATA_START"),
+    ("ANALOG", "USED"),
+    ("ANALOG", "RATE"),
+    ("ANALOG", "GEN_SCALE"),
+    ("ROTATION", "USED"),
+    ("ROTATION", "DATA_START"),
+    ("ROTATION", "RATIO"),
+]
+_EXTREMES = [0, -1, 1, 2, 255, 32767, -32768, 1e9, -1e9, 1e-30, float("nan"), float("inf")]
+
+
+def _no_number(buf: bytes, group: str, name: str) -> bool:
+    """``group:name`` is a character parameter or holds no value."""
+    d = _dims_at(buf, find_parameter(buf, group, name))
+    return _int8(buf[d - 1]) == -1 or (buf[d] and not all(buf[d + 1 : d + 1 + buf[d]]))
+
+
 def set_value(buf: bytes, group: str, name: str, value: float) -> bytes:
-    """The first value of the numeric parameter ``group:name`` of an Intel file set to
-    ``value`` (stored in the parameter's own type)."""
+    """The first value of the numeric parameter ``group:name`` set to ``value`` (stored
+    in the parameter's own type, integers clipped to its range).  DEC floats are written
+    as IEEE: a different value, still a damaged one."""
     at = find_parameter(buf, group, name)
     assert at >= 0, f"{group}:{name} not found"
     d = _dims_at(buf, at)
     kind, data = _int8(buf[d - 1]), d + 1 + buf[d]
     out = bytearray(buf)
-    fmt = {1: "<b", 2: "<h", 4: "<f"}[kind]
-    struct.pack_into(fmt, out, data, value if kind == 4 else int(value))
+    order = ">" if buf[(buf[0] - 1) * BLOCK + 3] == 86 else "<"
+    if kind == 4:
+        struct.pack_into(order + "f", out, data, value)
+    else:
+        bits = {1: 8, 2: 16}[kind]
+        v = int(value) if np.isfinite(value) else -1
+        v = max(-(1 << (bits - 1)), min((1 << (bits - 1)) - 1, v))
+        struct.pack_into(order + {1: "b", 2: "h"}[kind], out, data, v)
     return bytes(out)
 
 
@@ -275,7 +305,22 @@ def truncate(buf: bytes, rng: np.random.Generator) -> bytes:
 
 def random_mutation(buf: bytes, rng: np.random.Generator) -> tuple[str, bytes]:
     """One seeded mutation of the parameter section or header: (description, bytes)."""
-    kind = int(rng.integers(7))
+    kind = int(rng.integers(9))
+    if kind == 7:
+        # a value ezc3d reads unchecked, set to an extreme
+        for _ in range(10):
+            group, name = _TRUSTED[int(rng.integers(len(_TRUSTED)))]
+            if find_parameter(buf, group, name) >= 0 and not _no_number(buf, group, name):
+                value = _EXTREMES[int(rng.integers(len(_EXTREMES)))]
+                return f"{group}:{name} set to {value:g}", set_value(buf, group, name, value)
+        kind = 1
+    if kind == 8:
+        # a header word (points, analog values, frames, data start, analog per frame)
+        at = int(rng.choice([2, 4, 6, 8, 16, 18]))
+        value = int(rng.choice([0, 1, 2, 255, 32767, 65535, int(rng.integers(65536))]))
+        out = bytearray(buf)
+        out[at : at + 2] = value.to_bytes(2, "big" if buf[(buf[0] - 1) * BLOCK + 3] == 86 else "little")
+        return f"header word at byte {at} set to {value}", bytes(out)
     if kind == 0:
         return "parameters filled with 0xFF", fill_parameters(buf)
     if kind == 1:
