@@ -157,7 +157,9 @@ def format_info(info: TrialInfo) -> str:
         width = max(6, max(len(mk.label) for mk in info.markers))
         lines.append(f"    {'label':<{width}}  valid   gaps  longest gap [frames]")
         for mk in info.markers:
-            lines.append(f"    {mk.label:<{width}}  {mk.n_valid:5d}  {100 * mk.gap_fraction:4.1f}%  {mk.longest_gap:5d}")
+            lines.append(
+                f"    {mk.label:<{width}}  {mk.n_valid:5d}  {100 * mk.gap_fraction:4.1f}%  {mk.longest_gap:5d}"
+            )
     for line in _grouped_exclusions(info.excluded):
         lines.append(f"    left out, {line}")
     mask = info.mask_kind

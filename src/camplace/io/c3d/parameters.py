@@ -130,9 +130,7 @@ class ParameterSection:
 
     def values(self, *groups: str) -> dict:
         """``{group: {name: value}}`` as :func:`~camplace.io.c3d.reading._read_ezc3d` gives it."""
-        return {
-            g: {k: p.value(self.processor) for k, p in self.groups[g].items()} for g in groups if g in self.groups
-        }
+        return {g: {k: p.value(self.processor) for k, p in self.groups[g].items()} for g in groups if g in self.groups}
 
     def numbers_of(self, group: str, name: str) -> np.ndarray:
         """All values of ``group:name`` then ``name2``, ``name3``... (ezc3d's channel lists)."""
@@ -329,7 +327,9 @@ def check_data_section(section: ParameterSection, header: Header, size: int, nam
         return found
     layout = f"{points} points and {analogs} analog values per frame"
     if frames < 0:
-        raise C3DError(f"{name}: cannot read: the header's last frame {header.last_frame} is before its first frame {header.first_frame}")
+        raise C3DError(
+            f"{name}: cannot read: the header's last frame {header.last_frame} is before its first frame {header.first_frame}"
+        )
     if header.data_start < 1:
         raise C3DError(f"{name}: cannot read: the header puts the data section at block {header.data_start}")
     if frame_bytes == 0:

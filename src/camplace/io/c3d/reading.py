@@ -80,7 +80,6 @@ def _value_text(value) -> str:
     return ".".join(f"{v:g}" for v in arr)
 
 
-
 _NOT_REGULAR = (
     (stat.S_ISDIR, "is a directory"),
     (stat.S_ISFIFO, "is a FIFO (named pipe), not a regular file"),
