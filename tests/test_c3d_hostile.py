@@ -440,14 +440,16 @@ def _loop(tmp_path, files, n_cases, seed):
 
 def test_seeded_mutations_of_a_generated_file(tmp_path):
     path = write_c3d(tmp_path / "gen.c3d", ["RASI", "LASI", "SACR", "RKNE"], walk(n_markers=4))
-    _loop(tmp_path, [path], 25, seed=20)
+    mips = tmp_path / "mips.c3d"  # read by camplace alone: its own reader meets the damage
+    mips.write_bytes(to_sgi_mips(path.read_bytes()))
+    _loop(tmp_path, [path, mips], 40, seed=20)
 
 
 @pytest.mark.slow
 @pytest.mark.realdata
 @skip_no_data
 def test_seeded_mutations_of_every_real_file(tmp_path):
-    _loop(tmp_path, REAL, 300, seed=21)
+    _loop(tmp_path, REAL, 1000, seed=21)
 
 
 def test_a_large_file_that_is_not_c3d_is_not_read_whole(tmp_path, monkeypatch):
