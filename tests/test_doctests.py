@@ -8,7 +8,7 @@ import pytest
 MODULES = [
     "camplace.model",
     "camplace.raster.count",
-    "camplace.visibility",
+    "camplace.visibility.predict",
     "camplace.optimise.candidates",
     "camplace.io.lab",
     "camplace.io.c3d",

@@ -5,8 +5,8 @@ method).
 contains the cell's centre.  The numba kernels live in :mod:`camplace.raster._kernel`
 and see only arrays and scalars; :mod:`camplace.raster.count` validates and packs the
 inputs; a plain-NumPy implementation of the same scanline method, used as a benchmark
-baseline, lives in :mod:`camplace.raster._numpy`.  This package is the only one in
-camplace that imports numba.
+baseline, lives in :mod:`camplace.raster._numpy`.  The numba flags come from the one
+decorator module, :mod:`camplace._jit`, shared with :mod:`camplace.visibility`.
 
 Exactness
 ---------

@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import prange
 
-from camplace.raster._jit import ngjit, ngjit_inline, ngjit_parallel
+from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
 
 # Slack, in cells, when deciding whether a boundary point found by the row-range search
 # lies on the rectangle: the row range only has to contain the true one, so erring wide

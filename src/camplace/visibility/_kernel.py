@@ -1,8 +1,9 @@
 """The numba kernel of :mod:`camplace.visibility` (arrays and scalars in, states out).
 
 Imported only by :func:`camplace.visibility.predict_states`, on first use, so that
-``import camplace`` does not load numba.  The flags (``cache=True`` ...) come from the one
-shared decorator in :mod:`camplace.raster._jit`.
+``import camplace`` does not load numba.  The numba flags (``cache=True`` ...) come from
+the one decorator module, :mod:`camplace._jit`; the state flags it writes are arguments
+(defined once, in :mod:`camplace.visibility.states`).
 
 How a pair is decided without a transcendental function per pair: with ``alpha`` the
 angular radius of a marker's disc and ``beta = alpha / 2 + margin / 4`` per marker, two
@@ -21,25 +22,22 @@ import math
 import numpy as np
 from numba import prange
 
-from camplace.raster._jit import ngjit_parallel
-
-# Marker states are bit flags, so one sample can be both merged and hidden.
-MERGED = 1
-HIDDEN = 2
-OUTSIDE = 4
-MISSING = 8
+from camplace._jit import ngjit_parallel
 
 _HALF_PI = 0.5 * math.pi
 
 
 @ngjit_parallel
-def visibility_states(cams, aims, cos_fov, margin, pos, radius, far_only, out):  # pragma: no cover - compiled
+def visibility_states(
+    cams, aims, cos_fov, margin, pos, radius, far_only, merged_bit, hidden_bit, outside_bit, missing_bit, out
+):
     """Fill ``out`` (C, F, M) uint8 with the state flags of every camera, frame, marker.
 
     cams (C, 3) camera centres [m]; aims (C, 3) unit optical axes (ignored where
     ``cos_fov < -1``); cos_fov (C,) cosine of half the field of view, -2 for none;
     margin (C,) merge margin [rad]; pos (F, M, 3) marker centres [m], NaN = missing;
-    radius (M,) [m]; far_only: a merged pair loses only its farther marker (else both).
+    radius (M,) [m]; far_only: a merged pair loses only its farther marker (else both);
+    merged_bit ... missing_bit: the flags to set (:mod:`camplace.visibility.states`).
     Pairs whose spheres overlap are skipped (they have no cone in the
     map either).  Each (camera, frame) is one independent task writing its own row.
     """
@@ -64,7 +62,7 @@ def visibility_states(cams, aims, cos_fov, margin, pos, radius, far_only, out): 
             y = pos[f, i, 1]
             z = pos[f, i, 2]
             if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
-                out[c, f, i] = MISSING
+                out[c, f, i] = missing_bit
                 continue
             dx = x - cams[c, 0]
             dy = y - cams[c, 1]
@@ -88,7 +86,7 @@ def visibility_states(cams, aims, cos_fov, margin, pos, radius, far_only, out): 
             if cos_fov[c] >= -1.0:
                 dot = u[i, 0] * aims[c, 0] + u[i, 1] * aims[c, 1] + u[i, 2] * aims[c, 2]
                 if dot < cos_fov[c]:
-                    out[c, f, i] = OUTSIDE  # not imaged, so it hides nothing either
+                    out[c, f, i] = outside_bit  # not imaged, so it hides nothing either
                     continue
             out[c, f, i] = 0
             b = 0.5 * a + quarter
@@ -133,9 +131,9 @@ def visibility_states(cams, aims, cos_fov, margin, pos, radius, far_only, out): 
                     t = s_h[near] * c_h[far] - c_h[near] * s_h[far]
                     hidden = chord2 <= 4.0 * t * t
                 if hidden:
-                    out[c, f, far] |= HIDDEN
+                    out[c, f, far] |= hidden_bit
                 elif far_only:
-                    out[c, f, far] |= MERGED
+                    out[c, f, far] |= merged_bit
                 else:
-                    out[c, f, i] |= MERGED
-                    out[c, f, j] |= MERGED
+                    out[c, f, i] |= merged_bit
+                    out[c, f, j] |= merged_bit

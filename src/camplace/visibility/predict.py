@@ -1,0 +1,288 @@
+"""Predict visibility: validate and pack the inputs, then call the numba kernel.
+
+:func:`predict_states` is the array layer (camera centres, marker positions and radii in,
+state flags out); :func:`visibility` takes a layout and trials and returns a
+:class:`~camplace.visibility.result.Visibility`.  The method is described in
+:mod:`camplace.visibility`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Sequence
+
+import numpy as np
+
+from camplace.errors import CamplaceWarning, ConfigError
+from camplace.model import Lab, Layout, Trial
+from camplace.visibility.result import Visibility
+from camplace.visibility.states import HIDDEN, MERGED, MISSING, OUTSIDE
+
+# ----------------------------------------------------------------------------- margins
+
+
+def pixel_angle_deg(resolution_px: float, fov_deg: float) -> float:
+    """Angle [degrees] one pixel subtends at the image centre of a pinhole camera whose
+    ``resolution_px`` pixels span the field of view ``fov_deg`` [degrees].
+
+    >>> round(pixel_angle_deg(1000, 90), 4)
+    0.1146
+    """
+    if not (math.isfinite(resolution_px) and resolution_px > 0):
+        raise ConfigError(f"resolution: {resolution_px!r} is not allowed; expected a positive number of pixels")
+    _check_fov(fov_deg)
+    return math.degrees(math.atan(2.0 * math.tan(math.radians(fov_deg) / 2.0) / resolution_px))
+
+
+def merge_margin_rad(margin_deg: float | None = None, margin_px: float | None = None, resolution_px=None, fov_deg=None) -> float:
+    """The merge margin [rad] from degrees, or from pixels with the camera's resolution
+    [pixels across the field of view] and field of view [degrees]."""
+    if margin_deg is not None and margin_px is not None:
+        raise ConfigError("merge margin: give it in degrees or in pixels, not both")
+    if margin_px is not None:
+        if resolution_px is None or fov_deg is None:
+            raise ConfigError(
+                "merge margin in pixels: needs the camera's resolution and field of view (--resolution PX and --fov DEG)"
+            )
+        if not (math.isfinite(margin_px) and margin_px >= 0):
+            raise ConfigError(f"merge margin: {float(margin_px):g} pixels is not allowed; expected a number >= 0")
+        return math.radians(margin_px * pixel_angle_deg(resolution_px, fov_deg))
+    margin_deg = 0.0 if margin_deg is None else float(margin_deg)
+    if not (math.isfinite(margin_deg) and 0 <= margin_deg < 90):
+        raise ConfigError(f"merge margin: {margin_deg:g}° is not allowed; expected an angle >= 0 and < 90 degrees")
+    return math.radians(margin_deg)
+
+
+#: Which markers of a merged pair are lost: ``"both"`` (the default: one blob, neither
+#: centroid right) or ``"far"`` (only the farther: an optimistic bound for cameras whose
+#: blob fitting recovers the nearer, mostly visible marker).  A hidden marker (its disc
+#: entirely behind a nearer one) is lost under both rules.
+LOST_RULES = ("both", "far")
+
+
+def _check_lost(lost) -> None:
+    if lost not in LOST_RULES:
+        raise ConfigError(f"lost: {lost!r} is not a rule; expected one of {', '.join(LOST_RULES)}")
+
+
+def _check_fov(fov_deg) -> None:
+    if not (isinstance(fov_deg, (int, float)) and math.isfinite(fov_deg) and 0 < fov_deg <= 360):
+        raise ConfigError(f"field of view: {fov_deg!r} is not allowed; expected an angle > 0 and <= 360 degrees")
+
+
+# ----------------------------------------------------------------------------- arrays
+
+
+def predict_states(
+    cameras: np.ndarray,
+    positions: np.ndarray,
+    radius: np.ndarray,
+    *,
+    aims: np.ndarray | None = None,
+    fov_deg: float | None = None,
+    margin_rad: float | np.ndarray = 0.0,
+    lost: str = "both",
+) -> np.ndarray:
+    """State flags of every camera, frame and marker (the array layer of :func:`visibility`).
+
+    Parameters
+    ----------
+    cameras : (C, 3) array_like
+        Camera centres [m].
+    positions : (F, M, 3) array_like
+        Marker centres [m]; NaN where a marker is missing.
+    radius : (M,) array_like
+        Marker radii [m], > 0.
+    aims : (C, 3) array_like, optional
+        Optical axes (need not be unit length); required with ``fov_deg``.
+    fov_deg : float, optional
+        Full angle of the circular field of view [degrees]; None = every direction.
+    margin_rad : float or (C,) array_like
+        Merge margin [rad] (per camera, or one for all).
+    lost : {'both', 'far'}
+        Which markers of a merged pair are lost (see :data:`LOST_RULES`).
+
+    Returns
+    -------
+    (C, F, M) ndarray of uint8
+        Bit flags :data:`MERGED`, :data:`HIDDEN`, :data:`OUTSIDE`, :data:`MISSING`
+        (0 = seen).
+    """
+    from camplace.visibility._kernel import visibility_states
+
+    cams = np.ascontiguousarray(cameras, dtype=np.float64).reshape(-1, 3)
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3:
+        raise ValueError(f"positions must have shape (n_frames, n_markers, 3), got {pos.shape}")
+    r = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, dtype=np.float64), (pos.shape[1],)))
+    if not np.all(np.isfinite(cams)):
+        raise ValueError("camera positions must be finite")
+    if not np.all(np.isfinite(r) & (r > 0)):
+        raise ValueError("marker radii must be finite and positive")
+    n = len(cams)
+    margin = np.ascontiguousarray(np.broadcast_to(np.asarray(margin_rad, dtype=np.float64), (n,)))
+    if not np.all(np.isfinite(margin) & (margin >= 0)):
+        raise ValueError("merge margins must be finite and >= 0")
+    cos_fov = np.full(n, -2.0)
+    unit = np.zeros((n, 3))
+    if fov_deg is not None:
+        _check_fov(fov_deg)
+        if aims is None:
+            raise ValueError("a field of view needs the cameras' optical axes (aims)")
+        a = np.asarray(aims, dtype=np.float64).reshape(n, 3)
+        norm = np.linalg.norm(a, axis=1)
+        if not np.all(np.isfinite(norm) & (norm > 0)):
+            raise ValueError("optical axes must be finite and non-zero (a camera sits on its target?)")
+        unit = np.ascontiguousarray(a / norm[:, None])
+        if fov_deg < 360:
+            cos_fov[:] = math.cos(math.radians(fov_deg) / 2.0)
+    _check_lost(lost)
+    out = np.zeros((n, pos.shape[0], pos.shape[1]), dtype=np.uint8)
+    if out.size:
+        visibility_states(cams, unit, cos_fov, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING, out)
+    return out
+
+
+def overlapping_pairs(positions: np.ndarray, radius: np.ndarray) -> tuple[int, int]:
+    """(frame, pair) samples whose spheres overlap (skipped), and all valid (frame, pair)
+    samples, over unordered pairs."""
+    pos = np.asarray(positions, dtype=float)
+    n_markers = pos.shape[1]
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (n_markers,))
+    valid = np.all(np.isfinite(pos), axis=-1)
+    n = valid.sum(axis=1)
+    total = int(np.sum(n * (n - 1) // 2))
+    overlap = 0
+    limit = (r[:, None] + r[None, :]) ** 2
+    upper = np.triu(np.ones((n_markers, n_markers), dtype=bool), k=1)
+    step = max(1, 1_000_000 // max(1, n_markers * n_markers))
+    with np.errstate(invalid="ignore"):
+        for s in range(0, pos.shape[0], step):
+            p = pos[s : s + step]
+            d2 = np.zeros(p.shape[:1] + (n_markers, n_markers))
+            for k in range(3):  # squared distances, axis by axis: no (F, M, M, 3) temporary
+                diff = p[:, :, None, k] - p[:, None, :, k]
+                d2 += diff * diff
+            overlap += int(np.count_nonzero((d2 < limit) & upper))  # NaN compares False
+    return overlap, total
+
+
+# ----------------------------------------------------------------------------- public
+
+
+def visibility(
+    layout: Layout,
+    trials: Trial | Sequence[Trial],
+    *,
+    lab: Lab | None = None,
+    target=None,
+    merge_margin_deg: float | None = None,
+    merge_margin_px: float | None = None,
+    resolution_px: float | None = None,
+    fov_deg: float | None = None,
+    lost: str = "both",
+    warn: bool = True,
+) -> Visibility:
+    """Which markers each camera of ``layout`` sees in every frame of ``trials``.
+
+    Parameters
+    ----------
+    layout : Layout
+        Cameras (names unique, positions [m]).
+    trials : Trial or sequence of Trial
+        Recordings; several are concatenated (runs and transitions stay within a trial).
+    lab : Lab, optional
+        Supplies the target point (``lab.aim_point()``) when a field of view is given
+        and neither ``target`` nor ``layout.target`` is.
+    target : (3,) array_like, optional
+        Point every camera is aimed at [m] (for the field of view).
+    merge_margin_deg : float, optional
+        Merge margin [degrees] (default 0: discs merge only when they overlap).
+    merge_margin_px, resolution_px : float, optional
+        The margin in pixels instead, with the resolution [pixels across the field of
+        view]; needs ``fov_deg`` too.
+    fov_deg : float, optional
+        Full angle [degrees] of each camera's (circular) field of view, aimed at the
+        target; None = the camera sees in every direction.
+    lost : {'both', 'far'}
+        Which markers of a merged pair are lost: both (default) or only the farther
+        (:data:`LOST_RULES`).
+    warn : bool
+        Warn (:class:`~camplace.errors.CamplaceWarning`) when marker pairs overlap and
+        are skipped.
+
+    Returns
+    -------
+    Visibility
+
+    Examples
+    --------
+    Two markers 10 cm apart on the x axis; a camera on that axis sees them one behind the
+    other, a camera to the side sees both:
+
+    >>> from camplace.model import Camera, Layout, Trial
+    >>> trial = Trial("t", ("A", "B"), [[[0, 0, 0], [0.1, 0, 0]]], 100.0, [0], 0.007)
+    >>> cams = Layout((Camera("end", [3.0, 0, 0]), Camera("side", [0.05, 3.0, 0])))
+    >>> v = visibility(cams, trial)
+    >>> v.lost[:, 0].tolist()  # end camera: A is hidden behind B
+    [[True, False], [False, False]]
+    """
+    if isinstance(trials, Trial):
+        trials = [trials]
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("no trials given; expected at least one")
+    names = [c.name for c in layout.cameras]
+    if not names:
+        raise ConfigError(f"layout {layout.name or ''}: no camera; expected at least one".replace("  ", " "))
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise ConfigError(f"layout {layout.name}: camera name {dup!r} is used twice; expected unique names")
+    margin = merge_margin_rad(merge_margin_deg, merge_margin_px, resolution_px, fov_deg)
+    _check_lost(lost)
+    cams = layout.positions
+    aims = None
+    if fov_deg is not None:
+        _check_fov(fov_deg)
+        if target is None:
+            target = layout.target if layout.target is not None else (lab.aim_point() if lab is not None else None)
+        if target is None:
+            raise ConfigError("field of view: the cameras need a target to aim at (give target= or a lab)")
+        aims = np.asarray(target, dtype=float).reshape(1, 3) - cams
+        close = np.linalg.norm(aims, axis=1) < 1e-9
+        if close.any():
+            raise ConfigError(f"field of view: camera {names[int(np.argmax(close))]} sits on its target; cannot aim it")
+    parts = []
+    for trial in trials:
+        state = predict_states(cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, margin_rad=margin, lost=lost)
+        n_overlap, n_pairs = overlapping_pairs(trial.positions, trial.radius)
+        if warn and n_overlap:
+            warnings.warn(
+                f"{trial.name}: skipped {n_overlap} of {n_pairs} (frame, marker pair) samples "
+                f"({100.0 * n_overlap / max(n_pairs, 1):.2g}%) whose spheres overlap: they cannot hide one another",
+                CamplaceWarning,
+                stacklevel=2,
+            )
+        parts.append(
+            Visibility(
+                layout=layout.name,
+                cameras=tuple(names),
+                labels=trial.labels,
+                state=state,
+                frames=trial.frames,
+                segment=np.zeros(trial.n_frames, dtype=np.int64),
+                trials=(trial.name,),
+                rates=(trial.rate,),
+                merge_margin_deg=math.degrees(margin),
+                fov_deg=None if fov_deg is None else float(fov_deg),
+                n_overlapping=n_overlap,
+                lost_rule=lost,
+            )
+        )
+    return parts[0] if len(parts) == 1 else Visibility.concat(parts)
+
+
+#: ``camplace.predict_visibility``: the package exports :func:`visibility` under this name,
+#: since ``camplace.visibility`` is the package.
+predict_visibility = visibility

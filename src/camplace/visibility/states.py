@@ -1,0 +1,34 @@
+"""State flags of one (camera, frame, marker) sample: the one place they are defined.
+
+A state is a byte of bit flags, 0 = seen; several may be set (a marker can be merged
+with one neighbour and hidden behind another).  :data:`CAUSES` lists the reasons a
+camera loses a marker in the order reports give them; :data:`LOST` is their union.
+Adding a cause (a body segment, an obstacle) is one line in :data:`CAUSES` with its
+bit, plus the code that sets it.  The kernel receives the flags as arguments, so that
+changing a value here can never leave a stale cached kernel with the old one.
+"""
+
+from __future__ import annotations
+
+from functools import reduce
+from operator import or_
+
+#: Why a camera loses a marker that is in the data: name -> bit.  A lost sample is
+#: reported under the first cause it carries, in this order.
+CAUSES: dict[str, int] = {
+    "merged": 1,  # its disc and a neighbour's are too close to be told apart
+    "hidden": 2,  # its disc lies wholly behind a nearer marker's
+    "outside": 4,  # outside the camera's field of view
+}
+
+#: Not in the data in this frame (a gap): neither seen nor lost.
+MISSING = 8
+
+MERGED = CAUSES["merged"]
+HIDDEN = CAUSES["hidden"]
+OUTSIDE = CAUSES["outside"]
+
+#: Any cause of loss.
+LOST = reduce(or_, CAUSES.values(), 0)
+
+__all__ = ["CAUSES", "HIDDEN", "LOST", "MERGED", "MISSING", "OUTSIDE"]

@@ -1,0 +1,101 @@
+"""House rules of the kernels, read from the sources: one module sets the numba flags,
+one module defines the visibility state flags."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import camplace
+from camplace.visibility import states
+
+SRC = Path(camplace.__file__).resolve().parent
+DECORATOR_MODULE = SRC / "_jit.py"
+STATES_MODULE = SRC / "visibility" / "states.py"
+JIT_NAMES = {"jit", "njit", "generated_jit"}
+
+
+def _sources() -> list[Path]:
+    return sorted(SRC.rglob("*.py"))
+
+
+def _direct_jit_uses(tree: ast.AST) -> list[tuple[int, str]]:
+    """(line, text) of every use of numba's jit decorators: ``numba.njit`` (under any
+    alias of numba) and ``from numba import njit``."""
+    aliases = set()
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            aliases |= {a.asname or a.name for a in node.names if a.name == "numba"}
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "numba":
+            found += [(node.lineno, f"from {node.module} import {a.name}") for a in node.names if a.name in JIT_NAMES]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr in JIT_NAMES:
+            if isinstance(node.value, ast.Name) and node.value.id in aliases:
+                found.append((node.lineno, f"{node.value.id}.{node.attr}"))
+    return found
+
+
+def test_the_checker_finds_direct_uses():
+    code = "import numba as nb\nfrom numba import njit\n@nb.njit\ndef f(): pass\ng = nb.jit(lambda: 0)\n"
+    assert sorted(_direct_jit_uses(ast.parse(code))) == [(2, "from numba import njit"), (3, "nb.njit"), (5, "nb.jit")]
+    assert _direct_jit_uses(ast.parse("import numpy as nb\nx = nb.njit\n")) == []
+
+
+def test_only_the_decorator_module_calls_numba_jit():
+    assert _direct_jit_uses(ast.parse(DECORATOR_MODULE.read_text())), "the decorator module defines none?"
+    offenders = []
+    for path in _sources():
+        if path == DECORATOR_MODULE:
+            continue
+        for line, text in _direct_jit_uses(ast.parse(path.read_text(), filename=str(path))):
+            offenders.append(f"{path.relative_to(SRC.parent)}:{line}: {text}")
+    assert not offenders, "use the decorators of camplace/_jit.py instead:\n" + "\n".join(offenders)
+
+
+def test_kernels_use_the_shared_decorators():
+    kernels = [SRC / "raster" / "_kernel.py", SRC / "visibility" / "_kernel.py"]
+    for path in kernels:
+        tree = ast.parse(path.read_text())
+        imports = [n for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module == "camplace._jit"]
+        assert imports, f"{path.name} does not import camplace._jit"
+
+
+FLAG_NAMES = {"MERGED", "HIDDEN", "OUTSIDE", "MISSING", "LOST", "CAUSES"}
+
+
+def _module_level_names(tree: ast.Module) -> set[str]:
+    names = set()
+    for node in tree.body:
+        targets = node.targets if isinstance(node, ast.Assign) else [node.target] if isinstance(node, ast.AnnAssign) else []
+        for t in targets:
+            for n in ast.walk(t):
+                if isinstance(n, ast.Name):
+                    names.add(n.id)
+    return names
+
+
+def test_state_flags_are_defined_once():
+    defined = {path: _module_level_names(ast.parse(path.read_text())) & FLAG_NAMES for path in _sources()}
+    elsewhere = {str(p.relative_to(SRC.parent)): sorted(n) for p, n in defined.items() if n and p != STATES_MODULE}
+    assert not elsewhere, f"state flags assigned outside visibility/states.py: {elsewhere}"
+    assert defined[STATES_MODULE] == FLAG_NAMES
+
+
+def test_state_flags_are_distinct_bits():
+    bits = list(states.CAUSES.values()) + [states.MISSING]
+    for b in bits:
+        assert b > 0 and b & (b - 1) == 0, b  # a single bit
+    assert len(set(bits)) == len(bits)
+    assert max(bits) < 256  # states are uint8
+    assert states.LOST == sum(states.CAUSES.values()) and not states.LOST & states.MISSING
+    assert (states.MERGED, states.HIDDEN, states.OUTSIDE) == tuple(states.CAUSES[k] for k in ("merged", "hidden", "outside"))
+
+
+@pytest.mark.parametrize("name", ["MERGED", "HIDDEN", "OUTSIDE", "MISSING", "LOST", "CAUSES"])
+def test_flags_reexported_by_the_package(name):
+    import camplace.visibility
+
+    assert getattr(camplace.visibility, name) is getattr(states, name)
