@@ -1,35 +1,18 @@
-import itertools
-
 import numpy as np
 import pytest
+
+from twins import cones as twin
 
 from camplace.cones import cones_from_positions, make_cones
 from camplace.errors import CamplaceWarning
 from camplace.model import Trial
 
 
-def naive_cones(positions, radius):
-    """Obvious twin: loop over frames and ordered pairs."""
-    apex, axis, cos_half, skipped = [], [], [], 0
-    for frame in positions:
-        for i, j in itertools.permutations(range(len(frame)), 2):
-            if not (np.all(np.isfinite(frame[i])) and np.all(np.isfinite(frame[j]))):
-                continue
-            a = (frame[i] + frame[j]) / 2
-            d = np.linalg.norm(frame[j] - a)
-            if np.linalg.norm(frame[j] - frame[i]) < radius[i] + radius[j] or d <= radius[j]:
-                skipped += 1
-                continue
-            apex.append(a)
-            axis.append((frame[j] - a) / d)
-            cos_half.append(np.cos(np.arcsin(radius[j] / d)))
-    return np.array(apex).reshape(-1, 3), np.array(axis).reshape(-1, 3), np.array(cos_half), skipped
-
-
 def _key(apex, axis):
     return np.lexsort(np.hstack([apex, axis]).T)
 
 
+@pytest.mark.twins
 @pytest.mark.parametrize("seed", range(8))
 def test_cones_match_naive_twin(seed):
     rng = np.random.default_rng(seed)
@@ -38,7 +21,7 @@ def test_cones_match_naive_twin(seed):
     pos[rng.random((n_frames, n_markers)) < 0.2] = np.nan
     radius = rng.uniform(0.005, 0.03, size=n_markers)
     cones, skipped = cones_from_positions(pos, radius)
-    apex, axis, cos_half, skipped_naive = naive_cones(pos, radius)
+    apex, axis, cos_half, skipped_naive = twin.cones(pos, radius)
     assert skipped == skipped_naive
     assert len(cones) == len(cos_half)
     a, b = _key(cones.apex, cones.axis), _key(apex, axis)

@@ -1,4 +1,5 @@
-"""Tests of the optimiser: candidates, separation, the MILP and its brute-force twin."""
+"""Tests of the optimiser: candidates, separation, the MILP and its brute-force twin
+(``tests/twins/optimise.py``)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from twins.optimise import brute_force
 
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
 from camplace.model import Box, Camera, Lab, Layout, Mounting, OcclusionMap, SurfaceMap, Zone
@@ -73,49 +76,6 @@ def cands_at(azimuth_deg, cost, elevation_deg=None) -> Candidates:
 # ----------------------------------------------------------------------------- brute force
 
 
-def _pair_matrix(cands: Candidates, measure: str, line=False) -> np.ndarray:
-    if measure == "azimuth":
-        return sep.circular_difference(cands.azimuth[:, None], cands.azimuth[None, :], 180.0 if line else 360.0)
-    a = sep.sight_angle(cands.sight[:, None, :], cands.sight[None, :, :])
-    return sep.line_angle(a) if line else a
-
-
-def _to_fixed(cands, fixed, measure, line=False) -> np.ndarray:
-    if measure == "azimuth":
-        return sep.circular_difference(cands.azimuth[:, None], fixed.azimuth[None, :], 180.0 if line else 360.0)
-    a = sep.sight_angle(cands.sight[:, None, :], fixed.sight[None, :, :])
-    return sep.line_angle(a) if line else a
-
-
-def brute_force(cands, k_total, fixed, measure, min_sep):
-    """Every feasible set of new cameras, by enumeration: (sets, costs, spread metric)."""
-    m = len(fixed)
-    k = k_total - m
-    if m >= 2:  # the kept cameras themselves must be far enough apart
-        kk = _pair_matrix(Candidates.from_directions(fixed.sight, np.zeros(m)), measure)
-        if np.any(kk[np.triu_indices(m, 1)] < min_sep - sep.ANGLE_TOL):
-            return [], np.zeros(0), np.zeros(0)
-    d = _pair_matrix(cands, measure)
-    allowed = np.arange(cands.n)
-    if m:
-        allowed = allowed[np.all(_to_fixed(cands, fixed, measure) >= min_sep - sep.ANGLE_TOL, axis=1)]
-    line = k_total == 2
-    dl = _pair_matrix(cands, measure, line)
-    fl = _to_fixed(cands, fixed, measure, line) if m else None
-    sets, costs, spread = [], [], []
-    for combo in itertools.combinations(allowed.tolist(), k):
-        ok = all(d[a, b] >= min_sep - sep.ANGLE_TOL for a, b in itertools.combinations(combo, 2))
-        if not ok:
-            continue
-        vals = [dl[a, b] for a, b in itertools.combinations(combo, 2)]
-        if m:
-            vals += list(fl[list(combo)].ravel())
-        sets.append(combo)
-        costs.append(float(cands.cost[list(combo)].sum()))
-        spread.append(min(vals) if vals else np.nan)
-    return sets, np.array(costs), np.array(spread)
-
-
 def _random_instance(seed, measure, with_kept):
     rng = np.random.default_rng(seed)
     n = int(rng.integers(10, 26))
@@ -140,6 +100,7 @@ def _random_instance(seed, measure, with_kept):
 CASES = [(seed, measure, kept) for seed in range(14) for measure in ("azimuth", "3d") for kept in (False, True)]
 
 
+@pytest.mark.twins
 @pytest.mark.parametrize("seed, measure, with_kept", CASES)
 def test_milp_matches_brute_force(seed, measure, with_kept):
     cands, k_total, fixed = _random_instance(seed, measure, with_kept)
@@ -188,6 +149,7 @@ def _union_hood(cands, layout, radius):
     return out
 
 
+@pytest.mark.twins
 @pytest.mark.parametrize("measure", ["azimuth", "3d"])
 def test_milp_matches_brute_force_without_spread_and_with_zero_separation(measure):
     for seed in range(4):

@@ -21,7 +21,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import naive
+from twins import raster as twin
 from raster_cases import CELL, KINDS, ROOM, mixed_cones, random_cones
 
 import camplace.raster.count
@@ -162,18 +162,20 @@ def _assert_same(fast, slow):
             pytest.fail(f"{surface.name}: {len(bad)} cells differ, first {bad[:5].tolist()}")
 
 
+@pytest.mark.twins
 @pytest.mark.parametrize("seed", range(40))
 def test_matches_brute_force(seed):
     rng = np.random.default_rng(seed)
     parts = [random_cones(rng, 8, kind) for kind in EXACT_KINDS]
     cones = concat(*parts)
     fast = count_cones(cones, SURFACES)
-    _assert_same(fast, naive.count_cones(cones, SURFACES))
+    _assert_same(fast, twin.count_cones(cones, SURFACES))
     # 'away' cones are built so that no cell of the room can count them.
     away = parts[EXACT_KINDS.index("away")]
     assert sum(int(c.sum()) for c in count_cones(away, SURFACES)) == 0
 
 
+@pytest.mark.twins
 @pytest.mark.parametrize("seed", range(10))
 def test_lattice_ties_disagree_only_at_tiny_margins(seed):
     # Apices on the half-cell lattice, lattice axes and rational tangents: centres on
@@ -183,11 +185,11 @@ def test_lattice_ties_disagree_only_at_tiny_margins(seed):
     for k in range(len(cones)):
         one = Cones(cones.apex[k:k + 1], cones.axis[k:k + 1], cones.cos_half[k:k + 1])
         for surface, fast in zip(SURFACES, count_cones(one, SURFACES)):
-            centres = surface.cell_centres()
-            slow = naive.cone_predicate(centres, one.apex[0], one.axis[0], one.cos_half[0])
+            centres = twin.cell_centres(surface)
+            slow = twin.cone_predicate(centres, one.apex[0], one.axis[0], one.cos_half[0])
             bad = fast != slow
             if bad.any():
-                margin = naive.cone_margin(centres, one.apex[0], one.axis[0], one.cos_half[0])[bad]
+                margin = twin.cone_margin(centres, one.apex[0], one.axis[0], one.cos_half[0])[bad]
                 # A tie (relative margin at rounding level), or a centre at the apex.
                 assert np.all((margin < 1e-14) | np.isnan(margin)), margin
                 # Along one row at most (the row lying on a generator).
@@ -206,12 +208,14 @@ def test_chunking_does_not_change_counts():
         np.testing.assert_array_equal(one, many)
 
 
+@pytest.mark.twins
 def test_numpy_baseline_matches_brute_force():
     rng = np.random.default_rng(11)
     cones = concat(*(random_cones(rng, 10, kind) for kind in EXACT_KINDS))
-    _assert_same(count_cones_numpy(cones, SURFACES), naive.count_cones(cones, SURFACES))
+    _assert_same(count_cones_numpy(cones, SURFACES), twin.count_cones(cones, SURFACES))
 
 
+@pytest.mark.twins
 @pytest.mark.realdata
 def test_real_trial_frame_matches_brute_force(real_data):
     from camplace.cones import make_cones
@@ -225,7 +229,7 @@ def test_real_trial_frame_matches_brute_force(real_data):
     room = Box((-4.5, -3.9, -0.1), (5.5, 4.1, 2.9))
     surfaces = room.surfaces(0.1)
     fast = count_cones(cones, surfaces)
-    slow = naive.count_cones(cones, surfaces)
+    slow = twin.count_cones(cones, surfaces)
     for f, s in zip(fast, slow):
         np.testing.assert_array_equal(f, s)
     assert sum(int(f.sum()) for f in fast) > 0

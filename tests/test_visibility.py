@@ -12,7 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import naive_visibility
+from twins import cones as cone_twin
+from twins import raster as raster_twin
+from twins import visibility as naive_visibility
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Box, Camera, Lab, Layout, Trial
 from camplace.visibility import (
@@ -293,6 +295,7 @@ def _random_case(rng, n_frames=3, n_markers=9, n_cams=4, gaps=0.1):
     return cams, pos, radius
 
 
+@pytest.mark.twins
 @pytest.mark.parametrize("seed", range(40))
 def test_kernel_equals_naive_twin(seed):
     rng = np.random.default_rng(seed)
@@ -313,6 +316,7 @@ def test_kernel_equals_naive_twin(seed):
             assert np.all(ties[diff] < 1e-12), (kw, np.argwhere(diff))
 
 
+@pytest.mark.twins
 def test_twin_cases_exercise_every_state():
     seen = np.zeros(16, dtype=int)
     for seed in range(40):
@@ -358,27 +362,14 @@ def _walk_trial(radius=R):
 
 
 def _exact_pair_conflicts(points, trial, margin=0.0):
-    """(n,) number of (frame, unordered pair) conflicts a camera at each point would see:
-    the exact test written out in NumPy (atan2 angle, asin radii)."""
-    i, j = np.triu_indices(trial.n_markers, k=1)
-    out = np.zeros(len(points), dtype=np.int64)
-    r = trial.radius
-    for f in range(trial.n_frames):
-        p = trial.positions[f]
-        sep = np.linalg.norm(p[i] - p[j], axis=1)
-        ok = sep >= r[i] + r[j]
-        di = p[i][None] - points[:, None]
-        dj = p[j][None] - points[:, None]
-        ni, nj = np.linalg.norm(di, axis=-1), np.linalg.norm(dj, axis=-1)
-        angle = np.arctan2(np.linalg.norm(np.cross(di, dj), axis=-1), np.sum(di * dj, axis=-1))
-        out += np.sum((angle < np.arcsin(r[i] / ni) + np.arcsin(r[j] / nj) + margin) & ok, axis=1)
-    return out
+    """(n,) (frame, unordered pair) conflicts a camera at each point would see (the twin)."""
+    return naive_visibility.exact_pair_conflicts(points, trial.positions, trial.radius, margin)
 
 
 def _cells(omap):
     pts, counts = [], []
     for smap in omap:
-        pts.append(smap.cell_centres().reshape(-1, 3))
+        pts.append(raster_twin.cell_centres(smap.surface).reshape(-1, 3))
         counts.append(smap.counts.ravel())
     return np.concatenate(pts), np.concatenate(counts)
 
@@ -388,6 +379,7 @@ def small_lab():
     return Lab(room=Box([0, 0, 0], [3, 3, 2.5]), cell=0.05)
 
 
+@pytest.mark.twins
 def test_zero_count_cells_have_no_predicted_merge(small_lab):
     from camplace.pipeline import occlusion_map
 
@@ -401,6 +393,7 @@ def test_zero_count_cells_have_no_predicted_merge(small_lab):
     assert merged[counts > 0].all()
 
 
+@pytest.mark.twins
 def test_cell_counts_equal_exact_conflicts_for_equal_radii(small_lab):
     """With equal radii and no margin the cone of the map is the exact boundary (the
     internal common tangents of two equal spheres cross at their midpoint): each cell's
@@ -420,14 +413,10 @@ def test_cell_counts_equal_exact_conflicts_for_equal_radii(small_lab):
 
 def _cone_counts(points, trial):
     """(n,) cones of the map containing each point (the map's predicate, brute force)."""
-    from camplace.cones import cones_from_positions
-
-    cones, _ = cones_from_positions(trial.positions, trial.radius)
-    w = points[:, None, :] - cones.apex[None]
-    d = np.sum(w * cones.axis[None], axis=-1)
-    return np.sum((d >= 0) & (d * d >= cones.cos_half**2 * np.sum(w * w, axis=-1)), axis=1)
+    return cone_twin.cone_counts(points, trial.positions, trial.radius)
 
 
+@pytest.mark.twins
 def test_where_the_map_and_the_exact_test_differ(small_lab):
     from camplace.pipeline import occlusion_map
 

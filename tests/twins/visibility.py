@@ -1,7 +1,8 @@
-"""The slow, obvious twin of camplace's visibility kernel: one pair at a time, with the
-angle between two directions from ``atan2(|a x b|, a . b)`` and each disc's angular
-radius from ``asin(r / d)``, exactly as the definition in :mod:`camplace.visibility`
-reads.  Used by tests/test_visibility.py and benchmarks/bench_visibility.py."""
+"""Twin of camplace's visibility kernel: one pair at a time, with the angle between two
+directions from ``atan2(|a x b|, a . b)`` and each disc's angular radius from
+``asin(r / d)``, exactly as the definition in :mod:`camplace.visibility` reads.  Used by
+tests/test_visibility.py and benchmarks/bench_visibility.py.  The state flags are the
+package's own (the encoding both sides write); everything else is computed here."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import math
 
 import numpy as np
 
-MERGED, HIDDEN, OUTSIDE, MISSING = 1, 2, 4, 8
+from camplace.visibility.states import HIDDEN, MERGED, MISSING, OUTSIDE
 
 
 def _angle(a, b) -> float:
@@ -86,4 +87,23 @@ def tie_distance(cameras, positions, radius, margin_rad=0.0) -> np.ndarray:
                     gap = abs(angle - (math.asin(r[a] / da) + math.asin(r[b] / db) + margin_rad))
                     out[c, f, a] = min(out[c, f, a], gap)
                     out[c, f, b] = min(out[c, f, b], gap)
+    return out
+
+
+def exact_pair_conflicts(points, positions, radius, margin=0.0) -> np.ndarray:
+    """(n,) number of (frame, unordered pair) conflicts a camera at each point (n, 3)
+    would see: the exact test written out in NumPy (atan2 angle, asin radii)."""
+    pos = np.asarray(positions, dtype=float)
+    n_markers = pos.shape[1]
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (n_markers,))
+    i, j = np.triu_indices(n_markers, k=1)
+    out = np.zeros(len(points), dtype=np.int64)
+    for p in pos:
+        sep = np.linalg.norm(p[i] - p[j], axis=1)
+        ok = sep >= r[i] + r[j]
+        di = p[i][None] - points[:, None]
+        dj = p[j][None] - points[:, None]
+        ni, nj = np.linalg.norm(di, axis=-1), np.linalg.norm(dj, axis=-1)
+        angle = np.arctan2(np.linalg.norm(np.cross(di, dj), axis=-1), np.sum(di * dj, axis=-1))
+        out += np.sum((angle < np.arcsin(r[i] / ni) + np.arcsin(r[j] / nj) + margin) & ok, axis=1)
     return out

@@ -1,8 +1,21 @@
-"""Slow, obvious twins of camplace's fast kernels, for the tests to compare against."""
+"""Twin of the rasteriser (:mod:`camplace.raster`): evaluate the membership predicate of
+every cone on every cell centre."""
 
 from __future__ import annotations
 
 import numpy as np
+
+
+def cell_centres(surface) -> np.ndarray:
+    """(rows, cols, 3) centres [m] of a surface's cells, from the grid convention
+    ``origin + (col + 0.5) * cell * u + (row + 0.5) * cell * v`` (summed in that order,
+    as the kernel sums them, so that both decide ties alike)."""
+    rows, cols = (int(n) for n in surface.shape)
+    origin, u, v = (np.asarray(x, dtype=np.float64) for x in (surface.origin, surface.u, surface.v))
+    cell = float(surface.cell)
+    col = np.arange(cols, dtype=np.float64)[None, :, None]
+    row = np.arange(rows, dtype=np.float64)[:, None, None]
+    return origin + ((col + 0.5) * cell) * u + ((row + 0.5) * cell) * v
 
 
 def cone_predicate(centres, apex, axis, cos_half):
@@ -30,8 +43,8 @@ def count_cones(cones, surfaces):
     """Brute force: evaluate the predicate of every cone on every cell centre."""
     out = []
     for surface in surfaces:
-        centres = surface.cell_centres()
-        counts = np.zeros(surface.shape, dtype=np.int64)
+        centres = cell_centres(surface)
+        counts = np.zeros(tuple(int(n) for n in surface.shape), dtype=np.int64)
         for apex, axis, c in zip(cones.apex, cones.axis, cones.cos_half):
             counts += cone_predicate(centres, apex, axis, c)
         out.append(counts)

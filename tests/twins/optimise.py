@@ -1,0 +1,103 @@
+"""Twin of the placement MILP (:func:`camplace.optimise.place`): every set of new cameras
+by enumeration, with separations computed here from the candidates' positions.
+
+The separations follow the definitions in :mod:`camplace.optimise.separation`, with
+formulas of their own (none of its functions, nor the candidates' ``azimuth``):
+
+- the 3-D separation of two cameras is the angle at the target between their lines of
+  sight, ``2 atan2(|s1 - s2|, |s1 + s2|)`` for unit sight vectors (accurate at every
+  angle, as ``acos`` of the dot product is not near 0 and 180 degrees);
+- the azimuth separation is that same angle between the sight vectors projected on the
+  horizontal plane (the up component dropped): the difference of azimuths, without
+  computing an azimuth;
+- the line angle (which way the sight points does not matter) of either is
+  ``min(a, 180 - a)``.
+
+Pairs exactly at the minimum are allowed: a pair conflicts when it is below the minimum
+by more than :data:`TOL`, the tolerance the optimiser documents.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+#: Degrees: separations within this of the minimum count as equal to it (allowed).
+TOL = 1e-7
+
+_AXIS = {"x": 0, "y": 1, "z": 2}
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle [degrees] between unit vectors a (..., 3) and b (..., 3)."""
+    return np.degrees(2.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1)))
+
+
+def _horizontal(sight: np.ndarray, up: str) -> np.ndarray:
+    h = np.array(sight, dtype=float)
+    h[..., _AXIS[up]] = 0.0
+    norm = np.linalg.norm(h, axis=-1)
+    # a camera straight above the target has no azimuth; the instances here have none
+    assert np.all(norm > 1e-9), "a sight line is vertical: its azimuth is undefined"
+    return h / norm[..., None]
+
+
+def separations(s1: np.ndarray, s2: np.ndarray, measure: str, up: str = "z", line: bool = False) -> np.ndarray:
+    """(n, m) separations [degrees] between sight vectors s1 (n, 3) and s2 (m, 3) from the
+    target, by ``measure`` ('azimuth' or '3d'); ``line``: the line angle, in [0, 90]."""
+    if measure == "azimuth":
+        s1, s2 = _horizontal(s1, up), _horizontal(s2, up)
+    elif measure != "3d":
+        raise ValueError(measure)
+    a = _angle_deg(_unit(s1)[:, None, :], _unit(s2)[None, :, :])
+    return np.minimum(a, 180.0 - a) if line else a
+
+
+def candidate_sights(cands) -> np.ndarray:
+    """(n, 3) unit vectors from the target to each candidate, from their positions."""
+    return _unit(np.asarray(cands.position, dtype=float) - np.asarray(cands.target, dtype=float))
+
+
+def brute_force(cands, k_total, fixed, measure, min_sep):
+    """Every feasible set of new cameras, by enumeration: (sets, costs, spread metric).
+
+    ``sets`` are the sorted index tuples of ``k_total - len(fixed)`` candidates whose
+    pairs, and whose separations from every kept camera, are all at least ``min_sep``
+    [degrees] (none if the kept cameras themselves are closer); ``costs`` their summed
+    costs; ``spread`` the smallest separation (the line angle for two cameras) over the
+    pairs that involve a new camera, NaN when there is none.
+    """
+    up = cands.up
+    m = len(fixed)
+    k = k_total - m
+    sight = candidate_sights(cands)
+    kept = np.asarray(fixed.sight, dtype=float).reshape(m, 3)
+    if m >= 2:  # the kept cameras themselves must be far enough apart
+        kk = separations(kept, kept, measure, up)
+        if np.any(kk[np.triu_indices(m, 1)] < min_sep - TOL):
+            return [], np.zeros(0), np.zeros(0)
+    d = separations(sight, sight, measure, up)
+    allowed = np.arange(len(sight))
+    if m:
+        allowed = allowed[np.all(separations(sight, kept, measure, up) >= min_sep - TOL, axis=1)]
+    line = k_total == 2
+    dl = separations(sight, sight, measure, up, line)
+    fl = separations(sight, kept, measure, up, line) if m else None
+    cost = np.asarray(cands.cost, dtype=float)
+    sets, costs, spread = [], [], []
+    for combo in itertools.combinations(allowed.tolist(), k):
+        ok = all(d[a, b] >= min_sep - TOL for a, b in itertools.combinations(combo, 2))
+        if not ok:
+            continue
+        vals = [dl[a, b] for a, b in itertools.combinations(combo, 2)]
+        if m:
+            vals += list(fl[list(combo)].ravel())
+        sets.append(combo)
+        costs.append(float(cost[list(combo)].sum()))
+        spread.append(min(vals) if vals else np.nan)
+    return sets, np.array(costs), np.array(spread)
