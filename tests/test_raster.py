@@ -209,6 +209,23 @@ def test_chunking_does_not_change_counts():
 
 
 @pytest.mark.twins
+def test_empty_surfaces_among_others_match_brute_force():
+    # Surfaces with no rows or no columns hold nothing, and shift the offsets of the
+    # surfaces after them in the kernel's flat buffers.
+    cones = mixed_cones(np.random.default_rng(5), 3)
+    floor = SURFACES[0]
+    no_cols = Surface("no_cols", origin=floor.origin, u=floor.u, v=floor.v, cell=floor.cell, shape=(4, 0))
+    no_rows = Surface("no_rows", origin=floor.origin, u=floor.u, v=floor.v, cell=floor.cell, shape=(0, 4))
+    surfaces = [no_cols, *SURFACES[:3], no_rows, *SURFACES[3:]]
+    fast = count_cones(cones, surfaces)
+    slow = twin.count_cones(cones, surfaces)
+    assert [f.shape for f in fast] == [s.shape for s in slow]
+    for f, s in zip(fast, slow):
+        np.testing.assert_array_equal(f, s)
+    assert sum(int(f.sum()) for f in fast) > 0
+
+
+@pytest.mark.twins
 def test_numpy_baseline_matches_brute_force():
     rng = np.random.default_rng(11)
     cones = concat(*(random_cones(rng, 10, kind) for kind in EXACT_KINDS))

@@ -317,6 +317,26 @@ def test_kernel_equals_naive_twin(seed):
 
 
 @pytest.mark.twins
+@pytest.mark.parametrize("seed", range(6))
+def test_kernel_equals_naive_twin_up_close(seed):
+    # Cameras inside a marker's sphere (its disc fills half the view) and margins wide
+    # enough that two discs and the margin span more than 180 degrees.
+    rng = np.random.default_rng(500 + seed)
+    cams, pos, radius = _random_case(rng, n_frames=2, n_markers=7, n_cams=3, gaps=0.0)
+    inside = rng.normal(size=(3, 3))
+    inside *= rng.uniform(0.1, 0.9, (3, 1)) * radius[:3, None] / np.linalg.norm(inside, axis=1, keepdims=True)
+    cams = np.concatenate([cams, pos[0, :3] + inside])
+    for kw in (dict(), dict(margin_rad=1.2), dict(margin_rad=0.3, lost="far")):
+        fast = predict_states(cams, pos, radius, **kw)
+        slow = naive_visibility.states(cams, pos, radius, **kw)
+        diff = fast != slow
+        if diff.any():  # only floating-point ties may differ
+            ties = naive_visibility.tie_distance(cams, pos, radius, kw.get("margin_rad", 0.0))
+            assert np.all(ties[diff] < 1e-12), (kw, np.argwhere(diff))
+        assert fast[3:, 0].any()  # the cameras inside a marker lose something
+
+
+@pytest.mark.twins
 def test_twin_cases_exercise_every_state():
     seen = np.zeros(16, dtype=int)
     for seed in range(40):
