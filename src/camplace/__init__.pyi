@@ -1,0 +1,125 @@
+"""Type stub of camplace's lazy public API (see ``__init__.py``): the names that
+``camplace.__getattr__`` imports on first access, declared for type checkers and IDEs.
+
+Generated from ``camplace._EXPORTS`` by ``python tests/test_public_api.py --write``;
+tests/test_public_api.py holds the two equal.
+"""
+
+from camplace.errors import (
+    CamplaceError as CamplaceError,
+    ConfigError as ConfigError,
+    C3DError as C3DError,
+    InfeasibleError as InfeasibleError,
+    CamplaceWarning as CamplaceWarning,
+)
+from camplace.model import (
+    Box as Box,
+    Surface as Surface,
+    Trial as Trial,
+    Cones as Cones,
+    SurfaceMap as SurfaceMap,
+    OcclusionMap as OcclusionMap,
+    Camera as Camera,
+    Layout as Layout,
+    Lab as Lab,
+    Mounting as Mounting,
+    Zone as Zone,
+)
+from camplace.io.lab import (
+    load_lab as load_lab,
+    parse_lab as parse_lab,
+    dump_lab as dump_lab,
+)
+from camplace.io.c3d import (
+    load_trial as load_trial,
+    trial_info as trial_info,
+)
+from camplace.io.mapfile import (
+    save_map as save_map,
+    load_map as load_map,
+)
+from camplace.cones import (
+    make_cones as make_cones,
+)
+from camplace.raster import (
+    count_cones as count_cones,
+)
+from camplace.pipeline import (
+    default_lab as default_lab,
+    load_trials as load_trials,
+    occlusion_map as occlusion_map,
+    solve as solve,
+)
+from camplace.optimise import (
+    solve_layout as solve_layout,
+    evaluate_layout as evaluate_layout,
+    installer_info as installer_info,
+)
+from camplace.io.layout import (
+    save_layout as save_layout,
+    load_layout as load_layout,
+)
+from camplace.plots import (
+    plot_top_view as plot_top_view,
+    plot_map as plot_map,
+    plot_visibility_bars as plot_visibility_bars,
+    plot_observed_bars as plot_observed_bars,
+)
+from camplace.visibility import (
+    Visibility as Visibility,
+    predict_visibility as predict_visibility,
+)
+from camplace.comparison import (
+    Comparison as Comparison,
+    compare as compare,
+    observed_contributions as observed_contributions,
+)
+
+__version__: str
+
+__all__ = [
+    "Box",
+    "C3DError",
+    "Camera",
+    "CamplaceError",
+    "CamplaceWarning",
+    "Comparison",
+    "Cones",
+    "ConfigError",
+    "InfeasibleError",
+    "Lab",
+    "Layout",
+    "Mounting",
+    "OcclusionMap",
+    "Surface",
+    "SurfaceMap",
+    "Trial",
+    "Visibility",
+    "Zone",
+    "compare",
+    "count_cones",
+    "default_lab",
+    "dump_lab",
+    "evaluate_layout",
+    "installer_info",
+    "load_lab",
+    "load_layout",
+    "load_map",
+    "load_trial",
+    "load_trials",
+    "make_cones",
+    "observed_contributions",
+    "occlusion_map",
+    "parse_lab",
+    "plot_map",
+    "plot_observed_bars",
+    "plot_top_view",
+    "plot_visibility_bars",
+    "predict_visibility",
+    "save_layout",
+    "save_map",
+    "solve",
+    "solve_layout",
+    "trial_info",
+    "__version__",
+]
