@@ -13,7 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twins.optimise import brute_force
+from twins.optimise import brute_force, patch_cost as patch_twin
+from twins.raster import cell_centres
 
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
 from camplace.model import Box, Camera, Lab, Layout, Mounting, OcclusionMap, SurfaceMap, Zone
@@ -427,14 +428,7 @@ def test_azimuth_convention():
         assert np.allclose(got, np.sort((az + offsets) % 360))
 
 
-def _slow_patch(occ, centres, point, spacing, statistic):
-    """Cells whose centres are in the spacing square around point, by brute force."""
-    d = np.abs(centres - point)
-    inside = np.all(d < spacing / 2 + 1e-9, axis=-1)
-    vals = occ[inside]
-    return {"mean": vals.mean(), "max": vals.max(), "mean+max": vals.mean() + 0.1 * vals.max()}[statistic]
-
-
+@pytest.mark.twins
 @pytest.mark.parametrize("statistic", ["mean", "max", "mean+max"])
 def test_cost_is_the_patch_statistic(statistic):
     lab = make_lab(spacing=0.5, setback=0.0)
@@ -443,7 +437,7 @@ def test_cost_is_the_patch_statistic(statistic):
     c = build_candidates(omap, lab, statistic=statistic)
     for i in range(0, c.n, 7):
         smap = omap[c.surface_of(i)]
-        want = _slow_patch(smap.occlusion, smap.cell_centres(), c.position[i], 0.5, statistic)
+        want = patch_twin(smap.occlusion, cell_centres(smap.surface), c.position[i], 0.5, statistic)
         assert c.cost[i] == pytest.approx(want)
 
 

@@ -11,7 +11,7 @@ encoding both sides must write), nothing else of camplace.
 - :mod:`twins.cones`: the occlusion cones of a frame, pair by pair;
 - :mod:`twins.visibility`: the exact pinhole test, camera by camera, pair by pair;
 - :mod:`twins.optimise`: every feasible camera set by enumeration, with its own
-  azimuth and 3-D separations.
+  azimuth and 3-D separations; a candidate's cost from the cells of its patch.
 
 The tests that compare production code with a twin carry the ``twins`` marker; run
 them with ``NUMBA_DISABLE_JIT=1`` and the kernels run as plain Python, so coverage.py

@@ -1,5 +1,6 @@
-"""Twin of the placement MILP (:func:`camplace.optimise.place`): every set of new cameras
-by enumeration, with separations computed here from the candidates' positions.
+"""Twins of the optimiser: the placement MILP (:func:`camplace.optimise.place`) by
+enumerating every set of new cameras, with separations computed here from the
+candidates' positions; a candidate's cost (:func:`patch_cost`) from the cells around it.
 
 The separations follow the definitions in :mod:`camplace.optimise.separation`, with
 formulas of their own (none of its functions, nor the candidates' ``azimuth``):
@@ -101,3 +102,14 @@ def brute_force(cands, k_total, fixed, measure, min_sep):
         costs.append(float(cost[list(combo)].sum()))
         spread.append(min(vals) if vals else np.nan)
     return sets, np.array(costs), np.array(spread)
+
+
+def patch_cost(occlusion, centres, point, spacing, statistic):
+    """A candidate's cost by brute force: the ``statistic`` of the occlusion (rows, cols)
+    of the cells whose centres (rows, cols, 3) lie in the ``spacing`` [m] square around
+    the candidate's mounting ``point`` (3,): 'mean', 'max' or 'mean+max' (mean plus a
+    tenth of the max)."""
+    d = np.abs(centres - point)
+    inside = np.all(d < spacing / 2 + 1e-9, axis=-1)
+    vals = occlusion[inside]
+    return {"mean": vals.mean(), "max": vals.max(), "mean+max": vals.mean() + 0.1 * vals.max()}[statistic]
