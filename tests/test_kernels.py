@@ -99,3 +99,54 @@ def test_flags_reexported_by_the_package(name):
     import camplace.visibility
 
     assert getattr(camplace.visibility, name) is getattr(states, name)
+
+
+_PLAIN_PYTHON_RUN = """
+import json, sys
+import numpy as np
+import numba
+from raster_cases import ROOM, mixed_cones
+from camplace.raster import count_cones
+from camplace.visibility import predict_states
+assert numba.config.DISABLE_JIT
+counts = count_cones(mixed_cones(np.random.default_rng(3), 2), ROOM.surfaces(0.25))
+rng = np.random.default_rng(4)
+pos = rng.normal(0.0, 0.1, (2, 6, 3)) + [0, 0, 1]
+pos[0, 2] = np.nan
+cams = rng.normal(0.0, 2.0, (3, 3))
+state = predict_states(cams, pos, 0.01, aims=-cams, fov_deg=50.0, margin_rad=0.01)
+json.dump({"counts": [c.tolist() for c in counts], "state": state.tolist()}, sys.stdout)
+"""
+
+
+def test_kernels_run_as_plain_python_under_numba_disable_jit():
+    # The coverage run of the twins needs every kernel to work undecorated: prange as
+    # range, inline helpers as calls, no numba-only constructs.  Same answers as compiled.
+    import json
+    import os
+    import subprocess
+    import sys
+
+    import numpy as np
+    from raster_cases import ROOM, mixed_cones
+
+    from camplace.raster import count_cones
+    from camplace.visibility import predict_states
+
+    tests = Path(__file__).resolve().parent
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=os.pathsep.join([str(tests), *sys.path]))
+    run = subprocess.run(
+        [sys.executable, "-W", "ignore::RuntimeWarning", "-c", _PLAIN_PYTHON_RUN],
+        capture_output=True, text=True, env=env, timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    plain = json.loads(run.stdout)
+    counts = count_cones(mixed_cones(np.random.default_rng(3), 2), ROOM.surfaces(0.25))
+    rng = np.random.default_rng(4)
+    pos = rng.normal(0.0, 0.1, (2, 6, 3)) + [0, 0, 1]
+    pos[0, 2] = np.nan
+    cams = rng.normal(0.0, 2.0, (3, 3))
+    state = predict_states(cams, pos, 0.01, aims=-cams, fov_deg=50.0, margin_rad=0.01)
+    assert plain["counts"] == [c.tolist() for c in counts]
+    assert plain["state"] == state.tolist()
+    assert sum(int(c.sum()) for c in counts) > 0 and state.any()
