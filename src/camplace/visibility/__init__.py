@@ -76,6 +76,8 @@ is the kernel's slow, obvious twin (``atan2`` angles and ``asin`` radii, pair by
 
 from __future__ import annotations
 
+# The private names are re-exported because other camplace modules import them from
+# here (comparison: _label_index), as they did from the module this package replaced.
 from camplace.visibility.predict import (
     LOST_RULES,
     _check_fov,
