@@ -28,22 +28,24 @@ def _fold(points: np.ndarray, name: str, box: Box, up: str) -> np.ndarray:
     p = np.atleast_2d(np.asarray(points, dtype=float))
     k = AXES.index(up)
     h1, h2 = horizontal_axes(up)
-    lo, hi = box.lo, box.hi
-    height = p[:, k] - lo[k]
-    base = name.removeprefix(VOLUME_PREFIX)
+    try:
+        face = box.face(name.removeprefix(VOLUME_PREFIX), up)
+    except ValueError:
+        raise ValueError(f"unknown surface {name!r}") from None
+    height = p[:, k] - box.lo[k]
     x, y = p[:, h1].copy(), p[:, h2].copy()
-    if base == f"{AXES[h1]}_min":
-        x = lo[h1] - height
-    elif base == f"{AXES[h1]}_max":
-        x = hi[h1] + height
-    elif base == f"{AXES[h2]}_min":
-        y = lo[h2] - height
-    elif base == f"{AXES[h2]}_max":
-        y = hi[h2] + height
-    elif base == "ceiling":
-        x = hi[h1] + (hi[k] - lo[k]) + (hi[h1] - p[:, h1])
-    elif base != "floor":
-        raise ValueError(f"unknown surface {name!r}")
+    if face.is_wall:
+        # Folded out about its bottom edge: height becomes distance outwards from the
+        # floor's edge, away from the box.
+        out = face.level - face.sign * height
+        if face.axis == h1:
+            x = out
+        else:
+            y = out
+    elif face.side == "max":
+        # The ceiling, seen from below, folded out beyond the far wall of the first
+        # horizontal axis (the x_max wall of a Z-up lab).
+        x = box.hi[h1] + box.size[k] + (box.hi[h1] - p[:, h1])
     return np.column_stack([x, y])
 
 
@@ -171,11 +173,10 @@ def draw_candidates(ax, positions, surfaces, box: Box, up: str, *, dots: bool = 
 def zone_rectangles(zone: Zone, box: Box, up: str) -> list[tuple[str, np.ndarray]]:
     """Where a zone crosses the surfaces of ``box``: (surface name, (4, 3) corners)."""
     out = []
-    for s in box.surfaces(1.0, up):
-        if zone.surface and s.name != zone.surface:
+    for face in box.faces(up):
+        if zone.surface and face.name != zone.surface:
             continue
-        k = int(np.argmax(np.abs(s.normal)))
-        level = s.origin[k]
+        k, level = face.axis, face.level
         if not zone.lo[k] - 1e-9 <= level <= zone.hi[k] + 1e-9:
             continue
         lo = np.maximum(zone.lo, box.lo)
@@ -183,10 +184,10 @@ def zone_rectangles(zone: Zone, box: Box, up: str) -> list[tuple[str, np.ndarray
         lo[k] = hi[k] = level
         if np.any(hi < lo):
             continue
-        a, b = [i for i in range(3) if i != k]
+        a, b = sorted((face.u_axis, face.v_axis))
         corners = np.array([lo, lo, hi, hi], dtype=float)
         corners[1, a], corners[3, a] = hi[a], lo[a]
-        out.append((s.name, corners))
+        out.append((face.name, corners))
     return out
 
 

@@ -44,15 +44,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from camplace.errors import ConfigError, InfeasibleError
-from camplace.model import AXES, VOLUME_PREFIX, Lab, OcclusionMap, Surface, horizontal_axes
+from camplace.model import AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, OcclusionMap, Surface, horizontal_axes, surface_names
 
 #: Weight of the patch maximum in the ``"mean+max"`` statistic.
 MAX_WEIGHT = 0.1
 
 STATISTICS = ("mean", "max", "mean+max")
-
-#: Room surfaces that are not walls.
-_HORIZONTAL = ("floor", "ceiling")
 
 # Metres: lengths closer than this are equal (grid sizes, height-band edges).
 _LENGTH_TOL = 1e-9
@@ -214,11 +211,6 @@ def check_spacing(spacing) -> float:
     return s
 
 
-def wall_names(up: str = "z") -> tuple[str, ...]:
-    """The four walls of a room with the given up axis (``x_min, x_max, y_min, y_max``)."""
-    return tuple(f"{AXES[h]}_{end}" for h in horizontal_axes(up) for end in ("min", "max"))
-
-
 def mountable_surfaces(omap: OcclusionMap, lab: Lab) -> tuple[str, ...]:
     """Names of the mapped surfaces cameras can go on, in map order.
 
@@ -236,7 +228,7 @@ def mountable_surfaces(omap: OcclusionMap, lab: Lab) -> tuple[str, ...]:
                 f"(it has {', '.join(names)})"
             )
         return tuple(n for n in names if n in wanted)
-    walls = tuple(n for n in names if not n.startswith(VOLUME_PREFIX) and n not in _HORIZONTAL)
+    walls = tuple(n for n in names if not n.startswith(VOLUME_PREFIX) and n not in (FLOOR, CEILING))
     if not walls:
         raise InfeasibleError(
             f"no candidate left: the occlusion map has no walls to mount cameras on "
@@ -245,14 +237,32 @@ def mountable_surfaces(omap: OcclusionMap, lab: Lab) -> tuple[str, ...]:
     return walls
 
 
+def _box_of(surface: Surface, lab: Lab) -> Box | None:
+    """The lab's box a mapped surface is a face of: the capture volume for ``volume.*``
+    surfaces (None when the lab has none), else the room."""
+    return lab.volume if surface.name.startswith(VOLUME_PREFIX) else lab.room
+
+
+def _face_of(surface: Surface, box: Box, up: str) -> Face:
+    """The face of ``box`` that a mapped surface lies on, found by its name."""
+    try:
+        return box.face(surface.name.removeprefix(VOLUME_PREFIX), up)
+    except ValueError:
+        raise ConfigError(
+            f"the occlusion map's surface {surface.name!r} is not a surface of a {up.upper()}-up room; "
+            f"expected one of {', '.join(surface_names(up))} (or volume.NAME)"
+        ) from None
+
+
 def _face_lengths(surface: Surface, lab: Lab) -> tuple[float, float]:
     """Lengths [m] of the face along ``u`` and ``v``: the grid's extent, trimmed to the room
     (or capture volume) when the grid overhangs it by a fraction of a cell."""
     ext_u, ext_v = surface.extent
-    box = lab.volume if surface.name.startswith(VOLUME_PREFIX) else lab.room
+    box = _box_of(surface, lab)
     if box is not None:
-        ext_u = min(ext_u, float(np.abs(surface.u) @ box.size))
-        ext_v = min(ext_v, float(np.abs(surface.v) @ box.size))
+        face = _face_of(surface, box, lab.up)
+        ext_u = min(ext_u, face.length_u)
+        ext_v = min(ext_v, face.length_v)
     return ext_u, ext_v
 
 
@@ -264,11 +274,10 @@ def _grid_1d(length: float, spacing: float) -> np.ndarray:
 
 
 def _inward_normal(surface: Surface, lab: Lab) -> np.ndarray:
-    box = lab.volume if (surface.name.startswith(VOLUME_PREFIX) and lab.volume is not None) else lab.room
-    n = surface.normal / np.linalg.norm(surface.normal)
-    # Cell centre of the grid's middle, seen from the box centre.
-    mid = surface.origin + 0.5 * surface.extent[0] * surface.u + 0.5 * surface.extent[1] * surface.v
-    return n if float((box.centre - mid) @ n) >= 0 else -n
+    """Unit normal (3,) of the surface pointing into its box (the room's face of the same
+    name for a ``volume.*`` surface of a lab without a capture volume)."""
+    box = _box_of(surface, lab) or lab.room
+    return _face_of(surface, box, lab.up).inward
 
 
 def patch_bounds(a: np.ndarray, b: np.ndarray, spacing: float, cell: float, shape: tuple[int, int]):

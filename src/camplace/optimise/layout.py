@@ -28,7 +28,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
-from camplace.model import AXES, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes
+from camplace.model import AXES, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes, surface_names, wall_names
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import (
     Candidates,
@@ -39,7 +39,6 @@ from camplace.optimise.candidates import (
     mountable_surfaces,
     patch_bounds,
     patch_cost,
-    wall_names,
 )
 from camplace.optimise.placement import ALTERNATIVE_RADIUS, Fixed, check_request, place
 
@@ -49,17 +48,6 @@ _FAR_FROM_SURFACE = 0.5
 
 
 # ----------------------------------------------------------------------------- scoring
-
-
-def _rectangle_distance(surface, p: np.ndarray) -> tuple[float, float, float]:
-    """(distance [m] from ``p`` to the surface's rectangle, local a, local b)."""
-    d = p - surface.origin
-    a, b = float(d @ surface.u), float(d @ surface.v)
-    n = surface.normal / np.linalg.norm(surface.normal)
-    ext_u, ext_v = surface.extent
-    out_a = max(0.0, -a, a - ext_u)
-    out_b = max(0.0, -b, b - ext_v)
-    return float(np.sqrt((d @ n) ** 2 + out_a**2 + out_b**2)), a, b
 
 
 def score_position(
@@ -92,7 +80,7 @@ def score_position(
             names = [n for n in omap.surfaces if not n.startswith(VOLUME_PREFIX)] or list(omap.surfaces)
     if not names:
         return float("nan"), "", float("nan")
-    dists = [(_rectangle_distance(omap.surfaces[n].surface, p), n) for n in names]
+    dists = [(omap.surfaces[n].surface.locate(p), n) for n in names]
     (dist, a, b), best = min(dists, key=lambda t: t[0][0])
     surf = omap.surfaces[best].surface
     rows, cols = patch_bounds(np.array([a]), np.array([b]), s, surf.cell, surf.shape)
@@ -532,17 +520,6 @@ def evaluate_layout(
 # ----------------------------------------------------------------------------- installer
 
 
-def _room_faces(lab: Lab) -> dict[str, tuple[int, float, int]]:
-    """Face name -> (axis, level [m], +1 if the room is on the high side of it)."""
-    k = AXES.index(lab.up)
-    lo, hi = lab.room.lo, lab.room.hi
-    faces = {"floor": (k, float(lo[k]), 1), "ceiling": (k, float(hi[k]), -1)}
-    for h in horizontal_axes(lab.up):
-        faces[f"{AXES[h]}_min"] = (h, float(lo[h]), 1)
-        faces[f"{AXES[h]}_max"] = (h, float(hi[h]), -1)
-    return faces
-
-
 def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -> dict:
     """Where to mount ``camera`` and how to aim it, for someone with a tape measure.
 
@@ -566,14 +543,14 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
     p = np.asarray(camera.position, dtype=float)
     k = AXES.index(lab.up)
     h1, h2 = horizontal_axes(lab.up)
-    faces = _room_faces(lab)
-    walls = wall_names(lab.up)
-    surface = camera.surface if camera.surface in faces else ""
-    if not surface:
+    walls = [lab.room.face(w, lab.up) for w in wall_names(lab.up)]
+    if camera.surface in surface_names(lab.up):
+        face = lab.room.face(camera.surface, lab.up)
+    else:
         # The nearest wall (the floor and ceiling only when named).
-        surface = min(walls, key=lambda f: abs(p[faces[f][0]] - faces[f][1]))
-    axis, level, side = faces[surface]
-    offset = float(side * (p[axis] - level))
+        face = min(walls, key=lambda f: abs(f.distance(p)))
+    surface = face.name
+    offset = float(face.distance(p))
     d = target - p
     horiz = np.hypot(d[h1], d[h2])
     pan = float(np.degrees(np.arctan2(d[h2], d[h1])))
@@ -590,15 +567,12 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
         "distance_to_target_m": float(np.linalg.norm(d)),
     }
     stand = f"free-standing {offset:.2f} m in front of {surface}, " if offset > lab.mounting.setback + 0.05 else ""
-    if surface in walls:
-        other = h2 if axis == h1 else h1
-        from_min = float(p[other] - lab.room.lo[other])
-        from_max = float(lab.room.hi[other] - p[other])
-        end = "min" if from_min <= from_max else "max"
-        corner = f"{surface}/{AXES[other]}_{end}"
-        along = from_min if end == "min" else from_max
-        normal = np.zeros(3)
-        normal[axis] = side
+    if face.is_wall:
+        # the nearer of the two walls this one meets at its corners (the lower end on a tie)
+        end = min((w for w in walls if w.axis == face.u_axis), key=lambda w: float(w.distance(p)))
+        corner = f"{surface}/{end.name}"
+        along = float(end.distance(p))
+        normal = face.inward
         rel = float(np.degrees(np.arctan2(normal[h1] * d[h2] - normal[h2] * d[h1], normal[h1] * d[h1] + normal[h2] * d[h2])))
         info.update(corner=corner, from_corner_m=along, pan_from_wall_deg=rel)
         turn = "left" if rel > 0 else "right"
@@ -610,9 +584,9 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
     else:
         dists = {}
         for h in (h1, h2):
-            lo_d, hi_d = float(p[h] - lab.room.lo[h]), float(lab.room.hi[h] - p[h])
-            name, dist = (f"{AXES[h]}_min", lo_d) if lo_d <= hi_d else (f"{AXES[h]}_max", hi_d)
-            dists[name] = dist
+            # the nearer of the two walls across this horizontal axis (the lower on a tie)
+            near = min((w for w in walls if w.axis == h), key=lambda w: float(w.distance(p)))
+            dists[near.name] = float(near.distance(p))
         info["from_walls_m"] = dists
         where = " and ".join(f"{v:.2f} m from {n}" for n, v in dists.items())
         info["text"] = (
