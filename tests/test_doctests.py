@@ -10,7 +10,6 @@ MODULES = [
     "camplace.raster.count",
     "camplace.visibility.predict",
     "camplace.optimise.candidates",
-    "camplace.io.lab",
     "camplace.io.c3d.header",
 ]
 

@@ -42,7 +42,7 @@ import numpy as np
 
 from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import AXES, Box, Camera, Lab, Mounting, Zone, cells_message, horizontal_axes
+from camplace.model import AXES, Box, Camera, Lab, Mounting, Zone, cells_message, face_axis, surface_names, wall_names
 
 __all__ = ["load_lab", "parse_lab", "dump_lab", "surface_names", "MAX_CELLS"]
 
@@ -204,18 +204,6 @@ def _dump_field(f: schema.Field, value, indent: str) -> list[str]:
     if kind == "list" and f.key == "cameras":
         return _dump_cameras(value)
     raise TypeError(f"dump_lab cannot write {f.key} ({kind})")  # pragma: no cover - a new kind
-
-
-def surface_names(up: str = "z") -> tuple[str, ...]:
-    """Names of a room's six surfaces for the ``up`` axis, in :meth:`Box.surfaces` order.
-
-    >>> surface_names("y")
-    ('floor', 'ceiling', 'z_min', 'z_max', 'x_min', 'x_max')
-    """
-    names = ["floor", "ceiling"]
-    for h in horizontal_axes(up):
-        names += [f"{AXES[h]}_min", f"{AXES[h]}_max"]
-    return tuple(names)
 
 
 # ----------------------------------------------------------------------------- reading YAML
@@ -872,7 +860,7 @@ def _surface(r: _Reader, value, path: str, up: str | None) -> str:
 
 def _mounting(r: _Reader, value, room_raw, up: str, cell: float) -> Mounting:
     m = r.mapping(value, "mounting", "mounting")
-    walls = surface_names(up)[2:]
+    walls = wall_names(up)
     surfaces: list[str] = []
     names = r.items(m.get("surfaces", []), "mounting.surfaces", f"a list of surface names ({', '.join(surface_names(up))}, walls)")
     for i, s in enumerate(names):
@@ -945,10 +933,8 @@ def _zone(r: _Reader, value, path: str, room_raw, up: str) -> Zone:
 
 def _surface_plane(surface: str, up: str, room_raw) -> tuple[str, float]:
     """The axis a room surface is normal to and its coordinate there (file units)."""
-    if surface in ("floor", "ceiling"):
-        return up, room_raw[up][0 if surface == "floor" else 1]
-    axis, end = surface.split("_")
-    return axis, room_raw[axis][0 if end == "min" else 1]
+    axis, side = face_axis(surface, up)
+    return AXES[axis], room_raw[AXES[axis]][0 if side == "min" else 1]
 
 
 def _inside_room(r: _Reader, value, path: str, room_raw, what: str, room_of: str = "", tol: float = 0.0) -> list[float]:
