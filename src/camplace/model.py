@@ -604,6 +604,156 @@ class Zone(_ArrayEq):
 
 
 @dataclass(frozen=True, eq=False)
+class SegmentSpec(_ArrayEq):
+    """One body segment as a template or a lab file declares it: a capsule of ``radius``
+    [m] around the straight segment between two ends, each end the mean of the listed
+    markers in that frame (``from`` / ``to`` in the lab file)."""
+
+    name: str
+    start: tuple[str, ...]
+    end: tuple[str, ...]
+    radius: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "start", tuple(self.start))
+        object.__setattr__(self, "end", tuple(self.end))
+        object.__setattr__(self, "radius", float(self.radius))
+
+
+@dataclass(frozen=True, eq=False)
+class Body(_ArrayEq):
+    """The subject's body as occluder (the lab file's ``body:`` section).
+
+    ``template``: ``"auto"`` (segments for the marker set recognised in each trial),
+    ``"none"`` (no body: merges only, the paper's method) or a built-in template's name.
+    ``segments``: added to the template's, replacing a template segment of the same name.
+    """
+
+    template: str = "auto"
+    segments: tuple[SegmentSpec, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "segments", tuple(self.segments))
+
+
+@dataclass(frozen=True, eq=False)
+class Segments(_ArrayEq):
+    """Body segments of one trial, frame by frame (what the body layer and the visibility
+    test consume).
+
+    Attributes
+    ----------
+    names : tuple of str
+        (S,) segment names.
+    start, end : (n_frames, S, 3) ndarray
+        The two ends of each segment's axis [m]; NaN in frames where an end cannot be
+        formed (one of its markers is missing): the segment is absent in that frame.
+    radius : (S,) ndarray
+        Capsule radius [m] of each segment, > 0.
+    defines : (S, n_markers) ndarray of bool
+        Marker m is one of the markers that place an end of segment s; such a marker is
+        never hidden by s.
+    template : str
+        The template the segments came from ('' when only the lab's own segments).
+    not_formed : tuple of (str, str)
+        Template segments that could not be formed for this trial, with the reason
+        (e.g. the missing markers).
+    """
+
+    names: tuple[str, ...]
+    start: np.ndarray
+    end: np.ndarray
+    radius: np.ndarray
+    defines: np.ndarray
+    template: str = ""
+    not_formed: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "names", tuple(self.names))
+        start = _frozen_array(self.start)
+        if start.ndim != 3 or start.shape[1:] != (len(self.names), 3):
+            raise ValueError(f"start must have shape (n_frames, {len(self.names)}, 3), got {start.shape}")
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "end", _frozen_array(self.end, shape=start.shape))
+        object.__setattr__(self, "radius", _frozen_array(self.radius, shape=(len(self.names),)))
+        defines = np.asarray(self.defines, dtype=bool)
+        if defines.ndim != 2 or defines.shape[0] != len(self.names):
+            raise ValueError(f"defines must have shape ({len(self.names)}, n_markers), got {defines.shape}")
+        defines = defines.copy()
+        defines.setflags(write=False)
+        object.__setattr__(self, "defines", defines)
+        object.__setattr__(self, "not_formed", tuple(tuple(x) for x in self.not_formed))
+
+    @property
+    def n_segments(self) -> int:
+        return len(self.names)
+
+    @property
+    def n_frames(self) -> int:
+        return self.start.shape[0]
+
+    @property
+    def present(self) -> np.ndarray:
+        """(n_frames, S) bool: both ends of the segment exist in that frame."""
+        return np.all(np.isfinite(self.start), axis=-1) & np.all(np.isfinite(self.end), axis=-1)
+
+    @classmethod
+    def empty(cls, n_frames: int, n_markers: int) -> "Segments":
+        """No segments (``body: {template: none}``)."""
+        return cls((), np.zeros((n_frames, 0, 3)), np.zeros((n_frames, 0, 3)), np.zeros(0), np.zeros((0, n_markers), bool))
+
+
+#: The kinds of static obstacle a lab file can declare.
+OBSTACLE_KINDS = ("box", "cylinder")
+
+
+@dataclass(frozen=True, eq=False)
+class Obstacle(_ArrayEq):
+    """A static obstacle in the lab (stairs, a chair, parallel bars, a pillar) [m].
+
+    ``kind`` ``"box"``: the axis-aligned box ``lo`` .. ``hi``.  ``kind`` ``"cylinder"``: a
+    cylinder of ``radius`` whose axis is parallel to coordinate axis ``axis`` (the up axis,
+    index 0..2) through the centre of ``lo`` .. ``hi``, which is its bounding box (so
+    ``hi - lo`` is ``2 * radius`` across the axis).
+
+    A camera at P cannot see marker m when the straight segment from m's centre to P
+    passes through the obstacle's interior.  Samples of a marker inside an obstacle are
+    left out of that obstacle's shadow (the obstacle is probably mis-specified; the map
+    warns once per obstacle with the count).
+    """
+
+    name: str
+    kind: str
+    lo: np.ndarray
+    hi: np.ndarray
+    radius: float = 0.0
+    axis: int = 2
+
+    def __post_init__(self):
+        if self.kind not in OBSTACLE_KINDS:
+            raise ValueError(f"obstacle kind {self.kind!r}; expected one of {', '.join(OBSTACLE_KINDS)}")
+        object.__setattr__(self, "lo", _frozen_array(self.lo, shape=(3,)))
+        object.__setattr__(self, "hi", _frozen_array(self.hi, shape=(3,)))
+        object.__setattr__(self, "radius", float(self.radius))
+        object.__setattr__(self, "axis", int(self.axis))
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) centre of the bounding box [m] (a point on a cylinder's axis)."""
+        return (self.lo + self.hi) / 2
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(...) bool: points strictly inside the obstacle."""
+        p = np.asarray(points, dtype=float)
+        inside = np.all((p > self.lo) & (p < self.hi), axis=-1)
+        if self.kind == "cylinder":
+            off = p - self.centre
+            off[..., self.axis] = 0.0
+            inside &= np.einsum("...i,...i->...", off, off) < self.radius**2
+        return inside
+
+
+@dataclass(frozen=True, eq=False)
 class Mounting(_ArrayEq):
     """Where cameras can go.
 
@@ -690,6 +840,8 @@ class Lab(_ArrayEq):
     source: str = ""
     is_default: bool = False
     max_cells: int = schema.default("grid.max_cells")
+    body: Body = field(default_factory=Body)
+    obstacles: tuple[Obstacle, ...] = ()
 
     def __post_init__(self):
         if self.up not in AXES:
