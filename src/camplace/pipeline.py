@@ -268,15 +268,33 @@ def solve(
     """
     from .optimise import solve_layout
 
-    omap = map_or_trials if isinstance(map_or_trials, OcclusionMap) else None
-    if omap is None:
-        trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
-        lab = lab if lab is not None else default_lab(trials)
-        omap = occlusion_map(trials, lab, weights=weights, normalise=normalise, progress=progress)
-    elif lab is None:
-        raise ConfigError("solve: a lab is needed with a precomputed map (the map does not hold mounting rules)")
-    check_map_matches(omap, lab)
+    lab, omap = map_for(map_or_trials, lab, weights=weights, normalise=normalise, progress=progress)
     return solve_layout(omap, lab, cameras, **options)
+
+
+def map_for(
+    map_or_trials,
+    lab: Lab | None = None,
+    *,
+    weights=None,
+    normalise: bool | None = None,
+    progress: Progress | None = None,
+    source: str = "the map",
+) -> tuple[Lab, OcclusionMap]:
+    """The lab and the map a layout is solved or scored on.
+
+    A map made earlier is checked against ``lab`` (which it needs: a map holds no
+    mounting rules); trials are mapped, on ``lab`` or on :func:`default_lab` around them.
+    ``source`` names the map in errors.
+    """
+    if isinstance(map_or_trials, OcclusionMap):
+        if lab is None:
+            raise ConfigError("solve: a lab is needed with a precomputed map (the map does not hold mounting rules)")
+        check_map_matches(map_or_trials, lab, source)
+        return lab, map_or_trials
+    trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
+    lab = lab if lab is not None else default_lab(trials)
+    return lab, occlusion_map(trials, lab, weights=weights, normalise=normalise, progress=progress)
 
 
 def check_map_matches(omap: OcclusionMap, lab: Lab, source: str = "the map") -> None:

@@ -1,0 +1,52 @@
+"""Where a command's outputs go: a results folder written as one set, or one picture."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ..errors import ConfigError
+
+#: The file names camplace writes into a results folder (any command): in an existing
+#: folder these belong to the previous run's set and are replaced as a unit; every other
+#: entry (a user's notes.txt) is carried over untouched.
+OWNED_NAMES = (
+    "map.png", "occlusion.npz", "lab-default.yaml", "layout.yaml", "report.html", "plan.png",
+    "comparison.json", "bars.png", "map-*.png", "seeing-*.png",
+)
+
+LAB_DEFAULT = "lab-default.yaml"
+
+
+def results(out):
+    """``with results(out) as s:``: a results folder replaced as a unit on success."""
+    from ..io.atomic import output_set
+
+    return output_set(out, OWNED_NAMES)
+
+
+def lab_default_text(lab) -> str:
+    from ..io.lab import dump_lab
+
+    return "# camplace default lab, derived from the recorded movement: edit and pass with --lab\n" + dump_lab(lab)
+
+
+def check_picture_path(out, flag: str = "--out") -> Path:
+    """Refuse, before any work, a picture path matplotlib cannot write: a folder, a
+    missing folder, an unknown suffix."""
+    path = Path(os.fspath(out))
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    suffix = path.suffix[1:].lower()
+    if path.is_dir():
+        raise ConfigError(f"{flag}: {path} is a folder; expected a picture file name such as {path / 'picture.png'}")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{flag}: {path}: the folder {parent} does not exist; expected a picture file in an existing folder")
+    if suffix not in kinds:
+        raise ConfigError(
+            f"{flag}: {path}: {'no suffix' if not suffix else repr('.' + suffix)} is not a picture type matplotlib writes; "
+            f"expected one of {', '.join('.' + k for k in ('png', 'pdf', 'svg') if k in kinds)} (or {', '.join('.' + k for k in sorted(kinds) if k not in ('png', 'pdf', 'svg'))})"
+        )
+    return path

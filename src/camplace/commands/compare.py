@@ -1,0 +1,143 @@
+"""``camplace compare``: layouts side by side on the same trials."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from .. import __version__
+from ..model import Lab, Trial
+from ._inputs import DEFAULT_LAB_WORDS, default_lab_note, lab_words, read_lab, read_map, read_trials, trial_words, with_volume
+from ._outputs import LAB_DEFAULT, lab_default_text, results
+from .options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
+
+#: What ``run_compare`` writes into ``out`` (NAME: each layout's name as a file-name part).
+OUTPUTS = ("report.html", "comparison.json", "map-NAME.png", "seeing-NAME.png", "bars.png", "plan.png", LAB_DEFAULT)
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    """What :func:`run_compare` did: the :class:`~camplace.comparison.Comparison`, its
+    JSON-ready ``summary`` (as written to ``comparison.json``, with ``outputs``), the
+    mapping and prediction time ``elapsed`` [s], ``notes`` (the default lab, a room grown
+    to hold the cameras) and the files ``written``."""
+
+    comparison: object
+    lab: Lab
+    trials: tuple[Trial, ...]
+    summary: dict
+    elapsed: float
+    notes: tuple[str, ...] = ()
+    written: tuple[Path, ...] = field(default_factory=tuple)
+
+
+def run_compare(
+    layouts: Sequence,
+    trials: Sequence,
+    *,
+    lab=None,
+    map_file=None,
+    select: TrialSelection = TrialSelection(),
+    mapping: MapOptions = MapOptions(),
+    score: ScoreOptions = ScoreOptions(),
+    predict: VisibilityOptions = VisibilityOptions(),
+    out=None,
+    progress=None,
+) -> CompareResult:
+    """What ``camplace compare`` does: score every layout on one map and predict its
+    drop-out; given ``out``, write ``report.html``, ``comparison.json`` and the figures
+    (``map-NAME.png``, ``seeing-NAME.png``, ``bars.png``, ``plan.png``, and
+    ``lab-default.yaml``) as one set.
+
+    Parameters
+    ----------
+    layouts : sequence of path or Layout
+        Layout files (from ``camplace solve``, or lab files whose cameras are the layout).
+    trials : sequence of path or Trial
+        The recordings.
+    lab : path, Lab or None
+        The lab; None for a default lab around the movement, grown to hold the cameras.
+    map_file : path or OcclusionMap, optional
+        A map made earlier with the same lab.
+    select, mapping, score, predict
+        Trial selection; map options; scoring options; visibility options.
+    out : path, optional
+        Results folder, replaced as a unit.
+    progress : callable(done, total, what), optional
+        Called as frames are mapped.
+    """
+    from ..comparison import compare
+
+    labo = read_lab(lab)
+    if labo is not None:
+        labo = with_volume(labo, mapping, lab)
+    omap = read_map(map_file, labo) if map_file is not None else None
+    loaded = read_trials(trials, labo, select)
+    if labo is not None:
+        score.check_for(labo)
+    t0 = time.perf_counter()
+    comparison = compare(
+        layouts, loaded, labo, omap=omap, **predict.visibility_kwargs(), **score.evaluate_kwargs(),
+        weights=mapping.weights, normalise=mapping.normalise, progress=progress,
+    )
+    elapsed = time.perf_counter() - t0
+    used = comparison.lab
+    notes = ((default_lab_note(used),) if used.is_default else ()) + tuple(comparison.notes)
+    table = {
+        "layouts": ", ".join(_layout_words(layouts)),
+        "lab": lab_words(lab, used) if lab is not None else DEFAULT_LAB_WORDS,
+        "trials": ", ".join(trial_words(trials)),
+        **select.report(),
+        "merge margin [°]": f"{comparison.visibility[0].merge_margin_deg:.4g}",
+        "field of view [°]": predict.fov if predict.fov is not None else "unlimited",
+        "merged pairs lose": "both markers" if predict.lost == "both" else "the farther marker only",
+        "map": _map_words(map_file) or f"computed from the trials ({comparison.omap.n_cones:,} cones)",
+        "camplace": __version__,
+    }
+    summary = comparison.summary()
+    written = ()
+    if out is not None:
+        summary, written = write_compare_outputs(out, comparison, table, mapping.scale)
+    return CompareResult(comparison, used, tuple(loaded), summary, elapsed, notes, written)
+
+
+def _layout_words(layouts) -> list[str]:
+    import os
+
+    from ..model import Layout
+
+    return [l.name if isinstance(l, Layout) else os.fspath(l) for l in layouts]
+
+
+def _map_words(map_file) -> str | None:
+    import os
+
+    from ..model import OcclusionMap
+
+    if map_file is None:
+        return None
+    return "given" if isinstance(map_file, OcclusionMap) else os.fspath(map_file)
+
+
+def write_compare_outputs(out, comparison, inputs: dict, scale: str) -> tuple[dict, tuple[Path, ...]]:
+    """The results folder of ``compare``, written as one set; returns the summary (with
+    the final paths under ``outputs``) and the files written."""
+    from ..comparison import comparison_figures, file_stem
+    from ..report import compare_report
+
+    figs = comparison_figures(comparison, scale=scale)
+    html = compare_report(comparison, figures=figs, inputs=inputs)
+    with results(out) as s:
+        written = {"report": str(s.final("report.html")), "summary": str(s.final("comparison.json"))}
+        for key, png in figs.items():
+            kind, _, name = key.partition(":")
+            written[key] = str(s.write_bytes(f"{kind}-{file_stem(name)}.png" if name else f"{kind}.png", png))
+        s.write_text("report.html", html)
+        summary = comparison.summary() | {"outputs": written}
+        s.write_text("comparison.json", json.dumps(summary, indent=1) + "\n")
+        if comparison.lab.is_default:
+            s.write_text(LAB_DEFAULT, lab_default_text(comparison.lab))
+    return summary, tuple(s.final(n) for n in s.names)

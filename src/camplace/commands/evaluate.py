@@ -1,0 +1,49 @@
+"""``camplace evaluate``: score a layout the user gives."""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Sequence
+
+from ._inputs import map_inputs
+from .options import MapOptions, ScoreOptions, TrialSelection
+from .solve import SolveResult, report_inputs, write_solve_outputs
+
+
+def run_evaluate(
+    layout,
+    trials: Sequence = (),
+    *,
+    lab=None,
+    map_file=None,
+    select: TrialSelection = TrialSelection(),
+    mapping: MapOptions = MapOptions(),
+    score: ScoreOptions = ScoreOptions(),
+    out=None,
+    progress=None,
+) -> SolveResult:
+    """What ``camplace evaluate`` does: score ``layout`` (a layout file, a lab file whose
+    cameras are the layout, or a Layout) on the map of the trials (or ``map_file``) and,
+    given ``out``, write the same set of files as :func:`~camplace.commands.run_solve`.
+
+    The result's ``layout.solver`` holds the summed score, the separations and the
+    pairs closer than the minimum (``violations``).
+    """
+    from ..io.layout import load_layout
+    from ..model import Layout
+    from ..optimise import evaluate_layout
+
+    inputs, omap = map_inputs(trials, lab, map_file, select, mapping, progress)
+    score.check_for(inputs.lab)
+    given = layout if isinstance(layout, Layout) else load_layout(layout, inputs.lab)
+    t0 = time.perf_counter()
+    scored = evaluate_layout(given, omap, inputs.lab, **score.evaluate_kwargs())
+    elapsed = time.perf_counter() - t0
+    table = report_inputs(lab, inputs.lab, omap, select, map_file)
+    if not isinstance(layout, Layout):
+        table = table | {"layout": os.fspath(layout)}
+    written = ()
+    if out is not None:
+        written = write_solve_outputs(out, omap, inputs.lab, scored, table, f"camplace: layout {scored.name}", mapping.scale)
+    return SolveResult(inputs.lab, inputs.trials, omap, scored, elapsed, table, inputs.notes, written)

@@ -1,0 +1,82 @@
+"""``camplace map``: occlusion maps of a lab's surfaces from trials."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from ..model import Lab, OcclusionMap, Trial
+from ._inputs import load_inputs
+from ._outputs import LAB_DEFAULT, lab_default_text, results
+from .options import MapOptions, TrialSelection
+
+#: What ``run_map`` writes into ``out``.
+OUTPUTS = ("occlusion.npz", "map.png", LAB_DEFAULT)
+
+
+@dataclass(frozen=True)
+class MapResult:
+    """What :func:`run_map` did.
+
+    ``elapsed`` [s] is the mapping time; ``written`` the files put in ``out`` (empty
+    without ``out``); ``notes`` what the user should be told (a default lab was used).
+    """
+
+    lab: Lab
+    trials: tuple[Trial, ...]
+    omap: OcclusionMap
+    elapsed: float
+    notes: tuple[str, ...] = ()
+    written: tuple[Path, ...] = field(default_factory=tuple)
+
+
+def run_map(
+    trials: Sequence,
+    *,
+    lab=None,
+    select: TrialSelection = TrialSelection(),
+    mapping: MapOptions = MapOptions(),
+    out=None,
+    progress=None,
+) -> MapResult:
+    """What ``camplace map`` does: map the trials and, given ``out``, write the folder.
+
+    Parameters
+    ----------
+    trials : sequence of path or Trial
+        C3D files (or trials already read).
+    lab : path, Lab or None
+        The lab; None for a default lab around the movement (``notes`` says so and
+        ``lab-default.yaml`` is written).
+    select, mapping
+        Which frames and markers; weights, normalisation, volume and picture scale.
+    out : path, optional
+        Results folder: ``occlusion.npz``, ``map.png`` (and ``lab-default.yaml``),
+        replacing the previous set as a unit.
+    progress : callable(done, total, what), optional
+        Called as frames are mapped.
+    """
+    from ..pipeline import occlusion_map
+
+    inputs = load_inputs(trials, lab, select, mapping)
+    t0 = time.perf_counter()
+    omap = occlusion_map(list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, progress=progress)
+    elapsed = time.perf_counter() - t0
+    written = ()
+    if out is not None:
+        written = write_map_outputs(out, omap, inputs.lab, mapping.scale)
+    return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes, written)
+
+
+def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:
+    from ..io.mapfile import save_map
+    from ..plots import plot_map
+
+    with results(out) as s:
+        save_map(omap, s.path("occlusion.npz"))
+        plot_map(omap, s.path("map.png"), scale=scale)
+        if lab.is_default:
+            s.write_text(LAB_DEFAULT, lab_default_text(lab))
+    return tuple(s.final(n) for n in s.names)

@@ -1,0 +1,331 @@
+"""The options of the commands, as small frozen dataclasses.
+
+Each field is named after its command-line flag (``--min-separation`` is
+``min_separation``) and every check says the flag, so a notebook and the command line
+get the same one-line errors.  Defaults and choices come from the module that owns them
+(:data:`camplace.plots.SCALES`, :data:`camplace.visibility.LOST_RULES`,
+:data:`camplace.io.lab.SEPARATION_MEASURES`): a field left None takes the owner's
+default, or the lab's setting where the lab has one.  This module imports nothing
+heavy (the command line's parser reads it).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+from ..errors import ConfigError
+
+
+def scales() -> tuple[str, ...]:
+    """The map picture's gray scales (:data:`camplace.plots.SCALES`)."""
+    from ..plots import SCALES
+
+    return SCALES
+
+
+def lost_rules() -> tuple[str, ...]:
+    """What a merged pair loses (:data:`camplace.visibility.LOST_RULES`)."""
+    from ..visibility import LOST_RULES
+
+    return LOST_RULES
+
+
+def separation_measures() -> tuple[str, ...]:
+    """How camera separation is measured (:data:`camplace.io.lab.SEPARATION_MEASURES`)."""
+    from ..io.lab import SEPARATION_MEASURES
+
+    return SEPARATION_MEASURES
+
+#: How many next-best layouts ``solve`` reports by default, and at most: each one is
+#: another MILP solve with a cut, so the bound keeps a typo (``--alternatives 300``)
+#: from running for hours.
+DEFAULT_ALTERNATIVES = 3
+MAX_ALTERNATIVES = 20
+
+#: At most this many candidate positions (mountable area / spacing squared): beyond it the
+#: candidate arrays and the MILP take more memory and time than a workstation has.
+MAX_CANDIDATES = 200_000
+
+#: The candidate statistics, as :data:`camplace.optimise.STATISTICS` (imported lazily:
+#: that module loads SciPy, which the command line's ``--help`` must not).
+STATISTICS = ("mean", "max", "mean+max")
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def parse_frames(text: str | None):
+    """``START:STOP:STEP`` (Python slice meaning, any part may be empty) -> triple."""
+    if text is None:
+        return None
+    parts = text.split(":")
+    if not 1 <= len(parts) <= 3:
+        raise ConfigError(f"--frames: {text!r} is not START:STOP:STEP; expected e.g. 0:300:2 or ::5")
+    try:
+        values = [int(p) if p.strip() else None for p in parts]
+    except ValueError:
+        raise ConfigError(f"--frames: {text!r} is not START:STOP:STEP; expected integers, e.g. 0:300:2") from None
+    if len(values) == 1:  # a single number means "the first N frames"
+        values = [None, values[0], None]
+    values += [None] * (3 - len(values))
+    if values[2] is not None and values[2] <= 0:
+        raise ConfigError(f"--frames: step {values[2]} must be a positive integer")
+    return tuple(values)
+
+
+def frames_text(frames) -> str:
+    """A frame selection as the user would type it (``0:10:2``; ``all`` for None)."""
+    if frames is None:
+        return "all"
+    start, stop, step = frames
+    if start is None and step is None and stop is not None:
+        return str(stop)
+    text = ":".join("" if v is None else str(v) for v in (start, stop, step))
+    return text[:-1] if step is None else text
+
+
+def _globs(value, flag: str) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if isinstance(value, str):
+        value = value.split(",")
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise ConfigError(f"{flag}: {value!r} is not a list of label globs; expected e.g. ('LASI', 'R*')") from None
+    if not all(isinstance(g, str) for g in items):
+        raise ConfigError(f"{flag}: {value!r} is not a list of label globs; expected strings")
+    return tuple(g.strip() for g in items if g.strip())
+
+
+def _whole(value, flag: str, lo: int, hi: int | None = None) -> int:
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= lo and (hi is None or value <= hi)
+    if not ok:
+        span = f">= {lo}" if hi is None else f"from {lo} to {hi}"
+        raise ConfigError(f"{flag}: {value!r} is not allowed; expected a whole number {span}")
+    return int(value)
+
+
+def _real(value, flag: str, expected: str, ok) -> float | None:
+    if value is None:
+        return None
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{flag}: {value!r} is not a number; expected {expected}") from None
+    if isinstance(value, bool) or not (math.isfinite(x) and ok(x)):
+        raise ConfigError(f"{flag}: {value!r} is not allowed; expected {expected}")
+    return x
+
+
+def _choice(value, flag: str, choices: Sequence[str], *, optional: bool = False):
+    if value is None and optional:
+        return None
+    if value not in choices:
+        raise ConfigError(f"{flag}: {value!r} is not allowed; expected one of {', '.join(choices)}")
+    return value
+
+
+def _set(obj, name: str, value) -> None:
+    object.__setattr__(obj, name, value)
+
+
+# ----------------------------------------------------------------------------- options
+
+
+@dataclass(frozen=True)
+class TrialSelection:
+    """Which frames and markers of every trial file to use (``--frames``, ``--include``,
+    ``--exclude``); empty means the lab's selection (else everything).
+
+    ``frames`` is ``(start, stop, step)`` with Python slice meaning (any part None) or
+    the text ``"START:STOP:STEP"``; ``include`` / ``exclude`` are marker label globs.
+    """
+
+    frames: tuple | str | None = None
+    include: tuple[str, ...] = ()
+    exclude: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        frames = self.frames
+        if isinstance(frames, str):
+            frames = parse_frames(frames)
+        elif frames is not None:
+            try:
+                frames = tuple(frames)
+            except TypeError:
+                frames = None, None, None, None  # rejected below
+            ok = len(frames) == 3 and all(v is None or (isinstance(v, numbers.Integral) and not isinstance(v, bool)) for v in frames)
+            if not ok or (frames[2] is not None and frames[2] <= 0):
+                raise ConfigError(f"--frames: {self.frames!r} is not allowed; expected (start, stop, step), whole numbers or None, step > 0")
+            frames = tuple(None if v is None else int(v) for v in frames)
+        _set(self, "frames", frames)
+        _set(self, "include", _globs(self.include, "--include"))
+        _set(self, "exclude", _globs(self.exclude, "--exclude"))
+
+    def report(self) -> dict:
+        """The selection as the report's inputs table shows it."""
+        return {
+            "frames": frames_text(self.frames),
+            "markers": f"include {','.join(self.include) or 'all'}; exclude {','.join(self.exclude) or 'none'}",
+        }
+
+
+@dataclass(frozen=True)
+class MapOptions:
+    """How trials make a map and how it is drawn (``--trial-weights``, ``--normalise``,
+    ``--volume``, ``--scale``).
+
+    ``weights``: one per trial, or trial-name glob -> weight (None: the lab's, else 1);
+    ``normalise``: divide each trial's counts by its frames (None: the lab's setting);
+    ``volume``: also map the capture volume's surfaces; ``scale``: gray scale of the
+    picture, one of :data:`camplace.plots.SCALES` (None: the first, linear as in the
+    paper).
+    """
+
+    weights: Sequence[float] | Mapping[str, float] | None = None
+    normalise: bool | None = None
+    volume: bool = False
+    scale: str | None = None
+
+    def __post_init__(self):
+        _set(self, "scale", _choice(scales()[0] if self.scale is None else self.scale, "--scale", scales()))
+        if isinstance(self.weights, Mapping):
+            _set(self, "weights", dict(self.weights))
+        elif self.weights is not None:
+            _set(self, "weights", tuple(self.weights))
+
+
+@dataclass(frozen=True)
+class ScoreOptions:
+    """How candidate positions are laid out and layouts scored (``--spacing``,
+    ``--statistic``, ``--separation``, ``--min-separation``); None: the lab's setting.
+
+    ``spacing`` [m] > 0; ``statistic`` one of :data:`STATISTICS` (None: the first,
+    mean); ``separation`` one of
+    :data:`camplace.io.lab.SEPARATION_MEASURES`; ``min_separation`` [degrees] in [0, 180].
+    """
+
+    spacing: float | None = None
+    statistic: str | None = None
+    separation: str | None = None
+    min_separation: float | None = None
+
+    def __post_init__(self):
+        _set(self, "spacing", _real(self.spacing, "--spacing", "a candidate spacing > 0 [m]", lambda x: x > 0))
+        _set(self, "statistic", _choice(STATISTICS[0] if self.statistic is None else self.statistic, "--statistic", STATISTICS))
+        _choice(self.separation, "--separation", separation_measures(), optional=True)
+        _set(
+            self, "min_separation",
+            _real(self.min_separation, "--min-separation", "an angle from 0 to 180 [degrees]", lambda x: 0 <= x <= 180),
+        )
+
+    def check_for(self, lab) -> None:
+        """Refuse a spacing that would make more than :data:`MAX_CANDIDATES` candidates
+        on ``lab``'s mountable surfaces (before anything is allocated)."""
+        spacing = lab.mounting.spacing if self.spacing is None else self.spacing
+        area = mountable_area(lab)
+        n = area / spacing**2
+        if n > MAX_CANDIDATES:
+            flag = "--spacing" if self.spacing is not None else f"{lab.source or 'the lab'}: mounting.spacing"
+            raise ConfigError(
+                f"{flag}: {spacing:g} m would make about {n:,.0f} candidate positions on {area:.0f} m² of mountable "
+                f"surface; at most {MAX_CANDIDATES:,} allowed, expected a spacing of at least {math.sqrt(area / MAX_CANDIDATES):.3f} m"
+            )
+
+    def evaluate_kwargs(self) -> dict:
+        """Keyword arguments of :func:`camplace.optimise.evaluate_layout`."""
+        return {
+            "spacing": self.spacing, "statistic": self.statistic,
+            "separation": self.separation, "min_separation_deg": self.min_separation,
+        }
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    """The request to the optimiser (``--cameras``, ``--keep``, ``--solver``,
+    ``--time-limit``, ``--alternatives``).
+
+    ``cameras``: total number, kept ones included (>= 1); ``keep``: names or globs of lab
+    cameras that stay; ``solver``: a cvxpy MILP solver (None: HiGHS); ``time_limit`` [s]
+    > 0; ``alternatives``: next-best distinct layouts to report, 0 to
+    :data:`MAX_ALTERNATIVES`.
+    """
+
+    cameras: int
+    keep: tuple[str, ...] = ()
+    solver: str | None = None
+    time_limit: float | None = None
+    alternatives: int = DEFAULT_ALTERNATIVES
+
+    def __post_init__(self):
+        _whole(self.cameras, "--cameras", 1)
+        _whole(self.alternatives, "--alternatives", 0, MAX_ALTERNATIVES)
+        _set(self, "keep", _globs(self.keep, "--keep"))
+        _set(self, "time_limit", _real(self.time_limit, "--time-limit", "a time > 0 [s]", lambda x: x > 0))
+        if self.solver is not None and not isinstance(self.solver, str):
+            raise ConfigError(f"--solver: {self.solver!r} is not a solver name; expected e.g. HIGHS")
+
+
+@dataclass(frozen=True)
+class VisibilityOptions:
+    """How ``compare`` predicts drop-out (``--marker``, ``--merge-margin-deg``,
+    ``--merge-margin-px``, ``--resolution``, ``--fov``, ``--lost``); see
+    :func:`camplace.visibility.visibility`.
+
+    ``marker``: the marker the bar graph follows (None: the one lost most);
+    ``merge_margin_deg`` [degrees] or ``merge_margin_px`` [pixels] with ``resolution``
+    [pixels] and ``fov`` [degrees]; ``lost`` one of :data:`camplace.visibility.LOST_RULES`
+    (None: the first, both).
+    """
+
+    marker: str | None = None
+    merge_margin_deg: float | None = None
+    merge_margin_px: float | None = None
+    resolution: float | None = None
+    fov: float | None = None
+    lost: str | None = None
+
+    def __post_init__(self):
+        _set(self, "lost", _choice(lost_rules()[0] if self.lost is None else self.lost, "--lost", lost_rules()))
+
+    def visibility_kwargs(self) -> dict:
+        """Keyword arguments of :func:`camplace.comparison.compare`."""
+        return {
+            "marker": self.marker, "merge_margin_deg": self.merge_margin_deg, "merge_margin_px": self.merge_margin_px,
+            "resolution_px": self.resolution, "fov_deg": self.fov, "lost": self.lost,
+        }
+
+
+def mountable_area(lab) -> float:
+    """Area of the surfaces cameras may be mounted on [m²], within the height band: the
+    lab's ``mounting.surfaces``, else the room's four walls."""
+    from ..model import AXES, VOLUME_PREFIX, horizontal_axes
+
+    k = AXES.index(lab.up)
+    h = list(horizontal_axes(lab.up))
+    names = tuple(lab.mounting.surfaces) or tuple(f"{AXES[a]}_{end}" for a in h for end in ("min", "max"))
+    total = 0.0
+    for name in names:
+        box = lab.room
+        if name.startswith(VOLUME_PREFIX):
+            box, name = lab.volume, name[len(VOLUME_PREFIX):]
+        if box is None:
+            continue
+        size = box.size
+        if name in ("floor", "ceiling"):
+            total += float(size[h[0]] * size[h[1]])
+            continue
+        axis = AXES.index(name[0]) if name[:1] in AXES else -1
+        if axis not in h:
+            continue
+        other = h[1] if axis == h[0] else h[0]
+        height = float(size[k])
+        if lab.mounting.height is not None:
+            lo, hi = lab.mounting.height
+            height = max(0.0, min(hi, height) - max(lo, 0.0))
+        total += float(size[other]) * height
+    return total

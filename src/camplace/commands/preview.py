@@ -1,0 +1,74 @@
+"""``camplace preview``: draw a lab config before any trial is mapped."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from ..model import Lab, OcclusionMap
+from ._inputs import read_lab
+from ._outputs import check_picture_path
+from .options import ScoreOptions
+
+#: Cell side of the blank preview map [m], at least: the picture needs no finer grid.
+PREVIEW_CELL = 0.05
+
+
+@dataclass(frozen=True)
+class PreviewResult:
+    """What :func:`run_preview` did: the lab, the candidate positions (a
+    :class:`~camplace.optimise.Candidates` on a blank map), the picture ``written`` and
+    the time ``elapsed`` [s], reading included."""
+
+    lab: Lab
+    candidates: object
+    elapsed: float
+    written: Path | None = None
+
+
+def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
+    """A coarse lab and an all-zero map of its room: what candidates are built on before
+    any trial is mapped."""
+    import numpy as np
+
+    from ..model import SurfaceMap
+
+    coarse = replace(lab, cell=max(lab.cell, PREVIEW_CELL), map_volume=False)
+    surfaces = coarse.surfaces()
+    blank = OcclusionMap(
+        surfaces={s.name: SurfaceMap(s, np.zeros(s.shape, np.int64), np.zeros(s.shape)) for s in surfaces},
+        trials=(), marker_radius=lab.marker_radius, n_cones=0, up=lab.up, room=lab.room, volume=lab.volume,
+    )
+    return coarse, blank
+
+
+def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult:
+    """What ``camplace preview`` does: the room, capture volume, mountable regions with
+    their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones
+    and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
+    from ..optimise import build_candidates
+    from ..plots import plot_map
+
+    t0 = time.perf_counter()
+    score = ScoreOptions(spacing=spacing)
+    if out is not None:
+        check_picture_path(out)
+    labo = read_lab(lab)
+    if labo is None:
+        from ..errors import ConfigError
+
+        raise ConfigError("preview: no lab given; expected a lab file (--lab LAB.yaml)")
+    score.check_for(labo)
+    coarse, blank = blank_map(labo)
+    cands = build_candidates(blank, coarse, score.spacing)
+    if out is not None:
+        name = labo.name or (os.fspath(lab) if not isinstance(lab, Lab) else "lab")
+        plot_map(
+            # every camera the lab lists is an existing one: drawn solid
+            blank, out, cameras=[replace(c, kept=True) for c in labo.cameras],
+            candidates=(cands.position, [cands.surface_of(i) for i in range(cands.n)]),
+            zones=labo.mounting.exclude, title=f"lab preview: {name}",
+        )
+    return PreviewResult(labo, cands, time.perf_counter() - t0, None if out is None else Path(os.fspath(out)))

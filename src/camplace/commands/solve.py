@@ -1,0 +1,133 @@
+"""``camplace solve``: recommend where K cameras go."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from .. import __version__
+from ..model import Lab, Layout, OcclusionMap, Trial
+from ._inputs import lab_words, map_inputs
+from ._outputs import LAB_DEFAULT, lab_default_text, results
+from .options import MapOptions, ScoreOptions, SolveOptions, TrialSelection
+
+#: What ``run_solve`` and ``run_evaluate`` write into ``out``.
+OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html", LAB_DEFAULT)
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """What :func:`run_solve` (or :func:`~camplace.commands.run_evaluate`) did.
+
+    ``layout`` the recommended (or scored) layout, its ``solver`` dict holding status,
+    objective, gap, alternatives...; ``elapsed`` [s] the solve (or scoring) time;
+    ``inputs`` the report's inputs table; ``trials`` empty when a map file was given.
+    """
+
+    lab: Lab
+    trials: tuple[Trial, ...]
+    omap: OcclusionMap
+    layout: Layout
+    elapsed: float
+    inputs: dict
+    notes: tuple[str, ...] = ()
+    written: tuple[Path, ...] = field(default_factory=tuple)
+
+
+def report_inputs(lab_arg, lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg) -> dict:
+    """The inputs table of a solve or evaluate report."""
+    import os
+
+    inputs = {
+        "lab": lab.source or "default lab around the recorded movement",
+        "trials": ", ".join(t[1] or t[0] for t in omap.trials),
+        **select.report(),
+        "map cell [m]": next(iter(omap.surfaces.values())).surface.cell,
+        "cones": f"{omap.n_cones:,}",
+        "normalised": omap.normalised,
+        "camplace": __version__,
+    }
+    if map_arg is not None:
+        inputs["map"] = os.fspath(map_arg) if not isinstance(map_arg, OcclusionMap) else "given"
+    return inputs
+
+
+def run_solve(
+    trials: Sequence = (),
+    *,
+    request: SolveOptions,
+    lab=None,
+    map_file=None,
+    select: TrialSelection = TrialSelection(),
+    mapping: MapOptions = MapOptions(),
+    score: ScoreOptions = ScoreOptions(),
+    out=None,
+    progress=None,
+) -> SolveResult:
+    """What ``camplace solve`` does: map (or read a map), solve, and given ``out`` write
+    ``layout.yaml``, ``report.html``, ``map.png``, ``plan.png``, ``occlusion.npz`` (and
+    ``lab-default.yaml``) as one set.
+
+    Parameters
+    ----------
+    trials : sequence of path or Trial
+        C3D files; none when ``map_file`` is given.
+    request : SolveOptions
+        Cameras, kept ones, solver, time limit, alternatives.
+    lab : path, Lab or None
+        The lab (needed with ``map_file``); None for a default lab around the movement.
+    map_file : path or OcclusionMap, optional
+        A map from ``camplace map`` instead of the trials.
+    select, mapping, score
+        Trial selection; map options; candidate spacing, statistic and separation.
+    out : path, optional
+        Results folder, replaced as a unit.
+    progress : callable(done, total, what), optional
+        Called as frames are mapped.
+    """
+    from ..optimise import solve_layout
+
+    inputs, omap = map_inputs(trials, lab, map_file, select, mapping, progress)
+    score.check_for(inputs.lab)
+    t0 = time.perf_counter()
+    layout = solve_layout(
+        omap, inputs.lab, request.cameras, keep=request.keep, min_separation_deg=score.min_separation,
+        separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
+        time_limit=request.time_limit, alternatives=request.alternatives,
+    )
+    elapsed = time.perf_counter() - t0
+    table = report_inputs(lab, inputs.lab, omap, select, map_file)
+    written = ()
+    if out is not None:
+        written = write_solve_outputs(out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale)
+    return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, inputs.notes, written)
+
+
+def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str) -> tuple[Path, ...]:
+    """The results folder of ``solve`` and ``evaluate``, written as one set."""
+    from ..io.layout import save_layout
+    from ..io.mapfile import save_map
+    from ..optimise import build_candidates
+    from ..plots import plot_map, plot_top_view
+    from ..report import png_bytes, solve_report
+
+    cands = build_candidates(omap, lab, layout.solver.get("spacing"), statistic=layout.solver.get("statistic", "mean"))
+    cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]
+    figs = {
+        "map": png_bytes(
+            plot_map(omap, cameras=layout.cameras, candidates=(cands.position, cand_surfaces), zones=lab.mounting.exclude, scale=scale)
+        ),
+        "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
+    }
+    html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title)
+    with results(out) as s:
+        s.write_bytes("map.png", figs["map"])
+        s.write_bytes("plan.png", figs["plan"])
+        save_map(omap, s.path("occlusion.npz"))
+        save_layout(layout, s.path("layout.yaml"), lab, inputs)
+        s.write_text("report.html", html)
+        if lab.is_default:
+            s.write_text(LAB_DEFAULT, lab_default_text(lab))
+    return tuple(s.final(n) for n in s.names)
