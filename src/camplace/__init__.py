@@ -11,6 +11,12 @@ Everything the command line does is available from here::
     trial = camplace.load_trial("walk01.c3d", lab)
     omap = camplace.occlusion_map([trial], lab)
 
+and each command whole, results folder included (``camplace.run_solve``,
+``camplace.run_compare``... with their option types, from :mod:`camplace.commands`)::
+
+    result = camplace.run_solve(["walk01.c3d"], lab="configs/gait-lab.yaml",
+                                request=camplace.SolveOptions(cameras=3), out="results")
+
 Heavy modules (numba, cvxpy, matplotlib, ezc3d) are imported only when first used.
 """
 
@@ -66,6 +72,19 @@ _EXPORTS = {
     "observed_contributions": "camplace.comparison",
     "plot_visibility_bars": "camplace.plots",
     "plot_observed_bars": "camplace.plots",
+    # the commands layer: what each command does, results folder included
+    "run_map": "camplace.commands",
+    "run_solve": "camplace.commands",
+    "run_evaluate": "camplace.commands",
+    "run_compare": "camplace.commands",
+    "run_masks": "camplace.commands",
+    "run_info": "camplace.commands",
+    "run_preview": "camplace.commands",
+    "TrialSelection": "camplace.commands",
+    "MapOptions": "camplace.commands",
+    "ScoreOptions": "camplace.commands",
+    "SolveOptions": "camplace.commands",
+    "VisibilityOptions": "camplace.commands",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -325,6 +325,15 @@ def output_set(out, owned: Iterable[str] = ()):
     try:
         yield s
         s.commit()
+    except OSError as exc:
+        staging = s.staging
+        s.discard()
+        name = os.fspath(exc.filename) if exc.filename is not None else ""
+        if staging is not None and name.startswith(os.fspath(staging) + os.sep):
+            # the user knows the folder they asked for, not the staging one beside it
+            final = os.fspath(s.final(name[len(os.fspath(staging)) + 1:]))
+            raise OSError(exc.errno, exc.strerror, final) from None
+        raise
     except BaseException:
         s.discard()
         raise
