@@ -360,3 +360,36 @@ def test_an_interrupted_solve_is_never_a_mix(trials, tmp_path):
     assert code == 143 and err.strip().splitlines()[-1] == "camplace: interrupted"
     assert _snapshot(out) == before
     assert _siblings(out) == [] and _hidden(out) == []
+
+
+def test_the_working_directory_is_written_in_place(tmp_path, monkeypatch):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "map.png").write_bytes(b"old")
+    (out / "lab-default.yaml").write_bytes(b"old lab")
+    (out / "notes.txt").write_bytes(b"mine")
+    monkeypatch.chdir(out)
+    with output_set(".", ("*.png", "lab-default.yaml")) as s:
+        s.write_bytes("map.png", b"new")
+        assert s.in_place and s.staging.parent == out
+        assert (out / "map.png").read_bytes() == b"old"  # nothing changes before the commit
+    assert _snapshot(out) == {"map.png": b"new", "notes.txt": b"mine"}
+    assert _hidden(out) == [] and _siblings(out) == []
+    assert Path.cwd() == out and s.final("map.png") == Path(".") / "map.png"
+
+
+def test_in_place_when_the_folder_cannot_be_swapped(tmp_path, monkeypatch):
+    monkeypatch.setattr(atomic, "_swappable", lambda out: False)
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "a.png").write_bytes(b"old")
+    dead = tmp_path / "res" / f".camplace-staging-{_dead_pid()}"  # an earlier in-place run, killed
+    dead.mkdir()
+    with pytest.raises(RuntimeError):
+        with output_set(out, ("*.png",)) as s:
+            s.write_bytes("a.png", b"new")
+            raise RuntimeError("stopped")
+    assert _snapshot(out) == {"a.png": b"old"} and _hidden(out) == []
+    with output_set(out, ("*.png",)) as s:
+        s.write_bytes("b.png", b"new")
+    assert _snapshot(out) == {"b.png": b"new"}

@@ -104,17 +104,20 @@ def read_map(map_arg, lab: Lab | None) -> OcclusionMap:
     return map_for(omap, lab, source=source)[1]
 
 
-def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mapping: MapOptions, progress):
+def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mapping: MapOptions, score, progress):
     """Lab, map and trials for ``solve`` and ``evaluate``: the map read with ``--map``
-    (then no trials are read), else computed from the trials."""
+    (then no trials are read), else computed from the trials.  The candidate spacing is
+    checked against the lab before any mapping."""
     from ..pipeline import map_for
 
     if map_arg is not None:
         lab = read_lab(lab_arg)
         omap = read_map(map_arg, lab)
+        score.check_for(lab)
         return Inputs(lab=lab, trials=(), notes=()), omap
     if not trials:
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
     inputs = load_inputs(trials, lab_arg, select, mapping)
+    score.check_for(inputs.lab)
     _, omap = map_for(list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, progress=progress)
     return inputs, omap

@@ -78,6 +78,10 @@ def run_compare(
     loaded = read_trials(trials, labo, select)
     if labo is not None:
         score.check_for(labo)
+    elif score.spacing is not None and loaded:
+        from ..pipeline import default_lab
+
+        score.check_for(default_lab(loaded))  # the room compare makes, before it grows to hold the cameras
     t0 = time.perf_counter()
     comparison = compare(
         layouts, loaded, labo, omap=omap, **predict.visibility_kwargs(), **score.evaluate_kwargs(),

@@ -34,13 +34,12 @@ def run_evaluate(
     from ..model import Layout
     from ..optimise import evaluate_layout
 
-    inputs, omap = map_inputs(trials, lab, map_file, select, mapping, progress)
-    score.check_for(inputs.lab)
+    inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
     given = layout if isinstance(layout, Layout) else load_layout(layout, inputs.lab)
     t0 = time.perf_counter()
     scored = evaluate_layout(given, omap, inputs.lab, **score.evaluate_kwargs())
     elapsed = time.perf_counter() - t0
-    table = report_inputs(lab, inputs.lab, omap, select, map_file)
+    table = report_inputs(inputs.lab, omap, select, map_file)
     if not isinstance(layout, Layout):
         table = table | {"layout": os.fspath(layout)}
     written = ()

@@ -9,7 +9,7 @@ from typing import Sequence
 
 from .. import __version__
 from ..model import Lab, Layout, OcclusionMap, Trial
-from ._inputs import lab_words, map_inputs
+from ._inputs import map_inputs
 from ._outputs import LAB_DEFAULT, lab_default_text, results
 from .options import MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
@@ -36,7 +36,7 @@ class SolveResult:
     written: tuple[Path, ...] = field(default_factory=tuple)
 
 
-def report_inputs(lab_arg, lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg) -> dict:
+def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg) -> dict:
     """The inputs table of a solve or evaluate report."""
     import os
 
@@ -89,8 +89,7 @@ def run_solve(
     """
     from ..optimise import solve_layout
 
-    inputs, omap = map_inputs(trials, lab, map_file, select, mapping, progress)
-    score.check_for(inputs.lab)
+    inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
     t0 = time.perf_counter()
     layout = solve_layout(
         omap, inputs.lab, request.cameras, keep=request.keep, min_separation_deg=score.min_separation,
@@ -98,7 +97,7 @@ def run_solve(
         time_limit=request.time_limit, alternatives=request.alternatives,
     )
     elapsed = time.perf_counter() - t0
-    table = report_inputs(lab, inputs.lab, omap, select, map_file)
+    table = report_inputs(inputs.lab, omap, select, map_file)
     written = ()
     if out is not None:
         written = write_solve_outputs(out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale)

@@ -99,6 +99,11 @@ def clear_stale(out) -> None:
     """
     out = Path(out)
     parent = out.parent if str(out.parent) else Path(".")
+    with contextlib.suppress(OSError):
+        for entry in os.scandir(out):  # left by a run that wrote in place
+            m = re.match(r"^\.camplace-staging-([0-9]+)$", entry.name)
+            if m and not _pid_alive(int(m[1])):
+                _remove_tree(Path(entry.path))
     try:
         entries = list(os.scandir(parent))
     except OSError:
@@ -113,6 +118,21 @@ def clear_stale(out) -> None:
                 os.rename(path, out)
                 continue
         _remove_tree(path)
+
+
+def _swappable(out: Path) -> bool:
+    """Whether the folder ``out`` can be replaced by a sibling: its parent is writable,
+    on the same file system, and no one is inside it (the working directory of this
+    process: swapping it would leave the shell in a deleted folder)."""
+    try:
+        st, pst = out.stat(), out.parent.stat()
+        cwd = Path(os.getcwd()).resolve()
+    except OSError:
+        return False
+    real = out.resolve()
+    if cwd == real or real in cwd.parents:
+        return False
+    return st.st_dev == pst.st_dev and os.access(out.parent, os.W_OK | os.X_OK)
 
 
 def _libc_exchange():
@@ -191,6 +211,12 @@ class OutputSet:
     SIGINT, SIGTERM, a full disk) removes its staging folder; one killed outright leaves
     it, and the next run on the same ``out`` removes it (:func:`clear_stale`).
 
+    Where ``out`` cannot be swapped (it is the working directory, its parent is not
+    writable or is another file system) the files are staged inside ``out`` and renamed
+    in one by one, with SIGINT and SIGTERM held until the last: each file is whole and
+    an interrupt cannot split the set, but a run killed outright in those milliseconds
+    can.
+
     Parameters
     ----------
     out : str or os.PathLike
@@ -205,6 +231,7 @@ class OutputSet:
         self.owned = tuple(owned)
         self.names: list[str] = []
         self.staging: Path | None = None
+        self.in_place = False
         self.committed = False
 
     # -- writing
@@ -215,15 +242,22 @@ class OutputSet:
         out = self.out
         if os.path.lexists(out) and not out.is_dir():
             raise ConfigError(f"{out}: exists and is not a folder; expected a folder for the outputs (--out)")
-        if out.is_symlink():  # swap the folder it points to, keep the link
+        if out.is_symlink() or out.name in ("", ".", ".."):  # swap the folder itself, keep a link
             self.out = out = Path(os.path.realpath(out))
         parent = out.parent
-        parent.mkdir(parents=True, exist_ok=True)
-        clear_stale(out)
-        staging = parent / f".{out.name}.camplace-staging-{os.getpid()}"
-        _remove_tree(staging)
-        staging.mkdir()
-        if out.is_dir():
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            clear_stale(out)
+            self.in_place = out.is_dir() and not _swappable(out)
+            if self.in_place:
+                staging = out / f".camplace-staging-{os.getpid()}"
+            else:
+                staging = parent / f".{out.name}.camplace-staging-{os.getpid()}"
+            _remove_tree(staging)
+            staging.mkdir()
+        except OSError as exc:
+            raise OSError(exc.errno, f"cannot write a results folder there ({exc.strerror or exc})", os.fspath(self.given)) from None
+        if out.is_dir() and not self.in_place:
             with contextlib.suppress(OSError):
                 os.chmod(staging, stat.S_IMODE(out.stat().st_mode))
         self.staging = staging
@@ -286,10 +320,25 @@ class OutputSet:
     def _remove_old(self, staging: Path) -> None:
         _remove_tree(staging)
 
+    def _commit_in_place(self, staging: Path) -> None:
+        """Where the folder cannot be swapped: rename the files in one by one (each
+        atomic, SIGINT and SIGTERM held until the last), then drop the previous set's
+        other files."""
+        with signals_deferred():
+            for name in self.names:
+                os.replace(staging / name, self.out / name)
+            for entry in os.scandir(self.out):
+                if entry.name not in self.names and self._is_owned(entry.name) and not entry.is_dir(follow_symlinks=False):
+                    os.unlink(entry.path)
+            self.committed = True
+        _remove_tree(staging)
+
     def commit(self) -> list[Path]:
         """Put the set in place (see the class docstring); returns the final paths."""
         staging = self._ensure_staging()
-        if self.out.is_dir():
+        if self.in_place:
+            self._commit_in_place(staging)
+        elif self.out.is_dir():
             self._keep_foreign(staging)
             with signals_deferred():
                 self._exchange(staging)
