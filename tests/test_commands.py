@@ -206,6 +206,13 @@ def test_option_defaults_come_from_their_owners():
     assert f"default: {SCALES[0]}," in helps["scale"] and f"the lab's, {SEPARATION_MEASURES[0]})" in helps["separation"]
     assert f"(default: {STATISTICS[0]})" in helps["statistic"] and f"{LOST_RULES[0]} (default)" in helps["lost"]
     assert f"0 to {opts.MAX_ALTERNATIVES} (default {opts.DEFAULT_ALTERNATIVES})" in helps["alternatives"]
+    from camplace.model import Box, Lab, Mounting
+    from camplace.optimise.milp import DEFAULT_SOLVER
+
+    lab = Lab(room=Box([0, 0, 0], [1, 1, 1]))
+    assert f"(default: the lab's, {lab.min_separation_deg:g})" in helps["min_separation"]
+    assert f"(default: the lab's, {Mounting().spacing:g})" in helps["spacing"]
+    assert f"(default: {DEFAULT_SOLVER})" in helps["solver"]
 
 
 def test_frames_text_round_trips():

@@ -74,8 +74,6 @@ def test_a_set_replaces_the_previous_one_and_keeps_the_users_files(tmp_path):
     out.mkdir()
     for name, data in {"map.png": b"old map", "layout.yaml": b"old layout", "lab-default.yaml": b"old lab", "notes.txt": b"mine"}.items():
         (out / name).write_bytes(data)
-    (out / "sub").mkdir()
-    (out / "sub" / "deep.txt").write_bytes(b"deep")
     (out / "link").symlink_to("notes.txt")
     os.chmod(out, 0o750)
     owned = ("map.png", "layout.yaml", "lab-default.yaml")
@@ -84,8 +82,7 @@ def test_a_set_replaces_the_previous_one_and_keeps_the_users_files(tmp_path):
         s.write_bytes("layout.yaml", b"new layout")
     # the old lab-default.yaml belonged to the previous set: it goes with it
     assert _snapshot(out) == {
-        "map.png": b"new map", "layout.yaml": b"new layout", "notes.txt": b"mine",
-        "sub/deep.txt": b"deep", "link": ("link", "notes.txt"),
+        "map.png": b"new map", "layout.yaml": b"new layout", "notes.txt": b"mine", "link": ("link", "notes.txt"),
     }
     assert (out / "notes.txt").stat().st_nlink == 1  # the old folder and its link are gone
     assert oct(out.stat().st_mode & 0o777) == oct(0o750)
@@ -360,6 +357,19 @@ def test_an_interrupted_solve_is_never_a_mix(trials, tmp_path):
     assert code == 143 and err.strip().splitlines()[-1] == "camplace: interrupted"
     assert _snapshot(out) == before
     assert _siblings(out) == [] and _hidden(out) == []
+
+
+def test_a_folder_with_folders_of_the_users_is_written_in_place(tmp_path):
+    out = tmp_path / "res"
+    (out / "sub").mkdir(parents=True)
+    (out / "sub" / "deep.txt").write_bytes(b"deep")
+    (out / "map.png").write_bytes(b"old")
+    inode = out.stat().st_ino
+    with output_set(out, ("*.png",)) as s:
+        s.write_bytes("map.png", b"new")
+        assert s.in_place
+    assert _snapshot(out) == {"map.png": b"new", "sub/deep.txt": b"deep"}
+    assert out.stat().st_ino == inode and _hidden(out) == [] and _siblings(out) == []
 
 
 def test_the_working_directory_is_written_in_place(tmp_path, monkeypatch):

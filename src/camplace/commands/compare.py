@@ -12,7 +12,7 @@ from .. import __version__
 from ..model import Lab, Trial
 from ._inputs import DEFAULT_LAB_WORDS, default_lab_note, lab_words, read_lab, read_map, read_trials, trial_words, with_volume
 from ._outputs import LAB_DEFAULT, lab_default_text, results
-from .options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
+from .options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
 
 #: What ``run_compare`` writes into ``out`` (NAME: each layout's name as a file-name part).
 OUTPUTS = ("report.html", "comparison.json", "map-NAME.png", "seeing-NAME.png", "bars.png", "plan.png", LAB_DEFAULT)
@@ -97,7 +97,7 @@ def run_compare(
         **select.report(),
         "merge margin [°]": f"{comparison.visibility[0].merge_margin_deg:.4g}",
         "field of view [°]": predict.fov if predict.fov is not None else "unlimited",
-        "merged pairs lose": "both markers" if predict.lost == "both" else "the farther marker only",
+        "merged pairs lose": "both markers" if predict.lost == lost_rules()[0] else "the farther marker only",
         "map": _map_words(map_file) or f"computed from the trials ({comparison.omap.n_cones:,} cones)",
         "camplace": __version__,
     }

@@ -11,7 +11,7 @@ from .. import __version__
 from ..model import Lab, Layout, OcclusionMap, Trial
 from ._inputs import map_inputs
 from ._outputs import LAB_DEFAULT, lab_default_text, results
-from .options import MapOptions, ScoreOptions, SolveOptions, TrialSelection
+from .options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
 OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html", LAB_DEFAULT)
@@ -112,7 +112,7 @@ def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, input
     from ..plots import plot_map, plot_top_view
     from ..report import png_bytes, solve_report
 
-    cands = build_candidates(omap, lab, layout.solver.get("spacing"), statistic=layout.solver.get("statistic", "mean"))
+    cands = build_candidates(omap, lab, layout.solver.get("spacing"), statistic=layout.solver.get("statistic", STATISTICS[0]))
     cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]
     figs = {
         "map": png_bytes(

@@ -135,6 +135,26 @@ def _swappable(out: Path) -> bool:
     return st.st_dev == pst.st_dev and os.access(out.parent, os.W_OK | os.X_OK)
 
 
+#: A folder with more entries than this of the user's is more than a results folder:
+#: its files are renamed in one by one instead of linked into a new folder.
+MAX_CARRIED = 1000
+
+
+def _plain_folder(out: Path, owned) -> bool:
+    """Whether the user's entries of ``out`` are a few files (no folders of their own):
+    then a new folder holding links to them can replace it.  A folder that holds the
+    user's own folders is written in place, so that no folder of theirs is re-created."""
+    n = 0
+    with os.scandir(out) as it:
+        for entry in it:
+            if any(fnmatch.fnmatchcase(entry.name, pat) for pat in owned):
+                continue
+            n += 1
+            if n > MAX_CARRIED or entry.is_dir(follow_symlinks=False):
+                return False
+    return True
+
+
 def _libc_exchange():
     """``renameat2`` from the C library, or None where it does not exist."""
     if not sys.platform.startswith("linux"):
@@ -212,7 +232,8 @@ class OutputSet:
     it, and the next run on the same ``out`` removes it (:func:`clear_stale`).
 
     Where ``out`` cannot be swapped (it is the working directory, its parent is not
-    writable or is another file system) the files are staged inside ``out`` and renamed
+    writable or is another file system) or should not be (it holds folders of the
+    user's, or more than :data:`MAX_CARRIED` of their files) the files are staged inside ``out`` and renamed
     in one by one, with SIGINT and SIGTERM held until the last: each file is whole and
     an interrupt cannot split the set, but a run killed outright in those milliseconds
     can.
@@ -248,7 +269,7 @@ class OutputSet:
         try:
             parent.mkdir(parents=True, exist_ok=True)
             clear_stale(out)
-            self.in_place = out.is_dir() and not _swappable(out)
+            self.in_place = out.is_dir() and not (_swappable(out) and _plain_folder(out, self.owned))
             if self.in_place:
                 staging = out / f".camplace-staging-{os.getpid()}"
             else:
@@ -259,7 +280,10 @@ class OutputSet:
             raise OSError(exc.errno, f"cannot write a results folder there ({exc.strerror or exc})", os.fspath(self.given)) from None
         if out.is_dir() and not self.in_place:
             with contextlib.suppress(OSError):
-                os.chmod(staging, stat.S_IMODE(out.stat().st_mode))
+                st = out.stat()
+                os.chmod(staging, stat.S_IMODE(st.st_mode))
+                if (st.st_uid, st.st_gid) != (os.geteuid(), os.getegid()):
+                    os.chown(staging, st.st_uid, st.st_gid)  # the folder keeps its owner (when we may)
         self.staging = staging
         return staging
 
