@@ -231,8 +231,9 @@ class ScoreOptions:
         n = area / spacing**2
         if n > MAX_CANDIDATES:
             flag = "--spacing" if self.spacing is not None else f"{lab.source or 'the lab'}: mounting.spacing"
+            count = f"{n:,.0f}" if n < 1e9 else f"{n:.2g}"
             raise ConfigError(
-                f"{flag}: {spacing:g} m would make about {n:,.0f} candidate positions on {area:.0f} m² of mountable "
+                f"{flag}: {spacing:g} m would make about {count} candidate positions on {area:.0f} m² of mountable "
                 f"surface; at most {MAX_CANDIDATES:,} allowed, expected a spacing of at least {math.sqrt(area / MAX_CANDIDATES):.3f} m"
             )
 
@@ -291,6 +292,13 @@ class VisibilityOptions:
 
     def __post_init__(self):
         _set(self, "lost", _choice(lost_rules()[0] if self.lost is None else self.lost, "--lost", lost_rules()))
+        # the numbers fail here, before any mapping (visibility checks them again)
+        _real(self.merge_margin_deg, "--merge-margin-deg", "an angle >= 0 and < 90 [degrees]", lambda x: 0 <= x < 90)
+        _real(self.merge_margin_px, "--merge-margin-px", "a margin >= 0 [pixels]", lambda x: x >= 0)
+        _real(self.resolution, "--resolution", "a number of pixels > 0", lambda x: x > 0)
+        _real(self.fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360)
+        if self.marker is not None and not isinstance(self.marker, str):
+            raise ConfigError(f"--marker: {self.marker!r} is not a marker label; expected e.g. 'RHEE'")
 
     def visibility_kwargs(self) -> dict:
         """Keyword arguments of :func:`camplace.comparison.compare`."""
