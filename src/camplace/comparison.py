@@ -245,7 +245,7 @@ def compare(
     Comparison
     """
     from .optimise import evaluate_layout
-    from .pipeline import check_map_matches, default_lab, occlusion_map
+    from .pipeline import default_lab, map_for
 
     if isinstance(trials, Trial):
         trials = [trials]
@@ -269,10 +269,7 @@ def compare(
                     f"{source or layout.name}: camera {cam.name} at {[round(float(x), 3) for x in cam.position]} is outside "
                     f"the room of {lab.source or 'the lab'}; expected a point inside it"
                 )
-    if omap is None:
-        omap = occlusion_map(trials, lab, weights=weights, normalise=normalise, progress=progress)
-    else:
-        check_map_matches(omap, lab)
+    _, omap = map_for(trials if omap is None else omap, lab, weights=weights, normalise=normalise, progress=progress)
     scored = [
         evaluate_layout(
             layout, omap, lab, spacing=spacing, statistic=statistic, separation=separation, min_separation_deg=min_separation_deg

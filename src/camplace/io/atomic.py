@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fnmatch
+import functools
 import os
 import re
 import shutil
@@ -114,9 +115,10 @@ def clear_stale(out) -> None:
             continue
         path = Path(entry.path)
         if m["kind"] == "old" and not os.path.lexists(out):
+            # the only whole copy of the previous set: put it back, never remove it
             with contextlib.suppress(OSError):
                 os.rename(path, out)
-                continue
+            continue
         _remove_tree(path)
 
 
@@ -155,6 +157,7 @@ def _plain_folder(out: Path, owned) -> bool:
     return True
 
 
+@functools.lru_cache(maxsize=1)
 def _libc_exchange():
     """``renameat2`` from the C library, or None where it does not exist."""
     if not sys.platform.startswith("linux"):
@@ -233,10 +236,10 @@ class OutputSet:
 
     Where ``out`` cannot be swapped (it is the working directory, its parent is not
     writable or is another file system) or should not be (it holds folders of the
-    user's, or more than :data:`MAX_CARRIED` of their files) the files are staged inside ``out`` and renamed
-    in one by one, with SIGINT and SIGTERM held until the last: each file is whole and
-    an interrupt cannot split the set, but a run killed outright in those milliseconds
-    can.
+    user's, or more than :data:`MAX_CARRIED` of their files) the files are staged inside
+    ``out`` and renamed in one by one, with SIGINT and SIGTERM held until the last: each
+    file is whole and an interrupt cannot split the set, but a run killed outright in
+    those milliseconds can.
 
     Parameters
     ----------
