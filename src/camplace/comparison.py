@@ -19,6 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import schema
 from .errors import C3DError, ConfigError
 from .model import Box, Lab, Layout, OcclusionMap, Trial
 from .visibility import MIN_CAMERAS, Visibility, _label_index, visibility
@@ -207,9 +208,9 @@ def compare(
     merge_margin_px: float | None = None,
     resolution_px: float | None = None,
     fov_deg: float | None = None,
-    lost: str = "both",
+    lost: str = schema.default("--lost"),
     spacing: float | None = None,
-    statistic: str = "mean",
+    statistic: str = schema.default("--statistic"),
     separation: str | None = None,
     min_separation_deg: float | None = None,
     weights=None,
@@ -423,7 +424,7 @@ def file_stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "layout"
 
 
-def comparison_figures(comparison: Comparison, *, scale: str = "linear") -> dict[str, bytes]:
+def comparison_figures(comparison: Comparison, *, scale: str = schema.default("--scale")) -> dict[str, bytes]:
     """PNG bytes of the report's figures: ``plan``, ``bars`` (the chosen marker, every
     layout), and per layout ``map:NAME`` (its cameras on the occlusion map, computed once
     for all) and ``seeing:NAME`` (cameras seeing each marker, frame by frame)."""

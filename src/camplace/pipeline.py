@@ -12,6 +12,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from . import schema
 from .cones import cones_from_positions, count_pairs, overlap_warning
 from .errors import CamplaceWarning, ConfigError
 from .model import AXES, Box, Lab, Mounting, OcclusionMap, SurfaceMap, Trial, horizontal_axes
@@ -50,7 +51,7 @@ def _bounds(trials: Sequence[Trial]) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def default_lab(trials: Sequence[Trial], *, up: str = "z", cell: float = 0.01, marker_radius: float = 0.007) -> Lab:
+def default_lab(trials: Sequence[Trial], *, up: str = "z", cell: float = schema.default("grid.cell"), marker_radius: float = schema.default("markers.radius")) -> Lab:
     """A lab around the recorded movement, for when no lab file is given.
 
     The room reaches ``DEFAULT_WALL_MARGIN`` (3 m) beyond the movement horizontally; its

@@ -18,9 +18,10 @@ from typing import Sequence
 
 import numpy as np
 
+from . import schema
 from .model import AXES, VOLUME_PREFIX, Box, Camera, Lab, OcclusionMap, Zone, horizontal_axes
 
-SCALES = ("linear", "sqrt", "log")
+SCALES = schema.choices("--scale")
 
 
 def _fold(points: np.ndarray, name: str, box: Box, up: str) -> np.ndarray:
@@ -224,7 +225,7 @@ def plot_map(
     cameras: Sequence[Camera] = (),
     candidates=None,
     zones: Sequence[Zone] = (),
-    scale: str = "linear",
+    scale: str = schema.default("--scale"),
     title: str | None = None,
     dpi: int = 150,
 ):

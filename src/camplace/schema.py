@@ -28,7 +28,7 @@ __all__ = [
     "Field", "REQUIRED", "LAB_FIELDS", "LAYOUT_FIELDS", "OPTION_FIELDS",
     "field", "default", "choices", "keys", "required", "is_required",
     "MAX_FILE_BYTES", "MAX_DEPTH", "WARN_CELLS", "BYTES_PER_CELL", "MAX_CANDIDATES",
-    "BYTES_PER_CANDIDATE", "MAX_ALTERNATIVES", "check_option", "sections",
+    "BYTES_PER_CANDIDATE", "MAX_SOLVE_CANDIDATES", "MAX_ALTERNATIVES", "check_option", "sections",
 ]
 
 
@@ -127,6 +127,10 @@ MAX_CANDIDATES = 1_000_000
 #: Bytes per candidate held while they are built: position, mounting point, height,
 #: patch bounds, cost and sight line (about 20 numbers).
 BYTES_PER_CANDIDATE = 160
+
+#: Most candidate positions a solve takes on (mountable area / spacing squared, checked
+#: before mapping): beyond it the MILP needs more memory and time than a workstation has.
+MAX_SOLVE_CANDIDATES = 200_000
 
 #: Most alternative layouts reported (each one is a further solve).
 MAX_ALTERNATIVES = 20

@@ -2,10 +2,9 @@
 
 Each field is named after its command-line flag (``--min-separation`` is
 ``min_separation``) and every check says the flag, so a notebook and the command line
-get the same one-line errors.  Defaults and choices come from the module that owns them
-(:data:`camplace.plots.SCALES`, :data:`camplace.visibility.LOST_RULES`,
-:data:`camplace.io.lab.SEPARATION_MEASURES`): a field left None takes the owner's
-default, or the lab's setting where the lab has one.  This module imports nothing
+get the same one-line errors.  Defaults, choices and limits come from the config schema
+(:mod:`camplace.schema`): a field left None takes the schema's default, or the lab's
+setting where the lab has one.  This module imports nothing
 heavy (the command line's parser reads it).
 """
 
@@ -16,42 +15,35 @@ import numbers
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
+from .. import schema
 from ..errors import ConfigError
 
 
 def scales() -> tuple[str, ...]:
-    """The map picture's gray scales (:data:`camplace.plots.SCALES`)."""
-    from ..plots import SCALES
-
-    return SCALES
+    """The map picture's gray scales (the schema's ``--scale`` choices)."""
+    return schema.choices("--scale")
 
 
 def lost_rules() -> tuple[str, ...]:
-    """What a merged pair loses (:data:`camplace.visibility.LOST_RULES`)."""
-    from ..visibility import LOST_RULES
-
-    return LOST_RULES
+    """What a merged pair loses (the schema's ``--lost`` choices)."""
+    return schema.choices("--lost")
 
 
 def separation_measures() -> tuple[str, ...]:
-    """How camera separation is measured (:data:`camplace.io.lab.SEPARATION_MEASURES`)."""
-    from ..io.lab import SEPARATION_MEASURES
+    """How camera separation is measured (the schema's ``separation.measure`` choices)."""
+    return schema.choices("separation.measure")
 
-    return SEPARATION_MEASURES
 
 #: How many next-best layouts ``solve`` reports by default, and at most: each one is
-#: another MILP solve with a cut, so the bound keeps a typo (``--alternatives 300``)
-#: from running for hours.
-DEFAULT_ALTERNATIVES = 3
-MAX_ALTERNATIVES = 20
+#: a further solve.
+DEFAULT_ALTERNATIVES = schema.default("--alternatives")
+MAX_ALTERNATIVES = schema.MAX_ALTERNATIVES
 
-#: At most this many candidate positions (mountable area / spacing squared): beyond it the
-#: candidate arrays and the MILP take more memory and time than a workstation has.
-MAX_CANDIDATES = 200_000
+#: At most this many candidate positions (mountable area / spacing squared).
+MAX_CANDIDATES = schema.MAX_SOLVE_CANDIDATES
 
-#: The candidate statistics, as :data:`camplace.optimise.STATISTICS` (imported lazily:
-#: that module loads SciPy, which the command line's ``--help`` must not).
-STATISTICS = ("mean", "max", "mean+max")
+#: The candidate statistics.
+STATISTICS = schema.choices("--statistic")
 
 
 # ----------------------------------------------------------------------------- checks

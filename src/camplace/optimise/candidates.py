@@ -43,13 +43,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from camplace import schema
 from camplace.errors import ConfigError, InfeasibleError
 from camplace.model import AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, OcclusionMap, Surface, horizontal_axes, surface_names
 
 #: Weight of the patch maximum in the ``"mean+max"`` statistic.
 MAX_WEIGHT = 0.1
 
-STATISTICS = ("mean", "max", "mean+max")
+STATISTICS = schema.choices("--statistic")
 
 # Metres: lengths closer than this are equal (grid sizes, height-band edges).
 _LENGTH_TOL = 1e-9
@@ -105,8 +106,8 @@ class Candidates:
     direction: np.ndarray
     target: np.ndarray
     up: str = "z"
-    spacing: float = 0.1
-    statistic: str = "mean"
+    spacing: float = schema.default("mounting.spacing")
+    statistic: str = schema.default("--statistic")
 
     def __post_init__(self):
         n = len(np.asarray(self.cost))
@@ -334,7 +335,7 @@ def build_candidates(
     lab: Lab,
     spacing: float | None = None,
     *,
-    statistic: str = "mean",
+    statistic: str = schema.default("--statistic"),
     target: np.ndarray | None = None,
 ) -> Candidates:
     """Candidate camera positions on the mountable surfaces, with their occlusion cost.
@@ -441,7 +442,6 @@ def _check_candidate_count(omap, lab, names, spacing: float, key: str) -> None:
     ``schema.MAX_CANDIDATES`` (counted as :func:`_grid_1d` will make them, without overflow)."""
     import math
 
-    from camplace import schema
     from camplace.model import count_text, memory_text
 
     n = 0.0

@@ -27,6 +27,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
 from camplace.model import AXES, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes, surface_names, wall_names
 from camplace.optimise import separation as sep
@@ -57,7 +58,7 @@ def score_position(
     surface: str = "",
     *,
     spacing: float | None = None,
-    statistic: str = "mean",
+    statistic: str = schema.default("--statistic"),
     name: str = "camera",
 ) -> tuple[float, str, float]:
     """Occlusion cost of a camera at ``position`` [m]: the ``statistic`` over the
@@ -242,7 +243,7 @@ def solve_layout(
     min_separation_deg: float | None = None,
     separation: str | None = None,
     spacing: float | None = None,
-    statistic: str = "mean",
+    statistic: str = schema.default("--statistic"),
     solver: str | None = None,
     time_limit: float | None = None,
     alternatives: int = 0,
@@ -477,7 +478,7 @@ def evaluate_layout(
     lab: Lab,
     *,
     spacing: float | None = None,
-    statistic: str = "mean",
+    statistic: str = schema.default("--statistic"),
     separation: str | None = None,
     min_separation_deg: float | None = None,
 ) -> Layout:

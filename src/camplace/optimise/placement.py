@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import sparse
 
+from camplace import schema
 from camplace.errors import CamplaceError, ConfigError, InfeasibleError
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import Candidates
@@ -398,8 +399,8 @@ def place(
     cameras: int,
     *,
     fixed: Fixed | None = None,
-    measure: str = "azimuth",
-    min_separation_deg: float = 45.0,
+    measure: str = schema.default("separation.measure"),
+    min_separation_deg: float = schema.default("separation.min_deg"),
     solver: str | None = None,
     time_limit: float | None = None,
     tie_tolerance: float = 1e-6,

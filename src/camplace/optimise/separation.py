@@ -29,10 +29,12 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
+from camplace import schema
+
 #: Degrees: separations within this of the minimum count as equal to it (allowed).
 ANGLE_TOL = 1e-7
 
-MEASURES = ("azimuth", "3d")
+MEASURES = schema.choices("separation.measure")
 
 
 def circular_difference(a: np.ndarray, b: np.ndarray, period: float = 360.0) -> np.ndarray:

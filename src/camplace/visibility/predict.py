@@ -14,6 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
+from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Lab, Layout, Trial
 from camplace.visibility.result import Visibility
@@ -58,7 +59,7 @@ def merge_margin_rad(margin_deg: float | None = None, margin_px: float | None = 
 #: centroid right) or ``"far"`` (only the farther: an optimistic bound for cameras whose
 #: blob fitting recovers the nearer, mostly visible marker).  A hidden marker (its disc
 #: entirely behind a nearer one) is lost under both rules.
-LOST_RULES = ("both", "far")
+LOST_RULES = schema.choices("--lost")
 
 
 def _check_lost(lost) -> None:
