@@ -157,3 +157,18 @@ def test_check_layout_against_a_lab_found_later():
     assert str(exc.value).startswith("l.yaml: cameras[0].surface: 'z_max' is not a surface of a Z-up room")
     good = parse_layout({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "ceiling"}]}, "l.yaml")
     assert check_layout(good, LAB, "l.yaml") is good
+
+
+def test_compare_without_a_lab_checks_layout_surfaces_against_the_default_lab(tmp_path):
+    """A layout read before its lab is known (``compare`` without ``--lab``) is checked
+    once the default lab is made: a Y-up wall name in a Z-up room is a one-line error."""
+    from pathlib import Path
+
+    import camplace
+    from camplace.comparison import compare
+
+    trial = camplace.load_trial(Path(__file__).parents[1] / "examples" / "trials" / "walk01.c3d")
+    p = tmp_path / "current.yaml"
+    p.write_text("cameras:\n  - {name: a, position: [0, 0, 2.5], surface: z_max}\n")
+    with pytest.raises(ConfigError, match=r"current.yaml: cameras\[0\].surface: 'z_max' is not a surface of a Z-up room"):
+        compare([p], [trial])

@@ -261,6 +261,10 @@ def compare(
         lab, note = _room_holding(default_lab(trials), loaded)
         if note:
             notes.append(note)
+        from .io.layout import check_layout
+
+        for layout, source in zip(loaded, sources):  # read before their lab was known
+            check_layout(layout, lab, source)
     else:
         for layout, source in zip(loaded, sources):
             outside = ~lab.room.contains(layout.positions, tol=1e-9)
