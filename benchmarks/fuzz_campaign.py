@@ -1,0 +1,136 @@
+"""Hostile-input campaign: many seeded mutations of C3D, lab and layout files, bad flags and
+special files, run through camplace's command line in separate driver processes.
+
+    python benchmarks/fuzz_campaign.py                       # the repo's generated files only
+    python benchmarks/fuzz_campaign.py --real ../shared/data/c3d -n 100
+    python benchmarks/fuzz_campaign.py --case c3d-params-ff 3 walk01.c3d --workdir /tmp/case
+
+Prints a table of mutator x outcome counts, the total and the wall time, then each distinct
+failure once (grouped by mutator, outcome and the last line of standard error, numbers
+left out) with a command that reproduces it.  The mutators, the harness and the outcome
+classes are in ``tests/fuzzing.py``.  Real files (``--real``) are read where they are and
+their mutated copies written in a temporary folder, never in the repository.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+
+import fuzzing  # noqa: E402  (tests/fuzzing.py: mutators and harness)
+
+
+def real_files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.suffix.lower() == ".c3d" and p.is_file()}
+
+
+def build(n: int, seed0: int, real: dict[str, bytes], n_yaml: int) -> list[fuzzing.Case]:
+    """``n`` cases per C3D mutator (sources taken in turn), ``n_yaml`` per YAML mutator and role."""
+    inputs = fuzzing.read_inputs()
+    trials = {k: v for k, v in inputs.items() if k.endswith(".c3d")} | real
+    names = list(trials)
+    cases = []
+    for i, mutator in enumerate(fuzzing.C3D_MUTATORS):
+        for k in range(n):
+            src = names[(i + k) % len(names)]
+            cases.append(fuzzing.c3d_case(mutator, seed0 + k, src, trials[src]))
+    labs = [k for k in inputs if k.endswith(".yaml")]
+    for i, mutator in enumerate(fuzzing.YAML_MUTATORS):
+        for k in range(n_yaml):
+            src = labs[(i + k) % len(labs)]
+            cases.append(fuzzing.yaml_case(mutator, seed0 + k, src, inputs[src], role="lab"))
+        for k in range(max(1, n_yaml // 3)):
+            cases.append(fuzzing.yaml_case(mutator, seed0 + k, "layout", fuzzing.FAST_LAYOUT, role="layout"))
+    return cases + fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases()
+
+
+def signature(r: fuzzing.Result) -> tuple[str, str, str]:
+    last = next((ln for ln in reversed(r.stderr.strip().splitlines()) if ln.strip()), r.detail)
+    last = re.sub(r"/[^\s:'\"]+", "PATH", last)
+    last = re.sub(r"\d+(\.\d+)?(e[-+]?\d+)?", "N", last)
+    return (r.case.mutator, r.outcome, last.strip()[:160])
+
+
+def reproducer(r: fuzzing.Result, real: str | None) -> str:
+    real_opt = f" --real {real}" if real else ""
+    return (f"python benchmarks/fuzz_campaign.py{real_opt} --case {r.case.mutator} {r.case.seed} '{r.case.source}'"
+            f"   # or: cd {r.folder} && camplace {' '.join(r.case.argv)}")
+
+
+def one_case(mutator: str, seed: int, source: str, real: dict[str, bytes]) -> fuzzing.Case:
+    inputs = fuzzing.read_inputs() | real
+    if mutator in fuzzing.C3D_MUTATORS:
+        return fuzzing.c3d_case(mutator, seed, source, inputs[source])
+    if mutator in fuzzing.YAML_MUTATORS:
+        name, _, role = source.partition(" as ")
+        data = fuzzing.FAST_LAYOUT if name == "layout" else inputs[name]
+        return fuzzing.yaml_case(mutator, seed, name, data, role=role or "lab")
+    for case in fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases():
+        if case.mutator == mutator:
+            return case
+    raise SystemExit(f"unknown mutator {mutator!r}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("-n", type=int, default=30, help="cases per C3D mutator (default 30)")
+    ap.add_argument("--yaml", type=int, default=None, help="cases per YAML mutator (default: n)")
+    ap.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    ap.add_argument("--real", metavar="DIR", help="also mutate copies of the real C3D files in DIR")
+    ap.add_argument("--timeout", type=float, default=fuzzing.DEFAULT_TIMEOUT, help="per case [s]")
+    ap.add_argument("--memory-gb", type=float, default=4.0, help="address-space limit of the driver [GB]")
+    ap.add_argument("--workdir", help="keep the case folders here (default: a temporary folder)")
+    ap.add_argument("--json", help="write every result to this file")
+    ap.add_argument("--case", nargs=3, metavar=("MUTATOR", "SEED", "SOURCE"), help="rebuild and run one case")
+    args = ap.parse_args(argv)
+
+    real = real_files(Path(args.real)) if args.real else {}
+    if args.real and not real:
+        raise SystemExit(f"{args.real}: no .c3d files there")
+    if args.case:
+        cases = [one_case(args.case[0], int(args.case[1]), args.case[2], real)]
+    else:
+        cases = build(args.n, args.seed, real, args.yaml if args.yaml is not None else args.n)
+    for c in cases:
+        c.timeout = min(c.timeout, args.timeout)
+    workdir = Path(args.workdir or tempfile.mkdtemp(prefix="camplace-fuzz-"))
+    print(f"{len(cases)} cases in {workdir}", file=sys.stderr, flush=True)
+
+    def progress(done, total, r):
+        if done % 100 == 0 or done == total:
+            print(f"  {done}/{total} cases, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+
+    t0 = time.perf_counter()
+    results = fuzzing.run_cases(cases, workdir, memory=int(args.memory_gb * 1024**3), progress=progress)
+    wall = time.perf_counter() - t0
+    print(fuzzing.format_table(results, wall))
+    groups: dict[tuple, list[fuzzing.Result]] = {}
+    for r in results:
+        if not r.accepted:
+            groups.setdefault(signature(r), []).append(r)
+    if groups:
+        print(f"\n{len(groups)} distinct failures:")
+    for (mutator, outcome, last), rs in sorted(groups.items()):
+        print(f"\n- [{outcome}] {mutator} x{len(rs)}: {last}\n  {reproducer(rs[0], args.real)}")
+    if len(cases) == 1:
+        print("\n" + results[0].report(30))
+    if args.json:
+        Path(args.json).write_text(json.dumps([
+            {"mutator": r.case.mutator, "seed": r.case.seed, "source": r.case.source, "argv": r.case.argv,
+             "outcome": r.outcome, "rc": r.rc, "seconds": round(r.seconds, 3), "detail": r.detail,
+             "stderr_tail": r.stderr.strip().splitlines()[-5:], "folder": r.folder}
+            for r in results
+        ], indent=1))
+    return 0 if not groups else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
