@@ -53,10 +53,19 @@ def build(n: int, seed0: int, real: dict[str, bytes], n_yaml: int) -> list[fuzzi
 
 
 def signature(r: fuzzing.Result) -> tuple[str, str, str]:
-    last = next((ln for ln in reversed(r.stderr.strip().splitlines()) if ln.strip()), r.detail)
+    """What makes two failures the same: mutator, outcome and the exception (for a
+    traceback) or the last stderr line, with file names, paths and numbers left out."""
+    lines = [ln.strip() for ln in r.stderr.strip().splitlines() if ln.strip()]
+    excs = [ln for ln in lines if re.match(r"^[A-Za-z_][\w.]*(Error|Exception|Interrupt)\b", ln)]
+    last = (excs[-1] if excs else lines[-1] if lines else r.detail) if r.outcome != "timeout" else r.detail
+    named = set(r.case.files) | {a for a in r.case.argv if Path(a).suffix in (".c3d", ".yaml", ".png", ".npz")}
+    for name in sorted(named, key=len, reverse=True):
+        last = last.replace(name, "FILE")
     last = re.sub(r"/[^\s:'\"]+", "PATH", last)
     last = re.sub(r"\d+(\.\d+)?(e[-+]?\d+)?", "N", last)
-    return (r.case.mutator, r.outcome, last.strip()[:160])
+    last = re.sub(r"N\.? ?[KMGTPE]iB", "N bytes", last)
+    last = re.sub(r"\(supported formats: .*", "", last)
+    return (r.case.mutator.split("-m-")[0], r.outcome, last[:120])
 
 
 def reproducer(r: fuzzing.Result, real: str | None) -> str:
@@ -79,6 +88,20 @@ def one_case(mutator: str, seed: int, source: str, real: dict[str, bytes]) -> fu
     raise SystemExit(f"unknown mutator {mutator!r}")
 
 
+def report(results: list[fuzzing.Result], wall: float | None, real: str | None) -> dict:
+    """Print the table and each distinct failure once; the failures grouped."""
+    print(fuzzing.format_table(results, wall))
+    groups: dict[tuple, list[fuzzing.Result]] = {}
+    for r in results:
+        if not r.accepted:
+            groups.setdefault(signature(r), []).append(r)
+    if groups:
+        print(f"\n{len(groups)} distinct failures:")
+    for (mutator, outcome, last), rs in sorted(groups.items()):
+        print(f"\n- [{outcome}] {mutator} x{len(rs)}: {last}\n  {reproducer(rs[0], real)}")
+    return groups
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("-n", type=int, default=30, help="cases per C3D mutator (default 30)")
@@ -89,9 +112,19 @@ def main(argv=None) -> int:
     ap.add_argument("--memory-gb", type=float, default=4.0, help="address-space limit of the driver [GB]")
     ap.add_argument("--workdir", help="keep the case folders here (default: a temporary folder)")
     ap.add_argument("--json", help="write every result to this file")
+    ap.add_argument("--from-json", metavar="FILE", help="print the table and failures of a saved run (--json) again")
     ap.add_argument("--case", nargs=3, metavar=("MUTATOR", "SEED", "SOURCE"), help="rebuild and run one case")
     args = ap.parse_args(argv)
 
+    if args.from_json:
+        saved = json.loads(Path(args.from_json).read_text())
+        results = [
+            fuzzing.Result(fuzzing.Case(d["mutator"], d["seed"], d["argv"], source=d["source"]), d["outcome"], d["rc"],
+                           d["seconds"], "\n".join(d["stderr_tail"]), d["detail"], d["folder"])
+            for d in saved
+        ]
+        report(results, None, args.real)
+        return 0
     real = real_files(Path(args.real)) if args.real else {}
     if args.real and not real:
         raise SystemExit(f"{args.real}: no .c3d files there")
@@ -111,15 +144,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     results = fuzzing.run_cases(cases, workdir, memory=int(args.memory_gb * 1024**3), progress=progress)
     wall = time.perf_counter() - t0
-    print(fuzzing.format_table(results, wall))
-    groups: dict[tuple, list[fuzzing.Result]] = {}
-    for r in results:
-        if not r.accepted:
-            groups.setdefault(signature(r), []).append(r)
-    if groups:
-        print(f"\n{len(groups)} distinct failures:")
-    for (mutator, outcome, last), rs in sorted(groups.items()):
-        print(f"\n- [{outcome}] {mutator} x{len(rs)}: {last}\n  {reproducer(rs[0], args.real)}")
+    groups = report(results, wall, args.real)
     if len(cases) == 1:
         print("\n" + results[0].report(30))
     if args.json:

@@ -650,7 +650,8 @@ def yaml_case(mutator: str, seed: int, source_name: str, source: bytes, *, role:
         files["lab.yaml"] = FAST_LAB
         argv = ["evaluate", name, trial, "--lab", "lab.yaml", "--frames", "::20", "--out", "out", "-q"]
     files[name] = data
-    names = (name,) + ((dotted,) if dotted else ()) + keys[-1:]
+    # the file, its key path, or the key itself when it is a word (not ``x`` or ``z``)
+    names = (name,) + ((dotted,) if dotted else ()) + tuple(k for k in keys[-1:] if len(k) >= 3)
     return Case(mutator, seed, argv, files, names=names, source=f"{source_name} as {role}")
 
 

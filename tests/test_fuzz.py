@@ -255,7 +255,7 @@ def _same_run(name: str, got: bytes, ref: bytes) -> bool:
         import io
 
         a, b = np.load(io.BytesIO(got), allow_pickle=False), np.load(io.BytesIO(ref), allow_pickle=False)
-        return sorted(a.files) == sorted(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files)
+        return sorted(a.files) == sorted(b.files) and all(np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f") for k in a.files)
     return got == ref or _TIME.sub(b"T", got) == _TIME.sub(b"T", ref)
 
 
@@ -272,9 +272,10 @@ def solve_sets(tmp_path_factory):
 
 
 def _state(folder: Path, old: dict, new: dict) -> str:
-    """``old``, ``new`` or a description of the mix the folder holds (the user's file apart)."""
-    files = _files(folder)
-    files.pop(USER_FILE, None)
+    """``old``, ``new`` or a description of the mix of camplace's files the folder holds
+    (the user's file and leftovers apart)."""
+    # names of neither set are leftovers, judged by _leftovers
+    files = {k: v for k, v in _files(folder).items() if k in old or k in new}
     if files == old:
         return "old"
     if files.keys() != new.keys():
@@ -355,7 +356,7 @@ def _interrupt(tmp_path, solve_sets, sig: signal.Signals, when: str):
     return work, old, new, where
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("when", ["writing", pytest.param("early", marks=pytest.mark.slow), pytest.param("late", marks=pytest.mark.slow)])
 def test_interrupted_solve_leaves_one_complete_set(tmp_path, solve_sets, sig, when):
     work, old, new, where = _interrupt(tmp_path, solve_sets, sig, when)
