@@ -558,6 +558,8 @@ class Result:
             f"[{self.outcome}] {self.case.describe()}\n"
             f"    rc={self.rc} after {self.seconds:.1f} s {self.detail}\n"
             f"    folder: {self.folder}\n"
+            f"    rerun: python benchmarks/fuzz_campaign.py --case {self.case.mutator} {self.case.seed} '{self.case.source}'"
+            + (" --real ../shared/data/c3d" if "/" in self.case.source else "") + "\n"
             f"    stderr: {tail}"
         )
 

@@ -6,8 +6,9 @@ the user had is overwritten or lost.
 
 - The default run takes a small seeded set of mutations of the repository's generated files
   (examples/trials, configs), every layout, special-file and bad-flag case, all through
-  one driver process (see ``fuzzing.py``); the ``slow`` marker adds many more seeds, and
-  mutated copies of the real recordings in ../shared/data/c3d when they are there.
+  one driver process (see ``fuzzing.py``); ``-m slow`` adds many more seeds, mutated
+  copies of the real recordings in ../shared/data/c3d when they are there, and the rest
+  of the interrupted runs.
 - The harness is itself tested on a stand-in ``main`` that segfaults, aborts, hangs, runs
   out of memory or raises, so a crash is known to be caught and named.
 - Interrupted runs: ``camplace solve`` into a folder holding a previous complete set and a
@@ -37,6 +38,14 @@ from conftest import REAL_DATA, real_c3d_files
 
 REPO = Path(__file__).resolve().parents[1]
 TRIALS = sorted((REPO / "examples" / "trials").glob("*.c3d"))
+
+
+@pytest.fixture(autouse=True)
+def _slow_only_when_asked(request):
+    # the slow set takes minutes: it runs when selected (``-m slow``, ``-m "slow or not
+    # slow"``), and says so in the summary (-ra) when it does not
+    if request.node.get_closest_marker("slow") and "slow" not in (request.config.getoption("markexpr") or ""):
+        pytest.skip("slow fuzz test: run with -m slow")
 
 
 def test_the_example_inputs_are_there():
@@ -155,21 +164,31 @@ def test_yaml_mutators_reach_the_promised_values():
 
 # ============================================================================ the default fuzz set
 
-DEFAULT_CASES = fuzzing.default_cases(per_mutator=1)
+DEFAULT_CASES = fuzzing.default_cases(per_mutator=2)
 
 
 @pytest.fixture(scope="module")
-def default_results(tmp_path_factory):
-    # one batch through one driver: a crash costs a driver restart, not a pytest worker
-    results = fuzzing.run_cases(DEFAULT_CASES, tmp_path_factory.mktemp("fuzz"))
-    assert len(results) == len(DEFAULT_CASES)
-    return results
+def default_results(request, tmp_path_factory):
+    # one batch through one driver: a crash costs a driver restart, not a pytest worker;
+    # only the cases selected (-k) are run
+    wanted = sorted({
+        item.callspec.params["index"] for item in request.session.items
+        if getattr(item, "originalname", None) == "test_hostile_input_keeps_the_promise"
+    })
+    results = fuzzing.run_cases([DEFAULT_CASES[i] for i in wanted], tmp_path_factory.mktemp("fuzz"))
+    assert len(results) == len(wanted)
+    return dict(zip(wanted, results))
 
 
-@pytest.mark.parametrize("index", range(len(DEFAULT_CASES)), ids=[f"{c.mutator}-{c.seed}" for c in DEFAULT_CASES])
+def _case_id(c: fuzzing.Case) -> str:
+    return f"{c.mutator}-{c.seed}-" + re.sub(r"[^A-Za-z0-9]+", "_", Path(c.source.split(" as ")[0]).stem + c.source.partition(" as ")[2])
+
+
+@pytest.mark.parametrize("index", range(len(DEFAULT_CASES)), ids=[_case_id(c) for c in DEFAULT_CASES])
 def test_hostile_input_keeps_the_promise(default_results, index):
     r = default_results[index]
-    assert r.accepted, r.report()
+    if not r.accepted:
+        pytest.fail(r.report(), pytrace=False)
 
 
 def test_default_set_covers_every_mutator():
@@ -203,7 +222,8 @@ def _slow_cases(n_seeds: int, real: dict[str, bytes]) -> list[fuzzing.Case]:
 
 def _assert_all_kept(results):
     bad = [r for r in results if not r.accepted]
-    assert not bad, f"{len(bad)} of {len(results)} cases break the promise:\n\n" + "\n\n".join(r.report() for r in bad[:25])
+    if bad:
+        pytest.fail(f"{len(bad)} of {len(results)} cases break the promise:\n\n" + "\n\n".join(r.report() for r in bad[:25]), pytrace=False)
 
 
 @pytest.mark.slow
@@ -380,6 +400,7 @@ def test_killed_solve_leaves_one_complete_set_and_the_next_run_cleans_up(tmp_pat
     assert _leftovers(work, old) == [], f"the next run left them: {where}"
 
 
+@pytest.mark.slow
 def test_uninterrupted_solve_keeps_the_users_file(tmp_path, solve_sets):
     # the reference for the interrupted runs: a complete run replaces camplace's set only
     old, new, _ = solve_sets
