@@ -34,12 +34,19 @@ EXIT_TERMINATED = 128 + signal.SIGTERM
 # ----------------------------------------------------------------------------- output
 
 
+def _printable(msg: str, stream) -> str:
+    """``msg`` as ``stream`` can encode it: a damaged file's label may hold bytes that are
+    no text (kept as surrogates) or characters the terminal's encoding lacks."""
+    encoding = getattr(stream, "encoding", None) or "utf-8"
+    return msg.encode(encoding, "backslashreplace").decode(encoding, "replace")
+
+
 def say(msg: str = "") -> None:
-    print(msg, file=sys.stdout)
+    print(_printable(msg, sys.stdout), file=sys.stdout)
 
 
 def note(msg: str) -> None:
-    print(f"camplace: {msg}", file=sys.stderr)
+    print(_printable(f"camplace: {msg}", sys.stderr), file=sys.stderr)
 
 
 class ProgressBar:
