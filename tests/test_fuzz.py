@@ -40,14 +40,6 @@ REPO = Path(__file__).resolve().parents[1]
 TRIALS = sorted((REPO / "examples" / "trials").glob("*.c3d"))
 
 
-@pytest.fixture(autouse=True)
-def _slow_only_when_asked(request):
-    # the slow set takes minutes: it runs when selected (``-m slow``, ``-m "slow or not
-    # slow"``), and says so in the summary (-ra) when it does not
-    if request.node.get_closest_marker("slow") and "slow" not in (request.config.getoption("markexpr") or ""):
-        pytest.skip("slow fuzz test: run with -m slow")
-
-
 def test_the_example_inputs_are_there():
     # the fuzz cases are built from these: a missing file must fail, not skip
     assert [p.name for p in TRIALS] == ["stairs01.c3d", "walk01.c3d", "walk02.c3d"], TRIALS

@@ -278,6 +278,8 @@ class OutputSet:
             else:
                 staging = parent / f".{out.name}.camplace-staging-{os.getpid()}"
             _remove_tree(staging)
+            # known before it exists: an interrupt from here on must find it to remove it
+            self.staging = staging
             staging.mkdir()
         except OSError as exc:
             raise OSError(exc.errno, f"cannot write a results folder there ({exc.strerror or exc})", os.fspath(self.given)) from None
@@ -287,7 +289,6 @@ class OutputSet:
                 os.chmod(staging, stat.S_IMODE(st.st_mode))
                 if (st.st_uid, st.st_gid) != (os.geteuid(), os.getegid()):
                     os.chown(staging, st.st_uid, st.st_gid)  # the folder keeps its owner (when we may)
-        self.staging = staging
         return staging
 
     def path(self, name: str) -> Path:
