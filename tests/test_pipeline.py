@@ -86,3 +86,32 @@ def test_no_trials_is_an_error():
 def test_public_api_is_lazy_and_complete():
     for name in camplace.__all__:
         assert getattr(camplace, name) is not None
+
+
+def test_default_lab_refuses_a_movement_no_room_holds():
+    """Damaged samples (or a unit slip) 2 km away make no default room: one line naming
+    the trial, the axis and the span, before any grid is sized."""
+    t = _trial("walk", 5, 3)
+    pos = np.array(t.positions)
+    pos[2, 1] = [2000.0, 0.5, 1.0]
+    bad = replace(t, positions=pos, source="trials/walk.c3d")
+    with pytest.raises(ConfigError, match=r"^trials/walk.c3d: the markers span 1999 m along x .*expected a movement within 100 m"):
+        default_lab([bad])
+    default_lab([t])  # the undamaged trial is fine
+
+
+def test_out_of_memory_is_one_line(monkeypatch, capsys, tmp_path):
+    from camplace import cli
+
+    def no_memory(args):
+        raise MemoryError("Unable to allocate 1.17 GiB")
+
+    monkeypatch.setattr(cli, "cmd_info", no_memory)
+    parser = cli.build_parser()
+    monkeypatch.setattr(cli, "build_parser", lambda: parser)
+    for action in parser._subparsers._group_actions[0].choices.values():
+        if action.prog.endswith(" info"):
+            action.set_defaults(func=no_memory)
+    assert cli.main(["info", str(tmp_path / "x.c3d")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["camplace: error: out of memory (Unable to allocate 1.17 GiB); expected a smaller job: fewer frames (--frames ::N), a larger grid.cell or a smaller room"]

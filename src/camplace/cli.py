@@ -573,6 +573,10 @@ def main(argv=None) -> int:
         except OSError as exc:  # a folder we cannot write, a disk full...
             note(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": :", ":"))
             return 1
+        except MemoryError as exc:  # the sizes are checked first; this is the machine's own limit
+            detail = f" ({exc})" if str(exc) else ""
+            note(f"error: out of memory{detail}; expected a smaller job: fewer frames (--frames ::N), a larger grid.cell or a smaller room")
+            return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

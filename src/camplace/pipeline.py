@@ -28,6 +28,7 @@ DEFAULT_WALL_MARGIN = 3.0  # [m] from the movement to each wall
 DEFAULT_ROOM_HEIGHT = 3.0  # [m] floor to ceiling, at least
 DEFAULT_VOLUME_MARGIN = 0.3  # [m] around the movement for the capture volume
 DEFAULT_MOUNT_HEIGHT = 1.5  # [m] lowest camera mount of the default lab
+DEFAULT_MAX_SPAN = 100.0  # [m] a movement wider than this is a unit slip or damaged data
 
 
 def load_trials(paths: Sequence, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> list[Trial]:
@@ -48,6 +49,15 @@ def _bounds(trials: Sequence[Trial]) -> tuple[np.ndarray, np.ndarray]:
             hi = np.maximum(hi, p.max(axis=0))
     if not np.all(np.isfinite(lo)):
         raise ConfigError("no marker samples in the trials: cannot derive a default lab; give one with --lab")
+    span = hi - lo
+    if np.any(span > DEFAULT_MAX_SPAN):
+        a = int(np.argmax(span))
+        names = ", ".join(t.source or t.name for t in trials[:3]) + (f" and {len(trials) - 3} more" if len(trials) > 3 else "")
+        raise ConfigError(
+            f"{names}: the markers span {span[a]:.4g} m along {AXES[a]} ({lo[a]:.4g} to {hi[a]:.4g} m), too far to put a "
+            f"default lab around; expected a movement within {DEFAULT_MAX_SPAN:.0f} m: check the file's POINT:UNITS and "
+            "damaged samples, or give the room with --lab"
+        )
     return lo, hi
 
 
