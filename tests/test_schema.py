@@ -35,7 +35,7 @@ def test_accessors():
     assert schema.choices("--separation") == schema.choices("separation.measure")
     assert schema.keys("") == (
         "name", "units", "up", "room", "volume", "grid", "markers", "frames", "mounting", "cameras", "target",
-        "separation", "trials",
+        "separation", "trials", "body", "obstacles",
     )
     assert schema.keys("cameras[]") == ("name", "position", "surface", "keep")
     assert schema.required("cameras[]") == ("name", "position")
@@ -60,7 +60,7 @@ def test_keys_are_unique_and_their_sections_declared():
 
 def test_every_field_is_well_formed():
     kinds = {"section", "list", "string", "choice", "bool", "length", "number", "whole", "span", "point", "bounds",
-             "frames", "globs", "glob-lengths", "glob-weights", "surface", "surfaces", "info"}
+             "frames", "globs", "glob-lengths", "glob-weights", "surface", "surfaces", "info", "pair", "labels"}
     for f in schema.LAB_FIELDS + schema.LAYOUT_FIELDS + schema.OPTION_FIELDS:
         assert f.kind in kinds, f.key
         assert f.doc and "\n" not in f.doc, f.key
@@ -119,6 +119,12 @@ cameras: [{name: c, position: [0.1, 2.5, 4], surface: x_min, keep: true}]
 target: [5, 1, 4]
 separation: {min_deg: 60, measure: 3d}
 trials: {weights: {"a*": 2}, normalise: true}
+body:
+  template: none
+  segments: [{name: trunk, from: [C7], to: [LASI, RASI], radius: 0.15}]
+obstacles:
+  - {name: stairs, box: {x: [1, 2.2], y: [0, 0.7], z: [1, 2]}}
+  - {name: pillar, cylinder: {centre: [8.1, 6.3], radius: 0.3, y: [0, 3]}}
 """
     lab = parse_lab(text, "every.yaml")
     dumped = dump_lab(lab)

@@ -55,7 +55,8 @@ class Field:
         What it holds: ``section`` (a mapping of further keys), ``list`` (of mappings, whose
         keys are ``key[]...``), ``string``, ``choice``, ``bool``, ``length`` (a number in
         the file's length unit), ``number``, ``whole``, ``span`` (``[low, high]`` lengths),
-        ``point`` (``[x, y, z]`` lengths), ``bounds`` (``[low, high]``, null ends open),
+        ``point`` (``[x, y, z]`` lengths), ``pair`` (``[a, b]`` lengths), ``labels`` (a list of
+        marker labels), ``bounds`` (``[low, high]``, null ends open),
         ``frames``, ``globs``, ``glob-lengths``, ``glob-weights``, ``surface``,
         ``surfaces``, or ``info`` (read back as information only).
     doc : str
@@ -231,6 +232,40 @@ LAB_FIELDS: tuple[Field, ...] = (
           comment="trial-name glob: weight, first match wins"),
     Field("trials.normalise", "bool", "Divide each trial's counts by its frame count.", default=False,
           attr="normalise", comment="divide each trial by its frame count"),
+    Field("body", "section", "The subject's body as occluder: a template's segments and your own.", default={},
+          comment="the subject's body as occluder"),
+    Field("body.template", "string", "Which built-in segments: auto (for the marker set recognised in each trial), "
+          "none (no body: merges only, the paper's method) or a built-in template's name.", default="auto",
+          attr="body.template", comment="auto | none | a built-in template's name"),
+    Field("body.segments", "list", "Segments added to the template's, or replacing one of the same name.",
+          default=(), attr="body.segments"),
+    Field("body.segments[].name", "string", "Unique name; a template segment of the same name is replaced.",
+          default=REQUIRED, missing="a name for the segment, e.g. name: left shank"),
+    Field("body.segments[].from", "labels", "Marker labels whose mean in each frame is one end of the segment's axis.",
+          default=REQUIRED, missing="the labels placing one end, e.g. from: [LKNE]"),
+    Field("body.segments[].to", "labels", "Marker labels whose mean in each frame is the other end.",
+          default=REQUIRED, missing="the labels placing the other end, e.g. to: [LANK]"),
+    Field("body.segments[].radius", "length", "Radius of the capsule around the axis.", default=REQUIRED,
+          unit="length", check="positive", missing="the segment's radius, e.g. radius: 0.05 {u}"),
+    Field("obstacles", "list", "Static obstacles (stairs, parallel bars, a treadmill's frame, a pillar), "
+          "in lab coordinates.", default=(), attr="obstacles"),
+    Field("obstacles[].name", "string", "Unique name, shown in warnings and pictures.", default=REQUIRED,
+          missing="a name for the obstacle, e.g. name: stairs"),
+    Field("obstacles[].box", "section", "An axis-aligned box; give exactly one of box and cylinder.", default=None),
+    *_box("obstacles[].box", "box"),
+    Field("obstacles[].cylinder", "section", "A vertical cylinder; give exactly one of box and cylinder.",
+          default=None),
+    Field("obstacles[].cylinder.centre", "pair", "Where its axis stands: the two horizontal coordinates in "
+          "alphabetical order ([x, y] for Z up, [x, z] for Y up, [y, z] for X up).",
+          default=REQUIRED, unit="length", missing="[a, b] {u}, the two horizontal coordinates of its axis"),
+    Field("obstacles[].cylinder.radius", "length", "Its radius.", default=REQUIRED, unit="length", check="positive",
+          missing="the cylinder's radius {u}"),
+    *(
+        Field(f"obstacles[].cylinder.{a}", "span", f"Its extent along the up axis, low < high: the key is the up "
+              f"axis's name ({a} in a {a.upper()}-up lab; required there, not allowed otherwise).", default=None,
+              unit="length")
+        for a in _SIDES
+    ),
 )
 
 # ----------------------------------------------------------------------------- layout files

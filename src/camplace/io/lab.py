@@ -42,7 +42,10 @@ import numpy as np
 
 from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import AXES, Box, Camera, Lab, Mounting, Zone, cells_message, face_axis, surface_names, wall_names
+from camplace.model import (
+    AXES, Body, Box, Camera, Lab, Mounting, Obstacle, SegmentSpec, Zone, cells_message, face_axis, surface_names,
+    wall_names,
+)
 
 __all__ = ["load_lab", "parse_lab", "dump_lab", "surface_names", "MAX_CELLS"]
 
@@ -60,6 +63,9 @@ MAX_MARKER_RADIUS = 0.05
 
 #: A room side above this [m] is almost certainly a unit slip.
 MAX_ROOM_SIDE = 100.0
+
+#: A body segment radius above this [m] is almost certainly a unit slip (a trunk is ~0.15 m).
+MAX_SEGMENT_RADIUS = 0.5
 
 #: A camera further than this [m] (plus the setback) from its named surface is odd.
 MOUNT_TOLERANCE = 0.5
@@ -203,6 +209,10 @@ def _dump_field(f: schema.Field, value, indent: str) -> list[str]:
         return _dump_zones(value, indent)
     if kind == "list" and f.key == "cameras":
         return _dump_cameras(value)
+    if kind == "list" and f.key == "body.segments":
+        return _dump_segments(value, indent)
+    if kind == "list" and f.key == "obstacles":
+        return _dump_obstacles(value)
     raise TypeError(f"dump_lab cannot write {f.key} ({kind})")  # pragma: no cover - a new kind
 
 
@@ -673,6 +683,19 @@ class _Reader:
             raise self.error(path, f"{_show(value)} is empty", "[low, high] with low < high")
         return lo, hi
 
+    def labels(self, value, path: str) -> tuple[str, ...]:
+        """A non-empty list of marker labels (strings)."""
+        expected = "a non-empty list of marker labels, e.g. [LKNE]"
+        items = self.items(value, path, expected)
+        if not items:
+            raise self.error(path, "[] is empty", expected)
+        for j, label in enumerate(items):
+            if not isinstance(label, str):
+                raise self.wrong_type(label, f"{path}[{j}]", "a marker label (a string; quote it)")
+            if not label.strip():
+                raise self.error(f"{path}[{j}]", f"{_show(label)} is empty", "a marker label")
+        return tuple(items)
+
     def point(self, value, path: str) -> list[float]:
         return self.numbers(value, path, 3, f"[x, y, z] {self.u}")
 
@@ -724,6 +747,12 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         target = _inside_room(r, top["target"], "target", room_raw, "the target")
     min_deg, measure = _separation(r, top.get("separation", schema.default("separation")))
     weights, normalise = _trials(r, top.get("trials", schema.default("trials")))
+    body = _body(r, top.get("body", schema.default("body")))
+    obstacles = _obstacles(r, top.get("obstacles", schema.default("obstacles")), room_raw, up)
+    for i, cam in enumerate(cameras):
+        for ob in obstacles_around(cam.position, obstacles):
+            r.warn(f"cameras[{i}].position", f"camera {_show(cam.name)} is inside obstacle {_show(ob.name)}",
+                   "move the camera or check the obstacle's extent")
 
     lab = Lab(
         room=room,
@@ -742,6 +771,8 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         name=name,
         source=source,
         max_cells=max_cells,
+        body=body,
+        obstacles=obstacles,
         **markers,
     )
     _check_cells(r, lab, cell_raw, n_cells)
@@ -1007,6 +1038,131 @@ def _trials(r: _Reader, value) -> tuple[tuple[tuple[str, float], ...], bool]:
     return tuple(weights), r.value(m, "trials.normalise")[0]
 
 
+def _template_names() -> tuple[str, ...] | None:
+    """The built-in body templates' names, or None where :mod:`camplace.body` does not
+    (yet) provide them (then any non-empty name is accepted here and checked when the
+    segments are made)."""
+    try:
+        from camplace.body import template_names
+    except ImportError:
+        return None
+    return tuple(template_names())
+
+
+def _body(r: _Reader, value) -> Body:
+    m = r.mapping(value, "body", "body")
+    template = schema.default("body.template")
+    if "template" in m:
+        names = _template_names()
+        expected = (
+            "auto, none or a built-in template's name" if names is None
+            else f"auto, none or one of: {', '.join(names)}"
+        )
+        raw = m["template"]
+        if not isinstance(raw, str):
+            raise r.wrong_type(raw, "body.template", expected)
+        if not raw.strip():
+            raise r.error("body.template", f"{_show(raw)} is empty", expected)
+        if names is not None and raw not in ("auto", "none", *names):
+            close = difflib.get_close_matches(raw, ("auto", "none", *names), n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise r.error("body.template", f"{_show(raw)} is not a template{hint}", expected)
+        template = raw
+    items = r.items(m.get("segments", []), "body.segments", "a list of segments, each with name, from, to, radius")
+    segments: list[SegmentSpec] = []
+    first: dict[str, int] = {}
+    for i, item in enumerate(items):
+        path = f"body.segments[{i}]"
+        s = r.mapping(item, path, "body.segments[]")
+        name = r.string(s["name"], f"{path}.name", "a name for the segment")
+        if name in first:
+            raise r.error(f"{path}.name", f"{_show(name)} is already the name of body.segments[{first[name]}]",
+                          "a unique name")
+        first[name] = i
+        ends = [r.labels(s[key], f"{path}.{key}") for key in ("from", "to")]
+        radius_raw = s["radius"]
+        radius = r.metres(r.length(radius_raw, f"{path}.radius", positive=True))
+        if radius > MAX_SEGMENT_RADIUS:
+            r.warn(
+                f"{path}.radius", f"{_show(radius_raw)} {r.unit} is larger than any body segment",
+                f"give the radius (not the diameter) in {r.unit}, or set units: mm if the file is in millimetres",
+            )
+        segments.append(SegmentSpec(name=name, start=ends[0], end=ends[1], radius=radius))
+    return Body(template=template, segments=tuple(segments))
+
+
+def _obstacles(r: _Reader, value, room_raw, up: str) -> tuple[Obstacle, ...]:
+    items = r.items(value, "obstacles", "a list of obstacles, each with name and a box or a cylinder")
+    out: list[Obstacle] = []
+    first: dict[str, int] = {}
+    k_up = AXES.index(up)
+    flat = [a for a in AXES if a != up]  # the two horizontal axes, alphabetical: centre's order
+    for i, item in enumerate(items):
+        path = f"obstacles[{i}]"
+        m = r.mapping(item, path, "obstacles[]")
+        name = r.string(m["name"], f"{path}.name", "a name for the obstacle")
+        if name in first:
+            raise r.error(f"{path}.name", f"{_show(name)} is already the name of obstacles[{first[name]}]", "a unique name")
+        first[name] = i
+        given = [kind for kind in ("box", "cylinder") if m.get(kind) is not None]
+        if len(given) != 1:
+            what = "has both box and cylinder" if len(given) == 2 else "has neither box nor cylinder"
+            raise r.error(path, f"obstacle {_show(name)} {what}", "exactly one of box: {x, y, z} or cylinder: "
+                          f"{{centre, radius, {up}}}")
+        kind = given[0]
+        where = f"{path}.{kind}"
+        if kind == "box":
+            raw = _boxes(r, m["box"], where, "obstacles[].box")
+            radius = 0.0
+        else:
+            c = r.mapping(m["cylinder"], where, "obstacles[].cylinder")
+            for a in flat:
+                if a in c:
+                    raise r.error(f"{where}.{a}", f"{a} is not the up axis (up: {up}); the cylinder is vertical",
+                                  f"its extent along the up axis as {up}: [low, high] {r.u}, and centre: [{', '.join(flat)}]")
+            if up not in c:
+                raise r.error(f"{where}.{up}", "missing", f"the cylinder's extent along the up axis, {up}: [low, high] {r.u}")
+            centre = r.numbers(c["centre"], f"{where}.centre", 2, f"[{', '.join(flat)}] {r.u}, the two horizontal coordinates of its axis")
+            rad = r.length(c["radius"], f"{where}.radius", positive=True)
+            raw = {up: r.span(c[up], f"{where}.{up}")}
+            for a, x in zip(flat, centre):
+                raw[a] = (x - rad, x + rad)
+                if not math.isfinite(raw[a][1] - raw[a][0]):
+                    raise r.error(f"{where}.radius", f"{_show(c['radius'])} is too large", f"a radius {r.u} of an obstacle in a room")
+            radius = r.metres(rad)
+        outside = [a for a in AXES if raw[a][1] <= room_raw[a][0] or raw[a][0] >= room_raw[a][1]]
+        if outside:
+            a = outside[0]
+            raise r.error(
+                where, f"obstacle {_show(name)} is outside the room ({a}: {_show(list(raw[a]))}, the room's {a}: "
+                f"{_show(list(room_raw[a]))})", "an obstacle inside the room",
+            )
+        partly = [a for a in AXES if raw[a][0] < room_raw[a][0] or raw[a][1] > room_raw[a][1]]
+        if partly:
+            a = partly[0]
+            r.warn(where, f"obstacle {_show(name)} reaches outside the room ({a}: {_show(list(raw[a]))}, the room's {a}: "
+                   f"{_show(list(room_raw[a]))})", "only its part inside the room hides markers: check its extent")
+        if kind == "box":
+            lo = [r.metres(raw[a][0]) for a in AXES]
+            hi = [r.metres(raw[a][1]) for a in AXES]
+        else:
+            # centre +- radius in metres (not (centre +- radius) in file units), so that
+            # dump_lab's centre and radius give back the same bounding box
+            lo, hi = [0.0] * 3, [0.0] * 3
+            lo[k_up], hi[k_up] = r.metres(raw[up][0]), r.metres(raw[up][1])
+            for a, x in zip(flat, centre):
+                j = AXES.index(a)
+                lo[j], hi[j] = r.metres(x) - radius, r.metres(x) + radius
+        out.append(Obstacle(name=name, kind=kind, lo=lo, hi=hi, radius=radius, axis=k_up))
+    return tuple(out)
+
+
+def obstacles_around(point, obstacles) -> list[Obstacle]:
+    """The obstacles whose interior holds ``point`` [m]."""
+    p = np.asarray(point, dtype=float)
+    return [ob for ob in obstacles if bool(ob.contains(p))]
+
+
 def _check_cells(r: _Reader, lab: Lab, cell_raw, n: float) -> None:
     """Warnings about size: a room side of more than any lab, a grid that may not fit.
     (A grid above ``grid.max_cells`` was refused already.)"""
@@ -1093,4 +1249,56 @@ def _dump_cameras(cameras) -> list[str]:
         if c.surface:
             out.append(f"    surface: {c.surface}")
         out.append(f"    keep: {_b(c.kept)}")
+    return out
+
+
+def _dump_segments(segments, indent: str) -> list[str]:
+    if not segments:
+        return [f"{indent}segments: []  # added to the template's, or replacing one of the same name"]
+    out = [f"{indent}segments:  # added to the template's, or replacing one of the same name"]
+    for seg in segments:
+        out.append(f"{indent}  - name: {_q(seg.name)}")
+        out.append(f"{indent}    from: {_list(_q(x) for x in seg.start)}  # each end: the mean of these markers")
+        out.append(f"{indent}    to: {_list(_q(x) for x in seg.end)}")
+        out.append(f"{indent}    radius: {_f(seg.radius)}  # [m]")
+    return out
+
+
+def _cylinder_centre(lo: float, hi: float, radius: float) -> float:
+    """A centre c with c - radius == lo and c + radius == hi in floating point (what the
+    reader computes), so that the written cylinder reads back to the same bounding box;
+    the midpoint where no nearby float does."""
+    mid = (lo + hi) / 2
+    for start in (mid, lo + radius, hi - radius):
+        c = start
+        for _ in range(4):
+            if c - radius == lo and c + radius == hi:
+                return c
+            c = float(np.nextafter(c, math.inf))
+        c = start
+        for _ in range(4):
+            if c - radius == lo and c + radius == hi:
+                return c
+            c = float(np.nextafter(c, -math.inf))
+    return mid
+
+
+def _dump_obstacles(obstacles) -> list[str]:
+    if not obstacles:
+        return ["obstacles: []  # static obstacles: stairs, parallel bars, a treadmill's frame"]
+    out = ["obstacles:  # static obstacles [m], in lab coordinates"]
+    for ob in obstacles:
+        out.append(f"  - name: {_q(ob.name)}")
+        if ob.kind == "box":
+            out.append("    box:")
+            for k, a in enumerate(AXES):
+                out.append(f"      {a}: {_list(_f(x) for x in (ob.lo[k], ob.hi[k]))}")
+            continue
+        up = AXES[ob.axis]
+        flat = [j for j in range(3) if j != ob.axis]
+        centre = [_cylinder_centre(float(ob.lo[j]), float(ob.hi[j]), ob.radius) for j in flat]
+        out.append(f"    cylinder:  # vertical: centre = [{', '.join(AXES[j] for j in flat)}]")
+        out.append(f"      centre: {_list(_f(c) for c in centre)}")
+        out.append(f"      radius: {_f(ob.radius)}")
+        out.append(f"      {up}: {_list(_f(x) for x in (ob.lo[ob.axis], ob.hi[ob.axis]))}")
     return out
