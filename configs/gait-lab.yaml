@@ -90,3 +90,19 @@ trials:                  # how trials combine into one composite map
     "Gait*": 1.0
     "Stairs*": 2.0       # fewer stair trials, just as important
   normalise: true        # divide each trial by its frame count: long trials do not dominate
+
+body:                    # the subject's own body hides markers (the main cause of drop-out)
+  template: auto         # segments for the marker set of each trial (Plug-in Gait, Helen Hayes, ...); none = merges only
+  segments: []           # your own, added to the template's (or replacing one of the same name), e.g.
+  #  - name: walking frame
+  #    from: [FRAME_FL, FRAME_FR]   # each end: the mean of these markers in that frame
+  #    to: [FRAME_BL, FRAME_BR]
+  #    radius: 0.03                 # [m]
+
+obstacles:               # static, in lab coordinates [m]: they hide markers and take no cameras
+  - name: parallel bars left rail    # rails 0.6 m apart, 0.9 m up, beside the walkway
+    box: {x: [-2.0, 1.0], y: [2.45, 2.5], z: [0.85, 0.9]}
+  - name: parallel bars right rail
+    box: {x: [-2.0, 1.0], y: [3.05, 3.1], z: [0.85, 0.9]}
+  - name: stair block                # three steps against the x_max wall, in the corner
+    box: {x: [4.8, 6.0], y: [-3.9, -2.7], z: [0.0, 0.7]}

@@ -82,3 +82,19 @@ trials:
     "cmj*": 1.0          # countermovement jumps
     "cut*": 2.0          # side-step cuts: the trials where markers are lost most
   normalise: true
+
+body:
+  template: auto         # segments for the marker set of each trial; none = merges only
+  segments:              # a bigger trunk for athletes in padding (replaces the template's trunk, if named so)
+    - name: trunk
+      from: [C7, CLAV]   # each end: the mean of these markers in that frame
+      to: [LASI, RASI, LPSI, RPSI]
+      radius: 0.17       # [m]
+
+obstacles:               # static, in lab coordinates [m]
+  - name: treadmill deck             # in the corner, out of the running lane
+    box: {x: [8.5, 11.0], y: [-5.6, -4.6], z: [0.0, 0.25]}
+  - name: treadmill console
+    box: {x: [10.8, 11.0], y: [-5.6, -4.6], z: [0.25, 1.4]}
+  - name: roof column                # the hall's steel column by the x_min wall
+    cylinder: {centre: [-7.7, 0.0], radius: 0.3, z: [0.0, 6.0]}

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.lab import MAX_CELLS, dump_lab, load_lab, parse_lab, surface_names
-from camplace.model import AXES, Box, Camera, Lab, Mounting, Zone
+from camplace.model import AXES, Body, Box, Camera, Lab, Mounting, Obstacle, SegmentSpec, Zone
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ROOM = "room: {x: [-4.0, 6.0], y: [-4.0, 4.0], z: [0.0, 3.0]}\n"
@@ -426,7 +426,25 @@ def labs(draw) -> Lab:
     if frames is not None and None not in frames[:2] and (frames[0] >= 0) == (frames[1] >= 0) and frames[1] <= frames[0]:
         frames = (frames[0], None, frames[2])
     radius = st.floats(1e-4, 0.05)
+    labels = st.lists(st.text(min_size=1, max_size=6).filter(str.strip), min_size=1, max_size=3)
+    segments = tuple(
+        SegmentSpec(n, draw(labels), draw(labels), draw(st.floats(1e-3, 0.4)))
+        for n in draw(st.lists(names, unique=True, max_size=3))
+    )
+    template = draw(st.sampled_from(("auto", "none")))
+    obstacles = []
+    for n in draw(st.lists(names, unique=True, max_size=3)):
+        a, b = inside([draw(st.floats(0, 0.4)) for _ in AXES]), inside([draw(st.floats(0.6, 1)) for _ in AXES])
+        if draw(st.booleans()):
+            obstacles.append(Obstacle(n, "box", a, b))
+        else:  # a vertical cylinder: its bounding box is centre +- radius across the axis
+            centre, r = (a + b) / 2, draw(st.floats(0.01, 0.2)) * float(np.min(hi - lo))
+            c_lo, c_hi = centre - r, centre + r
+            c_lo[k], c_hi[k] = a[k], b[k]
+            obstacles.append(Obstacle(n, "cylinder", c_lo, c_hi, radius=r, axis=k))
     return Lab(
+        body=Body(template, segments),
+        obstacles=tuple(obstacles),
         room=Box(lo, hi),
         volume=volume,
         up=up,
@@ -462,6 +480,92 @@ def test_dump_then_parse_gives_the_same_lab(lab):
         warnings.simplefilter("ignore", CamplaceWarning)  # odd values are allowed here
         again = parse_lab(dump_lab(lab))
     assert same(settings_of(again), settings_of(lab))
+
+
+# ----------------------------------------------------------------------------- body and obstacles
+
+
+def test_body_and_obstacles_are_read_in_the_files_units():
+    lab = parse_lab(
+        """units: mm
+room: {x: [-4000, 6000], y: [-4000, 4000], z: [0, 3000]}
+body:
+  segments:
+    - {name: left shank, from: [LKNE], to: [LANK, LHEE], radius: 50}
+obstacles:
+  - name: stairs
+    box: {x: [1000, 2200], y: [-500, 500], z: [0, 700]}
+  - name: pillar
+    cylinder: {centre: [4000, 2000], radius: 300, z: [0, 3000]}
+""",
+        "lab.yaml",
+    )
+    assert lab.body == Body("auto", (SegmentSpec("left shank", ("LKNE",), ("LANK", "LHEE"), 0.05),))
+    stairs, pillar = lab.obstacles
+    assert (stairs.name, stairs.kind, stairs.radius) == ("stairs", "box", 0.0)
+    assert stairs.lo.tolist() == [1.0, -0.5, 0.0] and stairs.hi.tolist() == [2.2, 0.5, 0.7]
+    assert (pillar.name, pillar.kind, pillar.axis) == ("pillar", "cylinder", 2)
+    assert pillar.radius == pytest.approx(0.3)
+    assert pillar.lo == pytest.approx([3.7, 1.7, 0.0]) and pillar.hi == pytest.approx([4.3, 2.3, 3.0])
+    assert pillar.contains([4.0, 2.0, 1.0]) and not pillar.contains([4.29, 2.29, 1.0])  # a corner of the box
+
+
+def test_a_y_up_cylinder_stands_along_y_with_its_centre_in_x_z():
+    lab = parse_lab(
+        "up: y\nroom: {x: [-4, 6], y: [0, 3], z: [-4, 4]}\n"
+        "obstacles: [{name: pillar, cylinder: {centre: [1.0, -2.0], radius: 0.5, y: [0.0, 2.5]}}]"
+    )
+    (pillar,) = lab.obstacles
+    assert pillar.axis == 1
+    assert pillar.lo.tolist() == [0.5, 0.0, -2.5] and pillar.hi.tolist() == [1.5, 2.5, -1.5]
+    dumped = dump_lab(lab)
+    assert "centre = [x, z]" in dumped and "      y: [0.0, 2.5]" in dumped
+    assert parse_lab(dumped) == lab
+
+
+def test_no_body_section_is_the_auto_template_and_none_is_the_papers_method():
+    assert parse_lab(ROOM).body == Body() == Body("auto", ())
+    assert parse_lab(ROOM).obstacles == ()
+    assert parse_lab(ROOM + "body: {template: none}").body.template == "none"
+
+
+def test_a_template_name_is_kept_for_the_body_package_to_check():
+    from camplace.io import lab as lab_io
+
+    names = lab_io._template_names()
+    if names is None:  # camplace.body has no template list (yet): any name is kept
+        assert parse_lab(ROOM + "body: {template: my-template}").body.template == "my-template"
+    else:
+        assert parse_lab(ROOM + f"body: {{template: {names[0]}}}").body.template == names[0]
+
+
+def test_an_unknown_template_lists_the_built_in_ones():
+    body = pytest.importorskip("camplace.body")
+    if not hasattr(body, "template_names"):
+        pytest.skip("camplace.body has no template_names()")
+    names = tuple(body.template_names())
+    message = error(ROOM + "body: {template: no-such-set}")
+    assert message.startswith("lab.yaml: body.template: 'no-such-set' is not a template")
+    assert message.endswith(f"; expected auto, none or one of: {', '.join(names)}")
+
+
+def test_the_docs_body_and_obstacle_examples_load():
+    text = (Path(__file__).resolve().parents[1] / "docs" / "config.md").read_text(encoding="utf-8")
+    blocks = [b.split("```", 1)[0] for b in text.split("```yaml\n")[1:]]
+    body = next(b for b in blocks if b.startswith("body:"))
+    obstacles = next(b for b in blocks if b.startswith("obstacles:"))
+    lab = parse_lab(ROOM + body + obstacles)
+    assert [s.name for s in lab.body.segments] == ["left shank", "walking frame"]
+    assert [o.name for o in lab.obstacles] == ["stairs", "pillar"]
+
+
+def test_a_lab_with_body_and_obstacles_round_trips_exactly():
+    lab = parse_lab(
+        ROOM + "body: {template: none, segments: [{name: t, from: [C7], to: [LASI, RASI], radius: 0.15}]}\n"
+        "obstacles: [{name: bars, box: {x: [0.1, 3.3], y: [-0.7, 0.7], z: [0, 1.1]}},"
+        " {name: pillar, cylinder: {centre: [4.1, -2.7], radius: 0.33, z: [0, 3]}}]"
+    )
+    assert parse_lab(dump_lab(lab)) == lab
 
 
 # ----------------------------------------------------------------------------- files
@@ -556,6 +660,44 @@ ERRORS = [
     (ROOM + "trials: {weights: {'walk*': heavy}}", "lab.yaml: trials.weights['walk*']: 'heavy' is a string; expected a weight (a number >= 0)"),
     (ROOM + "trials: {weights: [walk]}", "lab.yaml: trials.weights: ['walk'] is a list; expected a mapping of label glob: weight (a number >= 0)"),
     (ROOM + "trials: {normalise: 'yes'}", "lab.yaml: trials.normalise: 'yes' is a string; expected true or false"),
+    # body
+    (ROOM + "body: {templat: auto}", "lab.yaml: body.templat: unknown key (did you mean 'template'?); expected one of template, segments"),
+    (ROOM + "body: auto", "lab.yaml: body: 'auto' is a string; expected a mapping with keys template, segments"),
+    (ROOM + "body: {segments: {name: a}}", "lab.yaml: body.segments: {'name': 'a'} is a mapping; expected a list of segments, each with name, from, to, radius"),
+    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK]}]}", "lab.yaml: body.segments[0].radius: missing; expected the segment's radius, e.g. radius: 0.05 [m]"),
+    (ROOM + "body: {segments: [{from: [LKNE], to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].name: missing; expected a name for the segment, e.g. name: left shank"),
+    (ROOM + "body: {segments: [{name: a, to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].from: missing; expected the labels placing one end, e.g. from: [LKNE]"),
+    (ROOM + "body: {segments: [{name: a, from: [], to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].from: [] is empty; expected a non-empty list of marker labels, e.g. [LKNE]"),
+    (ROOM + "body: {segments: [{name: a, from: LKNE, to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].from: 'LKNE' is a string; expected a non-empty list of marker labels, e.g. [LKNE]"),
+    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK, 3], radius: 0.05}]}", "lab.yaml: body.segments[0].to[1]: 3 is a number; expected a marker label (a string; quote it)"),
+    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [''], radius: 0.05}]}", "lab.yaml: body.segments[0].to[0]: '' is empty; expected a marker label"),
+    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: 0}]}", "lab.yaml: body.segments[0].radius: 0 is not positive; expected a positive number [m]"),
+    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: -0.1}]}", "lab.yaml: body.segments[0].radius: -0.1 is not positive; expected a positive number [m]"),
+    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: 0.05}, {name: a, from: [RKNE], to: [RANK], radius: 0.05}]}", "lab.yaml: body.segments[1].name: 'a' is already the name of body.segments[0]; expected a unique name"),
+    (ROOM + "body: {segments: [{name: a, form: [LKNE], to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].form: unknown key (did you mean 'from'?); expected one of name, from, to, radius"),
+    # obstacles
+    (ROOM + "obstacles: {name: stairs}", "lab.yaml: obstacles: {'name': 'stairs'} is a mapping; expected a list of obstacles, each with name and a box or a cylinder"),
+    (ROOM + "obstacles: [{box: {x: [1, 2], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].name: missing; expected a name for the obstacle, e.g. name: stairs"),
+    (ROOM + "obstacles: [{name: stairs}]", "lab.yaml: obstacles[0]: obstacle 'stairs' has neither box nor cylinder; expected exactly one of box: {x, y, z} or cylinder: {centre, radius, z}"),
+    (ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1], z: [0, 1]}, cylinder: {centre: [0, 0], radius: 1, z: [0, 1]}}]", "lab.yaml: obstacles[0]: obstacle 'stairs' has both box and cylinder; expected exactly one of box: {x, y, z} or cylinder: {centre, radius, z}"),
+    (ROOM + "obstacles: [{name: stairs, bx: {x: [1, 2], y: [0, 1]}}]", "lab.yaml: obstacles[0].bx: unknown key (did you mean 'box'?); expected one of name, box, cylinder"),
+    (ROOM + "obstacles: [{name: stairs, box: {x: [2, 1], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box.x: [2, 1] is inverted; expected [low, high] with low < high"),
+    (ROOM + "obstacles: [{name: stairs, box: {x: [1, 1], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box.x: [1, 1] is empty; expected [low, high] with low < high"),
+    (ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1]}}]", "lab.yaml: obstacles[0].box.z: missing; expected [low, high] [m]"),
+    (ROOM + "obstacles: [{name: stairs, box: [1, 2]}]", "lab.yaml: obstacles[0].box: [1, 2] is a list; expected a mapping with keys x, y, z"),
+    (ROOM + "obstacles: [{name: s, box: {x: [1, 2], y: [0, 1], z: [0, 1]}}, {name: s, box: {x: [1, 2], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[1].name: 's' is already the name of obstacles[0]; expected a unique name"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.radius: 0 is not positive; expected a positive number [m]"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.radius: missing; expected the cylinder's radius [m]"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3}}]", "lab.yaml: obstacles[0].cylinder.z: missing; expected the cylinder's extent along the up axis, z: [low, high] [m]"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, x: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.x: x is not the up axis (up: z); the cylinder is vertical; expected its extent along the up axis as z: [low, high] [m], and centre: [x, y]"),
+    ("up: y\nroom: {x: [-4, 6], y: [0, 3], z: [-4, 4]}\nobstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.z: z is not the up axis (up: y); the cylinder is vertical; expected its extent along the up axis as y: [low, high] [m], and centre: [x, z]"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0, 1], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.centre: [0, 0, 1] has 3 values; expected [x, y] [m], the two horizontal coordinates of its axis"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, z: [3, 0]}}]", "lab.yaml: obstacles[0].cylinder.z: [3, 0] is inverted; expected [low, high] with low < high"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {center: [0, 0], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.center: unknown key (did you mean 'centre'?); expected one of centre, radius, x, y, z"),
+    (ROOM + "obstacles: [{name: stairs, box: {x: [10, 12], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (x: [10.0, 12.0], the room's x: [-4.0, 6.0]); expected an obstacle inside the room"),
+    (ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1], z: [3, 4]}}]", "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (z: [3.0, 4.0], the room's z: [0.0, 3.0]); expected an obstacle inside the room"),
+    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [6.5, 0], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder: obstacle 'pillar' is outside the room (x: [6.2, 6.8], the room's x: [-4.0, 6.0]); expected an obstacle inside the room"),
+    ("units: mm\nroom: {x: [-4000, 6000], y: [-4000, 4000], z: [0, 3000]}\nobstacles: [{name: stairs, box: {x: [7000, 8000], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (x: [7000.0, 8000.0], the room's x: [-4000.0, 6000.0]); expected an obstacle inside the room"),
     # choices
     (ROOM + "units: meters", "lab.yaml: units: 'meters' is not recognised; expected one of mm, cm, m"),
     (ROOM + "up: Z", "lab.yaml: up: 'Z' is not recognised; expected one of x, y, z"),
@@ -701,6 +843,27 @@ WARNINGS = [
         ROOM + "cameras: [{name: cam1, position: [1, 1, 2.5], surface: x_min}]",
         "lab.yaml: cameras[0].surface: 'cam1' is 5.0 m from the x_min surface it is mounted on; check its position "
         "and surface",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, box: {x: [-5, 2.2], y: [0, 1], z: [0, 0.7]}}]",
+        "lab.yaml: obstacles[0].box: obstacle 'stairs' reaches outside the room (x: [-5.0, 2.2], the room's x: "
+        "[-4.0, 6.0]); only its part inside the room hides markers: check its extent",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [5.9, 0], radius: 0.3, z: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder: obstacle 'pillar' reaches outside the room (x: [5.6, 6.2], the room's x: "
+        "[-4.0, 6.0]); only its part inside the room hides markers: check its extent",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, box: {x: [1, 2.2], y: [0, 1], z: [0, 3]}}]\n"
+        "cameras: [{name: cam1, position: [1.5, 0.5, 2.5]}]",
+        "lab.yaml: cameras[0].position: camera 'cam1' is inside obstacle 'stairs'; move the camera or check the "
+        "obstacle's extent",
+    ),
+    (
+        ROOM + "body: {segments: [{name: trunk, from: [C7], to: [LASI, RASI], radius: 5}]}",
+        "lab.yaml: body.segments[0].radius: 5 m is larger than any body segment; give the radius (not the diameter) "
+        "in m, or set units: mm if the file is in millimetres",
     ),
 ]
 

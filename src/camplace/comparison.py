@@ -435,7 +435,7 @@ def comparison_figures(comparison: Comparison, *, scale: str = "linear") -> dict
     for layout, vis in zip(c.layouts, c.visibility):
         figs[f"map:{layout.name}"] = png_bytes(
             plot_map(
-                c.omap, cameras=layout.cameras, zones=c.lab.mounting.exclude, scale=scale,
+                c.omap, cameras=layout.cameras, zones=c.lab.mounting.exclude, obstacles=c.lab.obstacles, scale=scale,
                 title=f"{layout.name}: its cameras on the occlusion map (solid = kept cameras, open = the others)",
             )
         )

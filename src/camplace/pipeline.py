@@ -14,7 +14,7 @@ import numpy as np
 
 from .cones import cones_from_positions, count_pairs, overlap_warning
 from .errors import CamplaceWarning, ConfigError
-from .model import AXES, Box, Lab, Mounting, OcclusionMap, SurfaceMap, Trial, horizontal_axes
+from .model import AXES, Box, Lab, Mounting, Obstacle, OcclusionMap, SurfaceMap, Trial, horizontal_axes
 
 #: progress(done, total, what): called as long work advances (frames done of total).
 Progress = Callable[[int, int, str], None]
@@ -141,6 +141,52 @@ def check_in_room(trial: Trial, room: Box, up: str = "z") -> None:
         CamplaceWarning,
         stacklevel=3,
     )
+
+
+#: Markers named in an inside-obstacle warning; the rest are counted.
+MAX_MARKERS_NAMED = 6
+
+
+def check_obstacles(trial: Trial, obstacles: Sequence[Obstacle]) -> dict[str, dict[str, int]]:
+    """Warn, once per obstacle, about samples of ``trial`` that lie inside it.
+
+    A marker cannot be inside a solid obstacle: the obstacle is probably placed wrong
+    (or given in other coordinates).  Those samples are left out of that obstacle's
+    shadow (:class:`~camplace.model.Obstacle`); the warning says how many of which
+    markers, so the obstacle can be fixed.
+
+    Parameters
+    ----------
+    trial : Trial
+    obstacles : sequence of Obstacle
+
+    Returns
+    -------
+    dict
+        Obstacle name -> {marker label: samples inside}, for the obstacles that hold any
+        (labels in the order of the trial's markers).
+    """
+    out: dict[str, dict[str, int]] = {}
+    n_samples = int(np.count_nonzero(np.all(np.isfinite(trial.positions), axis=2)))
+    for ob in obstacles:
+        inside = ob.contains(trial.positions).sum(axis=0)  # (markers,): NaN samples are never inside
+        if not inside.any():
+            continue
+        counts = {trial.labels[m]: int(inside[m]) for m in np.flatnonzero(inside)}
+        out[ob.name] = counts
+        total = sum(counts.values())
+        ranked = sorted(counts.items(), key=lambda kv: -kv[1])
+        named = ", ".join(f"{label} ({n})" for label, n in ranked[:MAX_MARKERS_NAMED])
+        more = len(ranked) - MAX_MARKERS_NAMED
+        if more > 0:
+            named += f" and {more} more marker{'s' * (more > 1)}"
+        warnings.warn(
+            f"{trial.name}: {total} of {n_samples} samples lie inside obstacle {ob.name!r}: {named}; they are "
+            "left out of its shadow: check the obstacle's extent in the lab file",
+            CamplaceWarning,
+            stacklevel=2,
+        )
+    return out
 
 
 def centroid_path(trial: Trial, max_points: int = 200) -> np.ndarray:

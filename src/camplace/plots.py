@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .model import AXES, VOLUME_PREFIX, Box, Camera, Lab, OcclusionMap, Zone, horizontal_axes
+from .model import AXES, VOLUME_PREFIX, Box, Camera, Lab, Obstacle, OcclusionMap, Zone, horizontal_axes
 
 SCALES = ("linear", "sqrt", "log")
 
@@ -201,6 +201,88 @@ def draw_zone(ax, zone: Zone, box: Box, up: str) -> None:
         ax.text(c[0], c[1], zone.name, ha="center", va="center", fontsize=7, color="tab:purple")
 
 
+#: Points on a cylinder's drawn outline (a polygon that close is a circle on paper).
+CIRCLE_POINTS = 72
+
+#: How close [m] an obstacle must come to a surface to be drawn on it (touching it).
+TOUCH_TOL = 1e-6
+
+OBSTACLE_COLOUR = "tab:brown"
+
+
+def _footprint(obstacle: Obstacle, h1: int, h2: int) -> np.ndarray:
+    """(n, 2) outline of the obstacle seen from above: (h1, h2) coordinates [m]."""
+    lo, hi = obstacle.lo, obstacle.hi
+    if obstacle.kind == "cylinder":
+        t = np.linspace(0.0, 2 * np.pi, CIRCLE_POINTS, endpoint=False)
+        c = obstacle.centre
+        return np.column_stack([c[h1] + obstacle.radius * np.cos(t), c[h2] + obstacle.radius * np.sin(t)])
+    return np.array([[lo[h1], lo[h2]], [hi[h1], lo[h2]], [hi[h1], hi[h2]], [lo[h1], hi[h2]]])
+
+
+def obstacle_outlines(obstacle: Obstacle, box: Box, up: str) -> list[tuple[str, np.ndarray]]:
+    """Where to draw an obstacle on the surfaces of ``box``: (surface name, (n, 3) outline
+    on that surface [m]).
+
+    The floor always gets the footprint (the outline seen from above), clipped to the
+    box; the ceiling gets it too when the obstacle reaches the ceiling.  A wall gets the
+    obstacle's cross-section in the wall's plane when the obstacle touches or crosses it:
+    a box's side, or the chord of a cylinder, over the obstacle's height.
+    """
+    k = AXES.index(up)
+    h1, h2 = horizontal_axes(up)
+    out = []
+    for face in box.faces(up):
+        a, level = face.axis, face.level
+        if face.axis == k:
+            if face.side == "max" and obstacle.hi[k] < level - TOUCH_TOL:
+                continue
+            flat = _footprint(obstacle, h1, h2)
+            pts = np.empty((len(flat), 3))
+            pts[:, h1] = np.clip(flat[:, 0], box.lo[h1], box.hi[h1])
+            pts[:, h2] = np.clip(flat[:, 1], box.lo[h2], box.hi[h2])
+            pts[:, k] = level
+            out.append((face.name, pts))
+            continue
+        if not obstacle.lo[a] - TOUCH_TOL <= level <= obstacle.hi[a] + TOUCH_TOL:
+            continue
+        w = h2 if a == h1 else h1  # the wall's horizontal axis
+        if obstacle.kind == "cylinder":
+            off = level - obstacle.centre[a]
+            half = np.sqrt(max(obstacle.radius**2 - off**2, 0.0))
+            w_lo, w_hi = obstacle.centre[w] - half, obstacle.centre[w] + half
+        else:
+            w_lo, w_hi = obstacle.lo[w], obstacle.hi[w]
+        w_lo, w_hi = max(w_lo, box.lo[w]), min(w_hi, box.hi[w])
+        z_lo, z_hi = max(obstacle.lo[k], box.lo[k]), min(obstacle.hi[k], box.hi[k])
+        if w_hi < w_lo or z_hi < z_lo:
+            continue
+        pts = np.empty((4, 3))
+        pts[:, a] = level
+        pts[:, w] = [w_lo, w_hi, w_hi, w_lo]
+        pts[:, k] = [z_lo, z_lo, z_hi, z_hi]
+        out.append((face.name, pts))
+    return out
+
+
+def draw_obstacle(ax, obstacle: Obstacle, box: Box, up: str) -> None:
+    """The obstacle's outlines on the unfolded box (see :func:`obstacle_outlines`), each
+    a patch with ``gid`` ``obstacle:<name>:<surface>``, and its name on the floor."""
+    from matplotlib.patches import Polygon
+
+    for name, outline in obstacle_outlines(obstacle, box, up):
+        xy = _fold(outline, name, box, up)
+        ax.add_patch(
+            Polygon(
+                xy, closed=True, fill=False, hatch="\\\\", ec=OBSTACLE_COLOUR, lw=1.2, zorder=4,
+                label="obstacle", gid=f"obstacle:{obstacle.name}:{name}",
+            )
+        )
+        if box.face(name, up).axis == AXES.index(up) and box.face(name, up).side == "min":
+            c = xy.mean(axis=0)
+            ax.text(c[0], c[1], obstacle.name, ha="center", va="center", fontsize=7, color=OBSTACLE_COLOUR, zorder=5)
+
+
 def _draw_path(ax, path: np.ndarray, h1: int, h2: int):
     # one polyline per trial (NaN rows separate trials), arrow at each end: walking direction
     segments = np.split(path, np.flatnonzero(~np.all(np.isfinite(path), axis=1)))
@@ -224,6 +306,7 @@ def plot_map(
     cameras: Sequence[Camera] = (),
     candidates=None,
     zones: Sequence[Zone] = (),
+    obstacles: Sequence[Obstacle] = (),
     scale: str = "linear",
     title: str | None = None,
     dpi: int = 150,
@@ -242,6 +325,9 @@ def plot_map(
         Candidate camera positions, drawn as small dots: the mountable region.
     zones : sequence of Zone
         Exclusion zones (doors, windows), hatched where they cross a room surface.
+    obstacles : sequence of Obstacle
+        The lab's obstacles: their footprint on the floor (and the ceiling, when they
+        reach it) and their cross-section on the walls they touch.
     scale : {'linear', 'sqrt', 'log'}
         Gray level as a function of the occlusion; ``linear`` is the paper's.
     title : str, optional
@@ -269,6 +355,8 @@ def plot_map(
             draw_candidates(ax, candidates[0], candidates[1], box, up)
         for zone in zones:
             draw_zone(ax, zone, box, up)
+        for obstacle in obstacles:
+            draw_obstacle(ax, obstacle, box, up)
 
     im = _draw_box_map(axes[0], omap, omap.room, "", vmax, scale, cameras, kinds, overlay)
     axes[0].set_title("laboratory volume: floor in the middle, walls folded out, ceiling at the right", fontsize=9)
@@ -292,13 +380,13 @@ def plot_map(
 
 
 def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: int = 150):
-    """Plan view of the room: capture volume, target and each layout's cameras with their
-    lines of sight, so separations can be seen at a glance.
+    """Plan view of the room: capture volume, obstacles (their footprints), target and
+    each layout's cameras with their lines of sight, so separations can be seen at a glance.
 
     ``layouts`` is a sequence of :class:`~camplace.model.Layout`; each gets its own colour.
     """
     from matplotlib.figure import Figure
-    from matplotlib.patches import Rectangle
+    from matplotlib.patches import Polygon, Rectangle
 
     h1, h2 = horizontal_axes(lab.up)
     room = lab.room
@@ -309,6 +397,14 @@ def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: i
     if lab.volume is not None:
         v = lab.volume
         ax.add_patch(Rectangle((v.lo[h1], v.lo[h2]), v.size[h1], v.size[h2], fill=False, ls="--", ec="tab:orange", label="capture volume"))
+    for ob in lab.obstacles:
+        xy = _footprint(ob, h1, h2)
+        ax.add_patch(
+            Polygon(xy, closed=True, fill=False, hatch="\\\\", ec=OBSTACLE_COLOUR, lw=1.2, label="obstacle",
+                    gid=f"obstacle:{ob.name}")
+        )
+        c = xy.mean(axis=0)
+        ax.text(c[0], c[1], ob.name, ha="center", va="center", fontsize=7, color=OBSTACLE_COLOUR)
     ax.plot(target[h1], target[h2], "+", color="k", ms=12, mew=2, label="target")
     colours = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:brown"]
     for li, layout in enumerate(layouts):

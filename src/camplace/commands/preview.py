@@ -46,8 +46,8 @@ def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
 
 def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult:
     """What ``camplace preview`` does: the room, capture volume, mountable regions with
-    their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones
-    and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
+    their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones,
+    obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
     from ..optimise import build_candidates
     from ..plots import plot_map
 
@@ -69,6 +69,6 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
             # every camera the lab lists is an existing one: drawn solid
             blank, out, cameras=[replace(c, kept=True) for c in labo.cameras],
             candidates=(cands.position, [cands.surface_of(i) for i in range(cands.n)]),
-            zones=labo.mounting.exclude, title=f"lab preview: {name}",
+            zones=labo.mounting.exclude, obstacles=labo.obstacles, title=f"lab preview: {name}",
         )
     return PreviewResult(labo, cands, time.perf_counter() - t0, None if out is None else Path(os.fspath(out)))

@@ -116,7 +116,8 @@ def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, input
     cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]
     figs = {
         "map": png_bytes(
-            plot_map(omap, cameras=layout.cameras, candidates=(cands.position, cand_surfaces), zones=lab.mounting.exclude, scale=scale)
+            plot_map(omap, cameras=layout.cameras, candidates=(cands.position, cand_surfaces), zones=lab.mounting.exclude,
+                     obstacles=lab.obstacles, scale=scale)
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }

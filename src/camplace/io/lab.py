@@ -1134,14 +1134,14 @@ def _obstacles(r: _Reader, value, room_raw, up: str) -> tuple[Obstacle, ...]:
         if outside:
             a = outside[0]
             raise r.error(
-                where, f"obstacle {_show(name)} is outside the room ({a}: {_show(list(raw[a]))}, the room's {a}: "
-                f"{_show(list(room_raw[a]))})", "an obstacle inside the room",
+                where, f"obstacle {_show(name)} is outside the room ({a}: {_span_text(raw[a])}, the room's {a}: "
+                f"{_span_text(room_raw[a])})", "an obstacle inside the room",
             )
         partly = [a for a in AXES if raw[a][0] < room_raw[a][0] or raw[a][1] > room_raw[a][1]]
         if partly:
             a = partly[0]
-            r.warn(where, f"obstacle {_show(name)} reaches outside the room ({a}: {_show(list(raw[a]))}, the room's {a}: "
-                   f"{_show(list(room_raw[a]))})", "only its part inside the room hides markers: check its extent")
+            r.warn(where, f"obstacle {_show(name)} reaches outside the room ({a}: {_span_text(raw[a])}, the room's {a}: "
+                   f"{_span_text(room_raw[a])})", "only its part inside the room hides markers: check its extent")
         if kind == "box":
             lo = [r.metres(raw[a][0]) for a in AXES]
             hi = [r.metres(raw[a][1]) for a in AXES]
@@ -1153,8 +1153,16 @@ def _obstacles(r: _Reader, value, room_raw, up: str) -> tuple[Obstacle, ...]:
             for a, x in zip(flat, centre):
                 j = AXES.index(a)
                 lo[j], hi[j] = r.metres(x) - radius, r.metres(x) + radius
-        out.append(Obstacle(name=name, kind=kind, lo=lo, hi=hi, radius=radius, axis=k_up))
+        if kind == "box":  # a box has no axis: the model's default
+            out.append(Obstacle(name=name, kind=kind, lo=lo, hi=hi))
+        else:
+            out.append(Obstacle(name=name, kind=kind, lo=lo, hi=hi, radius=radius, axis=k_up))
     return tuple(out)
+
+
+def _span_text(span) -> str:
+    """[low, high] for a message (computed ends, e.g. a cylinder's centre - radius, at 6 digits)."""
+    return f"[{_g(float(span[0]))}, {_g(float(span[1]))}]"
 
 
 def obstacles_around(point, obstacles) -> list[Obstacle]:

@@ -185,7 +185,28 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
     if top.get("target") is not None:
         target = _inside_room(r, top["target"], "target", room_raw, "the target", room_of, POSITION_TOL)
     name = r.string(top.get("layout") or Path(source).stem, "layout", "a name for the layout")
+    if lab is not None:
+        _warn_cameras_in_obstacles(r, cameras, lab)
     return Layout(cameras=cameras, target=target, name=name)
+
+
+def _warn_cameras_in_obstacles(r, cameras, lab: Lab) -> None:
+    """A :class:`~camplace.errors.CamplaceWarning` for each camera inside one of the lab's
+    obstacles (it could not stand there, and it would see nothing through it)."""
+    import warnings
+
+    from ..errors import CamplaceWarning
+    from .lab import _show, obstacles_around
+
+    for i, cam in enumerate(cameras):
+        for ob in obstacles_around(cam.position, lab.obstacles):
+            r.warn(
+                f"cameras[{i}].position", f"camera {_show(cam.name)} is inside obstacle {_show(ob.name)} of "
+                f"{lab.source or 'the lab'}", "move the camera or check the obstacle's extent",
+            )
+    for note in r.notes:
+        warnings.warn(note, CamplaceWarning, stacklevel=3)
+    r.notes.clear()
 
 
 def check_layout(layout: Layout, lab: Lab, source: str = "") -> Layout:

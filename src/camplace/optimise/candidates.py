@@ -29,6 +29,9 @@ Conventions
 - ``height`` is measured along the up axis from ``lab.floor_level`` [m]; the
   ``mounting.height`` band and the exclusion zones are tested at the mounting point on
   the surface (before the setback), which is where a bracket goes.
+- A candidate whose camera centre (``position``) is inside one of ``lab.obstacles`` or
+  no farther than ``mounting.setback`` from it is dropped: a camera cannot stand inside
+  the stairs, and one on a wall the stairs stand against would sit in them.
 - ``position`` is that mounting point moved ``mounting.setback`` [m] along the surface's
   inward normal (towards the room's centre): where the camera's centre is.
 - ``azimuth`` [degrees, 0..360) is the horizontal direction from the target point to the
@@ -44,7 +47,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from camplace.errors import ConfigError, InfeasibleError
-from camplace.model import AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, OcclusionMap, Surface, horizontal_axes, surface_names
+from camplace.model import (
+    AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, Obstacle, OcclusionMap, Surface, horizontal_axes, surface_names,
+)
 
 #: Weight of the patch maximum in the ``"mean+max"`` statistic.
 MAX_WEIGHT = 0.1
@@ -280,6 +285,34 @@ def _inward_normal(surface: Surface, lab: Lab) -> np.ndarray:
     return _face_of(surface, box, lab.up).inward
 
 
+def obstacle_distance(points: np.ndarray, obstacle: Obstacle) -> np.ndarray:
+    """Distance [m] from each point to the (closed) obstacle; 0 on or inside it.
+
+    Parameters
+    ----------
+    points : (..., 3) array_like
+        Points [m].
+    obstacle : Obstacle
+        A box, or a cylinder along coordinate axis ``obstacle.axis``.
+
+    Returns
+    -------
+    (...) ndarray
+        For a box, the length of the per-axis excess beyond ``lo`` .. ``hi``; for a
+        cylinder, the hypotenuse of the excess along its axis and the excess of the
+        radial distance over its radius.
+    """
+    p = np.asarray(points, dtype=float)
+    excess = np.maximum(np.maximum(obstacle.lo - p, p - obstacle.hi), 0.0)
+    if obstacle.kind == "box":
+        return np.sqrt(np.einsum("...i,...i->...", excess, excess))
+    k = obstacle.axis
+    off = p - obstacle.centre
+    off[..., k] = 0.0
+    radial = np.maximum(np.sqrt(np.einsum("...i,...i->...", off, off)) - obstacle.radius, 0.0)
+    return np.hypot(excess[..., k], radial)
+
+
 def patch_bounds(a: np.ndarray, b: np.ndarray, spacing: float, cell: float, shape: tuple[int, int]):
     """Map rows and columns ``[start, stop)`` of the patches centred at local coordinates
     ``a`` (along u) and ``b`` (along v) [m]: the cells whose centres fall in the
@@ -383,6 +416,7 @@ def build_candidates(
     parts = []
     n_grid = n_band = 0
     zone_hits: dict[str, int] = {}
+    obstacle_hits: dict[str, int] = {}
     for si, name in enumerate(names):
         smap = omap.surfaces[name]
         surf = smap.surface
@@ -401,18 +435,24 @@ def build_candidates(
             if inside.any():
                 zone_hits[zone.name] = zone_hits.get(zone.name, 0) + int(inside.sum())
             keep &= ~inside
+        position = mount + lab.mounting.setback * _inward_normal(surf, lab)
+        for obstacle in lab.obstacles:
+            # closed: with no setback a camera on the obstacle's face (flush with the wall) is in it
+            blocked = keep & (obstacle_distance(position, obstacle) <= lab.mounting.setback + _LENGTH_TOL)
+            if blocked.any():
+                obstacle_hits[obstacle.name] = obstacle_hits.get(obstacle.name, 0) + int(blocked.sum())
+            keep &= ~blocked
         if not keep.any():
             continue
-        a, b, mount, height = a[keep], b[keep], mount[keep], height[keep]
+        a, b, mount, height, position = a[keep], b[keep], mount[keep], height[keep], position[keep]
         if not np.all(np.isfinite(smap.occlusion)):
             raise ConfigError(f"the occlusion map of {name} holds NaN or infinite values; expected finite numbers")
         rows, cols = patch_bounds(a, b, s, surf.cell, surf.shape)
         cost = patch_cost(smap.occlusion, rows, cols, statistic)
-        position = mount + lab.mounting.setback * _inward_normal(surf, lab)
         parts.append((np.full(len(a), si), position, cost, rows, cols, height))
 
     if not parts:
-        raise InfeasibleError(_no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, s))
+        raise InfeasibleError(_no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, s, obstacle_hits))
 
     surface, position, cost, rows, cols, height = (np.concatenate(p) for p in zip(*parts))
     sight = position - target
@@ -462,7 +502,7 @@ def _check_candidate_count(omap, lab, names, spacing: float, key: str) -> None:
     )
 
 
-def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spacing) -> str:
+def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spacing, obstacle_hits=None) -> str:
     if n_band == 0 and band is not None:
         k = AXES.index(lab.up)
         room_height = float(lab.room.hi[k] - lab.room.lo[k])
@@ -476,6 +516,15 @@ def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spa
             f"on {', '.join(names)}; widen the band or use a finer spacing"
         )
     zones = ", ".join(sorted(zone_hits))
+    if obstacle_hits:
+        near = f" or within mounting.setback ({_fmt_m(lab.mounting.setback)} m) of" if lab.mounting.setback > 0 else ""
+        also = f" (the others are in the exclusion zones {zones})" if zones else ""
+        return (
+            f"{lab.source or 'the lab'}: obstacles: no candidate left: every candidate position on "
+            f"{', '.join(names)} is inside{near} the obstacles {', '.join(sorted(obstacle_hits))}{also}; expected "
+            f"obstacles that leave some of mounting.surfaces free (check their extents, or mount cameras on more "
+            f"surfaces)"
+        )
     return (
         f"{lab.source or 'the lab'}: mounting.exclude: no candidate left: every candidate position on "
         f"{', '.join(names)} is inside the exclusion zones {zones}; expected zones that leave some of "
