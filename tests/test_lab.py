@@ -549,6 +549,34 @@ def test_an_unknown_template_lists_the_built_in_ones():
     assert message.endswith(f"; expected auto, none or one of: {', '.join(names)}")
 
 
+def test_the_template_check_follows_the_body_packages_list(monkeypatch):
+    # a stand-in for camplace.body with its template list: the reader asks it, lazily
+    import types
+
+    fake = types.ModuleType("camplace.body")
+    fake.template_names = lambda: ("plug-in-gait-lower", "plug-in-gait-full", "helen-hayes")
+    monkeypatch.setitem(sys.modules, "camplace.body", fake)
+    assert parse_lab(ROOM + "body: {template: helen-hayes}").body.template == "helen-hayes"
+    assert parse_lab(ROOM + "body: {template: none}").body.template == "none"
+    assert error(ROOM + "body: {template: helen-hayess}") == (
+        "lab.yaml: body.template: 'helen-hayess' is not a template (did you mean 'helen-hayes'?); expected auto, "
+        "none or one of: plug-in-gait-lower, plug-in-gait-full, helen-hayes"
+    )
+    assert error(ROOM + "body: {template: ''}") == (
+        "lab.yaml: body.template: '' is empty; expected auto, none or one of: plug-in-gait-lower, plug-in-gait-full, "
+        "helen-hayes"
+    )
+
+
+def test_without_the_body_packages_list_any_template_name_is_kept_and_bad_types_refused():
+    from camplace.io import lab as lab_io
+
+    if lab_io._template_names() is not None:
+        pytest.skip("camplace.body lists its templates")
+    assert error(ROOM + "body: {template: ''}") == "lab.yaml: body.template: '' is empty; expected auto, none or a built-in template's name"
+    assert error(ROOM + "body: {template: 3}") == "lab.yaml: body.template: 3 is a number; expected auto, none or a built-in template's name"
+
+
 def test_the_docs_body_and_obstacle_examples_load():
     text = (Path(__file__).resolve().parents[1] / "docs" / "config.md").read_text(encoding="utf-8")
     blocks = [b.split("```", 1)[0] for b in text.split("```yaml\n")[1:]]

@@ -291,3 +291,21 @@ def test_an_alias_bomb_is_shown_in_a_bounded_time():
         lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]")
     text = ROOM + "name: {" + ", ".join(line.replace(": ", ": ", 1) for line in lines) + "}\n"
     assert error(text).startswith("lab.yaml: name: {'a0': ['x', 'x', ")
+
+
+def test_too_many_obstacles_or_segments_are_refused_in_one_line():
+    from camplace.io.lab import parse_lab
+
+    room = "room: {x: [0, 10], y: [0, 8], z: [0, 3]}\n"
+    box = "{name: b%d, box: {x: [1, 2], y: [1, 2], z: [0, 1]}}"
+    n = schema.MAX_OBSTACLES
+    assert len(parse_lab(room + "obstacles: [" + ", ".join(box % i for i in range(n)) + "]").obstacles) == n
+    with pytest.raises(ConfigError) as e:
+        parse_lab(room + "obstacles: [" + ", ".join(box % i for i in range(n + 1)) + "]", "lab.yaml")
+    assert str(e.value) == f"lab.yaml: obstacles: {n + 1:,} obstacles; expected at most {n:,} obstacles"
+    seg = "{name: s%d, from: [A], to: [B], radius: 0.05}"
+    n = schema.MAX_SEGMENTS
+    assert len(parse_lab(room + "body: {segments: [" + ", ".join(seg % i for i in range(n)) + "]}").body.segments) == n
+    with pytest.raises(ConfigError) as e:
+        parse_lab(room + "body: {segments: [" + ", ".join(seg % i for i in range(n + 1)) + "]}", "lab.yaml")
+    assert str(e.value) == f"lab.yaml: body.segments: {n + 1:,} segments; expected at most {n:,} segments"

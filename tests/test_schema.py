@@ -229,6 +229,7 @@ def test_the_docs_limits_are_the_schemas():
     assert f"nested more than {schema.MAX_DEPTH} levels deep" in text
     assert f"above about {schema.WARN_CELLS // 1_000_000} million cells" in text
     assert f"`{schema.default('grid.max_cells')}`" in text
+    assert f"at most {schema.MAX_OBSTACLES:,} obstacles and {schema.MAX_SEGMENTS:,} body segments" in text
 
 
 # ----------------------------------------------------------------------------- command-line options

@@ -28,7 +28,7 @@ __all__ = [
     "Field", "REQUIRED", "LAB_FIELDS", "LAYOUT_FIELDS", "OPTION_FIELDS",
     "field", "default", "choices", "keys", "required", "is_required",
     "MAX_FILE_BYTES", "MAX_DEPTH", "WARN_CELLS", "BYTES_PER_CELL", "MAX_CANDIDATES",
-    "BYTES_PER_CANDIDATE", "MAX_ALTERNATIVES", "check_option", "sections",
+    "BYTES_PER_CANDIDATE", "MAX_ALTERNATIVES", "MAX_OBSTACLES", "MAX_SEGMENTS", "check_option", "sections",
 ]
 
 
@@ -131,6 +131,13 @@ BYTES_PER_CANDIDATE = 160
 
 #: Most alternative layouts reported (each one is a further solve).
 MAX_ALTERNATIVES = 20
+
+#: Most obstacles a lab file declares: each one is a shadow per marker sample and a test
+#: per candidate, and a lab has a handful.
+MAX_OBSTACLES = 1000
+
+#: Most body segments a lab file declares (a full-body template has about 15).
+MAX_SEGMENTS = 200
 
 _SIDES = "xyz"
 

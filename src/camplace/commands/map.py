@@ -76,7 +76,7 @@ def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Pa
 
     with results(out) as s:
         save_map(omap, s.path("occlusion.npz"))
-        plot_map(omap, s.path("map.png"), scale=scale)
+        plot_map(omap, s.path("map.png"), obstacles=lab.obstacles, scale=scale)
         if lab.is_default:
             s.write_text(LAB_DEFAULT, lab_default_text(lab))
     return tuple(s.final(n) for n in s.names)

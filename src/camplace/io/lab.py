@@ -1069,6 +1069,8 @@ def _body(r: _Reader, value) -> Body:
             raise r.error("body.template", f"{_show(raw)} is not a template{hint}", expected)
         template = raw
     items = r.items(m.get("segments", []), "body.segments", "a list of segments, each with name, from, to, radius")
+    if len(items) > schema.MAX_SEGMENTS:
+        raise r.error("body.segments", f"{len(items):,} segments", f"at most {schema.MAX_SEGMENTS:,} segments")
     segments: list[SegmentSpec] = []
     first: dict[str, int] = {}
     for i, item in enumerate(items):
@@ -1093,6 +1095,8 @@ def _body(r: _Reader, value) -> Body:
 
 def _obstacles(r: _Reader, value, room_raw, up: str) -> tuple[Obstacle, ...]:
     items = r.items(value, "obstacles", "a list of obstacles, each with name and a box or a cylinder")
+    if len(items) > schema.MAX_OBSTACLES:
+        raise r.error("obstacles", f"{len(items):,} obstacles", f"at most {schema.MAX_OBSTACLES:,} obstacles")
     out: list[Obstacle] = []
     first: dict[str, int] = {}
     k_up = AXES.index(up)
