@@ -53,6 +53,8 @@ _EXPORTS = {
     "save_map": "camplace.io.mapfile",
     "load_map": "camplace.io.mapfile",
     "make_cones": "camplace.cones",
+    "segments_for": "camplace.body",
+    "template_names": "camplace.body",
     "count_cones": "camplace.raster",
     "default_lab": "camplace.pipeline",
     "load_trials": "camplace.pipeline",

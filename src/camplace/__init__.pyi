@@ -41,6 +41,10 @@ from camplace.io.mapfile import (
 from camplace.cones import (
     make_cones as make_cones,
 )
+from camplace.body import (
+    segments_for as segments_for,
+    template_names as template_names,
+)
 from camplace.raster import (
     count_cones as count_cones,
 )
@@ -144,8 +148,10 @@ __all__ = [
     "run_solve",
     "save_layout",
     "save_map",
+    "segments_for",
     "solve",
     "solve_layout",
+    "template_names",
     "trial_info",
     "__version__",
 ]

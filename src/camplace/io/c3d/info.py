@@ -12,7 +12,7 @@ from .header import _PROCESSOR_NAMES
 from .parsing import _frame_slice, _lab_value, _slice_text, parse_trial
 from .reading import read_raw
 
-__all__ = ["MarkerInfo", "TrialInfo", "trial_info", "format_info"]
+__all__ = ["MarkerInfo", "BodyInfo", "TrialInfo", "trial_info", "format_info"]
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,37 @@ class MarkerInfo:
     n_valid: int
     gap_fraction: float
     longest_gap: int
+
+
+@dataclass(frozen=True)
+class BodyInfo:
+    """The body segments the trial would get (:func:`camplace.body.segments_for` with the
+    lab's ``body:``): ``template`` chosen ('' for none), ``segments`` as (name, start,
+    end, radius [m], fraction of the kept frames present), ``not_formed`` (name, reason)
+    and ``error``, the one-line reason when the lab's segments cannot be formed."""
+
+    template: str
+    requested: str
+    segments: tuple[tuple[str, str, str, float, float], ...] = ()
+    not_formed: tuple[tuple[str, str], ...] = ()
+    error: str = ""
+
+
+def _body_info(trial: Trial, lab: Lab | None) -> BodyInfo:
+    from ...body import describe, segments_for
+    from ...errors import ConfigError
+    from ...model import Body
+
+    body = lab.body if lab is not None else Body()
+    try:
+        template, rows, not_formed = describe(trial, body)
+        segs = segments_for(trial, body)
+    except ConfigError as exc:
+        return BodyInfo("", body.template, error=str(exc))
+    present = segs.present.mean(axis=0) if trial.n_frames else np.zeros(segs.n_segments)
+    return BodyInfo(
+        template, body.template, tuple(row + (float(p),) for row, p in zip(rows, present)), not_formed
+    )
 
 
 @dataclass(frozen=True)
@@ -57,6 +88,7 @@ class TrialInfo:
     manufacturer: tuple[tuple[str, str], ...]
     movement: Movement
     notes: tuple[str, ...] = ()
+    body: "BodyInfo | None" = None
 
     @property
     def n_markers(self) -> int:
@@ -111,6 +143,7 @@ def trial_info(path, lab: Lab | None = None, frames=None) -> TrialInfo:
         manufacturer=raw.manufacturer,
         movement=movement(trial, _lab_value(lab, "up")),
         notes=raw.notes,
+        body=_body_info(trial, lab),
     )
 
 
@@ -182,6 +215,31 @@ def format_info(info: TrialInfo) -> str:
     elif m.vertical_guess:
         vertical += " (the markers agree)"
     lines.append(vertical)
+    if info.body is not None:
+        lines += _body_lines(info.body)
     for note in info.notes:
         lines.append(f"  note        {note}")
     return "\n".join(lines)
+
+
+def _body_lines(body: BodyInfo) -> list[str]:
+    if body.error:
+        return [f"  body        {body.error}"]
+    how = {"auto": "auto", "none": "none"}.get(body.requested, "as the lab asks")
+    if not body.template and not body.segments:
+        what = "no segments (template none)" if body.requested == "none" else "no template fits these labels"
+        return [f"  body        {what}"]
+    lines = [
+        f"  body        template {body.template or '(none)'} ({how}), {len(body.segments)} segments"
+        + (f", {len(body.not_formed)} not formed" if body.not_formed else "")
+    ]
+    if body.segments:
+        wn = max(7, max(len(r[0]) for r in body.segments))
+        ws = max(4, max(len(r[1]) for r in body.segments))
+        we = max(2, max(len(r[2]) for r in body.segments))
+        lines.append(f"    {'segment':<{wn}}  {'from':<{ws}}  {'to':<{we}}  radius [m]  present")
+        for name, start, end, radius, present in body.segments:
+            lines.append(f"    {name:<{wn}}  {start:<{ws}}  {end:<{we}}  {radius:10.3f}  {100 * present:5.1f}%")
+    for name, reason in body.not_formed:
+        lines.append(f"    not formed, {name}: {reason}")
+    return lines
