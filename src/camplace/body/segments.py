@@ -31,7 +31,7 @@ from ..errors import ConfigError
 from ..model import Body, Segments, SegmentSpec, Trial
 from .templates import TEMPLATES, Estimate, Mean, Template, TemplateSegment
 
-__all__ = ["segments_for", "describe", "choose_template", "template_names", "resolve_label", "end_points"]
+__all__ = ["segments_for", "summary", "describe", "choose_template", "template_names", "resolve_label", "end_points"]
 
 AUTO, NONE = "auto", "none"
 
@@ -252,6 +252,20 @@ def describe(trial: Trial, body: Body | None = None) -> tuple[str, tuple[tuple[s
         tuple((n, _end_text(a, trial.labels), _end_text(b, trial.labels), r) for n, ((a, b), r) in rows.items()),
         not_formed,
     )
+
+
+def summary(segments: Segments, trial_name: str = "") -> str:
+    """One line saying which template a trial got and what it could not form, for
+    stderr and the report: ``walk01: body template plug-in-gait-lower, 6 segments; not
+    formed: right foot (missing RHEE), left foot (missing LHEE)``."""
+    who = f"{trial_name}: " if trial_name else ""
+    if not segments.n_segments and not segments.template:
+        return f"{who}body: no segments"
+    what = f"template {segments.template}" if segments.template else "the lab's segments only"
+    line = f"{who}body {what}, {segments.n_segments} segments"
+    if segments.not_formed:
+        line += "; not formed: " + ", ".join(f"{n} ({why})" for n, why in segments.not_formed)
+    return line
 
 
 def segments_for(trial: Trial, body: Body | None = None) -> Segments:

@@ -374,6 +374,36 @@ def _trochanter() -> Template:
     )
 
 
+def _biogesta() -> Template:
+    # c3d.org sample_30 marche281 (French names, G gauche = left, D droite = right):
+    # GT grand trochanter, CSS cuisse (thigh wand), CDI / CDE condyle interne / externe,
+    # TB tibia wand, TLN talon (heel), MT1 MT5, EPL epaule, CD coude, PGT poignet,
+    # MN main, TMP tempe, MNTN menton; no ASIS and no malleoli, so the trochanters stand
+    # in for the hips and the heel for the ankle
+    side = {"R": "D", "L": "G"}
+    segs = [
+        _seg("pelvis", _m("GTD"), _m("GTG"), "pelvis"),
+        _seg("trunk", _m(("GTD", "GTG")), _m(("EPLD", "EPLG")), "trunk"),
+        _seg("head", _m("C7"), _m(("TMPD", "TMPG")), "head"),
+    ]
+    for s in "RL":
+        x = side[s]
+        knee = _m((f"CDI{x}", f"CDE{x}"))
+        segs += [
+            _seg(f"{SIDES[s]} thigh", _m(f"GT{x}"), knee, "thigh"),
+            _seg(f"{SIDES[s]} shank", knee, _m(f"TLN{x}"), "shank"),
+            _seg(f"{SIDES[s]} foot", _m(f"TLN{x}"), _m((f"MT1{x}", f"MT5{x}")), "foot"),
+            _seg(f"{SIDES[s]} upper arm", _m(f"EPL{x}"), _m(f"CD{x}"), "upper arm"),
+            _seg(f"{SIDES[s]} forearm", _m(f"CD{x}"), _m(f"PGT{x}"), "forearm"),
+        ]
+    return Template(
+        "biogesta",
+        "Biogesta French set of c3d.org sample_30 marche281 (GTD GTG, CDID CDED, TLND MT1D MT5D, EPLD CDD PGTD, "
+        "C7 TMPD TMPG ...)",
+        tuple(segs),
+    )
+
+
 _BUILDERS = (
     _plug_in_gait_full,
     _plug_in_gait_lower,
@@ -388,6 +418,7 @@ _BUILDERS = (
     _motion_monitor,
     _qtm_acromion,
     _trochanter,
+    _biogesta,
 )
 
 #: Built-in templates by name, in the order ``template: auto`` breaks ties in.
