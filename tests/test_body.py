@@ -243,6 +243,15 @@ def test_template_data_is_well_formed():
         Estimate("elbow", ())
 
 
+def test_docstring_examples():
+    import doctest
+
+    import camplace.body.segments as module
+
+    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 4 and result.failed == 0
+
+
 def test_public_names():
     assert camplace.segments_for is segments_for and camplace.template_names is template_names
 

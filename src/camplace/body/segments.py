@@ -19,6 +19,15 @@ pelvis frame of Harrington et al. (2007) built from the right and left ASIS (``r
 
 Every formula propagates NaN: an end is NaN in the frames where one of the markers it
 uses is missing, and the segment is then absent in that frame.
+
+References
+----------
+Harrington ME, Zavatsky AB, Lawson SEM, Yuan Z, Theologis TN (2007). Prediction of the
+hip joint centre in adults, children, and patients with cerebral palsy based on magnetic
+resonance imaging. J Biomech 40(3):595-602. doi:10.1016/j.jbiomech.2006.02.003
+
+Davis RB, Ounpuu S, Tyburski D, Gage JR (1991). A gait analysis data collection and
+reduction technique. Hum Mov Sci 10(5):575-587. doi:10.1016/0167-9457(91)90046-Z
 """
 
 from __future__ import annotations
@@ -31,7 +40,16 @@ from ..errors import ConfigError
 from ..model import Body, Segments, SegmentSpec, Trial
 from .templates import TEMPLATES, Estimate, Mean, Template, TemplateSegment
 
-__all__ = ["segments_for", "summary", "describe", "choose_template", "template_names", "resolve_label", "end_points"]
+__all__ = [
+    "segments_for",
+    "summary",
+    "describe",
+    "choose_template",
+    "template_names",
+    "resolve_label",
+    "pelvis_frame",
+    "end_points",
+]
 
 AUTO, NONE = "auto", "none"
 
@@ -91,7 +109,14 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def pelvis_frame(rasi: np.ndarray, lasi: np.ndarray, posterior: np.ndarray):
     """(origin, x anterior, y superior, z right, PW, PD) of the pelvis, each (F, 3) or
-    (F,) [m], from the ASIS and a posterior point (Harrington et al. 2007)."""
+    (F,) [m], from the ASIS and a posterior point (Harrington et al. 2007).
+
+    >>> o, x, y, z, pw, pd = pelvis_frame(np.array([[0.0, -0.12, 1.0]]), np.array([[0.0, 0.12, 1.0]]), np.array([[-0.16, 0.0, 1.0]]))
+    >>> np.vstack([x, y, z]).round(12) + 0.0, pw.round(12), pd.round(12)
+    (array([[ 1.,  0.,  0.],
+           [ 0.,  0.,  1.],
+           [ 0., -1.,  0.]]), array([0.24]), array([0.16]))
+    """
     origin = (rasi + lasi) / 2
     z = _unit(rasi - lasi)
     a = origin - posterior
@@ -170,6 +195,14 @@ def choose_template(labels: Sequence[str]) -> tuple[str, tuple[str, ...], tuple[
     (name, formed, not_formed)
         The template's name ('' when no template forms a segment), the names of the
         segments it forms, and (name, reason) of those it cannot.
+
+    Examples
+    --------
+    >>> name, formed, not_formed = choose_template(["A22:RASI", "A22:LASI", "A22:SACR", "A22:RKNE", "A22:RANK", "A22:RTOE"])
+    >>> name, formed
+    ('plug-in-gait-lower', ('pelvis', 'trunk', 'right thigh', 'right shank', 'right foot'))
+    >>> not_formed[0]
+    ('left thigh', 'missing LKNE')
     """
     labels = tuple(labels)
     best, best_key = None, (0, 0)
