@@ -394,3 +394,46 @@ def test_masked_trials_get_a_pelvis_and_both_legs(real_data, name):
     for part in ("pelvis", "trunk", "right thigh", "right shank", "left thigh", "left shank"):
         assert part in segs.names, (name, part)
     assert segs.present.mean(axis=0).min() > 0.4
+
+
+#: files whose Plug-in Gait / pyCGM2 model outputs give joint centres to check ours
+#: against: the CGM2.4 joint centres, or Plug-in Gait's bone origins (FEO = knee centre,
+#: TIO = ankle centre, PELO = midway between the hip centres)
+MODELLED = {
+    "pyCGM2 lower limb CGM24 Walking01.c3d": {"hip": "{s}HJC_CGM_2.4", "knee": "{s}KJC_CGM_2.4", "ankle": "{s}AJC_CGM_2.4"},
+    "gait-pig.c3d": {"knee": "A22:{s}FEO", "ankle": "A22:{s}TIO", "mid-hip": "A22:PELO"},
+    "MH0222_BP06.c3d": {"knee": "{s}FEO", "ankle": "{s}TIO", "mid-hip": "PELO"},
+    "MH_Dynamic_BF08.c3d": {"knee": "{s}FEO", "ankle": "{s}TIO", "mid-hip": "PELO"},
+    "S4-AMGait03.c3d": {"knee": "{s}FEO", "ankle": "{s}TIO", "mid-hip": "PELO"},
+    "bfnd w1.c3d": {"knee": "{s}FEO", "ankle": "{s}TIO", "mid-hip": "PELO"},
+    "PlugInC3D.c3d": {"knee": "{s}FEO", "ankle": "{s}TIO", "mid-hip": "PELO"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(MODELLED))
+def test_joint_centres_agree_with_the_modelled_ones(real_data, name):
+    import ezc3d
+
+    paths = [p for p in real_c3d_files() if p.name == name]
+    if not paths:
+        pytest.skip(f"{name} not found")
+    c = ezc3d.c3d(str(paths[0]))
+    labels = c["parameters"]["POINT"]["LABELS"]["value"]
+    units = c["parameters"]["POINT"]["UNITS"]["value"][0].strip()
+    points = c["data"]["points"][:3].transpose(2, 1, 0) / {"mm": 1000.0, "m": 1.0}[units]
+    trial = _load(paths[0])
+    assert points.shape[0] == trial.n_frames
+    segs = segments_for(trial)
+    i = segs.names.index
+    ours = {"mid-hip": (segs.start[:, i("pelvis")] + segs.end[:, i("pelvis")]) / 2}
+    for side, s in (("right", "R"), ("left", "L")):
+        ours["hip", s] = segs.start[:, i(f"{side} thigh")]
+        ours["knee", s] = segs.end[:, i(f"{side} thigh")]
+        ours["ankle", s] = segs.end[:, i(f"{side} shank")]
+    for kind, pattern in MODELLED[name].items():
+        for s in ("",) if kind == "mid-hip" else ("R", "L"):
+            ref = points[:, labels.index(pattern.format(s=s))]
+            ref = np.where(np.all(ref == 0, axis=1)[:, None], np.nan, ref)
+            d = np.linalg.norm((ours[kind] if kind == "mid-hip" else ours[kind, s]) - ref, axis=1)
+            assert np.isfinite(d).sum() > 0.5 * trial.n_frames
+            assert np.nanmedian(d) < 0.035, (kind, s, np.nanmedian(d))
