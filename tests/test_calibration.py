@@ -485,3 +485,42 @@ def test_importing_camplace_does_not_import_the_readers():
     code = "import sys, camplace; print('camplace.io.calibration' in sys.modules, 'xml.etree.ElementTree' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False"]
+
+
+def test_docstring_examples():
+    import doctest
+
+    from camplace.io.calibration import common
+
+    result = doctest.testmod(common, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
+
+
+_VALID = {vendor: cf.encode(writer(cf.ring(4))) for vendor, writer in cf.WRITERS.items()}
+
+
+@settings(max_examples=300, deadline=None)
+@given(vendor=st.sampled_from(list(cf.WRITERS)), cut=st.integers(0, 4000), at=st.lists(st.integers(0, 4000), max_size=6),
+       byte=st.integers(0, 255))
+def test_damaged_files_give_one_line_errors_never_a_crash(vendor, cut, at, byte):
+    data = bytearray(_VALID[vendor][: max(cut, 1)] if cut < 3000 else _VALID[vendor])
+    for i in at:
+        if i < len(data):
+            data[i] = byte
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CamplaceWarning)
+        try:
+            parse_calibration(bytes(data), "damaged.xml")
+        except CalibrationError as e:
+            assert "\n" not in str(e) and str(e).startswith("damaged.xml: ")
+
+
+def test_cameras_outside_the_room(tmp_path):
+    cams = cf.ring(6, radius=4.0)  # x within +-4 m, y within +-2.8 m, z 2.3 .. 2.9 m
+    cal = _load(_file(tmp_path, "vicon", cams))
+    assert cal.outside([-5, -4, 0], [5, 4, 3]) == ()
+    inside_x = tuple(c.name for c in cams if abs(c.position[0]) <= 3.1)
+    beyond = cal.outside([-3, -4, 0], [3, 4, 3])
+    assert beyond and set(beyond).isdisjoint(inside_x)
+    assert set(beyond) | set(inside_x) == set(cal.names)
+    assert cal.outside([-5, -4, 0], [5, 4, 2.0], margin=0.0) == cal.names  # a 2 m ceiling: every camera above it

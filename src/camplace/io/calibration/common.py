@@ -203,6 +203,18 @@ class Calibration:
     def __len__(self) -> int:
         return len(self.cameras)
 
+    def outside(self, low, high, margin: float = 0.1) -> tuple[str, ...]:
+        """Names of the cameras whose centre lies outside the box ``low``..``high`` [m].
+
+        ``margin`` [m] of slack on every side (a camera body sits on the wall, its centre
+        of projection a little in front of or behind it).  For the check that the
+        calibration belongs to the lab: cameras outside the room mean another room, other
+        units or another up axis.
+        """
+        low = np.asarray(low, dtype=float) - margin
+        high = np.asarray(high, dtype=float) + margin
+        return tuple(c.name for c in self.cameras if np.any(c.position < low) or np.any(c.position > high))
+
 
 # ----------------------------------------------------------------------------- raw records
 
