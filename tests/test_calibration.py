@@ -524,3 +524,12 @@ def test_cameras_outside_the_room(tmp_path):
     assert beyond and set(beyond).isdisjoint(inside_x)
     assert set(beyond) | set(inside_x) == set(cal.names)
     assert cal.outside([-5, -4, 0], [5, 4, 2.0], margin=0.0) == cal.names  # a 2 m ceiling: every camera above it
+
+
+def test_absurd_xml_trees_are_refused_early():
+    from camplace.io.calibration import common
+
+    wide = "<Cameras>" + "<Camera/>" * (common.MAX_XML_ELEMENTS + 1) + "</Cameras>"
+    _error(wide.encode(), r"calib\.xml: more than 200,000 XML elements; expected a Vicon \.xcp")
+    deep = "<Cameras>" + "<a>" * 40 + "</a>" * 40 + "</Cameras>"
+    _error(deep.encode(), r"calib\.xml: XML nested more than 32 elements deep")

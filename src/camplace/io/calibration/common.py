@@ -335,6 +335,12 @@ def _is_c3d(data: bytes) -> bool:
     return len(data) >= 512 and data[1] == 0x50 and 1 <= data[0] <= 127
 
 
+#: Bounds on the XML tree: a calibration of a thousand cameras has some ten thousand
+#: elements, five levels deep.
+MAX_XML_ELEMENTS = 200_000
+MAX_XML_DEPTH = 32
+_CHUNK = 1 << 16
+
 _DECLARATION = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 
 
@@ -365,14 +371,31 @@ def parse_xml(text: str, source: str):
         raise CalibrationError(
             f"{source}: line {line}: declares a document type or entity (<!{match.group(1).upper()}), "
             f"which calibration files never do and which is refused for safety; expected {_EXPECTED}")
+    parser = ET.XMLPullParser(events=("start", "end"))
+    root, depth, count = None, 0, 0
     try:
-        return ET.fromstring(stripped)
+        # Fed in pieces so that an absurd tree (far more elements, or deeper, than any
+        # calibration) is refused before it fills memory.
+        for start in range(0, max(len(stripped), 1), _CHUNK):
+            parser.feed(stripped[start:start + _CHUNK])
+            for event, elem in parser.read_events():
+                if event == "end":
+                    depth -= 1
+                    continue
+                root = elem if root is None else root
+                depth, count = depth + 1, count + 1
+                if depth > MAX_XML_DEPTH:
+                    raise CalibrationError(f"{source}: XML nested more than {MAX_XML_DEPTH} elements deep; expected {_EXPECTED}")
+                if count > MAX_XML_ELEMENTS:
+                    raise CalibrationError(f"{source}: more than {MAX_XML_ELEMENTS:,} XML elements; expected {_EXPECTED}")
+        parser.close()
     except ET.ParseError as e:
         line, column = e.position
         # expat counts from the stripped text: add back the lines stripped off the top
         line += text[: len(text) - len(stripped)].count("\n")
         reason = str(e).split(":")[0]
         raise CalibrationError(f"{source}: line {line}, column {column + 1}: malformed XML ({reason}); expected {_EXPECTED}") from None
+    return root
 
 
 def local(tag: str) -> str:
