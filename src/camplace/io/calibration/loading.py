@@ -290,10 +290,10 @@ def decide_convention(positions: np.ndarray, matrices: np.ndarray, turn: np.ndar
     limit = math.cos(math.radians(LOOK_LIMIT_DEG))
     if reference is None:
         chosen = forced or preferred[0]
-        why = "given" if forced else "the vendor's documented reading"
+        why = "given" if forced else "the vendor's usual reading"
         return chosen, [f"convention: {_describe(chosen)} ({why}; with a single camera position the data cannot decide)"], (
             [] if forced else [f"{source}: the data cannot decide which way the rotations go (one camera position); "
-                               f"used {chosen}, the vendor's documented reading"])
+                               f"used {chosen}, the vendor's usual reading"])
     towards = reference - positions
     distance = np.linalg.norm(towards, axis=1)
     towards = np.divide(towards, distance[:, None], out=np.zeros_like(towards), where=distance[:, None] > 1e-9)
@@ -318,8 +318,9 @@ def decide_convention(positions: np.ndarray, matrices: np.ndarray, turn: np.ndar
         rival = next((c for c in rivals if inside[c] >= inside[best] - n / 4 and mean[c] > mean[best] - CLOSE_COSINE), None)
         if rival is not None:
             doubts.append(f"{source}: the data cannot decide which way the rotations go ({inside[best]} of {n} "
-                          f"cameras look into the volume as {best}, {inside[rival]} as {rival}); used {best}, the likelier "
-                          f"reading for this vendor (give convention= to choose)")
+                          f"cameras look into the volume as {best}, {inside[rival]} as {rival}); used {best}, "
+                          + ("under which more look in" if inside[best] > inside[rival] else "the vendor's usual reading")
+                          + " (give convention= to choose)")
     if 2 * inside[chosen] <= n:  # not even a majority looks in
         if not forced:
             raise CalibrationError(
