@@ -45,6 +45,13 @@ from camplace.body import (
     segments_for as segments_for,
     template_names as template_names,
 )
+from camplace.io.calibration import (
+    load_calibration as load_calibration,
+    parse_calibration as parse_calibration,
+    Calibration as Calibration,
+    CalibratedCamera as CalibratedCamera,
+    CalibrationError as CalibrationError,
+)
 from camplace.raster import (
     count_cones as count_cones,
 )
@@ -98,6 +105,9 @@ __version__: str
 __all__ = [
     "Box",
     "C3DError",
+    "CalibratedCamera",
+    "Calibration",
+    "CalibrationError",
     "Camera",
     "CamplaceError",
     "CamplaceWarning",
@@ -125,6 +135,7 @@ __all__ = [
     "dump_lab",
     "evaluate_layout",
     "installer_info",
+    "load_calibration",
     "load_lab",
     "load_layout",
     "load_map",
@@ -133,6 +144,7 @@ __all__ = [
     "make_cones",
     "observed_contributions",
     "occlusion_map",
+    "parse_calibration",
     "parse_lab",
     "plot_map",
     "plot_observed_bars",
