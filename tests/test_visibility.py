@@ -16,11 +16,13 @@ from twins import cones as cone_twin
 from twins import raster as raster_twin
 from twins import visibility as naive_visibility
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import Box, Camera, Lab, Layout, Trial
+from camplace.model import Box, Camera, Lab, Layout, Obstacle, Segments, Trial
 from camplace.visibility import (
+    BODY,
     HIDDEN,
     MERGED,
     MISSING,
+    OBSTACLE,
     OUTSIDE,
     Visibility,
     merge_margin_rad,
@@ -278,7 +280,10 @@ def test_summary_is_plain_data():
     v = _vis([[1, 1, 0, 0], [1, 1, 1, 1]])
     s = json.loads(json.dumps(v.summary()))
     assert s["cameras"][0] == {
-        "name": "c0", "frames_losing_a_marker_pct": 50.0, "lost_samples": {"merged": 2, "hidden": 0, "outside": 0}, "transitions": 1,
+        "name": "c0", "frames_losing_a_marker_pct": 50.0,
+        "lost_samples": {"merged": 2, "hidden": 0, "body": 0, "obstacle": 0, "outside": 0},
+        "lost_samples_pct": {"merged": 50.0, "hidden": 0.0, "body": 0.0, "obstacle": 0.0, "outside": 0.0},
+        "transitions": 1,
     }
     assert s["markers"][0]["frames_below_2"] == 2 and s["markers"][0]["longest_unreconstructed"] == 2
     assert s["totals"]["transitions"] == 1
@@ -478,3 +483,299 @@ def test_a_real_map_cell_with_zero_count_is_clean(real_data):
     merged = ((state & (MERGED | HIDDEN)) != 0).any(axis=(1, 2))
     assert np.count_nonzero(counts == 0) > 0
     assert not merged[counts == 0].any()
+
+
+# ----------------------------------------------------------------------------- body and obstacles
+
+
+def _shank(start=(0.0, 0.0, 0.5), end=(0.0, 0.0, 1.5), radius=0.05, n_markers=2, defines=(), n_frames=1):
+    """One vertical capsule (a hand-built model.Segments), the same in every frame."""
+    d = np.zeros((1, n_markers), dtype=bool)
+    d[0, list(defines)] = True
+    return Segments(("shank",), np.tile(start, (n_frames, 1, 1)), np.tile(end, (n_frames, 1, 1)), [radius], d)
+
+
+def test_a_marker_on_a_limb_is_seen_from_its_side_and_hidden_from_behind():
+    # 6 cm from the axis of a 5 cm capsule: d - r = 5.3 cm, so rho = the radius, 5 cm
+    pos = [[[0.06, 0, 1.0], [2.0, 2.0, 1.0]]]
+    seg = _shank()
+    state = predict_states([[3.0, 0, 1], [-3.0, 0, 1], [0.06, 3.0, 1.0]], pos, R, segments=seg)
+    assert state[:, 0, 0].tolist() == [0, BODY, 0]  # front: seen; behind: body; grazing at 6 cm: seen
+    assert state[:, 0, 1].tolist() == [0, 0, 0]
+    v = visibility(_layout([3.0, 0, 1], [-3.0, 0, 1]), _trial(pos), segments=seg)
+    assert v.reasons()["body"].tolist() == [0, 1] and v.body_segments == ("shank",)
+    assert v.lost[1, 0, 0] and not v.lost[0, 0, 0]
+
+
+def test_rho_shrinks_for_a_marker_close_to_the_axis():
+    # d = 2 cm, r = 0.7 cm: rho = 1.3 cm, not the 5 cm radius.  The line of sight from
+    # (0.02, 0) to a camera at (-3, Y) passes 0.02 Y / sqrt(3.02^2 + Y^2) from the axis:
+    # 1.41 cm for Y = 3 (seen, though inside the capsule's radius), 1.10 cm for Y = 2.
+    pos = [[[0.02, 0, 1.0]]]
+    seg = _shank(n_markers=1)
+    state = predict_states([[-3.0, 3.0, 1.0], [-3.0, 2.0, 1.0]], pos, R, segments=seg)
+    assert state[:, 0, 0].tolist() == [0, BODY]
+    # inside the marker's own reach of the axis (d <= r): rho = 0 hides nothing
+    assert predict_states([[-3.0, 0, 1]], [[[0.005, 0, 1.0]]], R, segments=seg)[0, 0, 0] == 0
+
+
+def test_defining_markers_and_absent_segments_hide_nothing():
+    pos = [[[0.06, 0, 1.0], [0.06, 0, 1.2]], [[0.06, 0, 1.0], [0.06, 0, 1.2]]]
+    seg = Segments(
+        ("shank",), [[[0, 0, 0.5]], [[np.nan, 0, 0.5]]], [[[0, 0, 1.5]], [[0, 0, 1.5]]], [0.05], [[True, False]]
+    )
+    state = predict_states([[-3.0, 0, 1.1]], pos, R, segments=seg)
+    assert state[0, 0].tolist() == [0, BODY]  # M0 places an end of the shank
+    assert state[0, 1].tolist() == [0, 0]  # frame 1: the shank is absent
+
+
+def test_a_marker_hidden_by_the_body_merges_with_nothing():
+    # the two markers merge as seen from +x; a capsule between the far one and the camera
+    # hides it, so the near one is imaged alone and is seen
+    pos = [[[0.0, 0, 1], [0.5, 0.009, 1]]]
+    cams = [[3.0, 0, 1]]
+    assert predict_states(cams, pos, R).tolist() == [[[MERGED, MERGED]]]
+    seg = _shank(start=(0.25, 0.0, 0.5), end=(0.25, 0.0, 1.5), radius=0.03)
+    assert predict_states(cams, pos, R, segments=seg).tolist() == [[[BODY, 0]]]
+
+
+def test_obstacles_hide_through_their_interior_only():
+    pos = [[[0.0, 0, 1.0]]]
+    box = Obstacle("stairs", "box", [1.0, -0.5, 0.0], [2.0, 0.5, 0.7])
+    cams = [[3.0, 0, 0.5], [3.0, 0, 1.0], [3.0, 0, 0.4]]
+    # through the box; above it; the line (0,0,1)->(3,0,0.4) reaches z = 0.7 exactly at x = 1.5
+    state = predict_states(cams, pos, R, obstacles=[box])
+    assert state[:, 0, 0].tolist() == [OBSTACLE, 0, OBSTACLE]
+    # a line of sight along the box's top face touches it without entering: seen
+    assert predict_states([[3.0, 0, 0.7]], [[[0.0, 0, 0.7]]], R, obstacles=[box])[0, 0, 0] == 0
+    pillar = Obstacle("pillar", "cylinder", [1.2, -0.3, 0.0], [1.8, 0.3, 3.0], radius=0.3)
+    state = predict_states([[3.0, 0.0, 1.0], [3.0, 0.3, 1.0], [3.0, 0.29, 1.0]], [[[0.0, 0.3, 1.0]]], R, obstacles=[pillar])
+    # through the axis; tangent to the pillar (y = 0.3 all along): seen; 1 cm inside it
+    assert state[:, 0, 0].tolist() == [OBSTACLE, 0, OBSTACLE]
+
+
+def test_a_marker_inside_an_obstacle_is_not_hidden_by_it_and_warned_about():
+    box = Obstacle("table", "box", [-0.5, -0.5, 0.0], [0.5, 0.5, 0.8])
+    trial = _trial([[[0.0, 0, 0.5], [0.0, 0, 1.5]], [[0.0, 0, 0.6], [0.0, 0, 1.5]]])
+    with pytest.warns(CamplaceWarning, match=r"obstacle table: 2 marker samples are inside it"):
+        v = visibility(_layout([3.0, 0, 0.5]), trial, obstacles=[box])
+    assert v.seen.all() and v.inside_obstacles == (("table", 2),) and v.obstacles == ("table",)
+    # a second obstacle between them still hides the marker inside the first
+    wall = Obstacle("wall", "box", [1.0, -1, 0], [1.1, 1, 2])
+    v = visibility(_layout([3.0, 0, 0.5]), trial, obstacles=[box, wall], warn=False)
+    assert v.state[0, :, 0].tolist() == [OBSTACLE, OBSTACLE]
+
+
+def test_no_segments_no_obstacles_change_nothing():
+    rng = np.random.default_rng(11)
+    cams, pos, radius = _random_case(rng, n_frames=4)
+    plain = predict_states(cams, pos, radius)
+    assert np.array_equal(plain, predict_states(cams, pos, radius, segments=Segments.empty(4, pos.shape[1]), obstacles=()))
+    far_box = Obstacle("far", "box", [50, 50, 50], [51, 51, 51])
+    assert np.array_equal(plain, predict_states(cams, pos, radius, segments=None, obstacles=[far_box]))
+
+
+def test_segments_must_fit_the_trial():
+    trial = _trial([[0.0, 0, 1], [0.1, 0, 1]])
+    with pytest.raises(ConfigError, match=r"t: its body segments are for 1 frames x 3 markers; the trial has 1 x 2"):
+        visibility(_layout([3.0, 0, 1]), trial, segments=_shank(n_markers=3))
+    with pytest.raises(ConfigError, match=r"segments: 2 given for 1 trials"):
+        visibility(_layout([3.0, 0, 1]), trial, segments=[None, None])
+    with pytest.raises(ValueError, match=r"segments are for 1 frames x 3 markers"):
+        predict_states([[3.0, 0, 1]], trial.positions, R, segments=_shank(n_markers=3))
+
+
+def test_causes_in_the_figures():
+    # camera 0 loses M0 to the body in both frames, camera 1 loses M1 to the box
+    pos = [[[0.06, 0, 1.0], [0.5, 2.0, 1.0]]] * 2
+    box = Obstacle("box", "box", [0.3, 1.0, 0.5], [0.7, 1.2, 1.5])
+    trial = _trial(pos)
+    v = visibility(_layout([-3.0, 0, 1], [0.5, -1.0, 1.0]), trial, segments=_shank(n_frames=2), obstacles=[box])
+    assert v.state[:, 0].tolist() == [[BODY, 0], [0, OBSTACLE]]
+    r = v.reasons()
+    assert list(r) == ["merged", "hidden", "body", "obstacle", "outside"]
+    assert r["body"].tolist() == [2, 0] and r["obstacle"].tolist() == [0, 2]
+    assert v.loss_by_cause_percent()["body"].tolist() == [50.0, 0.0]
+    assert v.frames_below(2).tolist() == [2, 2] and v.frames_below(3).tolist() == [2, 2]
+    by = v.below_by_cause()
+    assert by["body"].tolist() == [2, 0] and by["obstacle"].tolist() == [0, 2] and by["merged"].tolist() == [0, 0]
+    s = v.summary()
+    assert s["totals"]["marker_frames_below_2_by_cause"]["body"] == 2
+    assert s["totals"]["lost_samples"] == {"merged": 0, "hidden": 0, "body": 2, "obstacle": 2, "outside": 0}
+    assert s["markers"][0]["frames_below_3"] == 2 and s["body_segments"] == ["shank"]
+    # first_cause: the code reports use (1 + index in CAUSES)
+    assert v.first_cause()[:, 0].tolist() == [[3, 0], [0, 4]]
+    # concatenating keeps the occluders and sums the samples inside obstacles
+    both = Visibility.concat([v, v])
+    assert both.body_segments == ("shank",) and both.obstacles == ("box",) and both.inside_obstacles == (("box", 0),)
+
+
+def test_a_sample_with_several_causes_is_reported_under_the_first():
+    state = np.array([[[BODY | OBSTACLE, OBSTACLE | OUTSIDE, MERGED | HIDDEN]]], dtype=np.uint8)
+    v = Visibility("L", ("c",), ("a", "b", "c"), state, [0], [0], ("t",), (100.0,))
+    assert {k: int(x[0]) for k, x in v.reasons().items()} == {"merged": 1, "hidden": 0, "body": 1, "obstacle": 1, "outside": 0}
+
+
+# -- the twin: random capsules, boxes and cylinders
+
+
+def _random_occluders(rng, pos, n_segments=4, n_obstacles=3):
+    """Segments (some absent in some frames, one a sphere, one axis-parallel, markers on
+    their surfaces) and obstacles (boxes and cylinders along random axes) around the
+    marker cloud of :func:`_random_case`; moves some markers onto the capsules."""
+    n_frames, n_markers, _ = pos.shape
+    start = rng.normal(0.0, 0.15, (n_frames, n_segments, 3)) + [0, 0, 1]
+    direction = rng.normal(0.0, 1.0, (n_frames, n_segments, 3))
+    direction[:, 1] = [0.0, 0.0, 1.0]  # along z: lines of sight parallel to walls and axes
+    end = start + direction / np.linalg.norm(direction, axis=-1, keepdims=True) * rng.uniform(0.05, 0.4, (n_frames, n_segments, 1))
+    end[:, 2] = start[:, 2]  # a sphere
+    start[rng.random((n_frames, n_segments)) < 0.15] = np.nan
+    radius = rng.uniform(0.01, 0.08, n_segments)
+    defines = rng.random((n_segments, n_markers)) < 0.15
+    pos = pos.copy()
+    for m in range(0, n_markers, 3):  # on a limb: near its surface, and near its axis
+        s = m % n_segments
+        for f in range(n_frames):
+            if not (np.all(np.isfinite(start[f, s])) and np.all(np.isfinite(pos[f, m]))):
+                continue
+            t = rng.uniform(0, 1)
+            on_axis = start[f, s] + t * (end[f, s] - start[f, s])
+            normal = np.cross(end[f, s] - start[f, s] + [1e-3, 0, 0], rng.normal(size=3))
+            normal /= np.linalg.norm(normal)
+            pos[f, m] = on_axis + normal * rng.uniform(0.2, 1.6) * radius[s]
+    seg = Segments(tuple(f"s{k}" for k in range(n_segments)), start, end, radius, defines)
+    obstacles = []
+    for k in range(n_obstacles):
+        lo = rng.normal(0.0, 0.4, 3) + [0, 0, 1]
+        size = rng.uniform(0.05, 0.5, 3)
+        if k % 2:
+            axis = int(rng.integers(0, 3))
+            r = float(rng.uniform(0.03, 0.3))
+            size[[a for a in range(3) if a != axis]] = 2 * r
+            obstacles.append(Obstacle(f"o{k}", "cylinder", lo, lo + size, radius=r, axis=axis))
+        else:
+            obstacles.append(Obstacle(f"o{k}", "box", lo, lo + size))
+    return pos, seg, obstacles
+
+
+def _agree_but_for_ties(cams, pos, radius, seg, obstacles, **kw):
+    """Kernel and twin give the same states in every (camera, frame) that holds no
+    floating-point tie (a body test within 1e-9 m of rho, a pair within 1e-12 rad); the
+    fraction of (camera, frame) left out for ties is returned."""
+    fast = predict_states(cams, pos, radius, segments=seg, obstacles=obstacles, **kw)
+    slow = naive_visibility.states(cams, pos, radius, segments=seg, obstacles=obstacles, **kw)
+    diff = (fast != slow).any(axis=2)
+    tied = naive_visibility.body_ties(cams, pos, radius, seg) < 1e-9
+    tied |= (naive_visibility.tie_distance(cams, pos, radius, kw.get("margin_rad", 0.0)) < 1e-12).any(axis=2)
+    assert not (diff & ~tied).any(), (kw, np.argwhere(diff & ~tied))
+    return fast, float(tied.mean())
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(25))
+def test_kernel_equals_twin_with_body_and_obstacles(seed):
+    rng = np.random.default_rng(1000 + seed)
+    cams, pos, radius = _random_case(rng, n_frames=3, n_markers=8, n_cams=5)
+    pos, seg, obstacles = _random_occluders(rng, pos)
+    cams[0] = seg.start[0, 1] if np.all(np.isfinite(seg.start[0, 1])) else cams[0]  # a camera on a segment's end
+    for kw in (dict(), dict(aims=-cams + [0, 0, 1], fov_deg=120.0), dict(margin_rad=0.01, lost="far")):
+        _, tied = _agree_but_for_ties(cams, pos, radius, seg, obstacles, **kw)
+        assert tied < 0.1
+
+
+@pytest.mark.twins
+def test_twin_body_cases_exercise_every_cause():
+    counts = dict.fromkeys(("body", "obstacle", "both", "merged"), 0)
+    for seed in range(25):
+        rng = np.random.default_rng(1000 + seed)
+        cams, pos, radius = _random_case(rng, n_frames=3, n_markers=8, n_cams=5)
+        pos, seg, obstacles = _random_occluders(rng, pos)
+        s = predict_states(cams, pos, radius, segments=seg, obstacles=obstacles)
+        counts["body"] += int(np.count_nonzero(s == BODY))
+        counts["obstacle"] += int(np.count_nonzero(s == OBSTACLE))
+        counts["both"] += int(np.count_nonzero(s == BODY | OBSTACLE))
+        counts["merged"] += int(np.count_nonzero(s & MERGED))
+    assert all(v > 0 for v in counts.values()), counts
+
+
+@pytest.mark.twins
+def test_kernel_equals_twin_on_degenerate_lines_of_sight():
+    """Zero-length lines of sight (a camera at a marker's centre), point segments, lines
+    of sight parallel to a segment or to a box's faces or a cylinder's axis, touching a
+    face: every branch of the kernel's distance and slab code, against the twin."""
+    pos = np.array([[[0.0, 0, 1.0], [0.2, 0, 1.0], [0.0, 0.3, 0.5], [0.06, 0.0, 0.8]]])
+    seg = Segments(
+        ("axis", "point", "far"),
+        [[[0.0, 0, 0.2], [0.1, 0.0, 1.0], [0.0, 0.06, 2.0]]],
+        [[[0.0, 0, 0.6], [0.1, 0.0, 1.0], [0.0, 0.06, 2.4]]],
+        [0.05, 0.04, 0.02],
+        np.zeros((3, 4), dtype=bool),
+    )
+    obstacles = [
+        Obstacle("box", "box", [-0.5, 0.2, 0.0], [0.5, 0.4, 0.6]),
+        Obstacle("pole", "cylinder", [-0.1, -0.1, 1.5], [0.1, 0.1, 3.0], radius=0.1, axis=2),
+        Obstacle("beam", "cylinder", [0.4, -0.05, 0.95], [0.9, 0.05, 1.05], radius=0.05, axis=0),
+    ]
+    cams = np.array([
+        [0.0, 0, 1.0],  # at M0's centre: zero-length line of sight for M0
+        [0.0, 0, 3.0],  # straight above: parallel to the axis segment and the pole
+        [0.0, 0, -1.0],  # straight below, through the axis segment
+        [0.1, 0, 1.0],  # at the point segment
+        [3.0, 0, 1.0],  # along x: parallel to the beam's axis, through it
+        [0.0, 3.0, 0.5],  # along y at z = 0.5, through the box
+        [0.0, 3.0, 0.6],  # along y at the box's top face: touching only
+        [3.0, 0.3, 0.5],  # along x inside the box's slab in y and z
+        [0.06, 0.0, -2.0],  # below M3, parallel to the axis segment at 6 cm
+        [0.0, 0.0, 2.2],  # between the pole's ends, on its axis
+    ])
+    fast, tied = _agree_but_for_ties(cams, pos, R, seg, obstacles)
+    assert tied == 0.0
+    f = fast[:, 0]
+    assert f[0].tolist() == [0, BODY, HIDDEN, HIDDEN]  # inside M0: M1 behind the point segment
+    assert f[1, 0] == OBSTACLE and f[1, 2] == BODY | OBSTACLE  # up the pole's axis; past the far segment
+    assert f[2, 0] == BODY and f[2, 3] == BODY  # up through the axis segment, and slanting past its end
+    assert f[8, 3] == 0  # parallel to the axis segment, 6 cm off a 5 cm capsule
+    assert f[4, 0] == BODY | OBSTACLE  # the point segment, then along the beam
+    assert f[5, 2] == 0 and not f[6].any()  # M2 is inside the box; a line along its top face
+    assert f[9].tolist() == [OBSTACLE] * 4  # a camera inside the pole sees nothing
+
+
+@pytest.mark.twins
+def test_kernel_equals_twin_on_a_real_trial(real_data):
+    """A real gait trial with hand-built shank, thigh and pelvis segments and a box, seen
+    from the cameras of configs/gait-lab.yaml."""
+    from pathlib import Path
+
+    import camplace
+
+    path = real_data / "c3dio/tests/c3d_org_samples/sample_03/gait-raw.c3d"
+    lab = camplace.load_lab(Path(__file__).resolve().parents[1] / "configs/gait-lab.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CamplaceWarning)
+        trial = camplace.load_trial(path, frames=(None, None, 25))
+    index = {label: k for k, label in enumerate(trial.labels)}
+    spec = [  # name, from, to, radius [m]
+        ("pelvis", ("LASI", "RASI"), ("SACR",), 0.10),
+        ("left thigh", ("LASI",), ("LKNE",), 0.07),
+        ("left shank", ("LKNE",), ("LANK",), 0.05),
+        ("left foot", ("LANK",), ("LTOE",), 0.04),
+        ("right thigh", ("RASI",), ("RKNE",), 0.07),
+        ("right shank", ("RKNE",), ("RANK",), 0.05),
+        ("right foot", ("RANK",), ("RTOE",), 0.04),
+    ]
+    pos = trial.positions
+    start = np.stack([pos[:, [index[m] for m in a]].mean(axis=1) for _, a, _, _ in spec], axis=1)
+    end = np.stack([pos[:, [index[m] for m in b]].mean(axis=1) for _, _, b, _ in spec], axis=1)
+    defines = np.zeros((len(spec), trial.n_markers), dtype=bool)
+    for s, (_, a, b, _) in enumerate(spec):
+        defines[s, [index[m] for m in a + b]] = True
+    seg = Segments(tuple(x[0] for x in spec), start, end, [x[3] for x in spec], defines)
+    obstacles = [
+        Obstacle("stairs", "box", [4.3, -0.5, 0.0], [5.3, 1.0, 0.8]),
+        Obstacle("pillar", "cylinder", [1.7, -2.3, 0.0], [2.3, -1.7, 3.0], radius=0.3),
+    ]
+    cams = lab.positions if hasattr(lab, "positions") else np.array([c.position for c in lab.cameras])
+    fast, tied = _agree_but_for_ties(cams, pos, trial.radius, seg, obstacles)
+    assert tied < 0.05
+    lost_to = {name: int(np.count_nonzero(fast & flag)) for name, flag in (("body", BODY), ("obstacle", OBSTACLE))}
+    assert lost_to["body"] > 0 and lost_to["obstacle"] > 0, lost_to

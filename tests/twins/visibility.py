@@ -2,7 +2,20 @@
 directions from ``atan2(|a x b|, a . b)`` and each disc's angular radius from
 ``asin(r / d)``, exactly as the definition in :mod:`camplace.visibility` reads.  Used by
 tests/test_visibility.py and benchmarks/bench_visibility.py.  The state flags are the
-package's own (the encoding both sides write); everything else is computed here."""
+package's own (the encoding both sides write); everything else is computed here.
+
+Body segments and obstacles, with formulas of this module's own:
+
+- the distance between two segments is the smallest of the four end-to-segment
+  distances and, when the closest points of the two infinite lines both fall strictly
+  inside the segments, the distance between the lines (the minimum of a convex function
+  of the two parameters is interior, where its gradient vanishes, or on an edge);
+- a box's open interior is crossed when the slabs' open parameter intervals of the line
+  of sight overlap each other and [0, 1] (written axis by axis as three intervals);
+- a cylinder's when, on the part of the line of sight inside its bounding box's slabs,
+  the 2-D distance to the axis (point to segment, in the plane across the axis) drops
+  below the radius.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +23,7 @@ import math
 
 import numpy as np
 
-from camplace.visibility.states import HIDDEN, MERGED, MISSING, OUTSIDE
+from camplace.visibility.states import BODY, HIDDEN, MERGED, MISSING, OBSTACLE, OUTSIDE
 
 
 def _angle(a, b) -> float:
@@ -20,8 +33,137 @@ def _angle(a, b) -> float:
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
 
 
-def states(cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.0, lost="both") -> np.ndarray:
-    """(C, F, M) uint8 state flags, as :func:`camplace.visibility.predict_states`."""
+def point_segment_distance(p, a, b) -> float:
+    """Distance [m] from point p to the segment a-b: the foot of the perpendicular when it
+    falls on the segment, else the nearer end."""
+    p, a, b = (np.asarray(x, dtype=float) for x in (p, a, b))
+    ab = b - a
+    length2 = float(ab @ ab)
+    candidates = [math.dist(p, a), math.dist(p, b)]
+    if length2 > 0:
+        t = float((p - a) @ ab) / length2
+        if 0.0 < t < 1.0:
+            candidates.append(math.dist(p, a + t * ab))
+    return min(candidates)
+
+
+def segment_distance(p1, q1, p2, q2) -> float:
+    """Distance [m] between the segments p1-q1 and p2-q2 (see the module docstring)."""
+    p1, q1, p2, q2 = (np.asarray(x, dtype=float) for x in (p1, q1, p2, q2))
+    best = min(
+        point_segment_distance(p1, p2, q2), point_segment_distance(q1, p2, q2),
+        point_segment_distance(p2, p1, q1), point_segment_distance(q2, p1, q1),
+    )
+    u, v, w = q1 - p1, q2 - p2, p1 - p2
+    # the normal equations of min |w + s u - t v|^2 over the two infinite lines
+    m = np.array([[u @ u, -(u @ v)], [u @ v, -(v @ v)]])
+    det = float(np.linalg.det(m))
+    if abs(det) > 1e-300:
+        s, t = np.linalg.solve(m, [-(w @ u), -(w @ v)])
+        if 0.0 < s < 1.0 and 0.0 < t < 1.0:
+            best = min(best, math.dist(p1 + s * u, p2 + t * v))
+    return best
+
+
+def behind_segment(marker, r, camera, a, b, seg_radius) -> tuple[bool, float]:
+    """(hidden, tie): the line of sight from the marker (centre, radius r [m]) to the
+    camera passes closer than rho = min(seg_radius, max(0, d - r)) to the axis a-b, d the
+    marker's distance to that axis; ``tie`` = |distance - rho| [m] (inf when rho = 0)."""
+    d = point_segment_distance(marker, a, b)
+    rho = min(seg_radius, max(0.0, d - r))
+    if not rho > 0:
+        return False, math.inf
+    dist = segment_distance(marker, camera, a, b)
+    return dist < rho, abs(dist - rho)
+
+
+def _slab_interval(p, e, lo, hi):
+    """Open interval of t where lo < p + t e < hi on one axis (None when empty)."""
+    if e == 0:
+        return (-math.inf, math.inf) if lo < p < hi else None
+    t_lo, t_hi = sorted(((lo - p) / e, (hi - p) / e))
+    return (t_lo, t_hi)
+
+
+def box_interval(p, q, lo, hi):
+    """(t0, t1) with p + t (q - p) inside the open box lo..hi for t0 < t < t1, clipped to
+    [0, 1] (closed there); None when the segment misses the interior."""
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    t0, t1 = -math.inf, math.inf
+    for k in range(3):
+        iv = _slab_interval(p[k], q[k] - p[k], lo[k], hi[k])
+        if iv is None:
+            return None
+        t0, t1 = max(t0, iv[0]), min(t1, iv[1])
+    if not (t0 < t1 and t0 < 1 and t1 > 0):
+        return None
+    return max(t0, 0.0), min(t1, 1.0)
+
+
+def crosses_obstacle(point, camera, obstacle) -> bool:
+    """The segment from ``point`` to ``camera`` passes through the obstacle's interior."""
+    iv = box_interval(point, camera, obstacle.lo, obstacle.hi)
+    if iv is None:
+        return False
+    if obstacle.kind == "box":
+        return True
+    keep = [k for k in range(3) if k != obstacle.axis]
+    p, q = np.asarray(point, float), np.asarray(camera, float)
+    a, b = p + iv[0] * (q - p), p + iv[1] * (q - p)  # the part inside the slabs
+    centre = (np.asarray(obstacle.lo) + np.asarray(obstacle.hi)) / 2
+    return point_segment_distance(centre[keep], a[keep], b[keep]) < obstacle.radius
+
+
+def inside_obstacle(point, obstacle) -> bool:
+    """The point lies strictly inside the obstacle."""
+    p = np.asarray(point, float)
+    if not all(obstacle.lo[k] < p[k] < obstacle.hi[k] for k in range(3)):
+        return False
+    if obstacle.kind == "box":
+        return True
+    keep = [k for k in range(3) if k != obstacle.axis]
+    centre = (np.asarray(obstacle.lo) + np.asarray(obstacle.hi)) / 2
+    return math.dist(p[keep], centre[keep]) < obstacle.radius
+
+
+def occluders(camera, marker, r, m, f, segments, obstacles) -> tuple[int, float]:
+    """(flags, tie): BODY / OBSTACLE for marker m (centre ``marker``) in frame f seen from
+    ``camera``, and the smallest body tie distance [m] (see :func:`behind_segment`)."""
+    flags, tie = 0, math.inf
+    if segments is not None:
+        for s in range(len(segments.names)):
+            a, b = segments.start[f, s], segments.end[f, s]
+            if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or segments.defines[s, m]:
+                continue
+            hidden, gap = behind_segment(marker, r, camera, a, b, float(segments.radius[s]))
+            tie = min(tie, gap)
+            if hidden:
+                flags |= BODY
+    for o in obstacles:
+        if not inside_obstacle(marker, o) and crosses_obstacle(marker, camera, o):
+            flags |= OBSTACLE
+    return flags, tie
+
+
+def body_ties(cameras, positions, radius, segments) -> np.ndarray:
+    """(C, F) smallest body tie distance [m] over the markers of each (camera, frame)."""
+    cams = np.asarray(cameras, dtype=float).reshape(-1, 3)
+    pos = np.asarray(positions, dtype=float)
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (pos.shape[1],))
+    out = np.full((len(cams), pos.shape[0]), np.inf)
+    for c, cam in enumerate(cams):
+        for f in range(pos.shape[0]):
+            for m in range(pos.shape[1]):
+                if np.all(np.isfinite(pos[f, m])):
+                    out[c, f] = min(out[c, f], occluders(cam, pos[f, m], r[m], m, f, segments, ())[1])
+    return out
+
+
+def states(
+    cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.0, lost="both", segments=None, obstacles=()
+) -> np.ndarray:
+    """(C, F, M) uint8 state flags, as :func:`camplace.visibility.predict_states`.  A
+    marker lost to the body or an obstacle is not imaged: no pair test for it."""
     cams = np.asarray(cameras, dtype=float).reshape(-1, 3)
     pos = np.asarray(positions, dtype=float)
     n_frames, n_markers, _ = pos.shape
@@ -44,6 +186,10 @@ def states(cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.
                     if _angle(direction[i], aims[c]) > math.radians(fov_deg) / 2:
                         out[c, f, i] = OUTSIDE
                         continue
+                flags, _ = occluders(cam, p, r[i], i, f, segments, obstacles)
+                if flags:
+                    out[c, f, i] = flags
+                    continue
                 usable.append(i)
             for a in usable:
                 for b in usable:

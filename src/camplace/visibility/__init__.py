@@ -90,9 +90,10 @@ from camplace.visibility.predict import (
     visibility,
 )
 from camplace.visibility.result import MIN_CAMERAS, Visibility, _label_index, _longest_true_run, _num
-from camplace.visibility.states import CAUSES, HIDDEN, LOST, MERGED, MISSING, OUTSIDE
+from camplace.visibility.states import BODY, CAUSES, HIDDEN, LOST, MERGED, MISSING, OBSTACLE, OUTSIDE
 
 __all__ = [
+    "BODY",
     "CAUSES",
     "HIDDEN",
     "LOST",
@@ -100,6 +101,7 @@ __all__ = [
     "MIN_CAMERAS",
     "LOST_RULES",
     "MISSING",
+    "OBSTACLE",
     "OUTSIDE",
     "Visibility",
     "merge_margin_rad",

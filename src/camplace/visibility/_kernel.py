@@ -13,6 +13,13 @@ beta_j)`` exactly when the chord ``|u_i - u_j| = 2 sin(angle / 2)`` is shorter t
 ``sin(beta_i + beta_j)`` expands into per-marker sines and cosines computed once per frame.
 The chord of two unit vectors is accurate at the small angles that matter here, where a
 dot product is not.
+
+Body segments and obstacles are tested per (camera, marker) line of sight before the
+pairs: the segment from the marker's centre to the camera against each present capsule
+(:func:`_segment_distance2`, Ericson's clamped closest points of two segments) and each
+obstacle's open interior (:func:`_crosses_obstacle`, a slab test, and for a cylinder the
+quadratic of the distance to its axis).  A marker hidden by either is not imaged: like a
+marker outside the view it takes part in no pair test.
 """
 
 from __future__ import annotations
@@ -22,14 +29,15 @@ import math
 import numpy as np
 from numba import prange
 
-from camplace._jit import ngjit_parallel
+from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
 
 _HALF_PI = 0.5 * math.pi
 
 
 @ngjit_parallel
 def visibility_states(
-    cams, aims, cos_fov, margin, pos, radius, far_only, merged_bit, hidden_bit, outside_bit, missing_bit, out
+    cams, aims, cos_fov, margin, pos, radius, far_only, merged_bit, hidden_bit, outside_bit, missing_bit,
+    seg_a, seg_b, seg_r, defines, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit, obstacle_bit, out,
 ):
     """Fill ``out`` (C, F, M) uint8 with the state flags of every camera, frame, marker.
 
@@ -37,13 +45,21 @@ def visibility_states(
     ``cos_fov < -1``); cos_fov (C,) cosine of half the field of view, -2 for none;
     margin (C,) merge margin [rad]; pos (F, M, 3) marker centres [m], NaN = missing;
     radius (M,) [m]; far_only: a merged pair loses only its farther marker (else both);
-    merged_bit ... missing_bit: the flags to set (:mod:`camplace.visibility.states`).
+    merged_bit ... missing_bit, body_bit, obstacle_bit: the flags to set
+    (:mod:`camplace.visibility.states`).  seg_a, seg_b (F, S, 3) the ends of each body
+    segment's axis [m], NaN where absent; seg_r (S,) capsule radii [m]; defines (S, M)
+    bool: the marker places an end of the segment (never hidden by it).  obs_lo, obs_hi
+    (O, 3) each obstacle's (bounding) box [m]; obs_r (O,) cylinder radius [m]; obs_axis
+    (O,) int cylinder axis; obs_cyl (O,) bool: a cylinder (else a box); inside (O, F, M)
+    bool: the marker's centre is inside the obstacle (left out of its shadow).
     Pairs whose spheres overlap are skipped (they have no cone in the
     map either).  Each (camera, frame) is one independent task writing its own row.
     """
     n_cams = cams.shape[0]
     n_frames = pos.shape[0]
     n_markers = pos.shape[1]
+    n_segs = seg_r.shape[0]
+    n_obs = obs_r.shape[0]
     for task in prange(n_cams * n_frames):
         c = task // n_frames
         f = task - c * n_frames
@@ -57,6 +73,12 @@ def visibility_states(
         beta = np.empty(n_markers)
         ok = np.zeros(n_markers, dtype=np.bool_)
         quarter = 0.25 * margin[c]
+        present = np.zeros(n_segs, dtype=np.bool_)
+        for k in range(n_segs):
+            present[k] = (
+                np.isfinite(seg_a[f, k, 0]) and np.isfinite(seg_a[f, k, 1]) and np.isfinite(seg_a[f, k, 2])
+                and np.isfinite(seg_b[f, k, 0]) and np.isfinite(seg_b[f, k, 1]) and np.isfinite(seg_b[f, k, 2])
+            )
         for i in range(n_markers):
             x = pos[f, i, 0]
             y = pos[f, i, 1]
@@ -88,7 +110,23 @@ def visibility_states(
                 if dot < cos_fov[c]:
                     out[c, f, i] = outside_bit  # not imaged, so it hides nothing either
                     continue
-            out[c, f, i] = 0
+            state = 0
+            for k in range(n_segs):
+                if present[k] and not defines[k, i]:
+                    if _behind_capsule(
+                        x, y, z, r, cams[c, 0], cams[c, 1], cams[c, 2], seg_a[f, k, 0], seg_a[f, k, 1], seg_a[f, k, 2],
+                        seg_b[f, k, 0], seg_b[f, k, 1], seg_b[f, k, 2], seg_r[k],
+                    ):
+                        state = body_bit
+                        break
+            for k in range(n_obs):
+                if not inside[k, f, i]:
+                    if _crosses_obstacle(x, y, z, cams[c, 0], cams[c, 1], cams[c, 2], obs_lo, obs_hi, k, obs_r[k], obs_axis[k], obs_cyl[k]):
+                        state |= obstacle_bit
+                        break
+            out[c, f, i] = state
+            if state != 0:
+                continue  # not imaged: it merges with, and hides, nothing
             b = 0.5 * a + quarter
             beta[i] = b
             s_m[i] = math.sin(b)
@@ -137,3 +175,152 @@ def visibility_states(
                 else:
                     out[c, f, i] |= merged_bit
                     out[c, f, j] |= merged_bit
+
+
+@ngjit
+def _point_segment_distance2(px, py, pz, ax, ay, az, bx, by, bz):
+    """Squared distance [m²] from point p to the segment a-b (a point when a == b)."""
+    ex = bx - ax
+    ey = by - ay
+    ez = bz - az
+    wx = px - ax
+    wy = py - ay
+    wz = pz - az
+    ee = ex * ex + ey * ey + ez * ez
+    t = 0.0
+    if ee > 0.0:
+        t = (wx * ex + wy * ey + wz * ez) / ee
+        t = min(1.0, max(0.0, t))
+    dx = wx - t * ex
+    dy = wy - t * ey
+    dz = wz - t * ez
+    return dx * dx + dy * dy + dz * dz
+
+
+@ngjit
+def _segment_distance2(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z):
+    """Squared distance [m²] between the segments p1-q1 and p2-q2 (Ericson, Real-Time
+    Collision Detection, 5.1.9: the closest points' parameters, clamped to [0, 1])."""
+    d1x = q1x - p1x
+    d1y = q1y - p1y
+    d1z = q1z - p1z
+    d2x = q2x - p2x
+    d2y = q2y - p2y
+    d2z = q2z - p2z
+    rx = p1x - p2x
+    ry = p1y - p2y
+    rz = p1z - p2z
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    if a <= 0.0 and e <= 0.0:
+        s = 0.0
+        t = 0.0
+    elif a <= 0.0:
+        s = 0.0
+        t = min(1.0, max(0.0, f / e))
+    else:
+        c = d1x * rx + d1y * ry + d1z * rz
+        if e <= 0.0:
+            t = 0.0
+            s = min(1.0, max(0.0, -c / a))
+        else:
+            b = d1x * d2x + d1y * d2y + d1z * d2z
+            denom = a * e - b * b
+            s = 0.0
+            if denom > 0.0:  # not parallel (else any s: take 0 and let t decide)
+                s = min(1.0, max(0.0, (b * f - c * e) / denom))
+            t = (b * s + f) / e
+            if t < 0.0:
+                t = 0.0
+                s = min(1.0, max(0.0, -c / a))
+            elif t > 1.0:
+                t = 1.0
+                s = min(1.0, max(0.0, (b - c) / a))
+    dx = rx + s * d1x - t * d2x
+    dy = ry + s * d1y - t * d2y
+    dz = rz + s * d1z - t * d2z
+    return dx * dx + dy * dy + dz * dz
+
+
+@ngjit
+def _behind_capsule(x, y, z, r, cx, cy, cz, ax, ay, az, bx, by, bz, radius):
+    """The segment from the marker (centre x, y, z, radius r) to the camera c passes
+    closer than rho = min(radius, max(0, d - r)) to the axis a-b, d the marker's distance
+    to the axis (the rule of :mod:`camplace.visibility`)."""
+    d = math.sqrt(_point_segment_distance2(x, y, z, ax, ay, az, bx, by, bz))
+    rho = min(radius, max(0.0, d - r))
+    if rho <= 0.0:
+        return False
+    return _segment_distance2(x, y, z, cx, cy, cz, ax, ay, az, bx, by, bz) < rho * rho
+
+
+@ngjit_inline
+def _crosses_obstacle(x, y, z, cx, cy, cz, lo_all, hi_all, o, radius, axis, cylinder):
+    """The segment from point (x, y, z) to the camera c meets obstacle o's open interior:
+    the open box ``lo_all[o]`` .. ``hi_all[o]`` (slab test), and for a cylinder also the
+    open disc of ``radius`` about its axis (through the box centre, parallel to
+    coordinate ``axis``)."""
+    # the points of the segment are p + t (c - p), t in [0, 1]; the interior is the
+    # intersection of open intervals of t, (t0, t1), which must overlap the closed [0, 1]
+    t0 = -math.inf
+    t1 = math.inf
+    for k in range(3):
+        if k == 0:
+            p = x
+            q = cx
+        elif k == 1:
+            p = y
+            q = cy
+        else:
+            p = z
+            q = cz
+        dk = q - p
+        if dk == 0.0:
+            if not (lo_all[o, k] < p < hi_all[o, k]):
+                return False
+        else:
+            ta = (lo_all[o, k] - p) / dk
+            tb = (hi_all[o, k] - p) / dk
+            if ta > tb:
+                ta, tb = tb, ta
+            t0 = max(t0, ta)
+            t1 = min(t1, tb)
+    if not _open_overlap(t0, t1):
+        return False
+    if not cylinder:
+        return True
+    # the disc: |o + t e|^2 < radius^2 across the axis, o = p - centre, e = c - p
+    ox = x - 0.5 * (lo_all[o, 0] + hi_all[o, 0])
+    oy = y - 0.5 * (lo_all[o, 1] + hi_all[o, 1])
+    oz = z - 0.5 * (lo_all[o, 2] + hi_all[o, 2])
+    ex = cx - x
+    ey = cy - y
+    ez = cz - z
+    if axis == 0:
+        ox = 0.0
+        ex = 0.0
+    elif axis == 1:
+        oy = 0.0
+        ey = 0.0
+    else:
+        oz = 0.0
+        ez = 0.0
+    qa = ex * ex + ey * ey + ez * ez
+    qb = 2.0 * (ox * ex + oy * ey + oz * ez)
+    qc = ox * ox + oy * oy + oz * oz - radius * radius
+    if qa == 0.0:
+        return qc < 0.0  # parallel to the axis: inside the disc everywhere or nowhere
+    disc = qb * qb - 4.0 * qa * qc
+    if disc <= 0.0:
+        return False  # misses the disc, or only touches it
+    root = math.sqrt(disc)
+    ta = (-qb - root) / (2.0 * qa)
+    tb = (-qb + root) / (2.0 * qa)
+    return _open_overlap(max(t0, ta), min(t1, tb))
+
+
+@ngjit
+def _open_overlap(t0, t1):
+    """The open interval (t0, t1) meets the closed [0, 1]."""
+    return t0 < t1 and t0 < 1.0 and t1 > 0.0

@@ -15,9 +15,9 @@ from typing import Sequence
 import numpy as np
 
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import Lab, Layout, Trial
+from camplace.model import Lab, Layout, Obstacle, Segments, Trial
 from camplace.visibility.result import Visibility
-from camplace.visibility.states import HIDDEN, MERGED, MISSING, OUTSIDE
+from camplace.visibility.states import BODY, HIDDEN, MERGED, MISSING, OBSTACLE, OUTSIDE
 
 # ----------------------------------------------------------------------------- margins
 
@@ -83,6 +83,8 @@ def predict_states(
     fov_deg: float | None = None,
     margin_rad: float | np.ndarray = 0.0,
     lost: str = "both",
+    segments: Segments | None = None,
+    obstacles: Sequence[Obstacle] = (),
 ) -> np.ndarray:
     """State flags of every camera, frame and marker (the array layer of :func:`visibility`).
 
@@ -102,12 +104,21 @@ def predict_states(
         Merge margin [rad] (per camera, or one for all).
     lost : {'both', 'far'}
         Which markers of a merged pair are lost (see :data:`LOST_RULES`).
+    segments : Segments, optional
+        Body segments of these frames (``start``/``end`` (F, S, 3) [m], NaN where
+        absent; ``defines`` (S, M)).  A line of sight that passes behind one (the rule in
+        :mod:`camplace.visibility`) sets :data:`BODY`.
+    obstacles : sequence of Obstacle
+        Static obstacles; a line of sight through one's interior sets :data:`OBSTACLE`
+        (samples of a marker inside an obstacle are left out of its shadow).
 
     Returns
     -------
     (C, F, M) ndarray of uint8
-        Bit flags :data:`MERGED`, :data:`HIDDEN`, :data:`OUTSIDE`, :data:`MISSING`
-        (0 = seen).
+        Bit flags :data:`MERGED`, :data:`HIDDEN`, :data:`BODY`, :data:`OBSTACLE`,
+        :data:`OUTSIDE`, :data:`MISSING` (0 = seen).  A marker lost to the body or an
+        obstacle is not imaged: it carries no MERGED or HIDDEN flag and hides no other
+        marker.
     """
     from camplace.visibility._kernel import visibility_states
 
@@ -138,10 +149,61 @@ def predict_states(
         if fov_deg < 360:
             cos_fov[:] = math.cos(math.radians(fov_deg) / 2.0)
     _check_lost(lost)
+    seg = _segment_arrays(segments, pos.shape[0], pos.shape[1])
+    obs = _obstacle_arrays(obstacles, pos)
     out = np.zeros((n, pos.shape[0], pos.shape[1]), dtype=np.uint8)
     if out.size:
-        visibility_states(cams, unit, cos_fov, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING, out)
+        visibility_states(
+            cams, unit, cos_fov, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING, *seg, *obs, BODY, OBSTACLE, out
+        )
     return out
+
+
+def _segment_arrays(segments: Segments | None, n_frames: int, n_markers: int) -> tuple:
+    """The kernel's body-segment arguments: ends (F, S, 3) [m], radii (S,), defines (S, M)."""
+    if segments is None:
+        return np.zeros((n_frames, 0, 3)), np.zeros((n_frames, 0, 3)), np.zeros(0), np.zeros((0, n_markers), dtype=np.bool_)
+    if not isinstance(segments, Segments):
+        raise TypeError(f"segments must be a camplace.model.Segments, got {type(segments).__name__}")
+    if segments.n_frames != n_frames or segments.defines.shape[1] != n_markers:
+        raise ValueError(
+            f"segments are for {segments.n_frames} frames x {segments.defines.shape[1]} markers; "
+            f"the positions have {n_frames} x {n_markers}"
+        )
+    radius = np.ascontiguousarray(segments.radius, dtype=np.float64)
+    if not np.all(np.isfinite(radius) & (radius >= 0)):
+        raise ValueError("segment radii must be finite and >= 0")
+    return (
+        np.ascontiguousarray(segments.start, dtype=np.float64),
+        np.ascontiguousarray(segments.end, dtype=np.float64),
+        radius,
+        np.ascontiguousarray(segments.defines, dtype=np.bool_),
+    )
+
+
+def _obstacle_arrays(obstacles: Sequence[Obstacle], pos: np.ndarray) -> tuple:
+    """The kernel's obstacle arguments: boxes lo, hi (O, 3) [m], cylinder radii (O,) [m],
+    axes (O,), is-a-cylinder (O,), and inside (O, F, M): the marker's centre is strictly
+    inside the obstacle (:meth:`~camplace.model.Obstacle.contains`)."""
+    obstacles = tuple(obstacles)
+    for o in obstacles:
+        if not isinstance(o, Obstacle):
+            raise TypeError(f"obstacles must be camplace.model.Obstacle, got {type(o).__name__}")
+    n = len(obstacles)
+    lo = np.array([o.lo for o in obstacles], dtype=np.float64).reshape(n, 3)
+    hi = np.array([o.hi for o in obstacles], dtype=np.float64).reshape(n, 3)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ValueError("obstacle bounds must be finite")
+    radius = np.array([o.radius for o in obstacles], dtype=np.float64)
+    axis = np.array([o.axis for o in obstacles], dtype=np.int64)
+    if np.any((axis < 0) | (axis > 2)):
+        raise ValueError("obstacle axes must be 0, 1 or 2")
+    cylinder = np.array([o.kind == "cylinder" for o in obstacles], dtype=np.bool_)
+    inside = np.zeros((n,) + pos.shape[:2], dtype=np.bool_)
+    with np.errstate(invalid="ignore"):
+        for k, o in enumerate(obstacles):
+            inside[k] = o.contains(pos)  # NaN compares False: a missing marker is not inside
+    return lo, hi, radius, axis, cylinder, inside
 
 
 def overlapping_pairs(positions: np.ndarray, radius: np.ndarray) -> tuple[int, int]:
@@ -182,6 +244,8 @@ def visibility(
     resolution_px: float | None = None,
     fov_deg: float | None = None,
     lost: str = "both",
+    segments: Segments | Sequence[Segments | None] | None = None,
+    obstacles: Sequence[Obstacle] = (),
     warn: bool = True,
 ) -> Visibility:
     """Which markers each camera of ``layout`` sees in every frame of ``trials``.
@@ -208,9 +272,15 @@ def visibility(
     lost : {'both', 'far'}
         Which markers of a merged pair are lost: both (default) or only the farther
         (:data:`LOST_RULES`).
+    segments : Segments or sequence of (Segments or None), optional
+        Body segments: one :class:`~camplace.model.Segments` per trial (None for a trial
+        without), or one for a single trial (e.g. from ``camplace.body.segments_for``).
+        Default: no body.
+    obstacles : sequence of Obstacle
+        Static obstacles (e.g. ``lab.obstacles``).  Default: none.
     warn : bool
         Warn (:class:`~camplace.errors.CamplaceWarning`) when marker pairs overlap and
-        are skipped.
+        are skipped, and once per obstacle that has marker samples inside it.
 
     Returns
     -------
@@ -253,9 +323,18 @@ def visibility(
         close = np.linalg.norm(aims, axis=1) < 1e-9
         if close.any():
             raise ConfigError(f"field of view: camera {names[int(np.argmax(close))]} sits on its target; cannot aim it")
+    per_trial = _segments_per_trial(segments, trials)
+    obstacles = tuple(obstacles)
     parts = []
-    for trial in trials:
-        state = predict_states(cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, margin_rad=margin, lost=lost)
+    inside = dict.fromkeys((o.name for o in obstacles), 0)
+    for trial, seg in zip(trials, per_trial):
+        state = predict_states(
+            cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, margin_rad=margin, lost=lost,
+            segments=seg, obstacles=obstacles,
+        )
+        counts = samples_inside(trial.positions, obstacles)
+        for o, k in zip(obstacles, counts):
+            inside[o.name] += int(k)
         n_overlap, n_pairs = overlapping_pairs(trial.positions, trial.radius)
         if warn and n_overlap:
             warnings.warn(
@@ -278,9 +357,46 @@ def visibility(
                 fov_deg=None if fov_deg is None else float(fov_deg),
                 n_overlapping=n_overlap,
                 lost_rule=lost,
+                body_segments=() if seg is None else seg.names,
+                obstacles=tuple(o.name for o in obstacles),
+                inside_obstacles=tuple((o.name, int(k)) for o, k in zip(obstacles, counts)),
             )
         )
+    if warn:
+        for name, k in inside.items():
+            if k:
+                warnings.warn(
+                    f"obstacle {name}: {k} marker samples are inside it (left out of its shadow); is the obstacle where it should be?",
+                    CamplaceWarning,
+                    stacklevel=2,
+                )
     return parts[0] if len(parts) == 1 else Visibility.concat(parts)
+
+
+def samples_inside(positions: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:
+    """(O,) int: (frame, marker) samples whose centre is strictly inside each obstacle
+    (they are left out of its shadow)."""
+    pos = np.asarray(positions, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.array([int(np.count_nonzero(o.contains(pos))) for o in obstacles], dtype=np.int64)
+
+
+def _segments_per_trial(segments, trials: Sequence[Trial]) -> list:
+    """One Segments (or None) per trial, from what :func:`visibility` was given."""
+    if segments is None:
+        return [None] * len(trials)
+    if isinstance(segments, Segments):
+        segments = [segments]
+    segments = list(segments)
+    if len(segments) != len(trials):
+        raise ConfigError(f"segments: {len(segments)} given for {len(trials)} trials; expected one per trial")
+    for seg, trial in zip(segments, trials):
+        if seg is not None and (seg.n_frames != trial.n_frames or seg.defines.shape[1] != trial.n_markers):
+            raise ConfigError(
+                f"{trial.name}: its body segments are for {seg.n_frames} frames x {seg.defines.shape[1]} markers; "
+                f"the trial has {trial.n_frames} x {trial.n_markers}"
+            )
+    return segments
 
 
 #: ``camplace.predict_visibility``: the package exports :func:`visibility` under this name,

@@ -43,8 +43,8 @@ class Visibility(_ArrayEq):
     labels : tuple of str
         Marker labels, one per last axis of ``state``.
     state : (n_cameras, n_frames, n_markers) ndarray of uint8
-        Bit flags: :data:`MERGED`, :data:`HIDDEN`, :data:`OUTSIDE`, :data:`MISSING`;
-        0 = seen.
+        Bit flags: :data:`MERGED`, :data:`HIDDEN`, :data:`BODY`, :data:`OBSTACLE`,
+        :data:`OUTSIDE`, :data:`MISSING`; 0 = seen.
     frames : (n_frames,) ndarray of int
         Frame index in its file of each frame (0 = first frame stored).
     segment : (n_frames,) ndarray of int
@@ -62,6 +62,12 @@ class Visibility(_ArrayEq):
         (frame, marker pair) samples skipped because the spheres overlap.
     lost_rule : {'both', 'far'}
         Which markers of a merged pair were counted lost (:data:`LOST_RULES`).
+    body_segments : tuple of str
+        Names of the body segments tested (over all trials; empty = no body).
+    obstacles : tuple of str
+        Names of the obstacles tested.
+    inside_obstacles : tuple of (str, int)
+        Per obstacle, the (frame, marker) samples inside it (left out of its shadow).
     """
 
     layout: str
@@ -76,12 +82,18 @@ class Visibility(_ArrayEq):
     fov_deg: float | None = None
     n_overlapping: int = 0
     lost_rule: str = "both"
+    body_segments: tuple[str, ...] = ()
+    obstacles: tuple[str, ...] = ()
+    inside_obstacles: tuple[tuple[str, int], ...] = ()
 
     def __post_init__(self):
         object.__setattr__(self, "cameras", tuple(self.cameras))
         object.__setattr__(self, "labels", tuple(self.labels))
         object.__setattr__(self, "trials", tuple(self.trials))
         object.__setattr__(self, "rates", tuple(float(r) for r in self.rates))
+        object.__setattr__(self, "body_segments", tuple(self.body_segments))
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(self, "inside_obstacles", tuple((str(n), int(k)) for n, k in self.inside_obstacles))
         state = _frozen_array(self.state, dtype=np.uint8)
         shape = (len(self.cameras), state.shape[1] if state.ndim == 3 else -1, len(self.labels))
         if state.ndim != 3 or state.shape[0] != shape[0] or state.shape[2] != shape[2]:
@@ -116,7 +128,7 @@ class Visibility(_ArrayEq):
     @property
     def lost(self) -> np.ndarray:
         """(n_cameras, n_frames, n_markers) bool: in the data, but the camera does not see
-        it (merged, hidden or outside the view)."""
+        it (merged, hidden by a marker, by the body, by an obstacle, or outside the view)."""
         return (self.state & LOST) != 0
 
     @property
@@ -190,17 +202,37 @@ class Visibility(_ArrayEq):
         below = self.valid & (self.n_seeing() < min_cameras)
         return _longest_true_run(self._with_breaks(below))
 
+    def first_cause(self) -> np.ndarray:
+        """(n_cameras, n_frames, n_markers) int8: 0 where the camera sees the marker (or it
+        is missing), else 1 + the index in :data:`~camplace.visibility.states.CAUSES` of
+        the first cause the lost sample carries (the cause reports give it under)."""
+        s = self.state
+        out = np.zeros(s.shape, dtype=np.int8)
+        for k, flag in reversed(list(enumerate(CAUSES.values()))):
+            out[(s & flag) != 0] = k + 1  # the earliest cause is written last and wins
+        return out
+
     def reasons(self) -> dict[str, np.ndarray]:
         """(n_cameras,) lost samples per cause (:data:`~camplace.visibility.states.CAUSES`):
-        merged, hidden (and not merged), outside the view.  Each lost sample counts once,
-        under the first cause it carries."""
-        s = self.state
-        out = {}
-        earlier = 0
-        for name, flag in CAUSES.items():
-            out[name] = (((s & flag) != 0) & ((s & earlier) == 0)).sum(axis=(1, 2))
-            earlier |= flag
-        return out
+        merged, hidden by a marker, body, obstacle, outside the view.  Each lost sample
+        counts once, under the first cause it carries."""
+        first = self.first_cause()
+        return {name: (first == k + 1).sum(axis=(1, 2)) for k, name in enumerate(CAUSES)}
+
+    def loss_by_cause_percent(self) -> dict[str, np.ndarray]:
+        """(n_cameras,) % of the marker samples in the data (frames x markers) that the
+        camera loses, per cause (first cause, as :meth:`reasons`); NaN without data."""
+        n = int(self.valid.sum())
+        return {k: (100.0 * v / n if n else np.full(self.n_cameras, np.nan)) for k, v in self.reasons().items()}
+
+    def below_by_cause(self, min_cameras: int = MIN_CAMERAS) -> dict[str, np.ndarray]:
+        """(n_markers,) per cause: marker-frames seen by fewer than ``min_cameras``
+        cameras in which at least one camera loses the marker to that cause (first
+        cause, as :meth:`reasons`).  A marker-frame counts under every cause that takes a
+        camera from it, so the causes' figures overlap."""
+        below = self.valid & (self.n_seeing() < min_cameras)
+        first = self.first_cause()
+        return {name: (below & (first == k + 1).any(axis=0)).sum(axis=0) for k, name in enumerate(CAUSES)}
 
     # -- lookup
 
@@ -227,11 +259,14 @@ class Visibility(_ArrayEq):
         tr = self.transitions()
         gap = self.longest_gap()
         below = self.frames_below()
+        below3 = self.frames_below(MIN_CAMERAS + 1)
         changes = self.count_changes()
         hole = self.longest_unreconstructed()
         n_seeing = self.n_seeing()
         valid = self.valid
         reasons = self.reasons()
+        pct = self.loss_by_cause_percent()
+        by_cause = self.below_by_cause()
         cams = []
         for c, name in enumerate(self.cameras):
             cams.append(
@@ -239,6 +274,7 @@ class Visibility(_ArrayEq):
                     "name": name,
                     "frames_losing_a_marker_pct": _num(loss[c]),
                     "lost_samples": {k: int(v[c]) for k, v in reasons.items()},
+                    "lost_samples_pct": {k: _num(v[c]) for k, v in pct.items()},
                     "transitions": int(tr[c].sum()),
                 }
             )
@@ -257,6 +293,8 @@ class Visibility(_ArrayEq):
                         "max": int(seeing.max()) if nv else None,
                     },
                     "frames_below_2": int(below[m]),
+                    "frames_below_3": int(below3[m]),
+                    "frames_below_2_by_cause": {k: int(v[m]) for k, v in by_cause.items()},
                     "transitions": int(tr[:, m].sum()),
                     "count_changes": int(changes[m]),
                     "longest_gap": {cam: int(gap[c, m]) for c, cam in enumerate(self.cameras)},
@@ -271,10 +309,16 @@ class Visibility(_ArrayEq):
             "merge_margin_deg": self.merge_margin_deg,
             "fov_deg": self.fov_deg,
             "lost_rule": self.lost_rule,
+            "body_segments": list(self.body_segments),
+            "obstacles": list(self.obstacles),
+            "inside_obstacles": {n: k for n, k in self.inside_obstacles},
             "cameras": cams,
             "markers": markers,
             "totals": {
                 "marker_frames_below_2": int(below.sum()),
+                "marker_frames_below_3": int(below3.sum()),
+                "marker_frames_below_2_by_cause": {k: int(v.sum()) for k, v in by_cause.items()},
+                "lost_samples": {k: int(v.sum()) for k, v in reasons.items()},
                 "frames_with_a_marker_below_2": int(any_below.sum()),
                 "transitions": int(tr.sum()),
                 "count_changes": int(changes.sum()),
@@ -321,7 +365,18 @@ class Visibility(_ArrayEq):
             fov_deg=first.fov_deg,
             n_overlapping=sum(v.n_overlapping for v in items),
             lost_rule=first.lost_rule,
+            body_segments=tuple(dict.fromkeys(n for v in items for n in v.body_segments)),
+            obstacles=tuple(dict.fromkeys(n for v in items for n in v.obstacles)),
+            inside_obstacles=tuple(_summed(v.inside_obstacles for v in items).items()),
         )
+
+
+def _summed(pairs) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for items in pairs:
+        for name, k in items:
+            out[name] = out.get(name, 0) + int(k)
+    return out
 
 
 def _num(x, nd: int = 3):
