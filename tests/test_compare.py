@@ -355,3 +355,158 @@ def test_compare_report_from_a_real_trial(real_data, tmp_path, capsys):
     html = (out / "report.html").read_text()
     assert "Layout poor" in html and "Layout lab" in html and html.count("data:image/png;base64,") == 6
     assert len(data["layouts"][1]["markers"]) == 49
+
+
+# ----------------------------------------------------------------------------- body and obstacles
+
+
+def _leg_segments(trial, radius=0.06):
+    """Hand-built shanks (knee to heel) for the walker: one capsule per leg."""
+    from camplace.model import Segments
+
+    k = {label: i for i, label in enumerate(trial.labels)}
+    pos = trial.positions
+    start = pos[:, [k["LKNE"], k["RKNE"]]]
+    end = pos[:, [k["LHEE"], k["RHEE"]]]
+    defines = np.zeros((2, trial.n_markers), dtype=bool)
+    defines[0, [k["LKNE"], k["LHEE"]]] = True
+    defines[1, [k["RKNE"], k["RHEE"]]] = True
+    return Segments(("left shank", "right shank"), start, end, [radius, radius], defines, template="hand")
+
+
+def test_compare_splits_the_loss_by_cause(files):
+    from dataclasses import replace
+
+    from camplace.model import Obstacle
+
+    lab, trial = _load(files)
+    # a wall between the walkway and camera g1 (y_min side), up to 1.6 m
+    wall = Obstacle("wall", "box", [-1.0, -1.0, 0.0], [3.0, -0.9, 1.6])
+    lab = replace(lab, obstacles=(wall,))
+    c = compare([files["poor"], files["good"]], [trial], lab, segments=[_leg_segments(trial)])
+    poor, good = c.visibility
+    assert good.body_segments == ("left shank", "right shank") and good.obstacles == ("wall",)
+    r = good.reasons()
+    assert r["body"].sum() > 0 and r["obstacle"].sum() > 0
+    # g1 stands behind the wall: it loses every marker below it; g2 and g3 none to the wall
+    g1 = good.cameras.index("g1")
+    assert r["obstacle"][g1] > 0 and r["obstacle"].sum() == r["obstacle"][g1]
+    head = {row["layout"]: row for row in c.headline()}
+    for name, vis in (("poor", poor), ("good", good)):
+        row = head[name]
+        assert row["lost_samples"] == {k: int(v.sum()) for k, v in vis.reasons().items()}
+        assert row["marker_frames_below_3"] == int(vis.frames_below(3).sum()) >= row["marker_frames_below_2"]
+        assert row["marker_frames_below_2_by_cause"] == {k: int(v.sum()) for k, v in vis.below_by_cause().items()}
+        n = vis.valid.sum() * vis.n_cameras
+        assert row["lost_samples_pct"]["body"] == pytest.approx(100.0 * vis.reasons()["body"].sum() / n, abs=1e-3)
+    # with the body, some marker-frames fall below 2 cameras for the good layout too
+    assert head["good"]["marker_frames_below_2"] > 0
+    summary = json.loads(json.dumps(c.summary()))
+    assert summary["causes"] == ["merged", "hidden", "body", "obstacle", "outside"]
+    assert summary["body"] == [{"template": "hand", "segments": ["left shank", "right shank"], "not_formed": []}]
+    assert summary["obstacles"] == ["wall"]
+    cam = summary["layouts"][1]["cameras"][g1]
+    assert cam["lost_samples"]["obstacle"] == int(r["obstacle"][g1]) and "lost_samples_pct" in cam
+    # without segments and obstacles, nothing is lost to them
+    plain = compare([files["good"]], [trial], _load(files)[0], segments=[None])
+    assert plain.visibility[0].reasons()["body"].sum() == 0 and plain.summary()["body"] == [None]
+
+
+def test_compare_report_and_figures_show_the_causes(files):
+    from dataclasses import replace
+
+    from camplace.comparison import comparison_figures
+    from camplace.model import Obstacle
+    from camplace.report import compare_report
+
+    lab, trial = _load(files)
+    lab = replace(lab, obstacles=(Obstacle("wall", "box", [-1.0, -1.0, 0.0], [3.0, -0.9, 1.6]),))
+    c = compare([files["poor"], files["good"]], [trial], lab, segments=[_leg_segments(trial)])
+    figs = comparison_figures(c)
+    assert set(figs) == {"map:poor", "map:good", "seeing:poor", "seeing:good", "bars", "plan"}
+    html = compare_report(c, figures=figs, inputs={})
+    for words in ("marker-frames seen by &lt; 2 cameras", "marker-frames &lt; 3", "samples lost: merged", "hidden by a marker",
+                  "walk01: 2 segments (template hand)", "obstacles: wall"):
+        assert words in html, words
+    good = {r["layout"]: r for r in c.headline()}["good"]
+    assert f"good <b>{good['marker_frames_below_2']}</b>" in html  # the headline sentence
+
+
+def test_compare_bars_colour_the_causes(files):
+    from camplace.plots import CAUSE_COLOURS, plot_visibility_bars
+    from matplotlib.colors import to_rgba
+
+    lab, trial = _load(files)
+    c = compare([files["good"]], [trial], lab, segments=[_leg_segments(trial)])
+    vis = c.visibility[0]
+    body = (vis.first_cause() == 3).sum(axis=(0, 1))  # 3: the body, third of the causes
+    assert body.max() > 0
+    fig = plot_visibility_bars([vis], vis.labels[int(np.argmax(body))])
+    image = fig.axes[1].images[0]
+    colours = [tuple(x) for x in image.cmap(image.norm(np.unique(image.get_array())))]
+    assert to_rgba(CAUSE_COLOURS["body"]) in colours
+
+
+def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
+    import sys
+    import types
+
+    from camplace import comparison
+
+    lab, trial = _load(files)
+    seen = []
+    fake = types.ModuleType("camplace.body")
+
+    def segments_for(t, body):
+        seen.append((t.name, body))
+        return _leg_segments(t)
+
+    fake.segments_for = segments_for
+    monkeypatch.setitem(sys.modules, "camplace.body", fake)
+    c = compare([files["good"]], [trial], lab)
+    assert seen == [("walk01", lab.body)] and c.visibility[0].body_segments == ("left shank", "right shank")
+    assert comparison.body_segments(trial, lab.body).names == ("left shank", "right shank")
+
+
+def test_body_segments_falls_back_only_when_the_module_is_missing(monkeypatch):
+    import builtins
+
+    from camplace import comparison
+    from camplace.model import Body
+
+    real_import = builtins.__import__
+
+    def missing(name, globals=None, locals=None, fromlist=(), level=0):
+        if level == 1 and name == "body" or name == "camplace.body":
+            raise ModuleNotFoundError("No module named 'camplace.body'", name="camplace.body")
+        return real_import(name, globals, locals, fromlist, level)
+
+    monkeypatch.setattr(builtins, "__import__", missing)
+    assert comparison.body_segments(None, Body()) is None
+
+    def broken(name, globals=None, locals=None, fromlist=(), level=0):
+        if level == 1 and name == "body" or name == "camplace.body":
+            raise ModuleNotFoundError("No module named 'yaml_extra'", name="yaml_extra")
+        return real_import(name, globals, locals, fromlist, level)
+
+    monkeypatch.setattr(builtins, "__import__", broken)
+    with pytest.raises(ModuleNotFoundError, match="yaml_extra"):
+        comparison.body_segments(None, Body())
+
+
+def test_compare_segments_must_be_one_per_trial(files):
+    lab, trial = _load(files)
+    with pytest.raises(ConfigError, match=r"compare: 2 segment sets given for 1 trials; expected one per trial"):
+        compare([files["good"]], [trial], lab, segments=[None, None])
+
+
+def test_compare_command_prints_the_causes(files, capsys):
+    out = files["dir"] / "cmp"
+    assert main(["compare", str(files["poor"]), str(files["good"]), "--lab", str(files["lab"]), str(files["trial"]), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "seen by <3" in text and "merged hidden body obstacle outside" in text
+    data = json.loads((out / "comparison.json").read_text())
+    assert {"marker_frames_below_3", "lost_samples", "lost_samples_pct", "marker_frames_below_2_by_cause"} <= set(data["table"][0])
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["report.html", "comparison.json", "bars.png", "plan.png", "map-poor.png", "map-good.png", "seeing-poor.png", "seeing-good.png"]
+    )

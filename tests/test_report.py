@@ -181,7 +181,7 @@ def test_compare_report_escapes_names_and_is_well_formed(hostile):
     for k, lay in enumerate(c.layouts):
         cams, markers = page.tables[1 + 2 * k], page.tables[2 + 2 * k]
         assert [row[0] for row in cams[1:]] == [cam.name for cam in lay.cameras]
-        assert len(markers[0]) == 2 + len(lay.cameras) + 6
+        assert len(markers[0]) == 2 + len(lay.cameras) + 8  # ... frames < 2, of which body / obstacle, frames < 3, ...
         assert [row[0] for row in markers[1:]] == list(trial.labels)
     assert f"Layout {HOSTILE}" in "".join(page.text)
 

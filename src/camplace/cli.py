@@ -434,19 +434,27 @@ def _compare_table(comparison) -> list[str]:
     rows = comparison.headline()
     width = max(8, max(len(r["layout"]) for r in rows))
     lines = [
-        f"{'layout':<{width}}  cams  occlusion  min sep  lose>=1 marker  marker-frames  transitions  longest",
-        f"{'':<{width}}        score      [deg]    mean / worst     seen by <2                 <2 [frames]",
+        f"{'layout':<{width}}  cams  occlusion  min sep  lose>=1 marker  marker-frames  marker-frames  transitions  longest  "
+        "samples lost [%]",
+        f"{'':<{width}}        score      [deg]    mean / worst     seen by <2     seen by <3                 <2 [frames]  "
+        "merged hidden body obstacle outside",
     ]
     for r in rows:
         def pct(x):
             return "   -" if x is None else f"{x:5.1f}"
 
+        def share(x):
+            return "-" if x is None else f"{x:.1f}"
+
         score = "-" if r["occlusion_score"] is None else f"{r['occlusion_score']:.4g}"
         sep = "-" if r["min_separation_deg"] is None else f"{r['min_separation_deg']:.0f}"
+        lost = r["lost_samples_pct"]
         lines.append(
             f"{r['layout']:<{width}}  {r['cameras']:>4}  {score:>9}  {sep:>7}  {pct(r['frames_losing_a_marker_pct_mean'])}% / "
-            f"{pct(r['frames_losing_a_marker_pct_max'])}%  {r['marker_frames_below_2']:>13}  {r['transitions']:>11}  "
-            f"{r['longest_unreconstructed']:>7}"
+            f"{pct(r['frames_losing_a_marker_pct_max'])}%  {r['marker_frames_below_2']:>13}  {r['marker_frames_below_3']:>13}  "
+            f"{r['transitions']:>11}  {r['longest_unreconstructed']:>7}  "
+            f"{share(lost['merged']):>6} {share(lost['hidden']):>6} {share(lost['body']):>4} {share(lost['obstacle']):>8} "
+            f"{share(lost['outside']):>7}"
         )
     return lines
 

@@ -4,7 +4,9 @@
 it (:func:`camplace.optimise.evaluate_layout`: occlusion score and percentile per camera,
 separation angles between adjacent cameras, measured at the same target for every
 layout) and predicts, with the exact finite-distance test of
-:mod:`camplace.visibility`, which camera loses which marker in which frame.
+:mod:`camplace.visibility`, which camera loses which marker in which frame and why:
+merged with or hidden by another marker, behind the subject's body (the lab's ``body:``
+segments, per trial), behind an obstacle (``obstacles:``), or outside the view.
 :func:`observed_contributions` reads the same picture from a C3D file's camera mask, to
 set a prediction beside what a real system recorded (the paper's Figures 3 and 4).
 """
@@ -20,8 +22,8 @@ from typing import Sequence
 import numpy as np
 
 from .errors import C3DError, ConfigError
-from .model import Box, Lab, Layout, OcclusionMap, Trial
-from .visibility import MIN_CAMERAS, Visibility, _label_index, visibility
+from .model import Body, Box, Lab, Layout, OcclusionMap, Segments, Trial
+from .visibility import CAUSES, MIN_CAMERAS, Visibility, _label_index, visibility
 
 #: Metres: a default lab's room is grown to this much beyond the layouts' cameras.
 ROOM_MARGIN = 0.1
@@ -35,7 +37,9 @@ class Comparison:
     ``percentile``; ``solver`` holds the summed score, separations and violations),
     ``sources`` where each came from, ``visibility`` the predicted visibility of each
     over all ``trials``, ``marker`` the marker the bar graphs follow, ``lab`` the lab
-    used (a default one, grown to hold the cameras, when none was given).
+    used (a default one, grown to hold the cameras, when none was given), ``body`` per
+    trial the body segments tested (template, segment names, segments not formed; None
+    for a trial without body segments).
     """
 
     layouts: tuple[Layout, ...]
@@ -46,6 +50,7 @@ class Comparison:
     marker: str
     trials: tuple[str, ...]
     notes: tuple[str, ...] = field(default_factory=tuple)
+    body: tuple[dict | None, ...] = field(default_factory=tuple)
 
     def headline(self) -> list[dict]:
         """One row per layout: the figures of the comparison table."""
@@ -54,6 +59,10 @@ class Comparison:
             s = layout.solver or {}
             loss = vis.camera_loss_percent()
             below = vis.frames_below()
+            below3 = vis.frames_below(MIN_CAMERAS + 1)
+            by_cause = vis.below_by_cause()
+            reasons = vis.reasons()
+            n_samples = int(vis.valid.sum()) * vis.n_cameras
             tr = vis.transitions()
             hole = vis.longest_unreconstructed()
             m = vis.marker_index(self.marker)
@@ -67,7 +76,11 @@ class Comparison:
                     "frames_losing_a_marker_pct_mean": _num(np.nanmean(loss)) if np.isfinite(loss).any() else None,
                     "frames_losing_a_marker_pct_max": _num(np.nanmax(loss)) if np.isfinite(loss).any() else None,
                     "marker_frames_below_2": int(below.sum()),
+                    "marker_frames_below_3": int(below3.sum()),
+                    "marker_frames_below_2_by_cause": {k: int(v.sum()) for k, v in by_cause.items()},
                     "frames_with_a_marker_below_2": int((vis.valid & (vis.n_seeing() < MIN_CAMERAS)).any(axis=1).sum()),
+                    "lost_samples": {k: int(v.sum()) for k, v in reasons.items()},
+                    "lost_samples_pct": {k: _num(100.0 * v.sum() / n_samples) if n_samples else None for k, v in reasons.items()},
                     "transitions": int(tr.sum()),
                     "longest_unreconstructed": int(hole.max()) if len(hole) else 0,
                     "marker": self.marker,
@@ -102,7 +115,10 @@ class Comparison:
                         "percentile": _num(cam.percentile, 1),
                         "azimuth_deg": _num(row.get("azimuth_deg", float("nan")), 1),
                         "neighbours": [{"name": n["name"], "deg": _num(n["deg"], 1)} for n in row.get("neighbours", [])],
-                        **{k: per_cam[cam.name][k] for k in ("frames_losing_a_marker_pct", "lost_samples", "transitions")},
+                        **{
+                            k: per_cam[cam.name][k]
+                            for k in ("frames_losing_a_marker_pct", "lost_samples", "lost_samples_pct", "transitions")
+                        },
                     }
                 )
             layouts.append(
@@ -127,6 +143,10 @@ class Comparison:
             "merge_margin_deg": _num(vis0.merge_margin_deg, 6),
             "fov_deg": vis0.fov_deg,
             "lost_rule": vis0.lost_rule,
+            "causes": list(CAUSES),
+            "body": [None if b is None else dict(b) for b in self.body],
+            "obstacles": [o.name for o in self.lab.obstacles],
+            "inside_obstacles": dict(vis0.inside_obstacles),
             "table": self.headline(),
             "layouts": layouts,
             "notes": list(self.notes),
@@ -181,6 +201,24 @@ def _room_holding(lab: Lab, layouts: Sequence[Layout]) -> tuple[Lab, str | None]
     return replace(lab, room=room), note
 
 
+def body_segments(trial: Trial, body: Body) -> Segments | None:
+    """The body segments of ``trial`` under the lab's ``body:`` section
+    (``camplace.body.segments_for``); None when camplace has no body templates."""
+    try:
+        from .body import segments_for
+    except ModuleNotFoundError as e:  # only a missing camplace.body; any other import error is a bug
+        if e.name != f"{__package__}.body":
+            raise
+        return None
+    return segments_for(trial, body)
+
+
+def _body_info(seg: Segments | None) -> dict | None:
+    if seg is None:
+        return None
+    return {"template": seg.template, "segments": list(seg.names), "not_formed": [list(x) for x in seg.not_formed]}
+
+
 def load_layouts(paths: Sequence, lab: Lab | None = None) -> tuple[list[Layout], list[str]]:
     """Read layout files (or lab files, whose cameras are the layout); names made unique."""
     from .io.layout import load_layout
@@ -215,6 +253,7 @@ def compare(
     weights=None,
     normalise: bool | None = None,
     progress=None,
+    segments: Sequence[Segments | None] | None = None,
 ) -> Comparison:
     """Score and predict the drop-out of several layouts on the same trials.
 
@@ -239,6 +278,9 @@ def compare(
         As for :func:`camplace.optimise.evaluate_layout`.
     weights, normalise, progress
         As for :func:`camplace.pipeline.occlusion_map`.
+    segments : sequence of (Segments or None), optional
+        The body segments of each trial; by default made from ``lab.body``
+        (:func:`body_segments`).  The lab's obstacles are always tested.
 
     Returns
     -------
@@ -269,6 +311,12 @@ def compare(
                     f"{source or layout.name}: camera {cam.name} at {[round(float(x), 3) for x in cam.position]} is outside "
                     f"the room of {lab.source or 'the lab'}; expected a point inside it"
                 )
+    if segments is None:
+        segments = [body_segments(t, lab.body) for t in trials]
+    else:
+        segments = list(segments)
+        if len(segments) != len(trials):
+            raise ConfigError(f"compare: {len(segments)} segment sets given for {len(trials)} trials; expected one per trial")
     _, omap = map_for(trials if omap is None else omap, lab, weights=weights, normalise=normalise, progress=progress)
     scored = [
         evaluate_layout(
@@ -280,10 +328,14 @@ def compare(
     vis = tuple(
         visibility(
             layout, trials, lab=lab, merge_margin_deg=merge_margin_deg, merge_margin_px=merge_margin_px,
-            resolution_px=resolution_px, fov_deg=fov_deg, lost=lost, warn=False,  # the map warns about overlapping pairs
+            resolution_px=resolution_px, fov_deg=fov_deg, lost=lost, segments=segments, obstacles=lab.obstacles,
+            warn=False,  # the map warns about overlapping pairs and markers inside obstacles
         )
         for layout in scored
     )
+    for name, k in vis[0].inside_obstacles:
+        if k:
+            notes.append(f"obstacle {name}: {k} marker samples are inside it and were left out of its shadow")
     if marker is None:
         total = sum(np.nan_to_num(v.marker_loss_percent(), nan=0.0).sum(axis=0) for v in vis)
         marker = vis[0].labels[int(np.argmax(total))]
@@ -298,6 +350,7 @@ def compare(
         marker=marker,
         trials=tuple(t.name for t in trials),
         notes=tuple(notes),
+        body=tuple(_body_info(s) for s in segments),
     )
 
 

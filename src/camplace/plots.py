@@ -347,6 +347,10 @@ def _save(fig, path, dpi: int) -> None:
 #: black = it did not (lost); white where the marker is not in the data at all.
 BAR_COLOURS = ("white", "0.62", "black")
 
+#: Colour of each cause of loss (:data:`camplace.visibility.CAUSES`) in the predicted bars
+#: and the cameras-seeing figure: merged stays the paper's black.
+CAUSE_COLOURS = {"merged": "black", "hidden": "#8c510a", "body": "#d95f02", "obstacle": "#7570b3", "outside": "#74add1"}
+
 
 def plot_contribution_bars(
     blocks: Sequence,
@@ -355,6 +359,7 @@ def plot_contribution_bars(
     xlabel: str,
     breaks: Sequence = (),
     title: str = "",
+    causes: Sequence[str] = ("lost",),
     path=None,
     dpi: int = 150,
 ):
@@ -364,14 +369,18 @@ def plot_contribution_bars(
 
     Parameters
     ----------
-    blocks : sequence of (heading, row names, seen (rows, T) bool, valid (T,) bool)
-        One block of bars per layout (or one for a file's observed mask).
+    blocks : sequence of (heading, row names, seen (rows, T) bool, valid (T,) bool[, cause (rows, T) int])
+        One block of bars per layout (or one for a file's observed mask).  The optional
+        cause codes colour the lost samples: 1 + the index in ``causes`` of the cause
+        (:meth:`camplace.visibility.Visibility.first_cause`); without them lost is black.
     x : (T,) array_like
         Position of each frame along the time axis (seconds, or frame numbers).
     xlabel : str
     breaks : sequence of (x, label)
         Vertical lines where a new trial starts, with its name.
     title : str
+    causes : sequence of str
+        Names of the cause codes (:data:`CAUSE_COLOURS` keys; others draw black).
     path : path-like, optional
         Write the figure there (PNG, SVG or PDF by suffix).
 
@@ -381,6 +390,7 @@ def plot_contribution_bars(
     """
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
 
     x = np.asarray(x, dtype=float)
     n = len(x)
@@ -391,18 +401,25 @@ def plot_contribution_bars(
     fig = Figure(figsize=(11.0, 1.0 + sum(heights)), layout="constrained")
     axes = fig.subplots(len(blocks) + 1, 1, sharex=True, height_ratios=heights, squeeze=False)[:, 0]
     top = axes[0]
-    cmap = ListedColormap(BAR_COLOURS)
+    causes = list(causes)
+    colours = list(BAR_COLOURS[:2]) + [CAUSE_COLOURS.get(c, BAR_COLOURS[2]) for c in causes]
+    cmap = ListedColormap(colours)
     most = 1
-    for k, (heading, names, seen, valid) in enumerate(blocks):
+    used = set()
+    for k, block in enumerate(blocks):
+        heading, names, seen, valid = block[:4]
         seen = np.asarray(seen, dtype=bool).reshape(len(names), n)
         valid = np.asarray(valid, dtype=bool).reshape(n)
+        cause = np.asarray(block[4]).reshape(len(names), n) if len(block) > 4 else np.ones((len(names), n), dtype=int)
         count = np.where(valid, seen.sum(axis=0), np.nan)
         most = max(most, len(names))
         top.step(x, count, where="mid", lw=1.4, label=str(heading))
-        codes = np.where(valid[None, :], np.where(seen, 1, 2), 0)
+        lost_code = 1 + np.clip(cause, 1, len(causes))
+        codes = np.where(valid[None, :], np.where(seen, 1, lost_code), 0)
+        used.update(int(c) for c in np.unique(codes[codes >= 2]))
         ax = axes[k + 1]
         ax.imshow(
-            codes, cmap=cmap, vmin=-0.5, vmax=2.5, aspect="auto", interpolation="nearest",
+            codes, cmap=cmap, vmin=-0.5, vmax=len(colours) - 0.5, aspect="auto", interpolation="nearest",
             extent=(edges[0], edges[1], len(names) - 0.5, -0.5),
         )
         ax.set_yticks(range(len(names)), [str(nm) for nm in names], fontsize=8)
@@ -420,7 +437,15 @@ def plot_contribution_bars(
                 ax.text(bx - step / 2, most + 0.35, f" {label}", fontsize=7, color="tab:blue", va="top")
     axes[-1].set_xlabel(xlabel)
     axes[-1].set_xlim(*edges)
-    fig.suptitle(title + "\ngray = seen (camera contributes), black = lost (does not), white = marker not in the data", fontsize=10)
+    if len(causes) > 1:  # a legend of the causes that occur
+        handles = [Patch(color=colours[1], label="seen")] + [
+            Patch(color=colours[c], label=f"lost: {causes[c - 2]}") for c in sorted(used)
+        ]
+        axes[-1].legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, -0.35), fontsize=7, ncol=6, frameon=False)
+        key = "gray = seen (camera contributes), coloured = lost, by cause (black: merged), white = marker not in the data"
+    else:
+        key = "gray = seen (camera contributes), black = lost (does not), white = marker not in the data"
+    fig.suptitle(title + "\n" + key, fontsize=10)
     if path is not None:
         _save(fig, path, dpi)
     return fig
@@ -439,17 +464,20 @@ def _time_axis(vis) -> tuple[np.ndarray, str, list]:
 
 def plot_visibility_bars(visibilities: Sequence, marker: str, *, path=None, title: str | None = None, dpi: int = 150):
     """Predicted Figure 3/4 bars for ``marker``: one block per layout (:class:`~camplace.visibility.Visibility`),
-    one row per camera, over the frames of the trials."""
+    one row per camera, over the frames of the trials; lost samples coloured by cause
+    (:data:`CAUSE_COLOURS`)."""
     if not visibilities:
         raise ValueError("no visibility to draw")
+    from .visibility import CAUSES
+
     blocks = []
     for vis in visibilities:
         m = vis.marker_index(marker)
-        blocks.append((vis.layout, vis.cameras, vis.seen[:, :, m], vis.valid[:, m]))
+        blocks.append((vis.layout, vis.cameras, vis.seen[:, :, m], vis.valid[:, m], vis.first_cause()[:, :, m]))
     x, xlabel, breaks = _time_axis(visibilities[0])
     if title is None:
         title = f"Predicted camera contributions to {marker} ({', '.join(visibilities[0].trials)})"
-    return plot_contribution_bars(blocks, x, xlabel=xlabel, breaks=breaks, title=title, path=path, dpi=dpi)
+    return plot_contribution_bars(blocks, x, xlabel=xlabel, breaks=breaks, title=title, causes=tuple(CAUSES), path=path, dpi=dpi)
 
 
 def plot_observed_bars(contributions, *, path=None, title: str | None = None, dpi: int = 150):
@@ -467,9 +495,12 @@ def plot_observed_bars(contributions, *, path=None, title: str | None = None, dp
 def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 150):
     """Markers x frames: how many cameras of the layout see each marker (dark gray: few,
     light: many; red: fewer than 2, the marker cannot be reconstructed; pale blue: not
-    in the data)."""
+    in the data); beside it, per marker, the % of its camera samples lost to each cause
+    (:data:`CAUSE_COLOURS`)."""
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
+
+    from .visibility import CAUSES
 
     n = np.where(vis.valid, vis.n_seeing(), -1).T  # (markers, frames)
     k = vis.n_cameras
@@ -478,8 +509,22 @@ def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 
     cmap = ListedColormap(["#dfe9f5", "#b2182b", "#ef8a62"] + grays[: max(0, k - 1)])
     x, xlabel, breaks = _time_axis(vis)
     step = float(np.median(np.diff(x))) if len(x) > 1 else 1.0
-    fig = Figure(figsize=(11.0, 1.6 + 0.16 * vis.n_markers), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=(12.5, 1.6 + 0.16 * vis.n_markers), layout="constrained")
+    ax, side = fig.subplots(1, 2, sharey=True, width_ratios=(6.0, 1.0))
+    # per marker, the lost camera samples by cause, as % of its camera samples in the data
+    first = vis.first_cause()
+    samples = np.maximum(vis.valid.sum(axis=0) * max(k, 1), 1)
+    left = np.zeros(vis.n_markers)
+    for code, cause in enumerate(CAUSES, start=1):
+        share = 100.0 * (first == code).sum(axis=(0, 1)) / samples
+        if share.any():
+            side.barh(range(vis.n_markers), share, left=left, height=0.8, color=CAUSE_COLOURS.get(cause, "black"), label=cause)
+        left += share
+    side.set_xlim(0, max(5.0, float(left.max()) * 1.05) if vis.n_markers else 100.0)
+    side.set_xlabel("camera samples lost [%]", fontsize=8)
+    side.tick_params(labelsize=7)
+    if left.any():
+        side.legend(loc="lower right", fontsize=6, frameon=False)
     im = ax.imshow(
         n, cmap=cmap, vmin=-1.5, vmax=k + 0.5, aspect="auto", interpolation="nearest",
         extent=(x[0] - step / 2, x[-1] + step / 2, vis.n_markers - 0.5, -0.5) if len(x) else None,
@@ -488,7 +533,7 @@ def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 
     for bx, label in breaks:
         ax.axvline(bx - step / 2, color="tab:blue", lw=1.0)
     ax.set_xlabel(xlabel)
-    bar = fig.colorbar(im, ax=ax, ticks=range(-1, k + 1), pad=0.01)
+    bar = fig.colorbar(im, ax=ax, ticks=range(-1, k + 1), pad=0.01, location="left")
     bar.ax.set_yticklabels(["not in data"] + [str(v) for v in range(k + 1)], fontsize=7)
     bar.set_label("cameras seeing the marker")
     ax.set_title(title or f"{vis.layout}: cameras seeing each marker, frame by frame (red: fewer than 2)", fontsize=10)

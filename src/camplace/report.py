@@ -138,15 +138,15 @@ def _layout_section(layout: Layout, vis, lay: Mapping) -> dict:
     loss = vis.camera_loss_percent()
     transitions = vis.transitions().sum(axis=1)
     reasons = vis.reasons()
+    pct = vis.loss_by_cause_percent()
     table = (layout.solver or {}).get("cameras", {})
     cameras = [
         {
             "camera": cam,
             "neighbours": table.get(cam.name, {}).get("neighbours", []),
             "loss": loss[k],
-            "merged": int(reasons["merged"][k]),
-            "hidden": int(reasons["hidden"][k]),
-            "outside": int(reasons["outside"][k]),
+            **{name: int(reasons[name][k]) for name in reasons},
+            "pct": {name: pct[name][k] for name in pct},
             "transitions": int(transitions[k]),
         }
         for k, cam in enumerate(layout.cameras)
@@ -161,6 +161,8 @@ def _layout_section(layout: Layout, vis, lay: Mapping) -> dict:
             "seeing_min": row["cameras_seeing"]["min"],
             "seeing_mean": row["cameras_seeing"]["mean"],
             "frames_below_2": row["frames_below_2"],
+            "frames_below_3": row["frames_below_3"],
+            "below_2_by_cause": row["frames_below_2_by_cause"],
             "transitions": row["transitions"],
             "count_changes": row["count_changes"],
             "longest_loss": int(gap[:, m].max()) if vis.n_cameras else 0,
@@ -176,6 +178,20 @@ def _layout_section(layout: Layout, vis, lay: Mapping) -> dict:
         "camera_names": list(vis.cameras),
         "markers": markers,
     }
+
+
+def _body_words(comparison) -> str:
+    """One line on the body segments the comparison tested, trial by trial."""
+    words = []
+    for trial, b in zip(comparison.trials, comparison.body):
+        if b is None:
+            words.append(f"{trial}: none")
+            continue
+        text = f"{trial}: {len(b['segments'])} segments" + (f" (template {b['template']})" if b["template"] else "")
+        if b["not_formed"]:
+            text += "; not formed: " + ", ".join(f"{n} ({why})" for n, why in b["not_formed"])
+        words.append(text)
+    return "; ".join(words) if words else "none"
 
 
 def compare_report(
@@ -203,6 +219,10 @@ def compare_report(
         headline=head,
         frames=summary["frames"],
         best=min(head, key=lambda r: (r["marker_frames_below_2"], r["transitions"])),
+        marker_frames=int(vis0.valid.sum()),
+        causes=list(summary["causes"]),
+        body=_body_words(c),
+        obstacles=[o.name for o in c.lab.obstacles],
         notes=c.notes,
         marker=c.marker,
         lost_rule=vis0.lost_rule,
