@@ -8,6 +8,11 @@ or loading the cache), the median and spread of several warm runs of
 :func:`camplace.visibility.visibility`, and the ratio against the naive pair-by-pair
 loop of ``tests/twins/visibility.py`` run in this process on a frame subset and
 extrapolated; checks that both give the same states on that subset.
+
+The body case: the same layout and trial with 15 body segments (head, trunk, pelvis,
+upper arms, forearms, thighs, shanks, feet, hand-placed from the Plug-in Gait markers
+below, present wherever their markers are) and one obstacle; prints its median and its
+ratio to the merges-only case of the same run, and checks it against the twin too.
 """
 
 from __future__ import annotations
@@ -83,7 +88,82 @@ def main(argv=None) -> int:
     s = v.summary()
     lost = np.mean([c["frames_losing_a_marker_pct"] for c in s["cameras"]])
     print(f"(sanity) mean % frames losing a marker per camera: {lost:.1f}%")
-    return 0 if agree == slow.size else 1
+
+    # -- the body case: the same layout with 15 segments and an obstacle
+    from camplace.model import Obstacle
+
+    seg = plug_in_gait_segments(trial)
+    obstacles = (Obstacle("stairs", "box", [4.3, -0.5, 0.0], [5.3, 1.0, 0.8]),)
+    print(f"body case: {seg.n_segments} segments ({seg.present.mean():.0%} present), {len(obstacles)} obstacle")
+    vb = visibility(layout, trial, segments=seg, obstacles=obstacles, warn=False)  # compile the body kernels
+    # merges only and with the body, alternating, in this run; wall and CPU time (on a
+    # shared machine the CPU time of this process is the steadier figure)
+    bt, mt, bc, mc, kb, km = [], [], [], [], [], []
+    for _ in range(args.runs):
+        for wall, cpu, kw in ((bt, bc, dict(segments=seg, obstacles=obstacles)), (mt, mc, {})):
+            t0, c0 = time.perf_counter(), time.process_time()
+            visibility(layout, trial, warn=False, **kw)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        for kt_, kw in ((kb, dict(segments=seg, obstacles=obstacles)), (km, {})):
+            t0 = time.perf_counter()
+            predict_states(cams, trial.positions, trial.radius, **kw)
+            kt_.append(time.perf_counter() - t0)
+    med = statistics.median
+    print(f"warm visibility() with the body: median {1000 * med(bt):.1f} ms wall (min {1000 * min(bt):.1f}, max {1000 * max(bt):.1f}), "
+          f"{1000 * med(bc):.1f} ms CPU; merges only in the same run: {1000 * med(mt):.1f} ms wall, {1000 * med(mc):.1f} ms CPU; "
+          f"ratio {med(bt) / med(mt):.2f} wall, {med(bc) / med(mc):.2f} CPU")
+    print(f"kernel alone: with the body {1000 * med(kb):.1f} ms, merges only {1000 * med(km):.1f} ms; ratio {med(kb) / med(km):.2f}")
+    t = vb.summary()["totals"]
+    print(f"(sanity) lost samples by cause: {t['lost_samples']}; marker-frames seen by < 2 cameras: "
+          f"{t['marker_frames_below_2']} (merges only: {s['totals']['marker_frames_below_2']}), < 3: {t['marker_frames_below_3']}")
+    sub_seg = type(seg)(seg.names, seg.start[sub], seg.end[sub], seg.radius, seg.defines)
+    slow_b = naive_visibility.states(cams, trial.positions[sub], trial.radius, segments=sub_seg, obstacles=obstacles)
+    fast_b = predict_states(cams, trial.positions[sub], trial.radius, segments=sub_seg, obstacles=obstacles)
+    agree_b = int(np.count_nonzero(slow_b == fast_b))
+    print(f"agreement with the body on the subset: {agree_b} of {slow_b.size} states equal")
+    return 0 if agree == slow.size and agree_b == slow_b.size else 1
+
+
+#: (name, from markers, to markers, radius [m]): adult radii, ends from the Plug-in Gait
+#: markers (a rough hand-made body for the benchmark; camplace.body has the real templates).
+PIG_SEGMENTS = (
+    ("head", ("LFHD", "RFHD"), ("LBHD", "RBHD"), 0.09),
+    ("trunk", ("C7", "CLAV"), ("T10", "STRN"), 0.14),
+    ("pelvis", ("LASI", "RASI"), ("LPSI", "RPSI"), 0.11),
+    ("left upper arm", ("LSHO",), ("LELB",), 0.05),
+    ("left forearm", ("LELB",), ("LWRA", "LWRB"), 0.04),
+    ("right upper arm", ("RSHO",), ("RELB",), 0.05),
+    ("right forearm", ("RELB",), ("RWRA", "RWRB"), 0.04),
+    ("left thigh", ("LASI", "LPSI"), ("LKNE",), 0.08),
+    ("left shank", ("LKNE",), ("LANK",), 0.05),
+    ("left foot", ("LHEE",), ("LTOE",), 0.04),
+    ("right thigh", ("RASI", "RPSI"), ("RKNE",), 0.08),
+    ("right shank", ("RKNE",), ("RANK",), 0.05),
+    ("right foot", ("RHEE",), ("RTOE",), 0.04),
+    ("left hand", ("LWRA", "LWRB"), ("LFIN",), 0.035),
+    ("right hand", ("RWRA", "RWRB"), ("RFIN",), 0.035),
+)
+
+
+def plug_in_gait_segments(trial):
+    """:data:`PIG_SEGMENTS` for a trial (each end the mean of its markers; NaN where one
+    is missing)."""
+    from camplace.model import Segments
+
+    index = {label.rsplit(":", 1)[-1]: k for k, label in enumerate(trial.labels)}
+    specs = [sp for sp in PIG_SEGMENTS if all(m in index for m in sp[1] + sp[2])]
+    pos = trial.positions
+
+    def ends(markers):
+        return pos[:, [index[m] for m in markers]].mean(axis=1)  # NaN if any is missing
+
+    start = np.stack([ends(sp[1]) for sp in specs], axis=1)
+    end = np.stack([ends(sp[2]) for sp in specs], axis=1)
+    defines = np.zeros((len(specs), trial.n_markers), dtype=bool)
+    for k, sp in enumerate(specs):
+        defines[k, [index[m] for m in sp[1] + sp[2]]] = True
+    return Segments(tuple(sp[0] for sp in specs), start, end, [sp[3] for sp in specs], defines)
 
 
 if __name__ == "__main__":

@@ -703,13 +703,13 @@ def test_kernel_equals_twin_on_degenerate_lines_of_sight():
     """Zero-length lines of sight (a camera at a marker's centre), point segments, lines
     of sight parallel to a segment or to a box's faces or a cylinder's axis, touching a
     face: every branch of the kernel's distance and slab code, against the twin."""
-    pos = np.array([[[0.0, 0, 1.0], [0.2, 0, 1.0], [0.0, 0.3, 0.5], [0.06, 0.0, 0.8]]])
+    pos = np.array([[[0.0, 0, 1.0], [0.2, 0, 1.0], [0.0, 0.3, 0.5], [0.06, 0.0, 0.8], [0.0, 0.1, 0.45], [0.1, 0.03, 1.0]]])
     seg = Segments(
         ("axis", "point", "far"),
         [[[0.0, 0, 0.2], [0.1, 0.0, 1.0], [0.0, 0.06, 2.0]]],
         [[[0.0, 0, 0.6], [0.1, 0.0, 1.0], [0.0, 0.06, 2.4]]],
         [0.05, 0.04, 0.02],
-        np.zeros((3, 4), dtype=bool),
+        np.zeros((3, 6), dtype=bool),
     )
     obstacles = [
         Obstacle("box", "box", [-0.5, 0.2, 0.0], [0.5, 0.4, 0.6]),
@@ -727,17 +727,20 @@ def test_kernel_equals_twin_on_degenerate_lines_of_sight():
         [3.0, 0.3, 0.5],  # along x inside the box's slab in y and z
         [0.06, 0.0, -2.0],  # below M3, parallel to the axis segment at 6 cm
         [0.0, 0.0, 2.2],  # between the pole's ends, on its axis
+        [0.0, 0.1, 0.45],  # at M4's centre, 10 cm from the axis segment: zero-length line of sight
+        [0.1, 0.03, 1.0],  # at M5's centre, 3 cm from the point segment: both of zero length
     ])
     fast, tied = _agree_but_for_ties(cams, pos, R, seg, obstacles)
     assert tied == 0.0
     f = fast[:, 0]
-    assert f[0].tolist() == [0, BODY, HIDDEN, HIDDEN]  # inside M0: M1 behind the point segment
+    assert f[0, :4].tolist() == [0, BODY, HIDDEN, HIDDEN]  # inside M0: M1 behind the point segment
     assert f[1, 0] == OBSTACLE and f[1, 2] == BODY | OBSTACLE  # up the pole's axis; past the far segment
     assert f[2, 0] == BODY and f[2, 3] == BODY  # up through the axis segment, and slanting past its end
     assert f[8, 3] == 0  # parallel to the axis segment, 6 cm off a 5 cm capsule
     assert f[4, 0] == BODY | OBSTACLE  # the point segment, then along the beam
-    assert f[5, 2] == 0 and not f[6].any()  # M2 is inside the box; a line along its top face
-    assert f[9].tolist() == [OBSTACLE] * 4  # a camera inside the pole sees nothing
+    assert f[5, 2] == 0 and not f[6, :4].any()  # M2 is inside the box; lines along its top face
+    assert f[9].tolist() == [OBSTACLE] * 6  # a camera inside the pole sees nothing
+    assert f[10, 4] == 0 and f[11, 5] == 0  # a camera at a marker's centre: nothing between them
 
 
 @pytest.mark.twins

@@ -37,7 +37,7 @@ _HALF_PI = 0.5 * math.pi
 @ngjit_parallel
 def visibility_states(
     cams, aims, cos_fov, margin, pos, radius, far_only, merged_bit, hidden_bit, outside_bit, missing_bit,
-    seg_a, seg_b, seg_r, defines, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit, obstacle_bit, out,
+    seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit, obstacle_bit, out,
 ):
     """Fill ``out`` (C, F, M) uint8 with the state flags of every camera, frame, marker.
 
@@ -47,8 +47,8 @@ def visibility_states(
     radius (M,) [m]; far_only: a merged pair loses only its farther marker (else both);
     merged_bit ... missing_bit, body_bit, obstacle_bit: the flags to set
     (:mod:`camplace.visibility.states`).  seg_a, seg_b (F, S, 3) the ends of each body
-    segment's axis [m], NaN where absent; seg_r (S,) capsule radii [m]; defines (S, M)
-    bool: the marker places an end of the segment (never hidden by it).  obs_lo, obs_hi
+    segment's axis [m]; seg_r (S,) capsule radii [m]; rho (F, M, S) [m] how close a line of sight from the marker may
+    pass to the axis (:func:`segment_reach`; 0 = the segment cannot hide it).  obs_lo, obs_hi
     (O, 3) each obstacle's (bounding) box [m]; obs_r (O,) cylinder radius [m]; obs_axis
     (O,) int cylinder axis; obs_cyl (O,) bool: a cylinder (else a box); inside (O, F, M)
     bool: the marker's centre is inside the obstacle (left out of its shadow).
@@ -58,7 +58,7 @@ def visibility_states(
     n_cams = cams.shape[0]
     n_frames = pos.shape[0]
     n_markers = pos.shape[1]
-    n_segs = seg_r.shape[0]
+    n_segs = rho.shape[2]
     n_obs = obs_r.shape[0]
     for task in prange(n_cams * n_frames):
         c = task // n_frames
@@ -73,12 +73,27 @@ def visibility_states(
         beta = np.empty(n_markers)
         ok = np.zeros(n_markers, dtype=np.bool_)
         quarter = 0.25 * margin[c]
-        present = np.zeros(n_segs, dtype=np.bool_)
+        # Each segment's ball (about its axis' midpoint, half its length plus its radius,
+        # >= any rho) seen from the camera: a cone of directions.  A line of sight outside
+        # it cannot pass within rho of the axis: one dot product rejects most pairs.
+        ball_dir = np.empty((n_segs, 3))
+        ball_cos = np.empty(n_segs)
         for k in range(n_segs):
-            present[k] = (
-                np.isfinite(seg_a[f, k, 0]) and np.isfinite(seg_a[f, k, 1]) and np.isfinite(seg_a[f, k, 2])
-                and np.isfinite(seg_b[f, k, 0]) and np.isfinite(seg_b[f, k, 1]) and np.isfinite(seg_b[f, k, 2])
-            )
+            mx = 0.5 * (seg_a[f, k, 0] + seg_b[f, k, 0]) - cams[c, 0]
+            my = 0.5 * (seg_a[f, k, 1] + seg_b[f, k, 1]) - cams[c, 1]
+            mz = 0.5 * (seg_a[f, k, 2] + seg_b[f, k, 2]) - cams[c, 2]
+            hx = seg_b[f, k, 0] - seg_a[f, k, 0]
+            hy = seg_b[f, k, 1] - seg_a[f, k, 1]
+            hz = seg_b[f, k, 2] - seg_a[f, k, 2]
+            ball = 0.5 * math.sqrt(hx * hx + hy * hy + hz * hz) + seg_r[k]
+            dm = math.sqrt(mx * mx + my * my + mz * mz)
+            ball_cos[k] = -2.0  # the camera is inside the ball (or the segment absent): test every line
+            if dm > ball:  # NaN (absent) compares False
+                ball_dir[k, 0] = mx / dm
+                ball_dir[k, 1] = my / dm
+                ball_dir[k, 2] = mz / dm
+                # cos of the cone's half-angle, less a margin for rounding: reject only clear misses
+                ball_cos[k] = math.sqrt(1.0 - (ball / dm) ** 2) - 1e-9
         for i in range(n_markers):
             x = pos[f, i, 0]
             y = pos[f, i, 1]
@@ -112,10 +127,14 @@ def visibility_states(
                     continue
             state = 0
             for k in range(n_segs):
-                if present[k] and not defines[k, i]:
-                    if _behind_capsule(
-                        x, y, z, r, cams[c, 0], cams[c, 1], cams[c, 2], seg_a[f, k, 0], seg_a[f, k, 1], seg_a[f, k, 2],
-                        seg_b[f, k, 0], seg_b[f, k, 1], seg_b[f, k, 2], seg_r[k],
+                if rho[f, i, k] > 0.0:
+                    if ball_cos[k] > -2.0:
+                        dot = u[i, 0] * ball_dir[k, 0] + u[i, 1] * ball_dir[k, 1] + u[i, 2] * ball_dir[k, 2]
+                        if dot < ball_cos[k]:
+                            continue
+                    if _passes_within(
+                        x, y, z, cams[c, 0], cams[c, 1], cams[c, 2], d, seg_a[f, k, 0], seg_a[f, k, 1], seg_a[f, k, 2],
+                        seg_b[f, k, 0], seg_b[f, k, 1], seg_b[f, k, 2], rho[f, i, k],
                     ):
                         state = body_bit
                         break
@@ -243,14 +262,52 @@ def _segment_distance2(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2
     return dx * dx + dy * dy + dz * dz
 
 
+@ngjit_parallel
+def segment_reach(pos, radius, seg_a, seg_b, seg_r, defines, rho):
+    """Fill ``rho`` (F, M, S) [m]: min(seg_r[s], max(0, d - radius[m])), d the distance
+    from marker m's centre to segment s's axis in frame f (the rule of
+    :mod:`camplace.visibility`); 0 where the marker is missing, the segment absent (NaN
+    ends) or the marker places one of its ends (``defines[s, m]``).  It does not depend
+    on the camera, so it is computed once for all of them.  One frame per task."""
+    n_frames = pos.shape[0]
+    n_markers = pos.shape[1]
+    n_segs = seg_r.shape[0]
+    for f in prange(n_frames):
+        for k in range(n_segs):
+            ax = seg_a[f, k, 0]
+            ay = seg_a[f, k, 1]
+            az = seg_a[f, k, 2]
+            bx = seg_b[f, k, 0]
+            by = seg_b[f, k, 1]
+            bz = seg_b[f, k, 2]
+            present = (
+                np.isfinite(ax) and np.isfinite(ay) and np.isfinite(az) and np.isfinite(bx) and np.isfinite(by) and np.isfinite(bz)
+            )
+            for i in range(n_markers):
+                rho[f, i, k] = 0.0
+                x = pos[f, i, 0]
+                y = pos[f, i, 1]
+                z = pos[f, i, 2]
+                if not present or defines[k, i] or not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
+                    continue
+                d = math.sqrt(_point_segment_distance2(x, y, z, ax, ay, az, bx, by, bz))
+                rho[f, i, k] = min(seg_r[k], max(0.0, d - radius[i]))
+
+
 @ngjit
-def _behind_capsule(x, y, z, r, cx, cy, cz, ax, ay, az, bx, by, bz, radius):
-    """The segment from the marker (centre x, y, z, radius r) to the camera c passes
-    closer than rho = min(radius, max(0, d - r)) to the axis a-b, d the marker's distance
-    to the axis (the rule of :mod:`camplace.visibility`)."""
-    d = math.sqrt(_point_segment_distance2(x, y, z, ax, ay, az, bx, by, bz))
-    rho = min(radius, max(0.0, d - r))
-    if rho <= 0.0:
+def _passes_within(x, y, z, cx, cy, cz, length, ax, ay, az, bx, by, bz, rho):
+    """The segment from the marker's centre (x, y, z) to the camera c, ``length`` [m]
+    long, passes closer than ``rho`` > 0 to the axis a-b."""
+    # Exact early outs, no square root: an axis wholly more than rho behind the marker,
+    # or beyond the camera, along the line of sight is farther than rho from every point
+    # of the segment (its nearest point is that end).
+    wx = cx - x
+    wy = cy - y
+    wz = cz - z
+    reach = rho * length
+    if (ax - x) * wx + (ay - y) * wy + (az - z) * wz < -reach and (bx - x) * wx + (by - y) * wy + (bz - z) * wz < -reach:
+        return False
+    if (ax - cx) * wx + (ay - cy) * wy + (az - cz) * wz > reach and (bx - cx) * wx + (by - cy) * wy + (bz - cz) * wz > reach:
         return False
     return _segment_distance2(x, y, z, cx, cy, cz, ax, ay, az, bx, by, bz) < rho * rho
 

@@ -120,7 +120,7 @@ def predict_states(
         obstacle is not imaged: it carries no MERGED or HIDDEN flag and hides no other
         marker.
     """
-    from camplace.visibility._kernel import visibility_states
+    from camplace.visibility._kernel import segment_reach, visibility_states
 
     cams = np.ascontiguousarray(cameras, dtype=np.float64).reshape(-1, 3)
     pos = np.ascontiguousarray(positions, dtype=np.float64)
@@ -149,12 +149,16 @@ def predict_states(
         if fov_deg < 360:
             cos_fov[:] = math.cos(math.radians(fov_deg) / 2.0)
     _check_lost(lost)
-    seg = _segment_arrays(segments, pos.shape[0], pos.shape[1])
+    seg_a, seg_b, seg_r, defines = _segment_arrays(segments, pos.shape[0], pos.shape[1])
     obs = _obstacle_arrays(obstacles, pos)
     out = np.zeros((n, pos.shape[0], pos.shape[1]), dtype=np.uint8)
     if out.size:
+        rho = np.zeros(pos.shape[:2] + (len(seg_r),))
+        if rho.size:
+            segment_reach(pos, r, seg_a, seg_b, seg_r, defines, rho)
         visibility_states(
-            cams, unit, cos_fov, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING, *seg, *obs, BODY, OBSTACLE, out
+            cams, unit, cos_fov, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING, seg_a, seg_b, seg_r, rho, *obs,
+            BODY, OBSTACLE, out,
         )
     return out
 
