@@ -37,6 +37,18 @@ a circular cone of full angle ``fov_deg`` about the optical axis, the camera aim
 the target point); a marker outside the view is not imaged, so it hides nothing either.
 Markers missing from the data in a frame (gaps) are **missing**, neither seen nor lost.
 
+Body segments and obstacles
+---------------------------
+Given body segments (:class:`~camplace.model.Segments`, per frame), a camera at ``P``
+cannot see marker m (centre ``p``, radius ``r``) through segment s when the segment from
+``p`` to ``P`` passes closer than ``rho = min(R_s, max(0, d - r))`` to s's axis segment,
+``d`` the distance from ``p`` to that axis (**body**); the markers that place one of s's
+ends are never hidden by it, and absent segments (NaN ends) hide nothing.  Given
+obstacles (:class:`~camplace.model.Obstacle`), it cannot see m when that segment passes
+through an obstacle's open interior (**obstacle**); samples of a marker inside an
+obstacle are left out of its shadow.  A marker lost to either is not imaged: like one
+outside the view, it takes part in no pair test.
+
 Pairs whose spheres overlap (closer than the sum of their radii: duplicated or virtual
 points, or labelling errors) are skipped, as the map skips them (they have no cone).
 
@@ -71,7 +83,8 @@ and trials); the numba kernel in :mod:`camplace.visibility._kernel` sees only ar
 scalars and runs in parallel over (camera, frame) tasks that each own their output row;
 :mod:`~camplace.visibility.result` holds the :class:`Visibility` result and its
 figures; :mod:`~camplace.visibility.states` the state flags.  ``tests/twins/visibility.py``
-is the kernel's slow, obvious twin (``atan2`` angles and ``asin`` radii, pair by pair).
+is the kernel's slow, obvious twin (``atan2`` angles and ``asin`` radii, pair by pair;
+segment distances from end-point distances and the lines' closest points; slab tests).
 """
 
 from __future__ import annotations
