@@ -468,30 +468,20 @@ def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
     assert comparison.body_segments(trial, lab.body).names == ("left shank", "right shank")
 
 
-def test_body_segments_falls_back_only_when_the_module_is_missing(monkeypatch):
-    import builtins
-
+def test_compare_takes_the_body_from_the_lab(files):
     from camplace import comparison
+    from camplace.body import segments_for
     from camplace.model import Body
 
-    real_import = builtins.__import__
+    from pathlib import Path
 
-    def missing(name, globals=None, locals=None, fromlist=(), level=0):
-        if level == 1 and name == "body" or name == "camplace.body":
-            raise ModuleNotFoundError("No module named 'camplace.body'", name="camplace.body")
-        return real_import(name, globals, locals, fromlist, level)
+    import camplace
 
-    monkeypatch.setattr(builtins, "__import__", missing)
-    assert comparison.body_segments(None, Body()) is None
-
-    def broken(name, globals=None, locals=None, fromlist=(), level=0):
-        if level == 1 and name == "body" or name == "camplace.body":
-            raise ModuleNotFoundError("No module named 'yaml_extra'", name="yaml_extra")
-        return real_import(name, globals, locals, fromlist, level)
-
-    monkeypatch.setattr(builtins, "__import__", broken)
-    with pytest.raises(ModuleNotFoundError, match="yaml_extra"):
-        comparison.body_segments(None, Body())
+    lab, trial = _load(files)
+    assert comparison.body_segments(trial, Body("none")).n_segments == 0
+    walk = camplace.load_trial(Path(__file__).parents[1] / "examples" / "trials" / "walk01.c3d")
+    auto = comparison.body_segments(walk, lab.body)
+    assert auto == segments_for(walk, lab.body) and auto.n_segments > 0
 
 
 def test_compare_segments_must_be_one_per_trial(files):

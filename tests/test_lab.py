@@ -540,10 +540,9 @@ def test_a_template_name_is_kept_for_the_body_package_to_check():
 
 
 def test_an_unknown_template_lists_the_built_in_ones():
-    body = pytest.importorskip("camplace.body")
-    if not hasattr(body, "template_names"):
-        pytest.skip("camplace.body has no template_names()")
-    names = tuple(body.template_names())
+    from camplace.body import template_names
+
+    names = tuple(template_names())
     message = error(ROOM + "body: {template: no-such-set}")
     assert message.startswith("lab.yaml: body.template: 'no-such-set' is not a template")
     assert message.endswith(f"; expected auto, none or one of: {', '.join(names)}")
@@ -568,13 +567,12 @@ def test_the_template_check_follows_the_body_packages_list(monkeypatch):
     )
 
 
-def test_without_the_body_packages_list_any_template_name_is_kept_and_bad_types_refused():
-    from camplace.io import lab as lab_io
+def test_a_template_name_of_the_wrong_type_is_refused():
+    from camplace.body import template_names
 
-    if lab_io._template_names() is not None:
-        pytest.skip("camplace.body lists its templates")
-    assert error(ROOM + "body: {template: ''}") == "lab.yaml: body.template: '' is empty; expected auto, none or a built-in template's name"
-    assert error(ROOM + "body: {template: 3}") == "lab.yaml: body.template: 3 is a number; expected auto, none or a built-in template's name"
+    expected = f"expected auto, none or one of: {', '.join(template_names())}"
+    assert error(ROOM + "body: {template: 3}") == f"lab.yaml: body.template: 3 is a number; {expected}"
+    assert parse_lab(ROOM + "body: {template: helen-hayes}").body.template == "helen-hayes"
 
 
 def test_the_docs_body_and_obstacle_examples_load():

@@ -202,15 +202,11 @@ def _room_holding(lab: Lab, layouts: Sequence[Layout]) -> tuple[Lab, str | None]
     return replace(lab, room=room), note
 
 
-def body_segments(trial: Trial, body: Body) -> Segments | None:
+def body_segments(trial: Trial, body: Body) -> Segments:
     """The body segments of ``trial`` under the lab's ``body:`` section
-    (``camplace.body.segments_for``); None when camplace has no body templates."""
-    try:
-        from .body import segments_for
-    except ModuleNotFoundError as e:  # only a missing camplace.body; any other import error is a bug
-        if e.name != f"{__package__}.body":
-            raise
-        return None
+    (:func:`camplace.body.segments_for`)."""
+    from .body import segments_for
+
     return segments_for(trial, body)
 
 

@@ -1038,14 +1038,11 @@ def _trials(r: _Reader, value) -> tuple[tuple[tuple[str, float], ...], bool]:
     return tuple(weights), r.value(m, "trials.normalise")[0]
 
 
-def _template_names() -> tuple[str, ...] | None:
-    """The built-in body templates' names, or None where :mod:`camplace.body` does not
-    (yet) provide them (then any non-empty name is accepted here and checked when the
-    segments are made)."""
-    try:
-        from camplace.body import template_names
-    except ImportError:
-        return None
+def _template_names() -> tuple[str, ...]:
+    """The built-in body templates' names (imported when a lab names one: the templates
+    are data the reader does not otherwise need)."""
+    from camplace.body import template_names
+
     return tuple(template_names())
 
 
@@ -1054,16 +1051,13 @@ def _body(r: _Reader, value) -> Body:
     template = schema.default("body.template")
     if "template" in m:
         names = _template_names()
-        expected = (
-            "auto, none or a built-in template's name" if names is None
-            else f"auto, none or one of: {', '.join(names)}"
-        )
+        expected = f"auto, none or one of: {', '.join(names)}"
         raw = m["template"]
         if not isinstance(raw, str):
             raise r.wrong_type(raw, "body.template", expected)
         if not raw.strip():
             raise r.error("body.template", f"{_show(raw)} is empty", expected)
-        if names is not None and raw not in ("auto", "none", *names):
+        if raw not in ("auto", "none", *names):
             close = difflib.get_close_matches(raw, ("auto", "none", *names), n=1, cutoff=0.6)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise r.error("body.template", f"{_show(raw)} is not a template{hint}", expected)
