@@ -1,0 +1,188 @@
+"""The evidence benchmark's core (benchmarks/validate_masks.py), on generated data.
+
+Every fast step has its slow twin here: the candidate grid against the surfaces' planes,
+the mask decoding bit by bit, the counts by a loop over samples, and the whole search by
+planting a camera whose drop-out is exactly the model's prediction.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from camplace.model import Trial
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("validate_masks", ROOT / "benchmarks" / "validate_masks.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["validate_masks"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+vm = _load()
+
+
+# ----------------------------------------------------------------------------- grid
+
+
+def test_candidates_lie_on_the_walls_and_ceiling_at_the_spacing():
+    lo, hi = np.array([-2.0, -1.0, 0.0]), np.array([3.0, 2.5, 3.0])
+    g = vm.room_candidates(lo, hi, 0.5, inset=0.05, min_height=0.25)
+    p = g.points
+    assert len(p) == len(g.surface)
+    planes = {"x-min wall": (0, lo[0] + 0.05), "x-max wall": (0, hi[0] - 0.05), "y-min wall": (1, lo[1] + 0.05), "y-max wall": (1, hi[1] - 0.05), "ceiling": (2, hi[2] - 0.05)}
+    assert set(g.surface) == set(planes)
+    for name, (k, v) in planes.items():
+        on = p[np.array(g.surface) == name]
+        assert np.allclose(on[:, k], v)
+        for a in range(3):  # the other coordinates: a regular grid of the spacing, inside the room
+            if a == k:
+                continue
+            vals = np.unique(np.round(on[:, a], 9))
+            assert np.all(vals >= lo[a] + 0.05 - 1e-9) and np.all(vals <= hi[a] - 0.05 + 1e-9)
+            if len(vals) > 1:
+                assert np.allclose(np.diff(vals), 0.5)
+    walls = p[np.array(g.surface) != "ceiling"]
+    assert walls[:, 2].min() >= 0.25 - 1e-9
+    # x-max wall: y from -0.95 to 2.45 (3.4 m -> 7 columns at 0.5 m), z from 0.25 to 2.95 (6 rows)
+    assert np.sum(np.array(g.surface) == "x-max wall") == 7 * 6
+    assert len(np.unique(np.round(p, 9), axis=0)) == len(p)  # no two candidates coincide
+
+
+def test_candidates_reject_a_bad_spacing():
+    with pytest.raises(ValueError, match="spacing"):
+        vm.room_candidates([0, 0, 0], [1, 1, 1], 0.0)
+
+
+# ----------------------------------------------------------------------------- observations
+
+
+def test_observed_lost_and_cameras_follow_the_bits_sample_by_sample():
+    rng = np.random.default_rng(1)
+    mask = rng.integers(0, 128, size=(30, 5), dtype=np.uint8) & np.uint8(0b0011010)  # cameras 2, 4, 5 only
+    valid = rng.random((30, 5)) < 0.8
+    mask[~valid] = 0b1000000  # a camera-7 bit on invalid samples must not count
+    assert vm.cameras_in_mask(mask, valid) == (2, 4, 5)
+    for cam in (2, 4, 5):
+        got = vm.observed_lost(mask, valid, cam)
+        for f in range(30):
+            for m in range(5):
+                want = bool(valid[f, m]) and not (int(mask[f, m]) & (1 << (cam - 1)))
+                assert got[f, m] == want
+
+
+def test_shifted_rolls_the_observations_and_keeps_only_samples_valid_at_both_times():
+    rng = np.random.default_rng(2)
+    valid = rng.random((11, 3)) < 0.7
+    obs = valid & (rng.random((11, 3)) < 0.5)
+    got_obs, got_ev = vm.shifted(obs, valid)
+    s = 11 // 2
+    for f in range(11):
+        src = (f - s) % 11
+        for m in range(3):
+            ev = bool(valid[f, m] and valid[src, m])
+            assert got_ev[f, m] == ev
+            assert got_obs[f, m] == (ev and bool(obs[src, m]))
+
+
+# ----------------------------------------------------------------------------- counts
+
+
+def test_tally_counts_like_a_loop():
+    rng = np.random.default_rng(3)
+    lost = rng.random((7, 13, 4)) < 0.4
+    targets = []
+    for _ in range(3):
+        ev = rng.random((13, 4)) < 0.8
+        targets.append((ev & (rng.random((13, 4)) < 0.5), ev))
+    got = vm.tally(lost, targets)
+    for (obs, ev), (hit, pred) in zip(targets, got):
+        for k in range(7):
+            h = p = 0
+            for f in range(13):
+                for m in range(4):
+                    if lost[k, f, m] and ev[f, m]:
+                        p += 1
+                        h += bool(obs[f, m])
+            assert hit[k] == h and pred[k] == p
+
+
+def test_best_picks_the_highest_f1_with_its_recall_and_precision():
+    # 10 samples observed lost; candidate 0 predicts 4 (hits 4), 1 predicts 20 (hits 10), 2 predicts 10 (hits 8)
+    t = vm.Tally(hit=np.array([4, 10, 8]), predicted=np.array([4, 20, 10]), observed=10)
+    r, p, f = vm.scores(t)
+    assert np.allclose(r, [0.4, 1.0, 0.8]) and np.allclose(p, [1.0, 0.5, 0.8])
+    assert np.allclose(f, [2 * 0.4 / 1.4, 2 * 0.5 / 1.5, 0.8])
+    assert vm.best(t) == (2, 0.8, 0.8, pytest.approx(0.8))
+    empty = vm.Tally(hit=np.array([0]), predicted=np.array([0]), observed=0)
+    assert vm.best(empty) == (0, 0.0, 0.0, 0.0)
+
+
+# ----------------------------------------------------------------------------- the search
+
+
+def _walking_cluster(n_frames=60, seed=4):
+    """Eight markers walking along x at 1 m/s and 50 Hz while turning half a turn about
+    the vertical (so which pairs line up changes with time), with gaps."""
+    rng = np.random.default_rng(seed)
+    base = rng.uniform([-0.15, -0.15, 0.2], [0.15, 0.15, 1.2], size=(8, 3))
+    t = np.arange(n_frames) / 50.0
+    a = np.pi * t / t[-1]
+    c, s = np.cos(a)[:, None], np.sin(a)[:, None]
+    pos = np.empty((n_frames, 8, 3))
+    pos[..., 0] = c * base[None, :, 0] - s * base[None, :, 1] + t[:, None]
+    pos[..., 1] = s * base[None, :, 0] + c * base[None, :, 1]
+    pos[..., 2] = base[None, :, 2]
+    pos[rng.random(pos.shape[:2]) < 0.05] = np.nan
+    return pos
+
+
+def test_the_search_finds_a_planted_camera_and_the_chance_control_does_not():
+    from camplace.visibility import predict_states
+    from camplace.visibility.states import LOST
+
+    pos = _walking_cluster()
+    lo, hi = np.array([-2.0, -2.0, 0.0]), np.array([3.2, 2.0, 2.5])
+    grid = vm.room_candidates(lo, hi, 0.5)
+    radius = np.full(8, 0.012)  # big markers: many merges from everywhere
+    states = predict_states(grid.points, pos, radius)
+    lost = (states & LOST) != 0
+    # plant the candidate that loses the most samples, as camera 3; camera 1 sees everything
+    k0 = int(np.argmax(lost.sum(axis=(1, 2))))
+    valid = np.all(np.isfinite(pos), axis=-1)
+    mask = np.where(valid, 0b001, 0).astype(np.uint8)
+    mask |= np.where(valid & ~lost[k0], 0b100, 0).astype(np.uint8)
+    trial = Trial("planted", tuple(f"M{i}" for i in range(8)), pos, 50.0, np.arange(len(pos)), radius, camera_mask=mask)
+    rows = vm.search_trial(trial, grid, models=("merges",), fov_deg=60.0, target=[0.6, 0.0, 0.7])
+    by = {r.camera: r for r in rows}
+    assert set(by) == {1, 3}
+    r3 = by[3]
+    assert r3.recall == 1.0 and r3.precision == 1.0 and r3.f1 == 1.0
+    chosen = int(np.flatnonzero(np.all(grid.points == r3.position, axis=1))[0])
+    assert np.array_equal(lost[chosen] & valid, lost[k0] & valid)  # the planted camera or a twin of it
+    assert r3.chance_f1 < 0.9, r3.chance_f1
+    assert r3.observed_fraction == pytest.approx((lost[k0] & valid).sum() / valid.sum())
+    assert by[1].recall == 0.0 and by[1].observed_fraction == 0.0  # nothing to explain
+
+
+# ----------------------------------------------------------------------------- the command
+
+
+def test_absent_data_is_a_message_and_a_clean_exit(tmp_path, capsys):
+    assert vm.main(["--data", str(tmp_path / "nowhere")]) == 0
+    out = capsys.readouterr().out
+    assert "no data folder" in out and "nowhere" in out
+
+
+def test_a_bad_model_name_is_one_line(tmp_path, capsys):
+    assert vm.main(["--data", str(tmp_path), "--models", "merges,legs"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'legs'" in err and "merges+body" in err
