@@ -18,8 +18,9 @@ the observed ones, best = highest F1.  At that position it reports
 for each model: (a) merges only (today's test: merged or hidden behind a marker),
 (b) merges + body segments, (c) merges + body + a circular field of view aimed at the
 lab's target.  Each is run against the same search with the observations rolled by half
-the trial along the frames (chance control: same marginals, same run lengths, wrong
-times), so a model earns credit only where it beats the control.
+the trial along the frames (the chance control: same marginals, same run lengths, wrong
+times), so a model earns credit only where it beats the control; and, as a second
+control, rolled by half the markers (right times, wrong markers).
 
 The body needs ``camplace.body.segments_for`` and ``predict_states(..., segments=)``;
 without them the body rows say "n/a" and the script still runs.  Exits 0 with a message
@@ -48,8 +49,19 @@ TRIALS = (
     f"{SAMPLES}/sample_26/Walking_Hybrid_1_1.c3d",
 )
 
-#: Models compared: name -> (body segments, field of view).
-MODELS = {"merges": (False, False), "merges+body": (True, False), "merges+body+fov": (True, True)}
+#: Models compared: name -> (body: None, "template" (the auto template of camplace.body)
+#: or "crude" (three capsules: trunk and the two legs), field of view, causes that count
+#: as lost (None = every modelled cause)).  Models that differ only in their causes share
+#: one kernel call.
+MODELS = {
+    "merges": (None, False, None),
+    "body": ("template", False, ("body",)),
+    "merges+body": ("template", False, None),
+    "merges+body+fov": ("template", True, None),
+    "merges+crude body": ("crude", False, None),
+}
+#: The three the issue asks for, in its order (a), (b), (c).
+MAIN_MODELS = ("merges", "merges+body", "merges+body+fov")
 #: Candidates per kernel call: bounds the (K, F, M) state array to ~100 MB.
 CHUNK_SAMPLES = 100_000_000
 
@@ -114,14 +126,15 @@ def observed_lost(mask: np.ndarray, valid: np.ndarray, camera: int) -> np.ndarra
     return valid & ((mask >> (camera - 1)) & 1 == 0)
 
 
-def shifted(observed: np.ndarray, valid: np.ndarray, shift: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The chance control: observations rolled by ``shift`` frames (default half the
-    trial), and the samples where the comparison is defined (valid now and where the
-    rolled observation came from).  Returns (observed, evaluated), both (F, M) bool."""
-    n = observed.shape[0]
+def shifted(observed: np.ndarray, valid: np.ndarray, shift: int | None = None, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A chance control: observations rolled by ``shift`` (default half the trial) along
+    ``axis`` (0: frames, the wrong times; 1: markers, the wrong markers), and the samples
+    where the comparison is defined (valid here and where the rolled observation came
+    from).  Returns (observed, evaluated), both (F, M) bool."""
+    n = observed.shape[axis]
     s = n // 2 if shift is None else shift
-    evaluated = valid & np.roll(valid, s, axis=0)
-    return np.roll(observed, s, axis=0) & evaluated, evaluated
+    evaluated = valid & np.roll(valid, s, axis=axis)
+    return np.roll(observed, s, axis=axis) & evaluated, evaluated
 
 
 # ----------------------------------------------------------------------------- scores
@@ -191,29 +204,47 @@ def body_support() -> str | None:
 
 
 def trial_segments(trial):
-    """Body segments of ``trial`` from the auto template, with the template's name and the
-    segments it could not form."""
+    """Body segments of ``trial`` from the auto template (:class:`camplace.model.Segments`)."""
     from camplace.body import segments_for
     from camplace.model import Body
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        seg = segments_for(trial, Body())
-    return seg
+        return segments_for(trial, Body())
 
 
-def predicted_lost(cams, trial, *, segments=None, aims=None, fov_deg=None, causes=None) -> np.ndarray:
-    """(K, F, M) bool: candidate k predicts it loses the sample (any of ``causes``; default
-    every modelled cause); missing samples are never lost."""
+#: The crude body: (name, first template segment (its start), last (its end), radius [m]).
+CRUDE = (("trunk", "trunk", "trunk", 0.15), ("right leg", "right thigh", "right shank", 0.12), ("left leg", "left thigh", "left shank", 0.12))
+
+
+def crude_segments(seg):
+    """Three capsules like the issue's first measurement: the trunk (r 15 cm) and each leg
+    from hip to ankle (r 12 cm), their ends taken from the template's segments; each is
+    defined by the markers of the segments it spans.  None when the template lacks one."""
+    from camplace.model import Segments
+
+    idx = {n: i for i, n in enumerate(seg.names)}
+    if any(a not in idx or b not in idx for _, a, b, _ in CRUDE):
+        return None
+    start = np.stack([seg.start[:, idx[a]] for _, a, _, _ in CRUDE], axis=1)
+    end = np.stack([seg.end[:, idx[b]] for _, _, b, _ in CRUDE], axis=1)
+    defines = np.stack([seg.defines[idx[a]] | seg.defines[idx[b]] for _, a, b, _ in CRUDE])
+    return Segments(tuple(n for n, *_ in CRUDE), start, end, np.array([r for *_, r in CRUDE]), defines, template="crude")
+
+
+def cause_bits(causes) -> int:
+    """The state bits of the named causes (None = every modelled cause)."""
+    from camplace.visibility.states import CAUSES, LOST
+
+    return LOST if causes is None else sum(CAUSES[c] for c in causes)
+
+
+def predicted_states(cams, trial, *, segments=None, aims=None, fov_deg=None) -> np.ndarray:
+    """(K, F, M) uint8 state flags of candidates ``cams`` (:func:`predict_states`)."""
     from camplace.visibility import predict_states
-    from camplace.visibility.states import LOST
 
-    kw = {}
-    if segments is not None:
-        kw["segments"] = segments
-    state = predict_states(cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, **kw)
-    bits = LOST if causes is None else causes
-    return (state & bits) != 0
+    kw = {} if segments is None else {"segments": segments}
+    return predict_states(cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, **kw)
 
 
 # ----------------------------------------------------------------------------- search
@@ -233,11 +264,12 @@ class Row:
     chance_recall: float
     chance_precision: float
     chance_f1: float
+    marker_f1: float
 
 
 def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[Row]:
     """Every (camera, model) row of one trial: the best candidate by F1, and the same search
-    against the rolled observations."""
+    against the rolled observations.  A model whose body cannot be formed is left out."""
     valid = trial.valid
     mask = trial.camera_mask
     cams_present = cameras_in_mask(mask, valid)
@@ -246,33 +278,45 @@ def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[R
         obs = observed_lost(mask, valid, c)
         targets.append((obs, valid))
         targets.append(shifted(obs, valid))
+        targets.append(shifted(obs, valid, axis=1))
         obs_fraction.append(obs.sum() / max(valid.sum(), 1))
-    segments = trial_segments(trial) if any(MODELS[m][0] for m in models) else None
+    bodies = {None: None}
+    if any(MODELS[m][0] for m in models):
+        bodies["template"] = trial_segments(trial)
+        bodies["crude"] = crude_segments(bodies["template"])
+    models = [m for m in models if MODELS[m][0] is None or bodies[MODELS[m][0]] is not None]
     aims_all = np.asarray(target, dtype=float)[None, :] - grid.points
-    rows = []
     per = max(1, CHUNK_SAMPLES // max(1, trial.n_frames * trial.n_markers))
-    for model in models:
-        with_body, with_fov = MODELS[model]
-        hits = [[] for _ in targets]
-        preds = [[] for _ in targets]
-        for s in range(0, len(grid.points), per):
-            cams = grid.points[s : s + per]
-            lost = predicted_lost(
+    counts = {m: [([], []) for _ in targets] for m in models}
+    calls = {}  # (body, fov) -> the models that read that kernel call's states
+    for m in models:
+        calls.setdefault(MODELS[m][:2], []).append(m)
+    for s in range(0, len(grid.points), per):
+        cams = grid.points[s : s + per]
+        for (body, with_fov), group in calls.items():
+            state = predicted_states(
                 cams,
                 trial,
-                segments=segments if with_body else None,
+                segments=bodies[body],
                 aims=aims_all[s : s + per] if with_fov else None,
                 fov_deg=fov_deg if with_fov else None,
             )
-            for i, (h, p) in enumerate(tally(lost, targets)):
-                hits[i].append(h)
-                preds[i].append(p)
+            for m in group:
+                lost = (state & cause_bits(MODELS[m][2])) != 0
+                for i, (h, p) in enumerate(tally(lost, targets)):
+                    counts[m][i][0].append(h)
+                    counts[m][i][1].append(p)
+    rows = []
+    for m in models:
         for j, c in enumerate(cams_present):
-            real = Tally(np.concatenate(hits[2 * j]), np.concatenate(preds[2 * j]), int(targets[2 * j][0].sum()))
-            ctrl = Tally(np.concatenate(hits[2 * j + 1]), np.concatenate(preds[2 * j + 1]), int(targets[2 * j + 1][0].sum()))
+            real, ctrl, other = (
+                Tally(np.concatenate(counts[m][i][0]), np.concatenate(counts[m][i][1]), int(targets[i][0].sum()))
+                for i in (3 * j, 3 * j + 1, 3 * j + 2)
+            )
             k, r, p, f = best(real)
             _, cr, cp, cf = best(ctrl)
-            rows.append(Row(trial.name, c, float(obs_fraction[j]), model, grid.points[k], grid.surface[k], r, p, f, cr, cp, cf))
+            mf = best(other)[3]
+            rows.append(Row(trial.name, c, float(obs_fraction[j]), m, grid.points[k], grid.surface[k], r, p, f, cr, cp, cf, mf))
     return rows
 
 
@@ -280,36 +324,34 @@ def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[R
 
 
 def table(rows: list[Row], models) -> str:
-    """Markdown table: one line per (trial, camera), per model recall / precision and the
-    chance control's, then the median row."""
-    head = ["trial", "cam", "obs. lost"]
-    for m in models:
-        head += [f"{m} R", "P", "F1", "chance R", "P", "F1", "at"]
+    """Markdown table, one line per (trial, camera, model): recall, precision and F1 at the
+    best candidate, the chance control's, and where that candidate is."""
+    head = ["trial", "cam", "obs. lost", "model", "recall", "precision", "F1", "chance R", "chance P", "chance F1", "markers F1", "best position [m]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    keys = []
-    for r in rows:
-        if (r.trial, r.camera) not in keys:
-            keys.append((r.trial, r.camera))
-    by = {(r.trial, r.camera, r.model): r for r in rows}
-    for t, c in keys:
-        first = next(r for r in rows if r.trial == t and r.camera == c)
-        cells = [t, str(c), f"{first.observed_fraction:.2f}"]
-        for m in models:
-            r = by.get((t, c, m))
-            if r is None:
-                cells += ["n/a"] * 7
-                continue
-            pos = ",".join(f"{v:.1f}" for v in r.position)
-            cells += [f"{r.recall:.2f}", f"{r.precision:.2f}", f"{r.f1:.2f}", f"{r.chance_recall:.2f}", f"{r.chance_precision:.2f}", f"{r.chance_f1:.2f}", f"{r.surface.split()[0]} ({pos})"]
-        lines.append("| " + " | ".join(cells) + " |")
-    med = ["**median**", "", f"{np.median([by[(t, c, models[0])].observed_fraction for t, c in keys]) if keys else 0:.2f}"]
+    order = {m: i for i, m in enumerate(models)}
+    trials = list(dict.fromkeys(r.trial for r in rows))
+    for r in sorted(rows, key=lambda r: (trials.index(r.trial), r.camera, order[r.model])):
+        pos = ", ".join(f"{v:.1f}" for v in r.position)
+        lines.append(
+            f"| {r.trial} | {r.camera} | {r.observed_fraction:.2f} | {r.model} | {r.recall:.2f} | {r.precision:.2f} | {r.f1:.2f} "
+            f"| {r.chance_recall:.2f} | {r.chance_precision:.2f} | {r.chance_f1:.2f} | {r.marker_f1:.2f} | {r.surface} ({pos}) |"
+        )
+    return "\n".join(lines)
+
+
+def summary(rows: list[Row], models) -> str:
+    """Markdown table, one line per model: medians over every (trial, camera), and in how
+    many the model beats its chance control (F1)."""
+    head = ["model", "median recall", "precision", "F1", "chance recall", "chance precision", "chance F1", "markers F1", "F1 > chance", "F1 > markers"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m in models:
-        rs = [by[(t, c, m)] for t, c in keys if (t, c, m) in by]
+        rs = [r for r in rows if r.model == m]
         if not rs:
-            med += ["n/a"] * 7
             continue
-        med += [f"**{np.median([getattr(r, a) for r in rs]):.2f}**" for a in ("recall", "precision", "f1", "chance_recall", "chance_precision", "chance_f1")] + [""]
-    lines.append("| " + " | ".join(med) + " |")
+        med = [np.median([getattr(r, a) for r in rs]) for a in ("recall", "precision", "f1", "chance_recall", "chance_precision", "chance_f1", "marker_f1")]
+        wins = sum(r.f1 > r.chance_f1 for r in rs)
+        wins_m = sum(r.f1 > r.marker_f1 for r in rs)
+        lines.append(f"| **median** {m} | " + " | ".join(f"{v:.2f}" for v in med) + f" | {wins} of {len(rs)} | {wins_m} of {len(rs)} |")
     return "\n".join(lines)
 
 
@@ -337,7 +379,7 @@ def main(argv=None) -> int:
     why = body_support()
     if why:
         print(f"validate_masks: {why}: body models skipped", file=sys.stderr)
-        models = tuple(m for m in models if not MODELS[m][0])
+        models = tuple(m for m in models if MODELS[m][0] is None)
         if not models:
             return 2
 
@@ -370,7 +412,7 @@ def main(argv=None) -> int:
         info = ""
         if any(MODELS[m][0] for m in models):
             seg = trial_segments(trial)
-            info = f", body template {seg.template!r} ({len(seg.names)} segments)"
+            info = f", body template {seg.template!r} ({len(seg.names)} segments, present in {seg.present.mean():.0%} of frames)"
         print(
             f"{trial.name}: {trial.n_frames} frames, {trial.n_markers} markers, cameras {list(cameras_in_mask(trial.camera_mask, trial.valid))}, "
             f"{len(grid.points)} candidates{info}: {time.perf_counter() - t1:.1f} s",
@@ -380,9 +422,11 @@ def main(argv=None) -> int:
         print("validate_masks: none of the four masked trials could be read; nothing to report")
         return 0
     print(table(rows, models))
+    print()
+    print(summary(rows, models))
     print(
         f"\nposition chosen by F1 per (trial, camera, model); R = recall, P = precision; chance = same search with the "
-        f"observations rolled by half the trial; grid {args.spacing:g} m, fov {args.fov:g}° aimed at the lab target; "
+        f"observations rolled by half the trial (markers: by half the markers); grid {args.spacing:g} m, fov {args.fov:g}° aimed at the lab target; "
         f"total {time.perf_counter() - t0:.1f} s"
     )
     return 0

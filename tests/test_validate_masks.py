@@ -186,3 +186,15 @@ def test_a_bad_model_name_is_one_line(tmp_path, capsys):
     assert vm.main(["--data", str(tmp_path), "--models", "merges,legs"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "'legs'" in err and "merges+body" in err
+
+
+def test_shifted_along_markers_rolls_the_columns():
+    rng = np.random.default_rng(5)
+    valid = rng.random((4, 6)) < 0.7
+    obs = valid & (rng.random((4, 6)) < 0.5)
+    got_obs, got_ev = vm.shifted(obs, valid, axis=1)
+    for f in range(4):
+        for m in range(6):
+            src = (m - 3) % 6
+            ev = bool(valid[f, m] and valid[f, src])
+            assert got_ev[f, m] == ev and got_obs[f, m] == (ev and bool(obs[f, src]))
