@@ -49,8 +49,9 @@ TRIALS = (
     f"{SAMPLES}/sample_26/Walking_Hybrid_1_1.c3d",
 )
 
-#: Models compared: name -> (body: None, "template" (the auto template of camplace.body)
-#: or "crude" (three capsules: trunk and the two legs), field of view, causes that count
+#: Models compared: name -> (body: None, "template" (the auto template of camplace.body),
+#: "crude" (three capsules: trunk and the two legs) or "filled" (the template's, with
+#: segment ends interpolated across marker gaps), field of view, causes that count
 #: as lost (None = every modelled cause)).  Models that differ only in their causes share
 #: one kernel call.
 MODELS = {
@@ -59,6 +60,7 @@ MODELS = {
     "merges+body": ("template", False, None),
     "merges+body+fov": ("template", True, None),
     "merges+crude body": ("crude", False, None),
+    "merges+filled body": ("filled", False, None),
 }
 #: The three the issue asks for, in its order (a), (b), (c).
 MAIN_MODELS = ("merges", "merges+body", "merges+body+fov")
@@ -180,6 +182,14 @@ def scores(t: Tally) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return recall, precision, f1
 
 
+def recall_at_precision(t: Tally, floor: float = 0.7) -> float:
+    """Highest recall among the candidates whose precision is at least ``floor`` (0 if
+    none): the criterion of the issue's first measurement, beside the F1 choice."""
+    r, p, _ = scores(t)
+    ok = (p >= floor) & (t.predicted > 0)
+    return float(r[ok].max()) if ok.any() else 0.0
+
+
 def best(t: Tally) -> tuple[int, float, float, float]:
     """(candidate index, recall, precision, F1) of the candidate with the highest F1 (the
     first of ties)."""
@@ -232,6 +242,27 @@ def crude_segments(seg):
     return Segments(tuple(n for n, *_ in CRUDE), start, end, np.array([r for *_, r in CRUDE]), defines, template="crude")
 
 
+def filled_segments(seg):
+    """The segments with each end coordinate interpolated linearly across the frames where
+    it is absent (not beyond the first and last frame it exists): the limb is still there
+    while one of its markers is not reconstructed, often because it is hidden."""
+    from camplace.model import Segments
+
+    def fill(a):
+        out = a.copy()
+        f = np.arange(a.shape[0])
+        for s_ in range(a.shape[1]):
+            ok = np.all(np.isfinite(a[:, s_]), axis=-1)
+            if ok.sum() < 2:
+                continue
+            inside = (f >= f[ok][0]) & (f <= f[ok][-1])
+            for k in range(3):
+                out[inside, s_, k] = np.interp(f[inside], f[ok], a[ok, s_, k])
+        return out
+
+    return Segments(seg.names, fill(seg.start), fill(seg.end), seg.radius, seg.defines, template=seg.template, not_formed=seg.not_formed)
+
+
 def cause_bits(causes) -> int:
     """The state bits of the named causes (None = every modelled cause)."""
     from camplace.visibility.states import CAUSES, LOST
@@ -265,6 +296,8 @@ class Row:
     chance_precision: float
     chance_f1: float
     marker_f1: float
+    recall_p70: float
+    chance_recall_p70: float
 
 
 def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[Row]:
@@ -284,6 +317,7 @@ def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[R
     if any(MODELS[m][0] for m in models):
         bodies["template"] = trial_segments(trial)
         bodies["crude"] = crude_segments(bodies["template"])
+        bodies["filled"] = filled_segments(bodies["template"])
     models = [m for m in models if MODELS[m][0] is None or bodies[MODELS[m][0]] is not None]
     aims_all = np.asarray(target, dtype=float)[None, :] - grid.points
     per = max(1, CHUNK_SAMPLES // max(1, trial.n_frames * trial.n_markers))
@@ -316,7 +350,9 @@ def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[R
             k, r, p, f = best(real)
             _, cr, cp, cf = best(ctrl)
             mf = best(other)[3]
-            rows.append(Row(trial.name, c, float(obs_fraction[j]), m, grid.points[k], grid.surface[k], r, p, f, cr, cp, cf, mf))
+            rows.append(
+                Row(trial.name, c, float(obs_fraction[j]), m, grid.points[k], grid.surface[k], r, p, f, cr, cp, cf, mf, recall_at_precision(real), recall_at_precision(ctrl))
+            )
     return rows
 
 
@@ -342,7 +378,7 @@ def table(rows: list[Row], models) -> str:
 def summary(rows: list[Row], models) -> str:
     """Markdown table, one line per model: medians over every (trial, camera), and in how
     many the model beats its chance control (F1)."""
-    head = ["model", "median recall", "precision", "F1", "chance recall", "chance precision", "chance F1", "markers F1", "F1 > chance", "F1 > markers"]
+    head = ["model", "median recall", "precision", "F1", "chance recall", "chance precision", "chance F1", "markers F1", "F1 > chance", "F1 > markers", "recall at P >= 0.7", "chance"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m in models:
         rs = [r for r in rows if r.model == m]
@@ -351,7 +387,11 @@ def summary(rows: list[Row], models) -> str:
         med = [np.median([getattr(r, a) for r in rs]) for a in ("recall", "precision", "f1", "chance_recall", "chance_precision", "chance_f1", "marker_f1")]
         wins = sum(r.f1 > r.chance_f1 for r in rs)
         wins_m = sum(r.f1 > r.marker_f1 for r in rs)
-        lines.append(f"| **median** {m} | " + " | ".join(f"{v:.2f}" for v in med) + f" | {wins} of {len(rs)} | {wins_m} of {len(rs)} |")
+        lines.append(
+            f"| **median** {m} | "
+            + " | ".join(f"{v:.2f}" for v in med) + f" | {wins} of {len(rs)} | {wins_m} of {len(rs)} "
+            f"| {np.median([r.recall_p70 for r in rs]):.2f} | {np.median([r.chance_recall_p70 for r in rs]):.2f} |"
+        )
     return "\n".join(lines)
 
 

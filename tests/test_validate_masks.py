@@ -198,3 +198,28 @@ def test_shifted_along_markers_rolls_the_columns():
             src = (m - 3) % 6
             ev = bool(valid[f, m] and valid[f, src])
             assert got_ev[f, m] == ev and got_obs[f, m] == (ev and bool(obs[f, src]))
+
+
+def test_recall_at_precision_takes_the_best_recall_among_precise_candidates():
+    t = vm.Tally(hit=np.array([4, 10, 7, 0]), predicted=np.array([4, 20, 10, 0]), observed=10)
+    assert vm.recall_at_precision(t, 0.7) == 0.7  # candidate 2 (P 0.7); 1 is imprecise (P 0.5)
+    assert vm.recall_at_precision(t, 0.4) == 1.0
+    assert vm.recall_at_precision(vm.Tally(np.array([1]), np.array([9]), 5), 0.7) == 0.0
+
+
+def test_filled_segments_interpolate_inside_gaps_only():
+    from camplace.model import Segments
+
+    rng = np.random.default_rng(6)
+    start = rng.normal(size=(9, 2, 3))
+    end = rng.normal(size=(9, 2, 3))
+    start[[0, 3, 4], 0] = np.nan  # leading gap stays, inner gap 3..4 filled
+    end[8, 1] = np.nan  # trailing gap stays
+    seg = Segments(("a", "b"), start, end, np.array([0.1, 0.05]), np.zeros((2, 4), bool), template="t")
+    out = vm.filled_segments(seg)
+    assert np.all(np.isnan(out.start[0, 0])) and np.all(np.isnan(out.end[8, 1]))
+    for f, w in ((3, 1 / 3), (4, 2 / 3)):  # between frames 2 and 5
+        assert np.allclose(out.start[f, 0], (1 - w) * start[2, 0] + w * start[5, 0])
+    keep = np.isfinite(start)
+    assert np.array_equal(out.start[keep], start[keep]) and np.array_equal(out.end[np.isfinite(end)], end[np.isfinite(end)])
+    assert out.names == seg.names and np.array_equal(out.radius, seg.radius) and out.template == "t"
