@@ -128,6 +128,10 @@ def parse_weights(text: str | None):
 # Defaults said in the help: the values themselves are the option dataclasses' (a None
 # here means "not given"); tests/test_commands.py holds these words to them.
 _HELP_SCALE = "gray scale of the picture: %(choices)s (default: linear, as in the paper)"
+_HELP_LAYERS = (
+    "what the map counts: some of merges,body,obstacles (default: all three; with --map, every layer the file holds); "
+    "merges alone is the paper's map"
+)
 _HELP_LOST = "markers lost when two merge: both (default) or only the farther one (optimistic)"
 
 
@@ -144,6 +148,7 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--normalise", action="store_true", help="divide each trial's counts by its frame count")
     p.add_argument("--volume", action="store_true", help="also map the capture volume's surfaces")
     p.add_argument("--scale", choices=_Choices(options.scales), metavar="SCALE", help=_HELP_SCALE)
+    p.add_argument("--layers", metavar="KIND[,KIND]", help=_HELP_LAYERS)
 
 
 def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True) -> None:
@@ -283,7 +288,8 @@ def _selection(args):
 
 def _mapping(args):
     return options.MapOptions(
-        weights=parse_weights(args.trial_weights), normalise=args.normalise or None, volume=args.volume, scale=args.scale
+        weights=parse_weights(args.trial_weights), normalise=args.normalise or None, volume=args.volume, scale=args.scale,
+        layers=args.layers,
     )
 
 
@@ -333,7 +339,12 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
             f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
             f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
-    say(f"wrote {out / 'map.png'} and {out / 'occlusion.npz'}")
+    from .commands._outputs import layer_picture_names
+
+    pictures = list(layer_picture_names(omap).values())
+    extra = f" (+ {', '.join(pictures)})" if pictures else ""
+    say(f"layers counted: {', '.join(omap.layers)}" + (f"; body template {', '.join(sorted(set(b for b in omap.body if b)))}" if any(omap.body) else ""))
+    say(f"wrote {out / 'map.png'}{extra} and {out / 'occlusion.npz'}")
 
 
 def _say_layout(layout, lab) -> None:

@@ -214,6 +214,7 @@ def compare(
     min_separation_deg: float | None = None,
     weights=None,
     normalise: bool | None = None,
+    layers=None,
     progress=None,
 ) -> Comparison:
     """Score and predict the drop-out of several layouts on the same trials.
@@ -237,8 +238,9 @@ def compare(
         As for :func:`camplace.visibility.visibility`.
     spacing, statistic, separation, min_separation_deg
         As for :func:`camplace.optimise.evaluate_layout`.
-    weights, normalise, progress
-        As for :func:`camplace.pipeline.occlusion_map`.
+    weights, normalise, layers, progress
+        As for :func:`camplace.pipeline.occlusion_map` (``layers`` also picks the layers
+        a given map counts).
 
     Returns
     -------
@@ -269,7 +271,8 @@ def compare(
                     f"{source or layout.name}: camera {cam.name} at {[round(float(x), 3) for x in cam.position]} is outside "
                     f"the room of {lab.source or 'the lab'}; expected a point inside it"
                 )
-    _, omap = map_for(trials if omap is None else omap, lab, weights=weights, normalise=normalise, progress=progress)
+    _, omap = map_for(trials if omap is None else omap, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
+    notes.extend(omap.notes)
     scored = [
         evaluate_layout(
             layout, omap, lab, spacing=spacing, statistic=statistic, separation=separation, min_separation_deg=min_separation_deg

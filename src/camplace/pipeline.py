@@ -14,7 +14,7 @@ import numpy as np
 
 from .cones import cones_from_positions, count_pairs, overlap_warning
 from .errors import CamplaceWarning, ConfigError
-from .model import AXES, Box, Lab, Mounting, OcclusionMap, SurfaceMap, Trial, horizontal_axes
+from .model import AXES, LAYERS, Box, Lab, Mounting, OcclusionMap, Segments, SurfaceMap, Trial, check_layers, horizontal_axes
 
 #: progress(done, total, what): called as long work advances (frames done of total).
 Progress = Callable[[int, int, str], None]
@@ -159,29 +159,42 @@ def occlusion_map(
     *,
     weights=None,
     normalise: bool | None = None,
+    layers=None,
+    segments: Sequence[Segments] | Segments | None = None,
     progress: Progress | None = None,
 ) -> OcclusionMap:
-    """The ray projection method: occlusion maps of the lab's surfaces from trials.
+    """The ray projection method: occlusion maps of the lab's surfaces from trials,
+    one layer per kind of occluder.
 
     Parameters
     ----------
     trials : Trial or sequence of Trial
         Recordings to combine (a composite map, as in the paper's Discussion).
     lab : Lab, optional
-        The lab; by default :func:`default_lab` around the movement.
+        The lab; by default :func:`default_lab` around the movement.  Its ``body`` says
+        which body segments each trial gets, its ``obstacles`` the static obstacles.
     weights : sequence of float or mapping of str to float, optional
         Weight of each trial (or of trial-name globs); default the lab's, else 1.
     normalise : bool, optional
         Divide each trial's counts by its frame count so a long trial does not dominate;
         default the lab's setting (off).
+    layers : str or sequence of str, optional
+        The layers to count, some of :data:`camplace.model.LAYERS` (``merges``,
+        ``body``, ``obstacles``; a comma-separated string works too); default all
+        three.  ``"merges"`` alone is the paper's map.
+    segments : Segments or sequence of Segments, optional
+        Body segments of each trial, instead of those of ``lab.body``
+        (:func:`camplace.body.segments_for`).
     progress : callable(done, total, what), optional
-        Called as frames are processed.
+        Called as frames are processed (each layer's frames count once).
 
     Returns
     -------
     OcclusionMap
-        ``counts`` are raw cone hits summed over trials; ``occlusion`` the weighted
-        composite (equal to ``counts`` with unit weights and no normalisation).
+        Each surface's ``layers`` hold the events of each counted kind summed over
+        trials; ``counts`` their sum; ``occlusion`` the weighted composite (equal to
+        ``counts`` with unit weights and no normalisation).  ``notes`` say which body
+        template each trial got and which of its segments could not be formed.
     """
     from .raster import count_cones
 
@@ -190,40 +203,58 @@ def occlusion_map(
     trials = list(trials)
     if not trials:
         raise ConfigError("no trials given; expected at least one C3D file")
+    layers = LAYERS if layers is None else check_layers(layers, "layers")
     lab = lab if lab is not None else default_lab(trials)
     normalise = lab.normalise if normalise is None else bool(normalise)
     w = trial_weights(trials, lab, weights)
+    per_trial_segments = _trial_segments(trials, lab, segments) if "body" in layers else [None] * len(trials)
     surfaces = lab.surfaces()
 
-    counts = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
-    occlusion = [np.zeros(s.shape, dtype=np.float64) for s in surfaces]
-    total_frames = sum(t.n_frames for t in trials)
+    counts = {k: [np.zeros(s.shape, dtype=np.int64) for s in surfaces] for k in layers}
+    occlusion = {k: [np.zeros(s.shape, dtype=np.float64) for s in surfaces] for k in layers}
+    total_frames = sum(t.n_frames for t in trials) * len(layers)
     done = 0
     n_cones = 0
-    for trial, weight in zip(trials, w):
+    notes: list[str] = []
+    body: list[str] = []
+    for trial, weight, segs in zip(trials, w, per_trial_segments):
         check_in_room(trial, lab.room, lab.up)
-        per_trial = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
-        pairs_per_frame = max(1, trial.n_markers * (trial.n_markers - 1))
-        step = max(1, CHUNK_CONES // pairs_per_frame)
-        n_overlap = 0
-        for start in range(0, trial.n_frames, step):
-            cones, skipped = cones_from_positions(trial.positions[start : start + step], trial.radius)
-            n_overlap += skipped
-            n_cones += len(cones)
-            count_cones(cones, surfaces, out=per_trial)
-            done += min(step, trial.n_frames - start)
-            if progress is not None:
-                progress(done, total_frames, trial.name)
-        if n_overlap:
-            overlap_warning(trial.name, n_overlap, count_pairs(trial))
+        if segs is not None:
+            notes.extend(body_notes(trial.name, segs, lab.body.template if segments is None else "given"))
+        body.append(segs.template if segs is not None and segs.n_segments else "")
         scale = weight / trial.n_frames if (normalise and trial.n_frames) else weight
-        for acc, occ, c in zip(counts, occlusion, per_trial):
-            acc += c
-            occ += scale * c
+        for kind in layers:
+            per_trial = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
+            if kind == "merges":
+                pairs_per_frame = max(1, trial.n_markers * (trial.n_markers - 1))
+                step = max(1, CHUNK_CONES // pairs_per_frame)
+                n_overlap = 0
+                for start in range(0, trial.n_frames, step):
+                    cones, skipped = cones_from_positions(trial.positions[start : start + step], trial.radius)
+                    n_overlap += skipped
+                    n_cones += len(cones)
+                    count_cones(cones, surfaces, out=per_trial)
+                    done += min(step, trial.n_frames - start)
+                    if progress is not None:
+                        progress(done, total_frames, trial.name)
+                if n_overlap:
+                    overlap_warning(trial.name, n_overlap, count_pairs(trial))
+            else:
+                count = _body_chunks(trial, segs, surfaces) if kind == "body" else _obstacle_chunks(trial, lab, surfaces)
+                for n_done in count(per_trial):
+                    done += n_done
+                    if progress is not None:
+                        progress(done, total_frames, f"{trial.name} ({kind})")
+            for acc, occ, c in zip(counts[kind], occlusion[kind], per_trial):
+                acc += c
+                occ += scale * c
     path = np.concatenate([np.vstack([centroid_path(t), np.full((1, 3), np.nan)]) for t in trials])[:-1]
     radii = np.concatenate([t.radius for t in trials])
     return OcclusionMap(
-        surfaces={s.name: SurfaceMap(s, c, o) for s, c, o in zip(surfaces, counts, occlusion)},
+        surfaces={
+            s.name: SurfaceMap.from_layers(s, {k: counts[k][i] for k in layers}, {k: occlusion[k][i] for k in layers})
+            for i, s in enumerate(surfaces)
+        },
         trials=tuple((t.name, t.source, t.n_frames, float(wt)) for t, wt in zip(trials, w)),
         marker_radius=float(np.median(radii)) if len(radii) else lab.marker_radius,
         n_cones=n_cones,
@@ -232,7 +263,88 @@ def occlusion_map(
         room=lab.room,
         volume=lab.volume,
         path=path,
+        layers=layers,
+        body=tuple(body),
+        notes=tuple(notes),
     )
+
+
+def _trial_segments(trials: Sequence[Trial], lab: Lab, segments) -> list[Segments]:
+    """Body segments of each trial: given, or from the lab's ``body`` section."""
+    if segments is None:
+        try:
+            from .body import segments_for
+        except ImportError:  # TEMPORARY until camplace.body is merged: no segments
+            return [Segments.empty(t.n_frames, t.n_markers) for t in trials]
+
+        return [segments_for(t, lab.body) for t in trials]
+    segs = [segments] if isinstance(segments, Segments) else list(segments)
+    if len(segs) != len(trials):
+        raise ConfigError(f"segments: got {len(segs)} for {len(trials)} trials; expected one Segments per trial")
+    for t, sg in zip(trials, segs):
+        if sg.n_frames != t.n_frames or sg.defines.shape[1] != t.n_markers:
+            raise ConfigError(
+                f"segments of {t.name}: {sg.n_frames} frames x {sg.defines.shape[1]} markers; "
+                f"expected the trial's {t.n_frames} x {t.n_markers}"
+            )
+    return segs
+
+
+def body_notes(trial_name: str, segs: Segments, template: str) -> list[str]:
+    """What the user is told about a trial's body segments: the template chosen and
+    the segments that could not be formed."""
+    if template == "none" or (not segs.n_segments and not segs.not_formed):
+        # no template fits the markers: the body layer is empty, as the report's inputs
+        # say ("body template: none"); not a note on every run of an unknown marker set
+        return []
+    chosen = f"body template {segs.template!r}" if segs.template else "body segments of the lab file"
+    text = f"{trial_name}: {chosen}, {segs.n_segments} segment(s)"
+    if segs.not_formed:
+        text += "; not formed: " + ", ".join(f"{n} ({why})" for n, why in segs.not_formed)
+    return [text]
+
+
+def frames_of(segs: Segments, start: int, stop: int) -> Segments:
+    """The segments of frames ``start:stop``."""
+    from dataclasses import replace
+
+    return replace(segs, start=segs.start[start:stop], end=segs.end[start:stop])
+
+
+def _body_chunks(trial: Trial, segs: Segments, surfaces):
+    """Count the body layer into ``out`` chunk by chunk, yielding the frames done."""
+    def run(out):
+        if segs is None or not segs.n_segments:
+            yield trial.n_frames
+            return
+        from .raster import count_segment_shadows
+
+        step = max(1, CHUNK_CONES // max(1, trial.n_markers * segs.n_segments))
+        for start in range(0, trial.n_frames, step):
+            stop = min(trial.n_frames, start + step)
+            count_segment_shadows(trial.positions[start:stop], trial.radius, frames_of(segs, start, stop), surfaces, out=out)
+            yield stop - start
+
+    return run
+
+
+def _obstacle_chunks(trial: Trial, lab: Lab, surfaces):
+    """Count the obstacles layer into ``out`` chunk by chunk, yielding the frames done."""
+
+    def run(out):
+        if not lab.obstacles:
+            yield trial.n_frames
+            return
+        from .raster import count_obstacle_shadows
+
+        check_obstacles(trial, lab.obstacles)
+        step = max(1, CHUNK_CONES // max(1, trial.n_markers * len(lab.obstacles)))
+        for start in range(0, trial.n_frames, step):
+            stop = min(trial.n_frames, start + step)
+            count_obstacle_shadows(trial.positions[start:stop], trial.radius, lab.obstacles, surfaces, out=out)
+            yield stop - start
+
+    return run
 
 
 def solve(
@@ -242,6 +354,7 @@ def solve(
     *,
     weights=None,
     normalise: bool | None = None,
+    layers=None,
     progress: Progress | None = None,
     **options,
 ):
@@ -255,8 +368,9 @@ def solve(
         Mounting rules, existing cameras, separation; default :func:`default_lab`.
     cameras : int
         Total number of cameras (kept ones included).
-    weights, normalise, progress
-        As for :func:`occlusion_map` when trials are given.
+    weights, normalise, layers, progress
+        As for :func:`occlusion_map` when trials are given (``layers`` also picks the
+        layers a given map counts).
     **options
         Passed to :func:`camplace.optimise.solve_layout`: ``keep``,
         ``min_separation_deg``, ``separation``, ``spacing``, ``statistic``, ``solver``,
@@ -268,7 +382,7 @@ def solve(
     """
     from .optimise import solve_layout
 
-    lab, omap = map_for(map_or_trials, lab, weights=weights, normalise=normalise, progress=progress)
+    lab, omap = map_for(map_or_trials, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
     return solve_layout(omap, lab, cameras, **options)
 
 
@@ -278,23 +392,25 @@ def map_for(
     *,
     weights=None,
     normalise: bool | None = None,
+    layers=None,
     progress: Progress | None = None,
     source: str = "the map",
 ) -> tuple[Lab, OcclusionMap]:
     """The lab and the map a layout is solved or scored on.
 
     A map made earlier is checked against ``lab`` (which it needs: a map holds no
-    mounting rules); trials are mapped, on ``lab`` or on :func:`default_lab` around them.
-    ``source`` names the map in errors.
+    mounting rules) and made to count ``layers`` (None: every layer it holds); trials
+    are mapped, on ``lab`` or on :func:`default_lab` around them, counting ``layers``
+    (None: all three).  ``source`` names the map in errors.
     """
     if isinstance(map_or_trials, OcclusionMap):
         if lab is None:
             raise ConfigError("solve: a lab is needed with a precomputed map (the map does not hold mounting rules)")
         check_map_matches(map_or_trials, lab, source)
-        return lab, map_or_trials
+        return lab, map_or_trials.with_layers(layers, "--layers" if source == "the map" else f"--layers ({source})")
     trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
     lab = lab if lab is not None else default_lab(trials)
-    return lab, occlusion_map(trials, lab, weights=weights, normalise=normalise, progress=progress)
+    return lab, occlusion_map(trials, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
 
 
 def check_map_matches(omap: OcclusionMap, lab: Lab, source: str = "the map") -> None:

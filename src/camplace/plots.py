@@ -227,8 +227,12 @@ def plot_map(
     scale: str = "linear",
     title: str | None = None,
     dpi: int = 150,
+    layer: str | None = None,
 ):
     """Draw the occlusion map of the room (and of the capture volume, when mapped).
+
+    The total of the layers the map counts (:attr:`OcclusionMap.layers`), or one layer
+    alone (``layer=``) on its own gray scale.
 
     Parameters
     ----------
@@ -245,6 +249,8 @@ def plot_map(
     scale : {'linear', 'sqrt', 'log'}
         Gray level as a function of the occlusion; ``linear`` is the paper's.
     title : str, optional
+    layer : {'merges', 'body', 'obstacles'}, optional
+        Draw that layer alone (one the map holds).
 
     Returns
     -------
@@ -252,6 +258,8 @@ def plot_map(
     """
     from matplotlib.figure import Figure
 
+    if layer is not None:
+        omap = omap.with_layers((layer,), "layer")
     if omap.room is None:
         raise ValueError("the map has no room box; cannot unfold it")
     if scale not in SCALES:
@@ -280,11 +288,17 @@ def plot_map(
         unique = dict(zip(labels, handles))
         axes[0].legend(unique.values(), unique.keys(), loc="upper left", fontsize=7, framealpha=0.8)
     bar = fig.colorbar(im, ax=list(axes), shrink=0.6, pad=0.01)
-    what = "weighted cones per cell" if (omap.normalised or any(t[3] != 1 for t in omap.trials)) else "cones per cell"
+    unit = "cones" if omap.layers == ("merges",) else "events"
+    what = f"weighted {unit} per cell" if (omap.normalised or any(t[3] != 1 for t in omap.trials)) else f"{unit} per cell"
     bar.set_label(f"{what} ({scale}; black = most occluded, white = none)")
     if title is None:
         names = ", ".join(t[0] for t in omap.trials[:4]) + (" ..." if len(omap.trials) > 4 else "")
-        title = f"Ray projection occlusion map: {names}  ({omap.n_cones:,} cones)"
+        if layer is not None:
+            title = f"Occlusion map, {layer} layer: {names}"
+        elif omap.layers == ("merges",):
+            title = f"Ray projection occlusion map: {names}  ({omap.n_cones:,} cones)"
+        else:
+            title = f"Occlusion map ({' + '.join(omap.layers)}): {names}  ({omap.n_cones:,} cones)"
     fig.suptitle(title, fontsize=11)
     if path is not None:
         _save(fig, path, dpi)

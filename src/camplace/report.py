@@ -109,7 +109,8 @@ def solve_report(
 ) -> str:
     """HTML text of the ``camplace solve`` report.
 
-    ``figures``: ``map`` and ``plan`` (PNG bytes); missing ones are left out.
+    ``figures``: ``map``, ``plan`` and ``layer:KIND`` for each counted layer drawn alone
+    (PNG bytes); missing ones are left out.
     ``inputs``: what the run was given (shown as a table).
     """
     n_new = sum(not c.kept for c in layout.cameras)
@@ -124,6 +125,9 @@ def solve_report(
         n_new=n_new,
         n_kept=len(layout.cameras) - n_new,
         figures=figures,
+        layers=omap.layers,
+        layer_figures=[(k, figures[f"layer:{k}"]) for k in omap.layers if f"layer:{k}" in figures],
+        notes=omap.notes,
         trials=omap.trials,
         inputs=inputs,
     )

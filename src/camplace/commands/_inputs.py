@@ -89,8 +89,9 @@ def load_inputs(trials: Sequence, lab_arg, select: TrialSelection, mapping: MapO
     return Inputs(lab=lab, trials=tuple(loaded), notes=notes)
 
 
-def read_map(map_arg, lab: Lab | None) -> OcclusionMap:
-    """A map made earlier (a file or an OcclusionMap), checked against ``lab``."""
+def read_map(map_arg, lab: Lab | None, layers=None) -> OcclusionMap:
+    """A map made earlier (a file or an OcclusionMap), checked against ``lab``, counting
+    ``layers`` (None: every layer it holds)."""
     from ..pipeline import map_for
 
     if lab is None:
@@ -101,7 +102,7 @@ def read_map(map_arg, lab: Lab | None) -> OcclusionMap:
         from ..io.mapfile import load_map
 
         omap, source = load_map(map_arg), os.fspath(map_arg)
-    return map_for(omap, lab, source=source)[1]
+    return map_for(omap, lab, source=source, layers=layers)[1]
 
 
 def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mapping: MapOptions, score, progress):
@@ -112,12 +113,15 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
 
     if map_arg is not None:
         lab = read_lab(lab_arg)
-        omap = read_map(map_arg, lab)
+        omap = read_map(map_arg, lab, mapping.layers)
         score.check_for(lab)
         return Inputs(lab=lab, trials=(), notes=()), omap
     if not trials:
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
     inputs = load_inputs(trials, lab_arg, select, mapping)
     score.check_for(inputs.lab)
-    _, omap = map_for(list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, progress=progress)
-    return inputs, omap
+    _, omap = map_for(
+        list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
+        progress=progress,
+    )
+    return replace(inputs, notes=inputs.notes + omap.notes), omap

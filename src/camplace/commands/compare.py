@@ -11,7 +11,7 @@ from typing import Sequence
 from .. import __version__
 from ..model import Lab, Trial
 from ._inputs import DEFAULT_LAB_WORDS, default_lab_note, lab_words, read_lab, read_map, read_trials, trial_words, with_volume
-from ._outputs import LAB_DEFAULT, lab_default_text, results
+from ._outputs import LAB_DEFAULT, body_words, lab_default_text, results
 from .options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
 
 #: What ``run_compare`` writes into ``out`` (NAME: each layout's name as a file-name part).
@@ -74,7 +74,7 @@ def run_compare(
     labo = read_lab(lab)
     if labo is not None:
         labo = with_volume(labo, mapping, lab)
-    omap = read_map(map_file, labo) if map_file is not None else None
+    omap = read_map(map_file, labo, mapping.layers) if map_file is not None else None
     loaded = read_trials(trials, labo, select)
     if labo is not None:
         score.check_for(labo)
@@ -85,7 +85,7 @@ def run_compare(
     t0 = time.perf_counter()
     comparison = compare(
         layouts, loaded, labo, omap=omap, **predict.visibility_kwargs(), **score.evaluate_kwargs(),
-        weights=mapping.weights, normalise=mapping.normalise, progress=progress,
+        weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers, progress=progress,
     )
     elapsed = time.perf_counter() - t0
     used = comparison.lab
@@ -99,6 +99,8 @@ def run_compare(
         "field of view [°]": predict.fov if predict.fov is not None else "unlimited",
         "merged pairs lose": "both markers" if predict.lost == lost_rules()[0] else "the farther marker only",
         "map": _map_words(map_file) or f"computed from the trials ({comparison.omap.n_cones:,} cones)",
+        "layers counted": ", ".join(comparison.omap.layers),
+        "body template": body_words(comparison.omap),
         "camplace": __version__,
     }
     summary = comparison.summary()

@@ -9,10 +9,11 @@ from typing import Sequence
 
 from ..model import Lab, OcclusionMap, Trial
 from ._inputs import load_inputs
-from ._outputs import LAB_DEFAULT, lab_default_text, results
+from ._outputs import LAB_DEFAULT, lab_default_text, layer_picture_names, results
 from .options import MapOptions, TrialSelection
 
-#: What ``run_map`` writes into ``out``.
+#: What ``run_map`` writes into ``out`` (and ``map-LAYER.png``, one picture per counted
+#: layer, when it counts more than one: :func:`~camplace.commands._outputs.layer_picture_names`).
 OUTPUTS = ("occlusion.npz", "map.png", LAB_DEFAULT)
 
 
@@ -62,12 +63,15 @@ def run_map(
 
     inputs = load_inputs(trials, lab, select, mapping)
     t0 = time.perf_counter()
-    omap = occlusion_map(list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, progress=progress)
+    omap = occlusion_map(
+        list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
+        progress=progress,
+    )
     elapsed = time.perf_counter() - t0
     written = ()
     if out is not None:
         written = write_map_outputs(out, omap, inputs.lab, mapping.scale)
-    return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes, written)
+    return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes + omap.notes, written)
 
 
 def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:
@@ -77,6 +81,8 @@ def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Pa
     with results(out) as s:
         save_map(omap, s.path("occlusion.npz"))
         plot_map(omap, s.path("map.png"), scale=scale)
+        for kind, name in layer_picture_names(omap).items():
+            plot_map(omap, s.path(name), scale=scale, layer=kind)
         if lab.is_default:
             s.write_text(LAB_DEFAULT, lab_default_text(lab))
     return tuple(s.final(n) for n in s.names)

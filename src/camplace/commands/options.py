@@ -177,21 +177,28 @@ class TrialSelection:
 @dataclass(frozen=True)
 class MapOptions:
     """How trials make a map and how it is drawn (``--trial-weights``, ``--normalise``,
-    ``--volume``, ``--scale``).
+    ``--volume``, ``--scale``, ``--layers``).
 
     ``weights``: one per trial, or trial-name glob -> weight (None: the lab's, else 1);
     ``normalise``: divide each trial's counts by its frames (None: the lab's setting);
     ``volume``: also map the capture volume's surfaces; ``scale``: gray scale of the
     picture, one of :data:`camplace.plots.SCALES` (None: the first, linear as in the
-    paper).
+    paper); ``layers``: the layers counted, some of :data:`camplace.model.LAYERS` as a
+    sequence or ``"merges,body"`` (None: all three when mapping trials, every layer a
+    map file holds with ``--map``; ``"merges"`` alone is the paper's map).
     """
 
     weights: Sequence[float] | Mapping[str, float] | None = None
     normalise: bool | None = None
     volume: bool = False
     scale: str | None = None
+    layers: tuple[str, ...] | str | None = None
 
     def __post_init__(self):
+        if self.layers is not None:
+            from ..model import check_layers
+
+            _set(self, "layers", check_layers(self.layers, "--layers"))
         _set(self, "scale", _choice(scales()[0] if self.scale is None else self.scale, "--scale", scales()))
         if isinstance(self.weights, Mapping):
             _set(self, "weights", dict(self.weights))

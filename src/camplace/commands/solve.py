@@ -10,7 +10,7 @@ from typing import Sequence
 from .. import __version__
 from ..model import Lab, Layout, OcclusionMap, Trial
 from ._inputs import map_inputs
-from ._outputs import LAB_DEFAULT, lab_default_text, results
+from ._outputs import LAB_DEFAULT, body_words, lab_default_text, layer_picture_names, results
 from .options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
@@ -46,6 +46,8 @@ def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg)
         **select.report(),
         "map cell [m]": next(iter(omap.surfaces.values())).surface.cell,
         "cones": f"{omap.n_cones:,}",
+        "layers counted": ", ".join(omap.layers),
+        "body template": body_words(omap),
         "normalised": omap.normalised,
         "camplace": __version__,
     }
@@ -120,9 +122,14 @@ def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, input
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
+    layer_files = layer_picture_names(omap)
+    for kind in layer_files:
+        figs[f"layer:{kind}"] = png_bytes(plot_map(omap, cameras=layout.cameras, zones=lab.mounting.exclude, scale=scale, layer=kind))
     html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title)
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
+        for kind, name in layer_files.items():
+            s.write_bytes(name, figs[f"layer:{kind}"])
         s.write_bytes("plan.png", figs["plan"])
         save_map(omap, s.path("occlusion.npz"))
         save_layout(layout, s.path("layout.yaml"), lab, inputs)

@@ -11,16 +11,25 @@ Readable without camplace::
 Arrays, for each surface NAME listed in ``surfaces``:
 
 ``NAME/counts`` int64 (rows, cols)
-    cones whose nappe contains the cell centre, summed over the trials.
+    events at the cell centre, summed over the counted layers and the trials.
 ``NAME/occlusion`` float64 (rows, cols)
     the weighted (and optionally frame-normalised) composite that is drawn and optimised.
+``NAME/layers/KIND`` int64 (rows, cols), for each layer KIND the map holds
+    (``merges``, ``body``, ``obstacles``): that layer's events; ``NAME/counts`` is the sum
+    of the counted ones (``layers``).
+``NAME/layer_occlusion/KIND`` float64 (rows, cols)
+    that layer's weighted composite; written only when it differs from the layer's
+    counts (weighted or normalised maps).
 ``NAME/origin``, ``NAME/u``, ``NAME/v`` float64 (3,); ``NAME/cell`` float64 scalar [m].
 
 Metadata: ``surfaces`` (names, drawing order), ``trials``, ``trial_sources``,
 ``trial_frames`` (int64), ``trial_weights``, ``frames`` (total frames, int64),
 ``marker_radius`` [m], ``n_cones``, ``normalised`` (bool), ``up`` (axis letter),
 ``room`` (2, 3) lo/hi corners [m], ``volume`` (2, 3) or empty, ``path`` (n, 3) movement
-centroid path [m], ``format`` (1) and ``version`` (camplace version).
+centroid path [m], ``layers`` (the counted layers), ``held_layers`` (every layer
+stored), ``trial_body`` (body template of each trial), ``notes``, ``format`` (2) and
+``version`` (camplace version).  A file without ``layers`` (format 1) holds the merges
+layer only: its ``counts`` are read as that layer.
 All arrays are plain (no pickles): ``np.load(..., allow_pickle=False)`` works.
 """
 
@@ -32,10 +41,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CamplaceError
-from ..model import Box, OcclusionMap, Surface, SurfaceMap
+from ..model import LAYERS, Box, OcclusionMap, Surface, SurfaceMap
 from .atomic import atomic_path
 
-FORMAT = 1
+#: 2: layers (``NAME/layers/KIND``); files of format 1 (no layers) still load.
+FORMAT = 2
 
 
 class MapFileError(CamplaceError):
@@ -55,6 +65,11 @@ def map_arrays(omap: OcclusionMap) -> dict[str, np.ndarray]:
         out[f"{name}/u"] = s.u
         out[f"{name}/v"] = s.v
         out[f"{name}/cell"] = np.float64(s.cell)
+        for kind, layer in smap.layers.items():
+            out[f"{name}/layers/{kind}"] = np.asarray(layer, dtype=np.int64)
+            occ = smap.layer_occlusion[kind]
+            if not np.array_equal(occ, layer):
+                out[f"{name}/layer_occlusion/{kind}"] = np.asarray(occ, dtype=np.float64)
     out["surfaces"] = np.array(list(omap.surfaces), dtype=str)
     out["trials"] = np.array([t[0] for t in omap.trials], dtype=str)
     out["trial_sources"] = np.array([t[1] for t in omap.trials], dtype=str)
@@ -68,6 +83,10 @@ def map_arrays(omap: OcclusionMap) -> dict[str, np.ndarray]:
     out["room"] = np.stack([omap.room.lo, omap.room.hi]) if omap.room is not None else np.zeros((0, 3))
     out["volume"] = np.stack([omap.volume.lo, omap.volume.hi]) if omap.volume is not None else np.zeros((0, 3))
     out["path"] = omap.path if omap.path is not None else np.zeros((0, 3))
+    out["layers"] = np.array(list(omap.layers), dtype=str)
+    out["held_layers"] = np.array(list(omap.held_layers), dtype=str)
+    out["trial_body"] = np.array(list(omap.body), dtype=str)
+    out["notes"] = np.array(list(omap.notes), dtype=str)
     out["format"] = np.int64(FORMAT)
     out["version"] = np.array(omap.version or __version__)
     return out
@@ -95,6 +114,8 @@ def load_map(path) -> OcclusionMap:
         return _parse(data)
     except KeyError as exc:
         raise MapFileError(f"{path}: missing array {exc.args[0]!r}; expected a camplace occlusion map") from None
+    except (_Bad, ValueError) as exc:
+        raise MapFileError(f"{path}: {exc}; expected a camplace occlusion map") from None
 
 
 def _box(a: np.ndarray) -> Box | None:
@@ -114,12 +135,23 @@ def _parse(data: dict) -> OcclusionMap:
             shape=counts.shape,
         )
         occlusion = data.get(f"{name}/occlusion", counts.astype(np.float64))
-        surfaces[name] = SurfaceMap(surface=surface, counts=counts, occlusion=occlusion)
+        if "held_layers" in data:
+            kinds = data["held_layers"].tolist()
+            layers = {k: data[f"{name}/layers/{k}"] for k in kinds}
+            layer_occ = {k: data.get(f"{name}/layer_occlusion/{k}", layers[k].astype(np.float64)) for k in kinds}
+            _check_shapes(name, counts.shape, layers, layer_occ)
+        else:  # format 1: the paper's map, merges only
+            layers, layer_occ = None, None
+        surfaces[name] = SurfaceMap(surface=surface, counts=counts, occlusion=occlusion, layers=layers, layer_occlusion=layer_occ)
     trials = tuple(
         (str(n), str(s), int(f), float(w))
         for n, s, f, w in zip(data["trials"], data["trial_sources"], data["trial_frames"], data["trial_weights"])
     )
     path = data.get("path")
+    layers = tuple(data["layers"].tolist()) if "layers" in data else None
+    unknown = [k for k in (layers or ()) + tuple(data.get("held_layers", np.array([], dtype=str)).tolist()) if k not in LAYERS]
+    if unknown:
+        raise _Bad(f"unknown layer {unknown[0]!r}; expected some of {', '.join(LAYERS)}")
     return OcclusionMap(
         surfaces=surfaces,
         trials=trials,
@@ -131,7 +163,21 @@ def _parse(data: dict) -> OcclusionMap:
         volume=_box(data["volume"]),
         version=str(data["version"]),
         path=path if path is not None and len(path) else None,
+        layers=layers,
+        body=tuple(str(b) for b in data.get("trial_body", ())),
+        notes=tuple(str(n) for n in data.get("notes", ())),
     )
+
+
+class _Bad(ValueError):
+    """Arrays that do not fit together (turned into a MapFileError naming the file)."""
+
+
+def _check_shapes(name, shape, layers, layer_occ) -> None:
+    for kind in layers:
+        for what, a in (("layers", layers[kind]), ("layer_occlusion", layer_occ[kind])):
+            if a.shape != shape:
+                raise _Bad(f"{name}/{what}/{kind} has shape {a.shape}, {name}/counts {shape}; expected the same")
 
 
 __all__ = ["save_map", "load_map", "map_arrays", "MapFileError", "FORMAT"]
