@@ -151,7 +151,7 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--layers", metavar="KIND[,KIND]", help=_HELP_LAYERS)
 
 
-def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True) -> None:
+def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True) -> None:
     if keep:
         p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are")
     p.add_argument("--map", metavar="occlusion.npz", help="reuse a map from 'camplace map' instead of the trials")
@@ -168,6 +168,12 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True) -> None
     if keep:
         p.add_argument("--solver", metavar="NAME", help="cvxpy MILP solver (default: HIGHS)")
         p.add_argument("--time-limit", type=float, metavar="S", help="solver time budget [s]")
+    if fov:
+        p.add_argument(
+            "--fov", type=float, metavar="DEG",
+            help="cameras' field of view [degrees], aimed at the target: each position also pays for the marker samples "
+            "outside it (default: unlimited; with --map, give the trials too)",
+        )
 
 
 def _add_out(p: argparse.ArgumentParser, default: str) -> None:
@@ -234,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_trial_options(p)
     _add_map_options(p)
-    _add_solve_options(p, keep=False)
+    _add_solve_options(p, keep=False, fov=False)
     p.add_argument("--marker", metavar="LABEL", help="marker the bar graph follows (default: the one lost most)")
     p.add_argument("--merge-margin-deg", type=float, metavar="DEG", help="blobs closer than this also merge [degrees] (default 0)")
     p.add_argument("--merge-margin-px", type=float, metavar="PX", help="the merge margin in pixels (needs --resolution and --fov)")
@@ -293,8 +299,11 @@ def _mapping(args):
     )
 
 
-def _score(args):
-    return options.ScoreOptions(spacing=args.spacing, statistic=args.statistic, separation=args.separation, min_separation=args.min_separation)
+def _score(args, *, fov: bool = True):
+    return options.ScoreOptions(
+        spacing=args.spacing, statistic=args.statistic, separation=args.separation, min_separation=args.min_separation,
+        fov=getattr(args, "fov", None) if fov else None,
+    )
 
 
 @contextlib.contextmanager
@@ -467,7 +476,8 @@ def cmd_compare(args) -> int:
 
     from .commands import run_compare
 
-    select, mapping, score = _selection(args), _mapping(args), _score(args)  # bad options fail before any work
+    # compare's --fov is the visibility prediction's (comparison.compare scores layouts on the map alone)
+    select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)  # bad options fail before any work
     predict = options.VisibilityOptions(
         marker=args.marker, merge_margin_deg=args.merge_margin_deg, merge_margin_px=args.merge_margin_px,
         resolution=args.resolution, fov=args.fov, lost=args.lost,

@@ -113,3 +113,28 @@ def patch_cost(occlusion, centres, point, spacing, statistic):
     inside = np.all(d < spacing / 2 + 1e-9, axis=-1)
     vals = occlusion[inside]
     return {"mean": vals.mean(), "max": vals.max(), "mean+max": vals.mean() + 0.1 * vals.max()}[statistic]
+
+
+def view_events(positions, target, samples, weights, fov_deg):
+    """Weighted samples outside the view of each camera, one by one: the angle between
+    the ray to the sample and the ray to the target, by ``atan2(|a x b|, a . b)``,
+    against half the field of view."""
+    import math
+
+    out = []
+    for p in positions:
+        total = 0.0
+        axis = [target[k] - p[k] for k in range(3)]
+        for q, w in zip(samples, weights):
+            ray = [q[k] - p[k] for k in range(3)]
+            cx = ray[1] * axis[2] - ray[2] * axis[1]
+            cy = ray[2] * axis[0] - ray[0] * axis[2]
+            cz = ray[0] * axis[1] - ray[1] * axis[0]
+            dot = sum(ray[k] * axis[k] for k in range(3))
+            if math.hypot(*ray) == 0.0:
+                continue
+            angle = math.degrees(math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot))
+            if angle > fov_deg / 2.0:
+                total += w
+        out.append(total)
+    return out

@@ -115,7 +115,9 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
         lab = read_lab(lab_arg)
         omap = read_map(map_arg, lab, mapping.layers)
         score.check_for(lab)
-        return Inputs(lab=lab, trials=(), notes=()), omap
+        # the trials are read only when something needs their samples (a field of view)
+        loaded = tuple(read_trials(trials, lab, select)) if (trials and getattr(score, "fov", None) is not None) else ()
+        return Inputs(lab=lab, trials=loaded, notes=()), omap
     if not trials:
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
     inputs = load_inputs(trials, lab_arg, select, mapping)
@@ -125,3 +127,17 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
         progress=progress,
     )
     return replace(inputs, notes=inputs.notes + omap.notes), omap
+
+
+def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):
+    """``--fov``: the marker samples each candidate pays for outside its view, weighted
+    as the map weighs its events; None without a field of view."""
+    if score.fov is None:
+        return None
+    if not inputs.trials:
+        raise ConfigError("--fov: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
+    from ..optimise.view import ViewCost
+    from ..pipeline import trial_weights
+
+    weights = trial_weights(list(inputs.trials), inputs.lab, mapping.weights)
+    return ViewCost.from_trials(list(inputs.trials), score.fov, weights, omap.normalised)

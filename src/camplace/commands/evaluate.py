@@ -6,7 +6,7 @@ import os
 import time
 from typing import Sequence
 
-from ._inputs import map_inputs
+from ._inputs import map_inputs, view_cost
 from .options import MapOptions, ScoreOptions, TrialSelection
 from .solve import SolveResult, report_inputs, write_solve_outputs
 
@@ -36,10 +36,11 @@ def run_evaluate(
 
     inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
     given = layout if isinstance(layout, Layout) else load_layout(layout, inputs.lab)
+    view = view_cost(score, mapping, inputs, omap)
     t0 = time.perf_counter()
-    scored = evaluate_layout(given, omap, inputs.lab, **score.evaluate_kwargs())
+    scored = evaluate_layout(given, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
     elapsed = time.perf_counter() - t0
-    table = report_inputs(inputs.lab, omap, select, map_file)
+    table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     if not isinstance(layout, Layout):
         table = table | {"layout": os.fspath(layout)}
     written = ()

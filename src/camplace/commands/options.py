@@ -209,17 +209,22 @@ class MapOptions:
 @dataclass(frozen=True)
 class ScoreOptions:
     """How candidate positions are laid out and layouts scored (``--spacing``,
-    ``--statistic``, ``--separation``, ``--min-separation``); None: the lab's setting.
+    ``--statistic``, ``--separation``, ``--min-separation``, ``--fov``); None: the lab's
+    setting.
 
     ``spacing`` [m] > 0; ``statistic`` one of :data:`STATISTICS` (None: the first,
     mean); ``separation`` one of
-    :data:`camplace.io.lab.SEPARATION_MEASURES`; ``min_separation`` [degrees] in [0, 180].
+    :data:`camplace.io.lab.SEPARATION_MEASURES`; ``min_separation`` [degrees] in [0, 180];
+    ``fov`` [degrees] in (0, 360]: the cameras' field of view, each candidate aimed at
+    the target paying for the marker samples outside it (None: unlimited; solve and
+    evaluate).
     """
 
     spacing: float | None = None
     statistic: str | None = None
     separation: str | None = None
     min_separation: float | None = None
+    fov: float | None = None
 
     def __post_init__(self):
         _set(self, "spacing", _real(self.spacing, "--spacing", "a candidate spacing > 0 [m]", lambda x: x > 0))
@@ -229,6 +234,7 @@ class ScoreOptions:
             self, "min_separation",
             _real(self.min_separation, "--min-separation", "an angle from 0 to 180 [degrees]", lambda x: 0 <= x <= 180),
         )
+        _set(self, "fov", _real(self.fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360))
 
     def check_for(self, lab) -> None:
         """Refuse a spacing that would make more than :data:`MAX_CANDIDATES` candidates

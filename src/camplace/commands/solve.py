@@ -9,7 +9,7 @@ from typing import Sequence
 
 from .. import __version__
 from ..model import Lab, Layout, OcclusionMap, Trial
-from ._inputs import map_inputs
+from ._inputs import map_inputs, view_cost
 from ._outputs import LAB_DEFAULT, body_words, lab_default_text, layer_picture_names, results
 from .options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
@@ -36,7 +36,7 @@ class SolveResult:
     written: tuple[Path, ...] = field(default_factory=tuple)
 
 
-def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg) -> dict:
+def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg, fov=None) -> dict:
     """The inputs table of a solve or evaluate report."""
     import os
 
@@ -48,6 +48,7 @@ def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg)
         "cones": f"{omap.n_cones:,}",
         "layers counted": ", ".join(omap.layers),
         "body template": body_words(omap),
+        "field of view [°]": "unlimited" if fov is None else f"{fov:g} (candidates pay for the samples outside it)",
         "normalised": omap.normalised,
         "camplace": __version__,
     }
@@ -92,14 +93,15 @@ def run_solve(
     from ..optimise import solve_layout
 
     inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
+    view = view_cost(score, mapping, inputs, omap)
     t0 = time.perf_counter()
     layout = solve_layout(
         omap, inputs.lab, request.cameras, keep=request.keep, min_separation_deg=score.min_separation,
         separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
-        time_limit=request.time_limit, alternatives=request.alternatives,
+        time_limit=request.time_limit, alternatives=request.alternatives, view=view,
     )
     elapsed = time.perf_counter() - t0
-    table = report_inputs(inputs.lab, omap, select, map_file)
+    table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     written = ()
     if out is not None:
         written = write_solve_outputs(out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale)

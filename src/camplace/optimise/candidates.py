@@ -336,6 +336,7 @@ def build_candidates(
     *,
     statistic: str = "mean",
     target: np.ndarray | None = None,
+    view=None,
 ) -> Candidates:
     """Candidate camera positions on the mountable surfaces, with their occlusion cost.
 
@@ -351,6 +352,9 @@ def build_candidates(
         How a candidate's cost summarises its patch (see the module docstring).
     target : (3,) array_like, optional
         Point the cameras aim at [m]; default ``lab.aim_point()``.
+    view : ViewCost, optional
+        A field of view and the marker samples: each candidate, aimed at the target,
+        also pays for the samples outside its view (:mod:`camplace.optimise.view`).
 
     Returns
     -------
@@ -419,6 +423,8 @@ def build_candidates(
     norm = np.linalg.norm(sight, axis=1, keepdims=True)
     if np.any(norm < 1e-9):
         raise ConfigError("the target point lies on a candidate camera position")
+    if view is not None:
+        cost = cost + view.events(position, target)
     return Candidates(
         position=position,
         surface=surface,

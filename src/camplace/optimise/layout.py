@@ -59,6 +59,8 @@ def score_position(
     spacing: float | None = None,
     statistic: str = "mean",
     name: str = "camera",
+    view=None,
+    target: np.ndarray | None = None,
 ) -> tuple[float, str, float]:
     """Occlusion cost of a camera at ``position`` [m]: the ``statistic`` over the
     ``spacing`` square patch of map cells around its foot on ``surface`` (or, when it
@@ -66,7 +68,9 @@ def score_position(
     Returns (cost, surface name, distance [m] from it).
 
     The same patch rule as the candidates', so a camera at a candidate's position scores
-    that candidate's cost.
+    that candidate's cost.  With ``view`` (a :class:`~camplace.optimise.view.ViewCost`),
+    the camera aimed at ``target`` (default ``lab.aim_point()``) also pays for the
+    marker samples outside its field of view.
     """
     statistic = check_statistic(statistic)
     s = check_spacing(lab.mounting.spacing if spacing is None else spacing)
@@ -85,6 +89,8 @@ def score_position(
     surf = omap.surfaces[best].surface
     rows, cols = patch_bounds(np.array([a]), np.array([b]), s, surf.cell, surf.shape)
     cost = float(patch_cost(omap.surfaces[best].occlusion, rows, cols, statistic)[0])
+    if view is not None:
+        cost += float(view.events(p[None], lab.aim_point() if target is None else target)[0])
     if dist > lab.mounting.setback + _FAR_FROM_SURFACE:
         warnings.warn(
             f"{name} is {dist:.2f} m from the nearest mapped surface ({best}): "
@@ -95,10 +101,13 @@ def score_position(
     return cost, best, dist
 
 
-def _scored(cam: Camera, omap: OcclusionMap, lab: Lab, cands: Candidates, statistic: str, *, kept: bool) -> Camera:
+def _scored(cam: Camera, omap: OcclusionMap, lab: Lab, cands: Candidates, statistic: str, *, kept: bool, view=None) -> Camera:
     """``cam`` with its occlusion score at its position and that score's percentile among
     the candidates."""
-    score, surf, _ = score_position(omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name)
+    score, surf, _ = score_position(
+        omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name, view=view,
+        target=cands.target,
+    )
     return Camera(
         name=cam.name,
         position=cam.position,
@@ -249,6 +258,7 @@ def solve_layout(
     tie_tolerance: float = 1e-6,
     spread: bool = True,
     alternative_radius: float = ALTERNATIVE_RADIUS,
+    view=None,
 ) -> Layout:
     """Recommend where ``cameras`` cameras go: least occlusion, far enough apart.
 
@@ -285,6 +295,10 @@ def solve_layout(
         Break ties towards wider separation (default True).
     alternative_radius : float
         An alternative must move at least one camera further than this [m].
+    view : ViewCost, optional
+        A field of view and the trials' marker samples: each candidate (and kept
+        camera), aimed at the target, also pays for the samples outside its view, in
+        map units (:mod:`camplace.optimise.view`).
 
     Returns
     -------
@@ -309,10 +323,10 @@ def solve_layout(
     measure = lab.separation if separation is None else separation
     min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
     k_total, min_sep, measure = check_request(cameras, min_sep, measure)
-    cands = build_candidates(omap, lab, spacing, statistic=statistic)
+    cands = build_candidates(omap, lab, spacing, statistic=statistic, view=view)
     target = cands.target
     kept = _kept_cameras(lab, keep)
-    kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True) for cam in kept]
+    kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True, view=view) for cam in kept]
     kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
     fixed = Fixed(
         names=tuple(c.name for c in kept_scored),
@@ -391,6 +405,8 @@ def solve_layout(
         "min_separation_found": _min_found(everyone, target, lab.up, measure),
         "statistic": statistic,
         "spacing": cands.spacing,
+        "fov_deg": None if view is None else view.fov_deg,
+        "layers": list(omap.layers),
         "tie_tolerance": tie_tolerance,
         "spread": dict(result.spread),
         "alternatives": alts,
@@ -480,8 +496,10 @@ def evaluate_layout(
     statistic: str = "mean",
     separation: str | None = None,
     min_separation_deg: float | None = None,
+    view=None,
 ) -> Layout:
-    """Score a layout the user gives against a map.
+    """Score a layout the user gives against a map (and, with ``view``, the marker
+    samples outside each camera's field of view, as :func:`solve_layout` counts them).
 
     Each camera's ``score`` is the cost at its position (the ``statistic`` over the patch
     around its foot on its surface, or on the nearest mapped surface), its
@@ -499,14 +517,16 @@ def evaluate_layout(
     measure = lab.separation if separation is None else separation
     min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
     _, min_sep, measure = check_request(1, min_sep, measure)
-    cands = build_candidates(omap, lab, spacing, statistic=statistic)
+    cands = build_candidates(omap, lab, spacing, statistic=statistic, view=view)
     target = lab.aim_point()
-    scored = [_scored(cam, omap, lab, cands, statistic, kept=cam.kept) for cam in layout.cameras]
+    scored = [_scored(cam, omap, lab, cands, statistic, kept=cam.kept, view=view) for cam in layout.cameras]
     info = {
         "evaluated": True,
         "objective": float(np.nansum([c.score for c in scored])),
         "statistic": statistic,
         "spacing": cands.spacing,
+        "fov_deg": None if view is None else view.fov_deg,
+        "layers": list(omap.layers),
         "separation": measure,
         "min_separation_deg": min_sep,
         "min_separation_found": _min_found(scored, target, lab.up, measure),

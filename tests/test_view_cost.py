@@ -1,0 +1,70 @@
+"""The field-of-view cost: marker samples outside a candidate's view, in map units."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from camplace.errors import ConfigError
+from camplace.model import Box, Lab, Mounting, Trial
+from camplace.optimise import build_candidates, evaluate_layout, solve_layout
+from camplace.optimise.view import ViewCost
+from camplace.pipeline import occlusion_map
+from twins.optimise import view_events
+
+
+def _trial(n_frames=6, seed=0, name="walk"):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform([0.5, 0.5, 0.1], [3.5, 2.5, 1.6], size=(n_frames, 5, 3))
+    pos[1, 2] = np.nan  # a gap: not a sample
+    return Trial(name=name, labels=tuple("ABCDE"), positions=pos, rate=100, frames=np.arange(n_frames), radius=0.007)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("fov", [20.0, 60.0, 90.0, 179.0, 200.0, 360.0])
+def test_view_events_match_the_twin(fov):
+    trials = [_trial(seed=1), _trial(4, seed=2, name="b")]
+    view = ViewCost.from_trials(trials, fov, weights=[1.0, 2.5], normalise=True)
+    rng = np.random.default_rng(5)
+    cams = rng.uniform([-1, -1, 0], [5, 4, 3], size=(70, 3))  # more than one block
+    target = np.array([2.0, 1.5, 1.0])
+    samples = [q for t in trials for q in t.positions.reshape(-1, 3) if np.all(np.isfinite(q))]
+    weights = [1.0 / 6] * (6 * 5 - 1) + [2.5 / 4] * (4 * 5)
+    np.testing.assert_allclose(view.events(cams, target), view_events(cams, target, samples, weights, fov), rtol=1e-12)
+
+
+def test_no_view_limit_costs_nothing_and_bad_fov_is_refused():
+    view = ViewCost.from_trials([_trial()], 360)
+    assert not view.events(np.array([[0.0, 0.0, 2.0]]), np.array([2.0, 1.0, 1.0])).any()
+    for bad in (0, -5, 400, float("nan"), True):
+        with pytest.raises(ConfigError, match=r"^--fov: .* expected an angle > 0 and <= 360 \[degrees\]$"):
+            ViewCost.from_trials([_trial()], bad)
+
+
+LAB = Lab(room=Box([-1.0, -1.0, 0.0], [5.0, 4.0, 3.0]), cell=0.1, mounting=Mounting(height=(1.0, 2.8), spacing=0.5))
+
+
+def test_candidates_pay_for_the_samples_outside_their_view():
+    trial = _trial(12, seed=3)
+    omap = occlusion_map(trial, LAB, layers="merges")
+    plain = build_candidates(omap, LAB)
+    view = ViewCost.from_trials([trial], 40.0)
+    framed = build_candidates(omap, LAB, view=view)
+    extra = view.events(plain.position, plain.target)
+    assert extra.max() > 0
+    np.testing.assert_allclose(framed.cost, plain.cost + extra)
+
+
+def test_a_narrow_view_moves_the_solution_and_scores_it():
+    trial = _trial(12, seed=3)
+    omap = occlusion_map(trial, LAB, layers="merges")
+    view = ViewCost.from_trials([trial], 30.0)
+    free = solve_layout(omap, LAB, 2, min_separation_deg=0, alternatives=0)
+    narrow = solve_layout(omap, LAB, 2, min_separation_deg=0, alternatives=0, view=view)
+    assert narrow.solver["fov_deg"] == 30.0 and free.solver["fov_deg"] is None
+    # the solve under the narrow view costs what the evaluation with the view says
+    again = evaluate_layout(narrow, omap, LAB, min_separation_deg=0, view=view)
+    assert again.solver["objective"] == pytest.approx(narrow.solver["objective"])
+    # and the free optimum is no better than the narrow one once the view is paid for
+    free_scored = evaluate_layout(free, omap, LAB, min_separation_deg=0, view=view)
+    assert free_scored.solver["objective"] >= narrow.solver["objective"] - 1e-9
