@@ -194,7 +194,7 @@ def test_body_layer_from_hand_built_segments(monkeypatch):
     omap = occlusion_map(trial, LAB, layers="merges,body", segments=segs)
     want = raster.count_segment_shadows(trial.positions, trial.radius, segs, LAB.surfaces())
     assert omap.body == ("hand",)
-    assert any("body template 'hand', 2 segment(s); not formed: ef (no F)" in n for n in omap.notes)
+    assert omap.notes == ("walk: body template hand, 2 segments; not formed: ef (no F)",)
     assert sum(int(w.sum()) for w in want) > 0  # the segments do hide something
     for smap, w in zip(omap, want):
         np.testing.assert_array_equal(smap.layers["body"], w)
