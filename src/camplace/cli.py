@@ -259,6 +259,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_out(p, "masks.png")
     p.set_defaults(func=cmd_masks, rest=None, command_parser=p)
 
+    p = sub.add_parser("explain", parents=[common], help="which markers a camera at a given place loses, and why")
+    p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
+    p.add_argument("--at", required=True, metavar="X,Y,Z", help="the camera's position [m] in lab coordinates")
+    p.add_argument("--fov", type=float, metavar="DEG", help="its field of view [degrees], aimed at the lab's target (default: unlimited)")
+    _add_trial_options(p)
+    p.add_argument("--top", type=int, default=10, metavar="N", help="markers listed (default 10; --json lists all)")
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
+    p.set_defaults(func=cmd_explain, rest="trials", command_parser=p)
+
     p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
@@ -530,6 +539,37 @@ def cmd_masks(args) -> int:
     mean = f"{np.mean(n):.2f}" if n.size else "-"
     say(f"  cameras per frame: mean {mean}; {s['frames_below_2']} frames below 2; the count changes {s['count_changes']} times")
     say(f"wrote {args.out}")
+    return EXIT_OK
+
+
+def cmd_explain(args) -> int:
+    import json
+
+    from .commands import run_explain
+    from .explain import CAUSE_WORDS
+
+    r = run_explain(args.trials, at=args.at, lab=args.lab, select=_selection(args), fov=args.fov)
+    _notes(args, r.notes)
+    if args.json:
+        say(json.dumps(r.summary, indent=1))
+        return EXIT_OK
+    e = r.explanation
+    where = ", ".join(f"{x:.2f}" for x in e.position)
+    view = f", field of view {e.fov_deg:g}° aimed at the target" if e.fov_deg is not None else ""
+    share = f"{100.0 * e.lost / e.samples:.1f}%" if e.samples else "-"
+    say(f"camera at ({where}) m{view}: loses {e.lost:,} of {e.samples:,} marker samples ({share}) in {len(r.trials)} trial(s)")
+    causes = [c for c in e.causes if e.causes[c]]
+    if causes:
+        say("  by cause: " + ", ".join(f"{CAUSE_WORDS.get(c, c)} {e.causes[c]:,}" for c in causes))
+    worst = e.worst(max(0, args.top))
+    if worst:
+        say(f"  {'marker':<10} {'lost':>6}  " + "  ".join(f"{c:>8}" for c in causes) + "  worst occluder")
+        for m in worst:
+            cells = "  ".join(f"{m.cause_pct(c):7.1f}%" for c in causes)
+            blame = f"{m.occluders[0][0]} ({100.0 * m.occluders[0][1] / m.frames:.0f}%)" if m.occluders else "-"
+            say(f"  {m.label:<10} {m.lost_pct:5.1f}%  {cells}  {blame}")
+    for name, kind, n in e.occluders[:5]:
+        say(f"  {kind} {name}: hides {n:,} samples by itself")
     return EXIT_OK
 
 

@@ -98,6 +98,33 @@ def _camera_rows(layout: Layout, lab: Lab) -> list[dict]:
     ]
 
 
+def _loss_rows(layout: Layout, losses: Mapping | None, top: int):
+    """Per camera: its markers lost most, with the main cause and the worst occluder;
+    None when the report has no trials to test against."""
+    if not losses:
+        return None
+    from .explain import CAUSE_WORDS
+
+    rows = []
+    for cam in layout.cameras:
+        e = losses.get(cam.name)
+        if e is None:
+            continue
+        markers = [
+            {
+                "label": m.label,
+                "lost_pct": m.lost_pct,
+                "cause": CAUSE_WORDS.get(m.main_cause, m.main_cause),
+                "causes": ", ".join(f"{c} {m.cause_pct(c):.0f}%" for c in m.causes if m.causes[c]),
+                "occluder": m.occluders[0][0] if m.occluders else "",
+            }
+            for m in e.worst(top)
+        ]
+        share = 100.0 * e.lost / e.samples if e.samples else float("nan")
+        rows.append({"camera": cam.name, "lost_pct": share, "markers": markers})
+    return rows
+
+
 def solve_report(
     omap: OcclusionMap,
     lab: Lab,
@@ -106,8 +133,13 @@ def solve_report(
     figures: Mapping[str, bytes],
     inputs: Mapping[str, str],
     title: str = "camplace: recommended camera layout",
+    losses: Mapping | None = None,
+    top: int = 5,
 ) -> str:
     """HTML text of the ``camplace solve`` report.
+
+    ``losses``: camera name -> :class:`~camplace.explain.Explanation` (the markers it
+    loses, by cause); the report lists each camera's ``top`` markers lost most.
 
     ``figures``: ``map``, ``plan`` and ``layer:KIND`` for each counted layer drawn alone
     (PNG bytes); missing ones are left out.
@@ -125,6 +157,7 @@ def solve_report(
         n_new=n_new,
         n_kept=len(layout.cameras) - n_new,
         figures=figures,
+        losses=_loss_rows(layout, losses, top),
         layers=omap.layers,
         layer_figures=[(k, figures[f"layer:{k}"]) for k in omap.layers if f"layer:{k}" in figures],
         notes=omap.notes,

@@ -28,6 +28,7 @@ _EXPORTS = {
     "run_masks": "masks", "MasksResult": "masks",
     "run_info": "info", "InfoResult": "info",
     "run_preview": "preview", "PreviewResult": "preview",
+    "run_explain": "explain", "ExplainResult": "explain",
     "TrialSelection": "options", "MapOptions": "options", "ScoreOptions": "options",
     "SolveOptions": "options", "VisibilityOptions": "options",
 }

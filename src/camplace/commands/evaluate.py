@@ -45,5 +45,8 @@ def run_evaluate(
         table = table | {"layout": os.fspath(layout)}
     written = ()
     if out is not None:
-        written = write_solve_outputs(out, omap, inputs.lab, scored, table, f"camplace: layout {scored.name}", mapping.scale)
+        written = write_solve_outputs(
+            out, omap, inputs.lab, scored, table, f"camplace: layout {scored.name}", mapping.scale, trials=inputs.trials,
+            fov=score.fov,
+        )
     return SolveResult(inputs.lab, inputs.trials, omap, scored, elapsed, table, inputs.notes, written)

@@ -104,12 +104,34 @@ def run_solve(
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     written = ()
     if out is not None:
-        written = write_solve_outputs(out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale)
+        written = write_solve_outputs(
+            out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale,
+            trials=inputs.trials, fov=score.fov,
+        )
     return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, inputs.notes, written)
 
 
-def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str) -> tuple[Path, ...]:
-    """The results folder of ``solve`` and ``evaluate``, written as one set."""
+def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> dict:
+    """Camera name -> :class:`~camplace.explain.Explanation`: which markers each camera
+    of ``layout`` loses over ``trials`` and why (empty without trials)."""
+    if not trials:
+        return {}
+    from ..body import segments_for
+    from ..explain import explain
+
+    segments = [segments_for(t, lab.body) for t in trials]
+    target = layout.target if layout.target is not None else lab.aim_point()
+    return {
+        cam.name: explain(cam.position, list(trials), lab, segments=segments, target=target, fov_deg=fov)
+        for cam in layout.cameras
+    }
+
+
+def write_solve_outputs(
+    out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str, *, trials=(), fov=None
+) -> tuple[Path, ...]:
+    """The results folder of ``solve`` and ``evaluate``, written as one set.  With
+    ``trials``, the report lists the markers each camera loses most, with the cause."""
     from ..io.layout import save_layout
     from ..io.mapfile import save_map
     from ..optimise import build_candidates
@@ -128,7 +150,7 @@ def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, input
     layer_files = layer_picture_names(omap)
     for kind in layer_files:
         figs[f"layer:{kind}"] = png_bytes(plot_map(omap, cameras=layout.cameras, zones=lab.mounting.exclude, scale=scale, layer=kind))
-    html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title)
+    html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov))
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
         for kind, name in layer_files.items():

@@ -1,0 +1,79 @@
+"""``camplace explain``: which markers a camera at a given place loses, and why."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+from ..errors import ConfigError
+from ..model import Lab, Trial
+from ._inputs import load_inputs
+from .options import TrialSelection, _real
+
+
+def parse_point(text, flag: str = "--at"):
+    """``X,Y,Z`` [m] (or three numbers) -> (3,) tuple of float."""
+    parts = text.split(",") if isinstance(text, str) else list(text)
+    try:
+        values = tuple(float(v) for v in parts)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{flag}: {text!r} is not a point; expected X,Y,Z in metres, e.g. 4.0,-3.5,2.4") from None
+    if len(values) != 3 or not all(v == v and abs(v) != float("inf") for v in values):
+        raise ConfigError(f"{flag}: {text!r} is not a point; expected X,Y,Z in metres, e.g. 4.0,-3.5,2.4")
+    return values
+
+
+@dataclass(frozen=True)
+class ExplainResult:
+    """What :func:`run_explain` found: the lab, the trials, the
+    :class:`~camplace.explain.Explanation`, its plain-data ``summary``, ``elapsed`` [s]
+    and ``notes`` (the default lab; the body template of each trial)."""
+
+    lab: Lab
+    trials: tuple[Trial, ...]
+    explanation: object
+    summary: dict
+    elapsed: float
+    notes: tuple[str, ...] = ()
+
+
+def run_explain(
+    trials: Sequence,
+    *,
+    at,
+    lab=None,
+    select: TrialSelection = TrialSelection(),
+    fov: float | None = None,
+) -> ExplainResult:
+    """What ``camplace explain --at X,Y,Z`` does: per marker, the % of its frames a
+    camera at ``at`` [m] loses and by which cause (merged, hidden by a marker, outside
+    the view, the body, an obstacle), and the worst segments and obstacles.
+
+    ``at``: ``"X,Y,Z"`` or three numbers [m], inside the room; ``fov``: the camera's
+    field of view [degrees], aimed at the lab's target (None: every direction).
+    """
+    from ..body import segments_for
+    from ..explain import explain
+    from ..pipeline import body_notes
+
+    point = parse_point(at)
+    fov = _real(fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360)
+    if not trials:
+        raise ConfigError("explain: no trials given; expected C3D files")
+    inputs = load_inputs(trials, lab, select)
+    used = inputs.lab
+    import numpy as np
+
+    if not used.room.contains(np.array(point), tol=1e-9):
+        raise ConfigError(
+            f"--at: {list(point)} is outside the room {used.room.lo.tolist()} .. {used.room.hi.tolist()}; expected a point inside it"
+        )
+    t0 = time.perf_counter()
+    segments = [segments_for(t, used.body) for t in inputs.trials]
+    notes = list(inputs.notes)
+    for t, s in zip(inputs.trials, segments):
+        notes.extend(body_notes(t.name, s, used.body.template))
+    result = explain(point, list(inputs.trials), used, segments=segments, fov_deg=fov)
+    elapsed = time.perf_counter() - t0
+    return ExplainResult(used, inputs.trials, result, result.summary(), elapsed, tuple(notes))

@@ -1,0 +1,257 @@
+"""Which markers a camera at a given place loses, and why (the paper's second limitation:
+the map says how much a place loses, not what).
+
+For one camera position the exact visibility test (:func:`camplace.visibility.predict_states`)
+is run over every trial with the trial's body segments and the lab's obstacles; each lost
+sample (frame, marker) is put under its first cause, in the order of
+:data:`camplace.visibility.states.CAUSES` (merged, hidden by a marker, outside the view,
+hidden by the body, by an obstacle).  Which segment or obstacle is to blame is found by
+testing each occluder alone: the samples it hides by itself (a sample hidden by two
+segments counts for both).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from .errors import ConfigError
+from .model import Lab, Obstacle, Segments, Trial
+
+#: Causes of loss reported, as the visibility flags name them.
+CAUSE_WORDS = {
+    "merged": "merged with another marker",
+    "hidden": "hidden behind another marker",
+    "outside": "outside the field of view",
+    "body": "hidden by the body",
+    "obstacle": "hidden by an obstacle",
+}
+
+
+@dataclass(frozen=True)
+class MarkerLoss:
+    """One marker's losses for one camera.
+
+    ``frames``: frames where the marker is in the data; ``lost``: of those, the frames
+    the camera loses it; ``causes``: cause -> frames (each lost frame under its first
+    cause); ``occluders``: (name, frames it hides the marker by itself), worst first.
+    """
+
+    label: str
+    frames: int
+    lost: int
+    causes: dict
+    occluders: tuple = ()
+
+    @property
+    def lost_pct(self) -> float:
+        return 100.0 * self.lost / self.frames if self.frames else float("nan")
+
+    def cause_pct(self, cause: str) -> float:
+        return 100.0 * self.causes.get(cause, 0) / self.frames if self.frames else float("nan")
+
+    @property
+    def main_cause(self) -> str:
+        """The cause of most of its lost frames ('' when none is lost)."""
+        if not self.lost:
+            return ""
+        return max(self.causes, key=lambda c: self.causes[c])
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """What a camera at ``position`` loses over ``trials``.
+
+    ``markers`` worst first; ``occluders`` (name, kind 'segment' | 'obstacle', samples
+    hidden by it alone) worst first; ``causes`` cause -> lost samples over all markers.
+    """
+
+    position: np.ndarray
+    target: np.ndarray | None
+    fov_deg: float | None
+    trials: tuple[str, ...]
+    samples: int
+    markers: tuple[MarkerLoss, ...]
+    occluders: tuple[tuple[str, str, int], ...]
+    causes: dict
+    body: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def lost(self) -> int:
+        return sum(m.lost for m in self.markers)
+
+    def worst(self, n: int = 5) -> tuple[MarkerLoss, ...]:
+        """The ``n`` markers lost most (at least one frame lost)."""
+        return tuple(m for m in self.markers if m.lost)[:n]
+
+    def summary(self) -> dict:
+        """Plain data for ``--json``: percentages of each marker's frames."""
+
+        def pct(x):
+            return None if not math.isfinite(x) else round(x, 3)
+
+        return {
+            "position": [round(float(x), 4) for x in self.position],
+            "target": None if self.target is None else [round(float(x), 4) for x in self.target],
+            "fov_deg": self.fov_deg,
+            "trials": list(self.trials),
+            "body_templates": list(self.body),
+            "samples": self.samples,
+            "lost_samples": self.lost,
+            "lost_pct": pct(100.0 * self.lost / self.samples) if self.samples else None,
+            "causes": {c: int(n) for c, n in self.causes.items()},
+            "markers": [
+                {
+                    "label": m.label,
+                    "frames": m.frames,
+                    "lost_pct": pct(m.lost_pct),
+                    "by_cause_pct": {c: pct(m.cause_pct(c)) for c in m.causes if m.causes[c]},
+                    "worst_occluders": [{"name": n, "frames": int(k)} for n, k in m.occluders[:3]],
+                }
+                for m in self.markers
+            ],
+            "occluders": [{"name": n, "kind": k, "samples": int(c)} for n, k, c in self.occluders],
+        }
+
+
+def _one_segment(segs: Segments, s: int) -> Segments:
+    return Segments(
+        (segs.names[s],), segs.start[:, s : s + 1], segs.end[:, s : s + 1], segs.radius[s : s + 1], segs.defines[s : s + 1],
+        segs.template,
+    )
+
+
+def explain(
+    position,
+    trials: Trial | Sequence[Trial],
+    lab: Lab | None = None,
+    *,
+    segments: Sequence[Segments] | None = None,
+    obstacles: Sequence[Obstacle] | None = None,
+    target=None,
+    fov_deg: float | None = None,
+    margin_rad: float = 0.0,
+    lost: str = "both",
+) -> Explanation:
+    """Which markers a camera at ``position`` [m] loses in ``trials``, and why.
+
+    Parameters
+    ----------
+    position : (3,) array_like
+        The camera's centre [m].
+    trials : Trial or sequence of Trial
+    lab : Lab, optional
+        Its ``body`` gives each trial's segments (unless ``segments`` is given), its
+        ``obstacles`` the obstacles (unless ``obstacles`` is), its aim point the target.
+    segments : sequence of Segments, optional
+        One per trial (default :func:`camplace.body.segments_for` with ``lab.body``).
+    obstacles : sequence of Obstacle, optional
+    target : (3,) array_like, optional
+        Where the camera aims [m], for ``fov_deg``; default ``lab.aim_point()``.
+    fov_deg : float, optional
+        Full angle of its field of view [degrees]; None: every direction.
+    margin_rad, lost
+        As for :func:`camplace.visibility.predict_states`.
+    """
+    from .visibility import CAUSES, predict_states
+
+    if isinstance(trials, Trial):
+        trials = [trials]
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("explain: no trials given; expected C3D files")
+    p = np.asarray(position, dtype=float).reshape(3)
+    if not np.all(np.isfinite(p)):
+        raise ConfigError(f"--at: {p.tolist()} is not a point; expected three finite numbers [m]")
+    if segments is None:
+        from .body import segments_for
+
+        body = lab.body if lab is not None else None
+        segments = [segments_for(t, body) for t in trials]
+    segments = list(segments)
+    if len(segments) != len(trials):
+        raise ConfigError(f"segments: got {len(segments)} for {len(trials)} trials; expected one per trial")
+    obstacles = tuple(lab.obstacles if (obstacles is None and lab is not None) else (obstacles or ()))
+    aims = None
+    if fov_deg is not None:
+        if target is None:
+            if lab is None:
+                raise ConfigError("--fov: the camera needs a target to aim at (give --lab or a target)")
+            target = lab.aim_point()
+        target = np.asarray(target, dtype=float).reshape(3)
+        if np.linalg.norm(target - p) < 1e-9:
+            raise ConfigError("--at: the camera sits on its target; cannot aim it")
+        aims = (target - p)[None]
+    cams = p[None]
+    kw = dict(aims=aims, fov_deg=fov_deg, margin_rad=margin_rad, lost=lost)
+    causes = [c for c in CAUSES]
+
+    labels: list[str] = []
+    index: dict[str, int] = {}
+    frames, lost_n = [], []
+    by_cause: list[dict] = []
+    blame: list[dict] = []
+    occ_total: dict[tuple[str, str], int] = {}
+    n_samples = 0
+    for trial, segs in zip(trials, segments):
+        state = predict_states(cams, trial.positions, trial.radius, segments=segs, obstacles=obstacles, **kw)[0]  # (F, M)
+        present = np.all(np.isfinite(trial.positions), axis=2)
+        n_samples += int(present.sum())
+        remaining = present.copy()
+        cause_frames = {}
+        for c in causes:
+            hit = remaining & ((state & CAUSES[c]) != 0)
+            cause_frames[c] = hit.sum(axis=0)
+            remaining &= ~hit
+        lost_m = present & ((state & sum(CAUSES.values())) != 0)
+        # each occluder alone: the samples it hides by itself
+        alone = []
+        for s in range(segs.n_segments):
+            st = predict_states(cams, trial.positions, trial.radius, segments=_one_segment(segs, s), obstacles=(), **kw)[0]
+            alone.append((segs.names[s], "segment", present & ((st & CAUSES["body"]) != 0)))
+        for ob in obstacles:
+            st = predict_states(cams, trial.positions, trial.radius, segments=None, obstacles=(ob,), **kw)[0]
+            alone.append((ob.name, "obstacle", present & ((st & CAUSES["obstacle"]) != 0)))
+        for m, label in enumerate(trial.labels):
+            if label not in index:
+                index[label] = len(labels)
+                labels.append(label)
+                frames.append(0)
+                lost_n.append(0)
+                by_cause.append({c: 0 for c in causes})
+                blame.append({})
+            i = index[label]
+            frames[i] += int(present[:, m].sum())
+            lost_n[i] += int(lost_m[:, m].sum())
+            for c in causes:
+                by_cause[i][c] += int(cause_frames[c][m])
+            for name, _, hid in alone:
+                k = int(hid[:, m].sum())
+                if k:
+                    blame[i][name] = blame[i].get(name, 0) + k
+        for name, kind, hid in alone:
+            occ_total[(name, kind)] = occ_total.get((name, kind), 0) + int(hid.sum())
+    markers = [
+        MarkerLoss(label, frames[i], lost_n[i], by_cause[i], tuple(sorted(blame[i].items(), key=lambda kv: -kv[1])))
+        for i, label in enumerate(labels)
+    ]
+    markers.sort(key=lambda m: (-(m.lost_pct if m.frames else 0.0), m.label))
+    occluders = sorted(((n, k, c) for (n, k), c in occ_total.items() if c), key=lambda t: -t[2])
+    totals = {c: sum(m.causes[c] for m in markers) for c in causes}
+    return Explanation(
+        position=p,
+        target=None if target is None else np.asarray(target, dtype=float),
+        fov_deg=None if fov_deg is None else float(fov_deg),
+        trials=tuple(t.name for t in trials),
+        samples=n_samples,
+        markers=tuple(markers),
+        occluders=tuple(occluders),
+        causes=totals,
+        body=tuple(s.template for s in segments),
+    )
+
+
+__all__ = ["CAUSE_WORDS", "Explanation", "MarkerLoss", "explain"]

@@ -1,0 +1,127 @@
+"""``camplace explain``: which markers a camera at a place loses, and why."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from c3dfactory import write_c3d
+from camplace.cli import main
+from camplace.errors import ConfigError
+from camplace.model import Body, Box, Lab, Obstacle, SegmentSpec, Trial
+
+vis = pytest.importorskip("camplace.visibility")
+pytestmark = pytest.mark.skipif("body" not in vis.CAUSES, reason="visibility without body segments yet")
+
+N = 5
+
+
+def _positions():
+    """A at the origin, B and C the ends of a bar 1 m along +x (the segment 'bar');
+    B is missing in the last frame."""
+    pos = np.zeros((N, 3, 3))
+    pos[:, 0] = [0.0, 0.0, 1.0]
+    pos[:, 1] = [1.0, -0.5, 1.0]
+    pos[:, 2] = [1.0, 0.5, 1.0]
+    pos[-1, 1] = np.nan
+    return pos
+
+
+def _trial():
+    return Trial("walk", ("A", "B", "C"), _positions(), 100.0, np.arange(N), 0.007)
+
+
+LAB = Lab(
+    room=Box([-4.0, -4.0, 0.0], [4.0, 4.0, 3.0]),
+    body=Body(template="none", segments=(SegmentSpec("bar", ("B",), ("C",), 0.1),)),
+    obstacles=(Obstacle("crate", "box", [-2.0, -0.6, 0.0], [-1.5, 0.6, 2.0]),),
+)
+
+
+def _by_label(e):
+    return {m.label: m for m in e.markers}
+
+
+def test_the_body_hides_the_marker_behind_it_and_not_the_ones_that_place_it():
+    from camplace.explain import explain
+
+    e = explain([3.0, 0.0, 1.0], _trial(), LAB)
+    m = _by_label(e)
+    # the bar's shadow: A, behind it, is lost in every frame, B and C never (they place it)
+    assert m["A"].frames == N and m["A"].lost == N and m["A"].causes["body"] == N and m["A"].main_cause == "body"
+    assert m["A"].occluders == (("bar", N),)
+    assert m["B"].frames == N - 1 and m["B"].lost == 0 and m["C"].lost == 0
+    assert e.markers[0].label == "A" and e.worst(5) == (m["A"],)
+    assert e.occluders == (("bar", "segment", N),)
+    assert e.samples == 3 * N - 1 and e.lost == N
+
+
+def test_an_obstacle_hides_every_marker_behind_it():
+    from camplace.explain import explain
+
+    e = explain([-3.0, 0.0, 1.0], _trial(), LAB)
+    m = _by_label(e)
+    for label in "ABC":
+        assert m[label].lost == m[label].frames and m[label].causes["obstacle"] == m[label].frames
+        assert m[label].occluders[0][0] == "crate"
+    assert e.occluders[0] == ("crate", "obstacle", 3 * N - 1)
+    assert m["A"].lost_pct == 100.0
+
+
+def test_a_camera_to_the_side_loses_nothing_and_a_narrow_view_loses_what_it_cannot_frame():
+    from camplace.explain import explain
+
+    assert explain([0.5, 3.5, 1.0], _trial(), LAB).lost == 0
+    # aimed at C, a 10-degree view cannot frame A (about 8 degrees off axis is in, A is ~ 15 out)
+    e = explain([0.5, 3.5, 1.0], _trial(), LAB, target=[1.0, 0.5, 1.0], fov_deg=10.0)
+    m = _by_label(e)
+    assert m["A"].causes["outside"] == N and m["C"].lost == 0
+
+
+def _files(tmp_path):
+    trial = write_c3d(tmp_path / "walk.c3d", ["A", "B", "C"], _positions() * 1000.0)
+    lab = tmp_path / "lab.yaml"
+    lab.write_text(
+        "room: {x: [-4, 4], y: [-4, 4], z: [0, 3]}\n"
+        "body:\n  template: none\n  segments:\n    - {name: bar, from: [B], to: [C], radius: 0.1}\n"
+        "obstacles:\n  - name: crate\n    box: {x: [-2.0, -1.5], y: [-0.6, 0.6], z: [0.0, 2.0]}\n"
+    )
+    return trial, lab
+
+
+def test_explain_command_table_and_json(tmp_path, capsys):
+    trial, lab = _files(tmp_path)
+    assert main(["explain", "--at", "3,0,1", "--lab", str(lab), str(trial)]) == 0
+    out = capsys.readouterr().out
+    assert "camera at (3.00, 0.00, 1.00) m: loses 5 of 14 marker samples (35.7%)" in out
+    assert "hidden by the body 5" in out and "bar (100%)" in out and "segment bar: hides 5 samples by itself" in out
+    assert main(["explain", "--at", "3,0,1", "--lab", str(lab), str(trial), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    a = next(m for m in s["markers"] if m["label"] == "A")
+    assert a["lost_pct"] == 100.0 and a["by_cause_pct"] == {"body": 100.0} and a["worst_occluders"] == [{"name": "bar", "frames": 5}]
+    assert s["causes"]["body"] == 5 and s["lost_samples"] == 5 and s["samples"] == 14
+
+
+@pytest.mark.parametrize(
+    "at, message",
+    [
+        ("3,0", r"^camplace: error: --at: '3,0' is not a point; expected X,Y,Z in metres"),
+        ("a,b,c", r"^camplace: error: --at: 'a,b,c' is not a point"),
+        ("9,0,1", r"^camplace: error: --at: \[9.0, 0.0, 1.0\] is outside the room"),
+    ],
+)
+def test_explain_bad_positions_are_one_line_errors(tmp_path, capsys, at, message):
+    import re
+
+    trial, lab = _files(tmp_path)
+    assert main(["explain", "--at", at, "--lab", str(lab), str(trial)]) != 0
+    err = capsys.readouterr().err
+    assert re.match(message, err) and err.count("\n") == 1
+
+
+def test_run_explain_refuses_a_bad_fov():
+    from camplace.commands import run_explain
+
+    with pytest.raises(ConfigError, match=r"^--fov: 0 is not allowed"):
+        run_explain([_trial()], at=(3, 0, 1), lab=LAB, fov=0)
