@@ -434,6 +434,7 @@ def map_for(
     weights=None,
     normalise: bool | None = None,
     layers=None,
+    segments=None,
     progress: Progress | None = None,
     source: str = "the map",
 ) -> tuple[Lab, OcclusionMap]:
@@ -442,7 +443,8 @@ def map_for(
     A map made earlier is checked against ``lab`` (which it needs: a map holds no
     mounting rules) and made to count ``layers`` (None: every layer it holds); trials
     are mapped, on ``lab`` or on :func:`default_lab` around them, counting ``layers``
-    (None: all three).  ``source`` names the map in errors.
+    (None: all three), with the body ``segments`` of each trial if given.  ``source``
+    names the map in errors.
     """
     if isinstance(map_or_trials, OcclusionMap):
         if lab is None:
@@ -451,7 +453,7 @@ def map_for(
         return lab, map_or_trials.with_layers(layers, "--layers" if source == "the map" else f"--layers ({source})")
     trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
     lab = lab if lab is not None else default_lab(trials)
-    return lab, occlusion_map(trials, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
+    return lab, occlusion_map(trials, lab, weights=weights, normalise=normalise, layers=layers, segments=segments, progress=progress)
 
 
 def check_map_matches(omap: OcclusionMap, lab: Lab, source: str = "the map") -> None:
