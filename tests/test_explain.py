@@ -48,13 +48,14 @@ def test_the_body_hides_the_marker_behind_it_and_not_the_ones_that_place_it():
 
     e = explain([3.0, 0.0, 1.0], _trial(), LAB)
     m = _by_label(e)
-    # the bar's shadow: A, behind it, is lost in every frame, B and C never (they place it)
-    assert m["A"].frames == N and m["A"].lost == N and m["A"].causes["body"] == N and m["A"].main_cause == "body"
-    assert m["A"].occluders == (("bar", N),)
+    # the bar's shadow: A, behind it, is lost in every frame the bar exists (not the last,
+    # where B is missing), B and C never (they place it)
+    assert m["A"].frames == N and m["A"].lost == N - 1 and m["A"].causes["body"] == N - 1 and m["A"].main_cause == "body"
+    assert m["A"].occluders == (("bar", N - 1),)
     assert m["B"].frames == N - 1 and m["B"].lost == 0 and m["C"].lost == 0
     assert e.markers[0].label == "A" and e.worst(5) == (m["A"],)
-    assert e.occluders == (("bar", "segment", N),)
-    assert e.samples == 3 * N - 1 and e.lost == N
+    assert e.occluders == (("bar", "segment", N - 1),)
+    assert e.samples == 3 * N - 1 and e.lost == N - 1
 
 
 def test_an_obstacle_hides_every_marker_behind_it():
@@ -94,13 +95,13 @@ def test_explain_command_table_and_json(tmp_path, capsys):
     trial, lab = _files(tmp_path)
     assert main(["explain", "--at", "3,0,1", "--lab", str(lab), str(trial)]) == 0
     out = capsys.readouterr().out
-    assert "camera at (3.00, 0.00, 1.00) m: loses 5 of 14 marker samples (35.7%)" in out
-    assert "hidden by the body 5" in out and "bar (100%)" in out and "segment bar: hides 5 samples by itself" in out
+    assert "camera at (3.00, 0.00, 1.00) m: loses 4 of 14 marker samples (28.6%)" in out
+    assert "hidden by the body 4" in out and "bar (80%)" in out and "segment bar: hides 4 samples by itself" in out
     assert main(["explain", "--at", "3,0,1", "--lab", str(lab), str(trial), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     a = next(m for m in s["markers"] if m["label"] == "A")
-    assert a["lost_pct"] == 100.0 and a["by_cause_pct"] == {"body": 100.0} and a["worst_occluders"] == [{"name": "bar", "frames": 5}]
-    assert s["causes"]["body"] == 5 and s["lost_samples"] == 5 and s["samples"] == 14
+    assert a["lost_pct"] == 80.0 and a["by_cause_pct"] == {"body": 80.0} and a["worst_occluders"] == [{"name": "bar", "frames": 4}]
+    assert s["causes"]["body"] == 4 and s["lost_samples"] == 4 and s["samples"] == 14
 
 
 @pytest.mark.parametrize(
@@ -125,3 +126,44 @@ def test_run_explain_refuses_a_bad_fov():
 
     with pytest.raises(ConfigError, match=r"^--fov: 0 is not allowed"):
         run_explain([_trial()], at=(3, 0, 1), lab=LAB, fov=0)
+
+
+def test_the_solve_report_lists_the_markers_each_camera_loses(tmp_path):
+    from camplace.commands import MapOptions, ScoreOptions, SolveOptions, run_solve
+    from camplace.model import Mounting
+
+    lab = replace(LAB, mounting=Mounting(height=(0.5, 2.5), spacing=0.5))
+    r = run_solve(
+        [_trial()], request=SolveOptions(cameras=2, alternatives=0), lab=lab, mapping=MapOptions(layers="merges"),
+        score=ScoreOptions(min_separation=0), out=tmp_path / "res",
+    )
+    html = (tmp_path / "res" / "report.html").read_text()
+    assert "Which markers each camera loses" in html and "layers <b>merges</b>" in html
+    from camplace.commands.solve import camera_losses
+
+    losses = camera_losses(r.layout, [_trial()], lab)
+    assert set(losses) == {c.name for c in r.layout.cameras}
+    for name, e in losses.items():
+        for m in e.worst(5):  # every marker a camera loses is in its rows, with its main cause
+            assert f"<td>{m.label}</td>" in html
+    # without trials (a map file) the report says what it needs
+    from camplace.report import solve_report
+
+    assert "Give the trials" in solve_report(r.omap, lab, r.layout, figures={}, inputs={})
+
+
+def test_fov_with_a_map_file_needs_the_trials(tmp_path):
+    from camplace.commands import MapOptions, ScoreOptions, SolveOptions, run_map, run_solve
+
+    lab = replace(LAB, body=Body(template="none"), obstacles=())
+    run_map([_trial()], lab=lab, mapping=MapOptions(layers="merges"), out=tmp_path / "maps")
+    with pytest.raises(ConfigError, match=r"^--fov: needs the trials \(a map file holds no marker positions\)"):
+        run_solve(
+            (), request=SolveOptions(cameras=1, alternatives=0), lab=lab, map_file=tmp_path / "maps" / "occlusion.npz",
+            score=ScoreOptions(fov=60),
+        )
+    r = run_solve(
+        [_trial()], request=SolveOptions(cameras=1, alternatives=0), lab=lab, map_file=tmp_path / "maps" / "occlusion.npz",
+        score=ScoreOptions(fov=60),
+    )
+    assert r.layout.solver["fov_deg"] == 60.0 and r.layout.solver["layers"] == ["merges"]
