@@ -221,3 +221,20 @@ def test_obstacles_layer(monkeypatch):
     for a, b, w in zip(omap, chunked, want):
         np.testing.assert_array_equal(a.counts, w)
         np.testing.assert_array_equal(b.counts, w)
+
+
+def test_the_map_picture_gets_a_panel_per_busy_layer():
+    from camplace.plots import busy_layers, plot_map
+
+    omap = _layered_map()
+    assert busy_layers(omap) == LAYERS
+    fig = plot_map(omap)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert sum("layer alone" in t for t in titles) == 3
+    assert any(t.startswith("body layer alone (own scale, max ") for t in titles)
+    # one layer holding events: no panels, the total is that layer
+    merges = occlusion_map(_trial(), LAB)
+    assert busy_layers(merges) == ()
+    assert not any("layer alone" in ax.get_title() for ax in plot_map(merges).axes)
+    alone = plot_map(omap, layer="body")
+    assert alone._suptitle.get_text().startswith("Occlusion map, body layer")

@@ -357,10 +357,10 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
             f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
             f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
-    from .commands._outputs import layer_picture_names
+    from .plots import busy_layers
 
-    pictures = list(layer_picture_names(omap).values())
-    extra = f" (+ {', '.join(pictures)})" if pictures else ""
+    panels = busy_layers(omap)
+    extra = f" (the total, and {', '.join(panels)} alone below it)" if panels else ""
     say(f"layers counted: {', '.join(omap.layers)}" + (f"; body template {', '.join(sorted(set(b for b in omap.body if b)))}" if any(omap.body) else ""))
     say(f"wrote {out / 'map.png'}{extra} and {out / 'occlusion.npz'}")
 

@@ -315,7 +315,9 @@ def plot_map(
     """Draw the occlusion map of the room (and of the capture volume, when mapped).
 
     The total of the layers the map counts (:attr:`OcclusionMap.layers`), or one layer
-    alone (``layer=``) on its own gray scale.
+    alone (``layer=``) on its own gray scale.  When two or more counted layers hold
+    events, a row of small panels below the total shows each of them alone, each on its
+    own gray scale (:func:`busy_layers`).
 
     Parameters
     ----------
@@ -356,8 +358,25 @@ def plot_map(
     boxes = [omap.room] + ([omap.volume] if has_volume else [])
     ratios = [(lim[3] - lim[2]) / (lim[1] - lim[0]) for lim in (_canvas_limits(b, omap.up) for b in boxes)]
     width = 13.0
-    fig = Figure(figsize=(width, 1.2 + width * 0.85 * sum(ratios)), layout="constrained")
-    axes = fig.subplots(len(boxes), 1, squeeze=False, height_ratios=ratios)[:, 0]
+    panels = busy_layers(omap) if layer is None else ()
+    row = ratios[0] / max(1, len(panels)) if panels else 0.0
+    fig = Figure(figsize=(width, 1.2 + width * 0.85 * (sum(ratios) + row * 1.15)), layout="constrained")
+    if panels:
+        grid = fig.add_gridspec(len(boxes) + 1, 1, height_ratios=ratios + [row * 1.15])
+        axes = np.array([fig.add_subplot(grid[i, 0]) for i in range(len(boxes))])
+        small = grid[len(boxes), 0].subgridspec(1, len(panels))
+        for j, kind in enumerate(panels):
+            ax = fig.add_subplot(small[0, j])
+            alone = omap.with_layers((kind,), "layer")
+            top = float(_scaled(np.array(alone.max_occlusion), scale)) or 1.0
+            _draw_box_map(ax, alone, alone.room, "", top, scale, cameras, kinds)
+            ax.set_title(f"{kind} layer alone (own scale, max {alone.max_occlusion:.4g})", fontsize=8)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if ax.get_legend() is not None:
+                ax.get_legend().remove()
+    else:
+        axes = fig.subplots(len(boxes), 1, squeeze=False, height_ratios=ratios)[:, 0]
     def overlay(ax, box, up):
         if candidates is not None:
             draw_candidates(ax, candidates[0], candidates[1], box, up)
@@ -391,6 +410,13 @@ def plot_map(
     if path is not None:
         _save(fig, path, dpi)
     return fig
+
+
+def busy_layers(omap: OcclusionMap) -> tuple[str, ...]:
+    """The counted layers that hold any event, when two or more do (each then gets its
+    own panel in :func:`plot_map`); () otherwise (the total is that one layer)."""
+    busy = tuple(k for k in omap.layers if any(np.any(s.layers[k]) for s in omap.surfaces.values()))
+    return busy if len(busy) > 1 else ()
 
 
 def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: int = 150):

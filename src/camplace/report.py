@@ -141,8 +141,7 @@ def solve_report(
     ``losses``: camera name -> :class:`~camplace.explain.Explanation` (the markers it
     loses, by cause); the report lists each camera's ``top`` markers lost most.
 
-    ``figures``: ``map``, ``plan`` and ``layer:KIND`` for each counted layer drawn alone
-    (PNG bytes); missing ones are left out.
+    ``figures``: ``map`` and ``plan`` (PNG bytes); missing ones are left out.
     ``inputs``: what the run was given (shown as a table).
     """
     n_new = sum(not c.kept for c in layout.cameras)
@@ -159,7 +158,6 @@ def solve_report(
         figures=figures,
         losses=_loss_rows(layout, losses, top),
         layers=omap.layers,
-        layer_figures=[(k, figures[f"layer:{k}"]) for k in omap.layers if f"layer:{k}" in figures],
         notes=omap.notes,
         trials=omap.trials,
         inputs=inputs,

@@ -18,18 +18,6 @@ OWNED_NAMES = (
 LAB_DEFAULT = "lab-default.yaml"
 
 
-def layer_picture_names(omap) -> dict[str, str]:
-    """Layer -> file name of its own picture (``map-merges.png``, ``map-body.png``,
-    ``map-obstacles.png``), written beside ``map.png`` (the total) for each counted layer
-    that holds any event, when two or more do (with one, ``map.png`` is that layer)."""
-    import numpy as np
-
-    busy = [k for k in omap.layers if any(np.any(s.layers[k]) for s in omap.surfaces.values())]
-    if len(busy) < 2:
-        return {}
-    return {k: f"map-{k}.png" for k in busy}
-
-
 def body_words(omap) -> str:
     """The body templates of a map's trials, as a report's inputs table says them."""
     if "body" not in omap.layers:

@@ -9,11 +9,11 @@ from typing import Sequence
 
 from ..model import Lab, OcclusionMap, Trial
 from ._inputs import load_inputs
-from ._outputs import LAB_DEFAULT, lab_default_text, layer_picture_names, results
+from ._outputs import LAB_DEFAULT, lab_default_text, results
 from .options import MapOptions, TrialSelection
 
-#: What ``run_map`` writes into ``out`` (and ``map-LAYER.png``, one picture per counted
-#: layer, when it counts more than one: :func:`~camplace.commands._outputs.layer_picture_names`).
+#: What ``run_map`` writes into ``out``; ``map.png`` shows the total and, when two or
+#: more layers hold events, each layer alone in a row of small panels below it.
 OUTPUTS = ("occlusion.npz", "map.png", LAB_DEFAULT)
 
 
@@ -81,8 +81,6 @@ def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Pa
     with results(out) as s:
         save_map(omap, s.path("occlusion.npz"))
         plot_map(omap, s.path("map.png"), scale=scale)
-        for kind, name in layer_picture_names(omap).items():
-            plot_map(omap, s.path(name), scale=scale, layer=kind)
         if lab.is_default:
             s.write_text(LAB_DEFAULT, lab_default_text(lab))
     return tuple(s.final(n) for n in s.names)

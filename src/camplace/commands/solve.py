@@ -10,7 +10,7 @@ from typing import Sequence
 from .. import __version__
 from ..model import Lab, Layout, OcclusionMap, Trial
 from ._inputs import map_inputs, view_cost
-from ._outputs import LAB_DEFAULT, body_words, lab_default_text, layer_picture_names, results
+from ._outputs import LAB_DEFAULT, body_words, lab_default_text, results
 from .options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
@@ -147,14 +147,9 @@ def write_solve_outputs(
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
-    layer_files = layer_picture_names(omap)
-    for kind in layer_files:
-        figs[f"layer:{kind}"] = png_bytes(plot_map(omap, cameras=layout.cameras, zones=lab.mounting.exclude, scale=scale, layer=kind))
     html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov))
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
-        for kind, name in layer_files.items():
-            s.write_bytes(name, figs[f"layer:{kind}"])
         s.write_bytes("plan.png", figs["plan"])
         save_map(omap, s.path("occlusion.npz"))
         save_layout(layout, s.path("layout.yaml"), lab, inputs)
