@@ -238,3 +238,28 @@ def test_the_map_picture_gets_a_panel_per_busy_layer():
     assert not any("layer alone" in ax.get_title() for ax in plot_map(merges).axes)
     alone = plot_map(omap, layer="body")
     assert alone._suptitle.get_text().startswith("Occlusion map, body layer")
+
+
+def test_layers_on_the_command_line(tmp_path, capsys):
+    from c3dfactory import write_c3d
+    from camplace.cli import main
+
+    trial = _trial()
+    path = write_c3d(tmp_path / "walk.c3d", list(trial.labels), trial.positions * 1000.0)
+    out = tmp_path / "maps"
+    assert main(["map", "--layers", "merges", str(path), "--out", str(out)]) == 0
+    assert "layers counted: merges" in capsys.readouterr().out
+    omap = load_map(out / "occlusion.npz")
+    assert omap.layers == omap.held_layers == ("merges",)
+    # a bad name: one line, exit 2, nothing written
+    assert main(["map", "--layers", "merges,bodies", str(path), "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err
+    assert err == "camplace: error: --layers: 'bodies' is not a layer; expected some of merges, body, obstacles (comma-separated)\n"
+    assert not (tmp_path / "bad").exists()
+    # solve --map with a layer the file lacks
+    lab = tmp_path / "lab.yaml"
+    lab.write_text((out / "lab-default.yaml").read_text())
+    code = main(["solve", "-k", "1", "--lab", str(lab), "--map", str(out / "occlusion.npz"), "--layers", "body", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("camplace: error: --layers (") and "has no 'body' layer (it holds merges)" in err
+    assert err.count("\n") == 1
