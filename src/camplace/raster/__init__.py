@@ -8,6 +8,10 @@ inputs; a plain-NumPy implementation of the same scanline method, used as a benc
 baseline, lives in :mod:`camplace.raster._numpy`.  The numba flags come from the one
 decorator module, :mod:`camplace._jit`, shared with :mod:`camplace.visibility`.
 
+The body and obstacle layers, :func:`count_segment_shadows` and
+:func:`count_obstacle_shadows`, count the shadows of body segments and obstacles the same
+way (:mod:`camplace.raster.shadows`, kernel :mod:`camplace.raster._shadow_kernel`).
+
 Exactness
 ---------
 A cell counts a cone when, with ``w = P - A`` and ``d = w . a``, ``d >= 0`` and
@@ -29,5 +33,6 @@ repeats the measurement.
 from __future__ import annotations
 
 from camplace.raster.count import count_cones
+from camplace.raster.shadows import count_obstacle_shadows, count_segment_shadows, samples_inside
 
-__all__ = ["count_cones"]
+__all__ = ["count_cones", "count_obstacle_shadows", "count_segment_shadows", "samples_inside"]

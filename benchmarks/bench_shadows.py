@@ -1,0 +1,165 @@
+"""Benchmark the body layer against the merges layer on a real gait trial, in one run.
+
+    python benchmarks/bench_shadows.py [--runs 5] [--trial PATH] [--obstacles]
+
+The room, cell size and trial are those of ``benchmarks/bench_map.py`` (10 x 8 x 3 m,
+1 cm cells, ``Gait - CGM2 1.c3d``: 49 markers, 344 frames).  The merges layer is
+``count_cones`` on the trial's cones (``camplace.cones.make_cones``); the body layer is
+``count_segment_shadows`` on the trial's segments: ``camplace.body.segments_for`` with the
+lab's default body when that package imports, else the local CGM2 segment list below.
+Both are timed warm over ``--runs`` alternating calls (median, wall time); the ratio
+body / merges is the figure of issue 8 part 5 (target: <= 1).  ``--obstacles`` also
+times two obstacles (a box of stairs and a pillar) beside the walk.
+
+Local segment list (used only when ``camplace.body`` is absent): each end the mean of
+the markers listed, radius [m] a round adult value (trunk and pelvis from torso depth,
+limbs from mid-segment girths):
+
+    pelvis      LASI LPSI      -> RASI RPSI        0.10
+    trunk       LASI RASI LPSI RPSI -> C7 CLAV     0.14
+    head        LFHD RFHD      -> LBHD RBHD        0.09
+    L/R thigh   xASI xPSI      -> xKNE             0.07
+    L/R shank   xKNE           -> xANK             0.05
+    L/R foot    xHEE           -> xTOE             0.04
+    L/R upper arm xSHO         -> xELB             0.045
+    L/R forearm xELB           -> xWRA xWRB        0.035
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent
+sys.path.insert(0, str(REPO))
+from bench_map import CELL, DEFAULT_TRIAL, room_around  # noqa: E402
+
+LOCAL_SEGMENTS = [
+    ("pelvis", ["LASI", "LPSI"], ["RASI", "RPSI"], 0.10),
+    ("trunk", ["LASI", "RASI", "LPSI", "RPSI"], ["C7", "CLAV"], 0.14),
+    ("head", ["LFHD", "RFHD"], ["LBHD", "RBHD"], 0.09),
+] + [
+    (f"{name} {part}", [f"{side}{m}" for m in a], [f"{side}{m}" for m in b], r)
+    for side, name in (("L", "left"), ("R", "right"))
+    for part, a, b, r in (
+        ("thigh", ["ASI", "PSI"], ["KNE"], 0.07),
+        ("shank", ["KNE"], ["ANK"], 0.05),
+        ("foot", ["HEE"], ["TOE"], 0.04),
+        ("upper arm", ["SHO"], ["ELB"], 0.045),
+        ("forearm", ["ELB"], ["WRA", "WRB"], 0.035),
+    )
+]
+
+
+def local_segments(trial):
+    """Segments of the local list whose markers the trial has (ends: marker means)."""
+    from camplace.model import Segments
+
+    index = {name: k for k, name in enumerate(trial.labels)}
+    names, starts, ends, radii, defines = [], [], [], [], []
+    for name, a, b, r in LOCAL_SEGMENTS:
+        if not all(m in index for m in a + b):
+            continue
+        names.append(name)
+        starts.append(np.mean(trial.positions[:, [index[m] for m in a]], axis=1))
+        ends.append(np.mean(trial.positions[:, [index[m] for m in b]], axis=1))
+        radii.append(r)
+        row = np.zeros(len(trial.labels), bool)
+        row[[index[m] for m in a + b]] = True
+        defines.append(row)
+    return Segments(tuple(names), np.stack(starts, 1), np.stack(ends, 1), np.array(radii), np.array(defines),
+                    template="bench local CGM2")
+
+
+def build_segments(trial):
+    try:
+        from camplace.body import segments_for
+        from camplace.model import Body
+    except ImportError:
+        return local_segments(trial), "local CGM2 list (camplace.body absent)"
+    return segments_for(trial, Body()), "camplace.body.segments_for(trial, Body())"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL)
+    parser.add_argument("--obstacles", action="store_true")
+    args = parser.parse_args(argv)
+
+    import numba
+
+    from camplace.cones import make_cones
+    from camplace.io.c3d import load_trial
+    from camplace.model import Obstacle
+    from camplace.raster import count_cones, count_obstacle_shadows, count_segment_shadows
+    from camplace.raster.count import _pack_surfaces
+    from camplace.raster.shadows import _count_flat, segment_shadows
+
+    print(f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}, "
+          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    trial = load_trial(args.trial)
+    positions = np.asarray(trial.positions)
+    radius = np.broadcast_to(np.asarray(trial.radius, float), positions.shape[1:2])
+    t = time.perf_counter()
+    cones = make_cones(trial, warn=False)
+    cones_s = time.perf_counter() - t
+    segments, how = build_segments(trial)
+    surfaces = room_around(positions).surfaces(CELL)
+    n_cells = sum(s.shape[0] * s.shape[1] for s in surfaces)
+    kinds, prm = segment_shadows(np.asarray(positions, float), np.asarray(radius, float), segments)
+    print(f"trial {args.trial.name}: {positions.shape[0]} frames, {positions.shape[1]} markers; "
+          f"{n_cells:,} cells of {CELL} m")
+    print(f"merges: {len(cones):,} cones (make_cones {cones_s:.2f} s)")
+    print(f"body: {segments.n_segments} segments from {how}: {', '.join(segments.names)}; "
+          f"{len(kinds):,} shadows")
+
+    layers = {
+        "merges": lambda: count_cones(cones, surfaces),
+        "body": lambda: count_segment_shadows(positions, radius, segments, surfaces),
+    }
+    if args.obstacles:
+        lo = np.nanmin(positions, axis=(0, 1))
+        hi = np.nanmax(positions, axis=(0, 1))
+        mid = (lo + hi) / 2
+        obstacles = [
+            Obstacle("stairs", "box", lo=(mid[0] - 0.6, hi[1] + 0.3, 0.0), hi=(mid[0] + 0.6, hi[1] + 1.0, 0.7)),
+            Obstacle("pillar", "cylinder", lo=(mid[0] - 0.2, lo[1] - 1.0, 0.0), hi=(mid[0] + 0.2, lo[1] - 0.6, 3.0),
+                     radius=0.2, axis=2),
+        ]
+        layers["obstacles"] = lambda: count_obstacle_shadows(positions, radius, obstacles, surfaces)
+    first = {}
+    for name, run in layers.items():
+        t = time.perf_counter()
+        first[name] = run()
+        print(f"first call {name}: {time.perf_counter() - t:.2f} s (includes compile or cache load)")
+    times = {name: [] for name in layers}
+    for _ in range(args.runs):
+        for name, run in layers.items():
+            t = time.perf_counter()
+            again = run()
+            times[name].append(time.perf_counter() - t)
+            assert all(np.array_equal(a, b) for a, b in zip(first[name], again))
+    med = {name: statistics.median(v) for name, v in times.items()}
+    for name, v in times.items():
+        total = sum(int(c.sum()) for c in first[name])
+        print(f"{name:10s} median {med[name]:.3f} s, min {min(v):.3f} s over {args.runs} runs; "
+              f"total count {total:,}")
+    _, visited = _count_flat(kinds, prm, _pack_surfaces(surfaces))
+    print(f"body: rows visited per shadow {visited / max(len(kinds), 1):.1f} (over all surfaces)")
+    ratio = med["body"] / med["merges"]
+    print(f"ratio body / merges: {ratio:.2f}  ({'PASS' if ratio <= 1.0 else 'MISS'}: target <= 1)")
+    if "obstacles" in med:
+        print(f"ratio obstacles / merges: {med['obstacles'] / med['merges']:.2f}")
+    print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

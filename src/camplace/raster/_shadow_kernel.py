@@ -1,0 +1,687 @@
+"""Numba kernel rasterising the shadows of body segments and obstacles (arrays and scalars
+only).
+
+A *shadow* is what one occluder hides of one marker centre ``M`` in one frame: the set of
+camera positions ``P`` whose straight segment from ``M`` meets the occluder's open
+interior.  Three kinds, one row of ``prm`` each:
+
+- ``CAPSULE``: ``prm = (M, A, B, rho)``; P is shadowed when the segment M-P passes closer
+  than ``rho`` to the axis segment A-B (:func:`_capsule_hit`);
+- ``BOX``: ``prm = (M, lo, hi)``; the open axis-aligned box (:func:`_box_hit`, slabs);
+- ``CYLINDER``: ``prm = (M, lo, hi, radius, axis)``; the open cylinder whose axis is
+  parallel to coordinate ``axis`` through the centre of ``lo .. hi``
+  (:func:`_cylinder_hit`).
+
+Each shadow is convex: if segments M-P1 and M-P2 meet a convex set C at Q1 and Q2, every
+point of segment P1-P2 is reached from M through a point of the segment Q1-Q2.  So its
+section by a surface plane meets every row of cells in one run of columns, and the
+scanline method of :mod:`camplace.raster._kernel` applies.  Per shadow and surface:
+
+1. a range of rows that holds the section (:func:`_capsule_rows`, or the cone around the
+   obstacle's bounding sphere);
+2. per row, an interval of the row line that holds the section's chord and is close to
+   it (:func:`_capsule_interval`, :func:`_polygon_interval`);
+3. both ends of the run settled with the exact predicate on the cell centres
+   (:func:`_settle`): grow while the outer neighbour is shadowed, shrink while the end is
+   not.  The counts are therefore those of the predicate on every centre wherever the
+   float predicate is itself convex along the row (everywhere except at ties).
+
+The capsule's interval is that of the cone from M over the capsule, which is the convex
+hull of the cones over its two end balls; seen on a plane, the hull of two convex sets is
+the two sets and the quadrilateral between their common tangent points, here the
+polyhedral cone spanned by the four rays from M to the points where the capsule touches
+its two tangent planes through M.  That cone holds the shadow, and differs from it only
+between M and the capsule (a plane cutting the capsule or passing between it and M), where
+the shrinking step removes the columns in front of the capsule.  An obstacle's interval
+is exact: in the coordinates (tau, b) of the point M + tau (P0 - M) + b u of the segment
+from M to the row's point P0 + s u, the obstacle is a polygon (a cylinder's disc is
+replaced by a circumscribed 16-gon, a superset the settling trims), and the chord is the
+range of s = b / tau over its vertices.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
+from camplace.raster._kernel import _line_interval, _row_range, _to_columns
+
+CAPSULE = 0
+BOX = 1
+CYLINDER = 2
+
+#: Sides of the polygon circumscribing a cylinder's disc in the row interval.
+N_SIDES = 16
+
+# Slack [cells] around the rectangle when clipping the polygons of the row ranges and row
+# intervals: they only have to hold the true ones.
+_SLACK = 1.0
+
+# Largest polygon the clipper sees: 4 corners plus one vertex per half-plane.
+_MAX_VERTS = 4 + 2 + 2 * 3 + N_SIDES + 4
+
+
+@ngjit_inline
+def _capsule_hit(px, py, pz, prm):
+    """Whether the segment from M to P passes closer than rho to the segment A-B.
+
+    Closest points of two segments (clamped minimiser of |M + s d1 - A - t d2|^2, as in
+    Ericson, *Real-Time Collision Detection* 5.1.9), then the squared distance < rho^2.
+    """
+    mx = prm[0]
+    my = prm[1]
+    mz = prm[2]
+    ax = prm[3]
+    ay = prm[4]
+    az = prm[5]
+    d1x = px - mx
+    d1y = py - my
+    d1z = pz - mz
+    d2x = prm[6] - ax
+    d2y = prm[7] - ay
+    d2z = prm[8] - az
+    rx = mx - ax
+    ry = my - ay
+    rz = mz - az
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    s = 0.0
+    t = 0.0
+    if a == 0.0:
+        if e > 0.0:
+            t = min(max(f / e, 0.0), 1.0)
+    else:
+        c = d1x * rx + d1y * ry + d1z * rz
+        if e == 0.0:
+            s = min(max(-c / a, 0.0), 1.0)
+        else:
+            b = d1x * d2x + d1y * d2y + d1z * d2z
+            denom = a * e - b * b
+            if denom > 0.0:
+                s = min(max((b * f - c * e) / denom, 0.0), 1.0)
+            t = (b * s + f) / e
+            if t < 0.0:
+                t = 0.0
+                s = min(max(-c / a, 0.0), 1.0)
+            elif t > 1.0:
+                t = 1.0
+                s = min(max((b - c) / a, 0.0), 1.0)
+    gx = rx + d1x * s - d2x * t
+    gy = ry + d1y * s - d2y * t
+    gz = rz + d1z * s - d2z * t
+    rho = prm[9]
+    return gx * gx + gy * gy + gz * gz < rho * rho
+
+
+@ngjit_inline
+def _box_hit(px, py, pz, prm):
+    """Whether the segment from M to P meets the open box lo..hi (slab test)."""
+    t_in = -np.inf
+    t_out = np.inf
+    for k in range(3):
+        m = prm[k]
+        d = (px, py, pz)[k] - m
+        lo = prm[3 + k]
+        hi = prm[6 + k]
+        if d == 0.0:
+            if not (lo < m and m < hi):
+                return False
+        else:
+            t0 = (lo - m) / d
+            t1 = (hi - m) / d
+            if t0 > t1:
+                t0, t1 = t1, t0
+            t_in = max(t_in, t0)
+            t_out = min(t_out, t1)
+    return max(t_in, 0.0) < min(t_out, 1.0)
+
+
+@ngjit_inline
+def _cylinder_hit(px, py, pz, prm):
+    """Whether the segment from M to P meets the open cylinder: the axial slab gives an
+    open interval of the segment's parameter, the disc the open interval between the
+    roots of the radial quadratic; they must overlap inside [0, 1]."""
+    axis = int(prm[10])
+    radius = prm[9]
+    t_in = 0.0
+    t_out = 1.0
+    qa = 0.0
+    qb = 0.0
+    qc = -radius * radius
+    for k in range(3):
+        m = prm[k]
+        d = (px, py, pz)[k] - m
+        lo = prm[3 + k]
+        hi = prm[6 + k]
+        if k == axis:
+            if d == 0.0:
+                if not (lo < m and m < hi):
+                    return False
+            else:
+                t0 = (lo - m) / d
+                t1 = (hi - m) / d
+                if t0 > t1:
+                    t0, t1 = t1, t0
+                t_in = max(t_in, t0)
+                t_out = min(t_out, t1)
+        else:
+            off = m - 0.5 * (lo + hi)
+            qa += d * d
+            qb += off * d
+            qc += off * off
+    if qa == 0.0:
+        return qc < 0.0 and t_in < t_out
+    disc = qb * qb - qa * qc
+    if not disc > 0.0:
+        return False
+    r = math.sqrt(disc)
+    t_in = max(t_in, (-qb - r) / qa)
+    t_out = min(t_out, (-qb + r) / qa)
+    return t_in < t_out
+
+
+@ngjit_inline
+def _hit(kind, prm, cp, col, yvx, yvy, yvz):
+    """The predicate of a shadow at the centre of cell ``col`` of a row (``cp[col]`` +
+    ``yv``, summed in the order of ``Surface.cell_centres``)."""
+    px = cp[col, 0] + yvx
+    py = cp[col, 1] + yvy
+    pz = cp[col, 2] + yvz
+    if kind == CAPSULE:
+        return _capsule_hit(px, py, pz, prm)
+    if kind == BOX:
+        return _box_hit(px, py, pz, prm)
+    return _cylinder_hit(px, py, pz, prm)
+
+
+@ngjit_inline
+def _settle(lo, hi, kind, prm, cp, cols, yvx, yvy, yvz):
+    """Make the run (lo, hi) of a row agree with the predicate: grow while the outer
+    neighbour is shadowed, shrink while an end is not.  The usual case, both ends right,
+    costs four tests."""
+    if lo > hi:
+        return lo, hi
+    in_lo = _hit(kind, prm, cp, lo, yvx, yvy, yvz)
+    in_hi = _hit(kind, prm, cp, hi, yvx, yvy, yvz)
+    out_lo = lo == 0 or not _hit(kind, prm, cp, lo - 1, yvx, yvy, yvz)
+    out_hi = hi == cols - 1 or not _hit(kind, prm, cp, hi + 1, yvx, yvy, yvz)
+    if in_lo and in_hi and out_lo and out_hi:
+        return lo, hi
+    if in_lo:
+        while lo > 0 and _hit(kind, prm, cp, lo - 1, yvx, yvy, yvz):
+            lo -= 1
+    else:
+        lo += 1
+        while lo <= hi and not _hit(kind, prm, cp, lo, yvx, yvy, yvz):
+            lo += 1
+        if lo > hi:
+            return lo, hi
+    if _hit(kind, prm, cp, hi, yvx, yvy, yvz):
+        while hi < cols - 1 and _hit(kind, prm, cp, hi + 1, yvx, yvy, yvz):
+            hi += 1
+    else:
+        hi -= 1
+        while hi > lo and not _hit(kind, prm, cp, hi, yvx, yvy, yvz):
+            hi -= 1
+    return lo, hi
+
+
+@ngjit
+def _clip(xs, ys, n, a, b, c, xo, yo):
+    """Clip the convex polygon (xs, ys)[:n] to a x + b y + c >= 0 (Sutherland-Hodgman);
+    the result goes to (xo, yo), its vertex count is returned."""
+    m = 0
+    if n == 0:
+        return 0
+    px = xs[n - 1]
+    py = ys[n - 1]
+    fp = a * px + b * py + c
+    for k in range(n):
+        qx = xs[k]
+        qy = ys[k]
+        fq = a * qx + b * qy + c
+        if (fp >= 0.0) != (fq >= 0.0):
+            r = fp / (fp - fq)
+            xo[m] = px + r * (qx - px)
+            yo[m] = py + r * (qy - py)
+            m += 1
+        if fq >= 0.0:
+            xo[m] = qx
+            yo[m] = qy
+            m += 1
+        px = qx
+        py = qy
+        fp = fq
+    return m
+
+
+@ngjit
+def _ball_cone(mx, my, mz, cx, cy, cz, rho):
+    """Unit axis and c^2 of the cone from M tangent to the ball (C, rho): (ax, ay, az, c2),
+    c2 = 0 (a half-space) when M is not outside the ball."""
+    ax = cx - mx
+    ay = cy - my
+    az = cz - mz
+    dist = math.sqrt(ax * ax + ay * ay + az * az)
+    if dist == 0.0:
+        return 0.0, 0.0, 1.0, -1.0
+    ax /= dist
+    ay /= dist
+    az /= dist
+    ratio = rho / dist
+    c2 = 1.0 - ratio * ratio
+    return ax, ay, az, max(c2, 0.0)
+
+
+@ngjit
+def _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz, ax, ay, az, c2, cell, rows, cols):
+    """Rows (first, last) of a surface the cone (apex at -w from the origin, unit axis a,
+    c2 = cos^2 of the half-angle) can touch; first > last if none, all rows for c2 <= 0
+    (a half-space or worse)."""
+    if c2 < 0.0:
+        return 1, 0
+    if c2 < 1e-6:
+        return 0, rows - 1
+    dist = -(wx * nx + wy * ny + wz * nz)
+    na = ax * nx + ay * ny + az * nz
+    c = math.sqrt(c2)
+    sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
+    if (dist > 1e-9 and na >= sin_half) or (dist < -1e-9 and na <= -sin_half):
+        return 1, 0
+    return _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+
+
+@ngjit
+def _tangent_planes(prm, planes, ray):
+    """The four faces of the polyhedral cone spanned by the rays from M to the points
+    where the capsule touches its two tangent planes through M: ``planes[k]`` = (n, 0)
+    with the cone {P: n . (P - M) >= 0 for all k}; ``ray`` (4, 3) is scratch space.
+    Returns False when there is none (M
+    within rho of the axis line, or a segment of no length)."""
+    mx = prm[0]
+    my = prm[1]
+    mz = prm[2]
+    ax = prm[3]
+    ay = prm[4]
+    az = prm[5]
+    wx = prm[6] - ax
+    wy = prm[7] - ay
+    wz = prm[8] - az
+    rho = prm[9]
+    wl = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if wl == 0.0:
+        return False
+    wx /= wl
+    wy /= wl
+    wz /= wl
+    # Offset q of M from the axis line, across it.
+    rx = mx - ax
+    ry = my - ay
+    rz = mz - az
+    along = rx * wx + ry * wy + rz * wz
+    qx = rx - along * wx
+    qy = ry - along * wy
+    qz = rz - along * wz
+    h = math.sqrt(qx * qx + qy * qy + qz * qz)
+    if not h > rho * (1.0 + 1e-9):
+        return False
+    # Tangent points from q to the circle of radius rho across the axis:
+    # T = (rho^2 / h^2) q +- (rho / h^2) sqrt(h^2 - rho^2) (w x q).
+    k1 = rho * rho / (h * h)
+    k2 = rho * math.sqrt((h - rho) * (h + rho)) / (h * h)
+    px_ = wy * qz - wz * qy
+    py_ = wz * qx - wx * qz
+    pz_ = wx * qy - wy * qx
+    # Rays from M to A + T+, B + T+, B + T-, A + T- (in cyclic order).
+    for j in range(4):
+        sign = 1.0 if j < 2 else -1.0
+        end = 1.0 if (j == 1 or j == 2) else 0.0
+        ray[j, 0] = ax + end * wl * wx + k1 * qx + sign * k2 * px_ - mx
+        ray[j, 1] = ay + end * wl * wy + k1 * qy + sign * k2 * py_ - my
+        ray[j, 2] = az + end * wl * wz + k1 * qz + sign * k2 * pz_ - mz
+    cx = ray[0, 0] + ray[1, 0] + ray[2, 0] + ray[3, 0]
+    cy = ray[0, 1] + ray[1, 1] + ray[2, 1] + ray[3, 1]
+    cz = ray[0, 2] + ray[1, 2] + ray[2, 2] + ray[3, 2]
+    for j in range(4):
+        r1 = ray[j]
+        r2 = ray[(j + 1) % 4]
+        nx = r1[1] * r2[2] - r1[2] * r2[1]
+        ny = r1[2] * r2[0] - r1[0] * r2[2]
+        nz = r1[0] * r2[1] - r1[1] * r2[0]
+        if nx * cx + ny * cy + nz * cz < 0.0:
+            nx = -nx
+            ny = -ny
+            nz = -nz
+        planes[j, 0] = nx
+        planes[j, 1] = ny
+        planes[j, 2] = nz
+    return True
+
+
+@ngjit
+def _planes_rows(planes, wx, wy, wz, ux, uy, uz, vx, vy, vz, cell, rows, cols, xa, ya, xb, yb):
+    """Rows (first, last) the polyhedral cone {n_k . (P - M) >= 0} meets on the surface
+    rectangle (``w`` = origin - M), by clipping the rectangle in plane coordinates."""
+    slack = _SLACK * cell
+    su = cols * cell + slack
+    sv = rows * cell + slack
+    xa[0] = -slack
+    ya[0] = -slack
+    xa[1] = su
+    ya[1] = -slack
+    xa[2] = su
+    ya[2] = sv
+    xa[3] = -slack
+    ya[3] = sv
+    n = 4
+    for k in range(4):
+        nx = planes[k, 0]
+        ny = planes[k, 1]
+        nz = planes[k, 2]
+        scale = math.sqrt(nx * nx + ny * ny + nz * nz)
+        # n . (w + s u + t v) >= -tol: a little wide, never narrow.
+        c = nx * wx + ny * wy + nz * wz + 1e-9 * scale * (cell + abs(wx) + abs(wy) + abs(wz))
+        if k % 2 == 0:
+            n = _clip(xa, ya, n, nx * ux + ny * uy + nz * uz, nx * vx + ny * vy + nz * vz, c, xb, yb)
+        else:
+            n = _clip(xb, yb, n, nx * ux + ny * uy + nz * uz, nx * vx + ny * vy + nz * vz, c, xa, ya)
+    if n == 0:
+        return 1, 0
+    tmin = np.inf
+    tmax = -np.inf
+    for k in range(n):
+        tmin = min(tmin, ya[k])
+        tmax = max(tmax, ya[k])
+    first = int(math.ceil(tmin / cell - 0.5)) - 1
+    last = int(math.floor(tmax / cell - 0.5)) + 1
+    return max(first, 0), min(last, rows - 1)
+
+
+@ngjit
+def _capsule_interval(w0x, w0y, w0z, ux, uy, uz, ca, cb, has_planes, planes):
+    """Interval of s along the row line M + w0 + s u inside the cone over the capsule:
+    the hull of the chords of the two ball cones and of the polyhedral cone between them
+    (``ca``, ``cb`` = (ax, ay, az, c2) of the ball cones)."""
+    lo = np.inf
+    hi = -np.inf
+    for cone in (ca, cb):
+        if cone[3] == 0.0:
+            # A half-space (the cone kernel's chord assumes c > 0).
+            g0 = w0x * cone[0] + w0y * cone[1] + w0z * cone[2]
+            da = ux * cone[0] + uy * cone[1] + uz * cone[2]
+            if da > 0.0:
+                lo = min(lo, -g0 / da)
+                hi = np.inf
+            elif da < 0.0:
+                lo = -np.inf
+                hi = max(hi, -g0 / da)
+            elif g0 >= 0.0:
+                lo = -np.inf
+                hi = np.inf
+        elif cone[3] > 0.0:
+            l1, h1, _ = _line_interval(w0x, w0y, w0z, ux, uy, uz, cone[0], cone[1], cone[2], cone[3])
+            if l1 <= h1:
+                lo = min(lo, l1)
+                hi = max(hi, h1)
+    if has_planes:
+        l2 = -np.inf
+        h2 = np.inf
+        for k in range(4):
+            alpha = planes[k, 0] * w0x + planes[k, 1] * w0y + planes[k, 2] * w0z
+            beta = planes[k, 0] * ux + planes[k, 1] * uy + planes[k, 2] * uz
+            if beta > 0.0:
+                l2 = max(l2, -alpha / beta)
+            elif beta < 0.0:
+                h2 = min(h2, -alpha / beta)
+            elif alpha < 0.0:
+                l2 = np.inf
+        if l2 <= h2:
+            lo = min(lo, l2)
+            hi = max(hi, h2)
+    return lo, hi
+
+
+@ngjit
+def _obstacle_constraints(prm, kind, cons):
+    """Half-spaces c . X < e of the obstacle (a cylinder's disc circumscribed by an
+    N_SIDES-gon), as rows (cx, cy, cz, e) of ``cons``; returns their number."""
+    n = 0
+    axis = int(prm[10]) if kind == CYLINDER else -1
+    for k in range(3):
+        if kind == BOX or k == axis:
+            for sign in (1.0, -1.0):
+                cons[n, 0] = 0.0
+                cons[n, 1] = 0.0
+                cons[n, 2] = 0.0
+                cons[n, k] = sign
+                cons[n, 3] = prm[6 + k] if sign > 0.0 else -prm[3 + k]
+                n += 1
+    if kind == CYLINDER:
+        e1 = (axis + 1) % 3
+        e2 = (axis + 2) % 3
+        c1 = 0.5 * (prm[3 + e1] + prm[6 + e1])
+        c2 = 0.5 * (prm[3 + e2] + prm[6 + e2])
+        radius = prm[9]
+        for j in range(N_SIDES):
+            ang = 2.0 * math.pi * j / N_SIDES
+            d1 = math.cos(ang)
+            d2 = math.sin(ang)
+            cons[n, 0] = 0.0
+            cons[n, 1] = 0.0
+            cons[n, 2] = 0.0
+            cons[n, e1] = d1
+            cons[n, e2] = d2
+            cons[n, 3] = d1 * c1 + d2 * c2 + radius
+            n += 1
+    return n
+
+
+@ngjit
+def _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons, su, slack, xa, ya, xb, yb):
+    """Interval of s for which the segment from M to the row point M + w0 + s u meets the
+    polyhedron {c . X <= e}, s restricted to [-slack, su + slack]: in the coordinates
+    (tau, b) of X = M + tau w0 + b u the polyhedron is a polygon, s = b / tau."""
+    xa[0] = 0.0
+    ya[0] = 0.0
+    xa[1] = 1.0
+    ya[1] = -slack
+    xa[2] = 1.0
+    ya[2] = su + slack
+    n = 3
+    for k in range(n_cons):
+        cx = cons[k, 0]
+        cy = cons[k, 1]
+        cz = cons[k, 2]
+        # c . X <= e  <=>  -(c . w0) tau - (c . u) b + (e - c . M) >= 0
+        a = -(cx * w0x + cy * w0y + cz * w0z)
+        b = -(cx * ux + cy * uy + cz * uz)
+        c = cons[k, 3] - (cx * mx + cy * my + cz * mz)
+        c += 1e-12 * (abs(cons[k, 3]) + abs(a) + abs(b) * (su + slack) + 1.0)
+        if k % 2 == 0:
+            n = _clip(xa, ya, n, a, b, c, xb, yb)
+        else:
+            n = _clip(xb, yb, n, a, b, c, xa, ya)
+        if n == 0:
+            return np.inf, -np.inf
+    if n_cons % 2 == 1:
+        for k in range(n):
+            xa[k] = xb[k]
+            ya[k] = yb[k]
+    lo = np.inf
+    hi = -np.inf
+    for k in range(n):
+        if xa[k] <= 1e-12:
+            # M on the obstacle's boundary: directions leave it at every s.
+            return -np.inf, np.inf
+        s = ya[k] / xa[k]
+        lo = min(lo, s)
+        hi = max(hi, s)
+    return lo, hi
+
+
+@ngjit
+def _union(first, last, f2, l2):
+    """The smallest range holding both row ranges (either may be empty: first > last)."""
+    if f2 > l2:
+        return first, last
+    if first > last:
+        return f2, l2
+    return min(first, f2), max(last, l2)
+
+
+@ngjit_parallel
+def shadow_kernel(
+    kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols,
+    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_chunks, out,
+):
+    """Add the counts of all shadows on all surfaces into ``out`` (flat int64).
+
+    ``kinds[i]`` and ``prm[i]`` describe shadow i (see the module docstring); the surface
+    arrays are those of :func:`camplace.raster._kernel.count_kernel`.  Returns the number
+    of (shadow, row) pairs visited.
+    """
+    n = kinds.shape[0]
+    n_surfaces = origins.shape[0]
+    # int32 halves the private buffers; the caller keeps chunks below 2**31 shadows.
+    diff = np.zeros((n_chunks, diff_offsets[n_surfaces]), dtype=np.int32)
+    visited = np.zeros(n_chunks, dtype=np.int64)
+    for k in prange(n_chunks):
+        total = 0
+        planes = np.zeros((4, 3))
+        ray = np.zeros((4, 3))
+        ca = np.zeros(4)
+        cb = np.zeros(4)
+        cons = np.zeros((6 + N_SIDES, 4))
+        xa = np.zeros(_MAX_VERTS)
+        ya = np.zeros(_MAX_VERTS)
+        xb = np.zeros(_MAX_VERTS)
+        yb = np.zeros(_MAX_VERTS)
+        # Dealing shadows round-robin balances the chunks when cost drifts along the trial.
+        for i in range(k, n, n_chunks):
+            kind = kinds[i]
+            p = prm[i]
+            mx = p[0]
+            my = p[1]
+            mz = p[2]
+            has_planes = False
+            n_cons = 0
+            if kind == CAPSULE:
+                rho = p[9]
+                a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3], p[4], p[5], rho)
+                ca[0] = a0
+                ca[1] = a1
+                ca[2] = a2
+                ca[3] = a3
+                b0, b1, b2, b3 = _ball_cone(mx, my, mz, p[6], p[7], p[8], rho)
+                cb[0] = b0
+                cb[1] = b1
+                cb[2] = b2
+                cb[3] = b3
+                has_planes = _tangent_planes(p, planes, ray)
+                if not has_planes:
+                    # M lies within rho of the axis line: beyond an end cap, or on the
+                    # capsule's side (rho = d when r_m = 0), where the cone over the
+                    # capsule is a half-space.  The ball cones no longer bound it; the
+                    # cone around the capsule's bounding sphere does, or else the
+                    # half-space facing the capsule (K lies in it: C is convex).
+                    hx = 0.5 * (p[6] - p[3])
+                    hy = 0.5 * (p[7] - p[4])
+                    hz = 0.5 * (p[8] - p[5])
+                    rb = (math.sqrt(hx * hx + hy * hy + hz * hz) + rho) * (1.0 + 1e-9)
+                    a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + hx, p[4] + hy, p[5] + hz, rb)
+                    if not a3 > 0.0:
+                        # Towards the nearest point of the axis segment.
+                        ww = 4.0 * (hx * hx + hy * hy + hz * hz)
+                        along = 0.0
+                        if ww > 0.0:
+                            along = ((mx - p[3]) * hx + (my - p[4]) * hy + (mz - p[5]) * hz) * 2.0 / ww
+                            along = min(max(along, 0.0), 1.0)
+                        a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + 2.0 * along * hx, p[4] + 2.0 * along * hy,
+                                                    p[5] + 2.0 * along * hz, np.inf)
+                    ca[0] = a0
+                    ca[1] = a1
+                    ca[2] = a2
+                    ca[3] = max(a3, 0.0)
+                    cb[3] = -1.0
+            else:
+                # Rows: those of the cone around the obstacle's bounding sphere, all of
+                # them when M is inside that sphere.
+                hx = 0.5 * (p[6] - p[3])
+                hy = 0.5 * (p[7] - p[4])
+                hz = 0.5 * (p[8] - p[5])
+                rb = math.sqrt(hx * hx + hy * hy + hz * hz) * (1.0 + 1e-9) + 1e-12
+                a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + hx, p[4] + hy, p[5] + hz, rb)
+                ca[0] = a0
+                ca[1] = a1
+                ca[2] = a2
+                ca[3] = max(a3, 0.0)
+                n_cons = _obstacle_constraints(p, kind, cons)
+            for si in range(n_surfaces):
+                rows = n_rows[si]
+                cols = n_cols[si]
+                if rows == 0 or cols == 0:
+                    continue
+                ux = us[si, 0]
+                uy = us[si, 1]
+                uz = us[si, 2]
+                vx = vs[si, 0]
+                vy = vs[si, 1]
+                vz = vs[si, 2]
+                nx = normals[si, 0]
+                ny = normals[si, 1]
+                nz = normals[si, 2]
+                cell = cells[si]
+                wx = origins[si, 0] - mx
+                wy = origins[si, 1] - my
+                wz = origins[si, 2] - mz
+                first, last = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
+                                         ca[0], ca[1], ca[2], ca[3], cell, rows, cols)
+                if kind == CAPSULE:
+                    f2, l2 = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
+                                        cb[0], cb[1], cb[2], cb[3], cell, rows, cols)
+                    first, last = _union(first, last, f2, l2)
+                    if has_planes:
+                        f3, l3 = _planes_rows(planes, wx, wy, wz, ux, uy, uz, vx, vy, vz, cell, rows, cols,
+                                              xa, ya, xb, yb)
+                        first, last = _union(first, last, f3, l3)
+                if first > last:
+                    continue
+                total += last - first + 1
+                inv_cell = 1.0 / cell
+                su = cols * cell
+                slack = _SLACK * cell
+                width = cols + 1
+                base = diff_offsets[si]
+                cp = col_points[col_offsets[si]:col_offsets[si + 1]]
+                for row in range(first, last + 1):
+                    t = (row + 0.5) * cell
+                    w0x = wx + t * vx
+                    w0y = wy + t * vy
+                    w0z = wz + t * vz
+                    if kind == CAPSULE:
+                        lo_s, hi_s = _capsule_interval(w0x, w0y, w0z, ux, uy, uz, ca, cb, has_planes, planes)
+                    else:
+                        lo_s, hi_s = _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons,
+                                                       su, slack, xa, ya, xb, yb)
+                    lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
+                    lo, hi = _settle(lo, hi, kind, p, cp, cols, t * vx, t * vy, t * vz)
+                    if lo <= hi:
+                        diff[k, base + row * width + lo] += 1
+                        diff[k, base + row * width + hi + 1] -= 1
+        visited[k] = total
+    for g in prange(row_surface.shape[0]):
+        si = row_surface[g]
+        row = row_index[g]
+        cols = n_cols[si]
+        src = diff_offsets[si] + row * (cols + 1)
+        dst = out_offsets[si] + row * cols
+        running = 0
+        for col in range(cols):
+            for k in range(n_chunks):
+                running += diff[k, src + col]
+            out[dst + col] += running
+    return visited.sum()
