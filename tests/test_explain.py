@@ -11,9 +11,6 @@ from camplace.cli import main
 from camplace.errors import ConfigError
 from camplace.model import Body, Box, Lab, Obstacle, SegmentSpec, Trial
 
-vis = pytest.importorskip("camplace.visibility")
-pytestmark = pytest.mark.skipif("body" not in vis.CAUSES, reason="visibility without body segments yet")
-
 N = 5
 
 

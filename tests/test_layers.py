@@ -35,10 +35,6 @@ def _segments(trial: Trial) -> Segments:
     return Segments(("ab", "cd"), start, end, np.array([0.06, 0.05]), defines, template="hand", not_formed=(("ef", "no F"),))
 
 
-needs_body_raster = pytest.mark.skipif(not hasattr(raster, "count_segment_shadows"), reason="body shadows not rasterised yet")
-needs_obstacle_raster = pytest.mark.skipif(not hasattr(raster, "count_obstacle_shadows"), reason="obstacle shadows not rasterised yet")
-
-
 def test_merges_layer_alone_is_the_papers_map():
     """``layers="merges"``: exactly the cones counted cell by cell, as before layers."""
     from camplace.cones import cones_from_positions
@@ -185,7 +181,6 @@ def test_given_segments_must_fit_the_trial():
         occlusion_map(trial, LAB, segments=[Segments.empty(9, 6)] * 2)
 
 
-@needs_body_raster
 def test_body_layer_from_hand_built_segments(monkeypatch):
     import camplace.pipeline as pipeline
 
@@ -205,7 +200,6 @@ def test_body_layer_from_hand_built_segments(monkeypatch):
         np.testing.assert_array_equal(smap.counts, w)
 
 
-@needs_obstacle_raster
 def test_obstacles_layer(monkeypatch):
     import camplace.pipeline as pipeline
 
@@ -263,3 +257,13 @@ def test_layers_on_the_command_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("camplace: error: --layers (") and "has no 'body' layer (it holds merges)" in err
     assert err.count("\n") == 1
+
+
+def test_body_notes_say_what_body_summary_says():
+    from camplace.body import summary
+    from camplace.pipeline import body_notes
+
+    trial = _trial()
+    segs = _segments(trial)
+    assert body_notes("walk", segs, "auto") == [summary(segs, "walk")]
+    assert body_notes("walk", segs, "none") == [] and body_notes("walk", Segments.empty(9, 6), "auto") == []

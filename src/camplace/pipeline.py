@@ -335,14 +335,17 @@ def _trial_segments(trials: Sequence[Trial], lab: Lab, segments) -> list[Segment
 
 def body_notes(trial_name: str, segs: Segments, template: str) -> list[str]:
     """What the user is told about a trial's body segments: the template chosen and
-    the segments that could not be formed (:func:`camplace.body.summary`)."""
+    the segments that could not be formed (worded as :func:`camplace.body.summary`,
+    from the Segments alone, so any ``segments_for`` will do)."""
     if template == "none" or (not segs.n_segments and not segs.not_formed):
         # no template fits the markers: the body layer is empty, as the report's inputs
         # say ("body template: none"); not a note on every run of an unknown marker set
         return []
-    from .body import summary
-
-    return [summary(segs, trial_name)]
+    what = f"template {segs.template}" if segs.template else "the lab's segments only"
+    line = f"{trial_name}: body {what}, {segs.n_segments} segments"
+    if segs.not_formed:
+        line += "; not formed: " + ", ".join(f"{n} ({why})" for n, why in segs.not_formed)
+    return [line]
 
 
 def frames_of(segs: Segments, start: int, stop: int) -> Segments:
