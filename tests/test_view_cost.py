@@ -1,6 +1,5 @@
 """The field-of-view cost: marker samples outside a candidate's view, in map units."""
 
-from dataclasses import replace
 
 import numpy as np
 import pytest
