@@ -135,6 +135,10 @@ def parse_weights(text: str | None):
 # Defaults said in the help: the values themselves are the option dataclasses' (a None
 # here means "not given"); tests/test_commands.py holds these words to them.
 _HELP_SCALE = "gray scale of the picture: %(choices)s (default: linear, as in the paper)"
+_HELP_LAYERS = (
+    "what the map counts: some of merges,body,obstacles (default: all three; with --map, every layer the file holds); "
+    "merges alone is the paper's map"
+)
 _HELP_LOST = "markers lost when two merge: both (default) or only the farther one (optimistic)"
 
 
@@ -151,9 +155,10 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--normalise", action="store_true", help="divide each trial's counts by its frame count")
     p.add_argument("--volume", action="store_true", help="also map the capture volume's surfaces")
     p.add_argument("--scale", choices=_Choices(options.scales), metavar="SCALE", help=_HELP_SCALE)
+    p.add_argument("--layers", metavar="KIND[,KIND]", help=_HELP_LAYERS)
 
 
-def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True) -> None:
+def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True) -> None:
     if keep:
         p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are")
     p.add_argument("--map", metavar="occlusion.npz", help="reuse a map from 'camplace map' instead of the trials")
@@ -170,6 +175,12 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True) -> None
     if keep:
         p.add_argument("--solver", metavar="NAME", help="cvxpy MILP solver (default: HIGHS)")
         p.add_argument("--time-limit", type=float, metavar="S", help="solver time budget [s]")
+    if fov:
+        p.add_argument(
+            "--fov", type=float, metavar="DEG",
+            help="cameras' field of view [degrees], aimed at the target: each position also pays for the marker samples "
+            "outside it (default: unlimited; with --map, give the trials too)",
+        )
 
 
 def _add_out(p: argparse.ArgumentParser, default: str) -> None:
@@ -236,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_trial_options(p)
     _add_map_options(p)
-    _add_solve_options(p, keep=False)
+    _add_solve_options(p, keep=False, fov=False)
     p.add_argument("--marker", metavar="LABEL", help="marker the bar graph follows (default: the one lost most)")
     p.add_argument("--merge-margin-deg", type=float, metavar="DEG", help="blobs closer than this also merge [degrees] (default 0)")
     p.add_argument("--merge-margin-px", type=float, metavar="PX", help="the merge margin in pixels (needs --resolution and --fov)")
@@ -254,6 +265,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
     _add_out(p, "masks.png")
     p.set_defaults(func=cmd_masks, rest=None, command_parser=p)
+
+    p = sub.add_parser("explain", parents=[common], help="which markers a camera at a given place loses, and why")
+    p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
+    p.add_argument("--at", required=True, metavar="X,Y,Z", help="the camera's position [m] in lab coordinates")
+    p.add_argument("--fov", type=float, metavar="DEG", help="its field of view [degrees], aimed at the lab's target (default: unlimited)")
+    _add_trial_options(p)
+    p.add_argument("--top", type=int, default=10, metavar="N", help="markers listed (default 10; --json lists all)")
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
+    p.set_defaults(func=cmd_explain, rest="trials", command_parser=p)
 
     p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
@@ -290,12 +310,16 @@ def _selection(args):
 
 def _mapping(args):
     return options.MapOptions(
-        weights=parse_weights(args.trial_weights), normalise=args.normalise or None, volume=args.volume, scale=args.scale
+        weights=parse_weights(args.trial_weights), normalise=args.normalise or None, volume=args.volume, scale=args.scale,
+        layers=args.layers,
     )
 
 
-def _score(args):
-    return options.ScoreOptions(spacing=args.spacing, statistic=args.statistic, separation=args.separation, min_separation=args.min_separation)
+def _score(args, *, fov: bool = True):
+    return options.ScoreOptions(
+        spacing=args.spacing, statistic=args.statistic, separation=args.separation, min_separation=args.min_separation,
+        fov=getattr(args, "fov", None) if fov else None,
+    )
 
 
 @contextlib.contextmanager
@@ -340,7 +364,12 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
             f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
             f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
-    say(f"wrote {out / 'map.png'} and {out / 'occlusion.npz'}")
+    from .plots import busy_layers
+
+    panels = busy_layers(omap)
+    extra = f" (the total, and {', '.join(panels)} alone below it)" if panels else ""
+    say(f"layers counted: {', '.join(omap.layers)}" + (f"; body template {', '.join(sorted(set(b for b in omap.body if b)))}" if any(omap.body) else ""))
+    say(f"wrote {out / 'map.png'}{extra} and {out / 'occlusion.npz'}")
 
 
 def _say_layout(layout, lab) -> None:
@@ -471,7 +500,8 @@ def cmd_compare(args) -> int:
 
     from .commands import run_compare
 
-    select, mapping, score = _selection(args), _mapping(args), _score(args)  # bad options fail before any work
+    # compare's --fov is the visibility prediction's (comparison.compare scores layouts on the map alone)
+    select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)  # bad options fail before any work
     predict = options.VisibilityOptions(
         marker=args.marker, merge_margin_deg=args.merge_margin_deg, merge_margin_px=args.merge_margin_px,
         resolution=args.resolution, fov=args.fov, lost=args.lost,
@@ -524,6 +554,37 @@ def cmd_masks(args) -> int:
     mean = f"{np.mean(n):.2f}" if n.size else "-"
     say(f"  cameras per frame: mean {mean}; {s['frames_below_2']} frames below 2; the count changes {s['count_changes']} times")
     say(f"wrote {args.out}")
+    return EXIT_OK
+
+
+def cmd_explain(args) -> int:
+    import json
+
+    from .commands import run_explain
+    from .explain import CAUSE_WORDS
+
+    r = run_explain(args.trials, at=args.at, lab=args.lab, select=_selection(args), fov=args.fov)
+    _notes(args, r.notes)
+    if args.json:
+        say(json.dumps(r.summary, indent=1))
+        return EXIT_OK
+    e = r.explanation
+    where = ", ".join(f"{x:.2f}" for x in e.position)
+    view = f", field of view {e.fov_deg:g}° aimed at the target" if e.fov_deg is not None else ""
+    share = f"{100.0 * e.lost / e.samples:.1f}%" if e.samples else "-"
+    say(f"camera at ({where}) m{view}: loses {e.lost:,} of {e.samples:,} marker samples ({share}) in {len(r.trials)} trial(s)")
+    causes = [c for c in e.causes if e.causes[c]]
+    if causes:
+        say("  by cause: " + ", ".join(f"{CAUSE_WORDS.get(c, c)} {e.causes[c]:,}" for c in causes))
+    worst = e.worst(max(0, args.top))
+    if worst:
+        say(f"  {'marker':<10} {'lost':>6}  " + "  ".join(f"{c:>8}" for c in causes) + "  worst occluder")
+        for m in worst:
+            cells = "  ".join(f"{m.cause_pct(c):7.1f}%" for c in causes)
+            blame = f"{m.occluders[0][0]} ({100.0 * m.occluders[0][1] / m.frames:.0f}%)" if m.occluders else "-"
+            say(f"  {m.label:<10} {m.lost_pct:5.1f}%  {cells}  {blame}")
+    for name, kind, n in e.occluders[:5]:
+        say(f"  {kind} {name}: hides {n:,} samples by itself")
     return EXIT_OK
 
 

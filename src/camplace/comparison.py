@@ -249,6 +249,7 @@ def compare(
     min_separation_deg: float | None = None,
     weights=None,
     normalise: bool | None = None,
+    layers=None,
     progress=None,
     segments: Sequence[Segments | None] | None = None,
 ) -> Comparison:
@@ -273,8 +274,9 @@ def compare(
         As for :func:`camplace.visibility.visibility`.
     spacing, statistic, separation, min_separation_deg
         As for :func:`camplace.optimise.evaluate_layout`.
-    weights, normalise, progress
-        As for :func:`camplace.pipeline.occlusion_map`.
+    weights, normalise, layers, progress
+        As for :func:`camplace.pipeline.occlusion_map` (``layers`` also picks the layers
+        a given map counts).
     segments : sequence of (Segments or None), optional
         The body segments of each trial; by default made from ``lab.body``
         (:func:`body_segments`).  The lab's obstacles are always tested.
@@ -318,7 +320,13 @@ def compare(
         segments = list(segments)
         if len(segments) != len(trials):
             raise ConfigError(f"compare: {len(segments)} segment sets given for {len(trials)} trials; expected one per trial")
-    _, omap = map_for(trials if omap is None else omap, lab, weights=weights, normalise=normalise, progress=progress)
+    # the map counts the same segments the visibility test uses
+    given = segments if all(s is not None for s in segments) else None
+    _, omap = map_for(
+        trials if omap is None else omap, lab, weights=weights, normalise=normalise, layers=layers, segments=given,
+        progress=progress,
+    )
+    notes.extend(omap.notes)
     scored = [
         evaluate_layout(
             layout, omap, lab, spacing=spacing, statistic=statistic, separation=separation, min_separation_deg=min_separation_deg

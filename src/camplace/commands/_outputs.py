@@ -18,6 +18,16 @@ OWNED_NAMES = (
 LAB_DEFAULT = "lab-default.yaml"
 
 
+def body_words(omap) -> str:
+    """The body templates of a map's trials, as a report's inputs table says them."""
+    if "body" not in omap.layers:
+        return "not counted"
+    names = sorted({b for b in omap.body if b})
+    if not names:
+        return "none (no body segments)"
+    return ", ".join(names)
+
+
 def results(out):
     """``with results(out) as s:``: a results folder replaced as a unit on success."""
     from ..io.atomic import output_set

@@ -12,7 +12,8 @@ from ._inputs import load_inputs
 from ._outputs import LAB_DEFAULT, lab_default_text, results
 from .options import MapOptions, TrialSelection
 
-#: What ``run_map`` writes into ``out``.
+#: What ``run_map`` writes into ``out``; ``map.png`` shows the total and, when two or
+#: more layers hold events, each layer alone in a row of small panels below it.
 OUTPUTS = ("occlusion.npz", "map.png", LAB_DEFAULT)
 
 
@@ -62,12 +63,15 @@ def run_map(
 
     inputs = load_inputs(trials, lab, select, mapping)
     t0 = time.perf_counter()
-    omap = occlusion_map(list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, progress=progress)
+    omap = occlusion_map(
+        list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
+        progress=progress,
+    )
     elapsed = time.perf_counter() - t0
     written = ()
     if out is not None:
         written = write_map_outputs(out, omap, inputs.lab, mapping.scale)
-    return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes, written)
+    return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes + omap.notes, written)
 
 
 def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:

@@ -169,21 +169,28 @@ class TrialSelection:
 @dataclass(frozen=True)
 class MapOptions:
     """How trials make a map and how it is drawn (``--trial-weights``, ``--normalise``,
-    ``--volume``, ``--scale``).
+    ``--volume``, ``--scale``, ``--layers``).
 
     ``weights``: one per trial, or trial-name glob -> weight (None: the lab's, else 1);
     ``normalise``: divide each trial's counts by its frames (None: the lab's setting);
     ``volume``: also map the capture volume's surfaces; ``scale``: gray scale of the
     picture, one of :data:`camplace.plots.SCALES` (None: the first, linear as in the
-    paper).
+    paper); ``layers``: the layers counted, some of :data:`camplace.model.LAYERS` as a
+    sequence or ``"merges,body"`` (None: all three when mapping trials, every layer a
+    map file holds with ``--map``; ``"merges"`` alone is the paper's map).
     """
 
     weights: Sequence[float] | Mapping[str, float] | None = None
     normalise: bool | None = None
     volume: bool = False
     scale: str | None = None
+    layers: tuple[str, ...] | str | None = None
 
     def __post_init__(self):
+        if self.layers is not None:
+            from ..model import check_layers
+
+            _set(self, "layers", check_layers(self.layers, "--layers"))
         _set(self, "scale", _choice(scales()[0] if self.scale is None else self.scale, "--scale", scales()))
         if isinstance(self.weights, Mapping):
             _set(self, "weights", dict(self.weights))
@@ -194,17 +201,22 @@ class MapOptions:
 @dataclass(frozen=True)
 class ScoreOptions:
     """How candidate positions are laid out and layouts scored (``--spacing``,
-    ``--statistic``, ``--separation``, ``--min-separation``); None: the lab's setting.
+    ``--statistic``, ``--separation``, ``--min-separation``, ``--fov``); None: the lab's
+    setting.
 
     ``spacing`` [m] > 0; ``statistic`` one of :data:`STATISTICS` (None: the first,
     mean); ``separation`` one of
-    :data:`camplace.io.lab.SEPARATION_MEASURES`; ``min_separation`` [degrees] in [0, 180].
+    :data:`camplace.io.lab.SEPARATION_MEASURES`; ``min_separation`` [degrees] in [0, 180];
+    ``fov`` [degrees] in (0, 360]: the cameras' field of view, each candidate aimed at
+    the target paying for the marker samples outside it (None: unlimited; solve and
+    evaluate).
     """
 
     spacing: float | None = None
     statistic: str | None = None
     separation: str | None = None
     min_separation: float | None = None
+    fov: float | None = None
 
     def __post_init__(self):
         _set(self, "spacing", _real(self.spacing, "--spacing", "a candidate spacing > 0 [m]", lambda x: x > 0))
@@ -214,6 +226,7 @@ class ScoreOptions:
             self, "min_separation",
             _real(self.min_separation, "--min-separation", "an angle from 0 to 180 [degrees]", lambda x: 0 <= x <= 180),
         )
+        _set(self, "fov", _real(self.fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360))
 
     def check_for(self, lab) -> None:
         """Refuse a spacing that would make more than :data:`MAX_CANDIDATES` candidates

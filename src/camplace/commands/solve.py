@@ -9,8 +9,8 @@ from typing import Sequence
 
 from .. import __version__
 from ..model import Lab, Layout, OcclusionMap, Trial
-from ._inputs import map_inputs
-from ._outputs import LAB_DEFAULT, lab_default_text, results
+from ._inputs import map_inputs, view_cost
+from ._outputs import LAB_DEFAULT, body_words, lab_default_text, results
 from .options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
@@ -36,7 +36,7 @@ class SolveResult:
     written: tuple[Path, ...] = field(default_factory=tuple)
 
 
-def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg) -> dict:
+def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg, fov=None) -> dict:
     """The inputs table of a solve or evaluate report."""
     import os
 
@@ -46,6 +46,9 @@ def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg)
         **select.report(),
         "map cell [m]": next(iter(omap.surfaces.values())).surface.cell,
         "cones": f"{omap.n_cones:,}",
+        "layers counted": ", ".join(omap.layers),
+        "body template": body_words(omap),
+        "field of view [°]": "unlimited" if fov is None else f"{fov:g} (candidates pay for the samples outside it)",
         "normalised": omap.normalised,
         "camplace": __version__,
     }
@@ -90,22 +93,45 @@ def run_solve(
     from ..optimise import solve_layout
 
     inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
+    view = view_cost(score, mapping, inputs, omap)
     t0 = time.perf_counter()
     layout = solve_layout(
         omap, inputs.lab, request.cameras, keep=request.keep, min_separation_deg=score.min_separation,
         separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
-        time_limit=request.time_limit, alternatives=request.alternatives,
+        time_limit=request.time_limit, alternatives=request.alternatives, view=view,
     )
     elapsed = time.perf_counter() - t0
-    table = report_inputs(inputs.lab, omap, select, map_file)
+    table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     written = ()
     if out is not None:
-        written = write_solve_outputs(out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale)
+        written = write_solve_outputs(
+            out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale,
+            trials=inputs.trials, fov=score.fov,
+        )
     return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, inputs.notes, written)
 
 
-def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str) -> tuple[Path, ...]:
-    """The results folder of ``solve`` and ``evaluate``, written as one set."""
+def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> dict:
+    """Camera name -> :class:`~camplace.explain.Explanation`: which markers each camera
+    of ``layout`` loses over ``trials`` and why (empty without trials)."""
+    if not trials:
+        return {}
+    from ..body import segments_for
+    from ..explain import explain
+
+    segments = [segments_for(t, lab.body) for t in trials]
+    target = layout.target if layout.target is not None else lab.aim_point()
+    return {
+        cam.name: explain(cam.position, list(trials), lab, segments=segments, target=target, fov_deg=fov)
+        for cam in layout.cameras
+    }
+
+
+def write_solve_outputs(
+    out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str, *, trials=(), fov=None
+) -> tuple[Path, ...]:
+    """The results folder of ``solve`` and ``evaluate``, written as one set.  With
+    ``trials``, the report lists the markers each camera loses most, with the cause."""
     from ..io.layout import save_layout
     from ..io.mapfile import save_map
     from ..optimise import build_candidates
@@ -121,7 +147,7 @@ def write_solve_outputs(out, omap: OcclusionMap, lab: Lab, layout: Layout, input
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
-    html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title)
+    html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov))
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
         s.write_bytes("plan.png", figs["plan"])
