@@ -77,7 +77,12 @@ def test_run_map_without_out_writes_nothing(files, monkeypatch):
     monkeypatch.chdir(files["dir"])
     before = _names(files["dir"])
     r = camplace.run_map([files["trial"]], lab=files["lab"], mapping=MapOptions(volume=True))
-    assert r.written == () and _names(files["dir"]) == before and r.notes == ()
+    assert r.written == () and _names(files["dir"]) == before
+    # a lab was given (no default-lab note); the test's few markers fit no body template
+    assert r.notes == (
+        "walk01: no body template fits its markers, so the body layer is empty; name the segments in the lab "
+        "file's body.segments (docs/body.md)",
+    )
     assert any(name.startswith("volume.") for name in r.omap.surfaces)
 
 

@@ -448,21 +448,17 @@ def test_compare_bars_colour_the_causes(files):
 
 
 def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
-    import sys
-    import types
-
+    import camplace.body
     from camplace import comparison
 
     lab, trial = _load(files)
     seen = []
-    fake = types.ModuleType("camplace.body")
 
     def segments_for(t, body):
         seen.append((t.name, body))
         return _leg_segments(t)
 
-    fake.segments_for = segments_for
-    monkeypatch.setitem(sys.modules, "camplace.body", fake)
+    monkeypatch.setattr(camplace.body, "segments_for", segments_for)
     c = compare([files["good"]], [trial], lab)
     assert seen == [("walk01", lab.body)] and c.visibility[0].body_segments == ("left shank", "right shank")
     assert comparison.body_segments(trial, lab.body).names == ("left shank", "right shank")

@@ -266,4 +266,8 @@ def test_body_notes_say_what_body_summary_says():
     trial = _trial()
     segs = _segments(trial)
     assert body_notes("walk", segs, "auto") == [summary(segs, "walk")]
-    assert body_notes("walk", segs, "none") == [] and body_notes("walk", Segments.empty(9, 6), "auto") == []
+    assert body_notes("walk", segs, "none") == []
+    assert body_notes("walk", Segments.empty(9, 6), "auto") == [
+        "walk: no body template fits its markers, so the body layer is empty; name the segments in the lab file's "
+        "body.segments (docs/body.md)"
+    ]

@@ -345,18 +345,19 @@ def _trial_segments(trials: Sequence[Trial], lab: Lab, segments) -> list[Segment
 
 
 def body_notes(trial_name: str, segs: Segments, template: str) -> list[str]:
-    """What the user is told about a trial's body segments: the template chosen and
-    the segments that could not be formed (worded as :func:`camplace.body.summary`,
-    from the Segments alone, so any ``segments_for`` will do)."""
-    if template == "none" or (not segs.n_segments and not segs.not_formed):
-        # no template fits the markers: the body layer is empty, as the report's inputs
-        # say ("body template: none"); not a note on every run of an unknown marker set
+    """What the user is told about a trial's body segments: the template chosen and the
+    segments that could not be formed (:func:`camplace.body.summary`), or that no
+    template fits its markers (the body layer is then empty); nothing for ``none``."""
+    from .body import summary
+
+    if template == "none":
         return []
-    what = f"template {segs.template}" if segs.template else "the lab's segments only"
-    line = f"{trial_name}: body {what}, {segs.n_segments} segments"
-    if segs.not_formed:
-        line += "; not formed: " + ", ".join(f"{n} ({why})" for n, why in segs.not_formed)
-    return [line]
+    if not segs.n_segments and not segs.not_formed:
+        return [
+            f"{trial_name}: no body template fits its markers, so the body layer is empty; "
+            "name the segments in the lab file's body.segments (docs/body.md)"
+        ]
+    return [summary(segs, trial_name)]
 
 
 def frames_of(segs: Segments, start: int, stop: int) -> Segments:
