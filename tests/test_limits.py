@@ -309,3 +309,14 @@ def test_too_many_obstacles_or_segments_are_refused_in_one_line():
     with pytest.raises(ConfigError) as e:
         parse_lab(room + "body: {segments: [" + ", ".join(seg % i for i in range(n + 1)) + "]}", "lab.yaml")
     assert str(e.value) == f"lab.yaml: body.segments: {n + 1:,} segments; expected at most {n:,} segments"
+
+
+@pytest.mark.parametrize("cell, unit, expected", [
+    ("1.0e+300", "m", "lab.yaml: grid.cell: 1.0e+300 m is wider than the room's shortest side (3.0 m); expected a cell side of at most 3.0 m (the default is 0.01 m)"),
+    ("5000", "mm", "lab.yaml: grid.cell: 5000 mm is wider than the room's shortest side (3000.0 mm); expected a cell side of at most 3000.0 mm (the default is 0.01 m)"),
+])
+def test_a_cell_wider_than_the_room_is_refused(cell, unit, expected):
+    scale = 1000 if unit == "mm" else 1
+    room = f"units: {unit}\nroom: {{x: [0, {10 * scale}], y: [0, {8 * scale}], z: [0, {3 * scale}]}}\n"
+    assert error(room + f"grid: {{cell: {cell}}}\n") == expected
+    parse_lab(room + f"grid: {{cell: {3 * scale}}}\nmounting: {{spacing: {3 * scale}}}\n")  # one cell as wide as the room is allowed

@@ -735,6 +735,10 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     grid = r.mapping(top.get("grid", schema.default("grid")), "grid", "grid")
     cell, cell_raw = r.value(grid, "grid.cell")
     max_cells, _ = r.value(grid, "grid.max_cells")
+    shortest = float(np.min(room.size))
+    if cell_raw is not None and cell > shortest:  # one cell wider than the room maps nothing (and draws at absurd scales)
+        raise r.error("grid.cell", f"{_cell_text(r, cell_raw)} is wider than the room's shortest side ({_g(shortest * UNITS[r.unit])} {r.unit})",
+                      f"a cell side of at most {_g(shortest * UNITS[r.unit])} {r.unit} (the default is {_g(schema.default('grid.cell'))} m)")
     # The grid's size is known now: refuse it before anything else is done or allocated.
     sized = Lab(room=room, volume=volume, up=up, cell=cell, map_volume=map_volume, max_cells=max_cells, source=source)
     n_cells = sized.check_cells(_cell_text(r, cell_raw))
