@@ -151,8 +151,16 @@ def main(argv=None) -> int:
         total = sum(int(c.sum()) for c in first[name])
         print(f"{name:10s} median {med[name]:.3f} s, min {min(v):.3f} s over {args.runs} runs; "
               f"total count {total:,}")
-    _, visited = _count_flat(kinds, prm, _pack_surfaces(surfaces))
-    print(f"body: rows visited per shadow {visited / max(len(kinds), 1):.1f} (over all surfaces)")
+    from camplace.raster.count import _check_cones
+    from camplace.raster.count import _count_flat as _count_cones_flat
+
+    packed = _pack_surfaces(surfaces)
+    _, visited = _count_flat(kinds, prm, packed)
+    _, cone_rows = _count_cones_flat(*_check_cones(cones), packed)
+    print(f"rows visited: {visited:,} by the body ({visited / max(len(kinds), 1):.1f} per shadow), "
+          f"{cone_rows:,} by the merges ({cone_rows / max(len(cones), 1):.1f} per cone); "
+          f"time per row: body {med['body'] / max(visited, 1) * 1e9:.0f} ns, "
+          f"merges {med['merges'] / max(cone_rows, 1) * 1e9:.0f} ns")
     ratio = med["body"] / med["merges"]
     print(f"ratio body / merges: {ratio:.2f}  ({'PASS' if ratio <= 1.0 else 'MISS'}: target <= 1)")
     if "obstacles" in med:

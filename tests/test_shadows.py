@@ -243,6 +243,42 @@ def test_markers_beyond_an_end_cap_match_the_twin(lateral):
 
 
 @pytest.mark.twins
+def test_markers_on_the_lattice_of_cell_centres_match_the_twin():
+    # Markers sharing coordinates with cell centres: segments to some centres run
+    # exactly along an axis or start at the centre itself; a surface of no cells.
+    floor = SURFACES[[s.name for s in SURFACES].index("floor")]
+    wall = next(s for s in SURFACES if abs(s.normal[0]) > 0.5)
+    fc = twin.cell_centres(floor)
+    wc = twin.cell_centres(wall)
+    x, y = fc[7, 11, 0], fc[7, 11, 1]
+    z = wc[4, 5][2]
+    pos = np.array([[[x, y, z], fc[3, 4], [x, y, 0.5]]])
+    empty = Surface("none", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=0.05, shape=(0, 4))
+    surfaces = list(SURFACES) + [empty]
+    seg = segs([[[x + 0.1, y - 0.1, 0.2], [0.1, 0.1, 0.05]]], [[[x + 0.1, y + 0.2, 0.25], [0.3, 0.2, 0.1]]],
+               [0.05, 0.04], 3)
+    assert_same(count_segment_shadows(pos, R_M, seg, surfaces), twin.count_segment_shadows(pos, R_M, seg, surfaces))
+    obstacles = [
+        Obstacle("box", "box", lo=(x - 0.2, y - 0.2, 0.0), hi=(x + 0.2, y + 0.2, 0.1)),
+        Obstacle("pillar", "cylinder", lo=(x - 0.1, y - 0.1, 0.0), hi=(x + 0.1, y + 0.1, 0.3), radius=0.1),
+        Obstacle("rail", "cylinder", lo=(0.0, y - 0.05, z - 0.33), hi=(2.0, y + 0.05, z - 0.23), radius=0.05, axis=0),
+    ]
+    slow, _ = twin.count_obstacle_shadows(pos, obstacles, surfaces)
+    assert_same(count_obstacle_shadows(pos, R_M, obstacles, surfaces), slow)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("radius", [0.125, 0.25])
+def test_marker_beside_a_short_capsule_matches_the_twin(radius):
+    # Found by Hypothesis: M within rho of the axis line and inside the capsule's
+    # bounding sphere (the cone over the capsule bounded by a half-space).
+    pos = np.array([[[1.0, 0.75, 0.5]]])
+    seg = segs([[[1.0, 1.125, 0.75]]], [[[1.0, 0.9375, 0.5]]], [radius], 1)
+    fast = count_segment_shadows(pos, R_M, seg, SURFACES)
+    assert_same(fast, twin.count_segment_shadows(pos, R_M, seg, SURFACES))
+
+
+@pytest.mark.twins
 def test_nan_frames_and_markers_match_the_twin():
     rng = np.random.default_rng(3)
     pos, start, end, radius = random_body(rng, n_frames=3)

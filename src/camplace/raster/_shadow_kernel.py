@@ -507,17 +507,16 @@ def _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons, su, s
             n = _clip(xb, yb, n, a, b, c, xa, ya)
         if n == 0:
             return np.inf, -np.inf
-    if n_cons % 2 == 1:
-        for k in range(n):
-            xa[k] = xb[k]
-            ya[k] = yb[k]
+    # The clips alternate between the buffers: an odd count leaves the result in (xb, yb).
+    xs = xa if n_cons % 2 == 0 else xb
+    ys = ya if n_cons % 2 == 0 else yb
     lo = np.inf
     hi = -np.inf
     for k in range(n):
-        if xa[k] <= 1e-12:
+        if xs[k] <= 1e-12:
             # M on the obstacle's boundary: directions leave it at every s.
             return -np.inf, np.inf
-        s = ya[k] / xa[k]
+        s = ys[k] / xs[k]
         lo = min(lo, s)
         hi = max(hi, s)
     return lo, hi

@@ -76,7 +76,11 @@ def count_segment_shadows(
     -----
     A cell centre is ``origin + (col + 0.5) * cell * u + (row + 0.5) * cell * v``.  Each
     shadow costs time in proportion to the rows of cells it touches; the counts are those
-    of the predicate evaluated on every centre (see :mod:`camplace.raster._shadow_kernel`).
+    of the predicate evaluated on every centre (see :mod:`camplace.raster._shadow_kernel`),
+    except at ties: centres within rounding of a shadow's boundary.  A marker of radius 0
+    whose centre is within ``radius_s`` of the axis makes rho = d, and then every centre
+    behind it is such a tie (the segment's closest approach is the marker itself);
+    markers of positive radius never do.
 
     Examples
     --------
