@@ -289,6 +289,30 @@ def test_nan_frames_and_markers_match_the_twin():
     assert_same(count_segment_shadows(pos, R_M, seg, SURFACES), twin.count_segment_shadows(pos, R_M, seg, SURFACES))
 
 
+#: A 6 x 5 x 3 m room of 10 cm cells: walls and ceiling far beyond the body, where the
+#: kernel takes its rows from the chords of the cone over the capsule without testing.
+BIG_ROOM = Box(np.array([0.0, 0.0, 0.0]), np.array([6.0, 5.0, 3.0])).surfaces(0.1)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(4))
+def test_capsules_far_from_the_surfaces_match_the_twin(seed):
+    # A body in the middle of a large room, markers on and off the limbs: most rows lie
+    # beyond the capsule and skip the checks; rows near a tie must still take them.
+    rng = np.random.default_rng(100 + seed)
+    pos = rng.uniform([2.5, 2.0, 0.6], [3.5, 3.0, 1.8], (2, 6, 3))
+    start = rng.uniform([2.5, 2.0, 0.6], [3.5, 3.0, 1.8], (2, 4, 3))
+    end = start + rng.normal(0, 0.3, (2, 4, 3))
+    radius = rng.uniform(0.03, 0.14, 4)
+    for f in range(2):
+        for m in range(3):
+            pos[f, m] = on_limb(rng, start[f, m], end[f, m], radius[m] + R_M + rng.uniform(0.001, 0.05))
+    seg = segs(start, end, radius, 6)
+    fast = count_segment_shadows(pos, R_M, seg, BIG_ROOM)
+    assert_same(fast, twin.count_segment_shadows(pos, R_M, seg, BIG_ROOM))
+    assert sum(int(c.sum()) for c in fast) > 0
+
+
 def random_obstacles(rng, case):
     lo = rng.uniform([0.2, 0.2, 0.0], [1.5, 1.0, 0.6])
     hi = lo + rng.uniform(0.05, 0.5, 3)

@@ -445,6 +445,245 @@ def _capsule_interval(w0x, w0y, w0z, ux, uy, uz, ca, cb, has_planes, planes):
     return lo, hi
 
 
+# Relative rounding allowance of the fast rows (far above the few ulps of each step, so
+# that the margins below stay bounds; a row within them of a tie takes the checked path).
+_KAPPA = 1e-13
+
+
+@ngjit_inline
+def _col_lo(x, cols):
+    """First column whose centre index offset ``x`` = s / cell - 0.5 reaches, as
+    :func:`camplace.raster._kernel._to_columns` clips it."""
+    if not x > -1.0:
+        return 0
+    if x >= cols:
+        return cols
+    return int(math.ceil(x))
+
+
+@ngjit_inline
+def _col_hi(y, cols):
+    """Last column at or below ``y`` = s / cell - 0.5, clipped as by ``_to_columns``."""
+    if not y < cols:
+        return cols - 1
+    if y < 0.0:
+        return -1
+    return int(math.floor(y))
+
+
+@ngjit
+def _fast_setup(p, planes, ray, pk):
+    """Error model of the rows that skip the checks, for a capsule with tangent planes.
+
+    Returns (ok, eps_ang, r_far): ``eps_ang`` [rad] bounds how far, seen from M, the
+    predicate's float boundary can lie from the exact shadow's (its squared distance is
+    off by about kappa S^2, S the size of the configuration, i.e. a distance error of
+    kappa S^2 / rho at a point at least d - rho from M); ``r_far`` [m] is the distance
+    beyond which every point P sees the whole capsule before it (there the shadow is the
+    open cone over the capsule, whose chords the fast rows use).  ``pk[k]`` [rad] bounds
+    the angular error of tangent plane k (rays off by kappa S, more as M nears the
+    cylinder where the tangent points are ill-conditioned).  ok is False when M is too
+    close to the capsule for such a bound (the tie case rho = d).
+    """
+    mx = p[0]
+    my = p[1]
+    mz = p[2]
+    rho = p[9]
+    abx = p[6] - p[3]
+    aby = p[7] - p[4]
+    abz = p[8] - p[5]
+    ma = math.sqrt((p[3] - mx) ** 2 + (p[4] - my) ** 2 + (p[5] - mz) ** 2)
+    mb = math.sqrt((p[6] - mx) ** 2 + (p[7] - my) ** 2 + (p[8] - mz) ** 2)
+    ab2 = abx * abx + aby * aby + abz * abz
+    ab = math.sqrt(ab2)
+    along = ((mx - p[3]) * abx + (my - p[4]) * aby + (mz - p[5]) * abz) / ab2
+    along = min(max(along, 0.0), 1.0)
+    fx = mx - p[3] - along * abx
+    fy = my - p[4] - along * aby
+    fz = mz - p[5] - along * abz
+    d = math.sqrt(fx * fx + fy * fy + fz * fz)
+    size = ma + mb + ab + rho
+    gap = d - rho
+    if not (gap > 1e-6 * size and rho > 0.0):
+        return False, 0.0, 0.0
+    eps_ang = _KAPPA * (size * size / rho + size) / gap
+    # Distance h of M from the axis line (tangent points: sqrt(h^2 - rho^2)).
+    wx = abx / ab
+    wy = aby / ab
+    wz = abz / ab
+    rx = mx - p[3]
+    ry = my - p[4]
+    rz = mz - p[5]
+    t = rx * wx + ry * wy + rz * wz
+    qx = rx - t * wx
+    qy = ry - t * wy
+    qz = rz - t * wz
+    h = math.sqrt(qx * qx + qy * qy + qz * qz)
+    tang = (h - rho) * (h + rho)
+    if not tang > 1e-12 * h * h:
+        return False, 0.0, 0.0
+    eps_ray = _KAPPA * size * (1.0 + rho * h / tang)
+    for k in range(4):
+        r1 = ray[k]
+        r2 = ray[(k + 1) % 4]
+        l1 = math.sqrt(r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2])
+        l2 = math.sqrt(r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2])
+        nn = math.sqrt(planes[k, 0] ** 2 + planes[k, 1] ** 2 + planes[k, 2] ** 2)
+        if not nn > 0.0:
+            return False, 0.0, 0.0
+        pk[k] = eps_ray * (l1 + l2) / nn
+    return True, eps_ang, max(ma, mb) + rho
+
+
+@ngjit_inline
+def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
+    """Run (ok, lo, hi) of a row from the exact chords of the cone over the capsule,
+    without testing any centre; ok is False when the row needs the checked path: it
+    comes within ``r_far`` of M (the shadow there is not the cone), a chord is unbounded
+    or within its error bound of vanishing, or an end lies within its error bound of a
+    cell-centre boundary.
+
+    ``sc`` = (w.u, v.u, w.w, w.v, v.v, u.u, kappa * scale of the coordinates) of the
+    surface (w = origin - M); ``cc[j]`` = (w.a, v.a, u.a, c2, qa, 1 / qa) of ball cone j;
+    ``pc[k]`` = (n.w, n.v, 1 / (n.u), |n| / |n.u|) of tangent plane k.  Every quantity is
+    that of :func:`_capsule_interval` rewritten in these per-surface constants: the
+    row's point w0 = w + t v enters only through w0.a, w0.u, w0.w0 and n.w0.  The bound
+    on an end s is its displacement under a boundary moved by ``eps_ang`` |w| (plus
+    the coordinates' rounding), divided by the slope at which the row crosses it.
+    """
+    wu0 = sc[0] + t * sc[1]
+    w2 = sc[2] + t * (2.0 * sc[3] + t * sc[4])
+    # Squared distance of M from the row line: every point of it is beyond r_far.
+    if not w2 - wu0 * wu0 / sc[5] > r_far2:
+        return False, 1, 0
+    w0 = math.sqrt(w2)
+    kap = _KAPPA
+    abs_err = sc[6]
+    lo = np.inf
+    hi = -np.inf
+    mlo = 0.0
+    mhi = 0.0
+    for j in range(2):
+        da = cc[j, 2]
+        c2 = cc[j, 3]
+        qa = cc[j, 4]
+        inv_qa = cc[j, 5]
+        g0 = cc[j, 0] + t * cc[j, 1]
+        qb = g0 * da - c2 * wu0
+        qc = g0 * g0 - c2 * w2
+        disc = qb * qb - qa * qc
+        mid = -qb * inv_qa
+        wm = w0 + abs(mid)
+        # Error of Q (m^2) near the chord: a boundary moved by eps_ang |w| and rounding.
+        dq = wm * (eps_ang * wm + abs_err) + 4.0 * kap * wm * wm
+        # max Q over the line is disc / |qa|.
+        if disc * (-inv_qa) <= dq:
+            if disc * (-inv_qa) < -dq:
+                continue
+            return False, 1, 0
+        gm = g0 + mid * da
+        if gm < 0.0:
+            if gm < -1e-9 * wm:
+                continue
+            return False, 1, 0
+        r = math.sqrt(disc)
+        s1 = (r - qb) * inv_qa
+        s2 = (-qb - r) * inv_qa
+        half = 0.5 / r
+        e1 = w0 + abs(s1)
+        e2 = w0 + abs(s2)
+        root = kap * (abs(qb) + r) * (-inv_qa)
+        m1 = e1 * (eps_ang * e1 + abs_err + 4.0 * kap * e1) * half + root + kap * e1
+        m2 = e2 * (eps_ang * e2 + abs_err + 4.0 * kap * e2) * half + root + kap * e2
+        if s1 < lo:
+            lo = s1
+        if s2 > hi:
+            hi = s2
+        mlo = max(mlo, m1)
+        mhi = max(mhi, m2)
+    l2 = -np.inf
+    h2 = np.inf
+    ml2 = 0.0
+    mh2 = 0.0
+    for k in range(4):
+        alpha = pc[k, 0] + t * pc[k, 1]
+        inv_beta = pc[k, 2]
+        sk = -alpha * inv_beta
+        mk = pc[k, 3] * ((eps_ang + pk[k]) * (w0 + abs(sk)) + abs_err) + kap * (w0 + abs(sk))
+        if inv_beta > 0.0:
+            if sk > l2:
+                l2 = sk
+            ml2 = max(ml2, mk)
+        else:
+            if sk < h2:
+                h2 = sk
+            mh2 = max(mh2, mk)
+    if not (l2 > -np.inf and h2 < np.inf):
+        return False, 1, 0
+    if l2 <= h2 - (ml2 + mh2):
+        if l2 < lo:
+            lo = l2
+        if h2 > hi:
+            hi = h2
+        mlo = max(mlo, ml2)
+        mhi = max(mhi, mh2)
+    elif l2 <= h2 + (ml2 + mh2):
+        return False, 1, 0
+    if lo > hi:
+        return True, 1, 0
+    x = lo * inv_cell - 0.5
+    mx = mlo * inv_cell + 1e-9
+    y = hi * inv_cell - 0.5
+    my = mhi * inv_cell + 1e-9
+    c_lo = _col_lo(x - mx, cols)
+    c_hi = _col_hi(y + my, cols)
+    if c_lo != _col_lo(x + mx, cols) or c_hi != _col_hi(y - my, cols):
+        return False, 1, 0
+    return True, c_lo, c_hi
+
+
+@ngjit
+def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origin, mx, my, mz, su, sv, cc, pc, sc):
+    """Fill the per-surface constants of :func:`_fast_row`; False when the surface's rows
+    cannot use it (the row direction near or inside a ball cone, or parallel to a
+    tangent plane)."""
+    sc[0] = wx * ux + wy * uy + wz * uz
+    sc[1] = vx * ux + vy * uy + vz * uz
+    sc[2] = wx * wx + wy * wy + wz * wz
+    sc[3] = wx * vx + wy * vy + wz * vz
+    sc[4] = vx * vx + vy * vy + vz * vz
+    uu = ux * ux + uy * uy + uz * uz
+    sc[5] = uu
+    scale = (math.sqrt(origin[0] ** 2 + origin[1] ** 2 + origin[2] ** 2) + su + sv
+             + math.sqrt(mx * mx + my * my + mz * mz))
+    sc[6] = _KAPPA * scale
+    for j in range(2):
+        cone = ca if j == 0 else cb
+        da = ux * cone[0] + uy * cone[1] + uz * cone[2]
+        qa = da * da - cone[3] * uu
+        if not qa < -1e-6:
+            return False
+        cc[j, 0] = wx * cone[0] + wy * cone[1] + wz * cone[2]
+        cc[j, 1] = vx * cone[0] + vy * cone[1] + vz * cone[2]
+        cc[j, 2] = da
+        cc[j, 3] = cone[3]
+        cc[j, 4] = qa
+        cc[j, 5] = 1.0 / qa
+    for k in range(4):
+        nx = planes[k, 0]
+        ny = planes[k, 1]
+        nz = planes[k, 2]
+        beta = nx * ux + ny * uy + nz * uz
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if not abs(beta) > 1e-9 * nn:
+            return False
+        pc[k, 0] = nx * wx + ny * wy + nz * wz
+        pc[k, 1] = nx * vx + ny * vy + nz * vz
+        pc[k, 2] = 1.0 / beta
+        pc[k, 3] = nn / abs(beta)
+    return True
+
+
 @ngjit
 def _obstacle_constraints(prm, kind, cons):
     """Half-spaces c . X < e of the obstacle (a cylinder's disc circumscribed by an
@@ -559,6 +798,10 @@ def shadow_kernel(
         ya = np.zeros(_MAX_VERTS)
         xb = np.zeros(_MAX_VERTS)
         yb = np.zeros(_MAX_VERTS)
+        pk = np.zeros(4)
+        cc = np.zeros((2, 6))
+        pc = np.zeros((4, 4))
+        sc = np.zeros(7)
         # Dealing shadows round-robin balances the chunks when cost drifts along the trial.
         for i in range(k, n, n_chunks):
             kind = kinds[i]
@@ -567,6 +810,9 @@ def shadow_kernel(
             my = p[1]
             mz = p[2]
             has_planes = False
+            fast = False
+            eps_ang = 0.0
+            r_far = 0.0
             n_cons = 0
             if kind == CAPSULE:
                 rho = p[9]
@@ -581,6 +827,8 @@ def shadow_kernel(
                 cb[2] = b2
                 cb[3] = b3
                 has_planes = _tangent_planes(p, planes, ray)
+                if has_planes and ca[3] > 0.0 and cb[3] > 0.0:
+                    fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk)
                 if not has_planes:
                     # M lies within rho of the axis line: beyond an end cap, or on the
                     # capsule's side (rho = d when r_m = 0), where the cone over the
@@ -656,8 +904,18 @@ def shadow_kernel(
                 width = cols + 1
                 base = diff_offsets[si]
                 cp = col_points[col_offsets[si]:col_offsets[si + 1]]
+                fast_here = fast and _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes,
+                                                        origins[si], mx, my, mz, su, rows * cell, cc, pc, sc)
+                r_far2 = r_far * r_far * (1.0 + 1e-6) + 1e-12
                 for row in range(first, last + 1):
                     t = (row + 0.5) * cell
+                    if fast_here:
+                        ok, lo, hi = _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols)
+                        if ok:
+                            if lo <= hi:
+                                diff[k, base + row * width + lo] += 1
+                                diff[k, base + row * width + hi + 1] -= 1
+                            continue
                     w0x = wx + t * vx
                     w0y = wy + t * vy
                     w0z = wz + t * vz
