@@ -907,6 +907,16 @@ def shadow_kernel(
                 fast_here = fast and _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes,
                                                         origins[si], mx, my, mz, su, rows * cell, cc, pc, sc)
                 r_far2 = r_far * r_far * (1.0 + 1e-6) + 1e-12
+                if fast_here:
+                    # A capsule wholly on M's side of the plane is met by the ray from M
+                    # before the ray reaches the plane: on the whole surface the shadow
+                    # is then the cone over the capsule, whatever the distance.
+                    side = -(wx * nx + wy * ny + wz * nz)
+                    s_a = (p[3] - origins[si, 0]) * nx + (p[4] - origins[si, 1]) * ny + (p[5] - origins[si, 2]) * nz
+                    s_b = (p[6] - origins[si, 0]) * nx + (p[7] - origins[si, 1]) * ny + (p[8] - origins[si, 2]) * nz
+                    tol = 1e-9 * (abs(side) + abs(s_a) + abs(s_b) + p[9] + cell)
+                    if (side > 0.0 and min(s_a, s_b) - p[9] > tol) or (side < 0.0 and max(s_a, s_b) + p[9] < -tol):
+                        r_far2 = -1.0
                 for row in range(first, last + 1):
                     t = (row + 0.5) * cell
                     if fast_here:
