@@ -26,6 +26,13 @@ scanline method of :mod:`camplace.raster._kernel` applies.  Per shadow and surfa
    not.  The counts are therefore those of the predicate on every centre wherever the
    float predicate is itself convex along the row (everywhere except at ties).
 
+Step 3 is skipped on the rows of a capsule where the shadow is exactly the open cone over
+the capsule (the row beyond ``max(|MA|, |MB|) + rho`` from M, or the capsule wholly on
+M's side of the surface): there the chords of step 2 are exact, and when both ends lie
+farther from a cell-centre boundary than a bound on their rounding and on the
+predicate's (:func:`_fast_setup`, :func:`_fast_row`) the run is taken as it is.  Rows near
+a tie, near M, or whose chords are unbounded or nearly empty keep the checks.
+
 The capsule's interval is that of the cone from M over the capsule, which is the convex
 hull of the cones over its two end balls; seen on a plane, the hull of two convex sets is
 the two sets and the quadrilateral between their common tangent points, here the
