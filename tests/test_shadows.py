@@ -243,6 +243,42 @@ def test_markers_beyond_an_end_cap_match_the_twin(lateral):
 
 
 @pytest.mark.twins
+def test_markers_on_the_lattice_of_cell_centres_match_the_twin():
+    # Markers sharing coordinates with cell centres: segments to some centres run
+    # exactly along an axis or start at the centre itself; a surface of no cells.
+    floor = SURFACES[[s.name for s in SURFACES].index("floor")]
+    wall = next(s for s in SURFACES if abs(s.normal[0]) > 0.5)
+    fc = twin.cell_centres(floor)
+    wc = twin.cell_centres(wall)
+    x, y = fc[7, 11, 0], fc[7, 11, 1]
+    z = wc[4, 5][2]
+    pos = np.array([[[x, y, z], fc[3, 4], [x, y, 0.5]]])
+    empty = Surface("none", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=0.05, shape=(0, 4))
+    surfaces = list(SURFACES) + [empty]
+    seg = segs([[[x + 0.1, y - 0.1, 0.2], [0.1, 0.1, 0.05]]], [[[x + 0.1, y + 0.2, 0.25], [0.3, 0.2, 0.1]]],
+               [0.05, 0.04], 3)
+    assert_same(count_segment_shadows(pos, R_M, seg, surfaces), twin.count_segment_shadows(pos, R_M, seg, surfaces))
+    obstacles = [
+        Obstacle("box", "box", lo=(x - 0.2, y - 0.2, 0.0), hi=(x + 0.2, y + 0.2, 0.1)),
+        Obstacle("pillar", "cylinder", lo=(x - 0.1, y - 0.1, 0.0), hi=(x + 0.1, y + 0.1, 0.3), radius=0.1),
+        Obstacle("rail", "cylinder", lo=(0.0, y - 0.05, z - 0.33), hi=(2.0, y + 0.05, z - 0.23), radius=0.05, axis=0),
+    ]
+    slow, _ = twin.count_obstacle_shadows(pos, obstacles, surfaces)
+    assert_same(count_obstacle_shadows(pos, R_M, obstacles, surfaces), slow)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("radius", [0.125, 0.25])
+def test_marker_beside_a_short_capsule_matches_the_twin(radius):
+    # Found by Hypothesis: M within rho of the axis line and inside the capsule's
+    # bounding sphere (the cone over the capsule bounded by a half-space).
+    pos = np.array([[[1.0, 0.75, 0.5]]])
+    seg = segs([[[1.0, 1.125, 0.75]]], [[[1.0, 0.9375, 0.5]]], [radius], 1)
+    fast = count_segment_shadows(pos, R_M, seg, SURFACES)
+    assert_same(fast, twin.count_segment_shadows(pos, R_M, seg, SURFACES))
+
+
+@pytest.mark.twins
 def test_nan_frames_and_markers_match_the_twin():
     rng = np.random.default_rng(3)
     pos, start, end, radius = random_body(rng, n_frames=3)
@@ -251,6 +287,30 @@ def test_nan_frames_and_markers_match_the_twin():
     end[0, 0, 1] = np.nan
     seg = segs(start, end, radius, 4)
     assert_same(count_segment_shadows(pos, R_M, seg, SURFACES), twin.count_segment_shadows(pos, R_M, seg, SURFACES))
+
+
+#: A 6 x 5 x 3 m room of 10 cm cells: walls and ceiling far beyond the body, where the
+#: kernel takes its rows from the chords of the cone over the capsule without testing.
+BIG_ROOM = Box(np.array([0.0, 0.0, 0.0]), np.array([6.0, 5.0, 3.0])).surfaces(0.1)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(4))
+def test_capsules_far_from_the_surfaces_match_the_twin(seed):
+    # A body in the middle of a large room, markers on and off the limbs: most rows lie
+    # beyond the capsule and skip the checks; rows near a tie must still take them.
+    rng = np.random.default_rng(100 + seed)
+    pos = rng.uniform([2.5, 2.0, 0.6], [3.5, 3.0, 1.8], (2, 6, 3))
+    start = rng.uniform([2.5, 2.0, 0.6], [3.5, 3.0, 1.8], (2, 4, 3))
+    end = start + rng.normal(0, 0.3, (2, 4, 3))
+    radius = rng.uniform(0.03, 0.14, 4)
+    for f in range(2):
+        for m in range(3):
+            pos[f, m] = on_limb(rng, start[f, m], end[f, m], radius[m] + R_M + rng.uniform(0.001, 0.05))
+    seg = segs(start, end, radius, 6)
+    fast = count_segment_shadows(pos, R_M, seg, BIG_ROOM)
+    assert_same(fast, twin.count_segment_shadows(pos, R_M, seg, BIG_ROOM))
+    assert sum(int(c.sum()) for c in fast) > 0
 
 
 def random_obstacles(rng, case):
