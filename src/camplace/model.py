@@ -655,6 +655,14 @@ class Camera(_ArrayEq):
     ``position`` [m] in lab coordinates; ``surface`` the name of the surface it is mounted
     on ('' if free-standing); ``kept`` marks a camera that stays where the lab has it.
     ``score`` is its occlusion cost (NaN if not evaluated).
+
+    The camera model (all optional; None means "the lab's default"):
+    ``aim`` (3,) a point [m] the optical axis passes through (None: the layout's target);
+    ``rotation`` (3, 3) camera-to-lab rotation whose columns are the image's right, down
+    and optical axes, as a calibration gives it (it overrides ``aim`` and fixes the roll);
+    ``fov_deg`` the full horizontal and vertical field of view [degrees];
+    ``max_range`` [m] beyond which the camera sees no marker;
+    ``residual_mm`` the calibration's 3-D residual [mm] (NaN when not from a calibration).
     """
 
     name: str
@@ -663,9 +671,20 @@ class Camera(_ArrayEq):
     kept: bool = schema.default("cameras[].keep")
     score: float = float("nan")
     percentile: float = float("nan")
+    aim: np.ndarray | None = None
+    rotation: np.ndarray | None = None
+    fov_deg: tuple[float, float] | None = None
+    max_range: float | None = None
+    residual_mm: float = float("nan")
 
     def __post_init__(self):
         object.__setattr__(self, "position", _frozen_array(self.position, shape=(3,)))
+        if self.aim is not None:
+            object.__setattr__(self, "aim", _frozen_array(self.aim, shape=(3,)))
+        if self.rotation is not None:
+            object.__setattr__(self, "rotation", _frozen_array(self.rotation, shape=(3, 3)))
+        if self.fov_deg is not None:
+            object.__setattr__(self, "fov_deg", tuple(float(v) for v in self.fov_deg))
 
 
 @dataclass(frozen=True, eq=False)
