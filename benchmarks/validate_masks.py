@@ -117,26 +117,9 @@ def room_candidates(lo, hi, spacing: float, *, inset: float = 0.05, min_height: 
 # ----------------------------------------------------------------------------- observations
 
 
-def cameras_in_mask(mask: np.ndarray, valid: np.ndarray) -> tuple[int, ...]:
-    """1-based numbers of the cameras whose bit is set in at least one valid sample."""
-    union = int(np.bitwise_or.reduce(mask[valid].ravel())) if valid.any() else 0
-    return tuple(b + 1 for b in range(8) if union >> b & 1)
-
-
-def observed_lost(mask: np.ndarray, valid: np.ndarray, camera: int) -> np.ndarray:
-    """(F, M) bool: the marker is reconstructed but ``camera`` (1-based) did not contribute."""
-    return valid & ((mask >> (camera - 1)) & 1 == 0)
-
-
-def shifted(observed: np.ndarray, valid: np.ndarray, shift: int | None = None, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """A chance control: observations rolled by ``shift`` (default half the trial) along
-    ``axis`` (0: frames, the wrong times; 1: markers, the wrong markers), and the samples
-    where the comparison is defined (valid here and where the rolled observation came
-    from).  Returns (observed, evaluated), both (F, M) bool."""
-    n = observed.shape[axis]
-    s = n // 2 if shift is None else shift
-    evaluated = valid & np.roll(valid, s, axis=axis)
-    return np.roll(observed, s, axis=axis) & evaluated, evaluated
+# The mask decoding and the chance control are camplace's own (``camplace evaluate`` reports
+# the same per-camera agreement for a lab's real cameras): one definition for both.
+from camplace.agreement import cameras_in_mask, observed_lost, shifted  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- scores

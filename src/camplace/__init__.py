@@ -60,6 +60,8 @@ _EXPORTS = {
     "Calibration": "camplace.io.calibration",
     "CalibratedCamera": "camplace.io.calibration",
     "CalibrationError": "camplace.io.calibration",
+    "calibration_layout": "camplace.io.calibration",
+    "read_layout": "camplace.io.calibration",
     "count_cones": "camplace.raster",
     "default_lab": "camplace.pipeline",
     "load_trials": "camplace.pipeline",

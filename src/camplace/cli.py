@@ -160,7 +160,12 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
 
 def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True) -> None:
     if keep:
-        p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are")
+        p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are (with --keep-from: the file's)")
+        p.add_argument(
+            "--keep-from", metavar="FILE",
+            help="the lab's current cameras: a calibration (.xcp, .qca.txt, .mcal) or layout file; they replace the lab's "
+            "and stay (all, or those --keep names); --cameras counts them",
+        )
     p.add_argument("--map", metavar="occlusion.npz", help="reuse a map from 'camplace map' instead of the trials")
     p.add_argument("--min-separation", type=float, metavar="DEG", help="minimum angle between adjacent cameras, 0 to 180 (default: the lab's, 45)")
     p.add_argument(
@@ -225,12 +230,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_out(p, "results")
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
 
-    p = sub.add_parser("evaluate", parents=[common], help="score a layout you give (a layout file, or a lab file's cameras)")
-    p.add_argument("layout", metavar="LAYOUT.yaml")
+    p = sub.add_parser(
+        "evaluate", parents=[common],
+        help="score a layout you give (a layout file, a lab file's cameras, or a calibration file: .xcp, .qca.txt, .mcal)",
+    )
+    p.add_argument("layout", metavar="LAYOUT", help="layout or lab YAML file, or a Vicon/Qualisys/OptiTrack calibration file")
     p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
     _add_trial_options(p)
     _add_map_options(p)
     _add_solve_options(p, keep=False)
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
     _add_out(p, "results")
     p.set_defaults(func=cmd_evaluate, rest="trials", command_parser=p)
 
@@ -243,7 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", parents=[common], help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)")
     p.add_argument(
         "inputs", nargs="+", metavar="FILE",
-        help="layout files (.yaml: from 'camplace solve', or lab files with cameras), then the trials (.c3d)",
+        help="layout files (.yaml: from 'camplace solve', or lab files with cameras; or calibration files: .xcp, .qca.txt, "
+        ".mcal), then the trials (.c3d)",
     )
     _add_trial_options(p)
     _add_map_options(p)
@@ -399,7 +409,7 @@ def cmd_solve(args) -> int:
     with _progress(args) as bar:
         r = run_solve(
             args.trials, request=request, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,
-            out=args.out, progress=bar,
+            out=args.out, progress=bar, keep_from=args.keep_from,
         )
     _notes(args, r.notes)
     layout, out = r.layout, Path(args.out)
@@ -426,14 +436,39 @@ def cmd_evaluate(args) -> int:
             out=args.out, progress=bar,
         )
     _notes(args, r.notes)
+    if args.json:
+        import json
+
+        from .commands.evaluate import evaluate_summary
+
+        say(json.dumps(evaluate_summary(r) | {"outputs": [str(p) for p in r.written]}, indent=1))
+        return EXIT_OK
     layout = r.layout
     s = layout.solver
     say(f"{layout.name}: {len(layout.cameras)} cameras, summed occlusion score {s['objective']:.6g}")
     _say_layout(layout, r.lab)
     for v in s.get("violations", []):
         say(f"  too close: {v['cameras'][0]} and {v['cameras'][1]} are {v['deg']:.0f}° apart (minimum {s['min_separation_deg']:.0f}°)")
+    if r.agreement is not None:
+        _say_agreement(r.agreement)
     say(f"wrote {Path(args.out) / 'report.html'}")
     return EXIT_OK
+
+
+def _say_agreement(agreement) -> None:
+    def f(x):
+        return "   -" if x != x else f"{x:4.2f}"
+
+    say(f"predicted against observed drop-out (camera mask of {', '.join(agreement.trials)}; cameras matched {agreement.rule}):")
+    say(f"  {'camera':<10} mask  observed lost  predicted lost  recall  precision  (chance: recall precision)")
+    for c in agreement.cameras:
+        absent = "" if c.in_mask else "  never set in the mask"
+        say(
+            f"  {c.camera:<10} {c.mask_camera:>4}  {c.observed:>13,}  {c.predicted:>14,}  {f(c.recall):>6}  {f(c.precision):>9}"
+            f"  ({f(c.chance_recall)} {f(c.chance_precision)}){absent}"
+        )
+    if agreement.unmatched:
+        say(f"  not matched to the mask: {', '.join(agreement.unmatched)}")
 
 
 def cmd_preview(args) -> int:
@@ -458,7 +493,20 @@ def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
         elif suffix == ".c3d":
             trials.append(item)
         else:
-            raise ConfigError(f"{item}: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files")
+            from .io.calibration import sniff
+
+            # by content: a calibration (.xcp, .qca.txt, .mcal, or renamed) or a C3D file
+            kind = sniff(item) if Path(item).is_file() else None
+            if kind == "calibration":
+                layouts.append(item)
+            elif kind == "c3d":
+                trials.append(item)
+            else:
+                raise ConfigError(
+                    f"{item}: neither a layout (.yaml), a calibration (.xcp, .qca.txt, .mcal) nor a trial (.c3d)"
+                    + ("" if Path(item).exists() else ": no such file")
+                    + "; expected layout or calibration files, then C3D files"
+                )
     if not layouts:
         raise ConfigError("compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials")
     if not trials:

@@ -216,9 +216,13 @@ def _body_info(seg: Segments | None) -> dict | None:
     return {"template": seg.template, "segments": list(seg.names), "not_formed": [list(x) for x in seg.not_formed]}
 
 
-def load_layouts(paths: Sequence, lab: Lab | None = None) -> tuple[list[Layout], list[str]]:
-    """Read layout files (or lab files, whose cameras are the layout); names made unique."""
-    from .io.layout import load_layout
+def load_layouts(paths: Sequence, lab: Lab | None = None, *, axes_from: Lab | None = None,
+                 notes: list | None = None) -> tuple[list[Layout], list[str]]:
+    """Read layout files (or lab files, whose cameras are the layout, or calibration
+    files, recognised by content: :func:`camplace.io.calibration.read_layout`); names
+    made unique.  ``axes_from``: without ``lab``, the lab whose up axis and target a
+    calibration is read with; ``notes`` (a list) receives the calibrations' notes."""
+    from .io.calibration import read_layout
 
     layouts, sources = [], []
     for p in paths:
@@ -226,8 +230,12 @@ def load_layouts(paths: Sequence, lab: Lab | None = None) -> tuple[list[Layout],
             layouts.append(p)
             sources.append("")
         else:
-            layouts.append(load_layout(p, lab))
-            sources.append(os.fspath(p))
+            # a camera outside the given lab's room is refused below, with the others
+            got = read_layout(p, lab, outside="ignore", axes_from=axes_from)
+            layouts.append(got.layout)
+            sources.append(got.source)
+            if notes is not None:
+                notes.extend(got.notes)
     return _unique_names(layouts, sources), sources
 
 
@@ -295,10 +303,11 @@ def compare(
         raise ConfigError("compare: no trials given; expected C3D files")
     if not layouts:
         raise ConfigError("compare: no layouts given; expected layout files (or lab files with cameras)")
-    loaded, sources = load_layouts(layouts, lab)
     notes = []
+    base = default_lab(trials) if lab is None else None
+    loaded, sources = load_layouts(layouts, lab, axes_from=base, notes=notes)
     if lab is None:
-        lab, note = _room_holding(default_lab(trials), loaded)
+        lab, note = _room_holding(base, loaded)
         if note:
             notes.append(note)
         from .io.layout import check_layout

@@ -135,11 +135,18 @@ def solve_report(
     title: str = "camplace: recommended camera layout",
     losses: Mapping | None = None,
     top: int = 5,
+    calibration: Mapping | None = None,
+    agreement: Mapping | None = None,
 ) -> str:
     """HTML text of the ``camplace solve`` report.
 
     ``losses``: camera name -> :class:`~camplace.explain.Explanation` (the markers it
     loses, by cause); the report lists each camera's ``top`` markers lost most.
+    ``calibration``: the calibration file the cameras came from (``source``, ``vendor``,
+    ``convention``, ``notes``, per camera ``residual_mm`` and ``fov_deg``), shown in a
+    section of its own; ``agreement``: a
+    :meth:`~camplace.agreement.MaskAgreement.summary` (predicted against observed
+    drop-out, per camera).
 
     ``figures``: ``map`` and ``plan`` (PNG bytes); missing ones are left out.
     ``inputs``: what the run was given (shown as a table).
@@ -161,7 +168,18 @@ def solve_report(
         notes=omap.notes,
         trials=omap.trials,
         inputs=inputs,
+        calibration=None if calibration is None else _none_as_nan(calibration),
+        agreement=None if agreement is None else _none_as_nan(agreement),
     )
+
+
+def _none_as_nan(value):
+    """JSON-ready summaries say None for "not defined"; the number filter shows NaN as '–'."""
+    if isinstance(value, Mapping):
+        return {k: _none_as_nan(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_none_as_nan(v) for v in value]
+    return float("nan") if value is None else value
 
 
 # ----------------------------------------------------------------------------- compare

@@ -89,6 +89,16 @@ def load_inputs(trials: Sequence, lab_arg, select: TrialSelection, mapping: MapO
     return Inputs(lab=lab, trials=tuple(loaded), notes=notes)
 
 
+def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outside: str = "warn", axes_from: Lab | None = None):
+    """A layout given to a command (a Layout, a layout or lab YAML file, or a calibration
+    file recognised by its content) as a :class:`~camplace.io.calibration.LayoutInput`
+    (the layout, its source, the calibration and its notes).  See
+    :func:`camplace.io.calibration.read_layout`."""
+    from ..io.calibration import read_layout
+
+    return read_layout(layout_arg, lab, kept=kept, outside=outside, axes_from=axes_from)
+
+
 def read_map(map_arg, lab: Lab | None, layers=None) -> OcclusionMap:
     """A map made earlier (a file or an OcclusionMap), checked against ``lab``, counting
     ``layers`` (None: every layer it holds)."""

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import os
 import time
+from dataclasses import replace
 from typing import Sequence
 
-from ._inputs import map_inputs, view_cost
+from ._inputs import map_inputs, read_lab, read_layout_input, view_cost
 from .options import MapOptions, ScoreOptions, TrialSelection
 from .solve import SolveResult, report_inputs, write_solve_outputs
 
@@ -23,30 +23,104 @@ def run_evaluate(
     out=None,
     progress=None,
 ) -> SolveResult:
-    """What ``camplace evaluate`` does: score ``layout`` (a layout file, a lab file whose
-    cameras are the layout, or a Layout) on the map of the trials (or ``map_file``) and,
-    given ``out``, write the same set of files as :func:`~camplace.commands.run_solve`.
+    """What ``camplace evaluate`` does: score ``layout`` on the map of the trials (or
+    ``map_file``) and, given ``out``, write the same set of files as
+    :func:`~camplace.commands.run_solve`.
+
+    ``layout`` is a Layout, a layout file, a lab file whose cameras are the layout, or a
+    calibration file (Vicon ``.xcp``, Qualisys ``.qca.txt``, OptiTrack ``.mcal``,
+    recognised by its content; :func:`camplace.io.calibration.read_layout`): its cameras
+    keep their own orientation, field of view and residual, and a camera outside the
+    room is a warning.  When the trials carry a camera mask and the layout is a
+    calibration, the result's ``agreement`` says per camera how well the predicted lost
+    samples agree with the observed drop-out (:func:`camplace.agreement.mask_agreement`,
+    cameras matched by their order in the file).
 
     The result's ``layout.solver`` holds the summed score, the separations and the
     pairs closer than the minimum (``violations``).
     """
-    from ..io.layout import load_layout
+    from ..io.calibration.layout import with_camera_models
     from ..model import Layout
     from ..optimise import evaluate_layout
 
+    # with a lab, the layout is read (and refused) before any mapping
+    lab = read_lab(lab)
+    given = read_layout_input(layout, lab) if lab is not None else None
     inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
-    given = layout if isinstance(layout, Layout) else load_layout(layout, inputs.lab)
+    if given is None:
+        given = read_layout_input(layout, inputs.lab)
     view = view_cost(score, mapping, inputs, omap)
     t0 = time.perf_counter()
-    scored = evaluate_layout(given, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
+    scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
+    scored = with_camera_models(scored, given.layout)
+    agreement = _agreement(given, scored, inputs, score)
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
-    if not isinstance(layout, Layout):
-        table = table | {"layout": os.fspath(layout)}
+    notes = inputs.notes + given.notes
+    if given.calibration is not None:
+        cal = given.calibration
+        table = table | {"layout": f"{given.source} ({cal.vendor} calibration, {len(cal.cameras)} cameras, "
+                                   f"rotations read as {cal.convention})"}
+    elif not isinstance(layout, Layout):
+        table = table | {"layout": given.source}
+    if agreement is not None:
+        notes = notes + agreement.notes
     written = ()
     if out is not None:
         written = write_solve_outputs(
             out, omap, inputs.lab, scored, table, f"camplace: layout {scored.name}", mapping.scale, trials=inputs.trials,
-            fov=score.fov,
+            fov=score.fov, calibration=given.calibration, agreement=agreement,
         )
-    return SolveResult(inputs.lab, inputs.trials, omap, scored, elapsed, table, inputs.notes, written)
+    return replace(SolveResult(inputs.lab, inputs.trials, omap, scored, elapsed, table, notes, written),
+                   calibration=given.calibration, agreement=agreement)
+
+
+def _agreement(given, layout, inputs, score):
+    """Per camera, predicted against observed drop-out, for a calibration's cameras and
+    the trials with a camera mask (None otherwise)."""
+    if not given.mask_order or not inputs.trials or all(t.camera_mask is None for t in inputs.trials):
+        return None
+    from ..agreement import mask_agreement
+
+    return mask_agreement(layout, inputs.trials, given.mask_order, lab=inputs.lab, fov_deg=score.fov)
+
+
+def evaluate_summary(result: SolveResult) -> dict:
+    """Plain data (JSON-ready) of an evaluation: the layout's cameras (position, surface,
+    score, percentile, optical axis, field of view, residual), the summed score, the
+    separation violations, the calibration it came from and the agreement with the
+    camera mask (None when there is none)."""
+    import math
+
+    from .solve import calibration_summary
+
+    def num(x, nd=4):
+        try:
+            x = float(x)
+        except (TypeError, ValueError):
+            return None
+        return round(x, nd) if math.isfinite(x) else None
+
+    layout = result.layout
+    s = layout.solver or {}
+    cams = []
+    for cam in layout.cameras:
+        axis = None if cam.rotation is None else [num(v) for v in cam.rotation[:, 2]]
+        cams.append({
+            "name": cam.name, "position": [num(v) for v in cam.position], "surface": cam.surface or None,
+            "kept": bool(cam.kept), "score": num(cam.score, 6), "percentile": num(cam.percentile, 1),
+            "optical_axis": axis, "fov_deg": None if cam.fov_deg is None else [num(v, 3) for v in cam.fov_deg],
+            "residual_mm": num(cam.residual_mm),
+        })
+    return {
+        "layout": layout.name,
+        "lab": result.lab.source or result.lab.name or "default lab",
+        "occlusion_score": num(s.get("objective"), 6),
+        "min_separation_deg": num(s.get("min_separation_deg"), 1),
+        "min_separation_found": num(s.get("min_separation_found"), 1),
+        "violations": [{"cameras": list(v["cameras"]), "deg": num(v["deg"], 1)} for v in s.get("violations", [])],
+        "cameras": cams,
+        "calibration": calibration_summary(result.calibration),
+        "agreement": None if result.agreement is None else result.agreement.summary(),
+        "notes": list(result.notes),
+    }

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
 
 from .. import __version__
 from ..model import Lab, Layout, OcclusionMap, Trial
-from ._inputs import map_inputs, view_cost
+from ._inputs import map_inputs, read_lab, view_cost
 from ._outputs import LAB_DEFAULT, body_words, lab_default_text, results
 from .options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
@@ -34,6 +34,12 @@ class SolveResult:
     inputs: dict
     notes: tuple[str, ...] = ()
     written: tuple[Path, ...] = field(default_factory=tuple)
+    #: the calibration the cameras came from (``evaluate`` of a calibration file,
+    #: ``solve --keep-from``), else None
+    calibration: object = None
+    #: ``evaluate``: predicted against observed drop-out per camera
+    #: (:class:`~camplace.agreement.MaskAgreement`), None without a camera mask
+    agreement: object = None
 
 
 def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg, fov=None) -> dict:
@@ -68,6 +74,7 @@ def run_solve(
     score: ScoreOptions = ScoreOptions(),
     out=None,
     progress=None,
+    keep_from=None,
 ) -> SolveResult:
     """What ``camplace solve`` does: map (or read a map), solve, and given ``out`` write
     ``layout.yaml``, ``report.html``, ``map.png``, ``plan.png``, ``occlusion.npz`` (and
@@ -89,26 +96,93 @@ def run_solve(
         Results folder, replaced as a unit.
     progress : callable(done, total, what), optional
         Called as frames are mapped.
+    keep_from : path or Layout, optional
+        The lab's current cameras: a calibration file (Vicon ``.xcp``, Qualisys
+        ``.qca.txt``, OptiTrack ``.mcal``, recognised by content) or a layout / lab YAML
+        file.  Its cameras replace the lab's; all of them stay where they are, or only
+        those ``request.keep`` names (names or globs); ``request.cameras`` counts them.
+        A kept camera outside the room is an error.
     """
     from ..optimise import solve_layout
 
+    kept_from = None
+    if keep_from is not None:
+        lab = read_lab(lab) if lab is not None else None  # read once, to check the file before any mapping
+        if lab is not None:
+            kept_from = _keep_from(keep_from, lab, request.keep)
     inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
+    notes = inputs.notes
+    keep = request.keep
+    if keep_from is not None:
+        if kept_from is None:  # the default lab: known only now
+            kept_from = _keep_from(keep_from, inputs.lab, request.keep)
+        given, kept = kept_from
+        notes = notes + given.notes + _replaced_note(inputs.lab, given, kept)
+        inputs = replace(inputs, lab=replace(inputs.lab, cameras=kept))
+        keep = ()
     view = view_cost(score, mapping, inputs, omap)
     t0 = time.perf_counter()
     layout = solve_layout(
-        omap, inputs.lab, request.cameras, keep=request.keep, min_separation_deg=score.min_separation,
+        omap, inputs.lab, request.cameras, keep=keep, min_separation_deg=score.min_separation,
         separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
         time_limit=request.time_limit, alternatives=request.alternatives, view=view,
     )
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
+    calibration = None
+    if kept_from is not None:
+        from ..io.calibration.layout import with_camera_models
+
+        given, kept = kept_from
+        layout = with_camera_models(layout, kept)
+        calibration = given.calibration
+        table = table | {"kept from": f"{given.source}: {', '.join(c.name for c in kept if c.kept) or 'none'}"}
     written = ()
     if out is not None:
         written = write_solve_outputs(
             out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale,
-            trials=inputs.trials, fov=score.fov,
+            trials=inputs.trials, fov=score.fov, calibration=calibration,
         )
-    return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, inputs.notes, written)
+    return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, notes, written, calibration=calibration)
+
+
+def _keep_from(path, lab: Lab, names) -> tuple:
+    """``--keep-from``: the file read against ``lab`` and its cameras, those kept marked
+    (all of them, or those ``names`` match); a kept camera outside the room is an error."""
+    from fnmatch import fnmatchcase
+
+    from ..errors import ConfigError
+    from ..io.calibration.layout import cameras_outside
+    from ._inputs import read_layout_input
+
+    given = read_layout_input(path, lab, outside="ignore")
+    cams = given.layout.cameras
+    have = ", ".join(c.name for c in cams)
+    wanted = set()
+    for name in names:
+        found = [c.name for c in cams if fnmatchcase(c.name, str(name))]
+        if not found:
+            raise ConfigError(f"--keep: {given.source} has no camera {'matching' if any(ch in str(name) for ch in '*?[') else 'named'} "
+                              f"{str(name)!r}; expected one of its cameras ({have})")
+        wanted.update(found)
+    kept = tuple(replace(c, kept=(not names) or c.name in wanted) for c in cams)
+    far = cameras_outside(Layout(cameras=tuple(c for c in kept if c.kept)), lab)
+    if far:
+        raise ConfigError(
+            f"{given.source}: kept camera{'s' if len(far) > 1 else ''} "
+            + ", ".join(f"{n} ({d:.2f} m)" for n, d in far[:6]) + (", ..." if len(far) > 6 else "")
+            + f" outside the room of {lab.source or 'the lab'}; expected kept cameras inside it (is the file from this lab, "
+            "in its units and up axis? or leave them out of --keep)")
+    return given, kept
+
+
+def _replaced_note(lab: Lab, given, cameras) -> tuple[str, ...]:
+    kept = sum(c.kept for c in cameras)
+    n = len(cameras)
+    what = f"--keep-from {given.source}: {kept} of its {n} cameras kept" + ("" if kept == n else ", the others to be placed anew")
+    if lab.cameras:
+        what += f"; they replace the {len(lab.cameras)} camera(s) of {lab.source or 'the lab'}"
+    return (what,)
 
 
 def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> dict:
@@ -127,11 +201,33 @@ def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     }
 
 
+def calibration_summary(calibration) -> dict | None:
+    """What reports and JSON say of a calibration: source, vendor, convention, notes and
+    per camera id, field of view [degrees] and residual [mm] (None when not given)."""
+    if calibration is None:
+        return None
+    import math
+
+    return {
+        "source": calibration.source, "vendor": calibration.vendor, "convention": calibration.convention,
+        "notes": list(calibration.notes),
+        "cameras": [
+            {"name": c.name, "id": c.id, "fov_deg": [round(x, 3) for x in c.fov_deg],
+             "residual_mm": None if not math.isfinite(c.residual_mm) else round(float(c.residual_mm), 4)}
+            for c in calibration.cameras
+        ],
+    }
+
+
 def write_solve_outputs(
-    out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str, *, trials=(), fov=None
+    out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str, *, trials=(), fov=None,
+    calibration=None, agreement=None,
 ) -> tuple[Path, ...]:
     """The results folder of ``solve`` and ``evaluate``, written as one set.  With
-    ``trials``, the report lists the markers each camera loses most, with the cause."""
+    ``trials``, the report lists the markers each camera loses most, with the cause;
+    with ``calibration`` (a :class:`~camplace.io.calibration.Calibration`) its cameras'
+    residuals and fields of view, with ``agreement`` the predicted against observed
+    drop-out."""
     from ..io.layout import save_layout
     from ..io.mapfile import save_map
     from ..optimise import build_candidates
@@ -147,7 +243,10 @@ def write_solve_outputs(
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
-    html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov))
+    html = solve_report(
+        omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov),
+        calibration=calibration_summary(calibration), agreement=None if agreement is None else agreement.summary(),
+    )
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
         s.write_bytes("plan.png", figs["plan"])
