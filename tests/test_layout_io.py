@@ -60,7 +60,7 @@ ROOM_OF = "outside the room of lab.yaml"
         ({"cameras": [{"name": "a", "position": [1, "x", 2]}]}, "l.yaml: cameras[0].position[1]: 'x' is a string; expected a number [m]"),
         ({"cameras": [{"name": "a", "position": [9, 0, 1]}]}, f"l.yaml: cameras[0].position: [9, 0, 1] is {ROOM_OF} (x: [-4.0, 6.0]); expected a point inside the room"),
         ({"cameras": [{"name": "a", "position": [1, 0, 1]}, {"name": "a", "position": [2, 0, 1]}]}, "l.yaml: cameras[1].name: 'a' is already the name of cameras[0]; expected a unique name"),
-        ({"cameras": [{"name": "a", "position": [1, 0, 1], "zoom": 2}]}, "l.yaml: cameras[0].zoom: unknown key; expected one of name, position, surface, keep"),
+        ({"cameras": [{"name": "a", "position": [1, 0, 1], "zoom": 2}]}, "l.yaml: cameras[0].zoom: unknown key; expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm"),
         ({"cameras": [{"name": "a", "position": [1, 0, 1], "keep": "yes"}]}, "l.yaml: cameras[0].keep: 'yes' is a string; expected true or false"),
         # the campaign's tracebacks: a surface the lab does not have, a target that is a word
         ({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "z_max"}]}, "l.yaml: cameras[0].surface: 'z_max' is not a surface of a Z-up room (z is up: its faces are floor and ceiling); expected one of floor, ceiling, x_min, x_max, y_min, y_max"),

@@ -34,10 +34,13 @@ def test_accessors():
     assert schema.choices("--lost") == ("both", "far")
     assert schema.choices("--separation") == schema.choices("separation.measure")
     assert schema.keys("") == (
-        "name", "units", "up", "room", "volume", "grid", "markers", "frames", "mounting", "cameras", "target",
+        "name", "units", "up", "room", "volume", "grid", "markers", "frames", "mounting", "camera", "cameras", "target",
         "separation", "trials", "body", "obstacles",
     )
-    assert schema.keys("cameras[]") == ("name", "position", "surface", "keep")
+    assert schema.keys("cameras[]") == (
+        "name", "position", "surface", "keep", "aim", "roll", "fov", "focal_px", "sensor_px", "max_range", "residual_mm",
+    )
+    assert schema.keys("camera") == ("fov", "focal_px", "sensor_px", "max_range")
     assert schema.required("cameras[]") == ("name", "position")
     assert schema.field("cameras", "layout").required and not schema.field("cameras").required
     with pytest.raises(KeyError, match="required"):
@@ -60,7 +63,8 @@ def test_keys_are_unique_and_their_sections_declared():
 
 def test_every_field_is_well_formed():
     kinds = {"section", "list", "string", "choice", "bool", "length", "number", "whole", "span", "point", "bounds",
-             "frames", "globs", "glob-lengths", "glob-weights", "surface", "surfaces", "info", "pair", "labels"}
+             "frames", "globs", "glob-lengths", "glob-weights", "surface", "surfaces", "info", "pair", "labels",
+             "aim", "angles", "pixels"}
     for f in schema.LAB_FIELDS + schema.LAYOUT_FIELDS + schema.OPTION_FIELDS:
         assert f.kind in kinds, f.key
         assert f.doc and "\n" not in f.doc, f.key
@@ -115,7 +119,11 @@ mounting:
   spacing: 0.2
   setback: 0.1
   exclude: [{name: door, surface: x_min, x: [null, 1], y: [1, 2], z: [0, 2]}]
-cameras: [{name: c, position: [0.1, 2.5, 4], surface: x_min, keep: true}]
+camera: {fov: [56, 42], max_range: 14}
+cameras:
+  - {name: c, position: [0.1, 2.5, 4], surface: x_min, keep: true, aim: [5, 1, 4], roll: 2.5, fov: [60, 45],
+     max_range: 11, residual_mm: 0.25}
+  - {name: d, position: [9.9, 2.5, 4], aim: {pan: 170, tilt: -25}, roll: -4, focal_px: [1100, 1100], sensor_px: [1280, 1024]}
 target: [5, 1, 4]
 separation: {min_deg: 60, measure: 3d}
 trials: {weights: {"a*": 2}, normalise: true}

@@ -22,6 +22,7 @@ This module is pure Python: no NumPy, no YAML.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from dataclasses import replace as dataclass_replace
 from typing import Any
 
 __all__ = [
@@ -58,7 +59,9 @@ class Field:
         ``point`` (``[x, y, z]`` lengths), ``pair`` (``[a, b]`` lengths), ``labels`` (a list of
         marker labels), ``bounds`` (``[low, high]``, null ends open),
         ``frames``, ``globs``, ``glob-lengths``, ``glob-weights``, ``surface``,
-        ``surfaces``, or ``info`` (read back as information only).
+        ``surfaces``, ``aim`` (a point, or ``{pan, tilt}`` angles), ``angles``
+        (``[h, v]`` angles), ``pixels`` (``[a, b]`` pixel counts), or ``info`` (read back
+        as information only).
     doc : str
         One line for people.
     default : object
@@ -71,7 +74,7 @@ class Field:
         The values a ``choice`` takes, in the order messages list them.
     check : str
         The condition on a number: ``positive``, ``non-negative``, ``[0, 180)``,
-        ``[0, N]``; ``""`` = any finite value.
+        ``[0, N]``, ``(0, 180)`` (each angle of a pair); ``""`` = any finite value.
     attr : str
         Where a lab keeps it (:class:`~camplace.model.Lab` attribute, dotted for
         ``mounting.*``); ``""`` = not kept (``units``) or not a lab key.
@@ -158,6 +161,21 @@ def _box(prefix: str, what: str) -> tuple[Field, ...]:
 
 # ----------------------------------------------------------------------------- lab files
 
+
+def _LENS(prefix: str, whose: str) -> tuple[Field, ...]:
+    """The field of view and range keys of a camera entry and of the lab-wide ``camera:``."""
+    return (
+        Field(f"{prefix}.fov", "angles", f"Full horizontal and vertical field of view [h, v] of {whose} sensor; "
+              "null = every direction.", default=None, unit="degrees", check="(0, 180)"),
+        Field(f"{prefix}.focal_px", "pixels", "Instead of fov: the focal lengths [fx, fy] in pixels, with sensor_px.",
+              default=None, check="positive"),
+        Field(f"{prefix}.sensor_px", "pixels", "With focal_px: the sensor's width and height [w, h] in pixels.",
+              default=None, check="positive"),
+        Field(f"{prefix}.max_range", "length", "Farthest distance at which a marker is seen; null = no limit.",
+              default=None, unit="length", check="positive"),
+    )
+
+
 _CAMERA = (
     Field("cameras[].name", "string", "Unique name: `camplace solve --keep cam1,cam2` names cameras by it; "
           "whole numbers are taken as names.",
@@ -166,6 +184,13 @@ _CAMERA = (
           default=REQUIRED, unit="length", missing="the camera centre, position: [x, y, z] {u}"),
     Field("cameras[].surface", "surface", "The surface it is mounted on ('' = free-standing).", default=""),
     Field("cameras[].keep", "bool", "The camera stays where it is when solving.", default=False),
+    Field("cameras[].aim", "aim", "Where the optical axis points: a point [x, y, z], or {pan, tilt} [degrees] in the "
+          "report's convention; null = the target.", default=None, unit="length"),
+    Field("cameras[].roll", "number", "Turn about the optical axis; 0 = image rows parallel to the floor, positive "
+          "= clockwise seen from behind the camera.", default=0.0, unit="degrees"),
+    *_LENS("cameras[]", "the camera's"),
+    Field("cameras[].residual_mm", "number", "The calibration's 3-D residual [mm], shown in reports; null = none.",
+          default=None, check="non-negative"),
 )
 
 LAB_FIELDS: tuple[Field, ...] = (
@@ -227,6 +252,11 @@ LAB_FIELDS: tuple[Field, ...] = (
               default=None, unit="length")
         for a in _SIDES
     ),
+    Field("camera", "section", "The default camera model: candidates and every camera without its own use it.",
+          default={}, comment="default camera model: candidates and cameras without their own"),
+    *(dataclass_replace(f, attr={"fov": "camera.fov_deg", "max_range": "camera.max_range"}.get(f.name, ""),
+                        comment="[m]" if f.name == "max_range" else "")
+      for f in _LENS("camera", "each camera's")),
     Field("cameras", "list", "The cameras the lab has now.", default=(), attr="cameras"),
     *_CAMERA,
     Field("target", "point", "The point cameras aim at, inside the room; null = the capture-volume centre "
@@ -292,7 +322,8 @@ LAYOUT_FIELDS: tuple[Field, ...] = (
     Field("target", "point", "The point the cameras aim at [m]; null = the lab's.", default=None, unit="m"),
     Field("cameras", "list", "The cameras of the layout.", default=REQUIRED,
           missing="a list of cameras, each with name and position"),
-    *(f if f.key != "cameras[].position" else Field(
+    *(dataclass_replace(f, unit="m") if f.unit == "length" and f.key != "cameras[].position" else
+      f if f.key != "cameras[].position" else Field(
         f.key, f.kind, "Camera centre [m], inside the lab's room when a lab is given.", default=REQUIRED,
         unit="m", missing=f.missing) for f in _CAMERA),
     *(Field(f"cameras[].{k}", "info", "Written by camplace for people; read back as information only.")

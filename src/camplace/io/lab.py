@@ -43,7 +43,7 @@ import numpy as np
 from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import (
-    AXES, Body, Box, Camera, Lab, Mounting, Obstacle, SegmentSpec, Zone, cells_message, face_axis, surface_names,
+    AXES, Body, Box, Camera, CameraModel, Lab, Mounting, Obstacle, SegmentSpec, Zone, cells_message, face_axis, surface_names,
     wall_names,
 )
 
@@ -148,7 +148,10 @@ def dump_lab(lab: Lab) -> str:
             continue
         if f.parent == "frames":  # frames is written as one 'START:STOP:STEP' string
             continue
-        out += _dump_field(f, _attr(lab, f.key), indent)
+        if f.key in ("camera.focal_px", "camera.sensor_px"):  # the lens is written as its fov
+            out.append(f"{indent}{f.name}: null  # {_NONE_COMMENT[f.key]}")
+            continue
+        out += _dump_field(f, _attr(lab, f.key), indent, lab.up)
     return "\n".join(out) + "\n"
 
 
@@ -158,6 +161,10 @@ _NONE_COMMENT = {
     "frames": "every frame",
     "mounting.height": "the whole surface",
     "target": "the capture-volume centre",
+    "camera.fov": "every direction",
+    "camera.focal_px": "or give the lens: focal_px: [fx, fy] with sensor_px: [w, h] [px]",
+    "camera.sensor_px": "the sensor's [w, h] [px], with focal_px",
+    "camera.max_range": "no limit",
 }
 
 
@@ -175,7 +182,7 @@ def _attr(lab: Lab, key: str):
     return obj
 
 
-def _dump_field(f: schema.Field, value, indent: str) -> list[str]:
+def _dump_field(f: schema.Field, value, indent: str, lab_up: str = "z") -> list[str]:
     comment = f"  # {f.comment}" if f.comment else ""
     head = f"{indent}{f.name}:"
     if value is None:
@@ -197,6 +204,8 @@ def _dump_field(f: schema.Field, value, indent: str) -> list[str]:
         return [f"{head} {_list(_f(x) for x in value)}{comment}"]
     if kind == "point":
         return [f"{head} {_list(_f(c) for c in value)}  # [m]"]
+    if kind == "angles":
+        return [f"{head} {_list(_f(c) for c in value)}  # [h, v] [degrees]"]
     if kind == "frames":
         return [f"{head} {_q(_frames_text(value))}  # START:STOP:STEP, Python slice"]
     if kind == "globs":
@@ -208,7 +217,7 @@ def _dump_field(f: schema.Field, value, indent: str) -> list[str]:
     if kind == "list" and f.key == "mounting.exclude":
         return _dump_zones(value, indent)
     if kind == "list" and f.key == "cameras":
-        return _dump_cameras(value)
+        return _dump_cameras(value, lab_up)
     if kind == "list" and f.key == "body.segments":
         return _dump_segments(value, indent)
     if kind == "list" and f.key == "obstacles":
@@ -745,6 +754,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     markers = _markers(r, top.get("markers", schema.default("markers")))
     frames = _frames(r, top.get("frames"))
     mounting = _mounting(r, top.get("mounting", schema.default("mounting")), room_raw, up, cell)
+    camera = _camera_section(r, top.get("camera", schema.default("camera")))
     cameras = _cameras(r, top.get("cameras", schema.default("cameras")), room_raw, up, mounting.setback)
     target = None
     if top.get("target") is not None:
@@ -777,6 +787,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         max_cells=max_cells,
         body=body,
         obstacles=obstacles,
+        camera=camera,
         **markers,
     )
     _check_cells(r, lab, cell_raw, n_cells)
@@ -1017,8 +1028,118 @@ def _cameras(
                     "check its position and surface",
                 )
         keep, _ = r.value(m, "cameras[].keep", f"{path}.keep")
-        cameras.append(Camera(name=name, position=position, surface=surface, kept=keep))
+        model = _camera_model(r, m, path, position, up)
+        cameras.append(Camera(name=name, position=position, surface=surface, kept=keep, **model))
     return tuple(cameras)
+
+
+#: The up axis a pan/tilt aim is read with when no lab says (the default lab's).
+DEFAULT_UP = "z"
+
+
+def _camera_model(r: _Reader, m: dict, path: str, position: list[float], up: str | None) -> dict:
+    """The camera-model keys of one camera entry (``aim``, ``roll``, ``fov`` or
+    ``focal_px`` with ``sensor_px``, ``max_range``, ``residual_mm``) as
+    :class:`~camplace.model.Camera` keyword arguments.
+
+    ``{pan, tilt}`` with ``roll`` becomes a ``rotation`` (read with ``up``, or
+    :data:`DEFAULT_UP` for a layout read without its lab); a point aim is kept as
+    ``aim`` with ``roll_deg``.
+    """
+    from camplace.model import pan_tilt_rotation
+
+    out: dict = {}
+    roll = 0.0
+    if m.get("roll") is not None:
+        roll = r.number(m["roll"], f"{path}.roll", "an angle [degrees] about the optical axis")
+    aim = m.get("aim")
+    if isinstance(aim, dict):
+        pan, tilt = _pan_tilt(r, aim, f"{path}.aim")
+        out["rotation"] = pan_tilt_rotation(pan, tilt, roll, up or DEFAULT_UP)
+    elif aim is not None:
+        where = f"{path}.aim"
+        expected = f"a point [x, y, z] {r.u} the camera looks at, or {{pan: DEG, tilt: DEG}}"
+        if not isinstance(aim, (list, tuple)):
+            raise r.wrong_type(aim, where, expected)
+        point = [r.metres(x) for x in r.point(aim, where)]
+        if math.dist(point, position) <= 1e-9:
+            raise r.error(where, f"{_show(aim)} is the camera's own position", "a point the camera looks at, away from it")
+        out["aim"] = point
+        out["roll_deg"] = roll
+    else:
+        out["roll_deg"] = roll
+    out.update(_lens(r, m, path))
+    if m.get("residual_mm") is not None:
+        expected = "a residual [mm] >= 0"
+        res = r.number(m["residual_mm"], f"{path}.residual_mm", expected)
+        if res < 0:
+            raise r.error(f"{path}.residual_mm", f"{_show(m['residual_mm'])} is negative", expected)
+        out["residual_mm"] = res
+    return out
+
+
+def _pan_tilt(r: _Reader, aim: dict, path: str) -> tuple[float, float]:
+    expected = "{pan: DEG, tilt: DEG} (pan about the up axis from the first horizontal axis, tilt above the horizontal)"
+    for key in aim:
+        if key not in ("pan", "tilt"):
+            raise r.error(f"{path}.{key}" if isinstance(key, str) else path, f"unknown key {_show(key)}", expected)
+    for key in ("pan", "tilt"):
+        if key not in aim:
+            raise r.error(f"{path}.{key}", "missing", expected)
+    pan = r.number(aim["pan"], f"{path}.pan", "an angle [degrees]")
+    tilt = r.number(aim["tilt"], f"{path}.tilt", "an angle in [-90, 90] [degrees], negative looking down")
+    if not -90 <= tilt <= 90:
+        raise r.error(f"{path}.tilt", f"{_show(aim['tilt'])} is outside [-90, 90]", "an angle in [-90, 90] [degrees], negative looking down")
+    return pan, tilt
+
+
+def _pair(r: _Reader, value, path: str, expected: str) -> list[float]:
+    """Two finite numbers (a field of view, focal lengths, a sensor's size)."""
+    if not isinstance(value, (list, tuple)):
+        raise r.wrong_type(value, path, expected)
+    if len(value) != 2:
+        raise r.error(path, f"{_show(value)} has {len(value)} value{'s' * (len(value) != 1)}", expected)
+    return [r.number(x, f"{path}[{i}]", expected) for i, x in enumerate(value)]
+
+
+def _lens(r: _Reader, m: dict, path: str) -> dict:
+    """``fov`` (or ``focal_px`` with ``sensor_px``) and ``max_range`` of a camera entry or
+    of the ``camera:`` section, as ``fov_deg`` and ``max_range`` [m] (None when not given)."""
+    from camplace.model import fov_from_lens
+
+    fov = None
+    given = [k for k in ("fov", "focal_px", "sensor_px") if m.get(k) is not None]
+    if "fov" in given and len(given) > 1:
+        raise r.error(f"{path}.{given[1]}", "given with fov", "the field of view as fov: [h, v] or as focal_px with sensor_px, not both")
+    if m.get("fov") is not None:
+        expected = "[h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]"
+        fov = _pair(r, m["fov"], f"{path}.fov", expected)
+        for i, a in enumerate(fov):
+            if not 0 < a < 180:
+                raise r.error(f"{path}.fov[{i}]", f"{_show(m['fov'][i])} is outside (0, 180)", expected)
+    elif given:
+        missing = ({"focal_px", "sensor_px"} - set(given)).pop() if len(given) == 1 else None
+        if missing:
+            raise r.error(f"{path}.{missing}", f"missing (needed with {given[0]})",
+                          "focal_px: [fx, fy] and sensor_px: [w, h], both in pixels (or fov: [h, v] [degrees])")
+        pixels = {}
+        for key, what in (("focal_px", "[fx, fy]: the focal lengths"), ("sensor_px", "[w, h]: the sensor's width and height")):
+            expected = f"{what} in pixels, each > 0"
+            pixels[key] = _pair(r, m[key], f"{path}.{key}", expected)
+            for i, x in enumerate(pixels[key]):
+                if not x > 0:
+                    raise r.error(f"{path}.{key}[{i}]", f"{_show(m[key][i])} is not positive", expected)
+        fov = list(fov_from_lens(pixels["focal_px"], pixels["sensor_px"]))
+    max_range = None
+    if m.get("max_range") is not None:
+        max_range = r.metres(r.length(m["max_range"], f"{path}.max_range", positive=True))
+    return {"fov_deg": None if fov is None else tuple(fov), "max_range": max_range}
+
+
+def _camera_section(r: _Reader, value) -> CameraModel:
+    m = r.mapping(value, "camera", "camera")
+    lens = _lens(r, m, "camera")
+    return CameraModel(fov_deg=lens["fov_deg"], max_range=lens["max_range"])
 
 
 def _separation(r: _Reader, value) -> tuple[float, str]:
@@ -1249,7 +1370,7 @@ def _dump_zones(zones, indent: str) -> list[str]:
     return out
 
 
-def _dump_cameras(cameras) -> list[str]:
+def _dump_cameras(cameras, up: str = "z") -> list[str]:
     if not cameras:
         return ["cameras: []  # the cameras the lab has now"]
     out = ["cameras:  # the cameras the lab has now; keep: true ones stay where they are"]
@@ -1259,7 +1380,54 @@ def _dump_cameras(cameras) -> list[str]:
         if c.surface:
             out.append(f"    surface: {c.surface}")
         out.append(f"    keep: {_b(c.kept)}")
+        out += [f"    {key}: {text}" for key, text in camera_model_yaml(c, up)]
     return out
+
+
+def camera_model_entries(camera: Camera, up: str = "z") -> dict:
+    """A camera's model as the keys of its file entry, full precision (so that reading
+    them back gives the same model; angles from a rotation to 1e-10 degrees): ``aim`` (a point, or ``{pan, tilt}`` [degrees] when
+    the camera has a ``rotation``, then with its ``roll``), ``roll`` [degrees], ``fov``
+    [degrees], ``max_range`` [m], ``residual_mm``; keys left out where not given.
+
+    A camera with both a rotation and an aim point is written by its rotation (which
+    overrides the aim).
+    """
+    from camplace.model import rotation_angles
+
+    out: dict = {}
+    if camera.rotation is not None:
+        # 1e-10 degrees (2e-12 rad): far below any calibration's accuracy, and a file
+        # written, read and written again is the same text
+        pan, tilt, roll = (round(a, 10) + 0.0 for a in rotation_angles(camera.rotation, up))
+        out["aim"] = {"pan": pan, "tilt": tilt}
+        out["roll"] = roll
+    else:
+        if camera.aim is not None:
+            out["aim"] = [float(x) for x in camera.aim]
+        if camera.roll_deg != 0.0:
+            out["roll"] = float(camera.roll_deg)
+    if camera.fov_deg is not None:
+        out["fov"] = [float(x) for x in camera.fov_deg]
+    if camera.max_range is not None:
+        out["max_range"] = float(camera.max_range)
+    if math.isfinite(camera.residual_mm):
+        out["residual_mm"] = float(camera.residual_mm)
+    return out
+
+
+def camera_model_yaml(camera: Camera, up: str = "z") -> list[tuple[str, str]]:
+    """(key, YAML text) of :func:`camera_model_entries`, as :func:`dump_lab` writes them."""
+    rows = []
+    for key, value in camera_model_entries(camera, up).items():
+        if isinstance(value, dict):
+            text = "{" + ", ".join(f"{k}: {_f(v)}" for k, v in value.items()) + "}  # [degrees]"
+        elif isinstance(value, list):
+            text = _list(_f(x) for x in value) + ("  # [h, v] [degrees]" if key == "fov" else "  # [m]")
+        else:
+            text = _f(value) + {"roll": "  # [degrees]", "max_range": "  # [m]", "residual_mm": "  # [mm]"}[key]
+        rows.append((key, text))
+    return rows
 
 
 def _dump_segments(segments, indent: str) -> list[str]:

@@ -10,6 +10,11 @@ A layout file needs no more than names and positions::
       - name: cam2
         position: [-4.0, -1.0, 2.6]
 
+Each camera may carry its camera model (``aim``, ``roll``, ``fov`` or ``focal_px`` with
+``sensor_px``, ``max_range``, ``residual_mm``; docs/config.md): :func:`save_layout`
+writes it at full precision, so that a calibration's rotation reads back (as
+``aim: {pan, tilt}`` and ``roll``, read with the lab's up axis, or Z up without a lab).
+
 Files written by camplace carry more, for people: per camera its height, pan and tilt,
 where it is on its wall, its occlusion score and percentile, the angles to its
 neighbours; the solver's status, objective, gap and time; the alternatives.  Those keys
@@ -48,6 +53,7 @@ def _num(x, nd=4):
 def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None = None) -> dict:
     """The layout as plain data (what :func:`save_layout` writes)."""
     from ..optimise import installer_info
+    from .lab import DEFAULT_UP, camera_model_entries
 
     table = dict(layout.solver.get("cameras", {})) if layout.solver else {}
     cams = []
@@ -58,6 +64,7 @@ def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None 
             "surface": cam.surface or None,
             "keep": bool(cam.kept),
         }
+        entry.update(camera_model_entries(cam, lab.up if lab is not None else DEFAULT_UP))
         if lab is not None:
             info = installer_info(cam, lab, layout.target)
             for key in ("height_m", "pan_deg", "tilt_deg", "pan_from_wall_deg", "corner", "from_corner_m", "offset_m", "distance_to_target_m"):
@@ -219,8 +226,11 @@ def check_layout(layout: Layout, lab: Lab, source: str = "") -> Layout:
     ConfigError
         ``<file>: cameras[i].<key>: <what is wrong>; expected <what>``, as :func:`load_layout`.
     """
+    from .lab import camera_model_entries
+
     doc = {"cameras": [
-        {"name": c.name, "position": [float(x) for x in c.position], "keep": bool(c.kept), **({"surface": c.surface} if c.surface else {})}
+        {"name": c.name, "position": [float(x) for x in c.position], "keep": bool(c.kept), **({"surface": c.surface} if c.surface else {}),
+         **camera_model_entries(c, lab.up)}
         for c in layout.cameras
     ]}
     if layout.target is not None:
