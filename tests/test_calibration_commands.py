@@ -130,13 +130,13 @@ def test_to_layout_keeps_each_cameras_model(tmp_path, lab_file, vendor):
     assert all(c.surface == "" for c in to_layout(cal).cameras)
 
 
-def test_roll_is_the_factory_roll():
-    from camplace.io.calibration.layout import roll_deg
+def test_the_factorys_roll_is_the_models():
+    # the calibration factory's look_at and the layout files' roll (model.rotation_angles) agree
+    from camplace.model import rotation_angles
 
     for roll in (-30.0, -4.0, 0.0, 7.5, 60.0):
         r = cf.look_at([4.0, 1.0, 2.5], TARGET, roll)
-        assert roll_deg(r) == pytest.approx(roll, abs=1e-9)
-    assert math.isnan(roll_deg(np.diag([1.0, -1.0, -1.0])))  # straight down: level is undefined
+        assert rotation_angles(r)[2] == pytest.approx(roll, abs=1e-9)
 
 
 @pytest.mark.parametrize("data,kind", [
@@ -438,3 +438,72 @@ def test_solve_keep_from_refuses_kept_cameras_outside_the_room(tmp_path, lab_fil
     code, out, err = _run(["solve", "-k", "5", "--keep-from", str(cal), "--keep", "cam1,cam3,cam4", "--lab", str(lab_file),
                            str(trial), "--out", str(tmp_path / "s"), "--alternatives", "0"], capsys)
     assert code == 0, err
+
+
+# ----------------------------------------------------------------------------- layout convert
+
+
+@pytest.mark.parametrize("vendor", list(cf.WRITERS))
+def test_layout_convert_round_trips(tmp_path, lab_file, capsys, vendor):
+    from camplace.commands import run_evaluate
+    from camplace.io.calibration import read_layout
+    from camplace.io.lab import load_lab
+
+    lab = load_lab(lab_file)
+    cams = [cf.with_kind(c, focal=(1500.0, 1450.0)) for c in cf.ring(6, radius=4.6)]
+    cal = _calibration(tmp_path, vendor, cams)
+    out = tmp_path / "current.yaml"
+    code, stdout, err = _run(["layout", "convert", str(cal), "--lab", str(lab_file), "-o", str(out)], capsys)
+    assert code == 0, err
+    assert f"wrote {out}" in stdout and "cam1 " in stdout
+    text = out.read_text()
+    assert text.startswith("# camplace layout") and f"converted from {cal}" in text
+    direct, back = read_layout(cal, lab), read_layout(out, lab)
+    assert back.calibration is None and back.mask_order == direct.mask_order  # the file order is kept
+    assert len(back.layout) == len(direct.layout) == 6
+    for a, b in zip(direct.layout.cameras, back.layout.cameras):
+        assert a.name == b.name and a.surface == b.surface and a.kept == b.kept
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_allclose(b.rotation, a.rotation, atol=1e-11)
+        assert b.fov_deg == a.fov_deg
+        assert (math.isnan(a.residual_mm) and math.isnan(b.residual_mm)) or a.residual_mm == b.residual_mm
+    trial = _trial(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CamplaceWarning)  # cameras far from every wall: the same warning for both
+        r1, r2 = run_evaluate(cal, [trial], lab=lab), run_evaluate(out, [trial], lab=lab)
+    assert [c.score for c in r1.layout.cameras] == [c.score for c in r2.layout.cameras]
+    assert r1.layout.solver["objective"] == r2.layout.solver["objective"]
+    # converting again replaces the file camplace wrote, atomically, to the same text
+    code, _, err = _run(["layout", "convert", str(cal), "--lab", str(lab_file), "-o", str(out)], capsys)
+    assert code == 0 and out.read_text() == text
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+def test_layout_convert_refuses_to_overwrite_what_it_did_not_write(tmp_path, lab_file, capsys):
+    cal = _calibration(tmp_path, "vicon")
+    mine = tmp_path / "mine.yaml"
+    mine.write_text("cameras:\n  - {name: a, position: [4.5, 0.0, 2.5]}\n")
+    for target, needle in ((mine, "mine.yaml exists and camplace did not write it"),
+                           (lab_file, "lab.yaml is one of the inputs"),
+                           (cal, "lab.xcp is one of the inputs"),
+                           (tmp_path, "is a folder"),
+                           (tmp_path / "nowhere" / "x.yaml", "the folder")):
+        before = target.read_bytes() if target.is_file() else None
+        code, _, err = _run(["layout", "convert", str(cal), "--lab", str(lab_file), "-o", str(target)], capsys)
+        _one_line_error(code, err, needle)
+        if before is not None:
+            assert target.read_bytes() == before
+
+
+@pytest.mark.parametrize("make,needle", [
+    (lambda tmp: _trial(tmp), "walk.c3d: a C3D file (a trial); expected a calibration file"),
+    (lambda tmp: cf.write(tmp, "layout.yaml", "cameras: []\n"), "layout.yaml: not XML; expected a calibration file"),
+    (lambda tmp: cf.write(tmp, "x.xml", "<calibration><cameras><camera serial='1'/></cameras></calibration>"),
+     "x.xml: camera cam1: <camera> has no <transform> element"),
+    (lambda tmp: tmp / "missing.xcp", "missing.xcp: no such file"),
+])
+def test_layout_convert_errors(tmp_path, lab_file, capsys, make, needle):
+    code, _, err = _run(["layout", "convert", str(make(tmp_path)), "--lab", str(lab_file), "-o", str(tmp_path / "o.yaml")],
+                        capsys)
+    _one_line_error(code, err, needle)
+    assert not (tmp_path / "o.yaml").exists()

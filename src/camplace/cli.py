@@ -285,6 +285,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
     p.set_defaults(func=cmd_explain, rest="trials", command_parser=p)
 
+    p = sub.add_parser("layout", parents=[common], help="layout files: convert a calibration file into one")
+    actions = p.add_subparsers(dest="layout_action", metavar="ACTION")
+    p.set_defaults(func=lambda args, p=p: p.print_help() or EXIT_OK, rest=None, command_parser=p)
+    c = actions.add_parser(
+        "convert", parents=[common],
+        help="a calibration file's cameras (.xcp, .qca.txt, .mcal) as a layout YAML file for compare, evaluate, solve --keep-from",
+    )
+    c.add_argument("calibration", metavar="CALIB", help="Vicon .xcp, Qualisys .qca.txt or OptiTrack .mcal (recognised by content)")
+    c.add_argument("--lab", required=True, metavar="LAB.yaml", help="the lab: its up axis, target and walls")
+    c.add_argument("-o", "--out", required=True, metavar="LAYOUT.yaml",
+                   help="the layout file to write (a new file, or one camplace wrote: it is replaced)")
+    c.set_defaults(func=cmd_layout_convert, rest=None, command_parser=c)
+
     p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
@@ -633,6 +646,27 @@ def cmd_explain(args) -> int:
             say(f"  {m.label:<10} {m.lost_pct:5.1f}%  {cells}  {blame}")
     for name, kind, n in e.occluders[:5]:
         say(f"  {kind} {name}: hides {n:,} samples by itself")
+    return EXIT_OK
+
+
+def cmd_layout_convert(args) -> int:
+    import math
+
+    from .commands.layout import run_layout_convert
+    from .model import rotation_angles
+
+    r = run_layout_convert(args.calibration, lab=args.lab, out=args.out)
+    _notes(args, r.notes)
+    cal = r.calibration
+    say(f"{args.calibration}: {len(r.layout.cameras)} cameras ({cal.vendor}, rotations read as {cal.convention})")
+    for cam in r.layout.cameras:
+        pan, tilt, roll = rotation_angles(cam.rotation, r.lab.up)
+        res = f", residual {cam.residual_mm:.3g} mm" if math.isfinite(cam.residual_mm) else ""
+        say(
+            f"  {cam.name:<8} {cam.surface:<8} ({cam.position[0]:6.2f}, {cam.position[1]:6.2f}, {cam.position[2]:5.2f}) m  "
+            f"pan {pan:4.0f}°  tilt {tilt:4.0f}°  roll {roll:4.0f}°  fov {cam.fov_deg[0]:.0f} x {cam.fov_deg[1]:.0f}°{res}"
+        )
+    say(f"wrote {r.written}")
     return EXIT_OK
 
 

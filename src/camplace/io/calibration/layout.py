@@ -23,7 +23,7 @@ import numpy as np
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration.common import CalibratedCamera, Calibration, CalibrationError
 
-__all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "roll_deg", "with_camera_models", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
+__all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "with_camera_models", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
 
 #: A camera whose centre is further than this [m] outside the room is "outside the room"
 #: (a camera body hangs in front of its wall; its centre of projection may sit a little
@@ -136,14 +136,20 @@ class LayoutInput:
     source: str
     calibration: Calibration | None = None
     notes: tuple[str, ...] = ()
+    #: a layout file converted from a calibration (``inputs: calibration:``): its cameras
+    #: keep the calibration's file order
+    from_calibration: bool = False
 
     @property
     def mask_order(self) -> tuple[str, ...]:
         """The camera names matched to a C3D camera mask's cameras 1, 2, ... 7: the first
-        seven cameras of a calibration, in file order; none for other layouts."""
-        if self.calibration is None:
-            return ()
-        return tuple(c.name for c in self.calibration.cameras[:MASK_CAMERAS])
+        seven cameras of a calibration, in file order (also of a layout file that
+        ``camplace layout convert`` wrote, in its order); none for other layouts."""
+        if self.calibration is not None:
+            return tuple(c.name for c in self.calibration.cameras[:MASK_CAMERAS])
+        if self.from_calibration:
+            return tuple(c.name for c in self.layout.cameras[:MASK_CAMERAS])
+        return ()
 
 
 def read_layout(path, lab=None, *, kept: bool = False, outside: str = "warn", axes_from=None) -> LayoutInput:
@@ -187,7 +193,8 @@ def read_layout(path, lab=None, *, kept: bool = False, outside: str = "warn", ax
     if kind == "yaml":
         from camplace.io.layout import load_layout
 
-        return LayoutInput(load_layout(source, lab), source)
+        layout = load_layout(source, lab)
+        return LayoutInput(layout, source, from_calibration=_converted(source))
     from camplace.io.calibration.loading import load_calibration
 
     axes = lab if lab is not None else axes_from
@@ -211,6 +218,19 @@ def read_layout(path, lab=None, *, kept: bool = False, outside: str = "warn", ax
     return LayoutInput(layout, source, cal, tuple(notes))
 
 
+def _converted(source: str) -> bool:
+    """True for a layout file ``camplace layout convert`` wrote (its ``inputs:`` name a
+    calibration), whose cameras are in the calibration's order."""
+    from camplace.io.lab import _load_yaml, _read_text
+
+    try:
+        data = _load_yaml(_read_text(source, "a layout YAML file"), source, what="a YAML mapping")
+    except ConfigError:
+        return False
+    inputs = data.get("inputs") if isinstance(data, dict) else None
+    return isinstance(inputs, dict) and bool(inputs.get("calibration"))
+
+
 def cameras_outside(layout, lab, margin: float = OUTSIDE_MARGIN) -> list[tuple[str, float]]:
     """(name, distance [m] outside the room) of the cameras more than ``margin`` outside
     ``lab.room``, furthest first."""
@@ -221,25 +241,6 @@ def cameras_outside(layout, lab, margin: float = OUTSIDE_MARGIN) -> list[tuple[s
         if d > margin:
             out.append((cam.name, d))
     return sorted(out, key=lambda t: -t[1])
-
-
-def roll_deg(rotation, up: str = "z") -> float:
-    """The camera's roll [degrees] about its optical axis: the angle from the level image
-    (image right horizontal, image down pointing downwards) to the image's right axis,
-    positive clockwise as the camera sees it (its right axis turned towards image down).
-    NaN for a camera looking straight up or down, where level is undefined."""
-    from camplace.model import AXES
-
-    r = np.asarray(rotation, dtype=float)
-    z = r[:, 2]
-    upv = np.eye(3)[AXES.index(up)]
-    level_x = np.cross(z, upv)
-    n = np.linalg.norm(level_x)
-    if n < 1e-9:
-        return float("nan")
-    level_x /= n
-    level_y = np.cross(z, level_x)
-    return math.degrees(math.atan2(float(np.dot(r[:, 0], level_y)), float(np.dot(r[:, 0], level_x))))
 
 
 def with_camera_models(scored, given) -> object:
@@ -255,7 +256,9 @@ def with_camera_models(scored, given) -> object:
         if g is None:
             out.append(cam)
             continue
-        out.append(replace(cam, **{k: getattr(g, k) for k in ("aim", "rotation", "fov_deg", "max_range")
-                                   if getattr(cam, k) is None and getattr(g, k) is not None},
-                           residual_mm=cam.residual_mm if math.isfinite(cam.residual_mm) else g.residual_mm))
+        model = {k: getattr(g, k) for k in ("aim", "rotation", "fov_deg", "max_range")
+                 if getattr(cam, k) is None and getattr(g, k) is not None}
+        if not cam.has_model:  # the roll goes with the aim
+            model["roll_deg"] = g.roll_deg
+        out.append(replace(cam, **model, residual_mm=cam.residual_mm if math.isfinite(cam.residual_mm) else g.residual_mm))
     return replace(scored, cameras=tuple(out))
