@@ -79,6 +79,8 @@ _EXPORTS = {
     "Comparison": "camplace.comparison",
     "compare": "camplace.comparison",
     "observed_contributions": "camplace.comparison",
+    "mask_agreement": "camplace.agreement",
+    "MaskAgreement": "camplace.agreement",
     "plot_visibility_bars": "camplace.plots",
     "plot_observed_bars": "camplace.plots",
     # the commands layer: what each command does, results folder included
@@ -89,6 +91,7 @@ _EXPORTS = {
     "run_masks": "camplace.commands",
     "run_info": "camplace.commands",
     "run_preview": "camplace.commands",
+    "run_layout_convert": "camplace.commands",
     "TrialSelection": "camplace.commands",
     "MapOptions": "camplace.commands",
     "ScoreOptions": "camplace.commands",

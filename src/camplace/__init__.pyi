@@ -51,6 +51,8 @@ from camplace.io.calibration import (
     Calibration as Calibration,
     CalibratedCamera as CalibratedCamera,
     CalibrationError as CalibrationError,
+    calibration_layout as calibration_layout,
+    read_layout as read_layout,
 )
 from camplace.raster import (
     count_cones as count_cones,
@@ -85,6 +87,10 @@ from camplace.comparison import (
     compare as compare,
     observed_contributions as observed_contributions,
 )
+from camplace.agreement import (
+    mask_agreement as mask_agreement,
+    MaskAgreement as MaskAgreement,
+)
 from camplace.commands import (
     run_map as run_map,
     run_solve as run_solve,
@@ -93,6 +99,7 @@ from camplace.commands import (
     run_masks as run_masks,
     run_info as run_info,
     run_preview as run_preview,
+    run_layout_convert as run_layout_convert,
     TrialSelection as TrialSelection,
     MapOptions as MapOptions,
     ScoreOptions as ScoreOptions,
@@ -118,6 +125,7 @@ __all__ = [
     "Lab",
     "Layout",
     "MapOptions",
+    "MaskAgreement",
     "Mounting",
     "OcclusionMap",
     "ScoreOptions",
@@ -129,6 +137,7 @@ __all__ = [
     "Visibility",
     "VisibilityOptions",
     "Zone",
+    "calibration_layout",
     "compare",
     "count_cones",
     "default_lab",
@@ -142,6 +151,7 @@ __all__ = [
     "load_trial",
     "load_trials",
     "make_cones",
+    "mask_agreement",
     "observed_contributions",
     "occlusion_map",
     "parse_calibration",
@@ -151,9 +161,11 @@ __all__ = [
     "plot_top_view",
     "plot_visibility_bars",
     "predict_visibility",
+    "read_layout",
     "run_compare",
     "run_evaluate",
     "run_info",
+    "run_layout_convert",
     "run_map",
     "run_masks",
     "run_preview",

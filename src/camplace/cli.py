@@ -515,11 +515,7 @@ def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
             elif kind == "c3d":
                 trials.append(item)
             else:
-                raise ConfigError(
-                    f"{item}: neither a layout (.yaml), a calibration (.xcp, .qca.txt, .mcal) nor a trial (.c3d)"
-                    + ("" if Path(item).exists() else ": no such file")
-                    + "; expected layout or calibration files, then C3D files"
-                )
+                raise ConfigError(f"{item}: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files")
     if not layouts:
         raise ConfigError("compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials")
     if not trials:

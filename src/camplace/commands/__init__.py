@@ -29,6 +29,7 @@ _EXPORTS = {
     "run_info": "info", "InfoResult": "info",
     "run_preview": "preview", "PreviewResult": "preview",
     "run_explain": "explain", "ExplainResult": "explain",
+    "run_layout_convert": "layout", "ConvertResult": "layout",
     "TrialSelection": "options", "MapOptions": "options", "ScoreOptions": "options",
     "SolveOptions": "options", "VisibilityOptions": "options",
 }
