@@ -67,3 +67,73 @@ def test_a_narrow_view_moves_the_solution_and_scores_it():
     # and the free optimum is no better than the narrow one once the view is paid for
     free_scored = evaluate_layout(free, omap, LAB, min_separation_deg=0, view=view)
     assert free_scored.solver["objective"] >= narrow.solver["objective"] - 1e-9
+
+
+# ----------------------------------------------------------------------------- the lab's camera model
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("fov_rect, max_range", [((60.0, 40.0), None), ((120.0, 30.0), 3.0), (None, 2.5), ((20.0, 170.0), 4.0)])
+def test_rectangular_view_events_match_the_twin(fov_rect, max_range):
+    from camplace.model import CameraModel
+    from twins.optimise import view_events_rect
+
+    trials = [_trial(seed=1), _trial(4, seed=2, name="b")]
+    view = ViewCost.from_trials(trials, None, weights=[1.0, 2.5], normalise=True, camera=CameraModel(fov_rect, max_range))
+    rng = np.random.default_rng(6)
+    cams = rng.uniform([-1, -1, 0], [5, 4, 3], size=(70, 3))
+    target = np.array([2.0, 1.5, 1.0])
+    samples = [q for t in trials for q in t.positions.reshape(-1, 3) if np.all(np.isfinite(q))]
+    weights = [1.0 / 6] * (6 * 5 - 1) + [2.5 / 4] * (4 * 5)
+    expected = view_events_rect(cams, target, samples, weights, fov_rect, max_range)
+    np.testing.assert_allclose(view.events(cams, target), expected, rtol=1e-12)
+    assert max(expected) > 0
+
+
+def test_a_rectangle_and_the_cone_together_lose_the_union():
+    from camplace.model import CameraModel
+
+    trials = [_trial(seed=4)]
+    cams = np.array([[0.0, 0.0, 2.5], [4.0, 3.0, 0.3]])
+    target = np.array([2.0, 1.5, 1.0])
+    cone = ViewCost.from_trials(trials, 50.0).events(cams, target)
+    rect = ViewCost.from_trials(trials, camera=CameraModel((40.0, 80.0))).events(cams, target)
+    both = ViewCost.from_trials(trials, 50.0, camera=CameraModel((40.0, 80.0))).events(cams, target)
+    assert np.all(both >= np.maximum(cone, rect)) and np.all(both <= cone + rect)
+
+
+def test_a_cameras_own_model_is_what_it_pays_for():
+    from camplace.model import Camera, CameraModel, Layout
+
+    trial = _trial(12, seed=3)
+    omap = occlusion_map(trial, LAB, layers="merges")
+    view = ViewCost.from_trials([trial], camera=CameraModel((50.0, 40.0)))
+    target = LAB.aim_point()
+    plain = Camera("a", [-1.0, 1.5, 2.0], surface="x_min")
+    away = Camera("a", [-1.0, 1.5, 2.0], surface="x_min", aim=[-1.0, -0.9, 2.0])  # looking along the wall
+    wide = Camera("a", [-1.0, 1.5, 2.0], surface="x_min", fov_deg=(170.0, 170.0))
+    assert view.camera_events(plain, target) == pytest.approx(float(view.events(plain.position[None], target)[0]))
+    assert view.camera_events(away, target) > view.camera_events(plain, target) > view.camera_events(wide, target)
+    scored = evaluate_layout(Layout((plain, away, wide)), omap, LAB, min_separation_deg=0, view=view)
+    score = [c.score for c in scored.cameras]
+    assert score[1] > score[0] > score[2]
+    # the evaluation keeps each camera's model
+    assert scored.cameras[1].aim is not None and scored.cameras[2].fov_deg == (170.0, 170.0)
+
+
+def test_the_labs_camera_model_reaches_the_candidates_through_the_commands(tmp_path):
+    from dataclasses import replace
+
+    from camplace.commands._inputs import Inputs, view_cost
+    from camplace.commands.options import MapOptions, ScoreOptions
+    from camplace.model import CameraModel
+
+    trial = _trial(12, seed=3)
+    lab = replace(LAB, camera=CameraModel((50.0, 40.0), 6.0))
+    omap = occlusion_map(trial, lab, layers="merges")
+    inputs = Inputs(lab=lab, trials=(trial,), notes=())
+    view = view_cost(ScoreOptions(), MapOptions(), inputs, omap)
+    assert view is not None and view.fov_deg is None and view.fov_rect_deg == (50.0, 40.0) and view.max_range == 6.0
+    assert view_cost(ScoreOptions(), MapOptions(), replace(inputs, lab=LAB), omap) is None
+    # with --map and no trials, the lab's model costs nothing (no samples to count)
+    assert view_cost(ScoreOptions(), MapOptions(), replace(inputs, trials=()), omap) is None

@@ -823,6 +823,8 @@ def look_rotation(position, aim, up: str = "z", roll_deg: float = 0.0) -> np.nda
     d = np.asarray(aim, dtype=float) - np.asarray(position, dtype=float)
     k = AXES.index(up)
     h1, h2 = horizontal_axes(up)
+    if not np.all(np.isfinite(d)):
+        raise ValueError(f"the aim {np.asarray(aim).tolist()} or the position is not finite; cannot aim at it")
     if not np.linalg.norm(d) > 1e-9:
         raise ValueError(f"the aim {np.asarray(aim).tolist()} is the camera's position; cannot aim at it")
     pan = math.degrees(math.atan2(d[h2], d[h1]))

@@ -138,3 +138,36 @@ def view_events(positions, target, samples, weights, fov_deg):
                 total += w
         out.append(total)
     return out
+
+
+def view_events_rect(positions, target, samples, weights, fov_rect, max_range, up="z"):
+    """Weighted samples outside the rectangular view (and the range) of each camera aimed
+    at ``target`` with roll 0: the camera's axes by Gram-Schmidt (right = axis x up,
+    normalised; down = axis x right), each sample's horizontal and vertical angles
+    ``atan2(|x|, z)``, ``atan2(|y|, z)`` against half the field of view, its distance
+    against ``max_range`` (None: no limit; ``fov_rect`` None: no rectangle)."""
+    import math
+
+    import numpy as np
+
+    up_vec = np.zeros(3)
+    up_vec["xyz".index(up)] = 1.0
+    out = []
+    for p in np.asarray(positions, dtype=float):
+        axis = np.asarray(target, dtype=float) - p
+        axis = axis / np.linalg.norm(axis)
+        right = np.cross(axis, up_vec)
+        right = right / np.linalg.norm(right)
+        down = np.cross(axis, right)
+        total = 0.0
+        for q, w in zip(samples, weights):
+            ray = np.asarray(q, dtype=float) - p
+            lost = max_range is not None and math.sqrt(float(ray @ ray)) > max_range
+            if fov_rect is not None and not lost:
+                x, y, z = float(ray @ right), float(ray @ down), float(ray @ axis)
+                lost = not z > 0 or math.degrees(math.atan2(abs(x), z)) > fov_rect[0] / 2 or \
+                    math.degrees(math.atan2(abs(y), z)) > fov_rect[1] / 2
+            if lost:
+                total += w
+        out.append(total)
+    return out

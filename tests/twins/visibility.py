@@ -15,6 +15,10 @@ Body segments and obstacles, with formulas of this module's own:
 - a cylinder's when, on the part of the line of sight inside its bounding box's slabs,
   the 2-D distance to the axis (point to segment, in the plane across the axis) drops
   below the radius.
+
+The rectangular field of view by angles in camera coordinates (``atan2(|x|, z)`` against
+half the horizontal field of view, where the kernel compares ``|x|`` with
+``tan(h / 2) z``), and the range by ``math.dist``.
 """
 
 from __future__ import annotations
@@ -159,16 +163,75 @@ def body_ties(cameras, positions, radius, segments) -> np.ndarray:
     return out
 
 
+def _view_lists(n, rotations, fov_rect_deg, max_range):
+    """Per camera: its rotation or None, its (h, v) [degrees] or None, its range [m] or None."""
+    rect = [None] * n if fov_rect_deg is None else [
+        None if any(math.isnan(a) for a in row) else (float(row[0]), float(row[1]))
+        for row in np.broadcast_to(np.asarray(fov_rect_deg, dtype=float), (n, 2))
+    ]
+    reach = [None] * n if max_range is None else [
+        None if not math.isfinite(x) else float(x) for x in np.broadcast_to(np.asarray(max_range, dtype=float), (n,))
+    ]
+    rot = [None] * n if rotations is None else list(np.asarray(rotations, dtype=float).reshape(n, 3, 3))
+    return rot, rect, reach
+
+
+def outside_view(camera, point, rotation, fov_rect, max_range) -> bool:
+    """The marker centre ``point`` is outside the camera's rectangle or range: its
+    camera coordinates (x right, y down, z forward) are ``rotation.T @ (point - camera)``;
+    outside when z <= 0 (behind, or at the centre), when the horizontal angle
+    ``atan2(|x|, z)`` exceeds half the horizontal field of view or the vertical angle
+    ``atan2(|y|, z)`` half the vertical one, or when farther than ``max_range``."""
+    if max_range is not None and math.dist(point, camera) > max_range:
+        return True
+    if fov_rect is None:
+        return False
+    x, y, z = np.asarray(rotation, dtype=float).T @ (np.asarray(point, dtype=float) - np.asarray(camera, dtype=float))
+    if not z > 0:
+        return True
+    return math.atan2(abs(x), z) > math.radians(fov_rect[0]) / 2 or math.atan2(abs(y), z) > math.radians(fov_rect[1]) / 2
+
+
+def view_ties(cameras, positions, *, rotations=None, fov_rect_deg=None, max_range=None) -> np.ndarray:
+    """(C, F, M) how close each sample is to the edge of its camera's rectangle or range
+    (the smallest of the angle differences [rad] and the range difference [m]); inf
+    without either."""
+    cams = np.asarray(cameras, dtype=float).reshape(-1, 3)
+    pos = np.asarray(positions, dtype=float)
+    rot, rect, reach = _view_lists(len(cams), rotations, fov_rect_deg, max_range)
+    out = np.full((len(cams),) + pos.shape[:2], np.inf)
+    for c, cam in enumerate(cams):
+        for f in range(pos.shape[0]):
+            for m in range(pos.shape[1]):
+                p = pos[f, m]
+                if not np.all(np.isfinite(p)):
+                    continue
+                gaps = []
+                if reach[c] is not None:
+                    gaps.append(abs(math.dist(p, cam) - reach[c]))
+                if rect[c] is not None:
+                    x, y, z = rot[c].T @ (p - cam)
+                    gaps.append(abs(z))
+                    gaps.append(abs(math.atan2(abs(x), z) - math.radians(rect[c][0]) / 2))
+                    gaps.append(abs(math.atan2(abs(y), z) - math.radians(rect[c][1]) / 2))
+                if gaps:
+                    out[c, f, m] = min(gaps)
+    return out
+
+
 def states(
-    cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.0, lost="both", segments=None, obstacles=()
+    cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.0, lost="both", segments=None, obstacles=(),
+    rotations=None, fov_rect_deg=None, max_range=None,
 ) -> np.ndarray:
     """(C, F, M) uint8 state flags, as :func:`camplace.visibility.predict_states`.  A
-    marker lost to the body or an obstacle is not imaged: no pair test for it."""
+    marker lost to the body or an obstacle is not imaged: no pair test for it; nor one
+    outside the view (the circle, the rectangle or the range: :func:`outside_view`)."""
     cams = np.asarray(cameras, dtype=float).reshape(-1, 3)
     pos = np.asarray(positions, dtype=float)
     n_frames, n_markers, _ = pos.shape
     r = np.broadcast_to(np.asarray(radius, dtype=float), (n_markers,))
     margin = np.broadcast_to(np.asarray(margin_rad, dtype=float), (len(cams),))
+    rot, rect, reach = _view_lists(len(cams), rotations, fov_rect_deg, max_range)
     out = np.zeros((len(cams), n_frames, n_markers), dtype=np.uint8)
     for c, cam in enumerate(cams):
         for f in range(n_frames):
@@ -186,6 +249,9 @@ def states(
                     if _angle(direction[i], aims[c]) > math.radians(fov_deg) / 2:
                         out[c, f, i] = OUTSIDE
                         continue
+                if outside_view(cam, p, rot[c], rect[c], reach[c]):
+                    out[c, f, i] = OUTSIDE
+                    continue
                 flags, _ = occluders(cam, p, r[i], i, f, segments, obstacles)
                 if flags:
                     out[c, f, i] = flags

@@ -116,7 +116,8 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
         omap = read_map(map_arg, lab, mapping.layers)
         score.check_for(lab)
         # the trials are read only when something needs their samples (a field of view)
-        loaded = tuple(read_trials(trials, lab, select)) if (trials and getattr(score, "fov", None) is not None) else ()
+        needs = getattr(score, "fov", None) is not None or lab.camera.is_set
+        loaded = tuple(read_trials(trials, lab, select)) if (trials and needs) else ()
         return Inputs(lab=lab, trials=loaded, notes=()), omap
     if not trials:
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
@@ -130,14 +131,18 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
 
 
 def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):
-    """``--fov``: the marker samples each candidate pays for outside its view, weighted
-    as the map weighs its events; None without a field of view."""
-    if score.fov is None:
+    """``--fov`` and the lab's default camera model (``camera:``): the marker samples
+    each candidate pays for outside its view, weighted as the map weighs its events;
+    None without a field of view or range.  The lab's model needs the trials' samples:
+    with ``--map`` and no trials, candidates pay nothing for it."""
+    if score.fov is None and not inputs.lab.camera.is_set:
         return None
     if not inputs.trials:
+        if score.fov is None:
+            return None
         raise ConfigError("--fov: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
     from ..optimise.view import ViewCost
     from ..pipeline import trial_weights
 
     weights = trial_weights(list(inputs.trials), inputs.lab, mapping.weights)
-    return ViewCost.from_trials(list(inputs.trials), score.fov, weights, omap.normalised)
+    return ViewCost.from_trials(list(inputs.trials), score.fov, weights, omap.normalised, camera=inputs.lab.camera, up=inputs.lab.up)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import replace
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -62,6 +63,7 @@ def score_position(
     name: str = "camera",
     view=None,
     target: np.ndarray | None = None,
+    camera: Camera | None = None,
 ) -> tuple[float, str, float]:
     """Occlusion cost of a camera at ``position`` [m]: the ``statistic`` over the
     ``spacing`` square patch of map cells around its foot on ``surface`` (or, when it
@@ -71,7 +73,8 @@ def score_position(
     The same patch rule as the candidates', so a camera at a candidate's position scores
     that candidate's cost.  With ``view`` (a :class:`~camplace.optimise.view.ViewCost`),
     the camera aimed at ``target`` (default ``lab.aim_point()``) also pays for the
-    marker samples outside its field of view.
+    marker samples outside its field of view; given ``camera``, with its own model (aim
+    or rotation, field of view, range: :meth:`ViewCost.camera_events`).
     """
     statistic = check_statistic(statistic)
     s = check_spacing(lab.mounting.spacing if spacing is None else spacing)
@@ -91,7 +94,11 @@ def score_position(
     rows, cols = patch_bounds(np.array([a]), np.array([b]), s, surf.cell, surf.shape)
     cost = float(patch_cost(omap.surfaces[best].occlusion, rows, cols, statistic)[0])
     if view is not None:
-        cost += float(view.events(p[None], lab.aim_point() if target is None else target)[0])
+        aim_at = lab.aim_point() if target is None else target
+        if camera is not None and camera.has_model:
+            cost += view.camera_events(camera, aim_at)
+        else:
+            cost += float(view.events(p[None], aim_at)[0])
     if dist > lab.mounting.setback + _FAR_FROM_SURFACE:
         warnings.warn(
             f"{name} is {dist:.2f} m from the nearest mapped surface ({best}): "
@@ -107,16 +114,10 @@ def _scored(cam: Camera, omap: OcclusionMap, lab: Lab, cands: Candidates, statis
     the candidates."""
     score, surf, _ = score_position(
         omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name, view=view,
-        target=cands.target,
+        target=cands.target, camera=cam,
     )
-    return Camera(
-        name=cam.name,
-        position=cam.position,
-        surface=cam.surface or surf,
-        kept=kept,
-        score=score,
-        percentile=percentile_of(score, cands.cost),
-    )
+    # replace, not a new Camera: the camera's model (aim, rotation, field of view) stays
+    return replace(cam, surface=cam.surface or surf, kept=kept, score=score, percentile=percentile_of(score, cands.cost))
 
 
 def percentile_of(cost: float, candidate_costs: np.ndarray) -> float:
@@ -557,8 +558,10 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
         clockwise from the first horizontal axis (-180..180);
         ``pan_from_wall_deg``: the same relative to the wall's inward normal, positive
         turned left (counter-clockwise seen from above), walls only;
-        ``tilt_deg``: elevation of the optical axis, negative looking down;
-        ``distance_to_target_m``; ``text``: one line for the installer.
+        ``tilt_deg``: elevation of the optical axis, negative looking down (the
+        axis of the camera's rotation or aim when it has one, else towards the target);
+        ``distance_to_target_m``; ``text``: one line for the installer; and, where the
+        camera gives them, ``roll_deg``, ``fov_deg`` [h, v] and ``max_range_m``.
     """
     target = lab.aim_point() if target is None else np.asarray(target, dtype=float)
     p = np.asarray(camera.position, dtype=float)
@@ -572,7 +575,9 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
         face = min(walls, key=lambda f: abs(f.distance(p)))
     surface = face.name
     offset = float(face.distance(p))
-    d = target - p
+    to_target = target - p
+    # where the camera really looks: its rotation or aim when it has one, else the target
+    d = camera.optical_axis(target, lab.up) if (camera.rotation is not None or camera.aim is not None) else to_target
     horiz = np.hypot(d[h1], d[h2])
     pan = float(np.degrees(np.arctan2(d[h2], d[h1])))
     tilt = float(np.degrees(np.arctan2(d[k], horiz)))
@@ -585,8 +590,18 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
         "offset_m": offset,
         "pan_deg": pan,
         "tilt_deg": tilt,
-        "distance_to_target_m": float(np.linalg.norm(d)),
+        "distance_to_target_m": float(np.linalg.norm(to_target)),
     }
+    if camera.rotation is not None:
+        from camplace.model import rotation_angles
+
+        info["roll_deg"] = rotation_angles(camera.rotation, lab.up)[2]
+    elif camera.roll_deg:
+        info["roll_deg"] = float(camera.roll_deg)
+    if camera.fov_deg is not None:
+        info["fov_deg"] = [float(x) for x in camera.fov_deg]
+    if camera.max_range is not None:
+        info["max_range_m"] = float(camera.max_range)
     stand = f"free-standing {offset:.2f} m in front of {surface}, " if offset > lab.mounting.setback + 0.05 else ""
     if face.is_wall:
         # the nearer of the two walls this one meets at its corners (the lower end on a tie)

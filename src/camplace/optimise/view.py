@@ -1,13 +1,21 @@
-"""What a camera with a limited field of view pays for the markers it cannot frame.
+"""What a camera with a limited view pays for the markers it cannot frame.
 
-A camera at P aimed at the target T sees the directions within half its field of view
-of the optical axis ``(T - P) / |T - P|`` (a circular cone of full angle ``fov_deg``, as
-in :func:`camplace.visibility.visibility`).  Every marker sample (frame, marker) whose
-centre lies outside that cone is lost to the camera: one event, in the unit of the
-occlusion map (each trial's events times its weight, divided by its frame count when
-the map is normalised).  A candidate's cost is its map cost plus these events, so a
-camera too close to the movement, or too high to frame the feet, pays for what it
-misses.  See docs/method.md.
+A camera at P aimed at the target T (roll 0: the image's rows parallel to the floor) sees
+
+- with a circular field of view of full angle ``fov_deg`` (the ``--fov DEG`` option), the
+  directions within half of it of the optical axis ``(T - P) / |T - P|``, as in
+  :func:`camplace.visibility.visibility`;
+- with a rectangular one (the lab's default camera model, ``camera: {fov: [h, v]}``, or a
+  camera's own), the points in front of it with ``|x/z| <= tan(h/2)`` and
+  ``|y/z| <= tan(v/2)`` in camera coordinates (x image right, y image down, z the
+  optical axis);
+- with a range (``max_range``), the points no farther than it.
+
+Every marker sample (frame, marker) whose centre is outside the view is lost to the
+camera: one event, in the unit of the occlusion map (each trial's events times its
+weight, divided by its frame count when the map is normalised).  A candidate's cost is
+its map cost plus these events, so a camera too close to the movement, too high to frame
+the feet, or too far for its lens, pays for what it misses.  See docs/method.md.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ from typing import Sequence
 import numpy as np
 
 from camplace.errors import ConfigError
-from camplace.model import Trial
+from camplace.model import Camera, CameraModel, Trial, horizontal_axes
 
 #: candidates per block of the vectorised test (bounds memory: block x samples floats)
 _BLOCK = 64
@@ -27,29 +35,45 @@ _BLOCK = 64
 
 @dataclass(frozen=True, eq=False)
 class ViewCost:
-    """The marker samples of the trials, weighted as the map weighs them, and a field
-    of view.
+    """The marker samples of the trials, weighted as the map weighs them, and the view
+    a candidate camera has.
 
     Attributes
     ----------
-    fov_deg : float
-        Full angle of the camera's view cone [degrees], in (0, 360].
+    fov_deg : float or None
+        Full angle of the camera's circular view cone [degrees], in (0, 360]; None = no
+        cone.
     points : (N, 3) ndarray
         Marker centres of every sample in the data [m] (missing samples left out).
     weight : (N,) ndarray
         Each sample's weight in map units (its trial's weight, / its frames if the map
         is normalised).
+    fov_rect_deg : (h, v) or None
+        The candidates' rectangular field of view [degrees] (the lab's default camera
+        model), each in (0, 180); None = none.
+    max_range : float or None
+        The candidates' range [m]; None = no limit.
+    up : {'x', 'y', 'z'}
+        The lab's up axis (roll 0 keeps the image's rows level with its floor).
     """
 
-    fov_deg: float
+    fov_deg: float | None
     points: np.ndarray
     weight: np.ndarray
+    fov_rect_deg: tuple[float, float] | None = None
+    max_range: float | None = None
+    up: str = "z"
 
     @classmethod
-    def from_trials(cls, trials: Sequence[Trial], fov_deg: float, weights=None, normalise: bool = False) -> "ViewCost":
+    def from_trials(
+        cls, trials: Sequence[Trial], fov_deg: float | None = None, weights=None, normalise: bool = False, *,
+        camera: CameraModel | None = None, up: str = "z",
+    ) -> "ViewCost":
         """Samples of ``trials`` with per-trial ``weights`` (default 1) and the map's
-        normalisation."""
-        check_fov(fov_deg)
+        normalisation; the circular ``fov_deg`` and/or the default ``camera`` model
+        (:attr:`camplace.model.Lab.camera`)."""
+        if fov_deg is not None:
+            check_fov(fov_deg)
         w = np.ones(len(trials)) if weights is None else np.asarray(weights, dtype=float)
         pts, wts = [], []
         for trial, wt in zip(trials, w):
@@ -60,29 +84,68 @@ class ViewCost:
             wts.append(np.full(len(p), float(scale)))
         points = np.concatenate(pts) if pts else np.zeros((0, 3))
         weight = np.concatenate(wts) if wts else np.zeros(0)
-        return cls(float(fov_deg), points, weight)
+        camera = CameraModel() if camera is None else camera
+        return cls(None if fov_deg is None else float(fov_deg), points, weight, camera.fov_deg, camera.max_range, up)
 
     def events(self, positions: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(n,) weighted samples outside the view of cameras at ``positions`` (n, 3) [m]
-        aimed at ``target`` (3,) [m]."""
+        aimed at ``target`` (3,) [m] with roll 0."""
         positions = np.asarray(positions, dtype=float).reshape(-1, 3)
-        out = np.zeros(len(positions))
-        if self.fov_deg >= 360 or not len(self.points):
-            return out
-        cos_half = math.cos(math.radians(self.fov_deg) / 2.0)
         axis = np.asarray(target, dtype=float) - positions
         norm = np.linalg.norm(axis, axis=1, keepdims=True)
         axis = np.divide(axis, norm, out=np.zeros_like(axis), where=norm > 0)
+        return self._events(positions, _level_frames(axis, self.up), self.fov_rect_deg, self.max_range)
+
+    def camera_events(self, camera: Camera, target: np.ndarray) -> float:
+        """Weighted samples outside the view of one camera with its own model: its
+        orientation (:meth:`~camplace.model.Camera.orientation`: its rotation, else aimed
+        at its aim or ``target`` with its roll), its field of view and range, else this
+        view's (the lab's default); the circular ``fov_deg`` about its optical axis."""
+        rot = camera.orientation(target, self.up)[None]
+        fov = camera.fov_deg if camera.fov_deg is not None else self.fov_rect_deg
+        reach = camera.max_range if camera.max_range is not None else self.max_range
+        return float(self._events(np.asarray(camera.position, dtype=float)[None], rot, fov, reach)[0])
+
+    def _events(self, positions, frames, fov_rect, max_range) -> np.ndarray:
+        """positions (n, 3), frames (n, 3, 3) camera-to-lab rotations."""
+        out = np.zeros(len(positions))
+        circle = self.fov_deg is not None and self.fov_deg < 360
+        if not len(self.points) or not (circle or fov_rect is not None or max_range is not None):
+            return out
+        cos_half = math.cos(math.radians(self.fov_deg) / 2.0) if circle else -2.0
+        if fov_rect is not None:
+            tan_h, tan_v = (math.tan(math.radians(float(a)) / 2.0) for a in fov_rect)
         for a in range(0, len(positions), _BLOCK):
             b = min(len(positions), a + _BLOCK)
             ray = self.points[None, :, :] - positions[a:b, None, :]  # (block, N, 3)
             d = np.linalg.norm(ray, axis=2)
-            dot = np.einsum("bnk,bk->bn", ray, axis[a:b])
-            # outside: the angle to the axis exceeds half the view (cos < cos_half); a
-            # marker exactly at the camera is not outside
-            outside = dot < cos_half * d
+            z = np.einsum("bnk,bk->bn", ray, frames[a:b, :, 2])
+            outside = np.zeros(d.shape, dtype=bool)
+            if circle:
+                # the angle to the axis exceeds half the view (cos < cos_half); a marker
+                # exactly at the camera is not outside
+                outside |= z < cos_half * d
+            if fov_rect is not None:
+                x = np.einsum("bnk,bk->bn", ray, frames[a:b, :, 0])
+                y = np.einsum("bnk,bk->bn", ray, frames[a:b, :, 1])
+                outside |= ~((z > 0) & (np.abs(x) <= tan_h * z) & (np.abs(y) <= tan_v * z))
+            if max_range is not None:
+                outside |= d > max_range
             out[a:b] = outside.astype(np.float64) @ self.weight
         return out
+
+
+def _level_frames(axis: np.ndarray, up: str) -> np.ndarray:
+    """(n, 3, 3) camera-to-lab rotations of cameras looking along the unit ``axis`` (n, 3)
+    with roll 0 (:func:`camplace.model.pan_tilt_rotation`): the image's right is
+    horizontal, ``sin(pan) e1 - cos(pan) e2`` for the horizontal axes e1, e2."""
+    h1, h2 = horizontal_axes(up)
+    pan = np.arctan2(axis[:, h2], axis[:, h1])
+    right = np.zeros_like(axis)
+    right[:, h1] = np.sin(pan)
+    right[:, h2] = -np.cos(pan)
+    down = np.cross(axis, right)
+    return np.stack([right, down, axis], axis=2)
 
 
 def check_fov(fov_deg) -> float:

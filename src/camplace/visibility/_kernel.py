@@ -36,14 +36,19 @@ _HALF_PI = 0.5 * math.pi
 
 @ngjit_parallel
 def visibility_states(
-    cams, aims, cos_fov, margin, pos, radius, far_only, merged_bit, hidden_bit, outside_bit, missing_bit,
-    seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit, obstacle_bit, out,
+    cams, aims, cos_fov, frames, tan_h, tan_v, max_range, margin, pos, radius, far_only, merged_bit, hidden_bit,
+    outside_bit, missing_bit, seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit,
+    obstacle_bit, out,
 ):
     """Fill ``out`` (C, F, M) uint8 with the state flags of every camera, frame, marker.
 
     cams (C, 3) camera centres [m]; aims (C, 3) unit optical axes (ignored where
-    ``cos_fov < -1``); cos_fov (C,) cosine of half the field of view, -2 for none;
-    margin (C,) merge margin [rad]; pos (F, M, 3) marker centres [m], NaN = missing;
+    ``cos_fov < -1``); cos_fov (C,) cosine of half the circular field of view, -2 for
+    none; frames (C, 3, 3) camera-to-lab rotations (columns: image right, image down,
+    optical axis; ignored where ``tan_h < 0``); tan_h, tan_v (C,) tangents of half the
+    rectangular field of view, -1 for none (a marker is outside when behind the camera,
+    or when ``|x| > tan_h z`` or ``|y| > tan_v z`` in camera coordinates); max_range (C,)
+    [m], inf for none (outside beyond it); margin (C,) merge margin [rad]; pos (F, M, 3) marker centres [m], NaN = missing;
     radius (M,) [m]; far_only: a merged pair loses only its farther marker (else both);
     merged_bit ... missing_bit, body_bit, obstacle_bit: the flags to set
     (:mod:`camplace.visibility.states`).  seg_a, seg_b (F, S, 3) the ends of each body
@@ -124,6 +129,17 @@ def visibility_states(
                 dot = u[i, 0] * aims[c, 0] + u[i, 1] * aims[c, 1] + u[i, 2] * aims[c, 2]
                 if dot < cos_fov[c]:
                     out[c, f, i] = outside_bit  # not imaged, so it hides nothing either
+                    continue
+            if d > max_range[c]:
+                out[c, f, i] = outside_bit
+                continue
+            if tan_h[c] >= 0.0:
+                # camera coordinates of the ray (unnormalised: the tests are ratios)
+                zc = dx * frames[c, 0, 2] + dy * frames[c, 1, 2] + dz * frames[c, 2, 2]
+                xc = dx * frames[c, 0, 0] + dy * frames[c, 1, 0] + dz * frames[c, 2, 0]
+                yc = dx * frames[c, 0, 1] + dy * frames[c, 1, 1] + dz * frames[c, 2, 1]
+                if not (zc > 0.0 and abs(xc) <= tan_h[c] * zc and abs(yc) <= tan_v[c] * zc):
+                    out[c, f, i] = outside_bit
                     continue
             state = 0
             for k in range(n_segs):

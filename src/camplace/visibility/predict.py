@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -86,6 +87,9 @@ def predict_states(
     lost: str = "both",
     segments: Segments | None = None,
     obstacles: Sequence[Obstacle] = (),
+    rotations: np.ndarray | None = None,
+    fov_rect_deg=None,
+    max_range=None,
 ) -> np.ndarray:
     """State flags of every camera, frame and marker (the array layer of :func:`visibility`).
 
@@ -101,6 +105,16 @@ def predict_states(
         Optical axes (need not be unit length); required with ``fov_deg``.
     fov_deg : float, optional
         Full angle of the circular field of view [degrees]; None = every direction.
+    rotations : (C, 3, 3) array_like, optional
+        Camera-to-lab rotations (columns: image right, image down, optical axis);
+        required with ``fov_rect_deg``.
+    fov_rect_deg : (C, 2) or (2,) array_like, optional
+        Full horizontal and vertical field of view of each camera's sensor [degrees],
+        each in (0, 180); a row of NaN = that camera has none.  A marker is outside
+        when it is behind the camera or ``|x/z| > tan(h/2)`` or ``|y/z| > tan(v/2)`` in
+        camera coordinates.
+    max_range : float or (C,) array_like, optional
+        Farthest distance a camera sees a marker at [m]; inf or NaN = no limit.
     margin_rad : float or (C,) array_like
         Merge margin [rad] (per camera, or one for all).
     lost : {'both', 'far'}
@@ -149,6 +163,8 @@ def predict_states(
         unit = np.ascontiguousarray(a / norm[:, None])
         if fov_deg < 360:
             cos_fov[:] = math.cos(math.radians(fov_deg) / 2.0)
+    frames, tan_h, tan_v = _rectangles(rotations, fov_rect_deg, n)
+    reach = _ranges(max_range, n)
     _check_lost(lost)
     seg_a, seg_b, seg_r, defines = _segment_arrays(segments, pos.shape[0], pos.shape[1])
     obs = _obstacle_arrays(obstacles, pos)
@@ -158,10 +174,47 @@ def predict_states(
         if rho.size:
             segment_reach(pos, r, seg_a, seg_b, seg_r, defines, rho)
         visibility_states(
-            cams, unit, cos_fov, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING, seg_a, seg_b, seg_r, rho, *obs,
-            BODY, OBSTACLE, out,
+            cams, unit, cos_fov, frames, tan_h, tan_v, reach, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING,
+            seg_a, seg_b, seg_r, rho, *obs, BODY, OBSTACLE, out,
         )
     return out
+
+
+def _rectangles(rotations, fov_rect_deg, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernel's rectangle arguments: rotations (C, 3, 3), tan of half the horizontal
+    and vertical field of view (C,), -1 where a camera has none."""
+    frames = np.zeros((n, 3, 3))
+    tan_h = np.full(n, -1.0)
+    tan_v = np.full(n, -1.0)
+    if fov_rect_deg is None:
+        return frames, tan_h, tan_v
+    fov = np.array(np.broadcast_to(np.asarray(fov_rect_deg, dtype=np.float64), (n, 2)))
+    given = ~np.isnan(fov).any(axis=1)
+    if not np.all((fov[given] > 0) & (fov[given] < 180)):
+        bad = fov[given][~np.all((fov[given] > 0) & (fov[given] < 180), axis=1)][0]
+        raise ConfigError(f"field of view: {bad.tolist()} is not allowed; expected [h, v] angles, each > 0 and < 180 degrees")
+    if given.any():
+        if rotations is None:
+            raise ValueError("a rectangular field of view needs the cameras' rotations")
+        rot = np.asarray(rotations, dtype=np.float64).reshape(n, 3, 3)
+        if not np.all(np.isfinite(rot[given])):
+            raise ValueError("camera rotations must be finite")
+        frames = np.ascontiguousarray(rot)
+        half = np.radians(fov[given]) / 2.0
+        tan_h[given] = np.tan(half[:, 0])
+        tan_v[given] = np.tan(half[:, 1])
+    return frames, tan_h, tan_v
+
+
+def _ranges(max_range, n: int) -> np.ndarray:
+    """The kernel's range argument (C,) [m], inf where a camera has none."""
+    if max_range is None:
+        return np.full(n, np.inf)
+    reach = np.array(np.broadcast_to(np.asarray(max_range, dtype=np.float64), (n,)))
+    reach[np.isnan(reach)] = np.inf
+    if not np.all(reach > 0):
+        raise ConfigError(f"range: {float(reach[~(reach > 0)][0]):g} m is not allowed; expected a positive distance [m]")
+    return reach
 
 
 def _segment_arrays(segments: Segments | None, n_frames: int, n_markers: int) -> tuple:
@@ -263,17 +316,22 @@ def visibility(
         Recordings; several are concatenated (runs and transitions stay within a trial).
     lab : Lab, optional
         Supplies the target point (``lab.aim_point()``) when a field of view is given
-        and neither ``target`` nor ``layout.target`` is.
+        and neither ``target`` nor ``layout.target`` is, the up axis (for the roll), and
+        the default camera model (``lab.camera``) of cameras without their own.
     target : (3,) array_like, optional
-        Point every camera is aimed at [m] (for the field of view).
+        Point every camera without an aim or a rotation is aimed at [m] (for the field
+        of view).
     merge_margin_deg : float, optional
         Merge margin [degrees] (default 0: discs merge only when they overlap).
     merge_margin_px, resolution_px : float, optional
         The margin in pixels instead, with the resolution [pixels across the field of
         view]; needs ``fov_deg`` too.
     fov_deg : float, optional
-        Full angle [degrees] of each camera's (circular) field of view, aimed at the
-        target; None = the camera sees in every direction.
+        Full angle [degrees] of each camera's circular field of view about its optical
+        axis (aimed at the target unless the camera has an aim or a rotation); None = no
+        cone.  Each camera's own rectangular field of view and range (its ``fov_deg`` and
+        ``max_range``, else ``lab.camera``'s) apply whether or not this is given
+        (:func:`camera_views`); with neither, the camera sees in every direction.
     lost : {'both', 'far'}
         Which markers of a merged pair are lost: both (default) or only the farther
         (:data:`LOST_RULES`).
@@ -316,26 +374,19 @@ def visibility(
         raise ConfigError(f"layout {layout.name}: camera name {dup!r} is used twice; expected unique names")
     margin = merge_margin_rad(merge_margin_deg, merge_margin_px, resolution_px, fov_deg)
     _check_lost(lost)
-    cams = layout.positions
-    aims = None
     if fov_deg is not None:
         _check_fov(fov_deg)
-        if target is None:
-            target = layout.target if layout.target is not None else (lab.aim_point() if lab is not None else None)
-        if target is None:
-            raise ConfigError("field of view: the cameras need a target to aim at (give target= or a lab)")
-        aims = np.asarray(target, dtype=float).reshape(1, 3) - cams
-        close = np.linalg.norm(aims, axis=1) < 1e-9
-        if close.any():
-            raise ConfigError(f"field of view: camera {names[int(np.argmax(close))]} sits on its target; cannot aim it")
+    cams = layout.positions
+    views = camera_views(layout, lab, target, fov_deg)
     per_trial = _segments_per_trial(segments, trials)
     obstacles = tuple(obstacles)
     parts = []
     inside = dict.fromkeys((o.name for o in obstacles), 0)
     for trial, seg in zip(trials, per_trial):
         state = predict_states(
-            cams, trial.positions, trial.radius, aims=aims, fov_deg=fov_deg, margin_rad=margin, lost=lost,
-            segments=seg, obstacles=obstacles,
+            cams, trial.positions, trial.radius, aims=views.aims, fov_deg=fov_deg, margin_rad=margin, lost=lost,
+            segments=seg, obstacles=obstacles, rotations=views.rotations, fov_rect_deg=views.fov_rect_deg,
+            max_range=views.max_range,
         )
         counts = samples_inside(trial.positions, obstacles)
         for o, k in zip(obstacles, counts):
@@ -365,6 +416,7 @@ def visibility(
                 body_segments=() if seg is None else seg.names,
                 obstacles=tuple(o.name for o in obstacles),
                 inside_obstacles=tuple((o.name, int(k)) for o, k in zip(obstacles, counts)),
+                views=views.texts,
             )
         )
     if warn:
@@ -376,6 +428,98 @@ def visibility(
                     stacklevel=2,
                 )
     return parts[0] if len(parts) == 1 else Visibility.concat(parts)
+
+
+@dataclass(frozen=True, eq=False)
+class CameraViews:
+    """What :func:`predict_states` needs of each camera's view (see :func:`camera_views`).
+
+    ``aims`` (C, 3) unit optical axes, or None when there is no circular field of view;
+    ``rotations`` (C, 3, 3) camera-to-lab rotations, or None when no camera has a
+    rectangle; ``fov_rect_deg`` (C, 2) [degrees], NaN rows for none; ``max_range`` (C,)
+    [m], inf for none; ``texts`` one line per camera for reports (:func:`view_text`).
+    """
+
+    aims: np.ndarray | None
+    rotations: np.ndarray | None
+    fov_rect_deg: np.ndarray
+    max_range: np.ndarray
+    texts: tuple[str, ...]
+
+
+def camera_views(layout: Layout, lab: Lab | None = None, target=None, fov_deg: float | None = None) -> CameraViews:
+    """Each camera's view: its own model, else the lab's default (``lab.camera``).
+
+    A camera's rectangle is its ``fov_deg`` (else ``lab.camera.fov_deg``), turned by its
+    :meth:`~camplace.model.Camera.orientation`: its ``rotation``, else aimed at its
+    ``aim`` or at the target (``target``, else ``layout.target``, else
+    ``lab.aim_point()``) with its roll (0: image rows parallel to the floor, ``lab.up``).
+    Its range is its ``max_range``, else ``lab.camera.max_range``.  The circular
+    ``fov_deg`` (the ``--fov DEG`` option), when given, is about each camera's optical
+    axis, and applies on top of any rectangle.
+
+    Raises
+    ------
+    ConfigError
+        When a camera must be aimed at the target and there is none, or it sits on the
+        point it should look at.
+    """
+    from camplace.model import CameraModel
+
+    default = lab.camera if lab is not None else CameraModel()
+    up = lab.up if lab is not None else "z"
+    cams = layout.cameras
+    n = len(cams)
+    rect = np.full((n, 2), np.nan)
+    reach = np.full(n, np.inf)
+    for k, cam in enumerate(cams):
+        fov = cam.fov_deg if cam.fov_deg is not None else default.fov_deg
+        if fov is not None:
+            rect[k] = fov
+        limit = cam.max_range if cam.max_range is not None else default.max_range
+        if limit is not None:
+            reach[k] = limit
+    has_rect = ~np.isnan(rect).any(axis=1)
+    oriented = has_rect | (fov_deg is not None)
+    rotations = None
+    if oriented.any():
+        if target is None:
+            target = layout.target if layout.target is not None else (lab.aim_point() if lab is not None else None)
+        rotations = np.zeros((n, 3, 3))
+        for k, cam in enumerate(cams):
+            if not oriented[k]:
+                continue
+            if cam.rotation is None and cam.aim is None:
+                if target is None:
+                    raise ConfigError("field of view: the cameras need a target to aim at (give target= or a lab)")
+                if np.linalg.norm(np.asarray(target, dtype=float) - cam.position) < 1e-9:
+                    raise ConfigError(f"field of view: camera {cam.name} sits on its target; cannot aim it")
+            try:
+                rotations[k] = cam.orientation(target, up)
+            except ValueError as e:
+                raise ConfigError(f"field of view: camera {cam.name}: {e}") from None
+    aims = None if fov_deg is None else np.ascontiguousarray(rotations[:, :, 2])
+    texts = tuple(
+        view_text(None if not has_rect[k] else tuple(rect[k]), None if math.isinf(reach[k]) else float(reach[k]), fov_deg)
+        for k in range(n)
+    )
+    return CameraViews(aims, rotations if has_rect.any() else None, rect, reach, texts)
+
+
+def view_text(fov_rect_deg=None, max_range: float | None = None, fov_deg: float | None = None) -> str:
+    """One line for a report: ``60° x 45°, up to 12 m``; ``unlimited`` without any limit.
+
+    >>> view_text((60, 45), 12.0), view_text(None, None, 90.0), view_text()
+    ('60° x 45°, up to 12 m', '90° cone', 'unlimited')
+    """
+    parts = []
+    if fov_rect_deg is not None:
+        parts.append(f"{float(fov_rect_deg[0]):.3g}° x {float(fov_rect_deg[1]):.3g}°")
+    if fov_deg is not None and fov_deg < 360:
+        parts.append(f"{float(fov_deg):g}° cone")
+    if max_range is not None:
+        parts.append(f"up to {float(max_range):.3g} m")
+    return ", ".join(parts) if parts else "unlimited"
 
 
 def samples_inside(positions: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:

@@ -68,6 +68,10 @@ class Visibility(_ArrayEq):
         Names of the obstacles tested.
     inside_obstacles : tuple of (str, int)
         Per obstacle, the (frame, marker) samples inside it (left out of its shadow).
+    views : tuple of str
+        Per camera, its view as reports show it (``60° x 45°, up to 12 m``,
+        ``unlimited``; :func:`~camplace.visibility.predict.view_text`); empty when not
+        known.
     """
 
     layout: str
@@ -85,6 +89,7 @@ class Visibility(_ArrayEq):
     body_segments: tuple[str, ...] = ()
     obstacles: tuple[str, ...] = ()
     inside_obstacles: tuple[tuple[str, int], ...] = ()
+    views: tuple[str, ...] = ()
 
     def __post_init__(self):
         object.__setattr__(self, "cameras", tuple(self.cameras))
@@ -94,6 +99,9 @@ class Visibility(_ArrayEq):
         object.__setattr__(self, "body_segments", tuple(self.body_segments))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
         object.__setattr__(self, "inside_obstacles", tuple((str(n), int(k)) for n, k in self.inside_obstacles))
+        object.__setattr__(self, "views", tuple(str(v) for v in self.views))
+        if self.views and len(self.views) != len(self.cameras):
+            raise ValueError("one view per camera")
         state = _frozen_array(self.state, dtype=np.uint8)
         shape = (len(self.cameras), state.shape[1] if state.ndim == 3 else -1, len(self.labels))
         if state.ndim != 3 or state.shape[0] != shape[0] or state.shape[2] != shape[2]:
@@ -312,6 +320,7 @@ class Visibility(_ArrayEq):
             "body_segments": list(self.body_segments),
             "obstacles": list(self.obstacles),
             "inside_obstacles": {n: k for n, k in self.inside_obstacles},
+            "views": dict(zip(self.cameras, self.views)),
             "cameras": cams,
             "markers": markers,
             "totals": {
@@ -368,6 +377,7 @@ class Visibility(_ArrayEq):
             body_segments=tuple(dict.fromkeys(n for v in items for n in v.body_segments)),
             obstacles=tuple(dict.fromkeys(n for v in items for n in v.obstacles)),
             inside_obstacles=tuple(_summed(v.inside_obstacles for v in items).items()),
+            views=first.views,
         )
 
 
