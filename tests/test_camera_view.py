@@ -243,3 +243,129 @@ def test_twin_on_the_rectangles_edges():
     slow = naive_visibility.states(cam, pos, np.full(len(pts), 1e-4), rotations=rot, fov_rect_deg=[h, v], max_range=2.5)
     assert fast.tolist() == slow.tolist()
     assert fast[0, 0].tolist() == [0, 0, OUTSIDE, OUTSIDE] * 2 + [OUTSIDE]
+
+
+# ----------------------------------------------------------------------------- commands and reports
+
+
+MODEL_LAB = """\
+name: model lab
+room: {x: [-2.0, 4.0], y: [-2.0, 3.0], z: [0.0, 2.5]}
+volume: {x: [-0.5, 2.0], y: [0.0, 1.0], z: [0.0, 1.5]}
+grid: {cell: 0.05}
+mounting: {surfaces: [x_min, x_max, y_min, y_max], height: [1.5, 2.4], spacing: 0.25}
+camera: {fov: [40, 30], max_range: 5}
+cameras:
+  - {name: c1, position: [-1.95, 0.5, 2.0], surface: x_min}
+  - {name: c2, position: [3.95, 0.5, 2.0], surface: x_max, aim: {pan: 180, tilt: -25}, roll: 2,
+     focal_px: [900, 900], sensor_px: [1280, 1024], residual_mm: 0.35}
+  - {name: c3, position: [1.0, -1.95, 2.0], surface: y_min, aim: [1.0, 3.0, 0.5], fov: [60, 50], max_range: 8}
+"""
+
+
+@pytest.fixture
+def model_files(tmp_path):
+    from c3dfactory import write_c3d
+    from test_compare import LABELS, _walk_positions
+
+    lab = tmp_path / "lab.yaml"
+    lab.write_text(MODEL_LAB)
+    trial = write_c3d(tmp_path / "walk01.c3d", LABELS, _walk_positions() * 1000.0, units="mm")
+    return {"lab": lab, "trial": trial, "dir": tmp_path}
+
+
+def test_compare_counts_outside_the_view_under_the_labs_and_the_cameras_models(model_files):
+    import camplace
+    from camplace.comparison import compare
+    from camplace.report import compare_report
+
+    lab = camplace.load_lab(model_files["lab"])
+    trial = camplace.load_trial(model_files["trial"], lab)
+    c = compare([model_files["lab"]], [trial], lab)
+    vis = c.visibility[0]
+    outside = vis.reasons()["outside"]
+    assert outside[0] > 0  # c1 has the lab's narrow default view: it cannot frame the whole walk
+    # the same prediction by hand, each camera with its own view
+    for k, cam in enumerate(lab.cameras):
+        alone = visibility(Layout((cam,)), trial, lab=lab, segments=None, warn=False)
+        assert np.array_equal((alone.state[0] & OUTSIDE) != 0, (vis.state[k] & OUTSIDE) != 0), cam.name
+    assert vis.views == ("40° x 30°, up to 5 m", "70.8° x 59.3°, up to 5 m", "60° x 50°, up to 8 m")
+    summary = c.summary()
+    cams = summary["layouts"][0]["cameras"]
+    assert cams[0]["model"] is None and cams[0]["view"] == "40° x 30°, up to 5 m"
+    assert cams[1]["model"]["residual_mm"] == 0.35 and set(cams[1]["model"]["aim"]) == {"pan", "tilt"}
+    assert cams[2]["model"]["aim"] == [1.0, 3.0, 0.5]
+    assert summary["camera_model"] == {"fov": [40.0, 30.0], "max_range": 5.0}
+    assert summary["layouts"][0]["totals"]["lost_samples"]["outside"] == int(outside.sum())
+    html = compare_report(c, figures={}, inputs={})
+    assert "outside the camera&#39;s view" in html or "outside the camera's view" in html
+    assert "residual 0.35 mm" in html and "view 40° x 30°, up to 5 m (lab default)" in html
+    assert "of which body / obstacle / outside view" in html
+
+
+def test_evaluate_writes_the_model_and_reports_it(model_files, capsys):
+    import yaml
+
+    from camplace.cli import main
+
+    out = model_files["dir"] / "out"
+    code = main(["-q", "evaluate", str(model_files["lab"]), str(model_files["trial"]), "--lab", str(model_files["lab"]),
+                 "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    doc = yaml.safe_load((out / "layout.yaml").read_text())
+    c2 = doc["cameras"][1]
+    assert c2["aim"]["pan"] == pytest.approx(180.0) and c2["aim"]["tilt"] == pytest.approx(-25.0)
+    assert c2["roll"] == pytest.approx(2.0) and c2["residual_mm"] == 0.35
+    assert c2["pan_deg"] == pytest.approx(180.0) and c2["tilt_deg"] == pytest.approx(-25.0)  # where it looks
+    assert "fov" not in doc["cameras"][0]  # the lab's default is not copied into each camera
+    html = (out / "report.html").read_text()
+    assert "camera model" in html and "pan 180.0°, tilt -25.0°, roll 2.0° (its rotation)" in html
+    assert "default camera model" in html
+
+
+def test_the_cameras_own_view_decides_its_score(model_files):
+    import camplace
+    from camplace.commands import run_evaluate
+
+    lab = camplace.load_lab(model_files["lab"])
+    r = run_evaluate(model_files["lab"], [model_files["trial"]], lab=model_files["lab"])
+    blind = replace(lab.cameras[2], aim=[1.0, -1.9, 0.5])  # looking down its own wall
+    r2 = run_evaluate(Layout((lab.cameras[0], lab.cameras[1], blind)), [model_files["trial"]], lab=model_files["lab"])
+    assert r2.layout.cameras[2].score > r.layout.cameras[2].score
+    assert r2.layout.cameras[2].aim is not None
+
+
+def test_info_and_preview_show_the_models(model_files, capsys):
+    from camplace.cli import main
+
+    assert main(["info", str(model_files["trial"]), "--lab", str(model_files["lab"])]) == 0
+    text = capsys.readouterr().out
+    assert "camera models in" in text and "default (candidates and cameras without their own): view 40° x 30°, up to 5 m" in text
+    assert "c3: aimed at (1.00, 3.00, 0.50) m; view 60° x 50°, up to 8 m" in text
+    assert "c1:" not in text  # no model of its own
+    png = model_files["dir"] / "preview.png"
+    assert main(["preview", "--lab", str(model_files["lab"]), "--out", str(png)]) == 0
+    assert "c2: pan 180.0°, tilt -25.0°, roll 2.0° (its rotation); view 70.8° x 59.3°, up to 5 m (lab default); residual 0.35 mm" in capsys.readouterr().out
+
+
+def test_the_plan_view_draws_each_cameras_heading_and_field_of_view(model_files):
+    import camplace
+    from camplace.plots import plot_top_view
+
+    lab = camplace.load_lab(model_files["lab"])
+    fig = plot_top_view(lab, [Layout(lab.cameras, name="lab")])
+    wedges = {p.get_gid(): p for p in fig.axes[0].patches if (p.get_gid() or "").startswith("view:")}
+    assert set(wedges) == {"view:c1", "view:c2", "view:c3"}
+    assert wedges["view:c2"].theta2 - wedges["view:c2"].theta1 == pytest.approx(lab.cameras[1].fov_deg[0])
+    assert (wedges["view:c2"].theta1 + wedges["view:c2"].theta2) / 2 == pytest.approx(180.0)
+    assert wedges["view:c3"].r == 8.0 and wedges["view:c1"].r == 5.0
+
+
+def test_explain_uses_the_cameras_model():
+    from camplace.explain import explain
+
+    trial = _trial([[3.0, 0, 1], [0.0, 3.0, 1]])
+    plain = explain([0.0, 0.0, 1.0], [trial], LAB)
+    cam = Camera("c", [0.0, 0.0, 1.0], fov_deg=(30.0, 30.0), aim=[0.0, 5.0, 1.0])
+    own = explain([0.0, 0.0, 1.0], [trial], LAB, camera=cam)
+    assert plain.lost == 0 and own.lost == 1

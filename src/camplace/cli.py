@@ -383,6 +383,10 @@ def _say_layout(layout, lab) -> None:
             f"  {cam.name:<8} {tag} {info['surface']:<8} ({cam.position[0]:6.2f}, {cam.position[1]:6.2f}, {cam.position[2]:5.2f}) m  "
             f"score {cam.score:.4g} (percentile {cam.percentile:.0f})  pan {info['pan_deg']:4.0f}°  tilt {info['tilt_deg']:4.0f}°"
         )
+        if cam.has_model or lab.camera.is_set:
+            from .visibility.predict import camera_model_text
+
+            say(f"           {camera_model_text(cam, lab)}")
     if "min_separation_found" in s:
         say(f"  smallest separation {s['min_separation_found']:.0f}° ({s['separation']}, minimum {s['min_separation_deg']:.0f}°)")
 
@@ -446,6 +450,11 @@ def cmd_preview(args) -> int:
         f"{cands.n:,} candidate positions at {cands.spacing:.2f} m, {len(lab.mounting.exclude)} exclusion zone(s), "
         f"{len(lab.cameras)} camera(s); wrote {args.out} in {r.elapsed:.2f} s"
     )
+    from .commands.info import camera_models_text
+
+    models = camera_models_text(lab)
+    if models:
+        say(models)
     return EXIT_OK
 
 

@@ -115,6 +115,8 @@ class Comparison:
                         "score": _num(cam.score, 6),
                         "percentile": _num(cam.percentile, 1),
                         "azimuth_deg": _num(row.get("azimuth_deg", float("nan")), 1),
+                        "view": vis.views[len(cams)] if vis.views else None,
+                        "model": _model_info(cam, self.lab),
                         "neighbours": [{"name": n["name"], "deg": _num(n["deg"], 1)} for n in row.get("neighbours", [])],
                         **{
                             k: per_cam[cam.name][k]
@@ -143,6 +145,10 @@ class Comparison:
             "marker": self.marker,
             "merge_margin_deg": _num(vis0.merge_margin_deg, 6),
             "fov_deg": vis0.fov_deg,
+            "camera_model": None if not self.lab.camera.is_set else {
+                "fov": None if self.lab.camera.fov_deg is None else list(self.lab.camera.fov_deg),
+                "max_range": self.lab.camera.max_range,
+            },
             "lost_rule": vis0.lost_rule,
             "causes": list(CAUSES),
             "body": [None if b is None else dict(b) for b in self.body],
@@ -152,6 +158,17 @@ class Comparison:
             "layouts": layouts,
             "notes": list(self.notes),
         }
+
+
+def _model_info(cam, lab: Lab) -> dict | None:
+    """A camera's own model as plain data (None without one): the keys of its file entry
+    (:func:`camplace.io.lab.camera_model_entries`) and the line reports show."""
+    if not cam.has_model and not math.isfinite(cam.residual_mm):
+        return None
+    from .io.lab import camera_model_entries
+    from .visibility.predict import camera_model_text
+
+    return {**camera_model_entries(cam, lab.up), "text": camera_model_text(cam, lab)}
 
 
 def _num(x, nd: int = 3):

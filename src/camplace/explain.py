@@ -135,6 +135,7 @@ def explain(
     fov_deg: float | None = None,
     margin_rad: float = 0.0,
     lost: str = "both",
+    camera=None,
 ) -> Explanation:
     """Which markers a camera at ``position`` [m] loses in ``trials``, and why.
 
@@ -155,8 +156,14 @@ def explain(
         Full angle of its field of view [degrees]; None: every direction.
     margin_rad, lost
         As for :func:`camplace.visibility.predict_states`.
+    camera : Camera, optional
+        The camera at ``position``, whose own model (aim or rotation, rectangular field
+        of view, range) is used; without it, or for what it leaves out, the lab's default
+        (``lab.camera``), aimed at the target (:func:`camplace.visibility.predict.camera_views`).
     """
+    from .model import Camera, Layout
     from .visibility import CAUSES, predict_states
+    from .visibility.predict import camera_views
 
     if isinstance(trials, Trial):
         trials = [trials]
@@ -185,8 +192,13 @@ def explain(
         if np.linalg.norm(target - p) < 1e-9:
             raise ConfigError("--at: the camera sits on its target; cannot aim it")
         aims = (target - p)[None]
+    cam = Camera("camera", p) if camera is None else camera
+    views = camera_views(Layout((cam,)), lab, target, fov_deg)
+    if fov_deg is not None:
+        aims = views.aims  # about the camera's own optical axis (towards the target without an aim)
     cams = p[None]
-    kw = dict(aims=aims, fov_deg=fov_deg, margin_rad=margin_rad, lost=lost)
+    kw = dict(aims=aims, fov_deg=fov_deg, margin_rad=margin_rad, lost=lost, rotations=views.rotations,
+              fov_rect_deg=views.fov_rect_deg, max_range=views.max_range)
     causes = [c for c in CAUSES]
 
     labels: list[str] = []

@@ -14,6 +14,7 @@ headless and in notebooks alike.
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -452,7 +453,17 @@ def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: i
         colour = colours[li % len(colours)]
         for cam in layout.cameras:
             p = cam.position
-            ax.plot([p[h1], target[h1]], [p[h2], target[h2]], "-", color=colour, lw=0.8, alpha=0.6)
+            aim_at = layout.target if layout.target is not None else target
+            if cam.rotation is not None or cam.aim is not None:
+                # where it really looks: its optical axis, as long as the way to the target
+                axis = cam.optical_axis(aim_at, lab.up)
+                end = p + axis * float(np.linalg.norm(np.asarray(aim_at) - p))
+                ax.plot([p[h1], end[h1]], [p[h2], end[h2]], "-", color=colour, lw=0.8, alpha=0.6)
+            else:
+                ax.plot([p[h1], target[h1]], [p[h2], target[h2]], "-", color=colour, lw=0.8, alpha=0.6)
+            fov = cam.fov_deg if cam.fov_deg is not None else lab.camera.fov_deg
+            if fov is not None:
+                _draw_view_wedge(ax, cam, aim_at, fov[0], lab, h1, h2, colour)
             ax.plot(
                 p[h1], p[h2], "o", ms=9, mec=colour, mew=2, mfc=colour if cam.kept else "white",
                 label=f"{layout.name or 'layout'}" if cam is layout.cameras[0] else None,
@@ -464,11 +475,27 @@ def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: i
     ax.set_ylim(room.lo[h2] - pad, room.hi[h2] + pad)
     ax.set_xlabel(f"{AXES[h1]} [m]")
     ax.set_ylabel(f"{AXES[h2]} [m]")
-    ax.set_title("plan view: cameras and their lines of sight to the target (solid = kept)", fontsize=9)
+    ax.set_title("plan view: cameras and their lines of sight (solid = kept; shaded: horizontal field of view)", fontsize=9)
     ax.legend(loc="best", fontsize=7)
     if path is not None:
         _save(fig, path, dpi)
     return fig
+
+
+def _draw_view_wedge(ax, cam, target, fov_h: float, lab: Lab, h1: int, h2: int, colour) -> None:
+    """The horizontal field of view of a camera in the plan view: a faint wedge about its
+    optical axis's heading, as deep as its range (else 1.5 m), roll ignored."""
+    from matplotlib.patches import Wedge
+
+    axis = cam.optical_axis(target, lab.up)
+    if math.hypot(axis[h1], axis[h2]) < 1e-6:  # looking straight up or down: no heading
+        return
+    heading = math.degrees(math.atan2(axis[h2], axis[h1]))
+    reach = cam.max_range if cam.max_range is not None else lab.camera.max_range
+    radius = 1.5 if reach is None else float(reach)
+    p = cam.position
+    ax.add_patch(Wedge((p[h1], p[h2]), radius, heading - fov_h / 2, heading + fov_h / 2, color=colour, alpha=0.08,
+                       lw=0, gid=f"view:{cam.name}"))
 
 
 def _save(fig, path, dpi: int) -> None:

@@ -90,10 +90,12 @@ def _written() -> str:
 def _camera_rows(layout: Layout, lab: Lab) -> list[dict]:
     """Per camera: the Camera, its installer information and its separation-table row."""
     from .optimise import installer_info
+    from .visibility.predict import camera_model_text
 
     table = (layout.solver or {}).get("cameras", {})
     return [
-        {"camera": cam, "install": installer_info(cam, lab, layout.target), "angles": table.get(cam.name, {})}
+        {"camera": cam, "install": installer_info(cam, lab, layout.target), "angles": table.get(cam.name, {}),
+         "model": camera_model_text(cam, lab)}
         for cam in layout.cameras
     ]
 
@@ -153,6 +155,7 @@ def solve_report(
         solver=dict(layout.solver or {}),
         status=str((layout.solver or {}).get("status", "")),
         cameras=_camera_rows(layout, lab),
+        has_models=lab.camera.is_set or any(c.has_model for c in layout.cameras),
         n_new=n_new,
         n_kept=len(layout.cameras) - n_new,
         figures=figures,
@@ -167,17 +170,21 @@ def solve_report(
 # ----------------------------------------------------------------------------- compare
 
 
-def _layout_section(layout: Layout, vis, lay: Mapping) -> dict:
+def _layout_section(layout: Layout, vis, lay: Mapping, lab: Lab | None = None) -> dict:
     """What the report shows of one layout of a comparison: its cameras with their
     drop-out figures, its separation violations and the per-marker table."""
     loss = vis.camera_loss_percent()
     transitions = vis.transitions().sum(axis=1)
     reasons = vis.reasons()
     pct = vis.loss_by_cause_percent()
+    from .visibility.predict import camera_model_text
+
     table = (layout.solver or {}).get("cameras", {})
     cameras = [
         {
             "camera": cam,
+            "model": camera_model_text(cam, lab),
+            "view": vis.views[k] if vis.views else "",
             "neighbours": table.get(cam.name, {}).get("neighbours", []),
             "loss": loss[k],
             **{name: int(reasons[name][k]) for name in reasons},
@@ -264,6 +271,7 @@ def compare_report(
         fov_deg=vis0.fov_deg,
         merge_margin_deg=vis0.merge_margin_deg,
         figures=figures,
-        layouts=[_layout_section(lay, vis, s) for lay, vis, s in zip(c.layouts, c.visibility, summary["layouts"])],
+        layouts=[_layout_section(lay, vis, s, c.lab) for lay, vis, s in zip(c.layouts, c.visibility, summary["layouts"])],
+        limited_view=vis0.fov_deg is not None or any(v != "unlimited" for vis in c.visibility for v in vis.views),
         inputs=inputs,
     )

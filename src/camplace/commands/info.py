@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -25,4 +26,22 @@ def run_info(trials: Sequence, *, lab=None, select: TrialSelection = TrialSelect
 
     labo = read_lab(lab)
     infos = tuple(trial_info(path, labo, frames=select.frames) for path in trials)
-    return InfoResult(infos, tuple(format_info(i) for i in infos))
+    text = tuple(format_info(i) for i in infos)
+    models = camera_models_text(labo)
+    return InfoResult(infos, text + ((models,) if models else ()))
+
+
+def camera_models_text(lab) -> str:
+    """The lab's camera models, one line per camera that has one and one for the lab's
+    default (``camera:``); ``""`` when there is none."""
+    if lab is None:
+        return ""
+    from ..visibility.predict import camera_model_text, view_text
+
+    lines = []
+    if lab.camera.is_set:
+        lines.append(f"  default (candidates and cameras without their own): view {view_text(lab.camera.fov_deg, lab.camera.max_range)}")
+    for cam in lab.cameras:
+        if cam.has_model or math.isfinite(cam.residual_mm):
+            lines.append(f"  {cam.name}: {camera_model_text(cam, lab)}")
+    return "\n".join([f"camera models in {lab.source or 'the lab'}:"] + lines) if lines else ""

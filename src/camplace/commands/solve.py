@@ -36,6 +36,12 @@ class SolveResult:
     written: tuple[Path, ...] = field(default_factory=tuple)
 
 
+def _model_words(lab: Lab) -> str:
+    from ..visibility.predict import view_text
+
+    return view_text(lab.camera.fov_deg, lab.camera.max_range)
+
+
 def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg, fov=None) -> dict:
     """The inputs table of a solve or evaluate report."""
     import os
@@ -49,6 +55,8 @@ def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg,
         "layers counted": ", ".join(omap.layers),
         "body template": body_words(omap),
         "field of view [°]": "unlimited" if fov is None else f"{fov:g} (candidates pay for the samples outside it)",
+        **({"default camera model": f"{_model_words(lab)} (candidates and cameras without their own; "
+            "candidates pay for the samples outside it)"} if lab.camera.is_set else {}),
         "normalised": omap.normalised,
         "camplace": __version__,
     }
@@ -122,7 +130,7 @@ def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
     return {
-        cam.name: explain(cam.position, list(trials), lab, segments=segments, target=target, fov_deg=fov)
+        cam.name: explain(cam.position, list(trials), lab, segments=segments, target=target, fov_deg=fov, camera=cam)
         for cam in layout.cameras
     }
 

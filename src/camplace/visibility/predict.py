@@ -522,6 +522,38 @@ def view_text(fov_rect_deg=None, max_range: float | None = None, fov_deg: float 
     return ", ".join(parts) if parts else "unlimited"
 
 
+def camera_model_text(camera, lab: Lab | None = None) -> str:
+    """One line on a camera's model for people: how it is aimed, its view, its
+    calibration residual; what it takes from the lab's default is said so; ``""`` when
+    it has no model and the lab no default.
+
+    >>> from camplace.model import Camera
+    >>> camera_model_text(Camera("c", [0, 0, 2], aim=[3, 0, 1], fov_deg=(60, 45), max_range=9))
+    'aimed at (3.00, 0.00, 1.00) m; view 60° x 45°, up to 9 m'
+    """
+    from camplace.model import CameraModel, rotation_angles
+
+    up = lab.up if lab is not None else "z"
+    default = lab.camera if lab is not None else CameraModel()
+    parts = []
+    if camera.rotation is not None:
+        pan, tilt, roll = rotation_angles(camera.rotation, up)
+        parts.append(f"pan {pan:.1f}°, tilt {tilt:.1f}°, roll {roll:.1f}° (its rotation)")
+    elif camera.aim is not None:
+        a = camera.aim
+        parts.append(f"aimed at ({a[0]:.2f}, {a[1]:.2f}, {a[2]:.2f}) m" + (f", roll {camera.roll_deg:g}°" if camera.roll_deg else ""))
+    elif camera.roll_deg:
+        parts.append(f"aimed at the target, roll {camera.roll_deg:g}°")
+    fov = camera.fov_deg if camera.fov_deg is not None else default.fov_deg
+    reach = camera.max_range if camera.max_range is not None else default.max_range
+    if fov is not None or reach is not None:
+        own = (camera.fov_deg is not None or fov is None) and (camera.max_range is not None or reach is None)
+        parts.append(f"view {view_text(fov, reach)}" + ("" if own else " (lab default)"))
+    if math.isfinite(camera.residual_mm):
+        parts.append(f"residual {camera.residual_mm:.2f} mm")
+    return "; ".join(parts)
+
+
 def samples_inside(positions: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:
     """(O,) int: (frame, marker) samples whose centre is strictly inside each obstacle
     (they are left out of its shadow)."""
