@@ -39,7 +39,6 @@ def run_evaluate(
     The result's ``layout.solver`` holds the summed score, the separations and the
     pairs closer than the minimum (``violations``).
     """
-    from ..io.calibration.layout import with_camera_models
     from ..model import Layout
     from ..optimise import evaluate_layout
 
@@ -52,7 +51,6 @@ def run_evaluate(
     view = view_cost(score, mapping, inputs, omap)
     t0 = time.perf_counter()
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
-    scored = with_camera_models(scored, given.layout)
     agreement = _agreement(given, scored, inputs, score)
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)

@@ -139,10 +139,7 @@ def run_solve(
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     calibration = None
     if kept_from is not None:
-        from ..io.calibration.layout import with_camera_models
-
         given, kept = kept_from
-        layout = with_camera_models(layout, kept)
         calibration = given.calibration
         table = table | {"kept from": f"{given.source}: {', '.join(c.name for c in kept if c.kept) or 'none'}"}
     written = ()

@@ -11,11 +11,10 @@ cameras in one way.
 
 from __future__ import annotations
 
-import math
 import os
 import stat
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ import numpy as np
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration.common import CalibratedCamera, Calibration, CalibrationError
 
-__all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "with_camera_models", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
+__all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
 
 #: A camera whose centre is further than this [m] outside the room is "outside the room"
 #: (a camera body hangs in front of its wall; its centre of projection may sit a little
@@ -241,24 +240,3 @@ def cameras_outside(layout, lab, margin: float = OUTSIDE_MARGIN) -> list[tuple[s
         if d > margin:
             out.append((cam.name, d))
     return sorted(out, key=lambda t: -t[1])
-
-
-def with_camera_models(scored, given) -> object:
-    """``scored`` (a layout as :func:`~camplace.optimise.evaluate_layout` or
-    ``solve_layout`` returns it) with each camera's model (aim, rotation, field of view,
-    range, residual) taken back from the camera of the same name in ``given`` (cameras
-    or a layout), where the scoring left it out."""
-    cams = getattr(given, "cameras", given)
-    by_name = {c.name: c for c in cams}
-    out = []
-    for cam in scored.cameras:
-        g = by_name.get(cam.name)
-        if g is None:
-            out.append(cam)
-            continue
-        model = {k: getattr(g, k) for k in ("aim", "rotation", "fov_deg", "max_range")
-                 if getattr(cam, k) is None and getattr(g, k) is not None}
-        if not cam.has_model:  # the roll goes with the aim
-            model["roll_deg"] = g.roll_deg
-        out.append(replace(cam, **model, residual_mm=cam.residual_mm if math.isfinite(cam.residual_mm) else g.residual_mm))
-    return replace(scored, cameras=tuple(out))
