@@ -507,3 +507,13 @@ def test_layout_convert_errors(tmp_path, lab_file, capsys, make, needle):
                         capsys)
     _one_line_error(code, err, needle)
     assert not (tmp_path / "o.yaml").exists()
+
+
+def test_compare_a_calibration_without_a_lab_grows_the_default_room(tmp_path, capsys):
+    cal = _calibration(tmp_path, "vicon", cf.ring(5))
+    code, out, err = _run(["compare", str(cal), str(_trial(tmp_path)), "--out", str(tmp_path / "c"), "--json"], capsys)
+    assert code == 0, err
+    summary = json.loads(out)
+    assert any(n.startswith("the default room was grown to hold the layouts' cameras") for n in summary["notes"])
+    for got, want in zip(summary["layouts"][0]["cameras"], cf.ring(5)):
+        np.testing.assert_allclose(got["position"], want.position, atol=1e-4)
