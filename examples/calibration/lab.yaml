@@ -15,6 +15,9 @@ volume:                  # the capture volume around the walkway and the stairs 
   y: [-0.3, 1.3]
   z: [0.0, 2.4]
 
+camera:                  # the lens of any new camera: the same 60° x 34° as the lab's (gait-lab.xcp)
+  fov: [60.0, 34.1]
+
 grid:
   cell: 0.05             # 5 cm cells: a quick example (1 cm for a real study)
 

@@ -21,9 +21,8 @@ from ..model import Lab, Layout
 #: The first line of every layout file camplace writes (:func:`camplace.io.layout.dump_layout`).
 LAYOUT_HEADER = "# camplace layout"
 
-#: Installer keys left out of a converted layout: they give the pan and tilt towards the
-#: lab's target, which a calibrated camera's own ``aim`` (its optical axis) replaces.
-_AIMED_AT_TARGET = ("pan_deg", "tilt_deg", "pan_from_wall_deg", "install")
+#: Keys of a layout file a converted layout leaves out: its cameras are not scored.
+_NOT_SCORED = ("score", "percentile")
 
 
 @dataclass(frozen=True)
@@ -68,7 +67,7 @@ def check_layout_output(out, inputs=(), flag: str = "-o") -> Path:
 def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     """The layout file's text: a header naming the calibration and what was decided, then
     :func:`camplace.io.layout.layout_document` with positions at full precision, each
-    camera's distance to the surface it is nearest, and no pan and tilt towards the target."""
+    camera's distance to the surface it is nearest, and no scores."""
     import yaml
 
     from ..io.calibration.layout import nearest_surface
@@ -78,7 +77,7 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     for entry, cam in zip(doc["cameras"], layout.cameras):
         entry["position"] = [float(x) for x in cam.position]  # the calibration's, to the last bit
         entry["offset_m"] = round(nearest_surface(cam.position, lab)[1], 4)
-        for key in _AIMED_AT_TARGET + ("score", "percentile"):  # not scored: nothing to say
+        for key in _NOT_SCORED:
             entry.pop(key, None)
     doc["inputs"] = {
         "calibration": calibration.source, "vendor": calibration.vendor, "convention": calibration.convention,
