@@ -13,6 +13,10 @@ The body case: the same layout and trial with 15 body segments (head, trunk, pel
 upper arms, forearms, thighs, shanks, feet, hand-placed from the Plug-in Gait markers
 below, present wherever their markers are) and one obstacle; prints its median and its
 ratio to the merges-only case of the same run, and checks it against the twin too.
+
+The camera-model case: each camera a 56° x 46° sensor aimed at the target with a 6 m
+range (the lab's default camera model); the kernel's median against the unlimited view
+of the same run, and the twin on the subset.
 """
 
 from __future__ import annotations
@@ -122,7 +126,29 @@ def main(argv=None) -> int:
     fast_b = predict_states(cams, trial.positions[sub], trial.radius, segments=sub_seg, obstacles=obstacles)
     agree_b = int(np.count_nonzero(slow_b == fast_b))
     print(f"agreement with the body on the subset: {agree_b} of {slow_b.size} states equal")
-    return 0 if agree == slow.size and agree_b == slow_b.size else 1
+
+    # -- the camera-model case: each camera a 56 x 46 degree sensor aimed at the target, 6 m range
+    from camplace.model import CameraModel
+    from dataclasses import replace
+    from camplace.visibility.predict import camera_views
+
+    model_lab = replace(lab, camera=CameraModel((56.0, 46.0), 6.0))
+    views = camera_views(layout, model_lab)
+    view_kw = dict(rotations=views.rotations, fov_rect_deg=views.fov_rect_deg, max_range=views.max_range)
+    kv, kp = [], []
+    for _ in range(args.runs):
+        for kt_, kw in ((kv, view_kw), (kp, {})):
+            t0 = time.perf_counter()
+            predict_states(cams, trial.positions, trial.radius, **kw)
+            kt_.append(time.perf_counter() - t0)
+    vm = visibility(layout, trial, lab=model_lab, warn=False)
+    print(f"camera-model case ({views.texts[0]}): kernel median {1000 * med(kv):.1f} ms, unlimited view in the same run "
+          f"{1000 * med(kp):.1f} ms; ratio {med(kv) / med(kp):.2f}; lost outside the view: {vm.summary()['totals']['lost_samples']['outside']:,} samples")
+    slow_v = naive_visibility.states(cams, trial.positions[sub], trial.radius, **view_kw)
+    fast_v = predict_states(cams, trial.positions[sub], trial.radius, **view_kw)
+    agree_v = int(np.count_nonzero(slow_v == fast_v))
+    print(f"agreement with the camera model on the subset: {agree_v} of {slow_v.size} states equal")
+    return 0 if agree == slow.size and agree_b == slow_b.size and agree_v == slow_v.size else 1
 
 
 #: (name, from markers, to markers, radius [m]): adult radii, ends from the Plug-in Gait

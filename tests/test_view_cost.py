@@ -137,3 +137,11 @@ def test_the_labs_camera_model_reaches_the_candidates_through_the_commands(tmp_p
     assert view_cost(ScoreOptions(), MapOptions(), replace(inputs, lab=LAB), omap) is None
     # with --map and no trials, the lab's model costs nothing (no samples to count)
     assert view_cost(ScoreOptions(), MapOptions(), replace(inputs, trials=()), omap) is None
+
+
+def test_a_camera_on_the_point_it_looks_at_is_a_clear_error():
+    from camplace.model import Camera, CameraModel
+
+    view = ViewCost.from_trials([_trial()], camera=CameraModel((50.0, 40.0)))
+    with pytest.raises(ConfigError, match=r"^camera a: the aim \[1.0, 1.0, 1.0\] is the camera's position; cannot aim at it$"):
+        view.camera_events(Camera("a", [1.0, 1.0, 1.0], roll_deg=5.0), np.array([1.0, 1.0, 1.0]))

@@ -183,7 +183,8 @@ def explain(
         raise ConfigError(f"segments: got {len(segments)} for {len(trials)} trials; expected one per trial")
     obstacles = tuple(lab.obstacles if (obstacles is None and lab is not None) else (obstacles or ()))
     aims = None
-    if fov_deg is not None:
+    # a candidate under the lab's default rectangle is aimed at the target, as with --fov
+    if fov_deg is not None or (camera is None and lab is not None and lab.camera.fov_deg is not None):
         if target is None:
             if lab is None:
                 raise ConfigError("--fov: the camera needs a target to aim at (give --lab or a target)")

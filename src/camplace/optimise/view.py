@@ -101,7 +101,10 @@ class ViewCost:
         orientation (:meth:`~camplace.model.Camera.orientation`: its rotation, else aimed
         at its aim or ``target`` with its roll), its field of view and range, else this
         view's (the lab's default); the circular ``fov_deg`` about its optical axis."""
-        rot = camera.orientation(target, self.up)[None]
+        try:
+            rot = camera.orientation(target, self.up)[None]
+        except ValueError as e:  # a camera on the point it should look at
+            raise ConfigError(f"camera {camera.name}: {e}") from None
         fov = camera.fov_deg if camera.fov_deg is not None else self.fov_rect_deg
         reach = camera.max_range if camera.max_range is not None else self.max_range
         return float(self._events(np.asarray(camera.position, dtype=float)[None], rot, fov, reach)[0])
