@@ -271,3 +271,34 @@ def test_layout_errors_name_the_layout_file_and_metres():
     with pytest.raises(ConfigError) as info:
         parse_layout(doc, "current.yaml", LAB)
     assert str(info.value) == "current.yaml: cameras[0].max_range: 'far' is a string; expected a positive number [m]"
+
+
+# ----------------------------------------------------------------------------- from a calibration
+
+
+@pytest.mark.parametrize("vendor", ["vicon", "qualisys", "optitrack"])
+def test_a_calibrations_cameras_round_trip_through_a_layout_file(tmp_path, vendor):
+    import calibfactory as cf
+    from camplace.io.calibration import load_calibration
+
+    known = cf.ring(6)
+    text = {"vicon": cf.vicon_xcp, "qualisys": cf.qualisys_qca, "optitrack": cf.optitrack_mcal}[vendor](known)
+    path = tmp_path / {"vicon": "lab.xcp", "qualisys": "lab.qca.txt", "optitrack": "lab.mcal"}[vendor]
+    path.write_text(text)
+    cal = load_calibration(path)
+    lab = parse_lab("room: {x: [-5, 5], y: [-4, 4], z: [0, 3.5]}\n", "lab.yaml")
+    cams = tuple(Camera(c.name, c.position, rotation=c.rotation, fov_deg=c.fov_deg, residual_mm=c.residual_mm)
+                 for c in cal.cameras)
+    back = load_layout(save_layout(Layout(cams, name="cal"), tmp_path / "current.yaml", lab), lab)
+    for a, b, k in zip(cams, back.cameras, known, strict=True):
+        np.testing.assert_allclose(b.rotation, a.rotation, atol=1e-9)
+        np.testing.assert_allclose(b.rotation, k.rotation, atol=1e-6)  # the camera the file was made from
+        assert b.fov_deg == pytest.approx(a.fov_deg, abs=1e-9)
+    # the factory's roll (its image x axis turned about the optical axis from level) is ours
+    import yaml
+
+    doc = yaml.safe_load((tmp_path / "current.yaml").read_text())
+    for entry, k in zip(doc["cameras"], known):
+        level = cf.look_at(k.position, k.position + k.rotation[:, 2], 0.0)
+        roll = math.degrees(math.atan2(k.rotation[:, 0] @ level[:, 1], k.rotation[:, 0] @ level[:, 0]))
+        assert entry["roll"] == pytest.approx(roll, abs=1e-6)
