@@ -37,14 +37,15 @@ import numpy as np
 from numba import prange
 
 from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
+from camplace.raster._atomic import fetch_add
 
 # Slack, in cells, when deciding whether a boundary point found by the row-range search
 # lies on the rectangle: the row range only has to contain the true one, so erring wide
 # costs a few rows and never a count.
 _EDGE_SLACK = 1.0
 
-# Rows per block of the two-pass row loop: small enough for the buffers to stay in L1.
-_BLOCK = 64
+# Rows of the final sum claimed at a time.
+_ROWS_PER_CLAIM = 8
 
 
 @ngjit_inline
@@ -407,116 +408,225 @@ def column_points(origins, us, cells, n_cols):
     return np.ascontiguousarray(np.concatenate(parts))
 
 
+# Relative rounding allowance of the rows that skip the checks (:func:`_fast_row`): some
+# 450 ulps, several times the few dozen that the predicate's and the row quadratic's
+# float steps can lose, so that the margins below stay bounds.
+_KAPPA = 1e-13
+
+
+@ngjit_inline
+def _fast_row(t, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cell, cols):
+    """Run (ok, lo, hi) of the row at ``t`` [m] without testing a centre; ok is False
+    when the row needs the checked path (:func:`_row_columns`, :func:`_settle_run`).
+
+    For a cone and surface with ``qa`` = (u.a)^2 - c2 u.u < -1e-6, the row line's
+    quadratic is Q(s) = qa s^2 + 2 qb s + qc, with qb and qc from the row's point
+    w0 = w + t v through w0.a = ``wa`` + t ``va``, w0.u = ``wu`` + t ``vu`` and
+    w0.w0 = ``ww`` + t (``wv2`` + t ``vv``) (w = origin - apex).  ``big`` bounds every
+    coordinate and every |P - A| of the surface's centres: |origin|_1 + |apex|_1 +
+    2 (extent along u + along v).  Then, with E = kappa big^2 (a bound on both the float
+    predicate's error at a centre and the error of the computed coefficients):
+
+    - if the computed discriminant is below minus its error bound by more than
+      E |qa|, Q < -E along the whole line and every centre fails the predicate;
+    - otherwise, if it exceeds twice its error bound, Q is a concave parabola with
+      slope of size at least r = sqrt(disc) / sqrt(2) near its roots, and every centre
+      farther than (E + coefficient error) / r + rounding of the roots from both
+      computed roots has |Q| > E: the predicate's sign there is that of Q.  When the
+      centres next to both ends are that far, the centres between the roots are
+      exactly those that pass, unless the chord lies on the other nappe (the sign of
+      d at its middle, certain because Q(middle) >= disc / |qa| >> its error), when
+      none does.
+
+    Rows near a tie, tangent rows and rows near the apex are therefore the only ones
+    left to the checks, and the counts are those of the checked path on every row.
+    """
+    g0 = wa + t * va
+    qb = g0 * ua - c2 * (wu + t * vu)
+    qc = g0 * g0 - c2 * (ww + t * (wv2 + t * vv))
+    disc = qb * qb - qa * qc
+    big2 = big * big
+    err = 4.0 * _KAPPA * (qb * qb - qa * (abs(qc) + big2))
+    if disc < 2.0 * _KAPPA * qa * big2 - err:
+        return True, 1, 0
+    if not disc > 2.0 * err:
+        return False, 1, 0
+    r = math.sqrt(disc)
+    s1 = (r - qb) * inv_qa
+    s2 = (-qb - r) * inv_qa
+    size = big + abs(s1) + abs(s2)
+    # An end's error bound [m] times r: the predicate's and the coefficients' errors over
+    # the slope, the discriminant's error through the root, the roots' own rounding.
+    bound = 2.0 * _KAPPA * size * size - 0.5 * err * inv_qa + r * _KAPPA * (size - (abs(qb) + r) * inv_qa)
+    # Distances [m] of the ends from the nearest centre (col + 0.5) * cell, times r.
+    x = s1 * inv_cell - 0.5
+    y = s2 * inv_cell - 0.5
+    dx = (abs(x - math.floor(x + 0.5)) - _KAPPA * (abs(x) + 1.0)) * cell * r
+    dy = (abs(y - math.floor(y + 0.5)) - _KAPPA * (abs(y) + 1.0)) * cell * r
+    if not (dx > bound and dy > bound):
+        return False, 1, 0
+    if g0 - qb * inv_qa * ua < 0.0:
+        # The chord lies on the other nappe.
+        return True, 1, 0
+    if not x > -1.0:
+        lo = 0
+    elif x >= cols:
+        lo = cols
+    else:
+        lo = int(math.ceil(x))
+    if not y < cols:
+        hi = cols - 1
+    elif y < 0.0:
+        hi = -1
+    else:
+        hi = int(math.floor(y))
+    return True, lo, hi
+
+
+@ngjit
+def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, rows, cols, cp, diff, base):
+    """Add the runs of cones ``start:stop`` on one surface to ``diff`` (a worker's flat
+    int32 difference buffer; the surface's (rows, cols + 1) block starts at ``base``).
+    Returns the number of (cone, row) pairs visited."""
+    ox = o[0]
+    oy = o[1]
+    oz = o[2]
+    ux = u[0]
+    uy = u[1]
+    uz = u[2]
+    vx = v[0]
+    vy = v[1]
+    vz = v[2]
+    nx = nrm[0]
+    ny = nrm[1]
+    nz = nrm[2]
+    inv_cell = 1.0 / cell
+    width = cols + 1
+    uu = ux * ux + uy * uy + uz * uz
+    vu = vx * ux + vy * uy + vz * uz
+    vv = vx * vx + vy * vy + vz * vz
+    o_size = abs(ox) + abs(oy) + abs(oz) + 2.0 * (rows + cols) * cell
+    total = 0
+    for i in range(start, stop):
+        px = apex[i, 0]
+        py = apex[i, 1]
+        pz = apex[i, 2]
+        ax = axis[i, 0]
+        ay = axis[i, 1]
+        az = axis[i, 2]
+        c = cos_half[i]
+        wx = ox - px
+        wy = oy - py
+        wz = oz - pz
+        # The nappe reaches the plane only if some direction within the half-angle of
+        # the axis points towards it: n.a < sin(theta) for an apex on the positive
+        # side.  The margin keeps the rejection safe against rounding in n.a and
+        # sin(theta).
+        dist = -(wx * nx + wy * ny + wz * nz)
+        na = ax * nx + ay * ny + az * nz
+        if (dist > 1e-9 and na > 0.0) or (dist < -1e-9 and na < 0.0):
+            sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
+            if abs(na) >= sin_half:
+                continue
+        c2 = c * c
+        first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+        if first > last:
+            continue
+        total += last - first + 1
+        near_apex = abs(dist) <= cell
+        apex_s = -(wx * ux + wy * uy + wz * uz)
+        apex_t = -(wx * vx + wy * vy + wz * vz)
+        ua = ux * ax + uy * ay + uz * az
+        qa = ua * ua - c2 * uu
+        inv_qa = 1.0 / qa
+        fast = qa < -1e-6
+        va = vx * ax + vy * ay + vz * az
+        wa = wx * ax + wy * ay + wz * az
+        wu = -apex_s
+        ww = wx * wx + wy * wy + wz * wz
+        wv2 = -2.0 * apex_t
+        big = o_size + abs(px) + abs(py) + abs(pz)
+        for row in range(first, last + 1):
+            t = (row + 0.5) * cell
+            apex_row = near_apex and abs(t - apex_t) <= cell
+            ok = False
+            lo = 1
+            hi = 0
+            if fast and not apex_row:
+                ok, lo, hi = _fast_row(t, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cell, cols)
+            if not ok:
+                lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
+                                            ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
+                lo, hi = _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz,
+                                     px, py, pz, ax, ay, az, c2)
+            if lo <= hi:
+                diff[base + row * width + lo] += 1
+                diff[base + row * width + hi + 1] -= 1
+    return total
+
+
 @ngjit_parallel
 def count_kernel(
     apex, axis, cos_half, origins, us, vs, normals, cells, n_rows, n_cols,
-    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_chunks, out,
+    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_workers, chunk, counter, out,
 ):
     """Add the counts of all cones on all surfaces into ``out`` (flat int64).
 
     ``col_points[col_offsets[si] + col]`` is :func:`column_points` of surface ``si``.
     ``diff_offsets[si]`` is where surface ``si``'s (rows, cols + 1) difference block
-    starts in a chunk's buffer (the last entry is the buffer length), ``out_offsets[si]``
+    starts in a worker's buffer (the last entry is the buffer length), ``out_offsets[si]``
     where its (rows, cols) counts start in ``out``; global row g is row ``row_index[g]``
-    of surface ``row_surface[g]``.  Returns the number of (cone, row) pairs visited.
+    of surface ``row_surface[g]``.
+
+    ``n_workers`` workers, one ``prange`` iteration each with a private int32 difference
+    buffer, claim chunks of ``chunk`` cones from ``counter[0]`` (and then blocks of rows
+    to sum from ``counter[1]``) until none is left; ``counter`` (int64, two zeros) is
+    the caller's, so that the claims are seen by every thread.
+    Returns the number of (cone, row) pairs visited.
     """
     n = apex.shape[0]
     n_surfaces = origins.shape[0]
-    # int32 halves the private buffers; a chunk adds at most one per cone to an entry,
-    # and the caller keeps chunks below 2**31 cones.
-    diff = np.zeros((n_chunks, diff_offsets[n_surfaces]), dtype=np.int32)
-    visited = np.zeros(n_chunks, dtype=np.int64)
-    for k in prange(n_chunks):
+    # int32 halves the private buffers; a worker adds at most one per cone to an entry,
+    # and the caller keeps calls below 2**31 cones.
+    diff = np.zeros((n_workers, diff_offsets[n_surfaces]), dtype=np.int32)
+    visited = np.zeros(n_workers, dtype=np.int64)
+    n_chunks = (n + chunk - 1) // chunk
+    for k in prange(n_workers):
         total = 0
-        # A cone's rows go in blocks through two passes: the analytic runs (independent
-        # of one another, so successive rows overlap in the pipeline), then the checks
-        # with the predicate.
-        lo_buf = np.empty(_BLOCK, dtype=np.int64)
-        hi_buf = np.empty(_BLOCK, dtype=np.int64)
-        near_buf = np.empty(_BLOCK, dtype=np.float64)
-        for si in range(n_surfaces):
-            rows = n_rows[si]
-            cols = n_cols[si]
-            if rows == 0 or cols == 0:
+        buf = diff[k]
+        while True:
+            # Claims go surface by surface (all chunks of surface 0, then of surface 1,
+            # ...): a worker's writes then stay within one surface's block, which
+            # measured 1.5x faster than taking every surface for each chunk.
+            claim = fetch_add(counter, 0, 1)
+            if claim >= n_chunks * n_surfaces:
+                break
+            si = claim // n_chunks
+            start = (claim - si * n_chunks) * chunk
+            stop = min(start + chunk, n)
+            if n_rows[si] == 0 or n_cols[si] == 0:
                 continue
-            ox = origins[si, 0]
-            oy = origins[si, 1]
-            oz = origins[si, 2]
-            ux = us[si, 0]
-            uy = us[si, 1]
-            uz = us[si, 2]
-            vx = vs[si, 0]
-            vy = vs[si, 1]
-            vz = vs[si, 2]
-            nx = normals[si, 0]
-            ny = normals[si, 1]
-            nz = normals[si, 2]
-            cell = cells[si]
-            inv_cell = 1.0 / cell
-            width = cols + 1
-            base = diff_offsets[si]
-            cp = col_points[col_offsets[si]:col_offsets[si + 1]]
-            # Dealing cones round-robin balances the chunks when cost drifts along the
-            # trial.
-            for i in range(k, n, n_chunks):
-                px = apex[i, 0]
-                py = apex[i, 1]
-                pz = apex[i, 2]
-                ax = axis[i, 0]
-                ay = axis[i, 1]
-                az = axis[i, 2]
-                c = cos_half[i]
-                c2 = c * c
-                wx = ox - px
-                wy = oy - py
-                wz = oz - pz
-                # The nappe reaches the plane only if some direction within the
-                # half-angle of the axis points towards it: n.a < sin(theta) for an apex
-                # on the positive side.  The margin keeps the rejection safe against
-                # rounding in n.a and sin(theta).
-                dist = -(wx * nx + wy * ny + wz * nz)
-                na = ax * nx + ay * ny + az * nz
-                sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
-                if (dist > 1e-9 and na >= sin_half) or (dist < -1e-9 and na <= -sin_half):
-                    continue
-                first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
-                if first > last:
-                    continue
-                total += last - first + 1
-                near_apex = abs(dist) <= cell
-                apex_s = -(wx * ux + wy * uy + wz * uz)
-                apex_t = -(wx * vx + wy * vy + wz * vz)
-                ua = ux * ax + uy * ay + uz * az
-                qa = ua * ua - c2 * (ux * ux + uy * uy + uz * uz)
-                inv_qa = 1.0 / qa
-                for start in range(first, last + 1, _BLOCK):
-                    stop = min(start + _BLOCK, last + 1)
-                    for row in range(start, stop):
-                        t = (row + 0.5) * cell
-                        lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
-                                                    ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
-                        lo_buf[row - start] = lo
-                        hi_buf[row - start] = hi
-                        near_buf[row - start] = near
-                    for row in range(start, stop):
-                        t = (row + 0.5) * cell
-                        apex_row = near_apex and abs(t - apex_t) <= cell
-                        lo, hi = _settle_run(lo_buf[row - start], hi_buf[row - start], near_buf[row - start],
-                                             apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz,
-                                             px, py, pz, ax, ay, az, c2)
-                        if lo <= hi:
-                            diff[k, base + row * width + lo] += 1
-                            diff[k, base + row * width + hi + 1] -= 1
+            total += _cones_on_surface(
+                apex, axis, cos_half, start, stop, origins[si], us[si], vs[si], normals[si], cells[si],
+                n_rows[si], n_cols[si], col_points[col_offsets[si]:col_offsets[si + 1]], buf, diff_offsets[si],
+            )
         visited[k] = total
-    for g in prange(row_surface.shape[0]):
-        si = row_surface[g]
-        row = row_index[g]
-        cols = n_cols[si]
-        src = diff_offsets[si] + row * (cols + 1)
-        dst = out_offsets[si] + row * cols
-        running = 0
-        for col in range(cols):
-            for k in range(n_chunks):
-                running += diff[k, src + col]
-            out[dst + col] += running
+    n_all = row_surface.shape[0]
+    n_blocks = (n_all + _ROWS_PER_CLAIM - 1) // _ROWS_PER_CLAIM
+    for k in prange(n_workers):
+        while True:
+            claim = fetch_add(counter, 1, 1)
+            if claim >= n_blocks:
+                break
+            for g in range(claim * _ROWS_PER_CLAIM, min((claim + 1) * _ROWS_PER_CLAIM, n_all)):
+                si = row_surface[g]
+                row = row_index[g]
+                cols = n_cols[si]
+                src = diff_offsets[si] + row * (cols + 1)
+                dst = out_offsets[si] + row * cols
+                running = 0
+                for col in range(cols):
+                    for j in range(n_workers):
+                        running += diff[j, src + col]
+                    out[dst + col] += running
     return visited.sum()

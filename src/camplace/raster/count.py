@@ -26,6 +26,13 @@ _MAX_CONES_PER_CALL = 2**31 - 1
 # (and on a busy machine a parallel region can wait milliseconds for a thread).
 _MIN_CONES_PER_THREAD = 1000
 
+# Cones per claim of a worker: enough claims for a busy thread to fall behind without
+# holding up the others, few enough that claiming costs nothing (a claim is one atomic
+# add; a chunk of 4096 cones takes a few milliseconds).
+_CHUNKS_PER_WORKER = 16
+_MIN_CHUNK = 256
+_MAX_CHUNK = 4096
+
 
 def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarray] | None = None) -> list[np.ndarray]:
     """Number of cones whose nappe contains each cell centre, per surface.
@@ -98,8 +105,13 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
     return out
 
 
-def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None):
-    """Counts of all surfaces in one flat int64 array, and the (cone, row) pairs visited."""
+def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None, chunk: int | None = None):
+    """Counts of all surfaces in one flat int64 array, and the (cone, row) pairs visited.
+
+    ``n_threads`` workers (each with a private difference buffer) claim chunks of
+    ``chunk`` cones until none is left (by default, enough chunks for each worker to take
+    about ``_CHUNKS_PER_WORKER`` of them); the counts do not depend on either.
+    """
     flat = np.zeros(packed["out_offsets"][-1], dtype=np.int64)
     visited = 0
     n = len(cos_half)
@@ -110,14 +122,15 @@ def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None):
         n_threads = pool if n >= _MIN_CONES_PER_THREAD * pool else 1
     for start in range(0, n, _MAX_CONES_PER_CALL):
         stop = min(start + _MAX_CONES_PER_CALL, n)
-        n_chunks = max(1, min(n_threads, stop - start))
-        with _threads(min(n_chunks, pool)):
+        n_workers = max(1, min(n_threads, stop - start))
+        size = chunk or min(_MAX_CHUNK, max(_MIN_CHUNK, -(-(stop - start) // (_CHUNKS_PER_WORKER * n_workers))))
+        with _threads(min(n_workers, pool)):
             visited += int(_kernel.count_kernel(
                 apex[start:stop], axis[start:stop], cos_half[start:stop],
                 packed["origins"], packed["us"], packed["vs"], packed["normals"],
                 packed["cells"], packed["rows"], packed["cols"],
                 packed["col_points"], packed["col_offsets"], packed["diff_offsets"], packed["out_offsets"],
-                packed["row_surface"], packed["row_index"], n_chunks, flat,
+                packed["row_surface"], packed["row_index"], n_workers, size, np.zeros(2, dtype=np.int64), flat,
             ))
     return flat, visited
 
