@@ -1,6 +1,7 @@
 """Benchmark the rasteriser on a real gait trial: a 10 x 8 x 3 m room at 1 cm cells.
 
     python benchmarks/bench_map.py [--runs 5] [--baseline-frames 3] [--clear-cache] [--trial PATH]
+                                   [--load N] [--checked] [--compare-only]
 
 Reads the trial (``camplace.io.c3d.load_trial`` when present, else ezc3d directly:
 positions / 1000, NaN gaps), builds one cone per frame and ordered pair of valid markers
@@ -15,6 +16,15 @@ frame subsets and extrapolated linearly to the whole trial, with its ratio to th
 kernel.  ``--clear-cache`` deletes the kernel's cache files first, to time a cold
 compile.  On a shared machine wall times depend on the other processes: the load
 average is printed at the start and the end.
+
+Production against the reference: ``count_cones`` and the plain scanline kernel of
+``benchmarks/reference_scanline.py`` are given the same cones and timed alternately,
+``--runs`` times each (``--checked`` adds the reference with predicate-checked ends);
+the medians, their ratio, the median of the per-run ratios and the time per (cone, row)
+interval are printed, and the counts must be identical.  ``--load N`` runs that
+comparison while N busy processes compete for the cores (they are started for it and
+stopped after it), to show how each kernel holds up on a shared machine.
+``--compare-only`` skips everything else.
 """
 
 from __future__ import annotations
@@ -40,6 +50,7 @@ CELL = 0.01  # [m]
 TARGET_WARM = 0.5  # [s]
 TARGET_COMPILE = 30.0  # [s]
 TARGET_PEAK_MB = 500.0
+TARGET_RATIO = 1.0  # production / reference, medians of the same run
 
 
 def import_check() -> tuple[float, bool]:
@@ -118,6 +129,66 @@ def clear_kernel_cache() -> int:
     return removed
 
 
+def start_load(n: int) -> list[subprocess.Popen]:
+    """N busy processes (a Python spin loop each), stopped by :func:`stop_load`."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def stop_load(procs: list[subprocess.Popen]) -> None:
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.wait()
+
+
+def loadavg() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def compare_with_reference(cones, surfaces, runs: int, checked: bool, n_load: int) -> float:
+    """Time count_cones and the reference kernel alternately; return the ratio of medians."""
+    import numba
+    from reference_scanline import count_cones_reference
+
+    from camplace.raster import count_cones
+
+    t = time.perf_counter()
+    ref, visited, intervals = count_cones_reference(cones, surfaces)
+    print(f"reference first call: {time.perf_counter() - t:.2f} s (compile or cache load + one count)")
+    prod = count_cones(cones, surfaces)
+    same = all(np.array_equal(a, b) for a, b in zip(prod, ref))
+    print(f"reference: {visited:,} (cone, row) pairs visited, {intervals:,} intervals written; "
+          f"counts identical to count_cones: {'yes' if same else 'NO'}")
+    assert same, "the reference kernel's counts differ from count_cones'"
+    kernels = {"count_cones": lambda: count_cones(cones, surfaces),
+               "reference": lambda: count_cones_reference(cones, surfaces)[0]}
+    if checked:
+        kernels["reference, checked ends"] = lambda: count_cones_reference(cones, surfaces, checked=True)[0]
+    procs = start_load(n_load)
+    try:
+        if n_load:
+            time.sleep(1.0)
+        print(f"alternating {runs} runs each on {numba.get_num_threads()} threads"
+              f"{f', {n_load} busy processes competing' if n_load else ''}; load average at start: {loadavg()}")
+        wall = {k: [] for k in kernels}
+        for _ in range(runs):
+            for name, fn in kernels.items():
+                t = time.perf_counter()
+                fn()
+                wall[name].append(time.perf_counter() - t)
+        print(f"load average at end: {loadavg()}")
+    finally:
+        stop_load(procs)
+    ref_med = statistics.median(wall["reference"])
+    for name, times in wall.items():
+        med = statistics.median(times)
+        per_run = statistics.median(a / b for a, b in zip(times, wall["reference"]))
+        print(f"  {name:24s} median {med:.3f} s (min {min(times):.3f}, max {max(times):.3f}); "
+              f"ratio to reference {med / ref_med:.2f} (per-run median {per_run:.2f}); "
+              f"{1e9 * med / intervals:.1f} ns per interval, {1e9 * med / visited:.1f} per row visited")
+    return statistics.median(wall["count_cones"]) / ref_med
+
+
 def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
@@ -129,7 +200,13 @@ def main(argv=None) -> int:
                         help="frames in the smaller NumPy-baseline subset (the larger has twice as many)")
     parser.add_argument("--clear-cache", action="store_true", help="delete the kernel's numba cache first")
     parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL)
+    parser.add_argument("--load", type=int, default=0, metavar="N",
+                        help="busy processes competing during the comparison with the reference (default 0)")
+    parser.add_argument("--checked", action="store_true",
+                        help="also time the reference with predicate-checked ends")
+    parser.add_argument("--compare-only", action="store_true", help="only the comparison with the reference")
     args = parser.parse_args(argv)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
 
     if args.clear_cache:
         print(f"cleared {clear_kernel_cache()} cache files of camplace.raster._kernel")
@@ -155,6 +232,10 @@ def main(argv=None) -> int:
     print(f"room: lo {np.round(box.lo, 3)} hi {np.round(box.hi, 3)} m, cell {CELL} m, "
           f"{len(surfaces)} surfaces, {n_cells:,} cells")
     rss_before = peak_rss_mb()
+    if args.compare_only:
+        ratio = compare_with_reference(cones, surfaces, args.runs, args.checked, args.load)
+        print(f"  {'PASS' if ratio <= TARGET_RATIO else 'MISS'}  ratio to reference {ratio:.2f} <= {TARGET_RATIO}")
+        return 0
 
     from camplace.raster import _kernel, count_cones
     from camplace.raster._numpy import count_cones_numpy
@@ -216,8 +297,10 @@ def main(argv=None) -> int:
     print(f"numpy baseline extrapolated to {len(cones):,} cones: {full:.0f} s "
           f"({full / warm:.0f}x the kernel's median warm time)")
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    ratio = compare_with_reference(cones, surfaces, args.runs, args.checked, args.load)
 
     verdict = [
+        ("ratio to reference", ratio <= TARGET_RATIO, f"{ratio:.2f} <= {TARGET_RATIO}"),
         ("warm median", warm <= TARGET_WARM, f"{warm:.3f} s <= {TARGET_WARM} s"),
         ("peak memory", peak <= TARGET_PEAK_MB, f"{peak:.0f} MB <= {TARGET_PEAK_MB:.0f} MB"),
         ("import free of numba", not imported_numba, ""),

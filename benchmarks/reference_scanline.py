@@ -1,24 +1,29 @@
 """A plain numba scanline rasteriser of occlusion cones: the baseline that
 :func:`camplace.raster.count_cones` is timed against (``benchmarks/bench_map.py``).
 
-The textbook method, written once and without tuning: per cone, per surface its nappe can
-reach, per row of cells the section can touch,
+The textbook method, written once and without tuning: surface by surface, per cone whose
+nappe can reach the surface, per row of cells its section can touch,
 
 1. the chord of the row line inside the nappe, from the row's quadratic (stable roots);
-2. its run of columns, whose two ends are then settled with the membership predicate on
-   the cell centres (grow while the outer neighbour is inside, shrink while the end is
-   outside); an empty chord probes the two centres next to the line's nearest approach;
+2. the run of columns whose centres lie on the chord;
 3. the run recorded in a private per-thread int32 difference array.
 
 The rows come from the section's extent along ``v`` inside the rectangle: the bounding
 box of an ellipse, otherwise the side edges' chords, the top and bottom edges and the
-points with a tangent along ``u``.  Threads take equal contiguous blocks of cones (plain
-``prange``); a last pass, parallel over rows, sums the buffers and takes the prefix sums.
+points with a tangent along ``u``, one row wider on each side.  Threads take equal
+contiguous blocks of cones (plain ``prange``); a last pass, parallel over rows, sums the
+buffers and takes the prefix sums.  Work per cone is one quadratic per row: this is the
+cost per (cone, row) interval that the production kernel is held to.
 
-Its counts are exact in the same sense as camplace's (the predicate decides every end),
-so they must be identical; ``bench_map.py`` and ``tests/test_raster.py`` assert it.  It
-shares no code with ``camplace.raster._kernel``: only the numba flags
-(:mod:`camplace._jit`) and the float order of a cell centre, ``(origin + x u) + y v``.
+With ``checked=False`` (the baseline) the ends are the chord's own, so the counts equal
+the predicate's wherever no centre lies within rounding of a cone's boundary: on real
+trials, everywhere (``bench_map.py`` and ``tests/test_raster.py`` assert that they are
+identical to camplace's).  ``checked=True`` adds what makes the counts exact by
+construction, as camplace's are: both ends settled with the membership predicate on the
+cell centres (grow while the outer neighbour is inside, shrink while the end is outside),
+and the two centres next to a near miss probed.  It shares no code with
+``camplace.raster._kernel``: only the numba flags (:mod:`camplace._jit`) and the float
+order of a cell centre, ``(origin + x u) + y v``.
 """
 
 from __future__ import annotations
@@ -224,7 +229,8 @@ def _run(ox, oy, oz, ux, uy, uz, vx, vy, vz, wx, wy, wz, px, py, pz, ax, ay, az,
 @ngjit_parallel
 def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_cols, n_threads, checked, out):
     """Add the counts of all cones into ``out``, a flat int64 array of the surfaces'
-    (rows, cols) blocks in order.  Returns the (cone, row) pairs visited."""
+    (rows, cols) blocks in order.  Returns the (cone, row) pairs visited and the
+    number of them whose run was not empty (the intervals written)."""
     n = apex.shape[0]
     n_surf = origins.shape[0]
     width = n_cols + 1
@@ -235,6 +241,7 @@ def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_col
         out_at[si + 1] = out_at[si] + n_rows[si] * n_cols[si]
     diff = np.zeros((n_threads, diff_at[n_surf]), dtype=np.int32)
     visited = np.zeros(n_threads, dtype=np.int64)
+    nonempty = np.zeros(n_threads, dtype=np.int64)
     normals = np.empty((n_surf, 3))
     for si in range(n_surf):
         normals[si, 0] = us[si, 1] * vs[si, 2] - us[si, 2] * vs[si, 1]
@@ -242,6 +249,7 @@ def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_col
         normals[si, 2] = us[si, 0] * vs[si, 1] - us[si, 1] * vs[si, 0]
     for k in prange(n_threads):
         total = 0
+        runs = 0
         # Surface by surface, so that a thread's writes stay within one surface's block.
         for si in range(n_surf):
             rows = n_rows[si]
@@ -290,9 +298,11 @@ def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_col
                     lo, hi = _run(ox, oy, oz, ux, uy, uz, vx, vy, vz, wx, wy, wz, px, py, pz, ax, ay, az, c2,
                                   cell, cols, row, apex_row, apex_s, checked)
                     if lo <= hi:
+                        runs += 1
                         diff[k, at + row * width[si] + lo] += 1
                         diff[k, at + row * width[si] + hi + 1] -= 1
         visited[k] = total
+        nonempty[k] = runs
     n_all = 0
     for si in range(n_surf):
         n_all += n_rows[si] if n_cols[si] > 0 else 0
@@ -314,7 +324,7 @@ def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_col
             for k in range(n_threads):
                 running += diff[k, src + col]
             out[dst + col] += running
-    return visited.sum()
+    return visited.sum(), nonempty.sum()
 
 
 def count_cones_reference(cones, surfaces, n_threads=None, checked=False):
@@ -339,6 +349,8 @@ def count_cones_reference(cones, surfaces, n_threads=None, checked=False):
     counts : list of (rows, cols) ndarray of int64
     visited : int
         The (cone, row) pairs whose run was computed.
+    intervals : int
+        Those whose run was not empty.
     """
     import numba
 
@@ -355,9 +367,10 @@ def count_cones_reference(cones, surfaces, n_threads=None, checked=False):
     flat = np.zeros(int((rows * cols).sum()), dtype=np.int64)
     n_threads = numba.get_num_threads() if n_threads is None else n_threads
     n_threads = max(1, min(n_threads, len(cos_half)))
-    visited = int(reference_kernel(apex, axis, cos_half, origins, us, vs, cells, rows, cols, n_threads, bool(checked), flat))
+    visited, intervals = reference_kernel(apex, axis, cos_half, origins, us, vs, cells, rows, cols, n_threads,
+                                          bool(checked), flat)
     out, at = [], 0
     for r, c in zip(rows, cols):
         out.append(flat[at:at + r * c].reshape(int(r), int(c)))
         at += int(r * c)
-    return out, visited
+    return out, int(visited), int(intervals)

@@ -44,6 +44,9 @@ from camplace.raster._atomic import fetch_add
 # costs a few rows and never a count.
 _EDGE_SLACK = 1.0
 
+# Rows per block of the fast rows (:func:`_fast_rows`): their buffers stay in L1.
+_BLOCK = 64
+
 # Rows of the final sum claimed at a time.
 _ROWS_PER_CLAIM = 8
 
@@ -408,16 +411,19 @@ def column_points(origins, us, cells, n_cols):
     return np.ascontiguousarray(np.concatenate(parts))
 
 
-# Relative rounding allowance of the rows that skip the checks (:func:`_fast_row`): some
+# Relative rounding allowance of the rows that skip the checks (:func:`_fast_rows`): some
 # 450 ulps, several times the few dozen that the predicate's and the row quadratic's
 # float steps can lose, so that the margins below stay bounds.
 _KAPPA = 1e-13
 
 
 @ngjit_inline
-def _fast_row(t, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cell, cols):
-    """Run (ok, lo, hi) of the row at ``t`` [m] without testing a centre; ok is False
-    when the row needs the checked path (:func:`_row_columns`, :func:`_settle_run`).
+def _fast_rows(first, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols,
+               lo_buf, hi_buf, ok_buf):
+    """Runs (``lo_buf[j]``, ``hi_buf[j]``) of rows ``first + j``, j < ``nb``, without
+    testing a centre; ``ok_buf[j]`` is False where the row needs the checked path
+    (:func:`_row_columns`, :func:`_settle_run`).  Branch-free, so that the compiler
+    does the rows of a block side by side in vector registers.
 
     For a cone and surface with ``qa`` = (u.a)^2 - c2 u.u < -1e-6, the row line's
     quadratic is Q(s) = qa s^2 + 2 qb s + qc, with qb and qc from the row's point
@@ -441,46 +447,38 @@ def _fast_row(t, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell,
     Rows near a tie, tangent rows and rows near the apex are therefore the only ones
     left to the checks, and the counts are those of the checked path on every row.
     """
-    g0 = wa + t * va
-    qb = g0 * ua - c2 * (wu + t * vu)
-    qc = g0 * g0 - c2 * (ww + t * (wv2 + t * vv))
-    disc = qb * qb - qa * qc
     big2 = big * big
-    err = 4.0 * _KAPPA * (qb * qb - qa * (abs(qc) + big2))
-    if disc < 2.0 * _KAPPA * qa * big2 - err:
-        return True, 1, 0
-    if not disc > 2.0 * err:
-        return False, 1, 0
-    r = math.sqrt(disc)
-    s1 = (r - qb) * inv_qa
-    s2 = (-qb - r) * inv_qa
-    size = big + abs(s1) + abs(s2)
-    # An end's error bound [m] times r: the predicate's and the coefficients' errors over
-    # the slope, the discriminant's error through the root, the roots' own rounding.
-    bound = 2.0 * _KAPPA * size * size - 0.5 * err * inv_qa + r * _KAPPA * (size - (abs(qb) + r) * inv_qa)
-    # Distances [m] of the ends from the nearest centre (col + 0.5) * cell, times r.
-    x = s1 * inv_cell - 0.5
-    y = s2 * inv_cell - 0.5
-    dx = (abs(x - math.floor(x + 0.5)) - _KAPPA * (abs(x) + 1.0)) * cell * r
-    dy = (abs(y - math.floor(y + 0.5)) - _KAPPA * (abs(y) + 1.0)) * cell * r
-    if not (dx > bound and dy > bound):
-        return False, 1, 0
-    if g0 - qb * inv_qa * ua < 0.0:
-        # The chord lies on the other nappe.
-        return True, 1, 0
-    if not x > -1.0:
-        lo = 0
-    elif x >= cols:
-        lo = cols
-    else:
-        lo = int(math.ceil(x))
-    if not y < cols:
-        hi = cols - 1
-    elif y < 0.0:
-        hi = -1
-    else:
-        hi = int(math.floor(y))
-    return True, lo, hi
+    top = float(cols)
+    for j in range(nb):
+        t = (first + j + 0.5) * cell
+        g0 = wa + t * va
+        qb = g0 * ua - c2 * (wu + t * vu)
+        qc = g0 * g0 - c2 * (ww + t * (wv2 + t * vv))
+        disc = qb * qb - qa * qc
+        err = 4.0 * _KAPPA * (qb * qb - qa * (abs(qc) + big2))
+        empty = disc < 2.0 * _KAPPA * qa * big2 - err
+        r = math.sqrt(max(disc, 0.0))
+        s1 = (r - qb) * inv_qa
+        s2 = (-qb - r) * inv_qa
+        size = big + abs(s1) + abs(s2)
+        # An end's error bound [m] times r: the predicate's and the coefficients' errors
+        # over the slope, the discriminant's error through the root, the roots' own
+        # rounding.
+        bound = 2.0 * _KAPPA * size * size - 0.5 * err * inv_qa + r * _KAPPA * (size - (abs(qb) + r) * inv_qa)
+        # Distances [m] of the ends from the nearest centre (col + 0.5) * cell, times r.
+        x = s1 * inv_cell - 0.5
+        y = s2 * inv_cell - 0.5
+        dx = (abs(x - math.floor(x + 0.5)) - _KAPPA * (abs(x) + 1.0)) * cell * r
+        dy = (abs(y - math.floor(y + 0.5)) - _KAPPA * (abs(y) + 1.0)) * cell * r
+        chord = (disc > 2.0 * err) & (dx > bound) & (dy > bound)
+        # No centre passes: Q < 0 all along, or the chord on the other nappe.
+        none = empty | (g0 - qb * inv_qa * ua < 0.0)
+        # Columns whose centre lies in [s1, s2], clipped as by _to_columns.
+        lo = min(max(math.ceil(x), 0.0), top)
+        hi = min(max(math.floor(y), -1.0), top - 1.0)
+        lo_buf[j] = 1 if none else int(lo)
+        hi_buf[j] = 0 if none else int(hi)
+        ok_buf[j] = empty | chord
 
 
 @ngjit
@@ -506,6 +504,9 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
     vu = vx * ux + vy * uy + vz * uz
     vv = vx * vx + vy * vy + vz * vz
     o_size = abs(ox) + abs(oy) + abs(oz) + 2.0 * (rows + cols) * cell
+    lo_buf = np.empty(_BLOCK, dtype=np.int64)
+    hi_buf = np.empty(_BLOCK, dtype=np.int64)
+    ok_buf = np.empty(_BLOCK, dtype=np.bool_)
     total = 0
     for i in range(start, stop):
         px = apex[i, 0]
@@ -546,22 +547,26 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
         ww = wx * wx + wy * wy + wz * wz
         wv2 = -2.0 * apex_t
         big = o_size + abs(px) + abs(py) + abs(pz)
-        for row in range(first, last + 1):
-            t = (row + 0.5) * cell
-            apex_row = near_apex and abs(t - apex_t) <= cell
-            ok = False
-            lo = 1
-            hi = 0
-            if fast and not apex_row:
-                ok, lo, hi = _fast_row(t, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cell, cols)
-            if not ok:
-                lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
-                                            ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
-                lo, hi = _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz,
-                                     px, py, pz, ax, ay, az, c2)
-            if lo <= hi:
-                diff[base + row * width + lo] += 1
-                diff[base + row * width + hi + 1] -= 1
+        for start in range(first, last + 1, _BLOCK):
+            nb = min(_BLOCK, last + 1 - start)
+            if fast:
+                _fast_rows(start, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols,
+                           lo_buf, hi_buf, ok_buf)
+            for j in range(nb):
+                row = start + j
+                t = (row + 0.5) * cell
+                apex_row = near_apex and abs(t - apex_t) <= cell
+                if fast and ok_buf[j] and not apex_row:
+                    lo = lo_buf[j]
+                    hi = hi_buf[j]
+                else:
+                    lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
+                                                ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
+                    lo, hi = _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz,
+                                         px, py, pz, ax, ay, az, c2)
+                if lo <= hi:
+                    diff[base + row * width + lo] += 1
+                    diff[base + row * width + hi + 1] -= 1
     return total
 
 
