@@ -150,3 +150,29 @@ def test_kernels_run_as_plain_python_under_numba_disable_jit():
     assert plain["counts"] == [c.tolist() for c in counts]
     assert plain["state"] == state.tolist()
     assert sum(int(c.sum()) for c in counts) > 0 and state.any()
+
+
+def test_fetch_add_hands_out_each_index_once():
+    # The kernels' workers claim chunks with it: every claim a distinct index, none lost,
+    # whichever threads run (the chunks' claimants may vary, their union may not).
+    import numba
+    import numpy as np
+    from numba import prange
+
+    from camplace.raster._atomic import fetch_add
+
+    @numba.njit(parallel=True)
+    def claim_all(n_workers, n_items, counter, owner):
+        for k in prange(n_workers):
+            while True:
+                i = fetch_add(counter, 1, 1)
+                if i >= n_items:
+                    break
+                owner[i] += k + 1
+        return 0
+
+    counter = np.zeros(2, dtype=np.int64)
+    owner = np.zeros(5000, dtype=np.int64)
+    claim_all(4, len(owner), counter, owner)
+    assert counter[0] == 0 and counter[1] == len(owner) + 4
+    assert np.all((owner >= 1) & (owner <= 4))

@@ -208,6 +208,99 @@ def test_chunking_does_not_change_counts():
         np.testing.assert_array_equal(one, many)
 
 
+def test_claimed_chunks_do_not_change_counts():
+    # Workers claim chunks of cones (surface by surface) from a shared counter: however
+    # the chunks fall, the sum of the workers' buffers is the same.
+    cones = mixed_cones(np.random.default_rng(8), 20)
+    packed = _pack_surfaces(SURFACES)
+    arrays = _check_cones(cones)
+    one, visited = _count_flat(*arrays, packed, n_threads=1, chunk=len(cones.cos_half))
+    assert visited > 0 and one.sum() > 0
+    for n_threads, chunk in ((2, 1), (3, 7), (5, 64), (2, 10**6)):
+        many, again = _count_flat(*arrays, packed, n_threads=n_threads, chunk=chunk)
+        np.testing.assert_array_equal(one, many)
+        assert again == visited
+
+
+def near_tie_cones(rng: np.random.Generator, n: int, surfaces=SURFACES) -> Cones:
+    """Cones whose boundary passes within a relative 10^-16.5 .. 10^-12 of a cell centre
+    (a random centre of a random surface, apex in the room, axis within about 40 degrees
+    of the centre's direction): the chord's end there is within rounding of the centre."""
+    apex, axis, cos_half = [], [], []
+    while len(cos_half) < n:
+        surface = surfaces[rng.integers(len(surfaces))]
+        row, col = rng.integers(surface.shape[0]), rng.integers(surface.shape[1])
+        centre = twin.cell_centres(surface)[row, col]
+        a = rng.uniform(ROOM.lo, ROOM.hi)
+        w = centre - a
+        direction = w / np.linalg.norm(w) + rng.normal(size=3) * rng.uniform(0.0, 0.8)
+        direction /= np.linalg.norm(direction)
+        c = (w @ direction) / np.linalg.norm(w)
+        c *= 1.0 + rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-16.5, -12.0)
+        if 0.2 < c < 1.0:
+            apex.append(a)
+            axis.append(direction)
+            cos_half.append(c)
+    return Cones(np.array(apex), np.array(axis), np.array(cos_half))
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(8))
+def test_near_ties_match_brute_force(seed):
+    # The rows that skip the predicate must leave every near tie to the checks: with no
+    # rounding allowance in the fast rows, about one cone in twenty of these differs.
+    cones = near_tie_cones(np.random.default_rng(2000 + seed), 60)
+    _assert_same(count_cones(cones, SURFACES), twin.count_cones(cones, SURFACES))
+
+
+def _reference():
+    """benchmarks/reference_scanline.py, imported once (numba's cache finds its kernels by
+    module name)."""
+    import importlib.util
+    from pathlib import Path
+
+    if "reference_scanline" not in sys.modules:
+        path = Path(__file__).resolve().parents[1] / "benchmarks" / "reference_scanline.py"
+        spec = importlib.util.spec_from_file_location("reference_scanline", path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["reference_scanline"] = module
+        spec.loader.exec_module(module)
+    return sys.modules["reference_scanline"]
+
+
+def test_reference_scanline_kernel_counts_like_camplace():
+    # benchmarks/bench_map.py times count_cones against this kernel and asserts the same
+    # on the whole trial; here on generic random cones (and on real frames below).
+    reference = _reference()
+    rng = np.random.default_rng(12)
+    cones = concat(*(random_cones(rng, 30, kind) for kind in ("general", "wide", "tiny", "apex_outside", "away")))
+    for checked in (False, True):
+        counts, visited, intervals = reference.count_cones_reference(cones, SURFACES, checked=checked)
+        _assert_same(counts, count_cones(cones, SURFACES))
+        assert visited >= intervals > 0
+    # The checked ends are exact on every kind, ties on a generator aside.
+    cones = concat(*(random_cones(rng, 10, kind) for kind in EXACT_KINDS))
+    _assert_same(reference.count_cones_reference(cones, SURFACES, checked=True)[0], count_cones(cones, SURFACES))
+
+
+@pytest.mark.realdata
+def test_reference_scanline_kernel_counts_like_camplace_on_real_frames(real_data):
+    from camplace.cones import make_cones
+    from camplace.io.c3d import load_trial
+
+    path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    trial = load_trial(path, frames=slice(100, 110))
+    cones = make_cones(trial, warn=False)
+    surfaces = Box((-4.5, -3.9, -0.1), (5.5, 4.1, 2.9)).surfaces(0.01)
+    counts, _, intervals = _reference().count_cones_reference(cones, surfaces, n_threads=3)
+    fast = count_cones(cones, surfaces)
+    assert intervals > 100_000
+    for f, r in zip(fast, counts):
+        np.testing.assert_array_equal(f, r)
+
+
 @pytest.mark.twins
 def test_empty_surfaces_among_others_match_brute_force():
     # Surfaces with no rows or no columns hold nothing, and shift the offsets of the

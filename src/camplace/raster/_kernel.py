@@ -11,22 +11,28 @@ the kernel and the brute-force twin in the tests take the same decision on every
 
 A single nappe with a half-angle below 90 degrees is convex, hence so is its section by a
 plane intersected with the surface rectangle, and every row of cells meets it in one run
-of columns.  Per cone and surface the kernel
+of columns.  Per cone and surface the kernel (:func:`_cones_on_surface`)
 
 1. rejects surfaces the nappe cannot reach (the cone points away from the plane);
 2. bounds the rows the section can touch (:func:`_row_range`), one row wider on each
    side than the analytic extent;
-3. solves, per row, the quadratic of the row line for the interval inside the nappe and
-   converts it to a run of columns (:func:`_row_columns`, :func:`_line_interval`);
-4. corrects both ends of the run with the exact predicate, and probes the centres next
-   to a near miss when the run is empty (:func:`_settle_run`);
+3. solves, for a block of rows at a time and without a branch (so in vector registers),
+   the quadratic of each row line for its chord inside the nappe, and takes the chord's
+   run of columns as it is wherever both ends lie farther from every cell centre than a
+   bound on the rounding of the predicate and of the quadratic (:func:`_fast_rows`);
+4. on the other rows (near a tie, tangent to the section, near the apex, or along a
+   direction close to the cone's), solves the row as before (:func:`_row_columns`,
+   :func:`_line_interval`) and corrects both ends of the run with the exact predicate,
+   probing the centres next to a near miss when the run is empty (:func:`_settle_run`);
 5. records the run in a per-row difference array.
 
-Work per cone therefore grows with the rows it touches, not with the cells it covers.
-Steps 3 and 4 run as two passes over blocks of rows, so that the solves of successive
-rows, independent of one another, overlap in the pipeline.  Cones are dealt to one chunk per thread, each
-chunk owns a private int32 difference buffer, and a final pass, parallel over rows, sums
-the buffers and takes the prefix sums.
+The counts are therefore those of step 4 on every row, which agree with the predicate
+wherever it is convex along the row.  Work per cone grows with the rows it touches, not
+with the cells it covers.  One ``prange`` iteration per worker, each with a private int32
+difference buffer; workers claim (surface, chunk of cones) items from a shared atomic
+counter (:mod:`camplace.raster._atomic`) surface by surface, so that a thread slowed by
+the rest of the machine takes fewer chunks instead of holding up the others, and then
+claim blocks of rows of the final pass, which sums the buffers and takes the prefix sums.
 """
 
 from __future__ import annotations
