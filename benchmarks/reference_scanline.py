@@ -4,7 +4,9 @@
 The textbook method, written once and without tuning: surface by surface, per cone whose
 nappe can reach the surface, per row of cells its section can touch,
 
-1. the chord of the row line inside the nappe, from the row's quadratic (stable roots);
+1. the chord of the row line inside the nappe, from the row's quadratic (its coefficients
+   updated from the row's offset along ``v``; the general solver with stable roots where
+   the row's direction comes close to the cone's);
 2. the run of columns whose centres lie on the chord;
 3. the run recorded in a private per-thread int32 difference array.
 
@@ -292,11 +294,39 @@ def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_col
                 first, last = _rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
                 apex_s = -(wx * ux + wy * uy + wz * uz)
                 apex_t = -(wx * vx + wy * vy + wz * vz)
+                # The row line w + t v + s u: its quadratic's coefficients are linear and
+                # quadratic in t, so each row costs a handful of multiply-adds, one
+                # square root and no division.
+                ua = ux * ax + uy * ay + uz * az
+                qa = ua * ua - c2 * (ux * ux + uy * uy + uz * uz)
+                inv_qa = 1.0 / qa
+                inv_cell = 1.0 / cell
+                va = vx * ax + vy * ay + vz * az
+                wa = wx * ax + wy * ay + wz * az
+                vu = vx * ux + vy * uy + vz * uz
+                vv = vx * vx + vy * vy + vz * vz
+                ww = wx * wx + wy * wy + wz * wz
+                simple = not checked and qa < -1e-6
                 for row in range(first, last + 1):
                     total += 1
-                    apex_row = abs(dist) <= cell and abs((row + 0.5) * cell - apex_t) <= cell
-                    lo, hi = _run(ox, oy, oz, ux, uy, uz, vx, vy, vz, wx, wy, wz, px, py, pz, ax, ay, az, c2,
-                                  cell, cols, row, apex_row, apex_s, checked)
+                    t = (row + 0.5) * cell
+                    if simple:
+                        # A bounded chord (the row's direction lies outside the cone).
+                        g0 = wa + t * va
+                        qb = g0 * ua - c2 * (t * vu - apex_s)
+                        qc = g0 * g0 - c2 * (ww + t * (t * vv - 2.0 * apex_t))
+                        disc = qb * qb - qa * qc
+                        if disc < 0.0 or g0 - qb * inv_qa * ua < 0.0:
+                            continue
+                        r = math.sqrt(disc)
+                        x = (r - qb) * inv_qa * inv_cell - 0.5
+                        y = (-qb - r) * inv_qa * inv_cell - 0.5
+                        lo = 0 if not x > -1.0 else (cols if x >= cols else int(math.ceil(x)))
+                        hi = cols - 1 if not y < cols else (-1 if y < 0.0 else int(math.floor(y)))
+                    else:
+                        apex_row = abs(dist) <= cell and abs(t - apex_t) <= cell
+                        lo, hi = _run(ox, oy, oz, ux, uy, uz, vx, vy, vz, wx, wy, wz, px, py, pz, ax, ay, az, c2,
+                                      cell, cols, row, apex_row, apex_s, checked)
                     if lo <= hi:
                         runs += 1
                         diff[k, at + row * width[si] + lo] += 1

@@ -487,6 +487,65 @@ def _fast_rows(first, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa,
         ok_buf[j] = empty | chord
 
 
+@ngjit_inline
+def _ellipse_rows(ua, va, wa, wu, wv, ww, uu, uv, vv, c2, cell, rows, cols, near_apex):
+    """(known, first, last): the rows of :func:`_row_range` when the section is clearly an
+    ellipse, from the dot products of the cone's axis a, w = origin - apex and the
+    surface's u and v (``ua`` = u.a, ...); known is False where :func:`_row_range` must
+    decide (not an ellipse, the apex next to the plane, a root lost to rounding, or an
+    ellipse reaching the rectangle only within the slack).
+
+    The same bounding box as :func:`_row_range`'s ellipse case, with one division
+    instead of six: away from a parabola (al keeps all but six of its digits) and with the
+    ellipse's centre within 10^4 times the surface's size, the roots' cancellation costs
+    an absolute error far inside the row of slack on each side.
+    """
+    a11 = ua * ua - c2 * uu
+    a22 = va * va - c2 * vv
+    a12 = ua * va - c2 * uv
+    if near_apex or not a11 < 0.0:
+        return False, 1, 0
+    al = a12 * a12 - a11 * a22
+    # Far from a parabola, so that al, the one divisor, keeps most of its digits.
+    if not al < -1e-6 * (a12 * a12 + abs(a11 * a22)):
+        return False, 1, 0
+    b1 = wa * ua - c2 * wu
+    b2 = wa * va - c2 * wv
+    q0 = wa * wa - c2 * ww
+    be = a12 * b1 - a11 * b2
+    bs = a12 * b2 - a22 * b1
+    disc_t = be * be - al * (b1 * b1 - a11 * q0)
+    disc_s = bs * bs - al * (b2 * b2 - a22 * q0)
+    if not (disc_t >= 0.0 and disc_s >= 0.0):
+        return False, 1, 0
+    inv = 1.0 / al
+    rt = math.sqrt(disc_t)
+    rs = math.sqrt(disc_s)
+    t1 = (rt - be) * inv
+    t2 = (-be - rt) * inv
+    s1 = (rs - bs) * inv
+    s2 = (-bs - rs) * inv
+    su = cols * cell
+    sv = rows * cell
+    slack = _EDGE_SLACK * cell
+    tol = 1e-9 * (abs(wa) + su + sv + cell)
+    if not abs(be * inv) + abs(bs * inv) < 1e4 * (su + sv + cell):
+        # A centre so far away that the roots' cancellation could cost a row.
+        return False, 1, 0
+    # The ellipse's centre on the other nappe, or the ellipse beside the rectangle.
+    if wa - bs * inv * ua - be * inv * va < -tol:
+        return True, 1, 0
+    if s2 < -slack or s1 > su + slack or t2 < -slack or t1 > sv + slack:
+        return True, 1, 0
+    tmin = max(t1, 0.0)
+    tmax = min(t2, sv)
+    if tmin > tmax:
+        return False, 1, 0
+    first = int(math.ceil(tmin / cell - 0.5)) - 1
+    last = int(math.floor(tmax / cell - 0.5)) + 1
+    return True, max(first, 0), min(last, rows - 1)
+
+
 @ngjit
 def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, rows, cols, cp, diff, base):
     """Add the runs of cones ``start:stop`` on one surface to ``diff`` (a worker's flat
@@ -536,22 +595,24 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
             if abs(na) >= sin_half:
                 continue
         c2 = c * c
-        first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
-        if first > last:
-            continue
-        total += last - first + 1
         near_apex = abs(dist) <= cell
         apex_s = -(wx * ux + wy * uy + wz * uz)
         apex_t = -(wx * vx + wy * vy + wz * vz)
         ua = ux * ax + uy * ay + uz * az
-        qa = ua * ua - c2 * uu
-        inv_qa = 1.0 / qa
-        fast = qa < -1e-6
         va = vx * ax + vy * ay + vz * az
         wa = wx * ax + wy * ay + wz * az
         wu = -apex_s
         ww = wx * wx + wy * wy + wz * wz
         wv2 = -2.0 * apex_t
+        known, first, last = _ellipse_rows(ua, va, wa, wu, -apex_t, ww, uu, vu, vv, c2, cell, rows, cols, near_apex)
+        if not known:
+            first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+        if first > last:
+            continue
+        total += last - first + 1
+        qa = ua * ua - c2 * uu
+        inv_qa = 1.0 / qa
+        fast = qa < -1e-6
         big = o_size + abs(px) + abs(py) + abs(pz)
         for start in range(first, last + 1, _BLOCK):
             nb = min(_BLOCK, last + 1 - start)
@@ -560,19 +621,20 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
                            lo_buf, hi_buf, ok_buf)
             for j in range(nb):
                 row = start + j
-                t = (row + 0.5) * cell
-                apex_row = near_apex and abs(t - apex_t) <= cell
-                if fast and ok_buf[j] and not apex_row:
-                    lo = lo_buf[j]
-                    hi = hi_buf[j]
-                else:
-                    lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
-                                                ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
-                    lo, hi = _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz,
-                                         px, py, pz, ax, ay, az, c2)
+                lo = lo_buf[j]
+                hi = hi_buf[j]
+                if not (fast and ok_buf[j]) or near_apex:
+                    t = (row + 0.5) * cell
+                    apex_row = near_apex and abs(t - apex_t) <= cell
+                    if not (fast and ok_buf[j]) or apex_row:
+                        lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
+                                                    ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
+                        lo, hi = _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols,
+                                             t * vx, t * vy, t * vz, px, py, pz, ax, ay, az, c2)
                 if lo <= hi:
-                    diff[base + row * width + lo] += 1
-                    diff[base + row * width + hi + 1] -= 1
+                    at = base + row * width
+                    diff[at + lo] += 1
+                    diff[at + hi + 1] -= 1
     return total
 
 
