@@ -11,22 +11,28 @@ the kernel and the brute-force twin in the tests take the same decision on every
 
 A single nappe with a half-angle below 90 degrees is convex, hence so is its section by a
 plane intersected with the surface rectangle, and every row of cells meets it in one run
-of columns.  Per cone and surface the kernel
+of columns.  Per cone and surface the kernel (:func:`_cones_on_surface`)
 
 1. rejects surfaces the nappe cannot reach (the cone points away from the plane);
 2. bounds the rows the section can touch (:func:`_row_range`), one row wider on each
    side than the analytic extent;
-3. solves, per row, the quadratic of the row line for the interval inside the nappe and
-   converts it to a run of columns (:func:`_row_columns`, :func:`_line_interval`);
-4. corrects both ends of the run with the exact predicate, and probes the centres next
-   to a near miss when the run is empty (:func:`_settle_run`);
+3. solves, for a block of rows at a time and without a branch (so in vector registers),
+   the quadratic of each row line for its chord inside the nappe, and takes the chord's
+   run of columns as it is wherever both ends lie farther from every cell centre than a
+   bound on the rounding of the predicate and of the quadratic (:func:`_fast_rows`);
+4. on the other rows (near a tie, tangent to the section, near the apex, or along a
+   direction close to the cone's), solves the row as before (:func:`_row_columns`,
+   :func:`_line_interval`) and corrects both ends of the run with the exact predicate,
+   probing the centres next to a near miss when the run is empty (:func:`_settle_run`);
 5. records the run in a per-row difference array.
 
-Work per cone therefore grows with the rows it touches, not with the cells it covers.
-Steps 3 and 4 run as two passes over blocks of rows, so that the solves of successive
-rows, independent of one another, overlap in the pipeline.  Cones are dealt to one chunk per thread, each
-chunk owns a private int32 difference buffer, and a final pass, parallel over rows, sums
-the buffers and takes the prefix sums.
+The counts are therefore those of step 4 on every row, which agree with the predicate
+wherever it is convex along the row.  Work per cone grows with the rows it touches, not
+with the cells it covers.  One ``prange`` iteration per worker, each with a private int32
+difference buffer; workers claim (surface, chunk of cones) items from a shared atomic
+counter (:mod:`camplace.raster._atomic`) surface by surface, so that a thread slowed by
+the rest of the machine takes fewer chunks instead of holding up the others, and then
+claim blocks of rows of the final pass, which sums the buffers and takes the prefix sums.
 """
 
 from __future__ import annotations
@@ -37,14 +43,18 @@ import numpy as np
 from numba import prange
 
 from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
+from camplace.raster._atomic import fetch_add
 
 # Slack, in cells, when deciding whether a boundary point found by the row-range search
 # lies on the rectangle: the row range only has to contain the true one, so erring wide
 # costs a few rows and never a count.
 _EDGE_SLACK = 1.0
 
-# Rows per block of the two-pass row loop: small enough for the buffers to stay in L1.
+# Rows per block of the fast rows (:func:`_fast_rows`): their buffers stay in L1.
 _BLOCK = 64
+
+# Rows of the final sum claimed at a time.
+_ROWS_PER_CLAIM = 8
 
 
 @ngjit_inline
@@ -407,116 +417,289 @@ def column_points(origins, us, cells, n_cols):
     return np.ascontiguousarray(np.concatenate(parts))
 
 
+# Relative rounding allowance of the rows that skip the checks (:func:`_fast_rows`): some
+# 450 ulps, several times the few dozen that the predicate's and the row quadratic's
+# float steps can lose, so that the margins below stay bounds.
+_KAPPA = 1e-13
+
+
+@ngjit_inline
+def _fast_rows(first, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols,
+               lo_buf, hi_buf, ok_buf):
+    """Runs (``lo_buf[j]``, ``hi_buf[j]``) of rows ``first + j``, j < ``nb``, without
+    testing a centre; ``ok_buf[j]`` is False where the row needs the checked path
+    (:func:`_row_columns`, :func:`_settle_run`).  Branch-free, so that the compiler
+    does the rows of a block side by side in vector registers.
+
+    For a cone and surface with ``qa`` = (u.a)^2 - c2 u.u < -1e-6, the row line's
+    quadratic is Q(s) = qa s^2 + 2 qb s + qc, with qb and qc from the row's point
+    w0 = w + t v through w0.a = ``wa`` + t ``va``, w0.u = ``wu`` + t ``vu`` and
+    w0.w0 = ``ww`` + t (``wv2`` + t ``vv``) (w = origin - apex).  ``big`` bounds every
+    coordinate and every |P - A| of the surface's centres: |origin|_1 + |apex|_1 +
+    2 (extent along u + along v).  Then, with E = kappa big^2 (a bound on both the float
+    predicate's error at a centre and the error of the computed coefficients):
+
+    - if the computed discriminant is below minus its error bound by more than
+      E |qa|, Q < -E along the whole line and every centre fails the predicate;
+    - otherwise, if it exceeds twice its error bound, Q is a concave parabola with
+      slope of size at least r = sqrt(disc) / sqrt(2) near its roots, and every centre
+      farther than (E + coefficient error) / r + rounding of the roots from both
+      computed roots has |Q| > E: the predicate's sign there is that of Q.  When the
+      centres next to both ends are that far, the centres between the roots are
+      exactly those that pass, unless the chord lies on the other nappe (the sign of
+      d at its middle, certain because Q(middle) >= disc / |qa| >> its error), when
+      none does.
+
+    Rows near a tie, tangent rows and rows near the apex are therefore the only ones
+    left to the checks, and the counts are those of the checked path on every row.
+    """
+    big2 = big * big
+    top = float(cols)
+    for j in range(nb):
+        t = (first + j + 0.5) * cell
+        g0 = wa + t * va
+        qb = g0 * ua - c2 * (wu + t * vu)
+        qc = g0 * g0 - c2 * (ww + t * (wv2 + t * vv))
+        disc = qb * qb - qa * qc
+        err = 4.0 * _KAPPA * (qb * qb - qa * (abs(qc) + big2))
+        empty = disc < 2.0 * _KAPPA * qa * big2 - err
+        r = math.sqrt(max(disc, 0.0))
+        s1 = (r - qb) * inv_qa
+        s2 = (-qb - r) * inv_qa
+        size = big + abs(s1) + abs(s2)
+        # An end's error bound [m] times r: the predicate's and the coefficients' errors
+        # over the slope, the discriminant's error through the root, the roots' own
+        # rounding.
+        bound = 2.0 * _KAPPA * size * size - 0.5 * err * inv_qa + r * _KAPPA * (size - (abs(qb) + r) * inv_qa)
+        # Distances [m] of the ends from the nearest centre (col + 0.5) * cell, times r.
+        x = s1 * inv_cell - 0.5
+        y = s2 * inv_cell - 0.5
+        dx = (abs(x - math.floor(x + 0.5)) - _KAPPA * (abs(x) + 1.0)) * cell * r
+        dy = (abs(y - math.floor(y + 0.5)) - _KAPPA * (abs(y) + 1.0)) * cell * r
+        chord = (disc > 2.0 * err) & (dx > bound) & (dy > bound)
+        # No centre passes: Q < 0 all along, or the chord on the other nappe.
+        none = empty | (g0 - qb * inv_qa * ua < 0.0)
+        # Columns whose centre lies in [s1, s2], clipped as by _to_columns.
+        lo = min(max(math.ceil(x), 0.0), top)
+        hi = min(max(math.floor(y), -1.0), top - 1.0)
+        lo_buf[j] = 1 if none else int(lo)
+        hi_buf[j] = 0 if none else int(hi)
+        ok_buf[j] = empty | chord
+
+
+@ngjit_inline
+def _ellipse_rows(ua, va, wa, wu, wv, ww, uu, uv, vv, c2, cell, rows, cols, near_apex):
+    """(known, first, last): the rows of :func:`_row_range` when the section is clearly an
+    ellipse, from the dot products of the cone's axis a, w = origin - apex and the
+    surface's u and v (``ua`` = u.a, ...); known is False where :func:`_row_range` must
+    decide (not an ellipse, the apex next to the plane, a root lost to rounding, or an
+    ellipse reaching the rectangle only within the slack).
+
+    The same bounding box as :func:`_row_range`'s ellipse case, with one division
+    instead of six: away from a parabola (al keeps all but six of its digits) and with the
+    ellipse's centre within 10^4 times the surface's size, the roots' cancellation costs
+    an absolute error far inside the row of slack on each side.
+    """
+    a11 = ua * ua - c2 * uu
+    a22 = va * va - c2 * vv
+    a12 = ua * va - c2 * uv
+    if near_apex or not a11 < 0.0:
+        return False, 1, 0
+    al = a12 * a12 - a11 * a22
+    # Far from a parabola, so that al, the one divisor, keeps most of its digits.
+    if not al < -1e-6 * (a12 * a12 + abs(a11 * a22)):
+        return False, 1, 0
+    b1 = wa * ua - c2 * wu
+    b2 = wa * va - c2 * wv
+    q0 = wa * wa - c2 * ww
+    be = a12 * b1 - a11 * b2
+    bs = a12 * b2 - a22 * b1
+    disc_t = be * be - al * (b1 * b1 - a11 * q0)
+    disc_s = bs * bs - al * (b2 * b2 - a22 * q0)
+    if not (disc_t >= 0.0 and disc_s >= 0.0):
+        return False, 1, 0
+    inv = 1.0 / al
+    rt = math.sqrt(disc_t)
+    rs = math.sqrt(disc_s)
+    t1 = (rt - be) * inv
+    t2 = (-be - rt) * inv
+    s1 = (rs - bs) * inv
+    s2 = (-bs - rs) * inv
+    su = cols * cell
+    sv = rows * cell
+    slack = _EDGE_SLACK * cell
+    tol = 1e-9 * (abs(wa) + su + sv + cell)
+    if not abs(be * inv) + abs(bs * inv) < 1e4 * (su + sv + cell):
+        # A centre so far away that the roots' cancellation could cost a row.
+        return False, 1, 0
+    # The ellipse's centre on the other nappe, or the ellipse beside the rectangle.
+    if wa - bs * inv * ua - be * inv * va < -tol:
+        return True, 1, 0
+    if s2 < -slack or s1 > su + slack or t2 < -slack or t1 > sv + slack:
+        return True, 1, 0
+    tmin = max(t1, 0.0)
+    tmax = min(t2, sv)
+    if tmin > tmax:
+        return False, 1, 0
+    first = int(math.ceil(tmin / cell - 0.5)) - 1
+    last = int(math.floor(tmax / cell - 0.5)) + 1
+    return True, max(first, 0), min(last, rows - 1)
+
+
+@ngjit
+def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, rows, cols, cp, diff, base):
+    """Add the runs of cones ``start:stop`` on one surface to ``diff`` (a worker's flat
+    int32 difference buffer; the surface's (rows, cols + 1) block starts at ``base``).
+    Returns the number of (cone, row) pairs visited."""
+    ox = o[0]
+    oy = o[1]
+    oz = o[2]
+    ux = u[0]
+    uy = u[1]
+    uz = u[2]
+    vx = v[0]
+    vy = v[1]
+    vz = v[2]
+    nx = nrm[0]
+    ny = nrm[1]
+    nz = nrm[2]
+    inv_cell = 1.0 / cell
+    width = cols + 1
+    uu = ux * ux + uy * uy + uz * uz
+    vu = vx * ux + vy * uy + vz * uz
+    vv = vx * vx + vy * vy + vz * vz
+    o_size = abs(ox) + abs(oy) + abs(oz) + 2.0 * (rows + cols) * cell
+    lo_buf = np.empty(_BLOCK, dtype=np.int64)
+    hi_buf = np.empty(_BLOCK, dtype=np.int64)
+    ok_buf = np.empty(_BLOCK, dtype=np.bool_)
+    total = 0
+    for i in range(start, stop):
+        px = apex[i, 0]
+        py = apex[i, 1]
+        pz = apex[i, 2]
+        ax = axis[i, 0]
+        ay = axis[i, 1]
+        az = axis[i, 2]
+        c = cos_half[i]
+        wx = ox - px
+        wy = oy - py
+        wz = oz - pz
+        # The nappe reaches the plane only if some direction within the half-angle of
+        # the axis points towards it: n.a < sin(theta) for an apex on the positive
+        # side.  The margin keeps the rejection safe against rounding in n.a and
+        # sin(theta).
+        dist = -(wx * nx + wy * ny + wz * nz)
+        na = ax * nx + ay * ny + az * nz
+        if (dist > 1e-9 and na > 0.0) or (dist < -1e-9 and na < 0.0):
+            sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
+            if abs(na) >= sin_half:
+                continue
+        c2 = c * c
+        near_apex = abs(dist) <= cell
+        apex_s = -(wx * ux + wy * uy + wz * uz)
+        apex_t = -(wx * vx + wy * vy + wz * vz)
+        ua = ux * ax + uy * ay + uz * az
+        va = vx * ax + vy * ay + vz * az
+        wa = wx * ax + wy * ay + wz * az
+        wu = -apex_s
+        ww = wx * wx + wy * wy + wz * wz
+        wv2 = -2.0 * apex_t
+        known, first, last = _ellipse_rows(ua, va, wa, wu, -apex_t, ww, uu, vu, vv, c2, cell, rows, cols, near_apex)
+        if not known:
+            first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+        if first > last:
+            continue
+        total += last - first + 1
+        qa = ua * ua - c2 * uu
+        inv_qa = 1.0 / qa
+        fast = qa < -1e-6
+        big = o_size + abs(px) + abs(py) + abs(pz)
+        for start in range(first, last + 1, _BLOCK):
+            nb = min(_BLOCK, last + 1 - start)
+            if fast:
+                _fast_rows(start, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols,
+                           lo_buf, hi_buf, ok_buf)
+            for j in range(nb):
+                row = start + j
+                lo = lo_buf[j]
+                hi = hi_buf[j]
+                if not (fast and ok_buf[j]) or near_apex:
+                    t = (row + 0.5) * cell
+                    apex_row = near_apex and abs(t - apex_t) <= cell
+                    if not (fast and ok_buf[j]) or apex_row:
+                        lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
+                                                    ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
+                        lo, hi = _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols,
+                                             t * vx, t * vy, t * vz, px, py, pz, ax, ay, az, c2)
+                if lo <= hi:
+                    at = base + row * width
+                    diff[at + lo] += 1
+                    diff[at + hi + 1] -= 1
+    return total
+
+
 @ngjit_parallel
 def count_kernel(
     apex, axis, cos_half, origins, us, vs, normals, cells, n_rows, n_cols,
-    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_chunks, out,
+    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_workers, chunk, counter, out,
 ):
     """Add the counts of all cones on all surfaces into ``out`` (flat int64).
 
     ``col_points[col_offsets[si] + col]`` is :func:`column_points` of surface ``si``.
     ``diff_offsets[si]`` is where surface ``si``'s (rows, cols + 1) difference block
-    starts in a chunk's buffer (the last entry is the buffer length), ``out_offsets[si]``
+    starts in a worker's buffer (the last entry is the buffer length), ``out_offsets[si]``
     where its (rows, cols) counts start in ``out``; global row g is row ``row_index[g]``
-    of surface ``row_surface[g]``.  Returns the number of (cone, row) pairs visited.
+    of surface ``row_surface[g]``.
+
+    ``n_workers`` workers, one ``prange`` iteration each with a private int32 difference
+    buffer, claim chunks of ``chunk`` cones from ``counter[0]`` (and then blocks of rows
+    to sum from ``counter[1]``) until none is left; ``counter`` (int64, two zeros) is
+    the caller's, so that the claims are seen by every thread.
+    Returns the number of (cone, row) pairs visited.
     """
     n = apex.shape[0]
     n_surfaces = origins.shape[0]
-    # int32 halves the private buffers; a chunk adds at most one per cone to an entry,
-    # and the caller keeps chunks below 2**31 cones.
-    diff = np.zeros((n_chunks, diff_offsets[n_surfaces]), dtype=np.int32)
-    visited = np.zeros(n_chunks, dtype=np.int64)
-    for k in prange(n_chunks):
+    # int32 halves the private buffers; a worker adds at most one per cone to an entry,
+    # and the caller keeps calls below 2**31 cones.
+    diff = np.zeros((n_workers, diff_offsets[n_surfaces]), dtype=np.int32)
+    visited = np.zeros(n_workers, dtype=np.int64)
+    n_chunks = (n + chunk - 1) // chunk
+    for k in prange(n_workers):
         total = 0
-        # A cone's rows go in blocks through two passes: the analytic runs (independent
-        # of one another, so successive rows overlap in the pipeline), then the checks
-        # with the predicate.
-        lo_buf = np.empty(_BLOCK, dtype=np.int64)
-        hi_buf = np.empty(_BLOCK, dtype=np.int64)
-        near_buf = np.empty(_BLOCK, dtype=np.float64)
-        for si in range(n_surfaces):
-            rows = n_rows[si]
-            cols = n_cols[si]
-            if rows == 0 or cols == 0:
+        buf = diff[k]
+        while True:
+            # Claims go surface by surface (all chunks of surface 0, then of surface 1,
+            # ...): a worker's writes then stay within one surface's block, which
+            # measured 1.5x faster than taking every surface for each chunk.
+            claim = fetch_add(counter, 0, 1)
+            if claim >= n_chunks * n_surfaces:
+                break
+            si = claim // n_chunks
+            start = (claim - si * n_chunks) * chunk
+            stop = min(start + chunk, n)
+            if n_rows[si] == 0 or n_cols[si] == 0:
                 continue
-            ox = origins[si, 0]
-            oy = origins[si, 1]
-            oz = origins[si, 2]
-            ux = us[si, 0]
-            uy = us[si, 1]
-            uz = us[si, 2]
-            vx = vs[si, 0]
-            vy = vs[si, 1]
-            vz = vs[si, 2]
-            nx = normals[si, 0]
-            ny = normals[si, 1]
-            nz = normals[si, 2]
-            cell = cells[si]
-            inv_cell = 1.0 / cell
-            width = cols + 1
-            base = diff_offsets[si]
-            cp = col_points[col_offsets[si]:col_offsets[si + 1]]
-            # Dealing cones round-robin balances the chunks when cost drifts along the
-            # trial.
-            for i in range(k, n, n_chunks):
-                px = apex[i, 0]
-                py = apex[i, 1]
-                pz = apex[i, 2]
-                ax = axis[i, 0]
-                ay = axis[i, 1]
-                az = axis[i, 2]
-                c = cos_half[i]
-                c2 = c * c
-                wx = ox - px
-                wy = oy - py
-                wz = oz - pz
-                # The nappe reaches the plane only if some direction within the
-                # half-angle of the axis points towards it: n.a < sin(theta) for an apex
-                # on the positive side.  The margin keeps the rejection safe against
-                # rounding in n.a and sin(theta).
-                dist = -(wx * nx + wy * ny + wz * nz)
-                na = ax * nx + ay * ny + az * nz
-                sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
-                if (dist > 1e-9 and na >= sin_half) or (dist < -1e-9 and na <= -sin_half):
-                    continue
-                first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
-                if first > last:
-                    continue
-                total += last - first + 1
-                near_apex = abs(dist) <= cell
-                apex_s = -(wx * ux + wy * uy + wz * uz)
-                apex_t = -(wx * vx + wy * vy + wz * vz)
-                ua = ux * ax + uy * ay + uz * az
-                qa = ua * ua - c2 * (ux * ux + uy * uy + uz * uz)
-                inv_qa = 1.0 / qa
-                for start in range(first, last + 1, _BLOCK):
-                    stop = min(start + _BLOCK, last + 1)
-                    for row in range(start, stop):
-                        t = (row + 0.5) * cell
-                        lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
-                                                    ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
-                        lo_buf[row - start] = lo
-                        hi_buf[row - start] = hi
-                        near_buf[row - start] = near
-                    for row in range(start, stop):
-                        t = (row + 0.5) * cell
-                        apex_row = near_apex and abs(t - apex_t) <= cell
-                        lo, hi = _settle_run(lo_buf[row - start], hi_buf[row - start], near_buf[row - start],
-                                             apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz,
-                                             px, py, pz, ax, ay, az, c2)
-                        if lo <= hi:
-                            diff[k, base + row * width + lo] += 1
-                            diff[k, base + row * width + hi + 1] -= 1
+            total += _cones_on_surface(
+                apex, axis, cos_half, start, stop, origins[si], us[si], vs[si], normals[si], cells[si],
+                n_rows[si], n_cols[si], col_points[col_offsets[si]:col_offsets[si + 1]], buf, diff_offsets[si],
+            )
         visited[k] = total
-    for g in prange(row_surface.shape[0]):
-        si = row_surface[g]
-        row = row_index[g]
-        cols = n_cols[si]
-        src = diff_offsets[si] + row * (cols + 1)
-        dst = out_offsets[si] + row * cols
-        running = 0
-        for col in range(cols):
-            for k in range(n_chunks):
-                running += diff[k, src + col]
-            out[dst + col] += running
+    n_all = row_surface.shape[0]
+    n_blocks = (n_all + _ROWS_PER_CLAIM - 1) // _ROWS_PER_CLAIM
+    for k in prange(n_workers):
+        while True:
+            claim = fetch_add(counter, 1, 1)
+            if claim >= n_blocks:
+                break
+            for g in range(claim * _ROWS_PER_CLAIM, min((claim + 1) * _ROWS_PER_CLAIM, n_all)):
+                si = row_surface[g]
+                row = row_index[g]
+                cols = n_cols[si]
+                src = diff_offsets[si] + row * (cols + 1)
+                dst = out_offsets[si] + row * cols
+                running = 0
+                for col in range(cols):
+                    for j in range(n_workers):
+                        running += diff[j, src + col]
+                    out[dst + col] += running
     return visited.sum()
