@@ -399,3 +399,59 @@ def test_box_shadow_contains_that_of_a_box_inside_it(m, lo, size):
     for x, y, z in zip(a, b, both):
         assert np.all(x <= y)
         np.testing.assert_array_equal(z, x + y)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(3))
+def test_markers_inside_the_cylinder_beyond_an_end_cap_match_the_twin(seed):
+    # M within rho of the axis line beyond either end, near and far from the cap, and
+    # balls (segments of no length): the cone over the capsule is that over one end's
+    # ball, whose chords the rows far from M take without testing.
+    rng = np.random.default_rng(40 + seed)
+    a = rng.uniform([2.0, 1.8, 1.0], [4.0, 3.2, 1.8], (1, 4, 3))
+    b = a + rng.normal(0, 0.25, (1, 4, 3))
+    b[0, 3] = a[0, 3]
+    radius = rng.uniform(0.04, 0.12, 4)
+    pos = np.empty((1, 8, 3))
+    for s in range(4):
+        w = b[0, s] - a[0, s]
+        w = w / np.linalg.norm(w) if np.linalg.norm(w) > 0 else np.array([0.0, 0.0, 1.0])
+        across = np.cross(w, rng.normal(size=3))
+        across /= np.linalg.norm(across)
+        for k, (end, sign) in enumerate(((b[0, s], 1.0), (a[0, s], -1.0))):
+            lateral = rng.uniform(0.0, 0.9) * (radius[s] - R_M)
+            pos[0, 2 * s + k] = end + sign * rng.uniform(0.1, 0.6) * w + lateral * across
+    seg = segs(a, b, radius, 8)
+    for surfaces in (SURFACES, BIG_ROOM):
+        fast = count_segment_shadows(pos, R_M, seg, surfaces)
+        assert_same(fast, twin.count_segment_shadows(pos, R_M, seg, surfaces))
+    assert sum(int(c.sum()) for c in fast) > 0
+
+
+
+@pytest.mark.twins
+def test_marker_of_radius_zero_on_the_side_of_a_limb_matches_the_twin_off_the_ties():
+    # r_m = 0 within the radius of the axis: rho = d puts M on the capsule's surface,
+    # alongside the axis segment, where the cone over the capsule is a half-space.  The
+    # centres whose segment from M only grazes the capsule at M are ties (closest
+    # approach exactly rho), decided by rounding; the kernel must agree with the twin on
+    # every centre where the twin and the kernel's own predicate agree, and the floor
+    # under the limb is hidden outright.
+    from camplace.raster._shadow_kernel import _capsule_hit
+    from camplace.raster.shadows import segment_shadows
+
+    a = np.array([0.6, 0.5, 0.4])
+    b = np.array([1.2, 0.9, 0.5])
+    m = 0.5 * (a + b) + [0.0, 0.0, 0.06]
+    seg = segs([[a]], [[b]], [0.1], 1)
+    fast = count_segment_shadows(np.array([[m]]), 0.0, seg, SURFACES)
+    slow = twin.count_segment_shadows(np.array([[m]]), 0.0, seg, SURFACES)
+    prm = segment_shadows(np.array([[m]]), np.zeros(1), seg)[1][0]
+    for counts, ref, surface in zip(fast, slow, SURFACES):
+        centres = twin.cell_centres(surface)
+        hit = np.array([[_capsule_hit(*centres[r, c], prm) for c in range(centres.shape[1])]
+                        for r in range(centres.shape[0])], dtype=np.int64).reshape(counts.shape)
+        agreed = hit == ref
+        np.testing.assert_array_equal(counts[agreed], ref[agreed])
+        if surface.name == "floor":
+            assert agreed.all() and ref.all()

@@ -30,8 +30,15 @@ Step 3 is skipped on the rows of a capsule where the shadow is exactly the open 
 the capsule (the row beyond ``max(|MA|, |MB|) + rho`` from M, or the capsule wholly on
 M's side of the surface): there the chords of step 2 are exact, and when both ends lie
 farther from a cell-centre boundary than a bound on their rounding and on the
-predicate's (:func:`_fast_setup`, :func:`_fast_row`) the run is taken as it is.  Rows near
-a tie, near M, or whose chords are unbounded or nearly empty keep the checks.
+predicate's (:func:`_fast_setup`, :func:`_fast_row`) the run is taken as it is.  A chord
+may be a half-line (the row's direction inside a ball cone or inside the polyhedral cone):
+its open end runs off the surface and only its finite end needs the bound.  When M lies
+within rho of the axis line beyond an end cap there are no tangent planes, and the cone
+over the capsule is the cone over that end's ball (:func:`_beyond_cap`), taken the same
+way; the checked rows of such a capsule start from that ball's chords too (grown by a
+relative 1e-6) rather than from the cone around the capsule's bounding sphere, which left
+the settling step hundreds of cells to walk per row.  Rows near a tie, near M, or whose
+chords are nearly empty or nearly parallel to a cone's side keep the checks.
 
 The capsule's interval is that of the cone from M over the capsule, which is the convex
 hull of the cones over its two end balls; seen on a plane, the hull of two convex sets is
@@ -370,6 +377,42 @@ def _tangent_planes(prm, planes, ray):
 
 
 @ngjit
+def _beyond_cap(p):
+    """For a capsule without tangent planes: (end, inner).  ``end`` is 0 (or 1) when M
+    lies beyond the cap of A (of B), -1 when it lies alongside the axis segment (then on
+    the capsule's surface: the tie case rho = d); ``inner`` is True when M lies inside
+    the capsule's cylinder by a relative margin (and always for a segment of no length).
+
+    Beyond A and inside the cylinder, every ray from M that meets the open capsule meets
+    the open ball at A: its distance from the axis line, a convex function along the
+    ray, is below rho at M and where it meets the capsule, so below rho where the ray
+    crosses the plane of A across the axis (or it meets the capsule at a point nearest A
+    already).  So the cone over the capsule is the cone over that ball.
+    """
+    wx = p[6] - p[3]
+    wy = p[7] - p[4]
+    wz = p[8] - p[5]
+    ww = wx * wx + wy * wy + wz * wz
+    if ww == 0.0:
+        return 0, True
+    rx = p[0] - p[3]
+    ry = p[1] - p[4]
+    rz = p[2] - p[5]
+    along = (rx * wx + ry * wy + rz * wz) / ww
+    qx = rx - along * wx
+    qy = ry - along * wy
+    qz = rz - along * wz
+    h2 = qx * qx + qy * qy + qz * qz
+    rho = p[9]
+    inner = h2 < (rho * (1.0 - 1e-6)) ** 2
+    if along < 0.0:
+        return 0, inner
+    if along > 1.0:
+        return 1, inner
+    return -1, False
+
+
+@ngjit
 def _planes_rows(planes, wx, wy, wz, ux, uy, uz, vx, vy, vz, cell, rows, cols, xa, ya, xb, yb):
     """Rows (first, last) the polyhedral cone {n_k . (P - M) >= 0} meets on the surface
     rectangle (``w`` = origin - M), by clipping the rectangle in plane coordinates."""
@@ -479,7 +522,7 @@ def _col_hi(y, cols):
 
 
 @ngjit
-def _fast_setup(p, planes, ray, pk):
+def _fast_setup(p, planes, ray, pk, with_planes):
     """Error model of the rows that skip the checks, for a capsule with tangent planes.
 
     Returns (ok, eps_ang, r_far): ``eps_ang`` [rad] bounds how far, seen from M, the
@@ -490,7 +533,9 @@ def _fast_setup(p, planes, ray, pk):
     open cone over the capsule, whose chords the fast rows use).  ``pk[k]`` [rad] bounds
     the angular error of tangent plane k (rays off by kappa S, more as M nears the
     cylinder where the tangent points are ill-conditioned).  ok is False when M is too
-    close to the capsule for such a bound (the tie case rho = d).
+    close to the capsule for such a bound (the tie case rho = d).  Without
+    ``with_planes`` (the cone over one end's ball, :func:`_beyond_cap`) ``pk`` is not
+    filled.
     """
     mx = p[0]
     my = p[1]
@@ -503,8 +548,10 @@ def _fast_setup(p, planes, ray, pk):
     mb = math.sqrt((p[6] - mx) ** 2 + (p[7] - my) ** 2 + (p[8] - mz) ** 2)
     ab2 = abx * abx + aby * aby + abz * abz
     ab = math.sqrt(ab2)
-    along = ((mx - p[3]) * abx + (my - p[4]) * aby + (mz - p[5]) * abz) / ab2
-    along = min(max(along, 0.0), 1.0)
+    along = 0.0
+    if ab2 > 0.0:
+        along = ((mx - p[3]) * abx + (my - p[4]) * aby + (mz - p[5]) * abz) / ab2
+        along = min(max(along, 0.0), 1.0)
     fx = mx - p[3] - along * abx
     fy = my - p[4] - along * aby
     fz = mz - p[5] - along * abz
@@ -514,6 +561,9 @@ def _fast_setup(p, planes, ray, pk):
     if not (gap > 1e-6 * size and rho > 0.0):
         return False, 0.0, 0.0
     eps_ang = _KAPPA * (size * size / rho + size) / gap
+    if not with_planes:
+        # The cone over one end's ball (_beyond_cap): no tangent planes to bound.
+        return True, eps_ang, max(ma, mb) + rho
     # Distance h of M from the axis line (tangent points: sqrt(h^2 - rho^2)).
     wx = abx / ab
     wy = aby / ab
@@ -544,14 +594,16 @@ def _fast_setup(p, planes, ray, pk):
 
 @ngjit_inline
 def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
-    """Run (ok, lo, hi) of a row from the exact chords of the cone over the capsule,
-    without testing any centre; ok is False when the row needs the checked path: it
-    comes within ``r_far`` of M (the shadow there is not the cone), a chord is unbounded
-    or within its error bound of vanishing, or an end lies within its error bound of a
-    cell-centre boundary.
+    """Run (ok, lo, hi) of a row from the exact chords of the cone over the capsule (or
+    over one end's ball when ``sc[8]`` = 0), without testing any centre; ok is False
+    when the row needs the checked path: it comes within ``r_far`` of M (the shadow
+    there is not the cone), a chord is within its error bound of vanishing, a
+    polyhedral half-line's faces are too near the row's direction (``sc[7]`` = 0), or
+    an end lies within its error bound of a cell-centre boundary.  Half-line chords
+    (``qa`` > 0, or all faces on one side) keep their open end at infinity.
 
-    ``sc`` = (w.u, v.u, w.w, w.v, v.v, u.u, kappa * scale of the coordinates) of the
-    surface (w = origin - M); ``cc[j]`` = (w.a, v.a, u.a, c2, qa, 1 / qa) of ball cone j;
+    ``sc`` = (w.u, v.u, w.w, w.v, v.v, u.u, kappa * scale of the coordinates, polyhedral
+    half-lines allowed, tangent planes used) of the surface (w = origin - M); ``cc[j]`` = (w.a, v.a, u.a, c2, qa, 1 / qa) of ball cone j;
     ``pc[k]`` = (n.w, n.v, 1 / (n.u), |n| / |n.u|) of tangent plane k.  Every quantity is
     that of :func:`_capsule_interval` rewritten in these per-surface constants: the
     row's point w0 = w + t v enters only through w0.a, w0.u, w0.w0 and n.w0.  The bound
@@ -561,7 +613,7 @@ def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
     wu0 = sc[0] + t * sc[1]
     w2 = sc[2] + t * (2.0 * sc[3] + t * sc[4])
     # Squared distance of M from the row line: every point of it is beyond r_far.
-    if not w2 - wu0 * wu0 / sc[5] > r_far2:
+    if r_far2 >= 0.0 and not w2 - wu0 * wu0 / sc[5] > r_far2:
         return False, 1, 0
     w0 = math.sqrt(w2)
     kap = _KAPPA
@@ -570,7 +622,8 @@ def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
     hi = -np.inf
     mlo = 0.0
     mhi = 0.0
-    for j in range(2):
+    # One ball's cone alone (sc[8] = 0) or both and the tangent planes.
+    for j in range(2 if sc[8] != 0.0 else 1):
         da = cc[j, 2]
         c2 = cc[j, 3]
         qa = cc[j, 4]
@@ -579,6 +632,29 @@ def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
         qb = g0 * da - c2 * wu0
         qc = g0 * g0 - c2 * w2
         disc = qb * qb - qa * qc
+        if qa > 0.0:
+            # The row's direction lies inside the cone (robustly: see _surface_constants):
+            # Q >= 0 on two half-lines, one per nappe, and g = w.a has the sign of da on
+            # the one towards +s.  So the chord is [larger root, inf) for da > 0, else
+            # (-inf, smaller root]; only its finite end needs a margin.  (The row line
+            # misses M, where alone g = 0 inside the double cone, so disc > 0.)
+            if not disc > 0.0:
+                return False, 1, 0
+            r = math.sqrt(disc)
+            s_end = (r - qb) * inv_qa if da > 0.0 else (-qb - r) * inv_qa
+            e = w0 + abs(s_end)
+            m = e * (eps_ang * e + abs_err + 4.0 * kap * e) * (0.5 / r) + kap * (abs(qb) + r) * inv_qa + kap * e
+            if da > 0.0:
+                if s_end < lo:
+                    lo = s_end
+                hi = np.inf
+                mlo = max(mlo, m)
+            else:
+                if s_end > hi:
+                    hi = s_end
+                lo = -np.inf
+                mhi = max(mhi, m)
+            continue
         mid = -qb * inv_qa
         wm = w0 + abs(mid)
         # Error of Q (m^2) near the chord: a boundary moved by eps_ang |w| and rounding.
@@ -608,34 +684,37 @@ def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
             hi = s2
         mlo = max(mlo, m1)
         mhi = max(mhi, m2)
-    l2 = -np.inf
-    h2 = np.inf
-    ml2 = 0.0
-    mh2 = 0.0
-    for k in range(4):
-        alpha = pc[k, 0] + t * pc[k, 1]
-        inv_beta = pc[k, 2]
-        sk = -alpha * inv_beta
-        mk = pc[k, 3] * ((eps_ang + pk[k]) * (w0 + abs(sk)) + abs_err) + kap * (w0 + abs(sk))
-        if inv_beta > 0.0:
-            if sk > l2:
-                l2 = sk
-            ml2 = max(ml2, mk)
-        else:
-            if sk < h2:
-                h2 = sk
-            mh2 = max(mh2, mk)
-    if not (l2 > -np.inf and h2 < np.inf):
-        return False, 1, 0
-    if l2 <= h2 - (ml2 + mh2):
-        if l2 < lo:
-            lo = l2
-        if h2 > hi:
-            hi = h2
-        mlo = max(mlo, ml2)
-        mhi = max(mhi, mh2)
-    elif l2 <= h2 + (ml2 + mh2):
-        return False, 1, 0
+    if sc[8] != 0.0:
+        l2 = -np.inf
+        h2 = np.inf
+        ml2 = 0.0
+        mh2 = 0.0
+        for k in range(4):
+            alpha = pc[k, 0] + t * pc[k, 1]
+            inv_beta = pc[k, 2]
+            sk = -alpha * inv_beta
+            mk = pc[k, 3] * ((eps_ang + pk[k]) * (w0 + abs(sk)) + abs_err) + kap * (w0 + abs(sk))
+            if inv_beta > 0.0:
+                if sk > l2:
+                    l2 = sk
+                ml2 = max(ml2, mk)
+            else:
+                if sk < h2:
+                    h2 = sk
+                mh2 = max(mh2, mk)
+        if not (l2 > -np.inf and h2 < np.inf) and sc[7] == 0.0:
+            # The row's direction lies inside the polyhedral cone: its chord is a half-line,
+            # taken as such only where no face's error can tilt it the other way.
+            return False, 1, 0
+        if l2 <= h2 - (ml2 + mh2):
+            if l2 < lo:
+                lo = l2
+            if h2 > hi:
+                hi = h2
+            mlo = max(mlo, ml2)
+            mhi = max(mhi, mh2)
+        elif l2 <= h2 + (ml2 + mh2):
+            return False, 1, 0
     if lo > hi:
         return True, 1, 0
     x = lo * inv_cell - 0.5
@@ -650,10 +729,11 @@ def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
 
 
 @ngjit
-def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origin, mx, my, mz, su, sv, cc, pc, sc):
+def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origin, mx, my, mz, su, sv, cc, pc, sc,
+                       eps_ang, pk, with_planes):
     """Fill the per-surface constants of :func:`_fast_row`; False when the surface's rows
-    cannot use it (the row direction near or inside a ball cone, or parallel to a
-    tangent plane)."""
+    cannot use it (the row direction near a ball cone's side, or parallel to a tangent
+    plane).  Without ``with_planes`` only the cone ``ca`` is used."""
     sc[0] = wx * ux + wy * uy + wz * uz
     sc[1] = vx * ux + vy * uy + vz * uz
     sc[2] = wx * wx + wy * wy + wz * wz
@@ -664,11 +744,15 @@ def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origi
     scale = (math.sqrt(origin[0] ** 2 + origin[1] ** 2 + origin[2] ** 2) + su + sv
              + math.sqrt(mx * mx + my * my + mz * mz))
     sc[6] = _KAPPA * scale
+    # Both cones' chords are then of one kind along the whole surface: bounded (the
+    # row's direction outside the double cone) or half-lines (inside it); a boundary
+    # moved by eps_ang changes qa by a few eps_ang, so the margin keeps the kind.
+    qa_min = 1e-6 + 8.0 * eps_ang
     for j in range(2):
         cone = ca if j == 0 else cb
         da = ux * cone[0] + uy * cone[1] + uz * cone[2]
         qa = da * da - cone[3] * uu
-        if not qa < -1e-6:
+        if not abs(qa) > qa_min:
             return False
         cc[j, 0] = wx * cone[0] + wy * cone[1] + wz * cone[2]
         cc[j, 1] = vx * cone[0] + vy * cone[1] + vz * cone[2]
@@ -676,6 +760,11 @@ def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origi
         cc[j, 3] = cone[3]
         cc[j, 4] = qa
         cc[j, 5] = 1.0 / qa
+    # sc[8] = 1: two ball cones and the tangent planes; 0: one ball's cone (ca).
+    sc[8] = 1.0 if with_planes else 0.0
+    sc[7] = 0.0
+    if not with_planes:
+        return True
     for k in range(4):
         nx = planes[k, 0]
         ny = planes[k, 1]
@@ -688,6 +777,15 @@ def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origi
         pc[k, 1] = nx * vx + ny * vy + nz * vz
         pc[k, 2] = 1.0 / beta
         pc[k, 3] = nn / abs(beta)
+    # Half-line chords of the polyhedral cone: the faces bounding the far side of such a
+    # chord would have to turn the sign of n.u, which a face tilted by less than its
+    # angular error (eps_ang + pk) cannot when |n.u| / |n| exceeds twice that error.
+    # Beyond the margin of the finite end the eroded face, a concave function of s
+    # rising towards the open side, then stays satisfied all the way.
+    sc[7] = 1.0
+    for k in range(4):
+        if not pc[k, 3] * (eps_ang + pk[k]) < 0.5:
+            sc[7] = 0.0
     return True
 
 
@@ -800,6 +898,7 @@ def shadow_kernel(
         ray = np.zeros((4, 3))
         ca = np.zeros(4)
         cb = np.zeros(4)
+        ce = np.zeros(4)
         cons = np.zeros((6 + N_SIDES, 4))
         xa = np.zeros(_MAX_VERTS)
         ya = np.zeros(_MAX_VERTS)
@@ -808,7 +907,7 @@ def shadow_kernel(
         pk = np.zeros(4)
         cc = np.zeros((2, 6))
         pc = np.zeros((4, 4))
-        sc = np.zeros(7)
+        sc = np.zeros(9)
         # Dealing shadows round-robin balances the chunks when cost drifts along the trial.
         for i in range(k, n, n_chunks):
             kind = kinds[i]
@@ -817,6 +916,7 @@ def shadow_kernel(
             my = p[1]
             mz = p[2]
             has_planes = False
+            single = False
             fast = False
             eps_ang = 0.0
             r_far = 0.0
@@ -834,11 +934,37 @@ def shadow_kernel(
                 cb[2] = b2
                 cb[3] = b3
                 has_planes = _tangent_planes(p, planes, ray)
+                single = False
                 if has_planes and ca[3] > 0.0 and cb[3] > 0.0:
-                    fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk)
+                    fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, True)
+                end = -1
+                inner = False
                 if not has_planes:
-                    # M lies within rho of the axis line: beyond an end cap, or on the
-                    # capsule's side (rho = d when r_m = 0), where the cone over the
+                    end, inner = _beyond_cap(p)
+                if end >= 0:
+                    # The cone over the capsule is that over one end's ball: the fast
+                    # rows take its exact chords; the checked rows those of the ball
+                    # grown by a relative 1e-6, which holds the capsule's cone also when
+                    # M is on the cylinder within rounding (ball B, then in the grown
+                    # cylinder, meets no ray that misses the grown ball A).
+                    e3 = 3 + 3 * end
+                    a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[e3], p[e3 + 1], p[e3 + 2], rho)
+                    ce[0] = a0
+                    ce[1] = a1
+                    ce[2] = a2
+                    ce[3] = a3
+                    if inner and a3 > 0.0:
+                        fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, False)
+                        single = fast
+                    a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[e3], p[e3 + 1], p[e3 + 2], rho * (1.0 + 1e-6))
+                    ca[0] = a0
+                    ca[1] = a1
+                    ca[2] = a2
+                    ca[3] = max(a3, 0.0)
+                    cb[3] = -1.0
+                elif not has_planes:
+                    # M lies within rho of the axis line alongside the axis segment: on
+                    # the capsule's side (rho = d when r_m = 0), where the cone over the
                     # capsule is a half-space.  The ball cones no longer bound it; the
                     # cone around the capsule's bounding sphere does, or else the
                     # half-space facing the capsule (K lies in it: C is convex).
@@ -911,8 +1037,14 @@ def shadow_kernel(
                 width = cols + 1
                 base = diff_offsets[si]
                 cp = col_points[col_offsets[si]:col_offsets[si + 1]]
-                fast_here = fast and _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes,
-                                                        origins[si], mx, my, mz, su, rows * cell, cc, pc, sc)
+                if single:
+                    fast_here = _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ce, ce, planes,
+                                                   origins[si], mx, my, mz, su, rows * cell, cc, pc, sc,
+                                                   eps_ang, pk, False)
+                else:
+                    fast_here = fast and _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes,
+                                                            origins[si], mx, my, mz, su, rows * cell, cc, pc, sc,
+                                                            eps_ang, pk, True)
                 r_far2 = r_far * r_far * (1.0 + 1e-6) + 1e-12
                 if fast_here:
                     # A capsule wholly on M's side of the plane is met by the ray from M
