@@ -603,12 +603,13 @@ def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
     (``qa`` > 0, or all faces on one side) keep their open end at infinity.
 
     ``sc`` = (w.u, v.u, w.w, w.v, v.v, u.u, kappa * scale of the coordinates, polyhedral
-    half-lines allowed, tangent planes used) of the surface (w = origin - M); ``cc[j]`` = (w.a, v.a, u.a, c2, qa, 1 / qa) of ball cone j;
-    ``pc[k]`` = (n.w, n.v, 1 / (n.u), |n| / |n.u|) of tangent plane k.  Every quantity is
-    that of :func:`_capsule_interval` rewritten in these per-surface constants: the
-    row's point w0 = w + t v enters only through w0.a, w0.u, w0.w0 and n.w0.  The bound
-    on an end s is its displacement under a boundary moved by ``eps_ang`` |w| (plus
-    the coordinates' rounding), divided by the slope at which the row crosses it.
+    half-lines allowed, tangent planes used) of the surface (w = origin - M); ``cc[j]``
+    = (w.a, v.a, u.a, c2, qa, 1 / qa) of ball cone j; ``pc[k]`` = (n.w, n.v, 1 / (n.u),
+    |n| / |n.u|) of tangent plane k.  Every quantity is that of :func:`_capsule_interval`
+    rewritten in these per-surface constants: the row's point w0 = w + t v enters only
+    through w0.a, w0.u, w0.w0 and n.w0.  The bound on an end s is its displacement under
+    a boundary moved by ``eps_ang`` |w| (plus the coordinates' rounding), divided by the
+    slope at which the row crosses it.
     """
     wu0 = sc[0] + t * sc[1]
     w2 = sc[2] + t * (2.0 * sc[3] + t * sc[4])
