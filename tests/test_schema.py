@@ -117,7 +117,7 @@ mounting:
   exclude: [{name: door, surface: x_min, x: [null, 1], y: [1, 2], z: [0, 2]}]
 cameras: [{name: c, position: [0.1, 2.5, 4], surface: x_min, keep: true}]
 target: [5, 1, 4]
-separation: {min_deg: 60, measure: 3d}
+separation: {min_deg: 60, measure: 3d, objective: coverage, min_cameras: 3}
 trials: {weights: {"a*": 2}, normalise: true}
 body:
   template: none

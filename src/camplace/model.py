@@ -942,6 +942,10 @@ class Lab(_ArrayEq):
         Minimum angle between adjacent cameras [degrees] (default 45).
     separation : {'azimuth', '3d'}
         How that angle is measured.
+    objective : {'summed-occlusion', 'coverage'}
+        What the solve optimises (``separation.objective``).
+    min_cameras : int
+        Cameras a marker needs to be reconstructed (``separation.min_cameras``, default 2).
     trial_weights : tuple of (str, float)
         (trial-name glob, weight) pairs for composite maps.
     normalise : bool
@@ -968,6 +972,8 @@ class Lab(_ArrayEq):
     target: np.ndarray | None = schema.default("target")
     min_separation_deg: float = schema.default("separation.min_deg")
     separation: str = schema.default("separation.measure")
+    objective: str = schema.default("separation.objective")
+    min_cameras: int = schema.default("separation.min_cameras")
     trial_weights: tuple[tuple[str, float], ...] = schema.default("trials.weights")
     normalise: bool = schema.default("trials.normalise")
     name: str = schema.default("name")

@@ -412,6 +412,7 @@ def solve(
     normalise: bool | None = None,
     layers=None,
     progress: Progress | None = None,
+    objective: str | None = None,
     **options,
 ):
     """Recommend a layout of ``cameras`` cameras from an occlusion map or from trials.
@@ -427,10 +428,16 @@ def solve(
     weights, normalise, layers, progress
         As for :func:`occlusion_map` when trials are given (``layers`` also picks the
         layers a given map counts).
+    objective : {'summed-occlusion', 'coverage'}, optional
+        What is optimised (default ``lab.objective``): the paper's summed occlusion, or
+        the fewest marker-frames seen by fewer than ``min_cameras`` cameras
+        (:func:`camplace.optimise.coverage.solve_coverage`; needs trials, not a map).
     **options
         Passed to :func:`camplace.optimise.solve_layout`: ``keep``,
         ``min_separation_deg``, ``separation``, ``spacing``, ``statistic``, ``solver``,
-        ``time_limit``, ``alternatives``.
+        ``time_limit``, ``alternatives``; with the coverage objective to
+        :func:`~camplace.optimise.coverage.solve_coverage` (``min_cameras``, ``fov_deg``,
+        ``stride``, ``margin``, ``expected``, ``perturb``, ...).
 
     Returns
     -------
@@ -439,6 +446,18 @@ def solve(
     from .optimise import solve_layout
 
     lab, omap = map_for(map_or_trials, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
+    if objective is None:
+        objective = lab.objective
+    if objective == "coverage":
+        from .optimise.coverage import solve_coverage
+
+        if isinstance(map_or_trials, OcclusionMap):
+            raise ConfigError("objective coverage: needs the trials (a map holds no marker positions); pass trials, not a map")
+        trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
+        options.setdefault("min_cameras", lab.min_cameras)
+        return solve_coverage(omap, lab, trials, cameras, weights=weights, **options)
+    if objective != "summed-occlusion":
+        raise ConfigError(f"objective: {objective!r} is not allowed; expected one of {', '.join(schema.choices('separation.objective'))}")
     return solve_layout(omap, lab, cameras, **options)
 
 

@@ -237,6 +237,12 @@ LAB_FIELDS: tuple[Field, ...] = (
           comment="between adjacent cameras [degrees]"),
     Field("separation.measure", "choice", "How that angle is measured: azimuth (around the target, on the floor) "
           "or 3d (between the lines of sight).", default="azimuth", choices=("azimuth", "3d"), attr="separation"),
+    Field("separation.objective", "choice", "summed-occlusion (the paper's: each camera's occlusion on its own) or "
+          "coverage (the fewest marker-frames seen by fewer than separation.min_cameras cameras).",
+          default="summed-occlusion", choices=("summed-occlusion", "coverage"), attr="objective",
+          comment="summed-occlusion | coverage"),
+    Field("separation.min_cameras", "whole", "Cameras a marker needs to be reconstructed (the coverage objective).",
+          default=2, check="positive", attr="min_cameras", comment="cameras that must see a marker"),
     Field("trials", "section", "How several trials combine into one composite map.", default={}),
     Field("trials.weights", "glob-weights", "Weight of each trial's counts: trial-name glob: weight >= 0; "
           "the first match wins, unmatched trials weigh 1.", default=(), check="non-negative", attr="trial_weights",
@@ -320,6 +326,12 @@ OPTION_FIELDS: tuple[Field, ...] = (
           check=f"[0, {MAX_ALTERNATIVES}]"),
     Field("--merge-margin-deg", "number", "blobs closer than this also merge", default=0.0, unit="degrees",
           check="non-negative"),
+    Field("--objective", "choice", "what the solve optimises (default: the lab's separation.objective)", default=None,
+          choices=("summed-occlusion", "coverage")),
+    Field("--min-cameras", "whole", "cameras a marker needs (coverage; default: the lab's separation.min_cameras)",
+          default=None, check="positive"),
+    Field("--stride", "whole", "coverage: solve on every S-th frame (figures on all frames are computed after)",
+          default=1, check="positive"),
 )
 
 _TABLES = {"lab": LAB_FIELDS, "layout": LAYOUT_FIELDS, "option": OPTION_FIELDS}

@@ -29,6 +29,11 @@ def lost_rules() -> tuple[str, ...]:
     return schema.choices("--lost")
 
 
+def objectives() -> tuple[str, ...]:
+    """What the solve optimises (the schema's ``separation.objective`` choices)."""
+    return schema.choices("separation.objective")
+
+
 def separation_measures() -> tuple[str, ...]:
     """How camera separation is measured (the schema's ``separation.measure`` choices)."""
     return schema.choices("separation.measure")
@@ -259,6 +264,12 @@ class SolveOptions:
     cameras that stay; ``solver``: a cvxpy MILP solver (None: HiGHS); ``time_limit`` [s]
     > 0; ``alternatives``: next-best distinct layouts to report, 0 to
     :data:`MAX_ALTERNATIVES`.
+
+    The coverage objective (``--objective``, ``--min-cameras``, ``--stride``,
+    ``--margin``, ``--expected``, ``--perturb``): ``objective`` one of
+    :func:`objectives` (None: the lab's ``separation.objective``); ``min_cameras`` >= 1
+    (None: the lab's); ``stride`` frames >= 1; ``margin`` and ``expected`` weights >= 0
+    and ``perturb`` the generalisation terms of :mod:`camplace.optimise.coverage`.
     """
 
     cameras: int
@@ -266,10 +277,25 @@ class SolveOptions:
     solver: str | None = None
     time_limit: float | None = None
     alternatives: int = DEFAULT_ALTERNATIVES
+    # the coverage objective (camplace.optimise.coverage); None: the lab's setting
+    objective: str | None = None
+    min_cameras: int | None = None
+    stride: int = 1
+    margin: float = 0.0
+    expected: float = 0.0
+    perturb: bool = False
 
     def __post_init__(self):
         _whole(self.cameras, "--cameras", 1)
         _whole(self.alternatives, "--alternatives", 0, MAX_ALTERNATIVES)
+        _choice(self.objective, "--objective", objectives(), optional=True)
+        if self.min_cameras is not None:
+            _whole(self.min_cameras, "--min-cameras", 1)
+        _whole(self.stride, "--stride", 1)
+        _set(self, "margin", _real(self.margin, "--margin", "a weight >= 0", lambda x: x >= 0))
+        _set(self, "expected", _real(self.expected, "--expected", "a weight >= 0", lambda x: x >= 0))
+        if not isinstance(self.perturb, bool):
+            raise ConfigError(f"--perturb: {self.perturb!r} is not allowed; expected True or False")
         _set(self, "keep", _globs(self.keep, "--keep"))
         _set(self, "time_limit", _real(self.time_limit, "--time-limit", "a time > 0 [s]", lambda x: x > 0))
         if self.solver is not None and not isinstance(self.solver, str):

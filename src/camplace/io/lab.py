@@ -749,7 +749,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     target = None
     if top.get("target") is not None:
         target = _inside_room(r, top["target"], "target", room_raw, "the target")
-    min_deg, measure = _separation(r, top.get("separation", schema.default("separation")))
+    min_deg, measure, objective, min_cameras = _separation(r, top.get("separation", schema.default("separation")))
     weights, normalise = _trials(r, top.get("trials", schema.default("trials")))
     body = _body(r, top.get("body", schema.default("body")))
     obstacles = _obstacles(r, top.get("obstacles", schema.default("obstacles")), room_raw, up)
@@ -770,6 +770,8 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         map_volume=map_volume,
         min_separation_deg=min_deg,
         separation=measure,
+        objective=objective,
+        min_cameras=min_cameras,
         trial_weights=weights,
         normalise=normalise,
         name=name,
@@ -1027,7 +1029,7 @@ def _separation(r: _Reader, value) -> tuple[float, str]:
     min_deg = r.number(m.get("min_deg", schema.default("separation.min_deg")), "separation.min_deg", expected)
     if not 0 <= min_deg < 180:
         raise r.error("separation.min_deg", f"{_show(m['min_deg'])} is outside [0, 180)", expected)
-    return min_deg, r.value(m, "separation.measure")[0]
+    return min_deg, r.value(m, "separation.measure")[0], r.value(m, "separation.objective")[0], r.value(m, "separation.min_cameras")[0]
 
 
 def _trials(r: _Reader, value) -> tuple[tuple[tuple[str, float], ...], bool]:

@@ -221,3 +221,147 @@ def solve_binary(
         raise CamplaceError(f"the MILP solver {solver} returned status {status!r} without a solution")
     objective = float(cost[chosen].sum())
     return MilpResult(chosen, kind, objective, gap, elapsed, n_rows, n_vars)
+
+
+@dataclass(frozen=True)
+class CoverResult:
+    """Outcome of one coverage solve (:func:`solve_cover`).
+
+    ``chosen``: sorted item indices with x = 1 (None without a solution); ``status``:
+    'optimal', 'time_limit' or 'infeasible'; ``objective``: the model's objective at
+    ``chosen`` (NaN without one); ``bound``: the solver's lower bound on the model's
+    optimum (its dual bound; equal to ``objective`` when proven optimal, -inf when the
+    solver reports none); ``time_s``; ``n_rows``, ``n_vars``, ``n_nonzeros``: model size.
+    """
+
+    chosen: np.ndarray | None
+    status: str
+    objective: float
+    bound: float
+    time_s: float
+    n_rows: int
+    n_vars: int
+    n_nonzeros: int
+
+
+def solve_cover(
+    rows_seen: sparse.spmatrix,
+    rows_lost: sparse.spmatrix,
+    need: np.ndarray,
+    weight: np.ndarray,
+    k: int,
+    *,
+    linear: np.ndarray | None = None,
+    groups: sparse.spmatrix | None = None,
+    windows: sparse.spmatrix | None = None,
+    cliques: sparse.spmatrix | None = None,
+    solver: str = DEFAULT_SOLVER,
+    time_limit: float | None = None,
+) -> CoverResult:
+    """Choose exactly ``k`` of ``n`` items minimising the weight of the rows left short.
+
+        minimise    weight @ u + linear @ x
+        subject to  sum(x) == k
+                    S_r @ x + need_r u_r >= need_r      (rows given by who sees them)
+                    L_r @ x - need_r u_r <= k - need_r  (rows given by who loses them)
+                    z == G @ x, W @ z <= 1;  C @ x <= 1  (separation)
+                    x, u binary
+
+    Row r fails (``u_r`` = 1) when fewer than ``need_r`` chosen items see it; given k
+    chosen, "at least need seeing" is "at most k - need losing", so each row is written
+    with whichever of its two sets is smaller (``rows_seen`` holds the rows given by
+    their seeing items, ``rows_lost`` the others; ``need`` and ``weight`` run over the
+    rows of ``rows_seen`` first, then ``rows_lost``).
+    """
+    import cvxpy as cp
+
+    t0 = time.perf_counter()
+    rows_seen = sparse.csr_matrix(rows_seen, dtype=float)
+    rows_lost = sparse.csr_matrix(rows_lost, dtype=float)
+    n = rows_seen.shape[1]
+    r1, r2 = rows_seen.shape[0], rows_lost.shape[0]
+    need = np.asarray(need, dtype=float)
+    weight = np.asarray(weight, dtype=float)
+    x = cp.Variable(n, boolean=True)
+    u = cp.Variable(r1 + r2, boolean=True) if r1 + r2 else None
+    constraints = [cp.sum(x) == k]
+    nnz = n
+    objective = 0
+    if r1:
+        constraints.append(rows_seen @ x + cp.multiply(need[:r1], u[:r1]) >= need[:r1])
+        nnz += rows_seen.nnz + r1
+    if r2:
+        constraints.append(rows_lost @ x - cp.multiply(need[r1:], u[r1:]) <= k - need[r1:])
+        nnz += rows_lost.nnz + r2
+    if u is not None:
+        objective = weight @ u
+    if linear is not None:
+        objective = objective + np.asarray(linear, dtype=float) @ x
+    n_rows = 1 + r1 + r2
+    n_vars = n + r1 + r2
+    if windows is not None and windows.shape[0]:
+        if groups is None:
+            constraints.append(sparse.csr_matrix(windows) @ x <= 1)
+        else:
+            z = cp.Variable(groups.shape[0])
+            constraints += [z == sparse.csr_matrix(groups) @ x, sparse.csr_matrix(windows) @ z <= 1]
+            n_rows += groups.shape[0]
+            n_vars += groups.shape[0]
+            nnz += groups.nnz
+        n_rows += windows.shape[0]
+        nnz += windows.nnz
+    if cliques is not None and cliques.shape[0]:
+        constraints.append(sparse.csr_matrix(cliques) @ x <= 1)
+        n_rows += cliques.shape[0]
+        nnz += cliques.nnz
+    if isinstance(objective, int):
+        objective = 0 * cp.sum(x)
+    problem = cp.Problem(cp.Minimize(objective), constraints)
+    options = {}
+    for key, value in _DEFAULT_OPTIONS.get(solver, {}).items():
+        options[key] = dict(value) if isinstance(value, dict) else value
+    if time_limit is not None:
+        for key, value in _TIME_LIMIT_OPTION[solver](max(time_limit, 1e-3)).items():
+            if isinstance(value, dict):
+                options.setdefault(key, {}).update(value)
+            else:
+                options[key] = value
+    if solver == "HIGHS":
+        _silence_highs_banner()
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+            problem.solve(solver=solver, verbose=False, **options)
+    except cp.error.SolverError as exc:
+        if time_limit is not None:
+            return CoverResult(None, "time_limit", np.nan, -np.inf, time.perf_counter() - t0, n_rows, n_vars, nnz)
+        raise CamplaceError(f"the MILP solver {solver} failed: {exc}") from exc
+    elapsed = time.perf_counter() - t0
+    status = problem.status
+    extra = getattr(problem.solver_stats, "extra_stats", None)
+    bound = -np.inf
+    reported = getattr(extra, "mip_dual_bound", None)
+    if reported is not None and np.isfinite(reported):
+        bound = float(reported)
+    infeasible = (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, getattr(cp.settings, "INFEASIBLE_OR_UNBOUNDED", "infeasible_or_unbounded"))
+    if status in infeasible:
+        return CoverResult(None, "infeasible", np.nan, np.inf, elapsed, n_rows, n_vars, nnz)
+    chosen = None
+    if x.value is not None and status in cp.settings.SOLUTION_PRESENT:
+        xv = np.asarray(x.value, dtype=float).ravel()
+        if xv.shape == (n,) and np.all(np.isfinite(xv)):
+            pick = np.flatnonzero(xv > 0.5)
+            if len(pick) == k and np.all(np.abs(xv - np.round(xv)) < 1e-3):
+                chosen = pick
+    if solver == "HIGHS" and extra is not None and getattr(extra, "primal_solution_status", 2) != 2:
+        chosen = None
+    value = float(problem.value) if chosen is not None and problem.value is not None else np.nan
+    if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and chosen is not None:
+        kind = "optimal"
+        if not np.isfinite(bound):
+            bound = value
+    elif chosen is not None or status == cp.USER_LIMIT:
+        kind = "time_limit"
+    else:
+        raise CamplaceError(f"the MILP solver {solver} returned status {status!r} without a solution")
+    return CoverResult(chosen, kind, value, bound, elapsed, n_rows, n_vars, nnz)

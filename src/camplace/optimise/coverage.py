@@ -1,0 +1,1181 @@
+"""The coverage objective: layouts that keep every marker reconstructable.
+
+A marker is reconstructed while at least two cameras see it.  The paper's objective (the
+default, :mod:`.placement`) sums each camera's occlusion on its own, so two cameras blind
+at the same moments cost the same as two that cover for each other.  This objective
+counts what a lab loses: the **marker-frames seen by fewer than N cameras**
+(``min_cameras``, default 2), with the exact visibility test of
+:mod:`camplace.visibility` (merges, hidden markers, body segments, obstacles and, given
+one, the field of view, every candidate aimed at the target), under the same separation
+constraints as the summed-occlusion solve.
+
+The order of preference (lexicographic)
+---------------------------------------
+1. the weighted marker-frames seen by fewer than N cameras (U), plus the generalisation
+   terms when asked for (below);
+2. the second tier: marker-frames seen by exactly N cameras (one more drop-out would
+   break them) plus camera drop-in/out transitions (each camera that starts or stops
+   seeing a marker between consecutive frames), one unit each;
+3. the paper's summed occlusion of the cameras;
+4. the spread: the widest smallest separation.
+
+Tier 1 is what the MILP proves (or bounds); tiers 2-4 are applied by a local search that
+never worsens tier 1 (swap moves compared lexicographically), started from the best
+tier-1 layout: a refinement, not a proof.  (The occlusion tie-break also enters the MILP
+as a cost scaled below the smallest row weight, so among tier-1 ties it already prefers
+the cleaner cameras.)
+
+Generalisation terms (tier 1, all off by default)
+-------------------------------------------------
+``margin``
+    marker-frames seen by fewer than N + 1 cameras also count, times ``margin``.
+``expected``
+    each chosen camera pays ``expected`` times the share of marker-frames it loses:
+    the expected number of cameras per marker-frame enters (linearly).
+``perturb``
+    the solve also runs on copies of each trial moved by small horizontal shifts
+    (:data:`PERTURB_SHIFTS`, metres, along and across the walkway), each copy weighted
+    so that a trial and its copies weigh one trial: the subject never walks the same
+    line twice.
+Pooling several trials is giving several trials.
+
+The binary programme (:func:`camplace.optimise.milp.solve_cover`)
+----------------------------------------------------------------
+One binary per candidate, one per *row*.  A row is a set of marker-frames that the same
+candidates see and that need the same number of further cameras (``need`` = N minus the
+kept cameras that see it): identical rows are merged into one, weighted by how many
+marker-frames it stands for.  Rows that cannot fail (fewer candidates lose them than
+``K - need``) are dropped; rows no layout can cover are counted once as a constant.
+Rows are written with whichever set is smaller, the candidates that see them or those
+that lose them (each row is dense: most candidates see most markers).  With the azimuth
+measure, a candidate whose seen set contains another's in the same wall column (same
+azimuth) dominates it and the other is left out of the MILP (exact for tier 1).
+
+Rows are added lazily: the MILP starts on the rows the local search's layouts leave
+short and the rows most candidates lose; the layout it returns is checked against every
+row; rows it leaves short are added and it is solved again, until the check passes (then
+the layout is optimal over all rows) or the time runs out.  Every model solved is a
+relaxation of the full one (fewer rows), so its lower bound is a lower bound of the full
+problem: the gap is reported in (weighted) uncovered marker-frames, never as a share.
+
+A random-restart local search (best-improvement swaps from ``restarts`` random feasible
+layouts) gives the incumbent and the comparison; the layout returned is the better of
+the MILP's and the local search's.
+
+Frames may be taken with a ``stride`` (every s-th frame, each standing for s): the
+layout's coverage on all frames is then computed exactly afterwards and reported beside
+the strided figures (the bound holds for the strided rows only).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Iterable, Sequence
+
+import numpy as np
+from scipy import sparse
+
+from camplace import schema
+from camplace.errors import ConfigError, InfeasibleError
+from camplace.optimise import separation as sep
+from camplace.optimise.candidates import Candidates
+
+#: Default number of cameras that must see a marker for it to count as reconstructed.
+MIN_CAMERAS = 2
+
+#: Default number of random restarts of the local search.
+RESTARTS = 20
+
+#: Horizontal shifts [m] (along the first horizontal axis, along the second) of the
+#: perturbed copies of each trial.
+PERTURB_SHIFTS = ((0.1, 0.0), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1))
+
+#: Candidates per block of the visibility test (bounds memory: block x frames x markers).
+_BLOCK = 128
+
+#: At most this many rows in the first MILP round (then the lazy rows).
+_FIRST_ROWS = 1000
+
+#: At most this many violated rows added per lazy round.
+_ADD_ROWS = 1000
+
+#: Above this many candidates (azimuth measure) the bound comes from azimuth bins.
+_FINE_MILP_CANDIDATES = 1200
+
+#: Width of the azimuth bins of the coarse bound [degrees].
+_BIN_DEG = 2.0
+
+#: Relative tolerance of the lexicographic comparisons of the local search.
+_TOL = 1e-9
+
+
+# ----------------------------------------------------------------------------- visibility
+
+
+@dataclass(frozen=True, eq=False)
+class SeenSet:
+    """Which candidate sees which marker-frame (the valid samples of the trials).
+
+    ``seen`` (P, C) bool over marker-frames x cameras; ``weight`` (P,) what each
+    marker-frame stands for (trial weight x stride); ``transitions`` (C,) weighted
+    drop-in/out transitions of each camera over the frames used; ``lost_share`` (C,)
+    share of the weighted marker-frames each camera loses; ``trial`` (P,) index of the
+    trial each marker-frame comes from.
+    """
+
+    seen: np.ndarray
+    weight: np.ndarray
+    transitions: np.ndarray
+    lost_share: np.ndarray
+    trial: np.ndarray
+
+
+def _stride_segments(seg, stride: int):
+    if seg is None or stride == 1:
+        return seg
+    return replace(seg, start=seg.start[::stride], end=seg.end[::stride])
+
+
+def seen_set(
+    positions: np.ndarray,
+    trials: Sequence,
+    lab,
+    *,
+    target: np.ndarray,
+    fov_deg: float | None = None,
+    segments: Sequence | None = None,
+    weights: Sequence[float] | None = None,
+    stride: int = 1,
+) -> SeenSet:
+    """Visibility of every valid marker-frame of ``trials`` from cameras at ``positions``
+    (C, 3) [m] aimed at ``target`` [m], with the lab's obstacles and the trials' body
+    segments (``segments``: one :class:`~camplace.model.Segments` or None per trial;
+    default from ``lab.body``), every ``stride``-th frame."""
+    from camplace.visibility import predict_states
+    from camplace.visibility.states import MISSING
+
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    n = len(positions)
+    if segments is None:
+        from camplace.body import segments_for
+
+        segments = [segments_for(t, lab.body) for t in trials]
+    w = np.ones(len(trials)) if weights is None else np.asarray(weights, dtype=float)
+    aims = np.asarray(target, dtype=float)[None, :] - positions if fov_deg is not None else None
+    seen_parts, weight_parts, trial_parts = [], [], []
+    trans = np.zeros(n)
+    lost = np.zeros(n)
+    for ti, (trial, seg, wt) in enumerate(zip(trials, segments, w)):
+        pos = trial.positions[::stride]
+        seg = _stride_segments(seg, stride)
+        valid = np.all(np.isfinite(pos), axis=-1)  # (F, M)
+        flat = valid.ravel()
+        part = np.zeros((int(flat.sum()), n), dtype=bool)
+        cont = valid[1:] & valid[:-1]
+        for s in range(0, n, _BLOCK):
+            e = min(n, s + _BLOCK)
+            st = predict_states(
+                positions[s:e], pos, trial.radius, aims=None if aims is None else aims[s:e], fov_deg=fov_deg,
+                segments=seg, obstacles=lab.obstacles,
+            )
+            ok = st == 0
+            part[:, s:e] = ok.reshape(e - s, -1)[:, flat].T
+            trans[s:e] += wt * stride * ((ok[:, 1:] != ok[:, :-1]) & cont[None]).sum(axis=(1, 2))
+            lost[s:e] += wt * stride * ((st & ~np.uint8(MISSING)) != 0).sum(axis=(1, 2))
+        seen_parts.append(part)
+        weight_parts.append(np.full(len(part), float(wt) * stride))
+        trial_parts.append(np.full(len(part), ti, dtype=np.int64))
+    seen = np.concatenate(seen_parts) if seen_parts else np.zeros((0, n), dtype=bool)
+    weight = np.concatenate(weight_parts) if weight_parts else np.zeros(0)
+    total = float(weight.sum())
+    return SeenSet(
+        seen=seen, weight=weight, transitions=trans, lost_share=lost / total if total > 0 else lost,
+        trial=np.concatenate(trial_parts) if trial_parts else np.zeros(0, dtype=np.int64),
+    )
+
+
+def perturbed(trials: Sequence, segments: Sequence, up: str, shifts=PERTURB_SHIFTS) -> tuple[list, list, list]:
+    """Each trial with copies moved horizontally by ``shifts`` [m]; returns (trials,
+    segments, weight factors: each trial and its copies sum to 1)."""
+    from camplace.model import AXES, horizontal_axes
+
+    h = [AXES.index(a) if isinstance(a, str) else int(a) for a in horizontal_axes(up)]
+    out_t, out_s, out_w = [], [], []
+    f = 1.0 / (1 + len(shifts))
+    for trial, seg in zip(trials, segments):
+        out_t.append(trial)
+        out_s.append(seg)
+        out_w.append(f)
+        for a, b in shifts:
+            d = np.zeros(3)
+            d[h[0]], d[h[1]] = a, b
+            out_t.append(replace(trial, positions=trial.positions + d, name=f"{trial.name} shifted {a:+g},{b:+g} m"))
+            out_s.append(None if seg is None else replace(seg, start=seg.start + d, end=seg.end + d))
+            out_w.append(f)
+    return out_t, out_s, out_w
+
+
+# ----------------------------------------------------------------------------- rows
+
+
+@dataclass(frozen=True, eq=False)
+class Rows:
+    """The merged rows of a coverage problem over C candidates.
+
+    ``seen`` (R, C) bool; ``need`` (R,) cameras still needed (>= 1); ``weight`` (R,)
+    what failing the row costs (tier 1); ``tier2`` (R,) what the row counts in the
+    second tier when exactly ``need`` cameras see it; ``can_fail`` (R,) some layout
+    leaves it short (the others are kept for the second tier only); ``constant``: the
+    weight of rows no layout covers (left out of the rows); ``n_marker_frames``:
+    marker-frames behind them.
+    """
+
+    seen: np.ndarray
+    need: np.ndarray
+    weight: np.ndarray
+    tier2: np.ndarray
+    can_fail: np.ndarray
+    constant: float
+    n_marker_frames: int
+
+
+def merge_rows(
+    seen: np.ndarray,
+    weight: np.ndarray,
+    kept_count: np.ndarray,
+    k_free: int,
+    min_cameras: int,
+    margin: float = 0.0,
+    allowed: np.ndarray | None = None,
+) -> Rows:
+    """Rows of the problem from the marker-frames' seen sets (P, C), weights (P,), and
+    the kept cameras seeing each (P,): one row per level (N, and N + 1 with ``margin``),
+    identical rows merged, rows that cannot fail dropped, rows that cannot be covered
+    counted once in ``constant``.  ``allowed``: the candidates that may be chosen."""
+    seen = np.asarray(seen, dtype=bool)
+    P, C = seen.shape
+    allowed_mask = np.ones(C, dtype=bool) if allowed is None else np.isin(np.arange(C), allowed)
+    kept_count = np.asarray(kept_count, dtype=np.int64).reshape(P)
+    weight = np.asarray(weight, dtype=float).reshape(P)
+    levels = [(min_cameras, 1.0, 1.0)]
+    if margin > 0:
+        levels.append((min_cameras + 1, float(margin), 0.0))
+    packed = np.packbits(seen, axis=1)
+    n_see = (seen & allowed_mask).sum(axis=1)
+    n_lose = int(allowed_mask.sum()) - n_see
+    keys, need_all, w_all, t2_all = [], [], [], []
+    constant = 0.0
+    for threshold, factor, t2 in levels:
+        need = threshold - kept_count
+        live = need >= 1
+        never = live & (n_see < need)  # no layout gives it enough cameras
+        constant += float((weight[never] * factor).sum())
+        # fails only with at least k_free - need + 1 chosen cameras losing it; with
+        # k_free - need losing it, it can still be at exactly N (the second tier)
+        keep = live & ~never & (n_lose >= k_free - need + (1 if t2 == 0 else 0))
+        idx = np.flatnonzero(keep)
+        keys.append(np.concatenate([packed[idx], need[idx, None].astype(np.uint8)], axis=1))
+        need_all.append(need[idx])
+        w_all.append(weight[idx] * factor)
+        t2_all.append(weight[idx] * t2)
+    key = np.concatenate(keys) if keys else np.zeros((0, packed.shape[1] + 1), np.uint8)
+    # the tier-2 weight rides on the level-N rows; a level-N+1 row with the same set and
+    # need as a level-N row is the same row (same failure), so their weights add
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    wsum = np.bincount(inverse, weights=np.concatenate(w_all), minlength=len(uniq))
+    t2sum = np.bincount(inverse, weights=np.concatenate(t2_all), minlength=len(uniq))
+    need_u = uniq[:, -1].astype(np.int64)
+    seen_u = np.unpackbits(uniq[:, :-1], axis=1, count=C).astype(bool)
+    n_lose_u = (~seen_u[:, allowed_mask]).sum(axis=1)
+    can_fail = n_lose_u >= k_free - need_u + 1
+    return Rows(seen_u, need_u, wsum, t2sum, can_fail, constant, int(P))
+
+
+# ----------------------------------------------------------------------------- scoring
+
+
+def row_counts(rows: Rows, chosen: np.ndarray) -> np.ndarray:
+    """(R,) chosen cameras seeing each row."""
+    chosen = np.asarray(chosen, dtype=np.int64)
+    if not len(chosen):
+        return np.zeros(len(rows.need), dtype=np.int64)
+    return rows.seen[:, chosen].sum(axis=1)
+
+
+def tier1(rows: Rows, chosen, linear: np.ndarray | None = None) -> float:
+    """Weighted rows left short (plus the constant and the linear terms)."""
+    c = row_counts(rows, chosen)
+    value = rows.constant + float(rows.weight[c < rows.need].sum())
+    if linear is not None and len(chosen):
+        value += float(np.asarray(linear)[np.asarray(chosen, dtype=np.int64)].sum())
+    return value
+
+
+# ----------------------------------------------------------------------------- separation
+
+
+class _Geometry:
+    """Separation tests between candidates and kept cameras."""
+
+    def __init__(self, cands: Candidates, fixed, measure: str, min_sep: float):
+        self.c = cands
+        self.fixed = fixed
+        self.measure = measure
+        self.min_sep = float(min_sep)
+
+    def between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        c = self.c
+        return sep.between(c.azimuth[a], c.sight[a], c.azimuth[b], c.sight[b], self.measure)
+
+    def to_fixed(self, a: np.ndarray) -> np.ndarray:
+        c, f = self.c, self.fixed
+        return sep.between(c.azimuth[a], c.sight[a], f.azimuth, f.sight, self.measure)
+
+    def allowed(self) -> np.ndarray:
+        idx = np.arange(self.c.n)
+        if not len(self.fixed) or self.min_sep <= sep.ANGLE_TOL:
+            return idx
+        return idx[~np.any(sep.conflicts(self.to_fixed(idx), self.min_sep), axis=1)]
+
+    def smallest(self, chosen) -> float:
+        chosen = np.asarray(chosen, dtype=np.int64)
+        vals = []
+        if len(chosen) >= 2:
+            d = self.between(chosen, chosen)
+            vals.append(d[np.triu_indices(len(chosen), 1)])
+        if len(chosen) and len(self.fixed):
+            vals.append(self.to_fixed(chosen).ravel())
+        vals = [v for v in vals if len(v)]
+        return float(np.concatenate(vals).min()) if vals else float("nan")
+
+    def feasible(self, chosen) -> bool:
+        s = self.smallest(chosen)
+        return not np.isfinite(s) or s >= self.min_sep - sep.ANGLE_TOL
+
+
+# ----------------------------------------------------------------------------- local search
+
+
+@dataclass
+class _Keys:
+    """The lexicographic keys of the local search, as row gains and linear terms."""
+
+    rows: Rows
+    lin1: np.ndarray  # tier-1 linear (expected cameras)
+    lin2: np.ndarray  # tier-2 linear (transitions)
+    lin3: np.ndarray  # occlusion
+
+
+def _score(keys: _Keys, chosen: np.ndarray, geo: _Geometry) -> np.ndarray:
+    r = keys.rows
+    c = row_counts(r, chosen)
+    k1 = r.constant + r.weight[c < r.need].sum() + keys.lin1[chosen].sum()
+    k2 = r.tier2[c == r.need].sum() + keys.lin2[chosen].sum()
+    k3 = keys.lin3[chosen].sum()
+    s = geo.smallest(chosen)
+    return np.array([k1, k2, k3, -(s if np.isfinite(s) else 0.0)])
+
+
+def _better(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> bool:
+    """Lexicographically a < b, each key with a tolerance relative to its scale."""
+    for x, y, s in zip(a, b, scale):
+        tol = _TOL * s
+        if x < y - tol:
+            return True
+        if x > y + tol:
+            return False
+    return False
+
+
+def _swap_scores(keys: _Keys, chosen: np.ndarray, pos: int, pool: np.ndarray, geo: _Geometry, tiers: int):
+    """(len(pool), 4) keys of the layouts ``chosen`` with ``chosen[pos]`` replaced by each
+    candidate of ``pool``."""
+    r = keys.rows
+    others = np.delete(chosen, pos)
+    c = row_counts(r, others)
+    out = np.zeros((len(pool), 4))
+    short = c < r.need
+    edge = c == r.need - 1  # one more camera covers it
+    base1 = r.constant + r.weight[short].sum() + keys.lin1[others].sum()
+    g = np.flatnonzero(edge)
+    gain1 = r.seen[np.ix_(g, pool)].T.astype(np.float64) @ r.weight[g] if len(g) else np.zeros(len(pool))
+    out[:, 0] = base1 - gain1 + keys.lin1[pool]
+    if tiers >= 2:
+        at = c == r.need
+        base2 = r.tier2[at].sum() + keys.lin2[others].sum()
+        h = np.flatnonzero(at & (r.tier2 > 0))
+        loss2 = r.seen[np.ix_(h, pool)].T.astype(np.float64) @ r.tier2[h] if len(h) else 0.0
+        g2 = np.flatnonzero(edge & (r.tier2 > 0))
+        gain2 = r.seen[np.ix_(g2, pool)].T.astype(np.float64) @ r.tier2[g2] if len(g2) else 0.0
+        out[:, 1] = base2 - loss2 + gain2 + keys.lin2[pool]
+        out[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
+        inner = geo.smallest(others)
+        d = []
+        if len(others):
+            d.append(geo.between(pool, others).min(axis=1))
+        if len(geo.fixed):
+            d.append(geo.to_fixed(pool).min(axis=1))
+        near = np.min(np.stack(d), axis=0) if d else np.full(len(pool), np.inf)
+        smallest = np.minimum(near, inner if np.isfinite(inner) else np.inf)
+        out[:, 3] = -np.where(np.isfinite(smallest), smallest, 0.0)
+    return out
+
+
+def _compatible(geo: _Geometry, pool: np.ndarray, others: np.ndarray) -> np.ndarray:
+    if not len(others) or geo.min_sep <= sep.ANGLE_TOL:
+        return pool
+    d = geo.between(pool, others)
+    return pool[~np.any(sep.conflicts(d, geo.min_sep), axis=1)]
+
+
+def _random_start(geo: _Geometry, allowed: np.ndarray, k: int, rng, tries: int = 50) -> np.ndarray | None:
+    c = geo.c
+    for attempt in range(tries):
+        chosen = []
+        if geo.measure == "azimuth" and not len(geo.fixed) and attempt % 2 == 0:
+            # cameras near evenly spaced azimuths from a random start (greedy random
+            # orders rarely fit K cameras near the most that fit)
+            step = 360.0 / k
+            slack = max(0.0, (step - geo.min_sep) / 2.0)
+            start = rng.uniform(0, 360)
+            for j in range(k):
+                centre = (start + j * step) % 360.0
+                near = allowed[sep.circular_difference(c.azimuth[allowed], centre) <= slack + 1e-9]
+                near = _compatible(geo, near, np.array(chosen, dtype=np.int64))
+                if not len(near):
+                    break
+                chosen.append(int(rng.choice(near)))
+        else:
+            for i in rng.permutation(allowed):
+                if len(chosen) == k:
+                    break
+                if len(_compatible(geo, np.array([i]), np.array(chosen, dtype=np.int64))):
+                    chosen.append(int(i))
+        if len(chosen) == k:
+            return np.array(chosen, dtype=np.int64)
+    return None
+
+
+def local_search(
+    keys: _Keys,
+    geo: _Geometry,
+    allowed: np.ndarray,
+    start: np.ndarray,
+    *,
+    tiers: int = 1,
+    deadline: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Best-improvement swaps from ``start`` until none improves the lexicographic keys
+    (the first key only, with ``tiers=1``: tier 1, then the occlusion)."""
+    chosen = np.array(start, dtype=np.int64)
+    score = _score(keys, chosen, geo)
+    use = [0, 1, 2, 3] if tiers >= 2 else [0, 2]
+    scale = np.maximum(1.0, np.abs(score))
+    improved = True
+    while improved:
+        improved = False
+        for pos in range(len(chosen)):
+            if deadline is not None and time.perf_counter() > deadline:
+                return chosen, score
+            others = np.delete(chosen, pos)
+            pool = _compatible(geo, allowed, others)
+            pool = pool[~np.isin(pool, others)]
+            if not len(pool):
+                continue
+            s = _swap_scores(keys, chosen, pos, pool, geo, 2 if tiers >= 2 else 1)
+            if tiers < 2:
+                s[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
+            order = np.lexsort(tuple(s[:, u] for u in reversed(use)))
+            best = order[0]
+            cand = s[best]
+            if _better(cand[use], score[use], scale[use]) and pool[best] != chosen[pos]:
+                chosen = chosen.copy()
+                chosen[pos] = pool[best]
+                score = _score(keys, chosen, geo)
+                improved = True
+    return chosen, score
+
+
+# ----------------------------------------------------------------------------- placement
+
+
+@dataclass(frozen=True)
+class CoveragePlacement:
+    """The outcome of :func:`place_coverage`.
+
+    ``chosen``: sorted candidate indices of the placed cameras; ``uncovered``: tier 1 of
+    the layout (weighted marker-frames below N, with the generalisation terms);
+    ``bound``: lower bound on tier 1 over all layouts (NaN without a MILP); ``gap``:
+    ``uncovered - bound`` in the same units; ``status``: 'optimal' (proven over every
+    row), 'time_limit' or 'local search' (no MILP run); ``source``: which method found
+    the layout ('milp' or 'local search'); ``local_best``: tier 1 of the best of the
+    random-restart local searches, ``local_times_s`` their times; ``tier2``; ``occlusion``;
+    ``min_separation_found``; ``rounds`` lazy MILP rounds; ``n_rows`` merged rows
+    (``n_rows_used`` in the last MILP), ``n_marker_frames``; ``n_model_candidates``
+    after dominance; ``time_s`` (``milp_time_s``, ``local_time_s``).
+    """
+
+    chosen: tuple[int, ...]
+    uncovered: float
+    bound: float
+    gap: float
+    status: str
+    source: str
+    local_best: float
+    local_times_s: tuple[float, ...]
+    tier2: float
+    occlusion: float
+    min_separation_found: float
+    rounds: int
+    n_rows: int
+    n_rows_used: int
+    n_marker_frames: int
+    n_model_candidates: int
+    time_s: float
+    milp_time_s: float
+    local_time_s: float
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+def _dominated(rows: Rows, cands: Candidates, allowed: np.ndarray, lin1: np.ndarray, cost: np.ndarray, measure: str) -> np.ndarray:
+    """Candidates of ``allowed`` kept for the MILP: with the azimuth measure, a candidate
+    whose seen rows are a subset of another's at the same azimuth (and no cheaper in the
+    tier-1 linear term) is left out; an exact copy keeps the cheaper (occlusion), then
+    the first."""
+    if measure != "azimuth" or not len(allowed):
+        return allowed
+    keep = np.ones(len(allowed), dtype=bool)
+    az = cands.azimuth[allowed]
+    groups = np.unique(az, return_inverse=True)[1]
+    seen = rows.seen
+    for g in np.unique(groups):
+        members = np.flatnonzero(groups == g)
+        if len(members) < 2:
+            continue
+        cols = seen[:, allowed[members]]
+        for a_i, a in enumerate(members):
+            if not keep[a]:
+                continue
+            for b_i, b in enumerate(members):
+                if a == b or not keep[b]:
+                    continue
+                # b dominated by a: a sees every row b sees
+                if lin1[allowed[a]] <= lin1[allowed[b]] and not np.any(cols[:, b_i] & ~cols[:, a_i]):
+                    same = not np.any(cols[:, a_i] & ~cols[:, b_i])
+                    if same and (cost[allowed[b]], b) < (cost[allowed[a]], a):
+                        continue  # b is the copy to keep
+                    keep[b] = False
+    return allowed[keep]
+
+
+def _model_rows(rows: Rows, active: np.ndarray, model: np.ndarray):
+    """Sparse seen / lost forms of the active rows over the model candidates."""
+    sub = rows.seen[np.ix_(active, model)]
+    n_see = sub.sum(axis=1)
+    by_seen = n_see <= sub.shape[1] - n_see
+    a1, a2 = active[by_seen], active[~by_seen]
+    s1 = sparse.csr_matrix(sub[by_seen].astype(np.float64))
+    s2 = sparse.csr_matrix((~sub[~by_seen]).astype(np.float64))
+    need = np.concatenate([rows.need[a1], rows.need[a2]])
+    weight = np.concatenate([rows.weight[a1], rows.weight[a2]])
+    return s1, s2, need, weight
+
+
+def _separation_model(geo: _Geometry, model: np.ndarray, extra_caps: list):
+    """(groups, windows, cliques) of the separation constraints over the model candidates."""
+    c = geo.c
+    if geo.min_sep <= sep.ANGLE_TOL:
+        return None, None, None
+    if geo.measure == "azimuth":
+        gaz, inverse = np.unique(c.azimuth[model], return_inverse=True)
+        windows = sep.azimuth_windows(gaz, geo.min_sep)
+        groups = sparse.csr_matrix((np.ones(len(model)), (inverse, np.arange(len(model)))), shape=(len(gaz), len(model)))
+        size = np.bincount(inverse, minlength=len(gaz))
+        windows = windows[windows @ size >= 2]
+        return groups, windows, None
+    sight = c.sight[model]
+    step = np.radians(geo.min_sep) / 2.0
+    n_centres = int(min(20000, max(12, np.ceil(4 * np.pi / step**2))))
+    centres = sep.fibonacci_sphere(n_centres)
+    if extra_caps:
+        centres = np.vstack([centres, np.array(extra_caps)])
+    return None, None, sep.cap_cliques(sight, centres, geo.min_sep)
+
+
+def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: _Geometry, lin1: np.ndarray,
+               bin_deg: float, solver: str, time_limit: float | None):
+    """A lower bound on tier 1 from a coarser programme (azimuth measure only).
+
+    The candidates are grouped by azimuth into bins ``bin_deg`` wide (every height of a
+    wall column falls in one bin).  A bin "sees" a row when any of its candidates does,
+    costs the least linear term of its candidates, and holds at most one camera; two
+    bins conflict when their centres are closer than ``min_sep - bin_deg``.  Any layout
+    maps to one bin per camera, allowed by these windows (two cameras ``min_sep`` apart
+    have centres at least ``min_sep - bin_deg`` apart) and seeing each row at least as
+    often, so this programme's optimum (and its solver's bound) is a lower bound of the
+    full one.  Returns (bound, the bins' candidates of the best bin layout or None).
+    """
+    from camplace.optimise.milp import solve_cover
+
+    width = geo.min_sep - bin_deg
+    if geo.measure != "azimuth" or width <= sep.ANGLE_TOL or not len(allowed):
+        return -np.inf, None
+    b = np.floor(cands.azimuth[allowed] / bin_deg).astype(np.int64)
+    bins, inverse = np.unique(b, return_inverse=True)
+    n_bins = len(bins)
+    member = sparse.csr_matrix((np.ones(len(allowed)), (np.arange(len(allowed)), inverse)), shape=(len(allowed), n_bins))
+    live = np.flatnonzero(rows.can_fail)
+    seen_bins = (sparse.csr_matrix(rows.seen[np.ix_(live, allowed)].astype(np.float32)) @ member).toarray() > 0
+    lin_bins = np.full(n_bins, np.inf)
+    np.minimum.at(lin_bins, inverse, lin1[allowed])
+    key = np.concatenate([np.packbits(seen_bins, axis=1), rows.need[live, None].astype(np.uint8)], axis=1)
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    w = np.bincount(inv, weights=rows.weight[live], minlength=len(uniq))
+    need = uniq[:, -1].astype(np.int64)
+    sb = np.unpackbits(uniq[:, :-1], axis=1, count=n_bins).astype(bool)
+    n_see = sb.sum(axis=1)
+    can = (n_bins - n_see) >= k - need + 1
+    never = n_see < need
+    constant = rows.constant + float(w[never].sum())
+    keep = can & ~never
+    sb, need, w = sb[keep], need[keep], w[keep]
+    by_seen = sb.sum(axis=1) <= n_bins - sb.sum(axis=1)
+    s1 = sparse.csr_matrix(sb[by_seen].astype(float))
+    s2 = sparse.csr_matrix((~sb[~by_seen]).astype(float))
+    need = np.concatenate([need[by_seen], need[~by_seen]])
+    w = np.concatenate([w[by_seen], w[~by_seen]])
+    centres = (bins + 0.5) * bin_deg
+    windows = sep.azimuth_windows(centres, width)
+    windows = windows[np.diff(windows.indptr) >= 2]
+    res = solve_cover(s1, s2, need, w, k, linear=lin_bins, windows=windows, solver=solver, time_limit=time_limit)
+    bound = res.bound + constant if np.isfinite(res.bound) else -np.inf
+    picked = None
+    if res.chosen is not None:
+        picked = [allowed[inverse == j] for j in res.chosen]
+    return bound, picked
+
+
+def place_coverage(
+    cands: Candidates,
+    rows: Rows,
+    cameras: int,
+    *,
+    fixed=None,
+    measure: str = schema.default("separation.measure"),
+    min_separation_deg: float = schema.default("separation.min_deg"),
+    linear: np.ndarray | None = None,
+    transitions: np.ndarray | None = None,
+    solver: str | None = None,
+    time_limit: float | None = None,
+    restarts: int = RESTARTS,
+    seed: int = 0,
+    milp: bool = True,
+    tiers: int = 2,
+) -> CoveragePlacement:
+    """Choose ``cameras - len(fixed)`` candidates minimising the rows left short.
+
+    Parameters
+    ----------
+    cands : Candidates
+        Positions, azimuths, sights and occlusion costs (the third key).
+    rows : Rows
+        The merged coverage rows over the candidates (:func:`merge_rows`).
+    cameras : int
+        Total number of cameras, kept ones included.
+    fixed : Fixed, optional
+        Kept cameras (their coverage is already in ``rows.need``).
+    measure, min_separation_deg
+        The separation constraint, as for :func:`camplace.optimise.place`.
+    linear : (C,) array, optional
+        Tier-1 cost per candidate (the expected-cameras term).
+    transitions : (C,) array, optional
+        Tier-2 cost per candidate (its drop-in/out transitions).
+    solver, time_limit
+        The MILP solver (HiGHS) and the wall-time budget [s] of the whole placement.
+    restarts, seed
+        Random restarts of the local search and its seed.
+    milp : bool
+        Run the MILP (False: local search only).
+    tiers : int
+        2 (default): refine tiers 2-4 after tier 1; 1: tier 1 and occlusion only.
+    """
+    from camplace.optimise.milp import resolve_solver, solve_cover
+    from camplace.optimise.placement import Fixed, _check_fit, _check_fixed, _Context, _measure_words, check_request
+
+    t0 = time.perf_counter()
+    fixed = Fixed() if fixed is None else fixed
+    k_total, min_sep, measure = check_request(cameras, min_separation_deg, measure)
+    solver_name = resolve_solver(solver, time_limit) if milp else None
+    if int(restarts) != restarts or restarts < 1:
+        raise ConfigError(f"restarts must be a whole number of at least 1, got {restarts!r}")
+    deadline = None if time_limit is None else t0 + float(time_limit)
+    ctx = _Context(cands, fixed, measure, min_sep, solver_name or "HIGHS", time_limit)
+    _check_fixed(ctx, k_total)
+    k = k_total - len(fixed)
+    geo = _Geometry(cands, fixed, measure, min_sep)
+    n = cands.n
+    lin1 = np.zeros(n) if linear is None else np.asarray(linear, dtype=float).reshape(n)
+    lin2 = np.zeros(n) if transitions is None else np.asarray(transitions, dtype=float).reshape(n)
+    keys = _Keys(rows, lin1, lin2, np.asarray(cands.cost, dtype=float))
+    if k == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return CoveragePlacement((), tier1(rows, empty), tier1(rows, empty), 0.0, "optimal", "none", np.nan, (), 0.0, 0.0,
+                                 geo.smallest(empty), 0, len(rows.need), 0, rows.n_marker_frames, 0, 0.0, 0.0, 0.0)
+    allowed = geo.allowed()
+    _check_fit(ctx, k_total, k, allowed, _measure_words(measure))
+    rng = np.random.default_rng(seed)
+
+    # the random-restart local search: incumbent and comparison
+    tl0 = time.perf_counter()
+    results, times, short_rows = [], [], np.zeros(len(rows.need), dtype=bool)
+    ls_deadline = None if deadline is None else t0 + 0.5 * float(time_limit)
+    for _ in range(int(restarts)):
+        ts = time.perf_counter()
+        start = _random_start(geo, allowed, k, rng)
+        if start is None:
+            continue
+        got, score = local_search(keys, geo, allowed, start, tiers=1, deadline=ls_deadline)
+        results.append((score[0], score[2], tuple(sorted(got.tolist()))))
+        short_rows |= row_counts(rows, got) < rows.need
+        times.append(time.perf_counter() - ts)
+        if ls_deadline is not None and time.perf_counter() > ls_deadline:
+            break
+    local_time = time.perf_counter() - tl0
+    notes = []
+    if not results:
+        raise InfeasibleError(
+            f"{k_total} cameras at {min_sep:g}° minimum {_measure_words(measure)} separation: "
+            f"no random start fitted them; ask for fewer cameras or a smaller minimum separation"
+        )
+    results.sort()
+    best = np.array(results[0][2], dtype=np.int64)
+    best_u = tier1(rows, best, lin1)
+    local_best = best_u
+    source = "local search"
+    status = "local search"
+    bound = np.nan
+    rounds = 0
+    n_used = 0
+    milp_time = 0.0
+    model = allowed
+    # every weight and linear term is >= 0: the constant is a lower bound, reached means optimal
+    trivial = rows.constant + (float(np.sort(lin1[allowed])[:k].sum()) if len(allowed) >= k else 0.0)
+    if best_u <= trivial + 1e-9 * max(1.0, trivial):
+        bound, status = trivial, "optimal"
+        milp = False
+    milp_bound = -np.inf
+    tm0 = time.perf_counter()
+    if milp and measure == "azimuth" and len(allowed) > _FINE_MILP_CANDIDATES:
+        # too many candidates for the fine programme to bound in time: bound on azimuth
+        # bins, and start one more local search from the best bin layout
+        share = None if deadline is None else max(1e-3, 0.8 * (deadline - time.perf_counter()))
+        milp_bound, picked = _bin_bound(rows, cands, allowed, k, geo, lin1, _BIN_DEG, solver_name, share)
+        rounds += 1
+        if picked is not None:
+            start = []
+            for members in picked:
+                members = _compatible(geo, members, np.array(start, dtype=np.int64))
+                if len(members):
+                    start.append(int(members[np.argmax(rows.seen[:, members].sum(axis=0))]))
+            if len(start) == k:
+                got, _ = local_search(keys, geo, allowed, np.array(start), tiers=1)
+                u = tier1(rows, got, lin1)
+                if u < best_u - _TOL * max(1.0, best_u):
+                    best, best_u, source = got, u, "bin milp + local search"
+        bound = milp_bound if np.isfinite(milp_bound) else np.nan
+        status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else "time_limit"
+        if status != "optimal":
+            notes.append("not proven optimal: the bound comes from the coarser azimuth-bin programme (see the gap)")
+        milp = False
+        milp_time = time.perf_counter() - tm0
+    if milp:
+        tm0 = time.perf_counter()
+        model = _dominated(rows, cands, allowed, lin1, cands.cost, measure)
+        # the occlusion tie-break, scaled below the smallest row weight
+        wpos = rows.weight[rows.weight > 0]
+        wmin = float(wpos.min()) if len(wpos) else 1.0
+        top = float(np.sort(cands.cost[model])[-k:].sum()) if len(model) else 0.0
+        eps = 1e-3 * wmin / top if top > 0 else 0.0
+        eps_max = eps * top
+        lin_model = lin1[model] + eps * cands.cost[model]
+        hard = (~rows.seen[:, model]).sum(axis=1)
+        order = np.argsort(-hard / max(1, len(model)) * rows.weight, kind="stable")
+        order = order[rows.can_fail[order]]
+        active = short_rows & rows.can_fail
+        room = max(0, _FIRST_ROWS - int(active.sum()))
+        active[order[~active[order]][:room]] = True
+        caps: list = []
+        best_bound = -np.inf
+        proven = False
+        while True:
+            rounds += 1
+            idx = np.flatnonzero(active)
+            s1, s2, need, weight = _model_rows(rows, idx, model)
+            groups, windows, cliques = _separation_model(geo, model, caps)
+            remaining = None if deadline is None else deadline - time.perf_counter()
+            if remaining is not None and remaining <= 0.05:
+                break
+            res = solve_cover(s1, s2, need, weight, k, linear=lin_model, groups=groups, windows=windows, cliques=cliques,
+                              solver=solver_name, time_limit=remaining)
+            n_used = len(idx)
+            if res.status == "infeasible":
+                break
+            if np.isfinite(res.bound):
+                best_bound = max(best_bound, res.bound + rows.constant - eps_max)
+            if res.chosen is None:
+                break
+            got = np.sort(model[res.chosen])
+            if measure == "3d" and not geo.feasible(got):
+                # lazily add the cap centred on each too-close pair
+                d = geo.between(got, got)
+                bi, bj = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
+                for a, b in zip(got[bi], got[bj]):
+                    caps.append(sep.midpoint(cands.sight[a], cands.sight[b]))
+                continue
+            short = row_counts(rows, got) < rows.need
+            new = short & ~active
+            u = tier1(rows, got, lin1)
+            if u < best_u - _TOL * max(1.0, best_u):
+                best, best_u, source = got, u, "milp"
+            if not new.any():
+                proven = res.status == "optimal"
+                if proven:
+                    best_bound = max(best_bound, u - 0.0)
+                break
+            add = np.flatnonzero(new)
+            add = add[np.argsort(-rows.weight[add], kind="stable")][:_ADD_ROWS]
+            active[add] = True
+        milp_time = time.perf_counter() - tm0
+        bound = best_bound if np.isfinite(best_bound) else np.nan
+        if proven:
+            status = "optimal"
+        else:
+            status = "time_limit"
+            notes.append("the MILP stopped at the time limit: the layout may not be optimal (see the gap)")
+        if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u):
+            status = "optimal"
+
+    # tiers 2-4: a local search that never worsens tier 1
+    if tiers >= 2:
+        polished, _ = local_search(keys, geo, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 5.0))
+        if tier1(rows, polished, lin1) <= best_u + _TOL * max(1.0, best_u):
+            best = polished
+            best_u = min(best_u, tier1(rows, polished, lin1))
+    best = np.sort(best)
+    score = _score(keys, best, geo)
+    gap = best_u - bound if np.isfinite(bound) else np.nan
+    if np.isfinite(gap):
+        gap = max(0.0, gap)
+    return CoveragePlacement(
+        chosen=tuple(int(i) for i in best),
+        uncovered=float(best_u),
+        bound=float(bound),
+        gap=float(gap),
+        status=status,
+        source=source,
+        local_best=float(local_best),
+        local_times_s=tuple(times),
+        tier2=float(score[1]),
+        occlusion=float(score[2]),
+        min_separation_found=geo.smallest(best),
+        rounds=rounds,
+        n_rows=int(len(rows.need)),
+        n_rows_used=int(n_used),
+        n_marker_frames=rows.n_marker_frames,
+        n_model_candidates=int(len(model)),
+        time_s=time.perf_counter() - t0,
+        milp_time_s=milp_time,
+        local_time_s=local_time,
+        notes=tuple(notes),
+    )
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def coverage_figures(seen_counts: np.ndarray, valid: np.ndarray, min_cameras: int = MIN_CAMERAS) -> dict:
+    """Marker-frames below ``min_cameras``, exactly at it and below it + 1, from the
+    cameras seeing each (F, M) and the valid samples (F, M)."""
+    n = np.asarray(seen_counts)
+    v = np.asarray(valid, dtype=bool)
+    return {
+        "marker_frames": int(v.sum()),
+        f"below_{min_cameras}": int((v & (n < min_cameras)).sum()),
+        f"exactly_{min_cameras}": int((v & (n == min_cameras)).sum()),
+        f"below_{min_cameras + 1}": int((v & (n < min_cameras + 1)).sum()),
+    }
+
+
+def widest_angles(cameras: np.ndarray, positions: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """(F, M) widest angle [degrees] between two cameras that see each marker-frame (the
+    triangulation angle): the largest angle at the marker between the lines to two of
+    the cameras seeing it; NaN where fewer than two see it.
+
+    ``cameras`` (C, 3) [m], ``positions`` (F, M, 3) [m], ``seen`` (C, F, M) bool.
+    """
+    cams = np.asarray(cameras, dtype=float).reshape(-1, 3)
+    pos = np.asarray(positions, dtype=float)
+    seen = np.asarray(seen, dtype=bool)
+    C = len(cams)
+    F, M = pos.shape[:2]
+    out = np.full((F, M), np.nan)
+    if C < 2:
+        return out
+    with np.errstate(invalid="ignore"):
+        d = cams[:, None, None, :] - pos[None]  # (C, F, M, 3)
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        best = np.full((F, M), -np.inf)
+        for a in range(C):
+            for b in range(a + 1, C):
+                both = seen[a] & seen[b]
+                cross = np.linalg.norm(np.cross(d[a], d[b]), axis=-1)
+                dot = np.sum(d[a] * d[b], axis=-1)
+                ang = np.degrees(np.arctan2(cross, dot))
+                best = np.where(both & (ang > best), ang, best)
+    out[np.isfinite(best)] = best[np.isfinite(best)]
+    return out
+
+
+# ----------------------------------------------------------------------------- layouts
+
+
+def check_coverage_options(min_cameras=MIN_CAMERAS, margin=0.0, expected=0.0, perturb=False, stride=1, restarts=RESTARTS):
+    """Validate the coverage options; ConfigError names the option."""
+    ok = isinstance(min_cameras, (int, np.integer)) and not isinstance(min_cameras, bool) and min_cameras >= 1
+    if not ok:
+        raise ConfigError(f"min_cameras: {min_cameras!r} is not allowed; expected a whole number >= 1")
+    for name, value in (("margin", margin), ("expected", expected)):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{name}: {value!r} is not a number; expected a weight >= 0") from None
+        if isinstance(value, bool) or not (np.isfinite(v) and v >= 0):
+            raise ConfigError(f"{name}: {value!r} is not allowed; expected a weight >= 0")
+    if not isinstance(perturb, (bool, np.bool_)):
+        raise ConfigError(f"perturb: {perturb!r} is not allowed; expected true or false")
+    ok = isinstance(stride, (int, np.integer)) and not isinstance(stride, bool) and stride >= 1
+    if not ok:
+        raise ConfigError(f"stride: {stride!r} is not allowed; expected a whole number of frames >= 1")
+    ok = isinstance(restarts, (int, np.integer)) and not isinstance(restarts, bool) and restarts >= 1
+    if not ok:
+        raise ConfigError(f"restarts: {restarts!r} is not allowed; expected a whole number >= 1")
+
+
+def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None) -> dict:
+    """Exact coverage figures of ``layout`` over every frame of ``trials``: marker-frames
+    below ``min_cameras``, exactly at it and below it + 1, transitions, and the
+    widest-angle distribution (median, share below 30 degrees)."""
+    from camplace.visibility import visibility
+
+    if segments is None:
+        from camplace.body import segments_for
+
+        segments = [segments_for(t, lab.body) for t in trials]
+    target = layout.target if layout.target is not None else lab.aim_point()
+    vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments,
+                     obstacles=lab.obstacles, warn=False)
+    out = coverage_figures(vis.n_seeing(), vis.valid, min_cameras)
+    out["transitions"] = int(vis.transitions().sum())
+    ang = np.concatenate([
+        widest_angles(layout.positions, t.positions, vis.seen[:, vis.segment == i]).ravel() for i, t in enumerate(trials)
+    ])
+    ang = ang[np.isfinite(ang)]
+    out["widest_angle_median_deg"] = float(np.median(ang)) if len(ang) else float("nan")
+    out["widest_angle_below_30_pct"] = float(100.0 * np.mean(ang < 30.0)) if len(ang) else float("nan")
+    return out
+
+
+def solve_coverage(
+    omap,
+    lab,
+    trials: Sequence,
+    cameras: int,
+    *,
+    keep: Iterable = (),
+    min_cameras: int = MIN_CAMERAS,
+    margin: float = 0.0,
+    expected: float = 0.0,
+    perturb: bool = False,
+    stride: int = 1,
+    fov_deg: float | None = None,
+    min_separation_deg: float | None = None,
+    separation: str | None = None,
+    spacing: float | None = None,
+    statistic: str = schema.default("--statistic"),
+    solver: str | None = None,
+    time_limit: float | None = None,
+    restarts: int = RESTARTS,
+    seed: int = 0,
+    weights=None,
+    segments: Sequence | None = None,
+    milp: bool = True,
+):
+    """Recommend ``cameras`` cameras that keep the most marker-frames seen by at least
+    ``min_cameras`` cameras (the coverage objective; see the module docstring).
+
+    Parameters
+    ----------
+    omap : OcclusionMap
+        The map the candidates are laid out on (and their occlusion, the third key).
+    lab : Lab
+        Mounting rules, kept cameras, separation, body and obstacles.
+    trials : sequence of Trial
+        The recordings solved on.
+    cameras : int
+        Total number of cameras, kept ones included.
+    keep : iterable of str or Camera
+        Cameras that stay (as for :func:`camplace.optimise.solve_layout`).
+    min_cameras : int
+        Cameras a marker needs to be reconstructed (N, default 2).
+    margin, expected, perturb
+        Generalisation terms (module docstring): weight of marker-frames below N + 1;
+        weight of each camera's share of lost marker-frames; shifted copies of the trials.
+    stride : int
+        Solve on every ``stride``-th frame (figures on all frames are computed after).
+    fov_deg : float, optional
+        Field of view [degrees], every camera aimed at the target; None = unlimited.
+    min_separation_deg, separation, spacing, statistic, solver, time_limit
+        As for :func:`camplace.optimise.solve_layout`.
+    restarts, seed
+        Random restarts of the local search, and the seed.
+    weights
+        Per-trial weights (default the lab's ``trials.weights``).
+    segments : sequence of Segments or None, optional
+        Body segments per trial (default from ``lab.body``).
+    milp : bool
+        Run the MILP (False: the local search alone).
+
+    Returns
+    -------
+    Layout
+        ``solver`` holds objective 'coverage', status, uncovered (weighted marker-frames
+        below N on the rows solved), bound, gap (both in the same units), the local
+        search's best, ``full`` (exact figures on every frame), ``solved_on`` (trial
+        names), times and sizes.
+    """
+    from camplace.model import Layout
+    from camplace.optimise.candidates import azimuth_deg, build_candidates
+    from camplace.optimise.layout import (
+        _by_azimuth,
+        _candidate_camera,
+        _fresh_names,
+        _kept_cameras,
+        _scored,
+        _sight,
+        _solver_name,
+        separation_table,
+    )
+    from camplace.optimise.placement import Fixed, check_request
+    from camplace.pipeline import trial_weights
+
+    t0 = time.perf_counter()
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("coverage objective: needs the trials (a map file holds no marker positions); give the C3D files")
+    check_coverage_options(min_cameras, margin, expected, perturb, stride, restarts)
+    if fov_deg is not None:
+        from camplace.visibility import _check_fov
+
+        _check_fov(fov_deg)
+    measure = lab.separation if separation is None else separation
+    min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
+    k_total, min_sep, measure = check_request(cameras, min_sep, measure)
+    cands = build_candidates(omap, lab, spacing, statistic=statistic)
+    target = cands.target
+    kept = _kept_cameras(lab, keep)
+    kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True) for cam in kept]
+    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
+    fixed = Fixed(
+        names=tuple(c.name for c in kept_scored),
+        azimuth=azimuth_deg(kpos, target, lab.up) if len(kpos) else np.zeros(0),
+        sight=_sight(kpos, target) if len(kpos) else np.zeros((0, 3)),
+        cost=[c.score for c in kept_scored],
+    )
+    if segments is None:
+        from camplace.body import segments_for
+
+        segments = [segments_for(t, lab.body) for t in trials]
+    segments = list(segments)
+    w = trial_weights(trials, lab, weights)
+    solve_trials, solve_segments, factors = trials, segments, [1.0] * len(trials)
+    if perturb:
+        solve_trials, solve_segments, factors = perturbed(trials, segments, lab.up)
+        w = np.repeat(w, 1 + len(PERTURB_SHIFTS))
+    w = w * np.asarray(factors)
+    tv = time.perf_counter()
+    everything = np.vstack([cands.position, kpos])
+    seen_all = seen_set(everything, solve_trials, lab, target=target, fov_deg=fov_deg, segments=solve_segments,
+                        weights=w, stride=stride)
+    visibility_time = time.perf_counter() - tv
+    n = cands.n
+    seen = seen_all.seen[:, :n]
+    kept_count = seen_all.seen[:, n:].sum(axis=1)
+    k_free = k_total - len(fixed)
+    rows = merge_rows(seen, seen_all.weight, kept_count, k_free, min_cameras, margin)
+    # the expected-cameras term: each camera pays ``expected`` times the weighted
+    # marker-frames it loses, divided by K (so the sum is ``expected`` times the expected
+    # number of cameras losing each marker-frame, times the marker-frames, over K)
+    linear = None
+    if expected:
+        linear = expected * seen_all.lost_share[:n] * float(seen_all.weight.sum()) / max(1, k_free)
+    remaining = None if time_limit is None else max(1e-3, float(time_limit) - (time.perf_counter() - t0))
+    result = place_coverage(
+        cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear,
+        transitions=seen_all.transitions[:n], solver=solver, time_limit=remaining, restarts=restarts, seed=seed, milp=milp,
+    )
+    taken = set(fixed.names) | {c.name for c in lab.cameras}
+    new_names = _fresh_names(len(result.chosen), taken, cands, result.chosen)
+    placed = [_candidate_camera(cands, i, nm) for i, nm in zip(result.chosen, new_names)]
+    everyone = _by_azimuth(kept_scored + placed, target, lab.up)
+    layout = Layout(cameras=tuple(everyone), target=target, name="recommended")
+    full = layout_coverage(layout, trials, lab, fov_deg=fov_deg, min_cameras=min_cameras, segments=segments)
+    info = {
+        "objective_kind": "coverage",
+        "status": result.status,
+        "objective": result.uncovered,
+        "uncovered": result.uncovered,
+        "bound": result.bound,
+        "gap": result.gap,
+        "gap_units": "weighted marker-frames" + (f" (every {stride}th frame, each standing for {stride})" if stride > 1 else ""),
+        "source": result.source,
+        "local_search_best": result.local_best,
+        "local_search_restarts": len(result.local_times_s),
+        "local_search_median_s": float(np.median(result.local_times_s)) if result.local_times_s else float("nan"),
+        "min_cameras": int(min_cameras),
+        "margin": float(margin),
+        "expected": float(expected),
+        "perturb": bool(perturb),
+        "stride": int(stride),
+        "tier2": result.tier2,
+        "occlusion": result.occlusion + float(np.nansum(fixed.cost)) if len(fixed) else result.occlusion,
+        "full": full,
+        "solved_on": [t.name for t in trials],
+        "time_s": result.time_s,
+        "time_visibility_s": visibility_time,
+        "time_milp_s": result.milp_time_s,
+        "time_local_search_s": result.local_time_s,
+        "time_total_s": time.perf_counter() - t0,
+        "solver": _solver_name(solver, time_limit) if milp else "local search",
+        "n_candidates": cands.n,
+        "n_model_candidates": result.n_model_candidates,
+        "n_marker_frames": result.n_marker_frames,
+        "n_rows": result.n_rows,
+        "n_rows_used": result.n_rows_used,
+        "n_constraints": result.n_rows_used,
+        "lazy_rounds": result.rounds,
+        "separation": measure,
+        "min_separation_deg": min_sep,
+        "min_separation_found": result.min_separation_found,
+        "statistic": statistic,
+        "spacing": cands.spacing,
+        "fov_deg": fov_deg,
+        "layers": list(omap.layers),
+        "alternatives": [],
+        "spread": {"stage": "tier 4 of the local search"},
+        "notes": list(result.notes),
+        "cameras": separation_table(everyone, target, lab.up, measure),
+    }
+    return replace(layout, solver=info)
