@@ -183,6 +183,18 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bo
         )
 
 
+def _add_coverage_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--objective", choices=_Choices(options.objectives), metavar="OBJ",
+        help="what the solve optimises: %(choices)s (default: the lab's separation.objective, summed-occlusion)",
+    )
+    p.add_argument("--min-cameras", type=int, metavar="N", help="coverage: cameras a marker needs (default: the lab's, 2)")
+    p.add_argument("--stride", type=int, default=1, metavar="S", help="coverage: solve on every S-th frame (default 1: all)")
+    p.add_argument("--margin", type=float, default=0.0, metavar="W", help="coverage: weight of marker-frames below N+1 cameras (default 0)")
+    p.add_argument("--expected", type=float, default=0.0, metavar="W", help="coverage: weight of the expected cameras losing each marker-frame (default 0)")
+    p.add_argument("--perturb", action="store_true", help="coverage: also solve on the trials shifted by 10 cm each way")
+
+
 def _add_out(p: argparse.ArgumentParser, default: str) -> None:
     if Path(default).suffix:
         p.add_argument("--out", default=default, metavar="FILE.png", help=f"picture to write (default: {default})")
@@ -222,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--alternatives", type=int, default=options.DEFAULT_ALTERNATIVES, metavar="N",
         help=f"also report the N next best distinct layouts, 0 to {options.MAX_ALTERNATIVES} (default {options.DEFAULT_ALTERNATIVES})",
     )
+    _add_coverage_options(p)
     _add_out(p, "results")
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
 
@@ -393,7 +406,9 @@ def cmd_solve(args) -> int:
     from .commands import run_solve
 
     request = options.SolveOptions(
-        cameras=args.cameras, keep=_globs(args.keep), solver=args.solver, time_limit=args.time_limit, alternatives=args.alternatives
+        cameras=args.cameras, keep=_globs(args.keep), solver=args.solver, time_limit=args.time_limit, alternatives=args.alternatives,
+        objective=args.objective, min_cameras=args.min_cameras, stride=args.stride, margin=args.margin, expected=args.expected,
+        perturb=args.perturb,
     )
     select, mapping, score = _selection(args), _mapping(args), _score(args)
     with _progress(args) as bar:
@@ -404,10 +419,23 @@ def cmd_solve(args) -> int:
     _notes(args, r.notes)
     layout, out = r.layout, Path(args.out)
     s = layout.solver
-    say(
-        f"{len(layout.cameras)} cameras: {s['status']}, objective {s['objective']:.6g}, gap {s['gap']:.3g}, "
-        f"{s['n_candidates']:,} candidates, solved in {r.elapsed:.1f} s"
-    )
+    if s.get("objective_kind") == "coverage":
+        full = s["full"]
+        n = s["min_cameras"]
+        say(
+            f"{len(layout.cameras)} cameras, coverage objective: {s['status']}, {s['uncovered']:.6g} marker-frames below {n} cameras "
+            f"(bound {s['bound']:.6g}, gap {s['gap']:.3g}; best of {s['local_search_restarts']} local searches {s['local_search_best']:.6g}), "
+            f"{s['n_candidates']:,} candidates, solved in {r.elapsed:.1f} s"
+        )
+        say(
+            f"  on every frame: {full[f'below_{n}']} of {full['marker_frames']} marker-frames below {n} cameras, "
+            f"{full[f'exactly_{n}']} at exactly {n}, {full['transitions']} transitions"
+        )
+    else:
+        say(
+            f"{len(layout.cameras)} cameras: {s['status']}, objective {s['objective']:.6g}, gap {s['gap']:.3g}, "
+            f"{s['n_candidates']:,} candidates, solved in {r.elapsed:.1f} s"
+        )
     _say_layout(layout, r.lab)
     for i, alt in enumerate(s.get("alternatives", []), 1):
         rel = f"+{100 * alt['relative']:.2f}%" if np.isfinite(alt["relative"]) else f"{alt['cost']:.4g} (the optimum costs 0)"

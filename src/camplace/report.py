@@ -14,7 +14,7 @@ import datetime as _dt
 import functools
 import io
 import math
-from typing import Mapping
+from typing import Mapping, Sequence
 
 from .model import Lab, Layout, OcclusionMap
 
@@ -135,8 +135,14 @@ def solve_report(
     title: str = "camplace: recommended camera layout",
     losses: Mapping | None = None,
     top: int = 5,
+    coverage: Sequence[Mapping] = (),
 ) -> str:
     """HTML text of the ``camplace solve`` report.
+
+    ``coverage``: for a coverage solve, one mapping per layout shown (the recommended,
+    and the lab's current cameras): ``name``, ``figures`` (the exact coverage figures of
+    :func:`camplace.optimise.coverage.layout_coverage`) and ``figure`` (PNG bytes of the
+    cameras seeing each marker, or None).
 
     ``losses``: camera name -> :class:`~camplace.explain.Explanation` (the markers it
     loses, by cause); the report lists each camera's ``top`` markers lost most.
@@ -161,6 +167,7 @@ def solve_report(
         notes=omap.notes,
         trials=omap.trials,
         inputs=inputs,
+        coverage=list(coverage),
     )
 
 

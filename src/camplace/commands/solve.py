@@ -93,15 +93,28 @@ def run_solve(
     from ..optimise import solve_layout
 
     inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
-    view = view_cost(score, mapping, inputs, omap)
+    objective = request.objective or inputs.lab.objective
     t0 = time.perf_counter()
-    layout = solve_layout(
-        omap, inputs.lab, request.cameras, keep=request.keep, min_separation_deg=score.min_separation,
-        separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
-        time_limit=request.time_limit, alternatives=request.alternatives, view=view,
-    )
+    if objective == "coverage":
+        if not inputs.trials and trials:  # with --map the trials are read only when needed
+            from dataclasses import replace as _replace
+
+            from ._inputs import read_trials
+
+            inputs = _replace(inputs, trials=tuple(read_trials(trials, inputs.lab, select)))
+        layout = _solve_coverage(inputs, omap, request, score, mapping)
+    else:
+        view = view_cost(score, mapping, inputs, omap)
+        t0 = time.perf_counter()
+        layout = solve_layout(
+            omap, inputs.lab, request.cameras, keep=request.keep, min_separation_deg=score.min_separation,
+            separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
+            time_limit=request.time_limit, alternatives=request.alternatives, view=view,
+        )
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
+    if objective == "coverage":
+        table = table | coverage_inputs(layout)
     written = ()
     if out is not None:
         written = write_solve_outputs(
@@ -109,6 +122,35 @@ def run_solve(
             trials=inputs.trials, fov=score.fov,
         )
     return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, inputs.notes, written)
+
+
+def _solve_coverage(inputs, omap, request: SolveOptions, score: ScoreOptions, mapping: MapOptions) -> Layout:
+    """The coverage objective (:func:`camplace.optimise.coverage.solve_coverage`)."""
+    from ..errors import ConfigError
+    from ..optimise.coverage import solve_coverage
+
+    if not inputs.trials:
+        raise ConfigError("--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
+    return solve_coverage(
+        omap, inputs.lab, list(inputs.trials), request.cameras, keep=request.keep,
+        min_cameras=request.min_cameras if request.min_cameras is not None else inputs.lab.min_cameras,
+        margin=request.margin, expected=request.expected, perturb=request.perturb, stride=request.stride,
+        fov_deg=score.fov, min_separation_deg=score.min_separation, separation=score.separation, spacing=score.spacing,
+        statistic=score.statistic, solver=request.solver, time_limit=request.time_limit, weights=mapping.weights,
+    )
+
+
+def coverage_inputs(layout: Layout) -> dict:
+    """The coverage solve's lines of the report's inputs table."""
+    s = layout.solver or {}
+    terms = [f"margin {s['margin']:g}" if s.get("margin") else "", f"expected {s['expected']:g}" if s.get("expected") else "",
+             "perturbed poses" if s.get("perturb") else ""]
+    return {
+        "objective": f"coverage: marker-frames seen by fewer than {s.get('min_cameras')} cameras",
+        "solved on": ", ".join(s.get("solved_on", [])),
+        "frame stride": s.get("stride", 1),
+        "generalisation terms": ", ".join(t for t in terms if t) or "none",
+    }
 
 
 def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> dict:
@@ -125,6 +167,32 @@ def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
         cam.name: explain(cam.position, list(trials), lab, segments=segments, target=target, fov_deg=fov)
         for cam in layout.cameras
     }
+
+
+def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> list[dict]:
+    """The coverage report's rows: the recommended layout and, when the lab has cameras,
+    the current one: exact figures over every frame and the cameras-seeing picture."""
+    if not trials:
+        return []
+    from ..body import segments_for
+    from ..model import Layout as _Layout
+    from ..optimise.coverage import layout_coverage
+    from ..plots import plot_cameras_seeing
+    from ..report import png_bytes
+    from ..visibility import visibility
+
+    segments = [segments_for(t, lab.body) for t in trials]
+    n = int((layout.solver or {}).get("min_cameras", 2))
+    shown = [("recommended", layout)]
+    if lab.cameras:
+        shown.append(("current (the lab's cameras)", _Layout(cameras=lab.cameras, target=layout.target, name="current")))
+    out = []
+    for name, lay in shown:
+        figures = layout_coverage(lay, trials, lab, fov_deg=fov, min_cameras=n, segments=segments)
+        vis = visibility(lay, list(trials), lab=lab, target=layout.target, fov_deg=fov, segments=segments,
+                         obstacles=lab.obstacles, warn=False)
+        out.append({"name": name, "figures": figures, "figure": png_bytes(plot_cameras_seeing(vis))})
+    return out
 
 
 def write_solve_outputs(
@@ -147,7 +215,11 @@ def write_solve_outputs(
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
-    html = solve_report(omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov))
+    coverage = coverage_rows(layout, trials, lab, fov) if (layout.solver or {}).get("objective_kind") == "coverage" else ()
+    html = solve_report(
+        omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov),
+        coverage=coverage,
+    )
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
         s.write_bytes("plan.png", figs["plan"])

@@ -1,0 +1,171 @@
+"""Benchmark and study: the coverage objective (``camplace solve --objective coverage``).
+
+    /work/venv/bin/python benchmarks/bench_coverage.py target   [--time-limit 60] [--fov 60]
+    /work/venv/bin/python benchmarks/bench_coverage.py held-out [--time-limit 30] [--fov 60]
+
+Workload: ``Gait - CGM2 1.c3d`` (CGM2 clinical example) in the lab of
+``configs/gait-lab.yaml`` (four walls, candidates every 0.1 m in the 1.8-2.9 m band, the
+body template and the lab's obstacles, every frame), the lab's kept cameras left out so
+that all K cameras are placed (as in bench_solve.py), every camera aimed at the target
+with a circular field of view (``--fov``, 60 degrees by default, as the issue's
+prototype; ``--fov 0`` for none).
+
+``target``: K = 8 at 40 degrees minimum azimuth separation (and K = 3, 6 at 45, and K = 8
+with N = 3): the visibility of every candidate (timed once), then
+:func:`camplace.optimise.coverage.place_coverage` with the time limit; each of the 20
+random-restart local searches is timed (median), and the best of them is the baseline the
+solve must match.  Reported: uncovered marker-frames, the lower bound, the gap (in
+marker-frames), which method found the layout, times.
+
+``held-out``: solve on CGM2 1, check on CGM2 2 (same subject, same session), K = 6 and 8,
+the summed-occlusion layout (the paper's) against the coverage layouts with each
+generalisation device: none, margin (frames below 3 weighted 0.25), expected (0.02), pooled
+(CGM2 1 with the subject's static trial), perturbed (the trial and four copies moved
+10 cm along and across the walkway).  Reported per layout and trial: marker-frames below
+2 and below 3 cameras, transitions, and the share of marker-frames whose widest
+triangulation angle is below 30 degrees.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample"
+LAB = ROOT / "configs/gait-lab.yaml"
+
+
+def _setup(fov):
+    from dataclasses import replace
+
+    from camplace.io.c3d import load_trial
+    from camplace.io.lab import load_lab
+
+    lab = load_lab(str(LAB))
+    lab = replace(lab, cameras=tuple(replace(c, kept=False) for c in lab.cameras))
+    trials = {name: load_trial(str(DATA / f"{name}.c3d"), lab) for name in ("Gait - CGM2 1", "Gait - CGM2 2", "Static - CGM2 1")}
+    return lab, trials, (None if not fov else float(fov))
+
+
+def _candidates(lab, omap=None):
+    from camplace.commands.preview import blank_map
+    from camplace.optimise.candidates import build_candidates
+
+    if omap is None:
+        coarse, omap = blank_map(lab)
+        return build_candidates(omap, coarse)
+    return build_candidates(omap, lab)
+
+
+def _layout(cands, chosen, name):
+    from camplace.model import Camera, Layout
+
+    cams = tuple(Camera(name=f"cam{i + 1}", position=cands.position[j], surface=cands.surface_of(j)) for i, j in enumerate(chosen))
+    return Layout(cameras=cams, target=cands.target, name=name)
+
+
+def target(args) -> None:
+    from camplace.optimise import coverage as cv
+
+    lab, trials, fov = _setup(args.fov)
+    cands = _candidates(lab)
+    trial = trials["Gait - CGM2 1"]
+    t0 = time.perf_counter()
+    seen = cv.seen_set(cands.position, [trial], lab, target=cands.target, fov_deg=fov)
+    t_vis = time.perf_counter() - t0
+    print(f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
+          f"{fov or 'unlimited'}; visibility of every candidate {t_vis:.1f} s")
+    print("| K | N | min sep [°] | rows | best of 20 local searches | local search median [s] | solve: uncovered | bound | gap [marker-frames] | status | found by | solve time [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for k, n, s in ((8, 2, 40.0), (3, 2, 45.0), (6, 2, 45.0), (8, 3, 40.0)):
+        t1 = time.perf_counter()
+        rows = cv.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
+        t_rows = time.perf_counter() - t1
+        res = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, time_limit=args.time_limit,
+                                restarts=20, seed=args.seed)
+        print(f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {res.local_best:g} | {statistics.median(res.local_times_s):.2f} | "
+              f"{res.uncovered:g} | {res.bound:.4g} | {res.gap:.4g} | {res.status} | {res.source} | {res.time_s:.1f} |", flush=True)
+
+
+def held_out(args) -> None:
+    from camplace.body import segments_for
+    from camplace.optimise import coverage as cv
+    from camplace.optimise import solve_layout
+    from camplace.pipeline import occlusion_map
+
+    lab, trials, fov = _setup(args.fov)
+    solve_on, check_on, static = trials["Gait - CGM2 1"], trials["Gait - CGM2 2"], trials["Static - CGM2 1"]
+    t0 = time.perf_counter()
+    omap = occlusion_map([solve_on], lab)
+    print(f"map of {solve_on.name}: {time.perf_counter() - t0:.1f} s", flush=True)
+    cands = _candidates(lab, omap)
+    seg = {t.name: segments_for(t, lab.body) for t in trials.values()}
+    sets = {}
+    t0 = time.perf_counter()
+    sets["plain"] = cv.seen_set(cands.position, [solve_on], lab, target=cands.target, fov_deg=fov, segments=[seg[solve_on.name]])
+    sets["pooled"] = cv.seen_set(cands.position, [solve_on, static], lab, target=cands.target, fov_deg=fov,
+                                 segments=[seg[solve_on.name], seg[static.name]])
+    pt, ps, pw = cv.perturbed([solve_on], [seg[solve_on.name]], lab.up)
+    sets["perturbed"] = cv.seen_set(cands.position, pt, lab, target=cands.target, fov_deg=fov, segments=ps, weights=pw)
+    print(f"visibility of {cands.n} candidates on the solve sets: {time.perf_counter() - t0:.1f} s", flush=True)
+    devices = (
+        ("coverage", "plain", {}),
+        ("coverage + margin 0.25", "plain", {"margin": 0.25}),
+        ("coverage + expected 0.02", "plain", {"expected": 0.02}),
+        ("coverage + pooled (static)", "pooled", {}),
+        ("coverage + perturbed", "perturbed", {}),
+    )
+    rows_out = []
+    for k in (6, 8):
+        s = 45.0 if k == 6 else 40.0
+        paper = solve_layout(omap, lab, k, min_separation_deg=s, alternatives=0)
+        layouts = [("summed occlusion (paper)", paper)]
+        for name, which, opts in devices:
+            ss = sets[which]
+            rows = cv.merge_rows(ss.seen, ss.weight, np.zeros(len(ss.weight), int), k, 2, opts.get("margin", 0.0))
+            linear = None
+            if opts.get("expected"):
+                linear = opts["expected"] * ss.lost_share * float(ss.weight.sum()) / k
+            res = cv.place_coverage(cands, rows, k, min_separation_deg=s, linear=linear, transitions=ss.transitions,
+                                    time_limit=args.time_limit, seed=args.seed)
+            layouts.append((name, _layout(cands, res.chosen, name)))
+            print(f"K={k} {name}: {res.uncovered:g} (bound {res.bound:.4g}, {res.status}, {res.time_s:.0f} s)", flush=True)
+        for name, layout in layouts:
+            for trial, role in ((solve_on, "solved on"), (check_on, "checked on")):
+                f = cv.layout_coverage(layout, [trial], lab, fov_deg=fov, segments=[seg[trial.name]])
+                rows_out.append((k, name, trial.name, role, f))
+    print()
+    print("| K | layout | trial | role | marker-frames | below 2 | below 3 | transitions | widest angle < 30° |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for k, name, trial, role, f in rows_out:
+        print(f"| {k} | {name} | {trial} | {role} | {f['marker_frames']} | {f['below_2']} ({100 * f['below_2'] / f['marker_frames']:.2f}%) | "
+              f"{f['below_3']} ({100 * f['below_3'] / f['marker_frames']:.2f}%) | {f['transitions']} | {f['widest_angle_below_30_pct']:.2f}% |")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("what", choices=("target", "held-out"))
+    p.add_argument("--time-limit", type=float, default=None)
+    p.add_argument("--fov", type=float, default=60.0)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    if not (DATA / "Gait - CGM2 1.c3d").exists():
+        print(f"{DATA} is missing: nothing to measure", file=sys.stderr)
+        return 1
+    if args.what == "target":
+        args.time_limit = args.time_limit or 60.0
+        target(args)
+    else:
+        args.time_limit = args.time_limit or 30.0
+        held_out(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

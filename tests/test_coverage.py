@@ -1,0 +1,233 @@
+"""The coverage objective: the placement against its brute-force twin, the merged rows,
+the bounds, the widest triangulation angle, the options and the command line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import camplace
+from c3dfactory import write_c3d
+from camplace.cli import main
+from camplace.commands import SolveOptions
+from camplace.errors import ConfigError
+from camplace.optimise import coverage as cv
+from camplace.optimise.candidates import Candidates
+from camplace.optimise.placement import Fixed
+from twins.coverage import brute_force, coverage_value
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _directions(azimuth_deg, elevation_deg):
+    a, e = np.radians(azimuth_deg), np.radians(elevation_deg)
+    return np.stack([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)], axis=1)
+
+
+def _instance(seed, measure="azimuth", with_kept=False, margin=0.0, with_linear=False):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(8, 15))
+    # some candidates share an azimuth (a wall's column at two heights)
+    az = rng.choice(np.arange(0, 360, 15.0), n)
+    el = rng.choice([10.0, 25.0, 40.0], n)
+    sight = _directions(az, el)
+    P = int(rng.integers(20, 60))
+    # marker-frames that most candidates see, a few that most lose
+    p_see = rng.choice([0.9, 0.6, 0.3], P, p=[0.6, 0.3, 0.1])
+    seen = rng.random((P, n)) < p_see[:, None]
+    weight = rng.integers(1, 4, P).astype(float)
+    fixed = Fixed()
+    kept_count = np.zeros(P, dtype=int)
+    kept_sight = None
+    if with_kept:
+        ka = float(rng.choice(np.arange(0, 360, 15.0)))
+        kept_sight = _directions([ka], [20.0])
+        fixed = Fixed(names=("kept",), azimuth=[ka], sight=kept_sight, cost=[0.0])
+        kept_count = (rng.random(P) < 0.7).astype(int)
+    cands = Candidates.from_directions(sight, rng.random(n))
+    linear = rng.random(n) * 0.5 if with_linear else None
+    return cands, seen, weight, fixed, kept_count, kept_sight, linear, sight
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("case", ["plain", "kept", "margin", "linear", "3d"])
+def test_placement_proves_the_optimum_the_twin_finds(seed, case):
+    measure = "3d" if case == "3d" else "azimuth"
+    margin = 0.5 if case == "margin" else 0.0
+    cands, seen, weight, fixed, kept_count, kept_sight, linear, sight = _instance(
+        seed, measure, with_kept=case == "kept", margin=margin, with_linear=case == "linear"
+    )
+    k_total = 3 if case != "kept" else 3
+    k_new = k_total - len(fixed)
+    min_sep = 40.0
+    best, sets = brute_force(sight, seen, weight, k_new, min_sep, kept_sight=kept_sight, kept_count=kept_count,
+                             measure=measure, margin=margin, linear=linear)
+    rows = cv.merge_rows(seen, weight, kept_count, k_new, 2, margin)
+    if not np.isfinite(best):
+        with pytest.raises(camplace.InfeasibleError):
+            cv.place_coverage(cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear)
+        return
+    res = cv.place_coverage(cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear,
+                            restarts=3)
+    got = coverage_value(seen, weight, kept_count, res.chosen, 2, margin, linear)
+    assert got == pytest.approx(best, abs=1e-6)
+    assert res.uncovered == pytest.approx(best, abs=1e-6)
+    assert res.status == "optimal" and res.bound <= best + 1e-6 and res.gap == pytest.approx(0.0, abs=1e-6)
+    assert tuple(sorted(res.chosen)) in {tuple(sorted(s)) for s in sets}
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(6))
+def test_local_search_alone_is_feasible_and_never_below_the_optimum(seed):
+    cands, seen, weight, fixed, kept_count, kept_sight, linear, sight = _instance(seed)
+    best, _ = brute_force(sight, seen, weight, 3, 40.0)
+    if not np.isfinite(best):
+        pytest.skip("no layout fits this instance")
+    rows = cv.merge_rows(seen, weight, kept_count, 3, 2)
+    res = cv.place_coverage(cands, rows, 3, min_separation_deg=40.0, milp=False, restarts=5)
+    assert res.uncovered >= best - 1e-9
+    assert res.uncovered == pytest.approx(coverage_value(seen, weight, kept_count, res.chosen, 2))
+    assert res.min_separation_found >= 40.0 - 1e-7
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(6))
+def test_the_azimuth_bin_bound_is_a_lower_bound(seed, monkeypatch):
+    cands, seen, weight, fixed, kept_count, kept_sight, linear, sight = _instance(seed)
+    best, _ = brute_force(sight, seen, weight, 3, 40.0)
+    if not np.isfinite(best):
+        pytest.skip("no layout fits this instance")
+    monkeypatch.setattr(cv, "_FINE_MILP_CANDIDATES", 0)
+    rows = cv.merge_rows(seen, weight, kept_count, 3, 2)
+    res = cv.place_coverage(cands, rows, 3, min_separation_deg=40.0, restarts=3)
+    assert res.bound <= best + 1e-6
+    assert res.uncovered >= best - 1e-9
+    assert res.gap == pytest.approx(res.uncovered - res.bound)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(5))
+def test_merged_rows_score_every_layout_as_the_twin_does(seed):
+    rng = np.random.default_rng(100 + seed)
+    P, n, k = 80, 10, 3
+    seen = rng.random((P, n)) < rng.choice([0.95, 0.5, 0.1], P)[:, None]
+    seen[:10] = seen[10:20]  # repeated seen sets: merged
+    weight = rng.integers(1, 3, P).astype(float)
+    kept = rng.integers(0, 3, P)
+    for margin in (0.0, 0.3):
+        rows = cv.merge_rows(seen, weight, kept, k, 2, margin)
+        assert len(rows.need) < 2 * P
+        for _ in range(20):
+            chosen = rng.choice(n, k, replace=False)
+            assert cv.tier1(rows, chosen) == pytest.approx(coverage_value(seen, weight, kept, chosen, 2, margin))
+
+
+def test_widest_angle_against_the_dot_product():
+    cams = np.array([[3.0, 0, 1], [0, 3.0, 1], [-3.0, 0.2, 1], [0, -3, 1]])
+    rng = np.random.default_rng(1)
+    pos = rng.normal(0, 0.3, (5, 4, 3)) + [0, 0, 1]
+    seen = rng.random((4, 5, 4)) < 0.6
+    got = cv.widest_angles(cams, pos, seen)
+    for f in range(5):
+        for m in range(4):
+            who = np.flatnonzero(seen[:, f, m])
+            if len(who) < 2:
+                assert np.isnan(got[f, m])
+                continue
+            best = 0.0
+            for a in who:
+                for b in who:
+                    u, v = cams[a] - pos[f, m], cams[b] - pos[f, m]
+                    best = max(best, np.degrees(np.arccos(np.clip(u @ v / np.linalg.norm(u) / np.linalg.norm(v), -1, 1))))
+            assert got[f, m] == pytest.approx(best, abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- options
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"objective": "best"}, "--objective: 'best' is not allowed; expected one of summed-occlusion, coverage"),
+        ({"min_cameras": 0}, "--min-cameras: 0 is not allowed; expected a whole number >= 1"),
+        ({"stride": 0}, "--stride: 0 is not allowed; expected a whole number >= 1"),
+        ({"margin": -1.0}, "--margin: -1.0 is not allowed; expected a weight >= 0"),
+        ({"expected": "a lot"}, "--expected: 'a lot' is not a number; expected a weight >= 0"),
+    ],
+)
+def test_solve_options_refuse_bad_coverage_values(kwargs, message):
+    with pytest.raises(ConfigError) as e:
+        SolveOptions(cameras=3, **kwargs)
+    assert str(e.value) == message
+
+
+def test_lab_file_objective_is_checked(tmp_path):
+    lab = tmp_path / "lab.yaml"
+    lab.write_text("room: {x: [0, 4], y: [0, 4], z: [0, 3]}\nseparation: {objective: coverge}\n")
+    with pytest.raises(ConfigError) as e:
+        camplace.load_lab(lab)
+    assert "separation.objective" in str(e.value) and "coverage" in str(e.value)
+
+
+# ----------------------------------------------------------------------------- end to end
+
+LAB_YAML = """
+name: coverage test lab
+room: {x: [-2.0, 4.0], y: [-2.0, 3.0], z: [0.0, 2.5]}
+grid: {cell: 0.05}
+volume: {x: [-0.5, 1.8], y: [0.0, 1.0], z: [0.0, 1.5]}
+mounting:
+  height: [1.8, 2.4]
+  spacing: 0.5
+separation: {min_deg: 40, objective: coverage}
+cameras:
+  - {name: wall1, position: [-2.0, 0.5, 2.2], surface: x_min}
+  - {name: wall2, position: [4.0, -1.5, 2.2], surface: x_max}
+  - {name: wall3, position: [1.0, 3.0, 2.2], surface: y_max}
+"""
+
+
+def _walker(path, n_frames=12):
+    t = np.linspace(0, 1, n_frames)
+    base = np.stack([1.2 * t, 0.5 + 0 * t, 0.9 + 0.02 * np.sin(6 * t)], axis=1)
+    offs = np.array([[0, -0.12, 0.1], [0, 0.12, 0.1], [0.05, -0.1, -0.4], [0.05, 0.1, -0.4], [0.1, -0.1, -0.85], [0.1, 0.1, -0.85]])
+    return write_c3d(path, ["LASI", "RASI", "LKNE", "RKNE", "LTOE", "RTOE"], (base[:, None, :] + offs[None]) * 1000.0)
+
+
+def test_coverage_solve_from_the_lab_file_and_the_command_line(tmp_path, capsys):
+    lab = tmp_path / "lab.yaml"
+    lab.write_text(LAB_YAML)
+    trial = _walker(tmp_path / "walk01.c3d")
+    out = tmp_path / "res"
+    r = camplace.run_solve([str(trial)], lab=str(lab), request=SolveOptions(cameras=3, alternatives=0), out=out)
+    s = r.layout.solver
+    assert s["objective_kind"] == "coverage" and s["solved_on"] == ["walk01"] and s["min_cameras"] == 2
+    assert s["status"] == "optimal" and s["gap"] == pytest.approx(0.0, abs=1e-9)
+    assert s["full"]["marker_frames"] == 12 * 6
+    html = (out / "report.html").read_text()
+    assert "How many cameras see each marker" in html and "current (the lab" in html
+    assert main(["-q", "solve", "-k", "3", "--lab", str(lab), str(trial), "--objective", "summed-occlusion",
+                 "--alternatives", "0", "--out", str(tmp_path / "paper")]) == 0
+    capsys.readouterr()
+    assert main(["solve", "-k", "3", "--lab", str(lab), str(trial), "--objective", "coverage", "--min-cameras", "3",
+                 "--alternatives", "0", "--out", str(tmp_path / "cli")]) == 0
+    text = capsys.readouterr().out
+    assert "coverage objective" in text and "below 3 cameras" in text
+    with pytest.raises(SystemExit) as e:
+        main(["solve", "-k", "3", "--lab", str(lab), str(trial), "--objective", "best"])
+    assert e.value.code != 0 and "--objective: invalid choice: 'best'" in capsys.readouterr().err
+
+
+def test_python_solve_takes_the_objective(tmp_path):
+    lab_path = tmp_path / "lab.yaml"
+    lab_path.write_text(LAB_YAML.replace(", objective: coverage", ""))
+    lab = camplace.load_lab(lab_path)
+    trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
+    paper = camplace.solve([trial], lab, 3, alternatives=0)
+    cover = camplace.solve([trial], lab, 3, objective="coverage")
+    assert "objective_kind" not in paper.solver and cover.solver["objective_kind"] == "coverage"
+    with pytest.raises(ConfigError):
+        camplace.solve([trial], lab, 3, objective="most")
