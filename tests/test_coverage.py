@@ -231,3 +231,30 @@ def test_python_solve_takes_the_objective(tmp_path):
     assert "objective_kind" not in paper.solver and cover.solver["objective_kind"] == "coverage"
     with pytest.raises(ConfigError):
         camplace.solve([trial], lab, 3, objective="most")
+
+
+def test_compare_tells_solved_on_from_checked_on_and_shows_the_triangulation_angle(tmp_path):
+    lab_path = tmp_path / "lab.yaml"
+    lab_path.write_text(LAB_YAML)
+    lab = camplace.load_lab(lab_path)
+    walk1 = _walker(tmp_path / "walk01.c3d")
+    walk2 = _walker(tmp_path / "walk02.c3d", n_frames=9)
+    res = tmp_path / "res"
+    camplace.run_solve([str(walk1)], lab=str(lab_path), request=SolveOptions(cameras=3, alternatives=0), out=res)
+    r = camplace.run_compare([res / "layout.yaml", lab_path], [str(walk1), str(walk2)], lab=str(lab_path), out=tmp_path / "cmp")
+    rows = {(x["layout"], x["trial"]): x for x in r.summary["by_trial"]}
+    assert rows[("recommended", "walk01")]["role"] == "solved on"
+    assert rows[("recommended", "walk02")]["role"] == "checked on"
+    assert rows[("lab", "walk01")]["role"] == "checked on"  # a lab file's cameras were solved on nothing
+    assert rows[("recommended", "walk02")]["marker_frames"] == 9 * 6
+    # the per-trial figures add up to the whole comparison's
+    head = {h["layout"]: h for h in r.summary["table"]}
+    for name in ("recommended", "lab"):
+        assert sum(rows[(name, t)]["below_2"] for t in ("walk01", "walk02")) == head[name]["marker_frames_below_2"]
+        assert sum(rows[(name, t)]["transitions"] for t in ("walk01", "walk02")) == head[name]["transitions"]
+    tri = {t["layout"]: t for t in r.summary["triangulation"]}
+    assert 0 <= tri["recommended"]["below_30_pct"] <= 100 and tri["recommended"]["p10_deg"] <= tri["recommended"]["p90_deg"]
+    html = (tmp_path / "cmp" / "report.html").read_text()
+    assert "solved on" in html and "checked on" in html and "Triangulation angle" in html
+    ev = camplace.run_evaluate(res / "layout.yaml", [str(walk1), str(walk2)], lab=str(lab_path))
+    assert ev.inputs["solved on"] == "walk01" and ev.inputs["checked on (held out)"] == "walk02"

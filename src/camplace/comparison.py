@@ -52,6 +52,52 @@ class Comparison:
     trials: tuple[str, ...]
     notes: tuple[str, ...] = field(default_factory=tuple)
     body: tuple[dict | None, ...] = field(default_factory=tuple)
+    # held-out trials and triangulation angles (coverage objective, issue 13)
+    solved_on: tuple[tuple[str, ...], ...] = field(default_factory=tuple)
+    angles: tuple[np.ndarray, ...] = field(default_factory=tuple)
+
+    def by_trial(self) -> list[dict]:
+        """Per layout and trial: whether the layout was solved on the trial ("solved on")
+        or the trial is held out ("checked on"), marker-frames below 2 and 3 cameras,
+        transitions and the widest-angle share below 30 degrees."""
+        out = []
+        for i, (layout, vis) in enumerate(zip(self.layouts, self.visibility)):
+            solved = set(self.solved_on[i]) if i < len(self.solved_on) else set()
+            n = vis.n_seeing()
+            continues = np.zeros(vis.n_frames, dtype=bool)
+            continues[1:] = vis.segment[1:] == vis.segment[:-1]
+            both = continues[1:, None] & vis.valid[1:] & vis.valid[:-1]
+            flips = ((vis.seen[:, 1:] != vis.seen[:, :-1]) & both[None]).sum(axis=(0, 2))  # (F - 1,) by the later frame
+            for t, name in enumerate(vis.trials):
+                rows = vis.segment == t
+                valid = vis.valid[rows]
+                ang = self.angles[i][rows] if i < len(self.angles) else np.full(valid.shape, np.nan)
+                fin = ang[np.isfinite(ang)]
+                out.append({
+                    "layout": layout.name,
+                    "trial": name,
+                    "role": "solved on" if name in solved else "checked on",
+                    "marker_frames": int(valid.sum()),
+                    "below_2": int((valid & (n[rows] < MIN_CAMERAS)).sum()),
+                    "below_3": int((valid & (n[rows] < MIN_CAMERAS + 1)).sum()),
+                    "transitions": int(flips[rows[1:]].sum()),
+                    "widest_angle_below_30_pct": _num(100.0 * np.mean(fin < 30.0)) if len(fin) else None,
+                })
+        return out
+
+    def triangulation(self) -> list[dict]:
+        """Per layout, the distribution of the widest angle between two cameras seeing each
+        marker-frame [degrees]: percentiles 10, 25, 50, 75, 90 and the share below 30."""
+        out = []
+        for i, layout in enumerate(self.layouts):
+            ang = self.angles[i] if i < len(self.angles) else np.zeros((0,))
+            fin = ang[np.isfinite(ang)]
+            row = {"layout": layout.name, "marker_frames_with_2": int(len(fin))}
+            for q in (10, 25, 50, 75, 90):
+                row[f"p{q}_deg"] = _num(np.percentile(fin, q), 1) if len(fin) else None
+            row["below_30_pct"] = _num(100.0 * np.mean(fin < 30.0)) if len(fin) else None
+            out.append(row)
+        return out
 
     def headline(self) -> list[dict]:
         """One row per layout: the figures of the comparison table."""
@@ -149,6 +195,8 @@ class Comparison:
             "obstacles": [o.name for o in self.lab.obstacles],
             "inside_obstacles": dict(vis0.inside_obstacles),
             "table": self.headline(),
+            "by_trial": self.by_trial(),
+            "triangulation": self.triangulation(),
             "layouts": layouts,
             "notes": list(self.notes),
         }
@@ -296,6 +344,7 @@ def compare(
     if not layouts:
         raise ConfigError("compare: no layouts given; expected layout files (or lab files with cameras)")
     loaded, sources = load_layouts(layouts, lab)
+    solved_on = tuple(tuple(str(t) for t in ((l.solver or {}).get("solved_on") or ())) for l in loaded)
     notes = []
     if lab is None:
         lab, note = _room_holding(default_lab(trials), loaded)
@@ -350,6 +399,12 @@ def compare(
         marker = vis[0].labels[int(np.argmax(total))]
     else:
         marker = vis[0].labels[_label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
+    from .optimise.coverage import widest_angles
+
+    angles = tuple(
+        np.concatenate([widest_angles(layout.positions, t.positions, v.seen[:, v.segment == j]) for j, t in enumerate(trials)])
+        for layout, v in zip(scored, vis)
+    )
     return Comparison(
         layouts=tuple(scored),
         sources=tuple(sources),
@@ -360,6 +415,8 @@ def compare(
         trials=tuple(t.name for t in trials),
         notes=tuple(notes),
         body=tuple(_body_info(s) for s in segments),
+        solved_on=solved_on,
+        angles=angles,
     )
 
 

@@ -273,4 +273,7 @@ def compare_report(
         figures=figures,
         layouts=[_layout_section(lay, vis, s) for lay, vis, s in zip(c.layouts, c.visibility, summary["layouts"])],
         inputs=inputs,
+        by_trial=summary.get("by_trial", []),
+        held_out=any(r["role"] == "solved on" for r in summary.get("by_trial", [])),
+        triangulation=summary.get("triangulation", []),
     )

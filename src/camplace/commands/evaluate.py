@@ -43,6 +43,13 @@ def run_evaluate(
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     if not isinstance(layout, Layout):
         table = table | {"layout": os.fspath(layout)}
+    solved = set((given.solver or {}).get("solved_on") or ())
+    if solved and inputs.trials:  # the layout says what it was solved on: tell held-out trials apart
+        names = [t.name for t in inputs.trials]
+        table = table | {
+            "solved on": ", ".join(n for n in names if n in solved) or "none of these trials",
+            "checked on (held out)": ", ".join(n for n in names if n not in solved) or "none",
+        }
     written = ()
     if out is not None:
         written = write_solve_outputs(

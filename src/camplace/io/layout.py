@@ -187,7 +187,11 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
     name = r.string(top.get("layout") or Path(source).stem, "layout", "a name for the layout")
     if lab is not None:
         _warn_cameras_in_obstacles(r, cameras, lab)
-    return Layout(cameras=cameras, target=target, name=name)
+    # the trials a solve used (information only): compare and evaluate tell them from held-out ones
+    solver = top.get("solver")
+    solved = solver.get("solved_on") if isinstance(solver, dict) else None
+    info = {"solved_on": [str(t) for t in solved]} if isinstance(solved, list) else {}
+    return Layout(cameras=cameras, target=target, name=name, solver=info)
 
 
 def _warn_cameras_in_obstacles(r, cameras, lab: Lab) -> None:
