@@ -145,7 +145,9 @@ def coverage_inputs(layout: Layout) -> dict:
     s = layout.solver or {}
     terms = [f"margin {s['margin']:g}" if s.get("margin") else "", f"expected {s['expected']:g}" if s.get("expected") else "",
              "perturbed poses" if s.get("perturb") else ""]
+    fov = s.get("fov_deg")
     return {
+        "field of view [°]": "unlimited" if fov is None else f"{fov:g} (every camera aimed at the target, in the visibility test)",
         "objective": f"coverage: marker-frames seen by fewer than {s.get('min_cameras')} cameras",
         "solved on": ", ".join(s.get("solved_on", [])),
         "frame stride": s.get("stride", 1),

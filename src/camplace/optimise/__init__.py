@@ -14,6 +14,8 @@ Layers, bottom up:
   of camplace that imports cvxpy, and only inside its functions.
 - :mod:`.placement`: least cost, then widest spread among ties, then alternatives.
 - :mod:`.layout`: :func:`solve_layout`, :func:`evaluate_layout`, :func:`installer_info`.
+- :mod:`.coverage`: the coverage objective (marker-frames seen by fewer than N
+  cameras): :func:`solve_coverage`, :func:`place_coverage`.
 
 References
 ----------
@@ -24,6 +26,7 @@ determining ideal camera placement.
 from __future__ import annotations
 
 from camplace.optimise.candidates import STATISTICS, Candidates, build_candidates, mountable_surfaces
+from camplace.optimise.coverage import place_coverage, solve_coverage
 from camplace.optimise.layout import evaluate_layout, installer_info, score_position, solve_layout
 from camplace.optimise.placement import Fixed, Placement, place, spread_cap
 from camplace.optimise.separation import MEASURES
@@ -39,7 +42,9 @@ __all__ = [
     "installer_info",
     "mountable_surfaces",
     "place",
+    "place_coverage",
     "score_position",
+    "solve_coverage",
     "solve_layout",
     "spread_cap",
 ]
