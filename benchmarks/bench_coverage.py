@@ -41,7 +41,7 @@ DATA = ROOT.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/Clinica
 LAB = ROOT / "configs/gait-lab.yaml"
 
 
-def _setup(fov):
+def _setup(fov, args_=None):
     from dataclasses import replace
 
     from camplace.io.c3d import load_trial
@@ -49,6 +49,10 @@ def _setup(fov):
 
     lab = load_lab(str(LAB))
     lab = replace(lab, cameras=tuple(replace(c, kept=False) for c in lab.cameras))
+    if getattr(args_, "spacing", None):
+        lab = replace(lab, mounting=replace(lab.mounting, spacing=float(args_.spacing)))
+    if getattr(args_, "cell", None):
+        lab = replace(lab, cell=float(args_.cell))
     trials = {name: load_trial(str(DATA / f"{name}.c3d"), lab) for name in ("Gait - CGM2 1", "Gait - CGM2 2", "Static - CGM2 1")}
     return lab, trials, (None if not fov else float(fov))
 
@@ -73,7 +77,7 @@ def _layout(cands, chosen, name):
 def target(args) -> None:
     from camplace.optimise import coverage as cv
 
-    lab, trials, fov = _setup(args.fov)
+    lab, trials, fov = _setup(args.fov, args)
     cands = _candidates(lab)
     trial = trials["Gait - CGM2 1"]
     t0 = time.perf_counter()
@@ -81,16 +85,20 @@ def target(args) -> None:
     t_vis = time.perf_counter() - t0
     print(f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
           f"{fov or 'unlimited'}; visibility of every candidate {t_vis:.1f} s")
-    print("| K | N | min sep [°] | rows | best of 20 local searches | local search median [s] | solve: uncovered | bound | gap [marker-frames] | status | found by | solve time [s] |")
+    print("| K | N | min sep [°] | rows | best of 20 local searches (total time) | local search median [s] | solve: uncovered | bound | gap [marker-frames] | status | found by | solve time [s] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for k, n, s in ((8, 2, 40.0), (3, 2, 45.0), (6, 2, 45.0), (8, 3, 40.0)):
         t1 = time.perf_counter()
         rows = cv.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
         t_rows = time.perf_counter() - t1
+        # the baseline: 20 random-restart local searches, no time limit, another seed
+        base = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20,
+                                 seed=args.seed + 1, milp=False, tiers=1)
         res = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, time_limit=args.time_limit,
                                 restarts=20, seed=args.seed)
-        print(f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {res.local_best:g} | {statistics.median(res.local_times_s):.2f} | "
-              f"{res.uncovered:g} | {res.bound:.4g} | {res.gap:.4g} | {res.status} | {res.source} | {res.time_s:.1f} |", flush=True)
+        print(f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {base.local_best:g} ({base.time_s:.0f} s) | "
+              f"{statistics.median(base.local_times_s):.2f} | {res.uncovered:g} | {res.bound:.4g} | {res.gap:.4g} | {res.status} | "
+              f"{res.source}, {len(res.local_times_s)} restarts | {res.time_s:.1f} |", flush=True)
 
 
 def held_out(args) -> None:
@@ -99,7 +107,7 @@ def held_out(args) -> None:
     from camplace.optimise import solve_layout
     from camplace.pipeline import occlusion_map
 
-    lab, trials, fov = _setup(args.fov)
+    lab, trials, fov = _setup(args.fov, args)
     solve_on, check_on, static = trials["Gait - CGM2 1"], trials["Gait - CGM2 2"], trials["Static - CGM2 1"]
     t0 = time.perf_counter()
     omap = occlusion_map([solve_on], lab)
@@ -154,6 +162,8 @@ def main(argv=None) -> int:
     p.add_argument("--time-limit", type=float, default=None)
     p.add_argument("--fov", type=float, default=60.0)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--spacing", type=float, default=None, help="candidate spacing [m] (default: the lab's, 0.1)")
+    p.add_argument("--cell", type=float, default=None, help="map cell [m] (default: the lab's, 0.01)")
     args = p.parse_args(argv)
     if not (DATA / "Gait - CGM2 1.c3d").exists():
         print(f"{DATA} is missing: nothing to measure", file=sys.stderr)

@@ -625,9 +625,10 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: 
     b = np.floor(cands.azimuth[allowed] / bin_deg).astype(np.int64)
     bins, inverse = np.unique(b, return_inverse=True)
     n_bins = len(bins)
-    member = sparse.csr_matrix((np.ones(len(allowed)), (np.arange(len(allowed)), inverse)), shape=(len(allowed), n_bins))
     live = np.flatnonzero(rows.can_fail)
-    seen_bins = (sparse.csr_matrix(rows.seen[np.ix_(live, allowed)].astype(np.float32)) @ member).toarray() > 0
+    order = np.argsort(inverse, kind="stable")
+    starts = np.searchsorted(inverse[order], np.arange(n_bins))
+    seen_bins = np.logical_or.reduceat(rows.seen[np.ix_(live, allowed[order])], starts, axis=1)
     lin_bins = np.full(n_bins, np.inf)
     np.minimum.at(lin_bins, inverse, lin1[allowed])
     key = np.concatenate([np.packbits(seen_bins, axis=1), rows.need[live, None].astype(np.uint8)], axis=1)
@@ -771,7 +772,8 @@ def place_coverage(
     if milp and measure == "azimuth" and len(allowed) > _FINE_MILP_CANDIDATES:
         # too many candidates for the fine programme to bound in time: bound on azimuth
         # bins, and start one more local search from the best bin layout
-        share = None if deadline is None else max(1e-3, 0.8 * (deadline - time.perf_counter()))
+        # the model's build and the tier-2 refinement need time of their own
+        share = None if deadline is None else max(1e-3, 0.7 * (deadline - time.perf_counter()) - 2.0)
         milp_bound, picked = _bin_bound(rows, cands, allowed, k, geo, lin1, _BIN_DEG, solver_name, share)
         rounds += 1
         if picked is not None:
@@ -860,7 +862,7 @@ def place_coverage(
 
     # tiers 2-4: a local search that never worsens tier 1
     if tiers >= 2:
-        polished, _ = local_search(keys, geo, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 5.0))
+        polished, _ = local_search(keys, geo, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0))
         if tier1(rows, polished, lin1) <= best_u + _TOL * max(1.0, best_u):
             best = polished
             best_u = min(best_u, tier1(rows, polished, lin1))
