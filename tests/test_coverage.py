@@ -258,3 +258,39 @@ def test_compare_tells_solved_on_from_checked_on_and_shows_the_triangulation_ang
     assert "solved on" in html and "checked on" in html and "Triangulation angle" in html
     ev = camplace.run_evaluate(res / "layout.yaml", [str(walk1), str(walk2)], lab=str(lab_path))
     assert ev.inputs["solved on"] == "walk01" and ev.inputs["checked on (held out)"] == "walk02"
+
+
+# ----------------------------------------------------------------------------- why coverage
+
+
+def _occluded_sectors(rng, n):
+    """Per marker-frame the direction the body blocks (mostly one side: the other leg)
+    and the half-width of the blocked sector [degrees]."""
+    theta = np.where(rng.random(n) < 0.7, rng.normal(90, 25, n), rng.normal(270, 25, n)) % 360
+    return theta, rng.uniform(40, 80, n)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_coverage_chooses_another_layout_and_loses_fewer_marker_frames_on_a_trial_it_was_not_solved_on(seed):
+    # cameras round the target every 20 degrees; a marker-frame is hidden from every
+    # camera inside its blocked sector.  Cameras on the same side are blind at the same
+    # moments: the summed occlusion cannot see that, the coverage objective can.
+    az = np.arange(0, 360, 20.0)
+    sight = np.stack([np.cos(np.radians(az)), np.sin(np.radians(az)), 0 * az], 1)
+
+    def seen_of(theta, half):
+        return np.abs((az[None, :] - theta[:, None] + 180) % 360 - 180) > half[:, None]
+
+    rng = np.random.default_rng(seed)
+    solved_on, held_out = seen_of(*_occluded_sectors(rng, 400)), seen_of(*_occluded_sectors(rng, 400))
+    cands = Candidates.from_directions(sight, (~solved_on).sum(axis=0).astype(float))  # each camera's occlusion
+    paper = camplace.optimise.place(cands, 3, min_separation_deg=60, alternatives=0)
+    rows = cv.merge_rows(solved_on, np.ones(400), np.zeros(400, int), 3, 2)
+    cover = cv.place_coverage(cands, rows, 3, min_separation_deg=60)
+
+    def below_2(seen, chosen):
+        return int((seen[:, list(chosen)].sum(axis=1) < 2).sum())
+
+    assert set(cover.chosen) != set(paper.chosen)
+    assert cover.status == "optimal" and below_2(solved_on, cover.chosen) <= below_2(solved_on, paper.chosen)
+    assert below_2(held_out, cover.chosen) < below_2(held_out, paper.chosen)
