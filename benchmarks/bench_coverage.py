@@ -18,7 +18,9 @@ solve must match.  Reported: uncovered marker-frames, the lower bound, the gap (
 marker-frames), which method found the layout, times.
 
 ``held-out``: solve on CGM2 1, check on CGM2 2 (same subject, same session), K = 6 and 8,
-the summed-occlusion layout (the paper's) against the coverage layouts with each
+the summed-occlusion layout (the paper's objective: each camera's occlusion on its own,
+counted by the same exact visibility test as the samples it loses; ``--map-baseline``
+adds the layout of the occlusion map) against the coverage layouts with each
 generalisation device: none, margin (frames below 3 weighted 0.25), expected (0.02), pooled
 (CGM2 1 with the subject's static trial), perturbed (the trial and four copies moved
 10 cm along and across the walkway).  Reported per layout and trial: marker-frames below
@@ -109,9 +111,11 @@ def held_out(args) -> None:
 
     lab, trials, fov = _setup(args.fov, args)
     solve_on, check_on, static = trials["Gait - CGM2 1"], trials["Gait - CGM2 2"], trials["Static - CGM2 1"]
-    t0 = time.perf_counter()
-    omap = occlusion_map([solve_on], lab)
-    print(f"map of {solve_on.name}: {time.perf_counter() - t0:.1f} s", flush=True)
+    omap = None
+    if args.map_baseline:
+        t0 = time.perf_counter()
+        omap = occlusion_map([solve_on], lab)
+        print(f"map of {solve_on.name}: {time.perf_counter() - t0:.1f} s", flush=True)
     cands = _candidates(lab, omap)
     seg = {t.name: segments_for(t, lab.body) for t in trials.values()}
     sets = {}
@@ -132,8 +136,17 @@ def held_out(args) -> None:
     rows_out = []
     for k in (6, 8):
         s = 45.0 if k == 6 else 40.0
-        paper = solve_layout(omap, lab, k, min_separation_deg=s, alternatives=0)
-        layouts = [("summed occlusion (paper)", paper)]
+        # the paper's objective (each camera's occlusion on its own, summed), with each
+        # candidate's occlusion counted by the same exact visibility test: the samples it loses
+        from dataclasses import replace as _replace
+
+        from camplace.optimise import place
+
+        own = _replace(cands, cost=sets["plain"].lost_share * float(sets["plain"].weight.sum()))
+        summed = place(own, k, min_separation_deg=s, alternatives=0)
+        layouts = [("summed occlusion (exact losses)", _layout(cands, summed.chosen, "summed"))]
+        if omap is not None:
+            layouts.append(("summed occlusion (map)", solve_layout(omap, lab, k, min_separation_deg=s, alternatives=0)))
         for name, which, opts in devices:
             ss = sets[which]
             rows = cv.merge_rows(ss.seen, ss.weight, np.zeros(len(ss.weight), int), k, 2, opts.get("margin", 0.0))
@@ -164,6 +177,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--spacing", type=float, default=None, help="candidate spacing [m] (default: the lab's, 0.1)")
     p.add_argument("--cell", type=float, default=None, help="map cell [m] (default: the lab's, 0.01)")
+    p.add_argument("--map-baseline", action="store_true", help="held-out: also the summed-occlusion layout of the map (slow)")
     args = p.parse_args(argv)
     if not (DATA / "Gait - CGM2 1.c3d").exists():
         print(f"{DATA} is missing: nothing to measure", file=sys.stderr)
