@@ -221,6 +221,7 @@ def test_coverage_solve_from_the_lab_file_and_the_command_line(tmp_path, capsys)
     assert e.value.code != 0 and "--objective: invalid choice: 'best'" in capsys.readouterr().err
 
 
+@pytest.mark.filterwarnings("ignore:the occlusion map is zero at every candidate")
 def test_python_solve_takes_the_objective(tmp_path):
     lab_path = tmp_path / "lab.yaml"
     lab_path.write_text(LAB_YAML.replace(", objective: coverage", ""))
