@@ -125,7 +125,7 @@ cameras:
      max_range: 11, residual_mm: 0.25}
   - {name: d, position: [9.9, 2.5, 4], aim: {pan: 170, tilt: -25}, roll: -4, focal_px: [1100, 1100], sensor_px: [1280, 1024]}
 target: [5, 1, 4]
-separation: {min_deg: 60, measure: 3d}
+separation: {min_deg: 60, measure: 3d, objective: coverage, min_cameras: 3}
 trials: {weights: {"a*": 2}, normalise: true}
 body:
   template: none

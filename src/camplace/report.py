@@ -14,7 +14,7 @@ import datetime as _dt
 import functools
 import io
 import math
-from typing import Mapping
+from typing import Mapping, Sequence
 
 from .model import Lab, Layout, OcclusionMap
 
@@ -139,8 +139,14 @@ def solve_report(
     top: int = 5,
     calibration: Mapping | None = None,
     agreement: Mapping | None = None,
+    coverage: Sequence[Mapping] = (),
 ) -> str:
     """HTML text of the ``camplace solve`` report.
+
+    ``coverage``: for a coverage solve, one mapping per layout shown (the recommended,
+    and the lab's current cameras): ``name``, ``figures`` (the exact coverage figures of
+    :func:`camplace.optimise.coverage.layout_coverage`) and ``figure`` (PNG bytes of the
+    cameras seeing each marker, or None).
 
     ``losses``: camera name -> :class:`~camplace.explain.Explanation` (the markers it
     loses, by cause); the report lists each camera's ``top`` markers lost most.
@@ -173,6 +179,7 @@ def solve_report(
         inputs=inputs,
         calibration=None if calibration is None else _none_as_nan(calibration),
         agreement=None if agreement is None else _none_as_nan(agreement),
+        coverage=list(coverage),
     )
 
 
@@ -292,4 +299,7 @@ def compare_report(
         layouts=[_layout_section(lay, vis, s, c.lab) for lay, vis, s in zip(c.layouts, c.visibility, summary["layouts"])],
         limited_view=vis0.fov_deg is not None or any(v != "unlimited" for vis in c.visibility for v in vis.views),
         inputs=inputs,
+        by_trial=summary.get("by_trial", []),
+        held_out=any(r["role"] == "solved on" for r in summary.get("by_trial", [])),
+        triangulation=summary.get("triangulation", []),
     )

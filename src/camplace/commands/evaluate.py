@@ -63,6 +63,13 @@ def run_evaluate(
         table = table | {"layout": given.source}
     if agreement is not None:
         notes = notes + agreement.notes
+    solved = set((given.layout.solver or {}).get("solved_on") or ())
+    if solved and inputs.trials:  # the layout says what it was solved on: tell held-out trials apart
+        names = [t.name for t in inputs.trials]
+        table = table | {
+            "solved on": ", ".join(n for n in names if n in solved) or "none of these trials",
+            "checked on (held out)": ", ".join(n for n in names if n not in solved) or "none",
+        }
     written = ()
     if out is not None:
         written = write_solve_outputs(

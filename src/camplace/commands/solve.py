@@ -128,15 +128,26 @@ def run_solve(
         notes = notes + given.notes + _replaced_note(inputs.lab, given, kept)
         inputs = replace(inputs, lab=replace(inputs.lab, cameras=kept))
         keep = ()
-    view = view_cost(score, mapping, inputs, omap)
+    objective = request.objective or inputs.lab.objective
     t0 = time.perf_counter()
-    layout = solve_layout(
-        omap, inputs.lab, request.cameras, keep=keep, min_separation_deg=score.min_separation,
-        separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
-        time_limit=request.time_limit, alternatives=request.alternatives, view=view,
-    )
+    if objective == "coverage":
+        if not inputs.trials and trials:  # with --map the trials are read only when needed
+            from ._inputs import read_trials
+
+            inputs = replace(inputs, trials=tuple(read_trials(trials, inputs.lab, select)))
+        layout = _solve_coverage(inputs, omap, request, score, mapping, keep)
+    else:
+        view = view_cost(score, mapping, inputs, omap)
+        t0 = time.perf_counter()
+        layout = solve_layout(
+            omap, inputs.lab, request.cameras, keep=keep, min_separation_deg=score.min_separation,
+            separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
+            time_limit=request.time_limit, alternatives=request.alternatives, view=view,
+        )
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
+    if objective == "coverage":
+        table = table | coverage_inputs(layout)
     calibration = None
     if kept_from is not None:
         given, kept = kept_from
@@ -190,6 +201,37 @@ def _replaced_note(lab: Lab, given, cameras) -> tuple[str, ...]:
     return (what,)
 
 
+def _solve_coverage(inputs, omap, request: SolveOptions, score: ScoreOptions, mapping: MapOptions, keep=None) -> Layout:
+    """The coverage objective (:func:`camplace.optimise.coverage.solve_coverage`)."""
+    from ..errors import ConfigError
+    from ..optimise.coverage import solve_coverage
+
+    if not inputs.trials:
+        raise ConfigError("--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
+    return solve_coverage(
+        omap, inputs.lab, list(inputs.trials), request.cameras, keep=request.keep if keep is None else keep,
+        min_cameras=request.min_cameras if request.min_cameras is not None else inputs.lab.min_cameras,
+        margin=request.margin, expected=request.expected, perturb=request.perturb, stride=request.stride,
+        fov_deg=score.fov, min_separation_deg=score.min_separation, separation=score.separation, spacing=score.spacing,
+        statistic=score.statistic, solver=request.solver, time_limit=request.time_limit, weights=mapping.weights,
+    )
+
+
+def coverage_inputs(layout: Layout) -> dict:
+    """The coverage solve's lines of the report's inputs table."""
+    s = layout.solver or {}
+    terms = [f"margin {s['margin']:g}" if s.get("margin") else "", f"expected {s['expected']:g}" if s.get("expected") else "",
+             "perturbed poses" if s.get("perturb") else ""]
+    fov = s.get("fov_deg")
+    return {
+        "field of view [°]": "unlimited" if fov is None else f"{fov:g} (every camera aimed at the target, in the visibility test)",
+        "objective": f"coverage: marker-frames seen by fewer than {s.get('min_cameras')} cameras",
+        "solved on": ", ".join(s.get("solved_on", [])),
+        "frame stride": s.get("stride", 1),
+        "generalisation terms": ", ".join(t for t in terms if t) or "none",
+    }
+
+
 def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> dict:
     """Camera name -> :class:`~camplace.explain.Explanation`: which markers each camera
     of ``layout`` loses over ``trials`` and why (empty without trials)."""
@@ -224,6 +266,32 @@ def calibration_summary(calibration) -> dict | None:
     }
 
 
+def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> list[dict]:
+    """The coverage report's rows: the recommended layout and, when the lab has cameras,
+    the current one: exact figures over every frame and the cameras-seeing picture."""
+    if not trials:
+        return []
+    from ..body import segments_for
+    from ..model import Layout as _Layout
+    from ..optimise.coverage import layout_coverage
+    from ..plots import plot_cameras_seeing
+    from ..report import png_bytes
+    from ..visibility import visibility
+
+    segments = [segments_for(t, lab.body) for t in trials]
+    n = int((layout.solver or {}).get("min_cameras", 2))
+    shown = [("recommended", layout)]
+    if lab.cameras:
+        shown.append(("current (the lab's cameras)", _Layout(cameras=lab.cameras, target=layout.target, name="current")))
+    out = []
+    for name, lay in shown:
+        figures = layout_coverage(lay, trials, lab, fov_deg=fov, min_cameras=n, segments=segments)
+        vis = visibility(lay, list(trials), lab=lab, target=layout.target, fov_deg=fov, segments=segments,
+                         obstacles=lab.obstacles, warn=False)
+        out.append({"name": name, "figures": figures, "figure": png_bytes(plot_cameras_seeing(vis))})
+    return out
+
+
 def write_solve_outputs(
     out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str, *, trials=(), fov=None,
     calibration=None, agreement=None,
@@ -248,9 +316,11 @@ def write_solve_outputs(
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
+    coverage = coverage_rows(layout, trials, lab, fov) if (layout.solver or {}).get("objective_kind") == "coverage" else ()
     html = solve_report(
         omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov),
-        calibration=calibration_summary(calibration), agreement=None if agreement is None else agreement.summary(),
+        coverage=coverage, calibration=calibration_summary(calibration),
+        agreement=None if agreement is None else agreement.summary(),
     )
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
