@@ -275,6 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
     p.set_defaults(func=cmd_explain, rest="trials", command_parser=p)
 
+    _add_view_parser(sub, common)
+
     p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
@@ -596,6 +598,84 @@ def cmd_info(args) -> int:
         if i:
             say()
         say(text)
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- view
+
+
+def _add_view_parser(sub, common) -> None:
+    p = sub.add_parser(
+        "view", parents=[common],
+        help="the lab in 3-D in the browser: move a camera and see at once what it costs on the trials",
+    )
+    p.add_argument(
+        "inputs", nargs="+", metavar="FILE",
+        help="layout files to edit (.yaml, optional: default the lab's cameras), then the trials (.c3d)",
+    )
+    _add_trial_options(p)
+    _add_map_options(p)
+    _add_solve_options(p, keep=False, fov=False)
+    p.add_argument("--fov", type=float, metavar="DEG", help="cameras' field of view [degrees], aimed at the target (default: unlimited)")
+    p.add_argument("--merge-margin-deg", type=float, metavar="DEG", help="blobs closer than this also merge [degrees] (default 0)")
+    p.add_argument("--lost", choices=_Choices(options.lost_rules), metavar="RULE", help=_HELP_LOST)
+    p.add_argument("--cameras", "-k", type=int, default=3, metavar="K",
+                   help="with no layout and no lab cameras, start from the K cameras 'solve' recommends (default 3)")
+    p.add_argument("--port", type=int, default=0, metavar="N", help="port on 127.0.0.1 (default: a free one, printed)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser; just print the address")
+    p.set_defaults(func=cmd_view, rest="inputs", command_parser=p)
+
+
+def _split_view_inputs(inputs) -> tuple[list[str], list[str]]:
+    layouts, trials = [], []
+    for item in inputs:
+        suffix = Path(item).suffix.lower()
+        if suffix in (".yaml", ".yml"):
+            layouts.append(item)
+        elif suffix == ".c3d":
+            trials.append(item)
+        else:
+            raise ConfigError(f"{item}: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files")
+    if not trials:
+        raise ConfigError("view: no trials given; expected C3D files after the layouts")
+    return layouts, trials
+
+
+def cmd_view(args) -> int:
+    from .view import require
+
+    require()  # before any work: the one-line message naming the extra
+    if not 0 <= args.port <= 65535:
+        raise ConfigError(f"--port: {args.port} is not a port; expected 0 (a free one) to 65535")
+    from .commands.view import run_view
+    from .view import build_app, serve
+
+    select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
+    predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)
+    layouts, trials = _split_view_inputs(args.inputs)
+    with _progress(args) as bar:
+        session = run_view(
+            layouts, trials, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score, predict=predict,
+            cameras=args.cameras, progress=bar,
+        )
+    _notes(args, session.notes)
+    app = build_app(session, scale=mapping.scale)
+
+    def ready(url: str) -> None:
+        say(f"camplace view: {url} (Ctrl-C stops it)")
+        sys.stdout.flush()
+        if not args.no_browser:
+            import webbrowser
+
+            webbrowser.open(url)
+
+    try:
+        serve(app, "127.0.0.1", args.port, on_ready=ready)
+    except KeyboardInterrupt:
+        say("camplace view: stopped")
+        return EXIT_OK
+    except OSError as exc:
+        raise ConfigError(f"--port: cannot listen on 127.0.0.1:{args.port} ({exc.strerror or exc}); expected a free port, or 0") from None
     return EXIT_OK
 
 

@@ -1,0 +1,58 @@
+"""``camplace view``: the lab in 3-D in the browser, a camera moved by a click, and at
+once what it costs on the recorded movements.
+
+- :mod:`~camplace.view.session`: the layout being edited and the panel's figures,
+  computed with the code of ``camplace evaluate`` and ``camplace compare`` (no web
+  library here).
+- :mod:`~camplace.view.scene`: the Plotly figure of the room, map, cameras and subject.
+- :mod:`~camplace.view.app`: the Dash app; :func:`serve` runs it on 127.0.0.1.
+
+Dash and Plotly are an optional extra: ``pip install "camplace[view]"``.
+"""
+
+from __future__ import annotations
+
+from camplace.errors import CamplaceError
+
+#: The packages of the ``view`` extra (import name, pip name).
+EXTRA = (("dash", "dash"), ("plotly", "plotly"))
+
+
+class MissingExtra(CamplaceError):
+    """The optional packages of ``camplace view`` are not installed."""
+
+
+def require() -> None:
+    """Raise :class:`MissingExtra` (one line, naming the extra) when Dash or Plotly is
+    not installed."""
+    import importlib.util
+
+    missing = [pip for mod, pip in EXTRA if importlib.util.find_spec(mod) is None]
+    if missing:
+        raise MissingExtra(
+            f"camplace view needs the optional 'view' extra ({', '.join(missing)} not installed); "
+            'expected it installed: pip install "camplace[view]"'
+        )
+
+
+def build_app(session, **kwargs):
+    """The Dash app for a :class:`~camplace.view.session.ViewSession`."""
+    from camplace.view.app import build_app as build
+
+    return build(session, **kwargs)
+
+
+def serve(app, host: str = "127.0.0.1", port: int = 0, *, on_ready=None) -> None:
+    """Serve ``app`` on ``host``:``port`` (0: a free port) until Ctrl-C or SIGTERM
+    (KeyboardInterrupt propagates after the server has stopped).  ``on_ready(url)`` is
+    called once the port is bound."""
+    from werkzeug.serving import make_server
+
+    server = make_server(host, port, app.server, threaded=True)
+    url = f"http://{host}:{server.port}/"
+    if on_ready is not None:
+        on_ready(url)
+    try:
+        server.serve_forever()
+    finally:
+        server.server_close()
