@@ -131,7 +131,9 @@ def click_lab_point(page, point) -> None:
     page.wait_for_timeout(200)
     page.mouse.move(sx, sy)
     page.wait_for_timeout(400)
-    page.mouse.click(sx, sy)
+    page.mouse.down()
+    page.wait_for_timeout(60)
+    page.mouse.up()
 
 
 def panel_data(page) -> dict:
@@ -178,8 +180,9 @@ def move_check_and_save(page, session, tmp_path: Path, trials, lab, shot: str):
     import numpy as np
 
     name, point = target_on_band(session)
-    page.locator(f"#camera label:has-text('{name}')").first.click()
-    wait_status(page, f"selected {name}")
+    if session.selected != name:
+        page.locator(f"#camera label:has-text('{name}')").first.click()
+        wait_status(page, f"selected {name}")
     before = session.camera(name).position.copy()
     click_lab_point(page, point)
     status = wait_status(page, f"moved {name}")

@@ -671,11 +671,11 @@ def cmd_view(args) -> int:
 
     try:
         serve(app, "127.0.0.1", args.port, on_ready=ready)
-    except KeyboardInterrupt:
-        say("camplace view: stopped")
-        return EXIT_OK
+    except KeyboardInterrupt:  # the server itself stops on Ctrl-C; this is one between requests
+        pass
     except OSError as exc:
         raise ConfigError(f"--port: cannot listen on 127.0.0.1:{args.port} ({exc.strerror or exc}); expected a free port, or 0") from None
+    say("camplace view: stopped")
     return EXIT_OK
 
 

@@ -52,7 +52,7 @@ def run_view(
     notes = []
     if labo is None:
         labo = with_volume(default_lab(loaded), mapping, None)
-        notes.append(default_lab_note(labo))
+        notes.append(default_lab_note(labo).replace(" (see lab-default.yaml in the output folder)", ""))
     score.check_for(labo)
     segments = [body_segments(t, labo.body) for t in loaded]
     given = segments if all(s is not None for s in segments) else None

@@ -44,8 +44,8 @@ def build_app(session, **kwargs):
 
 def serve(app, host: str = "127.0.0.1", port: int = 0, *, on_ready=None) -> None:
     """Serve ``app`` on ``host``:``port`` (0: a free port) until Ctrl-C or SIGTERM
-    (KeyboardInterrupt propagates after the server has stopped).  ``on_ready(url)`` is
-    called once the port is bound."""
+    (the server returns; it closes its socket).  ``on_ready(url)`` is called once the
+    port is bound."""
     from werkzeug.serving import make_server
 
     server = make_server(host, port, app.server, threaded=True)
