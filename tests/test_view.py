@@ -280,3 +280,18 @@ def test_view_serves_the_page_on_a_free_port_and_stops_on_ctrl_c(tmp_path):
     assert proc.returncode == 0, err
     assert "stopped" in out
     assert "Traceback" not in err
+
+
+def test_a_map_file_with_the_trials_gives_the_same_panel(session, tmp_path):
+    from camplace.commands import TrialSelection
+    from camplace.commands.options import parse_frames
+    from camplace.commands.view import run_view
+    from camplace.io.mapfile import save_map
+    from camplace.view.session import panel_figures
+
+    save_map(session.figures.omap, tmp_path / "occlusion.npz")
+    again = run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz",
+                     select=TrialSelection(frames=parse_frames("::10")))
+    assert panel_figures(again.comparison()) == panel_figures(_fresh(session).comparison())
+    with pytest.raises(Exception, match="no trials given"):
+        run_view((), [], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz")

@@ -211,7 +211,8 @@ def assert_panel_matches_commands(page, data: dict, saved: Path, trials, lab, fo
     from camplace.commands import VisibilityOptions, run_compare, run_evaluate
 
     ev = run_evaluate(saved, trials, lab=lab)
-    cmp = run_compare([saved], trials, lab=lab, predict=VisibilityOptions(fov=fov))
+    # the bar chart's marker is the one the panel follows (compare's default is the one lost most)
+    cmp = run_compare([saved], trials, lab=lab, predict=VisibilityOptions(fov=fov, marker=data["marker"]))
     solver = ev.layout.solver
     table = data["table"]
     assert table["occlusion_score"] == round(solver["objective"], 6)
