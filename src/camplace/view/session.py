@@ -88,6 +88,7 @@ class Figures:
         self.target = lab.aim_point()
         self._states: dict[tuple, object] = {}
         self._scores: dict[tuple, tuple[float, str]] = {}
+        self._at_candidate = {tuple(float(x) for x in p): i for i, p in enumerate(self.candidates.position)}
 
     # -- per camera, cached by position
 
@@ -112,6 +113,11 @@ class Figures:
 
         k = _key(cam)
         s = self._scores.get(k)
+        at = self._at_candidate.get(k[0])
+        if s is None and at is not None and cam.surface in ("", self.candidates.surface_of(at)):
+            # score_position scores a camera at a candidate's position with that candidate's cost
+            # (the same patch rule; tests/test_view.py holds the two equal): no need to patch the map again
+            s = self._scores[k] = (float(self.candidates.cost[at]), self.candidates.surface_of(at))
         if s is None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # a camera far from every surface: the panel says its surface
