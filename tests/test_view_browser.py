@@ -205,14 +205,15 @@ def move_check_and_save(page, session, tmp_path: Path, trials, lab, shot: str):
     return name, before, saved, panel_data(page)
 
 
-def assert_panel_matches_commands(page, data: dict, saved: Path, trials, lab, fov=None):
+def assert_panel_matches_commands(page, data: dict, saved: Path, trials, lab, fov=None, map_file=None):
     """The panel's figures equal ``camplace evaluate``'s and ``camplace compare``'s for
-    the saved layout, in the data and in the text shown."""
+    the saved layout, in the data and in the text shown (``map_file``: as with ``--map``,
+    else both commands map the trials again)."""
     from camplace.commands import VisibilityOptions, run_compare, run_evaluate
 
-    ev = run_evaluate(saved, trials, lab=lab)
+    ev = run_evaluate(saved, trials, lab=lab, map_file=map_file)
     # the bar chart's marker is the one the panel follows (compare's default is the one lost most)
-    cmp = run_compare([saved], trials, lab=lab, predict=VisibilityOptions(fov=fov, marker=data["marker"]))
+    cmp = run_compare([saved], trials, lab=lab, map_file=map_file, predict=VisibilityOptions(fov=fov, marker=data["marker"]))
     solver = ev.layout.solver
     table = data["table"]
     assert table["occlusion_score"] == round(solver["objective"], 6)
@@ -257,7 +258,9 @@ def test_view_example_click_moves_a_camera_and_the_panel_equals_evaluate(tmp_pat
         foreign = [u for u in asked if not u.startswith(url) and not u.startswith("data:")]
         assert not foreign, foreign
         name, before, saved, data = move_check_and_save(page, session, tmp_path, trials, lab, "view-example.png")
-        assert_panel_matches_commands(page, data, saved, session.figures.trials, lab)
+        # the example's three trials take minutes to map on a busy machine: evaluate and
+        # compare are given the view's map (as --map); the real-trial test maps again
+        assert_panel_matches_commands(page, data, saved, session.figures.trials, lab, map_file=session.figures.omap)
         # undo puts the camera back, and the panel follows
         page.click("#undo")
         wait_status(page, "undone")
