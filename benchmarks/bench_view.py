@@ -90,22 +90,21 @@ def main(argv=None) -> int:
         sys.path.insert(0, str(REPO / "tests"))
         from test_view_browser import browser_page, chromium_path, load, served
 
+        s.reset()  # the cameras where they started, the first movable one selected before the page is made
         s.select(movable[0])
         with served(s) as url, browser_page(chromium_path()) as page:
             load(page, url)
-            page.locator(f"#camera label:has-text('{movable[0]}')").first.click()
-            page.wait_for_function("(n) => document.querySelector('#status').textContent.includes('selected ' + n)", arg=movable[0],
-                                   timeout=180_000)
-            trips = []
+            trips, reached = [], []
             for k in range(a.runs):
                 direction = ("left", "right")[k % 2]
                 before = s.camera().position.copy()
                 t = time.perf_counter()
                 page.click(f"#nudge-{direction}")
-                for _ in range(2000):  # until the session moved, then until the panel shows it
+                for _ in range(20000):  # until the session moved, then until the panel shows it
                     if not np.allclose(s.camera().position, before):
                         break
                     time.sleep(0.001)
+                reached.append(time.perf_counter() - t)
                 x = float(s.camera().position[0])
                 y = float(s.camera().position[1])
                 page.wait_for_function(
@@ -115,6 +114,7 @@ def main(argv=None) -> int:
                 )
                 trips.append(time.perf_counter() - t)
             print(f"browser  {_stats(trips)}  (nudge press -> panel shows it, headless Chromium, software WebGL)")
+            print(f"  of which press -> move on the server {_stats(reached)}")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     return 0
 

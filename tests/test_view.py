@@ -295,3 +295,19 @@ def test_a_map_file_with_the_trials_gives_the_same_panel(session, tmp_path):
     assert panel_figures(again.comparison()) == panel_figures(_fresh(session).comparison())
     with pytest.raises(Exception, match="no trials given"):
         run_view((), [], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz")
+
+
+def test_docstring_examples_of_the_scene():
+    import doctest
+
+    import camplace.view.scene as scene
+
+    result = doctest.testmod(scene, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_the_view_package_and_the_parser_import_no_web_library():
+    code = ("import sys, camplace.view, camplace.view.session, camplace.cli as c; c.build_parser(); "
+            "print(sorted(m for m in ('dash', 'plotly', 'flask') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
