@@ -138,10 +138,8 @@ class Figures:
         cams = []
         for cam in layout.cameras:
             score, surf = self._score_of(cam)
-            cams.append(
-                Camera(name=cam.name, position=cam.position, surface=cam.surface or surf, kept=cam.kept, score=score,
-                       percentile=percentile_of(score, self.candidates.cost))
-            )
+            # replace, not a new Camera: its model (aim, field of view, range) stays with it
+            cams.append(replace(cam, surface=cam.surface or surf, score=score, percentile=percentile_of(score, self.candidates.cost)))
         d = self.pairwise(cams)
         n = len(cams)
         i, j = np.nonzero(np.triu(conflicts(d, self.min_separation_deg), 1)) if n > 1 else ((), ())
@@ -184,9 +182,12 @@ class Figures:
         parts = [self._visibility_of(cam) for cam in layout.cameras]
         if not parts:
             raise ConfigError("view: the layout has no camera; add one")
+        per_camera = {}
+        if getattr(parts[0], "views", None):  # each camera's view in words, where visibility gives it
+            per_camera["views"] = tuple(v for p in parts for v in p.views)
         return replace(
             parts[0], layout=layout.name, cameras=tuple(c.name for c in layout.cameras),
-            state=np.concatenate([p.state for p in parts], axis=0),
+            state=np.concatenate([p.state for p in parts], axis=0), **per_camera,
         )
 
     def comparison(self, layout: Layout, marker: str | None = None, notes: Sequence[str] = ()):
@@ -320,7 +321,8 @@ class ViewSession:
         if np.allclose(pos, cam.position):
             self.message = f"{cam.name} is already there"
             return False
-        moved = replace(cam, position=pos, surface=c.surface_of(i), score=float("nan"), percentile=float("nan"))
+        # a calibrated rotation belongs to the old place: the moved camera aims at the target (or its own aim)
+        moved = replace(cam, position=pos, surface=c.surface_of(i), score=float("nan"), percentile=float("nan"), rotation=None)
         cams = tuple(moved if x.name == cam.name else x for x in self.current.cameras)
         where = ", ".join(f"{x:.2f}" for x in pos)
         self._edit(replace(self.current, cameras=cams), f"moved {cam.name} to ({where}) m on {c.surface_of(i)}")
