@@ -35,7 +35,7 @@ def test_accessors():
     assert schema.choices("--separation") == schema.choices("separation.measure")
     assert schema.keys("") == (
         "name", "units", "up", "room", "volume", "grid", "markers", "frames", "mounting", "cameras", "target",
-        "separation", "trials", "body", "obstacles",
+        "separation", "trials", "body", "obstacles", "scheduler",
     )
     assert schema.keys("cameras[]") == ("name", "position", "surface", "keep")
     assert schema.required("cameras[]") == ("name", "position")
@@ -125,6 +125,7 @@ body:
 obstacles:
   - {name: stairs, box: {x: [1, 2.2], y: [0, 0.7], z: [1, 2]}}
   - {name: pillar, cylinder: {centre: [8.1, 6.3], radius: 0.3, y: [0, 3]}}
+scheduler: tcp://10.0.0.5:8786
 """
     lab = parse_lab(text, "every.yaml")
     dumped = dump_lab(lab)

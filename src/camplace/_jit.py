@@ -37,3 +37,53 @@ ngjit_inline = numba.njit(inline="always", **_FLAGS)
 
 #: Kernels that use ``numba.prange``; each thread must own what it writes.
 ngjit_parallel = numba.njit(parallel=True, **_FLAGS)
+
+
+# ----------------------------------------------------------------------------- cold start
+
+#: What a first call compiles, by kernel module, and about how long it takes [s]
+#: (measured with an empty NUMBA_CACHE_DIR on the 2-core machine, ``benchmarks/bench_cold.py``).
+STAGES = {
+    "camplace.raster._kernel": ("the rasteriser", 20),
+    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 25),
+    "camplace.visibility._kernel": ("the visibility kernels", 15),
+}
+
+
+def dispatchers(module) -> list:
+    """The kernels a module's callers call: its public numba functions (the private
+    helpers are compiled into them, inlined ones never on their own)."""
+    from numba.core.registry import CPUDispatcher
+
+    return [v for k, v in vars(module).items() if isinstance(v, CPUDispatcher) and not k.startswith("_")]
+
+
+def is_cold(module_name: str) -> bool:
+    """True when the kernels of ``module_name`` will be compiled on their first call: none
+    compiled in this process and none in numba's cache (a fresh install, a new numba, a
+    new NUMBA_CACHE_DIR).  False under ``NUMBA_DISABLE_JIT=1``."""
+    import importlib
+    import os
+
+    if numba.config.DISABLE_JIT:
+        return False
+    module = importlib.import_module(module_name)
+    for d in dispatchers(module):
+        if d.overloads:
+            continue
+        cache = getattr(d, "_cache", None)
+        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+        if index is None or not os.path.exists(index):
+            return True
+    return False
+
+
+def compile_notice(module_names) -> str | None:
+    """What to tell the user before kernels are compiled, or None when they are cached:
+    ``compiling the rasteriser, once per install (about 20 s)…``."""
+    cold = [name for name in module_names if is_cold(name)]
+    if not cold:
+        return None
+    what = " and ".join(STAGES[n][0] for n in cold)
+    seconds = sum(STAGES[n][1] for n in cold)
+    return f"compiling {what}, once per install (about {seconds} s)…"

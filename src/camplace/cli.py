@@ -50,7 +50,12 @@ def note(msg: str) -> None:
 
 
 class ProgressBar:
-    """A one-line progress bar on a terminal; silent when stderr is piped or --quiet."""
+    """A one-line progress bar on a terminal: share done, what is being mapped, frames a
+    second and the time left (``1:05:10 left``); silent when stderr is piped or --quiet.
+
+    ``say(text)`` prints a line above the bar (the compile notice, a note), keeping the
+    bar on its own line.
+    """
 
     def __init__(self, label: str, enabled: bool | None = None, stream=None):
         self.stream = stream or sys.stderr
@@ -58,26 +63,57 @@ class ProgressBar:
         self.label = label
         self.start = time.perf_counter()
         self._last = -1.0
+        self._first: tuple[float, int] | None = None
+        self._line = ""
 
     def __call__(self, done: int, total: int, what: str = "") -> None:
         if not self.enabled or total <= 0:
             return
         frac = min(1.0, done / total)
         now = time.perf_counter()
+        if self._first is None:
+            # the rate is measured from the first report on, so a kernel compile or the
+            # reading of the files before it does not skew the time left
+            self._first = (now, done)
         if frac < 1.0 and now - self._last < 0.1:
             return
         self._last = now
         width = 30
         bar = "#" * int(frac * width)
-        elapsed = now - self.start
-        eta = f", {elapsed / frac - elapsed:4.0f} s left" if 0 < frac < 1 else ""
-        self.stream.write(f"\r{self.label} [{bar:<{width}}] {100 * frac:3.0f}% {what[:24]:<24}{eta}   ")
+        t0, d0 = self._first
+        rate = (done - d0) / (now - t0) if now > t0 and done > d0 else 0.0
+        speed = f", {_count(rate)} frames/s" if rate > 0 else ""
+        eta = f", {_clock((total - done) / rate)} left" if rate > 0 and frac < 1 else ""
+        self._line = f"\r{self.label} [{bar:<{width}}] {100 * frac:3.0f}% {what[:24]:<24}{speed}{eta}   "
+        self.stream.write(self._line)
+        self.stream.flush()
+
+    def say(self, text: str) -> None:
+        """Print ``text`` on a line of its own (above the bar when it is showing)."""
+        if self._line and self.enabled:
+            self.stream.write("\r" + " " * (len(self._line) - 1) + "\r")
+        self.stream.write(_printable(text, self.stream) + "\n")
+        if self._line and self.enabled:
+            self.stream.write(self._line)
         self.stream.flush()
 
     def close(self) -> None:
         if self.enabled and self._last >= 0:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def _clock(seconds: float) -> str:
+    """``42 s``, ``3:07`` or ``1:05:10`` (hours, minutes, seconds)."""
+    s = max(0, int(round(seconds)))
+    if s < 60:
+        return f"{s} s"
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
+
+
+def _count(x: float) -> str:
+    return f"{x / 1000:.1f}k" if x >= 10_000 else f"{x:.0f}"
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
@@ -139,6 +175,11 @@ _HELP_LAYERS = (
     "what the map counts: some of merges,body,obstacles (default: all three; with --map, every layer the file holds); "
     "merges alone is the paper's map"
 )
+_HELP_JOBS = "trials mapped at once, each in a process of its own (default: every core when the trials are big enough)"
+_HELP_SCHEDULER = (
+    "map the trials on a Dask cluster: its scheduler's address, e.g. tcp://10.0.0.5:8786 (default: the lab's scheduler, "
+    'else this machine; needs pip install "camplace[dask]")'
+)
 _HELP_LOST = "markers lost when two merge: both (default) or only the farther one (optimistic)"
 
 
@@ -156,6 +197,8 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--volume", action="store_true", help="also map the capture volume's surfaces")
     p.add_argument("--scale", choices=_Choices(options.scales), metavar="SCALE", help=_HELP_SCALE)
     p.add_argument("--layers", metavar="KIND[,KIND]", help=_HELP_LAYERS)
+    p.add_argument("--jobs", "-j", type=int, metavar="N", help=_HELP_JOBS)
+    p.add_argument("--scheduler", metavar="ADDRESS", help=_HELP_SCHEDULER)
 
 
 def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True) -> None:
@@ -311,7 +354,7 @@ def _selection(args):
 def _mapping(args):
     return options.MapOptions(
         weights=parse_weights(args.trial_weights), normalise=args.normalise or None, volume=args.volume, scale=args.scale,
-        layers=args.layers,
+        layers=args.layers, jobs=args.jobs, scheduler=args.scheduler,
     )
 
 
@@ -331,6 +374,32 @@ def _progress(args, label: str = "mapping"):
         bar.close()
 
 
+def _kernel_modules(mapping, *, mapped: bool = True, visibility: bool = False) -> list[str]:
+    """The kernel modules a command's first run compiles: the rasteriser when it maps
+    trials, the shadow kernel when the map counts body or obstacles, the visibility
+    kernels for compare and explain."""
+    layers = mapping.layers if mapping is not None and mapping.layers is not None else ("merges", "body", "obstacles")
+    out = []
+    if mapped:
+        out.append("camplace.raster._kernel")
+        if set(layers) & {"body", "obstacles"}:
+            out.append("camplace.raster._shadow_kernel")
+    if visibility:
+        out.append("camplace.visibility._kernel")
+    return out
+
+
+def _compile_notice(args, modules) -> None:
+    """Say so before the kernels are compiled (a fresh install's first run)."""
+    if args.quiet or not modules:
+        return
+    from ._jit import compile_notice
+
+    text = compile_notice(modules)
+    if text:
+        note(text)
+
+
 def _notes(args, notes) -> None:
     if not args.quiet:
         for n in notes:
@@ -344,6 +413,7 @@ def cmd_map(args) -> int:
     from .commands import run_map
 
     select, mapping = _selection(args), _mapping(args)  # bad options fail before any work
+    _compile_notice(args, _kernel_modules(mapping))
     with _progress(args) as bar:
         r = run_map(args.trials, lab=args.lab, select=select, mapping=mapping, out=args.out, progress=bar)
     _notes(args, r.notes)
@@ -396,6 +466,7 @@ def cmd_solve(args) -> int:
         cameras=args.cameras, keep=_globs(args.keep), solver=args.solver, time_limit=args.time_limit, alternatives=args.alternatives
     )
     select, mapping, score = _selection(args), _mapping(args), _score(args)
+    _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None))
     with _progress(args) as bar:
         r = run_solve(
             args.trials, request=request, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,
@@ -420,6 +491,7 @@ def cmd_evaluate(args) -> int:
     from .commands import run_evaluate
 
     select, mapping, score = _selection(args), _mapping(args), _score(args)
+    _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None))
     with _progress(args) as bar:
         r = run_evaluate(
             args.layout, args.trials, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,
@@ -507,6 +579,7 @@ def cmd_compare(args) -> int:
         resolution=args.resolution, fov=args.fov, lost=args.lost,
     )
     layout_paths, trial_paths = _split_compare_inputs(args.inputs)
+    _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None, visibility=True))
     with _progress(args) as bar:
         r = run_compare(
             layout_paths, trial_paths, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,

@@ -950,6 +950,9 @@ class Lab(_ArrayEq):
         Label of the lab and the file it came from ('' for the default lab).
     is_default : bool
         True when derived from the trajectories because no lab file was given.
+    scheduler : str or None
+        Address of a Dask scheduler that maps the trials (:mod:`camplace.parallel`);
+        None = on this machine.
     """
 
     room: Box
@@ -976,6 +979,7 @@ class Lab(_ArrayEq):
     max_cells: int = schema.default("grid.max_cells")
     body: Body = field(default_factory=Body)
     obstacles: tuple[Obstacle, ...] = ()
+    scheduler: str | None = schema.default("scheduler")
 
     def __post_init__(self):
         if self.up not in AXES:

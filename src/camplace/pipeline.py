@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import warnings
 from fnmatch import fnmatchcase
+from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -42,11 +43,12 @@ def _bounds(trials: Sequence[Trial]) -> tuple[np.ndarray, np.ndarray]:
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
     for t in trials:
-        p = t.positions.reshape(-1, 3)
-        p = p[np.all(np.isfinite(p), axis=1)]
-        if len(p):
-            lo = np.minimum(lo, p.min(axis=0))
-            hi = np.maximum(hi, p.max(axis=0))
+        for start, stop in frame_chunks(t.n_frames):
+            p = t.positions[start:stop].reshape(-1, 3)
+            p = p[np.all(np.isfinite(p), axis=1)]
+            if len(p):
+                lo = np.minimum(lo, p.min(axis=0))
+                hi = np.maximum(hi, p.max(axis=0))
     if not np.all(np.isfinite(lo)):
         raise ConfigError("no marker samples in the trials: cannot derive a default lab; give one with --lab")
     span = hi - lo
@@ -124,30 +126,38 @@ def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None)
 
 def check_in_room(trial: Trial, room: Box, up: str = "z") -> None:
     """Warn when samples of ``trial`` lie outside ``room``, saying how many, how far and
-    where (real files often put toe markers a few cm below the floor)."""
-    p = trial.positions.reshape(-1, 3)
-    p = p[np.all(np.isfinite(p), axis=1)]
-    if not len(p):
-        return
-    below = np.maximum(room.lo - p, 0.0)
-    above = np.maximum(p - room.hi, 0.0)
-    dist = np.max(np.maximum(below, above), axis=1)
-    n = int(np.count_nonzero(dist > 0))
+    where (real files often put toe markers a few cm below the floor).  Reads the trial
+    in chunks of :data:`CHUNK_FRAMES` frames."""
+    k = AXES.index(up)
+    n = n_valid = 0
+    over_count = np.zeros((3, 2), dtype=np.int64)  # samples beyond each side (axis, min/max)
+    over_max = np.zeros((3, 2))  # and how far [m]
+    for start, stop in frame_chunks(trial.n_frames):
+        p = trial.positions[start:stop].reshape(-1, 3)
+        p = p[np.all(np.isfinite(p), axis=1)]
+        if not len(p):
+            continue
+        n_valid += len(p)
+        below = np.maximum(room.lo - p, 0.0)
+        above = np.maximum(p - room.hi, 0.0)
+        n += int(np.count_nonzero(np.max(np.maximum(below, above), axis=1) > 0))
+        for side, over in enumerate((below, above)):
+            over_count[:, side] += np.count_nonzero(over > 0, axis=0)
+            over_max[:, side] = np.maximum(over_max[:, side], over.max(axis=0))
     if not n:
         return
     # the side most samples leave by
-    k = AXES.index(up)
     sides = {}
     for a in range(3):
-        for end, over in (("min", below[:, a]), ("max", above[:, a])):
+        for side, end in enumerate(("min", "max")):
             if a == k:
                 name = "below the floor" if end == "min" else "above the ceiling"
             else:
                 name = f"beyond {AXES[a]}_{end}"
-            sides[name] = (int(np.count_nonzero(over > 0)), float(over.max()))
+            sides[name] = (int(over_count[a, side]), float(over_max[a, side]))
     where = ", ".join(f"{c} {name} (up to {d:.3f} m)" for name, (c, d) in sorted(sides.items(), key=lambda kv: -kv[1][0]) if c)
     warnings.warn(
-        f"{trial.name}: {n} of {len(p)} samples ({100.0 * n / len(p):.2g}%) lie outside the room: {where}; "
+        f"{trial.name}: {n} of {n_valid} samples ({100.0 * n / n_valid:.2g}%) lie outside the room: {where}; "
         "their cones are still counted",
         CamplaceWarning,
         stacklevel=3,
@@ -180,7 +190,9 @@ def check_obstacles(trial: Trial, obstacles: Sequence[Obstacle]) -> dict[str, di
     out: dict[str, dict[str, int]] = {}
     n_samples = int(np.count_nonzero(np.all(np.isfinite(trial.positions), axis=2)))
     for ob in obstacles:
-        inside = ob.contains(trial.positions).sum(axis=0)  # (markers,): NaN samples are never inside
+        inside = np.zeros(trial.n_markers, dtype=np.int64)  # NaN samples are never inside
+        for start, stop in frame_chunks(trial.n_frames):
+            inside += ob.contains(trial.positions[start:stop]).sum(axis=0)
         if not inside.any():
             continue
         counts = {trial.labels[m]: int(inside[m]) for m in np.flatnonzero(inside)}
@@ -202,9 +214,11 @@ def check_obstacles(trial: Trial, obstacles: Sequence[Obstacle]) -> dict[str, di
 
 def centroid_path(trial: Trial, max_points: int = 200) -> np.ndarray:
     """Centroid of the visible markers over time, subsampled [m] (n, 3)."""
+    c = np.empty((trial.n_frames, 3))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # frames with no marker give NaN
-        c = np.nanmean(trial.positions, axis=1)
+        for start, stop in frame_chunks(trial.n_frames):
+            c[start:stop] = np.nanmean(trial.positions[start:stop], axis=1)
     c = c[np.all(np.isfinite(c), axis=1)]
     step = max(1, math.ceil(len(c) / max_points))
     return c[::step]
@@ -219,6 +233,8 @@ def occlusion_map(
     layers=None,
     segments: Sequence[Segments] | Segments | None = None,
     progress: Progress | None = None,
+    jobs: int | None = 1,
+    scheduler=None,
 ) -> OcclusionMap:
     """The ray projection method: occlusion maps of the lab's surfaces from trials,
     one layer per kind of occluder.
@@ -244,6 +260,14 @@ def occlusion_map(
         (:func:`camplace.body.segments_for`).
     progress : callable(done, total, what), optional
         Called as frames are processed (each layer's frames count once).
+    jobs : int or None
+        Trials mapped at once, each in its own process (:mod:`camplace.parallel`);
+        None = every core when the trials are big enough to gain from it
+        (:data:`camplace.parallel.MIN_CONES_PER_PROCESS`), else 1; 1 (default) maps
+        them one after the other here.
+    scheduler : str or dask.distributed.Client, optional
+        A Dask scheduler's address (``tcp://host:8786``) or client: the trials are
+        mapped on that cluster instead (needs ``pip install "camplace[dask]"``).
 
     Returns
     -------
@@ -251,9 +275,12 @@ def occlusion_map(
         Each surface's ``layers`` hold the events of each counted kind summed over
         trials; ``counts`` their sum; ``occlusion`` the weighted composite (equal to
         ``counts`` with unit weights and no normalisation).  ``notes`` say which body
-        template each trial got and which of its segments could not be formed.
+        template each trial got and which of its segments could not be formed.  The
+        per-trial counts are added up in the order of the trials wherever they were
+        made, so the map is the same, cell for cell, whatever ``jobs`` and
+        ``scheduler`` are.
     """
-    from .raster import count_cones
+    from .parallel import map_trials
 
     if isinstance(trials, Trial):
         trials = [trials]
@@ -264,45 +291,27 @@ def occlusion_map(
     lab = lab if lab is not None else default_lab(trials)
     normalise = lab.normalise if normalise is None else bool(normalise)
     w = trial_weights(trials, lab, weights)
-    per_trial_segments = _trial_segments(trials, lab, segments) if "body" in layers else [None] * len(trials)
+    given = _given_segments(trials, segments) if "body" in layers else None
     surfaces = lab.surfaces()
 
     counts = {k: [np.zeros(s.shape, dtype=np.int64) for s in surfaces] for k in layers}
     occlusion = {k: [np.zeros(s.shape, dtype=np.float64) for s in surfaces] for k in layers}
-    total_frames = sum(t.n_frames for t in trials) * len(layers)
-    done = 0
-    n_cones = 0
     notes: list[str] = []
     body: list[str] = []
-    for trial, weight, segs in zip(trials, w, per_trial_segments):
-        check_in_room(trial, lab.room, lab.up)
-        if segs is not None:
-            notes.extend(body_notes(trial.name, segs, lab.body.template if segments is None else "given"))
-        body.append(segs.template if segs is not None and segs.n_segments else "")
+    for i, trial in enumerate(trials):
+        if "body" not in layers:
+            body.append("")
+            continue
+        # the template and what it cannot form depend on the labels only: one frame tells
+        plan = given[i] if given is not None else _plan_segments(trial, lab)
+        notes.extend(body_notes(trial.name, plan, lab.body.template if given is None else "given"))
+        body.append(plan.template if plan.n_segments else "")
+    n_cones = 0
+    for trial, weight, result in zip(trials, w, map_trials(trials, lab, layers, given, jobs=jobs, scheduler=scheduler, progress=progress)):
         scale = weight / trial.n_frames if (normalise and trial.n_frames) else weight
+        n_cones += result.n_cones
         for kind in layers:
-            per_trial = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
-            if kind == "merges":
-                pairs_per_frame = max(1, trial.n_markers * (trial.n_markers - 1))
-                step = max(1, CHUNK_CONES // pairs_per_frame)
-                n_overlap = 0
-                for start in range(0, trial.n_frames, step):
-                    cones, skipped = cones_from_positions(trial.positions[start : start + step], trial.radius)
-                    n_overlap += skipped
-                    n_cones += len(cones)
-                    count_cones(cones, surfaces, out=per_trial)
-                    done += min(step, trial.n_frames - start)
-                    if progress is not None:
-                        progress(done, total_frames, trial.name)
-                if n_overlap:
-                    overlap_warning(trial.name, n_overlap, count_pairs(trial))
-            else:
-                count = _body_chunks(trial, segs, surfaces) if kind == "body" else _obstacle_chunks(trial, lab, surfaces)
-                for n_done in count(per_trial):
-                    done += n_done
-                    if progress is not None:
-                        progress(done, total_frames, f"{trial.name} ({kind})")
-            for acc, occ, c in zip(counts[kind], occlusion[kind], per_trial):
+            for acc, occ, c in zip(counts[kind], occlusion[kind], result.counts[kind]):
                 acc += c
                 occ += scale * c
     path = np.concatenate([np.vstack([centroid_path(t), np.full((1, 3), np.nan)]) for t in trials])[:-1]
@@ -326,12 +335,85 @@ def occlusion_map(
     )
 
 
-def _trial_segments(trials: Sequence[Trial], lab: Lab, segments) -> list[Segments]:
-    """Body segments of each trial: given, or from the lab's ``body`` section."""
-    if segments is None:
-        from .body import segments_for
+#: Frames a trial is cut into for the checks and sums over its samples (about 24 MB of
+#: positions at 60 markers): bounds their memory whatever the trial's length.
+CHUNK_FRAMES = 20_000
 
-        return [segments_for(t, lab.body) for t in trials]
+
+def frame_chunks(n_frames: int, step: int = CHUNK_FRAMES):
+    """(start, stop) of consecutive chunks of at most ``step`` frames."""
+    step = max(1, int(step))
+    return ((a, min(n_frames, a + step)) for a in range(0, n_frames, step))
+
+
+def trial_frames(trial: Trial, start: int, stop: int) -> Trial:
+    """Frames ``start:stop`` of ``trial`` (labels, radii and name unchanged)."""
+    from dataclasses import replace
+
+    mask = trial.camera_mask[start:stop] if trial.camera_mask is not None else None
+    return replace(trial, positions=trial.positions[start:stop], frames=trial.frames[start:stop], camera_mask=mask)
+
+
+@dataclass(frozen=True)
+class TrialCounts:
+    """What one trial adds to a map: ``counts[layer][k]`` the events on surface k
+    (int64, in the order of ``lab.surfaces()``), and the cones it made."""
+
+    counts: dict
+    n_cones: int
+
+
+def trial_counts(
+    trial: Trial,
+    lab: Lab,
+    layers: Sequence[str],
+    segments: Segments | None = None,
+    advance: Callable[[int, str], None] | None = None,
+) -> TrialCounts:
+    """Count one trial's events on ``lab``'s surfaces, layer by layer, in frame chunks.
+
+    The memory it takes beyond the trial itself is bounded by :data:`CHUNK_CONES` and
+    :data:`CHUNK_FRAMES`, not by the trial's length.  ``segments``: the trial's body
+    segments if given (else from ``lab.body``, chunk by chunk); ``advance(frames,
+    what)`` is called as frames are done (each layer's frames count once).  Warns as
+    :func:`occlusion_map` does (samples outside the room, overlapping markers, samples
+    inside obstacles).
+    """
+    from .raster import count_cones
+
+    surfaces = lab.surfaces()
+    check_in_room(trial, lab.room, lab.up)
+    counts = {}
+    n_cones = 0
+    for kind in layers:
+        per_trial = [np.zeros(s.shape, dtype=np.int64) for s in surfaces]
+        if kind == "merges":
+            pairs_per_frame = max(1, trial.n_markers * (trial.n_markers - 1))
+            step = max(1, CHUNK_CONES // pairs_per_frame)
+            n_overlap = 0
+            for start, stop in frame_chunks(trial.n_frames, step):
+                cones, skipped = cones_from_positions(trial.positions[start:stop], trial.radius)
+                n_overlap += skipped
+                n_cones += len(cones)
+                count_cones(cones, surfaces, out=per_trial)
+                del cones
+                if advance is not None:
+                    advance(stop - start, trial.name)
+            if n_overlap:
+                overlap_warning(trial.name, n_overlap, count_pairs(trial))
+        else:
+            count = _body_chunks(trial, lab, segments, surfaces) if kind == "body" else _obstacle_chunks(trial, lab, surfaces)
+            for n_done in count(per_trial):
+                if advance is not None:
+                    advance(n_done, f"{trial.name} ({kind})")
+        counts[kind] = per_trial
+    return TrialCounts(counts, n_cones)
+
+
+def _given_segments(trials: Sequence[Trial], segments) -> list[Segments] | None:
+    """The body segments given for each trial, checked against them (None: none given)."""
+    if segments is None:
+        return None
     segs = [segments] if isinstance(segments, Segments) else list(segments)
     if len(segs) != len(trials):
         raise ConfigError(f"segments: got {len(segs)} for {len(trials)} trials; expected one Segments per trial")
@@ -342,6 +424,14 @@ def _trial_segments(trials: Sequence[Trial], lab: Lab, segments) -> list[Segment
                 f"expected the trial's {t.n_frames} x {t.n_markers}"
             )
     return segs
+
+
+def _plan_segments(trial: Trial, lab: Lab) -> Segments:
+    """The trial's segments in its first frame: the template, the segments' names and
+    what cannot be formed (which depend on the labels only)."""
+    from .body import segments_for
+
+    return segments_for(trial_frames(trial, 0, min(1, trial.n_frames)), lab.body)
 
 
 def body_notes(trial_name: str, segs: Segments, template: str) -> list[str]:
@@ -367,18 +457,26 @@ def frames_of(segs: Segments, start: int, stop: int) -> Segments:
     return replace(segs, start=segs.start[start:stop], end=segs.end[start:stop])
 
 
-def _body_chunks(trial: Trial, segs: Segments, surfaces):
-    """Count the body layer into ``out`` chunk by chunk, yielding the frames done."""
+def _body_chunks(trial: Trial, lab: Lab, segs: Segments | None, surfaces):
+    """Count the body layer into ``out`` chunk by chunk, yielding the frames done; the
+    segments are the given ``segs`` or, made chunk by chunk, those of ``lab.body``."""
+
     def run(out):
-        if segs is None or not segs.n_segments:
+        plan = segs if segs is not None else _plan_segments(trial, lab)
+        if not plan.n_segments:
             yield trial.n_frames
             return
         from .raster import count_segment_shadows
 
-        step = max(1, CHUNK_CONES // max(1, trial.n_markers * segs.n_segments))
-        for start in range(0, trial.n_frames, step):
-            stop = min(trial.n_frames, start + step)
-            count_segment_shadows(trial.positions[start:stop], trial.radius, frames_of(segs, start, stop), surfaces, out=out)
+        step = max(1, CHUNK_CONES // max(1, trial.n_markers * plan.n_segments))
+        for start, stop in frame_chunks(trial.n_frames, step):
+            if segs is not None:
+                chunk = frames_of(segs, start, stop)
+            else:
+                from .body import segments_for
+
+                chunk = segments_for(trial_frames(trial, start, stop), lab.body)
+            count_segment_shadows(trial.positions[start:stop], trial.radius, chunk, surfaces, out=out)
             yield stop - start
 
     return run
@@ -401,6 +499,45 @@ def _obstacle_chunks(trial: Trial, lab: Lab, surfaces):
             yield stop - start
 
     return run
+
+
+#: A mapping longer than this [s] ends with a note suggesting ``--frames ::N``.
+LONG_MAP_SECONDS = 60.0
+
+#: The lowest frame rate [Hz] ``--frames ::N`` is suggested down to: 50 Hz still samples
+#: a walking stride about 50 times.
+MIN_SUGGESTED_RATE = 50.0
+
+
+def frame_step_hint(trials: Sequence[Trial], elapsed: float, frames=None) -> str | None:
+    """The note that suggests ``--frames ::N`` after a long mapping, with what it would
+    save, or None.
+
+    The work is linear in the frames mapped, so every N-th frame takes about
+    ``elapsed / N``.  N keeps every trial at :data:`MIN_SUGGESTED_RATE` or more; nothing
+    is suggested below ``LONG_MAP_SECONDS``, when a step is already given, or when the
+    slowest trial is below twice that rate.
+    """
+    if elapsed < LONG_MAP_SECONDS or not trials or (frames is not None and frames[2] not in (None, 1)):
+        return None
+    rate = min(t.rate for t in trials)
+    step = int(rate // MIN_SUGGESTED_RATE)
+    if step < 2:
+        return None
+    n_frames = sum(t.n_frames for t in trials)
+    after = elapsed / step
+    return (
+        f"mapping {n_frames:,} frames took {_clock(elapsed)}; --frames ::{step} would map every {step}th frame "
+        f"({rate / step:g} Hz for the {rate:g} Hz trials) in about {_clock(after)}, saving about {_clock(elapsed - after)}"
+    )
+
+
+def _clock(seconds: float) -> str:
+    s = max(0, int(round(seconds)))
+    if s < 60:
+        return f"{s} s"
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d} h" if h else f"{rest // 60}:{rest % 60:02d} min"
 
 
 def solve(
@@ -452,6 +589,8 @@ def map_for(
     segments=None,
     progress: Progress | None = None,
     source: str = "the map",
+    jobs: int | None = 1,
+    scheduler=None,
 ) -> tuple[Lab, OcclusionMap]:
     """The lab and the map a layout is solved or scored on.
 
@@ -459,7 +598,8 @@ def map_for(
     mounting rules) and made to count ``layers`` (None: every layer it holds); trials
     are mapped, on ``lab`` or on :func:`default_lab` around them, counting ``layers``
     (None: all three), with the body ``segments`` of each trial if given.  ``source``
-    names the map in errors.
+    names the map in errors; ``jobs`` and ``scheduler`` say where the trials are mapped
+    (:func:`occlusion_map`).
     """
     if isinstance(map_or_trials, OcclusionMap):
         if lab is None:
@@ -468,7 +608,10 @@ def map_for(
         return lab, map_or_trials.with_layers(layers, "--layers" if source == "the map" else f"--layers ({source})")
     trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
     lab = lab if lab is not None else default_lab(trials)
-    return lab, occlusion_map(trials, lab, weights=weights, normalise=normalise, layers=layers, segments=segments, progress=progress)
+    return lab, occlusion_map(
+        trials, lab, weights=weights, normalise=normalise, layers=layers, segments=segments, progress=progress, jobs=jobs,
+        scheduler=scheduler,
+    )
 
 
 def check_map_matches(omap: OcclusionMap, lab: Lab, source: str = "the map") -> None:

@@ -277,6 +277,9 @@ LAB_FIELDS: tuple[Field, ...] = (
               unit="length")
         for a in _SIDES
     ),
+    Field("scheduler", "string", "Address of a Dask scheduler (tcp://host:8786) that maps the trials on its "
+          "cluster (`pip install \"camplace[dask]\"`); null = on this machine; --scheduler overrides it.",
+          default=None, attr="scheduler", comment="a Dask scheduler's address; null = map on this machine"),
 )
 
 # ----------------------------------------------------------------------------- layout files
@@ -320,6 +323,10 @@ OPTION_FIELDS: tuple[Field, ...] = (
           check=f"[0, {MAX_ALTERNATIVES}]"),
     Field("--merge-margin-deg", "number", "blobs closer than this also merge", default=0.0, unit="degrees",
           check="non-negative"),
+    Field("--jobs", "whole", "trials mapped at once, each in a process of its own (default: every core when the "
+          "trials are big enough to gain from it, else 1)", default=None, check="positive"),
+    Field("--scheduler", "string", "a Dask scheduler's address: map the trials on its cluster (default: the lab's "
+          "scheduler, else this machine)", default=None),
 )
 
 _TABLES = {"lab": LAB_FIELDS, "layout": LAYOUT_FIELDS, "option": OPTION_FIELDS}

@@ -5,12 +5,13 @@ file made earlier (checked against the lab)."""
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass, replace
 from typing import Sequence
 
 from ..errors import ConfigError
 from ..model import Lab, OcclusionMap, Trial
-from .options import MapOptions, TrialSelection
+from .options import MapOptions, TrialSelection, scheduler_for
 
 DEFAULT_LAB_WORDS = "default lab around the recorded movement"
 
@@ -109,7 +110,7 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
     """Lab, map and trials for ``solve`` and ``evaluate``: the map read with ``--map``
     (then no trials are read), else computed from the trials.  The candidate spacing is
     checked against the lab before any mapping."""
-    from ..pipeline import map_for
+    from ..pipeline import frame_step_hint, map_for
 
     if map_arg is not None:
         lab = read_lab(lab_arg)
@@ -122,11 +123,13 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
     inputs = load_inputs(trials, lab_arg, select, mapping)
     score.check_for(inputs.lab)
+    t0 = time.perf_counter()
     _, omap = map_for(
         list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
-        progress=progress,
+        progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
     )
-    return replace(inputs, notes=inputs.notes + omap.notes), omap
+    hint = frame_step_hint(inputs.trials, time.perf_counter() - t0, select.frames or inputs.lab.frames)
+    return replace(inputs, notes=inputs.notes + omap.notes + ((hint,) if hint else ())), omap
 
 
 def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):

@@ -10,7 +10,7 @@ from typing import Sequence
 from ..model import Lab, OcclusionMap, Trial
 from ._inputs import load_inputs
 from ._outputs import LAB_DEFAULT, lab_default_text, results
-from .options import MapOptions, TrialSelection
+from .options import MapOptions, TrialSelection, scheduler_for
 
 #: What ``run_map`` writes into ``out``; ``map.png`` shows the total and, when two or
 #: more layers hold events, each layer alone in a row of small panels below it.
@@ -59,19 +59,20 @@ def run_map(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from ..pipeline import occlusion_map
+    from ..pipeline import frame_step_hint, occlusion_map
 
     inputs = load_inputs(trials, lab, select, mapping)
     t0 = time.perf_counter()
     omap = occlusion_map(
         list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
-        progress=progress,
+        progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
     )
     elapsed = time.perf_counter() - t0
+    hint = frame_step_hint(inputs.trials, elapsed, select.frames or inputs.lab.frames)
     written = ()
     if out is not None:
         written = write_map_outputs(out, omap, inputs.lab, mapping.scale)
-    return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes + omap.notes, written)
+    return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes + omap.notes + ((hint,) if hint else ()), written)
 
 
 def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:

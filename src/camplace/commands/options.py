@@ -178,6 +178,10 @@ class MapOptions:
     paper); ``layers``: the layers counted, some of :data:`camplace.model.LAYERS` as a
     sequence or ``"merges,body"`` (None: all three when mapping trials, every layer a
     map file holds with ``--map``; ``"merges"`` alone is the paper's map).
+    ``jobs`` (``--jobs``): trials mapped at once in processes of their own (None: every
+    core when the trials are big enough to gain from it, else 1); ``scheduler``
+    (``--scheduler``): a Dask scheduler's address, or a ``distributed.Client``, that
+    maps the trials on its cluster (None: the lab's ``scheduler``, else this machine).
     """
 
     weights: Sequence[float] | Mapping[str, float] | None = None
@@ -185,6 +189,8 @@ class MapOptions:
     volume: bool = False
     scale: str | None = None
     layers: tuple[str, ...] | str | None = None
+    jobs: int | None = None
+    scheduler: object = None
 
     def __post_init__(self):
         if self.layers is not None:
@@ -192,10 +198,20 @@ class MapOptions:
 
             _set(self, "layers", check_layers(self.layers, "--layers"))
         _set(self, "scale", _choice(scales()[0] if self.scale is None else self.scale, "--scale", scales()))
+        if self.jobs is not None:
+            _whole(self.jobs, "--jobs", 1)
+        if isinstance(self.scheduler, str) and not self.scheduler.strip():
+            raise ConfigError("--scheduler: '' is empty; expected a Dask scheduler's address, e.g. tcp://10.0.0.5:8786")
         if isinstance(self.weights, Mapping):
             _set(self, "weights", dict(self.weights))
         elif self.weights is not None:
             _set(self, "weights", tuple(self.weights))
+
+
+def scheduler_for(mapping: MapOptions, lab):
+    """Where the trials are mapped: ``--scheduler``, else the lab's ``scheduler`` (None:
+    on this machine)."""
+    return mapping.scheduler if mapping.scheduler is not None else getattr(lab, "scheduler", None)
 
 
 @dataclass(frozen=True)

@@ -158,6 +158,7 @@ _NONE_COMMENT = {
     "frames": "every frame",
     "mounting.height": "the whole surface",
     "target": "the capture-volume centre",
+    "scheduler": "map on this machine",
 }
 
 
@@ -753,6 +754,9 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     weights, normalise = _trials(r, top.get("trials", schema.default("trials")))
     body = _body(r, top.get("body", schema.default("body")))
     obstacles = _obstacles(r, top.get("obstacles", schema.default("obstacles")), room_raw, up)
+    scheduler = top.get("scheduler", schema.default("scheduler"))
+    if scheduler is not None:
+        scheduler = r.string(scheduler, "scheduler", "a Dask scheduler's address, e.g. tcp://10.0.0.5:8786")
     for i, cam in enumerate(cameras):
         for ob in obstacles_around(cam.position, obstacles):
             r.warn(f"cameras[{i}].position", f"camera {_show(cam.name)} is inside obstacle {_show(ob.name)}",
@@ -777,6 +781,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         max_cells=max_cells,
         body=body,
         obstacles=obstacles,
+        scheduler=scheduler,
         **markers,
     )
     _check_cells(r, lab, cell_raw, n_cells)

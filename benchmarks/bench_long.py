@@ -1,0 +1,99 @@
+"""Long trials: peak memory against trial length, and the time of a 10-minute trial.
+
+    python benchmarks/bench_long.py [--minutes 1,2,10] [--layers merges] [--c3d 1,2]
+
+For each length, a fresh process maps a treadmill trial of that many minutes at 200 Hz
+with 60 markers (``benchmarks/long_trial.py``, held as a NumPy archive in a temporary
+folder: a C3D header holds at most 65535 frames) on a default lab at 1 cm cells, and
+reports
+
+- the resident memory after the trial is in memory (imports, kernels and the trial's
+  positions: 60 markers x 3 x 8 bytes x 200 Hz = 17 MB a minute),
+- the peak resident memory while mapping (``VmHWM`` reset after loading, Linux), and
+  the peak of the whole process,
+- the mapping time and the cones counted.
+
+``--c3d`` also runs ``camplace -q map`` on C3D files of those lengths (at most 5 min)
+and reports the command's peak RSS (``ru_maxrss`` of the child), reading included.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+_CHILD = r"""
+import json, sys, time
+sys.path.insert(0, sys.argv[3])
+from long_trial import load_npz
+from camplace.pipeline import default_lab, occlusion_map
+
+def status(key):
+    for line in open("/proc/self/status"):
+        if line.startswith(key):
+            return int(line.split()[1]) / 1024  # MB
+
+trial = load_npz(sys.argv[1])
+lab = default_lab([trial])
+occlusion_map(trial.__class__(name="warm", labels=trial.labels, positions=trial.positions[:2], rate=trial.rate,
+              frames=trial.frames[:2], radius=trial.radius), lab, layers=sys.argv[2])  # kernels loaded
+loaded = status("VmRSS:")
+with open("/proc/self/clear_refs", "w") as f:
+    f.write("5")  # resets VmHWM to the current RSS
+t = time.perf_counter()
+omap = occlusion_map(trial, lab, layers=sys.argv[2])
+elapsed = time.perf_counter() - t
+print(json.dumps({"frames": trial.n_frames, "loaded_mb": loaded, "mapping_peak_mb": status("VmHWM:"),
+                  "seconds": elapsed, "cones": omap.n_cones, "cells": sum(s.counts.size for s in omap.surfaces.values())}))
+"""
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", default="1,2,10")
+    parser.add_argument("--layers", default="merges")
+    parser.add_argument("--c3d", default="")
+    args = parser.parse_args()
+    sys.path.insert(0, str(HERE))
+    from long_trial import write_long_npz, write_long_trial
+
+    print(f"load average {os.getloadavg()[0]:.2f}; layers {args.layers}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for m in [float(x) for x in args.minutes.split(",") if x]:
+            path = write_long_npz(Path(tmp) / f"t{m:g}.npz", m)
+            before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+            out = subprocess.run([sys.executable, "-c", _CHILD, str(path), args.layers, str(HERE)], check=True,
+                                 capture_output=True, text=True).stdout
+            r = json.loads(out.strip().splitlines()[-1])
+            path.unlink()
+            print(
+                f"  {m:4g} min ({r['frames']:,} frames): after loading {r['loaded_mb']:.0f} MB, peak while mapping "
+                f"{r['mapping_peak_mb']:.0f} MB (+{r['mapping_peak_mb'] - r['loaded_mb']:.0f} MB), "
+                f"{r['cones'] / 1e6:.0f} M cones in {r['seconds']:.1f} s ({r['cones'] / r['seconds'] / 1e6:.2f} M cones/s)"
+            )
+            del before
+        for m in [float(x) for x in args.c3d.split(",") if x]:
+            path = write_long_trial(Path(tmp) / f"t{m:g}.c3d", m)
+            code = ("import resource, sys; from camplace.cli import main; rc = main(sys.argv[1:]); "
+                    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            t = time.perf_counter()
+            out = subprocess.run([sys.executable, "-c", code, "-q", "map", "--layers", args.layers, str(path), "--out",
+                                  str(Path(tmp) / "maps")], check=True, capture_output=True, text=True).stdout
+            print(f"  camplace map {m:g} min C3D: peak RSS {int(out.split()[-1]) / 1024:.0f} MB, "
+                  f"{time.perf_counter() - t:.1f} s with reading and writing")
+            path.unlink()
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,211 @@
+"""Trials mapped in parallel (processes, a Dask cluster) and long trials in chunks: the
+composite is the serial one, cell for cell, in every layer."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import camplace.parallel as parallel
+import camplace.pipeline as pipeline
+from camplace.errors import CamplaceWarning, ConfigError
+from camplace.model import Body, Box, Lab, Obstacle, Trial
+from camplace.pipeline import occlusion_map
+
+OBSTACLES = (
+    Obstacle("bench", "box", [0.5, -1.5, 0.0], [3.5, -0.5, 0.6]),
+    Obstacle("pillar", "cylinder", [3.7, 1.2, 0.0], [4.3, 1.8, 2.5], radius=0.3),
+)
+LAB = Lab(room=Box([-1.0, -2.0, 0.0], [5.0, 3.0, 2.5]), cell=0.05, obstacles=OBSTACLES)
+LABELS = ("LASI", "RASI", "LPSI", "RPSI", "LKNE", "LANK", "LHEE", "LTOE", "RKNE", "RANK", "RHEE", "RTOE")
+
+
+def _trial(name: str, n_frames: int, seed: int) -> Trial:
+    """A walker-ish cloud of 12 lower-body markers moving along x, with gaps."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 1, n_frames)
+    base = np.stack([0.5 + 2.5 * t, 0.4 + 0.1 * np.sin(6 * t), 0.0 * t], axis=1)
+    offsets = np.column_stack([rng.uniform(-0.2, 0.2, len(LABELS)), rng.uniform(-0.2, 0.2, len(LABELS)),
+                               np.linspace(1.0, 0.05, len(LABELS))])
+    pos = base[:, None, :] + offsets[None] + rng.normal(0, 0.01, (n_frames, len(LABELS), 3))
+    pos[rng.random((n_frames, len(LABELS))) < 0.05] = np.nan
+    return Trial(name=name, labels=LABELS, positions=pos, rate=100, frames=np.arange(n_frames), radius=0.007)
+
+
+TRIALS = [_trial("walk01", 40, 1), _trial("walk02", 25, 2), _trial("stairs01", 33, 3), _trial("walk03", 18, 4)]
+WEIGHTS = [1.0, 2.5, 0.3, 1.7]
+
+
+def _assert_same(a, b) -> None:
+    assert a.layers == b.layers and a.n_cones == b.n_cones and a.notes == b.notes and a.body == b.body
+    assert list(a.surfaces) == list(b.surfaces)
+    for name in a.surfaces:
+        sa, sb = a.surfaces[name], b.surfaces[name]
+        for layer in a.layers:
+            assert np.array_equal(sa.layers[layer], sb.layers[layer]), (name, layer)
+            # the float composite too: bit for bit, not approximately
+            assert np.array_equal(sa.layer_occlusion[layer], sb.layer_occlusion[layer]), (name, layer)
+        assert np.array_equal(sa.counts, sb.counts) and np.array_equal(sa.occlusion, sb.occlusion)
+
+
+@pytest.fixture(scope="module")
+def serial():
+    omap = occlusion_map(TRIALS, LAB, weights=WEIGHTS, normalise=True, jobs=1)
+    # the map holds events in every layer, so the comparisons below compare something
+    for layer in omap.layers:
+        assert sum(int(s.layers[layer].sum()) for s in omap.surfaces.values()) > 0, layer
+    return omap
+
+
+def test_processes_give_the_serial_composite(serial):
+    progress = []
+    omap = occlusion_map(TRIALS, LAB, weights=WEIGHTS, normalise=True, jobs=2, progress=lambda d, t, w: progress.append((d, t)))
+    _assert_same(omap, serial)
+    total = sum(t.n_frames for t in TRIALS) * 3
+    assert progress and progress[-1] == (total, total) and all(t == total for _, t in progress)
+    assert [d for d, _ in progress] == sorted(d for d, _ in progress)
+
+
+def test_in_order_whatever_order_the_workers_finish(serial, monkeypatch):
+    # the longest trial first and a window of one: later trials finish while the first runs
+    order = [2, 0, 3, 1]
+    trials, weights = [TRIALS[i] for i in order], [WEIGHTS[i] for i in order]
+    want = occlusion_map(trials, LAB, weights=weights, normalise=True, jobs=1)
+    _assert_same(occlusion_map(trials, LAB, weights=weights, normalise=True, jobs=3), want)
+
+
+def test_threads_give_the_serial_composite(serial):
+    layers = serial.layers
+    tracker = parallel._Progress(None, 0)
+    here = list(parallel._here(TRIALS, LAB, layers, [None] * 4, tracker))
+    threads = list(parallel._in_threads(TRIALS, LAB, layers, [None] * 4, 2, tracker))
+    for a, b in zip(here, threads):
+        assert a.n_cones == b.n_cones
+        for layer in layers:
+            for x, y in zip(a.counts[layer], b.counts[layer]):
+                assert np.array_equal(x, y)
+
+
+def test_worker_warnings_reach_the_caller():
+    room = Box([-1.0, -2.0, 0.0], [5.0, 3.0, 0.5])  # the markers rise above this ceiling
+    lab = replace(LAB, room=room, obstacles=())
+    with pytest.warns(CamplaceWarning, match=r"^walk02: \d+ of \d+ samples .* lie outside the room"):
+        occlusion_map(TRIALS[:2], lab, layers="merges", jobs=2)
+
+
+def test_jobs_must_be_a_whole_number():
+    from camplace.commands import MapOptions
+
+    for bad in (0, -2, 1.5, True, "2"):
+        with pytest.raises(ConfigError, match=r"^--jobs: .* expected a whole number"):
+            parallel.resolve_jobs(bad)
+    with pytest.raises(ConfigError, match=r"^--jobs: 0 is not allowed"):
+        MapOptions(jobs=0)
+    assert parallel.resolve_jobs(None) == parallel.cores() and parallel.resolve_jobs(3) == 3
+
+
+def test_jobs_none_starts_processes_only_for_big_jobs(monkeypatch):
+    started = []
+    monkeypatch.setattr(parallel, "_in_processes", lambda *a: started.append(a[4]) or iter(()))
+    list(parallel.map_trials(TRIALS, LAB, ("merges",), jobs=None))
+    assert started == []  # a few thousand cones: not worth a process
+    monkeypatch.setattr(parallel, "MIN_CONES_PER_PROCESS", 1000)
+    monkeypatch.setattr(parallel, "cores", lambda: 2)
+    list(parallel.map_trials(TRIALS, LAB, ("merges",), jobs=None))
+    assert started == [2]
+
+
+# ----------------------------------------------------------------------------- Dask
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
+        yield c
+
+
+def test_dask_cluster_gives_the_serial_composite(serial, cluster):
+    _assert_same(occlusion_map(TRIALS, LAB, weights=WEIGHTS, normalise=True, scheduler=cluster), serial)
+
+
+def test_dask_by_address_and_from_the_lab(serial, cluster):
+    address = cluster.scheduler_address
+    _assert_same(occlusion_map(TRIALS, LAB, weights=WEIGHTS, normalise=True, scheduler=address), serial)
+    from camplace.commands import MapOptions, run_map
+
+    lab = replace(LAB, scheduler=address)
+    mapping = MapOptions(weights=WEIGHTS, normalise=True)
+    _assert_same(run_map(TRIALS, lab=lab, mapping=mapping).omap, serial)
+
+
+def test_dask_with_one_worker(serial):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c:
+        with distributed.Client(c) as client:
+            _assert_same(occlusion_map(TRIALS, LAB, weights=WEIGHTS, normalise=True, scheduler=client), serial)
+
+
+def test_unreachable_scheduler_is_one_line(monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT", 1.0)
+    with pytest.raises(ConfigError) as info:
+        occlusion_map(TRIALS[:1], LAB, scheduler="tcp://127.0.0.1:9")
+    msg = str(info.value)
+    assert msg.startswith("--scheduler: cannot reach a Dask scheduler at tcp://127.0.0.1:9") and "\n" not in msg
+
+
+def test_without_dask_the_error_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    with pytest.raises(ConfigError, match=r'^--scheduler: .* pip install "camplace\[dask\]"$'):
+        occlusion_map(TRIALS[:1], LAB, scheduler="tcp://127.0.0.1:8786")
+
+
+def test_the_scheduler_key_of_a_lab_file():
+    from camplace.io.lab import dump_lab, parse_lab
+
+    text = "room: {x: [0, 10], y: [0, 8], z: [0, 3]}\nscheduler: tcp://10.0.0.5:8786\n"
+    lab = parse_lab(text, "lab.yaml")
+    assert lab.scheduler == "tcp://10.0.0.5:8786"
+    assert parse_lab(dump_lab(lab), "again").scheduler == lab.scheduler
+    assert parse_lab("room: {x: [0, 10], y: [0, 8], z: [0, 3]}\n", "lab.yaml").scheduler is None
+    with pytest.raises(ConfigError, match=r"^lab.yaml: scheduler: "):
+        parse_lab(text.replace("tcp://10.0.0.5:8786", "[1, 2]"), "lab.yaml")
+
+
+# ----------------------------------------------------------------------------- long trials
+
+
+def test_chunked_trial_counts_equal_one_chunk(monkeypatch):
+    """Chunks of 3 frames for every check and sum: the same map, warnings and notes as
+    one chunk, and body segments made chunk by chunk equal those made at once."""
+    from camplace.body import segments_for
+
+    trial = TRIALS[0]
+    lab = replace(LAB, room=Box([-1.0, -2.0, 0.0], [5.0, 3.0, 0.9]))  # some samples above the ceiling
+    with pytest.warns(CamplaceWarning) as whole_warnings:
+        whole = occlusion_map(trial, lab)
+    given = occlusion_map(trial, lab, segments=segments_for(trial, lab.body))
+    monkeypatch.setattr(pipeline, "CHUNK_FRAMES", 3)
+    monkeypatch.setattr(pipeline, "CHUNK_CONES", 200)  # about two frames of cones per kernel call
+    with pytest.warns(CamplaceWarning) as chunk_warnings:
+        chunked = occlusion_map(trial, lab)
+    assert [str(w.message) for w in chunk_warnings] == [str(w.message) for w in whole_warnings]
+    assert any("outside the room" in str(w.message) for w in whole_warnings)
+    assert whole.body[0] and whole.body == chunked.body  # a template was found
+    for a, b in zip(whole, chunked):
+        for layer in whole.layers:
+            assert np.array_equal(a.layers[layer], b.layers[layer])
+    for a, b in zip(whole, given):
+        assert np.array_equal(a.layers["body"], b.layers["body"])
+    assert sum(int(s.layers["body"].sum()) for s in whole) > 0
+    np.testing.assert_array_equal(whole.path, chunked.path)
+
+
+def test_default_lab_bounds_in_chunks(monkeypatch):
+    want = pipeline.default_lab(TRIALS)
+    monkeypatch.setattr(pipeline, "CHUNK_FRAMES", 4)
+    assert pipeline.default_lab(TRIALS) == want
