@@ -12,7 +12,7 @@ import pytest
 import camplace.parallel as parallel
 import camplace.pipeline as pipeline
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import Body, Box, Lab, Obstacle, Trial
+from camplace.model import Box, Lab, Obstacle, Trial
 from camplace.pipeline import occlusion_map
 
 OBSTACLES = (
@@ -209,3 +209,112 @@ def test_default_lab_bounds_in_chunks(monkeypatch):
     want = pipeline.default_lab(TRIALS)
     monkeypatch.setattr(pipeline, "CHUNK_FRAMES", 4)
     assert pipeline.default_lab(TRIALS) == want
+
+
+def test_frame_step_hint_says_what_a_step_would_save():
+    from camplace.pipeline import frame_step_hint
+
+    fast = replace(TRIALS[0], rate=200.0)
+    assert frame_step_hint([fast], 600.0) == (
+        "mapping 40 frames took 10:00 min; --frames ::4 would map every 4th frame (50 Hz for the 200 Hz trials) "
+        "in about 2:30 min, saving about 7:30 min"
+    )
+    assert "::2 " in frame_step_hint([fast, replace(TRIALS[1], rate=100.0)], 90.0)
+    assert frame_step_hint([fast], 59.0) is None  # not long
+    assert frame_step_hint([fast], 600.0, (None, None, 2)) is None  # a step is given already
+    assert frame_step_hint([fast], 600.0, (10, 500, None)) is not None
+    assert frame_step_hint([replace(fast, rate=60.0)], 600.0) is None  # 30 Hz would be too few
+
+
+# ----------------------------------------------------------------------------- command line
+
+
+@pytest.fixture
+def trial_files(tmp_path):
+    from c3dfactory import write_c3d
+
+    paths = []
+    for t in TRIALS[:2]:
+        paths.append(write_c3d(tmp_path / f"{t.name}.c3d", t.labels, np.nan_to_num(t.positions, nan=0.0) * 1000.0))
+    return paths
+
+
+def test_cli_jobs_and_scheduler_errors_are_one_line(trial_files, tmp_path, capsys, monkeypatch):
+    from camplace.cli import main
+
+    assert main(["map", *map(str, trial_files), "--jobs", "0", "--out", str(tmp_path / "m")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("camplace: error: --jobs: 0 is not allowed; expected a whole number >= 1") and err.count("\n") == 1
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT", 1.0)
+    assert main(["map", *map(str, trial_files), "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "m")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("camplace: error: --scheduler: cannot reach a Dask scheduler at tcp://127.0.0.1:9") and err.count("\n") == 1
+    assert not (tmp_path / "m").exists()
+
+
+def test_cli_jobs_2_writes_the_serial_map(trial_files, tmp_path):
+    from camplace.cli import main
+    from camplace.io.mapfile import load_map
+
+    for jobs in ("1", "2"):
+        assert main(["-q", "map", *map(str, trial_files), "--jobs", jobs, "--layers", "merges", "--out", str(tmp_path / jobs)]) == 0
+    a, b = load_map(tmp_path / "1" / "occlusion.npz"), load_map(tmp_path / "2" / "occlusion.npz")
+    for name in a.surfaces:
+        assert np.array_equal(a.surfaces[name].counts, b.surfaces[name].counts)
+        assert np.array_equal(a.surfaces[name].occlusion, b.surfaces[name].occlusion)
+
+
+def test_cli_says_when_it_compiles(trial_files, tmp_path, capsys, monkeypatch):
+    import camplace._jit as jit
+    from camplace.cli import main
+
+    monkeypatch.setattr(jit, "is_cold", lambda name: True)
+    assert main(["map", str(trial_files[0]), "--layers", "merges", "--out", str(tmp_path / "m")]) == 0
+    assert "camplace: compiling the rasteriser, once per install (about " in capsys.readouterr().err
+    assert main(["map", str(trial_files[0]), "--out", str(tmp_path / "m")]) == 0
+    assert "compiling the rasteriser and the body and obstacle shadows, once per install" in capsys.readouterr().err
+    assert main(["-q", "map", str(trial_files[0]), "--out", str(tmp_path / "m")]) == 0
+    assert "compiling" not in capsys.readouterr().err
+    monkeypatch.setattr(jit, "is_cold", lambda name: False)
+    assert main(["map", str(trial_files[0]), "--out", str(tmp_path / "m")]) == 0
+    assert "compiling" not in capsys.readouterr().err
+
+
+def test_is_cold_with_an_empty_cache(tmp_path):
+    import os
+    import subprocess
+
+    from camplace._jit import is_cold
+    from camplace.model import Box, Cones, Lab
+    from camplace.raster import count_cones
+
+    code = "from camplace._jit import is_cold; print(is_cold('camplace.raster._kernel'))"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "True"
+    count_cones(Cones(apex=[[0.5, 0.5, 1.0]], axis=[[0, 0, -1]], cos_half=[0.9]), Lab(room=Box([0, 0, 0], [1, 1, 1]), cell=0.5).surfaces())
+    assert not is_cold("camplace.raster._kernel")  # compiled in this process
+
+
+def test_progress_bar_shows_rate_and_time_left(monkeypatch):
+    import io
+
+    import camplace.cli as cli
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    clock = iter([0.0, 1.0, 3.0, 103.0, 200.0])
+    monkeypatch.setattr(cli.time, "perf_counter", lambda: next(clock))
+    term = Terminal()
+    bar = cli.ProgressBar("mapping", stream=term)  # t = 0
+    bar(0, 10_000, "walk01")  # t = 1: the rate is measured from here
+    bar(200, 10_000, "walk01")  # t = 3: 100 frames/s, 98 s left
+    assert term.getvalue().endswith("walk01                  , 100 frames/s, 1:38 left   ")
+    bar(5_000, 10_000, "walk02")  # t = 103: 5000 frames in 102 s
+    assert "49 frames/s, 1:42 left" in term.getvalue()
+    bar.say("a note")
+    assert "\ra note\n" in term.getvalue() and term.getvalue().endswith("1:42 left   ")
+    assert cli._clock(3 * 3600 + 65) == "3:01:05" and cli._clock(42.4) == "42 s"

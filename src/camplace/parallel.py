@@ -127,9 +127,24 @@ def _here(trials, lab, layers, segs, tracker) -> Iterator:
 # ----------------------------------------------------------------------------- workers
 
 
+def _read_only(*objects) -> None:
+    """Make the arrays of ``objects`` read-only again, as the frozen model types hold them
+    where they were made: unpickled arrays come back writable (or, from Dask's
+    out-of-band buffers, either), and numba compiles, and caches, a kernel once per
+    such flag, so a worker would otherwise compile what the parent's cache holds."""
+    import numpy as np
+
+    for obj in objects:
+        for value in vars(obj).values() if obj is not None else ():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+
+
 def _run(trial, lab, layers, segments, report=None, capture: bool = True):
     """One trial's counts and the warnings it raised (as (message, category) pairs)."""
     from .pipeline import trial_counts
+
+    _read_only(trial, segments)
 
     if not capture:
         return trial_counts(trial, lab, layers, segments, report), ()
@@ -164,12 +179,29 @@ def _run_in_process(trial, lab, layers, segments):
     return _run(trial, lab, layers, segments, _report)
 
 
+def _cold(layers) -> bool:
+    from ._jit import is_cold
+
+    modules = ["camplace.raster._kernel"] if "merges" in layers else []
+    if set(layers) & {"body", "obstacles"}:
+        modules.append("camplace.raster._shadow_kernel")
+    return any(is_cold(m) for m in modules)
+
+
 def _in_processes(trials, lab, layers, segs, n: int, tracker) -> Iterator:
     import multiprocessing
     import queue as queues
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures import TimeoutError as Timeout
 
+    if _cold(layers):
+        # a fresh install: compile here once, on the first trial, and let the workers
+        # load the kernels from the cache instead of each compiling them
+        yield from _here(trials[:1], lab, layers, segs[:1], tracker)
+        trials, segs = trials[1:], segs[1:]
+        n = min(n, len(trials))
+        if not trials:
+            return
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
 
