@@ -1,11 +1,12 @@
 """Long trials: peak memory against trial length, and the time of a 10-minute trial.
 
-    python benchmarks/bench_long.py [--minutes 1,2,10] [--layers merges] [--c3d 1,2]
+    python benchmarks/bench_long.py [--minutes 1,2,10] [--layers merges] [--cell 0.01] [--c3d 1,2]
 
 For each length, a fresh process maps a treadmill trial of that many minutes at 200 Hz
 with 60 markers (``benchmarks/long_trial.py``, held as a NumPy archive in a temporary
-folder: a C3D header holds at most 65535 frames) on a default lab at 1 cm cells, and
-reports
+folder: a C3D header holds at most 65535 frames) on a default lab (1 cm cells, or
+``--cell``: coarser cells leave the cones and their memory as they are and take the
+kernel's time down with the rows), and reports
 
 - the resident memory after the trial is in memory (imports, kernels and the trial's
   positions: 60 markers x 3 x 8 bytes x 200 Hz = 17 MB a minute),
@@ -43,7 +44,11 @@ def status(key):
             return int(line.split()[1]) / 1024  # MB
 
 trial = load_npz(sys.argv[1])
-lab = default_lab([trial])
+lab = default_lab([trial], cell=float(sys.argv[4]))
+if sys.argv[5] == "none":  # the passes over the samples without the body layer's kernel
+    from dataclasses import replace
+    from camplace.model import Body
+    lab = replace(lab, body=Body(template="none"))
 occlusion_map(trial.__class__(name="warm", labels=trial.labels, positions=trial.positions[:2], rate=trial.rate,
               frames=trial.frames[:2], radius=trial.radius), lab, layers=sys.argv[2])  # kernels loaded
 loaded = status("VmRSS:")
@@ -62,23 +67,27 @@ def main() -> int:
     parser.add_argument("--minutes", default="1,2,10")
     parser.add_argument("--layers", default="merges")
     parser.add_argument("--c3d", default="")
+    parser.add_argument("--cell", type=float, default=0.01, help="map cell [m] (default 0.01)")
+    parser.add_argument("--body", default="auto", help="the lab's body template; with --layers body and --body none "
+                        "only the passes over the samples run (room check, segments plan, path), not a kernel")
     args = parser.parse_args()
     sys.path.insert(0, str(HERE))
     from long_trial import write_long_npz, write_long_trial
 
-    print(f"load average {os.getloadavg()[0]:.2f}; layers {args.layers}")
+    print(f"load average {os.getloadavg()[0]:.2f}; layers {args.layers}; cells of {args.cell:g} m")
     with tempfile.TemporaryDirectory() as tmp:
         for m in [float(x) for x in args.minutes.split(",") if x]:
             path = write_long_npz(Path(tmp) / f"t{m:g}.npz", m)
             before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-            out = subprocess.run([sys.executable, "-c", _CHILD, str(path), args.layers, str(HERE)], check=True,
+            out = subprocess.run([sys.executable, "-c", _CHILD, str(path), args.layers, str(HERE), str(args.cell),
+                                  args.body], check=True,
                                  capture_output=True, text=True).stdout
             r = json.loads(out.strip().splitlines()[-1])
             path.unlink()
             print(
                 f"  {m:4g} min ({r['frames']:,} frames): after loading {r['loaded_mb']:.0f} MB, peak while mapping "
                 f"{r['mapping_peak_mb']:.0f} MB (+{r['mapping_peak_mb'] - r['loaded_mb']:.0f} MB), "
-                f"{r['cones'] / 1e6:.0f} M cones in {r['seconds']:.1f} s ({r['cones'] / r['seconds'] / 1e6:.2f} M cones/s)"
+                f"{r['cones'] / 1e6:.0f} M cones in {r['seconds']:.1f} s ({r['cones'] / max(r['seconds'], 1e-9) / 1e6:.2f} M cones/s)"
             )
             del before
         for m in [float(x) for x in args.c3d.split(",") if x]:

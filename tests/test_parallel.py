@@ -78,6 +78,8 @@ def test_in_order_whatever_order_the_workers_finish(serial, monkeypatch):
 
 
 def test_threads_give_the_serial_composite(serial):
+    if not _threads_may_share_the_kernels():
+        pytest.skip("numba's workqueue threading layer is not thread-safe")
     layers = serial.layers
     tracker = parallel._Progress(None, 0)
     here = list(parallel._here(TRIALS, LAB, layers, [None] * 4, tracker))
@@ -92,8 +94,11 @@ def test_threads_give_the_serial_composite(serial):
 def test_worker_warnings_reach_the_caller():
     room = Box([-1.0, -2.0, 0.0], [5.0, 3.0, 0.5])  # the markers rise above this ceiling
     lab = replace(LAB, room=room, obstacles=())
-    with pytest.warns(CamplaceWarning, match=r"^walk02: \d+ of \d+ samples .* lie outside the room"):
+    with pytest.warns(CamplaceWarning) as record:
         occlusion_map(TRIALS[:2], lab, layers="merges", jobs=2)
+    messages = [str(w.message) for w in record]
+    assert len(messages) == 2 and all(" lie outside the room: " in m for m in messages)
+    assert [m.split(":")[0] for m in messages] == ["walk01", "walk02"]  # in trial order
 
 
 def test_jobs_must_be_a_whole_number():
@@ -121,10 +126,19 @@ def test_jobs_none_starts_processes_only_for_big_jobs(monkeypatch):
 # ----------------------------------------------------------------------------- Dask
 
 
+def _threads_may_share_the_kernels() -> bool:
+    """numba's workqueue layer (no OpenMP, no TBB) must not be entered by two threads at
+    once: in-process workers then take turns (call after a parallel kernel ran)."""
+    import numba
+
+    return numba.threading_layer() != "workqueue"
+
+
 @pytest.fixture(scope="module")
-def cluster():
+def cluster(serial):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
+    n = 2 if _threads_may_share_the_kernels() else 1
+    with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=None) as c:
         yield c
 
 

@@ -144,6 +144,7 @@ def check_in_room(trial: Trial, room: Box, up: str = "z") -> None:
         for side, over in enumerate((below, above)):
             over_count[:, side] += np.count_nonzero(over > 0, axis=0)
             over_max[:, side] = np.maximum(over_max[:, side], over.max(axis=0))
+        del p, below, above, over  # before the next chunk's are made: one chunk's worth at a time
     if not n:
         return
     # the side most samples leave by
@@ -335,14 +336,15 @@ def occlusion_map(
     )
 
 
-#: Frames a trial is cut into for the checks and sums over its samples (about 24 MB of
+#: Frames a trial is cut into for the checks and sums over its samples (7 MB of
 #: positions at 60 markers): bounds their memory whatever the trial's length.
-CHUNK_FRAMES = 20_000
+CHUNK_FRAMES = 5_000
 
 
-def frame_chunks(n_frames: int, step: int = CHUNK_FRAMES):
-    """(start, stop) of consecutive chunks of at most ``step`` frames."""
-    step = max(1, int(step))
+def frame_chunks(n_frames: int, step: int | None = None):
+    """(start, stop) of consecutive chunks of at most ``step`` frames (default
+    :data:`CHUNK_FRAMES`)."""
+    step = max(1, int(CHUNK_FRAMES if step is None else step))
     return ((a, min(n_frames, a + step)) for a in range(0, n_frames, step))
 
 
