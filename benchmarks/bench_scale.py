@@ -105,7 +105,7 @@ def main() -> int:
         import distributed
 
         for n in (1, 2):
-            with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+            with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
                 with distributed.Client(c) as client:
                     occlusion_map(trials[:n], lab, layers=layers, scheduler=client)  # the workers load the kernels
                     t, omap = timed(lambda: run(scheduler=client), args.runs)

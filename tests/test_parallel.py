@@ -138,7 +138,7 @@ def _threads_may_share_the_kernels() -> bool:
 def cluster(serial):
     distributed = pytest.importorskip("distributed")
     n = 2 if _threads_may_share_the_kernels() else 1
-    with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=None) as c:
+    with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=":0") as c:
         yield c
 
 
@@ -158,7 +158,7 @@ def test_dask_by_address_and_from_the_lab(serial, cluster):
 
 def test_dask_with_one_worker(serial):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c:
         with distributed.Client(c) as client:
             _assert_same(occlusion_map(TRIALS, LAB, weights=WEIGHTS, normalise=True, scheduler=client), serial)
 
@@ -202,7 +202,8 @@ def test_chunked_trial_counts_equal_one_chunk(monkeypatch):
     lab = replace(LAB, room=Box([-1.0, -2.0, 0.0], [5.0, 3.0, 0.9]))  # some samples above the ceiling
     with pytest.warns(CamplaceWarning) as whole_warnings:
         whole = occlusion_map(trial, lab)
-    given = occlusion_map(trial, lab, segments=segments_for(trial, lab.body))
+    with pytest.warns(CamplaceWarning, match="outside the room"):
+        given = occlusion_map(trial, lab, segments=segments_for(trial, lab.body))
     monkeypatch.setattr(pipeline, "CHUNK_FRAMES", 3)
     monkeypatch.setattr(pipeline, "CHUNK_CONES", 200)  # about two frames of cones per kernel call
     with pytest.warns(CamplaceWarning) as chunk_warnings:

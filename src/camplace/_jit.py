@@ -41,12 +41,14 @@ ngjit_parallel = numba.njit(parallel=True, **_FLAGS)
 
 # ----------------------------------------------------------------------------- cold start
 
-#: What a first call compiles, by kernel module, and about how long it takes [s]
-#: (measured with an empty NUMBA_CACHE_DIR on the 2-core machine, ``benchmarks/bench_cold.py``).
+#: What a first call compiles, by kernel module, and about how long it takes [s] of one
+#: core (with an empty NUMBA_CACHE_DIR on the project's 2-core machine,
+#: ``benchmarks/bench_cold.py`` and py-spy: the shadow kernel's parallel lowering alone
+#: took over 160 s of CPU; a loaded machine takes several times longer).
 STAGES = {
-    "camplace.raster._kernel": ("the rasteriser", 20),
-    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 25),
-    "camplace.visibility._kernel": ("the visibility kernels", 15),
+    "camplace.raster._kernel": ("the rasteriser", 60),
+    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 240),
+    "camplace.visibility._kernel": ("the visibility kernels", 60),
 }
 
 
