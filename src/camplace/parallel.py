@@ -9,10 +9,13 @@ float sum done in one order, so the composite is the same cell for cell.
 - ``jobs=1``: here, one trial after the other (the kernels use numba's threads).
 - ``jobs=N``: N worker processes (``spawn``: they import camplace afresh and load the
   compiled kernels from numba's cache), each with ``cores // N`` numba threads, so the
-  machine's cores are not oversubscribed.  Processes, not threads: measured on the
-  2-core machine, threads gained nothing over one process (the NumPy cone construction
-  between kernel calls holds the GIL) and numba's workqueue layer, the fallback without
-  OpenMP or TBB, must not be entered by two threads at once.
+  machine's cores are not oversubscribed.  Processes rather than threads, although
+  threads start faster (``benchmarks/bench_scale.py``: on the shared 2-core machine,
+  load 9-14, 4 trials of 2 M cones took 45 s serially, 65 s on two threads and 88 s in
+  two processes; neither beat the serial run, whose kernels already use both cores):
+  a process keeps its warnings and numba state to itself, and numba's workqueue layer,
+  the fallback without OpenMP or TBB, must not be entered by two threads at once.  A
+  process pays off on long work (``MIN_CONES_PER_PROCESS``) and many cores.
 - ``scheduler=ADDRESS`` (or a ``distributed.Client``): the trials go to an existing Dask
   cluster, one task per trial; the cluster's workers need camplace installed.
 
