@@ -87,7 +87,8 @@ def map_trials(
     segments : sequence of Segments, optional
         Each trial's body segments (None: from ``lab.body``).
     jobs : int or None
-        Worker processes (None: every core); 1 maps here, one trial after the other.
+        Worker processes; None: about one per :data:`MIN_CONES_PER_PROCESS` cones of
+        work, up to every core; 1 maps here, one trial after the other.
     scheduler : str or distributed.Client, optional
         A Dask scheduler's address or a client; overrides ``jobs``.
     progress : callable(done, total, what), optional
