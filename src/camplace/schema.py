@@ -313,6 +313,9 @@ LAB_FIELDS: tuple[Field, ...] = (
               unit="length")
         for a in _SIDES
     ),
+    Field("scheduler", "string", "Address of a Dask scheduler (tcp://host:8786) that maps the trials on its "
+          "cluster (`pip install \"camplace[dask]\"`); null = on this machine; --scheduler overrides it.",
+          default=None, attr="scheduler", comment="a Dask scheduler's address; null = map on this machine"),
 )
 
 # ----------------------------------------------------------------------------- layout files
@@ -363,6 +366,10 @@ OPTION_FIELDS: tuple[Field, ...] = (
           default=None, check="positive"),
     Field("--stride", "whole", "coverage: solve on every S-th frame (figures on all frames are computed after)",
           default=1, check="positive"),
+    Field("--jobs", "whole", "trials mapped at once, each in a process of its own (default: every core when the "
+          "trials are big enough to gain from it, else 1)", default=None, check="positive"),
+    Field("--scheduler", "string", "a Dask scheduler's address: map the trials on its cluster (default: the lab's "
+          "scheduler, else this machine)", default=None),
 )
 
 _TABLES = {"lab": LAB_FIELDS, "layout": LAYOUT_FIELDS, "option": OPTION_FIELDS}

@@ -165,6 +165,7 @@ _NONE_COMMENT = {
     "camera.focal_px": "or give the lens: focal_px: [fx, fy] with sensor_px: [w, h] [px]",
     "camera.sensor_px": "the sensor's [w, h] [px], with focal_px",
     "camera.max_range": "no limit",
+    "scheduler": "map on this machine",
 }
 
 
@@ -763,6 +764,9 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     weights, normalise = _trials(r, top.get("trials", schema.default("trials")))
     body = _body(r, top.get("body", schema.default("body")))
     obstacles = _obstacles(r, top.get("obstacles", schema.default("obstacles")), room_raw, up)
+    scheduler = top.get("scheduler", schema.default("scheduler"))
+    if scheduler is not None:
+        scheduler = r.string(scheduler, "scheduler", "a Dask scheduler's address, e.g. tcp://10.0.0.5:8786")
     for i, cam in enumerate(cameras):
         for ob in obstacles_around(cam.position, obstacles):
             r.warn(f"cameras[{i}].position", f"camera {_show(cam.name)} is inside obstacle {_show(ob.name)}",
@@ -790,6 +794,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         body=body,
         obstacles=obstacles,
         camera=camera,
+        scheduler=scheduler,
         **markers,
     )
     _check_cells(r, lab, cell_raw, n_cells)
