@@ -235,6 +235,9 @@ def test_frame_step_hint_says_what_a_step_would_save():
         "in about 2:30 min, saving about 7:30 min"
     )
     assert "::2 " in frame_step_hint([fast, replace(TRIALS[1], rate=100.0)], 90.0)
+    assert frame_step_hint([fast], 600.0, cold=True) is None  # the time was mostly the kernels' compile
+    assert "every 2nd frame" in frame_step_hint([replace(fast, rate=100.0)], 90.0)
+    assert "every 3rd frame" in frame_step_hint([replace(fast, rate=150.0)], 90.0)
     assert frame_step_hint([fast], 59.0) is None  # not long
     assert frame_step_hint([fast], 600.0, (None, None, 2)) is None  # a step is given already
     assert frame_step_hint([fast], 600.0, (10, 500, None)) is not None

@@ -47,7 +47,7 @@ ngjit_parallel = numba.njit(parallel=True, **_FLAGS)
 #: took over 160 s of CPU; a loaded machine takes several times longer).
 STAGES = {
     "camplace.raster._kernel": ("the rasteriser", 60),
-    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 240),
+    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 210),
     "camplace.visibility._kernel": ("the visibility kernels", 60),
 }
 

@@ -511,16 +511,18 @@ LONG_MAP_SECONDS = 60.0
 MIN_SUGGESTED_RATE = 50.0
 
 
-def frame_step_hint(trials: Sequence[Trial], elapsed: float, frames=None) -> str | None:
+def frame_step_hint(trials: Sequence[Trial], elapsed: float, frames=None, *, cold: bool = False) -> str | None:
     """The note that suggests ``--frames ::N`` after a long mapping, with what it would
     save, or None.
 
     The work is linear in the frames mapped, so every N-th frame takes about
     ``elapsed / N``.  N keeps every trial at :data:`MIN_SUGGESTED_RATE` or more; nothing
     is suggested below ``LONG_MAP_SECONDS``, when a step is already given, or when the
-    slowest trial is below twice that rate.
+    slowest trial is below twice that rate.  ``cold``: the kernels were compiled during
+    the mapping, whose time then is mostly the compile (a step would not save it), so
+    nothing is suggested.
     """
-    if elapsed < LONG_MAP_SECONDS or not trials or (frames is not None and frames[2] not in (None, 1)):
+    if cold or elapsed < LONG_MAP_SECONDS or not trials or (frames is not None and frames[2] not in (None, 1)):
         return None
     rate = min(t.rate for t in trials)
     step = int(rate // MIN_SUGGESTED_RATE)
@@ -529,9 +531,22 @@ def frame_step_hint(trials: Sequence[Trial], elapsed: float, frames=None) -> str
     n_frames = sum(t.n_frames for t in trials)
     after = elapsed / step
     return (
-        f"mapping {n_frames:,} frames took {_clock(elapsed)}; --frames ::{step} would map every {step}th frame "
+        f"mapping {n_frames:,} frames took {_clock(elapsed)}; --frames ::{step} would map every {_ordinal(step)} frame "
         f"({rate / step:g} Hz for the {rate:g} Hz trials) in about {_clock(after)}, saving about {_clock(elapsed - after)}"
     )
+
+
+def _ordinal(n: int) -> str:
+    """``2nd``, ``3rd``, ``4th``, ``11th``, ``21st``."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
+def kernels_cold() -> bool:
+    """True when the mapping kernels will be compiled on their first call (a fresh install)."""
+    from ._jit import is_cold
+
+    return is_cold("camplace.raster._kernel") or is_cold("camplace.raster._shadow_kernel")
 
 
 def _clock(seconds: float) -> str:

@@ -120,7 +120,7 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
     """Lab, map and trials for ``solve`` and ``evaluate``: the map read with ``--map``
     (then no trials are read), else computed from the trials.  The candidate spacing is
     checked against the lab before any mapping."""
-    from ..pipeline import frame_step_hint, map_for
+    from ..pipeline import frame_step_hint, kernels_cold, map_for
 
     if map_arg is not None:
         lab = read_lab(lab_arg)
@@ -134,12 +134,13 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
     inputs = load_inputs(trials, lab_arg, select, mapping)
     score.check_for(inputs.lab)
+    cold = kernels_cold()
     t0 = time.perf_counter()
     _, omap = map_for(
         list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
         progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
     )
-    hint = frame_step_hint(inputs.trials, time.perf_counter() - t0, select.frames or inputs.lab.frames)
+    hint = frame_step_hint(inputs.trials, time.perf_counter() - t0, select.frames or inputs.lab.frames, cold=cold)
     return replace(inputs, notes=inputs.notes + omap.notes + ((hint,) if hint else ())), omap
 
 

@@ -59,16 +59,17 @@ def run_map(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from ..pipeline import frame_step_hint, occlusion_map
+    from ..pipeline import frame_step_hint, kernels_cold, occlusion_map
 
     inputs = load_inputs(trials, lab, select, mapping)
+    cold = kernels_cold()
     t0 = time.perf_counter()
     omap = occlusion_map(
         list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
         progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
     )
     elapsed = time.perf_counter() - t0
-    hint = frame_step_hint(inputs.trials, elapsed, select.frames or inputs.lab.frames)
+    hint = frame_step_hint(inputs.trials, elapsed, select.frames or inputs.lab.frames, cold=cold)
     written = ()
     if out is not None:
         written = write_map_outputs(out, omap, inputs.lab, mapping.scale)
