@@ -96,6 +96,10 @@ def main(argv=None) -> int:
             load(page, url)
             trips, reached = [], []
             for k in range(a.runs):
+                # each move from a page at rest: the scene's redraw of the previous move (its
+                # own callback, after the panel) done, so a press is not queued behind it
+                time.sleep(1.0)
+                page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
                 direction = ("left", "right")[k % 2]
                 before = s.camera().position.copy()
                 t = time.perf_counter()

@@ -165,19 +165,9 @@ def solve_binary(
         n_rows += windows.shape[0]
     problem = cp.Problem(cp.Minimize(cost @ x), constraints)
 
-    options = {}
-    for key, value in _DEFAULT_OPTIONS.get(solver, {}).items():
-        options[key] = dict(value) if isinstance(value, dict) else value
-    if time_limit is not None:
-        for key, value in _TIME_LIMIT_OPTION[solver](max(time_limit, 1e-3)).items():
-            if isinstance(value, dict):
-                options.setdefault(key, {}).update(value)
-            else:
-                options[key] = value
-    if solver == "HIGHS":
-        _silence_highs_banner()
-        if not presolve:
-            options["presolve"] = "off"
+    options = _solver_options(solver, time_limit)
+    if solver == "HIGHS" and not presolve:
+        options["presolve"] = "off"
     try:
         with warnings.catch_warnings():
             # "Solution may be inaccurate" after a time limit: the status says it.
@@ -317,17 +307,7 @@ def solve_cover(
     if isinstance(objective, int):
         objective = 0 * cp.sum(x)
     problem = cp.Problem(cp.Minimize(objective), constraints)
-    options = {}
-    for key, value in _DEFAULT_OPTIONS.get(solver, {}).items():
-        options[key] = dict(value) if isinstance(value, dict) else value
-    if time_limit is not None:
-        for key, value in _TIME_LIMIT_OPTION[solver](max(time_limit, 1e-3)).items():
-            if isinstance(value, dict):
-                options.setdefault(key, {}).update(value)
-            else:
-                options[key] = value
-    if solver == "HIGHS":
-        _silence_highs_banner()
+    options = _solver_options(solver, time_limit)
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
@@ -365,3 +345,20 @@ def solve_cover(
     else:
         raise CamplaceError(f"the MILP solver {solver} returned status {status!r} without a solution")
     return CoverResult(chosen, kind, value, bound, elapsed, n_rows, n_vars, nnz)
+
+
+def _solver_options(solver: str, time_limit: float | None) -> dict:
+    """The keyword arguments of ``problem.solve`` for ``solver``: its defaults and the
+    time limit [s] in its own option name (HiGHS's banner silenced)."""
+    options = {}
+    for key, value in _DEFAULT_OPTIONS.get(solver, {}).items():
+        options[key] = dict(value) if isinstance(value, dict) else value
+    if time_limit is not None:
+        for key, value in _TIME_LIMIT_OPTION[solver](max(time_limit, 1e-3)).items():
+            if isinstance(value, dict):
+                options.setdefault(key, {}).update(value)
+            else:
+                options[key] = value
+    if solver == "HIGHS":
+        _silence_highs_banner()
+    return options

@@ -204,6 +204,9 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
                 dcc.Slider(id="frame", min=0, max=max(0, len(frames) - 1), step=1, value=0, marks=None,
                            tooltip={"placement": "bottom"}, updatemode="drag"),
                 dcc.Interval(id="tick", interval=100, disabled=True),
+                # bumped by an edit: the scene is patched by its own callback, after the panel
+                # is shown, so the figures never wait for the 3-D redraw
+                dcc.Store(id="moved", data=0),
             ]),
         ], style={"flex": "3", "minWidth": "0"}),
         html.Div([
@@ -247,17 +250,17 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         return p
 
     @app.callback(
-        Output("scene", "figure"), Output("panel", "children"), Output("bars", "figure"), Output("status", "children"),
+        Output("moved", "data"), Output("panel", "children"), Output("bars", "figure"), Output("status", "children"),
         Output("camera", "options"), Output("camera", "value"),
         Input("scene", "clickData"), Input("nudge-left", "n_clicks"), Input("nudge-right", "n_clicks"),
         Input("nudge-up", "n_clicks"), Input("nudge-down", "n_clicks"), Input("undo", "n_clicks"), Input("reset", "n_clicks"),
         Input("save", "n_clicks"), Input("solve", "n_clicks"), Input("camera", "value"), Input("layout-choice", "value"),
         Input("marker", "value"),
-        State("save-path", "value"), State("extra", "value"), State("frame", "value"),
+        State("save-path", "value"), State("extra", "value"), State("moved", "data"),
         prevent_initial_call=True,
     )
     def edit(click, *args):
-        save_path, extra, frame = args[-3:]
+        save_path, extra, moved = args[-3:]
         trigger = ctx.triggered_id
         from camplace.errors import CamplaceError
 
@@ -302,9 +305,14 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
                 session.message = f"error: {exc.filename or ''}: {exc.strerror or exc}"
                 return no_update, no_update, no_update, session.message, no_update, no_update
             figs = recompute() if changed else state["figs"]
-            p = patch_cameras(Patch(), frame)
-            return (p, panel(figs), bars(state["marker"]) if changed else no_update, session.message, camera_options(),
-                    session.selected)
+            return ((moved or 0) + 1, panel(figs), bars(state["marker"]) if changed else no_update, session.message,
+                    camera_options(), session.selected)
+
+    @app.callback(Output("scene", "figure", allow_duplicate=True), Input("moved", "data"), State("frame", "value"),
+                  prevent_initial_call=True)
+    def redraw_cameras(_, frame):
+        with lock:
+            return patch_cameras(Patch(), frame)
 
     @app.callback(Output("scene", "figure", allow_duplicate=True), Output("frame-label", "children"),
                   Input("frame", "value"), prevent_initial_call=True)
