@@ -607,7 +607,9 @@ def cmd_preview(args) -> int:
     return EXIT_OK
 
 
-def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
+def _split_inputs(inputs) -> tuple[list[str], list[str]]:
+    """Layout files (YAML, or a calibration recognised by content) and C3D trials, as
+    given to ``compare`` and ``view``."""
     layouts, trials = [], []
     for item in inputs:
         suffix = Path(item).suffix.lower()
@@ -626,6 +628,11 @@ def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
                 trials.append(item)
             else:
                 raise ConfigError(f"{item}: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files")
+    return layouts, trials
+
+
+def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
+    layouts, trials = _split_inputs(inputs)
     if not layouts:
         raise ConfigError("compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials")
     if not trials:
@@ -813,21 +820,6 @@ def _add_view_parser(sub, common) -> None:
     p.set_defaults(func=cmd_view, rest="inputs", command_parser=p)
 
 
-def _split_view_inputs(inputs) -> tuple[list[str], list[str]]:
-    layouts, trials = [], []
-    for item in inputs:
-        suffix = Path(item).suffix.lower()
-        if suffix in (".yaml", ".yml"):
-            layouts.append(item)
-        elif suffix == ".c3d":
-            trials.append(item)
-        else:
-            raise ConfigError(f"{item}: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files")
-    if not trials:
-        raise ConfigError("view: no trials given; expected C3D files after the layouts")
-    return layouts, trials
-
-
 def cmd_view(args) -> int:
     from .view import require
 
@@ -839,7 +831,9 @@ def cmd_view(args) -> int:
 
     select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
     predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)
-    layouts, trials = _split_view_inputs(args.inputs)
+    layouts, trials = _split_inputs(args.inputs)
+    if not trials:
+        raise ConfigError("view: no trials given; expected C3D files after the layouts")
     with _progress(args) as bar:
         session = run_view(
             layouts, trials, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score, predict=predict,

@@ -184,17 +184,8 @@ def solve_binary(
     infeasible = (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, getattr(cp.settings, "INFEASIBLE_OR_UNBOUNDED", "infeasible_or_unbounded"))
     if status in infeasible:
         return MilpResult(None, "infeasible", np.nan, np.nan, elapsed, n_rows, n_vars)
-    chosen = None
-    if x.value is not None and status in cp.settings.SOLUTION_PRESENT:
-        xv = np.asarray(x.value, dtype=float).ravel()
-        if xv.shape == (n,) and np.all(np.isfinite(xv)):
-            pick = np.flatnonzero(xv > 0.5)
-            if len(pick) == k and np.all(np.abs(xv - np.round(xv)) < 1e-3):
-                chosen = pick
-    stats = problem.solver_stats
-    extra = getattr(stats, "extra_stats", None)
-    if solver == "HIGHS" and extra is not None and getattr(extra, "primal_solution_status", 2) != 2:
-        chosen = None  # no feasible point (the time ran out first)
+    extra = getattr(problem.solver_stats, "extra_stats", None)
+    chosen = _chosen_items(x, n, k, status, extra, solver)
     if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and chosen is not None:
         gap = 0.0
         reported = getattr(extra, "mip_gap", None)
@@ -326,15 +317,7 @@ def solve_cover(
     infeasible = (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, getattr(cp.settings, "INFEASIBLE_OR_UNBOUNDED", "infeasible_or_unbounded"))
     if status in infeasible:
         return CoverResult(None, "infeasible", np.nan, np.inf, elapsed, n_rows, n_vars, nnz)
-    chosen = None
-    if x.value is not None and status in cp.settings.SOLUTION_PRESENT:
-        xv = np.asarray(x.value, dtype=float).ravel()
-        if xv.shape == (n,) and np.all(np.isfinite(xv)):
-            pick = np.flatnonzero(xv > 0.5)
-            if len(pick) == k and np.all(np.abs(xv - np.round(xv)) < 1e-3):
-                chosen = pick
-    if solver == "HIGHS" and extra is not None and getattr(extra, "primal_solution_status", 2) != 2:
-        chosen = None
+    chosen = _chosen_items(x, n, k, status, extra, solver)
     value = float(problem.value) if chosen is not None and problem.value is not None else np.nan
     if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and chosen is not None:
         kind = "optimal"
@@ -362,3 +345,20 @@ def _solver_options(solver: str, time_limit: float | None) -> dict:
     if solver == "HIGHS":
         _silence_highs_banner()
     return options
+
+
+def _chosen_items(x, n: int, k: int, status, extra, solver: str) -> np.ndarray | None:
+    """The indices of the ``k`` items the solution sets to 1, or None when the solver
+    left no integral, feasible point with exactly ``k`` of them (a time limit hit before
+    HiGHS found one, an inaccurate relaxation value)."""
+    import cvxpy as cp
+
+    if x.value is None or status not in cp.settings.SOLUTION_PRESENT:
+        return None
+    if solver == "HIGHS" and extra is not None and getattr(extra, "primal_solution_status", 2) != 2:
+        return None  # no feasible point (the time ran out first)
+    xv = np.asarray(x.value, dtype=float).ravel()
+    if xv.shape != (n,) or not np.all(np.isfinite(xv)):
+        return None
+    pick = np.flatnonzero(xv > 0.5)
+    return pick if len(pick) == k and np.all(np.abs(xv - np.round(xv)) < 1e-3) else None
