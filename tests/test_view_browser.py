@@ -98,6 +98,7 @@ def load(page, url: str, timeout_ms: float = 120_000) -> list[str]:
     """Open the view and wait until the scene is drawn; returns every URL the page asked for."""
     asked: list[str] = []
     page.on("request", lambda r: asked.append(r.url))
+    page.add_init_script(INFLIGHT)
     page.goto(url, timeout=timeout_ms)
     page.wait_for_selector("#camera-table", timeout=timeout_ms)
     page.wait_for_function("() => { const g = document.querySelector('#scene .js-plotly-plot');"
@@ -107,19 +108,44 @@ def load(page, url: str, timeout_ms: float = 120_000) -> list[str]:
     return asked
 
 
-def screen_point(page, point) -> tuple[float, float]:
+# Counts the page's requests in flight (Dash calls its server with fetch), so a test can
+# wait until no callback is pending.
+INFLIGHT = """
+(() => { window.__inflight = 0; const f = window.fetch;
+  window.fetch = (...a) => { window.__inflight++;
+    return f(...a).finally(() => { window.__inflight--; }); }; })();
+"""
+
+
+def settle(page, timeout_ms: float = 120_000) -> None:
+    """Wait until no Dash callback is in flight, and the page has drawn what came back: a
+    redraw arriving later would replace the scene's layout (and a measuring annotation)."""
+    page.wait_for_function("() => window.__inflight === 0", timeout=timeout_ms)
+    page.wait_for_timeout(300)
+
+
+def screen_point(page, point, attempts: int = 5) -> tuple[float, float]:
     """Where the lab point (3,) [m] is drawn on the page: a scene annotation placed there
-    (Plotly's own projection), measured, and taken away."""
+    (Plotly's own projection), measured, and taken away. Tried again when a redraw of
+    the scene takes the annotation away before it is measured (a slow machine)."""
     x, y, z = (float(v) for v in point)
-    page.evaluate(
-        """([x, y, z]) => { const g = document.querySelector('#scene .js-plotly-plot');
-        return Plotly.relayout(g, {'scene.annotations': [{x: x, y: y, z: z, text: 'X', showarrow: false}]}); }""",
-        [x, y, z],
-    )
-    page.wait_for_timeout(300)
-    box = page.locator("#scene .annotation-text-g").first.bounding_box()
-    page.evaluate("() => Plotly.relayout(document.querySelector('#scene .js-plotly-plot'), {'scene.annotations': []})")
-    page.wait_for_timeout(300)
+    box = None
+    for _ in range(attempts):
+        settle(page)
+        page.evaluate(
+            """([x, y, z]) => { const g = document.querySelector('#scene .js-plotly-plot');
+            return Plotly.relayout(g, {'scene.annotations': [{x: x, y: y, z: z, text: 'X', showarrow: false}]}); }""",
+            [x, y, z],
+        )
+        try:
+            page.wait_for_selector("#scene .annotation-text-g", state="visible", timeout=10_000)
+            box = page.locator("#scene .annotation-text-g").first.bounding_box()
+        except Exception:  # noqa: BLE001 - playwright's timeout; try again
+            box = None
+        page.evaluate("() => Plotly.relayout(document.querySelector('#scene .js-plotly-plot'), {'scene.annotations': []})")
+        page.wait_for_timeout(300)
+        if box is not None:
+            break
     assert box is not None, "the annotation was not drawn"
     return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
 
