@@ -241,6 +241,7 @@ def _add_coverage_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--margin", type=float, default=0.0, metavar="W", help="coverage: weight of marker-frames below N+1 cameras (default 0)")
     p.add_argument("--expected", type=float, default=0.0, metavar="W", help="coverage: weight of the expected cameras losing each marker-frame (default 0)")
     p.add_argument("--perturb", action="store_true", help="coverage: also solve on the trials shifted by 10 cm each way")
+    p.add_argument("--robust", action="store_true", help="coverage: minimise the worst single camera failure first")
 
 
 def _add_out(p: argparse.ArgumentParser, default: str) -> None:
@@ -506,7 +507,7 @@ def cmd_solve(args) -> int:
     request = options.SolveOptions(
         cameras=args.cameras, keep=_globs(args.keep), solver=args.solver, time_limit=args.time_limit, alternatives=args.alternatives,
         objective=args.objective, min_cameras=args.min_cameras, stride=args.stride, margin=args.margin, expected=args.expected,
-        perturb=args.perturb,
+        perturb=args.perturb, robust=args.robust,
     )
     select, mapping, score = _selection(args), _mapping(args), _score(args)
     _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None))
@@ -530,6 +531,12 @@ def cmd_solve(args) -> int:
             f"  on every frame: {full[f'below_{n}']} of {full['marker_frames']} marker-frames below {n} cameras, "
             f"{full[f'exactly_{n}']} at exactly {n}, {full['transitions']} transitions"
         )
+        if s.get("robust"):
+            f = s["failure"]
+            say(
+                f"  robust: worst single camera failure {s['worst_failure']:.6g} marker-frames below {n} (bound {s['bound']:.6g}, "
+                f"gap {s['gap']:.3g}); on every frame: without {f['worst'] or '-'} {f['worst_below']} (+{f['worst_loss']})"
+            )
     else:
         say(
             f"{len(layout.cameras)} cameras: {s['status']}, objective {s['objective']:.6g}, gap {s['gap']:.3g}, "
@@ -699,6 +706,12 @@ def cmd_compare(args) -> int:
     )
     for line in _compare_table(comparison):
         say(line)
+    n_min = comparison.min_cameras
+    for f in r.summary.get("failures", []):
+        say(
+            f"  {f['layout']}: one camera failing: worst {f['worst'] or '-'}, {f['worst_below']} marker-frames below {n_min} "
+            f"without it (+{f['worst_loss']} on {f['below']} with all working)"
+        )
     for layout, v in zip(comparison.layouts, comparison.visibility):
         loss = v.camera_loss_percent()
         say(f"  {layout.name}: " + ", ".join(f"{c} {x:.0f}%" for c, x in zip(v.cameras, loss)) + " of frames losing >= 1 marker")

@@ -61,6 +61,7 @@ class Comparison:
         or the trial is held out ("checked on"), marker-frames below 2 and 3 cameras,
         transitions and the widest-angle share below 30 degrees."""
         out = []
+        failures = self.failures()
         for i, (layout, vis) in enumerate(zip(self.layouts, self.visibility)):
             solved = set(self.solved_on[i]) if i < len(self.solved_on) else set()
             n = vis.n_seeing()
@@ -82,8 +83,27 @@ class Comparison:
                     "below_3": int((valid & (n[rows] < MIN_CAMERAS + 1)).sum()),
                     "transitions": int(flips[rows[1:]].sum()),
                     "widest_angle_below_30_pct": _num(100.0 * np.mean(fin < 30.0)) if len(fin) else None,
+                    # the failure of one camera, on this trial alone
+                    "failure_worst": failures[i]["trials"][name]["worst"],
+                    "failure_worst_loss": failures[i]["trials"][name]["worst_loss"],
                 })
         return out
+
+    @property
+    def min_cameras(self) -> int:
+        """N of the one-failure figures: the lab's ``separation.min_cameras`` (default 2)."""
+        return int(getattr(self.lab, "min_cameras", MIN_CAMERAS) or MIN_CAMERAS)
+
+    def failures(self) -> list[dict]:
+        """Per layout, the failure of one camera (:func:`camplace.optimise.failure.single_failures`
+        over all trials, with ``trials`` per trial): marker-frames below N cameras with
+        every camera working and with each one removed, and the worst camera."""
+        from .optimise.failure import single_failures
+
+        return [
+            {"layout": layout.name, **single_failures(vis, self.min_cameras, by_trial=True)}
+            for layout, vis in zip(self.layouts, self.visibility)
+        ]
 
     def triangulation(self) -> list[dict]:
         """Per layout, the distribution of the widest angle between two cameras seeing each
@@ -102,7 +122,8 @@ class Comparison:
     def headline(self) -> list[dict]:
         """One row per layout: the figures of the comparison table."""
         rows = []
-        for layout, vis in zip(self.layouts, self.visibility):
+        failures = self.failures()
+        for layout, vis, fail in zip(self.layouts, self.visibility, failures):
             s = layout.solver or {}
             loss = vis.camera_loss_percent()
             below = vis.frames_below()
@@ -133,6 +154,12 @@ class Comparison:
                     "marker": self.marker,
                     "marker_frames_below_2_chosen": int(below[m]),
                     "marker_transitions_chosen": int(tr[:, m].sum()),
+                    # the failure of one camera (N = the lab's min_cameras)
+                    "failure_min_cameras": fail["min_cameras"],
+                    "failure_below": fail["below"],
+                    "failure_worst": fail["worst"],
+                    "failure_worst_below": fail["worst_below"],
+                    "failure_worst_loss": fail["worst_loss"],
                 }
             )
         return rows
@@ -203,6 +230,7 @@ class Comparison:
             "table": self.headline(),
             "by_trial": self.by_trial(),
             "triangulation": self.triangulation(),
+            "failures": [{k: v for k, v in f.items() if k != "trials"} for f in self.failures()],
             "layouts": layouts,
             "notes": list(self.notes),
         }

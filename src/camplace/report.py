@@ -302,4 +302,5 @@ def compare_report(
         by_trial=summary.get("by_trial", []),
         held_out=any(r["role"] == "solved on" for r in summary.get("by_trial", [])),
         triangulation=summary.get("triangulation", []),
+        failures=summary.get("failures", []),
     )
