@@ -70,6 +70,9 @@ _EXPORTS = {
     "solve_layout": "camplace.optimise",
     "evaluate_layout": "camplace.optimise",
     "installer_info": "camplace.optimise",
+    # the failure of one camera
+    "single_failures": "camplace.optimise.failure",
+    "layout_failures": "camplace.optimise.failure",
     "save_layout": "camplace.io.layout",
     "load_layout": "camplace.io.layout",
     "plot_top_view": "camplace.plots",

@@ -68,6 +68,10 @@ from camplace.optimise import (
     evaluate_layout as evaluate_layout,
     installer_info as installer_info,
 )
+from camplace.optimise.failure import (
+    single_failures as single_failures,
+    layout_failures as layout_failures,
+)
 from camplace.io.layout import (
     save_layout as save_layout,
     load_layout as load_layout,
@@ -144,6 +148,7 @@ __all__ = [
     "dump_lab",
     "evaluate_layout",
     "installer_info",
+    "layout_failures",
     "load_calibration",
     "load_lab",
     "load_layout",
@@ -173,6 +178,7 @@ __all__ = [
     "save_layout",
     "save_map",
     "segments_for",
+    "single_failures",
     "solve",
     "solve_layout",
     "template_names",

@@ -572,6 +572,10 @@ def cmd_evaluate(args) -> int:
     s = layout.solver
     say(f"{layout.name}: {len(layout.cameras)} cameras, summed occlusion score {s['objective']:.6g}")
     _say_layout(layout, r.lab)
+    if s.get("failure"):
+        f = s["failure"]
+        say(f"  one camera failing: worst {f['worst'] or '-'}, {f['worst_below']} marker-frames below {f['min_cameras']} "
+            f"without it (+{f['worst_loss']} on {f['below']} with all working)")
     for v in s.get("violations", []):
         say(f"  too close: {v['cameras'][0]} and {v['cameras'][1]} are {v['deg']:.0f}° apart (minimum {s['min_separation_deg']:.0f}°)")
     if r.agreement is not None:

@@ -52,6 +52,11 @@ def run_evaluate(
     t0 = time.perf_counter()
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
     agreement = _agreement(given, scored, inputs, score)
+    if inputs.trials and scored.cameras:  # the failure of one camera (one visibility run over the layout's cameras)
+        from ..optimise.failure import layout_failures
+
+        failure = layout_failures(scored, list(inputs.trials), inputs.lab, fov_deg=score.fov, min_cameras=inputs.lab.min_cameras)
+        scored = replace(scored, solver={**(scored.solver or {}), "failure": failure})
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     notes = inputs.notes + given.notes
@@ -93,8 +98,9 @@ def _agreement(given, layout, inputs, score):
 def evaluate_summary(result: SolveResult) -> dict:
     """Plain data (JSON-ready) of an evaluation: the layout's cameras (position, surface,
     score, percentile, optical axis, field of view, residual), the summed score, the
-    separation violations, the calibration it came from and the agreement with the
-    camera mask (None when there is none)."""
+    separation violations, the calibration it came from, the agreement with the
+    camera mask (None when there is none) and, with trials, the failure of one camera
+    (:func:`camplace.optimise.failure.single_failures`; None without trials)."""
     import math
 
     from .solve import calibration_summary
@@ -127,5 +133,6 @@ def evaluate_summary(result: SolveResult) -> dict:
         "cameras": cams,
         "calibration": calibration_summary(result.calibration),
         "agreement": None if result.agreement is None else result.agreement.summary(),
+        "failure": s.get("failure"),
         "notes": list(result.notes),
     }

@@ -285,7 +285,9 @@ class SolveOptions:
     ``--margin``, ``--expected``, ``--perturb``): ``objective`` one of
     :func:`objectives` (None: the lab's ``separation.objective``); ``min_cameras`` >= 1
     (None: the lab's); ``stride`` frames >= 1; ``margin`` and ``expected`` weights >= 0
-    and ``perturb`` the generalisation terms of :mod:`camplace.optimise.coverage`.
+    and ``perturb`` the generalisation terms of :mod:`camplace.optimise.coverage`;
+    ``robust``: minimise the worst single camera failure first
+    (:mod:`camplace.optimise.failure`; coverage objective only).
     """
 
     cameras: int
@@ -300,6 +302,8 @@ class SolveOptions:
     margin: float = 0.0
     expected: float = 0.0
     perturb: bool = False
+    # the worst single camera failure first (camplace.optimise.failure)
+    robust: bool = False
 
     def __post_init__(self):
         _whole(self.cameras, "--cameras", 1)
@@ -312,6 +316,8 @@ class SolveOptions:
         _set(self, "expected", _real(self.expected, "--expected", "a weight >= 0", lambda x: x >= 0))
         if not isinstance(self.perturb, bool):
             raise ConfigError(f"--perturb: {self.perturb!r} is not allowed; expected True or False")
+        if not isinstance(self.robust, bool):
+            raise ConfigError(f"--robust: {self.robust!r} is not allowed; expected True or False")
         _set(self, "keep", _globs(self.keep, "--keep"))
         _set(self, "time_limit", _real(self.time_limit, "--time-limit", "a time > 0 [s]", lambda x: x > 0))
         if self.solver is not None and not isinstance(self.solver, str):

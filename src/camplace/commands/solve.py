@@ -129,6 +129,11 @@ def run_solve(
         inputs = replace(inputs, lab=replace(inputs.lab, cameras=kept))
         keep = ()
     objective = request.objective or inputs.lab.objective
+    if request.robust and objective != "coverage":
+        from ..errors import ConfigError
+
+        raise ConfigError(f"--robust: needs the coverage objective, not {objective}; expected --objective coverage "
+                          "(or separation.objective: coverage in the lab file)")
     t0 = time.perf_counter()
     if objective == "coverage":
         if not inputs.trials and trials:  # with --map the trials are read only when needed
@@ -214,6 +219,7 @@ def _solve_coverage(inputs, omap, request: SolveOptions, score: ScoreOptions, ma
         margin=request.margin, expected=request.expected, perturb=request.perturb, stride=request.stride,
         fov_deg=score.fov, min_separation_deg=score.min_separation, separation=score.separation, spacing=score.spacing,
         statistic=score.statistic, solver=request.solver, time_limit=request.time_limit, weights=mapping.weights,
+        robust=request.robust,
     )
 
 
@@ -229,6 +235,7 @@ def coverage_inputs(layout: Layout) -> dict:
         "solved on": ", ".join(s.get("solved_on", [])),
         "frame stride": s.get("stride", 1),
         "generalisation terms": ", ".join(t for t in terms if t) or "none",
+        **({"robust": "the worst single camera failure first, then the coverage objective"} if s.get("robust") else {}),
     }
 
 

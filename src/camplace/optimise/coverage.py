@@ -1014,6 +1014,7 @@ def solve_coverage(
     weights=None,
     segments: Sequence | None = None,
     milp: bool = True,
+    robust: bool = False,
 ):
     """Recommend ``cameras`` cameras that keep the most marker-frames seen by at least
     ``min_cameras`` cameras (the coverage objective; see the module docstring).
@@ -1049,6 +1050,8 @@ def solve_coverage(
         Body segments per trial (default from ``lab.body``).
     milp : bool
         Run the MILP (False: the local search alone).
+    robust : bool
+        Minimise the worst single camera failure first (:mod:`camplace.optimise.failure`).
 
     Returns
     -------
@@ -1124,7 +1127,12 @@ def solve_coverage(
     if expected:
         linear = expected * seen_all.lost_share[:n] * float(seen_all.weight.sum()) / max(1, k_free)
     remaining = None if time_limit is None else max(1e-3, float(time_limit) - (time.perf_counter() - t0))
-    result = place_coverage(
+    placer = place_coverage
+    if robust:  # the worst single camera failure first (camplace.optimise.failure)
+        from camplace.optimise.failure import robust_placer
+
+        placer = robust_placer(seen, seen_all.seen[:, n:], seen_all.weight, min_cameras)
+    result = placer(
         cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear,
         transitions=seen_all.transitions[:n], solver=solver, time_limit=remaining, restarts=restarts, seed=seed, milp=milp,
     )
@@ -1180,4 +1188,8 @@ def solve_coverage(
         "notes": list(result.notes),
         "cameras": separation_table(everyone, target, lab.up, measure),
     }
+    if robust:  # the robust objective's figures (camplace.optimise.failure)
+        from camplace.optimise.failure import robust_info
+
+        info |= robust_info(result, layout, trials, lab, fov_deg=fov_deg, min_cameras=min_cameras, segments=segments)
     return replace(layout, solver=info)
