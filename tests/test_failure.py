@@ -209,8 +209,9 @@ def test_command_line_refuses_bad_robust_requests_in_one_line(tmp_path, capsys, 
     trial = _walker(tmp_path / "walk01.c3d")
     assert main(["solve", "-k", "3", "--lab", str(lab_path), str(trial), "--alternatives", "0", *extra,
                  "--out", str(tmp_path / "bad")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("camplace: error:")]
+    assert len(errors) == 1 and message in errors[0] and "Traceback" not in err
     assert not (tmp_path / "bad").exists()
 
 

@@ -655,7 +655,8 @@ def place_robust(
                     best_bound = max(best_bound, min(w, t_model))
                 break
         milp_time = time.perf_counter() - tm0
-        bound = best_bound if np.isfinite(best_bound) else np.nan
+        # every weight is >= 0: the rows no layout covers are a bound of their own
+        bound = max(best_bound, frows.constant)
         status = "optimal" if np.isfinite(bound) and bound >= best_w - 1e-6 * max(1.0, best_w) else "time_limit"
         if status != "optimal":
             notes.append("the robust programme stopped at the time limit: the layout may not be optimal (see the gap)")
