@@ -120,6 +120,26 @@ def test_the_programme_alone_proves_the_optimum_from_a_poor_start(seed, monkeypa
 
 
 @pytest.mark.twins
+@pytest.mark.parametrize("seed", range(4))
+def test_the_averaging_bound_is_a_lower_bound_and_the_mean_over_the_cameras(seed):
+    cands, seen, weight, fixed, kept_seen, kept_sight, sight = _instance(seed, with_kept=seed % 2 == 1)
+    k_total = 4
+    worst, _, _ = brute_force(sight, seen, weight, k_total - len(fixed), 30.0, kept_sight=kept_sight, kept_seen=kept_seen)
+    if not np.isfinite(worst):
+        pytest.skip("no layout fits this instance")
+    got = fl._averaging_bound(cands, seen, kept_seen, weight, k_total, fixed, 2, "azimuth", 30.0, None)
+    assert np.isfinite(got) and got <= worst + 1e-6
+    # its objective is the mean of the one-failure counts over the K cameras, layout by layout
+    rng = np.random.default_rng(seed)
+    for _ in range(5):
+        chosen = rng.choice(len(sight), k_total - len(fixed), replace=False)
+        cols = np.concatenate([seen[:, chosen], kept_seen], axis=1)
+        _, each = one_failure(cols.T, np.ones(len(weight), dtype=bool), 2, weight=weight)
+        rows = cv.merge_rows(seen, weight * 0.5, kept_seen.sum(axis=1), k_total - len(fixed), 2, margin=1.0)
+        assert cv.tier1(rows, chosen) == pytest.approx(np.mean(each))
+
+
+@pytest.mark.twins
 @pytest.mark.parametrize("seed", range(5))
 def test_merged_failure_rows_score_every_layout_as_the_twin_does(seed):
     rng = np.random.default_rng(900 + seed)
@@ -236,3 +256,16 @@ def test_evaluate_gives_the_failure_of_one_camera(tmp_path, capsys):
     capsys.readouterr()
     assert main(["evaluate", str(lab_path), str(trial), "--lab", str(lab_path), "--out", str(tmp_path / "ev")]) == 0
     assert "one camera failing: worst" in capsys.readouterr().out
+
+
+@pytest.mark.filterwarnings("ignore:the occlusion map is zero at every candidate")
+def test_python_solve_takes_robust_with_the_coverage_objective_only(tmp_path):
+    lab_path = tmp_path / "lab.yaml"
+    lab_path.write_text(LAB_YAML.replace(", objective: coverage", ""))
+    lab = camplace.load_lab(lab_path)
+    trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
+    got = camplace.solve([trial], lab, 3, objective="coverage", robust=True)
+    assert got.solver["robust"] and got.solver["failure"]["worst_below"] >= got.solver["full"]["below_2"]
+    with pytest.raises(ConfigError, match="robust: needs the coverage objective"):
+        camplace.solve([trial], lab, 3, robust=True, alternatives=0)
+    assert "objective_kind" not in camplace.solve([trial], lab, 3, robust=False, alternatives=0).solver

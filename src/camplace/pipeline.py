@@ -591,7 +591,8 @@ def solve(
         ``min_separation_deg``, ``separation``, ``spacing``, ``statistic``, ``solver``,
         ``time_limit``, ``alternatives``; with the coverage objective to
         :func:`~camplace.optimise.coverage.solve_coverage` (``min_cameras``, ``fov_deg``,
-        ``stride``, ``margin``, ``expected``, ``perturb``, ...).
+        ``stride``, ``margin``, ``expected``, ``perturb``, ``robust``: the worst single
+        camera failure first, :mod:`camplace.optimise.failure`, ...).
 
     Returns
     -------
@@ -610,6 +611,8 @@ def solve(
         trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
         options.setdefault("min_cameras", lab.min_cameras)
         return solve_coverage(omap, lab, trials, cameras, weights=weights, **options)
+    if options.pop("robust", False):  # the failure of one camera is a coverage figure
+        raise ConfigError("robust: needs the coverage objective, not summed-occlusion; expected objective='coverage'")
     if objective != "summed-occlusion":
         raise ConfigError(f"objective: {objective!r} is not allowed; expected one of {', '.join(schema.choices('separation.objective'))}")
     return solve_layout(omap, lab, cameras, **options)

@@ -437,6 +437,33 @@ def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, se
     return model[x], float(res.x[it]), bound, res.status
 
 
+# ----------------------------------------------------------------------------- the averaging bound
+
+
+def _averaging_bound(cands, seen, kept_seen, weight, cameras: int, fixed, min_cameras: int, measure: str, min_sep: float,
+                     time_limit) -> float:
+    """A lower bound on the worst single failure of every layout: the worst is at least
+    the mean over the K cameras, ``U + (N / K) E`` (E: marker-frames at exactly N; each is
+    seen by exactly N of the K cameras, so the losses add up to N E).  That is a coverage
+    problem with weight ``1 - N/K`` below N and ``N/K`` below N + 1, bounded by the
+    coverage solve (:func:`~camplace.optimise.coverage.place_coverage`, its MILP or
+    azimuth-bin bound).  -inf when K <= N or no bound comes back in time."""
+    from camplace.errors import CamplaceError
+    from camplace.optimise import coverage as cv
+
+    a = min_cameras / cameras
+    if a >= 1.0:
+        return -np.inf
+    kept_count = kept_seen.sum(axis=1)
+    rows = cv.merge_rows(seen, weight * (1.0 - a), kept_count, cameras - len(fixed), min_cameras, margin=a / (1.0 - a))
+    try:
+        res = cv.place_coverage(cands, rows, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
+                                time_limit=time_limit, restarts=2, tiers=1)
+    except CamplaceError:
+        return -np.inf
+    return float(res.bound) if np.isfinite(res.bound) else -np.inf
+
+
 # ----------------------------------------------------------------------------- placement
 
 
@@ -578,7 +605,7 @@ def place_robust(
     # the random-restart local search: incumbent, and the first cameras and rows modelled
     tl0 = time.perf_counter()
     results, times = [], []
-    ls_deadline = None if deadline is None else t0 + 0.5 * float(time_limit)
+    ls_deadline = None if deadline is None else t0 + 0.4 * float(time_limit)
     for _ in range(int(restarts)):
         ts = time.perf_counter()
         start = cv._random_start(geo, allowed, k, rng)
@@ -604,6 +631,14 @@ def place_robust(
     model = allowed
     if best_w <= frows.constant + 1e-9 * max(1.0, frows.constant):
         bound, status, milp = frows.constant, "optimal", False  # nothing below the constant: optimal
+    avg_bound = -np.inf
+    if milp:
+        tm0 = time.perf_counter()
+        share = None if deadline is None else max(1e-3, 0.4 * (deadline - time.perf_counter()))
+        avg_bound = _averaging_bound(cands, seen, kept_seen, weight, k_total, fixed, n_min, measure, min_sep, share)
+        milp_time = time.perf_counter() - tm0
+        if avg_bound >= best_w - 1e-6 * max(1.0, best_w):
+            bound, status, milp = avg_bound, "optimal", False  # the mean over the cameras reaches the incumbent
     if milp:
         tm0 = time.perf_counter()
         model = cv._dominated(frows, cands, allowed, np.zeros(n), cands.cost, measure)
@@ -614,7 +649,7 @@ def place_robust(
                 cam = int(lay[j]) if j < k else -1 - (j - k)
                 lazy.add(cam, short)
         caps: list = []
-        best_bound = -np.inf
+        best_bound = avg_bound
         while True:
             remaining = None if deadline is None else deadline - time.perf_counter()
             if remaining is not None and remaining <= 0.05:
@@ -654,7 +689,7 @@ def place_robust(
                 if st == 0:
                     best_bound = max(best_bound, min(w, t_model))
                 break
-        milp_time = time.perf_counter() - tm0
+        milp_time += time.perf_counter() - tm0
         # every weight is >= 0: the rows no layout covers are a bound of their own
         bound = max(best_bound, frows.constant)
         status = "optimal" if np.isfinite(bound) and bound >= best_w - 1e-6 * max(1.0, best_w) else "time_limit"
