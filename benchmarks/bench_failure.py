@@ -1,6 +1,6 @@
 """Benchmark and study: the failure of one camera, ordinary coverage against ``--robust``.
 
-    /work/venv-failure/bin/python benchmarks/bench_failure.py [--time-limit 60] [--fov 60] [--runs 1]
+    /work/venv-failure/bin/python benchmarks/bench_failure.py [--time-limit 60] [--fov 60] [--runs 1] [--cameras 6 8]
 
 Workload (as ``bench_coverage.py target``): ``Gait - CGM2 1.c3d`` in the lab of
 ``configs/gait-lab.yaml`` (four walls, candidates every 0.1 m in the 1.8-2.9 m band, the
@@ -45,6 +45,7 @@ def main(argv=None) -> int:
     p.add_argument("--fov", type=float, default=60.0)
     p.add_argument("--runs", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--cameras", type=int, nargs="*", default=[6, 8], help="K values (6: 45°, else 40° minimum separation)")
     args = p.parse_args(argv)
     lab = load_lab(str(LAB))
     lab = replace(lab, cameras=tuple(replace(c, kept=False) for c in lab.cameras))
@@ -61,7 +62,8 @@ def main(argv=None) -> int:
           "| robust bound | robust gap | status | solve time [s] | load |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     zero = np.zeros(len(seen.weight), dtype=int)
-    for k, sep in ((6, 45.0), (8, 40.0)):
+    for k in args.cameras:
+        sep = 45.0 if k <= 6 else 40.0
         rows = cv.merge_rows(seen.seen, seen.weight, zero, k, 2)
         frows = fl.failure_rows(seen.seen, None, seen.weight, k, 2)
         times = {"coverage": [], "robust": []}
