@@ -10,6 +10,7 @@ MODULES = [
     "camplace.raster.count",
     "camplace.visibility.predict",
     "camplace.optimise.candidates",
+    "camplace.optimise.failure",
     "camplace.io.c3d.header",
 ]
 
