@@ -120,7 +120,7 @@ def failure_figures(
     >>> seen = np.array([[1, 1, 0], [1, 0, 1], [1, 1, 1]], dtype=bool)  # 3 cameras, 3 marker-frames
     >>> f = failure_figures(seen)
     >>> f["below"], [c["loss"] for c in f["cameras"]], f["worst"], f["worst_loss"]
-    (0, [0, 1, 2], 'cam3', 2)
+    (0, [1, 1, 2], 'cam3', 2)
     """
     n_cam_min = _check_min_cameras(min_cameras)
     seen = np.asarray(seen, dtype=bool)
