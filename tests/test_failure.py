@@ -37,7 +37,10 @@ def test_figures_agree_with_removing_each_camera_and_counting(seed):
         assert [c["below"] for c in got["cameras"]] == each
         assert [c["loss"] for c in got["cameras"]] == [e - none for e in each]
         assert got["worst_below"] == max(each) and got["worst_loss"] == max(each) - none
-        assert got["cameras"][[c["name"] for c in got["cameras"]].index(got["worst"])]["below"] == max(each)
+        if max(each) == none:  # no failure loses anything: no worst camera
+            assert got["worst"] is None
+        else:
+            assert got["cameras"][[c["name"] for c in got["cameras"]].index(got["worst"])]["below"] == max(each)
     w = rng.integers(1, 4, (f, m)).astype(float)
     got = fl.failure_figures(seen, valid, 2, weight=w)
     none, each = one_failure(seen, valid, 2, weight=w)
@@ -193,7 +196,7 @@ def test_compare_reports_the_failure_of_one_camera(tmp_path, capsys):
     assert "The failure of one camera" in html and "worst single failure" in html
     capsys.readouterr()
     assert main(["compare", str(lab_path), str(walk1), "--lab", str(lab_path), "--out", str(tmp_path / "cmp2")]) == 0
-    assert "one camera failing: worst" in capsys.readouterr().out
+    assert "one camera failing: " in capsys.readouterr().out
 
 
 def test_robust_solve_through_the_commands_and_the_command_line(tmp_path, capsys):
@@ -255,7 +258,7 @@ def test_evaluate_gives_the_failure_of_one_camera(tmp_path, capsys):
     assert evaluate_summary(r)["failure"] == f
     capsys.readouterr()
     assert main(["evaluate", str(lab_path), str(trial), "--lab", str(lab_path), "--out", str(tmp_path / "ev")]) == 0
-    assert "one camera failing: worst" in capsys.readouterr().out
+    assert "one camera failing: " in capsys.readouterr().out
 
 
 @pytest.mark.filterwarnings("ignore:the occlusion map is zero at every candidate")

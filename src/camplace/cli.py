@@ -535,7 +535,7 @@ def cmd_solve(args) -> int:
             f = s["failure"]
             say(
                 f"  robust: worst single camera failure {s['worst_failure']:.6g} marker-frames below {n} (bound {s['bound']:.6g}, "
-                f"gap {s['gap']:.3g}); on every frame: without {f['worst'] or '-'} {f['worst_below']} (+{f['worst_loss']})"
+                f"gap {s['gap']:.3g}); on every frame: " + _failure_words(f, n)
             )
     else:
         say(
@@ -573,9 +573,7 @@ def cmd_evaluate(args) -> int:
     say(f"{layout.name}: {len(layout.cameras)} cameras, summed occlusion score {s['objective']:.6g}")
     _say_layout(layout, r.lab)
     if s.get("failure"):
-        f = s["failure"]
-        say(f"  one camera failing: worst {f['worst'] or '-'}, {f['worst_below']} marker-frames below {f['min_cameras']} "
-            f"without it (+{f['worst_loss']} on {f['below']} with all working)")
+        say("  one camera failing: " + _failure_words(s["failure"], s["failure"]["min_cameras"]))
     for v in s.get("violations", []):
         say(f"  too close: {v['cameras'][0]} and {v['cameras'][1]} are {v['deg']:.0f}° apart (minimum {s['min_separation_deg']:.0f}°)")
     if r.agreement is not None:
@@ -651,6 +649,14 @@ def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
     return layouts, trials
 
 
+def _failure_words(f: dict, n: int) -> str:
+    """The worst single camera failure (:func:`camplace.optimise.failure.failure_figures`) in words."""
+    if f["worst"] is None:
+        return f"no camera's failure loses a marker-frame ({f['below']} below {n} cameras with all working)"
+    return (f"worst {f['worst']}, {f['worst_below']} marker-frames below {n} without it "
+            f"(+{f['worst_loss']} on {f['below']} with all working)")
+
+
 def _compare_table(comparison) -> list[str]:
     rows = comparison.headline()
     width = max(8, max(len(r["layout"]) for r in rows))
@@ -712,10 +718,7 @@ def cmd_compare(args) -> int:
         say(line)
     n_min = comparison.min_cameras
     for f in r.summary.get("failures", []):
-        say(
-            f"  {f['layout']}: one camera failing: worst {f['worst'] or '-'}, {f['worst_below']} marker-frames below {n_min} "
-            f"without it (+{f['worst_loss']} on {f['below']} with all working)"
-        )
+        say(f"  {f['layout']}: one camera failing: " + _failure_words(f, n_min))
     for layout, v in zip(comparison.layouts, comparison.visibility):
         loss = v.camera_loss_percent()
         say(f"  {layout.name}: " + ", ".join(f"{c} {x:.0f}%" for c, x in zip(v.cameras, loss)) + " of frames losing >= 1 marker")

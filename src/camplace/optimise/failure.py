@@ -111,8 +111,9 @@ def failure_figures(
         ``min_cameras``; ``marker_frames`` (weighted); ``below`` the marker-frames below N
         with every camera working; ``cameras``: per camera its ``name``, ``below`` (below
         N without it) and ``loss`` (``below`` minus the layout's); ``worst`` the camera
-        whose failure loses most (the first such in camera order, None without cameras),
-        ``worst_below`` and ``worst_loss`` its figures (the layout's own with no camera).
+        whose failure loses most (the first such in camera order; None when no camera's
+        failure loses anything), ``worst_below`` and ``worst_loss`` its figures (the
+        layout's own then).
         Counts are ints when no weights are given.
 
     Examples
@@ -153,7 +154,7 @@ def failure_figures(
         "marker_frames": num(float(wv.sum())),
         "below": num(below),
         "cameras": cams,
-        "worst": names[j] if k else None,
+        "worst": names[j] if k and loss[j] > 0 else None,
         "worst_below": num(below + (loss[j] if k else 0.0)),
         "worst_loss": num(loss[j] if k else 0.0),
     }
