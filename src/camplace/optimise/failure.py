@@ -69,8 +69,6 @@ _TOL = 1e-9
 #: At most this many rows added per camera per lazy round.
 _ADD_ROWS = 2000
 
-_DISP = False
-
 
 # ----------------------------------------------------------------------------- figures
 
@@ -423,7 +421,7 @@ def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, se
     # least as good exists, so the cut keeps the optimum and prunes the tree)
     lo[it], hi[it] = t_range
     hi[iz:] = np.inf
-    options = {"mip_rel_gap": rel_gap, "disp": _DISP}
+    options = {"mip_rel_gap": rel_gap, "disp": False}
     if time_limit is not None:
         options["time_limit"] = max(1e-3, float(time_limit))
     res = milp(c, integrality=integrality, bounds=Bounds(lo, hi),
