@@ -61,7 +61,9 @@ import numpy as np
 from numba import prange
 
 from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
+from camplace.raster._atomic import fetch_add
 from camplace.raster._kernel import _line_interval, _row_range, _to_columns
+from camplace.raster._rowsum import sum_rows
 
 CAPSULE = 0
 BOX = 1
@@ -73,6 +75,9 @@ N_SIDES = 16
 # Slack [cells] around the rectangle when clipping the polygons of the row ranges and row
 # intervals: they only have to hold the true ones.
 _SLACK = 1.0
+
+# Rows of the final sum claimed at a time.
+_ROWS_PER_CLAIM = 8
 
 # Largest polygon the clipper sees: 4 corners plus one vertex per half-plane.
 _MAX_VERTS = 4 + 2 + 2 * 3 + N_SIDES + 4
@@ -877,218 +882,295 @@ def _union(first, last, f2, l2):
     return min(first, f2), max(last, l2)
 
 
+# Slots of a shadow's per-worker setup row (:func:`_prepare`), read by
+# :func:`_shadow_on_surface`.
+_ST_CA = 0        # ball cone of A, or the ball cone the checked rows start from
+_ST_CB = 4        # ball cone of B (c2 = -1: unused)
+_ST_CE = 8        # the end ball's exact cone (a marker beyond a cap)
+_ST_PLANES = 12   # 4 x 3 tangent-plane normals
+_ST_PK = 24       # the planes' angular error bounds
+_ST_EPS = 28      # eps_ang
+_ST_RFAR = 29     # r_far
+_ST_FLAGS = 30    # has_planes, single, fast
+_ST_SIZE = 33
+
+
+@ngjit
+def _prepare(kind, p, st, planes, ray, pk):
+    """Fill ``st`` (a row of ``_ST_SIZE``) with what shadow (``kind``, ``p``) needs on
+    every surface: its ball cones, tangent planes and the error model of its fast rows.
+    ``planes``, ``ray`` and ``pk`` are scratch space."""
+    mx = p[0]
+    my = p[1]
+    mz = p[2]
+    for j in range(_ST_SIZE):
+        st[j] = 0.0
+    has_planes = False
+    single = False
+    fast = False
+    eps_ang = 0.0
+    r_far = 0.0
+    if kind == CAPSULE:
+        rho = p[9]
+        a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3], p[4], p[5], rho)
+        st[0] = a0
+        st[1] = a1
+        st[2] = a2
+        st[3] = a3
+        b0, b1, b2, b3 = _ball_cone(mx, my, mz, p[6], p[7], p[8], rho)
+        st[4] = b0
+        st[5] = b1
+        st[6] = b2
+        st[7] = b3
+        has_planes = _tangent_planes(p, planes, ray)
+        if has_planes and a3 > 0.0 and b3 > 0.0:
+            fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, True)
+        end = -1
+        inner = False
+        if not has_planes:
+            end, inner = _beyond_cap(p)
+        if end >= 0:
+            # The cone over the capsule is that over one end's ball: the fast rows take
+            # its exact chords; the checked rows those of the ball grown by a relative
+            # 1e-6, which holds the capsule's cone also when M is on the cylinder within
+            # rounding (ball B, then in the grown cylinder, meets no ray that misses the
+            # grown ball A).
+            e3 = 3 + 3 * end
+            a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[e3], p[e3 + 1], p[e3 + 2], rho)
+            st[8] = a0
+            st[9] = a1
+            st[10] = a2
+            st[11] = a3
+            if inner and a3 > 0.0:
+                fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, False)
+                single = fast
+            a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[e3], p[e3 + 1], p[e3 + 2], rho * (1.0 + 1e-6))
+            st[0] = a0
+            st[1] = a1
+            st[2] = a2
+            st[3] = max(a3, 0.0)
+            st[7] = -1.0
+        elif not has_planes:
+            # M lies within rho of the axis line alongside the axis segment: on the
+            # capsule's side (rho = d when r_m = 0), where the cone over the capsule is a
+            # half-space.  The ball cones no longer bound it; the cone around the
+            # capsule's bounding sphere does, or else the half-space facing the capsule
+            # (K lies in it: C is convex).
+            hx = 0.5 * (p[6] - p[3])
+            hy = 0.5 * (p[7] - p[4])
+            hz = 0.5 * (p[8] - p[5])
+            rb = (math.sqrt(hx * hx + hy * hy + hz * hz) + rho) * (1.0 + 1e-9)
+            a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + hx, p[4] + hy, p[5] + hz, rb)
+            if not a3 > 0.0:
+                # Towards the nearest point of the axis segment.
+                ww = 4.0 * (hx * hx + hy * hy + hz * hz)
+                along = 0.0
+                if ww > 0.0:
+                    along = ((mx - p[3]) * hx + (my - p[4]) * hy + (mz - p[5]) * hz) * 2.0 / ww
+                    along = min(max(along, 0.0), 1.0)
+                a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + 2.0 * along * hx, p[4] + 2.0 * along * hy,
+                                            p[5] + 2.0 * along * hz, np.inf)
+            st[0] = a0
+            st[1] = a1
+            st[2] = a2
+            st[3] = max(a3, 0.0)
+            st[7] = -1.0
+    else:
+        # Rows: those of the cone around the obstacle's bounding sphere, all of them when
+        # M is inside that sphere.
+        hx = 0.5 * (p[6] - p[3])
+        hy = 0.5 * (p[7] - p[4])
+        hz = 0.5 * (p[8] - p[5])
+        rb = math.sqrt(hx * hx + hy * hy + hz * hz) * (1.0 + 1e-9) + 1e-12
+        a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + hx, p[4] + hy, p[5] + hz, rb)
+        st[0] = a0
+        st[1] = a1
+        st[2] = a2
+        st[3] = max(a3, 0.0)
+    for j in range(4):
+        for c in range(3):
+            st[_ST_PLANES + 3 * j + c] = planes[j, c]
+        st[_ST_PK + j] = pk[j]
+    st[_ST_EPS] = eps_ang
+    st[_ST_RFAR] = r_far
+    st[_ST_FLAGS] = 1.0 if has_planes else 0.0
+    st[_ST_FLAGS + 1] = 1.0 if single else 0.0
+    st[_ST_FLAGS + 2] = 1.0 if fast else 0.0
+
+
+@ngjit
+def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, base,
+                       ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc):
+    """Add the runs of one shadow (set up by :func:`_prepare` in ``st``) on one surface
+    to ``diff`` (a worker's flat int32 difference buffer; the surface's (rows, cols + 1)
+    block starts at ``base``).  The remaining arguments are scratch space.  Returns the
+    number of rows visited."""
+    for j in range(4):
+        ca[j] = st[_ST_CA + j]
+        cb[j] = st[_ST_CB + j]
+        ce[j] = st[_ST_CE + j]
+        pk[j] = st[_ST_PK + j]
+        for c in range(3):
+            planes[j, c] = st[_ST_PLANES + 3 * j + c]
+    eps_ang = st[_ST_EPS]
+    r_far = st[_ST_RFAR]
+    has_planes = st[_ST_FLAGS] != 0.0
+    single = st[_ST_FLAGS + 1] != 0.0
+    fast = st[_ST_FLAGS + 2] != 0.0
+    mx = p[0]
+    my = p[1]
+    mz = p[2]
+    ux = u[0]
+    uy = u[1]
+    uz = u[2]
+    vx = v[0]
+    vy = v[1]
+    vz = v[2]
+    nx = nrm[0]
+    ny = nrm[1]
+    nz = nrm[2]
+    wx = o[0] - mx
+    wy = o[1] - my
+    wz = o[2] - mz
+    first, last = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
+                             ca[0], ca[1], ca[2], ca[3], cell, rows, cols)
+    n_cons = 0
+    if kind == CAPSULE:
+        f2, l2 = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
+                            cb[0], cb[1], cb[2], cb[3], cell, rows, cols)
+        first, last = _union(first, last, f2, l2)
+        if has_planes:
+            f3, l3 = _planes_rows(planes, wx, wy, wz, ux, uy, uz, vx, vy, vz, cell, rows, cols, xa, ya, xb, yb)
+            first, last = _union(first, last, f3, l3)
+    if first > last:
+        return 0
+    if kind != CAPSULE:
+        n_cons = _obstacle_constraints(p, kind, cons)
+    inv_cell = 1.0 / cell
+    su = cols * cell
+    slack = _SLACK * cell
+    width = cols + 1
+    if single:
+        fast_here = _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ce, ce, planes,
+                                       o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, False)
+    else:
+        fast_here = fast and _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes,
+                                                o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, True)
+    r_far2 = r_far * r_far * (1.0 + 1e-6) + 1e-12
+    if fast_here:
+        # A capsule wholly on M's side of the plane is met by the ray from M before the
+        # ray reaches the plane: on the whole surface the shadow is then the cone over
+        # the capsule, whatever the distance.
+        side = -(wx * nx + wy * ny + wz * nz)
+        s_a = (p[3] - o[0]) * nx + (p[4] - o[1]) * ny + (p[5] - o[2]) * nz
+        s_b = (p[6] - o[0]) * nx + (p[7] - o[1]) * ny + (p[8] - o[2]) * nz
+        tol = 1e-9 * (abs(side) + abs(s_a) + abs(s_b) + p[9] + cell)
+        if (side > 0.0 and min(s_a, s_b) - p[9] > tol) or (side < 0.0 and max(s_a, s_b) + p[9] < -tol):
+            r_far2 = -1.0
+    for row in range(first, last + 1):
+        t = (row + 0.5) * cell
+        if fast_here:
+            ok, lo, hi = _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols)
+            if ok:
+                if lo <= hi:
+                    diff[base + row * width + lo] += 1
+                    diff[base + row * width + hi + 1] -= 1
+                continue
+        w0x = wx + t * vx
+        w0y = wy + t * vy
+        w0z = wz + t * vz
+        if kind == CAPSULE:
+            lo_s, hi_s = _capsule_interval(w0x, w0y, w0z, ux, uy, uz, ca, cb, has_planes, planes)
+        else:
+            lo_s, hi_s = _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons,
+                                           su, slack, xa, ya, xb, yb)
+        lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
+        lo, hi = _settle(lo, hi, kind, p, cp, cols, t * vx, t * vy, t * vz)
+        if lo <= hi:
+            diff[base + row * width + lo] += 1
+            diff[base + row * width + hi + 1] -= 1
+    return last - first + 1
+
+
+@ngjit
+def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets, diff_offsets,
+            chunk, counter, buf):
+    """One worker of :func:`shadow_kernel`: claim chunks of ``chunk`` shadows from
+    ``counter[0]`` until none is left; per chunk, set every shadow up once, then take
+    the surfaces one by one (a worker's writes stay within one surface's block for a
+    whole chunk).  Returns the rows visited."""
+    n = kinds.shape[0]
+    n_surfaces = origins.shape[0]
+    n_chunks = (n + chunk - 1) // chunk
+    st = np.zeros((chunk, _ST_SIZE))
+    planes = np.zeros((4, 3))
+    ray = np.zeros((4, 3))
+    ca = np.zeros(4)
+    cb = np.zeros(4)
+    ce = np.zeros(4)
+    pk = np.zeros(4)
+    cons = np.zeros((6 + N_SIDES, 4))
+    xa = np.zeros(_MAX_VERTS)
+    ya = np.zeros(_MAX_VERTS)
+    xb = np.zeros(_MAX_VERTS)
+    yb = np.zeros(_MAX_VERTS)
+    cc = np.zeros((2, 6))
+    pc = np.zeros((4, 4))
+    sc = np.zeros(9)
+    total = 0
+    while True:
+        claim = fetch_add(counter, 0, 1)
+        if claim >= n_chunks:
+            break
+        start = claim * chunk
+        stop = min(start + chunk, n)
+        for i in range(start, stop):
+            planes[:] = 0.0
+            pk[:] = 0.0
+            _prepare(kinds[i], prm[i], st[i - start], planes, ray, pk)
+        for si in range(n_surfaces):
+            rows = n_rows[si]
+            cols = n_cols[si]
+            if rows == 0 or cols == 0:
+                continue
+            cp = col_points[col_offsets[si]:col_offsets[si + 1]]
+            for i in range(start, stop):
+                total += _shadow_on_surface(kinds[i], prm[i], st[i - start], origins[si], us[si], vs[si],
+                                            normals[si], cells[si], rows, cols, cp, buf, diff_offsets[si],
+                                            ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc)
+    return total
+
+
 @ngjit_parallel
 def shadow_kernel(
     kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols,
-    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_chunks, out,
+    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_workers, chunk, counter, out,
 ):
     """Add the counts of all shadows on all surfaces into ``out`` (flat int64).
 
     ``kinds[i]`` and ``prm[i]`` describe shadow i (see the module docstring); the surface
-    arrays are those of :func:`camplace.raster._kernel.count_kernel`.  Returns the number
-    of (shadow, row) pairs visited.
+    arrays are those of :func:`camplace.raster._kernel.count_kernel`.  ``n_workers``
+    workers, one ``prange`` iteration each with a private int32 difference buffer, claim
+    chunks of ``chunk`` shadows from ``counter[0]`` (then blocks of rows to sum from
+    ``counter[1]``) until none is left; ``counter`` (int64, two zeros) is the caller's.
+    The parallel loops only call plain jitted functions (:func:`_worker`,
+    :func:`camplace.raster._rowsum.sum_rows`), which keeps numba's parallel lowering,
+    the bulk of a cold start, small.  Returns the number of (shadow, row) pairs visited.
     """
-    n = kinds.shape[0]
     n_surfaces = origins.shape[0]
-    # int32 halves the private buffers; the caller keeps chunks below 2**31 shadows.
-    diff = np.zeros((n_chunks, diff_offsets[n_surfaces]), dtype=np.int32)
-    visited = np.zeros(n_chunks, dtype=np.int64)
-    for k in prange(n_chunks):
-        total = 0
-        planes = np.zeros((4, 3))
-        ray = np.zeros((4, 3))
-        ca = np.zeros(4)
-        cb = np.zeros(4)
-        ce = np.zeros(4)
-        cons = np.zeros((6 + N_SIDES, 4))
-        xa = np.zeros(_MAX_VERTS)
-        ya = np.zeros(_MAX_VERTS)
-        xb = np.zeros(_MAX_VERTS)
-        yb = np.zeros(_MAX_VERTS)
-        pk = np.zeros(4)
-        cc = np.zeros((2, 6))
-        pc = np.zeros((4, 4))
-        sc = np.zeros(9)
-        # Dealing shadows round-robin balances the chunks when cost drifts along the trial.
-        for i in range(k, n, n_chunks):
-            kind = kinds[i]
-            p = prm[i]
-            mx = p[0]
-            my = p[1]
-            mz = p[2]
-            has_planes = False
-            single = False
-            fast = False
-            eps_ang = 0.0
-            r_far = 0.0
-            n_cons = 0
-            if kind == CAPSULE:
-                rho = p[9]
-                a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3], p[4], p[5], rho)
-                ca[0] = a0
-                ca[1] = a1
-                ca[2] = a2
-                ca[3] = a3
-                b0, b1, b2, b3 = _ball_cone(mx, my, mz, p[6], p[7], p[8], rho)
-                cb[0] = b0
-                cb[1] = b1
-                cb[2] = b2
-                cb[3] = b3
-                has_planes = _tangent_planes(p, planes, ray)
-                single = False
-                if has_planes and ca[3] > 0.0 and cb[3] > 0.0:
-                    fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, True)
-                end = -1
-                inner = False
-                if not has_planes:
-                    end, inner = _beyond_cap(p)
-                if end >= 0:
-                    # The cone over the capsule is that over one end's ball: the fast
-                    # rows take its exact chords; the checked rows those of the ball
-                    # grown by a relative 1e-6, which holds the capsule's cone also when
-                    # M is on the cylinder within rounding (ball B, then in the grown
-                    # cylinder, meets no ray that misses the grown ball A).
-                    e3 = 3 + 3 * end
-                    a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[e3], p[e3 + 1], p[e3 + 2], rho)
-                    ce[0] = a0
-                    ce[1] = a1
-                    ce[2] = a2
-                    ce[3] = a3
-                    if inner and a3 > 0.0:
-                        fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, False)
-                        single = fast
-                    a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[e3], p[e3 + 1], p[e3 + 2], rho * (1.0 + 1e-6))
-                    ca[0] = a0
-                    ca[1] = a1
-                    ca[2] = a2
-                    ca[3] = max(a3, 0.0)
-                    cb[3] = -1.0
-                elif not has_planes:
-                    # M lies within rho of the axis line alongside the axis segment: on
-                    # the capsule's side (rho = d when r_m = 0), where the cone over the
-                    # capsule is a half-space.  The ball cones no longer bound it; the
-                    # cone around the capsule's bounding sphere does, or else the
-                    # half-space facing the capsule (K lies in it: C is convex).
-                    hx = 0.5 * (p[6] - p[3])
-                    hy = 0.5 * (p[7] - p[4])
-                    hz = 0.5 * (p[8] - p[5])
-                    rb = (math.sqrt(hx * hx + hy * hy + hz * hz) + rho) * (1.0 + 1e-9)
-                    a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + hx, p[4] + hy, p[5] + hz, rb)
-                    if not a3 > 0.0:
-                        # Towards the nearest point of the axis segment.
-                        ww = 4.0 * (hx * hx + hy * hy + hz * hz)
-                        along = 0.0
-                        if ww > 0.0:
-                            along = ((mx - p[3]) * hx + (my - p[4]) * hy + (mz - p[5]) * hz) * 2.0 / ww
-                            along = min(max(along, 0.0), 1.0)
-                        a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + 2.0 * along * hx, p[4] + 2.0 * along * hy,
-                                                    p[5] + 2.0 * along * hz, np.inf)
-                    ca[0] = a0
-                    ca[1] = a1
-                    ca[2] = a2
-                    ca[3] = max(a3, 0.0)
-                    cb[3] = -1.0
-            else:
-                # Rows: those of the cone around the obstacle's bounding sphere, all of
-                # them when M is inside that sphere.
-                hx = 0.5 * (p[6] - p[3])
-                hy = 0.5 * (p[7] - p[4])
-                hz = 0.5 * (p[8] - p[5])
-                rb = math.sqrt(hx * hx + hy * hy + hz * hz) * (1.0 + 1e-9) + 1e-12
-                a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + hx, p[4] + hy, p[5] + hz, rb)
-                ca[0] = a0
-                ca[1] = a1
-                ca[2] = a2
-                ca[3] = max(a3, 0.0)
-                n_cons = _obstacle_constraints(p, kind, cons)
-            for si in range(n_surfaces):
-                rows = n_rows[si]
-                cols = n_cols[si]
-                if rows == 0 or cols == 0:
-                    continue
-                ux = us[si, 0]
-                uy = us[si, 1]
-                uz = us[si, 2]
-                vx = vs[si, 0]
-                vy = vs[si, 1]
-                vz = vs[si, 2]
-                nx = normals[si, 0]
-                ny = normals[si, 1]
-                nz = normals[si, 2]
-                cell = cells[si]
-                wx = origins[si, 0] - mx
-                wy = origins[si, 1] - my
-                wz = origins[si, 2] - mz
-                first, last = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
-                                         ca[0], ca[1], ca[2], ca[3], cell, rows, cols)
-                if kind == CAPSULE:
-                    f2, l2 = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
-                                        cb[0], cb[1], cb[2], cb[3], cell, rows, cols)
-                    first, last = _union(first, last, f2, l2)
-                    if has_planes:
-                        f3, l3 = _planes_rows(planes, wx, wy, wz, ux, uy, uz, vx, vy, vz, cell, rows, cols,
-                                              xa, ya, xb, yb)
-                        first, last = _union(first, last, f3, l3)
-                if first > last:
-                    continue
-                total += last - first + 1
-                inv_cell = 1.0 / cell
-                su = cols * cell
-                slack = _SLACK * cell
-                width = cols + 1
-                base = diff_offsets[si]
-                cp = col_points[col_offsets[si]:col_offsets[si + 1]]
-                if single:
-                    fast_here = _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ce, ce, planes,
-                                                   origins[si], mx, my, mz, su, rows * cell, cc, pc, sc,
-                                                   eps_ang, pk, False)
-                else:
-                    fast_here = fast and _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes,
-                                                            origins[si], mx, my, mz, su, rows * cell, cc, pc, sc,
-                                                            eps_ang, pk, True)
-                r_far2 = r_far * r_far * (1.0 + 1e-6) + 1e-12
-                if fast_here:
-                    # A capsule wholly on M's side of the plane is met by the ray from M
-                    # before the ray reaches the plane: on the whole surface the shadow
-                    # is then the cone over the capsule, whatever the distance.
-                    side = -(wx * nx + wy * ny + wz * nz)
-                    s_a = (p[3] - origins[si, 0]) * nx + (p[4] - origins[si, 1]) * ny + (p[5] - origins[si, 2]) * nz
-                    s_b = (p[6] - origins[si, 0]) * nx + (p[7] - origins[si, 1]) * ny + (p[8] - origins[si, 2]) * nz
-                    tol = 1e-9 * (abs(side) + abs(s_a) + abs(s_b) + p[9] + cell)
-                    if (side > 0.0 and min(s_a, s_b) - p[9] > tol) or (side < 0.0 and max(s_a, s_b) + p[9] < -tol):
-                        r_far2 = -1.0
-                for row in range(first, last + 1):
-                    t = (row + 0.5) * cell
-                    if fast_here:
-                        ok, lo, hi = _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols)
-                        if ok:
-                            if lo <= hi:
-                                diff[k, base + row * width + lo] += 1
-                                diff[k, base + row * width + hi + 1] -= 1
-                            continue
-                    w0x = wx + t * vx
-                    w0y = wy + t * vy
-                    w0z = wz + t * vz
-                    if kind == CAPSULE:
-                        lo_s, hi_s = _capsule_interval(w0x, w0y, w0z, ux, uy, uz, ca, cb, has_planes, planes)
-                    else:
-                        lo_s, hi_s = _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons,
-                                                       su, slack, xa, ya, xb, yb)
-                    lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
-                    lo, hi = _settle(lo, hi, kind, p, cp, cols, t * vx, t * vy, t * vz)
-                    if lo <= hi:
-                        diff[k, base + row * width + lo] += 1
-                        diff[k, base + row * width + hi + 1] -= 1
-        visited[k] = total
-    for g in prange(row_surface.shape[0]):
-        si = row_surface[g]
-        row = row_index[g]
-        cols = n_cols[si]
-        src = diff_offsets[si] + row * (cols + 1)
-        dst = out_offsets[si] + row * cols
-        running = 0
-        for col in range(cols):
-            for k in range(n_chunks):
-                running += diff[k, src + col]
-            out[dst + col] += running
+    # int32 halves the private buffers; the caller keeps calls below 2**31 shadows.
+    diff = np.zeros((n_workers, diff_offsets[n_surfaces]), dtype=np.int32)
+    visited = np.zeros(n_workers, dtype=np.int64)
+    for k in prange(n_workers):
+        visited[k] = _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets,
+                             diff_offsets, chunk, counter, diff[k])
+    n_all = row_surface.shape[0]
+    n_blocks = (n_all + _ROWS_PER_CLAIM - 1) // _ROWS_PER_CLAIM
+    for k in prange(n_workers):
+        while True:
+            claim = fetch_add(counter, 1, 1)
+            if claim >= n_blocks:
+                break
+            sum_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets,
+                     claim * _ROWS_PER_CLAIM, min((claim + 1) * _ROWS_PER_CLAIM, n_all), out)
     return visited.sum()

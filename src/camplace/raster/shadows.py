@@ -24,6 +24,13 @@ _MAX_SHADOWS_PER_CALL = 2**31 - 1
 # already pay for waking the pool.
 _MIN_SHADOWS_PER_THREAD = 200
 
+# Dynamic scheduling: workers claim chunks of shadows from an atomic counter; about this
+# many chunks per worker lets a worker the machine slows down take fewer of them, and the
+# bounds keep a claim's setup buffer small and its overhead negligible.
+_CHUNKS_PER_WORKER = 32
+_MIN_CHUNK = 8
+_MAX_CHUNK = 1024
+
 # Frames per block when listing the shadows of a trial (bounds the temporaries).
 _FRAME_BLOCK = 256
 
@@ -244,8 +251,13 @@ def _count(kinds, prm, surfaces, out):
     return out
 
 
-def _count_flat(kinds, prm, packed, n_threads: int | None = None):
-    """Counts of all surfaces in one flat int64 array, and the (shadow, row) pairs visited."""
+def _count_flat(kinds, prm, packed, n_threads: int | None = None, chunk: int | None = None):
+    """Counts of all surfaces in one flat int64 array, and the (shadow, row) pairs visited.
+
+    ``n_threads`` workers (each with a private difference buffer) claim chunks of
+    ``chunk`` shadows until none is left (by default, enough chunks for each worker to
+    take about ``_CHUNKS_PER_WORKER`` of them); the counts do not depend on either.
+    """
     flat = np.zeros(packed["out_offsets"][-1], dtype=np.int64)
     visited = 0
     n = len(kinds)
@@ -256,14 +268,15 @@ def _count_flat(kinds, prm, packed, n_threads: int | None = None):
         n_threads = pool if n >= _MIN_SHADOWS_PER_THREAD * pool else 1
     for start in range(0, n, _MAX_SHADOWS_PER_CALL):
         stop = min(start + _MAX_SHADOWS_PER_CALL, n)
-        n_chunks = max(1, min(n_threads, stop - start))
-        with _threads(min(n_chunks, pool)):
+        n_workers = max(1, min(n_threads, stop - start))
+        size = chunk or min(_MAX_CHUNK, max(_MIN_CHUNK, -(-(stop - start) // (_CHUNKS_PER_WORKER * n_workers))))
+        with _threads(min(n_workers, pool)):
             visited += int(_shadow_kernel.shadow_kernel(
                 kinds[start:stop], prm[start:stop],
                 packed["origins"], packed["us"], packed["vs"], packed["normals"],
                 packed["cells"], packed["rows"], packed["cols"],
                 packed["col_points"], packed["col_offsets"], packed["diff_offsets"], packed["out_offsets"],
-                packed["row_surface"], packed["row_index"], n_chunks, flat,
+                packed["row_surface"], packed["row_index"], n_workers, size, np.zeros(2, dtype=np.int64), flat,
             ))
     return flat, visited
 
