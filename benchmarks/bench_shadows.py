@@ -1,6 +1,6 @@
 """Benchmark the body layer against the merges layer on a real gait trial, in one run.
 
-    python benchmarks/bench_shadows.py [--runs 5] [--trial PATH] [--obstacles]
+    python benchmarks/bench_shadows.py [--runs 5] [--trial PATH] [--obstacles] [--no-reference]
 
 The room, cell size and trial are those of ``benchmarks/bench_map.py`` (10 x 8 x 3 m,
 1 cm cells, ``Gait - CGM2 1.c3d``: 49 markers, 344 frames).  The merges layer is
@@ -9,7 +9,10 @@ The room, cell size and trial are those of ``benchmarks/bench_map.py`` (10 x 8 x
 lab's default body when that package imports, else the local CGM2 segment list below.
 Both are timed warm over ``--runs`` alternating calls (median, wall time); the ratio
 body / merges is the figure of issue 8 part 5 (target: <= 1).  ``--obstacles`` also
-times two obstacles (a box of stairs and a pillar) beside the walk.
+times two obstacles (a box of stairs and a pillar) beside the walk.  Each shadow layer is
+also timed against the plain scanline kernel of ``benchmarks/reference_shadow_scanline.py``
+given the same shadows in the same run (issue 10 part 1: ratio <= 1), and its counts are
+asserted identical cell for cell (``--no-reference`` skips it).
 
 Local segment list (used only when ``camplace.body`` is absent): each end the mean of
 the markers listed, radius [m] a round adult value (trunk and pelvis from torso depth,
@@ -91,6 +94,7 @@ def main(argv=None) -> int:
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL)
     parser.add_argument("--obstacles", action="store_true")
+    parser.add_argument("--no-reference", action="store_true", help="skip the reference kernel")
     args = parser.parse_args(argv)
 
     import numba
@@ -100,7 +104,8 @@ def main(argv=None) -> int:
     from camplace.model import Obstacle
     from camplace.raster import count_cones, count_obstacle_shadows, count_segment_shadows
     from camplace.raster.count import _pack_surfaces
-    from camplace.raster.shadows import _count_flat, segment_shadows
+    from camplace.raster.shadows import _count_flat, obstacle_shadows, segment_shadows
+    from reference_shadow_scanline import count_shadows_reference
 
     print(f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}, "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
@@ -134,6 +139,12 @@ def main(argv=None) -> int:
                      radius=0.2, axis=2),
         ]
         layers["obstacles"] = lambda: count_obstacle_shadows(positions, radius, obstacles, surfaces)
+        o_kinds, o_prm = obstacle_shadows(np.asarray(positions, float), obstacles)
+        print(f"obstacles: {len(o_kinds):,} shadows")
+    if not args.no_reference:
+        layers["reference body"] = lambda: count_shadows_reference(kinds, prm, surfaces)[0]
+        if args.obstacles:
+            layers["reference obstacles"] = lambda: count_shadows_reference(o_kinds, o_prm, surfaces)[0]
     first = {}
     for name, run in layers.items():
         t = time.perf_counter()
@@ -147,6 +158,11 @@ def main(argv=None) -> int:
             times[name].append(time.perf_counter() - t)
             assert all(np.array_equal(a, b) for a, b in zip(first[name], again))
     med = {name: statistics.median(v) for name, v in times.items()}
+    for name in ("body", "obstacles"):
+        if f"reference {name}" in first:
+            same = all(np.array_equal(a, b) for a, b in zip(first[name], first[f"reference {name}"]))
+            print(f"{name}: counts identical to the reference cell for cell: {same}")
+            assert same, f"{name} counts differ from the reference kernel's"
     for name, v in times.items():
         total = sum(int(c.sum()) for c in first[name])
         print(f"{name:10s} median {med[name]:.3f} s, min {min(v):.3f} s over {args.runs} runs; "
@@ -165,6 +181,16 @@ def main(argv=None) -> int:
     print(f"ratio body / merges: {ratio:.2f}  ({'PASS' if ratio <= 1.0 else 'MISS'}: target <= 1)")
     if "obstacles" in med:
         print(f"ratio obstacles / merges: {med['obstacles'] / med['merges']:.2f}")
+    for name in ("body", "obstacles"):
+        if f"reference {name}" in med:
+            per_run = [a / b for a, b in zip(times[name], times[f"reference {name}"])]
+            r = med[name] / med[f"reference {name}"]
+            print(f"ratio {name} / reference: {r:.2f} (median of per-run ratios {statistics.median(per_run):.2f}; "
+                  f"{'PASS' if r <= 1.0 else 'MISS'}: target <= 1)")
+    if "reference body" in first:
+        _, r_visited, r_runs = count_shadows_reference(kinds, prm, surfaces)
+        print(f"reference body: {r_visited:,} rows visited, {r_runs:,} non-empty runs; "
+              f"{med['reference body'] / max(r_visited, 1) * 1e9:.0f} ns a row")
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

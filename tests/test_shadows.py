@@ -455,3 +455,77 @@ def test_marker_of_radius_zero_on_the_side_of_a_limb_matches_the_twin_off_the_ti
         np.testing.assert_array_equal(counts[agreed], ref[agreed])
         if surface.name == "floor":
             assert agreed.all() and ref.all()
+
+
+# ----------------------------------------------------------------------------------------
+# The plain reference kernel the benchmark times the shadow kernel against
+
+
+def _reference():
+    """benchmarks/reference_shadow_scanline.py, imported once (numba's cache finds its
+    kernels by module name)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    name = "reference_shadow_scanline"
+    if name not in sys.modules:
+        path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+def test_reference_shadow_kernel_counts_like_camplace():
+    # benchmarks/bench_shadows.py times the shadow layers against this kernel and asserts
+    # the same counts on the whole trial; here on random capsules (markers on limbs and
+    # beyond end caps included) and obstacles, unchecked and checked.
+    from camplace.raster.shadows import obstacle_shadows, segment_shadows
+
+    reference = _reference()
+    rng = np.random.default_rng(31)
+    for surfaces in (SURFACES, BIG_ROOM):
+        pos, start, end, radius = random_body(rng, n_frames=3, n_markers=6, n_segments=4)
+        if surfaces is BIG_ROOM:
+            shift = np.array([2.2, 2.0, 0.8])
+            pos, start, end = pos + shift, start + shift, end + shift
+        for f in range(3):
+            pos[f, 0] = on_limb(rng, start[f, 0], end[f, 0], radius[0] + R_M + 0.01)
+            w = end[f, 1] - start[f, 1]
+            pos[f, 1] = start[f, 1] - rng.uniform(0.05, 0.3) * w / np.linalg.norm(w)
+        seg = segs(start, end, radius, 6)
+        kinds, prm = segment_shadows(pos, np.full(6, R_M), seg)
+        fast = count_segment_shadows(pos, R_M, seg, surfaces)
+        for checked in (False, True):
+            counts, visited, intervals = reference.count_shadows_reference(kinds, prm, surfaces, checked=checked)
+            assert_same(counts, fast)
+            assert visited >= intervals > 0
+    for case in range(6):
+        pos = rng.uniform([0.1, 0.1, 0.05], [1.9, 1.4, 0.95], (2, 4, 3))
+        obstacles = random_obstacles(rng, case)
+        kinds, prm = obstacle_shadows(pos, obstacles)
+        fast = count_obstacle_shadows(pos, R_M, obstacles, SURFACES)
+        assert_same(reference.count_shadows_reference(kinds, prm, SURFACES)[0], fast)
+
+
+@pytest.mark.realdata
+def test_reference_shadow_kernel_counts_like_camplace_on_real_frames(real_data):
+    from camplace.body import segments_for
+    from camplace.io.c3d import load_trial
+    from camplace.model import Body
+    from camplace.raster.shadows import segment_shadows
+
+    path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    trial = load_trial(path, frames=slice(100, 104))
+    pos = np.asarray(trial.positions)
+    radius = np.broadcast_to(np.asarray(trial.radius, float), pos.shape[1:2])
+    seg = segments_for(trial, Body())
+    surfaces = Box((-4.5, -3.9, -0.1), (5.5, 4.1, 2.9)).surfaces(0.02)
+    kinds, prm = segment_shadows(pos, np.asarray(radius, float), seg)
+    counts, _, intervals = _reference().count_shadows_reference(kinds, prm, surfaces)
+    assert intervals > 100_000
+    assert_same(counts, count_segment_shadows(pos, radius, seg, surfaces))
