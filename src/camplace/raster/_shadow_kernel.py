@@ -999,6 +999,77 @@ def _prepare(kind, p, st, planes, ray, pk):
 
 
 @ngjit
+def _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols):
+    """(known, first, last): rows that hold the obstacle's shadow on a surface, from the
+    central projection from M of its corners (a cylinder's: those of the circumscribed
+    N_SIDES-gon prism) onto the plane; known is False when a corner lies as far from the
+    plane as M or farther (the projection is then unbounded).
+
+    Every point of the shadow's section is the projection of an obstacle point between M
+    and the plane; with the whole obstacle nearer to the plane than M the projection is
+    the convex hull of the projected corners, so the rows between their extremes (one
+    row and a relative 1e-9 wider) hold it.  Much tighter than the cone around the
+    obstacle's bounding sphere, which holds every row when M is inside that sphere.
+    """
+    mx = p[0]
+    my = p[1]
+    mz = p[2]
+    d_m = (mx - o[0]) * nrm[0] + (my - o[1]) * nrm[1] + (mz - o[2]) * nrm[2]
+    sign = 1.0 if d_m > 0.0 else -1.0
+    d_m *= sign
+    if not d_m > 1e-9 * cell:
+        return False, 1, 0
+    mt = (mx - o[0]) * v[0] + (my - o[1]) * v[1] + (mz - o[2]) * v[2]
+    ms = (mx - o[0]) * u[0] + (my - o[1]) * u[1] + (mz - o[2]) * u[2]
+    t_lo = np.inf
+    t_hi = -np.inf
+    s_lo = np.inf
+    s_hi = -np.inf
+    size = abs(mt) + abs(ms) + d_m
+    n_corners = 8 if kind == BOX else 2 * N_SIDES
+    axis = int(p[10]) if kind == CYLINDER else 0
+    e1 = (axis + 1) % 3
+    e2 = (axis + 2) % 3
+    c1 = 0.5 * (p[3 + e1] + p[6 + e1])
+    c2 = 0.5 * (p[3 + e2] + p[6 + e2])
+    r_out = p[9] / math.cos(math.pi / N_SIDES) * (1.0 + 1e-9) if kind == CYLINDER else 0.0
+    for j in range(n_corners):
+        if kind == BOX:
+            qx = p[6] if j & 1 else p[3]
+            qy = p[7] if j & 2 else p[4]
+            qz = p[8] if j & 4 else p[5]
+        else:
+            ang = math.pi * (2 * (j // 2) + 1) / N_SIDES
+            qa = p[6 + axis] if j & 1 else p[3 + axis]
+            q1 = c1 + r_out * math.cos(ang)
+            q2 = c2 + r_out * math.sin(ang)
+            qx = qa if axis == 0 else (q1 if e1 == 0 else q2)
+            qy = qa if axis == 1 else (q1 if e1 == 1 else q2)
+            qz = qa if axis == 2 else (q1 if e1 == 2 else q2)
+        dx = qx - mx
+        dy = qy - my
+        dz = qz - mz
+        # Depth of the corner below M, towards the plane: the projection scales by d_m / it.
+        depth = -sign * (dx * nrm[0] + dy * nrm[1] + dz * nrm[2])
+        if not depth > 1e-9 * (d_m + abs(dx) + abs(dy) + abs(dz)):
+            return False, 1, 0
+        lam = d_m / depth
+        t = mt + lam * (dx * v[0] + dy * v[1] + dz * v[2])
+        s = ms + lam * (dx * u[0] + dy * u[1] + dz * u[2])
+        size = max(size, abs(t) + abs(s))
+        t_lo = min(t_lo, t)
+        t_hi = max(t_hi, t)
+        s_lo = min(s_lo, s)
+        s_hi = max(s_hi, s)
+    tol = 1e-9 * size + cell
+    if s_hi < -tol or s_lo > cols * cell + tol or t_hi < -tol or t_lo > rows * cell + tol:
+        return True, 1, 0
+    first = int(math.floor((t_lo - 1e-9 * size) / cell - 0.5)) - 1
+    last = int(math.ceil((t_hi + 1e-9 * size) / cell - 0.5)) + 1
+    return True, max(first, 0), min(last, rows - 1)
+
+
+@ngjit
 def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, base,
                        ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc):
     """Add the runs of one shadow (set up by :func:`_prepare` in ``st``) on one surface
@@ -1045,6 +1116,12 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
     if first > last:
         return 0
     if kind != CAPSULE:
+        known, f4, l4 = _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols)
+        if known:
+            first = max(first, f4)
+            last = min(last, l4)
+            if first > last:
+                return 0
         n_cons = _obstacle_constraints(p, kind, cons)
     inv_cell = 1.0 / cell
     su = cols * cell
