@@ -203,10 +203,14 @@ def _cylinder_hit(px, py, pz, prm):
     return t_in < t_out
 
 
-@ngjit_inline
+@ngjit
 def _hit(kind, prm, cp, col, yvx, yvy, yvz):
     """The predicate of a shadow at the centre of cell ``col`` of a row (``cp[col]`` +
-    ``yv``, summed in the order of ``Surface.cell_centres``)."""
+    ``yv``, summed in the order of ``Surface.cell_centres``).
+
+    An ordinary call, not inlined: :func:`_settle` calls it eight times, and eight inlined
+    copies of the three predicates were a large part of the kernel's first compile; the
+    checked rows that call it are 0.01% of a trial's."""
     px = cp[col, 0] + yvx
     py = cp[col, 1] + yvy
     pz = cp[col, 2] + yvz
