@@ -44,6 +44,7 @@ from numba import prange
 
 from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
 from camplace.raster._atomic import fetch_add
+from camplace.raster._rowsum import sum_rows
 
 # Slack, in cells, when deciding whether a boundary point found by the row-range search
 # lies on the rectangle: the row range only has to contain the true one, so erring wide
@@ -691,15 +692,6 @@ def count_kernel(
             claim = fetch_add(counter, 1, 1)
             if claim >= n_blocks:
                 break
-            for g in range(claim * _ROWS_PER_CLAIM, min((claim + 1) * _ROWS_PER_CLAIM, n_all)):
-                si = row_surface[g]
-                row = row_index[g]
-                cols = n_cols[si]
-                src = diff_offsets[si] + row * (cols + 1)
-                dst = out_offsets[si] + row * cols
-                running = 0
-                for col in range(cols):
-                    for j in range(n_workers):
-                        running += diff[j, src + col]
-                    out[dst + col] += running
+            sum_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets,
+                     claim * _ROWS_PER_CLAIM, min((claim + 1) * _ROWS_PER_CLAIM, n_all), out)
     return visited.sum()
