@@ -95,6 +95,8 @@ def main(argv=None) -> int:
     parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL)
     parser.add_argument("--obstacles", action="store_true")
     parser.add_argument("--no-reference", action="store_true", help="skip the reference kernel")
+    parser.add_argument("--checked", action="store_true",
+                        help="also time the reference with every row settled by the predicate")
     args = parser.parse_args(argv)
 
     import numba
@@ -143,6 +145,8 @@ def main(argv=None) -> int:
         print(f"obstacles: {len(o_kinds):,} shadows")
     if not args.no_reference:
         layers["reference body"] = lambda: count_shadows_reference(kinds, prm, surfaces)[0]
+        if args.checked:
+            layers["reference body checked"] = lambda: count_shadows_reference(kinds, prm, surfaces, checked=True)[0]
         if args.obstacles:
             layers["reference obstacles"] = lambda: count_shadows_reference(o_kinds, o_prm, surfaces)[0]
     first = {}
@@ -158,9 +162,10 @@ def main(argv=None) -> int:
             times[name].append(time.perf_counter() - t)
             assert all(np.array_equal(a, b) for a, b in zip(first[name], again))
     med = {name: statistics.median(v) for name, v in times.items()}
-    for name in ("body", "obstacles"):
+    for name in ("body", "obstacles", "body checked"):
         if f"reference {name}" in first:
-            same = all(np.array_equal(a, b) for a, b in zip(first[name], first[f"reference {name}"]))
+            mine = first[name.split()[0]]
+            same = all(np.array_equal(a, b) for a, b in zip(mine, first[f"reference {name}"]))
             print(f"{name}: counts identical to the reference cell for cell: {same}")
             assert same, f"{name} counts differ from the reference kernel's"
     for name, v in times.items():
@@ -177,10 +182,19 @@ def main(argv=None) -> int:
           f"{cone_rows:,} by the merges ({cone_rows / max(len(cones), 1):.1f} per cone); "
           f"time per row: body {med['body'] / max(visited, 1) * 1e9:.0f} ns, "
           f"merges {med['merges'] / max(cone_rows, 1) * 1e9:.0f} ns")
+    if "obstacles" in med:
+        _, o_visited = _count_flat(o_kinds, o_prm, packed)
+        print(f"rows visited: {o_visited:,} by the obstacles ({o_visited / max(len(o_kinds), 1):.1f} per shadow); "
+              f"time per row {med['obstacles'] / max(o_visited, 1) * 1e9:.0f} ns")
+        if "reference obstacles" in med:
+            _, r_visited, r_runs = count_shadows_reference(o_kinds, o_prm, surfaces)
+            print(f"reference obstacles: {r_visited:,} rows visited, {r_runs:,} non-empty runs")
     ratio = med["body"] / med["merges"]
     print(f"ratio body / merges: {ratio:.2f}  ({'PASS' if ratio <= 1.0 else 'MISS'}: target <= 1)")
     if "obstacles" in med:
         print(f"ratio obstacles / merges: {med['obstacles'] / med['merges']:.2f}")
+    if "reference body checked" in med:
+        print(f"ratio body / reference checked: {med['body'] / med['reference body checked']:.2f}")
     for name in ("body", "obstacles"):
         if f"reference {name}" in med:
             per_run = [a / b for a, b in zip(times[name], times[f"reference {name}"])]
