@@ -79,8 +79,9 @@ _SLACK = 1.0
 # Rows of the final sum claimed at a time.
 _ROWS_PER_CLAIM = 8
 
-# Largest polygon the clipper sees: 4 corners plus one vertex per half-plane.
-_MAX_VERTS = 4 + 2 + 2 * 3 + N_SIDES + 4
+# Largest polygon the clipper sees: 4 corners plus one vertex per half-plane (also holds
+# the 2 N_SIDES projected corners of a cylinder's prism).
+_MAX_VERTS = max(4 + 2 + 2 * 3 + N_SIDES + 4, 2 * N_SIDES)
 
 
 @ngjit_inline
@@ -1003,17 +1004,24 @@ def _prepare(kind, p, st, planes, ray, pk):
 
 
 @ngjit
-def _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols):
-    """(known, first, last): rows that hold the obstacle's shadow on a surface, from the
-    central projection from M of its corners (a cylinder's: those of the circumscribed
-    N_SIDES-gon prism) onto the plane; known is False when a corner lies as far from the
-    plane as M or farther (the projection is then unbounded).
+def _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols, pt, ps, dep, dv, du):
+    """(known, first, last, n, crossing, size): rows that hold the obstacle's shadow on a
+    surface, from the central projection from M of its corners (a cylinder's: those of
+    the circumscribed N_SIDES-gon prism) onto the plane; known is False when a corner
+    lies at M's depth within rounding, and the range is empty when all lie farther from
+    the plane than M (no segment from M to the plane reaches them).
 
     Every point of the shadow's section is the projection of an obstacle point between M
     and the plane; with the whole obstacle nearer to the plane than M the projection is
     the convex hull of the projected corners, so the rows between their extremes (one
-    row and a relative 1e-9 wider) hold it.  Much tighter than the cone around the
-    obstacle's bounding sphere, which holds every row when M is inside that sphere.
+    row and a relative 1e-9 wider) hold it.  With corners on both sides of M's depth the
+    section is unbounded along some directions parallel to the plane (see below), and
+    bounded by the corners in front on the other sides.  Much tighter than the cone
+    around the obstacle's bounding sphere, which holds every row when M is inside that
+    sphere.  When the hull is usable (n > 0), the n projected corners are (``pt``,
+    ``ps``) [m] along v and u from the origin; ``crossing`` says that some corner lies
+    beyond the plane (the hull is then a superset of the section); ``size`` [m] bounds
+    the coordinates involved.  ``dep``, ``dv``, ``du`` are scratch space.
     """
     mx = p[0]
     my = p[1]
@@ -1022,7 +1030,7 @@ def _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols):
     sign = 1.0 if d_m > 0.0 else -1.0
     d_m *= sign
     if not d_m > 1e-9 * cell:
-        return False, 1, 0
+        return False, 1, 0, 0, True, 0.0
     mt = (mx - o[0]) * v[0] + (my - o[1]) * v[1] + (mz - o[2]) * v[2]
     ms = (mx - o[0]) * u[0] + (my - o[1]) * u[1] + (mz - o[2]) * u[2]
     t_lo = np.inf
@@ -1037,6 +1045,9 @@ def _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols):
     c1 = 0.5 * (p[3 + e1] + p[6 + e1])
     c2 = 0.5 * (p[3 + e2] + p[6 + e2])
     r_out = p[9] / math.cos(math.pi / N_SIDES) * (1.0 + 1e-9) if kind == CYLINDER else 0.0
+    behind = 0
+    n = 0
+    crossing = False
     for j in range(n_corners):
         if kind == BOX:
             qx = p[6] if j & 1 else p[3]
@@ -1055,8 +1066,16 @@ def _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols):
         dz = qz - mz
         # Depth of the corner below M, towards the plane: the projection scales by d_m / it.
         depth = -sign * (dx * nrm[0] + dy * nrm[1] + dz * nrm[2])
-        if not depth > 1e-9 * (d_m + abs(dx) + abs(dy) + abs(dz)):
-            return False, 1, 0
+        dep[j] = depth
+        dv[j] = dx * v[0] + dy * v[1] + dz * v[2]
+        du[j] = dx * u[0] + dy * u[1] + dz * u[2]
+        tiny = 1e-9 * (d_m + abs(dx) + abs(dy) + abs(dz))
+        if depth < -tiny:
+            behind += 1
+            continue
+        if not depth > tiny:
+            return False, 1, 0, 0, True, 0.0
+        crossing = crossing or depth > d_m
         lam = d_m / depth
         t = mt + lam * (dx * v[0] + dy * v[1] + dz * v[2])
         s = ms + lam * (dx * u[0] + dy * u[1] + dz * u[2])
@@ -1065,17 +1084,101 @@ def _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols):
         t_hi = max(t_hi, t)
         s_lo = min(s_lo, s)
         s_hi = max(s_hi, s)
+        pt[n] = t
+        ps[n] = s
+        n += 1
+    if behind == n_corners:
+        # The whole obstacle farther from the plane than M: no segment from M to the
+        # plane reaches it.
+        return True, 1, 0, 0, True, 0.0
+    if behind:
+        # Corners on both sides of M's depth: the section runs off to infinity along the
+        # directions of the cone over the obstacle parallel to the plane, spanned by
+        # e = depth_j d_k - depth_k d_j over corners j in front and k behind; along v
+        # (or u) it is unbounded only on the sides where some e.v (e.u) points, and
+        # elsewhere bounded by the projected corners in front.
+        for j in range(n_corners):
+            if not dep[j] > 0.0:
+                continue
+            for k in range(n_corners):
+                if not dep[k] < 0.0:
+                    continue
+                scale = 1e-9 * (dep[j] - dep[k]) * (abs(dv[j]) + abs(dv[k]) + abs(du[j]) + abs(du[k]) + d_m)
+                ev = dep[j] * dv[k] - dep[k] * dv[j]
+                eu = dep[j] * du[k] - dep[k] * du[j]
+                if ev > -scale:
+                    t_hi = np.inf
+                if ev < scale:
+                    t_lo = -np.inf
+                if eu > -scale:
+                    s_hi = np.inf
+                if eu < scale:
+                    s_lo = -np.inf
     tol = 1e-9 * size + cell
     if s_hi < -tol or s_lo > cols * cell + tol or t_hi < -tol or t_lo > rows * cell + tol:
-        return True, 1, 0
-    first = int(math.floor((t_lo - 1e-9 * size) / cell - 0.5)) - 1
-    last = int(math.ceil((t_hi + 1e-9 * size) / cell - 0.5)) + 1
-    return True, max(first, 0), min(last, rows - 1)
+        return True, 1, 0, 0, True, 0.0
+    first = 0
+    last = rows - 1
+    if t_lo > -np.inf:
+        first = max(int(math.floor((t_lo - 1e-9 * size) / cell - 0.5)) - 1, 0)
+    if t_hi < np.inf:
+        last = min(int(math.ceil((t_hi + 1e-9 * size) / cell - 0.5)) + 1, rows - 1)
+    if behind:
+        # Rows known, but no hull to take their chords from.
+        return True, first, last, 0, True, 0.0
+    return True, first, last, n, crossing, size + cols * cell + rows * cell
+
+
+@ngjit
+def _hull_chains(pt, ps, n, lt, ls, ut, us):
+    """The lower and upper chains (least and greatest s as t grows) of the convex hull of
+    the points (``pt``, ``ps``)[:n] (Andrew's monotone chain; ``pt``, ``ps`` are sorted
+    in place).  Returns their lengths."""
+    for i in range(1, n):
+        t = pt[i]
+        s = ps[i]
+        j = i - 1
+        while j >= 0 and (pt[j] > t or (pt[j] == t and ps[j] > s)):
+            pt[j + 1] = pt[j]
+            ps[j + 1] = ps[j]
+            j -= 1
+        pt[j + 1] = t
+        ps[j + 1] = s
+    nl = 0
+    nu = 0
+    for i in range(n):
+        t = pt[i]
+        s = ps[i]
+        while nl >= 2 and (lt[nl - 1] - lt[nl - 2]) * (s - ls[nl - 2]) - (ls[nl - 1] - ls[nl - 2]) * (t - lt[nl - 2]) <= 0.0:
+            nl -= 1
+        lt[nl] = t
+        ls[nl] = s
+        nl += 1
+        while nu >= 2 and (ut[nu - 1] - ut[nu - 2]) * (s - us[nu - 2]) - (us[nu - 1] - us[nu - 2]) * (t - ut[nu - 2]) >= 0.0:
+            nu -= 1
+        ut[nu] = t
+        us[nu] = s
+        nu += 1
+    return nl, nu
+
+
+@ngjit_inline
+def _chain_at(ct, cs, nc, k, t, upper):
+    """(k, s, slope): the chain's s at t (segment k onwards, t rising row by row) and
+    |ds/dt| of that segment (inf on a segment along s)."""
+    while k < nc - 2 and ct[k + 1] < t:
+        k += 1
+    ta = ct[k]
+    tb = ct[k + 1]
+    if tb > ta:
+        slope = (cs[k + 1] - cs[k]) / (tb - ta)
+        return k, cs[k] + (t - ta) * slope, abs(slope)
+    return k, (max(cs[k], cs[k + 1]) if upper else min(cs[k], cs[k + 1])), np.inf
 
 
 @ngjit
 def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, base,
-                       ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc):
+                       ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull):
     """Add the runs of one shadow (set up by :func:`_prepare` in ``st``) on one surface
     to ``diff`` (a worker's flat int32 difference buffer; the surface's (rows, cols + 1)
     block starts at ``base``).  The remaining arguments are scratch space.  Returns the
@@ -1119,13 +1222,30 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
             first, last = _union(first, last, f3, l3)
     if first > last:
         return 0
+    poly = False
+    exact = False
+    nl = 0
+    nu = 0
+    size = 0.0
+    t_min = 0.0
+    t_max = 0.0
     if kind != CAPSULE:
-        known, f4, l4 = _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols)
+        known, f4, l4, n_pts, crossing, size = _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols, xa, ya,
+                                                              hull[0], hull[1], hull[2])
         if known:
             first = max(first, f4)
             last = min(last, l4)
             if first > last:
                 return 0
+            if n_pts >= 3:
+                nl, nu = _hull_chains(xa, ya, n_pts, hull[0], hull[1], hull[2], hull[3])
+                poly = nl >= 2 and nu >= 2
+                t_min = hull[0, 0]
+                t_max = hull[0, nl - 1]
+                # A box wholly on M's side of the plane casts exactly the hull of its
+                # projected corners; a cylinder's prism, or a box through the plane, a
+                # superset that the settling trims.
+                exact = kind == BOX and not crossing
         n_cons = _obstacle_constraints(p, kind, cons)
     inv_cell = 1.0 / cell
     su = cols * cell
@@ -1148,8 +1268,37 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
         tol = 1e-9 * (abs(side) + abs(s_a) + abs(s_b) + p[9] + cell)
         if (side > 0.0 and min(s_a, s_b) - p[9] > tol) or (side < 0.0 and max(s_a, s_b) + p[9] < -tol):
             r_far2 = -1.0
+    k_lo = 0
+    k_hi = 0
+    mg = 1e-8 * size
     for row in range(first, last + 1):
         t = (row + 0.5) * cell
+        if poly:
+            if t < t_min - mg or t > t_max + mg:
+                continue
+            if t > t_min + mg and t < t_max - mg:
+                # The obstacle's fast rows: the chord of the projected hull, taken as it
+                # is (exact hull) when both ends lie farther from a centre than a bound
+                # (1e-8 of the coordinates, times the edge's slope: far above the
+                # rounding of the projection and of the predicate), else settled.
+                k_lo, s_lo, sl_lo = _chain_at(hull[0], hull[1], nl, k_lo, t, False)
+                k_hi, s_hi, sl_hi = _chain_at(hull[2], hull[3], nu, k_hi, t, True)
+                m_lo = mg * (1.0 + sl_lo) * inv_cell + 1e-9
+                m_hi = mg * (1.0 + sl_hi) * inv_cell + 1e-9
+                x = s_lo * inv_cell - 0.5
+                y = s_hi * inv_cell - 0.5
+                c_lo = _col_lo(x - m_lo, cols)
+                c_hi = _col_hi(y + m_hi, cols)
+                if exact and c_lo == _col_lo(x + m_lo, cols) and c_hi == _col_hi(y - m_hi, cols):
+                    if c_lo <= c_hi:
+                        diff[base + row * width + c_lo] += 1
+                        diff[base + row * width + c_hi + 1] -= 1
+                    continue
+                lo, hi = _settle(c_lo, c_hi, kind, p, cp, cols, t * vx, t * vy, t * vz)
+                if lo <= hi:
+                    diff[base + row * width + lo] += 1
+                    diff[base + row * width + hi + 1] -= 1
+                continue
         if fast_here:
             ok, lo, hi = _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols)
             if ok:
@@ -1198,6 +1347,8 @@ def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_poi
     cc = np.zeros((2, 6))
     pc = np.zeros((4, 4))
     sc = np.zeros(9)
+    # An obstacle's projected hull: lower chain (t, s), upper chain (t, s).
+    hull = np.zeros((4, 2 * N_SIDES))
     total = 0
     while True:
         claim = fetch_add(counter, 0, 1)
@@ -1218,7 +1369,7 @@ def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_poi
             for i in range(start, stop):
                 total += _shadow_on_surface(kinds[i], prm[i], st[i - start], origins[si], us[si], vs[si],
                                             normals[si], cells[si], rows, cols, cp, buf, diff_offsets[si],
-                                            ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc)
+                                            ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull)
     return total
 
 
