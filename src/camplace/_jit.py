@@ -43,11 +43,12 @@ ngjit_parallel = numba.njit(parallel=True, **_FLAGS)
 
 #: What a first call compiles, by kernel module, and about how long it takes [s] of one
 #: core (with an empty NUMBA_CACHE_DIR on the project's 2-core machine,
-#: ``benchmarks/bench_cold.py`` and py-spy: the shadow kernel's parallel lowering alone
-#: took over 160 s of CPU; a loaded machine takes several times longer).
+#: ``benchmarks/bench_cold.py`` and py-spy; the shadow kernel's, once over 200 s, about
+#: 22 s since its parallel loops only call plain functions; a loaded machine takes
+#: several times longer).
 STAGES = {
     "camplace.raster._kernel": ("the rasteriser", 60),
-    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 210),
+    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 25),
     "camplace.visibility._kernel": ("the visibility kernels", 60),
 }
 
