@@ -118,6 +118,7 @@ mounting:
   height: [1.5, 3.0]
   spacing: 0.2
   setback: 0.1
+  tiers: [[1.5, 2.2], [2.2, 3.0], ceiling]
   exclude: [{name: door, surface: x_min, x: [null, 1], y: [1, 2], z: [0, 2]}]
 camera: {fov: [56, 42], max_range: 14}
 cameras:
@@ -125,7 +126,7 @@ cameras:
      max_range: 11, residual_mm: 0.25}
   - {name: d, position: [9.9, 2.5, 4], aim: {pan: 170, tilt: -25}, roll: -4, focal_px: [1100, 1100], sensor_px: [1280, 1024]}
 target: [5, 1, 4]
-separation: {min_deg: 60, measure: 3d, objective: coverage, min_cameras: 3}
+separation: {min_deg: 60, min_sight_deg: 20, measure: 3d, objective: coverage, min_cameras: 3}
 trials: {weights: {"a*": 2}, normalise: true}
 body:
   template: none

@@ -1060,6 +1060,8 @@ class Mounting(_ArrayEq):
     ``height``: (low, high) band [m] above the floor; None = the whole surface.
     ``spacing``: candidate grid spacing [m].  ``exclude``: zones without cameras.
     ``setback``: how far in front of the surface the camera centre sits [m].
+    ``tiers``: height tiers for many cameras, each a ``(low, high)`` band [m] or
+    ``"ceiling"`` (:mod:`camplace.optimise.separation`); empty = none.
     """
 
     surfaces: tuple[str, ...] = schema.default("mounting.surfaces")
@@ -1067,6 +1069,7 @@ class Mounting(_ArrayEq):
     spacing: float = schema.default("mounting.spacing")
     exclude: tuple[Zone, ...] = schema.default("mounting.exclude")
     setback: float = schema.default("mounting.setback")
+    tiers: tuple = schema.default("mounting.tiers")
 
 
 @dataclass(frozen=True, eq=False)
@@ -1107,6 +1110,8 @@ class Lab(_ArrayEq):
         Minimum angle between adjacent cameras [degrees] (default 45).
     separation : {'azimuth', '3d'}
         How that angle is measured.
+    min_sight_deg : float
+        With height tiers: least angle between any two lines of sight [degrees] (15).
     objective : {'summed-occlusion', 'coverage'}
         What the solve optimises (``separation.objective``).
     min_cameras : int
@@ -1143,6 +1148,7 @@ class Lab(_ArrayEq):
     target: np.ndarray | None = schema.default("target")
     min_separation_deg: float = schema.default("separation.min_deg")
     separation: str = schema.default("separation.measure")
+    min_sight_deg: float = schema.default("separation.min_sight_deg")
     objective: str = schema.default("separation.objective")
     min_cameras: int = schema.default("separation.min_cameras")
     trial_weights: tuple[tuple[str, float], ...] = schema.default("trials.weights")

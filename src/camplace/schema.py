@@ -237,6 +237,10 @@ LAB_FIELDS: tuple[Field, ...] = (
           "[] = every wall.", default=(), attr="mounting.surfaces"),
     Field("mounting.height", "span", "Band above the floor where cameras can go, inside [0, room height]; "
           "null = the whole surface.", default=None, unit="length", attr="mounting.height"),
+    Field("mounting.tiers", "list", "Height tiers for many cameras: a list of [low, high] bands above the floor on "
+          "the walls, and `ceiling` for the ceiling (a truss) as a tier of its own; used when cameras x "
+          "separation.min_deg > 360 (docs/many-cameras.md); [] = no tiers.", default=(), unit="length",
+          attr="mounting.tiers", comment="[low, high] bands above the floor [m], or ceiling"),
     Field("mounting.spacing", "length", "Spacing of the candidate grid on the mountable surfaces.", default=0.1,
           unit="length", check="positive", attr="mounting.spacing", comment="candidate grid [m]"),
     Field("mounting.setback", "length", "How far in front of the surface the camera centre sits.", default=0.0,
@@ -267,6 +271,9 @@ LAB_FIELDS: tuple[Field, ...] = (
           comment="between adjacent cameras [degrees]"),
     Field("separation.measure", "choice", "How that angle is measured: azimuth (around the target, on the floor) "
           "or 3d (between the lines of sight).", default="azimuth", choices=("azimuth", "3d"), attr="separation"),
+    Field("separation.min_sight_deg", "number", "With height tiers (mounting.tiers): least 3-D angle between any "
+          "two cameras' lines of sight to the target, whatever their tiers.", default=15.0, unit="degrees",
+          check="[0, 180)", attr="min_sight_deg", comment="between any two lines of sight, with tiers [degrees]"),
     Field("separation.objective", "choice", "summed-occlusion (the paper's: each camera's occlusion on its own) or "
           "coverage (the fewest marker-frames seen by fewer than separation.min_cameras cameras).",
           default="summed-occlusion", choices=("summed-occlusion", "coverage"), attr="objective",

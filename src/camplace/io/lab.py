@@ -215,6 +215,9 @@ def _dump_field(f: schema.Field, value, indent: str, lab_up: str = "z") -> list[
         return _dump_glob_map(f"{indent}{f.name}", value, f.comment)
     if kind == "surfaces":
         return [f"{head} {_list(value)}" + ("  # [] = every wall" if not value else "")]
+    if kind == "list" and f.key == "mounting.tiers":
+        shown = ", ".join(t if isinstance(t, str) else _list(_f(x) for x in t) for t in value)
+        return [f"{head} [{shown}]" + (f"  # {f.comment}" if f.comment else "")]
     if kind == "list" and f.key == "mounting.exclude":
         return _dump_zones(value, indent)
     if kind == "list" and f.key == "cameras":
@@ -760,7 +763,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     target = None
     if top.get("target") is not None:
         target = _inside_room(r, top["target"], "target", room_raw, "the target")
-    min_deg, measure, objective, min_cameras = _separation(r, top.get("separation", schema.default("separation")))
+    min_deg, measure, objective, min_cameras, min_sight = _separation(r, top.get("separation", schema.default("separation")))
     weights, normalise = _trials(r, top.get("trials", schema.default("trials")))
     body = _body(r, top.get("body", schema.default("body")))
     obstacles = _obstacles(r, top.get("obstacles", schema.default("obstacles")), room_raw, up)
@@ -783,6 +786,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         frames=frames,
         map_volume=map_volume,
         min_separation_deg=min_deg,
+        min_sight_deg=min_sight,
         separation=measure,
         objective=objective,
         min_cameras=min_cameras,
@@ -952,9 +956,39 @@ def _mounting(r: _Reader, value, room_raw, up: str, cell: float) -> Mounting:
             "candidates closer than one cell share it: use a spacing of at least grid.cell",
         )
     setback, _ = r.value(m, "mounting.setback")
+    tiers = _tiers(r, m.get("tiers", []), room_height, surfaces, walls)
     zones = r.items(m.get("exclude", []), "mounting.exclude", "a list of zones, each with name and x, y, z bounds")
     exclude = tuple(_zone(r, z, f"mounting.exclude[{i}]", room_raw, up) for i, z in enumerate(zones))
-    return Mounting(surfaces=tuple(surfaces), height=height, spacing=spacing, exclude=exclude, setback=setback)
+    return Mounting(surfaces=tuple(surfaces), height=height, spacing=spacing, exclude=exclude, setback=setback,
+                    tiers=tiers)
+
+
+def _tiers(r: _Reader, value, room_height: float, surfaces, walls) -> tuple:
+    """mounting.tiers: [low, high] bands above the floor (in file units, kept in metres)
+    inside [0, room height], not overlapping, and at most one ``ceiling``."""
+    expected = "a list of [low, high] height bands above the floor and 'ceiling', e.g. [[1.8, 2.4], [2.4, 3.0], ceiling]"
+    items = r.items(value, "mounting.tiers", expected)
+    out: list = []
+    for i, t in enumerate(items):
+        path = f"mounting.tiers[{i}]"
+        if isinstance(t, str):
+            if t != "ceiling":
+                raise r.error(path, f"{_show(t)} is not a tier", "a [low, high] band or 'ceiling'")
+            if "ceiling" in out:
+                raise r.error(path, "'ceiling' is listed twice", "the ceiling once")
+            if surfaces and "ceiling" not in surfaces:
+                r.warn(path, "the ceiling is a tier but not in mounting.surfaces", "add ceiling to mounting.surfaces")
+            out.append("ceiling")
+            continue
+        lo, hi = r.span(t, path)
+        if lo < 0 or hi > room_height:
+            raise r.error(path, f"{_show(t)} is outside the walls", f"a band within [0.0, {_g(room_height)}] {r.u} above the floor")
+        band = (r.metres(lo), r.metres(hi))
+        for j, other in enumerate(out):
+            if not isinstance(other, str) and band[0] < other[1] - 1e-9 and other[0] < band[1] - 1e-9:
+                raise r.error(path, f"{_show(t)} overlaps mounting.tiers[{j}]", "bands that do not overlap")
+        out.append(band)
+    return tuple(out)
 
 
 def _zone(r: _Reader, value, path: str, room_raw, up: str) -> Zone:
@@ -1155,7 +1189,11 @@ def _separation(r: _Reader, value) -> tuple[float, str]:
     min_deg = r.number(m.get("min_deg", schema.default("separation.min_deg")), "separation.min_deg", expected)
     if not 0 <= min_deg < 180:
         raise r.error("separation.min_deg", f"{_show(m['min_deg'])} is outside [0, 180)", expected)
-    return min_deg, r.value(m, "separation.measure")[0], r.value(m, "separation.objective")[0], r.value(m, "separation.min_cameras")[0]
+    min_sight = r.number(m.get("min_sight_deg", schema.default("separation.min_sight_deg")), "separation.min_sight_deg", expected)
+    if not 0 <= min_sight < 180:
+        raise r.error("separation.min_sight_deg", f"{_show(m['min_sight_deg'])} is outside [0, 180)", expected)
+    return (min_deg, r.value(m, "separation.measure")[0], r.value(m, "separation.objective")[0],
+            r.value(m, "separation.min_cameras")[0], min_sight)
 
 
 def _trials(r: _Reader, value) -> tuple[tuple[tuple[str, float], ...], bool]:

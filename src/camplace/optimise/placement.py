@@ -69,6 +69,7 @@ from camplace.errors import CamplaceError, ConfigError, InfeasibleError
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import Candidates
 from camplace.optimise.milp import resolve_solver, solve_binary
+from camplace.model import CEILING
 
 #: Degrees: the spread stage stops bisecting when the interval is this narrow.
 SPREAD_RESOLUTION = 0.25
@@ -94,6 +95,10 @@ class Fixed:
     azimuth: np.ndarray = field(default_factory=lambda: np.zeros(0))
     sight: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     cost: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: (m,) mounting height above the floor [m] (NaN: unknown) and (m,) bool: on the
+    #: ceiling; they place a kept camera in its height tier (``mounting.tiers``).
+    height: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    on_ceiling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def __post_init__(self):
         m = len(self.names)
@@ -102,6 +107,10 @@ class Fixed:
         object.__setattr__(self, "sight", np.asarray(self.sight, dtype=float).reshape(m, 3))
         cost = np.asarray(self.cost, dtype=float).reshape(-1)
         object.__setattr__(self, "cost", cost if len(cost) == m else np.full(m, np.nan))
+        height = np.asarray(self.height, dtype=float).reshape(-1)
+        object.__setattr__(self, "height", height if len(height) == m else np.full(m, np.nan))
+        ceil = np.asarray(self.on_ceiling, dtype=bool).reshape(-1)
+        object.__setattr__(self, "on_ceiling", ceil if len(ceil) == m else np.zeros(m, dtype=bool))
 
     def __len__(self) -> int:
         return len(self.names)
@@ -140,6 +149,15 @@ class Placement:
     spread: dict
     alternatives: tuple[Alternative, ...]
     notes: tuple[str, ...] = ()
+    #: The tier rule, when it applied: {"tiers": the bands, "tier": (len(chosen),) tier
+    #: of each placed camera, "min_sight_deg", "min_sight_found"}; {} otherwise.
+    tiers: dict = field(default_factory=dict)
+
+
+def _on_ceiling(cands: Candidates) -> np.ndarray:
+    """(n,) bool: candidates mounted on the ceiling."""
+    names = np.array([n == CEILING for n in cands.surface_names] + [False], dtype=bool)
+    return names[np.asarray(cands.surface, dtype=np.int64)] if cands.n else np.zeros(0, dtype=bool)
 
 
 def _nontrivial(rows: sparse.spmatrix) -> sparse.csr_matrix:
@@ -187,11 +205,20 @@ def _measure_words(measure: str) -> str:
 class _Context:
     """What every stage needs: the data, the options, the clock and the counters."""
 
-    def __init__(self, cands, fixed, measure, min_sep, solver, time_limit):
+    def __init__(self, cands, fixed, measure, min_sep, solver, time_limit, *, k_total=0, height_tiers=(), min_sight=0.0):
         self.c = cands
         self.fixed = fixed
         self.measure = measure
         self.min_sep = min_sep
+        # The tier rule (separation.py, "height tiers"): on when the lab has tiers and
+        # K * min_sep > 360.  self.tier / self.ftier: tier of each candidate / kept camera.
+        self.height_tiers = tuple(height_tiers or ())
+        self.tiered = sep.tiered_active(k_total, min_sep, self.height_tiers)
+        self.min_sight = float(min_sight) if self.tiered else 0.0
+        self.tier = self.ftier = None
+        if self.tiered:
+            self.tier = sep.tier_of(cands.height, _on_ceiling(cands), self.height_tiers)
+            self.ftier = sep.tier_of(fixed.height, fixed.on_ceiling, self.height_tiers)
         self.solver = solver
         self.t0 = time.perf_counter()
         self.deadline = None if time_limit is None else self.t0 + float(time_limit)
@@ -202,7 +229,7 @@ class _Context:
         self.unsettled = 0  # spread probes given up after _MAX_PROBE_ROUNDS
         # Cap centres found by the lazy 3-D cuts, kept for later solves: a cap of radius
         # w/2 is a clique at width w wherever it is centred, so they stay valid.
-        self.cap_centres = {False: [], True: []}
+        self.cap_centres = {False: [], True: [], "sight": []}
 
     def remaining(self) -> float | None:
         if self.deadline is None:
@@ -216,8 +243,11 @@ class _Context:
     # ------------------------------------------------------------------ geometry
 
     def separations(self, idx: np.ndarray, line: bool = False) -> np.ndarray:
-        """(n, n) separations between candidates ``idx`` under the active measure."""
+        """(n, n) separations between candidates ``idx`` under the active measure (the
+        tier rule: within-tier azimuth, ``inf`` across tiers)."""
         c = self.c
+        if self.tiered:
+            return sep.tier_separation(c.azimuth[idx], self.tier[idx], c.azimuth[idx], self.tier[idx])
         if self.measure == "azimuth":
             return sep.circular_difference(c.azimuth[idx][:, None], c.azimuth[idx][None, :], 180.0 if line else 360.0)
         a = sep.sight_angle(c.sight[idx][:, None, :], c.sight[idx][None, :, :])
@@ -226,6 +256,8 @@ class _Context:
     def to_fixed(self, idx: np.ndarray, line: bool = False) -> np.ndarray:
         """(n, m) separations between candidates ``idx`` and the kept cameras."""
         c, f = self.c, self.fixed
+        if self.tiered:
+            return sep.tier_separation(c.azimuth[idx], self.tier[idx], f.azimuth, self.ftier)
         if self.measure == "azimuth":
             return sep.circular_difference(c.azimuth[idx][:, None], f.azimuth[None, :], 180.0 if line else 360.0)
         a = sep.sight_angle(c.sight[idx][:, None, :], f.sight[None, :, :])
@@ -233,6 +265,14 @@ class _Context:
 
     def clear_of_fixed(self, idx: np.ndarray, width: float, line: bool = False) -> np.ndarray:
         """The candidates of ``idx`` at least ``width`` from every kept camera."""
+        if self.tiered:
+            idx = idx[self.tier[idx] != sep.NO_TIER]
+            if not len(self.fixed):
+                return idx
+            c, f = self.c, self.fixed
+            bad = sep.tier_conflicts(c.azimuth[idx], c.sight[idx], self.tier[idx], f.azimuth, f.sight, self.ftier,
+                                     width, self.min_sight)
+            return idx[~np.any(bad, axis=1)]
         if not len(self.fixed) or width <= sep.ANGLE_TOL:
             return idx
         d = self.to_fixed(idx, line)
@@ -248,7 +288,23 @@ class _Context:
         if len(chosen) and len(self.fixed):
             vals.append(self.to_fixed(chosen, line).ravel())
         vals = [v for v in vals if len(v)]
-        return float(np.concatenate(vals).min()) if vals else float("nan")
+        if not vals:
+            return float("nan")
+        low = float(np.concatenate(vals).min())
+        return low if np.isfinite(low) else float("nan")
+
+    def min_sight_found(self, chosen) -> float:
+        """Smallest 3-D angle between lines of sight over pairs involving a placed camera."""
+        c, f = self.c, self.fixed
+        chosen = np.asarray(chosen, dtype=np.int64)
+        s = np.vstack([c.sight[chosen], f.sight])
+        if len(s) < 2 or not len(chosen):
+            return float("nan")
+        d = sep.sight_angle(s[:, None, :], s[None, :, :])
+        d = d[: len(chosen)]
+        mask = np.ones_like(d, dtype=bool)
+        mask[:, : len(chosen)] = np.triu(np.ones((len(chosen), len(chosen)), dtype=bool), 1)
+        return float(d[mask].min()) if mask.any() else float("nan")
 
     # ------------------------------------------------------------------ one solve
 
@@ -258,6 +314,8 @@ class _Context:
         ``bound`` and no-good ``cuts`` (lists of (member indices, rhs)).  Returns (chosen
         global indices or None, MilpResult of the last solve or None)."""
         idx = np.asarray(idx, dtype=np.int64)
+        if self.tiered:
+            return self._solve_tiered(idx, k, width, bound, cuts, max_rounds=max_rounds)
         if self.measure == "azimuth":
             return self._solve_azimuth(idx, k, width, line_width, bound, cuts, reduce)
         return self._solve_3d(idx, k, width, line_width, bound, cuts, max_rounds=max_rounds)
@@ -288,6 +346,11 @@ class _Context:
     def _violations(self, chosen, width, line_width):
         """Pairs (i, j) of positions in ``chosen`` that break either separation."""
         k = len(chosen)
+        if self.tiered:
+            c, t = self.c, self.tier[chosen]
+            bad = sep.tier_conflicts(c.azimuth[chosen], c.sight[chosen], t, c.azimuth[chosen], c.sight[chosen], t,
+                                     width, self.min_sight)
+            return np.nonzero(np.triu(bad, 1))
         bad = np.zeros((k, k), dtype=bool)
         if width > sep.ANGLE_TOL:
             bad |= sep.conflicts(self.separations(chosen), width)
@@ -335,6 +398,59 @@ class _Context:
         if len(self._violations(chosen, width, line_width)[0]):
             raise AssertionError("azimuth windows let a conflicting pair through")  # pragma: no cover
         return chosen, res
+
+    def _solve_tiered(self, idx, k, width, bound, cuts, warm=True, max_rounds=None):
+        """The tier rule: exact per-tier azimuth windows over (tier, azimuth) groups, and
+        lazy 3-D cap cuts of diameter ``min_sight`` for the lines of sight, as in
+        :meth:`_solve_3d` (a lattice first, then a cap on every too-close chosen pair)."""
+        c = self.c
+        idx = idx[self.tier[idx] != sep.NO_TIER]
+        if len(idx) < k:
+            return None, None
+        w_sight = self.min_sight
+        if warm and bound is None and not cuts and len(idx) > _WARM_UP_SIZE and w_sight > sep.ANGLE_TOL:
+            # find the sight cuts where the cheap candidates are first (small models)
+            cheap = idx[np.argsort(c.cost[idx], kind="stable")[: max(_WARM_UP_SIZE, len(idx) // 4)]]
+            self._solve_tiered(np.sort(cheap), k, width, None, (), warm=False, max_rounds=max_rounds)
+        rows, rhs = self._extra_rows(idx, bound, cuts)
+        groups = windows = None
+        if width > sep.ANGLE_TOL:
+            groups, windows = sep.tier_windows(c.azimuth[idx], self.tier[idx], width)
+        sight = c.sight[idx]
+        caps = []
+        if w_sight > sep.ANGLE_TOL:
+            step = np.radians(w_sight) / 2.0
+            centres = sep.fibonacci_sphere(int(min(20000, max(12, np.ceil(4 * np.pi / step**2)))))
+            if self.cap_centres["sight"]:
+                centres = np.vstack([centres, np.array(self.cap_centres["sight"])])
+            caps.append(sep.cap_cliques(sight, centres, w_sight))
+        res = None
+        for _ in range(_MAX_LAZY_ROUNDS if max_rounds is None else max_rounds):
+            cap_rows = [m for m in caps if m.shape[0]]
+            n_caps = sum(m.shape[0] for m in cap_rows)
+            res = self._run(c.cost[idx] / self.scale, k, rows + cap_rows, rhs + [1.0] * n_caps, groups=groups,
+                            windows=windows)
+            if res.chosen is None:
+                return None, res
+            bad_i, bad_j = self._violations(idx[res.chosen], width, None)
+            if not len(bad_i):
+                return np.sort(idx[res.chosen]), res
+            for a, b in zip(res.chosen[bad_i], res.chosen[bad_j]):
+                if sep.sight_angle(sight[a], sight[b]) < w_sight - sep.ANGLE_TOL:
+                    centre = sep.midpoint(sight[a], sight[b])
+                    self.cap_centres["sight"].append(centre)
+                    caps.append(sep.cap_cliques(sight, centre[None, :], w_sight))
+                else:  # pragma: no cover - the windows are exact
+                    raise AssertionError("tier windows let a conflicting pair through")
+            if self.out_of_time():
+                return None, res
+        if max_rounds is not None:
+            self.unsettled += 1
+            return None, res
+        raise CamplaceError(  # pragma: no cover - a safety net
+            f"the line-of-sight cuts did not settle in {_MAX_LAZY_ROUNDS} rounds: set a time limit, or lower "
+            f"separation.min_sight_deg"
+        )
 
     def _solve_3d(self, idx, k, width, line_width, bound, cuts, warm=True, max_rounds=None):
         c = self.c
@@ -407,6 +523,8 @@ def place(
     spread: bool = True,
     alternatives: int = 0,
     alternative_radius: float = ALTERNATIVE_RADIUS,
+    height_tiers=(),
+    min_sight_deg: float = schema.default("separation.min_sight_deg"),
 ) -> Placement:
     """Choose ``cameras - len(fixed)`` candidates: least summed cost, every pair (and every
     candidate to every kept camera) at least ``min_separation_deg`` apart.
@@ -433,6 +551,15 @@ def place(
         Number of alternative layouts wanted.
     alternative_radius : float
         Radius [m] an alternative must move at least one camera beyond.
+    height_tiers : sequence of (low, high) or 'ceiling'
+        The lab's ``mounting.tiers``.  When ``cameras * min_separation_deg > 360`` the
+        tier rule replaces the pairwise rule: ``min_separation_deg`` in azimuth between
+        cameras of one tier, ``min_sight_deg`` between any two lines of sight
+        (:mod:`camplace.optimise.separation`, "height tiers"); candidates in no tier are
+        not used.
+    min_sight_deg : float
+        Least 3-D angle between any two cameras' lines of sight under the tier rule
+        [degrees].
 
     Raises
     ------
@@ -448,7 +575,9 @@ def place(
         raise ConfigError(f"alternatives must be a whole number of at least 0, got {alternatives!r}")
     if not (alternative_radius >= 0):
         raise ConfigError(f"alternative_radius must be at least 0 m, got {alternative_radius!r}")
-    ctx = _Context(cands, fixed, measure, min_sep, solver, time_limit)
+    min_sight = check_sight(min_sight_deg)
+    ctx = _Context(cands, fixed, measure, min_sep, solver, time_limit, k_total=k_total, height_tiers=height_tiers,
+                   min_sight=min_sight)
     m = len(fixed)
     k = k_total - m
     words = _measure_words(measure)
@@ -498,7 +627,31 @@ def place(
         spread=spread_info,
         alternatives=tuple(alts),
         notes=tuple(notes),
+        tiers=_tier_info(ctx, chosen),
     )
+
+
+def check_sight(min_sight_deg) -> float:
+    """Validate ``min_sight_deg``; ConfigError names the key."""
+    try:
+        s = float(min_sight_deg)
+    except (TypeError, ValueError):
+        raise ConfigError(f"separation.min_sight_deg must be an angle in degrees, got {min_sight_deg!r}") from None
+    if not (0.0 <= s < 180.0):
+        raise ConfigError(f"separation.min_sight_deg must be at least 0 and below 180 degrees, got {min_sight_deg!r}")
+    return s
+
+
+def _tier_info(ctx: _Context, chosen) -> dict:
+    if not ctx.tiered:
+        return {}
+    chosen = np.asarray(chosen, dtype=np.int64)
+    return {
+        "tiers": ctx.height_tiers,
+        "tier": tuple(int(t) for t in ctx.tier[chosen]),
+        "min_sight_deg": ctx.min_sight,
+        "min_sight_found": ctx.min_sight_found(chosen),
+    }
 
 
 def _check_fixed(ctx: _Context, k_total: int) -> None:
@@ -509,6 +662,23 @@ def _check_fixed(ctx: _Context, k_total: int) -> None:
             f"{k_total} camera{'s' if k_total != 1 else ''} requested but {m} are kept "
             f"({', '.join(f.names)}): ask for at least {m}"
         )
+    if m >= 2 and ctx.tiered:
+        bad = np.triu(sep.tier_conflicts(f.azimuth, f.sight, ctx.ftier, f.azimuth, f.sight, ctx.ftier,
+                                         ctx.min_sep, ctx.min_sight), 1)
+        if bad.any():
+            i, j = (int(v[0]) for v in np.nonzero(bad))
+            same = sep.tier_separation(f.azimuth[[i]], ctx.ftier[[i]], f.azimuth[[j]], ctx.ftier[[j]])[0, 0]
+            if same < ctx.min_sep - sep.ANGLE_TOL:
+                raise InfeasibleError(
+                    f"kept cameras {f.names[i]} and {f.names[j]} are {same:.1f}° apart in azimuth in one tier "
+                    f"(mounting.tiers), below the {ctx.min_sep:g}° minimum separation"
+                )
+            d = float(sep.sight_angle(f.sight[i], f.sight[j]))
+            raise InfeasibleError(
+                f"kept cameras {f.names[i]} and {f.names[j]} have lines of sight {d:.1f}° apart, below "
+                f"separation.min_sight_deg ({ctx.min_sight:g}°)"
+            )
+        return
     if m >= 2 and ctx.min_sep > sep.ANGLE_TOL:
         if ctx.measure == "azimuth":
             d = sep.circular_difference(f.azimuth[:, None], f.azimuth[None, :])
@@ -534,6 +704,9 @@ def _who(k_total: int, fixed: Fixed) -> str:
 def _check_fit(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: str) -> None:
     c, f, s = ctx.c, ctx.fixed, ctx.min_sep
     surfaces = ", ".join(c.surface_names) if any(c.surface_names) else "the candidates"
+    if ctx.tiered:
+        _check_fit_tiers(ctx, k_total, k, allowed)
+        return
     if len(allowed) == 0:
         raise InfeasibleError(
             f"no candidate left: every candidate is within {s:g}° ({words}) of a kept camera "
@@ -544,18 +717,18 @@ def _check_fit(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: 
         if k_total > circle:
             raise InfeasibleError(
                 f"{k_total} cameras at {s:g}° minimum azimuth separation cannot fit: "
-                f"at most {circle} fit around the target (360°/{s:g}°)"
+                f"at most {circle} fit around the target (360°/{s:g}°){_fit_hint(ctx, k_total, k)}"
             )
         fit = sep.max_fit_azimuth(c.azimuth[allowed], s, f.azimuth)
         if k > fit:
             if len(f):
                 raise InfeasibleError(
                     f"{_who(k_total, f)} at {s:g}° minimum azimuth separation cannot fit: "
-                    f"at most {fit} more fit beside the kept cameras on {surfaces}"
+                    f"at most {fit} more fit beside the kept cameras on {surfaces}{_fit_hint(ctx, k_total, k)}"
                 )
             raise InfeasibleError(
                 f"{k_total} cameras at {s:g}° minimum azimuth separation cannot fit: "
-                f"at most {fit} fit on {surfaces}"
+                f"at most {fit} fit on {surfaces}{_fit_hint(ctx, k_total, k)}"
             )
     elif k > len(allowed):
         raise InfeasibleError(
@@ -564,13 +737,116 @@ def _check_fit(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: 
         )
 
 
+def _azimuth_fits(ctx: _Context):
+    """width [degrees] -> how many new cameras fit in azimuth on every candidate, beside
+    the kept cameras (exact: :func:`~.separation.max_fit_azimuth`)."""
+    az, faz = ctx.c.azimuth, ctx.fixed.azimuth
+    return lambda w: sep.max_fit_azimuth(az, w, faz)
+
+
+def _kept_spread(ctx: _Context, tiered: bool = False, tier=None) -> float:
+    """Smallest separation among the kept cameras [degrees] (360 with fewer than two)."""
+    f = ctx.fixed
+    if len(f) < 2:
+        return 360.0
+    if tiered:
+        d = sep.tier_separation(f.azimuth, tier, f.azimuth, tier)
+    else:
+        d = sep.circular_difference(f.azimuth[:, None], f.azimuth[None, :])
+    d = d[np.triu_indices(len(f), 1)]
+    return float(min(360.0, d.min()))
+
+
+def _fit_hint(ctx: _Context, k_total: int, k: int) -> str:
+    """What would fit, computed: the widest azimuth minimum at which the K cameras fit on
+    these candidates, and, when the lab has no tiers, the fewest equal height tiers of the
+    candidates' band (plus the ceiling, if it has candidates) in which they fit at the
+    requested minimum (within-tier azimuth; the line-of-sight minimum is not counted)."""
+    s = ctx.min_sep
+    hi = min(360.0 / k_total, _kept_spread(ctx))
+    widest = sep.widest_fit(_azimuth_fits(ctx), k, hi=hi, resolution=0.1)
+    parts = []
+    if widest > 0:
+        parts.append(f"{k_total} fit at {widest:g}° or less")
+    else:
+        parts.append(f"{k_total} do not fit at any separation")
+    if ctx.height_tiers or k_total * s <= 360.0 or s <= sep.ANGLE_TOL:
+        return "; " + parts[0]
+    tiers = _suggest_tiers(ctx, k)
+    if tiers is not None:
+        parts.append(f"or at {s:g}° in {len(tiers)} height tiers (mounting.tiers: {_show_tiers(tiers)})")
+    return "; " + ", ".join(parts)
+
+
+def _show_tiers(tiers) -> str:
+    return "[" + ", ".join(t if isinstance(t, str) else f"[{t[0]:g}, {t[1]:g}]" for t in tiers) + "]"
+
+
+def _suggest_tiers(ctx: _Context, k: int, most: int = 4):
+    """The fewest (2 to ``most``) equal bands of the wall candidates' heights (rounded to
+    5 cm), plus the ceiling as a tier when it has candidates, in which ``k`` new cameras
+    fit at the minimum separation within each tier; None if none do."""
+    c, f = ctx.c, ctx.fixed
+    ceil = _on_ceiling(c)
+    h = c.height[~ceil]
+    extra = [sep.CEILING_TIER] if ceil.any() else []
+    if not len(h):
+        return None
+    lo, hi = float(np.floor(h.min() * 20) / 20), float(np.ceil(h.max() * 20) / 20)
+    for n in range(1 if extra else 2, most + 1):
+        edges = np.round(np.linspace(lo, hi, n + 1), 2)
+        tiers = [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a] + extra
+        if len(tiers) < 2:
+            continue
+        t = sep.tier_of(c.height, ceil, tiers)
+        ft = sep.tier_of(f.height, f.on_ceiling, tiers)
+        if sum(sep.max_fit_tiers(c.azimuth, t, ctx.min_sep, f.azimuth, ft).values()) >= k:
+            return tiers
+    return None
+
+
+def _check_fit_tiers(ctx: _Context, k_total: int, k: int, allowed: np.ndarray) -> None:
+    c, f, s = ctx.c, ctx.fixed, ctx.min_sep
+    n_t = len(ctx.height_tiers)
+    where = f"the lab's {n_t} tier{'s' if n_t != 1 else ''} (mounting.tiers)"
+    if len(allowed) == 0:
+        raise InfeasibleError(
+            f"{_who(k_total, f)} at {s:g}° within a tier cannot fit: no candidate is in {where}"
+            + (" clear of the kept cameras" if len(f) else "")
+        )
+    per = sep.max_fit_tiers(c.azimuth, ctx.tier, s, f.azimuth, ctx.ftier)
+    total = sum(per.values())
+    if k > total:
+        fits = lambda w: sum(sep.max_fit_tiers(c.azimuth, ctx.tier, w, f.azimuth, ctx.ftier).values())
+        widest = sep.widest_fit(fits, k, hi=min(360.0, _kept_spread(ctx, True, ctx.ftier)), resolution=0.1)
+        counts = " + ".join(str(per[t]) for t in sorted(per))
+        more = " more" if len(f) else ""
+        tail = f"{k_total} fit at {widest:g}° or less within a tier" if widest > 0 else f"{k_total} do not fit at any separation"
+        raise InfeasibleError(
+            f"{_who(k_total, f)} at {s:g}° minimum azimuth separation within a tier cannot fit in {where}: "
+            f"at most {total}{more} fit ({counts}, tier by tier); {tail}"
+        )
+
+
 def _infeasible_message(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: str) -> str:
     f = ctx.fixed
+    if ctx.tiered:
+        return (
+            f"{_who(k_total, f)} at {ctx.min_sep:g}° within a tier and {ctx.min_sight:g}° between lines of sight "
+            f"cannot fit on the {len(allowed)} candidates of the lab's tiers: the within-tier rule alone fits them, "
+            f"the line-of-sight minimum does not; lower separation.min_sight_deg or add a tier (mounting.tiers)"
+        )
     tail = f" and from the kept cameras {', '.join(f.names)}" if len(f) else ""
-    return (
+    msg = (
         f"{_who(k_total, f)} at {ctx.min_sep:g}° minimum {words} separation cannot fit: "
         f"no {k} of the {len(allowed)} candidates are {ctx.min_sep:g}° apart from each other{tail}"
     )
+    if ctx.measure == "3d" and ctx.min_sep > sep.ANGLE_TOL:
+        # the other measure, computed: how many fit in azimuth, and at what minimum all do
+        fit = sep.max_fit_azimuth(ctx.c.azimuth, ctx.min_sep, f.azimuth)
+        msg += f"; in azimuth (--separation azimuth) at most {fit} fit"
+        msg += _fit_hint(ctx, k_total, k).replace(";", ",", 1)
+    return msg
 
 
 def _spread(ctx, chosen, cost, k, k_total, allowed, tie_tolerance):
@@ -578,6 +854,11 @@ def _spread(ctx, chosen, cost, k, k_total, allowed, tie_tolerance):
     c = ctx.c
     line = k_total == 2
     cap = spread_cap(k_total, ctx.measure)
+    if ctx.tiered:
+        # some tier holds at least ceil(K / T) cameras, so its smallest gap is at most
+        # 360 / ceil(K / T): no layout is more spread than that
+        n_t = max(1, len((set(ctx.tier[allowed].tolist()) | set(ctx.ftier.tolist())) - {sep.NO_TIER}))
+        cap = 360.0 / int(np.ceil(k_total / n_t))
     bound = cost * (1.0 + tie_tolerance) + 1e-9 * ctx.scale
     current = ctx.min_separation(chosen, line)
     info = {"stage": "tie-break", "cap_deg": cap, "measure": "line angle" if line else "separation", "probes": 0}

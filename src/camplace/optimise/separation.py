@@ -253,3 +253,139 @@ def midpoint(s1: np.ndarray, s2: np.ndarray) -> np.ndarray:
     """Unit vector halfway between unit vectors ``s1`` and ``s2`` (not antipodal)."""
     m = np.asarray(s1, dtype=float) + np.asarray(s2, dtype=float)
     return m / np.linalg.norm(m)
+
+
+# ----------------------------------------------------------------------------- height tiers
+#
+# The rule for many cameras (docs/many-cameras.md).  K cameras cannot all be
+# ``min_deg`` apart in azimuth once K > 360 / min_deg; labs then mount them in rings at
+# several heights (tiers) and on a ceiling truss.  With the lab's ``mounting.tiers`` and
+# K * min_deg > 360, the constraint becomes:
+#
+# - two cameras in the same tier: at least ``min_deg`` apart in azimuth (the paper's rule,
+#   within one ring: the adjacent cameras of a ring are its azimuth neighbours);
+# - any two cameras: lines of sight at least ``min_sight_deg`` apart (the full 3-D angle
+#   at the target), so no two cameras, in one tier or two, look along nearly one line.
+#
+# A tier is a height band [low, high) above the floor on the walls (the last band is
+# closed at its top), or the ceiling (``"ceiling"``: every candidate on the ceiling,
+# whatever its height).  Candidates in no tier are not used by the tier rule.
+
+#: The word that makes the ceiling (a truss) a tier of its own in ``mounting.tiers``.
+CEILING_TIER = "ceiling"
+
+#: Tier index of a camera in no tier.
+NO_TIER = -1
+
+
+def tier_of(height: np.ndarray, on_ceiling: np.ndarray, tiers) -> np.ndarray:
+    """(n,) tier index of each camera (:data:`NO_TIER` for none).
+
+    ``height`` (n,) [m] above the floor, ``on_ceiling`` (n,) bool, ``tiers`` a sequence
+    of ``(low, high)`` bands [m] or :data:`CEILING_TIER`.  A ceiling camera is in the
+    ceiling tier if there is one, else in no tier; a wall camera is in the first band with
+    ``low <= height < high`` (``<= high`` for the highest band).
+    """
+    height = np.asarray(height, dtype=float).reshape(-1)
+    on_ceiling = np.asarray(on_ceiling, dtype=bool).reshape(-1)
+    out = np.full(len(height), NO_TIER, dtype=np.int64)
+    bands = [(i, t) for i, t in enumerate(tiers) if not isinstance(t, str)]
+    top = max((t[1] for _, t in bands), default=-np.inf)
+    for i, (lo, hi) in reversed(bands):  # the first band listed wins where two overlap
+        inside = (height >= lo - 1e-9) & ((height < hi - 1e-9) | ((hi >= top) & (height <= hi + 1e-9)))
+        out[inside & ~on_ceiling] = i
+    out[on_ceiling] = NO_TIER
+    for i, t in enumerate(tiers):
+        if isinstance(t, str) and t == CEILING_TIER:
+            out[on_ceiling] = i
+    return out
+
+
+def tiered_active(n_cameras: int, min_deg: float, tiers) -> bool:
+    """True when the tier rule applies: the lab has tiers and more cameras are asked for
+    than fit around the target at ``min_deg`` (K * min_deg > 360)."""
+    return bool(tiers) and float(min_deg) > ANGLE_TOL and int(n_cameras) * float(min_deg) > 360.0 + 1e-9
+
+
+def tier_separation(az_a, tier_a, az_b, tier_b) -> np.ndarray:
+    """(n, m) azimuth separation [degrees] of pairs in the same tier; ``inf`` for pairs in
+    different tiers, or with a camera in no tier (the within-tier rule does not apply)."""
+    d = circular_difference(np.asarray(az_a, dtype=float)[:, None], np.asarray(az_b, dtype=float)[None, :])
+    ta = np.asarray(tier_a)[:, None]
+    tb = np.asarray(tier_b)[None, :]
+    return np.where((ta == tb) & (ta != NO_TIER), d, np.inf)
+
+
+def tier_conflicts(az_a, sight_a, tier_a, az_b, sight_b, tier_b, min_deg: float, min_sight_deg: float) -> np.ndarray:
+    """(n, m) bool: pairs that break the tier rule (same tier closer than ``min_deg`` in
+    azimuth, or any pair closer than ``min_sight_deg`` in 3-D)."""
+    bad = conflicts(tier_separation(az_a, tier_a, az_b, tier_b), min_deg)
+    if min_sight_deg > ANGLE_TOL:
+        s = sight_angle(np.asarray(sight_a, dtype=float)[:, None, :], np.asarray(sight_b, dtype=float)[None, :, :])
+        bad |= conflicts(s, min_sight_deg)
+    return bad
+
+
+def tier_windows(azimuth: np.ndarray, tier: np.ndarray, width_deg: float):
+    """(groups (G, n), windows (m, G)) of the within-tier azimuth rule over n candidates:
+    a group per (tier, distinct azimuth), and per tier the maximal angular windows of
+    :func:`azimuth_windows` over its groups (exact, for the same reason), stacked.  Windows
+    of a single candidate are dropped.  Candidates in no tier get no group row of use
+    (their own group, in no window)."""
+    azimuth = np.asarray(azimuth, dtype=float)
+    tier = np.asarray(tier, dtype=np.int64)
+    n = len(azimuth)
+    keys = np.stack([tier, azimuth], axis=1)
+    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    groups = sparse.csr_matrix((np.ones(n), (inverse, np.arange(n))), shape=(len(uniq), n))
+    size = np.bincount(inverse, minlength=len(uniq))
+    blocks = []
+    for t in np.unique(uniq[:, 0]):
+        if t == NO_TIER:
+            continue
+        members = np.flatnonzero(uniq[:, 0] == t)  # sorted by azimuth within the tier
+        w = azimuth_windows(uniq[members, 1], width_deg)
+        if not w.shape[0]:
+            continue
+        w = sparse.csr_matrix(w)
+        full = sparse.csr_matrix((w.data, members[w.indices], w.indptr), shape=(w.shape[0], len(uniq)))
+        blocks.append(full)
+    if not blocks:
+        return groups, sparse.csr_matrix((0, len(uniq)))
+    windows = sparse.vstack(blocks).tocsr()
+    windows = windows[windows @ size >= 2]
+    return groups, windows
+
+
+def max_fit_tiers(azimuth, tier, width_deg: float, fixed_azimuth=(), fixed_tier=()) -> dict:
+    """Most cameras per tier (dict tier -> count) pairwise at least ``width_deg`` apart in
+    azimuth within their tier and clear of the kept cameras of that tier: exact for the
+    within-tier rule (:func:`max_fit_azimuth` per tier); the sight rule can only lower it."""
+    azimuth = np.asarray(azimuth, dtype=float)
+    tier = np.asarray(tier, dtype=np.int64)
+    fa = np.asarray(fixed_azimuth, dtype=float).reshape(-1)
+    ft = np.asarray(fixed_tier, dtype=np.int64).reshape(-1)
+    out = {}
+    for t in np.unique(tier):
+        if t == NO_TIER:
+            continue
+        out[int(t)] = int(max_fit_azimuth(azimuth[tier == t], width_deg, fa[ft == t]))
+    return out
+
+
+def widest_fit(fits, k: int, hi: float = 360.0, resolution: float = 0.01) -> float:
+    """Largest width [degrees] (to ``resolution``, rounded down) at which ``fits(width)``
+    (a count, non-increasing in the width) is at least ``k``; 0 if none."""
+    if fits(resolution) < k:
+        return 0.0
+    lo, top = resolution, float(hi)
+    if fits(top) >= k:
+        return top
+    while top - lo > resolution:
+        mid = 0.5 * (lo + top)
+        if fits(mid) >= k:
+            lo = mid
+        else:
+            top = mid
+    return float(np.floor(lo / resolution) * resolution)
