@@ -171,3 +171,60 @@ def view_events_rect(positions, target, samples, weights, fov_rect, max_range, u
                 total += w
         out.append(total)
     return out
+
+
+def twin_tier(height, tiers, on_ceiling=None) -> list:
+    """Tier of each camera by the rule in docs/many-cameras.md, one camera at a time: a
+    ceiling camera in the 'ceiling' tier (if listed), a wall camera in the first band
+    ``[low, high)`` that holds its height (the highest band closed at its top), else None."""
+    bands = [t for t in tiers if not isinstance(t, str)]
+    top = max(b[1] for b in bands) if bands else None
+    out = []
+    for i, h in enumerate(np.asarray(height, dtype=float).reshape(-1)):
+        if on_ceiling is not None and on_ceiling[i]:
+            out.append(tiers.index("ceiling") if "ceiling" in tiers else None)
+            continue
+        got = None
+        for j, t in enumerate(tiers):
+            if isinstance(t, str):
+                continue
+            lo, hi = t
+            if lo - 1e-9 <= h and (h < hi - 1e-9 or (hi == top and h <= hi + 1e-9)):
+                got = j
+                break
+        out.append(got)
+    return out
+
+
+def brute_force_tiers(cands, k_total, fixed, fixed_height, tiers, min_sep, min_sight):
+    """Every feasible set under the tier rule, by enumeration: (sets, costs).
+
+    Two cameras of one tier must be ``min_sep`` apart in azimuth (the angle between the
+    horizontal projections of their sight vectors); any two cameras ``min_sight`` apart
+    in 3-D; candidates in no tier are not used; kept cameras count with their tiers.
+    """
+    up = cands.up
+    m = len(fixed)
+    k = k_total - m
+    sight = np.vstack([candidate_sights(cands), np.asarray(fixed.sight, dtype=float).reshape(m, 3)])
+    tier = twin_tier(np.concatenate([np.asarray(cands.height, dtype=float), np.asarray(fixed_height, dtype=float)]), tiers)
+    az = separations(sight, sight, "azimuth", up)
+    s3 = separations(sight, sight, "3d", up)
+    n = len(cands.cost)
+
+    def ok(a, b):
+        if tier[a] is not None and tier[a] == tier[b] and az[a, b] < min_sep - TOL:
+            return False
+        return s3[a, b] >= min_sight - TOL
+
+    kept = list(range(n, n + m))
+    if not all(ok(a, b) for a, b in itertools.combinations(kept, 2)):
+        return [], np.zeros(0)
+    pool = [i for i in range(n) if tier[i] is not None and all(ok(i, j) for j in kept)]
+    cost = np.asarray(cands.cost, dtype=float)
+    sets, costs = [], []
+    for combo in itertools.combinations(pool, k):
+        if all(ok(a, b) for a, b in itertools.combinations(combo, 2)):
+            sets.append(combo)
+            costs.append(float(cost[list(combo)].sum()))
+    return sets, np.array(costs)

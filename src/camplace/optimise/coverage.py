@@ -319,22 +319,42 @@ def tier1(rows: Rows, chosen, linear: np.ndarray | None = None) -> float:
 class _Geometry:
     """Separation tests between candidates and kept cameras."""
 
-    def __init__(self, cands: Candidates, fixed, measure: str, min_sep: float):
+    def __init__(self, cands: Candidates, fixed, measure: str, min_sep: float, ctx=None):
         self.c = cands
         self.fixed = fixed
         self.measure = measure
         self.min_sep = float(min_sep)
+        # the tier rule (placement's _Context decides): per-tier azimuth + lines of sight
+        self.tiered = ctx is not None and ctx.tiered
+        self.tier, self.ftier = (ctx.tier, ctx.ftier) if self.tiered else (None, None)
+        self.min_sight = ctx.min_sight if self.tiered else 0.0
 
     def between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         c = self.c
+        if self.tiered:  # within-tier azimuth, inf across tiers
+            return sep.tier_separation(c.azimuth[a], self.tier[a], c.azimuth[b], self.tier[b])
         return sep.between(c.azimuth[a], c.sight[a], c.azimuth[b], c.sight[b], self.measure)
 
     def to_fixed(self, a: np.ndarray) -> np.ndarray:
         c, f = self.c, self.fixed
+        if self.tiered:
+            return sep.tier_separation(c.azimuth[a], self.tier[a], f.azimuth, self.ftier)
         return sep.between(c.azimuth[a], c.sight[a], f.azimuth, f.sight, self.measure)
+
+    def conflicts(self, a: np.ndarray, b: np.ndarray, fixed: bool = False) -> np.ndarray:
+        """(len(a), len(b)) bool: pairs that break the rule (``fixed``: b are kept cameras)."""
+        c = self.c
+        if self.tiered:
+            f = self.fixed
+            az_b, s_b, t_b = (f.azimuth, f.sight, self.ftier) if fixed else (c.azimuth[b], c.sight[b], self.tier[b])
+            return sep.tier_conflicts(c.azimuth[a], c.sight[a], self.tier[a], az_b, s_b, t_b, self.min_sep, self.min_sight)
+        return sep.conflicts(self.to_fixed(a) if fixed else self.between(a, b), self.min_sep)
 
     def allowed(self) -> np.ndarray:
         idx = np.arange(self.c.n)
+        if self.tiered:
+            idx = idx[self.tier != sep.NO_TIER]
+            return idx[~np.any(self.conflicts(idx, None, fixed=True), axis=1)] if len(self.fixed) else idx
         if not len(self.fixed) or self.min_sep <= sep.ANGLE_TOL:
             return idx
         return idx[~np.any(sep.conflicts(self.to_fixed(idx), self.min_sep), axis=1)]
@@ -348,11 +368,28 @@ class _Geometry:
         if len(chosen) and len(self.fixed):
             vals.append(self.to_fixed(chosen).ravel())
         vals = [v for v in vals if len(v)]
-        return float(np.concatenate(vals).min()) if vals else float("nan")
+        low = float(np.concatenate(vals).min()) if vals else float("nan")
+        return low if np.isfinite(low) else float("nan")
 
     def feasible(self, chosen) -> bool:
+        if self.tiered:
+            chosen = np.asarray(chosen, dtype=np.int64)
+            bad = np.triu(self.conflicts(chosen, chosen), 1).any()
+            return not (bad or (len(self.fixed) and self.conflicts(chosen, None, fixed=True).any()))
         s = self.smallest(chosen)
         return not np.isfinite(s) or s >= self.min_sep - sep.ANGLE_TOL
+
+    def cut_centres(self, chosen) -> list:
+        """Cap centres for the lazy cuts: the midpoint of every too-close chosen pair (of
+        their lines of sight under the tier rule, whose windows are exact)."""
+        c = self.c
+        chosen = np.asarray(chosen, dtype=np.int64)
+        if self.tiered:
+            d = sep.sight_angle(c.sight[chosen][:, None, :], c.sight[chosen][None, :, :])
+            bi, bj = np.nonzero(np.triu(sep.conflicts(d, self.min_sight), 1))
+        else:
+            bi, bj = np.nonzero(np.triu(sep.conflicts(self.between(chosen, chosen), self.min_sep), 1))
+        return [sep.midpoint(c.sight[a], c.sight[b]) for a, b in zip(chosen[bi], chosen[bj])]
 
 
 # ----------------------------------------------------------------------------- local search
@@ -424,17 +461,31 @@ def _swap_scores(keys: _Keys, chosen: np.ndarray, pos: int, pool: np.ndarray, ge
 
 
 def _compatible(geo: _Geometry, pool: np.ndarray, others: np.ndarray) -> np.ndarray:
-    if not len(others) or geo.min_sep <= sep.ANGLE_TOL:
+    if not len(others) or (geo.min_sep <= sep.ANGLE_TOL and not geo.tiered):
         return pool
-    d = geo.between(pool, others)
-    return pool[~np.any(sep.conflicts(d, geo.min_sep), axis=1)]
+    return pool[~np.any(geo.conflicts(pool, others), axis=1)]
 
 
 def _random_start(geo: _Geometry, allowed: np.ndarray, k: int, rng, tries: int = 50) -> np.ndarray | None:
     c = geo.c
     for attempt in range(tries):
         chosen = []
-        if geo.measure == "azimuth" and not len(geo.fixed) and attempt % 2 == 0:
+        if geo.tiered and attempt % 2 == 0:
+            # deal the cameras round the tiers, evenly spaced in azimuth within each,
+            # each tier's ring turned at random (a greedy random order rarely fits them)
+            tiers = np.unique(geo.tier[allowed])
+            share = np.bincount(np.arange(k) % len(tiers), minlength=len(tiers))
+            for t, n_t in zip(rng.permutation(tiers), share):
+                members = allowed[geo.tier[allowed] == t]
+                step = 360.0 / max(1, n_t)
+                start = rng.uniform(0, 360)
+                for j in range(n_t):
+                    centre = (start + j * step) % 360.0
+                    near = members[sep.circular_difference(c.azimuth[members], centre) <= max(0.0, (step - geo.min_sep) / 2.0) + 1e-9]
+                    near = _compatible(geo, near, np.array(chosen, dtype=np.int64))
+                    if len(near):
+                        chosen.append(int(rng.choice(near)))
+        elif geo.measure == "azimuth" and not len(geo.fixed) and attempt % 2 == 0:
             # cameras near evenly spaced azimuths from a random start (greedy random
             # orders rarely fit K cameras near the most that fit)
             step = 360.0 / k
@@ -586,6 +637,14 @@ def _model_rows(rows: Rows, active: np.ndarray, model: np.ndarray):
 def _separation_model(geo: _Geometry, model: np.ndarray, extra_caps: list):
     """(groups, windows, cliques) of the separation constraints over the model candidates."""
     c = geo.c
+    if geo.tiered:  # exact per-tier windows; line-of-sight caps, lazily completed
+        groups, windows = sep.tier_windows(c.azimuth[model], geo.tier[model], geo.min_sep)
+        step = np.radians(max(geo.min_sight, 1.0)) / 2.0
+        centres = sep.fibonacci_sphere(int(min(20000, max(12, np.ceil(4 * np.pi / step**2)))))
+        if extra_caps:
+            centres = np.vstack([centres, np.array(extra_caps)])
+        cliques = sep.cap_cliques(c.sight[model], centres, geo.min_sight) if geo.min_sight > sep.ANGLE_TOL else None
+        return groups, windows, cliques
     if geo.min_sep <= sep.ANGLE_TOL:
         return None, None, None
     if geo.measure == "azimuth":
@@ -675,6 +734,8 @@ def place_coverage(
     seed: int = 0,
     milp: bool = True,
     tiers: int = 2,
+    height_tiers=(),
+    min_sight_deg: float = schema.default("separation.min_sight_deg"),
 ) -> CoveragePlacement:
     """Choose ``cameras - len(fixed)`` candidates minimising the rows left short.
 
@@ -702,9 +763,11 @@ def place_coverage(
         Run the MILP (False: local search only).
     tiers : int
         2 (default): refine tiers 2-4 after tier 1; 1: tier 1 and occlusion only.
+    height_tiers, min_sight_deg
+        The lab's height tiers and line-of-sight minimum, as for :func:`camplace.optimise.place`.
     """
     from camplace.optimise.milp import resolve_solver, solve_cover
-    from camplace.optimise.placement import Fixed, _check_fit, _check_fixed, _Context, _measure_words, check_request
+    from camplace.optimise.placement import Fixed, _check_fit, _check_fixed, _Context, _measure_words, check_request, check_sight
 
     t0 = time.perf_counter()
     fixed = Fixed() if fixed is None else fixed
@@ -713,10 +776,11 @@ def place_coverage(
     if int(restarts) != restarts or restarts < 1:
         raise ConfigError(f"restarts must be a whole number of at least 1, got {restarts!r}")
     deadline = None if time_limit is None else t0 + float(time_limit)
-    ctx = _Context(cands, fixed, measure, min_sep, solver_name or "HIGHS", time_limit)
+    ctx = _Context(cands, fixed, measure, min_sep, solver_name or "HIGHS", time_limit, k_total=k_total,
+                   height_tiers=height_tiers, min_sight=check_sight(min_sight_deg))
     _check_fixed(ctx, k_total)
     k = k_total - len(fixed)
-    geo = _Geometry(cands, fixed, measure, min_sep)
+    geo = _Geometry(cands, fixed, measure, min_sep, ctx)
     n = cands.n
     lin1 = np.zeros(n) if linear is None else np.asarray(linear, dtype=float).reshape(n)
     lin2 = np.zeros(n) if transitions is None else np.asarray(transitions, dtype=float).reshape(n)
@@ -769,7 +833,7 @@ def place_coverage(
         milp = False
     milp_bound = -np.inf
     tm0 = time.perf_counter()
-    if milp and measure == "azimuth" and len(allowed) > _FINE_MILP_CANDIDATES:
+    if milp and measure == "azimuth" and not geo.tiered and len(allowed) > _FINE_MILP_CANDIDATES:
         # too many candidates for the fine programme to bound in time: bound on azimuth
         # bins, and start one more local search from the best bin layout
         # the model's build and the tier-2 refinement need time of their own
@@ -795,7 +859,7 @@ def place_coverage(
         milp_time = time.perf_counter() - tm0
     if milp:
         tm0 = time.perf_counter()
-        model = _dominated(rows, cands, allowed, lin1, cands.cost, measure)
+        model = _dominated(rows, cands, allowed, lin1, cands.cost, "tiered" if geo.tiered else measure)
         # the occlusion tie-break, scaled below the smallest row weight
         wpos = rows.weight[rows.weight > 0]
         wmin = float(wpos.min()) if len(wpos) else 1.0
@@ -830,12 +894,8 @@ def place_coverage(
             if res.chosen is None:
                 break
             got = np.sort(model[res.chosen])
-            if measure == "3d" and not geo.feasible(got):
-                # lazily add the cap centred on each too-close pair
-                d = geo.between(got, got)
-                bi, bj = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
-                for a, b in zip(got[bi], got[bj]):
-                    caps.append(sep.midpoint(cands.sight[a], cands.sight[b]))
+            if (measure == "3d" or geo.tiered) and not geo.feasible(got):
+                caps.extend(geo.cut_centres(got))  # lazily add the cap centred on each too-close pair
                 continue
             short = row_counts(rows, got) < rows.need
             new = short & ~active
@@ -1068,9 +1128,12 @@ def solve_coverage(
         _scored,
         _sight,
         _solver_name,
+        kept_fixed,
         separation_table,
+        tier_table,
     )
     from camplace.optimise.placement import Fixed, check_request
+    from camplace.optimise.separation import tiered_active
     from camplace.pipeline import trial_weights
 
     t0 = time.perf_counter()
@@ -1089,13 +1152,7 @@ def solve_coverage(
     target = cands.target
     kept = _kept_cameras(lab, keep)
     kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True) for cam in kept]
-    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
-    fixed = Fixed(
-        names=tuple(c.name for c in kept_scored),
-        azimuth=azimuth_deg(kpos, target, lab.up) if len(kpos) else np.zeros(0),
-        sight=_sight(kpos, target) if len(kpos) else np.zeros((0, 3)),
-        cost=[c.score for c in kept_scored],
-    )
+    fixed = kept_fixed(kept_scored, target, lab)
     if segments is None:
         from camplace.body import segments_for
 
@@ -1127,6 +1184,7 @@ def solve_coverage(
     result = place_coverage(
         cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear,
         transitions=seen_all.transitions[:n], solver=solver, time_limit=remaining, restarts=restarts, seed=seed, milp=milp,
+        height_tiers=lab.mounting.tiers, min_sight_deg=lab.min_sight_deg,
     )
     taken = set(fixed.names) | {c.name for c in lab.cameras}
     new_names = _fresh_names(len(result.chosen), taken, cands, result.chosen)
@@ -1180,4 +1238,8 @@ def solve_coverage(
         "notes": list(result.notes),
         "cameras": separation_table(everyone, target, lab.up, measure),
     }
+    if tiered_active(k_total, min_sep, lab.mounting.tiers):
+        info["tiers"] = tier_table(everyone, target, lab, lab.min_sight_deg)
+        gaps = [t["min_gap_deg"] for t in info["tiers"]["tiers"] if np.isfinite(t["min_gap_deg"])]
+        info["min_separation_found"] = float(min(gaps)) if gaps else float("nan")  # within a tier
     return replace(layout, solver=info)

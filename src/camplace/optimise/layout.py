@@ -30,7 +30,7 @@ import numpy as np
 
 from camplace import schema
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
-from camplace.model import AXES, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes, surface_names, wall_names
+from camplace.model import AXES, CEILING, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes, surface_names, wall_names
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import (
     Candidates,
@@ -138,6 +138,57 @@ def percentile_of(cost: float, candidate_costs: np.ndarray) -> float:
 def _sight(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
     d = np.asarray(positions, dtype=float).reshape(-1, 3) - target
     return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def kept_fixed(kept_scored: Sequence[Camera], target: np.ndarray, lab) -> Fixed:
+    """The kept cameras as the optimiser's :class:`~.placement.Fixed` directions, with their
+    mounting height above the floor and whether they hang from the ceiling (their tier)."""
+    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
+    k = AXES.index(lab.up)
+    floor = float(lab.floor_level)
+    return Fixed(
+        names=tuple(c.name for c in kept_scored),
+        azimuth=azimuth_deg(kpos, target, lab.up) if len(kpos) else np.zeros(0),
+        sight=_sight(kpos, target) if len(kpos) else np.zeros((0, 3)),
+        cost=[c.score for c in kept_scored],
+        height=kpos[:, k] - floor,
+        on_ceiling=[c.surface == CEILING for c in kept_scored],
+    )
+
+
+def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg: float) -> dict:
+    """The layout by height tier (``lab.mounting.tiers``): ``tiers``, a list with per tier
+    its ``label`` ('1.8–2.4 m' or 'ceiling'), its cameras in azimuth order and the
+    azimuth angle [degrees] from each to the next counter-clockwise (``gaps``; none for a
+    tier of one camera), the smallest of them; ``untiered``: cameras in no tier; and
+    ``min_sight_deg`` / ``min_sight_found``: the required and the smallest 3-D angle
+    between any two lines of sight."""
+    target = np.asarray(target, dtype=float)
+    pos = np.array([c.position for c in cameras]).reshape(-1, 3)
+    k = AXES.index(lab.up)
+    tier = sep.tier_of(pos[:, k] - lab.floor_level, [c.surface == CEILING for c in cameras], lab.mounting.tiers)
+    az = azimuth_deg(pos, target, lab.up) if len(pos) else np.zeros(0)
+    out = []
+    for t, band in enumerate(lab.mounting.tiers):
+        members = np.flatnonzero(tier == t)
+        members = members[np.lexsort((members, az[members]))]
+        gaps = [float((az[b] - az[a]) % 360.0) for a, b in zip(members, np.roll(members, -1))] if len(members) >= 2 else []
+        label = "ceiling" if isinstance(band, str) else f"{band[0]:g}–{band[1]:g} m"
+        out.append({
+            "label": label,
+            "cameras": [cameras[i].name for i in members],
+            "gaps_deg": gaps,
+            "min_gap_deg": float(min(gaps)) if gaps else float("nan"),
+        })
+    sight = _sight(pos, target) if len(pos) else np.zeros((0, 3))
+    d = sep.sight_angle(sight[:, None, :], sight[None, :, :]) if len(pos) >= 2 else np.zeros((0, 0))
+    found = float(d[np.triu_indices(len(pos), 1)].min()) if len(pos) >= 2 else float("nan")
+    return {
+        "tiers": out,
+        "untiered": [cameras[i].name for i in np.flatnonzero(tier == sep.NO_TIER)],
+        "min_sight_deg": float(min_sight_deg),
+        "min_sight_found": found,
+    }
 
 
 def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, measure: str) -> dict:
@@ -329,13 +380,7 @@ def solve_layout(
     target = cands.target
     kept = _kept_cameras(lab, keep)
     kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True, view=view) for cam in kept]
-    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
-    fixed = Fixed(
-        names=tuple(c.name for c in kept_scored),
-        azimuth=azimuth_deg(kpos, target, lab.up) if len(kpos) else np.zeros(0),
-        sight=_sight(kpos, target) if len(kpos) else np.zeros((0, 3)),
-        cost=[c.score for c in kept_scored],
-    )
+    fixed = kept_fixed(kept_scored, target, lab)
     if k_total > len(fixed):
         _equal_cost_warning(cands)
     result = place(
@@ -350,6 +395,8 @@ def solve_layout(
         spread=spread,
         alternatives=alternatives,
         alternative_radius=alternative_radius,
+        height_tiers=lab.mounting.tiers,
+        min_sight_deg=lab.min_sight_deg,
     )
     if k_total == len(fixed):
         warnings.warn(
@@ -417,6 +464,14 @@ def solve_layout(
         "notes": list(result.notes),
         "cameras": separation_table(everyone, target, lab.up, measure),
     }
+    if result.tiers:
+        info["tiers"] = tier_table(everyone, target, lab, result.tiers["min_sight_deg"])
+        gaps = [t["min_gap_deg"] for t in info["tiers"]["tiers"] if np.isfinite(t["min_gap_deg"])]
+        info["min_separation_found"] = float(min(gaps)) if gaps else float("nan")  # within a tier
+        info["notes"].append(
+            f"{k_total} cameras × {min_sep:g}° > 360°: the tier rule applies ({min_sep:g}° in azimuth within each of "
+            f"the lab's tiers, {result.tiers['min_sight_deg']:g}° between any two lines of sight)"
+        )
     return Layout(cameras=tuple(everyone), target=target, name="recommended", solver=info)
 
 

@@ -388,4 +388,8 @@ def widest_fit(fits, k: int, hi: float = 360.0, resolution: float = 0.01) -> flo
             lo = mid
         else:
             top = mid
-    return float(np.floor(lo / resolution) * resolution)
+    # round down to the resolution; bisection stops just short of a step it can reach
+    got = round(float(np.floor(lo / resolution) * resolution), 9)
+    while got + resolution <= top + 1e-9 and fits(got + resolution) >= k:
+        got = round(got + resolution, 9)
+    return got

@@ -1,0 +1,101 @@
+"""The tier rule for many cameras (docs/many-cameras.md): the placement MILP and the
+coverage MILP against the brute-force twin (tests/twins/optimise.py), the errors that
+propose a fix, the lab keys and the report's tier table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from twins.optimise import brute_force_tiers, twin_tier
+
+from camplace.errors import InfeasibleError
+from camplace.optimise import Candidates, Fixed, place
+from camplace.optimise import separation as sep
+
+
+def directions(azimuth_deg, elevation_deg) -> np.ndarray:
+    az = np.radians(np.asarray(azimuth_deg, dtype=float))
+    el = np.radians(np.asarray(elevation_deg, dtype=float))
+    return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=1)
+
+
+# heights of candidates 4 m from the target: below 0.7 m, between, above 2.0 m
+TIERS = ((-4.0, 0.7), (0.7, 2.0))
+
+
+def _instance(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(9, 15))
+    az = rng.choice(np.arange(0, 360, 20.0), size=n) if seed % 2 else rng.uniform(0, 360, n)
+    el = rng.choice([-5.0, 5.0, 12.0, 20.0, 35.0], size=n) if seed % 3 else rng.uniform(-10, 45, n)
+    cost = rng.integers(0, 5, n).astype(float) if seed % 2 else rng.uniform(0, 10, n)
+    cands = Candidates.from_directions(directions(az, el), cost)
+    k_total = int(rng.integers(4, 6))
+    return cands, k_total, rng
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(16))
+@pytest.mark.parametrize("with_kept", [False, True])
+def test_tiered_milp_matches_brute_force(seed, with_kept):
+    cands, k_total, rng = _instance(seed)
+    min_sep = (100.0, 120.0, 150.0, 100.0)[seed % 4]  # K * min > 360: the tier rule is on
+    min_sight = (15.0, 10.0, 25.0, 0.0)[seed % 4]
+    fixed, fixed_height = Fixed(), np.zeros(0)
+    if with_kept:
+        kaz, kel = [float(rng.uniform(0, 360))], [float(rng.choice([0.0, 30.0]))]
+        s = directions(kaz, kel)
+        fixed_height = 4.0 * s[:, 2]
+        fixed = Fixed(names=("kept",), azimuth=kaz, sight=s, height=fixed_height)
+    assert k_total * min_sep > 360
+    sets, costs = brute_force_tiers(cands, k_total, fixed, fixed_height, TIERS, min_sep, min_sight)
+    kw = dict(fixed=fixed, min_separation_deg=min_sep, height_tiers=TIERS, min_sight_deg=min_sight)
+    if not sets:
+        with pytest.raises(InfeasibleError):
+            place(cands, k_total, **kw)
+        return
+    result = place(cands, k_total, **kw)
+    assert result.status == "optimal"
+    assert result.cost == pytest.approx(costs.min(), rel=1e-6, abs=1e-9)
+    assert tuple(result.chosen) in sets
+    assert result.tiers["tier"] == tuple(twin_tier(cands.height[list(result.chosen)], TIERS))
+
+
+def test_the_paper_rule_holds_below_360_degrees():
+    # 3 cameras x 100 degrees = 300 <= 360: every pair 100 degrees apart, tiers or not
+    cands = Candidates.from_directions(directions([0, 10, 120, 130, 240, 250], [0, 30, 0, 30, 0, 30]), [1, 0, 1, 0, 1, 0])
+    r = place(cands, 3, min_separation_deg=100, height_tiers=TIERS)
+    assert r.tiers == {}
+    assert r.cost == 0.0
+
+
+def test_tiers_fit_twice_the_cameras_of_one_ring():
+    # 8 columns 45 degrees apart, two heights: 16 cameras fit in two tiers, 8 in one ring
+    az = np.tile(np.arange(0, 360, 45.0), 2)
+    el = np.repeat([0.0, 30.0], 8)
+    cands = Candidates.from_directions(directions(az, el), np.arange(16.0))
+    with pytest.raises(InfeasibleError, match="at most 8 fit around the target"):
+        place(cands, 16, min_separation_deg=45)
+    r = place(cands, 16, min_separation_deg=45, height_tiers=TIERS)
+    assert sorted(r.chosen) == list(range(16)) and r.tiers["min_sight_found"] == pytest.approx(30.0)
+    # a line-of-sight minimum above the 30 degrees between the two rings: not 16
+    with pytest.raises(InfeasibleError, match="min_sight_deg"):
+        place(cands, 16, min_separation_deg=45, height_tiers=TIERS, min_sight_deg=31)
+
+
+def test_tier_of_bands_and_the_ceiling():
+    tiers = ((1.8, 2.4), (2.4, 3.0), "ceiling")
+    h = np.array([1.7, 1.8, 2.39, 2.4, 3.0, 3.0, 2.0])
+    ceil = np.array([False, False, False, False, False, True, True])
+    got = sep.tier_of(h, ceil, tiers)
+    assert got.tolist() == [-1, 0, 0, 1, 1, 2, 2]
+    assert [(-1 if t is None else t) for t in twin_tier(h, list(tiers), ceil)] == got.tolist()
+    assert sep.tier_of(h, ceil, ((1.8, 2.4),)).tolist() == [-1, 0, 0, 0, -1, -1, -1]
+
+
+def test_widest_fit_is_the_largest_minimum_that_fits():
+    az = np.arange(0, 360, 10.0)
+    fits = lambda w: sep.max_fit_azimuth(az, w)  # noqa: E731
+    assert sep.widest_fit(fits, 12, hi=30.0, resolution=0.1) == pytest.approx(30.0)
+    assert sep.widest_fit(fits, 13, hi=360 / 13, resolution=0.1) == pytest.approx(20.0)  # 36 columns: steps of 10
+    assert fits(20.0) >= 13 and fits(20.1) < 13
