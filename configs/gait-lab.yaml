@@ -41,6 +41,9 @@ mounting:                # where cameras can go
   height: [1.8, 2.9]     # band above the floor [m]: above heads and doors, below the ceiling
   spacing: 0.1           # candidate grid on the walls [m]
   setback: 0.1           # wall bracket: camera centre 10 cm in front of the wall [m]
+  tiers:                 # rings for more than 8 cameras at 45 degrees (docs/many-cameras.md) [m]
+    - [1.8, 2.35]        # low ring
+    - [2.35, 2.9]        # high ring, above the door
   exclude:               # no cameras here; an omitted axis is unbounded, null is an open end
     - name: door
       surface: y_min
@@ -84,6 +87,7 @@ cameras:                 # the cameras the lab has now, 2.5 m up on wall bracket
 separation:
   min_deg: 45            # adjacent cameras at least 45 degrees apart, seen from the target
   measure: azimuth       # horizontal angle; 3d for the full angle between lines of sight
+  min_sight_deg: 15      # with the tiers: any two lines of sight at least 15 degrees apart
 
 trials:                  # how trials combine into one composite map
   weights:               # trial-name glob: weight; unmatched trials weigh 1

@@ -31,8 +31,12 @@ markers:
 mounting:
   surfaces: [walls, ceiling]   # 'walls' is all four walls; the ceiling is the truss plane
   height: [2.5, 6.0]     # above ball strikes and equipment [m]; up to 6.0 keeps the ceiling in
-  spacing: 0.1           # candidate grid [m]
+  spacing: 0.2           # candidate grid [m]: 0.2 keeps the many-camera solves of this big hall quick
   setback: 0.15          # clamps and brackets [m]
+  tiers:                 # rings for many cameras (docs/many-cameras.md): 12 at 35 degrees need two or more
+    - [2.5, 4.0]         # low wall ring [m]
+    - [4.0, 5.6]         # high wall ring, below the truss [m]
+    - ceiling            # the lighting truss: its own ring
   exclude:
     - name: roller door
       surface: x_max
@@ -50,15 +54,16 @@ mounting:
       x: [1.0, 2.2]
 
 cameras:                 # the cameras the lab has now
-  # long walls, 4 m up: fixed brackets with cabling, they stay
-  - {name: w1, position: [-5.0, -5.85, 4.0], surface: y_min, keep: true}
-  - {name: w2, position: [-0.5, -5.85, 4.0], surface: y_min, keep: true}
-  - {name: w3, position: [4.0, -5.85, 4.0], surface: y_min, keep: true}
-  - {name: w4, position: [8.5, -5.85, 4.0], surface: y_min, keep: true}
-  - {name: w5, position: [-5.0, 5.85, 4.0], surface: y_max, keep: true}
-  - {name: w6, position: [-0.5, 5.85, 4.0], surface: y_max, keep: true}
-  - {name: w7, position: [4.0, 5.85, 4.0], surface: y_max, keep: true}
-  - {name: w8, position: [8.5, 5.85, 4.0], surface: y_max, keep: true}
+  # long walls, 4 m up, on brackets with cabling: keep: true would keep them, but they
+  # are 27 to 42 degrees apart in azimuth, closer than separation.min_deg within one ring
+  - {name: w1, position: [-5.0, -5.85, 4.0], surface: y_min}
+  - {name: w2, position: [-0.5, -5.85, 4.0], surface: y_min}
+  - {name: w3, position: [4.0, -5.85, 4.0], surface: y_min}
+  - {name: w4, position: [8.5, -5.85, 4.0], surface: y_min}
+  - {name: w5, position: [-5.0, 5.85, 4.0], surface: y_max}
+  - {name: w6, position: [-0.5, 5.85, 4.0], surface: y_max}
+  - {name: w7, position: [4.0, 5.85, 4.0], surface: y_max}
+  - {name: w8, position: [8.5, 5.85, 4.0], surface: y_max}
   # end walls: on clamps, free to move
   - {name: e1, position: [-7.85, -3.0, 4.0], surface: x_min}
   - {name: e2, position: [-7.85, 3.0, 4.0], surface: x_min}
@@ -73,8 +78,9 @@ cameras:                 # the cameras the lab has now
 target: [2.0, 0.0, 1.0]  # aim at the force plates, 1 m up (the volume's centre is 1.5 m up)
 
 separation:
-  min_deg: 30            # 16+ cameras cannot all be 45 degrees apart
+  min_deg: 35            # up to 10 cameras: every pair 35 degrees apart (3d); more: 35 degrees within a ring
   measure: 3d            # full angle between lines of sight: truss and wall cameras differ in elevation
+  min_sight_deg: 15      # with the rings: any two lines of sight at least 15 degrees apart
 
 trials:
   weights:

@@ -263,7 +263,9 @@ def test_too_many_cameras_for_the_circle():
     c = cands_at(np.arange(0, 360, 5.0), np.zeros(72))
     with pytest.raises(InfeasibleError) as e:
         place(c, 9, min_separation_deg=45)
-    assert str(e.value) == "9 cameras at 45° minimum azimuth separation cannot fit: at most 8 fit around the target (360°/45°)"
+    assert str(e.value).startswith("9 cameras at 45° minimum azimuth separation cannot fit: at most 8 fit around the target (360°/45°)")
+    # what would fit, computed (72 azimuths 5 degrees apart: 9 fit at 40 degrees; no x_min/x_max heights to tier)
+    assert str(e.value).endswith("; 9 fit at 40° or less")
 
 
 def test_too_many_cameras_for_the_candidates():
@@ -273,7 +275,7 @@ def test_too_many_cameras_for_the_candidates():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", CamplaceWarning)
             solve_layout(omap, lab, 3)
-    assert str(e.value) == "3 cameras at 45° minimum azimuth separation cannot fit: at most 2 fit on x_min"
+    assert str(e.value).startswith("3 cameras at 45° minimum azimuth separation cannot fit: at most 2 fit on x_min; 3 fit at ")
 
 
 def test_height_band_above_the_ceiling():
@@ -337,6 +339,7 @@ def test_kept_cameras_leave_too_little_room():
         place(c, 8, fixed=f, min_separation_deg=45)
     assert str(e.value) == (
         "8 cameras (2 kept: n, e) at 45° minimum azimuth separation cannot fit: at most 5 more fit beside the kept cameras on the candidates"
+        "; 8 fit at 40° or less"  # 40, then 140, 180, ..., 300
     )
     assert len(place(c, 7, fixed=f, min_separation_deg=45).chosen) == 5
 
@@ -345,7 +348,10 @@ def test_3d_infeasible():
     c = cands_at([0, 10, 20, 30], [0, 0, 0, 0], elevation_deg=[0, 5, 10, 0])
     with pytest.raises(InfeasibleError) as e:
         place(c, 2, measure="3d", min_separation_deg=45)
-    assert str(e.value) == "2 cameras at 45° minimum 3-D separation cannot fit: no 2 of the 4 candidates are 45° apart from each other"
+    assert str(e.value) == (
+        "2 cameras at 45° minimum 3-D separation cannot fit: no 2 of the 4 candidates are 45° apart from each other"
+        "; in azimuth (--separation azimuth) at most 1 fit, 2 fit at 30° or less"
+    )
 
 
 def test_all_zero_map_warns_and_spreads():

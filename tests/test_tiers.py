@@ -99,3 +99,87 @@ def test_widest_fit_is_the_largest_minimum_that_fits():
     assert sep.widest_fit(fits, 12, hi=30.0, resolution=0.1) == pytest.approx(30.0)
     assert sep.widest_fit(fits, 13, hi=360 / 13, resolution=0.1) == pytest.approx(20.0)  # 36 columns: steps of 10
     assert fits(20.0) >= 13 and fits(20.1) < 13
+
+
+# ----------------------------------------------------------------------------- through the CLI
+
+TIER_LAB = """
+name: tier lab
+room: {x: [-2.0, 4.0], y: [-2.0, 3.0], z: [0.0, 2.5]}
+grid: {cell: 0.05}
+volume: {x: [-0.5, 1.8], y: [0.0, 1.0], z: [0.0, 1.5]}
+mounting:
+  height: [1.0, 2.5]
+  spacing: 0.25
+"""
+
+
+@pytest.fixture(scope="module")
+def tier_map(tmp_path_factory):
+    from test_cli import _walker
+
+    from camplace.cli import main
+
+    d = tmp_path_factory.mktemp("tiers")
+    trial = _walker(d / "walk01.c3d")
+    lab = d / "lab.yaml"
+    lab.write_text(TIER_LAB)
+    assert main(["-q", "map", "--lab", str(lab), str(trial), "--out", str(d / "maps")]) == 0
+    return d, lab, d / "maps" / "occlusion.npz"
+
+
+def _solve(lab, omap, out, *args):
+    from camplace.cli import main
+
+    return main(["-q", "solve", "--lab", str(lab), "--map", str(omap), "--out", str(out), *args])
+
+
+def _one_error(capsys) -> str:
+    err = capsys.readouterr().err.splitlines()
+    errors = [line for line in err if line.startswith("camplace: error: ")]
+    assert len(errors) == 1 and errors == err[-1:]
+    return errors[0]
+
+
+def test_an_impossible_request_proposes_what_fits(tier_map, capsys):
+    import re
+
+    d, lab, omap = tier_map
+    assert _solve(lab, omap, d / "r1", "-k", "12") == 2
+    line = _one_error(capsys)
+    got = re.fullmatch(
+        r"camplace: error: 12 cameras at 45° minimum azimuth separation cannot fit: at most 8 fit around the target "
+        r"\(360°/45°\); 12 fit at ([0-9.]+)° or less, or at 45° in (\d) height tiers \(mounting.tiers: (.+)\)",
+        line,
+    )
+    assert got, line
+    widest, n_tiers, tiers = float(got[1]), int(got[2]), got[3]
+    assert not (d / "r1").exists()
+    # the proposals hold: 12 fit at the widest minimum, and at 45 degrees in the tiers proposed
+    assert _solve(lab, omap, d / "r2", "-k", "12", "--min-separation", str(widest)) == 0
+    assert _solve(lab, omap, d / "r3", "-k", "12", "--min-separation", str(widest + 0.5)) == 2
+    capsys.readouterr()
+    tiered = d / "tiered.yaml"
+    tiered.write_text(TIER_LAB + f"  tiers: {tiers}\n")
+    assert _solve(tiered, omap, d / "r4", "-k", "12") == 0
+    out = capsys.readouterr().out
+    assert out.count("  tier ") == n_tiers and "within a tier (minimum 45°)" in out
+    html = (d / "r4" / "report.html").read_text()
+    assert "Height tiers" in html and "angles to the next camera" in html
+
+
+def test_too_many_for_the_tiers_says_how_many_fit(tier_map, capsys):
+    d, lab, omap = tier_map
+    tiered = d / "two.yaml"
+    tiered.write_text(TIER_LAB + "  tiers: [[1.0, 1.75], [1.75, 2.5]]\n")
+    assert _solve(tiered, omap, d / "r5", "-k", "20") == 2
+    line = _one_error(capsys)
+    import re
+
+    got = re.fullmatch(
+        r"camplace: error: 20 cameras at 45° minimum azimuth separation within a tier cannot fit in the lab's 2 tiers "
+        r"\(mounting.tiers\): at most (\d+) fit \((\d) \+ (\d), tier by tier\); 20 fit at ([0-9.]+)° or less within a tier",
+        line,
+    )
+    assert got, line
+    assert int(got[1]) == int(got[2]) + int(got[3]) < 20 and int(got[2]) <= 8 and float(got[4]) < 45

@@ -494,7 +494,14 @@ def _say_layout(layout, lab) -> None:
             from .visibility.predict import camera_model_text
 
             say(f"           {camera_model_text(cam, lab)}")
-    if "min_separation_found" in s:
+    if s.get("tiers"):
+        t = s["tiers"]
+        for tier in t["tiers"]:
+            gaps = ", ".join(f"{g:.0f}" for g in tier["gaps_deg"]) or "-"
+            say(f"  tier {tier['label']:<11} {', '.join(tier['cameras']) or 'none'}  (azimuth to the next: {gaps}°)")
+        say(f"  smallest separation {s['min_separation_found']:.0f}° in azimuth within a tier (minimum {s['min_separation_deg']:.0f}°); "
+            f"lines of sight {t['min_sight_found']:.0f}° (minimum {t['min_sight_deg']:.0f}°)")
+    elif "min_separation_found" in s:
         say(f"  smallest separation {s['min_separation_found']:.0f}° ({s['separation']}, minimum {s['min_separation_deg']:.0f}°)")
 
 

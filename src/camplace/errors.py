@@ -26,7 +26,11 @@ class C3DError(CamplaceError, OSError):
 
 
 class InfeasibleError(CamplaceError):
-    """A placement request cannot be met; the message names the constraint."""
+    """A placement request cannot be met; the message names the constraint and, where it
+    can be computed, what would fit.  Exit code 2, as for a bad option: the request is
+    what must change."""
+
+    exit_code = 2
 
 
 class CamplaceWarning(UserWarning):

@@ -390,6 +390,6 @@ def widest_fit(fits, k: int, hi: float = 360.0, resolution: float = 0.01) -> flo
             top = mid
     # round down to the resolution; bisection stops just short of a step it can reach
     got = round(float(np.floor(lo / resolution) * resolution), 9)
-    while got + resolution <= top + 1e-9 and fits(got + resolution) >= k:
+    while got + resolution <= hi + 1e-9 and fits(got + resolution) >= k:
         got = round(got + resolution, 9)
     return got
