@@ -183,3 +183,38 @@ def test_too_many_for_the_tiers_says_how_many_fit(tier_map, capsys):
     )
     assert got, line
     assert int(got[1]) == int(got[2]) + int(got[3]) < 20 and int(got[2]) <= 8 and float(got[4]) < 45
+
+
+# ----------------------------------------------------------------------------- the coverage solve
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(8))
+def test_coverage_milp_with_tiers_matches_brute_force(seed):
+    from twins.coverage import coverage_value
+
+    from camplace.optimise import coverage as cv
+
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(8, 13))
+    az = rng.choice(np.arange(0, 360, 20.0), n)
+    el = rng.choice([-5.0, 12.0, 25.0, 40.0], n)
+    cands = Candidates.from_directions(directions(az, el), rng.random(n))
+    P = int(rng.integers(20, 50))
+    seen = rng.random((P, n)) < rng.choice([0.9, 0.6, 0.3], P)[:, None]
+    weight = rng.integers(1, 4, P).astype(float)
+    k_total, min_sep, min_sight = 4, 100.0, (15.0, 25.0)[seed % 2]
+    # the feasible sets by the twin's tier rule, then the best by the twin's coverage value
+    sets, _ = brute_force_tiers(cands, k_total, Fixed(), np.zeros(0), TIERS, min_sep, min_sight)
+    rows = cv.merge_rows(seen, weight, np.zeros(P, dtype=int), k_total, 2, 0.0)
+    kw = dict(min_separation_deg=min_sep, height_tiers=TIERS, min_sight_deg=min_sight, restarts=3)
+    if not sets:
+        with pytest.raises(InfeasibleError):
+            cv.place_coverage(cands, rows, k_total, **kw)
+        return
+    values = [coverage_value(seen, weight, np.zeros(P, dtype=int), s, 2) for s in sets]
+    best = min(values)
+    res = cv.place_coverage(cands, rows, k_total, **kw)
+    assert tuple(sorted(res.chosen)) in set(sets)  # feasible under the twin's rule
+    assert coverage_value(seen, weight, np.zeros(P, dtype=int), res.chosen, 2) == pytest.approx(best, abs=1e-6)
+    assert res.status == "optimal"
