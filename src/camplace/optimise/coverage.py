@@ -1152,6 +1152,7 @@ def solve_coverage(
     target = cands.target
     kept = _kept_cameras(lab, keep)
     kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True) for cam in kept]
+    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
     fixed = kept_fixed(kept_scored, target, lab)
     if segments is None:
         from camplace.body import segments_for
