@@ -216,6 +216,9 @@ class _Context:
         self.tiered = sep.tiered_active(k_total, min_sep, self.height_tiers)
         self.min_sight = float(min_sight) if self.tiered else 0.0
         self.tier = self.ftier = None
+        # HiGHS's MIP presolve takes most of the time on the dense window models and
+        # removes little (as for the azimuth models): off under the tier rule
+        self.presolve = not self.tiered
         if self.tiered:
             self.tier = sep.tier_of(cands.height, _on_ceiling(cands), self.height_tiers)
             self.ftier = sep.tier_of(fixed.height, fixed.on_ceiling, self.height_tiers)
@@ -418,30 +421,30 @@ class _Context:
             groups, windows = sep.tier_windows(c.azimuth[idx], self.tier[idx], width)
         sight = c.sight[idx]
         caps = []
-        if w_sight > sep.ANGLE_TOL:
-            step = np.radians(w_sight) / 2.0
-            centres = sep.fibonacci_sphere(int(min(20000, max(12, np.ceil(4 * np.pi / step**2)))))
-            if self.cap_centres["sight"]:
-                centres = np.vstack([centres, np.array(self.cap_centres["sight"])])
-            caps.append(sep.cap_cliques(sight, centres, w_sight))
+        if w_sight > sep.ANGLE_TOL and self.cap_centres["sight"]:
+            # No lattice: the sight rule is a small one (15 degrees), rarely binding, and a
+            # lattice of ~700 dense caps made every solve ten times slower than the lazy
+            # rounds it saves.  Caps found before (warm-up, earlier solves) are kept.
+            caps.append(sep.cap_cliques(sight, np.array(self.cap_centres["sight"]), w_sight))
         res = None
         for _ in range(_MAX_LAZY_ROUNDS if max_rounds is None else max_rounds):
             cap_rows = [m for m in caps if m.shape[0]]
             n_caps = sum(m.shape[0] for m in cap_rows)
             res = self._run(c.cost[idx] / self.scale, k, rows + cap_rows, rhs + [1.0] * n_caps, groups=groups,
-                            windows=windows)
+                            windows=windows, presolve=self.presolve)
             if res.chosen is None:
                 return None, res
             bad_i, bad_j = self._violations(idx[res.chosen], width, None)
             if not len(bad_i):
                 return np.sort(idx[res.chosen]), res
-            for a, b in zip(res.chosen[bad_i], res.chosen[bad_j]):
-                if sep.sight_angle(sight[a], sight[b]) < w_sight - sep.ANGLE_TOL:
-                    centre = sep.midpoint(sight[a], sight[b])
-                    self.cap_centres["sight"].append(centre)
-                    caps.append(sep.cap_cliques(sight, centre[None, :], w_sight))
-                else:  # pragma: no cover - the windows are exact
-                    raise AssertionError("tier windows let a conflicting pair through")
+            ch = res.chosen
+            d = sep.sight_angle(sight[ch][:, None, :], sight[ch][None, :, :])
+            if np.any(d[bad_i, bad_j] >= w_sight - sep.ANGLE_TOL):  # pragma: no cover - the windows are exact
+                raise AssertionError("tier windows let a conflicting pair through")
+            # a cap on every too-close pair
+            centres = np.array([sep.midpoint(sight[ch[a]], sight[ch[b]]) for a, b in zip(bad_i, bad_j)])
+            self.cap_centres["sight"].extend(list(centres))
+            caps.append(sep.cap_cliques(sight, centres, w_sight))
             if self.out_of_time():
                 return None, res
         if max_rounds is not None:
