@@ -218,3 +218,20 @@ def test_coverage_milp_with_tiers_matches_brute_force(seed):
     assert tuple(sorted(res.chosen)) in set(sets)  # feasible under the twin's rule
     assert coverage_value(seen, weight, np.zeros(P, dtype=int), res.chosen, 2) == pytest.approx(best, abs=1e-6)
     assert res.status == "optimal"
+
+
+def test_out_of_time_layouts_are_repaired_to_the_rule():
+    from camplace.optimise.milp import MilpResult
+    from camplace.optimise.placement import _Context
+
+    az = np.tile(np.arange(0, 360, 45.0), 2)
+    el = np.repeat([0.0, 30.0], 8)
+    cands = Candidates.from_directions(directions(np.append(az, [5.0, 10.0]), np.append(el, [2.0, 1.0])), np.arange(18.0))
+    ctx = _Context(cands, Fixed(), "azimuth", 45.0, "HIGHS", None, k_total=16, height_tiers=TIERS, min_sight=15.0)
+    # a "relaxed" layout with 16 and 17 (5 and 10 degrees, near camera 0) in it
+    last = MilpResult(np.arange(18)[[0, 1, 2, 3, 4, 5, 6, 16, 8, 9, 10, 11, 12, 13, 14, 17]], "optimal", 100.0, 0.0, 0.0, 1, 18)
+    got, res = ctx._repair(np.arange(18), last.chosen, 16, 45.0, last)
+    assert sorted(got) == list(range(16))  # 16 and 17 are too close to 0 and 8: replaced by 7 and 15
+    assert res.status == "time_limit"
+    sets, _ = brute_force_tiers(cands, 16, Fixed(), np.zeros(0), TIERS, 45.0, 15.0)
+    assert tuple(got) in sets

@@ -446,7 +446,7 @@ class _Context:
             self.cap_centres["sight"].extend(list(centres))
             caps.append(sep.cap_cliques(sight, centres, w_sight))
             if self.out_of_time():
-                return None, res
+                return self._repair(idx, idx[res.chosen], k, width, res)
         if max_rounds is not None:
             self.unsettled += 1
             return None, res
@@ -454,6 +454,43 @@ class _Context:
             f"the line-of-sight cuts did not settle in {_MAX_LAZY_ROUNDS} rounds: set a time limit, or lower "
             f"separation.min_sight_deg"
         )
+
+    def _repair(self, idx, chosen, k, width, res):
+        """Out of time in the lazy rounds: make the last (too close) layout feasible, by
+        dropping the camera in most conflicts until none is left, then adding the cheapest
+        candidates of ``idx`` that fit.  The relaxation's optimum bounds the cost below,
+        so the layout comes with a proven gap (status 'time_limit')."""
+        import dataclasses
+
+        c = self.c
+        chosen = [int(i) for i in chosen]
+        while True:
+            ch = np.array(chosen, dtype=np.int64)
+            t = self.tier[ch]
+            bad = np.triu(sep.tier_conflicts(c.azimuth[ch], c.sight[ch], t, c.azimuth[ch], c.sight[ch], t,
+                                             width, self.min_sight), 1)
+            bad = bad | bad.T
+            if not bad.any():
+                break
+            n_bad = bad.sum(axis=1)
+            worst = np.flatnonzero(n_bad == n_bad.max())
+            chosen.pop(int(worst[np.argmax(c.cost[ch[worst]])]))
+        for i in idx[np.argsort(c.cost[idx], kind="stable")]:
+            if len(chosen) >= k:
+                break
+            if int(i) in chosen:
+                continue
+            ch = np.array(chosen, dtype=np.int64)
+            if not len(ch) or not sep.tier_conflicts(c.azimuth[[i]], c.sight[[i]], self.tier[[i]], c.azimuth[ch],
+                                                      c.sight[ch], self.tier[ch], width, self.min_sight).any():
+                chosen.append(int(i))
+        if len(chosen) < k:
+            return None, res
+        chosen = np.sort(np.array(chosen, dtype=np.int64))
+        cost = float(c.cost[chosen].sum()) / self.scale
+        lower = res.objective if res.status == "optimal" and np.isfinite(res.objective) else np.nan
+        gap = (cost - lower) / abs(cost) if np.isfinite(lower) and cost != 0 else np.nan
+        return chosen, dataclasses.replace(res, status="time_limit", gap=float(max(0.0, gap)) if np.isfinite(gap) else np.nan)
 
     def _solve_3d(self, idx, k, width, line_width, bound, cuts, warm=True, max_rounds=None):
         c = self.c
