@@ -31,7 +31,7 @@ markers:
 mounting:
   surfaces: [walls, ceiling]   # 'walls' is all four walls; the ceiling is the truss plane
   height: [2.5, 6.0]     # above ball strikes and equipment [m]; up to 6.0 keeps the ceiling in
-  spacing: 0.2           # candidate grid [m]: 0.2 keeps the many-camera solves of this big hall quick
+  spacing: 0.4           # candidate grid [m]: 40 cm in this big hall keeps many-camera solves to a minute or two
   setback: 0.15          # clamps and brackets [m]
   tiers:                 # rings for many cameras (docs/many-cameras.md): 12 at 35 degrees need two or more
     - [2.5, 4.0]         # low wall ring [m]
