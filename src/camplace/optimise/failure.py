@@ -440,7 +440,7 @@ def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, se
 
 
 def _averaging_bound(cands, seen, kept_seen, weight, cameras: int, fixed, min_cameras: int, measure: str, min_sep: float,
-                     time_limit) -> float:
+                     time_limit, height_tiers=(), min_sight_deg=None) -> float:
     """A lower bound on the worst single failure of every layout: the worst is at least
     the mean over the K cameras, ``U + (N / K) E`` (E: marker-frames at exactly N; each is
     seen by exactly N of the K cameras, so the losses add up to N E).  That is a coverage
@@ -457,7 +457,8 @@ def _averaging_bound(cands, seen, kept_seen, weight, cameras: int, fixed, min_ca
     rows = cv.merge_rows(seen, weight * (1.0 - a), kept_count, cameras - len(fixed), min_cameras, margin=a / (1.0 - a))
     try:
         res = cv.place_coverage(cands, rows, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
-                                time_limit=time_limit, restarts=2, tiers=1)
+                                time_limit=time_limit, restarts=2, tiers=1, height_tiers=height_tiers,
+                                min_sight_deg=min_sight_deg)
     except CamplaceError:
         return -np.inf
     return float(res.bound) if np.isfinite(res.bound) else -np.inf
@@ -514,6 +515,8 @@ def place_robust(
     restarts: int | None = None,
     seed: int = 0,
     milp: bool = True,
+    height_tiers=(),
+    min_sight_deg: float | None = None,
 ) -> RobustPlacement:
     """Choose ``cameras - len(fixed)`` candidates minimising the worst single camera
     failure, then the ordinary coverage objective (module docstring).
@@ -535,9 +538,9 @@ def place_robust(
         any margin), for the second key; default made from ``seen`` at N.
     min_cameras : int
         N.
-    fixed, measure, min_separation_deg, linear, transitions, restarts, seed, milp
+    fixed, measure, min_separation_deg, linear, transitions, restarts, seed, milp, height_tiers, min_sight_deg
         As for :func:`camplace.optimise.coverage.place_coverage` (``linear`` enters
-        the second key).
+        the second key; the tier rule applies as there).
     solver : str, optional
         Only HiGHS (``None`` or ``'HIGHS'``): the programme is solved through
         :func:`scipy.optimize.milp`.
@@ -547,7 +550,7 @@ def place_robust(
     from camplace import schema
     from camplace.errors import InfeasibleError
     from camplace.optimise import coverage as cv
-    from camplace.optimise.placement import Fixed, _check_fit, _check_fixed, _Context, _measure_words, check_request
+    from camplace.optimise.placement import Fixed, _check_fit, _check_fixed, _Context, _measure_words, check_request, check_sight
 
     t0 = time.perf_counter()
     n_min = _check_min_cameras(min_cameras)
@@ -560,7 +563,8 @@ def place_robust(
     if int(restarts) != restarts or restarts < 1:
         raise ConfigError(f"restarts must be a whole number of at least 1, got {restarts!r}")
     k_total, min_sep, measure = check_request(cameras, min_sep, measure)
-    ctx = _Context(cands, fixed, measure, min_sep, "HIGHS", time_limit)
+    ctx = _Context(cands, fixed, measure, min_sep, "HIGHS", time_limit, k_total=k_total,
+                   height_tiers=height_tiers, min_sight=check_sight(min_sight_deg))
     _check_fixed(ctx, k_total)
     k = k_total - len(fixed)
     n = cands.n
@@ -573,7 +577,7 @@ def place_robust(
     if rows is None:
         rows = cv.merge_rows(seen, weight, kept_seen.sum(axis=1), k, n_min)
     deadline = None if time_limit is None else t0 + float(time_limit)
-    geo = cv._Geometry(cands, fixed, measure, min_sep)
+    geo = cv._Geometry(cands, fixed, measure, min_sep, ctx)
     lin1 = np.zeros(n) if linear is None else np.asarray(linear, dtype=float).reshape(n)
     lin2 = np.zeros(n) if transitions is None else np.asarray(transitions, dtype=float).reshape(n)
     keys = cv._Keys(rows, lin1, lin2, np.asarray(cands.cost, dtype=float))
@@ -634,13 +638,14 @@ def place_robust(
     if milp:
         tm0 = time.perf_counter()
         share = None if deadline is None else max(1e-3, 0.4 * (deadline - time.perf_counter()))
-        avg_bound = _averaging_bound(cands, seen, kept_seen, weight, k_total, fixed, n_min, measure, min_sep, share)
+        avg_bound = _averaging_bound(cands, seen, kept_seen, weight, k_total, fixed, n_min, measure, min_sep, share,
+                                     height_tiers, min_sight_deg)
         milp_time = time.perf_counter() - tm0
         if avg_bound >= best_w - 1e-6 * max(1.0, best_w):
             bound, status, milp = avg_bound, "optimal", False  # the mean over the cameras reaches the incumbent
     if milp:
         tm0 = time.perf_counter()
-        model = cv._dominated(frows, cands, allowed, np.zeros(n), cands.cost, measure)
+        model = cv._dominated(frows, cands, allowed, np.zeros(n), cands.cost, "tiered" if geo.tiered else measure)
         lazy = _Model()
         for _, layout in results[:5]:
             lay = np.array(layout, dtype=np.int64)
@@ -662,13 +667,8 @@ def place_robust(
             if got is None:
                 break
             got = np.sort(got)
-            if measure == "3d" and not geo.feasible(got):
-                from camplace.optimise import separation as sep
-
-                d = geo.between(got, got)
-                bi, bj = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
-                for a, b in zip(got[bi], got[bj]):
-                    caps.append(sep.midpoint(cands.sight[a], cands.sight[b]))
+            if (measure == "3d" or geo.tiered) and not geo.feasible(got):
+                caps.extend(geo.cut_centres(got))
                 continue
             w, _, per = worst_failure(frows, got)
             if w < best_w - _TOL * max(1.0, best_w):
