@@ -267,3 +267,54 @@ def test_robust_solve_with_tiers_matches_brute_force(seed):
     assert tuple(sorted(res.chosen)) in set(sets)  # feasible under the twin's rule
     assert worst_of(seen, kept, weight, res.chosen, 2) == pytest.approx(best)
     assert res.status == "optimal"
+
+
+# ----------------------------------------------------------------------------- evaluate
+
+
+def test_evaluate_checks_a_tiered_layout_by_the_tier_rule(tier_map, capsys):
+    """The solved 12-camera layout breaks nothing under the tier rule it was solved by;
+    the same layout in the lab without tiers breaks the all-pairs rule."""
+    from camplace.cli import main
+
+    d, lab, omap = tier_map
+    tiered = d / "eval-tiered.yaml"
+    tiered.write_text(TIER_LAB + "  tiers: [[1.0, 1.75], [1.75, 2.5]]\n")
+    assert _solve(tiered, omap, d / "e1", "-k", "12", "--min-separation", "40") == 0
+    layout = d / "e1" / "layout.yaml"
+    capsys.readouterr()
+    args = ["-q", "evaluate", str(layout), "--map", str(omap), "--min-separation", "40"]
+    assert main([*args, "--lab", str(tiered), "--out", str(d / "e2")]) == 0
+    out = capsys.readouterr().out
+    assert "too close" not in out
+    assert main([*args, "--lab", str(lab), "--out", str(d / "e3")]) == 0
+    out = capsys.readouterr().out
+    assert "too close" in out and "within a tier" not in out
+
+
+def test_violations_under_the_tier_rule_name_the_rule_they_break():
+    from camplace.io.lab import parse_lab
+    from camplace.model import Camera
+    from camplace.optimise.layout import _violations
+
+    lab = parse_lab(TIER_LAB + "  tiers: [[1.0, 1.75], [1.75, 2.5]]\n", "tiers.yaml")
+    target = np.array([0.6, 0.5, 1.0])
+
+    def cam(name, az_deg, z, r=3.0):
+        a = np.radians(az_deg)
+        return Camera(name=name, position=target + np.array([r * np.cos(a), r * np.sin(a), z - target[2]]))
+
+    # ten cameras 40 degrees apart in azimuth around the target, five low and five high
+    cams = [cam(f"c{i}", 36.0 * i, 1.2 if i % 2 else 2.2) for i in range(10)]
+    assert _violations(cams, target, "z", "azimuth", 45.0, lab) == []  # 72 degrees within each tier
+    # all pairs: every neighbour is 36 degrees away
+    assert len(_violations(cams, target, "z", "azimuth", 45.0)) == 10
+    # a low camera moved next to another low one: within a tier, 8 degrees
+    cams[3] = cam("c3", 36.0 * 1 + 8.0, 1.2)
+    got = _violations(cams, target, "z", "azimuth", 45.0, lab)
+    within = [v for v in got if v["rule"] == "within a tier"]
+    assert [set(v["cameras"]) for v in within] == [{"c1", "c3"}] and within[0]["deg"] == pytest.approx(8.0)
+    # a high camera straight above a low one keeps its tier distance but not its line of sight
+    cams[4] = cam("c4", 36.0 * 1, 1.8)  # about 11 degrees above c1's line of sight
+    got = _violations(cams, target, "z", "azimuth", 45.0, lab)
+    assert any(v["rule"] == "lines of sight" and set(v["cameras"]) == {"c1", "c4"} for v in got)

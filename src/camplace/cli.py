@@ -582,7 +582,9 @@ def cmd_evaluate(args) -> int:
     if s.get("failure"):
         say("  one camera failing: " + _failure_words(s["failure"], s["failure"]["min_cameras"]))
     for v in s.get("violations", []):
-        say(f"  too close: {v['cameras'][0]} and {v['cameras'][1]} are {v['deg']:.0f}° apart (minimum {s['min_separation_deg']:.0f}°)")
+        rule = f", {v['rule']}" if v.get("rule") in ("within a tier", "lines of sight") else ""
+        say(f"  too close: {v['cameras'][0]} and {v['cameras'][1]} are {v['deg']:.0f}° apart "
+            f"(minimum {v.get('min_deg', s['min_separation_deg']):.0f}°{rule})")
     if r.agreement is not None:
         _say_agreement(r.agreement)
     say(f"wrote {Path(args.out) / 'report.html'}")

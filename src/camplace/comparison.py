@@ -204,7 +204,12 @@ class Comparison:
                     "occlusion_score": _num(s.get("objective", float("nan")), 6),
                     "min_separation_deg": _num(s.get("min_separation_found", float("nan")), 1),
                     "separation": s.get("separation"),
-                    "violations": [{"cameras": list(x["cameras"]), "deg": _num(x["deg"], 1)} for x in s.get("violations", [])],
+                    "violations": [
+                        {"cameras": list(x["cameras"]), "deg": _num(x["deg"], 1),
+                         "min_deg": _num(x.get("min_deg", s.get("min_separation_deg", float("nan"))), 1),
+                         "rule": x.get("rule", s.get("separation"))}
+                        for x in s.get("violations", [])
+                    ],
                     "cameras": cams,
                     "markers": v["markers"],
                     "totals": v["totals"],

@@ -239,12 +239,34 @@ def _pairwise_separation(cameras: Sequence[Camera], target, up, measure) -> np.n
     return sep.sight_angle(s[:, None, :], s[None, :, :])
 
 
-def _violations(cameras: Sequence[Camera], target, up, measure, min_sep) -> list[dict]:
+def _violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=None) -> list[dict]:
+    """Pairs of cameras closer than the rule allows: ``cameras`` (two names), ``deg`` (their
+    angle), ``min_deg`` (the minimum it breaks) and ``rule``.  Under the tier rule
+    (:func:`~camplace.optimise.separation.tiered_active` for ``lab``'s tiers) that is the
+    azimuth within a tier and the line-of-sight minimum; otherwise every pair at ``measure``."""
     if len(cameras) < 2:
         return []
+    names = [c.name for c in cameras]
+    if lab is not None and sep.tiered_active(len(cameras), min_sep, lab.mounting.tiers):
+        pos = np.array([c.position for c in cameras]).reshape(-1, 3)
+        k = AXES.index(lab.up)
+        tier = sep.tier_of(pos[:, k] - lab.floor_level, [c.surface == CEILING for c in cameras], lab.mounting.tiers)
+        az = azimuth_deg(pos, target, up)
+        d_tier = sep.tier_separation(az, tier, az, tier)
+        s = _sight(pos, target)
+        d_sight = sep.sight_angle(s[:, None, :], s[None, :, :])
+        out = []
+        for d, minimum, rule in ((d_tier, min_sep, "within a tier"), (d_sight, lab.min_sight_deg, "lines of sight")):
+            if minimum <= sep.ANGLE_TOL:
+                continue
+            i, j = np.nonzero(np.triu(sep.conflicts(d, minimum), 1))
+            out += [{"cameras": (names[a], names[b]), "deg": float(d[a, b]), "min_deg": float(minimum), "rule": rule}
+                    for a, b in zip(i, j)]
+        return out
     d = _pairwise_separation(cameras, target, up, measure)
     i, j = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
-    return [{"cameras": (cameras[a].name, cameras[b].name), "deg": float(d[a, b])} for a, b in zip(i, j)]
+    return [{"cameras": (names[a], names[b]), "deg": float(d[a, b]), "min_deg": float(min_sep), "rule": measure}
+            for a, b in zip(i, j)]
 
 
 # ----------------------------------------------------------------------------- kept cameras
@@ -587,10 +609,12 @@ def evaluate_layout(
         "separation": measure,
         "min_separation_deg": min_sep,
         "min_separation_found": _min_found(scored, target, lab.up, measure),
-        "violations": _violations(scored, target, lab.up, measure, min_sep),
+        "violations": _violations(scored, target, lab.up, measure, min_sep, lab),
         "n_candidates": cands.n,
         "cameras": separation_table(scored, target, lab.up, measure),
     }
+    if sep.tiered_active(len(scored), min_sep, lab.mounting.tiers):
+        info["tiers"] = tier_table(scored, target, lab, lab.min_sight_deg)
     return Layout(cameras=tuple(scored), target=target, name=layout.name, solver=info)
 
 
