@@ -19,6 +19,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -31,24 +32,38 @@ _CHILD = r"""
 import json, sys, time
 from numba.core import event
 
-compiles = []
+compiles = []  # (kernel, signature, inclusive s, exclusive s, outermost caller's module)
+stack = []  # [module, start, seconds spent in nested compiles]
 
-starts = {}
 
 class Timer(event.Listener):
     def on_start(self, ev):
-        starts[id(ev.data["dispatcher"]), str(ev.data["args"])] = time.perf_counter()
+        stack.append([ev.data["dispatcher"].py_func.__module__, time.perf_counter(), 0.0])
 
     def on_end(self, ev):
-        key = id(ev.data["dispatcher"]), str(ev.data["args"])
+        module, start, nested = stack.pop()
+        took = time.perf_counter() - start
+        if stack:
+            stack[-1][2] += took  # a helper compiled inside its caller: the caller's own time excludes it
         d = ev.data["dispatcher"]
-        compiles.append((f"{d.py_func.__module__}.{d.py_func.__name__}", str(ev.data["args"]), time.perf_counter() - starts.pop(key, time.perf_counter())))
+        top = stack[0][0] if stack else module
+        compiles.append((f"{d.py_func.__module__}.{d.py_func.__name__}", str(ev.data["args"]), took, took - nested, top,
+                         len(stack)))
+
 
 event.register("numba:compile", Timer())
 from camplace.cli import main
 t = time.perf_counter()
 code = main(sys.argv[2:])
-json.dump({"code": code, "wall": time.perf_counter() - t, "compiles": compiles}, open(sys.argv[1], "w"))
+wall = time.perf_counter() - t
+from numba.core.registry import CPUDispatcher
+hits = 0
+for name, mod in list(sys.modules.items()):
+    if name.startswith("camplace"):
+        for v in list(vars(mod).values()):
+            if isinstance(v, CPUDispatcher):
+                hits += sum(v._cache_hits.values())
+json.dump({"code": code, "wall": wall, "compiles": compiles, "cache_hits": hits}, open(sys.argv[1], "w"))
 """
 
 
@@ -68,26 +83,65 @@ def run(argv, src: Path, cache: Path) -> dict:
     return result
 
 
+def _median(xs):
+    return statistics.median(xs) if xs else float("nan")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--src", type=Path, default=REPO / "src")
+    parser.add_argument("--baseline", type=Path, help="another checkout's sources, run alternately in the same invocation")
+    parser.add_argument("--runs", type=int, default=1, help="cold+warm pairs per source (median reported)")
+    parser.add_argument("--signatures", action="store_true", help="print every specialisation's argument types")
     parser.add_argument("command", nargs="*")
     args = parser.parse_args()
+    sources = [("this", args.src)] + ([("baseline", args.baseline)] if args.baseline else [])
     with tempfile.TemporaryDirectory() as tmp:
         trials = sorted(str(p) for p in (REPO / "examples" / "trials").glob("*.c3d"))
         argv = args.command or ["-q", "solve", "--cameras", "3", *trials, "--out", str(Path(tmp) / "results")]
-        print(f"source {args.src}; load average {os.getloadavg()[0]:.2f}; camplace {' '.join(argv[:4])} ...")
-        cache = Path(tmp) / "numba-cache"
-        cold = run(argv, args.src, cache)
-        warm = run(argv, args.src, cache)
-        for name, r in (("cold", cold), ("warm", warm)):
-            print(f"{name}: wall {r['process_wall']:.1f} s, CPU {r['cpu']:.1f} s, {len(r['compiles'])} compiles")
-        per: dict[str, list] = {}
-        for fn, sig, secs in cold["compiles"]:
-            per.setdefault(fn, []).append((secs, sig))
-        print("cold compiles (top-level time includes the helpers compiled inside it):")
-        for fn, items in sorted(per.items(), key=lambda kv: -max(s for s, _ in kv[1])):
-            print(f"  {fn:<55} {len(items)} specialisation(s), {max(s for s, _ in items):6.2f} s max")
+        print(f"load average {os.getloadavg()[0]:.2f}; camplace {' '.join(argv[:6])} ...; {args.runs} run(s) per source")
+        results: dict[str, list] = {name: [] for name, _ in sources}
+        for k in range(args.runs):
+            for name, src in sources:  # alternated, so a change of load falls on both
+                cache = Path(tmp) / f"numba-cache-{name}-{k}"
+                cold = run(argv, src, cache)
+                warm = run(argv, src, cache)
+                results[name].append((cold, warm, os.getloadavg()[0]))
+        for name, src in sources:
+            rs = results[name]
+            cold_wall = _median([c["process_wall"] for c, _, _ in rs])
+            print(f"\n{name} ({src}), load averages after each pair: {', '.join(f'{l:.1f}' for _, _, l in rs)}")
+            for label, idx in (("cold", 0), ("warm", 1)):
+                wall = _median([r[idx]["process_wall"] for r in rs])
+                cpu = _median([r[idx]["cpu"] for r in rs])
+                n = _median([len(r[idx]["compiles"]) for r in rs])
+                hits = _median([r[idx]["cache_hits"] for r in rs])
+                print(f"  {label}: wall {wall:.1f} s, CPU {cpu:.1f} s (medians), {n:g} compiles, {hits:g} loaded from the cache")
+            cold = rs[-1][0]
+            stages: dict[str, float] = {}
+            for fn, sig, incl, excl, top, depth in cold["compiles"]:
+                if depth == 0:
+                    stages[top] = stages.get(top, 0.0) + incl
+            print("  first compile by kernel module (top-level compiles, helpers inside; last run):")
+            for mod, secs in sorted(stages.items(), key=lambda kv: -kv[1]):
+                print(f"    {mod:<40} {secs:7.1f} s")
+            per: dict[str, list] = {}
+            for fn, sig, incl, excl, top, depth in cold["compiles"]:
+                per.setdefault(fn, []).append((incl, excl, sig))
+            print("  every function compiled: specialisations, own time (helpers compiled inside it excluded), "
+                  "time with its helpers:")
+            for fn, items in sorted(per.items(), key=lambda kv: -sum(e for _, e, _ in kv[1])):
+                own = sum(e for _, e, _ in items)
+                if own < 0.05 and not args.signatures:
+                    continue
+                print(f"    {fn:<58} {len(items)} x, own {own:6.1f} s, with helpers {sum(i for i, _, _ in items):6.1f} s")
+                if args.signatures or len(items) > 1:
+                    for incl, excl, sig in items:
+                        print(f"        {excl:6.1f} s  {sig[:200]}")
+        if args.baseline:
+            a = _median([c["process_wall"] for c, _, _ in results["this"]])
+            b = _median([c["process_wall"] for c, _, _ in results["baseline"]])
+            print(f"\ncold wall, this / baseline: {a / b:.2f}")
         print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -12,14 +12,17 @@ cells with
 - a ``distributed.LocalCluster`` of 1 and then 2 worker processes (one thread each;
   the cluster's start is not timed, a lab's cluster is already running),
 
-and prints the median wall time of ``--runs`` runs of each, its ratio to the baseline of
-the same run, and whether the composite equals the baseline's cell for cell.  On a shared
-machine the load average (printed at the start and the end) moves every figure.
+and prints the median wall time of ``--runs`` rounds (each way once per round, in
+turn, so a change of load falls on all of them), its ratio to the baseline of the same
+run, and whether the composite equals the baseline's cell for cell.  On a shared machine
+the load average (printed at the start, after each round and at the end) moves every
+figure.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import sys
@@ -56,15 +59,6 @@ def same(a, b) -> bool:
     )
 
 
-def timed(fn, runs: int):
-    times, result = [], None
-    for _ in range(runs):
-        t = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), result
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=4)
@@ -88,30 +82,48 @@ def main() -> int:
         return occlusion_map(trials, lab, layers=layers, **kw)
 
     occlusion_map(trials[:1], lab, layers=layers)  # kernels loaded before any timing
-    base_t, base = timed(lambda: run(jobs=1), args.runs)
-    rows = [("jobs=1 (baseline)", base_t, True)]
-    t, omap = timed(lambda: run(jobs=2), args.runs)
-    rows.append(("jobs=2 processes", t, same(omap, base)))
 
     def threads():
         tracker = parallel._Progress(None, 0)
         return list(parallel._in_threads(trials, lab, layers, [None] * len(trials), 2, tracker))
 
-    t, res = timed(threads, args.runs)
     want = list(parallel._here(trials, lab, layers, [None] * len(trials), parallel._Progress(None, 0)))
-    ok = all(np.array_equal(x, y) for a, b in zip(res, want) for k in layers for x, y in zip(a.counts[k], b.counts[k]))
-    rows.append(("2 threads", t, ok))
-    if not args.no_dask:
-        import distributed
+    base = run(jobs=1)
+    checks = {
+        "jobs=1 (baseline)": lambda r: True,
+        "jobs=2 processes": lambda r: same(r, base),
+        "2 threads": lambda r: all(np.array_equal(x, y) for a, b in zip(r, want) for k in layers
+                                   for x, y in zip(a.counts[k], b.counts[k])),
+    }
+    how = {"jobs=1 (baseline)": lambda: run(jobs=1), "jobs=2 processes": lambda: run(jobs=2), "2 threads": threads}
+    with contextlib.ExitStack() as stack:
+        if not args.no_dask:
+            import distributed
 
-        for n in (1, 2):
-            with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
-                with distributed.Client(c) as client:
-                    occlusion_map(trials[:n], lab, layers=layers, scheduler=client)  # the workers load the kernels
-                    t, omap = timed(lambda: run(scheduler=client), args.runs)
-            rows.append((f"dask, {n} worker{'s' * (n > 1)}", t, same(omap, base)))
-    for name, t, ok in rows:
-        print(f"  {name:<20} {t:7.1f} s  x{base_t / t:4.2f} of the baseline's speed  composite {'identical' if ok else 'DIFFERENT'}")
+            for n in (1, 2):
+                c = stack.enter_context(distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                                 dashboard_address=":0"))
+                client = stack.enter_context(distributed.Client(c, set_as_default=False))
+                occlusion_map(trials[:n], lab, layers=layers, scheduler=client)  # the workers load the kernels
+                name = f"dask, {n} worker{'s' * (n > 1)}"
+                how[name] = (lambda cl: lambda: run(scheduler=cl))(client)
+                checks[name] = lambda r: same(r, base)
+        times: dict[str, list] = {name: [] for name in how}
+        ok = dict.fromkeys(how, True)
+        loads = []
+        for _ in range(args.runs):  # every way once per round, so a change of load falls on all of them
+            for name, fn in how.items():
+                t = time.perf_counter()
+                r = fn()
+                times[name].append(time.perf_counter() - t)
+                ok[name] &= checks[name](r)
+            loads.append(os.getloadavg()[0])
+    print(f"  load average after each round: {', '.join(f'{x:.1f}' for x in loads)}")
+    base_t = statistics.median(times["jobs=1 (baseline)"])
+    for name, ts in times.items():
+        t = statistics.median(ts)
+        print(f"  {name:<20} {t:7.1f} s (median of {len(ts)}: {', '.join(f'{x:.1f}' for x in ts)})  "
+              f"x{base_t / t:4.2f} of the baseline's speed  composite {'identical' if ok[name] else 'DIFFERENT'}")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 
