@@ -244,6 +244,23 @@ def test_frame_step_hint_says_what_a_step_would_save():
     assert frame_step_hint([replace(fast, rate=60.0)], 600.0) is None  # 30 Hz would be too few
 
 
+@pytest.mark.parametrize(
+    "layers, cold",
+    [(None, True), (("merges",), False), ("merges", False), (("merges", "body"), True), (("obstacles",), True)],
+)
+def test_an_uncompiled_shadow_kernel_is_cold_only_for_the_layers_that_run_it(monkeypatch, layers, cold):
+    """The --frames note is held back when the mapping's time was mostly a compile: a
+    merges-only map never compiles the shadow kernel, so its empty cache must not hold
+    the note back (a 10-minute trial's merges map said nothing)."""
+    import camplace._jit as jit
+    from camplace import pipeline
+
+    monkeypatch.setattr(jit, "is_cold", lambda name: name == "camplace.raster._shadow_kernel")
+    assert pipeline.kernels_cold(layers) is cold
+    monkeypatch.setattr(jit, "is_cold", lambda name: name == "camplace.raster._kernel")
+    assert pipeline.kernels_cold(layers) is True  # an uncompiled rasteriser holds the note back whatever the layers
+
+
 # ----------------------------------------------------------------------------- command line
 
 
@@ -281,6 +298,29 @@ def test_cli_jobs_2_writes_the_serial_map(trial_files, tmp_path):
     for name in a.surfaces:
         assert np.array_equal(a.surfaces[name].counts, b.surfaces[name].counts)
         assert np.array_equal(a.surfaces[name].occlusion, b.surfaces[name].occlusion)
+
+
+def test_solve_says_it_compiles_the_visibility_kernels_for_its_report(trial_files, capsys, monkeypatch):
+    """solve's report says what each camera loses (the visibility kernels), so a cold
+    solve on trials names them in its notice; from a map file alone it does not."""
+    import camplace._jit as jit
+    import camplace.commands as commands
+    from camplace.cli import main
+
+    class Stop(BaseException):  # not an Exception: the command line's error handling lets it through
+        pass
+
+    def stop(*args, **kwargs):
+        raise Stop
+
+    monkeypatch.setattr(jit, "is_cold", lambda name: True)
+    monkeypatch.setattr(commands, "run_solve", stop)
+    with pytest.raises(Stop):
+        main(["solve", "--cameras", "3", "--layers", "merges", str(trial_files[0])])
+    assert "compiling the rasteriser and the visibility kernels, once per install" in capsys.readouterr().err
+    with pytest.raises(Stop):
+        main(["solve", "--cameras", "3", "--map", "occlusion.npz"])
+    assert "compiling" not in capsys.readouterr().err
 
 
 def test_cli_says_when_it_compiles(trial_files, tmp_path, capsys, monkeypatch):

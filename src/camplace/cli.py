@@ -414,7 +414,8 @@ def _progress(args, label: str = "mapping"):
 def _kernel_modules(mapping, *, mapped: bool = True, visibility: bool = False) -> list[str]:
     """The kernel modules a command's first run compiles: the rasteriser when it maps
     trials, the shadow kernel when the map counts body or obstacles, the visibility
-    kernels for compare and explain."""
+    kernels for compare and explain, and for solve and evaluate given trials (their
+    report says what each camera loses)."""
     layers = mapping.layers if mapping is not None and mapping.layers is not None else ("merges", "body", "obstacles")
     out = []
     if mapped:
@@ -509,7 +510,8 @@ def cmd_solve(args) -> int:
         perturb=args.perturb,
     )
     select, mapping, score = _selection(args), _mapping(args), _score(args)
-    _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None))
+    # the report's per-camera losses run the visibility kernels on the trials
+    _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None, visibility=bool(args.trials)))
     with _progress(args) as bar:
         r = run_solve(
             args.trials, request=request, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,
@@ -547,7 +549,8 @@ def cmd_evaluate(args) -> int:
     from .commands import run_evaluate
 
     select, mapping, score = _selection(args), _mapping(args), _score(args)
-    _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None))
+    # the report's per-camera losses run the visibility kernels on the trials
+    _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None, visibility=bool(args.trials)))
     with _progress(args) as bar:
         r = run_evaluate(
             args.layout, args.trials, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,

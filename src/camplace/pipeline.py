@@ -542,11 +542,24 @@ def _ordinal(n: int) -> str:
     return f"{n}{suffix}"
 
 
-def kernels_cold() -> bool:
-    """True when the mapping kernels will be compiled on their first call (a fresh install)."""
+def kernels_cold(layers=None) -> bool:
+    """True when the kernels that mapping ``layers`` runs will be compiled on their first
+    call (a fresh install).  ``layers``: the layers asked for, None = every layer; the
+    shadow kernel counts only for the body and obstacle layers (``--layers merges``
+    never compiles it, so its empty cache must not hide the ``--frames`` note)."""
     from ._jit import is_cold
 
-    return is_cold("camplace.raster._kernel") or is_cold("camplace.raster._shadow_kernel")
+    if is_cold("camplace.raster._kernel"):
+        return True
+    shadows = layers is None or bool({"body", "obstacles"} & set(_layer_names(layers)))
+    return shadows and is_cold("camplace.raster._shadow_kernel")
+
+
+def _layer_names(layers) -> tuple[str, ...]:
+    """``"merges,body"`` or a sequence of names -> the names."""
+    if isinstance(layers, str):
+        return tuple(x.strip() for x in layers.split(",") if x.strip())
+    return tuple(layers)
 
 
 def _clock(seconds: float) -> str:

@@ -134,7 +134,7 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
     inputs = load_inputs(trials, lab_arg, select, mapping)
     score.check_for(inputs.lab)
-    cold = kernels_cold()
+    cold = kernels_cold(mapping.layers)
     t0 = time.perf_counter()
     _, omap = map_for(
         list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,

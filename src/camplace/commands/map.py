@@ -62,7 +62,7 @@ def run_map(
     from ..pipeline import frame_step_hint, kernels_cold, occlusion_map
 
     inputs = load_inputs(trials, lab, select, mapping)
-    cold = kernels_cold()
+    cold = kernels_cold(mapping.layers)
     t0 = time.perf_counter()
     omap = occlusion_map(
         list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
