@@ -782,3 +782,32 @@ def test_kernel_equals_twin_on_a_real_trial(real_data):
     assert tied < 0.05
     lost_to = {name: int(np.count_nonzero(fast & flag)) for name, flag in (("body", BODY), ("obstacle", OBSTACLE))}
     assert lost_to["body"] > 0 and lost_to["obstacle"] > 0, lost_to
+
+
+def test_one_compiled_specialisation_whatever_the_inputs_flags():
+    """predict_states hands the kernels read-only inputs, so a frozen trial, a fresh
+    array, a list, one camera or several, with or without segments, obstacles and a
+    rectangular view compile (and cache) each kernel once, not once per combination of
+    writeable flags (the cold start of a fresh install)."""
+    import numba
+
+    if numba.config.DISABLE_JIT:
+        pytest.skip("no compiled kernels under NUMBA_DISABLE_JIT")
+    from camplace.visibility import _kernel
+
+    frozen = _trial([[[0.0, 0.0, 1.0], [0.3, 0.0, 1.0], [0.0, 0.4, 1.2]]] * 2).positions
+    fresh = np.array(frozen)
+    seg = Segments(("s",), fresh[:, :1] + 0.1, fresh[:, 1:2] + 0.1, [0.02], np.zeros((1, 3), dtype=bool))
+    rot = np.eye(3)[None].repeat(2, axis=0)
+    rot.setflags(write=False)
+    calls = [
+        dict(cameras=[[3.0, 0.0, 1.0]], positions=frozen, radius=R),
+        dict(cameras=np.array([[3.0, 0.0, 1.0], [0.0, 3.0, 1.0]]), positions=fresh, radius=[R, R, 2 * R]),
+        dict(cameras=[[3.0, 0.0, 1.0]], positions=fresh.tolist(), radius=R, segments=seg, margin_rad=0.01),
+        dict(cameras=np.array([[3.0, 0.0, 1.0], [0.0, 3.0, 1.0]]), positions=frozen, radius=R, rotations=rot,
+             fov_rect_deg=[60.0, 40.0], obstacles=[Obstacle("box", "box", [1.0, -1, 0], [1.5, 1, 2])]),
+    ]
+    for kw in calls:
+        predict_states(**kw)
+    assert len(_kernel.visibility_states.signatures) == 1, _kernel.visibility_states.signatures
+    assert len(_kernel.segment_reach.signatures) == 1, _kernel.segment_reach.signatures

@@ -41,6 +41,23 @@ ngjit_parallel = numba.njit(parallel=True, **_FLAGS)
 
 # ----------------------------------------------------------------------------- cold start
 
+
+def readonly(*arrays) -> list:
+    """Read-only views of ``arrays`` (no copy), for a kernel's input arguments.
+
+    numba compiles a kernel once per combination of its arguments' types, and an array's
+    type includes its writeable flag: the same call with a trial's frozen positions and
+    with a fresh array (``segments=None``, one camera's broadcast margin, a caller's
+    list) would compile, and cache, the kernel again.  Passing every input read-only
+    keeps one specialisation per kernel whatever the caller holds.
+    """
+    out = []
+    for a in arrays:
+        view = a.view()
+        view.flags.writeable = False
+        out.append(view)
+    return out
+
 #: What a first call compiles, by kernel module, and about how long it takes [s] of one
 #: core (with an empty NUMBA_CACHE_DIR on the project's 2-core machine,
 #: ``benchmarks/bench_cold.py`` and py-spy: the shadow kernel's parallel lowering alone

@@ -62,154 +62,172 @@ def visibility_states(
     """
     n_cams = cams.shape[0]
     n_frames = pos.shape[0]
+    # The loop body is a function of its own: numba's parallel lowering of a large prange
+    # body (hoisting, alias analysis, outlining) took about half of this kernel's first
+    # compile (benchmarks/bench_cold.py); a call per (camera, frame) costs nothing
+    # against its pairs of markers.
+    for task in prange(n_cams * n_frames):
+        c = task // n_frames
+        _one_view(
+            c, task - c * n_frames, cams, aims, cos_fov, frames, tan_h, tan_v, max_range, margin, pos, radius, far_only,
+            merged_bit, hidden_bit, outside_bit, missing_bit, seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis,
+            obs_cyl, inside, body_bit, obstacle_bit, out,
+        )
+
+
+@ngjit
+def _one_view(
+    c, f, cams, aims, cos_fov, frames, tan_h, tan_v, max_range, margin, pos, radius, far_only, merged_bit, hidden_bit,
+    outside_bit, missing_bit, seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit,
+    obstacle_bit, out,
+):
+    """Fill ``out[c, f]``: the states of camera ``c``'s markers in frame ``f`` (the
+    arguments are those of :func:`visibility_states`)."""
     n_markers = pos.shape[1]
     n_segs = rho.shape[2]
     n_obs = obs_r.shape[0]
-    for task in prange(n_cams * n_frames):
-        c = task // n_frames
-        f = task - c * n_frames
-        u = np.empty((n_markers, 3))
-        dist = np.empty(n_markers)
-        alpha = np.empty(n_markers)
-        s_m = np.empty(n_markers)  # sin, cos of alpha / 2 + margin / 4
-        c_m = np.empty(n_markers)
-        s_h = np.empty(n_markers)  # sin, cos of alpha / 2
-        c_h = np.empty(n_markers)
-        beta = np.empty(n_markers)
-        ok = np.zeros(n_markers, dtype=np.bool_)
-        quarter = 0.25 * margin[c]
-        # Each segment's ball (about its axis' midpoint, half its length plus its radius,
-        # >= any rho) seen from the camera: a cone of directions.  A line of sight outside
-        # it cannot pass within rho of the axis: one dot product rejects most pairs.
-        ball_dir = np.empty((n_segs, 3))
-        ball_cos = np.empty(n_segs)
-        for k in range(n_segs):
-            mx = 0.5 * (seg_a[f, k, 0] + seg_b[f, k, 0]) - cams[c, 0]
-            my = 0.5 * (seg_a[f, k, 1] + seg_b[f, k, 1]) - cams[c, 1]
-            mz = 0.5 * (seg_a[f, k, 2] + seg_b[f, k, 2]) - cams[c, 2]
-            hx = seg_b[f, k, 0] - seg_a[f, k, 0]
-            hy = seg_b[f, k, 1] - seg_a[f, k, 1]
-            hz = seg_b[f, k, 2] - seg_a[f, k, 2]
-            ball = 0.5 * math.sqrt(hx * hx + hy * hy + hz * hz) + seg_r[k]
-            dm = math.sqrt(mx * mx + my * my + mz * mz)
-            ball_cos[k] = -2.0  # the camera is inside the ball (or the segment absent): test every line
-            if dm > ball:  # NaN (absent) compares False
-                ball_dir[k, 0] = mx / dm
-                ball_dir[k, 1] = my / dm
-                ball_dir[k, 2] = mz / dm
-                # cos of the cone's half-angle, less a margin for rounding: reject only clear misses
-                ball_cos[k] = math.sqrt(1.0 - (ball / dm) ** 2) - 1e-9
-        for i in range(n_markers):
-            x = pos[f, i, 0]
-            y = pos[f, i, 1]
-            z = pos[f, i, 2]
-            if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
-                out[c, f, i] = missing_bit
+    u = np.empty((n_markers, 3))
+    dist = np.empty(n_markers)
+    alpha = np.empty(n_markers)
+    s_m = np.empty(n_markers)  # sin, cos of alpha / 2 + margin / 4
+    c_m = np.empty(n_markers)
+    s_h = np.empty(n_markers)  # sin, cos of alpha / 2
+    c_h = np.empty(n_markers)
+    beta = np.empty(n_markers)
+    ok = np.zeros(n_markers, dtype=np.bool_)
+    quarter = 0.25 * margin[c]
+    # Each segment's ball (about its axis' midpoint, half its length plus its radius,
+    # >= any rho) seen from the camera: a cone of directions.  A line of sight outside
+    # it cannot pass within rho of the axis: one dot product rejects most pairs.
+    ball_dir = np.empty((n_segs, 3))
+    ball_cos = np.empty(n_segs)
+    for k in range(n_segs):
+        mx = 0.5 * (seg_a[f, k, 0] + seg_b[f, k, 0]) - cams[c, 0]
+        my = 0.5 * (seg_a[f, k, 1] + seg_b[f, k, 1]) - cams[c, 1]
+        mz = 0.5 * (seg_a[f, k, 2] + seg_b[f, k, 2]) - cams[c, 2]
+        hx = seg_b[f, k, 0] - seg_a[f, k, 0]
+        hy = seg_b[f, k, 1] - seg_a[f, k, 1]
+        hz = seg_b[f, k, 2] - seg_a[f, k, 2]
+        ball = 0.5 * math.sqrt(hx * hx + hy * hy + hz * hz) + seg_r[k]
+        dm = math.sqrt(mx * mx + my * my + mz * mz)
+        ball_cos[k] = -2.0  # the camera is inside the ball (or the segment absent): test every line
+        if dm > ball:  # NaN (absent) compares False
+            ball_dir[k, 0] = mx / dm
+            ball_dir[k, 1] = my / dm
+            ball_dir[k, 2] = mz / dm
+            # cos of the cone's half-angle, less a margin for rounding: reject only clear misses
+            ball_cos[k] = math.sqrt(1.0 - (ball / dm) ** 2) - 1e-9
+    for i in range(n_markers):
+        x = pos[f, i, 0]
+        y = pos[f, i, 1]
+        z = pos[f, i, 2]
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
+            out[c, f, i] = missing_bit
+            continue
+        dx = x - cams[c, 0]
+        dy = y - cams[c, 1]
+        dz = z - cams[c, 2]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        r = radius[i]
+        if d <= r:
+            a = _HALF_PI  # the camera is inside the marker: it fills the view
+        else:
+            a = math.asin(r / d)
+        if d > 0.0:
+            u[i, 0] = dx / d
+            u[i, 1] = dy / d
+            u[i, 2] = dz / d
+        else:
+            u[i, 0] = 0.0
+            u[i, 1] = 0.0
+            u[i, 2] = 0.0
+        dist[i] = d
+        alpha[i] = a
+        if cos_fov[c] >= -1.0:
+            dot = u[i, 0] * aims[c, 0] + u[i, 1] * aims[c, 1] + u[i, 2] * aims[c, 2]
+            if dot < cos_fov[c]:
+                out[c, f, i] = outside_bit  # not imaged, so it hides nothing either
                 continue
-            dx = x - cams[c, 0]
-            dy = y - cams[c, 1]
-            dz = z - cams[c, 2]
-            d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            r = radius[i]
-            if d <= r:
-                a = _HALF_PI  # the camera is inside the marker: it fills the view
-            else:
-                a = math.asin(r / d)
-            if d > 0.0:
-                u[i, 0] = dx / d
-                u[i, 1] = dy / d
-                u[i, 2] = dz / d
-            else:
-                u[i, 0] = 0.0
-                u[i, 1] = 0.0
-                u[i, 2] = 0.0
-            dist[i] = d
-            alpha[i] = a
-            if cos_fov[c] >= -1.0:
-                dot = u[i, 0] * aims[c, 0] + u[i, 1] * aims[c, 1] + u[i, 2] * aims[c, 2]
-                if dot < cos_fov[c]:
-                    out[c, f, i] = outside_bit  # not imaged, so it hides nothing either
-                    continue
-            if d > max_range[c]:
+        if d > max_range[c]:
+            out[c, f, i] = outside_bit
+            continue
+        if tan_h[c] >= 0.0:
+            # camera coordinates of the ray (unnormalised: the tests are ratios)
+            zc = dx * frames[c, 0, 2] + dy * frames[c, 1, 2] + dz * frames[c, 2, 2]
+            xc = dx * frames[c, 0, 0] + dy * frames[c, 1, 0] + dz * frames[c, 2, 0]
+            yc = dx * frames[c, 0, 1] + dy * frames[c, 1, 1] + dz * frames[c, 2, 1]
+            if not (zc > 0.0 and abs(xc) <= tan_h[c] * zc and abs(yc) <= tan_v[c] * zc):
                 out[c, f, i] = outside_bit
                 continue
-            if tan_h[c] >= 0.0:
-                # camera coordinates of the ray (unnormalised: the tests are ratios)
-                zc = dx * frames[c, 0, 2] + dy * frames[c, 1, 2] + dz * frames[c, 2, 2]
-                xc = dx * frames[c, 0, 0] + dy * frames[c, 1, 0] + dz * frames[c, 2, 0]
-                yc = dx * frames[c, 0, 1] + dy * frames[c, 1, 1] + dz * frames[c, 2, 1]
-                if not (zc > 0.0 and abs(xc) <= tan_h[c] * zc and abs(yc) <= tan_v[c] * zc):
-                    out[c, f, i] = outside_bit
-                    continue
-            state = 0
-            for k in range(n_segs):
-                if rho[f, i, k] > 0.0:
-                    if ball_cos[k] > -2.0:
-                        dot = u[i, 0] * ball_dir[k, 0] + u[i, 1] * ball_dir[k, 1] + u[i, 2] * ball_dir[k, 2]
-                        if dot < ball_cos[k]:
-                            continue
-                    if _passes_within(
-                        x, y, z, cams[c, 0], cams[c, 1], cams[c, 2], d, seg_a[f, k, 0], seg_a[f, k, 1], seg_a[f, k, 2],
-                        seg_b[f, k, 0], seg_b[f, k, 1], seg_b[f, k, 2], rho[f, i, k],
-                    ):
-                        state = body_bit
-                        break
-            for k in range(n_obs):
-                if not inside[k, f, i]:
-                    if _crosses_obstacle(x, y, z, cams[c, 0], cams[c, 1], cams[c, 2], obs_lo, obs_hi, k, obs_r[k], obs_axis[k], obs_cyl[k]):
-                        state |= obstacle_bit
-                        break
-            out[c, f, i] = state
-            if state != 0:
-                continue  # not imaged: it merges with, and hides, nothing
-            b = 0.5 * a + quarter
-            beta[i] = b
-            s_m[i] = math.sin(b)
-            c_m[i] = math.cos(b)
-            s_h[i] = math.sin(0.5 * a)
-            c_h[i] = math.cos(0.5 * a)
-            ok[i] = True
-        for i in range(n_markers):
-            if not ok[i]:
+        state = 0
+        for k in range(n_segs):
+            if rho[f, i, k] > 0.0:
+                if ball_cos[k] > -2.0:
+                    dot = u[i, 0] * ball_dir[k, 0] + u[i, 1] * ball_dir[k, 1] + u[i, 2] * ball_dir[k, 2]
+                    if dot < ball_cos[k]:
+                        continue
+                if _passes_within(
+                    x, y, z, cams[c, 0], cams[c, 1], cams[c, 2], d, seg_a[f, k, 0], seg_a[f, k, 1], seg_a[f, k, 2],
+                    seg_b[f, k, 0], seg_b[f, k, 1], seg_b[f, k, 2], rho[f, i, k],
+                ):
+                    state = body_bit
+                    break
+        for k in range(n_obs):
+            if not inside[k, f, i]:
+                if _crosses_obstacle(x, y, z, cams[c, 0], cams[c, 1], cams[c, 2], obs_lo, obs_hi, k, obs_r[k], obs_axis[k], obs_cyl[k]):
+                    state |= obstacle_bit
+                    break
+        out[c, f, i] = state
+        if state != 0:
+            continue  # not imaged: it merges with, and hides, nothing
+        b = 0.5 * a + quarter
+        beta[i] = b
+        s_m[i] = math.sin(b)
+        c_m[i] = math.cos(b)
+        s_h[i] = math.sin(0.5 * a)
+        c_h[i] = math.cos(0.5 * a)
+        ok[i] = True
+    for i in range(n_markers):
+        if not ok[i]:
+            continue
+        for j in range(i + 1, n_markers):
+            if not ok[j]:
                 continue
-            for j in range(i + 1, n_markers):
-                if not ok[j]:
-                    continue
-                px = pos[f, i, 0] - pos[f, j, 0]
-                py = pos[f, i, 1] - pos[f, j, 1]
-                pz = pos[f, i, 2] - pos[f, j, 2]
-                rs = radius[i] + radius[j]
-                if px * px + py * py + pz * pz < rs * rs:
-                    continue
-                ex = u[i, 0] - u[j, 0]
-                ey = u[i, 1] - u[j, 1]
-                ez = u[i, 2] - u[j, 2]
-                chord2 = ex * ex + ey * ey + ez * ez
-                if beta[i] + beta[j] >= _HALF_PI:
-                    conflict = True
-                else:
-                    s = s_m[i] * c_m[j] + c_m[i] * s_m[j]
-                    conflict = chord2 < 4.0 * s * s
-                if not conflict:
-                    continue
-                if dist[i] <= dist[j]:
-                    near = i
-                    far = j
-                else:
-                    near = j
-                    far = i
-                hidden = False
-                if alpha[near] > alpha[far]:
-                    # the far disc lies inside the near one: angle + alpha_far <= alpha_near
-                    t = s_h[near] * c_h[far] - c_h[near] * s_h[far]
-                    hidden = chord2 <= 4.0 * t * t
-                if hidden:
-                    out[c, f, far] |= hidden_bit
-                elif far_only:
-                    out[c, f, far] |= merged_bit
-                else:
-                    out[c, f, i] |= merged_bit
-                    out[c, f, j] |= merged_bit
+            px = pos[f, i, 0] - pos[f, j, 0]
+            py = pos[f, i, 1] - pos[f, j, 1]
+            pz = pos[f, i, 2] - pos[f, j, 2]
+            rs = radius[i] + radius[j]
+            if px * px + py * py + pz * pz < rs * rs:
+                continue
+            ex = u[i, 0] - u[j, 0]
+            ey = u[i, 1] - u[j, 1]
+            ez = u[i, 2] - u[j, 2]
+            chord2 = ex * ex + ey * ey + ez * ez
+            if beta[i] + beta[j] >= _HALF_PI:
+                conflict = True
+            else:
+                s = s_m[i] * c_m[j] + c_m[i] * s_m[j]
+                conflict = chord2 < 4.0 * s * s
+            if not conflict:
+                continue
+            if dist[i] <= dist[j]:
+                near = i
+                far = j
+            else:
+                near = j
+                far = i
+            hidden = False
+            if alpha[near] > alpha[far]:
+                # the far disc lies inside the near one: angle + alpha_far <= alpha_near
+                t = s_h[near] * c_h[far] - c_h[near] * s_h[far]
+                hidden = chord2 <= 4.0 * t * t
+            if hidden:
+                out[c, f, far] |= hidden_bit
+            elif far_only:
+                out[c, f, far] |= merged_bit
+            else:
+                out[c, f, i] |= merged_bit
+                out[c, f, j] |= merged_bit
 
 
 @ngjit

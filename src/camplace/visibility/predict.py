@@ -135,6 +135,7 @@ def predict_states(
         obstacle is not imaged: it carries no MERGED or HIDDEN flag and hides no other
         marker.
     """
+    from camplace._jit import readonly
     from camplace.visibility._kernel import segment_reach, visibility_states
 
     cams = np.ascontiguousarray(cameras, dtype=np.float64).reshape(-1, 3)
@@ -170,12 +171,16 @@ def predict_states(
     obs = _obstacle_arrays(obstacles, pos)
     out = np.zeros((n, pos.shape[0], pos.shape[1]), dtype=np.uint8)
     if out.size:
+        # every input read-only, whatever the caller passed: one compiled specialisation
+        cams, unit, cos_fov, frames, tan_h, tan_v, reach, margin, pos, r, seg_a, seg_b, seg_r, defines, *obs = readonly(
+            cams, unit, cos_fov, frames, tan_h, tan_v, reach, margin, pos, r, seg_a, seg_b, seg_r, defines, *obs
+        )
         rho = np.zeros(pos.shape[:2] + (len(seg_r),))
         if rho.size:
             segment_reach(pos, r, seg_a, seg_b, seg_r, defines, rho)
         visibility_states(
             cams, unit, cos_fov, frames, tan_h, tan_v, reach, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING,
-            seg_a, seg_b, seg_r, rho, *obs, BODY, OBSTACLE, out,
+            seg_a, seg_b, seg_r, readonly(rho)[0], *obs, BODY, OBSTACLE, out,
         )
     return out
 
