@@ -59,13 +59,15 @@ def readonly(*arrays) -> list:
     return out
 
 #: What a first call compiles, by kernel module, and about how long it takes [s] of one
-#: core (with an empty NUMBA_CACHE_DIR on the project's 2-core machine,
-#: ``benchmarks/bench_cold.py`` and py-spy: the shadow kernel's parallel lowering alone
-#: took over 160 s of CPU; a loaded machine takes several times longer).
+#: core on the project's 2-core machine (``benchmarks/bench_cold.py``, an empty
+#: NUMBA_CACHE_DIR: the rasteriser 9 s at a load average of 3, the visibility kernels
+#: about 10 s since their prange body became a function of its own; the two together
+#: 15 s of CPU for a cold ``compare`` against a warm one.  The shadow kernel's parallel
+#: lowering alone took over 160 s of CPU; a loaded machine takes several times longer).
 STAGES = {
-    "camplace.raster._kernel": ("the rasteriser", 60),
+    "camplace.raster._kernel": ("the rasteriser", 10),
     "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 210),
-    "camplace.visibility._kernel": ("the visibility kernels", 60),
+    "camplace.visibility._kernel": ("the visibility kernels", 10),
 }
 
 
@@ -99,7 +101,7 @@ def is_cold(module_name: str) -> bool:
 
 def compile_notice(module_names) -> str | None:
     """What to tell the user before kernels are compiled, or None when they are cached:
-    ``compiling the rasteriser, once per install (about 20 s)…``."""
+    ``compiling the rasteriser, once per install (about 10 s)…``."""
     cold = [name for name in module_names if is_cold(name)]
     if not cold:
         return None
