@@ -1,16 +1,19 @@
 """Cold start: what the first ``camplace`` run of a fresh install compiles, and how long.
 
-    python benchmarks/bench_cold.py [--src SRC] [--runs 1] [-- solve --cameras 3 ...]
+    python benchmarks/bench_cold.py [--src SRC] [--baseline SRC] [--runs 1] [--signatures] [-- solve --cameras 3 ...]
 
 Runs the command (default ``solve --cameras 3`` on the three example trials, a default
 lab, into a temporary folder) in a fresh process with an empty ``NUMBA_CACHE_DIR`` (cold:
-every kernel compiled), then again with that cache filled (warm: loaded).  For each it
-prints the wall and CPU time [s] (CPU time is the steadier figure on a shared machine),
-and for the cold run every kernel compiled with its own compile time (numba's
-``numba:compile`` events; nested compiles are inside their caller's time) and the
-number of type specialisations of each.  ``--src`` runs another checkout's sources
-(e.g. ``../main/src``) to compare before and after.  The load average is printed at the
-start and the end.
+every kernel compiled), then again with that cache filled (warm: it must compile
+nothing, and says how many kernels it loaded from the cache).  For each it prints the
+median wall and CPU time [s] of ``--runs`` runs (CPU time is the steadier figure on a
+shared machine); for the last cold run, the first-compile time of each kernel module
+(its top-level compiles, helpers inside), and every function compiled with the number
+of its type specialisations, its own compile time (nested compiles, numba's
+``numba:compile`` events inside it, taken out) and its time with its helpers.
+``--baseline`` runs another checkout's sources (a copy of ``main``'s ``src``) alternately
+in the same invocation and prints the ratio of the cold wall times.  The load average
+is printed at the start, after each cold/warm pair and at the end.
 """
 
 from __future__ import annotations
