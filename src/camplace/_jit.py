@@ -41,15 +41,33 @@ ngjit_parallel = numba.njit(parallel=True, **_FLAGS)
 
 # ----------------------------------------------------------------------------- cold start
 
+
+def readonly(*arrays) -> list:
+    """Read-only views of ``arrays`` (no copy), for a kernel's input arguments.
+
+    numba compiles a kernel once per combination of its arguments' types, and an array's
+    type includes its writeable flag: the same call with a trial's frozen positions and
+    with a fresh array (``segments=None``, one camera's broadcast margin, a caller's
+    list) would compile, and cache, the kernel again.  Passing every input read-only
+    keeps one specialisation per kernel whatever the caller holds.
+    """
+    out = []
+    for a in arrays:
+        view = a.view()
+        view.flags.writeable = False
+        out.append(view)
+    return out
+
 #: What a first call compiles, by kernel module, and about how long it takes [s] of one
-#: core (with an empty NUMBA_CACHE_DIR on the project's 2-core machine,
-#: ``benchmarks/bench_cold.py`` and py-spy; the shadow kernel's, once over 200 s, about
-#: 22 s since its parallel loops only call plain functions; a loaded machine takes
-#: several times longer).
+#: core on the project's 2-core machine (``benchmarks/bench_cold.py``, an empty
+#: NUMBA_CACHE_DIR: the rasteriser 9 s at a load average of 3, the visibility kernels
+#: about 10 s since their prange body became a function of its own, the shadow kernel
+#: about 22 s since its parallel loops only call plain functions (it was over 200 s); a
+#: loaded machine takes several times longer).
 STAGES = {
-    "camplace.raster._kernel": ("the rasteriser", 60),
+    "camplace.raster._kernel": ("the rasteriser", 10),
     "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 25),
-    "camplace.visibility._kernel": ("the visibility kernels", 60),
+    "camplace.visibility._kernel": ("the visibility kernels", 10),
 }
 
 
@@ -83,7 +101,7 @@ def is_cold(module_name: str) -> bool:
 
 def compile_notice(module_names) -> str | None:
     """What to tell the user before kernels are compiled, or None when they are cached:
-    ``compiling the rasteriser, once per install (about 20 s)…``."""
+    ``compiling the rasteriser, once per install (about 10 s)…``."""
     cold = [name for name in module_names if is_cold(name)]
     if not cold:
         return None
