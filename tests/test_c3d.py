@@ -896,3 +896,30 @@ def test_format_info_of_every_readable_file():
         text = format_info(_info_quietly(path))
         assert text.startswith(path.name)
         assert "camera mask" in text and "movement" in text
+
+
+def test_long_trials_are_read_without_ezc3d(tmp_path, monkeypatch):
+    """Above OWN_READER_SAMPLES point samples camplace reads the file itself (ezc3d's
+    per-sample objects would make reading memory grow with the trial), and gives the
+    trial ezc3d gives."""
+    from camplace.io.c3d import reading
+
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-500, 500, (400, 5, 3))
+    pos[10:20, 2] = np.nan
+    path = write_c3d(tmp_path / "long.c3d", [f"M{i}" for i in range(5)], pos, rate=200.0)
+    via_ezc3d = reading.read_raw(path)
+
+    def no_ezc3d(*args, **kwargs):
+        raise AssertionError("ezc3d was called for a long trial")
+
+    monkeypatch.setattr(reading, "_read_ezc3d", no_ezc3d)
+    monkeypatch.setattr(reading, "OWN_READER_SAMPLES", 400 * 5 - 1)
+    own = reading.read_raw(path)
+    for name in ("labels", "units", "rate", "scale", "groups", "manufacturer", "notes"):
+        assert getattr(own, name) == getattr(via_ezc3d, name), name
+    np.testing.assert_array_equal(own.xyz, via_ezc3d.xyz)
+    np.testing.assert_array_equal(own.words, via_ezc3d.words)
+    monkeypatch.setattr(reading, "OWN_READER_SAMPLES", 400 * 5)  # not above: ezc3d again
+    with pytest.raises(AssertionError, match="ezc3d was called"):
+        reading.read_raw(path)

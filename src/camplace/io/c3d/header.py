@@ -144,7 +144,7 @@ def read_point_block(buf: bytes, header: Header, n_frames: int, n_points: int | 
     n_points = header.n_points if n_points is None else n_points
     frame_values = header.frame_bytes(n_points) // header.value_size
     start = (header.data_start - 1) * BLOCK
-    raw = buf[start : start + n_frames * header.frame_bytes(n_points)]
+    raw = memoryview(buf)[start : start + n_frames * header.frame_bytes(n_points)]  # no copy of the section
     values = numbers(raw, header.processor, header.is_float).reshape(n_frames, frame_values)
     points = values[:, : 4 * n_points].reshape(n_frames, n_points, 4)
     xyz = points[..., :3] if header.is_float else points[..., :3] * header.scale

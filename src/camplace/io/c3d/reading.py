@@ -6,7 +6,8 @@ reads no more bytes than the file's size.  :func:`_parse_raw` parses those bytes
 header (:mod:`.header`), the parameter section with the checks that keep ezc3d from
 crashing, hanging or allocating without bound (:mod:`.parameters`), then either ezc3d
 (Intel and DEC files: parameters and positions) or camplace's own reader (SGI/MIPS files,
-which ezc3d refuses, or any file when no ezc3d call is given).
+which ezc3d refuses; long trials, see :data:`OWN_READER_SAMPLES`; or any file when no
+ezc3d call is given).
 """
 
 from __future__ import annotations
@@ -29,6 +30,13 @@ __all__ = ["RawC3D", "read_raw", "MODEL_OUTPUT_GROUPS"]
 
 #: ``POINT`` parameters that list model outputs (labels that are not markers).
 MODEL_OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS", "MODELED_MARKERS")
+
+#: Point samples (frames x points) above which camplace reads the file with its own
+#: reader rather than ezc3d: ezc3d builds an object per point per frame, about 190 MB a
+#: minute of a 200 Hz, 60-marker trial (12 times the positions it returns), so a long
+#: trial's reading memory would grow with its length.  The own reader gives what ezc3d
+#: gives on every real file (tests/test_c3d_hostile.py) and holds arrays only.
+OWN_READER_SAMPLES = 500_000
 
 
 @dataclass(frozen=True)
@@ -180,16 +188,18 @@ def _read_ezc3d(path: str, name: str):
 def _read_own(buf: bytes, header: Header, section, frames: int):
     """What :func:`_read_ezc3d` gives, read by camplace: parameters from the walked
     section, points laid out with ``POINT:USED`` points per frame (as ezc3d does), NaN
-    where the fourth word is negative."""
+    where the fourth word is negative; and the fourth words read with them."""
     params = section.values("POINT", "MANUFACTURER")
     used = section.get("POINT", "USED")
     n_points = int(used.first(section.processor)) if used is not None and used.count else 0
     n_frames = min(frames, frames_in_file(buf, header, n_points)) if n_points else 0
     if n_points == 0:
-        return params, np.zeros((n_frames, 0, 3))
+        return params, np.zeros((n_frames, 0, 3)), np.zeros((n_frames, 0))
     xyz, words = read_point_block(buf, header, n_frames, n_points)
     _, _, valid = decode_fourth_word(words, header.scale)
-    return params, np.where(valid[..., None], xyz, np.nan)
+    xyz = np.array(xyz, dtype=np.float64)  # its own contiguous copy, not a view of every value read
+    xyz[~valid] = np.nan
+    return params, xyz, words
 
 
 def _manufacturer(params: dict) -> tuple[tuple[str, str], ...]:
@@ -233,8 +243,10 @@ def _parse_raw(buf: bytes, name: str = "file", source: str = "", ezc3d=None) -> 
         raise C3DError(f"{name}: cannot read: file is truncated (point data for {fit} of {header.n_frames} frames)")
     section = parse_parameters(buf, header, name)
     layout = check_data_section(section, header, len(buf), name)
-    if ezc3d is None or header.processor == "mips":
-        params, xyz = _read_own(buf, header, section, layout["frames"])
+    long_trial = layout["frames"] * max(header.n_points, 0) > OWN_READER_SAMPLES
+    own_words = None
+    if ezc3d is None or header.processor == "mips" or long_trial:
+        params, xyz, own_words = _read_own(buf, header, section, layout["frames"])
     else:
         params, xyz = ezc3d()
     point = params.get("POINT", {})
@@ -246,6 +258,8 @@ def _parse_raw(buf: bytes, name: str = "file", source: str = "", ezc3d=None) -> 
         xyz, words = _read_header_layout(buf, header, n_points, name)
         notes.append(f"read with the header's layout ({header.n_points} points), not POINT:USED ({n_points})")
         n_points = header.n_points
+    elif own_words is not None:
+        words = own_words  # read in step with xyz by construction
     else:
         words = _words_in_step(buf, header, xyz, fit, name)
         if words is None:
