@@ -16,7 +16,7 @@ from camplace.errors import ConfigError
 from camplace.optimise import coverage as cv
 from camplace.optimise.candidates import Candidates
 from camplace.optimise.placement import Fixed
-from twins.coverage import brute_force, coverage_value
+from twins.coverage import brute_force, coverage_value, seen_sums
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -123,6 +123,27 @@ def test_merged_rows_score_every_layout_as_the_twin_does(seed):
         for _ in range(20):
             chosen = rng.choice(n, k, replace=False)
             assert cv.tier1(rows, chosen) == pytest.approx(coverage_value(seen, weight, kept, chosen, 2, margin))
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(6))
+def test_the_swap_kernel_sums_what_each_candidate_sees_as_the_twin_does(seed):
+    from camplace.optimise._cover_kernel import row_index
+    from camplace.optimise._cover_kernel import seen_sums as fast
+
+    rng = np.random.default_rng(300 + seed)
+    R, C = int(rng.integers(1, 60)), int(rng.integers(1, 40))
+    # dense rows, sparse rows, all-seen and none-seen rows: both stored sides
+    seen = rng.random((R, C)) < rng.choice([0.97, 0.7, 0.3, 0.02, 0.0, 1.0], R)[:, None]
+    coef = rng.integers(-3, 4, R) * rng.choice([1.0, 0.25], R)
+    rows = np.sort(rng.choice(R, int(rng.integers(0, R + 1)), replace=False)).astype(np.int64)
+    ptr, idx, lost = row_index(seen)
+    for r in range(R):  # each row by its smaller set
+        stored = set(idx[ptr[r]:ptr[r + 1]].tolist())
+        assert stored == set(np.flatnonzero(seen[r] != lost[r]).tolist())
+        assert len(stored) <= C - len(stored)
+    got = fast(rows, coef.astype(np.float64), ptr, idx, lost, C)
+    np.testing.assert_allclose(got, seen_sums(seen, coef, rows), atol=1e-12)
 
 
 def test_widest_angle_against_the_dot_product():

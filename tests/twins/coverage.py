@@ -54,3 +54,15 @@ def brute_force(sight, seen, weight, k_new, min_sep, *, kept_sight=None, kept_co
         elif abs(v - best) <= 1e-9:
             sets.append(combo)
     return best, sets
+
+
+def seen_sums(seen, coef, rows) -> np.ndarray:
+    """Twin of :func:`camplace.optimise._cover_kernel.seen_sums`: for every candidate j,
+    ``sum over r in rows of coef[r]`` where row r is seen by j, one row at a time."""
+    seen = np.asarray(seen, dtype=bool)
+    out = np.zeros(seen.shape[1])
+    for r in rows:
+        for j in range(seen.shape[1]):
+            if seen[r, j]:
+                out[j] += float(coef[r])
+    return out

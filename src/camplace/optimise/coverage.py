@@ -366,6 +366,17 @@ class _Keys:
     lin1: np.ndarray  # tier-1 linear (expected cameras)
     lin2: np.ndarray  # tier-2 linear (transitions)
     lin3: np.ndarray  # occlusion
+    index: tuple | None = None  # each row by its smaller set (:func:`_cover_kernel.row_index`)
+
+    def sums(self, coef: np.ndarray, where: np.ndarray) -> np.ndarray:
+        """(C,) ``sum over the rows r in where of coef[r] * seen[r, j]`` for every candidate j."""
+        from camplace.optimise._cover_kernel import row_index, seen_sums
+
+        if self.index is None:
+            self.index = row_index(self.rows.seen)
+        ptr, idx, lost = self.index
+        return seen_sums(np.asarray(where, dtype=np.int64), np.asarray(coef, dtype=np.float64), ptr, idx, lost,
+                         self.rows.seen.shape[1])
 
 
 def _score(keys: _Keys, chosen: np.ndarray, geo: _Geometry) -> np.ndarray:
@@ -399,17 +410,20 @@ def _swap_scores(keys: _Keys, chosen: np.ndarray, pos: int, pool: np.ndarray, ge
     short = c < r.need
     edge = c == r.need - 1  # one more camera covers it
     base1 = r.constant + r.weight[short].sum() + keys.lin1[others].sum()
+    # the swap's gains are weighted counts of the rows each candidate sees, over the rows
+    # near their threshold only (one kernel pass over each row's smaller candidate set)
     g = np.flatnonzero(edge)
-    gain1 = r.seen[np.ix_(g, pool)].T.astype(np.float64) @ r.weight[g] if len(g) else np.zeros(len(pool))
+    gain1 = keys.sums(r.weight, g)[pool] if len(g) else np.zeros(len(pool))
     out[:, 0] = base1 - gain1 + keys.lin1[pool]
     if tiers >= 2:
         at = c == r.need
         base2 = r.tier2[at].sum() + keys.lin2[others].sum()
-        h = np.flatnonzero(at & (r.tier2 > 0))
-        loss2 = r.seen[np.ix_(h, pool)].T.astype(np.float64) @ r.tier2[h] if len(h) else 0.0
-        g2 = np.flatnonzero(edge & (r.tier2 > 0))
-        gain2 = r.seen[np.ix_(g2, pool)].T.astype(np.float64) @ r.tier2[g2] if len(g2) else 0.0
-        out[:, 1] = base2 - loss2 + gain2 + keys.lin2[pool]
+        # a candidate seeing a row at exactly N lifts it out of the tier (-), one seeing a
+        # row one short brings it to exactly N (+)
+        h = np.flatnonzero((at | edge) & (r.tier2 > 0))
+        coef = np.where(edge, r.tier2, -r.tier2)
+        delta2 = keys.sums(coef, h)[pool] if len(h) else 0.0
+        out[:, 1] = base2 + delta2 + keys.lin2[pool]
         out[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
         inner = geo.smallest(others)
         d = []
