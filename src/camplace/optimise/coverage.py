@@ -103,8 +103,9 @@ _ADD_ROWS = 1000
 #: Above this many candidates (azimuth measure) the bound comes from azimuth bins.
 _FINE_MILP_CANDIDATES = 1200
 
-#: Width of the azimuth bins of the coarse bound [degrees].
-_BIN_DEG = 2.0
+#: Widths [degrees] the azimuth bins of the coarse bound may take (:func:`_bin_width`;
+#: 0, each wall column its own group, when none fits the slack of the layout).
+_BIN_DEGS = (2.0, 4.0, 8.0)
 
 #: Relative tolerance of the lexicographic comparisons of the local search.
 _TOL = 1e-9
@@ -618,27 +619,66 @@ def _separation_model(geo: _Geometry, model: np.ndarray, extra_caps: list):
     return None, None, sep.cap_cliques(sight, centres, geo.min_sep)
 
 
+def _integral(rows: Rows, lin1: np.ndarray) -> bool:
+    """Every layout's tier 1 is a whole number (whole row weights, no linear term)."""
+    return bool(np.all(lin1 == 0) and float(rows.constant).is_integer() and np.all(np.mod(rows.weight, 1.0) == 0))
+
+
+def _bin_width(k_total: int, min_sep: float) -> float:
+    """Width [degrees] of the azimuth bins of the coarse bound: 0 (each wall column its own
+    group, the separation exact) unless the layout has room to spare.
+
+    Bins relax the separation by their width for every camera; that costs little where
+    K cameras at the minimum leave much of the circle free (K = 3 at 45 degrees: 225
+    degrees), and most of the slack where they do not (K = 8 at 40 degrees: 40 degrees
+    left, 16 of them lost to 2-degree bins).  Coarser bins make a smaller programme, so
+    the widest of :data:`_BIN_DEGS` whose total relaxation (K x width) stays within an
+    eighth of the slack is taken.
+    """
+    slack = 360.0 - k_total * float(min_sep)
+    for width in sorted(_BIN_DEGS, reverse=True):
+        if k_total * width <= slack / 8.0:
+            return float(width)
+    return 0.0
+
+
 def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: _Geometry, lin1: np.ndarray,
-               bin_deg: float, solver: str, time_limit: float | None):
+               bin_deg: float, solver: str, time_limit: float | None, seed_rows: np.ndarray | None = None,
+               first_rows: int = 300):
     """A lower bound on tier 1 from a coarser programme (azimuth measure only).
 
-    The candidates are grouped by azimuth into bins ``bin_deg`` wide (every height of a
-    wall column falls in one bin).  A bin "sees" a row when any of its candidates does,
-    costs the least linear term of its candidates, and holds at most one camera; two
-    bins conflict when their centres are closer than ``min_sep - bin_deg``.  Any layout
-    maps to one bin per camera, allowed by these windows (two cameras ``min_sep`` apart
-    have centres at least ``min_sep - bin_deg`` apart) and seeing each row at least as
-    often, so this programme's optimum (and its solver's bound) is a lower bound of the
-    full one.  Returns (bound, the bins' candidates of the best bin layout or None).
+    The candidates are grouped by azimuth: each distinct azimuth (a wall column, every
+    height of it) its own group with ``bin_deg`` 0, else bins ``bin_deg`` wide.  A group
+    "sees" a row when any of its candidates does, costs the least linear term of its
+    candidates, and holds at most one camera; two groups conflict when their azimuths
+    (bin centres) are closer than ``min_sep`` (``min_sep - bin_deg`` for bins: two cameras
+    ``min_sep`` apart have centres at least that far apart).  Any layout maps to one group
+    per camera, allowed by these windows and seeing each row at least as often, so this
+    programme's optimum (and its solver's bound) is a lower bound of the full one.
+
+    Its rows are added lazily, as in the fine programme: the first model holds the rows
+    the local searches' layouts leave short (``seed_rows``, over ``rows``) and the
+    ``first_rows`` that most groups lose; each solution is checked on every row and the
+    rows it leaves short are added.  Every model is a relaxation of the coarse programme,
+    so the best bound of any round holds.  Returns (bound, the groups' candidates of the
+    last group layout or None, rounds, whether the coarse programme was solved to the
+    end: then no more bound can come from it).
     """
     from camplace.optimise.milp import solve_cover
 
+    t0 = time.perf_counter()
     width = geo.min_sep - bin_deg
     if geo.measure != "azimuth" or width <= sep.ANGLE_TOL or not len(allowed):
-        return -np.inf, None
-    b = np.floor(cands.azimuth[allowed] / bin_deg).astype(np.int64)
-    bins, inverse = np.unique(b, return_inverse=True)
-    n_bins = len(bins)
+        return -np.inf, None, 0, False
+    az = cands.azimuth[allowed]
+    if bin_deg > 0:
+        b = np.floor(az / bin_deg).astype(np.int64)
+        bins, inverse = np.unique(b, return_inverse=True)
+        centres = (bins + 0.5) * bin_deg
+    else:
+        centres, inverse = np.unique(az, return_inverse=True)
+    inverse = inverse.ravel()
+    n_bins = len(centres)
     live = np.flatnonzero(rows.can_fail)
     order = np.argsort(inverse, kind="stable")
     starts = np.searchsorted(inverse[order], np.arange(n_bins))
@@ -656,21 +696,46 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: 
     never = n_see < need
     constant = rows.constant + float(w[never].sum())
     keep = can & ~never
-    sb, need, w = sb[keep], need[keep], w[keep]
-    by_seen = sb.sum(axis=1) <= n_bins - sb.sum(axis=1)
-    s1 = sparse.csr_matrix(sb[by_seen].astype(float))
-    s2 = sparse.csr_matrix((~sb[~by_seen]).astype(float))
-    need = np.concatenate([need[by_seen], need[~by_seen]])
-    w = np.concatenate([w[by_seen], w[~by_seen]])
-    centres = (bins + 0.5) * bin_deg
+    # the live rows that the local searches' layouts leave short, in the coarse rows
+    seeded = np.zeros(len(uniq), dtype=bool)
+    if seed_rows is not None:
+        seeded[inv[np.asarray(seed_rows, dtype=bool)[live]]] = True
+    sb, need, w, seeded = sb[keep], need[keep], w[keep], seeded[keep]
     windows = sep.azimuth_windows(centres, width)
     windows = windows[np.diff(windows.indptr) >= 2]
-    res = solve_cover(s1, s2, need, w, k, linear=lin_bins, windows=windows, solver=solver, time_limit=time_limit)
-    bound = res.bound + constant if np.isfinite(res.bound) else -np.inf
-    picked = None
-    if res.chosen is not None:
+    active = seeded.copy()
+    hard = (n_bins - sb.sum(axis=1)) * w
+    ranked = np.argsort(-hard, kind="stable")
+    active[ranked[~active[ranked]][: max(0, first_rows - int(active.sum()))]] = True
+    bound, picked, rounds, solved = -np.inf, None, 0, False
+    while len(w):
+        remaining = None if time_limit is None else float(time_limit) - (time.perf_counter() - t0)
+        if remaining is not None and remaining <= 0.05:
+            break
+        rounds += 1
+        idx = np.flatnonzero(active)
+        sub = sb[idx]
+        by_seen = sub.sum(axis=1) <= n_bins - sub.sum(axis=1)
+        s1 = sparse.csr_matrix(sub[by_seen].astype(float))
+        s2 = sparse.csr_matrix((~sub[~by_seen]).astype(float))
+        res = solve_cover(s1, s2, np.concatenate([need[idx][by_seen], need[idx][~by_seen]]),
+                          np.concatenate([w[idx][by_seen], w[idx][~by_seen]]), k, linear=lin_bins, windows=windows,
+                          solver=solver, time_limit=remaining)
+        if np.isfinite(res.bound):
+            bound = max(bound, res.bound + constant)
+        if res.chosen is None:
+            break
         picked = [allowed[inverse == j] for j in res.chosen]
-    return bound, picked
+        new = (sb[:, res.chosen].sum(axis=1) < need) & ~active
+        if res.status != "optimal":
+            break
+        if not new.any():
+            solved = True
+            break
+        active |= new
+    if not len(w):
+        bound, solved = constant, True
+    return bound, picked, rounds, solved
 
 
 def place_coverage(
@@ -788,8 +853,10 @@ def place_coverage(
         # bins, and start one more local search from the best bin layout
         # the model's build and the tier-2 refinement need time of their own
         share = None if deadline is None else max(1e-3, 0.7 * (deadline - time.perf_counter()) - 2.0)
-        milp_bound, picked = _bin_bound(rows, cands, allowed, k, geo, lin1, _BIN_DEG, solver_name, share)
-        rounds += 1
+        milp_bound, picked, bin_rounds, _ = _bin_bound(
+            rows, cands, allowed, k, geo, lin1, _bin_width(k_total, min_sep), solver_name, share, seed_rows=short_rows,
+        )
+        rounds += bin_rounds
         if picked is not None:
             start = []
             for members in picked:
@@ -802,6 +869,9 @@ def place_coverage(
                 if u < best_u - _TOL * max(1.0, best_u):
                     best, best_u, source = got, u, "bin milp + local search"
         bound = milp_bound if np.isfinite(milp_bound) else np.nan
+        if np.isfinite(bound) and _integral(rows, lin1):
+            # every layout's tier 1 is a whole number: so is the best one
+            bound = float(np.ceil(bound - 1e-6))
         status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else "time_limit"
         if status != "optimal":
             notes.append("not proven optimal: the bound comes from the coarser azimuth-bin programme (see the gap)")
@@ -866,6 +936,8 @@ def place_coverage(
             active[add] = True
         milp_time = time.perf_counter() - tm0
         bound = best_bound if np.isfinite(best_bound) else np.nan
+        if np.isfinite(bound) and _integral(rows, lin1):
+            bound = float(np.ceil(bound - 1e-6))
         if proven:
             status = "optimal"
         else:
