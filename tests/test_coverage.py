@@ -316,3 +316,30 @@ def test_coverage_chooses_another_layout_and_loses_fewer_marker_frames_on_a_tria
     assert set(cover.chosen) != set(paper.chosen)
     assert cover.status == "optimal" and below_2(solved_on, cover.chosen) <= below_2(solved_on, paper.chosen)
     assert below_2(held_out, cover.chosen) < below_2(held_out, paper.chosen)
+
+
+@pytest.mark.filterwarnings("ignore:the occlusion map is zero at every candidate")
+def test_the_camera_count_picture_has_four_classes_and_a_legend_that_counts_them(tmp_path):
+    from camplace.model import Layout
+    from camplace.plots import COUNT_COLOURS, camera_count_classes, plot_camera_count
+    from camplace.visibility import visibility
+
+    lab_path = tmp_path / "lab.yaml"
+    lab_path.write_text(LAB_YAML)
+    lab = camplace.load_lab(lab_path)
+    trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
+    # one camera fewer hides the markers the third one alone saw: all four classes drawn
+    for cams in (lab.cameras, lab.cameras[:2], lab.cameras[:1]):
+        vis = visibility(Layout(cameras=cams, name="lab"), [trial], lab=lab, warn=False)
+        classes = camera_count_classes(vis)
+        seen = np.asarray(vis.seen)  # (cameras, frames, markers)
+        for f in range(seen.shape[1]):
+            for m in range(seen.shape[2]):
+                expected = min(3, int(seen[:, f, m].sum())) if vis.valid[f, m] else -1
+                assert classes[m, f] == expected
+        fig = plot_camera_count(vis)
+        labels = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert len(labels) == len(COUNT_COLOURS) + 1
+        for value, label in enumerate(labels[:-1]):
+            assert label.split(":")[1].split("(")[0].strip() == str(int((classes == value).sum()))
+        assert labels[-1] == "marker not in the data"

@@ -704,3 +704,58 @@ def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 
     if path is not None:
         _save(fig, path, dpi)
     return fig
+
+
+#: Colours of the camera-count picture of a coverage solve, by count: 0, 1, 2, 3 or
+#: more, and a marker not in the data.  Categorical (a count is a class here: below two a
+#: marker cannot be reconstructed, at two one drop-out breaks it, three is robust), from
+#: ColorBrewer's colour-blind-safe RdBu.
+COUNT_COLOURS = ("#b2182b", "#f4a582", "#92c5de", "#2166ac")
+COUNT_MISSING = "#f0f0f0"
+COUNT_LABELS = ("0 cameras", "1 camera", "2 cameras", "3 or more")
+
+
+def camera_count_classes(vis) -> np.ndarray:
+    """(markers, frames) class of each marker-frame for :func:`plot_camera_count`: the
+    cameras seeing it capped at 3 (0, 1, 2, 3 = three or more), -1 where the marker is not
+    in the data."""
+    n = np.minimum(np.asarray(vis.n_seeing()), len(COUNT_COLOURS) - 1)
+    return np.where(vis.valid, n, -1).T
+
+
+def plot_camera_count(vis, *, path=None, title: str | None = None, dpi: int = 150):
+    """Markers x frames coloured by how many cameras of the layout see each marker, in
+    four classes: 0, 1, 2, 3 or more (:data:`COUNT_COLOURS`), with a legend giving each
+    class's marker-frames; light gray where the marker is not in the data.  For the
+    report of a coverage solve (a :class:`~camplace.visibility.Visibility` of one layout)."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    classes = camera_count_classes(vis)  # (markers, frames)
+    cmap = ListedColormap([COUNT_MISSING, *COUNT_COLOURS])
+    x, xlabel, breaks = _time_axis(vis)
+    step = float(np.median(np.diff(x))) if len(x) > 1 else 1.0
+    fig = Figure(figsize=(12.5, 1.9 + 0.16 * vis.n_markers), layout="constrained")
+    ax = fig.subplots()
+    ax.imshow(
+        classes, cmap=cmap, vmin=-1.5, vmax=len(COUNT_COLOURS) - 0.5, aspect="auto", interpolation="nearest",
+        extent=(x[0] - step / 2, x[-1] + step / 2, vis.n_markers - 0.5, -0.5) if len(x) else None,
+    )
+    ax.set_yticks(range(vis.n_markers), vis.labels, fontsize=6)
+    for bx, _ in breaks:
+        ax.axvline(bx - step / 2, color="black", lw=1.0)
+    ax.set_xlabel(xlabel)
+    total = int((classes >= 0).sum())
+    handles = []
+    for value, (colour, label) in enumerate(zip(COUNT_COLOURS, COUNT_LABELS)):
+        count = int((classes == value).sum())
+        share = 100.0 * count / total if total else 0.0
+        handles.append(Patch(facecolor=colour, edgecolor="none", label=f"{label}: {count} ({share:.2f}%)"))
+    handles.append(Patch(facecolor=COUNT_MISSING, edgecolor="0.6", label="marker not in the data"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False,
+               title="cameras seeing the marker (marker-frames)", title_fontsize=8)
+    ax.set_title(title or f"{vis.layout}: cameras seeing each marker, frame by frame", fontsize=10)
+    if path is not None:
+        _save(fig, path, dpi)
+    return fig

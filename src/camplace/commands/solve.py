@@ -274,7 +274,7 @@ def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     from ..body import segments_for
     from ..model import Layout as _Layout
     from ..optimise.coverage import layout_coverage
-    from ..plots import plot_cameras_seeing
+    from ..plots import plot_camera_count
     from ..report import png_bytes
     from ..visibility import visibility
 
@@ -288,7 +288,7 @@ def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
         figures = layout_coverage(lay, trials, lab, fov_deg=fov, min_cameras=n, segments=segments)
         vis = visibility(lay, list(trials), lab=lab, target=layout.target, fov_deg=fov, segments=segments,
                          obstacles=lab.obstacles, warn=False)
-        out.append({"name": name, "figures": figures, "figure": png_bytes(plot_cameras_seeing(vis))})
+        out.append({"name": name, "figures": figures, "figure": png_bytes(plot_camera_count(vis))})
     return out
 
 
