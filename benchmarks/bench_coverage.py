@@ -1,7 +1,7 @@
 """Benchmark and study: the coverage objective (``camplace solve --objective coverage``).
 
-    /work/venv/bin/python benchmarks/bench_coverage.py target   [--time-limit 60] [--fov 60]
-    /work/venv/bin/python benchmarks/bench_coverage.py held-out [--time-limit 30] [--fov 60]
+    python benchmarks/bench_coverage.py target   [--time-limit 60] [--fov 60] [--runs 3]
+    python benchmarks/bench_coverage.py held-out [--time-limit 30] [--fov 60]
 
 Workload: ``Gait - CGM2 1.c3d`` (CGM2 clinical example) in the lab of
 ``configs/gait-lab.yaml`` (four walls, candidates every 0.1 m in the 1.8-2.9 m band, the
@@ -12,10 +12,13 @@ prototype; ``--fov 0`` for none).
 
 ``target``: K = 8 at 40 degrees minimum azimuth separation (and K = 3, 6 at 45, and K = 8
 with N = 3): the visibility of every candidate (timed once), then
-:func:`camplace.optimise.coverage.place_coverage` with the time limit; each of the 20
-random-restart local searches is timed (median), and the best of them is the baseline the
-solve must match.  Reported: uncovered marker-frames, the lower bound, the gap (in
-marker-frames), which method found the layout, times.
+:func:`camplace.optimise.coverage.place_coverage` with the time limit, ``--runs`` times
+(median time).  Baselines in the same run: 20 random-restart local searches (each timed,
+median; their best is what the solve must match) and the same 20 with the swap gains
+computed as the dense product of the former code (``--no-dense`` skips it; their ratio is
+the kernel's speed-up; both must choose the same layout).  Reported: uncovered
+marker-frames, the lower bound, the gap (in marker-frames), which method found the
+layout, times, and the load average (1, 5, 15 min) after each case.
 
 ``held-out``: solve on CGM2 1, check on CGM2 2 (same subject, same session), K = 6 and 8,
 the summed-occlusion layout (the paper's objective: each camera's occlusion on its own,
@@ -87,20 +90,52 @@ def target(args) -> None:
     t_vis = time.perf_counter() - t0
     print(f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
           f"{fov or 'unlimited'}; visibility of every candidate {t_vis:.1f} s")
-    print("| K | N | min sep [°] | rows | best of 20 local searches (total time) | local search median [s] | solve: uncovered | bound | gap [marker-frames] | status | found by | solve time [s] |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print(f"load average at the start: {_load()}")
+    print("| K | N | min sep [°] | rows | best of 20 local searches (total time) | local search median [s] | "
+          "the same 20, dense gains (total time) | ratio | solve: uncovered | bound | gap [marker-frames] | status | "
+          "found by | solve time, median of runs [s] | load |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for k, n, s in ((8, 2, 40.0), (3, 2, 45.0), (6, 2, 45.0), (8, 3, 40.0)):
         t1 = time.perf_counter()
         rows = cv.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
         t_rows = time.perf_counter() - t1
-        # the baseline: 20 random-restart local searches, no time limit, another seed
+        # the baseline: 20 random-restart local searches, no time limit, another seed;
+        # and the same 20 with the swap gains of the dense product (the former code)
         base = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20,
                                  seed=args.seed + 1, milp=False, tiers=1)
-        res = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, time_limit=args.time_limit,
-                                restarts=20, seed=args.seed)
-        print(f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {base.local_best:g} ({base.time_s:.0f} s) | "
-              f"{statistics.median(base.local_times_s):.2f} | {res.uncovered:g} | {res.bound:.4g} | {res.gap:.4g} | {res.status} | "
-              f"{res.source}, {len(res.local_times_s)} restarts | {res.time_s:.1f} |", flush=True)
+        dense = None
+        if args.dense:
+            kernel = cv._Keys.sums
+            cv._Keys.sums = _dense_sums
+            try:
+                dense = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20,
+                                          seed=args.seed + 1, milp=False, tiers=1)
+            finally:
+                cv._Keys.sums = kernel
+            assert dense.chosen == base.chosen, "the dense gains chose another layout"
+        times = []
+        for run in range(args.runs):
+            res = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions,
+                                    time_limit=args.time_limit, restarts=20, seed=args.seed)
+            times.append(res.time_s)
+        dense_text = f"{dense.time_s:.1f} s | {dense.time_s / base.time_s:.1f}" if dense else "– | –"
+        print(f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {base.local_best:g} ({base.time_s:.1f} s) | "
+              f"{statistics.median(base.local_times_s):.3f} | {dense_text} | {res.uncovered:g} | {res.bound:.4g} | "
+              f"{res.gap:.4g} | {res.status} | {res.source}, {len(res.local_times_s)} restarts | "
+              f"{statistics.median(times):.1f} ({', '.join(f'{t:.1f}' for t in times)}) | {_load()} |", flush=True)
+
+
+def _load() -> str:
+    import os
+
+    return ", ".join(f"{v:.1f}" for v in os.getloadavg())
+
+
+def _dense_sums(self, coef, where):
+    """The swap gains as the former code computed them: a dense float copy of the rows
+    near their threshold, times their weights (the benchmark's baseline)."""
+    where = np.asarray(where, dtype=np.int64)
+    return self.rows.seen[where].T.astype(np.float64) @ np.asarray(coef, dtype=np.float64)[where]
 
 
 def held_out(args) -> None:
@@ -175,6 +210,8 @@ def main(argv=None) -> int:
     p.add_argument("--time-limit", type=float, default=None)
     p.add_argument("--fov", type=float, default=60.0)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--runs", type=int, default=3, help="target: solves per case (the median time is reported)")
+    p.add_argument("--no-dense", dest="dense", action="store_false", help="target: skip the dense-gain baseline")
     p.add_argument("--spacing", type=float, default=None, help="candidate spacing [m] (default: the lab's, 0.1)")
     p.add_argument("--cell", type=float, default=None, help="map cell [m] (default: the lab's, 0.01)")
     p.add_argument("--map-baseline", action="store_true", help="held-out: also the summed-occlusion layout of the map (slow)")

@@ -328,7 +328,7 @@ def test_the_camera_count_picture_has_four_classes_and_a_legend_that_counts_them
     lab_path.write_text(LAB_YAML)
     lab = camplace.load_lab(lab_path)
     trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
-    # one camera fewer hides the markers the third one alone saw: all four classes drawn
+    # three, two and one camera: the classes and their counts change with the layout
     for cams in (lab.cameras, lab.cameras[:2], lab.cameras[:1]):
         vis = visibility(Layout(cameras=cams, name="lab"), [trial], lab=lab, warn=False)
         classes = camera_count_classes(vis)
