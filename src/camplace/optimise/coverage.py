@@ -853,8 +853,9 @@ def place_coverage(
         # bins, and start one more local search from the best bin layout
         # the model's build and the tier-2 refinement need time of their own
         share = None if deadline is None else max(1e-3, 0.7 * (deadline - time.perf_counter()) - 2.0)
-        milp_bound, picked, bin_rounds, _ = _bin_bound(
-            rows, cands, allowed, k, geo, lin1, _bin_width(k_total, min_sep), solver_name, share, seed_rows=short_rows,
+        width = _bin_width(k_total, min_sep)
+        milp_bound, picked, bin_rounds, solved = _bin_bound(
+            rows, cands, allowed, k, geo, lin1, width, solver_name, share, seed_rows=short_rows,
         )
         rounds += bin_rounds
         if picked is not None:
@@ -871,10 +872,13 @@ def place_coverage(
         bound = milp_bound if np.isfinite(milp_bound) else np.nan
         if np.isfinite(bound) and _integral(rows, lin1):
             # every layout's tier 1 is a whole number: so is the best one
-            bound = float(np.ceil(bound - 1e-6))
+            bound = float(np.ceil(bound - 1e-6)) + 0.0  # not -0.0
         status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else "time_limit"
         if status != "optimal":
-            notes.append("not proven optimal: the bound comes from the coarser azimuth-bin programme (see the gap)")
+            groups = "wall columns" if width == 0 else f"{width:g}° azimuth bins"
+            reach = ("solved to the end: the gap is what that programme can prove" if solved
+                     else "stopped at the time limit")
+            notes.append(f"not proven optimal: the bound comes from the coarser programme over {groups} ({reach}; see the gap)")
         milp = False
         milp_time = time.perf_counter() - tm0
     if milp:
@@ -937,7 +941,7 @@ def place_coverage(
         milp_time = time.perf_counter() - tm0
         bound = best_bound if np.isfinite(best_bound) else np.nan
         if np.isfinite(bound) and _integral(rows, lin1):
-            bound = float(np.ceil(bound - 1e-6))
+            bound = float(np.ceil(bound - 1e-6)) + 0.0  # not -0.0
         if proven:
             status = "optimal"
         else:
