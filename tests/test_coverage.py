@@ -144,6 +144,26 @@ def test_the_swap_kernel_sums_what_each_candidate_sees_as_the_twin_does(seed):
         assert len(stored) <= C - len(stored)
     got = fast(rows, coef.astype(np.float64), ptr, idx, lost, C)
     np.testing.assert_allclose(got, seen_sums(seen, coef, rows), atol=1e-12)
+    # the bit-counting way: classes of coefficients (bit planes of whole numbers, else the
+    # distinct values), one mask over the rows each
+    from camplace.optimise import _cover_kernel as kern
+
+    for values in (np.round(coef), coef):
+        classes = cv._coefficient_classes(values[rows])
+        if classes is None:  # too many distinct values: the rows are scattered instead
+            assert len(np.unique(values[rows])) > cv._BIT_CLASSES
+            continue
+        recon = sum((v * sel for v, sel in classes), np.zeros(len(rows)))
+        np.testing.assert_allclose(recon, values[rows])
+        masks = kern.row_masks([rows[sel] for _, sel in classes], R)
+        got = kern.class_sums(kern.packed_columns(seen), masks, np.array([v for v, _ in classes], dtype=np.float64))
+        np.testing.assert_allclose(got, seen_sums(seen, values, rows), atol=1e-12)
+    # and through the local search's keys, whichever way it takes
+    keys = cv._Keys(cv.Rows(seen, np.ones(R, int), np.ones(R), np.zeros(R), np.ones(R, bool), 0.0, R),
+                    np.zeros(C), np.zeros(C), np.zeros(C))
+    np.testing.assert_allclose(keys.sums(coef, rows), seen_sums(seen, coef, rows), atol=1e-12)
+    keys.small = np.full(R, 10**9)  # scattering looks dear: the bits are counted
+    np.testing.assert_allclose(keys.sums(np.round(coef), rows), seen_sums(seen, np.round(coef), rows), atol=1e-12)
 
 
 def test_widest_angle_against_the_dot_product():

@@ -63,3 +63,55 @@ def seen_sums(rows, coef, ptr, idx, lost, n):
     for j in range(n):
         out[j] += base
     return out
+
+
+def packed_columns(seen: np.ndarray) -> np.ndarray:
+    """(C, W) uint64: candidate j's seen rows as bits (row r is bit r % 64 of word r // 64),
+    for :func:`class_sums`.  ``seen`` (R, C) bool."""
+    seen = np.asarray(seen, dtype=bool)
+    R, C = seen.shape
+    W = max(1, (R + 63) // 64)
+    out = np.zeros((C, W * 8), dtype=np.uint8)
+    out[:, : (R + 7) // 8] = np.packbits(seen.T, axis=1, bitorder="little")
+    return out.view(np.uint64)
+
+
+def row_masks(rows_by_class: list, n_rows: int) -> np.ndarray:
+    """(V, W) uint64: one bit mask over the rows per class (the same bit order as
+    :func:`packed_columns`)."""
+    W = max(1, (n_rows + 63) // 64)
+    out = np.zeros((len(rows_by_class), W * 8), dtype=np.uint8)
+    for v, rows in enumerate(rows_by_class):
+        m = np.zeros(W * 64, dtype=bool)
+        m[rows] = True
+        out[v] = np.packbits(m, bitorder="little")
+    return out.view(np.uint64)
+
+
+@ngjit
+def class_sums(bits, masks, values):
+    """(C,) float64: ``sum over v of values[v] * |rows of mask v seen by j|`` for every
+    candidate j: the same sums as :func:`seen_sums` when the coefficients take few
+    distinct values (merged rows weigh whole numbers of marker-frames), by counting bits:
+    the packed columns are a few megabytes however dense the rows are."""
+    C, W = bits.shape
+    V = masks.shape[0]
+    out = np.zeros(C)
+    m1 = np.uint64(0x5555555555555555)
+    m2 = np.uint64(0x3333333333333333)
+    m4 = np.uint64(0x0F0F0F0F0F0F0F0F)
+    h01 = np.uint64(0x0101010101010101)
+    one, two, four, s56 = np.uint64(1), np.uint64(2), np.uint64(4), np.uint64(56)
+    for j in range(C):
+        acc = 0.0
+        for v in range(V):
+            cnt = np.uint64(0)
+            for w in range(W):
+                x = bits[j, w] & masks[v, w]
+                x = x - ((x >> one) & m1)
+                x = (x & m2) + ((x >> two) & m2)
+                x = (x + (x >> four)) & m4
+                cnt += (x * h01) >> s56
+            acc += values[v] * np.float64(cnt)
+        out[j] = acc
+    return out

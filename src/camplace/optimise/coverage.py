@@ -107,6 +107,10 @@ _FINE_MILP_CANDIDATES = 1200
 #: 0, each wall column its own group, when none fits the slack of the layout).
 _BIN_DEGS = (2.0, 4.0, 8.0)
 
+#: Swap gains by counting bits (one pass per distinct coefficient) up to this many
+#: distinct coefficients, else by scattering the rows' candidate sets.
+_BIT_CLASSES = 12
+
 #: Relative tolerance of the lexicographic comparisons of the local search.
 _TOL = 1e-9
 
@@ -368,16 +372,62 @@ class _Keys:
     lin2: np.ndarray  # tier-2 linear (transitions)
     lin3: np.ndarray  # occlusion
     index: tuple | None = None  # each row by its smaller set (:func:`_cover_kernel.row_index`)
+    bits: np.ndarray | None = None  # each candidate's seen rows as bits (:func:`_cover_kernel.packed_columns`)
+
+    small: np.ndarray | None = None  # (R,) size of each row's smaller candidate set
 
     def sums(self, coef: np.ndarray, where: np.ndarray) -> np.ndarray:
-        """(C,) ``sum over the rows r in where of coef[r] * seen[r, j]`` for every candidate j."""
-        from camplace.optimise._cover_kernel import row_index, seen_sums
+        """(C,) ``sum over the rows r in where of coef[r] * seen[r, j]`` for every candidate j.
 
+        Two ways, the cheaper one taken: scattering each row's smaller candidate set costs
+        what those rows hold (little with many cameras, where few rows are near their
+        threshold); counting bits over the packed columns costs candidates x rows / 64
+        words per class of coefficient, whatever the rows (cheaper with few cameras,
+        where many rows are one camera short).  The classes are the bit planes of
+        whole-number coefficients (merged rows weigh whole numbers of marker-frames),
+        else the distinct values."""
+        from camplace.optimise import _cover_kernel as kern
+
+        where = np.asarray(where, dtype=np.int64)
+        coef = np.asarray(coef, dtype=np.float64)
+        n_rows, n = self.rows.seen.shape
+        if self.small is None:
+            n_see = self.rows.seen.sum(axis=1)
+            self.small = np.minimum(n_see, n - n_see)
+        classes = _coefficient_classes(coef[where])
+        words = None if classes is None else len(classes) * n * ((n_rows + 63) // 64)
+        if words is not None and len(classes) <= _BIT_CLASSES and words < int(self.small[where].sum()):
+            if self.bits is None:
+                self.bits = kern.packed_columns(self.rows.seen)
+            masks = kern.row_masks([where[sel] for _, sel in classes], n_rows)
+            return kern.class_sums(self.bits, masks, np.array([v for v, _ in classes], dtype=np.float64))
         if self.index is None:
-            self.index = row_index(self.rows.seen)
+            self.index = kern.row_index(self.rows.seen)
         ptr, idx, lost = self.index
-        return seen_sums(np.asarray(where, dtype=np.int64), np.asarray(coef, dtype=np.float64), ptr, idx, lost,
-                         self.rows.seen.shape[1])
+        return kern.seen_sums(where, coef, ptr, idx, lost, n)
+
+
+def _coefficient_classes(values: np.ndarray):
+    """[(value, bool mask over ``values``)] such that ``values == sum of value * mask``:
+    the bit planes of each sign of whole-number values, else the distinct values (None
+    when there are more than :data:`_BIT_CLASSES`)."""
+    values = np.asarray(values, dtype=np.float64)
+    if np.all(np.mod(values, 1.0) == 0) and (not len(values) or np.abs(values).max() < 2**30):
+        out = []
+        for sign in (1, -1):
+            mag = np.where(sign * values > 0, np.abs(values), 0).astype(np.int64)
+            p = 0
+            while (mag >> p).any():
+                sel = ((mag >> p) & 1) == 1
+                if sel.any():
+                    out.append((float(sign * 2**p), sel))
+                p += 1
+        return out
+    distinct, cls = np.unique(values, return_inverse=True)
+    if len(distinct) > _BIT_CLASSES:
+        return None
+    cls = cls.ravel()
+    return [(float(v), cls == i) for i, v in enumerate(distinct) if v != 0]
 
 
 def _score(keys: _Keys, chosen: np.ndarray, geo: _Geometry) -> np.ndarray:
