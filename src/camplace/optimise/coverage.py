@@ -574,7 +574,9 @@ class CoveragePlacement:
     the layout (weighted marker-frames below N, with the generalisation terms);
     ``bound``: lower bound on tier 1 over all layouts (NaN without a MILP); ``gap``:
     ``uncovered - bound`` in the same units; ``status``: 'optimal' (proven over every
-    row), 'time_limit' or 'local search' (no MILP run); ``source``: which method found
+    row), 'time_limit', 'bounded' (the coarse programme was solved to the end without
+    closing the gap: stopped before the time limit, the gap stands) or 'local search' (no
+    MILP run); ``source``: which method found
     the layout ('milp' or 'local search'); ``local_best``: tier 1 of the best of the
     random-restart local searches, ``local_times_s`` their times; ``tier2``; ``occlusion``;
     ``min_separation_found``; ``rounds`` lazy MILP rounds; ``n_rows`` merged rows
@@ -923,7 +925,8 @@ def place_coverage(
         if np.isfinite(bound) and _integral(rows, lin1):
             # every layout's tier 1 is a whole number: so is the best one
             bound = float(np.ceil(bound - 1e-6)) + 0.0  # not -0.0
-        status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else "time_limit"
+        status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else (
+            "bounded" if solved else "time_limit")
         if status != "optimal":
             groups = "wall columns" if width == 0 else f"{width:g}° azimuth bins"
             reach = ("solved to the end: the gap is what that programme can prove" if solved
