@@ -697,24 +697,30 @@ def _bin_width(k_total: int, min_sep: float) -> float:
 def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: _Geometry, lin1: np.ndarray,
                bin_deg: float, solver: str, time_limit: float | None, seed_rows: np.ndarray | None = None,
                first_rows: int = 300):
-    """A lower bound on tier 1 from a coarser programme (azimuth measure only).
+    """A lower bound on tier 1 from a coarser programme (azimuth measure only), refined
+    where its layouts land.
 
     The candidates are grouped by azimuth: each distinct azimuth (a wall column, every
-    height of it) its own group with ``bin_deg`` 0, else bins ``bin_deg`` wide.  A group
-    "sees" a row when any of its candidates does, costs the least linear term of its
-    candidates, and holds at most one camera; two groups conflict when their azimuths
-    (bin centres) are closer than ``min_sep`` (``min_sep - bin_deg`` for bins: two cameras
-    ``min_sep`` apart have centres at least that far apart).  Any layout maps to one group
-    per camera, allowed by these windows and seeing each row at least as often, so this
-    programme's optimum (and its solver's bound) is a lower bound of the full one.
+    height of it) its own group with ``bin_deg`` 0, else bins ``bin_deg`` wide.  Each
+    group starts as one item that "sees" a row when any of its candidates does and costs
+    the least linear term of its candidates; a group holds at most one camera, and two
+    groups conflict when their azimuths (bin centres) are closer than ``min_sep``
+    (``min_sep - bin_deg`` for bins: two cameras ``min_sep`` apart have centres at least
+    that far apart).  Any layout maps to one item per camera, allowed by these windows
+    and seeing each row at least as often, so this programme's optimum (and its solver's
+    bound) is a lower bound of the full one.
 
-    Its rows are added lazily, as in the fine programme: the first model holds the rows
-    the local searches' layouts leave short (``seed_rows``, over ``rows``) and the
+    Rows are added lazily, as in the fine programme: the first model holds the rows the
+    local searches' layouts leave short (``seed_rows``, over ``rows``) and the
     ``first_rows`` that most groups lose; each solution is checked on every row and the
-    rows it leaves short are added.  Every model is a relaxation of the coarse programme,
-    so the best bound of any round holds.  Returns (bound, the groups' candidates of the
-    last group layout or None, rounds, whether the coarse programme was solved to the
-    end: then no more bound can come from it).
+    rows it leaves short are added.  And each group item the solution chooses is split
+    into its candidates (those that no other candidate of the group dominates on the
+    model's rows: dominated ones never do better there), so the programme tightens where
+    it is optimistic.  Every model is still a relaxation, so the best bound of any round
+    holds.  When a solution chooses only single candidates and leaves no row short, the
+    coarse programme is solved; with wall columns its layout is then a real one, as good
+    as any (the caller checks it).  Returns (bound, the chosen items' candidates of the
+    last solution or None, rounds, whether the coarse programme was solved).
     """
     from camplace.optimise.milp import solve_cover
 
@@ -725,68 +731,108 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: 
     az = cands.azimuth[allowed]
     if bin_deg > 0:
         b = np.floor(az / bin_deg).astype(np.int64)
-        bins, inverse = np.unique(b, return_inverse=True)
+        bins, ginv = np.unique(b, return_inverse=True)
         centres = (bins + 0.5) * bin_deg
     else:
-        centres, inverse = np.unique(az, return_inverse=True)
-    inverse = inverse.ravel()
-    n_bins = len(centres)
+        centres, ginv = np.unique(az, return_inverse=True)
+    ginv = ginv.ravel()
+    n_groups = len(centres)
     live = np.flatnonzero(rows.can_fail)
-    order = np.argsort(inverse, kind="stable")
-    starts = np.searchsorted(inverse[order], np.arange(n_bins))
-    seen_bins = np.logical_or.reduceat(rows.seen[np.ix_(live, allowed[order])], starts, axis=1)
-    lin_bins = np.full(n_bins, np.inf)
-    np.minimum.at(lin_bins, inverse, lin1[allowed])
-    key = np.concatenate([np.packbits(seen_bins, axis=1), rows.need[live, None].astype(np.uint8)], axis=1)
-    uniq, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = inv.ravel()
-    w = np.bincount(inv, weights=rows.weight[live], minlength=len(uniq))
-    need = uniq[:, -1].astype(np.int64)
-    sb = np.unpackbits(uniq[:, :-1], axis=1, count=n_bins).astype(bool)
-    n_see = sb.sum(axis=1)
-    can = (n_bins - n_see) >= k - need + 1
-    never = n_see < need
-    constant = rows.constant + float(w[never].sum())
-    keep = can & ~never
-    # the live rows that the local searches' layouts leave short, in the coarse rows
-    seeded = np.zeros(len(uniq), dtype=bool)
+    seen = rows.seen[np.ix_(live, allowed)]  # (live rows, allowed)
+    need, w = rows.need[live], rows.weight[live]
+    members_of = [np.flatnonzero(ginv == g) for g in range(n_groups)]  # candidates (into allowed) of each group
+    split_groups: set = set()
+
+    def undominated(members, on):
+        # a candidate seeing every model row another sees (no dearer in the linear term)
+        # stands for it on these rows; exact copies keep the first
+        cols = seen[np.ix_(on, members)]
+        keep = np.ones(len(members), dtype=bool)
+        for a in range(len(members)):
+            if not keep[a]:
+                continue
+            for b in range(len(members)):
+                if a != b and keep[b] and lin1[allowed[members[a]]] <= lin1[allowed[members[b]]] \
+                        and not np.any(cols[:, b] & ~cols[:, a]):
+                    keep[b] = False
+        return members[keep]
+
+    def build_items(on):
+        # the split groups' undominated candidates on the model rows (recomputed each
+        # round: a row added later can make a dropped candidate count again), one item
+        # for each other group
+        out, grp = [], []
+        for g, members in enumerate(members_of):
+            if g in split_groups and len(members) > 1:
+                for m in undominated(members, on):
+                    out.append(np.array([m]))
+                    grp.append(g)
+            else:
+                out.append(members)
+                grp.append(g)
+        return out, np.array(grp, dtype=np.int64)
+
+    items, item_group = list(members_of), np.arange(n_groups)
+
+    def item_seen(which):
+        order = np.concatenate(items)
+        starts = np.cumsum([0] + [len(v) for v in items[:-1]])
+        return np.logical_or.reduceat(seen[np.ix_(which, order)], starts, axis=1)
+
+    gs = item_seen(np.arange(len(live)))
+    ok = gs.sum(axis=1) >= need  # the others no layout covers
+    constant = rows.constant + float(w[~ok].sum())
+    active = np.zeros(len(live), dtype=bool)
     if seed_rows is not None:
-        seeded[inv[np.asarray(seed_rows, dtype=bool)[live]]] = True
-    sb, need, w, seeded = sb[keep], need[keep], w[keep], seeded[keep]
+        active |= np.asarray(seed_rows, dtype=bool)[live]
+    hard = (n_groups - gs.sum(axis=1)) * w
+    ranked = np.argsort(-hard, kind="stable")
+    ranked = ranked[ok[ranked]]
+    active[ranked[~active[ranked]][: max(0, first_rows - int(active.sum()))]] = True
+    active &= ok
     windows = sep.azimuth_windows(centres, width)
     windows = windows[np.diff(windows.indptr) >= 2]
-    active = seeded.copy()
-    hard = (n_bins - sb.sum(axis=1)) * w
-    ranked = np.argsort(-hard, kind="stable")
-    active[ranked[~active[ranked]][: max(0, first_rows - int(active.sum()))]] = True
     bound, picked, rounds, solved = -np.inf, None, 0, False
-    while len(w):
+    if not ok.any():
+        return constant, None, 0, True
+    while True:
         remaining = None if time_limit is None else float(time_limit) - (time.perf_counter() - t0)
         if remaining is not None and remaining <= 0.05:
             break
         rounds += 1
-        idx = np.flatnonzero(active)
-        sub = sb[idx]
-        by_seen = sub.sum(axis=1) <= n_bins - sub.sum(axis=1)
-        s1 = sparse.csr_matrix(sub[by_seen].astype(float))
-        s2 = sparse.csr_matrix((~sub[~by_seen]).astype(float))
-        res = solve_cover(s1, s2, np.concatenate([need[idx][by_seen], need[idx][~by_seen]]),
-                          np.concatenate([w[idx][by_seen], w[idx][~by_seen]]), k, linear=lin_bins, windows=windows,
-                          solver=solver, time_limit=remaining)
+        which = np.flatnonzero(active)
+        items, item_group = build_items(which)
+        n_items = len(items)
+        vs = item_seen(which)
+        key = np.concatenate([np.packbits(vs, axis=1), need[which, None].astype(np.uint8)], axis=1)
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        wu = np.bincount(inv.ravel(), weights=w[which], minlength=len(uniq))
+        nu = uniq[:, -1].astype(np.int64)
+        sb = np.unpackbits(uniq[:, :-1], axis=1, count=n_items).astype(bool)
+        by_seen = sb.sum(axis=1) <= n_items - sb.sum(axis=1)
+        lin_items = np.array([lin1[allowed[v]].min() for v in items])
+        groups = sparse.csr_matrix((np.ones(n_items), (item_group, np.arange(n_items))), shape=(n_groups, n_items))
+        res = solve_cover(
+            sparse.csr_matrix(sb[by_seen].astype(float)), sparse.csr_matrix((~sb[~by_seen]).astype(float)),
+            np.concatenate([nu[by_seen], nu[~by_seen]]), np.concatenate([wu[by_seen], wu[~by_seen]]), k,
+            linear=lin_items, groups=groups, windows=windows, solver=solver, time_limit=remaining,
+        )
         if np.isfinite(res.bound):
             bound = max(bound, res.bound + constant)
         if res.chosen is None:
             break
-        picked = [allowed[inverse == j] for j in res.chosen]
-        new = (sb[:, res.chosen].sum(axis=1) < need) & ~active
+        chosen = [int(j) for j in res.chosen]
+        picked = [allowed[items[j]] for j in chosen]
         if res.status != "optimal":
             break
-        if not new.any():
+        counts = np.stack([seen[:, items[j]].any(axis=1) for j in chosen], axis=1).sum(axis=1)
+        new = (counts < need) & ~active & ok
+        split = {int(item_group[j]) for j in chosen if len(items[j]) > 1}
+        if not new.any() and not split:
             solved = True
             break
         active |= new
-    if not len(w):
-        bound, solved = constant, True
+        split_groups |= split
     return bound, picked, rounds, solved
 
 
@@ -924,7 +970,7 @@ def place_coverage(
         bound = milp_bound if np.isfinite(milp_bound) else np.nan
         if np.isfinite(bound) and _integral(rows, lin1):
             # every layout's tier 1 is a whole number: so is the best one
-            bound = float(np.ceil(bound - 1e-6)) + 0.0  # not -0.0
+            bound = float(np.ceil(bound - 1e-3)) + 0.0  # a solver's bound is exact to its tolerances; not -0.0
         status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else (
             "bounded" if solved else "time_limit")
         if status != "optimal":
@@ -994,7 +1040,7 @@ def place_coverage(
         milp_time = time.perf_counter() - tm0
         bound = best_bound if np.isfinite(best_bound) else np.nan
         if np.isfinite(bound) and _integral(rows, lin1):
-            bound = float(np.ceil(bound - 1e-6)) + 0.0  # not -0.0
+            bound = float(np.ceil(bound - 1e-3)) + 0.0  # a solver's bound is exact to its tolerances; not -0.0
         if proven:
             status = "optimal"
         else:
