@@ -109,6 +109,24 @@ def test_the_azimuth_bin_bound_is_a_lower_bound(seed, monkeypatch):
 
 
 @pytest.mark.twins
+@pytest.mark.parametrize("seed", range(8))
+def test_the_wall_column_bound_refined_where_it_lands_proves_what_the_twin_finds(seed, monkeypatch):
+    cands, seen, weight, fixed, kept_count, kept_sight, linear, sight = _instance(seed)
+    best, sets = brute_force(sight, seen, weight, 3, 40.0)
+    if not np.isfinite(best):
+        pytest.skip("no layout fits this instance")
+    monkeypatch.setattr(cv, "_FINE_MILP_CANDIDATES", 0)
+    monkeypatch.setattr(cv, "_bin_width", lambda k, s: 0.0)  # each azimuth its own group, exact separation
+    rows = cv.merge_rows(seen, weight, kept_count, 3, 2)
+    res = cv.place_coverage(cands, rows, 3, min_separation_deg=40.0, restarts=1, seed=seed)
+    assert res.bound <= best + 1e-6 and res.uncovered >= best - 1e-9
+    assert res.uncovered == pytest.approx(coverage_value(seen, weight, kept_count, res.chosen, 2))
+    # a solved coarse programme with wall columns has a real layout: the optimum, proven
+    assert res.status == "optimal"
+    assert res.uncovered == pytest.approx(best) and tuple(sorted(res.chosen)) in {tuple(sorted(c)) for c in sets}
+
+
+@pytest.mark.twins
 @pytest.mark.parametrize("seed", range(5))
 def test_merged_rows_score_every_layout_as_the_twin_does(seed):
     rng = np.random.default_rng(100 + seed)
