@@ -95,7 +95,8 @@ def target(args) -> None:
           "the same 20, dense gains (total time) | ratio | solve: uncovered | bound | gap [marker-frames] | status | "
           "found by | solve time, median of runs [s] | load |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for k, n, s in ((8, 2, 40.0), (3, 2, 45.0), (6, 2, 45.0), (8, 3, 40.0)):
+    cases = ((8, 2, 40.0), (3, 2, 45.0), (6, 2, 45.0), (8, 3, 40.0))
+    for k, n, s in [c for c in cases if not args.cases or f"{c[0]},{c[1]}" in args.cases]:
         t1 = time.perf_counter()
         rows = cv.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
         t_rows = time.perf_counter() - t1
@@ -211,6 +212,7 @@ def main(argv=None) -> int:
     p.add_argument("--fov", type=float, default=60.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--runs", type=int, default=3, help="target: solves per case (the median time is reported)")
+    p.add_argument("--cases", nargs="*", default=None, help="target: only these K,N cases (e.g. 3,2 8,3)")
     p.add_argument("--no-dense", dest="dense", action="store_false", help="target: skip the dense-gain baseline")
     p.add_argument("--spacing", type=float, default=None, help="candidate spacing [m] (default: the lab's, 0.1)")
     p.add_argument("--cell", type=float, default=None, help="map cell [m] (default: the lab's, 0.01)")

@@ -716,7 +716,7 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: 
     rows it leaves short are added.  And each group item the solution chooses is split
     into its candidates (those that no other candidate of the group dominates on the
     model's rows: dominated ones never do better there), so the programme tightens where
-    it is optimistic.  Every model is still a relaxation, so the best bound of any round
+    it is optimistic (with wall columns only).  Every model is still a relaxation, so the best bound of any round
     holds.  When a solution chooses only single candidates and leaves no row short, the
     coarse programme is solved; with wall columns its layout is then a real one, as good
     as any (the caller checks it).  Returns (bound, the chosen items' candidates of the
@@ -827,7 +827,10 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: 
             break
         counts = np.stack([seen[:, items[j]].any(axis=1) for j in chosen], axis=1).sum(axis=1)
         new = (counts < need) & ~active & ok
-        split = {int(item_group[j]) for j in chosen if len(items[j]) > 1}
+        # split with wall columns only: a bin's candidates keep the bin's relaxed windows,
+        # so splitting them cannot prove anything, and it slows each round (measured:
+        # K = 3 at 8-degree bins bounded lower in the same time)
+        split = {int(item_group[j]) for j in chosen if len(items[j]) > 1} if bin_deg == 0 else set()
         if not new.any() and not split:
             solved = True
             break
