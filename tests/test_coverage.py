@@ -16,7 +16,7 @@ from camplace.errors import ConfigError
 from camplace.optimise import coverage as cv
 from camplace.optimise.candidates import Candidates
 from camplace.optimise.placement import Fixed
-from twins.coverage import brute_force, coverage_value
+from twins.coverage import brute_force, coverage_value, seen_sums
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -109,6 +109,24 @@ def test_the_azimuth_bin_bound_is_a_lower_bound(seed, monkeypatch):
 
 
 @pytest.mark.twins
+@pytest.mark.parametrize("seed", range(8))
+def test_the_wall_column_bound_refined_where_it_lands_proves_what_the_twin_finds(seed, monkeypatch):
+    cands, seen, weight, fixed, kept_count, kept_sight, linear, sight = _instance(seed)
+    best, sets = brute_force(sight, seen, weight, 3, 40.0)
+    if not np.isfinite(best):
+        pytest.skip("no layout fits this instance")
+    monkeypatch.setattr(cv, "_FINE_MILP_CANDIDATES", 0)
+    monkeypatch.setattr(cv, "_bin_width", lambda k, s: 0.0)  # each azimuth its own group, exact separation
+    rows = cv.merge_rows(seen, weight, kept_count, 3, 2)
+    res = cv.place_coverage(cands, rows, 3, min_separation_deg=40.0, restarts=1, seed=seed)
+    assert res.bound <= best + 1e-6 and res.uncovered >= best - 1e-9
+    assert res.uncovered == pytest.approx(coverage_value(seen, weight, kept_count, res.chosen, 2))
+    # a solved coarse programme with wall columns has a real layout: the optimum, proven
+    assert res.status == "optimal"
+    assert res.uncovered == pytest.approx(best) and tuple(sorted(res.chosen)) in {tuple(sorted(c)) for c in sets}
+
+
+@pytest.mark.twins
 @pytest.mark.parametrize("seed", range(5))
 def test_merged_rows_score_every_layout_as_the_twin_does(seed):
     rng = np.random.default_rng(100 + seed)
@@ -123,6 +141,47 @@ def test_merged_rows_score_every_layout_as_the_twin_does(seed):
         for _ in range(20):
             chosen = rng.choice(n, k, replace=False)
             assert cv.tier1(rows, chosen) == pytest.approx(coverage_value(seen, weight, kept, chosen, 2, margin))
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(6))
+def test_the_swap_kernel_sums_what_each_candidate_sees_as_the_twin_does(seed):
+    from camplace.optimise._cover_kernel import row_index
+    from camplace.optimise._cover_kernel import seen_sums as fast
+
+    rng = np.random.default_rng(300 + seed)
+    R, C = int(rng.integers(1, 60)), int(rng.integers(1, 40))
+    # dense rows, sparse rows, all-seen and none-seen rows: both stored sides
+    seen = rng.random((R, C)) < rng.choice([0.97, 0.7, 0.3, 0.02, 0.0, 1.0], R)[:, None]
+    coef = rng.integers(-3, 4, R) * rng.choice([1.0, 0.25], R)
+    rows = np.sort(rng.choice(R, int(rng.integers(0, R + 1)), replace=False)).astype(np.int64)
+    ptr, idx, lost = row_index(seen)
+    for r in range(R):  # each row by its smaller set
+        stored = set(idx[ptr[r]:ptr[r + 1]].tolist())
+        assert stored == set(np.flatnonzero(seen[r] != lost[r]).tolist())
+        assert len(stored) <= C - len(stored)
+    got = fast(rows, coef.astype(np.float64), ptr, idx, lost, C)
+    np.testing.assert_allclose(got, seen_sums(seen, coef, rows), atol=1e-12)
+    # the bit-counting way: classes of coefficients (bit planes of whole numbers, else the
+    # distinct values), one mask over the rows each
+    from camplace.optimise import _cover_kernel as kern
+
+    for values in (np.round(coef), coef):
+        classes = cv._coefficient_classes(values[rows])
+        if classes is None:  # too many distinct values: the rows are scattered instead
+            assert len(np.unique(values[rows])) > cv._BIT_CLASSES
+            continue
+        recon = sum((v * sel for v, sel in classes), np.zeros(len(rows)))
+        np.testing.assert_allclose(recon, values[rows])
+        masks = kern.row_masks([rows[sel] for _, sel in classes], R)
+        got = kern.class_sums(kern.packed_columns(seen), masks, np.array([v for v, _ in classes], dtype=np.float64))
+        np.testing.assert_allclose(got, seen_sums(seen, values, rows), atol=1e-12)
+    # and through the local search's keys, whichever way it takes
+    keys = cv._Keys(cv.Rows(seen, np.ones(R, int), np.ones(R), np.zeros(R), np.ones(R, bool), 0.0, R),
+                    np.zeros(C), np.zeros(C), np.zeros(C))
+    np.testing.assert_allclose(keys.sums(coef, rows), seen_sums(seen, coef, rows), atol=1e-12)
+    keys.small = np.full(R, 10**9)  # scattering looks dear: the bits are counted
+    np.testing.assert_allclose(keys.sums(np.round(coef), rows), seen_sums(seen, np.round(coef), rows), atol=1e-12)
 
 
 def test_widest_angle_against_the_dot_product():
@@ -295,3 +354,30 @@ def test_coverage_chooses_another_layout_and_loses_fewer_marker_frames_on_a_tria
     assert set(cover.chosen) != set(paper.chosen)
     assert cover.status == "optimal" and below_2(solved_on, cover.chosen) <= below_2(solved_on, paper.chosen)
     assert below_2(held_out, cover.chosen) < below_2(held_out, paper.chosen)
+
+
+@pytest.mark.filterwarnings("ignore:the occlusion map is zero at every candidate")
+def test_the_camera_count_picture_has_four_classes_and_a_legend_that_counts_them(tmp_path):
+    from camplace.model import Layout
+    from camplace.plots import COUNT_COLOURS, camera_count_classes, plot_camera_count
+    from camplace.visibility import visibility
+
+    lab_path = tmp_path / "lab.yaml"
+    lab_path.write_text(LAB_YAML)
+    lab = camplace.load_lab(lab_path)
+    trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
+    # three, two and one camera: the classes and their counts change with the layout
+    for cams in (lab.cameras, lab.cameras[:2], lab.cameras[:1]):
+        vis = visibility(Layout(cameras=cams, name="lab"), [trial], lab=lab, warn=False)
+        classes = camera_count_classes(vis)
+        seen = np.asarray(vis.seen)  # (cameras, frames, markers)
+        for f in range(seen.shape[1]):
+            for m in range(seen.shape[2]):
+                expected = min(3, int(seen[:, f, m].sum())) if vis.valid[f, m] else -1
+                assert classes[m, f] == expected
+        fig = plot_camera_count(vis)
+        labels = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert len(labels) == len(COUNT_COLOURS) + 1
+        for value, label in enumerate(labels[:-1]):
+            assert label.split(":")[1].split("(")[0].strip() == str(int((classes == value).sum()))
+        assert labels[-1] == "marker not in the data"

@@ -103,8 +103,13 @@ _ADD_ROWS = 1000
 #: Above this many candidates (azimuth measure) the bound comes from azimuth bins.
 _FINE_MILP_CANDIDATES = 1200
 
-#: Width of the azimuth bins of the coarse bound [degrees].
-_BIN_DEG = 2.0
+#: Widths [degrees] the azimuth bins of the coarse bound may take (:func:`_bin_width`;
+#: 0, each wall column its own group, when none fits the slack of the layout).
+_BIN_DEGS = (2.0, 4.0, 8.0)
+
+#: Swap gains by counting bits (one pass per distinct coefficient) up to this many
+#: distinct coefficients, else by scattering the rows' candidate sets.
+_BIT_CLASSES = 12
 
 #: Relative tolerance of the lexicographic comparisons of the local search.
 _TOL = 1e-9
@@ -403,6 +408,63 @@ class _Keys:
     lin1: np.ndarray  # tier-1 linear (expected cameras)
     lin2: np.ndarray  # tier-2 linear (transitions)
     lin3: np.ndarray  # occlusion
+    index: tuple | None = None  # each row by its smaller set (:func:`_cover_kernel.row_index`)
+    bits: np.ndarray | None = None  # each candidate's seen rows as bits (:func:`_cover_kernel.packed_columns`)
+
+    small: np.ndarray | None = None  # (R,) size of each row's smaller candidate set
+
+    def sums(self, coef: np.ndarray, where: np.ndarray) -> np.ndarray:
+        """(C,) ``sum over the rows r in where of coef[r] * seen[r, j]`` for every candidate j.
+
+        Two ways, the cheaper one taken: scattering each row's smaller candidate set costs
+        what those rows hold (little with many cameras, where few rows are near their
+        threshold); counting bits over the packed columns costs candidates x rows / 64
+        words per class of coefficient, whatever the rows (cheaper with few cameras,
+        where many rows are one camera short).  The classes are the bit planes of
+        whole-number coefficients (merged rows weigh whole numbers of marker-frames),
+        else the distinct values."""
+        from camplace.optimise import _cover_kernel as kern
+
+        where = np.asarray(where, dtype=np.int64)
+        coef = np.asarray(coef, dtype=np.float64)
+        n_rows, n = self.rows.seen.shape
+        if self.small is None:
+            n_see = self.rows.seen.sum(axis=1)
+            self.small = np.minimum(n_see, n - n_see)
+        classes = _coefficient_classes(coef[where])
+        words = None if classes is None else len(classes) * n * ((n_rows + 63) // 64)
+        if words is not None and len(classes) <= _BIT_CLASSES and words < int(self.small[where].sum()):
+            if self.bits is None:
+                self.bits = kern.packed_columns(self.rows.seen)
+            masks = kern.row_masks([where[sel] for _, sel in classes], n_rows)
+            return kern.class_sums(self.bits, masks, np.array([v for v, _ in classes], dtype=np.float64))
+        if self.index is None:
+            self.index = kern.row_index(self.rows.seen)
+        ptr, idx, lost = self.index
+        return kern.seen_sums(where, coef, ptr, idx, lost, n)
+
+
+def _coefficient_classes(values: np.ndarray):
+    """[(value, bool mask over ``values``)] such that ``values == sum of value * mask``:
+    the bit planes of each sign of whole-number values, else the distinct values (None
+    when there are more than :data:`_BIT_CLASSES`)."""
+    values = np.asarray(values, dtype=np.float64)
+    if np.all(np.mod(values, 1.0) == 0) and (not len(values) or np.abs(values).max() < 2**30):
+        out = []
+        for sign in (1, -1):
+            mag = np.where(sign * values > 0, np.abs(values), 0).astype(np.int64)
+            p = 0
+            while (mag >> p).any():
+                sel = ((mag >> p) & 1) == 1
+                if sel.any():
+                    out.append((float(sign * 2**p), sel))
+                p += 1
+        return out
+    distinct, cls = np.unique(values, return_inverse=True)
+    if len(distinct) > _BIT_CLASSES:
+        return None
+    cls = cls.ravel()
+    return [(float(v), cls == i) for i, v in enumerate(distinct) if v != 0]
 
 
 def _score(keys: _Keys, chosen: np.ndarray, geo: _Geometry) -> np.ndarray:
@@ -436,17 +498,20 @@ def _swap_scores(keys: _Keys, chosen: np.ndarray, pos: int, pool: np.ndarray, ge
     short = c < r.need
     edge = c == r.need - 1  # one more camera covers it
     base1 = r.constant + r.weight[short].sum() + keys.lin1[others].sum()
+    # the swap's gains are weighted counts of the rows each candidate sees, over the rows
+    # near their threshold only (one kernel pass over each row's smaller candidate set)
     g = np.flatnonzero(edge)
-    gain1 = r.seen[np.ix_(g, pool)].T.astype(np.float64) @ r.weight[g] if len(g) else np.zeros(len(pool))
+    gain1 = keys.sums(r.weight, g)[pool] if len(g) else np.zeros(len(pool))
     out[:, 0] = base1 - gain1 + keys.lin1[pool]
     if tiers >= 2:
         at = c == r.need
         base2 = r.tier2[at].sum() + keys.lin2[others].sum()
-        h = np.flatnonzero(at & (r.tier2 > 0))
-        loss2 = r.seen[np.ix_(h, pool)].T.astype(np.float64) @ r.tier2[h] if len(h) else 0.0
-        g2 = np.flatnonzero(edge & (r.tier2 > 0))
-        gain2 = r.seen[np.ix_(g2, pool)].T.astype(np.float64) @ r.tier2[g2] if len(g2) else 0.0
-        out[:, 1] = base2 - loss2 + gain2 + keys.lin2[pool]
+        # a candidate seeing a row at exactly N lifts it out of the tier (-), one seeing a
+        # row one short brings it to exactly N (+)
+        h = np.flatnonzero((at | edge) & (r.tier2 > 0))
+        coef = np.where(edge, r.tier2, -r.tier2)
+        delta2 = keys.sums(coef, h)[pool] if len(h) else 0.0
+        out[:, 1] = base2 + delta2 + keys.lin2[pool]
         out[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
         inner = geo.smallest(others)
         d = []
@@ -560,7 +625,9 @@ class CoveragePlacement:
     the layout (weighted marker-frames below N, with the generalisation terms);
     ``bound``: lower bound on tier 1 over all layouts (NaN without a MILP); ``gap``:
     ``uncovered - bound`` in the same units; ``status``: 'optimal' (proven over every
-    row), 'time_limit' or 'local search' (no MILP run); ``source``: which method found
+    row), 'time_limit', 'bounded' (the coarse programme was solved to the end without
+    closing the gap: stopped before the time limit, the gap stands) or 'local search' (no
+    MILP run); ``source``: which method found
     the layout ('milp' or 'local search'); ``local_best``: tier 1 of the best of the
     random-restart local searches, ``local_times_s`` their times; ``tier2``; ``occlusion``;
     ``min_separation_found``; ``rounds`` lazy MILP rounds; ``n_rows`` merged rows
@@ -663,59 +730,172 @@ def _separation_model(geo: _Geometry, model: np.ndarray, extra_caps: list):
     return None, None, sep.cap_cliques(sight, centres, geo.min_sep)
 
 
-def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: _Geometry, lin1: np.ndarray,
-               bin_deg: float, solver: str, time_limit: float | None):
-    """A lower bound on tier 1 from a coarser programme (azimuth measure only).
+def _integral(rows: Rows, lin1: np.ndarray) -> bool:
+    """Every layout's tier 1 is a whole number (whole row weights, no linear term)."""
+    return bool(np.all(lin1 == 0) and float(rows.constant).is_integer() and np.all(np.mod(rows.weight, 1.0) == 0))
 
-    The candidates are grouped by azimuth into bins ``bin_deg`` wide (every height of a
-    wall column falls in one bin).  A bin "sees" a row when any of its candidates does,
-    costs the least linear term of its candidates, and holds at most one camera; two
-    bins conflict when their centres are closer than ``min_sep - bin_deg``.  Any layout
-    maps to one bin per camera, allowed by these windows (two cameras ``min_sep`` apart
-    have centres at least ``min_sep - bin_deg`` apart) and seeing each row at least as
-    often, so this programme's optimum (and its solver's bound) is a lower bound of the
-    full one.  Returns (bound, the bins' candidates of the best bin layout or None).
+
+def _bin_width(k_total: int, min_sep: float) -> float:
+    """Width [degrees] of the azimuth bins of the coarse bound: 0 (each wall column its own
+    group, the separation exact) unless the layout has room to spare.
+
+    Bins relax the separation by their width for every camera; that costs little where
+    K cameras at the minimum leave much of the circle free (K = 3 at 45 degrees: 225
+    degrees), and most of the slack where they do not (K = 8 at 40 degrees: 40 degrees
+    left, 16 of them lost to 2-degree bins).  Coarser bins make a smaller programme, so
+    the widest of :data:`_BIN_DEGS` whose total relaxation (K x width) stays within an
+    eighth of the slack is taken.
+    """
+    slack = 360.0 - k_total * float(min_sep)
+    for width in sorted(_BIN_DEGS, reverse=True):
+        if k_total * width <= slack / 8.0:
+            return float(width)
+    return 0.0
+
+
+def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: _Geometry, lin1: np.ndarray,
+               bin_deg: float, solver: str, time_limit: float | None, seed_rows: np.ndarray | None = None,
+               first_rows: int = 300):
+    """A lower bound on tier 1 from a coarser programme (azimuth measure only), refined
+    where its layouts land.
+
+    The candidates are grouped by azimuth: each distinct azimuth (a wall column, every
+    height of it) its own group with ``bin_deg`` 0, else bins ``bin_deg`` wide.  Each
+    group starts as one item that "sees" a row when any of its candidates does and costs
+    the least linear term of its candidates; a group holds at most one camera, and two
+    groups conflict when their azimuths (bin centres) are closer than ``min_sep``
+    (``min_sep - bin_deg`` for bins: two cameras ``min_sep`` apart have centres at least
+    that far apart).  Any layout maps to one item per camera, allowed by these windows
+    and seeing each row at least as often, so this programme's optimum (and its solver's
+    bound) is a lower bound of the full one.
+
+    Rows are added lazily, as in the fine programme: the first model holds the rows the
+    local searches' layouts leave short (``seed_rows``, over ``rows``) and the
+    ``first_rows`` that most groups lose; each solution is checked on every row and the
+    rows it leaves short are added.  And each group item the solution chooses is split
+    into its candidates (those that no other candidate of the group dominates on the
+    model's rows: dominated ones never do better there), so the programme tightens where
+    it is optimistic (with wall columns only).  Every model is still a relaxation, so the best bound of any round
+    holds.  When a solution chooses only single candidates and leaves no row short, the
+    coarse programme is solved; with wall columns its layout is then a real one, as good
+    as any (the caller checks it).  Returns (bound, the chosen items' candidates of the
+    last solution or None, rounds, whether the coarse programme was solved).
     """
     from camplace.optimise.milp import solve_cover
 
+    t0 = time.perf_counter()
     width = geo.min_sep - bin_deg
     if geo.measure != "azimuth" or width <= sep.ANGLE_TOL or not len(allowed):
-        return -np.inf, None
-    b = np.floor(cands.azimuth[allowed] / bin_deg).astype(np.int64)
-    bins, inverse = np.unique(b, return_inverse=True)
-    n_bins = len(bins)
+        return -np.inf, None, 0, False
+    az = cands.azimuth[allowed]
+    if bin_deg > 0:
+        b = np.floor(az / bin_deg).astype(np.int64)
+        bins, ginv = np.unique(b, return_inverse=True)
+        centres = (bins + 0.5) * bin_deg
+    else:
+        centres, ginv = np.unique(az, return_inverse=True)
+    ginv = ginv.ravel()
+    n_groups = len(centres)
     live = np.flatnonzero(rows.can_fail)
-    order = np.argsort(inverse, kind="stable")
-    starts = np.searchsorted(inverse[order], np.arange(n_bins))
-    seen_bins = np.logical_or.reduceat(rows.seen[np.ix_(live, allowed[order])], starts, axis=1)
-    lin_bins = np.full(n_bins, np.inf)
-    np.minimum.at(lin_bins, inverse, lin1[allowed])
-    key = np.concatenate([np.packbits(seen_bins, axis=1), rows.need[live, None].astype(np.uint8)], axis=1)
-    uniq, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = inv.ravel()
-    w = np.bincount(inv, weights=rows.weight[live], minlength=len(uniq))
-    need = uniq[:, -1].astype(np.int64)
-    sb = np.unpackbits(uniq[:, :-1], axis=1, count=n_bins).astype(bool)
-    n_see = sb.sum(axis=1)
-    can = (n_bins - n_see) >= k - need + 1
-    never = n_see < need
-    constant = rows.constant + float(w[never].sum())
-    keep = can & ~never
-    sb, need, w = sb[keep], need[keep], w[keep]
-    by_seen = sb.sum(axis=1) <= n_bins - sb.sum(axis=1)
-    s1 = sparse.csr_matrix(sb[by_seen].astype(float))
-    s2 = sparse.csr_matrix((~sb[~by_seen]).astype(float))
-    need = np.concatenate([need[by_seen], need[~by_seen]])
-    w = np.concatenate([w[by_seen], w[~by_seen]])
-    centres = (bins + 0.5) * bin_deg
+    seen = rows.seen[np.ix_(live, allowed)]  # (live rows, allowed)
+    need, w = rows.need[live], rows.weight[live]
+    members_of = [np.flatnonzero(ginv == g) for g in range(n_groups)]  # candidates (into allowed) of each group
+    split_groups: set = set()
+
+    def undominated(members, on):
+        # a candidate seeing every model row another sees (no dearer in the linear term)
+        # stands for it on these rows; exact copies keep the first
+        cols = seen[np.ix_(on, members)]
+        keep = np.ones(len(members), dtype=bool)
+        for a in range(len(members)):
+            if not keep[a]:
+                continue
+            for b in range(len(members)):
+                if a != b and keep[b] and lin1[allowed[members[a]]] <= lin1[allowed[members[b]]] \
+                        and not np.any(cols[:, b] & ~cols[:, a]):
+                    keep[b] = False
+        return members[keep]
+
+    def build_items(on):
+        # the split groups' undominated candidates on the model rows (recomputed each
+        # round: a row added later can make a dropped candidate count again), one item
+        # for each other group
+        out, grp = [], []
+        for g, members in enumerate(members_of):
+            if g in split_groups and len(members) > 1:
+                for m in undominated(members, on):
+                    out.append(np.array([m]))
+                    grp.append(g)
+            else:
+                out.append(members)
+                grp.append(g)
+        return out, np.array(grp, dtype=np.int64)
+
+    items, item_group = list(members_of), np.arange(n_groups)
+
+    def item_seen(which):
+        order = np.concatenate(items)
+        starts = np.cumsum([0] + [len(v) for v in items[:-1]])
+        return np.logical_or.reduceat(seen[np.ix_(which, order)], starts, axis=1)
+
+    gs = item_seen(np.arange(len(live)))
+    ok = gs.sum(axis=1) >= need  # the others no layout covers
+    constant = rows.constant + float(w[~ok].sum())
+    active = np.zeros(len(live), dtype=bool)
+    if seed_rows is not None:
+        active |= np.asarray(seed_rows, dtype=bool)[live]
+    hard = (n_groups - gs.sum(axis=1)) * w
+    ranked = np.argsort(-hard, kind="stable")
+    ranked = ranked[ok[ranked]]
+    active[ranked[~active[ranked]][: max(0, first_rows - int(active.sum()))]] = True
+    active &= ok
     windows = sep.azimuth_windows(centres, width)
     windows = windows[np.diff(windows.indptr) >= 2]
-    res = solve_cover(s1, s2, need, w, k, linear=lin_bins, windows=windows, solver=solver, time_limit=time_limit)
-    bound = res.bound + constant if np.isfinite(res.bound) else -np.inf
-    picked = None
-    if res.chosen is not None:
-        picked = [allowed[inverse == j] for j in res.chosen]
-    return bound, picked
+    bound, picked, rounds, solved = -np.inf, None, 0, False
+    if not ok.any():
+        return constant, None, 0, True
+    while True:
+        remaining = None if time_limit is None else float(time_limit) - (time.perf_counter() - t0)
+        if remaining is not None and remaining <= 0.05:
+            break
+        rounds += 1
+        which = np.flatnonzero(active)
+        items, item_group = build_items(which)
+        n_items = len(items)
+        vs = item_seen(which)
+        key = np.concatenate([np.packbits(vs, axis=1), need[which, None].astype(np.uint8)], axis=1)
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        wu = np.bincount(inv.ravel(), weights=w[which], minlength=len(uniq))
+        nu = uniq[:, -1].astype(np.int64)
+        sb = np.unpackbits(uniq[:, :-1], axis=1, count=n_items).astype(bool)
+        by_seen = sb.sum(axis=1) <= n_items - sb.sum(axis=1)
+        lin_items = np.array([lin1[allowed[v]].min() for v in items])
+        groups = sparse.csr_matrix((np.ones(n_items), (item_group, np.arange(n_items))), shape=(n_groups, n_items))
+        res = solve_cover(
+            sparse.csr_matrix(sb[by_seen].astype(float)), sparse.csr_matrix((~sb[~by_seen]).astype(float)),
+            np.concatenate([nu[by_seen], nu[~by_seen]]), np.concatenate([wu[by_seen], wu[~by_seen]]), k,
+            linear=lin_items, groups=groups, windows=windows, solver=solver, time_limit=remaining,
+        )
+        if np.isfinite(res.bound):
+            bound = max(bound, res.bound + constant)
+        if res.chosen is None:
+            break
+        chosen = [int(j) for j in res.chosen]
+        picked = [allowed[items[j]] for j in chosen]
+        if res.status != "optimal":
+            break
+        counts = np.stack([seen[:, items[j]].any(axis=1) for j in chosen], axis=1).sum(axis=1)
+        new = (counts < need) & ~active & ok
+        # split with wall columns only: a bin's candidates keep the bin's relaxed windows,
+        # so splitting them cannot prove anything, and it slows each round (measured:
+        # K = 3 at 8-degree bins bounded lower in the same time)
+        split = {int(item_group[j]) for j in chosen if len(items[j]) > 1} if bin_deg == 0 else set()
+        if not new.any() and not split:
+            solved = True
+            break
+        active |= new
+        split_groups |= split
+    return bound, picked, rounds, solved
 
 
 def place_coverage(
@@ -838,8 +1018,11 @@ def place_coverage(
         # bins, and start one more local search from the best bin layout
         # the model's build and the tier-2 refinement need time of their own
         share = None if deadline is None else max(1e-3, 0.7 * (deadline - time.perf_counter()) - 2.0)
-        milp_bound, picked = _bin_bound(rows, cands, allowed, k, geo, lin1, _BIN_DEG, solver_name, share)
-        rounds += 1
+        width = _bin_width(k_total, min_sep)
+        milp_bound, picked, bin_rounds, solved = _bin_bound(
+            rows, cands, allowed, k, geo, lin1, width, solver_name, share, seed_rows=short_rows,
+        )
+        rounds += bin_rounds
         if picked is not None:
             start = []
             for members in picked:
@@ -852,9 +1035,16 @@ def place_coverage(
                 if u < best_u - _TOL * max(1.0, best_u):
                     best, best_u, source = got, u, "bin milp + local search"
         bound = milp_bound if np.isfinite(milp_bound) else np.nan
-        status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else "time_limit"
+        if np.isfinite(bound) and _integral(rows, lin1):
+            # every layout's tier 1 is a whole number: so is the best one
+            bound = float(np.ceil(bound - 1e-3)) + 0.0  # a solver's bound is exact to its tolerances; not -0.0
+        status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else (
+            "bounded" if solved else "time_limit")
         if status != "optimal":
-            notes.append("not proven optimal: the bound comes from the coarser azimuth-bin programme (see the gap)")
+            groups = "wall columns" if width == 0 else f"{width:g}° azimuth bins"
+            reach = ("solved to the end: the gap is what that programme can prove" if solved
+                     else "stopped at the time limit")
+            notes.append(f"not proven optimal: the bound comes from the coarser programme over {groups} ({reach}; see the gap)")
         milp = False
         milp_time = time.perf_counter() - tm0
     if milp:
@@ -912,6 +1102,8 @@ def place_coverage(
             active[add] = True
         milp_time = time.perf_counter() - tm0
         bound = best_bound if np.isfinite(best_bound) else np.nan
+        if np.isfinite(bound) and _integral(rows, lin1):
+            bound = float(np.ceil(bound - 1e-3)) + 0.0  # a solver's bound is exact to its tolerances; not -0.0
         if proven:
             status = "optimal"
         else:
