@@ -440,7 +440,7 @@ def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, se
 
 
 def _averaging_bound(cands, seen, kept_seen, weight, cameras: int, fixed, min_cameras: int, measure: str, min_sep: float,
-                     time_limit, height_tiers=(), min_sight_deg=None) -> float:
+                     time_limit, height_tiers=(), min_sight_deg: float | None = None) -> float:
     """A lower bound on the worst single failure of every layout: the worst is at least
     the mean over the K cameras, ``U + (N / K) E`` (E: marker-frames at exactly N; each is
     seen by exactly N of the K cameras, so the losses add up to N E).  That is a coverage
@@ -458,7 +458,7 @@ def _averaging_bound(cands, seen, kept_seen, weight, cameras: int, fixed, min_ca
     try:
         res = cv.place_coverage(cands, rows, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
                                 time_limit=time_limit, restarts=2, tiers=1, height_tiers=height_tiers,
-                                min_sight_deg=min_sight_deg)
+                                **({} if min_sight_deg is None else {"min_sight_deg": min_sight_deg}))
     except CamplaceError:
         return -np.inf
     return float(res.bound) if np.isfinite(res.bound) else -np.inf
@@ -564,7 +564,8 @@ def place_robust(
         raise ConfigError(f"restarts must be a whole number of at least 1, got {restarts!r}")
     k_total, min_sep, measure = check_request(cameras, min_sep, measure)
     ctx = _Context(cands, fixed, measure, min_sep, "HIGHS", time_limit, k_total=k_total,
-                   height_tiers=height_tiers, min_sight=check_sight(min_sight_deg))
+                   height_tiers=height_tiers,
+                   min_sight=check_sight(schema.default("separation.min_sight_deg") if min_sight_deg is None else min_sight_deg))
     _check_fixed(ctx, k_total)
     k = k_total - len(fixed)
     n = cands.n
