@@ -132,8 +132,8 @@ class Figures:
 
     def scored(self, layout: Layout) -> Layout:
         """``layout`` scored as :func:`camplace.optimise.evaluate_layout` scores it."""
-        from camplace.optimise.layout import percentile_of, separation_table
-        from camplace.optimise.separation import conflicts
+        from camplace.optimise.layout import _violations, percentile_of, separation_table, tier_table
+        from camplace.optimise.separation import tiered_active
 
         cams = []
         for cam in layout.cameras:
@@ -142,7 +142,6 @@ class Figures:
             cams.append(replace(cam, surface=cam.surface or surf, score=score, percentile=percentile_of(score, self.candidates.cost)))
         d = self.pairwise(cams)
         n = len(cams)
-        i, j = np.nonzero(np.triu(conflicts(d, self.min_separation_deg), 1)) if n > 1 else ((), ())
         info = {
             "evaluated": True,
             "objective": float(np.nansum([c.score for c in cams])),
@@ -153,10 +152,13 @@ class Figures:
             "separation": self.separation,
             "min_separation_deg": self.min_separation_deg,
             "min_separation_found": float(d[np.triu_indices(n, 1)].min()) if n > 1 else float("nan"),
-            "violations": [{"cameras": (cams[a].name, cams[b].name), "deg": float(d[a, b])} for a, b in zip(i, j)],
+            # evaluate's rule, the tier rule included (camplace.optimise.layout)
+            "violations": _violations(cams, self.target, self.lab.up, self.separation, self.min_separation_deg, self.lab),
             "n_candidates": self.candidates.n,
             "cameras": separation_table(cams, self.target, self.lab.up, self.separation),
         }
+        if tiered_active(n, self.min_separation_deg, self.lab.mounting.tiers):
+            info["tiers"] = tier_table(cams, self.target, self.lab, self.lab.min_sight_deg)
         # the target the visibility was aimed at travels with the layout, as in compare()
         target = layout.target if layout.target is not None else self.target
         return Layout(cameras=tuple(cams), target=target, name=layout.name, solver=info)
