@@ -30,7 +30,7 @@ Step 3 is skipped on the rows of a capsule where the shadow is exactly the open 
 the capsule (the row beyond ``max(|MA|, |MB|) + rho`` from M, or the capsule wholly on
 M's side of the surface): there the chords of step 2 are exact, and when both ends lie
 farther from a cell-centre boundary than a bound on their rounding and on the
-predicate's (:func:`_fast_setup`, :func:`_fast_row`) the run is taken as it is.  A chord
+predicate's (:func:`_fast_setup`, :func:`_fast_rows`) the run is taken as it is.  A chord
 may be a half-line (the row's direction inside a ball cone or inside the polyhedral cone):
 its open end runs off the surface and only its finite end needs the bound.  When M lies
 within rho of the axis line beyond an end cap there are no tangent planes, and the cone
@@ -602,15 +602,28 @@ def _fast_setup(p, planes, ray, pk, with_planes):
     return True, eps_ang, max(ma, mb) + rho
 
 
-@ngjit_inline
-def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
-    """Run (ok, lo, hi) of a row from the exact chords of the cone over the capsule (or
-    over one end's ball when ``sc[8]`` = 0), without testing any centre; ok is False
-    when the row needs the checked path: it comes within ``r_far`` of M (the shadow
-    there is not the cone), a chord is within its error bound of vanishing, a
-    polyhedral half-line's faces are too near the row's direction (``sc[7]`` = 0), or
-    an end lies within its error bound of a cell-centre boundary.  Half-line chords
-    (``qa`` > 0, or all faces on one side) keep their open end at infinity.
+# Rows per block of the fast rows (:func:`_fast_rows`): their buffers stay in L1.
+_BLOCK = 64
+
+
+@ngjit
+def _fast_rows(first, nb, cell, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols, fb, lo_buf, hi_buf, ok_buf):
+    """Runs (``lo_buf[j]``, ``hi_buf[j]``) of rows ``first + j``, j < ``nb``, from the
+    exact chords of the cone over the capsule (or over one end's ball when ``sc[8]`` =
+    0), without testing any centre; ``ok_buf[j]`` is False when the row needs the
+    checked path: it comes within ``r_far`` of M (the shadow there is not the cone), a
+    chord is within its error bound of vanishing, a polyhedral half-line's faces are too
+    near the row's direction (``sc[7]`` = 0), or an end lies within its error bound of a
+    cell-centre boundary.  Half-line chords (``qa`` > 0, or all faces on one side) keep
+    their open end at infinity.  ``fb`` (8, ``_BLOCK``) is scratch space.
+
+    Branch-free per row, so that the compiler does the rows of a block side by side in
+    vector registers (as :func:`camplace.raster._kernel._fast_rows`): one pass over the
+    block per ball cone and one for the tangent planes, each with the kind of its chord
+    (bounded or a half-line, towards which side) decided once per surface, and a row's
+    outcomes merged by selects.  A row with |w0|^2 <= 0 (the row line through M within
+    rounding) is sent to the checked path, so that no square root or division of a row
+    that is taken meets a zero.
 
     ``sc`` = (w.u, v.u, w.w, w.v, v.v, u.u, kappa * scale of the coordinates, polyhedral
     half-lines allowed, tangent planes used) of the surface (w = origin - M); ``cc[j]``
@@ -621,128 +634,157 @@ def _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols):
     a boundary moved by ``eps_ang`` |w| (plus the coordinates' rounding), divided by the
     slope at which the row crosses it.
     """
-    wu0 = sc[0] + t * sc[1]
-    w2 = sc[2] + t * (2.0 * sc[3] + t * sc[4])
-    # Squared distance of M from the row line: every point of it is beyond r_far.
-    if r_far2 >= 0.0 and not w2 - wu0 * wu0 / sc[5] > r_far2:
-        return False, 1, 0
-    w0 = math.sqrt(w2)
     kap = _KAPPA
     abs_err = sc[6]
-    lo = np.inf
-    hi = -np.inf
-    mlo = 0.0
-    mhi = 0.0
+    ts = fb[0]
+    wus = fb[1]
+    w2s = fb[2]
+    w0s = fb[3]
+    los = fb[4]
+    his = fb[5]
+    mlos = fb[6]
+    mhis = fb[7]
+    uu = sc[5]
+    for j in range(nb):
+        t = (first + j + 0.5) * cell
+        wu0 = sc[0] + t * sc[1]
+        w2 = sc[2] + t * (2.0 * sc[3] + t * sc[4])
+        # Squared distance of M from the row line: every point of it is beyond r_far.
+        ok_buf[j] = (w2 > 0.0) & ((r_far2 < 0.0) | (w2 - wu0 * wu0 / uu > r_far2))
+        ts[j] = t
+        wus[j] = wu0
+        w2s[j] = w2
+        w0s[j] = math.sqrt(max(w2, 0.0))
+        los[j] = np.inf
+        his[j] = -np.inf
+        mlos[j] = 0.0
+        mhis[j] = 0.0
     # One ball's cone alone (sc[8] = 0) or both and the tangent planes.
-    for j in range(2 if sc[8] != 0.0 else 1):
-        da = cc[j, 2]
-        c2 = cc[j, 3]
-        qa = cc[j, 4]
-        inv_qa = cc[j, 5]
-        g0 = cc[j, 0] + t * cc[j, 1]
-        qb = g0 * da - c2 * wu0
-        qc = g0 * g0 - c2 * w2
-        disc = qb * qb - qa * qc
+    for c in range(2 if sc[8] != 0.0 else 1):
+        wa = cc[c, 0]
+        va = cc[c, 1]
+        da = cc[c, 2]
+        c2 = cc[c, 3]
+        qa = cc[c, 4]
+        inv_qa = cc[c, 5]
         if qa > 0.0:
             # The row's direction lies inside the cone (robustly: see _surface_constants):
             # Q >= 0 on two half-lines, one per nappe, and g = w.a has the sign of da on
             # the one towards +s.  So the chord is [larger root, inf) for da > 0, else
             # (-inf, smaller root]; only its finite end needs a margin.  (The row line
             # misses M, where alone g = 0 inside the double cone, so disc > 0.)
-            if not disc > 0.0:
-                return False, 1, 0
-            r = math.sqrt(disc)
-            s_end = (r - qb) * inv_qa if da > 0.0 else (-qb - r) * inv_qa
-            e = w0 + abs(s_end)
-            m = e * (eps_ang * e + abs_err + 4.0 * kap * e) * (0.5 / r) + kap * (abs(qb) + r) * inv_qa + kap * e
-            if da > 0.0:
-                if s_end < lo:
-                    lo = s_end
-                hi = np.inf
-                mlo = max(mlo, m)
-            else:
-                if s_end > hi:
-                    hi = s_end
-                lo = -np.inf
-                mhi = max(mhi, m)
-            continue
-        mid = -qb * inv_qa
-        wm = w0 + abs(mid)
-        # Error of Q (m^2) near the chord: a boundary moved by eps_ang |w| and rounding.
-        dq = wm * (eps_ang * wm + abs_err) + 4.0 * kap * wm * wm
-        # max Q over the line is disc / |qa|.
-        if disc * (-inv_qa) <= dq:
-            if disc * (-inv_qa) < -dq:
-                continue
-            return False, 1, 0
-        gm = g0 + mid * da
-        if gm < 0.0:
-            if gm < -1e-9 * wm:
-                continue
-            return False, 1, 0
-        r = math.sqrt(disc)
-        s1 = (r - qb) * inv_qa
-        s2 = (-qb - r) * inv_qa
-        half = 0.5 / r
-        e1 = w0 + abs(s1)
-        e2 = w0 + abs(s2)
-        root = kap * (abs(qb) + r) * (-inv_qa)
-        m1 = e1 * (eps_ang * e1 + abs_err + 4.0 * kap * e1) * half + root + kap * e1
-        m2 = e2 * (eps_ang * e2 + abs_err + 4.0 * kap * e2) * half + root + kap * e2
-        if s1 < lo:
-            lo = s1
-        if s2 > hi:
-            hi = s2
-        mlo = max(mlo, m1)
-        mhi = max(mhi, m2)
+            up = da > 0.0
+            for j in range(nb):
+                t = ts[j]
+                g0 = wa + t * va
+                qb = g0 * da - c2 * wus[j]
+                qc = g0 * g0 - c2 * w2s[j]
+                disc = qb * qb - qa * qc
+                r = math.sqrt(max(disc, 0.0))
+                rs = r if disc > 0.0 else 1.0
+                s_end = (r - qb) * inv_qa if up else (-qb - r) * inv_qa
+                e = w0s[j] + abs(s_end)
+                m = e * (eps_ang * e + abs_err + 4.0 * kap * e) * (0.5 / rs) + kap * (abs(qb) + r) * inv_qa + kap * e
+                ok_buf[j] = ok_buf[j] & (disc > 0.0)
+                lo = los[j]
+                hi = his[j]
+                mlo = mlos[j]
+                mhi = mhis[j]
+                los[j] = (s_end if s_end < lo else lo) if up else -np.inf
+                his[j] = np.inf if up else (s_end if s_end > hi else hi)
+                mlos[j] = max(mlo, m) if up else mlo
+                mhis[j] = mhi if up else max(mhi, m)
+        else:
+            for j in range(nb):
+                t = ts[j]
+                w0 = w0s[j]
+                g0 = wa + t * va
+                qb = g0 * da - c2 * wus[j]
+                qc = g0 * g0 - c2 * w2s[j]
+                disc = qb * qb - qa * qc
+                mid = -qb * inv_qa
+                wm = w0 + abs(mid)
+                # Error of Q (m^2) near the chord: a boundary moved by eps_ang |w| and
+                # rounding.  max Q over the line is disc / |qa|.
+                dq = wm * (eps_ang * wm + abs_err) + 4.0 * kap * wm * wm
+                top_q = disc * (-inv_qa)
+                low = top_q <= dq
+                gm = g0 + mid * da
+                # Near a tie of the chord's existence or of its nappe: the checked path.
+                unsure = (low & (top_q >= -dq)) | ((not low) & (gm < 0.0) & (gm >= -1e-9 * wm))
+                there = (not low) & (gm >= 0.0)
+                r = math.sqrt(max(disc, 0.0))
+                s1 = (r - qb) * inv_qa
+                s2 = (-qb - r) * inv_qa
+                half = 0.5 / (r if disc > 0.0 else 1.0)
+                e1 = w0 + abs(s1)
+                e2 = w0 + abs(s2)
+                root = kap * (abs(qb) + r) * (-inv_qa)
+                m1 = e1 * (eps_ang * e1 + abs_err + 4.0 * kap * e1) * half + root + kap * e1
+                m2 = e2 * (eps_ang * e2 + abs_err + 4.0 * kap * e2) * half + root + kap * e2
+                ok_buf[j] = ok_buf[j] & (not unsure)
+                lo = los[j]
+                hi = his[j]
+                mlo = mlos[j]
+                mhi = mhis[j]
+                los[j] = s1 if there & (s1 < lo) else lo
+                his[j] = s2 if there & (s2 > hi) else hi
+                mlos[j] = max(mlo, m1) if there else mlo
+                mhis[j] = max(mhi, m2) if there else mhi
     if sc[8] != 0.0:
-        l2 = -np.inf
-        h2 = np.inf
-        ml2 = 0.0
-        mh2 = 0.0
-        for k in range(4):
-            alpha = pc[k, 0] + t * pc[k, 1]
-            inv_beta = pc[k, 2]
-            sk = -alpha * inv_beta
-            mk = pc[k, 3] * ((eps_ang + pk[k]) * (w0 + abs(sk)) + abs_err) + kap * (w0 + abs(sk))
-            if inv_beta > 0.0:
-                if sk > l2:
-                    l2 = sk
-                ml2 = max(ml2, mk)
-            else:
-                if sk < h2:
-                    h2 = sk
-                mh2 = max(mh2, mk)
-        if not (l2 > -np.inf and h2 < np.inf) and sc[7] == 0.0:
-            # The row's direction lies inside the polyhedral cone: its chord is a half-line,
+        half_ok = sc[7] != 0.0
+        for j in range(nb):
+            t = ts[j]
+            we = w0s[j]
+            l2 = -np.inf
+            h2 = np.inf
+            ml2 = 0.0
+            mh2 = 0.0
+            for k in range(4):
+                alpha = pc[k, 0] + t * pc[k, 1]
+                inv_beta = pc[k, 2]
+                sk = -alpha * inv_beta
+                mk = pc[k, 3] * ((eps_ang + pk[k]) * (we + abs(sk)) + abs_err) + kap * (we + abs(sk))
+                pos = inv_beta > 0.0
+                l2 = sk if pos & (sk > l2) else l2
+                h2 = sk if (not pos) & (sk < h2) else h2
+                ml2 = max(ml2, mk) if pos else ml2
+                mh2 = mh2 if pos else max(mh2, mk)
+            # The row's direction inside the polyhedral cone: its chord is a half-line,
             # taken as such only where no face's error can tilt it the other way.
-            return False, 1, 0
-        if l2 <= h2 - (ml2 + mh2):
-            if l2 < lo:
-                lo = l2
-            if h2 > hi:
-                hi = h2
-            mlo = max(mlo, ml2)
-            mhi = max(mhi, mh2)
-        elif l2 <= h2 + (ml2 + mh2):
-            return False, 1, 0
-    if lo > hi:
-        return True, 1, 0
-    x = lo * inv_cell - 0.5
-    mx = mlo * inv_cell + 1e-9
-    y = hi * inv_cell - 0.5
-    my = mhi * inv_cell + 1e-9
-    c_lo = _col_lo(x - mx, cols)
-    c_hi = _col_hi(y + my, cols)
-    if c_lo != _col_lo(x + mx, cols) or c_hi != _col_hi(y - my, cols):
-        return False, 1, 0
-    return True, c_lo, c_hi
+            bounded = (l2 > -np.inf) & (h2 < np.inf)
+            wide = l2 <= h2 - (ml2 + mh2)
+            ok_buf[j] = ok_buf[j] & (bounded | half_ok) & (wide | (not (l2 <= h2 + (ml2 + mh2))))
+            lo = los[j]
+            hi = his[j]
+            los[j] = l2 if wide & (l2 < lo) else lo
+            his[j] = h2 if wide & (h2 > hi) else hi
+            mlos[j] = max(mlos[j], ml2) if wide else mlos[j]
+            mhis[j] = max(mhis[j], mh2) if wide else mhis[j]
+    top = float(cols)
+    for j in range(nb):
+        lo = los[j]
+        hi = his[j]
+        empty = lo > hi
+        x = lo * inv_cell - 0.5
+        mx = mlos[j] * inv_cell + 1e-9
+        y = hi * inv_cell - 0.5
+        my = mhis[j] * inv_cell + 1e-9
+        # First column whose centre x reaches, last at or below y, clipped as by
+        # _to_columns (the clamp first: x and y may be infinite).
+        a_lo = max(math.ceil(min(max(x - mx, -1.0), top)), 0.0)
+        b_lo = max(math.ceil(min(max(x + mx, -1.0), top)), 0.0)
+        a_hi = min(math.floor(min(max(y + my, -1.0), top)), top - 1.0)
+        b_hi = min(math.floor(min(max(y - my, -1.0), top)), top - 1.0)
+        ok_buf[j] = ok_buf[j] & (empty | ((a_lo == b_lo) & (a_hi == b_hi)))
+        lo_buf[j] = 1 if empty else int(a_lo)
+        hi_buf[j] = 0 if empty else int(a_hi)
 
 
 @ngjit
 def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origin, mx, my, mz, su, sv, cc, pc, sc,
                        eps_ang, pk, with_planes):
-    """Fill the per-surface constants of :func:`_fast_row`; False when the surface's rows
+    """Fill the per-surface constants of :func:`_fast_rows`; False when the surface's rows
     cannot use it (the row direction near a ball cone's side, or parallel to a tangent
     plane).  Without ``with_planes`` only the cone ``ca`` is used."""
     sc[0] = wx * ux + wy * uy + wz * uz
@@ -1177,8 +1219,18 @@ def _chain_at(ct, cs, nc, k, t, upper):
 
 
 @ngjit
+def _capsule_row(row, cell, wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, has_planes, planes, p, cp, inv_cell, cols):
+    """The checked run (lo, hi) of one row of a capsule's shadow: the cone's interval,
+    settled with the predicate (the rows :func:`_fast_rows` leaves unsure)."""
+    t = (row + 0.5) * cell
+    lo_s, hi_s = _capsule_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ca, cb, has_planes, planes)
+    lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
+    return _settle(lo, hi, CAPSULE, p, cp, cols, t * vx, t * vy, t * vz)
+
+
+@ngjit
 def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, base,
-                       ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull):
+                       ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull, fb, lo_buf, hi_buf, ok_buf):
     """Add the runs of one shadow (set up by :func:`_prepare` in ``st``) on one surface
     to ``diff`` (a worker's flat int32 difference buffer; the surface's (rows, cols + 1)
     block starts at ``base``).  The remaining arguments are scratch space.  Returns the
@@ -1268,6 +1320,25 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
         tol = 1e-9 * (abs(side) + abs(s_a) + abs(s_b) + p[9] + cell)
         if (side > 0.0 and min(s_a, s_b) - p[9] > tol) or (side < 0.0 and max(s_a, s_b) + p[9] < -tol):
             r_far2 = -1.0
+    if fast_here:
+        # The capsule's fast rows, a block at a time; the rows left unsure by the block
+        # take the checked path one by one.
+        for b0 in range(first, last + 1, _BLOCK):
+            nb = min(_BLOCK, last + 1 - b0)
+            _fast_rows(b0, nb, cell, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols, fb, lo_buf, hi_buf, ok_buf)
+            for j in range(nb):
+                row = b0 + j
+                if ok_buf[j]:
+                    lo = lo_buf[j]
+                    hi = hi_buf[j]
+                else:
+                    lo, hi = _capsule_row(row, cell, wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, has_planes, planes,
+                                          p, cp, inv_cell, cols)
+                if lo <= hi:
+                    at = base + row * width
+                    diff[at + lo] += 1
+                    diff[at + hi + 1] -= 1
+        return last - first + 1
     k_lo = 0
     k_hi = 0
     mg = 1e-8 * size
@@ -1295,13 +1366,6 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
                         diff[base + row * width + c_hi + 1] -= 1
                     continue
                 lo, hi = _settle(c_lo, c_hi, kind, p, cp, cols, t * vx, t * vy, t * vz)
-                if lo <= hi:
-                    diff[base + row * width + lo] += 1
-                    diff[base + row * width + hi + 1] -= 1
-                continue
-        if fast_here:
-            ok, lo, hi = _fast_row(t, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols)
-            if ok:
                 if lo <= hi:
                     diff[base + row * width + lo] += 1
                     diff[base + row * width + hi + 1] -= 1
@@ -1349,6 +1413,11 @@ def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_poi
     sc = np.zeros(9)
     # An obstacle's projected hull: lower chain (t, s), upper chain (t, s).
     hull = np.zeros((4, 2 * N_SIDES))
+    # A block of fast rows: its scratch rows and its runs.
+    fb = np.zeros((8, _BLOCK))
+    lo_buf = np.zeros(_BLOCK, dtype=np.int64)
+    hi_buf = np.zeros(_BLOCK, dtype=np.int64)
+    ok_buf = np.zeros(_BLOCK, dtype=np.bool_)
     total = 0
     while True:
         claim = fetch_add(counter, 0, 1)
@@ -1369,7 +1438,8 @@ def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_poi
             for i in range(start, stop):
                 total += _shadow_on_surface(kinds[i], prm[i], st[i - start], origins[si], us[si], vs[si],
                                             normals[si], cells[si], rows, cols, cp, buf, diff_offsets[si],
-                                            ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull)
+                                            ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull,
+                                            fb, lo_buf, hi_buf, ok_buf)
     return total
 
 
