@@ -237,6 +237,30 @@ def test_out_of_time_layouts_are_repaired_to_the_rule():
     assert tuple(got) in sets
 
 
+def test_out_of_time_inside_a_lazy_round_repairs_the_last_layout():
+    # The time runs out inside the second round's MILP (no solution): the first round's
+    # layout (two lines of sight too close) is repaired to the rule, not thrown away.
+    from camplace.optimise.milp import MilpResult
+    from camplace.optimise.placement import _Context
+
+    # a low ring (0-3) and a high ring (4-7) 90 degrees apart, and 8 in the high ring
+    # 3 degrees round from 0 but only 12 degrees above it: its line of sight is too close
+    az = [0.0, 90.0, 180.0, 270.0] * 2 + [3.0]
+    el = [0.0] * 4 + [30.0] * 4 + [12.0]
+    cands = Candidates.from_directions(directions(az, el), np.arange(9.0))
+    ctx = _Context(cands, Fixed(), "azimuth", 60.0, "HIGHS", None, k_total=8, height_tiers=TIERS, min_sight=15.0)
+    first = MilpResult(np.array([0, 1, 2, 3, 5, 6, 7, 8]), "optimal", 30.0, 0.0, 0.0, 1, 9)
+    answers = [first, MilpResult(None, "time_limit", np.nan, np.nan, 0.0, 1, 9)]
+    ctx._run = lambda *a, **kw: answers.pop(0)
+    got, res = ctx._solve_tiered(np.arange(9), 8, 60.0, None, (), warm=False)
+    assert not answers  # both rounds ran
+    assert got is not None and res.status == "time_limit"
+    assert list(got) == list(range(8))  # 8 (the dearer of the close pair) replaced by 4
+    sets, _ = brute_force_tiers(cands, 8, Fixed(), np.zeros(0), TIERS, 60.0, 15.0)
+    assert tuple(got) in sets
+    assert res.objective == 30.0  # the first round's relaxation: the bound of the gap
+
+
 @pytest.mark.twins
 @pytest.mark.parametrize("seed", range(4))
 def test_robust_solve_with_tiers_matches_brute_force(seed):

@@ -426,14 +426,19 @@ class _Context:
             # lattice of ~700 dense caps made every solve ten times slower than the lazy
             # rounds it saves.  Caps found before (warm-up, earlier solves) are kept.
             caps.append(sep.cap_cliques(sight, np.array(self.cap_centres["sight"]), w_sight))
-        res = None
+        res = last = None
         for _ in range(_MAX_LAZY_ROUNDS if max_rounds is None else max_rounds):
             cap_rows = [m for m in caps if m.shape[0]]
             n_caps = sum(m.shape[0] for m in cap_rows)
             res = self._run(c.cost[idx] / self.scale, k, rows + cap_rows, rhs + [1.0] * n_caps, groups=groups,
                             windows=windows, presolve=self.presolve)
             if res.chosen is None:
+                if last is not None and (res.status == "time_limit" or self.out_of_time()):
+                    # the time ran out inside this round's MILP: repair the last round's
+                    # layout, whose relaxation still bounds the cost below
+                    return self._repair(idx, idx[last.chosen], k, width, last)
                 return None, res
+            last = res
             bad_i, bad_j = self._violations(idx[res.chosen], width, None)
             if not len(bad_i):
                 return np.sort(idx[res.chosen]), res
