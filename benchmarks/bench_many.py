@@ -120,6 +120,22 @@ def main(argv=None) -> int:
     from camplace.optimise.candidates import build_candidates
     from camplace.pipeline import occlusion_map
 
+    # the time to stage 1's answer (the least-occlusion MILP and its lazy rounds), before
+    # the tie-break (widest spread among equal-cost layouts) spends the rest of the limit
+    from camplace.optimise import placement as pl
+
+    stage1 = []
+    solve = pl._Context.solve
+
+    def timed(self, *a, **kw):
+        out = solve(self, *a, **kw)
+        if not getattr(self, "_bench_timed", False):
+            self._bench_timed = True
+            stage1.append(time.perf_counter() - self.t0)
+        return out
+
+    pl._Context.solve = timed
+
     lab = load_lab(str(LAB))
     lab = replace(lab, cameras=tuple(replace(c, kept=False) for c in lab.cameras))
     trial = load_trial(str(path), lab)
@@ -160,7 +176,7 @@ def main(argv=None) -> int:
     for k in args.ks:
         failed = None
         if "summed" in args.objectives:
-            times, total = [], []
+            times, total, stage_times = [], [], []
             for _ in range(args.runs):
                 t1 = time.perf_counter()
                 try:
@@ -171,6 +187,7 @@ def main(argv=None) -> int:
                     times.append(time.perf_counter() - t1)
                     continue
                 s = lay.solver
+                stage_times.append(stage1[-1])
                 times.append(float(s["time_s"]))
                 total.append(float(s["time_total_s"]))
             if failed is not None:
@@ -180,7 +197,11 @@ def main(argv=None) -> int:
             obj, rel = float(s["objective"]), float(s["gap"])
             bound = obj * (1.0 - rel) if np.isfinite(rel) else float("nan")
             base.setdefault("summed", statistics.median(times))
-            extra = (f"with candidates {statistics.median(total):.1f} s; {s.get('n_candidates', cands.n)} candidates; "
+            spread = s.get("spread") or {}
+            extra = (f"stage 1 (least occlusion, proven) {statistics.median(stage_times):.1f} s "
+                     f"({', '.join(f'{x:.1f}' for x in stage_times)}); tie-break: {spread.get('stage', '?')}"
+                     f"{', stopped at the time limit' if spread.get('stopped') else ''}; "
+                     f"with candidates {statistics.median(total):.1f} s; {s.get('n_candidates', cands.n)} candidates; "
                      f"× {statistics.median(times) / base['summed']:.2f} of K = {args.ks[0]}")
             _row(k, "summed occlusion", "map units", s["status"], obj, bound, times, extra)
         if seen is not None:
