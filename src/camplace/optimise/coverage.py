@@ -574,6 +574,40 @@ def _random_start(geo: _Geometry, allowed: np.ndarray, k: int, rng, tries: int =
     return None
 
 
+def descend(chosen, score, swaps, geo: _Geometry, allowed: np.ndarray, *, use=None,
+            deadline: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Best-improvement swaps from ``chosen`` until none improves the lexicographic keys.
+
+    ``score(layout)`` gives a layout's keys (a vector, compared lexicographically on the
+    entries ``use``, default all); ``swaps(chosen, pos, pool, others)`` gives, row by
+    row, the keys of ``chosen`` with ``chosen[pos]`` replaced by each candidate of
+    ``pool`` (those compatible with ``others``, the rest of the layout).  Returns the
+    layout and its keys (stops early, as it stands, past ``deadline``)."""
+    chosen = np.array(chosen, dtype=np.int64)
+    current = score(chosen)
+    use = list(range(len(current))) if use is None else list(use)
+    scale = np.maximum(1.0, np.abs(current))
+    improved = True
+    while improved:
+        improved = False
+        for pos in range(len(chosen)):
+            if deadline is not None and time.perf_counter() > deadline:
+                return chosen, current
+            others = np.delete(chosen, pos)
+            pool = _compatible(geo, allowed, others)
+            pool = pool[~np.isin(pool, others)]
+            if not len(pool):
+                continue
+            s = swaps(chosen, pos, pool, others)
+            best = np.lexsort(tuple(s[:, u] for u in reversed(use)))[0]
+            if pool[best] != chosen[pos] and _better(s[best][use], current[use], scale[use]):
+                chosen = chosen.copy()
+                chosen[pos] = pool[best]
+                current = score(chosen)
+                improved = True
+    return chosen, current
+
+
 def local_search(
     keys: _Keys,
     geo: _Geometry,
@@ -585,33 +619,15 @@ def local_search(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Best-improvement swaps from ``start`` until none improves the lexicographic keys
     (the first key only, with ``tiers=1``: tier 1, then the occlusion)."""
-    chosen = np.array(start, dtype=np.int64)
-    score = _score(keys, chosen, geo)
-    use = [0, 1, 2, 3] if tiers >= 2 else [0, 2]
-    scale = np.maximum(1.0, np.abs(score))
-    improved = True
-    while improved:
-        improved = False
-        for pos in range(len(chosen)):
-            if deadline is not None and time.perf_counter() > deadline:
-                return chosen, score
-            others = np.delete(chosen, pos)
-            pool = _compatible(geo, allowed, others)
-            pool = pool[~np.isin(pool, others)]
-            if not len(pool):
-                continue
-            s = _swap_scores(keys, chosen, pos, pool, geo, 2 if tiers >= 2 else 1)
-            if tiers < 2:
-                s[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
-            order = np.lexsort(tuple(s[:, u] for u in reversed(use)))
-            best = order[0]
-            cand = s[best]
-            if _better(cand[use], score[use], scale[use]) and pool[best] != chosen[pos]:
-                chosen = chosen.copy()
-                chosen[pos] = pool[best]
-                score = _score(keys, chosen, geo)
-                improved = True
-    return chosen, score
+
+    def swaps(chosen, pos, pool, others):
+        s = _swap_scores(keys, chosen, pos, pool, geo, 2 if tiers >= 2 else 1)
+        if tiers < 2:
+            s[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
+        return s
+
+    return descend(start, lambda ch: _score(keys, ch, geo), swaps, geo, allowed,
+                   use=[0, 1, 2, 3] if tiers >= 2 else [0, 2], deadline=deadline)
 
 
 # ----------------------------------------------------------------------------- placement
@@ -1314,20 +1330,19 @@ def solve_coverage(
         names), times and sizes.
     """
     from camplace.model import Layout
-    from camplace.optimise.candidates import azimuth_deg, build_candidates
+    from camplace.optimise.candidates import build_candidates
     from camplace.optimise.layout import (
         _by_azimuth,
         _candidate_camera,
         _fresh_names,
         _kept_cameras,
         _scored,
-        _sight,
         _solver_name,
         kept_fixed,
         separation_table,
         tier_table,
     )
-    from camplace.optimise.placement import Fixed, check_request
+    from camplace.optimise.placement import check_request
     from camplace.optimise.separation import tiered_active
     from camplace.pipeline import trial_weights
 

@@ -297,32 +297,13 @@ def _robust_search(frows, keys, geo, allowed, start, deadline=None):
     """Best-improvement swaps on (worst single failure, the coverage solve's four keys)."""
     from camplace.optimise import coverage as cv
 
-    chosen = np.array(start, dtype=np.int64)
-
     def score(ch):
         return np.concatenate([[worst_failure(frows, ch)[0]], cv._score(keys, ch, geo)])
 
-    s = score(chosen)
-    scale = np.maximum(1.0, np.abs(s))
-    improved = True
-    while improved:
-        improved = False
-        for pos in range(len(chosen)):
-            if deadline is not None and time.perf_counter() > deadline:
-                return chosen, s
-            others = np.delete(chosen, pos)
-            pool = cv._compatible(geo, allowed, others)
-            pool = pool[~np.isin(pool, others)]
-            if not len(pool):
-                continue
-            sw = np.column_stack([_robust_swaps(frows, chosen, pos, pool), cv._swap_scores(keys, chosen, pos, pool, geo, 2)])
-            best = np.lexsort(tuple(sw[:, u] for u in reversed(range(sw.shape[1]))))[0]
-            if pool[best] != chosen[pos] and cv._better(sw[best], s, scale):
-                chosen = chosen.copy()
-                chosen[pos] = pool[best]
-                s = score(chosen)
-                improved = True
-    return chosen, s
+    def swaps(chosen, pos, pool, others):
+        return np.column_stack([_robust_swaps(frows, chosen, pos, pool), cv._swap_scores(keys, chosen, pos, pool, geo, 2)])
+
+    return cv.descend(start, score, swaps, geo, allowed, deadline=deadline)
 
 
 # ----------------------------------------------------------------------------- the programme
