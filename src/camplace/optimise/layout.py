@@ -156,6 +156,14 @@ def kept_fixed(kept_scored: Sequence[Camera], target: np.ndarray, lab) -> Fixed:
     )
 
 
+def camera_tiers(cameras: Sequence[Camera], lab) -> np.ndarray:
+    """(n,) the tier of each camera in ``lab.mounting.tiers`` (its height above the floor,
+    or the ceiling), :data:`~camplace.optimise.separation.NO_TIER` for none."""
+    pos = np.array([c.position for c in cameras]).reshape(-1, 3)
+    height = pos[:, AXES.index(lab.up)] - lab.floor_level
+    return sep.tier_of(height, [c.surface == CEILING for c in cameras], lab.mounting.tiers)
+
+
 def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg: float) -> dict:
     """The layout by height tier (``lab.mounting.tiers``): ``tiers``, a list with per tier
     its ``label`` ('1.8–2.4 m' or 'ceiling'), its cameras in azimuth order and the
@@ -165,8 +173,7 @@ def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg
     between any two lines of sight."""
     target = np.asarray(target, dtype=float)
     pos = np.array([c.position for c in cameras]).reshape(-1, 3)
-    k = AXES.index(lab.up)
-    tier = sep.tier_of(pos[:, k] - lab.floor_level, [c.surface == CEILING for c in cameras], lab.mounting.tiers)
+    tier = camera_tiers(cameras, lab)
     az = azimuth_deg(pos, target, lab.up) if len(pos) else np.zeros(0)
     out = []
     for t, band in enumerate(lab.mounting.tiers):
@@ -249,8 +256,7 @@ def _violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=Non
     names = [c.name for c in cameras]
     if lab is not None and sep.tiered_active(len(cameras), min_sep, lab.mounting.tiers):
         pos = np.array([c.position for c in cameras]).reshape(-1, 3)
-        k = AXES.index(lab.up)
-        tier = sep.tier_of(pos[:, k] - lab.floor_level, [c.surface == CEILING for c in cameras], lab.mounting.tiers)
+        tier = camera_tiers(cameras, lab)
         az = azimuth_deg(pos, target, up)
         d_tier = sep.tier_separation(az, tier, az, tier)
         s = _sight(pos, target)
