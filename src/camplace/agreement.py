@@ -177,9 +177,9 @@ def mask_agreement(layout, trials: Sequence, order: Sequence[str], *, rule: str 
     MaskAgreement or None
         None when no trial has a camera mask or no camera is matched.
     """
-    from .model import Layout
-    from .visibility import visibility
-    from .visibility.states import LOST
+    from camplace.model import Layout
+    from camplace.visibility import visibility
+    from camplace.visibility.states import LOST
 
     masked = [t for t in trials if getattr(t, "camera_mask", None) is not None]
     notes = [f"{t.name}: no usable camera mask; left out of the agreement" for t in trials if t not in masked]
@@ -198,7 +198,7 @@ def mask_agreement(layout, trials: Sequence, order: Sequence[str], *, rule: str 
     for trial in masked:
         seg = body
         if seg is None and lab is not None:
-            from .body import segments_for
+            from camplace.body import segments_for
 
             seg = segments_for(trial, lab.body)
         vis = visibility(chosen, trial, lab=lab, segments=seg, warn=False, **kwargs)

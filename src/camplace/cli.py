@@ -20,10 +20,10 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import __version__
-from .commands import options
-from .commands.options import parse_frames
-from .errors import CamplaceError, CamplaceWarning, ConfigError
+from camplace import __version__
+from camplace.commands import options
+from camplace.commands.options import parse_frames
+from camplace.errors import CamplaceError, CamplaceWarning, ConfigError
 
 EXIT_OK = 0
 #: 128 + the signal number, as shells report a process the signal stopped.
@@ -432,7 +432,7 @@ def _compile_notice(args, modules) -> None:
     """Say so before the kernels are compiled (a fresh install's first run)."""
     if args.quiet or not modules:
         return
-    from ._jit import compile_notice
+    from camplace._jit import compile_notice
 
     text = compile_notice(modules)
     if text:
@@ -449,7 +449,7 @@ def _notes(args, notes) -> None:
 
 
 def cmd_map(args) -> int:
-    from .commands import run_map
+    from camplace.commands import run_map
 
     select, mapping = _selection(args), _mapping(args)  # bad options fail before any work
     _compile_notice(args, _kernel_modules(mapping))
@@ -473,7 +473,7 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
             f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
             f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
-    from .plots import busy_layers
+    from camplace.plots import busy_layers
 
     panels = busy_layers(omap)
     extra = f" (the total, and {', '.join(panels)} alone below it)" if panels else ""
@@ -482,7 +482,7 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
 
 
 def _say_layout(layout, lab) -> None:
-    from .optimise import installer_info
+    from camplace.optimise import installer_info
 
     s = layout.solver
     for cam in layout.cameras:
@@ -493,7 +493,7 @@ def _say_layout(layout, lab) -> None:
             f"score {cam.score:.4g} (percentile {cam.percentile:.0f})  pan {info['pan_deg']:4.0f}°  tilt {info['tilt_deg']:4.0f}°"
         )
         if cam.has_model or lab.camera.is_set:
-            from .visibility.predict import camera_model_text
+            from camplace.visibility.predict import camera_model_text
 
             say(f"           {camera_model_text(cam, lab)}")
     if s.get("tiers"):
@@ -510,7 +510,7 @@ def _say_layout(layout, lab) -> None:
 def cmd_solve(args) -> int:
     import numpy as np
 
-    from .commands import run_solve
+    from camplace.commands import run_solve
 
     request = options.SolveOptions(
         cameras=args.cameras, keep=_globs(args.keep), solver=args.solver, time_limit=args.time_limit, alternatives=args.alternatives,
@@ -560,7 +560,7 @@ def cmd_solve(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from .commands import run_evaluate
+    from camplace.commands import run_evaluate
 
     select, mapping, score = _selection(args), _mapping(args), _score(args)
     # the report's per-camera losses run the visibility kernels on the trials
@@ -574,7 +574,7 @@ def cmd_evaluate(args) -> int:
     if args.json:
         import json
 
-        from .commands.evaluate import evaluate_summary
+        from camplace.commands.evaluate import evaluate_summary
 
         say(json.dumps(evaluate_summary(r) | {"outputs": [str(p) for p in r.written]}, indent=1))
         return EXIT_OK
@@ -611,7 +611,7 @@ def _say_agreement(agreement) -> None:
 
 
 def cmd_preview(args) -> int:
-    from .commands import run_preview
+    from camplace.commands import run_preview
 
     r = run_preview(args.lab, spacing=args.spacing, out=args.out)
     lab, cands = r.lab, r.candidates
@@ -620,7 +620,7 @@ def cmd_preview(args) -> int:
         f"{cands.n:,} candidate positions at {cands.spacing:.2f} m, {len(lab.mounting.exclude)} exclusion zone(s), "
         f"{len(lab.cameras)} camera(s); wrote {args.out} in {r.elapsed:.2f} s"
     )
-    from .commands.info import camera_models_text
+    from camplace.commands.info import camera_models_text
 
     models = camera_models_text(lab)
     if models:
@@ -639,7 +639,7 @@ def _split_inputs(inputs) -> tuple[list[str], list[str]]:
         elif suffix == ".c3d":
             trials.append(item)
         else:
-            from .io.calibration import sniff
+            from camplace.io.calibration import sniff
 
             # by content: a calibration (.xcp, .qca.txt, .mcal, or renamed) or a C3D file
             kind = sniff(item) if Path(item).is_file() else None
@@ -701,7 +701,7 @@ def _compare_table(comparison) -> list[str]:
 def cmd_compare(args) -> int:
     import json
 
-    from .commands import run_compare
+    from camplace.commands import run_compare
 
     # compare's --fov is the visibility prediction's (comparison.compare scores layouts on the map alone)
     select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)  # bad options fail before any work
@@ -745,7 +745,7 @@ def cmd_masks(args) -> int:
 
     import numpy as np
 
-    from .commands import run_masks
+    from camplace.commands import run_masks
 
     r = run_masks(args.trial, marker=args.marker, lab=args.lab, select=_selection(args), out=args.out)
     s, contrib = r.summary, r.contributions
@@ -767,8 +767,8 @@ def cmd_masks(args) -> int:
 def cmd_explain(args) -> int:
     import json
 
-    from .commands import run_explain
-    from .explain import CAUSE_WORDS
+    from camplace.commands import run_explain
+    from camplace.explain import CAUSE_WORDS
 
     r = run_explain(args.trials, at=args.at, lab=args.lab, select=_selection(args), fov=args.fov)
     _notes(args, r.notes)
@@ -798,8 +798,8 @@ def cmd_explain(args) -> int:
 def cmd_layout_convert(args) -> int:
     import math
 
-    from .commands.layout import run_layout_convert
-    from .model import rotation_angles
+    from camplace.commands.layout import run_layout_convert
+    from camplace.model import rotation_angles
 
     r = run_layout_convert(args.calibration, lab=args.lab, out=args.out)
     _notes(args, r.notes)
@@ -817,7 +817,7 @@ def cmd_layout_convert(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .commands import run_info
+    from camplace.commands import run_info
 
     r = run_info(args.trials, lab=args.lab, select=_selection(args))
     for i, text in enumerate(r.text):
@@ -853,13 +853,13 @@ def _add_view_parser(sub, common) -> None:
 
 
 def cmd_view(args) -> int:
-    from .view import require
+    from camplace.view import require
 
     require()  # before any work: the one-line message naming the extra
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port: {args.port} is not a port; expected 0 (a free one) to 65535")
-    from .commands.view import run_view
-    from .view import build_app, serve
+    from camplace.commands.view import run_view
+    from camplace.view import build_app, serve
 
     select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
     predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)

@@ -21,10 +21,10 @@ from typing import Sequence
 
 import numpy as np
 
-from . import schema
-from .errors import C3DError, ConfigError
-from .model import Body, Box, Lab, Layout, OcclusionMap, Segments, Trial
-from .visibility import CAUSES, MIN_CAMERAS, Visibility, _label_index, visibility
+from camplace import schema
+from camplace.errors import C3DError, ConfigError
+from camplace.model import Body, Box, Lab, Layout, OcclusionMap, Segments, Trial
+from camplace.visibility import CAUSES, MIN_CAMERAS, Visibility, _label_index, visibility
 
 #: Metres: a default lab's room is grown to this much beyond the layouts' cameras.
 ROOM_MARGIN = 0.1
@@ -98,7 +98,7 @@ class Comparison:
         """Per layout, the failure of one camera (:func:`camplace.optimise.failure.single_failures`
         over all trials, with ``trials`` per trial): marker-frames below N cameras with
         every camera working and with each one removed, and the worst camera."""
-        from .optimise.failure import single_failures
+        from camplace.optimise.failure import single_failures
 
         return [
             {"layout": layout.name, **single_failures(vis, self.min_cameras, by_trial=True)}
@@ -166,7 +166,7 @@ class Comparison:
 
     def summary(self) -> dict:
         """Plain data (JSON-ready): the table, and per layout its cameras and figures."""
-        from .optimise import installer_info
+        from camplace.optimise import installer_info
 
         layouts = []
         for layout, source, vis in zip(self.layouts, self.sources, self.visibility):
@@ -246,8 +246,8 @@ def _model_info(cam, lab: Lab) -> dict | None:
     (:func:`camplace.io.lab.camera_model_entries`) and the line reports show."""
     if not cam.has_model and not math.isfinite(cam.residual_mm):
         return None
-    from .io.lab import camera_model_entries
-    from .visibility.predict import camera_model_text
+    from camplace.io.lab import camera_model_entries
+    from camplace.visibility.predict import camera_model_text
 
     return {**camera_model_entries(cam, lab.up), "text": camera_model_text(cam, lab)}
 
@@ -303,7 +303,7 @@ def _room_holding(lab: Lab, layouts: Sequence[Layout]) -> tuple[Lab, str | None]
 def body_segments(trial: Trial, body: Body) -> Segments:
     """The body segments of ``trial`` under the lab's ``body:`` section
     (:func:`camplace.body.segments_for`)."""
-    from .body import segments_for
+    from camplace.body import segments_for
 
     return segments_for(trial, body)
 
@@ -320,7 +320,7 @@ def load_layouts(paths: Sequence, lab: Lab | None = None, *, axes_from: Lab | No
     files, recognised by content: :func:`camplace.io.calibration.read_layout`); names
     made unique.  ``axes_from``: without ``lab``, the lab whose up axis and target a
     calibration is read with; ``notes`` (a list) receives the calibrations' notes."""
-    from .io.calibration import read_layout
+    from camplace.io.calibration import read_layout
 
     layouts, sources = [], []
     for p in paths:
@@ -391,8 +391,8 @@ def compare(
     -------
     Comparison
     """
-    from .optimise import evaluate_layout
-    from .pipeline import default_lab, map_for
+    from camplace.optimise import evaluate_layout
+    from camplace.pipeline import default_lab, map_for
 
     if isinstance(trials, Trial):
         trials = [trials]
@@ -409,7 +409,7 @@ def compare(
         lab, note = _room_holding(base, loaded)
         if note:
             notes.append(note)
-        from .io.layout import check_layout
+        from camplace.io.layout import check_layout
 
         for layout, source in zip(loaded, sources):  # read before their lab was known
             check_layout(layout, lab, source)
@@ -458,7 +458,7 @@ def compare(
         marker = vis[0].labels[int(np.argmax(total))]
     else:
         marker = vis[0].labels[_label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
-    from .optimise.coverage import widest_angles
+    from camplace.optimise.coverage import widest_angles
 
     angles = tuple(
         np.concatenate([widest_angles(layout.positions, t.positions, v.seen[:, v.segment == j]) for j, t in enumerate(trials)])
@@ -552,7 +552,7 @@ def observed_contributions(path, marker: str | None = None, lab: Lab | None = No
     ConfigError
         No such marker (the message lists close matches).
     """
-    from .io.c3d import load_trial, trial_info
+    from camplace.io.c3d import load_trial, trial_info
 
     trial = load_trial(path, lab, frames=frames, include=include, exclude=exclude)
     name = Path(os.fspath(path)).name
@@ -605,8 +605,8 @@ def comparison_figures(comparison: Comparison, *, scale: str = schema.default("-
     """PNG bytes of the report's figures: ``plan``, ``bars`` (the chosen marker, every
     layout), and per layout ``map:NAME`` (its cameras on the occlusion map, computed once
     for all) and ``seeing:NAME`` (cameras seeing each marker, frame by frame)."""
-    from .plots import plot_cameras_seeing, plot_map, plot_top_view, plot_visibility_bars
-    from .report import png_bytes
+    from camplace.plots import plot_cameras_seeing, plot_map, plot_top_view, plot_visibility_bars
+    from camplace.report import png_bytes
 
     c = comparison
     figs = {}

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import CamplaceWarning
-from .model import Cones, Trial
+from camplace.errors import CamplaceWarning
+from camplace.model import Cones, Trial
 
 
 @dataclass(frozen=True)

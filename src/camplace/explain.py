@@ -18,8 +18,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import ConfigError
-from .model import Lab, Obstacle, Segments, Trial
+from camplace.errors import ConfigError
+from camplace.model import Lab, Obstacle, Segments, Trial
 
 #: Causes of loss reported, as the visibility flags name them.
 CAUSE_WORDS = {
@@ -161,9 +161,9 @@ def explain(
         of view, range) is used; without it, or for what it leaves out, the lab's default
         (``lab.camera``), aimed at the target (:func:`camplace.visibility.predict.camera_views`).
     """
-    from .model import Camera, Layout
-    from .visibility import CAUSES, predict_states
-    from .visibility.predict import camera_views
+    from camplace.model import Camera, Layout
+    from camplace.visibility import CAUSES, predict_states
+    from camplace.visibility.predict import camera_views
 
     if isinstance(trials, Trial):
         trials = [trials]
@@ -174,7 +174,7 @@ def explain(
     if not np.all(np.isfinite(p)):
         raise ConfigError(f"--at: {p.tolist()} is not a point; expected three finite numbers [m]")
     if segments is None:
-        from .body import segments_for
+        from camplace.body import segments_for
 
         body = lab.body if lab is not None else None
         segments = [segments_for(t, body) for t in trials]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import AXES, Trial, horizontal_axes
+from camplace.model import AXES, Trial, horizontal_axes
 
 __all__ = ["STATIC_DISTANCE", "Movement", "movement", "vertical_axis_guess", "walking_direction"]
 

@@ -32,7 +32,7 @@ import threading
 import warnings
 from typing import Callable, Iterator, Sequence
 
-from .errors import ConfigError
+from camplace.errors import ConfigError
 
 #: The pip extra that brings Dask in.
 DASK_EXTRA = 'pip install "camplace[dask]"'
@@ -122,7 +122,7 @@ class _Progress:
 
 
 def _here(trials, lab, layers, segs, tracker) -> Iterator:
-    from .pipeline import trial_counts
+    from camplace.pipeline import trial_counts
 
     for trial, sg in zip(trials, segs):
         yield trial_counts(trial, lab, layers, sg, tracker)
@@ -146,7 +146,7 @@ def _read_only(*objects) -> None:
 
 def _run(trial, lab, layers, segments, report=None, capture: bool = True):
     """One trial's counts and the warnings it raised (as (message, category) pairs)."""
-    from .pipeline import trial_counts
+    from camplace.pipeline import trial_counts
 
     _read_only(trial, segments)
 
@@ -184,7 +184,7 @@ def _run_in_process(trial, lab, layers, segments):
 
 
 def _cold(layers) -> bool:
-    from ._jit import is_cold
+    from camplace._jit import is_cold
 
     modules = ["camplace.raster._kernel"] if "merges" in layers else []
     if set(layers) & {"body", "obstacles"}:

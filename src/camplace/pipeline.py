@@ -13,10 +13,10 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from . import schema
-from .cones import cones_from_positions, count_pairs, overlap_warning
-from .errors import CamplaceWarning, ConfigError
-from .model import AXES, LAYERS, Box, Lab, Mounting, Obstacle, OcclusionMap, Segments, SurfaceMap, Trial, check_layers, horizontal_axes
+from camplace import schema
+from camplace.cones import cones_from_positions, count_pairs, overlap_warning
+from camplace.errors import CamplaceWarning, ConfigError
+from camplace.model import AXES, LAYERS, Box, Lab, Mounting, Obstacle, OcclusionMap, Segments, SurfaceMap, Trial, check_layers, horizontal_axes
 
 #: progress(done, total, what): called as long work advances (frames done of total).
 Progress = Callable[[int, int, str], None]
@@ -34,7 +34,7 @@ DEFAULT_MAX_SPAN = 100.0  # [m] a movement wider than this is a unit slip or dam
 
 def load_trials(paths: Sequence, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> list[Trial]:
     """Read C3D files into trials (see :func:`camplace.io.c3d.load_trial`)."""
-    from .io.c3d import load_trial
+    from camplace.io.c3d import load_trial
 
     return [load_trial(p, lab, frames=frames, include=include, exclude=exclude) for p in paths]
 
@@ -281,7 +281,7 @@ def occlusion_map(
         made, so the map is the same, cell for cell, whatever ``jobs`` and
         ``scheduler`` are.
     """
-    from .parallel import map_trials
+    from camplace.parallel import map_trials
 
     if isinstance(trials, Trial):
         trials = [trials]
@@ -381,7 +381,7 @@ def trial_counts(
     :func:`occlusion_map` does (samples outside the room, overlapping markers, samples
     inside obstacles).
     """
-    from .raster import count_cones
+    from camplace.raster import count_cones
 
     surfaces = lab.surfaces()
     check_in_room(trial, lab.room, lab.up)
@@ -431,7 +431,7 @@ def _given_segments(trials: Sequence[Trial], segments) -> list[Segments] | None:
 def _plan_segments(trial: Trial, lab: Lab) -> Segments:
     """The trial's segments in its first frame: the template, the segments' names and
     what cannot be formed (which depend on the labels only)."""
-    from .body import segments_for
+    from camplace.body import segments_for
 
     return segments_for(trial_frames(trial, 0, min(1, trial.n_frames)), lab.body)
 
@@ -440,7 +440,7 @@ def body_notes(trial_name: str, segs: Segments, template: str) -> list[str]:
     """What the user is told about a trial's body segments: the template chosen and the
     segments that could not be formed (:func:`camplace.body.summary`), or that no
     template fits its markers (the body layer is then empty); nothing for ``none``."""
-    from .body import summary
+    from camplace.body import summary
 
     if template == "none":
         return []
@@ -468,14 +468,14 @@ def _body_chunks(trial: Trial, lab: Lab, segs: Segments | None, surfaces):
         if not plan.n_segments:
             yield trial.n_frames
             return
-        from .raster import count_segment_shadows
+        from camplace.raster import count_segment_shadows
 
         step = max(1, CHUNK_CONES // max(1, trial.n_markers * plan.n_segments))
         for start, stop in frame_chunks(trial.n_frames, step):
             if segs is not None:
                 chunk = frames_of(segs, start, stop)
             else:
-                from .body import segments_for
+                from camplace.body import segments_for
 
                 chunk = segments_for(trial_frames(trial, start, stop), lab.body)
             count_segment_shadows(trial.positions[start:stop], trial.radius, chunk, surfaces, out=out)
@@ -491,7 +491,7 @@ def _obstacle_chunks(trial: Trial, lab: Lab, surfaces):
         if not lab.obstacles:
             yield trial.n_frames
             return
-        from .raster import count_obstacle_shadows
+        from camplace.raster import count_obstacle_shadows
 
         check_obstacles(trial, lab.obstacles)
         step = max(1, CHUNK_CONES // max(1, trial.n_markers * len(lab.obstacles)))
@@ -547,7 +547,7 @@ def kernels_cold(layers=None) -> bool:
     call (a fresh install).  ``layers``: the layers asked for, None = every layer; the
     shadow kernel counts only for the body and obstacle layers (``--layers merges``
     never compiles it, so its empty cache must not hide the ``--frames`` note)."""
-    from ._jit import is_cold
+    from camplace._jit import is_cold
 
     if is_cold("camplace.raster._kernel"):
         return True
@@ -611,13 +611,13 @@ def solve(
     -------
     Layout
     """
-    from .optimise import solve_layout
+    from camplace.optimise import solve_layout
 
     lab, omap = map_for(map_or_trials, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
     if objective is None:
         objective = lab.objective
     if objective == "coverage":
-        from .optimise.coverage import solve_coverage
+        from camplace.optimise.coverage import solve_coverage
 
         if isinstance(map_or_trials, OcclusionMap):
             raise ConfigError("objective coverage: needs the trials (a map holds no marker positions); pass trials, not a map")

@@ -19,8 +19,8 @@ from typing import Sequence
 
 import numpy as np
 
-from . import schema
-from .model import AXES, VOLUME_PREFIX, Box, Camera, Lab, Obstacle, OcclusionMap, Zone, horizontal_axes
+from camplace import schema
+from camplace.model import AXES, VOLUME_PREFIX, Box, Camera, Lab, Obstacle, OcclusionMap, Zone, horizontal_axes
 
 SCALES = schema.choices("--scale")
 
@@ -499,7 +499,7 @@ def _draw_view_wedge(ax, cam, target, fov_h: float, lab: Lab, h1: int, h2: int, 
 
 
 def _save(fig, path, dpi: int) -> None:
-    from .io.atomic import atomic_path
+    from camplace.io.atomic import atomic_path
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=str(path).rsplit(".", 1)[-1].lower())
@@ -632,7 +632,7 @@ def plot_visibility_bars(visibilities: Sequence, marker: str, *, path=None, titl
     (:data:`CAUSE_COLOURS`)."""
     if not visibilities:
         raise ValueError("no visibility to draw")
-    from .visibility import CAUSES
+    from camplace.visibility import CAUSES
 
     blocks = []
     for vis in visibilities:
@@ -664,7 +664,7 @@ def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
 
-    from .visibility import CAUSES
+    from camplace.visibility import CAUSES
 
     n = np.where(vis.valid, vis.n_seeing(), -1).T  # (markers, frames)
     k = vis.n_cameras

@@ -16,7 +16,7 @@ import io
 import math
 from typing import Mapping, Sequence
 
-from .model import Lab, Layout, OcclusionMap
+from camplace.model import Lab, Layout, OcclusionMap
 
 
 def png_bytes(fig, dpi: int = 130) -> bytes:
@@ -89,8 +89,8 @@ def _written() -> str:
 
 def _camera_rows(layout: Layout, lab: Lab) -> list[dict]:
     """Per camera: the Camera, its installer information and its separation-table row."""
-    from .optimise import installer_info
-    from .visibility.predict import camera_model_text
+    from camplace.optimise import installer_info
+    from camplace.visibility.predict import camera_model_text
 
     table = (layout.solver or {}).get("cameras", {})
     return [
@@ -105,7 +105,7 @@ def _loss_rows(layout: Layout, losses: Mapping | None, top: int):
     None when the report has no trials to test against."""
     if not losses:
         return None
-    from .explain import CAUSE_WORDS
+    from camplace.explain import CAUSE_WORDS
 
     rows = []
     for cam in layout.cameras:
@@ -202,7 +202,7 @@ def _layout_section(layout: Layout, vis, lay: Mapping, lab: Lab | None = None) -
     transitions = vis.transitions().sum(axis=1)
     reasons = vis.reasons()
     pct = vis.loss_by_cause_percent()
-    from .visibility.predict import camera_model_text
+    from camplace.visibility.predict import camera_model_text
 
     table = (layout.solver or {}).get("cameras", {})
     cameras = [

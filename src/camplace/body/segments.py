@@ -36,9 +36,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..model import Body, Segments, SegmentSpec, Trial
-from .templates import TEMPLATES, Estimate, Mean, Template, TemplateSegment
+from camplace.errors import ConfigError
+from camplace.model import Body, Segments, SegmentSpec, Trial
+from camplace.body.templates import TEMPLATES, Estimate, Mean, Template, TemplateSegment
 
 __all__ = [
     "segments_for",

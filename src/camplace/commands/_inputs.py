@@ -9,9 +9,9 @@ import time
 from dataclasses import dataclass, replace
 from typing import Sequence
 
-from ..errors import ConfigError
-from ..model import Lab, OcclusionMap, Trial
-from .options import MapOptions, TrialSelection, scheduler_for
+from camplace.errors import ConfigError
+from camplace.model import Lab, OcclusionMap, Trial
+from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 
 DEFAULT_LAB_WORDS = "default lab around the recorded movement"
 
@@ -30,7 +30,7 @@ def read_lab(lab) -> Lab | None:
     """A Lab as given, read from a file, or None."""
     if lab is None or isinstance(lab, Lab):
         return lab
-    from ..io.lab import load_lab
+    from camplace.io.lab import load_lab
 
     return load_lab(lab)
 
@@ -53,7 +53,7 @@ def with_volume(lab: Lab, mapping: MapOptions, lab_arg) -> Lab:
 
 def read_trials(paths: Sequence, lab: Lab | None, select: TrialSelection) -> list[Trial]:
     """Trials read from C3D files (Trial objects pass through as they are)."""
-    from ..io.c3d import load_trial
+    from camplace.io.c3d import load_trial
 
     return [
         p if isinstance(p, Trial) else load_trial(p, lab, frames=select.frames, include=select.include, exclude=select.exclude)
@@ -83,7 +83,7 @@ def load_inputs(trials: Sequence, lab_arg, select: TrialSelection, mapping: MapO
     loaded = read_trials(trials, lab, select)
     notes = ()
     if lab is None:
-        from ..pipeline import default_lab
+        from camplace.pipeline import default_lab
 
         lab = with_volume(default_lab(loaded), mapping, None)
         notes = (default_lab_note(lab),)
@@ -95,7 +95,7 @@ def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outsid
     file recognised by its content) as a :class:`~camplace.io.calibration.LayoutInput`
     (the layout, its source, the calibration and its notes).  See
     :func:`camplace.io.calibration.read_layout`."""
-    from ..io.calibration import read_layout
+    from camplace.io.calibration import read_layout
 
     return read_layout(layout_arg, lab, kept=kept, outside=outside, axes_from=axes_from)
 
@@ -103,14 +103,14 @@ def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outsid
 def read_map(map_arg, lab: Lab | None, layers=None) -> OcclusionMap:
     """A map made earlier (a file or an OcclusionMap), checked against ``lab``, counting
     ``layers`` (None: every layer it holds)."""
-    from ..pipeline import map_for
+    from camplace.pipeline import map_for
 
     if lab is None:
         raise ConfigError("--map: give the lab it was made with (--lab LAB.yaml); a map holds no mounting rules")
     if isinstance(map_arg, OcclusionMap):
         omap, source = map_arg, "the map"
     else:
-        from ..io.mapfile import load_map
+        from camplace.io.mapfile import load_map
 
         omap, source = load_map(map_arg), os.fspath(map_arg)
     return map_for(omap, lab, source=source, layers=layers)[1]
@@ -120,7 +120,7 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
     """Lab, map and trials for ``solve`` and ``evaluate``: the map read with ``--map``
     (then no trials are read), else computed from the trials.  The candidate spacing is
     checked against the lab before any mapping."""
-    from ..pipeline import frame_step_hint, kernels_cold, map_for
+    from camplace.pipeline import frame_step_hint, kernels_cold, map_for
 
     if map_arg is not None:
         lab = read_lab(lab_arg)
@@ -155,8 +155,8 @@ def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):
         if score.fov is None:
             return None
         raise ConfigError("--fov: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
-    from ..optimise.view import ViewCost
-    from ..pipeline import trial_weights
+    from camplace.optimise.view import ViewCost
+    from camplace.pipeline import trial_weights
 
     weights = trial_weights(list(inputs.trials), inputs.lab, mapping.weights)
     return ViewCost.from_trials(list(inputs.trials), score.fov, weights, omap.normalised, camera=inputs.lab.camera, up=inputs.lab.up)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..errors import ConfigError
+from camplace.errors import ConfigError
 
 #: The file names camplace writes into a results folder (any command): in an existing
 #: folder these belong to the previous run's set and are replaced as a unit; every other
@@ -30,13 +30,13 @@ def body_words(omap) -> str:
 
 def results(out):
     """``with results(out) as s:``: a results folder replaced as a unit on success."""
-    from ..io.atomic import output_set
+    from camplace.io.atomic import output_set
 
     return output_set(out, OWNED_NAMES)
 
 
 def lab_default_text(lab) -> str:
-    from ..io.lab import dump_lab
+    from camplace.io.lab import dump_lab
 
     return "# camplace default lab, derived from the recorded movement: edit and pass with --lab\n" + dump_lab(lab)
 

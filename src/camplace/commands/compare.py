@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from .. import __version__
-from ..model import Lab, Trial
-from ._inputs import DEFAULT_LAB_WORDS, default_lab_note, lab_words, read_lab, read_map, read_trials, trial_words, with_volume
-from ._outputs import LAB_DEFAULT, body_words, lab_default_text, results
-from .options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
+from camplace import __version__
+from camplace.model import Lab, Trial
+from camplace.commands._inputs import DEFAULT_LAB_WORDS, default_lab_note, lab_words, read_lab, read_map, read_trials, trial_words, with_volume
+from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
+from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
 
 #: What ``run_compare`` writes into ``out`` (NAME: each layout's name as a file-name part).
 OUTPUTS = ("report.html", "comparison.json", "map-NAME.png", "seeing-NAME.png", "bars.png", "plan.png", LAB_DEFAULT)
@@ -69,7 +69,7 @@ def run_compare(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from ..comparison import compare
+    from camplace.comparison import compare
 
     labo = read_lab(lab)
     if labo is not None:
@@ -79,7 +79,7 @@ def run_compare(
     if labo is not None:
         score.check_for(labo)
     elif score.spacing is not None and loaded:
-        from ..pipeline import default_lab
+        from camplace.pipeline import default_lab
 
         score.check_for(default_lab(loaded))  # the room compare makes, before it grows to hold the cameras
     t0 = time.perf_counter()
@@ -113,7 +113,7 @@ def run_compare(
 def _layout_words(layouts) -> list[str]:
     import os
 
-    from ..model import Layout
+    from camplace.model import Layout
 
     return [l.name if isinstance(l, Layout) else os.fspath(l) for l in layouts]
 
@@ -121,7 +121,7 @@ def _layout_words(layouts) -> list[str]:
 def _map_words(map_file) -> str | None:
     import os
 
-    from ..model import OcclusionMap
+    from camplace.model import OcclusionMap
 
     if map_file is None:
         return None
@@ -131,8 +131,8 @@ def _map_words(map_file) -> str | None:
 def write_compare_outputs(out, comparison, inputs: dict, scale: str) -> tuple[dict, tuple[Path, ...]]:
     """The results folder of ``compare``, written as one set; returns the summary (with
     the final paths under ``outputs``) and the files written."""
-    from ..comparison import comparison_figures, file_stem
-    from ..report import compare_report
+    from camplace.comparison import comparison_figures, file_stem
+    from camplace.report import compare_report
 
     figs = comparison_figures(comparison, scale=scale)
     html = compare_report(comparison, figures=figs, inputs=inputs)

@@ -6,9 +6,9 @@ import time
 from dataclasses import replace
 from typing import Sequence
 
-from ._inputs import map_inputs, read_lab, read_layout_input, view_cost
-from .options import MapOptions, ScoreOptions, TrialSelection
-from .solve import SolveResult, report_inputs, write_solve_outputs
+from camplace.commands._inputs import map_inputs, read_lab, read_layout_input, view_cost
+from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection
+from camplace.commands.solve import SolveResult, report_inputs, write_solve_outputs
 
 
 def run_evaluate(
@@ -39,8 +39,8 @@ def run_evaluate(
     The result's ``layout.solver`` holds the summed score, the separations and the
     pairs closer than the minimum (``violations``).
     """
-    from ..model import Layout
-    from ..optimise import evaluate_layout
+    from camplace.model import Layout
+    from camplace.optimise import evaluate_layout
 
     # with a lab, the layout is read (and refused) before any mapping
     lab = read_lab(lab)
@@ -53,7 +53,7 @@ def run_evaluate(
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
     agreement = _agreement(given, scored, inputs, score)
     if inputs.trials and scored.cameras:  # the failure of one camera (one visibility run over the layout's cameras)
-        from ..optimise.failure import layout_failures
+        from camplace.optimise.failure import layout_failures
 
         failure = layout_failures(scored, list(inputs.trials), inputs.lab, fov_deg=score.fov, min_cameras=inputs.lab.min_cameras)
         scored = replace(scored, solver={**(scored.solver or {}), "failure": failure})
@@ -90,7 +90,7 @@ def _agreement(given, layout, inputs, score):
     the trials with a camera mask (None otherwise)."""
     if not given.mask_order or not inputs.trials or all(t.camera_mask is None for t in inputs.trials):
         return None
-    from ..agreement import mask_agreement
+    from camplace.agreement import mask_agreement
 
     return mask_agreement(layout, inputs.trials, given.mask_order, lab=inputs.lab, fov_deg=score.fov)
 
@@ -103,7 +103,7 @@ def evaluate_summary(result: SolveResult) -> dict:
     (:func:`camplace.optimise.failure.single_failures`; None without trials)."""
     import math
 
-    from .solve import calibration_summary
+    from camplace.commands.solve import calibration_summary
 
     def num(x, nd=4):
         try:

@@ -6,10 +6,10 @@ import time
 from dataclasses import dataclass
 from typing import Sequence
 
-from ..errors import ConfigError
-from ..model import Lab, Trial
-from ._inputs import load_inputs
-from .options import TrialSelection, _real
+from camplace.errors import ConfigError
+from camplace.model import Lab, Trial
+from camplace.commands._inputs import load_inputs
+from camplace.commands.options import TrialSelection, _real
 
 
 def parse_point(text, flag: str = "--at"):
@@ -53,9 +53,9 @@ def run_explain(
     ``at``: ``"X,Y,Z"`` or three numbers [m], inside the room; ``fov``: the camera's
     field of view [degrees], aimed at the lab's target (None: every direction).
     """
-    from ..body import segments_for
-    from ..explain import explain
-    from ..pipeline import body_notes
+    from camplace.body import segments_for
+    from camplace.explain import explain
+    from camplace.pipeline import body_notes
 
     point = parse_point(at)
     fov = _real(fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360)

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from ._inputs import read_lab
-from .options import TrialSelection
+from camplace.commands._inputs import read_lab
+from camplace.commands.options import TrialSelection
 
 
 @dataclass(frozen=True)
@@ -22,7 +22,7 @@ class InfoResult:
 def run_info(trials: Sequence, *, lab=None, select: TrialSelection = TrialSelection()) -> InfoResult:
     """What ``camplace info`` does: summarise each file (markers, gaps, exclusions,
     masks, movement) with the lab's rules and the frame selection."""
-    from ..io.c3d import format_info, trial_info
+    from camplace.io.c3d import format_info, trial_info
 
     labo = read_lab(lab)
     infos = tuple(trial_info(path, labo, frames=select.frames) for path in trials)
@@ -36,7 +36,7 @@ def camera_models_text(lab) -> str:
     default (``camera:``); ``""`` when there is none."""
     if lab is None:
         return ""
-    from ..visibility.predict import camera_model_text, view_text
+    from camplace.visibility.predict import camera_model_text, view_text
 
     lines = []
     if lab.camera.is_set:

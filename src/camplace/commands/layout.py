@@ -15,8 +15,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ConfigError
-from ..model import Lab, Layout
+from camplace.errors import ConfigError
+from camplace.model import Lab, Layout
 
 #: The first line of every layout file camplace writes (:func:`camplace.io.layout.dump_layout`).
 LAYOUT_HEADER = "# camplace layout"
@@ -70,8 +70,8 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     camera's distance to the surface it is nearest, and no scores."""
     import yaml
 
-    from ..io.calibration.layout import nearest_surface
-    from ..io.layout import layout_document
+    from camplace.io.calibration.layout import nearest_surface
+    from camplace.io.layout import layout_document
 
     doc = layout_document(layout, lab)
     for entry, cam in zip(doc["cameras"], layout.cameras):
@@ -110,9 +110,9 @@ def run_layout_convert(calibration, *, lab, out=None) -> ConvertResult:
         calibration (a layout YAML file is refused: it is a layout already), ``out`` is
         refused.
     """
-    from ..io.atomic import write_text
-    from ..io.calibration import sniff
-    from ._inputs import read_lab, read_layout_input
+    from camplace.io.atomic import write_text
+    from camplace.io.calibration import sniff
+    from camplace.commands._inputs import read_lab, read_layout_input
 
     if lab is None:
         raise ConfigError("layout convert: no lab given; expected --lab LAB.yaml (its up axis, target and walls)")

@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from ..model import Lab, OcclusionMap, Trial
-from ._inputs import load_inputs
-from ._outputs import LAB_DEFAULT, lab_default_text, results
-from .options import MapOptions, TrialSelection, scheduler_for
+from camplace.model import Lab, OcclusionMap, Trial
+from camplace.commands._inputs import load_inputs
+from camplace.commands._outputs import LAB_DEFAULT, lab_default_text, results
+from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 
 #: What ``run_map`` writes into ``out``; ``map.png`` shows the total and, when two or
 #: more layers hold events, each layer alone in a row of small panels below it.
@@ -59,7 +59,7 @@ def run_map(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from ..pipeline import frame_step_hint, kernels_cold, occlusion_map
+    from camplace.pipeline import frame_step_hint, kernels_cold, occlusion_map
 
     inputs = load_inputs(trials, lab, select, mapping)
     cold = kernels_cold(mapping.layers)
@@ -77,8 +77,8 @@ def run_map(
 
 
 def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:
-    from ..io.mapfile import save_map
-    from ..plots import plot_map
+    from camplace.io.mapfile import save_map
+    from camplace.plots import plot_map
 
     with results(out) as s:
         save_map(omap, s.path("occlusion.npz"))

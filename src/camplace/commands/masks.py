@@ -6,9 +6,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ._inputs import read_lab
-from ._outputs import check_picture_path
-from .options import TrialSelection
+from camplace.commands._inputs import read_lab
+from camplace.commands._outputs import check_picture_path
+from camplace.commands.options import TrialSelection
 
 
 @dataclass(frozen=True)
@@ -25,8 +25,8 @@ def run_masks(trial, *, marker: str | None = None, lab=None, select: TrialSelect
     """What ``camplace masks`` does: read which cameras contributed to ``marker`` (None:
     the one whose camera count changes most) and, given ``out``, draw the bars there
     (one picture, written atomically; its suffix says the format)."""
-    from ..comparison import observed_contributions
-    from ..plots import plot_observed_bars
+    from camplace.comparison import observed_contributions
+    from camplace.plots import plot_observed_bars
 
     if out is not None:
         check_picture_path(out)

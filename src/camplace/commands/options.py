@@ -15,8 +15,8 @@ import numbers
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from .. import schema
-from ..errors import ConfigError
+from camplace import schema
+from camplace.errors import ConfigError
 
 
 def scales() -> tuple[str, ...]:
@@ -199,7 +199,7 @@ class MapOptions:
 
     def __post_init__(self):
         if self.layers is not None:
-            from ..model import check_layers
+            from camplace.model import check_layers
 
             _set(self, "layers", check_layers(self.layers, "--layers"))
         _set(self, "scale", _choice(scales()[0] if self.scale is None else self.scale, "--scale", scales()))
@@ -364,7 +364,7 @@ class VisibilityOptions:
 def mountable_area(lab) -> float:
     """Area of the surfaces cameras may be mounted on [m²], within the height band: the
     lab's ``mounting.surfaces``, else the room's four walls."""
-    from ..model import AXES, VOLUME_PREFIX, horizontal_axes
+    from camplace.model import AXES, VOLUME_PREFIX, horizontal_axes
 
     k = AXES.index(lab.up)
     h = list(horizontal_axes(lab.up))

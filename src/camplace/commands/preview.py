@@ -7,10 +7,10 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from ..model import Lab, OcclusionMap
-from ._inputs import read_lab
-from ._outputs import check_picture_path
-from .options import ScoreOptions
+from camplace.model import Lab, OcclusionMap
+from camplace.commands._inputs import read_lab
+from camplace.commands._outputs import check_picture_path
+from camplace.commands.options import ScoreOptions
 
 #: Cell side of the blank preview map [m], at least: the picture needs no finer grid.
 PREVIEW_CELL = 0.05
@@ -33,7 +33,7 @@ def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
     any trial is mapped."""
     import numpy as np
 
-    from ..model import SurfaceMap
+    from camplace.model import SurfaceMap
 
     coarse = replace(lab, cell=max(lab.cell, PREVIEW_CELL), map_volume=False)
     surfaces = coarse.surfaces()
@@ -48,8 +48,8 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
     """What ``camplace preview`` does: the room, capture volume, mountable regions with
     their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones,
     obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
-    from ..optimise import build_candidates
-    from ..plots import plot_map
+    from camplace.optimise import build_candidates
+    from camplace.plots import plot_map
 
     t0 = time.perf_counter()
     score = ScoreOptions(spacing=spacing)
@@ -57,7 +57,7 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
         check_picture_path(out)
     labo = read_lab(lab)
     if labo is None:
-        from ..errors import ConfigError
+        from camplace.errors import ConfigError
 
         raise ConfigError("preview: no lab given; expected a lab file (--lab LAB.yaml)")
     score.check_for(labo)

@@ -7,11 +7,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
 
-from .. import __version__
-from ..model import Lab, Layout, OcclusionMap, Trial
-from ._inputs import map_inputs, read_lab, view_cost
-from ._outputs import LAB_DEFAULT, body_words, lab_default_text, results
-from .options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
+from camplace import __version__
+from camplace.model import Lab, Layout, OcclusionMap, Trial
+from camplace.commands._inputs import map_inputs, read_lab, view_cost
+from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
+from camplace.commands.options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
 OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html", LAB_DEFAULT)
@@ -43,7 +43,7 @@ class SolveResult:
 
 
 def _model_words(lab: Lab) -> str:
-    from ..visibility.predict import view_text
+    from camplace.visibility.predict import view_text
 
     return view_text(lab.camera.fov_deg, lab.camera.max_range)
 
@@ -111,7 +111,7 @@ def run_solve(
         those ``request.keep`` names (names or globs); ``request.cameras`` counts them.
         A kept camera outside the room is an error.
     """
-    from ..optimise import solve_layout
+    from camplace.optimise import solve_layout
 
     kept_from = None
     if keep_from is not None:
@@ -130,14 +130,14 @@ def run_solve(
         keep = ()
     objective = request.objective or inputs.lab.objective
     if request.robust and objective != "coverage":
-        from ..errors import ConfigError
+        from camplace.errors import ConfigError
 
         raise ConfigError(f"--robust: needs the coverage objective, not {objective}; expected --objective coverage "
                           "(or separation.objective: coverage in the lab file)")
     t0 = time.perf_counter()
     if objective == "coverage":
         if not inputs.trials and trials:  # with --map the trials are read only when needed
-            from ._inputs import read_trials
+            from camplace.commands._inputs import read_trials
 
             inputs = replace(inputs, trials=tuple(read_trials(trials, inputs.lab, select)))
         layout = _solve_coverage(inputs, omap, request, score, mapping, keep)
@@ -172,9 +172,9 @@ def _keep_from(path, lab: Lab, names) -> tuple:
     (all of them, or those ``names`` match); a kept camera outside the room is an error."""
     from fnmatch import fnmatchcase
 
-    from ..errors import ConfigError
-    from ..io.calibration.layout import cameras_outside
-    from ._inputs import read_layout_input
+    from camplace.errors import ConfigError
+    from camplace.io.calibration.layout import cameras_outside
+    from camplace.commands._inputs import read_layout_input
 
     given = read_layout_input(path, lab, outside="ignore")
     cams = given.layout.cameras
@@ -208,8 +208,8 @@ def _replaced_note(lab: Lab, given, cameras) -> tuple[str, ...]:
 
 def _solve_coverage(inputs, omap, request: SolveOptions, score: ScoreOptions, mapping: MapOptions, keep=None) -> Layout:
     """The coverage objective (:func:`camplace.optimise.coverage.solve_coverage`)."""
-    from ..errors import ConfigError
-    from ..optimise.coverage import solve_coverage
+    from camplace.errors import ConfigError
+    from camplace.optimise.coverage import solve_coverage
 
     if not inputs.trials:
         raise ConfigError("--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
@@ -244,8 +244,8 @@ def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     of ``layout`` loses over ``trials`` and why (empty without trials)."""
     if not trials:
         return {}
-    from ..body import segments_for
-    from ..explain import explain
+    from camplace.body import segments_for
+    from camplace.explain import explain
 
     segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
@@ -278,12 +278,12 @@ def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     the current one: exact figures over every frame and the cameras-seeing picture."""
     if not trials:
         return []
-    from ..body import segments_for
-    from ..model import Layout as _Layout
-    from ..optimise.coverage import layout_coverage
-    from ..plots import plot_camera_count
-    from ..report import png_bytes
-    from ..visibility import visibility
+    from camplace.body import segments_for
+    from camplace.model import Layout as _Layout
+    from camplace.optimise.coverage import layout_coverage
+    from camplace.plots import plot_camera_count
+    from camplace.report import png_bytes
+    from camplace.visibility import visibility
 
     segments = [segments_for(t, lab.body) for t in trials]
     n = int((layout.solver or {}).get("min_cameras", 2))
@@ -308,11 +308,11 @@ def write_solve_outputs(
     with ``calibration`` (a :class:`~camplace.io.calibration.Calibration`) its cameras'
     residuals and fields of view, with ``agreement`` the predicted against observed
     drop-out."""
-    from ..io.layout import save_layout
-    from ..io.mapfile import save_map
-    from ..optimise import build_candidates
-    from ..plots import plot_map, plot_top_view
-    from ..report import png_bytes, solve_report
+    from camplace.io.layout import save_layout
+    from camplace.io.mapfile import save_map
+    from camplace.optimise import build_candidates
+    from camplace.plots import plot_map, plot_top_view
+    from camplace.report import png_bytes, solve_report
 
     cands = build_candidates(omap, lab, layout.solver.get("spacing"), statistic=layout.solver.get("statistic", STATISTICS[0]))
     cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]

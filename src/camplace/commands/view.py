@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from .options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
+from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
 
 #: Cameras placed (by ``camplace solve``) when neither a layout nor lab cameras are given.
 START_CAMERAS = 3
@@ -35,12 +35,12 @@ def run_view(
     """
     from dataclasses import replace
 
-    from ..comparison import body_segments, load_layouts
-    from ..errors import ConfigError
-    from ..model import Layout
-    from ..pipeline import default_lab, map_for
-    from ..view.session import Figures, ViewSession
-    from ._inputs import default_lab_note, read_lab, read_map, read_trials, with_volume
+    from camplace.comparison import body_segments, load_layouts
+    from camplace.errors import ConfigError
+    from camplace.model import Layout
+    from camplace.pipeline import default_lab, map_for
+    from camplace.view.session import Figures, ViewSession
+    from camplace.commands._inputs import default_lab_note, read_lab, read_map, read_trials, with_volume
 
     if not trials:
         raise ConfigError("view: no trials given; expected C3D files (the view shows what the cameras lose on them)")
@@ -70,7 +70,7 @@ def run_view(
     elif labo.cameras:
         found, sources = [Layout(labo.cameras, name=labo.name or "lab cameras")], [labo.source]
     else:
-        from ..optimise import solve_layout
+        from camplace.optimise import solve_layout
 
         solved = solve_layout(omap, labo, cameras, alternatives=0, **score.evaluate_kwargs())
         found, sources = [replace(solved, name="recommended")], [""]

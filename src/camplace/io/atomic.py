@@ -24,7 +24,7 @@ import threading
 from pathlib import Path
 from typing import Iterable
 
-from ..errors import ConfigError
+from camplace.errors import ConfigError
 
 
 @contextlib.contextmanager

@@ -30,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import schema
-from ..errors import ConfigError
-from ..model import AXES, Camera, Lab, Layout
-from .atomic import write_text
+from camplace import schema
+from camplace.errors import ConfigError
+from camplace.model import AXES, Camera, Lab, Layout
+from camplace.io.atomic import write_text
 
 #: keys of a camera entry camplace reads; the informational ones it writes are ignored
 CAMERA_KEYS = tuple(f.name for f in schema.LAYOUT_FIELDS if f.parent == "cameras[]" and f.kind != "info")
@@ -52,8 +52,8 @@ def _num(x, nd=4):
 
 def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None = None) -> dict:
     """The layout as plain data (what :func:`save_layout` writes)."""
-    from ..optimise import installer_info
-    from .lab import DEFAULT_UP, camera_model_entries
+    from camplace.optimise import installer_info
+    from camplace.io.lab import DEFAULT_UP, camera_model_entries
 
     table = dict(layout.solver.get("cameras", {})) if layout.solver else {}
     cams = []
@@ -150,14 +150,14 @@ def load_layout(path, lab: Lab | None = None) -> Layout:
     ConfigError
         ``<file>: <key.path>: <what is wrong>; expected <what>``.
     """
-    from .lab import _load_yaml, _read_text
+    from camplace.io.lab import _load_yaml, _read_text
 
     source = os.fspath(path)
     source = source.decode() if isinstance(source, bytes) else source
     what = "a layout YAML file (or a lab file with cameras)"
     data = _load_yaml(_read_text(source, what), source, what="a YAML mapping with a cameras: list")
     if isinstance(data, dict) and "room" in data:  # a lab file: its cameras are its current layout
-        from .lab import parse_lab
+        from camplace.io.lab import parse_lab
 
         lab_here = parse_lab(data, source)
         if not lab_here.cameras:
@@ -172,7 +172,7 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
     Lengths are metres.  Keys camplace writes for people (heights, pan and tilt, the
     solver's report, the alternatives) are accepted and ignored.
     """
-    from .lab import _cameras, _inside_room, _Reader, _show, _kind
+    from camplace.io.lab import _cameras, _inside_room, _Reader, _show, _kind
 
     r = _Reader(source, file="layout")
     if data is None:
@@ -206,8 +206,8 @@ def _warn_cameras_in_obstacles(r, cameras, lab: Lab) -> None:
     obstacles (it could not stand there, and it would see nothing through it)."""
     import warnings
 
-    from ..errors import CamplaceWarning
-    from .lab import _show, obstacles_around
+    from camplace.errors import CamplaceWarning
+    from camplace.io.lab import _show, obstacles_around
 
     for i, cam in enumerate(cameras):
         for ob in obstacles_around(cam.position, lab.obstacles):
@@ -230,7 +230,7 @@ def check_layout(layout: Layout, lab: Lab, source: str = "") -> Layout:
     ConfigError
         ``<file>: cameras[i].<key>: <what is wrong>; expected <what>``, as :func:`load_layout`.
     """
-    from .lab import camera_model_entries
+    from camplace.io.lab import camera_model_entries
 
     doc = {"cameras": [
         {"name": c.name, "position": [float(x) for x in c.position], "keep": bool(c.kept), **({"surface": c.surface} if c.surface else {}),

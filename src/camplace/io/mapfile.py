@@ -40,9 +40,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CamplaceError
-from ..model import LAYERS, Box, OcclusionMap, Surface, SurfaceMap
-from .atomic import atomic_path
+from camplace.errors import CamplaceError
+from camplace.model import LAYERS, Box, OcclusionMap, Surface, SurfaceMap
+from camplace.io.atomic import atomic_path
 
 #: 2: layers (``NAME/layers/KIND``); files of format 1 (no layers) still load.
 FORMAT = 2
@@ -54,7 +54,7 @@ class MapFileError(CamplaceError):
 
 def map_arrays(omap: OcclusionMap) -> dict[str, np.ndarray]:
     """The arrays written to ``occlusion.npz`` (see the module docstring)."""
-    from .. import __version__
+    from camplace import __version__
 
     out: dict[str, np.ndarray] = {}
     for name, smap in omap.surfaces.items():

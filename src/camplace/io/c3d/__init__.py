@@ -93,11 +93,11 @@ Every unreadable file raises :class:`~camplace.errors.C3DError` with one line th
 the file and says why; no ezc3d exception escapes.
 """
 
-from ...movement import STATIC_DISTANCE, Movement, movement, vertical_axis_guess, walking_direction
-from .header import BLOCK, Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
-from .info import MarkerInfo, TrialInfo, format_info, trial_info
-from .parameters import MAX_DIMENSIONS, Parameter, ParameterSection, check_data_section, parse_parameters
-from .parsing import (
+from camplace.movement import STATIC_DISTANCE, Movement, movement, vertical_axis_guess, walking_direction
+from camplace.io.c3d.header import BLOCK, Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
+from camplace.io.c3d.info import MarkerInfo, TrialInfo, format_info, trial_info
+from camplace.io.c3d.parameters import MAX_DIMENSIONS, Parameter, ParameterSection, check_data_section, parse_parameters
+from camplace.io.c3d.parsing import (
     MASK_NOT_READ,
     MASK_NOT_WORDS,
     MASK_PER_SAMPLE,
@@ -107,9 +107,9 @@ from .parsing import (
     parse_trial,
     unit_scale,
 )
-from .reading import MODEL_OUTPUT_GROUPS, RawC3D, read_raw
-from .reading import _parse_raw as _parse_raw  # parsing from bytes, for tests
-from .reading import _words_in_step as _words_in_step
+from camplace.io.c3d.reading import MODEL_OUTPUT_GROUPS, RawC3D, read_raw
+from camplace.io.c3d.reading import _parse_raw as _parse_raw  # parsing from bytes, for tests
+from camplace.io.c3d.reading import _words_in_step as _words_in_step
 
 __all__ = [
     "load_trial",

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import C3DError
+from camplace.errors import C3DError
 
 __all__ = ["BLOCK", "Header", "parse_header", "frames_in_file", "read_point_block", "decode_fourth_word", "numbers"]
 

@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model import Lab, Trial
-from ...movement import Movement, movement
-from .header import _PROCESSOR_NAMES
-from .parsing import _frame_slice, _lab_value, _slice_text, parse_trial
-from .reading import read_raw
+from camplace.model import Lab, Trial
+from camplace.movement import Movement, movement
+from camplace.io.c3d.header import _PROCESSOR_NAMES
+from camplace.io.c3d.parsing import _frame_slice, _lab_value, _slice_text, parse_trial
+from camplace.io.c3d.reading import read_raw
 
 __all__ = ["MarkerInfo", "BodyInfo", "TrialInfo", "trial_info", "format_info"]
 
@@ -41,9 +41,9 @@ class BodyInfo:
 
 
 def _body_info(trial: Trial, lab: Lab | None) -> BodyInfo:
-    from ...body import describe, segments_for
-    from ...errors import ConfigError
-    from ...model import Body
+    from camplace.body import describe, segments_for
+    from camplace.errors import ConfigError
+    from camplace.model import Body
 
     body = lab.body if lab is not None else Body()
     try:

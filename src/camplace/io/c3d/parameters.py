@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import C3DError
-from .header import BLOCK, Header, numbers
+from camplace.errors import C3DError
+from camplace.io.c3d.header import BLOCK, Header, numbers
 
 __all__ = ["Parameter", "ParameterSection", "parse_parameters", "check_data_section", "MAX_DIMENSIONS"]
 

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import C3DError, CamplaceWarning
-from ...model import Lab, Trial
-from .header import decode_fourth_word
-from .reading import RawC3D, _clean, read_raw
+from camplace.errors import C3DError, CamplaceWarning
+from camplace.model import Lab, Trial
+from camplace.io.c3d.header import decode_fourth_word
+from camplace.io.c3d.reading import RawC3D, _clean, read_raw
 
 __all__ = [
     "load_trial",
@@ -96,7 +96,7 @@ def _globs(value) -> tuple[str, ...]:
 
 
 def _frame_slice(frames) -> slice:
-    from ...errors import ConfigError
+    from camplace.errors import ConfigError
 
     if frames is None:
         return slice(None)

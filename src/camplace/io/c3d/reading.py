@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import C3DError, CamplaceWarning
-from .header import Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
-from .parameters import check_data_section, parse_parameters
+from camplace.errors import C3DError, CamplaceWarning
+from camplace.io.c3d.header import Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
+from camplace.io.c3d.parameters import check_data_section, parse_parameters
 
 __all__ = ["RawC3D", "read_raw", "MODEL_OUTPUT_GROUPS"]
 
