@@ -36,7 +36,8 @@ _CHILD = r"""
 import json, sys, time
 sys.path.insert(0, sys.argv[3])
 from long_trial import load_npz
-from camplace.pipeline import default_lab, occlusion_map
+from camplace.mapping.room import default_lab
+from camplace.mapping.occlusion import occlusion_map
 
 def status(key):
     for line in open("/proc/self/status"):

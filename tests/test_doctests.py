@@ -6,8 +6,9 @@ import importlib
 import pytest
 
 MODULES = [
-    "camplace.model",
-    "camplace.raster.count",
+    "camplace.model.geometry",
+    "camplace.model.camera",
+    "camplace.mapping.raster.count",
     "camplace.visibility.predict",
     "camplace.optimise.candidates",
     "camplace.optimise.failure",

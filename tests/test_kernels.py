@@ -56,7 +56,7 @@ def test_only_the_decorator_module_calls_numba_jit():
 
 
 def test_kernels_use_the_shared_decorators():
-    kernels = [SRC / "raster" / "_kernel.py", SRC / "visibility" / "_kernel.py"]
+    kernels = [SRC / "mapping" / "raster" / "_kernel.py", SRC / "visibility" / "_kernel.py"]
     for path in kernels:
         tree = ast.parse(path.read_text())
         imports = [n for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module == "camplace._jit"]
@@ -106,7 +106,7 @@ import json, sys
 import numpy as np
 import numba
 from raster_cases import ROOM, mixed_cones
-from camplace.raster import count_cones
+from camplace.mapping.raster import count_cones
 from camplace.visibility import predict_states
 assert numba.config.DISABLE_JIT
 counts = count_cones(mixed_cones(np.random.default_rng(3), 2), ROOM.surfaces(0.25))
@@ -130,7 +130,7 @@ def test_kernels_run_as_plain_python_under_numba_disable_jit():
     import numpy as np
     from raster_cases import ROOM, mixed_cones
 
-    from camplace.raster import count_cones
+    from camplace.mapping.raster import count_cones
     from camplace.visibility import predict_states
 
     tests = Path(__file__).resolve().parent
@@ -159,7 +159,7 @@ def test_fetch_add_hands_out_each_index_once():
     import numpy as np
     from numba import prange
 
-    from camplace.raster._atomic import fetch_add
+    from camplace.mapping.raster._atomic import fetch_add
 
     @numba.njit(parallel=True)
     def claim_all(n_workers, n_items, counter, owner):

@@ -6,7 +6,8 @@ import pytest
 import camplace
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Box, Lab, Trial
-from camplace.pipeline import default_lab, occlusion_map, trial_weights
+from camplace.mapping.room import default_lab
+from camplace.mapping.occlusion import occlusion_map, trial_weights
 
 
 def _trial(name, n_frames, seed, offset=(0.0, 0.0, 0.0)):
@@ -42,11 +43,11 @@ def test_weights_and_normalisation():
 
 
 def test_chunking_does_not_change_counts(monkeypatch):
-    import camplace.pipeline as pipeline
+    import camplace.mapping.counts as counts
 
     trial = _trial("walk", 15, 3)
     whole = occlusion_map(trial, LAB)
-    monkeypatch.setattr(pipeline, "CHUNK_CONES", 31)  # one frame (30 cones) per chunk
+    monkeypatch.setattr(counts, "CHUNK_CONES", 31)  # one frame (30 cones) per chunk
     chunked = occlusion_map(trial, LAB)
     for name in whole.surfaces:
         np.testing.assert_array_equal(whole[name].counts, chunked[name].counts)

@@ -60,7 +60,7 @@ def served(session):
     """The app of ``session`` on a free port of 127.0.0.1, in a thread; yields the URL."""
     from werkzeug.serving import make_server
 
-    from camplace.view import build_app
+    from camplace.app import build_app
 
     app = build_app(session)
     server = make_server("127.0.0.1", 0, app.server, threaded=True)
@@ -178,8 +178,8 @@ def target_on_band(session) -> tuple[str, object]:
     shows, at least 1 m from every camera and away from the selected camera's spot."""
     import numpy as np
 
-    from camplace.view.app import EYE
-    from camplace.view.scene import hidden_walls
+    from camplace.app.ui import EYE
+    from camplace.app.scene import hidden_walls
 
     cands = session.figures.candidates
     hidden = hidden_walls(EYE, session.lab, cands.surface_names)

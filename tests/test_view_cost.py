@@ -7,8 +7,8 @@ import pytest
 from camplace.errors import ConfigError
 from camplace.model import Box, Lab, Mounting, Trial
 from camplace.optimise import build_candidates, evaluate_layout, solve_layout
-from camplace.optimise.view import ViewCost
-from camplace.pipeline import occlusion_map
+from camplace.optimise.fov import ViewCost
+from camplace.mapping.occlusion import occlusion_map
 from twins.optimise import view_events
 
 

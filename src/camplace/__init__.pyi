@@ -33,12 +33,13 @@ from camplace.io.lab import (
 from camplace.io.c3d import (
     load_trial as load_trial,
     trial_info as trial_info,
+    load_trials as load_trials,
 )
 from camplace.io.mapfile import (
     save_map as save_map,
     load_map as load_map,
 )
-from camplace.cones import (
+from camplace.mapping.cones import (
     make_cones as make_cones,
 )
 from camplace.body import (
@@ -54,13 +55,16 @@ from camplace.io.calibration import (
     calibration_layout as calibration_layout,
     read_layout as read_layout,
 )
-from camplace.raster import (
+from camplace.mapping.raster import (
     count_cones as count_cones,
 )
-from camplace.pipeline import (
+from camplace.mapping.room import (
     default_lab as default_lab,
-    load_trials as load_trials,
+)
+from camplace.mapping.occlusion import (
     occlusion_map as occlusion_map,
+)
+from camplace.optimise.dispatch import (
     solve as solve,
 )
 from camplace.optimise import (
@@ -76,7 +80,7 @@ from camplace.io.layout import (
     save_layout as save_layout,
     load_layout as load_layout,
 )
-from camplace.plots import (
+from camplace.render.plots import (
     plot_top_view as plot_top_view,
     plot_map as plot_map,
     plot_visibility_bars as plot_visibility_bars,
@@ -86,12 +90,12 @@ from camplace.visibility import (
     Visibility as Visibility,
     predict_visibility as predict_visibility,
 )
-from camplace.comparison import (
+from camplace.assess.compare import (
     Comparison as Comparison,
     compare as compare,
     observed_contributions as observed_contributions,
 )
-from camplace.agreement import (
+from camplace.assess.masks import (
     mask_agreement as mask_agreement,
     MaskAgreement as MaskAgreement,
 )

@@ -1,6 +1,6 @@
 """The one place where the numba flags of camplace's kernels are set.
 
-Every kernel (:mod:`camplace.raster._kernel`, :mod:`camplace.visibility._kernel`, and
+Every kernel (:mod:`camplace.mapping.raster._kernel`, :mod:`camplace.visibility._kernel`, and
 those of later stages) is decorated with one of the three decorators below; no other
 module calls ``numba.njit`` or ``numba.jit`` (``tests/test_kernels.py`` checks that).
 
@@ -65,8 +65,8 @@ def readonly(*arrays) -> list:
 #: about 22 s since its parallel loops only call plain functions (it was over 200 s); a
 #: loaded machine takes several times longer).
 STAGES = {
-    "camplace.raster._kernel": ("the rasteriser", 10),
-    "camplace.raster._shadow_kernel": ("the body and obstacle shadows", 25),
+    "camplace.mapping.raster._kernel": ("the rasteriser", 10),
+    "camplace.mapping.raster._shadow_kernel": ("the body and obstacle shadows", 25),
     "camplace.visibility._kernel": ("the visibility kernels", 10),
 }
 

@@ -420,9 +420,9 @@ def _kernel_modules(mapping, *, mapped: bool = True, visibility: bool = False) -
     layers = mapping.layers if mapping is not None and mapping.layers is not None else ("merges", "body", "obstacles")
     out = []
     if mapped:
-        out.append("camplace.raster._kernel")
+        out.append("camplace.mapping.raster._kernel")
         if set(layers) & {"body", "obstacles"}:
-            out.append("camplace.raster._shadow_kernel")
+            out.append("camplace.mapping.raster._shadow_kernel")
     if visibility:
         out.append("camplace.visibility._kernel")
     return out
@@ -473,7 +473,7 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
             f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
             f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
-    from camplace.plots import busy_layers
+    from camplace.render.plots import busy_layers
 
     panels = busy_layers(omap)
     extra = f" (the total, and {', '.join(panels)} alone below it)" if panels else ""
@@ -768,7 +768,7 @@ def cmd_explain(args) -> int:
     import json
 
     from camplace.commands import run_explain
-    from camplace.explain import CAUSE_WORDS
+    from camplace.assess.explain import CAUSE_WORDS
 
     r = run_explain(args.trials, at=args.at, lab=args.lab, select=_selection(args), fov=args.fov)
     _notes(args, r.notes)
@@ -798,7 +798,7 @@ def cmd_explain(args) -> int:
 def cmd_layout_convert(args) -> int:
     import math
 
-    from camplace.commands.layout import run_layout_convert
+    from camplace.commands.convert import run_layout_convert
     from camplace.model import rotation_angles
 
     r = run_layout_convert(args.calibration, lab=args.lab, out=args.out)
@@ -853,13 +853,13 @@ def _add_view_parser(sub, common) -> None:
 
 
 def cmd_view(args) -> int:
-    from camplace.view import require
+    from camplace.app import require
 
     require()  # before any work: the one-line message naming the extra
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port: {args.port} is not a port; expected 0 (a free one) to 65535")
     from camplace.commands.view import run_view
-    from camplace.view import build_app, serve
+    from camplace.app import build_app, serve
 
     select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
     predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)

@@ -29,7 +29,7 @@ _EXPORTS = {
     "run_info": "info", "InfoResult": "info",
     "run_preview": "preview", "PreviewResult": "preview",
     "run_explain": "explain", "ExplainResult": "explain",
-    "run_layout_convert": "layout", "ConvertResult": "layout",
+    "run_layout_convert": "convert", "ConvertResult": "convert",
     "TrialSelection": "options", "MapOptions": "options", "ScoreOptions": "options",
     "SolveOptions": "options", "VisibilityOptions": "options",
 }

@@ -83,7 +83,7 @@ def load_inputs(trials: Sequence, lab_arg, select: TrialSelection, mapping: MapO
     loaded = read_trials(trials, lab, select)
     notes = ()
     if lab is None:
-        from camplace.pipeline import default_lab
+        from camplace.mapping.room import default_lab
 
         lab = with_volume(default_lab(loaded), mapping, None)
         notes = (default_lab_note(lab),)
@@ -103,7 +103,7 @@ def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outsid
 def read_map(map_arg, lab: Lab | None, layers=None) -> OcclusionMap:
     """A map made earlier (a file or an OcclusionMap), checked against ``lab``, counting
     ``layers`` (None: every layer it holds)."""
-    from camplace.pipeline import map_for
+    from camplace.mapping.occlusion import map_for
 
     if lab is None:
         raise ConfigError("--map: give the lab it was made with (--lab LAB.yaml); a map holds no mounting rules")
@@ -120,7 +120,7 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
     """Lab, map and trials for ``solve`` and ``evaluate``: the map read with ``--map``
     (then no trials are read), else computed from the trials.  The candidate spacing is
     checked against the lab before any mapping."""
-    from camplace.pipeline import frame_step_hint, kernels_cold, map_for
+    from camplace.mapping.occlusion import frame_step_hint, kernels_cold, map_for
 
     if map_arg is not None:
         lab = read_lab(lab_arg)
@@ -155,8 +155,8 @@ def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):
         if score.fov is None:
             return None
         raise ConfigError("--fov: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
-    from camplace.optimise.view import ViewCost
-    from camplace.pipeline import trial_weights
+    from camplace.optimise.fov import ViewCost
+    from camplace.mapping.occlusion import trial_weights
 
     weights = trial_weights(list(inputs.trials), inputs.lab, mapping.weights)
     return ViewCost.from_trials(list(inputs.trials), score.fov, weights, omap.normalised, camera=inputs.lab.camera, up=inputs.lab.up)

@@ -20,7 +20,7 @@ OUTPUTS = ("report.html", "comparison.json", "map-NAME.png", "seeing-NAME.png", 
 
 @dataclass(frozen=True)
 class CompareResult:
-    """What :func:`run_compare` did: the :class:`~camplace.comparison.Comparison`, its
+    """What :func:`run_compare` did: the :class:`~camplace.assess.compare.Comparison`, its
     JSON-ready ``summary`` (as written to ``comparison.json``, with ``outputs``), the
     mapping and prediction time ``elapsed`` [s], ``notes`` (the default lab, a room grown
     to hold the cameras) and the files ``written``."""
@@ -69,7 +69,7 @@ def run_compare(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from camplace.comparison import compare
+    from camplace.assess.compare import compare
 
     labo = read_lab(lab)
     if labo is not None:
@@ -79,7 +79,7 @@ def run_compare(
     if labo is not None:
         score.check_for(labo)
     elif score.spacing is not None and loaded:
-        from camplace.pipeline import default_lab
+        from camplace.mapping.room import default_lab
 
         score.check_for(default_lab(loaded))  # the room compare makes, before it grows to hold the cameras
     t0 = time.perf_counter()
@@ -131,8 +131,8 @@ def _map_words(map_file) -> str | None:
 def write_compare_outputs(out, comparison, inputs: dict, scale: str) -> tuple[dict, tuple[Path, ...]]:
     """The results folder of ``compare``, written as one set; returns the summary (with
     the final paths under ``outputs``) and the files written."""
-    from camplace.comparison import comparison_figures, file_stem
-    from camplace.report import compare_report
+    from camplace.assess.compare import comparison_figures, file_stem
+    from camplace.render.report import compare_report
 
     figs = comparison_figures(comparison, scale=scale)
     html = compare_report(comparison, figures=figs, inputs=inputs)

@@ -33,7 +33,7 @@ def run_evaluate(
     keep their own orientation, field of view and residual, and a camera outside the
     room is a warning.  When the trials carry a camera mask and the layout is a
     calibration, the result's ``agreement`` says per camera how well the predicted lost
-    samples agree with the observed drop-out (:func:`camplace.agreement.mask_agreement`,
+    samples agree with the observed drop-out (:func:`camplace.assess.masks.mask_agreement`,
     cameras matched by their order in the file).
 
     The result's ``layout.solver`` holds the summed score, the separations and the
@@ -90,7 +90,7 @@ def _agreement(given, layout, inputs, score):
     the trials with a camera mask (None otherwise)."""
     if not given.mask_order or not inputs.trials or all(t.camera_mask is None for t in inputs.trials):
         return None
-    from camplace.agreement import mask_agreement
+    from camplace.assess.masks import mask_agreement
 
     return mask_agreement(layout, inputs.trials, given.mask_order, lab=inputs.lab, fov_deg=score.fov)
 

@@ -27,7 +27,7 @@ def parse_point(text, flag: str = "--at"):
 @dataclass(frozen=True)
 class ExplainResult:
     """What :func:`run_explain` found: the lab, the trials, the
-    :class:`~camplace.explain.Explanation`, its plain-data ``summary``, ``elapsed`` [s]
+    :class:`~camplace.assess.explain.Explanation`, its plain-data ``summary``, ``elapsed`` [s]
     and ``notes`` (the default lab; the body template of each trial)."""
 
     lab: Lab
@@ -54,8 +54,8 @@ def run_explain(
     field of view [degrees], aimed at the lab's target (None: every direction).
     """
     from camplace.body import segments_for
-    from camplace.explain import explain
-    from camplace.pipeline import body_notes
+    from camplace.assess.explain import explain
+    from camplace.mapping.counts import body_notes
 
     point = parse_point(at)
     fov = _real(fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360)

@@ -59,7 +59,7 @@ def run_map(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from camplace.pipeline import frame_step_hint, kernels_cold, occlusion_map
+    from camplace.mapping.occlusion import frame_step_hint, kernels_cold, occlusion_map
 
     inputs = load_inputs(trials, lab, select, mapping)
     cold = kernels_cold(mapping.layers)
@@ -78,7 +78,7 @@ def run_map(
 
 def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:
     from camplace.io.mapfile import save_map
-    from camplace.plots import plot_map
+    from camplace.render.plots import plot_map
 
     with results(out) as s:
         save_map(omap, s.path("occlusion.npz"))

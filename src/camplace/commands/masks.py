@@ -13,7 +13,7 @@ from camplace.commands.options import TrialSelection
 
 @dataclass(frozen=True)
 class MasksResult:
-    """What :func:`run_masks` did: the :class:`~camplace.comparison.Contributions`, their
+    """What :func:`run_masks` did: the :class:`~camplace.assess.compare.Contributions`, their
     ``summary`` and the picture ``written`` (None without ``out``)."""
 
     contributions: object
@@ -25,8 +25,8 @@ def run_masks(trial, *, marker: str | None = None, lab=None, select: TrialSelect
     """What ``camplace masks`` does: read which cameras contributed to ``marker`` (None:
     the one whose camera count changes most) and, given ``out``, draw the bars there
     (one picture, written atomically; its suffix says the format)."""
-    from camplace.comparison import observed_contributions
-    from camplace.plots import plot_observed_bars
+    from camplace.assess.compare import observed_contributions
+    from camplace.render.plots import plot_observed_bars
 
     if out is not None:
         check_picture_path(out)

@@ -3,7 +3,7 @@
 Each field is named after its command-line flag (``--min-separation`` is
 ``min_separation``) and every check says the flag, so a notebook and the command line
 get the same one-line errors.  Defaults, choices and limits come from the config schema
-(:mod:`camplace.schema`): a field left None takes the schema's default, or the lab's
+(:mod:`camplace.config.schema`): a field left None takes the schema's default, or the lab's
 setting where the lab has one.  This module imports nothing
 heavy (the command line's parser reads it).
 """
@@ -15,7 +15,7 @@ import numbers
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import ConfigError
 
 
@@ -179,7 +179,7 @@ class MapOptions:
     ``weights``: one per trial, or trial-name glob -> weight (None: the lab's, else 1);
     ``normalise``: divide each trial's counts by its frames (None: the lab's setting);
     ``volume``: also map the capture volume's surfaces; ``scale``: gray scale of the
-    picture, one of :data:`camplace.plots.SCALES` (None: the first, linear as in the
+    picture, one of :data:`camplace.render.plots.SCALES` (None: the first, linear as in the
     paper); ``layers``: the layers counted, some of :data:`camplace.model.LAYERS` as a
     sequence or ``"merges,body"`` (None: all three when mapping trials, every layer a
     map file holds with ``--map``; ``"merges"`` alone is the paper's map).
@@ -354,7 +354,7 @@ class VisibilityOptions:
             raise ConfigError(f"--marker: {self.marker!r} is not a marker label; expected e.g. 'RHEE'")
 
     def visibility_kwargs(self) -> dict:
-        """Keyword arguments of :func:`camplace.comparison.compare`."""
+        """Keyword arguments of :func:`camplace.assess.compare.compare`."""
         return {
             "marker": self.marker, "merge_margin_deg": self.merge_margin_deg, "merge_margin_px": self.merge_margin_px,
             "resolution_px": self.resolution, "fov_deg": self.fov, "lost": self.lost,

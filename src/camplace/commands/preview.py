@@ -49,7 +49,7 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
     their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones,
     obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
     from camplace.optimise import build_candidates
-    from camplace.plots import plot_map
+    from camplace.render.plots import plot_map
 
     t0 = time.perf_counter()
     score = ScoreOptions(spacing=spacing)

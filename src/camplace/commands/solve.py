@@ -38,7 +38,7 @@ class SolveResult:
     #: ``solve --keep-from``), else None
     calibration: object = None
     #: ``evaluate``: predicted against observed drop-out per camera
-    #: (:class:`~camplace.agreement.MaskAgreement`), None without a camera mask
+    #: (:class:`~camplace.assess.masks.MaskAgreement`), None without a camera mask
     agreement: object = None
 
 
@@ -173,7 +173,7 @@ def _keep_from(path, lab: Lab, names) -> tuple:
     from fnmatch import fnmatchcase
 
     from camplace.errors import ConfigError
-    from camplace.io.calibration.layout import cameras_outside
+    from camplace.io.calibration.convert import cameras_outside
     from camplace.commands._inputs import read_layout_input
 
     given = read_layout_input(path, lab, outside="ignore")
@@ -240,12 +240,12 @@ def coverage_inputs(layout: Layout) -> dict:
 
 
 def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -> dict:
-    """Camera name -> :class:`~camplace.explain.Explanation`: which markers each camera
+    """Camera name -> :class:`~camplace.assess.explain.Explanation`: which markers each camera
     of ``layout`` loses over ``trials`` and why (empty without trials)."""
     if not trials:
         return {}
     from camplace.body import segments_for
-    from camplace.explain import explain
+    from camplace.assess.explain import explain
 
     segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
@@ -281,8 +281,8 @@ def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     from camplace.body import segments_for
     from camplace.model import Layout as _Layout
     from camplace.optimise.coverage import layout_coverage
-    from camplace.plots import plot_camera_count
-    from camplace.report import png_bytes
+    from camplace.render.plots import plot_camera_count
+    from camplace.render.report import png_bytes
     from camplace.visibility import visibility
 
     segments = [segments_for(t, lab.body) for t in trials]
@@ -311,8 +311,8 @@ def write_solve_outputs(
     from camplace.io.layout import save_layout
     from camplace.io.mapfile import save_map
     from camplace.optimise import build_candidates
-    from camplace.plots import plot_map, plot_top_view
-    from camplace.report import png_bytes, solve_report
+    from camplace.render.plots import plot_map, plot_top_view
+    from camplace.render.report import png_bytes, solve_report
 
     cands = build_candidates(omap, lab, layout.solver.get("spacing"), statistic=layout.solver.get("statistic", STATISTICS[0]))
     cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]

@@ -24,7 +24,7 @@ def run_view(
     progress=None,
 ):
     """What ``camplace view`` computes before it serves the page: a
-    :class:`~camplace.view.session.ViewSession` editing the first of ``layouts`` (layout
+    :class:`~camplace.app.session.ViewSession` editing the first of ``layouts`` (layout
     files, lab files with cameras, or Layouts; none: the lab's cameras, else the
     ``cameras`` that ``camplace solve`` recommends).
 
@@ -35,11 +35,12 @@ def run_view(
     """
     from dataclasses import replace
 
-    from camplace.comparison import body_segments, load_layouts
+    from camplace.assess.compare import body_segments, load_layouts
     from camplace.errors import ConfigError
     from camplace.model import Layout
-    from camplace.pipeline import default_lab, map_for
-    from camplace.view.session import Figures, ViewSession
+    from camplace.mapping.room import default_lab
+    from camplace.mapping.occlusion import map_for
+    from camplace.app.session import Figures, ViewSession
     from camplace.commands._inputs import default_lab_note, read_lab, read_map, read_trials, with_volume
 
     if not trials:

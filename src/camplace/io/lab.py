@@ -11,13 +11,13 @@ low < high``.  List items are named by their 0-based index (``cameras[2].positio
 Values that are valid but probably not what the user meant (a 7 m marker radius, a map
 that may not fit in memory, an exclusion zone that excludes nothing) give a
 :class:`~camplace.errors.CamplaceWarning` of the same shape.  The keys, their defaults,
-choices and checks are declared once in :mod:`camplace.schema`; the reader walks that
+choices and checks are declared once in :mod:`camplace.config.schema`; the reader walks that
 table.  The full reference of the format is ``docs/config.md``.
 
 Nothing read can exhaust the machine: only regular files are read (a FIFO, a device or a
 folder is refused before it is opened for reading), at most
-:data:`~camplace.schema.MAX_FILE_BYTES` of them, nested at most
-:data:`~camplace.schema.MAX_DEPTH` deep, and a grid above ``grid.max_cells`` cells is
+:data:`~camplace.config.schema.MAX_FILE_BYTES` of them, nested at most
+:data:`~camplace.config.schema.MAX_DEPTH` deep, and a grid above ``grid.max_cells`` cells is
 refused before anything is allocated.
 
 The YAML dialect is YAML 1.1 as PyYAML reads it, with fixes that matter for lab
@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import (
     AXES, Body, Box, Camera, CameraModel, Lab, Mounting, Obstacle, SegmentSpec, Zone, cells_message, face_axis, surface_names,
@@ -128,7 +128,7 @@ def parse_lab(data: dict | str, source: str = "<string>") -> Lab:
 def dump_lab(lab: Lab) -> str:
     """The lab as commented YAML text, every key written out, lengths in metres.
 
-    Written by walking :data:`camplace.schema.LAB_FIELDS`, so a new key is written as soon
+    Written by walking :data:`camplace.config.schema.LAB_FIELDS`, so a new key is written as soon
     as it is declared.  :func:`load_lab` reads the text back to an equal lab (``source``
     and ``is_default`` aside, which are not settings).  ``map_volume`` is kept only when
     there is a volume.

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import ConfigError
 from camplace.model import AXES, Camera, Lab, Layout
 from camplace.io.atomic import write_text

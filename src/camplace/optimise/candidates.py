@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import ConfigError, InfeasibleError
 from camplace.model import (
     AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, Obstacle, OcclusionMap, Surface, horizontal_axes, surface_names,
@@ -388,7 +388,7 @@ def build_candidates(
         Point the cameras aim at [m]; default ``lab.aim_point()``.
     view : ViewCost, optional
         A field of view and the marker samples: each candidate, aimed at the target,
-        also pays for the samples outside its view (:mod:`camplace.optimise.view`).
+        also pays for the samples outside its view (:mod:`camplace.optimise.fov`).
 
     Returns
     -------

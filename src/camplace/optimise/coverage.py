@@ -76,7 +76,7 @@ from typing import Iterable, Sequence
 import numpy as np
 from scipy import sparse
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import ConfigError, InfeasibleError
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import Candidates
@@ -1344,7 +1344,7 @@ def solve_coverage(
     )
     from camplace.optimise.placement import check_request
     from camplace.optimise.separation import tiered_active
-    from camplace.pipeline import trial_weights
+    from camplace.mapping.occlusion import trial_weights
 
     t0 = time.perf_counter()
     trials = list(trials)

@@ -528,7 +528,7 @@ def place_robust(
     time_limit : float, optional
         Wall-time budget [s] of the whole placement.
     """
-    from camplace import schema
+    from camplace.config import schema
     from camplace.errors import InfeasibleError
     from camplace.optimise import coverage as cv
     from camplace.optimise.placement import Fixed, _check_fit, _check_fixed, _Context, _measure_words, check_request, check_sight

@@ -28,7 +28,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
 from camplace.model import AXES, CEILING, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes, surface_names, wall_names
 from camplace.optimise import separation as sep
@@ -71,7 +71,7 @@ def score_position(
     Returns (cost, surface name, distance [m] from it).
 
     The same patch rule as the candidates', so a camera at a candidate's position scores
-    that candidate's cost.  With ``view`` (a :class:`~camplace.optimise.view.ViewCost`),
+    that candidate's cost.  With ``view`` (a :class:`~camplace.optimise.fov.ViewCost`),
     the camera aimed at ``target`` (default ``lab.aim_point()``) also pays for the
     marker samples outside its field of view; given ``camera``, with its own model (aim
     or rotation, field of view, range: :meth:`ViewCost.camera_events`).
@@ -379,7 +379,7 @@ def solve_layout(
     view : ViewCost, optional
         A field of view and the trials' marker samples: each candidate (and kept
         camera), aimed at the target, also pays for the samples outside its view, in
-        map units (:mod:`camplace.optimise.view`).
+        map units (:mod:`camplace.optimise.fov`).
 
     Returns
     -------

@@ -64,7 +64,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import sparse
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import CamplaceError, ConfigError, InfeasibleError
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import Candidates

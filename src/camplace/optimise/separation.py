@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
-from camplace import schema
+from camplace.config import schema
 
 #: Degrees: separations within this of the minimum count as equal to it (allowed).
 ANGLE_TOL = 1e-7

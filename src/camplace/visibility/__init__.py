@@ -77,7 +77,7 @@ number of (frame, pair) conflicts a camera there would suffer.  They differ
 
 Where things are
 ----------------
-Shaped like :mod:`camplace.raster`: :mod:`~camplace.visibility.predict` validates and
+Shaped like :mod:`camplace.mapping.raster`: :mod:`~camplace.visibility.predict` validates and
 packs the inputs (:func:`predict_states` for arrays, :func:`visibility` for a layout
 and trials); the numba kernel in :mod:`camplace.visibility._kernel` sees only arrays and
 scalars and runs in parallel over (camera, frame) tasks that each own their output row;

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Lab, Layout, Obstacle, Segments, Trial
 from camplace.visibility.result import Visibility

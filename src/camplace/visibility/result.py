@@ -11,7 +11,7 @@ from typing import Sequence
 import numpy as np
 
 from camplace.errors import ConfigError
-from camplace.model import _ArrayEq, _frozen_array
+from camplace.model import ArrayEq, frozen_array
 from camplace.visibility.states import CAUSES, LOST, MISSING
 
 #: The fewest cameras that can reconstruct a marker.
@@ -31,7 +31,7 @@ def _longest_true_run(b: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Visibility(_ArrayEq):
+class Visibility(ArrayEq):
     """Predicted visibility of markers by the cameras of one layout, over trials.
 
     Attributes
@@ -102,13 +102,13 @@ class Visibility(_ArrayEq):
         object.__setattr__(self, "views", tuple(str(v) for v in self.views))
         if self.views and len(self.views) != len(self.cameras):
             raise ValueError("one view per camera")
-        state = _frozen_array(self.state, dtype=np.uint8)
+        state = frozen_array(self.state, dtype=np.uint8)
         shape = (len(self.cameras), state.shape[1] if state.ndim == 3 else -1, len(self.labels))
         if state.ndim != 3 or state.shape[0] != shape[0] or state.shape[2] != shape[2]:
             raise ValueError(f"state must have shape (n_cameras, n_frames, n_markers) = {shape}, got {state.shape}")
         object.__setattr__(self, "state", state)
-        object.__setattr__(self, "frames", _frozen_array(self.frames, dtype=np.int64, shape=(state.shape[1],)))
-        object.__setattr__(self, "segment", _frozen_array(self.segment, dtype=np.int64, shape=(state.shape[1],)))
+        object.__setattr__(self, "frames", frozen_array(self.frames, dtype=np.int64, shape=(state.shape[1],)))
+        object.__setattr__(self, "segment", frozen_array(self.segment, dtype=np.int64, shape=(state.shape[1],)))
         if len(self.trials) != len(self.rates):
             raise ValueError("one rate per trial")
 

@@ -14,8 +14,8 @@ The only package that imports ezc3d (lazily, inside ``reading._read_ezc3d``, so 
   selection, camera mask): :func:`parse_trial`, :func:`load_trial`;
 - :mod:`.info`: :func:`trial_info` and :func:`format_info` for ``camplace info``.
 
-Movement analysis (:func:`~camplace.movement.walking_direction`, ...) is science on a
-trial, in :mod:`camplace.movement`; its names stay importable from here.
+Movement analysis (:func:`~camplace.body.movement.walking_direction`, ...) is science on a
+trial, in :mod:`camplace.body.movement`; its names stay importable from here.
 
 What comes from where
 ---------------------
@@ -93,7 +93,7 @@ Every unreadable file raises :class:`~camplace.errors.C3DError` with one line th
 the file and says why; no ezc3d exception escapes.
 """
 
-from camplace.movement import STATIC_DISTANCE, Movement, movement, vertical_axis_guess, walking_direction
+from camplace.body.movement import STATIC_DISTANCE, Movement, movement, vertical_axis_guess, walking_direction
 from camplace.io.c3d.header import BLOCK, Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
 from camplace.io.c3d.info import MarkerInfo, TrialInfo, format_info, trial_info
 from camplace.io.c3d.parameters import MAX_DIMENSIONS, Parameter, ParameterSection, check_data_section, parse_parameters
@@ -104,6 +104,7 @@ from camplace.io.c3d.parsing import (
     MASK_ZERO,
     UNIT_SCALE,
     load_trial,
+    load_trials,
     parse_trial,
     unit_scale,
 )
@@ -113,6 +114,7 @@ from camplace.io.c3d.reading import _words_in_step as _words_in_step
 
 __all__ = [
     "load_trial",
+    "load_trials",
     "trial_info",
     "format_info",
     "decode_fourth_word",
@@ -138,7 +140,7 @@ __all__ = [
     "MASK_NOT_READ",
     "BLOCK",
     "MAX_DIMENSIONS",
-    # movement analysis lives in camplace.movement; kept here for existing callers
+    # movement analysis lives in camplace.body.movement; kept here for existing callers
     "walking_direction",
     "vertical_axis_guess",
     "Movement",

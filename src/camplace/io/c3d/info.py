@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from camplace.model import Lab, Trial
-from camplace.movement import Movement, movement
+from camplace.body.movement import Movement, movement
 from camplace.io.c3d.header import _PROCESSOR_NAMES
 from camplace.io.c3d.parsing import _frame_slice, _lab_value, _slice_text, parse_trial
 from camplace.io.c3d.reading import read_raw

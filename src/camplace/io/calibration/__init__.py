@@ -11,7 +11,7 @@ the conventions are described in ``docs/calibration.md``.  :func:`to_layout` (al
 """
 
 from camplace.io.calibration.common import CONVENTIONS, CalibratedCamera, Calibration, CalibrationError
-from camplace.io.calibration.layout import LayoutInput, calibration_layout, read_layout, sniff, to_layout
+from camplace.io.calibration.convert import LayoutInput, calibration_layout, read_layout, sniff, to_layout
 from camplace.io.calibration.loading import LOOK_LIMIT_DEG, decide_convention, load_calibration, parse_calibration
 
 __all__ = ["load_calibration", "parse_calibration", "decide_convention", "CalibratedCamera", "Calibration",

@@ -2,7 +2,7 @@
 
 The steps, each done once for all three formats:
 
-1. read at most :data:`~camplace.schema.MAX_FILE_BYTES` of a regular file;
+1. read at most :data:`~camplace.config.schema.MAX_FILE_BYTES` of a regular file;
 2. decode it (UTF-8, or UTF-16 with a byte-order mark that fits the text);
 3. parse it as XML with document type and entity declarations refused;
 4. recognise the vendor by the root element (never by the file's suffix);

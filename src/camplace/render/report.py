@@ -1,7 +1,7 @@
 """Self-contained HTML reports (figures embedded as PNG), for people.
 
 The report consumes model types and figures; it computes nothing the pipeline did not.
-The pages are Jinja2 templates shipped with the package (``camplace/templates``),
+The pages are Jinja2 templates shipped with the package (``camplace/render/templates``),
 rendered with autoescaping: every name that comes from a file (lab, layout, trial,
 camera, marker) is HTML-escaped, so a name such as ``<script>`` shows as text.  This is
 the only module that imports jinja2, and only when a report is written.
@@ -63,7 +63,7 @@ def _environment():
     import jinja2
 
     env = jinja2.Environment(
-        loader=jinja2.PackageLoader("camplace", "templates"),
+        loader=jinja2.PackageLoader("camplace.render", "templates"),
         autoescape=True,
         # a name the template expects but the caller did not give is a bug: fail loudly
         undefined=jinja2.StrictUndefined,
@@ -105,7 +105,7 @@ def _loss_rows(layout: Layout, losses: Mapping | None, top: int):
     None when the report has no trials to test against."""
     if not losses:
         return None
-    from camplace.explain import CAUSE_WORDS
+    from camplace.assess.explain import CAUSE_WORDS
 
     rows = []
     for cam in layout.cameras:
@@ -148,12 +148,12 @@ def solve_report(
     :func:`camplace.optimise.coverage.layout_coverage`) and ``figure`` (PNG bytes of the
     cameras seeing each marker, or None).
 
-    ``losses``: camera name -> :class:`~camplace.explain.Explanation` (the markers it
+    ``losses``: camera name -> :class:`~camplace.assess.explain.Explanation` (the markers it
     loses, by cause); the report lists each camera's ``top`` markers lost most.
     ``calibration``: the calibration file the cameras came from (``source``, ``vendor``,
     ``convention``, ``notes``, per camera ``residual_mm`` and ``fov_deg``), shown in a
     section of its own; ``agreement``: a
-    :meth:`~camplace.agreement.MaskAgreement.summary` (predicted against observed
+    :meth:`~camplace.assess.masks.MaskAgreement.summary` (predicted against observed
     drop-out, per camera).
 
     ``figures``: ``map`` and ``plan`` (PNG bytes); missing ones are left out.
@@ -268,7 +268,7 @@ def compare_report(
     inputs: Mapping[str, str],
     title: str = "camplace: camera layouts compared",
 ) -> str:
-    """HTML text of the ``camplace compare`` report (:class:`~camplace.comparison.Comparison`).
+    """HTML text of the ``camplace compare`` report (:class:`~camplace.assess.compare.Comparison`).
 
     ``figures``: ``plan``, ``bars``, and per layout ``map:NAME`` and ``seeing:NAME``
     (PNG bytes); missing ones are left out.

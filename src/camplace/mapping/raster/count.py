@@ -1,7 +1,7 @@
 """Count, for every cell of every surface, the occlusion cones that contain its centre.
 
 This module validates the inputs and packs them into plain arrays; the work is done by
-the numba kernel in :mod:`camplace.raster._kernel`.
+the numba kernel in :mod:`camplace.mapping.raster._kernel`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from camplace.model import Cones, Surface
-from camplace.raster import _kernel
+from camplace.mapping.raster import _kernel
 
 # Tolerance on |axis| = 1 and on u, v being orthonormal: the arrays come from
 # normalisations and axis-aligned boxes, so anything beyond rounding is a caller's bug.
@@ -77,7 +77,7 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
     to the cells it covers.  The result is exactly that of evaluating the predicate on
     every cell, except where rounding makes the predicate itself non-convex along a
     row, which takes centres lying exactly on a cone's boundary (see
-    :mod:`camplace.raster`).  Runs on numba's thread pool (``numba.set_num_threads``);
+    :mod:`camplace.mapping.raster`).  Runs on numba's thread pool (``numba.set_num_threads``);
     small jobs run on one thread.
 
     Examples

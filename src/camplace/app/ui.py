@@ -1,6 +1,6 @@
 """The Dash app of ``camplace view``: the scene, the controls and the panel.
 
-One user on 127.0.0.1: the :class:`~camplace.view.session.ViewSession` lives in the
+One user on 127.0.0.1: the :class:`~camplace.app.session.ViewSession` lives in the
 server process, and every callback edits it under one lock.  Updates after a move patch
 the figure (:class:`dash.Patch`): only the cameras, frusta and marker colours travel,
 not the room.  Everything the page loads comes from the installed ``dash`` and
@@ -16,8 +16,8 @@ import time
 import numpy as np
 
 from camplace.model import LAYERS
-from camplace.view import scene
-from camplace.view.session import ViewSession, panel_figures
+from camplace.app import scene
+from camplace.app.session import ViewSession, panel_figures
 
 #: Arrow keys press the nudge buttons (not while typing in a field).
 KEYS_JS = """
@@ -73,7 +73,7 @@ def _fmt(x, nd=1, unit=""):
 
 def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camplace view"):
     """The Dash app for ``session`` (call ``app.run`` or serve ``app.server``)."""
-    from camplace.view import require
+    from camplace.app import require
 
     require()
     from dash import Dash, Input, Output, Patch, State, ctx, dcc, html, no_update

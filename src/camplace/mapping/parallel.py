@@ -1,8 +1,8 @@
 """Map many trials at once: on this machine's cores, or on a Dask cluster.
 
-:func:`map_trials` runs :func:`camplace.pipeline.trial_counts` for every trial and gives
+:func:`map_trials` runs :func:`camplace.mapping.counts.trial_counts` for every trial and gives
 the results back **in the order of the trials**, whoever made them, so that
-:func:`camplace.pipeline.occlusion_map` adds them up in the same order as a serial run:
+:func:`camplace.mapping.occlusion.occlusion_map` adds them up in the same order as a serial run:
 the counts are integers (any order gives the same sums) and the weighted occlusion is a
 float sum done in one order, so the composite is the same cell for cell.
 
@@ -76,7 +76,7 @@ def map_trials(
     scheduler=None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> Iterator:
-    """Per-trial counts (:class:`camplace.pipeline.TrialCounts`), in the order of
+    """Per-trial counts (:class:`camplace.mapping.counts.TrialCounts`), in the order of
     ``trials``.
 
     Parameters
@@ -122,7 +122,7 @@ class _Progress:
 
 
 def _here(trials, lab, layers, segs, tracker) -> Iterator:
-    from camplace.pipeline import trial_counts
+    from camplace.mapping.counts import trial_counts
 
     for trial, sg in zip(trials, segs):
         yield trial_counts(trial, lab, layers, sg, tracker)
@@ -146,7 +146,7 @@ def _read_only(*objects) -> None:
 
 def _run(trial, lab, layers, segments, report=None, capture: bool = True):
     """One trial's counts and the warnings it raised (as (message, category) pairs)."""
-    from camplace.pipeline import trial_counts
+    from camplace.mapping.counts import trial_counts
 
     _read_only(trial, segments)
 
@@ -186,9 +186,9 @@ def _run_in_process(trial, lab, layers, segments):
 def _cold(layers) -> bool:
     from camplace._jit import is_cold
 
-    modules = ["camplace.raster._kernel"] if "merges" in layers else []
+    modules = ["camplace.mapping.raster._kernel"] if "merges" in layers else []
     if set(layers) & {"body", "obstacles"}:
-        modules.append("camplace.raster._shadow_kernel")
+        modules.append("camplace.mapping.raster._shadow_kernel")
     return any(is_cold(m) for m in modules)
 
 

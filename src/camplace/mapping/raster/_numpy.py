@@ -1,6 +1,6 @@
 """Plain-NumPy scanline counting: the baseline the numba kernel is measured against.
 
-Same method as :mod:`camplace.raster._kernel` (per row, the quadratic of the row line
+Same method as :mod:`camplace.mapping.raster._kernel` (per row, the quadratic of the row line
 gives each cone's run of columns, whose ends are corrected with the exact predicate,
 then per-row difference arrays), but vectorised over cones with a Python loop over
 rows, and without the kernel's per-cone row bounds and near-miss probes: every cone
@@ -18,7 +18,7 @@ from camplace.model import Cones, Surface
 
 
 def count_cones_numpy(cones: Cones, surfaces: Sequence[Surface]) -> list[np.ndarray]:
-    """Counts per surface, as :func:`camplace.raster.count_cones` (without ``out``).
+    """Counts per surface, as :func:`camplace.mapping.raster.count_cones` (without ``out``).
 
     Parameters
     ----------
@@ -61,7 +61,7 @@ def count_cones_numpy(cones: Cones, surfaces: Sequence[Surface]) -> list[np.ndar
 
 
 def _line_intervals(w0, d, a, c2):
-    """Vectorised :func:`camplace.raster._kernel._line_interval` without the probes."""
+    """Vectorised :func:`camplace.mapping.raster._kernel._line_interval` without the probes."""
     g0 = np.einsum("ij,ij->i", w0, a)
     da = a @ d
     qa = da * da - c2 * (d @ d)

@@ -30,7 +30,7 @@ The counts are therefore those of step 4 on every row, which agree with the pred
 wherever it is convex along the row.  Work per cone grows with the rows it touches, not
 with the cells it covers.  One ``prange`` iteration per worker, each with a private int32
 difference buffer; workers claim (surface, chunk of cones) items from a shared atomic
-counter (:mod:`camplace.raster._atomic`) surface by surface, so that a thread slowed by
+counter (:mod:`camplace.mapping.raster._atomic`) surface by surface, so that a thread slowed by
 the rest of the machine takes fewer chunks instead of holding up the others, and then
 claim blocks of rows of the final pass, which sums the buffers and takes the prefix sums.
 """
@@ -43,8 +43,8 @@ import numpy as np
 from numba import prange
 
 from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
-from camplace.raster._atomic import fetch_add
-from camplace.raster._rowsum import sum_rows
+from camplace.mapping.raster._atomic import fetch_add
+from camplace.mapping.raster._rowsum import sum_rows
 
 # Slack, in cells, when deciding whether a boundary point found by the row-range search
 # lies on the rectangle: the row range only has to contain the true one, so erring wide

@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import C3DError, ConfigError
 from camplace.model import Body, Box, Lab, Layout, OcclusionMap, Segments, Trial
 from camplace.visibility import CAUSES, MIN_CAMERAS, Visibility, _label_index, visibility
@@ -369,7 +369,7 @@ def compare(
         The recordings: the map is made from them (once), and each layout's visibility
         is predicted over all of them.
     lab : Lab, optional
-        The lab; by default :func:`camplace.pipeline.default_lab` around the movement,
+        The lab; by default :func:`camplace.mapping.room.default_lab` around the movement,
         grown to hold every camera.
     omap : OcclusionMap, optional
         A map made earlier with the same lab (skips mapping).
@@ -381,7 +381,7 @@ def compare(
     spacing, statistic, separation, min_separation_deg
         As for :func:`camplace.optimise.evaluate_layout`.
     weights, normalise, layers, progress
-        As for :func:`camplace.pipeline.occlusion_map` (``layers`` also picks the layers
+        As for :func:`camplace.mapping.occlusion.occlusion_map` (``layers`` also picks the layers
         a given map counts).
     segments : sequence of (Segments or None), optional
         The body segments of each trial; by default made from ``lab.body``
@@ -392,7 +392,8 @@ def compare(
     Comparison
     """
     from camplace.optimise import evaluate_layout
-    from camplace.pipeline import default_lab, map_for
+    from camplace.mapping.room import default_lab
+    from camplace.mapping.occlusion import map_for
 
     if isinstance(trials, Trial):
         trials = [trials]
@@ -605,8 +606,8 @@ def comparison_figures(comparison: Comparison, *, scale: str = schema.default("-
     """PNG bytes of the report's figures: ``plan``, ``bars`` (the chosen marker, every
     layout), and per layout ``map:NAME`` (its cameras on the occlusion map, computed once
     for all) and ``seeing:NAME`` (cameras seeing each marker, frame by frame)."""
-    from camplace.plots import plot_cameras_seeing, plot_map, plot_top_view, plot_visibility_bars
-    from camplace.report import png_bytes
+    from camplace.render.plots import plot_cameras_seeing, plot_map, plot_top_view, plot_visibility_bars
+    from camplace.render.report import png_bytes
 
     c = comparison
     figs = {}

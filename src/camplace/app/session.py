@@ -6,11 +6,11 @@ its position (:func:`camplace.optimise.score_position` on the same candidates
 :func:`camplace.optimise.evaluate_layout` builds), the separation table and the pairs
 closer than the minimum (:func:`camplace.optimise.separation_table`, and the same
 pairwise angles), the predicted visibility (:func:`camplace.visibility.visibility`)
-and the figures of :class:`camplace.comparison.Comparison` (``summary()``).  It keeps
+and the figures of :class:`camplace.assess.compare.Comparison` (``summary()``).  It keeps
 what does not change when one camera moves (the candidates, and each camera's
 visibility and score at its position), so a move costs one camera's visibility test,
 not the layout's: that is what keeps an update under about 100 ms.
-``tests/test_view.py`` holds the result to :func:`camplace.comparison.compare` run on
+``tests/test_view.py`` holds the result to :func:`camplace.assess.compare.compare` run on
 the whole layout, after many random moves.
 
 :class:`ViewSession` is the editing: select a camera, move it to a clicked point
@@ -49,7 +49,7 @@ class Figures:
     omap : OcclusionMap
         The map the cameras are scored on (made with ``segments`` as body).
     segments : sequence of (Segments or None)
-        Body segments of each trial, as :func:`camplace.comparison.compare` makes them.
+        Body segments of each trial, as :func:`camplace.assess.compare.compare` makes them.
     fov_deg, merge_margin_deg, lost
         As for :func:`camplace.visibility.visibility` (``camplace compare``'s options).
     spacing, statistic, separation, min_separation_deg
@@ -193,9 +193,9 @@ class Figures:
         )
 
     def comparison(self, layout: Layout, marker: str | None = None, notes: Sequence[str] = ()):
-        """The :class:`~camplace.comparison.Comparison` of the one ``layout``, as
-        :func:`camplace.comparison.compare` would return it."""
-        from camplace.comparison import Comparison, _body_info
+        """The :class:`~camplace.assess.compare.Comparison` of the one ``layout``, as
+        :func:`camplace.assess.compare.compare` would return it."""
+        from camplace.assess.compare import Comparison, _body_info
 
         scored = self.scored(layout)
         vis = self.visibility(layout)
@@ -210,7 +210,7 @@ class Figures:
 
 
 def panel_figures(comparison) -> dict:
-    """What the panel shows, from a :class:`~camplace.comparison.Comparison` of one
+    """What the panel shows, from a :class:`~camplace.assess.compare.Comparison` of one
     layout: its row of the comparison table (``table``) and its entry of
     ``summary()["layouts"]`` (``layout``: cameras with score, drop-out and lost samples
     by cause; totals), plus the chosen marker."""

@@ -19,7 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
-from camplace import schema
+from camplace.config import schema
 from camplace.model import AXES, VOLUME_PREFIX, Box, Camera, Lab, Obstacle, OcclusionMap, Zone, horizontal_axes
 
 SCALES = schema.choices("--scale")
@@ -645,7 +645,7 @@ def plot_visibility_bars(visibilities: Sequence, marker: str, *, path=None, titl
 
 
 def plot_observed_bars(contributions, *, path=None, title: str | None = None, dpi: int = 150):
-    """Observed Figure 3 bars from a C3D camera mask (:class:`~camplace.comparison.Contributions`)."""
+    """Observed Figure 3 bars from a C3D camera mask (:class:`~camplace.assess.compare.Contributions`)."""
     c = contributions
     names = [f"camera {k}" for k in c.cameras]
     if title is None:

@@ -15,7 +15,7 @@ interior.  Three kinds, one row of ``prm`` each:
 Each shadow is convex: if segments M-P1 and M-P2 meet a convex set C at Q1 and Q2, every
 point of segment P1-P2 is reached from M through a point of the segment Q1-Q2.  So its
 section by a surface plane meets every row of cells in one run of columns, and the
-scanline method of :mod:`camplace.raster._kernel` applies.  Per shadow and surface:
+scanline method of :mod:`camplace.mapping.raster._kernel` applies.  Per shadow and surface:
 
 1. a range of rows that holds the section (:func:`_capsule_rows`, or the cone around the
    obstacle's bounding sphere);
@@ -61,9 +61,9 @@ import numpy as np
 from numba import prange
 
 from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
-from camplace.raster._atomic import fetch_add
-from camplace.raster._kernel import _line_interval, _row_range, _to_columns
-from camplace.raster._rowsum import sum_rows
+from camplace.mapping.raster._atomic import fetch_add
+from camplace.mapping.raster._kernel import _line_interval, _row_range, _to_columns
+from camplace.mapping.raster._rowsum import sum_rows
 
 CAPSULE = 0
 BOX = 1
@@ -513,7 +513,7 @@ _KAPPA = 1e-13
 @ngjit_inline
 def _col_lo(x, cols):
     """First column whose centre index offset ``x`` = s / cell - 0.5 reaches, as
-    :func:`camplace.raster._kernel._to_columns` clips it."""
+    :func:`camplace.mapping.raster._kernel._to_columns` clips it."""
     if not x > -1.0:
         return 0
     if x >= cols:
@@ -618,7 +618,7 @@ def _fast_rows(first, nb, cell, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols,
     their open end at infinity.  ``fb`` (8, ``_BLOCK``) is scratch space.
 
     Branch-free per row, so that the compiler does the rows of a block side by side in
-    vector registers (as :func:`camplace.raster._kernel._fast_rows`): one pass over the
+    vector registers (as :func:`camplace.mapping.raster._kernel._fast_rows`): one pass over the
     block per ball cone and one for the tangent planes, each with the kind of its chord
     (bounded or a half-line, towards which side) decided once per surface, and a row's
     outcomes merged by selects.  A row with |w0|^2 <= 0 (the row line through M within
@@ -1451,12 +1451,12 @@ def shadow_kernel(
     """Add the counts of all shadows on all surfaces into ``out`` (flat int64).
 
     ``kinds[i]`` and ``prm[i]`` describe shadow i (see the module docstring); the surface
-    arrays are those of :func:`camplace.raster._kernel.count_kernel`.  ``n_workers``
+    arrays are those of :func:`camplace.mapping.raster._kernel.count_kernel`.  ``n_workers``
     workers, one ``prange`` iteration each with a private int32 difference buffer, claim
     chunks of ``chunk`` shadows from ``counter[0]`` (then blocks of rows to sum from
     ``counter[1]``) until none is left; ``counter`` (int64, two zeros) is the caller's.
     The parallel loops only call plain jitted functions (:func:`_worker`,
-    :func:`camplace.raster._rowsum.sum_rows`), which keeps numba's parallel lowering,
+    :func:`camplace.mapping.raster._rowsum.sum_rows`), which keeps numba's parallel lowering,
     the bulk of a cold start, small.  Returns the number of (shadow, row) pairs visited.
     """
     n_surfaces = origins.shape[0]

@@ -3,7 +3,7 @@ its centre (the ``body`` and ``obstacles`` layers of the map).
 
 This module applies the rules (which marker, segment and frame make a shadow, and its
 radius) and packs the shadows into plain arrays; the numba kernel in
-:mod:`camplace.raster._shadow_kernel` rasterises them.
+:mod:`camplace.mapping.raster._shadow_kernel` rasterises them.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import numba
 import numpy as np
 
 from camplace.model import Obstacle, Segments, Surface
-from camplace.raster import _shadow_kernel
-from camplace.raster.count import _check_out, _pack_surfaces, _threads
+from camplace.mapping.raster import _shadow_kernel
+from camplace.mapping.raster.count import _check_out, _pack_surfaces, _threads
 
 # The private difference buffers are int32: no chunk may see 2**31 shadows.
 _MAX_SHADOWS_PER_CALL = 2**31 - 1
@@ -83,7 +83,7 @@ def count_segment_shadows(
     -----
     A cell centre is ``origin + (col + 0.5) * cell * u + (row + 0.5) * cell * v``.  Each
     shadow costs time in proportion to the rows of cells it touches; the counts are those
-    of the predicate evaluated on every centre (see :mod:`camplace.raster._shadow_kernel`),
+    of the predicate evaluated on every centre (see :mod:`camplace.mapping.raster._shadow_kernel`),
     except at ties: centres within rounding of a shadow's boundary.  A marker of radius 0
     whose centre is within ``radius_s`` of the axis makes rho = d, and then every centre
     behind it is such a tie (the segment's closest approach is the marker itself);
@@ -191,7 +191,7 @@ def samples_inside(positions, obstacles: Sequence[Obstacle]) -> np.ndarray:
 
 def segment_shadows(pos: np.ndarray, rad: np.ndarray, segments: Segments) -> tuple[np.ndarray, np.ndarray]:
     """(kinds, prm) of every (frame, marker, segment) that casts a shadow, in that order:
-    prm rows (M, A, B, rho) as :mod:`camplace.raster._shadow_kernel` reads them."""
+    prm rows (M, A, B, rho) as :mod:`camplace.mapping.raster._shadow_kernel` reads them."""
     n_frames = pos.shape[0]
     parts = []
     for f0 in range(0, n_frames, _FRAME_BLOCK):

@@ -1,8 +1,8 @@
 """The last pass of both raster kernels: sum the workers' difference buffers and take
 each row's prefix sum into the counts.
 
-Shared by :mod:`camplace.raster._kernel` (cones) and
-:mod:`camplace.raster._shadow_kernel` (shadows), which lay out their buffers the same
+Shared by :mod:`camplace.mapping.raster._kernel` (cones) and
+:mod:`camplace.mapping.raster._shadow_kernel` (shadows), which lay out their buffers the same
 way: surface ``si``'s (rows, cols + 1) int32 block starts at ``diff_offsets[si]`` in
 every worker's row of ``diff``, its (rows, cols) int64 counts at ``out_offsets[si]`` in
 ``out``, and global row g is row ``row_index[g]`` of surface ``row_surface[g]``.

@@ -60,7 +60,7 @@ def block_means(values: np.ndarray, limit: int = MAX_DISPLAY_CELLS) -> tuple[np.
 def display_values(omap: OcclusionMap, layer: str | None, scale: str) -> tuple[dict, float]:
     """Per surface the displayed (block-mean, scaled) occlusion, and the gray scale's top:
     map.png's (the scaled largest occlusion at full resolution; 1 for an empty map)."""
-    from camplace.plots import _scaled
+    from camplace.render.plots import _scaled
 
     m = omap if layer in (None, "total") else omap.with_layers((layer,), "layer")
     out = {}

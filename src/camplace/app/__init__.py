@@ -1,11 +1,11 @@
 """``camplace view``: the lab in 3-D in the browser, a camera moved by a click, and at
 once what it costs on the recorded movements.
 
-- :mod:`~camplace.view.session`: the layout being edited and the panel's figures,
+- :mod:`~camplace.app.session`: the layout being edited and the panel's figures,
   computed with the code of ``camplace evaluate`` and ``camplace compare`` (no web
   library here).
-- :mod:`~camplace.view.scene`: the Plotly figure of the room, map, cameras and subject.
-- :mod:`~camplace.view.app`: the Dash app; :func:`serve` runs it on 127.0.0.1.
+- :mod:`~camplace.app.scene`: the Plotly figure of the room, map, cameras and subject.
+- :mod:`~camplace.app.ui`: the Dash app; :func:`serve` runs it on 127.0.0.1.
 
 Dash and Plotly are an optional extra: ``pip install "camplace[view]"``.
 """
@@ -36,8 +36,8 @@ def require() -> None:
 
 
 def build_app(session, **kwargs):
-    """The Dash app for a :class:`~camplace.view.session.ViewSession`."""
-    from camplace.view.app import build_app as build
+    """The Dash app for a :class:`~camplace.app.session.ViewSession`."""
+    from camplace.app.ui import build_app as build
 
     return build(session, **kwargs)
 

@@ -2,15 +2,15 @@
 method).
 
 :func:`count_cones` counts, for every cell of every surface, the cones whose nappe
-contains the cell's centre.  The numba kernels live in :mod:`camplace.raster._kernel`
-and see only arrays and scalars; :mod:`camplace.raster.count` validates and packs the
+contains the cell's centre.  The numba kernels live in :mod:`camplace.mapping.raster._kernel`
+and see only arrays and scalars; :mod:`camplace.mapping.raster.count` validates and packs the
 inputs; a plain-NumPy implementation of the same scanline method, used as a benchmark
-baseline, lives in :mod:`camplace.raster._numpy`.  The numba flags come from the one
+baseline, lives in :mod:`camplace.mapping.raster._numpy`.  The numba flags come from the one
 decorator module, :mod:`camplace._jit`, shared with :mod:`camplace.visibility`.
 
 The body and obstacle layers, :func:`count_segment_shadows` and
 :func:`count_obstacle_shadows`, count the shadows of body segments and obstacles the same
-way (:mod:`camplace.raster.shadows`, kernel :mod:`camplace.raster._shadow_kernel`).
+way (:mod:`camplace.mapping.raster.shadows`, kernel :mod:`camplace.mapping.raster._shadow_kernel`).
 
 Exactness
 ---------
@@ -32,7 +32,7 @@ repeats the measurement.
 
 from __future__ import annotations
 
-from camplace.raster.count import count_cones
-from camplace.raster.shadows import count_obstacle_shadows, count_segment_shadows, samples_inside
+from camplace.mapping.raster.count import count_cones
+from camplace.mapping.raster.shadows import count_obstacle_shadows, count_segment_shadows, samples_inside
 
 __all__ = ["count_cones", "count_obstacle_shadows", "count_segment_shadows", "samples_inside"]

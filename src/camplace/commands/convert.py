@@ -70,7 +70,7 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     camera's distance to the surface it is nearest, and no scores."""
     import yaml
 
-    from camplace.io.calibration.layout import nearest_surface
+    from camplace.io.calibration.convert import nearest_surface
     from camplace.io.layout import layout_document
 
     doc = layout_document(layout, lab)

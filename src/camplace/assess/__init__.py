@@ -1,0 +1,1 @@
+"""Judging layouts: comparisons, explanations, agreement with the lab's camera masks."""

@@ -1,0 +1,267 @@
+"""The ray projection method end to end: trials -> occlusion map of a lab's surfaces, one layer per occluder."""
+
+from __future__ import annotations
+
+from fnmatch import fnmatchcase
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from camplace.errors import ConfigError
+from camplace.model import LAYERS, Lab, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
+from camplace.mapping.counts import given_segments, plan_segments
+from camplace.mapping.counts import body_notes
+from camplace.mapping.room import centroid_path, default_lab
+
+
+#: progress(done, total, what): called as long work advances (frames done of total).
+Progress = Callable[[int, int, str], None]
+
+
+def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None) -> np.ndarray:
+    """Weight of each trial in a composite map.
+
+    ``weights`` is a sequence (one per trial), a mapping of trial-name globs to weights,
+    or None for the lab's ``trials.weights`` (default 1 each).
+    """
+    if weights is None:
+        weights = dict(lab.trial_weights) if lab is not None else {}
+    if isinstance(weights, Mapping):
+        out = []
+        for t in trials:
+            w = next((float(v) for pat, v in weights.items() if fnmatchcase(t.name, pat)), 1.0)
+            out.append(w)
+        w = np.array(out, dtype=float)
+    else:
+        w = np.asarray(list(weights), dtype=float)
+        if w.shape != (len(trials),):
+            raise ConfigError(f"trial weights: got {w.size} weights for {len(trials)} trials; expected one per trial")
+    bad = ~np.isfinite(w) | (w < 0)
+    if bad.any():
+        raise ConfigError(f"trial weights: {float(w[bad][0])!r} is not allowed; expected a finite number >= 0")
+    return w
+
+
+def occlusion_map(
+    trials: Sequence[Trial] | Trial,
+    lab: Lab | None = None,
+    *,
+    weights=None,
+    normalise: bool | None = None,
+    layers=None,
+    segments: Sequence[Segments] | Segments | None = None,
+    progress: Progress | None = None,
+    jobs: int | None = 1,
+    scheduler=None,
+) -> OcclusionMap:
+    """The ray projection method: occlusion maps of the lab's surfaces from trials,
+    one layer per kind of occluder.
+
+    Parameters
+    ----------
+    trials : Trial or sequence of Trial
+        Recordings to combine (a composite map, as in the paper's Discussion).
+    lab : Lab, optional
+        The lab; by default :func:`default_lab` around the movement.  Its ``body`` says
+        which body segments each trial gets, its ``obstacles`` the static obstacles.
+    weights : sequence of float or mapping of str to float, optional
+        Weight of each trial (or of trial-name globs); default the lab's, else 1.
+    normalise : bool, optional
+        Divide each trial's counts by its frame count so a long trial does not dominate;
+        default the lab's setting (off).
+    layers : str or sequence of str, optional
+        The layers to count, some of :data:`camplace.model.LAYERS` (``merges``,
+        ``body``, ``obstacles``; a comma-separated string works too); default all
+        three.  ``"merges"`` alone is the paper's map.
+    segments : Segments or sequence of Segments, optional
+        Body segments of each trial, instead of those of ``lab.body``
+        (:func:`camplace.body.segments_for`).
+    progress : callable(done, total, what), optional
+        Called as frames are processed (each layer's frames count once).
+    jobs : int or None
+        Trials mapped at once, each in its own process (:mod:`camplace.mapping.parallel`);
+        None = every core when the trials are big enough to gain from it
+        (:data:`camplace.mapping.parallel.MIN_CONES_PER_PROCESS`), else 1; 1 (default) maps
+        them one after the other here.
+    scheduler : str or dask.distributed.Client, optional
+        A Dask scheduler's address (``tcp://host:8786``) or client: the trials are
+        mapped on that cluster instead (needs ``pip install "camplace[dask]"``).
+
+    Returns
+    -------
+    OcclusionMap
+        Each surface's ``layers`` hold the events of each counted kind summed over
+        trials; ``counts`` their sum; ``occlusion`` the weighted composite (equal to
+        ``counts`` with unit weights and no normalisation).  ``notes`` say which body
+        template each trial got and which of its segments could not be formed.  The
+        per-trial counts are added up in the order of the trials wherever they were
+        made, so the map is the same, cell for cell, whatever ``jobs`` and
+        ``scheduler`` are.
+    """
+    from camplace.mapping.parallel import map_trials
+
+    if isinstance(trials, Trial):
+        trials = [trials]
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("no trials given; expected at least one C3D file")
+    layers = LAYERS if layers is None else check_layers(layers, "layers")
+    lab = lab if lab is not None else default_lab(trials)
+    normalise = lab.normalise if normalise is None else bool(normalise)
+    w = trial_weights(trials, lab, weights)
+    given = given_segments(trials, segments) if "body" in layers else None
+    surfaces = lab.surfaces()
+
+    counts = {k: [np.zeros(s.shape, dtype=np.int64) for s in surfaces] for k in layers}
+    occlusion = {k: [np.zeros(s.shape, dtype=np.float64) for s in surfaces] for k in layers}
+    notes: list[str] = []
+    body: list[str] = []
+    for i, trial in enumerate(trials):
+        if "body" not in layers:
+            body.append("")
+            continue
+        # the template and what it cannot form depend on the labels only: one frame tells
+        plan = given[i] if given is not None else plan_segments(trial, lab)
+        notes.extend(body_notes(trial.name, plan, lab.body.template if given is None else "given"))
+        body.append(plan.template if plan.n_segments else "")
+    n_cones = 0
+    for trial, weight, result in zip(trials, w, map_trials(trials, lab, layers, given, jobs=jobs, scheduler=scheduler, progress=progress)):
+        scale = weight / trial.n_frames if (normalise and trial.n_frames) else weight
+        n_cones += result.n_cones
+        for kind in layers:
+            for acc, occ, c in zip(counts[kind], occlusion[kind], result.counts[kind]):
+                acc += c
+                occ += scale * c
+    path = np.concatenate([np.vstack([centroid_path(t), np.full((1, 3), np.nan)]) for t in trials])[:-1]
+    radii = np.concatenate([t.radius for t in trials])
+    return OcclusionMap(
+        surfaces={
+            s.name: SurfaceMap.from_layers(s, {k: counts[k][i] for k in layers}, {k: occlusion[k][i] for k in layers})
+            for i, s in enumerate(surfaces)
+        },
+        trials=tuple((t.name, t.source, t.n_frames, float(wt)) for t, wt in zip(trials, w)),
+        marker_radius=float(np.median(radii)) if len(radii) else lab.marker_radius,
+        n_cones=n_cones,
+        normalised=normalise,
+        up=lab.up,
+        room=lab.room,
+        volume=lab.volume,
+        path=path,
+        layers=layers,
+        body=tuple(body),
+        notes=tuple(notes),
+    )
+
+
+#: A mapping longer than this [s] ends with a note suggesting ``--frames ::N``.
+LONG_MAP_SECONDS = 60.0
+
+
+#: The lowest frame rate [Hz] ``--frames ::N`` is suggested down to: 50 Hz still samples
+#: a walking stride about 50 times.
+MIN_SUGGESTED_RATE = 50.0
+
+
+def frame_step_hint(trials: Sequence[Trial], elapsed: float, frames=None, *, cold: bool = False) -> str | None:
+    """The note that suggests ``--frames ::N`` after a long mapping, with what it would
+    save, or None.
+
+    The work is linear in the frames mapped, so every N-th frame takes about
+    ``elapsed / N``.  N keeps every trial at :data:`MIN_SUGGESTED_RATE` or more; nothing
+    is suggested below ``LONG_MAP_SECONDS``, when a step is already given, or when the
+    slowest trial is below twice that rate.  ``cold``: the kernels were compiled during
+    the mapping, whose time then is mostly the compile (a step would not save it), so
+    nothing is suggested.
+    """
+    if cold or elapsed < LONG_MAP_SECONDS or not trials or (frames is not None and frames[2] not in (None, 1)):
+        return None
+    rate = min(t.rate for t in trials)
+    step = int(rate // MIN_SUGGESTED_RATE)
+    if step < 2:
+        return None
+    n_frames = sum(t.n_frames for t in trials)
+    after = elapsed / step
+    return (
+        f"mapping {n_frames:,} frames took {clock_text(elapsed)}; --frames ::{step} would map every {ordinal(step)} frame "
+        f"({rate / step:g} Hz for the {rate:g} Hz trials) in about {clock_text(after)}, saving about {clock_text(elapsed - after)}"
+    )
+
+
+def ordinal(n: int) -> str:
+    """``2nd``, ``3rd``, ``4th``, ``11th``, ``21st``."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
+def kernels_cold(layers=None) -> bool:
+    """True when the kernels that mapping ``layers`` runs will be compiled on their first
+    call (a fresh install).  ``layers``: the layers asked for, None = every layer; the
+    shadow kernel counts only for the body and obstacle layers (``--layers merges``
+    never compiles it, so its empty cache must not hide the ``--frames`` note)."""
+    from camplace._jit import is_cold
+
+    if is_cold("camplace.mapping.raster._kernel"):
+        return True
+    shadows = layers is None or bool({"body", "obstacles"} & set(layer_names(layers)))
+    return shadows and is_cold("camplace.mapping.raster._shadow_kernel")
+
+
+def layer_names(layers) -> tuple[str, ...]:
+    """``"merges,body"`` or a sequence of names -> the names."""
+    if isinstance(layers, str):
+        return tuple(x.strip() for x in layers.split(",") if x.strip())
+    return tuple(layers)
+
+
+def clock_text(seconds: float) -> str:
+    s = max(0, int(round(seconds)))
+    if s < 60:
+        return f"{s} s"
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d} h" if h else f"{rest // 60}:{rest % 60:02d} min"
+
+
+def map_for(
+    map_or_trials,
+    lab: Lab | None = None,
+    *,
+    weights=None,
+    normalise: bool | None = None,
+    layers=None,
+    segments=None,
+    progress: Progress | None = None,
+    source: str = "the map",
+    jobs: int | None = 1,
+    scheduler=None,
+) -> tuple[Lab, OcclusionMap]:
+    """The lab and the map a layout is solved or scored on.
+
+    A map made earlier is checked against ``lab`` (which it needs: a map holds no
+    mounting rules) and made to count ``layers`` (None: every layer it holds); trials
+    are mapped, on ``lab`` or on :func:`default_lab` around them, counting ``layers``
+    (None: all three), with the body ``segments`` of each trial if given.  ``source``
+    names the map in errors; ``jobs`` and ``scheduler`` say where the trials are mapped
+    (:func:`occlusion_map`).
+    """
+    if isinstance(map_or_trials, OcclusionMap):
+        if lab is None:
+            raise ConfigError("solve: a lab is needed with a precomputed map (the map does not hold mounting rules)")
+        check_map_matches(map_or_trials, lab, source)
+        return lab, map_or_trials.with_layers(layers, "--layers" if source == "the map" else f"--layers ({source})")
+    trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
+    lab = lab if lab is not None else default_lab(trials)
+    return lab, occlusion_map(
+        trials, lab, weights=weights, normalise=normalise, layers=layers, segments=segments, progress=progress, jobs=jobs,
+        scheduler=scheduler,
+    )
+
+
+def check_map_matches(omap: OcclusionMap, lab: Lab, source: str = "the map") -> None:
+    """Raise when ``omap`` was not made for ``lab``'s room (its cells would be misplaced)."""
+    if omap.room is not None and not (np.allclose(omap.room.lo, lab.room.lo) and np.allclose(omap.room.hi, lab.room.hi)):
+        raise ConfigError(
+            f"{source}: its room {omap.room.lo.tolist()} .. {omap.room.hi.tolist()} differs from the lab's room "
+            f"{lab.room.lo.tolist()} .. {lab.room.hi.tolist()}; expected a map made with the same lab"
+        )
+    if omap.up != lab.up:
+        raise ConfigError(f"{source}: made with up axis {omap.up!r}, the lab says {lab.up!r}; expected the same")

@@ -1,0 +1,1 @@
+"""Pictures and HTML reports for people: the only importers of matplotlib and Jinja2."""
