@@ -239,7 +239,7 @@ def main(argv=None) -> int:
 
     from camplace.mapping.raster import _kernel, count_cones
     from camplace.mapping.raster._numpy import count_cones_numpy
-    from camplace.mapping.raster.count import _check_cones, _count_flat, _pack_surfaces
+    from camplace.mapping.raster.count import _check_cones, _count_flat, pack_surfaces
 
     t = time.perf_counter()
     counts = count_cones(cones, surfaces)
@@ -270,7 +270,7 @@ def main(argv=None) -> int:
         numba.set_num_threads(pool)
         print(f"warm count_cones on 1 thread ({len(one)} runs): median {statistics.median(one):.3f} s "
               f"(parallel speed-up {statistics.median(one) / warm:.2f} on {pool} threads)")
-    packed = _pack_surfaces(surfaces)
+    packed = pack_surfaces(surfaces)
     _, visited = _count_flat(*_check_cones(cones), packed)
     print(f"rows visited per cone: {visited / len(cones):.1f} (over all surfaces); "
           f"total count {sum(int(c.sum()) for c in counts):,}, max per cell {max(int(c.max()) for c in counts):,}")

@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     from camplace.io.c3d import load_trial
     from camplace.model import Obstacle
     from camplace.mapping.raster import count_cones, count_obstacle_shadows, count_segment_shadows
-    from camplace.mapping.raster.count import _pack_surfaces
+    from camplace.mapping.raster.count import pack_surfaces
     from camplace.mapping.raster.shadows import _count_flat, obstacle_shadows, segment_shadows
     from reference_shadow_scanline import count_shadows_reference
 
@@ -175,7 +175,7 @@ def main(argv=None) -> int:
     from camplace.mapping.raster.count import _check_cones
     from camplace.mapping.raster.count import _count_flat as _count_cones_flat
 
-    packed = _pack_surfaces(surfaces)
+    packed = pack_surfaces(surfaces)
     _, visited = _count_flat(kinds, prm, packed)
     _, cone_rows = _count_cones_flat(*_check_cones(cones), packed)
     print(f"rows visited: {visited:,} by the body ({visited / max(len(kinds), 1):.1f} per shadow), "

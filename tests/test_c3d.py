@@ -16,6 +16,7 @@ from conftest import REAL_DATA, real_c3d_files
 
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io import c3d
+from camplace.io.c3d import reading
 from camplace.io.c3d import decode_fourth_word, format_info, load_trial, trial_info
 from camplace.body.movement import walking_direction
 from camplace.model import Box, Lab, Trial
@@ -430,9 +431,9 @@ def test_fourth_words_out_of_step_with_ezc3d_are_not_used(tmp_path):
     buf = path.read_bytes()
     header = c3d.parse_header(buf)
     xyz, words = c3d.read_point_block(buf, header, header.n_frames)
-    assert c3d._words_in_step(buf, header, xyz, header.n_frames, "step.c3d") is not None
+    assert reading.words_in_step(buf, header, xyz, header.n_frames, "step.c3d") is not None
     with pytest.warns(CamplaceWarning, match="^step.c3d: camera masks not read: the data section does not decode"):
-        assert c3d._words_in_step(buf, header, xyz + 1.0, header.n_frames, "step.c3d") is None
+        assert reading.words_in_step(buf, header, xyz + 1.0, header.n_frames, "step.c3d") is None
 
 
 # ----------------------------------------------------------------------------- errors

@@ -1,7 +1,7 @@
 """C3D files that cannot crash the process: damaged parameter sections, what is not a
 regular file, SGI/MIPS files, and a seeded mutation loop.
 
-Damaged files are refused from bytes (``_parse_raw`` with an ezc3d call that fails the
+Damaged files are refused from bytes (``parse_raw`` with an ezc3d call that fails the
 test if reached: the refusal comes before ezc3d sees the file), and end to end through
 :func:`load_trial` in a worker process (:mod:`c3dfuzz`), where a segfault or a hang
 would fail one test instead of killing the run.
@@ -24,6 +24,7 @@ from conftest import REAL_DATA, real_c3d_files
 
 from camplace.errors import C3DError, CamplaceWarning
 from camplace.io import c3d
+from camplace.io.c3d import reading
 from camplace.io.c3d import load_trial, parse_header, parse_parameters
 
 REAL = real_c3d_files()
@@ -51,7 +52,7 @@ def _no_ezc3d():
 def refusal(buf: bytes, name: str = "bad.c3d") -> str:
     """The one-line error for ``buf``, checked to come before any ezc3d call."""
     with pytest.raises(C3DError) as e:
-        c3d._parse_raw(buf, name, ezc3d=_no_ezc3d)
+        reading.parse_raw(buf, name, ezc3d=_no_ezc3d)
     text = str(e.value)
     assert "\n" not in text and text.startswith(f"{name}: cannot read: ")
     return text
@@ -387,7 +388,7 @@ def test_own_reader_agrees_with_ezc3d(path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CamplaceWarning)
         raw_ez = c3d.read_raw(path)
-        raw_own = c3d._parse_raw(buf, path.name, str(path))
+        raw_own = reading.parse_raw(buf, path.name, str(path))
         a, _ = c3d.parse_trial(raw_ez)
         b, _ = c3d.parse_trial(raw_own)
     for field in ("labels", "units", "rate", "scale", "groups", "declares_model_outputs", "manufacturer", "notes"):

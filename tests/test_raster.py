@@ -28,7 +28,7 @@ import camplace.mapping.raster.count
 from camplace.model import Box, Cones, Surface
 from camplace.mapping.raster import count_cones
 from camplace.mapping.raster._numpy import count_cones_numpy
-from camplace.mapping.raster.count import _check_cones, _count_flat, _pack_surfaces
+from camplace.mapping.raster.count import _check_cones, _count_flat, pack_surfaces
 
 #: A 5 x 5 floor of 1 m cells; centres at 0.5, 1.5, ... 4.5 on x and y, z = 0.
 FLOOR5 = Surface("floor", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=1.0, shape=(5, 5))
@@ -200,7 +200,7 @@ def test_lattice_ties_disagree_only_at_tiny_margins(seed):
 
 def test_chunking_does_not_change_counts():
     cones = mixed_cones(np.random.default_rng(7), 20)
-    packed = _pack_surfaces(SURFACES)
+    packed = pack_surfaces(SURFACES)
     arrays = _check_cones(cones)
     one, _ = _count_flat(*arrays, packed, n_threads=1)
     for n_threads in (2, 3, 7):
@@ -212,7 +212,7 @@ def test_claimed_chunks_do_not_change_counts():
     # Workers claim chunks of cones (surface by surface) from a shared counter: however
     # the chunks fall, the sum of the workers' buffers is the same.
     cones = mixed_cones(np.random.default_rng(8), 20)
-    packed = _pack_surfaces(SURFACES)
+    packed = pack_surfaces(SURFACES)
     arrays = _check_cones(cones)
     one, visited = _count_flat(*arrays, packed, n_threads=1, chunk=len(cones.cos_half))
     assert visited > 0 and one.sum() > 0

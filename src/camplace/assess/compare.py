@@ -24,7 +24,7 @@ import numpy as np
 from camplace.config import schema
 from camplace.errors import C3DError, ConfigError
 from camplace.model import Body, Box, Lab, Layout, OcclusionMap, Segments, Trial
-from camplace.visibility import CAUSES, MIN_CAMERAS, Visibility, _label_index, visibility
+from camplace.visibility import CAUSES, MIN_CAMERAS, Visibility, label_index, visibility
 
 #: Metres: a default lab's room is grown to this much beyond the layouts' cameras.
 ROOM_MARGIN = 0.1
@@ -458,7 +458,7 @@ def compare(
         total = sum(np.nan_to_num(v.marker_loss_percent(), nan=0.0).sum(axis=0) for v in vis)
         marker = vis[0].labels[int(np.argmax(total))]
     else:
-        marker = vis[0].labels[_label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
+        marker = vis[0].labels[label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
     from camplace.optimise.coverage import widest_angles
 
     angles = tuple(
@@ -574,7 +574,7 @@ def observed_contributions(path, marker: str | None = None, lab: Lab | None = No
         valid = trial.valid
         changes = ((n[1:] != n[:-1]) & valid[1:] & valid[:-1]).sum(axis=0)
         marker = trial.labels[int(np.argmax(changes))]
-    m = _label_index(trial.labels, marker, name)
+    m = label_index(trial.labels, marker, name)
     mask = trial.camera_mask
     union = int(np.bitwise_or.reduce(mask.ravel())) if mask.size else 0
     cams = tuple(b + 1 for b in range(7) if union >> b & 1)

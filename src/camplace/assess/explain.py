@@ -17,9 +17,12 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
-
+from camplace.body import segments_for
 from camplace.errors import ConfigError
-from camplace.model import Lab, Obstacle, Segments, Trial
+from camplace.model import Camera, Lab, Layout, Obstacle, Segments, Trial
+from camplace.visibility import CAUSES, predict_states
+from camplace.visibility.predict import camera_views
+
 
 #: Causes of loss reported, as the visibility flags name them.
 CAUSE_WORDS = {
@@ -161,10 +164,6 @@ def explain(
         of view, range) is used; without it, or for what it leaves out, the lab's default
         (``lab.camera``), aimed at the target (:func:`camplace.visibility.predict.camera_views`).
     """
-    from camplace.model import Camera, Layout
-    from camplace.visibility import CAUSES, predict_states
-    from camplace.visibility.predict import camera_views
-
     if isinstance(trials, Trial):
         trials = [trials]
     trials = list(trials)
@@ -174,8 +173,6 @@ def explain(
     if not np.all(np.isfinite(p)):
         raise ConfigError(f"--at: {p.tolist()} is not a point; expected three finite numbers [m]")
     if segments is None:
-        from camplace.body import segments_for
-
         body = lab.body if lab is not None else None
         segments = [segments_for(t, body) for t in trials]
     segments = list(segments)

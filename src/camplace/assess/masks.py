@@ -28,6 +28,10 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+from camplace.body import segments_for
+from camplace.model import Layout
+from camplace.visibility import visibility
+from camplace.visibility.states import LOST
 
 __all__ = ["cameras_in_mask", "observed_lost", "shifted", "CameraAgreement", "MaskAgreement", "mask_agreement",
            "MASK_CAMERAS"]
@@ -177,10 +181,6 @@ def mask_agreement(layout, trials: Sequence, order: Sequence[str], *, rule: str 
     MaskAgreement or None
         None when no trial has a camera mask or no camera is matched.
     """
-    from camplace.model import Layout
-    from camplace.visibility import visibility
-    from camplace.visibility.states import LOST
-
     masked = [t for t in trials if getattr(t, "camera_mask", None) is not None]
     notes = [f"{t.name}: no usable camera mask; left out of the agreement" for t in trials if t not in masked]
     names = [c.name for c in layout.cameras]
@@ -198,8 +198,6 @@ def mask_agreement(layout, trials: Sequence, order: Sequence[str], *, rule: str 
     for trial in masked:
         seg = body
         if seg is None and lab is not None:
-            from camplace.body import segments_for
-
             seg = segments_for(trial, lab.body)
         vis = visibility(chosen, trial, lab=lab, segments=seg, warn=False, **kwargs)
         valid = trial.valid

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from dataclasses import replace as dataclass_replace
 from typing import Any
+from camplace.errors import ConfigError
 
 __all__ = [
     "Field", "REQUIRED", "LAB_FIELDS", "LAYOUT_FIELDS", "OPTION_FIELDS",
@@ -466,7 +467,6 @@ def check_option(flag: str, value):
     """
     import math
 
-    from camplace.errors import ConfigError
 
     f = field(flag, "option")
     if value is None:

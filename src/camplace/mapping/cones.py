@@ -14,20 +14,11 @@ inside marker j (``d <= r_j``), have no such cone: they are skipped and counted.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 
 from camplace.errors import CamplaceWarning
 from camplace.model import Cones, Trial
-
-
-@dataclass(frozen=True)
-class ConeStats:
-    """What :func:`make_cones` built: cones made, pairs skipped because they overlap."""
-
-    n_cones: int
-    n_overlapping: int
 
 
 def pair_indices(n_markers: int) -> tuple[np.ndarray, np.ndarray]:

@@ -6,12 +6,13 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-
+from camplace.body import segments_for, summary
 from camplace.errors import ConfigError
-from camplace.mapping.cones import cones_from_positions, count_pairs, overlap_warning
-from camplace.model import Lab, Segments, Trial
 from camplace.mapping.chunks import CHUNK_CONES, frame_chunks, frames_of, trial_frames
+from camplace.mapping.cones import cones_from_positions, count_pairs, overlap_warning
 from camplace.mapping.room import check_in_room, check_obstacles
+from camplace.model import Lab, Segments, Trial
+
 
 
 @dataclass(frozen=True)
@@ -89,8 +90,6 @@ def given_segments(trials: Sequence[Trial], segments) -> list[Segments] | None:
 def plan_segments(trial: Trial, lab: Lab) -> Segments:
     """The trial's segments in its first frame: the template, the segments' names and
     what cannot be formed (which depend on the labels only)."""
-    from camplace.body import segments_for
-
     return segments_for(trial_frames(trial, 0, min(1, trial.n_frames)), lab.body)
 
 
@@ -98,8 +97,6 @@ def body_notes(trial_name: str, segs: Segments, template: str) -> list[str]:
     """What the user is told about a trial's body segments: the template chosen and the
     segments that could not be formed (:func:`camplace.body.summary`), or that no
     template fits its markers (the body layer is then empty); nothing for ``none``."""
-    from camplace.body import summary
-
     if template == "none":
         return []
     if not segs.n_segments and not segs.not_formed:
@@ -126,8 +123,6 @@ def body_chunks(trial: Trial, lab: Lab, segs: Segments | None, surfaces):
             if segs is not None:
                 chunk = frames_of(segs, start, stop)
             else:
-                from camplace.body import segments_for
-
                 chunk = segments_for(trial_frames(trial, start, stop), lab.body)
             count_segment_shadows(trial.positions[start:stop], trial.radius, chunk, surfaces, out=out)
             yield stop - start

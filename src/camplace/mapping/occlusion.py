@@ -6,12 +6,12 @@ from fnmatch import fnmatchcase
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
-
 from camplace.errors import ConfigError
-from camplace.model import LAYERS, Lab, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
-from camplace.mapping.counts import given_segments, plan_segments
-from camplace.mapping.counts import body_notes
+from camplace.mapping.counts import body_notes, given_segments, plan_segments
+from camplace.mapping.parallel import map_trials
 from camplace.mapping.room import centroid_path, default_lab
+from camplace.model import LAYERS, Lab, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
+
 
 
 #: progress(done, total, what): called as long work advances (frames done of total).
@@ -98,8 +98,6 @@ def occlusion_map(
         made, so the map is the same, cell for cell, whatever ``jobs`` and
         ``scheduler`` are.
     """
-    from camplace.mapping.parallel import map_trials
-
     if isinstance(trials, Trial):
         trials = [trials]
     trials = list(trials)

@@ -31,8 +31,9 @@ import os
 import threading
 import warnings
 from typing import Callable, Iterator, Sequence
-
 from camplace.errors import ConfigError
+from camplace.mapping.counts import trial_counts
+
 
 #: The pip extra that brings Dask in.
 DASK_EXTRA = 'pip install "camplace[dask]"'
@@ -122,8 +123,6 @@ class _Progress:
 
 
 def _here(trials, lab, layers, segs, tracker) -> Iterator:
-    from camplace.mapping.counts import trial_counts
-
     for trial, sg in zip(trials, segs):
         yield trial_counts(trial, lab, layers, sg, tracker)
 
@@ -146,8 +145,6 @@ def _read_only(*objects) -> None:
 
 def _run(trial, lab, layers, segments, report=None, capture: bool = True):
     """One trial's counts and the warnings it raised (as (message, category) pairs)."""
-    from camplace.mapping.counts import trial_counts
-
     _read_only(trial, segments)
 
     if not capture:

@@ -14,6 +14,7 @@ from camplace.model.trial import Trial, Cones
 from camplace.model.maps import LAYERS, check_layers, SurfaceMap, OcclusionMap
 from camplace.model.camera import Camera, CameraModel, fov_from_lens, pan_tilt_rotation, look_rotation, rotation_angles, Layout
 from camplace.model.lab import Zone, SegmentSpec, Body, Segments, OBSTACLE_KINDS, Obstacle, Mounting, Lab
+from camplace.model.numbers import json_number
 from camplace.model.sizes import cells_along, metres_text, cells_message, count_text, memory_text
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "Obstacle",
     "Mounting",
     "Lab",
+    "json_number",
     "cells_along",
     "metres_text",
     "cells_message",

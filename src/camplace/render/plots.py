@@ -18,9 +18,11 @@ import math
 from typing import Sequence
 
 import numpy as np
-
 from camplace.config import schema
-from camplace.model import AXES, VOLUME_PREFIX, Box, Camera, Lab, Obstacle, OcclusionMap, Zone, horizontal_axes
+from camplace.io.atomic import atomic_path
+from camplace.model import AXES, Box, Camera, Lab, Obstacle, OcclusionMap, VOLUME_PREFIX, Zone, horizontal_axes
+from camplace.visibility import CAUSES
+
 
 SCALES = schema.choices("--scale")
 
@@ -499,8 +501,6 @@ def _draw_view_wedge(ax, cam, target, fov_h: float, lab: Lab, h1: int, h2: int, 
 
 
 def _save(fig, path, dpi: int) -> None:
-    from camplace.io.atomic import atomic_path
-
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=str(path).rsplit(".", 1)[-1].lower())
 
@@ -632,7 +632,6 @@ def plot_visibility_bars(visibilities: Sequence, marker: str, *, path=None, titl
     (:data:`CAUSE_COLOURS`)."""
     if not visibilities:
         raise ValueError("no visibility to draw")
-    from camplace.visibility import CAUSES
 
     blocks = []
     for vis in visibilities:
@@ -664,7 +663,6 @@ def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
 
-    from camplace.visibility import CAUSES
 
     n = np.where(vis.valid, vis.n_seeing(), -1).T  # (markers, frames)
     k = vis.n_cameras

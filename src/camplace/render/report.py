@@ -15,8 +15,11 @@ import functools
 import io
 import math
 from typing import Mapping, Sequence
-
+from camplace.assess.explain import CAUSE_WORDS
 from camplace.model import Lab, Layout, OcclusionMap
+from camplace.optimise import installer_info
+from camplace.visibility.predict import camera_model_text
+
 
 
 def png_bytes(fig, dpi: int = 130) -> bytes:
@@ -89,9 +92,6 @@ def _written() -> str:
 
 def _camera_rows(layout: Layout, lab: Lab) -> list[dict]:
     """Per camera: the Camera, its installer information and its separation-table row."""
-    from camplace.optimise import installer_info
-    from camplace.visibility.predict import camera_model_text
-
     table = (layout.solver or {}).get("cameras", {})
     return [
         {"camera": cam, "install": installer_info(cam, lab, layout.target), "angles": table.get(cam.name, {}),
@@ -105,7 +105,6 @@ def _loss_rows(layout: Layout, losses: Mapping | None, top: int):
     None when the report has no trials to test against."""
     if not losses:
         return None
-    from camplace.assess.explain import CAUSE_WORDS
 
     rows = []
     for cam in layout.cameras:
@@ -202,7 +201,6 @@ def _layout_section(layout: Layout, vis, lay: Mapping, lab: Lab | None = None) -
     transitions = vis.transitions().sum(axis=1)
     reasons = vis.reasons()
     pct = vis.loss_by_cause_percent()
-    from camplace.visibility.predict import camera_model_text
 
     table = (layout.solver or {}).get("cameras", {})
     cameras = [

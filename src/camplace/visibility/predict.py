@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-
 from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import Lab, Layout, Obstacle, Segments, Trial
+from camplace.model import CameraModel, Lab, Layout, Obstacle, Segments, Trial, rotation_angles
 from camplace.visibility.result import Visibility
 from camplace.visibility.states import BODY, HIDDEN, MERGED, MISSING, OBSTACLE, OUTSIDE
+
 
 # ----------------------------------------------------------------------------- margins
 
@@ -33,7 +33,7 @@ def pixel_angle_deg(resolution_px: float, fov_deg: float) -> float:
     """
     if not (math.isfinite(resolution_px) and resolution_px > 0):
         raise ConfigError(f"resolution: {resolution_px!r} is not allowed; expected a positive number of pixels")
-    _check_fov(fov_deg)
+    check_fov(fov_deg)
     return math.degrees(math.atan(2.0 * math.tan(math.radians(fov_deg) / 2.0) / resolution_px))
 
 
@@ -63,12 +63,12 @@ def merge_margin_rad(margin_deg: float | None = None, margin_px: float | None = 
 LOST_RULES = schema.choices("--lost")
 
 
-def _check_lost(lost) -> None:
+def check_lost(lost) -> None:
     if lost not in LOST_RULES:
         raise ConfigError(f"lost: {lost!r} is not a rule; expected one of {', '.join(LOST_RULES)}")
 
 
-def _check_fov(fov_deg) -> None:
+def check_fov(fov_deg) -> None:
     if not (isinstance(fov_deg, (int, float)) and math.isfinite(fov_deg) and 0 < fov_deg <= 360):
         raise ConfigError(f"field of view: {fov_deg!r} is not allowed; expected an angle > 0 and <= 360 degrees")
 
@@ -154,7 +154,7 @@ def predict_states(
     cos_fov = np.full(n, -2.0)
     unit = np.zeros((n, 3))
     if fov_deg is not None:
-        _check_fov(fov_deg)
+        check_fov(fov_deg)
         if aims is None:
             raise ValueError("a field of view needs the cameras' optical axes (aims)")
         a = np.asarray(aims, dtype=np.float64).reshape(n, 3)
@@ -166,7 +166,7 @@ def predict_states(
             cos_fov[:] = math.cos(math.radians(fov_deg) / 2.0)
     frames, tan_h, tan_v = _rectangles(rotations, fov_rect_deg, n)
     reach = _ranges(max_range, n)
-    _check_lost(lost)
+    check_lost(lost)
     seg_a, seg_b, seg_r, defines = _segment_arrays(segments, pos.shape[0], pos.shape[1])
     obs = _obstacle_arrays(obstacles, pos)
     out = np.zeros((n, pos.shape[0], pos.shape[1]), dtype=np.uint8)
@@ -378,9 +378,9 @@ def visibility(
         dup = next(n for n in names if names.count(n) > 1)
         raise ConfigError(f"layout {layout.name}: camera name {dup!r} is used twice; expected unique names")
     margin = merge_margin_rad(merge_margin_deg, merge_margin_px, resolution_px, fov_deg)
-    _check_lost(lost)
+    check_lost(lost)
     if fov_deg is not None:
-        _check_fov(fov_deg)
+        check_fov(fov_deg)
     cams = layout.positions
     views = camera_views(layout, lab, target, fov_deg)
     per_trial = _segments_per_trial(segments, trials)
@@ -469,8 +469,6 @@ def camera_views(layout: Layout, lab: Lab | None = None, target=None, fov_deg: f
         When a camera must be aimed at the target and there is none, or it sits on the
         point it should look at.
     """
-    from camplace.model import CameraModel
-
     default = lab.camera if lab is not None else CameraModel()
     up = lab.up if lab is not None else "z"
     cams = layout.cameras
@@ -536,8 +534,6 @@ def camera_model_text(camera, lab: Lab | None = None) -> str:
     >>> camera_model_text(Camera("c", [0, 0, 2], aim=[3, 0, 1], fov_deg=(60, 45), max_range=9))
     'aimed at (3.00, 0.00, 1.00) m; view 60° x 45°, up to 9 m'
     """
-    from camplace.model import CameraModel, rotation_angles
-
     up = lab.up if lab is not None else "z"
     default = lab.camera if lab is not None else CameraModel()
     parts = []

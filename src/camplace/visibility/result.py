@@ -4,14 +4,13 @@ gives per camera and per marker (loss, runs, transitions, cameras seeing each ma
 from __future__ import annotations
 
 import difflib
-import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from camplace.errors import ConfigError
-from camplace.model import ArrayEq, frozen_array
+from camplace.model import ArrayEq, frozen_array, json_number
 from camplace.visibility.states import CAUSES, LOST, MISSING
 
 #: The fewest cameras that can reconstruct a marker.
@@ -21,7 +20,7 @@ MIN_CAMERAS = 2
 # ----------------------------------------------------------------------------- result
 
 
-def _longest_true_run(b: np.ndarray) -> np.ndarray:
+def longest_true_run(b: np.ndarray) -> np.ndarray:
     """Longest run of True along axis 0 of a bool array (F, ...)."""
     if b.shape[0] == 0:
         return np.zeros(b.shape[1:], dtype=np.int64)
@@ -201,14 +200,14 @@ class Visibility(ArrayEq):
         """(n_cameras, n_markers) longest run of consecutive frames [frames] in which the
         camera loses the marker (runs end at data gaps and at trial boundaries)."""
         lost = np.moveaxis(self.lost, 1, 0)  # (F, C, M)
-        return _longest_true_run(self._with_breaks(lost))
+        return longest_true_run(self._with_breaks(lost))
 
     def longest_unreconstructed(self, min_cameras: int = MIN_CAMERAS) -> np.ndarray:
         """(n_markers,) longest run of consecutive frames in which the marker is in the data
         but seen by fewer than ``min_cameras`` cameras: the longest hole the cameras would
         leave in its trajectory."""
         below = self.valid & (self.n_seeing() < min_cameras)
-        return _longest_true_run(self._with_breaks(below))
+        return longest_true_run(self._with_breaks(below))
 
     def first_cause(self) -> np.ndarray:
         """(n_cameras, n_frames, n_markers) int8: 0 where the camera sees the marker (or it
@@ -247,7 +246,7 @@ class Visibility(ArrayEq):
     def marker_index(self, label: str) -> int:
         """Index of marker ``label`` (exact, else the one label whose part after ':' or
         whose case-insensitive form matches); ConfigError naming close matches."""
-        return _label_index(self.labels, label, ", ".join(self.trials))
+        return label_index(self.labels, label, ", ".join(self.trials))
 
     def most_lost_marker(self) -> str:
         """The marker with the most lost (camera, frame) samples relative to its frames."""
@@ -280,9 +279,9 @@ class Visibility(ArrayEq):
             cams.append(
                 {
                     "name": name,
-                    "frames_losing_a_marker_pct": _num(loss[c]),
+                    "frames_losing_a_marker_pct": json_number(loss[c]),
                     "lost_samples": {k: int(v[c]) for k, v in reasons.items()},
-                    "lost_samples_pct": {k: _num(v[c]) for k, v in pct.items()},
+                    "lost_samples_pct": {k: json_number(v[c]) for k, v in pct.items()},
                     "transitions": int(tr[c].sum()),
                 }
             )
@@ -294,10 +293,10 @@ class Visibility(ArrayEq):
                 {
                     "label": label,
                     "frames": nv,
-                    "lost_pct": {cam: _num(mloss[c, m]) for c, cam in enumerate(self.cameras)},
+                    "lost_pct": {cam: json_number(mloss[c, m]) for c, cam in enumerate(self.cameras)},
                     "cameras_seeing": {
                         "min": int(seeing.min()) if nv else None,
-                        "mean": _num(seeing.mean()) if nv else None,
+                        "mean": json_number(seeing.mean()) if nv else None,
                         "max": int(seeing.max()) if nv else None,
                     },
                     "frames_below_2": int(below[m]),
@@ -332,7 +331,7 @@ class Visibility(ArrayEq):
                 "transitions": int(tr.sum()),
                 "count_changes": int(changes.sum()),
                 "longest_unreconstructed": int(hole.max()) if len(hole) else 0,
-                "mean_frames_losing_a_marker_pct": _num(np.nanmean(loss)) if len(loss) and np.isfinite(loss).any() else None,
+                "mean_frames_losing_a_marker_pct": json_number(np.nanmean(loss)) if len(loss) and np.isfinite(loss).any() else None,
             },
         }
 
@@ -389,12 +388,7 @@ def _summed(pairs) -> dict[str, int]:
     return out
 
 
-def _num(x, nd: int = 3):
-    x = float(x)
-    return None if not math.isfinite(x) else round(x, nd)
-
-
-def _label_index(labels: Sequence[str], label: str, where: str = "") -> int:
+def label_index(labels: Sequence[str], label: str, where: str = "") -> int:
     """Index of ``label`` among ``labels``: exact, else the one label whose part after
     the last ':' matches (``RHEE`` finds ``A22:RHEE``), else the one that matches ignoring
     case; otherwise a ConfigError naming ``where`` and the close matches."""

@@ -9,13 +9,13 @@ The only package that imports ezc3d (lazily, inside ``reading._read_ezc3d``, so 
   refuse what would make ezc3d crash, hang or allocate without bound
   (:func:`parse_parameters`, :func:`check_data_section`);
 - :mod:`.reading`: file -> bytes -> :class:`RawC3D` of plain arrays in file units
-  (:func:`read_raw` opens regular files only, ``_parse_raw`` parses bytes);
+  (:func:`read_raw` opens regular files only, ``parse_raw`` parses bytes);
 - :mod:`.parsing`: :class:`RawC3D` -> trial (units, gaps, label filtering, frame
   selection, camera mask): :func:`parse_trial`, :func:`load_trial`;
 - :mod:`.info`: :func:`trial_info` and :func:`format_info` for ``camplace info``.
 
 Movement analysis (:func:`~camplace.body.movement.walking_direction`, ...) is science on a
-trial, in :mod:`camplace.body.movement`; its names stay importable from here.
+trial: it lives in :mod:`camplace.body.movement`.
 
 What comes from where
 ---------------------
@@ -93,7 +93,6 @@ Every unreadable file raises :class:`~camplace.errors.C3DError` with one line th
 the file and says why; no ezc3d exception escapes.
 """
 
-from camplace.body.movement import STATIC_DISTANCE, Movement, movement, vertical_axis_guess, walking_direction
 from camplace.io.c3d.header import BLOCK, Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
 from camplace.io.c3d.info import MarkerInfo, TrialInfo, format_info, trial_info
 from camplace.io.c3d.parameters import MAX_DIMENSIONS, Parameter, ParameterSection, check_data_section, parse_parameters
@@ -109,8 +108,6 @@ from camplace.io.c3d.parsing import (
     unit_scale,
 )
 from camplace.io.c3d.reading import MODEL_OUTPUT_GROUPS, RawC3D, read_raw
-from camplace.io.c3d.reading import _parse_raw as _parse_raw  # parsing from bytes, for tests
-from camplace.io.c3d.reading import _words_in_step as _words_in_step
 
 __all__ = [
     "load_trial",
@@ -140,10 +137,4 @@ __all__ = [
     "MASK_NOT_READ",
     "BLOCK",
     "MAX_DIMENSIONS",
-    # movement analysis lives in camplace.body.movement; kept here for existing callers
-    "walking_direction",
-    "vertical_axis_guess",
-    "Movement",
-    "movement",
-    "STATIC_DISTANCE",
 ]

@@ -21,7 +21,7 @@ __all__ = ["BLOCK", "Header", "parse_header", "frames_in_file", "read_point_bloc
 BLOCK = 512  # [bytes] C3D block size
 
 _PROCESSORS = {84: "intel", 85: "dec", 86: "mips"}
-_PROCESSOR_NAMES = {"intel": "Intel", "dec": "DEC (VAX)", "mips": "SGI/MIPS"}
+PROCESSOR_NAMES = {"intel": "Intel", "dec": "DEC (VAX)", "mips": "SGI/MIPS"}
 
 
 @dataclass(frozen=True)

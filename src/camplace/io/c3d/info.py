@@ -5,12 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from camplace.model import Lab, Trial
+from camplace.body import describe, segments_for
 from camplace.body.movement import Movement, movement
-from camplace.io.c3d.header import _PROCESSOR_NAMES
-from camplace.io.c3d.parsing import _frame_slice, _lab_value, _slice_text, parse_trial
+from camplace.errors import ConfigError
+from camplace.io.c3d.header import PROCESSOR_NAMES
+from camplace.io.c3d.parsing import frame_slice, lab_value, parse_trial, slice_text
 from camplace.io.c3d.reading import read_raw
+from camplace.model import Body, Lab, Trial
+
 
 __all__ = ["MarkerInfo", "BodyInfo", "TrialInfo", "trial_info", "format_info"]
 
@@ -41,10 +43,6 @@ class BodyInfo:
 
 
 def _body_info(trial: Trial, lab: Lab | None) -> BodyInfo:
-    from camplace.body import describe, segments_for
-    from camplace.errors import ConfigError
-    from camplace.model import Body
-
     body = lab.body if lab is not None else Body()
     try:
         template, rows, not_formed = describe(trial, body)
@@ -121,16 +119,16 @@ def trial_info(path, lab: Lab | None = None, frames=None) -> TrialInfo:
     raw = read_raw(path)
     trial, parsed = parse_trial(raw, lab, frames=frames, stacklevel=2)
     h = raw.header
-    sel = _frame_slice(frames if frames is not None else _lab_value(lab, "frames"))
+    sel = frame_slice(frames if frames is not None else lab_value(lab, "frames"))
     n_stored = raw.xyz.shape[0]
     return TrialInfo(
         name=raw.name,
         source=raw.source,
-        format=f"{_PROCESSOR_NAMES[h.processor]} {'REAL' if h.is_float else 'INT'}",
+        format=f"{PROCESSOR_NAMES[h.processor]} {'REAL' if h.is_float else 'INT'}",
         rate=trial.rate,
         n_frames_stored=n_stored,
         n_frames=trial.n_frames,
-        selection=_slice_text(sel),
+        selection=slice_text(sel),
         first_frame=h.first_frame,
         last_frame=h.first_frame + n_stored - 1,
         units=raw.units,
@@ -141,7 +139,7 @@ def trial_info(path, lab: Lab | None = None, frames=None) -> TrialInfo:
         cameras_seen=parsed.cameras_seen,
         residual_median=parsed.residual_median,
         manufacturer=raw.manufacturer,
-        movement=movement(trial, _lab_value(lab, "up")),
+        movement=movement(trial, lab_value(lab, "up")),
         notes=raw.notes,
         body=_body_info(trial, lab),
     )

@@ -13,11 +13,11 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 
 import numpy as np
-
-from camplace.errors import C3DError, CamplaceWarning
-from camplace.model import Lab, Trial
+from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io.c3d.header import decode_fourth_word
-from camplace.io.c3d.reading import RawC3D, _clean, read_raw
+from camplace.io.c3d.reading import RawC3D, clean_text, read_raw
+from camplace.model import Lab, Trial
+
 
 __all__ = [
     "load_trial",
@@ -57,7 +57,7 @@ def unit_scale(units: str, name: str = "file") -> float:
     blanks and NULs ignored); :class:`C3DError` naming the file and the value otherwise."""
     key = re.sub(r"[\s\x00]+", "", str(units)).lower()
     if key not in UNIT_SCALE:
-        raise C3DError(f"{name}: unknown POINT:UNITS {_clean(units)!r}; expected mm, cm or m")
+        raise C3DError(f"{name}: unknown POINT:UNITS {clean_text(units)!r}; expected mm, cm or m")
     return UNIT_SCALE[key]
 
 
@@ -71,7 +71,7 @@ def _placeholder(value: int) -> str:
     return f"constant placeholder 0x{value:02X}"
 
 
-def _lab_value(lab: Lab | None, name: str):
+def lab_value(lab: Lab | None, name: str):
     """``lab.name``, or the default of that :class:`Lab` field when there is no lab."""
     if lab is not None:
         return getattr(lab, name)
@@ -95,8 +95,7 @@ def _globs(value) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _frame_slice(frames) -> slice:
-    from camplace.errors import ConfigError
+def frame_slice(frames) -> slice:
 
     if frames is None:
         return slice(None)
@@ -118,7 +117,7 @@ def _frame_slice(frames) -> slice:
     return s
 
 
-def _slice_text(s: slice) -> str:
+def slice_text(s: slice) -> str:
     return ":".join("" if v is None else str(v) for v in (s.start, s.stop, s.step)).rstrip(":") or ":"
 
 
@@ -258,16 +257,16 @@ def parse_trial(raw: RawC3D, lab: Lab | None = None, *, frames=None, include=(),
     :func:`trial_info` reports it) and the camera-mask facts.  The duplicate-label
     warning points ``stacklevel`` frames above the caller (1 = the caller).
     """
-    sel = _frame_slice(frames if frames is not None else _lab_value(lab, "frames"))
+    sel = frame_slice(frames if frames is not None else lab_value(lab, "frames"))
     n_stored = raw.xyz.shape[0]
     rows = np.arange(n_stored)[sel]
     if n_stored and not len(rows):
-        raise C3DError(f"{raw.name}: frames {_slice_text(sel)} select no frame (the file has {n_stored})")
-    xyz, decoded = _positions_m(raw, bool(_lab_value(lab, "zero_is_gap")))
+        raise C3DError(f"{raw.name}: frames {slice_text(sel)} select no frame (the file has {n_stored})")
+    xyz, decoded = _positions_m(raw, bool(lab_value(lab, "zero_is_gap")))
     valid = np.all(np.isfinite(xyz), axis=-1)
 
-    includes = _globs(_lab_value(lab, "include")) + _globs(include)
-    excludes = _globs(_lab_value(lab, "exclude")) + _globs(exclude)
+    includes = _globs(lab_value(lab, "include")) + _globs(include)
+    excludes = _globs(lab_value(lab, "exclude")) + _globs(exclude)
     named = tuple(p for p in includes if not any(ch in p for ch in "*?["))
     candidates, excluded = _file_filter(raw, valid, named)
     unique, renamed = _unique([raw.labels[i] for i in candidates])
@@ -310,7 +309,7 @@ def _mask_kind(mask: np.ndarray, residual: np.ndarray, seen: np.ndarray) -> str:
 
 def _radius(lab: Lab | None, label: str) -> float:
     if lab is None:
-        return float(_lab_value(None, "marker_radius"))
+        return float(lab_value(None, "marker_radius"))
     r = lab.radius_of(label)
     if ":" in label and r == lab.marker_radius:
         r = lab.radius_of(_short(label))

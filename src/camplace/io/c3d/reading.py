@@ -2,7 +2,7 @@
 
 :func:`read_raw` opens: it refuses anything but a regular file (a FIFO, a device, a
 directory, a link to one) before opening it for reading, opens it without blocking and
-reads no more bytes than the file's size.  :func:`_parse_raw` parses those bytes: the
+reads no more bytes than the file's size.  :func:`parse_raw` parses those bytes: the
 header (:mod:`.header`), the parameter section with the checks that keep ezc3d from
 crashing, hanging or allocating without bound (:mod:`.parameters`), then either ezc3d
 (Intel and DEC files: parameters and positions) or camplace's own reader (SGI/MIPS files,
@@ -65,7 +65,7 @@ class RawC3D:
     notes: tuple[str, ...] = ()
 
 
-def _clean(text) -> str:
+def clean_text(text) -> str:
     """A C3D string parameter without blanks and NULs at either end."""
     return str(text).replace("\x00", " ").strip()
 
@@ -77,13 +77,13 @@ def _strings(point: dict, key: str) -> list[str]:
     for k in sorted(names, key=lambda k: int(k[len(key) :] or 1)):
         value = point[k]
         if isinstance(value, (list, tuple)):
-            out += [_clean(v) for v in value]
+            out += [clean_text(v) for v in value]
     return out
 
 
 def _value_text(value) -> str:
     if isinstance(value, (list, tuple)):
-        return " ".join(_clean(v) for v in value if _clean(v))
+        return " ".join(clean_text(v) for v in value if clean_text(v))
     arr = np.asarray(value).ravel()
     return ".".join(f"{v:g}" for v in arr)
 
@@ -222,15 +222,15 @@ def _model_groups(point: dict) -> tuple[dict, bool]:
 
 
 def read_raw(path) -> RawC3D:
-    """Read a C3D file: refuse what is not a regular file, then :func:`_parse_raw`."""
+    """Read a C3D file: refuse what is not a regular file, then :func:`parse_raw`."""
     path = Path(path)
     name = path.name or str(path)
     with _open_regular(path, name) as (fd, buf):
         ez_path = _fd_path(fd, path)
-        return _parse_raw(buf, name, str(path), ezc3d=lambda: _read_ezc3d(ez_path, name))
+        return parse_raw(buf, name, str(path), ezc3d=lambda: _read_ezc3d(ez_path, name))
 
 
-def _parse_raw(buf: bytes, name: str = "file", source: str = "", ezc3d=None) -> RawC3D:
+def parse_raw(buf: bytes, name: str = "file", source: str = "", ezc3d=None) -> RawC3D:
     """Parse the bytes of a whole C3D file.
 
     ``ezc3d`` is a callable returning ``(parameters, points)`` (see :func:`_read_ezc3d`),
@@ -261,7 +261,7 @@ def _parse_raw(buf: bytes, name: str = "file", source: str = "", ezc3d=None) -> 
     elif own_words is not None:
         words = own_words  # read in step with xyz by construction
     else:
-        words = _words_in_step(buf, header, xyz, fit, name)
+        words = words_in_step(buf, header, xyz, fit, name)
         if words is None:
             notes.append("fourth words not read: our layout disagrees with ezc3d's")
     labels = (_strings(point, "LABELS") + [""] * n_points)[:n_points]
@@ -301,7 +301,7 @@ def _read_header_layout(buf: bytes, header: Header, n_used: int, name: str):
     return xyz, words
 
 
-def _words_in_step(buf: bytes, header: Header, xyz: np.ndarray, fit: int, name: str):
+def words_in_step(buf: bytes, header: Header, xyz: np.ndarray, fit: int, name: str):
     """The fourth words, if our reading of the data section matches ezc3d's coordinates."""
     n_frames = xyz.shape[0]
     if n_frames > fit:

@@ -14,7 +14,7 @@ plane intersected with the surface rectangle, and every row of cells meets it in
 of columns.  Per cone and surface the kernel (:func:`_cones_on_surface`)
 
 1. rejects surfaces the nappe cannot reach (the cone points away from the plane);
-2. bounds the rows the section can touch (:func:`_row_range`), one row wider on each
+2. bounds the rows the section can touch (:func:`row_range`), one row wider on each
    side than the analytic extent;
 3. solves, for a block of rows at a time and without a branch (so in vector registers),
    the quadratic of each row line for its chord inside the nappe, and takes the chord's
@@ -22,7 +22,7 @@ of columns.  Per cone and surface the kernel (:func:`_cones_on_surface`)
    bound on the rounding of the predicate and of the quadratic (:func:`_fast_rows`);
 4. on the other rows (near a tie, tangent to the section, near the apex, or along a
    direction close to the cone's), solves the row as before (:func:`_row_columns`,
-   :func:`_line_interval`) and corrects both ends of the run with the exact predicate,
+   :func:`line_interval`) and corrects both ends of the run with the exact predicate,
    probing the centres next to a near miss when the run is empty (:func:`_settle_run`);
 5. records the run in a per-row difference array.
 
@@ -75,7 +75,7 @@ def _inside(cp, col, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
 
 
 @ngjit
-def _line_interval(w0x, w0y, w0z, dx, dy, dz, ax, ay, az, c2):
+def line_interval(w0x, w0y, w0z, dx, dy, dz, ax, ay, az, c2):
     """Parameters ``s`` for which ``w0 + s * d`` lies in the nappe (apex at the origin).
 
     Returns (lo, hi, near): the interval, possibly infinite, with ``lo > hi`` when the
@@ -169,7 +169,7 @@ def _half_roots(qa, qb, qc):
 
 
 @ngjit
-def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist):
+def row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist):
     """Rows (first, last) the nappe's section can touch; first > last if none.
 
     ``w`` = surface origin - apex; ``dist`` = signed distance of the apex from the plane.
@@ -225,14 +225,14 @@ def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, c
         # Edges s = 0 and s = su, parametrised by t.
         for k in range(2):
             s = su * k
-            lo, hi, _ = _line_interval(wx + s * ux, wy + s * uy, wz + s * uz, vx, vy, vz, ax, ay, az, c2)
+            lo, hi, _ = line_interval(wx + s * ux, wy + s * uy, wz + s * uz, vx, vy, vz, ax, ay, az, c2)
             if lo <= hi and hi >= -slack and lo <= sv + slack:
                 tmin = min(tmin, max(lo, 0.0))
                 tmax = max(tmax, min(hi, sv))
         # Edges t = 0 and t = sv: only whether the section reaches them matters.
         for k in range(2):
             t = sv * k
-            lo, hi, _ = _line_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2)
+            lo, hi, _ = line_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2)
             if lo <= hi and hi >= -slack and lo <= su + slack:
                 tmin = min(tmin, t)
                 tmax = max(tmax, t)
@@ -263,7 +263,7 @@ def _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, c
 
 
 @ngjit
-def _to_columns(lo_s, hi_s, inv_cell, cols):
+def to_columns(lo_s, hi_s, inv_cell, cols):
     """Columns whose centre (col + 0.5) * cell lies in [lo_s, hi_s], clipped to the row;
     lo > hi if none.  Written so that infinities clip instead of overflowing."""
     if not lo_s <= hi_s:
@@ -288,17 +288,17 @@ def _to_columns(lo_s, hi_s, inv_cell, cols):
 @ngjit
 def _row_columns(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols):
     """First pass over a row: the analytic run of columns (lo, hi), lo > hi if none,
-    and the ``near`` position of :func:`_line_interval` to probe when it is empty.
+    and the ``near`` position of :func:`line_interval` to probe when it is empty.
 
     ``ua`` = u . a and ``qa`` = ua^2 - c2 u.u (with ``inv_qa`` = 1 / qa) are the same
     for every row of a cone.
     """
     if not qa < -1e-6:
-        lo_s, hi_s, near = _line_interval(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2)
-        lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
+        lo_s, hi_s, near = line_interval(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2)
+        lo, hi = to_columns(lo_s, hi_s, inv_cell, cols)
         return lo, hi, near
     # The row's direction is clearly outside the double cone (the usual case): the
-    # row meets it in a chord, found as in _line_interval but multiplying by 1 / qa.
+    # row meets it in a chord, found as in line_interval but multiplying by 1 / qa.
     # The roots' cancellation costs an absolute error of about eps * |qb / qa|, far
     # below a cell while |qa| is not small; the ends are checked with the predicate.
     g0 = w0x * ax + w0y * ay + w0z * az
@@ -309,7 +309,7 @@ def _row_columns(w0x, w0y, w0z, ux, uy, uz, ax, ay, az, c2, ua, qa, inv_qa, inv_
     if disc < 0.0 or g0 + middle * ua < 0.0:
         return 1, 0, middle
     r = math.sqrt(disc)
-    lo, hi = _to_columns((r - qb) * inv_qa, (-qb - r) * inv_qa, inv_cell, cols)
+    lo, hi = to_columns((r - qb) * inv_qa, (-qb - r) * inv_qa, inv_cell, cols)
     return lo, hi, middle
 
 
@@ -480,7 +480,7 @@ def _fast_rows(first, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa,
         chord = (disc > 2.0 * err) & (dx > bound) & (dy > bound)
         # No centre passes: Q < 0 all along, or the chord on the other nappe.
         none = empty | (g0 - qb * inv_qa * ua < 0.0)
-        # Columns whose centre lies in [s1, s2], clipped as by _to_columns.
+        # Columns whose centre lies in [s1, s2], clipped as by to_columns.
         lo = min(max(math.ceil(x), 0.0), top)
         hi = min(max(math.floor(y), -1.0), top - 1.0)
         lo_buf[j] = 1 if none else int(lo)
@@ -490,13 +490,13 @@ def _fast_rows(first, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa,
 
 @ngjit_inline
 def _ellipse_rows(ua, va, wa, wu, wv, ww, uu, uv, vv, c2, cell, rows, cols, near_apex):
-    """(known, first, last): the rows of :func:`_row_range` when the section is clearly an
+    """(known, first, last): the rows of :func:`row_range` when the section is clearly an
     ellipse, from the dot products of the cone's axis a, w = origin - apex and the
-    surface's u and v (``ua`` = u.a, ...); known is False where :func:`_row_range` must
+    surface's u and v (``ua`` = u.a, ...); known is False where :func:`row_range` must
     decide (not an ellipse, the apex next to the plane, a root lost to rounding, or an
     ellipse reaching the rectangle only within the slack).
 
-    The same bounding box as :func:`_row_range`'s ellipse case, with one division
+    The same bounding box as :func:`row_range`'s ellipse case, with one division
     instead of six: away from a parabola (al keeps all but six of its digits) and with the
     ellipse's centre within 10^4 times the surface's size, the roots' cancellation costs
     an absolute error far inside the row of slack on each side.
@@ -607,7 +607,7 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
         wv2 = -2.0 * apex_t
         known, first, last = _ellipse_rows(ua, va, wa, wu, -apex_t, ww, uu, vu, vv, c2, cell, rows, cols, near_apex)
         if not known:
-            first, last = _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+            first, last = row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
         if first > last:
             continue
         total += last - first + 1

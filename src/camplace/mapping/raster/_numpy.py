@@ -61,7 +61,7 @@ def count_cones_numpy(cones: Cones, surfaces: Sequence[Surface]) -> list[np.ndar
 
 
 def _line_intervals(w0, d, a, c2):
-    """Vectorised :func:`camplace.mapping.raster._kernel._line_interval` without the probes."""
+    """Vectorised :func:`camplace.mapping.raster._kernel.line_interval` without the probes."""
     g0 = np.einsum("ij,ij->i", w0, a)
     da = a @ d
     qa = da * da - c2 * (d @ d)

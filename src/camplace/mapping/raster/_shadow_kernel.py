@@ -62,7 +62,7 @@ from numba import prange
 
 from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
 from camplace.mapping.raster._atomic import fetch_add
-from camplace.mapping.raster._kernel import _line_interval, _row_range, _to_columns
+from camplace.mapping.raster._kernel import line_interval, row_range, to_columns
 from camplace.mapping.raster._rowsum import sum_rows
 
 CAPSULE = 0
@@ -316,7 +316,7 @@ def _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz, ax, ay, az, c2, c
     sin_half = math.sqrt((1.0 - c) * (1.0 + c)) + 1e-9
     if (dist > 1e-9 and na >= sin_half) or (dist < -1e-9 and na <= -sin_half):
         return 1, 0
-    return _row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
+    return row_range(wx, wy, wz, ux, uy, uz, vx, vy, vz, ax, ay, az, c2, cell, rows, cols, dist)
 
 
 @ngjit
@@ -483,7 +483,7 @@ def _capsule_interval(w0x, w0y, w0z, ux, uy, uz, ca, cb, has_planes, planes):
                 lo = -np.inf
                 hi = np.inf
         elif cone[3] > 0.0:
-            l1, h1, _ = _line_interval(w0x, w0y, w0z, ux, uy, uz, cone[0], cone[1], cone[2], cone[3])
+            l1, h1, _ = line_interval(w0x, w0y, w0z, ux, uy, uz, cone[0], cone[1], cone[2], cone[3])
             if l1 <= h1:
                 lo = min(lo, l1)
                 hi = max(hi, h1)
@@ -513,7 +513,7 @@ _KAPPA = 1e-13
 @ngjit_inline
 def _col_lo(x, cols):
     """First column whose centre index offset ``x`` = s / cell - 0.5 reaches, as
-    :func:`camplace.mapping.raster._kernel._to_columns` clips it."""
+    :func:`camplace.mapping.raster._kernel.to_columns` clips it."""
     if not x > -1.0:
         return 0
     if x >= cols:
@@ -523,7 +523,7 @@ def _col_lo(x, cols):
 
 @ngjit_inline
 def _col_hi(y, cols):
-    """Last column at or below ``y`` = s / cell - 0.5, clipped as by ``_to_columns``."""
+    """Last column at or below ``y`` = s / cell - 0.5, clipped as by ``to_columns``."""
     if not y < cols:
         return cols - 1
     if y < 0.0:
@@ -771,7 +771,7 @@ def _fast_rows(first, nb, cell, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols,
         y = hi * inv_cell - 0.5
         my = mhis[j] * inv_cell + 1e-9
         # First column whose centre x reaches, last at or below y, clipped as by
-        # _to_columns (the clamp first: x and y may be infinite).
+        # to_columns (the clamp first: x and y may be infinite).
         a_lo = max(math.ceil(min(max(x - mx, -1.0), top)), 0.0)
         b_lo = max(math.ceil(min(max(x + mx, -1.0), top)), 0.0)
         a_hi = min(math.floor(min(max(y + my, -1.0), top)), top - 1.0)
@@ -1224,7 +1224,7 @@ def _capsule_row(row, cell, wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, has_plan
     settled with the predicate (the rows :func:`_fast_rows` leaves unsure)."""
     t = (row + 0.5) * cell
     lo_s, hi_s = _capsule_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ca, cb, has_planes, planes)
-    lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
+    lo, hi = to_columns(lo_s, hi_s, inv_cell, cols)
     return _settle(lo, hi, CAPSULE, p, cp, cols, t * vx, t * vy, t * vz)
 
 
@@ -1378,7 +1378,7 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
         else:
             lo_s, hi_s = _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons,
                                            su, slack, xa, ya, xb, yb)
-        lo, hi = _to_columns(lo_s, hi_s, inv_cell, cols)
+        lo, hi = to_columns(lo_s, hi_s, inv_cell, cols)
         lo, hi = _settle(lo, hi, kind, p, cp, cols, t * vx, t * vy, t * vz)
         if lo <= hi:
             diff[base + row * width + lo] += 1

@@ -97,8 +97,8 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
      [0 0 0 0 0]]
     """
     apex, axis, cos_half = _check_cones(cones)
-    packed = _pack_surfaces(surfaces)
-    out = _check_out(out, packed["shapes"])
+    packed = pack_surfaces(surfaces)
+    out = check_out(out, packed["shapes"])
     flat, _ = _count_flat(apex, axis, cos_half, packed)
     for arr, off, shape in zip(out, packed["out_offsets"], packed["shapes"]):
         arr += flat[off:off + shape[0] * shape[1]].reshape(shape)
@@ -124,7 +124,7 @@ def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None, chun
         stop = min(start + _MAX_CONES_PER_CALL, n)
         n_workers = max(1, min(n_threads, stop - start))
         size = chunk or min(_MAX_CHUNK, max(_MIN_CHUNK, -(-(stop - start) // (_CHUNKS_PER_WORKER * n_workers))))
-        with _threads(min(n_workers, pool)):
+        with thread_pool(min(n_workers, pool)):
             visited += int(_kernel.count_kernel(
                 apex[start:stop], axis[start:stop], cos_half[start:stop],
                 packed["origins"], packed["us"], packed["vs"], packed["normals"],
@@ -136,7 +136,7 @@ def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None, chun
 
 
 @contextmanager
-def _threads(n: int):
+def thread_pool(n: int):
     """Run numba's parallel regions on ``n`` threads (numba's setting is per thread)."""
     before = numba.get_num_threads()
     numba.set_num_threads(n)
@@ -169,7 +169,7 @@ def _check_cones(cones: Cones) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return apex, axis, cos_half
 
 
-def _pack_surfaces(surfaces: Sequence[Surface]) -> dict:
+def pack_surfaces(surfaces: Sequence[Surface]) -> dict:
     """Plain arrays describing the surfaces, and where each one lives in the flat buffers."""
     surfaces = list(surfaces)
     s = len(surfaces)
@@ -221,7 +221,7 @@ def _pack_surfaces(surfaces: Sequence[Surface]) -> dict:
     )
 
 
-def _check_out(out, shapes) -> list[np.ndarray]:
+def check_out(out, shapes) -> list[np.ndarray]:
     if out is None:
         return [np.zeros(shape, dtype=np.int64) for shape in shapes]
     if len(out) != len(shapes):

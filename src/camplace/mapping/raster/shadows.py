@@ -15,7 +15,7 @@ import numpy as np
 
 from camplace.model import Obstacle, Segments, Surface
 from camplace.mapping.raster import _shadow_kernel
-from camplace.mapping.raster.count import _check_out, _pack_surfaces, _threads
+from camplace.mapping.raster.count import check_out, pack_surfaces, thread_pool
 
 # The private difference buffers are int32: no chunk may see 2**31 shadows.
 _MAX_SHADOWS_PER_CALL = 2**31 - 1
@@ -243,8 +243,8 @@ def obstacle_shadows(pos: np.ndarray, obstacles: Sequence[Obstacle]) -> tuple[np
 
 
 def _count(kinds, prm, surfaces, out):
-    packed = _pack_surfaces(surfaces)
-    out = _check_out(out, packed["shapes"])
+    packed = pack_surfaces(surfaces)
+    out = check_out(out, packed["shapes"])
     flat, _ = _count_flat(kinds, prm, packed)
     for arr, off, shape in zip(out, packed["out_offsets"], packed["shapes"]):
         arr += flat[off:off + shape[0] * shape[1]].reshape(shape)
@@ -270,7 +270,7 @@ def _count_flat(kinds, prm, packed, n_threads: int | None = None, chunk: int | N
         stop = min(start + _MAX_SHADOWS_PER_CALL, n)
         n_workers = max(1, min(n_threads, stop - start))
         size = chunk or min(_MAX_CHUNK, max(_MIN_CHUNK, -(-(stop - start) // (_CHUNKS_PER_WORKER * n_workers))))
-        with _threads(min(n_workers, pool)):
+        with thread_pool(min(n_workers, pool)):
             visited += int(_shadow_kernel.shadow_kernel(
                 kinds[start:stop], prm[start:stop],
                 packed["origins"], packed["us"], packed["vs"], packed["normals"],
