@@ -125,7 +125,8 @@ def fov_from_lens(focal_px, sensor_px) -> tuple[float, float]:
     >>> [round(a, 3) for a in fov_from_lens((1000, 1000), (2000, 1000))]
     [90.0, 53.13]
     """
-    return tuple(math.degrees(2.0 * math.atan(float(s) / (2.0 * float(f)))) for f, s in zip(focal_px, sensor_px))
+    (fx, fy), (width, height) = focal_px, sensor_px
+    return (math.degrees(2.0 * math.atan(float(width) / (2.0 * float(fx)))), math.degrees(2.0 * math.atan(float(height) / (2.0 * float(fy)))))
 
 
 def _level_frame(up: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

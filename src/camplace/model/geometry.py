@@ -141,7 +141,7 @@ class Box(ArrayEq):
             level=level,
             u_axis=u_axis,
             v_axis=v_axis,
-            origin=tuple(origin),
+            origin=(float(origin[0]), float(origin[1]), float(origin[2])),
             length_u=float(self.hi[u_axis] - self.lo[u_axis]),
             length_v=float(self.hi[v_axis] - self.lo[v_axis]),
         )

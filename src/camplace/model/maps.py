@@ -162,7 +162,7 @@ class OcclusionMap(ArrayEq):
     @property
     def held_layers(self) -> tuple[str, ...]:
         """The layers every surface holds (computed, counted or not), in :data:`LAYERS` order."""
-        held = [set(s.layers) for s in self.surfaces.values()]
+        held = [set(s.layers or ()) for s in self.surfaces.values()]
         common = set.intersection(*held) if held else {"merges"}
         return tuple(k for k in LAYERS if k in common)
 
@@ -185,7 +185,7 @@ class OcclusionMap(ArrayEq):
         if wanted == self.layers:
             return self
         surfaces = {
-            name: SurfaceMap.from_layers(s.surface, s.layers, s.layer_occlusion, counted=wanted) for name, s in self.surfaces.items()
+            name: SurfaceMap.from_layers(s.surface, s.layers or {}, s.layer_occlusion, counted=wanted) for name, s in self.surfaces.items()
         }
         return replace(self, surfaces=surfaces, layers=wanted)
 
