@@ -87,8 +87,7 @@ def main(argv=None) -> int:
     print(f"baseline {_stats(baseline)}  (compare() on the whole layout)")
     print(f"ratio    {statistics.median(baseline) / statistics.median(update):.1f} x faster than the baseline")
     if a.browser:
-        sys.path.insert(0, str(REPO / "tests"))
-        from test_view_browser import browser_page, chromium_path, load, served
+        from view_browser import browser_page, chromium_path, load, served
 
         s.reset()  # the cameras where they started, the first movable one selected before the page is made
         s.select(movable[0])

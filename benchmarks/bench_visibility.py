@@ -6,7 +6,7 @@ Workload: ``Gait - CGM2 1.c3d`` (49 markers, 344 frames: 1176 marker pairs a fra
 from the 8 cameras of ``configs/gait-lab.yaml``.  Prints the first call (numba compile,
 or loading the cache), the median and spread of several warm runs of
 :func:`camplace.visibility.visibility`, and the ratio against the naive pair-by-pair
-loop of ``tests/twins/visibility.py`` run in this process on a frame subset and
+loop of ``benchmarks/naive_visibility.py`` run in this process on a frame subset and
 extrapolated; checks that both give the same states on that subset.
 
 The body case: the same layout and trial with 15 body segments (head, trunk, pelvis,
@@ -30,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 
 DEFAULT_TRIAL = ROOT.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
 
@@ -46,7 +45,7 @@ def main(argv=None) -> int:
     import warnings
 
     import camplace
-    from twins import visibility as naive_visibility
+    import naive_visibility
     from camplace.model import Layout
     from camplace.visibility import predict_states, visibility
 

@@ -8,7 +8,7 @@ special files, run through camplace's command line in separate driver processes.
 Prints a table of mutator x outcome counts, the total and the wall time, then each distinct
 failure once (grouped by mutator, outcome and the last line of standard error, numbers
 left out) with a command that reproduces it.  The mutators, the harness and the outcome
-classes are in ``tests/fuzzing.py``.  Real files (``--real``) are read where they are and
+classes are in ``benchmarks/fuzzing.py``.  Real files (``--real``) are read where they are and
 their mutated copies written in a temporary folder, never in the repository.
 """
 
@@ -22,10 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "tests"))
-
-import fuzzing  # noqa: E402  (tests/fuzzing.py: mutators and harness)
+import fuzzing  # benchmarks/fuzzing.py: mutators and harness
 
 
 def real_files(folder: Path) -> dict[str, bytes]:

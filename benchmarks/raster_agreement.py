@@ -2,7 +2,7 @@
 
     python benchmarks/raster_agreement.py [--cones 100000] [--seed 0]
 
-Draws cones of every kind in ``tests/raster_cases.py`` (ellipse, parabola and hyperbola
+Draws cones of every kind in ``benchmarks/raster_cases.py`` (ellipse, parabola and hyperbola
 sections, apex on or near a wall, apex outside, tiny, wide, lattice ties ...) over the
 small test room, counts them with :func:`camplace.raster.count_cones` and with the
 predicate evaluated on every cell, and reports the cells where they differ together with
@@ -12,18 +12,14 @@ the predicate's relative margin |d*d - c*c*w.w| / w.w there.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from raster_cases import CELL, KINDS, ROOM, random_cones
 
-from raster_cases import CELL, KINDS, ROOM, random_cones  # noqa: E402
-
-from camplace.model import Cones  # noqa: E402
-from camplace.raster import count_cones  # noqa: E402
+from camplace.model import Cones
+from camplace.raster import count_cones
 
 
 def brute_force(cones: Cones, centres: np.ndarray, batch: int = 256):

@@ -16,7 +16,7 @@ from camplace.io.lab import parse_lab
 from camplace.model import Camera, CameraModel, Layout, Trial, look_rotation, pan_tilt_rotation
 from camplace.visibility import OUTSIDE, predict_states, visibility
 from camplace.visibility.predict import camera_views, view_text
-from twins import visibility as naive_visibility
+import naive_visibility
 
 LAB = parse_lab("room: {x: [-5, 5], y: [-5, 5], z: [0, 3]}\ntarget: [3, 0, 1]\n", "lab.yaml")
 

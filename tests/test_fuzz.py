@@ -6,7 +6,7 @@ the user had is overwritten or lost.
 
 - The default run takes a small seeded set of mutations of the repository's generated files
   (examples/trials, configs), every layout, special-file and bad-flag case, all through
-  one driver process (see ``fuzzing.py``); ``-m slow`` adds many more seeds, mutated
+  one driver process (see ``benchmarks/fuzzing.py``); ``-m slow`` adds many more seeds, mutated
   copies of the real recordings in ../shared/data/c3d when they are there, and the rest
   of the interrupted runs.
 - The harness is itself tested on a stand-in ``main`` that segfaults, aborts, hangs, runs

@@ -105,11 +105,14 @@ _PLAIN_PYTHON_RUN = """
 import json, sys
 import numpy as np
 import numba
-from raster_cases import ROOM, mixed_cones
+from camplace.model import Box, Cones
 from camplace.raster import count_cones
 from camplace.visibility import predict_states
 assert numba.config.DISABLE_JIT
-counts = count_cones(mixed_cones(np.random.default_rng(3), 2), ROOM.surfaces(0.25))
+with np.load(sys.argv[1]) as z:
+    cones = Cones(z["apex"], z["axis"], z["cos_half"])
+    room = Box(z["lo"], z["hi"])
+counts = count_cones(cones, room.surfaces(0.25))
 rng = np.random.default_rng(4)
 pos = rng.normal(0.0, 0.1, (2, 6, 3)) + [0, 0, 1]
 pos[0, 2] = np.nan
@@ -119,7 +122,7 @@ json.dump({"counts": [c.tolist() for c in counts], "state": state.tolist()}, sys
 """
 
 
-def test_kernels_run_as_plain_python_under_numba_disable_jit():
+def test_kernels_run_as_plain_python_under_numba_disable_jit(tmp_path):
     # The coverage run of the twins needs every kernel to work undecorated: prange as
     # range, inline helpers as calls, no numba-only constructs.  Same answers as compiled.
     import json
@@ -133,15 +136,18 @@ def test_kernels_run_as_plain_python_under_numba_disable_jit():
     from camplace.raster import count_cones
     from camplace.visibility import predict_states
 
-    tests = Path(__file__).resolve().parent
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=os.pathsep.join([str(tests), *sys.path]))
+    cones = mixed_cones(np.random.default_rng(3), 2)
+    np.savez(tmp_path / "cones.npz", apex=cones.apex, axis=cones.axis, cos_half=cones.cos_half, lo=ROOM.lo, hi=ROOM.hi)
+    # the child imports the camplace this process tested, and nothing from tests/
+    src = str(Path(camplace.__file__).resolve().parents[1])
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
     run = subprocess.run(
-        [sys.executable, "-W", "ignore::RuntimeWarning", "-c", _PLAIN_PYTHON_RUN],
+        [sys.executable, "-W", "ignore::RuntimeWarning", "-c", _PLAIN_PYTHON_RUN, str(tmp_path / "cones.npz")],
         capture_output=True, text=True, env=env, timeout=300,
     )
     assert run.returncode == 0, run.stderr
     plain = json.loads(run.stdout)
-    counts = count_cones(mixed_cones(np.random.default_rng(3), 2), ROOM.surfaces(0.25))
+    counts = count_cones(cones, ROOM.surfaces(0.25))
     rng = np.random.default_rng(4)
     pos = rng.normal(0.0, 0.1, (2, 6, 3)) + [0, 0, 1]
     pos[0, 2] = np.nan

@@ -21,8 +21,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twins import raster as twin
 from raster_cases import CELL, KINDS, ROOM, mixed_cones, random_cones
+from twins import raster as twin
 
 import camplace.raster.count
 from camplace.model import Box, Cones, Surface
@@ -254,18 +254,10 @@ def test_near_ties_match_brute_force(seed):
 
 
 def _reference():
-    """benchmarks/reference_scanline.py, imported once (numba's cache finds its kernels by
-    module name)."""
-    import importlib.util
-    from pathlib import Path
+    """benchmarks/reference_scanline.py (on pytest's pythonpath), imported when first needed."""
+    import reference_scanline
 
-    if "reference_scanline" not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "benchmarks" / "reference_scanline.py"
-        spec = importlib.util.spec_from_file_location("reference_scanline", path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["reference_scanline"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["reference_scanline"]
+    return reference_scanline
 
 
 def test_reference_scanline_kernel_counts_like_camplace():

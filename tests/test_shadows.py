@@ -462,20 +462,11 @@ def test_marker_of_radius_zero_on_the_side_of_a_limb_matches_the_twin_off_the_ti
 
 
 def _reference():
-    """benchmarks/reference_shadow_scanline.py, imported once (numba's cache finds its
-    kernels by module name)."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    """benchmarks/reference_shadow_scanline.py (on pytest's pythonpath), imported when first
+    needed."""
+    import reference_shadow_scanline
 
-    name = "reference_shadow_scanline"
-    if name not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
+    return reference_shadow_scanline
 
 
 def test_reference_shadow_kernel_counts_like_camplace():

@@ -7,27 +7,11 @@ planting a camera whose drop-out is exactly the model's prediction.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+import validate_masks as vm  # benchmarks/validate_masks.py, on pytest's pythonpath
 from camplace.model import Trial
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load():
-    spec = importlib.util.spec_from_file_location("validate_masks", ROOT / "benchmarks" / "validate_masks.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["validate_masks"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-vm = _load()
 
 
 # ----------------------------------------------------------------------------- grid

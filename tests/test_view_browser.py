@@ -13,37 +13,19 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
-import threading
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 
 from conftest import REAL_DATA
+from view_browser import browser_page, chromium_path, load, served
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples" / "trials").glob("*.c3d"))
 GAIT_LAB = ROOT / "configs" / "gait-lab.yaml"
 GAIT_TRIAL = REAL_DATA / "c3dio" / "tests" / "c3d_org_samples" / "sample_03" / "gait-pig.c3d"
 ARTEFACTS = ROOT / "build" / "test-artefacts"
-
-#: Headless Chromium without its background traffic (this network is closed), software
-#: WebGL for the 3-D scene, and a fresh profile every time.
-CHROMIUM_FLAGS = (
-    "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-    "--disable-sync", "--no-first-run", "--disable-default-apps", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-)
-
-
-def chromium_path() -> str | None:
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
 
 
 def _need_browser():
@@ -53,68 +35,6 @@ def _need_browser():
     if path is None:
         pytest.skip("no Chromium installed (apt-get install chromium; .ci/run does it)")
     return path
-
-
-@contextmanager
-def served(session):
-    """The app of ``session`` on a free port of 127.0.0.1, in a thread; yields the URL."""
-    from werkzeug.serving import make_server
-
-    from camplace.view import build_app
-
-    app = build_app(session)
-    server = make_server("127.0.0.1", 0, app.server, threaded=True)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    try:
-        yield f"http://127.0.0.1:{server.port}/"
-    finally:
-        server.shutdown()
-        server.server_close()
-        thread.join(10)
-
-
-@contextmanager
-def browser_page(executable: str, width: int = 1500, height: int = 900):
-    from playwright.sync_api import sync_playwright
-
-    profile = tempfile.mkdtemp(prefix="camplace-chromium-")
-    try:
-        with sync_playwright() as p:
-            context = p.chromium.launch_persistent_context(
-                profile, executable_path=executable, headless=True, args=list(CHROMIUM_FLAGS),
-                viewport={"width": width, "height": height},
-            )
-            try:
-                page = context.new_page()
-                yield page
-            finally:
-                context.close()
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
-
-
-def load(page, url: str, timeout_ms: float = 120_000) -> list[str]:
-    """Open the view and wait until the scene is drawn; returns every URL the page asked for."""
-    asked: list[str] = []
-    page.on("request", lambda r: asked.append(r.url))
-    page.add_init_script(INFLIGHT)
-    page.goto(url, timeout=timeout_ms)
-    page.wait_for_selector("#camera-table", timeout=timeout_ms)
-    page.wait_for_function("() => { const g = document.querySelector('#scene .js-plotly-plot');"
-                           " return g && g._fullLayout && g._fullLayout.scene && g._fullLayout.scene._scene; }",
-                           timeout=timeout_ms)
-    page.wait_for_timeout(1500)
-    return asked
-
-
-# Counts the page's requests in flight (Dash calls its server with fetch), so a test can
-# wait until no callback is pending.
-INFLIGHT = """
-(() => { window.__inflight = 0; const f = window.fetch;
-  window.fetch = (...a) => { window.__inflight++;
-    return f(...a).finally(() => { window.__inflight--; }); }; })();
-"""
 
 
 def settle(page, timeout_ms: float = 120_000) -> None:

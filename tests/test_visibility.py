@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from twins import cones as cone_twin
 from twins import raster as raster_twin
-from twins import visibility as naive_visibility
+import naive_visibility
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Box, Camera, Lab, Layout, Obstacle, Segments, Trial
 from camplace.visibility import (

@@ -9,7 +9,8 @@ encoding both sides must write), nothing else of camplace.
 
 - :mod:`twins.raster`: the cone membership predicate on every cell centre;
 - :mod:`twins.cones`: the occlusion cones of a frame, pair by pair;
-- :mod:`twins.visibility`: the exact pinhole test, camera by camera, pair by pair;
+- ``benchmarks/naive_visibility.py``: the exact pinhole test, camera by camera, pair by
+  pair (kept with the benchmarks, whose ``bench_visibility.py`` times it; same rules);
 - :mod:`twins.optimise`: every feasible camera set by enumeration, with its own
   azimuth and 3-D separations; a candidate's cost from the cells of its patch.
 

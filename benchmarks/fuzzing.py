@@ -21,6 +21,8 @@ Three parts:
   so one crash neither kills pytest nor hides the cases after it.
 
 Run as a script with ``--driver`` it is the driver; nothing else here runs on import.
+Used by ``tests/test_fuzz.py`` (the default cases and the harness's self-tests) and
+``benchmarks/fuzz_campaign.py`` (long campaigns).
 """
 
 from __future__ import annotations
@@ -1095,5 +1097,5 @@ def misbehave(argv):
 
 
 if __name__ == "__main__" and len(sys.argv) >= 2 and sys.argv[1] == "--driver":
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    # run as a script: its folder is first on sys.path, so "fuzzing:misbehave" imports
     sys.exit(_driver(*sys.argv[2:5]))

@@ -1,6 +1,6 @@
 """Random cones that exercise every kind of plane section, for the rasteriser tests.
 
-Shared by ``test_raster.py`` and ``benchmarks/raster_agreement.py``.
+Shared by ``tests/test_raster.py``, ``tests/test_kernels.py`` and ``benchmarks/raster_agreement.py``.
 """
 
 from __future__ import annotations

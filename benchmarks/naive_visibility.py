@@ -1,8 +1,10 @@
 """Twin of camplace's visibility kernel: one pair at a time, with the angle between two
 directions from ``atan2(|a x b|, a . b)`` and each disc's angular radius from
 ``asin(r / d)``, exactly as the definition in :mod:`camplace.visibility` reads.  Used by
-tests/test_visibility.py and benchmarks/bench_visibility.py.  The state flags are the
-package's own (the encoding both sides write); everything else is computed here.
+tests/test_visibility.py, tests/test_camera_view.py and benchmarks/bench_visibility.py
+(the naive loop it times), so it lives here with the other code the benchmarks run; it
+keeps the rules of the twins in tests/support/twins.  The state flags are the package's
+own (the encoding both sides write); everything else is computed here.
 
 Body segments and obstacles, with formulas of this module's own:
 
