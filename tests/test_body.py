@@ -8,14 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from support.c3dfactory import write_c3d
+from support.realdata import real_c3d_files
+
 import camplace
-from c3dfactory import write_c3d
 from camplace.body import choose_template, describe, segments_for, template_names
 from camplace.body.templates import TEMPLATES, Estimate, Mean
 from camplace.cli import main
 from camplace.errors import ConfigError
 from camplace.model import Body, SegmentSpec, Trial
-from conftest import real_c3d_files
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

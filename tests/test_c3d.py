@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from c3dfactory import fourth_word, write_c3d
-from conftest import REAL_DATA, real_c3d_files
+from support.c3dfactory import fourth_word, write_c3d
+from support.realdata import REAL_DATA, real_c3d_files
 
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io import c3d

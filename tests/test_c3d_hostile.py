@@ -18,9 +18,9 @@ import warnings
 import numpy as np
 import pytest
 
-import c3dfuzz as fuzz
-from c3dfactory import fourth_word, to_sgi_mips, write_c3d
-from conftest import REAL_DATA, real_c3d_files
+from support import c3dfuzz as fuzz
+from support.c3dfactory import fourth_word, to_sgi_mips, write_c3d
+from support.realdata import REAL_DATA, real_c3d_files
 
 from camplace.errors import C3DError, CamplaceWarning
 from camplace.io import c3d

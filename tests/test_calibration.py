@@ -18,8 +18,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import calibfactory as cf
-from c3dfactory import write_c3d
+from support import calibfactory as cf
+from support.c3dfactory import write_c3d
+
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration import CONVENTIONS, CalibratedCamera, Calibration, CalibrationError, load_calibration, parse_calibration
 from camplace.io.calibration.common import quaternion_matrix, up_rotation, Where

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import calibfactory as cf
-from c3dfactory import fourth_word, write_c3d
+from support import calibfactory as cf
+from support.c3dfactory import fourth_word, write_c3d
+
 from camplace.cli import main
 from camplace.errors import CamplaceWarning, ConfigError
 

@@ -278,7 +278,7 @@ def test_layout_errors_name_the_layout_file_and_metres():
 
 @pytest.mark.parametrize("vendor", ["vicon", "qualisys", "optitrack"])
 def test_a_calibrations_cameras_round_trip_through_a_layout_file(tmp_path, vendor):
-    import calibfactory as cf
+    from support import calibfactory as cf
     from camplace.io.calibration import load_calibration
 
     known = cf.ring(6)

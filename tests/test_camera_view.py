@@ -11,12 +11,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import naive_visibility
+
 from camplace.errors import ConfigError
 from camplace.io.lab import parse_lab
 from camplace.model import Camera, CameraModel, Layout, Trial, look_rotation, pan_tilt_rotation
 from camplace.visibility import OUTSIDE, predict_states, visibility
 from camplace.visibility.predict import camera_views, view_text
-import naive_visibility
 
 LAB = parse_lab("room: {x: [-5, 5], y: [-5, 5], z: [0, 3]}\ntarget: [3, 0, 1]\n", "lab.yaml")
 
@@ -265,7 +266,7 @@ cameras:
 
 @pytest.fixture
 def model_files(tmp_path):
-    from c3dfactory import write_c3d
+    from support.c3dfactory import write_c3d
     from test_compare import LABELS, _walk_positions
 
     lab = tmp_path / "lab.yaml"

@@ -4,7 +4,8 @@ import sys
 import numpy as np
 import pytest
 
-from c3dfactory import write_c3d
+from support.c3dfactory import write_c3d
+
 from camplace.cli import main, parse_frames, parse_weights
 from camplace.errors import ConfigError
 

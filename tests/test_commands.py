@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from support.c3dfactory import write_c3d
+
 import camplace
-from c3dfactory import write_c3d
 from camplace import commands
 from camplace.cli import build_parser, main, parse_args
 from camplace.commands import MapOptions, ScoreOptions, SolveOptions, TrialSelection, VisibilityOptions

@@ -10,7 +10,8 @@ import warnings
 import numpy as np
 import pytest
 
-from c3dfactory import fourth_word, write_c3d
+from support.c3dfactory import fourth_word, write_c3d
+
 from camplace.cli import main
 from camplace.comparison import compare, file_stem, observed_contributions
 from camplace.errors import C3DError, CamplaceWarning, ConfigError

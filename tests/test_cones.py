@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from twins import cones as twin
+from support.twins import cones as twin
 
 from camplace.cones import cones_from_positions, make_cones
 from camplace.errors import CamplaceWarning

@@ -8,15 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from support.c3dfactory import write_c3d
+from support.twins.coverage import brute_force, coverage_value, seen_sums
+
 import camplace
-from c3dfactory import write_c3d
 from camplace.cli import main
 from camplace.commands import SolveOptions
 from camplace.errors import ConfigError
 from camplace.optimise import coverage as cv
 from camplace.optimise.candidates import Candidates
 from camplace.optimise.placement import Fixed
-from twins.coverage import brute_force, coverage_value, seen_sums
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from c3dfactory import write_c3d
+from support.c3dfactory import write_c3d
+
 from camplace.cli import main
 from camplace.errors import ConfigError
 from camplace.model import Body, Box, Lab, Obstacle, SegmentSpec, Trial

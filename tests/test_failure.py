@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from support.twins.failure import brute_force, one_failure, worst_of
+
 import camplace
 from camplace.cli import main
 from camplace.commands import SolveOptions
@@ -16,7 +18,6 @@ from camplace.optimise import failure as fl
 from camplace.optimise.candidates import Candidates
 from camplace.optimise.placement import Fixed
 from test_coverage import LAB_YAML, _directions, _walker
-from twins.failure import brute_force, one_failure, worst_of
 
 
 # ----------------------------------------------------------------------------- figures

@@ -34,7 +34,7 @@ import pytest
 import yaml
 
 import fuzzing
-from conftest import REAL_DATA, real_c3d_files
+from support.realdata import REAL_DATA, real_c3d_files
 
 REPO = Path(__file__).resolve().parents[1]
 TRIALS = sorted((REPO / "examples" / "trials").glob("*.c3d"))

@@ -235,7 +235,7 @@ def test_the_map_picture_gets_a_panel_per_busy_layer():
 
 
 def test_layers_on_the_command_line(tmp_path, capsys):
-    from c3dfactory import write_c3d
+    from support.c3dfactory import write_c3d
     from camplace.cli import main
 
     trial = _trial()

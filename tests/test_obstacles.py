@@ -8,7 +8,8 @@ import warnings
 
 import numpy as np
 import pytest
-from twins.obstacle_distance import distance as distance_twin
+
+from support.twins.obstacle_distance import distance as distance_twin
 
 from camplace.commands.preview import blank_map
 from camplace.errors import CamplaceWarning, InfeasibleError

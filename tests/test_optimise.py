@@ -1,5 +1,5 @@
 """Tests of the optimiser: candidates, separation, the MILP and its brute-force twin
-(``tests/twins/optimise.py``)."""
+(``tests/support/twins/optimise.py``)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twins.optimise import brute_force, patch_cost as patch_twin
-from twins.raster import cell_centres
+from support.twins.optimise import brute_force, patch_cost as patch_twin
+from support.twins.raster import cell_centres
 
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
 from camplace.model import Box, Camera, Lab, Layout, Mounting, OcclusionMap, SurfaceMap, Zone

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from c3dfactory import write_c3d
+from support.c3dfactory import write_c3d
+
 from camplace.cli import main
 from camplace.errors import ConfigError
 from camplace.io import atomic

@@ -266,7 +266,7 @@ def test_an_uncompiled_shadow_kernel_is_cold_only_for_the_layers_that_run_it(mon
 
 @pytest.fixture
 def trial_files(tmp_path):
-    from c3dfactory import write_c3d
+    from support.c3dfactory import write_c3d
 
     paths = []
     for t in TRIALS[:2]:

@@ -22,7 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from raster_cases import CELL, KINDS, ROOM, mixed_cones, random_cones
-from twins import raster as twin
+from support.twins import raster as twin
 
 import camplace.raster.count
 from camplace.model import Box, Cones, Surface

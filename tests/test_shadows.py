@@ -1,5 +1,5 @@
 """The body and obstacle shadow rasteriser against literal grids, its brute-force twin
-(``tests/twins/shadows.py``) and geometric laws.
+(``tests/support/twins/shadows.py``) and geometric laws.
 
 Fast and twin must give identical int64 counts: both evaluate the rules of issue 8 on every
 cell centre, the twin with its own formulas (segment distance by candidates, slabs, the
@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twins import shadows as twin
+from support.twins import shadows as twin
 
 import camplace.raster.shadows
 from camplace.model import Box, Obstacle, Segments, Surface

@@ -1,12 +1,13 @@
 """The tier rule for many cameras (docs/many-cameras.md): the placement MILP and the
-coverage MILP against the brute-force twin (tests/twins/optimise.py), the errors that
+coverage MILP against the brute-force twin (tests/support/twins/optimise.py), the errors that
 propose a fix, the lab keys and the report's tier table."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from twins.optimise import brute_force_tiers, twin_tier
+
+from support.twins.optimise import brute_force_tiers, twin_tier
 
 from camplace.errors import InfeasibleError
 from camplace.optimise import Candidates, Fixed, place
@@ -191,7 +192,7 @@ def test_too_many_for_the_tiers_says_how_many_fit(tier_map, capsys):
 @pytest.mark.twins
 @pytest.mark.parametrize("seed", range(8))
 def test_coverage_milp_with_tiers_matches_brute_force(seed):
-    from twins.coverage import coverage_value
+    from support.twins.coverage import coverage_value
 
     from camplace.optimise import coverage as cv
 
@@ -266,7 +267,7 @@ def test_out_of_time_inside_a_lazy_round_repairs_the_last_layout():
 def test_robust_solve_with_tiers_matches_brute_force(seed):
     """The worst single camera failure (camplace.optimise.failure) under the tier rule:
     the best worst failure over the twin's feasible sets."""
-    from twins.failure import worst_of
+    from support.twins.failure import worst_of
 
     from camplace.optimise import failure as fl
 

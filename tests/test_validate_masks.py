@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import validate_masks as vm  # benchmarks/validate_masks.py, on pytest's pythonpath
+
 from camplace.model import Trial
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REAL_DATA
+from support.realdata import REAL_DATA
 from view_browser import browser_page, chromium_path, load, served
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,9 +12,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twins import cones as cone_twin
-from twins import raster as raster_twin
 import naive_visibility
+from support.twins import cones as cone_twin
+from support.twins import raster as raster_twin
+
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Box, Camera, Lab, Layout, Obstacle, Segments, Trial
 from camplace.visibility import (

@@ -4,7 +4,7 @@ set of new cameras enumerated, each scored straight from the marker-frames' seen
 No merged rows, no gains: for a set S of candidates, the cameras seeing marker-frame p
 are the kept ones that see it plus ``sum(seen[p, S])``; the layout loses ``weight[p]``
 when that is below N, and ``margin * weight[p]`` more when it is below N + 1, and pays
-``linear[S].sum()``.  Separations come from :func:`twins.optimise.separations`
+``linear[S].sum()``.  Separations come from :func:`support.twins.optimise.separations`
 (formulas of its own).
 """
 
@@ -14,7 +14,7 @@ import itertools
 
 import numpy as np
 
-from twins.optimise import TOL, separations
+from support.twins.optimise import TOL, separations
 
 
 def coverage_value(seen, weight, kept_count, chosen, min_cameras, margin=0.0, linear=None) -> float:

@@ -13,7 +13,7 @@ outcome apart: ``ok``, ``error`` (a clean exception; for camplace a one-line
 died, e.g. a segfault) and ``hang`` (no answer in time).  A crash or a hang costs one
 worker, which is started again.
 
-Run as a script for a campaign: ``python tests/c3dfuzz.py --cases 300 --seed 1 FILE...``
+Run as a script for a campaign: ``python tests/support/c3dfuzz.py --cases 300 --seed 1 FILE...``
 prints how many mutated cases crashed, hung or ran out of memory in ezc3d and in camplace.
 """
 
@@ -92,7 +92,7 @@ class Runner:
 
     def _start(self) -> None:
         env = dict(os.environ)
-        src = str(Path(__file__).resolve().parents[1] / "src")
+        src = str(Path(__file__).resolve().parents[2] / "src")
         env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
         self.proc = subprocess.Popen(
             [sys.executable, "-c", _WORKER, self.mode, str(self.memory)],

@@ -4,8 +4,8 @@
 marker-frame, the cameras left seeing it: no "exactly N" shortcut.  :func:`brute_force`
 enumerates every set of new cameras, scores each by removing each of its cameras (kept
 ones too) and counting again, and keeps the sets with the least worst failure, then the
-least ordinary coverage value (:func:`twins.coverage.coverage_value`).  Separations come
-from :func:`twins.optimise.separations` (formulas of their own).
+least ordinary coverage value (:func:`support.twins.coverage.coverage_value`).  Separations come
+from :func:`support.twins.optimise.separations` (formulas of their own).
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import itertools
 
 import numpy as np
 
-from twins.coverage import coverage_value
-from twins.optimise import TOL, separations
+from support.twins.coverage import coverage_value
+from support.twins.optimise import TOL, separations
 
 
 def below(columns, weight, min_cameras) -> float:

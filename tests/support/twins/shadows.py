@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from twins.raster import cell_centres
+from support.twins.raster import cell_centres
 
 
 def _dot(a, b):

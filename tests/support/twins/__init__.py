@@ -7,11 +7,11 @@ containers (a :class:`~camplace.model.Surface`'s origin, u, v, cell and shape; a
 :class:`~camplace.model.Trial`'s positions) and the visibility state flags (the
 encoding both sides must write), nothing else of camplace.
 
-- :mod:`twins.raster`: the cone membership predicate on every cell centre;
-- :mod:`twins.cones`: the occlusion cones of a frame, pair by pair;
+- :mod:`support.twins.raster`: the cone membership predicate on every cell centre;
+- :mod:`support.twins.cones`: the occlusion cones of a frame, pair by pair;
 - ``benchmarks/naive_visibility.py``: the exact pinhole test, camera by camera, pair by
   pair (kept with the benchmarks, whose ``bench_visibility.py`` times it; same rules);
-- :mod:`twins.optimise`: every feasible camera set by enumeration, with its own
+- :mod:`support.twins.optimise`: every feasible camera set by enumeration, with its own
   azimuth and 3-D separations; a candidate's cost from the cells of its patch.
 
 The tests that compare production code with a twin carry the ``twins`` marker; run
