@@ -7,10 +7,13 @@ The cameras are made up (no third-party data): ten marker cameras on the walls o
 ``examples/calibration/lab.yaml``, 2.5 to 2.9 m up, each aimed at its own point along the
 walkway of ``examples/trials`` and rolled a little, 2048 x 1088 pixels with a 60° (about
 34° vertical) field of view, and one reference video camera (which camplace leaves out).
-They are written by the test suite's calibration factory (``tests/calibfactory.py``) as a
-Vicon ``.xcp`` (``gait-lab.xcp``) and the same cameras as a Qualisys ``.qca.txt`` and an
-OptiTrack ``.mcal``.  Deterministic: the same run writes the same bytes (the test suite
-checks that the committed files are this script's output).
+They are written by ``calibration_writers.py`` beside this script (the test suite's
+calibration factory uses the same writers) as a Vicon ``.xcp`` (``gait-lab.xcp``) and the
+same cameras as a Qualisys ``.qca.txt`` and an OptiTrack ``.mcal``.  Deterministic, and
+the same on every CPU: numbers are rounded to fixed decimals (rotations 6, millimetres 3,
+metres 6, pixels 3), far above floating-point error, so the last bit of the maths cannot
+reach the text.  The test suite reads the committed files and this script's output back
+and checks that they hold the same cameras.
 """
 
 from __future__ import annotations
@@ -21,11 +24,10 @@ import os
 import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "tests" / "support"))
+import calibration_writers as cw  # beside this script
+import numpy as np
 
-import calibfactory as cf  # noqa: E402
-import numpy as np  # noqa: E402
+HERE = Path(__file__).resolve().parent
 
 #: (wall, x [m], y [m], z [m], aim point [m], roll [degrees]): the example lab's cameras.
 CAMERAS = (
@@ -47,17 +49,17 @@ HFOV = 60.0
 
 
 def cameras() -> list:
-    """The example's cameras as :class:`calibfactory.Known` records (Z up, metres)."""
+    """The example's cameras as :class:`calibration_writers.Known` records (Z up, metres)."""
     focal = SENSOR[0] / (2 * math.tan(math.radians(HFOV) / 2))
     out = []
     for i, (_, x, y, z, aim, roll) in enumerate(CAMERAS):
         pos = np.array([x, y, z])
-        out.append(cf.Known(
-            name=f"cam{i + 1}", id=str(2107100 + i), position=pos, rotation=cf.look_at(pos, aim, roll),
+        out.append(cw.Known(
+            name=f"cam{i + 1}", id=str(2107100 + i), position=pos, rotation=cw.look_at(pos, aim, roll),
             sensor=SENSOR, focal=(focal, focal), principal=(SENSOR[0] / 2 + 2.5, SENSOR[1] / 2 - 1.75),
             residual_mm=round(0.18 + 0.013 * i, 3), residual_px=round(0.09 + 0.007 * i, 3), number=i + 1))
     pos, aim = np.array(VIDEO[0]), VIDEO[1]
-    out.append(cf.Known(name="video1", id="2107199", position=pos, rotation=cf.look_at(pos, aim), sensor=(1920.0, 1080.0),
+    out.append(cw.Known(name="video1", id="2107199", position=pos, rotation=cw.look_at(pos, aim), sensor=(1920.0, 1080.0),
                         focal=(1400.0, 1400.0), principal=(960.0, 540.0), kind="video", number=len(CAMERAS) + 1))
     return out
 
@@ -66,9 +68,9 @@ def files() -> dict[str, bytes]:
     """File name -> bytes of every example calibration file."""
     cams = cameras()
     return {
-        "gait-lab.xcp": cf.encode(cf.vicon_xcp(cams)),
-        "gait-lab.qca.txt": cf.encode(cf.qualisys_qca(cams)),
-        "gait-lab.mcal": cf.encode(cf.optitrack_mcal(cams), "utf-16-le", b"\xff\xfe"),
+        "gait-lab.xcp": cw.encode(cw.vicon_xcp(cams, rounded=True)),
+        "gait-lab.qca.txt": cw.encode(cw.qualisys_qca(cams, rounded=True)),
+        "gait-lab.mcal": cw.encode(cw.optitrack_mcal(cams, rounded=True), "utf-16-le", b"\xff\xfe"),
     }
 
 

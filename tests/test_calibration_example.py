@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from support.generated import NUMBER, assert_same_calibration
+
 from camplace.cli import main
 from camplace.errors import CamplaceWarning
 
@@ -30,11 +32,25 @@ def _script():
 
 
 def test_committed_files_are_the_scripts_output(tmp_path):
+    # Read back and compared within tolerance, not byte for byte: the script rounds its
+    # numbers to fixed decimals, but the last bit of its maths may differ between CPUs.
     script = _script()
     assert script.main(["--out", str(tmp_path)]) == 0
     for name, data in script.files().items():
-        assert (EXAMPLE / name).read_bytes() == data, f"{name}: run python examples/make_calibration.py"
-        assert (tmp_path / name).read_bytes() == data
+        assert (tmp_path / name).read_bytes() == data  # what main() writes is files()
+        try:
+            assert_same_calibration(data, (EXAMPLE / name).read_bytes(), name)
+        except AssertionError as e:
+            raise AssertionError(f"{e}\n(if the script changed: run python examples/make_calibration.py)") from None
+
+
+def test_the_script_writes_rounded_numbers():
+    # Fixed decimals: at most 6 in any number of the committed files (rotations 6,
+    # millimetres 3, metres 6, pixels 3), so no digit reflects floating-point error.
+    for name, data in _script().files().items():
+        text = data.decode("utf-16") if data.startswith(b"\xff\xfe") else data.decode()
+        longest = max(NUMBER.findall(text), key=lambda w: len(w.partition(".")[2]))
+        assert len(longest.partition(".")[2]) <= 6, (name, longest)
 
 
 def test_the_three_vendors_files_hold_the_same_ten_cameras():
@@ -48,8 +64,8 @@ def test_the_three_vendors_files_hold_the_same_ten_cameras():
         got = read_layout(EXAMPLE / name, lab)
         assert [c.name for c in got.layout.cameras] == [c.name for c in known] and len(known) == 10
         for cam, want, (wall, *_rest) in zip(got.layout.cameras, known, script.CAMERAS):
-            np.testing.assert_allclose(cam.position, want.position, atol=1e-9)
-            np.testing.assert_allclose(cam.rotation, want.rotation, atol=1e-9)
+            np.testing.assert_allclose(cam.position, want.position, atol=1e-6)  # written to a micrometre
+            np.testing.assert_allclose(cam.rotation, want.rotation, atol=1e-5)  # written to 6 decimals
             assert cam.surface == wall
         assert any("left out: a reference video camera" in n for n in got.notes)
 
