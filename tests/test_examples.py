@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from support.generated import assert_same_c3d
+
 ezc3d = pytest.importorskip("ezc3d")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -67,15 +69,9 @@ def regenerated(tmp_path_factory):
 
 @pytest.mark.parametrize("name", sorted(FRAMES))
 def test_regenerating_gives_the_committed_file(regenerated, name):
-    new, committed = regenerated / f"{name}.c3d", TRIALS / f"{name}.c3d"
-    if new.read_bytes() == committed.read_bytes():
-        return
-    # Another numpy or ezc3d may round the last bit differently; the content must agree.
-    labels_new, xyz_new, res_new, _ = read(new)
-    labels_old, xyz_old, res_old, _ = read(committed)
-    assert labels_new == labels_old
-    np.testing.assert_array_equal(res_new, res_old)
-    np.testing.assert_allclose(xyz_new, xyz_old, rtol=0, atol=1e-3, equal_nan=True)
+    # What the files hold, not their bytes: another CPU, numpy or ezc3d may round the
+    # last bit differently.
+    assert_same_c3d(regenerated / f"{name}.c3d", TRIALS / f"{name}.c3d", name)
 
 
 def test_regenerating_leaves_only_the_trials(regenerated):
