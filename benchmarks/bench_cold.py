@@ -18,18 +18,17 @@ is printed at the start, after each cold/warm pair and at the end.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import resource
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+import harness
+from harness import median as _median
 
 _CHILD = r"""
 import json, sys, time
@@ -86,21 +85,16 @@ def run(argv, src: Path, cache: Path) -> dict:
     return result
 
 
-def _median(xs):
-    return statistics.median(xs) if xs else float("nan")
-
-
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--src", type=Path, default=REPO / "src")
+    parser = harness.parser(__doc__.splitlines()[0], runs=1)
+    parser.add_argument("--src", type=Path, default=harness.ROOT / "src")
     parser.add_argument("--baseline", type=Path, help="another checkout's sources, run alternately in the same invocation")
-    parser.add_argument("--runs", type=int, default=1, help="cold+warm pairs per source (median reported)")
     parser.add_argument("--signatures", action="store_true", help="print every specialisation's argument types")
     parser.add_argument("command", nargs="*")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     sources = [("this", args.src)] + ([("baseline", args.baseline)] if args.baseline else [])
     with tempfile.TemporaryDirectory() as tmp:
-        trials = sorted(str(p) for p in (REPO / "examples" / "trials").glob("*.c3d"))
+        trials = [str(p) for p in harness.EXAMPLE_TRIALS]
         argv = args.command or ["-q", "solve", "--cameras", "3", *trials, "--out", str(Path(tmp) / "results")]
         print(f"load average {os.getloadavg()[0]:.2f}; camplace {' '.join(argv[:6])} ...; {args.runs} run(s) per source")
         results: dict[str, list] = {name: [] for name, _ in sources}
@@ -120,6 +114,7 @@ def main() -> int:
                 n = _median([len(r[idx]["compiles"]) for r in rs])
                 hits = _median([r[idx]["cache_hits"] for r in rs])
                 print(f"  {label}: wall {wall:.1f} s, CPU {cpu:.1f} s (medians), {n:g} compiles, {hits:g} loaded from the cache")
+                harness.emit(f"{name} {label}", source=src, runs=len(rs), wall_s=wall, cpu_s=cpu, compiles=n, cache_hits=hits)
             cold = rs[-1][0]
             stages: dict[str, float] = {}
             for fn, sig, incl, excl, top, depth in cold["compiles"]:
@@ -145,6 +140,7 @@ def main() -> int:
             a = _median([c["process_wall"] for c, _, _ in results["this"]])
             b = _median([c["process_wall"] for c, _, _ in results["baseline"]])
             print(f"\ncold wall, this / baseline: {a / b:.2f}")
+            harness.emit("cold wall ratio", this_over_baseline=harness.ratio(a, b))
         print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -33,17 +33,16 @@ triangulation angle is below 30 degrees.
 
 from __future__ import annotations
 
-import argparse
-import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample"
-LAB = ROOT / "configs/gait-lab.yaml"
+import harness
+from harness import median
+
+DATA = harness.REAL / harness.CGM2
+LAB = harness.CONFIGS / "gait-lab.yaml"
 
 
 def _setup(fov, args_=None):
@@ -91,6 +90,7 @@ def target(args) -> None:
     print(f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
           f"{fov or 'unlimited'}; visibility of every candidate {t_vis:.1f} s")
     print(f"load average at the start: {_load()}")
+    harness.emit("visibility of every candidate", candidates=cands.n, marker_frames=seen.seen.shape[0], seconds=t_vis)
     print("| K | N | min sep [°] | rows | best of 20 local searches (total time) | local search median [s] | "
           "the same 20, dense gains (total time) | ratio | solve: uncovered | bound | gap [marker-frames] | status | "
           "found by | solve time, median of runs [s] | load |")
@@ -121,15 +121,18 @@ def target(args) -> None:
             times.append(res.time_s)
         dense_text = f"{dense.time_s:.1f} s | {dense.time_s / base.time_s:.1f}" if dense else "– | –"
         print(f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {base.local_best:g} ({base.time_s:.1f} s) | "
-              f"{statistics.median(base.local_times_s):.3f} | {dense_text} | {res.uncovered:g} | {res.bound:.4g} | "
+              f"{median(base.local_times_s):.3f} | {dense_text} | {res.uncovered:g} | {res.bound:.4g} | "
               f"{res.gap:.4g} | {res.status} | {res.source}, {len(res.local_times_s)} restarts | "
-              f"{statistics.median(times):.1f} ({', '.join(f'{t:.1f}' for t in times)}) | {_load()} |", flush=True)
+              f"{median(times):.1f} ({', '.join(f'{t:.1f}' for t in times)}) | {_load()} |", flush=True)
+        harness.emit(f"K={k} N={n}", min_separation_deg=s, rows=res.n_rows, local_best=base.local_best,
+                     local_total_s=base.time_s, local_median_s=median(base.local_times_s),
+                     dense_over_kernel=harness.ratio(dense.time_s, base.time_s) if dense else None,
+                     uncovered=res.uncovered, bound=res.bound, gap=res.gap, status=res.status, found_by=res.source,
+                     solve_median_s=median(times), solve_times_s=times, load=_load())
 
 
 def _load() -> str:
-    import os
-
-    return ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    return harness.load_average()
 
 
 def _dense_sums(self, coef, where):
@@ -201,26 +204,24 @@ def held_out(args) -> None:
     print("| K | layout | trial | role | marker-frames | below 2 | below 3 | transitions | widest angle < 30° |")
     print("|---|---|---|---|---|---|---|---|---|")
     for k, name, trial, role, f in rows_out:
+        harness.emit(f"K={k} {name} on {trial}", role=role, **f)
         print(f"| {k} | {name} | {trial} | {role} | {f['marker_frames']} | {f['below_2']} ({100 * f['below_2'] / f['marker_frames']:.2f}%) | "
               f"{f['below_3']} ({100 * f['below_3'] / f['marker_frames']:.2f}%) | {f['transitions']} | {f['widest_angle_below_30_pct']:.2f}% |")
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = harness.parser(__doc__.splitlines()[0], runs=3, runs_help="target: solves per case (the median time is reported)")
     p.add_argument("what", choices=("target", "held-out"))
     p.add_argument("--time-limit", type=float, default=None)
     p.add_argument("--fov", type=float, default=60.0)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--runs", type=int, default=3, help="target: solves per case (the median time is reported)")
     p.add_argument("--cases", nargs="*", default=None, help="target: only these K,N cases (e.g. 3,2 8,3)")
     p.add_argument("--no-dense", dest="dense", action="store_false", help="target: skip the dense-gain baseline")
     p.add_argument("--spacing", type=float, default=None, help="candidate spacing [m] (default: the lab's, 0.1)")
     p.add_argument("--cell", type=float, default=None, help="map cell [m] (default: the lab's, 0.01)")
     p.add_argument("--map-baseline", action="store_true", help="held-out: also the summed-occlusion layout of the map (slow)")
-    args = p.parse_args(argv)
-    if not (DATA / "Gait - CGM2 1.c3d").exists():
-        print(f"{DATA} is missing: nothing to measure", file=sys.stderr)
-        return 1
+    args = harness.parse(p, argv)
+    harness.real_trial(harness.GAIT_CGM2)  # exits with a message when the recordings are absent
     if args.what == "target":
         args.time_limit = args.time_limit or 60.0
         target(args)

@@ -18,18 +18,16 @@ programme's bound and gap, status and solve time (median of ``--runs``; the rati
 
 from __future__ import annotations
 
-import argparse
 import os
-import statistics
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample"
-LAB = ROOT / "configs/gait-lab.yaml"
+import harness
+from harness import median
+
+LAB = harness.CONFIGS / "gait-lab.yaml"
 
 
 def main(argv=None) -> int:
@@ -40,20 +38,20 @@ def main(argv=None) -> int:
     from camplace.optimise import failure as fl
     from camplace.optimise.candidates import build_candidates
 
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = harness.parser(__doc__.splitlines()[0], runs=1, runs_help="solves per layout (the median time is reported)")
     p.add_argument("--time-limit", type=float, default=60.0)
     p.add_argument("--fov", type=float, default=60.0)
-    p.add_argument("--runs", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--cameras", type=int, nargs="*", default=[6, 8], help="K values (6: 45°, else 40° minimum separation)")
-    args = p.parse_args(argv)
+    args = harness.parse(p, argv)
+    path = harness.real_trial(harness.GAIT_CGM2)
     lab = load_lab(str(LAB))
     lab = replace(lab, cameras=tuple(replace(c, kept=False) for c in lab.cameras))
-    trial = load_trial(str(DATA / "Gait - CGM2 1.c3d"), lab)
+    trial = load_trial(str(path), lab)
     coarse, omap = blank_map(lab)
     cands = build_candidates(omap, coarse)
     fov = None if not args.fov else float(args.fov)
-    print(f"load average at the start: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(f"load average at the start: {harness.load_average()}")
     t0 = time.perf_counter()
     seen = cv.seen_set(cands.position, [trial], lab, target=cands.target, fov_deg=fov)
     print(f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
@@ -81,12 +79,16 @@ def main(argv=None) -> int:
             w, u, per = fl.worst_failure(frows, res.chosen)
             bound = getattr(res, "worst_bound", np.nan)
             gap = getattr(res, "worst_gap", np.nan)
-            t = statistics.median(times["robust" if "robust" in name else "coverage"])
+            t = median(times["robust" if "robust" in name else "coverage"])
             print(f"| {k} | {sep:g} | {name} | {w:g} | +{w - u:g} | {cv.tier1(rows, res.chosen):g} | {bound:.4g} | {gap:.4g} | "
                   f"{res.status} | {t:.1f} | {load:.1f} |", flush=True)
-        print(f"robust / ordinary solve time at K = {k}: "
-              f"{statistics.median(times['robust']) / statistics.median(times['coverage']):.2f}", flush=True)
-    print(f"load average at the end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+            harness.emit(f"K={k} {name}", min_separation_deg=sep, worst_failure=w, worst_camera_loss=w - u,
+                         ordinary_coverage=cv.tier1(rows, res.chosen), robust_bound=bound, robust_gap=gap,
+                         status=res.status, solve_median_s=t, load=load)
+        r = harness.ratio(median(times["robust"]), median(times["coverage"]))
+        print(f"robust / ordinary solve time at K = {k}: {r:.2f}", flush=True)
+        harness.emit(f"K={k} robust / ordinary solve time", ratio=r)
+    print(f"load average at the end: {harness.load_average()}")
     return 0
 
 

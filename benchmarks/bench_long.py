@@ -20,7 +20,6 @@ and reports the command's peak RSS (``ru_maxrss`` of the child), reading include
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import resource
@@ -30,58 +29,60 @@ import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
 
-_CHILD = r"""
-import json, sys, time
-sys.path.insert(0, sys.argv[3])
-from long_trial import load_npz
-from camplace.pipeline import default_lab, occlusion_map
+def _child(npz: str, layers: str, cell: str, body: str) -> int:
+    """The measuring process (``bench_long.py --child ...``): maps one archived trial and
+    prints its figures as one JSON line."""
+    from long_trial import load_npz
 
-def status(key):
-    for line in open("/proc/self/status"):
-        if line.startswith(key):
-            return int(line.split()[1]) / 1024  # MB
+    from camplace.pipeline import default_lab, occlusion_map
 
-trial = load_npz(sys.argv[1])
-lab = default_lab([trial], cell=float(sys.argv[4]))
-if sys.argv[5] == "none":  # the passes over the samples without the body layer's kernel
-    from dataclasses import replace
-    from camplace.model import Body
-    lab = replace(lab, body=Body(template="none"))
-occlusion_map(trial.__class__(name="warm", labels=trial.labels, positions=trial.positions[:2], rate=trial.rate,
-              frames=trial.frames[:2], radius=trial.radius), lab, layers=sys.argv[2])  # kernels loaded
-loaded = status("VmRSS:")
-with open("/proc/self/clear_refs", "w") as f:
-    f.write("5")  # resets VmHWM to the current RSS
-t = time.perf_counter()
-omap = occlusion_map(trial, lab, layers=sys.argv[2])
-elapsed = time.perf_counter() - t
-print(json.dumps({"frames": trial.n_frames, "loaded_mb": loaded, "mapping_peak_mb": status("VmHWM:"),
-                  "seconds": elapsed, "cones": omap.n_cones, "cells": sum(s.counts.size for s in omap.surfaces.values())}))
-"""
+    def status(key):
+        for line in open("/proc/self/status"):
+            if line.startswith(key):
+                return int(line.split()[1]) / 1024  # MB
+
+    trial = load_npz(npz)
+    lab = default_lab([trial], cell=float(cell))
+    if body == "none":  # the passes over the samples without the body layer's kernel
+        from dataclasses import replace
+
+        from camplace.model import Body
+
+        lab = replace(lab, body=Body(template="none"))
+    occlusion_map(trial.__class__(name="warm", labels=trial.labels, positions=trial.positions[:2], rate=trial.rate,
+                  frames=trial.frames[:2], radius=trial.radius), lab, layers=layers)  # kernels loaded
+    loaded = status("VmRSS:")
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")  # resets VmHWM to the current RSS
+    t = time.perf_counter()
+    omap = occlusion_map(trial, lab, layers=layers)
+    elapsed = time.perf_counter() - t
+    print(json.dumps({"frames": trial.n_frames, "loaded_mb": loaded, "mapping_peak_mb": status("VmHWM:"),
+                      "seconds": elapsed, "cones": omap.n_cones, "cells": sum(s.counts.size for s in omap.surfaces.values())}))
+    return 0
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    import harness
+    from long_trial import write_long_npz, write_long_trial
+
+    parser = harness.parser(__doc__.splitlines()[0])
     parser.add_argument("--minutes", default="1,2,10")
     parser.add_argument("--layers", default="merges")
     parser.add_argument("--c3d", default="")
     parser.add_argument("--cell", type=float, default=0.01, help="map cell [m] (default 0.01)")
     parser.add_argument("--body", default="auto", help="the lab's body template; with --layers body and --body none "
                         "only the passes over the samples run (room check, segments plan, path), not a kernel")
-    args = parser.parse_args()
-    sys.path.insert(0, str(HERE))
-    from long_trial import write_long_npz, write_long_trial
+    args = harness.parse(parser)
 
     print(f"load average {os.getloadavg()[0]:.2f}; layers {args.layers}; cells of {args.cell:g} m")
     with tempfile.TemporaryDirectory() as tmp:
         for m in [float(x) for x in args.minutes.split(",") if x]:
             path = write_long_npz(Path(tmp) / f"t{m:g}.npz", m)
             before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-            out = subprocess.run([sys.executable, "-c", _CHILD, str(path), args.layers, str(HERE), str(args.cell),
-                                  args.body], check=True,
-                                 capture_output=True, text=True).stdout
+            out = subprocess.run([sys.executable, __file__, "--child", str(path), args.layers, str(args.cell), args.body],
+                                 check=True, capture_output=True, text=True).stdout
             r = json.loads(out.strip().splitlines()[-1])
             path.unlink()
             print(
@@ -89,6 +90,7 @@ def main() -> int:
                 f"{r['mapping_peak_mb']:.0f} MB (+{r['mapping_peak_mb'] - r['loaded_mb']:.0f} MB), "
                 f"{r['cones'] / 1e6:.0f} M cones in {r['seconds']:.1f} s ({r['cones'] / max(r['seconds'], 1e-9) / 1e6:.2f} M cones/s)"
             )
+            harness.emit(f"map {m:g} min", minutes=m, layers=args.layers, cell_m=args.cell, **r)
             del before
         for m in [float(x) for x in args.c3d.split(",") if x]:
             path = write_long_trial(Path(tmp) / f"t{m:g}.c3d", m)
@@ -97,12 +99,14 @@ def main() -> int:
             t = time.perf_counter()
             out = subprocess.run([sys.executable, "-c", code, "-q", "map", "--layers", args.layers, str(path), "--out",
                                   str(Path(tmp) / "maps")], check=True, capture_output=True, text=True).stdout
+            took = time.perf_counter() - t
             print(f"  camplace map {m:g} min C3D: peak RSS {int(out.split()[-1]) / 1024:.0f} MB, "
-                  f"{time.perf_counter() - t:.1f} s with reading and writing")
+                  f"{took:.1f} s with reading and writing")
+            harness.emit(f"camplace map {m:g} min C3D", minutes=m, peak_rss_mb=int(out.split()[-1]) / 1024, seconds=took)
             path.unlink()
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(_child(*sys.argv[2:6]) if sys.argv[1:2] == ["--child"] else main())

@@ -39,25 +39,25 @@ each objective (the ratios to it show how the time grows with K).
 
 from __future__ import annotations
 
-import argparse
-import os
-import statistics
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA_ROOT = ROOT.parent / "shared/data/c3d"
-TRIAL = "Gait - CGM2 1.c3d"
-LAB = ROOT / "configs/gait-lab-truss.yaml"
+import harness
+from harness import median
+
+ROOT = harness.ROOT
+DATA_ROOT = harness.REAL
+TRIAL = Path(harness.GAIT_CGM2).name
+LAB = harness.CONFIGS / "gait-lab-truss.yaml"
 TARGET_GAP = 0.01     # the "proven gap of 1%"
 TARGET_TIME = 120.0   # "within 2 minutes" [s]
 
 
 def _load() -> str:
-    return ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    return harness.load_average()
 
 
 def find_trial(root: Path | None = None) -> Path | None:
@@ -87,15 +87,16 @@ def _row(k, objective_name, unit, status, obj, bound, times, extra=""):
     gap = obj - bound if np.isfinite(bound) else float("nan")
     gap = max(gap, 0.0) if np.isfinite(gap) else gap
     rel = _relative(gap, obj)
-    t = statistics.median(times)
+    t = median(times)
     rel_text = "–" if not np.isfinite(rel) else ("∞" if rel == float("inf") else f"{100 * rel:.2f}")
     print(f"| {k} | {objective_name} | {status} | {obj:.6g} | {bound:.6g} | {gap:.4g} {unit} | {rel_text} | "
           f"{_meets(status, rel, t)} | {t:.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {extra} | {_load()} |", flush=True)
+    harness.emit(f"K={k} {objective_name}", status=status, objective=obj, bound=bound, gap=gap, gap_relative=rel,
+                 meets_target=_meets(status, rel, t) == "yes", median_s=t, times_s=times, load=_load())
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--runs", type=int, default=2, help="solves per case (the median time is reported)")
+    p = harness.parser(__doc__.splitlines()[0], runs=2, runs_help="solves per case (the median time is reported)")
     p.add_argument("--time-limit", type=float, default=TARGET_TIME, help="time limit of each solve [s]")
     p.add_argument("--ks", type=int, nargs="*", default=[12, 16, 20], help="camera counts")
     p.add_argument("--objectives", nargs="*", default=["summed", "coverage"], choices=("summed", "coverage"))
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
     p.add_argument("--fov", type=float, default=None, help="coverage: circular field of view [deg] (default none, as the CLI)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--map", default=None, help="read the occlusion map from this file, or make it and save it there")
-    args = p.parse_args(argv)
+    args = harness.parse(p, argv)
 
     path = find_trial()
     if path is None:
@@ -160,6 +161,7 @@ def main(argv=None) -> int:
     t_map = time.perf_counter() - t0
     cands = build_candidates(omap, lab)
     print(f"occlusion map {how} in {t_map:.1f} s; {cands.n} candidates; load {_load()}", flush=True)
+    harness.emit("occlusion map", how=how, seconds=t_map, candidates=cands.n)
 
     seen = None
     if "coverage" in args.objectives:
@@ -192,17 +194,17 @@ def main(argv=None) -> int:
                 total.append(float(s["time_total_s"]))
             if failed is not None:
                 print(f"| {k} | summed occlusion | no layout | – | – | – | – | **no** | "
-                      f"{statistics.median(times):.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {failed} | {_load()} |", flush=True)
+                      f"{median(times):.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {failed} | {_load()} |", flush=True)
         if "summed" in args.objectives and failed is None:
             obj, rel = float(s["objective"]), float(s["gap"])
             bound = obj * (1.0 - rel) if np.isfinite(rel) else float("nan")
-            base.setdefault("summed", statistics.median(times))
+            base.setdefault("summed", median(times))
             spread = s.get("spread") or {}
-            extra = (f"stage 1 (least occlusion, proven) {statistics.median(stage_times):.1f} s "
+            extra = (f"stage 1 (least occlusion, proven) {median(stage_times):.1f} s "
                      f"({', '.join(f'{x:.1f}' for x in stage_times)}); tie-break: {spread.get('stage', '?')}"
                      f"{', stopped at the time limit' if spread.get('stopped') else ''}; "
-                     f"with candidates {statistics.median(total):.1f} s; {s.get('n_candidates', cands.n)} candidates; "
-                     f"× {statistics.median(times) / base['summed']:.2f} of K = {args.ks[0]}")
+                     f"with candidates {median(total):.1f} s; {s.get('n_candidates', cands.n)} candidates; "
+                     f"× {median(times) / base['summed']:.2f} of K = {args.ks[0]}")
             _row(k, "summed occlusion", "map units", s["status"], obj, bound, times, extra)
         if seen is not None:
             for n in args.ns:
@@ -215,10 +217,10 @@ def main(argv=None) -> int:
                                             transitions=seen.transitions, time_limit=args.time_limit, seed=args.seed,
                                             height_tiers=lab.mounting.tiers, min_sight_deg=lab.min_sight_deg)
                     times.append(res.time_s)
-                base.setdefault(n, statistics.median(times))
+                base.setdefault(n, median(times))
                 extra = (f"{res.n_rows} rows ({t_rows:.1f} s); found by {res.source}; local best {res.local_best:g}; "
                          f"{res.rounds} rounds; MILP {res.milp_time_s:.1f} s; "
-                         f"× {statistics.median(times) / max(base[n], 1e-9):.2f} of K = {args.ks[0]}")
+                         f"× {median(times) / max(base[n], 1e-9):.2f} of K = {args.ks[0]}")
                 _row(k, f"coverage N = {n}", "marker-frames", res.status, float(res.uncovered), float(res.bound), times, extra)
     print(f"\nload average at the end: {_load()}")
     return 0

@@ -29,11 +29,9 @@ stopped after it), to show how each kernel holds up on a shared machine.
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import resource
-import statistics
 import subprocess
 import sys
 import time
@@ -41,8 +39,11 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-DEFAULT_TRIAL = REPO.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
+import harness
+from harness import median
+
+REPO = harness.ROOT
+DEFAULT_TRIAL = harness.REAL / harness.GAIT_CGM2
 MARKER_RADIUS = 0.007  # [m]
 ROOM_SIZE = (10.0, 8.0, 3.0)  # [m] along x, y, z (Z up)
 CELL = 0.01  # [m]
@@ -179,14 +180,17 @@ def compare_with_reference(cones, surfaces, runs: int, checked: bool, n_load: in
         print(f"load average at end: {loadavg()}")
     finally:
         stop_load(procs)
-    ref_med = statistics.median(wall["reference"])
+    ref_med = median(wall["reference"])
     for name, times in wall.items():
-        med = statistics.median(times)
-        per_run = statistics.median(a / b for a, b in zip(times, wall["reference"]))
+        med = median(times)
+        per_run = median(a / b for a, b in zip(times, wall["reference"]))
         print(f"  {name:24s} median {med:.3f} s (min {min(times):.3f}, max {max(times):.3f}); "
               f"ratio to reference {med / ref_med:.2f} (per-run median {per_run:.2f}); "
               f"{1e9 * med / intervals:.1f} ns per interval, {1e9 * med / visited:.1f} per row visited")
-    return statistics.median(wall["count_cones"]) / ref_med
+        harness.emit(f"{name} against the reference", median_s=med, min_s=min(times), max_s=max(times),
+                     ratio_to_reference=harness.ratio(med, ref_med), per_run_ratio=per_run,
+                     ns_per_interval=1e9 * med / intervals, busy_processes=n_load)
+    return harness.ratio(median(wall["count_cones"]), ref_med)
 
 
 def peak_rss_mb() -> float:
@@ -194,19 +198,18 @@ def peak_rss_mb() -> float:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=5, help="warm calls to time (default 5)")
+    parser = harness.parser(__doc__.splitlines()[0], runs=5, runs_help="warm calls to time")
     parser.add_argument("--baseline-frames", type=int, default=3,
                         help="frames in the smaller NumPy-baseline subset (the larger has twice as many)")
     parser.add_argument("--clear-cache", action="store_true", help="delete the kernel's numba cache first")
-    parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL)
+    parser.add_argument("--trial", type=Path, default=None, help="the trial (default: Gait - CGM2 1.c3d of the real recordings)")
     parser.add_argument("--load", type=int, default=0, metavar="N",
                         help="busy processes competing during the comparison with the reference (default 0)")
     parser.add_argument("--checked", action="store_true",
                         help="also time the reference with predicate-checked ends")
     parser.add_argument("--compare-only", action="store_true", help="only the comparison with the reference")
-    args = parser.parse_args(argv)
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    args = harness.parse(parser, argv)
+    args.trial = args.trial or harness.real_trial()
 
     if args.clear_cache:
         print(f"cleared {clear_kernel_cache()} cache files of camplace.raster._kernel")
@@ -219,6 +222,7 @@ def main(argv=None) -> int:
           f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}")
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"import camplace: {import_s:.2f} s, numba imported: {'YES (bad)' if imported_numba else 'no'}")
+    harness.emit("import camplace", seconds=import_s, numba_imported=imported_numba)
 
     t = time.perf_counter()
     positions, how_read = load_positions(args.trial)
@@ -235,6 +239,7 @@ def main(argv=None) -> int:
     if args.compare_only:
         ratio = compare_with_reference(cones, surfaces, args.runs, args.checked, args.load)
         print(f"  {'PASS' if ratio <= TARGET_RATIO else 'MISS'}  ratio to reference {ratio:.2f} <= {TARGET_RATIO}")
+        harness.emit("verdict", ratio_to_reference=ratio, target=TARGET_RATIO, passed=ratio <= TARGET_RATIO)
         return 0
 
     from camplace.raster import _kernel, count_cones
@@ -248,6 +253,7 @@ def main(argv=None) -> int:
     source = "loaded from cache" if sum(stats.cache_hits.values()) else "compiled (cache miss)"
     print(f"first call: {first_s:.2f} s ({source}; includes one count; threading layer "
           f"{numba.threading_layer()})")
+    harness.emit("first call", seconds=first_s, source=source, cones=len(cones), cells=n_cells)
 
     wall, cpu = [], []
     for _ in range(args.runs):
@@ -256,20 +262,18 @@ def main(argv=None) -> int:
         wall.append(time.perf_counter() - t)
         cpu.append(time.process_time() - c)
     assert all(np.array_equal(a, b) for a, b in zip(counts, again))
-    warm = statistics.median(wall)
+    warm = median(wall)
     print(f"warm count_cones ({args.runs} runs): median {warm:.3f} s, min {min(wall):.3f} s wall; "
-          f"CPU median {statistics.median(cpu):.3f} s")
+          f"CPU median {median(cpu):.3f} s")
+    harness.emit("warm count_cones", median_s=warm, min_s=min(wall), cpu_median_s=median(cpu), times_s=wall)
     pool = numba.get_num_threads()
     if pool > 1:
-        one = []
         numba.set_num_threads(1)
-        for _ in range(max(1, args.runs // 2)):
-            t = time.perf_counter()
-            count_cones(cones, surfaces)
-            one.append(time.perf_counter() - t)
+        one_med, one = harness.median_time(lambda: count_cones(cones, surfaces), max(1, args.runs // 2))
         numba.set_num_threads(pool)
-        print(f"warm count_cones on 1 thread ({len(one)} runs): median {statistics.median(one):.3f} s "
-              f"(parallel speed-up {statistics.median(one) / warm:.2f} on {pool} threads)")
+        print(f"warm count_cones on 1 thread ({len(one)} runs): median {one_med:.3f} s "
+              f"(parallel speed-up {one_med / warm:.2f} on {pool} threads)")
+        harness.emit("warm count_cones on 1 thread", median_s=one_med, speed_up=harness.ratio(one_med, warm), threads=pool)
     packed = _pack_surfaces(surfaces)
     _, visited = _count_flat(*_check_cones(cones), packed)
     print(f"rows visited per cone: {visited / len(cones):.1f} (over all surfaces); "
@@ -277,6 +281,7 @@ def main(argv=None) -> int:
     buffers = numba.get_num_threads() * int(packed["diff_offsets"][-1]) * 4 + n_cells * 8
     peak = peak_rss_mb()
     print(f"peak RSS: {peak:.0f} MB (before counting {rss_before:.0f} MB; kernel buffers ~{buffers / 2**20:.0f} MB)")
+    harness.emit("peak memory", peak_rss_mb=peak, before_counting_mb=rss_before, rows_visited_per_cone=visited / len(cones))
 
     # NumPy baseline on two frame subsets from the middle of the trial.
     k = args.baseline_frames
@@ -296,6 +301,7 @@ def main(argv=None) -> int:
     full = times[0] + slope * (len(cones) - sizes[0])
     print(f"numpy baseline extrapolated to {len(cones):,} cones: {full:.0f} s "
           f"({full / warm:.0f}x the kernel's median warm time)")
+    harness.emit("numpy baseline", extrapolated_s=full, ratio_to_kernel=harness.ratio(full, warm))
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     ratio = compare_with_reference(cones, surfaces, args.runs, args.checked, args.load)
 
@@ -309,6 +315,7 @@ def main(argv=None) -> int:
         verdict.append(("first compile", first_s <= TARGET_COMPILE, f"{first_s:.1f} s <= {TARGET_COMPILE:.0f} s"))
     for name, ok, detail in verdict:
         print(f"  {'PASS' if ok else 'MISS'}  {name} {detail}")
+        harness.emit(f"verdict: {name}", passed=ok, detail=detail)
     return 0
 
 

@@ -21,19 +21,16 @@ figure.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import os
-import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from long_trial import _trial, walker  # noqa: E402
+import harness
+from harness import median
+from long_trial import _trial, walker
 
 
 def make_trials(n: int, minutes: float):
@@ -60,13 +57,12 @@ def same(a, b) -> bool:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__.splitlines()[0], runs=3, runs_help="rounds (every way once each; the median is reported)")
     parser.add_argument("--trials", type=int, default=4)
     parser.add_argument("--minutes", type=float, default=0.25)
-    parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--layers", default="merges")
     parser.add_argument("--no-dask", action="store_true")
-    args = parser.parse_args()
+    args = harness.parse(parser)
 
     import camplace.parallel as parallel
     from camplace.pipeline import default_lab, occlusion_map
@@ -119,11 +115,12 @@ def main() -> int:
                 ok[name] &= checks[name](r)
             loads.append(os.getloadavg()[0])
     print(f"  load average after each round: {', '.join(f'{x:.1f}' for x in loads)}")
-    base_t = statistics.median(times["jobs=1 (baseline)"])
+    base_t = median(times["jobs=1 (baseline)"])
     for name, ts in times.items():
-        t = statistics.median(ts)
+        t = median(ts)
         print(f"  {name:<20} {t:7.1f} s (median of {len(ts)}: {', '.join(f'{x:.1f}' for x in ts)})  "
               f"x{base_t / t:4.2f} of the baseline's speed  composite {'identical' if ok[name] else 'DIFFERENT'}")
+        harness.emit(name, median_s=t, times_s=ts, speed_of_baseline=harness.ratio(base_t, t), identical=ok[name])
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -30,18 +30,15 @@ limbs from mid-segment girths):
 
 from __future__ import annotations
 
-import argparse
 import os
-import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent
-sys.path.insert(0, str(REPO))
-from bench_map import CELL, DEFAULT_TRIAL, room_around  # noqa: E402
+import harness
+from bench_map import CELL, room_around
+from harness import median
 
 LOCAL_SEGMENTS = [
     ("pelvis", ["LASI", "LPSI"], ["RASI", "RPSI"], 0.10),
@@ -90,14 +87,14 @@ def build_segments(trial):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL)
+    parser = harness.parser(__doc__.splitlines()[0], runs=5, runs_help="warm calls of each layer, alternating")
+    parser.add_argument("--trial", type=Path, default=None, help="the trial (default: Gait - CGM2 1.c3d of the real recordings)")
     parser.add_argument("--obstacles", action="store_true")
     parser.add_argument("--no-reference", action="store_true", help="skip the reference kernel")
     parser.add_argument("--checked", action="store_true",
                         help="also time the reference with every row settled by the predicate")
-    args = parser.parse_args(argv)
+    args = harness.parse(parser, argv)
+    args.trial = args.trial or harness.real_trial()
 
     import numba
 
@@ -161,7 +158,7 @@ def main(argv=None) -> int:
             again = run()
             times[name].append(time.perf_counter() - t)
             assert all(np.array_equal(a, b) for a, b in zip(first[name], again))
-    med = {name: statistics.median(v) for name, v in times.items()}
+    med = {name: median(v) for name, v in times.items()}
     for name in ("body", "obstacles", "body checked"):
         if f"reference {name}" in first:
             mine = first[name.split()[0]]
@@ -172,6 +169,7 @@ def main(argv=None) -> int:
         total = sum(int(c.sum()) for c in first[name])
         print(f"{name:10s} median {med[name]:.3f} s, min {min(v):.3f} s over {args.runs} runs; "
               f"total count {total:,}")
+        harness.emit(name, median_s=med[name], min_s=min(v), times_s=v, total_count=total)
     from camplace.raster.count import _check_cones
     from camplace.raster.count import _count_flat as _count_cones_flat
 
@@ -191,6 +189,7 @@ def main(argv=None) -> int:
             print(f"reference obstacles: {r_visited:,} rows visited, {r_runs:,} non-empty runs")
     ratio = med["body"] / med["merges"]
     print(f"ratio body / merges: {ratio:.2f}  ({'PASS' if ratio <= 1.0 else 'MISS'}: target <= 1)")
+    harness.emit("ratio body / merges", ratio=ratio, target=1.0, passed=ratio <= 1.0)
     if "obstacles" in med:
         print(f"ratio obstacles / merges: {med['obstacles'] / med['merges']:.2f}")
     if "reference body checked" in med:
@@ -199,8 +198,9 @@ def main(argv=None) -> int:
         if f"reference {name}" in med:
             per_run = [a / b for a, b in zip(times[name], times[f"reference {name}"])]
             r = med[name] / med[f"reference {name}"]
-            print(f"ratio {name} / reference: {r:.2f} (median of per-run ratios {statistics.median(per_run):.2f}; "
+            print(f"ratio {name} / reference: {r:.2f} (median of per-run ratios {median(per_run):.2f}; "
                   f"{'PASS' if r <= 1.0 else 'MISS'}: target <= 1)")
+            harness.emit(f"ratio {name} / reference", ratio=r, per_run_ratio=median(per_run), target=1.0, passed=r <= 1.0)
     if "reference body" in first:
         _, r_visited, r_runs = count_shadows_reference(kinds, prm, surfaces)
         print(f"reference body: {r_visited:,} rows visited, {r_runs:,} non-empty runs; "

@@ -22,19 +22,18 @@ formulation with one row per conflicting pair, at 0.3 m spacing (more would not 
 
 from __future__ import annotations
 
-import argparse
-import statistics
 import sys
 import time
 import warnings
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-TRIAL = ROOT.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
-LAB = ROOT / "configs/gait-lab.yaml"
+import harness
+from harness import median
+
+TRIAL = harness.REAL / harness.GAIT_CGM2
+LAB = harness.CONFIGS / "gait-lab.yaml"
 
 
 def _lab():
@@ -89,15 +88,17 @@ def _real_map(lab):
 
 
 def _time(fn, runs):
-    times, out = [], None
-    for _ in range(runs):
-        t = time.perf_counter()
+    """Every time of ``runs`` calls [s], and what the last call gave (or raised)."""
+    out = [None]
+
+    def call():
         try:
-            out = fn()
+            out[0] = fn()
         except Exception as exc:  # an infeasible request: time its proof
-            out = exc
-        times.append(time.perf_counter() - t)
-    return times, out
+            out[0] = exc
+
+    _, times = harness.median_time(call, runs)
+    return times, out[0]
 
 
 def _baselines(omap, lab, runs):
@@ -115,7 +116,8 @@ def _baselines(omap, lab, runs):
         windows = sep.azimuth_windows(gaz, 45.0)
         t_red, r_red = _time(lambda: place(c, 3, spread=False), runs)
         t_full, r_full = _time(lambda: solve_binary(cost, 3, groups=groups, windows=windows), runs)
-        line = f"  {spacing:.2f} m, K=3, {c.n} candidates: one binary per azimuth {statistics.median(t_red):.3f} s; every candidate a binary (windows over groups, {r_full.n_vars} variables, {r_full.n_rows} rows) {statistics.median(t_full):.3f} s"
+        line = f"  {spacing:.2f} m, K=3, {c.n} candidates: one binary per azimuth {median(t_red):.3f} s; every candidate a binary (windows over groups, {r_full.n_vars} variables, {r_full.n_rows} rows) {median(t_full):.3f} s"
+        figures = dict(candidates=c.n, per_azimuth_median_s=median(t_red), every_candidate_median_s=median(t_full))
         assert np.isclose(r_red.cost, c.cost[r_full.chosen].sum(), rtol=1e-6)
         if spacing >= 0.3:
             d = sep.circular_difference(c.azimuth[:, None], c.azimuth[None, :])
@@ -125,18 +127,19 @@ def _baselines(omap, lab, runs):
             )
             t_pair, r_pair = _time(lambda: solve_binary(cost, 3, rows=pairs, rhs=np.ones(len(i))), max(1, runs // 2))
             assert np.isclose(r_red.cost, c.cost[r_pair.chosen].sum(), rtol=1e-6)
-            line += f"; all pairs ({len(i):,} rows) {statistics.median(t_pair):.3f} s = {statistics.median(t_pair) / statistics.median(t_red):.0f}x the windows"
+            line += f"; all pairs ({len(i):,} rows) {median(t_pair):.3f} s = {median(t_pair) / median(t_red):.0f}x the windows"
+            figures.update(all_pairs_median_s=median(t_pair), all_pairs_over_windows=harness.ratio(median(t_pair), median(t_red)))
         rows.append(line)
+        harness.emit(f"baseline {spacing:.2f} m K=3", **figures)
     return rows
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=5)
+    ap = harness.parser(__doc__.splitlines()[0], runs=5, runs_help="solves per row (median, min and max reported)")
     ap.add_argument("--synthetic", action="store_true", help="use a synthetic map even if the trial is there")
     ap.add_argument("--quick", action="store_true", help="azimuth only, 0.1 m only")
     ap.add_argument("--time-limit-3d", type=float, default=30.0, help="time limit [s] of the 3-D K=8 45° row")
-    args = ap.parse_args(argv)
+    args = harness.parse(ap, argv)
 
     from camplace.optimise import solve_layout
 
@@ -170,7 +173,7 @@ def main(argv=None) -> int:
                     ),
                     runs,
                 )
-                med = statistics.median(times)
+                med = median(times)
                 if isinstance(out, Exception):
                     result = f"{type(out).__name__}: {out}"
                     n, nv, nr, ns = "", "", "", ""
@@ -179,6 +182,9 @@ def main(argv=None) -> int:
                     n, nv, nr, ns = s["n_candidates"], s["n_variables"], s["n_constraints"], s["n_solves"]
                     result = f"{s['status']}, objective {s['objective']:.4g}, smallest separation {s['min_separation_found']:.1f}°, spread: {s['spread'].get('stage')}"
                 print(f"{spacing:7.2f} {k:2d} {measure:>8} {min_sep:5g} {n!s:>6} {nv!s:>6} {nr!s:>5} {ns!s:>6} {med:9.3f} {min(times):6.3f}-{max(times):6.3f}  {result}")
+                harness.emit(f"{spacing:.2f} m K={k} {measure} {min_sep:g}°", candidates=n or None, variables=nv or None,
+                             constraints=nr or None, solves=ns or None, median_s=med, min_s=min(times), max_s=max(times),
+                             outcome=result)
 
     print("\nbaselines (stage 1 only, azimuth, 45°):")
     for line in _baselines(omap, lab, args.runs):

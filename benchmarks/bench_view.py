@@ -24,38 +24,37 @@ depend on the other processes.
 
 from __future__ import annotations
 
-import argparse
 import os
-import statistics
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-GAIT = REPO.parent / "shared/data/c3d/c3dio/tests/c3d_org_samples/sample_03/gait-pig.c3d"
+import harness
+from harness import median
+
+GAIT = harness.REAL / harness.GAIT_PIG
 
 
 def _stats(xs) -> str:
     ms = [1000 * x for x in xs]
-    return f"median {statistics.median(ms):7.1f} ms  min {min(ms):7.1f} ms  (n={len(ms)})"
+    return f"median {median(ms):7.1f} ms  min {min(ms):7.1f} ms  (n={len(ms)})"
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = harness.parser(__doc__.split("\n\n")[0], runs=9, runs_help="camera moves (and browser round trips) to time")
     ap.add_argument("trials", nargs="*")
     ap.add_argument("--lab")
-    ap.add_argument("--runs", type=int, default=9)
     ap.add_argument("--browser", action="store_true")
     ap.add_argument("--seed", type=int, default=1)
-    a = ap.parse_args(argv)
+    a = harness.parse(ap, argv)
     trials, lab = a.trials, a.lab
     if not trials:
         if GAIT.is_file():
-            trials, lab = [str(GAIT)], lab or str(REPO / "configs/gait-lab.yaml")
+            trials, lab = [str(GAIT)], lab or str(harness.CONFIGS / "gait-lab.yaml")
         else:
-            trials = [str(p) for p in sorted((REPO / "examples/trials").glob("*.c3d"))]
+            trials = [str(p) for p in harness.EXAMPLE_TRIALS]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; trials {', '.join(Path(t).name for t in trials)}; "
           f"lab {lab or 'default'}")
 
@@ -85,7 +84,10 @@ def main(argv=None) -> int:
         assert figs["table"] == ref_figs["table"][0], "the update's figures differ from compare()'s"
     print(f"update   {_stats(update)}")
     print(f"baseline {_stats(baseline)}  (compare() on the whole layout)")
-    print(f"ratio    {statistics.median(baseline) / statistics.median(update):.1f} x faster than the baseline")
+    print(f"ratio    {median(baseline) / median(update):.1f} x faster than the baseline")
+    harness.emit("update", median_s=median(update), min_s=min(update), times_s=update)
+    harness.emit("baseline", median_s=median(baseline), min_s=min(baseline), times_s=baseline)
+    harness.emit("ratio baseline / update", ratio=harness.ratio(median(baseline), median(update)))
     if a.browser:
         from view_browser import browser_page, chromium_path, load, served
 
@@ -118,6 +120,8 @@ def main(argv=None) -> int:
                 trips.append(time.perf_counter() - t)
             print(f"browser  {_stats(trips)}  (nudge press -> panel shows it, headless Chromium, software WebGL)")
             print(f"  of which press -> move on the server {_stats(reached)}")
+            harness.emit("browser round trip", median_s=median(trips), min_s=min(trips), times_s=trips,
+                         press_to_server_median_s=median(reached))
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     return 0
 

@@ -21,26 +21,21 @@ of the same run, and the twin on the subset.
 
 from __future__ import annotations
 
-import argparse
-import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-
-DEFAULT_TRIAL = ROOT.parent / "shared/data/c3d/cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
+import harness
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("trial", nargs="?", default=str(DEFAULT_TRIAL))
-    ap.add_argument("--runs", type=int, default=7)
+    ap = harness.parser(__doc__.splitlines()[0], runs=7, runs_help="warm runs of each case")
+    ap.add_argument("trial", nargs="?", help="the trial (default: Gait - CGM2 1.c3d of the real recordings)")
     ap.add_argument("--cameras", type=int, default=8)
     ap.add_argument("--naive-frames", type=int, default=4, help="frames for the naive loop (extrapolated)")
-    args = ap.parse_args(argv)
+    args = harness.parse(ap, argv)
+    args.trial = args.trial or str(harness.real_trial())
 
     import warnings
 
@@ -49,7 +44,7 @@ def main(argv=None) -> int:
     from camplace.model import Layout
     from camplace.visibility import predict_states, visibility
 
-    lab = camplace.load_lab(ROOT / "configs/gait-lab.yaml")
+    lab = camplace.load_lab(harness.CONFIGS / "gait-lab.yaml")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", camplace.CamplaceWarning)
         trial = camplace.load_trial(args.trial, lab)
@@ -60,23 +55,17 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     v = visibility(layout, trial, warn=False)
     first = time.perf_counter() - t0
-    times = []
-    for _ in range(args.runs):
-        t0 = time.perf_counter()
-        v = visibility(layout, trial, warn=False)
-        times.append(time.perf_counter() - t0)
-    med = statistics.median(times)
+    med, times = harness.median_time(lambda: visibility(layout, trial, warn=False), args.runs)
     print(f"first call (compile or cache load): {first:.3f} s")
     print(f"warm visibility(): median {1000 * med:.1f} ms over {args.runs} runs (min {1000 * min(times):.1f}, max {1000 * max(times):.1f})")
+    harness.emit("first call", seconds=first)
+    harness.emit("warm visibility()", median_s=med, min_s=min(times), max_s=max(times), times_s=times)
 
     # the kernel alone, without the Visibility bookkeeping
     cams = layout.positions
-    kt = []
-    for _ in range(args.runs):
-        t0 = time.perf_counter()
-        predict_states(cams, trial.positions, trial.radius)
-        kt.append(time.perf_counter() - t0)
-    print(f"kernel alone (predict_states): median {1000 * statistics.median(kt):.1f} ms")
+    kernel_med, _ = harness.median_time(lambda: predict_states(cams, trial.positions, trial.radius), args.runs)
+    print(f"kernel alone (predict_states): median {1000 * kernel_med:.1f} ms")
+    harness.emit("kernel alone", median_s=kernel_med)
 
     sub = slice(0, args.naive_frames)
     t0 = time.perf_counter()
@@ -88,6 +77,8 @@ def main(argv=None) -> int:
     print(f"naive loop: {naive:.2f} s for {args.naive_frames} frames -> about {naive_full:.0f} s for the trial; "
           f"ratio {naive_full / med:,.0f}x")
     print(f"agreement on the subset: {agree} of {slow.size} (camera, frame, marker) states equal")
+    harness.emit("naive loop", seconds=naive, frames=args.naive_frames, extrapolated_s=naive_full,
+                 ratio=harness.ratio(naive_full, med), agree=agree, states=slow.size)
     s = v.summary()
     lost = np.mean([c["frames_losing_a_marker_pct"] for c in s["cameras"]])
     print(f"(sanity) mean % frames losing a marker per camera: {lost:.1f}%")
@@ -112,11 +103,14 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             predict_states(cams, trial.positions, trial.radius, **kw)
             kt_.append(time.perf_counter() - t0)
-    med = statistics.median
+    med = harness.median
     print(f"warm visibility() with the body: median {1000 * med(bt):.1f} ms wall (min {1000 * min(bt):.1f}, max {1000 * max(bt):.1f}), "
           f"{1000 * med(bc):.1f} ms CPU; merges only in the same run: {1000 * med(mt):.1f} ms wall, {1000 * med(mc):.1f} ms CPU; "
           f"ratio {med(bt) / med(mt):.2f} wall, {med(bc) / med(mc):.2f} CPU")
     print(f"kernel alone: with the body {1000 * med(kb):.1f} ms, merges only {1000 * med(km):.1f} ms; ratio {med(kb) / med(km):.2f}")
+    harness.emit("body case", wall_median_s=med(bt), cpu_median_s=med(bc), merges_wall_median_s=med(mt),
+                 merges_cpu_median_s=med(mc), ratio_wall=harness.ratio(med(bt), med(mt)),
+                 ratio_cpu=harness.ratio(med(bc), med(mc)), kernel_ratio=harness.ratio(med(kb), med(km)))
     t = vb.summary()["totals"]
     print(f"(sanity) lost samples by cause: {t['lost_samples']}; marker-frames seen by < 2 cameras: "
           f"{t['marker_frames_below_2']} (merges only: {s['totals']['marker_frames_below_2']}), < 3: {t['marker_frames_below_3']}")
@@ -125,6 +119,7 @@ def main(argv=None) -> int:
     fast_b = predict_states(cams, trial.positions[sub], trial.radius, segments=sub_seg, obstacles=obstacles)
     agree_b = int(np.count_nonzero(slow_b == fast_b))
     print(f"agreement with the body on the subset: {agree_b} of {slow_b.size} states equal")
+    harness.emit("body case agreement", agree=agree_b, states=slow_b.size)
 
     # -- the camera-model case: each camera a 56 x 46 degree sensor aimed at the target, 6 m range
     from camplace.model import CameraModel
@@ -147,6 +142,8 @@ def main(argv=None) -> int:
     fast_v = predict_states(cams, trial.positions[sub], trial.radius, **view_kw)
     agree_v = int(np.count_nonzero(slow_v == fast_v))
     print(f"agreement with the camera model on the subset: {agree_v} of {slow_v.size} states equal")
+    harness.emit("camera-model case", kernel_median_s=med(kv), unlimited_median_s=med(kp),
+                 ratio=harness.ratio(med(kv), med(kp)), agree=agree_v, states=slow_v.size)
     return 0 if agree == slow.size and agree_b == slow_b.size and agree_v == slow_v.size else 1
 
 

@@ -14,7 +14,6 @@ their mutated copies written in a temporary folder, never in the repository.
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import sys
@@ -23,6 +22,7 @@ import time
 from pathlib import Path
 
 import fuzzing  # benchmarks/fuzzing.py: mutators and harness
+import harness
 
 
 def real_files(folder: Path) -> dict[str, bytes]:
@@ -88,6 +88,9 @@ def one_case(mutator: str, seed: int, source: str, real: dict[str, bytes]) -> fu
 def report(results: list[fuzzing.Result], wall: float | None, real: str | None) -> dict:
     """Print the table and each distinct failure once; the failures grouped."""
     print(fuzzing.format_table(results, wall))
+    for mutator, row in fuzzing.summarise(results).items():
+        harness.emit(mutator, cases=sum(row.values()), **row)
+    harness.emit("total", cases=len(results), breaking=sum(not r.accepted for r in results), wall_s=wall)
     groups: dict[tuple, list[fuzzing.Result]] = {}
     for r in results:
         if not r.accepted:
@@ -100,7 +103,7 @@ def report(results: list[fuzzing.Result], wall: float | None, real: str | None) 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = harness.parser(__doc__.split("\n\n")[0])
     ap.add_argument("-n", type=int, default=30, help="cases per C3D mutator (default 30)")
     ap.add_argument("--yaml", type=int, default=None, help="cases per YAML mutator (default: n)")
     ap.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
@@ -108,10 +111,10 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=fuzzing.DEFAULT_TIMEOUT, help="per case [s]")
     ap.add_argument("--memory-gb", type=float, default=4.0, help="address-space limit of the driver [GB]")
     ap.add_argument("--workdir", help="keep the case folders here (default: a temporary folder)")
-    ap.add_argument("--json", help="write every result to this file")
-    ap.add_argument("--from-json", metavar="FILE", help="print the table and failures of a saved run (--json) again")
+    ap.add_argument("--save", metavar="FILE", help="write every result to this file (JSON)")
+    ap.add_argument("--from-json", metavar="FILE", help="print the table and failures of a saved run (--save) again")
     ap.add_argument("--case", nargs=3, metavar=("MUTATOR", "SEED", "SOURCE"), help="rebuild and run one case")
-    args = ap.parse_args(argv)
+    args = harness.parse(ap, argv)
 
     if args.from_json:
         saved = json.loads(Path(args.from_json).read_text())
@@ -144,8 +147,8 @@ def main(argv=None) -> int:
     groups = report(results, wall, args.real)
     if len(cases) == 1:
         print("\n" + results[0].report(30))
-    if args.json:
-        Path(args.json).write_text(json.dumps([
+    if args.save:
+        Path(args.save).write_text(json.dumps([
             {"mutator": r.case.mutator, "seed": r.case.seed, "source": r.case.source, "argv": r.case.argv,
              "outcome": r.outcome, "rc": r.rc, "seconds": round(r.seconds, 3), "detail": r.detail,
              "stderr_tail": r.stderr.strip().splitlines()[-5:], "folder": r.folder}

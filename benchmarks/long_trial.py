@@ -13,14 +13,15 @@ in mm, floating point, through the examples' own writer (atomic rename).  Used b
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import sys
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+import harness
+
+REPO = harness.ROOT
 
 #: Technical markers added after the 39 of the examples (segment, offset in its frame [m];
 #: y lateral, mirrored on the right side as the examples' markers are).
@@ -49,7 +50,9 @@ CLUSTERS = [
 
 
 def examples():
-    """The examples' generator module (examples/make_trials.py), imported by path."""
+    """The examples' generator module (examples/make_trials.py), loaded from its file: a
+    script of the examples, run here as a library (its globals are changed for the
+    treadmill, so each call loads a fresh copy)."""
     spec = importlib.util.spec_from_file_location("make_trials", REPO / "examples" / "make_trials.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("make_trials", module)
@@ -127,15 +130,16 @@ def load_npz(path):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=200.0)
     parser.add_argument("--markers", type=int, default=60)
-    args = parser.parse_args(argv)
+    args = harness.parse(parser, argv)
     write = write_long_npz if args.out.suffix == ".npz" else write_long_trial
     path = write(args.out, args.minutes, args.rate, args.markers)
     print(f"{path}: {args.minutes:g} min at {args.rate:g} Hz, {args.markers} markers")
+    harness.emit("trial", path=path, minutes=args.minutes, rate_hz=args.rate, markers=args.markers, bytes=path.stat().st_size)
     return 0
 
 

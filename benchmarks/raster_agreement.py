@@ -11,11 +11,11 @@ the predicate's relative margin |d*d - c*c*w.w| / w.w there.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
+import harness
 from raster_cases import CELL, KINDS, ROOM, random_cones
 
 from camplace.model import Cones
@@ -58,10 +58,10 @@ def per_cone_disagreements(cones, surfaces):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__.splitlines()[0])
     parser.add_argument("--cones", type=int, default=100_000, help="total number of cones")
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
+    args = harness.parse(parser, argv)
     surfaces = ROOM.surfaces(CELL)
     n_cells = sum(s.shape[0] * s.shape[1] for s in surfaces)
     per_kind = max(1, args.cones // len(KINDS))
@@ -91,11 +91,15 @@ def main(argv=None) -> int:
         worst = max([worst] + [m for m in margins if m == m])
         print(f"  {kind:15s} cone-cell disagreements: {bad_cells}"
               + (f" in {cones_involved} cones (max relative margin {max(margins):.3g})" if margins else ""))
+        harness.emit(kind, cones=per_kind, disagreements=bad_cells, cones_involved=cones_involved,
+                     max_relative_margin=max(margins) if margins else None)
         for item in details[:8]:
             print("     cone {} {} ({}, {}) kernel={} margin={:.3g}".format(*item))
     print(f"total: {total_bad} disagreements over {per_kind * len(KINDS)} cones x {n_cells} cells "
           f"({per_kind * len(KINDS) * n_cells:.3g} cone-cell pairs) in {time.perf_counter() - t0:.0f} s; largest relative margin at a disagreeing cell "
           f"{worst:.3g} (NaN margins: centre exactly at the apex)")
+    harness.emit("total", cones=per_kind * len(KINDS), cells=n_cells, disagreements=total_bad, seconds=time.perf_counter() - t0,
+                 max_relative_margin=worst)
     return 0
 
 

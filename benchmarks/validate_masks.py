@@ -29,7 +29,7 @@ when the data folder is absent.  See docs/validation.md for the results.
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import inspect
 import sys
 import time
@@ -39,8 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_DATA = ROOT.parent / "shared" / "data" / "c3d"
+import harness
+
+DEFAULT_DATA = harness.REAL
 SAMPLES = "c3dio/tests/c3d_org_samples"
 TRIALS = (
     f"{SAMPLES}/sample_03/gait-raw.c3d",
@@ -379,13 +380,13 @@ def summary(rows: list[Row], models) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = harness.parser(__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(DEFAULT_DATA), help="folder of the real C3D files (default ../shared/data/c3d)")
     ap.add_argument("--spacing", type=float, default=0.25, help="candidate grid spacing [m] (default 0.25)")
     ap.add_argument("--fov", type=float, default=60.0, help="full field of view [degrees] of model (c) (default 60)")
     ap.add_argument("--step", type=int, default=1, help="use every STEP-th frame (default 1: all)")
     ap.add_argument("--models", default=",".join(MODELS), help=f"comma-separated, of {', '.join(MODELS)}")
-    args = ap.parse_args(argv)
+    args = harness.parse(ap, argv)
 
     data = Path(args.data)
     if not data.is_dir():
@@ -445,6 +446,8 @@ def main(argv=None) -> int:
         print("validate_masks: none of the four masked trials could be read; nothing to report")
         return 0
     print(table(rows, models))
+    for r in rows:
+        harness.emit(f"{r.trial} camera {r.camera} {r.model}", **dataclasses.asdict(r))
     print()
     print(summary(rows, models))
     print(
