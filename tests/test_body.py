@@ -1,9 +1,6 @@
 """Body segments: built-in templates, segments_for, and what camplace info lists."""
 
-import importlib.util
-import sys
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,17 +15,14 @@ from camplace.cli import main
 from camplace.errors import ConfigError
 from camplace.model import Body, SegmentSpec, Trial
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
 
 @pytest.fixture(scope="module")
 def script():
-    """examples/make_trials.py, for its poses (true joint centres) and marker set."""
-    spec = importlib.util.spec_from_file_location("_camplace_make_trials_body", EXAMPLES / "make_trials.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    """examples/make_trials.py (on pytest's pythonpath), for its poses (true joint centres)
+    and marker set."""
+    import make_trials
+
+    return make_trials
 
 
 @pytest.fixture(scope="module")

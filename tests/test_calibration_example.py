@@ -5,7 +5,6 @@ as written on the example trials."""
 from __future__ import annotations
 
 import glob
-import importlib.util
 import json
 import re
 import shlex
@@ -25,10 +24,10 @@ EXAMPLE = ROOT / "examples" / "calibration"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("_camplace_make_calibration", ROOT / "examples" / "make_calibration.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    """examples/make_calibration.py (examples/ is on pytest's pythonpath)."""
+    import make_calibration
+
+    return make_calibration
 
 
 def test_committed_files_are_the_scripts_output(tmp_path):

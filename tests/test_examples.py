@@ -3,8 +3,6 @@ what examples/README.md says they hold."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -58,12 +56,10 @@ def markers(name):
 @pytest.fixture(scope="module")
 def regenerated(tmp_path_factory):
     """The trials written afresh by examples/make_trials.py into a temporary folder."""
-    spec = importlib.util.spec_from_file_location("_camplace_make_trials", EXAMPLES / "make_trials.py")
-    script = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = script  # dataclasses look their module up while the script loads
-    spec.loader.exec_module(script)
+    import make_trials  # examples/, on pytest's pythonpath
+
     out = tmp_path_factory.mktemp("trials")
-    assert script.main(["--out", str(out)]) == 0
+    assert make_trials.main(["--out", str(out)]) == 0
     return out
 
 
