@@ -146,7 +146,7 @@ def held_out(args) -> None:
     from camplace.body import segments_for
     from camplace.optimise import coverage as cv
     from camplace.optimise import solve_layout
-    from camplace.pipeline import occlusion_map
+    from camplace.mapping.occlusion import occlusion_map
 
     lab, trials, fov = _setup(args.fov, args)
     solve_on, check_on, static = trials["Gait - CGM2 1"], trials["Gait - CGM2 2"], trials["Static - CGM2 1"]

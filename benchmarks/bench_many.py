@@ -11,7 +11,7 @@ body template and the lab's obstacles.  The lab's kept cameras are left out, so 
 K cameras are placed (as in bench_coverage.py and bench_solve.py).  K = 12, 16 and 20 are
 all above 360 / 45 = 8, so the tier rule applies to every case.
 
-Made once and timed: the occlusion map of the trial (:func:`camplace.pipeline.occlusion_map`;
+Made once and timed: the occlusion map of the trial (:func:`camplace.mapping.occlusion.occlusion_map`;
 ``--map FILE`` reads it from FILE, or makes it and saves it there) and, for the coverage
 cases, the visibility of every candidate (:func:`camplace.optimise.coverage.seen_set`,
 the CLI's default: no field of view; ``--fov`` for one).
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
     from camplace.optimise import coverage as cv
     from camplace.optimise import solve_layout
     from camplace.optimise.candidates import build_candidates
-    from camplace.pipeline import occlusion_map
+    from camplace.mapping.occlusion import occlusion_map
 
     # the time to stage 1's answer (the least-occlusion MILP and its lazy rounds), before
     # the tie-break (widest spread among equal-cost layouts) spends the rest of the limit

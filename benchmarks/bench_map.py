@@ -5,7 +5,7 @@
 
 Reads the trial (``camplace.io.c3d.load_trial`` when present, else ezc3d directly:
 positions / 1000, NaN gaps), builds one cone per frame and ordered pair of valid markers
-(``camplace.cones.make_cones`` when present, else the same construction here: apex at
+(``camplace.mapping.cones.make_cones`` when present, else the same construction here: apex at
 the midpoint, axis towards marker j, sin(theta) = r / |p_j - apex|, r = 7 mm, pairs
 closer than 2 r skipped), and counts them on the six surfaces of a box around the walk.
 
@@ -83,7 +83,7 @@ def build_cones(positions: np.ndarray):
     from camplace.model import Cones, Trial
 
     try:
-        from camplace.cones import make_cones
+        from camplace.mapping.cones import make_cones
     except ImportError:
         make_cones = None
     if make_cones is not None:
@@ -92,7 +92,7 @@ def build_cones(positions: np.ndarray):
             name="bench", labels=[f"m{k}" for k in range(n_markers)], positions=positions,
             rate=100.0, frames=np.arange(len(positions)), radius=MARKER_RADIUS,
         )
-        return make_cones(trial, warn=False), "camplace.cones.make_cones"
+        return make_cones(trial, warn=False), "camplace.mapping.cones.make_cones"
     n = positions.shape[1]
     i, j = np.nonzero(~np.eye(n, dtype=bool))
     apex = 0.5 * (positions[:, i] + positions[:, j])
@@ -102,7 +102,7 @@ def build_cones(positions: np.ndarray):
         keep = np.isfinite(d) & (2.0 * d >= 2.0 * MARKER_RADIUS) & (d > MARKER_RADIUS)
     axis = half[keep] / d[keep][:, None]
     sin = MARKER_RADIUS / d[keep]
-    return Cones(apex[keep], axis, np.sqrt(1.0 - sin * sin)), "built here (no camplace.cones)"
+    return Cones(apex[keep], axis, np.sqrt(1.0 - sin * sin)), "built here (no camplace.mapping.cones)"
 
 
 def room_around(positions: np.ndarray):
@@ -122,7 +122,7 @@ def room_around(positions: np.ndarray):
 
 
 def clear_kernel_cache() -> int:
-    cache = REPO / "src/camplace/raster/__pycache__"
+    cache = REPO / "src/camplace/mapping/raster/__pycache__"
     removed = 0
     for f in list(cache.glob("_kernel.*.nbi")) + list(cache.glob("_kernel.*.nbc")):
         f.unlink()
@@ -151,7 +151,7 @@ def compare_with_reference(cones, surfaces, runs: int, checked: bool, n_load: in
     import numba
     from reference_scanline import count_cones_reference
 
-    from camplace.raster import count_cones
+    from camplace.mapping.raster import count_cones
 
     t = time.perf_counter()
     ref, visited, intervals = count_cones_reference(cones, surfaces)
@@ -212,7 +212,7 @@ def main(argv=None) -> int:
     args.trial = args.trial or harness.real_trial()
 
     if args.clear_cache:
-        print(f"cleared {clear_kernel_cache()} cache files of camplace.raster._kernel")
+        print(f"cleared {clear_kernel_cache()} cache files of camplace.mapping.raster._kernel")
 
     import_s, imported_numba = import_check()
 
@@ -242,9 +242,9 @@ def main(argv=None) -> int:
         harness.emit("verdict", ratio_to_reference=ratio, target=TARGET_RATIO, passed=ratio <= TARGET_RATIO)
         return 0
 
-    from camplace.raster import _kernel, count_cones
-    from camplace.raster._numpy import count_cones_numpy
-    from camplace.raster.count import _check_cones, _count_flat, _pack_surfaces
+    from camplace.mapping.raster import _kernel, count_cones
+    from camplace.mapping.raster._numpy import count_cones_numpy
+    from camplace.mapping.raster.count import _check_cones, _count_flat, _pack_surfaces
 
     t = time.perf_counter()
     counts = count_cones(cones, surfaces)

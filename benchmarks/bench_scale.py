@@ -8,7 +8,7 @@ cells with
 
 - ``jobs=1`` (the baseline, one trial after the other, numba's threads inside each),
 - ``jobs=2`` (two spawned processes, one numba thread each),
-- two threads (``camplace.parallel._in_threads``, one numba thread each),
+- two threads (``camplace.mapping.parallel._in_threads``, one numba thread each),
 - a ``distributed.LocalCluster`` of 1 and then 2 worker processes (one thread each;
   the cluster's start is not timed, a lab's cluster is already running),
 
@@ -64,8 +64,9 @@ def main() -> int:
     parser.add_argument("--no-dask", action="store_true")
     args = harness.parse(parser)
 
-    import camplace.parallel as parallel
-    from camplace.pipeline import default_lab, occlusion_map
+    import camplace.mapping.parallel as parallel
+    from camplace.mapping.room import default_lab
+    from camplace.mapping.occlusion import occlusion_map
 
     trials = make_trials(args.trials, args.minutes)
     lab = default_lab(trials)

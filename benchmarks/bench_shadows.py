@@ -4,7 +4,7 @@
 
 The room, cell size and trial are those of ``benchmarks/bench_map.py`` (10 x 8 x 3 m,
 1 cm cells, ``Gait - CGM2 1.c3d``: 49 markers, 344 frames).  The merges layer is
-``count_cones`` on the trial's cones (``camplace.cones.make_cones``); the body layer is
+``count_cones`` on the trial's cones (``camplace.mapping.cones.make_cones``); the body layer is
 ``count_segment_shadows`` on the trial's segments: ``camplace.body.segments_for`` with the
 lab's default body when that package imports, else the local CGM2 segment list below.
 Both are timed warm over ``--runs`` alternating calls (median, wall time); the ratio
@@ -98,12 +98,12 @@ def main(argv=None) -> int:
 
     import numba
 
-    from camplace.cones import make_cones
+    from camplace.mapping.cones import make_cones
     from camplace.io.c3d import load_trial
     from camplace.model import Obstacle
-    from camplace.raster import count_cones, count_obstacle_shadows, count_segment_shadows
-    from camplace.raster.count import _pack_surfaces
-    from camplace.raster.shadows import _count_flat, obstacle_shadows, segment_shadows
+    from camplace.mapping.raster import count_cones, count_obstacle_shadows, count_segment_shadows
+    from camplace.mapping.raster.count import _pack_surfaces
+    from camplace.mapping.raster.shadows import _count_flat, obstacle_shadows, segment_shadows
     from reference_shadow_scanline import count_shadows_reference
 
     print(f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}, "
@@ -170,8 +170,8 @@ def main(argv=None) -> int:
         print(f"{name:10s} median {med[name]:.3f} s, min {min(v):.3f} s over {args.runs} runs; "
               f"total count {total:,}")
         harness.emit(name, median_s=med[name], min_s=min(v), times_s=v, total_count=total)
-    from camplace.raster.count import _check_cones
-    from camplace.raster.count import _count_flat as _count_cones_flat
+    from camplace.mapping.raster.count import _check_cones
+    from camplace.mapping.raster.count import _count_flat as _count_cones_flat
 
     packed = _pack_surfaces(surfaces)
     _, visited = _count_flat(kinds, prm, packed)

@@ -79,7 +79,8 @@ def _synthetic_map(lab, seed=0, blobs=40):
 
 
 def _real_map(lab):
-    from camplace.pipeline import load_trials, occlusion_map
+    from camplace.io.c3d import load_trials
+    from camplace.mapping.occlusion import occlusion_map
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -11,7 +11,7 @@ Times, over ``--runs`` moves of one camera to random candidate positions (median
 - ``update``: what the app computes after a move: the session's move, the panel's
   figures (:meth:`ViewSession.comparison` and :func:`panel_figures`: one camera's
   visibility test, the scores, ``Comparison.summary()``);
-- ``baseline``: the same figures from scratch, :func:`camplace.comparison.compare` on
+- ``baseline``: the same figures from scratch, :func:`camplace.assess.compare.compare` on
   the whole edited layout (what ``camplace compare`` runs, the map given), and the
   ratio of the two;
 - with ``--browser``: the round trip in headless Chromium (Debian's, via Playwright):
@@ -59,8 +59,8 @@ def main(argv=None) -> int:
           f"lab {lab or 'default'}")
 
     from camplace.commands.view import run_view
-    from camplace.comparison import compare
-    from camplace.view.session import panel_figures
+    from camplace.assess.compare import compare
+    from camplace.app.session import panel_figures
 
     t0 = time.perf_counter()
     s = run_view((), trials, lab=lab)

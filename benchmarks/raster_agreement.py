@@ -4,7 +4,7 @@
 
 Draws cones of every kind in ``benchmarks/raster_cases.py`` (ellipse, parabola and hyperbola
 sections, apex on or near a wall, apex outside, tiny, wide, lattice ties ...) over the
-small test room, counts them with :func:`camplace.raster.count_cones` and with the
+small test room, counts them with :func:`camplace.mapping.raster.count_cones` and with the
 predicate evaluated on every cell, and reports the cells where they differ together with
 the predicate's relative margin |d*d - c*c*w.w| / w.w there.
 """
@@ -19,7 +19,7 @@ import harness
 from raster_cases import CELL, KINDS, ROOM, random_cones
 
 from camplace.model import Cones
-from camplace.raster import count_cones
+from camplace.mapping.raster import count_cones
 
 
 def brute_force(cones: Cones, centres: np.ndarray, batch: int = 256):

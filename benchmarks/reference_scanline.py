@@ -1,5 +1,5 @@
 """A plain numba scanline rasteriser of occlusion cones: the baseline that
-:func:`camplace.raster.count_cones` is timed against (``benchmarks/bench_map.py``).
+:func:`camplace.mapping.raster.count_cones` is timed against (``benchmarks/bench_map.py``).
 
 The textbook method, written once and without tuning: surface by surface, per cone whose
 nappe can reach the surface, per row of cells its section can touch,
@@ -24,7 +24,7 @@ identical to camplace's).  ``checked=True`` adds what makes the counts exact by
 construction, as camplace's are: both ends settled with the membership predicate on the
 cell centres (grow while the outer neighbour is inside, shrink while the end is outside),
 and the two centres next to a near miss probed.  It shares no code with
-``camplace.raster._kernel``: only the numba flags (:mod:`camplace._jit`) and the float
+``camplace.mapping.raster._kernel``: only the numba flags (:mod:`camplace._jit`) and the float
 order of a cell centre, ``(origin + x u) + y v``.
 """
 
@@ -358,7 +358,7 @@ def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_col
 
 
 def count_cones_reference(cones, surfaces, n_threads=None, checked=False):
-    """Counts per surface, as :func:`camplace.raster.count_cones` (no checks, no ``out``).
+    """Counts per surface, as :func:`camplace.mapping.raster.count_cones` (no checks, no ``out``).
 
     Parameters
     ----------

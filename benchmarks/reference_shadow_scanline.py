@@ -1,11 +1,11 @@
 """A plain numba scanline rasteriser of body-segment and obstacle shadows: the baseline
-that :func:`camplace.raster.count_segment_shadows` and
-:func:`camplace.raster.count_obstacle_shadows` are timed against
+that :func:`camplace.mapping.raster.count_segment_shadows` and
+:func:`camplace.mapping.raster.count_obstacle_shadows` are timed against
 (``benchmarks/bench_shadows.py``).
 
 Written once, without tuning, from the geometry alone; it shares no code with
-``camplace.raster._shadow_kernel`` (only the numba flags of :mod:`camplace._jit`, the
-shadow arrays of :mod:`camplace.raster.shadows` and the float order of a cell centre,
+``camplace.mapping.raster._shadow_kernel`` (only the numba flags of :mod:`camplace._jit`, the
+shadow arrays of :mod:`camplace.mapping.raster.shadows` and the float order of a cell centre,
 ``(origin + x u) + y v``).  Surface by surface, per shadow, per row of cells its section
 can touch:
 
@@ -748,7 +748,7 @@ def _no_wedge(p):
 
 def count_shadows_reference(kinds, prm, surfaces, n_threads=None, checked=False):
     """Counts per surface of the shadows (``kinds``, ``prm``) of
-    :func:`camplace.raster.shadows.segment_shadows` or ``obstacle_shadows``.
+    :func:`camplace.mapping.raster.shadows.segment_shadows` or ``obstacle_shadows``.
 
     Parameters
     ----------

@@ -7,7 +7,7 @@ camera 1): gait-raw, Eb015pi, TYPE-3 and Walking_Hybrid_1_1.  A sample is *obser
 lost* by camera c when the marker was reconstructed in that frame (valid position) but
 c's bit is 0.  Nobody knows where the cameras were, so for each camera the script
 searches candidate positions on the four walls and the ceiling of the default room
-around the movement (:func:`camplace.pipeline.default_lab`, a grid every ``--spacing``
+around the movement (:func:`camplace.mapping.room.default_lab`, a grid every ``--spacing``
 metres) for the one whose *predicted lost* samples (exact visibility test,
 :func:`camplace.visibility.predict_states`: lost = any modelled cause) agree best with
 the observed ones, best = highest F1.  At that position it reports
@@ -120,7 +120,7 @@ def room_candidates(lo, hi, spacing: float, *, inset: float = 0.05, min_height: 
 
 # The mask decoding and the chance control are camplace's own (``camplace evaluate`` reports
 # the same per-camera agreement for a lab's real cameras): one definition for both.
-from camplace.agreement import cameras_in_mask, observed_lost, shifted  # noqa: E402
+from camplace.assess.masks import cameras_in_mask, observed_lost, shifted  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- scores
@@ -409,7 +409,7 @@ def main(argv=None) -> int:
 
     from camplace.errors import CamplaceError
     from camplace.io.c3d import load_trial
-    from camplace.pipeline import default_lab
+    from camplace.mapping.room import default_lab
 
     t0 = time.perf_counter()
     rows: list[Row] = []

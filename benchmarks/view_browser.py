@@ -1,6 +1,6 @@
 """Drive ``camplace view`` in headless Chromium (Debian's, with Playwright's own driver).
 
-The app of a :class:`~camplace.view.session.ViewSession` served on 127.0.0.1 in a thread
+The app of a :class:`~camplace.app.session.ViewSession` served on 127.0.0.1 in a thread
 (:func:`served`), a fresh browser profile (:func:`browser_page`), and the page loaded
 until its 3-D scene is drawn (:func:`load`).  Used by ``benchmarks/bench_view.py
 --browser`` (the round trip it times) and ``tests/test_view_browser.py``.
@@ -34,7 +34,7 @@ def served(session):
     """The app of ``session`` on a free port of 127.0.0.1, in a thread; yields the URL."""
     from werkzeug.serving import make_server
 
-    from camplace.view import build_app
+    from camplace.app import build_app
 
     app = build_app(session)
     server = make_server("127.0.0.1", 0, app.server, threaded=True)

@@ -17,7 +17,7 @@ from support.realdata import REAL_DATA, real_c3d_files
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io import c3d
 from camplace.io.c3d import decode_fourth_word, format_info, load_trial, trial_info
-from camplace.movement import walking_direction
+from camplace.body.movement import walking_direction
 from camplace.model import Box, Lab, Trial
 
 ROOM = Box([-5.0, -5.0, 0.0], [5.0, 5.0, 3.0])

@@ -299,7 +299,7 @@ def test_entity_declarations_are_refused():
 
 
 def test_only_bounded_regular_files(tmp_path, monkeypatch):
-    from camplace import schema
+    from camplace.config import schema
 
     _error(tmp_path, r"is a folder; expected the path of a calibration file")
     _error(tmp_path / "none.xcp", r"none\.xcp: no such file; expected the path of a calibration file")

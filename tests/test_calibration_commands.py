@@ -308,7 +308,7 @@ def _agreement_twin(states, valid, mask, order_count):
 
 
 def test_agreement_against_a_mask_made_from_the_prediction(tmp_path, lab_file):
-    from camplace.agreement import mask_agreement
+    from camplace.assess.masks import mask_agreement
     from camplace.io.c3d import load_trial
     from camplace.io.calibration import read_layout
     from camplace.io.lab import load_lab

@@ -277,8 +277,8 @@ def model_files(tmp_path):
 
 def test_compare_counts_outside_the_view_under_the_labs_and_the_cameras_models(model_files):
     import camplace
-    from camplace.comparison import compare
-    from camplace.report import compare_report
+    from camplace.assess.compare import compare
+    from camplace.render.report import compare_report
 
     lab = camplace.load_lab(model_files["lab"])
     trial = camplace.load_trial(model_files["trial"], lab)
@@ -351,7 +351,7 @@ def test_info_and_preview_show_the_models(model_files, capsys):
 
 def test_the_plan_view_draws_each_cameras_heading_and_field_of_view(model_files):
     import camplace
-    from camplace.plots import plot_top_view
+    from camplace.render.plots import plot_top_view
 
     lab = camplace.load_lab(model_files["lab"])
     fig = plot_top_view(lab, [Layout(lab.cameras, name="lab")])
@@ -363,7 +363,7 @@ def test_the_plan_view_draws_each_cameras_heading_and_field_of_view(model_files)
 
 
 def test_explain_uses_the_cameras_model():
-    from camplace.explain import explain
+    from camplace.assess.explain import explain
 
     trial = _trial([[3.0, 0, 1], [0.0, 3.0, 1]])
     plain = explain([0.0, 0.0, 1.0], [trial], LAB)

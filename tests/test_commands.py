@@ -201,7 +201,7 @@ def test_options_refuse_bad_values_in_one_line(make, message):
 def test_option_defaults_come_from_their_owners():
     from camplace.io.lab import SEPARATION_MEASURES
     from camplace.optimise import STATISTICS
-    from camplace.plots import SCALES
+    from camplace.render.plots import SCALES
     from camplace.visibility import LOST_RULES
 
     assert opts.STATISTICS == STATISTICS  # the copy the command line reads without SciPy

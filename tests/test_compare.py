@@ -13,7 +13,7 @@ import pytest
 from support.c3dfactory import fourth_word, write_c3d
 
 from camplace.cli import main
-from camplace.comparison import compare, file_stem, observed_contributions
+from camplace.assess.compare import compare, file_stem, observed_contributions
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io.lab import parse_lab
 from camplace.model import Camera, Layout
@@ -240,7 +240,7 @@ def test_masks_on_real_files(real_data):
 
 
 def test_observed_bars_drawing(tmp_path):
-    from camplace.plots import plot_observed_bars
+    from camplace.render.plots import plot_observed_bars
 
     path = _masked_file(tmp_path / "masked.c3d", [[3, 3, 1], [1, 3, 1], [-1, 2, 1]])
     fig = plot_observed_bars(observed_contributions(path, "A"), path=tmp_path / "bars.png")
@@ -416,9 +416,9 @@ def test_compare_splits_the_loss_by_cause(files):
 def test_compare_report_and_figures_show_the_causes(files):
     from dataclasses import replace
 
-    from camplace.comparison import comparison_figures
+    from camplace.assess.compare import comparison_figures
     from camplace.model import Obstacle
-    from camplace.report import compare_report
+    from camplace.render.report import compare_report
 
     lab, trial = _load(files)
     lab = replace(lab, obstacles=(Obstacle("wall", "box", [-1.0, -1.0, 0.0], [3.0, -0.9, 1.6]),))
@@ -434,7 +434,7 @@ def test_compare_report_and_figures_show_the_causes(files):
 
 
 def test_compare_bars_colour_the_causes(files):
-    from camplace.plots import CAUSE_COLOURS, plot_visibility_bars
+    from camplace.render.plots import CAUSE_COLOURS, plot_visibility_bars
     from matplotlib.colors import to_rgba
 
     lab, trial = _load(files)
@@ -450,7 +450,7 @@ def test_compare_bars_colour_the_causes(files):
 
 def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
     import camplace.body
-    from camplace import comparison
+    from camplace.assess import compare as comparison
 
     lab, trial = _load(files)
     seen = []
@@ -466,7 +466,7 @@ def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
 
 
 def test_compare_takes_the_body_from_the_lab(files):
-    from camplace import comparison
+    from camplace.assess import compare as comparison
     from camplace.body import segments_for
     from camplace.model import Body
 

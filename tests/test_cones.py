@@ -3,7 +3,7 @@ import pytest
 
 from support.twins import cones as twin
 
-from camplace.cones import cones_from_positions, make_cones
+from camplace.mapping.cones import cones_from_positions, make_cones
 from camplace.errors import CamplaceWarning
 from camplace.model import Trial
 

@@ -360,7 +360,7 @@ def test_coverage_chooses_another_layout_and_loses_fewer_marker_frames_on_a_tria
 @pytest.mark.filterwarnings("ignore:the occlusion map is zero at every candidate")
 def test_the_camera_count_picture_has_four_classes_and_a_legend_that_counts_them(tmp_path):
     from camplace.model import Layout
-    from camplace.plots import COUNT_COLOURS, camera_count_classes, plot_camera_count
+    from camplace.render.plots import COUNT_COLOURS, camera_count_classes, plot_camera_count
     from camplace.visibility import visibility
 
     lab_path = tmp_path / "lab.yaml"

@@ -7,7 +7,7 @@ import pytest
 
 MODULES = [
     "camplace.model",
-    "camplace.raster.count",
+    "camplace.mapping.raster.count",
     "camplace.visibility.predict",
     "camplace.optimise.candidates",
     "camplace.optimise.failure",

@@ -42,7 +42,7 @@ def _by_label(e):
 
 
 def test_the_body_hides_the_marker_behind_it_and_not_the_ones_that_place_it():
-    from camplace.explain import explain
+    from camplace.assess.explain import explain
 
     e = explain([3.0, 0.0, 1.0], _trial(), LAB)
     m = _by_label(e)
@@ -57,7 +57,7 @@ def test_the_body_hides_the_marker_behind_it_and_not_the_ones_that_place_it():
 
 
 def test_an_obstacle_hides_every_marker_behind_it():
-    from camplace.explain import explain
+    from camplace.assess.explain import explain
 
     e = explain([-3.0, 0.0, 1.0], _trial(), LAB)
     m = _by_label(e)
@@ -69,7 +69,7 @@ def test_an_obstacle_hides_every_marker_behind_it():
 
 
 def test_a_camera_to_the_side_loses_nothing_and_a_narrow_view_loses_what_it_cannot_frame():
-    from camplace.explain import explain
+    from camplace.assess.explain import explain
 
     assert explain([0.5, 3.5, 1.0], _trial(), LAB).lost == 0
     # aimed at C, a 10-degree view cannot frame A (about 8 degrees off axis is in, A is ~ 15 out)
@@ -145,7 +145,7 @@ def test_the_solve_report_lists_the_markers_each_camera_loses(tmp_path):
         for m in e.worst(5):  # every marker a camera loses is in its rows, with its main cause
             assert f"<td>{m.label}</td>" in html
     # without trials (a map file) the report says what it needs
-    from camplace.report import solve_report
+    from camplace.render.report import solve_report
 
     assert "Give the trials" in solve_report(r.omap, lab, r.layout, figures={}, inputs={})
 

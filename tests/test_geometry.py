@@ -186,7 +186,7 @@ boxes = st.builds(
 @settings(max_examples=30, deadline=None)
 @given(box=boxes, up=st.sampled_from(UPS), uv=st.lists(st.floats(0, 1), min_size=8, max_size=8))
 def test_folding_keeps_each_face_flat_and_hinged_on_the_floor(box, up, uv):
-    from camplace.plots import _fold
+    from camplace.render.plots import _fold
 
     k = AXES.index(up)
     h1, h2 = (k + 1) % 3, (k + 2) % 3  # the drawing's x and y
@@ -216,7 +216,7 @@ def test_folding_keeps_each_face_flat_and_hinged_on_the_floor(box, up, uv):
 
 
 def test_fold_refuses_an_unknown_surface():
-    from camplace.plots import _fold
+    from camplace.render.plots import _fold
 
     with pytest.raises(ValueError, match="unknown surface 'z_min'"):
         _fold(np.zeros(3), "z_min", BOX, "z")

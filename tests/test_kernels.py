@@ -106,7 +106,7 @@ import json, sys
 import numpy as np
 import numba
 from camplace.model import Box, Cones
-from camplace.raster import count_cones
+from camplace.mapping.raster import count_cones
 from camplace.visibility import predict_states
 assert numba.config.DISABLE_JIT
 with np.load(sys.argv[1]) as z:
@@ -133,7 +133,7 @@ def test_kernels_run_as_plain_python_under_numba_disable_jit(tmp_path):
     import numpy as np
     from raster_cases import ROOM, mixed_cones
 
-    from camplace.raster import count_cones
+    from camplace.mapping.raster import count_cones
     from camplace.visibility import predict_states
 
     cones = mixed_cones(np.random.default_rng(3), 2)
@@ -165,7 +165,7 @@ def test_fetch_add_hands_out_each_index_once():
     import numpy as np
     from numba import prange
 
-    from camplace.raster._atomic import fetch_add
+    from camplace.mapping.raster._atomic import fetch_add
 
     @numba.njit(parallel=True)
     def claim_all(n_workers, n_items, counter, owner):

@@ -5,11 +5,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import camplace.raster as raster
+import camplace.mapping.raster as raster
 from camplace.errors import ConfigError
 from camplace.io.mapfile import MapFileError, load_map, map_arrays, save_map
 from camplace.model import LAYERS, Body, Box, Lab, Obstacle, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
-from camplace.pipeline import occlusion_map
+from camplace.mapping.occlusion import occlusion_map
 
 LAB = Lab(room=Box([-1.0, -2.0, 0.0], [5.0, 3.0, 2.5]), cell=0.05)
 
@@ -37,7 +37,7 @@ def _segments(trial: Trial) -> Segments:
 
 def test_merges_layer_alone_is_the_papers_map():
     """``layers="merges"``: exactly the cones counted cell by cell, as before layers."""
-    from camplace.cones import cones_from_positions
+    from camplace.mapping.cones import cones_from_positions
 
     trial = _trial()
     omap = occlusion_map(trial, LAB, layers="merges")
@@ -182,7 +182,7 @@ def test_given_segments_must_fit_the_trial():
 
 
 def test_body_layer_from_hand_built_segments(monkeypatch):
-    import camplace.pipeline as pipeline
+    import camplace.mapping.pipeline as pipeline
 
     trial = _trial()
     segs = _segments(trial)
@@ -201,7 +201,7 @@ def test_body_layer_from_hand_built_segments(monkeypatch):
 
 
 def test_obstacles_layer(monkeypatch):
-    import camplace.pipeline as pipeline
+    import camplace.mapping.pipeline as pipeline
 
     trial = _trial()
     obstacles = (Obstacle("bench", "box", [0.5, -1.5, 0.0], [3.5, -0.5, 0.6]),
@@ -218,7 +218,7 @@ def test_obstacles_layer(monkeypatch):
 
 
 def test_the_map_picture_gets_a_panel_per_busy_layer():
-    from camplace.plots import busy_layers, plot_map
+    from camplace.render.plots import busy_layers, plot_map
 
     omap = _layered_map()
     assert busy_layers(omap) == LAYERS
@@ -261,7 +261,7 @@ def test_layers_on_the_command_line(tmp_path, capsys):
 
 def test_body_notes_say_what_body_summary_says():
     from camplace.body import summary
-    from camplace.pipeline import body_notes
+    from camplace.mapping.counts import body_notes
 
     trial = _trial()
     segs = _segments(trial)

@@ -165,7 +165,7 @@ def test_compare_without_a_lab_checks_layout_surfaces_against_the_default_lab(tm
     from pathlib import Path
 
     import camplace
-    from camplace.comparison import compare
+    from camplace.assess.compare import compare
 
     trial = camplace.load_trial(Path(__file__).parents[1] / "examples" / "trials" / "walk01.c3d")
     p = tmp_path / "current.yaml"

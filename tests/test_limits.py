@@ -17,7 +17,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from camplace import schema
+from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.lab import load_lab, parse_lab
 from camplace.io.layout import load_layout

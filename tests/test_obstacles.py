@@ -18,7 +18,7 @@ from camplace.io.layout import parse_layout
 from camplace.model import AXES, Box, Lab, Mounting, Obstacle, Trial
 from camplace.optimise import build_candidates
 from camplace.optimise.candidates import obstacle_distance
-from camplace.pipeline import check_obstacles
+from camplace.mapping.room import check_obstacles
 
 
 def cylinder(name, centre, radius, span, axis=2) -> Obstacle:
@@ -145,7 +145,7 @@ def _same_outline(xy: np.ndarray, expected) -> bool:
 
 
 def test_the_map_draws_footprints_on_the_floor_and_cross_sections_on_touched_walls_and_ceiling():
-    from camplace.plots import plot_map
+    from camplace.render.plots import plot_map
 
     lab = parse_lab(LAB_TEXT + "  - {name: crate, box: {x: [2, 2.5], y: [1, 1.5], z: [0, 0.5]}}\n", "lab.yaml")
     _, blank = blank_map(lab)
@@ -171,7 +171,7 @@ def test_the_map_draws_footprints_on_the_floor_and_cross_sections_on_touched_wal
 
 
 def test_a_cylinder_crossing_a_wall_is_drawn_as_its_chord_there():
-    from camplace.plots import obstacle_outlines
+    from camplace.render.plots import obstacle_outlines
 
     room = Box([0.0, 0.0, 0.0], [4.0, 3.0, 2.5])
     column = cylinder("column", [0.2, 1.5, 0.0], 0.5, (0.0, 2.0))  # its axis 0.2 m from the x_min wall
@@ -186,7 +186,7 @@ def test_a_cylinder_crossing_a_wall_is_drawn_as_its_chord_there():
 
 
 def test_a_y_up_lab_draws_obstacles_in_x_z():
-    from camplace.plots import plot_map, plot_top_view
+    from camplace.render.plots import plot_map, plot_top_view
 
     lab = parse_lab(
         "up: y\nroom: {x: [0, 4], y: [0, 2.5], z: [0, 3]}\n"
@@ -202,7 +202,7 @@ def test_a_y_up_lab_draws_obstacles_in_x_z():
 
 
 def test_the_plan_view_draws_each_footprint():
-    from camplace.plots import plot_top_view
+    from camplace.render.plots import plot_top_view
 
     lab = parse_lab(LAB_TEXT, "lab.yaml")
     patches = _obstacle_patches(plot_top_view(lab, []))
@@ -213,7 +213,7 @@ def test_the_plan_view_draws_each_footprint():
 
 
 def test_preview_hands_the_labs_obstacles_to_the_picture(tmp_path, monkeypatch):
-    import camplace.plots
+    import camplace.render.plots
     from camplace.commands.preview import run_preview
 
     seen = {}
@@ -221,7 +221,7 @@ def test_preview_hands_the_labs_obstacles_to_the_picture(tmp_path, monkeypatch):
     def spy(omap, path=None, **kw):
         seen.update(kw)
 
-    monkeypatch.setattr(camplace.plots, "plot_map", spy)
+    monkeypatch.setattr(camplace.render.plots, "plot_map", spy)
     lab = parse_lab(LAB_TEXT, "lab.yaml")
     result = run_preview(lab, out=tmp_path / "preview.png")
     assert [o.name for o in seen["obstacles"]] == ["stairs", "pillar"]

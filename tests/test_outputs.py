@@ -241,8 +241,8 @@ CHILD = textwrap.dedent(
         setattr(owner, name, wrapped)
 
     if point == "mapping":  # computing, nothing written yet
-        import camplace.pipeline
-        wrap(camplace.pipeline, "occlusion_map")
+        import camplace.mapping.pipeline
+        wrap(camplace.mapping.pipeline, "occlusion_map")
     elif point == "staging":  # some files of the new set written, not all
         wrap(atomic.OutputSet, "path", nth=3)
     elif point == "commit":  # every file written, the swap not yet made

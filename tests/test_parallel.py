@@ -9,11 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import camplace.parallel as parallel
-import camplace.pipeline as pipeline
+import camplace.mapping.parallel as parallel
+import camplace.mapping.pipeline as pipeline
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Box, Lab, Obstacle, Trial
-from camplace.pipeline import occlusion_map
+from camplace.mapping.occlusion import occlusion_map
 
 OBSTACLES = (
     Obstacle("bench", "box", [0.5, -1.5, 0.0], [3.5, -0.5, 0.6]),
@@ -227,7 +227,7 @@ def test_default_lab_bounds_in_chunks(monkeypatch):
 
 
 def test_frame_step_hint_says_what_a_step_would_save():
-    from camplace.pipeline import frame_step_hint
+    from camplace.mapping.occlusion import frame_step_hint
 
     fast = replace(TRIALS[0], rate=200.0)
     assert frame_step_hint([fast], 600.0) == (
@@ -253,11 +253,11 @@ def test_an_uncompiled_shadow_kernel_is_cold_only_for_the_layers_that_run_it(mon
     merges-only map never compiles the shadow kernel, so its empty cache must not hold
     the note back (a 10-minute trial's merges map said nothing)."""
     import camplace._jit as jit
-    from camplace import pipeline
+    from camplace.mapping import pipeline
 
-    monkeypatch.setattr(jit, "is_cold", lambda name: name == "camplace.raster._shadow_kernel")
+    monkeypatch.setattr(jit, "is_cold", lambda name: name == "camplace.mapping.raster._shadow_kernel")
     assert pipeline.kernels_cold(layers) is cold
-    monkeypatch.setattr(jit, "is_cold", lambda name: name == "camplace.raster._kernel")
+    monkeypatch.setattr(jit, "is_cold", lambda name: name == "camplace.mapping.raster._kernel")
     assert pipeline.kernels_cold(layers) is True  # an uncompiled rasteriser holds the note back whatever the layers
 
 
@@ -345,14 +345,14 @@ def test_is_cold_with_an_empty_cache(tmp_path):
 
     from camplace._jit import is_cold
     from camplace.model import Box, Cones, Lab
-    from camplace.raster import count_cones
+    from camplace.mapping.raster import count_cones
 
-    code = "from camplace._jit import is_cold; print(is_cold('camplace.raster._kernel'))"
+    code = "from camplace._jit import is_cold; print(is_cold('camplace.mapping.raster._kernel'))"
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
     assert out.strip() == "True"
     count_cones(Cones(apex=[[0.5, 0.5, 1.0]], axis=[[0, 0, -1]], cos_half=[0.9]), Lab(room=Box([0, 0, 0], [1, 1, 1]), cell=0.5).surfaces())
-    assert not is_cold("camplace.raster._kernel")  # compiled in this process
+    assert not is_cold("camplace.mapping.raster._kernel")  # compiled in this process
 
 
 def test_progress_bar_shows_rate_and_time_left(monkeypatch):

@@ -6,7 +6,8 @@ import pytest
 import camplace
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Box, Lab, Trial
-from camplace.pipeline import default_lab, occlusion_map, trial_weights
+from camplace.mapping.room import default_lab
+from camplace.mapping.occlusion import occlusion_map, trial_weights
 
 
 def _trial(name, n_frames, seed, offset=(0.0, 0.0, 0.0)):
@@ -42,7 +43,7 @@ def test_weights_and_normalisation():
 
 
 def test_chunking_does_not_change_counts(monkeypatch):
-    import camplace.pipeline as pipeline
+    import camplace.mapping.pipeline as pipeline
 
     trial = _trial("walk", 15, 3)
     whole = occlusion_map(trial, LAB)

@@ -24,11 +24,11 @@ from hypothesis import strategies as st
 from raster_cases import CELL, KINDS, ROOM, mixed_cones, random_cones
 from support.twins import raster as twin
 
-import camplace.raster.count
+import camplace.mapping.raster.count
 from camplace.model import Box, Cones, Surface
-from camplace.raster import count_cones
-from camplace.raster._numpy import count_cones_numpy
-from camplace.raster.count import _check_cones, _count_flat, _pack_surfaces
+from camplace.mapping.raster import count_cones
+from camplace.mapping.raster._numpy import count_cones_numpy
+from camplace.mapping.raster.count import _check_cones, _count_flat, _pack_surfaces
 
 #: A 5 x 5 floor of 1 m cells; centres at 0.5, 1.5, ... 4.5 on x and y, z = 0.
 FLOOR5 = Surface("floor", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=1.0, shape=(5, 5))
@@ -145,7 +145,7 @@ def test_counts_add_up_over_cones_and_surfaces_keep_their_order():
 
 
 def test_docstring_example():
-    result = doctest.testmod(camplace.raster.count, optionflags=doctest.NORMALIZE_WHITESPACE)
+    result = doctest.testmod(camplace.mapping.raster.count, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
 
 
@@ -277,7 +277,7 @@ def test_reference_scanline_kernel_counts_like_camplace():
 
 @pytest.mark.realdata
 def test_reference_scanline_kernel_counts_like_camplace_on_real_frames(real_data):
-    from camplace.cones import make_cones
+    from camplace.mapping.cones import make_cones
     from camplace.io.c3d import load_trial
 
     path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
@@ -320,7 +320,7 @@ def test_numpy_baseline_matches_brute_force():
 @pytest.mark.twins
 @pytest.mark.realdata
 def test_real_trial_frame_matches_brute_force(real_data):
-    from camplace.cones import make_cones
+    from camplace.mapping.cones import make_cones
     from camplace.io.c3d import load_trial
 
     path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"

@@ -107,7 +107,7 @@ def _walker(name: str) -> Trial:
 @pytest.fixture(scope="module")
 def hostile():
     from camplace.optimise import solve_layout
-    from camplace.pipeline import occlusion_map
+    from camplace.mapping.occlusion import occlusion_map
 
     lab = Lab(
         room=ROOM, cell=0.1, name=HOSTILE,
@@ -127,7 +127,7 @@ FIGURES = {"map": b"\x89PNG map bytes", "plan": b"\x89PNG plan bytes"}
 
 
 def test_solve_report_escapes_names_and_is_well_formed(hostile):
-    from camplace.report import solve_report
+    from camplace.render.report import solve_report
 
     lab, trial, omap, layout = hostile
     inputs = {"lab": HOSTILE, "trials": trial.source}
@@ -147,7 +147,7 @@ def test_solve_report_escapes_names_and_is_well_formed(hostile):
 
 
 def test_solve_report_leaves_out_missing_figures_and_sections(hostile):
-    from camplace.report import solve_report
+    from camplace.render.report import solve_report
 
     lab, trial, omap, layout = hostile
     bare = replace(layout, solver={"status": "evaluated", "objective": float("nan")})
@@ -161,8 +161,8 @@ def test_solve_report_leaves_out_missing_figures_and_sections(hostile):
 
 
 def test_compare_report_escapes_names_and_is_well_formed(hostile):
-    from camplace.comparison import compare
-    from camplace.report import compare_report
+    from camplace.assess.compare import compare
+    from camplace.render.report import compare_report
 
     lab, trial, omap, layout = hostile
     existing = Layout(cameras=lab.cameras, name="lab & <b>co</b>")
@@ -203,6 +203,6 @@ def test_only_report_imports_jinja2_and_only_when_used():
         str(p.relative_to(src)) for p in src.rglob("*.py") if "import jinja2" in p.read_text() or "from jinja2" in p.read_text()
     )
     assert importers == ["report.py"]
-    code = "import sys, camplace, camplace.report; print('jinja2' in sys.modules)"
+    code = "import sys, camplace, camplace.render.report; print('jinja2' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"

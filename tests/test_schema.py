@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from camplace import schema
+from camplace.config import schema
 from camplace.io.lab import SCHEMA, dump_lab, parse_lab
 from camplace.model import Camera, Lab, Mounting, Zone
 
@@ -152,7 +152,7 @@ scheduler: tcp://10.0.0.5:8786
 
 
 def test_importing_the_schema_imports_nothing_heavy():
-    code = "import sys, camplace.schema; print(sorted(m for m in ('numpy', 'yaml') if m in sys.modules))"
+    code = "import sys, camplace.config.schema; print(sorted(m for m in ('numpy', 'yaml') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 

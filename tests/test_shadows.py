@@ -18,9 +18,9 @@ from hypothesis import strategies as st
 
 from support.twins import shadows as twin
 
-import camplace.raster.shadows
+import camplace.mapping.raster.shadows
 from camplace.model import Box, Obstacle, Segments, Surface
-from camplace.raster import count_obstacle_shadows, count_segment_shadows, samples_inside
+from camplace.mapping.raster import count_obstacle_shadows, count_segment_shadows, samples_inside
 
 R_M = 0.007  # [m] marker radius
 #: A 2 x 1.5 x 1 m room of 5 cm cells on all six surfaces.
@@ -58,7 +58,7 @@ def on_limb(rng, a, b, offset):
 
 
 def test_doctests():
-    assert doctest.testmod(camplace.raster.shadows, raise_on_error=False).failed == 0
+    assert doctest.testmod(camplace.mapping.raster.shadows, raise_on_error=False).failed == 0
 
 
 def test_sphere_over_the_floor_shadows_one_cell():
@@ -437,8 +437,8 @@ def test_marker_of_radius_zero_on_the_side_of_a_limb_matches_the_twin_off_the_ti
     # approach exactly rho), decided by rounding; the kernel must agree with the twin on
     # every centre where the twin and the kernel's own predicate agree, and the floor
     # under the limb is hidden outright.
-    from camplace.raster._shadow_kernel import _capsule_hit
-    from camplace.raster.shadows import segment_shadows
+    from camplace.mapping.raster._shadow_kernel import _capsule_hit
+    from camplace.mapping.raster.shadows import segment_shadows
 
     a = np.array([0.6, 0.5, 0.4])
     b = np.array([1.2, 0.9, 0.5])
@@ -473,7 +473,7 @@ def test_reference_shadow_kernel_counts_like_camplace():
     # benchmarks/bench_shadows.py times the shadow layers against this kernel and asserts
     # the same counts on the whole trial; here on random capsules (markers on limbs and
     # beyond end caps included) and obstacles, unchecked and checked.
-    from camplace.raster.shadows import obstacle_shadows, segment_shadows
+    from camplace.mapping.raster.shadows import obstacle_shadows, segment_shadows
 
     reference = _reference()
     rng = np.random.default_rng(31)
@@ -506,7 +506,7 @@ def test_reference_shadow_kernel_counts_like_camplace_on_real_frames(real_data):
     from camplace.body import segments_for
     from camplace.io.c3d import load_trial
     from camplace.model import Body
-    from camplace.raster.shadows import segment_shadows
+    from camplace.mapping.raster.shadows import segment_shadows
 
     path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
     if not path.exists():

@@ -36,13 +36,13 @@ def session():
 
 
 def _fresh(session):
-    from camplace.view.session import ViewSession
+    from camplace.app.session import ViewSession
 
     return ViewSession(session.figures, session.layouts, session.sources, fov_deg=session.fov_deg, score=session.score)
 
 
 def _compare_summary(s, layout, fov=None):
-    from camplace.comparison import compare
+    from camplace.assess.compare import compare
 
     c = compare([layout], list(s.figures.trials), s.lab, omap=s.figures.omap, segments=list(s.figures.segments), fov_deg=fov)
     return c.summary()
@@ -51,7 +51,7 @@ def _compare_summary(s, layout, fov=None):
 def test_figures_after_random_moves_equal_compare_on_the_whole_layout(session):
     """The incremental figures (one camera re-tested per move, the others cached) are
     compare()'s, computed from scratch, after every one of a run of random moves."""
-    from camplace.view.session import panel_figures
+    from camplace.app.session import panel_figures
 
     s = _fresh(session)
     rng = np.random.default_rng(11)
@@ -67,7 +67,7 @@ def test_figures_after_random_moves_equal_compare_on_the_whole_layout(session):
 
 
 def test_figures_with_a_field_of_view_equal_compare(session):
-    from camplace.view.session import Figures, ViewSession, panel_figures
+    from camplace.app.session import Figures, ViewSession, panel_figures
 
     f = session.figures
     fig = Figures(f.lab, f.trials, f.omap, f.segments, fov_deg=60.0)
@@ -155,7 +155,7 @@ def test_solve_from_here_keeps_the_current_cameras(session):
     from dataclasses import replace
 
     from camplace.errors import InfeasibleError
-    from camplace.view.session import ViewSession
+    from camplace.app.session import ViewSession
 
     # the gait lab's eight cameras are closer than 45° to one another: kept, no layout meets the minimum
     with pytest.raises(InfeasibleError, match="below the 45° minimum separation"):
@@ -175,7 +175,7 @@ def test_solve_from_here_keeps_the_current_cameras(session):
 
 
 def test_scene_figure_is_built_with_every_part(session):
-    from camplace.view.app import build_app
+    from camplace.app.ui import build_app
 
     app = build_app(session)
     fig = app.layout.children[0].children[0].figure
@@ -188,8 +188,8 @@ def test_scene_figure_is_built_with_every_part(session):
 
 
 def test_display_values_use_map_png_scale(session):
-    from camplace.plots import _scaled
-    from camplace.view.scene import block_means, display_values
+    from camplace.render.plots import _scaled
+    from camplace.app.scene import block_means, display_values
 
     omap = session.figures.omap
     for layer in ("total", "body"):
@@ -203,7 +203,7 @@ def test_display_values_use_map_png_scale(session):
 
 
 def test_hidden_walls_are_those_between_the_eye_and_the_room(session):
-    from camplace.view.scene import hidden_walls
+    from camplace.app.scene import hidden_walls
 
     names = list(session.figures.omap.surfaces)
     assert hidden_walls({"x": -1, "y": -1, "z": 1}, session.lab, names) == {"x_min", "y_min", "ceiling"}
@@ -212,7 +212,7 @@ def test_hidden_walls_are_those_between_the_eye_and_the_room(session):
 
 def test_frustum_of_a_rectangular_view_has_its_angles():
     from camplace.model import Camera
-    from camplace.view.scene import frustum
+    from camplace.app.scene import frustum
 
     cam = Camera("c", [0.0, 0.0, 2.0], fov_deg=(60.0, 40.0))
     polys = frustum(cam, np.array([4.0, 0.0, 2.0]), "z", cam.fov_deg)
@@ -287,7 +287,7 @@ def test_a_map_file_with_the_trials_gives_the_same_panel(session, tmp_path):
     from camplace.commands.options import parse_frames
     from camplace.commands.view import run_view
     from camplace.io.mapfile import save_map
-    from camplace.view.session import panel_figures
+    from camplace.app.session import panel_figures
 
     save_map(session.figures.omap, tmp_path / "occlusion.npz")
     again = run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz",
@@ -300,14 +300,14 @@ def test_a_map_file_with_the_trials_gives_the_same_panel(session, tmp_path):
 def test_docstring_examples_of_the_scene():
     import doctest
 
-    import camplace.view.scene as scene
+    import camplace.app.scene as scene
 
     result = doctest.testmod(scene, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
 
 
 def test_the_view_package_and_the_parser_import_no_web_library():
-    code = ("import sys, camplace.view, camplace.view.session, camplace.cli as c; c.build_parser(); "
+    code = ("import sys, camplace.app, camplace.app.session, camplace.cli as c; c.build_parser(); "
             "print(sorted(m for m in ('dash', 'plotly', 'flask') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

@@ -98,8 +98,8 @@ def target_on_band(session) -> tuple[str, object]:
     shows, at least 1 m from every camera and away from the selected camera's spot."""
     import numpy as np
 
-    from camplace.view.app import EYE
-    from camplace.view.scene import hidden_walls
+    from camplace.app.ui import EYE
+    from camplace.app.scene import hidden_walls
 
     cands = session.figures.candidates
     hidden = hidden_walls(EYE, session.lab, cands.surface_names)

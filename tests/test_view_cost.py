@@ -9,8 +9,8 @@ from support.twins.optimise import view_events
 from camplace.errors import ConfigError
 from camplace.model import Box, Lab, Mounting, Trial
 from camplace.optimise import build_candidates, evaluate_layout, solve_layout
-from camplace.optimise.view import ViewCost
-from camplace.pipeline import occlusion_map
+from camplace.optimise.fov import ViewCost
+from camplace.mapping.occlusion import occlusion_map
 
 
 def _trial(n_frames=6, seed=0, name="walk"):

@@ -407,7 +407,7 @@ def small_lab():
 
 @pytest.mark.twins
 def test_zero_count_cells_have_no_predicted_merge(small_lab):
-    from camplace.pipeline import occlusion_map
+    from camplace.mapping.occlusion import occlusion_map
 
     trial = _walk_trial()
     omap = occlusion_map(trial, small_lab)
@@ -424,7 +424,7 @@ def test_cell_counts_equal_exact_conflicts_for_equal_radii(small_lab):
     """With equal radii and no margin the cone of the map is the exact boundary (the
     internal common tangents of two equal spheres cross at their midpoint): each cell's
     count is the number of (frame, pair) conflicts a camera there would suffer."""
-    from camplace.pipeline import occlusion_map
+    from camplace.mapping.occlusion import occlusion_map
 
     trial = _walk_trial()
     points, counts = _cells(occlusion_map(trial, small_lab))
@@ -444,7 +444,7 @@ def _cone_counts(points, trial):
 
 @pytest.mark.twins
 def test_where_the_map_and_the_exact_test_differ(small_lab):
-    from camplace.pipeline import occlusion_map
+    from camplace.mapping.occlusion import occlusion_map
 
     # unequal radii: the map's cone towards j uses 2 r_j, the exact boundary r_i + r_j
     trial = _walk_trial(radius=[0.007, 0.02, 0.007, 0.02, 0.007, 0.02])
@@ -460,7 +460,7 @@ def test_where_the_map_and_the_exact_test_differ(small_lab):
     pair = _trial([[0.0, 0, 1], [0.2, 0, 1]])
     between = np.array([[0.15, 0.0, 1.0]])
     assert visibility(Layout((Camera("c", between[0]),)), pair).seen.all()
-    from camplace.cones import cones_from_positions
+    from camplace.mapping.cones import cones_from_positions
 
     cones, _ = cones_from_positions(pair.positions, pair.radius)
     w = between[0] - cones.apex
@@ -471,7 +471,7 @@ def test_where_the_map_and_the_exact_test_differ(small_lab):
 def test_a_real_map_cell_with_zero_count_is_clean(real_data):
     """On a real trial (equal radii by default), a camera at a white cell sees no merge."""
     import camplace
-    from camplace.pipeline import occlusion_map
+    from camplace.mapping.occlusion import occlusion_map
 
     path = real_data / "c3dio/tests/c3d_org_samples/sample_03/gait-raw.c3d"
     lab = Lab(room=Box([-3, -3, 0], [5, 4, 3]), cell=0.1)

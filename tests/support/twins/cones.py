@@ -1,4 +1,4 @@
-"""Twin of :func:`camplace.cones.cones_from_positions`: loop over frames and ordered
+"""Twin of :func:`camplace.mapping.cones.cones_from_positions`: loop over frames and ordered
 pairs, with the cone of the paper written out (apex at the midpoint, axis towards
 marker j, ``sin(theta) = r_j / d``)."""
 

@@ -1,4 +1,4 @@
-"""Twin of the rasteriser (:mod:`camplace.raster`): evaluate the membership predicate of
+"""Twin of the rasteriser (:mod:`camplace.mapping.raster`): evaluate the membership predicate of
 every cone on every cell centre."""
 
 from __future__ import annotations

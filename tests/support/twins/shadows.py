@@ -1,4 +1,4 @@
-"""Twin of the shadow rasteriser (:mod:`camplace.raster.shadows`): every rule of the body
+"""Twin of the shadow rasteriser (:mod:`camplace.mapping.raster.shadows`): every rule of the body
 and obstacle layers evaluated on every cell centre, shadow by shadow, with formulas of its
 own.
 
