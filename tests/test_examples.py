@@ -3,12 +3,12 @@ what examples/README.md says they hold."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from support.generated import assert_same_c3d
 
 ezc3d = pytest.importorskip("ezc3d")
 
@@ -56,26 +56,18 @@ def markers(name):
 @pytest.fixture(scope="module")
 def regenerated(tmp_path_factory):
     """The trials written afresh by examples/make_trials.py into a temporary folder."""
-    spec = importlib.util.spec_from_file_location("_camplace_make_trials", EXAMPLES / "make_trials.py")
-    script = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = script  # dataclasses look their module up while the script loads
-    spec.loader.exec_module(script)
+    import make_trials  # examples/, on pytest's pythonpath
+
     out = tmp_path_factory.mktemp("trials")
-    assert script.main(["--out", str(out)]) == 0
+    assert make_trials.main(["--out", str(out)]) == 0
     return out
 
 
 @pytest.mark.parametrize("name", sorted(FRAMES))
 def test_regenerating_gives_the_committed_file(regenerated, name):
-    new, committed = regenerated / f"{name}.c3d", TRIALS / f"{name}.c3d"
-    if new.read_bytes() == committed.read_bytes():
-        return
-    # Another numpy or ezc3d may round the last bit differently; the content must agree.
-    labels_new, xyz_new, res_new, _ = read(new)
-    labels_old, xyz_old, res_old, _ = read(committed)
-    assert labels_new == labels_old
-    np.testing.assert_array_equal(res_new, res_old)
-    np.testing.assert_allclose(xyz_new, xyz_old, rtol=0, atol=1e-3, equal_nan=True)
+    # What the files hold, not their bytes: another CPU, numpy or ezc3d may round the
+    # last bit differently.
+    assert_same_c3d(regenerated / f"{name}.c3d", TRIALS / f"{name}.c3d", name)
 
 
 def test_regenerating_leaves_only_the_trials(regenerated):

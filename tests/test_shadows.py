@@ -1,5 +1,5 @@
 """The body and obstacle shadow rasteriser against literal grids, its brute-force twin
-(``tests/twins/shadows.py``) and geometric laws.
+(``tests/support/twins/shadows.py``) and geometric laws.
 
 Fast and twin must give identical int64 counts: both evaluate the rules of issue 8 on every
 cell centre, the twin with its own formulas (segment distance by candidates, slabs, the
@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twins import shadows as twin
+from support.twins import shadows as twin
 
 import camplace.mapping.raster.shadows
 from camplace.model import Box, Obstacle, Segments, Surface
@@ -462,20 +462,11 @@ def test_marker_of_radius_zero_on_the_side_of_a_limb_matches_the_twin_off_the_ti
 
 
 def _reference():
-    """benchmarks/reference_shadow_scanline.py, imported once (numba's cache finds its
-    kernels by module name)."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    """benchmarks/reference_shadow_scanline.py (on pytest's pythonpath), imported when first
+    needed."""
+    import reference_shadow_scanline
 
-    name = "reference_shadow_scanline"
-    if name not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
+    return reference_shadow_scanline
 
 
 def test_reference_shadow_kernel_counts_like_camplace():
