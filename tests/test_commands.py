@@ -197,30 +197,52 @@ def test_options_refuse_bad_values_in_one_line(make, message):
     assert str(exc.value) == message
 
 
-def test_option_defaults_come_from_their_owners():
-    from camplace.io.lab import SEPARATION_MEASURES
-    from camplace.optimise import STATISTICS
-    from camplace.render.plots import SCALES
-    from camplace.visibility import LOST_RULES
+def test_option_defaults_are_the_schemas():
+    from camplace.config import schema
 
-    assert opts.STATISTICS == STATISTICS  # the copy the command line reads without SciPy
-    assert MapOptions().scale == SCALES[0] and ScoreOptions().statistic == STATISTICS[0]
-    assert VisibilityOptions().lost == LOST_RULES[0]
-    assert opts.separation_measures() == SEPARATION_MEASURES
-    assert SolveOptions(cameras=1).alternatives == opts.DEFAULT_ALTERNATIVES
+    assert MapOptions().scale == schema.default("--scale") and ScoreOptions().statistic == schema.default("--statistic")
+    assert VisibilityOptions().lost == schema.default("--lost")
+    options = SolveOptions(cameras=1)
+    assert (options.alternatives, options.stride, options.margin, options.expected) == tuple(
+        schema.default(flag) for flag in ("--alternatives", "--stride", "--margin", "--expected")
+    )
     assert TrialSelection(frames="100", include="LASI, R*").frames == (None, 100, None)
     assert TrialSelection(include="LASI, R*").include == ("LASI", "R*")
-    # the defaults the help text states are those values
-    helps = {a.dest: a.help for p in _subparsers().values() for a in p._actions}
-    assert f"default: {SCALES[0]}," in helps["scale"] and f"the lab's, {SEPARATION_MEASURES[0]})" in helps["separation"]
-    assert f"(default: {STATISTICS[0]})" in helps["statistic"] and f"{LOST_RULES[0]} (default)" in helps["lost"]
-    assert f"0 to {opts.MAX_ALTERNATIVES} (default {opts.DEFAULT_ALTERNATIVES})" in helps["alternatives"]
-    from camplace.model import Box, Lab, Mounting
+
+
+def test_the_parsers_defaults_choices_and_help_are_the_schemas():
+    from camplace.config import schema
+
+    seen = set()
+    for name, p in _subparsers().items():
+        for a in p._actions:
+            flag = next((o for o in a.option_strings if o.startswith("--")), None)
+            try:
+                f = schema.field(flag, "option")
+            except KeyError:
+                continue
+            seen.add(flag)
+            if name == "view" and flag == "--cameras":  # view's -k: how many cameras to start from
+                continue
+            assert tuple(a.choices or ()) == f.choices, (name, flag)
+            assert a.required == f.required, (name, flag)
+            if flag == "--merge-margin-deg":  # None: not given, so that --merge-margin-px can be
+                assert a.default is None
+            else:
+                assert a.default == (None if f.required else f.default), (name, flag)
+                assert a.help.startswith(f.doc), (name, flag)
+            if f.kind in ("whole", "number", "length"):
+                assert a.type is (int if f.kind == "whole" else float), (name, flag)
+            if f.lab:
+                assert f"(default: the lab's {f.lab}" in a.help, (name, flag)
+    assert seen == {f.key for f in schema.OPTION_FIELDS}
+    helps = {a.dest: a.help for a in _subparsers()["solve"]._actions}
+    assert "0 to 20 (default: 3)" in helps["alternatives"]
+    assert "(default: the lab's separation.min_deg, 45)" in helps["min_separation"]
+    assert "(default: the lab's mounting.spacing, 0.1)" in helps["spacing"]
+    assert "mean, max, mean+max (default: mean)" in helps["statistic"]
     from camplace.optimise.milp import DEFAULT_SOLVER
 
-    lab = Lab(room=Box([0, 0, 0], [1, 1, 1]))
-    assert f"(default: the lab's, {lab.min_separation_deg:g})" in helps["min_separation"]
-    assert f"(default: the lab's, {Mounting().spacing:g})" in helps["spacing"]
     assert f"(default: {DEFAULT_SOLVER})" in helps["solver"]
 
 

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from camplace.config import schema
+from camplace.config import schema, validate
+from camplace.config.validate import check_option
 from camplace.io.lab import SCHEMA, dump_lab, parse_lab
 from camplace.model import Camera, Lab, Mounting, Zone
 
@@ -68,7 +69,8 @@ def test_every_field_is_well_formed():
     for f in schema.LAB_FIELDS + schema.LAYOUT_FIELDS + schema.OPTION_FIELDS:
         assert f.kind in kinds, f.key
         assert f.doc and "\n" not in f.doc, f.key
-        assert f.unit in ("", "length", "m", "degrees", "cells"), f.key
+        assert f.unit in ("", "length", "m", "degrees", "cells", "s", "pixels"), f.key
+        assert f.check in ("", "positive", "non-negative") or schema.check_range(f.check), f.key
         assert bool(f.choices) == (f.kind == "choice"), f.key
         if f.kind == "choice" and f.default is not None:
             assert f.default in f.choices, f.key
@@ -200,7 +202,7 @@ def _shown_default(f: schema.Field) -> str:
     raise AssertionError(f"{f.key}: no way to show {d!r}")
 
 
-_UNIT_WORDS = {"length": "length", "m": "[m]", "degrees": "[degrees]", "cells": "cells"}
+_UNIT_WORDS = {"length": "length", "m": "[m]", "degrees": "[degrees]", "cells": "cells", "s": "[s]", "pixels": "[pixels]"}
 _CHECK_WORDS = {"positive": "positive", "non-negative": "≥ 0"}
 
 
@@ -248,33 +250,56 @@ def test_the_docs_limits_are_the_schemas():
 @pytest.mark.parametrize(
     "flag, value, message",
     [
-        ("--alternatives", 1000, "--alternatives: 1000 is outside [0, 20]; expected a whole number in [0, 20]"),
-        ("--alternatives", -1, "--alternatives: -1 is outside [0, 20]; expected a whole number in [0, 20]"),
-        ("--alternatives", 2.5, "--alternatives: 2.5 is not a whole number; expected a whole number in [0, 20]"),
-        ("--spacing", 0.0, "--spacing: 0.0 is not positive; expected a length [m] > 0"),
-        ("--spacing", float("nan"), "--spacing: nan is not finite; expected a length [m] > 0"),
-        ("--min-separation", 180.0, "--min-separation: 180.0 is outside [0, 180); expected a number [degrees] in [0, 180)"),
-        ("--merge-margin-deg", -0.5, "--merge-margin-deg: -0.5 is negative; expected a number [degrees] >= 0"),
-        ("--scale", "loud", "--scale: 'loud' is not recognised; expected one of linear, sqrt, log"),
-        ("--lost", "near", "--lost: 'near' is not recognised; expected one of both, far"),
+        ("--alternatives", 1000, "--alternatives: 1000 is not allowed; expected a whole number from 0 to 20"),
+        ("--alternatives", -1, "--alternatives: -1 is not allowed; expected a whole number from 0 to 20"),
+        ("--alternatives", 2.5, "--alternatives: 2.5 is not allowed; expected a whole number from 0 to 20"),
+        ("--alternatives", None, "--alternatives: None is not allowed; expected a whole number from 0 to 20"),
+        ("--cameras", 0, "--cameras: 0 is not allowed; expected a whole number >= 1"),
+        ("--spacing", 0.0, "--spacing: 0.0 is not allowed; expected a candidate spacing > 0 [m]"),
+        ("--spacing", "wide", "--spacing: 'wide' is not a number; expected a candidate spacing > 0 [m]"),
+        ("--spacing", True, "--spacing: True is not allowed; expected a candidate spacing > 0 [m]"),
+        ("--spacing", float("nan"), "--spacing: nan is not allowed; expected a candidate spacing > 0 [m]"),
+        ("--min-separation", 180.5, "--min-separation: 180.5 is not allowed; expected an angle from 0 to 180 [degrees]"),
+        ("--fov", 0, "--fov: 0 is not allowed; expected an angle > 0 and <= 360 [degrees]"),
+        ("--merge-margin-deg", 90, "--merge-margin-deg: 90 is not allowed; expected an angle >= 0 and < 90 [degrees]"),
+        ("--merge-margin-px", -0.5, "--merge-margin-px: -0.5 is not allowed; expected a margin >= 0 [pixels]"),
+        ("--time-limit", -1, "--time-limit: -1 is not allowed; expected a time > 0 [s]"),
+        ("--scale", "loud", "--scale: 'loud' is not allowed; expected one of linear, sqrt, log"),
+        ("--lost", "near", "--lost: 'near' is not allowed; expected one of both, far"),
     ],
 )
 def test_check_option_messages(flag, value, message):
     from camplace.errors import ConfigError
 
     with pytest.raises(ConfigError) as info:
-        schema.check_option(flag, value)
+        check_option(flag, value)
     assert str(info.value) == message
 
 
 def test_check_option_passes_good_values_and_the_limits():
-    assert schema.check_option("--alternatives", 0) == 0
-    assert schema.check_option("--alternatives", schema.MAX_ALTERNATIVES) == schema.MAX_ALTERNATIVES
-    assert schema.check_option("--min-separation", 0.0) == 0.0
-    assert schema.check_option("--spacing", None) is None
+    assert check_option("--alternatives", 0) == 0
+    assert check_option("--alternatives", schema.MAX_ALTERNATIVES) == schema.MAX_ALTERNATIVES
+    assert check_option("--min-separation", 0.0) == 0.0 and check_option("--min-separation", 180) == 180.0
+    assert check_option("--fov", 360) == 360.0 and check_option("--spacing", "0.25") == 0.25
+    assert check_option("--spacing", None) is None and check_option("--separation", None) is None
     for f in schema.OPTION_FIELDS:
-        if f.default is not None:
-            assert schema.check_option(f.key, f.default) == f.default
+        if f.default is not None and not f.required:
+            assert check_option(f.key, f.default) == f.default
+
+
+def test_the_lab_keys_range_is_the_schemas():
+    # separation.min_deg is read by its field: the check [0, 180) says the words
+    with pytest.raises(Exception) as info:
+        parse_lab({**ROOM, "separation": {"min_deg": 180}}, "lab.yaml")
+    assert str(info.value) == (
+        "lab.yaml: separation.min_deg: 180 is outside [0, 180); expected an angle [degrees], at least 0 and below 180"
+    )
+
+
+def test_the_validator_imports_nothing_heavy():
+    code = "import sys, camplace.config.validate; print(sorted(m for m in ('numpy', 'yaml') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
 
 
 def test_the_schemas_docstring_examples_run():
@@ -282,3 +307,5 @@ def test_the_schemas_docstring_examples_run():
 
     result = doctest.testmod(schema, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 5 and result.failed == 0
+    result = doctest.testmod(validate, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 2 and result.failed == 0

@@ -12,17 +12,18 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import re
 import signal
 import sys
 import threading
 import time
 import warnings
-from collections.abc import Sequence
 from pathlib import Path
 
 from camplace import __version__
 from camplace.commands import options
 from camplace.commands.options import parse_frames
+from camplace.config import schema
 from camplace.errors import CamplaceError, CamplaceWarning, ConfigError
 
 EXIT_OK = 0
@@ -126,29 +127,6 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 # ----------------------------------------------------------------------------- options
 
 
-class _Choices(Sequence):
-    """The choices of an option, read from the module that owns them when first needed
-    (checking a value, or ``--help``), so building the parser imports nothing heavy."""
-
-    def __init__(self, load):
-        self._load = load
-        self._values: tuple | None = None
-
-    def _get(self) -> tuple:
-        if self._values is None:
-            self._values = tuple(self._load())
-        return self._values
-
-    def __getitem__(self, i):
-        return self._get()[i]
-
-    def __len__(self) -> int:
-        return len(self._get())
-
-    def __repr__(self) -> str:
-        return repr(self._get())
-
-
 def _globs(text: str | None) -> tuple[str, ...]:
     return tuple(g.strip() for g in text.split(",") if g.strip()) if text else ()
 
@@ -168,19 +146,55 @@ def parse_weights(text: str | None):
         ) from None
 
 
-# Defaults said in the help: the values themselves are the option dataclasses' (a None
-# here means "not given"); tests/test_commands.py holds these words to them.
-_HELP_SCALE = "gray scale of the picture: %(choices)s (default: linear, as in the paper)"
+_TYPES = {"whole": int, "number": float, "length": float}
+
+
+def _shown(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _help(flag: str, extra: str = "") -> str:
+    """An option's help from its schema field: what it is, its unit, choices or range, and
+    what leaving it out means (its default, the lab's setting)."""
+    f = schema.field(flag, "option")
+    said_unit = f.unit and re.search(rf"\b{re.escape(f.unit)}\b", f.doc)
+    text = f.doc + (f" [{f.unit}]" if f.unit and not said_unit else "")
+    if f.choices:
+        text += ": " + ", ".join(f.choices)
+    elif schema.check_range(f.check):
+        lo, hi, lo_in, hi_in = schema.check_range(f.check)
+        text += f", {lo:g} to {hi:g}" if lo_in and hi_in else f", in {f.check}"
+    text += f"; {extra}" if extra else ""
+    if f.lab:
+        lab_default = schema.default(f.lab)
+        said = f"the lab's {f.lab}" + ("" if lab_default is None else f", {_shown(lab_default)}")
+        said += f", {f.unset}" if f.unset else ""
+    elif f.default is not None and not f.required:
+        said = _shown(f.default) + (f", {f.unset}" if f.unset else "")
+    else:
+        said = f.unset
+    return (text + (f" (default: {said})" if said else "")).replace("%", "%%")
+
+
+def _option(p: argparse.ArgumentParser, flag: str, *aliases: str, metavar: str, extra: str = "", **kw) -> None:
+    """Add a shared option: its type, choices, default (or required) and help from the
+    schema's field for ``flag``; ``kw`` as for ``add_argument``."""
+    f = schema.field(flag, "option")
+    if f.kind in _TYPES:
+        kw.setdefault("type", _TYPES[f.kind])
+    if f.choices:
+        kw["choices"] = f.choices
+    if f.required:
+        kw["required"] = True
+    else:
+        kw.setdefault("default", f.default)
+    p.add_argument(flag, *aliases, metavar=metavar, help=_help(flag, extra), **kw)
+
+
 _HELP_LAYERS = (
     "what the map counts: some of merges,body,obstacles (default: all three; with --map, every layer the file holds); "
     "merges alone is the paper's map"
 )
-_HELP_JOBS = "trials mapped at once, each in a process of its own (default: every core when the trials are big enough)"
-_HELP_SCHEDULER = (
-    "map the trials on a Dask cluster: its scheduler's address, e.g. tcp://10.0.0.5:8786 (default: the lab's scheduler, "
-    'else this machine; needs pip install "camplace[dask]")'
-)
-_HELP_LOST = "markers lost when two merge: both (default) or only the farther one (optimistic)"
 
 
 def _add_trial_options(p: argparse.ArgumentParser, *, lab: bool = True) -> None:
@@ -195,10 +209,10 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trial-weights", metavar="W", help="weights per trial: 1,2,0.5 or walk*=1,stairs*=2")
     p.add_argument("--normalise", action="store_true", help="divide each trial's counts by its frame count")
     p.add_argument("--volume", action="store_true", help="also map the capture volume's surfaces")
-    p.add_argument("--scale", choices=_Choices(options.scales), metavar="SCALE", help=_HELP_SCALE)
+    _option(p, "--scale", metavar="SCALE")
     p.add_argument("--layers", metavar="KIND[,KIND]", help=_HELP_LAYERS)
-    p.add_argument("--jobs", "-j", type=int, metavar="N", help=_HELP_JOBS)
-    p.add_argument("--scheduler", metavar="ADDRESS", help=_HELP_SCHEDULER)
+    _option(p, "--jobs", "-j", metavar="N")
+    _option(p, "--scheduler", metavar="ADDRESS")
 
 
 def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True) -> None:
@@ -210,36 +224,24 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bo
             "and stay (all, or those --keep names); --cameras counts them",
         )
     p.add_argument("--map", metavar="occlusion.npz", help="reuse a map from 'camplace map' instead of the trials")
-    p.add_argument("--min-separation", type=float, metavar="DEG", help="minimum angle between adjacent cameras, 0 to 180 (default: the lab's, 45)")
-    p.add_argument(
-        "--separation", choices=_Choices(options.separation_measures), metavar="MEASURE",
-        help="how separation is measured: %(choices)s (default: the lab's, azimuth)",
-    )
-    p.add_argument("--spacing", type=float, metavar="M", help="candidate grid spacing [m] (default: the lab's, 0.1)")
-    p.add_argument(
-        "--statistic", choices=options.STATISTICS, metavar="STAT",
-        help=f"candidate cost over its map patch: %(choices)s (default: {options.STATISTICS[0]})",
-    )
+    _option(p, "--min-separation", metavar="DEG")
+    _option(p, "--separation", metavar="MEASURE")
+    _option(p, "--spacing", metavar="M")
+    _option(p, "--statistic", metavar="STAT")
     if keep:
         p.add_argument("--solver", metavar="NAME", help="cvxpy MILP solver (default: HIGHS)")
-        p.add_argument("--time-limit", type=float, metavar="S", help="solver time budget [s]")
+        _option(p, "--time-limit", metavar="S")
     if fov:
-        p.add_argument(
-            "--fov", type=float, metavar="DEG",
-            help="cameras' field of view [degrees], aimed at the target: each position also pays for the marker samples "
-            "outside it (default: unlimited; with --map, give the trials too)",
-        )
+        _option(p, "--fov", metavar="DEG",
+                extra="each position also pays for the marker samples outside it (with --map, give the trials too)")
 
 
 def _add_coverage_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--objective", choices=_Choices(options.objectives), metavar="OBJ",
-        help="what the solve optimises: %(choices)s (default: the lab's separation.objective, summed-occlusion)",
-    )
-    p.add_argument("--min-cameras", type=int, metavar="N", help="coverage: cameras a marker needs (default: the lab's, 2)")
-    p.add_argument("--stride", type=int, default=1, metavar="S", help="coverage: solve on every S-th frame (default 1: all)")
-    p.add_argument("--margin", type=float, default=0.0, metavar="W", help="coverage: weight of marker-frames below N+1 cameras (default 0)")
-    p.add_argument("--expected", type=float, default=0.0, metavar="W", help="coverage: weight of the expected cameras losing each marker-frame (default 0)")
+    _option(p, "--objective", metavar="OBJ")
+    _option(p, "--min-cameras", metavar="N")
+    _option(p, "--stride", metavar="S")
+    _option(p, "--margin", metavar="W")
+    _option(p, "--expected", metavar="W")
     p.add_argument("--perturb", action="store_true", help="coverage: also solve on the trials shifted by 10 cm each way")
     p.add_argument("--robust", action="store_true", help="coverage: minimise the worst single camera failure first")
 
@@ -275,14 +277,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("solve", parents=[common], help="recommend where K cameras go (layout.yaml, report.html)")
     p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
-    p.add_argument("--cameras", "-k", type=int, required=True, metavar="K", help="total number of cameras, kept ones included")
+    _option(p, "--cameras", "-k", metavar="K")
     _add_trial_options(p)
     _add_map_options(p)
     _add_solve_options(p)
-    p.add_argument(
-        "--alternatives", type=int, default=options.DEFAULT_ALTERNATIVES, metavar="N",
-        help=f"also report the N next best distinct layouts, 0 to {options.MAX_ALTERNATIVES} (default {options.DEFAULT_ALTERNATIVES})",
-    )
+    _option(p, "--alternatives", metavar="N")
     _add_coverage_options(p)
     _add_out(p, "results")
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
@@ -302,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("preview", parents=[common], help="draw a lab config (room, volume, mountable regions, exclusions, cameras)")
     p.add_argument("--lab", required=True, metavar="LAB.yaml")
-    p.add_argument("--spacing", type=float, metavar="M", help="candidate spacing [m] (default: the lab's)")
+    _option(p, "--spacing", metavar="M")
     _add_out(p, "preview.png")
     p.set_defaults(func=cmd_preview, rest=None, command_parser=p)
 
@@ -316,11 +315,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_map_options(p)
     _add_solve_options(p, keep=False, fov=False)
     p.add_argument("--marker", metavar="LABEL", help="marker the bar graph follows (default: the one lost most)")
-    p.add_argument("--merge-margin-deg", type=float, metavar="DEG", help="blobs closer than this also merge [degrees] (default 0)")
-    p.add_argument("--merge-margin-px", type=float, metavar="PX", help="the merge margin in pixels (needs --resolution and --fov)")
-    p.add_argument("--resolution", type=float, metavar="PX", help="camera image width across its field of view [pixels]")
-    p.add_argument("--fov", type=float, metavar="DEG", help="cameras' field of view [degrees], aimed at the target (default: unlimited)")
-    p.add_argument("--lost", choices=_Choices(options.lost_rules), metavar="RULE", help=_HELP_LOST)
+    # None: not given (the visibility takes the schema's 0, or the margin in pixels)
+    _option(p, "--merge-margin-deg", metavar="DEG", default=None)
+    _option(p, "--merge-margin-px", metavar="PX")
+    _option(p, "--resolution", metavar="PX")
+    _option(p, "--fov", metavar="DEG")
+    _option(p, "--lost", metavar="RULE")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
     _add_out(p, "cmp")
     p.set_defaults(func=cmd_compare, rest="inputs", command_parser=p)
@@ -336,7 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("explain", parents=[common], help="which markers a camera at a given place loses, and why")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     p.add_argument("--at", required=True, metavar="X,Y,Z", help="the camera's position [m] in lab coordinates")
-    p.add_argument("--fov", type=float, metavar="DEG", help="its field of view [degrees], aimed at the lab's target (default: unlimited)")
+    _option(p, "--fov", metavar="DEG")
     _add_trial_options(p)
     p.add_argument("--top", type=int, default=10, metavar="N", help="markers listed (default 10; --json lists all)")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
@@ -842,9 +842,9 @@ def _add_view_parser(sub, common) -> None:
     _add_trial_options(p)
     _add_map_options(p)
     _add_solve_options(p, keep=False, fov=False)
-    p.add_argument("--fov", type=float, metavar="DEG", help="cameras' field of view [degrees], aimed at the target (default: unlimited)")
-    p.add_argument("--merge-margin-deg", type=float, metavar="DEG", help="blobs closer than this also merge [degrees] (default 0)")
-    p.add_argument("--lost", choices=_Choices(options.lost_rules), metavar="RULE", help=_HELP_LOST)
+    _option(p, "--fov", metavar="DEG")
+    _option(p, "--merge-margin-deg", metavar="DEG", default=None)
+    _option(p, "--lost", metavar="RULE")
     p.add_argument("--cameras", "-k", type=int, default=3, metavar="K",
                    help="with no layout and no lab cameras, start from the K cameras 'solve' recommends (default 3)")
     p.add_argument("--port", type=int, default=0, metavar="N", help="port on 127.0.0.1 (default: a free one, printed)")

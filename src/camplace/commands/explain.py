@@ -9,7 +9,8 @@ from typing import Sequence
 from camplace.errors import ConfigError
 from camplace.model import Lab, Trial
 from camplace.commands._inputs import load_inputs
-from camplace.commands.options import TrialSelection, _real
+from camplace.commands.options import TrialSelection
+from camplace.config.validate import check_option
 
 
 def parse_point(text, flag: str = "--at"):
@@ -58,7 +59,7 @@ def run_explain(
     from camplace.mapping.counts import body_notes
 
     point = parse_point(at)
-    fov = _real(fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360)
+    fov = check_option("--fov", fov)
     if not trials:
         raise ConfigError("explain: no trials given; expected C3D files")
     inputs = load_inputs(trials, lab, select)

@@ -2,9 +2,10 @@
 
 Each field is named after its command-line flag (``--min-separation`` is
 ``min_separation``) and every check says the flag, so a notebook and the command line
-get the same one-line errors.  Defaults, choices and limits come from the config schema
-(:mod:`camplace.config.schema`): a field left None takes the schema's default, or the lab's
-setting where the lab has one.  This module imports nothing
+get the same one-line errors.  Defaults, choices and ranges are the config schema's
+option fields (:mod:`camplace.config.schema`), checked by
+:func:`camplace.config.validate.check_option`: a field left None takes the schema's
+default, or the lab's setting where the lab has one.  This module imports nothing
 heavy (the command line's parser reads it).
 """
 
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 from camplace.config import schema
+from camplace.config.validate import check_option
 from camplace.errors import ConfigError
 
 
@@ -39,9 +41,7 @@ def separation_measures() -> tuple[str, ...]:
     return schema.choices("separation.measure")
 
 
-#: How many next-best layouts ``solve`` reports by default, and at most: each one is
-#: a further solve.
-DEFAULT_ALTERNATIVES = schema.default("--alternatives")
+#: How many next-best layouts ``solve`` reports at most: each one is a further solve.
 MAX_ALTERNATIVES = schema.MAX_ALTERNATIVES
 
 #: At most this many candidate positions (mountable area / spacing squared).
@@ -96,34 +96,6 @@ def _globs(value, flag: str) -> tuple[str, ...]:
     if not all(isinstance(g, str) for g in items):
         raise ConfigError(f"{flag}: {value!r} is not a list of label globs; expected strings")
     return tuple(g.strip() for g in items if g.strip())
-
-
-def _whole(value, flag: str, lo: int, hi: int | None = None) -> int:
-    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= lo and (hi is None or value <= hi)
-    if not ok:
-        span = f">= {lo}" if hi is None else f"from {lo} to {hi}"
-        raise ConfigError(f"{flag}: {value!r} is not allowed; expected a whole number {span}")
-    return int(value)
-
-
-def _real(value, flag: str, expected: str, ok) -> float | None:
-    if value is None:
-        return None
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{flag}: {value!r} is not a number; expected {expected}") from None
-    if isinstance(value, bool) or not (math.isfinite(x) and ok(x)):
-        raise ConfigError(f"{flag}: {value!r} is not allowed; expected {expected}")
-    return x
-
-
-def _choice(value, flag: str, choices: Sequence[str], *, optional: bool = False):
-    if value is None and optional:
-        return None
-    if value not in choices:
-        raise ConfigError(f"{flag}: {value!r} is not allowed; expected one of {', '.join(choices)}")
-    return value
 
 
 def _set(obj, name: str, value) -> None:
@@ -202,9 +174,8 @@ class MapOptions:
             from camplace.model import check_layers
 
             _set(self, "layers", check_layers(self.layers, "--layers"))
-        _set(self, "scale", _choice(scales()[0] if self.scale is None else self.scale, "--scale", scales()))
-        if self.jobs is not None:
-            _whole(self.jobs, "--jobs", 1)
+        _set(self, "scale", check_option("--scale", schema.default("--scale") if self.scale is None else self.scale))
+        check_option("--jobs", self.jobs)
         if isinstance(self.scheduler, str) and not self.scheduler.strip():
             raise ConfigError("--scheduler: '' is empty; expected a Dask scheduler's address, e.g. tcp://10.0.0.5:8786")
         if isinstance(self.weights, Mapping):
@@ -225,12 +196,12 @@ class ScoreOptions:
     ``--statistic``, ``--separation``, ``--min-separation``, ``--fov``); None: the lab's
     setting.
 
-    ``spacing`` [m] > 0; ``statistic`` one of :data:`STATISTICS` (None: the first,
-    mean); ``separation`` one of
-    :data:`camplace.io.lab.SEPARATION_MEASURES`; ``min_separation`` [degrees] in [0, 180];
-    ``fov`` [degrees] in (0, 360]: the cameras' field of view, each candidate aimed at
-    the target paying for the marker samples outside it (None: unlimited; solve and
-    evaluate).
+    ``spacing`` [m] > 0; ``statistic`` one of :data:`STATISTICS` (None: the schema's
+    default, mean); ``separation`` one of :func:`separation_measures`;
+    ``min_separation`` [degrees] in [0, 180]; ``fov`` [degrees] in (0, 360]: the
+    cameras' field of view, each candidate aimed at the target paying for the marker
+    samples outside it (None: unlimited; solve and evaluate).  The ranges are the
+    schema's ``--spacing``, ``--min-separation`` and ``--fov`` fields.
     """
 
     spacing: float | None = None
@@ -240,14 +211,12 @@ class ScoreOptions:
     fov: float | None = None
 
     def __post_init__(self):
-        _set(self, "spacing", _real(self.spacing, "--spacing", "a candidate spacing > 0 [m]", lambda x: x > 0))
-        _set(self, "statistic", _choice(STATISTICS[0] if self.statistic is None else self.statistic, "--statistic", STATISTICS))
-        _choice(self.separation, "--separation", separation_measures(), optional=True)
-        _set(
-            self, "min_separation",
-            _real(self.min_separation, "--min-separation", "an angle from 0 to 180 [degrees]", lambda x: 0 <= x <= 180),
-        )
-        _set(self, "fov", _real(self.fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360))
+        _set(self, "spacing", check_option("--spacing", self.spacing))
+        statistic = schema.default("--statistic") if self.statistic is None else self.statistic
+        _set(self, "statistic", check_option("--statistic", statistic))
+        check_option("--separation", self.separation)
+        _set(self, "min_separation", check_option("--min-separation", self.min_separation))
+        _set(self, "fov", check_option("--fov", self.fov))
 
     def check_for(self, lab) -> None:
         """Refuse a spacing that would make more than :data:`MAX_CANDIDATES` candidates
@@ -294,32 +263,30 @@ class SolveOptions:
     keep: tuple[str, ...] = ()
     solver: str | None = None
     time_limit: float | None = None
-    alternatives: int = DEFAULT_ALTERNATIVES
+    alternatives: int = schema.default("--alternatives")
     # the coverage objective (camplace.optimise.coverage); None: the lab's setting
     objective: str | None = None
     min_cameras: int | None = None
-    stride: int = 1
-    margin: float = 0.0
-    expected: float = 0.0
+    stride: int = schema.default("--stride")
+    margin: float = schema.default("--margin")
+    expected: float = schema.default("--expected")
     perturb: bool = False
     # the worst single camera failure first (camplace.optimise.failure)
     robust: bool = False
 
     def __post_init__(self):
-        _whole(self.cameras, "--cameras", 1)
-        _whole(self.alternatives, "--alternatives", 0, MAX_ALTERNATIVES)
-        _choice(self.objective, "--objective", objectives(), optional=True)
-        if self.min_cameras is not None:
-            _whole(self.min_cameras, "--min-cameras", 1)
-        _whole(self.stride, "--stride", 1)
-        _set(self, "margin", _real(self.margin, "--margin", "a weight >= 0", lambda x: x >= 0))
-        _set(self, "expected", _real(self.expected, "--expected", "a weight >= 0", lambda x: x >= 0))
+        for flag in ("--cameras", "--alternatives", "--stride"):
+            check_option(flag, getattr(self, flag[2:]))
+        check_option("--objective", self.objective)
+        check_option("--min-cameras", self.min_cameras)
+        _set(self, "margin", check_option("--margin", self.margin))
+        _set(self, "expected", check_option("--expected", self.expected))
         if not isinstance(self.perturb, bool):
             raise ConfigError(f"--perturb: {self.perturb!r} is not allowed; expected True or False")
         if not isinstance(self.robust, bool):
             raise ConfigError(f"--robust: {self.robust!r} is not allowed; expected True or False")
         _set(self, "keep", _globs(self.keep, "--keep"))
-        _set(self, "time_limit", _real(self.time_limit, "--time-limit", "a time > 0 [s]", lambda x: x > 0))
+        _set(self, "time_limit", check_option("--time-limit", self.time_limit))
         if self.solver is not None and not isinstance(self.solver, str):
             raise ConfigError(f"--solver: {self.solver!r} is not a solver name; expected e.g. HIGHS")
 
@@ -344,12 +311,10 @@ class VisibilityOptions:
     lost: str | None = None
 
     def __post_init__(self):
-        _set(self, "lost", _choice(lost_rules()[0] if self.lost is None else self.lost, "--lost", lost_rules()))
+        _set(self, "lost", check_option("--lost", schema.default("--lost") if self.lost is None else self.lost))
         # the numbers fail here, before any mapping (visibility checks them again)
-        _real(self.merge_margin_deg, "--merge-margin-deg", "an angle >= 0 and < 90 [degrees]", lambda x: 0 <= x < 90)
-        _real(self.merge_margin_px, "--merge-margin-px", "a margin >= 0 [pixels]", lambda x: x >= 0)
-        _real(self.resolution, "--resolution", "a number of pixels > 0", lambda x: x > 0)
-        _real(self.fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360)
+        for flag in ("--merge-margin-deg", "--merge-margin-px", "--resolution", "--fov"):
+            check_option(flag, getattr(self, flag[2:].replace("-", "_")))
         if self.marker is not None and not isinstance(self.marker, str):
             raise ConfigError(f"--marker: {self.marker!r} is not a marker label; expected e.g. 'RHEE'")
 

@@ -29,7 +29,8 @@ __all__ = [
     "Field", "REQUIRED", "LAB_FIELDS", "LAYOUT_FIELDS", "OPTION_FIELDS",
     "field", "default", "choices", "keys", "required", "is_required",
     "MAX_FILE_BYTES", "MAX_DEPTH", "WARN_CELLS", "BYTES_PER_CELL", "MAX_CANDIDATES",
-    "BYTES_PER_CANDIDATE", "MAX_SOLVE_CANDIDATES", "MAX_ALTERNATIVES", "MAX_OBSTACLES", "MAX_SEGMENTS", "check_option", "sections",
+    "BYTES_PER_CANDIDATE", "MAX_SOLVE_CANDIDATES", "MAX_ALTERNATIVES", "MAX_OBSTACLES", "MAX_SEGMENTS", "sections",
+    "check_range",
 ]
 
 
@@ -69,12 +70,13 @@ class Field:
         tuples for lists); ``None`` = none; :data:`REQUIRED` = must be given.
     unit : str
         ``length`` (the file's unit, metres inside camplace), ``m``, ``degrees``,
-        ``cells`` or ``""``.
+        ``cells``, ``s``, ``pixels`` or ``""``.
     choices : tuple of str
         The values a ``choice`` takes, in the order messages list them.
     check : str
-        The condition on a number: ``positive``, ``non-negative``, ``[0, 180)``,
-        ``[0, N]``, ``(0, 180)`` (each angle of a pair); ``""`` = any finite value.
+        The condition on a number: ``positive``, ``non-negative``, or an interval
+        ``[lo, hi]`` with either end open (``[0, 180)``, ``(0, 360]``; ``(0, 180)`` for
+        each angle of a pair); ``""`` = any finite value.
     attr : str
         Where a lab keeps it (:class:`~camplace.model.Lab` attribute, dotted for
         ``mounting.*``); ``""`` = not kept (``units``) or not a lab key.
@@ -83,6 +85,14 @@ class Field:
     missing : str
         The "expected" text of the error for a required key left out (``{u}`` = the
         length unit).
+    noun : str
+        Options: what a value is called in the option's error (``an angle`` in
+        "expected an angle from 0 to 180 [degrees]"); ``""`` = by its kind.
+    lab : str
+        Options: the lab key whose setting applies when the option is not given.
+    unset : str
+        Options: what leaving the option out means, beyond its default or the lab's
+        setting (``unlimited``; ``else this machine``), for the help.
     """
 
     key: str
@@ -95,6 +105,9 @@ class Field:
     attr: str = ""
     comment: str = ""
     missing: str = ""
+    noun: str = ""
+    lab: str = ""
+    unset: str = ""
 
     @property
     def name(self) -> str:
@@ -352,31 +365,46 @@ LAYOUT_FIELDS: tuple[Field, ...] = (
 # ----------------------------------------------------------------------------- command line
 
 OPTION_FIELDS: tuple[Field, ...] = (
-    Field("--scale", "choice", "gray scale of the picture", default="linear", choices=("linear", "sqrt", "log")),
+    Field("--scale", "choice", "gray scale of the picture, linear as in the paper", default="linear",
+          choices=("linear", "sqrt", "log")),
     Field("--statistic", "choice", "candidate cost over its map patch", default="mean",
           choices=("mean", "max", "mean+max")),
-    Field("--lost", "choice", "markers lost when two merge: both, or only the farther one (optimistic)",
+    Field("--lost", "choice", "markers lost when two merge (far: only the farther one, optimistic)",
           default="both", choices=("both", "far")),
-    Field("--separation", "choice", "how separation is measured (default: the lab's separation.measure)",
-          default=None, choices=("azimuth", "3d")),
-    Field("--min-separation", "number", "minimum angle between adjacent cameras (default: the lab's "
-          "separation.min_deg)", default=None, unit="degrees", check="[0, 180)"),
-    Field("--spacing", "length", "candidate grid spacing (default: the lab's mounting.spacing)", default=None,
-          unit="m", check="positive"),
+    Field("--separation", "choice", "how separation is measured", default=None, choices=("azimuth", "3d"),
+          lab="separation.measure"),
+    Field("--min-separation", "number", "minimum angle between adjacent cameras", default=None, unit="degrees",
+          check="[0, 180]", noun="an angle", lab="separation.min_deg"),
+    Field("--spacing", "length", "candidate grid spacing", default=None, unit="m", check="positive",
+          noun="a candidate spacing", lab="mounting.spacing"),
     Field("--alternatives", "whole", "also report the N next best distinct layouts", default=3,
           check=f"[0, {MAX_ALTERNATIVES}]"),
+    Field("--cameras", "whole", "total number of cameras, kept ones included", default=REQUIRED, check="positive",
+          missing="the number of cameras, e.g. --cameras 8"),
+    Field("--time-limit", "number", "solver time budget", default=None, unit="s", check="positive", noun="a time"),
+    Field("--fov", "number", "cameras' field of view [degrees], aimed at the target", default=None, unit="degrees",
+          check="(0, 360]", noun="an angle", unset="unlimited"),
     Field("--merge-margin-deg", "number", "blobs closer than this also merge", default=0.0, unit="degrees",
-          check="non-negative"),
-    Field("--objective", "choice", "what the solve optimises (default: the lab's separation.objective)", default=None,
-          choices=("summed-occlusion", "coverage")),
-    Field("--min-cameras", "whole", "cameras a marker needs (coverage; default: the lab's separation.min_cameras)",
-          default=None, check="positive"),
-    Field("--stride", "whole", "coverage: solve on every S-th frame (figures on all frames are computed after)",
+          check="[0, 90)", noun="an angle"),
+    Field("--merge-margin-px", "number", "the merge margin in pixels (needs --resolution and --fov)", default=None,
+          unit="pixels", check="non-negative", noun="a margin"),
+    Field("--resolution", "number", "camera image width across its field of view [pixels]", default=None,
+          check="positive", noun="a number of pixels"),
+    Field("--objective", "choice", "what the solve optimises", default=None,
+          choices=("summed-occlusion", "coverage"), lab="separation.objective"),
+    Field("--min-cameras", "whole", "coverage: cameras a marker needs", default=None, check="positive",
+          lab="separation.min_cameras"),
+    Field("--stride", "whole", "coverage: solve on every S-th frame; the figures on all frames are computed after",
           default=1, check="positive"),
-    Field("--jobs", "whole", "trials mapped at once, each in a process of its own (default: every core when the "
-          "trials are big enough to gain from it, else 1)", default=None, check="positive"),
-    Field("--scheduler", "string", "a Dask scheduler's address: map the trials on its cluster (default: the lab's "
-          "scheduler, else this machine)", default=None),
+    Field("--margin", "number", "coverage: weight of marker-frames below N+1 cameras", default=0.0,
+          check="non-negative", noun="a weight"),
+    Field("--expected", "number", "coverage: weight of the expected cameras losing each marker-frame", default=0.0,
+          check="non-negative", noun="a weight"),
+    Field("--jobs", "whole", "trials mapped at once, each in a process of its own", default=None, check="positive",
+          unset="every core when the trials are big enough to gain from it, else 1"),
+    Field("--scheduler", "string", "map the trials on a Dask cluster: its scheduler's address, e.g. "
+          "tcp://10.0.0.5:8786", default=None, lab="scheduler",
+          unset='else this machine; needs pip install "camplace[dask]"'),
 )
 
 _TABLES = {"lab": LAB_FIELDS, "layout": LAYOUT_FIELDS, "option": OPTION_FIELDS}
@@ -446,53 +474,14 @@ def is_required(key: str, file: str | None = None) -> bool:
     return field(key, file).required
 
 
-def _range(check: str) -> tuple[float, float, bool] | None:
-    """``[lo, hi]`` or ``[lo, hi)`` -> (lo, hi, hi included)."""
-    if not (check.startswith("[") and check[-1] in "])"):
+def check_range(check: str) -> tuple[float, float, bool, bool] | None:
+    """An interval check (``[0, 180)``) as (low, high, low included, high included);
+    None for ``positive``, ``non-negative`` and ``""``.
+
+    >>> check_range("[0, 180)"), check_range("positive")
+    ((0.0, 180.0, True, False), None)
+    """
+    if not (check[:1] in "[(" and check[-1:] in "])" and "," in check):
         return None
     lo, hi = (float(x) for x in check[1:-1].split(","))
-    return lo, hi, check[-1] == "]"
-
-
-def check_option(flag: str, value):
-    """Check a shared command-line option's value against its field; returns the value.
-
-    ``None`` (the option not given) passes.  The error names the flag::
-
-        --alternatives: 1000 is outside [0, 20]; expected a whole number in [0, 20]
-
-    >>> check_option("--alternatives", 3), check_option("--scale", "log")
-    (3, 'log')
-    """
-    import math
-
-    from camplace.errors import ConfigError
-
-    f = field(flag, "option")
-    if value is None:
-        return value
-    shown = repr(value) if isinstance(value, str) else str(value)
-    if f.kind == "choice":
-        if value not in f.choices:
-            raise ConfigError(f"{flag}: {shown} is not recognised; expected one of {', '.join(f.choices)}")
-        return value
-    unit = {"m": " [m]", "degrees": " [degrees]"}.get(f.unit, "")
-    what = {"whole": "a whole number", "length": "a length", "number": "a number"}[f.kind]
-    limits = _range(f.check)
-    expected = f"{what}{unit}" + (
-        f" in {f.check}" if limits else " > 0" if f.check == "positive" else " >= 0" if f.check == "non-negative" else ""
-    )
-    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if not is_number or (f.kind == "whole" and not isinstance(value, int)):
-        raise ConfigError(f"{flag}: {shown} is not {what}; expected {expected}")
-    if not math.isfinite(value):
-        raise ConfigError(f"{flag}: {shown} is not finite; expected {expected}")
-    bad = (
-        (f.check == "positive" and not value > 0)
-        or (f.check == "non-negative" and value < 0)
-        or (limits is not None and not (limits[0] <= value and (value <= limits[1] if limits[2] else value < limits[1])))
-    )
-    if bad:
-        where = f"outside {f.check}" if limits else "not positive" if f.check == "positive" else "negative"
-        raise ConfigError(f"{flag}: {shown} is {where}; expected {expected}")
-    return value
+    return lo, hi, check[0] == "[", check[-1] == "]"
