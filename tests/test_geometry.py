@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from camplace.io.lab import surface_names as lab_surface_names
 from camplace.model import (
     AXES,
     SURFACE_NAMES_Z_UP,
@@ -60,7 +59,6 @@ def test_surface_names_per_up_axis():
 @pytest.mark.parametrize("up", UPS)
 def test_names_agree_everywhere(up):
     names = surface_names(up)
-    assert lab_surface_names(up) == names
     assert tuple(f.name for f in BOX.faces(up)) == names
     assert tuple(s.name for s in BOX.surfaces(0.5, up)) == names
     assert tuple(s.name for s in BOX.surfaces(0.5, up, prefix="volume.")) == tuple("volume." + n for n in names)

@@ -16,7 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.io.lab import MAX_CELLS, dump_lab, load_lab, parse_lab, surface_names
+from camplace.config import schema
+from camplace.io.lab import dump_lab, load_lab, parse_lab
+from camplace.model import surface_names
 from camplace.model import AXES, Body, Box, Camera, Lab, Mounting, Obstacle, SegmentSpec, Zone
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -530,9 +532,9 @@ def test_no_body_section_is_the_auto_template_and_none_is_the_papers_method():
 
 
 def test_a_template_name_is_kept_for_the_body_package_to_check():
-    from camplace.io import lab as lab_io
+    from camplace.body import template_names
 
-    names = lab_io._template_names()
+    names = tuple(template_names())
     if names is None:  # camplace.body has no template list (yet): any name is kept
         assert parse_lab(ROOM + "body: {template: my-template}").body.template == "my-template"
     else:
@@ -549,12 +551,10 @@ def test_an_unknown_template_lists_the_built_in_ones():
 
 
 def test_the_template_check_follows_the_body_packages_list(monkeypatch):
-    # a stand-in for camplace.body with its template list: the reader asks it, lazily
-    import types
+    # a stand-in for camplace.body's template list: the reader asks it for each lab
+    from camplace.io.lab import reading
 
-    fake = types.ModuleType("camplace.body")
-    fake.template_names = lambda: ("plug-in-gait-lower", "plug-in-gait-full", "helen-hayes")
-    monkeypatch.setitem(sys.modules, "camplace.body", fake)
+    monkeypatch.setattr(reading, "template_names", lambda: ("plug-in-gait-lower", "plug-in-gait-full", "helen-hayes"))
     assert parse_lab(ROOM + "body: {template: helen-hayes}").body.template == "helen-hayes"
     assert parse_lab(ROOM + "body: {template: none}").body.template == "none"
     assert error(ROOM + "body: {template: helen-hayess}") == (
@@ -904,7 +904,7 @@ def test_odd_but_valid_values_warn(text, message):
 
 def test_the_cell_warning_threshold():
     # 10 x 8 x 3 m: 268 m2 of surfaces; at 2.3 mm that is just over the limit, at 2.4 mm under
-    assert MAX_CELLS == 50_000_000
+    assert schema.WARN_CELLS == 50_000_000
     with pytest.warns(CamplaceWarning, match="may not fit in memory"):
         parse_lab(ROOM + "grid: {cell: 0.0023}")
     parse_lab(ROOM + "grid: {cell: 0.0024}")

@@ -13,7 +13,7 @@ import pytest
 
 from camplace.config import schema, validate
 from camplace.config.validate import check_option
-from camplace.io.lab import SCHEMA, dump_lab, parse_lab
+from camplace.io.lab import dump_lab, parse_lab
 from camplace.model import Camera, Lab, Mounting, Zone
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "config.md"
@@ -98,10 +98,6 @@ def test_every_lab_attribute_that_is_a_setting_has_a_field():
     assert {f.name for f in dataclasses.fields(Lab)} == attrs
     mounting = {f.attr.split(".")[1] for f in schema.LAB_FIELDS if f.attr.startswith("mounting.")}
     assert {f.name for f in dataclasses.fields(Mounting)} == mounting
-
-
-def test_the_reader_knows_exactly_the_schemas_keys():
-    assert SCHEMA == {section: schema.keys(section) for section in schema.sections()}
 
 
 def test_every_key_is_read_and_written():

@@ -2,11 +2,12 @@
 shared options, declared once.
 
 Each :class:`Field` says a key's path, what kind of value it takes, its unit, its default,
-its choices and a one-line description.  The lab reader (:mod:`camplace.io.lab`) walks
-these tables to validate a file and :func:`~camplace.io.lab.dump_lab` to write one; the
-layout reader (:mod:`camplace.io.layout`) validates layout files with the same fields;
-the :class:`~camplace.model.Lab` defaults, the command line's ``default=`` and
-``choices=``, and ``docs/config.md`` (held to the tables by a test) all read them here.
+its choices and a one-line description.  :mod:`camplace.config.validate` checks values
+against these fields (the lab and layout readers, :mod:`camplace.io.lab` and
+:mod:`camplace.io.layout`, and the command-line option classes);
+:func:`~camplace.io.lab.dump_lab` walks them to write a lab; the
+:class:`~camplace.model.Lab` defaults, the command line's types, defaults, choices and
+help, and ``docs/config.md`` (held to the tables by a test) all read them here.
 
 Key paths are written ``section.key``; the keys of list items are under ``list[]``
 (``cameras[].position``).  Command-line options are keyed by their flag (``--scale``).

@@ -26,19 +26,18 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from camplace.config import schema
-from camplace.errors import ConfigError
-from camplace.model import AXES, Camera, Lab, Layout
+from camplace.config.validate import Checker, kind_of, show
+from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.atomic import write_text
-
-#: keys of a camera entry camplace reads; the informational ones it writes are ignored
-CAMERA_KEYS = tuple(f.name for f in schema.LAYOUT_FIELDS if f.parent == "cameras[]" and f.kind != "info")
-CAMERA_INFO_KEYS = tuple(f.name for f in schema.LAYOUT_FIELDS if f.parent == "cameras[]" and f.kind == "info")
-TOP_KEYS = schema.keys("", "layout")
+from camplace.io.lab import DEFAULT_UP, camera_model_entries, inside_room, obstacles_around, parse_cameras, parse_lab
+from camplace.io.yamlfile import load_yaml, read_text
+from camplace.model import AXES, Camera, Lab, Layout
 
 #: Positions in layout files are rounded to 0.1 mm: a camera on a wall may sit this far [m]
 #: outside the room of the lab.
@@ -53,7 +52,6 @@ def _num(x, nd=4):
 def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None = None) -> dict:
     """The layout as plain data (what :func:`save_layout` writes)."""
     from camplace.optimise import installer_info
-    from camplace.io.lab import DEFAULT_UP, camera_model_entries
 
     table = dict(layout.solver.get("cameras", {})) if layout.solver else {}
     cams = []
@@ -150,15 +148,11 @@ def load_layout(path, lab: Lab | None = None) -> Layout:
     ConfigError
         ``<file>: <key.path>: <what is wrong>; expected <what>``.
     """
-    from camplace.io.lab import _load_yaml, _read_text
-
     source = os.fspath(path)
     source = source.decode() if isinstance(source, bytes) else source
     what = "a layout YAML file (or a lab file with cameras)"
-    data = _load_yaml(_read_text(source, what), source, what="a YAML mapping with a cameras: list")
+    data = load_yaml(read_text(source, what), source, what="a YAML mapping with a cameras: list")
     if isinstance(data, dict) and "room" in data:  # a lab file: its cameras are its current layout
-        from camplace.io.lab import parse_lab
-
         lab_here = parse_lab(data, source)
         if not lab_here.cameras:
             raise ConfigError(f"{source}: cameras: missing; expected the lab's cameras, a list of cameras, each with name and position")
@@ -172,14 +166,12 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
     Lengths are metres.  Keys camplace writes for people (heights, pan and tilt, the
     solver's report, the alternatives) are accepted and ignored.
     """
-    from camplace.io.lab import _cameras, _inside_room, _Reader, _show, _kind
-
-    r = _Reader(source, file="layout")
+    r = Checker(source, file="layout")
     if data is None:
         raise ConfigError(f"{source}: no settings (empty, or only comments); expected a mapping with a cameras: list")
     if not isinstance(data, dict):
         raise ConfigError(
-            f"{source}: the top level is {_kind(data)} ({_show(data)}); expected a mapping with a cameras: list "
+            f"{source}: the top level is {kind_of(data)} ({show(data)}); expected a mapping with a cameras: list "
             "(a layout file) or a room: (a lab file)"
         )
     top = r.mapping(data, "", "")
@@ -187,10 +179,10 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
     room_of = "" if lab is None else f" of {lab.source or 'the lab'}"
     if isinstance(top["cameras"], (list, tuple)) and not top["cameras"]:
         raise r.error("cameras", "[] is empty", schema.field("cameras", "layout").missing)
-    cameras = _cameras(r, top["cameras"], room_raw, None if lab is None else lab.up, None, room_of=room_of, tol=POSITION_TOL)
+    cameras = parse_cameras(r, top["cameras"], room_raw, None if lab is None else lab.up, None, room_of=room_of, tol=POSITION_TOL)
     target = None
     if top.get("target") is not None:
-        target = _inside_room(r, top["target"], "target", room_raw, "the target", room_of, POSITION_TOL)
+        target = inside_room(r, top["target"], "target", room_raw, "the target", room_of, POSITION_TOL)
     name = r.string(top.get("layout") or Path(source).stem, "layout", "a name for the layout")
     if lab is not None:
         _warn_cameras_in_obstacles(r, cameras, lab)
@@ -204,15 +196,10 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
 def _warn_cameras_in_obstacles(r, cameras, lab: Lab) -> None:
     """A :class:`~camplace.errors.CamplaceWarning` for each camera inside one of the lab's
     obstacles (it could not stand there, and it would see nothing through it)."""
-    import warnings
-
-    from camplace.errors import CamplaceWarning
-    from camplace.io.lab import _show, obstacles_around
-
     for i, cam in enumerate(cameras):
         for ob in obstacles_around(cam.position, lab.obstacles):
             r.warn(
-                f"cameras[{i}].position", f"camera {_show(cam.name)} is inside obstacle {_show(ob.name)} of "
+                f"cameras[{i}].position", f"camera {show(cam.name)} is inside obstacle {show(ob.name)} of "
                 f"{lab.source or 'the lab'}", "move the camera or check the obstacle's extent",
             )
     for note in r.notes:
@@ -230,8 +217,6 @@ def check_layout(layout: Layout, lab: Lab, source: str = "") -> Layout:
     ConfigError
         ``<file>: cameras[i].<key>: <what is wrong>; expected <what>``, as :func:`load_layout`.
     """
-    from camplace.io.lab import camera_model_entries
-
     doc = {"cameras": [
         {"name": c.name, "position": [float(x) for x in c.position], "keep": bool(c.kept), **({"surface": c.surface} if c.surface else {}),
          **camera_model_entries(c, lab.up)}

@@ -21,6 +21,7 @@ import numpy as np
 
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration.common import CalibratedCamera, Calibration, CalibrationError
+from camplace.io.yamlfile import load_yaml, read_text
 
 __all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
 
@@ -220,10 +221,8 @@ def read_layout(path, lab=None, *, kept: bool = False, outside: str = "warn", ax
 def _converted(source: str) -> bool:
     """True for a layout file ``camplace layout convert`` wrote (its ``inputs:`` name a
     calibration), whose cameras are in the calibration's order."""
-    from camplace.io.lab import _load_yaml, _read_text
-
     try:
-        data = _load_yaml(_read_text(source, "a layout YAML file"), source, what="a YAML mapping")
+        data = load_yaml(read_text(source, "a layout YAML file"), source, what="a YAML mapping")
     except ConfigError:
         return False
     inputs = data.get("inputs") if isinstance(data, dict) else None

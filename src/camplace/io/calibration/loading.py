@@ -26,6 +26,7 @@ import numpy as np
 
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration import optitrack, qualisys, vicon
+from camplace.io.yamlfile import read_bounded
 from camplace.io.calibration.common import (
     CONVENTIONS, MARKER, UNITS, CalibratedCamera, Calibration, CalibrationError, RawCamera, VendorData,
     decode, local, parse_xml, up_rotation,
@@ -86,8 +87,6 @@ def load_calibration(path, *, up: str = "z", units: str | None = None, conventio
         a missing or non-numeric attribute, NaN, a zero focal length, duplicate camera ids,
         no camera left, or cameras that mostly look away from the volume under every reading.
     """
-    from camplace.io.lab import read_bounded
-
     source = os.fspath(path)
     try:
         data = read_bounded(source, "a calibration file")
