@@ -243,7 +243,7 @@ def main(argv=None) -> int:
         return 0
 
     from camplace.mapping.raster import _kernel, count_cones
-    from camplace.mapping.raster._numpy import count_cones_numpy
+    from numpy_scanline import count_cones_numpy
     from camplace.mapping.raster.count import _check_cones, _count_flat, pack_surfaces
 
     t = time.perf_counter()

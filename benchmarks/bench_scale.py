@@ -8,7 +8,7 @@ cells with
 
 - ``jobs=1`` (the baseline, one trial after the other, numba's threads inside each),
 - ``jobs=2`` (two spawned processes, one numba thread each),
-- two threads (``camplace.mapping.parallel._in_threads``, one numba thread each),
+- two threads (:func:`in_threads` below, one numba thread each),
 - a ``distributed.LocalCluster`` of 1 and then 2 worker processes (one thread each;
   the cluster's start is not timed, a lab's cluster is already running),
 
@@ -31,6 +31,25 @@ import numpy as np
 import harness
 from harness import median
 from long_trial import _trial, walker
+
+
+def in_threads(trials, lab, layers, n: int = 2) -> list:
+    """Each trial's counts (:func:`camplace.mapping.counts.trial_counts`) on ``n`` threads
+    instead of processes, each thread running the kernels on ``cores // n`` numba
+    threads.  Needs a thread-safe numba threading layer (OpenMP or TBB)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numba
+
+    from camplace.mapping.counts import trial_counts
+    from camplace.mapping.parallel import cores
+
+    def run(trial):
+        numba.set_num_threads(max(1, cores() // n))  # numba's setting is per thread
+        return trial_counts(trial, lab, layers)
+
+    with ThreadPoolExecutor(n) as pool:
+        return list(pool.map(run, trials))
 
 
 def make_trials(n: int, minutes: float):
@@ -66,6 +85,7 @@ def main() -> int:
 
     import camplace.mapping.parallel as parallel
     from camplace.mapping.room import default_lab
+    from camplace.mapping.counts import trial_counts
     from camplace.mapping.occlusion import occlusion_map
 
     trials = make_trials(args.trials, args.minutes)
@@ -81,10 +101,9 @@ def main() -> int:
     occlusion_map(trials[:1], lab, layers=layers)  # kernels loaded before any timing
 
     def threads():
-        tracker = parallel._Progress(None, 0)
-        return list(parallel._in_threads(trials, lab, layers, [None] * len(trials), 2, tracker))
+        return in_threads(trials, lab, layers, 2)
 
-    want = list(parallel._here(trials, lab, layers, [None] * len(trials), parallel._Progress(None, 0)))
+    want = [trial_counts(t, lab, layers) for t in trials]
     base = run(jobs=1)
     checks = {
         "jobs=1 (baseline)": lambda r: True,

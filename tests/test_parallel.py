@@ -82,10 +82,11 @@ def test_in_order_whatever_order_the_workers_finish(serial, monkeypatch):
 def test_threads_give_the_serial_composite(serial):
     if not _threads_may_share_the_kernels():
         pytest.skip("numba's workqueue threading layer is not thread-safe")
+    from bench_scale import in_threads
+
     layers = serial.layers
-    tracker = parallel._Progress(None, 0)
-    here = list(parallel._here(TRIALS, LAB, layers, [None] * 4, tracker))
-    threads = list(parallel._in_threads(TRIALS, LAB, layers, [None] * 4, 2, tracker))
+    here = [counts.trial_counts(t, LAB, layers) for t in TRIALS]
+    threads = in_threads(TRIALS, LAB, layers, 2)
     for a, b in zip(here, threads):
         assert a.n_cones == b.n_cones
         for layer in layers:

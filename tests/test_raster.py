@@ -27,7 +27,7 @@ from support.twins import raster as twin
 import camplace.mapping.raster.count
 from camplace.model import Box, Cones, Surface
 from camplace.mapping.raster import count_cones
-from camplace.mapping.raster._numpy import count_cones_numpy
+from numpy_scanline import count_cones_numpy
 from camplace.mapping.raster.count import _check_cones, _count_flat, pack_surfaces
 
 #: A 5 x 5 floor of 1 m cells; centres at 0.5, 1.5, ... 4.5 on x and y, z = 0.

@@ -28,7 +28,6 @@ order.
 from __future__ import annotations
 
 import os
-import threading
 import warnings
 from typing import Callable, Iterator, Sequence
 from camplace.errors import ConfigError
@@ -236,30 +235,6 @@ def _in_processes(trials, lab, layers, segs, n: int, tracker) -> Iterator:
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         queue.close()
-
-
-def _in_threads(trials, lab, layers, segs, n: int, tracker) -> Iterator:
-    """Threads instead of processes (kept for ``benchmarks/bench_scale.py``, which
-    measures the two): each thread runs the kernels on ``cores // n`` numba threads.
-    Needs a thread-safe numba threading layer (OpenMP or TBB)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    import numba
-
-    lock = threading.Lock()
-
-    def report(frames, what):
-        with lock:
-            tracker(frames, what)
-
-    def run(trial, sg):
-        numba.set_num_threads(max(1, cores() // n))  # numba's setting is per thread
-        return _run(trial, lab, layers, sg, report, capture=False)
-
-    with ThreadPoolExecutor(n) as pool:
-        futures = [pool.submit(run, t, sg) for t, sg in zip(trials, segs)]
-        for future in futures:
-            yield future.result()[0]
 
 
 # ----------------------------------------------------------------------------- Dask

@@ -4,8 +4,8 @@ method).
 :func:`count_cones` counts, for every cell of every surface, the cones whose nappe
 contains the cell's centre.  The numba kernels live in :mod:`camplace.mapping.raster._kernel`
 and see only arrays and scalars; :mod:`camplace.mapping.raster.count` validates and packs the
-inputs; a plain-NumPy implementation of the same scanline method, used as a benchmark
-baseline, lives in :mod:`camplace.mapping.raster._numpy`.  The numba flags come from the one
+inputs (a plain-NumPy implementation of the same scanline method, the benchmarks'
+baseline, is ``benchmarks/numpy_scanline.py``).  The numba flags come from the one
 decorator module, :mod:`camplace._jit`, shared with :mod:`camplace.visibility`.
 
 The body and obstacle layers, :func:`count_segment_shadows` and

@@ -1,11 +1,12 @@
 """Plain-NumPy scanline counting: the baseline the numba kernel is measured against.
 
-Same method as :mod:`camplace.mapping.raster._kernel` (per row, the quadratic of the row line
+Same method as the numba kernel (:mod:`camplace.mapping.raster._kernel`) (per row, the quadratic of the row line
 gives each cone's run of columns, whose ends are corrected with the exact predicate,
 then per-row difference arrays), but vectorised over cones with a Python loop over
 rows, and without the kernel's per-cone row bounds and near-miss probes: every cone
 that can reach a surface is solved on every row of it.  It agrees with the predicate
-except at cells within rounding of a cone's boundary.  Not used by the pipeline.
+except at cells within rounding of a cone's boundary.  A benchmark baseline (bench_map.py) and a
+second reference in tests/test_raster.py; camplace itself does not use it.
 """
 
 from __future__ import annotations
