@@ -81,6 +81,7 @@ def _layout(cands, chosen, name):
 
 def target(args) -> None:
     from camplace.optimise import coverage as cv
+    from camplace.optimise import search as sr
 
     lab, trials, fov = _setup(args.fov, args)
     cands = _candidates(lab)
@@ -98,7 +99,7 @@ def target(args) -> None:
     cases = ((8, 2, 40.0), (3, 2, 45.0), (6, 2, 45.0), (8, 3, 40.0))
     for k, n, s in [c for c in cases if not args.cases or f"{c[0]},{c[1]}" in args.cases]:
         t1 = time.perf_counter()
-        rows = cv.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
+        rows = sr.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
         t_rows = time.perf_counter() - t1
         # the baseline: 20 random-restart local searches, no time limit, another seed;
         # and the same 20 with the swap gains of the dense product (the former code)
@@ -106,13 +107,13 @@ def target(args) -> None:
                                  seed=args.seed + 1, milp=False, tiers=1)
         dense = None
         if args.dense:
-            kernel = cv._Keys.sums
-            cv._Keys.sums = _dense_sums
+            kernel = sr.Keys.sums
+            sr.Keys.sums = _dense_sums
             try:
                 dense = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20,
                                           seed=args.seed + 1, milp=False, tiers=1)
             finally:
-                cv._Keys.sums = kernel
+                sr.Keys.sums = kernel
             assert dense.chosen == base.chosen, "the dense gains chose another layout"
         times = []
         for run in range(args.runs):
@@ -142,6 +143,7 @@ def _dense_sums(self, coef, where):
 def held_out(args) -> None:
     from camplace.body import segments_for
     from camplace.optimise import coverage as cv
+    from camplace.optimise import search as sr
     from camplace.optimise import solve_layout
     from camplace.mapping.occlusion import occlusion_map
 
@@ -185,7 +187,7 @@ def held_out(args) -> None:
             layouts.append(("summed occlusion (map)", solve_layout(omap, lab, k, min_separation_deg=s, alternatives=0)))
         for name, which, opts in devices:
             ss = sets[which]
-            rows = cv.merge_rows(ss.seen, ss.weight, np.zeros(len(ss.weight), int), k, 2, opts.get("margin", 0.0))
+            rows = sr.merge_rows(ss.seen, ss.weight, np.zeros(len(ss.weight), int), k, 2, opts.get("margin", 0.0))
             linear = None
             if opts.get("expected"):
                 linear = opts["expected"] * ss.lost_share * float(ss.weight.sum()) / k

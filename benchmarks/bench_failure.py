@@ -9,7 +9,7 @@ that all K cameras are placed, every camera aimed at the target with a 60° circ
 field of view (``--fov 0``: none).  The visibility of every candidate is computed once
 (timed); then, for K = 6 (45° minimum azimuth separation) and K = 8 (40°), the ordinary
 coverage placement (:func:`camplace.optimise.coverage.place_coverage`) and the robust
-one (:func:`camplace.optimise.failure.place_robust`), each with the time limit.
+one (:func:`camplace.optimise.robust.place_robust`), each with the time limit.
 Reported per layout: the worst single camera failure (marker-frames below 2 cameras
 after it), the ordinary coverage (below 2 with every camera working), the robust
 programme's bound and gap, status and solve time (median of ``--runs``; the ratio robust
@@ -37,7 +37,8 @@ def main(argv=None) -> int:
     from camplace.io.c3d import load_trial
     from camplace.io.lab import load_lab
     from camplace.optimise import coverage as cv
-    from camplace.optimise import failure as fl
+    from camplace.optimise import robust as rb
+    from camplace.optimise import search as sr
     from camplace.optimise.candidates import build_candidates
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -64,8 +65,8 @@ def main(argv=None) -> int:
     zero = np.zeros(len(seen.weight), dtype=int)
     for k in args.cameras:
         sep = 45.0 if k <= 6 else 40.0
-        rows = cv.merge_rows(seen.seen, seen.weight, zero, k, 2)
-        frows = fl.failure_rows(seen.seen, None, seen.weight, k, 2)
+        rows = sr.merge_rows(seen.seen, seen.weight, zero, k, 2)
+        frows = rb.failure_rows(seen.seen, None, seen.weight, k, 2)
         times = {"coverage": [], "robust": []}
         for run in range(args.runs):
             t1 = time.perf_counter()
@@ -73,16 +74,16 @@ def main(argv=None) -> int:
                                          time_limit=args.time_limit, seed=args.seed + run)
             times["coverage"].append(time.perf_counter() - t1)
             t1 = time.perf_counter()
-            robust = fl.place_robust(cands, seen.seen, seen.weight, k, rows=rows, min_separation_deg=sep,
+            robust = rb.place_robust(cands, seen.seen, seen.weight, k, rows=rows, min_separation_deg=sep,
                                      transitions=seen.transitions, time_limit=args.time_limit, seed=args.seed + run)
             times["robust"].append(time.perf_counter() - t1)
         load = os.getloadavg()[0]
         for name, res in (("coverage", ordinary), ("coverage --robust", robust)):
-            w, u, per = fl.worst_failure(frows, res.chosen)
+            w, u, per = rb.worst_failure(frows, res.chosen)
             bound = getattr(res, "worst_bound", np.nan)
             gap = getattr(res, "worst_gap", np.nan)
             t = statistics.median(times["robust" if "robust" in name else "coverage"])
-            print(f"| {k} | {sep:g} | {name} | {w:g} | +{w - u:g} | {cv.tier1(rows, res.chosen):g} | {bound:.4g} | {gap:.4g} | "
+            print(f"| {k} | {sep:g} | {name} | {w:g} | +{w - u:g} | {sr.tier1(rows, res.chosen):g} | {bound:.4g} | {gap:.4g} | "
                   f"{res.status} | {t:.1f} | {load:.1f} |", flush=True)
         print(f"robust / ordinary solve time at K = {k}: "
               f"{statistics.median(times['robust']) / statistics.median(times['coverage']):.2f}", flush=True)

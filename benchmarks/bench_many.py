@@ -116,6 +116,7 @@ def main(argv=None) -> int:
     from camplace.io.c3d import load_trial
     from camplace.io.lab import load_lab
     from camplace.optimise import coverage as cv
+    from camplace.optimise import search as sr
     from camplace.optimise import solve_layout
     from camplace.optimise.candidates import build_candidates
     from camplace.mapping.occlusion import occlusion_map
@@ -125,7 +126,7 @@ def main(argv=None) -> int:
     from camplace.optimise import placement as pl
 
     stage1 = []
-    solve = pl._Context.solve
+    solve = pl.Stages.solve
 
     def timed(self, *a, **kw):
         out = solve(self, *a, **kw)
@@ -134,7 +135,7 @@ def main(argv=None) -> int:
             stage1.append(time.perf_counter() - self.t0)
         return out
 
-    pl._Context.solve = timed
+    pl.Stages.solve = timed
 
     lab = load_lab(str(LAB))
     lab = replace(lab, cameras=tuple(replace(c, kept=False) for c in lab.cameras))
@@ -207,7 +208,7 @@ def main(argv=None) -> int:
         if seen is not None:
             for n in args.ns:
                 t1 = time.perf_counter()
-                rows = cv.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
+                rows = sr.merge_rows(seen.seen, seen.weight, np.zeros(len(seen.weight), int), k, n)
                 t_rows = time.perf_counter() - t1
                 times = []
                 for _ in range(args.runs):

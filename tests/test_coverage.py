@@ -14,8 +14,9 @@ from camplace.cli import main
 from camplace.commands import SolveOptions
 from camplace.errors import ConfigError
 from camplace.optimise import coverage as cv
+from camplace.optimise import search as sr
 from camplace.optimise.candidates import Candidates
-from camplace.optimise.placement import Fixed
+from camplace.optimise.problem import Fixed
 from twins.coverage import brute_force, coverage_value, seen_sums
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,7 +66,7 @@ def test_placement_proves_the_optimum_the_twin_finds(seed, case):
     min_sep = 40.0
     best, sets = brute_force(sight, seen, weight, k_new, min_sep, kept_sight=kept_sight, kept_count=kept_count,
                              measure=measure, margin=margin, linear=linear)
-    rows = cv.merge_rows(seen, weight, kept_count, k_new, 2, margin)
+    rows = sr.merge_rows(seen, weight, kept_count, k_new, 2, margin)
     if not np.isfinite(best):
         with pytest.raises(camplace.InfeasibleError):
             cv.place_coverage(cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear)
@@ -86,7 +87,7 @@ def test_local_search_alone_is_feasible_and_never_below_the_optimum(seed):
     best, _ = brute_force(sight, seen, weight, 3, 40.0)
     if not np.isfinite(best):
         pytest.skip("no layout fits this instance")
-    rows = cv.merge_rows(seen, weight, kept_count, 3, 2)
+    rows = sr.merge_rows(seen, weight, kept_count, 3, 2)
     res = cv.place_coverage(cands, rows, 3, min_separation_deg=40.0, milp=False, restarts=5)
     assert res.uncovered >= best - 1e-9
     assert res.uncovered == pytest.approx(coverage_value(seen, weight, kept_count, res.chosen, 2))
@@ -101,7 +102,7 @@ def test_the_azimuth_bin_bound_is_a_lower_bound(seed, monkeypatch):
     if not np.isfinite(best):
         pytest.skip("no layout fits this instance")
     monkeypatch.setattr(cv, "_FINE_MILP_CANDIDATES", 0)
-    rows = cv.merge_rows(seen, weight, kept_count, 3, 2)
+    rows = sr.merge_rows(seen, weight, kept_count, 3, 2)
     res = cv.place_coverage(cands, rows, 3, min_separation_deg=40.0, restarts=3)
     assert res.bound <= best + 1e-6
     assert res.uncovered >= best - 1e-9
@@ -117,7 +118,7 @@ def test_the_wall_column_bound_refined_where_it_lands_proves_what_the_twin_finds
         pytest.skip("no layout fits this instance")
     monkeypatch.setattr(cv, "_FINE_MILP_CANDIDATES", 0)
     monkeypatch.setattr(cv, "_bin_width", lambda k, s: 0.0)  # each azimuth its own group, exact separation
-    rows = cv.merge_rows(seen, weight, kept_count, 3, 2)
+    rows = sr.merge_rows(seen, weight, kept_count, 3, 2)
     res = cv.place_coverage(cands, rows, 3, min_separation_deg=40.0, restarts=1, seed=seed)
     assert res.bound <= best + 1e-6 and res.uncovered >= best - 1e-9
     assert res.uncovered == pytest.approx(coverage_value(seen, weight, kept_count, res.chosen, 2))
@@ -136,11 +137,11 @@ def test_merged_rows_score_every_layout_as_the_twin_does(seed):
     weight = rng.integers(1, 3, P).astype(float)
     kept = rng.integers(0, 3, P)
     for margin in (0.0, 0.3):
-        rows = cv.merge_rows(seen, weight, kept, k, 2, margin)
+        rows = sr.merge_rows(seen, weight, kept, k, 2, margin)
         assert len(rows.need) < 2 * P
         for _ in range(20):
             chosen = rng.choice(n, k, replace=False)
-            assert cv.tier1(rows, chosen) == pytest.approx(coverage_value(seen, weight, kept, chosen, 2, margin))
+            assert sr.tier1(rows, chosen) == pytest.approx(coverage_value(seen, weight, kept, chosen, 2, margin))
 
 
 @pytest.mark.twins
@@ -167,9 +168,9 @@ def test_the_swap_kernel_sums_what_each_candidate_sees_as_the_twin_does(seed):
     from camplace.optimise import _cover_kernel as kern
 
     for values in (np.round(coef), coef):
-        classes = cv._coefficient_classes(values[rows])
+        classes = sr.coefficient_classes(values[rows])
         if classes is None:  # too many distinct values: the rows are scattered instead
-            assert len(np.unique(values[rows])) > cv._BIT_CLASSES
+            assert len(np.unique(values[rows])) > sr.BIT_CLASSES
             continue
         recon = sum((v * sel for v, sel in classes), np.zeros(len(rows)))
         np.testing.assert_allclose(recon, values[rows])
@@ -177,7 +178,7 @@ def test_the_swap_kernel_sums_what_each_candidate_sees_as_the_twin_does(seed):
         got = kern.class_sums(kern.packed_columns(seen), masks, np.array([v for v, _ in classes], dtype=np.float64))
         np.testing.assert_allclose(got, seen_sums(seen, values, rows), atol=1e-12)
     # and through the local search's keys, whichever way it takes
-    keys = cv._Keys(cv.Rows(seen, np.ones(R, int), np.ones(R), np.zeros(R), np.ones(R, bool), 0.0, R),
+    keys = sr.Keys(sr.Rows(seen, np.ones(R, int), np.ones(R), np.zeros(R), np.ones(R, bool), 0.0, R),
                     np.zeros(C), np.zeros(C), np.zeros(C))
     np.testing.assert_allclose(keys.sums(coef, rows), seen_sums(seen, coef, rows), atol=1e-12)
     keys.small = np.full(R, 10**9)  # scattering looks dear: the bits are counted
@@ -345,7 +346,7 @@ def test_coverage_chooses_another_layout_and_loses_fewer_marker_frames_on_a_tria
     solved_on, held_out = seen_of(*_occluded_sectors(rng, 400)), seen_of(*_occluded_sectors(rng, 400))
     cands = Candidates.from_directions(sight, (~solved_on).sum(axis=0).astype(float))  # each camera's occlusion
     paper = camplace.optimise.place(cands, 3, min_separation_deg=60, alternatives=0)
-    rows = cv.merge_rows(solved_on, np.ones(400), np.zeros(400, int), 3, 2)
+    rows = sr.merge_rows(solved_on, np.ones(400), np.zeros(400, int), 3, 2)
     cover = cv.place_coverage(cands, rows, 3, min_separation_deg=60)
 
     def below_2(seen, chosen):

@@ -11,10 +11,11 @@ import camplace
 from camplace.cli import main
 from camplace.commands import SolveOptions
 from camplace.errors import ConfigError
-from camplace.optimise import coverage as cv
 from camplace.optimise import failure as fl
+from camplace.optimise import robust as rb
+from camplace.optimise import search as sr
 from camplace.optimise.candidates import Candidates
-from camplace.optimise.placement import Fixed
+from camplace.optimise.problem import Fixed
 from test_coverage import LAB_YAML, _directions, _walker
 from twins.failure import brute_force, one_failure, worst_of
 
@@ -93,10 +94,10 @@ def test_robust_solve_proves_the_optimum_the_twin_finds(seed, case):
                                       measure=measure, min_cameras=n_min)
     if not np.isfinite(worst):
         with pytest.raises(camplace.InfeasibleError):
-            fl.place_robust(cands, seen, weight, k_total, kept_seen=kept_seen, fixed=fixed, measure=measure,
+            rb.place_robust(cands, seen, weight, k_total, kept_seen=kept_seen, fixed=fixed, measure=measure,
                             min_separation_deg=min_sep, min_cameras=n_min)
         return
-    res = fl.place_robust(cands, seen, weight, k_total, kept_seen=kept_seen, fixed=fixed, measure=measure,
+    res = rb.place_robust(cands, seen, weight, k_total, kept_seen=kept_seen, fixed=fixed, measure=measure,
                           min_separation_deg=min_sep, min_cameras=n_min, restarts=3)
     assert worst_of(seen, kept_seen, weight, res.chosen, n_min) == pytest.approx(worst)
     assert res.worst == pytest.approx(worst) and res.status == "optimal"
@@ -116,9 +117,9 @@ def test_the_programme_alone_proves_the_optimum_from_a_poor_start(seed, monkeypa
     worst, _, _ = brute_force(sight, seen, weight, 3, 40.0)
     if not np.isfinite(worst):
         pytest.skip("no layout fits this instance")
-    monkeypatch.setattr(fl, "_robust_search", lambda frows, keys, geo, allowed, start, deadline=None: (
-        np.array(start), np.concatenate([[fl.worst_failure(frows, start)[0]], cv._score(keys, np.array(start), geo)])))
-    res = fl.place_robust(cands, seen, weight, 3, min_separation_deg=40.0, restarts=1)
+    monkeypatch.setattr(rb, "_robust_search", lambda frows, keys, geo, allowed, start, deadline=None: (
+        np.array(start), np.concatenate([[rb.worst_failure(frows, start)[0]], sr.score(keys, np.array(start), geo)])))
+    res = rb.place_robust(cands, seen, weight, 3, min_separation_deg=40.0, restarts=1)
     assert res.worst == pytest.approx(worst) and res.status == "optimal" and res.worst_bound <= worst + 1e-6
 
 
@@ -130,7 +131,7 @@ def test_the_averaging_bound_is_a_lower_bound_and_the_mean_over_the_cameras(seed
     worst, _, _ = brute_force(sight, seen, weight, k_total - len(fixed), 30.0, kept_sight=kept_sight, kept_seen=kept_seen)
     if not np.isfinite(worst):
         pytest.skip("no layout fits this instance")
-    got = fl._averaging_bound(cands, seen, kept_seen, weight, k_total, fixed, 2, "azimuth", 30.0, None)
+    got = rb._averaging_bound(cands, seen, kept_seen, weight, k_total, fixed, 2, "azimuth", 30.0, None)
     assert np.isfinite(got) and got <= worst + 1e-6
     # its objective is the mean of the one-failure counts over the K cameras, layout by layout
     rng = np.random.default_rng(seed)
@@ -138,8 +139,8 @@ def test_the_averaging_bound_is_a_lower_bound_and_the_mean_over_the_cameras(seed
         chosen = rng.choice(len(sight), k_total - len(fixed), replace=False)
         cols = np.concatenate([seen[:, chosen], kept_seen], axis=1)
         _, each = one_failure(cols.T, np.ones(len(weight), dtype=bool), 2, weight=weight)
-        rows = cv.merge_rows(seen, weight * 0.5, kept_seen.sum(axis=1), k_total - len(fixed), 2, margin=1.0)
-        assert cv.tier1(rows, chosen) == pytest.approx(np.mean(each))
+        rows = sr.merge_rows(seen, weight * 0.5, kept_seen.sum(axis=1), k_total - len(fixed), 2, margin=1.0)
+        assert sr.tier1(rows, chosen) == pytest.approx(np.mean(each))
 
 
 @pytest.mark.twins
@@ -152,11 +153,11 @@ def test_merged_failure_rows_score_every_layout_as_the_twin_does(seed):
     kept = rng.random((P, 2)) < 0.5
     weight = rng.integers(1, 3, P).astype(float)
     for n_min in (2, 3):
-        frows = fl.failure_rows(seen, kept, weight, k, n_min)
+        frows = rb.failure_rows(seen, kept, weight, k, n_min)
         assert len(frows.weight) < P
         for _ in range(15):
             chosen = rng.choice(n, k, replace=False)
-            assert fl.worst_failure(frows, chosen)[0] == pytest.approx(worst_of(seen, kept, weight, chosen, n_min))
+            assert rb.worst_failure(frows, chosen)[0] == pytest.approx(worst_of(seen, kept, weight, chosen, n_min))
 
 
 @pytest.mark.twins
@@ -166,7 +167,7 @@ def test_local_search_alone_never_beats_the_optimum(seed):
     worst, _, _ = brute_force(sight, seen, weight, 3, 40.0)
     if not np.isfinite(worst):
         pytest.skip("no layout fits this instance")
-    res = fl.place_robust(cands, seen, weight, 3, min_separation_deg=40.0, milp=False, restarts=4)
+    res = rb.place_robust(cands, seen, weight, 3, min_separation_deg=40.0, milp=False, restarts=4)
     assert res.worst >= worst - 1e-9 and res.status in ("local search", "optimal")
     assert res.worst == pytest.approx(worst_of(seen, kept_seen, weight, res.chosen, 2))
 

@@ -194,6 +194,7 @@ def test_coverage_milp_with_tiers_matches_brute_force(seed):
     from twins.coverage import coverage_value
 
     from camplace.optimise import coverage as cv
+    from camplace.optimise import search as sr
 
     rng = np.random.default_rng(100 + seed)
     n = int(rng.integers(8, 13))
@@ -206,7 +207,7 @@ def test_coverage_milp_with_tiers_matches_brute_force(seed):
     k_total, min_sep, min_sight = 4, 100.0, (15.0, 25.0)[seed % 2]
     # the feasible sets by the twin's tier rule, then the best by the twin's coverage value
     sets, _ = brute_force_tiers(cands, k_total, Fixed(), np.zeros(0), TIERS, min_sep, min_sight)
-    rows = cv.merge_rows(seen, weight, np.zeros(P, dtype=int), k_total, 2, 0.0)
+    rows = sr.merge_rows(seen, weight, np.zeros(P, dtype=int), k_total, 2, 0.0)
     kw = dict(min_separation_deg=min_sep, height_tiers=TIERS, min_sight_deg=min_sight, restarts=3)
     if not sets:
         with pytest.raises(InfeasibleError):
@@ -222,12 +223,12 @@ def test_coverage_milp_with_tiers_matches_brute_force(seed):
 
 def test_out_of_time_layouts_are_repaired_to_the_rule():
     from camplace.optimise.milp import MilpResult
-    from camplace.optimise.placement import _Context
+    from camplace.optimise.placement import Stages
 
     az = np.tile(np.arange(0, 360, 45.0), 2)
     el = np.repeat([0.0, 30.0], 8)
     cands = Candidates.from_directions(directions(np.append(az, [5.0, 10.0]), np.append(el, [2.0, 1.0])), np.arange(18.0))
-    ctx = _Context(cands, Fixed(), "azimuth", 45.0, "HIGHS", None, k_total=16, height_tiers=TIERS, min_sight=15.0)
+    ctx = Stages(cands, Fixed(), "azimuth", 45.0, None, solver="HIGHS", k_total=16, height_tiers=TIERS, min_sight=15.0)
     # a "relaxed" layout with 16 and 17 (5 and 10 degrees, near camera 0) in it
     last = MilpResult(np.arange(18)[[0, 1, 2, 3, 4, 5, 6, 16, 8, 9, 10, 11, 12, 13, 14, 17]], "optimal", 100.0, 0.0, 0.0, 1, 18)
     got, res = ctx._repair(np.arange(18), last.chosen, 16, 45.0, last)
@@ -241,14 +242,14 @@ def test_out_of_time_inside_a_lazy_round_repairs_the_last_layout():
     # The time runs out inside the second round's MILP (no solution): the first round's
     # layout (two lines of sight too close) is repaired to the rule, not thrown away.
     from camplace.optimise.milp import MilpResult
-    from camplace.optimise.placement import _Context
+    from camplace.optimise.placement import Stages
 
     # a low ring (0-3) and a high ring (4-7) 90 degrees apart, and 8 in the high ring
     # 3 degrees round from 0 but only 12 degrees above it: its line of sight is too close
     az = [0.0, 90.0, 180.0, 270.0] * 2 + [3.0]
     el = [0.0] * 4 + [30.0] * 4 + [12.0]
     cands = Candidates.from_directions(directions(az, el), np.arange(9.0))
-    ctx = _Context(cands, Fixed(), "azimuth", 60.0, "HIGHS", None, k_total=8, height_tiers=TIERS, min_sight=15.0)
+    ctx = Stages(cands, Fixed(), "azimuth", 60.0, None, solver="HIGHS", k_total=8, height_tiers=TIERS, min_sight=15.0)
     first = MilpResult(np.array([0, 1, 2, 3, 5, 6, 7, 8]), "optimal", 30.0, 0.0, 0.0, 1, 9)
     answers = [first, MilpResult(None, "time_limit", np.nan, np.nan, 0.0, 1, 9)]
     ctx._run = lambda *a, **kw: answers.pop(0)
@@ -264,11 +265,11 @@ def test_out_of_time_inside_a_lazy_round_repairs_the_last_layout():
 @pytest.mark.twins
 @pytest.mark.parametrize("seed", range(4))
 def test_robust_solve_with_tiers_matches_brute_force(seed):
-    """The worst single camera failure (camplace.optimise.failure) under the tier rule:
+    """The worst single camera failure (camplace.optimise.robust) under the tier rule:
     the best worst failure over the twin's feasible sets."""
     from twins.failure import worst_of
 
-    from camplace.optimise import failure as fl
+    from camplace.optimise import robust as rb
 
     rng = np.random.default_rng(300 + seed)
     n = int(rng.integers(8, 12))
@@ -284,10 +285,10 @@ def test_robust_solve_with_tiers_matches_brute_force(seed):
     kw = dict(min_separation_deg=min_sep, height_tiers=TIERS, min_sight_deg=min_sight, restarts=3)
     if not sets:
         with pytest.raises(InfeasibleError):
-            fl.place_robust(cands, seen, weight, k_total, **kw)
+            rb.place_robust(cands, seen, weight, k_total, **kw)
         return
     best = min(worst_of(seen, kept, weight, s, 2) for s in sets)
-    res = fl.place_robust(cands, seen, weight, k_total, **kw)
+    res = rb.place_robust(cands, seen, weight, k_total, **kw)
     assert tuple(sorted(res.chosen)) in set(sets)  # feasible under the twin's rule
     assert worst_of(seen, kept, weight, res.chosen, 2) == pytest.approx(best)
     assert res.status == "optimal"
@@ -319,7 +320,7 @@ def test_evaluate_checks_a_tiered_layout_by_the_tier_rule(tier_map, capsys):
 def test_violations_under_the_tier_rule_name_the_rule_they_break():
     from camplace.io.lab import parse_lab
     from camplace.model import Camera
-    from camplace.optimise.layout import _violations
+    from camplace.optimise.evaluate import violations
 
     lab = parse_lab(TIER_LAB + "  tiers: [[1.0, 1.75], [1.75, 2.5]]\n", "tiers.yaml")
     target = np.array([0.6, 0.5, 1.0])
@@ -330,15 +331,15 @@ def test_violations_under_the_tier_rule_name_the_rule_they_break():
 
     # ten cameras 40 degrees apart in azimuth around the target, five low and five high
     cams = [cam(f"c{i}", 36.0 * i, 1.2 if i % 2 else 2.2) for i in range(10)]
-    assert _violations(cams, target, "z", "azimuth", 45.0, lab) == []  # 72 degrees within each tier
+    assert violations(cams, target, "z", "azimuth", 45.0, lab) == []  # 72 degrees within each tier
     # all pairs: every neighbour is 36 degrees away
-    assert len(_violations(cams, target, "z", "azimuth", 45.0)) == 10
+    assert len(violations(cams, target, "z", "azimuth", 45.0)) == 10
     # a low camera moved next to another low one: within a tier, 8 degrees
     cams[3] = cam("c3", 36.0 * 1 + 8.0, 1.2)
-    got = _violations(cams, target, "z", "azimuth", 45.0, lab)
+    got = violations(cams, target, "z", "azimuth", 45.0, lab)
     within = [v for v in got if v["rule"] == "within a tier"]
     assert [set(v["cameras"]) for v in within] == [{"c1", "c3"}] and within[0]["deg"] == pytest.approx(8.0)
     # a high camera straight above a low one keeps its tier distance but not its line of sight
     cams[4] = cam("c4", 36.0 * 1, 1.8)  # about 11 degrees above c1's line of sight
-    got = _violations(cams, target, "z", "azimuth", 45.0, lab)
+    got = violations(cams, target, "z", "azimuth", 45.0, lab)
     assert any(v["rule"] == "lines of sight" and set(v["cameras"]) == {"c1", "c4"} for v in got)

@@ -75,7 +75,7 @@ class Figures:
         min_separation_deg: float | None = None,
     ):
         from camplace.optimise import build_candidates
-        from camplace.optimise.placement import check_request
+        from camplace.optimise.problem import check_request
 
         self.lab, self.trials, self.omap, self.segments = lab, tuple(trials), omap, tuple(segments)
         self.fov_deg, self.merge_margin_deg, self.lost = fov_deg, merge_margin_deg, lost
@@ -132,7 +132,7 @@ class Figures:
 
     def scored(self, layout: Layout) -> Layout:
         """``layout`` scored as :func:`camplace.optimise.evaluate_layout` scores it."""
-        from camplace.optimise.layout import _violations, percentile_of, separation_table, tier_table
+        from camplace.optimise.evaluate import percentile_of, separation_table, tier_table, violations
         from camplace.optimise.separation import tiered_active
 
         cams = []
@@ -152,8 +152,8 @@ class Figures:
             "separation": self.separation,
             "min_separation_deg": self.min_separation_deg,
             "min_separation_found": float(d[np.triu_indices(n, 1)].min()) if n > 1 else float("nan"),
-            # evaluate's rule, the tier rule included (camplace.optimise.layout)
-            "violations": _violations(cams, self.target, self.lab.up, self.separation, self.min_separation_deg, self.lab),
+            # evaluate's rule, the tier rule included (camplace.optimise.evaluate)
+            "violations": violations(cams, self.target, self.lab.up, self.separation, self.min_separation_deg, self.lab),
             "n_candidates": self.candidates.n,
             "cameras": separation_table(cams, self.target, self.lab.up, self.separation),
         }

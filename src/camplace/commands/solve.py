@@ -111,7 +111,7 @@ def run_solve(
         those ``request.keep`` names (names or globs); ``request.cameras`` counts them.
         A kept camera outside the room is an error.
     """
-    from camplace.optimise import solve_layout
+    from camplace.optimise.dispatch import solve
 
     kept_from = None
     if keep_from is not None:
@@ -134,21 +134,28 @@ def run_solve(
 
         raise ConfigError(f"--robust: needs the coverage objective, not {objective}; expected --objective coverage "
                           "(or separation.objective: coverage in the lab file)")
-    t0 = time.perf_counter()
+    options = dict(keep=keep, min_separation_deg=score.min_separation, separation=score.separation, spacing=score.spacing,
+                   statistic=score.statistic, solver=request.solver, time_limit=request.time_limit)
     if objective == "coverage":
         if not inputs.trials and trials:  # with --map the trials are read only when needed
             from camplace.commands._inputs import read_trials
 
             inputs = replace(inputs, trials=tuple(read_trials(trials, inputs.lab, select)))
-        layout = _solve_coverage(inputs, omap, request, score, mapping, keep)
-    else:
-        view = view_cost(score, mapping, inputs, omap)
-        t0 = time.perf_counter()
-        layout = solve_layout(
-            omap, inputs.lab, request.cameras, keep=keep, min_separation_deg=score.min_separation,
-            separation=score.separation, spacing=score.spacing, statistic=score.statistic, solver=request.solver,
-            time_limit=request.time_limit, alternatives=request.alternatives, view=view,
+        if not inputs.trials:
+            from camplace.errors import ConfigError
+
+            raise ConfigError("--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
+        options |= dict(
+            min_cameras=request.min_cameras if request.min_cameras is not None else inputs.lab.min_cameras,
+            margin=request.margin, expected=request.expected, perturb=request.perturb, stride=request.stride,
+            fov_deg=score.fov, robust=request.robust,
         )
+    else:
+        options |= dict(alternatives=request.alternatives, view=view_cost(score, mapping, inputs, omap))
+    t0 = time.perf_counter()
+    # the map made above, on its own layers; with the coverage objective, on the trials read
+    layout = solve(omap, inputs.lab, request.cameras, objective=objective, trials=inputs.trials, layers=omap.layers,
+                   weights=mapping.weights, **options)
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     if objective == "coverage":
@@ -204,23 +211,6 @@ def _replaced_note(lab: Lab, given, cameras) -> tuple[str, ...]:
     if lab.cameras:
         what += f"; they replace the {len(lab.cameras)} camera(s) of {lab.source or 'the lab'}"
     return (what,)
-
-
-def _solve_coverage(inputs, omap, request: SolveOptions, score: ScoreOptions, mapping: MapOptions, keep=None) -> Layout:
-    """The coverage objective (:func:`camplace.optimise.coverage.solve_coverage`)."""
-    from camplace.errors import ConfigError
-    from camplace.optimise.coverage import solve_coverage
-
-    if not inputs.trials:
-        raise ConfigError("--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
-    return solve_coverage(
-        omap, inputs.lab, list(inputs.trials), request.cameras, keep=request.keep if keep is None else keep,
-        min_cameras=request.min_cameras if request.min_cameras is not None else inputs.lab.min_cameras,
-        margin=request.margin, expected=request.expected, perturb=request.perturb, stride=request.stride,
-        fov_deg=score.fov, min_separation_deg=score.min_separation, separation=score.separation, spacing=score.spacing,
-        statistic=score.statistic, solver=request.solver, time_limit=request.time_limit, weights=mapping.weights,
-        robust=request.robust,
-    )
 
 
 def coverage_inputs(layout: Layout) -> dict:

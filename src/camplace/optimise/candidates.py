@@ -42,6 +42,7 @@ Conventions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +50,8 @@ import numpy as np
 from camplace.config import schema
 from camplace.errors import ConfigError, InfeasibleError
 from camplace.model import (
-    AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, Obstacle, OcclusionMap, Surface, horizontal_axes, surface_names,
+    AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, Obstacle, OcclusionMap, Surface, count_text, horizontal_axes,
+    memory_text, surface_names,
 )
 
 #: Weight of the patch maximum in the ``"mean+max"`` statistic.
@@ -486,10 +488,6 @@ def build_candidates(
 def _check_candidate_count(omap, lab, names, spacing: float, key: str) -> None:
     """Refuse, before anything is allocated, a spacing that makes more candidates than
     ``schema.MAX_CANDIDATES`` (counted as :func:`_grid_1d` will make them, without overflow)."""
-    import math
-
-    from camplace.model import count_text, memory_text
-
     n = 0.0
     for name in names:
         len_u, len_v = _face_lengths(omap.surfaces[name].surface, lab)

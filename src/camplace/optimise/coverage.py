@@ -69,6 +69,7 @@ the strided figures (the bound holds for the strided rows only).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Iterable, Sequence
@@ -76,10 +77,32 @@ from typing import Iterable, Sequence
 import numpy as np
 from scipy import sparse
 
+from camplace.body import segments_for
 from camplace.config import schema
-from camplace.errors import ConfigError, InfeasibleError
+from camplace.errors import ConfigError
+from camplace.mapping.occlusion import trial_weights
+from camplace.model import AXES, Layout, horizontal_axes
 from camplace.optimise import separation as sep
-from camplace.optimise.candidates import Candidates
+from camplace.optimise.cameras import by_azimuth, candidate_camera, fresh_names, kept_cameras, kept_fixed
+from camplace.optimise.candidates import Candidates, build_candidates
+from camplace.optimise.evaluate import scored_camera, separation_table, tier_table
+from camplace.optimise.milp import resolve_solver, solve_cover
+from camplace.optimise.problem import Fixed, Problem, check_request, separation_model
+from camplace.optimise.search import (
+    TOL,
+    Rows,
+    compatible,
+    dominated,
+    local_search,
+    merge_rows,
+    random_restarts,
+    row_counts,
+    score,
+    set_up,
+    tier1,
+)
+from camplace.visibility import predict_states, visibility
+from camplace.visibility.states import MISSING
 
 #: Default number of cameras that must see a marker for it to count as reconstructed.
 MIN_CAMERAS = 2
@@ -106,14 +129,6 @@ _FINE_MILP_CANDIDATES = 1200
 #: Widths [degrees] the azimuth bins of the coarse bound may take (:func:`_bin_width`;
 #: 0, each wall column its own group, when none fits the slack of the layout).
 _BIN_DEGS = (2.0, 4.0, 8.0)
-
-#: Swap gains by counting bits (one pass per distinct coefficient) up to this many
-#: distinct coefficients, else by scattering the rows' candidate sets.
-_BIT_CLASSES = 12
-
-#: Relative tolerance of the lexicographic comparisons of the local search.
-_TOL = 1e-9
-
 
 # ----------------------------------------------------------------------------- visibility
 
@@ -157,14 +172,9 @@ def seen_set(
     (C, 3) [m] aimed at ``target`` [m], with the lab's obstacles and the trials' body
     segments (``segments``: one :class:`~camplace.model.Segments` or None per trial;
     default from ``lab.body``), every ``stride``-th frame."""
-    from camplace.visibility import predict_states
-    from camplace.visibility.states import MISSING
-
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
     n = len(positions)
     if segments is None:
-        from camplace.body import segments_for
-
         segments = [segments_for(t, lab.body) for t in trials]
     w = np.ones(len(trials)) if weights is None else np.asarray(weights, dtype=float)
     aims = np.asarray(target, dtype=float)[None, :] - positions if fov_deg is not None else None
@@ -203,8 +213,6 @@ def seen_set(
 def perturbed(trials: Sequence, segments: Sequence, up: str, shifts=PERTURB_SHIFTS) -> tuple[list, list, list]:
     """Each trial with copies moved horizontally by ``shifts`` [m]; returns (trials,
     segments, weight factors: each trial and its copies sum to 1)."""
-    from camplace.model import AXES, horizontal_axes
-
     h = [AXES.index(a) if isinstance(a, str) else int(a) for a in horizontal_axes(up)]
     out_t, out_s, out_w = [], [], []
     f = 1.0 / (1 + len(shifts))
@@ -219,415 +227,6 @@ def perturbed(trials: Sequence, segments: Sequence, up: str, shifts=PERTURB_SHIF
             out_s.append(None if seg is None else replace(seg, start=seg.start + d, end=seg.end + d))
             out_w.append(f)
     return out_t, out_s, out_w
-
-
-# ----------------------------------------------------------------------------- rows
-
-
-@dataclass(frozen=True, eq=False)
-class Rows:
-    """The merged rows of a coverage problem over C candidates.
-
-    ``seen`` (R, C) bool; ``need`` (R,) cameras still needed (>= 1); ``weight`` (R,)
-    what failing the row costs (tier 1); ``tier2`` (R,) what the row counts in the
-    second tier when exactly ``need`` cameras see it; ``can_fail`` (R,) some layout
-    leaves it short (the others are kept for the second tier only); ``constant``: the
-    weight of rows no layout covers (left out of the rows); ``n_marker_frames``:
-    marker-frames behind them.
-    """
-
-    seen: np.ndarray
-    need: np.ndarray
-    weight: np.ndarray
-    tier2: np.ndarray
-    can_fail: np.ndarray
-    constant: float
-    n_marker_frames: int
-
-
-def merge_rows(
-    seen: np.ndarray,
-    weight: np.ndarray,
-    kept_count: np.ndarray,
-    k_free: int,
-    min_cameras: int,
-    margin: float = 0.0,
-    allowed: np.ndarray | None = None,
-) -> Rows:
-    """Rows of the problem from the marker-frames' seen sets (P, C), weights (P,), and
-    the kept cameras seeing each (P,): one row per level (N, and N + 1 with ``margin``),
-    identical rows merged, rows that cannot fail dropped, rows that cannot be covered
-    counted once in ``constant``.  ``allowed``: the candidates that may be chosen."""
-    seen = np.asarray(seen, dtype=bool)
-    P, C = seen.shape
-    allowed_mask = np.ones(C, dtype=bool) if allowed is None else np.isin(np.arange(C), allowed)
-    kept_count = np.asarray(kept_count, dtype=np.int64).reshape(P)
-    weight = np.asarray(weight, dtype=float).reshape(P)
-    levels = [(min_cameras, 1.0, 1.0)]
-    if margin > 0:
-        levels.append((min_cameras + 1, float(margin), 0.0))
-    packed = np.packbits(seen, axis=1)
-    n_see = (seen & allowed_mask).sum(axis=1)
-    n_lose = int(allowed_mask.sum()) - n_see
-    keys, need_all, w_all, t2_all = [], [], [], []
-    constant = 0.0
-    for threshold, factor, t2 in levels:
-        need = threshold - kept_count
-        live = need >= 1
-        never = live & (n_see < need)  # no layout gives it enough cameras
-        constant += float((weight[never] * factor).sum())
-        # fails only with at least k_free - need + 1 chosen cameras losing it; with
-        # k_free - need losing it, it can still be at exactly N (the second tier)
-        keep = live & ~never & (n_lose >= k_free - need + (1 if t2 == 0 else 0))
-        idx = np.flatnonzero(keep)
-        keys.append(np.concatenate([packed[idx], need[idx, None].astype(np.uint8)], axis=1))
-        need_all.append(need[idx])
-        w_all.append(weight[idx] * factor)
-        t2_all.append(weight[idx] * t2)
-    key = np.concatenate(keys) if keys else np.zeros((0, packed.shape[1] + 1), np.uint8)
-    # the tier-2 weight rides on the level-N rows; a level-N+1 row with the same set and
-    # need as a level-N row is the same row (same failure), so their weights add
-    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
-    inverse = inverse.ravel()
-    wsum = np.bincount(inverse, weights=np.concatenate(w_all), minlength=len(uniq))
-    t2sum = np.bincount(inverse, weights=np.concatenate(t2_all), minlength=len(uniq))
-    need_u = uniq[:, -1].astype(np.int64)
-    seen_u = np.unpackbits(uniq[:, :-1], axis=1, count=C).astype(bool)
-    n_lose_u = (~seen_u[:, allowed_mask]).sum(axis=1)
-    can_fail = n_lose_u >= k_free - need_u + 1
-    return Rows(seen_u, need_u, wsum, t2sum, can_fail, constant, int(P))
-
-
-# ----------------------------------------------------------------------------- scoring
-
-
-def row_counts(rows: Rows, chosen: np.ndarray) -> np.ndarray:
-    """(R,) chosen cameras seeing each row."""
-    chosen = np.asarray(chosen, dtype=np.int64)
-    if not len(chosen):
-        return np.zeros(len(rows.need), dtype=np.int64)
-    return rows.seen[:, chosen].sum(axis=1)
-
-
-def tier1(rows: Rows, chosen, linear: np.ndarray | None = None) -> float:
-    """Weighted rows left short (plus the constant and the linear terms)."""
-    c = row_counts(rows, chosen)
-    value = rows.constant + float(rows.weight[c < rows.need].sum())
-    if linear is not None and len(chosen):
-        value += float(np.asarray(linear)[np.asarray(chosen, dtype=np.int64)].sum())
-    return value
-
-
-# ----------------------------------------------------------------------------- separation
-
-
-class _Geometry:
-    """Separation tests between candidates and kept cameras."""
-
-    def __init__(self, cands: Candidates, fixed, measure: str, min_sep: float, ctx=None):
-        self.c = cands
-        self.fixed = fixed
-        self.measure = measure
-        self.min_sep = float(min_sep)
-        # the tier rule (placement's _Context decides): per-tier azimuth + lines of sight
-        self.tiered = ctx is not None and ctx.tiered
-        self.tier, self.ftier = (ctx.tier, ctx.ftier) if self.tiered else (None, None)
-        self.min_sight = ctx.min_sight if self.tiered else 0.0
-
-    def between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        c = self.c
-        if self.tiered:  # within-tier azimuth, inf across tiers
-            return sep.tier_separation(c.azimuth[a], self.tier[a], c.azimuth[b], self.tier[b])
-        return sep.between(c.azimuth[a], c.sight[a], c.azimuth[b], c.sight[b], self.measure)
-
-    def to_fixed(self, a: np.ndarray) -> np.ndarray:
-        c, f = self.c, self.fixed
-        if self.tiered:
-            return sep.tier_separation(c.azimuth[a], self.tier[a], f.azimuth, self.ftier)
-        return sep.between(c.azimuth[a], c.sight[a], f.azimuth, f.sight, self.measure)
-
-    def conflicts(self, a: np.ndarray, b: np.ndarray, fixed: bool = False) -> np.ndarray:
-        """(len(a), len(b)) bool: pairs that break the rule (``fixed``: b are kept cameras)."""
-        c = self.c
-        if self.tiered:
-            f = self.fixed
-            az_b, s_b, t_b = (f.azimuth, f.sight, self.ftier) if fixed else (c.azimuth[b], c.sight[b], self.tier[b])
-            return sep.tier_conflicts(c.azimuth[a], c.sight[a], self.tier[a], az_b, s_b, t_b, self.min_sep, self.min_sight)
-        return sep.conflicts(self.to_fixed(a) if fixed else self.between(a, b), self.min_sep)
-
-    def allowed(self) -> np.ndarray:
-        idx = np.arange(self.c.n)
-        if self.tiered:
-            idx = idx[self.tier != sep.NO_TIER]
-            return idx[~np.any(self.conflicts(idx, None, fixed=True), axis=1)] if len(self.fixed) else idx
-        if not len(self.fixed) or self.min_sep <= sep.ANGLE_TOL:
-            return idx
-        return idx[~np.any(sep.conflicts(self.to_fixed(idx), self.min_sep), axis=1)]
-
-    def smallest(self, chosen) -> float:
-        chosen = np.asarray(chosen, dtype=np.int64)
-        vals = []
-        if len(chosen) >= 2:
-            d = self.between(chosen, chosen)
-            vals.append(d[np.triu_indices(len(chosen), 1)])
-        if len(chosen) and len(self.fixed):
-            vals.append(self.to_fixed(chosen).ravel())
-        vals = [v for v in vals if len(v)]
-        low = float(np.concatenate(vals).min()) if vals else float("nan")
-        return low if np.isfinite(low) else float("nan")
-
-    def feasible(self, chosen) -> bool:
-        if self.tiered:
-            chosen = np.asarray(chosen, dtype=np.int64)
-            bad = np.triu(self.conflicts(chosen, chosen), 1).any()
-            return not (bad or (len(self.fixed) and self.conflicts(chosen, None, fixed=True).any()))
-        s = self.smallest(chosen)
-        return not np.isfinite(s) or s >= self.min_sep - sep.ANGLE_TOL
-
-    def cut_centres(self, chosen) -> list:
-        """Cap centres for the lazy cuts: the midpoint of every too-close chosen pair (of
-        their lines of sight under the tier rule, whose windows are exact)."""
-        c = self.c
-        chosen = np.asarray(chosen, dtype=np.int64)
-        if self.tiered:
-            d = sep.sight_angle(c.sight[chosen][:, None, :], c.sight[chosen][None, :, :])
-            bi, bj = np.nonzero(np.triu(sep.conflicts(d, self.min_sight), 1))
-        else:
-            bi, bj = np.nonzero(np.triu(sep.conflicts(self.between(chosen, chosen), self.min_sep), 1))
-        return [sep.midpoint(c.sight[a], c.sight[b]) for a, b in zip(chosen[bi], chosen[bj])]
-
-
-# ----------------------------------------------------------------------------- local search
-
-
-@dataclass
-class _Keys:
-    """The lexicographic keys of the local search, as row gains and linear terms."""
-
-    rows: Rows
-    lin1: np.ndarray  # tier-1 linear (expected cameras)
-    lin2: np.ndarray  # tier-2 linear (transitions)
-    lin3: np.ndarray  # occlusion
-    index: tuple | None = None  # each row by its smaller set (:func:`_cover_kernel.row_index`)
-    bits: np.ndarray | None = None  # each candidate's seen rows as bits (:func:`_cover_kernel.packed_columns`)
-
-    small: np.ndarray | None = None  # (R,) size of each row's smaller candidate set
-
-    def sums(self, coef: np.ndarray, where: np.ndarray) -> np.ndarray:
-        """(C,) ``sum over the rows r in where of coef[r] * seen[r, j]`` for every candidate j.
-
-        Two ways, the cheaper one taken: scattering each row's smaller candidate set costs
-        what those rows hold (little with many cameras, where few rows are near their
-        threshold); counting bits over the packed columns costs candidates x rows / 64
-        words per class of coefficient, whatever the rows (cheaper with few cameras,
-        where many rows are one camera short).  The classes are the bit planes of
-        whole-number coefficients (merged rows weigh whole numbers of marker-frames),
-        else the distinct values."""
-        from camplace.optimise import _cover_kernel as kern
-
-        where = np.asarray(where, dtype=np.int64)
-        coef = np.asarray(coef, dtype=np.float64)
-        n_rows, n = self.rows.seen.shape
-        if self.small is None:
-            n_see = self.rows.seen.sum(axis=1)
-            self.small = np.minimum(n_see, n - n_see)
-        classes = _coefficient_classes(coef[where])
-        words = None if classes is None else len(classes) * n * ((n_rows + 63) // 64)
-        if words is not None and len(classes) <= _BIT_CLASSES and words < int(self.small[where].sum()):
-            if self.bits is None:
-                self.bits = kern.packed_columns(self.rows.seen)
-            masks = kern.row_masks([where[sel] for _, sel in classes], n_rows)
-            return kern.class_sums(self.bits, masks, np.array([v for v, _ in classes], dtype=np.float64))
-        if self.index is None:
-            self.index = kern.row_index(self.rows.seen)
-        ptr, idx, lost = self.index
-        return kern.seen_sums(where, coef, ptr, idx, lost, n)
-
-
-def _coefficient_classes(values: np.ndarray):
-    """[(value, bool mask over ``values``)] such that ``values == sum of value * mask``:
-    the bit planes of each sign of whole-number values, else the distinct values (None
-    when there are more than :data:`_BIT_CLASSES`)."""
-    values = np.asarray(values, dtype=np.float64)
-    if np.all(np.mod(values, 1.0) == 0) and (not len(values) or np.abs(values).max() < 2**30):
-        out = []
-        for sign in (1, -1):
-            mag = np.where(sign * values > 0, np.abs(values), 0).astype(np.int64)
-            p = 0
-            while (mag >> p).any():
-                sel = ((mag >> p) & 1) == 1
-                if sel.any():
-                    out.append((float(sign * 2**p), sel))
-                p += 1
-        return out
-    distinct, cls = np.unique(values, return_inverse=True)
-    if len(distinct) > _BIT_CLASSES:
-        return None
-    cls = cls.ravel()
-    return [(float(v), cls == i) for i, v in enumerate(distinct) if v != 0]
-
-
-def _score(keys: _Keys, chosen: np.ndarray, geo: _Geometry) -> np.ndarray:
-    r = keys.rows
-    c = row_counts(r, chosen)
-    k1 = r.constant + r.weight[c < r.need].sum() + keys.lin1[chosen].sum()
-    k2 = r.tier2[c == r.need].sum() + keys.lin2[chosen].sum()
-    k3 = keys.lin3[chosen].sum()
-    s = geo.smallest(chosen)
-    return np.array([k1, k2, k3, -(s if np.isfinite(s) else 0.0)])
-
-
-def _better(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> bool:
-    """Lexicographically a < b, each key with a tolerance relative to its scale."""
-    for x, y, s in zip(a, b, scale):
-        tol = _TOL * s
-        if x < y - tol:
-            return True
-        if x > y + tol:
-            return False
-    return False
-
-
-def _swap_scores(keys: _Keys, chosen: np.ndarray, pos: int, pool: np.ndarray, geo: _Geometry, tiers: int):
-    """(len(pool), 4) keys of the layouts ``chosen`` with ``chosen[pos]`` replaced by each
-    candidate of ``pool``."""
-    r = keys.rows
-    others = np.delete(chosen, pos)
-    c = row_counts(r, others)
-    out = np.zeros((len(pool), 4))
-    short = c < r.need
-    edge = c == r.need - 1  # one more camera covers it
-    base1 = r.constant + r.weight[short].sum() + keys.lin1[others].sum()
-    # the swap's gains are weighted counts of the rows each candidate sees, over the rows
-    # near their threshold only (one kernel pass over each row's smaller candidate set)
-    g = np.flatnonzero(edge)
-    gain1 = keys.sums(r.weight, g)[pool] if len(g) else np.zeros(len(pool))
-    out[:, 0] = base1 - gain1 + keys.lin1[pool]
-    if tiers >= 2:
-        at = c == r.need
-        base2 = r.tier2[at].sum() + keys.lin2[others].sum()
-        # a candidate seeing a row at exactly N lifts it out of the tier (-), one seeing a
-        # row one short brings it to exactly N (+)
-        h = np.flatnonzero((at | edge) & (r.tier2 > 0))
-        coef = np.where(edge, r.tier2, -r.tier2)
-        delta2 = keys.sums(coef, h)[pool] if len(h) else 0.0
-        out[:, 1] = base2 + delta2 + keys.lin2[pool]
-        out[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
-        inner = geo.smallest(others)
-        d = []
-        if len(others):
-            d.append(geo.between(pool, others).min(axis=1))
-        if len(geo.fixed):
-            d.append(geo.to_fixed(pool).min(axis=1))
-        near = np.min(np.stack(d), axis=0) if d else np.full(len(pool), np.inf)
-        smallest = np.minimum(near, inner if np.isfinite(inner) else np.inf)
-        out[:, 3] = -np.where(np.isfinite(smallest), smallest, 0.0)
-    return out
-
-
-def _compatible(geo: _Geometry, pool: np.ndarray, others: np.ndarray) -> np.ndarray:
-    if not len(others) or (geo.min_sep <= sep.ANGLE_TOL and not geo.tiered):
-        return pool
-    return pool[~np.any(geo.conflicts(pool, others), axis=1)]
-
-
-def _random_start(geo: _Geometry, allowed: np.ndarray, k: int, rng, tries: int = 50) -> np.ndarray | None:
-    c = geo.c
-    for attempt in range(tries):
-        chosen = []
-        if geo.tiered and attempt % 2 == 0:
-            # deal the cameras round the tiers, evenly spaced in azimuth within each,
-            # each tier's ring turned at random (a greedy random order rarely fits them)
-            tiers = np.unique(geo.tier[allowed])
-            share = np.bincount(np.arange(k) % len(tiers), minlength=len(tiers))
-            for t, n_t in zip(rng.permutation(tiers), share):
-                members = allowed[geo.tier[allowed] == t]
-                step = 360.0 / max(1, n_t)
-                start = rng.uniform(0, 360)
-                for j in range(n_t):
-                    centre = (start + j * step) % 360.0
-                    near = members[sep.circular_difference(c.azimuth[members], centre) <= max(0.0, (step - geo.min_sep) / 2.0) + 1e-9]
-                    near = _compatible(geo, near, np.array(chosen, dtype=np.int64))
-                    if len(near):
-                        chosen.append(int(rng.choice(near)))
-        elif geo.measure == "azimuth" and not len(geo.fixed) and attempt % 2 == 0:
-            # cameras near evenly spaced azimuths from a random start (greedy random
-            # orders rarely fit K cameras near the most that fit)
-            step = 360.0 / k
-            slack = max(0.0, (step - geo.min_sep) / 2.0)
-            start = rng.uniform(0, 360)
-            for j in range(k):
-                centre = (start + j * step) % 360.0
-                near = allowed[sep.circular_difference(c.azimuth[allowed], centre) <= slack + 1e-9]
-                near = _compatible(geo, near, np.array(chosen, dtype=np.int64))
-                if not len(near):
-                    break
-                chosen.append(int(rng.choice(near)))
-        else:
-            for i in rng.permutation(allowed):
-                if len(chosen) == k:
-                    break
-                if len(_compatible(geo, np.array([i]), np.array(chosen, dtype=np.int64))):
-                    chosen.append(int(i))
-        if len(chosen) == k:
-            return np.array(chosen, dtype=np.int64)
-    return None
-
-
-def descend(chosen, score, swaps, geo: _Geometry, allowed: np.ndarray, *, use=None,
-            deadline: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Best-improvement swaps from ``chosen`` until none improves the lexicographic keys.
-
-    ``score(layout)`` gives a layout's keys (a vector, compared lexicographically on the
-    entries ``use``, default all); ``swaps(chosen, pos, pool, others)`` gives, row by
-    row, the keys of ``chosen`` with ``chosen[pos]`` replaced by each candidate of
-    ``pool`` (those compatible with ``others``, the rest of the layout).  Returns the
-    layout and its keys (stops early, as it stands, past ``deadline``)."""
-    chosen = np.array(chosen, dtype=np.int64)
-    current = score(chosen)
-    use = list(range(len(current))) if use is None else list(use)
-    scale = np.maximum(1.0, np.abs(current))
-    improved = True
-    while improved:
-        improved = False
-        for pos in range(len(chosen)):
-            if deadline is not None and time.perf_counter() > deadline:
-                return chosen, current
-            others = np.delete(chosen, pos)
-            pool = _compatible(geo, allowed, others)
-            pool = pool[~np.isin(pool, others)]
-            if not len(pool):
-                continue
-            s = swaps(chosen, pos, pool, others)
-            best = np.lexsort(tuple(s[:, u] for u in reversed(use)))[0]
-            if pool[best] != chosen[pos] and _better(s[best][use], current[use], scale[use]):
-                chosen = chosen.copy()
-                chosen[pos] = pool[best]
-                current = score(chosen)
-                improved = True
-    return chosen, current
-
-
-def local_search(
-    keys: _Keys,
-    geo: _Geometry,
-    allowed: np.ndarray,
-    start: np.ndarray,
-    *,
-    tiers: int = 1,
-    deadline: float | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Best-improvement swaps from ``start`` until none improves the lexicographic keys
-    (the first key only, with ``tiers=1``: tier 1, then the occlusion)."""
-
-    def swaps(chosen, pos, pool, others):
-        s = _swap_scores(keys, chosen, pos, pool, geo, 2 if tiers >= 2 else 1)
-        if tiers < 2:
-            s[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
-        return s
-
-    return descend(start, lambda ch: _score(keys, ch, geo), swaps, geo, allowed,
-                   use=[0, 1, 2, 3] if tiers >= 2 else [0, 2], deadline=deadline)
 
 
 # ----------------------------------------------------------------------------- placement
@@ -673,37 +272,6 @@ class CoveragePlacement:
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
-def _dominated(rows: Rows, cands: Candidates, allowed: np.ndarray, lin1: np.ndarray, cost: np.ndarray, measure: str) -> np.ndarray:
-    """Candidates of ``allowed`` kept for the MILP: with the azimuth measure, a candidate
-    whose seen rows are a subset of another's at the same azimuth (and no cheaper in the
-    tier-1 linear term) is left out; an exact copy keeps the cheaper (occlusion), then
-    the first."""
-    if measure != "azimuth" or not len(allowed):
-        return allowed
-    keep = np.ones(len(allowed), dtype=bool)
-    az = cands.azimuth[allowed]
-    groups = np.unique(az, return_inverse=True)[1]
-    seen = rows.seen
-    for g in np.unique(groups):
-        members = np.flatnonzero(groups == g)
-        if len(members) < 2:
-            continue
-        cols = seen[:, allowed[members]]
-        for a_i, a in enumerate(members):
-            if not keep[a]:
-                continue
-            for b_i, b in enumerate(members):
-                if a == b or not keep[b]:
-                    continue
-                # b dominated by a: a sees every row b sees
-                if lin1[allowed[a]] <= lin1[allowed[b]] and not np.any(cols[:, b_i] & ~cols[:, a_i]):
-                    same = not np.any(cols[:, a_i] & ~cols[:, b_i])
-                    if same and (cost[allowed[b]], b) < (cost[allowed[a]], a):
-                        continue  # b is the copy to keep
-                    keep[b] = False
-    return allowed[keep]
-
-
 def _model_rows(rows: Rows, active: np.ndarray, model: np.ndarray):
     """Sparse seen / lost forms of the active rows over the model candidates."""
     sub = rows.seen[np.ix_(active, model)]
@@ -715,35 +283,6 @@ def _model_rows(rows: Rows, active: np.ndarray, model: np.ndarray):
     need = np.concatenate([rows.need[a1], rows.need[a2]])
     weight = np.concatenate([rows.weight[a1], rows.weight[a2]])
     return s1, s2, need, weight
-
-
-def _separation_model(geo: _Geometry, model: np.ndarray, extra_caps: list):
-    """(groups, windows, cliques) of the separation constraints over the model candidates."""
-    c = geo.c
-    if geo.tiered:  # exact per-tier windows; line-of-sight caps, lazily completed
-        groups, windows = sep.tier_windows(c.azimuth[model], geo.tier[model], geo.min_sep)
-        step = np.radians(max(geo.min_sight, 1.0)) / 2.0
-        centres = sep.fibonacci_sphere(int(min(20000, max(12, np.ceil(4 * np.pi / step**2)))))
-        if extra_caps:
-            centres = np.vstack([centres, np.array(extra_caps)])
-        cliques = sep.cap_cliques(c.sight[model], centres, geo.min_sight) if geo.min_sight > sep.ANGLE_TOL else None
-        return groups, windows, cliques
-    if geo.min_sep <= sep.ANGLE_TOL:
-        return None, None, None
-    if geo.measure == "azimuth":
-        gaz, inverse = np.unique(c.azimuth[model], return_inverse=True)
-        windows = sep.azimuth_windows(gaz, geo.min_sep)
-        groups = sparse.csr_matrix((np.ones(len(model)), (inverse, np.arange(len(model)))), shape=(len(gaz), len(model)))
-        size = np.bincount(inverse, minlength=len(gaz))
-        windows = windows[windows @ size >= 2]
-        return groups, windows, None
-    sight = c.sight[model]
-    step = np.radians(geo.min_sep) / 2.0
-    n_centres = int(min(20000, max(12, np.ceil(4 * np.pi / step**2))))
-    centres = sep.fibonacci_sphere(n_centres)
-    if extra_caps:
-        centres = np.vstack([centres, np.array(extra_caps)])
-    return None, None, sep.cap_cliques(sight, centres, geo.min_sep)
 
 
 def _integral(rows: Rows, lin1: np.ndarray) -> bool:
@@ -769,7 +308,7 @@ def _bin_width(k_total: int, min_sep: float) -> float:
     return 0.0
 
 
-def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: _Geometry, lin1: np.ndarray,
+def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, problem: Problem, lin1: np.ndarray,
                bin_deg: float, solver: str, time_limit: float | None, seed_rows: np.ndarray | None = None,
                first_rows: int = 300):
     """A lower bound on tier 1 from a coarser programme (azimuth measure only), refined
@@ -797,11 +336,9 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, geo: 
     as any (the caller checks it).  Returns (bound, the chosen items' candidates of the
     last solution or None, rounds, whether the coarse programme was solved).
     """
-    from camplace.optimise.milp import solve_cover
-
     t0 = time.perf_counter()
-    width = geo.min_sep - bin_deg
-    if geo.measure != "azimuth" or width <= sep.ANGLE_TOL or not len(allowed):
+    width = problem.min_sep - bin_deg
+    if problem.measure != "azimuth" or width <= sep.ANGLE_TOL or not len(allowed):
         return -np.inf, None, 0, False
     az = cands.azimuth[allowed]
     if bin_deg > 0:
@@ -962,55 +499,40 @@ def place_coverage(
     height_tiers, min_sight_deg
         The lab's height tiers and line-of-sight minimum, as for :func:`camplace.optimise.place`.
     """
-    from camplace.optimise.milp import resolve_solver, solve_cover
-    from camplace.optimise.placement import Fixed, _check_fit, _check_fixed, _Context, _measure_words, check_request, check_sight
-
     t0 = time.perf_counter()
-    fixed = Fixed() if fixed is None else fixed
     k_total, min_sep, measure = check_request(cameras, min_separation_deg, measure)
     solver_name = resolve_solver(solver, time_limit) if milp else None
     if int(restarts) != restarts or restarts < 1:
         raise ConfigError(f"restarts must be a whole number of at least 1, got {restarts!r}")
     deadline = None if time_limit is None else t0 + float(time_limit)
-    ctx = _Context(cands, fixed, measure, min_sep, solver_name or "HIGHS", time_limit, k_total=k_total,
-                   height_tiers=height_tiers, min_sight=check_sight(min_sight_deg))
-    _check_fixed(ctx, k_total)
-    k = k_total - len(fixed)
-    geo = _Geometry(cands, fixed, measure, min_sep, ctx)
-    n = cands.n
-    lin1 = np.zeros(n) if linear is None else np.asarray(linear, dtype=float).reshape(n)
-    lin2 = np.zeros(n) if transitions is None else np.asarray(transitions, dtype=float).reshape(n)
-    keys = _Keys(rows, lin1, lin2, np.asarray(cands.cost, dtype=float))
+    problem, keys, allowed = set_up(cands, rows, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
+                                    min_sight_deg=min_sight_deg, height_tiers=height_tiers, linear=linear,
+                                    transitions=transitions)
+    k = problem.k
+    lin1 = keys.lin1
     if k == 0:
         empty = np.zeros(0, dtype=np.int64)
-        return CoveragePlacement((), tier1(rows, empty), tier1(rows, empty), 0.0, "optimal", "none", np.nan, (), 0.0, 0.0,
-                                 geo.smallest(empty), 0, len(rows.need), 0, rows.n_marker_frames, 0, 0.0, 0.0, 0.0)
-    allowed = geo.allowed()
-    _check_fit(ctx, k_total, k, allowed, _measure_words(measure))
+        return CoveragePlacement(
+            chosen=(), uncovered=tier1(rows, empty), bound=tier1(rows, empty), gap=0.0, status="optimal", source="none",
+            local_best=np.nan, local_times_s=(), tier2=0.0, occlusion=0.0, min_separation_found=problem.min_separation(empty),
+            rounds=0, n_rows=len(rows.need), n_rows_used=0, n_marker_frames=rows.n_marker_frames, n_model_candidates=0,
+            time_s=0.0, milp_time_s=0.0, local_time_s=0.0,
+        )
     rng = np.random.default_rng(seed)
 
     # the random-restart local search: incumbent and comparison
     tl0 = time.perf_counter()
-    results, times, short_rows = [], [], np.zeros(len(rows.need), dtype=bool)
     ls_deadline = None if deadline is None else t0 + 0.5 * float(time_limit)
-    for _ in range(int(restarts)):
-        ts = time.perf_counter()
-        start = _random_start(geo, allowed, k, rng)
-        if start is None:
-            continue
-        got, score = local_search(keys, geo, allowed, start, tiers=1, deadline=ls_deadline)
-        results.append((score[0], score[2], tuple(sorted(got.tolist()))))
+    found, times = random_restarts(
+        problem, allowed, k, rng, restarts, lambda start: local_search(keys, problem, allowed, start, tiers=1, deadline=ls_deadline),
+        deadline=ls_deadline,
+    )
+    results, short_rows = [], np.zeros(len(rows.need), dtype=bool)
+    for got, got_keys in found:
+        results.append((got_keys[0], got_keys[2], tuple(sorted(got.tolist()))))
         short_rows |= row_counts(rows, got) < rows.need
-        times.append(time.perf_counter() - ts)
-        if ls_deadline is not None and time.perf_counter() > ls_deadline:
-            break
     local_time = time.perf_counter() - tl0
     notes = []
-    if not results:
-        raise InfeasibleError(
-            f"{k_total} cameras at {min_sep:g}° minimum {_measure_words(measure)} separation: "
-            f"no random start fitted them; ask for fewer cameras or a smaller minimum separation"
-        )
     results.sort()
     best = np.array(results[0][2], dtype=np.int64)
     best_u = tier1(rows, best, lin1)
@@ -1029,26 +551,26 @@ def place_coverage(
         milp = False
     milp_bound = -np.inf
     tm0 = time.perf_counter()
-    if milp and measure == "azimuth" and not geo.tiered and len(allowed) > _FINE_MILP_CANDIDATES:
+    if milp and measure == "azimuth" and not problem.tiered and len(allowed) > _FINE_MILP_CANDIDATES:
         # too many candidates for the fine programme to bound in time: bound on azimuth
         # bins, and start one more local search from the best bin layout
         # the model's build and the tier-2 refinement need time of their own
         share = None if deadline is None else max(1e-3, 0.7 * (deadline - time.perf_counter()) - 2.0)
         width = _bin_width(k_total, min_sep)
         milp_bound, picked, bin_rounds, solved = _bin_bound(
-            rows, cands, allowed, k, geo, lin1, width, solver_name, share, seed_rows=short_rows,
+            rows, cands, allowed, k, problem, lin1, width, solver_name, share, seed_rows=short_rows,
         )
         rounds += bin_rounds
         if picked is not None:
             start = []
             for members in picked:
-                members = _compatible(geo, members, np.array(start, dtype=np.int64))
+                members = compatible(problem, members, np.array(start, dtype=np.int64))
                 if len(members):
                     start.append(int(members[np.argmax(rows.seen[:, members].sum(axis=0))]))
             if len(start) == k:
-                got, _ = local_search(keys, geo, allowed, np.array(start), tiers=1)
+                got, _ = local_search(keys, problem, allowed, np.array(start), tiers=1)
                 u = tier1(rows, got, lin1)
-                if u < best_u - _TOL * max(1.0, best_u):
+                if u < best_u - TOL * max(1.0, best_u):
                     best, best_u, source = got, u, "bin milp + local search"
         bound = milp_bound if np.isfinite(milp_bound) else np.nan
         if np.isfinite(bound) and _integral(rows, lin1):
@@ -1065,7 +587,7 @@ def place_coverage(
         milp_time = time.perf_counter() - tm0
     if milp:
         tm0 = time.perf_counter()
-        model = _dominated(rows, cands, allowed, lin1, cands.cost, "tiered" if geo.tiered else measure)
+        model = dominated(rows, cands, allowed, lin1, cands.cost, "tiered" if problem.tiered else measure)
         # the occlusion tie-break, scaled below the smallest row weight
         wpos = rows.weight[rows.weight > 0]
         wmin = float(wpos.min()) if len(wpos) else 1.0
@@ -1086,7 +608,7 @@ def place_coverage(
             rounds += 1
             idx = np.flatnonzero(active)
             s1, s2, need, weight = _model_rows(rows, idx, model)
-            groups, windows, cliques = _separation_model(geo, model, caps)
+            groups, windows, cliques = separation_model(problem, model, caps)
             remaining = None if deadline is None else deadline - time.perf_counter()
             if remaining is not None and remaining <= 0.05:
                 break
@@ -1100,13 +622,13 @@ def place_coverage(
             if res.chosen is None:
                 break
             got = np.sort(model[res.chosen])
-            if (measure == "3d" or geo.tiered) and not geo.feasible(got):
-                caps.extend(geo.cut_centres(got))  # lazily add the cap centred on each too-close pair
+            if (measure == "3d" or problem.tiered) and not problem.feasible(got):
+                caps.extend(problem.cut_centres(got))  # lazily add the cap centred on each too-close pair
                 continue
             short = row_counts(rows, got) < rows.need
             new = short & ~active
             u = tier1(rows, got, lin1)
-            if u < best_u - _TOL * max(1.0, best_u):
+            if u < best_u - TOL * max(1.0, best_u):
                 best, best_u, source = got, u, "milp"
             if not new.any():
                 proven = res.status == "optimal"
@@ -1130,12 +652,12 @@ def place_coverage(
 
     # tiers 2-4: a local search that never worsens tier 1
     if tiers >= 2:
-        polished, _ = local_search(keys, geo, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0))
-        if tier1(rows, polished, lin1) <= best_u + _TOL * max(1.0, best_u):
+        polished, _ = local_search(keys, problem, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0))
+        if tier1(rows, polished, lin1) <= best_u + TOL * max(1.0, best_u):
             best = polished
             best_u = min(best_u, tier1(rows, polished, lin1))
     best = np.sort(best)
-    score = _score(keys, best, geo)
+    final = score(keys, best, problem)
     gap = best_u - bound if np.isfinite(bound) else np.nan
     if np.isfinite(gap):
         gap = max(0.0, gap)
@@ -1148,9 +670,9 @@ def place_coverage(
         source=source,
         local_best=float(local_best),
         local_times_s=tuple(times),
-        tier2=float(score[1]),
-        occlusion=float(score[2]),
-        min_separation_found=geo.smallest(best),
+        tier2=float(final[1]),
+        occlusion=float(final[2]),
+        min_separation_found=problem.min_separation(best),
         rounds=rounds,
         n_rows=int(len(rows.need)),
         n_rows_used=int(n_used),
@@ -1238,11 +760,7 @@ def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras:
     """Exact coverage figures of ``layout`` over every frame of ``trials``: marker-frames
     below ``min_cameras``, exactly at it and below it + 1, transitions, and the
     widest-angle distribution (median, share below 30 degrees)."""
-    from camplace.visibility import visibility
-
     if segments is None:
-        from camplace.body import segments_for
-
         segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
     vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments,
@@ -1256,6 +774,216 @@ def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras:
     out["widest_angle_median_deg"] = float(np.median(ang)) if len(ang) else float("nan")
     out["widest_angle_below_30_pct"] = float(100.0 * np.mean(ang < 30.0)) if len(ang) else float("nan")
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class CoverageSetUp:
+    """A coverage solve of a lab's trials worked out up to the placement.
+
+    ``trials`` and ``segments`` as given (the figures are computed on them); ``cands``;
+    ``kept`` the kept cameras scored; ``fixed`` them as directions; ``seen`` the
+    visibility of every candidate, then every kept camera, over the marker-frames solved
+    on (perturbed copies and stride included); ``rows`` merged from it; ``linear`` the
+    expected-cameras term per candidate (None without it); the options echoed; ``t0``
+    the start [s, perf_counter] and ``visibility_time_s``.
+    """
+
+    t0: float
+    trials: tuple
+    segments: tuple
+    cands: Candidates
+    kept: tuple
+    fixed: Fixed
+    cameras: int
+    measure: str
+    min_separation_deg: float
+    seen: SeenSet
+    rows: Rows
+    linear: np.ndarray | None
+    visibility_time_s: float
+    min_cameras: int
+    margin: float
+    expected: float
+    perturb: bool
+    stride: int
+    fov_deg: float | None
+    statistic: str
+
+    @property
+    def candidate_seen(self) -> np.ndarray:
+        """(P, C) which candidate sees which marker-frame."""
+        return self.seen.seen[:, : self.cands.n]
+
+    @property
+    def kept_seen(self) -> np.ndarray:
+        """(P, F) which kept camera sees which marker-frame."""
+        return self.seen.seen[:, self.cands.n:]
+
+    def placement_options(self, lab, time_limit: float | None) -> dict:
+        """The keywords of :func:`place_coverage` (and of the robust placement) for this
+        set-up, with what is left of ``time_limit`` [s]."""
+        remaining = None if time_limit is None else max(1e-3, float(time_limit) - (time.perf_counter() - self.t0))
+        return dict(
+            fixed=self.fixed, measure=self.measure, min_separation_deg=self.min_separation_deg, linear=self.linear,
+            transitions=self.seen.transitions[: self.cands.n], time_limit=remaining, height_tiers=lab.mounting.tiers,
+            min_sight_deg=lab.min_sight_deg,
+        )
+
+
+def _check_fov(fov_deg) -> None:
+    # the visibility test's own rule and words (camplace.visibility), checked before the
+    # candidates and the visibility of every one are worked out
+    if not (isinstance(fov_deg, (int, float)) and math.isfinite(fov_deg) and 0 < fov_deg <= 360):
+        raise ConfigError(f"field of view: {fov_deg!r} is not allowed; expected an angle > 0 and <= 360 degrees")
+
+
+def coverage_set_up(
+    omap,
+    lab,
+    trials: Sequence,
+    cameras: int,
+    *,
+    keep: Iterable = (),
+    min_cameras: int = MIN_CAMERAS,
+    margin: float = 0.0,
+    expected: float = 0.0,
+    perturb: bool = False,
+    stride: int = 1,
+    fov_deg: float | None = None,
+    min_separation_deg: float | None = None,
+    separation: str | None = None,
+    spacing: float | None = None,
+    statistic: str = schema.default("--statistic"),
+    restarts: int = RESTARTS,
+    weights=None,
+    segments: Sequence | None = None,
+) -> CoverageSetUp:
+    """The options checked, the candidates, the kept cameras, the visibility of every
+    candidate and the merged rows of a coverage solve (parameters as for
+    :func:`solve_coverage`)."""
+    t0 = time.perf_counter()
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("coverage objective: needs the trials (a map file holds no marker positions); give the C3D files")
+    check_coverage_options(min_cameras, margin, expected, perturb, stride, restarts)
+    if fov_deg is not None:
+        _check_fov(fov_deg)
+    measure = lab.separation if separation is None else separation
+    min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
+    k_total, min_sep, measure = check_request(cameras, min_sep, measure)
+    cands = build_candidates(omap, lab, spacing, statistic=statistic)
+    target = cands.target
+    kept = kept_cameras(lab, keep)
+    kept_scored = [scored_camera(cam, omap, lab, cands, statistic, kept=True) for cam in kept]
+    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
+    fixed = kept_fixed(kept_scored, target, lab)
+    if segments is None:
+        segments = [segments_for(t, lab.body) for t in trials]
+    segments = list(segments)
+    w = trial_weights(trials, lab, weights)
+    solve_trials, solve_segments, factors = trials, segments, [1.0] * len(trials)
+    if perturb:
+        solve_trials, solve_segments, factors = perturbed(trials, segments, lab.up)
+        w = np.repeat(w, 1 + len(PERTURB_SHIFTS))
+    w = w * np.asarray(factors)
+    tv = time.perf_counter()
+    everything = np.vstack([cands.position, kpos])
+    seen_all = seen_set(everything, solve_trials, lab, target=target, fov_deg=fov_deg, segments=solve_segments,
+                        weights=w, stride=stride)
+    visibility_time = time.perf_counter() - tv
+    n = cands.n
+    seen = seen_all.seen[:, :n]
+    kept_count = seen_all.seen[:, n:].sum(axis=1)
+    k_free = k_total - len(fixed)
+    rows = merge_rows(seen, seen_all.weight, kept_count, k_free, min_cameras, margin)
+    # the expected-cameras term: each camera pays ``expected`` times the weighted
+    # marker-frames it loses, divided by K (so the sum is ``expected`` times the expected
+    # number of cameras losing each marker-frame, times the marker-frames, over K)
+    linear = None
+    if expected:
+        linear = expected * seen_all.lost_share[:n] * float(seen_all.weight.sum()) / max(1, k_free)
+    return CoverageSetUp(
+        t0=t0, trials=tuple(trials), segments=tuple(segments), cands=cands, kept=tuple(kept_scored), fixed=fixed,
+        cameras=k_total, measure=measure, min_separation_deg=min_sep, seen=seen_all, rows=rows, linear=linear,
+        visibility_time_s=visibility_time, min_cameras=int(min_cameras), margin=float(margin), expected=float(expected),
+        perturb=bool(perturb), stride=int(stride), fov_deg=fov_deg, statistic=statistic,
+    )
+
+
+def coverage_cameras(setup: CoverageSetUp, lab, chosen) -> Layout:
+    """The recommended layout of a coverage solve: the kept cameras and new ones on the
+    ``chosen`` candidates, in azimuth order."""
+    cands = setup.cands
+    taken = set(setup.fixed.names) | {c.name for c in lab.cameras}
+    new_names = fresh_names(len(chosen), taken, cands, chosen)
+    placed = [candidate_camera(cands, i, nm) for i, nm in zip(chosen, new_names)]
+    everyone = by_azimuth(list(setup.kept) + placed, cands.target, lab.up)
+    return Layout(cameras=tuple(everyone), target=cands.target, name="recommended")
+
+
+def coverage_info(setup: CoverageSetUp, omap, lab, result, layout: Layout, *, solver_name: str, extra=None) -> dict:
+    """The solver-info of a coverage solve's ``layout`` from its placement ``result``
+    (:class:`CoveragePlacement`), with the exact figures on every frame; ``extra``
+    (the robust solve's figures) laid over it."""
+    fixed = setup.fixed
+    stride = setup.stride
+    full = layout_coverage(layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras,
+                           segments=list(setup.segments))
+    everyone = list(layout.cameras)
+    target = layout.target
+    info = {
+        "objective_kind": "coverage",
+        "status": result.status,
+        "objective": result.uncovered,
+        "uncovered": result.uncovered,
+        "bound": result.bound,
+        "gap": result.gap,
+        "gap_units": "weighted marker-frames" + (f" (every {stride}th frame, each standing for {stride})" if stride > 1 else ""),
+        "source": result.source,
+        "local_search_best": result.local_best,
+        "local_search_restarts": len(result.local_times_s),
+        "local_search_median_s": float(np.median(result.local_times_s)) if result.local_times_s else float("nan"),
+        "min_cameras": setup.min_cameras,
+        "margin": setup.margin,
+        "expected": setup.expected,
+        "perturb": setup.perturb,
+        "stride": stride,
+        "tier2": result.tier2,
+        "occlusion": result.occlusion + float(np.nansum(fixed.cost)) if len(fixed) else result.occlusion,
+        "full": full,
+        "solved_on": [t.name for t in setup.trials],
+        "time_s": result.time_s,
+        "time_visibility_s": setup.visibility_time_s,
+        "time_milp_s": result.milp_time_s,
+        "time_local_search_s": result.local_time_s,
+        "time_total_s": time.perf_counter() - setup.t0,
+        "solver": solver_name,
+        "n_candidates": setup.cands.n,
+        "n_model_candidates": result.n_model_candidates,
+        "n_marker_frames": result.n_marker_frames,
+        "n_rows": result.n_rows,
+        "n_rows_used": result.n_rows_used,
+        "n_constraints": result.n_rows_used,
+        "lazy_rounds": result.rounds,
+        "separation": setup.measure,
+        "min_separation_deg": setup.min_separation_deg,
+        "min_separation_found": result.min_separation_found,
+        "statistic": setup.statistic,
+        "spacing": setup.cands.spacing,
+        "fov_deg": setup.fov_deg,
+        "layers": list(omap.layers),
+        "alternatives": [],
+        "spread": {"stage": "tier 4 of the local search"},
+        "notes": list(result.notes),
+        "cameras": separation_table(everyone, target, lab.up, setup.measure),
+    }
+    if extra:
+        info |= extra
+    if sep.tiered_active(setup.cameras, setup.min_separation_deg, lab.mounting.tiers):
+        info["tiers"] = tier_table(everyone, target, lab, lab.min_sight_deg)
+        gaps = [t["min_gap_deg"] for t in info["tiers"]["tiers"] if np.isfinite(t["min_gap_deg"])]
+        info["min_separation_found"] = float(min(gaps)) if gaps else float("nan")  # within a tier
+    return info
 
 
 def solve_coverage(
@@ -1282,8 +1010,7 @@ def solve_coverage(
     weights=None,
     segments: Sequence | None = None,
     milp: bool = True,
-    robust: bool = False,
-):
+) -> Layout:
     """Recommend ``cameras`` cameras that keep the most marker-frames seen by at least
     ``min_cameras`` cameras (the coverage objective; see the module docstring).
 
@@ -1318,8 +1045,8 @@ def solve_coverage(
         Body segments per trial (default from ``lab.body``).
     milp : bool
         Run the MILP (False: the local search alone).
-    robust : bool
-        Minimise the worst single camera failure first (:mod:`camplace.optimise.failure`).
+
+    The worst single camera failure first is :func:`camplace.optimise.robust.solve_robust`.
 
     Returns
     -------
@@ -1329,137 +1056,14 @@ def solve_coverage(
         search's best, ``full`` (exact figures on every frame), ``solved_on`` (trial
         names), times and sizes.
     """
-    from camplace.model import Layout
-    from camplace.optimise.candidates import build_candidates
-    from camplace.optimise.layout import (
-        _by_azimuth,
-        _candidate_camera,
-        _fresh_names,
-        _kept_cameras,
-        _scored,
-        _solver_name,
-        kept_fixed,
-        separation_table,
-        tier_table,
+    setup = coverage_set_up(
+        omap, lab, trials, cameras, keep=keep, min_cameras=min_cameras, margin=margin, expected=expected, perturb=perturb,
+        stride=stride, fov_deg=fov_deg, min_separation_deg=min_separation_deg, separation=separation, spacing=spacing,
+        statistic=statistic, restarts=restarts, weights=weights, segments=segments,
     )
-    from camplace.optimise.placement import check_request
-    from camplace.optimise.separation import tiered_active
-    from camplace.mapping.occlusion import trial_weights
-
-    t0 = time.perf_counter()
-    trials = list(trials)
-    if not trials:
-        raise ConfigError("coverage objective: needs the trials (a map file holds no marker positions); give the C3D files")
-    check_coverage_options(min_cameras, margin, expected, perturb, stride, restarts)
-    if fov_deg is not None:
-        from camplace.visibility import _check_fov
-
-        _check_fov(fov_deg)
-    measure = lab.separation if separation is None else separation
-    min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
-    k_total, min_sep, measure = check_request(cameras, min_sep, measure)
-    cands = build_candidates(omap, lab, spacing, statistic=statistic)
-    target = cands.target
-    kept = _kept_cameras(lab, keep)
-    kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True) for cam in kept]
-    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
-    fixed = kept_fixed(kept_scored, target, lab)
-    if segments is None:
-        from camplace.body import segments_for
-
-        segments = [segments_for(t, lab.body) for t in trials]
-    segments = list(segments)
-    w = trial_weights(trials, lab, weights)
-    solve_trials, solve_segments, factors = trials, segments, [1.0] * len(trials)
-    if perturb:
-        solve_trials, solve_segments, factors = perturbed(trials, segments, lab.up)
-        w = np.repeat(w, 1 + len(PERTURB_SHIFTS))
-    w = w * np.asarray(factors)
-    tv = time.perf_counter()
-    everything = np.vstack([cands.position, kpos])
-    seen_all = seen_set(everything, solve_trials, lab, target=target, fov_deg=fov_deg, segments=solve_segments,
-                        weights=w, stride=stride)
-    visibility_time = time.perf_counter() - tv
-    n = cands.n
-    seen = seen_all.seen[:, :n]
-    kept_count = seen_all.seen[:, n:].sum(axis=1)
-    k_free = k_total - len(fixed)
-    rows = merge_rows(seen, seen_all.weight, kept_count, k_free, min_cameras, margin)
-    # the expected-cameras term: each camera pays ``expected`` times the weighted
-    # marker-frames it loses, divided by K (so the sum is ``expected`` times the expected
-    # number of cameras losing each marker-frame, times the marker-frames, over K)
-    linear = None
-    if expected:
-        linear = expected * seen_all.lost_share[:n] * float(seen_all.weight.sum()) / max(1, k_free)
-    remaining = None if time_limit is None else max(1e-3, float(time_limit) - (time.perf_counter() - t0))
-    placer = place_coverage
-    if robust:  # the worst single camera failure first (camplace.optimise.failure)
-        from camplace.optimise.failure import robust_placer
-
-        placer = robust_placer(seen, seen_all.seen[:, n:], seen_all.weight, min_cameras)
-    result = placer(
-        cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear,
-        transitions=seen_all.transitions[:n], solver=solver, time_limit=remaining, restarts=restarts, seed=seed, milp=milp,
-        height_tiers=lab.mounting.tiers, min_sight_deg=lab.min_sight_deg,
-    )
-    taken = set(fixed.names) | {c.name for c in lab.cameras}
-    new_names = _fresh_names(len(result.chosen), taken, cands, result.chosen)
-    placed = [_candidate_camera(cands, i, nm) for i, nm in zip(result.chosen, new_names)]
-    everyone = _by_azimuth(kept_scored + placed, target, lab.up)
-    layout = Layout(cameras=tuple(everyone), target=target, name="recommended")
-    full = layout_coverage(layout, trials, lab, fov_deg=fov_deg, min_cameras=min_cameras, segments=segments)
-    info = {
-        "objective_kind": "coverage",
-        "status": result.status,
-        "objective": result.uncovered,
-        "uncovered": result.uncovered,
-        "bound": result.bound,
-        "gap": result.gap,
-        "gap_units": "weighted marker-frames" + (f" (every {stride}th frame, each standing for {stride})" if stride > 1 else ""),
-        "source": result.source,
-        "local_search_best": result.local_best,
-        "local_search_restarts": len(result.local_times_s),
-        "local_search_median_s": float(np.median(result.local_times_s)) if result.local_times_s else float("nan"),
-        "min_cameras": int(min_cameras),
-        "margin": float(margin),
-        "expected": float(expected),
-        "perturb": bool(perturb),
-        "stride": int(stride),
-        "tier2": result.tier2,
-        "occlusion": result.occlusion + float(np.nansum(fixed.cost)) if len(fixed) else result.occlusion,
-        "full": full,
-        "solved_on": [t.name for t in trials],
-        "time_s": result.time_s,
-        "time_visibility_s": visibility_time,
-        "time_milp_s": result.milp_time_s,
-        "time_local_search_s": result.local_time_s,
-        "time_total_s": time.perf_counter() - t0,
-        "solver": _solver_name(solver, time_limit) if milp else "local search",
-        "n_candidates": cands.n,
-        "n_model_candidates": result.n_model_candidates,
-        "n_marker_frames": result.n_marker_frames,
-        "n_rows": result.n_rows,
-        "n_rows_used": result.n_rows_used,
-        "n_constraints": result.n_rows_used,
-        "lazy_rounds": result.rounds,
-        "separation": measure,
-        "min_separation_deg": min_sep,
-        "min_separation_found": result.min_separation_found,
-        "statistic": statistic,
-        "spacing": cands.spacing,
-        "fov_deg": fov_deg,
-        "layers": list(omap.layers),
-        "alternatives": [],
-        "spread": {"stage": "tier 4 of the local search"},
-        "notes": list(result.notes),
-        "cameras": separation_table(everyone, target, lab.up, measure),
-    }
-    if robust:  # the robust objective's figures (camplace.optimise.failure)
-        from camplace.optimise.failure import robust_info
-
-        info |= robust_info(result, layout, trials, lab, fov_deg=fov_deg, min_cameras=min_cameras, segments=segments)
-    if tiered_active(k_total, min_sep, lab.mounting.tiers):
-        info["tiers"] = tier_table(everyone, target, lab, lab.min_sight_deg)
-        gaps = [t["min_gap_deg"] for t in info["tiers"]["tiers"] if np.isfinite(t["min_gap_deg"])]
-        info["min_separation_found"] = float(min(gaps)) if gaps else float("nan")  # within a tier
+    result = place_coverage(setup.cands, setup.rows, setup.cameras, solver=solver, restarts=restarts, seed=seed, milp=milp,
+                            **setup.placement_options(lab, time_limit))
+    layout = coverage_cameras(setup, lab, result.chosen)
+    info = coverage_info(setup, omap, lab, result, layout,
+                         solver_name=resolve_solver(solver, time_limit) if milp else "local search")
     return replace(layout, solver=info)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-
-
 from camplace.config import schema
 from camplace.errors import ConfigError
-from camplace.model import Lab, OcclusionMap, Trial
 from camplace.mapping.occlusion import Progress, map_for
+from camplace.model import Lab, Layout, OcclusionMap, Trial
+from camplace.optimise.coverage import solve_coverage
+from camplace.optimise.robust import solve_robust
+from camplace.optimise.summed import solve_layout
 
 
 def solve(
@@ -20,8 +21,9 @@ def solve(
     layers=None,
     progress: Progress | None = None,
     objective: str | None = None,
+    trials=None,
     **options,
-):
+) -> Layout:
     """Recommend a layout of ``cameras`` cameras from an occlusion map or from trials.
 
     Parameters
@@ -39,32 +41,35 @@ def solve(
         What is optimised (default ``lab.objective``): the paper's summed occlusion, or
         the fewest marker-frames seen by fewer than ``min_cameras`` cameras
         (:func:`camplace.optimise.coverage.solve_coverage`; needs trials, not a map).
+    trials : sequence of Trial, optional
+        With a map, the trials the coverage objective is solved on (default: the trials
+        given instead of a map).
     **options
         Passed to :func:`camplace.optimise.solve_layout`: ``keep``,
         ``min_separation_deg``, ``separation``, ``spacing``, ``statistic``, ``solver``,
         ``time_limit``, ``alternatives``; with the coverage objective to
         :func:`~camplace.optimise.coverage.solve_coverage` (``min_cameras``, ``fov_deg``,
-        ``stride``, ``margin``, ``expected``, ``perturb``, ``robust``: the worst single
-        camera failure first, :mod:`camplace.optimise.failure`, ...).
+        ``stride``, ``margin``, ``expected``, ``perturb``, ...), and with ``robust``
+        (the worst single camera failure first) to
+        :func:`~camplace.optimise.robust.solve_robust`.
 
     Returns
     -------
     Layout
     """
-    from camplace.optimise import solve_layout
-
     lab, omap = map_for(map_or_trials, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
     if objective is None:
         objective = lab.objective
+    robust = options.pop("robust", False)
     if objective == "coverage":
-        from camplace.optimise.coverage import solve_coverage
-
-        if isinstance(map_or_trials, OcclusionMap):
-            raise ConfigError("objective coverage: needs the trials (a map holds no marker positions); pass trials, not a map")
-        trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
+        if trials is None:
+            if isinstance(map_or_trials, OcclusionMap):
+                raise ConfigError("objective coverage: needs the trials (a map holds no marker positions); pass trials, not a map")
+            trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
         options.setdefault("min_cameras", lab.min_cameras)
-        return solve_coverage(omap, lab, trials, cameras, weights=weights, **options)
-    if options.pop("robust", False):  # the failure of one camera is a coverage figure
+        solver = solve_robust if robust else solve_coverage
+        return solver(omap, lab, list(trials), cameras, weights=weights, **options)
+    if robust:  # the failure of one camera is a coverage figure
         raise ConfigError("robust: needs the coverage objective, not summed-occlusion; expected objective='coverage'")
     if objective != "summed-occlusion":
         raise ConfigError(f"objective: {objective!r} is not allowed; expected one of {', '.join(schema.choices('separation.objective'))}")

@@ -1,4 +1,10 @@
-"""The binary programme, through cvxpy: the only module of camplace that imports cvxpy.
+"""The solver boundary: every MILP of camplace is solved here.
+
+The binary programmes of the summed-occlusion and coverage solves go through cvxpy (the
+only module of camplace that imports cvxpy); the robust solve's programme, built as
+matrices, goes to HiGHS through :func:`scipy.optimize.milp` (:func:`solve_highs`).  Both
+take a time limit [s] the same way (at least 1 ms) and write nothing to the console.
+The cvxpy programme:
 
     minimise    c @ x
     subject to  sum(x) == k
@@ -6,8 +12,9 @@
                 z == G @ x, W @ z <= 1  (azimuth windows over groups of candidates)
                 x binary
 
-cvxpy is imported inside the functions, so that ``import camplace`` stays fast.  Nothing
-cvxpy-shaped leaves this module: callers get index arrays and plain numbers.
+cvxpy (and scipy.optimize) is imported inside the functions, so that ``import camplace``
+stays fast.  Nothing solver-shaped leaves this module: callers get index arrays and plain
+numbers.
 """
 
 from __future__ import annotations
@@ -337,7 +344,7 @@ def _solver_options(solver: str, time_limit: float | None) -> dict:
     for key, value in _DEFAULT_OPTIONS.get(solver, {}).items():
         options[key] = dict(value) if isinstance(value, dict) else value
     if time_limit is not None:
-        for key, value in _TIME_LIMIT_OPTION[solver](max(time_limit, 1e-3)).items():
+        for key, value in _TIME_LIMIT_OPTION[solver](_seconds(time_limit)).items():
             if isinstance(value, dict):
                 options.setdefault(key, {}).update(value)
             else:
@@ -362,3 +369,48 @@ def _chosen_items(x, n: int, k: int, status, extra, solver: str) -> np.ndarray |
         return None
     pick = np.flatnonzero(xv > 0.5)
     return pick if len(pick) == k and np.all(np.abs(xv - np.round(xv)) < 1e-3) else None
+
+
+def _seconds(time_limit: float) -> float:
+    """A solver's time limit [s]: at least 1 ms (a limit of 0 means 'none' to some)."""
+    return max(float(time_limit), 1e-3)
+
+
+@dataclass(frozen=True)
+class HighsResult:
+    """Outcome of :func:`solve_highs`: ``x`` the solution (None without one), ``objective``
+    its value (NaN without one), ``status`` scipy's code (0: optimal, 1: a limit hit),
+    ``bound`` HiGHS's dual bound (-inf when it reports none)."""
+
+    x: np.ndarray | None
+    objective: float
+    status: int
+    bound: float
+
+
+def solve_highs(
+    cost: np.ndarray,
+    integrality: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    matrix: sparse.spmatrix,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    *,
+    rel_gap: float = 1e-7,
+    time_limit: float | None = None,
+) -> HighsResult:
+    """Minimise ``cost @ x`` subject to ``row_lower <= matrix @ x <= row_upper`` and
+    ``lower <= x <= upper``, ``x`` integral where ``integrality`` is 1: HiGHS through
+    :func:`scipy.optimize.milp`, to the relative gap ``rel_gap``, silent."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
+    options = {"mip_rel_gap": rel_gap, "disp": False}
+    if time_limit is not None:
+        options["time_limit"] = _seconds(time_limit)
+    res = milp(cost, integrality=integrality, bounds=Bounds(lower, upper),
+               constraints=LinearConstraint(matrix, row_lower, row_upper), options=options)
+    bound = getattr(res, "mip_dual_bound", None)
+    bound = float(bound) if bound is not None and np.isfinite(bound) else -np.inf
+    objective = float(res.fun) if res.x is not None and res.fun is not None else np.nan
+    return HighsResult(None if res.x is None else np.asarray(res.x), objective, int(res.status), bound)

@@ -1,7 +1,7 @@
 """Choosing K candidates: least occlusion, then widest spread, then alternatives.
 
 This layer sees only :class:`~camplace.optimise.candidates.Candidates` (arrays) and the
-kept cameras as a :class:`Fixed` set of directions; it knows nothing of maps or labs, so
+kept cameras as a :class:`~.problem.Fixed` set of directions; it knows nothing of maps or labs, so
 the brute-force twin in the tests can drive it with random azimuths and costs.
 
 The programme (stage 1)
@@ -58,6 +58,7 @@ stage); their costs are non-decreasing, as each one adds a cut.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -69,7 +70,7 @@ from camplace.errors import CamplaceError, ConfigError, InfeasibleError
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import Candidates
 from camplace.optimise.milp import resolve_solver, solve_binary
-from camplace.model import CEILING
+from camplace.optimise.problem import Fixed, Problem, check_fit, check_request, infeasible_message, measure_words
 
 #: Degrees: the spread stage stops bisecting when the interval is this narrow.
 SPREAD_RESOLUTION = 0.25
@@ -84,36 +85,6 @@ _MAX_PROBE_ROUNDS = 30
 
 # Above this many candidates, the 3-D lazy cuts are first sought on the cheapest ones.
 _WARM_UP_SIZE = 1500
-
-
-@dataclass(frozen=True)
-class Fixed:
-    """Cameras that stay: names, azimuth (m,) [degrees], sight (m, 3) unit vectors from the
-    target, and their cost (m,) (NaN if not evaluated)."""
-
-    names: tuple[str, ...] = ()
-    azimuth: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    sight: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    cost: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: (m,) mounting height above the floor [m] (NaN: unknown) and (m,) bool: on the
-    #: ceiling; they place a kept camera in its height tier (``mounting.tiers``).
-    height: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    on_ceiling: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-
-    def __post_init__(self):
-        m = len(self.names)
-        object.__setattr__(self, "names", tuple(self.names))
-        object.__setattr__(self, "azimuth", np.asarray(self.azimuth, dtype=float).reshape(m))
-        object.__setattr__(self, "sight", np.asarray(self.sight, dtype=float).reshape(m, 3))
-        cost = np.asarray(self.cost, dtype=float).reshape(-1)
-        object.__setattr__(self, "cost", cost if len(cost) == m else np.full(m, np.nan))
-        height = np.asarray(self.height, dtype=float).reshape(-1)
-        object.__setattr__(self, "height", height if len(height) == m else np.full(m, np.nan))
-        ceil = np.asarray(self.on_ceiling, dtype=bool).reshape(-1)
-        object.__setattr__(self, "on_ceiling", ceil if len(ceil) == m else np.zeros(m, dtype=bool))
-
-    def __len__(self) -> int:
-        return len(self.names)
 
 
 @dataclass(frozen=True)
@@ -154,12 +125,6 @@ class Placement:
     tiers: dict = field(default_factory=dict)
 
 
-def _on_ceiling(cands: Candidates) -> np.ndarray:
-    """(n,) bool: candidates mounted on the ceiling."""
-    names = np.array([n == CEILING for n in cands.surface_names] + [False], dtype=bool)
-    return names[np.asarray(cands.surface, dtype=np.int64)] if cands.n else np.zeros(0, dtype=bool)
-
-
 def _nontrivial(rows: sparse.spmatrix) -> sparse.csr_matrix:
     """The rows with at least two members (``x_i <= 1`` is already a bound)."""
     rows = sparse.csr_matrix(rows)
@@ -179,52 +144,19 @@ def spread_cap(n_cameras: int, measure: str) -> float:
     return float(np.degrees(np.arccos(-1.0 / (n_cameras - 1))))
 
 
-def check_request(cameras, min_separation_deg, measure) -> tuple[int, float, str]:
-    """Validate the request's numbers; ConfigError names the option."""
-    try:
-        k = int(cameras)
-    except (TypeError, ValueError):
-        raise ConfigError(f"cameras must be a whole number, got {cameras!r}") from None
-    if k != cameras or k < 1:
-        raise ConfigError(f"cameras must be a whole number of at least 1, got {cameras!r}")
-    try:
-        s = float(min_separation_deg)
-    except (TypeError, ValueError):
-        raise ConfigError(f"min_separation_deg must be an angle in degrees, got {min_separation_deg!r}") from None
-    if not (0.0 <= s <= 180.0):
-        raise ConfigError(f"min_separation_deg must be between 0 and 180 degrees, got {min_separation_deg!r}")
-    if measure not in sep.MEASURES:
-        raise ConfigError(f"separation must be one of {', '.join(sep.MEASURES)}, got {measure!r}")
-    return k, s, measure
+class Stages(Problem):
+    """The summed-occlusion programme's stages on a :class:`~.problem.Problem`: the
+    MILP solves (the lazy 3-D and line-of-sight cuts, the azimuth windows), the solver,
+    the counters, and the cap centres found so far."""
 
-
-def _measure_words(measure: str) -> str:
-    return "azimuth" if measure == "azimuth" else "3-D"
-
-
-class _Context:
-    """What every stage needs: the data, the options, the clock and the counters."""
-
-    def __init__(self, cands, fixed, measure, min_sep, solver, time_limit, *, k_total=0, height_tiers=(), min_sight=0.0):
-        self.c = cands
-        self.fixed = fixed
-        self.measure = measure
-        self.min_sep = min_sep
-        # The tier rule (separation.py, "height tiers"): on when the lab has tiers and
-        # K * min_sep > 360.  self.tier / self.ftier: tier of each candidate / kept camera.
-        self.height_tiers = tuple(height_tiers or ())
-        self.tiered = sep.tiered_active(k_total, min_sep, self.height_tiers)
-        self.min_sight = float(min_sight) if self.tiered else 0.0
-        self.tier = self.ftier = None
+    def __init__(self, cands, fixed, measure, min_sep, time_limit=None, *, solver, k_total=0, height_tiers=(),
+                 min_sight=0.0):
+        super().__init__(cands, fixed, measure, min_sep, time_limit, k_total=k_total, height_tiers=height_tiers,
+                         min_sight=min_sight)
         # HiGHS's MIP presolve takes most of the time on the dense window models and
         # removes little (as for the azimuth models): off under the tier rule
         self.presolve = not self.tiered
-        if self.tiered:
-            self.tier = sep.tier_of(cands.height, _on_ceiling(cands), self.height_tiers)
-            self.ftier = sep.tier_of(fixed.height, fixed.on_ceiling, self.height_tiers)
         self.solver = solver
-        self.t0 = time.perf_counter()
-        self.deadline = None if time_limit is None else self.t0 + float(time_limit)
         positive = cands.cost[np.isfinite(cands.cost)]
         top = float(np.abs(positive).max()) if len(positive) else 0.0
         self.scale = top if top > 0 else 1.0
@@ -233,81 +165,6 @@ class _Context:
         # Cap centres found by the lazy 3-D cuts, kept for later solves: a cap of radius
         # w/2 is a clique at width w wherever it is centred, so they stay valid.
         self.cap_centres = {False: [], True: [], "sight": []}
-
-    def remaining(self) -> float | None:
-        if self.deadline is None:
-            return None
-        return self.deadline - time.perf_counter()
-
-    def out_of_time(self) -> bool:
-        r = self.remaining()
-        return r is not None and r <= 0
-
-    # ------------------------------------------------------------------ geometry
-
-    def separations(self, idx: np.ndarray, line: bool = False) -> np.ndarray:
-        """(n, n) separations between candidates ``idx`` under the active measure (the
-        tier rule: within-tier azimuth, ``inf`` across tiers)."""
-        c = self.c
-        if self.tiered:
-            return sep.tier_separation(c.azimuth[idx], self.tier[idx], c.azimuth[idx], self.tier[idx])
-        if self.measure == "azimuth":
-            return sep.circular_difference(c.azimuth[idx][:, None], c.azimuth[idx][None, :], 180.0 if line else 360.0)
-        a = sep.sight_angle(c.sight[idx][:, None, :], c.sight[idx][None, :, :])
-        return sep.line_angle(a) if line else a
-
-    def to_fixed(self, idx: np.ndarray, line: bool = False) -> np.ndarray:
-        """(n, m) separations between candidates ``idx`` and the kept cameras."""
-        c, f = self.c, self.fixed
-        if self.tiered:
-            return sep.tier_separation(c.azimuth[idx], self.tier[idx], f.azimuth, self.ftier)
-        if self.measure == "azimuth":
-            return sep.circular_difference(c.azimuth[idx][:, None], f.azimuth[None, :], 180.0 if line else 360.0)
-        a = sep.sight_angle(c.sight[idx][:, None, :], f.sight[None, :, :])
-        return sep.line_angle(a) if line else a
-
-    def clear_of_fixed(self, idx: np.ndarray, width: float, line: bool = False) -> np.ndarray:
-        """The candidates of ``idx`` at least ``width`` from every kept camera."""
-        if self.tiered:
-            idx = idx[self.tier[idx] != sep.NO_TIER]
-            if not len(self.fixed):
-                return idx
-            c, f = self.c, self.fixed
-            bad = sep.tier_conflicts(c.azimuth[idx], c.sight[idx], self.tier[idx], f.azimuth, f.sight, self.ftier,
-                                     width, self.min_sight)
-            return idx[~np.any(bad, axis=1)]
-        if not len(self.fixed) or width <= sep.ANGLE_TOL:
-            return idx
-        d = self.to_fixed(idx, line)
-        return idx[~np.any(sep.conflicts(d, width), axis=1)]
-
-    def min_separation(self, chosen, line: bool = False) -> float:
-        """Smallest separation over pairs involving at least one placed camera."""
-        chosen = np.asarray(chosen, dtype=np.int64)
-        vals = []
-        if len(chosen) >= 2:
-            d = self.separations(chosen, line)
-            vals.append(d[np.triu_indices(len(chosen), 1)])
-        if len(chosen) and len(self.fixed):
-            vals.append(self.to_fixed(chosen, line).ravel())
-        vals = [v for v in vals if len(v)]
-        if not vals:
-            return float("nan")
-        low = float(np.concatenate(vals).min())
-        return low if np.isfinite(low) else float("nan")
-
-    def min_sight_found(self, chosen) -> float:
-        """Smallest 3-D angle between lines of sight over pairs involving a placed camera."""
-        c, f = self.c, self.fixed
-        chosen = np.asarray(chosen, dtype=np.int64)
-        s = np.vstack([c.sight[chosen], f.sight])
-        if len(s) < 2 or not len(chosen):
-            return float("nan")
-        d = sep.sight_angle(s[:, None, :], s[None, :, :])
-        d = d[: len(chosen)]
-        mask = np.ones_like(d, dtype=bool)
-        mask[:, : len(chosen)] = np.triu(np.ones((len(chosen), len(chosen)), dtype=bool), 1)
-        return float(d[mask].min()) if mask.any() else float("nan")
 
     # ------------------------------------------------------------------ one solve
 
@@ -465,8 +322,6 @@ class _Context:
         dropping the camera in most conflicts until none is left, then adding the cheapest
         candidates of ``idx`` that fit.  The relaxation's optimum bounds the cost below,
         so the layout comes with a proven gap (status 'time_limit')."""
-        import dataclasses
-
         c = self.c
         chosen = [int(i) for i in chosen]
         while True:
@@ -611,7 +466,6 @@ def place(
     InfeasibleError
         With one line naming the constraint that cannot be met.
     """
-    fixed = Fixed() if fixed is None else fixed
     k_total, min_sep, measure = check_request(cameras, min_separation_deg, measure)
     solver = resolve_solver(solver, time_limit)
     if not (tie_tolerance >= 0):
@@ -620,18 +474,15 @@ def place(
         raise ConfigError(f"alternatives must be a whole number of at least 0, got {alternatives!r}")
     if not (alternative_radius >= 0):
         raise ConfigError(f"alternative_radius must be at least 0 m, got {alternative_radius!r}")
-    min_sight = check_sight(min_sight_deg)
-    ctx = _Context(cands, fixed, measure, min_sep, solver, time_limit, k_total=k_total, height_tiers=height_tiers,
-                   min_sight=min_sight)
-    m = len(fixed)
-    k = k_total - m
-    words = _measure_words(measure)
-    _check_fixed(ctx, k_total)
+    ctx = Stages.define(cands, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
+                        min_sight_deg=min_sight_deg, height_tiers=height_tiers, time_limit=time_limit, solver=solver)
+    k = ctx.k
+    words = measure_words(measure)
     if k == 0:
         return Placement((), 0.0, "optimal", 0.0, 0.0, 0, 0, 0, ctx.min_separation([]), {"stage": "none"}, ())
 
     allowed = ctx.clear_of_fixed(np.arange(cands.n), min_sep)
-    _check_fit(ctx, k_total, k, allowed, words)
+    check_fit(ctx, k_total, k, allowed, words)
 
     # Stage 1: least occlusion.
     chosen, res = ctx.solve(allowed, k, min_sep)
@@ -641,7 +492,7 @@ def place(
                 f"no layout found within the time limit of {time_limit:g} s: "
                 f"allow more time or use a coarser candidate spacing"
             )
-        raise InfeasibleError(_infeasible_message(ctx, k_total, k, allowed, words))
+        raise InfeasibleError(infeasible_message(ctx, k_total, k, allowed, words))
     stage1 = res
     cost = float(cands.cost[chosen].sum())
     notes = []
@@ -676,18 +527,7 @@ def place(
     )
 
 
-def check_sight(min_sight_deg) -> float:
-    """Validate ``min_sight_deg``; ConfigError names the key."""
-    try:
-        s = float(min_sight_deg)
-    except (TypeError, ValueError):
-        raise ConfigError(f"separation.min_sight_deg must be an angle in degrees, got {min_sight_deg!r}") from None
-    if not (0.0 <= s < 180.0):
-        raise ConfigError(f"separation.min_sight_deg must be at least 0 and below 180 degrees, got {min_sight_deg!r}")
-    return s
-
-
-def _tier_info(ctx: _Context, chosen) -> dict:
+def _tier_info(ctx: Stages, chosen) -> dict:
     if not ctx.tiered:
         return {}
     chosen = np.asarray(chosen, dtype=np.int64)
@@ -697,201 +537,6 @@ def _tier_info(ctx: _Context, chosen) -> dict:
         "min_sight_deg": ctx.min_sight,
         "min_sight_found": ctx.min_sight_found(chosen),
     }
-
-
-def _check_fixed(ctx: _Context, k_total: int) -> None:
-    f = ctx.fixed
-    m = len(f)
-    if k_total < m:
-        raise InfeasibleError(
-            f"{k_total} camera{'s' if k_total != 1 else ''} requested but {m} are kept "
-            f"({', '.join(f.names)}): ask for at least {m}"
-        )
-    if m >= 2 and ctx.tiered:
-        bad = np.triu(sep.tier_conflicts(f.azimuth, f.sight, ctx.ftier, f.azimuth, f.sight, ctx.ftier,
-                                         ctx.min_sep, ctx.min_sight), 1)
-        if bad.any():
-            i, j = (int(v[0]) for v in np.nonzero(bad))
-            same = sep.tier_separation(f.azimuth[[i]], ctx.ftier[[i]], f.azimuth[[j]], ctx.ftier[[j]])[0, 0]
-            if same < ctx.min_sep - sep.ANGLE_TOL:
-                raise InfeasibleError(
-                    f"kept cameras {f.names[i]} and {f.names[j]} are {same:.1f}° apart in azimuth in one tier "
-                    f"(mounting.tiers), below the {ctx.min_sep:g}° minimum separation"
-                )
-            d = float(sep.sight_angle(f.sight[i], f.sight[j]))
-            raise InfeasibleError(
-                f"kept cameras {f.names[i]} and {f.names[j]} have lines of sight {d:.1f}° apart, below "
-                f"separation.min_sight_deg ({ctx.min_sight:g}°)"
-            )
-        return
-    if m >= 2 and ctx.min_sep > sep.ANGLE_TOL:
-        if ctx.measure == "azimuth":
-            d = sep.circular_difference(f.azimuth[:, None], f.azimuth[None, :])
-        else:
-            d = sep.sight_angle(f.sight[:, None, :], f.sight[None, :, :])
-        bad = np.triu(sep.conflicts(d, ctx.min_sep), 1)
-        if bad.any():
-            dd = np.where(bad, d, np.inf)
-            i, j = np.unravel_index(np.argmin(dd), dd.shape)
-            raise InfeasibleError(
-                f"kept cameras {f.names[i]} and {f.names[j]} are {d[i, j]:.1f}° apart "
-                f"({_measure_words(ctx.measure)}), below the {ctx.min_sep:g}° minimum separation"
-            )
-
-
-def _who(k_total: int, fixed: Fixed) -> str:
-    s = f"{k_total} camera{'s' if k_total != 1 else ''}"
-    if len(fixed):
-        s += f" ({len(fixed)} kept: {', '.join(fixed.names)})"
-    return s
-
-
-def _check_fit(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: str) -> None:
-    c, f, s = ctx.c, ctx.fixed, ctx.min_sep
-    surfaces = ", ".join(c.surface_names) if any(c.surface_names) else "the candidates"
-    if ctx.tiered:
-        _check_fit_tiers(ctx, k_total, k, allowed)
-        return
-    if len(allowed) == 0:
-        raise InfeasibleError(
-            f"no candidate left: every candidate is within {s:g}° ({words}) of a kept camera "
-            f"({', '.join(f.names)})"
-        )
-    if ctx.measure == "azimuth" and s > sep.ANGLE_TOL:
-        circle = int(np.floor(360.0 / s + 1e-9))
-        if k_total > circle:
-            raise InfeasibleError(
-                f"{k_total} cameras at {s:g}° minimum azimuth separation cannot fit: "
-                f"at most {circle} fit around the target (360°/{s:g}°){_fit_hint(ctx, k_total, k)}"
-            )
-        fit = sep.max_fit_azimuth(c.azimuth[allowed], s, f.azimuth)
-        if k > fit:
-            if len(f):
-                raise InfeasibleError(
-                    f"{_who(k_total, f)} at {s:g}° minimum azimuth separation cannot fit: "
-                    f"at most {fit} more fit beside the kept cameras on {surfaces}{_fit_hint(ctx, k_total, k)}"
-                )
-            raise InfeasibleError(
-                f"{k_total} cameras at {s:g}° minimum azimuth separation cannot fit: "
-                f"at most {fit} fit on {surfaces}{_fit_hint(ctx, k_total, k)}"
-            )
-    elif k > len(allowed):
-        raise InfeasibleError(
-            f"{_who(k_total, f)} cannot fit: only {len(allowed)} candidate"
-            f"{'s are' if len(allowed) != 1 else ' is'} left on {surfaces}"
-        )
-
-
-def _azimuth_fits(ctx: _Context):
-    """width [degrees] -> how many new cameras fit in azimuth on every candidate, beside
-    the kept cameras (exact: :func:`~.separation.max_fit_azimuth`)."""
-    az, faz = ctx.c.azimuth, ctx.fixed.azimuth
-    return lambda w: sep.max_fit_azimuth(az, w, faz)
-
-
-def _kept_spread(ctx: _Context, tiered: bool = False, tier=None) -> float:
-    """Smallest separation among the kept cameras [degrees] (360 with fewer than two)."""
-    f = ctx.fixed
-    if len(f) < 2:
-        return 360.0
-    if tiered:
-        d = sep.tier_separation(f.azimuth, tier, f.azimuth, tier)
-    else:
-        d = sep.circular_difference(f.azimuth[:, None], f.azimuth[None, :])
-    d = d[np.triu_indices(len(f), 1)]
-    return float(min(360.0, d.min()))
-
-
-def _fit_hint(ctx: _Context, k_total: int, k: int) -> str:
-    """What would fit, computed: the widest azimuth minimum at which the K cameras fit on
-    these candidates, and, when the lab has no tiers, the fewest equal height tiers of the
-    candidates' band (plus the ceiling, if it has candidates) in which they fit at the
-    requested minimum (within-tier azimuth; the line-of-sight minimum is not counted)."""
-    s = ctx.min_sep
-    hi = min(360.0 / k_total, _kept_spread(ctx))
-    widest = sep.widest_fit(_azimuth_fits(ctx), k, hi=hi, resolution=0.1)
-    parts = []
-    if widest > 0:
-        parts.append(f"{k_total} fit at {widest:g}° or less")
-    else:
-        parts.append(f"{k_total} do not fit at any separation")
-    if ctx.height_tiers or k_total * s <= 360.0 or s <= sep.ANGLE_TOL:
-        return "; " + parts[0]
-    tiers = _suggest_tiers(ctx, k)
-    if tiers is not None:
-        parts.append(f"or at {s:g}° in {len(tiers)} height tiers (mounting.tiers: {_show_tiers(tiers)})")
-    return "; " + ", ".join(parts)
-
-
-def _show_tiers(tiers) -> str:
-    return "[" + ", ".join(t if isinstance(t, str) else f"[{t[0]:g}, {t[1]:g}]" for t in tiers) + "]"
-
-
-def _suggest_tiers(ctx: _Context, k: int, most: int = 4):
-    """The fewest (2 to ``most``) equal bands of the wall candidates' heights (rounded to
-    5 cm), plus the ceiling as a tier when it has candidates, in which ``k`` new cameras
-    fit at the minimum separation within each tier; None if none do."""
-    c, f = ctx.c, ctx.fixed
-    ceil = _on_ceiling(c)
-    h = c.height[~ceil]
-    extra = [sep.CEILING_TIER] if ceil.any() else []
-    if not len(h):
-        return None
-    lo, hi = float(np.floor(h.min() * 20) / 20), float(np.ceil(h.max() * 20) / 20)
-    for n in range(1 if extra else 2, most + 1):
-        edges = np.round(np.linspace(lo, hi, n + 1), 2)
-        tiers = [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a] + extra
-        if len(tiers) < 2:
-            continue
-        t = sep.tier_of(c.height, ceil, tiers)
-        ft = sep.tier_of(f.height, f.on_ceiling, tiers)
-        if sum(sep.max_fit_tiers(c.azimuth, t, ctx.min_sep, f.azimuth, ft).values()) >= k:
-            return tiers
-    return None
-
-
-def _check_fit_tiers(ctx: _Context, k_total: int, k: int, allowed: np.ndarray) -> None:
-    c, f, s = ctx.c, ctx.fixed, ctx.min_sep
-    n_t = len(ctx.height_tiers)
-    where = f"the lab's {n_t} tier{'s' if n_t != 1 else ''} (mounting.tiers)"
-    if len(allowed) == 0:
-        raise InfeasibleError(
-            f"{_who(k_total, f)} at {s:g}° within a tier cannot fit: no candidate is in {where}"
-            + (" clear of the kept cameras" if len(f) else "")
-        )
-    per = sep.max_fit_tiers(c.azimuth, ctx.tier, s, f.azimuth, ctx.ftier)
-    total = sum(per.values())
-    if k > total:
-        fits = lambda w: sum(sep.max_fit_tiers(c.azimuth, ctx.tier, w, f.azimuth, ctx.ftier).values())
-        widest = sep.widest_fit(fits, k, hi=min(360.0, _kept_spread(ctx, True, ctx.ftier)), resolution=0.1)
-        counts = " + ".join(str(per[t]) for t in sorted(per))
-        more = " more" if len(f) else ""
-        tail = f"{k_total} fit at {widest:g}° or less within a tier" if widest > 0 else f"{k_total} do not fit at any separation"
-        raise InfeasibleError(
-            f"{_who(k_total, f)} at {s:g}° minimum azimuth separation within a tier cannot fit in {where}: "
-            f"at most {total}{more} fit ({counts}, tier by tier); {tail}"
-        )
-
-
-def _infeasible_message(ctx: _Context, k_total: int, k: int, allowed: np.ndarray, words: str) -> str:
-    f = ctx.fixed
-    if ctx.tiered:
-        return (
-            f"{_who(k_total, f)} at {ctx.min_sep:g}° within a tier and {ctx.min_sight:g}° between lines of sight "
-            f"cannot fit on the {len(allowed)} candidates of the lab's tiers: the within-tier rule alone fits them, "
-            f"the line-of-sight minimum does not; lower separation.min_sight_deg or add a tier (mounting.tiers)"
-        )
-    tail = f" and from the kept cameras {', '.join(f.names)}" if len(f) else ""
-    msg = (
-        f"{_who(k_total, f)} at {ctx.min_sep:g}° minimum {words} separation cannot fit: "
-        f"no {k} of the {len(allowed)} candidates are {ctx.min_sep:g}° apart from each other{tail}"
-    )
-    if ctx.measure == "3d" and ctx.min_sep > sep.ANGLE_TOL:
-        # the other measure, computed: how many fit in azimuth, and at what minimum all do
-        fit = sep.max_fit_azimuth(ctx.c.azimuth, ctx.min_sep, f.azimuth)
-        msg += f"; in azimuth (--separation azimuth) at most {fit} fit"
-        msg += _fit_hint(ctx, k_total, k).replace(";", ",", 1)
-    return msg
 
 
 def _spread(ctx, chosen, cost, k, k_total, allowed, tie_tolerance):

@@ -1,36 +1,37 @@
-"""From an occlusion map and a lab to a :class:`~camplace.model.Layout`, and back.
+"""A layout scored against a map: each camera's cost and percentile, its separations, and
+where it goes.
 
-:func:`solve_layout` recommends cameras; :func:`evaluate_layout` scores a layout the user
-gives; :func:`installer_info` says where a camera goes in words a person with a tape
-measure can use.
-
-Errors and warnings
--------------------
-An :class:`~camplace.errors.InfeasibleError` (one line, naming the constraint) when no
-layout meets the request: more cameras than fit at the minimum separation (around the
-target, on the mountable surfaces, or beside the kept cameras); no candidate left (the
-height band above the ceiling or between grid rows, every candidate in an exclusion
-zone, or within the minimum separation of a kept camera); fewer cameras than kept
-ones; two kept cameras closer than the minimum; no layout found within the time limit.
-A :class:`~camplace.errors.CamplaceWarning` when the layout returned is valid but says
-less than the user may think: every candidate has the same cost (an all-zero map: the
-cameras are placed for spread alone); every camera is kept (nothing placed, the kept
-layout is evaluated); a camera far from every mapped surface (scored on the nearest).
-A :class:`~camplace.errors.ConfigError` for a bad option.
+:func:`evaluate_layout` scores a layout the user gives (:func:`score_position` per
+camera, :func:`percentile_of` among the candidates); :func:`separation_table`,
+:func:`tier_table` and :func:`violations` describe how its cameras stand to each other
+under the separation rule; :func:`installer_info` says where a camera goes in words a
+person with a tape measure can use.  A camera far from every mapped surface is scored on
+the nearest one, with a :class:`~camplace.errors.CamplaceWarning`.
 """
 
 from __future__ import annotations
 
-import time
 import warnings
 from dataclasses import replace
-from typing import Iterable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
-from camplace.model import AXES, CEILING, VOLUME_PREFIX, Camera, Lab, Layout, OcclusionMap, horizontal_axes, surface_names, wall_names
+from camplace.model import (
+    AXES,
+    CEILING,
+    VOLUME_PREFIX,
+    Camera,
+    Lab,
+    Layout,
+    OcclusionMap,
+    horizontal_axes,
+    rotation_angles,
+    surface_names,
+    wall_names,
+)
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import (
     Candidates,
@@ -42,7 +43,7 @@ from camplace.optimise.candidates import (
     patch_bounds,
     patch_cost,
 )
-from camplace.optimise.placement import ALTERNATIVE_RADIUS, Fixed, check_request, place
+from camplace.optimise.problem import check_request
 
 #: Metres: a camera further than this (beyond the setback) from every mapped surface is
 #: scored on the nearest one, with a warning.
@@ -109,7 +110,7 @@ def score_position(
     return cost, best, dist
 
 
-def _scored(cam: Camera, omap: OcclusionMap, lab: Lab, cands: Candidates, statistic: str, *, kept: bool, view=None) -> Camera:
+def scored_camera(cam: Camera, omap: OcclusionMap, lab: Lab, cands: Candidates, statistic: str, *, kept: bool, view=None) -> Camera:
     """``cam`` with its occlusion score at its position and that score's percentile among
     the candidates."""
     score, surf, _ = score_position(
@@ -135,25 +136,9 @@ def percentile_of(cost: float, candidate_costs: np.ndarray) -> float:
 # ----------------------------------------------------------------------------- separation table
 
 
-def _sight(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
+def sight_lines(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
     d = np.asarray(positions, dtype=float).reshape(-1, 3) - target
     return d / np.linalg.norm(d, axis=1, keepdims=True)
-
-
-def kept_fixed(kept_scored: Sequence[Camera], target: np.ndarray, lab) -> Fixed:
-    """The kept cameras as the optimiser's :class:`~.placement.Fixed` directions, with their
-    mounting height above the floor and whether they hang from the ceiling (their tier)."""
-    kpos = np.array([c.position for c in kept_scored]).reshape(-1, 3)
-    k = AXES.index(lab.up)
-    floor = float(lab.floor_level)
-    return Fixed(
-        names=tuple(c.name for c in kept_scored),
-        azimuth=azimuth_deg(kpos, target, lab.up) if len(kpos) else np.zeros(0),
-        sight=_sight(kpos, target) if len(kpos) else np.zeros((0, 3)),
-        cost=[c.score for c in kept_scored],
-        height=kpos[:, k] - floor,
-        on_ceiling=[c.surface == CEILING for c in kept_scored],
-    )
 
 
 def camera_tiers(cameras: Sequence[Camera], lab) -> np.ndarray:
@@ -187,7 +172,7 @@ def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg
             "gaps_deg": gaps,
             "min_gap_deg": float(min(gaps)) if gaps else float("nan"),
         })
-    sight = _sight(pos, target) if len(pos) else np.zeros((0, 3))
+    sight = sight_lines(pos, target) if len(pos) else np.zeros((0, 3))
     d = sep.sight_angle(sight[:, None, :], sight[None, :, :]) if len(pos) >= 2 else np.zeros((0, 0))
     found = float(d[np.triu_indices(len(pos), 1)].min()) if len(pos) >= 2 else float("nan")
     return {
@@ -209,7 +194,7 @@ def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, mea
     if not len(names):
         return out
     az = azimuth_deg(pos, target, up)
-    sight = _sight(pos, target)
+    sight = sight_lines(pos, target)
     k = AXES.index(up)
     elev = np.degrees(np.arcsin(np.clip(sight[:, k], -1, 1)))
     for i, n in enumerate(names):
@@ -236,17 +221,24 @@ def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, mea
     return out
 
 
-def _pairwise_separation(cameras: Sequence[Camera], target, up, measure) -> np.ndarray:
+def pairwise_separation(cameras: Sequence[Camera], target, up, measure) -> np.ndarray:
     """(n, n) separation [deg] between every two cameras, as ``measure`` defines it."""
     pos = np.array([c.position for c in cameras]).reshape(-1, 3)
     if measure == "azimuth":
         a = azimuth_deg(pos, target, up)
         return sep.circular_difference(a[:, None], a[None, :])
-    s = _sight(pos, target)
+    s = sight_lines(pos, target)
     return sep.sight_angle(s[:, None, :], s[None, :, :])
 
 
-def _violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=None) -> list[dict]:
+def min_separation_found(cameras, target, up, measure) -> float:
+    if len(cameras) < 2:
+        return float("nan")
+    d = pairwise_separation(cameras, target, up, measure)
+    return float(d[np.triu_indices(len(cameras), 1)].min())
+
+
+def violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=None) -> list[dict]:
     """Pairs of cameras closer than the rule allows: ``cameras`` (two names), ``deg`` (their
     angle), ``min_deg`` (the minimum it breaks) and ``rule``.  Under the tier rule
     (:func:`~camplace.optimise.separation.tiered_active` for ``lab``'s tiers) that is the
@@ -259,7 +251,7 @@ def _violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=Non
         tier = camera_tiers(cameras, lab)
         az = azimuth_deg(pos, target, up)
         d_tier = sep.tier_separation(az, tier, az, tier)
-        s = _sight(pos, target)
+        s = sight_lines(pos, target)
         d_sight = sep.sight_angle(s[:, None, :], s[None, :, :])
         out = []
         for d, minimum, rule in ((d_tier, min_sep, "within a tier"), (d_sight, lab.min_sight_deg, "lines of sight")):
@@ -269,304 +261,10 @@ def _violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=Non
             out += [{"cameras": (names[a], names[b]), "deg": float(d[a, b]), "min_deg": float(minimum), "rule": rule}
                     for a, b in zip(i, j)]
         return out
-    d = _pairwise_separation(cameras, target, up, measure)
+    d = pairwise_separation(cameras, target, up, measure)
     i, j = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
     return [{"cameras": (names[a], names[b]), "deg": float(d[a, b]), "min_deg": float(min_sep), "rule": measure}
             for a, b in zip(i, j)]
-
-
-# ----------------------------------------------------------------------------- kept cameras
-
-
-def _kept_cameras(lab: Lab, keep: Iterable) -> list[Camera]:
-    """The lab's cameras marked ``kept``, plus those named in ``keep`` (names, globs such
-    as ``cam*``, or Camera objects), in that order, each once."""
-    from fnmatch import fnmatchcase
-
-    out = [c for c in lab.cameras if c.kept]
-    have = ", ".join(c.name for c in lab.cameras) or "none"
-    for item in keep:
-        if isinstance(item, Camera):
-            found = [item]
-        elif any(ch in str(item) for ch in "*?["):
-            found = [c for c in lab.cameras if fnmatchcase(c.name, str(item))]
-            if not found:
-                raise ConfigError(f"keep: no camera in the lab matches {item!r} (its cameras: {have})")
-        else:
-            found = [c for c in lab.cameras if c.name == item]
-            if not found:
-                raise ConfigError(f"keep: no camera named {item!r} in the lab (its cameras: {have})")
-        for cam in found:
-            if all(c.name != cam.name for c in out):
-                out.append(cam)
-    names = [c.name for c in lab.cameras]
-    dup = sorted({c.name for c in out if names.count(c.name) > 1})
-    if dup:
-        raise ConfigError(f"keep: camera names must be unique, {', '.join(dup)} repeated in the lab")
-    return out
-
-
-def _equal_cost_warning(cands: Candidates) -> None:
-    c = cands.cost
-    if len(c) >= 2 and float(np.ptp(c)) <= 1e-12 * max(1.0, float(np.abs(c).max())):
-        if float(np.abs(c).max()) == 0.0:
-            what = "the occlusion map is zero at every candidate"
-        else:
-            what = f"every candidate has the same occlusion cost ({c[0]:g})"
-        warnings.warn(
-            f"{what}: every layout ties on occlusion, so the cameras are placed for the widest separation only",
-            CamplaceWarning,
-            stacklevel=3,
-        )
-
-
-# ----------------------------------------------------------------------------- solve
-
-
-def solve_layout(
-    omap: OcclusionMap,
-    lab: Lab,
-    cameras: int,
-    *,
-    keep: Iterable = (),
-    min_separation_deg: float | None = None,
-    separation: str | None = None,
-    spacing: float | None = None,
-    statistic: str = schema.default("--statistic"),
-    solver: str | None = None,
-    time_limit: float | None = None,
-    alternatives: int = 0,
-    tie_tolerance: float = 1e-6,
-    spread: bool = True,
-    alternative_radius: float = ALTERNATIVE_RADIUS,
-    view=None,
-) -> Layout:
-    """Recommend where ``cameras`` cameras go: least occlusion, far enough apart.
-
-    Parameters
-    ----------
-    omap : OcclusionMap
-        Occlusion maps of the lab's surfaces.
-    lab : Lab
-        Mounting rules, existing cameras, target point, separation defaults.
-    cameras : int
-        Total number of cameras, kept ones included.
-    keep : iterable of str or Camera
-        Cameras that stay where they are, by name or glob (``cam*``) in ``lab.cameras``,
-        or given whole, in addition to the lab's cameras marked ``kept``.
-    min_separation_deg : float, optional
-        Minimum angle between cameras [degrees]; default ``lab.min_separation_deg`` (45).
-    separation : {'azimuth', '3d'}, optional
-        How it is measured (see :mod:`camplace.optimise.separation`); default
-        ``lab.separation``.
-    spacing : float, optional
-        Candidate grid spacing [m]; default ``lab.mounting.spacing`` (0.1).
-    statistic : {'mean', 'max', 'mean+max'}
-        Candidate cost from its patch (see :mod:`camplace.optimise.candidates`).
-    solver : str, optional
-        cvxpy MILP solver; default HiGHS.
-    time_limit : float, optional
-        Wall-time budget [s] for the whole solve.
-    alternatives : int
-        How many next-best distinct layouts to report.
-    tie_tolerance : float
-        Layouts within this relative cost of the optimum count as ties; the most spread
-        out of them is returned.
-    spread : bool
-        Break ties towards wider separation (default True).
-    alternative_radius : float
-        An alternative must move at least one camera further than this [m].
-    view : ViewCost, optional
-        A field of view and the trials' marker samples: each candidate (and kept
-        camera), aimed at the target, also pays for the samples outside its view, in
-        map units (:mod:`camplace.optimise.fov`).
-
-    Returns
-    -------
-    Layout
-        ``cameras`` sorted by azimuth about the target; new ones named ``cam1``, ``cam2``,
-        ... (skipping kept cameras' names), with ``score`` (their cost) and
-        ``percentile`` among the candidates.  ``solver`` holds status, objective (summed
-        cost of all cameras), gap, time_s (the MILP stages), time_total_s (with the
-        candidates), n_candidates, n_constraints, separation,
-        min_separation_deg, statistic, spread, alternatives (list of {cost, relative,
-        cameras, moved}), stable (cameras present in every alternative) and a per-camera
-        table ``cameras`` (azimuth, elevation, neighbours).
-
-    Raises
-    ------
-    InfeasibleError
-        The request cannot be met; the message names the constraint.
-    ConfigError
-        A bad option.
-    """
-    t0 = time.perf_counter()
-    measure = lab.separation if separation is None else separation
-    min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
-    k_total, min_sep, measure = check_request(cameras, min_sep, measure)
-    cands = build_candidates(omap, lab, spacing, statistic=statistic, view=view)
-    target = cands.target
-    kept = _kept_cameras(lab, keep)
-    kept_scored = [_scored(cam, omap, lab, cands, statistic, kept=True, view=view) for cam in kept]
-    fixed = kept_fixed(kept_scored, target, lab)
-    if k_total > len(fixed):
-        _equal_cost_warning(cands)
-    result = place(
-        cands,
-        k_total,
-        fixed=fixed,
-        measure=measure,
-        min_separation_deg=min_sep,
-        solver=solver,
-        time_limit=time_limit,
-        tie_tolerance=tie_tolerance,
-        spread=spread,
-        alternatives=alternatives,
-        alternative_radius=alternative_radius,
-        height_tiers=lab.mounting.tiers,
-        min_sight_deg=lab.min_sight_deg,
-    )
-    if k_total == len(fixed):
-        warnings.warn(
-            f"all {k_total} cameras are kept ({', '.join(fixed.names)}): nothing to place; "
-            f"the kept layout is evaluated as it is",
-            CamplaceWarning,
-            stacklevel=2,
-        )
-
-    # new cameras never reuse a name the lab already has, so "cam3" means one camera
-    # in the lab file, the layout and a comparison of the two
-    taken = set(fixed.names) | {c.name for c in lab.cameras}
-    new_names = _fresh_names(len(result.chosen), taken, cands, result.chosen)
-    placed = [_candidate_camera(cands, i, n) for i, n in zip(result.chosen, new_names)]
-    everyone = _by_azimuth(kept_scored + placed, target, lab.up)
-    kept_cost = float(np.nansum(fixed.cost)) if len(fixed) else 0.0
-    objective = kept_cost + result.cost
-
-    alts = []
-    moved_sets = []
-    for alt in result.alternatives:
-        names = _match_names(cands, result.chosen, new_names, alt.chosen)
-        cams = [_candidate_camera(cands, i, n) for i, n in zip(alt.chosen, names)]
-        total = kept_cost + alt.cost
-        best_pos = {n: cands.position[i] for n, i in zip(new_names, result.chosen)}
-        moved = sorted(
-            n for n, i in zip(names, alt.chosen)
-            if np.linalg.norm(cands.position[i] - best_pos[n]) > alternative_radius + 1e-9
-        )
-        moved_sets.append(set(moved))
-        alts.append(
-            {
-                "cost": total,
-                "relative": _relative(total, objective),
-                "cameras": tuple(_by_azimuth(kept_scored + cams, target, lab.up)),
-                "moved": moved,
-            }
-        )
-    stable = [n for n in new_names if all(n not in m for m in moved_sets)] if alts else []
-
-    info = {
-        "status": result.status,
-        "objective": objective,
-        "objective_placed": result.cost,
-        "gap": result.gap,
-        "time_s": result.time_s,
-        "time_total_s": time.perf_counter() - t0,
-        "solver": _solver_name(solver, time_limit),
-        "n_candidates": cands.n,
-        "n_constraints": result.n_constraints,
-        "n_variables": result.n_variables,
-        "n_solves": result.n_solves,
-        "separation": measure,
-        "min_separation_deg": min_sep,
-        "min_separation_found": _min_found(everyone, target, lab.up, measure),
-        "statistic": statistic,
-        "spacing": cands.spacing,
-        "fov_deg": None if view is None else view.fov_deg,
-        "layers": list(omap.layers),
-        "tie_tolerance": tie_tolerance,
-        "spread": dict(result.spread),
-        "alternatives": alts,
-        "alternative_radius": alternative_radius,
-        "stable": stable,
-        "notes": list(result.notes),
-        "cameras": separation_table(everyone, target, lab.up, measure),
-    }
-    if result.tiers:
-        info["tiers"] = tier_table(everyone, target, lab, result.tiers["min_sight_deg"])
-        gaps = [t["min_gap_deg"] for t in info["tiers"]["tiers"] if np.isfinite(t["min_gap_deg"])]
-        info["min_separation_found"] = float(min(gaps)) if gaps else float("nan")  # within a tier
-        info["notes"].append(
-            f"{k_total} cameras × {min_sep:g}° > 360°: the tier rule applies ({min_sep:g}° in azimuth within each of "
-            f"the lab's tiers, {result.tiers['min_sight_deg']:g}° between any two lines of sight)"
-        )
-    return Layout(cameras=tuple(everyone), target=target, name="recommended", solver=info)
-
-
-def _solver_name(solver, time_limit) -> str:
-    from camplace.optimise.milp import resolve_solver
-
-    return resolve_solver(solver, time_limit)
-
-
-def _relative(cost: float, best: float) -> float:
-    """(cost - best) / best, as a fraction; 0 for equal costs, inf above a zero optimum."""
-    if best > 0:
-        return (cost - best) / best
-    return 0.0 if abs(cost - best) <= 1e-12 else float("inf")
-
-
-def _min_found(cameras, target, up, measure) -> float:
-    if len(cameras) < 2:
-        return float("nan")
-    d = _pairwise_separation(cameras, target, up, measure)
-    return float(d[np.triu_indices(len(cameras), 1)].min())
-
-
-def _fresh_names(n: int, taken: set, cands: Candidates, chosen) -> list[str]:
-    """cam1, cam2, ... in azimuth order of the chosen candidates, skipping taken names."""
-    order = sorted(range(n), key=lambda r: (cands.azimuth[chosen[r]], chosen[r]))
-    names = [""] * n
-    i = 1
-    for r in order:
-        while f"cam{i}" in taken:
-            i += 1
-        names[r] = f"cam{i}"
-        i += 1
-    return names
-
-
-def _match_names(cands, best, best_names, alt) -> list[str]:
-    """Name an alternative's cameras after the optimum's cameras they replace (an
-    assignment minimising summed distance), so 'cam2 moved' reads naturally."""
-    from scipy.optimize import linear_sum_assignment
-
-    if not len(alt):
-        return []
-    d = np.linalg.norm(cands.position[list(alt)][:, None, :] - cands.position[list(best)][None, :, :], axis=2)
-    rows, cols = linear_sum_assignment(d)
-    names = [""] * len(alt)
-    for r, c in zip(rows, cols):
-        names[r] = best_names[c]
-    return names
-
-
-def _candidate_camera(cands: Candidates, i: int, name: str) -> Camera:
-    return Camera(
-        name=name,
-        position=cands.position[i],
-        surface=cands.surface_of(i),
-        kept=False,
-        score=float(cands.cost[i]),
-        percentile=percentile_of(float(cands.cost[i]), cands.cost),
-    )
-
-
-def _by_azimuth(cameras: list[Camera], target, up) -> list[Camera]:
-    if not cameras:
-        return []
-    az = azimuth_deg(np.array([c.position for c in cameras]), target, up)
-    return [cameras[i] for i in np.lexsort((np.arange(len(cameras)), az))]
 
 
 # ----------------------------------------------------------------------------- evaluate
@@ -604,7 +302,7 @@ def evaluate_layout(
     _, min_sep, measure = check_request(1, min_sep, measure)
     cands = build_candidates(omap, lab, spacing, statistic=statistic, view=view)
     target = lab.aim_point()
-    scored = [_scored(cam, omap, lab, cands, statistic, kept=cam.kept, view=view) for cam in layout.cameras]
+    scored = [scored_camera(cam, omap, lab, cands, statistic, kept=cam.kept, view=view) for cam in layout.cameras]
     info = {
         "evaluated": True,
         "objective": float(np.nansum([c.score for c in scored])),
@@ -614,8 +312,8 @@ def evaluate_layout(
         "layers": list(omap.layers),
         "separation": measure,
         "min_separation_deg": min_sep,
-        "min_separation_found": _min_found(scored, target, lab.up, measure),
-        "violations": _violations(scored, target, lab.up, measure, min_sep, lab),
+        "min_separation_found": min_separation_found(scored, target, lab.up, measure),
+        "violations": violations(scored, target, lab.up, measure, min_sep, lab),
         "n_candidates": cands.n,
         "cameras": separation_table(scored, target, lab.up, measure),
     }
@@ -678,8 +376,6 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
         "distance_to_target_m": float(np.linalg.norm(to_target)),
     }
     if camera.rotation is not None:
-        from camplace.model import rotation_angles
-
         info["roll_deg"] = rotation_angles(camera.rotation, lab.up)[2]
     elif camera.roll_deg:
         info["roll_deg"] = float(camera.roll_deg)
