@@ -132,8 +132,7 @@ class Figures:
 
     def scored(self, layout: Layout) -> Layout:
         """``layout`` scored as :func:`camplace.optimise.evaluate_layout` scores it."""
-        from camplace.optimise.evaluate import percentile_of, separation_table, tier_table, violations
-        from camplace.optimise.separation import tiered_active
+        from camplace.optimise.evaluate import layout_tiers, percentile_of, separation_table, violations
 
         cams = []
         for cam in layout.cameras:
@@ -157,8 +156,9 @@ class Figures:
             "n_candidates": self.candidates.n,
             "cameras": separation_table(cams, self.target, self.lab.up, self.separation),
         }
-        if tiered_active(n, self.min_separation_deg, self.lab.mounting.tiers):
-            info["tiers"] = tier_table(cams, self.target, self.lab, self.lab.min_sight_deg)
+        tiers = layout_tiers(cams, self.target, self.lab, n, self.min_separation_deg)
+        if tiers:
+            info["tiers"] = tiers
         # the target the visibility was aimed at travels with the layout, as in compare()
         target = layout.target if layout.target is not None else self.target
         return Layout(cameras=tuple(cams), target=target, name=layout.name, solver=info)

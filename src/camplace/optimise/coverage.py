@@ -85,7 +85,7 @@ from camplace.model import AXES, Layout, horizontal_axes
 from camplace.optimise import separation as sep
 from camplace.optimise.cameras import by_azimuth, candidate_camera, fresh_names, kept_cameras, kept_fixed
 from camplace.optimise.candidates import Candidates, build_candidates
-from camplace.optimise.evaluate import scored_camera, separation_table, tier_table
+from camplace.optimise.evaluate import layout_tiers, scored_camera, separation_table, within_tier_separation
 from camplace.optimise.milp import resolve_solver, solve_cover
 from camplace.optimise.problem import Fixed, Problem, check_request, separation_model
 from camplace.optimise.search import (
@@ -979,10 +979,10 @@ def coverage_info(setup: CoverageSetUp, omap, lab, result, layout: Layout, *, so
     }
     if extra:
         info |= extra
-    if sep.tiered_active(setup.cameras, setup.min_separation_deg, lab.mounting.tiers):
-        info["tiers"] = tier_table(everyone, target, lab, lab.min_sight_deg)
-        gaps = [t["min_gap_deg"] for t in info["tiers"]["tiers"] if np.isfinite(t["min_gap_deg"])]
-        info["min_separation_found"] = float(min(gaps)) if gaps else float("nan")  # within a tier
+    tiers = layout_tiers(everyone, target, lab, setup.cameras, setup.min_separation_deg)
+    if tiers:
+        info["tiers"] = tiers
+        info["min_separation_found"] = within_tier_separation(tiers)
     return info
 
 

@@ -183,6 +183,23 @@ def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg
     }
 
 
+def layout_tiers(cameras: Sequence[Camera], target: np.ndarray, lab, n_cameras: int, min_sep: float) -> dict | None:
+    """The :func:`tier_table` of ``cameras`` when the tier rule applies to ``n_cameras``
+    cameras at ``min_sep`` degrees in ``lab``'s tiers
+    (:func:`~camplace.optimise.separation.tiered_active`), with the lab's line-of-sight
+    minimum; None when it does not."""
+    if not sep.tiered_active(n_cameras, min_sep, lab.mounting.tiers):
+        return None
+    return tier_table(cameras, target, lab, lab.min_sight_deg)
+
+
+def within_tier_separation(tiers: dict) -> float:
+    """The smallest azimuth gap within a tier of a :func:`tier_table` [degrees] (NaN when
+    no tier holds two cameras): the layout's smallest separation under the tier rule."""
+    gaps = [t["min_gap_deg"] for t in tiers["tiers"] if np.isfinite(t["min_gap_deg"])]
+    return float(min(gaps)) if gaps else float("nan")
+
+
 def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, measure: str) -> dict:
     """Per camera: azimuth [deg], elevation [deg] and its adjacent cameras with the angle
     to each (azimuth: the previous and next camera counter-clockwise around the target;
@@ -317,8 +334,9 @@ def evaluate_layout(
         "n_candidates": cands.n,
         "cameras": separation_table(scored, target, lab.up, measure),
     }
-    if sep.tiered_active(len(scored), min_sep, lab.mounting.tiers):
-        info["tiers"] = tier_table(scored, target, lab, lab.min_sight_deg)
+    tiers = layout_tiers(scored, target, lab, len(scored), min_sep)
+    if tiers:
+        info["tiers"] = tiers
     return Layout(cameras=tuple(scored), target=target, name=layout.name, solver=info)
 
 

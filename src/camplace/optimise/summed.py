@@ -29,7 +29,13 @@ from camplace.errors import CamplaceWarning
 from camplace.model import Lab, Layout, OcclusionMap
 from camplace.optimise.cameras import by_azimuth, candidate_camera, fresh_names, kept_cameras, kept_fixed, match_names
 from camplace.optimise.candidates import Candidates, build_candidates
-from camplace.optimise.evaluate import min_separation_found, scored_camera, separation_table, tier_table
+from camplace.optimise.evaluate import (
+    layout_tiers,
+    min_separation_found,
+    scored_camera,
+    separation_table,
+    within_tier_separation,
+)
 from camplace.optimise.milp import resolve_solver
 from camplace.optimise.placement import ALTERNATIVE_RADIUS, place
 from camplace.optimise.problem import check_request
@@ -218,13 +224,13 @@ def solve_layout(
         "notes": list(result.notes),
         "cameras": separation_table(everyone, target, lab.up, measure),
     }
-    if result.tiers:
-        info["tiers"] = tier_table(everyone, target, lab, result.tiers["min_sight_deg"])
-        gaps = [t["min_gap_deg"] for t in info["tiers"]["tiers"] if np.isfinite(t["min_gap_deg"])]
-        info["min_separation_found"] = float(min(gaps)) if gaps else float("nan")  # within a tier
+    tiers = layout_tiers(everyone, target, lab, k_total, min_sep)
+    if tiers:
+        info["tiers"] = tiers
+        info["min_separation_found"] = within_tier_separation(tiers)
         info["notes"].append(
             f"{k_total} cameras × {min_sep:g}° > 360°: the tier rule applies ({min_sep:g}° in azimuth within each of "
-            f"the lab's tiers, {result.tiers['min_sight_deg']:g}° between any two lines of sight)"
+            f"the lab's tiers, {tiers['min_sight_deg']:g}° between any two lines of sight)"
         )
     return Layout(cameras=tuple(everyone), target=target, name="recommended", solver=info)
 
