@@ -59,12 +59,13 @@ def main(argv=None) -> int:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; trials {', '.join(Path(t).name for t in trials)}; "
           f"lab {lab or 'default'}")
 
+    from camplace.app.session import open_session
     from camplace.commands.view import run_view
     from camplace.assess.compare import compare
     from camplace.app.session import panel_figures
 
     t0 = time.perf_counter()
-    s = run_view((), trials, lab=lab)
+    s = open_session(run_view((), trials, lab=lab))
     print(f"loaded and mapped in {time.perf_counter() - t0:.1f} s: {len(s.current.cameras)} cameras, "
           f"{sum(t.n_frames for t in s.figures.trials)} frames, {s.figures.candidates.n} candidates")
     panel_figures(s.comparison())  # compile and cache the starting layout

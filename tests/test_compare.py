@@ -12,7 +12,8 @@ import pytest
 
 from c3dfactory import fourth_word, write_c3d
 from camplace.cli import main
-from camplace.assess.compare import compare, file_stem, observed_contributions
+from camplace.assess.compare import compare, observed_contributions
+from camplace.commands.compare import comparison_figures, file_stem
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io.lab import parse_lab
 from camplace.model import Camera, Layout
@@ -415,7 +416,6 @@ def test_compare_splits_the_loss_by_cause(files):
 def test_compare_report_and_figures_show_the_causes(files):
     from dataclasses import replace
 
-    from camplace.assess.compare import comparison_figures
     from camplace.model import Obstacle
     from camplace.render.report import compare_report
 
@@ -448,7 +448,6 @@ def test_compare_bars_colour_the_causes(files):
 
 
 def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
-    import camplace.body
     from camplace.assess import compare as comparison
 
     lab, trial = _load(files)
@@ -458,7 +457,7 @@ def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
         seen.append((t.name, body))
         return _leg_segments(t)
 
-    monkeypatch.setattr(camplace.body, "segments_for", segments_for)
+    monkeypatch.setattr(comparison, "segments_for", segments_for)
     c = compare([files["good"]], [trial], lab)
     assert seen == [("walk01", lab.body)] and c.visibility[0].body_segments == ("left shank", "right shank")
     assert comparison.body_segments(trial, lab.body).names == ("left shank", "right shank")

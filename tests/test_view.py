@@ -30,9 +30,11 @@ def session():
     walks, every 10th frame."""
     from camplace.commands import TrialSelection
     from camplace.commands.options import parse_frames
+    from camplace.app.session import open_session
     from camplace.commands.view import run_view
 
-    return run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), select=TrialSelection(frames=parse_frames("::10")))
+    return open_session(run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB),
+                                 select=TrialSelection(frames=parse_frames("::10"))))
 
 
 def _fresh(session):
@@ -188,14 +190,14 @@ def test_scene_figure_is_built_with_every_part(session):
 
 
 def test_display_values_use_map_png_scale(session):
-    from camplace.render.plots import _scaled
+    from camplace.render.plots import scaled
     from camplace.app.scene import block_means, display_values
 
     omap = session.figures.omap
     for layer in ("total", "body"):
         values, top = display_values(omap, layer, "sqrt")
         m = omap if layer == "total" else omap.with_layers(("body",))
-        assert top == pytest.approx(float(_scaled(np.array(m.max_occlusion), "sqrt")))
+        assert top == pytest.approx(float(scaled(np.array(m.max_occlusion), "sqrt")))
         raw = m["y_max"].occlusion
         means, b = block_means(raw)
         assert means.shape[0] <= 64 and means.shape[1] <= 64
@@ -285,13 +287,14 @@ def test_view_serves_the_page_on_a_free_port_and_stops_on_ctrl_c(tmp_path):
 def test_a_map_file_with_the_trials_gives_the_same_panel(session, tmp_path):
     from camplace.commands import TrialSelection
     from camplace.commands.options import parse_frames
+    from camplace.app.session import open_session
     from camplace.commands.view import run_view
     from camplace.io.mapfile import save_map
     from camplace.app.session import panel_figures
 
     save_map(session.figures.omap, tmp_path / "occlusion.npz")
-    again = run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz",
-                     select=TrialSelection(frames=parse_frames("::10")))
+    again = open_session(run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz",
+                                  select=TrialSelection(frames=parse_frames("::10"))))
     assert panel_figures(again.comparison()) == panel_figures(_fresh(session).comparison())
     with pytest.raises(Exception, match="no trials given"):
         run_view((), [], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz")

@@ -273,10 +273,11 @@ def assert_panel_matches_commands(page, data: dict, saved: Path, trials, lab, fo
 def test_view_example_click_moves_a_camera_and_the_panel_equals_evaluate(tmp_path):
     """The bundled example, default lab, the three cameras solve recommends."""
     exe = _need_browser()
+    from camplace.app.session import open_session
     from camplace.commands.view import run_view
 
     trials = [str(p) for p in EXAMPLES]
-    session = run_view((), trials)
+    session = open_session(run_view((), trials))
     lab = session.lab
     with served(session) as url, browser_page(exe) as page:
         asked = load(page, url)
@@ -304,9 +305,10 @@ def test_view_real_gait_trial_with_the_gait_lab(tmp_path):
     exe = _need_browser()
     if not GAIT_TRIAL.is_file():
         pytest.skip(f"real recording not found: {GAIT_TRIAL}")
+    from camplace.app.session import open_session
     from camplace.commands.view import run_view
 
-    session = run_view((), [str(GAIT_TRIAL)], lab=str(GAIT_LAB))
+    session = open_session(run_view((), [str(GAIT_TRIAL)], lab=str(GAIT_LAB)))
     with served(session) as url, browser_page(exe) as page:
         load(page, url)
         _, _, saved, data = move_check_and_save(page, session, tmp_path, [str(GAIT_TRIAL)], str(GAIT_LAB), "view-gait-lab.png")

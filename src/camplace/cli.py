@@ -860,6 +860,7 @@ def cmd_view(args) -> int:
         raise ConfigError(f"--port: {args.port} is not a port; expected 0 (a free one) to 65535")
     from camplace.commands.view import run_view
     from camplace.app import build_app, serve
+    from camplace.app.session import open_session
 
     select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
     predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)
@@ -867,10 +868,10 @@ def cmd_view(args) -> int:
     if not trials:
         raise ConfigError("view: no trials given; expected C3D files after the layouts")
     with _progress(args) as bar:
-        session = run_view(
+        session = open_session(run_view(
             layouts, trials, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score, predict=predict,
             cameras=args.cameras, progress=bar,
-        )
+        ))
     _notes(args, session.notes)
     app = build_app(session, scale=mapping.scale)
 

@@ -12,27 +12,9 @@ Dash and Plotly are an optional extra: ``pip install "camplace[view]"``.
 
 from __future__ import annotations
 
-from camplace.errors import CamplaceError
+from camplace.app._extra import EXTRA, MissingExtra, require
 
-#: The packages of the ``view`` extra (import name, pip name).
-EXTRA = (("dash", "dash"), ("plotly", "plotly"))
-
-
-class MissingExtra(CamplaceError):
-    """The optional packages of ``camplace view`` are not installed."""
-
-
-def require() -> None:
-    """Raise :class:`MissingExtra` (one line, naming the extra) when Dash or Plotly is
-    not installed."""
-    import importlib.util
-
-    missing = [pip for mod, pip in EXTRA if importlib.util.find_spec(mod) is None]
-    if missing:
-        raise MissingExtra(
-            f"camplace view needs the optional 'view' extra ({', '.join(missing)} not installed); "
-            'expected it installed: pip install "camplace[view]"'
-        )
+__all__ = ["EXTRA", "MissingExtra", "build_app", "require", "serve"]
 
 
 def build_app(session, **kwargs):

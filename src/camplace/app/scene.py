@@ -60,13 +60,13 @@ def block_means(values: np.ndarray, limit: int = MAX_DISPLAY_CELLS) -> tuple[np.
 def display_values(omap: OcclusionMap, layer: str | None, scale: str) -> tuple[dict, float]:
     """Per surface the displayed (block-mean, scaled) occlusion, and the gray scale's top:
     map.png's (the scaled largest occlusion at full resolution; 1 for an empty map)."""
-    from camplace.render.plots import _scaled
+    from camplace.render.plots import scaled
 
     m = omap if layer in (None, "total") else omap.with_layers((layer,), "layer")
     out = {}
     for name, smap in m.surfaces.items():
-        out[name] = _scaled(block_means(smap.occlusion)[0], scale)
-    top = float(_scaled(np.array(m.max_occlusion), scale)) or 1.0
+        out[name] = scaled(block_means(smap.occlusion)[0], scale)
+    top = float(scaled(np.array(m.max_occlusion), scale)) or 1.0
     return out, top
 
 

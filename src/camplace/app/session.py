@@ -1,17 +1,17 @@
 """The state behind ``camplace view``: a lab, its trials and map, and a layout being edited.
 
-:class:`Figures` computes what the panel shows for a layout with the code that
-``camplace evaluate`` and ``camplace compare`` run: each camera's occlusion score at
-its position (:func:`camplace.optimise.score_position` on the same candidates
-:func:`camplace.optimise.evaluate_layout` builds), the separation table and the pairs
-closer than the minimum (:func:`camplace.optimise.separation_table`, and the same
-pairwise angles), the predicted visibility (:func:`camplace.visibility.visibility`)
-and the figures of :class:`camplace.assess.compare.Comparison` (``summary()``).  It keeps
-what does not change when one camera moves (the candidates, and each camera's
-visibility and score at its position), so a move costs one camera's visibility test,
-not the layout's: that is what keeps an update under about 100 ms.
-``tests/test_view.py`` holds the result to :func:`camplace.assess.compare.compare` run on
-the whole layout, after many random moves.
+:func:`open_session` makes the session of what :func:`camplace.commands.view.run_view`
+loads.  :class:`Figures` computes what the panel shows for a layout with the code that
+``camplace evaluate`` and ``camplace compare`` run: the layout scored by
+:func:`camplace.optimise.evaluate_layout` (on candidates built once), its predicted
+visibility (:func:`camplace.visibility.visibility`) and the
+:class:`camplace.assess.compare.Comparison` of the two
+(:func:`camplace.assess.compare.comparison_of`, where ``compare`` ends).  It keeps what
+does not change when one camera moves (the candidates, each camera's visibility at its
+position and its score there), so a move costs one camera's visibility test, not the
+layout's: that is what keeps an update under about 100 ms.  ``tests/test_view.py``
+holds the result to :func:`camplace.assess.compare.compare` run on the whole layout,
+after many random moves.
 
 :class:`ViewSession` is the editing: select a camera, move it to a clicked point
 (snapped to the nearest candidate position on a mountable surface), nudge it by the
@@ -22,15 +22,23 @@ No Dash or Plotly here: the session is plain Python, usable from a notebook.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from camplace.assess.compare import comparison_of
 from camplace.errors import ConfigError
+from camplace.io.layout import save_layout
 from camplace.model import AXES, Camera, Lab, Layout, OcclusionMap, Segments, Trial
+from camplace.optimise import build_candidates, evaluate_layout
+from camplace.optimise.placement import check_request
+from camplace.visibility import visibility
 
+if TYPE_CHECKING:
+    from camplace.commands.view import ViewInputs
 
 def _key(cam: Camera) -> tuple:
     """What a camera's visibility and score depend on (not its name)."""
@@ -54,9 +62,6 @@ class Figures:
         As for :func:`camplace.visibility.visibility` (``camplace compare``'s options).
     spacing, statistic, separation, min_separation_deg
         As for :func:`camplace.optimise.evaluate_layout` (``camplace evaluate``'s).
-    marker : str, optional
-        The marker the bar chart follows (default: the one the first layout loses most,
-        as ``compare`` picks it).
     """
 
     def __init__(
@@ -74,27 +79,20 @@ class Figures:
         separation: str | None = None,
         min_separation_deg: float | None = None,
     ):
-        from camplace.optimise import build_candidates
-        from camplace.optimise.placement import check_request
-
         self.lab, self.trials, self.omap, self.segments = lab, tuple(trials), omap, tuple(segments)
         self.fov_deg, self.merge_margin_deg, self.lost = fov_deg, merge_margin_deg, lost
-        self.statistic = statistic
+        self.scoring = {"spacing": spacing, "statistic": statistic, "separation": separation, "min_separation_deg": min_separation_deg}
         measure = lab.separation if separation is None else separation
         min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
         _, self.min_separation_deg, self.separation = check_request(1, min_sep, measure)
-        # evaluate_layout builds these on every call; they do not depend on the layout
+        # evaluate_layout would build these on every call; they do not depend on the layout
         self.candidates = build_candidates(omap, lab, spacing, statistic=statistic)
         self.target = lab.aim_point()
         self._states: dict[tuple, object] = {}
-        self._scores: dict[tuple, tuple[float, str]] = {}
-        self._at_candidate = {tuple(float(x) for x in p): i for i, p in enumerate(self.candidates.position)}
-
-    # -- per camera, cached by position
+        self._cameras: dict[tuple, Camera] = {}
 
     def _visibility_of(self, cam: Camera):
-        from camplace.visibility import visibility
-
+        """One camera's visibility, cached by what it depends on."""
         k = _key(cam)
         v = self._states.get(k)
         if v is None:
@@ -106,76 +104,31 @@ class Figures:
             self._states[k] = v
         return v
 
-    def _score_of(self, cam: Camera) -> tuple[float, str]:
-        import warnings
+    # -- the layout
 
-        from camplace.optimise import score_position
+    def _evaluate(self, layout: Layout, scored: bool = False) -> Layout:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a camera far from every surface: the panel says its surface
+            return evaluate_layout(layout, self.omap, self.lab, candidates=self.candidates, scored=scored, **self.scoring)
 
-        k = _key(cam)
-        s = self._scores.get(k)
-        at = self._at_candidate.get(k[0])
-        if s is None and at is not None and cam.surface in ("", self.candidates.surface_of(at)):
-            # score_position scores a camera at a candidate's position with that candidate's cost
-            # (the same patch rule; tests/test_view.py holds the two equal): no need to patch the map again
-            s = self._scores[k] = (float(self.candidates.cost[at]), self.candidates.surface_of(at))
-        if s is None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # a camera far from every surface: the panel says its surface
-                cost, surf, _ = score_position(
-                    self.omap, self.lab, cam.position, cam.surface, spacing=self.candidates.spacing,
-                    statistic=self.statistic, name=cam.name, target=self.candidates.target,
-                )
-            s = self._scores[k] = (cost, surf)
-        return s
+    def _scored_camera(self, cam: Camera) -> Camera:
+        """``cam`` scored as :func:`camplace.optimise.evaluate_layout` scores it, cached
+        by what its score depends on."""
+        k = (cam.name, bool(cam.kept), _key(cam))
+        got = self._cameras.get(k)
+        if got is None:
+            got = self._cameras[k] = self._evaluate(Layout((cam,), name="one")).cameras[0]
+        return got
 
     # -- the layout
 
     def scored(self, layout: Layout) -> Layout:
-        """``layout`` scored as :func:`camplace.optimise.evaluate_layout` scores it."""
-        from camplace.optimise.layout import _violations, percentile_of, separation_table, tier_table
-        from camplace.optimise.separation import tiered_active
-
-        cams = []
-        for cam in layout.cameras:
-            score, surf = self._score_of(cam)
-            # replace, not a new Camera: its model (aim, field of view, range) stays with it
-            cams.append(replace(cam, surface=cam.surface or surf, score=score, percentile=percentile_of(score, self.candidates.cost)))
-        d = self.pairwise(cams)
-        n = len(cams)
-        info = {
-            "evaluated": True,
-            "objective": float(np.nansum([c.score for c in cams])),
-            "statistic": self.statistic,
-            "spacing": self.candidates.spacing,
-            "fov_deg": None,
-            "layers": list(self.omap.layers),
-            "separation": self.separation,
-            "min_separation_deg": self.min_separation_deg,
-            "min_separation_found": float(d[np.triu_indices(n, 1)].min()) if n > 1 else float("nan"),
-            # evaluate's rule, the tier rule included (camplace.optimise.layout)
-            "violations": _violations(cams, self.target, self.lab.up, self.separation, self.min_separation_deg, self.lab),
-            "n_candidates": self.candidates.n,
-            "cameras": separation_table(cams, self.target, self.lab.up, self.separation),
-        }
-        if tiered_active(n, self.min_separation_deg, self.lab.mounting.tiers):
-            info["tiers"] = tier_table(cams, self.target, self.lab, self.lab.min_sight_deg)
-        # the target the visibility was aimed at travels with the layout, as in compare()
-        target = layout.target if layout.target is not None else self.target
-        return Layout(cameras=tuple(cams), target=target, name=layout.name, solver=info)
-
-    def pairwise(self, cams: Sequence[Camera]) -> np.ndarray:
-        """(n, n) separation [deg] of every two cameras, measured at the target as
-        ``evaluate_layout`` measures it (azimuth or 3-D angle between lines of sight)."""
-        from camplace.optimise.candidates import azimuth_deg
-        from camplace.optimise.separation import circular_difference, sight_angle
-
-        pos = np.array([c.position for c in cams]).reshape(-1, 3)
-        if self.separation == "azimuth":
-            a = azimuth_deg(pos, self.target, self.lab.up)
-            return circular_difference(a[:, None], a[None, :])
-        s = pos - self.target
-        s = s / np.linalg.norm(s, axis=1, keepdims=True)
-        return sight_angle(s[:, None, :], s[None, :, :])
+        """``layout`` scored by :func:`camplace.optimise.evaluate_layout` (each camera
+        once, where it is), with the target its visibility is aimed at (its own, else
+        the lab's), as ``compare()`` scores it."""
+        cams = tuple(self._scored_camera(c) for c in layout.cameras)
+        got = self._evaluate(replace(layout, cameras=cams), scored=True)
+        return got if layout.target is None else replace(got, target=layout.target)
 
     def visibility(self, layout: Layout):
         """The :class:`~camplace.visibility.Visibility` of ``layout``: each camera's rows
@@ -194,19 +147,22 @@ class Figures:
 
     def comparison(self, layout: Layout, marker: str | None = None, notes: Sequence[str] = ()):
         """The :class:`~camplace.assess.compare.Comparison` of the one ``layout``, as
-        :func:`camplace.assess.compare.compare` would return it."""
-        from camplace.assess.compare import Comparison, _body_info
-
-        scored = self.scored(layout)
-        vis = self.visibility(layout)
-        if marker is None:
-            marker = vis.labels[int(np.argmax(np.nan_to_num(vis.marker_loss_percent(), nan=0.0).sum(axis=0)))]
-        else:
-            marker = vis.labels[vis.marker_index(marker)]
-        return Comparison(
-            layouts=(scored,), sources=("",), visibility=(vis,), omap=self.omap, lab=self.lab, marker=marker,
-            trials=tuple(t.name for t in self.trials), notes=tuple(notes), body=tuple(_body_info(s) for s in self.segments),
+        :func:`camplace.assess.compare.compare` returns it."""
+        return comparison_of(
+            (self.scored(layout),), ("",), (self.visibility(layout),), self.trials, self.lab, self.omap, self.segments,
+            marker=marker, notes=notes, triangulation=False,
         )
+
+
+def open_session(inputs: ViewInputs) -> ViewSession:
+    """The editing session of what :func:`camplace.commands.view.run_view` loaded: its
+    first layout being edited, the panel's figures made with its options."""
+    p = inputs.predict
+    figures = Figures(
+        inputs.lab, inputs.trials, inputs.omap, inputs.segments, fov_deg=p.fov, merge_margin_deg=p.merge_margin_deg,
+        lost=p.lost, **inputs.score.evaluate_kwargs(),
+    )
+    return ViewSession(figures, list(inputs.layouts), list(inputs.sources), notes=inputs.notes, fov_deg=p.fov, score=inputs.score)
 
 
 def panel_figures(comparison) -> dict:
@@ -380,8 +336,6 @@ class ViewSession:
     def save(self, path) -> Path:
         """Write the current layout, scored, as a layout YAML (atomically) that
         ``camplace compare`` and ``camplace evaluate`` read."""
-        from camplace.io.layout import save_layout
-
         path = Path(path)
         if path.suffix.lower() not in (".yaml", ".yml"):
             raise ConfigError(f"{path}: a layout file ends in .yaml; expected a name such as layout.yaml")

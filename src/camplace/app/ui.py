@@ -17,6 +17,7 @@ import numpy as np
 
 from camplace.model import LAYERS
 from camplace.app import scene
+from camplace.app._extra import require
 from camplace.app.session import ViewSession, panel_figures
 
 #: Arrow keys press the nudge buttons (not while typing in a field).
@@ -73,8 +74,6 @@ def _fmt(x, nd=1, unit=""):
 
 def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camplace view"):
     """The Dash app for ``session`` (call ``app.run`` or serve ``app.server``)."""
-    from camplace.app import require
-
     require()
     from dash import Dash, Input, Output, Patch, State, ctx, dcc, html, no_update
 

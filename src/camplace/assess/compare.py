@@ -21,10 +21,20 @@ from typing import Sequence
 
 import numpy as np
 
+from camplace.body import segments_for
 from camplace.config import schema
 from camplace.errors import C3DError, ConfigError
+from camplace.io.c3d import load_trial, trial_info
+from camplace.io.calibration import read_layout
+from camplace.io.lab import camera_model_entries
+from camplace.io.layout import check_layout
+from camplace.mapping.occlusion import lab_for, map_for
 from camplace.model import Body, Box, Lab, Layout, OcclusionMap, Segments, Trial
-from camplace.visibility import CAUSES, MIN_CAMERAS, Visibility, _label_index, visibility
+from camplace.optimise import evaluate_layout, installer_info
+from camplace.optimise.coverage import widest_angles
+from camplace.optimise.failure import single_failures
+from camplace.visibility import CAUSES, MIN_CAMERAS, Visibility, label_index, visibility
+from camplace.visibility.predict import camera_model_text
 
 #: Metres: a default lab's room is grown to this much beyond the layouts' cameras.
 ROOM_MARGIN = 0.1
@@ -52,7 +62,7 @@ class Comparison:
     trials: tuple[str, ...]
     notes: tuple[str, ...] = field(default_factory=tuple)
     body: tuple[dict | None, ...] = field(default_factory=tuple)
-    # held-out trials and triangulation angles (coverage objective, issue 13)
+    # held-out trials and triangulation angles (the coverage objective's figures)
     solved_on: tuple[tuple[str, ...], ...] = field(default_factory=tuple)
     angles: tuple[np.ndarray, ...] = field(default_factory=tuple)
 
@@ -98,8 +108,6 @@ class Comparison:
         """Per layout, the failure of one camera (:func:`camplace.optimise.failure.single_failures`
         over all trials, with ``trials`` per trial): marker-frames below N cameras with
         every camera working and with each one removed, and the worst camera."""
-        from camplace.optimise.failure import single_failures
-
         return [
             {"layout": layout.name, **single_failures(vis, self.min_cameras, by_trial=True)}
             for layout, vis in zip(self.layouts, self.visibility)
@@ -166,8 +174,6 @@ class Comparison:
 
     def summary(self) -> dict:
         """Plain data (JSON-ready): the table, and per layout its cameras and figures."""
-        from camplace.optimise import installer_info
-
         layouts = []
         for layout, source, vis in zip(self.layouts, self.sources, self.visibility):
             s = layout.solver or {}
@@ -246,9 +252,6 @@ def _model_info(cam, lab: Lab) -> dict | None:
     (:func:`camplace.io.lab.camera_model_entries`) and the line reports show."""
     if not cam.has_model and not math.isfinite(cam.residual_mm):
         return None
-    from camplace.io.lab import camera_model_entries
-    from camplace.visibility.predict import camera_model_text
-
     return {**camera_model_entries(cam, lab.up), "text": camera_model_text(cam, lab)}
 
 
@@ -303,8 +306,6 @@ def _room_holding(lab: Lab, layouts: Sequence[Layout]) -> tuple[Lab, str | None]
 def body_segments(trial: Trial, body: Body) -> Segments:
     """The body segments of ``trial`` under the lab's ``body:`` section
     (:func:`camplace.body.segments_for`)."""
-    from camplace.body import segments_for
-
     return segments_for(trial, body)
 
 
@@ -320,8 +321,6 @@ def load_layouts(paths: Sequence, lab: Lab | None = None, *, axes_from: Lab | No
     files, recognised by content: :func:`camplace.io.calibration.read_layout`); names
     made unique.  ``axes_from``: without ``lab``, the lab whose up axis and target a
     calibration is read with; ``notes`` (a list) receives the calibrations' notes."""
-    from camplace.io.calibration import read_layout
-
     layouts, sources = [], []
     for p in paths:
         if isinstance(p, Layout):
@@ -369,8 +368,9 @@ def compare(
         The recordings: the map is made from them (once), and each layout's visibility
         is predicted over all of them.
     lab : Lab, optional
-        The lab; by default :func:`camplace.mapping.room.default_lab` around the movement,
-        grown to hold every camera.
+        The lab; by default the one around the movement
+        (:func:`camplace.mapping.occlusion.lab_for`), grown to hold every camera (as is a
+        default lab given: ``lab.is_default``).
     omap : OcclusionMap, optional
         A map made earlier with the same lab (skips mapping).
     marker : str, optional
@@ -391,10 +391,6 @@ def compare(
     -------
     Comparison
     """
-    from camplace.optimise import evaluate_layout
-    from camplace.mapping.room import default_lab
-    from camplace.mapping.occlusion import map_for
-
     if isinstance(trials, Trial):
         trials = [trials]
     trials = list(trials)
@@ -403,18 +399,17 @@ def compare(
     if not layouts:
         raise ConfigError("compare: no layouts given; expected layout files (or lab files with cameras)")
     notes = []
-    base = default_lab(trials) if lab is None else None
-    loaded, sources = load_layouts(layouts, lab, axes_from=base, notes=notes)
-    solved_on = tuple(tuple(str(t) for t in ((l.solver or {}).get("solved_on") or ())) for l in loaded)
-    if lab is None:
-        lab, note = _room_holding(base, loaded)
+    lab = lab_for(trials, lab)
+    if lab.is_default:
+        # a made-up room: the layouts are read without it, then it grows to hold their cameras
+        loaded, sources = load_layouts(layouts, None, axes_from=lab, notes=notes)
+        lab, note = _room_holding(lab, loaded)
         if note:
             notes.append(note)
-        from camplace.io.layout import check_layout
-
         for layout, source in zip(loaded, sources):  # read before their lab was known
             check_layout(layout, lab, source)
     else:
+        loaded, sources = load_layouts(layouts, lab, notes=notes)
         for layout, source in zip(loaded, sources):
             outside = ~lab.room.contains(layout.positions, tol=1e-9)
             if outside.any():
@@ -423,6 +418,7 @@ def compare(
                     f"{source or layout.name}: camera {cam.name} at {[round(float(x), 3) for x in cam.position]} is outside "
                     f"the room of {lab.source or 'the lab'}; expected a point inside it"
                 )
+    solved_on = tuple(tuple(str(t) for t in ((l.solver or {}).get("solved_on") or ())) for l in loaded)
     if segments is None:
         segments = [body_segments(t, lab.body) for t in trials]
     else:
@@ -454,19 +450,43 @@ def compare(
     for name, k in vis[0].inside_obstacles:
         if k:
             notes.append(f"obstacle {name}: {k} marker samples are inside it and were left out of its shadow")
+    return comparison_of(scored, sources, vis, trials, lab, omap, segments, marker=marker, notes=notes, solved_on=solved_on)
+
+
+def comparison_of(
+    layouts: Sequence[Layout],
+    sources: Sequence[str],
+    visibilities: Sequence[Visibility],
+    trials: Sequence[Trial],
+    lab: Lab,
+    omap: OcclusionMap,
+    segments: Sequence[Segments | None],
+    *,
+    marker: str | None = None,
+    notes: Sequence[str] = (),
+    solved_on: Sequence[tuple[str, ...]] = (),
+    triangulation: bool = True,
+) -> Comparison:
+    """The :class:`Comparison` of ``layouts`` as scored on ``omap``
+    (:func:`camplace.optimise.evaluate_layout`), with their predicted ``visibilities``
+    over ``trials`` (tested with the body ``segments`` of each): the marker the bar
+    graphs follow (``marker``, default the one lost most over every layout's cameras),
+    the widest triangulation angles (``triangulation``; without them the
+    triangulation figures are left empty) and the body segments tested.
+    :func:`compare` ends here, and so does ``camplace view`` for the layout being
+    edited (its panel shows no triangulation figure)."""
+    vis = tuple(visibilities)
     if marker is None:
         total = sum(np.nan_to_num(v.marker_loss_percent(), nan=0.0).sum(axis=0) for v in vis)
         marker = vis[0].labels[int(np.argmax(total))]
     else:
-        marker = vis[0].labels[_label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
-    from camplace.optimise.coverage import widest_angles
-
+        marker = vis[0].labels[label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
     angles = tuple(
         np.concatenate([widest_angles(layout.positions, t.positions, v.seen[:, v.segment == j]) for j, t in enumerate(trials)])
-        for layout, v in zip(scored, vis)
-    )
+        for layout, v in zip(layouts, vis)
+    ) if triangulation else ()
     return Comparison(
-        layouts=tuple(scored),
+        layouts=tuple(layouts),
         sources=tuple(sources),
         visibility=vis,
         omap=omap,
@@ -475,7 +495,7 @@ def compare(
         trials=tuple(t.name for t in trials),
         notes=tuple(notes),
         body=tuple(_body_info(s) for s in segments),
-        solved_on=solved_on,
+        solved_on=tuple(solved_on),
         angles=angles,
     )
 
@@ -553,8 +573,6 @@ def observed_contributions(path, marker: str | None = None, lab: Lab | None = No
     ConfigError
         No such marker (the message lists close matches).
     """
-    from camplace.io.c3d import load_trial, trial_info
-
     trial = load_trial(path, lab, frames=frames, include=include, exclude=exclude)
     name = Path(os.fspath(path)).name
     if trial.camera_mask is None:
@@ -574,7 +592,7 @@ def observed_contributions(path, marker: str | None = None, lab: Lab | None = No
         valid = trial.valid
         changes = ((n[1:] != n[:-1]) & valid[1:] & valid[:-1]).sum(axis=0)
         marker = trial.labels[int(np.argmax(changes))]
-    m = _label_index(trial.labels, marker, name)
+    m = label_index(trial.labels, marker, name)
     mask = trial.camera_mask
     union = int(np.bitwise_or.reduce(mask.ravel())) if mask.size else 0
     cams = tuple(b + 1 for b in range(7) if union >> b & 1)
@@ -590,35 +608,3 @@ def observed_contributions(path, marker: str | None = None, lab: Lab | None = No
         valid=valid,
         times=trial.frames / trial.rate,
     )
-
-
-# ----------------------------------------------------------------------------- pictures
-
-
-def file_stem(name: str) -> str:
-    """A layout name as a file-name part (``results/recommended`` -> ``results_recommended``)."""
-    import re
-
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "layout"
-
-
-def comparison_figures(comparison: Comparison, *, scale: str = schema.default("--scale")) -> dict[str, bytes]:
-    """PNG bytes of the report's figures: ``plan``, ``bars`` (the chosen marker, every
-    layout), and per layout ``map:NAME`` (its cameras on the occlusion map, computed once
-    for all) and ``seeing:NAME`` (cameras seeing each marker, frame by frame)."""
-    from camplace.render.plots import plot_cameras_seeing, plot_map, plot_top_view, plot_visibility_bars
-    from camplace.render.report import png_bytes
-
-    c = comparison
-    figs = {}
-    for layout, vis in zip(c.layouts, c.visibility):
-        figs[f"map:{layout.name}"] = png_bytes(
-            plot_map(
-                c.omap, cameras=layout.cameras, zones=c.lab.mounting.exclude, obstacles=c.lab.obstacles, scale=scale,
-                title=f"{layout.name}: its cameras on the occlusion map (solid = kept cameras, open = the others)",
-            )
-        )
-        figs[f"seeing:{layout.name}"] = png_bytes(plot_cameras_seeing(vis))
-    figs["bars"] = png_bytes(plot_visibility_bars(list(c.visibility), c.marker))
-    figs["plan"] = png_bytes(plot_top_view(c.lab, list(c.layouts)))
-    return figs

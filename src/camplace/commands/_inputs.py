@@ -1,6 +1,14 @@
 """Reading a command's inputs, once for every command: the lab (a file, a Lab, or the
-default lab around the movement, with the note that says so), the trials, and a map
-file made earlier (checked against the lab)."""
+default lab around the movement, with the note that says so), the trials, a map file
+made earlier (checked against the lab) and a layout or calibration file.
+
+:func:`load_inputs` is the one entry: the lab given (:func:`given_lab`), the map
+(:func:`read_map`), the trials (:func:`read_trials`) and, when no lab was given, the
+default lab around them (:func:`camplace.mapping.occlusion.lab_for`) with its note
+(:func:`lab_notes`).  :func:`map_inputs` adds the map of the trials (``solve``,
+``evaluate``; :func:`map_trials`, which ``view`` uses too); :func:`read_layout_input`
+reads a layout.
+"""
 
 from __future__ import annotations
 
@@ -10,19 +18,27 @@ from dataclasses import dataclass, replace
 from typing import Sequence
 
 from camplace.errors import ConfigError
+from camplace.io.c3d import load_trial
+from camplace.io.calibration import LayoutInput, read_layout
+from camplace.io.lab import load_lab
+from camplace.io.mapfile import load_map
+from camplace.mapping.occlusion import frame_step_hint, kernels_cold, lab_for, map_for, trial_weights
 from camplace.model import Lab, OcclusionMap, Trial
+from camplace.optimise.fov import ViewCost
 from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 
 DEFAULT_LAB_WORDS = "default lab around the recorded movement"
 
 
-def default_lab_note(lab: Lab) -> str:
-    """What the command line says when it made up a lab."""
+def default_lab_note(lab: Lab, *, folder: bool = True) -> str:
+    """What the command line says when it made up a lab; ``folder``: the command writes
+    ``lab-default.yaml`` into its results folder (the note points at it)."""
     r = lab.room
     return (
         "no --lab given: using a default lab around the recorded movement, room "
         + " ".join(f"{a} [{lo:.2f}, {hi:.2f}]" for a, lo, hi in zip("xyz", r.lo, r.hi))
-        + " m (see lab-default.yaml in the output folder)"
+        + " m"
+        + (" (see lab-default.yaml in the output folder)" if folder else "")
     )
 
 
@@ -30,9 +46,13 @@ def read_lab(lab) -> Lab | None:
     """A Lab as given, read from a file, or None."""
     if lab is None or isinstance(lab, Lab):
         return lab
-    from camplace.io.lab import load_lab
-
     return load_lab(lab)
+
+
+def given_lab(lab_arg, mapping: MapOptions | None = None) -> Lab | None:
+    """The lab the user gave (a file or a Lab; None when none was), ``--volume`` applied."""
+    lab = read_lab(lab_arg)
+    return None if lab is None else with_volume(lab, mapping or MapOptions(), lab_arg)
 
 
 def lab_words(lab_arg, lab: Lab) -> str:
@@ -53,8 +73,6 @@ def with_volume(lab: Lab, mapping: MapOptions, lab_arg) -> Lab:
 
 def read_trials(paths: Sequence, lab: Lab | None, select: TrialSelection) -> list[Trial]:
     """Trials read from C3D files (Trial objects pass through as they are)."""
-    from camplace.io.c3d import load_trial
-
     return [
         p if isinstance(p, Trial) else load_trial(p, lab, frames=select.frames, include=select.include, exclude=select.exclude)
         for p in paths
@@ -67,81 +85,89 @@ def trial_words(paths: Sequence) -> list[str]:
 
 @dataclass(frozen=True)
 class Inputs:
-    """A command's lab, trials and map, and the notes about them."""
+    """A command's lab, trials and notes about them (the default lab), and the map
+    read with ``--map`` (None: none given, or not yet made)."""
 
     lab: Lab
     trials: tuple[Trial, ...]
     notes: tuple[str, ...]
+    omap: OcclusionMap | None = None
 
 
-def load_inputs(trials: Sequence, lab_arg, select: TrialSelection, mapping: MapOptions | None = None) -> Inputs:
-    """The lab (given or default, ``--volume`` applied) and the trials."""
+def lab_notes(lab_arg, lab: Lab, *, folder: bool = True) -> tuple[str, ...]:
+    """The note that says the lab was made up (none when ``lab_arg`` gave one)."""
+    return (default_lab_note(lab, folder=folder),) if lab_arg is None else ()
+
+
+def load_inputs(
+    trials: Sequence, lab_arg, select: TrialSelection, mapping: MapOptions | None = None, *, map_file=None,
+    folder: bool = True,
+) -> Inputs:
+    """The inputs of a command, read once: the lab given (``--volume`` applied), the map
+    made earlier with it (``map_file``, checked against it), the trials and, when no lab
+    was given, the default lab around them with the note that says so (``folder``: the
+    command writes ``lab-default.yaml``, the note points at it)."""
     mapping = mapping or MapOptions()
-    lab = read_lab(lab_arg)
-    if lab is not None:
-        lab = with_volume(lab, mapping, lab_arg)
-    loaded = read_trials(trials, lab, select)
-    notes = ()
+    lab = given_lab(lab_arg, mapping)
+    omap = read_map(map_file, lab, mapping.layers) if map_file is not None else None
+    loaded = tuple(read_trials(trials, lab, select))
     if lab is None:
-        from camplace.mapping.room import default_lab
-
-        lab = with_volume(default_lab(loaded), mapping, None)
-        notes = (default_lab_note(lab),)
-    return Inputs(lab=lab, trials=tuple(loaded), notes=notes)
+        lab = with_volume(lab_for(loaded), mapping, None)
+    return Inputs(lab=lab, trials=loaded, notes=lab_notes(lab_arg, lab, folder=folder), omap=omap)
 
 
-def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outside: str = "warn", axes_from: Lab | None = None):
+def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outside: str = "warn",
+                      axes_from: Lab | None = None) -> LayoutInput:
     """A layout given to a command (a Layout, a layout or lab YAML file, or a calibration
     file recognised by its content) as a :class:`~camplace.io.calibration.LayoutInput`
     (the layout, its source, the calibration and its notes).  See
     :func:`camplace.io.calibration.read_layout`."""
-    from camplace.io.calibration import read_layout
-
     return read_layout(layout_arg, lab, kept=kept, outside=outside, axes_from=axes_from)
 
 
 def read_map(map_arg, lab: Lab | None, layers=None) -> OcclusionMap:
     """A map made earlier (a file or an OcclusionMap), checked against ``lab``, counting
     ``layers`` (None: every layer it holds)."""
-    from camplace.mapping.occlusion import map_for
-
     if lab is None:
         raise ConfigError("--map: give the lab it was made with (--lab LAB.yaml); a map holds no mounting rules")
     if isinstance(map_arg, OcclusionMap):
         omap, source = map_arg, "the map"
     else:
-        from camplace.io.mapfile import load_map
-
         omap, source = load_map(map_arg), os.fspath(map_arg)
     return map_for(omap, lab, source=source, layers=layers)[1]
 
 
 def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mapping: MapOptions, score, progress):
     """Lab, map and trials for ``solve`` and ``evaluate``: the map read with ``--map``
-    (then no trials are read), else computed from the trials.  The candidate spacing is
-    checked against the lab before any mapping."""
-    from camplace.mapping.occlusion import frame_step_hint, kernels_cold, map_for
-
+    (then the trials are read only when a field of view needs their samples), else
+    computed from the trials.  The candidate spacing is checked against the lab before
+    any mapping."""
     if map_arg is not None:
-        lab = read_lab(lab_arg)
+        lab = given_lab(lab_arg, mapping)
         omap = read_map(map_arg, lab, mapping.layers)
         score.check_for(lab)
-        # the trials are read only when something needs their samples (a field of view)
         needs = getattr(score, "fov", None) is not None or lab.camera.is_set
-        loaded = tuple(read_trials(trials, lab, select)) if (trials and needs) else ()
-        return Inputs(lab=lab, trials=loaded, notes=()), omap
+        inputs = load_inputs(trials if needs else (), lab, select, mapping)
+        return replace(inputs, omap=omap), omap
     if not trials:
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
     inputs = load_inputs(trials, lab_arg, select, mapping)
     score.check_for(inputs.lab)
+    return map_trials(inputs, select, mapping, progress)
+
+
+def map_trials(inputs: Inputs, select: TrialSelection, mapping: MapOptions, progress, *, segments=None):
+    """``(inputs, map)``: the map of the inputs' trials on their lab (with the body
+    ``segments`` of each trial if given), and the inputs with it and its notes (the
+    body templates; after a long mapping, the ``--frames ::N`` hint)."""
     cold = kernels_cold(mapping.layers)
     t0 = time.perf_counter()
     _, omap = map_for(
         list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
-        progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
+        segments=segments, progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
     )
     hint = frame_step_hint(inputs.trials, time.perf_counter() - t0, select.frames or inputs.lab.frames, cold=cold)
-    return replace(inputs, notes=inputs.notes + omap.notes + ((hint,) if hint else ())), omap
+    return replace(inputs, notes=inputs.notes + omap.notes + ((hint,) if hint else ()), omap=omap), omap
 
 
 def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):
@@ -155,8 +181,5 @@ def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):
         if score.fov is None:
             return None
         raise ConfigError("--fov: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
-    from camplace.optimise.fov import ViewCost
-    from camplace.mapping.occlusion import trial_weights
-
     weights = trial_weights(list(inputs.trials), inputs.lab, mapping.weights)
     return ViewCost.from_trials(list(inputs.trials), score.fov, weights, omap.normalised, camera=inputs.lab.camera, up=inputs.lab.up)

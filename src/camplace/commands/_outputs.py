@@ -6,6 +6,8 @@ import os
 from pathlib import Path
 
 from camplace.errors import ConfigError
+from camplace.io.atomic import output_set
+from camplace.io.lab import dump_lab
 
 #: The file names camplace writes into a results folder (any command): in an existing
 #: folder these belong to the previous run's set and are replaced as a unit; every other
@@ -30,24 +32,20 @@ def body_words(omap) -> str:
 
 def results(out):
     """``with results(out) as s:``: a results folder replaced as a unit on success."""
-    from camplace.io.atomic import output_set
-
     return output_set(out, OWNED_NAMES)
 
 
 def lab_default_text(lab) -> str:
-    from camplace.io.lab import dump_lab
-
     return "# camplace default lab, derived from the recorded movement: edit and pass with --lab\n" + dump_lab(lab)
 
 
 def check_picture_path(out, flag: str = "--out") -> Path:
-    """Refuse, before any work, a picture path matplotlib cannot write: a folder, a
-    missing folder, an unknown suffix."""
-    path = Path(os.fspath(out))
-    from matplotlib.backend_bases import FigureCanvasBase
+    """Refuse, before any work, a picture path the figures cannot be written to: a
+    folder, a missing folder, an unknown suffix."""
+    from camplace.render.plots import picture_types
 
-    kinds = FigureCanvasBase.get_supported_filetypes()
+    path = Path(os.fspath(out))
+    kinds = picture_types()
     suffix = path.suffix[1:].lower()
     if path.is_dir():
         raise ConfigError(f"{flag}: {path} is a folder; expected a picture file name such as {path / 'picture.png'}")

@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import json
+import os
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
 from camplace import __version__
-from camplace.model import Lab, Trial
-from camplace.commands._inputs import DEFAULT_LAB_WORDS, default_lab_note, lab_words, read_lab, read_map, read_trials, trial_words, with_volume
+from camplace.assess.compare import Comparison, compare
+from camplace.config import schema
+from camplace.errors import ConfigError
+from camplace.model import Lab, Layout, OcclusionMap, Trial
+from camplace.commands._inputs import DEFAULT_LAB_WORDS, lab_notes, lab_words, load_inputs, trial_words
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
 
@@ -69,27 +74,19 @@ def run_compare(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from camplace.assess.compare import compare
-
-    labo = read_lab(lab)
-    if labo is not None:
-        labo = with_volume(labo, mapping, lab)
-    omap = read_map(map_file, labo, mapping.layers) if map_file is not None else None
-    loaded = read_trials(trials, labo, select)
-    if labo is not None:
-        score.check_for(labo)
-    elif score.spacing is not None and loaded:
-        from camplace.mapping.room import default_lab
-
-        score.check_for(default_lab(loaded))  # the room compare makes, before it grows to hold the cameras
+    if not trials:
+        raise ConfigError("compare: no trials given; expected C3D files")
+    inputs = load_inputs(trials, lab, select, mapping, map_file=map_file)
+    # the spacing is checked on the lab given, or on the default room before it grows to hold the cameras
+    score.check_for(inputs.lab)
     t0 = time.perf_counter()
     comparison = compare(
-        layouts, loaded, labo, omap=omap, **predict.visibility_kwargs(), **score.evaluate_kwargs(),
+        layouts, list(inputs.trials), inputs.lab, omap=inputs.omap, **predict.visibility_kwargs(), **score.evaluate_kwargs(),
         weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers, progress=progress,
     )
     elapsed = time.perf_counter() - t0
     used = comparison.lab
-    notes = ((default_lab_note(used),) if used.is_default else ()) + tuple(comparison.notes)
+    notes = lab_notes(lab, used) + tuple(comparison.notes)
     table = {
         "layouts": ", ".join(_layout_words(layouts)),
         "lab": lab_words(lab, used) if lab is not None else DEFAULT_LAB_WORDS,
@@ -107,22 +104,14 @@ def run_compare(
     written = ()
     if out is not None:
         summary, written = write_compare_outputs(out, comparison, table, mapping.scale)
-    return CompareResult(comparison, used, tuple(loaded), summary, elapsed, notes, written)
+    return CompareResult(comparison, used, inputs.trials, summary, elapsed, notes, written)
 
 
 def _layout_words(layouts) -> list[str]:
-    import os
-
-    from camplace.model import Layout
-
     return [l.name if isinstance(l, Layout) else os.fspath(l) for l in layouts]
 
 
 def _map_words(map_file) -> str | None:
-    import os
-
-    from camplace.model import OcclusionMap
-
     if map_file is None:
         return None
     return "given" if isinstance(map_file, OcclusionMap) else os.fspath(map_file)
@@ -131,7 +120,6 @@ def _map_words(map_file) -> str | None:
 def write_compare_outputs(out, comparison, inputs: dict, scale: str) -> tuple[dict, tuple[Path, ...]]:
     """The results folder of ``compare``, written as one set; returns the summary (with
     the final paths under ``outputs``) and the files written."""
-    from camplace.assess.compare import comparison_figures, file_stem
     from camplace.render.report import compare_report
 
     figs = comparison_figures(comparison, scale=scale)
@@ -147,3 +135,30 @@ def write_compare_outputs(out, comparison, inputs: dict, scale: str) -> tuple[di
         if comparison.lab.is_default:
             s.write_text(LAB_DEFAULT, lab_default_text(comparison.lab))
     return summary, tuple(s.final(n) for n in s.names)
+
+
+def file_stem(name: str) -> str:
+    """A layout name as a file-name part (``results/recommended`` -> ``results_recommended``)."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "layout"
+
+
+def comparison_figures(comparison: Comparison, *, scale: str = schema.default("--scale")) -> dict[str, bytes]:
+    """PNG bytes of the report's figures: ``plan``, ``bars`` (the chosen marker, every
+    layout), and per layout ``map:NAME`` (its cameras on the occlusion map, computed once
+    for all) and ``seeing:NAME`` (cameras seeing each marker, frame by frame)."""
+    from camplace.render.plots import plot_cameras_seeing, plot_map, plot_top_view, plot_visibility_bars
+    from camplace.render.report import png_bytes
+
+    c = comparison
+    figs = {}
+    for layout, vis in zip(c.layouts, c.visibility):
+        figs[f"map:{layout.name}"] = png_bytes(
+            plot_map(
+                c.omap, cameras=layout.cameras, zones=c.lab.mounting.exclude, obstacles=c.lab.obstacles, scale=scale,
+                title=f"{layout.name}: its cameras on the occlusion map (solid = kept cameras, open = the others)",
+            )
+        )
+        figs[f"seeing:{layout.name}"] = png_bytes(plot_cameras_seeing(vis))
+    figs["bars"] = png_bytes(plot_visibility_bars(list(c.visibility), c.marker))
+    figs["plan"] = png_bytes(plot_top_view(c.lab, list(c.layouts)))
+    return figs

@@ -6,10 +6,15 @@ import time
 from dataclasses import dataclass
 from typing import Sequence
 
+import numpy as np
+
+from camplace.assess.explain import explain
+from camplace.body import segments_for
 from camplace.errors import ConfigError
+from camplace.mapping.counts import body_notes
 from camplace.model import Lab, Trial
 from camplace.commands._inputs import load_inputs
-from camplace.commands.options import TrialSelection, _real
+from camplace.commands.options import ScoreOptions, TrialSelection
 
 
 def parse_point(text, flag: str = "--at"):
@@ -53,18 +58,12 @@ def run_explain(
     ``at``: ``"X,Y,Z"`` or three numbers [m], inside the room; ``fov``: the camera's
     field of view [degrees], aimed at the lab's target (None: every direction).
     """
-    from camplace.body import segments_for
-    from camplace.assess.explain import explain
-    from camplace.mapping.counts import body_notes
-
     point = parse_point(at)
-    fov = _real(fov, "--fov", "an angle > 0 and <= 360 [degrees]", lambda x: 0 < x <= 360)
+    fov = ScoreOptions(fov=fov).fov  # checked as every command's --fov
     if not trials:
         raise ConfigError("explain: no trials given; expected C3D files")
     inputs = load_inputs(trials, lab, select)
     used = inputs.lab
-    import numpy as np
-
     if not used.room.contains(np.array(point), tol=1e-9):
         raise ConfigError(
             f"--at: {list(point)} is outside the room {used.room.lo.tolist()} .. {used.room.hi.tolist()}; expected a point inside it"

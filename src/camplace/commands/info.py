@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from camplace.io.c3d import format_info, trial_info
+from camplace.visibility.predict import camera_model_text, view_text
 from camplace.commands._inputs import read_lab
 from camplace.commands.options import TrialSelection
 
@@ -22,8 +24,6 @@ class InfoResult:
 def run_info(trials: Sequence, *, lab=None, select: TrialSelection = TrialSelection()) -> InfoResult:
     """What ``camplace info`` does: summarise each file (markers, gaps, exclusions,
     masks, movement) with the lab's rules and the frame selection."""
-    from camplace.io.c3d import format_info, trial_info
-
     labo = read_lab(lab)
     infos = tuple(trial_info(path, labo, frames=select.frames) for path in trials)
     text = tuple(format_info(i) for i in infos)
@@ -36,8 +36,6 @@ def camera_models_text(lab) -> str:
     default (``camera:``); ``""`` when there is none."""
     if lab is None:
         return ""
-    from camplace.visibility.predict import camera_model_text, view_text
-
     lines = []
     if lab.camera.is_set:
         lines.append(f"  default (candidates and cameras without their own): view {view_text(lab.camera.fov_deg, lab.camera.max_range)}")

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
+from camplace.io.mapfile import save_map
+from camplace.mapping.occlusion import frame_step_hint, kernels_cold, occlusion_map
 from camplace.model import Lab, OcclusionMap, Trial
 from camplace.commands._inputs import load_inputs
 from camplace.commands._outputs import LAB_DEFAULT, lab_default_text, results
@@ -59,8 +61,6 @@ def run_map(
     progress : callable(done, total, what), optional
         Called as frames are mapped.
     """
-    from camplace.mapping.occlusion import frame_step_hint, kernels_cold, occlusion_map
-
     inputs = load_inputs(trials, lab, select, mapping)
     cold = kernels_cold(mapping.layers)
     t0 = time.perf_counter()
@@ -77,7 +77,6 @@ def run_map(
 
 
 def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:
-    from camplace.io.mapfile import save_map
     from camplace.render.plots import plot_map
 
     with results(out) as s:

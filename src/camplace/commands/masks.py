@@ -6,6 +6,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from camplace.assess.compare import observed_contributions
 from camplace.commands._inputs import read_lab
 from camplace.commands._outputs import check_picture_path
 from camplace.commands.options import TrialSelection
@@ -25,7 +26,6 @@ def run_masks(trial, *, marker: str | None = None, lab=None, select: TrialSelect
     """What ``camplace masks`` does: read which cameras contributed to ``marker`` (None:
     the one whose camera count changes most) and, given ``out``, draw the bars there
     (one picture, written atomically; its suffix says the format)."""
-    from camplace.assess.compare import observed_contributions
     from camplace.render.plots import plot_observed_bars
 
     if out is not None:

@@ -7,7 +7,11 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from camplace.model import Lab, OcclusionMap
+import numpy as np
+
+from camplace.errors import ConfigError
+from camplace.model import Lab, OcclusionMap, SurfaceMap
+from camplace.optimise import build_candidates
 from camplace.commands._inputs import read_lab
 from camplace.commands._outputs import check_picture_path
 from camplace.commands.options import ScoreOptions
@@ -31,10 +35,6 @@ class PreviewResult:
 def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
     """A coarse lab and an all-zero map of its room: what candidates are built on before
     any trial is mapped."""
-    import numpy as np
-
-    from camplace.model import SurfaceMap
-
     coarse = replace(lab, cell=max(lab.cell, PREVIEW_CELL), map_volume=False)
     surfaces = coarse.surfaces()
     blank = OcclusionMap(
@@ -48,7 +48,6 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
     """What ``camplace preview`` does: the room, capture volume, mountable regions with
     their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones,
     obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
-    from camplace.optimise import build_candidates
     from camplace.render.plots import plot_map
 
     t0 = time.perf_counter()
@@ -57,8 +56,6 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
         check_picture_path(out)
     labo = read_lab(lab)
     if labo is None:
-        from camplace.errors import ConfigError
-
         raise ConfigError("preview: no lab given; expected a lab file (--lab LAB.yaml)")
     score.check_for(labo)
     coarse, blank = blank_map(labo)

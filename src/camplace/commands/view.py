@@ -2,12 +2,38 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from typing import Sequence
 
+from camplace.assess.compare import body_segments, load_layouts
+from camplace.errors import ConfigError
+from camplace.model import Lab, Layout, OcclusionMap, Segments, Trial
+from camplace.optimise import solve_layout
+from camplace.commands._inputs import load_inputs, map_trials
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
 
 #: Cameras placed (by ``camplace solve``) when neither a layout nor lab cameras are given.
 START_CAMERAS = 3
+
+
+@dataclass(frozen=True)
+class ViewInputs:
+    """What ``camplace view`` starts from: the lab, the trials with the body
+    ``segments`` of each (None for a trial without), the map the cameras are scored on,
+    the ``layouts`` to edit (the first first) and where each came from, the notes (the
+    default lab, the body templates) and the options the figures are made with
+    (``score``: as ``camplace evaluate`` scores; ``predict``: as ``compare`` predicts).
+    :func:`camplace.app.session.open_session` makes the editing session of it."""
+
+    lab: Lab
+    trials: tuple[Trial, ...]
+    segments: tuple[Segments | None, ...]
+    omap: OcclusionMap
+    layouts: tuple[Layout, ...]
+    sources: tuple[str, ...]
+    notes: tuple[str, ...] = ()
+    score: ScoreOptions = ScoreOptions()
+    predict: VisibilityOptions = VisibilityOptions()
 
 
 def run_view(
@@ -22,59 +48,38 @@ def run_view(
     predict: VisibilityOptions = VisibilityOptions(),
     cameras: int = START_CAMERAS,
     progress=None,
-):
-    """What ``camplace view`` computes before it serves the page: a
-    :class:`~camplace.app.session.ViewSession` editing the first of ``layouts`` (layout
-    files, lab files with cameras, or Layouts; none: the lab's cameras, else the
-    ``cameras`` that ``camplace solve`` recommends).
+) -> ViewInputs:
+    """What ``camplace view`` computes before it serves the page: the
+    :class:`ViewInputs` of the first of ``layouts`` (layout files, lab files with
+    cameras, or Layouts; none: the lab's cameras, else the ``cameras`` that ``camplace
+    solve`` recommends).
 
     The map is that of the trials (or ``map_file``, made with the same lab), with the
     body segments that ``camplace compare`` uses; cameras are scored on it as
     ``camplace evaluate`` scores them (``score``) and their visibility predicted as
     ``compare`` predicts it (``predict``: field of view, merge margin, lost rule).
     """
-    from dataclasses import replace
-
-    from camplace.assess.compare import body_segments, load_layouts
-    from camplace.errors import ConfigError
-    from camplace.model import Layout
-    from camplace.mapping.room import default_lab
-    from camplace.mapping.occlusion import map_for
-    from camplace.app.session import Figures, ViewSession
-    from camplace.commands._inputs import default_lab_note, read_lab, read_map, read_trials, with_volume
-
     if not trials:
         raise ConfigError("view: no trials given; expected C3D files (the view shows what the cameras lose on them)")
-    labo = read_lab(lab)
-    if labo is not None:
-        labo = with_volume(labo, mapping, lab)
-    omap = read_map(map_file, labo, mapping.layers) if map_file is not None else None
-    loaded = read_trials(trials, labo, select)
-    notes = []
-    if labo is None:
-        labo = with_volume(default_lab(loaded), mapping, None)
-        notes.append(default_lab_note(labo).replace(" (see lab-default.yaml in the output folder)", ""))
-    score.check_for(labo)
-    segments = [body_segments(t, labo.body) for t in loaded]
-    given = segments if all(s is not None for s in segments) else None
-    _, omap = map_for(
-        loaded if omap is None else omap, labo, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
-        segments=given, progress=progress,
-    )
-    notes.extend(omap.notes)
-    figures = Figures(
-        labo, loaded, omap, segments, fov_deg=predict.fov, merge_margin_deg=predict.merge_margin_deg, lost=predict.lost,
-        **score.evaluate_kwargs(),
-    )
-    if layouts:
-        found, sources = load_layouts(layouts, labo)
-    elif labo.cameras:
-        found, sources = [Layout(labo.cameras, name=labo.name or "lab cameras")], [labo.source]
+    # the view writes no results folder: the default lab's note points at none
+    inputs = load_inputs(trials, lab, select, mapping, map_file=map_file, folder=False)
+    used = inputs.lab
+    score.check_for(used)
+    segments = tuple(body_segments(t, used.body) for t in inputs.trials)
+    if inputs.omap is None:
+        # the map counts the same segments the visibility test uses
+        given = list(segments) if all(s is not None for s in segments) else None
+        inputs, omap = map_trials(inputs, select, mapping, progress, segments=given)
     else:
-        from camplace.optimise import solve_layout
-
-        solved = solve_layout(omap, labo, cameras, alternatives=0, **score.evaluate_kwargs())
+        omap = inputs.omap
+        inputs = replace(inputs, notes=inputs.notes + omap.notes)
+    notes = inputs.notes
+    if layouts:
+        found, sources = load_layouts(layouts, used)
+    elif used.cameras:
+        found, sources = [Layout(used.cameras, name=used.name or "lab cameras")], [used.source]
+    else:
+        solved = solve_layout(omap, used, cameras, alternatives=0, **score.evaluate_kwargs())
         found, sources = [replace(solved, name="recommended")], [""]
-        notes.append(f"no layout given and the lab has no cameras: starting from the {cameras} that camplace solve recommends")
-    session = ViewSession(figures, list(found), list(sources), notes=tuple(notes), fov_deg=predict.fov, score=score)
-    return session
+        notes = notes + (f"no layout given and the lab has no cameras: starting from the {cameras} that camplace solve recommends",)
+    return ViewInputs(used, inputs.trials, segments, omap, tuple(found), tuple(sources), notes, score, predict)

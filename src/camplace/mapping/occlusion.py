@@ -42,6 +42,13 @@ def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None)
     return w
 
 
+def lab_for(trials: Sequence[Trial], lab: Lab | None = None) -> Lab:
+    """``lab``, or when it is None the default lab around the movement of ``trials``
+    (:func:`~camplace.mapping.room.default_lab`, its ``is_default`` set): the one place a
+    missing lab is decided."""
+    return lab if lab is not None else default_lab(trials)
+
+
 def occlusion_map(
     trials: Sequence[Trial] | Trial,
     lab: Lab | None = None,
@@ -62,7 +69,7 @@ def occlusion_map(
     trials : Trial or sequence of Trial
         Recordings to combine (a composite map, as in the paper's Discussion).
     lab : Lab, optional
-        The lab; by default :func:`default_lab` around the movement.  Its ``body`` says
+        The lab; by default the one around the movement (:func:`lab_for`).  Its ``body`` says
         which body segments each trial gets, its ``obstacles`` the static obstacles.
     weights : sequence of float or mapping of str to float, optional
         Weight of each trial (or of trial-name globs); default the lab's, else 1.
@@ -106,7 +113,7 @@ def occlusion_map(
     if not trials:
         raise ConfigError("no trials given; expected at least one C3D file")
     layers = LAYERS if layers is None else check_layers(layers, "layers")
-    lab = lab if lab is not None else default_lab(trials)
+    lab = lab_for(trials, lab)
     normalise = lab.normalise if normalise is None else bool(normalise)
     w = trial_weights(trials, lab, weights)
     given = given_segments(trials, segments) if "body" in layers else None
@@ -238,7 +245,7 @@ def map_for(
 
     A map made earlier is checked against ``lab`` (which it needs: a map holds no
     mounting rules) and made to count ``layers`` (None: every layer it holds); trials
-    are mapped, on ``lab`` or on :func:`default_lab` around them, counting ``layers``
+    are mapped, on ``lab`` or on the default lab around them (:func:`lab_for`), counting ``layers``
     (None: all three), with the body ``segments`` of each trial if given.  ``source``
     names the map in errors; ``jobs`` and ``scheduler`` say where the trials are mapped
     (:func:`occlusion_map`).
@@ -249,7 +256,7 @@ def map_for(
         check_map_matches(map_or_trials, lab, source)
         return lab, map_or_trials.with_layers(layers, "--layers" if source == "the map" else f"--layers ({source})")
     trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
-    lab = lab if lab is not None else default_lab(trials)
+    lab = lab_for(trials, lab)
     return lab, occlusion_map(
         trials, lab, weights=weights, normalise=normalise, layers=layers, segments=segments, progress=progress, jobs=jobs,
         scheduler=scheduler,

@@ -582,9 +582,16 @@ def evaluate_layout(
     separation: str | None = None,
     min_separation_deg: float | None = None,
     view=None,
+    candidates: Candidates | None = None,
+    scored: bool = False,
 ) -> Layout:
     """Score a layout the user gives against a map (and, with ``view``, the marker
     samples outside each camera's field of view, as :func:`solve_layout` counts them).
+    ``candidates``: those :func:`build_candidates` makes of this map and lab with the
+    same ``spacing``, ``statistic`` and ``view``, built once by a caller that scores many
+    layouts (``camplace view``); ``scored``: the cameras carry their score and percentile
+    on those candidates already (each scored by this function before), only the
+    layout's figures are computed.
 
     Each camera's ``score`` is the cost at its position (the ``statistic`` over the patch
     around its foot on its surface, or on the nearest mapped surface), its
@@ -602,9 +609,12 @@ def evaluate_layout(
     measure = lab.separation if separation is None else separation
     min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
     _, min_sep, measure = check_request(1, min_sep, measure)
-    cands = build_candidates(omap, lab, spacing, statistic=statistic, view=view)
+    cands = build_candidates(omap, lab, spacing, statistic=statistic, view=view) if candidates is None else candidates
     target = lab.aim_point()
-    scored = [_scored(cam, omap, lab, cands, statistic, kept=cam.kept, view=view) for cam in layout.cameras]
+    if scored:
+        scored = list(layout.cameras)
+    else:
+        scored = [_scored(cam, omap, lab, cands, statistic, kept=cam.kept, view=view) for cam in layout.cameras]
     info = {
         "evaluated": True,
         "objective": float(np.nansum([c.score for c in scored])),

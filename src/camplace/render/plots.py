@@ -81,7 +81,16 @@ def _canvas_limits(box: Box, up: str) -> tuple[float, float, float, float]:
     )
 
 
-def _scaled(values: np.ndarray, scale: str) -> np.ndarray:
+def picture_types() -> tuple[str, ...]:
+    """The picture file types (suffixes without the dot) the figures can be written as."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return tuple(FigureCanvasBase.get_supported_filetypes())
+
+
+def scaled(values: np.ndarray, scale: str) -> np.ndarray:
+    """Occlusion values as a map picture's gray scale shows them (``scale``: one of
+    :data:`SCALES`)."""
     if scale == "linear":
         return values
     if scale == "sqrt":
@@ -100,7 +109,7 @@ def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, sc
             continue
         img, extent = _panel(smap, box, up)
         im = ax.imshow(
-            _scaled(img, scale),
+            scaled(img, scale),
             origin="lower",
             extent=extent,
             cmap="gray_r",
@@ -355,7 +364,7 @@ def plot_map(
     if scale not in SCALES:
         raise ValueError(f"scale must be one of {', '.join(SCALES)}, got {scale!r}")
     has_volume = omap.volume is not None and any(n.startswith(VOLUME_PREFIX) for n in omap.surfaces)
-    vmax = float(_scaled(np.array(omap.max_occlusion), scale)) or 1.0
+    vmax = float(scaled(np.array(omap.max_occlusion), scale)) or 1.0
     kinds = ["kept" if c.kept else "recommended" for c in cameras]
     boxes = [omap.room] + ([omap.volume] if has_volume else [])
     ratios = [(lim[3] - lim[2]) / (lim[1] - lim[0]) for lim in (_canvas_limits(b, omap.up) for b in boxes)]
@@ -370,7 +379,7 @@ def plot_map(
         for j, kind in enumerate(panels):
             ax = fig.add_subplot(small[0, j])
             alone = omap.with_layers((kind,), "layer")
-            top = float(_scaled(np.array(alone.max_occlusion), scale)) or 1.0
+            top = float(scaled(np.array(alone.max_occlusion), scale)) or 1.0
             _draw_box_map(ax, alone, alone.room, "", top, scale, cameras, kinds)
             ax.set_title(f"{kind} layer alone (own scale, max {alone.max_occlusion:.4g})", fontsize=8)
             ax.set_xticks([])

@@ -90,7 +90,7 @@ segment distances from end-point distances and the lines' closest points; slab t
 from __future__ import annotations
 
 # The private names are re-exported because other camplace modules import them from
-# here (comparison: _label_index), as they did from the module this package replaced.
+# here, as they did from the module this package replaced.
 from camplace.visibility.predict import (
     LOST_RULES,
     _check_fov,
@@ -102,7 +102,7 @@ from camplace.visibility.predict import (
     predict_visibility,
     visibility,
 )
-from camplace.visibility.result import MIN_CAMERAS, Visibility, _label_index, _longest_true_run, _num
+from camplace.visibility.result import MIN_CAMERAS, Visibility, label_index, _longest_true_run, _num
 from camplace.visibility.states import BODY, CAUSES, HIDDEN, LOST, MERGED, MISSING, OBSTACLE, OUTSIDE
 
 __all__ = [
@@ -117,6 +117,7 @@ __all__ = [
     "OBSTACLE",
     "OUTSIDE",
     "Visibility",
+    "label_index",
     "merge_margin_rad",
     "overlapping_pairs",
     "pixel_angle_deg",

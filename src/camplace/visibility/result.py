@@ -247,7 +247,7 @@ class Visibility(ArrayEq):
     def marker_index(self, label: str) -> int:
         """Index of marker ``label`` (exact, else the one label whose part after ':' or
         whose case-insensitive form matches); ConfigError naming close matches."""
-        return _label_index(self.labels, label, ", ".join(self.trials))
+        return label_index(self.labels, label, ", ".join(self.trials))
 
     def most_lost_marker(self) -> str:
         """The marker with the most lost (camera, frame) samples relative to its frames."""
@@ -394,7 +394,7 @@ def _num(x, nd: int = 3):
     return None if not math.isfinite(x) else round(x, nd)
 
 
-def _label_index(labels: Sequence[str], label: str, where: str = "") -> int:
+def label_index(labels: Sequence[str], label: str, where: str = "") -> int:
     """Index of ``label`` among ``labels``: exact, else the one label whose part after
     the last ':' matches (``RHEE`` finds ``A22:RHEE``), else the one that matches ignoring
     case; otherwise a ConfigError naming ``where`` and the close matches."""
