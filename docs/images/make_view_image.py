@@ -16,9 +16,10 @@ from test_view_browser import (  # noqa: E402
     GAIT_LAB, GAIT_TRIAL, browser_page, chromium_path, click_lab_point, load, served, target_on_band, wait_status,
 )
 
+from camplace.app.session import open_session  # noqa: E402
 from camplace.commands.view import run_view  # noqa: E402
 
-session = run_view((), [str(GAIT_TRIAL)], lab=str(GAIT_LAB))
+session = open_session(run_view((), [str(GAIT_TRIAL)], lab=str(GAIT_LAB)))
 with served(session) as url, browser_page(chromium_path(), width=1600, height=900) as page:
     load(page, url)
     name, point = target_on_band(session)

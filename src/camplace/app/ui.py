@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from camplace.errors import CamplaceError
 from camplace.model import LAYERS
 from camplace.app import scene
 from camplace.app._extra import require
@@ -261,8 +262,6 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
     def edit(click, *args):
         save_path, extra, moved = args[-3:]
         trigger = ctx.triggered_id
-        from camplace.errors import CamplaceError
-
         with lock:
             changed = False
             try:
