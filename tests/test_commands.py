@@ -121,6 +121,28 @@ def test_run_solve_and_evaluate_on_a_map_file(files):
     assert again.layout.solver["objective"] == pytest.approx(e.layout.solver["objective"])
 
 
+def test_every_command_reads_its_inputs_one_way(files):
+    """The lab given (file or Lab), or the default lab around the movement with the note
+    that says so (pointing at lab-default.yaml only where a folder is written), and a
+    map file, which needs the lab it was made with."""
+    from camplace.commands._inputs import default_lab_note, load_inputs
+    from camplace.mapping.occlusion import lab_for
+
+    select = TrialSelection()
+    made = load_inputs([files["trial"]], None, select)
+    assert made.lab.is_default and made.lab == lab_for(list(made.trials))
+    assert made.notes == (default_lab_note(made.lab),) and made.notes[0].endswith("(see lab-default.yaml in the output folder)")
+    view = load_inputs([files["trial"]], None, select, folder=False)
+    assert view.notes == (default_lab_note(view.lab, folder=False),) and "lab-default.yaml" not in view.notes[0]
+    given = load_inputs([files["trial"]], files["lab"], select, MapOptions(volume=True))
+    assert given.notes == () and given.lab.map_volume and not given.lab.is_default
+    assert load_inputs([files["trial"]], given.lab, select).lab is given.lab
+    with pytest.raises(ConfigError, match=r"^--map: give the lab it was made with"):
+        load_inputs([files["trial"]], None, select, map_file=files["dir"] / "occlusion.npz")
+    with pytest.raises(ConfigError, match=r"^compare: no trials given; expected C3D files$"):
+        camplace.run_compare([files["lab"]], [])
+
+
 def test_run_compare_and_its_notes(files):
     lab0 = camplace.default_lab([camplace.load_trial(files["trial"])])
     (x0, y0, _), (x1, y1, _) = lab0.room.lo, lab0.room.hi

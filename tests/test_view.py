@@ -314,3 +314,9 @@ def test_the_view_package_and_the_parser_import_no_web_library():
             "print(sorted(m for m in ('dash', 'plotly', 'flask') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_the_view_command_loads_plain_inputs_without_the_app():
+    code = "import sys, camplace.commands.view; print(sorted(m for m in sys.modules if m.startswith('camplace.app')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
