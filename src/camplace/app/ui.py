@@ -15,8 +15,10 @@ import time
 
 import numpy as np
 
+from camplace.errors import CamplaceError
 from camplace.model import LAYERS
 from camplace.app import scene
+from camplace.app._extra import require
 from camplace.app.session import ViewSession, panel_figures
 
 #: Arrow keys press the nudge buttons (not while typing in a field).
@@ -73,8 +75,6 @@ def _fmt(x, nd=1, unit=""):
 
 def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camplace view"):
     """The Dash app for ``session`` (call ``app.run`` or serve ``app.server``)."""
-    from camplace.app import require
-
     require()
     from dash import Dash, Input, Output, Patch, State, ctx, dcc, html, no_update
 
@@ -262,8 +262,6 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
     def edit(click, *args):
         save_path, extra, moved = args[-3:]
         trigger = ctx.triggered_id
-        from camplace.errors import CamplaceError
-
         with lock:
             changed = False
             try:
