@@ -154,14 +154,18 @@ def test_no_module_imports_another_modules_private_name():
     assert offenders == []
 
 
-def _lazy_allowed() -> dict[str, str]:
+def _lazy_allowed() -> tuple[dict[str, str], dict[str, str]]:
+    """The heavy modules that may be imported inside functions, and the modules that may
+    import anything inside functions, each with its reason (pyproject.toml)."""
     with open(ROOT / "pyproject.toml", "rb") as f:
-        return tomllib.load(f)["tool"]["camplace"]["lazy-imports"]
+        table = tomllib.load(f)["tool"]["camplace"]
+    return table["lazy-imports"], table["lazy-importers"]
 
 
 def test_function_level_imports_only_of_the_heavy_modules_named_in_pyproject():
-    allowed = _lazy_allowed()
-    assert all(reason.strip() for reason in allowed.values())
+    allowed, importers = _lazy_allowed()
+    assert all(reason.strip() for reason in (*allowed.values(), *importers.values()))
+    assert set(importers) <= set(MODULES)
 
     def heavy(target: str) -> bool:
         return any(target == a or target.startswith(a + ".") for a in allowed)
@@ -170,7 +174,7 @@ def test_function_level_imports_only_of_the_heavy_modules_named_in_pyproject():
         f"{m}:{line} imports {target} inside a function"
         for m, found in IMPORTS.items()
         for target, _, line, lazy in found
-        if lazy and not heavy(target)
+        if lazy and not heavy(target) and m not in importers
     ]
     assert offenders == []
 

@@ -14,9 +14,13 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-
 from camplace.errors import ConfigError
+from camplace.io.atomic import write_text
+from camplace.io.calibration import sniff
+from camplace.io.calibration.convert import nearest_surface
+from camplace.io.layout import layout_document
 from camplace.model import Lab, Layout
+
 
 #: The first line of every layout file camplace writes (:func:`camplace.io.layout.dump_layout`).
 LAYOUT_HEADER = "# camplace layout"
@@ -70,8 +74,6 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     camera's distance to the surface it is nearest, and no scores."""
     import yaml
 
-    from camplace.io.calibration.convert import nearest_surface
-    from camplace.io.layout import layout_document
 
     doc = layout_document(layout, lab)
     for entry, cam in zip(doc["cameras"], layout.cameras):
@@ -110,8 +112,6 @@ def run_layout_convert(calibration, *, lab, out=None) -> ConvertResult:
         calibration (a layout YAML file is refused: it is a layout already), ``out`` is
         refused.
     """
-    from camplace.io.atomic import write_text
-    from camplace.io.calibration import sniff
     from camplace.commands._inputs import read_lab, read_layout_input
 
     if lab is None:

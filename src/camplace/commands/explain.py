@@ -5,12 +5,15 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from typing import Sequence
-
-from camplace.errors import ConfigError
-from camplace.model import Lab, Trial
+from camplace.assess.explain import explain
+from camplace.body import segments_for
 from camplace.commands._inputs import load_inputs
 from camplace.commands.options import TrialSelection
 from camplace.config.validate import check_option
+from camplace.errors import ConfigError
+from camplace.mapping.counts import body_notes
+from camplace.model import Lab, Trial
+
 
 
 def parse_point(text, flag: str = "--at"):
@@ -54,10 +57,6 @@ def run_explain(
     ``at``: ``"X,Y,Z"`` or three numbers [m], inside the room; ``fov``: the camera's
     field of view [degrees], aimed at the lab's target (None: every direction).
     """
-    from camplace.body import segments_for
-    from camplace.assess.explain import explain
-    from camplace.mapping.counts import body_notes
-
     point = parse_point(at)
     fov = check_option("--fov", fov)
     if not trials:

@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from camplace import __version__
 from camplace.errors import CamplaceError
 from camplace.model import LAYERS, Box, OcclusionMap, Surface, SurfaceMap
 from camplace.io.atomic import atomic_path
@@ -54,8 +55,6 @@ class MapFileError(CamplaceError):
 
 def map_arrays(omap: OcclusionMap) -> dict[str, np.ndarray]:
     """The arrays written to ``occlusion.npz`` (see the module docstring)."""
-    from camplace import __version__
-
     out: dict[str, np.ndarray] = {}
     for name, smap in omap.surfaces.items():
         s = smap.surface

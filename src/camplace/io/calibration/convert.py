@@ -18,10 +18,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration.common import CalibratedCamera, Calibration, CalibrationError
+from camplace.io.calibration.loading import load_calibration
+from camplace.io.layout import load_layout
 from camplace.io.yamlfile import load_yaml, read_text
+from camplace.model import Camera, Layout
+
 
 __all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
 
@@ -106,8 +109,6 @@ def to_layout(calibration: Calibration, lab=None, *, name: str | None = None, ke
         ``fov_deg`` (horizontal, vertical) [degrees] from ``2 atan(sensor_px / (2 focal_px))``
         and ``residual_mm`` (NaN when the file has none).
     """
-    from camplace.model import Camera, Layout
-
     if calibration.cameras and lab is not None and calibration.up != lab.up:
         raise CalibrationError(f"{calibration.source}: read with {calibration.up.upper()} up, but the lab is "
                                f"{lab.up.upper()} up; expected the calibration read with up={lab.up!r}")
@@ -181,8 +182,6 @@ def read_layout(path, lab=None, *, kept: bool = False, outside: str = "warn", ax
         One line naming the file (and the camera): a C3D file, a file of another kind,
         anything the calibration or layout readers refuse.
     """
-    from camplace.model import Layout
-
     if isinstance(path, Layout):
         return LayoutInput(path, path.name)
     source = os.fspath(path)
@@ -191,11 +190,8 @@ def read_layout(path, lab=None, *, kept: bool = False, outside: str = "warn", ax
     if kind == "c3d":
         raise ConfigError(f"{source}: is a C3D file (a trial), not a layout; expected {_LAYOUT_KINDS}")
     if kind == "yaml":
-        from camplace.io.layout import load_layout
-
         layout = load_layout(source, lab)
         return LayoutInput(layout, source, from_calibration=_converted(source))
-    from camplace.io.calibration.loading import load_calibration
 
     axes = lab if lab is not None else axes_from
     kw = {} if axes is None else {"up": axes.up, "target": axes.aim_point()}
