@@ -1,6 +1,6 @@
 """Benchmark and study: the failure of one camera, ordinary coverage against ``--robust``.
 
-    /work/venv-failure/bin/python benchmarks/bench_failure.py [--time-limit 60] [--fov 60] [--runs 1] [--cameras 6 8]
+    python benchmarks/bench_failure.py [--time-limit 60] [--fov 60] [--runs 1] [--cameras 6 8]
 
 Workload (as ``bench_coverage.py target``): ``Gait - CGM2 1.c3d`` in the lab of
 ``configs/gait-lab.yaml`` (four walls, candidates every 0.1 m in the 1.8-2.9 m band, the

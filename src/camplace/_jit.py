@@ -61,9 +61,9 @@ def readonly(*arrays) -> list:
 #: What a first call compiles, by kernel module, and about how long it takes [s] of one
 #: core on the project's 2-core machine (``benchmarks/bench_cold.py``, an empty
 #: NUMBA_CACHE_DIR: the rasteriser 9 s at a load average of 3, the visibility kernels
-#: about 10 s since their prange body became a function of its own, the shadow kernel
-#: about 22 s since its parallel loops only call plain functions (it was over 200 s); a
-#: loaded machine takes several times longer).
+#: about 10 s (their prange body is a function of its own), the shadow kernel about 22 s
+#: (its parallel loops only call plain functions, which numba compiles once); a loaded
+#: machine takes several times longer).
 STAGES = {
     "camplace.mapping.raster._kernel": ("the rasteriser", 10),
     "camplace.mapping.raster._shadow_kernel": ("the body and obstacle shadows", 25),

@@ -7,7 +7,7 @@ so the dense product reads rows x candidates bytes however few candidates lose a
 Each row is stored instead by its smaller set (:func:`row_index`): the candidates that see
 it, or those that lose it (``sum_r coef[r] seen[r, j] = sum_r coef[r] - sum_r coef[r]
 lost[r, j]``), and only the rows asked for are read.  Its twin is the dense product
-(``tests/twins/coverage.py``).
+(``tests/support/twins/coverage.py``).
 """
 
 from __future__ import annotations
