@@ -7,6 +7,7 @@ the numba kernel in :mod:`camplace.mapping.raster._kernel`.
 from __future__ import annotations
 
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Sequence
 
 import numba
@@ -112,26 +113,62 @@ def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None, chun
     ``chunk`` cones until none is left (by default, enough chunks for each worker to take
     about ``_CHUNKS_PER_WORKER`` of them); the counts do not depend on either.
     """
+
+    def call(start, stop, n_workers, size, flat):
+        return _kernel.count_kernel(
+            apex[start:stop], axis[start:stop], cos_half[start:stop], *surface_arrays(packed), n_workers, size, np.zeros(2, dtype=np.int64), flat
+        )
+
+    return count_in_batches(len(cos_half), packed, call, CONE_BATCHES, n_threads, chunk)
+
+
+@dataclass(frozen=True)
+class Batching:
+    """How a raster kernel's shapes are handed out: at most ``max_per_call`` shapes a
+    kernel call (its indices are int32); one thread below ``min_per_thread`` shapes per
+    thread; chunks of ``min_chunk`` to ``max_chunk`` shapes, about ``chunks_per_worker``
+    of them for each worker."""
+
+    max_per_call: int
+    min_per_thread: int
+    chunks_per_worker: int
+    min_chunk: int
+    max_chunk: int
+
+
+CONE_BATCHES = Batching(_MAX_CONES_PER_CALL, _MIN_CONES_PER_THREAD, _CHUNKS_PER_WORKER, _MIN_CHUNK, _MAX_CHUNK)
+
+#: The surface arrays every raster kernel takes, in its argument order (:func:`pack_surfaces`).
+SURFACE_ARRAYS = (
+    "origins", "us", "vs", "normals", "cells", "rows", "cols", "col_points", "col_offsets", "diff_offsets", "out_offsets",
+    "row_surface", "row_index",
+)
+
+
+def surface_arrays(packed: dict) -> tuple:
+    """The packed surfaces as a raster kernel's arguments (:data:`SURFACE_ARRAYS`)."""
+    return tuple(packed[k] for k in SURFACE_ARRAYS)
+
+
+def count_in_batches(n: int, packed: dict, call, batching: Batching, n_threads: int | None = None, chunk: int | None = None):
+    """Run a raster kernel over ``n`` shapes: ``call(start, stop, n_workers, chunk, flat)``
+    counts shapes ``start:stop`` into the flat counts with ``n_workers`` workers claiming
+    ``chunk`` shapes at a time, and returns the (shape, row) pairs it visited.  Returns the
+    flat counts of every surface and the pairs visited."""
     flat = np.zeros(packed["out_offsets"][-1], dtype=np.int64)
     visited = 0
-    n = len(cos_half)
     if n == 0 or len(flat) == 0:
         return flat, visited
     pool = numba.get_num_threads()
     if n_threads is None:
-        n_threads = pool if n >= _MIN_CONES_PER_THREAD * pool else 1
-    for start in range(0, n, _MAX_CONES_PER_CALL):
-        stop = min(start + _MAX_CONES_PER_CALL, n)
+        n_threads = pool if n >= batching.min_per_thread * pool else 1
+    for start in range(0, n, batching.max_per_call):
+        stop = min(start + batching.max_per_call, n)
         n_workers = max(1, min(n_threads, stop - start))
-        size = chunk or min(_MAX_CHUNK, max(_MIN_CHUNK, -(-(stop - start) // (_CHUNKS_PER_WORKER * n_workers))))
+        per_chunk = -(-(stop - start) // (batching.chunks_per_worker * n_workers))
+        size = chunk or min(batching.max_chunk, max(batching.min_chunk, per_chunk))
         with thread_pool(min(n_workers, pool)):
-            visited += int(_kernel.count_kernel(
-                apex[start:stop], axis[start:stop], cos_half[start:stop],
-                packed["origins"], packed["us"], packed["vs"], packed["normals"],
-                packed["cells"], packed["rows"], packed["cols"],
-                packed["col_points"], packed["col_offsets"], packed["diff_offsets"], packed["out_offsets"],
-                packed["row_surface"], packed["row_index"], n_workers, size, np.zeros(2, dtype=np.int64), flat,
-            ))
+            visited += int(call(start, stop, n_workers, size, flat))
     return flat, visited
 
 

@@ -10,12 +10,11 @@ from __future__ import annotations
 
 from typing import Sequence
 
-import numba
 import numpy as np
 
 from camplace.model import Obstacle, Segments, Surface
 from camplace.mapping.raster import _shadow_kernel
-from camplace.mapping.raster.count import check_out, pack_surfaces, thread_pool
+from camplace.mapping.raster.count import Batching, check_out, count_in_batches, pack_surfaces, surface_arrays
 
 # The private difference buffers are int32: no chunk may see 2**31 shadows.
 _MAX_SHADOWS_PER_CALL = 2**31 - 1
@@ -30,6 +29,8 @@ _MIN_SHADOWS_PER_THREAD = 200
 _CHUNKS_PER_WORKER = 32
 _MIN_CHUNK = 8
 _MAX_CHUNK = 1024
+
+SHADOW_BATCHES = Batching(_MAX_SHADOWS_PER_CALL, _MIN_SHADOWS_PER_THREAD, _CHUNKS_PER_WORKER, _MIN_CHUNK, _MAX_CHUNK)
 
 # Frames per block when listing the shadows of a trial (bounds the temporaries).
 _FRAME_BLOCK = 256
@@ -258,27 +259,13 @@ def _count_flat(kinds, prm, packed, n_threads: int | None = None, chunk: int | N
     ``chunk`` shadows until none is left (by default, enough chunks for each worker to
     take about ``_CHUNKS_PER_WORKER`` of them); the counts do not depend on either.
     """
-    flat = np.zeros(packed["out_offsets"][-1], dtype=np.int64)
-    visited = 0
-    n = len(kinds)
-    if n == 0 or len(flat) == 0:
-        return flat, visited
-    pool = numba.get_num_threads()
-    if n_threads is None:
-        n_threads = pool if n >= _MIN_SHADOWS_PER_THREAD * pool else 1
-    for start in range(0, n, _MAX_SHADOWS_PER_CALL):
-        stop = min(start + _MAX_SHADOWS_PER_CALL, n)
-        n_workers = max(1, min(n_threads, stop - start))
-        size = chunk or min(_MAX_CHUNK, max(_MIN_CHUNK, -(-(stop - start) // (_CHUNKS_PER_WORKER * n_workers))))
-        with thread_pool(min(n_workers, pool)):
-            visited += int(_shadow_kernel.shadow_kernel(
-                kinds[start:stop], prm[start:stop],
-                packed["origins"], packed["us"], packed["vs"], packed["normals"],
-                packed["cells"], packed["rows"], packed["cols"],
-                packed["col_points"], packed["col_offsets"], packed["diff_offsets"], packed["out_offsets"],
-                packed["row_surface"], packed["row_index"], n_workers, size, np.zeros(2, dtype=np.int64), flat,
-            ))
-    return flat, visited
+
+    def call(start, stop, n_workers, size, flat):
+        return _shadow_kernel.shadow_kernel(
+            kinds[start:stop], prm[start:stop], *surface_arrays(packed), n_workers, size, np.zeros(2, dtype=np.int64), flat
+        )
+
+    return count_in_batches(len(kinds), packed, call, SHADOW_BATCHES, n_threads, chunk)
 
 
 def _check_markers(positions, radius) -> tuple[np.ndarray, np.ndarray]:
