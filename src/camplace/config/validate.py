@@ -276,6 +276,13 @@ class Checker:
     def wrong_type(self, value, path: str, expected: str) -> ConfigError:
         return self.error(path, f"{show(value)} is {kind_of(value)}", expected)
 
+    def unique_name(self, names: dict[str, int], section: str, i: int, name: str) -> None:
+        """Record that item ``i`` of ``section`` is called ``name``; refuse a name an
+        earlier item of the section has."""
+        if name in names:
+            raise self.error(f"{section}[{i}].name", f"{show(name)} is already the name of {section}[{names[name]}]", "a unique name")
+        names[name] = i
+
     # -- units
 
     def metres(self, x: float) -> float:

@@ -425,9 +425,7 @@ def parse_cameras(
         path = f"cameras[{i}]"
         m = r.mapping(item, path, "cameras[]")
         name = r.string(m["name"], f"{path}.name", "a name for the camera")
-        if name in first:
-            raise r.error(f"{path}.name", f"{show(name)} is already the name of cameras[{first[name]}]", "a unique name")
-        first[name] = i
+        r.unique_name(first, "cameras", i, name)
         raw = r.point(m["position"], f"{path}.position")
         position = inside_room(r, m["position"], f"{path}.position", room_raw, show(name), room_of, tol)
         surface = schema.default("cameras[].surface")
@@ -584,10 +582,7 @@ def _body(r: Checker, value) -> Body:
         path = f"body.segments[{i}]"
         s = r.mapping(item, path, "body.segments[]")
         name = r.string(s["name"], f"{path}.name", "a name for the segment")
-        if name in first:
-            raise r.error(f"{path}.name", f"{show(name)} is already the name of body.segments[{first[name]}]",
-                          "a unique name")
-        first[name] = i
+        r.unique_name(first, "body.segments", i, name)
         ends = [r.labels(s[key], f"{path}.{key}") for key in ("from", "to")]
         radius_raw = s["radius"]
         radius = r.metres(r.length(radius_raw, f"{path}.radius", "positive"))
@@ -612,9 +607,7 @@ def _obstacles(r: Checker, value, room_raw, up: str) -> tuple[Obstacle, ...]:
         path = f"obstacles[{i}]"
         m = r.mapping(item, path, "obstacles[]")
         name = r.string(m["name"], f"{path}.name", "a name for the obstacle")
-        if name in first:
-            raise r.error(f"{path}.name", f"{show(name)} is already the name of obstacles[{first[name]}]", "a unique name")
-        first[name] = i
+        r.unique_name(first, "obstacles", i, name)
         given = [kind for kind in ("box", "cylinder") if m.get(kind) is not None]
         if len(given) != 1:
             what = "has both box and cylinder" if len(given) == 2 else "has neither box nor cylinder"
