@@ -27,7 +27,7 @@ LAB = "examples/calibration/lab.yaml"
 XCP = "examples/calibration/gait-lab.xcp"
 
 #: keys whose values are timings, versions or where files were written
-SKIP = re.compile(r"(^|_)time(_|$)|time_s$|elapsed|version|^outputs$")
+SKIP = re.compile(r"(^|_)time(_|$)|_s$|elapsed|version|^outputs$")
 RTOL = 1e-6
 
 
