@@ -13,6 +13,7 @@ MODULES = [
     "camplace.optimise.candidates",
     "camplace.optimise.failure",
     "camplace.io.c3d.header",
+    "camplace.config.units",
 ]
 
 

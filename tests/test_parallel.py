@@ -11,6 +11,7 @@ import pytest
 
 import camplace.mapping.parallel as parallel
 import camplace.mapping.chunks as chunks
+from camplace.config.units import clock_text
 import camplace.mapping.counts as counts
 import camplace.mapping.room as room
 from camplace.errors import CamplaceWarning, ConfigError
@@ -378,4 +379,4 @@ def test_progress_bar_shows_rate_and_time_left(monkeypatch):
     assert "49 frames/s, 1:42 left" in term.getvalue()
     bar.say("a note")
     assert "\ra note\n" in term.getvalue() and term.getvalue().endswith("1:42 left   ")
-    assert cli._clock(3 * 3600 + 65) == "3:01:05" and cli._clock(42.4) == "42 s"
+    assert clock_text(3 * 3600 + 65, units=False) == "3:01:05" and clock_text(42.4, units=False) == "42 s"

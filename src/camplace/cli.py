@@ -24,6 +24,7 @@ from camplace import __version__
 from camplace.commands import options
 from camplace.commands.options import parse_frames
 from camplace.config import schema
+from camplace.config.units import clock_text
 from camplace.errors import CamplaceError, CamplaceWarning, ConfigError
 
 EXIT_OK = 0
@@ -84,7 +85,7 @@ class ProgressBar:
         t0, d0 = self._first
         rate = (done - d0) / (now - t0) if now > t0 and done > d0 else 0.0
         speed = f", {_count(rate)} frames/s" if rate > 0 else ""
-        eta = f", {_clock((total - done) / rate)} left" if rate > 0 and frac < 1 else ""
+        eta = f", {clock_text((total - done) / rate, units=False)} left" if rate > 0 and frac < 1 else ""
         self._line = f"\r{self.label} [{bar:<{width}}] {100 * frac:3.0f}% {what[:24]:<24}{speed}{eta}   "
         self.stream.write(self._line)
         self.stream.flush()
@@ -102,15 +103,6 @@ class ProgressBar:
         if self.enabled and self._last >= 0:
             self.stream.write("\n")
             self.stream.flush()
-
-
-def _clock(seconds: float) -> str:
-    """``42 s``, ``3:07`` or ``1:05:10`` (hours, minutes, seconds)."""
-    s = max(0, int(round(seconds)))
-    if s < 60:
-        return f"{s} s"
-    h, rest = divmod(s, 3600)
-    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
 
 
 def _count(x: float) -> str:

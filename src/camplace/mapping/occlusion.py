@@ -6,6 +6,7 @@ from fnmatch import fnmatchcase
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
+from camplace.config.units import clock_text
 from camplace.errors import ConfigError
 from camplace.mapping.counts import body_notes, given_segments, plan_segments
 from camplace.mapping.parallel import map_trials
@@ -216,14 +217,6 @@ def layer_names(layers) -> tuple[str, ...]:
     if isinstance(layers, str):
         return tuple(x.strip() for x in layers.split(",") if x.strip())
     return tuple(layers)
-
-
-def clock_text(seconds: float) -> str:
-    s = max(0, int(round(seconds)))
-    if s < 60:
-        return f"{s} s"
-    h, rest = divmod(s, 3600)
-    return f"{h}:{rest // 60:02d}:{rest % 60:02d} h" if h else f"{rest // 60}:{rest % 60:02d} min"
 
 
 def map_for(
