@@ -28,6 +28,10 @@ Layers, bottom up:
   that minimises the worst single failure first.
 - :mod:`.dispatch`: :func:`~.dispatch.solve`, the one entry point for every objective.
 
+A new objective is a module beside :mod:`.coverage` built on :mod:`.problem`,
+:mod:`.search` and :mod:`.milp`, chosen by name in :mod:`.dispatch` (and listed in the
+schema's ``separation.objective`` choices).
+
 References
 ----------
 Manal, K. & Gardinier, E. S. (2006).  The ray projection method: a technique for
