@@ -13,7 +13,8 @@ import pytest
 from support.c3dfactory import fourth_word, write_c3d
 
 from camplace.cli import main
-from camplace.assess.compare import compare, observed_contributions
+from camplace.assess.compare import compare
+from camplace.assess.masks import observed_contributions
 from camplace.commands.compare import comparison_figures, file_stem
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io.lab import parse_lab

@@ -81,7 +81,7 @@ _EXPORTS = {
     "predict_visibility": "camplace.visibility",
     "Comparison": "camplace.assess.compare",
     "compare": "camplace.assess.compare",
-    "observed_contributions": "camplace.assess.compare",
+    "observed_contributions": "camplace.assess.masks",
     "mask_agreement": "camplace.assess.masks",
     "MaskAgreement": "camplace.assess.masks",
     "plot_visibility_bars": "camplace.render.plots",

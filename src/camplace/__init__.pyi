@@ -93,9 +93,9 @@ from camplace.visibility import (
 from camplace.assess.compare import (
     Comparison as Comparison,
     compare as compare,
-    observed_contributions as observed_contributions,
 )
 from camplace.assess.masks import (
+    observed_contributions as observed_contributions,
     mask_agreement as mask_agreement,
     MaskAgreement as MaskAgreement,
 )

@@ -7,14 +7,13 @@ layout) and predicts, with the exact finite-distance test of
 :mod:`camplace.visibility`, which camera loses which marker in which frame and why:
 merged with or hidden by another marker, behind the subject's body (the lab's ``body:``
 segments, per trial), behind an obstacle (``obstacles:``), or outside the view.
-:func:`observed_contributions` reads the same picture from a C3D file's camera mask, to
+:func:`camplace.assess.masks.observed_contributions` reads the same picture from a C3D file's camera mask, to
 set a prediction beside what a real system recorded (the paper's Figures 3 and 4).
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
@@ -23,8 +22,7 @@ import numpy as np
 
 from camplace.body import segments_for
 from camplace.config import schema
-from camplace.errors import C3DError, ConfigError
-from camplace.io.c3d import load_trial, trial_info
+from camplace.errors import ConfigError
 from camplace.io.calibration import read_layout
 from camplace.io.lab import camera_model_entries
 from camplace.io.layout import check_layout
@@ -497,114 +495,4 @@ def comparison_of(
         body=tuple(_body_info(s) for s in segments),
         solved_on=tuple(solved_on),
         angles=angles,
-    )
-
-
-# ----------------------------------------------------------------------------- observed
-
-
-@dataclass(frozen=True)
-class Contributions:
-    """Cameras that contributed to one marker's reconstruction, from a C3D camera mask.
-
-    ``cameras`` are the camera numbers (1-7) the file's mask names anywhere;
-    ``contributed`` (n_cameras, n_frames) bool; ``valid`` (n_frames,) the marker is in
-    the data; ``times`` [s] from the start of the file.
-    """
-
-    trial: str
-    source: str
-    marker: str
-    cameras: tuple[int, ...]
-    contributed: np.ndarray
-    valid: np.ndarray
-    times: np.ndarray
-
-    @property
-    def n_contributing(self) -> np.ndarray:
-        return self.contributed.sum(axis=0)
-
-    def summary(self) -> dict:
-        valid = self.valid
-        nv = int(valid.sum())
-        both = valid[1:] & valid[:-1]
-        per_cam = []
-        for k, cam in enumerate(self.cameras):
-            c = self.contributed[k]
-            per_cam.append(
-                {
-                    "camera": cam,
-                    "contributed_pct": _num(100.0 * c[valid].sum() / nv) if nv else None,
-                    "transitions": int(((c[1:] != c[:-1]) & both).sum()),
-                }
-            )
-        n = self.n_contributing
-        return {
-            "trial": self.trial,
-            "marker": self.marker,
-            "frames": nv,
-            "cameras": per_cam,
-            "frames_below_2": int((valid & (n < MIN_CAMERAS)).sum()),
-            "count_changes": int(((n[1:] != n[:-1]) & both).sum()),
-        }
-
-
-#: What each mask kind of :func:`camplace.io.c3d.trial_info` means, for the message.
-_MASK_WHY = {
-    "none (all zero)": "the camera-mask byte is 0 in every sample (Vicon Nexus, Cortex and Codamotion files carry no mask)",
-    "none (non-standard fourth word)": "its fourth words are not C3D residual/mask words (e.g. Biogesta's 1.7e38)",
-    "none (fourth words not read)": "its fourth words could not be read in step with the coordinates",
-}
-
-
-def observed_contributions(path, marker: str | None = None, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> Contributions:
-    """The camera contributions to ``marker`` recorded in a C3D file's camera mask.
-
-    The mask is the high byte of each sample's fourth word, decoded by
-    :mod:`camplace.io.c3d` itself (ezc3d 1.7.2 swaps it with the residual byte).
-    ``marker`` None picks the marker whose number of contributing cameras changes most
-    often (where its trajectory can jump, the paper's Figure 3).
-
-    Raises
-    ------
-    C3DError
-        The file carries no usable mask (all zero, a constant placeholder such as the
-        0x7F that modern QTM files write, or no fourth words): one line saying which.
-    ConfigError
-        No such marker (the message lists close matches).
-    """
-    trial = load_trial(path, lab, frames=frames, include=include, exclude=exclude)
-    name = Path(os.fspath(path)).name
-    if trial.camera_mask is None:
-        kind = trial_info(path, lab, frames=frames).mask_kind
-        if kind.startswith("constant placeholder"):
-            value = kind.rsplit(" ", 1)[-1]
-            why = (
-                f"every valid sample has the same mask {value} ({'all seven cameras' if value == '0x7F' else 'one constant value'}), "
-                "a placeholder such as modern QTM files write, not which cameras saw the marker"
-            )
-        else:
-            why = _MASK_WHY.get(kind, kind)
-        raise C3DError(f"{name}: no usable camera mask: {why}")
-    if marker is None:
-        bits = np.unpackbits(trial.camera_mask[..., None], axis=-1)[..., 1:]  # the 7 camera bits
-        n = bits.sum(axis=-1)
-        valid = trial.valid
-        changes = ((n[1:] != n[:-1]) & valid[1:] & valid[:-1]).sum(axis=0)
-        marker = trial.labels[int(np.argmax(changes))]
-    m = label_index(trial.labels, marker, name)
-    mask = trial.camera_mask
-    union = int(np.bitwise_or.reduce(mask.ravel())) if mask.size else 0
-    cams = tuple(b + 1 for b in range(7) if union >> b & 1)
-    col = mask[:, m]
-    valid = trial.valid[:, m]
-    contributed = np.array([((col >> (c - 1)) & 1).astype(bool) & valid for c in cams]).reshape(len(cams), -1)
-    return Contributions(
-        trial=trial.name,
-        source=trial.source,
-        marker=trial.labels[m],
-        cameras=cams,
-        contributed=contributed,
-        valid=valid,
-        times=trial.frames / trial.rate,
     )

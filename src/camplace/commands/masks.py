@@ -6,7 +6,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from camplace.assess.compare import observed_contributions
+from camplace.assess.masks import observed_contributions
 from camplace.commands._inputs import read_lab
 from camplace.commands._outputs import check_picture_path
 from camplace.commands.options import TrialSelection
@@ -14,7 +14,7 @@ from camplace.commands.options import TrialSelection
 
 @dataclass(frozen=True)
 class MasksResult:
-    """What :func:`run_masks` did: the :class:`~camplace.assess.compare.Contributions`, their
+    """What :func:`run_masks` did: the :class:`~camplace.assess.masks.Contributions`, their
     ``summary`` and the picture ``written`` (None without ``out``)."""
 
     contributions: object

@@ -653,7 +653,7 @@ def plot_visibility_bars(visibilities: Sequence, marker: str, *, path=None, titl
 
 
 def plot_observed_bars(contributions, *, path=None, title: str | None = None, dpi: int = 150):
-    """Observed Figure 3 bars from a C3D camera mask (:class:`~camplace.assess.compare.Contributions`)."""
+    """Observed Figure 3 bars from a C3D camera mask (:class:`~camplace.assess.masks.Contributions`)."""
     c = contributions
     names = [f"camera {k}" for k in c.cameras]
     if title is None:
