@@ -106,7 +106,6 @@ def main() -> int:
                 results[name].append((cold, warm, os.getloadavg()[0]))
         for name, src in sources:
             rs = results[name]
-            cold_wall = _median([c["process_wall"] for c, _, _ in rs])
             print(f"\n{name} ({src}), load averages after each pair: {', '.join(f'{l:.1f}' for _, _, l in rs)}")
             for label, idx in (("cold", 0), ("warm", 1)):
                 wall = _median([r[idx]["process_wall"] for r in rs])

@@ -128,7 +128,7 @@ class _Numbers:
 def vicon_xcp(cams: list[Known], convention: str = "world-to-camera+z", *, rounded: bool = False) -> str:
     """An ``.xcp`` text: positions in mm, Z up, quaternion x y z w."""
     n = _Numbers(rounded)
-    lines = ['<?xml version="1.0" encoding="UTF-8" standalone="no" ?>', '<Cameras NUMCAMERAS="%d" VERSION="1.0">' % len(cams)]
+    lines = ['<?xml version="1.0" encoding="UTF-8" standalone="no" ?>', f'<Cameras NUMCAMERAS="{len(cams)}" VERSION="1.0">']
     for c in cams:
         ctype = "Vue" if c.kind == "video" else "Vantage"
         lines.append(

@@ -187,7 +187,7 @@ def test_folding_keeps_each_face_flat_and_hinged_on_the_floor(box, up, uv):
     from camplace.render.plots import _fold
 
     k = AXES.index(up)
-    h1, h2 = (k + 1) % 3, (k + 2) % 3  # the drawing's x and y
+    h1 = (k + 1) % 3  # the drawing's x
     uv = np.array(uv).reshape(4, 2)
     for face in box.faces(up):
         pts = np.array(face.origin) + uv[:, :1] * face.length_u * face.u + uv[:, 1:] * face.length_v * face.v

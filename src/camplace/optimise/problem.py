@@ -417,7 +417,9 @@ def _check_fit_tiers(problem: Problem, k_total: int, k: int, allowed: np.ndarray
     per = sep.max_fit_tiers(c.azimuth, problem.tier, s, f.azimuth, problem.ftier)
     total = sum(per.values())
     if k > total:
-        fits = lambda w: sum(sep.max_fit_tiers(c.azimuth, problem.tier, w, f.azimuth, problem.ftier).values())
+        def fits(w):
+            return sum(sep.max_fit_tiers(c.azimuth, problem.tier, w, f.azimuth, problem.ftier).values())
+
         widest = sep.widest_fit(fits, k, hi=min(360.0, _kept_spread(problem, True, problem.ftier)), resolution=0.1)
         counts = " + ".join(str(per[t]) for t in sorted(per))
         more = " more" if len(f) else ""
