@@ -57,7 +57,8 @@ mounting:                # where cameras can go
       x: [-0.5, 2.5]
       z: [0.8, 2.4]
 
-cameras:                 # the cameras the lab has now, 2.5 m up on wall brackets
+cameras:                 # the cameras the lab has now, 2.5 m up on wall brackets: six, so that
+                         # every two neighbours are 50-80 degrees apart (separation.min_deg: 45)
   - name: cam1           # end walls, looking along the walkway
     position: [-3.9, 0.3, 2.5]
     surface: x_min
@@ -66,22 +67,16 @@ cameras:                 # the cameras the lab has now, 2.5 m up on wall bracket
     position: [5.9, 0.3, 2.5]
     surface: x_max
     keep: true
-  - name: cam3           # the y_min wall (door side)
+  - name: cam3           # the y_min wall (door side), near its ends
     position: [-2.0, -3.9, 2.5]
     surface: y_min
   - name: cam4
-    position: [1.0, -3.9, 2.5]
-    surface: y_min
-  - name: cam5
     position: [4.0, -3.9, 2.5]
     surface: y_min
-  - name: cam6           # the y_max wall (above the control-room window)
+  - name: cam5           # the y_max wall (above the control-room window), near its ends
     position: [-2.0, 3.9, 2.5]
     surface: y_max
-  - name: cam7
-    position: [1.0, 3.9, 2.5]
-    surface: y_max
-  - name: cam8
+  - name: cam6
     position: [4.0, 3.9, 2.5]
     surface: y_max
 

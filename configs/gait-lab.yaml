@@ -41,7 +41,7 @@ mounting:                # where cameras can go
   height: [1.8, 2.9]     # band above the floor [m]: above heads and doors, below the ceiling
   spacing: 0.1           # candidate grid on the walls [m]
   setback: 0.1           # wall bracket: camera centre 10 cm in front of the wall [m]
-  tiers:                 # rings for more than 8 cameras at 45 degrees (docs/many-cameras.md) [m]
+  tiers:                 # rings for more than 10 cameras at 35 degrees (docs/many-cameras.md) [m]
     - [1.8, 2.35]        # low ring
     - [2.35, 2.9]        # high ring, above the door
   exclude:               # no cameras here; an omitted axis is unbounded, null is an open end
@@ -85,7 +85,9 @@ cameras:                 # the cameras the lab has now, 2.5 m up on wall bracket
 # target: [1.0, 0.3, 1.0] # aim point [m]; the default is the capture-volume centre
 
 separation:
-  min_deg: 45            # adjacent cameras at least 45 degrees apart, seen from the target
+  min_deg: 35            # adjacent cameras at least 35 degrees apart, seen from the target: the eight
+                         # cameras below are 35.5-54.5 degrees apart, and 8 cameras at 45 would need
+                         # exactly 45 everywhere (360/45); the paper's minimum is 45 (--min-separation 45)
   measure: azimuth       # horizontal angle; 3d for the full angle between lines of sight
   min_sight_deg: 15      # with the tiers: any two lines of sight at least 15 degrees apart
 

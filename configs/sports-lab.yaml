@@ -53,22 +53,23 @@ mounting:
       surface: ceiling
       x: [1.0, 2.2]
 
-cameras:                 # the cameras the lab has now
-  # long walls, 4 m up, on brackets with cabling: keep: true would keep them, but they
-  # are 27 to 42 degrees apart in azimuth, closer than separation.min_deg within one ring
-  - {name: w1, position: [-5.0, -5.85, 4.0], surface: y_min}
-  - {name: w2, position: [-0.5, -5.85, 4.0], surface: y_min}
-  - {name: w3, position: [4.0, -5.85, 4.0], surface: y_min}
-  - {name: w4, position: [8.5, -5.85, 4.0], surface: y_min}
-  - {name: w5, position: [-5.0, 5.85, 4.0], surface: y_max}
-  - {name: w6, position: [-0.5, 5.85, 4.0], surface: y_max}
-  - {name: w7, position: [4.0, 5.85, 4.0], surface: y_max}
-  - {name: w8, position: [8.5, 5.85, 4.0], surface: y_max}
-  # end walls: on clamps, free to move
-  - {name: e1, position: [-7.85, -3.0, 4.0], surface: x_min}
-  - {name: e2, position: [-7.85, 3.0, 4.0], surface: x_min}
-  - {name: e3, position: [11.85, -3.0, 5.0], surface: x_max}
-  - {name: e4, position: [11.85, 3.0, 5.0], surface: x_max}
+cameras:                 # the cameras the lab has now: 8 in the low wall ring, 4 in the high one,
+                         # 4 on the truss; neighbours of a ring 45-55 degrees apart in azimuth, so
+                         # the layout meets separation.min_deg within each ring
+  # low ring, 2.8 m up on brackets with cabling (below the scoreboard and the windows)
+  - {name: w1, position: [11.85, 4.0, 2.8], surface: x_max}
+  - {name: w2, position: [4.5, 5.85, 2.8], surface: y_max}
+  - {name: w3, position: [-0.5, 5.85, 2.8], surface: y_max}
+  - {name: w4, position: [-7.85, 4.0, 2.8], surface: x_min}
+  - {name: w5, position: [-7.85, -4.0, 2.8], surface: x_min}
+  - {name: w6, position: [-0.5, -5.85, 2.8], surface: y_min}
+  - {name: w7, position: [4.5, -5.85, 2.8], surface: y_min}
+  - {name: w8, position: [11.85, -4.0, 2.8], surface: x_max}
+  # high ring, on clamps, free to move: the end walls at 5 m, the long walls at 4.5 m (below the windows)
+  - {name: e1, position: [-7.85, 0.8, 5.0], surface: x_min}   # beside the roof column
+  - {name: e2, position: [2.0, 5.85, 4.5], surface: y_max}
+  - {name: e3, position: [11.85, 0.0, 5.0], surface: x_max}
+  - {name: e4, position: [2.0, -5.85, 4.5], surface: y_min}
   # lighting truss 0.4 m below the ceiling: clamps slide along it
   - {name: t1, position: [-2.0, -2.0, 5.6], surface: ceiling}
   - {name: t2, position: [-2.0, 2.0, 5.6], surface: ceiling}
