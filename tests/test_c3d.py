@@ -590,6 +590,7 @@ def test_trial_info_and_its_text(tmp_path):
     assert "left out, no valid sample: D" in text
     assert "camera mask none (all zero)" in text
     assert "movement    along +x" in text
+    assert "units       mm, converted to m\n" in text  # the file's unit, and that lengths are used in metres
 
 
 def test_import_does_not_load_ezc3d():

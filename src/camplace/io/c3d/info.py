@@ -182,7 +182,8 @@ def format_info(info: TrialInfo) -> str:
     )
     if info.n_frames != info.n_frames_stored:
         lines.append(f"              {info.n_frames} kept (frames {info.selection})")
-    lines.append(f"  units       {info.units!s} (read as metres)")
+    converted = "" if info.units.strip().lower() == "m" else ", converted to m"  # every length is used in metres
+    lines.append(f"  units       {info.units!s}{converted}")
     lines.append(f"  markers     {info.n_markers} used, {len(info.excluded)} left out")
     if info.markers:
         width = max(6, max(len(mk.label) for mk in info.markers))
