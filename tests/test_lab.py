@@ -921,3 +921,38 @@ def test_importing_the_reader_does_not_import_yaml():
     code = "import sys, camplace.io.lab; print('yaml' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_a_room_in_millimetres_without_units_asks_for_units_mm(tmp_path):
+    path = tmp_path / "lab.yaml"
+    path.write_text("room: {x: [-4000, 6000], y: [-3000, 5000], z: [0, 3000]}\n")
+    with pytest.raises(ConfigError) as e:
+        load_lab(path)
+    text = str(e.value)
+    assert "\n" not in text and text.startswith(f"{path}: room.x: ")
+    assert "did you mean `units: mm`? (then the room is 10 x 8 x 3 m)" in text
+    assert "map cells" not in text  # before the map-size check
+    with_units = tmp_path / "mm.yaml"
+    with_units.write_text("units: mm\n" + path.read_text())
+    assert np.allclose(load_lab(with_units).room.size, [10.0, 8.0, 3.0])
+
+
+def test_a_room_in_metres_under_units_mm_asks_for_metres():
+    with pytest.raises(ConfigError, match=r"<string>: room\.z: .*did you mean `units: m` \(or no `units` key\)\?"):
+        parse_lab("units: mm\nroom: {x: [-4, 6], y: [-3, 5], z: [0, 3]}\n")
+
+
+def test_a_big_room_that_is_no_unit_slip_is_not_called_one():
+    # 500 km a side is no room in metres and none in millimetres (500 m): not a unit slip
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", CamplaceWarning)
+            parse_lab("room: {x: [0, 500000], y: [0, 500000], z: [0, 3]}\n")
+    except ConfigError as e:
+        assert "did you mean" not in str(e)
+
+
+def test_a_camera_in_millimetres_in_a_lab_in_metres_says_so():
+    text = "room: {x: [-4, 6], y: [-3, 5], z: [0, 3]}\ncameras:\n  - {name: c1, position: [-3900, 300, 2500]}\n"
+    with pytest.raises(ConfigError, match=r"cameras\[0\]\.position: .*did you write it in mm\? \(-3\.9, 0\.3, 2\.5 m is inside\)"):
+        parse_lab(text)

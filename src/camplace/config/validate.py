@@ -28,12 +28,20 @@ from camplace.config import schema
 from camplace.errors import ConfigError
 
 __all__ = [
-    "check_option", "option_expected", "range_words", "within", "Checker", "UNITS", "show", "kind_of", "float_text",
+    "check_option", "option_expected", "range_words", "within", "Checker", "UNITS", "ROOM_SIDES", "UNIT_SLIPS", "show", "kind_of", "float_text",
     "number_text", "is_bool", "is_real", "is_whole", "join", "suggest",
 ]
 
 #: Unit name -> how many of them make a metre (divide by it: exact for whole numbers).
 UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
+
+#: Room sides [m] a real room has.  A room, read in the file's units, with a side outside
+#: these bounds that is inside them read in the other unit of a factor of 1,000 (m for mm,
+#: mm for m) is a unit slip: the lab file is refused, naming the ``units`` it meant.
+ROOM_SIDES = (0.2, 200.0)
+
+#: The unit a value in the other is most often slipped for: 1,000 times apart.
+UNIT_SLIPS = {"m": "mm", "mm": "m"}
 
 
 # ----------------------------------------------------------------------------- ranges
@@ -287,6 +295,38 @@ class Checker:
 
     def metres(self, x: float) -> float:
         return float(x) / UNITS[self.unit]
+
+    def slipped_unit(self) -> str | None:
+        """The unit 1,000 times apart from the file's (mm for m, m for mm), or None."""
+        return UNIT_SLIPS.get(self.unit)
+
+    def check_room_units(self, path: str, spans: dict[str, tuple[float, float]]) -> None:
+        """Refuse a room that is no room in the file's units but is one in the unit 1,000
+        times apart (:data:`ROOM_SIDES`): a room written in millimetres without ``units: mm``
+        (or in metres under ``units: mm``), before its size is turned into map cells."""
+        other = self.slipped_unit()
+        if other is None:
+            return
+        sides = {a: (hi - lo) / UNITS[self.unit] for a, (lo, hi) in spans.items()}
+        low, high = ROOM_SIDES
+
+        def real(ms) -> bool:
+            return all(low <= m <= high for m in ms)
+
+        if real(sides.values()):
+            return
+        as_other = [m * UNITS[self.unit] / UNITS[other] for m in sides.values()]
+        if not real(as_other):
+            return
+        a = max(sides, key=lambda k: sides[k] if sides[k] > high else high / max(sides[k], 1e-300))
+        fix = "`units: mm`" if other == "mm" else "`units: m` (or no `units` key)"
+        read_as = "metres (no `units: mm`)" if self.unit == "m" else f"{self.unit} (`units: {self.unit}`)"
+        raise self.error(
+            f"{path}.{a}",
+            f"{show(list(spans[a]))} read in {read_as} is a side of {sides[a]:,.6g} m",
+            f"a room {low:g} to {high:g} m a side: did you mean {fix}? (then the room is "
+            f"{' x '.join(f'{m:,.6g}' for m in as_other)} m)",
+        )
 
     @property
     def u(self) -> str:

@@ -116,6 +116,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     name = r.string(top.get("name", schema.default("name")), "name", "a label for the lab", allow_empty=True)
 
     room_raw = _boxes(r, top["room"], "room", "room")
+    r.check_room_units("room", room_raw)
     room = _box(r, room_raw)
     volume, map_volume = _volume(r, top.get("volume"), room_raw)
     grid = r.mapping(top.get("grid", schema.default("grid")), "grid", "grid")
@@ -397,6 +398,18 @@ def _surface_plane(surface: str, up: str, room_raw) -> tuple[str, float]:
     return AXES[axis], room_raw[AXES[axis]][0 if side == "min" else 1]
 
 
+def _slip_hint(r: Checker, p: list[float], room_raw, tol: float) -> str:
+    """For a point outside the room: that it is inside in the unit 1,000 times apart from
+    the file's (a camera written in millimetres in a file in metres), or nothing."""
+    other = r.slipped_unit()
+    if other is None:
+        return ""
+    q = [x * UNITS[r.unit] / UNITS[other] for x in p]
+    if all(room_raw[a][0] - tol <= q[k] <= room_raw[a][1] + tol for k, a in enumerate(AXES)):
+        return f": did you write it in {other}? ({', '.join(f'{x:g}' for x in q)} {r.unit} is inside)"
+    return ""
+
+
 def inside_room(r: Checker, value, path: str, room_raw, what: str, room_of: str = "", tol: float = 0.0) -> list[float]:
     p = r.point(value, path)
     if room_raw is not None:
@@ -405,7 +418,8 @@ def inside_room(r: Checker, value, path: str, room_raw, what: str, room_of: str 
             if not lo - tol <= p[k] <= hi + tol:
                 # A lab file names what is outside; a layout file names the lab's room.
                 verb = f"is outside the room{room_of}" if room_of else f"puts {what} outside the room"
-                raise r.error(path, f"{show(value)} {verb} ({a}: {show([lo, hi])})", "a point inside the room")
+                raise r.error(path, f"{show(value)} {verb} ({a}: {show([lo, hi])})",
+                              "a point inside the room" + _slip_hint(r, p, room_raw, tol))
     return [r.metres(x) for x in p]
 
 
