@@ -107,7 +107,9 @@ def test_explain_command_table_and_json(tmp_path, capsys):
     [
         ("3,0", r"^camplace: error: --at: '3,0' is not a point; expected X,Y,Z in metres"),
         ("a,b,c", r"^camplace: error: --at: 'a,b,c' is not a point"),
-        ("9,0,1", r"^camplace: error: --at: \[9.0, 0.0, 1.0\] is outside the room"),
+        ("9,0,1", r"^camplace: error: --at: \[9.0, 0.0, 1.0\] is outside the room .*expected a point inside it\n"),
+        ("3000,0,1000", r"^camplace: error: --at: \[3000.0, 0.0, 1000.0\] is outside the room .*; expected a point inside it; "
+                        r"did you mean metres\? \(3, 0, 1 is inside\)\n"),
     ],
 )
 def test_explain_bad_positions_are_one_line_errors(tmp_path, capsys, at, message):

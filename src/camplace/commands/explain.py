@@ -66,8 +66,15 @@ def run_explain(
     import numpy as np
 
     if not used.room.contains(np.array(point), tol=1e-9):
+        # --at is in metres: a point given in millimetres is far out (over 10 times the room's
+        # furthest corner from the origin) and inside once divided by 1,000
+        metres = np.array(point) / 1000.0
+        reach = float(np.max(np.abs(np.concatenate([used.room.lo, used.room.hi]))))
+        slip = float(np.max(np.abs(point))) > 10.0 * reach and used.room.contains(metres, tol=1e-9)
+        hint = f"; did you mean metres? ({', '.join(f'{v:g}' for v in metres)} is inside)" if slip else ""
         raise ConfigError(
-            f"--at: {list(point)} is outside the room {used.room.lo.tolist()} .. {used.room.hi.tolist()}; expected a point inside it"
+            f"--at: {list(point)} is outside the room {used.room.lo.tolist()} .. {used.room.hi.tolist()}; expected a point "
+            f"inside it{hint}"
         )
     t0 = time.perf_counter()
     segments = [segments_for(t, used.body) for t in inputs.trials]

@@ -400,9 +400,15 @@ def _surface_plane(surface: str, up: str, room_raw) -> tuple[str, float]:
 
 def _slip_hint(r: Checker, p: list[float], room_raw, tol: float) -> str:
     """For a point outside the room: that it is inside in the unit 1,000 times apart from
-    the file's (a camera written in millimetres in a file in metres), or nothing."""
+    the file's (a camera written in millimetres in a file in metres), or nothing.  Only a
+    point far out, over 10 times the room's furthest corner from the origin (or, read the
+    other way, 10 times closer), is taken for one: one just beyond a wall is a plain error."""
     other = r.slipped_unit()
     if other is None:
+        return ""
+    reach = max(abs(x) for a in AXES for x in room_raw[a])
+    furthest = max(abs(x) for x in p)
+    if not (furthest > 10.0 * reach if UNITS[other] > UNITS[r.unit] else furthest < reach / 10.0):
         return ""
     q = [x * UNITS[r.unit] / UNITS[other] for x in p]
     if all(room_raw[a][0] - tol <= q[k] <= room_raw[a][1] + tol for k, a in enumerate(AXES)):
