@@ -13,7 +13,10 @@ import numpy as np
 
 from camplace.model import AXES, Trial, horizontal_axes
 
-__all__ = ["STATIC_DISTANCE", "Movement", "movement", "vertical_axis_guess", "walking_direction"]
+__all__ = [
+    "STATIC_DISTANCE", "CLEAR_VERTICAL", "ClearVertical", "Movement", "clear_vertical_axis", "movement", "vertical_axis_guess",
+    "walking_direction",
+]
 
 #: Below this horizontal displacement [m] a trial counts as static or in place.
 STATIC_DISTANCE = 0.5
@@ -45,16 +48,60 @@ def _displacement(positions: np.ndarray) -> tuple[np.ndarray, int]:
     return d, b - a
 
 
+def _frame_extents(positions: np.ndarray, min_markers: int = 2) -> np.ndarray:
+    """(frames, 3) extent of the markers seen in each frame with at least ``min_markers``."""
+    valid = np.all(np.isfinite(positions), axis=-1)
+    frames = valid.sum(axis=1) >= min_markers
+    if not frames.any():
+        return np.zeros((0, 3))
+    p = np.where(valid[frames][..., None], positions[frames], np.nan)
+    return np.nanmax(p, axis=1) - np.nanmin(p, axis=1)
+
+
 def vertical_axis_guess(positions: np.ndarray) -> str:
     """The axis along which the body is tallest: largest median per-frame extent of the
     markers (a standing or walking person is taller than wide or deep)."""
-    valid = np.all(np.isfinite(positions), axis=-1)
-    frames = valid.sum(axis=1) >= 2
-    if not frames.any():
+    extent = _frame_extents(positions)
+    if not len(extent):
         return ""
-    p = np.where(valid[frames][..., None], positions[frames], np.nan)
-    extent = np.nanmax(p, axis=1) - np.nanmin(p, axis=1)  # (frames, 3)
     return AXES[int(np.argmax(np.median(extent, axis=0)))]
+
+
+@dataclass(frozen=True)
+class ClearVertical:
+    """When the tallest axis of the markers is clearly the vertical one: frames with at
+    least ``min_markers`` markers (a body, not a few points), a median extent along it of
+    at least ``min_height`` [m] (a person's markers, head or pelvis to toe) and at least
+    ``ratio`` times the median extent along either other axis.  ``max_frames``: frames of
+    a trial looked at, evenly spaced (the answer needs no more)."""
+
+    min_markers: int = 6
+    min_height: float = 0.8
+    ratio: float = 1.5
+    max_frames: int = 2000
+
+
+#: The rule :func:`clear_vertical_axis` applies.
+CLEAR_VERTICAL = ClearVertical()
+
+
+def clear_vertical_axis(trials, rule: ClearVertical = CLEAR_VERTICAL) -> str:
+    """The axis (``"x"``, ``"y"`` or ``"z"``) the markers of ``trials`` are clearly tallest
+    along (:class:`ClearVertical`), over the frames of all of them; ``""`` when none is
+    clear (few markers, a small or lying movement, two axes alike)."""
+    extents = []
+    for t in trials:
+        step = max(1, -(-t.n_frames // rule.max_frames))
+        extents.append(_frame_extents(t.positions[::step], rule.min_markers))
+    extent = np.concatenate(extents) if extents else np.zeros((0, 3))
+    if not len(extent):
+        return ""
+    median = np.median(extent, axis=0)
+    k = int(np.argmax(median))
+    others = np.delete(median, k)
+    if median[k] < rule.min_height or np.any(median[k] < rule.ratio * others):
+        return ""
+    return AXES[k]
 
 
 def walking_direction(trial: Trial, up: str = "z", min_distance: float = 0.1) -> np.ndarray:

@@ -23,6 +23,7 @@ from camplace.io.calibration import LayoutInput, read_layout
 from camplace.io.lab import load_lab
 from camplace.io.mapfile import load_map
 from camplace.mapping.occlusion import frame_step_hint, kernels_cold, lab_for, map_for, trial_weights
+from camplace.mapping.room import check_up, default_up
 from camplace.model import Lab, OcclusionMap, Trial
 from camplace.optimise.fov import ViewCost
 from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
@@ -30,14 +31,16 @@ from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 DEFAULT_LAB_WORDS = "default lab around the recorded movement"
 
 
-def default_lab_note(lab: Lab, *, folder: bool = True) -> str:
-    """What the command line says when it made up a lab; ``folder``: the command writes
+def default_lab_note(lab: Lab, trials: Sequence[Trial] = (), *, folder: bool = True) -> str:
+    """What the command line says when it made up a lab around ``trials`` (and which up
+    axis, :func:`~camplace.mapping.room.default_up`); ``folder``: the command writes
     ``lab-default.yaml`` into its results folder (the note points at it)."""
     r = lab.room
     return (
         "no --lab given: using a default lab around the recorded movement, room "
         + " ".join(f"{a} [{lo:.2f}, {hi:.2f}]" for a, lo, hi in zip("xyz", r.lo, r.hi))
         + " m"
+        + (f", {default_up(trials)[1]}" if trials else "")
         + (" (see lab-default.yaml in the output folder)" if folder else "")
     )
 
@@ -94,9 +97,9 @@ class Inputs:
     omap: OcclusionMap | None = None
 
 
-def lab_notes(lab_arg, lab: Lab, *, folder: bool = True) -> tuple[str, ...]:
-    """The note that says the lab was made up (none when ``lab_arg`` gave one)."""
-    return (default_lab_note(lab, folder=folder),) if lab_arg is None else ()
+def lab_notes(lab_arg, lab: Lab, trials: Sequence[Trial] = (), *, folder: bool = True) -> tuple[str, ...]:
+    """The note that says the lab was made up around ``trials`` (none when ``lab_arg`` gave one)."""
+    return (default_lab_note(lab, trials, folder=folder),) if lab_arg is None else ()
 
 
 def load_inputs(
@@ -113,7 +116,9 @@ def load_inputs(
     loaded = tuple(read_trials(trials, lab, select))
     if lab is None:
         lab = with_volume(lab_for(loaded), mapping, None)
-    return Inputs(lab=lab, trials=loaded, notes=lab_notes(lab_arg, lab, folder=folder), omap=omap)
+    elif loaded:
+        check_up(loaded, lab)
+    return Inputs(lab=lab, trials=loaded, notes=lab_notes(lab_arg, lab, loaded, folder=folder), omap=omap)
 
 
 def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outside: str = "warn",

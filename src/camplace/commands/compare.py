@@ -86,7 +86,7 @@ def run_compare(
     )
     elapsed = time.perf_counter() - t0
     used = comparison.lab
-    notes = lab_notes(lab, used) + tuple(comparison.notes)
+    notes = lab_notes(lab, used, inputs.trials) + tuple(comparison.notes)
     table = {
         "layouts": ", ".join(_layout_words(layouts)),
         "lab": lab_words(lab, used) if lab is not None else DEFAULT_LAB_WORDS,

@@ -10,7 +10,7 @@ from camplace.config.units import clock_text
 from camplace.errors import ConfigError
 from camplace.mapping.counts import body_notes, given_segments, plan_segments
 from camplace.mapping.parallel import map_trials
-from camplace.mapping.room import centroid_path, default_lab
+from camplace.mapping.room import centroid_path, default_lab, default_up
 from camplace.model import LAYERS, Lab, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
 
 
@@ -45,9 +45,10 @@ def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None)
 
 def lab_for(trials: Sequence[Trial], lab: Lab | None = None) -> Lab:
     """``lab``, or when it is None the default lab around the movement of ``trials``
-    (:func:`~camplace.mapping.room.default_lab`, its ``is_default`` set): the one place a
-    missing lab is decided."""
-    return lab if lab is not None else default_lab(trials)
+    (:func:`~camplace.mapping.room.default_lab`, its ``is_default`` set), upright along the
+    markers' clear vertical axis, else z (:func:`~camplace.mapping.room.default_up`): the
+    one place a missing lab is decided."""
+    return lab if lab is not None else default_lab(trials, up=default_up(trials)[0])
 
 
 def occlusion_map(

@@ -8,6 +8,7 @@ from typing import Sequence
 
 import numpy as np
 
+from camplace.body.movement import clear_vertical_axis
 from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import AXES, Box, Lab, Mounting, Obstacle, Trial, horizontal_axes
@@ -52,6 +53,35 @@ def movement_bounds(trials: Sequence[Trial]) -> tuple[np.ndarray, np.ndarray]:
             "damaged samples, or give the room with --lab"
         )
     return lo, hi
+
+
+#: The up axis of the default lab when the markers show no clear vertical axis (most gait labs').
+DEFAULT_UP = "z"
+
+
+def default_up(trials: Sequence[Trial]) -> tuple[str, str]:
+    """The up axis of the default lab around ``trials`` and the words that say where it
+    came from: the markers' clear vertical axis (:func:`~camplace.body.movement.clear_vertical_axis`:
+    ``y`` for OptiTrack/Motive's Y-up files), else :data:`DEFAULT_UP`."""
+    axis = clear_vertical_axis(trials)
+    if axis:
+        return axis, f"up axis {axis}, from the markers"
+    return DEFAULT_UP, f"up axis {DEFAULT_UP} (the markers show no clear vertical axis)"
+
+
+def check_up(trials: Sequence[Trial], lab: Lab) -> None:
+    """Warn, in one line naming the lab and both axes, when ``lab``'s ``up`` is not the
+    axis the markers of ``trials`` are clearly vertical along (a Y-up recording in a Z-up
+    lab lies on its side: its floor is a wall)."""
+    axis = clear_vertical_axis(trials)
+    if axis and axis != lab.up:
+        names = ", ".join(t.name for t in trials[:3]) + (f" and {len(trials) - 3} more" if len(trials) > 3 else "")
+        warnings.warn(
+            f"{lab.source or 'the lab'}: up is {lab.up}, but the markers of {names} are clearly vertical along {axis}; "
+            f"check the lab's up (up: {axis}) or the trials' axes",
+            CamplaceWarning,
+            stacklevel=2,
+        )
 
 
 def default_lab(trials: Sequence[Trial], *, up: str = "z", cell: float = schema.default("grid.cell"), marker_radius: float = schema.default("markers.radius")) -> Lab:
