@@ -132,9 +132,9 @@ def test_every_command_reads_its_inputs_one_way(files):
     select = TrialSelection()
     made = load_inputs([files["trial"]], None, select)
     assert made.lab.is_default and made.lab == lab_for(list(made.trials))
-    assert made.notes == (default_lab_note(made.lab),) and made.notes[0].endswith("(see lab-default.yaml in the output folder)")
+    assert made.notes == (default_lab_note(made.lab, made.trials),) and made.notes[0].endswith("(see lab-default.yaml in the output folder)")
     view = load_inputs([files["trial"]], None, select, folder=False)
-    assert view.notes == (default_lab_note(view.lab, folder=False),) and "lab-default.yaml" not in view.notes[0]
+    assert view.notes == (default_lab_note(view.lab, view.trials, folder=False),) and "lab-default.yaml" not in view.notes[0]
     given = load_inputs([files["trial"]], files["lab"], select, MapOptions(volume=True))
     assert given.notes == () and given.lab.map_volume and not given.lab.is_default
     assert load_inputs([files["trial"]], given.lab, select).lab is given.lab

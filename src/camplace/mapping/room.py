@@ -11,6 +11,7 @@ import numpy as np
 from camplace.body.movement import clear_vertical_axis
 from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
+from camplace.io.lab import DEFAULT_UP
 from camplace.model import AXES, Box, Lab, Mounting, Obstacle, Trial, horizontal_axes
 from camplace.mapping.chunks import frame_chunks
 
@@ -53,10 +54,6 @@ def movement_bounds(trials: Sequence[Trial]) -> tuple[np.ndarray, np.ndarray]:
             "damaged samples, or give the room with --lab"
         )
     return lo, hi
-
-
-#: The up axis of the default lab when the markers show no clear vertical axis (most gait labs').
-DEFAULT_UP = "z"
 
 
 def default_up(trials: Sequence[Trial]) -> tuple[str, str]:
