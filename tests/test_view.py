@@ -159,8 +159,8 @@ def test_solve_from_here_keeps_the_current_cameras(session):
     from camplace.errors import InfeasibleError
     from camplace.app.session import ViewSession
 
-    # the gait lab's eight cameras are closer than 45° to one another: kept, no layout meets the minimum
-    with pytest.raises(InfeasibleError, match="below the 45° minimum separation"):
+    # the gait lab's eight cameras, all kept, are 35.5-54.5° apart: no candidate is 35° from each of them
+    with pytest.raises(InfeasibleError, match=r"no candidate left: every candidate is within 35° \(azimuth\) of a kept camera"):
         _fresh(session).solve_from_here(1)
     ends = replace(session.layouts[0], cameras=session.layouts[0].cameras[:2], name="two ends")
     s = ViewSession(session.figures, [ends], [""], score=session.score)
