@@ -189,24 +189,24 @@ def main(argv=None) -> int:
                     failed = str(exc)
                     times.append(time.perf_counter() - t1)
                     continue
-                s = lay.solver
+                s = lay.info
                 stage_times.append(stage1[-1])
-                times.append(float(s["time_s"]))
-                total.append(float(s["time_total_s"]))
+                times.append(float(s.time_s))
+                total.append(float(s.time_total_s))
             if failed is not None:
                 print(f"| {k} | summed occlusion | no layout | – | – | – | – | **no** | "
                       f"{median(times):.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {failed} | {_load()} |", flush=True)
         if "summed" in args.objectives and failed is None:
-            obj, rel = float(s["objective"]), float(s["gap"])
+            obj, rel = float(s.objective), float(s.gap)
             bound = obj * (1.0 - rel) if np.isfinite(rel) else float("nan")
             base.setdefault("summed", median(times))
-            spread = s.get("spread") or {}
+            spread = s.spread
             extra = (f"stage 1 (least occlusion, proven) {median(stage_times):.1f} s "
                      f"({', '.join(f'{x:.1f}' for x in stage_times)}); tie-break: {spread.get('stage', '?')}"
                      f"{', stopped at the time limit' if spread.get('stopped') else ''}; "
-                     f"with candidates {median(total):.1f} s; {s.get('n_candidates', cands.n)} candidates; "
+                     f"with candidates {median(total):.1f} s; {s.n_candidates} candidates; "
                      f"× {median(times) / base['summed']:.2f} of K = {args.ks[0]}")
-            _row(k, "summed occlusion", "map units", s["status"], obj, bound, times, extra)
+            _row(k, "summed occlusion", "map units", s.status, obj, bound, times, extra)
         if seen is not None:
             for n in args.ns:
                 t1 = time.perf_counter()

@@ -179,9 +179,9 @@ def main(argv=None) -> int:
                     result = f"{type(out).__name__}: {out}"
                     n, nv, nr, ns = "", "", "", ""
                 else:
-                    s = out.solver
-                    n, nv, nr, ns = s["n_candidates"], s["n_variables"], s["n_constraints"], s["n_solves"]
-                    result = f"{s['status']}, objective {s['objective']:.4g}, smallest separation {s['min_separation_found']:.1f}°, spread: {s['spread'].get('stage')}"
+                    s = out.info
+                    n, nv, nr, ns = s.n_candidates, s.n_variables, s.n_constraints, s.n_solves
+                    result = f"{s.status}, objective {s.objective:.4g}, smallest separation {s.min_separation_found:.1f}°, spread: {s.spread.get('stage')}"
                 print(f"{spacing:7.2f} {k:2d} {measure:>8} {min_sep:5g} {n!s:>6} {nv!s:>6} {nr!s:>5} {ns!s:>6} {med:9.3f} {min(times):6.3f}-{max(times):6.3f}  {result}")
                 harness.emit(f"{spacing:.2f} m K={k} {measure} {min_sep:g}°", candidates=n or None, variables=nv or None,
                              constraints=nr or None, solves=ns or None, median_s=med, min_s=min(times), max_s=max(times),

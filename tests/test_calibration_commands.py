@@ -473,7 +473,7 @@ def test_layout_convert_round_trips(tmp_path, lab_file, capsys, vendor):
         warnings.simplefilter("ignore", CamplaceWarning)  # cameras far from every wall: the same warning for both
         r1, r2 = run_evaluate(cal, [trial], lab=lab), run_evaluate(out, [trial], lab=lab)
     assert [c.score for c in r1.layout.cameras] == [c.score for c in r2.layout.cameras]
-    assert r1.layout.solver["objective"] == r2.layout.solver["objective"]
+    assert r1.layout.info.objective == r2.layout.info.objective
     # converting again replaces the file camplace wrote, atomically, to the same text
     code, _, err = _run(["layout", "convert", str(cal), "--lab", str(lab_file), "-o", str(out)], capsys)
     assert code == 0 and out.read_text() == text

@@ -20,6 +20,7 @@ from camplace.cli import build_parser, main, parse_args
 from camplace.commands import MapOptions, ScoreOptions, SolveOptions, TrialSelection, VisibilityOptions
 from camplace.commands import options as opts
 from camplace.errors import ConfigError
+from camplace.model import EvaluationInfo
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -101,7 +102,7 @@ def test_run_solve_writes_what_the_command_line_writes(files, capsys):
     cli_layout, py_layout = camplace.load_layout(cli_out / "layout.yaml", lab), camplace.load_layout(py_out / "layout.yaml", lab)
     np.testing.assert_array_equal(cli_layout.positions, py_layout.positions)
     np.testing.assert_array_equal(r.layout.positions, py_layout.positions)
-    assert r.layout.solver["status"] == "optimal" and len(r.layout.solver["alternatives"]) == 1
+    assert r.layout.info.status == "optimal" and len(r.layout.info.alternatives) == 1
     assert r.inputs["lab"] == str(files["lab"]) and r.inputs["frames"] == "all" and r.elapsed >= 0
     for text in ("wall1", "Alternatives", "walk01"):
         assert text in (py_out / "report.html").read_text()
@@ -113,13 +114,13 @@ def test_run_solve_and_evaluate_on_a_map_file(files):
     r = camplace.run_solve(lab=files["lab"], map_file=maps / "occlusion.npz", request=SolveOptions(cameras=2, alternatives=0))
     assert r.trials == () and len(r.layout.cameras) == 2 and r.inputs["map"] == str(maps / "occlusion.npz")
     e = camplace.run_evaluate(files["lab"], lab=files["lab"], map_file=maps / "occlusion.npz", out=files["dir"] / "e")
-    assert e.layout.name == "lab" and e.layout.solver["evaluated"]
+    assert e.layout.name == "lab" and isinstance(e.layout.info, EvaluationInfo)
     assert e.inputs["layout"] == str(files["lab"])
     assert "report.html" in _names(files["dir"] / "e")
     # objects work as well as files
     lab = camplace.load_lab(files["lab"])
     again = camplace.run_evaluate(e.layout, lab=lab, map_file=r.omap)
-    assert again.layout.solver["objective"] == pytest.approx(e.layout.solver["objective"])
+    assert again.layout.info.objective == pytest.approx(e.layout.info.objective)
 
 
 def test_every_command_reads_its_inputs_one_way(files):

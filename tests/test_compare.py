@@ -106,7 +106,7 @@ def test_compare_scores_and_predicts_every_layout(files):
     # every camera scored on the map, separations measured
     for layout in c.layouts:
         assert all(np.isfinite(cam.score) for cam in layout.cameras)
-        assert "min_separation_found" in layout.solver
+        assert "min_separation_found" in layout.info.to_dict()
     # the default marker is the one lost most
     total = sum(v.marker_loss_percent().sum(axis=0) for v in c.visibility)
     assert c.marker == LABELS[int(np.argmax(total))]

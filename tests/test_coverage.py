@@ -264,10 +264,10 @@ def test_coverage_solve_from_the_lab_file_and_the_command_line(tmp_path, capsys)
     trial = _walker(tmp_path / "walk01.c3d")
     out = tmp_path / "res"
     r = camplace.run_solve([str(trial)], lab=str(lab), request=SolveOptions(cameras=3, alternatives=0), out=out)
-    s = r.layout.solver
-    assert s["objective_kind"] == "coverage" and s["solved_on"] == ["walk01"] and s["min_cameras"] == 2
-    assert s["status"] == "optimal" and s["gap"] == pytest.approx(0.0, abs=1e-9)
-    assert s["full"]["marker_frames"] == 12 * 6
+    s = r.layout.info
+    assert s.objective_kind == "coverage" and s.solved_on == ("walk01",) and s.min_cameras == 2
+    assert s.status == "optimal" and s.gap == pytest.approx(0.0, abs=1e-9)
+    assert s.full["marker_frames"] == 12 * 6
     html = (out / "report.html").read_text()
     assert "How many cameras see each marker" in html and "current (the lab" in html
     assert main(["-q", "solve", "-k", "3", "--lab", str(lab), str(trial), "--objective", "summed-occlusion",
@@ -290,7 +290,7 @@ def test_python_solve_takes_the_objective(tmp_path):
     trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
     paper = camplace.solve([trial], lab, 3, alternatives=0)
     cover = camplace.solve([trial], lab, 3, objective="coverage")
-    assert "objective_kind" not in paper.solver and cover.solver["objective_kind"] == "coverage"
+    assert "objective_kind" not in paper.info.to_dict() and cover.info.objective_kind == "coverage"
     with pytest.raises(ConfigError):
         camplace.solve([trial], lab, 3, objective="most")
 

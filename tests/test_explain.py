@@ -164,4 +164,4 @@ def test_fov_with_a_map_file_needs_the_trials(tmp_path):
         [_trial()], request=SolveOptions(cameras=1, alternatives=0), lab=lab, map_file=tmp_path / "maps" / "occlusion.npz",
         score=ScoreOptions(fov=60),
     )
-    assert r.layout.solver["fov_deg"] == 60.0 and r.layout.solver["layers"] == ["merges"]
+    assert r.layout.info.fov_deg == 60.0 and r.layout.info.layers == ("merges",)

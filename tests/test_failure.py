@@ -207,12 +207,12 @@ def test_robust_solve_through_the_commands_and_the_command_line(tmp_path, capsys
     trial = _walker(tmp_path / "walk01.c3d")
     out = tmp_path / "res"
     r = camplace.run_solve([str(trial)], lab=str(lab_path), request=SolveOptions(cameras=3, alternatives=0, robust=True), out=out)
-    s = r.layout.solver
-    assert s["robust"] and s["objective_kind"] == "coverage" and s["status"] == "optimal"
-    f = s["failure"]
+    s = r.layout.info
+    assert s.robust and s.objective_kind == "coverage" and s.status == "optimal"
+    f = s.robust.failure
     lab = camplace.load_lab(lab_path)
     again = fl.layout_failures(r.layout, [camplace.load_trial(trial, lab)], lab)
-    assert f == again and s["worst_failure"] == pytest.approx(f["worst_below"])
+    assert f == again and s.robust.worst_failure == pytest.approx(f["worst_below"])
     assert "robust" in (out / "report.html").read_text()
     capsys.readouterr()
     assert main(["solve", "-k", "3", "--lab", str(lab_path), str(trial), "--robust", "--alternatives", "0",
@@ -253,7 +253,7 @@ def test_evaluate_gives_the_failure_of_one_camera(tmp_path, capsys):
     lab = camplace.load_lab(lab_path)
     vis = camplace.predict_visibility(r.layout, [camplace.load_trial(trial, lab)], lab=lab)
     none, each = one_failure(vis.seen, vis.valid, 2)
-    f = r.layout.solver["failure"]
+    f = r.layout.info.failure
     assert f["below"] == none and [c["below"] for c in f["cameras"]] == each
     from camplace.commands.evaluate import evaluate_summary
 
@@ -270,7 +270,7 @@ def test_python_solve_takes_robust_with_the_coverage_objective_only(tmp_path):
     lab = camplace.load_lab(lab_path)
     trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
     got = camplace.solve([trial], lab, 3, objective="coverage", robust=True)
-    assert got.solver["robust"] and got.solver["failure"]["worst_below"] >= got.solver["full"]["below_2"]
+    assert got.info.robust and got.info.robust.failure["worst_below"] >= got.info.full["below_2"]
     with pytest.raises(ConfigError, match="robust: needs the coverage objective"):
         camplace.solve([trial], lab, 3, robust=True, alternatives=0)
-    assert "objective_kind" not in camplace.solve([trial], lab, 3, robust=False, alternatives=0).solver
+    assert "objective_kind" not in camplace.solve([trial], lab, 3, robust=False, alternatives=0).info.to_dict()

@@ -4,7 +4,8 @@ import pytest
 from camplace.errors import ConfigError
 from camplace.io.lab import parse_lab
 from camplace.io.layout import dump_layout, load_layout, parse_layout, save_layout
-from camplace.model import Camera, Layout
+from camplace.model import Camera, Layout, RecordedInfo, SolveInfo
+from camplace.optimise import installer_info
 
 LAB = parse_lab({"room": {"x": [-4, 6], "y": [-4, 4], "z": [0, 3]}}, "lab.yaml")
 
@@ -14,19 +15,29 @@ def _layout():
         Camera("cam1", [6.0, 0.5, 2.5], surface="x_max", kept=True, score=0.25, percentile=12.0),
         Camera("cam2", [1.0, -4.0, 2.4], surface="y_min", score=0.125, percentile=3.5),
     )
-    return Layout(cameras=cams, target=[1.0, 0.3, 1.0], name="recommended", solver={"status": "optimal", "objective": 0.375, "gap": 0.0})
+    info = SolveInfo(
+        status="optimal", objective=0.375, objective_placed=0.125, gap=0.0, time_s=0.1, time_total_s=0.2, solver="HIGHS",
+        n_candidates=10, n_constraints=3, n_variables=10, n_solves=1, separation="azimuth", min_separation_deg=45.0,
+        min_separation_found=90.0, statistic="mean", spacing=0.1, fov_deg=None, layers=("merges",), tie_tolerance=1e-6,
+        spread={}, alternatives=(), alternative_radius=0.3, stable=(), notes=(), cameras={},
+    )
+    return Layout(cameras=cams, target=[1.0, 0.3, 1.0], name="recommended", info=info)
+
+
+def _install(layout, lab=LAB):
+    return {c.name: installer_info(c, lab, layout.target) for c in layout.cameras}
 
 
 def test_layout_round_trip(tmp_path):
     layout = _layout()
-    path = save_layout(layout, tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"})
+    path = save_layout(layout, tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"}, install=_install(layout))
     back = load_layout(path, LAB)
     assert [c.name for c in back.cameras] == ["cam1", "cam2"]
     for a, b in zip(layout.cameras, back.cameras):
         np.testing.assert_allclose(a.position, b.position)
         assert (a.surface, a.kept) == (b.surface, b.kept)
     np.testing.assert_allclose(back.target, layout.target)
-    assert back.name == "recommended"
+    assert back.name == "recommended" and back.info == RecordedInfo()
     text = path.read_text()
     # installer information is in the file for people
     for key in ("height_m", "pan_deg", "tilt_deg", "from_corner_m", "install", "score", "percentile"):
@@ -126,7 +137,7 @@ def test_a_written_layout_on_the_wall_reads_back_despite_rounding(tmp_path):
 
 
 def test_informational_keys_are_read_back_and_ignored(tmp_path):
-    path = save_layout(_layout(), tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"})
+    path = save_layout(_layout(), tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"}, install=_install(_layout()))
     text = path.read_text()
     assert "solver:" in text and "install:" in text
     assert [c.name for c in load_layout(path, LAB).cameras] == ["cam1", "cam2"]

@@ -17,7 +17,7 @@ from support.twins.optimise import brute_force, patch_cost as patch_twin
 from support.twins.raster import cell_centres
 
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError
-from camplace.model import Box, Camera, Lab, Layout, Mounting, OcclusionMap, SurfaceMap, Zone
+from camplace.model import Box, Camera, Lab, Layout, Mounting, OcclusionMap, SolveInfo, SurfaceMap, Zone
 from camplace.optimise import (
     Candidates,
     Fixed,
@@ -252,8 +252,8 @@ def test_determinism(measure):
     b = solve_layout(omap, lab, 3, alternatives=1, separation=measure, spacing=0.5)
     assert [c.name for c in a.cameras] == [c.name for c in b.cameras]
     assert np.array_equal(a.positions, b.positions)
-    assert a.solver["objective"] == b.solver["objective"]
-    assert [x["cost"] for x in a.solver["alternatives"]] == [x["cost"] for x in b.solver["alternatives"]]
+    assert a.info.objective == b.info.objective
+    assert [x.cost for x in a.info.alternatives] == [x.cost for x in b.info.alternatives]
 
 
 # ----------------------------------------------------------------------------- infeasible
@@ -358,8 +358,8 @@ def test_all_zero_map_warns_and_spreads():
     lab = make_lab()
     with pytest.warns(CamplaceWarning, match=r"^the occlusion map is zero at every candidate: every layout ties on occlusion, so the cameras are placed for the widest separation only$"):
         layout = solve_layout(make_map(lab), lab, 3)
-    assert layout.solver["objective"] == 0
-    assert layout.solver["min_separation_found"] > 100  # 120 is the most; the grid allows close to it
+    assert layout.info.objective == 0
+    assert layout.info.min_separation_found > 100  # 120 is the most; the grid allows close to it
 
 
 def test_all_kept_warns_and_evaluates():
@@ -544,25 +544,26 @@ def test_solve_layout_end_to_end():
     layout = solve_layout(omap, lab, 3, alternatives=2)
     assert isinstance(layout, Layout)
     assert [c.name for c in layout.cameras] == ["cam1", "cam2", "cam3"]
-    info = layout.solver
+    info = layout.info
+    assert isinstance(info, SolveInfo)
     for key in ("status", "objective", "gap", "time_s", "n_candidates", "n_constraints", "separation",
                 "min_separation_deg", "statistic", "alternatives"):
-        assert key in info
-    assert info["status"] == "optimal" and info["gap"] == 0.0
-    assert info["min_separation_found"] >= 45 - 1e-9
-    assert info["objective"] == pytest.approx(sum(c.score for c in layout.cameras))
+        assert key in info.to_dict()
+    assert info.status == "optimal" and info.gap == 0.0
+    assert info.min_separation_found >= 45 - 1e-9
+    assert info.objective == pytest.approx(sum(c.score for c in layout.cameras))
     c = build_candidates(omap, lab)
-    assert info["objective"] == pytest.approx(place(c, 3).cost)
+    assert info.objective == pytest.approx(place(c, 3).cost)
     for cam in layout.cameras:
         assert 0 <= cam.percentile <= 100
         assert cam.surface in c.surface_names
-    for alt in info["alternatives"]:
-        assert alt["cost"] >= info["objective"] - 1e-9 and alt["relative"] >= -1e-9
-        assert len(alt["cameras"]) == 3 and alt["moved"]
-    assert set(info["stable"]) <= {"cam1", "cam2", "cam3"}
+    for alt in info.alternatives:
+        assert alt.cost >= info.objective - 1e-9 and alt.relative >= -1e-9
+        assert len(alt.cameras) == 3 and alt.moved
+    assert set(info.stable) <= {"cam1", "cam2", "cam3"}
     ev = evaluate_layout(layout, omap, lab)
     assert [x.score for x in ev.cameras] == pytest.approx([x.score for x in layout.cameras])
-    assert ev.solver["violations"] == []
+    assert ev.info.violations == ()
 
 
 def test_solve_layout_with_kept_cameras():
@@ -576,8 +577,8 @@ def test_solve_layout_with_kept_cameras():
     kept = {c.name: c for c in layout.cameras if c.kept}
     assert set(kept) == {"north", "cam1"}
     assert np.allclose(kept["north"].position, [2.0, 3.0, 2.0])
-    assert layout.solver["min_separation_found"] >= 45 - 1e-9
-    assert layout.solver["objective"] == pytest.approx(sum(c.score for c in layout.cameras))
+    assert layout.info.min_separation_found >= 45 - 1e-9
+    assert layout.info.objective == pytest.approx(sum(c.score for c in layout.cameras))
 
 
 def test_evaluate_layout_reports_violations():
@@ -585,9 +586,9 @@ def test_evaluate_layout_reports_violations():
     omap = blob_map(lab)
     bad = Layout(cameras=(Camera("a", [0.0, 1.4, 2.0], "x_min"), Camera("b", [0.0, 1.6, 2.0], "x_min")))
     ev = evaluate_layout(bad, omap, lab)
-    assert ev.solver["violations"][0]["cameras"] == ("a", "b")
-    assert ev.solver["min_separation_found"] < 45
-    table = ev.solver["cameras"]
+    assert ev.info.violations[0].cameras == ("a", "b")
+    assert ev.info.min_separation_found < 45
+    table = ev.info.cameras
     assert table["a"]["neighbours"][0]["name"] == "b"
 
 
@@ -649,8 +650,8 @@ def test_y_up_lab():
     assert c.surface_names == ("z_min", "z_max", "x_min", "x_max")
     assert np.all((c.position[:, 1] >= 1.0) & (c.position[:, 1] <= 2.0))  # heights along y
     layout = solve_layout(omap, lab, 3, time_limit=60)
-    assert layout.solver["status"] == "optimal"
-    assert layout.solver["min_separation_found"] >= 45 - 1e-9
+    assert layout.info.status == "optimal"
+    assert layout.info.min_separation_found >= 45 - 1e-9
     info = installer_info(layout.cameras[0], lab)
     assert info["height_m"] == pytest.approx(layout.cameras[0].position[1])
 

@@ -38,7 +38,7 @@ def test_readme_results_folder_from_python(tmp_path, monkeypatch, capsys):
     exec(compile(code, "README.md", "exec"), namespace)
     assert {p.name for p in (tmp_path / "results").iterdir()} == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz"}
     result = namespace["result"]
-    assert len(result.layout.cameras) == 3 and len(result.layout.solver["alternatives"]) == 2
+    assert len(result.layout.cameras) == 3 and len(result.layout.info.alternatives) == 2
     assert capsys.readouterr().out.startswith("optimal ['map.png', 'plan.png', 'occlusion.npz', 'layout.yaml', 'report.html']")
     cmp = tmp_path / "cmp"
     assert {"report.html", "comparison.json", "bars.png", "plan.png", "map-gait-lab.png", "map-recommended.png"} <= {p.name for p in cmp.iterdir()}

@@ -138,8 +138,8 @@ def test_solve_report_escapes_names_and_is_well_formed(hostile):
     assert [h for h in page.tables[0][0]][:3] == ["camera", "", "surface"]
     cameras, solver, alternatives, trials, given = page.tables
     assert [row[0] for row in cameras[1:]] == [c.name for c in layout.cameras]
-    assert len(alternatives) == 1 + len(layout.solver["alternatives"])
-    assert dict(solver[1:])["status"] == layout.solver["status"]
+    assert len(alternatives) == 1 + len(layout.info.alternatives)
+    assert dict(solver[1:])["status"] == layout.info.status
     assert trials[1][:3] == [HOSTILE, trial.source, "12"]
     assert dict(given[1:])["lab"] == HOSTILE
     # the layout's own numbers, formatted as before: 4 decimals for scores, dash for NaN
@@ -150,7 +150,7 @@ def test_solve_report_leaves_out_missing_figures_and_sections(hostile):
     from camplace.render.report import solve_report
 
     lab, trial, omap, layout = hostile
-    bare = replace(layout, solver={"status": "evaluated", "objective": float("nan")})
+    bare = replace(layout, info=replace(layout.info, status="evaluated", objective=float("nan"), alternatives=()))
     text = solve_report(omap, lab, bare, figures={}, inputs={})
     page = parse(text)
     assert page.images == [] and "Alternatives" not in text and "Plan view" not in text

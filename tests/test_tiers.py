@@ -338,9 +338,9 @@ def test_violations_under_the_tier_rule_name_the_rule_they_break():
     # a low camera moved next to another low one: within a tier, 8 degrees
     cams[3] = cam("c3", 36.0 * 1 + 8.0, 1.2)
     got = violations(cams, target, "z", "azimuth", 45.0, lab)
-    within = [v for v in got if v["rule"] == "within a tier"]
-    assert [set(v["cameras"]) for v in within] == [{"c1", "c3"}] and within[0]["deg"] == pytest.approx(8.0)
+    within = [v for v in got if v.rule == "within a tier"]
+    assert [set(v.cameras) for v in within] == [{"c1", "c3"}] and within[0].deg == pytest.approx(8.0)
     # a high camera straight above a low one keeps its tier distance but not its line of sight
     cams[4] = cam("c4", 36.0 * 1, 1.8)  # about 11 degrees above c1's line of sight
     got = violations(cams, target, "z", "azimuth", 45.0, lab)
-    assert any(v["rule"] == "lines of sight" and set(v["cameras"]) == {"c1", "c4"} for v in got)
+    assert any(v.rule == "lines of sight" and set(v.cameras) == {"c1", "c4"} for v in got)

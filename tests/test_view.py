@@ -94,7 +94,7 @@ def test_scores_equal_evaluate_layout(session):
     assert [c.score for c in mine.cameras] == [c.score for c in ref.cameras]
     assert [c.percentile for c in mine.cameras] == [c.percentile for c in ref.cameras]
     for key in ("objective", "min_separation_found", "violations", "cameras", "n_candidates", "spacing", "separation"):
-        assert mine.solver[key] == ref.solver[key], key
+        assert getattr(mine.info, key) == getattr(ref.info, key), key
 
 
 def test_a_click_off_the_mountable_bands_moves_nothing(session):
@@ -172,7 +172,7 @@ def test_solve_from_here_keeps_the_current_cameras(session):
     assert len(after) == len(before) + 1
     for name, pos in before.items():
         assert after[name].kept and np.allclose(after[name].position, pos)
-    assert r.layout.solver["status"] in ("optimal", "feasible", "optimal_inaccurate") or "status" in r.layout.solver
+    assert r.layout.info.status in ("optimal", "feasible", "optimal_inaccurate")
     assert s.undo() and len(s.current.cameras) == len(before)
 
 

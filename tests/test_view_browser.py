@@ -160,11 +160,11 @@ def assert_panel_matches_commands(page, data: dict, saved: Path, trials, lab, fo
     ev = run_evaluate(saved, trials, lab=lab, map_file=map_file)
     # the bar chart's marker is the one the panel follows (compare's default is the one lost most)
     cmp = run_compare([saved], trials, lab=lab, map_file=map_file, predict=VisibilityOptions(fov=fov, marker=data["marker"]))
-    solver = ev.layout.solver
+    solver = ev.layout.info
     table = data["table"]
-    assert table["occlusion_score"] == round(solver["objective"], 6)
-    assert table["min_separation_deg"] == round(solver["min_separation_found"], 1)
-    assert table["separation_violations"] == len(solver["violations"])
+    assert table["occlusion_score"] == round(solver.objective, 6)
+    assert table["min_separation_deg"] == round(solver.min_separation_found, 1)
+    assert table["separation_violations"] == len(solver.violations)
     by_name = {c.name: c for c in ev.layout.cameras}
     for cam in data["layout"]["cameras"]:
         assert cam["score"] == round(by_name[cam["name"]].score, 6), cam["name"]
@@ -181,10 +181,10 @@ def assert_panel_matches_commands(page, data: dict, saved: Path, trials, lab, fo
             assert cam[key] == ref[cam["name"]][key], (cam["name"], key)
     assert data["layout"]["totals"] == cmp.summary["layouts"][0]["totals"]
     # and what a person reads
-    assert page.locator("#total-score").text_content() == f"{solver['objective']:.4f}"
+    assert page.locator("#total-score").text_content() == f"{solver.objective:.4f}"
     assert page.locator("#below-2").text_content() == str(row["marker_frames_below_2"])
     assert page.locator("#below-3").text_content() == str(row["marker_frames_below_3"])
-    assert page.locator("#min-sep").text_content() == f"{solver['min_separation_found']:.1f}°"
+    assert page.locator("#min-sep").text_content() == f"{solver.min_separation_found:.1f}°"
     for cam in data["layout"]["cameras"]:
         cell = page.locator(f"#camera-table tr[data-camera='{cam['name']}'] td.drop").text_content()
         assert cell == f"{ref[cam['name']]['frames_losing_a_marker_pct']:.1f}"

@@ -61,13 +61,13 @@ def test_a_narrow_view_moves_the_solution_and_scores_it():
     view = ViewCost.from_trials([trial], 30.0)
     free = solve_layout(omap, LAB, 2, min_separation_deg=0, alternatives=0)
     narrow = solve_layout(omap, LAB, 2, min_separation_deg=0, alternatives=0, view=view)
-    assert narrow.solver["fov_deg"] == 30.0 and free.solver["fov_deg"] is None
+    assert narrow.info.fov_deg == 30.0 and free.info.fov_deg is None
     # the solve under the narrow view costs what the evaluation with the view says
     again = evaluate_layout(narrow, omap, LAB, min_separation_deg=0, view=view)
-    assert again.solver["objective"] == pytest.approx(narrow.solver["objective"])
+    assert again.info.objective == pytest.approx(narrow.info.objective)
     # and the free optimum is no better than the narrow one once the view is paid for
     free_scored = evaluate_layout(free, omap, LAB, min_separation_deg=0, view=view)
-    assert free_scored.solver["objective"] >= narrow.solver["objective"] - 1e-9
+    assert free_scored.info.objective >= narrow.info.objective - 1e-9
 
 
 # ----------------------------------------------------------------------------- the lab's camera model

@@ -484,7 +484,7 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
 def _say_layout(layout, lab) -> None:
     from camplace.optimise import installer_info
 
-    s = layout.solver
+    s = layout.info
     for cam in layout.cameras:
         info = installer_info(cam, lab, layout.target)
         tag = "kept" if cam.kept else "new "
@@ -496,15 +496,15 @@ def _say_layout(layout, lab) -> None:
             from camplace.visibility.predict import camera_model_text
 
             say(f"           {camera_model_text(cam, lab)}")
-    if s.get("tiers"):
-        t = s["tiers"]
-        for tier in t["tiers"]:
-            gaps = ", ".join(f"{g:.0f}" for g in tier["gaps_deg"]) or "-"
-            say(f"  tier {tier['label']:<11} {', '.join(tier['cameras']) or 'none'}  (azimuth to the next: {gaps}°)")
-        say(f"  smallest separation {s['min_separation_found']:.0f}° in azimuth within a tier (minimum {s['min_separation_deg']:.0f}°); "
-            f"lines of sight {t['min_sight_found']:.0f}° (minimum {t['min_sight_deg']:.0f}°)")
-    elif "min_separation_found" in s:
-        say(f"  smallest separation {s['min_separation_found']:.0f}° ({s['separation']}, minimum {s['min_separation_deg']:.0f}°)")
+    if s.tiers:
+        t = s.tiers
+        for tier in t.tiers:
+            gaps = ", ".join(f"{g:.0f}" for g in tier.gaps_deg) or "-"
+            say(f"  tier {tier.label:<11} {', '.join(tier.cameras) or 'none'}  (azimuth to the next: {gaps}°)")
+        say(f"  smallest separation {s.min_separation_found:.0f}° in azimuth within a tier (minimum {s.min_separation_deg:.0f}°); "
+            f"lines of sight {t.min_sight_found:.0f}° (minimum {t.min_sight_deg:.0f}°)")
+    else:
+        say(f"  smallest separation {s.min_separation_found:.0f}° ({s.separation}, minimum {s.min_separation_deg:.0f}°)")
 
 
 def cmd_solve(args) -> int:
@@ -527,34 +527,33 @@ def cmd_solve(args) -> int:
         )
     _notes(args, r.notes)
     layout, out = r.layout, Path(args.out)
-    s = layout.solver
-    if s.get("objective_kind") == "coverage":
-        full = s["full"]
-        n = s["min_cameras"]
+    s = layout.info
+    if s.objective_kind == "coverage":
+        full = s.full
+        n = s.min_cameras
         say(
-            f"{len(layout.cameras)} cameras, coverage objective: {s['status']}, {s['uncovered']:.6g} marker-frames below {n} cameras "
-            f"(bound {s['bound']:.6g}, gap {s['gap']:.3g}; best of {s['local_search_restarts']} local searches {s['local_search_best']:.6g}), "
-            f"{s['n_candidates']:,} candidates, solved in {r.elapsed:.1f} s"
+            f"{len(layout.cameras)} cameras, coverage objective: {s.status}, {s.uncovered:.6g} marker-frames below {n} cameras "
+            f"(bound {s.bound:.6g}, gap {s.gap:.3g}; best of {s.local_search_restarts} local searches {s.local_search_best:.6g}), "
+            f"{s.n_candidates:,} candidates, solved in {r.elapsed:.1f} s"
         )
         say(
             f"  on every frame: {full[f'below_{n}']} of {full['marker_frames']} marker-frames below {n} cameras, "
             f"{full[f'exactly_{n}']} at exactly {n}, {full['transitions']} transitions"
         )
-        if s.get("robust"):
-            f = s["failure"]
+        if s.robust:
             say(
-                f"  robust: worst single camera failure {s['worst_failure']:.6g} marker-frames below {n} (bound {s['bound']:.6g}, "
-                f"gap {s['gap']:.3g}); on every frame: " + _failure_words(f, n)
+                f"  robust: worst single camera failure {s.robust.worst_failure:.6g} marker-frames below {n} (bound {s.bound:.6g}, "
+                f"gap {s.gap:.3g}); on every frame: " + _failure_words(s.robust.failure, n)
             )
     else:
         say(
-            f"{len(layout.cameras)} cameras: {s['status']}, objective {s['objective']:.6g}, gap {s['gap']:.3g}, "
-            f"{s['n_candidates']:,} candidates, solved in {r.elapsed:.1f} s"
+            f"{len(layout.cameras)} cameras: {s.status}, objective {s.objective:.6g}, gap {s.gap:.3g}, "
+            f"{s.n_candidates:,} candidates, solved in {r.elapsed:.1f} s"
         )
     _say_layout(layout, r.lab)
-    for i, alt in enumerate(s.get("alternatives", []), 1):
-        rel = f"+{100 * alt['relative']:.2f}%" if np.isfinite(alt["relative"]) else f"{alt['cost']:.4g} (the optimum costs 0)"
-        say(f"  alternative {i}: cost {rel}, moves {', '.join(alt['moved']) or '-'}")
+    for i, alt in enumerate(s.alternatives, 1):
+        rel = f"+{100 * alt.relative:.2f}%" if np.isfinite(alt.relative) else f"{alt.cost:.4g} (the optimum costs 0)"
+        say(f"  alternative {i}: cost {rel}, moves {', '.join(alt.moved) or '-'}")
     say(f"wrote {out / 'layout.yaml'}, {out / 'report.html'}, map.png, plan.png, occlusion.npz")
     return EXIT_OK
 
@@ -579,15 +578,15 @@ def cmd_evaluate(args) -> int:
         say(json.dumps(evaluate_summary(r) | {"outputs": [str(p) for p in r.written]}, indent=1))
         return EXIT_OK
     layout = r.layout
-    s = layout.solver
-    say(f"{layout.name}: {len(layout.cameras)} cameras, summed occlusion score {s['objective']:.6g}")
+    s = layout.info
+    say(f"{layout.name}: {len(layout.cameras)} cameras, summed occlusion score {s.objective:.6g}")
     _say_layout(layout, r.lab)
-    if s.get("failure"):
-        say("  one camera failing: " + _failure_words(s["failure"], s["failure"]["min_cameras"]))
-    for v in s.get("violations", []):
-        rule = f", {v['rule']}" if v.get("rule") in ("within a tier", "lines of sight") else ""
-        say(f"  too close: {v['cameras'][0]} and {v['cameras'][1]} are {v['deg']:.0f}° apart "
-            f"(minimum {v.get('min_deg', s['min_separation_deg']):.0f}°{rule})")
+    if s.failure:
+        say("  one camera failing: " + _failure_words(s.failure, s.failure["min_cameras"]))
+    for v in s.violations:
+        rule = f", {v.rule}" if v.rule in ("within a tier", "lines of sight") else ""
+        say(f"  too close: {v.cameras[0]} and {v.cameras[1]} are {v.deg:.0f}° apart "
+            f"(minimum {v.min_deg:.0f}°{rule})")
     if r.agreement is not None:
         _say_agreement(r.agreement)
     say(f"wrote {Path(args.out) / 'report.html'}")

@@ -33,7 +33,7 @@ from camplace.assess.compare import comparison_of
 from camplace.errors import ConfigError
 from camplace.io.layout import save_layout
 from camplace.model import AXES, Camera, Lab, Layout, OcclusionMap, Segments, Trial
-from camplace.optimise import build_candidates, evaluate_layout
+from camplace.optimise import build_candidates, evaluate_layout, installer_info
 from camplace.optimise.problem import check_request
 from camplace.visibility import visibility
 
@@ -340,7 +340,8 @@ class ViewSession:
         if path.suffix.lower() not in (".yaml", ".yml"):
             raise ConfigError(f"{path}: a layout file ends in .yaml; expected a name such as layout.yaml")
         scored = self.figures.scored(self.current)
-        written = save_layout(scored, path, self.lab, {"made by": "camplace view"})
+        install = {c.name: installer_info(c, self.lab, scored.target) for c in scored.cameras}
+        written = save_layout(scored, path, self.lab, {"made by": "camplace view"}, install)
         self.message = f"wrote {written}"
         return written
 
@@ -360,7 +361,7 @@ class ViewSession:
             score=self.score or ScoreOptions(),
         )
         solved = replace(r.layout, name=f"{self.current.name} + {extra} solved" if extra else self.current.name)
-        s = r.layout.solver
+        s = r.layout.info
         new = [c.name for c in solved.cameras if c.name not in {k.name for k in kept}]
-        self._edit(solved, f"solved with {len(kept)} kept: {s.get('status')}, added {', '.join(new) or 'none'}")
+        self._edit(solved, f"solved with {len(kept)} kept: {s.status}, added {', '.join(new) or 'none'}")
         return r

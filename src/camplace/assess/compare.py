@@ -45,7 +45,8 @@ class Comparison:
     """What :func:`compare` found.
 
     ``layouts`` are the layouts as scored on ``omap`` (each camera's ``score`` and
-    ``percentile``; ``solver`` holds the summed score, separations and violations),
+    ``percentile``; ``info``, an :class:`~camplace.model.EvaluationInfo`, holds the summed
+    score, separations and violations),
     ``sources`` where each came from, ``visibility`` the predicted visibility of each
     over all ``trials``, ``marker`` the marker the bar graphs follow, ``lab`` the lab
     used (a default one, grown to hold the cameras, when none was given), ``body`` per
@@ -132,7 +133,7 @@ class Comparison:
         rows = []
         failures = self.failures()
         for layout, vis, fail in zip(self.layouts, self.visibility, failures):
-            s = layout.solver or {}
+            s = layout.info
             loss = vis.camera_loss_percent()
             below = vis.frames_below()
             below3 = vis.frames_below(MIN_CAMERAS + 1)
@@ -146,9 +147,9 @@ class Comparison:
                 {
                     "layout": layout.name,
                     "cameras": len(layout.cameras),
-                    "occlusion_score": _num(s.get("objective", float("nan")), 6),
-                    "min_separation_deg": _num(s.get("min_separation_found", float("nan")), 1),
-                    "separation_violations": len(s.get("violations", [])),
+                    "occlusion_score": _num(s.objective, 6),
+                    "min_separation_deg": _num(s.min_separation_found, 1),
+                    "separation_violations": len(s.violations),
                     "frames_losing_a_marker_pct_mean": _num(np.nanmean(loss)) if np.isfinite(loss).any() else None,
                     "frames_losing_a_marker_pct_max": _num(np.nanmax(loss)) if np.isfinite(loss).any() else None,
                     "marker_frames_below_2": int(below.sum()),
@@ -176,8 +177,8 @@ class Comparison:
         """Plain data (JSON-ready): the table, and per layout its cameras and figures."""
         layouts = []
         for layout, source, vis in zip(self.layouts, self.sources, self.visibility):
-            s = layout.solver or {}
-            table = s.get("cameras", {})
+            s = layout.info
+            table = s.cameras
             v = vis.summary()
             per_cam = {c["name"]: c for c in v["cameras"]}
             cams = []
@@ -207,14 +208,12 @@ class Comparison:
                 {
                     "name": layout.name,
                     "source": source,
-                    "occlusion_score": _num(s.get("objective", float("nan")), 6),
-                    "min_separation_deg": _num(s.get("min_separation_found", float("nan")), 1),
-                    "separation": s.get("separation"),
+                    "occlusion_score": _num(s.objective, 6),
+                    "min_separation_deg": _num(s.min_separation_found, 1),
+                    "separation": s.separation,
                     "violations": [
-                        {"cameras": list(x["cameras"]), "deg": _num(x["deg"], 1),
-                         "min_deg": _num(x.get("min_deg", s.get("min_separation_deg", float("nan"))), 1),
-                         "rule": x.get("rule", s.get("separation"))}
-                        for x in s.get("violations", [])
+                        {"cameras": list(x.cameras), "deg": _num(x.deg, 1), "min_deg": _num(x.min_deg, 1), "rule": x.rule}
+                        for x in s.violations
                     ],
                     "cameras": cams,
                     "markers": v["markers"],
@@ -418,7 +417,7 @@ def compare(
                     f"{source or layout.name}: camera {cam.name} at {[round(float(x), 3) for x in cam.position]} is outside "
                     f"the room of {lab.source or 'the lab'}; expected a point inside it"
                 )
-    solved_on = tuple(tuple(str(t) for t in ((l.solver or {}).get("solved_on") or ())) for l in loaded)
+    solved_on = tuple(tuple(str(t) for t in (l.info.solved_on if l.info is not None else ())) for l in loaded)
     if segments is None:
         segments = [body_segments(t, lab.body) for t in trials]
     else:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from camplace.errors import ConfigError
 from camplace.model import Lab, Layout
+from camplace.optimise import installer_info
 
 #: The first line of every layout file camplace writes (:func:`camplace.io.layout.dump_layout`).
 LAYOUT_HEADER = "# camplace layout"
@@ -73,7 +74,7 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     from camplace.io.calibration.convert import nearest_surface
     from camplace.io.layout import layout_document
 
-    doc = layout_document(layout, lab)
+    doc = layout_document(layout, lab, install={c.name: installer_info(c, lab, layout.target) for c in layout.cameras})
     for entry, cam in zip(doc["cameras"], layout.cameras):
         entry["position"] = [float(x) for x in cam.position]  # the calibration's, to the last bit
         entry["offset_m"] = round(nearest_surface(cam.position, lab)[1], 4)

@@ -36,8 +36,9 @@ def run_evaluate(
     samples agree with the observed drop-out (:func:`camplace.assess.masks.mask_agreement`,
     cameras matched by their order in the file).
 
-    The result's ``layout.solver`` holds the summed score, the separations and the
-    pairs closer than the minimum (``violations``).
+    The result's ``layout.info`` (an :class:`~camplace.model.EvaluationInfo`) holds the
+    summed score, the separations, the pairs closer than the minimum (``violations``)
+    and, with trials, the failure of one camera.
     """
     from camplace.model import Layout
     from camplace.optimise import evaluate_layout
@@ -56,7 +57,7 @@ def run_evaluate(
         from camplace.optimise.failure import layout_failures
 
         failure = layout_failures(scored, list(inputs.trials), inputs.lab, fov_deg=score.fov, min_cameras=inputs.lab.min_cameras)
-        scored = replace(scored, solver={**(scored.solver or {}), "failure": failure})
+        scored = replace(scored, info=replace(scored.info, failure=failure))
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     notes = inputs.notes + given.notes
@@ -68,7 +69,7 @@ def run_evaluate(
         table = table | {"layout": given.source}
     if agreement is not None:
         notes = notes + agreement.notes
-    solved = set((given.layout.solver or {}).get("solved_on") or ())
+    solved = set(given.layout.info.solved_on if given.layout.info is not None else ())
     if solved and inputs.trials:  # the layout says what it was solved on: tell held-out trials apart
         names = [t.name for t in inputs.trials]
         table = table | {
@@ -113,7 +114,7 @@ def evaluate_summary(result: SolveResult) -> dict:
         return round(x, nd) if math.isfinite(x) else None
 
     layout = result.layout
-    s = layout.solver or {}
+    s = layout.info
     cams = []
     for cam in layout.cameras:
         axis = None if cam.rotation is None else [num(v) for v in cam.rotation[:, 2]]
@@ -126,13 +127,13 @@ def evaluate_summary(result: SolveResult) -> dict:
     return {
         "layout": layout.name,
         "lab": result.lab.source or result.lab.name or "default lab",
-        "occlusion_score": num(s.get("objective"), 6),
-        "min_separation_deg": num(s.get("min_separation_deg"), 1),
-        "min_separation_found": num(s.get("min_separation_found"), 1),
-        "violations": [{"cameras": list(v["cameras"]), "deg": num(v["deg"], 1)} for v in s.get("violations", [])],
+        "occlusion_score": num(s.objective, 6),
+        "min_separation_deg": num(s.min_separation_deg, 1),
+        "min_separation_found": num(s.min_separation_found, 1),
+        "violations": [{"cameras": list(v.cameras), "deg": num(v.deg, 1)} for v in s.violations],
         "cameras": cams,
         "calibration": calibration_summary(result.calibration),
         "agreement": None if result.agreement is None else result.agreement.summary(),
-        "failure": s.get("failure"),
+        "failure": s.failure,
         "notes": list(result.notes),
     }

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Sequence
 
 from camplace import __version__
-from camplace.model import Lab, Layout, OcclusionMap, Trial
+from camplace.model import CoverageInfo, EvaluationInfo, Lab, Layout, OcclusionMap, SolveInfo, Trial
 from camplace.commands._inputs import map_inputs, read_lab, view_cost
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
 from camplace.commands.options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
@@ -21,8 +21,9 @@ OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html",
 class SolveResult:
     """What :func:`run_solve` (or :func:`~camplace.commands.run_evaluate`) did.
 
-    ``layout`` the recommended (or scored) layout, its ``solver`` dict holding status,
-    objective, gap, alternatives...; ``elapsed`` [s] the solve (or scoring) time;
+    ``layout`` the recommended (or scored) layout, its ``info`` how it was found (status,
+    objective, gap, alternatives...: :class:`~camplace.model.SolveInfo`,
+    :class:`~camplace.model.CoverageInfo` or :class:`~camplace.model.EvaluationInfo`); ``elapsed`` [s] the solve (or scoring) time;
     ``inputs`` the report's inputs table; ``trials`` empty when a map file was given.
     """
 
@@ -214,18 +215,20 @@ def _replaced_note(lab: Lab, given, cameras) -> tuple[str, ...]:
 
 
 def coverage_inputs(layout: Layout) -> dict:
-    """The coverage solve's lines of the report's inputs table."""
-    s = layout.solver or {}
-    terms = [f"margin {s['margin']:g}" if s.get("margin") else "", f"expected {s['expected']:g}" if s.get("expected") else "",
-             "perturbed poses" if s.get("perturb") else ""]
-    fov = s.get("fov_deg")
+    """The coverage solve's lines of the report's inputs table (``layout.info`` a
+    :class:`~camplace.model.CoverageInfo`)."""
+    s = layout.info
+    assert isinstance(s, CoverageInfo)
+    terms = [f"margin {s.margin:g}" if s.margin else "", f"expected {s.expected:g}" if s.expected else "",
+             "perturbed poses" if s.perturb else ""]
+    fov = s.fov_deg
     return {
         "field of view [°]": "unlimited" if fov is None else f"{fov:g} (every camera aimed at the target, in the visibility test)",
-        "objective": f"coverage: marker-frames seen by fewer than {s.get('min_cameras')} cameras",
-        "solved on": ", ".join(s.get("solved_on", [])),
-        "frame stride": s.get("stride", 1),
+        "objective": f"coverage: marker-frames seen by fewer than {s.min_cameras} cameras",
+        "solved on": ", ".join(s.solved_on),
+        "frame stride": s.stride,
         "generalisation terms": ", ".join(t for t in terms if t) or "none",
-        **({"robust": "the worst single camera failure first, then the coverage objective"} if s.get("robust") else {}),
+        **({"robust": "the worst single camera failure first, then the coverage objective"} if s.robust else {}),
     }
 
 
@@ -276,7 +279,7 @@ def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     from camplace.visibility import visibility
 
     segments = [segments_for(t, lab.body) for t in trials]
-    n = int((layout.solver or {}).get("min_cameras", 2))
+    n = int(layout.info.min_cameras) if isinstance(layout.info, CoverageInfo) else 2
     shown = [("recommended", layout)]
     if lab.cameras:
         shown.append(("current (the lab's cameras)", _Layout(cameras=lab.cameras, target=layout.target, name="current")))
@@ -300,11 +303,13 @@ def write_solve_outputs(
     drop-out."""
     from camplace.io.layout import save_layout
     from camplace.io.mapfile import save_map
-    from camplace.optimise import build_candidates
+    from camplace.optimise import build_candidates, installer_info
     from camplace.render.plots import plot_map, plot_top_view
     from camplace.render.report import png_bytes, solve_report
 
-    cands = build_candidates(omap, lab, layout.solver.get("spacing"), statistic=layout.solver.get("statistic", STATISTICS[0]))
+    info = layout.info
+    scored = isinstance(info, (SolveInfo, CoverageInfo, EvaluationInfo))
+    cands = build_candidates(omap, lab, info.spacing if scored else None, statistic=info.statistic if scored else STATISTICS[0])
     cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]
     figs = {
         "map": png_bytes(
@@ -313,7 +318,7 @@ def write_solve_outputs(
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
-    coverage = coverage_rows(layout, trials, lab, fov) if (layout.solver or {}).get("objective_kind") == "coverage" else ()
+    coverage = coverage_rows(layout, trials, lab, fov) if isinstance(info, CoverageInfo) else ()
     html = solve_report(
         omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov),
         coverage=coverage, calibration=calibration_summary(calibration),
@@ -323,7 +328,8 @@ def write_solve_outputs(
         s.write_bytes("map.png", figs["map"])
         s.write_bytes("plan.png", figs["plan"])
         save_map(omap, s.path("occlusion.npz"))
-        save_layout(layout, s.path("layout.yaml"), lab, inputs)
+        save_layout(layout, s.path("layout.yaml"), lab, inputs,
+                    install={c.name: installer_info(c, lab, layout.target) for c in layout.cameras})
         s.write_text("report.html", html)
         if lab.is_default:
             s.write_text(LAB_DEFAULT, lab_default_text(lab))

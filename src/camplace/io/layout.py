@@ -28,6 +28,7 @@ import math
 import os
 import warnings
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.atomic import write_text
 from camplace.io.lab import DEFAULT_UP, camera_model_entries, inside_room, obstacles_around, parse_cameras, parse_lab
 from camplace.io.yamlfile import load_yaml, read_text
-from camplace.model import AXES, Camera, Lab, Layout
+from camplace.model import AXES, Camera, Lab, Layout, RecordedInfo
 
 #: Positions in layout files are rounded to 0.1 mm: a camera on a wall may sit this far [m]
 #: outside the room of the lab.
@@ -49,11 +50,15 @@ def _num(x, nd=4):
     return None if not math.isfinite(x) else round(x, nd)
 
 
-def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None = None) -> dict:
-    """The layout as plain data (what :func:`save_layout` writes)."""
-    from camplace.optimise import installer_info
-
-    table = dict(layout.solver.get("cameras", {})) if layout.solver else {}
+def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None = None,
+                    install: Mapping[str, Mapping] | None = None) -> dict:
+    """The layout as plain data (what :func:`save_layout` writes).  ``install``: camera
+    name -> its installer information (:func:`camplace.optimise.installer_info`: height,
+    pan and tilt, where it is on its wall, the installer's sentence), written beside
+    each camera it names."""
+    info = layout.info
+    table = dict(info.cameras) if info is not None else {}
+    install = install or {}
     cams = []
     for cam in layout.cameras:
         entry = {
@@ -63,14 +68,14 @@ def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None 
             "keep": bool(cam.kept),
         }
         entry.update(camera_model_entries(cam, lab.up if lab is not None else DEFAULT_UP))
-        if lab is not None:
-            info = installer_info(cam, lab, layout.target)
+        where = install.get(cam.name)
+        if where is not None:
             for key in ("height_m", "pan_deg", "tilt_deg", "pan_from_wall_deg", "corner", "from_corner_m", "offset_m", "distance_to_target_m"):
-                if key in info:
-                    entry[key] = _num(info[key], 2) if isinstance(info[key], float) else info[key]
-            if "from_walls_m" in info:
-                entry["from_walls_m"] = {k: _num(v, 2) for k, v in info["from_walls_m"].items()}
-            entry["install"] = info["text"]
+                if key in where:
+                    entry[key] = _num(where[key], 2) if isinstance(where[key], float) else where[key]
+            if "from_walls_m" in where:
+                entry["from_walls_m"] = {k: _num(v, 2) for k, v in where["from_walls_m"].items()}
+            entry["install"] = where["text"]
         row = table.get(cam.name)
         if row:
             entry["azimuth_deg"] = _num(row["azimuth_deg"], 1)
@@ -83,17 +88,17 @@ def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None 
     if layout.target is not None:
         doc["target"] = [_num(x) for x in layout.target]
     doc["cameras"] = cams
-    solver = {k: v for k, v in (layout.solver or {}).items() if k not in ("cameras", "alternatives")}
+    solver = {k: v for k, v in (info.to_dict() if info is not None else {}).items() if k not in ("cameras", "alternatives")}
     if solver:
         doc["solver"] = _plain(solver)
-    alts = (layout.solver or {}).get("alternatives") or []
+    alts = info.alternatives if info is not None else ()
     if alts:
         doc["alternatives"] = [
             {
-                "cost": _num(a["cost"], 6),
-                "relative": _num(a["relative"], 6),
-                "moved": list(a.get("moved", [])),
-                "cameras": [{"name": c.name, "position": [_num(x) for x in c.position], "surface": c.surface or None} for c in a["cameras"]],
+                "cost": _num(a.cost, 6),
+                "relative": _num(a.relative, 6),
+                "moved": list(a.moved),
+                "cameras": [{"name": c.name, "position": [_num(x) for x in c.position], "surface": c.surface or None} for c in a.cameras],
             }
             for a in alts
         ]
@@ -121,17 +126,20 @@ def _plain(value):
     return value if value is None or isinstance(value, str) else str(value)
 
 
-def dump_layout(layout: Layout, lab: Lab | None = None, inputs: dict | None = None) -> str:
+def dump_layout(layout: Layout, lab: Lab | None = None, inputs: dict | None = None,
+                install: Mapping[str, Mapping] | None = None) -> str:
     import yaml
 
     header = "# camplace layout: positions [m] in lab coordinates; angles [degrees]\n"
-    return header + yaml.safe_dump(layout_document(layout, lab, inputs), sort_keys=False, allow_unicode=True, width=100)
+    return header + yaml.safe_dump(layout_document(layout, lab, inputs, install), sort_keys=False, allow_unicode=True, width=100)
 
 
-def save_layout(layout: Layout, path, lab: Lab | None = None, inputs: dict | None = None) -> Path:
-    """Write ``layout`` as YAML to ``path``, atomically."""
+def save_layout(layout: Layout, path, lab: Lab | None = None, inputs: dict | None = None,
+                install: Mapping[str, Mapping] | None = None) -> Path:
+    """Write ``layout`` as YAML to ``path``, atomically (``install`` as for
+    :func:`layout_document`)."""
     path = Path(path)
-    write_text(path, dump_layout(layout, lab, inputs))
+    write_text(path, dump_layout(layout, lab, inputs, install))
     return path
 
 
@@ -187,10 +195,7 @@ def parse_layout(data, source: str = "<layout>", lab: Lab | None = None) -> Layo
     if lab is not None:
         _warn_cameras_in_obstacles(r, cameras, lab)
     # the trials a solve used (information only): compare and evaluate tell them from held-out ones
-    solver = top.get("solver")
-    solved = solver.get("solved_on") if isinstance(solver, dict) else None
-    info = {"solved_on": [str(t) for t in solved]} if isinstance(solved, list) else {}
-    return Layout(cameras=cameras, target=target, name=name, solver=info)
+    return Layout(cameras=cameras, target=target, name=name, info=RecordedInfo.from_dict(top.get("solver")))
 
 
 def _warn_cameras_in_obstacles(r, cameras, lab: Lab) -> None:

@@ -13,6 +13,9 @@ from camplace.model.geometry import AXES, FLOOR, CEILING, VOLUME_PREFIX, horizon
 from camplace.model.trial import Trial, Cones
 from camplace.model.maps import LAYERS, check_layers, SurfaceMap, OcclusionMap
 from camplace.model.camera import Camera, CameraModel, fov_from_lens, pan_tilt_rotation, look_rotation, rotation_angles, Layout
+from camplace.model.results import (
+    Tier, TierTable, Violation, Alternative, SolveInfo, RobustFigures, CoverageInfo, EvaluationInfo, RecordedInfo, LayoutInfo,
+)
 from camplace.model.lab import Zone, SegmentSpec, Body, Segments, OBSTACLE_KINDS, Obstacle, Mounting, Lab
 from camplace.model.numbers import json_number
 from camplace.model.sizes import cells_along, metres_text, cells_message, count_text, memory_text
@@ -46,6 +49,16 @@ __all__ = [
     "look_rotation",
     "rotation_angles",
     "Layout",
+    "Tier",
+    "TierTable",
+    "Violation",
+    "Alternative",
+    "SolveInfo",
+    "RobustFigures",
+    "CoverageInfo",
+    "EvaluationInfo",
+    "RecordedInfo",
+    "LayoutInfo",
     "Zone",
     "SegmentSpec",
     "Body",

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
 from camplace.config import schema
 from camplace.model.arrays import ArrayEq, frozen_array
 from camplace.model.geometry import AXES, horizontal_axes
+from camplace.model.results import LayoutInfo
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,12 +220,13 @@ def rotation_angles(rotation, up: str = "z") -> tuple[float, float, float]:
 
 @dataclass(frozen=True, eq=False)
 class Layout(ArrayEq):
-    """A set of cameras and, when it came from the optimiser, how it was found."""
+    """A set of cameras and, when it came from the optimiser or was scored, how it was
+    found or scored (``info``; a layout read from a file has what the file records)."""
 
     cameras: tuple[Camera, ...]
     target: np.ndarray | None = None
     name: str = ""
-    solver: Mapping[str, object] = field(default_factory=dict)
+    info: LayoutInfo | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "cameras", tuple(self.cameras))

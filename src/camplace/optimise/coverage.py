@@ -81,7 +81,7 @@ from camplace.body import segments_for
 from camplace.config import schema
 from camplace.errors import ConfigError
 from camplace.mapping.occlusion import trial_weights
-from camplace.model import AXES, Layout, horizontal_axes
+from camplace.model import AXES, CoverageInfo, Layout, RobustFigures, horizontal_axes
 from camplace.optimise import separation as sep
 from camplace.optimise.cameras import by_azimuth, candidate_camera, fresh_names, kept_cameras, kept_fixed
 from camplace.optimise.candidates import Candidates, build_candidates
@@ -921,69 +921,65 @@ def coverage_cameras(setup: CoverageSetUp, lab, chosen) -> Layout:
     return Layout(cameras=tuple(everyone), target=cands.target, name="recommended")
 
 
-def coverage_info(setup: CoverageSetUp, omap, lab, result, layout: Layout, *, solver_name: str, extra=None) -> dict:
-    """The solver-info of a coverage solve's ``layout`` from its placement ``result``
-    (:class:`CoveragePlacement`), with the exact figures on every frame; ``extra``
-    (the robust solve's figures) laid over it."""
+def coverage_info(setup: CoverageSetUp, omap, lab, result, layout: Layout, *, solver_name: str, robust=None,
+                  robust_figures: RobustFigures | None = None) -> CoverageInfo:
+    """How a coverage solve found its ``layout``, from its placement ``result``
+    (:class:`CoveragePlacement`), with the exact figures on every frame; for the robust
+    solve, its placement ``robust`` (:class:`~camplace.optimise.robust.RobustPlacement`,
+    whose worst single failure is the objective, bound, gap and status) and its
+    ``robust_figures``."""
     fixed = setup.fixed
     stride = setup.stride
     full = layout_coverage(layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras,
                            segments=list(setup.segments))
     everyone = list(layout.cameras)
     target = layout.target
-    info = {
-        "objective_kind": "coverage",
-        "status": result.status,
-        "objective": result.uncovered,
-        "uncovered": result.uncovered,
-        "bound": result.bound,
-        "gap": result.gap,
-        "gap_units": "weighted marker-frames" + (f" (every {stride}th frame, each standing for {stride})" if stride > 1 else ""),
-        "source": result.source,
-        "local_search_best": result.local_best,
-        "local_search_restarts": len(result.local_times_s),
-        "local_search_median_s": float(np.median(result.local_times_s)) if result.local_times_s else float("nan"),
-        "min_cameras": setup.min_cameras,
-        "margin": setup.margin,
-        "expected": setup.expected,
-        "perturb": setup.perturb,
-        "stride": stride,
-        "tier2": result.tier2,
-        "occlusion": result.occlusion + float(np.nansum(fixed.cost)) if len(fixed) else result.occlusion,
-        "full": full,
-        "solved_on": [t.name for t in setup.trials],
-        "time_s": result.time_s,
-        "time_visibility_s": setup.visibility_time_s,
-        "time_milp_s": result.milp_time_s,
-        "time_local_search_s": result.local_time_s,
-        "time_total_s": time.perf_counter() - setup.t0,
-        "solver": solver_name,
-        "n_candidates": setup.cands.n,
-        "n_model_candidates": result.n_model_candidates,
-        "n_marker_frames": result.n_marker_frames,
-        "n_rows": result.n_rows,
-        "n_rows_used": result.n_rows_used,
-        "n_constraints": result.n_rows_used,
-        "lazy_rounds": result.rounds,
-        "separation": setup.measure,
-        "min_separation_deg": setup.min_separation_deg,
-        "min_separation_found": result.min_separation_found,
-        "statistic": setup.statistic,
-        "spacing": setup.cands.spacing,
-        "fov_deg": setup.fov_deg,
-        "layers": list(omap.layers),
-        "alternatives": [],
-        "spread": {"stage": "tier 4 of the local search"},
-        "notes": list(result.notes),
-        "cameras": separation_table(everyone, target, lab.up, setup.measure),
-    }
-    if extra:
-        info |= extra
     tiers = layout_tiers(everyone, target, lab, setup.cameras, setup.min_separation_deg)
-    if tiers:
-        info["tiers"] = tiers
-        info["min_separation_found"] = within_tier_separation(tiers)
-    return info
+    worst = robust is not None  # the robust solve: its first key is the objective
+    return CoverageInfo(
+        status=robust.status if worst else result.status,
+        objective=robust.worst if worst else result.uncovered,
+        uncovered=result.uncovered,
+        bound=robust.worst_bound if worst else result.bound,
+        gap=robust.worst_gap if worst else result.gap,
+        gap_units="weighted marker-frames" + (f" (every {stride}th frame, each standing for {stride})" if stride > 1 else ""),
+        source=result.source,
+        local_search_best=robust.local_worst if worst else result.local_best,
+        local_search_restarts=len(result.local_times_s),
+        local_search_median_s=float(np.median(result.local_times_s)) if result.local_times_s else float("nan"),
+        min_cameras=setup.min_cameras,
+        margin=setup.margin,
+        expected=setup.expected,
+        perturb=setup.perturb,
+        stride=stride,
+        tier2=result.tier2,
+        occlusion=result.occlusion + float(np.nansum(fixed.cost)) if len(fixed) else result.occlusion,
+        full=full,
+        solved_on=tuple(t.name for t in setup.trials),
+        time_s=result.time_s,
+        time_visibility_s=setup.visibility_time_s,
+        time_milp_s=result.milp_time_s,
+        time_local_search_s=result.local_time_s,
+        time_total_s=time.perf_counter() - setup.t0,
+        solver=solver_name,
+        n_candidates=setup.cands.n,
+        n_model_candidates=result.n_model_candidates,
+        n_marker_frames=result.n_marker_frames,
+        n_rows=result.n_rows,
+        n_rows_used=result.n_rows_used,
+        lazy_rounds=result.rounds,
+        separation=setup.measure,
+        min_separation_deg=setup.min_separation_deg,
+        min_separation_found=within_tier_separation(tiers) if tiers else result.min_separation_found,
+        statistic=setup.statistic,
+        spacing=setup.cands.spacing,
+        fov_deg=setup.fov_deg,
+        layers=tuple(omap.layers),
+        notes=tuple(result.notes),
+        cameras=separation_table(everyone, target, lab.up, setup.measure),
+        robust=robust_figures,
+        tiers=tiers,
+    )
 
 
 def solve_coverage(
@@ -1051,7 +1047,7 @@ def solve_coverage(
     Returns
     -------
     Layout
-        ``solver`` holds objective 'coverage', status, uncovered (weighted marker-frames
+        ``info`` (a :class:`~camplace.model.CoverageInfo`) holds status, uncovered (weighted marker-frames
         below N on the rows solved), bound, gap (both in the same units), the local
         search's best, ``full`` (exact figures on every frame), ``solved_on`` (trial
         names), times and sizes.
@@ -1066,4 +1062,4 @@ def solve_coverage(
     layout = coverage_cameras(setup, lab, result.chosen)
     info = coverage_info(setup, omap, lab, result, layout,
                          solver_name=resolve_solver(solver, time_limit) if milp else "local search")
-    return replace(layout, solver=info)
+    return replace(layout, info=info)

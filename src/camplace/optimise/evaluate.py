@@ -24,9 +24,13 @@ from camplace.model import (
     CEILING,
     VOLUME_PREFIX,
     Camera,
+    EvaluationInfo,
     Lab,
     Layout,
     OcclusionMap,
+    Tier,
+    TierTable,
+    Violation,
     horizontal_axes,
     rotation_angles,
     surface_names,
@@ -149,7 +153,7 @@ def camera_tiers(cameras: Sequence[Camera], lab) -> np.ndarray:
     return sep.tier_of(height, [c.surface == CEILING for c in cameras], lab.mounting.tiers)
 
 
-def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg: float) -> dict:
+def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg: float) -> TierTable:
     """The layout by height tier (``lab.mounting.tiers``): ``tiers``, a list with per tier
     its ``label`` ('1.8–2.4 m' or 'ceiling'), its cameras in azimuth order and the
     azimuth angle [degrees] from each to the next counter-clockwise (``gaps``; none for a
@@ -166,24 +170,24 @@ def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg
         members = members[np.lexsort((members, az[members]))]
         gaps = [float((az[b] - az[a]) % 360.0) for a, b in zip(members, np.roll(members, -1))] if len(members) >= 2 else []
         label = "ceiling" if isinstance(band, str) else f"{band[0]:g}–{band[1]:g} m"
-        out.append({
-            "label": label,
-            "cameras": [cameras[i].name for i in members],
-            "gaps_deg": gaps,
-            "min_gap_deg": float(min(gaps)) if gaps else float("nan"),
-        })
+        out.append(Tier(
+            label=label,
+            cameras=tuple(cameras[i].name for i in members),
+            gaps_deg=tuple(gaps),
+            min_gap_deg=float(min(gaps)) if gaps else float("nan"),
+        ))
     sight = sight_lines(pos, target) if len(pos) else np.zeros((0, 3))
     d = sep.sight_angle(sight[:, None, :], sight[None, :, :]) if len(pos) >= 2 else np.zeros((0, 0))
     found = float(d[np.triu_indices(len(pos), 1)].min()) if len(pos) >= 2 else float("nan")
-    return {
-        "tiers": out,
-        "untiered": [cameras[i].name for i in np.flatnonzero(tier == sep.NO_TIER)],
-        "min_sight_deg": float(min_sight_deg),
-        "min_sight_found": found,
-    }
+    return TierTable(
+        tiers=tuple(out),
+        untiered=tuple(cameras[i].name for i in np.flatnonzero(tier == sep.NO_TIER)),
+        min_sight_deg=float(min_sight_deg),
+        min_sight_found=found,
+    )
 
 
-def layout_tiers(cameras: Sequence[Camera], target: np.ndarray, lab, n_cameras: int, min_sep: float) -> dict | None:
+def layout_tiers(cameras: Sequence[Camera], target: np.ndarray, lab, n_cameras: int, min_sep: float) -> TierTable | None:
     """The :func:`tier_table` of ``cameras`` when the tier rule applies to ``n_cameras``
     cameras at ``min_sep`` degrees in ``lab``'s tiers
     (:func:`~camplace.optimise.separation.tiered_active`), with the lab's line-of-sight
@@ -193,10 +197,10 @@ def layout_tiers(cameras: Sequence[Camera], target: np.ndarray, lab, n_cameras: 
     return tier_table(cameras, target, lab, lab.min_sight_deg)
 
 
-def within_tier_separation(tiers: dict) -> float:
+def within_tier_separation(tiers: TierTable) -> float:
     """The smallest azimuth gap within a tier of a :func:`tier_table` [degrees] (NaN when
     no tier holds two cameras): the layout's smallest separation under the tier rule."""
-    gaps = [t["min_gap_deg"] for t in tiers["tiers"] if np.isfinite(t["min_gap_deg"])]
+    gaps = [t.min_gap_deg for t in tiers.tiers if np.isfinite(t.min_gap_deg)]
     return float(min(gaps)) if gaps else float("nan")
 
 
@@ -255,7 +259,7 @@ def min_separation_found(cameras, target, up, measure) -> float:
     return float(d[np.triu_indices(len(cameras), 1)].min())
 
 
-def violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=None) -> list[dict]:
+def violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=None) -> list[Violation]:
     """Pairs of cameras closer than the rule allows: ``cameras`` (two names), ``deg`` (their
     angle), ``min_deg`` (the minimum it breaks) and ``rule``.  Under the tier rule
     (:func:`~camplace.optimise.separation.tiered_active` for ``lab``'s tiers) that is the
@@ -275,13 +279,11 @@ def violations(cameras: Sequence[Camera], target, up, measure, min_sep, lab=None
             if minimum <= sep.ANGLE_TOL:
                 continue
             i, j = np.nonzero(np.triu(sep.conflicts(d, minimum), 1))
-            out += [{"cameras": (names[a], names[b]), "deg": float(d[a, b]), "min_deg": float(minimum), "rule": rule}
-                    for a, b in zip(i, j)]
+            out += [Violation((names[a], names[b]), float(d[a, b]), float(minimum), rule) for a, b in zip(i, j)]
         return out
     d = pairwise_separation(cameras, target, up, measure)
     i, j = np.nonzero(np.triu(sep.conflicts(d, min_sep), 1))
-    return [{"cameras": (names[a], names[b]), "deg": float(d[a, b]), "min_deg": float(min_sep), "rule": measure}
-            for a, b in zip(i, j)]
+    return [Violation((names[a], names[b]), float(d[a, b]), float(min_sep), measure) for a, b in zip(i, j)]
 
 
 # ----------------------------------------------------------------------------- evaluate
@@ -316,10 +318,9 @@ def evaluate_layout(
     Returns
     -------
     Layout
-        The same cameras, scored, and ``solver`` = {evaluated, objective (summed score),
-        statistic, spacing, separation, min_separation_deg, min_separation_found,
-        violations (pairs closer than the minimum), n_candidates, cameras (per-camera
-        azimuth, elevation, neighbours)}.
+        The same cameras, scored, and ``info`` an :class:`~camplace.model.EvaluationInfo`
+        (the summed score, the separations, the pairs closer than the minimum, the
+        per-camera azimuth, elevation and neighbours).
     """
     measure = lab.separation if separation is None else separation
     min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
@@ -330,24 +331,21 @@ def evaluate_layout(
         scored = list(layout.cameras)
     else:
         scored = [scored_camera(cam, omap, lab, cands, statistic, kept=cam.kept, view=view) for cam in layout.cameras]
-    info = {
-        "evaluated": True,
-        "objective": float(np.nansum([c.score for c in scored])),
-        "statistic": statistic,
-        "spacing": cands.spacing,
-        "fov_deg": None if view is None else view.fov_deg,
-        "layers": list(omap.layers),
-        "separation": measure,
-        "min_separation_deg": min_sep,
-        "min_separation_found": min_separation_found(scored, target, lab.up, measure),
-        "violations": violations(scored, target, lab.up, measure, min_sep, lab),
-        "n_candidates": cands.n,
-        "cameras": separation_table(scored, target, lab.up, measure),
-    }
-    tiers = layout_tiers(scored, target, lab, len(scored), min_sep)
-    if tiers:
-        info["tiers"] = tiers
-    return Layout(cameras=tuple(scored), target=target, name=layout.name, solver=info)
+    info = EvaluationInfo(
+        objective=float(np.nansum([c.score for c in scored])),
+        statistic=statistic,
+        spacing=cands.spacing,
+        fov_deg=None if view is None else view.fov_deg,
+        layers=tuple(omap.layers),
+        separation=measure,
+        min_separation_deg=min_sep,
+        min_separation_found=min_separation_found(scored, target, lab.up, measure),
+        violations=tuple(violations(scored, target, lab.up, measure, min_sep, lab)),
+        n_candidates=cands.n,
+        cameras=separation_table(scored, target, lab.up, measure),
+        tiers=layout_tiers(scored, target, lab, len(scored), min_sep),
+    )
+    return Layout(cameras=tuple(scored), target=target, name=layout.name, info=info)
 
 
 # ----------------------------------------------------------------------------- installer

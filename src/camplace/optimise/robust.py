@@ -50,7 +50,7 @@ from scipy import sparse
 
 from camplace.config import schema
 from camplace.errors import CamplaceError, ConfigError
-from camplace.model import Layout
+from camplace.model import Layout, RobustFigures
 from camplace.optimise.coverage import (
     RESTARTS,
     CoveragePlacement,
@@ -538,35 +538,24 @@ def place_robust(
     )
 
 
-def robust_info(result: RobustPlacement, layout, trials, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS,
-                segments=None) -> dict:
-    """The solver-info entries of a robust coverage solve: the first key (worst single
-    failure: objective, bound, gap, on the rows solved) and ``failure``, the exact
-    one-failure figures of the layout over every frame
-    (:func:`~camplace.optimise.failure.layout_failures`)."""
+def robust_figures(result: RobustPlacement, layout, trials, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS,
+                   segments=None) -> RobustFigures:
+    """The robust solve's own figures: the worst single failure on the rows solved, the
+    programme's rounds and size, and the exact one-failure figures of the layout over
+    every frame (:func:`~camplace.optimise.failure.layout_failures`)."""
     full = layout_failures(layout, trials, lab, fov_deg=fov_deg, min_cameras=min_cameras, segments=segments)
-    return {
-        "robust": True,
-        "objective": result.worst,
-        "worst_failure": result.worst,
-        "bound": result.worst_bound,
-        "gap": result.worst_gap,
-        "status": result.status,
-        "local_search_best": result.local_worst,
-        "robust_rounds": result.rounds,
-        "robust_modelled": {"cameras": result.n_modelled[0], "rows": result.n_modelled[1]},
-        "failure": full,
-    }
+    return RobustFigures(worst_failure=result.worst, rounds=result.rounds, modelled_cameras=result.n_modelled[0],
+                         modelled_rows=result.n_modelled[1], failure=full)
 
 
 def solve_robust(omap, lab, trials: Sequence, cameras: int, *, solver: str | None = None, time_limit: float | None = None,
                  restarts: int = RESTARTS, seed: int = 0, milp: bool = True, **options) -> Layout:
     """Recommend ``cameras`` cameras minimising the worst single camera failure, then the
     coverage objective (module docstring): parameters and result as for
-    :func:`~camplace.optimise.coverage.solve_coverage`; ``solver`` holds its figures
-    too, and ``robust``, ``worst_failure``, ``failure`` (the exact one-failure figures
-    of the layout over every frame), with ``objective``, ``bound``, ``gap`` and
-    ``status`` those of the worst single failure."""
+    :func:`~camplace.optimise.coverage.solve_coverage`; ``info`` holds its figures
+    too (:class:`~camplace.model.RobustFigures`: the worst single failure and the exact
+    one-failure figures of the layout over every frame), with ``objective``, ``bound``,
+    ``gap`` and ``status`` those of the worst single failure."""
     setup = coverage_set_up(omap, lab, trials, cameras, restarts=restarts, **options)
     result = place_robust(
         setup.cands, setup.candidate_seen, setup.seen.weight, setup.cameras, kept_seen=setup.kept_seen, rows=setup.rows,
@@ -574,8 +563,9 @@ def solve_robust(omap, lab, trials: Sequence, cameras: int, *, solver: str | Non
         **setup.placement_options(lab, time_limit),
     )
     layout = coverage_cameras(setup, lab, result.chosen)
-    extra = robust_info(result, layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras,
-                        segments=list(setup.segments))
+    figures = robust_figures(result, layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras,
+                             segments=list(setup.segments))
     info = coverage_info(setup, omap, lab, result, layout,
-                         solver_name=resolve_solver(solver, time_limit) if milp else "local search", extra=extra)
-    return replace(layout, solver=info)
+                         solver_name=resolve_solver(solver, time_limit) if milp else "local search", robust=result,
+                         robust_figures=figures)
+    return replace(layout, info=info)

@@ -26,7 +26,7 @@ import numpy as np
 
 from camplace.config import schema
 from camplace.errors import CamplaceWarning
-from camplace.model import Lab, Layout, OcclusionMap
+from camplace.model import Alternative, Lab, Layout, OcclusionMap, SolveInfo
 from camplace.optimise.cameras import by_azimuth, candidate_camera, fresh_names, kept_cameras, kept_fixed, match_names
 from camplace.optimise.candidates import Candidates, build_candidates
 from camplace.optimise.evaluate import (
@@ -118,12 +118,10 @@ def solve_layout(
     Layout
         ``cameras`` sorted by azimuth about the target; new ones named ``cam1``, ``cam2``,
         ... (skipping kept cameras' names), with ``score`` (their cost) and
-        ``percentile`` among the candidates.  ``solver`` holds status, objective (summed
-        cost of all cameras), gap, time_s (the MILP stages), time_total_s (with the
-        candidates), n_candidates, n_constraints, separation,
-        min_separation_deg, statistic, spread, alternatives (list of {cost, relative,
-        cameras, moved}), stable (cameras present in every alternative) and a per-camera
-        table ``cameras`` (azimuth, elevation, neighbours).
+        ``percentile`` among the candidates.  ``info`` is a :class:`~camplace.model.SolveInfo`:
+        status, objective (summed cost of all cameras), gap, times, sizes, the
+        separations, the alternatives, the cameras present in every alternative
+        (``stable``) and the per-camera table (azimuth, elevation, neighbours).
 
     Raises
     ------
@@ -187,52 +185,48 @@ def solve_layout(
             if np.linalg.norm(cands.position[i] - best_pos[n]) > alternative_radius + 1e-9
         )
         moved_sets.append(set(moved))
-        alts.append(
-            {
-                "cost": total,
-                "relative": _relative(total, objective),
-                "cameras": tuple(by_azimuth(kept_scored + cams, target, lab.up)),
-                "moved": moved,
-            }
-        )
+        alts.append(Alternative(cost=total, relative=_relative(total, objective),
+                                cameras=tuple(by_azimuth(kept_scored + cams, target, lab.up)), moved=tuple(moved)))
     stable = [n for n in new_names if all(n not in m for m in moved_sets)] if alts else []
 
-    info = {
-        "status": result.status,
-        "objective": objective,
-        "objective_placed": result.cost,
-        "gap": result.gap,
-        "time_s": result.time_s,
-        "time_total_s": time.perf_counter() - t0,
-        "solver": resolve_solver(solver, time_limit),
-        "n_candidates": cands.n,
-        "n_constraints": result.n_constraints,
-        "n_variables": result.n_variables,
-        "n_solves": result.n_solves,
-        "separation": measure,
-        "min_separation_deg": min_sep,
-        "min_separation_found": min_separation_found(everyone, target, lab.up, measure),
-        "statistic": statistic,
-        "spacing": cands.spacing,
-        "fov_deg": None if view is None else view.fov_deg,
-        "layers": list(omap.layers),
-        "tie_tolerance": tie_tolerance,
-        "spread": dict(result.spread),
-        "alternatives": alts,
-        "alternative_radius": alternative_radius,
-        "stable": stable,
-        "notes": list(result.notes),
-        "cameras": separation_table(everyone, target, lab.up, measure),
-    }
+    notes = list(result.notes)
+    found = min_separation_found(everyone, target, lab.up, measure)
     tiers = layout_tiers(everyone, target, lab, k_total, min_sep)
     if tiers:
-        info["tiers"] = tiers
-        info["min_separation_found"] = within_tier_separation(tiers)
-        info["notes"].append(
+        found = within_tier_separation(tiers)
+        notes.append(
             f"{k_total} cameras × {min_sep:g}° > 360°: the tier rule applies ({min_sep:g}° in azimuth within each of "
-            f"the lab's tiers, {tiers['min_sight_deg']:g}° between any two lines of sight)"
+            f"the lab's tiers, {tiers.min_sight_deg:g}° between any two lines of sight)"
         )
-    return Layout(cameras=tuple(everyone), target=target, name="recommended", solver=info)
+    info = SolveInfo(
+        status=result.status,
+        objective=objective,
+        objective_placed=result.cost,
+        gap=result.gap,
+        time_s=result.time_s,
+        time_total_s=time.perf_counter() - t0,
+        solver=resolve_solver(solver, time_limit),
+        n_candidates=cands.n,
+        n_constraints=result.n_constraints,
+        n_variables=result.n_variables,
+        n_solves=result.n_solves,
+        separation=measure,
+        min_separation_deg=min_sep,
+        min_separation_found=found,
+        statistic=statistic,
+        spacing=cands.spacing,
+        fov_deg=None if view is None else view.fov_deg,
+        layers=tuple(omap.layers),
+        tie_tolerance=tie_tolerance,
+        spread=dict(result.spread),
+        alternatives=tuple(alts),
+        alternative_radius=alternative_radius,
+        stable=tuple(stable),
+        notes=tuple(notes),
+        cameras=separation_table(everyone, target, lab.up, measure),
+        tiers=tiers,
+    )
+    return Layout(cameras=tuple(everyone), target=target, name="recommended", info=info)
 
 
 def _relative(cost: float, best: float) -> float:

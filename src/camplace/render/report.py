@@ -92,7 +92,7 @@ def _written() -> str:
 
 def _camera_rows(layout: Layout, lab: Lab) -> list[dict]:
     """Per camera: the Camera, its installer information and its separation-table row."""
-    table = (layout.solver or {}).get("cameras", {})
+    table = layout.info.cameras if layout.info is not None else {}
     return [
         {"camera": cam, "install": installer_info(cam, lab, layout.target), "angles": table.get(cam.name, {}),
          "model": camera_model_text(cam, lab)}
@@ -164,8 +164,9 @@ def solve_report(
         title=title,
         lab_label=lab.name or lab.source or "lab",
         written=_written(),
-        solver=dict(layout.solver or {}),
-        status=str((layout.solver or {}).get("status", "")),
+        solver=layout.info,
+        solver_table=layout.info.to_dict() if layout.info is not None else {},
+        status=str(getattr(layout.info, "status", "")),
         cameras=_camera_rows(layout, lab),
         has_models=lab.camera.is_set or any(c.has_model for c in layout.cameras),
         n_new=n_new,
@@ -202,7 +203,7 @@ def _layout_section(layout: Layout, vis, lay: Mapping, lab: Lab | None = None) -
     reasons = vis.reasons()
     pct = vis.loss_by_cause_percent()
 
-    table = (layout.solver or {}).get("cameras", {})
+    table = layout.info.cameras if layout.info is not None else {}
     cameras = [
         {
             "camera": cam,
@@ -239,7 +240,7 @@ def _layout_section(layout: Layout, vis, lay: Mapping, lab: Lab | None = None) -
         "layout": layout,
         "source": lay["source"],
         "cameras": cameras,
-        "violations": (layout.solver or {}).get("violations", []),
+        "violations": list(layout.info.violations) if layout.info is not None else [],
         "camera_names": list(vis.cameras),
         "markers": markers,
     }

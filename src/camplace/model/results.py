@@ -1,0 +1,360 @@
+"""What a solve or an evaluation found, as typed records carried by :class:`~camplace.model.Layout`.
+
+:class:`SolveInfo` (the summed-occlusion solve), :class:`CoverageInfo` (the coverage
+solve, with :class:`RobustFigures` for the robust one), :class:`EvaluationInfo` (a
+layout scored against a map) and :class:`RecordedInfo` (what a layout file records of
+the solve that wrote it).  Each ``to_dict()`` gives the plain mapping the layout file,
+the JSON outputs and the reports show, its keys in a fixed order; nested blocks
+(:class:`TierTable`, :class:`Violation`, :class:`Alternative`) are records of their own.
+The separation table (per camera: azimuth, elevation, neighbours) and the exact
+coverage and failure figures are plain mappings of numbers, as their producers make
+them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Union
+
+#: The per-camera separation table: camera name -> {azimuth_deg, elevation_deg,
+#: neighbours (list of {name, side, deg}), nearest_deg}.
+SeparationTable = Mapping[str, Mapping[str, Any]]
+
+
+@dataclass(frozen=True)
+class Tier:
+    """One height tier of a layout: its cameras in azimuth order, the azimuth angle
+    [degrees] from each to the next counter-clockwise and the smallest of them (NaN
+    for fewer than two cameras)."""
+
+    label: str
+    cameras: tuple[str, ...]
+    gaps_deg: tuple[float, ...]
+    min_gap_deg: float
+
+    def to_dict(self) -> dict:
+        return {"label": self.label, "cameras": list(self.cameras), "gaps_deg": list(self.gaps_deg),
+                "min_gap_deg": self.min_gap_deg}
+
+
+@dataclass(frozen=True)
+class TierTable:
+    """A layout by height tier: the tiers, the cameras in none, and the required and the
+    smallest 3-D angle between two lines of sight [degrees]."""
+
+    tiers: tuple[Tier, ...]
+    untiered: tuple[str, ...]
+    min_sight_deg: float
+    min_sight_found: float
+
+    def to_dict(self) -> dict:
+        return {"tiers": [t.to_dict() for t in self.tiers], "untiered": list(self.untiered),
+                "min_sight_deg": self.min_sight_deg, "min_sight_found": self.min_sight_found}
+
+
+@dataclass(frozen=True)
+class Violation:
+    """Two cameras closer than a rule allows: their angle, the minimum and the rule
+    (a separation measure, 'within a tier' or 'lines of sight')."""
+
+    cameras: tuple[str, str]
+    deg: float
+    min_deg: float
+    rule: str
+
+    def to_dict(self) -> dict:
+        return {"cameras": tuple(self.cameras), "deg": self.deg, "min_deg": self.min_deg, "rule": self.rule}
+
+
+@dataclass(frozen=True)
+class Alternative:
+    """A next-best distinct layout of a summed solve: its cost, relative to the optimum,
+    its cameras (Camera records) and the names of the cameras it moves."""
+
+    cost: float
+    relative: float
+    cameras: tuple
+    moved: tuple[str, ...]
+
+    def to_dict(self) -> dict:
+        return {"cost": self.cost, "relative": self.relative, "cameras": tuple(self.cameras), "moved": list(self.moved)}
+
+
+def _tiers_entry(tiers: TierTable | None) -> dict:
+    return {} if tiers is None else {"tiers": tiers.to_dict()}
+
+
+@dataclass(frozen=True)
+class SolveInfo:
+    """How a summed-occlusion solve found its layout (:func:`camplace.optimise.solve_layout`).
+
+    ``objective`` is the summed cost of every camera, ``objective_placed`` that of the
+    placed ones; ``time_s`` the MILP stages, ``time_total_s`` with the candidates;
+    ``min_separation_found`` the smallest azimuth gap within a tier when ``tiers`` (the
+    tier rule applies) is set.
+    """
+
+    status: str
+    objective: float
+    objective_placed: float
+    gap: float
+    time_s: float
+    time_total_s: float
+    solver: str
+    n_candidates: int
+    n_constraints: int
+    n_variables: int
+    n_solves: int
+    separation: str
+    min_separation_deg: float
+    min_separation_found: float
+    statistic: str
+    spacing: float
+    fov_deg: float | None
+    layers: tuple[str, ...]
+    tie_tolerance: float
+    spread: Mapping[str, Any]
+    alternatives: tuple[Alternative, ...]
+    alternative_radius: float
+    stable: tuple[str, ...]
+    notes: tuple[str, ...]
+    cameras: SeparationTable
+    tiers: TierTable | None = None
+    solved_on: tuple[str, ...] = ()
+    objective_kind: str = "summed"
+    violations: tuple[Violation, ...] = ()
+
+    def to_dict(self) -> dict:
+        return {
+            "status": self.status,
+            "objective": self.objective,
+            "objective_placed": self.objective_placed,
+            "gap": self.gap,
+            "time_s": self.time_s,
+            "time_total_s": self.time_total_s,
+            "solver": self.solver,
+            "n_candidates": self.n_candidates,
+            "n_constraints": self.n_constraints,
+            "n_variables": self.n_variables,
+            "n_solves": self.n_solves,
+            "separation": self.separation,
+            "min_separation_deg": self.min_separation_deg,
+            "min_separation_found": self.min_separation_found,
+            "statistic": self.statistic,
+            "spacing": self.spacing,
+            "fov_deg": self.fov_deg,
+            "layers": list(self.layers),
+            "tie_tolerance": self.tie_tolerance,
+            "spread": dict(self.spread),
+            "alternatives": [a.to_dict() for a in self.alternatives],
+            "alternative_radius": self.alternative_radius,
+            "stable": list(self.stable),
+            "notes": list(self.notes),
+            "cameras": dict(self.cameras),
+            **_tiers_entry(self.tiers),
+        }
+
+
+@dataclass(frozen=True)
+class RobustFigures:
+    """The robust solve's own figures: the worst single camera failure (weighted
+    marker-frames below N on the rows solved), the programme's rounds, what it modelled
+    (cameras, rows) and the exact one-failure figures over every frame
+    (:func:`camplace.optimise.failure.layout_failures`)."""
+
+    worst_failure: float
+    rounds: int
+    modelled_cameras: int
+    modelled_rows: int
+    failure: Mapping[str, Any]
+
+    def to_dict(self) -> dict:
+        return {
+            "robust": True,
+            "worst_failure": self.worst_failure,
+            "robust_rounds": self.rounds,
+            "robust_modelled": {"cameras": self.modelled_cameras, "rows": self.modelled_rows},
+            "failure": self.failure,
+        }
+
+
+@dataclass(frozen=True)
+class CoverageInfo:
+    """How a coverage solve found its layout (:func:`camplace.optimise.solve_coverage`;
+    with ``robust``, :func:`camplace.optimise.robust.solve_robust`, whose ``objective``,
+    ``bound``, ``gap``, ``status`` and ``local_search_best`` are those of the worst
+    single failure).  ``full``: the exact coverage figures over every frame
+    (:func:`camplace.optimise.coverage.layout_coverage`)."""
+
+    status: str
+    objective: float
+    uncovered: float
+    bound: float
+    gap: float
+    gap_units: str
+    source: str
+    local_search_best: float
+    local_search_restarts: int
+    local_search_median_s: float
+    min_cameras: int
+    margin: float
+    expected: float
+    perturb: bool
+    stride: int
+    tier2: Any
+    occlusion: float
+    full: Mapping[str, Any]
+    solved_on: tuple[str, ...]
+    time_s: float
+    time_visibility_s: float
+    time_milp_s: float
+    time_local_search_s: float
+    time_total_s: float
+    solver: str
+    n_candidates: int
+    n_model_candidates: int
+    n_marker_frames: int
+    n_rows: int
+    n_rows_used: int
+    lazy_rounds: int
+    separation: str
+    min_separation_deg: float
+    min_separation_found: float
+    statistic: str
+    spacing: float
+    fov_deg: float | None
+    layers: tuple[str, ...]
+    notes: tuple[str, ...]
+    cameras: SeparationTable
+    robust: RobustFigures | None = None
+    tiers: TierTable | None = None
+    objective_kind: str = "coverage"
+    #: what the local search's last tier does (the summed solve's spread record)
+    spread: Mapping[str, Any] = field(default_factory=lambda: {"stage": "tier 4 of the local search"})
+    alternatives: tuple[Alternative, ...] = ()
+    violations: tuple[Violation, ...] = ()
+
+    @property
+    def n_constraints(self) -> int:
+        return self.n_rows_used
+
+    def to_dict(self) -> dict:
+        return {
+            "objective_kind": self.objective_kind,
+            "status": self.status,
+            "objective": self.objective,
+            "uncovered": self.uncovered,
+            "bound": self.bound,
+            "gap": self.gap,
+            "gap_units": self.gap_units,
+            "source": self.source,
+            "local_search_best": self.local_search_best,
+            "local_search_restarts": self.local_search_restarts,
+            "local_search_median_s": self.local_search_median_s,
+            "min_cameras": self.min_cameras,
+            "margin": self.margin,
+            "expected": self.expected,
+            "perturb": self.perturb,
+            "stride": self.stride,
+            "tier2": self.tier2,
+            "occlusion": self.occlusion,
+            "full": self.full,
+            "solved_on": list(self.solved_on),
+            "time_s": self.time_s,
+            "time_visibility_s": self.time_visibility_s,
+            "time_milp_s": self.time_milp_s,
+            "time_local_search_s": self.time_local_search_s,
+            "time_total_s": self.time_total_s,
+            "solver": self.solver,
+            "n_candidates": self.n_candidates,
+            "n_model_candidates": self.n_model_candidates,
+            "n_marker_frames": self.n_marker_frames,
+            "n_rows": self.n_rows,
+            "n_rows_used": self.n_rows_used,
+            "n_constraints": self.n_constraints,
+            "lazy_rounds": self.lazy_rounds,
+            "separation": self.separation,
+            "min_separation_deg": self.min_separation_deg,
+            "min_separation_found": self.min_separation_found,
+            "statistic": self.statistic,
+            "spacing": self.spacing,
+            "fov_deg": self.fov_deg,
+            "layers": list(self.layers),
+            "alternatives": [a.to_dict() for a in self.alternatives],
+            "spread": dict(self.spread),
+            "notes": list(self.notes),
+            "cameras": dict(self.cameras),
+            **({} if self.robust is None else self.robust.to_dict()),
+            **_tiers_entry(self.tiers),
+        }
+
+
+@dataclass(frozen=True)
+class EvaluationInfo:
+    """A given layout scored against a map (:func:`camplace.optimise.evaluate_layout`):
+    the summed score of its cameras, its separations, the pairs closer than the minimum,
+    the tier table when the tier rule applies and, with trials, the failure of one
+    camera (:func:`camplace.optimise.failure.layout_failures`)."""
+
+    objective: float
+    statistic: str
+    spacing: float
+    fov_deg: float | None
+    layers: tuple[str, ...]
+    separation: str
+    min_separation_deg: float
+    min_separation_found: float
+    violations: tuple[Violation, ...]
+    n_candidates: int
+    cameras: SeparationTable
+    tiers: TierTable | None = None
+    failure: Mapping[str, Any] | None = None
+    solved_on: tuple[str, ...] = ()
+    objective_kind: str = "evaluated"
+    alternatives: tuple[Alternative, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        return {
+            "evaluated": True,
+            "objective": self.objective,
+            "statistic": self.statistic,
+            "spacing": self.spacing,
+            "fov_deg": self.fov_deg,
+            "layers": list(self.layers),
+            "separation": self.separation,
+            "min_separation_deg": self.min_separation_deg,
+            "min_separation_found": self.min_separation_found,
+            "violations": [v.to_dict() for v in self.violations],
+            "n_candidates": self.n_candidates,
+            "cameras": dict(self.cameras),
+            **_tiers_entry(self.tiers),
+            **({} if self.failure is None else {"failure": self.failure}),
+        }
+
+
+@dataclass(frozen=True)
+class RecordedInfo:
+    """What a layout file records of the solve that wrote it and camplace reads back:
+    the trials it was solved on (compare and evaluate tell them from held-out ones)."""
+
+    solved_on: tuple[str, ...] = ()
+    objective_kind: str = "recorded"
+    alternatives: tuple[Alternative, ...] = ()
+    violations: tuple[Violation, ...] = ()
+    cameras: SeparationTable = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    @classmethod
+    def from_dict(cls, block) -> "RecordedInfo":
+        """The record of a layout file's ``solver:`` block (any camplace version's; keys
+        it does not know, or a block that is not a mapping, are ignored)."""
+        solved = block.get("solved_on") if isinstance(block, Mapping) else None
+        return cls(solved_on=tuple(str(t) for t in solved) if isinstance(solved, list) else ())
+
+    def to_dict(self) -> dict:
+        return {"solved_on": list(self.solved_on)} if self.solved_on else {}
+
+
+#: The record a :class:`~camplace.model.Layout` carries of how it was found or scored.
+LayoutInfo = Union[SolveInfo, CoverageInfo, EvaluationInfo, RecordedInfo]
