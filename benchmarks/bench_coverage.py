@@ -200,7 +200,7 @@ def held_out(args) -> None:
             print(f"K={k} {name}: {res.uncovered:g} (bound {res.bound:.4g}, {res.status}, {res.time_s:.0f} s)", flush=True)
         for name, layout in layouts:
             for trial, role in ((solve_on, "solved on"), (check_on, "checked on")):
-                f = cv.layout_coverage(layout, [trial], lab, fov_deg=fov, segments=[seg[trial.name]])
+                f = cv.layout_coverage(layout, [trial], lab, fov_deg=fov, segments=[seg[trial.name]]).to_dict()
                 rows_out.append((k, name, trial.name, role, f))
     print()
     print("| K | layout | trial | role | marker-frames | below 2 | below 3 | transitions | widest angle < 30° |")

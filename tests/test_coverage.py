@@ -267,7 +267,7 @@ def test_coverage_solve_from_the_lab_file_and_the_command_line(tmp_path, capsys)
     s = r.layout.info
     assert s.objective_kind == "coverage" and s.solved_on == ("walk01",) and s.min_cameras == 2
     assert s.status == "optimal" and s.gap == pytest.approx(0.0, abs=1e-9)
-    assert s.full["marker_frames"] == 12 * 6
+    assert s.full.marker_frames == 12 * 6
     html = (out / "report.html").read_text()
     assert "How many cameras see each marker" in html and "current (the lab" in html
     assert main(["-q", "solve", "-k", "3", "--lab", str(lab), str(trial), "--objective", "summed-occlusion",

@@ -35,23 +35,23 @@ def test_figures_agree_with_removing_each_camera_and_counting(seed):
     for n_min in (1, 2, 3):
         got = fl.failure_figures(seen, valid, n_min)
         none, each = one_failure(seen, valid, n_min)
-        assert got["below"] == none and got["marker_frames"] == int(valid.sum())
-        assert [c["below"] for c in got["cameras"]] == each
-        assert [c["loss"] for c in got["cameras"]] == [e - none for e in each]
-        assert got["worst_below"] == max(each) and got["worst_loss"] == max(each) - none
+        assert got.below == none and got.marker_frames == int(valid.sum())
+        assert [c.below for c in got.cameras] == each
+        assert [c.loss for c in got.cameras] == [e - none for e in each]
+        assert got.worst_below == max(each) and got.worst_loss == max(each) - none
         if max(each) == none:  # no failure loses anything: no worst camera
-            assert got["worst"] is None
+            assert got.worst is None
         else:
-            assert got["cameras"][[c["name"] for c in got["cameras"]].index(got["worst"])]["below"] == max(each)
+            assert got.cameras[[c.name for c in got.cameras].index(got.worst)].below == max(each)
     w = rng.integers(1, 4, (f, m)).astype(float)
     got = fl.failure_figures(seen, valid, 2, weight=w)
     none, each = one_failure(seen, valid, 2, weight=w)
-    assert got["below"] == pytest.approx(none) and [c["below"] for c in got["cameras"]] == pytest.approx(each)
+    assert got.below == pytest.approx(none) and [c.below for c in got.cameras] == pytest.approx(each)
 
 
 def test_figures_of_no_camera_and_bad_values():
     got = fl.failure_figures(np.zeros((0, 4, 2), dtype=bool), np.ones((4, 2), dtype=bool))
-    assert got["worst"] is None and got["below"] == 8 and got["worst_below"] == 8 and got["cameras"] == []
+    assert got.worst is None and got.below == 8 and got.worst_below == 8 and got.cameras == ()
     with pytest.raises(ConfigError, match="min_cameras: 0 is not allowed"):
         fl.failure_figures(np.ones((2, 3), dtype=bool), min_cameras=0)
     with pytest.raises(ValueError, match="valid must have the shape"):
@@ -212,7 +212,7 @@ def test_robust_solve_through_the_commands_and_the_command_line(tmp_path, capsys
     f = s.robust.failure
     lab = camplace.load_lab(lab_path)
     again = fl.layout_failures(r.layout, [camplace.load_trial(trial, lab)], lab)
-    assert f == again and s.robust.worst_failure == pytest.approx(f["worst_below"])
+    assert f == again and s.robust.worst_failure == pytest.approx(f.worst_below)
     assert "robust" in (out / "report.html").read_text()
     capsys.readouterr()
     assert main(["solve", "-k", "3", "--lab", str(lab_path), str(trial), "--robust", "--alternatives", "0",
@@ -254,10 +254,10 @@ def test_evaluate_gives_the_failure_of_one_camera(tmp_path, capsys):
     vis = camplace.predict_visibility(r.layout, [camplace.load_trial(trial, lab)], lab=lab)
     none, each = one_failure(vis.seen, vis.valid, 2)
     f = r.layout.info.failure
-    assert f["below"] == none and [c["below"] for c in f["cameras"]] == each
+    assert f.below == none and [c.below for c in f.cameras] == each
     from camplace.commands.evaluate import evaluate_summary
 
-    assert evaluate_summary(r)["failure"] == f
+    assert evaluate_summary(r)["failure"] == f.to_dict()
     capsys.readouterr()
     assert main(["evaluate", str(lab_path), str(trial), "--lab", str(lab_path), "--out", str(tmp_path / "ev")]) == 0
     assert "one camera failing: " in capsys.readouterr().out
@@ -270,7 +270,7 @@ def test_python_solve_takes_robust_with_the_coverage_objective_only(tmp_path):
     lab = camplace.load_lab(lab_path)
     trial = camplace.load_trial(_walker(tmp_path / "walk01.c3d"), lab)
     got = camplace.solve([trial], lab, 3, objective="coverage", robust=True)
-    assert got.info.robust and got.info.robust.failure["worst_below"] >= got.info.full["below_2"]
+    assert got.info.robust and got.info.robust.failure.worst_below >= got.info.full.below
     with pytest.raises(ConfigError, match="robust: needs the coverage objective"):
         camplace.solve([trial], lab, 3, robust=True, alternatives=0)
     assert "objective_kind" not in camplace.solve([trial], lab, 3, robust=False, alternatives=0).info.to_dict()

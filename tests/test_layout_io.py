@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import yaml
 
 from camplace.errors import ConfigError
 from camplace.io.lab import parse_lab
@@ -183,3 +184,25 @@ def test_compare_without_a_lab_checks_layout_surfaces_against_the_default_lab(tm
     p.write_text("cameras:\n  - {name: a, position: [0, 0, 2.5], surface: z_max}\n")
     with pytest.raises(ConfigError, match=r"current.yaml: cameras\[0\].surface: 'z_max' is not a surface of a Z-up room"):
         compare([p], [trial])
+
+
+def test_the_solver_block_reads_back_into_a_record(tmp_path):
+    # what a coverage solve writes (and what older files hold) reads back as the trials solved on
+    p = tmp_path / "old.yaml"
+    p.write_text("cameras:\n  - {name: a, position: [6, 0, 2.5]}\n"
+                 "solver: {objective_kind: coverage, status: optimal, solved_on: [walk01, walk02], unknown_key: 1}\n")
+    back = load_layout(p, LAB)
+    assert back.info == RecordedInfo(solved_on=("walk01", "walk02"))
+    assert back.info.to_dict() == {"solved_on": ["walk01", "walk02"]}
+    assert RecordedInfo.from_dict(None) == RecordedInfo() and RecordedInfo.from_dict({"solved_on": "walk01"}) == RecordedInfo()
+    again = yaml.safe_load(dump_layout(back))
+    assert again["solver"] == {"solved_on": ["walk01", "walk02"]}
+
+
+def test_the_record_gives_the_keys_in_their_order():
+    info = _layout().info
+    keys = list(info.to_dict())
+    assert keys[:4] == ["status", "objective", "objective_placed", "gap"] and keys[-1] == "cameras"
+    doc = yaml.safe_load(dump_layout(_layout(), LAB))
+    assert list(doc["solver"]) == [k for k in keys if k not in ("cameras", "alternatives")]
+    assert "height_m" not in doc["cameras"][0]  # the installer rows only when the caller gives them

@@ -537,13 +537,13 @@ def cmd_solve(args) -> int:
             f"{s.n_candidates:,} candidates, solved in {r.elapsed:.1f} s"
         )
         say(
-            f"  on every frame: {full[f'below_{n}']} of {full['marker_frames']} marker-frames below {n} cameras, "
-            f"{full[f'exactly_{n}']} at exactly {n}, {full['transitions']} transitions"
+            f"  on every frame: {full.below} of {full.marker_frames} marker-frames below {n} cameras, "
+            f"{full.exactly} at exactly {n}, {full.transitions} transitions"
         )
         if s.robust:
             say(
                 f"  robust: worst single camera failure {s.robust.worst_failure:.6g} marker-frames below {n} (bound {s.bound:.6g}, "
-                f"gap {s.gap:.3g}); on every frame: " + _failure_words(s.robust.failure, n)
+                f"gap {s.gap:.3g}); on every frame: " + _failure_words(*_worst(s.robust.failure), n)
             )
     else:
         say(
@@ -582,7 +582,7 @@ def cmd_evaluate(args) -> int:
     say(f"{layout.name}: {len(layout.cameras)} cameras, summed occlusion score {s.objective:.6g}")
     _say_layout(layout, r.lab)
     if s.failure:
-        say("  one camera failing: " + _failure_words(s.failure, s.failure["min_cameras"]))
+        say("  one camera failing: " + _failure_words(*_worst(s.failure), s.failure.min_cameras))
     for v in s.violations:
         rule = f", {v.rule}" if v.rule in ("within a tier", "lines of sight") else ""
         say(f"  too close: {v.cameras[0]} and {v.cameras[1]} are {v.deg:.0f}° apart "
@@ -660,12 +660,17 @@ def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
     return layouts, trials
 
 
-def _failure_words(f: dict, n: int) -> str:
-    """The worst single camera failure (:func:`camplace.optimise.failure.failure_figures`) in words."""
-    if f["worst"] is None:
-        return f"no camera's failure loses a marker-frame ({f['below']} below {n} cameras with all working)"
-    return (f"worst {f['worst']}, {f['worst_below']} marker-frames below {n} without it "
-            f"(+{f['worst_loss']} on {f['below']} with all working)")
+def _worst(f) -> tuple:
+    """What :func:`_failure_words` says of a :class:`~camplace.model.FailureFigures`."""
+    return f.worst, f.below, f.worst_below, f.worst_loss
+
+
+def _failure_words(worst, below, worst_below, worst_loss, n: int) -> str:
+    """The worst single camera failure (:class:`~camplace.model.FailureFigures`) in words."""
+    if worst is None:
+        return f"no camera's failure loses a marker-frame ({below} below {n} cameras with all working)"
+    return (f"worst {worst}, {worst_below} marker-frames below {n} without it "
+            f"(+{worst_loss} on {below} with all working)")
 
 
 def _compare_table(comparison) -> list[str]:
@@ -729,7 +734,7 @@ def cmd_compare(args) -> int:
         say(line)
     n_min = comparison.min_cameras
     for f in r.summary.get("failures", []):
-        say(f"  {f['layout']}: one camera failing: " + _failure_words(f, n_min))
+        say(f"  {f['layout']}: one camera failing: " + _failure_words(f["worst"], f["below"], f["worst_below"], f["worst_loss"], n_min))
     for layout, v in zip(comparison.layouts, comparison.visibility):
         loss = v.camera_loss_percent()
         say(f"  {layout.name}: " + ", ".join(f"{c} {x:.0f}%" for c, x in zip(v.cameras, loss)) + " of frames losing >= 1 marker")

@@ -110,7 +110,7 @@ class Comparison:
         over all trials, with ``trials`` per trial): marker-frames below N cameras with
         every camera working and with each one removed, and the worst camera."""
         return [
-            {"layout": layout.name, **single_failures(vis, self.min_cameras, by_trial=True)}
+            {"layout": layout.name, **single_failures(vis, self.min_cameras, by_trial=True).to_dict()}
             for layout, vis in zip(self.layouts, self.visibility)
         ]
 

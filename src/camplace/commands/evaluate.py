@@ -134,6 +134,6 @@ def evaluate_summary(result: SolveResult) -> dict:
         "cameras": cams,
         "calibration": calibration_summary(result.calibration),
         "agreement": None if result.agreement is None else result.agreement.summary(),
-        "failure": s.failure,
+        "failure": None if s.failure is None else s.failure.to_dict(),
         "notes": list(result.notes),
     }

@@ -5,10 +5,9 @@ solve, with :class:`RobustFigures` for the robust one), :class:`EvaluationInfo` 
 layout scored against a map) and :class:`RecordedInfo` (what a layout file records of
 the solve that wrote it).  Each ``to_dict()`` gives the plain mapping the layout file,
 the JSON outputs and the reports show, its keys in a fixed order; nested blocks
-(:class:`TierTable`, :class:`Violation`, :class:`Alternative`) are records of their own.
-The separation table (per camera: azimuth, elevation, neighbours) and the exact
-coverage and failure figures are plain mappings of numbers, as their producers make
-them.
+(:class:`TierTable`, :class:`Violation`, :class:`Alternative`, :class:`CoverageFigures`,
+:class:`FailureFigures`) are records of their own.  The separation table (per camera:
+azimuth, elevation, neighbours) is a plain mapping, as its producer makes it.
 """
 
 from __future__ import annotations
@@ -78,6 +77,81 @@ class Alternative:
 
     def to_dict(self) -> dict:
         return {"cost": self.cost, "relative": self.relative, "cameras": tuple(self.cameras), "moved": list(self.moved)}
+
+
+@dataclass(frozen=True)
+class CoverageFigures:
+    """Exact coverage figures of a layout over every frame of some trials: the (valid)
+    marker-frames, those seen by fewer than ``min_cameras`` cameras (N), by exactly N
+    and by fewer than N + 1, the transitions (a camera gaining or losing a marker), and
+    the widest angle between two cameras seeing a marker-frame: its median [degrees]
+    and the share below 30 degrees [%] (NaN when no marker-frame is seen twice)."""
+
+    min_cameras: int
+    marker_frames: int
+    below: int
+    exactly: int
+    below_next: int
+    transitions: int
+    widest_angle_median_deg: float
+    widest_angle_below_30_pct: float
+
+    def to_dict(self) -> dict:
+        n = self.min_cameras
+        return {
+            "marker_frames": self.marker_frames,
+            f"below_{n}": self.below,
+            f"exactly_{n}": self.exactly,
+            f"below_{n + 1}": self.below_next,
+            "transitions": self.transitions,
+            "widest_angle_median_deg": self.widest_angle_median_deg,
+            "widest_angle_below_30_pct": self.widest_angle_below_30_pct,
+        }
+
+
+@dataclass(frozen=True)
+class CameraFailure:
+    """One camera's failure: the marker-frames below N cameras without it, and what its
+    failure loses (``below`` minus the layout's with every camera working)."""
+
+    name: str
+    below: float
+    loss: float
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "below": self.below, "loss": self.loss}
+
+
+@dataclass(frozen=True)
+class FailureFigures:
+    """The failure of one camera (:mod:`camplace.optimise.failure`): N (``min_cameras``),
+    the (weighted) marker-frames, those below N with every camera working, per camera
+    its failure, and the camera whose failure loses most (None when none loses
+    anything) with its figures; ``trials``: the same per trial, when asked for.
+    Counts are ints when no weights were given."""
+
+    min_cameras: int
+    marker_frames: float
+    below: float
+    cameras: tuple[CameraFailure, ...]
+    worst: str | None
+    worst_below: float
+    worst_loss: float
+    trials: Mapping[str, "FailureFigures"] | None = None
+
+    def to_dict(self) -> dict:
+        out = {
+            "min_cameras": self.min_cameras,
+            "marker_frames": self.marker_frames,
+            "below": self.below,
+            "cameras": [c.to_dict() for c in self.cameras],
+            "worst": self.worst,
+            "worst_below": self.worst_below,
+            "worst_loss": self.worst_loss,
+        }
+        if self.trials is not None:
+            out["trials"] = {name: f.to_dict() for name, f in self.trials.items()}
+        return out
 
 
 def _tiers_entry(tiers: TierTable | None) -> dict:
@@ -166,7 +240,7 @@ class RobustFigures:
     rounds: int
     modelled_cameras: int
     modelled_rows: int
-    failure: Mapping[str, Any]
+    failure: FailureFigures
 
     def to_dict(self) -> dict:
         return {
@@ -174,7 +248,7 @@ class RobustFigures:
             "worst_failure": self.worst_failure,
             "robust_rounds": self.rounds,
             "robust_modelled": {"cameras": self.modelled_cameras, "rows": self.modelled_rows},
-            "failure": self.failure,
+            "failure": self.failure.to_dict(),
         }
 
 
@@ -203,7 +277,7 @@ class CoverageInfo:
     stride: int
     tier2: Any
     occlusion: float
-    full: Mapping[str, Any]
+    full: CoverageFigures
     solved_on: tuple[str, ...]
     time_s: float
     time_visibility_s: float
@@ -258,7 +332,7 @@ class CoverageInfo:
             "stride": self.stride,
             "tier2": self.tier2,
             "occlusion": self.occlusion,
-            "full": self.full,
+            "full": self.full.to_dict(),
             "solved_on": list(self.solved_on),
             "time_s": self.time_s,
             "time_visibility_s": self.time_visibility_s,
@@ -308,7 +382,7 @@ class EvaluationInfo:
     n_candidates: int
     cameras: SeparationTable
     tiers: TierTable | None = None
-    failure: Mapping[str, Any] | None = None
+    failure: FailureFigures | None = None
     solved_on: tuple[str, ...] = ()
     objective_kind: str = "evaluated"
     alternatives: tuple[Alternative, ...] = ()
@@ -329,7 +403,7 @@ class EvaluationInfo:
             "n_candidates": self.n_candidates,
             "cameras": dict(self.cameras),
             **_tiers_entry(self.tiers),
-            **({} if self.failure is None else {"failure": self.failure}),
+            **({} if self.failure is None else {"failure": self.failure.to_dict()}),
         }
 
 

@@ -81,7 +81,7 @@ from camplace.body import segments_for
 from camplace.config import schema
 from camplace.errors import ConfigError
 from camplace.mapping.occlusion import trial_weights
-from camplace.model import AXES, CoverageInfo, Layout, RobustFigures, horizontal_axes
+from camplace.model import AXES, CoverageFigures, CoverageInfo, Layout, RobustFigures, horizontal_axes
 from camplace.optimise import separation as sep
 from camplace.optimise.cameras import by_azimuth, candidate_camera, fresh_names, kept_cameras, kept_fixed
 from camplace.optimise.candidates import Candidates, build_candidates
@@ -688,19 +688,6 @@ def place_coverage(
 # ----------------------------------------------------------------------------- figures
 
 
-def coverage_figures(seen_counts: np.ndarray, valid: np.ndarray, min_cameras: int = MIN_CAMERAS) -> dict:
-    """Marker-frames below ``min_cameras``, exactly at it and below it + 1, from the
-    cameras seeing each (F, M) and the valid samples (F, M)."""
-    n = np.asarray(seen_counts)
-    v = np.asarray(valid, dtype=bool)
-    return {
-        "marker_frames": int(v.sum()),
-        f"below_{min_cameras}": int((v & (n < min_cameras)).sum()),
-        f"exactly_{min_cameras}": int((v & (n == min_cameras)).sum()),
-        f"below_{min_cameras + 1}": int((v & (n < min_cameras + 1)).sum()),
-    }
-
-
 def widest_angles(cameras: np.ndarray, positions: np.ndarray, seen: np.ndarray) -> np.ndarray:
     """(F, M) widest angle [degrees] between two cameras that see each marker-frame (the
     triangulation angle): the largest angle at the marker between the lines to two of
@@ -756,7 +743,8 @@ def check_coverage_options(min_cameras=MIN_CAMERAS, margin=0.0, expected=0.0, pe
         raise ConfigError(f"restarts: {restarts!r} is not allowed; expected a whole number >= 1")
 
 
-def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None) -> dict:
+def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS,
+                    segments=None) -> CoverageFigures:
     """Exact coverage figures of ``layout`` over every frame of ``trials``: marker-frames
     below ``min_cameras``, exactly at it and below it + 1, transitions, and the
     widest-angle distribution (median, share below 30 degrees)."""
@@ -765,15 +753,21 @@ def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras:
     target = layout.target if layout.target is not None else lab.aim_point()
     vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments,
                      obstacles=lab.obstacles, warn=False)
-    out = coverage_figures(vis.n_seeing(), vis.valid, min_cameras)
-    out["transitions"] = int(vis.transitions().sum())
+    n, v = vis.n_seeing(), np.asarray(vis.valid, dtype=bool)
     ang = np.concatenate([
         widest_angles(layout.positions, t.positions, vis.seen[:, vis.segment == i]).ravel() for i, t in enumerate(trials)
     ])
     ang = ang[np.isfinite(ang)]
-    out["widest_angle_median_deg"] = float(np.median(ang)) if len(ang) else float("nan")
-    out["widest_angle_below_30_pct"] = float(100.0 * np.mean(ang < 30.0)) if len(ang) else float("nan")
-    return out
+    return CoverageFigures(
+        min_cameras=int(min_cameras),
+        marker_frames=int(v.sum()),
+        below=int((v & (n < min_cameras)).sum()),
+        exactly=int((v & (n == min_cameras)).sum()),
+        below_next=int((v & (n < min_cameras + 1)).sum()),
+        transitions=int(vis.transitions().sum()),
+        widest_angle_median_deg=float(np.median(ang)) if len(ang) else float("nan"),
+        widest_angle_below_30_pct=float(100.0 * np.mean(ang < 30.0)) if len(ang) else float("nan"),
+    )
 
 
 @dataclass(frozen=True, eq=False)

@@ -18,12 +18,14 @@ The robust solve that minimises the worst single failure is :mod:`.robust`.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
 
 from camplace.body import segments_for
 from camplace.errors import ConfigError
+from camplace.model import CameraFailure, FailureFigures
 from camplace.visibility import visibility
 
 #: Default number of cameras that must see a marker for it to count as reconstructed.
@@ -48,7 +50,7 @@ def failure_figures(
     *,
     weight: np.ndarray | None = None,
     names: Sequence[str] | None = None,
-) -> dict:
+) -> FailureFigures:
     """What the layout loses when any one camera fails, from its seen arrays.
 
     Parameters
@@ -66,7 +68,7 @@ def failure_figures(
 
     Returns
     -------
-    dict
+    FailureFigures
         ``min_cameras``; ``marker_frames`` (weighted); ``below`` the marker-frames below N
         with every camera working; ``cameras``: per camera its ``name``, ``below`` (below
         N without it) and ``loss`` (``below`` minus the layout's); ``worst`` the camera
@@ -79,7 +81,7 @@ def failure_figures(
     --------
     >>> seen = np.array([[1, 1, 0], [1, 0, 1], [1, 1, 1]], dtype=bool)  # 3 cameras, 3 marker-frames
     >>> f = failure_figures(seen)
-    >>> f["below"], [c["loss"] for c in f["cameras"]], f["worst"], f["worst_loss"]
+    >>> f.below, [c.loss for c in f.cameras], f.worst, f.worst_loss
     (0, [1, 1, 2], 'cam3', 2)
     """
     n_cam_min = check_min_cameras(min_cameras)
@@ -106,41 +108,42 @@ def failure_figures(
     def num(x):
         return int(round(x)) if integer else float(x)
 
-    cams = [{"name": nm, "below": num(below + lj), "loss": num(lj)} for nm, lj in zip(names, loss)]
+    cams = tuple(CameraFailure(nm, num(below + lj), num(lj)) for nm, lj in zip(names, loss))
     j = int(np.argmax(loss)) if k else -1
-    return {
-        "min_cameras": n_cam_min,
-        "marker_frames": num(float(wv.sum())),
-        "below": num(below),
-        "cameras": cams,
-        "worst": names[j] if k and loss[j] > 0 else None,
-        "worst_below": num(below + (loss[j] if k else 0.0)),
-        "worst_loss": num(loss[j] if k else 0.0),
-    }
+    return FailureFigures(
+        min_cameras=n_cam_min,
+        marker_frames=num(float(wv.sum())),
+        below=num(below),
+        cameras=cams,
+        worst=names[j] if k and loss[j] > 0 else None,
+        worst_below=num(below + (loss[j] if k else 0.0)),
+        worst_loss=num(loss[j] if k else 0.0),
+    )
 
 
-def single_failures(visibility, min_cameras: int = MIN_CAMERAS, *, by_trial: bool = False) -> dict:
+def single_failures(visibility, min_cameras: int = MIN_CAMERAS, *, by_trial: bool = False) -> FailureFigures:
     """The failure of one camera for a predicted :class:`~camplace.visibility.Visibility`
     (:func:`failure_figures` on its seen arrays); with ``by_trial``, also
-    ``trials``: the same figures per trial (name -> dict).
+    ``trials``: the same figures per trial (name -> FailureFigures).
 
     >>> import camplace  # doctest: +SKIP
     >>> vis = camplace.predict_visibility(layout, trials, lab=lab)  # doctest: +SKIP
-    >>> single_failures(vis)["worst"]  # doctest: +SKIP
+    >>> single_failures(vis).worst  # doctest: +SKIP
     'cam4'
     """
     seen, valid = visibility.seen, visibility.valid
     out = failure_figures(seen, valid, min_cameras, names=visibility.cameras)
     if by_trial:
-        out["trials"] = {
+        out = replace(out, trials={
             name: failure_figures(seen[:, visibility.segment == t], valid[visibility.segment == t], min_cameras,
                                   names=visibility.cameras)
             for t, name in enumerate(visibility.trials)
-        }
+        })
     return out
 
 
-def layout_failures(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None) -> dict:
+def layout_failures(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS,
+                    segments=None) -> FailureFigures:
     """:func:`single_failures` of ``layout`` over every frame of ``trials`` (the exact
     visibility test, once, with the lab's body segments and obstacles)."""
     if segments is None:
