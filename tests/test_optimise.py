@@ -589,7 +589,7 @@ def test_evaluate_layout_reports_violations():
     assert ev.info.violations[0].cameras == ("a", "b")
     assert ev.info.min_separation_found < 45
     table = ev.info.cameras
-    assert table["a"]["neighbours"][0]["name"] == "b"
+    assert table["a"].neighbours[0].name == "b"
 
 
 def test_far_camera_warns():

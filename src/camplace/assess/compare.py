@@ -184,7 +184,7 @@ class Comparison:
             cams = []
             for cam in layout.cameras:
                 info = installer_info(cam, self.lab, layout.target)
-                row = table.get(cam.name, {})
+                row = table.get(cam.name)
                 cams.append(
                     {
                         "name": cam.name,
@@ -194,10 +194,10 @@ class Comparison:
                         "height_m": _num(info["height_m"], 2),
                         "score": _num(cam.score, 6),
                         "percentile": _num(cam.percentile, 1),
-                        "azimuth_deg": _num(row.get("azimuth_deg", float("nan")), 1),
+                        "azimuth_deg": _num(row.azimuth_deg if row is not None else float("nan"), 1),
                         "view": vis.views[len(cams)] if vis.views else None,
                         "model": _model_info(cam, self.lab),
-                        "neighbours": [{"name": n["name"], "deg": _num(n["deg"], 1)} for n in row.get("neighbours", [])],
+                        "neighbours": [{"name": n.name, "deg": _num(n.deg, 1)} for n in (row.neighbours if row is not None else ())],
                         **{
                             k: per_cam[cam.name][k]
                             for k in ("frames_losing_a_marker_pct", "lost_samples", "lost_samples_pct", "transitions")

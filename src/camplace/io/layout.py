@@ -77,10 +77,10 @@ def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None 
                 entry["from_walls_m"] = {k: _num(v, 2) for k, v in where["from_walls_m"].items()}
             entry["install"] = where["text"]
         row = table.get(cam.name)
-        if row:
-            entry["azimuth_deg"] = _num(row["azimuth_deg"], 1)
-            entry["elevation_deg"] = _num(row["elevation_deg"], 1)
-            entry["neighbours"] = [{"name": n["name"], "deg": _num(n["deg"], 1)} for n in row["neighbours"]]
+        if row is not None:
+            entry["azimuth_deg"] = _num(row.azimuth_deg, 1)
+            entry["elevation_deg"] = _num(row.elevation_deg, 1)
+            entry["neighbours"] = [{"name": n.name, "deg": _num(n.deg, 1)} for n in row.neighbours]
         entry["score"] = _num(cam.score, 6)
         entry["percentile"] = _num(cam.percentile, 1)
         cams.append(entry)

@@ -14,7 +14,7 @@ from camplace.model.trial import Trial, Cones
 from camplace.model.maps import LAYERS, check_layers, SurfaceMap, OcclusionMap
 from camplace.model.camera import Camera, CameraModel, fov_from_lens, pan_tilt_rotation, look_rotation, rotation_angles, Layout
 from camplace.model.results import (
-    Tier, TierTable, Violation, Alternative, CoverageFigures, CameraFailure, FailureFigures, SolveInfo, RobustFigures, CoverageInfo, EvaluationInfo, RecordedInfo, LayoutInfo,
+    Neighbour, SeparationRow, Tier, TierTable, Violation, Alternative, CoverageFigures, CameraFailure, FailureFigures, SolveInfo, RobustFigures, CoverageInfo, EvaluationInfo, RecordedInfo, LayoutInfo,
 )
 from camplace.model.lab import Zone, SegmentSpec, Body, Segments, OBSTACLE_KINDS, Obstacle, Mounting, Lab
 from camplace.model.numbers import json_number
@@ -49,6 +49,8 @@ __all__ = [
     "look_rotation",
     "rotation_angles",
     "Layout",
+    "Neighbour",
+    "SeparationRow",
     "Tier",
     "TierTable",
     "Violation",

@@ -7,7 +7,7 @@ the solve that wrote it).  Each ``to_dict()`` gives the plain mapping the layout
 the JSON outputs and the reports show, its keys in a fixed order; nested blocks
 (:class:`TierTable`, :class:`Violation`, :class:`Alternative`, :class:`CoverageFigures`,
 :class:`FailureFigures`) are records of their own.  The separation table (per camera:
-azimuth, elevation, neighbours) is a plain mapping, as its producer makes it.
+azimuth, elevation, neighbours) is a mapping of camera name to :class:`SeparationRow`.
 """
 
 from __future__ import annotations
@@ -15,9 +15,40 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Union
 
-#: The per-camera separation table: camera name -> {azimuth_deg, elevation_deg,
-#: neighbours (list of {name, side, deg}), nearest_deg}.
-SeparationTable = Mapping[str, Mapping[str, Any]]
+@dataclass(frozen=True)
+class Neighbour:
+    """An adjacent camera and the angle to it [degrees]: ``side`` 'clockwise' or
+    'counter-clockwise' (azimuth order around the target) or 'nearest' (3-D)."""
+
+    name: str
+    side: str
+    deg: float
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "side": self.side, "deg": self.deg}
+
+
+@dataclass(frozen=True)
+class SeparationRow:
+    """One camera of the separation table: its azimuth and elevation about the target
+    [degrees], its adjacent cameras and the smallest angle to one (NaN alone)."""
+
+    azimuth_deg: float
+    elevation_deg: float
+    neighbours: tuple[Neighbour, ...] = ()
+    nearest_deg: float = float("nan")
+
+    def to_dict(self) -> dict:
+        return {"azimuth_deg": self.azimuth_deg, "elevation_deg": self.elevation_deg,
+                "neighbours": [n.to_dict() for n in self.neighbours], "nearest_deg": self.nearest_deg}
+
+
+#: The per-camera separation table: camera name -> its row.
+SeparationTable = Mapping[str, SeparationRow]
+
+
+def _table(table: SeparationTable) -> dict:
+    return {name: row.to_dict() for name, row in table.items()}
 
 
 @dataclass(frozen=True)
@@ -224,7 +255,7 @@ class SolveInfo:
             "alternative_radius": self.alternative_radius,
             "stable": list(self.stable),
             "notes": list(self.notes),
-            "cameras": dict(self.cameras),
+            "cameras": _table(self.cameras),
             **_tiers_entry(self.tiers),
         }
 
@@ -357,7 +388,7 @@ class CoverageInfo:
             "alternatives": [a.to_dict() for a in self.alternatives],
             "spread": dict(self.spread),
             "notes": list(self.notes),
-            "cameras": dict(self.cameras),
+            "cameras": _table(self.cameras),
             **({} if self.robust is None else self.robust.to_dict()),
             **_tiers_entry(self.tiers),
         }
@@ -401,7 +432,7 @@ class EvaluationInfo:
             "min_separation_found": self.min_separation_found,
             "violations": [v.to_dict() for v in self.violations],
             "n_candidates": self.n_candidates,
-            "cameras": dict(self.cameras),
+            "cameras": _table(self.cameras),
             **_tiers_entry(self.tiers),
             **({} if self.failure is None else {"failure": self.failure.to_dict()}),
         }

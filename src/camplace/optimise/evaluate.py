@@ -27,7 +27,9 @@ from camplace.model import (
     EvaluationInfo,
     Lab,
     Layout,
+    Neighbour,
     OcclusionMap,
+    SeparationRow,
     Tier,
     TierTable,
     Violation,
@@ -204,7 +206,7 @@ def within_tier_separation(tiers: TierTable) -> float:
     return float(min(gaps)) if gaps else float("nan")
 
 
-def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, measure: str) -> dict:
+def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, measure: str) -> dict[str, SeparationRow]:
     """Per camera: azimuth [deg], elevation [deg] and its adjacent cameras with the angle
     to each (azimuth: the previous and next camera counter-clockwise around the target;
     3d: the nearest camera in angle)."""
@@ -219,26 +221,25 @@ def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, mea
     k = AXES.index(up)
     elev = np.degrees(np.arcsin(np.clip(sight[:, k], -1, 1)))
     for i, n in enumerate(names):
-        out[n] = {"azimuth_deg": float(az[i]), "elevation_deg": float(elev[i]), "neighbours": [], "nearest_deg": float("nan")}
+        out[n] = SeparationRow(float(az[i]), float(elev[i]))
     if len(names) < 2:
         return out
     if measure == "azimuth":
         order = np.lexsort((np.arange(len(names)), az))
         for r, i in enumerate(order):
             prev_i, next_i = order[r - 1], order[(r + 1) % len(order)]
-            nb = [
-                {"name": names[prev_i], "side": "clockwise", "deg": float(sep.circular_difference(az[i], az[prev_i]))},
-                {"name": names[next_i], "side": "counter-clockwise", "deg": float(sep.circular_difference(az[i], az[next_i]))},
-            ]
-            out[names[i]]["neighbours"] = nb
-            out[names[i]]["nearest_deg"] = min(x["deg"] for x in nb)
+            nb = (
+                Neighbour(names[prev_i], "clockwise", float(sep.circular_difference(az[i], az[prev_i]))),
+                Neighbour(names[next_i], "counter-clockwise", float(sep.circular_difference(az[i], az[next_i]))),
+            )
+            out[names[i]] = replace(out[names[i]], neighbours=nb, nearest_deg=min(x.deg for x in nb))
     else:
         d = sep.sight_angle(sight[:, None, :], sight[None, :, :])
         np.fill_diagonal(d, np.inf)
         for i in range(len(names)):
             j = int(np.argmin(d[i]))
-            out[names[i]]["neighbours"] = [{"name": names[j], "side": "nearest", "deg": float(d[i, j])}]
-            out[names[i]]["nearest_deg"] = float(d[i, j])
+            out[names[i]] = replace(out[names[i]], neighbours=(Neighbour(names[j], "nearest", float(d[i, j])),),
+                                    nearest_deg=float(d[i, j]))
     return out
 
 

@@ -94,7 +94,7 @@ def _camera_rows(layout: Layout, lab: Lab) -> list[dict]:
     """Per camera: the Camera, its installer information and its separation-table row."""
     table = layout.info.cameras if layout.info is not None else {}
     return [
-        {"camera": cam, "install": installer_info(cam, lab, layout.target), "angles": table.get(cam.name, {}),
+        {"camera": cam, "install": installer_info(cam, lab, layout.target), "angles": table.get(cam.name),
          "model": camera_model_text(cam, lab)}
         for cam in layout.cameras
     ]
@@ -209,7 +209,7 @@ def _layout_section(layout: Layout, vis, lay: Mapping, lab: Lab | None = None) -
             "camera": cam,
             "model": camera_model_text(cam, lab),
             "view": vis.views[k] if vis.views else "",
-            "neighbours": table.get(cam.name, {}).get("neighbours", []),
+            "neighbours": table[cam.name].neighbours if cam.name in table else (),
             "loss": loss[k],
             **{name: int(reasons[name][k]) for name in reasons},
             "pct": {name: pct[name][k] for name in pct},
