@@ -1,10 +1,12 @@
 import numpy as np
 import pytest
+import yaml
 
 from camplace.errors import ConfigError
 from camplace.io.lab import parse_lab
 from camplace.io.layout import dump_layout, load_layout, parse_layout, save_layout
-from camplace.model import Camera, Layout
+from camplace.model import Camera, Layout, RecordedInfo, SolveInfo
+from camplace.optimise import installer_info
 
 LAB = parse_lab({"room": {"x": [-4, 6], "y": [-4, 4], "z": [0, 3]}}, "lab.yaml")
 
@@ -14,19 +16,29 @@ def _layout():
         Camera("cam1", [6.0, 0.5, 2.5], surface="x_max", kept=True, score=0.25, percentile=12.0),
         Camera("cam2", [1.0, -4.0, 2.4], surface="y_min", score=0.125, percentile=3.5),
     )
-    return Layout(cameras=cams, target=[1.0, 0.3, 1.0], name="recommended", solver={"status": "optimal", "objective": 0.375, "gap": 0.0})
+    info = SolveInfo(
+        status="optimal", objective=0.375, objective_placed=0.125, gap=0.0, time_s=0.1, time_total_s=0.2, solver="HIGHS",
+        n_candidates=10, n_constraints=3, n_variables=10, n_solves=1, separation="azimuth", min_separation_deg=45.0,
+        min_separation_found=90.0, statistic="mean", spacing=0.1, fov_deg=None, layers=("merges",), tie_tolerance=1e-6,
+        spread={}, alternatives=(), alternative_radius=0.3, stable=(), notes=(), cameras={},
+    )
+    return Layout(cameras=cams, target=[1.0, 0.3, 1.0], name="recommended", info=info)
+
+
+def _install(layout, lab=LAB):
+    return {c.name: installer_info(c, lab, layout.target) for c in layout.cameras}
 
 
 def test_layout_round_trip(tmp_path):
     layout = _layout()
-    path = save_layout(layout, tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"})
+    path = save_layout(layout, tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"}, install=_install(layout))
     back = load_layout(path, LAB)
     assert [c.name for c in back.cameras] == ["cam1", "cam2"]
     for a, b in zip(layout.cameras, back.cameras):
         np.testing.assert_allclose(a.position, b.position)
         assert (a.surface, a.kept) == (b.surface, b.kept)
     np.testing.assert_allclose(back.target, layout.target)
-    assert back.name == "recommended"
+    assert back.name == "recommended" and back.info == RecordedInfo()
     text = path.read_text()
     # installer information is in the file for people
     for key in ("height_m", "pan_deg", "tilt_deg", "from_corner_m", "install", "score", "percentile"):
@@ -126,7 +138,7 @@ def test_a_written_layout_on_the_wall_reads_back_despite_rounding(tmp_path):
 
 
 def test_informational_keys_are_read_back_and_ignored(tmp_path):
-    path = save_layout(_layout(), tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"})
+    path = save_layout(_layout(), tmp_path / "layout.yaml", LAB, inputs={"lab": "lab.yaml"}, install=_install(_layout()))
     text = path.read_text()
     assert "solver:" in text and "install:" in text
     assert [c.name for c in load_layout(path, LAB).cameras] == ["cam1", "cam2"]
@@ -172,3 +184,25 @@ def test_compare_without_a_lab_checks_layout_surfaces_against_the_default_lab(tm
     p.write_text("cameras:\n  - {name: a, position: [0, 0, 2.5], surface: z_max}\n")
     with pytest.raises(ConfigError, match=r"current.yaml: cameras\[0\].surface: 'z_max' is not a surface of a Z-up room"):
         compare([p], [trial])
+
+
+def test_the_solver_block_reads_back_into_a_record(tmp_path):
+    # what a coverage solve writes (and what older files hold) reads back as the trials solved on
+    p = tmp_path / "old.yaml"
+    p.write_text("cameras:\n  - {name: a, position: [6, 0, 2.5]}\n"
+                 "solver: {objective_kind: coverage, status: optimal, solved_on: [walk01, walk02], unknown_key: 1}\n")
+    back = load_layout(p, LAB)
+    assert back.info == RecordedInfo(solved_on=("walk01", "walk02"))
+    assert back.info.to_dict() == {"solved_on": ["walk01", "walk02"]}
+    assert RecordedInfo.from_dict(None) == RecordedInfo() and RecordedInfo.from_dict({"solved_on": "walk01"}) == RecordedInfo()
+    again = yaml.safe_load(dump_layout(back))
+    assert again["solver"] == {"solved_on": ["walk01", "walk02"]}
+
+
+def test_the_record_gives_the_keys_in_their_order():
+    info = _layout().info
+    keys = list(info.to_dict())
+    assert keys[:4] == ["status", "objective", "objective_placed", "gap"] and keys[-1] == "cameras"
+    doc = yaml.safe_load(dump_layout(_layout(), LAB))
+    assert list(doc["solver"]) == [k for k in keys if k not in ("cameras", "alternatives")]
+    assert "height_m" not in doc["cameras"][0]  # the installer rows only when the caller gives them

@@ -20,6 +20,7 @@ from camplace.io.calibration import sniff
 from camplace.io.calibration.convert import nearest_surface
 from camplace.io.layout import layout_document
 from camplace.model import Lab, Layout
+from camplace.optimise import installer_info
 
 
 #: The first line of every layout file camplace writes (:func:`camplace.io.layout.dump_layout`).
@@ -75,7 +76,7 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     import yaml
 
 
-    doc = layout_document(layout, lab)
+    doc = layout_document(layout, lab, install={c.name: installer_info(c, lab, layout.target) for c in layout.cameras})
     for entry, cam in zip(doc["cameras"], layout.cameras):
         entry["position"] = [float(x) for x in cam.position]  # the calibration's, to the last bit
         entry["offset_m"] = round(nearest_surface(cam.position, lab)[1], 4)
