@@ -49,7 +49,7 @@ def test_example_lab_previews_and_its_cameras_keep_its_separation(path, tmp_path
     trial = small_trial(tmp_path / "t.c3d", lab)
     coarse = replace(lab, cell=0.2, obstacles=())  # the rule does not depend on the map: a quick one
     result = run_evaluate(path, [trial], lab=coarse, score=ScoreOptions(fov=None))
-    assert result.layout.solver["violations"] == []
+    assert result.layout.info.violations == ()
 
 
 def test_eight_cameras_fit_in_the_gait_lab():

@@ -419,7 +419,10 @@ class Checker:
 
     def angle(self, value, path: str, check: str) -> float:
         """An angle [degrees] in the interval ``check`` (``[0, 180)``)."""
-        lo, hi, lo_in, hi_in = schema.check_range(check)
+        limits = schema.check_range(check)
+        if limits is None:
+            raise ValueError(f"{check!r} is not an interval check")
+        lo, hi, lo_in, hi_in = limits
         expected = (f"an angle [degrees], {'at least' if lo_in else 'above'} {lo:g} and "
                     f"{'at most' if hi_in else 'below'} {hi:g}")
         x = self.number(value, path, expected)
@@ -457,7 +460,7 @@ class Checker:
             raise self.wrong_type(value, path, expected)
         if len(value) != n:
             raise self.error(path, f"{show(value)} has {len(value)} value{'s' * (len(value) != 1)}", expected)
-        out = []
+        out: list[float | None] = []
         for i, x in enumerate(value):
             if nullable and x is None:
                 out.append(None)
