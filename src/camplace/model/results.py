@@ -12,8 +12,10 @@ azimuth, elevation, neighbours) is a mapping of camera name to :class:`Separatio
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Union
+from typing import Any
+
 
 @dataclass(frozen=True)
 class Neighbour:
@@ -168,7 +170,7 @@ class FailureFigures:
     worst: str | None
     worst_below: float
     worst_loss: float
-    trials: Mapping[str, "FailureFigures"] | None = None
+    trials: Mapping[str, FailureFigures] | None = None
 
     def to_dict(self) -> dict:
         out = {
@@ -306,7 +308,7 @@ class CoverageInfo:
     expected: float
     perturb: bool
     stride: int
-    tier2: Any
+    tier2: float
     occlusion: float
     full: CoverageFigures
     solved_on: tuple[str, ...]
@@ -451,7 +453,7 @@ class RecordedInfo:
     notes: tuple[str, ...] = ()
 
     @classmethod
-    def from_dict(cls, block) -> "RecordedInfo":
+    def from_dict(cls, block) -> RecordedInfo:
         """The record of a layout file's ``solver:`` block (any camplace version's; keys
         it does not know, or a block that is not a mapping, are ignored)."""
         solved = block.get("solved_on") if isinstance(block, Mapping) else None
@@ -462,4 +464,4 @@ class RecordedInfo:
 
 
 #: The record a :class:`~camplace.model.Layout` carries of how it was found or scored.
-LayoutInfo = Union[SolveInfo, CoverageInfo, EvaluationInfo, RecordedInfo]
+LayoutInfo = SolveInfo | CoverageInfo | EvaluationInfo | RecordedInfo
