@@ -5,10 +5,14 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 from typing import Sequence
-
+from camplace.assess.masks import mask_agreement
 from camplace.commands._inputs import map_inputs, read_lab, read_layout_input, view_cost
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection
 from camplace.commands.solve import SolveResult, report_inputs, write_solve_outputs
+from camplace.model import Layout
+from camplace.optimise import evaluate_layout
+from camplace.optimise.failure import layout_failures
+
 
 
 def run_evaluate(
@@ -40,9 +44,6 @@ def run_evaluate(
     summed score, the separations, the pairs closer than the minimum (``violations``)
     and, with trials, the failure of one camera.
     """
-    from camplace.model import Layout
-    from camplace.optimise import evaluate_layout
-
     # with a lab, the layout is read (and refused) before any mapping
     lab = read_lab(lab)
     given = read_layout_input(layout, lab) if lab is not None else None
@@ -54,7 +55,6 @@ def run_evaluate(
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
     agreement = _agreement(given, scored, inputs, score)
     if inputs.trials and scored.cameras:  # the failure of one camera (one visibility run over the layout's cameras)
-        from camplace.optimise.failure import layout_failures
 
         failure = layout_failures(scored, list(inputs.trials), inputs.lab, fov_deg=score.fov, min_cameras=inputs.lab.min_cameras)
         scored = replace(scored, info=replace(scored.info, failure=failure))
@@ -91,7 +91,6 @@ def _agreement(given, layout, inputs, score):
     the trials with a camera mask (None otherwise)."""
     if not given.mask_order or not inputs.trials or all(t.camera_mask is None for t in inputs.trials):
         return None
-    from camplace.assess.masks import mask_agreement
 
     return mask_agreement(layout, inputs.trials, given.mask_order, lab=inputs.lab, fov_deg=score.fov)
 

@@ -6,12 +6,23 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
-
 from camplace import __version__
-from camplace.model import CoverageInfo, EvaluationInfo, Lab, Layout, OcclusionMap, SolveInfo, Trial
+from camplace.assess.explain import explain
+from camplace.body import segments_for
 from camplace.commands._inputs import map_inputs, read_lab, view_cost
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
-from camplace.commands.options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
+from camplace.commands.options import MapOptions, STATISTICS, ScoreOptions, SolveOptions, TrialSelection
+from camplace.errors import ConfigError
+from camplace.io.calibration.convert import cameras_outside
+from camplace.io.layout import save_layout
+from camplace.io.mapfile import save_map
+from camplace.model import CoverageInfo, EvaluationInfo, Lab, Layout, Layout as _Layout, OcclusionMap, SolveInfo, Trial
+from camplace.optimise import build_candidates, installer_info
+from camplace.optimise.coverage import layout_coverage
+from camplace.optimise.dispatch import solve
+from camplace.visibility import visibility
+from camplace.visibility.predict import view_text
+
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
 OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html", LAB_DEFAULT)
@@ -44,8 +55,6 @@ class SolveResult:
 
 
 def _model_words(lab: Lab) -> str:
-    from camplace.visibility.predict import view_text
-
     return view_text(lab.camera.fov_deg, lab.camera.max_range)
 
 
@@ -112,8 +121,6 @@ def run_solve(
         those ``request.keep`` names (names or globs); ``request.cameras`` counts them.
         A kept camera outside the room is an error.
     """
-    from camplace.optimise.dispatch import solve
-
     kept_from = None
     if keep_from is not None:
         lab = read_lab(lab) if lab is not None else None  # read once, to check the file before any mapping
@@ -131,8 +138,6 @@ def run_solve(
         keep = ()
     objective = request.objective or inputs.lab.objective
     if request.robust and objective != "coverage":
-        from camplace.errors import ConfigError
-
         raise ConfigError(f"--robust: needs the coverage objective, not {objective}; expected --objective coverage "
                           "(or separation.objective: coverage in the lab file)")
     options = dict(keep=keep, min_separation_deg=score.min_separation, separation=score.separation, spacing=score.spacing,
@@ -143,8 +148,6 @@ def run_solve(
 
             inputs = replace(inputs, trials=tuple(read_trials(trials, inputs.lab, select)))
         if not inputs.trials:
-            from camplace.errors import ConfigError
-
             raise ConfigError("--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
         options |= dict(
             min_cameras=request.min_cameras if request.min_cameras is not None else inputs.lab.min_cameras,
@@ -180,8 +183,6 @@ def _keep_from(path, lab: Lab, names) -> tuple:
     (all of them, or those ``names`` match); a kept camera outside the room is an error."""
     from fnmatch import fnmatchcase
 
-    from camplace.errors import ConfigError
-    from camplace.io.calibration.convert import cameras_outside
     from camplace.commands._inputs import read_layout_input
 
     given = read_layout_input(path, lab, outside="ignore")
@@ -237,8 +238,6 @@ def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     of ``layout`` loses over ``trials`` and why (empty without trials)."""
     if not trials:
         return {}
-    from camplace.body import segments_for
-    from camplace.assess.explain import explain
 
     segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
@@ -271,12 +270,8 @@ def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     the current one: exact figures over every frame and the cameras-seeing picture."""
     if not trials:
         return []
-    from camplace.body import segments_for
-    from camplace.model import Layout as _Layout
-    from camplace.optimise.coverage import layout_coverage
     from camplace.render.plots import plot_camera_count
     from camplace.render.report import png_bytes
-    from camplace.visibility import visibility
 
     segments = [segments_for(t, lab.body) for t in trials]
     n = int(layout.info.min_cameras) if isinstance(layout.info, CoverageInfo) else 2
@@ -301,9 +296,6 @@ def write_solve_outputs(
     with ``calibration`` (a :class:`~camplace.io.calibration.Calibration`) its cameras'
     residuals and fields of view, with ``agreement`` the predicted against observed
     drop-out."""
-    from camplace.io.layout import save_layout
-    from camplace.io.mapfile import save_map
-    from camplace.optimise import build_candidates, installer_info
     from camplace.render.plots import plot_map, plot_top_view
     from camplace.render.report import png_bytes, solve_report
 
