@@ -36,9 +36,8 @@ from __future__ import annotations
 import sys
 import time
 
-import numpy as np
-
 import harness
+import numpy as np
 from harness import median
 
 DATA = harness.REAL / harness.CGM2
@@ -145,10 +144,10 @@ def _dense_sums(self, coef, where):
 
 def held_out(args) -> None:
     from camplace.body import segments_for
+    from camplace.mapping.occlusion import occlusion_map
     from camplace.optimise import coverage as cv
     from camplace.optimise import search as sr
     from camplace.optimise import solve_layout
-    from camplace.mapping.occlusion import occlusion_map
 
     lab, trials, fov = _setup(args.fov, args)
     solve_on, check_on, static = trials["Gait - CGM2 1"], trials["Gait - CGM2 2"], trials["Static - CGM2 1"]

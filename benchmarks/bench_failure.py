@@ -22,9 +22,8 @@ import os
 import time
 from dataclasses import replace
 
-import numpy as np
-
 import harness
+import numpy as np
 from harness import median
 
 LAB = harness.CONFIGS / "gait-lab.yaml"

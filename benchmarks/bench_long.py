@@ -35,8 +35,8 @@ def _child(npz: str, layers: str, cell: str, body: str) -> int:
     prints its figures as one JSON line."""
     from long_trial import load_npz
 
-    from camplace.mapping.room import default_lab
     from camplace.mapping.occlusion import occlusion_map
+    from camplace.mapping.room import default_lab
 
     def status(key):
         for line in open("/proc/self/status"):

@@ -43,9 +43,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 import harness
+import numpy as np
 from harness import median
 
 ROOT = harness.ROOT
@@ -116,15 +115,15 @@ def main(argv=None) -> int:
     from camplace.errors import InfeasibleError
     from camplace.io.c3d import load_trial
     from camplace.io.lab import load_lab
-    from camplace.optimise import coverage as cv
-    from camplace.optimise import search as sr
-    from camplace.optimise import solve_layout
-    from camplace.optimise.candidates import build_candidates
     from camplace.mapping.occlusion import occlusion_map
+    from camplace.optimise import coverage as cv
 
     # the time to stage 1's answer (the least-occlusion MILP and its lazy rounds), before
     # the tie-break (widest spread among equal-cost layouts) spends the rest of the limit
     from camplace.optimise import placement as pl
+    from camplace.optimise import search as sr
+    from camplace.optimise import solve_layout
+    from camplace.optimise.candidates import build_candidates
 
     stage1 = []
     solve = pl.Stages.solve

@@ -37,9 +37,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 import harness
+import numpy as np
 from harness import median
 
 REPO = harness.ROOT
@@ -242,8 +241,9 @@ def main(argv=None) -> int:
         harness.emit("verdict", ratio_to_reference=ratio, target=TARGET_RATIO, passed=ratio <= TARGET_RATIO)
         return 0
 
-    from camplace.mapping.raster import _kernel, count_cones
     from numpy_scanline import count_cones_numpy
+
+    from camplace.mapping.raster import _kernel, count_cones
     from camplace.mapping.raster.count import _check_cones, _count_flat, pack_surfaces
 
     t = time.perf_counter()

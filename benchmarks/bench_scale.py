@@ -26,9 +26,8 @@ import os
 import sys
 import time
 
-import numpy as np
-
 import harness
+import numpy as np
 from harness import median
 from long_trial import _trial, walker
 
@@ -84,9 +83,9 @@ def main() -> int:
     args = harness.parse(parser)
 
     import camplace.mapping.parallel as parallel
-    from camplace.mapping.room import default_lab
     from camplace.mapping.counts import trial_counts
     from camplace.mapping.occlusion import occlusion_map
+    from camplace.mapping.room import default_lab
 
     trials = make_trials(args.trials, args.minutes)
     lab = default_lab(trials)

@@ -34,9 +34,8 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
-
 import harness
+import numpy as np
 from bench_map import CELL, room_around
 from harness import median
 
@@ -97,14 +96,14 @@ def main(argv=None) -> int:
     args.trial = args.trial or harness.real_trial()
 
     import numba
+    from reference_shadow_scanline import count_shadows_reference
 
-    from camplace.mapping.cones import make_cones
     from camplace.io.c3d import load_trial
-    from camplace.model import Obstacle
+    from camplace.mapping.cones import make_cones
     from camplace.mapping.raster import count_cones, count_obstacle_shadows, count_segment_shadows
     from camplace.mapping.raster.count import pack_surfaces
     from camplace.mapping.raster.shadows import _count_flat, obstacle_shadows, segment_shadows
-    from reference_shadow_scanline import count_shadows_reference
+    from camplace.model import Obstacle
 
     print(f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}, "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

@@ -27,9 +27,8 @@ import time
 import warnings
 from dataclasses import replace
 
-import numpy as np
-
 import harness
+import numpy as np
 from harness import median
 
 TRIAL = harness.REAL / harness.GAIT_CGM2
@@ -103,10 +102,11 @@ def _time(fn, runs):
 
 
 def _baselines(omap, lab, runs):
+    from scipy import sparse
+
     from camplace.optimise import build_candidates, place
     from camplace.optimise import separation as sep
     from camplace.optimise.milp import solve_binary
-    from scipy import sparse
 
     rows = []
     for spacing in (0.1, 0.3):

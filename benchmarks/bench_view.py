@@ -29,9 +29,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 import harness
+import numpy as np
 from harness import median
 
 GAIT = harness.REAL / harness.GAIT_PIG
@@ -58,10 +57,9 @@ def main(argv=None) -> int:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; trials {', '.join(Path(t).name for t in trials)}; "
           f"lab {lab or 'default'}")
 
-    from camplace.app.session import open_session
-    from camplace.commands.view import run_view
+    from camplace.app.session import open_session, panel_figures
     from camplace.assess.compare import compare
-    from camplace.app.session import panel_figures
+    from camplace.commands.view import run_view
 
     t0 = time.perf_counter()
     s = open_session(run_view((), trials, lab=lab))

@@ -24,9 +24,8 @@ from __future__ import annotations
 import sys
 import time
 
-import numpy as np
-
 import harness
+import numpy as np
 
 
 def main(argv=None) -> int:
@@ -39,8 +38,9 @@ def main(argv=None) -> int:
 
     import warnings
 
-    import camplace
     import naive_visibility
+
+    import camplace
     from camplace.model import Layout
     from camplace.visibility import predict_states, visibility
 
@@ -122,8 +122,9 @@ def main(argv=None) -> int:
     harness.emit("body case agreement", agree=agree_b, states=slow_b.size)
 
     # -- the camera-model case: each camera a 56 x 46 degree sensor aimed at the target, 6 m range
-    from camplace.model import CameraModel
     from dataclasses import replace
+
+    from camplace.model import CameraModel
     from camplace.visibility.predict import camera_views
 
     model_lab = replace(lab, camera=CameraModel((56.0, 46.0), 6.0))

@@ -20,8 +20,9 @@ import os
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 #: The repository.
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,9 +17,8 @@ import importlib.util
 import sys
 from pathlib import Path
 
-import numpy as np
-
 import harness
+import numpy as np
 
 REPO = harness.ROOT
 

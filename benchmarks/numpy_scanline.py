@@ -11,7 +11,7 @@ second reference in tests/test_raster.py; camplace itself does not use it.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 import harness
+import numpy as np
 from raster_cases import CELL, KINDS, ROOM, random_cones
 
-from camplace.model import Cones
 from camplace.mapping.raster import count_cones
+from camplace.model import Cones
 
 
 def brute_force(cones: Cones, centres: np.ndarray, batch: int = 256):

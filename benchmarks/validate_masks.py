@@ -37,9 +37,8 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 import harness
+import numpy as np
 
 DEFAULT_DATA = harness.REAL
 SAMPLES = "c3dio/tests/c3d_org_samples"
@@ -121,7 +120,6 @@ def room_candidates(lo, hi, spacing: float, *, inset: float = 0.05, min_height: 
 # The mask decoding and the chance control are camplace's own (``camplace evaluate`` reports
 # the same per-camera agreement for a lab's real cameras): one definition for both.
 from camplace.assess.masks import cameras_in_mask, observed_lost, shifted  # noqa: E402
-
 
 # ----------------------------------------------------------------------------- scores
 

@@ -4,7 +4,6 @@ import warnings
 
 import numpy as np
 import pytest
-
 from support.c3dfactory import write_c3d
 from support.realdata import real_c3d_files
 
@@ -272,7 +271,7 @@ def test_info_lists_the_segments(tmp_path, capsys, script):
 
 
 def test_info_body_with_a_lab(tmp_path, walk):
-    from camplace.io.c3d.info import _body_info, format_info
+    from camplace.io.c3d.info import _body_info
     from camplace.model import Lab
 
     trial, _ = walk

@@ -10,15 +10,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from support.c3dfactory import fourth_word, write_c3d
 from support.realdata import REAL_DATA, real_c3d_files
 
+from camplace.body.movement import walking_direction
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io import c3d
-from camplace.io.c3d import reading
-from camplace.io.c3d import decode_fourth_word, format_info, load_trial, trial_info
-from camplace.body.movement import walking_direction
+from camplace.io.c3d import decode_fourth_word, format_info, load_trial, reading, trial_info
 from camplace.model import Box, Lab, Trial
 
 ROOM = Box([-5.0, -5.0, 0.0], [5.0, 5.0, 3.0])
@@ -612,7 +610,7 @@ def _id(path) -> str:
     return path.relative_to(REAL_DATA).as_posix() if REAL else str(path)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_real(path):
     """(trial or the C3DError, CamplaceWarning messages), read once per session."""
     with warnings.catch_warnings(record=True) as record:

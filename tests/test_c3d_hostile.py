@@ -17,15 +17,13 @@ import warnings
 
 import numpy as np
 import pytest
-
 from support import c3dfuzz as fuzz
 from support.c3dfactory import fourth_word, to_sgi_mips, write_c3d
 from support.realdata import REAL_DATA, real_c3d_files
 
 from camplace.errors import C3DError, CamplaceWarning
 from camplace.io import c3d
-from camplace.io.c3d import reading
-from camplace.io.c3d import load_trial, parse_header, parse_parameters
+from camplace.io.c3d import load_trial, parse_header, parse_parameters, reading
 
 REAL = real_c3d_files()
 skip_no_data = pytest.mark.skipif(not REAL, reason=f"real recordings not found at {REAL_DATA}")

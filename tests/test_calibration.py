@@ -17,13 +17,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from support import calibfactory as cf
 from support.c3dfactory import write_c3d
 
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration import CONVENTIONS, CalibratedCamera, Calibration, CalibrationError, load_calibration, parse_calibration
-from camplace.io.calibration.common import quaternion_matrix, up_rotation, Where
+from camplace.io.calibration.common import Where, quaternion_matrix, up_rotation
 
 ROOT = Path(__file__).resolve().parents[1]
 LE_BOM, BE_BOM, UTF8_BOM = b"\xff\xfe", b"\xfe\xff", b"\xef\xbb\xbf"

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from support import calibfactory as cf
 from support.c3dfactory import fourth_word, write_c3d
 

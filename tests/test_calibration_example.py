@@ -12,8 +12,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import pytest
-
 from support.generated import NUMBER, assert_same_calibration
 
 from camplace.cli import main

@@ -15,7 +15,13 @@ from camplace.errors import ConfigError
 from camplace.io.lab import dump_lab, parse_lab
 from camplace.io.layout import check_layout, dump_layout, load_layout, parse_layout, save_layout
 from camplace.model import (
-    Camera, CameraModel, Layout, fov_from_lens, look_rotation, pan_tilt_rotation, rotation_angles,
+    Camera,
+    CameraModel,
+    Layout,
+    fov_from_lens,
+    look_rotation,
+    pan_tilt_rotation,
+    rotation_angles,
 )
 
 ROOM = "room: {x: [-4.0, 6.0], y: [-4.0, 4.0], z: [0.0, 3.0]}\n"
@@ -279,6 +285,7 @@ def test_layout_errors_name_the_layout_file_and_metres():
 @pytest.mark.parametrize("vendor", ["vicon", "qualisys", "optitrack"])
 def test_a_calibrations_cameras_round_trip_through_a_layout_file(tmp_path, vendor):
     from support import calibfactory as cf
+
     from camplace.io.calibration import load_calibration
 
     known = cf.ring(6)

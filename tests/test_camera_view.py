@@ -8,10 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import naive_visibility
 import numpy as np
 import pytest
-
-import naive_visibility
 
 from camplace.errors import ConfigError
 from camplace.io.lab import parse_lab

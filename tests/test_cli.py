@@ -3,7 +3,6 @@ import sys
 
 import numpy as np
 import pytest
-
 from support.c3dfactory import write_c3d
 
 from camplace.cli import main, parse_frames, parse_weights

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from support.c3dfactory import write_c3d
 
 import camplace
@@ -147,7 +146,7 @@ def test_every_command_reads_its_inputs_one_way(files):
 
 def test_run_compare_and_its_notes(files):
     lab0 = camplace.default_lab([camplace.load_trial(files["trial"])])
-    (x0, y0, _), (x1, y1, _) = lab0.room.lo, lab0.room.hi
+    (x0, _, _), (x1, y1, _) = lab0.room.lo, lab0.room.hi
     good, wide = files["dir"] / "good.yaml", files["dir"] / "wide.yaml"
     good.write_text(f"layout: good\ncameras:\n  - {{name: g1, position: [{x0}, 0.5, 2.0]}}\n  - {{name: g2, position: [{x1}, 0.5, 2.0]}}\n")
     wide.write_text(f"layout: wide\ncameras:\n  - {{name: w1, position: [{x0}, 0.5, 2.0]}}\n  - {{name: w2, position: [0.5, {y1 + 0.3}, 2.0]}}\n")

@@ -9,15 +9,13 @@ import warnings
 
 import numpy as np
 import pytest
-
 from support.c3dfactory import fourth_word, write_c3d
 
-from camplace.cli import main
 from camplace.assess.compare import compare
 from camplace.assess.masks import observed_contributions
+from camplace.cli import main
 from camplace.commands.compare import comparison_figures, file_stem
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
-from camplace.io.lab import parse_lab
 from camplace.model import Camera, Layout
 
 LAB_TEXT = """\
@@ -435,8 +433,9 @@ def test_compare_report_and_figures_show_the_causes(files):
 
 
 def test_compare_bars_colour_the_causes(files):
-    from camplace.render.plots import CAUSE_COLOURS, plot_visibility_bars
     from matplotlib.colors import to_rgba
+
+    from camplace.render.plots import CAUSE_COLOURS, plot_visibility_bars
 
     lab, trial = _load(files)
     c = compare([files["good"]], [trial], lab, segments=[_leg_segments(trial)])
@@ -466,13 +465,12 @@ def test_compare_makes_segments_from_the_lab_body(files, monkeypatch):
 
 
 def test_compare_takes_the_body_from_the_lab(files):
-    from camplace.assess import compare as comparison
-    from camplace.body import segments_for
-    from camplace.model import Body
-
     from pathlib import Path
 
     import camplace
+    from camplace.assess import compare as comparison
+    from camplace.body import segments_for
+    from camplace.model import Body
 
     lab, trial = _load(files)
     assert comparison.body_segments(trial, Body("none")).n_segments == 0

@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
-
 from support.twins import cones as twin
 
-from camplace.mapping.cones import cones_from_positions, make_cones
 from camplace.errors import CamplaceWarning
+from camplace.mapping.cones import cones_from_positions, make_cones
 from camplace.model import Trial
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.c3dfactory import write_c3d
 
 from camplace.commands.evaluate import run_evaluate
 from camplace.commands.options import ScoreOptions
@@ -15,8 +16,6 @@ from camplace.commands.preview import run_preview
 from camplace.io.lab import load_lab
 from camplace.optimise.cameras import kept_fixed
 from camplace.optimise.problem import Problem, fitting
-
-from support.c3dfactory import write_c3d
 
 pytest.importorskip("ezc3d")
 

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from support.c3dfactory import write_c3d
 from support.twins.coverage import brute_force, coverage_value, seen_sums
 
@@ -298,7 +297,7 @@ def test_python_solve_takes_the_objective(tmp_path):
 def test_compare_tells_solved_on_from_checked_on_and_shows_the_triangulation_angle(tmp_path):
     lab_path = tmp_path / "lab.yaml"
     lab_path.write_text(LAB_YAML)
-    lab = camplace.load_lab(lab_path)
+    camplace.load_lab(lab_path)  # the lab file is valid
     walk1 = _walker(tmp_path / "walk01.c3d")
     walk2 = _walker(tmp_path / "walk02.c3d", n_frames=9)
     res = tmp_path / "res"

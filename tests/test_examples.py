@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from support.generated import assert_same_c3d
 
 ezc3d = pytest.importorskip("ezc3d")

@@ -5,7 +5,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from support.c3dfactory import write_c3d
 
 from camplace.cli import main

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from support.twins.failure import brute_force, one_failure, worst_of
+from test_coverage import LAB_YAML, _directions, _walker
 
 import camplace
 from camplace.cli import main
@@ -18,8 +18,6 @@ from camplace.optimise import robust as rb
 from camplace.optimise import search as sr
 from camplace.optimise.candidates import Candidates
 from camplace.optimise.problem import Fixed
-from test_coverage import LAB_YAML, _directions, _walker
-
 
 # ----------------------------------------------------------------------------- figures
 

@@ -29,11 +29,10 @@ import sys
 import time
 from pathlib import Path
 
+import fuzzing
 import numpy as np
 import pytest
 import yaml
-
-import fuzzing
 from support.realdata import REAL_DATA, real_c3d_files
 
 REPO = Path(__file__).resolve().parents[1]

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from support.generated import assert_same_c3d, assert_same_calibration
 
 import camplace

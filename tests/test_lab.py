@@ -15,11 +15,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from camplace.errors import CamplaceWarning, ConfigError
 from camplace.config import schema
+from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.lab import dump_lab, load_lab, parse_lab
-from camplace.model import surface_names
-from camplace.model import AXES, Body, Box, Camera, Lab, Mounting, Obstacle, SegmentSpec, Zone
+from camplace.model import AXES, Body, Box, Camera, Lab, Mounting, Obstacle, SegmentSpec, Zone, surface_names
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ROOM = "room: {x: [-4.0, 6.0], y: [-4.0, 4.0], z: [0.0, 3.0]}\n"

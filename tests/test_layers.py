@@ -8,8 +8,8 @@ import pytest
 import camplace.mapping.raster as raster
 from camplace.errors import ConfigError
 from camplace.io.mapfile import MapFileError, load_map, map_arrays, save_map
-from camplace.model import LAYERS, Body, Box, Lab, Obstacle, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
 from camplace.mapping.occlusion import occlusion_map
+from camplace.model import LAYERS, Body, Box, Lab, Obstacle, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
 
 LAB = Lab(room=Box([-1.0, -2.0, 0.0], [5.0, 3.0, 2.5]), cell=0.05)
 
@@ -236,6 +236,7 @@ def test_the_map_picture_gets_a_panel_per_busy_layer():
 
 def test_layers_on_the_command_line(tmp_path, capsys):
     from support.c3dfactory import write_c3d
+
     from camplace.cli import main
 
     trial = _trial()

@@ -3,22 +3,20 @@ inside them warn, the pictures draw them, samples inside them warn once per obst
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 
 import numpy as np
 import pytest
-
 from support.twins.obstacle_distance import distance as distance_twin
 
 from camplace.commands.preview import blank_map
 from camplace.errors import CamplaceWarning, InfeasibleError
 from camplace.io.lab import parse_lab
 from camplace.io.layout import parse_layout
-from camplace.model import AXES, Box, Lab, Mounting, Obstacle, Trial
+from camplace.mapping.room import check_obstacles
+from camplace.model import Box, Lab, Mounting, Obstacle, Trial
 from camplace.optimise import build_candidates
 from camplace.optimise.candidates import obstacle_distance
-from camplace.mapping.room import check_obstacles
 
 
 def cylinder(name, centre, radius, span, axis=2) -> Obstacle:

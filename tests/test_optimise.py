@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from support.twins.optimise import brute_force, patch_cost as patch_twin
+from support.twins.optimise import brute_force
+from support.twins.optimise import patch_cost as patch_twin
 from support.twins.raster import cell_centres
 
 from camplace.errors import CamplaceWarning, ConfigError, InfeasibleError

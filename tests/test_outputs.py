@@ -16,7 +16,6 @@ import textwrap
 from pathlib import Path
 
 import pytest
-
 from support.c3dfactory import write_c3d
 
 from camplace.cli import main

@@ -9,14 +9,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import camplace.mapping.parallel as parallel
 import camplace.mapping.chunks as chunks
-from camplace.config.units import clock_text
 import camplace.mapping.counts as counts
+import camplace.mapping.parallel as parallel
 import camplace.mapping.room as room
+from camplace.config.units import clock_text
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import Box, Lab, Obstacle, Trial
 from camplace.mapping.occlusion import occlusion_map
+from camplace.model import Box, Lab, Obstacle, Trial
 
 OBSTACLES = (
     Obstacle("bench", "box", [0.5, -1.5, 0.0], [3.5, -0.5, 0.6]),
@@ -348,8 +348,8 @@ def test_is_cold_with_an_empty_cache(tmp_path):
     import subprocess
 
     from camplace._jit import is_cold
-    from camplace.model import Box, Cones, Lab
     from camplace.mapping.raster import count_cones
+    from camplace.model import Box, Cones, Lab
 
     code = "from camplace._jit import is_cold; print(is_cold('camplace.mapping.raster._kernel'))"
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))

@@ -5,9 +5,9 @@ import pytest
 
 import camplace
 from camplace.errors import CamplaceWarning, ConfigError
-from camplace.model import Box, Lab, Trial
-from camplace.mapping.room import default_lab
 from camplace.mapping.occlusion import occlusion_map, trial_weights
+from camplace.mapping.room import default_lab
+from camplace.model import Box, Lab, Trial
 
 
 def _trial(name, n_frames, seed, offset=(0.0, 0.0, 0.0)):

@@ -20,15 +20,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
+from numpy_scanline import count_cones_numpy
 from raster_cases import CELL, KINDS, ROOM, mixed_cones, random_cones
 from support.twins import raster as twin
 
 import camplace.mapping.raster.count
-from camplace.model import Box, Cones, Surface
 from camplace.mapping.raster import count_cones
-from numpy_scanline import count_cones_numpy
 from camplace.mapping.raster.count import _check_cones, _count_flat, pack_surfaces
+from camplace.model import Box, Cones, Surface
 
 #: A 5 x 5 floor of 1 m cells; centres at 0.5, 1.5, ... 4.5 on x and y, z = 0.
 FLOOR5 = Surface("floor", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=1.0, shape=(5, 5))
@@ -277,8 +276,8 @@ def test_reference_scanline_kernel_counts_like_camplace():
 
 @pytest.mark.realdata
 def test_reference_scanline_kernel_counts_like_camplace_on_real_frames(real_data):
-    from camplace.mapping.cones import make_cones
     from camplace.io.c3d import load_trial
+    from camplace.mapping.cones import make_cones
 
     path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
     if not path.exists():
@@ -320,8 +319,8 @@ def test_numpy_baseline_matches_brute_force():
 @pytest.mark.twins
 @pytest.mark.realdata
 def test_real_trial_frame_matches_brute_force(real_data):
-    from camplace.mapping.cones import make_cones
     from camplace.io.c3d import load_trial
+    from camplace.mapping.cones import make_cones
 
     path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
     if not path.exists():

@@ -106,8 +106,8 @@ def _walker(name: str) -> Trial:
 
 @pytest.fixture(scope="module")
 def hostile():
-    from camplace.optimise import solve_layout
     from camplace.mapping.occlusion import occlusion_map
+    from camplace.optimise import solve_layout
 
     lab = Lab(
         room=ROOM, cell=0.1, name=HOSTILE,

@@ -15,12 +15,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from support.twins import shadows as twin
 
 import camplace.mapping.raster.shadows
-from camplace.model import Box, Obstacle, Segments, Surface
 from camplace.mapping.raster import count_obstacle_shadows, count_segment_shadows, samples_inside
+from camplace.model import Box, Obstacle, Segments, Surface
 
 R_M = 0.007  # [m] marker radius
 #: A 2 x 1.5 x 1 m room of 5 cm cells on all six surfaces.
@@ -505,8 +504,8 @@ def test_reference_shadow_kernel_counts_like_camplace():
 def test_reference_shadow_kernel_counts_like_camplace_on_real_frames(real_data):
     from camplace.body import segments_for
     from camplace.io.c3d import load_trial
-    from camplace.model import Body
     from camplace.mapping.raster.shadows import segment_shadows
+    from camplace.model import Body
 
     path = real_data / "cgm2-web-report-uploader/TestFiles/ClinicalGaitExample/Gait - CGM2 1.c3d"
     if not path.exists():

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from support.twins.optimise import brute_force_tiers, twin_tier
 
 from camplace.errors import InfeasibleError

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.c3dfactory import write_c3d
 
 from camplace.body.movement import clear_vertical_axis
 from camplace.commands._inputs import load_inputs
@@ -18,8 +19,6 @@ from camplace.io.c3d import load_trial
 from camplace.mapping.occlusion import lab_for
 from camplace.mapping.room import default_lab
 from camplace.model import Trial
-
-from support.c3dfactory import write_c3d
 
 pytest.importorskip("ezc3d")
 

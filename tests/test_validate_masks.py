@@ -9,11 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 import validate_masks as vm  # benchmarks/validate_masks.py, on pytest's pythonpath
 
 from camplace.model import Trial
-
 
 # ----------------------------------------------------------------------------- grid
 

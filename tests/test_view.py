@@ -28,9 +28,9 @@ pytest.importorskip("dash", reason="the 'view' extra is not installed (pip insta
 def session():
     """The gait lab (eight cameras, two kept, obstacles, exclusions) on the two example
     walks, every 10th frame."""
+    from camplace.app.session import open_session
     from camplace.commands import TrialSelection
     from camplace.commands.options import parse_frames
-    from camplace.app.session import open_session
     from camplace.commands.view import run_view
 
     return open_session(run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB),
@@ -156,8 +156,8 @@ def test_save_writes_a_layout_compare_and_evaluate_read(session, tmp_path):
 def test_solve_from_here_keeps_the_current_cameras(session):
     from dataclasses import replace
 
-    from camplace.errors import InfeasibleError
     from camplace.app.session import ViewSession
+    from camplace.errors import InfeasibleError
 
     # the gait lab's eight cameras, all kept, are 35.5-54.5° apart: no candidate is 35° from each of them
     with pytest.raises(InfeasibleError, match=r"no candidate left: every candidate is within 35° \(azimuth\) of a kept camera"):
@@ -190,8 +190,8 @@ def test_scene_figure_is_built_with_every_part(session):
 
 
 def test_display_values_use_map_png_scale(session):
-    from camplace.render.plots import scaled
     from camplace.app.scene import block_means, display_values
+    from camplace.render.plots import scaled
 
     omap = session.figures.omap
     for layer in ("total", "body"):
@@ -213,8 +213,8 @@ def test_hidden_walls_are_those_between_the_eye_and_the_room(session):
 
 
 def test_frustum_of_a_rectangular_view_has_its_angles():
-    from camplace.model import Camera
     from camplace.app.scene import frustum
+    from camplace.model import Camera
 
     cam = Camera("c", [0.0, 0.0, 2.0], fov_deg=(60.0, 40.0))
     polys = frustum(cam, np.array([4.0, 0.0, 2.0]), "z", cam.fov_deg)
@@ -285,12 +285,11 @@ def test_view_serves_the_page_on_a_free_port_and_stops_on_ctrl_c(tmp_path):
 
 
 def test_a_map_file_with_the_trials_gives_the_same_panel(session, tmp_path):
+    from camplace.app.session import open_session, panel_figures
     from camplace.commands import TrialSelection
     from camplace.commands.options import parse_frames
-    from camplace.app.session import open_session
     from camplace.commands.view import run_view
     from camplace.io.mapfile import save_map
-    from camplace.app.session import panel_figures
 
     save_map(session.figures.omap, tmp_path / "occlusion.npz")
     again = open_session(run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz",

@@ -12,12 +12,9 @@ Debian's ``chromium``.
 from __future__ import annotations
 
 import json
-import os
-import time
 from pathlib import Path
 
 import pytest
-
 from support.realdata import REAL_DATA
 from view_browser import browser_page, chromium_path, load, served
 
@@ -98,8 +95,8 @@ def target_on_band(session) -> tuple[str, object]:
     shows, at least 1 m from every camera and away from the selected camera's spot."""
     import numpy as np
 
-    from camplace.app.ui import EYE
     from camplace.app.scene import hidden_walls
+    from camplace.app.ui import EYE
 
     cands = session.figures.candidates
     hidden = hidden_walls(EYE, session.lab, cands.surface_names)
@@ -138,7 +135,7 @@ def move_check_and_save(page, session, tmp_path: Path, trials, lab, shot: str):
     page.wait_for_function(
         "(n) => document.querySelector('#panel-data') && "
         "JSON.parse(document.querySelector('#panel-data').textContent).layout.cameras.some("
-        "c => c.name === n && Math.abs(c.position[0] - %f) < 1e-3)" % float(after[0]),
+        f"c => c.name === n && Math.abs(c.position[0] - {float(after[0]):f}) < 1e-3)",
         arg=name, timeout=180_000,
     )
     ARTEFACTS.mkdir(parents=True, exist_ok=True)

@@ -3,14 +3,13 @@
 
 import numpy as np
 import pytest
-
 from support.twins.optimise import view_events
 
 from camplace.errors import ConfigError
+from camplace.mapping.occlusion import occlusion_map
 from camplace.model import Box, Lab, Mounting, Trial
 from camplace.optimise import build_candidates, evaluate_layout, solve_layout
 from camplace.optimise.fov import ViewCost
-from camplace.mapping.occlusion import occlusion_map
 
 
 def _trial(n_frames=6, seed=0, name="walk"):
@@ -76,8 +75,9 @@ def test_a_narrow_view_moves_the_solution_and_scores_it():
 @pytest.mark.twins
 @pytest.mark.parametrize("fov_rect, max_range", [((60.0, 40.0), None), ((120.0, 30.0), 3.0), (None, 2.5), ((20.0, 170.0), 4.0)])
 def test_rectangular_view_events_match_the_twin(fov_rect, max_range):
-    from camplace.model import CameraModel
     from support.twins.optimise import view_events_rect
+
+    from camplace.model import CameraModel
 
     trials = [_trial(seed=1), _trial(4, seed=2, name="b")]
     view = ViewCost.from_trials(trials, None, weights=[1.0, 2.5], normalise=True, camera=CameraModel(fov_rect, max_range))

@@ -7,12 +7,11 @@ import math
 import re
 import warnings
 
+import naive_visibility
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-import naive_visibility
 from support.twins import cones as cone_twin
 from support.twins import raster as raster_twin
 

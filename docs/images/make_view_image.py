@@ -13,7 +13,15 @@ root = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(root / "tests"))
 
 from test_view_browser import (  # noqa: E402
-    GAIT_LAB, GAIT_TRIAL, browser_page, chromium_path, click_lab_point, load, served, target_on_band, wait_status,
+    GAIT_LAB,
+    GAIT_TRIAL,
+    browser_page,
+    chromium_path,
+    click_lab_point,
+    load,
+    served,
+    target_on_band,
+    wait_status,
 )
 
 from camplace.app.session import open_session  # noqa: E402

@@ -763,8 +763,8 @@ def cmd_masks(args) -> int:
 def cmd_explain(args) -> int:
     import json
 
-    from camplace.commands import run_explain
     from camplace.assess.explain import CAUSE_WORDS
+    from camplace.commands import run_explain
 
     r = run_explain(args.trials, at=args.at, lab=args.lab, select=_selection(args), fov=args.fov)
     _notes(args, r.notes)
@@ -854,9 +854,9 @@ def cmd_view(args) -> int:
     require()  # before any work: the one-line message naming the extra
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port: {args.port} is not a port; expected 0 (a free one) to 65535")
-    from camplace.commands.view import run_view
     from camplace.app import build_app, serve
     from camplace.app.session import open_session
+    from camplace.commands.view import run_view
 
     select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
     predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)

@@ -13,7 +13,6 @@ import math
 from dataclasses import replace
 
 import numpy as np
-
 from calibration_writers import (
     READINGS,
     SUFFIXES,
@@ -24,8 +23,8 @@ from calibration_writers import (
     look_at,
     motive_from_lab,
     optitrack_mcal,
-    quaternion_xyzw,
     qualisys_qca,
+    quaternion_xyzw,
     vicon_xcp,
 )
 

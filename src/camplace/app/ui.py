@@ -15,11 +15,11 @@ import time
 
 import numpy as np
 
-from camplace.errors import CamplaceError
-from camplace.model import LAYERS
 from camplace.app import scene
 from camplace.app._extra import require
 from camplace.app.session import ViewSession, panel_figures
+from camplace.errors import CamplaceError
+from camplace.model import LAYERS
 
 #: Arrow keys press the nudge buttons (not while typing in a field).
 KEYS_JS = """

@@ -14,9 +14,9 @@ set a prediction beside what a real system recorded (the paper's Figures 3 and 4
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 

@@ -13,16 +13,16 @@ segments counts for both).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
+
 from camplace.body import segments_for
 from camplace.errors import ConfigError
 from camplace.model import Camera, Lab, Layout, Obstacle, Segments, Trial
 from camplace.visibility import CAUSES, predict_states
 from camplace.visibility.predict import camera_views
-
 
 #: Causes of loss reported, as the visibility flags name them.
 CAUSE_WORDS = {

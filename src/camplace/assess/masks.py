@@ -25,11 +25,12 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
+
 from camplace.body import segments_for
 from camplace.errors import C3DError
 from camplace.io.c3d import load_trial, trial_info

@@ -32,13 +32,13 @@ reduction technique. Hum Mov Sci 10(5):575-587. doi:10.1016/0167-9457(91)90046-Z
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
+from camplace.body.templates import TEMPLATES, Estimate, Mean, Template, TemplateSegment
 from camplace.errors import ConfigError
 from camplace.model import Body, Segments, SegmentSpec, Trial
-from camplace.body.templates import TEMPLATES, Estimate, Mean, Template, TemplateSegment
 
 __all__ = [
     "segments_for",

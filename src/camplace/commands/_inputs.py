@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
+from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 from camplace.errors import ConfigError
 from camplace.io.c3d import load_trial
 from camplace.io.calibration import LayoutInput, read_layout
@@ -26,7 +27,6 @@ from camplace.mapping.occlusion import frame_step_hint, kernels_cold, lab_for, m
 from camplace.mapping.room import check_up, default_up
 from camplace.model import Lab, OcclusionMap, Trial
 from camplace.optimise.fov import ViewCost
-from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 
 DEFAULT_LAB_WORDS = "default lab around the recorded movement"
 

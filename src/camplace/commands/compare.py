@@ -6,18 +6,18 @@ import json
 import os
 import re
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 from camplace import __version__
 from camplace.assess.compare import Comparison, compare
-from camplace.config import schema
-from camplace.errors import ConfigError
-from camplace.model import Lab, Layout, OcclusionMap, Trial
 from camplace.commands._inputs import DEFAULT_LAB_WORDS, lab_notes, lab_words, load_inputs, trial_words
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
+from camplace.config import schema
+from camplace.errors import ConfigError
+from camplace.model import Lab, Layout, OcclusionMap, Trial
 
 #: What ``run_compare`` writes into ``out`` (NAME: each layout's name as a file-name part).
 OUTPUTS = ("report.html", "comparison.json", "map-NAME.png", "seeing-NAME.png", "bars.png", "plan.png", LAB_DEFAULT)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+
 from camplace.errors import ConfigError
 from camplace.io.atomic import write_text
 from camplace.io.calibration import sniff
@@ -21,7 +22,6 @@ from camplace.io.calibration.convert import nearest_surface
 from camplace.io.layout import layout_document
 from camplace.model import Lab, Layout
 from camplace.optimise import installer_info
-
 
 #: The first line of every layout file camplace writes (:func:`camplace.io.layout.dump_layout`).
 LAYOUT_HEADER = "# camplace layout"

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import Sequence
+
 from camplace.assess.masks import mask_agreement
 from camplace.commands._inputs import map_inputs, read_lab, read_layout_input, view_cost
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection
@@ -12,7 +13,6 @@ from camplace.commands.solve import SolveResult, report_inputs, write_solve_outp
 from camplace.model import Layout
 from camplace.optimise import evaluate_layout
 from camplace.optimise.failure import layout_failures
-
 
 
 def run_evaluate(

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
+
 from camplace.assess.explain import explain
 from camplace.body import segments_for
 from camplace.commands._inputs import load_inputs
@@ -13,7 +14,6 @@ from camplace.config.validate import check_option
 from camplace.errors import ConfigError
 from camplace.mapping.counts import body_notes
 from camplace.model import Lab, Trial
-
 
 
 def parse_point(text, flag: str = "--at"):

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
-from camplace.io.c3d import format_info, trial_info
-from camplace.visibility.predict import camera_model_text, view_text
 from camplace.commands._inputs import read_lab
 from camplace.commands.options import TrialSelection
+from camplace.io.c3d import format_info, trial_info
+from camplace.visibility.predict import camera_model_text, view_text
 
 
 @dataclass(frozen=True)

@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
-from camplace.io.mapfile import save_map
-from camplace.mapping.occlusion import frame_step_hint, kernels_cold, occlusion_map
-from camplace.model import Lab, OcclusionMap, Trial
 from camplace.commands._inputs import load_inputs
 from camplace.commands._outputs import LAB_DEFAULT, lab_default_text, results
 from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
+from camplace.io.mapfile import save_map
+from camplace.mapping.occlusion import frame_step_hint, kernels_cold, occlusion_map
+from camplace.model import Lab, OcclusionMap, Trial
 
 #: What ``run_map`` writes into ``out``; ``map.png`` shows the total and, when two or
 #: more layers hold events, each layer alone in a row of small panels below it.

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 from camplace.config import schema
 from camplace.config.validate import check_option

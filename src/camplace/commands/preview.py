@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from camplace.errors import ConfigError
-from camplace.model import Lab, OcclusionMap, SurfaceMap
-from camplace.optimise import build_candidates
 from camplace.commands._inputs import read_lab
 from camplace.commands._outputs import check_picture_path
 from camplace.commands.options import ScoreOptions
+from camplace.errors import ConfigError
+from camplace.model import Lab, OcclusionMap, SurfaceMap
+from camplace.optimise import build_candidates
 
 #: Cell side of the blank preview map [m], at least: the picture needs no finer grid.
 PREVIEW_CELL = 0.05

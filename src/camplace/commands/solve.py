@@ -3,26 +3,27 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Sequence
+
 from camplace import __version__
 from camplace.assess.explain import explain
 from camplace.body import segments_for
 from camplace.commands._inputs import map_inputs, read_lab, view_cost
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
-from camplace.commands.options import MapOptions, STATISTICS, ScoreOptions, SolveOptions, TrialSelection
+from camplace.commands.options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 from camplace.errors import ConfigError
 from camplace.io.calibration.convert import cameras_outside
 from camplace.io.layout import save_layout
 from camplace.io.mapfile import save_map
-from camplace.model import CoverageInfo, EvaluationInfo, Lab, Layout, Layout as _Layout, OcclusionMap, SolveInfo, Trial
+from camplace.model import CoverageInfo, EvaluationInfo, Lab, Layout, OcclusionMap, SolveInfo, Trial
+from camplace.model import Layout as _Layout
 from camplace.optimise import build_candidates, installer_info
 from camplace.optimise.coverage import layout_coverage
 from camplace.optimise.dispatch import solve
 from camplace.visibility import visibility
 from camplace.visibility.predict import view_text
-
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
 OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html", LAB_DEFAULT)

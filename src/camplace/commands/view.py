@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
 from camplace.assess.compare import body_segments, load_layouts
+from camplace.commands._inputs import load_inputs, map_trials
+from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
 from camplace.errors import ConfigError
 from camplace.model import Lab, Layout, OcclusionMap, Segments, Trial
 from camplace.optimise import solve_layout
-from camplace.commands._inputs import load_inputs, map_trials
-from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
 
 #: Cameras placed (by ``camplace solve``) when neither a layout nor lab cameras are given.
 START_CAMERAS = 3

@@ -21,8 +21,8 @@ import stat
 import sys
 import tempfile
 import threading
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from camplace.errors import ConfigError
 

@@ -42,8 +42,8 @@ import numpy as np
 
 from camplace import __version__
 from camplace.errors import CamplaceError
-from camplace.model import LAYERS, Box, OcclusionMap, Surface, SurfaceMap
 from camplace.io.atomic import atomic_path
+from camplace.model import LAYERS, Box, OcclusionMap, Surface, SurfaceMap
 
 #: 2: layers (``NAME/layers/KIND``); files of format 1 (no layers) still load.
 FORMAT = 2

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-
-
 from camplace.model import Segments, Trial
-
 
 #: cones rasterised per kernel call: bounds the memory of one chunk (~60 bytes a cone)
 CHUNK_CONES = 1_000_000

@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
+
 from camplace.body import segments_for, summary
 from camplace.errors import ConfigError
 from camplace.mapping.chunks import CHUNK_CONES, frame_chunks, frames_of, trial_frames
 from camplace.mapping.cones import cones_from_positions, count_pairs, overlap_warning
 from camplace.mapping.room import check_in_room, check_obstacles
 from camplace.model import Lab, Segments, Trial
-
 
 
 @dataclass(frozen=True)

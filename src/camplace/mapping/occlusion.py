@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from fnmatch import fnmatchcase
-from typing import Callable, Mapping, Sequence
 
 import numpy as np
+
 from camplace.config.units import clock_text
 from camplace.errors import ConfigError
 from camplace.mapping.counts import body_notes, given_segments, plan_segments
 from camplace.mapping.parallel import map_trials
 from camplace.mapping.room import centroid_path, default_lab, default_up
 from camplace.model import LAYERS, Lab, OcclusionMap, Segments, SurfaceMap, Trial, check_layers
-
-
 
 #: progress(done, total, what): called as long work advances (frames done of total).
 Progress = Callable[[int, int, str], None]

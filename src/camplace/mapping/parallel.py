@@ -29,10 +29,10 @@ from __future__ import annotations
 
 import os
 import warnings
-from typing import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+
 from camplace.errors import ConfigError
 from camplace.mapping.counts import trial_counts
-
 
 #: The pip extra that brings Dask in.
 DASK_EXTRA = 'pip install "camplace[dask]"'

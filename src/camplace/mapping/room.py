@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -12,9 +12,8 @@ from camplace.body.movement import clear_vertical_axis
 from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.lab import DEFAULT_UP
-from camplace.model import AXES, Box, Lab, Mounting, Obstacle, Trial, horizontal_axes
 from camplace.mapping.chunks import frame_chunks
-
+from camplace.model import AXES, Box, Lab, Mounting, Obstacle, Trial, horizontal_axes
 
 # The default lab: a room around the recorded movement.
 DEFAULT_WALL_MARGIN = 3.0  # [m] from the movement to each wall

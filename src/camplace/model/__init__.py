@@ -8,17 +8,44 @@ so ``from camplace.model import Lab, Trial`` is the usual import.
 
 from __future__ import annotations
 
-from camplace.model.arrays import frozen_array, arrays_equal, ArrayEq
-from camplace.model.geometry import AXES, FLOOR, CEILING, VOLUME_PREFIX, horizontal_axes, surface_names, wall_names, SURFACE_NAMES_Z_UP, face_axis, Box, Face, Surface
-from camplace.model.trial import Trial, Cones
-from camplace.model.maps import LAYERS, check_layers, SurfaceMap, OcclusionMap
-from camplace.model.camera import Camera, CameraModel, fov_from_lens, pan_tilt_rotation, look_rotation, rotation_angles, Layout
-from camplace.model.results import (
-    Neighbour, SeparationRow, Tier, TierTable, Violation, Alternative, CoverageFigures, CameraFailure, FailureFigures, SolveInfo, RobustFigures, CoverageInfo, EvaluationInfo, RecordedInfo, LayoutInfo,
+from camplace.model.arrays import ArrayEq, arrays_equal, frozen_array
+from camplace.model.camera import Camera, CameraModel, Layout, fov_from_lens, look_rotation, pan_tilt_rotation, rotation_angles
+from camplace.model.geometry import (
+    AXES,
+    CEILING,
+    FLOOR,
+    SURFACE_NAMES_Z_UP,
+    VOLUME_PREFIX,
+    Box,
+    Face,
+    Surface,
+    face_axis,
+    horizontal_axes,
+    surface_names,
+    wall_names,
 )
-from camplace.model.lab import Zone, SegmentSpec, Body, Segments, OBSTACLE_KINDS, Obstacle, Mounting, Lab
+from camplace.model.lab import OBSTACLE_KINDS, Body, Lab, Mounting, Obstacle, Segments, SegmentSpec, Zone
+from camplace.model.maps import LAYERS, OcclusionMap, SurfaceMap, check_layers
 from camplace.model.numbers import json_number
-from camplace.model.sizes import cells_along, metres_text, cells_message, count_text, memory_text
+from camplace.model.results import (
+    Alternative,
+    CameraFailure,
+    CoverageFigures,
+    CoverageInfo,
+    EvaluationInfo,
+    FailureFigures,
+    LayoutInfo,
+    Neighbour,
+    RecordedInfo,
+    RobustFigures,
+    SeparationRow,
+    SolveInfo,
+    Tier,
+    TierTable,
+    Violation,
+)
+from camplace.model.sizes import cells_along, cells_message, count_text, memory_text, metres_text
+from camplace.model.trial import Cones, Trial
 
 __all__ = [
     "frozen_array",

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-
 import numpy as np
-
 
 
 def frozen_array(a, dtype=np.float64, shape=None) -> np.ndarray:

@@ -30,7 +30,6 @@ import numpy as np
 
 from camplace.model.arrays import ArrayEq, frozen_array
 
-
 AXES = "xyz"
 
 #: The two faces across the up axis; the other four faces of a box are its walls.
@@ -120,7 +119,7 @@ class Box(ArrayEq):
         p = np.asarray(points, dtype=float)
         return np.all((p >= self.lo - tol) & (p <= self.hi + tol), axis=-1)
 
-    def face(self, name: str, up: str = "z") -> "Face":
+    def face(self, name: str, up: str = "z") -> Face:
         """The face ``name`` (``floor``, ``ceiling``, ``x_min`` ...; no ``volume.`` prefix)
         of the box with vertical axis ``up``.  ValueError for an unknown name."""
         axis, side = face_axis(name, up)
@@ -146,11 +145,11 @@ class Box(ArrayEq):
             length_v=float(self.hi[v_axis] - self.lo[v_axis]),
         )
 
-    def faces(self, up: str = "z") -> tuple["Face", ...]:
+    def faces(self, up: str = "z") -> tuple[Face, ...]:
         """The six faces of the box, in :func:`surface_names` order."""
         return tuple(self.face(name, up) for name in surface_names(up))
 
-    def surfaces(self, cell: float, up: str = "z", prefix: str = "") -> tuple["Surface", ...]:
+    def surfaces(self, cell: float, up: str = "z", prefix: str = "") -> tuple[Surface, ...]:
         """The six surfaces of the box as grids of ``cell`` [m] square cells.
 
         Order: floor, ceiling, then the walls of the first and second horizontal axes
@@ -228,7 +227,7 @@ class Face:
         p = np.asarray(points, dtype=float)
         return self.sign * (p[..., self.axis] - self.level)
 
-    def surface(self, cell: float, prefix: str = "") -> "Surface":
+    def surface(self, cell: float, prefix: str = "") -> Surface:
         """The face as a grid of ``cell`` [m] square cells, named ``prefix + name``."""
         return _surface(prefix + self.name, np.array(self.origin), self.u, self.v, self.length_u, self.length_v, cell)
 
@@ -238,7 +237,7 @@ def _n_cells(length: float, cell: float) -> int:
     return max(1, int(np.ceil(length / cell - 1e-6)))
 
 
-def _surface(name, origin, u, v, len_u, len_v, cell) -> "Surface":
+def _surface(name, origin, u, v, len_u, len_v, cell) -> Surface:
     return Surface(name=name, origin=origin, u=u, v=v, cell=cell, shape=(_n_cells(len_v, cell), _n_cells(len_u, cell)))
 
 

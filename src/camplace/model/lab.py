@@ -11,7 +11,7 @@ from camplace.config import schema
 from camplace.errors import ConfigError
 from camplace.model.arrays import ArrayEq, frozen_array
 from camplace.model.camera import Camera, CameraModel
-from camplace.model.geometry import AXES, Box, Surface, VOLUME_PREFIX
+from camplace.model.geometry import AXES, VOLUME_PREFIX, Box, Surface
 from camplace.model.sizes import cells_along, cells_message, metres_text
 
 
@@ -135,7 +135,7 @@ class Segments(ArrayEq):
         return np.all(np.isfinite(self.start), axis=-1) & np.all(np.isfinite(self.end), axis=-1)
 
     @classmethod
-    def empty(cls, n_frames: int, n_markers: int) -> "Segments":
+    def empty(cls, n_frames: int, n_markers: int) -> Segments:
         """No segments (``body: {template: none}``)."""
         return cls((), np.zeros((n_frames, 0, 3)), np.zeros((n_frames, 0, 3)), np.zeros(0), np.zeros((0, n_markers), bool))
 

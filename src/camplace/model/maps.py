@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 
 from camplace.errors import ConfigError
 from camplace.model.arrays import ArrayEq, frozen_array
 from camplace.model.geometry import Box, Surface
-
 
 LAYERS = ("merges", "body", "obstacles")
 
@@ -82,7 +81,7 @@ class SurfaceMap(ArrayEq):
         object.__setattr__(self, "layer_occlusion", {k: frozen_array(occ[k], dtype=np.float64, shape=shape) for k in order})
 
     @classmethod
-    def from_layers(cls, surface: Surface, layers: Mapping[str, np.ndarray], layer_occlusion=None, counted=None) -> "SurfaceMap":
+    def from_layers(cls, surface: Surface, layers: Mapping[str, np.ndarray], layer_occlusion=None, counted=None) -> SurfaceMap:
         """A surface map whose ``counts`` and ``occlusion`` are the sums of the
         ``counted`` layers (default: all of ``layers``)."""
         counted = tuple(layers) if counted is None else tuple(counted)
@@ -166,7 +165,7 @@ class OcclusionMap(ArrayEq):
         common = set.intersection(*held) if held else {"merges"}
         return tuple(k for k in LAYERS if k in common)
 
-    def with_layers(self, layers=None, what: str = "--layers") -> "OcclusionMap":
+    def with_layers(self, layers=None, what: str = "--layers") -> OcclusionMap:
         """The same map counting only ``layers`` (names or a comma-separated string;
         None: every layer it holds): ``counts`` and ``occlusion`` re-summed.
 

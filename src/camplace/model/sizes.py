@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-
 from camplace.config import schema
 
 

@@ -4,8 +4,8 @@ already has), and every camera in azimuth order about the target."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from fnmatch import fnmatchcase
-from typing import Iterable, Sequence
 
 import numpy as np
 

@@ -50,8 +50,20 @@ import numpy as np
 from camplace.config import schema
 from camplace.errors import ConfigError, InfeasibleError
 from camplace.model import (
-    AXES, CEILING, FLOOR, VOLUME_PREFIX, Box, Face, Lab, Obstacle, OcclusionMap, Surface, count_text, horizontal_axes,
-    memory_text, surface_names,
+    AXES,
+    CEILING,
+    FLOOR,
+    VOLUME_PREFIX,
+    Box,
+    Face,
+    Lab,
+    Obstacle,
+    OcclusionMap,
+    Surface,
+    count_text,
+    horizontal_axes,
+    memory_text,
+    surface_names,
 )
 
 #: Weight of the patch maximum in the ``"mean+max"`` statistic.
@@ -159,7 +171,7 @@ class Candidates:
         distance: float = 4.0,
         up: str = "z",
         surface_name: str = "",
-    ) -> "Candidates":
+    ) -> Candidates:
         """Candidates at ``distance`` [m] from ``target`` along unit ``sight`` vectors
         (from the target outwards), with the given costs: for tests and experiments
         without a map."""

@@ -12,8 +12,8 @@ the nearest one, with a :class:`~camplace.errors.CamplaceWarning`.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import Sequence
 
 import numpy as np
 

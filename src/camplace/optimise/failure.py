@@ -18,8 +18,8 @@ The robust solve that minimises the worst single failure is :mod:`.robust`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import Sequence
 
 import numpy as np
 

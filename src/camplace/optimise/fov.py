@@ -21,8 +21,8 @@ the feet, or too far for its lens, pays for what it misses.  See docs/method.md.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -68,7 +68,7 @@ class ViewCost:
     def from_trials(
         cls, trials: Sequence[Trial], fov_deg: float | None = None, weights=None, normalise: bool = False, *,
         camera: CameraModel | None = None, up: str = "z",
-    ) -> "ViewCost":
+    ) -> ViewCost:
         """Samples of ``trials`` with per-trial ``weights`` (default 1) and the map's
         normalisation; the circular ``fov_deg`` and/or the default ``camera`` model
         (:attr:`camplace.model.Lab.camera`)."""

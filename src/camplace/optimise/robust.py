@@ -42,8 +42,8 @@ the model's t, that layout is optimal.  The gap is reported in weighted marker-f
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Sequence
 
 import numpy as np
 from scipy import sparse

@@ -15,14 +15,14 @@ headless and in notebooks alike.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
+
 from camplace.config import schema
 from camplace.io.atomic import atomic_path
-from camplace.model import AXES, Box, Camera, Lab, Obstacle, OcclusionMap, VOLUME_PREFIX, Zone, horizontal_axes
+from camplace.model import AXES, VOLUME_PREFIX, Box, Camera, Lab, Obstacle, OcclusionMap, Zone, horizontal_axes
 from camplace.visibility import CAUSES
-
 
 SCALES = schema.choices("--scale")
 

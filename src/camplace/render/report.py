@@ -14,12 +14,12 @@ import datetime as _dt
 import functools
 import io
 import math
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
+
 from camplace.assess.explain import CAUSE_WORDS
 from camplace.model import Lab, Layout, OcclusionMap
 from camplace.optimise import installer_info
 from camplace.visibility.predict import camera_model_text
-
 
 
 def png_bytes(fig, dpi: int = 130) -> bytes:

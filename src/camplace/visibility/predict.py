@@ -10,16 +10,16 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
+
 from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import CameraModel, Lab, Layout, Obstacle, Segments, Trial, rotation_angles
 from camplace.visibility.result import Visibility
 from camplace.visibility.states import BODY, HIDDEN, MERGED, MISSING, OBSTACLE, OUTSIDE
-
 
 # ----------------------------------------------------------------------------- margins
 

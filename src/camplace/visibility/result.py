@@ -4,8 +4,8 @@ gives per camera and per marker (loss, runs, transitions, cameras seeing each ma
 from __future__ import annotations
 
 import difflib
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -338,7 +338,7 @@ class Visibility(ArrayEq):
     # -- combining
 
     @classmethod
-    def concat(cls, items: Sequence["Visibility"]) -> "Visibility":
+    def concat(cls, items: Sequence[Visibility]) -> Visibility:
         """One Visibility over the frames of several (same layout and cameras); the
         labels are the union in order of first appearance, missing where a trial lacks
         one."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from camplace.body import describe, segments_for
 from camplace.body.movement import Movement, movement
 from camplace.errors import ConfigError
@@ -12,7 +13,6 @@ from camplace.io.c3d.header import PROCESSOR_NAMES
 from camplace.io.c3d.parsing import frame_slice, lab_value, parse_trial, slice_text
 from camplace.io.c3d.reading import read_raw
 from camplace.model import Body, Lab, Trial
-
 
 __all__ = ["MarkerInfo", "BodyInfo", "TrialInfo", "trial_info", "format_info"]
 
@@ -86,7 +86,7 @@ class TrialInfo:
     manufacturer: tuple[tuple[str, str], ...]
     movement: Movement
     notes: tuple[str, ...] = ()
-    body: "BodyInfo | None" = None
+    body: BodyInfo | None = None
 
     @property
     def n_markers(self) -> int:

@@ -13,11 +13,11 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 
 import numpy as np
+
 from camplace.errors import C3DError, CamplaceWarning, ConfigError
 from camplace.io.c3d.header import decode_fourth_word
 from camplace.io.c3d.reading import RawC3D, clean_text, read_raw
 from camplace.model import Lab, Trial
-
 
 __all__ = [
     "load_trial",

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 
@@ -412,10 +412,10 @@ class Where:
     def __init__(self, source: str, camera: str = "", element: str = ""):
         self.source, self.camera, self.element = source, camera, element
 
-    def at(self, element: str) -> "Where":
+    def at(self, element: str) -> Where:
         return Where(self.source, self.camera, element)
 
-    def of(self, camera: str) -> "Where":
+    def of(self, camera: str) -> Where:
         return Where(self.source, camera, self.element)
 
     def prefix(self) -> str:

@@ -18,13 +18,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration.common import CalibratedCamera, Calibration, CalibrationError
 from camplace.io.calibration.loading import load_calibration
 from camplace.io.layout import load_layout
 from camplace.io.yamlfile import load_yaml, read_text
 from camplace.model import Camera, Layout
-
 
 __all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
 

@@ -20,17 +20,27 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration import optitrack, qualisys, vicon
-from camplace.io.yamlfile import read_bounded
 from camplace.io.calibration.common import (
-    CONVENTIONS, MARKER, UNITS, CalibratedCamera, Calibration, CalibrationError, RawCamera, VendorData,
-    decode, local, parse_xml, up_rotation,
+    CONVENTIONS,
+    MARKER,
+    UNITS,
+    CalibratedCamera,
+    Calibration,
+    CalibrationError,
+    RawCamera,
+    VendorData,
+    decode,
+    local,
+    parse_xml,
+    up_rotation,
 )
+from camplace.io.yamlfile import read_bounded
 
 __all__ = ["load_calibration", "parse_calibration", "decide_convention", "LOOK_LIMIT_DEG"]
 

@@ -4,7 +4,13 @@ declared once in :mod:`camplace.config.schema`; the format's reference is
 ``docs/config.md``."""
 
 from camplace.io.lab.reading import (
-    ANY_SURFACE, DEFAULT_UP, inside_room, load_lab, obstacles_around, parse_cameras, parse_lab,
+    ANY_SURFACE,
+    DEFAULT_UP,
+    inside_room,
+    load_lab,
+    obstacles_around,
+    parse_cameras,
+    parse_lab,
 )
 from camplace.io.lab.writing import camera_model_entries, camera_model_yaml, dump_lab
 

@@ -29,13 +29,33 @@ import numpy as np
 from camplace.body import template_names
 from camplace.config import schema
 from camplace.config.validate import (
-    UNITS, Checker, is_real, is_whole, kind_of, number_text, show,
+    UNITS,
+    Checker,
+    is_real,
+    is_whole,
+    kind_of,
+    number_text,
+    show,
 )
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.yamlfile import load_yaml, read_text
 from camplace.model import (
-    AXES, Body, Box, Camera, CameraModel, Lab, Mounting, Obstacle, SegmentSpec, Zone, cells_message, face_axis,
-    fov_from_lens, pan_tilt_rotation, surface_names, wall_names,
+    AXES,
+    Body,
+    Box,
+    Camera,
+    CameraModel,
+    Lab,
+    Mounting,
+    Obstacle,
+    SegmentSpec,
+    Zone,
+    cells_message,
+    face_axis,
+    fov_from_lens,
+    pan_tilt_rotation,
+    surface_names,
+    wall_names,
 )
 
 __all__ = [

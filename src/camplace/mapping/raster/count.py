@@ -6,15 +6,15 @@ the numba kernel in :mod:`camplace.mapping.raster._kernel`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Sequence
 
 import numba
 import numpy as np
 
-from camplace.model import Cones, Surface
 from camplace.mapping.raster import _kernel
+from camplace.model import Cones, Surface
 
 # Tolerance on |axis| = 1 and on u, v being orthonormal: the arrays come from
 # normalisations and axis-aligned boxes, so anything beyond rounding is a caller's bug.

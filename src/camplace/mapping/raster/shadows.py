@@ -8,13 +8,13 @@ radius) and packs the shadows into plain arrays; the numba kernel in
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from camplace.model import Obstacle, Segments, Surface
 from camplace.mapping.raster import _shadow_kernel
 from camplace.mapping.raster.count import Batching, check_out, count_in_batches, pack_surfaces, surface_arrays
+from camplace.model import Obstacle, Segments, Surface
 
 # The private difference buffers are int32: no chunk may see 2**31 shadows.
 _MAX_SHADOWS_PER_CALL = 2**31 - 1
