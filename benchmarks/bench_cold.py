@@ -125,8 +125,7 @@ def main() -> int:
             per: dict[str, list] = {}
             for fn, sig, incl, excl, top, depth in cold["compiles"]:
                 per.setdefault(fn, []).append((incl, excl, sig))
-            print("  every function compiled: specialisations, own time (helpers compiled inside it excluded), "
-                  "time with its helpers:")
+            print("  every function compiled: specialisations, own time (helpers compiled inside it excluded), time with its helpers:")
             for fn, items in sorted(per.items(), key=lambda kv: -sum(e for _, e, _ in kv[1])):
                 own = sum(e for _, e, _ in items)
                 if own < 0.05 and not args.signatures:

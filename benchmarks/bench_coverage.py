@@ -87,13 +87,17 @@ def target(args) -> None:
     t0 = time.perf_counter()
     seen = cv.seen_set(cands.position, [trial], lab, target=cands.target, fov_deg=fov)
     t_vis = time.perf_counter() - t0
-    print(f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
-          f"{fov or 'unlimited'}; visibility of every candidate {t_vis:.1f} s")
+    print(
+        f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
+        f"{fov or 'unlimited'}; visibility of every candidate {t_vis:.1f} s"
+    )
     print(f"load average at the start: {_load()}")
     harness.emit("visibility of every candidate", candidates=cands.n, marker_frames=seen.seen.shape[0], seconds=t_vis)
-    print("| K | N | min sep [°] | rows | best of 20 local searches (total time) | local search median [s] | "
-          "the same 20, dense gains (total time) | ratio | solve: uncovered | bound | gap [marker-frames] | status | "
-          "found by | solve time, median of runs [s] | load |")
+    print(
+        "| K | N | min sep [°] | rows | best of 20 local searches (total time) | local search median [s] | "
+        "the same 20, dense gains (total time) | ratio | solve: uncovered | bound | gap [marker-frames] | status | "
+        "found by | solve time, median of runs [s] | load |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     cases = ((8, 2, 40.0), (3, 2, 45.0), (6, 2, 45.0), (8, 3, 40.0))
     for k, n, s in [c for c in cases if not args.cases or f"{c[0]},{c[1]}" in args.cases]:
@@ -102,33 +106,51 @@ def target(args) -> None:
         t_rows = time.perf_counter() - t1
         # the baseline: 20 random-restart local searches, no time limit, another seed;
         # and the same 20 with the swap gains of the dense product (the former code)
-        base = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20,
-                                 seed=args.seed + 1, milp=False, tiers=1)
+        base = cv.place_coverage(
+            cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20, seed=args.seed + 1, milp=False, tiers=1
+        )
         dense = None
         if args.dense:
             kernel = sr.Keys.sums
             sr.Keys.sums = _dense_sums
             try:
-                dense = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20,
-                                          seed=args.seed + 1, milp=False, tiers=1)
+                dense = cv.place_coverage(
+                    cands, rows, k, min_separation_deg=s, transitions=seen.transitions, restarts=20, seed=args.seed + 1, milp=False, tiers=1
+                )
             finally:
                 sr.Keys.sums = kernel
             assert dense.chosen == base.chosen, "the dense gains chose another layout"
         times = []
         for run in range(args.runs):
-            res = cv.place_coverage(cands, rows, k, min_separation_deg=s, transitions=seen.transitions,
-                                    time_limit=args.time_limit, restarts=20, seed=args.seed)
+            res = cv.place_coverage(
+                cands, rows, k, min_separation_deg=s, transitions=seen.transitions, time_limit=args.time_limit, restarts=20, seed=args.seed
+            )
             times.append(res.time_s)
         dense_text = f"{dense.time_s:.1f} s | {dense.time_s / base.time_s:.1f}" if dense else "– | –"
-        print(f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {base.local_best:g} ({base.time_s:.1f} s) | "
-              f"{median(base.local_times_s):.3f} | {dense_text} | {res.uncovered:g} | {res.bound:.4g} | "
-              f"{res.gap:.4g} | {res.status} | {res.source}, {len(res.local_times_s)} restarts | "
-              f"{median(times):.1f} ({', '.join(f'{t:.1f}' for t in times)}) | {_load()} |", flush=True)
-        harness.emit(f"K={k} N={n}", min_separation_deg=s, rows=res.n_rows, local_best=base.local_best,
-                     local_total_s=base.time_s, local_median_s=median(base.local_times_s),
-                     dense_over_kernel=harness.ratio(dense.time_s, base.time_s) if dense else None,
-                     uncovered=res.uncovered, bound=res.bound, gap=res.gap, status=res.status, found_by=res.source,
-                     solve_median_s=median(times), solve_times_s=times, load=_load())
+        print(
+            f"| {k} | {n} | {s:g} | {res.n_rows} ({t_rows:.1f} s) | {base.local_best:g} ({base.time_s:.1f} s) | "
+            f"{median(base.local_times_s):.3f} | {dense_text} | {res.uncovered:g} | {res.bound:.4g} | "
+            f"{res.gap:.4g} | {res.status} | {res.source}, {len(res.local_times_s)} restarts | "
+            f"{median(times):.1f} ({', '.join(f'{t:.1f}' for t in times)}) | {_load()} |",
+            flush=True,
+        )
+        harness.emit(
+            f"K={k} N={n}",
+            min_separation_deg=s,
+            rows=res.n_rows,
+            local_best=base.local_best,
+            local_total_s=base.time_s,
+            local_median_s=median(base.local_times_s),
+            dense_over_kernel=harness.ratio(dense.time_s, base.time_s) if dense else None,
+            uncovered=res.uncovered,
+            bound=res.bound,
+            gap=res.gap,
+            status=res.status,
+            found_by=res.source,
+            solve_median_s=median(times),
+            solve_times_s=times,
+            load=_load(),
+        )
 
 
 def _load() -> str:
@@ -161,8 +183,9 @@ def held_out(args) -> None:
     sets = {}
     t0 = time.perf_counter()
     sets["plain"] = cv.seen_set(cands.position, [solve_on], lab, target=cands.target, fov_deg=fov, segments=[seg[solve_on.name]])
-    sets["pooled"] = cv.seen_set(cands.position, [solve_on, static], lab, target=cands.target, fov_deg=fov,
-                                 segments=[seg[solve_on.name], seg[static.name]])
+    sets["pooled"] = cv.seen_set(
+        cands.position, [solve_on, static], lab, target=cands.target, fov_deg=fov, segments=[seg[solve_on.name], seg[static.name]]
+    )
     pt, ps, pw = cv.perturbed([solve_on], [seg[solve_on.name]], lab.up)
     sets["perturbed"] = cv.seen_set(cands.position, pt, lab, target=cands.target, fov_deg=fov, segments=ps, weights=pw)
     print(f"visibility of {cands.n} candidates on the solve sets: {time.perf_counter() - t0:.1f} s", flush=True)
@@ -193,8 +216,9 @@ def held_out(args) -> None:
             linear = None
             if opts.get("expected"):
                 linear = opts["expected"] * ss.lost_share * float(ss.weight.sum()) / k
-            res = cv.place_coverage(cands, rows, k, min_separation_deg=s, linear=linear, transitions=ss.transitions,
-                                    time_limit=args.time_limit, seed=args.seed)
+            res = cv.place_coverage(
+                cands, rows, k, min_separation_deg=s, linear=linear, transitions=ss.transitions, time_limit=args.time_limit, seed=args.seed
+            )
             layouts.append((name, _layout(cands, res.chosen, name)))
             print(f"K={k} {name}: {res.uncovered:g} (bound {res.bound:.4g}, {res.status}, {res.time_s:.0f} s)", flush=True)
         for name, layout in layouts:
@@ -206,8 +230,10 @@ def held_out(args) -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for k, name, trial, role, f in rows_out:
         harness.emit(f"K={k} {name} on {trial}", role=role, **f)
-        print(f"| {k} | {name} | {trial} | {role} | {f['marker_frames']} | {f['below_2']} ({100 * f['below_2'] / f['marker_frames']:.2f}%) | "
-              f"{f['below_3']} ({100 * f['below_3'] / f['marker_frames']:.2f}%) | {f['transitions']} | {f['widest_angle_below_30_pct']:.2f}% |")
+        print(
+            f"| {k} | {name} | {trial} | {role} | {f['marker_frames']} | {f['below_2']} ({100 * f['below_2'] / f['marker_frames']:.2f}%) | "
+            f"{f['below_3']} ({100 * f['below_3'] / f['marker_frames']:.2f}%) | {f['transitions']} | {f['widest_angle_below_30_pct']:.2f}% |"
+        )
 
 
 def main(argv=None) -> int:

@@ -54,10 +54,15 @@ def main(argv=None) -> int:
     print(f"load average at the start: {harness.load_average()}")
     t0 = time.perf_counter()
     seen = cv.seen_set(cands.position, [trial], lab, target=cands.target, fov_deg=fov)
-    print(f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
-          f"{fov or 'unlimited'}; visibility of every candidate {time.perf_counter() - t0:.1f} s", flush=True)
-    print("| K | min sep [°] | objective | worst single failure (below 2) | worst camera's loss | ordinary coverage (below 2) "
-          "| robust bound | robust gap | status | solve time [s] | load |")
+    print(
+        f"{cands.n} candidates, {seen.seen.shape[0]} marker-frames ({trial.n_frames} frames), field of view "
+        f"{fov or 'unlimited'}; visibility of every candidate {time.perf_counter() - t0:.1f} s",
+        flush=True,
+    )
+    print(
+        "| K | min sep [°] | objective | worst single failure (below 2) | worst camera's loss | ordinary coverage (below 2) "
+        "| robust bound | robust gap | status | solve time [s] | load |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     zero = np.zeros(len(seen.weight), dtype=int)
     for k in args.cameras:
@@ -67,12 +72,22 @@ def main(argv=None) -> int:
         times = {"coverage": [], "robust": []}
         for run in range(args.runs):
             t1 = time.perf_counter()
-            ordinary = cv.place_coverage(cands, rows, k, min_separation_deg=sep, transitions=seen.transitions,
-                                         time_limit=args.time_limit, seed=args.seed + run)
+            ordinary = cv.place_coverage(
+                cands, rows, k, min_separation_deg=sep, transitions=seen.transitions, time_limit=args.time_limit, seed=args.seed + run
+            )
             times["coverage"].append(time.perf_counter() - t1)
             t1 = time.perf_counter()
-            robust = rb.place_robust(cands, seen.seen, seen.weight, k, rows=rows, min_separation_deg=sep,
-                                     transitions=seen.transitions, time_limit=args.time_limit, seed=args.seed + run)
+            robust = rb.place_robust(
+                cands,
+                seen.seen,
+                seen.weight,
+                k,
+                rows=rows,
+                min_separation_deg=sep,
+                transitions=seen.transitions,
+                time_limit=args.time_limit,
+                seed=args.seed + run,
+            )
             times["robust"].append(time.perf_counter() - t1)
         load = os.getloadavg()[0]
         for name, res in (("coverage", ordinary), ("coverage --robust", robust)):
@@ -80,11 +95,23 @@ def main(argv=None) -> int:
             bound = getattr(res, "worst_bound", np.nan)
             gap = getattr(res, "worst_gap", np.nan)
             t = median(times["robust" if "robust" in name else "coverage"])
-            print(f"| {k} | {sep:g} | {name} | {w:g} | +{w - u:g} | {sr.tier1(rows, res.chosen):g} | {bound:.4g} | {gap:.4g} | "
-                  f"{res.status} | {t:.1f} | {load:.1f} |", flush=True)
-            harness.emit(f"K={k} {name}", min_separation_deg=sep, worst_failure=w, worst_camera_loss=w - u,
-                         ordinary_coverage=sr.tier1(rows, res.chosen), robust_bound=bound, robust_gap=gap,
-                         status=res.status, solve_median_s=t, load=load)
+            print(
+                f"| {k} | {sep:g} | {name} | {w:g} | +{w - u:g} | {sr.tier1(rows, res.chosen):g} | {bound:.4g} | {gap:.4g} | "
+                f"{res.status} | {t:.1f} | {load:.1f} |",
+                flush=True,
+            )
+            harness.emit(
+                f"K={k} {name}",
+                min_separation_deg=sep,
+                worst_failure=w,
+                worst_camera_loss=w - u,
+                ordinary_coverage=sr.tier1(rows, res.chosen),
+                robust_bound=bound,
+                robust_gap=gap,
+                status=res.status,
+                solve_median_s=t,
+                load=load,
+            )
         r = harness.ratio(median(times["robust"]), median(times["coverage"]))
         print(f"robust / ordinary solve time at K = {k}: {r:.2f}", flush=True)
         harness.emit(f"K={k} robust / ordinary solve time", ratio=r)

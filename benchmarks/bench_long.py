@@ -51,16 +51,31 @@ def _child(npz: str, layers: str, cell: str, body: str) -> int:
         from camplace.model import Body
 
         lab = replace(lab, body=Body(template="none"))
-    occlusion_map(trial.__class__(name="warm", labels=trial.labels, positions=trial.positions[:2], rate=trial.rate,
-                  frames=trial.frames[:2], radius=trial.radius), lab, layers=layers)  # kernels loaded
+    occlusion_map(
+        trial.__class__(
+            name="warm", labels=trial.labels, positions=trial.positions[:2], rate=trial.rate, frames=trial.frames[:2], radius=trial.radius
+        ),
+        lab,
+        layers=layers,
+    )  # kernels loaded
     loaded = status("VmRSS:")
     with open("/proc/self/clear_refs", "w") as f:
         f.write("5")  # resets VmHWM to the current RSS
     t = time.perf_counter()
     omap = occlusion_map(trial, lab, layers=layers)
     elapsed = time.perf_counter() - t
-    print(json.dumps({"frames": trial.n_frames, "loaded_mb": loaded, "mapping_peak_mb": status("VmHWM:"),
-                      "seconds": elapsed, "cones": omap.n_cones, "cells": sum(s.counts.size for s in omap.surfaces.values())}))
+    print(
+        json.dumps(
+            {
+                "frames": trial.n_frames,
+                "loaded_mb": loaded,
+                "mapping_peak_mb": status("VmHWM:"),
+                "seconds": elapsed,
+                "cones": omap.n_cones,
+                "cells": sum(s.counts.size for s in omap.surfaces.values()),
+            }
+        )
+    )
     return 0
 
 
@@ -73,8 +88,12 @@ def main() -> int:
     parser.add_argument("--layers", default="merges")
     parser.add_argument("--c3d", default="")
     parser.add_argument("--cell", type=float, default=0.01, help="map cell [m] (default 0.01)")
-    parser.add_argument("--body", default="auto", help="the lab's body template; with --layers body and --body none "
-                        "only the passes over the samples run (room check, segments plan, path), not a kernel")
+    parser.add_argument(
+        "--body",
+        default="auto",
+        help="the lab's body template; with --layers body and --body none "
+        "only the passes over the samples run (room check, segments plan, path), not a kernel",
+    )
     args = harness.parse(parser)
 
     print(f"load average {os.getloadavg()[0]:.2f}; layers {args.layers}; cells of {args.cell:g} m")
@@ -82,8 +101,12 @@ def main() -> int:
         for m in [float(x) for x in args.minutes.split(",") if x]:
             path = write_long_npz(Path(tmp) / f"t{m:g}.npz", m)
             before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-            out = subprocess.run([sys.executable, __file__, "--child", str(path), args.layers, str(args.cell), args.body],
-                                 check=True, capture_output=True, text=True).stdout
+            out = subprocess.run(
+                [sys.executable, __file__, "--child", str(path), args.layers, str(args.cell), args.body],
+                check=True,
+                capture_output=True,
+                text=True,
+            ).stdout
             r = json.loads(out.strip().splitlines()[-1])
             path.unlink()
             print(
@@ -95,14 +118,19 @@ def main() -> int:
             del before
         for m in [float(x) for x in args.c3d.split(",") if x]:
             path = write_long_trial(Path(tmp) / f"t{m:g}.c3d", m)
-            code = ("import resource, sys; from camplace.cli import main; rc = main(sys.argv[1:]); "
-                    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            code = (
+                "import resource, sys; from camplace.cli import main; rc = main(sys.argv[1:]); "
+                "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+            )
             t = time.perf_counter()
-            out = subprocess.run([sys.executable, "-c", code, "-q", "map", "--layers", args.layers, str(path), "--out",
-                                  str(Path(tmp) / "maps")], check=True, capture_output=True, text=True).stdout
+            out = subprocess.run(
+                [sys.executable, "-c", code, "-q", "map", "--layers", args.layers, str(path), "--out", str(Path(tmp) / "maps")],
+                check=True,
+                capture_output=True,
+                text=True,
+            ).stdout
             took = time.perf_counter() - t
-            print(f"  camplace map {m:g} min C3D: peak RSS {int(out.split()[-1]) / 1024:.0f} MB, "
-                  f"{took:.1f} s with reading and writing")
+            print(f"  camplace map {m:g} min C3D: peak RSS {int(out.split()[-1]) / 1024:.0f} MB, {took:.1f} s with reading and writing")
             harness.emit(f"camplace map {m:g} min C3D", minutes=m, peak_rss_mb=int(out.split()[-1]) / 1024, seconds=took)
             path.unlink()
     print(f"load average at the end {os.getloadavg()[0]:.2f}")

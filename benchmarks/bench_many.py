@@ -51,8 +51,8 @@ ROOT = harness.ROOT
 DATA_ROOT = harness.REAL
 TRIAL = Path(harness.GAIT_CGM2).name
 LAB = harness.CONFIGS / "gait-lab-truss.yaml"
-TARGET_GAP = 0.01     # the "proven gap of 1%"
-TARGET_TIME = 120.0   # "within 2 minutes" [s]
+TARGET_GAP = 0.01  # the "proven gap of 1%"
+TARGET_TIME = 120.0  # "within 2 minutes" [s]
 
 
 def _load() -> str:
@@ -88,10 +88,23 @@ def _row(k, objective_name, unit, status, obj, bound, times, extra=""):
     rel = _relative(gap, obj)
     t = median(times)
     rel_text = "–" if not np.isfinite(rel) else ("∞" if rel == float("inf") else f"{100 * rel:.2f}")
-    print(f"| {k} | {objective_name} | {status} | {obj:.6g} | {bound:.6g} | {gap:.4g} {unit} | {rel_text} | "
-          f"{_meets(status, rel, t)} | {t:.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {extra} | {_load()} |", flush=True)
-    harness.emit(f"K={k} {objective_name}", status=status, objective=obj, bound=bound, gap=gap, gap_relative=rel,
-                 meets_target=_meets(status, rel, t) == "yes", median_s=t, times_s=times, load=_load())
+    print(
+        f"| {k} | {objective_name} | {status} | {obj:.6g} | {bound:.6g} | {gap:.4g} {unit} | {rel_text} | "
+        f"{_meets(status, rel, t)} | {t:.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {extra} | {_load()} |",
+        flush=True,
+    )
+    harness.emit(
+        f"K={k} {objective_name}",
+        status=status,
+        objective=obj,
+        bound=bound,
+        gap=gap,
+        gap_relative=rel,
+        meets_target=_meets(status, rel, t) == "yes",
+        median_s=t,
+        times_s=times,
+        load=_load(),
+    )
 
 
 def main(argv=None) -> int:
@@ -140,9 +153,11 @@ def main(argv=None) -> int:
     lab = load_lab(str(LAB))
     lab = replace(lab, cameras=tuple(replace(c, kept=False) for c in lab.cameras))
     trial = load_trial(str(path), lab)
-    print(f"{path.relative_to(DATA_ROOT)}: {trial.n_frames} frames; lab {LAB.relative_to(ROOT)} "
-          f"(tiers {list(lab.mounting.tiers)}, {lab.min_separation_deg:g}° within a tier, "
-          f"{lab.min_sight_deg:g}° between lines of sight), kept cameras left out")
+    print(
+        f"{path.relative_to(DATA_ROOT)}: {trial.n_frames} frames; lab {LAB.relative_to(ROOT)} "
+        f"(tiers {list(lab.mounting.tiers)}, {lab.min_separation_deg:g}° within a tier, "
+        f"{lab.min_sight_deg:g}° between lines of sight), kept cameras left out"
+    )
     print(f"time limit {args.time_limit:g} s, {args.runs} run(s) per case; load average at the start: {_load()}", flush=True)
 
     t0 = time.perf_counter()
@@ -167,12 +182,17 @@ def main(argv=None) -> int:
     if "coverage" in args.objectives:
         t0 = time.perf_counter()
         seen = cv.seen_set(cands.position, [trial], lab, target=cands.target, fov_deg=args.fov)
-        print(f"visibility of every candidate ({seen.seen.shape[0]} marker-frames, field of view "
-              f"{args.fov or 'unlimited'}): {time.perf_counter() - t0:.1f} s; load {_load()}", flush=True)
+        print(
+            f"visibility of every candidate ({seen.seen.shape[0]} marker-frames, field of view "
+            f"{args.fov or 'unlimited'}): {time.perf_counter() - t0:.1f} s; load {_load()}",
+            flush=True,
+        )
 
     print()
-    print("| K | objective | status | objective value | bound | gap (absolute) | gap [%] | optimal or ≤ 1% in 2 min | "
-          "time, median of runs (each) [s] | notes | load (1, 5, 15 min) |")
+    print(
+        "| K | objective | status | objective value | bound | gap (absolute) | gap [%] | optimal or ≤ 1% in 2 min | "
+        "time, median of runs (each) [s] | notes | load (1, 5, 15 min) |"
+    )
     print("|---:|---|---|---:|---:|---:|---:|---|---:|---|---|")
     base = {}
     for k in args.ks:
@@ -193,18 +213,23 @@ def main(argv=None) -> int:
                 times.append(float(s.time_s))
                 total.append(float(s.time_total_s))
             if failed is not None:
-                print(f"| {k} | summed occlusion | no layout | – | – | – | – | **no** | "
-                      f"{median(times):.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {failed} | {_load()} |", flush=True)
+                print(
+                    f"| {k} | summed occlusion | no layout | – | – | – | – | **no** | "
+                    f"{median(times):.1f} ({', '.join(f'{x:.1f}' for x in times)}) | {failed} | {_load()} |",
+                    flush=True,
+                )
         if "summed" in args.objectives and failed is None:
             obj, rel = float(s.objective), float(s.gap)
             bound = obj * (1.0 - rel) if np.isfinite(rel) else float("nan")
             base.setdefault("summed", median(times))
             spread = s.spread
-            extra = (f"stage 1 (least occlusion, proven) {median(stage_times):.1f} s "
-                     f"({', '.join(f'{x:.1f}' for x in stage_times)}); tie-break: {spread.get('stage', '?')}"
-                     f"{', stopped at the time limit' if spread.get('stopped') else ''}; "
-                     f"with candidates {median(total):.1f} s; {s.n_candidates} candidates; "
-                     f"× {median(times) / base['summed']:.2f} of K = {args.ks[0]}")
+            extra = (
+                f"stage 1 (least occlusion, proven) {median(stage_times):.1f} s "
+                f"({', '.join(f'{x:.1f}' for x in stage_times)}); tie-break: {spread.get('stage', '?')}"
+                f"{', stopped at the time limit' if spread.get('stopped') else ''}; "
+                f"with candidates {median(total):.1f} s; {s.n_candidates} candidates; "
+                f"× {median(times) / base['summed']:.2f} of K = {args.ks[0]}"
+            )
             _row(k, "summed occlusion", "map units", s.status, obj, bound, times, extra)
         if seen is not None:
             for n in args.ns:
@@ -213,14 +238,25 @@ def main(argv=None) -> int:
                 t_rows = time.perf_counter() - t1
                 times = []
                 for _ in range(args.runs):
-                    res = cv.place_coverage(cands, rows, k, measure=lab.separation, min_separation_deg=lab.min_separation_deg,
-                                            transitions=seen.transitions, time_limit=args.time_limit, seed=args.seed,
-                                            height_tiers=lab.mounting.tiers, min_sight_deg=lab.min_sight_deg)
+                    res = cv.place_coverage(
+                        cands,
+                        rows,
+                        k,
+                        measure=lab.separation,
+                        min_separation_deg=lab.min_separation_deg,
+                        transitions=seen.transitions,
+                        time_limit=args.time_limit,
+                        seed=args.seed,
+                        height_tiers=lab.mounting.tiers,
+                        min_sight_deg=lab.min_sight_deg,
+                    )
                     times.append(res.time_s)
                 base.setdefault(n, median(times))
-                extra = (f"{res.n_rows} rows ({t_rows:.1f} s); found by {res.source}; local best {res.local_best:g}; "
-                         f"{res.rounds} rounds; MILP {res.milp_time_s:.1f} s; "
-                         f"× {median(times) / max(base[n], 1e-9):.2f} of K = {args.ks[0]}")
+                extra = (
+                    f"{res.n_rows} rows ({t_rows:.1f} s); found by {res.source}; local best {res.local_best:g}; "
+                    f"{res.rounds} rounds; MILP {res.milp_time_s:.1f} s; "
+                    f"× {median(times) / max(base[n], 1e-9):.2f} of K = {args.ks[0]}"
+                )
                 _row(k, f"coverage N = {n}", "marker-frames", res.status, float(res.uncovered), float(res.bound), times, extra)
     print(f"\nload average at the end: {_load()}")
     return 0

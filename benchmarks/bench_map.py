@@ -88,8 +88,12 @@ def build_cones(positions: np.ndarray):
     if make_cones is not None:
         n_markers = positions.shape[1]
         trial = Trial(
-            name="bench", labels=[f"m{k}" for k in range(n_markers)], positions=positions,
-            rate=100.0, frames=np.arange(len(positions)), radius=MARKER_RADIUS,
+            name="bench",
+            labels=[f"m{k}" for k in range(n_markers)],
+            positions=positions,
+            rate=100.0,
+            frames=np.arange(len(positions)),
+            radius=MARKER_RADIUS,
         )
         return make_cones(trial, warn=False), "camplace.mapping.cones.make_cones"
     n = positions.shape[1]
@@ -157,19 +161,22 @@ def compare_with_reference(cones, surfaces, runs: int, checked: bool, n_load: in
     print(f"reference first call: {time.perf_counter() - t:.2f} s (compile or cache load + one count)")
     prod = count_cones(cones, surfaces)
     same = all(np.array_equal(a, b) for a, b in zip(prod, ref))
-    print(f"reference: {visited:,} (cone, row) pairs visited, {intervals:,} intervals written; "
-          f"counts identical to count_cones: {'yes' if same else 'NO'}")
+    print(
+        f"reference: {visited:,} (cone, row) pairs visited, {intervals:,} intervals written; "
+        f"counts identical to count_cones: {'yes' if same else 'NO'}"
+    )
     assert same, "the reference kernel's counts differ from count_cones'"
-    kernels = {"count_cones": lambda: count_cones(cones, surfaces),
-               "reference": lambda: count_cones_reference(cones, surfaces)[0]}
+    kernels = {"count_cones": lambda: count_cones(cones, surfaces), "reference": lambda: count_cones_reference(cones, surfaces)[0]}
     if checked:
         kernels["reference, checked ends"] = lambda: count_cones_reference(cones, surfaces, checked=True)[0]
     procs = start_load(n_load)
     try:
         if n_load:
             time.sleep(1.0)
-        print(f"alternating {runs} runs each on {numba.get_num_threads()} threads"
-              f"{f', {n_load} busy processes competing' if n_load else ''}; load average at start: {loadavg()}")
+        print(
+            f"alternating {runs} runs each on {numba.get_num_threads()} threads"
+            f"{f', {n_load} busy processes competing' if n_load else ''}; load average at start: {loadavg()}"
+        )
         wall = {k: [] for k in kernels}
         for _ in range(runs):
             for name, fn in kernels.items():
@@ -183,12 +190,21 @@ def compare_with_reference(cones, surfaces, runs: int, checked: bool, n_load: in
     for name, times in wall.items():
         med = median(times)
         per_run = median(a / b for a, b in zip(times, wall["reference"]))
-        print(f"  {name:24s} median {med:.3f} s (min {min(times):.3f}, max {max(times):.3f}); "
-              f"ratio to reference {med / ref_med:.2f} (per-run median {per_run:.2f}); "
-              f"{1e9 * med / intervals:.1f} ns per interval, {1e9 * med / visited:.1f} per row visited")
-        harness.emit(f"{name} against the reference", median_s=med, min_s=min(times), max_s=max(times),
-                     ratio_to_reference=harness.ratio(med, ref_med), per_run_ratio=per_run,
-                     ns_per_interval=1e9 * med / intervals, busy_processes=n_load)
+        print(
+            f"  {name:24s} median {med:.3f} s (min {min(times):.3f}, max {max(times):.3f}); "
+            f"ratio to reference {med / ref_med:.2f} (per-run median {per_run:.2f}); "
+            f"{1e9 * med / intervals:.1f} ns per interval, {1e9 * med / visited:.1f} per row visited"
+        )
+        harness.emit(
+            f"{name} against the reference",
+            median_s=med,
+            min_s=min(times),
+            max_s=max(times),
+            ratio_to_reference=harness.ratio(med, ref_med),
+            per_run_ratio=per_run,
+            ns_per_interval=1e9 * med / intervals,
+            busy_processes=n_load,
+        )
     return harness.ratio(median(wall["count_cones"]), ref_med)
 
 
@@ -198,14 +214,15 @@ def peak_rss_mb() -> float:
 
 def main(argv=None) -> int:
     parser = harness.parser(__doc__.splitlines()[0], runs=5, runs_help="warm calls to time")
-    parser.add_argument("--baseline-frames", type=int, default=3,
-                        help="frames in the smaller NumPy-baseline subset (the larger has twice as many)")
+    parser.add_argument(
+        "--baseline-frames", type=int, default=3, help="frames in the smaller NumPy-baseline subset (the larger has twice as many)"
+    )
     parser.add_argument("--clear-cache", action="store_true", help="delete the kernel's numba cache first")
     parser.add_argument("--trial", type=Path, default=None, help="the trial (default: Gait - CGM2 1.c3d of the real recordings)")
-    parser.add_argument("--load", type=int, default=0, metavar="N",
-                        help="busy processes competing during the comparison with the reference (default 0)")
-    parser.add_argument("--checked", action="store_true",
-                        help="also time the reference with predicate-checked ends")
+    parser.add_argument(
+        "--load", type=int, default=0, metavar="N", help="busy processes competing during the comparison with the reference (default 0)"
+    )
+    parser.add_argument("--checked", action="store_true", help="also time the reference with predicate-checked ends")
     parser.add_argument("--compare-only", action="store_true", help="only the comparison with the reference")
     args = harness.parse(parser, argv)
     args.trial = args.trial or harness.real_trial()
@@ -217,8 +234,10 @@ def main(argv=None) -> int:
 
     import numba
 
-    print(f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
-          f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}")
+    print(
+        f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
+        f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}"
+    )
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"import camplace: {import_s:.2f} s, numba imported: {'YES (bad)' if imported_numba else 'no'}")
     harness.emit("import camplace", seconds=import_s, numba_imported=imported_numba)
@@ -232,8 +251,7 @@ def main(argv=None) -> int:
     n_cells = sum(s.shape[0] * s.shape[1] for s in surfaces)
     print(f"trial: {args.trial.name}: {positions.shape[0]} frames, {positions.shape[1]} markers ({how_read})")
     print(f"cones: {len(cones):,} ({how_built}; read + build {prep_s:.2f} s)")
-    print(f"room: lo {np.round(box.lo, 3)} hi {np.round(box.hi, 3)} m, cell {CELL} m, "
-          f"{len(surfaces)} surfaces, {n_cells:,} cells")
+    print(f"room: lo {np.round(box.lo, 3)} hi {np.round(box.hi, 3)} m, cell {CELL} m, {len(surfaces)} surfaces, {n_cells:,} cells")
     rss_before = peak_rss_mb()
     if args.compare_only:
         ratio = compare_with_reference(cones, surfaces, args.runs, args.checked, args.load)
@@ -251,8 +269,7 @@ def main(argv=None) -> int:
     first_s = time.perf_counter() - t
     stats = _kernel.count_kernel.stats
     source = "loaded from cache" if sum(stats.cache_hits.values()) else "compiled (cache miss)"
-    print(f"first call: {first_s:.2f} s ({source}; includes one count; threading layer "
-          f"{numba.threading_layer()})")
+    print(f"first call: {first_s:.2f} s ({source}; includes one count; threading layer {numba.threading_layer()})")
     harness.emit("first call", seconds=first_s, source=source, cones=len(cones), cells=n_cells)
 
     wall, cpu = [], []
@@ -263,21 +280,24 @@ def main(argv=None) -> int:
         cpu.append(time.process_time() - c)
     assert all(np.array_equal(a, b) for a, b in zip(counts, again))
     warm = median(wall)
-    print(f"warm count_cones ({args.runs} runs): median {warm:.3f} s, min {min(wall):.3f} s wall; "
-          f"CPU median {median(cpu):.3f} s")
+    print(f"warm count_cones ({args.runs} runs): median {warm:.3f} s, min {min(wall):.3f} s wall; CPU median {median(cpu):.3f} s")
     harness.emit("warm count_cones", median_s=warm, min_s=min(wall), cpu_median_s=median(cpu), times_s=wall)
     pool = numba.get_num_threads()
     if pool > 1:
         numba.set_num_threads(1)
         one_med, one = harness.median_time(lambda: count_cones(cones, surfaces), max(1, args.runs // 2))
         numba.set_num_threads(pool)
-        print(f"warm count_cones on 1 thread ({len(one)} runs): median {one_med:.3f} s "
-              f"(parallel speed-up {one_med / warm:.2f} on {pool} threads)")
+        print(
+            f"warm count_cones on 1 thread ({len(one)} runs): median {one_med:.3f} s "
+            f"(parallel speed-up {one_med / warm:.2f} on {pool} threads)"
+        )
         harness.emit("warm count_cones on 1 thread", median_s=one_med, speed_up=harness.ratio(one_med, warm), threads=pool)
     packed = pack_surfaces(surfaces)
     _, visited = _count_flat(*_check_cones(cones), packed)
-    print(f"rows visited per cone: {visited / len(cones):.1f} (over all surfaces); "
-          f"total count {sum(int(c.sum()) for c in counts):,}, max per cell {max(int(c.max()) for c in counts):,}")
+    print(
+        f"rows visited per cone: {visited / len(cones):.1f} (over all surfaces); "
+        f"total count {sum(int(c.sum()) for c in counts):,}, max per cell {max(int(c.max()) for c in counts):,}"
+    )
     buffers = numba.get_num_threads() * int(packed["diff_offsets"][-1]) * 4 + n_cells * 8
     peak = peak_rss_mb()
     print(f"peak RSS: {peak:.0f} MB (before counting {rss_before:.0f} MB; kernel buffers ~{buffers / 2**20:.0f} MB)")
@@ -288,19 +308,17 @@ def main(argv=None) -> int:
     mid = positions.shape[0] // 2
     sizes, times = [], []
     for frames in (k, 2 * k):
-        sub, _ = build_cones(positions[mid:mid + frames])
+        sub, _ = build_cones(positions[mid : mid + frames])
         t = time.perf_counter()
         base = count_cones_numpy(sub, surfaces)
         times.append(time.perf_counter() - t)
         sizes.append(len(sub))
         fast = count_cones(sub, surfaces)
         n_diff = sum(int(np.abs(a - b).sum()) for a, b in zip(base, fast))
-        print(f"numpy baseline: {frames} frames, {len(sub):,} cones: {times[-1]:.2f} s "
-              f"(cells differing from the kernel: {n_diff})")
+        print(f"numpy baseline: {frames} frames, {len(sub):,} cones: {times[-1]:.2f} s (cells differing from the kernel: {n_diff})")
     slope = (times[1] - times[0]) / (sizes[1] - sizes[0])
     full = times[0] + slope * (len(cones) - sizes[0])
-    print(f"numpy baseline extrapolated to {len(cones):,} cones: {full:.0f} s "
-          f"({full / warm:.0f}x the kernel's median warm time)")
+    print(f"numpy baseline extrapolated to {len(cones):,} cones: {full:.0f} s ({full / warm:.0f}x the kernel's median warm time)")
     harness.emit("numpy baseline", extrapolated_s=full, ratio_to_kernel=harness.ratio(full, warm))
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     ratio = compare_with_reference(cones, surfaces, args.runs, args.checked, args.load)

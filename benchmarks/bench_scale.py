@@ -91,8 +91,10 @@ def main() -> int:
     lab = default_lab(trials)
     layers = tuple(args.layers.split(","))
     cones = sum(t.n_frames * t.n_markers * (t.n_markers - 1) for t in trials)
-    print(f"load average {os.getloadavg()[0]:.2f}; {len(trials)} trials x {trials[0].n_frames} frames x 60 markers, "
-          f"about {cones / 1e6:.0f} M cones, layers {','.join(layers)}, {parallel.cores()} cores")
+    print(
+        f"load average {os.getloadavg()[0]:.2f}; {len(trials)} trials x {trials[0].n_frames} frames x 60 markers, "
+        f"about {cones / 1e6:.0f} M cones, layers {','.join(layers)}, {parallel.cores()} cores"
+    )
 
     def run(**kw):
         return occlusion_map(trials, lab, layers=layers, **kw)
@@ -107,8 +109,7 @@ def main() -> int:
     checks = {
         "jobs=1 (baseline)": lambda r: True,
         "jobs=2 processes": lambda r: same(r, base),
-        "2 threads": lambda r: all(np.array_equal(x, y) for a, b in zip(r, want) for k in layers
-                                   for x, y in zip(a.counts[k], b.counts[k])),
+        "2 threads": lambda r: all(np.array_equal(x, y) for a, b in zip(r, want) for k in layers for x, y in zip(a.counts[k], b.counts[k])),
     }
     how = {"jobs=1 (baseline)": lambda: run(jobs=1), "jobs=2 processes": lambda: run(jobs=2), "2 threads": threads}
     with contextlib.ExitStack() as stack:
@@ -116,8 +117,7 @@ def main() -> int:
             import distributed
 
             for n in (1, 2):
-                c = stack.enter_context(distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                                                 dashboard_address=":0"))
+                c = stack.enter_context(distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"))
                 client = stack.enter_context(distributed.Client(c, set_as_default=False))
                 occlusion_map(trials[:n], lab, layers=layers, scheduler=client)  # the workers load the kernels
                 name = f"dask, {n} worker{'s' * (n > 1)}"
@@ -137,8 +137,10 @@ def main() -> int:
     base_t = median(times["jobs=1 (baseline)"])
     for name, ts in times.items():
         t = median(ts)
-        print(f"  {name:<20} {t:7.1f} s (median of {len(ts)}: {', '.join(f'{x:.1f}' for x in ts)})  "
-              f"x{base_t / t:4.2f} of the baseline's speed  composite {'identical' if ok[name] else 'DIFFERENT'}")
+        print(
+            f"  {name:<20} {t:7.1f} s (median of {len(ts)}: {', '.join(f'{x:.1f}' for x in ts)})  "
+            f"x{base_t / t:4.2f} of the baseline's speed  composite {'identical' if ok[name] else 'DIFFERENT'}"
+        )
         harness.emit(name, median_s=t, times_s=ts, speed_of_baseline=harness.ratio(base_t, t), identical=ok[name])
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0

@@ -72,8 +72,7 @@ def local_segments(trial):
         row = np.zeros(len(trial.labels), bool)
         row[[index[m] for m in a + b]] = True
         defines.append(row)
-    return Segments(tuple(names), np.stack(starts, 1), np.stack(ends, 1), np.array(radii), np.array(defines),
-                    template="bench local CGM2")
+    return Segments(tuple(names), np.stack(starts, 1), np.stack(ends, 1), np.array(radii), np.array(defines), template="bench local CGM2")
 
 
 def build_segments(trial):
@@ -90,8 +89,7 @@ def main(argv=None) -> int:
     parser.add_argument("--trial", type=Path, default=None, help="the trial (default: Gait - CGM2 1.c3d of the real recordings)")
     parser.add_argument("--obstacles", action="store_true")
     parser.add_argument("--no-reference", action="store_true", help="skip the reference kernel")
-    parser.add_argument("--checked", action="store_true",
-                        help="also time the reference with every row settled by the predicate")
+    parser.add_argument("--checked", action="store_true", help="also time the reference with every row settled by the predicate")
     args = harness.parse(parser, argv)
     args.trial = args.trial or harness.real_trial()
 
@@ -105,8 +103,7 @@ def main(argv=None) -> int:
     from camplace.mapping.raster.shadows import _count_flat, obstacle_shadows, segment_shadows
     from camplace.model import Obstacle
 
-    print(f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}, "
-          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     trial = load_trial(args.trial)
     positions = np.asarray(trial.positions)
     radius = np.broadcast_to(np.asarray(trial.radius, float), positions.shape[1:2])
@@ -117,11 +114,9 @@ def main(argv=None) -> int:
     surfaces = room_around(positions).surfaces(CELL)
     n_cells = sum(s.shape[0] * s.shape[1] for s in surfaces)
     kinds, prm = segment_shadows(np.asarray(positions, float), np.asarray(radius, float), segments)
-    print(f"trial {args.trial.name}: {positions.shape[0]} frames, {positions.shape[1]} markers; "
-          f"{n_cells:,} cells of {CELL} m")
+    print(f"trial {args.trial.name}: {positions.shape[0]} frames, {positions.shape[1]} markers; {n_cells:,} cells of {CELL} m")
     print(f"merges: {len(cones):,} cones (make_cones {cones_s:.2f} s)")
-    print(f"body: {segments.n_segments} segments from {how}: {', '.join(segments.names)}; "
-          f"{len(kinds):,} shadows")
+    print(f"body: {segments.n_segments} segments from {how}: {', '.join(segments.names)}; {len(kinds):,} shadows")
 
     layers = {
         "merges": lambda: count_cones(cones, surfaces),
@@ -133,8 +128,7 @@ def main(argv=None) -> int:
         mid = (lo + hi) / 2
         obstacles = [
             Obstacle("stairs", "box", lo=(mid[0] - 0.6, hi[1] + 0.3, 0.0), hi=(mid[0] + 0.6, hi[1] + 1.0, 0.7)),
-            Obstacle("pillar", "cylinder", lo=(mid[0] - 0.2, lo[1] - 1.0, 0.0), hi=(mid[0] + 0.2, lo[1] - 0.6, 3.0),
-                     radius=0.2, axis=2),
+            Obstacle("pillar", "cylinder", lo=(mid[0] - 0.2, lo[1] - 1.0, 0.0), hi=(mid[0] + 0.2, lo[1] - 0.6, 3.0), radius=0.2, axis=2),
         ]
         layers["obstacles"] = lambda: count_obstacle_shadows(positions, radius, obstacles, surfaces)
         o_kinds, o_prm = obstacle_shadows(np.asarray(positions, float), obstacles)
@@ -166,8 +160,7 @@ def main(argv=None) -> int:
             assert same, f"{name} counts differ from the reference kernel's"
     for name, v in times.items():
         total = sum(int(c.sum()) for c in first[name])
-        print(f"{name:10s} median {med[name]:.3f} s, min {min(v):.3f} s over {args.runs} runs; "
-              f"total count {total:,}")
+        print(f"{name:10s} median {med[name]:.3f} s, min {min(v):.3f} s over {args.runs} runs; total count {total:,}")
         harness.emit(name, median_s=med[name], min_s=min(v), times_s=v, total_count=total)
     from camplace.mapping.raster.count import _check_cones
     from camplace.mapping.raster.count import _count_flat as _count_cones_flat
@@ -175,14 +168,18 @@ def main(argv=None) -> int:
     packed = pack_surfaces(surfaces)
     _, visited = _count_flat(kinds, prm, packed)
     _, cone_rows = _count_cones_flat(*_check_cones(cones), packed)
-    print(f"rows visited: {visited:,} by the body ({visited / max(len(kinds), 1):.1f} per shadow), "
-          f"{cone_rows:,} by the merges ({cone_rows / max(len(cones), 1):.1f} per cone); "
-          f"time per row: body {med['body'] / max(visited, 1) * 1e9:.0f} ns, "
-          f"merges {med['merges'] / max(cone_rows, 1) * 1e9:.0f} ns")
+    print(
+        f"rows visited: {visited:,} by the body ({visited / max(len(kinds), 1):.1f} per shadow), "
+        f"{cone_rows:,} by the merges ({cone_rows / max(len(cones), 1):.1f} per cone); "
+        f"time per row: body {med['body'] / max(visited, 1) * 1e9:.0f} ns, "
+        f"merges {med['merges'] / max(cone_rows, 1) * 1e9:.0f} ns"
+    )
     if "obstacles" in med:
         _, o_visited = _count_flat(o_kinds, o_prm, packed)
-        print(f"rows visited: {o_visited:,} by the obstacles ({o_visited / max(len(o_kinds), 1):.1f} per shadow); "
-              f"time per row {med['obstacles'] / max(o_visited, 1) * 1e9:.0f} ns")
+        print(
+            f"rows visited: {o_visited:,} by the obstacles ({o_visited / max(len(o_kinds), 1):.1f} per shadow); "
+            f"time per row {med['obstacles'] / max(o_visited, 1) * 1e9:.0f} ns"
+        )
         if "reference obstacles" in med:
             _, r_visited, r_runs = count_shadows_reference(o_kinds, o_prm, surfaces)
             print(f"reference obstacles: {r_visited:,} rows visited, {r_runs:,} non-empty runs")
@@ -197,13 +194,17 @@ def main(argv=None) -> int:
         if f"reference {name}" in med:
             per_run = [a / b for a, b in zip(times[name], times[f"reference {name}"])]
             r = med[name] / med[f"reference {name}"]
-            print(f"ratio {name} / reference: {r:.2f} (median of per-run ratios {median(per_run):.2f}; "
-                  f"{'PASS' if r <= 1.0 else 'MISS'}: target <= 1)")
+            print(
+                f"ratio {name} / reference: {r:.2f} (median of per-run ratios {median(per_run):.2f}; "
+                f"{'PASS' if r <= 1.0 else 'MISS'}: target <= 1)"
+            )
             harness.emit(f"ratio {name} / reference", ratio=r, per_run_ratio=median(per_run), target=1.0, passed=r <= 1.0)
     if "reference body" in first:
         _, r_visited, r_runs = count_shadows_reference(kinds, prm, surfaces)
-        print(f"reference body: {r_visited:,} rows visited, {r_runs:,} non-empty runs; "
-              f"{med['reference body'] / max(r_visited, 1) * 1e9:.0f} ns a row")
+        print(
+            f"reference body: {r_visited:,} rows visited, {r_runs:,} non-empty runs; "
+            f"{med['reference body'] / max(r_visited, 1) * 1e9:.0f} ns a row"
+        )
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

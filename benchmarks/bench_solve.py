@@ -160,7 +160,9 @@ def main(argv=None) -> int:
 
     measures = ("azimuth",) if args.quick else ("azimuth", "3d")
     spacings = (0.1,) if args.quick else (0.1, 0.05)
-    print(f"\n{'spacing':>7} {'K':>2} {'sep':>8} {'min°':>5} {'cand':>6} {'vars':>6} {'rows':>5} {'solves':>6} {'median s':>9} {'range s':>13}  result")
+    print(
+        f"\n{'spacing':>7} {'K':>2} {'sep':>8} {'min°':>5} {'cand':>6} {'vars':>6} {'rows':>5} {'solves':>6} {'median s':>9} {'range s':>13}  result"
+    )
     for spacing in spacings:
         for measure in measures:
             for k, min_sep in ((3, 45), (6, 45), (8, 45), (8, 40)):
@@ -169,9 +171,7 @@ def main(argv=None) -> int:
                     # at 45 degrees the lazy 3-D cuts grind near the packing limit: bounded
                     runs, limit = (1, args.time_limit_3d) if min_sep == 45 else (max(1, args.runs // 2), None)
                 times, out = _time(
-                    lambda: solve_layout(
-                        omap, lab, k, spacing=spacing, separation=measure, min_separation_deg=min_sep, time_limit=limit
-                    ),
+                    lambda: solve_layout(omap, lab, k, spacing=spacing, separation=measure, min_separation_deg=min_sep, time_limit=limit),
                     runs,
                 )
                 med = median(times)
@@ -182,10 +182,20 @@ def main(argv=None) -> int:
                     s = out.info
                     n, nv, nr, ns = s.n_candidates, s.n_variables, s.n_constraints, s.n_solves
                     result = f"{s.status}, objective {s.objective:.4g}, smallest separation {s.min_separation_found:.1f}°, spread: {s.spread.get('stage')}"
-                print(f"{spacing:7.2f} {k:2d} {measure:>8} {min_sep:5g} {n!s:>6} {nv!s:>6} {nr!s:>5} {ns!s:>6} {med:9.3f} {min(times):6.3f}-{max(times):6.3f}  {result}")
-                harness.emit(f"{spacing:.2f} m K={k} {measure} {min_sep:g}°", candidates=n or None, variables=nv or None,
-                             constraints=nr or None, solves=ns or None, median_s=med, min_s=min(times), max_s=max(times),
-                             outcome=result)
+                print(
+                    f"{spacing:7.2f} {k:2d} {measure:>8} {min_sep:5g} {n!s:>6} {nv!s:>6} {nr!s:>5} {ns!s:>6} {med:9.3f} {min(times):6.3f}-{max(times):6.3f}  {result}"
+                )
+                harness.emit(
+                    f"{spacing:.2f} m K={k} {measure} {min_sep:g}°",
+                    candidates=n or None,
+                    variables=nv or None,
+                    constraints=nr or None,
+                    solves=ns or None,
+                    median_s=med,
+                    min_s=min(times),
+                    max_s=max(times),
+                    outcome=result,
+                )
 
     print("\nbaselines (stage 1 only, azimuth, 45°):")
     for line in _baselines(omap, lab, args.runs):

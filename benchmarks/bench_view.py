@@ -54,8 +54,10 @@ def main(argv=None) -> int:
             trials, lab = [str(GAIT)], lab or str(harness.CONFIGS / "gait-lab.yaml")
         else:
             trials = [str(p) for p in harness.EXAMPLE_TRIALS]
-    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; trials {', '.join(Path(t).name for t in trials)}; "
-          f"lab {lab or 'default'}")
+    print(
+        f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; trials {', '.join(Path(t).name for t in trials)}; "
+        f"lab {lab or 'default'}"
+    )
 
     from camplace.app.session import open_session, panel_figures
     from camplace.assess.compare import compare
@@ -63,8 +65,10 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     s = open_session(run_view((), trials, lab=lab))
-    print(f"loaded and mapped in {time.perf_counter() - t0:.1f} s: {len(s.current.cameras)} cameras, "
-          f"{sum(t.n_frames for t in s.figures.trials)} frames, {s.figures.candidates.n} candidates")
+    print(
+        f"loaded and mapped in {time.perf_counter() - t0:.1f} s: {len(s.current.cameras)} cameras, "
+        f"{sum(t.n_frames for t in s.figures.trials)} frames, {s.figures.candidates.n} candidates"
+    )
     panel_figures(s.comparison())  # compile and cache the starting layout
     rng = np.random.default_rng(a.seed)
     cands = s.figures.candidates
@@ -114,13 +118,16 @@ def main(argv=None) -> int:
                 page.wait_for_function(
                     "([n, x, y]) => JSON.parse(document.querySelector('#panel-data').textContent).layout.cameras.some("
                     "c => c.name === n && Math.abs(c.position[0] - x) < 1e-3 && Math.abs(c.position[1] - y) < 1e-3)",
-                    arg=[movable[0], x, y], timeout=180_000, polling=5,
+                    arg=[movable[0], x, y],
+                    timeout=180_000,
+                    polling=5,
                 )
                 trips.append(time.perf_counter() - t)
             print(f"browser  {_stats(trips)}  (nudge press -> panel shows it, headless Chromium, software WebGL)")
             print(f"  of which press -> move on the server {_stats(reached)}")
-            harness.emit("browser round trip", median_s=median(trips), min_s=min(trips), times_s=trips,
-                         press_to_server_median_s=median(reached))
+            harness.emit(
+                "browser round trip", median_s=median(trips), min_s=min(trips), times_s=trips, press_to_server_median_s=median(reached)
+            )
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     return 0
 

@@ -49,8 +49,10 @@ def main(argv=None) -> int:
         warnings.simplefilter("ignore", camplace.CamplaceWarning)
         trial = camplace.load_trial(args.trial, lab)
     layout = Layout(cameras=lab.cameras[: args.cameras], name="gait-lab")
-    print(f"trial {trial.name}: {trial.n_frames} frames x {trial.n_markers} markers, {len(layout)} cameras, "
-          f"{trial.n_frames * trial.n_markers * (trial.n_markers - 1) // 2 * len(layout):,} (camera, frame, pair) tests")
+    print(
+        f"trial {trial.name}: {trial.n_frames} frames x {trial.n_markers} markers, {len(layout)} cameras, "
+        f"{trial.n_frames * trial.n_markers * (trial.n_markers - 1) // 2 * len(layout):,} (camera, frame, pair) tests"
+    )
 
     t0 = time.perf_counter()
     v = visibility(layout, trial, warn=False)
@@ -74,11 +76,20 @@ def main(argv=None) -> int:
     fast = predict_states(cams, trial.positions[sub], trial.radius)
     agree = int(np.count_nonzero(slow == fast))
     naive_full = naive * trial.n_frames / args.naive_frames
-    print(f"naive loop: {naive:.2f} s for {args.naive_frames} frames -> about {naive_full:.0f} s for the trial; "
-          f"ratio {naive_full / med:,.0f}x")
+    print(
+        f"naive loop: {naive:.2f} s for {args.naive_frames} frames -> about {naive_full:.0f} s for the trial; "
+        f"ratio {naive_full / med:,.0f}x"
+    )
     print(f"agreement on the subset: {agree} of {slow.size} (camera, frame, marker) states equal")
-    harness.emit("naive loop", seconds=naive, frames=args.naive_frames, extrapolated_s=naive_full,
-                 ratio=harness.ratio(naive_full, med), agree=agree, states=slow.size)
+    harness.emit(
+        "naive loop",
+        seconds=naive,
+        frames=args.naive_frames,
+        extrapolated_s=naive_full,
+        ratio=harness.ratio(naive_full, med),
+        agree=agree,
+        states=slow.size,
+    )
     s = v.summary()
     lost = np.mean([c["frames_losing_a_marker_pct"] for c in s["cameras"]])
     print(f"(sanity) mean % frames losing a marker per camera: {lost:.1f}%")
@@ -104,16 +115,27 @@ def main(argv=None) -> int:
             predict_states(cams, trial.positions, trial.radius, **kw)
             kt_.append(time.perf_counter() - t0)
     med = harness.median
-    print(f"warm visibility() with the body: median {1000 * med(bt):.1f} ms wall (min {1000 * min(bt):.1f}, max {1000 * max(bt):.1f}), "
-          f"{1000 * med(bc):.1f} ms CPU; merges only in the same run: {1000 * med(mt):.1f} ms wall, {1000 * med(mc):.1f} ms CPU; "
-          f"ratio {med(bt) / med(mt):.2f} wall, {med(bc) / med(mc):.2f} CPU")
+    print(
+        f"warm visibility() with the body: median {1000 * med(bt):.1f} ms wall (min {1000 * min(bt):.1f}, max {1000 * max(bt):.1f}), "
+        f"{1000 * med(bc):.1f} ms CPU; merges only in the same run: {1000 * med(mt):.1f} ms wall, {1000 * med(mc):.1f} ms CPU; "
+        f"ratio {med(bt) / med(mt):.2f} wall, {med(bc) / med(mc):.2f} CPU"
+    )
     print(f"kernel alone: with the body {1000 * med(kb):.1f} ms, merges only {1000 * med(km):.1f} ms; ratio {med(kb) / med(km):.2f}")
-    harness.emit("body case", wall_median_s=med(bt), cpu_median_s=med(bc), merges_wall_median_s=med(mt),
-                 merges_cpu_median_s=med(mc), ratio_wall=harness.ratio(med(bt), med(mt)),
-                 ratio_cpu=harness.ratio(med(bc), med(mc)), kernel_ratio=harness.ratio(med(kb), med(km)))
+    harness.emit(
+        "body case",
+        wall_median_s=med(bt),
+        cpu_median_s=med(bc),
+        merges_wall_median_s=med(mt),
+        merges_cpu_median_s=med(mc),
+        ratio_wall=harness.ratio(med(bt), med(mt)),
+        ratio_cpu=harness.ratio(med(bc), med(mc)),
+        kernel_ratio=harness.ratio(med(kb), med(km)),
+    )
     t = vb.summary()["totals"]
-    print(f"(sanity) lost samples by cause: {t['lost_samples']}; marker-frames seen by < 2 cameras: "
-          f"{t['marker_frames_below_2']} (merges only: {s['totals']['marker_frames_below_2']}), < 3: {t['marker_frames_below_3']}")
+    print(
+        f"(sanity) lost samples by cause: {t['lost_samples']}; marker-frames seen by < 2 cameras: "
+        f"{t['marker_frames_below_2']} (merges only: {s['totals']['marker_frames_below_2']}), < 3: {t['marker_frames_below_3']}"
+    )
     sub_seg = type(seg)(seg.names, seg.start[sub], seg.end[sub], seg.radius, seg.defines)
     slow_b = naive_visibility.states(cams, trial.positions[sub], trial.radius, segments=sub_seg, obstacles=obstacles)
     fast_b = predict_states(cams, trial.positions[sub], trial.radius, segments=sub_seg, obstacles=obstacles)
@@ -137,14 +159,22 @@ def main(argv=None) -> int:
             predict_states(cams, trial.positions, trial.radius, **kw)
             kt_.append(time.perf_counter() - t0)
     vm = visibility(layout, trial, lab=model_lab, warn=False)
-    print(f"camera-model case ({views.texts[0]}): kernel median {1000 * med(kv):.1f} ms, unlimited view in the same run "
-          f"{1000 * med(kp):.1f} ms; ratio {med(kv) / med(kp):.2f}; lost outside the view: {vm.summary()['totals']['lost_samples']['outside']:,} samples")
+    print(
+        f"camera-model case ({views.texts[0]}): kernel median {1000 * med(kv):.1f} ms, unlimited view in the same run "
+        f"{1000 * med(kp):.1f} ms; ratio {med(kv) / med(kp):.2f}; lost outside the view: {vm.summary()['totals']['lost_samples']['outside']:,} samples"
+    )
     slow_v = naive_visibility.states(cams, trial.positions[sub], trial.radius, **view_kw)
     fast_v = predict_states(cams, trial.positions[sub], trial.radius, **view_kw)
     agree_v = int(np.count_nonzero(slow_v == fast_v))
     print(f"agreement with the camera model on the subset: {agree_v} of {slow_v.size} states equal")
-    harness.emit("camera-model case", kernel_median_s=med(kv), unlimited_median_s=med(kp),
-                 ratio=harness.ratio(med(kv), med(kp)), agree=agree_v, states=slow_v.size)
+    harness.emit(
+        "camera-model case",
+        kernel_median_s=med(kv),
+        unlimited_median_s=med(kp),
+        ratio=harness.ratio(med(kv), med(kp)),
+        agree=agree_v,
+        states=slow_v.size,
+    )
     return 0 if agree == slow.size and agree_b == slow_b.size and agree_v == slow_v.size else 1
 
 

@@ -67,8 +67,10 @@ def signature(r: fuzzing.Result) -> tuple[str, str, str]:
 
 def reproducer(r: fuzzing.Result, real: str | None) -> str:
     real_opt = f" --real {real}" if real else ""
-    return (f"python benchmarks/fuzz_campaign.py{real_opt} --case {r.case.mutator} {r.case.seed} '{r.case.source}'"
-            f"   # or: cd {r.folder} && camplace {' '.join(r.case.argv)}")
+    return (
+        f"python benchmarks/fuzz_campaign.py{real_opt} --case {r.case.mutator} {r.case.seed} '{r.case.source}'"
+        f"   # or: cd {r.folder} && camplace {' '.join(r.case.argv)}"
+    )
 
 
 def one_case(mutator: str, seed: int, source: str, real: dict[str, bytes]) -> fuzzing.Case:
@@ -119,8 +121,15 @@ def main(argv=None) -> int:
     if args.from_json:
         saved = json.loads(Path(args.from_json).read_text())
         results = [
-            fuzzing.Result(fuzzing.Case(d["mutator"], d["seed"], d["argv"], source=d["source"]), d["outcome"], d["rc"],
-                           d["seconds"], "\n".join(d["stderr_tail"]), d["detail"], d["folder"])
+            fuzzing.Result(
+                fuzzing.Case(d["mutator"], d["seed"], d["argv"], source=d["source"]),
+                d["outcome"],
+                d["rc"],
+                d["seconds"],
+                "\n".join(d["stderr_tail"]),
+                d["detail"],
+                d["folder"],
+            )
             for d in saved
         ]
         report(results, None, args.real)
@@ -148,12 +157,26 @@ def main(argv=None) -> int:
     if len(cases) == 1:
         print("\n" + results[0].report(30))
     if args.save:
-        Path(args.save).write_text(json.dumps([
-            {"mutator": r.case.mutator, "seed": r.case.seed, "source": r.case.source, "argv": r.case.argv,
-             "outcome": r.outcome, "rc": r.rc, "seconds": round(r.seconds, 3), "detail": r.detail,
-             "stderr_tail": r.stderr.strip().splitlines()[-5:], "folder": r.folder}
-            for r in results
-        ], indent=1))
+        Path(args.save).write_text(
+            json.dumps(
+                [
+                    {
+                        "mutator": r.case.mutator,
+                        "seed": r.case.seed,
+                        "source": r.case.source,
+                        "argv": r.case.argv,
+                        "outcome": r.outcome,
+                        "rc": r.rc,
+                        "seconds": round(r.seconds, 3),
+                        "detail": r.detail,
+                        "stderr_tail": r.stderr.strip().splitlines()[-5:],
+                        "folder": r.folder,
+                    }
+                    for r in results
+                ],
+                indent=1,
+            )
+        )
     return 0 if not groups else 1
 
 

@@ -53,8 +53,17 @@ CONFIGS = REPO / "configs"
 ACCEPTED = ("ok", "error", "usage-error")
 #: every outcome the harness can give, in table order
 OUTCOMES = (
-    "ok", "error", "usage-error",  # the promise kept
-    "unnamed-error", "messy-error", "traceback", "memory", "signal", "timeout", "accepted-bad-input", "input-changed",
+    "ok",
+    "error",
+    "usage-error",  # the promise kept
+    "unnamed-error",
+    "messy-error",
+    "traceback",
+    "memory",
+    "signal",
+    "timeout",
+    "accepted-bad-input",
+    "input-changed",
 )
 
 DEFAULT_TIMEOUT = 20.0  #: per case [s]
@@ -125,9 +134,7 @@ def walk_parameters(data: bytes) -> list[Param]:
         if offset <= 0:
             break
         pos = off_at + offset
-    return [
-        Param(groups.get(gid, f"#{gid}"), name, p, t, nd_at, nd, nd_at + 1) for gid, name, p, t, nd_at, nd in raw
-    ]
+    return [Param(groups.get(gid, f"#{gid}"), name, p, t, nd_at, nd, nd_at + 1) for gid, name, p, t, nd_at, nd in raw]
 
 
 # ============================================================================ C3D mutators
@@ -561,7 +568,8 @@ class Result:
             f"    rc={self.rc} after {self.seconds:.1f} s {self.detail}\n"
             f"    folder: {self.folder}\n"
             f"    rerun: python benchmarks/fuzz_campaign.py --case {self.case.mutator} {self.case.seed} '{self.case.source}'"
-            + (" --real ../shared/data/c3d" if "/" in self.case.source else "") + "\n"
+            + (" --real ../shared/data/c3d" if "/" in self.case.source else "")
+            + "\n"
             f"    stderr: {tail}"
         )
 
@@ -683,8 +691,16 @@ def layout_cases() -> list[Case]:
         cases.append(Case(mutator, 0, argv, files, names=("layout.yaml", key), source="layout"))
     # the same layout file named as the README writes it: evaluate LAYOUT --lab LAB TRIALS
     files = {"walk01.c3d": trial, "lab.yaml": FAST_LAB, "current.yaml": FAST_LAYOUT}
-    cases.append(Case("layout-readme-form", 0, ["evaluate", "current.yaml", "--lab", "lab.yaml", "walk01.c3d", "--frames", "::20", "--out", "out", "-q"],
-                      files, names=("current.yaml",), source="README"))
+    cases.append(
+        Case(
+            "layout-readme-form",
+            0,
+            ["evaluate", "current.yaml", "--lab", "lab.yaml", "walk01.c3d", "--frames", "::20", "--out", "out", "-q"],
+            files,
+            names=("current.yaml",),
+            source="README",
+        )
+    )
     return cases
 
 
@@ -693,16 +709,55 @@ def special_file_cases() -> list[Case]:
     trial = (EXAMPLE_TRIALS / "walk01.c3d").read_bytes()
     cases = []
     for kind in ("fifo", "zero-link", "dir"):
-        cases.append(Case(f"special-{kind}-c3d", 0, ["info", "trial.c3d"], specials={"trial.c3d": kind},
-                          names=("trial.c3d",), must_fail=True, source=kind, timeout=10.0))
-        cases.append(Case(f"special-{kind}-map-c3d", 0, ["map", "trial.c3d", "--out", "out", "-q"], specials={"trial.c3d": kind},
-                          names=("trial.c3d",), must_fail=True, source=kind, timeout=10.0))
-        cases.append(Case(f"special-{kind}-lab-yaml", 0, ["preview", "--lab", "lab.yaml", "--out", "p.png", "-q"],
-                          specials={"lab.yaml": kind}, names=("lab.yaml",), must_fail=True, source=kind, timeout=10.0))
-        cases.append(Case(f"special-{kind}-layout-yaml", 0,
-                          ["evaluate", "layout.yaml", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--out", "out", "-q"],
-                          files={"walk01.c3d": trial, "lab.yaml": FAST_LAB}, specials={"layout.yaml": kind},
-                          names=("layout.yaml",), must_fail=True, source=kind, timeout=10.0))
+        cases.append(
+            Case(
+                f"special-{kind}-c3d",
+                0,
+                ["info", "trial.c3d"],
+                specials={"trial.c3d": kind},
+                names=("trial.c3d",),
+                must_fail=True,
+                source=kind,
+                timeout=10.0,
+            )
+        )
+        cases.append(
+            Case(
+                f"special-{kind}-map-c3d",
+                0,
+                ["map", "trial.c3d", "--out", "out", "-q"],
+                specials={"trial.c3d": kind},
+                names=("trial.c3d",),
+                must_fail=True,
+                source=kind,
+                timeout=10.0,
+            )
+        )
+        cases.append(
+            Case(
+                f"special-{kind}-lab-yaml",
+                0,
+                ["preview", "--lab", "lab.yaml", "--out", "p.png", "-q"],
+                specials={"lab.yaml": kind},
+                names=("lab.yaml",),
+                must_fail=True,
+                source=kind,
+                timeout=10.0,
+            )
+        )
+        cases.append(
+            Case(
+                f"special-{kind}-layout-yaml",
+                0,
+                ["evaluate", "layout.yaml", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--out", "out", "-q"],
+                files={"walk01.c3d": trial, "lab.yaml": FAST_LAB},
+                specials={"layout.yaml": kind},
+                names=("layout.yaml",),
+                must_fail=True,
+                source=kind,
+                timeout=10.0,
+            )
+        )
     return cases
 
 
@@ -720,7 +775,12 @@ def flag_cases() -> list[Case]:
         ("flag-spacing-nan", solve + ["--cameras", "2", "--spacing", "nan"], ("--spacing",), True),
         ("flag-frames-step0", solve + ["--cameras", "2", "--frames", "::0"], ("--frames",), True),
         ("flag-frames-text", ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "a:b", "--out", "out", "-q"], ("--frames",), True),
-        ("flag-frames-empty-range", ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "5:5", "--out", "out", "-q"], ("--frames", "walk01.c3d"), False),
+        (
+            "flag-frames-empty-range",
+            ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "5:5", "--out", "out", "-q"],
+            ("--frames", "walk01.c3d"),
+            False,
+        ),
         ("flag-cameras-negative", solve + ["--cameras", "-1"], ("--cameras",), True),
         ("flag-cameras-zero", solve + ["--cameras", "0"], ("--cameras",), True),
         ("flag-cameras-huge", solve + ["--cameras", "100000"], ("--cameras", "camera"), True),
@@ -728,12 +788,24 @@ def flag_cases() -> list[Case]:
         ("flag-min-separation-huge", solve + ["--cameras", "2", "--min-separation", "1e300"], ("--min-separation",), True),
         ("flag-time-limit-negative", solve + ["--cameras", "2", "--time-limit", "-5"], ("--time-limit",), True),
         ("flag-solver-unknown", solve + ["--cameras", "2", "--solver", "NOPE"], ("--solver", "NOPE"), True),
-        ("flag-trial-weights-nan", ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--trial-weights", "nan", "--out", "out", "-q"],
-         ("--trial-weights",), True),
-        ("flag-trial-weights-negative", ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--trial-weights", "-1", "--out", "out", "-q"],
-         ("--trial-weights",), True),
-        ("flag-out-under-file-map", ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--out", "notadir.txt/out", "-q"],
-         ("notadir.txt",), True),
+        (
+            "flag-trial-weights-nan",
+            ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--trial-weights", "nan", "--out", "out", "-q"],
+            ("--trial-weights",),
+            True,
+        ),
+        (
+            "flag-trial-weights-negative",
+            ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--trial-weights", "-1", "--out", "out", "-q"],
+            ("--trial-weights",),
+            True,
+        ),
+        (
+            "flag-out-under-file-map",
+            ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--out", "notadir.txt/out", "-q"],
+            ("notadir.txt",),
+            True,
+        ),
         ("flag-out-under-file-solve", solve[:-3] + ["--cameras", "2", "--out", "notadir.txt/out", "-q"], ("notadir.txt",), True),
         ("flag-out-preview-unsupported", ["preview", "--lab", "lab.yaml", "--out", "preview.xyz", "-q"], ("preview.xyz", "--out"), True),
         ("flag-out-preview-dir", ["preview", "--lab", "lab.yaml", "--out", ".", "-q"], ("--out", "."), True),
@@ -742,13 +814,19 @@ def flag_cases() -> list[Case]:
         ("flag-out-masks-unsupported", ["masks", "walk01.c3d", "--out", "masks.xyz", "-q"], ("masks.xyz", "--out", "walk01.c3d"), True),
         ("flag-out-masks-dir", ["masks", "walk01.c3d", "--out", ".", "-q"], ("--out", ".", "walk01.c3d"), True),
         ("flag-out-masks-under-file", ["masks", "walk01.c3d", "--out", "notadir.txt/m.png", "-q"], ("notadir.txt", "walk01.c3d"), True),
-        ("flag-out-is-file-map", ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--out", "notadir.txt", "-q"], ("notadir.txt",), True),
+        (
+            "flag-out-is-file-map",
+            ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--out", "notadir.txt", "-q"],
+            ("notadir.txt",),
+            True,
+        ),
         ("flag-preview-spacing-tiny", ["preview", "--lab", "lab.yaml", "--spacing", "1e-9", "--out", "p.png", "-q"], ("--spacing",), False),
         ("flag-missing-trial", ["info", "nope.c3d"], ("nope.c3d",), True),
         ("flag-missing-lab", ["preview", "--lab", "nope.yaml", "--out", "p.png"], ("nope.yaml",), True),
         ("flag-map-missing", solve[:-3] + ["--cameras", "2", "--map", "nope.npz", "--out", "out", "-q"], ("nope.npz",), True),
         ("flag-map-not-npz", solve[:-3] + ["--cameras", "2", "--map", "walk01.c3d", "--out", "out", "-q"], ("walk01.c3d",), True),
     ]
+
     def spelled(names):
         # a flag may be named as the option or as the key it sets (``--min-separation`` or
         # ``min_separation``, ``--trial-weights`` or ``trial weights``)
@@ -896,8 +974,9 @@ def run_cases(
             outcome, detail = classify(cases[i], rc, stderr, **detail)
             detail = detail or ""
         if outcome in ACCEPTED:
-            changed = [n for n, d in digests[i].items() if not (folder / n).is_file()
-                       or hashlib.sha256((folder / n).read_bytes()).hexdigest() != d]
+            changed = [
+                n for n, d in digests[i].items() if not (folder / n).is_file() or hashlib.sha256((folder / n).read_bytes()).hexdigest() != d
+            ]
             if changed:
                 outcome, detail = "input-changed", f"input file(s) changed or gone: {changed}"
         results[i] = Result(cases[i], outcome, rc, seconds, stderr, detail, str(folder))
@@ -908,8 +987,12 @@ def run_cases(
     while nxt < len(cases):
         proc = subprocess.Popen(
             [sys.executable, str(Path(__file__).resolve()), "--driver", str(spec_file), str(nxt), driver_main],
-            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-            env=_driver_env(), preexec_fn=_limit(memory), cwd=str(workdir),
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            env=_driver_env(),
+            preexec_fn=_limit(memory),
+            cwd=str(workdir),
         )
         current, started, buf = None, time.monotonic(), b""
         restart = False
@@ -935,8 +1018,13 @@ def run_cases(
                             break
                         raise RuntimeError(f"the fuzz driver exited ({rc}) before running a case")
                     sig = -rc if rc < 0 else None
-                    finish(current, None, None if sig else rc, time.monotonic() - started,
-                           {"signal_no": sig} if sig else {"exc": "the driver exited"})
+                    finish(
+                        current,
+                        None,
+                        None if sig else rc,
+                        time.monotonic() - started,
+                        {"signal_no": sig} if sig else {"exc": "the driver exited"},
+                    )
                     nxt = current + 1
                     restart = True
                     break
@@ -1014,7 +1102,7 @@ def _driver(spec_file: str, first: str, target: str) -> int:
     channel = os.fdopen(os.dup(1), "w", buffering=1)
     specs = json.load(open(spec_file))
     prev_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    for spec in specs[int(first):]:
+    for spec in specs[int(first) :]:
         channel.write(json.dumps({"event": "start", "id": spec["id"]}) + "\n")
         channel.flush()
         os.chdir(spec["cwd"])
@@ -1040,11 +1128,20 @@ def _driver(spec_file: str, first: str, target: str) -> int:
         sys.stdout.flush()
         sys.stderr.flush()
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-        channel.write(json.dumps({
-            "event": "done", "id": spec["id"], "rc": rc, "exc": exc_name, "seconds": time.perf_counter() - t0,
-            # the peak is per process: only the case that first passes the alarm is blamed
-            "maxrss": rss if rss > RSS_ALARM >= prev_rss else 0,
-        }) + "\n")
+        channel.write(
+            json.dumps(
+                {
+                    "event": "done",
+                    "id": spec["id"],
+                    "rc": rc,
+                    "exc": exc_name,
+                    "seconds": time.perf_counter() - t0,
+                    # the peak is per process: only the case that first passes the alarm is blamed
+                    "maxrss": rss if rss > RSS_ALARM >= prev_rss else 0,
+                }
+            )
+            + "\n"
+        )
         prev_rss = rss
         channel.flush()
         # figures left open by an escaped exception would pile up over thousands of cases

@@ -89,10 +89,10 @@ def common(runs: int | None = None, runs_help: str | None = None) -> argparse.Ar
     with its default when ``runs`` is given."""
     p = argparse.ArgumentParser(add_help=False)
     if runs is not None:
-        p.add_argument("--runs", type=int, default=runs,
-                       help=f"{runs_help or 'timed runs (the median is reported)'}; default {runs}")
-    p.add_argument("--json", action="store_true",
-                   help="one JSON line per result on standard output (the usual text goes to standard error)")
+        p.add_argument("--runs", type=int, default=runs, help=f"{runs_help or 'timed runs (the median is reported)'}; default {runs}")
+    p.add_argument(
+        "--json", action="store_true", help="one JSON line per result on standard output (the usual text goes to standard error)"
+    )
     return p
 
 

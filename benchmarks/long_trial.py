@@ -124,8 +124,15 @@ def load_npz(path):
 
     with np.load(path) as z:
         positions, labels, rate = z["positions"], [str(x) for x in z["labels"]], float(z["rate"])
-    return Trial(name=Path(path).stem, labels=labels, positions=positions, rate=rate, frames=np.arange(len(positions)),
-                 radius=0.007, source=str(path))
+    return Trial(
+        name=Path(path).stem,
+        labels=labels,
+        positions=positions,
+        rate=rate,
+        frames=np.arange(len(positions)),
+        radius=0.007,
+        source=str(path),
+    )
 
 
 def main(argv=None) -> int:

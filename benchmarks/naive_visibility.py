@@ -57,8 +57,10 @@ def segment_distance(p1, q1, p2, q2) -> float:
     """Distance [m] between the segments p1-q1 and p2-q2 (see the module docstring)."""
     p1, q1, p2, q2 = (np.asarray(x, dtype=float) for x in (p1, q1, p2, q2))
     best = min(
-        point_segment_distance(p1, p2, q2), point_segment_distance(q1, p2, q2),
-        point_segment_distance(p2, p1, q1), point_segment_distance(q2, p1, q1),
+        point_segment_distance(p1, p2, q2),
+        point_segment_distance(q1, p2, q2),
+        point_segment_distance(p2, p1, q1),
+        point_segment_distance(q2, p1, q1),
     )
     u, v, w = q1 - p1, q2 - p2, p1 - p2
     # the normal equations of min |w + s u - t v|^2 over the two infinite lines
@@ -167,13 +169,19 @@ def body_ties(cameras, positions, radius, segments) -> np.ndarray:
 
 def _view_lists(n, rotations, fov_rect_deg, max_range):
     """Per camera: its rotation or None, its (h, v) [degrees] or None, its range [m] or None."""
-    rect = [None] * n if fov_rect_deg is None else [
-        None if any(math.isnan(a) for a in row) else (float(row[0]), float(row[1]))
-        for row in np.broadcast_to(np.asarray(fov_rect_deg, dtype=float), (n, 2))
-    ]
-    reach = [None] * n if max_range is None else [
-        None if not math.isfinite(x) else float(x) for x in np.broadcast_to(np.asarray(max_range, dtype=float), (n,))
-    ]
+    rect = (
+        [None] * n
+        if fov_rect_deg is None
+        else [
+            None if any(math.isnan(a) for a in row) else (float(row[0]), float(row[1]))
+            for row in np.broadcast_to(np.asarray(fov_rect_deg, dtype=float), (n, 2))
+        ]
+    )
+    reach = (
+        [None] * n
+        if max_range is None
+        else [None if not math.isfinite(x) else float(x) for x in np.broadcast_to(np.asarray(max_range, dtype=float), (n,))]
+    )
     rot = [None] * n if rotations is None else list(np.asarray(rotations, dtype=float).reshape(n, 3, 3))
     return rot, rect, reach
 
@@ -222,8 +230,19 @@ def view_ties(cameras, positions, *, rotations=None, fov_rect_deg=None, max_rang
 
 
 def states(
-    cameras, positions, radius, *, aims=None, fov_deg=None, margin_rad=0.0, lost="both", segments=None, obstacles=(),
-    rotations=None, fov_rect_deg=None, max_range=None,
+    cameras,
+    positions,
+    radius,
+    *,
+    aims=None,
+    fov_deg=None,
+    margin_rad=0.0,
+    lost="both",
+    segments=None,
+    obstacles=(),
+    rotations=None,
+    fov_rect_deg=None,
+    max_range=None,
 ) -> np.ndarray:
     """(C, F, M) uint8 state flags, as :func:`camplace.visibility.predict_states`.  A
     marker lost to the body or an obstacle is not imaged: no pair test for it; nor one

@@ -25,9 +25,9 @@ def brute_force(cones: Cones, centres: np.ndarray, batch: int = 256):
     """Per-cell counts over all cones, and the smallest relative margin of each cell."""
     counts = np.zeros(len(centres), dtype=np.int64)
     for start in range(0, len(cones), batch):
-        a = cones.apex[start:start + batch, None, :]
-        ax = cones.axis[start:start + batch]
-        c = cones.cos_half[start:start + batch, None]
+        a = cones.apex[start : start + batch, None, :]
+        ax = cones.axis[start : start + batch]
+        c = cones.cos_half[start : start + batch, None]
         w = centres[None] - a
         d = w[..., 0] * ax[:, None, 0] + w[..., 1] * ax[:, None, 1] + w[..., 2] * ax[:, None, 2]
         ww = w[..., 0] * w[..., 0] + w[..., 1] * w[..., 1] + w[..., 2] * w[..., 2]
@@ -39,7 +39,7 @@ def per_cone_disagreements(cones, surfaces):
     """(cone, surface, row, col, kernel says, margin) of every disagreeing cell."""
     out = []
     for k in range(len(cones)):
-        one = Cones(cones.apex[k:k + 1], cones.axis[k:k + 1], cones.cos_half[k:k + 1])
+        one = Cones(cones.apex[k : k + 1], cones.axis[k : k + 1], cones.cos_half[k : k + 1])
         fast = count_cones(one, surfaces)
         for si, s in enumerate(surfaces):
             centres = s.cell_centres()
@@ -88,17 +88,32 @@ def main(argv=None) -> int:
         total_bad += bad_cells
         margins = [m for *_, m in details]
         worst = max([worst] + [m for m in margins if m == m])
-        print(f"  {kind:15s} cone-cell disagreements: {bad_cells}"
-              + (f" in {cones_involved} cones (max relative margin {max(margins):.3g})" if margins else ""))
-        harness.emit(kind, cones=per_kind, disagreements=bad_cells, cones_involved=cones_involved,
-                     max_relative_margin=max(margins) if margins else None)
+        print(
+            f"  {kind:15s} cone-cell disagreements: {bad_cells}"
+            + (f" in {cones_involved} cones (max relative margin {max(margins):.3g})" if margins else "")
+        )
+        harness.emit(
+            kind,
+            cones=per_kind,
+            disagreements=bad_cells,
+            cones_involved=cones_involved,
+            max_relative_margin=max(margins) if margins else None,
+        )
         for item in details[:8]:
             print("     cone {} {} ({}, {}) kernel={} margin={:.3g}".format(*item))
-    print(f"total: {total_bad} disagreements over {per_kind * len(KINDS)} cones x {n_cells} cells "
-          f"({per_kind * len(KINDS) * n_cells:.3g} cone-cell pairs) in {time.perf_counter() - t0:.0f} s; largest relative margin at a disagreeing cell "
-          f"{worst:.3g} (NaN margins: centre exactly at the apex)")
-    harness.emit("total", cones=per_kind * len(KINDS), cells=n_cells, disagreements=total_bad, seconds=time.perf_counter() - t0,
-                 max_relative_margin=worst)
+    print(
+        f"total: {total_bad} disagreements over {per_kind * len(KINDS)} cones x {n_cells} cells "
+        f"({per_kind * len(KINDS) * n_cells:.3g} cone-cell pairs) in {time.perf_counter() - t0:.0f} s; largest relative margin at a disagreeing cell "
+        f"{worst:.3g} (NaN margins: centre exactly at the apex)"
+    )
+    harness.emit(
+        "total",
+        cones=per_kind * len(KINDS),
+        cells=n_cells,
+        disagreements=total_bad,
+        seconds=time.perf_counter() - t0,
+        max_relative_margin=worst,
+    )
     return 0
 
 

@@ -14,8 +14,18 @@ ROOM = Box((0.0, 0.0, 0.0), (3.0, 2.0, 2.0))
 CELL = 0.05
 
 KINDS = (
-    "general", "wide", "parabola", "hyperbola", "parallel_axis", "apex_on_wall",
-    "apex_near_wall", "apex_outside", "tiny", "through_centre", "away", "lattice",
+    "general",
+    "wide",
+    "parabola",
+    "hyperbola",
+    "parallel_axis",
+    "apex_on_wall",
+    "apex_near_wall",
+    "apex_outside",
+    "tiny",
+    "through_centre",
+    "away",
+    "lattice",
 )
 
 

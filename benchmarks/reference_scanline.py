@@ -189,8 +189,7 @@ def _column(s, cell, cols):
 
 
 @ngjit
-def _run(ox, oy, oz, ux, uy, uz, vx, vy, vz, wx, wy, wz, px, py, pz, ax, ay, az, c2, cell, cols, row,
-         apex_row, apex_s, checked):
+def _run(ox, oy, oz, ux, uy, uz, vx, vy, vz, wx, wy, wz, px, py, pz, ax, ay, az, c2, cell, cols, row, apex_row, apex_s, checked):
     """The run (lo, hi) of columns of ``row``, lo > hi if none: the chord's, settled with
     the predicate when ``checked``."""
     t = (row + 0.5) * cell
@@ -325,8 +324,33 @@ def reference_kernel(apex, axis, cos_half, origins, us, vs, cells, n_rows, n_col
                         hi = cols - 1 if not y < cols else (-1 if y < 0.0 else int(math.floor(y)))
                     else:
                         apex_row = abs(dist) <= cell and abs(t - apex_t) <= cell
-                        lo, hi = _run(ox, oy, oz, ux, uy, uz, vx, vy, vz, wx, wy, wz, px, py, pz, ax, ay, az, c2,
-                                      cell, cols, row, apex_row, apex_s, checked)
+                        lo, hi = _run(
+                            ox,
+                            oy,
+                            oz,
+                            ux,
+                            uy,
+                            uz,
+                            vx,
+                            vy,
+                            vz,
+                            wx,
+                            wy,
+                            wz,
+                            px,
+                            py,
+                            pz,
+                            ax,
+                            ay,
+                            az,
+                            c2,
+                            cell,
+                            cols,
+                            row,
+                            apex_row,
+                            apex_s,
+                            checked,
+                        )
                     if lo <= hi:
                         runs += 1
                         diff[k, at + row * width[si] + lo] += 1
@@ -397,10 +421,9 @@ def count_cones_reference(cones, surfaces, n_threads=None, checked=False):
     flat = np.zeros(int((rows * cols).sum()), dtype=np.int64)
     n_threads = numba.get_num_threads() if n_threads is None else n_threads
     n_threads = max(1, min(n_threads, len(cos_half)))
-    visited, intervals = reference_kernel(apex, axis, cos_half, origins, us, vs, cells, rows, cols, n_threads,
-                                          bool(checked), flat)
+    visited, intervals = reference_kernel(apex, axis, cos_half, origins, us, vs, cells, rows, cols, n_threads, bool(checked), flat)
     out, at = [], 0
     for r, c in zip(rows, cols):
-        out.append(flat[at:at + r * c].reshape(int(r), int(c)))
+        out.append(flat[at : at + r * c].reshape(int(r), int(c)))
         at += int(r * c)
     return out, int(visited), int(intervals)

@@ -383,7 +383,8 @@ def _box_chord(p, w0x, w0y, w0z, ux, uy, uz, lines):
             for k in range(8):
                 if k != i and k != j:
                     if lines[k, 0] * tau + lines[k, 1] * sig > lines[k, 2] + 1e-12 * (
-                            abs(lines[k, 2]) + abs(lines[k, 0]) + abs(lines[k, 1] * sig) + 1.0):
+                        abs(lines[k, 2]) + abs(lines[k, 0]) + abs(lines[k, 1] * sig) + 1.0
+                    ):
                         ok = False
                         break
             if ok:
@@ -606,8 +607,16 @@ def reference_shadow_kernel(kinds, prm, origins, us, vs, cells, n_rows, n_cols, 
                         l_ = rows - 1
                     else:
                         qa = e * e - kk * uu
-                        f, l_ = _quad_rows(gw * e - kk * wu, gv * e - kk * uv, gw * gw - kk * ww,
-                                           2.0 * (gw * gv - kk * wv), gv * gv - kk * vv, qa, cell, rows)
+                        f, l_ = _quad_rows(
+                            gw * e - kk * wu,
+                            gv * e - kk * uv,
+                            gw * gw - kk * ww,
+                            2.0 * (gw * gv - kk * wv),
+                            gv * gv - kk * vv,
+                            qa,
+                            cell,
+                            rows,
+                        )
                     if f <= l_:
                         if first > last:
                             first = f
@@ -785,10 +794,9 @@ def count_shadows_reference(kinds, prm, surfaces, n_threads=None, checked=False)
     flat = np.zeros(int((rows * cols).sum()), dtype=np.int64)
     n_threads = numba.get_num_threads() if n_threads is None else n_threads
     n_threads = max(1, min(n_threads, max(len(kinds), 1)))
-    visited, intervals = reference_shadow_kernel(kinds, prm, origins, us, vs, cells, rows, cols, n_threads,
-                                                 bool(checked), flat)
+    visited, intervals = reference_shadow_kernel(kinds, prm, origins, us, vs, cells, rows, cols, n_threads, bool(checked), flat)
     out, at = [], 0
     for r, c in zip(rows, cols):
-        out.append(flat[at:at + r * c].reshape(int(r), int(c)))
+        out.append(flat[at : at + r * c].reshape(int(r), int(c)))
         at += int(r * c)
     return out, int(visited), int(intervals)

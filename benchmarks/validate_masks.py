@@ -99,7 +99,12 @@ def room_candidates(lo, hi, spacing: float, *, inset: float = 0.05, min_height: 
     ys = axis(lo[1] + inset, hi[1] - inset)
     zs = axis(lo[2] + min_height, hi[2] - inset)
     pts, names = [], []
-    for name, fixed, k in (("x-min wall", lo[0] + inset, 0), ("x-max wall", hi[0] - inset, 0), ("y-min wall", lo[1] + inset, 1), ("y-max wall", hi[1] - inset, 1)):
+    for name, fixed, k in (
+        ("x-min wall", lo[0] + inset, 0),
+        ("x-max wall", hi[0] - inset, 0),
+        ("y-min wall", lo[1] + inset, 1),
+        ("y-max wall", hi[1] - inset, 1),
+    ):
         along = ys if k == 0 else xs
         a, z = np.meshgrid(along, zs, indexing="ij")
         p = np.empty(a.shape + (3,))
@@ -206,7 +211,11 @@ def trial_segments(trial):
 
 
 #: The crude body: (name, first template segment (its start), last (its end), radius [m]).
-CRUDE = (("trunk", "trunk", "trunk", 0.15), ("right leg", "right thigh", "right shank", 0.12), ("left leg", "left thigh", "left shank", 0.12))
+CRUDE = (
+    ("trunk", "trunk", "trunk", 0.15),
+    ("right leg", "right thigh", "right shank", 0.12),
+    ("left leg", "left thigh", "left shank", 0.12),
+)
 
 
 def crude_segments(seg):
@@ -333,7 +342,23 @@ def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[R
             _, cr, cp, cf = best(ctrl)
             mf = best(other)[3]
             rows.append(
-                Row(trial.name, c, float(obs_fraction[j]), m, grid.points[k], grid.surface[k], r, p, f, cr, cp, cf, mf, recall_at_precision(real), recall_at_precision(ctrl))
+                Row(
+                    trial.name,
+                    c,
+                    float(obs_fraction[j]),
+                    m,
+                    grid.points[k],
+                    grid.surface[k],
+                    r,
+                    p,
+                    f,
+                    cr,
+                    cp,
+                    cf,
+                    mf,
+                    recall_at_precision(real),
+                    recall_at_precision(ctrl),
+                )
             )
     return rows
 
@@ -344,7 +369,20 @@ def search_trial(trial, grid: Grid, *, models, fov_deg: float, target) -> list[R
 def table(rows: list[Row], models) -> str:
     """Markdown table, one line per (trial, camera, model): recall, precision and F1 at the
     best candidate, the chance control's, and where that candidate is."""
-    head = ["trial", "cam", "obs. lost", "model", "recall", "precision", "F1", "chance R", "chance P", "chance F1", "markers F1", "best position [m]"]
+    head = [
+        "trial",
+        "cam",
+        "obs. lost",
+        "model",
+        "recall",
+        "precision",
+        "F1",
+        "chance R",
+        "chance P",
+        "chance F1",
+        "markers F1",
+        "best position [m]",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     order = {m: i for i, m in enumerate(models)}
     trials = list(dict.fromkeys(r.trial for r in rows))
@@ -360,18 +398,33 @@ def table(rows: list[Row], models) -> str:
 def summary(rows: list[Row], models) -> str:
     """Markdown table, one line per model: medians over every (trial, camera), and in how
     many the model beats its chance control (F1)."""
-    head = ["model", "median recall", "precision", "F1", "chance recall", "chance precision", "chance F1", "markers F1", "F1 > chance", "F1 > markers", "recall at P >= 0.7", "chance"]
+    head = [
+        "model",
+        "median recall",
+        "precision",
+        "F1",
+        "chance recall",
+        "chance precision",
+        "chance F1",
+        "markers F1",
+        "F1 > chance",
+        "F1 > markers",
+        "recall at P >= 0.7",
+        "chance",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m in models:
         rs = [r for r in rows if r.model == m]
         if not rs:
             continue
-        med = [np.median([getattr(r, a) for r in rs]) for a in ("recall", "precision", "f1", "chance_recall", "chance_precision", "chance_f1", "marker_f1")]
+        med = [
+            np.median([getattr(r, a) for r in rs])
+            for a in ("recall", "precision", "f1", "chance_recall", "chance_precision", "chance_f1", "marker_f1")
+        ]
         wins = sum(r.f1 > r.chance_f1 for r in rs)
         wins_m = sum(r.f1 > r.marker_f1 for r in rs)
         lines.append(
-            f"| **median** {m} | "
-            + " | ".join(f"{v:.2f}" for v in med) + f" | {wins} of {len(rs)} | {wins_m} of {len(rs)} "
+            f"| **median** {m} | " + " | ".join(f"{v:.2f}" for v in med) + f" | {wins} of {len(rs)} | {wins_m} of {len(rs)} "
             f"| {np.median([r.recall_p70 for r in rs]):.2f} | {np.median([r.chance_recall_p70 for r in rs]):.2f} |"
         )
     return "\n".join(lines)

@@ -16,8 +16,16 @@ from contextlib import contextmanager
 #: Headless Chromium without its background traffic (this network is closed), software
 #: WebGL for the 3-D scene, and a fresh profile every time.
 CHROMIUM_FLAGS = (
-    "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-    "--disable-sync", "--no-first-run", "--disable-default-apps", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-default-apps",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
 )
 
 
@@ -56,7 +64,10 @@ def browser_page(executable: str, width: int = 1500, height: int = 900):
     try:
         with sync_playwright() as p:
             context = p.chromium.launch_persistent_context(
-                profile, executable_path=executable, headless=True, args=list(CHROMIUM_FLAGS),
+                profile,
+                executable_path=executable,
+                headless=True,
+                args=list(CHROMIUM_FLAGS),
                 viewport={"width": width, "height": height},
             )
             try:
@@ -75,9 +86,11 @@ def load(page, url: str, timeout_ms: float = 120_000) -> list[str]:
     page.add_init_script(INFLIGHT)
     page.goto(url, timeout=timeout_ms)
     page.wait_for_selector("#camera-table", timeout=timeout_ms)
-    page.wait_for_function("() => { const g = document.querySelector('#scene .js-plotly-plot');"
-                           " return g && g._fullLayout && g._fullLayout.scene && g._fullLayout.scene._scene; }",
-                           timeout=timeout_ms)
+    page.wait_for_function(
+        "() => { const g = document.querySelector('#scene .js-plotly-plot');"
+        " return g && g._fullLayout && g._fullLayout.scene && g._fullLayout.scene._scene; }",
+        timeout=timeout_ms,
+    )
     page.wait_for_timeout(1500)
     return asked
 

@@ -134,7 +134,8 @@ def vicon_xcp(cams: list[Known], convention: str = "world-to-camera+z", *, round
         lines.append(
             f'  <Camera DEVICEID="{c.id}" DISPLAY_TYPE="{ctype}" NAME="" PIXEL_ASPECT_RATIO="{n.ratio(c.focal[0] / c.focal[1])}" '
             f'SENSOR="{ctype}" SENSOR_SIZE="{int(c.sensor[0])} {int(c.sensor[1])}" SKEW="0" SYSTEM="" '
-            f'TYPE="{"VIDEO" if c.kind == "video" else "MARKER"}" USERID="{c.number}">')
+            f'TYPE="{"VIDEO" if c.kind == "video" else "MARKER"}" USERID="{c.number}">'
+        )
         lines.append("    <ControlFrames/>")
         if c.active:
             q = quaternion_xyzw(file_matrix(c.rotation, convention))
@@ -144,7 +145,8 @@ def vicon_xcp(cams: list[Known], convention: str = "world-to-camera+z", *, round
                 f'      <KeyFrame FOCAL_LENGTH="{n.px(c.focal[0])}" IMAGE_ERROR="{n.px(c.residual_px)}" '
                 f'ORIENTATION="{" ".join(map(n.rotation, q))}" POSITION="{" ".join(map(n.mm, p))}" '
                 f'PRINCIPAL_POINT="{n.px(c.principal[0])} {n.px(c.principal[1])}" '
-                f'VICON_RADIAL2="0 0 0 0 0 0" WORLD_ERROR="{n.mm(c.residual_mm)}"/>')
+                f'VICON_RADIAL2="0 0 0 0 0 0" WORLD_ERROR="{n.mm(c.residual_mm)}"/>'
+            )
             lines.append("    </KeyFrames>")
         else:
             lines.append("    <KeyFrames/>")
@@ -156,22 +158,26 @@ def vicon_xcp(cams: list[Known], convention: str = "world-to-camera+z", *, round
 # ----------------------------------------------------------------------------- Qualisys
 
 
-def qualisys_qca(cams: list[Known], convention: str = "camera-to-world-z", *, calibrated: bool = True,
-                 rounded: bool = False) -> str:
+def qualisys_qca(cams: list[Known], convention: str = "camera-to-world-z", *, calibrated: bool = True, rounded: bool = False) -> str:
     """A ``.qca.txt`` text: positions in mm, Z up, intrinsics in 1/64 px."""
     n = _Numbers(rounded)
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
-             f'<calibration calibrated="{"true" if calibrated else "false"}" source="factory.qtm" '
-             'created="2026-12-16 10:00:00" qtm-version="2024.1" type="regular" wandLength="601.0">',
-             '  <results std-dev="0.31" min-max-diff="0.9"/>', "  <cameras>"]
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<calibration calibrated="{"true" if calibrated else "false"}" source="factory.qtm" '
+        'created="2026-12-16 10:00:00" qtm-version="2024.1" type="regular" wandLength="601.0">',
+        '  <results std-dev="0.31" min-max-diff="0.9"/>',
+        "  <cameras>",
+    ]
     for c in cams:
         model = "Miqus Video" if c.kind == "video" else "Miqus M3"
         m = file_matrix(c.rotation, convention)
         p = c.position * 1000.0
         w, h = c.sensor
-        lines.append(f'    <camera active="{1 if c.active else 0}" calibrated="true" message="" point-count="4000" '
-                     f'avg-residual="{n.mm(c.residual_mm)}" serial="{c.id}" model={quoteattr(model)} viewrotation="0" '
-                     f'video_resolution="{int(w)}x{int(h)}">')
+        lines.append(
+            f'    <camera active="{1 if c.active else 0}" calibrated="true" message="" point-count="4000" '
+            f'avg-residual="{n.mm(c.residual_mm)}" serial="{c.id}" model={quoteattr(model)} viewrotation="0" '
+            f'video_resolution="{int(w)}x{int(h)}">'
+        )
         for tag in ("fov_marker", "fov_marker_max", "fov_video", "fov_video_max"):
             lines.append(f'      <{tag} left="0" top="0" right="{int(w) - 1}" bottom="{int(h) - 1}"/>')
         rs = " ".join(f'r{i + 1}{j + 1}="{n.rotation(m[i, j])}"' for i in range(3) for j in range(3))
@@ -181,7 +187,8 @@ def qualisys_qca(cams: list[Known], convention: str = "camera-to-world-z", *, ca
             f'sensorMaxV="{int(h * 64) - 1}" focalLengthU="{n.px(c.focal[0] * 64)}" focalLengthV="{n.px(c.focal[1] * 64)}" '
             f'centerPointU="{n.px(c.principal[0] * 64)}" centerPointV="{n.px(c.principal[1] * 64)}" skew="0" '
             'radialDistortion1="0" radialDistortion2="0" radialDistortion3="0" '
-            'tangentalDistortion1="0" tangentalDistortion2="0"/>')
+            'tangentalDistortion1="0" tangentalDistortion2="0"/>'
+        )
         lines.append("    </camera>")
     lines += ["  </cameras>", "</calibration>"]
     return "\n".join(lines) + "\n"
@@ -198,22 +205,33 @@ def motive_from_lab(v) -> np.ndarray:
 def optitrack_mcal(cams: list[Known], convention: str = "camera-to-world-z", *, rounded: bool = False) -> str:
     """An ``.mcal`` text (encode it as UTF-16LE): metres, Y up, OrientMatrix row by row."""
     n = _Numbers(rounded)
-    lines = ['<?xml version="1.0" encoding="UTF-16"?>', '<calibrationProfile version="1.0">',
-             '  <MotiveBuildInfo AppVersion="3.2.0"/>', "  <Calibration>", f'    <Cameras Count="{len(cams)}">']
+    lines = [
+        '<?xml version="1.0" encoding="UTF-16"?>',
+        '<calibrationProfile version="1.0">',
+        '  <MotiveBuildInfo AppVersion="3.2.0"/>',
+        "  <Calibration>",
+        f'    <Cameras Count="{len(cams)}">',
+    ]
     for c in cams:
         m = file_matrix(c.rotation, convention, motive_from_lab).reshape(-1)
         p = motive_from_lab(c.position)
         video = ' VideoType="MJPEG"' if c.kind == "video" else ' VideoType="Object"'
         lines.append(f'      <Camera Serial="M{c.id}">')
-        lines.append(f'        <Properties CameraID="{c.number}" ImagerIndex="0" Exposure="250" Threshold="200"{video} '
-                     f'Enabled="{"true" if c.active else "false"}"/>')
+        lines.append(
+            f'        <Properties CameraID="{c.number}" ImagerIndex="0" Exposure="250" Threshold="200"{video} '
+            f'Enabled="{"true" if c.active else "false"}"/>'
+        )
         lines.append(f'        <Attributes ImagerPixelWidth="{int(c.sensor[0])}" ImagerPixelHeight="{int(c.sensor[1])}"/>')
-        lines.append(f'        <Intrinsic LensCenterX="{n.px(c.principal[0])}" LensCenterY="{n.px(c.principal[1])}" '
-                     f'HorizontalFocalLength="{n.px(c.focal[0])}" VerticalFocalLength="{n.px(c.focal[1])}" k1="0" k2="0" '
-                     'k3="0" TangentialX="0" TangentialY="0"/>')
-        lines.append(f'        <IntrinsicStandardCameraModel LensCenterX="{n.px(c.principal[0])}" '
-                     f'LensCenterY="{n.px(c.principal[1])}" HorizontalFocalLength="{n.px(c.focal[0])}" '
-                     f'VerticalFocalLength="{n.px(c.focal[1])}"/>')
+        lines.append(
+            f'        <Intrinsic LensCenterX="{n.px(c.principal[0])}" LensCenterY="{n.px(c.principal[1])}" '
+            f'HorizontalFocalLength="{n.px(c.focal[0])}" VerticalFocalLength="{n.px(c.focal[1])}" k1="0" k2="0" '
+            'k3="0" TangentialX="0" TangentialY="0"/>'
+        )
+        lines.append(
+            f'        <IntrinsicStandardCameraModel LensCenterX="{n.px(c.principal[0])}" '
+            f'LensCenterY="{n.px(c.principal[1])}" HorizontalFocalLength="{n.px(c.focal[0])}" '
+            f'VerticalFocalLength="{n.px(c.focal[1])}"/>'
+        )
         orient = " ".join(f'OrientMatrix{i}="{n.rotation(m[i])}"' for i in range(9))
         lines.append(f'        <Extrinsic X="{n.m(p[0])}" Y="{n.m(p[1])}" Z="{n.m(p[2])}" {orient}/>')
         lines.append("      </Camera>")
@@ -230,5 +248,17 @@ def encode(text: str, encoding: str = "utf-8", bom: bytes | None = None) -> byte
     return (bom or b"") + text.encode(encoding)
 
 
-__all__ = ["Known", "READINGS", "look_at", "quaternion_xyzw", "file_matrix", "motive_from_lab", "vicon_xcp",
-           "qualisys_qca", "optitrack_mcal", "WRITERS", "SUFFIXES", "encode"]
+__all__ = [
+    "Known",
+    "READINGS",
+    "look_at",
+    "quaternion_xyzw",
+    "file_matrix",
+    "motive_from_lab",
+    "vicon_xcp",
+    "qualisys_qca",
+    "optitrack_mcal",
+    "WRITERS",
+    "SUFFIXES",
+    "encode",
+]

@@ -54,13 +54,34 @@ def cameras() -> list:
     out = []
     for i, (_, x, y, z, aim, roll) in enumerate(CAMERAS):
         pos = np.array([x, y, z])
-        out.append(cw.Known(
-            name=f"cam{i + 1}", id=str(2107100 + i), position=pos, rotation=cw.look_at(pos, aim, roll),
-            sensor=SENSOR, focal=(focal, focal), principal=(SENSOR[0] / 2 + 2.5, SENSOR[1] / 2 - 1.75),
-            residual_mm=round(0.18 + 0.013 * i, 3), residual_px=round(0.09 + 0.007 * i, 3), number=i + 1))
+        out.append(
+            cw.Known(
+                name=f"cam{i + 1}",
+                id=str(2107100 + i),
+                position=pos,
+                rotation=cw.look_at(pos, aim, roll),
+                sensor=SENSOR,
+                focal=(focal, focal),
+                principal=(SENSOR[0] / 2 + 2.5, SENSOR[1] / 2 - 1.75),
+                residual_mm=round(0.18 + 0.013 * i, 3),
+                residual_px=round(0.09 + 0.007 * i, 3),
+                number=i + 1,
+            )
+        )
     pos, aim = np.array(VIDEO[0]), VIDEO[1]
-    out.append(cw.Known(name="video1", id="2107199", position=pos, rotation=cw.look_at(pos, aim), sensor=(1920.0, 1080.0),
-                        focal=(1400.0, 1400.0), principal=(960.0, 540.0), kind="video", number=len(CAMERAS) + 1))
+    out.append(
+        cw.Known(
+            name="video1",
+            id="2107199",
+            position=pos,
+            rotation=cw.look_at(pos, aim),
+            sensor=(1920.0, 1080.0),
+            focal=(1400.0, 1400.0),
+            principal=(960.0, 540.0),
+            kind="video",
+            number=len(CAMERAS) + 1,
+        )
+    )
     return out
 
 

@@ -163,12 +163,21 @@ class Trial:
 
 
 TRIALS = (
-    Trial("walk01", Walk(speed=1.30, x_start=0.45, y_line=0.50, phase0=0.15), 280, seed=101,
-          gaps=(("LHEE", 141, 5), ("RWRB", 88, 9), ("RFIN", 0, 4), ("LTOE", 212, 3))),
-    Trial("walk02", Walk(speed=1.18, x_start=0.45, y_line=0.42, phase0=0.62, step_scale=0.93),
-          300, seed=202, gaps=(("RHEE", 176, 6), ("LWRA", 57, 11), ("T10", 240, 4))),
-    Trial("stairs01", Stairs(), 370, seed=303,
-          gaps=(("RTOE", 118, 7), ("LASI", 201, 5), ("LFIN", 260, 10))),
+    Trial(
+        "walk01",
+        Walk(speed=1.30, x_start=0.45, y_line=0.50, phase0=0.15),
+        280,
+        seed=101,
+        gaps=(("LHEE", 141, 5), ("RWRB", 88, 9), ("RFIN", 0, 4), ("LTOE", 212, 3)),
+    ),
+    Trial(
+        "walk02",
+        Walk(speed=1.18, x_start=0.45, y_line=0.42, phase0=0.62, step_scale=0.93),
+        300,
+        seed=202,
+        gaps=(("RHEE", 176, 6), ("LWRA", 57, 11), ("T10", 240, 4)),
+    ),
+    Trial("stairs01", Stairs(), 370, seed=303, gaps=(("RTOE", 118, 7), ("LASI", 201, 5), ("LFIN", 260, 10))),
 )
 
 
@@ -317,12 +326,28 @@ def _upper_body(pose: Pose, pelvis_o, thorax_r, head_r, shoulder_flex, elbow_fle
 # Thigh: segment angle from the vertical, positive with the knee forward.  Knee: flexion.
 # Foot: segment angle, positive toes up; flat from foot-flat to heel-off.  The ankle angle
 # (dorsiflexion) is what joins the shank to that foot.
-THIGH_ANGLE = PeriodicCurve([(0, 25), (10, 22), (30, 5), (50, -14), (56, -15), (62, -10),
-                             (75, 10), (87, 27), (93, 27)], harmonics=6)
-KNEE_FLEXION = PeriodicCurve([(0, 5), (5, 10), (14, 18), (25, 13), (38, 5), (45, 8), (52, 20),
-                              (62, 40), (72, 62), (80, 52), (90, 22), (97, 6)], harmonics=8)
-FOOT_ANGLE = PeriodicCurve([(0, 22), (4, 11), (9, 0), (30, 0), (40, -6), (48, -14), (55, -28),
-                            (62, -48), (67, -58), (72, -45), (78, -22), (85, -4), (92, 10), (97, 20)])
+THIGH_ANGLE = PeriodicCurve([(0, 25), (10, 22), (30, 5), (50, -14), (56, -15), (62, -10), (75, 10), (87, 27), (93, 27)], harmonics=6)
+KNEE_FLEXION = PeriodicCurve(
+    [(0, 5), (5, 10), (14, 18), (25, 13), (38, 5), (45, 8), (52, 20), (62, 40), (72, 62), (80, 52), (90, 22), (97, 6)], harmonics=8
+)
+FOOT_ANGLE = PeriodicCurve(
+    [
+        (0, 22),
+        (4, 11),
+        (9, 0),
+        (30, 0),
+        (40, -6),
+        (48, -14),
+        (55, -28),
+        (62, -48),
+        (67, -58),
+        (72, -45),
+        (78, -22),
+        (85, -4),
+        (92, 10),
+        (97, 20),
+    ]
+)
 FOOT_HALF_WIDTH = 0.065  # ankle centre from the walking line in stance [m]
 
 
@@ -371,8 +396,9 @@ def _leg_fk(leg_phase, thigh, knee, hjc, y_line, s, y_shift=0.0):
     """
     shank = thigh - knee
     zero = np.zeros_like(thigh)
-    to_ankle = (THIGH * np.stack([np.sin(thigh), zero, -np.cos(thigh)], axis=-1)
-                + SHANK * np.stack([np.sin(shank), zero, -np.cos(shank)], axis=-1))
+    to_ankle = THIGH * np.stack([np.sin(thigh), zero, -np.cos(thigh)], axis=-1) + SHANK * np.stack(
+        [np.sin(shank), zero, -np.cos(shank)], axis=-1
+    )
     cycle = leg_phase % 1.0
     swing = np.where(cycle > 0.6, np.sin(np.pi * (cycle - 0.6) / 0.4) ** 2, 0.0)
     ankle_y = y_line + s * (FOOT_HALF_WIDTH - 0.012 * swing) + y_shift
@@ -414,8 +440,7 @@ def _hermite(u, p0, v0, p1, v1, span):
     """Cubic from p0 (velocity v0) at u = 0 to p1 (velocity v1) at u = 1; velocities per
     unit of the parameter that ``span`` is the length of."""
     u = u.reshape(u.shape + (1,) * (np.ndim(p0) - 1))
-    return ((2 * u**3 - 3 * u**2 + 1) * p0 + (u**3 - 2 * u**2 + u) * span * v0
-            + (3 * u**2 - 2 * u**3) * p1 + (u**3 - u**2) * span * v1)
+    return (2 * u**3 - 3 * u**2 + 1) * p0 + (u**3 - 2 * u**2 + u) * span * v0 + (3 * u**2 - 2 * u**3) * p1 + (u**3 - u**2) * span * v1
 
 
 def walk(movement: Walk, n_frames: int) -> Pose:
@@ -610,12 +635,12 @@ def stairs(st: Stairs, n_frames: int) -> Pose:
             up = _smoothstep(tau / SWING_UP)
             wait = SWING_WAIT * (2.0 if b - a == 1 else 1.0)  # one step up: the nosing is near
             along = _smoothstep((tau - wait) / (1.0 - wait))
-            ankle[swinging] = (takeoff + np.multiply.outer(along, flat_b - takeoff) * [1, 1, 0]
-                               + np.multiply.outer(up, flat_b - takeoff) * [0, 0, 1])
+            ankle[swinging] = (
+                takeoff + np.multiply.outer(along, flat_b - takeoff) * [1, 1, 0] + np.multiply.outer(up, flat_b - takeoff) * [0, 0, 1]
+            )
             ankle[swinging, 2] += SWING_LIFT * np.sin(np.pi * tau) ** 2
             # toes kept down until the foot is up, so that they do not swing into the riser
-            pitch[swinging] = (-toe_off_pitch * (1 - _smoothstep((tau - 0.1) / SWING_UP))
-                               + np.radians(12.0) * np.sin(np.pi * tau) ** 2)
+            pitch[swinging] = -toe_off_pitch * (1 - _smoothstep((tau - 0.1) / SWING_UP)) + np.radians(12.0) * np.sin(np.pi * tau) ** 2
             landed = t >= ts + st.swing_time
             ankle[landed], pitch[landed] = flat_b, 0.0
         foot_r = yaw_r @ _rot("y", -pitch)
@@ -632,7 +657,7 @@ def stairs(st: Stairs, n_frames: int) -> Pose:
     # It leans over the stance foot, drops on the swing side and turns with the feet.
     swing_of = {side: np.zeros(n_frames) for side in "LR"}
     for foot, a, b, ts in swings:
-        swing_of[foot] += (_smoothstep((t - ts + 0.15) / 0.2) - _smoothstep((t - ts - st.swing_time + 0.05) / 0.2))
+        swing_of[foot] += _smoothstep((t - ts + 0.15) / 0.2) - _smoothstep((t - ts - st.swing_time + 0.05) / 0.2)
     side_to_side = swing_of["R"] - swing_of["L"]
     fore_aft = feet["L"][0][:, 0] - feet["R"][0][:, 0]
     yaw = -0.12 * fore_aft

@@ -86,7 +86,9 @@ def test_harrington_hip_by_hand():
     # a pelvis squared to the lab: x anterior, y left, z up; ASIS 0.24 apart, sacrum 0.16 behind
     rasi, lasi, sacr = np.array([0.0, -0.12, 1.0]), np.array([0.0, 0.12, 1.0]), np.array([-0.16, 0.0, 1.0])
     labels = ("RASI", "LASI", "SACR", "RKNE", "LKNE", "RANK", "LANK", "RTOE", "LTOE")
-    pos = np.array([[rasi, lasi, sacr, [0, -0.15, 0.5], [0, 0.15, 0.5], [0, -0.14, 0.08], [0, 0.14, 0.08], [0.15, -0.1, 0.02], [0.15, 0.1, 0.02]]])
+    pos = np.array(
+        [[rasi, lasi, sacr, [0, -0.15, 0.5], [0, 0.15, 0.5], [0, -0.14, 0.08], [0, 0.14, 0.08], [0.15, -0.1, 0.02], [0.15, 0.1, 0.02]]]
+    )
     segs = segments_for(Trial("t", labels, pos, 100.0, [0], 0.007))
     assert segs.template == "plug-in-gait-lower"
     r_hip, l_hip = _seg(segs, "pelvis")
@@ -192,7 +194,9 @@ def test_summary_line(walk):
 
 def test_errors_are_one_line_config_errors(walk):
     trial, _ = walk
-    with pytest.raises(ConfigError, match=r"^body.template: 'pig' is not a built-in template; expected auto, none or one of: plug-in-gait, "):
+    with pytest.raises(
+        ConfigError, match=r"^body.template: 'pig' is not a built-in template; expected auto, none or one of: plug-in-gait, "
+    ):
         segments_for(trial, Body(template="pig"))
     with pytest.raises(ConfigError) as exc:
         segments_for(trial, Body(segments=(SegmentSpec("ok", ("C7",), ("T10",), 0.1), SegmentSpec("bad", ("C7",), ("XYZ",), 0.1))))

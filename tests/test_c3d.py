@@ -461,17 +461,13 @@ def test_empty_file(tmp_path):
 
 def test_garbage_bytes(tmp_path):
     (tmp_path / "garbage.c3d").write_bytes(b"GARBAGE!" * 200)
-    assert one_line_error(tmp_path / "garbage.c3d") == (
-        "garbage.c3d: cannot read: not a C3D file (byte 2 is 0x41, expected 0x50)"
-    )
+    assert one_line_error(tmp_path / "garbage.c3d") == ("garbage.c3d: cannot read: not a C3D file (byte 2 is 0x41, expected 0x50)")
 
 
 def test_shorter_than_a_header(tmp_path):
     good = write_c3d(tmp_path / "good.c3d", ["A"], walk(n_markers=1)).read_bytes()
     (tmp_path / "stub.c3d").write_bytes(good[:100])
-    assert one_line_error(tmp_path / "stub.c3d") == (
-        "stub.c3d: cannot read: not a C3D file (100 bytes, shorter than the 512-byte header)"
-    )
+    assert one_line_error(tmp_path / "stub.c3d") == ("stub.c3d: cannot read: not a C3D file (100 bytes, shorter than the 512-byte header)")
 
 
 @pytest.mark.parametrize("keep", [0.5, 0.99])
@@ -481,9 +477,7 @@ def test_truncated_file(tmp_path, keep):
     cut = start + int(keep * 100 * 2 * 4 * 4)  # 100 frames of 2 points of 4 float32
     (tmp_path / "cut.c3d").write_bytes(good[:cut])
     n_fit = (cut - start) // (2 * 4 * 4)
-    assert one_line_error(tmp_path / "cut.c3d") == (
-        f"cut.c3d: cannot read: file is truncated (point data for {n_fit} of 100 frames)"
-    )
+    assert one_line_error(tmp_path / "cut.c3d") == (f"cut.c3d: cannot read: file is truncated (point data for {n_fit} of 100 frames)")
 
 
 def test_truncated_in_the_parameters(tmp_path):
@@ -516,9 +510,7 @@ def test_no_usable_marker(tmp_path):
     pos = walk(n_markers=3)
     pos[:, 2] = np.nan
     path = write_c3d(tmp_path / "none.c3d", ["", "LKneeAngles", "C"], pos, groups={"ANGLES": ["LKneeAngles"]})
-    assert one_line_error(path) == (
-        "none.c3d: no usable marker (3 points: 1 empty label, 1 model output, 1 no valid sample)"
-    )
+    assert one_line_error(path) == ("none.c3d: no usable marker (3 points: 1 empty label, 1 model output, 1 no valid sample)")
     info = trial_info(path)  # reported, not refused
     assert info.n_markers == 0 and len(info.excluded) == 3
     assert "0 used, 3 left out" in format_info(info)

@@ -135,8 +135,13 @@ def test_motive_plus_z_readings_are_ambiguous(tmp_path):
 
 
 @settings(max_examples=25, deadline=None)
-@given(n=st.integers(3, 12), seed=st.integers(0, 10_000), vendor=st.sampled_from(list(cf.WRITERS)),
-       radius=st.floats(2.0, 12.0), height=st.floats(1.5, 5.0))
+@given(
+    n=st.integers(3, 12),
+    seed=st.integers(0, 10_000),
+    vendor=st.sampled_from(list(cf.WRITERS)),
+    radius=st.floats(2.0, 12.0),
+    height=st.floats(1.5, 5.0),
+)
 def test_any_ring_round_trips_under_the_vendor_reading(tmp_path_factory, n, seed, vendor, radius, height):
     cams = cf.ring(n, seed=seed, radius=radius, height=height)
     folder = tmp_path_factory.mktemp("ring")
@@ -245,8 +250,10 @@ def test_qualisys_calibration_inside_a_larger_xml(tmp_path):
     _same_cameras(_load(cf.write(tmp_path, "settings.xml", text)), cams)
 
 
-@pytest.mark.parametrize("encoding,bom", [("utf-16-le", LE_BOM), ("utf-16-be", BE_BOM), ("utf-8", UTF8_BOM),
-                                          ("utf-16-le", None), ("utf-16-be", None), ("utf-8", None)])
+@pytest.mark.parametrize(
+    "encoding,bom",
+    [("utf-16-le", LE_BOM), ("utf-16-be", BE_BOM), ("utf-8", UTF8_BOM), ("utf-16-le", None), ("utf-16-be", None), ("utf-8", None)],
+)
 def test_encodings(tmp_path, encoding, bom):
     cams = cf.ring(5)
     for vendor, writer in cf.WRITERS.items():
@@ -254,12 +261,15 @@ def test_encodings(tmp_path, encoding, bom):
         assert _load(path).vendor == vendor
 
 
-@pytest.mark.parametrize("encoding,bom,says", [
-    ("utf-16-le", BE_BOM, "UTF-16 big-endian byte-order mark but the text after it is UTF-16 little-endian"),
-    ("utf-16-be", LE_BOM, "UTF-16 little-endian byte-order mark but the text after it is UTF-16 big-endian"),
-    ("utf-8", LE_BOM, "UTF-16 little-endian byte-order mark but the text after it is UTF-8"),
-    ("utf-16-le", UTF8_BOM, "UTF-8 byte-order mark but the text after it is UTF-16 little-endian"),
-])
+@pytest.mark.parametrize(
+    "encoding,bom,says",
+    [
+        ("utf-16-le", BE_BOM, "UTF-16 big-endian byte-order mark but the text after it is UTF-16 little-endian"),
+        ("utf-16-be", LE_BOM, "UTF-16 little-endian byte-order mark but the text after it is UTF-16 big-endian"),
+        ("utf-8", LE_BOM, "UTF-16 little-endian byte-order mark but the text after it is UTF-8"),
+        ("utf-16-le", UTF8_BOM, "UTF-8 byte-order mark but the text after it is UTF-16 little-endian"),
+    ],
+)
 def test_wrong_byte_order_mark(tmp_path, encoding, bom, says):
     path = cf.write(tmp_path, "lab.mcal", cf.optitrack_mcal(cf.ring(4)), encoding, bom)
     message = _error(path, "byte-order mark")
@@ -277,21 +287,28 @@ def test_a_lab_yaml_is_not_a_calibration(tmp_path):
     _error(path, r"gait-lab\.mcal: is not XML \(it looks like YAML: a lab or layout file\?\)")
 
 
-@pytest.mark.parametrize("text,says", [
-    ('<?xml version="1.0"?><svg xmlns="http://www.w3.org/2000/svg"><rect/></svg>',
-     r"is XML with root element <svg>, not a calibration; expected a Vicon \.xcp \(root <Cameras>\)"),
-    ("<Cameras><Camera DEVICEID='1'", r"line 1, column \d+: malformed XML \(unclosed token\)"),
-    ("<Cameras>\n  <Camera>\n</Cameras>\n", r"line 3, column 3: malformed XML \(mismatched tag\)"),
-    ("", r"is not XML \(starts with ''\)"),
-    ("\x00\x01binary", r"is not XML"),
-])
+@pytest.mark.parametrize(
+    "text,says",
+    [
+        (
+            '<?xml version="1.0"?><svg xmlns="http://www.w3.org/2000/svg"><rect/></svg>',
+            r"is XML with root element <svg>, not a calibration; expected a Vicon \.xcp \(root <Cameras>\)",
+        ),
+        ("<Cameras><Camera DEVICEID='1'", r"line 1, column \d+: malformed XML \(unclosed token\)"),
+        ("<Cameras>\n  <Camera>\n</Cameras>\n", r"line 3, column 3: malformed XML \(mismatched tag\)"),
+        ("", r"is not XML \(starts with ''\)"),
+        ("\x00\x01binary", r"is not XML"),
+    ],
+)
 def test_other_xml_and_malformed_xml(text, says):
     _error(text.encode(), "calib.xml: " + says)
 
 
 def test_entity_declarations_are_refused():
-    bomb = ('<?xml version="1.0"?>\n<!DOCTYPE lolz [\n <!ENTITY lol "lol">\n <!ENTITY lol2 "&lol;&lol;&lol;&lol;">\n]>\n'
-            "<Cameras>&lol2;</Cameras>\n")
+    bomb = (
+        '<?xml version="1.0"?>\n<!DOCTYPE lolz [\n <!ENTITY lol "lol">\n <!ENTITY lol2 "&lol;&lol;&lol;&lol;">\n]>\n'
+        "<Cameras>&lol2;</Cameras>\n"
+    )
     _error(bomb.encode(), r"calib\.xml: line 2: declares a document type or entity \(<!DOCTYPE\)")
     external = '<?xml version="1.0"?><!DOCTYPE c SYSTEM "file:///etc/passwd"><Cameras/>'
     _error(external.encode(), r"declares a document type")
@@ -317,15 +334,18 @@ def _vicon_text(n=4, **kw):
     return cf.vicon_xcp(cf.ring(n), **kw)
 
 
-@pytest.mark.parametrize("old,new,says", [
-    ('FOCAL_LENGTH="', 'FOCAL_LENGTHX="', r"camera cam1: <KeyFrame> has no FOCAL_LENGTH attribute"),
-    ('POSITION="', 'POSITION="abc ', r"camera cam1: <KeyFrame> POSITION='abc .*' has 4 values; expected 3 coordinates \[mm\]"),
-    ('SENSOR_SIZE="2048 1088"', 'SENSOR_SIZE="2048 many"', r"camera cam1: <Camera> SENSOR_SIZE='2048 many': 'many' is not a number"),
-    ('WORLD_ERROR="0.2"', 'WORLD_ERROR="nan"', r"camera cam1: <KeyFrame> WORLD_ERROR='nan' is not finite"),
-    ('PIXEL_ASPECT_RATIO="1.0"', 'PIXEL_ASPECT_RATIO="-inf"', r"camera cam1: <Camera> PIXEL_ASPECT_RATIO='-inf' is not finite"),
-    ('DEVICEID="2100"', 'DEVICEID="2101"', r"camera cam2: id 2101 is also camera cam1's; expected each camera once"),
-    ('DEVICEID="2100"', 'DEVICEID=""', r"camera #1: <Camera> has no DEVICEID attribute"),
-])
+@pytest.mark.parametrize(
+    "old,new,says",
+    [
+        ('FOCAL_LENGTH="', 'FOCAL_LENGTHX="', r"camera cam1: <KeyFrame> has no FOCAL_LENGTH attribute"),
+        ('POSITION="', 'POSITION="abc ', r"camera cam1: <KeyFrame> POSITION='abc .*' has 4 values; expected 3 coordinates \[mm\]"),
+        ('SENSOR_SIZE="2048 1088"', 'SENSOR_SIZE="2048 many"', r"camera cam1: <Camera> SENSOR_SIZE='2048 many': 'many' is not a number"),
+        ('WORLD_ERROR="0.2"', 'WORLD_ERROR="nan"', r"camera cam1: <KeyFrame> WORLD_ERROR='nan' is not finite"),
+        ('PIXEL_ASPECT_RATIO="1.0"', 'PIXEL_ASPECT_RATIO="-inf"', r"camera cam1: <Camera> PIXEL_ASPECT_RATIO='-inf' is not finite"),
+        ('DEVICEID="2100"', 'DEVICEID="2101"', r"camera cam2: id 2101 is also camera cam1's; expected each camera once"),
+        ('DEVICEID="2100"', 'DEVICEID=""', r"camera #1: <Camera> has no DEVICEID attribute"),
+    ],
+)
 def test_bad_vicon_values(old, new, says):
     text = _vicon_text()
     assert old in text
@@ -335,25 +355,24 @@ def test_bad_vicon_values(old, new, says):
 def test_zero_focal_length_and_sensor():
     text = _vicon_text()
     start = text.index('FOCAL_LENGTH="') + len('FOCAL_LENGTH="')
-    zero = text[:start] + "0" + text[text.index('"', start):]
+    zero = text[:start] + "0" + text[text.index('"', start) :]
     _error(zero.encode(), r"camera cam1: <KeyFrame> FOCAL_LENGTH=0 is not above zero; expected a focal length above zero \[px\]")
     _error(text.replace('SENSOR_SIZE="2048 1088"', 'SENSOR_SIZE="0 1088"', 1).encode(), r"SENSOR_SIZE width=0 is not above zero")
     q = cf.qualisys_qca(cf.ring(4)).replace('focalLengthU="', 'focalLengthU="-', 1)
     _error(q.encode(), r"camera cam1: <intrinsic> focalLengthU=-\d.* is not above zero")
     m = cf.optitrack_mcal(cf.ring(4))
     start = m.index('HorizontalFocalLength="') + len('HorizontalFocalLength="')
-    m = m[:start] + "0.0" + m[m.index('"', start):]
+    m = m[:start] + "0.0" + m[m.index('"', start) :]
     _error(m.encode(), r"camera cam1: <Intrinsic> HorizontalFocalLength=0 is not above zero")
 
 
 def test_bad_qualisys_and_motive_matrices():
     q = cf.qualisys_qca(cf.ring(4))
     start = q.index('r11="') + len('r11="')
-    q = q[:start] + "3.0" + q[q.index('"', start):]
+    q = q[:start] + "3.0" + q[q.index('"', start) :]
     _error(q.encode(), r"camera cam1: <transform> r11 \.\.\. r33 is not a rotation matrix")
     m = cf.optitrack_mcal(cf.ring(4))
-    _error(m.replace("<Extrinsic ", "<Extrinsix ", 1).encode(),
-           r"camera cam1: <Camera> has no <Extrinsic> element")
+    _error(m.replace("<Extrinsic ", "<Extrinsix ", 1).encode(), r"camera cam1: <Camera> has no <Extrinsic> element")
     mirrored = cf.ring(4)
     text = cf.qualisys_qca(mirrored)
     for k in ("r11", "r21", "r31"):  # negate the first column: a reflection
@@ -361,14 +380,16 @@ def test_bad_qualisys_and_motive_matrices():
         end = text.index('"', start)
         text = text[:start] + repr(-float(text[start:end])) + text[end:]
     _error(text.encode(), r"camera cam1: <transform> r11 \.\.\. r33 is a reflection")
-    _error(cf.qualisys_qca(cf.ring(4)).replace("<transform ", "<transformed ", 1).encode(), r"camera cam1: <camera> has no <transform> element")
+    _error(
+        cf.qualisys_qca(cf.ring(4)).replace("<transform ", "<transformed ", 1).encode(), r"camera cam1: <camera> has no <transform> element"
+    )
     _error(_zero_quaternion().encode(), r"camera cam1: <KeyFrame> ORIENTATION is the zero quaternion")
 
 
 def _zero_quaternion() -> str:
     text = _vicon_text()
     start = text.index('ORIENTATION="') + len('ORIENTATION="')
-    return text[:start] + "0 0 0 0" + text[text.index('"', start):]
+    return text[:start] + "0 0 0 0" + text[text.index('"', start) :]
 
 
 def test_no_cameras():
@@ -500,8 +521,12 @@ _VALID = {vendor: cf.encode(writer(cf.ring(4))) for vendor, writer in cf.WRITERS
 
 
 @settings(max_examples=300, deadline=None)
-@given(vendor=st.sampled_from(list(cf.WRITERS)), cut=st.integers(0, 4000), at=st.lists(st.integers(0, 4000), max_size=6),
-       byte=st.integers(0, 255))
+@given(
+    vendor=st.sampled_from(list(cf.WRITERS)),
+    cut=st.integers(0, 4000),
+    at=st.lists(st.integers(0, 4000), max_size=6),
+    byte=st.integers(0, 255),
+)
 def test_damaged_files_give_one_line_errors_never_a_crash(vendor, cut, at, byte):
     data = bytearray(_VALID[vendor][: max(cut, 1)] if cut < 3000 else _VALID[vendor])
     for i in at:

@@ -94,8 +94,14 @@ def _one_line_error(code, err, *needles):
 
 def _distance_to_faces(p, lo, hi):
     """The six faces of a Z-up box and |distance| of ``p`` to each plane (own formulas)."""
-    return {"x_min": abs(p[0] - lo[0]), "x_max": abs(hi[0] - p[0]), "y_min": abs(p[1] - lo[1]),
-            "y_max": abs(hi[1] - p[1]), "floor": abs(p[2] - lo[2]), "ceiling": abs(hi[2] - p[2])}
+    return {
+        "x_min": abs(p[0] - lo[0]),
+        "x_max": abs(hi[0] - p[0]),
+        "y_min": abs(p[1] - lo[1]),
+        "y_max": abs(hi[1] - p[1]),
+        "floor": abs(p[2] - lo[2]),
+        "ceiling": abs(hi[2] - p[2]),
+    }
 
 
 @pytest.mark.parametrize("vendor", list(cf.WRITERS))
@@ -139,16 +145,19 @@ def test_the_factorys_roll_is_the_models():
         assert rotation_angles(r)[2] == pytest.approx(roll, abs=1e-9)
 
 
-@pytest.mark.parametrize("data,kind", [
-    (b"<?xml version='1.0'?><Cameras/>", "calibration"),
-    (b"\n\n  <calibration/>", "calibration"),
-    (b"\xef\xbb\xbf<x/>", "calibration"),
-    (LE_BOM + "<a/>".encode("utf-16-le"), "calibration"),
-    (BE_BOM + "<a/>".encode("utf-16-le"), "calibration"),  # a wrong mark: the reader says so
-    ("<a/>".encode("utf-16-be"), "calibration"),
-    (b"cameras:\n  - name: a\n", "yaml"),
-    (b"", "yaml"),
-])
+@pytest.mark.parametrize(
+    "data,kind",
+    [
+        (b"<?xml version='1.0'?><Cameras/>", "calibration"),
+        (b"\n\n  <calibration/>", "calibration"),
+        (b"\xef\xbb\xbf<x/>", "calibration"),
+        (LE_BOM + "<a/>".encode("utf-16-le"), "calibration"),
+        (BE_BOM + "<a/>".encode("utf-16-le"), "calibration"),  # a wrong mark: the reader says so
+        ("<a/>".encode("utf-16-be"), "calibration"),
+        (b"cameras:\n  - name: a\n", "yaml"),
+        (b"", "yaml"),
+    ],
+)
 def test_sniff(tmp_path, data, kind):
     from camplace.io.calibration import sniff
 
@@ -212,8 +221,7 @@ def test_mask_order_is_the_first_seven_cameras_in_file_order(tmp_path, lab_file)
 def test_evaluate_a_calibration_end_to_end(tmp_path, lab_file, capsys):
     cal = _calibration(tmp_path, "optitrack")
     trial = _trial(tmp_path)
-    code, out, err = _run(["evaluate", str(cal), "--lab", str(lab_file), str(trial), "--out", str(tmp_path / "r"), "--json"],
-                          capsys)
+    code, out, err = _run(["evaluate", str(cal), "--lab", str(lab_file), str(trial), "--out", str(tmp_path / "r"), "--json"], capsys)
     assert code == 0, err
     summary = json.loads(out)
     cams = cf.ring(6)
@@ -232,8 +240,18 @@ def test_evaluate_a_calibration_end_to_end(tmp_path, lab_file, capsys):
 def test_evaluate_warns_about_a_camera_outside_the_room(tmp_path, lab_file, capsys):
     cams = cf.ring(6)
     cams[0] = cf.with_kind(cams[0], position=cams[0].position + [1.5, 0.0, 0.0])
-    code, out, err = _run(["evaluate", str(_calibration(tmp_path, "vicon", cams)), "--lab", str(lab_file),
-                           str(_trial(tmp_path)), "--out", str(tmp_path / "r")], capsys)
+    code, out, err = _run(
+        [
+            "evaluate",
+            str(_calibration(tmp_path, "vicon", cams)),
+            "--lab",
+            str(lab_file),
+            str(_trial(tmp_path)),
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capsys,
+    )
     assert code == 0, err
     assert "camplace: warning: " in err and "lab.xcp: camera cam1 (" in err and "is outside the room of" in err
     assert "Traceback" not in err
@@ -249,16 +267,27 @@ def _zero_focal(text: str, camera: int) -> str:
 
 
 TRAPS = [
-    ("other.xml", lambda tmp: cf.write(tmp, "other.xml", "<?xml version='1.0'?><svg><g/></svg>"),
-     ("other.xml: is XML with root element <svg>, not a calibration",)),
-    ("broken.xcp", lambda tmp: cf.write(tmp, "broken.xcp", cf.vicon_xcp(cf.ring(4))[:-40]),
-     ("broken.xcp: line ", "malformed XML")),
-    ("bom.mcal", lambda tmp: cf.write(tmp, "bom.mcal", cf.optitrack_mcal(cf.ring(4)), "utf-16-le", BE_BOM),
-     ("bom.mcal: starts with a UTF-16 big-endian byte-order mark but the text after it is UTF-16 little-endian",)),
-    ("away.qca.txt", lambda tmp: cf.write(tmp, "away.qca.txt", cf.qualisys_qca(cf.ring(8, sideways=True))),
-     ("away.qca.txt: the cameras mostly look away from the capture volume",)),
-    ("zero.xcp", lambda tmp: cf.write(tmp, "zero.xcp", _zero_focal(cf.vicon_xcp(cf.ring(4)), 2)),
-     ("zero.xcp: camera cam2: <KeyFrame> FOCAL_LENGTH=0 is not above zero",)),
+    (
+        "other.xml",
+        lambda tmp: cf.write(tmp, "other.xml", "<?xml version='1.0'?><svg><g/></svg>"),
+        ("other.xml: is XML with root element <svg>, not a calibration",),
+    ),
+    ("broken.xcp", lambda tmp: cf.write(tmp, "broken.xcp", cf.vicon_xcp(cf.ring(4))[:-40]), ("broken.xcp: line ", "malformed XML")),
+    (
+        "bom.mcal",
+        lambda tmp: cf.write(tmp, "bom.mcal", cf.optitrack_mcal(cf.ring(4)), "utf-16-le", BE_BOM),
+        ("bom.mcal: starts with a UTF-16 big-endian byte-order mark but the text after it is UTF-16 little-endian",),
+    ),
+    (
+        "away.qca.txt",
+        lambda tmp: cf.write(tmp, "away.qca.txt", cf.qualisys_qca(cf.ring(8, sideways=True))),
+        ("away.qca.txt: the cameras mostly look away from the capture volume",),
+    ),
+    (
+        "zero.xcp",
+        lambda tmp: cf.write(tmp, "zero.xcp", _zero_focal(cf.vicon_xcp(cf.ring(4)), 2)),
+        ("zero.xcp: camera cam2: <KeyFrame> FOCAL_LENGTH=0 is not above zero",),
+    ),
 ]
 
 
@@ -279,8 +308,12 @@ def test_a_trial_given_as_the_layout(tmp_path, lab_file, capsys):
 
 def test_traps_through_the_installed_command_have_no_traceback(tmp_path, lab_file):
     path = cf.write(tmp_path, "bom.mcal", cf.optitrack_mcal(cf.ring(4)), "utf-16-le", BE_BOM)
-    run = subprocess.run([sys.executable, "-m", "camplace.cli", "evaluate", str(path), "--lab", str(lab_file),
-                          str(_trial(tmp_path))], capture_output=True, text=True, cwd=tmp_path)
+    run = subprocess.run(
+        [sys.executable, "-m", "camplace.cli", "evaluate", str(path), "--lab", str(lab_file), str(_trial(tmp_path))],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert run.returncode == 2 and "Traceback" not in run.stderr
     assert run.stderr.strip().splitlines()[-1].startswith(f"camplace: error: {path}: starts with a UTF-16 big-endian")
 
@@ -358,13 +391,12 @@ def test_evaluate_reports_the_agreement(tmp_path, lab_file, capsys):
     assert "predicted against observed drop-out (camera mask of masked; cameras matched by order in the calibration file" in out
     lines = out.splitlines()
     head = next(i for i, l in enumerate(lines) if l.strip().startswith("camera") and "recall" in l)
-    rows = [l.split() for l in lines[head + 1: head + 6]]
+    rows = [l.split() for l in lines[head + 1 : head + 6]]
     assert [r[:2] for r in rows] == [[f"cam{k}", str(k)] for k in range(1, 6)]
     assert all(r[4:6] == ["1.00", "1.00"] for r in rows)  # the mask is the prediction
     html = (tmp_path / "r" / "report.html").read_text()
     assert "Predicted against observed drop-out (camera mask)" in html
-    code, out, err = _run(["evaluate", str(cal), "--lab", str(lab_file), str(masked), "--out", str(tmp_path / "r2"), "--json"],
-                          capsys)
+    code, out, err = _run(["evaluate", str(cal), "--lab", str(lab_file), str(masked), "--out", str(tmp_path / "r2"), "--json"], capsys)
     agreement = json.loads(out)["agreement"]
     assert [c["mask_camera"] for c in agreement["cameras"]] == [1, 2, 3, 4, 5]
     assert all(c["recall"] in (1.0, None) and c["precision"] in (1.0, None) for c in agreement["cameras"])
@@ -379,8 +411,9 @@ def test_compare_a_calibration_with_a_layout_file(tmp_path, lab_file, capsys):
     other = tmp_path / "other.yaml"
     other.write_text("layout: other\ncameras:\n  - {name: a, position: [4.5, 0.0, 2.5]}\n  - {name: b, position: [-4.5, 1.0, 2.5]}\n")
     renamed = cf.write(tmp_path, "current.cal", cal.read_text())  # by content, whatever the suffix
-    code, out, err = _run(["compare", str(renamed), str(other), "--lab", str(lab_file), str(_trial(tmp_path)),
-                           "--out", str(tmp_path / "c"), "--json"], capsys)
+    code, out, err = _run(
+        ["compare", str(renamed), str(other), "--lab", str(lab_file), str(_trial(tmp_path)), "--out", str(tmp_path / "c"), "--json"], capsys
+    )
     assert code == 0, err
     summary = json.loads(out)
     names = [l["name"] for l in summary["layouts"]]
@@ -392,8 +425,7 @@ def test_compare_a_calibration_with_a_layout_file(tmp_path, lab_file, capsys):
 def test_compare_refuses_a_calibration_camera_outside_the_room(tmp_path, lab_file, capsys):
     cams = cf.ring(6)
     cams[3] = cf.with_kind(cams[3], position=cams[3].position * [1.6, 1.6, 1.0])
-    code, out, err = _run(["compare", str(_calibration(tmp_path, "vicon", cams)), "--lab", str(lab_file),
-                           str(_trial(tmp_path))], capsys)
+    code, out, err = _run(["compare", str(_calibration(tmp_path, "vicon", cams)), "--lab", str(lab_file), str(_trial(tmp_path))], capsys)
     _one_line_error(code, err, "lab.xcp: camera cam4 at", "is outside the room of")
 
 
@@ -420,8 +452,10 @@ def test_solve_keep_from_a_calibration(tmp_path, lab_file, capsys):
     r = run_solve([trial], request=SolveOptions(cameras=4, keep=("cam1", "cam3"), alternatives=0), lab=lab_file, keep_from=cal)
     assert sorted(c.name for c in r.layout.cameras if c.kept) == ["cam1", "cam3"]
     assert not {"cam2", "cam4"} & {c.name for c in r.layout.cameras}
-    code, out, err = _run(["solve", "-k", "5", "--keep-from", str(cal), "--keep", "cam9", "--lab", str(lab_file), str(trial),
-                           "--out", str(tmp_path / "s")], capsys)
+    code, out, err = _run(
+        ["solve", "-k", "5", "--keep-from", str(cal), "--keep", "cam9", "--lab", str(lab_file), str(trial), "--out", str(tmp_path / "s")],
+        capsys,
+    )
     _one_line_error(code, err, "--keep: ", "lab.xcp has no camera named 'cam9'; expected one of its cameras (cam1, cam2, cam3, cam4)")
 
 
@@ -430,13 +464,31 @@ def test_solve_keep_from_refuses_kept_cameras_outside_the_room(tmp_path, lab_fil
     cams[1] = cf.with_kind(cams[1], position=cams[1].position * [1.0, 1.7, 1.0])
     cal = _calibration(tmp_path, "vicon", cams)
     trial = _trial(tmp_path)
-    code, out, err = _run(["solve", "-k", "6", "--keep-from", str(cal), "--lab", str(lab_file), str(trial),
-                           "--out", str(tmp_path / "s")], capsys)
+    code, out, err = _run(
+        ["solve", "-k", "6", "--keep-from", str(cal), "--lab", str(lab_file), str(trial), "--out", str(tmp_path / "s")], capsys
+    )
     _one_line_error(code, err, "lab.xcp: kept camera cam2 (", "outside the room of")
     assert not (tmp_path / "s").exists()
     # leaving it out of --keep, the others can be kept
-    code, out, err = _run(["solve", "-k", "5", "--keep-from", str(cal), "--keep", "cam1,cam3,cam4", "--lab", str(lab_file),
-                           str(trial), "--out", str(tmp_path / "s"), "--alternatives", "0"], capsys)
+    code, out, err = _run(
+        [
+            "solve",
+            "-k",
+            "5",
+            "--keep-from",
+            str(cal),
+            "--keep",
+            "cam1,cam3,cam4",
+            "--lab",
+            str(lab_file),
+            str(trial),
+            "--out",
+            str(tmp_path / "s"),
+            "--alternatives",
+            "0",
+        ],
+        capsys,
+    )
     assert code == 0, err
 
 
@@ -483,11 +535,13 @@ def test_layout_convert_refuses_to_overwrite_what_it_did_not_write(tmp_path, lab
     cal = _calibration(tmp_path, "vicon")
     mine = tmp_path / "mine.yaml"
     mine.write_text("cameras:\n  - {name: a, position: [4.5, 0.0, 2.5]}\n")
-    for target, needle in ((mine, "mine.yaml exists and camplace did not write it"),
-                           (lab_file, "lab.yaml is one of the inputs"),
-                           (cal, "lab.xcp is one of the inputs"),
-                           (tmp_path, "is a folder"),
-                           (tmp_path / "nowhere" / "x.yaml", "the folder")):
+    for target, needle in (
+        (mine, "mine.yaml exists and camplace did not write it"),
+        (lab_file, "lab.yaml is one of the inputs"),
+        (cal, "lab.xcp is one of the inputs"),
+        (tmp_path, "is a folder"),
+        (tmp_path / "nowhere" / "x.yaml", "the folder"),
+    ):
         before = target.read_bytes() if target.is_file() else None
         code, _, err = _run(["layout", "convert", str(cal), "--lab", str(lab_file), "-o", str(target)], capsys)
         _one_line_error(code, err, needle)
@@ -495,16 +549,20 @@ def test_layout_convert_refuses_to_overwrite_what_it_did_not_write(tmp_path, lab
             assert target.read_bytes() == before
 
 
-@pytest.mark.parametrize("make,needle", [
-    (lambda tmp: _trial(tmp), "walk.c3d: a C3D file (a trial); expected a calibration file"),
-    (lambda tmp: cf.write(tmp, "layout.yaml", "cameras: []\n"), "layout.yaml: not XML; expected a calibration file"),
-    (lambda tmp: cf.write(tmp, "x.xml", "<calibration><cameras><camera serial='1'/></cameras></calibration>"),
-     "x.xml: camera cam1: <camera> has no <transform> element"),
-    (lambda tmp: tmp / "missing.xcp", "missing.xcp: no such file"),
-])
+@pytest.mark.parametrize(
+    "make,needle",
+    [
+        (lambda tmp: _trial(tmp), "walk.c3d: a C3D file (a trial); expected a calibration file"),
+        (lambda tmp: cf.write(tmp, "layout.yaml", "cameras: []\n"), "layout.yaml: not XML; expected a calibration file"),
+        (
+            lambda tmp: cf.write(tmp, "x.xml", "<calibration><cameras><camera serial='1'/></cameras></calibration>"),
+            "x.xml: camera cam1: <camera> has no <transform> element",
+        ),
+        (lambda tmp: tmp / "missing.xcp", "missing.xcp: no such file"),
+    ],
+)
 def test_layout_convert_errors(tmp_path, lab_file, capsys, make, needle):
-    code, _, err = _run(["layout", "convert", str(make(tmp_path)), "--lab", str(lab_file), "-o", str(tmp_path / "o.yaml")],
-                        capsys)
+    code, _, err = _run(["layout", "convert", str(make(tmp_path)), "--lab", str(lab_file), "-o", str(tmp_path / "o.yaml")], capsys)
     _one_line_error(code, err, needle)
     assert not (tmp_path / "o.yaml").exists()
 

@@ -93,8 +93,12 @@ def test_the_documented_example_runs(tmp_path, monkeypatch, capsys):
 
     monkeypatch.chdir(tmp_path)
     commands = _documented_commands()
-    assert [c[:2] for c in commands] == [["layout", "convert"], ["evaluate", str(EXAMPLE / "gait-lab.xcp")],
-                                         ["solve", "--cameras"], ["compare", "current.yaml"]]
+    assert [c[:2] for c in commands] == [
+        ["layout", "convert"],
+        ["evaluate", str(EXAMPLE / "gait-lab.xcp")],
+        ["solve", "--cameras"],
+        ["compare", "current.yaml"],
+    ]
     outputs = []
     for argv in commands:
         with warnings.catch_warnings():

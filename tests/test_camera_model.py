@@ -83,7 +83,10 @@ def test_positive_roll_turns_the_camera_clockwise_seen_from_behind():
 
 @settings(max_examples=200, deadline=None)
 @given(
-    st.floats(-179.9, 179.9), st.floats(-89.9, 89.9), st.floats(-179.9, 179.9), st.sampled_from("xyz"),
+    st.floats(-179.9, 179.9),
+    st.floats(-89.9, 89.9),
+    st.floats(-179.9, 179.9),
+    st.sampled_from("xyz"),
 )
 def test_rotation_angles_invert_pan_tilt_rotation(pan, tilt, roll, up):
     r = pan_tilt_rotation(pan, tilt, roll, up)
@@ -123,7 +126,9 @@ def test_camera_orientation_precedence():
 
 
 def test_lab_file_camera_model_keys():
-    lab = parse_lab(ROOM + """\
+    lab = parse_lab(
+        ROOM
+        + """\
 camera: {fov: [60, 45], max_range: 12}
 cameras:
   - {name: a, position: [-3.9, 0.3, 2.5], aim: [1, 0, 1], roll: 3, fov: [70, 50]}
@@ -131,7 +136,9 @@ cameras:
      max_range: 9, residual_mm: 0.4}
   - {name: c, position: [1, 3.9, 2.5], roll: -2}
   - {name: d, position: [1, -3.9, 2.5]}
-""", "lab.yaml")
+""",
+        "lab.yaml",
+    )
     assert lab.camera == CameraModel(fov_deg=(60.0, 45.0), max_range=12.0)
     a, b, c, d = lab.cameras
     np.testing.assert_array_equal(a.aim, [1, 0, 1])
@@ -144,8 +151,11 @@ cameras:
 
 
 def test_lengths_in_the_files_unit():
-    lab = parse_lab("units: mm\nroom: {x: [0, 10000], y: [0, 8000], z: [0, 3000]}\ncamera: {max_range: 12000}\n"
-                    "cameras: [{name: a, position: [100, 100, 2500], aim: [5000, 4000, 1000], max_range: 9000}]\n", "mm.yaml")
+    lab = parse_lab(
+        "units: mm\nroom: {x: [0, 10000], y: [0, 8000], z: [0, 3000]}\ncamera: {max_range: 12000}\n"
+        "cameras: [{name: a, position: [100, 100, 2500], aim: [5000, 4000, 1000], max_range: 9000}]\n",
+        "mm.yaml",
+    )
     assert lab.camera.max_range == 12.0
     np.testing.assert_allclose(lab.cameras[0].aim, [5.0, 4.0, 1.0])
     assert lab.cameras[0].max_range == 9.0
@@ -166,10 +176,22 @@ def test_pan_tilt_is_read_with_the_labs_up_axis():
 
 def _model_cameras():
     return (
-        Camera("cal1", [5.9, -3.9, 2.7], surface="x_max", kept=True, rotation=pan_tilt_rotation(143.2, -31.7, 2.25),
-               fov_deg=(61.3, 49.9), max_range=11.5, residual_mm=0.31),
-        Camera("cal2", [-3.9, 3.9, 2.7], rotation=look_rotation([-3.9, 3.9, 2.7], [0.4, -0.2, 0.9], "z", -4.5),
-               fov_deg=tuple(fov_from_lens((1650.0, 1650.0), (2048.0, 1088.0)))),
+        Camera(
+            "cal1",
+            [5.9, -3.9, 2.7],
+            surface="x_max",
+            kept=True,
+            rotation=pan_tilt_rotation(143.2, -31.7, 2.25),
+            fov_deg=(61.3, 49.9),
+            max_range=11.5,
+            residual_mm=0.31,
+        ),
+        Camera(
+            "cal2",
+            [-3.9, 3.9, 2.7],
+            rotation=look_rotation([-3.9, 3.9, 2.7], [0.4, -0.2, 0.9], "z", -4.5),
+            fov_deg=tuple(fov_from_lens((1650.0, 1650.0), (2048.0, 1088.0))),
+        ),
         Camera("aimed", [0.5, -3.9, 2.5], aim=[0.5, 1.0, 0.8], roll_deg=1.5, max_range=8.0),
         Camera("rolled", [0.5, 3.9, 2.5], roll_deg=-3.0),
         Camera("down", [1.0, 0.0, 3.0], rotation=pan_tilt_rotation(0.0, -90.0, 33.0)),
@@ -195,10 +217,16 @@ def test_layout_file_round_trip_keeps_every_cameras_model(tmp_path, lab):
     cams = _model_cameras()
     if lab is YLAB:  # the same cameras in a Y-up room: (x, y, z) -> (x, z, y) with y the height
         cams = tuple(
-            Camera(c.name, c.position[[0, 2, 1]], rotation=None if c.rotation is None else
-                   pan_tilt_rotation(*rotation_angles(c.rotation, "z"), up="y"),
-                   aim=None if c.aim is None else c.aim[[0, 2, 1]], roll_deg=c.roll_deg, fov_deg=c.fov_deg,
-                   max_range=c.max_range, residual_mm=c.residual_mm)
+            Camera(
+                c.name,
+                c.position[[0, 2, 1]],
+                rotation=None if c.rotation is None else pan_tilt_rotation(*rotation_angles(c.rotation, "z"), up="y"),
+                aim=None if c.aim is None else c.aim[[0, 2, 1]],
+                roll_deg=c.roll_deg,
+                fov_deg=c.fov_deg,
+                max_range=c.max_range,
+                residual_mm=c.residual_mm,
+            )
             for c in cams
         )
     layout = Layout(cams, target=[1.0, 0.0, 1.0] if lab is not YLAB else [1.0, 1.0, 0.0], name="cal")
@@ -240,24 +268,66 @@ C = ROOM + "cameras:\n  - {name: a, position: [1, 1, 2.5], "
 
 ERRORS = [
     (C + "aim: [1, 1]}", "lab.yaml: cameras[0].aim: [1, 1] has 2 values; expected [x, y, z] [m]"),
-    (C + "aim: [1, 1, 2.5]}", "lab.yaml: cameras[0].aim: [1, 1, 2.5] is the camera's own position; expected a point the camera looks at, away from it"),
-    (C + "aim: north}", "lab.yaml: cameras[0].aim: 'north' is a string; expected a point [x, y, z] [m] the camera looks at, or {pan: DEG, tilt: DEG}"),
-    (C + "aim: {pan: 10}}", "lab.yaml: cameras[0].aim.tilt: missing; expected {pan: DEG, tilt: DEG} (pan about the up axis from the first horizontal axis, tilt above the horizontal)"),
-    (C + "aim: {pan: 10, tilt: 5, yaw: 3}}", "lab.yaml: cameras[0].aim.yaw: unknown key 'yaw'; expected {pan: DEG, tilt: DEG} (pan about the up axis from the first horizontal axis, tilt above the horizontal)"),
-    (C + "aim: {pan: 10, tilt: -95}}", "lab.yaml: cameras[0].aim.tilt: -95 is outside [-90, 90]; expected an angle in [-90, 90] [degrees], negative looking down"),
+    (
+        C + "aim: [1, 1, 2.5]}",
+        "lab.yaml: cameras[0].aim: [1, 1, 2.5] is the camera's own position; expected a point the camera looks at, away from it",
+    ),
+    (
+        C + "aim: north}",
+        "lab.yaml: cameras[0].aim: 'north' is a string; expected a point [x, y, z] [m] the camera looks at, or {pan: DEG, tilt: DEG}",
+    ),
+    (
+        C + "aim: {pan: 10}}",
+        "lab.yaml: cameras[0].aim.tilt: missing; expected {pan: DEG, tilt: DEG} (pan about the up axis from the first horizontal axis, tilt above the horizontal)",
+    ),
+    (
+        C + "aim: {pan: 10, tilt: 5, yaw: 3}}",
+        "lab.yaml: cameras[0].aim.yaw: unknown key 'yaw'; expected {pan: DEG, tilt: DEG} (pan about the up axis from the first horizontal axis, tilt above the horizontal)",
+    ),
+    (
+        C + "aim: {pan: 10, tilt: -95}}",
+        "lab.yaml: cameras[0].aim.tilt: -95 is outside [-90, 90]; expected an angle in [-90, 90] [degrees], negative looking down",
+    ),
     (C + "aim: {pan: .nan, tilt: 0}}", "lab.yaml: cameras[0].aim.pan: .nan is not finite; expected an angle [degrees]"),
     (C + "roll: left}", "lab.yaml: cameras[0].roll: 'left' is a string; expected an angle [degrees] about the optical axis"),
-    (C + "fov: [200, 40]}", "lab.yaml: cameras[0].fov[0]: 200 is outside (0, 180); expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]"),
-    (C + "fov: 60}", "lab.yaml: cameras[0].fov: 60 is a number; expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]"),
-    (C + "fov: [60, 0]}", "lab.yaml: cameras[0].fov[1]: 0 is outside (0, 180); expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]"),
-    (C + "fov: [60, 40], focal_px: [1000, 1000]}", "lab.yaml: cameras[0].focal_px: given with fov; expected the field of view as fov: [h, v] or as focal_px with sensor_px, not both"),
-    (C + "focal_px: [1000, 1000]}", "lab.yaml: cameras[0].sensor_px: missing (needed with focal_px); expected focal_px: [fx, fy] and sensor_px: [w, h], both in pixels (or fov: [h, v] [degrees])"),
-    (C + "focal_px: [1000, -1], sensor_px: [1280, 1024]}", "lab.yaml: cameras[0].focal_px[1]: -1 is not positive; expected [fx, fy]: the focal lengths in pixels, each > 0"),
-    (C + "focal_px: [1000, 1000], sensor_px: [1280]}", "lab.yaml: cameras[0].sensor_px: [1280] has 1 value; expected [w, h]: the sensor's width and height in pixels, each > 0"),
+    (
+        C + "fov: [200, 40]}",
+        "lab.yaml: cameras[0].fov[0]: 200 is outside (0, 180); expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]",
+    ),
+    (
+        C + "fov: 60}",
+        "lab.yaml: cameras[0].fov: 60 is a number; expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]",
+    ),
+    (
+        C + "fov: [60, 0]}",
+        "lab.yaml: cameras[0].fov[1]: 0 is outside (0, 180); expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]",
+    ),
+    (
+        C + "fov: [60, 40], focal_px: [1000, 1000]}",
+        "lab.yaml: cameras[0].focal_px: given with fov; expected the field of view as fov: [h, v] or as focal_px with sensor_px, not both",
+    ),
+    (
+        C + "focal_px: [1000, 1000]}",
+        "lab.yaml: cameras[0].sensor_px: missing (needed with focal_px); expected focal_px: [fx, fy] and sensor_px: [w, h], both in pixels (or fov: [h, v] [degrees])",
+    ),
+    (
+        C + "focal_px: [1000, -1], sensor_px: [1280, 1024]}",
+        "lab.yaml: cameras[0].focal_px[1]: -1 is not positive; expected [fx, fy]: the focal lengths in pixels, each > 0",
+    ),
+    (
+        C + "focal_px: [1000, 1000], sensor_px: [1280]}",
+        "lab.yaml: cameras[0].sensor_px: [1280] has 1 value; expected [w, h]: the sensor's width and height in pixels, each > 0",
+    ),
     (C + "max_range: 0}", "lab.yaml: cameras[0].max_range: 0 is not positive; expected a positive number [m]"),
     (C + "residual_mm: -0.2}", "lab.yaml: cameras[0].residual_mm: -0.2 is negative; expected a residual [mm] >= 0"),
-    (C + "lens: wide}", "lab.yaml: cameras[0].lens: unknown key; expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm"),
-    (ROOM + "camera: {fov: [60, 180]}", "lab.yaml: camera.fov[1]: 180 is outside (0, 180); expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]"),
+    (
+        C + "lens: wide}",
+        "lab.yaml: cameras[0].lens: unknown key; expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm",
+    ),
+    (
+        ROOM + "camera: {fov: [60, 180]}",
+        "lab.yaml: camera.fov[1]: 180 is outside (0, 180); expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees]",
+    ),
     (ROOM + "camera: {max_range: -3}", "lab.yaml: camera.max_range: -3 is not positive; expected a positive number [m]"),
     (ROOM + "camera: {aim: [0, 0, 1]}", "lab.yaml: camera.aim: unknown key; expected one of fov, focal_px, sensor_px, max_range"),
     (ROOM + "camera: 60", "lab.yaml: camera: 60 is a number; expected a mapping with keys fov, focal_px, sensor_px, max_range"),
@@ -294,8 +364,7 @@ def test_a_calibrations_cameras_round_trip_through_a_layout_file(tmp_path, vendo
     path.write_text(text)
     cal = load_calibration(path)
     lab = parse_lab("room: {x: [-5, 5], y: [-4, 4], z: [0, 3.5]}\n", "lab.yaml")
-    cams = tuple(Camera(c.name, c.position, rotation=c.rotation, fov_deg=c.fov_deg, residual_mm=c.residual_mm)
-                 for c in cal.cameras)
+    cams = tuple(Camera(c.name, c.position, rotation=c.rotation, fov_deg=c.fov_deg, residual_mm=c.residual_mm) for c in cal.cameras)
     back = load_layout(save_layout(Layout(cams, name="cal"), tmp_path / "current.yaml", lab), lab)
     for a, b, k in zip(cams, back.cameras, known, strict=True):
         np.testing.assert_allclose(b.rotation, a.rotation, atol=1e-9)

@@ -45,8 +45,15 @@ def test_the_rectangle_is_the_sensors_in_camera_coordinates():
     cam = Camera("c", [0, 0, 0], fov_deg=(60.0, 40.0))  # aimed at the target [1, 0, 0]: along +x, level
     # A point at horizontal angle a and elevation e has image coordinates x/z = tan a and
     # y/z = tan e / cos a: (29, 0) and (0, 19) are inside, (31, 0) and (0, 21) outside.
-    points = [_direction(29, 0), _direction(-29, 0), _direction(31, 0), _direction(0, 19), _direction(0, -21),
-              _direction(0, 0), [-1.0, 0, 0]]
+    points = [
+        _direction(29, 0),
+        _direction(-29, 0),
+        _direction(31, 0),
+        _direction(0, 19),
+        _direction(0, -21),
+        _direction(0, 0),
+        [-1.0, 0, 0],
+    ]
     assert _states(cam, points) == [0, 0, OUTSIDE, 0, OUTSIDE, 0, OUTSIDE]
 
 
@@ -120,9 +127,7 @@ def test_without_a_model_nothing_changes():
     cams = (Camera("a", [3.0, 0, 1]), Camera("b", [0, 3.0, 1]))
     trial = _trial([[0, 0, 1], [0.1, 0, 1], [-0.5, 0.2, 1.1]])
     plain = visibility(Layout(cams), trial)
-    assert plain == visibility(Layout(cams), trial, lab=LAB) or np.array_equal(
-        plain.state, visibility(Layout(cams), trial, lab=LAB).state
-    )
+    assert plain == visibility(Layout(cams), trial, lab=LAB) or np.array_equal(plain.state, visibility(Layout(cams), trial, lab=LAB).state)
     assert plain.views == ("unlimited", "unlimited") and not (plain.state & OUTSIDE).any()
 
 
@@ -309,8 +314,7 @@ def test_evaluate_writes_the_model_and_reports_it(model_files, capsys):
     from camplace.cli import main
 
     out = model_files["dir"] / "out"
-    code = main(["-q", "evaluate", str(model_files["lab"]), str(model_files["trial"]), "--lab", str(model_files["lab"]),
-                 "--out", str(out)])
+    code = main(["-q", "evaluate", str(model_files["lab"]), str(model_files["trial"]), "--lab", str(model_files["lab"]), "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     doc = yaml.safe_load((out / "layout.yaml").read_text())
     c2 = doc["cameras"][1]
@@ -345,7 +349,10 @@ def test_info_and_preview_show_the_models(model_files, capsys):
     assert "c1:" not in text  # no model of its own
     png = model_files["dir"] / "preview.png"
     assert main(["preview", "--lab", str(model_files["lab"]), "--out", str(png)]) == 0
-    assert "c2: pan 180.0°, tilt -25.0°, roll 2.0° (its rotation); view 70.8° x 59.3°, up to 5 m (lab default); residual 0.35 mm" in capsys.readouterr().out
+    assert (
+        "c2: pan 180.0°, tilt -25.0°, roll 2.0° (its rotation); view 70.8° x 59.3°, up to 5 m (lab default); residual 0.35 mm"
+        in capsys.readouterr().out
+    )
 
 
 def test_the_plan_view_draws_each_cameras_heading_and_field_of_view(model_files):

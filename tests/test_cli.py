@@ -88,16 +88,21 @@ def test_composite_with_weights(tmp_path):
     "argv, message, code",
     [
         (["map", "{missing}"], "nope.c3d", 1),
-        (["map", "{trial}", "--frames", "1:2:3:4"], "camplace: error: --frames: '1:2:3:4' is not START:STOP:STEP; expected e.g. 0:300:2 or ::5\n", 2),
+        (
+            ["map", "{trial}", "--frames", "1:2:3:4"],
+            "camplace: error: --frames: '1:2:3:4' is not START:STOP:STEP; expected e.g. 0:300:2 or ::5\n",
+            2,
+        ),
         (["map", "{trial}", "--frames", "::0"], "camplace: error: --frames: step 0 must be a positive integer\n", 2),
         (["map", "{trial}", "--lab", "{missing_lab}"], "nolab.yaml", 2),
         (["map", "{trial}", "--trial-weights", "a=b"], "--trial-weights: 'a=b' is not understood", 2),
     ],
 )
 def test_errors_are_one_line_and_nonzero(trial_file, tmp_path, capsys, argv, message, code):
-    argv = [
-        a.format(missing=tmp_path / "nope.c3d", trial=trial_file, missing_lab=tmp_path / "nolab.yaml") for a in argv
-    ] + ["--out", str(tmp_path / "out")]
+    argv = [a.format(missing=tmp_path / "nope.c3d", trial=trial_file, missing_lab=tmp_path / "nolab.yaml") for a in argv] + [
+        "--out",
+        str(tmp_path / "out"),
+    ]
     assert main(argv) == code
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("camplace: error: ")
@@ -183,7 +188,10 @@ def test_solve_reuses_a_map_and_evaluates_a_layout(trial_file, lab_file, tmp_pat
     out = tmp_path / "r"
     assert main(["-q", "solve", "-k", "2", "--lab", str(lab_file), "--map", str(maps / "occlusion.npz"), "--out", str(out)]) == 0
     capsys.readouterr()
-    assert main(["-q", "evaluate", str(lab_file), "--lab", str(lab_file), "--map", str(maps / "occlusion.npz"), "--out", str(tmp_path / "e")]) == 0
+    assert (
+        main(["-q", "evaluate", str(lab_file), "--lab", str(lab_file), "--map", str(maps / "occlusion.npz"), "--out", str(tmp_path / "e")])
+        == 0
+    )
     stdout = capsys.readouterr().out
     assert "lab: 2 cameras, summed occlusion score" in stdout
     assert (tmp_path / "e" / "report.html").is_file()

@@ -92,9 +92,7 @@ def test_run_solve_writes_what_the_command_line_writes(files, capsys):
     argv = ["-q", "solve", "-k", "3", "--lab", str(files["lab"]), str(files["trial"]), "--alternatives", "1", "--out", str(cli_out)]
     assert main(argv) == 0
     capsys.readouterr()
-    r = camplace.run_solve(
-        [str(files["trial"])], lab=str(files["lab"]), request=SolveOptions(cameras=3, alternatives=1), out=py_out
-    )
+    r = camplace.run_solve([str(files["trial"])], lab=str(files["lab"]), request=SolveOptions(cameras=3, alternatives=1), out=py_out)
     assert capsys.readouterr() == ("", "")
     assert _names(py_out) == _names(cli_out) == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz"}
     lab = camplace.load_lab(files["lab"])
@@ -132,7 +130,9 @@ def test_every_command_reads_its_inputs_one_way(files):
     select = TrialSelection()
     made = load_inputs([files["trial"]], None, select)
     assert made.lab.is_default and made.lab == lab_for(list(made.trials))
-    assert made.notes == (default_lab_note(made.lab, made.trials),) and made.notes[0].endswith("(see lab-default.yaml in the output folder)")
+    assert made.notes == (default_lab_note(made.lab, made.trials),) and made.notes[0].endswith(
+        "(see lab-default.yaml in the output folder)"
+    )
     view = load_inputs([files["trial"]], None, select, folder=False)
     assert view.notes == (default_lab_note(view.lab, view.trials, folder=False),) and "lab-default.yaml" not in view.notes[0]
     given = load_inputs([files["trial"]], files["lab"], select, MapOptions(volume=True))
@@ -149,15 +149,24 @@ def test_run_compare_and_its_notes(files):
     (x0, _, _), (x1, y1, _) = lab0.room.lo, lab0.room.hi
     good, wide = files["dir"] / "good.yaml", files["dir"] / "wide.yaml"
     good.write_text(f"layout: good\ncameras:\n  - {{name: g1, position: [{x0}, 0.5, 2.0]}}\n  - {{name: g2, position: [{x1}, 0.5, 2.0]}}\n")
-    wide.write_text(f"layout: wide\ncameras:\n  - {{name: w1, position: [{x0}, 0.5, 2.0]}}\n  - {{name: w2, position: [0.5, {y1 + 0.3}, 2.0]}}\n")
+    wide.write_text(
+        f"layout: wide\ncameras:\n  - {{name: w1, position: [{x0}, 0.5, 2.0]}}\n  - {{name: w2, position: [0.5, {y1 + 0.3}, 2.0]}}\n"
+    )
     r = camplace.run_compare([good, wide], [files["trial"]], out=files["dir"] / "cmp", predict=VisibilityOptions(lost="far"))
     assert [l.name for l in r.comparison.layouts] == ["good", "wide"]
     assert r.lab.is_default and r.notes[0].startswith("no --lab given: using a default lab")
     assert r.notes[1].startswith("the default room was grown to hold the layouts' cameras")
     assert r.summary["lost_rule"] == "far" and r.summary["outputs"]["report"] == str(files["dir"] / "cmp" / "report.html")
     assert _names(files["dir"] / "cmp") == {
-        "report.html", "comparison.json", "bars.png", "plan.png", "map-good.png", "map-wide.png", "seeing-good.png",
-        "seeing-wide.png", "lab-default.yaml",
+        "report.html",
+        "comparison.json",
+        "bars.png",
+        "plan.png",
+        "map-good.png",
+        "map-wide.png",
+        "seeing-good.png",
+        "seeing-wide.png",
+        "lab-default.yaml",
     }
 
 
@@ -199,18 +208,27 @@ def test_the_package_docstring_example_runs():
         (lambda: SolveOptions(cameras=3, time_limit="soon"), "--time-limit: 'soon' is not a number; expected a time > 0 [s]"),
         (lambda: ScoreOptions(spacing=float("inf")), "--spacing: inf is not allowed; expected a candidate spacing > 0 [m]"),
         (lambda: ScoreOptions(spacing=-0.1), "--spacing: -0.1 is not allowed; expected a candidate spacing > 0 [m]"),
-        (lambda: ScoreOptions(min_separation=float("nan")), "--min-separation: nan is not allowed; expected an angle from 0 to 180 [degrees]"),
+        (
+            lambda: ScoreOptions(min_separation=float("nan")),
+            "--min-separation: nan is not allowed; expected an angle from 0 to 180 [degrees]",
+        ),
         (lambda: ScoreOptions(min_separation=181), "--min-separation: 181 is not allowed; expected an angle from 0 to 180 [degrees]"),
         (lambda: ScoreOptions(statistic="median"), "--statistic: 'median' is not allowed; expected one of mean, max, mean+max"),
         (lambda: ScoreOptions(separation="2d"), "--separation: '2d' is not allowed; expected one of azimuth, 3d"),
         (lambda: MapOptions(scale="cubic"), "--scale: 'cubic' is not allowed; expected one of linear, sqrt, log"),
         (lambda: VisibilityOptions(lost="near"), "--lost: 'near' is not allowed; expected one of both, far"),
         (lambda: VisibilityOptions(fov=float("inf")), "--fov: inf is not allowed; expected an angle > 0 and <= 360 [degrees]"),
-        (lambda: VisibilityOptions(merge_margin_deg=90), "--merge-margin-deg: 90 is not allowed; expected an angle >= 0 and < 90 [degrees]"),
+        (
+            lambda: VisibilityOptions(merge_margin_deg=90),
+            "--merge-margin-deg: 90 is not allowed; expected an angle >= 0 and < 90 [degrees]",
+        ),
         (lambda: VisibilityOptions(resolution=float("nan")), "--resolution: nan is not allowed; expected a number of pixels > 0"),
         (lambda: VisibilityOptions(merge_margin_px=-1), "--merge-margin-px: -1 is not allowed; expected a margin >= 0 [pixels]"),
         (lambda: TrialSelection(frames="1:2:3:4"), "--frames: '1:2:3:4' is not START:STOP:STEP; expected e.g. 0:300:2 or ::5"),
-        (lambda: TrialSelection(frames=(0, 10, 0)), "--frames: (0, 10, 0) is not allowed; expected (start, stop, step), whole numbers or None, step > 0"),
+        (
+            lambda: TrialSelection(frames=(0, 10, 0)),
+            "--frames: (0, 10, 0) is not allowed; expected (start, stop, step), whole numbers or None, step > 0",
+        ),
         (lambda: TrialSelection(include=[1]), "--include: [1] is not a list of label globs; expected strings"),
     ],
 )
@@ -276,7 +294,9 @@ def test_frames_text_round_trips():
 
 
 def test_a_spacing_too_fine_for_the_room_is_refused_before_work(files, capsys):
-    code = main(["-q", "solve", "-k", "3", "--lab", str(files["lab"]), str(files["trial"]), "--spacing", "0.001", "--out", str(files["dir"] / "r")])
+    code = main(
+        ["-q", "solve", "-k", "3", "--lab", str(files["lab"]), str(files["trial"]), "--spacing", "0.001", "--out", str(files["dir"] / "r")]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1
     area = 2 * (6.0 + 5.0) * 2.2  # four walls inside the 0.3-2.5 m band
@@ -297,10 +317,16 @@ def _subparsers():
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["solve", "-k", "3", "{trial}", "--alternatives", "50"], "--alternatives: 50 is not allowed; expected a whole number from 0 to 20"),
+        (
+            ["solve", "-k", "3", "{trial}", "--alternatives", "50"],
+            "--alternatives: 50 is not allowed; expected a whole number from 0 to 20",
+        ),
         (["solve", "-k", "3", "{trial}", "--spacing", "nan"], "--spacing: nan is not allowed; expected a candidate spacing > 0 [m]"),
         (["solve", "-k", "3", "{trial}", "--time-limit", "inf"], "--time-limit: inf is not allowed; expected a time > 0 [s]"),
-        (["solve", "-k", "3", "{trial}", "--min-separation", "-5"], "--min-separation: -5.0 is not allowed; expected an angle from 0 to 180 [degrees]"),
+        (
+            ["solve", "-k", "3", "{trial}", "--min-separation", "-5"],
+            "--min-separation: -5.0 is not allowed; expected an angle from 0 to 180 [degrees]",
+        ),
         (["solve", "-k", "0", "{trial}"], "--cameras: 0 is not allowed; expected a whole number >= 1"),
         (["preview", "--lab", "{lab}", "--spacing", "0"], "--spacing: 0.0 is not allowed; expected a candidate spacing > 0 [m]"),
     ],
@@ -318,9 +344,15 @@ def test_numbers_out_of_range_are_one_line_errors(files, capsys, argv, message):
 @pytest.mark.parametrize(
     "out, expected",
     [
-        ("x.unknownext", "--out: {dir}/x.unknownext: '.unknownext' is not a picture type matplotlib writes; expected one of .png, .pdf, .svg (or "),
+        (
+            "x.unknownext",
+            "--out: {dir}/x.unknownext: '.unknownext' is not a picture type matplotlib writes; expected one of .png, .pdf, .svg (or ",
+        ),
         ("noext", "--out: {dir}/noext: no suffix is not a picture type matplotlib writes; expected one of .png, .pdf, .svg"),
-        ("/nonexistent-dir/x.png", "--out: /nonexistent-dir/x.png: the folder /nonexistent-dir does not exist; expected a picture file in an existing folder"),
+        (
+            "/nonexistent-dir/x.png",
+            "--out: /nonexistent-dir/x.png: the folder /nonexistent-dir does not exist; expected a picture file in an existing folder",
+        ),
         (".", "--out: {dir} is a folder; expected a picture file name such as {dir}/picture.png"),
     ],
 )

@@ -56,8 +56,16 @@ def _walk_positions(n_frames=30):
     t = np.linspace(0.0, 1.0, n_frames)
     x = 1.2 * t
     swing = 0.08 * np.sin(2 * np.pi * t)
-    rows = [(0.4, 0.95, 0.0), (0.6, 0.95, 0.0), (0.4, 0.5, 0.0), (0.6, 0.5, 0.0),
-            (0.4, 0.05, 0.0), (0.6, 0.05, 0.0), (0.4, 0.05, 0.2), (0.6, 0.05, 0.2)]
+    rows = [
+        (0.4, 0.95, 0.0),
+        (0.6, 0.95, 0.0),
+        (0.4, 0.5, 0.0),
+        (0.6, 0.5, 0.0),
+        (0.4, 0.05, 0.0),
+        (0.6, 0.05, 0.0),
+        (0.4, 0.05, 0.2),
+        (0.6, 0.05, 0.2),
+    ]
     pos = np.zeros((n_frames, len(rows), 3))
     for m, (y, z, ahead) in enumerate(rows):
         side = 1 if m % 2 else -1
@@ -187,7 +195,10 @@ def test_observed_contributions_from_hand_made_fourth_words(tmp_path):
     "value, message",
     [
         (0, "no usable camera mask: the camera-mask byte is 0 in every sample"),
-        (0x7F, "no usable camera mask: every valid sample has the same mask 0x7F (all seven cameras), a placeholder such as modern QTM files write"),
+        (
+            0x7F,
+            "no usable camera mask: every valid sample has the same mask 0x7F (all seven cameras), a placeholder such as modern QTM files write",
+        ),
     ],
 )
 def test_no_usable_mask_says_why(tmp_path, value, message):
@@ -227,8 +238,7 @@ def test_masks_on_real_files(real_data):
     assert raw.valid.sum() == 141 and 3 < raw.n_contributing[raw.valid].mean() < 4
     # the four encodings ezc3d reads of one trial give the same bars
     eb = [
-        observed_contributions(real_data / f"c3dio/tests/c3d_org_samples/sample_01/Eb015{k}.c3d", "RTH1")
-        for k in ("pi", "pr", "vi", "vr")
+        observed_contributions(real_data / f"c3dio/tests/c3d_org_samples/sample_01/Eb015{k}.c3d", "RTH1") for k in ("pi", "pr", "vi", "vr")
     ]
     for other in eb[1:]:
         assert other.cameras == eb[0].cameras == (1, 2, 3, 4, 5, 6)
@@ -274,8 +284,23 @@ def test_compare_command_writes_the_report(files, capsys):
 def test_compare_command_json_and_options(files, capsys):
     out = files["dir"] / "cmp"
     args = [
-        "compare", str(files["poor"]), str(files["good"]), str(files["trial"]), "--lab", str(files["lab"]), "--out", str(out),
-        "--json", "--marker", "LHEE", "--merge-margin-deg", "0.2", "--fov", "80", "--lost", "far",
+        "compare",
+        str(files["poor"]),
+        str(files["good"]),
+        str(files["trial"]),
+        "--lab",
+        str(files["lab"]),
+        "--out",
+        str(out),
+        "--json",
+        "--marker",
+        "LHEE",
+        "--merge-margin-deg",
+        "0.2",
+        "--fov",
+        "80",
+        "--lost",
+        "far",
     ]
     assert main(args) == 0
     data = json.loads(capsys.readouterr().out)
@@ -285,24 +310,45 @@ def test_compare_command_json_and_options(files, capsys):
     good = data["layouts"][1]
     assert [c["name"] for c in good["cameras"]] == ["g1", "g2", "g3"]
     assert {"frames_losing_a_marker_pct", "score", "percentile", "neighbours", "transitions"} <= set(good["cameras"][0])
-    assert {"lost_pct", "cameras_seeing", "frames_below_2", "transitions", "longest_gap", "longest_unreconstructed"} <= set(good["markers"][0])
+    assert {"lost_pct", "cameras_seeing", "frames_below_2", "transitions", "longest_gap", "longest_unreconstructed"} <= set(
+        good["markers"][0]
+    )
 
 
 def test_compare_command_lab_file_as_layout(files, capsys):
     out = files["dir"] / "cmp"
-    assert main(["-q", "compare", str(files["lab"]), str(files["good"]), str(files["trial"]), "--lab", str(files["lab"]), "--out", str(out)]) == 0
+    assert (
+        main(["-q", "compare", str(files["lab"]), str(files["good"]), str(files["trial"]), "--lab", str(files["lab"]), "--out", str(out)])
+        == 0
+    )
     assert re.search(r"^lab\s+3\s", capsys.readouterr().out, re.M)
 
 
 @pytest.mark.parametrize(
     "argv, code, message",
     [
-        (["{trial}"], 2, "compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials"),
+        (
+            ["{trial}"],
+            2,
+            "compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials",
+        ),
         (["{good}"], 2, "compare: no trials given; expected C3D files after the layouts"),
-        (["{good}", "notes.txt", "{trial}"], 2, "notes.txt: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files"),
+        (
+            ["{good}", "notes.txt", "{trial}"],
+            2,
+            "notes.txt: neither a layout (.yaml) nor a trial (.c3d); expected layout files, then C3D files",
+        ),
         (["{good}", "{trial}", "--lab", "{lab}", "--marker", "RHE"], 2, "walk01: no marker 'RHE'; close matches: RHEE, RTOE, RKNE, LHEE"),
-        (["{good}", "{trial}", "--merge-margin-px", "3"], 2, "merge margin in pixels: needs the camera's resolution and field of view (--resolution PX and --fov DEG)"),
-        (["{good}", "{trial}", "--map", "m.npz"], 2, "--map: give the lab it was made with (--lab LAB.yaml); a map holds no mounting rules"),
+        (
+            ["{good}", "{trial}", "--merge-margin-px", "3"],
+            2,
+            "merge margin in pixels: needs the camera's resolution and field of view (--resolution PX and --fov DEG)",
+        ),
+        (
+            ["{good}", "{trial}", "--map", "m.npz"],
+            2,
+            "--map: give the lab it was made with (--lab LAB.yaml); a map holds no mounting rules",
+        ),
     ],
 )
 def test_compare_command_errors(files, capsys, argv, code, message):
@@ -425,8 +471,14 @@ def test_compare_report_and_figures_show_the_causes(files):
     figs = comparison_figures(c)
     assert set(figs) == {"map:poor", "map:good", "seeing:poor", "seeing:good", "bars", "plan"}
     html = compare_report(c, figures=figs, inputs={})
-    for words in ("marker-frames seen by &lt; 2 cameras", "marker-frames &lt; 3", "samples lost: merged", "hidden by a marker",
-                  "walk01: 2 segments (template hand)", "obstacles: wall"):
+    for words in (
+        "marker-frames seen by &lt; 2 cameras",
+        "marker-frames &lt; 3",
+        "samples lost: merged",
+        "hidden by a marker",
+        "walk01: 2 segments (template hand)",
+        "obstacles: wall",
+    ):
         assert words in html, words
     good = {r["layout"]: r for r in c.headline()}["good"]
     assert f"good <b>{good['marker_frames_below_2']}</b>" in html  # the headline sentence
@@ -487,7 +539,9 @@ def test_compare_segments_must_be_one_per_trial(files):
 
 def test_compare_command_prints_the_causes(files, capsys):
     out = files["dir"] / "cmp"
-    assert main(["compare", str(files["poor"]), str(files["good"]), "--lab", str(files["lab"]), str(files["trial"]), "--out", str(out)]) == 0
+    assert (
+        main(["compare", str(files["poor"]), str(files["good"]), "--lab", str(files["lab"]), str(files["trial"]), "--out", str(out)]) == 0
+    )
     text = capsys.readouterr().out
     assert "seen by <3" in text and "merged hidden body obstacle outside" in text
     data = json.loads((out / "comparison.json").read_text())

@@ -28,8 +28,7 @@ def small_trial(path, lab):
     about the capture-volume centre, 6 frames, in mm."""
     centre = (lab.volume.lo + lab.volume.hi) / 2
     frames = np.arange(6)[:, None, None] * np.array([0.02, 0.0, 0.0])
-    offsets = np.array([[0.0, 0.0, 0.4], [0.1, 0.0, 0.3], [0.1, 0.1, 0.0], [0.1, -0.1, 0.0],
-                        [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0]])
+    offsets = np.array([[0.0, 0.0, 0.4], [0.1, 0.0, 0.3], [0.1, 0.1, 0.0], [0.1, -0.1, 0.0], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0]])
     labels = ["C7", "CLAV", "LASI", "RASI", "LPSI", "RPSI"]
     return write_c3d(path, labels, (centre + offsets + frames) * 1000.0, units="mm")
 
@@ -57,7 +56,14 @@ def test_eight_cameras_fit_in_the_gait_lab():
     kept = [c for c in lab.cameras if c.kept]
     assert kept
     fixed = kept_fixed(kept, lab.aim_point(), lab)
-    problem = Problem.define(cands, 8, fixed=fixed, measure=lab.separation, min_separation_deg=lab.min_separation_deg,
-                             min_sight_deg=lab.min_sight_deg, height_tiers=lab.mounting.tiers)
+    problem = Problem.define(
+        cands,
+        8,
+        fixed=fixed,
+        measure=lab.separation,
+        min_separation_deg=lab.min_separation_deg,
+        min_sight_deg=lab.min_sight_deg,
+        height_tiers=lab.mounting.tiers,
+    )
     assert not problem.tiered  # eight cameras at the lab's minimum go round the target in one ring
     assert len(fitting(problem)) > 0  # no InfeasibleError: the six new cameras fit beside the kept two

@@ -64,15 +64,15 @@ def test_placement_proves_the_optimum_the_twin_finds(seed, case):
     k_total = 3 if case != "kept" else 3
     k_new = k_total - len(fixed)
     min_sep = 40.0
-    best, sets = brute_force(sight, seen, weight, k_new, min_sep, kept_sight=kept_sight, kept_count=kept_count,
-                             measure=measure, margin=margin, linear=linear)
+    best, sets = brute_force(
+        sight, seen, weight, k_new, min_sep, kept_sight=kept_sight, kept_count=kept_count, measure=measure, margin=margin, linear=linear
+    )
     rows = sr.merge_rows(seen, weight, kept_count, k_new, 2, margin)
     if not np.isfinite(best):
         with pytest.raises(camplace.InfeasibleError):
             cv.place_coverage(cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear)
         return
-    res = cv.place_coverage(cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear,
-                            restarts=3)
+    res = cv.place_coverage(cands, rows, k_total, fixed=fixed, measure=measure, min_separation_deg=min_sep, linear=linear, restarts=3)
     got = coverage_value(seen, weight, kept_count, res.chosen, 2, margin, linear)
     assert got == pytest.approx(best, abs=1e-6)
     assert res.uncovered == pytest.approx(best, abs=1e-6)
@@ -158,7 +158,7 @@ def test_the_swap_kernel_sums_what_each_candidate_sees_as_the_twin_does(seed):
     rows = np.sort(rng.choice(R, int(rng.integers(0, R + 1)), replace=False)).astype(np.int64)
     ptr, idx, lost = row_index(seen)
     for r in range(R):  # each row by its smaller set
-        stored = set(idx[ptr[r]:ptr[r + 1]].tolist())
+        stored = set(idx[ptr[r] : ptr[r + 1]].tolist())
         assert stored == set(np.flatnonzero(seen[r] != lost[r]).tolist())
         assert len(stored) <= C - len(stored)
     got = fast(rows, coef.astype(np.float64), ptr, idx, lost, C)
@@ -178,8 +178,7 @@ def test_the_swap_kernel_sums_what_each_candidate_sees_as_the_twin_does(seed):
         got = kern.class_sums(kern.packed_columns(seen), masks, np.array([v for v, _ in classes], dtype=np.float64))
         np.testing.assert_allclose(got, seen_sums(seen, values, rows), atol=1e-12)
     # and through the local search's keys, whichever way it takes
-    keys = sr.Keys(sr.Rows(seen, np.ones(R, int), np.ones(R), np.zeros(R), np.ones(R, bool), 0.0, R),
-                    np.zeros(C), np.zeros(C), np.zeros(C))
+    keys = sr.Keys(sr.Rows(seen, np.ones(R, int), np.ones(R), np.zeros(R), np.ones(R, bool), 0.0, R), np.zeros(C), np.zeros(C), np.zeros(C))
     np.testing.assert_allclose(keys.sums(coef, rows), seen_sums(seen, coef, rows), atol=1e-12)
     keys.small = np.full(R, 10**9)  # scattering looks dear: the bits are counted
     np.testing.assert_allclose(keys.sums(np.round(coef), rows), seen_sums(seen, np.round(coef), rows), atol=1e-12)
@@ -269,11 +268,48 @@ def test_coverage_solve_from_the_lab_file_and_the_command_line(tmp_path, capsys)
     assert s.full.marker_frames == 12 * 6
     html = (out / "report.html").read_text()
     assert "How many cameras see each marker" in html and "current (the lab" in html
-    assert main(["-q", "solve", "-k", "3", "--lab", str(lab), str(trial), "--objective", "summed-occlusion",
-                 "--alternatives", "0", "--out", str(tmp_path / "paper")]) == 0
+    assert (
+        main(
+            [
+                "-q",
+                "solve",
+                "-k",
+                "3",
+                "--lab",
+                str(lab),
+                str(trial),
+                "--objective",
+                "summed-occlusion",
+                "--alternatives",
+                "0",
+                "--out",
+                str(tmp_path / "paper"),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert main(["solve", "-k", "3", "--lab", str(lab), str(trial), "--objective", "coverage", "--min-cameras", "3",
-                 "--alternatives", "0", "--out", str(tmp_path / "cli")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                "-k",
+                "3",
+                "--lab",
+                str(lab),
+                str(trial),
+                "--objective",
+                "coverage",
+                "--min-cameras",
+                "3",
+                "--alternatives",
+                "0",
+                "--out",
+                str(tmp_path / "cli"),
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "coverage objective" in text and "below 3 cameras" in text
     with pytest.raises(SystemExit) as e:

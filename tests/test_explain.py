@@ -107,8 +107,11 @@ def test_explain_command_table_and_json(tmp_path, capsys):
         ("3,0", r"^camplace: error: --at: '3,0' is not a point; expected X,Y,Z in metres"),
         ("a,b,c", r"^camplace: error: --at: 'a,b,c' is not a point"),
         ("9,0,1", r"^camplace: error: --at: \[9.0, 0.0, 1.0\] is outside the room .*expected a point inside it\n"),
-        ("3000,0,1000", r"^camplace: error: --at: \[3000.0, 0.0, 1000.0\] is outside the room .*; expected a point inside it; "
-                        r"did you mean metres\? \(3, 0, 1 is inside\)\n"),
+        (
+            "3000,0,1000",
+            r"^camplace: error: --at: \[3000.0, 0.0, 1000.0\] is outside the room .*; expected a point inside it; "
+            r"did you mean metres\? \(3, 0, 1 is inside\)\n",
+        ),
     ],
 )
 def test_explain_bad_positions_are_one_line_errors(tmp_path, capsys, at, message):
@@ -133,8 +136,12 @@ def test_the_solve_report_lists_the_markers_each_camera_loses(tmp_path):
 
     lab = replace(LAB, mounting=Mounting(height=(0.5, 2.5), spacing=0.5))
     r = run_solve(
-        [_trial()], request=SolveOptions(cameras=2, alternatives=0), lab=lab, mapping=MapOptions(layers="merges"),
-        score=ScoreOptions(min_separation=0), out=tmp_path / "res",
+        [_trial()],
+        request=SolveOptions(cameras=2, alternatives=0),
+        lab=lab,
+        mapping=MapOptions(layers="merges"),
+        score=ScoreOptions(min_separation=0),
+        out=tmp_path / "res",
     )
     html = (tmp_path / "res" / "report.html").read_text()
     assert "Which markers each camera loses" in html and "layers <b>merges</b>" in html
@@ -158,11 +165,17 @@ def test_fov_with_a_map_file_needs_the_trials(tmp_path):
     run_map([_trial()], lab=lab, mapping=MapOptions(layers="merges"), out=tmp_path / "maps")
     with pytest.raises(ConfigError, match=r"^--fov: needs the trials \(a map file holds no marker positions\)"):
         run_solve(
-            (), request=SolveOptions(cameras=1, alternatives=0), lab=lab, map_file=tmp_path / "maps" / "occlusion.npz",
+            (),
+            request=SolveOptions(cameras=1, alternatives=0),
+            lab=lab,
+            map_file=tmp_path / "maps" / "occlusion.npz",
             score=ScoreOptions(fov=60),
         )
     r = run_solve(
-        [_trial()], request=SolveOptions(cameras=1, alternatives=0), lab=lab, map_file=tmp_path / "maps" / "occlusion.npz",
+        [_trial()],
+        request=SolveOptions(cameras=1, alternatives=0),
+        lab=lab,
+        map_file=tmp_path / "maps" / "occlusion.npz",
         score=ScoreOptions(fov=60),
     )
     assert r.layout.info.fov_deg == 60.0 and r.layout.info.layers == ("merges",)

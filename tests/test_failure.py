@@ -89,15 +89,35 @@ def test_robust_solve_proves_the_optimum_the_twin_finds(seed, case):
     n_min = 3 if case == "n3" else 2
     k_new = k_total - len(fixed)
     min_sep = 40.0 if case != "k4" else 30.0
-    worst, second, sets = brute_force(sight, seen, weight, k_new, min_sep, kept_sight=kept_sight, kept_seen=kept_seen,
-                                      measure=measure, min_cameras=n_min)
+    worst, second, sets = brute_force(
+        sight, seen, weight, k_new, min_sep, kept_sight=kept_sight, kept_seen=kept_seen, measure=measure, min_cameras=n_min
+    )
     if not np.isfinite(worst):
         with pytest.raises(camplace.InfeasibleError):
-            rb.place_robust(cands, seen, weight, k_total, kept_seen=kept_seen, fixed=fixed, measure=measure,
-                            min_separation_deg=min_sep, min_cameras=n_min)
+            rb.place_robust(
+                cands,
+                seen,
+                weight,
+                k_total,
+                kept_seen=kept_seen,
+                fixed=fixed,
+                measure=measure,
+                min_separation_deg=min_sep,
+                min_cameras=n_min,
+            )
         return
-    res = rb.place_robust(cands, seen, weight, k_total, kept_seen=kept_seen, fixed=fixed, measure=measure,
-                          min_separation_deg=min_sep, min_cameras=n_min, restarts=3)
+    res = rb.place_robust(
+        cands,
+        seen,
+        weight,
+        k_total,
+        kept_seen=kept_seen,
+        fixed=fixed,
+        measure=measure,
+        min_separation_deg=min_sep,
+        min_cameras=n_min,
+        restarts=3,
+    )
     assert worst_of(seen, kept_seen, weight, res.chosen, n_min) == pytest.approx(worst)
     assert res.worst == pytest.approx(worst) and res.status == "optimal"
     assert res.worst_bound <= worst + 1e-6 and res.worst_gap == pytest.approx(0.0, abs=1e-6)
@@ -116,8 +136,14 @@ def test_the_programme_alone_proves_the_optimum_from_a_poor_start(seed, monkeypa
     worst, _, _ = brute_force(sight, seen, weight, 3, 40.0)
     if not np.isfinite(worst):
         pytest.skip("no layout fits this instance")
-    monkeypatch.setattr(rb, "_robust_search", lambda frows, keys, geo, allowed, start, deadline=None: (
-        np.array(start), np.concatenate([[rb.worst_failure(frows, start)[0]], sr.score(keys, np.array(start), geo)])))
+    monkeypatch.setattr(
+        rb,
+        "_robust_search",
+        lambda frows, keys, geo, allowed, start, deadline=None: (
+            np.array(start),
+            np.concatenate([[rb.worst_failure(frows, start)[0]], sr.score(keys, np.array(start), geo)]),
+        ),
+    )
     res = rb.place_robust(cands, seen, weight, 3, min_separation_deg=40.0, restarts=1)
     assert res.worst == pytest.approx(worst) and res.status == "optimal" and res.worst_bound <= worst + 1e-6
 
@@ -213,8 +239,10 @@ def test_robust_solve_through_the_commands_and_the_command_line(tmp_path, capsys
     assert f == again and s.robust.worst_failure == pytest.approx(f.worst_below)
     assert "robust" in (out / "report.html").read_text()
     capsys.readouterr()
-    assert main(["solve", "-k", "3", "--lab", str(lab_path), str(trial), "--robust", "--alternatives", "0",
-                 "--out", str(tmp_path / "cli")]) == 0
+    assert (
+        main(["solve", "-k", "3", "--lab", str(lab_path), str(trial), "--robust", "--alternatives", "0", "--out", str(tmp_path / "cli")])
+        == 0
+    )
     assert "robust: worst single camera failure" in capsys.readouterr().out
 
 
@@ -230,8 +258,9 @@ def test_command_line_refuses_bad_robust_requests_in_one_line(tmp_path, capsys, 
     lab_path = tmp_path / "lab.yaml"
     lab_path.write_text(LAB_YAML)
     trial = _walker(tmp_path / "walk01.c3d")
-    assert main(["solve", "-k", "3", "--lab", str(lab_path), str(trial), "--alternatives", "0", *extra,
-                 "--out", str(tmp_path / "bad")]) == 2
+    assert (
+        main(["solve", "-k", "3", "--lab", str(lab_path), str(trial), "--alternatives", "0", *extra, "--out", str(tmp_path / "bad")]) == 2
+    )
     err = capsys.readouterr().err
     errors = [line for line in err.splitlines() if line.startswith("camplace: error:")]
     assert len(errors) == 1 and message in errors[0] and "Traceback" not in err

@@ -59,9 +59,17 @@ def test_harness_survives_and_names_crashes(tmp_path):
     results = _misbehaving(tmp_path, whats)
     got = [(r.case.argv[0], r.outcome) for r in results]
     assert got == [
-        ("ok", "ok"), ("segv", "signal"), ("clean", "error"), ("abort", "signal"), ("hang", "timeout"),
-        ("alloc", "memory"), ("raise", "traceback"), ("two-errors", "messy-error"), ("unnamed", "unnamed-error"),
-        ("write-input", "input-changed"), ("clean", "error"),
+        ("ok", "ok"),
+        ("segv", "signal"),
+        ("clean", "error"),
+        ("abort", "signal"),
+        ("hang", "timeout"),
+        ("alloc", "memory"),
+        ("raise", "traceback"),
+        ("two-errors", "messy-error"),
+        ("unnamed", "unnamed-error"),
+        ("write-input", "input-changed"),
+        ("clean", "error"),
     ]
     assert "SIGSEGV" in results[1].detail and "SIGABRT" in results[3].detail
     assert "RuntimeError: boom" in results[6].stderr
@@ -121,7 +129,7 @@ def test_c3d_targeted_mutators_hit_their_bytes():
     data = (REPO / "examples" / "trials" / "walk01.c3d").read_bytes()
     start, end = fuzzing.param_section(data)
     ff = fuzzing.c3d_params_ff(np.random.default_rng(0), data)
-    assert ff[start + 4 : end] == b"\xff" * (end - start - 4) and ff[:start + 4] == data[:start + 4] and ff[end:] == data[end:]
+    assert ff[start + 4 : end] == b"\xff" * (end - start - 4) and ff[: start + 4] == data[: start + 4] and ff[end:] == data[end:]
     labels = {(p.group, p.name): p for p in fuzzing.walk_parameters(data)}[("POINT", "LABELS")]
     hits = 0
     for seed in range(20):
@@ -162,10 +170,13 @@ DEFAULT_CASES = fuzzing.default_cases(per_mutator=2)
 def default_results(request, tmp_path_factory):
     # one batch through one driver: a crash costs a driver restart, not a pytest worker;
     # only the cases selected (-k) are run
-    wanted = sorted({
-        item.callspec.params["index"] for item in request.session.items
-        if getattr(item, "originalname", None) == "test_hostile_input_keeps_the_promise"
-    })
+    wanted = sorted(
+        {
+            item.callspec.params["index"]
+            for item in request.session.items
+            if getattr(item, "originalname", None) == "test_hostile_input_keeps_the_promise"
+        }
+    )
     results = fuzzing.run_cases([DEFAULT_CASES[i] for i in wanted], tmp_path_factory.mktemp("fuzz"))
     assert len(results) == len(wanted)
     return dict(zip(wanted, results))
@@ -185,9 +196,20 @@ def test_hostile_input_keeps_the_promise(default_results, index):
 def test_default_set_covers_every_mutator():
     mutators = {c.mutator for c in DEFAULT_CASES}
     assert set(fuzzing.C3D_MUTATORS) | set(fuzzing.YAML_MUTATORS) <= mutators
-    assert {"layout-surface-z_max", "layout-target-centre", "layout-readme-form", "special-fifo-c3d",
-            "special-zero-link-lab-yaml", "special-dir-c3d", "flag-alternatives-huge", "flag-spacing-tiny",
-            "flag-frames-step0", "flag-cameras-negative", "flag-out-preview-unsupported", "flag-out-masks-unsupported"} <= mutators
+    assert {
+        "layout-surface-z_max",
+        "layout-target-centre",
+        "layout-readme-form",
+        "special-fifo-c3d",
+        "special-zero-link-lab-yaml",
+        "special-dir-c3d",
+        "flag-alternatives-huge",
+        "flag-spacing-tiny",
+        "flag-frames-step0",
+        "flag-cameras-negative",
+        "flag-out-preview-unsupported",
+        "flag-out-masks-unsupported",
+    } <= mutators
 
 
 # ============================================================================ the slow, larger set
@@ -243,8 +265,15 @@ _TIME = re.compile(rb"\d+\.\d+|\d{4}-\d\d-\d\d \d\d:\d\d")
 
 def _camplace(args, cwd, **kw):
     env = dict(os.environ, NUMBA_NUM_THREADS="1", MPLBACKEND="Agg")
-    return subprocess.Popen([sys.executable, "-m", "camplace", *args], cwd=cwd, env=env, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "camplace", *args],
+        cwd=cwd,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        **kw,
+    )
 
 
 def _run(args, cwd) -> float:
@@ -323,6 +352,7 @@ def _leftovers(work: Path, old: dict) -> list[str]:
 def _watch_until_written(work: Path, proc, limit: float) -> None:
     """Return as soon as anything in or beside the results folder changes (the run has
     started writing), or the process ends, or ``limit`` seconds pass."""
+
     def snapshot():
         items = {}
         for folder in (work, work / "results"):

@@ -24,8 +24,11 @@ ROOT = Path(__file__).resolve().parents[1]
 #: script -> (the folder it writes by default, the files it writes there, how to compare one)
 GENERATED = {
     "examples/make_trials.py": ("examples/trials", ("stairs01.c3d", "walk01.c3d", "walk02.c3d"), assert_same_c3d),
-    "examples/make_calibration.py": ("examples/calibration", ("gait-lab.mcal", "gait-lab.qca.txt", "gait-lab.xcp"),
-                                     lambda new, old, name: assert_same_calibration(new.read_bytes(), old.read_bytes(), name)),
+    "examples/make_calibration.py": (
+        "examples/calibration",
+        ("gait-lab.mcal", "gait-lab.qca.txt", "gait-lab.xcp"),
+        lambda new, old, name: assert_same_calibration(new.read_bytes(), old.read_bytes(), name),
+    ),
 }
 #: files in those folders written by hand
 HAND_WRITTEN = {"examples/calibration/lab.yaml"}
@@ -45,8 +48,9 @@ def test_committed_files_are_the_scripts_output(script, tmp_path):
     folder, names, same = GENERATED[script]
     src = str(Path(camplace.__file__).resolve().parents[1])  # the camplace under test
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
-    run = subprocess.run([sys.executable, str(ROOT / script), "--out", str(tmp_path)], capture_output=True, text=True,
-                         env=env, cwd=tmp_path, timeout=300)
+    run = subprocess.run(
+        [sys.executable, str(ROOT / script), "--out", str(tmp_path)], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300
+    )
     assert run.returncode == 0, run.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names), "the script writes other files"
     for name in names:

@@ -232,7 +232,11 @@ def test_candidates_sit_setback_in_front_of_their_face(up):
     surfs = lab.surfaces()
     omap = OcclusionMap(
         {s.name: SurfaceMap(s, np.zeros(s.shape, np.int64), np.zeros(s.shape)) for s in surfs},
-        trials=(), marker_radius=0.007, n_cones=0, up=up, room=BOX,
+        trials=(),
+        marker_radius=0.007,
+        n_cones=0,
+        up=up,
+        room=BOX,
     )
     c = build_candidates(omap, lab)
     assert set(c.surface_names) == set(surface_names(up))

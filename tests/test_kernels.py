@@ -143,7 +143,10 @@ def test_kernels_run_as_plain_python_under_numba_disable_jit(tmp_path):
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
     run = subprocess.run(
         [sys.executable, "-W", "ignore::RuntimeWarning", "-c", _PLAIN_PYTHON_RUN, str(tmp_path / "cones.npz")],
-        capture_output=True, text=True, env=env, timeout=300,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
     )
     assert run.returncode == 0, run.stderr
     plain = json.loads(run.stdout)

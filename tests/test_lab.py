@@ -37,9 +37,7 @@ markers:
 def same(a, b) -> bool:
     """Deep equality for the model's dataclasses of arrays (their == cannot compare arrays)."""
     if dataclasses.is_dataclass(a):
-        return type(a) is type(b) and all(
-            same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
-        )
+        return type(a) is type(b) and all(same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return b is not None and a is not None and np.array_equal(a, b)
     if isinstance(a, (tuple, list)):
@@ -306,8 +304,7 @@ def test_lengths_in_centimetres_and_defaults_stay_metres():
 def test_messages_quote_values_in_the_files_units():
     text = "units: mm\nroom: {x: [0, 10000], y: [0, 8000], z: [0, 3000]}\nmounting: {height: [1800, 3500]}\n"
     assert error(text) == (
-        "lab.yaml: mounting.height: [1800, 3500] reaches above the ceiling; "
-        "expected a band within [0.0, 3000.0] [mm] above the floor"
+        "lab.yaml: mounting.height: [1800, 3500] reaches above the ceiling; expected a band within [0.0, 3000.0] [mm] above the floor"
     )
     assert error("units: mm\nroom: {x: [0, 10000], y: [0, 8000], z: [0, 3000]}\ngrid: {cell: 0}\n") == (
         "lab.yaml: grid.cell: 0 is not positive; expected a positive number [mm]"
@@ -346,8 +343,7 @@ def test_y_up_rejects_the_z_up_wall_names():
 
 def test_y_up_height_band_is_measured_along_y():
     assert error(Y_UP_ROOM + "mounting: {height: [1.8, 3.5]}") == (
-        "lab.yaml: mounting.height: [1.8, 3.5] reaches above the ceiling; "
-        "expected a band within [0.0, 3.0] [m] above the floor"
+        "lab.yaml: mounting.height: [1.8, 3.5] reaches above the ceiling; expected a band within [0.0, 3.0] [m] above the floor"
     )
 
 
@@ -417,20 +413,16 @@ def labs(draw) -> Lab:
             z_lo[0] = 0.0
         zones.append(Zone(draw(names), z_lo, z_hi, surface=surface))
     camera_names = draw(st.lists(names, unique=True, max_size=4))
-    cameras = [
-        Camera(n, point(), surface=draw(st.sampled_from(("",) + surfaces)), kept=draw(st.booleans())) for n in camera_names
-    ]
+    cameras = [Camera(n, point(), surface=draw(st.sampled_from(("",) + surfaces)), kept=draw(st.booleans())) for n in camera_names]
     frames = draw(
-        st.none()
-        | st.tuples(st.none() | st.integers(-1000, 1000), st.none() | st.integers(-1000, 1000), st.none() | st.integers(1, 9))
+        st.none() | st.tuples(st.none() | st.integers(-1000, 1000), st.none() | st.integers(-1000, 1000), st.none() | st.integers(1, 9))
     )
     if frames is not None and None not in frames[:2] and (frames[0] >= 0) == (frames[1] >= 0) and frames[1] <= frames[0]:
         frames = (frames[0], None, frames[2])
     radius = st.floats(1e-4, 0.05)
     labels = st.lists(st.text(min_size=1, max_size=6).filter(str.strip), min_size=1, max_size=3)
     segments = tuple(
-        SegmentSpec(n, draw(labels), draw(labels), draw(st.floats(1e-3, 0.4)))
-        for n in draw(st.lists(names, unique=True, max_size=3))
+        SegmentSpec(n, draw(labels), draw(labels), draw(st.floats(1e-3, 0.4))) for n in draw(st.lists(names, unique=True, max_size=3))
     )
     template = draw(st.sampled_from(("auto", "none")))
     obstacles = []
@@ -561,8 +553,7 @@ def test_the_template_check_follows_the_body_packages_list(monkeypatch):
         "none or one of: plug-in-gait-lower, plug-in-gait-full, helen-hayes"
     )
     assert error(ROOM + "body: {template: ''}") == (
-        "lab.yaml: body.template: '' is empty; expected auto, none or one of: plug-in-gait-lower, plug-in-gait-full, "
-        "helen-hayes"
+        "lab.yaml: body.template: '' is empty; expected auto, none or one of: plug-in-gait-lower, plug-in-gait-full, helen-hayes"
     )
 
 
@@ -623,8 +614,7 @@ def test_malformed_yaml_names_the_line(tmp_path):
     with pytest.raises(ConfigError) as info:
         load_lab(path)
     assert str(info.value) == (
-        f"{path}: line 4, column 4: not valid YAML (expected ',' or ']', but got ':'); "
-        "expected a YAML mapping of lab settings"
+        f"{path}: line 4, column 4: not valid YAML (expected ',' or ']', but got ':'); expected a YAML mapping of lab settings"
     )
 
 
@@ -643,15 +633,39 @@ ERRORS = [
     ("- room\n", "lab.yaml: the top level is a list (['room']); expected a mapping of lab settings (room, grid, markers, ...)"),
     ("configs/lab.yaml", "lab.yaml: the text 'configs/lab.yaml' looks like a file name; expected YAML text (use load_lab to read a file)"),
     ("room: {x: [0, 1]}\nroom: {x: [0, 2]}\n", "lab.yaml: line 2: duplicate key 'room'; expected each key once in a mapping"),
-    ("room: [\n", "lab.yaml: line 2, column 1: not valid YAML (expected the node content, but found '<stream end>'); expected a YAML mapping of lab settings"),
+    (
+        "room: [\n",
+        "lab.yaml: line 2, column 1: not valid YAML (expected the node content, but found '<stream end>'); expected a YAML mapping of lab settings",
+    ),
     # keys
-    (ROOM + "rooms: 1", "lab.yaml: rooms: unknown key (did you mean 'room'?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler"),
-    (ROOM + "markers: {raduis: 0.007}", "lab.yaml: markers.raduis: unknown key (did you mean 'radius'?); expected one of radius, radius_overrides, include, exclude, zero_is_gap"),
-    (ROOM + "cell: 0.01", "lab.yaml: cell: unknown key (did you mean grid.cell?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler"),
-    (ROOM + "exclude: [C7]", "lab.yaml: exclude: unknown key (did you mean markers.exclude or mounting.exclude?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler"),
-    (ROOM + "colour: red", "lab.yaml: colour: unknown key; expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler"),
-    (ROOM + "trials: {normalize: true}", "lab.yaml: trials.normalize: unknown key (did you mean 'normalise'?); expected one of weights, normalise"),
-    (ROOM + "cameras: [{name: a, position: [0, 0, 1], kept: true}]", "lab.yaml: cameras[0].kept: unknown key (did you mean 'keep'?); expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm"),
+    (
+        ROOM + "rooms: 1",
+        "lab.yaml: rooms: unknown key (did you mean 'room'?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+    ),
+    (
+        ROOM + "markers: {raduis: 0.007}",
+        "lab.yaml: markers.raduis: unknown key (did you mean 'radius'?); expected one of radius, radius_overrides, include, exclude, zero_is_gap",
+    ),
+    (
+        ROOM + "cell: 0.01",
+        "lab.yaml: cell: unknown key (did you mean grid.cell?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+    ),
+    (
+        ROOM + "exclude: [C7]",
+        "lab.yaml: exclude: unknown key (did you mean markers.exclude or mounting.exclude?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+    ),
+    (
+        ROOM + "colour: red",
+        "lab.yaml: colour: unknown key; expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+    ),
+    (
+        ROOM + "trials: {normalize: true}",
+        "lab.yaml: trials.normalize: unknown key (did you mean 'normalise'?); expected one of weights, normalise",
+    ),
+    (
+        ROOM + "cameras: [{name: a, position: [0, 0, 1], kept: true}]",
+        "lab.yaml: cameras[0].kept: unknown key (did you mean 'keep'?); expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm",
+    ),
     ("grid: {cell: 0.01}", "lab.yaml: room: missing; expected the laboratory volume, a mapping with x, y, z: [low, high] [m]"),
     ("room: {x: [0, 1], y: [0, 1]}", "lab.yaml: room.z: missing; expected [low, high] [m]"),
     # types
@@ -661,7 +675,10 @@ ERRORS = [
     (ROOM + "grid: {cell: }", "lab.yaml: grid.cell: null is empty; expected a positive number [m]"),
     (ROOM + "grid: {cell: [0.01]}", "lab.yaml: grid.cell: [0.01] is a list; expected a positive number [m]"),
     (ROOM + "grid: 0.01", "lab.yaml: grid: 0.01 is a number; expected a mapping with keys cell, max_cells"),
-    (ROOM + "markers: [radius]", "lab.yaml: markers: ['radius'] is a list; expected a mapping with keys radius, radius_overrides, include, exclude, zero_is_gap"),
+    (
+        ROOM + "markers: [radius]",
+        "lab.yaml: markers: ['radius'] is a list; expected a mapping with keys radius, radius_overrides, include, exclude, zero_is_gap",
+    ),
     ("room: {x: 5, y: [0, 1], z: [0, 1]}", "lab.yaml: room.x: 5 is a number; expected [low, high] [m] with low < high"),
     ("room: {x: [5], y: [0, 1], z: [0, 1]}", "lab.yaml: room.x: [5] has 1 value; expected [low, high] [m] with low < high"),
     ("room: {x: [0, 1, 2], y: [0, 1], z: [0, 1]}", "lab.yaml: room.x: [0, 1, 2] has 3 values; expected [low, high] [m] with low < high"),
@@ -672,57 +689,180 @@ ERRORS = [
     (ROOM + "name: [a]", "lab.yaml: name: ['a'] is a list; expected a label for the lab (a string; quote it)"),
     (ROOM + "volume: {x: [-2, 4], y: [0, 1], z: [0, 2], map: 1}", "lab.yaml: volume.map: 1 is a number; expected true or false"),
     (ROOM + "markers: {zero_is_gap: maybe}", "lab.yaml: markers.zero_is_gap: 'maybe' is a string; expected true or false"),
-    (ROOM + "markers: {include: RASI}", "lab.yaml: markers.include: 'RASI' is a string; expected a list of label globs, e.g. ['*ASI', 'C7']"),
+    (
+        ROOM + "markers: {include: RASI}",
+        "lab.yaml: markers.include: 'RASI' is a string; expected a list of label globs, e.g. ['*ASI', 'C7']",
+    ),
     (ROOM + "markers: {include: [RASI, 3.5]}", "lab.yaml: markers.include[1]: 3.5 is a number; expected a label glob (a string; quote it)"),
     (ROOM + "markers: {exclude: ['']}", "lab.yaml: markers.exclude[0]: '' is empty; expected a label glob"),
-    (ROOM + "markers: {radius_overrides: [RTOE]}", "lab.yaml: markers.radius_overrides: ['RTOE'] is a list; expected a mapping of label glob: radius [m]"),
-    (ROOM + "markers: {radius_overrides: {1: 0.01}}", "lab.yaml: markers.radius_overrides: the key 1 is a number; expected a glob (a non-empty string; quote globs that start with *)"),
+    (
+        ROOM + "markers: {radius_overrides: [RTOE]}",
+        "lab.yaml: markers.radius_overrides: ['RTOE'] is a list; expected a mapping of label glob: radius [m]",
+    ),
+    (
+        ROOM + "markers: {radius_overrides: {1: 0.01}}",
+        "lab.yaml: markers.radius_overrides: the key 1 is a number; expected a glob (a non-empty string; quote globs that start with *)",
+    ),
     (ROOM + "cameras: {name: a}", "lab.yaml: cameras: {'name': 'a'} is a mapping; expected a list of cameras, each with name and position"),
-    (ROOM + "cameras: [cam1]", "lab.yaml: cameras[0]: 'cam1' is a string; expected a mapping with keys name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm"),
+    (
+        ROOM + "cameras: [cam1]",
+        "lab.yaml: cameras[0]: 'cam1' is a string; expected a mapping with keys name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm",
+    ),
     (ROOM + "cameras: [{name: a, position: [0, 0, 1], keep: 1}]", "lab.yaml: cameras[0].keep: 1 is a number; expected true or false"),
-    (ROOM + "mounting: {surfaces: x_min}", "lab.yaml: mounting.surfaces: 'x_min' is a string; expected a list of surface names (floor, ceiling, x_min, x_max, y_min, y_max, walls)"),
-    (ROOM + "mounting: {exclude: {name: door}}", "lab.yaml: mounting.exclude: {'name': 'door'} is a mapping; expected a list of zones, each with name and x, y, z bounds"),
-    (ROOM + "trials: {weights: {'walk*': heavy}}", "lab.yaml: trials.weights['walk*']: 'heavy' is a string; expected a weight (a number >= 0)"),
-    (ROOM + "trials: {weights: [walk]}", "lab.yaml: trials.weights: ['walk'] is a list; expected a mapping of label glob: weight (a number >= 0)"),
+    (
+        ROOM + "mounting: {surfaces: x_min}",
+        "lab.yaml: mounting.surfaces: 'x_min' is a string; expected a list of surface names (floor, ceiling, x_min, x_max, y_min, y_max, walls)",
+    ),
+    (
+        ROOM + "mounting: {exclude: {name: door}}",
+        "lab.yaml: mounting.exclude: {'name': 'door'} is a mapping; expected a list of zones, each with name and x, y, z bounds",
+    ),
+    (
+        ROOM + "trials: {weights: {'walk*': heavy}}",
+        "lab.yaml: trials.weights['walk*']: 'heavy' is a string; expected a weight (a number >= 0)",
+    ),
+    (
+        ROOM + "trials: {weights: [walk]}",
+        "lab.yaml: trials.weights: ['walk'] is a list; expected a mapping of label glob: weight (a number >= 0)",
+    ),
     (ROOM + "trials: {normalise: 'yes'}", "lab.yaml: trials.normalise: 'yes' is a string; expected true or false"),
     # body
     (ROOM + "body: {templat: auto}", "lab.yaml: body.templat: unknown key (did you mean 'template'?); expected one of template, segments"),
     (ROOM + "body: auto", "lab.yaml: body: 'auto' is a string; expected a mapping with keys template, segments"),
-    (ROOM + "body: {segments: {name: a}}", "lab.yaml: body.segments: {'name': 'a'} is a mapping; expected a list of segments, each with name, from, to, radius"),
-    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK]}]}", "lab.yaml: body.segments[0].radius: missing; expected the segment's radius, e.g. radius: 0.05 [m]"),
-    (ROOM + "body: {segments: [{from: [LKNE], to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].name: missing; expected a name for the segment, e.g. name: left shank"),
-    (ROOM + "body: {segments: [{name: a, to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].from: missing; expected the labels placing one end, e.g. from: [LKNE]"),
-    (ROOM + "body: {segments: [{name: a, from: [], to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].from: [] is empty; expected a non-empty list of marker labels, e.g. [LKNE]"),
-    (ROOM + "body: {segments: [{name: a, from: LKNE, to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].from: 'LKNE' is a string; expected a non-empty list of marker labels, e.g. [LKNE]"),
-    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK, 3], radius: 0.05}]}", "lab.yaml: body.segments[0].to[1]: 3 is a number; expected a marker label (a string; quote it)"),
-    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [''], radius: 0.05}]}", "lab.yaml: body.segments[0].to[0]: '' is empty; expected a marker label"),
-    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: 0}]}", "lab.yaml: body.segments[0].radius: 0 is not positive; expected a positive number [m]"),
-    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: -0.1}]}", "lab.yaml: body.segments[0].radius: -0.1 is not positive; expected a positive number [m]"),
-    (ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: 0.05}, {name: a, from: [RKNE], to: [RANK], radius: 0.05}]}", "lab.yaml: body.segments[1].name: 'a' is already the name of body.segments[0]; expected a unique name"),
-    (ROOM + "body: {segments: [{name: a, form: [LKNE], to: [LANK], radius: 0.05}]}", "lab.yaml: body.segments[0].form: unknown key (did you mean 'from'?); expected one of name, from, to, radius"),
+    (
+        ROOM + "body: {segments: {name: a}}",
+        "lab.yaml: body.segments: {'name': 'a'} is a mapping; expected a list of segments, each with name, from, to, radius",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK]}]}",
+        "lab.yaml: body.segments[0].radius: missing; expected the segment's radius, e.g. radius: 0.05 [m]",
+    ),
+    (
+        ROOM + "body: {segments: [{from: [LKNE], to: [LANK], radius: 0.05}]}",
+        "lab.yaml: body.segments[0].name: missing; expected a name for the segment, e.g. name: left shank",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, to: [LANK], radius: 0.05}]}",
+        "lab.yaml: body.segments[0].from: missing; expected the labels placing one end, e.g. from: [LKNE]",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: [], to: [LANK], radius: 0.05}]}",
+        "lab.yaml: body.segments[0].from: [] is empty; expected a non-empty list of marker labels, e.g. [LKNE]",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: LKNE, to: [LANK], radius: 0.05}]}",
+        "lab.yaml: body.segments[0].from: 'LKNE' is a string; expected a non-empty list of marker labels, e.g. [LKNE]",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK, 3], radius: 0.05}]}",
+        "lab.yaml: body.segments[0].to[1]: 3 is a number; expected a marker label (a string; quote it)",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: [LKNE], to: [''], radius: 0.05}]}",
+        "lab.yaml: body.segments[0].to[0]: '' is empty; expected a marker label",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: 0}]}",
+        "lab.yaml: body.segments[0].radius: 0 is not positive; expected a positive number [m]",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: -0.1}]}",
+        "lab.yaml: body.segments[0].radius: -0.1 is not positive; expected a positive number [m]",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, from: [LKNE], to: [LANK], radius: 0.05}, {name: a, from: [RKNE], to: [RANK], radius: 0.05}]}",
+        "lab.yaml: body.segments[1].name: 'a' is already the name of body.segments[0]; expected a unique name",
+    ),
+    (
+        ROOM + "body: {segments: [{name: a, form: [LKNE], to: [LANK], radius: 0.05}]}",
+        "lab.yaml: body.segments[0].form: unknown key (did you mean 'from'?); expected one of name, from, to, radius",
+    ),
     # obstacles
-    (ROOM + "obstacles: {name: stairs}", "lab.yaml: obstacles: {'name': 'stairs'} is a mapping; expected a list of obstacles, each with name and a box or a cylinder"),
-    (ROOM + "obstacles: [{box: {x: [1, 2], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].name: missing; expected a name for the obstacle, e.g. name: stairs"),
-    (ROOM + "obstacles: [{name: stairs}]", "lab.yaml: obstacles[0]: obstacle 'stairs' has neither box nor cylinder; expected exactly one of box: {x, y, z} or cylinder: {centre, radius, z}"),
-    (ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1], z: [0, 1]}, cylinder: {centre: [0, 0], radius: 1, z: [0, 1]}}]", "lab.yaml: obstacles[0]: obstacle 'stairs' has both box and cylinder; expected exactly one of box: {x, y, z} or cylinder: {centre, radius, z}"),
-    (ROOM + "obstacles: [{name: stairs, bx: {x: [1, 2], y: [0, 1]}}]", "lab.yaml: obstacles[0].bx: unknown key (did you mean 'box'?); expected one of name, box, cylinder"),
-    (ROOM + "obstacles: [{name: stairs, box: {x: [2, 1], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box.x: [2, 1] is inverted; expected [low, high] with low < high"),
-    (ROOM + "obstacles: [{name: stairs, box: {x: [1, 1], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box.x: [1, 1] is empty; expected [low, high] with low < high"),
+    (
+        ROOM + "obstacles: {name: stairs}",
+        "lab.yaml: obstacles: {'name': 'stairs'} is a mapping; expected a list of obstacles, each with name and a box or a cylinder",
+    ),
+    (
+        ROOM + "obstacles: [{box: {x: [1, 2], y: [0, 1], z: [0, 1]}}]",
+        "lab.yaml: obstacles[0].name: missing; expected a name for the obstacle, e.g. name: stairs",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs}]",
+        "lab.yaml: obstacles[0]: obstacle 'stairs' has neither box nor cylinder; expected exactly one of box: {x, y, z} or cylinder: {centre, radius, z}",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1], z: [0, 1]}, cylinder: {centre: [0, 0], radius: 1, z: [0, 1]}}]",
+        "lab.yaml: obstacles[0]: obstacle 'stairs' has both box and cylinder; expected exactly one of box: {x, y, z} or cylinder: {centre, radius, z}",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, bx: {x: [1, 2], y: [0, 1]}}]",
+        "lab.yaml: obstacles[0].bx: unknown key (did you mean 'box'?); expected one of name, box, cylinder",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, box: {x: [2, 1], y: [0, 1], z: [0, 1]}}]",
+        "lab.yaml: obstacles[0].box.x: [2, 1] is inverted; expected [low, high] with low < high",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, box: {x: [1, 1], y: [0, 1], z: [0, 1]}}]",
+        "lab.yaml: obstacles[0].box.x: [1, 1] is empty; expected [low, high] with low < high",
+    ),
     (ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1]}}]", "lab.yaml: obstacles[0].box.z: missing; expected [low, high] [m]"),
-    (ROOM + "obstacles: [{name: stairs, box: [1, 2]}]", "lab.yaml: obstacles[0].box: [1, 2] is a list; expected a mapping with keys x, y, z"),
-    (ROOM + "obstacles: [{name: s, box: {x: [1, 2], y: [0, 1], z: [0, 1]}}, {name: s, box: {x: [1, 2], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[1].name: 's' is already the name of obstacles[0]; expected a unique name"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.radius: 0 is not positive; expected a positive number [m]"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.radius: missing; expected the cylinder's radius [m]"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3}}]", "lab.yaml: obstacles[0].cylinder.z: missing; expected the cylinder's extent along the up axis, z: [low, high] [m]"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, x: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.x: x is not the up axis (up: z); the cylinder is vertical; expected its extent along the up axis as z: [low, high] [m], and centre: [x, y]"),
-    ("up: y\nroom: {x: [-4, 6], y: [0, 3], z: [-4, 4]}\nobstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.z: z is not the up axis (up: y); the cylinder is vertical; expected its extent along the up axis as y: [low, high] [m], and centre: [x, z]"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0, 1], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.centre: [0, 0, 1] has 3 values; expected [x, y] [m], the two horizontal coordinates of its axis"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, z: [3, 0]}}]", "lab.yaml: obstacles[0].cylinder.z: [3, 0] is inverted; expected [low, high] with low < high"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {center: [0, 0], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder.center: unknown key (did you mean 'centre'?); expected one of centre, radius, x, y, z"),
-    (ROOM + "obstacles: [{name: stairs, box: {x: [10, 12], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (x: [10.0, 12.0], the room's x: [-4.0, 6.0]); expected an obstacle inside the room"),
-    (ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1], z: [3, 4]}}]", "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (z: [3.0, 4.0], the room's z: [0.0, 3.0]); expected an obstacle inside the room"),
-    (ROOM + "obstacles: [{name: pillar, cylinder: {centre: [6.5, 0], radius: 0.3, z: [0, 3]}}]", "lab.yaml: obstacles[0].cylinder: obstacle 'pillar' is outside the room (x: [6.2, 6.8], the room's x: [-4.0, 6.0]); expected an obstacle inside the room"),
-    ("units: mm\nroom: {x: [-4000, 6000], y: [-4000, 4000], z: [0, 3000]}\nobstacles: [{name: stairs, box: {x: [7000, 8000], y: [0, 1], z: [0, 1]}}]", "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (x: [7000.0, 8000.0], the room's x: [-4000.0, 6000.0]); expected an obstacle inside the room"),
+    (
+        ROOM + "obstacles: [{name: stairs, box: [1, 2]}]",
+        "lab.yaml: obstacles[0].box: [1, 2] is a list; expected a mapping with keys x, y, z",
+    ),
+    (
+        ROOM + "obstacles: [{name: s, box: {x: [1, 2], y: [0, 1], z: [0, 1]}}, {name: s, box: {x: [1, 2], y: [0, 1], z: [0, 1]}}]",
+        "lab.yaml: obstacles[1].name: 's' is already the name of obstacles[0]; expected a unique name",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0, z: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder.radius: 0 is not positive; expected a positive number [m]",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], z: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder.radius: missing; expected the cylinder's radius [m]",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3}}]",
+        "lab.yaml: obstacles[0].cylinder.z: missing; expected the cylinder's extent along the up axis, z: [low, high] [m]",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, x: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder.x: x is not the up axis (up: z); the cylinder is vertical; expected its extent along the up axis as z: [low, high] [m], and centre: [x, y]",
+    ),
+    (
+        "up: y\nroom: {x: [-4, 6], y: [0, 3], z: [-4, 4]}\nobstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, z: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder.z: z is not the up axis (up: y); the cylinder is vertical; expected its extent along the up axis as y: [low, high] [m], and centre: [x, z]",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0, 1], radius: 0.3, z: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder.centre: [0, 0, 1] has 3 values; expected [x, y] [m], the two horizontal coordinates of its axis",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [0, 0], radius: 0.3, z: [3, 0]}}]",
+        "lab.yaml: obstacles[0].cylinder.z: [3, 0] is inverted; expected [low, high] with low < high",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {center: [0, 0], radius: 0.3, z: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder.center: unknown key (did you mean 'centre'?); expected one of centre, radius, x, y, z",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, box: {x: [10, 12], y: [0, 1], z: [0, 1]}}]",
+        "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (x: [10.0, 12.0], the room's x: [-4.0, 6.0]); expected an obstacle inside the room",
+    ),
+    (
+        ROOM + "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 1], z: [3, 4]}}]",
+        "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (z: [3.0, 4.0], the room's z: [0.0, 3.0]); expected an obstacle inside the room",
+    ),
+    (
+        ROOM + "obstacles: [{name: pillar, cylinder: {centre: [6.5, 0], radius: 0.3, z: [0, 3]}}]",
+        "lab.yaml: obstacles[0].cylinder: obstacle 'pillar' is outside the room (x: [6.2, 6.8], the room's x: [-4.0, 6.0]); expected an obstacle inside the room",
+    ),
+    (
+        "units: mm\nroom: {x: [-4000, 6000], y: [-4000, 4000], z: [0, 3000]}\nobstacles: [{name: stairs, box: {x: [7000, 8000], y: [0, 1], z: [0, 1]}}]",
+        "lab.yaml: obstacles[0].box: obstacle 'stairs' is outside the room (x: [7000.0, 8000.0], the room's x: [-4000.0, 6000.0]); expected an obstacle inside the room",
+    ),
     # choices
     (ROOM + "units: meters", "lab.yaml: units: 'meters' is not recognised; expected one of mm, cm, m"),
     (ROOM + "up: Z", "lab.yaml: up: 'Z' is not recognised; expected one of x, y, z"),
@@ -730,61 +870,145 @@ ERRORS = [
     (ROOM + "up: ''", "lab.yaml: up: '' is not recognised; expected one of x, y, z"),
     (ROOM + "separation: {measure: 2d}", "lab.yaml: separation.measure: '2d' is not recognised; expected one of azimuth, 3d"),
     # boxes
-    ("room: {x: [8.0, -2.0], y: [-3.0, 5.0], z: [0.0, 3.0]}", "lab.yaml: room.x: [8.0, -2.0] is inverted; expected [low, high] with low < high"),
+    (
+        "room: {x: [8.0, -2.0], y: [-3.0, 5.0], z: [0.0, 3.0]}",
+        "lab.yaml: room.x: [8.0, -2.0] is inverted; expected [low, high] with low < high",
+    ),
     ("room: {x: [1, 1], y: [0, 1], z: [0, 1]}", "lab.yaml: room.x: [1, 1] is empty; expected [low, high] with low < high"),
     (ROOM + "volume: {x: [4, -2], y: [0, 1], z: [0, 2]}", "lab.yaml: volume.x: [4, -2] is inverted; expected [low, high] with low < high"),
-    (ROOM + "volume: {x: [-5.0, 4.0], y: [0, 1], z: [0, 2]}", "lab.yaml: volume.x: [-5.0, 4.0] reaches outside the room (x: [-4.0, 6.0]); expected a capture volume inside the room"),
-    (ROOM + "volume: {x: [-2, 4], y: [0, 1], z: [0, 3.5]}", "lab.yaml: volume.z: [0, 3.5] reaches outside the room (z: [0.0, 3.0]); expected a capture volume inside the room"),
+    (
+        ROOM + "volume: {x: [-5.0, 4.0], y: [0, 1], z: [0, 2]}",
+        "lab.yaml: volume.x: [-5.0, 4.0] reaches outside the room (x: [-4.0, 6.0]); expected a capture volume inside the room",
+    ),
+    (
+        ROOM + "volume: {x: [-2, 4], y: [0, 1], z: [0, 3.5]}",
+        "lab.yaml: volume.z: [0, 3.5] reaches outside the room (z: [0.0, 3.0]); expected a capture volume inside the room",
+    ),
     # positive lengths
     (ROOM + "grid: {cell: 0}", "lab.yaml: grid.cell: 0 is not positive; expected a positive number [m]"),
     (ROOM + "grid: {cell: -0.01}", "lab.yaml: grid.cell: -0.01 is not positive; expected a positive number [m]"),
     (ROOM + "markers: {radius: -0.007}", "lab.yaml: markers.radius: -0.007 is not positive; expected a positive number [m]"),
-    (ROOM + "markers: {radius_overrides: {'*TOE': 0}}", "lab.yaml: markers.radius_overrides['*TOE']: 0 is not positive; expected a positive number [m]"),
+    (
+        ROOM + "markers: {radius_overrides: {'*TOE': 0}}",
+        "lab.yaml: markers.radius_overrides['*TOE']: 0 is not positive; expected a positive number [m]",
+    ),
     (ROOM + "mounting: {spacing: 0}", "lab.yaml: mounting.spacing: 0 is not positive; expected a positive number [m]"),
     (ROOM + "mounting: {setback: -0.1}", "lab.yaml: mounting.setback: -0.1 is negative; expected a non-negative number [m]"),
     # points in the room
-    (ROOM + "cameras: [{name: cam3, position: [12.0, 0.0, 2.5]}]", "lab.yaml: cameras[0].position: [12.0, 0.0, 2.5] puts 'cam3' outside the room (x: [-4.0, 6.0]); expected a point inside the room"),
-    (ROOM + "cameras: [{name: cam3, position: [1.0, 0.0]}]", "lab.yaml: cameras[0].position: [1.0, 0.0] has 2 values; expected [x, y, z] [m]"),
+    (
+        ROOM + "cameras: [{name: cam3, position: [12.0, 0.0, 2.5]}]",
+        "lab.yaml: cameras[0].position: [12.0, 0.0, 2.5] puts 'cam3' outside the room (x: [-4.0, 6.0]); expected a point inside the room",
+    ),
+    (
+        ROOM + "cameras: [{name: cam3, position: [1.0, 0.0]}]",
+        "lab.yaml: cameras[0].position: [1.0, 0.0] has 2 values; expected [x, y, z] [m]",
+    ),
     (ROOM + "cameras: [{name: cam3}]", "lab.yaml: cameras[0].position: missing; expected the camera centre, position: [x, y, z] [m]"),
     (ROOM + "cameras: [{position: [1, 1, 1]}]", "lab.yaml: cameras[0].name: missing; expected a name for the camera, e.g. name: cam1"),
-    (ROOM + "cameras: [{name: a, position: [1, 1, 1]}, {name: a, position: [2, 1, 1]}]", "lab.yaml: cameras[1].name: 'a' is already the name of cameras[0]; expected a unique name"),
-    (ROOM + "target: [0, 0, 4]", "lab.yaml: target: [0, 0, 4] puts the target outside the room (z: [0.0, 3.0]); expected a point inside the room"),
+    (
+        ROOM + "cameras: [{name: a, position: [1, 1, 1]}, {name: a, position: [2, 1, 1]}]",
+        "lab.yaml: cameras[1].name: 'a' is already the name of cameras[0]; expected a unique name",
+    ),
+    (
+        ROOM + "target: [0, 0, 4]",
+        "lab.yaml: target: [0, 0, 4] puts the target outside the room (z: [0.0, 3.0]); expected a point inside the room",
+    ),
     # surfaces
-    (ROOM + "mounting: {surfaces: [x_min, north]}", "lab.yaml: mounting.surfaces[1]: 'north' is not a surface of a Z-up room; expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
-    (ROOM + "mounting: {surfaces: [z_max]}", "lab.yaml: mounting.surfaces[0]: 'z_max' is not a surface of a Z-up room (z is up: its faces are floor and ceiling); expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
+    (
+        ROOM + "mounting: {surfaces: [x_min, north]}",
+        "lab.yaml: mounting.surfaces[1]: 'north' is not a surface of a Z-up room; expected one of floor, ceiling, x_min, x_max, y_min, y_max",
+    ),
+    (
+        ROOM + "mounting: {surfaces: [z_max]}",
+        "lab.yaml: mounting.surfaces[0]: 'z_max' is not a surface of a Z-up room (z is up: its faces are floor and ceiling); expected one of floor, ceiling, x_min, x_max, y_min, y_max",
+    ),
     (ROOM + "mounting: {surfaces: [walls, x_min]}", "lab.yaml: mounting.surfaces[1]: 'x_min' is listed twice; expected each surface once"),
-    (ROOM + "mounting: {surfaces: [3]}", "lab.yaml: mounting.surfaces[0]: 3 is a number; expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
-    (ROOM + "cameras: [{name: a, position: [1, 1, 1], surface: north}]", "lab.yaml: cameras[0].surface: 'north' is not a surface of a Z-up room; expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
-    (ROOM + "mounting: {exclude: [{name: door, surface: walls}]}", "lab.yaml: mounting.exclude[0].surface: 'walls' is not a surface of a Z-up room ('walls' is only a shorthand in mounting.surfaces); expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
+    (
+        ROOM + "mounting: {surfaces: [3]}",
+        "lab.yaml: mounting.surfaces[0]: 3 is a number; expected one of floor, ceiling, x_min, x_max, y_min, y_max",
+    ),
+    (
+        ROOM + "cameras: [{name: a, position: [1, 1, 1], surface: north}]",
+        "lab.yaml: cameras[0].surface: 'north' is not a surface of a Z-up room; expected one of floor, ceiling, x_min, x_max, y_min, y_max",
+    ),
+    (
+        ROOM + "mounting: {exclude: [{name: door, surface: walls}]}",
+        "lab.yaml: mounting.exclude[0].surface: 'walls' is not a surface of a Z-up room ('walls' is only a shorthand in mounting.surfaces); expected one of floor, ceiling, x_min, x_max, y_min, y_max",
+    ),
     # height band
-    (ROOM + "mounting: {height: [1.8, 3.5]}", "lab.yaml: mounting.height: [1.8, 3.5] reaches above the ceiling; expected a band within [0.0, 3.0] [m] above the floor"),
-    (ROOM + "mounting: {height: [-0.5, 2.0]}", "lab.yaml: mounting.height: [-0.5, 2.0] starts below the floor; expected a band within [0.0, 3.0] [m] above the floor"),
+    (
+        ROOM + "mounting: {height: [1.8, 3.5]}",
+        "lab.yaml: mounting.height: [1.8, 3.5] reaches above the ceiling; expected a band within [0.0, 3.0] [m] above the floor",
+    ),
+    (
+        ROOM + "mounting: {height: [-0.5, 2.0]}",
+        "lab.yaml: mounting.height: [-0.5, 2.0] starts below the floor; expected a band within [0.0, 3.0] [m] above the floor",
+    ),
     (ROOM + "mounting: {height: [2.0, 1.8]}", "lab.yaml: mounting.height: [2.0, 1.8] is inverted; expected [low, high] with low < high"),
     # exclusion zones
-    (ROOM + "mounting: {exclude: [{x: [0, 1]}]}", "lab.yaml: mounting.exclude[0].name: missing; expected a name for the zone, e.g. name: door"),
-    (ROOM + "mounting: {exclude: [{name: door}]}", "lab.yaml: mounting.exclude[0]: zone 'door' has no bounds and no surface, so it excludes every camera position; expected at least one of x, y, z or surface"),
-    (ROOM + "mounting: {exclude: [{name: door, x: [2, 1]}]}", "lab.yaml: mounting.exclude[0].x: [2, 1] is inverted; expected [low, high] with low <= high"),
-    (ROOM + "mounting: {exclude: [{name: door, x: [1, 2, 3]}]}", "lab.yaml: mounting.exclude[0].x: [1, 2, 3] has 3 values; expected [low, high] [m], null for an open side"),
-    (ROOM + "mounting: {exclude: [{name: door, x: [a, 2]}]}", "lab.yaml: mounting.exclude[0].x[0]: 'a' is a string; expected a number [m] or null"),
+    (
+        ROOM + "mounting: {exclude: [{x: [0, 1]}]}",
+        "lab.yaml: mounting.exclude[0].name: missing; expected a name for the zone, e.g. name: door",
+    ),
+    (
+        ROOM + "mounting: {exclude: [{name: door}]}",
+        "lab.yaml: mounting.exclude[0]: zone 'door' has no bounds and no surface, so it excludes every camera position; expected at least one of x, y, z or surface",
+    ),
+    (
+        ROOM + "mounting: {exclude: [{name: door, x: [2, 1]}]}",
+        "lab.yaml: mounting.exclude[0].x: [2, 1] is inverted; expected [low, high] with low <= high",
+    ),
+    (
+        ROOM + "mounting: {exclude: [{name: door, x: [1, 2, 3]}]}",
+        "lab.yaml: mounting.exclude[0].x: [1, 2, 3] has 3 values; expected [low, high] [m], null for an open side",
+    ),
+    (
+        ROOM + "mounting: {exclude: [{name: door, x: [a, 2]}]}",
+        "lab.yaml: mounting.exclude[0].x[0]: 'a' is a string; expected a number [m] or null",
+    ),
     # frames
-    (ROOM + "frames: abc", "lab.yaml: frames: 'abc' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'"),
-    (ROOM + "frames: '100'", "lab.yaml: frames: '100' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'"),
-    (ROOM + "frames: '1:2:3:4'", "lab.yaml: frames: '1:2:3:4' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'"),
-    (ROOM + "frames: '1.5:10'", "lab.yaml: frames: '1.5:10' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'"),
+    (
+        ROOM + "frames: abc",
+        "lab.yaml: frames: 'abc' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'",
+    ),
+    (
+        ROOM + "frames: '100'",
+        "lab.yaml: frames: '100' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'",
+    ),
+    (
+        ROOM + "frames: '1:2:3:4'",
+        "lab.yaml: frames: '1:2:3:4' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'",
+    ),
+    (
+        ROOM + "frames: '1.5:10'",
+        "lab.yaml: frames: '1.5:10' is not a frame range; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2'",
+    ),
     (ROOM + "frames: '::0'", "lab.yaml: frames: '::0' has step 0; expected a positive step (frames are read forwards)"),
     (ROOM + "frames: '::-1'", "lab.yaml: frames: '::-1' has step -1; expected a positive step (frames are read forwards)"),
     (ROOM + "frames: '500:100'", "lab.yaml: frames: '500:100' selects no frames; expected STOP after START"),
     (ROOM + "frames: '-10:-20'", "lab.yaml: frames: '-10:-20' selects no frames; expected STOP after START"),
-    (ROOM + "frames: 100", "lab.yaml: frames: 100 is a number; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2', or a mapping with start, stop, step"),
+    (
+        ROOM + "frames: 100",
+        "lab.yaml: frames: 100 is a number; expected 'START:STOP:STEP' with whole numbers (Python slice; any part may be empty), e.g. '100:500' or '::2', or a mapping with start, stop, step",
+    ),
     (ROOM + "frames: {start: 1.5}", "lab.yaml: frames.start: 1.5 is not a whole number; expected a whole number or null"),
     (ROOM + "frames: {stop: a}", "lab.yaml: frames.stop: 'a' is a string; expected a whole number or null"),
     (ROOM + "frames: {step: 0}", "lab.yaml: frames.step: 0 is not positive; expected a positive whole number or null"),
     (ROOM + "frames: {start: 10, stop: 5}", "lab.yaml: frames: start 10, stop 5 selects no frames; expected STOP after START"),
     (ROOM + "frames: {begin: 10}", "lab.yaml: frames.begin: unknown key; expected one of start, stop, step"),
     # angles and weights
-    (ROOM + "separation: {min_deg: 200}", "lab.yaml: separation.min_deg: 200 is outside [0, 180); expected an angle [degrees], at least 0 and below 180"),
-    (ROOM + "separation: {min_deg: -1}", "lab.yaml: separation.min_deg: -1 is outside [0, 180); expected an angle [degrees], at least 0 and below 180"),
-    (ROOM + "separation: {min_deg: 45 deg}", "lab.yaml: separation.min_deg: '45 deg' is a string; expected an angle [degrees], at least 0 and below 180"),
+    (
+        ROOM + "separation: {min_deg: 200}",
+        "lab.yaml: separation.min_deg: 200 is outside [0, 180); expected an angle [degrees], at least 0 and below 180",
+    ),
+    (
+        ROOM + "separation: {min_deg: -1}",
+        "lab.yaml: separation.min_deg: -1 is outside [0, 180); expected an angle [degrees], at least 0 and below 180",
+    ),
+    (
+        ROOM + "separation: {min_deg: 45 deg}",
+        "lab.yaml: separation.min_deg: '45 deg' is a string; expected an angle [degrees], at least 0 and below 180",
+    ),
     (ROOM + "trials: {weights: {'walk*': -1}}", "lab.yaml: trials.weights['walk*']: -1 is negative; expected a weight (a number >= 0)"),
 ]
 
@@ -856,18 +1080,15 @@ WARNINGS = [
     ),
     (
         ROOM + "mounting: {exclude: [{name: door, x: [20, 21]}]}",
-        "lab.yaml: mounting.exclude[0]: zone 'door' does not touch the room; it excludes nothing: check its bounds "
-        "and surface",
+        "lab.yaml: mounting.exclude[0]: zone 'door' does not touch the room; it excludes nothing: check its bounds and surface",
     ),
     (
         ROOM + "mounting: {exclude: [{name: door, surface: y_min, y: [3, 4]}]}",
-        "lab.yaml: mounting.exclude[0]: zone 'door' does not touch the y_min surface; it excludes nothing: check "
-        "its bounds and surface",
+        "lab.yaml: mounting.exclude[0]: zone 'door' does not touch the y_min surface; it excludes nothing: check its bounds and surface",
     ),
     (
         ROOM + "cameras: [{name: cam1, position: [1, 1, 2.5], surface: x_min}]",
-        "lab.yaml: cameras[0].surface: 'cam1' is 5.0 m from the x_min surface it is mounted on; check its position "
-        "and surface",
+        "lab.yaml: cameras[0].surface: 'cam1' is 5.0 m from the x_min surface it is mounted on; check its position and surface",
     ),
     (
         ROOM + "obstacles: [{name: stairs, box: {x: [-5, 2.2], y: [0, 1], z: [0, 0.7]}}]",
@@ -880,10 +1101,8 @@ WARNINGS = [
         "[-4.0, 6.0]); only its part inside the room hides markers: check its extent",
     ),
     (
-        ROOM + "obstacles: [{name: stairs, box: {x: [1, 2.2], y: [0, 1], z: [0, 3]}}]\n"
-        "cameras: [{name: cam1, position: [1.5, 0.5, 2.5]}]",
-        "lab.yaml: cameras[0].position: camera 'cam1' is inside obstacle 'stairs'; move the camera or check the "
-        "obstacle's extent",
+        ROOM + "obstacles: [{name: stairs, box: {x: [1, 2.2], y: [0, 1], z: [0, 3]}}]\ncameras: [{name: cam1, position: [1.5, 0.5, 2.5]}]",
+        "lab.yaml: cameras[0].position: camera 'cam1' is inside obstacle 'stairs'; move the camera or check the obstacle's extent",
     ),
     (
         ROOM + "body: {segments: [{name: trunk, from: [C7], to: [LASI, RASI], radius: 5}]}",

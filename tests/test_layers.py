@@ -88,8 +88,15 @@ def _layered_map(counted=LAYERS):
         occ = {k: layers[k] * 0.5 for k in LAYERS}
         surfaces[s.name] = SurfaceMap.from_layers(s, layers, occ, counted=counted)
     return OcclusionMap(
-        surfaces=surfaces, trials=(("walk", "walk.c3d", 10, 0.5),), marker_radius=0.007, n_cones=7, up="z", room=room,
-        layers=counted, body=("hand",), notes=("walk: body template 'hand', 2 segment(s)",),
+        surfaces=surfaces,
+        trials=(("walk", "walk.c3d", 10, 0.5),),
+        marker_radius=0.007,
+        n_cones=7,
+        up="z",
+        room=room,
+        layers=counted,
+        body=("hand",),
+        notes=("walk: body template 'hand', 2 segment(s)",),
     )
 
 
@@ -110,7 +117,10 @@ def test_with_layers_refuses_a_layer_the_map_lacks():
     merges_only = _layered_map().with_layers("merges")
     m = OcclusionMap(
         surfaces={n: SurfaceMap(s.surface, s.counts, s.occlusion) for n, s in merges_only.surfaces.items()},
-        trials=(), marker_radius=0.007, n_cones=0, room=merges_only.room,
+        trials=(),
+        marker_radius=0.007,
+        n_cones=0,
+        room=merges_only.room,
     )
     assert m.layers == m.held_layers == ("merges",)
     with pytest.raises(ConfigError, match=r"^--layers: the map has no 'body' layer \(it holds merges\)"):
@@ -139,7 +149,9 @@ def test_unweighted_layers_store_no_separate_occlusion():
 
 def test_old_map_files_without_layers_load_as_merges_only(tmp_path):
     omap = occlusion_map(_trial(), LAB, layers="merges")
-    arrays = {k: v for k, v in map_arrays(omap).items() if "/layers/" not in k and k not in ("layers", "held_layers", "trial_body", "notes")}
+    arrays = {
+        k: v for k, v in map_arrays(omap).items() if "/layers/" not in k and k not in ("layers", "held_layers", "trial_body", "notes")
+    }
     arrays["format"] = np.int64(1)
     np.savez(tmp_path / "old.npz", **arrays)
     back = load_map(tmp_path / "old.npz")
@@ -204,8 +216,10 @@ def test_obstacles_layer(monkeypatch):
     import camplace.mapping.counts as counts
 
     trial = _trial()
-    obstacles = (Obstacle("bench", "box", [0.5, -1.5, 0.0], [3.5, -0.5, 0.6]),
-                 Obstacle("pillar", "cylinder", [3.7, 1.2, 0.0], [4.3, 1.8, 2.5], radius=0.3))
+    obstacles = (
+        Obstacle("bench", "box", [0.5, -1.5, 0.0], [3.5, -0.5, 0.6]),
+        Obstacle("pillar", "cylinder", [3.7, 1.2, 0.0], [4.3, 1.8, 2.5], radius=0.3),
+    )
     lab = replace(LAB, obstacles=obstacles)
     omap = occlusion_map(trial, lab, layers="obstacles")
     want = raster.count_obstacle_shadows(trial.positions, trial.radius, obstacles, lab.surfaces())
@@ -254,7 +268,9 @@ def test_layers_on_the_command_line(tmp_path, capsys):
     # solve --map with a layer the file lacks
     lab = tmp_path / "lab.yaml"
     lab.write_text((out / "lab-default.yaml").read_text())
-    code = main(["solve", "-k", "1", "--lab", str(lab), "--map", str(out / "occlusion.npz"), "--layers", "body", "--out", str(tmp_path / "r")])
+    code = main(
+        ["solve", "-k", "1", "--lab", str(lab), "--map", str(out / "occlusion.npz"), "--layers", "body", "--out", str(tmp_path / "r")]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("camplace: error: --layers (") and "has no 'body' layer (it holds merges)" in err
     assert err.count("\n") == 1

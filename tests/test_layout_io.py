@@ -17,10 +17,31 @@ def _layout():
         Camera("cam2", [1.0, -4.0, 2.4], surface="y_min", score=0.125, percentile=3.5),
     )
     info = SolveInfo(
-        status="optimal", objective=0.375, objective_placed=0.125, gap=0.0, time_s=0.1, time_total_s=0.2, solver="HIGHS",
-        n_candidates=10, n_constraints=3, n_variables=10, n_solves=1, separation="azimuth", min_separation_deg=45.0,
-        min_separation_found=90.0, statistic="mean", spacing=0.1, fov_deg=None, layers=("merges",), tie_tolerance=1e-6,
-        spread={}, alternatives=(), alternative_radius=0.3, stable=(), notes=(), cameras={},
+        status="optimal",
+        objective=0.375,
+        objective_placed=0.125,
+        gap=0.0,
+        time_s=0.1,
+        time_total_s=0.2,
+        solver="HIGHS",
+        n_candidates=10,
+        n_constraints=3,
+        n_variables=10,
+        n_solves=1,
+        separation="azimuth",
+        min_separation_deg=45.0,
+        min_separation_found=90.0,
+        statistic="mean",
+        spacing=0.1,
+        fov_deg=None,
+        layers=("merges",),
+        tie_tolerance=1e-6,
+        spread={},
+        alternatives=(),
+        alternative_radius=0.3,
+        stable=(),
+        notes=(),
+        cameras={},
     )
     return Layout(cameras=cams, target=[1.0, 0.3, 1.0], name="recommended", info=info)
 
@@ -70,16 +91,43 @@ ROOM_OF = "outside the room of lab.yaml"
         ({"cameras": [{"position": [1, 0, 1]}]}, "l.yaml: cameras[0].name: missing; expected a name for the camera, e.g. name: cam1"),
         ({"cameras": [{"name": "a", "position": [1, 2]}]}, "l.yaml: cameras[0].position: [1, 2] has 2 values; expected [x, y, z] [m]"),
         ({"cameras": [{"name": "a", "position": [1, "x", 2]}]}, "l.yaml: cameras[0].position[1]: 'x' is a string; expected a number [m]"),
-        ({"cameras": [{"name": "a", "position": [9, 0, 1]}]}, f"l.yaml: cameras[0].position: [9, 0, 1] is {ROOM_OF} (x: [-4.0, 6.0]); expected a point inside the room"),
-        ({"cameras": [{"name": "a", "position": [1, 0, 1]}, {"name": "a", "position": [2, 0, 1]}]}, "l.yaml: cameras[1].name: 'a' is already the name of cameras[0]; expected a unique name"),
-        ({"cameras": [{"name": "a", "position": [1, 0, 1], "zoom": 2}]}, "l.yaml: cameras[0].zoom: unknown key; expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm"),
-        ({"cameras": [{"name": "a", "position": [1, 0, 1], "keep": "yes"}]}, "l.yaml: cameras[0].keep: 'yes' is a string; expected true or false"),
+        (
+            {"cameras": [{"name": "a", "position": [9, 0, 1]}]},
+            f"l.yaml: cameras[0].position: [9, 0, 1] is {ROOM_OF} (x: [-4.0, 6.0]); expected a point inside the room",
+        ),
+        (
+            {"cameras": [{"name": "a", "position": [1, 0, 1]}, {"name": "a", "position": [2, 0, 1]}]},
+            "l.yaml: cameras[1].name: 'a' is already the name of cameras[0]; expected a unique name",
+        ),
+        (
+            {"cameras": [{"name": "a", "position": [1, 0, 1], "zoom": 2}]},
+            "l.yaml: cameras[0].zoom: unknown key; expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm",
+        ),
+        (
+            {"cameras": [{"name": "a", "position": [1, 0, 1], "keep": "yes"}]},
+            "l.yaml: cameras[0].keep: 'yes' is a string; expected true or false",
+        ),
         # the campaign's tracebacks: a surface the lab does not have, a target that is a word
-        ({"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "z_max"}]}, "l.yaml: cameras[0].surface: 'z_max' is not a surface of a Z-up room (z is up: its faces are floor and ceiling); expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
-        ({"cameras": [{"name": "a", "position": [1, 0, 1], "surface": 3}]}, "l.yaml: cameras[0].surface: 3 is a number; expected one of floor, ceiling, x_min, x_max, y_min, y_max"),
-        ({"target": "centre", "cameras": [{"name": "a", "position": [1, 0, 1]}]}, "l.yaml: target: 'centre' is a string; expected [x, y, z] [m]"),
-        ({"target": [0, 0, 9], "cameras": [{"name": "a", "position": [1, 0, 1]}]}, f"l.yaml: target: [0, 0, 9] is {ROOM_OF} (z: [0.0, 3.0]); expected a point inside the room"),
-        ({"layout": ["a"], "cameras": [{"name": "a", "position": [1, 0, 1]}]}, "l.yaml: layout: ['a'] is a list; expected a name for the layout (a string; quote it)"),
+        (
+            {"cameras": [{"name": "a", "position": [1, 0, 3], "surface": "z_max"}]},
+            "l.yaml: cameras[0].surface: 'z_max' is not a surface of a Z-up room (z is up: its faces are floor and ceiling); expected one of floor, ceiling, x_min, x_max, y_min, y_max",
+        ),
+        (
+            {"cameras": [{"name": "a", "position": [1, 0, 1], "surface": 3}]},
+            "l.yaml: cameras[0].surface: 3 is a number; expected one of floor, ceiling, x_min, x_max, y_min, y_max",
+        ),
+        (
+            {"target": "centre", "cameras": [{"name": "a", "position": [1, 0, 1]}]},
+            "l.yaml: target: 'centre' is a string; expected [x, y, z] [m]",
+        ),
+        (
+            {"target": [0, 0, 9], "cameras": [{"name": "a", "position": [1, 0, 1]}]},
+            f"l.yaml: target: [0, 0, 9] is {ROOM_OF} (z: [0.0, 3.0]); expected a point inside the room",
+        ),
+        (
+            {"layout": ["a"], "cameras": [{"name": "a", "position": [1, 0, 1]}]},
+            "l.yaml: layout: ['a'] is a list; expected a name for the layout (a string; quote it)",
+        ),
     ],
 )
 def test_layout_errors(doc, message):
@@ -99,7 +147,9 @@ def test_dump_is_plain_yaml():
 def test_missing_layout_file_names_what_was_expected(tmp_path):
     with pytest.raises(ConfigError) as exc:
         load_layout(tmp_path / "current.yaml")
-    assert str(exc.value) == f"{tmp_path / 'current.yaml'}: no such file; expected the path of a layout YAML file (or a lab file with cameras)"
+    assert (
+        str(exc.value) == f"{tmp_path / 'current.yaml'}: no such file; expected the path of a layout YAML file (or a lab file with cameras)"
+    )
 
 
 def test_layout_errors_are_the_lab_readers_one_line_shape():
@@ -149,7 +199,10 @@ def test_informational_keys_are_read_back_and_ignored(tmp_path):
     [
         ("", "no settings (empty, or only comments); expected a mapping with a cameras: list"),
         ("- a\n", "the top level is a list (['a']); expected a mapping with a cameras: list (a layout file) or a room: (a lab file)"),
-        ("cameras: [\n", "line 2, column 1: not valid YAML (expected the node content, but found '<stream end>'); expected a YAML mapping with a cameras: list"),
+        (
+            "cameras: [\n",
+            "line 2, column 1: not valid YAML (expected the node content, but found '<stream end>'); expected a YAML mapping with a cameras: list",
+        ),
     ],
 )
 def test_layout_file_problems(tmp_path, text, message):
@@ -189,8 +242,10 @@ def test_compare_without_a_lab_checks_layout_surfaces_against_the_default_lab(tm
 def test_the_solver_block_reads_back_into_a_record(tmp_path):
     # what a coverage solve writes (and what older files hold) reads back as the trials solved on
     p = tmp_path / "old.yaml"
-    p.write_text("cameras:\n  - {name: a, position: [6, 0, 2.5]}\n"
-                 "solver: {objective_kind: coverage, status: optimal, solved_on: [walk01, walk02], unknown_key: 1}\n")
+    p.write_text(
+        "cameras:\n  - {name: a, position: [6, 0, 2.5]}\n"
+        "solver: {objective_kind: coverage, status: optimal, solved_on: [walk01, walk02], unknown_key: 1}\n"
+    )
     back = load_layout(p, LAB)
     assert back.info == RecordedInfo(solved_on=("walk01", "walk02"))
     assert back.info.to_dict() == {"solved_on": ["walk01", "walk02"]}

@@ -44,35 +44,67 @@ def error(text: str, source: str = "lab.yaml") -> str:
 @pytest.mark.parametrize(
     "text, message",
     [
-        (ROOM + "grid: {cell: 1e-6}",
-         "lab.yaml: grid.cell: 1.0e-06 m makes 268,000,000,000,000 map cells on the room's surfaces (about 4,288 TB "
-         f"for the counts and the occlusion map alone); {LIMIT}"),
-        (ROOM + "grid: {cell: 1e-300}",
-         "lab.yaml: grid.cell: 1.0e-300 m makes more than 1e308 map cells on the room's surfaces (more memory than "
-         f"any machine has); {LIMIT}"),
-        ("room: {x: [0, 1e300], y: [0, 8], z: [0, 3]}",
-         "lab.yaml: grid.cell: the default 0.01 m makes 2.2e+305 map cells on the room's surfaces (about 3.5e+294 TB "
-         f"for the counts and the occlusion map alone); {LIMIT}"),
-        ("room: {x: [-1e308, 1e308], y: [0, 8], z: [0, 3]}",
-         "lab.yaml: room.x: [-1.0e+308, 1.0e+308] spans more than a number can hold; expected [low, high] [m] of a room"),
-        (ROOM + "grid: {cell: 0.0001, max_cells: 1000}",
-         "lab.yaml: grid.cell: 0.0001 m makes 26,800,000,000 map cells on the room's surfaces (about 428.8 GB for the "
-         "counts and the occlusion map alone); expected at most 1,000 cells (grid.max_cells): use a larger grid.cell, "
-         "or raise grid.max_cells on a machine with the memory"),
-        ("units: mm\nroom: {x: [0, 10000], y: [0, 8000], z: [0, 3000]}\ngrid: {cell: 0.001}",
-         "lab.yaml: grid.cell: 0.001 mm makes 268,000,000,000,000 map cells on the room's surfaces (about 4,288 TB "
-         f"for the counts and the occlusion map alone); {LIMIT}"),
-        (ROOM + "volume: {x: [1, 9], y: [1, 7], z: [0, 2], map: true}\ngrid: {cell: 1e-5}",
-         "lab.yaml: grid.cell: 1.0e-05 m makes 4,200,000,000,000 map cells on the room's and the capture volume's "
-         f"surfaces (about 67 TB for the counts and the occlusion map alone); {LIMIT}"),
+        (
+            ROOM + "grid: {cell: 1e-6}",
+            "lab.yaml: grid.cell: 1.0e-06 m makes 268,000,000,000,000 map cells on the room's surfaces (about 4,288 TB "
+            f"for the counts and the occlusion map alone); {LIMIT}",
+        ),
+        (
+            ROOM + "grid: {cell: 1e-300}",
+            "lab.yaml: grid.cell: 1.0e-300 m makes more than 1e308 map cells on the room's surfaces (more memory than "
+            f"any machine has); {LIMIT}",
+        ),
+        (
+            "room: {x: [0, 1e300], y: [0, 8], z: [0, 3]}",
+            "lab.yaml: grid.cell: the default 0.01 m makes 2.2e+305 map cells on the room's surfaces (about 3.5e+294 TB "
+            f"for the counts and the occlusion map alone); {LIMIT}",
+        ),
+        (
+            "room: {x: [-1e308, 1e308], y: [0, 8], z: [0, 3]}",
+            "lab.yaml: room.x: [-1.0e+308, 1.0e+308] spans more than a number can hold; expected [low, high] [m] of a room",
+        ),
+        (
+            ROOM + "grid: {cell: 0.0001, max_cells: 1000}",
+            "lab.yaml: grid.cell: 0.0001 m makes 26,800,000,000 map cells on the room's surfaces (about 428.8 GB for the "
+            "counts and the occlusion map alone); expected at most 1,000 cells (grid.max_cells): use a larger grid.cell, "
+            "or raise grid.max_cells on a machine with the memory",
+        ),
+        (
+            "units: mm\nroom: {x: [0, 10000], y: [0, 8000], z: [0, 3000]}\ngrid: {cell: 0.001}",
+            "lab.yaml: grid.cell: 0.001 mm makes 268,000,000,000,000 map cells on the room's surfaces (about 4,288 TB "
+            f"for the counts and the occlusion map alone); {LIMIT}",
+        ),
+        (
+            ROOM + "volume: {x: [1, 9], y: [1, 7], z: [0, 2], map: true}\ngrid: {cell: 1e-5}",
+            "lab.yaml: grid.cell: 1.0e-05 m makes 4,200,000,000,000 map cells on the room's and the capture volume's "
+            f"surfaces (about 67 TB for the counts and the occlusion map alone); {LIMIT}",
+        ),
         (ROOM + "grid: {max_cells: 0}", "lab.yaml: grid.max_cells: 0 is not positive; expected a positive whole number"),
-        (ROOM + "grid: {max_cells: 1.5e9}", "lab.yaml: grid.max_cells: 1500000000.0 is not a whole number; expected a positive whole number"),
+        (
+            ROOM + "grid: {max_cells: 1.5e9}",
+            "lab.yaml: grid.max_cells: 1500000000.0 is not a whole number; expected a positive whole number",
+        ),
         (ROOM + "grid: {max_cells: lots}", "lab.yaml: grid.max_cells: 'lots' is a string; expected a positive whole number"),
         (ROOM + "grid: {cell: " + "1" * 400 + "}", "lab.yaml: grid.cell: ~1e399 is too large; expected a positive number [m]"),
-        (ROOM + "grid: {cell: " + "1" * 5000 + "}", "lab.yaml: line 2: a whole number of 5,000 digits; expected numbers of at most 1,000 digits"),
+        (
+            ROOM + "grid: {cell: " + "1" * 5000 + "}",
+            "lab.yaml: line 2: a whole number of 5,000 digits; expected numbers of at most 1,000 digits",
+        ),
     ],
-    ids=["1e-6", "1e-300", "huge room", "infinite room", "own limit", "mm", "with volume", "max 0", "max float",
-         "max text", "400 digits", "5000 digits"],
+    ids=[
+        "1e-6",
+        "1e-300",
+        "huge room",
+        "infinite room",
+        "own limit",
+        "mm",
+        "with volume",
+        "max 0",
+        "max float",
+        "max text",
+        "400 digits",
+        "5000 digits",
+    ],
 )
 def test_a_grid_too_large_is_refused_with_its_size_and_how_to_change_it(text, message):
     assert error(text) == message
@@ -194,7 +226,9 @@ def test_the_candidate_limit_is_exact(monkeypatch):
 
 def test_no_candidate_left_names_the_lab_file_and_mounting_exclude(tmp_path):
     path = tmp_path / "lab.yaml"
-    path.write_text(ROOM + "grid: {cell: 0.5}\nmounting:\n  spacing: 0.5\n  exclude:\n    - {name: everything, x: [null, null], y: [-1, 9]}\n")
+    path.write_text(
+        ROOM + "grid: {cell: 0.5}\nmounting:\n  spacing: 0.5\n  exclude:\n    - {name: everything, x: [null, null], y: [-1, 9]}\n"
+    )
     lab = load_lab(path)
     with pytest.raises(Exception) as info:
         build_candidates(_blank_map(lab), lab)
@@ -250,7 +284,9 @@ def test_a_file_of_exactly_the_limit_is_read(tmp_path, monkeypatch):
     path.write_text(ROOM)
     assert load_lab(path).room.size[0] == 10.0
     path.write_text(ROOM + "#")
-    assert _message(lambda: load_lab(path)) == f"{path}: is {len(ROOM) + 1:,} bytes; expected a lab YAML file of at most {len(ROOM):,} bytes"
+    assert (
+        _message(lambda: load_lab(path)) == f"{path}: is {len(ROOM) + 1:,} bytes; expected a lab YAML file of at most {len(ROOM):,} bytes"
+    )
 
 
 @pytest.mark.parametrize(
@@ -311,10 +347,21 @@ def test_too_many_obstacles_or_segments_are_refused_in_one_line():
     assert str(e.value) == f"lab.yaml: body.segments: {n + 1:,} segments; expected at most {n:,} segments"
 
 
-@pytest.mark.parametrize("cell, unit, expected", [
-    ("1.0e+300", "m", "lab.yaml: grid.cell: 1.0e+300 m is wider than the room's shortest side (3.0 m); expected a cell side of at most 3.0 m (the default is 0.01 m)"),
-    ("5000", "mm", "lab.yaml: grid.cell: 5000 mm is wider than the room's shortest side (3000.0 mm); expected a cell side of at most 3000.0 mm (the default is 0.01 m)"),
-])
+@pytest.mark.parametrize(
+    "cell, unit, expected",
+    [
+        (
+            "1.0e+300",
+            "m",
+            "lab.yaml: grid.cell: 1.0e+300 m is wider than the room's shortest side (3.0 m); expected a cell side of at most 3.0 m (the default is 0.01 m)",
+        ),
+        (
+            "5000",
+            "mm",
+            "lab.yaml: grid.cell: 5000 mm is wider than the room's shortest side (3000.0 mm); expected a cell side of at most 3000.0 mm (the default is 0.01 m)",
+        ),
+    ],
+)
 def test_a_cell_wider_than_the_room_is_refused(cell, unit, expected):
     scale = 1000 if unit == "mm" else 1
     room = f"units: {unit}\nroom: {{x: [0, {10 * scale}], y: [0, {8 * scale}], z: [0, {3 * scale}]}}\n"

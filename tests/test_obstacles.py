@@ -27,8 +27,12 @@ def cylinder(name, centre, radius, span, axis=2) -> Obstacle:
 
 def make_lab(obstacles=(), setback=0.1, **kw) -> Lab:
     return Lab(
-        room=Box([0.0, 0.0, 0.0], [4.0, 3.0, 2.5]), cell=0.05, obstacles=tuple(obstacles),
-        mounting=Mounting(spacing=0.25, setback=setback), source="lab.yaml", **kw,
+        room=Box([0.0, 0.0, 0.0], [4.0, 3.0, 2.5]),
+        cell=0.05,
+        obstacles=tuple(obstacles),
+        mounting=Mounting(spacing=0.25, setback=setback),
+        source="lab.yaml",
+        **kw,
     )
 
 
@@ -107,11 +111,13 @@ obstacles:
 
 def test_a_layout_camera_inside_an_obstacle_warns_naming_both():
     lab = parse_lab(LAB_TEXT, "lab.yaml")
-    doc = {"cameras": [
-        {"name": "cam1", "position": [0.2, 1.5, 1.0]},
-        {"name": "cam2", "position": [2.0, 0.1, 2.0]},
-        {"name": "cam3", "position": [3.5, 2.5, 2.4]},
-    ]}
+    doc = {
+        "cameras": [
+            {"name": "cam1", "position": [0.2, 1.5, 1.0]},
+            {"name": "cam2", "position": [2.0, 0.1, 2.0]},
+            {"name": "cam3", "position": [3.5, 2.5, 2.4]},
+        ]
+    }
     with pytest.warns(CamplaceWarning) as record:
         parse_layout(doc, "layout.yaml", lab)
     assert [str(w.message) for w in record] == [
@@ -130,10 +136,7 @@ def test_a_layout_camera_inside_an_obstacle_warns_naming_both():
 
 
 def _obstacle_patches(fig) -> dict[str, np.ndarray]:
-    return {
-        p.get_gid(): np.asarray(p.get_xy())
-        for ax in fig.axes for p in ax.patches if (p.get_gid() or "").startswith("obstacle:")
-    }
+    return {p.get_gid(): np.asarray(p.get_xy()) for ax in fig.axes for p in ax.patches if (p.get_gid() or "").startswith("obstacle:")}
 
 
 def _same_outline(xy: np.ndarray, expected) -> bool:
@@ -150,8 +153,10 @@ def test_the_map_draws_footprints_on_the_floor_and_cross_sections_on_touched_wal
     fig = plot_map(blank, obstacles=lab.obstacles)
     patches = _obstacle_patches(fig)
     assert set(patches) == {
-        "obstacle:stairs:floor", "obstacle:stairs:x_min",  # stands against the x_min wall
-        "obstacle:pillar:floor", "obstacle:pillar:ceiling",  # floor to ceiling, touching no wall
+        "obstacle:stairs:floor",
+        "obstacle:stairs:x_min",  # stands against the x_min wall
+        "obstacle:pillar:floor",
+        "obstacle:pillar:ceiling",  # floor to ceiling, touching no wall
         "obstacle:crate:floor",  # in the middle of the room
     }
     assert _same_outline(patches["obstacle:stairs:floor"], [[0, 1], [0.5, 1], [0.5, 2], [0, 2]])
@@ -187,8 +192,8 @@ def test_a_y_up_lab_draws_obstacles_in_x_z():
     from camplace.render.plots import plot_map, plot_top_view
 
     lab = parse_lab(
-        "up: y\nroom: {x: [0, 4], y: [0, 2.5], z: [0, 3]}\n"
-        "obstacles: [{name: stairs, box: {x: [1, 2], y: [0, 0.7], z: [0, 0.5]}}]", "lab.yaml",
+        "up: y\nroom: {x: [0, 4], y: [0, 2.5], z: [0, 3]}\nobstacles: [{name: stairs, box: {x: [1, 2], y: [0, 0.7], z: [0, 0.5]}}]",
+        "lab.yaml",
     )
     _, blank = blank_map(lab)
     patches = _obstacle_patches(plot_map(blank, obstacles=lab.obstacles))
@@ -232,8 +237,7 @@ def test_preview_hands_the_labs_obstacles_to_the_picture(tmp_path, monkeypatch):
 
 def make_trial(positions, labels) -> Trial:
     positions = np.asarray(positions, dtype=float)
-    return Trial(name="walk01", labels=labels, positions=positions, rate=100.0,
-                 frames=np.arange(len(positions)), radius=0.007)
+    return Trial(name="walk01", labels=labels, positions=positions, rate=100.0, frames=np.arange(len(positions)), radius=0.007)
 
 
 def test_samples_inside_an_obstacle_warn_once_per_obstacle_with_the_markers_and_counts():
@@ -267,6 +271,9 @@ def test_no_sample_inside_no_warning_and_many_markers_are_summarised():
         assert check_obstacles(make_trial(np.full((3, 2, 3), 0.5), ("A", "B")), []) == {}
     labels = tuple(f"M{i}" for i in range(9))
     p = np.full((2, 9, 3), 0.5)
-    with pytest.warns(CamplaceWarning, match=r"18 of 18 samples .*: M0 \(2\), M1 \(2\), M2 \(2\), M3 \(2\), M4 \(2\), "
-                      r"M5 \(2\) and 3 more markers; "):
+    with pytest.warns(
+        CamplaceWarning,
+        match=r"18 of 18 samples .*: M0 \(2\), M1 \(2\), M2 \(2\), M3 \(2\), M4 \(2\), "
+        r"M5 \(2\) and 3 more markers; ",
+    ):
         check_obstacles(make_trial(p, labels), [ob])

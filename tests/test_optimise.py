@@ -287,7 +287,9 @@ def test_height_band_above_the_ceiling():
 
 def test_height_band_between_grid_rows():
     lab = make_lab(height=(1.01, 1.02), spacing=0.5)
-    with pytest.raises(InfeasibleError, match=r"^no candidate left: mounting.height \[1.01, 1.02\] holds no point of the 0.5 m candidate grid"):
+    with pytest.raises(
+        InfeasibleError, match=r"^no candidate left: mounting.height \[1.01, 1.02\] holds no point of the 0.5 m candidate grid"
+    ):
         build_candidates(make_map(lab), lab)
 
 
@@ -356,7 +358,10 @@ def test_3d_infeasible():
 
 def test_all_zero_map_warns_and_spreads():
     lab = make_lab()
-    with pytest.warns(CamplaceWarning, match=r"^the occlusion map is zero at every candidate: every layout ties on occlusion, so the cameras are placed for the widest separation only$"):
+    with pytest.warns(
+        CamplaceWarning,
+        match=r"^the occlusion map is zero at every candidate: every layout ties on occlusion, so the cameras are placed for the widest separation only$",
+    ):
         layout = solve_layout(make_map(lab), lab, 3)
     assert layout.info.objective == 0
     assert layout.info.min_separation_found > 100  # 120 is the most; the grid allows close to it
@@ -546,8 +551,18 @@ def test_solve_layout_end_to_end():
     assert [c.name for c in layout.cameras] == ["cam1", "cam2", "cam3"]
     info = layout.info
     assert isinstance(info, SolveInfo)
-    for key in ("status", "objective", "gap", "time_s", "n_candidates", "n_constraints", "separation",
-                "min_separation_deg", "statistic", "alternatives"):
+    for key in (
+        "status",
+        "objective",
+        "gap",
+        "time_s",
+        "n_candidates",
+        "n_constraints",
+        "separation",
+        "min_separation_deg",
+        "statistic",
+        "alternatives",
+    ):
         assert key in info.to_dict()
     assert info.status == "optimal" and info.gap == 0.0
     assert info.min_separation_found >= 45 - 1e-9

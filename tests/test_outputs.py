@@ -82,7 +82,10 @@ def test_a_set_replaces_the_previous_one_and_keeps_the_users_files(tmp_path):
         s.write_bytes("layout.yaml", b"new layout")
     # the old lab-default.yaml belonged to the previous set: it goes with it
     assert _snapshot(out) == {
-        "map.png": b"new map", "layout.yaml": b"new layout", "notes.txt": b"mine", "link": ("link", "notes.txt"),
+        "map.png": b"new map",
+        "layout.yaml": b"new layout",
+        "notes.txt": b"mine",
+        "link": ("link", "notes.txt"),
     }
     assert (out / "notes.txt").stat().st_nlink == 1  # the old folder and its link are gone
     assert oct(out.stat().st_mode & 0o777) == oct(0o750)

@@ -31,8 +31,9 @@ def _trial(name: str, n_frames: int, seed: int) -> Trial:
     rng = np.random.default_rng(seed)
     t = np.linspace(0, 1, n_frames)
     base = np.stack([0.5 + 2.5 * t, 0.4 + 0.1 * np.sin(6 * t), 0.0 * t], axis=1)
-    offsets = np.column_stack([rng.uniform(-0.2, 0.2, len(LABELS)), rng.uniform(-0.2, 0.2, len(LABELS)),
-                               np.linspace(1.0, 0.05, len(LABELS))])
+    offsets = np.column_stack(
+        [rng.uniform(-0.2, 0.2, len(LABELS)), rng.uniform(-0.2, 0.2, len(LABELS)), np.linspace(1.0, 0.05, len(LABELS))]
+    )
     pos = base[:, None, :] + offsets[None] + rng.normal(0, 0.01, (n_frames, len(LABELS), 3))
     pos[rng.random((n_frames, len(LABELS))) < 0.05] = np.nan
     return Trial(name=name, labels=LABELS, positions=pos, rate=100, frames=np.arange(n_frames), radius=0.007)

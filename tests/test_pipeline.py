@@ -75,7 +75,10 @@ def test_default_lab_encloses_the_movement():
 
 def test_samples_outside_the_room_are_a_warning():
     trial = _trial("walk", 5, 5, offset=(0.0, 0.0, -0.95))  # some markers below the floor
-    with pytest.warns(CamplaceWarning, match=r"^walk: \d+ of 30 samples \(\d+%\) lie outside the room: \d+ below the floor \(up to 0\.\d{3} m\); their cones are still counted$"):
+    with pytest.warns(
+        CamplaceWarning,
+        match=r"^walk: \d+ of 30 samples \(\d+%\) lie outside the room: \d+ below the floor \(up to 0\.\d{3} m\); their cones are still counted$",
+    ):
         occlusion_map(trial, LAB)
 
 
@@ -115,4 +118,6 @@ def test_out_of_memory_is_one_line(monkeypatch, capsys, tmp_path):
             action.set_defaults(func=no_memory)
     assert cli.main(["info", str(tmp_path / "x.c3d")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["camplace: error: out of memory (Unable to allocate 1.17 GiB); expected a smaller job: fewer frames (--frames ::N), a larger grid.cell or a smaller room"]
+    assert err == [
+        "camplace: error: out of memory (Unable to allocate 1.17 GiB); expected a smaller job: fewer frames (--frames ::N), a larger grid.cell or a smaller room"
+    ]

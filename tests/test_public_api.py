@@ -67,8 +67,7 @@ def test_stub_declares_exactly_the_lazy_exports():
     missing = sorted(set(camplace._EXPORTS) - set(declared))
     extra = sorted(set(declared) - set(camplace._EXPORTS))
     assert not missing and not extra, (
-        f"{STUB.name} and camplace._EXPORTS differ: missing {missing}, extra {extra}; "
-        "run python tests/test_public_api.py --write"
+        f"{STUB.name} and camplace._EXPORTS differ: missing {missing}, extra {extra}; run python tests/test_public_api.py --write"
     )
     moved = {n: (declared[n], m) for n, m in camplace._EXPORTS.items() if declared[n] != m}
     assert not moved, f"stub module != _EXPORTS module: {moved}"

@@ -182,7 +182,7 @@ def test_lattice_ties_disagree_only_at_tiny_margins(seed):
     cones = random_cones(np.random.default_rng(1000 + seed), 40, "lattice")
     n_bad = 0
     for k in range(len(cones)):
-        one = Cones(cones.apex[k:k + 1], cones.axis[k:k + 1], cones.cos_half[k:k + 1])
+        one = Cones(cones.apex[k : k + 1], cones.axis[k : k + 1], cones.cos_half[k : k + 1])
         for surface, fast in zip(SURFACES, count_cones(one, SURFACES)):
             centres = twin.cell_centres(surface)
             slow = twin.cone_predicate(centres, one.apex[0], one.axis[0], one.cos_half[0])
@@ -352,9 +352,7 @@ cone_lists = st.lists(st.tuples(st.tuples(dyadic, dyadic, dyadic), unit_axis, co
 
 
 def _cones(items) -> Cones:
-    return Cones(
-        apex=[a for a, _, _ in items], axis=[x for _, x, _ in items], cos_half=[c for _, _, c in items]
-    )
+    return Cones(apex=[a for a, _, _ in items], axis=[x for _, x, _ in items], cos_half=[c for _, _, c in items])
 
 
 SMALL_BOX = Box((0.0, 0.0, 0.0), (2.0, 1.5, 1.0))

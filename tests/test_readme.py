@@ -41,6 +41,8 @@ def test_readme_results_folder_from_python(tmp_path, monkeypatch, capsys):
     assert len(result.layout.cameras) == 3 and len(result.layout.info.alternatives) == 2
     assert capsys.readouterr().out.startswith("optimal ['map.png', 'plan.png', 'occlusion.npz', 'layout.yaml', 'report.html']")
     cmp = tmp_path / "cmp"
-    assert {"report.html", "comparison.json", "bars.png", "plan.png", "map-gait-lab.png", "map-recommended.png"} <= {p.name for p in cmp.iterdir()}
+    assert {"report.html", "comparison.json", "bars.png", "plan.png", "map-gait-lab.png", "map-recommended.png"} <= {
+        p.name for p in cmp.iterdir()
+    }
     summary = json.loads((cmp / "comparison.json").read_text())
     assert [r["layout"] for r in summary["table"]] == [r["layout"] for r in namespace["cmp"].summary["table"]]

@@ -100,8 +100,15 @@ def _walker(name: str) -> Trial:
     pos = np.zeros((12, 4, 3))
     for m, (y, z) in enumerate([(0.4, 1.0), (0.6, 1.0), (0.4, 0.1), (0.6, 0.1)]):
         pos[:, m] = np.column_stack([1.2 * t + 0.1 * m, np.full(12, y), np.full(12, z)])
-    return Trial(name=name, labels=("LASI", "R<&>", "LHEE", "RHEE"), positions=pos, rate=100.0,
-                 frames=np.arange(12), radius=0.012, source=f"/data/{name}.c3d")
+    return Trial(
+        name=name,
+        labels=("LASI", "R<&>", "LHEE", "RHEE"),
+        positions=pos,
+        rate=100.0,
+        frames=np.arange(12),
+        radius=0.012,
+        source=f"/data/{name}.c3d",
+    )
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +117,9 @@ def hostile():
     from camplace.optimise import solve_layout
 
     lab = Lab(
-        room=ROOM, cell=0.1, name=HOSTILE,
+        room=ROOM,
+        cell=0.1,
+        name=HOSTILE,
         mounting=Mounting(spacing=0.5),
         cameras=(Camera("c1", [-1.95, 0.5, 2.0], "x_min", kept=True), Camera(HOSTILE, [3.95, 0.5, 2.0], "x_max")),
     )

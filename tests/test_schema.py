@@ -35,11 +35,36 @@ def test_accessors():
     assert schema.choices("--lost") == ("both", "far")
     assert schema.choices("--separation") == schema.choices("separation.measure")
     assert schema.keys("") == (
-        "name", "units", "up", "room", "volume", "grid", "markers", "frames", "mounting", "camera", "cameras", "target",
-        "separation", "trials", "body", "obstacles", "scheduler",
+        "name",
+        "units",
+        "up",
+        "room",
+        "volume",
+        "grid",
+        "markers",
+        "frames",
+        "mounting",
+        "camera",
+        "cameras",
+        "target",
+        "separation",
+        "trials",
+        "body",
+        "obstacles",
+        "scheduler",
     )
     assert schema.keys("cameras[]") == (
-        "name", "position", "surface", "keep", "aim", "roll", "fov", "focal_px", "sensor_px", "max_range", "residual_mm",
+        "name",
+        "position",
+        "surface",
+        "keep",
+        "aim",
+        "roll",
+        "fov",
+        "focal_px",
+        "sensor_px",
+        "max_range",
+        "residual_mm",
     )
     assert schema.keys("camera") == ("fov", "focal_px", "sensor_px", "max_range")
     assert schema.required("cameras[]") == ("name", "position")
@@ -63,9 +88,31 @@ def test_keys_are_unique_and_their_sections_declared():
 
 
 def test_every_field_is_well_formed():
-    kinds = {"section", "list", "string", "choice", "bool", "length", "number", "whole", "span", "point", "bounds",
-             "frames", "globs", "glob-lengths", "glob-weights", "surface", "surfaces", "info", "pair", "labels",
-             "aim", "angles", "pixels"}
+    kinds = {
+        "section",
+        "list",
+        "string",
+        "choice",
+        "bool",
+        "length",
+        "number",
+        "whole",
+        "span",
+        "point",
+        "bounds",
+        "frames",
+        "globs",
+        "glob-lengths",
+        "glob-weights",
+        "surface",
+        "surfaces",
+        "info",
+        "pair",
+        "labels",
+        "aim",
+        "angles",
+        "pixels",
+    }
     for f in schema.LAB_FIELDS + schema.LAYOUT_FIELDS + schema.OPTION_FIELDS:
         assert f.kind in kinds, f.key
         assert f.doc and "\n" not in f.doc, f.key

@@ -191,12 +191,16 @@ def test_markers_on_a_limb_match_the_twin(offset):
 def test_segments_parallel_to_walls_degenerate_and_to_the_ceiling_match_the_twin():
     rng = np.random.default_rng(5)
     pos = np.array([[[1.0, 0.75, 0.2], [0.4, 0.4, 0.5], [1.6, 1.1, 0.05], [1.0, 0.75, 0.95]]])
-    start = np.array([[
-        [0.5, 0.75, 0.6],   # parallel to the floor, the ceiling and the y walls
-        [1.2, 0.3, 0.2],    # vertical: parallel to all four walls
-        [1.0, 0.75, 0.5],   # degenerate: a ball
-        [0.2, 0.2, 0.3],    # parallel to the x walls
-    ]])
+    start = np.array(
+        [
+            [
+                [0.5, 0.75, 0.6],  # parallel to the floor, the ceiling and the y walls
+                [1.2, 0.3, 0.2],  # vertical: parallel to all four walls
+                [1.0, 0.75, 0.5],  # degenerate: a ball
+                [0.2, 0.2, 0.3],  # parallel to the x walls
+            ]
+        ]
+    )
     end = start.copy()
     end[0, 0, 0] = 1.5
     end[0, 1, 2] = 0.9
@@ -254,8 +258,7 @@ def test_markers_on_the_lattice_of_cell_centres_match_the_twin():
     pos = np.array([[[x, y, z], fc[3, 4], [x, y, 0.5]]])
     empty = Surface("none", origin=(0, 0, 0), u=(1, 0, 0), v=(0, 1, 0), cell=0.05, shape=(0, 4))
     surfaces = list(SURFACES) + [empty]
-    seg = segs([[[x + 0.1, y - 0.1, 0.2], [0.1, 0.1, 0.05]]], [[[x + 0.1, y + 0.2, 0.25], [0.3, 0.2, 0.1]]],
-               [0.05, 0.04], 3)
+    seg = segs([[[x + 0.1, y - 0.1, 0.2], [0.1, 0.1, 0.05]]], [[[x + 0.1, y + 0.2, 0.25], [0.3, 0.2, 0.1]]], [0.05, 0.04], 3)
     assert_same(count_segment_shadows(pos, R_M, seg, surfaces), twin.count_segment_shadows(pos, R_M, seg, surfaces))
     obstacles = [
         Obstacle("box", "box", lo=(x - 0.2, y - 0.2, 0.0), hi=(x + 0.2, y + 0.2, 0.1)),
@@ -341,17 +344,21 @@ def test_random_obstacles_match_the_twin(case):
 @pytest.mark.twins
 def test_obstacles_touching_walls_and_markers_on_their_faces_match_the_twin():
     obstacles = [
-        Obstacle("stairs", "box", lo=(0.0, 0.0, 0.0), hi=(0.6, 0.5, 0.4)),          # in a corner
+        Obstacle("stairs", "box", lo=(0.0, 0.0, 0.0), hi=(0.6, 0.5, 0.4)),  # in a corner
         Obstacle("bar", "cylinder", lo=(0.95, 0.0, 0.6), hi=(1.05, 1.5, 0.7), radius=0.05, axis=1),
         Obstacle("pillar", "cylinder", lo=(1.5, 1.0, 0.0), hi=(1.8, 1.3, 1.0), radius=0.15, axis=2),
     ]
-    pos = np.array([[
-        [0.3, 0.25, 0.4],    # on the stairs' top face
-        [0.6, 0.7, 0.2],     # beside the stairs
-        [1.0, 0.75, 0.7],    # on top of the bar (wall to wall)
-        [1.65, 0.9, 0.5],    # next to the pillar
-        [1.65, 1.15, 0.5],   # inside the pillar
-    ]])
+    pos = np.array(
+        [
+            [
+                [0.3, 0.25, 0.4],  # on the stairs' top face
+                [0.6, 0.7, 0.2],  # beside the stairs
+                [1.0, 0.75, 0.7],  # on top of the bar (wall to wall)
+                [1.65, 0.9, 0.5],  # next to the pillar
+                [1.65, 1.15, 0.5],  # inside the pillar
+            ]
+        ]
+    )
     slow, inside = twin.count_obstacle_shadows(pos, obstacles, SURFACES)
     assert inside == [0, 0, 1]
     assert_same(count_obstacle_shadows(pos, R_M, obstacles, SURFACES), slow)
@@ -365,10 +372,13 @@ small = st.floats(0.01, 0.2, allow_nan=False)
 
 
 @settings(max_examples=40, deadline=None)
-@given(m=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
-       a=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
-       b=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
-       r=small, grow=small)
+@given(
+    m=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
+    a=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
+    b=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
+    r=small,
+    grow=small,
+)
 def test_capsule_shadows_swap_ends_and_grow_with_the_radius(m, a, b, r, grow):
     # (A marker of radius 0 on the capsule would make every centre behind it a tie.)
     pos = np.array([[m]])
@@ -381,9 +391,11 @@ def test_capsule_shadows_swap_ends_and_grow_with_the_radius(m, a, b, r, grow):
 
 
 @settings(max_examples=30, deadline=None)
-@given(m=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
-       lo=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
-       size=st.tuples(small, small, small))
+@given(
+    m=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
+    lo=st.tuples(coords, coords.map(lambda x: x * 0.75), coords.map(lambda x: x / 2)),
+    size=st.tuples(small, small, small),
+)
 def test_box_shadow_contains_that_of_a_box_inside_it(m, lo, size):
     lo = np.array(lo)
     hi = lo + np.array(size)
@@ -427,7 +439,6 @@ def test_markers_inside_the_cylinder_beyond_an_end_cap_match_the_twin(seed):
     assert sum(int(c.sum()) for c in fast) > 0
 
 
-
 @pytest.mark.twins
 def test_marker_of_radius_zero_on_the_side_of_a_limb_matches_the_twin_off_the_ties():
     # r_m = 0 within the radius of the axis: rho = d puts M on the capsule's surface,
@@ -448,8 +459,9 @@ def test_marker_of_radius_zero_on_the_side_of_a_limb_matches_the_twin_off_the_ti
     prm = segment_shadows(np.array([[m]]), np.zeros(1), seg)[1][0]
     for counts, ref, surface in zip(fast, slow, SURFACES):
         centres = twin.cell_centres(surface)
-        hit = np.array([[_capsule_hit(*centres[r, c], prm) for c in range(centres.shape[1])]
-                        for r in range(centres.shape[0])], dtype=np.int64).reshape(counts.shape)
+        hit = np.array(
+            [[_capsule_hit(*centres[r, c], prm) for c in range(centres.shape[1])] for r in range(centres.shape[0])], dtype=np.int64
+        ).reshape(counts.shape)
         agreed = hit == ref
         np.testing.assert_array_equal(counts[agreed], ref[agreed])
         if surface.name == "floor":

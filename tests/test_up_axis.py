@@ -23,10 +23,19 @@ from camplace.model import Trial
 pytest.importorskip("ezc3d")
 
 # A person walking 1 m along +x in 1 s, Z up [m]: head, shoulders, pelvis, knees, ankles.
-BODY = np.array([
-    [0.0, 0.0, 1.70], [0.0, 0.2, 1.45], [0.0, -0.2, 1.45], [0.05, 0.12, 1.0], [0.05, -0.12, 1.0],
-    [0.05, 0.1, 0.5], [0.05, -0.1, 0.5], [0.0, 0.1, 0.08], [0.0, -0.1, 0.08],
-])
+BODY = np.array(
+    [
+        [0.0, 0.0, 1.70],
+        [0.0, 0.2, 1.45],
+        [0.0, -0.2, 1.45],
+        [0.05, 0.12, 1.0],
+        [0.05, -0.12, 1.0],
+        [0.05, 0.1, 0.5],
+        [0.05, -0.1, 0.5],
+        [0.0, 0.1, 0.08],
+        [0.0, -0.1, 0.08],
+    ]
+)
 LABELS = ["HEAD", "LSHO", "RSHO", "LASI", "RASI", "LKNE", "RKNE", "LANK", "RANK"]
 
 
@@ -54,8 +63,9 @@ def test_the_markers_are_clearly_vertical_along_the_up_axis():
 
 
 def replace_positions(p):
-    return Trial(name="walk", labels=tuple(LABELS[: p.shape[1]]), positions=p, rate=50.0, frames=np.arange(len(p)),
-                 radius=np.full(p.shape[1], 0.007))
+    return Trial(
+        name="walk", labels=tuple(LABELS[: p.shape[1]]), positions=p, rate=50.0, frames=np.arange(len(p)), radius=np.full(p.shape[1], 0.007)
+    )
 
 
 def test_the_default_lab_of_a_y_up_trial_is_y_up_and_on_its_floor(tmp_path):

@@ -21,7 +21,13 @@ def test_candidates_lie_on_the_walls_and_ceiling_at_the_spacing():
     g = vm.room_candidates(lo, hi, 0.5, inset=0.05, min_height=0.25)
     p = g.points
     assert len(p) == len(g.surface)
-    planes = {"x-min wall": (0, lo[0] + 0.05), "x-max wall": (0, hi[0] - 0.05), "y-min wall": (1, lo[1] + 0.05), "y-max wall": (1, hi[1] - 0.05), "ceiling": (2, hi[2] - 0.05)}
+    planes = {
+        "x-min wall": (0, lo[0] + 0.05),
+        "x-max wall": (0, hi[0] - 0.05),
+        "y-min wall": (1, lo[1] + 0.05),
+        "y-max wall": (1, hi[1] - 0.05),
+        "ceiling": (2, hi[2] - 0.05),
+    }
     assert set(g.surface) == set(planes)
     for name, (k, v) in planes.items():
         on = p[np.array(g.surface) == name]

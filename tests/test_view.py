@@ -33,8 +33,7 @@ def session():
     from camplace.commands.options import parse_frames
     from camplace.commands.view import run_view
 
-    return open_session(run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB),
-                                 select=TrialSelection(frames=parse_frames("::10"))))
+    return open_session(run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), select=TrialSelection(frames=parse_frames("::10"))))
 
 
 def _fresh(session):
@@ -258,8 +257,9 @@ def test_view_serves_the_page_on_a_free_port_and_stops_on_ctrl_c(tmp_path):
     """The command as a user runs it: prints the address, serves the page and the
     scripts from the installed packages, stops cleanly (exit 0) on Ctrl-C."""
     cmd = [sys.executable, "-m", "camplace", "view", "--no-browser", "--frames", "::25", *map(str, EXAMPLES)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                            env=os.environ | {"PYTHONUNBUFFERED": "1"})
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=os.environ | {"PYTHONUNBUFFERED": "1"}
+    )
     try:
         line = ""
         deadline = time.monotonic() + 600
@@ -292,8 +292,15 @@ def test_a_map_file_with_the_trials_gives_the_same_panel(session, tmp_path):
     from camplace.io.mapfile import save_map
 
     save_map(session.figures.omap, tmp_path / "occlusion.npz")
-    again = open_session(run_view((), [str(p) for p in EXAMPLES[1:]], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz",
-                                  select=TrialSelection(frames=parse_frames("::10"))))
+    again = open_session(
+        run_view(
+            (),
+            [str(p) for p in EXAMPLES[1:]],
+            lab=str(GAIT_LAB),
+            map_file=tmp_path / "occlusion.npz",
+            select=TrialSelection(frames=parse_frames("::10")),
+        )
+    )
     assert panel_figures(again.comparison()) == panel_figures(_fresh(session).comparison())
     with pytest.raises(Exception, match="no trials given"):
         run_view((), [], lab=str(GAIT_LAB), map_file=tmp_path / "occlusion.npz")
@@ -309,8 +316,10 @@ def test_docstring_examples_of_the_scene():
 
 
 def test_the_view_package_and_the_parser_import_no_web_library():
-    code = ("import sys, camplace.app, camplace.app.session, camplace.cli as c; c.build_parser(); "
-            "print(sorted(m for m in ('dash', 'plotly', 'flask') if m in sys.modules))")
+    code = (
+        "import sys, camplace.app, camplace.app.session, camplace.cli as c; c.build_parser(); "
+        "print(sorted(m for m in ('dash', 'plotly', 'flask') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 

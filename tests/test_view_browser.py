@@ -27,7 +27,7 @@ ARTEFACTS = ROOT / "build" / "test-artefacts"
 
 def _need_browser():
     pytest.importorskip("dash", reason="the 'view' extra is not installed (pip install \".[view]\")")
-    pytest.importorskip("playwright.sync_api", reason="Playwright is not installed (pip install \".[test]\")")
+    pytest.importorskip("playwright.sync_api", reason='Playwright is not installed (pip install ".[test]")')
     path = chromium_path()
     if path is None:
         pytest.skip("no Chromium installed (apt-get install chromium; .ci/run does it)")
@@ -84,9 +84,7 @@ def panel_data(page) -> dict:
 
 
 def wait_status(page, text: str, timeout_ms: float = 180_000) -> str:
-    page.wait_for_function(
-        "(t) => (document.querySelector('#status') || {}).textContent.includes(t)", arg=text, timeout=timeout_ms
-    )
+    page.wait_for_function("(t) => (document.querySelector('#status') || {}).textContent.includes(t)", arg=text, timeout=timeout_ms)
     return page.locator("#status").text_content()
 
 
@@ -136,7 +134,8 @@ def move_check_and_save(page, session, tmp_path: Path, trials, lab, shot: str):
         "(n) => document.querySelector('#panel-data') && "
         "JSON.parse(document.querySelector('#panel-data').textContent).layout.cameras.some("
         f"c => c.name === n && Math.abs(c.position[0] - {float(after[0]):f}) < 1e-3)",
-        arg=name, timeout=180_000,
+        arg=name,
+        timeout=180_000,
     )
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTEFACTS / shot))
@@ -211,7 +210,9 @@ def test_view_example_click_moves_a_camera_and_the_panel_equals_evaluate(tmp_pat
         assert session.camera(name).position.tolist() == before.tolist()
         page.wait_for_function(
             "([n, x]) => JSON.parse(document.querySelector('#panel-data').textContent).layout.cameras.some("
-            "c => c.name === n && Math.abs(c.position[0] - x) < 1e-3)", arg=[name, float(before[0])], timeout=180_000,
+            "c => c.name === n && Math.abs(c.position[0] - x) < 1e-3)",
+            arg=[name, float(before[0])],
+            timeout=180_000,
         )
 
 
@@ -237,8 +238,11 @@ def test_view_real_gait_trial_with_the_gait_lab(tmp_path):
 
         page.evaluate("() => document.activeElement && document.activeElement.blur()")  # off the file-name field
         page.keyboard.press("ArrowUp")
-        page.wait_for_function("() => /moved|no candidate/.test(document.querySelector('#status').textContent)"
-                               " && !document.querySelector('#status').textContent.includes('wrote')", timeout=180_000)
+        page.wait_for_function(
+            "() => /moved|no candidate/.test(document.querySelector('#status').textContent)"
+            " && !document.querySelector('#status').textContent.includes('wrote')",
+            timeout=180_000,
+        )
         if "no candidate" in page.locator("#status").text_content():  # at the top of the band: down instead
             page.keyboard.press("ArrowDown")
         status = wait_status(page, f"moved {name}")

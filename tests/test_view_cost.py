@@ -1,6 +1,5 @@
 """The field-of-view cost: marker samples outside a candidate's view, in map units."""
 
-
 import numpy as np
 import pytest
 from support.twins.optimise import view_events

@@ -142,9 +142,7 @@ def test_merge_margin_in_degrees():
 
 def test_merge_margin_in_pixels():
     assert pixel_angle_deg(1000, 90) == pytest.approx(math.degrees(math.atan(2 / 1000)))
-    assert merge_margin_rad(margin_px=3, resolution_px=1000, fov_deg=90) == pytest.approx(
-        math.radians(3 * pixel_angle_deg(1000, 90))
-    )
+    assert merge_margin_rad(margin_px=3, resolution_px=1000, fov_deg=90) == pytest.approx(math.radians(3 * pixel_angle_deg(1000, 90)))
     trial = _trial([[0.0, -0.05, 1], [0.0, 0.05, 1]])
     # 1.909° apart: 15 px of 0.1146° (1000 px over 90°) merge them, 14 px do not
     lay = _layout([3.0, 0, 1], target=[0, 0, 1])
@@ -217,15 +215,19 @@ def _vis(seen_rows, valid=None, segment=None, rates=(100.0,)):
     segment = np.zeros(n_frames, dtype=int) if segment is None else np.array(segment)
     trials = tuple(f"t{i}" for i in range(segment.max() + 1))
     return Visibility(
-        layout="L", cameras=tuple(f"c{i}" for i in range(n_cams)), labels=("RHEE",), state=state[:, :, None],
-        frames=np.arange(n_frames), segment=segment, trials=trials, rates=rates * len(trials),
+        layout="L",
+        cameras=tuple(f"c{i}" for i in range(n_cams)),
+        labels=("RHEE",),
+        state=state[:, :, None],
+        frames=np.arange(n_frames),
+        segment=segment,
+        trials=trials,
+        rates=rates * len(trials),
     )
 
 
 def test_figures_on_a_literal_pattern():
-    v = _vis([[1, 1, 0, 0, 1, 1, 1, 0],
-              [1, 0, 1, 0, 1, 1, 1, 1],
-              [1, 1, 1, 1, 0, 0, 0, 1]])
+    v = _vis([[1, 1, 0, 0, 1, 1, 1, 0], [1, 0, 1, 0, 1, 1, 1, 1], [1, 1, 1, 1, 0, 0, 0, 1]])
     assert v.n_seeing()[:, 0].tolist() == [3, 2, 2, 1, 2, 2, 2, 2]
     assert v.frames_below().tolist() == [1]  # frame 3: one camera only
     assert v.transitions().tolist() == [[3], [4], [2]]
@@ -280,7 +282,8 @@ def test_summary_is_plain_data():
     v = _vis([[1, 1, 0, 0], [1, 1, 1, 1]])
     s = json.loads(json.dumps(v.summary()))
     assert s["cameras"][0] == {
-        "name": "c0", "frames_losing_a_marker_pct": 50.0,
+        "name": "c0",
+        "frames_losing_a_marker_pct": 50.0,
         "lost_samples": {"merged": 2, "hidden": 0, "body": 0, "obstacle": 0, "outside": 0},
         "lost_samples_pct": {"merged": 50.0, "hidden": 0.0, "body": 0.0, "obstacle": 0.0, "outside": 0.0},
         "transitions": 1,
@@ -521,9 +524,7 @@ def test_rho_shrinks_for_a_marker_close_to_the_axis():
 
 def test_defining_markers_and_absent_segments_hide_nothing():
     pos = [[[0.06, 0, 1.0], [0.06, 0, 1.2]], [[0.06, 0, 1.0], [0.06, 0, 1.2]]]
-    seg = Segments(
-        ("shank",), [[[0, 0, 0.5]], [[np.nan, 0, 0.5]]], [[[0, 0, 1.5]], [[0, 0, 1.5]]], [0.05], [[True, False]]
-    )
+    seg = Segments(("shank",), [[[0, 0, 0.5]], [[np.nan, 0, 0.5]]], [[[0, 0, 1.5]], [[0, 0, 1.5]]], [0.05], [[True, False]])
     state = predict_states([[-3.0, 0, 1.1]], pos, R, segments=seg)
     assert state[0, 0].tolist() == [0, BODY]  # M0 places an end of the shank
     assert state[0, 1].tolist() == [0, 0]  # frame 1: the shank is absent
@@ -716,20 +717,22 @@ def test_kernel_equals_twin_on_degenerate_lines_of_sight():
         Obstacle("pole", "cylinder", [-0.1, -0.1, 1.5], [0.1, 0.1, 3.0], radius=0.1, axis=2),
         Obstacle("beam", "cylinder", [0.4, -0.05, 0.95], [0.9, 0.05, 1.05], radius=0.05, axis=0),
     ]
-    cams = np.array([
-        [0.0, 0, 1.0],  # at M0's centre: zero-length line of sight for M0
-        [0.0, 0, 3.0],  # straight above: parallel to the axis segment and the pole
-        [0.0, 0, -1.0],  # straight below, through the axis segment
-        [0.1, 0, 1.0],  # at the point segment
-        [3.0, 0, 1.0],  # along x: parallel to the beam's axis, through it
-        [0.0, 3.0, 0.5],  # along y at z = 0.5, through the box
-        [0.0, 3.0, 0.6],  # along y at the box's top face: touching only
-        [3.0, 0.3, 0.5],  # along x inside the box's slab in y and z
-        [0.06, 0.0, -2.0],  # below M3, parallel to the axis segment at 6 cm
-        [0.0, 0.0, 2.2],  # between the pole's ends, on its axis
-        [0.0, 0.1, 0.45],  # at M4's centre, 10 cm from the axis segment: zero-length line of sight
-        [0.1, 0.03, 1.0],  # at M5's centre, 3 cm from the point segment: both of zero length
-    ])
+    cams = np.array(
+        [
+            [0.0, 0, 1.0],  # at M0's centre: zero-length line of sight for M0
+            [0.0, 0, 3.0],  # straight above: parallel to the axis segment and the pole
+            [0.0, 0, -1.0],  # straight below, through the axis segment
+            [0.1, 0, 1.0],  # at the point segment
+            [3.0, 0, 1.0],  # along x: parallel to the beam's axis, through it
+            [0.0, 3.0, 0.5],  # along y at z = 0.5, through the box
+            [0.0, 3.0, 0.6],  # along y at the box's top face: touching only
+            [3.0, 0.3, 0.5],  # along x inside the box's slab in y and z
+            [0.06, 0.0, -2.0],  # below M3, parallel to the axis segment at 6 cm
+            [0.0, 0.0, 2.2],  # between the pole's ends, on its axis
+            [0.0, 0.1, 0.45],  # at M4's centre, 10 cm from the axis segment: zero-length line of sight
+            [0.1, 0.03, 1.0],  # at M5's centre, 3 cm from the point segment: both of zero length
+        ]
+    )
     fast, tied = _agree_but_for_ties(cams, pos, R, seg, obstacles)
     assert tied == 0.0
     f = fast[:, 0]
@@ -804,8 +807,14 @@ def test_one_compiled_specialisation_whatever_the_inputs_flags():
         dict(cameras=[[3.0, 0.0, 1.0]], positions=frozen, radius=R),
         dict(cameras=np.array([[3.0, 0.0, 1.0], [0.0, 3.0, 1.0]]), positions=fresh, radius=[R, R, 2 * R]),
         dict(cameras=[[3.0, 0.0, 1.0]], positions=fresh.tolist(), radius=R, segments=seg, margin_rad=0.01),
-        dict(cameras=np.array([[3.0, 0.0, 1.0], [0.0, 3.0, 1.0]]), positions=frozen, radius=R, rotations=rot,
-             fov_rect_deg=[60.0, 40.0], obstacles=[Obstacle("box", "box", [1.0, -1, 0], [1.5, 1, 2])]),
+        dict(
+            cameras=np.array([[3.0, 0.0, 1.0], [0.0, 3.0, 1.0]]),
+            positions=frozen,
+            radius=R,
+            rotations=rot,
+            fov_rect_deg=[60.0, 40.0],
+            obstacles=[Obstacle("box", "box", [1.0, -1, 0], [1.5, 1, 2])],
+        ),
     ]
     for kw in calls:
         predict_states(**kw)

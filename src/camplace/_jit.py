@@ -58,6 +58,7 @@ def readonly(*arrays) -> list:
         out.append(view)
     return out
 
+
 #: What a first call compiles, by kernel module, and about how long it takes [s] of one
 #: core on the project's 2-core machine (``benchmarks/bench_cold.py``, an empty
 #: NUMBA_CACHE_DIR: the rasteriser 9 s at a load average of 3, the visibility kernels

@@ -61,7 +61,7 @@ class ProgressBar:
 
     def __init__(self, label: str, enabled: bool | None = None, stream=None):
         self.stream = stream or sys.stderr
-        self.enabled = (self.stream.isatty() if enabled is None else enabled)
+        self.enabled = self.stream.isatty() if enabled is None else enabled
         self.label = label
         self.start = time.perf_counter()
         self._last = -1.0
@@ -211,7 +211,8 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bo
     if keep:
         p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are (with --keep-from: the file's)")
         p.add_argument(
-            "--keep-from", metavar="FILE",
+            "--keep-from",
+            metavar="FILE",
             help="the lab's current cameras: a calibration (.xcp, .qca.txt, .mcal) or layout file; they replace the lab's "
             "and stay (all, or those --keep names); --cameras counts them",
         )
@@ -224,8 +225,9 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bo
         p.add_argument("--solver", metavar="NAME", help="cvxpy MILP solver (default: HIGHS)")
         _option(p, "--time-limit", metavar="S")
     if fov:
-        _option(p, "--fov", metavar="DEG",
-                extra="each position also pays for the marker samples outside it (with --map, give the trials too)")
+        _option(
+            p, "--fov", metavar="DEG", extra="each position also pays for the marker samples outside it (with --map, give the trials too)"
+        )
 
 
 def _add_coverage_options(p: argparse.ArgumentParser) -> None:
@@ -279,7 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
 
     p = sub.add_parser(
-        "evaluate", parents=[common],
+        "evaluate",
+        parents=[common],
         help="score a layout you give (a layout file, a lab file's cameras, or a calibration file: .xcp, .qca.txt, .mcal)",
     )
     p.add_argument("layout", metavar="LAYOUT", help="layout or lab YAML file, or a Vicon/Qualisys/OptiTrack calibration file")
@@ -297,9 +300,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_out(p, "preview.png")
     p.set_defaults(func=cmd_preview, rest=None, command_parser=p)
 
-    p = sub.add_parser("compare", parents=[common], help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)")
+    p = sub.add_parser(
+        "compare", parents=[common], help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)"
+    )
     p.add_argument(
-        "inputs", nargs="+", metavar="FILE",
+        "inputs",
+        nargs="+",
+        metavar="FILE",
         help="layout files (.yaml: from 'camplace solve', or lab files with cameras; or calibration files: .xcp, .qca.txt, "
         ".mcal), then the trials (.c3d)",
     )
@@ -338,13 +345,19 @@ def build_parser() -> argparse.ArgumentParser:
     actions = p.add_subparsers(dest="layout_action", metavar="ACTION")
     p.set_defaults(func=lambda args, p=p: p.print_help() or EXIT_OK, rest=None, command_parser=p)
     c = actions.add_parser(
-        "convert", parents=[common],
+        "convert",
+        parents=[common],
         help="a calibration file's cameras (.xcp, .qca.txt, .mcal) as a layout YAML file for compare, evaluate, solve --keep-from",
     )
     c.add_argument("calibration", metavar="CALIB", help="Vicon .xcp, Qualisys .qca.txt or OptiTrack .mcal (recognised by content)")
     c.add_argument("--lab", required=True, metavar="LAB.yaml", help="the lab: its up axis, target and walls")
-    c.add_argument("-o", "--out", required=True, metavar="LAYOUT.yaml",
-                   help="the layout file to write (a new file, or one camplace wrote: it is replaced)")
+    c.add_argument(
+        "-o",
+        "--out",
+        required=True,
+        metavar="LAYOUT.yaml",
+        help="the layout file to write (a new file, or one camplace wrote: it is replaced)",
+    )
     c.set_defaults(func=cmd_layout_convert, rest=None, command_parser=c)
     _add_view_parser(sub, common)
 
@@ -383,14 +396,22 @@ def _selection(args):
 
 def _mapping(args):
     return options.MapOptions(
-        weights=parse_weights(args.trial_weights), normalise=args.normalise or None, volume=args.volume, scale=args.scale,
-        layers=args.layers, jobs=args.jobs, scheduler=args.scheduler,
+        weights=parse_weights(args.trial_weights),
+        normalise=args.normalise or None,
+        volume=args.volume,
+        scale=args.scale,
+        layers=args.layers,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
     )
 
 
 def _score(args, *, fov: bool = True):
     return options.ScoreOptions(
-        spacing=args.spacing, statistic=args.statistic, separation=args.separation, min_separation=args.min_separation,
+        spacing=args.spacing,
+        statistic=args.statistic,
+        separation=args.separation,
+        min_separation=args.min_separation,
         fov=getattr(args, "fov", None) if fov else None,
     )
 
@@ -469,7 +490,10 @@ def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
 
     panels = busy_layers(omap)
     extra = f" (the total, and {', '.join(panels)} alone below it)" if panels else ""
-    say(f"layers counted: {', '.join(omap.layers)}" + (f"; body template {', '.join(sorted(set(b for b in omap.body if b)))}" if any(omap.body) else ""))
+    say(
+        f"layers counted: {', '.join(omap.layers)}"
+        + (f"; body template {', '.join(sorted(set(b for b in omap.body if b)))}" if any(omap.body) else "")
+    )
     say(f"wrote {out / 'map.png'}{extra} and {out / 'occlusion.npz'}")
 
 
@@ -493,8 +517,10 @@ def _say_layout(layout, lab) -> None:
         for tier in t.tiers:
             gaps = ", ".join(f"{g:.0f}" for g in tier.gaps_deg) or "-"
             say(f"  tier {tier.label:<11} {', '.join(tier.cameras) or 'none'}  (azimuth to the next: {gaps}°)")
-        say(f"  smallest separation {s.min_separation_found:.0f}° in azimuth within a tier (minimum {s.min_separation_deg:.0f}°); "
-            f"lines of sight {t.min_sight_found:.0f}° (minimum {t.min_sight_deg:.0f}°)")
+        say(
+            f"  smallest separation {s.min_separation_found:.0f}° in azimuth within a tier (minimum {s.min_separation_deg:.0f}°); "
+            f"lines of sight {t.min_sight_found:.0f}° (minimum {t.min_sight_deg:.0f}°)"
+        )
     else:
         say(f"  smallest separation {s.min_separation_found:.0f}° ({s.separation}, minimum {s.min_separation_deg:.0f}°)")
 
@@ -505,17 +531,34 @@ def cmd_solve(args) -> int:
     from camplace.commands import run_solve
 
     request = options.SolveOptions(
-        cameras=args.cameras, keep=_globs(args.keep), solver=args.solver, time_limit=args.time_limit, alternatives=args.alternatives,
-        objective=args.objective, min_cameras=args.min_cameras, stride=args.stride, margin=args.margin, expected=args.expected,
-        perturb=args.perturb, robust=args.robust,
+        cameras=args.cameras,
+        keep=_globs(args.keep),
+        solver=args.solver,
+        time_limit=args.time_limit,
+        alternatives=args.alternatives,
+        objective=args.objective,
+        min_cameras=args.min_cameras,
+        stride=args.stride,
+        margin=args.margin,
+        expected=args.expected,
+        perturb=args.perturb,
+        robust=args.robust,
     )
     select, mapping, score = _selection(args), _mapping(args), _score(args)
     # the report's per-camera losses run the visibility kernels on the trials
     _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None, visibility=bool(args.trials)))
     with _progress(args) as bar:
         r = run_solve(
-            args.trials, request=request, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,
-            out=args.out, progress=bar, keep_from=args.keep_from,
+            args.trials,
+            request=request,
+            lab=args.lab,
+            map_file=args.map,
+            select=select,
+            mapping=mapping,
+            score=score,
+            out=args.out,
+            progress=bar,
+            keep_from=args.keep_from,
         )
     _notes(args, r.notes)
     layout, out = r.layout, Path(args.out)
@@ -558,8 +601,15 @@ def cmd_evaluate(args) -> int:
     _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None, visibility=bool(args.trials)))
     with _progress(args) as bar:
         r = run_evaluate(
-            args.layout, args.trials, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,
-            out=args.out, progress=bar,
+            args.layout,
+            args.trials,
+            lab=args.lab,
+            map_file=args.map,
+            select=select,
+            mapping=mapping,
+            score=score,
+            out=args.out,
+            progress=bar,
         )
     _notes(args, r.notes)
     if args.json:
@@ -577,8 +627,7 @@ def cmd_evaluate(args) -> int:
         say("  one camera failing: " + _failure_words(*_worst(s.failure), s.failure.min_cameras))
     for v in s.violations:
         rule = f", {v.rule}" if v.rule in ("within a tier", "lines of sight") else ""
-        say(f"  too close: {v.cameras[0]} and {v.cameras[1]} are {v.deg:.0f}° apart "
-            f"(minimum {v.min_deg:.0f}°{rule})")
+        say(f"  too close: {v.cameras[0]} and {v.cameras[1]} are {v.deg:.0f}° apart (minimum {v.min_deg:.0f}°{rule})")
     if r.agreement is not None:
         _say_agreement(r.agreement)
     say(f"wrote {Path(args.out) / 'report.html'}")
@@ -646,7 +695,9 @@ def _split_inputs(inputs) -> tuple[list[str], list[str]]:
 def _split_compare_inputs(inputs) -> tuple[list[str], list[str]]:
     layouts, trials = _split_inputs(inputs)
     if not layouts:
-        raise ConfigError("compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials")
+        raise ConfigError(
+            "compare: no layout given; expected layout files (from 'camplace solve', or lab files with cameras) before the trials"
+        )
     if not trials:
         raise ConfigError("compare: no trials given; expected C3D files after the layouts")
     return layouts, trials
@@ -661,8 +712,7 @@ def _failure_words(worst, below, worst_below, worst_loss, n: int) -> str:
     """The worst single camera failure (:class:`~camplace.model.FailureFigures`) in words."""
     if worst is None:
         return f"no camera's failure loses a marker-frame ({below} below {n} cameras with all working)"
-    return (f"worst {worst}, {worst_below} marker-frames below {n} without it "
-            f"(+{worst_loss} on {below} with all working)")
+    return f"worst {worst}, {worst_below} marker-frames below {n} without it (+{worst_loss} on {below} with all working)"
 
 
 def _compare_table(comparison) -> list[str]:
@@ -675,6 +725,7 @@ def _compare_table(comparison) -> list[str]:
         "merged hidden body obstacle outside",
     ]
     for r in rows:
+
         def pct(x):
             return "   -" if x is None else f"{x:5.1f}"
 
@@ -702,15 +753,27 @@ def cmd_compare(args) -> int:
     # compare's --fov is the visibility prediction's (comparison.compare scores layouts on the map alone)
     select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)  # bad options fail before any work
     predict = options.VisibilityOptions(
-        marker=args.marker, merge_margin_deg=args.merge_margin_deg, merge_margin_px=args.merge_margin_px,
-        resolution=args.resolution, fov=args.fov, lost=args.lost,
+        marker=args.marker,
+        merge_margin_deg=args.merge_margin_deg,
+        merge_margin_px=args.merge_margin_px,
+        resolution=args.resolution,
+        fov=args.fov,
+        lost=args.lost,
     )
     layout_paths, trial_paths = _split_compare_inputs(args.inputs)
     _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None, visibility=True))
     with _progress(args) as bar:
         r = run_compare(
-            layout_paths, trial_paths, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score,
-            predict=predict, out=args.out, progress=bar,
+            layout_paths,
+            trial_paths,
+            lab=args.lab,
+            map_file=args.map,
+            select=select,
+            mapping=mapping,
+            score=score,
+            predict=predict,
+            out=args.out,
+            progress=bar,
         )
     _notes(args, r.notes)
     if args.json:
@@ -749,7 +812,9 @@ def cmd_masks(args) -> int:
         say(json.dumps(s | {"output": args.out}, indent=1))
         return EXIT_OK
     how = "" if args.marker else " (its camera count changes most)"
-    say(f"{contrib.trial}: {contrib.marker}{how}, {s['frames']} frames in the data, cameras {', '.join(map(str, contrib.cameras))} in the mask")
+    say(
+        f"{contrib.trial}: {contrib.marker}{how}, {s['frames']} frames in the data, cameras {', '.join(map(str, contrib.cameras))} in the mask"
+    )
     for cam in s["cameras"]:
         pct = "-" if cam["contributed_pct"] is None else f"{cam['contributed_pct']:.1f}%"
         say(f"  camera {cam['camera']}: contributed in {pct} of the frames, {cam['transitions']} drop-in/out transitions")
@@ -828,11 +893,14 @@ def cmd_info(args) -> int:
 
 def _add_view_parser(sub, common) -> None:
     p = sub.add_parser(
-        "view", parents=[common],
+        "view",
+        parents=[common],
         help="the lab in 3-D in the browser: move a camera and see at once what it costs on the trials",
     )
     p.add_argument(
-        "inputs", nargs="+", metavar="FILE",
+        "inputs",
+        nargs="+",
+        metavar="FILE",
         help="layout files to edit (.yaml, optional: default the lab's cameras), then the trials (.c3d)",
     )
     _add_trial_options(p)
@@ -841,8 +909,14 @@ def _add_view_parser(sub, common) -> None:
     _option(p, "--fov", metavar="DEG")
     _option(p, "--merge-margin-deg", metavar="DEG", default=None)
     _option(p, "--lost", metavar="RULE")
-    p.add_argument("--cameras", "-k", type=int, default=3, metavar="K",
-                   help="with no layout and no lab cameras, start from the K cameras 'solve' recommends (default 3)")
+    p.add_argument(
+        "--cameras",
+        "-k",
+        type=int,
+        default=3,
+        metavar="K",
+        help="with no layout and no lab cameras, start from the K cameras 'solve' recommends (default 3)",
+    )
     p.add_argument("--port", type=int, default=0, metavar="N", help="port on 127.0.0.1 (default: a free one, printed)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser; just print the address")
     p.set_defaults(func=cmd_view, rest="inputs", command_parser=p)
@@ -864,10 +938,20 @@ def cmd_view(args) -> int:
     if not trials:
         raise ConfigError("view: no trials given; expected C3D files after the layouts")
     with _progress(args) as bar:
-        session = open_session(run_view(
-            layouts, trials, lab=args.lab, map_file=args.map, select=select, mapping=mapping, score=score, predict=predict,
-            cameras=args.cameras, progress=bar,
-        ))
+        session = open_session(
+            run_view(
+                layouts,
+                trials,
+                lab=args.lab,
+                map_file=args.map,
+                select=select,
+                mapping=mapping,
+                score=score,
+                predict=predict,
+                cameras=args.cameras,
+                progress=bar,
+            )
+        )
     _notes(args, session.notes)
     app = build_app(session, scale=mapping.scale)
 

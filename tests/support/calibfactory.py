@@ -29,9 +29,18 @@ from calibration_writers import (
 )
 
 
-def ring(n: int = 8, *, radius: float = 4.0, height: float = 2.6, target=(0.3, -0.2, 0.9),
-         hfov: float = 60.0, sensor=(2048.0, 1088.0), outward: bool = False, sideways: bool = False,
-         seed: int = 1) -> list[Known]:
+def ring(
+    n: int = 8,
+    *,
+    radius: float = 4.0,
+    height: float = 2.6,
+    target=(0.3, -0.2, 0.9),
+    hfov: float = 60.0,
+    sensor=(2048.0, 1088.0),
+    outward: bool = False,
+    sideways: bool = False,
+    seed: int = 1,
+) -> list[Known]:
     """``n`` cameras on an ellipse around the room, aimed near ``target`` with ``hfov`` [°].
 
     Each camera's aim point and roll vary a little so that no two frames are alike.
@@ -50,11 +59,20 @@ def ring(n: int = 8, *, radius: float = 4.0, height: float = 2.6, target=(0.3, -
             aim[2] = pos[2] - 0.8
         if sideways:
             aim = pos + np.array([-math.sin(a), 0.7 * math.cos(a), 0.0])
-        cams.append(Known(
-            name=f"cam{i + 1}", id=str(2100 + i), position=pos,
-            rotation=look_at(pos, aim, roll_deg=float(rng.uniform(-8, 8))),
-            sensor=tuple(sensor), focal=(focal, focal), principal=(sensor[0] / 2 + 3.5, sensor[1] / 2 - 2.25),
-            residual_mm=round(0.2 + 0.01 * i, 4), residual_px=round(0.1 + 0.01 * i, 4), number=i + 1))
+        cams.append(
+            Known(
+                name=f"cam{i + 1}",
+                id=str(2100 + i),
+                position=pos,
+                rotation=look_at(pos, aim, roll_deg=float(rng.uniform(-8, 8))),
+                sensor=tuple(sensor),
+                focal=(focal, focal),
+                principal=(sensor[0] / 2 + 3.5, sensor[1] / 2 - 2.25),
+                residual_mm=round(0.2 + 0.01 * i, 4),
+                residual_px=round(0.1 + 0.01 * i, 4),
+                number=i + 1,
+            )
+        )
     return cams
 
 
@@ -70,5 +88,20 @@ def with_kind(cam: Known, **changes) -> Known:
     return replace(cam, **changes)
 
 
-__all__ = ["Known", "READINGS", "ring", "look_at", "quaternion_xyzw", "file_matrix", "motive_from_lab",
-           "vicon_xcp", "qualisys_qca", "optitrack_mcal", "WRITERS", "SUFFIXES", "encode", "write", "with_kind"]
+__all__ = [
+    "Known",
+    "READINGS",
+    "ring",
+    "look_at",
+    "quaternion_xyzw",
+    "file_matrix",
+    "motive_from_lab",
+    "vicon_xcp",
+    "qualisys_qca",
+    "optitrack_mcal",
+    "WRITERS",
+    "SUFFIXES",
+    "encode",
+    "write",
+    "with_kind",
+]

@@ -60,8 +60,13 @@ def assert_same_calibration(new: bytes, old: bytes, name: str) -> None:
             np.testing.assert_allclose(c.focal_px, w.focal_px, rtol=1e-6, atol=1e-3, err_msg=where)
             np.testing.assert_allclose(c.principal_point, w.principal_point, rtol=0, atol=1e-3, err_msg=where)
             np.testing.assert_array_equal(c.sensor_px, w.sensor_px, err_msg=where)
-            np.testing.assert_allclose([c.pixel_aspect, c.residual_mm, c.residual_px],
-                                       [w.pixel_aspect, w.residual_mm, w.residual_px], rtol=1e-6, atol=1e-6, err_msg=where)
+            np.testing.assert_allclose(
+                [c.pixel_aspect, c.residual_mm, c.residual_px],
+                [w.pixel_aspect, w.residual_mm, w.residual_px],
+                rtol=1e-6,
+                atol=1e-6,
+                err_msg=where,
+            )
 
 
 def read_c3d(path):
@@ -77,8 +82,13 @@ def read_c3d(path):
 
 def _parameters(params) -> dict:
     """{(group, parameter): value}; the EZC3D group (the writing library's version) left out."""
-    return {(g, p): v["value"] for g, group in params.items() if isinstance(group, dict) and g != "EZC3D"
-            for p, v in group.items() if isinstance(v, dict) and "value" in v}
+    return {
+        (g, p): v["value"]
+        for g, group in params.items()
+        if isinstance(group, dict) and g != "EZC3D"
+        for p, v in group.items()
+        if isinstance(v, dict) and "value" in v
+    }
 
 
 def assert_same_c3d(new, old, name: str) -> None:

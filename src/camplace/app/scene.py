@@ -82,8 +82,16 @@ def _surface_trace(smap, values: np.ndarray, top: float, first: bool) -> dict:
     bb[0], bb[-1] = 0.0, ext_v
     pts = s.origin + a[None, :, None] * s.u + bb[:, None, None] * s.v
     return {
-        "type": "surface", "name": smap.name, "x": pts[..., 0], "y": pts[..., 1], "z": pts[..., 2],
-        "surfacecolor": values, "colorscale": GRAY, "cmin": 0.0, "cmax": top, "showscale": first,
+        "type": "surface",
+        "name": smap.name,
+        "x": pts[..., 0],
+        "y": pts[..., 1],
+        "z": pts[..., 2],
+        "surfacecolor": values,
+        "colorscale": GRAY,
+        "cmin": 0.0,
+        "cmax": top,
+        "showscale": first,
         "colorbar": {"title": {"text": "occlusion"}, "len": 0.5, "thickness": 12},
         "hovertemplate": smap.name + " (%{x:.2f}, %{y:.2f}, %{z:.2f}) m<extra></extra>",
         "lighting": {"ambient": 1.0, "diffuse": 0.0, "specular": 0.0, "fresnel": 0.0},
@@ -159,8 +167,20 @@ def obstacle_mesh(obstacle: Obstacle) -> dict:
     if obstacle.kind == "box":
         lo, hi = obstacle.lo, obstacle.hi
         v = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        tri = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4),
-               (1, 5, 7), (1, 7, 3)]
+        tri = [
+            (0, 1, 3),
+            (0, 3, 2),
+            (4, 6, 7),
+            (4, 7, 5),
+            (0, 4, 5),
+            (0, 5, 1),
+            (2, 3, 7),
+            (2, 7, 6),
+            (0, 2, 6),
+            (0, 6, 4),
+            (1, 5, 7),
+            (1, 7, 3),
+        ]
     else:
         n = 24
         ax = obstacle.axis
@@ -180,8 +200,17 @@ def obstacle_mesh(obstacle: Obstacle) -> dict:
             tri += [(i, j, n + j), (i, n + j, n + i), (2 * n, j, i), (2 * n + 1, n + i, n + j)]
     t = np.array(tri)
     return {
-        "type": "mesh3d", "name": obstacle.name, "x": v[:, 0], "y": v[:, 1], "z": v[:, 2], "i": t[:, 0], "j": t[:, 1],
-        "k": t[:, 2], "color": "#8da0cb", "opacity": 0.75, "flatshading": True,
+        "type": "mesh3d",
+        "name": obstacle.name,
+        "x": v[:, 0],
+        "y": v[:, 1],
+        "z": v[:, 2],
+        "i": t[:, 0],
+        "j": t[:, 1],
+        "k": t[:, 2],
+        "color": "#8da0cb",
+        "opacity": 0.75,
+        "flatshading": True,
         "hovertemplate": obstacle.name + "<extra>obstacle</extra>",
     }
 
@@ -234,13 +263,37 @@ def static_traces(lab: Lab, omap: OcclusionMap, layer, scale: str, mountable) ->
     """The surfaces, mountable bands, exclusion zones, capture volume and obstacles."""
     values, top = display_values(omap, layer, scale)
     traces = [_surface_trace(omap[name], values[name], top, i == 0) for i, name in enumerate(omap.surfaces)]
-    traces.append({"type": "scatter3d", "mode": "lines", "name": "mountable", **_lines(band_outlines(lab, mountable)),
-                   "line": {"color": "#1f78b4", "width": 4, "dash": "dash"}, "hoverinfo": "skip"})
-    traces.append({"type": "scatter3d", "mode": "lines", "name": "excluded", **_lines(zone_outlines(lab)),
-                   "line": {"color": "#e31a1c", "width": 5}, "hoverinfo": "skip"})
+    traces.append(
+        {
+            "type": "scatter3d",
+            "mode": "lines",
+            "name": "mountable",
+            **_lines(band_outlines(lab, mountable)),
+            "line": {"color": "#1f78b4", "width": 4, "dash": "dash"},
+            "hoverinfo": "skip",
+        }
+    )
+    traces.append(
+        {
+            "type": "scatter3d",
+            "mode": "lines",
+            "name": "excluded",
+            **_lines(zone_outlines(lab)),
+            "line": {"color": "#e31a1c", "width": 5},
+            "hoverinfo": "skip",
+        }
+    )
     vol = box_edges(lab.volume) if lab.volume is not None else []
-    traces.append({"type": "scatter3d", "mode": "lines", "name": "capture volume", **_lines(vol),
-                   "line": {"color": "#ff7f0e", "width": 3}, "hoverinfo": "skip"})
+    traces.append(
+        {
+            "type": "scatter3d",
+            "mode": "lines",
+            "name": "capture volume",
+            **_lines(vol),
+            "line": {"color": "#ff7f0e", "width": 3},
+            "hoverinfo": "skip",
+        }
+    )
     return traces
 
 
@@ -252,11 +305,24 @@ def camera_traces(cameras, aims, selected: str | None, up: str, fov_deg) -> tupl
     pos = np.array([c.position for c in cameras]).reshape(-1, 3)
     colours = [SELECTED if c.name == selected else (KEPT if c.kept else CAMERA) for c in cameras]
     sizes = [10 if c.name == selected else 7 for c in cameras]
-    frusta = {"type": "scatter3d", "mode": "lines", "name": "frusta", **_lines(polys), "line": {"color": "#e377c2", "width": 3},
-              "hoverinfo": "skip"}
+    frusta = {
+        "type": "scatter3d",
+        "mode": "lines",
+        "name": "frusta",
+        **_lines(polys),
+        "line": {"color": "#e377c2", "width": 3},
+        "hoverinfo": "skip",
+    }
     cams = {
-        "type": "scatter3d", "mode": "markers+text", "name": "cameras", "x": pos[:, 0], "y": pos[:, 1], "z": pos[:, 2],
-        "text": [c.name for c in cameras], "textposition": "top center", "customdata": [c.name for c in cameras],
+        "type": "scatter3d",
+        "mode": "markers+text",
+        "name": "cameras",
+        "x": pos[:, 0],
+        "y": pos[:, 1],
+        "z": pos[:, 2],
+        "text": [c.name for c in cameras],
+        "textposition": "top center",
+        "customdata": [c.name for c in cameras],
         "marker": {"size": sizes, "color": colours, "symbol": "diamond", "line": {"color": "black", "width": 1}},
         "hovertemplate": "%{text} (%{x:.2f}, %{y:.2f}, %{z:.2f}) m<extra>camera: click to select</extra>",
     }
@@ -269,17 +335,29 @@ def subject_traces(points: np.ndarray, labels, seeing: np.ndarray, seg_start, se
     ok = np.all(np.isfinite(points), axis=1)
     colour = [SEEING_COLOURS[min(int(n), 3)] for n in seeing[ok]]
     markers = {
-        "type": "scatter3d", "mode": "markers", "name": "markers", "x": points[ok, 0], "y": points[ok, 1], "z": points[ok, 2],
+        "type": "scatter3d",
+        "mode": "markers",
+        "name": "markers",
+        "x": points[ok, 0],
+        "y": points[ok, 1],
+        "z": points[ok, 2],
         "text": [f"{l}: seen by {int(n)}" for l, n in zip(np.asarray(labels, dtype=object)[ok], seeing[ok])],
-        "marker": {"size": 3, "color": colour}, "hovertemplate": "%{text}<extra></extra>",
+        "marker": {"size": 3, "color": colour},
+        "hovertemplate": "%{text}<extra></extra>",
     }
     polys = []
     if seg_start is not None:
         for a, b in zip(seg_start, seg_end):
             if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
                 polys.append(np.array([a, b]))
-    segments = {"type": "scatter3d", "mode": "lines", "name": "body", **_lines(polys), "line": {"color": "#b15928", "width": 6},
-                "hoverinfo": "skip"}
+    segments = {
+        "type": "scatter3d",
+        "mode": "lines",
+        "name": "body",
+        **_lines(polys),
+        "line": {"color": "#b15928", "width": 6},
+        "hoverinfo": "skip",
+    }
     return segments, markers
 
 
@@ -307,7 +385,8 @@ def scene_layout(lab: Lab, eye: dict) -> dict:
         "showlegend": True,
         "legend": {"x": 0.0, "y": 1.0, "bgcolor": "rgba(255,255,255,0.7)"},
         "scene": {
-            "aspectmode": "manual", "aspectratio": {"x": s[0], "y": s[1], "z": s[2]},
+            "aspectmode": "manual",
+            "aspectratio": {"x": s[0], "y": s[1], "z": s[2]},
             "xaxis": {"title": {"text": "x [m]"}, "range": [lab.room.lo[0] - 0.05, lab.room.hi[0] + 0.05]},
             "yaxis": {"title": {"text": "y [m]"}, "range": [lab.room.lo[1] - 0.05, lab.room.hi[1] + 0.05]},
             "zaxis": {"title": {"text": "z [m]"}, "range": [lab.room.lo[2] - 0.05, lab.room.hi[2] + 0.05]},

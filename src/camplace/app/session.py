@@ -41,6 +41,7 @@ from camplace.visibility import visibility
 if TYPE_CHECKING:
     from camplace.commands.view import ViewInputs
 
+
 def _key(cam: Camera) -> tuple:
     """What a camera's visibility and score depend on (not its name)."""
     aim = None if cam.aim is None else tuple(float(x) for x in cam.aim)
@@ -99,8 +100,15 @@ class Figures:
         if v is None:
             one = Layout((replace(cam, name="c"),), target=self.target)
             v = visibility(
-                one, list(self.trials), lab=self.lab, merge_margin_deg=self.merge_margin_deg, fov_deg=self.fov_deg,
-                lost=self.lost, segments=list(self.segments), obstacles=self.lab.obstacles, warn=False,
+                one,
+                list(self.trials),
+                lab=self.lab,
+                merge_margin_deg=self.merge_margin_deg,
+                fov_deg=self.fov_deg,
+                lost=self.lost,
+                segments=list(self.segments),
+                obstacles=self.lab.obstacles,
+                warn=False,
             )
             self._states[k] = v
         return v
@@ -142,16 +150,27 @@ class Figures:
         if getattr(parts[0], "views", None):  # each camera's view in words, where visibility gives it
             per_camera["views"] = tuple(v for p in parts for v in p.views)
         return replace(
-            parts[0], layout=layout.name, cameras=tuple(c.name for c in layout.cameras),
-            state=np.concatenate([p.state for p in parts], axis=0), **per_camera,
+            parts[0],
+            layout=layout.name,
+            cameras=tuple(c.name for c in layout.cameras),
+            state=np.concatenate([p.state for p in parts], axis=0),
+            **per_camera,
         )
 
     def comparison(self, layout: Layout, marker: str | None = None, notes: Sequence[str] = ()):
         """The :class:`~camplace.assess.compare.Comparison` of the one ``layout``, as
         :func:`camplace.assess.compare.compare` returns it."""
         return comparison_of(
-            (self.scored(layout),), ("",), (self.visibility(layout),), self.trials, self.lab, self.omap, self.segments,
-            marker=marker, notes=notes, triangulation=False,
+            (self.scored(layout),),
+            ("",),
+            (self.visibility(layout),),
+            self.trials,
+            self.lab,
+            self.omap,
+            self.segments,
+            marker=marker,
+            notes=notes,
+            triangulation=False,
         )
 
 
@@ -160,8 +179,14 @@ def open_session(inputs: ViewInputs) -> ViewSession:
     first layout being edited, the panel's figures made with its options."""
     p = inputs.predict
     figures = Figures(
-        inputs.lab, inputs.trials, inputs.omap, inputs.segments, fov_deg=p.fov, merge_margin_deg=p.merge_margin_deg,
-        lost=p.lost, **inputs.score.evaluate_kwargs(),
+        inputs.lab,
+        inputs.trials,
+        inputs.omap,
+        inputs.segments,
+        fov_deg=p.fov,
+        merge_margin_deg=p.merge_margin_deg,
+        lost=p.lost,
+        **inputs.score.evaluate_kwargs(),
     )
     return ViewSession(figures, list(inputs.layouts), list(inputs.sources), notes=inputs.notes, fov_deg=p.fov, score=inputs.score)
 
@@ -219,8 +244,10 @@ class ViewSession:
         for c in self.current.cameras:
             if c.name == name:
                 return c
-        raise ConfigError(f"view: no camera {name!r} in layout {self.current.name}; its cameras: "
-                          f"{', '.join(c.name for c in self.current.cameras) or 'none'}")
+        raise ConfigError(
+            f"view: no camera {name!r} in layout {self.current.name}; its cameras: "
+            f"{', '.join(c.name for c in self.current.cameras) or 'none'}"
+        )
 
     def comparison(self, marker: str | None = None):
         return self.figures.comparison(self.current, marker, self.notes)
@@ -358,7 +385,10 @@ class ViewSession:
         kept = tuple(replace(c, kept=True) for c in self.current.cameras)
         lab = replace(self.lab, cameras=kept)
         r = run_solve(
-            (), request=SolveOptions(cameras=len(kept) + extra, alternatives=0), lab=lab, map_file=self.figures.omap,
+            (),
+            request=SolveOptions(cameras=len(kept) + extra, alternatives=0),
+            lab=lab,
+            map_file=self.figures.omap,
             score=self.score or ScoreOptions(),
         )
         solved = replace(r.layout, name=f"{self.current.name} + {extra} solved" if extra else self.current.name)

@@ -117,8 +117,16 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         return scene.subject_traces(pts, frames.labels, seeing, a, b), label
 
     tgt = session.figures.target
-    target = {"type": "scatter3d", "mode": "markers", "name": "target", "x": [tgt[0]], "y": [tgt[1]], "z": [tgt[2]],
-              "marker": {"size": 4, "color": "#ff7f0e", "symbol": "cross"}, "hovertemplate": "target<extra></extra>"}
+    target = {
+        "type": "scatter3d",
+        "mode": "markers",
+        "name": "target",
+        "x": [tgt[0]],
+        "y": [tgt[1]],
+        "z": [tgt[2]],
+        "marker": {"size": 4, "color": "#ff7f0e", "symbol": "cross"},
+        "hovertemplate": "target<extra></extra>",
+    }
     frusta, cams = camera_part()
     (segs, marks), frame_label = subject_part(0)
     figure = {"data": static + obstacles + [target, frusta, cams, segs, marks], "layout": scene.scene_layout(lab, EYE)}
@@ -136,24 +144,38 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         for c in lay["cameras"]:
             sel = c["name"] == session.selected
             cells = [
-                html.Td(c["name"]), html.Td(c["surface"] or "-"), html.Td(", ".join(f"{x:.2f}" for x in c["position"])),
-                html.Td(_fmt(c["score"], 4), className="num"), html.Td(_fmt(c["percentile"], 0), className="num"),
+                html.Td(c["name"]),
+                html.Td(c["surface"] or "-"),
+                html.Td(", ".join(f"{x:.2f}" for x in c["position"])),
+                html.Td(_fmt(c["score"], 4), className="num"),
+                html.Td(_fmt(c["percentile"], 0), className="num"),
                 html.Td(_fmt(c["frames_losing_a_marker_pct"]), className="num drop"),
             ] + [html.Td(_fmt(c["lost_samples_pct"][k], 2), className="num") for k in causes]
             rows.append(html.Tr(cells, className="selected" if sel else "", **{"data-camera": c["name"]}))
         below = t["marker_frames_below_2_by_cause"]
         return [
-            html.Div([
-                html.Span("summed occlusion score "), html.B(_fmt(t["occlusion_score"], 4), id="total-score"),
-                html.Span(" · smallest separation "),
-                html.B(_fmt(sep, 1, "°"), id="min-sep", style={"color": "#d62728" if too_close else "inherit"}),
-                html.Span(f" (minimum {min_sep or session.figures.min_separation_deg:.0f}°, {t['separation_violations']} pair(s) closer)"),
-            ]),
-            html.Div([
-                html.Span("marker-frames seen by fewer than 2 cameras "), html.B(str(t["marker_frames_below_2"]), id="below-2"),
-                html.Span(", fewer than 3 "), html.B(str(t["marker_frames_below_3"]), id="below-3"),
-                html.Span(" (below 2, by cause: " + ", ".join(f"{k} {v}" for k, v in below.items() if v) + ")" if any(below.values()) else ""),
-            ]),
+            html.Div(
+                [
+                    html.Span("summed occlusion score "),
+                    html.B(_fmt(t["occlusion_score"], 4), id="total-score"),
+                    html.Span(" · smallest separation "),
+                    html.B(_fmt(sep, 1, "°"), id="min-sep", style={"color": "#d62728" if too_close else "inherit"}),
+                    html.Span(
+                        f" (minimum {min_sep or session.figures.min_separation_deg:.0f}°, {t['separation_violations']} pair(s) closer)"
+                    ),
+                ]
+            ),
+            html.Div(
+                [
+                    html.Span("marker-frames seen by fewer than 2 cameras "),
+                    html.B(str(t["marker_frames_below_2"]), id="below-2"),
+                    html.Span(", fewer than 3 "),
+                    html.B(str(t["marker_frames_below_3"]), id="below-3"),
+                    html.Span(
+                        " (below 2, by cause: " + ", ".join(f"{k} {v}" for k, v in below.items() if v) + ")" if any(below.values()) else ""
+                    ),
+                ]
+            ),
             html.Table([html.Thead(html.Tr(head)), html.Tbody(rows)], id="camera-table"),
             html.Div(f"updated in {figs['elapsed_ms']:.0f} ms", id="elapsed", className="quiet"),
             html.Pre(json.dumps({k: figs[k] for k in ("table", "layout", "marker")}), id="panel-data", hidden=True),
@@ -173,17 +195,40 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         seeing = np.where(vis.valid[:, m], vis.seen[:, :, m].sum(axis=0), np.nan)
         return {
             "data": [
-                {"type": "scatter", "x": x, "y": seeing, "mode": "lines", "line": {"shape": "hvh", "color": "#1f77b4"},
-                 "name": "cameras seeing it", "yaxis": "y2"},
-                {"type": "heatmap", "x": x, "y": list(vis.cameras), "z": code, "zmin": -0.5, "zmax": n - 0.5, "colorscale": cs,
-                 "showscale": False, "name": "", "hovertemplate": "%{y} frame %{x}<extra></extra>"},
+                {
+                    "type": "scatter",
+                    "x": x,
+                    "y": seeing,
+                    "mode": "lines",
+                    "line": {"shape": "hvh", "color": "#1f77b4"},
+                    "name": "cameras seeing it",
+                    "yaxis": "y2",
+                },
+                {
+                    "type": "heatmap",
+                    "x": x,
+                    "y": list(vis.cameras),
+                    "z": code,
+                    "zmin": -0.5,
+                    "zmax": n - 0.5,
+                    "colorscale": cs,
+                    "showscale": False,
+                    "name": "",
+                    "hovertemplate": "%{y} frame %{x}<extra></extra>",
+                },
             ],
             "layout": {
-                "margin": {"l": 60, "r": 10, "t": 30, "b": 30}, "height": 120 + 18 * vis.n_cameras,
-                "title": {"text": f"{vis.labels[m]}: gray seen, black merged, brown hidden, orange body, purple obstacle, "
-                                  "blue outside, white not in the data", "font": {"size": 11}},
-                "yaxis": {"domain": [0, 0.7], "autorange": "reversed"}, "yaxis2": {"domain": [0.75, 1], "title": {"text": "seeing"}},
-                "xaxis": {"title": {"text": "frame (the trials one after another)"}}, "showlegend": False,
+                "margin": {"l": 60, "r": 10, "t": 30, "b": 30},
+                "height": 120 + 18 * vis.n_cameras,
+                "title": {
+                    "text": f"{vis.labels[m]}: gray seen, black merged, brown hidden, orange body, purple obstacle, "
+                    "blue outside, white not in the data",
+                    "font": {"size": 11},
+                },
+                "yaxis": {"domain": [0, 0.7], "autorange": "reversed"},
+                "yaxis2": {"domain": [0.75, 1], "title": {"text": "seeing"}},
+                "xaxis": {"title": {"text": "frame (the trials one after another)"}},
+                "showlegend": False,
             },
         }
 
@@ -195,49 +240,87 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
     app = Dash(__name__, title=title, serve_locally=True, update_title=None, assets_folder="__no_assets__")
     app.index_string = app.index_string.replace("{%renderer%}", "{%renderer%}<script>" + KEYS_JS + "</script>")
     button = {"margin": "2px"}
-    app.layout = html.Div([
-        html.Div([
-            dcc.Graph(id="scene", figure=figure, style={"height": "72vh"}, config={"displaylogo": False, "scrollZoom": True}),
-            html.Div([
-                html.Button("▶ play", id="play", style=button),
-                html.Span(frame_label, id="frame-label", style={"margin": "0 8px"}),
-                dcc.Slider(id="frame", min=0, max=max(0, len(frames) - 1), step=1, value=0, marks=None,
-                           tooltip={"placement": "bottom"}, updatemode="drag"),
-                dcc.Interval(id="tick", interval=100, disabled=True),
-                # bumped by an edit: the scene is patched by its own callback, after the panel
-                # is shown, so the figures never wait for the 3-D redraw
-                dcc.Store(id="moved", data=0),
-            ]),
-        ], style={"flex": "3", "minWidth": "0"}),
-        html.Div([
-            html.H3("camplace view", style={"margin": "4px 0"}),
-            html.Div(f"{lab.source or 'default lab'} · {len(frames)} frames of {', '.join(frames.names)}", className="quiet"),
-            dcc.Dropdown(id="layout-choice", options=[{"label": l.name or s, "value": i} for i, (l, s) in
-                                                       enumerate(zip(session.layouts, session.sources))],
-                         value=session.chosen, clearable=False, style={"display": "block" if len(session.layouts) > 1 else "none"}),
-            html.Div("camera to move (then click a mountable band, or use the arrow keys):"),
-            dcc.RadioItems(id="camera", options=camera_options(), value=session.selected, inline=True),
-            html.Div([
-                html.Button("←", id="nudge-left", style=button), html.Button("↑", id="nudge-up", style=button),
-                html.Button("↓", id="nudge-down", style=button), html.Button("→", id="nudge-right", style=button),
-                html.Button("undo", id="undo", style=button), html.Button("reset", id="reset", style=button),
-            ]),
-            html.Div([
-                dcc.Input(id="save-path", value="layout-view.yaml", type="text", style={"width": "14em"}),
-                html.Button("save layout", id="save", style=button),
-            ]),
-            html.Div([
-                html.Span("solve from here, adding "), dcc.Input(id="extra", value=1, type="number", min=0, step=1, style={"width": "4em"}),
-                html.Span(" camera(s) "), html.Button("solve from here", id="solve", style=button),
-            ]),
-            html.Div([html.Span("map layer "), dcc.RadioItems(id="layer", options=layers, value="total", inline=True)]),
-            dcc.Loading(html.Div(session.message or "ready", id="status", className="status")),
-            html.Div(panel(state["figs"]), id="panel"),
-            html.Div([html.Span("bar chart (the paper's Fig. 3/4) for marker "),
-                      dcc.Dropdown(id="marker", options=list(state["vis"].labels), value=state["marker"], clearable=False)]),
-            dcc.Graph(id="bars", figure=bars(state["marker"]), config={"displaylogo": False}),
-        ], style={"flex": "2", "minWidth": "0", "padding": "0 8px", "fontFamily": "sans-serif", "fontSize": "13px"}),
-    ], style={"display": "flex"})
+    app.layout = html.Div(
+        [
+            html.Div(
+                [
+                    dcc.Graph(id="scene", figure=figure, style={"height": "72vh"}, config={"displaylogo": False, "scrollZoom": True}),
+                    html.Div(
+                        [
+                            html.Button("▶ play", id="play", style=button),
+                            html.Span(frame_label, id="frame-label", style={"margin": "0 8px"}),
+                            dcc.Slider(
+                                id="frame",
+                                min=0,
+                                max=max(0, len(frames) - 1),
+                                step=1,
+                                value=0,
+                                marks=None,
+                                tooltip={"placement": "bottom"},
+                                updatemode="drag",
+                            ),
+                            dcc.Interval(id="tick", interval=100, disabled=True),
+                            # bumped by an edit: the scene is patched by its own callback, after the panel
+                            # is shown, so the figures never wait for the 3-D redraw
+                            dcc.Store(id="moved", data=0),
+                        ]
+                    ),
+                ],
+                style={"flex": "3", "minWidth": "0"},
+            ),
+            html.Div(
+                [
+                    html.H3("camplace view", style={"margin": "4px 0"}),
+                    html.Div(f"{lab.source or 'default lab'} · {len(frames)} frames of {', '.join(frames.names)}", className="quiet"),
+                    dcc.Dropdown(
+                        id="layout-choice",
+                        options=[{"label": l.name or s, "value": i} for i, (l, s) in enumerate(zip(session.layouts, session.sources))],
+                        value=session.chosen,
+                        clearable=False,
+                        style={"display": "block" if len(session.layouts) > 1 else "none"},
+                    ),
+                    html.Div("camera to move (then click a mountable band, or use the arrow keys):"),
+                    dcc.RadioItems(id="camera", options=camera_options(), value=session.selected, inline=True),
+                    html.Div(
+                        [
+                            html.Button("←", id="nudge-left", style=button),
+                            html.Button("↑", id="nudge-up", style=button),
+                            html.Button("↓", id="nudge-down", style=button),
+                            html.Button("→", id="nudge-right", style=button),
+                            html.Button("undo", id="undo", style=button),
+                            html.Button("reset", id="reset", style=button),
+                        ]
+                    ),
+                    html.Div(
+                        [
+                            dcc.Input(id="save-path", value="layout-view.yaml", type="text", style={"width": "14em"}),
+                            html.Button("save layout", id="save", style=button),
+                        ]
+                    ),
+                    html.Div(
+                        [
+                            html.Span("solve from here, adding "),
+                            dcc.Input(id="extra", value=1, type="number", min=0, step=1, style={"width": "4em"}),
+                            html.Span(" camera(s) "),
+                            html.Button("solve from here", id="solve", style=button),
+                        ]
+                    ),
+                    html.Div([html.Span("map layer "), dcc.RadioItems(id="layer", options=layers, value="total", inline=True)]),
+                    dcc.Loading(html.Div(session.message or "ready", id="status", className="status")),
+                    html.Div(panel(state["figs"]), id="panel"),
+                    html.Div(
+                        [
+                            html.Span("bar chart (the paper's Fig. 3/4) for marker "),
+                            dcc.Dropdown(id="marker", options=list(state["vis"].labels), value=state["marker"], clearable=False),
+                        ]
+                    ),
+                    dcc.Graph(id="bars", figure=bars(state["marker"]), config={"displaylogo": False}),
+                ],
+                style={"flex": "2", "minWidth": "0", "padding": "0 8px", "fontFamily": "sans-serif", "fontSize": "13px"},
+            ),
+        ],
+        style={"display": "flex"},
+    )
 
     # ------------------------------------------------------------------ callbacks
 
@@ -250,13 +333,27 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         return p
 
     @app.callback(
-        Output("moved", "data"), Output("panel", "children"), Output("bars", "figure"), Output("status", "children"),
-        Output("camera", "options"), Output("camera", "value"),
-        Input("scene", "clickData"), Input("nudge-left", "n_clicks"), Input("nudge-right", "n_clicks"),
-        Input("nudge-up", "n_clicks"), Input("nudge-down", "n_clicks"), Input("undo", "n_clicks"), Input("reset", "n_clicks"),
-        Input("save", "n_clicks"), Input("solve", "n_clicks"), Input("camera", "value"), Input("layout-choice", "value"),
+        Output("moved", "data"),
+        Output("panel", "children"),
+        Output("bars", "figure"),
+        Output("status", "children"),
+        Output("camera", "options"),
+        Output("camera", "value"),
+        Input("scene", "clickData"),
+        Input("nudge-left", "n_clicks"),
+        Input("nudge-right", "n_clicks"),
+        Input("nudge-up", "n_clicks"),
+        Input("nudge-down", "n_clicks"),
+        Input("undo", "n_clicks"),
+        Input("reset", "n_clicks"),
+        Input("save", "n_clicks"),
+        Input("solve", "n_clicks"),
+        Input("camera", "value"),
+        Input("layout-choice", "value"),
         Input("marker", "value"),
-        State("save-path", "value"), State("extra", "value"), State("moved", "data"),
+        State("save-path", "value"),
+        State("extra", "value"),
+        State("moved", "data"),
         prevent_initial_call=True,
     )
     def edit(click, *args):
@@ -303,17 +400,28 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
                 session.message = f"error: {exc.filename or ''}: {exc.strerror or exc}"
                 return no_update, no_update, no_update, session.message, no_update, no_update
             figs = recompute() if changed else state["figs"]
-            return ((moved or 0) + 1, panel(figs), bars(state["marker"]) if changed else no_update, session.message,
-                    camera_options(), session.selected)
+            return (
+                (moved or 0) + 1,
+                panel(figs),
+                bars(state["marker"]) if changed else no_update,
+                session.message,
+                camera_options(),
+                session.selected,
+            )
 
-    @app.callback(Output("scene", "figure", allow_duplicate=True), Input("moved", "data"), State("frame", "value"),
-                  prevent_initial_call=True)
+    @app.callback(
+        Output("scene", "figure", allow_duplicate=True), Input("moved", "data"), State("frame", "value"), prevent_initial_call=True
+    )
     def redraw_cameras(_, frame):
         with lock:
             return patch_cameras(Patch(), frame)
 
-    @app.callback(Output("scene", "figure", allow_duplicate=True), Output("frame-label", "children"),
-                  Input("frame", "value"), prevent_initial_call=True)
+    @app.callback(
+        Output("scene", "figure", allow_duplicate=True),
+        Output("frame-label", "children"),
+        Input("frame", "value"),
+        prevent_initial_call=True,
+    )
     def show_frame(frame):
         with lock:
             (segs, marks), label = subject_part(frame or 0)
@@ -322,8 +430,13 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         p["data"][index["markers"]] = marks
         return p, label
 
-    @app.callback(Output("tick", "disabled"), Output("play", "children"), Input("play", "n_clicks"), State("tick", "disabled"),
-                  prevent_initial_call=True)
+    @app.callback(
+        Output("tick", "disabled"),
+        Output("play", "children"),
+        Input("play", "n_clicks"),
+        State("tick", "disabled"),
+        prevent_initial_call=True,
+    )
     def play(_, disabled):
         return (not disabled), ("▶ play" if not disabled else "⏸ pause")
 

@@ -83,19 +83,21 @@ class Comparison:
                 valid = vis.valid[rows]
                 ang = self.angles[i][rows] if i < len(self.angles) else np.full(valid.shape, np.nan)
                 fin = ang[np.isfinite(ang)]
-                out.append({
-                    "layout": layout.name,
-                    "trial": name,
-                    "role": "solved on" if name in solved else "checked on",
-                    "marker_frames": int(valid.sum()),
-                    "below_2": int((valid & (n[rows] < MIN_CAMERAS)).sum()),
-                    "below_3": int((valid & (n[rows] < MIN_CAMERAS + 1)).sum()),
-                    "transitions": int(flips[rows[1:]].sum()),
-                    "widest_angle_below_30_pct": _num(100.0 * np.mean(fin < 30.0)) if len(fin) else None,
-                    # the failure of one camera, on this trial alone
-                    "failure_worst": failures[i]["trials"][name]["worst"],
-                    "failure_worst_loss": failures[i]["trials"][name]["worst_loss"],
-                })
+                out.append(
+                    {
+                        "layout": layout.name,
+                        "trial": name,
+                        "role": "solved on" if name in solved else "checked on",
+                        "marker_frames": int(valid.sum()),
+                        "below_2": int((valid & (n[rows] < MIN_CAMERAS)).sum()),
+                        "below_3": int((valid & (n[rows] < MIN_CAMERAS + 1)).sum()),
+                        "transitions": int(flips[rows[1:]].sum()),
+                        "widest_angle_below_30_pct": _num(100.0 * np.mean(fin < 30.0)) if len(fin) else None,
+                        # the failure of one camera, on this trial alone
+                        "failure_worst": failures[i]["trials"][name]["worst"],
+                        "failure_worst_loss": failures[i]["trials"][name]["worst_loss"],
+                    }
+                )
         return out
 
     @property
@@ -226,7 +228,9 @@ class Comparison:
             "marker": self.marker,
             "merge_margin_deg": _num(vis0.merge_margin_deg, 6),
             "fov_deg": vis0.fov_deg,
-            "camera_model": None if not self.lab.camera.is_set else {
+            "camera_model": None
+            if not self.lab.camera.is_set
+            else {
                 "fov": None if self.lab.camera.fov_deg is None else list(self.lab.camera.fov_deg),
                 "max_range": self.lab.camera.max_range,
             },
@@ -312,8 +316,9 @@ def _body_info(seg: Segments | None) -> dict | None:
     return {"template": seg.template, "segments": list(seg.names), "not_formed": [list(x) for x in seg.not_formed]}
 
 
-def load_layouts(paths: Sequence, lab: Lab | None = None, *, axes_from: Lab | None = None,
-                 notes: list | None = None) -> tuple[list[Layout], list[str]]:
+def load_layouts(
+    paths: Sequence, lab: Lab | None = None, *, axes_from: Lab | None = None, notes: list | None = None
+) -> tuple[list[Layout], list[str]]:
     """Read layout files (or lab files, whose cameras are the layout, or calibration
     files, recognised by content: :func:`camplace.io.calibration.read_layout`); names
     made unique.  ``axes_from``: without ``lab``, the lab whose up axis and target a
@@ -425,7 +430,12 @@ def compare(
     # the map counts the same segments the visibility test uses
     given = segments if all(s is not None for s in segments) else None
     _, omap = map_for(
-        trials if omap is None else omap, lab, weights=weights, normalise=normalise, layers=layers, segments=given,
+        trials if omap is None else omap,
+        lab,
+        weights=weights,
+        normalise=normalise,
+        layers=layers,
+        segments=given,
         progress=progress,
     )
     notes.extend(omap.notes)
@@ -438,8 +448,16 @@ def compare(
     scored = [replace(s, name=l.name, target=l.target if l.target is not None else s.target) for s, l in zip(scored, loaded)]
     vis = tuple(
         visibility(
-            layout, trials, lab=lab, merge_margin_deg=merge_margin_deg, merge_margin_px=merge_margin_px,
-            resolution_px=resolution_px, fov_deg=fov_deg, lost=lost, segments=segments, obstacles=lab.obstacles,
+            layout,
+            trials,
+            lab=lab,
+            merge_margin_deg=merge_margin_deg,
+            merge_margin_px=merge_margin_px,
+            resolution_px=resolution_px,
+            fov_deg=fov_deg,
+            lost=lost,
+            segments=segments,
+            obstacles=lab.obstacles,
             warn=False,  # the map warns about overlapping pairs and markers inside obstacles
         )
         for layout in scored
@@ -478,10 +496,14 @@ def comparison_of(
         marker = vis[0].labels[int(np.argmax(total))]
     else:
         marker = vis[0].labels[label_index(vis[0].labels, marker, ", ".join(t.name for t in trials))]
-    angles = tuple(
-        np.concatenate([widest_angles(layout.positions, t.positions, v.seen[:, v.segment == j]) for j, t in enumerate(trials)])
-        for layout, v in zip(layouts, vis)
-    ) if triangulation else ()
+    angles = (
+        tuple(
+            np.concatenate([widest_angles(layout.positions, t.positions, v.seen[:, v.segment == j]) for j, t in enumerate(trials)])
+            for layout, v in zip(layouts, vis)
+        )
+        if triangulation
+        else ()
+    )
     return Comparison(
         layouts=tuple(layouts),
         sources=tuple(sources),

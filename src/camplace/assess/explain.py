@@ -122,7 +122,11 @@ class Explanation:
 
 def _one_segment(segs: Segments, s: int) -> Segments:
     return Segments(
-        (segs.names[s],), segs.start[:, s : s + 1], segs.end[:, s : s + 1], segs.radius[s : s + 1], segs.defines[s : s + 1],
+        (segs.names[s],),
+        segs.start[:, s : s + 1],
+        segs.end[:, s : s + 1],
+        segs.radius[s : s + 1],
+        segs.defines[s : s + 1],
         segs.template,
     )
 
@@ -195,8 +199,15 @@ def explain(
     if fov_deg is not None:
         aims = views.aims  # about the camera's own optical axis (towards the target without an aim)
     cams = p[None]
-    kw = dict(aims=aims, fov_deg=fov_deg, margin_rad=margin_rad, lost=lost, rotations=views.rotations,
-              fov_rect_deg=views.fov_rect_deg, max_range=views.max_range)
+    kw = dict(
+        aims=aims,
+        fov_deg=fov_deg,
+        margin_rad=margin_rad,
+        lost=lost,
+        rotations=views.rotations,
+        fov_rect_deg=views.fov_rect_deg,
+        max_range=views.max_range,
+    )
     causes = [c for c in CAUSES]
 
     labels: list[str] = []

@@ -38,8 +38,7 @@ from camplace.model import Lab, Layout, json_number
 from camplace.visibility import MIN_CAMERAS, label_index, visibility
 from camplace.visibility.states import LOST
 
-__all__ = ["cameras_in_mask", "observed_lost", "shifted", "CameraAgreement", "MaskAgreement", "mask_agreement",
-           "MASK_CAMERAS"]
+__all__ = ["cameras_in_mask", "observed_lost", "shifted", "CameraAgreement", "MaskAgreement", "mask_agreement", "MASK_CAMERAS"]
 
 #: Camera bits in a C3D camera mask (the fourth word's high byte; its top bit is unused).
 MASK_CAMERAS = 7
@@ -125,10 +124,18 @@ class CameraAgreement:
             return None if not math.isfinite(x) else round(x, 4)
 
         return {
-            "camera": self.camera, "mask_camera": self.mask_camera, "in_mask": self.in_mask,
-            "samples": self.samples, "observed_lost": self.observed, "predicted_lost": self.predicted,
-            "both_lost": self.hits, "recall": r(self.recall), "precision": r(self.precision), "f1": r(self.f1),
-            "chance_recall": r(self.chance_recall), "chance_precision": r(self.chance_precision),
+            "camera": self.camera,
+            "mask_camera": self.mask_camera,
+            "in_mask": self.in_mask,
+            "samples": self.samples,
+            "observed_lost": self.observed,
+            "predicted_lost": self.predicted,
+            "both_lost": self.hits,
+            "recall": r(self.recall),
+            "precision": r(self.precision),
+            "f1": r(self.f1),
+            "chance_recall": r(self.chance_recall),
+            "chance_precision": r(self.chance_precision),
             "chance_f1": r(self.chance_f1),
         }
 
@@ -149,16 +156,21 @@ class MaskAgreement:
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     def summary(self) -> dict:
-        return {"rule": self.rule, "trials": list(self.trials), "cameras": [c.summary() for c in self.cameras],
-                "unmatched": list(self.unmatched), "notes": list(self.notes)}
+        return {
+            "rule": self.rule,
+            "trials": list(self.trials),
+            "cameras": [c.summary() for c in self.cameras],
+            "unmatched": list(self.unmatched),
+            "notes": list(self.notes),
+        }
 
 
-ORDER_RULE = ("by order in the calibration file: its k-th active marker camera is the mask's camera k "
-              f"(bit k-1), k = 1 to {MASK_CAMERAS}")
+ORDER_RULE = f"by order in the calibration file: its k-th active marker camera is the mask's camera k (bit k-1), k = 1 to {MASK_CAMERAS}"
 
 
-def mask_agreement(layout, trials: Sequence, order: Sequence[str], *, rule: str = ORDER_RULE, lab=None,
-                   **visibility_kwargs) -> MaskAgreement | None:
+def mask_agreement(
+    layout, trials: Sequence, order: Sequence[str], *, rule: str = ORDER_RULE, lab=None, **visibility_kwargs
+) -> MaskAgreement | None:
     """Recall and precision, per camera, of the predicted lost samples against the observed
     drop-out in the trials' camera masks.
 
@@ -212,18 +224,26 @@ def mask_agreement(layout, trials: Sequence, order: Sequence[str], *, rule: str 
             obs = observed_lost(trial.camera_mask, valid, k)
             ctrl, evaluated = shifted(obs, valid)
             counts[cam] += [
-                int(valid.sum()), int(obs.sum()), int(predicted.sum()), int((predicted & obs).sum()),
-                int(evaluated.sum()), int(ctrl.sum()), int((predicted & evaluated).sum()), int((predicted & ctrl).sum()),
+                int(valid.sum()),
+                int(obs.sum()),
+                int(predicted.sum()),
+                int((predicted & obs).sum()),
+                int(evaluated.sum()),
+                int(ctrl.sum()),
+                int((predicted & evaluated).sum()),
+                int((predicted & ctrl).sum()),
             ]
     cams = tuple(CameraAgreement(cam, k, *map(int, counts[cam]), in_mask=k in present) for k, cam in enumerate(order, start=1))
     absent = [f"{c.camera} (mask camera {c.mask_camera})" for c in cams if not c.in_mask]
     if absent:
-        notes.append(f"mask camera{'s' if len(absent) > 1 else ''} never set in the trials: {', '.join(absent)}: "
-                     "did not record, or matched wrongly")
+        notes.append(
+            f"mask camera{'s' if len(absent) > 1 else ''} never set in the trials: {', '.join(absent)}: did not record, or matched wrongly"
+        )
     extra = sorted(present - set(range(1, len(order) + 1)))
     if extra:
-        notes.append(f"the mask also names camera{'s' if len(extra) > 1 else ''} {', '.join(map(str, extra))}, "
-                     f"beyond the {len(order)} matched")
+        notes.append(
+            f"the mask also names camera{'s' if len(extra) > 1 else ''} {', '.join(map(str, extra))}, beyond the {len(order)} matched"
+        )
     unmatched = tuple(n for n in names if n not in order)
     return MaskAgreement(cams, tuple(t.name for t in masked), rule, unmatched, tuple(notes))
 
@@ -282,7 +302,9 @@ _MASK_WHY = {
 }
 
 
-def observed_contributions(path, marker: str | None = None, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> Contributions:
+def observed_contributions(
+    path, marker: str | None = None, lab: Lab | None = None, *, frames=None, include=(), exclude=()
+) -> Contributions:
     """The camera contributions to ``marker`` recorded in a C3D file's camera mask.
 
     The mask is the high byte of each sample's fourth word, decoded by

@@ -14,7 +14,13 @@ import numpy as np
 from camplace.model import AXES, Trial, horizontal_axes
 
 __all__ = [
-    "STATIC_DISTANCE", "CLEAR_VERTICAL", "ClearVertical", "Movement", "clear_vertical_axis", "movement", "vertical_axis_guess",
+    "STATIC_DISTANCE",
+    "CLEAR_VERTICAL",
+    "ClearVertical",
+    "Movement",
+    "clear_vertical_axis",
+    "movement",
+    "vertical_axis_guess",
     "walking_direction",
 ]
 

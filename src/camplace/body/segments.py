@@ -136,12 +136,7 @@ def _estimate(est: Estimate, pts: dict) -> np.ndarray:
     o, x, y, z, pw, pd = pelvis_frame(rasi, lasi, pts["posterior"])
     if est.kind == "hip":
         lateral = 1.0 if est.side == "R" else -1.0
-        return (
-            o
-            + (-0.24 * pd - 0.0099)[:, None] * x
-            + (-0.30 * pw - 0.0109)[:, None] * y
-            + lateral * (0.33 * pw + 0.0073)[:, None] * z
-        )
+        return o + (-0.24 * pd - 0.0099)[:, None] * x + (-0.30 * pw - 0.0109)[:, None] * y + lateral * (0.33 * pw + 0.0073)[:, None] * z
     if est.kind == "trunk_top":
         return (rasi + lasi + pts["posterior"]) / 3 + est.offset * y
     raise ValueError(f"unknown estimate kind {est.kind!r}")
@@ -216,10 +211,7 @@ def choose_template(labels: Sequence[str]) -> tuple[str, tuple[str, ...], tuple[
 
 def _template(name: str) -> Template:
     if name not in TEMPLATES:
-        raise ConfigError(
-            f"body.template: {name!r} is not a built-in template; expected auto, none or one of: "
-            f"{', '.join(TEMPLATES)}"
-        )
+        raise ConfigError(f"body.template: {name!r} is not a built-in template; expected auto, none or one of: {', '.join(TEMPLATES)}")
     return TEMPLATES[name]
 
 
@@ -233,9 +225,7 @@ def _lab_segment(i: int, spec: SegmentSpec, trial: Trial):
             j = resolve_label(m, trial.labels)
             if j is None:
                 where = f" ({trial.source})" if trial.source else ""
-                raise ConfigError(
-                    f"body.segments[{i}] ({spec.name}): marker {m!r} is not in trial {trial.name}{where}"
-                )
+                raise ConfigError(f"body.segments[{i}] ({spec.name}): marker {m!r} is not in trial {trial.name}{where}")
             cols.append(j)
         ends.append(("mean", tuple(cols)))
     return tuple(ends)

@@ -176,9 +176,7 @@ _PIG_CENTRE = _m(("RASI", "LASI", "SACR"), ("RASI", "LASI", "RPSI", "LPSI"))
 def _plug_in_gait_full() -> Template:
     segs = _legs(_PIG_PELVIS, _pig_names(), _PIG_CENTRE, trunk_top=_m(("C7", "CLAV")))
     segs.append(_seg("head", _m(("C7", "CLAV")), _m(("LFHD", "RFHD", "LBHD", "RBHD")), "head"))
-    segs += _arms(
-        {s: f"{s}SHO" for s in "RL"}, {s: f"{s}ELB" for s in "RL"}, {s: _m((f"{s}WRA", f"{s}WRB"), f"{s}WRI") for s in "RL"}
-    )
+    segs += _arms({s: f"{s}SHO" for s in "RL"}, {s: f"{s}ELB" for s in "RL"}, {s: _m((f"{s}WRA", f"{s}WRB"), f"{s}WRI") for s in "RL"})
     return Template(
         "plug-in-gait",
         "Plug-in Gait / CGM1-2 full body (head LFHD..RBHD, thorax C7 T10 CLAV STRN, arms SHO ELB WRA WRB, "
@@ -227,10 +225,7 @@ def _type3() -> Template:
     # c3d.org sample_10 TYPE-3: lateral and medial knee (RLKN/RMKN) and malleoli
     # (RLMA lateral, RANK medial), so the joint centres are the means
     pelvis = _pelvis_inputs("RASI", "LASI", "SACR")
-    names = {
-        s: dict(knee=_m((f"{s}LKN", f"{s}MKN")), ankle=_m((f"{s}LMA", f"{s}ANK")), toe=f"{s}TOE")
-        for s in "RL"
-    }
+    names = {s: dict(knee=_m((f"{s}LKN", f"{s}MKN")), ankle=_m((f"{s}LMA", f"{s}ANK")), toe=f"{s}TOE") for s in "RL"}
     return Template(
         "c3d-type3",
         "c3d.org sample_10 TYPE-3 (RASI LASI SACR, RTRC, lateral + medial knee RLKN RMKN, malleoli RLMA RANK, "
@@ -296,8 +291,7 @@ def _qualisys_hybrid() -> Template:
         names[s] = dict(knee=_m(th + sk), ankle=_m(f"{s}_HEEL"), toe=(f"{s}_MT_1", f"{s}_MT_5"))
     return Template(
         "qualisys-hybrid",
-        "Qualisys sample_26 hybrid set (R_ASIS L_ASIS SACRUM, R_THIGH_1-4, R_SHANK_1-4, R_HEEL R_MT_1 R_MT_5); "
-        "trunk estimated",
+        "Qualisys sample_26 hybrid set (R_ASIS L_ASIS SACRUM, R_THIGH_1-4, R_SHANK_1-4, R_HEEL R_MT_1 R_MT_5); trunk estimated",
         tuple(_legs(pelvis, names, _m(("R_ASIS", "L_ASIS", "SACRUM")))),
     )
 
@@ -305,15 +299,12 @@ def _qualisys_hybrid() -> Template:
 def _qualisys_anatomical() -> Template:
     pelvis = _pelvis_inputs("r_asis", "l_asis", "sacrum")
     names = {
-        s: dict(knee=("lateral", f"{s.lower()}_knjntln"), ankle=("lateral", f"{s.lower()}_ankle"),
-                toe=f"{s.lower()}_toe")
-        for s in "RL"
+        s: dict(knee=("lateral", f"{s.lower()}_knjntln"), ankle=("lateral", f"{s.lower()}_ankle"), toe=f"{s.lower()}_toe") for s in "RL"
     }
     segs = _legs(pelvis, names, _m(("r_asis", "l_asis", "sacrum")), trunk_top=_m(("r_shoulder", "l_shoulder")))
     return Template(
         "qualisys-anatomical",
-        "Qualisys sample_26 Capture set (r_asis l_asis sacrum, r_suppat r_knjntln r_tubtib r_ankle r_heel r_toe, "
-        "r_shoulder th12)",
+        "Qualisys sample_26 Capture set (r_asis l_asis sacrum, r_suppat r_knjntln r_tubtib r_ankle r_heel r_toe, r_shoulder th12)",
         tuple(segs),
     )
 
@@ -333,23 +324,18 @@ def _motion_monitor() -> Template:
     names = {s: dict(knee=("lateral", f"{s}LFC"), ankle=("lateral", f"{s}LMA"), toe=f"{s}TOE") for s in "RL"}
     return Template(
         "motion-monitor",
-        "Innovative Sports Training set (RASI LASI VSAC RPSI, RGRT RTHI RLFC RTTB RSHA RLMA RPM1 RCAL RTOE); "
-        "trunk estimated",
+        "Innovative Sports Training set (RASI LASI VSAC RPSI, RGRT RTHI RLFC RTTB RSHA RLMA RPM1 RCAL RTOE); trunk estimated",
         tuple(_legs(pelvis, names, _m(("RASI", "LASI", "VSAC"), ("RASI", "LASI", "RPSI", "LPSI")))),
     )
 
 
 def _qtm_acromion() -> Template:
     pelvis = _pelvis_inputs("RASI", "LASI", "SACR")
-    names = {
-        s: dict(knee=("lateral", f"{s}KNE"), ankle=("lateral", f"{s}ANK"), toe=f"{s}LA_TOE")
-        for s in "RL"
-    }
+    names = {s: dict(knee=("lateral", f"{s}KNE"), ankle=("lateral", f"{s}ANK"), toe=f"{s}LA_TOE") for s in "RL"}
     segs = _legs(pelvis, names, _m(("RASI", "LASI", "SACR")), trunk_top=_m(("RACROM", "LACROM")))
     return Template(
         "qtm-acromion",
-        "QTM clinical set of C3D-parser AUC (RACROM LACROM T2 STER_NOTCH, RASI LASI SACR, RTROC RTHI RKNE RFIB "
-        "RTIB RANK RHEE RLA_TOE)",
+        "QTM clinical set of C3D-parser AUC (RACROM LACROM T2 STER_NOTCH, RASI LASI SACR, RTROC RTHI RKNE RFIB RTIB RANK RHEE RLA_TOE)",
         tuple(segs),
     )
 
@@ -398,8 +384,7 @@ def _biogesta() -> Template:
         ]
     return Template(
         "biogesta",
-        "Biogesta French set of c3d.org sample_30 marche281 (GTD GTG, CDID CDED, TLND MT1D MT5D, EPLD CDD PGTD, "
-        "C7 TMPD TMPG ...)",
+        "Biogesta French set of c3d.org sample_30 marche281 (GTD GTG, CDID CDED, TLND MT1D MT5D, EPLD CDD PGTD, C7 TMPD TMPG ...)",
         tuple(segs),
     )
 

@@ -21,17 +21,28 @@ import importlib
 # public name -> module (imported on first access: the command line's parser reads
 # ``camplace.commands.options`` without loading NumPy)
 _EXPORTS = {
-    "run_map": "map", "MapResult": "map",
-    "run_solve": "solve", "SolveResult": "solve",
+    "run_map": "map",
+    "MapResult": "map",
+    "run_solve": "solve",
+    "SolveResult": "solve",
     "run_evaluate": "evaluate",
-    "run_compare": "compare", "CompareResult": "compare",
-    "run_masks": "masks", "MasksResult": "masks",
-    "run_info": "info", "InfoResult": "info",
-    "run_preview": "preview", "PreviewResult": "preview",
-    "run_explain": "explain", "ExplainResult": "explain",
-    "run_layout_convert": "convert", "ConvertResult": "convert",
-    "TrialSelection": "options", "MapOptions": "options", "ScoreOptions": "options",
-    "SolveOptions": "options", "VisibilityOptions": "options",
+    "run_compare": "compare",
+    "CompareResult": "compare",
+    "run_masks": "masks",
+    "MasksResult": "masks",
+    "run_info": "info",
+    "InfoResult": "info",
+    "run_preview": "preview",
+    "PreviewResult": "preview",
+    "run_explain": "explain",
+    "ExplainResult": "explain",
+    "run_layout_convert": "convert",
+    "ConvertResult": "convert",
+    "TrialSelection": "options",
+    "MapOptions": "options",
+    "ScoreOptions": "options",
+    "SolveOptions": "options",
+    "VisibilityOptions": "options",
 }
 
 __all__ = sorted(_EXPORTS)

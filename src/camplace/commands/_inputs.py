@@ -103,7 +103,12 @@ def lab_notes(lab_arg, lab: Lab, trials: Sequence[Trial] = (), *, folder: bool =
 
 
 def load_inputs(
-    trials: Sequence, lab_arg, select: TrialSelection, mapping: MapOptions | None = None, *, map_file=None,
+    trials: Sequence,
+    lab_arg,
+    select: TrialSelection,
+    mapping: MapOptions | None = None,
+    *,
+    map_file=None,
     folder: bool = True,
 ) -> Inputs:
     """The inputs of a command, read once: the lab given (``--volume`` applied), the map
@@ -121,8 +126,9 @@ def load_inputs(
     return Inputs(lab=lab, trials=loaded, notes=lab_notes(lab_arg, lab, loaded, folder=folder), omap=omap)
 
 
-def read_layout_input(layout_arg, lab: Lab | None, *, kept: bool = False, outside: str = "warn",
-                      axes_from: Lab | None = None) -> LayoutInput:
+def read_layout_input(
+    layout_arg, lab: Lab | None, *, kept: bool = False, outside: str = "warn", axes_from: Lab | None = None
+) -> LayoutInput:
     """A layout given to a command (a Layout, a layout or lab YAML file, or a calibration
     file recognised by its content) as a :class:`~camplace.io.calibration.LayoutInput`
     (the layout, its source, the calibration and its notes).  See
@@ -168,8 +174,15 @@ def map_trials(inputs: Inputs, select: TrialSelection, mapping: MapOptions, prog
     cold = kernels_cold(mapping.layers)
     t0 = time.perf_counter()
     _, omap = map_for(
-        list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
-        segments=segments, progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
+        list(inputs.trials),
+        inputs.lab,
+        weights=mapping.weights,
+        normalise=mapping.normalise,
+        layers=mapping.layers,
+        segments=segments,
+        progress=progress,
+        jobs=mapping.jobs,
+        scheduler=scheduler_for(mapping, inputs.lab),
     )
     hint = frame_step_hint(inputs.trials, time.perf_counter() - t0, select.frames or inputs.lab.frames, cold=cold)
     return replace(inputs, notes=inputs.notes + omap.notes + ((hint,) if hint else ()), omap=omap), omap

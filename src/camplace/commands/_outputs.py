@@ -13,8 +13,16 @@ from camplace.io.lab import dump_lab
 #: folder these belong to the previous run's set and are replaced as a unit; every other
 #: entry (a user's notes.txt) is carried over untouched.
 OWNED_NAMES = (
-    "map.png", "occlusion.npz", "lab-default.yaml", "layout.yaml", "report.html", "plan.png",
-    "comparison.json", "bars.png", "map-*.png", "seeing-*.png",
+    "map.png",
+    "occlusion.npz",
+    "lab-default.yaml",
+    "layout.yaml",
+    "report.html",
+    "plan.png",
+    "comparison.json",
+    "bars.png",
+    "map-*.png",
+    "seeing-*.png",
 )
 
 LAB_DEFAULT = "lab-default.yaml"

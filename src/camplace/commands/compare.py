@@ -81,8 +81,16 @@ def run_compare(
     score.check_for(inputs.lab)
     t0 = time.perf_counter()
     comparison = compare(
-        layouts, list(inputs.trials), inputs.lab, omap=inputs.omap, **predict.visibility_kwargs(), **score.evaluate_kwargs(),
-        weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers, progress=progress,
+        layouts,
+        list(inputs.trials),
+        inputs.lab,
+        omap=inputs.omap,
+        **predict.visibility_kwargs(),
+        **score.evaluate_kwargs(),
+        weights=mapping.weights,
+        normalise=mapping.normalise,
+        layers=mapping.layers,
+        progress=progress,
     )
     elapsed = time.perf_counter() - t0
     used = comparison.lab
@@ -154,7 +162,11 @@ def comparison_figures(comparison: Comparison, *, scale: str = schema.default("-
     for layout, vis in zip(c.layouts, c.visibility):
         figs[f"map:{layout.name}"] = png_bytes(
             plot_map(
-                c.omap, cameras=layout.cameras, zones=c.lab.mounting.exclude, obstacles=c.lab.obstacles, scale=scale,
+                c.omap,
+                cameras=layout.cameras,
+                zones=c.lab.mounting.exclude,
+                obstacles=c.lab.obstacles,
+                scale=scale,
                 title=f"{layout.name}: its cameras on the occlusion map (solid = kept cameras, open = the others)",
             )
         )

@@ -64,8 +64,10 @@ def check_layout_output(out, inputs=(), flag: str = "-o") -> Path:
         except OSError as exc:
             raise ConfigError(f"{flag}: {path}: cannot be read ({exc.strerror}); expected a new file name") from None
         if not head.lstrip(b"\xef\xbb\xbf").startswith(LAYOUT_HEADER.encode()):
-            raise ConfigError(f"{flag}: {path} exists and camplace did not write it; expected a new file name "
-                              "(camplace replaces only the layout files it wrote: remove or rename it first)")
+            raise ConfigError(
+                f"{flag}: {path} exists and camplace did not write it; expected a new file name "
+                "(camplace replaces only the layout files it wrote: remove or rename it first)"
+            )
     return path
 
 
@@ -75,7 +77,6 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
     camera's distance to the surface it is nearest, and no scores."""
     import yaml
 
-
     doc = layout_document(layout, lab, install={c.name: installer_info(c, lab, layout.target) for c in layout.cameras})
     for entry, cam in zip(doc["cameras"], layout.cameras):
         entry["position"] = [float(x) for x in cam.position]  # the calibration's, to the last bit
@@ -83,8 +84,11 @@ def converted_text(layout: Layout, lab: Lab, calibration) -> str:
         for key in _NOT_SCORED:
             entry.pop(key, None)
     doc["inputs"] = {
-        "calibration": calibration.source, "vendor": calibration.vendor, "convention": calibration.convention,
-        "lab": lab.source or lab.name or "the lab", "mask cameras": "the cameras in this order (file order)",
+        "calibration": calibration.source,
+        "vendor": calibration.vendor,
+        "convention": calibration.convention,
+        "lab": lab.source or lab.name or "the lab",
+        "mask cameras": "the cameras in this order (file order)",
     }
     header = [
         f"{LAYOUT_HEADER}: positions [m] in lab coordinates; angles [degrees]",

@@ -55,7 +55,6 @@ def run_evaluate(
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
     agreement = _agreement(given, scored, inputs, score)
     if inputs.trials and scored.cameras:  # the failure of one camera (one visibility run over the layout's cameras)
-
         failure = layout_failures(scored, list(inputs.trials), inputs.lab, fov_deg=score.fov, min_cameras=inputs.lab.min_cameras)
         scored = replace(scored, info=replace(scored.info, failure=failure))
     elapsed = time.perf_counter() - t0
@@ -63,8 +62,9 @@ def run_evaluate(
     notes = inputs.notes + given.notes
     if given.calibration is not None:
         cal = given.calibration
-        table = table | {"layout": f"{given.source} ({cal.vendor} calibration, {len(cal.cameras)} cameras, "
-                                   f"rotations read as {cal.convention})"}
+        table = table | {
+            "layout": f"{given.source} ({cal.vendor} calibration, {len(cal.cameras)} cameras, rotations read as {cal.convention})"
+        }
     elif not isinstance(layout, Layout):
         table = table | {"layout": given.source}
     if agreement is not None:
@@ -79,11 +79,23 @@ def run_evaluate(
     written = ()
     if out is not None:
         written = write_solve_outputs(
-            out, omap, inputs.lab, scored, table, f"camplace: layout {scored.name}", mapping.scale, trials=inputs.trials,
-            fov=score.fov, calibration=given.calibration, agreement=agreement,
+            out,
+            omap,
+            inputs.lab,
+            scored,
+            table,
+            f"camplace: layout {scored.name}",
+            mapping.scale,
+            trials=inputs.trials,
+            fov=score.fov,
+            calibration=given.calibration,
+            agreement=agreement,
         )
-    return replace(SolveResult(inputs.lab, inputs.trials, omap, scored, elapsed, table, notes, written),
-                   calibration=given.calibration, agreement=agreement)
+    return replace(
+        SolveResult(inputs.lab, inputs.trials, omap, scored, elapsed, table, notes, written),
+        calibration=given.calibration,
+        agreement=agreement,
+    )
 
 
 def _agreement(given, layout, inputs, score):
@@ -117,12 +129,19 @@ def evaluate_summary(result: SolveResult) -> dict:
     cams = []
     for cam in layout.cameras:
         axis = None if cam.rotation is None else [num(v) for v in cam.rotation[:, 2]]
-        cams.append({
-            "name": cam.name, "position": [num(v) for v in cam.position], "surface": cam.surface or None,
-            "kept": bool(cam.kept), "score": num(cam.score, 6), "percentile": num(cam.percentile, 1),
-            "optical_axis": axis, "fov_deg": None if cam.fov_deg is None else [num(v, 3) for v in cam.fov_deg],
-            "residual_mm": num(cam.residual_mm),
-        })
+        cams.append(
+            {
+                "name": cam.name,
+                "position": [num(v) for v in cam.position],
+                "surface": cam.surface or None,
+                "kept": bool(cam.kept),
+                "score": num(cam.score, 6),
+                "percentile": num(cam.percentile, 1),
+                "optical_axis": axis,
+                "fov_deg": None if cam.fov_deg is None else [num(v, 3) for v in cam.fov_deg],
+                "residual_mm": num(cam.residual_mm),
+            }
+        )
     return {
         "layout": layout.name,
         "lab": result.lab.source or result.lab.name or "default lab",

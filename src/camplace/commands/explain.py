@@ -73,8 +73,7 @@ def run_explain(
         slip = float(np.max(np.abs(point))) > 10.0 * reach and used.room.contains(metres, tol=1e-9)
         hint = f"; did you mean metres? ({', '.join(f'{v:g}' for v in metres)} is inside)" if slip else ""
         raise ConfigError(
-            f"--at: {list(point)} is outside the room {used.room.lo.tolist()} .. {used.room.hi.tolist()}; expected a point "
-            f"inside it{hint}"
+            f"--at: {list(point)} is outside the room {used.room.lo.tolist()} .. {used.room.hi.tolist()}; expected a point inside it{hint}"
         )
     t0 = time.perf_counter()
     segments = [segments_for(t, used.body) for t in inputs.trials]

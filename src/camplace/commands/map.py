@@ -65,8 +65,14 @@ def run_map(
     cold = kernels_cold(mapping.layers)
     t0 = time.perf_counter()
     omap = occlusion_map(
-        list(inputs.trials), inputs.lab, weights=mapping.weights, normalise=mapping.normalise, layers=mapping.layers,
-        progress=progress, jobs=mapping.jobs, scheduler=scheduler_for(mapping, inputs.lab),
+        list(inputs.trials),
+        inputs.lab,
+        weights=mapping.weights,
+        normalise=mapping.normalise,
+        layers=mapping.layers,
+        progress=progress,
+        jobs=mapping.jobs,
+        scheduler=scheduler_for(mapping, inputs.lab),
     )
     elapsed = time.perf_counter() - t0
     hint = frame_step_hint(inputs.trials, elapsed, select.frames or inputs.lab.frames, cold=cold)

@@ -30,9 +30,7 @@ def run_masks(trial, *, marker: str | None = None, lab=None, select: TrialSelect
 
     if out is not None:
         check_picture_path(out)
-    contrib = observed_contributions(
-        trial, marker, read_lab(lab), frames=select.frames, include=select.include, exclude=select.exclude
-    )
+    contrib = observed_contributions(trial, marker, read_lab(lab), frames=select.frames, include=select.include, exclude=select.exclude)
     if out is not None:
         plot_observed_bars(contrib, path=out)
     return MasksResult(contrib, contrib.summary(), None if out is None else Path(os.fspath(out)))

@@ -129,7 +129,9 @@ class TrialSelection:
                 frames = None, None, None, None  # rejected below
             ok = len(frames) == 3 and all(v is None or (isinstance(v, numbers.Integral) and not isinstance(v, bool)) for v in frames)
             if not ok or (frames[2] is not None and frames[2] <= 0):
-                raise ConfigError(f"--frames: {self.frames!r} is not allowed; expected (start, stop, step), whole numbers or None, step > 0")
+                raise ConfigError(
+                    f"--frames: {self.frames!r} is not allowed; expected (start, stop, step), whole numbers or None, step > 0"
+                )
             frames = tuple(None if v is None else int(v) for v in frames)
         _set(self, "frames", frames)
         _set(self, "include", _globs(self.include, "--include"))
@@ -235,8 +237,10 @@ class ScoreOptions:
     def evaluate_kwargs(self) -> dict:
         """Keyword arguments of :func:`camplace.optimise.evaluate_layout`."""
         return {
-            "spacing": self.spacing, "statistic": self.statistic,
-            "separation": self.separation, "min_separation_deg": self.min_separation,
+            "spacing": self.spacing,
+            "statistic": self.statistic,
+            "separation": self.separation,
+            "min_separation_deg": self.min_separation,
         }
 
 
@@ -321,8 +325,12 @@ class VisibilityOptions:
     def visibility_kwargs(self) -> dict:
         """Keyword arguments of :func:`camplace.assess.compare.compare`."""
         return {
-            "marker": self.marker, "merge_margin_deg": self.merge_margin_deg, "merge_margin_px": self.merge_margin_px,
-            "resolution_px": self.resolution, "fov_deg": self.fov, "lost": self.lost,
+            "marker": self.marker,
+            "merge_margin_deg": self.merge_margin_deg,
+            "merge_margin_px": self.merge_margin_px,
+            "resolution_px": self.resolution,
+            "fov_deg": self.fov,
+            "lost": self.lost,
         }
 
 
@@ -338,7 +346,7 @@ def mountable_area(lab) -> float:
     for name in names:
         box = lab.room
         if name.startswith(VOLUME_PREFIX):
-            box, name = lab.volume, name[len(VOLUME_PREFIX):]
+            box, name = lab.volume, name[len(VOLUME_PREFIX) :]
         if box is None:
             continue
         size = box.size

@@ -39,7 +39,12 @@ def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
     surfaces = coarse.surfaces()
     blank = OcclusionMap(
         surfaces={s.name: SurfaceMap(s, np.zeros(s.shape, np.int64), np.zeros(s.shape)) for s in surfaces},
-        trials=(), marker_radius=lab.marker_radius, n_cones=0, up=lab.up, room=lab.room, volume=lab.volume,
+        trials=(),
+        marker_radius=lab.marker_radius,
+        n_cones=0,
+        up=lab.up,
+        room=lab.room,
+        volume=lab.volume,
     )
     return coarse, blank
 
@@ -64,8 +69,12 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
         name = labo.name or (os.fspath(lab) if not isinstance(lab, Lab) else "lab")
         plot_map(
             # every camera the lab lists is an existing one: drawn solid
-            blank, out, cameras=[replace(c, kept=True) for c in labo.cameras],
+            blank,
+            out,
+            cameras=[replace(c, kept=True) for c in labo.cameras],
             candidates=(cands.position, [cands.surface_of(i) for i in range(cands.n)]),
-            zones=labo.mounting.exclude, obstacles=labo.obstacles, title=f"lab preview: {name}",
+            zones=labo.mounting.exclude,
+            obstacles=labo.obstacles,
+            title=f"lab preview: {name}",
         )
     return PreviewResult(labo, cands, time.perf_counter() - t0, None if out is None else Path(os.fspath(out)))

@@ -72,8 +72,14 @@ def report_inputs(lab: Lab, omap: OcclusionMap, select: TrialSelection, map_arg,
         "layers counted": ", ".join(omap.layers),
         "body template": body_words(omap),
         "field of view [°]": "unlimited" if fov is None else f"{fov:g} (candidates pay for the samples outside it)",
-        **({"default camera model": f"{_model_words(lab)} (candidates and cameras without their own; "
-            "candidates pay for the samples outside it)"} if lab.camera.is_set else {}),
+        **(
+            {
+                "default camera model": f"{_model_words(lab)} (candidates and cameras without their own; "
+                "candidates pay for the samples outside it)"
+            }
+            if lab.camera.is_set
+            else {}
+        ),
         "normalised": omap.normalised,
         "camplace": __version__,
     }
@@ -139,28 +145,44 @@ def run_solve(
         keep = ()
     objective = request.objective or inputs.lab.objective
     if request.robust and objective != "coverage":
-        raise ConfigError(f"--robust: needs the coverage objective, not {objective}; expected --objective coverage "
-                          "(or separation.objective: coverage in the lab file)")
-    options = dict(keep=keep, min_separation_deg=score.min_separation, separation=score.separation, spacing=score.spacing,
-                   statistic=score.statistic, solver=request.solver, time_limit=request.time_limit)
+        raise ConfigError(
+            f"--robust: needs the coverage objective, not {objective}; expected --objective coverage "
+            "(or separation.objective: coverage in the lab file)"
+        )
+    options = dict(
+        keep=keep,
+        min_separation_deg=score.min_separation,
+        separation=score.separation,
+        spacing=score.spacing,
+        statistic=score.statistic,
+        solver=request.solver,
+        time_limit=request.time_limit,
+    )
     if objective == "coverage":
         if not inputs.trials and trials:  # with --map the trials are read only when needed
             from camplace.commands._inputs import read_trials
 
             inputs = replace(inputs, trials=tuple(read_trials(trials, inputs.lab, select)))
         if not inputs.trials:
-            raise ConfigError("--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
+            raise ConfigError(
+                "--objective coverage: needs the trials (a map file holds no marker positions); give the C3D files as well as --map"
+            )
         options |= dict(
             min_cameras=request.min_cameras if request.min_cameras is not None else inputs.lab.min_cameras,
-            margin=request.margin, expected=request.expected, perturb=request.perturb, stride=request.stride,
-            fov_deg=score.fov, robust=request.robust,
+            margin=request.margin,
+            expected=request.expected,
+            perturb=request.perturb,
+            stride=request.stride,
+            fov_deg=score.fov,
+            robust=request.robust,
         )
     else:
         options |= dict(alternatives=request.alternatives, view=view_cost(score, mapping, inputs, omap))
     t0 = time.perf_counter()
     # the map made above, on its own layers; with the coverage objective, on the trials read
-    layout = solve(omap, inputs.lab, request.cameras, objective=objective, trials=inputs.trials, layers=omap.layers,
-                   weights=mapping.weights, **options)
+    layout = solve(
+        omap, inputs.lab, request.cameras, objective=objective, trials=inputs.trials, layers=omap.layers, weights=mapping.weights, **options
+    )
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     if objective == "coverage":
@@ -173,8 +195,16 @@ def run_solve(
     written = ()
     if out is not None:
         written = write_solve_outputs(
-            out, omap, inputs.lab, layout, table, "camplace: recommended camera layout", mapping.scale,
-            trials=inputs.trials, fov=score.fov, calibration=calibration,
+            out,
+            omap,
+            inputs.lab,
+            layout,
+            table,
+            "camplace: recommended camera layout",
+            mapping.scale,
+            trials=inputs.trials,
+            fov=score.fov,
+            calibration=calibration,
         )
     return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, notes, written, calibration=calibration)
 
@@ -193,17 +223,21 @@ def _keep_from(path, lab: Lab, names) -> tuple:
     for name in names:
         found = [c.name for c in cams if fnmatchcase(c.name, str(name))]
         if not found:
-            raise ConfigError(f"--keep: {given.source} has no camera {'matching' if any(ch in str(name) for ch in '*?[') else 'named'} "
-                              f"{str(name)!r}; expected one of its cameras ({have})")
+            raise ConfigError(
+                f"--keep: {given.source} has no camera {'matching' if any(ch in str(name) for ch in '*?[') else 'named'} "
+                f"{str(name)!r}; expected one of its cameras ({have})"
+            )
         wanted.update(found)
     kept = tuple(replace(c, kept=(not names) or c.name in wanted) for c in cams)
     far = cameras_outside(Layout(cameras=tuple(c for c in kept if c.kept)), lab)
     if far:
         raise ConfigError(
             f"{given.source}: kept camera{'s' if len(far) > 1 else ''} "
-            + ", ".join(f"{n} ({d:.2f} m)" for n, d in far[:6]) + (", ..." if len(far) > 6 else "")
+            + ", ".join(f"{n} ({d:.2f} m)" for n, d in far[:6])
+            + (", ..." if len(far) > 6 else "")
             + f" outside the room of {lab.source or 'the lab'}; expected kept cameras inside it (is the file from this lab, "
-            "in its units and up axis? or leave them out of --keep)")
+            "in its units and up axis? or leave them out of --keep)"
+        )
     return given, kept
 
 
@@ -221,8 +255,11 @@ def coverage_inputs(layout: Layout) -> dict:
     :class:`~camplace.model.CoverageInfo`)."""
     s = layout.info
     assert isinstance(s, CoverageInfo)
-    terms = [f"margin {s.margin:g}" if s.margin else "", f"expected {s.expected:g}" if s.expected else "",
-             "perturbed poses" if s.perturb else ""]
+    terms = [
+        f"margin {s.margin:g}" if s.margin else "",
+        f"expected {s.expected:g}" if s.expected else "",
+        "perturbed poses" if s.perturb else "",
+    ]
     fov = s.fov_deg
     return {
         "field of view [°]": "unlimited" if fov is None else f"{fov:g} (every camera aimed at the target, in the visibility test)",
@@ -256,11 +293,17 @@ def calibration_summary(calibration) -> dict | None:
     import math
 
     return {
-        "source": calibration.source, "vendor": calibration.vendor, "convention": calibration.convention,
+        "source": calibration.source,
+        "vendor": calibration.vendor,
+        "convention": calibration.convention,
         "notes": list(calibration.notes),
         "cameras": [
-            {"name": c.name, "id": c.id, "fov_deg": [round(x, 3) for x in c.fov_deg],
-             "residual_mm": None if not math.isfinite(c.residual_mm) else round(float(c.residual_mm), 4)}
+            {
+                "name": c.name,
+                "id": c.id,
+                "fov_deg": [round(x, 3) for x in c.fov_deg],
+                "residual_mm": None if not math.isfinite(c.residual_mm) else round(float(c.residual_mm), 4),
+            }
             for c in calibration.cameras
         ],
     }
@@ -282,15 +325,26 @@ def coverage_rows(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
     out = []
     for name, lay in shown:
         figures = layout_coverage(lay, trials, lab, fov_deg=fov, min_cameras=n, segments=segments)
-        vis = visibility(lay, list(trials), lab=lab, target=layout.target, fov_deg=fov, segments=segments,
-                         obstacles=lab.obstacles, warn=False)
+        vis = visibility(
+            lay, list(trials), lab=lab, target=layout.target, fov_deg=fov, segments=segments, obstacles=lab.obstacles, warn=False
+        )
         out.append({"name": name, "figures": figures, "figure": png_bytes(plot_camera_count(vis))})
     return out
 
 
 def write_solve_outputs(
-    out, omap: OcclusionMap, lab: Lab, layout: Layout, inputs: dict, title: str, scale: str, *, trials=(), fov=None,
-    calibration=None, agreement=None,
+    out,
+    omap: OcclusionMap,
+    lab: Lab,
+    layout: Layout,
+    inputs: dict,
+    title: str,
+    scale: str,
+    *,
+    trials=(),
+    fov=None,
+    calibration=None,
+    agreement=None,
 ) -> tuple[Path, ...]:
     """The results folder of ``solve`` and ``evaluate``, written as one set.  With
     ``trials``, the report lists the markers each camera loses most, with the cause;
@@ -306,23 +360,37 @@ def write_solve_outputs(
     cand_surfaces = [cands.surface_of(i) for i in range(cands.n)]
     figs = {
         "map": png_bytes(
-            plot_map(omap, cameras=layout.cameras, candidates=(cands.position, cand_surfaces), zones=lab.mounting.exclude,
-                     obstacles=lab.obstacles, scale=scale)
+            plot_map(
+                omap,
+                cameras=layout.cameras,
+                candidates=(cands.position, cand_surfaces),
+                zones=lab.mounting.exclude,
+                obstacles=lab.obstacles,
+                scale=scale,
+            )
         ),
         "plan": png_bytes(plot_top_view(lab, [layout], target=layout.target)),
     }
     coverage = coverage_rows(layout, trials, lab, fov) if isinstance(info, CoverageInfo) else ()
     html = solve_report(
-        omap, lab, layout, figures=figs, inputs=inputs, title=title, losses=camera_losses(layout, trials, lab, fov),
-        coverage=coverage, calibration=calibration_summary(calibration),
+        omap,
+        lab,
+        layout,
+        figures=figs,
+        inputs=inputs,
+        title=title,
+        losses=camera_losses(layout, trials, lab, fov),
+        coverage=coverage,
+        calibration=calibration_summary(calibration),
         agreement=None if agreement is None else agreement.summary(),
     )
     with results(out) as s:
         s.write_bytes("map.png", figs["map"])
         s.write_bytes("plan.png", figs["plan"])
         save_map(omap, s.path("occlusion.npz"))
-        save_layout(layout, s.path("layout.yaml"), lab, inputs,
-                    install={c.name: installer_info(c, lab, layout.target) for c in layout.cameras})
+        save_layout(
+            layout, s.path("layout.yaml"), lab, inputs, install={c.name: installer_info(c, lab, layout.target) for c in layout.cameras}
+        )
         s.write_text("report.html", html)
         if lab.is_default:
             s.write_text(LAB_DEFAULT, lab_default_text(lab))

@@ -28,8 +28,23 @@ from camplace.config import schema
 from camplace.errors import ConfigError
 
 __all__ = [
-    "check_option", "option_expected", "range_words", "within", "Checker", "UNITS", "ROOM_SIDES", "UNIT_SLIPS", "show", "kind_of", "float_text",
-    "number_text", "is_bool", "is_real", "is_whole", "join", "suggest",
+    "check_option",
+    "option_expected",
+    "range_words",
+    "within",
+    "Checker",
+    "UNITS",
+    "ROOM_SIDES",
+    "UNIT_SLIPS",
+    "show",
+    "kind_of",
+    "float_text",
+    "number_text",
+    "is_bool",
+    "is_real",
+    "is_whole",
+    "join",
+    "suggest",
 ]
 
 #: Unit name -> how many of them make a metre (divide by it: exact for whole numbers).
@@ -324,8 +339,7 @@ class Checker:
         raise self.error(
             f"{path}.{a}",
             f"{show(list(spans[a]))} read in {read_as} is a side of {sides[a]:,.6g} m",
-            f"a room {low:g} to {high:g} m a side: did you mean {fix}? (then the room is "
-            f"{' x '.join(f'{m:,.6g}' for m in as_other)} m)",
+            f"a room {low:g} to {high:g} m a side: did you mean {fix}? (then the room is {' x '.join(f'{m:,.6g}' for m in as_other)} m)",
         )
 
     @property
@@ -389,8 +403,11 @@ class Checker:
         out = []
         for key, item in value.items():
             if not isinstance(key, str) or not key:
-                raise self.error(path, f"the key {show(key)} is {'an empty string' if key == '' else kind_of(key)}",
-                                 "a glob (a non-empty string; quote globs that start with *)")
+                raise self.error(
+                    path,
+                    f"the key {show(key)} is {'an empty string' if key == '' else kind_of(key)}",
+                    "a glob (a non-empty string; quote globs that start with *)",
+                )
             out.append((key, item))
         return out
 
@@ -423,8 +440,7 @@ class Checker:
         if limits is None:
             raise ValueError(f"{check!r} is not an interval check")
         lo, hi, lo_in, hi_in = limits
-        expected = (f"an angle [degrees], {'at least' if lo_in else 'above'} {lo:g} and "
-                    f"{'at most' if hi_in else 'below'} {hi:g}")
+        expected = f"an angle [degrees], {'at least' if lo_in else 'above'} {lo:g} and {'at most' if hi_in else 'below'} {hi:g}"
         x = self.number(value, path, expected)
         if not within(check, x):
             raise self.error(path, f"{show(value)} is outside {check}", expected)

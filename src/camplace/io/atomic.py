@@ -330,8 +330,10 @@ class OutputSet:
                     _link_or_copy(src, dst)
             except OSError as exc:
                 raise OSError(
-                    exc.errno, f"cannot carry over {entry.name} (not written by camplace) into the new results: "
-                    f"{exc.strerror or exc}; move it out of the folder", str(src),
+                    exc.errno,
+                    f"cannot carry over {entry.name} (not written by camplace) into the new results: "
+                    f"{exc.strerror or exc}; move it out of the folder",
+                    str(src),
                 ) from None
 
     def _exchange(self, staging: Path) -> None:
@@ -408,7 +410,7 @@ def output_set(out, owned: Iterable[str] = ()):
         name = os.fspath(exc.filename) if exc.filename is not None else ""
         if staging is not None and name.startswith(os.fspath(staging) + os.sep):
             # the user knows the folder they asked for, not the staging one beside it
-            final = os.fspath(s.final(name[len(os.fspath(staging)) + 1:]))
+            final = os.fspath(s.final(name[len(os.fspath(staging)) + 1 :]))
             raise OSError(exc.errno, exc.strerror, final) from None
         raise
     except BaseException:

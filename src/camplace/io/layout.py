@@ -50,8 +50,9 @@ def _num(x, nd=4):
     return None if not math.isfinite(x) else round(x, nd)
 
 
-def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None = None,
-                    install: Mapping[str, Mapping] | None = None) -> dict:
+def layout_document(
+    layout: Layout, lab: Lab | None = None, inputs: dict | None = None, install: Mapping[str, Mapping] | None = None
+) -> dict:
     """The layout as plain data (what :func:`save_layout` writes).  ``install``: camera
     name -> its installer information (:func:`camplace.optimise.installer_info`: height,
     pan and tilt, where it is on its wall, the installer's sentence), written beside
@@ -70,7 +71,16 @@ def layout_document(layout: Layout, lab: Lab | None = None, inputs: dict | None 
         entry.update(camera_model_entries(cam, lab.up if lab is not None else DEFAULT_UP))
         where = install.get(cam.name)
         if where is not None:
-            for key in ("height_m", "pan_deg", "tilt_deg", "pan_from_wall_deg", "corner", "from_corner_m", "offset_m", "distance_to_target_m"):
+            for key in (
+                "height_m",
+                "pan_deg",
+                "tilt_deg",
+                "pan_from_wall_deg",
+                "corner",
+                "from_corner_m",
+                "offset_m",
+                "distance_to_target_m",
+            ):
                 if key in where:
                     entry[key] = _num(where[key], 2) if isinstance(where[key], float) else where[key]
             if "from_walls_m" in where:
@@ -126,16 +136,16 @@ def _plain(value):
     return value if value is None or isinstance(value, str) else str(value)
 
 
-def dump_layout(layout: Layout, lab: Lab | None = None, inputs: dict | None = None,
-                install: Mapping[str, Mapping] | None = None) -> str:
+def dump_layout(layout: Layout, lab: Lab | None = None, inputs: dict | None = None, install: Mapping[str, Mapping] | None = None) -> str:
     import yaml
 
     header = "# camplace layout: positions [m] in lab coordinates; angles [degrees]\n"
     return header + yaml.safe_dump(layout_document(layout, lab, inputs, install), sort_keys=False, allow_unicode=True, width=100)
 
 
-def save_layout(layout: Layout, path, lab: Lab | None = None, inputs: dict | None = None,
-                install: Mapping[str, Mapping] | None = None) -> Path:
+def save_layout(
+    layout: Layout, path, lab: Lab | None = None, inputs: dict | None = None, install: Mapping[str, Mapping] | None = None
+) -> Path:
     """Write ``layout`` as YAML to ``path``, atomically (``install`` as for
     :func:`layout_document`)."""
     path = Path(path)
@@ -204,8 +214,9 @@ def _warn_cameras_in_obstacles(r, cameras, lab: Lab) -> None:
     for i, cam in enumerate(cameras):
         for ob in obstacles_around(cam.position, lab.obstacles):
             r.warn(
-                f"cameras[{i}].position", f"camera {show(cam.name)} is inside obstacle {show(ob.name)} of "
-                f"{lab.source or 'the lab'}", "move the camera or check the obstacle's extent",
+                f"cameras[{i}].position",
+                f"camera {show(cam.name)} is inside obstacle {show(ob.name)} of {lab.source or 'the lab'}",
+                "move the camera or check the obstacle's extent",
             )
     for note in r.notes:
         warnings.warn(note, CamplaceWarning, stacklevel=3)
@@ -222,11 +233,18 @@ def check_layout(layout: Layout, lab: Lab, source: str = "") -> Layout:
     ConfigError
         ``<file>: cameras[i].<key>: <what is wrong>; expected <what>``, as :func:`load_layout`.
     """
-    doc = {"cameras": [
-        {"name": c.name, "position": [float(x) for x in c.position], "keep": bool(c.kept), **({"surface": c.surface} if c.surface else {}),
-         **camera_model_entries(c, lab.up)}
-        for c in layout.cameras
-    ]}
+    doc = {
+        "cameras": [
+            {
+                "name": c.name,
+                "position": [float(x) for x in c.position],
+                "keep": bool(c.kept),
+                **({"surface": c.surface} if c.surface else {}),
+                **camera_model_entries(c, lab.up),
+            }
+            for c in layout.cameras
+        ]
+    }
     if layout.target is not None:
         doc["target"] = [float(x) for x in layout.target]
     parse_layout(doc, source or layout.name or "the layout", lab)

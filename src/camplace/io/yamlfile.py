@@ -165,9 +165,7 @@ def loader_class():
                     raise _DuplicateKey(key, key_node.start_mark)
             return super().construct_mapping(node, deep=deep)
 
-    Loader.add_implicit_resolver(
-        int_tag, re.compile(r"^(?:[-+]?[0-9][0-9_]*|[-+]?0x[0-9a-fA-F_]+|[-+]?0o[0-7_]+)$"), list("-+0123456789")
-    )
+    Loader.add_implicit_resolver(int_tag, re.compile(r"^(?:[-+]?[0-9][0-9_]*|[-+]?0x[0-9a-fA-F_]+|[-+]?0o[0-7_]+)$"), list("-+0123456789"))
     Loader.add_implicit_resolver(
         float_tag,
         re.compile(
@@ -221,20 +219,16 @@ def load_yaml(text: str, source: str, hint_path: bool = False, what: str = "a YA
         data = yaml.load(text, Loader=loader_class())  # noqa: S506 - a SafeLoader subclass
     except _TooDeep as e:
         raise ConfigError(
-            f"{source}: line {e.mark.line + 1}: nested more than {schema.MAX_DEPTH} levels deep; "
-            f"expected {what}, a few levels deep"
+            f"{source}: line {e.mark.line + 1}: nested more than {schema.MAX_DEPTH} levels deep; expected {what}, a few levels deep"
         ) from None
     except RecursionError:  # a deep structure the depth count did not see (e.g. in a flow scalar key)
         raise ConfigError(f"{source}: nested too deeply to read; expected {what}, a few levels deep") from None
     except _TooLong as e:
         raise ConfigError(
-            f"{source}: line {e.mark.line + 1}: a whole number of {e.n:,} digits; "
-            f"expected numbers of at most {MAX_DIGITS:,} digits"
+            f"{source}: line {e.mark.line + 1}: a whole number of {e.n:,} digits; expected numbers of at most {MAX_DIGITS:,} digits"
         ) from None
     except _DuplicateKey as e:
-        raise ConfigError(
-            f"{source}: line {e.mark.line + 1}: duplicate key {show(e.key)}; expected each key once in a mapping"
-        ) from None
+        raise ConfigError(f"{source}: line {e.mark.line + 1}: duplicate key {show(e.key)}; expected each key once in a mapping") from None
     except yaml.MarkedYAMLError as e:
         mark = e.problem_mark or e.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
@@ -244,7 +238,5 @@ def load_yaml(text: str, source: str, hint_path: bool = False, what: str = "a YA
         problem = " ".join(str(e).split())[:200]
         raise ConfigError(f"{source}: not valid YAML ({problem}); expected {what}") from None
     if hint_path and isinstance(data, str) and "\n" not in text.strip() and data.endswith((".yaml", ".yml")):
-        raise ConfigError(
-            f"{source}: the text {show(data)} looks like a file name; expected YAML text (use load_lab to read a file)"
-        )
+        raise ConfigError(f"{source}: the text {show(data)} looks like a file name; expected YAML text (use load_lab to read a file)")
     return data

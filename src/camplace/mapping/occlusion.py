@@ -249,7 +249,14 @@ def map_for(
     trials = [map_or_trials] if isinstance(map_or_trials, Trial) else list(map_or_trials)
     lab = lab_for(trials, lab)
     return lab, occlusion_map(
-        trials, lab, weights=weights, normalise=normalise, layers=layers, segments=segments, progress=progress, jobs=jobs,
+        trials,
+        lab,
+        weights=weights,
+        normalise=normalise,
+        layers=layers,
+        segments=segments,
+        progress=progress,
+        jobs=jobs,
         scheduler=scheduler,
     )
 

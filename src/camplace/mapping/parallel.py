@@ -253,7 +253,9 @@ def dask_client(scheduler):
     try:
         import distributed
     except ImportError:
-        raise ConfigError(f"--scheduler: mapping on a Dask cluster needs Dask's distributed scheduler; install it with {DASK_EXTRA}") from None
+        raise ConfigError(
+            f"--scheduler: mapping on a Dask cluster needs Dask's distributed scheduler; install it with {DASK_EXTRA}"
+        ) from None
     if isinstance(scheduler, distributed.Client):
         return scheduler, False
     if hasattr(scheduler, "scheduler_address"):  # a cluster object (LocalCluster, ...)
@@ -281,7 +283,13 @@ def _on_dask(trials, lab, layers, segs, scheduler, tracker) -> Iterator:
         for i in range(len(trials)):
             while submitted < len(trials) and submitted - i < 2 * workers:
                 futures[submitted] = client.submit(
-                    _run_on_dask, trials[submitted], lab_future, tuple(layers), segs[submitted], origin, pure=False,
+                    _run_on_dask,
+                    trials[submitted],
+                    lab_future,
+                    tuple(layers),
+                    segs[submitted],
+                    origin,
+                    pure=False,
                     key=f"camplace-trial-{submitted}-{os.urandom(4).hex()}",
                 )
                 submitted += 1

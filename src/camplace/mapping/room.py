@@ -80,7 +80,13 @@ def check_up(trials: Sequence[Trial], lab: Lab) -> None:
         )
 
 
-def default_lab(trials: Sequence[Trial], *, up: str = "z", cell: float = schema.default("grid.cell"), marker_radius: float = schema.default("markers.radius")) -> Lab:
+def default_lab(
+    trials: Sequence[Trial],
+    *,
+    up: str = "z",
+    cell: float = schema.default("grid.cell"),
+    marker_radius: float = schema.default("markers.radius"),
+) -> Lab:
     """A lab around the recorded movement, for when no lab file is given.
 
     The room reaches ``DEFAULT_WALL_MARGIN`` (3 m) beyond the movement horizontally; its
@@ -151,8 +157,7 @@ def check_in_room(trial: Trial, room: Box, up: str = "z") -> None:
             sides[name] = (int(over_count[a, side]), float(over_max[a, side]))
     where = ", ".join(f"{c} {name} (up to {d:.3f} m)" for name, (c, d) in sorted(sides.items(), key=lambda kv: -kv[1][0]) if c)
     warnings.warn(
-        f"{trial.name}: {n} of {n_valid} samples ({100.0 * n / n_valid:.2g}%) lie outside the room: {where}; "
-        "their cones are still counted",
+        f"{trial.name}: {n} of {n_valid} samples ({100.0 * n / n_valid:.2g}%) lie outside the room: {where}; their cones are still counted",
         CamplaceWarning,
         stacklevel=3,
     )

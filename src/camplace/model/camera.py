@@ -67,8 +67,13 @@ class Camera(ArrayEq):
     def has_model(self) -> bool:
         """True when any part of the camera model is given (aim, rotation, roll, field of
         view or range): what reports show per camera."""
-        return (self.aim is not None or self.rotation is not None or self.fov_deg is not None
-                or self.max_range is not None or self.roll_deg != 0.0)
+        return (
+            self.aim is not None
+            or self.rotation is not None
+            or self.fov_deg is not None
+            or self.max_range is not None
+            or self.roll_deg != 0.0
+        )
 
     def orientation(self, target=None, up: str = "z") -> np.ndarray:
         """The (3, 3) camera-to-lab rotation (columns: image right, image down, optical
@@ -126,7 +131,10 @@ def fov_from_lens(focal_px, sensor_px) -> tuple[float, float]:
     [90.0, 53.13]
     """
     (fx, fy), (width, height) = focal_px, sensor_px
-    return (math.degrees(2.0 * math.atan(float(width) / (2.0 * float(fx)))), math.degrees(2.0 * math.atan(float(height) / (2.0 * float(fy)))))
+    return (
+        math.degrees(2.0 * math.atan(float(width) / (2.0 * float(fx)))),
+        math.degrees(2.0 * math.atan(float(height) / (2.0 * float(fy)))),
+    )
 
 
 def _level_frame(up: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -291,11 +291,7 @@ class Surface(ArrayEq):
         rows = np.asarray(rows, dtype=float)
         cols = np.asarray(cols, dtype=float)
         c = self.cell
-        return (
-            self.origin
-            + ((cols + 0.5) * c)[..., None] * self.u
-            + ((rows + 0.5) * c)[..., None] * self.v
-        )
+        return self.origin + ((cols + 0.5) * c)[..., None] * self.u + ((rows + 0.5) * c)[..., None] * self.v
 
     def locate(self, point) -> tuple[float, float, float]:
         """Where ``point`` (3,) [m] is relative to the grid: (distance [m] from it to the

@@ -359,9 +359,11 @@ class Lab(ArrayEq):
             raise ConfigError(f"{where}: grid.cell: {self.cell!r} is not a positive length; expected a positive number [m]")
         n = self.n_cells()
         if n > self.max_cells:
-            raise ConfigError(f"{where}: grid.cell: {cells_message(n, shown_cell or metres_text(cell), self.map_volume and self.volume is not None)}; "
-                              f"expected at most {int(self.max_cells):,} cells (grid.max_cells): use a larger grid.cell, "
-                              f"or raise grid.max_cells on a machine with the memory")
+            raise ConfigError(
+                f"{where}: grid.cell: {cells_message(n, shown_cell or metres_text(cell), self.map_volume and self.volume is not None)}; "
+                f"expected at most {int(self.max_cells):,} cells (grid.max_cells): use a larger grid.cell, "
+                f"or raise grid.max_cells on a machine with the memory"
+            )
         return n
 
     def aim_point(self) -> np.ndarray:

@@ -41,8 +41,12 @@ class SeparationRow:
     nearest_deg: float = float("nan")
 
     def to_dict(self) -> dict:
-        return {"azimuth_deg": self.azimuth_deg, "elevation_deg": self.elevation_deg,
-                "neighbours": [n.to_dict() for n in self.neighbours], "nearest_deg": self.nearest_deg}
+        return {
+            "azimuth_deg": self.azimuth_deg,
+            "elevation_deg": self.elevation_deg,
+            "neighbours": [n.to_dict() for n in self.neighbours],
+            "nearest_deg": self.nearest_deg,
+        }
 
 
 #: The per-camera separation table: camera name -> its row.
@@ -65,8 +69,7 @@ class Tier:
     min_gap_deg: float
 
     def to_dict(self) -> dict:
-        return {"label": self.label, "cameras": list(self.cameras), "gaps_deg": list(self.gaps_deg),
-                "min_gap_deg": self.min_gap_deg}
+        return {"label": self.label, "cameras": list(self.cameras), "gaps_deg": list(self.gaps_deg), "min_gap_deg": self.min_gap_deg}
 
 
 @dataclass(frozen=True)
@@ -80,8 +83,12 @@ class TierTable:
     min_sight_found: float
 
     def to_dict(self) -> dict:
-        return {"tiers": [t.to_dict() for t in self.tiers], "untiered": list(self.untiered),
-                "min_sight_deg": self.min_sight_deg, "min_sight_found": self.min_sight_found}
+        return {
+            "tiers": [t.to_dict() for t in self.tiers],
+            "untiered": list(self.untiered),
+            "min_sight_deg": self.min_sight_deg,
+            "min_sight_found": self.min_sight_found,
+        }
 
 
 @dataclass(frozen=True)

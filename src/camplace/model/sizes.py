@@ -25,8 +25,10 @@ def cells_message(n: float, shown_cell: str, with_volume: bool) -> str:
     where = "the room's and the capture volume's surfaces" if with_volume else "the room's surfaces"
     if math.isinf(n):
         return f"{shown_cell} makes more than 1e308 map cells on {where} (more memory than any machine has)"
-    return (f"{shown_cell} makes {count_text(n)} map cells on {where} (about {memory_text(n * schema.BYTES_PER_CELL)} "
-            f"for the counts and the occlusion map alone)")
+    return (
+        f"{shown_cell} makes {count_text(n)} map cells on {where} (about {memory_text(n * schema.BYTES_PER_CELL)} "
+        f"for the counts and the occlusion map alone)"
+    )
 
 
 def count_text(n: float) -> str:

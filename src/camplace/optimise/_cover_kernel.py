@@ -35,7 +35,7 @@ def row_index(seen: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for s in range(0, R, _BUILD_BLOCK):
         e = min(R, s + _BUILD_BLOCK)
         block = seen[s:e] ^ lost[s:e, None]
-        idx[ptr[s]:ptr[e]] = np.nonzero(block)[1]  # row-major: row by row, columns ascending
+        idx[ptr[s] : ptr[e]] = np.nonzero(block)[1]  # row-major: row by row, columns ascending
     return ptr, idx, lost
 
 

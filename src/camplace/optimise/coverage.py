@@ -191,8 +191,13 @@ def seen_set(
         for s in range(0, n, _BLOCK):
             e = min(n, s + _BLOCK)
             st = predict_states(
-                positions[s:e], pos, trial.radius, aims=None if aims is None else aims[s:e], fov_deg=fov_deg,
-                segments=seg, obstacles=lab.obstacles,
+                positions[s:e],
+                pos,
+                trial.radius,
+                aims=None if aims is None else aims[s:e],
+                fov_deg=fov_deg,
+                segments=seg,
+                obstacles=lab.obstacles,
             )
             ok = st == 0
             part[:, s:e] = ok.reshape(e - s, -1)[:, flat].T
@@ -205,7 +210,10 @@ def seen_set(
     weight = np.concatenate(weight_parts) if weight_parts else np.zeros(0)
     total = float(weight.sum())
     return SeenSet(
-        seen=seen, weight=weight, transitions=trans, lost_share=lost / total if total > 0 else lost,
+        seen=seen,
+        weight=weight,
+        transitions=trans,
+        lost_share=lost / total if total > 0 else lost,
         trial=np.concatenate(trial_parts) if trial_parts else np.zeros(0, dtype=np.int64),
     )
 
@@ -308,9 +316,19 @@ def _bin_width(k_total: int, min_sep: float) -> float:
     return 0.0
 
 
-def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, problem: Problem, lin1: np.ndarray,
-               bin_deg: float, solver: str, time_limit: float | None, seed_rows: np.ndarray | None = None,
-               first_rows: int = 300):
+def _bin_bound(
+    rows: Rows,
+    cands: Candidates,
+    allowed: np.ndarray,
+    k: int,
+    problem: Problem,
+    lin1: np.ndarray,
+    bin_deg: float,
+    solver: str,
+    time_limit: float | None,
+    seed_rows: np.ndarray | None = None,
+    first_rows: int = 300,
+):
     """A lower bound on tier 1 from a coarser programme (azimuth measure only), refined
     where its layouts land.
 
@@ -364,8 +382,7 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, probl
             if not keep[a]:
                 continue
             for b in range(len(members)):
-                if a != b and keep[b] and lin1[allowed[members[a]]] <= lin1[allowed[members[b]]] \
-                        and not np.any(cols[:, b] & ~cols[:, a]):
+                if a != b and keep[b] and lin1[allowed[members[a]]] <= lin1[allowed[members[b]]] and not np.any(cols[:, b] & ~cols[:, a]):
                     keep[b] = False
         return members[keep]
 
@@ -425,9 +442,16 @@ def _bin_bound(rows: Rows, cands: Candidates, allowed: np.ndarray, k: int, probl
         lin_items = np.array([lin1[allowed[v]].min() for v in items])
         groups = sparse.csr_matrix((np.ones(n_items), (item_group, np.arange(n_items))), shape=(n_groups, n_items))
         res = solve_cover(
-            sparse.csr_matrix(sb[by_seen].astype(float)), sparse.csr_matrix((~sb[~by_seen]).astype(float)),
-            np.concatenate([nu[by_seen], nu[~by_seen]]), np.concatenate([wu[by_seen], wu[~by_seen]]), k,
-            linear=lin_items, groups=groups, windows=windows, solver=solver, time_limit=remaining,
+            sparse.csr_matrix(sb[by_seen].astype(float)),
+            sparse.csr_matrix((~sb[~by_seen]).astype(float)),
+            np.concatenate([nu[by_seen], nu[~by_seen]]),
+            np.concatenate([wu[by_seen], wu[~by_seen]]),
+            k,
+            linear=lin_items,
+            groups=groups,
+            windows=windows,
+            solver=solver,
+            time_limit=remaining,
         )
         if np.isfinite(res.bound):
             bound = max(bound, res.bound + constant)
@@ -505,18 +529,42 @@ def place_coverage(
     if int(restarts) != restarts or restarts < 1:
         raise ConfigError(f"restarts must be a whole number of at least 1, got {restarts!r}")
     deadline = None if time_limit is None else t0 + float(time_limit)
-    problem, keys, allowed = set_up(cands, rows, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
-                                    min_sight_deg=min_sight_deg, height_tiers=height_tiers, linear=linear,
-                                    transitions=transitions)
+    problem, keys, allowed = set_up(
+        cands,
+        rows,
+        cameras,
+        fixed=fixed,
+        measure=measure,
+        min_separation_deg=min_sep,
+        min_sight_deg=min_sight_deg,
+        height_tiers=height_tiers,
+        linear=linear,
+        transitions=transitions,
+    )
     k = problem.k
     lin1 = keys.lin1
     if k == 0:
         empty = np.zeros(0, dtype=np.int64)
         return CoveragePlacement(
-            chosen=(), uncovered=tier1(rows, empty), bound=tier1(rows, empty), gap=0.0, status="optimal", source="none",
-            local_best=np.nan, local_times_s=(), tier2=0.0, occlusion=0.0, min_separation_found=problem.min_separation(empty),
-            rounds=0, n_rows=len(rows.need), n_rows_used=0, n_marker_frames=rows.n_marker_frames, n_model_candidates=0,
-            time_s=0.0, milp_time_s=0.0, local_time_s=0.0,
+            chosen=(),
+            uncovered=tier1(rows, empty),
+            bound=tier1(rows, empty),
+            gap=0.0,
+            status="optimal",
+            source="none",
+            local_best=np.nan,
+            local_times_s=(),
+            tier2=0.0,
+            occlusion=0.0,
+            min_separation_found=problem.min_separation(empty),
+            rounds=0,
+            n_rows=len(rows.need),
+            n_rows_used=0,
+            n_marker_frames=rows.n_marker_frames,
+            n_model_candidates=0,
+            time_s=0.0,
+            milp_time_s=0.0,
+            local_time_s=0.0,
         )
     rng = np.random.default_rng(seed)
 
@@ -524,7 +572,12 @@ def place_coverage(
     tl0 = time.perf_counter()
     ls_deadline = None if deadline is None else t0 + 0.5 * float(time_limit)
     found, times = random_restarts(
-        problem, allowed, k, rng, restarts, lambda start: local_search(keys, problem, allowed, start, tiers=1, deadline=ls_deadline),
+        problem,
+        allowed,
+        k,
+        rng,
+        restarts,
+        lambda start: local_search(keys, problem, allowed, start, tiers=1, deadline=ls_deadline),
         deadline=ls_deadline,
     )
     results, short_rows = [], np.zeros(len(rows.need), dtype=bool)
@@ -558,7 +611,16 @@ def place_coverage(
         share = None if deadline is None else max(1e-3, 0.7 * (deadline - time.perf_counter()) - 2.0)
         width = _bin_width(k_total, min_sep)
         milp_bound, picked, bin_rounds, solved = _bin_bound(
-            rows, cands, allowed, k, problem, lin1, width, solver_name, share, seed_rows=short_rows,
+            rows,
+            cands,
+            allowed,
+            k,
+            problem,
+            lin1,
+            width,
+            solver_name,
+            share,
+            seed_rows=short_rows,
         )
         rounds += bin_rounds
         if picked is not None:
@@ -576,12 +638,10 @@ def place_coverage(
         if np.isfinite(bound) and _integral(rows, lin1):
             # every layout's tier 1 is a whole number: so is the best one
             bound = float(np.ceil(bound - 1e-3)) + 0.0  # a solver's bound is exact to its tolerances; not -0.0
-        status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else (
-            "bounded" if solved else "time_limit")
+        status = "optimal" if np.isfinite(bound) and bound >= best_u - 1e-6 * max(1.0, best_u) else ("bounded" if solved else "time_limit")
         if status != "optimal":
             groups = "wall columns" if width == 0 else f"{width:g}° azimuth bins"
-            reach = ("solved to the end: the gap is what that programme can prove" if solved
-                     else "stopped at the time limit")
+            reach = "solved to the end: the gap is what that programme can prove" if solved else "stopped at the time limit"
             notes.append(f"not proven optimal: the bound comes from the coarser programme over {groups} ({reach}; see the gap)")
         milp = False
         milp_time = time.perf_counter() - tm0
@@ -612,8 +672,19 @@ def place_coverage(
             remaining = None if deadline is None else deadline - time.perf_counter()
             if remaining is not None and remaining <= 0.05:
                 break
-            res = solve_cover(s1, s2, need, weight, k, linear=lin_model, groups=groups, windows=windows, cliques=cliques,
-                              solver=solver_name, time_limit=remaining)
+            res = solve_cover(
+                s1,
+                s2,
+                need,
+                weight,
+                k,
+                linear=lin_model,
+                groups=groups,
+                windows=windows,
+                cliques=cliques,
+                solver=solver_name,
+                time_limit=remaining,
+            )
             n_used = len(idx)
             if res.status == "infeasible":
                 break
@@ -652,7 +723,9 @@ def place_coverage(
 
     # tiers 2-4: a local search that never worsens tier 1
     if tiers >= 2:
-        polished, _ = local_search(keys, problem, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0))
+        polished, _ = local_search(
+            keys, problem, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0)
+        )
         if tier1(rows, polished, lin1) <= best_u + TOL * max(1.0, best_u):
             best = polished
             best_u = min(best_u, tier1(rows, polished, lin1))
@@ -743,20 +816,18 @@ def check_coverage_options(min_cameras=MIN_CAMERAS, margin=0.0, expected=0.0, pe
         raise ConfigError(f"restarts: {restarts!r} is not allowed; expected a whole number >= 1")
 
 
-def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS,
-                    segments=None) -> CoverageFigures:
+def layout_coverage(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None) -> CoverageFigures:
     """Exact coverage figures of ``layout`` over every frame of ``trials``: marker-frames
     below ``min_cameras``, exactly at it and below it + 1, transitions, and the
     widest-angle distribution (median, share below 30 degrees)."""
     if segments is None:
         segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
-    vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments,
-                     obstacles=lab.obstacles, warn=False)
+    vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments, obstacles=lab.obstacles, warn=False)
     n, v = vis.n_seeing(), np.asarray(vis.valid, dtype=bool)
-    ang = np.concatenate([
-        widest_angles(layout.positions, t.positions, vis.seen[:, vis.segment == i]).ravel() for i, t in enumerate(trials)
-    ])
+    ang = np.concatenate(
+        [widest_angles(layout.positions, t.positions, vis.seen[:, vis.segment == i]).ravel() for i, t in enumerate(trials)]
+    )
     ang = ang[np.isfinite(ang)]
     return CoverageFigures(
         min_cameras=int(min_cameras),
@@ -811,15 +882,20 @@ class CoverageSetUp:
     @property
     def kept_seen(self) -> np.ndarray:
         """(P, F) which kept camera sees which marker-frame."""
-        return self.seen.seen[:, self.cands.n:]
+        return self.seen.seen[:, self.cands.n :]
 
     def placement_options(self, lab, time_limit: float | None) -> dict:
         """The keywords of :func:`place_coverage` (and of the robust placement) for this
         set-up, with what is left of ``time_limit`` [s]."""
         remaining = None if time_limit is None else max(1e-3, float(time_limit) - (time.perf_counter() - self.t0))
         return dict(
-            fixed=self.fixed, measure=self.measure, min_separation_deg=self.min_separation_deg, linear=self.linear,
-            transitions=self.seen.transitions[: self.cands.n], time_limit=remaining, height_tiers=lab.mounting.tiers,
+            fixed=self.fixed,
+            measure=self.measure,
+            min_separation_deg=self.min_separation_deg,
+            linear=self.linear,
+            transitions=self.seen.transitions[: self.cands.n],
+            time_limit=remaining,
+            height_tiers=lab.mounting.tiers,
             min_sight_deg=lab.min_sight_deg,
         )
 
@@ -882,8 +958,7 @@ def coverage_set_up(
     w = w * np.asarray(factors)
     tv = time.perf_counter()
     everything = np.vstack([cands.position, kpos])
-    seen_all = seen_set(everything, solve_trials, lab, target=target, fov_deg=fov_deg, segments=solve_segments,
-                        weights=w, stride=stride)
+    seen_all = seen_set(everything, solve_trials, lab, target=target, fov_deg=fov_deg, segments=solve_segments, weights=w, stride=stride)
     visibility_time = time.perf_counter() - tv
     n = cands.n
     seen = seen_all.seen[:, :n]
@@ -897,10 +972,26 @@ def coverage_set_up(
     if expected:
         linear = expected * seen_all.lost_share[:n] * float(seen_all.weight.sum()) / max(1, k_free)
     return CoverageSetUp(
-        t0=t0, trials=tuple(trials), segments=tuple(segments), cands=cands, kept=tuple(kept_scored), fixed=fixed,
-        cameras=k_total, measure=measure, min_separation_deg=min_sep, seen=seen_all, rows=rows, linear=linear,
-        visibility_time_s=visibility_time, min_cameras=int(min_cameras), margin=float(margin), expected=float(expected),
-        perturb=bool(perturb), stride=int(stride), fov_deg=fov_deg, statistic=statistic,
+        t0=t0,
+        trials=tuple(trials),
+        segments=tuple(segments),
+        cands=cands,
+        kept=tuple(kept_scored),
+        fixed=fixed,
+        cameras=k_total,
+        measure=measure,
+        min_separation_deg=min_sep,
+        seen=seen_all,
+        rows=rows,
+        linear=linear,
+        visibility_time_s=visibility_time,
+        min_cameras=int(min_cameras),
+        margin=float(margin),
+        expected=float(expected),
+        perturb=bool(perturb),
+        stride=int(stride),
+        fov_deg=fov_deg,
+        statistic=statistic,
     )
 
 
@@ -915,8 +1006,9 @@ def coverage_cameras(setup: CoverageSetUp, lab, chosen) -> Layout:
     return Layout(cameras=tuple(everyone), target=cands.target, name="recommended")
 
 
-def coverage_info(setup: CoverageSetUp, omap, lab, result, layout: Layout, *, solver_name: str, robust=None,
-                  robust_figures: RobustFigures | None = None) -> CoverageInfo:
+def coverage_info(
+    setup: CoverageSetUp, omap, lab, result, layout: Layout, *, solver_name: str, robust=None, robust_figures: RobustFigures | None = None
+) -> CoverageInfo:
     """How a coverage solve found its ``layout``, from its placement ``result``
     (:class:`CoveragePlacement`), with the exact figures on every frame; for the robust
     solve, its placement ``robust`` (:class:`~camplace.optimise.robust.RobustPlacement`,
@@ -924,8 +1016,7 @@ def coverage_info(setup: CoverageSetUp, omap, lab, result, layout: Layout, *, so
     ``robust_figures``."""
     fixed = setup.fixed
     stride = setup.stride
-    full = layout_coverage(layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras,
-                           segments=list(setup.segments))
+    full = layout_coverage(layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras, segments=list(setup.segments))
     everyone = list(layout.cameras)
     target = layout.target
     tiers = layout_tiers(everyone, target, lab, setup.cameras, setup.min_separation_deg)
@@ -1047,13 +1138,35 @@ def solve_coverage(
         names), times and sizes.
     """
     setup = coverage_set_up(
-        omap, lab, trials, cameras, keep=keep, min_cameras=min_cameras, margin=margin, expected=expected, perturb=perturb,
-        stride=stride, fov_deg=fov_deg, min_separation_deg=min_separation_deg, separation=separation, spacing=spacing,
-        statistic=statistic, restarts=restarts, weights=weights, segments=segments,
+        omap,
+        lab,
+        trials,
+        cameras,
+        keep=keep,
+        min_cameras=min_cameras,
+        margin=margin,
+        expected=expected,
+        perturb=perturb,
+        stride=stride,
+        fov_deg=fov_deg,
+        min_separation_deg=min_separation_deg,
+        separation=separation,
+        spacing=spacing,
+        statistic=statistic,
+        restarts=restarts,
+        weights=weights,
+        segments=segments,
     )
-    result = place_coverage(setup.cands, setup.rows, setup.cameras, solver=solver, restarts=restarts, seed=seed, milp=milp,
-                            **setup.placement_options(lab, time_limit))
+    result = place_coverage(
+        setup.cands,
+        setup.rows,
+        setup.cameras,
+        solver=solver,
+        restarts=restarts,
+        seed=seed,
+        milp=milp,
+        **setup.placement_options(lab, time_limit),
+    )
     layout = coverage_cameras(setup, lab, result.chosen)
-    info = coverage_info(setup, omap, lab, result, layout,
-                         solver_name=resolve_solver(solver, time_limit) if milp else "local search")
+    info = coverage_info(setup, omap, lab, result, layout, solver_name=resolve_solver(solver, time_limit) if milp else "local search")
     return replace(layout, info=info)

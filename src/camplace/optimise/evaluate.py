@@ -108,8 +108,7 @@ def score_position(
             cost += float(view.events(p[None], aim_at)[0])
     if dist > lab.mounting.setback + _FAR_FROM_SURFACE:
         warnings.warn(
-            f"{name} is {dist:.2f} m from the nearest mapped surface ({best}): "
-            f"its score is that of the surface behind it",
+            f"{name} is {dist:.2f} m from the nearest mapped surface ({best}): its score is that of the surface behind it",
             CamplaceWarning,
             stacklevel=3,
         )
@@ -120,8 +119,16 @@ def scored_camera(cam: Camera, omap: OcclusionMap, lab: Lab, cands: Candidates, 
     """``cam`` with its occlusion score at its position and that score's percentile among
     the candidates."""
     score, surf, _ = score_position(
-        omap, lab, cam.position, cam.surface, spacing=cands.spacing, statistic=statistic, name=cam.name, view=view,
-        target=cands.target, camera=cam,
+        omap,
+        lab,
+        cam.position,
+        cam.surface,
+        spacing=cands.spacing,
+        statistic=statistic,
+        name=cam.name,
+        view=view,
+        target=cands.target,
+        camera=cam,
     )
     # replace, not a new Camera: the camera's model (aim, rotation, field of view) stays
     return replace(cam, surface=cam.surface or surf, kept=kept, score=score, percentile=percentile_of(score, cands.cost))
@@ -172,12 +179,14 @@ def tier_table(cameras: Sequence[Camera], target: np.ndarray, lab, min_sight_deg
         members = members[np.lexsort((members, az[members]))]
         gaps = [float((az[b] - az[a]) % 360.0) for a, b in zip(members, np.roll(members, -1))] if len(members) >= 2 else []
         label = "ceiling" if isinstance(band, str) else f"{band[0]:g}–{band[1]:g} m"
-        out.append(Tier(
-            label=label,
-            cameras=tuple(cameras[i].name for i in members),
-            gaps_deg=tuple(gaps),
-            min_gap_deg=float(min(gaps)) if gaps else float("nan"),
-        ))
+        out.append(
+            Tier(
+                label=label,
+                cameras=tuple(cameras[i].name for i in members),
+                gaps_deg=tuple(gaps),
+                min_gap_deg=float(min(gaps)) if gaps else float("nan"),
+            )
+        )
     sight = sight_lines(pos, target) if len(pos) else np.zeros((0, 3))
     d = sep.sight_angle(sight[:, None, :], sight[None, :, :]) if len(pos) >= 2 else np.zeros((0, 0))
     found = float(d[np.triu_indices(len(pos), 1)].min()) if len(pos) >= 2 else float("nan")
@@ -238,8 +247,7 @@ def separation_table(cameras: Sequence[Camera], target: np.ndarray, up: str, mea
         np.fill_diagonal(d, np.inf)
         for i in range(len(names)):
             j = int(np.argmin(d[i]))
-            out[names[i]] = replace(out[names[i]], neighbours=(Neighbour(names[j], "nearest", float(d[i, j])),),
-                                    nearest_deg=float(d[i, j]))
+            out[names[i]] = replace(out[names[i]], neighbours=(Neighbour(names[j], "nearest", float(d[i, j])),), nearest_deg=float(d[i, j]))
     return out
 
 

@@ -134,21 +134,23 @@ def single_failures(visibility, min_cameras: int = MIN_CAMERAS, *, by_trial: boo
     seen, valid = visibility.seen, visibility.valid
     out = failure_figures(seen, valid, min_cameras, names=visibility.cameras)
     if by_trial:
-        out = replace(out, trials={
-            name: failure_figures(seen[:, visibility.segment == t], valid[visibility.segment == t], min_cameras,
-                                  names=visibility.cameras)
-            for t, name in enumerate(visibility.trials)
-        })
+        out = replace(
+            out,
+            trials={
+                name: failure_figures(
+                    seen[:, visibility.segment == t], valid[visibility.segment == t], min_cameras, names=visibility.cameras
+                )
+                for t, name in enumerate(visibility.trials)
+            },
+        )
     return out
 
 
-def layout_failures(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS,
-                    segments=None) -> FailureFigures:
+def layout_failures(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None) -> FailureFigures:
     """:func:`single_failures` of ``layout`` over every frame of ``trials`` (the exact
     visibility test, once, with the lab's body segments and obstacles)."""
     if segments is None:
         segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
-    vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments,
-                     obstacles=lab.obstacles, warn=False)
+    vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments, obstacles=lab.obstacles, warn=False)
     return single_failures(vis, min_cameras)

@@ -66,8 +66,14 @@ class ViewCost:
 
     @classmethod
     def from_trials(
-        cls, trials: Sequence[Trial], fov_deg: float | None = None, weights=None, normalise: bool = False, *,
-        camera: CameraModel | None = None, up: str = "z",
+        cls,
+        trials: Sequence[Trial],
+        fov_deg: float | None = None,
+        weights=None,
+        normalise: bool = False,
+        *,
+        camera: CameraModel | None = None,
+        up: str = "z",
     ) -> ViewCost:
         """Samples of ``trials`` with per-trial ``weights`` (default 1) and the map's
         normalisation; the circular ``fov_deg`` and/or the default ``camera`` model

@@ -81,10 +81,7 @@ def resolve_solver(solver: str | None, time_limit: float | None = None) -> str:
     else:
         name = str(solver).upper()
         if name not in installed:
-            raise ConfigError(
-                f"solver {solver!r} is not an installed MILP solver "
-                f"(installed: {', '.join(installed) or 'none'})"
-            )
+            raise ConfigError(f"solver {solver!r} is not an installed MILP solver (installed: {', '.join(installed) or 'none'})")
     if time_limit is not None:
         if not (np.isfinite(time_limit) and time_limit > 0):
             raise ConfigError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
@@ -408,8 +405,13 @@ def solve_highs(
     options = {"mip_rel_gap": rel_gap, "disp": False}
     if time_limit is not None:
         options["time_limit"] = _seconds(time_limit)
-    res = milp(cost, integrality=integrality, bounds=Bounds(lower, upper),
-               constraints=LinearConstraint(matrix, row_lower, row_upper), options=options)
+    res = milp(
+        cost,
+        integrality=integrality,
+        bounds=Bounds(lower, upper),
+        constraints=LinearConstraint(matrix, row_lower, row_upper),
+        options=options,
+    )
     bound = getattr(res, "mip_dual_bound", None)
     bound = float(bound) if bound is not None and np.isfinite(bound) else -np.inf
     objective = float(res.fun) if res.x is not None and res.fun is not None else np.nan

@@ -149,10 +149,8 @@ class Stages(Problem):
     MILP solves (the lazy 3-D and line-of-sight cuts, the azimuth windows), the solver,
     the counters, and the cap centres found so far."""
 
-    def __init__(self, cands, fixed, measure, min_sep, time_limit=None, *, solver, k_total=0, height_tiers=(),
-                 min_sight=0.0):
-        super().__init__(cands, fixed, measure, min_sep, time_limit, k_total=k_total, height_tiers=height_tiers,
-                         min_sight=min_sight)
+    def __init__(self, cands, fixed, measure, min_sep, time_limit=None, *, solver, k_total=0, height_tiers=(), min_sight=0.0):
+        super().__init__(cands, fixed, measure, min_sep, time_limit, k_total=k_total, height_tiers=height_tiers, min_sight=min_sight)
         # HiGHS's MIP presolve takes most of the time on the dense window models and
         # removes little (as for the azimuth models): off under the tier rule
         self.presolve = not self.tiered
@@ -208,8 +206,7 @@ class Stages(Problem):
         k = len(chosen)
         if self.tiered:
             c, t = self.c, self.tier[chosen]
-            bad = sep.tier_conflicts(c.azimuth[chosen], c.sight[chosen], t, c.azimuth[chosen], c.sight[chosen], t,
-                                     width, self.min_sight)
+            bad = sep.tier_conflicts(c.azimuth[chosen], c.sight[chosen], t, c.azimuth[chosen], c.sight[chosen], t, width, self.min_sight)
             return np.nonzero(np.triu(bad, 1))
         bad = np.zeros((k, k), dtype=bool)
         if width > sep.ANGLE_TOL:
@@ -238,9 +235,7 @@ class Stages(Problem):
             gaz, inverse = np.unique(c.azimuth[idx], return_inverse=True)
             windows = sep.azimuth_windows(gaz, width)
             if len(gaz) < len(idx):
-                groups = sparse.csr_matrix(
-                    (np.ones(len(idx)), (inverse, np.arange(len(idx)))), shape=(len(gaz), len(idx))
-                )
+                groups = sparse.csr_matrix((np.ones(len(idx)), (inverse, np.arange(len(idx)))), shape=(len(gaz), len(idx)))
                 size = np.bincount(inverse, minlength=len(gaz))
                 windows = windows[windows @ size >= 2]  # a window of one candidate says nothing
             else:
@@ -287,8 +282,9 @@ class Stages(Problem):
         for _ in range(_MAX_LAZY_ROUNDS if max_rounds is None else max_rounds):
             cap_rows = [m for m in caps if m.shape[0]]
             n_caps = sum(m.shape[0] for m in cap_rows)
-            res = self._run(c.cost[idx] / self.scale, k, rows + cap_rows, rhs + [1.0] * n_caps, groups=groups,
-                            windows=windows, presolve=self.presolve)
+            res = self._run(
+                c.cost[idx] / self.scale, k, rows + cap_rows, rhs + [1.0] * n_caps, groups=groups, windows=windows, presolve=self.presolve
+            )
             if res.chosen is None:
                 if last is not None and (res.status == "time_limit" or self.out_of_time()):
                     # the time ran out inside this round's MILP: repair the last round's
@@ -313,8 +309,7 @@ class Stages(Problem):
             self.unsettled += 1
             return None, res
         raise CamplaceError(  # pragma: no cover - a safety net
-            f"the line-of-sight cuts did not settle in {_MAX_LAZY_ROUNDS} rounds: set a time limit, or lower "
-            f"separation.min_sight_deg"
+            f"the line-of-sight cuts did not settle in {_MAX_LAZY_ROUNDS} rounds: set a time limit, or lower separation.min_sight_deg"
         )
 
     def _repair(self, idx, chosen, k, width, res):
@@ -327,8 +322,7 @@ class Stages(Problem):
         while True:
             ch = np.array(chosen, dtype=np.int64)
             t = self.tier[ch]
-            bad = np.triu(sep.tier_conflicts(c.azimuth[ch], c.sight[ch], t, c.azimuth[ch], c.sight[ch], t,
-                                             width, self.min_sight), 1)
+            bad = np.triu(sep.tier_conflicts(c.azimuth[ch], c.sight[ch], t, c.azimuth[ch], c.sight[ch], t, width, self.min_sight), 1)
             bad = bad | bad.T
             if not bad.any():
                 break
@@ -341,8 +335,12 @@ class Stages(Problem):
             if int(i) in chosen:
                 continue
             ch = np.array(chosen, dtype=np.int64)
-            if not len(ch) or not sep.tier_conflicts(c.azimuth[[i]], c.sight[[i]], self.tier[[i]], c.azimuth[ch],
-                                                      c.sight[ch], self.tier[ch], width, self.min_sight).any():
+            if (
+                not len(ch)
+                or not sep.tier_conflicts(
+                    c.azimuth[[i]], c.sight[[i]], self.tier[[i]], c.azimuth[ch], c.sight[ch], self.tier[ch], width, self.min_sight
+                ).any()
+            ):
                 chosen.append(int(i))
         if len(chosen) < k:
             return None, res
@@ -474,8 +472,17 @@ def place(
         raise ConfigError(f"alternatives must be a whole number of at least 0, got {alternatives!r}")
     if not (alternative_radius >= 0):
         raise ConfigError(f"alternative_radius must be at least 0 m, got {alternative_radius!r}")
-    ctx = Stages.define(cands, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
-                        min_sight_deg=min_sight_deg, height_tiers=height_tiers, time_limit=time_limit, solver=solver)
+    ctx = Stages.define(
+        cands,
+        cameras,
+        fixed=fixed,
+        measure=measure,
+        min_separation_deg=min_sep,
+        min_sight_deg=min_sight_deg,
+        height_tiers=height_tiers,
+        time_limit=time_limit,
+        solver=solver,
+    )
     k = ctx.k
     words = measure_words(measure)
     if k == 0:
@@ -489,8 +496,7 @@ def place(
     if chosen is None:
         if ctx.out_of_time() or (res is not None and res.status == "time_limit"):
             raise InfeasibleError(
-                f"no layout found within the time limit of {time_limit:g} s: "
-                f"allow more time or use a coarser candidate spacing"
+                f"no layout found within the time limit of {time_limit:g} s: allow more time or use a coarser candidate spacing"
             )
         raise InfeasibleError(infeasible_message(ctx, k_total, k, allowed, words))
     stage1 = res

@@ -54,7 +54,6 @@ class Fixed:
         return len(self.names)
 
 
-
 def on_ceiling(cands: Candidates) -> np.ndarray:
     """(n,) bool: candidates mounted on the ceiling."""
     names = np.array([n == CEILING for n in cands.surface_names] + [False], dtype=bool)
@@ -122,15 +121,23 @@ class Problem:
         self.deadline = None if time_limit is None else self.t0 + float(time_limit)
 
     @classmethod
-    def define(cls, cands, cameras, *, fixed=None, measure, min_separation_deg, min_sight_deg, height_tiers=(),
-               time_limit=None, **extra):
+    def define(cls, cands, cameras, *, fixed=None, measure, min_separation_deg, min_sight_deg, height_tiers=(), time_limit=None, **extra):
         """The problem of placing ``cameras`` cameras (kept ones included), the request
         checked (ConfigError names a bad option; InfeasibleError when the kept cameras
         alone break the rule)."""
         fixed = Fixed() if fixed is None else fixed
         k_total, min_sep, measure = check_request(cameras, min_separation_deg, measure)
-        problem = cls(cands, fixed, measure, min_sep, time_limit, k_total=k_total, height_tiers=height_tiers,
-                      min_sight=check_sight(min_sight_deg), **extra)
+        problem = cls(
+            cands,
+            fixed,
+            measure,
+            min_sep,
+            time_limit,
+            k_total=k_total,
+            height_tiers=height_tiers,
+            min_sight=check_sight(min_sight_deg),
+            **extra,
+        )
         check_fixed(problem, k_total)
         return problem
 
@@ -173,8 +180,7 @@ class Problem:
             if not len(self.fixed):
                 return idx
             c, f = self.c, self.fixed
-            bad = sep.tier_conflicts(c.azimuth[idx], c.sight[idx], self.tier[idx], f.azimuth, f.sight, self.ftier,
-                                     width, self.min_sight)
+            bad = sep.tier_conflicts(c.azimuth[idx], c.sight[idx], self.tier[idx], f.azimuth, f.sight, self.ftier, width, self.min_sight)
             return idx[~np.any(bad, axis=1)]
         if not len(self.fixed) or width <= sep.ANGLE_TOL:
             return idx
@@ -259,12 +265,12 @@ def check_fixed(problem: Problem, k_total: int) -> None:
     m = len(f)
     if k_total < m:
         raise InfeasibleError(
-            f"{k_total} camera{'s' if k_total != 1 else ''} requested but {m} are kept "
-            f"({', '.join(f.names)}): ask for at least {m}"
+            f"{k_total} camera{'s' if k_total != 1 else ''} requested but {m} are kept ({', '.join(f.names)}): ask for at least {m}"
         )
     if m >= 2 and problem.tiered:
-        bad = np.triu(sep.tier_conflicts(f.azimuth, f.sight, problem.ftier, f.azimuth, f.sight, problem.ftier,
-                                         problem.min_sep, problem.min_sight), 1)
+        bad = np.triu(
+            sep.tier_conflicts(f.azimuth, f.sight, problem.ftier, f.azimuth, f.sight, problem.ftier, problem.min_sep, problem.min_sight), 1
+        )
         if bad.any():
             i, j = (int(v[0]) for v in np.nonzero(bad))
             same = sep.tier_separation(f.azimuth[[i]], problem.ftier[[i]], f.azimuth[[j]], problem.ftier[[j]])[0, 0]
@@ -308,10 +314,7 @@ def check_fit(problem: Problem, k_total: int, k: int, allowed: np.ndarray, words
         _check_fit_tiers(problem, k_total, k, allowed)
         return
     if len(allowed) == 0:
-        raise InfeasibleError(
-            f"no candidate left: every candidate is within {s:g}° ({words}) of a kept camera "
-            f"({', '.join(f.names)})"
-        )
+        raise InfeasibleError(f"no candidate left: every candidate is within {s:g}° ({words}) of a kept camera ({', '.join(f.names)})")
     if problem.measure == "azimuth" and s > sep.ANGLE_TOL:
         circle = int(np.floor(360.0 / s + 1e-9))
         if k_total > circle:
@@ -332,8 +335,7 @@ def check_fit(problem: Problem, k_total: int, k: int, allowed: np.ndarray, words
             )
     elif k > len(allowed):
         raise InfeasibleError(
-            f"{_who(k_total, f)} cannot fit: only {len(allowed)} candidate"
-            f"{'s are' if len(allowed) != 1 else ' is'} left on {surfaces}"
+            f"{_who(k_total, f)} cannot fit: only {len(allowed)} candidate{'s are' if len(allowed) != 1 else ' is'} left on {surfaces}"
         )
 
 
@@ -417,6 +419,7 @@ def _check_fit_tiers(problem: Problem, k_total: int, k: int, allowed: np.ndarray
     per = sep.max_fit_tiers(c.azimuth, problem.tier, s, f.azimuth, problem.ftier)
     total = sum(per.values())
     if k > total:
+
         def fits(w):
             return sum(sep.max_fit_tiers(c.azimuth, problem.tier, w, f.azimuth, problem.ftier).values())
 

@@ -200,8 +200,7 @@ class _Model:
         return int(sum(len(r) for r in self.cameras.values()))
 
 
-def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, sep_model, time_limit, rel_gap=1e-7,
-                 t_range=(0.0, np.inf)):
+def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, sep_model, time_limit, rel_gap=1e-7, t_range=(0.0, np.inf)):
     """One round (:func:`camplace.optimise.milp.solve_highs`). Returns (chosen candidates
     or None, t, dual bound, status)."""
     groups, windows, cliques = sep_model
@@ -267,15 +266,16 @@ def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, se
     c[it] = 1.0
     integrality = np.zeros(n_var)
     integrality[:m] = 1
-    integrality[iu:iu + n_u] = 1
+    integrality[iu : iu + n_u] = 1
     lo = np.zeros(n_var)
     hi = np.ones(n_var)
     # t between the bound of the previous rounds and the incumbent's worst (a layout at
     # least as good exists, so the cut keeps the optimum and prunes the tree)
     lo[it], hi[it] = t_range
     hi[iz:] = np.inf
-    res = solve_highs(c, integrality, lo, hi, A, np.concatenate(blocks_lo), np.concatenate(blocks_hi), rel_gap=rel_gap,
-                      time_limit=time_limit)
+    res = solve_highs(
+        c, integrality, lo, hi, A, np.concatenate(blocks_lo), np.concatenate(blocks_hi), rel_gap=rel_gap, time_limit=time_limit
+    )
     bound = res.bound
     if res.x is None:
         return None, np.nan, bound, res.status
@@ -288,8 +288,20 @@ def _solve_model(frows: FailureRows, model: np.ndarray, k: int, lazy: _Model, se
 # ----------------------------------------------------------------------------- the averaging bound
 
 
-def _averaging_bound(cands, seen, kept_seen, weight, cameras: int, fixed, min_cameras: int, measure: str, min_sep: float,
-                     time_limit, height_tiers=(), min_sight_deg: float | None = None) -> float:
+def _averaging_bound(
+    cands,
+    seen,
+    kept_seen,
+    weight,
+    cameras: int,
+    fixed,
+    min_cameras: int,
+    measure: str,
+    min_sep: float,
+    time_limit,
+    height_tiers=(),
+    min_sight_deg: float | None = None,
+) -> float:
     """A lower bound on the worst single failure of every layout: the worst is at least
     the mean over the K cameras, ``U + (N / K) E`` (E: marker-frames at exactly N; each is
     seen by exactly N of the K cameras, so the losses add up to N E).  That is a coverage
@@ -302,9 +314,19 @@ def _averaging_bound(cands, seen, kept_seen, weight, cameras: int, fixed, min_ca
     kept_count = kept_seen.sum(axis=1)
     rows = merge_rows(seen, weight * (1.0 - a), kept_count, cameras - len(fixed), min_cameras, margin=a / (1.0 - a))
     try:
-        res = place_coverage(cands, rows, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
-                                time_limit=time_limit, restarts=2, tiers=1, height_tiers=height_tiers,
-                                **({} if min_sight_deg is None else {"min_sight_deg": min_sight_deg}))
+        res = place_coverage(
+            cands,
+            rows,
+            cameras,
+            fixed=fixed,
+            measure=measure,
+            min_separation_deg=min_sep,
+            time_limit=time_limit,
+            restarts=2,
+            tiers=1,
+            height_tiers=height_tiers,
+            **({} if min_sight_deg is None else {"min_sight_deg": min_sight_deg}),
+        )
     except CamplaceError:
         return -np.inf
     return float(res.bound) if np.isfinite(res.bound) else -np.inf
@@ -416,9 +438,18 @@ def place_robust(
     if rows is None:
         rows = merge_rows(seen, weight, kept_seen.sum(axis=1), k, n_min)
     deadline = None if time_limit is None else t0 + float(time_limit)
-    problem, keys, allowed = set_up(cands, rows, cameras, fixed=fixed, measure=measure, min_separation_deg=min_sep,
-                                    min_sight_deg=min_sight_deg, height_tiers=height_tiers, linear=linear,
-                                    transitions=transitions)
+    problem, keys, allowed = set_up(
+        cands,
+        rows,
+        cameras,
+        fixed=fixed,
+        measure=measure,
+        min_separation_deg=min_sep,
+        min_sight_deg=min_sight_deg,
+        height_tiers=height_tiers,
+        linear=linear,
+        transitions=transitions,
+    )
     lin1 = keys.lin1
     frows = failure_rows(seen, kept_seen, weight, k, n_min, allowed)
     notes = []
@@ -427,20 +458,42 @@ def place_robust(
         chosen = np.sort(np.asarray(chosen, dtype=np.int64))
         sc = score(keys, chosen, problem)
         return CoveragePlacement(
-            chosen=tuple(int(i) for i in chosen), uncovered=float(tier1(rows, chosen, lin1)), bound=np.nan, gap=np.nan,
-            status=status, source=source, local_best=float(local_best), local_times_s=tuple(times), tier2=float(sc[1]),
-            occlusion=float(sc[2]), min_separation_found=problem.min_separation(chosen), rounds=rounds,
-            n_rows=int(len(frows.weight)), n_rows_used=int(n_used), n_marker_frames=int(P), n_model_candidates=int(n_model),
-            time_s=time.perf_counter() - t0, milp_time_s=milp_time, local_time_s=local_time, notes=tuple(notes),
+            chosen=tuple(int(i) for i in chosen),
+            uncovered=float(tier1(rows, chosen, lin1)),
+            bound=np.nan,
+            gap=np.nan,
+            status=status,
+            source=source,
+            local_best=float(local_best),
+            local_times_s=tuple(times),
+            tier2=float(sc[1]),
+            occlusion=float(sc[2]),
+            min_separation_found=problem.min_separation(chosen),
+            rounds=rounds,
+            n_rows=int(len(frows.weight)),
+            n_rows_used=int(n_used),
+            n_marker_frames=int(P),
+            n_model_candidates=int(n_model),
+            time_s=time.perf_counter() - t0,
+            milp_time_s=milp_time,
+            local_time_s=local_time,
+            notes=tuple(notes),
         )
 
     if k == 0:
         empty = np.zeros(0, dtype=np.int64)
         worst, _, per = worst_failure(frows, empty)
         return RobustPlacement(
-            placement=placement(empty, "optimal", "none", worst, (), 0, 0, 0, 0.0, 0.0), worst=worst,
-            worst_camera=int(np.argmax(per)) if len(per) else -1, worst_bound=worst, worst_gap=0.0, status="optimal",
-            rounds=0, n_modelled=(0, 0), local_worst=worst, time_s=time.perf_counter() - t0,
+            placement=placement(empty, "optimal", "none", worst, (), 0, 0, 0, 0.0, 0.0),
+            worst=worst,
+            worst_camera=int(np.argmax(per)) if len(per) else -1,
+            worst_bound=worst,
+            worst_gap=0.0,
+            status="optimal",
+            rounds=0,
+            n_modelled=(0, 0),
+            local_worst=worst,
+            time_s=time.perf_counter() - t0,
         )
     rng = np.random.default_rng(seed)
 
@@ -448,8 +501,13 @@ def place_robust(
     tl0 = time.perf_counter()
     ls_deadline = None if deadline is None else t0 + 0.4 * float(time_limit)
     found, times = random_restarts(
-        problem, allowed, k, rng, restarts,
-        lambda start: _robust_search(frows, keys, problem, allowed, start, deadline=ls_deadline), deadline=ls_deadline,
+        problem,
+        allowed,
+        k,
+        rng,
+        restarts,
+        lambda start: _robust_search(frows, keys, problem, allowed, start, deadline=ls_deadline),
+        deadline=ls_deadline,
     )
     results = [(tuple(s), tuple(sorted(got.tolist()))) for got, s in found]
     local_time = time.perf_counter() - tl0
@@ -466,8 +524,9 @@ def place_robust(
     if milp:
         tm0 = time.perf_counter()
         share = None if deadline is None else max(1e-3, 0.4 * (deadline - time.perf_counter()))
-        avg_bound = _averaging_bound(cands, seen, kept_seen, weight, k_total, fixed, n_min, measure, min_sep, share,
-                                     height_tiers, min_sight_deg)
+        avg_bound = _averaging_bound(
+            cands, seen, kept_seen, weight, k_total, fixed, n_min, measure, min_sep, share, height_tiers, min_sight_deg
+        )
         milp_time = time.perf_counter() - tm0
         if avg_bound >= best_w - 1e-6 * max(1.0, best_w):
             bound, status, milp = avg_bound, "optimal", False  # the mean over the cameras reaches the incumbent
@@ -523,8 +582,9 @@ def place_robust(
         if status != "optimal":
             notes.append("the robust programme stopped at the time limit: the layout may not be optimal (see the gap)")
     # the coverage solve's keys among layouts no worse in the first
-    polished, _ = _robust_search(frows, keys, problem, allowed, best,
-                                 deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0))
+    polished, _ = _robust_search(
+        frows, keys, problem, allowed, best, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0)
+    )
     if worst_failure(frows, polished)[0] <= best_w + TOL * max(1.0, best_w):
         best = polished
     best = np.sort(best)
@@ -532,24 +592,47 @@ def place_robust(
     gap = max(0.0, best_w - bound) if np.isfinite(bound) else np.nan
     return RobustPlacement(
         placement=placement(best, status, source, local_worst, times, rounds, n_used[1], len(model), milp_time, local_time),
-        worst=float(best_w), worst_camera=int(np.argmax(per)) if len(per) else -1, worst_bound=float(bound),
-        worst_gap=float(gap), status=status, rounds=rounds, n_modelled=n_used, local_worst=float(local_worst),
+        worst=float(best_w),
+        worst_camera=int(np.argmax(per)) if len(per) else -1,
+        worst_bound=float(bound),
+        worst_gap=float(gap),
+        status=status,
+        rounds=rounds,
+        n_modelled=n_used,
+        local_worst=float(local_worst),
         time_s=time.perf_counter() - t0,
     )
 
 
-def robust_figures(result: RobustPlacement, layout, trials, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS,
-                   segments=None) -> RobustFigures:
+def robust_figures(
+    result: RobustPlacement, layout, trials, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None
+) -> RobustFigures:
     """The robust solve's own figures: the worst single failure on the rows solved, the
     programme's rounds and size, and the exact one-failure figures of the layout over
     every frame (:func:`~camplace.optimise.failure.layout_failures`)."""
     full = layout_failures(layout, trials, lab, fov_deg=fov_deg, min_cameras=min_cameras, segments=segments)
-    return RobustFigures(worst_failure=result.worst, rounds=result.rounds, modelled_cameras=result.n_modelled[0],
-                         modelled_rows=result.n_modelled[1], failure=full)
+    return RobustFigures(
+        worst_failure=result.worst,
+        rounds=result.rounds,
+        modelled_cameras=result.n_modelled[0],
+        modelled_rows=result.n_modelled[1],
+        failure=full,
+    )
 
 
-def solve_robust(omap, lab, trials: Sequence, cameras: int, *, solver: str | None = None, time_limit: float | None = None,
-                 restarts: int = RESTARTS, seed: int = 0, milp: bool = True, **options) -> Layout:
+def solve_robust(
+    omap,
+    lab,
+    trials: Sequence,
+    cameras: int,
+    *,
+    solver: str | None = None,
+    time_limit: float | None = None,
+    restarts: int = RESTARTS,
+    seed: int = 0,
+    milp: bool = True,
+    **options,
+) -> Layout:
     """Recommend ``cameras`` cameras minimising the worst single camera failure, then the
     coverage objective (module docstring): parameters and result as for
     :func:`~camplace.optimise.coverage.solve_coverage`; ``info`` holds its figures
@@ -558,14 +641,31 @@ def solve_robust(omap, lab, trials: Sequence, cameras: int, *, solver: str | Non
     ``gap`` and ``status`` those of the worst single failure."""
     setup = coverage_set_up(omap, lab, trials, cameras, restarts=restarts, **options)
     result = place_robust(
-        setup.cands, setup.candidate_seen, setup.seen.weight, setup.cameras, kept_seen=setup.kept_seen, rows=setup.rows,
-        min_cameras=setup.min_cameras, solver=solver, restarts=restarts, seed=seed, milp=milp,
+        setup.cands,
+        setup.candidate_seen,
+        setup.seen.weight,
+        setup.cameras,
+        kept_seen=setup.kept_seen,
+        rows=setup.rows,
+        min_cameras=setup.min_cameras,
+        solver=solver,
+        restarts=restarts,
+        seed=seed,
+        milp=milp,
         **setup.placement_options(lab, time_limit),
     )
     layout = coverage_cameras(setup, lab, result.chosen)
-    figures = robust_figures(result, layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras,
-                             segments=list(setup.segments))
-    info = coverage_info(setup, omap, lab, result, layout,
-                         solver_name=resolve_solver(solver, time_limit) if milp else "local search", robust=result,
-                         robust_figures=figures)
+    figures = robust_figures(
+        result, layout, setup.trials, lab, fov_deg=setup.fov_deg, min_cameras=setup.min_cameras, segments=list(setup.segments)
+    )
+    info = coverage_info(
+        setup,
+        omap,
+        lab,
+        result,
+        layout,
+        solver_name=resolve_solver(solver, time_limit) if milp else "local search",
+        robust=result,
+        robust_figures=figures,
+    )
     return replace(layout, info=info)

@@ -127,7 +127,6 @@ def tier1(rows: Rows, chosen, linear: np.ndarray | None = None) -> float:
     return value
 
 
-
 # ----------------------------------------------------------------------------- local search
 
 
@@ -305,8 +304,9 @@ def random_start(problem: Problem, allowed: np.ndarray, k: int, rng, tries: int 
     return None
 
 
-def descend(chosen, score, swaps, problem: Problem, allowed: np.ndarray, *, use=None,
-            deadline: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def descend(
+    chosen, score, swaps, problem: Problem, allowed: np.ndarray, *, use=None, deadline: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Best-improvement swaps from ``chosen`` until none improves the lexicographic keys.
 
     ``score(layout)`` gives a layout's keys (a vector, compared lexicographically on the
@@ -357,9 +357,9 @@ def local_search(
             s[:, 2] = keys.lin3[others].sum() + keys.lin3[pool]
         return s
 
-    return descend(start, lambda ch: score(keys, ch, problem), swaps, problem, allowed,
-                   use=[0, 1, 2, 3] if tiers >= 2 else [0, 2], deadline=deadline)
-
+    return descend(
+        start, lambda ch: score(keys, ch, problem), swaps, problem, allowed, use=[0, 1, 2, 3] if tiers >= 2 else [0, 2], deadline=deadline
+    )
 
 
 def dominated(rows: Rows, cands: Candidates, allowed: np.ndarray, lin1: np.ndarray, cost: np.ndarray, measure: str) -> np.ndarray:
@@ -393,7 +393,6 @@ def dominated(rows: Rows, cands: Candidates, allowed: np.ndarray, lin1: np.ndarr
     return allowed[keep]
 
 
-
 def random_restarts(problem: Problem, allowed: np.ndarray, k: int, rng, restarts: int, search, deadline=None):
     """``search(start)`` -> (layout, keys) from up to ``restarts`` random feasible starts
     (stopping after the first past ``deadline``).  Returns the [(layout, keys)] found and
@@ -416,15 +415,32 @@ def random_restarts(problem: Problem, allowed: np.ndarray, k: int, rng, restarts
     return found, times
 
 
-def set_up(cands: Candidates, rows: Rows, cameras: int, *, fixed, measure: str, min_separation_deg: float,
-           min_sight_deg: float, height_tiers=(), linear: np.ndarray | None = None,
-           transitions: np.ndarray | None = None) -> tuple[Problem, Keys, np.ndarray]:
+def set_up(
+    cands: Candidates,
+    rows: Rows,
+    cameras: int,
+    *,
+    fixed,
+    measure: str,
+    min_separation_deg: float,
+    min_sight_deg: float,
+    height_tiers=(),
+    linear: np.ndarray | None = None,
+    transitions: np.ndarray | None = None,
+) -> tuple[Problem, Keys, np.ndarray]:
     """What the coverage and the robust placements start from: the :class:`Problem` (the
     request checked), the :class:`Keys` over ``rows`` with the tier-1 ``linear`` and
     tier-2 ``transitions`` terms per candidate, and the candidates allowed
     (:func:`~camplace.optimise.problem.fitting`: InfeasibleError when the cameras cannot fit)."""
-    problem = Problem.define(cands, cameras, fixed=fixed, measure=measure, min_separation_deg=min_separation_deg,
-                             min_sight_deg=min_sight_deg, height_tiers=height_tiers)
+    problem = Problem.define(
+        cands,
+        cameras,
+        fixed=fixed,
+        measure=measure,
+        min_separation_deg=min_separation_deg,
+        min_sight_deg=min_sight_deg,
+        height_tiers=height_tiers,
+    )
     n = cands.n
     lin1 = np.zeros(n) if linear is None else np.asarray(linear, dtype=float).reshape(n)
     lin2 = np.zeros(n) if transitions is None else np.asarray(transitions, dtype=float).reshape(n)

@@ -158,8 +158,7 @@ def solve_layout(
     )
     if k_total == len(fixed):
         warnings.warn(
-            f"all {k_total} cameras are kept ({', '.join(fixed.names)}): nothing to place; "
-            f"the kept layout is evaluated as it is",
+            f"all {k_total} cameras are kept ({', '.join(fixed.names)}): nothing to place; the kept layout is evaluated as it is",
             CamplaceWarning,
             stacklevel=2,
         )
@@ -180,13 +179,16 @@ def solve_layout(
         cams = [candidate_camera(cands, i, n) for i, n in zip(alt.chosen, names)]
         total = kept_cost + alt.cost
         best_pos = {n: cands.position[i] for n, i in zip(new_names, result.chosen)}
-        moved = sorted(
-            n for n, i in zip(names, alt.chosen)
-            if np.linalg.norm(cands.position[i] - best_pos[n]) > alternative_radius + 1e-9
-        )
+        moved = sorted(n for n, i in zip(names, alt.chosen) if np.linalg.norm(cands.position[i] - best_pos[n]) > alternative_radius + 1e-9)
         moved_sets.append(set(moved))
-        alts.append(Alternative(cost=total, relative=_relative(total, objective),
-                                cameras=tuple(by_azimuth(kept_scored + cams, target, lab.up)), moved=tuple(moved)))
+        alts.append(
+            Alternative(
+                cost=total,
+                relative=_relative(total, objective),
+                cameras=tuple(by_azimuth(kept_scored + cams, target, lab.up)),
+                moved=tuple(moved),
+            )
+        )
     stable = [n for n in new_names if all(n not in m for m in moved_sets)] if alts else []
 
     notes = list(result.notes)

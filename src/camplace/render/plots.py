@@ -129,7 +129,13 @@ def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, sc
         v = omap.volume
         ax.add_patch(
             Rectangle(
-                (v.lo[h1], v.lo[h2]), v.size[h1], v.size[h2], fill=False, ls="--", lw=0.8, ec="tab:orange",
+                (v.lo[h1], v.lo[h2]),
+                v.size[h1],
+                v.size[h2],
+                fill=False,
+                ls="--",
+                lw=0.8,
+                ec="tab:orange",
                 label="capture volume",
             )
         )
@@ -143,7 +149,13 @@ def _draw_box_map(ax, omap: OcclusionMap, box: Box, prefix: str, vmax: float, sc
         xy = _fold(cam.position, cam.surface, box, up)[0]
         solid = kind == "kept"
         ax.plot(
-            xy[0], xy[1], "o", ms=9, mfc="tab:red" if solid else "none", mec="tab:red", mew=2,
+            xy[0],
+            xy[1],
+            "o",
+            ms=9,
+            mfc="tab:red" if solid else "none",
+            mec="tab:red",
+            mew=2,
             label="kept / existing camera" if solid else "recommended camera",
         )
         ax.annotate(cam.name, xy, xytext=(5, 5), textcoords="offset points", fontsize=7, color="tab:red")
@@ -176,7 +188,14 @@ def draw_candidates(ax, positions, surfaces, box: Box, up: str, *, dots: bool = 
         (x0, y0), (x1, y1) = xy.min(axis=0) - pad, xy.max(axis=0) + pad
         ax.add_patch(
             Rectangle(
-                (x0, y0), x1 - x0, y1 - y0, fill=False, ls="--", lw=1.2, ec=colour, zorder=3,
+                (x0, y0),
+                x1 - x0,
+                y1 - y0,
+                fill=False,
+                ls="--",
+                lw=1.2,
+                ec=colour,
+                zorder=3,
                 label="mountable region (candidates)" if first else None,
             )
         )
@@ -287,8 +306,15 @@ def draw_obstacle(ax, obstacle: Obstacle, box: Box, up: str) -> None:
         xy = _fold(outline, name, box, up)
         ax.add_patch(
             Polygon(
-                xy, closed=True, fill=False, hatch="\\\\", ec=OBSTACLE_COLOUR, lw=1.2, zorder=4,
-                label="obstacle", gid=f"obstacle:{obstacle.name}:{name}",
+                xy,
+                closed=True,
+                fill=False,
+                hatch="\\\\",
+                ec=OBSTACLE_COLOUR,
+                lw=1.2,
+                zorder=4,
+                label="obstacle",
+                gid=f"obstacle:{obstacle.name}:{name}",
             )
         )
         if box.face(name, up).axis == AXES.index(up) and box.face(name, up).side == "min":
@@ -306,7 +332,9 @@ def _draw_path(ax, path: np.ndarray, h1: int, h2: int):
             continue
         ax.plot(seg[:, h1], seg[:, h2], color="tab:green", lw=1.2, label="movement (centroid)" if first else None)
         ax.annotate(
-            "", xy=(seg[-1, h1], seg[-1, h2]), xytext=(seg[-2, h1], seg[-2, h2]),
+            "",
+            xy=(seg[-1, h1], seg[-1, h2]),
+            xytext=(seg[-2, h1], seg[-2, h2]),
             arrowprops=dict(arrowstyle="-|>", color="tab:green", lw=1.2, mutation_scale=14),
         )
         first = False
@@ -390,6 +418,7 @@ def plot_map(
                 ax.get_legend().remove()
     else:
         axes = fig.subplots(len(boxes), 1, squeeze=False, height_ratios=ratios)[:, 0]
+
     def overlay(ax, box, up):
         if candidates is not None:
             draw_candidates(ax, candidates[0], candidates[1], box, up)
@@ -453,8 +482,7 @@ def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: i
     for ob in lab.obstacles:
         xy = _footprint(ob, h1, h2)
         ax.add_patch(
-            Polygon(xy, closed=True, fill=False, hatch="\\\\", ec=OBSTACLE_COLOUR, lw=1.2, label="obstacle",
-                    gid=f"obstacle:{ob.name}")
+            Polygon(xy, closed=True, fill=False, hatch="\\\\", ec=OBSTACLE_COLOUR, lw=1.2, label="obstacle", gid=f"obstacle:{ob.name}")
         )
         c = xy.mean(axis=0)
         ax.text(c[0], c[1], ob.name, ha="center", va="center", fontsize=7, color=OBSTACLE_COLOUR)
@@ -476,7 +504,13 @@ def plot_top_view(lab: Lab, layouts: Sequence, *, target=None, path=None, dpi: i
             if fov is not None:
                 _draw_view_wedge(ax, cam, aim_at, fov[0], lab, h1, h2, colour)
             ax.plot(
-                p[h1], p[h2], "o", ms=9, mec=colour, mew=2, mfc=colour if cam.kept else "white",
+                p[h1],
+                p[h2],
+                "o",
+                ms=9,
+                mec=colour,
+                mew=2,
+                mfc=colour if cam.kept else "white",
                 label=f"{layout.name or 'layout'}" if cam is layout.cameras[0] else None,
             )
             ax.annotate(cam.name, (p[h1], p[h2]), xytext=(6, 6), textcoords="offset points", fontsize=8, color=colour)
@@ -505,8 +539,9 @@ def _draw_view_wedge(ax, cam, target, fov_h: float, lab: Lab, h1: int, h2: int, 
     reach = cam.max_range if cam.max_range is not None else lab.camera.max_range
     radius = 1.5 if reach is None else float(reach)
     p = cam.position
-    ax.add_patch(Wedge((p[h1], p[h2]), radius, heading - fov_h / 2, heading + fov_h / 2, color=colour, alpha=0.08,
-                       lw=0, gid=f"view:{cam.name}"))
+    ax.add_patch(
+        Wedge((p[h1], p[h2]), radius, heading - fov_h / 2, heading + fov_h / 2, color=colour, alpha=0.08, lw=0, gid=f"view:{cam.name}")
+    )
 
 
 def _save(fig, path, dpi: int) -> None:
@@ -592,7 +627,12 @@ def plot_contribution_bars(
         used.update(int(c) for c in np.unique(codes[codes >= 2]))
         ax = axes[k + 1]
         ax.imshow(
-            codes, cmap=cmap, vmin=-0.5, vmax=len(colours) - 0.5, aspect="auto", interpolation="nearest",
+            codes,
+            cmap=cmap,
+            vmin=-0.5,
+            vmax=len(colours) - 0.5,
+            aspect="auto",
+            interpolation="nearest",
             extent=(edges[0], edges[1], len(names) - 0.5, -0.5),
         )
         ax.set_yticks(range(len(names)), [str(nm) for nm in names], fontsize=8)
@@ -611,9 +651,7 @@ def plot_contribution_bars(
     axes[-1].set_xlabel(xlabel)
     axes[-1].set_xlim(*edges)
     if len(causes) > 1:  # a legend of the causes that occur
-        handles = [Patch(color=colours[1], label="seen")] + [
-            Patch(color=colours[c], label=f"lost: {causes[c - 2]}") for c in sorted(used)
-        ]
+        handles = [Patch(color=colours[1], label="seen")] + [Patch(color=colours[c], label=f"lost: {causes[c - 2]}") for c in sorted(used)]
         axes[-1].legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, -0.35), fontsize=7, ncol=6, frameon=False)
         key = "gray = seen (camera contributes), coloured = lost, by cause (black: merged), white = marker not in the data"
     else:
@@ -659,8 +697,12 @@ def plot_observed_bars(contributions, *, path=None, title: str | None = None, dp
     if title is None:
         title = f"{c.trial}: cameras that contributed to {c.marker} (C3D camera mask)"
     return plot_contribution_bars(
-        [("observed", names, c.contributed, c.valid)], c.times, xlabel="time [s] from the first frame stored",
-        title=title, path=path, dpi=dpi,
+        [("observed", names, c.contributed, c.valid)],
+        c.times,
+        xlabel="time [s] from the first frame stored",
+        title=title,
+        path=path,
+        dpi=dpi,
     )
 
 
@@ -671,7 +713,6 @@ def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 
     (:data:`CAUSE_COLOURS`)."""
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
-
 
     n = np.where(vis.valid, vis.n_seeing(), -1).T  # (markers, frames)
     k = vis.n_cameras
@@ -697,7 +738,12 @@ def plot_cameras_seeing(vis, *, path=None, title: str | None = None, dpi: int = 
     if left.any():
         side.legend(loc="lower right", fontsize=6, frameon=False)
     im = ax.imshow(
-        n, cmap=cmap, vmin=-1.5, vmax=k + 0.5, aspect="auto", interpolation="nearest",
+        n,
+        cmap=cmap,
+        vmin=-1.5,
+        vmax=k + 0.5,
+        aspect="auto",
+        interpolation="nearest",
         extent=(x[0] - step / 2, x[-1] + step / 2, vis.n_markers - 0.5, -0.5) if len(x) else None,
     )
     ax.set_yticks(range(vis.n_markers), vis.labels, fontsize=6)
@@ -746,7 +792,12 @@ def plot_camera_count(vis, *, path=None, title: str | None = None, dpi: int = 15
     fig = Figure(figsize=(12.5, 1.9 + 0.16 * vis.n_markers), layout="constrained")
     ax = fig.subplots()
     ax.imshow(
-        classes, cmap=cmap, vmin=-1.5, vmax=len(COUNT_COLOURS) - 0.5, aspect="auto", interpolation="nearest",
+        classes,
+        cmap=cmap,
+        vmin=-1.5,
+        vmax=len(COUNT_COLOURS) - 0.5,
+        aspect="auto",
+        interpolation="nearest",
         extent=(x[0] - step / 2, x[-1] + step / 2, vis.n_markers - 0.5, -0.5) if len(x) else None,
     )
     ax.set_yticks(range(vis.n_markers), vis.labels, fontsize=6)
@@ -760,8 +811,15 @@ def plot_camera_count(vis, *, path=None, title: str | None = None, dpi: int = 15
         share = 100.0 * count / total if total else 0.0
         handles.append(Patch(facecolor=colour, edgecolor="none", label=f"{label}: {count} ({share:.2f}%)"))
     handles.append(Patch(facecolor=COUNT_MISSING, edgecolor="0.6", label="marker not in the data"))
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False,
-               title="cameras seeing the marker (marker-frames)", title_fontsize=8)
+    fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncol=len(handles),
+        fontsize=8,
+        frameon=False,
+        title="cameras seeing the marker (marker-frames)",
+        title_fontsize=8,
+    )
     ax.set_title(title or f"{vis.layout}: cameras seeing each marker, frame by frame", fontsize=10)
     if path is not None:
         _save(fig, path, dpi)

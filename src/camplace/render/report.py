@@ -94,8 +94,12 @@ def _camera_rows(layout: Layout, lab: Lab) -> list[dict]:
     """Per camera: the Camera, its installer information and its separation-table row."""
     table = layout.info.cameras if layout.info is not None else {}
     return [
-        {"camera": cam, "install": installer_info(cam, lab, layout.target), "angles": table.get(cam.name),
-         "model": camera_model_text(cam, lab)}
+        {
+            "camera": cam,
+            "install": installer_info(cam, lab, layout.target),
+            "angles": table.get(cam.name),
+            "model": camera_model_text(cam, lab),
+        }
         for cam in layout.cameras
     ]
 

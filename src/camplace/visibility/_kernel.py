@@ -36,9 +36,34 @@ _HALF_PI = 0.5 * math.pi
 
 @ngjit_parallel
 def visibility_states(
-    cams, aims, cos_fov, frames, tan_h, tan_v, max_range, margin, pos, radius, far_only, merged_bit, hidden_bit,
-    outside_bit, missing_bit, seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit,
-    obstacle_bit, out,
+    cams,
+    aims,
+    cos_fov,
+    frames,
+    tan_h,
+    tan_v,
+    max_range,
+    margin,
+    pos,
+    radius,
+    far_only,
+    merged_bit,
+    hidden_bit,
+    outside_bit,
+    missing_bit,
+    seg_a,
+    seg_b,
+    seg_r,
+    rho,
+    obs_lo,
+    obs_hi,
+    obs_r,
+    obs_axis,
+    obs_cyl,
+    inside,
+    body_bit,
+    obstacle_bit,
+    out,
 ):
     """Fill ``out`` (C, F, M) uint8 with the state flags of every camera, frame, marker.
 
@@ -69,17 +94,71 @@ def visibility_states(
     for task in prange(n_cams * n_frames):
         c = task // n_frames
         _one_view(
-            c, task - c * n_frames, cams, aims, cos_fov, frames, tan_h, tan_v, max_range, margin, pos, radius, far_only,
-            merged_bit, hidden_bit, outside_bit, missing_bit, seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis,
-            obs_cyl, inside, body_bit, obstacle_bit, out,
+            c,
+            task - c * n_frames,
+            cams,
+            aims,
+            cos_fov,
+            frames,
+            tan_h,
+            tan_v,
+            max_range,
+            margin,
+            pos,
+            radius,
+            far_only,
+            merged_bit,
+            hidden_bit,
+            outside_bit,
+            missing_bit,
+            seg_a,
+            seg_b,
+            seg_r,
+            rho,
+            obs_lo,
+            obs_hi,
+            obs_r,
+            obs_axis,
+            obs_cyl,
+            inside,
+            body_bit,
+            obstacle_bit,
+            out,
         )
 
 
 @ngjit
 def _one_view(
-    c, f, cams, aims, cos_fov, frames, tan_h, tan_v, max_range, margin, pos, radius, far_only, merged_bit, hidden_bit,
-    outside_bit, missing_bit, seg_a, seg_b, seg_r, rho, obs_lo, obs_hi, obs_r, obs_axis, obs_cyl, inside, body_bit,
-    obstacle_bit, out,
+    c,
+    f,
+    cams,
+    aims,
+    cos_fov,
+    frames,
+    tan_h,
+    tan_v,
+    max_range,
+    margin,
+    pos,
+    radius,
+    far_only,
+    merged_bit,
+    hidden_bit,
+    outside_bit,
+    missing_bit,
+    seg_a,
+    seg_b,
+    seg_r,
+    rho,
+    obs_lo,
+    obs_hi,
+    obs_r,
+    obs_axis,
+    obs_cyl,
+    inside,
+    body_bit,
+    obstacle_bit,
+    out,
 ):
     """Fill ``out[c, f]``: the states of camera ``c``'s markers in frame ``f`` (the
     arguments are those of :func:`visibility_states`)."""
@@ -167,8 +246,20 @@ def _one_view(
                     if dot < ball_cos[k]:
                         continue
                 if _passes_within(
-                    x, y, z, cams[c, 0], cams[c, 1], cams[c, 2], d, seg_a[f, k, 0], seg_a[f, k, 1], seg_a[f, k, 2],
-                    seg_b[f, k, 0], seg_b[f, k, 1], seg_b[f, k, 2], rho[f, i, k],
+                    x,
+                    y,
+                    z,
+                    cams[c, 0],
+                    cams[c, 1],
+                    cams[c, 2],
+                    d,
+                    seg_a[f, k, 0],
+                    seg_a[f, k, 1],
+                    seg_a[f, k, 2],
+                    seg_b[f, k, 0],
+                    seg_b[f, k, 1],
+                    seg_b[f, k, 2],
+                    rho[f, i, k],
                 ):
                     state = body_bit
                     break
@@ -314,9 +405,7 @@ def segment_reach(pos, radius, seg_a, seg_b, seg_r, defines, rho):
             bx = seg_b[f, k, 0]
             by = seg_b[f, k, 1]
             bz = seg_b[f, k, 2]
-            present = (
-                np.isfinite(ax) and np.isfinite(ay) and np.isfinite(az) and np.isfinite(bx) and np.isfinite(by) and np.isfinite(bz)
-            )
+            present = np.isfinite(ax) and np.isfinite(ay) and np.isfinite(az) and np.isfinite(bx) and np.isfinite(by) and np.isfinite(bz)
             for i in range(n_markers):
                 rho[f, i, k] = 0.0
                 x = pos[f, i, 0]

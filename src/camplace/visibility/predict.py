@@ -44,9 +44,7 @@ def merge_margin_rad(margin_deg: float | None = None, margin_px: float | None = 
         raise ConfigError("merge margin: give it in degrees or in pixels, not both")
     if margin_px is not None:
         if resolution_px is None or fov_deg is None:
-            raise ConfigError(
-                "merge margin in pixels: needs the camera's resolution and field of view (--resolution PX and --fov DEG)"
-            )
+            raise ConfigError("merge margin in pixels: needs the camera's resolution and field of view (--resolution PX and --fov DEG)")
         if not (math.isfinite(margin_px) and margin_px >= 0):
             raise ConfigError(f"merge margin: {float(margin_px):g} pixels is not allowed; expected a number >= 0")
         return math.radians(margin_px * pixel_angle_deg(resolution_px, fov_deg))
@@ -179,8 +177,29 @@ def predict_states(
         if rho.size:
             segment_reach(pos, r, seg_a, seg_b, seg_r, defines, rho)
         visibility_states(
-            cams, unit, cos_fov, frames, tan_h, tan_v, reach, margin, pos, r, lost == "far", MERGED, HIDDEN, OUTSIDE, MISSING,
-            seg_a, seg_b, seg_r, readonly(rho)[0], *obs, BODY, OBSTACLE, out,
+            cams,
+            unit,
+            cos_fov,
+            frames,
+            tan_h,
+            tan_v,
+            reach,
+            margin,
+            pos,
+            r,
+            lost == "far",
+            MERGED,
+            HIDDEN,
+            OUTSIDE,
+            MISSING,
+            seg_a,
+            seg_b,
+            seg_r,
+            readonly(rho)[0],
+            *obs,
+            BODY,
+            OBSTACLE,
+            out,
         )
     return out
 
@@ -389,8 +408,17 @@ def visibility(
     inside = dict.fromkeys((o.name for o in obstacles), 0)
     for trial, seg in zip(trials, per_trial):
         state = predict_states(
-            cams, trial.positions, trial.radius, aims=views.aims, fov_deg=fov_deg, margin_rad=margin, lost=lost,
-            segments=seg, obstacles=obstacles, rotations=views.rotations, fov_rect_deg=views.fov_rect_deg,
+            cams,
+            trial.positions,
+            trial.radius,
+            aims=views.aims,
+            fov_deg=fov_deg,
+            margin_rad=margin,
+            lost=lost,
+            segments=seg,
+            obstacles=obstacles,
+            rotations=views.rotations,
+            fov_rect_deg=views.fov_rect_deg,
             max_range=views.max_range,
         )
         counts = samples_inside(trial.positions, obstacles)
@@ -503,8 +531,7 @@ def camera_views(layout: Layout, lab: Lab | None = None, target=None, fov_deg: f
                 raise ConfigError(f"field of view: camera {cam.name}: {e}") from None
     aims = None if fov_deg is None else np.ascontiguousarray(rotations[:, :, 2])
     texts = tuple(
-        view_text(None if not has_rect[k] else tuple(rect[k]), None if math.isinf(reach[k]) else float(reach[k]), fov_deg)
-        for k in range(n)
+        view_text(None if not has_rect[k] else tuple(rect[k]), None if math.isinf(reach[k]) else float(reach[k]), fov_deg) for k in range(n)
     )
     return CameraViews(aims, rotations if has_rect.any() else None, rect, reach, texts)
 

@@ -407,4 +407,3 @@ def label_index(labels: Sequence[str], label: str, where: str = "") -> int:
     close = [upper[c] for c in difflib.get_close_matches(label.upper(), list(upper), n=5, cutoff=0.5)]
     hint = f"close matches: {', '.join(close)}" if close else f"markers: {', '.join(labels[:12])}" + (" ..." if len(labels) > 12 else "")
     raise ConfigError(f"{where + ': ' if where else ''}no marker {label!r}; {hint}")
-

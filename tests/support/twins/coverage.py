@@ -32,8 +32,9 @@ def coverage_value(seen, weight, kept_count, chosen, min_cameras, margin=0.0, li
     return total
 
 
-def brute_force(sight, seen, weight, k_new, min_sep, *, kept_sight=None, kept_count=None, measure="azimuth",
-                min_cameras=2, margin=0.0, linear=None) -> tuple[float, list[tuple[int, ...]]]:
+def brute_force(
+    sight, seen, weight, k_new, min_sep, *, kept_sight=None, kept_count=None, measure="azimuth", min_cameras=2, margin=0.0, linear=None
+) -> tuple[float, list[tuple[int, ...]]]:
     """(optimal tier 1, every optimal set) over all sets of ``k_new`` candidates pairwise at
     least ``min_sep`` apart and that far from every kept camera; (inf, []) if none fits."""
     sight = np.asarray(sight, dtype=float)

@@ -38,17 +38,18 @@ def one_failure(seen, valid, min_cameras, weight=None) -> tuple[float, list[floa
     w = np.ones(len(v)) if weight is None else np.broadcast_to(np.asarray(weight, dtype=float), seen.shape[1:]).ravel()
     w = np.where(v, w, 0.0)
     none = below(flat, w, min_cameras)
-    return none, [below(flat[:j] + flat[j + 1:], w, min_cameras) for j in range(k)]
+    return none, [below(flat[:j] + flat[j + 1 :], w, min_cameras) for j in range(k)]
 
 
 def worst_of(seen, kept_seen, weight, chosen, min_cameras) -> float:
     """The worst single failure of the layout: chosen candidates plus every kept camera."""
     cols = [seen[:, j] for j in chosen] + [kept_seen[:, f] for f in range(kept_seen.shape[1])]
-    return max(below(cols[:j] + cols[j + 1:], weight, min_cameras) for j in range(len(cols)))
+    return max(below(cols[:j] + cols[j + 1 :], weight, min_cameras) for j in range(len(cols)))
 
 
-def brute_force(sight, seen, weight, k_new, min_sep, *, kept_sight=None, kept_seen=None, measure="azimuth",
-                min_cameras=2, margin=0.0, linear=None):
+def brute_force(
+    sight, seen, weight, k_new, min_sep, *, kept_sight=None, kept_seen=None, measure="azimuth", min_cameras=2, margin=0.0, linear=None
+):
     """(least worst single failure, least coverage value among those, the sets reaching
     both) over every set of ``k_new`` candidates pairwise ``min_sep`` apart and that far
     from the kept cameras; (inf, inf, []) if none fits."""
@@ -66,8 +67,10 @@ def brute_force(sight, seen, weight, k_new, min_sep, *, kept_sight=None, kept_se
             continue
         if any((dk[a] < min_sep - TOL).any() for a in combo):
             continue
-        key = (worst_of(seen, kept_seen, weight, combo, min_cameras),
-               coverage_value(seen, weight, kept_count, combo, min_cameras, margin, linear))
+        key = (
+            worst_of(seen, kept_seen, weight, combo, min_cameras),
+            coverage_value(seen, weight, kept_count, combo, min_cameras, margin, linear),
+        )
         if key[0] < best[0] - 1e-9 or (abs(key[0] - best[0]) <= 1e-9 and key[1] < best[1] - 1e-9):
             best, sets = key, [combo]
         elif abs(key[0] - best[0]) <= 1e-9 and abs(key[1] - best[1]) <= 1e-9:

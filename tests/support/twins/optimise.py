@@ -165,8 +165,11 @@ def view_events_rect(positions, target, samples, weights, fov_rect, max_range, u
             lost = max_range is not None and math.sqrt(float(ray @ ray)) > max_range
             if fov_rect is not None and not lost:
                 x, y, z = float(ray @ right), float(ray @ down), float(ray @ axis)
-                lost = not z > 0 or math.degrees(math.atan2(abs(x), z)) > fov_rect[0] / 2 or \
-                    math.degrees(math.atan2(abs(y), z)) > fov_rect[1] / 2
+                lost = (
+                    not z > 0
+                    or math.degrees(math.atan2(abs(x), z)) > fov_rect[0] / 2
+                    or math.degrees(math.atan2(abs(y), z)) > fov_rect[1] / 2
+                )
             if lost:
                 total += w
         out.append(total)

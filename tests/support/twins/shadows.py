@@ -133,7 +133,7 @@ def strictly_inside(point, obstacle) -> bool:
         return True
     centre = (lo + hi) / 2
     off = [p[j] - centre[j] for j in range(3) if j != obstacle.axis]
-    return off[0] ** 2 + off[1] ** 2 < obstacle.radius ** 2
+    return off[0] ** 2 + off[1] ** 2 < obstacle.radius**2
 
 
 def count_segment_shadows(positions, radius, segments, surfaces):

@@ -50,9 +50,7 @@ def _body_info(trial: Trial, lab: Lab | None) -> BodyInfo:
     except ConfigError as exc:
         return BodyInfo("", body.template, error=str(exc))
     present = segs.present.mean(axis=0) if trial.n_frames else np.zeros(segs.n_segments)
-    return BodyInfo(
-        template, body.template, tuple(row + (float(p),) for row, p in zip(rows, present)), not_formed
-    )
+    return BodyInfo(template, body.template, tuple(row + (float(p),) for row, p in zip(rows, present)), not_formed)
 
 
 @dataclass(frozen=True)
@@ -189,9 +187,7 @@ def format_info(info: TrialInfo) -> str:
         width = max(6, max(len(mk.label) for mk in info.markers))
         lines.append(f"    {'label':<{width}}  valid   gaps  longest gap [frames]")
         for mk in info.markers:
-            lines.append(
-                f"    {mk.label:<{width}}  {mk.n_valid:5d}  {100 * mk.gap_fraction:4.1f}%  {mk.longest_gap:5d}"
-            )
+            lines.append(f"    {mk.label:<{width}}  {mk.n_valid:5d}  {100 * mk.gap_fraction:4.1f}%  {mk.longest_gap:5d}")
     for line in _grouped_exclusions(info.excluded):
         lines.append(f"    left out, {line}")
     mask = info.mask_kind
@@ -204,10 +200,7 @@ def format_info(info: TrialInfo) -> str:
         lines.append(f"  movement    static or in place ({m.horizontal:.2f} m horizontally)")
     else:
         sign = "+" if m.direction > 0 else "-"
-        lines.append(
-            f"  movement    along {sign}{m.progression_axis}, {m.distance:.2f} m in {m.duration:.2f} s "
-            f"({m.speed:.2f} m/s)"
-        )
+        lines.append(f"  movement    along {sign}{m.progression_axis}, {m.distance:.2f} m in {m.duration:.2f} s ({m.speed:.2f} m/s)")
     vertical = f"  vertical    {m.up}"
     if m.vertical_guess and m.vertical_guess != m.up:
         vertical += f" (but the markers look vertical along {m.vertical_guess})"

@@ -301,9 +301,7 @@ def check_data_section(section: ParameterSection, header: Header, size: int, nam
         for pname in ("SCALE", "OFFSET"):
             n = section.numbers_of("ANALOG", pname).size
             if n < channels:
-                raise C3DError(
-                    f"{name}: cannot read: ANALOG:{pname}: {n} value(s) for the {channels} channels of ANALOG:USED"
-                )
+                raise C3DError(f"{name}: cannot read: ANALOG:{pname}: {n} value(s) for the {channels} channels of ANALOG:USED")
     # ezc3d: header frames are 1-based unless the first frame is 0; POINT:FRAMES wins
     first, last = header.first_frame, header.last_frame
     if first:
@@ -327,9 +325,7 @@ def check_data_section(section: ParameterSection, header: Header, size: int, nam
         return found
     layout = f"{points} points and {analogs} analog values per frame"
     if frames < 0:
-        raise C3DError(
-            f"{name}: cannot read: the header's last frame {header.last_frame} is before its first frame {header.first_frame}"
-        )
+        raise C3DError(f"{name}: cannot read: the header's last frame {header.last_frame} is before its first frame {header.first_frame}")
     if header.data_start < 1:
         raise C3DError(f"{name}: cannot read: the header puts the data section at block {header.data_start}")
     if frame_bytes == 0:
@@ -345,7 +341,6 @@ def check_data_section(section: ParameterSection, header: Header, size: int, nam
         # ezc3d would then read rotations into frames it never made (out of bounds)
         said = "POINT:FRAMES says" if from_parameter else "the header says"
         raise C3DError(
-            f"{name}: cannot read: {said} {frames} frames, but the data section holds "
-            f"{data_bytes // frame_bytes} frames of {layout}"
+            f"{name}: cannot read: {said} {frames} frames, but the data section holds {data_bytes // frame_bytes} frames of {layout}"
         )
     return found

@@ -351,10 +351,10 @@ def load_trial(path, lab: Lab | None = None, *, frames=None, include=(), exclude
     return trial
 
 
-
 def load_trials(paths, lab: Lab | None = None, *, frames=None, include=(), exclude=()) -> list[Trial]:
     """Read C3D files into trials, each as :func:`load_trial` reads it."""
     return [load_trial(p, lab, frames=frames, include=include, exclude=exclude) for p in paths]
+
 
 def _exclusion_summary(excluded, n_points: int) -> str:
     counts: dict[str, int] = {}

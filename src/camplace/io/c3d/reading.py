@@ -290,8 +290,7 @@ def _read_header_layout(buf: bytes, header: Header, n_used: int, name: str):
     if header.n_points == 0:
         raise C3DError(f"{name}: cannot read: the header says 0 points per frame but POINT:USED says {n_used}")
     warnings.warn(
-        f"{name}: the header says {header.n_points} points per frame but POINT:USED says {n_used}; "
-        f"read with the header's layout",
+        f"{name}: the header says {header.n_points} points per frame but POINT:USED says {n_used}; read with the header's layout",
         CamplaceWarning,
         stacklevel=5,
     )

@@ -14,6 +14,18 @@ from camplace.io.calibration.common import CONVENTIONS, CalibratedCamera, Calibr
 from camplace.io.calibration.convert import LayoutInput, calibration_layout, read_layout, sniff, to_layout
 from camplace.io.calibration.loading import LOOK_LIMIT_DEG, decide_convention, load_calibration, parse_calibration
 
-__all__ = ["load_calibration", "parse_calibration", "decide_convention", "CalibratedCamera", "Calibration",
-           "CalibrationError", "CONVENTIONS", "LOOK_LIMIT_DEG", "to_layout", "calibration_layout", "read_layout",
-           "LayoutInput", "sniff"]
+__all__ = [
+    "load_calibration",
+    "parse_calibration",
+    "decide_convention",
+    "CalibratedCamera",
+    "Calibration",
+    "CalibrationError",
+    "CONVENTIONS",
+    "LOOK_LIMIT_DEG",
+    "to_layout",
+    "calibration_layout",
+    "read_layout",
+    "LayoutInput",
+    "sniff",
+]

@@ -23,8 +23,7 @@ import numpy as np
 
 from camplace.errors import ConfigError
 
-__all__ = ["CalibratedCamera", "Calibration", "CalibrationError", "RawCamera", "VendorData",
-           "MARKER", "VIDEO", "CONVENTIONS"]
+__all__ = ["CalibratedCamera", "Calibration", "CalibrationError", "RawCamera", "VendorData", "MARKER", "VIDEO", "CONVENTIONS"]
 
 #: ``CalibratedCamera.kind`` of a camera that tracks markers.
 MARKER = "marker"
@@ -112,8 +111,7 @@ class CalibratedCamera:
     active: bool = True
 
     def __post_init__(self):
-        for name, shape in (("position", (3,)), ("rotation", (3, 3)), ("focal_px", (2,)),
-                            ("sensor_px", (2,)), ("principal_point", (2,))):
+        for name, shape in (("position", (3,)), ("rotation", (3, 3)), ("focal_px", (2,)), ("sensor_px", (2,)), ("principal_point", (2,))):
             object.__setattr__(self, name, _frozen(getattr(self, name), shape))
 
     @property
@@ -128,8 +126,10 @@ class CalibratedCamera:
         The symmetric field of view about the optical axis; with the principal point off
         the sensor's centre the frustum is slightly skewed (see ``principal_point``).
         """
-        return (math.degrees(2.0 * math.atan(self.sensor_px[0] / (2.0 * self.focal_px[0]))),
-                math.degrees(2.0 * math.atan(self.sensor_px[1] / (2.0 * self.focal_px[1]))))
+        return (
+            math.degrees(2.0 * math.atan(self.sensor_px[0] / (2.0 * self.focal_px[0]))),
+            math.degrees(2.0 * math.atan(self.sensor_px[1] / (2.0 * self.focal_px[1]))),
+        )
 
     @property
     def horizontal_fov_deg(self) -> float:
@@ -258,8 +258,11 @@ class VendorData:
 
 # ----------------------------------------------------------------------------- text and XML
 
-_BOMS = ((b"\xef\xbb\xbf", "utf-8", "UTF-8"), (b"\xff\xfe", "utf-16-le", "UTF-16 little-endian"),
-         (b"\xfe\xff", "utf-16-be", "UTF-16 big-endian"))
+_BOMS = (
+    (b"\xef\xbb\xbf", "utf-8", "UTF-8"),
+    (b"\xff\xfe", "utf-16-le", "UTF-16 little-endian"),
+    (b"\xfe\xff", "utf-16-be", "UTF-16 big-endian"),
+)
 
 _EXPECTED = "a Vicon .xcp, a Qualisys .qca.txt or an OptiTrack .mcal calibration (XML)"
 
@@ -278,12 +281,13 @@ def decode(data: bytes, source: str) -> str:
     """
     for bom, codec, label in _BOMS:
         if data.startswith(bom):
-            body = data[len(bom):]
+            body = data[len(bom) :]
             actual = _sniff(body)
             if actual is not None and actual != codec:
                 raise CalibrationError(
                     f"{source}: starts with a {label} byte-order mark but the text after it is "
-                    f"{_label(actual)}; expected a mark that matches the text (save the file again as UTF-8 or UTF-16)")
+                    f"{_label(actual)}; expected a mark that matches the text (save the file again as UTF-8 or UTF-16)"
+                )
             text = _try(body, codec)
             if text is None:
                 at = _bad_byte(body, codec) + len(bom)
@@ -370,14 +374,15 @@ def parse_xml(text: str, source: str):
         line = text.count("\n", 0, match.start()) + 1
         raise CalibrationError(
             f"{source}: line {line}: declares a document type or entity (<!{match.group(1).upper()}), "
-            f"which calibration files never do and which is refused for safety; expected {_EXPECTED}")
+            f"which calibration files never do and which is refused for safety; expected {_EXPECTED}"
+        )
     parser = ET.XMLPullParser(events=("start", "end"))
     root, depth, count = None, 0, 0
     try:
         # Fed in pieces so that an absurd tree (far more elements, or deeper, than any
         # calibration) is refused before it fills memory.
         for start in range(0, max(len(stripped), 1), _CHUNK):
-            parser.feed(stripped[start:start + _CHUNK])
+            parser.feed(stripped[start : start + _CHUNK])
             for event, elem in parser.read_events():
                 if event == "end":
                     depth -= 1
@@ -427,8 +432,7 @@ class Where:
         return CalibrationError(f"{self.prefix()}{element}{problem}; expected {expected}")
 
 
-def numbers(elem, attr: str, count: int, where: Where, *, required: bool = True,
-            what: str = "numbers") -> tuple[float, ...] | None:
+def numbers(elem, attr: str, count: int, where: Where, *, required: bool = True, what: str = "numbers") -> tuple[float, ...] | None:
     """``count`` finite numbers from a space-separated attribute (None when absent and optional).
 
     Raises
@@ -441,7 +445,7 @@ def numbers(elem, attr: str, count: int, where: Where, *, required: bool = True,
     if raw is None:
         if not required:
             return None
-        raise where.error(f"has no {attr} attribute", f"{attr}=\"...\" with {expected}")
+        raise where.error(f"has no {attr} attribute", f'{attr}="..." with {expected}')
     parts = raw.replace(",", " ").split()
     if len(parts) != count:
         raise where.error(f"{attr}={raw!r} has {len(parts)} values", expected)
@@ -484,8 +488,7 @@ def check_rotation(matrix: np.ndarray, attr: str, where: Where) -> np.ndarray:
     """``matrix`` if it is a rotation (orthonormal within 1e-3, determinant +1)."""
     off = float(np.abs(matrix @ matrix.T - np.eye(3)).max())
     if off > 1e-3:
-        raise where.error(f"{attr} is not a rotation matrix (R Rᵀ differs from I by {off:.3g})",
-                          "an orthonormal 3 x 3 matrix")
+        raise where.error(f"{attr} is not a rotation matrix (R Rᵀ differs from I by {off:.3g})", "an orthonormal 3 x 3 matrix")
     if np.linalg.det(matrix) < 0:
         raise where.error(f"{attr} is a reflection (determinant -1), not a rotation", "a rotation matrix (determinant +1)")
     return matrix
@@ -501,11 +504,13 @@ def quaternion_matrix(q: tuple[float, float, float, float], attr: str, where: Wh
     if n < 1e-9:
         raise where.error(f"{attr} is the zero quaternion", "a unit quaternion x y z w")
     x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 # ----------------------------------------------------------------------------- axes

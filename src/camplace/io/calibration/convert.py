@@ -26,7 +26,17 @@ from camplace.io.layout import load_layout
 from camplace.io.yamlfile import load_yaml, read_text
 from camplace.model import Camera, Layout
 
-__all__ = ["to_layout", "calibration_layout", "read_layout", "cameras_outside", "LayoutInput", "sniff", "nearest_surface", "OUTSIDE_MARGIN", "MASK_CAMERAS"]
+__all__ = [
+    "to_layout",
+    "calibration_layout",
+    "read_layout",
+    "cameras_outside",
+    "LayoutInput",
+    "sniff",
+    "nearest_surface",
+    "OUTSIDE_MARGIN",
+    "MASK_CAMERAS",
+]
 
 #: A camera whose centre is further than this [m] outside the room is "outside the room"
 #: (a camera body hangs in front of its wall; its centre of projection may sit a little
@@ -110,15 +120,26 @@ def to_layout(calibration: Calibration, lab=None, *, name: str | None = None, ke
         and ``residual_mm`` (NaN when the file has none).
     """
     if calibration.cameras and lab is not None and calibration.up != lab.up:
-        raise CalibrationError(f"{calibration.source}: read with {calibration.up.upper()} up, but the lab is "
-                               f"{lab.up.upper()} up; expected the calibration read with up={lab.up!r}")
+        raise CalibrationError(
+            f"{calibration.source}: read with {calibration.up.upper()} up, but the lab is "
+            f"{lab.up.upper()} up; expected the calibration read with up={lab.up!r}"
+        )
     target = None if lab is None else lab.aim_point()
     cams = []
     for c in calibration.cameras:
         surface = nearest_surface(c.position, lab)[0] if lab is not None else ""
-        cams.append(Camera(
-            name=c.name, position=c.position, surface=surface, kept=kept, aim=_aim(c, target),
-            rotation=c.rotation, fov_deg=c.fov_deg, residual_mm=float(c.residual_mm)))
+        cams.append(
+            Camera(
+                name=c.name,
+                position=c.position,
+                surface=surface,
+                kept=kept,
+                aim=_aim(c, target),
+                rotation=c.rotation,
+                fov_deg=c.fov_deg,
+                residual_mm=float(c.residual_mm),
+            )
+        )
     stem = Path(calibration.source).name.split(".")[0] or "calibration"
     return Layout(cameras=tuple(cams), target=target, name=name or stem)
 
@@ -203,14 +224,15 @@ def read_layout(path, lab=None, *, kept: bool = False, outside: str = "warn", ax
         if far and outside != "ignore":
             where = lab.source or "the lab"
             first, d = far[0]
-            what = (f"{source}: camera{'s' if len(far) > 1 else ''} "
-                    + ", ".join(f"{n} ({x:.2f} m)" for n, x in far[:6]) + (", ..." if len(far) > 6 else "")
-                    + f" {'are' if len(far) > 1 else 'is'} outside the room of {where}")
+            what = (
+                f"{source}: camera{'s' if len(far) > 1 else ''} "
+                + ", ".join(f"{n} ({x:.2f} m)" for n, x in far[:6])
+                + (", ..." if len(far) > 6 else "")
+                + f" {'are' if len(far) > 1 else 'is'} outside the room of {where}"
+            )
             if outside == "error":
-                raise CalibrationError(f"{what}; expected cameras inside it (is the file from this lab, in its units "
-                                       f"and up axis?)")
-            warnings.warn(f"{what} (scored on the surface nearest each); is the file from this lab?",
-                          CamplaceWarning, stacklevel=2)
+                raise CalibrationError(f"{what}; expected cameras inside it (is the file from this lab, in its units and up axis?)")
+            warnings.warn(f"{what} (scored on the surface nearest each); is the file from this lab?", CamplaceWarning, stacklevel=2)
     return LayoutInput(layout, source, cal, tuple(notes))
 
 

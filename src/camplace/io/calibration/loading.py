@@ -57,8 +57,15 @@ CLOSE_COSINE = 0.2
 _KINDS = "a Vicon .xcp (root <Cameras>), a Qualisys calibration (<calibration>) or an OptiTrack .mcal (<calibrationProfile>)"
 
 
-def load_calibration(path, *, up: str = "z", units: str | None = None, convention: str | None = None,
-                     target: Sequence[float] | None = None, source_up: str | None = None) -> Calibration:
+def load_calibration(
+    path,
+    *,
+    up: str = "z",
+    units: str | None = None,
+    convention: str | None = None,
+    target: Sequence[float] | None = None,
+    source_up: str | None = None,
+) -> Calibration:
     """Read a Vicon ``.xcp``, Qualisys ``.qca.txt`` / XML or OptiTrack ``.mcal`` file.
 
     The format is recognised by its content, not its suffix.  Every decision (format,
@@ -102,13 +109,19 @@ def load_calibration(path, *, up: str = "z", units: str | None = None, conventio
         data = read_bounded(source, "a calibration file")
     except ConfigError as e:
         raise CalibrationError(str(e)) from None
-    return parse_calibration(data, source, up=up, units=units, convention=convention, target=target,
-                             source_up=source_up)
+    return parse_calibration(data, source, up=up, units=units, convention=convention, target=target, source_up=source_up)
 
 
-def parse_calibration(data: bytes | str, source: str = "<calibration>", *, up: str = "z", units: str | None = None,
-                      convention: str | None = None, target: Sequence[float] | None = None,
-                      source_up: str | None = None) -> Calibration:
+def parse_calibration(
+    data: bytes | str,
+    source: str = "<calibration>",
+    *,
+    up: str = "z",
+    units: str | None = None,
+    convention: str | None = None,
+    target: Sequence[float] | None = None,
+    source_up: str | None = None,
+) -> Calibration:
     """:func:`load_calibration` from the file's bytes (or text); ``source`` names it in messages."""
     _check_choice(up, "xyz", "up", source)
     if source_up is not None:
@@ -121,14 +134,12 @@ def parse_calibration(data: bytes | str, source: str = "<calibration>", *, up: s
     root = parse_xml(text, source)
     vendor = _vendor(root, source)
     raw = vendor.read(root, source)
-    return _assemble(raw, source, up=up, units=units or raw.units, convention=convention,
-                     target=target, source_up=source_up or raw.up)
+    return _assemble(raw, source, up=up, units=units or raw.units, convention=convention, target=target, source_up=source_up or raw.up)
 
 
 def _check_choice(value, choices, name: str, source: str) -> None:
     if value not in choices:
-        raise CalibrationError(f"{source}: {name}={value!r} is not one of {', '.join(map(repr, choices))}; "
-                               f"expected one of them")
+        raise CalibrationError(f"{source}: {name}={value!r} is not one of {', '.join(map(repr, choices))}; expected one of them")
 
 
 def _vendor(root, source: str):
@@ -138,18 +149,17 @@ def _vendor(root, source: str):
         return optitrack
     if qualisys.find(root) is not None:
         return qualisys
-    raise CalibrationError(f"{source}: is XML with root element <{local(root.tag)}>, not a calibration; "
-                           f"expected {_KINDS}")
+    raise CalibrationError(f"{source}: is XML with root element <{local(root.tag)}>, not a calibration; expected {_KINDS}")
 
 
 # ----------------------------------------------------------------------------- assembling
 
 
-def _assemble(raw: VendorData, source: str, *, up: str, units: str, convention: str | None,
-              target, source_up: str) -> Calibration:
-    notes = [f"format: {raw.what}; positions in {units}, {source_up.upper()} up"
-             + ("" if source_up == up else
-                f", rotated into the lab's {up.upper()} up ({_axes_note(source_up, up)})")]
+def _assemble(raw: VendorData, source: str, *, up: str, units: str, convention: str | None, target, source_up: str) -> Calibration:
+    notes = [
+        f"format: {raw.what}; positions in {units}, {source_up.upper()} up"
+        + ("" if source_up == up else f", rotated into the lab's {up.upper()} up ({_axes_note(source_up, up)})")
+    ]
     notes += raw.notes
     doubts = list(raw.warnings)
     if not raw.cameras:
@@ -170,17 +180,19 @@ def _assemble(raw: VendorData, source: str, *, up: str, units: str, convention: 
         else:
             used.append(cam)
     if not used:
-        raise CalibrationError(f"{source}: no camera left to use ({len(raw.cameras)} read: "
-                               f"{_why_left_out(raw.cameras)}); expected at least one active, calibrated marker camera")
+        raise CalibrationError(
+            f"{source}: no camera left to use ({len(raw.cameras)} read: "
+            f"{_why_left_out(raw.cameras)}); expected at least one active, calibrated marker camera"
+        )
 
     turn = up_rotation(source_up, up)
     scale = 1.0 / UNITS[units]
     positions = np.array([turn @ c.position for c in used]) * scale
     matrices = np.array([c.rotation for c in used])
     reference, about = _reference(positions, target, source)
-    chosen, lines, doubt = decide_convention(positions, matrices, turn, reference, raw.preferred,
-                                             names=[c.name for c in used], forced=convention, about=about,
-                                             source=source)
+    chosen, lines, doubt = decide_convention(
+        positions, matrices, turn, reference, raw.preferred, names=[c.name for c in used], forced=convention, about=about, source=source
+    )
     notes += lines
     doubts += doubt
     _check_spread(positions, units, source, doubts)
@@ -214,8 +226,7 @@ def _unique_ids(cameras: list[RawCamera], source: str) -> None:
     seen: dict[str, str] = {}
     for cam in cameras:
         if cam.id in seen:
-            raise CalibrationError(f"{source}: camera {cam.name}: id {cam.id} is also camera {seen[cam.id]}'s; "
-                                   f"expected each camera once")
+            raise CalibrationError(f"{source}: camera {cam.name}: id {cam.id} is also camera {seen[cam.id]}'s; expected each camera once")
         seen[cam.id] = cam.name
 
 
@@ -244,8 +255,10 @@ def _check_spread(positions: np.ndarray, units: str, source: str, doubts: list[s
         return
     span = float(np.linalg.norm(np.ptp(positions, axis=0)))
     if not 0.5 <= span <= 100.0:
-        doubts.append(f"{source}: the cameras span {span:.3g} m with positions read in {units}; "
-                      f"expected a few metres (if the file is in other units, give units=)")
+        doubts.append(
+            f"{source}: the cameras span {span:.3g} m with positions read in {units}; "
+            f"expected a few metres (if the file is in other units, give units=)"
+        )
 
 
 def _frame(matrix: np.ndarray, convention: str) -> np.ndarray:
@@ -261,10 +274,18 @@ def _axes(matrices: np.ndarray, turn: np.ndarray, convention: str) -> np.ndarray
     return np.array([turn @ _frame(m, convention)[:, 2] for m in matrices])
 
 
-def decide_convention(positions: np.ndarray, matrices: np.ndarray, turn: np.ndarray, reference: np.ndarray | None,
-                      preferred: Sequence[str], *, names: Sequence[str], forced: str | None = None,
-                      about: str = "the centre of the camera positions",
-                      source: str = "<calibration>") -> tuple[str, list[str], list[str]]:
+def decide_convention(
+    positions: np.ndarray,
+    matrices: np.ndarray,
+    turn: np.ndarray,
+    reference: np.ndarray | None,
+    preferred: Sequence[str],
+    *,
+    names: Sequence[str],
+    forced: str | None = None,
+    about: str = "the centre of the camera positions",
+    source: str = "<calibration>",
+) -> tuple[str, list[str], list[str]]:
     """Which reading of the file's rotations makes the cameras look into the volume.
 
     Parameters
@@ -300,9 +321,18 @@ def decide_convention(positions: np.ndarray, matrices: np.ndarray, turn: np.ndar
     if reference is None:
         chosen = forced or preferred[0]
         why = "given" if forced else "the vendor's usual reading"
-        return chosen, [f"convention: {_describe(chosen)} ({why}; with a single camera position the data cannot decide)"], (
-            [] if forced else [f"{source}: the data cannot decide which way the rotations go (one camera position); "
-                               f"used {chosen}, the vendor's usual reading"])
+        return (
+            chosen,
+            [f"convention: {_describe(chosen)} ({why}; with a single camera position the data cannot decide)"],
+            (
+                []
+                if forced
+                else [
+                    f"{source}: the data cannot decide which way the rotations go (one camera position); "
+                    f"used {chosen}, the vendor's usual reading"
+                ]
+            ),
+        )
     towards = reference - positions
     distance = np.linalg.norm(towards, axis=1)
     towards = np.divide(towards, distance[:, None], out=np.zeros_like(towards), where=distance[:, None] > 1e-9)
@@ -320,29 +350,33 @@ def decide_convention(positions: np.ndarray, matrices: np.ndarray, turn: np.ndar
         axes = {c: _axes(matrices, turn, c) for c in CONVENTIONS}
         rivals = [c for c in order[1:] if not np.allclose(axes[c], axes[best], atol=1e-6)]
         runner = rivals[0] if rivals else None
-        lines.append(f"convention: {_describe(best)}, decided on the data: {score}"
-                     + (f", {inside[runner]} under the next best reading ({runner})" if runner else
-                        " (every reading gives the same optical axes)"))
+        lines.append(
+            f"convention: {_describe(best)}, decided on the data: {score}"
+            + (f", {inside[runner]} under the next best reading ({runner})" if runner else " (every reading gives the same optical axes)")
+        )
         mean = {c: float(np.mean(cos)) for c, cos in cosines.items()}
         rival = next((c for c in rivals if inside[c] >= inside[best] - n / 4 and mean[c] > mean[best] - CLOSE_COSINE), None)
         if rival is not None:
-            doubts.append(f"{source}: the data cannot decide which way the rotations go ({inside[best]} of {n} "
-                          f"cameras look into the volume as {best}, {inside[rival]} as {rival}); used {best}, "
-                          + ("under which more look in" if inside[best] > inside[rival] else "the vendor's usual reading")
-                          + " (give convention= to choose)")
+            doubts.append(
+                f"{source}: the data cannot decide which way the rotations go ({inside[best]} of {n} "
+                f"cameras look into the volume as {best}, {inside[rival]} as {rival}); used {best}, "
+                + ("under which more look in" if inside[best] > inside[rival] else "the vendor's usual reading")
+                + " (give convention= to choose)"
+            )
     if 2 * inside[chosen] <= n:  # not even a majority looks in
         if not forced:
             raise CalibrationError(
                 f"{source}: the cameras mostly look away from the capture volume under every reading of the "
                 f"rotations (at best {inside[best]} of {n} look within {LOOK_LIMIT_DEG:g}° of {about}, as {best}); "
-                f"expected cameras that look into the volume (is the file from this lab? give target= or convention=)")
-        doubts.append(f"{source}: with the given convention {chosen} only {inside[chosen]} of {n} cameras look "
-                      f"into the volume")
-    away = [f"{names[i]} ({math.degrees(math.acos(max(-1.0, min(1.0, c)))):.0f}°)"
-            for i, c in enumerate(cosines[chosen]) if not c > limit]
+                f"expected cameras that look into the volume (is the file from this lab? give target= or convention=)"
+            )
+        doubts.append(f"{source}: with the given convention {chosen} only {inside[chosen]} of {n} cameras look into the volume")
+    away = [f"{names[i]} ({math.degrees(math.acos(max(-1.0, min(1.0, c)))):.0f}°)" for i, c in enumerate(cosines[chosen]) if not c > limit]
     if away and 2 * inside[chosen] > n:
-        doubts.append(f"{source}: camera{'s' if len(away) > 1 else ''} {', '.join(away)} look{'' if len(away) > 1 else 's'} "
-                      f"away from {about} (more than {LOOK_LIMIT_DEG:g}° off)")
+        doubts.append(
+            f"{source}: camera{'s' if len(away) > 1 else ''} {', '.join(away)} look{'' if len(away) > 1 else 's'} "
+            f"away from {about} (more than {LOOK_LIMIT_DEG:g}° off)"
+        )
     return chosen, lines, doubts
 
 
@@ -355,9 +389,17 @@ def _describe(convention: str) -> str:
 def _calibrated(cam: RawCamera, vendor: str, turn: np.ndarray, scale: float, convention: str) -> CalibratedCamera:
     fx, fy = cam.focal_px
     return CalibratedCamera(
-        name=cam.name, id=cam.id, vendor=vendor,
+        name=cam.name,
+        id=cam.id,
+        vendor=vendor,
         position=turn @ cam.position * scale,
         rotation=turn @ _frame(cam.rotation, convention),
-        focal_px=cam.focal_px, sensor_px=cam.sensor_px, principal_point=cam.principal_point,
-        pixel_aspect=fx / fy, residual_mm=cam.residual_mm, residual_px=cam.residual_px,
-        kind=cam.kind, active=cam.active)
+        focal_px=cam.focal_px,
+        sensor_px=cam.sensor_px,
+        principal_point=cam.principal_point,
+        pixel_aspect=fx / fy,
+        residual_mm=cam.residual_mm,
+        residual_px=cam.residual_px,
+        kind=cam.kind,
+        active=cam.active,
+    )

@@ -38,9 +38,15 @@ def read(root, source: str) -> VendorData:
     elems = [e for c in root.iter() if local(c.tag) == "Cameras" for e in c if local(e.tag) == "Camera"]
     cameras = [_camera(e, i, Where(source, element="Camera")) for i, e in enumerate(elems)]
     # OptiTrack documents cameras looking along -z; Extrinsic is the camera's pose.
-    return VendorData(VENDOR, WHAT, cameras, units="m", up="y",
-                      preferred=("camera-to-world-z", "world-to-camera-z", "camera-to-world+z", "world-to-camera+z"),
-                      notes=notes)
+    return VendorData(
+        VENDOR,
+        WHAT,
+        cameras,
+        units="m",
+        up="y",
+        preferred=("camera-to-world-z", "world-to-camera-z", "camera-to-world+z", "world-to-camera+z"),
+        notes=notes,
+    )
 
 
 def _camera(elem, index: int, where: Where) -> RawCamera:
@@ -51,9 +57,16 @@ def _camera(elem, index: int, where: Where) -> RawCamera:
     name = f"cam{number_id}" if number_id else f"cam{index + 1}"
     where = where.of(name)
     active = flag(props, "Enabled", default=True) if props is not None else True
-    kind = VIDEO if any(_VIDEO_KEY.search(key) and _VIDEO_VALUE.search(value)
-                        for e in (elem, props, children.get("Attributes")) if e is not None
-                        for key, value in e.attrib.items()) else MARKER
+    kind = (
+        VIDEO
+        if any(
+            _VIDEO_KEY.search(key) and _VIDEO_VALUE.search(value)
+            for e in (elem, props, children.get("Attributes"))
+            if e is not None
+            for key, value in e.attrib.items()
+        )
+        else MARKER
+    )
     for needed in ("Attributes", "Intrinsic", "Extrinsic"):
         if needed not in children:
             raise where.error(f"has no <{needed}> element", f"an <{needed} .../> inside each <Camera>")
@@ -67,5 +80,14 @@ def _camera(elem, index: int, where: Where) -> RawCamera:
     position = np.array([number(x, axis, xw, what="coordinate [m]") for axis in "XYZ"])
     matrix = np.array([number(x, f"OrientMatrix{i}", xw) for i in range(9)]).reshape(3, 3)
     check_rotation(matrix, "OrientMatrix0 ... OrientMatrix8", xw)
-    return RawCamera(name, ident, position=position, rotation=matrix, focal_px=(fx, fy),
-                     sensor_px=(width, height), principal_point=principal, kind=kind, active=active)
+    return RawCamera(
+        name,
+        ident,
+        position=position,
+        rotation=matrix,
+        focal_px=(fx, fy),
+        sensor_px=(width, height),
+        principal_point=principal,
+        kind=kind,
+        active=active,
+    )

@@ -36,16 +36,26 @@ def read(root, source: str) -> VendorData:
     calibration = find(root)
     notes, warnings = [], []
     if not flag(calibration, "calibrated", default=True):
-        warnings.append(f'{source}: the calibration says calibrated="{calibration.get("calibrated")}" '
-                        f"(QTM did not finish it); its cameras are read anyway")
-    cameras = [_camera(elem, i, Where(source, element="camera"))
-               for i, elem in enumerate(e for c in calibration if local(c.tag) == "cameras"
-                                        for e in c if local(e.tag) == "camera")]
+        warnings.append(
+            f'{source}: the calibration says calibrated="{calibration.get("calibrated")}" '
+            f"(QTM did not finish it); its cameras are read anyway"
+        )
+    cameras = [
+        _camera(elem, i, Where(source, element="camera"))
+        for i, elem in enumerate(e for c in calibration if local(c.tag) == "cameras" for e in c if local(e.tag) == "camera")
+    ]
     # Pose2Sim reads <transform> as the camera's pose in the lab, then turns the camera 180°
     # about its x axis to reach OpenCV's +z: camera to world, looking along -z.
-    return VendorData(VENDOR, WHAT, cameras, units="mm", up="z",
-                      preferred=("camera-to-world-z", "camera-to-world+z", "world-to-camera-z", "world-to-camera+z"),
-                      notes=notes, warnings=warnings)
+    return VendorData(
+        VENDOR,
+        WHAT,
+        cameras,
+        units="mm",
+        up="z",
+        preferred=("camera-to-world-z", "camera-to-world+z", "world-to-camera-z", "world-to-camera+z"),
+        notes=notes,
+        warnings=warnings,
+    )
 
 
 def _camera(elem, index: int, where: Where) -> RawCamera:
@@ -77,7 +87,15 @@ def _camera(elem, index: int, where: Where) -> RawCamera:
     positive(width, "sensorMaxU - sensorMinU", kw, "sensorMaxU above sensorMinU")
     positive(height, "sensorMaxV - sensorMinV", kw, "sensorMaxV above sensorMinV")
     principal = (px("centerPointU") - u_min, px("centerPointV") - v_min)
-    return RawCamera(name, ident, position=position, rotation=matrix, focal_px=(fx, fy),
-                     sensor_px=(width, height), principal_point=principal,
-                     residual_mm=number(elem, "avg-residual", where.at("camera"), required=False),
-                     kind=kind, active=active)
+    return RawCamera(
+        name,
+        ident,
+        position=position,
+        rotation=matrix,
+        focal_px=(fx, fy),
+        sensor_px=(width, height),
+        principal_point=principal,
+        residual_mm=number(elem, "avg-residual", where.at("camera"), required=False),
+        kind=kind,
+        active=active,
+    )

@@ -29,9 +29,15 @@ def read(root, source: str) -> VendorData:
         cameras.append(_camera(elem, i, Where(source, element="Camera"), notes))
     # Public readers take translation = -R POSITION (world to camera, looking along +z): the
     # preferred reading when the data cannot decide.
-    return VendorData(VENDOR, WHAT, cameras, units="mm", up="z",
-                      preferred=("world-to-camera+z", "camera-to-world+z", "world-to-camera-z", "camera-to-world-z"),
-                      notes=notes)
+    return VendorData(
+        VENDOR,
+        WHAT,
+        cameras,
+        units="mm",
+        up="z",
+        preferred=("world-to-camera+z", "camera-to-world+z", "world-to-camera-z", "camera-to-world-z"),
+        notes=notes,
+    )
 
 
 def _camera(elem, index: int, where: Where, notes: list[str]) -> RawCamera:
@@ -44,8 +50,7 @@ def _camera(elem, index: int, where: Where, notes: list[str]) -> RawCamera:
     kind = VIDEO if "VIDEO" in (elem.get("TYPE") or "").upper() else MARKER
     frames = [k for f in elem if local(f.tag) == "KeyFrames" for k in f if local(k.tag) == "KeyFrame"]
     if not frames:
-        return RawCamera(name, ident, kind=kind, usable=False,
-                         why="has no KeyFrame (deactivated during calibration)")
+        return RawCamera(name, ident, kind=kind, usable=False, why="has no KeyFrame (deactivated during calibration)")
     if len(frames) > 1:
         notes.append(f"camera {name}: {len(frames)} KeyFrames; the last one is used")
     key = frames[-1]
@@ -55,19 +60,21 @@ def _camera(elem, index: int, where: Where, notes: list[str]) -> RawCamera:
         positive(value, attr, where.at("Camera"), "a sensor of more than zero pixels")
     aspect = number(elem, "PIXEL_ASPECT_RATIO", where.at("Camera"), required=False)
     aspect = 1.0 if aspect != aspect else positive(aspect, "PIXEL_ASPECT_RATIO", where.at("Camera"), "a ratio above zero")
-    focal = positive(number(key, "FOCAL_LENGTH", kw, what="focal length [px]"), "FOCAL_LENGTH", kw,
-                     "a focal length above zero [px]")
+    focal = positive(number(key, "FOCAL_LENGTH", kw, what="focal length [px]"), "FOCAL_LENGTH", kw, "a focal length above zero [px]")
     principal = numbers(key, "PRINCIPAL_POINT", 2, kw, required=False, what="pixel coordinates")
     if principal is None:
         principal = (sensor[0] / 2.0, sensor[1] / 2.0)
     orientation = numbers(key, "ORIENTATION", 4, kw, what="quaternion components x y z w")
     return RawCamera(
-        name, ident,
+        name,
+        ident,
         position=np.array(numbers(key, "POSITION", 3, kw, what="coordinates [mm]")),
         rotation=quaternion_matrix(orientation, "ORIENTATION", kw),
         # the doc's vertical field of view: 2 atan(height aspect / (2 f)), so f_v = f / aspect
         focal_px=(focal, focal / aspect),
-        sensor_px=sensor, principal_point=principal,
+        sensor_px=sensor,
+        principal_point=principal,
         residual_mm=number(key, "WORLD_ERROR", kw, required=False),
         residual_px=number(key, "IMAGE_ERROR", kw, required=False),
-        kind=kind)
+        kind=kind,
+    )

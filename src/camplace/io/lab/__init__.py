@@ -15,6 +15,14 @@ from camplace.io.lab.reading import (
 from camplace.io.lab.writing import camera_model_entries, camera_model_yaml, dump_lab
 
 __all__ = [
-    "load_lab", "parse_lab", "dump_lab", "parse_cameras", "inside_room", "obstacles_around", "camera_model_entries",
-    "camera_model_yaml", "ANY_SURFACE", "DEFAULT_UP",
+    "load_lab",
+    "parse_lab",
+    "dump_lab",
+    "parse_cameras",
+    "inside_room",
+    "obstacles_around",
+    "camera_model_entries",
+    "camera_model_yaml",
+    "ANY_SURFACE",
+    "DEFAULT_UP",
 ]

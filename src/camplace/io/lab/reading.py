@@ -59,7 +59,13 @@ from camplace.model import (
 )
 
 __all__ = [
-    "load_lab", "parse_lab", "parse_cameras", "inside_room", "obstacles_around", "ANY_SURFACE", "DEFAULT_UP",
+    "load_lab",
+    "parse_lab",
+    "parse_cameras",
+    "inside_room",
+    "obstacles_around",
+    "ANY_SURFACE",
+    "DEFAULT_UP",
 ]
 
 #: A marker radius above this [m] is almost certainly a unit slip.
@@ -144,8 +150,11 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     max_cells, _ = r.value(grid, "grid.max_cells")
     shortest = float(np.min(room.size))
     if cell_raw is not None and cell > shortest:  # one cell wider than the room maps nothing (and draws at absurd scales)
-        raise r.error("grid.cell", f"{_cell_text(r, cell_raw)} is wider than the room's shortest side ({number_text(shortest * UNITS[r.unit])} {r.unit})",
-                      f"a cell side of at most {number_text(shortest * UNITS[r.unit])} {r.unit} (the default is {number_text(schema.default('grid.cell'))} m)")
+        raise r.error(
+            "grid.cell",
+            f"{_cell_text(r, cell_raw)} is wider than the room's shortest side ({number_text(shortest * UNITS[r.unit])} {r.unit})",
+            f"a cell side of at most {number_text(shortest * UNITS[r.unit])} {r.unit} (the default is {number_text(schema.default('grid.cell'))} m)",
+        )
     # The grid's size is known now: refuse it before anything else is done or allocated.
     sized = Lab(room=room, volume=volume, up=up, cell=cell, map_volume=map_volume, max_cells=max_cells, source=source)
     n_cells = sized.check_cells(_cell_text(r, cell_raw))
@@ -166,8 +175,11 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         scheduler = r.string(scheduler, "scheduler", "a Dask scheduler's address, e.g. tcp://10.0.0.5:8786")
     for i, cam in enumerate(cameras):
         for ob in obstacles_around(cam.position, obstacles):
-            r.warn(f"cameras[{i}].position", f"camera {show(cam.name)} is inside obstacle {show(ob.name)}",
-                   "move the camera or check the obstacle's extent")
+            r.warn(
+                f"cameras[{i}].position",
+                f"camera {show(cam.name)} is inside obstacle {show(ob.name)}",
+                "move the camera or check the obstacle's extent",
+            )
 
     lab = Lab(
         room=room,
@@ -225,7 +237,8 @@ def _volume(r: Checker, value, room_raw) -> tuple[Box | None, bool]:
     for a in AXES:
         if raw[a][0] < room_raw[a][0] or raw[a][1] > room_raw[a][1]:
             raise r.error(
-                f"volume.{a}", f"{show(value[a])} reaches outside the room ({a}: {show(list(room_raw[a]))})",
+                f"volume.{a}",
+                f"{show(value[a])} reaches outside the room ({a}: {show(list(room_raw[a]))})",
                 "a capture volume inside the room",
             )
     map_volume, _ = r.value(value, "volume.map")
@@ -253,7 +266,8 @@ def _markers(r: Checker, value) -> dict:
 def _check_radius(r: Checker, path: str, raw, radius: float) -> None:
     if radius > MAX_MARKER_RADIUS:
         r.warn(
-            path, f"{show(raw)} {r.unit} is larger than any motion-capture marker",
+            path,
+            f"{show(raw)} {r.unit} is larger than any motion-capture marker",
             f"give the radius (not the diameter) in {r.unit}, or set units: mm if the file is in millimetres",
         )
 
@@ -338,7 +352,8 @@ def _mounting(r: Checker, value, room_raw, up: str, cell: float) -> Mounting:
         for face, level, outside in (("ceiling", room_height, hi < room_height), ("floor", 0.0, lo > 0)):
             if face in surfaces and outside:
                 r.warn(
-                    "mounting.height", f"{show(m['height'])} leaves out the {face} ({number_text(level)} {r.unit} above the floor)",
+                    "mounting.height",
+                    f"{show(m['height'])} leaves out the {face} ({number_text(level)} {r.unit} above the floor)",
                     f"the {face} gets no candidates: widen the band to {number_text(level)} or drop {face} from mounting.surfaces",
                 )
 
@@ -346,15 +361,15 @@ def _mounting(r: Checker, value, room_raw, up: str, cell: float) -> Mounting:
     if spacing < cell:
         shown = f"{show(spacing_raw)} {r.unit}" if spacing_raw is not None else f"the default {number_text(spacing)} m"
         r.warn(
-            "mounting.spacing", f"{shown} is finer than the map cell ({number_text(cell * UNITS[r.unit])} {r.unit})",
+            "mounting.spacing",
+            f"{shown} is finer than the map cell ({number_text(cell * UNITS[r.unit])} {r.unit})",
             "candidates closer than one cell share it: use a spacing of at least grid.cell",
         )
     setback, _ = r.value(m, "mounting.setback")
     tiers = _tiers(r, m.get("tiers", []), room_height, surfaces, walls)
     zones = r.items(m.get("exclude", []), "mounting.exclude", "a list of zones, each with name and x, y, z bounds")
     exclude = tuple(_zone(r, z, f"mounting.exclude[{i}]", room_raw, up) for i, z in enumerate(zones))
-    return Mounting(surfaces=tuple(surfaces), height=height, spacing=spacing, exclude=exclude, setback=setback,
-                    tiers=tiers)
+    return Mounting(surfaces=tuple(surfaces), height=height, spacing=spacing, exclude=exclude, setback=setback, tiers=tiers)
 
 
 def _tiers(r: Checker, value, room_height: float, surfaces, walls) -> tuple:
@@ -391,7 +406,11 @@ def _zone(r: Checker, value, path: str, room_raw, up: str) -> Zone:
     surface = _surface(r, m["surface"], f"{path}.surface", up) if m.get("surface") is not None else ""
     lo, hi = [], []
     for a in AXES:
-        bounds = [None, None] if m.get(a) is None else r.numbers(m[a], f"{path}.{a}", 2, f"[low, high] {r.u}, null for an open side", nullable=True)
+        bounds = (
+            [None, None]
+            if m.get(a) is None
+            else r.numbers(m[a], f"{path}.{a}", 2, f"[low, high] {r.u}, null for an open side", nullable=True)
+        )
         b_lo = -math.inf if bounds[0] is None else bounds[0]
         b_hi = math.inf if bounds[1] is None else bounds[1]
         if b_lo > b_hi:
@@ -399,8 +418,11 @@ def _zone(r: Checker, value, path: str, room_raw, up: str) -> Zone:
         lo.append(b_lo)
         hi.append(b_hi)
     if not surface and all(m.get(a) is None for a in AXES):
-        raise r.error(path, f"zone {show(name)} has no bounds and no surface, so it excludes every camera position",
-                      "at least one of x, y, z or surface")
+        raise r.error(
+            path,
+            f"zone {show(name)} has no bounds and no surface, so it excludes every camera position",
+            "at least one of x, y, z or surface",
+        )
     # Does it touch the room (or its surface)?  A zone that does not excludes nothing.
     region = {a: list(room_raw[a]) for a in AXES}
     if surface:
@@ -444,8 +466,9 @@ def inside_room(r: Checker, value, path: str, room_raw, what: str, room_of: str 
             if not lo - tol <= p[k] <= hi + tol:
                 # A lab file names what is outside; a layout file names the lab's room.
                 verb = f"is outside the room{room_of}" if room_of else f"puts {what} outside the room"
-                raise r.error(path, f"{show(value)} {verb} ({a}: {show([lo, hi])})",
-                              "a point inside the room" + _slip_hint(r, p, room_raw, tol))
+                raise r.error(
+                    path, f"{show(value)} {verb} ({a}: {show([lo, hi])})", "a point inside the room" + _slip_hint(r, p, room_raw, tol)
+                )
     return [r.metres(x) for x in p]
 
 
@@ -476,7 +499,8 @@ def parse_cameras(
             distance = abs(raw[AXES.index(axis)] - level)
             if r.metres(distance) > setback + MOUNT_TOLERANCE:
                 r.warn(
-                    f"{path}.surface", f"{show(name)} is {number_text(distance)} {r.unit} from the {surface} surface it is mounted on",
+                    f"{path}.surface",
+                    f"{show(name)} is {number_text(distance)} {r.unit} from the {surface} surface it is mounted on",
                     "check its position and surface",
                 )
         keep, _ = r.value(m, "cameras[].keep", f"{path}.keep")
@@ -555,8 +579,11 @@ def _lens(r: Checker, m: dict, path: str) -> dict:
     elif given:
         missing = ({"focal_px", "sensor_px"} - set(given)).pop() if len(given) == 1 else None
         if missing:
-            raise r.error(f"{path}.{missing}", f"missing (needed with {given[0]})",
-                          "focal_px: [fx, fy] and sensor_px: [w, h], both in pixels (or fov: [h, v] [degrees])")
+            raise r.error(
+                f"{path}.{missing}",
+                f"missing (needed with {given[0]})",
+                "focal_px: [fx, fy] and sensor_px: [w, h], both in pixels (or fov: [h, v] [degrees])",
+            )
         pixels = {}
         for key, what in (("focal_px", "[fx, fy]: the focal lengths"), ("sensor_px", "[w, h]: the sensor's width and height")):
             expected = f"{what} in pixels, each > 0"
@@ -581,8 +608,13 @@ def _separation(r: Checker, value) -> tuple[float, str, str, int, float]:
     m = r.mapping(value, "separation", "separation")
     min_deg, _ = r.value(m, "separation.min_deg")
     min_sight, _ = r.value(m, "separation.min_sight_deg")
-    return (min_deg, r.value(m, "separation.measure")[0], r.value(m, "separation.objective")[0],
-            r.value(m, "separation.min_cameras")[0], min_sight)
+    return (
+        min_deg,
+        r.value(m, "separation.measure")[0],
+        r.value(m, "separation.objective")[0],
+        r.value(m, "separation.min_cameras")[0],
+        min_sight,
+    )
 
 
 def _trials(r: Checker, value) -> tuple[tuple[tuple[str, float], ...], bool]:
@@ -628,7 +660,8 @@ def _body(r: Checker, value) -> Body:
         radius = r.metres(r.length(radius_raw, f"{path}.radius", "positive"))
         if radius > MAX_SEGMENT_RADIUS:
             r.warn(
-                f"{path}.radius", f"{show(radius_raw)} {r.unit} is larger than any body segment",
+                f"{path}.radius",
+                f"{show(radius_raw)} {r.unit} is larger than any body segment",
                 f"give the radius (not the diameter) in {r.unit}, or set units: mm if the file is in millimetres",
             )
         segments.append(SegmentSpec(name=name, start=ends[0], end=ends[1], radius=radius))
@@ -651,8 +684,7 @@ def _obstacles(r: Checker, value, room_raw, up: str) -> tuple[Obstacle, ...]:
         given = [kind for kind in ("box", "cylinder") if m.get(kind) is not None]
         if len(given) != 1:
             what = "has both box and cylinder" if len(given) == 2 else "has neither box nor cylinder"
-            raise r.error(path, f"obstacle {show(name)} {what}", "exactly one of box: {x, y, z} or cylinder: "
-                          f"{{centre, radius, {up}}}")
+            raise r.error(path, f"obstacle {show(name)} {what}", f"exactly one of box: {{x, y, z}} or cylinder: {{centre, radius, {up}}}")
         kind = given[0]
         where = f"{path}.{kind}"
         if kind == "box":
@@ -662,8 +694,11 @@ def _obstacles(r: Checker, value, room_raw, up: str) -> tuple[Obstacle, ...]:
             c = r.mapping(m["cylinder"], where, "obstacles[].cylinder")
             for a in flat:
                 if a in c:
-                    raise r.error(f"{where}.{a}", f"{a} is not the up axis (up: {up}); the cylinder is vertical",
-                                  f"its extent along the up axis as {up}: [low, high] {r.u}, and centre: [{', '.join(flat)}]")
+                    raise r.error(
+                        f"{where}.{a}",
+                        f"{a} is not the up axis (up: {up}); the cylinder is vertical",
+                        f"its extent along the up axis as {up}: [low, high] {r.u}, and centre: [{', '.join(flat)}]",
+                    )
             if up not in c:
                 raise r.error(f"{where}.{up}", "missing", f"the cylinder's extent along the up axis, {up}: [low, high] {r.u}")
             centre = r.numbers(c["centre"], f"{where}.centre", 2, f"[{', '.join(flat)}] {r.u}, the two horizontal coordinates of its axis")
@@ -678,14 +713,18 @@ def _obstacles(r: Checker, value, room_raw, up: str) -> tuple[Obstacle, ...]:
         if outside:
             a = outside[0]
             raise r.error(
-                where, f"obstacle {show(name)} is outside the room ({a}: {_span_text(raw[a])}, the room's {a}: "
-                f"{_span_text(room_raw[a])})", "an obstacle inside the room",
+                where,
+                f"obstacle {show(name)} is outside the room ({a}: {_span_text(raw[a])}, the room's {a}: {_span_text(room_raw[a])})",
+                "an obstacle inside the room",
             )
         partly = [a for a in AXES if raw[a][0] < room_raw[a][0] or raw[a][1] > room_raw[a][1]]
         if partly:
             a = partly[0]
-            r.warn(where, f"obstacle {show(name)} reaches outside the room ({a}: {_span_text(raw[a])}, the room's {a}: "
-                   f"{_span_text(room_raw[a])})", "only its part inside the room hides markers: check its extent")
+            r.warn(
+                where,
+                f"obstacle {show(name)} reaches outside the room ({a}: {_span_text(raw[a])}, the room's {a}: {_span_text(room_raw[a])})",
+                "only its part inside the room hides markers: check its extent",
+            )
         if kind == "box":
             lo = [r.metres(raw[a][0]) for a in AXES]
             hi = [r.metres(raw[a][1]) for a in AXES]
@@ -722,11 +761,13 @@ def _check_cells(r: Checker, lab: Lab, cell_raw, n: float) -> None:
         side = float(lab.room.size[k])
         if side > MAX_ROOM_SIDE:
             r.warn(
-                f"room.{a}", f"spans {number_text(side)} m, more than any laboratory",
+                f"room.{a}",
+                f"spans {number_text(side)} m, more than any laboratory",
                 "check the values, or set units: mm (or cm) if the file is not in metres",
             )
     if n > schema.WARN_CELLS:
         r.warn(
-            "grid.cell", cells_message(n, _cell_text(r, cell_raw), lab.map_volume and lab.volume is not None),
+            "grid.cell",
+            cells_message(n, _cell_text(r, cell_raw), lab.map_volume and lab.volume is not None),
             f"more than about {schema.WARN_CELLS:,} may not fit in memory: use a larger cell",
         )

@@ -34,8 +34,13 @@ else:
         return what it held before.  The counter only hands out indices, so ``monotonic``
         ordering is enough: the work itself is published by the end of the parallel
         region."""
-        if not (isinstance(counter, types.Array) and counter.dtype == types.int64 and counter.layout == "C"
-                and isinstance(index, types.Integer) and isinstance(value, types.Integer)):
+        if not (
+            isinstance(counter, types.Array)
+            and counter.dtype == types.int64
+            and counter.layout == "C"
+            and isinstance(index, types.Integer)
+            and isinstance(value, types.Integer)
+        ):
             return None
 
         def codegen(context, builder, signature, args):

@@ -425,8 +425,7 @@ _KAPPA = 1e-13
 
 
 @ngjit_inline
-def _fast_rows(first, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols,
-               lo_buf, hi_buf, ok_buf):
+def _fast_rows(first, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols, lo_buf, hi_buf, ok_buf):
     """Runs (``lo_buf[j]``, ``hi_buf[j]``) of rows ``first + j``, j < ``nb``, without
     testing a centre; ``ok_buf[j]`` is False where the row needs the checked path
     (:func:`_row_columns`, :func:`_settle_run`).  Branch-free, so that the compiler
@@ -618,8 +617,7 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
         for start in range(first, last + 1, _BLOCK):
             nb = min(_BLOCK, last + 1 - start)
             if fast:
-                _fast_rows(start, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols,
-                           lo_buf, hi_buf, ok_buf)
+                _fast_rows(start, nb, cell, wa, va, wu, vu, ww, wv2, vv, ua, c2, qa, inv_qa, big, inv_cell, cols, lo_buf, hi_buf, ok_buf)
             for j in range(nb):
                 row = start + j
                 lo = lo_buf[j]
@@ -628,10 +626,12 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
                     t = (row + 0.5) * cell
                     apex_row = near_apex and abs(t - apex_t) <= cell
                     if not (fast and ok_buf[j]) or apex_row:
-                        lo, hi, near = _row_columns(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz,
-                                                    ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols)
-                        lo, hi = _settle_run(lo, hi, near, apex_s, apex_row, cp, inv_cell, cols,
-                                             t * vx, t * vy, t * vz, px, py, pz, ax, ay, az, c2)
+                        lo, hi, near = _row_columns(
+                            wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ax, ay, az, c2, ua, qa, inv_qa, inv_cell, cols
+                        )
+                        lo, hi = _settle_run(
+                            lo, hi, near, apex_s, apex_row, cp, inv_cell, cols, t * vx, t * vy, t * vz, px, py, pz, ax, ay, az, c2
+                        )
                 if lo <= hi:
                     at = base + row * width
                     diff[at + lo] += 1
@@ -641,8 +641,26 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
 
 @ngjit_parallel
 def count_kernel(
-    apex, axis, cos_half, origins, us, vs, normals, cells, n_rows, n_cols,
-    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_workers, chunk, counter, out,
+    apex,
+    axis,
+    cos_half,
+    origins,
+    us,
+    vs,
+    normals,
+    cells,
+    n_rows,
+    n_cols,
+    col_points,
+    col_offsets,
+    diff_offsets,
+    out_offsets,
+    row_surface,
+    row_index,
+    n_workers,
+    chunk,
+    counter,
+    out,
 ):
     """Add the counts of all cones on all surfaces into ``out`` (flat int64).
 
@@ -681,8 +699,21 @@ def count_kernel(
             if n_rows[si] == 0 or n_cols[si] == 0:
                 continue
             total += _cones_on_surface(
-                apex, axis, cos_half, start, stop, origins[si], us[si], vs[si], normals[si], cells[si],
-                n_rows[si], n_cols[si], col_points[col_offsets[si]:col_offsets[si + 1]], buf, diff_offsets[si],
+                apex,
+                axis,
+                cos_half,
+                start,
+                stop,
+                origins[si],
+                us[si],
+                vs[si],
+                normals[si],
+                cells[si],
+                n_rows[si],
+                n_cols[si],
+                col_points[col_offsets[si] : col_offsets[si + 1]],
+                buf,
+                diff_offsets[si],
             )
         visited[k] = total
     n_all = row_surface.shape[0]
@@ -692,6 +723,15 @@ def count_kernel(
             claim = fetch_add(counter, 1, 1)
             if claim >= n_blocks:
                 break
-            sum_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets,
-                     claim * _ROWS_PER_CLAIM, min((claim + 1) * _ROWS_PER_CLAIM, n_all), out)
+            sum_rows(
+                diff,
+                row_surface,
+                row_index,
+                n_cols,
+                diff_offsets,
+                out_offsets,
+                claim * _ROWS_PER_CLAIM,
+                min((claim + 1) * _ROWS_PER_CLAIM, n_all),
+                out,
+            )
     return visited.sum()

@@ -782,8 +782,9 @@ def _fast_rows(first, nb, cell, cc, pc, sc, pk, eps_ang, r_far2, inv_cell, cols,
 
 
 @ngjit
-def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origin, mx, my, mz, su, sv, cc, pc, sc,
-                       eps_ang, pk, with_planes):
+def _surface_constants(
+    wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origin, mx, my, mz, su, sv, cc, pc, sc, eps_ang, pk, with_planes
+):
     """Fill the per-surface constants of :func:`_fast_rows`; False when the surface's rows
     cannot use it (the row direction near a ball cone's side, or parallel to a tangent
     plane).  Without ``with_planes`` only the cone ``ca`` is used."""
@@ -794,8 +795,7 @@ def _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, origi
     sc[4] = vx * vx + vy * vy + vz * vz
     uu = ux * ux + uy * uy + uz * uz
     sc[5] = uu
-    scale = (math.sqrt(origin[0] ** 2 + origin[1] ** 2 + origin[2] ** 2) + su + sv
-             + math.sqrt(mx * mx + my * my + mz * mz))
+    scale = math.sqrt(origin[0] ** 2 + origin[1] ** 2 + origin[2] ** 2) + su + sv + math.sqrt(mx * mx + my * my + mz * mz)
     sc[6] = _KAPPA * scale
     # Both cones' chords are then of one kind along the whole surface: bounded (the
     # row's direction outside the double cone) or half-lines (inside it); a boundary
@@ -931,14 +931,14 @@ def _union(first, last, f2, l2):
 
 # Slots of a shadow's per-worker setup row (:func:`_prepare`), read by
 # :func:`_shadow_on_surface`.
-_ST_CA = 0        # ball cone of A, or the ball cone the checked rows start from
-_ST_CB = 4        # ball cone of B (c2 = -1: unused)
-_ST_CE = 8        # the end ball's exact cone (a marker beyond a cap)
-_ST_PLANES = 12   # 4 x 3 tangent-plane normals
-_ST_PK = 24       # the planes' angular error bounds
-_ST_EPS = 28      # eps_ang
-_ST_RFAR = 29     # r_far
-_ST_FLAGS = 30    # has_planes, single, fast
+_ST_CA = 0  # ball cone of A, or the ball cone the checked rows start from
+_ST_CB = 4  # ball cone of B (c2 = -1: unused)
+_ST_CE = 8  # the end ball's exact cone (a marker beyond a cap)
+_ST_PLANES = 12  # 4 x 3 tangent-plane normals
+_ST_PK = 24  # the planes' angular error bounds
+_ST_EPS = 28  # eps_ang
+_ST_RFAR = 29  # r_far
+_ST_FLAGS = 30  # has_planes, single, fast
 _ST_SIZE = 33
 
 
@@ -1015,8 +1015,7 @@ def _prepare(kind, p, st, planes, ray, pk):
                 if ww > 0.0:
                     along = ((mx - p[3]) * hx + (my - p[4]) * hy + (mz - p[5]) * hz) * 2.0 / ww
                     along = min(max(along, 0.0), 1.0)
-                a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + 2.0 * along * hx, p[4] + 2.0 * along * hy,
-                                            p[5] + 2.0 * along * hz, np.inf)
+                a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[3] + 2.0 * along * hx, p[4] + 2.0 * along * hy, p[5] + 2.0 * along * hz, np.inf)
             st[0] = a0
             st[1] = a1
             st[2] = a2
@@ -1229,8 +1228,39 @@ def _capsule_row(row, cell, wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, has_plan
 
 
 @ngjit
-def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, base,
-                       ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull, fb, lo_buf, hi_buf, ok_buf):
+def _shadow_on_surface(
+    kind,
+    p,
+    st,
+    o,
+    u,
+    v,
+    nrm,
+    cell,
+    rows,
+    cols,
+    cp,
+    diff,
+    base,
+    ca,
+    cb,
+    ce,
+    planes,
+    pk,
+    cons,
+    xa,
+    ya,
+    xb,
+    yb,
+    cc,
+    pc,
+    sc,
+    hull,
+    fb,
+    lo_buf,
+    hi_buf,
+    ok_buf,
+):
     """Add the runs of one shadow (set up by :func:`_prepare` in ``st``) on one surface
     to ``diff`` (a worker's flat int32 difference buffer; the surface's (rows, cols + 1)
     block starts at ``base``).  The remaining arguments are scratch space.  Returns the
@@ -1262,12 +1292,10 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
     wx = o[0] - mx
     wy = o[1] - my
     wz = o[2] - mz
-    first, last = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
-                             ca[0], ca[1], ca[2], ca[3], cell, rows, cols)
+    first, last = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz, ca[0], ca[1], ca[2], ca[3], cell, rows, cols)
     n_cons = 0
     if kind == CAPSULE:
-        f2, l2 = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz,
-                            cb[0], cb[1], cb[2], cb[3], cell, rows, cols)
+        f2, l2 = _cone_rows(wx, wy, wz, ux, uy, uz, vx, vy, vz, nx, ny, nz, cb[0], cb[1], cb[2], cb[3], cell, rows, cols)
         first, last = _union(first, last, f2, l2)
         if has_planes:
             f3, l3 = _planes_rows(planes, wx, wy, wz, ux, uy, uz, vx, vy, vz, cell, rows, cols, xa, ya, xb, yb)
@@ -1282,8 +1310,7 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
     t_min = 0.0
     t_max = 0.0
     if kind != CAPSULE:
-        known, f4, l4, n_pts, crossing, size = _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols, xa, ya,
-                                                              hull[0], hull[1], hull[2])
+        known, f4, l4, n_pts, crossing, size = _obstacle_rows(p, kind, o, u, v, nrm, cell, rows, cols, xa, ya, hull[0], hull[1], hull[2])
         if known:
             first = max(first, f4)
             last = min(last, l4)
@@ -1304,11 +1331,13 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
     slack = _SLACK * cell
     width = cols + 1
     if single:
-        fast_here = _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ce, ce, planes,
-                                       o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, False)
+        fast_here = _surface_constants(
+            wx, wy, wz, ux, uy, uz, vx, vy, vz, ce, ce, planes, o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, False
+        )
     else:
-        fast_here = fast and _surface_constants(wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes,
-                                                o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, True)
+        fast_here = fast and _surface_constants(
+            wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, True
+        )
     r_far2 = r_far * r_far * (1.0 + 1e-6) + 1e-12
     if fast_here:
         # A capsule wholly on M's side of the plane is met by the ray from M before the
@@ -1332,8 +1361,7 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
                     lo = lo_buf[j]
                     hi = hi_buf[j]
                 else:
-                    lo, hi = _capsule_row(row, cell, wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, has_planes, planes,
-                                          p, cp, inv_cell, cols)
+                    lo, hi = _capsule_row(row, cell, wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, has_planes, planes, p, cp, inv_cell, cols)
                 if lo <= hi:
                     at = base + row * width
                     diff[at + lo] += 1
@@ -1376,8 +1404,7 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
         if kind == CAPSULE:
             lo_s, hi_s = _capsule_interval(w0x, w0y, w0z, ux, uy, uz, ca, cb, has_planes, planes)
         else:
-            lo_s, hi_s = _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons,
-                                           su, slack, xa, ya, xb, yb)
+            lo_s, hi_s = _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons, su, slack, xa, ya, xb, yb)
         lo, hi = to_columns(lo_s, hi_s, inv_cell, cols)
         lo, hi = _settle(lo, hi, kind, p, cp, cols, t * vx, t * vy, t * vz)
         if lo <= hi:
@@ -1387,8 +1414,7 @@ def _shadow_on_surface(kind, p, st, o, u, v, nrm, cell, rows, cols, cp, diff, ba
 
 
 @ngjit
-def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets, diff_offsets,
-            chunk, counter, buf):
+def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets, diff_offsets, chunk, counter, buf):
     """One worker of :func:`shadow_kernel`: claim chunks of ``chunk`` shadows from
     ``counter[0]`` until none is left; per chunk, set every shadow up once, then take
     the surfaces one by one (a worker's writes stay within one surface's block for a
@@ -1434,19 +1460,65 @@ def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_poi
             cols = n_cols[si]
             if rows == 0 or cols == 0:
                 continue
-            cp = col_points[col_offsets[si]:col_offsets[si + 1]]
+            cp = col_points[col_offsets[si] : col_offsets[si + 1]]
             for i in range(start, stop):
-                total += _shadow_on_surface(kinds[i], prm[i], st[i - start], origins[si], us[si], vs[si],
-                                            normals[si], cells[si], rows, cols, cp, buf, diff_offsets[si],
-                                            ca, cb, ce, planes, pk, cons, xa, ya, xb, yb, cc, pc, sc, hull,
-                                            fb, lo_buf, hi_buf, ok_buf)
+                total += _shadow_on_surface(
+                    kinds[i],
+                    prm[i],
+                    st[i - start],
+                    origins[si],
+                    us[si],
+                    vs[si],
+                    normals[si],
+                    cells[si],
+                    rows,
+                    cols,
+                    cp,
+                    buf,
+                    diff_offsets[si],
+                    ca,
+                    cb,
+                    ce,
+                    planes,
+                    pk,
+                    cons,
+                    xa,
+                    ya,
+                    xb,
+                    yb,
+                    cc,
+                    pc,
+                    sc,
+                    hull,
+                    fb,
+                    lo_buf,
+                    hi_buf,
+                    ok_buf,
+                )
     return total
 
 
 @ngjit_parallel
 def shadow_kernel(
-    kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols,
-    col_points, col_offsets, diff_offsets, out_offsets, row_surface, row_index, n_workers, chunk, counter, out,
+    kinds,
+    prm,
+    origins,
+    us,
+    vs,
+    normals,
+    cells,
+    n_rows,
+    n_cols,
+    col_points,
+    col_offsets,
+    diff_offsets,
+    out_offsets,
+    row_surface,
+    row_index,
+    n_workers,
+    chunk,
+    counter,
+    out,
 ):
     """Add the counts of all shadows on all surfaces into ``out`` (flat int64).
 
@@ -1464,8 +1536,9 @@ def shadow_kernel(
     diff = np.zeros((n_workers, diff_offsets[n_surfaces]), dtype=np.int32)
     visited = np.zeros(n_workers, dtype=np.int64)
     for k in prange(n_workers):
-        visited[k] = _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets,
-                             diff_offsets, chunk, counter, diff[k])
+        visited[k] = _worker(
+            kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets, diff_offsets, chunk, counter, diff[k]
+        )
     n_all = row_surface.shape[0]
     n_blocks = (n_all + _ROWS_PER_CLAIM - 1) // _ROWS_PER_CLAIM
     for k in prange(n_workers):
@@ -1473,6 +1546,15 @@ def shadow_kernel(
             claim = fetch_add(counter, 1, 1)
             if claim >= n_blocks:
                 break
-            sum_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets,
-                     claim * _ROWS_PER_CLAIM, min((claim + 1) * _ROWS_PER_CLAIM, n_all), out)
+            sum_rows(
+                diff,
+                row_surface,
+                row_index,
+                n_cols,
+                diff_offsets,
+                out_offsets,
+                claim * _ROWS_PER_CLAIM,
+                min((claim + 1) * _ROWS_PER_CLAIM, n_all),
+                out,
+            )
     return visited.sum()

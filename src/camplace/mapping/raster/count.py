@@ -102,7 +102,7 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
     out = check_out(out, packed["shapes"])
     flat, _ = _count_flat(apex, axis, cos_half, packed)
     for arr, off, shape in zip(out, packed["out_offsets"], packed["shapes"]):
-        arr += flat[off:off + shape[0] * shape[1]].reshape(shape)
+        arr += flat[off : off + shape[0] * shape[1]].reshape(shape)
     return out
 
 
@@ -116,7 +116,14 @@ def _count_flat(apex, axis, cos_half, packed, n_threads: int | None = None, chun
 
     def call(start, stop, n_workers, size, flat):
         return _kernel.count_kernel(
-            apex[start:stop], axis[start:stop], cos_half[start:stop], *surface_arrays(packed), n_workers, size, np.zeros(2, dtype=np.int64), flat
+            apex[start:stop],
+            axis[start:stop],
+            cos_half[start:stop],
+            *surface_arrays(packed),
+            n_workers,
+            size,
+            np.zeros(2, dtype=np.int64),
+            flat,
         )
 
     return count_in_batches(len(cos_half), packed, call, CONE_BATCHES, n_threads, chunk)
@@ -140,8 +147,19 @@ CONE_BATCHES = Batching(_MAX_CONES_PER_CALL, _MIN_CONES_PER_THREAD, _CHUNKS_PER_
 
 #: The surface arrays every raster kernel takes, in its argument order (:func:`pack_surfaces`).
 SURFACE_ARRAYS = (
-    "origins", "us", "vs", "normals", "cells", "rows", "cols", "col_points", "col_offsets", "diff_offsets", "out_offsets",
-    "row_surface", "row_index",
+    "origins",
+    "us",
+    "vs",
+    "normals",
+    "cells",
+    "rows",
+    "cols",
+    "col_points",
+    "col_offsets",
+    "diff_offsets",
+    "out_offsets",
+    "row_surface",
+    "row_index",
 )
 
 
@@ -193,9 +211,7 @@ def _check_cones(cones: Cones) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cos_half = np.ascontiguousarray(cos_half, dtype=np.float64)
     n = len(cos_half)
     if apex.shape != (n, 3) or axis.shape != (n, 3) or cos_half.shape != (n,):
-        raise ValueError(
-            f"cones must have apex (n, 3), axis (n, 3), cos_half (n,), got {apex.shape}, {axis.shape}, {cos_half.shape}"
-        )
+        raise ValueError(f"cones must have apex (n, 3), axis (n, 3), cos_half (n,), got {apex.shape}, {axis.shape}, {cos_half.shape}")
     k, problem = _kernel.first_invalid_cone(apex, axis, cos_half, _UNIT_TOL)
     if problem == _kernel.NOT_FINITE:
         raise ValueError(f"cone {k} has a non-finite apex or axis")
@@ -250,10 +266,19 @@ def pack_surfaces(surfaces: Sequence[Surface]) -> dict:
     row_surface = np.repeat(np.arange(s, dtype=np.int64)[kept], rows[kept])
     row_index = np.concatenate([np.arange(r, dtype=np.int64) for r in rows[kept]] or [np.zeros(0, np.int64)])
     return dict(
-        origins=origins, us=us, vs=vs, normals=np.ascontiguousarray(normals), cells=cells,
-        rows=rows, cols=cols, diff_offsets=diff_offsets,
-        col_points=_kernel.column_points(origins, us, cells, cols), col_offsets=col_offsets, out_offsets=out_offsets,
-        row_surface=row_surface, row_index=row_index,
+        origins=origins,
+        us=us,
+        vs=vs,
+        normals=np.ascontiguousarray(normals),
+        cells=cells,
+        rows=rows,
+        cols=cols,
+        diff_offsets=diff_offsets,
+        col_points=_kernel.column_points(origins, us, cells, cols),
+        col_offsets=col_offsets,
+        out_offsets=out_offsets,
+        row_surface=row_surface,
+        row_index=row_index,
         shapes=[(int(r), int(c)) for r, c in zip(rows, cols)],
     )
 

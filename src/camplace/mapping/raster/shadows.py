@@ -37,7 +37,12 @@ _FRAME_BLOCK = 256
 
 
 def count_segment_shadows(
-    positions, radius, segments: Segments, surfaces: Sequence[Surface], *, out: list[np.ndarray] | None = None,
+    positions,
+    radius,
+    segments: Segments,
+    surfaces: Sequence[Surface],
+    *,
+    out: list[np.ndarray] | None = None,
 ) -> list[np.ndarray]:
     """Number of (frame, marker, segment) shadows holding each cell centre, per surface.
 
@@ -115,9 +120,7 @@ def count_segment_shadows(
     if segments.n_frames != n_frames:
         raise ValueError(f"segments have {segments.n_frames} frames, positions {n_frames}")
     if segments.defines.shape != (segments.n_segments, n_markers):
-        raise ValueError(
-            f"segments.defines has shape {segments.defines.shape}, expected ({segments.n_segments}, {n_markers})"
-        )
+        raise ValueError(f"segments.defines has shape {segments.defines.shape}, expected ({segments.n_segments}, {n_markers})")
     seg_radius = np.asarray(segments.radius, dtype=np.float64)
     if not (np.all(np.isfinite(seg_radius)) and np.all(seg_radius >= 0)):
         raise ValueError(f"segment radii must be finite and >= 0 [m], got {seg_radius}")
@@ -126,7 +129,11 @@ def count_segment_shadows(
 
 
 def count_obstacle_shadows(
-    positions, radius, obstacles: Sequence[Obstacle], surfaces: Sequence[Surface], *,
+    positions,
+    radius,
+    obstacles: Sequence[Obstacle],
+    surfaces: Sequence[Surface],
+    *,
     out: list[np.ndarray] | None = None,
 ) -> list[np.ndarray]:
     """Number of (frame, marker, obstacle) shadows holding each cell centre, per surface.
@@ -197,7 +204,7 @@ def segment_shadows(pos: np.ndarray, rad: np.ndarray, segments: Segments) -> tup
     parts = []
     for f0 in range(0, n_frames, _FRAME_BLOCK):
         f1 = min(f0 + _FRAME_BLOCK, n_frames)
-        m = pos[f0:f1, :, None, :]                    # (f, M, 1, 3)
+        m = pos[f0:f1, :, None, :]  # (f, M, 1, 3)
         a = np.asarray(segments.start[f0:f1])[:, None]  # (f, 1, S, 3)
         b = np.asarray(segments.end[f0:f1])[:, None]
         w = b - a
@@ -248,7 +255,7 @@ def _count(kinds, prm, surfaces, out):
     out = check_out(out, packed["shapes"])
     flat, _ = _count_flat(kinds, prm, packed)
     for arr, off, shape in zip(out, packed["out_offsets"], packed["shapes"]):
-        arr += flat[off:off + shape[0] * shape[1]].reshape(shape)
+        arr += flat[off : off + shape[0] * shape[1]].reshape(shape)
     return out
 
 
@@ -272,8 +279,11 @@ def _check_markers(positions, radius) -> tuple[np.ndarray, np.ndarray]:
     pos = np.ascontiguousarray(positions, dtype=np.float64)
     if pos.ndim != 3 or pos.shape[-1] != 3:
         raise ValueError(f"positions must have shape (n_frames, n_markers, 3), got {pos.shape}")
-    rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), (pos.shape[1],)) if np.ndim(radius) == 0 \
+    rad = (
+        np.broadcast_to(np.asarray(radius, dtype=np.float64), (pos.shape[1],))
+        if np.ndim(radius) == 0
         else np.asarray(radius, dtype=np.float64)
+    )
     if rad.shape != (pos.shape[1],):
         raise ValueError(f"radius must have shape ({pos.shape[1]},), got {rad.shape}")
     if not (np.all(np.isfinite(rad)) and np.all(rad >= 0)):
@@ -291,6 +301,7 @@ def _check_obstacles(obstacles) -> list[Obstacle]:
         if not (np.all(np.isfinite(ob.lo)) and np.all(np.isfinite(ob.hi)) and np.all(ob.lo < ob.hi)):
             raise ValueError(f"obstacle {ob.name!r}: lo {ob.lo} must be finite and below hi {ob.hi} [m]")
         if ob.kind == "cylinder" and not (np.isfinite(ob.radius) and ob.radius > 0 and ob.axis in (0, 1, 2)):
-            raise ValueError(f"obstacle {ob.name!r}: a cylinder needs radius > 0 [m] and axis 0, 1 or 2, "
-                             f"got radius {ob.radius}, axis {ob.axis}")
+            raise ValueError(
+                f"obstacle {ob.name!r}: a cylinder needs radius > 0 [m] and axis 0, 1 or 2, got radius {ob.radius}, axis {ob.axis}"
+            )
     return obstacles
