@@ -50,7 +50,7 @@ def test_map_with_default_lab(trial_file, tmp_path, capsys):
     assert main(["map", str(trial_file), "--out", str(out)]) == 0
     captured = capsys.readouterr()
     assert "no --lab given: using a default lab around the recorded movement" in captured.err
-    assert {p.name for p in out.iterdir()} == {"map.png", "occlusion.npz", "lab-default.yaml"}
+    assert {p.name for p in out.iterdir()} == {"map.png", "occlusion.npz", "lab-default.yaml", "manifest.json"}
     assert "cones" in captured.out
     import camplace
 
@@ -170,7 +170,7 @@ def test_solve_writes_layout_and_report(trial_file, lab_file, tmp_path, capsys):
 
     out = tmp_path / "results"
     assert main(["-q", "solve", "--cameras", "3", "--lab", str(lab_file), str(trial_file), "--out", str(out), "--alternatives", "2"]) == 0
-    assert {p.name for p in out.iterdir()} == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz"}
+    assert {p.name for p in out.iterdir()} == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz", "manifest.json"}
     lab = camplace.load_lab(lab_file)
     layout = camplace.load_layout(out / "layout.yaml", lab)
     assert len(layout.cameras) == 3

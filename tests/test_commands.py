@@ -64,7 +64,7 @@ def test_run_map_writes_what_the_command_line_writes(files, capsys):
     capsys.readouterr()
     r = camplace.run_map([files["trial"]], select=TrialSelection(frames="::2"), out=py_out)
     assert capsys.readouterr() == ("", "")  # the commands layer prints nothing
-    assert _names(py_out) == _names(cli_out) == {"map.png", "occlusion.npz", "lab-default.yaml"}
+    assert _names(py_out) == _names(cli_out) == {"map.png", "occlusion.npz", "lab-default.yaml", "manifest.json"}
     assert sorted(p.name for p in r.written) == sorted(_names(py_out))
     assert (py_out / "lab-default.yaml").read_text() == (cli_out / "lab-default.yaml").read_text()
     a, b = camplace.load_map(cli_out / "occlusion.npz"), camplace.load_map(py_out / "occlusion.npz")
@@ -94,7 +94,7 @@ def test_run_solve_writes_what_the_command_line_writes(files, capsys):
     capsys.readouterr()
     r = camplace.run_solve([str(files["trial"])], lab=str(files["lab"]), request=SolveOptions(cameras=3, alternatives=1), out=py_out)
     assert capsys.readouterr() == ("", "")
-    assert _names(py_out) == _names(cli_out) == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz"}
+    assert _names(py_out) == _names(cli_out) == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz", "manifest.json"}
     lab = camplace.load_lab(files["lab"])
     cli_layout, py_layout = camplace.load_layout(cli_out / "layout.yaml", lab), camplace.load_layout(py_out / "layout.yaml", lab)
     np.testing.assert_array_equal(cli_layout.positions, py_layout.positions)
@@ -167,6 +167,7 @@ def test_run_compare_and_its_notes(files):
         "seeing-good.png",
         "seeing-wide.png",
         "lab-default.yaml",
+        "manifest.json",
     }
 
 

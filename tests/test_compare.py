@@ -547,5 +547,15 @@ def test_compare_command_prints_the_causes(files, capsys):
     data = json.loads((out / "comparison.json").read_text())
     assert {"marker_frames_below_3", "lost_samples", "lost_samples_pct", "marker_frames_below_2_by_cause"} <= set(data["table"][0])
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["report.html", "comparison.json", "bars.png", "plan.png", "map-poor.png", "map-good.png", "seeing-poor.png", "seeing-good.png"]
+        [
+            "report.html",
+            "comparison.json",
+            "bars.png",
+            "plan.png",
+            "map-poor.png",
+            "map-good.png",
+            "seeing-poor.png",
+            "seeing-good.png",
+            "manifest.json",
+        ]
     )

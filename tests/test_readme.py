@@ -36,7 +36,14 @@ def test_readme_results_folder_from_python(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     namespace = {}
     exec(compile(code, "README.md", "exec"), namespace)
-    assert {p.name for p in (tmp_path / "results").iterdir()} == {"layout.yaml", "report.html", "map.png", "plan.png", "occlusion.npz"}
+    assert {p.name for p in (tmp_path / "results").iterdir()} == {
+        "layout.yaml",
+        "report.html",
+        "map.png",
+        "plan.png",
+        "occlusion.npz",
+        "manifest.json",
+    }
     result = namespace["result"]
     assert len(result.layout.cameras) == 3 and len(result.layout.info.alternatives) == 2
     assert capsys.readouterr().out.startswith("optimal ['map.png', 'plan.png', 'occlusion.npz', 'layout.yaml', 'report.html']")

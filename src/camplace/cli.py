@@ -22,6 +22,7 @@ from pathlib import Path
 
 from camplace import __version__
 from camplace.commands import options
+from camplace.commands.manifest import COMMAND_LINE
 from camplace.commands.options import parse_frames
 from camplace.config import schema
 from camplace.config.units import clock_text
@@ -240,11 +241,13 @@ def _add_coverage_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robust", action="store_true", help="coverage: minimise the worst single camera failure first")
 
 
-def _add_out(p: argparse.ArgumentParser, default: str) -> None:
+def _add_out(p: argparse.ArgumentParser, default: str, *, force: bool = False) -> None:
     if Path(default).suffix:
         p.add_argument("--out", default=default, metavar="FILE.png", help=f"picture to write (default: {default})")
     else:
         p.add_argument("--out", default=default, metavar="DIR", help=f"output folder (default: {default}/)")
+    if force:
+        p.add_argument("--force", action="store_true", help="replace the results another command wrote in --out (refused by default)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -266,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
     _add_map_options(p)
-    _add_out(p, "maps")
+    _add_out(p, "maps", force=True)
     p.set_defaults(func=cmd_map, rest="trials", command_parser=p)
 
     p = sub.add_parser("solve", parents=[common], help="recommend where K cameras go (layout.yaml, report.html)")
@@ -277,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_options(p)
     _option(p, "--alternatives", metavar="N")
     _add_coverage_options(p)
-    _add_out(p, "results")
+    _add_out(p, "results", force=True)
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
 
     p = sub.add_parser(
@@ -291,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_map_options(p)
     _add_solve_options(p, keep=False)
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
-    _add_out(p, "results")
+    _add_out(p, "evaluation", force=True)
     p.set_defaults(func=cmd_evaluate, rest="trials", command_parser=p)
 
     p = sub.add_parser("preview", parents=[common], help="draw a lab config (room, volume, mountable regions, exclusions, cameras)")
@@ -321,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     _option(p, "--fov", metavar="DEG")
     _option(p, "--lost", metavar="RULE")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
-    _add_out(p, "cmp")
+    _add_out(p, "cmp", force=True)
     p.set_defaults(func=cmd_compare, rest="inputs", command_parser=p)
 
     p = sub.add_parser("masks", parents=[common], help="observed camera contributions to a marker, from a C3D file's camera mask")
@@ -469,7 +472,7 @@ def cmd_map(args) -> int:
     select, mapping = _selection(args), _mapping(args)  # bad options fail before any work
     _compile_notice(args, _kernel_modules(mapping))
     with _progress(args) as bar:
-        r = run_map(args.trials, lab=args.lab, select=select, mapping=mapping, out=args.out, progress=bar)
+        r = run_map(args.trials, lab=args.lab, select=select, mapping=mapping, out=args.out, progress=bar, force=args.force)
     _notes(args, r.notes)
     _summarise_map(r.omap, r.trials, r.elapsed, Path(args.out))
     return EXIT_OK
@@ -563,6 +566,7 @@ def cmd_solve(args) -> int:
             score=score,
             out=args.out,
             progress=bar,
+            force=args.force,
             keep_from=args.keep_from,
         )
     _notes(args, r.notes)
@@ -615,6 +619,7 @@ def cmd_evaluate(args) -> int:
             score=score,
             out=args.out,
             progress=bar,
+            force=args.force,
         )
     _notes(args, r.notes)
     if args.json:
@@ -779,6 +784,7 @@ def cmd_compare(args) -> int:
             predict=predict,
             out=args.out,
             progress=bar,
+            force=args.force,
         )
     _notes(args, r.notes)
     if args.json:
@@ -1004,6 +1010,7 @@ def _sigterm_as_interrupt():
 def main(argv=None) -> int:
     parser = build_parser()
     args = parse_args(parser, argv)
+    COMMAND_LINE.set(("camplace", *(sys.argv[1:] if argv is None else argv)))
     if args.command is None:
         parser.print_help()
         return EXIT_OK

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
+from camplace.commands.manifest import MANIFEST, Manifest, check_replace
 from camplace.errors import ConfigError
 from camplace.io.atomic import output_set
 from camplace.io.lab import dump_lab
@@ -23,6 +25,7 @@ OWNED_NAMES = (
     "bars.png",
     "map-*.png",
     "seeing-*.png",
+    MANIFEST,
 )
 
 LAB_DEFAULT = "lab-default.yaml"
@@ -38,9 +41,18 @@ def body_words(omap) -> str:
     return ", ".join(names)
 
 
-def results(out):
-    """``with results(out) as s:``: a results folder replaced as a unit on success."""
-    return output_set(out, OWNED_NAMES)
+@contextlib.contextmanager
+def results(out, manifest: Manifest | None = None, *, force: bool = False):
+    """``with results(out, manifest) as s:``: a results folder replaced as a unit on
+    success, its ``manifest.json`` written last (naming every file of the set).  The
+    results of another command in ``out`` are refused unless ``force``
+    (:func:`~camplace.commands.manifest.check_replace`)."""
+    if manifest is not None:
+        check_replace(out, manifest.command, force)
+    with output_set(out, OWNED_NAMES) as s:
+        yield s
+        if manifest is not None:
+            s.write_text(MANIFEST, manifest.with_files(s.names).text())
 
 
 def lab_default_text(lab) -> str:

@@ -6,6 +6,7 @@ import json
 import os
 import re
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,13 +15,15 @@ from camplace import __version__
 from camplace.assess.compare import Comparison, compare
 from camplace.commands._inputs import DEFAULT_LAB_WORDS, lab_notes, lab_words, load_inputs, trial_words
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
+from camplace.commands.manifest import MANIFEST, Manifest, check_replace, manifest_for
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
 from camplace.config import schema
-from camplace.errors import ConfigError
+from camplace.errors import CamplaceWarning, ConfigError
 from camplace.model import Lab, Layout, OcclusionMap, Trial
+from camplace.optimise import mounting_problems
 
 #: What ``run_compare`` writes into ``out`` (NAME: each layout's name as a file-name part).
-OUTPUTS = ("report.html", "comparison.json", "map-NAME.png", "seeing-NAME.png", "bars.png", "plan.png", LAB_DEFAULT)
+OUTPUTS = ("report.html", "comparison.json", "map-NAME.png", "seeing-NAME.png", "bars.png", "plan.png", LAB_DEFAULT, MANIFEST)
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,7 @@ def run_compare(
     predict: VisibilityOptions = VisibilityOptions(),
     out=None,
     progress=None,
+    force: bool = False,
 ) -> CompareResult:
     """What ``camplace compare`` does: score every layout on one map and predict its
     drop-out; given ``out``, write ``report.html``, ``comparison.json`` and the figures
@@ -73,9 +77,13 @@ def run_compare(
         Results folder, replaced as a unit.
     progress : callable(done, total, what), optional
         Called as frames are mapped.
+    force : bool
+        Replace the results of another command in ``out`` (refused by default).
     """
     if not trials:
         raise ConfigError("compare: no trials given; expected C3D files")
+    check_replace(out, "compare", force)
+    manifest = manifest_for("compare", {"layout": list(layouts), "trial": list(trials), "lab": lab, "map": map_file})
     inputs = load_inputs(trials, lab, select, mapping, map_file=map_file, fov=predict.fov)
     # the spacing is checked on the lab given, or on the default room before it grows to hold the cameras
     score.check_for(inputs.lab)
@@ -94,6 +102,10 @@ def run_compare(
     )
     elapsed = time.perf_counter() - t0
     used = comparison.lab
+    if not used.is_default:  # the lab's own mounting rules, not the default room's
+        for layout in comparison.layouts:
+            for text in mounting_problems(layout.cameras, comparison.omap, used):
+                warnings.warn(f"{layout.name}: {text}", CamplaceWarning, stacklevel=2)
     notes = lab_notes(lab, used, inputs.trials) + tuple(comparison.notes)
     table = {
         "layouts": ", ".join(_layout_words(layouts)),
@@ -111,7 +123,7 @@ def run_compare(
     summary = comparison.summary()
     written = ()
     if out is not None:
-        summary, written = write_compare_outputs(out, comparison, table, mapping.scale)
+        summary, written = write_compare_outputs(out, comparison, table, mapping.scale, manifest=manifest, force=force)
     return CompareResult(comparison, used, inputs.trials, summary, elapsed, notes, written)
 
 
@@ -125,14 +137,16 @@ def _map_words(map_file) -> str | None:
     return "given" if isinstance(map_file, OcclusionMap) else os.fspath(map_file)
 
 
-def write_compare_outputs(out, comparison, inputs: dict, scale: str) -> tuple[dict, tuple[Path, ...]]:
+def write_compare_outputs(
+    out, comparison, inputs: dict, scale: str, *, manifest: Manifest | None = None, force: bool = False
+) -> tuple[dict, tuple[Path, ...]]:
     """The results folder of ``compare``, written as one set; returns the summary (with
     the final paths under ``outputs``) and the files written."""
     from camplace.render.report import compare_report
 
     figs = comparison_figures(comparison, scale=scale)
     html = compare_report(comparison, figures=figs, inputs=inputs)
-    with results(out) as s:
+    with results(out, manifest, force=force) as s:
         written = {"report": str(s.final("report.html")), "summary": str(s.final("comparison.json"))}
         for key, png in figs.items():
             kind, _, name = key.partition(":")

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 
 from camplace.assess.masks import mask_agreement
 from camplace.commands._inputs import map_inputs, read_lab, read_layout_input, view_cost
+from camplace.commands.manifest import check_replace, manifest_for
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection
 from camplace.commands.solve import SolveResult, report_inputs, write_solve_outputs
+from camplace.errors import CamplaceWarning
 from camplace.model import Layout
-from camplace.optimise import evaluate_layout
+from camplace.optimise import evaluate_layout, mounting_problems
 from camplace.optimise.failure import layout_failures
 
 
@@ -26,6 +29,7 @@ def run_evaluate(
     score: ScoreOptions = ScoreOptions(),
     out=None,
     progress=None,
+    force: bool = False,
 ) -> SolveResult:
     """What ``camplace evaluate`` does: score ``layout`` on the map of the trials (or
     ``map_file``) and, given ``out``, write the same set of files as
@@ -42,14 +46,20 @@ def run_evaluate(
 
     The result's ``layout.info`` (an :class:`~camplace.model.EvaluationInfo`) holds the
     summed score, the separations, the pairs closer than the minimum (``violations``)
-    and, with trials, the failure of one camera.
+    and, with trials, the failure of one camera.  ``force`` replaces the results of
+    another command in ``out`` (refused by default).
     """
+    check_replace(out, "evaluate", force)
+    manifest = manifest_for("evaluate", {"layout": layout, "trial": list(trials), "lab": lab, "map": map_file})
     # with a lab, the layout is read (and refused) before any mapping
     lab = read_lab(lab)
     given = read_layout_input(layout, lab) if lab is not None else None
     inputs, omap = map_inputs(trials, lab, map_file, select, mapping, score, progress)
     if given is None:
         given = read_layout_input(layout, inputs.lab)
+    if not inputs.lab.is_default:  # the lab's own mounting rules, not the default room's
+        for text in mounting_problems(given.layout.cameras, omap, inputs.lab):
+            warnings.warn(f"{given.source}: {text}", CamplaceWarning, stacklevel=2)
     view = view_cost(score, mapping, inputs, omap)
     t0 = time.perf_counter()
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
@@ -90,6 +100,8 @@ def run_evaluate(
             fov=score.fov,
             calibration=given.calibration,
             agreement=agreement,
+            manifest=manifest,
+            force=force,
         )
     return replace(
         SolveResult(inputs.lab, inputs.trials, omap, scored, elapsed, table, notes, written),

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from camplace.commands._inputs import load_inputs
 from camplace.commands._outputs import LAB_DEFAULT, lab_default_text, results
+from camplace.commands.manifest import MANIFEST, Manifest, check_replace, manifest_for
 from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 from camplace.io.mapfile import save_map
 from camplace.mapping.occlusion import frame_step_hint, kernels_cold, occlusion_map
@@ -16,7 +17,7 @@ from camplace.model import Lab, OcclusionMap, Trial
 
 #: What ``run_map`` writes into ``out``; ``map.png`` shows the total and, when two or
 #: more layers hold events, each layer alone in a row of small panels below it.
-OUTPUTS = ("occlusion.npz", "map.png", LAB_DEFAULT)
+OUTPUTS = ("occlusion.npz", "map.png", LAB_DEFAULT, MANIFEST)
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,7 @@ def run_map(
     mapping: MapOptions = MapOptions(),
     out=None,
     progress=None,
+    force: bool = False,
 ) -> MapResult:
     """What ``camplace map`` does: map the trials and, given ``out``, write the folder.
 
@@ -60,7 +62,11 @@ def run_map(
         replacing the previous set as a unit.
     progress : callable(done, total, what), optional
         Called as frames are mapped.
+    force : bool
+        Replace the results of another command in ``out`` (refused by default).
     """
+    check_replace(out, "map", force)
+    manifest = manifest_for("map", {"trial": list(trials), "lab": lab})
     inputs = load_inputs(trials, lab, select, mapping)
     cold = kernels_cold(mapping.layers)
     t0 = time.perf_counter()
@@ -78,14 +84,16 @@ def run_map(
     hint = frame_step_hint(inputs.trials, elapsed, select.frames or inputs.lab.frames, cold=cold)
     written = ()
     if out is not None:
-        written = write_map_outputs(out, omap, inputs.lab, mapping.scale)
+        written = write_map_outputs(out, omap, inputs.lab, mapping.scale, manifest=manifest, force=force)
     return MapResult(inputs.lab, inputs.trials, omap, elapsed, inputs.notes + omap.notes + ((hint,) if hint else ()), written)
 
 
-def write_map_outputs(out, omap: OcclusionMap, lab: Lab, scale: str) -> tuple[Path, ...]:
+def write_map_outputs(
+    out, omap: OcclusionMap, lab: Lab, scale: str, *, manifest: Manifest | None = None, force: bool = False
+) -> tuple[Path, ...]:
     from camplace.render.plots import plot_map
 
-    with results(out) as s:
+    with results(out, manifest, force=force) as s:
         save_map(omap, s.path("occlusion.npz"))
         plot_map(omap, s.path("map.png"), obstacles=lab.obstacles, scale=scale)
         if lab.is_default:

@@ -12,6 +12,7 @@ from camplace.assess.explain import explain
 from camplace.body import segments_for
 from camplace.commands._inputs import map_inputs, read_lab, view_cost
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
+from camplace.commands.manifest import MANIFEST, Manifest, check_replace, manifest_for
 from camplace.commands.options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 from camplace.errors import ConfigError
 from camplace.io.calibration.convert import cameras_outside
@@ -26,7 +27,7 @@ from camplace.visibility import visibility
 from camplace.visibility.predict import view_text
 
 #: What ``run_solve`` and ``run_evaluate`` write into ``out``.
-OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html", LAB_DEFAULT)
+OUTPUTS = ("map.png", "plan.png", "occlusion.npz", "layout.yaml", "report.html", LAB_DEFAULT, MANIFEST)
 
 
 @dataclass(frozen=True)
@@ -100,6 +101,7 @@ def run_solve(
     out=None,
     progress=None,
     keep_from=None,
+    force: bool = False,
 ) -> SolveResult:
     """What ``camplace solve`` does: map (or read a map), solve, and given ``out`` write
     ``layout.yaml``, ``report.html``, ``map.png``, ``plan.png``, ``occlusion.npz`` (and
@@ -127,7 +129,11 @@ def run_solve(
         file.  Its cameras replace the lab's; all of them stay where they are, or only
         those ``request.keep`` names (names or globs); ``request.cameras`` counts them.
         A kept camera outside the room is an error.
+    force : bool
+        Replace the results of another command in ``out`` (refused by default).
     """
+    check_replace(out, "solve", force)
+    manifest = manifest_for("solve", {"trial": list(trials), "lab": lab, "map": map_file, "keep-from": keep_from})
     kept_from = None
     if keep_from is not None:
         lab = read_lab(lab) if lab is not None else None  # read once, to check the file before any mapping
@@ -205,6 +211,8 @@ def run_solve(
             trials=inputs.trials,
             fov=score.fov,
             calibration=calibration,
+            manifest=manifest,
+            force=force,
         )
     return SolveResult(inputs.lab, inputs.trials, omap, layout, elapsed, table, notes, written, calibration=calibration)
 
@@ -345,6 +353,8 @@ def write_solve_outputs(
     fov=None,
     calibration=None,
     agreement=None,
+    manifest: Manifest | None = None,
+    force: bool = False,
 ) -> tuple[Path, ...]:
     """The results folder of ``solve`` and ``evaluate``, written as one set.  With
     ``trials``, the report lists the markers each camera loses most, with the cause;
@@ -384,7 +394,7 @@ def write_solve_outputs(
         calibration=calibration_summary(calibration),
         agreement=None if agreement is None else agreement.summary(),
     )
-    with results(out) as s:
+    with results(out, manifest, force=force) as s:
         s.write_bytes("map.png", figs["map"])
         s.write_bytes("plan.png", figs["plan"])
         save_map(omap, s.path("occlusion.npz"))

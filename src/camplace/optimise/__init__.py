@@ -40,7 +40,7 @@ determining ideal camera placement.
 
 from __future__ import annotations
 
-from camplace.optimise.candidates import STATISTICS, Candidates, build_candidates, mountable_surfaces
+from camplace.optimise.candidates import STATISTICS, Candidates, build_candidates, mountable_surfaces, mounting_problems
 from camplace.optimise.coverage import place_coverage, solve_coverage
 from camplace.optimise.evaluate import evaluate_layout, installer_info, score_position
 from camplace.optimise.placement import Placement, place, spread_cap
@@ -55,6 +55,7 @@ __all__ = [
     "Placement",
     "STATISTICS",
     "build_candidates",
+    "mounting_problems",
     "evaluate_layout",
     "installer_info",
     "mountable_surfaces",

@@ -546,3 +546,55 @@ def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spa
         f"{', '.join(names)} is inside the exclusion zones {zones}; expected zones that leave some of "
         f"mounting.surfaces free (shrink or remove a zone, or mount cameras on more surfaces)"
     )
+
+
+# ----------------------------------------------------------------------------- mounting
+
+#: How far [m] a given camera may stray past a mounting rule before it is reported: the
+#: millimetres a calibration file or a hand-written layout rounds to are not a violation.
+MOUNTING_TOL = 0.01
+
+
+def mounting_problems(cameras, omap: OcclusionMap, lab: Lab) -> list[str]:
+    """What the lab's mounting rules say of each given camera (a layout's, a calibration
+    file's), as one sentence per problem: on a surface that is not mountable, outside the
+    ``mounting.height`` band, inside an exclusion zone (``mounting.exclude``).
+
+    As for candidates, the band and the zones are tested at the camera's mounting point:
+    its centre projected onto its surface (and, for a zone, the centre itself too: a
+    camera standing in a door's box is in the door).  A camera on no surface of the map
+    is tested for the zones only.
+    """
+    k = AXES.index(lab.up)
+    try:
+        mountable = set(mountable_surfaces(omap, lab))
+    except ConfigError:
+        mountable = set()
+    band = lab.mounting.height
+    source = lab.source or "the lab"
+    out = []
+    for cam in cameras:
+        p = np.asarray(cam.position, dtype=float)
+        name = cam.surface or ""
+        smap = omap.surfaces.get(name)
+        points = [p]
+        if smap is not None:
+            surf = smap.surface
+            n = _inward_normal(surf, lab)
+            mount = p - float(np.dot(p - surf.origin, n)) * n
+            points.append(mount)
+            if mountable and name not in mountable:
+                out.append(
+                    f"camera {cam.name} is on the {name}, not a mountable surface of {source} "
+                    f"(mounting.surfaces: {', '.join(sorted(mountable))})"
+                )
+            height = float(mount[k] - lab.floor_level)
+            if band is not None and (not mountable or name in mountable) and not band[0] - MOUNTING_TOL <= height <= band[1] + MOUNTING_TOL:
+                out.append(
+                    f"camera {cam.name} is mounted {height:.2f} m above the floor, outside the mounting band "
+                    f"{band[0]:g}-{band[1]:g} m of {source} (mounting.height)"
+                )
+        for zone in lab.mounting.exclude:
+            if any(bool(zone.contains(q, surface=name)) for q in points):
+                out.append(f"camera {cam.name} is inside the exclusion zone {zone.name!r} of {source} (mounting.exclude)")
+    return out
