@@ -264,6 +264,7 @@ class SolveInfo:
             "alternative_radius": self.alternative_radius,
             "stable": list(self.stable),
             "notes": list(self.notes),
+            "solved_on": list(self.solved_on),
             "cameras": _table(self.cameras),
             **_tiers_entry(self.tiers),
         }
@@ -441,6 +442,7 @@ class EvaluationInfo:
             "min_separation_found": self.min_separation_found,
             "violations": [v.to_dict() for v in self.violations],
             "n_candidates": self.n_candidates,
+            **({"solved_on": list(self.solved_on)} if self.solved_on else {}),
             "cameras": _table(self.cameras),
             **_tiers_entry(self.tiers),
             **({} if self.failure is None else {"failure": self.failure.to_dict()}),

@@ -353,6 +353,8 @@ def evaluate_layout(
         n_candidates=cands.n,
         cameras=separation_table(scored, target, lab.up, measure),
         tiers=layout_tiers(scored, target, lab, len(scored), min_sep),
+        # an evaluation solves nothing: the layout keeps the record of the trials it was solved on
+        solved_on=tuple(layout.info.solved_on) if layout.info is not None else (),
     )
     return Layout(cameras=tuple(scored), target=target, name=layout.name, info=info)
 

@@ -227,6 +227,7 @@ def solve_layout(
         notes=tuple(notes),
         cameras=separation_table(everyone, target, lab.up, measure),
         tiers=tiers,
+        solved_on=tuple(str(t[0]) for t in omap.trials),
     )
     return Layout(cameras=tuple(everyone), target=target, name="recommended", info=info)
 
