@@ -92,9 +92,10 @@ separation:
   min_sight_deg: 15      # with the tiers: any two lines of sight at least 15 degrees apart
 
 trials:                  # how trials combine into one composite map
-  weights:               # trial-name glob: weight; unmatched trials weigh 1
-    "Gait*": 1.0
-    "Stairs*": 2.0       # fewer stair trials, just as important
+  weights:               # trial-name glob (any case): weight; unmatched trials weigh 1
+    "walk*": 1.0         # walk01, Walking 3
+    "gait*": 1.0         # Gait - CGM2 1
+    "stair*": 2.0        # fewer stair trials (stairs01, Stairs 2), just as important as the walks
   normalise: true        # divide each trial by its frame count: long trials do not dominate
 
 body:                    # the subject's own body hides markers (the main cause of drop-out)

@@ -44,7 +44,9 @@ def test_example_lab_previews_and_its_cameras_keep_its_separation(path, tmp_path
     lab = load_lab(path)
     if not lab.cameras:
         return
-    trial = small_trial(tmp_path / "t.c3d", lab)
+    # named as the lab's trial weights expect (a name no glob matches is a warning)
+    stem = next((g.strip("*?") for g, _ in lab.trial_weights), "t") or "t"
+    trial = small_trial(tmp_path / f"{stem}01.c3d", lab)
     coarse = replace(lab, cell=0.2, obstacles=())  # the rule does not depend on the map: a quick one
     result = run_evaluate(path, [trial], lab=coarse, score=ScoreOptions(fov=None))
     assert result.layout.info.violations == ()

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from fnmatch import fnmatchcase
 
 import numpy as np
 
 from camplace.config.units import clock_text
-from camplace.errors import ConfigError
+from camplace.errors import CamplaceWarning, ConfigError
 from camplace.mapping.counts import body_notes, given_segments, plan_segments
 from camplace.mapping.parallel import map_trials
 from camplace.mapping.room import centroid_path, default_lab, default_up
@@ -22,16 +23,35 @@ def trial_weights(trials: Sequence[Trial], lab: Lab | None = None, weights=None)
     """Weight of each trial in a composite map.
 
     ``weights`` is a sequence (one per trial), a mapping of trial-name globs to weights,
-    or None for the lab's ``trials.weights`` (default 1 each).
+    or None for the lab's ``trials.weights`` (default 1 each).  Globs match trial names
+    whatever their case (``stairs*`` matches ``Stairs01``), the first that matches wins.
+    A glob given here that matches none of the trials is a
+    :class:`~camplace.errors.CamplaceWarning`, and so is a lab's set of globs none of
+    which matches any trial (every trial then weighs 1).
     """
-    if weights is None:
+    from_lab = weights is None
+    if from_lab:
         weights = dict(lab.trial_weights) if lab is not None else {}
     if isinstance(weights, Mapping):
         out = []
+        used = set()
         for t in trials:
-            w = next((float(v) for pat, v in weights.items() if fnmatchcase(t.name, pat)), 1.0)
-            out.append(w)
+            name = t.name.casefold()
+            pat = next((p for p in weights if fnmatchcase(name, str(p).casefold())), None)
+            used.add(pat)
+            out.append(1.0 if pat is None else float(weights[pat]))
         w = np.array(out, dtype=float)
+        unused = [p for p in weights if p not in used]
+        if unused and trials and (not from_lab or len(unused) == len(weights)):
+            where = "trials.weights" + (f" of {lab.source}" if from_lab and lab is not None and lab.source else "")
+            warnings.warn(
+                f"{where if from_lab else '--trial-weights'}: {', '.join(repr(str(p)) for p in unused)} "
+                f"match{'es' if len(unused) == 1 else ''} none of the trials "
+                f"({', '.join(t.name for t in trials[:6])}{', ...' if len(trials) > 6 else ''}); "
+                "the trials no glob matches weigh 1",
+                CamplaceWarning,
+                stacklevel=3,
+            )
     else:
         w = np.asarray(list(weights), dtype=float)
         if w.shape != (len(trials),):
