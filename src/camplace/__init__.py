@@ -95,6 +95,7 @@ _EXPORTS = {
     "run_info": "camplace.commands",
     "run_preview": "camplace.commands",
     "run_layout_convert": "camplace.commands",
+    "run_lab_init": "camplace.commands",
     "TrialSelection": "camplace.commands",
     "MapOptions": "camplace.commands",
     "ScoreOptions": "camplace.commands",

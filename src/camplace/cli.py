@@ -360,6 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.set_defaults(func=cmd_layout_convert, rest=None, command_parser=c)
     _add_view_parser(sub, common)
+    _add_lab_parser(sub, common)
 
     p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
@@ -890,6 +891,43 @@ def cmd_info(args) -> int:
         if i:
             say()
         say(text)
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- lab
+
+
+def _add_lab_parser(sub, common) -> None:
+    p = sub.add_parser("lab", parents=[common], help="lab files: start one from your trials")
+    actions = p.add_subparsers(dest="lab_action", metavar="ACTION")
+    p.set_defaults(func=lambda args, p=p: p.print_help() or EXIT_OK, rest=None, command_parser=p)
+    c = actions.add_parser(
+        "init",
+        parents=[common],
+        help="a commented starter lab file around the trials' movement (the lab map and solve use without --lab)",
+    )
+    c.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
+    _add_trial_options(c, lab=False)
+    c.add_argument("-o", "--out", required=True, metavar="LAB.yaml", help="the lab file to write (its folder is made if missing)")
+    c.add_argument("--force", action="store_true", help="replace LAB.yaml if it exists")
+    c.set_defaults(func=cmd_lab_init, rest="trials", command_parser=c)
+
+
+def cmd_lab_init(args) -> int:
+    from camplace.commands import run_lab_init
+    from camplace.mapping.room import DEFAULT_WALL_MARGIN
+
+    r = run_lab_init(args.trials, select=_selection(args), out=args.out, force=args.force)
+    lab = r.lab
+    say(
+        f"room {' x '.join(f'{x:.2f}' for x in lab.room.size)} m (the movement plus {DEFAULT_WALL_MARGIN:g} m each side), "
+        f"up {lab.up}, from {len(r.trials)} trial(s): "
+        + ", ".join(t.name for t in r.trials[:6])
+        + (f" and {len(r.trials) - 6} more" if len(r.trials) > 6 else "")
+    )
+    for line in r.notes[1:]:  # the up axis and why, the body template; the room's is in the file
+        say(f"  {line}")
+    say(f"wrote {r.written}: measure your lab and edit it, then check it with camplace preview --lab {r.written} TRIALS")
     return EXIT_OK
 
 

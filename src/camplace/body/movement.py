@@ -18,6 +18,7 @@ __all__ = [
     "CLEAR_VERTICAL",
     "ClearVertical",
     "Movement",
+    "body_extents",
     "clear_vertical_axis",
     "movement",
     "vertical_axis_guess",
@@ -91,18 +92,27 @@ class ClearVertical:
 CLEAR_VERTICAL = ClearVertical()
 
 
-def clear_vertical_axis(trials, rule: ClearVertical = CLEAR_VERTICAL) -> str:
-    """The axis (``"x"``, ``"y"`` or ``"z"``) the markers of ``trials`` are clearly tallest
-    along (:class:`ClearVertical`), over the frames of all of them; ``""`` when none is
-    clear (few markers, a small or lying movement, two axes alike)."""
+def body_extents(trials, rule: ClearVertical = CLEAR_VERTICAL) -> np.ndarray | None:
+    """The median extent (3,) [m] along x, y and z of the markers seen together in a
+    frame, over the frames of ``trials`` with at least ``rule.min_markers`` markers (at
+    most ``rule.max_frames`` of each trial, evenly spaced): how tall, wide and deep the
+    body is; None when no frame has that many markers.  :func:`clear_vertical_axis`
+    decides the up axis from it."""
     extents = []
     for t in trials:
         step = max(1, -(-t.n_frames // rule.max_frames))
         extents.append(_frame_extents(t.positions[::step], rule.min_markers))
     extent = np.concatenate(extents) if extents else np.zeros((0, 3))
-    if not len(extent):
+    return np.median(extent, axis=0) if len(extent) else None
+
+
+def clear_vertical_axis(trials, rule: ClearVertical = CLEAR_VERTICAL) -> str:
+    """The axis (``"x"``, ``"y"`` or ``"z"``) the markers of ``trials`` are clearly tallest
+    along (:class:`ClearVertical`), over the frames of all of them; ``""`` when none is
+    clear (few markers, a small or lying movement, two axes alike)."""
+    median = body_extents(trials, rule)
+    if median is None:
         return ""
-    median = np.median(extent, axis=0)
     k = int(np.argmax(median))
     others = np.delete(median, k)
     if median[k] < rule.min_height or np.any(median[k] < rule.ratio * others):
