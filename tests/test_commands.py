@@ -385,7 +385,7 @@ def test_positionals_on_both_sides_of_the_options(files, capsys):
     "argv, message",
     [
         (["map", "a.c3d", "--frmes", "::2"], "unrecognized arguments: --frmes"),
-        (["preview", "--lab", "l.yaml", "extra.c3d"], "unrecognized arguments: extra.c3d"),
+        (["preview", "--lab", "l.yaml", "a.c3d", "--trails", "b.c3d"], "unrecognized arguments: --trails"),
         (["masks", "a.c3d", "b.c3d"], "unrecognized arguments: b.c3d"),
     ],
 )

@@ -294,11 +294,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_out(p, "results")
     p.set_defaults(func=cmd_evaluate, rest="trials", command_parser=p)
 
-    p = sub.add_parser("preview", parents=[common], help="draw a lab config (room, volume, mountable regions, exclusions, cameras)")
+    p = sub.add_parser(
+        "preview",
+        parents=[common],
+        help="draw a lab config (room, volume, mountable regions, exclusions, cameras), and the trials' movement in it",
+    )
+    p.add_argument("trials", nargs="*", metavar="TRIAL.c3d", help="trials to draw in the room (optional): the share of samples outside it")
     p.add_argument("--lab", required=True, metavar="LAB.yaml")
+    _add_trial_options(p, lab=False)
     _option(p, "--spacing", metavar="M")
     _add_out(p, "preview.png")
-    p.set_defaults(func=cmd_preview, rest=None, command_parser=p)
+    p.set_defaults(func=cmd_preview, rest="trials", command_parser=p)
 
     p = sub.add_parser(
         "compare", parents=[common], help="layouts side by side: occlusion scores and predicted camera drop-out (report.html)"
@@ -659,13 +665,15 @@ def _say_agreement(agreement) -> None:
 def cmd_preview(args) -> int:
     from camplace.commands import run_preview
 
-    r = run_preview(args.lab, spacing=args.spacing, out=args.out)
+    r = run_preview(args.lab, trials=args.trials, select=_selection(args), spacing=args.spacing, out=args.out)
     lab, cands = r.lab, r.candidates
     say(
         f"{args.lab}: room {lab.room.size[0]:.2f} x {lab.room.size[1]:.2f} x {lab.room.size[2]:.2f} m, "
         f"{cands.n:,} candidate positions at {cands.spacing:.2f} m, {len(lab.mounting.exclude)} exclusion zone(s), "
         f"{len(lab.cameras)} camera(s); wrote {args.out} in {r.elapsed:.2f} s"
     )
+    for fit in r.fits:
+        say(f"  {fit.text()}")
     from camplace.commands.info import camera_models_text
 
     models = camera_models_text(lab)

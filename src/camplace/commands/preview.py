@@ -1,19 +1,22 @@
-"""``camplace preview``: draw a lab config before any trial is mapped."""
+"""``camplace preview``: draw a lab config before any trial is mapped, and, given trials,
+the movement inside its room with the share of marker samples outside it."""
 
 from __future__ import annotations
 
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from camplace.commands._inputs import read_lab
+from camplace.commands._inputs import load_inputs, read_lab
 from camplace.commands._outputs import check_picture_path
-from camplace.commands.options import ScoreOptions
+from camplace.commands.options import ScoreOptions, TrialSelection
 from camplace.errors import ConfigError
-from camplace.model import Lab, OcclusionMap, SurfaceMap
+from camplace.mapping.room import RoomFit, centroid_path, marker_sample, room_fit, warn_outside_room
+from camplace.model import Lab, OcclusionMap, SurfaceMap, Trial
 from camplace.optimise import build_candidates
 
 #: Cell side of the blank preview map [m], at least: the picture needs no finer grid.
@@ -24,12 +27,16 @@ PREVIEW_CELL = 0.05
 class PreviewResult:
     """What :func:`run_preview` did: the lab, the candidate positions (a
     :class:`~camplace.optimise.Candidates` on a blank map), the picture ``written`` and
-    the time ``elapsed`` [s], reading included."""
+    the time ``elapsed`` [s], reading included; given trials, the ``trials`` read and
+    their ``fits`` (:class:`~camplace.mapping.room.RoomFit`: the samples outside the room
+    and the capture volume), one per trial."""
 
     lab: Lab
     candidates: object
     elapsed: float
     written: Path | None = None
+    trials: tuple[Trial, ...] = ()
+    fits: tuple[RoomFit, ...] = ()
 
 
 def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
@@ -49,10 +56,23 @@ def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
     return coarse, blank
 
 
-def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult:
+def run_preview(
+    lab,
+    *,
+    trials: Sequence = (),
+    select: TrialSelection = TrialSelection(),
+    spacing: float | None = None,
+    out=None,
+) -> PreviewResult:
     """What ``camplace preview`` does: the room, capture volume, mountable regions with
     their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones,
-    obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
+    obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically).
+
+    Given ``trials`` (read against the lab, with ``select``), the picture also shows the
+    movement (its centroid path and a sparse sample of the marker samples, red outside the
+    room), ``fits`` holds each trial's samples outside the room and the capture volume, and
+    a :class:`~camplace.errors.CamplaceWarning` says so when any sample is outside the room.
+    """
     from camplace.render.plots import plot_map
 
     t0 = time.perf_counter()
@@ -63,7 +83,13 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
     if labo is None:
         raise ConfigError("preview: no lab given; expected a lab file (--lab LAB.yaml)")
     score.check_for(labo)
+    loaded = load_inputs(trials, labo, select, folder=False).trials if trials else ()
+    fits = tuple(room_fit(t, labo) for t in loaded)
+    warn_outside_room(fits, labo)
     coarse, blank = blank_map(labo)
+    if loaded:
+        path = np.concatenate([np.vstack([centroid_path(t), np.full((1, 3), np.nan)]) for t in loaded])[:-1]
+        blank = replace(blank, path=path, trials=tuple((t.name, t.source, t.n_frames, 1.0) for t in loaded))
     cands = build_candidates(blank, coarse, score.spacing)
     if out is not None:
         name = labo.name or (os.fspath(lab) if not isinstance(lab, Lab) else "lab")
@@ -75,6 +101,8 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
             candidates=(cands.position, [cands.surface_of(i) for i in range(cands.n)]),
             zones=labo.mounting.exclude,
             obstacles=labo.obstacles,
-            title=f"lab preview: {name}",
+            markers=marker_sample(loaded) if loaded else None,
+            title=f"lab preview: {name}" + (f", {len(loaded)} trial(s)" if loaded else ""),
         )
-    return PreviewResult(labo, cands, time.perf_counter() - t0, None if out is None else Path(os.fspath(out)))
+    written = None if out is None else Path(os.fspath(out))
+    return PreviewResult(labo, cands, time.perf_counter() - t0, written, tuple(loaded), fits)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -161,6 +162,100 @@ def check_in_room(trial: Trial, room: Box, up: str = "z") -> None:
         CamplaceWarning,
         stacklevel=3,
     )
+
+
+def share_text(n: int, total: int) -> str:
+    """``n`` of ``total`` as a percentage: one decimal, two significant figures below 0.1%
+    (a few toe samples under the floor are not "0.0%")."""
+    if not total:
+        return "-"
+    pct = 100.0 * n / total
+    return f"{pct:.2g}%" if 0 < pct < 0.1 else f"{pct:.1f}%"
+
+
+@dataclass(frozen=True)
+class RoomFit:
+    """How much of a trial's movement a lab holds: the trial's valid marker ``samples``,
+    how many lie outside the room and outside the capture volume (None: the lab has no
+    volume).  A sample on a wall is inside."""
+
+    trial: str
+    samples: int
+    outside_room: int
+    outside_volume: int | None = None
+
+    @property
+    def room_share(self) -> float:
+        """Share of the samples outside the room, 0 to 1 (0 without samples)."""
+        return self.outside_room / self.samples if self.samples else 0.0
+
+    @property
+    def volume_share(self) -> float | None:
+        """Share of the samples outside the capture volume (None: no volume)."""
+        if self.outside_volume is None:
+            return None
+        return self.outside_volume / self.samples if self.samples else 0.0
+
+    def text(self, *, named: bool = True) -> str:
+        """``walk01: 1,200 of 10,920 marker samples (11.0%) outside the room, 2,400 (22.0%)
+        outside the capture volume`` (without ``walk01: `` when not ``named``)."""
+        line = (
+            f"{self.trial}: " if named else ""
+        ) + f"{self.outside_room:,} of {self.samples:,} marker samples ({share_text(self.outside_room, self.samples)}) outside the room"
+        if self.outside_volume is not None:
+            line += f", {self.outside_volume:,} ({share_text(self.outside_volume, self.samples)}) outside the capture volume"
+        return line
+
+
+def room_fit(trial: Trial, lab: Lab) -> RoomFit:
+    """The trial's marker samples outside ``lab``'s room and capture volume (read in
+    chunks of frames)."""
+    n = out_room = out_volume = 0
+    for start, stop in frame_chunks(trial.n_frames):
+        p = trial.positions[start:stop].reshape(-1, 3)
+        p = p[np.all(np.isfinite(p), axis=1)]
+        n += len(p)
+        out_room += int(np.count_nonzero(~lab.room.contains(p)))
+        if lab.volume is not None:
+            out_volume += int(np.count_nonzero(~lab.volume.contains(p)))
+    return RoomFit(trial.name, n, out_room, out_volume if lab.volume is not None else None)
+
+
+def room_fit_warning(fits: Sequence[RoomFit], lab: Lab) -> str:
+    """One line saying which trials have samples outside ``lab``'s room and what share
+    (:meth:`RoomFit.text`); ``""`` when every sample is inside."""
+    out = [f for f in fits if f.outside_room]
+    if not out:
+        return ""
+    which = "; ".join(f"{f.trial} {share_text(f.outside_room, f.samples)} of {f.samples:,}" for f in out)
+    r = lab.room
+    room = ", ".join(f"{a} [{lo:g}, {hi:g}]" for a, lo, hi in zip(AXES, r.lo, r.hi))
+    return (
+        f"{lab.source or 'the lab'}: marker samples lie outside the room ({room} m): {which}; "
+        "expected the movement inside: grow the room, or check the lab's coordinates and up axis"
+    )
+
+
+def warn_outside_room(fits: Sequence[RoomFit], lab: Lab) -> None:
+    """:func:`room_fit_warning` as a :class:`~camplace.errors.CamplaceWarning`, when there is one."""
+    text = room_fit_warning(fits, lab)
+    if text:
+        warnings.warn(text, CamplaceWarning, stacklevel=2)
+
+
+def marker_sample(trials: Sequence[Trial], max_points: int = 4000) -> np.ndarray:
+    """At most ``max_points`` valid marker positions (n, 3) [m], every so many of the
+    samples of ``trials`` (frame by frame, marker by marker), for drawing the movement."""
+    total = sum(t.n_frames * t.n_markers for t in trials)
+    step = max(1, math.ceil(total / max_points)) if total else 1
+    parts = []
+    for t in trials:
+        k = step
+        while k > 1 and math.gcd(k, t.n_markers) != 1:  # so the samples taken go round every marker
+            k += 1
+        p = t.positions.reshape(-1, 3)[::k]
+        parts.append(p[np.all(np.isfinite(p), axis=1)])
+    return np.concatenate(parts) if parts else np.zeros((0, 3))
 
 
 #: Markers named in an inside-obstacle warning; the rest are counted.

@@ -340,6 +340,24 @@ def _draw_path(ax, path: np.ndarray, h1: int, h2: int):
         first = False
 
 
+def draw_markers(ax, points, box: Box, up: str) -> None:
+    """Marker samples (n, 3) [m] seen from above on the floor and from the side on each
+    wall (projected onto it, then folded out with it): green inside ``box``, red outside."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if not len(p):
+        return
+    inside = box.contains(p)
+    for face in box.faces(up):
+        if not face.is_wall and face.side == "max":  # the ceiling: the floor shows the footprint
+            continue
+        q = p.copy()
+        q[:, face.axis] = face.level
+        xy = _fold(q, face.name, box, up)
+        for mask, colour, ms, label in ((inside, "tab:green", 1.0, "marker samples"), (~inside, "tab:red", 2.0, "outside the room")):
+            if mask.any():
+                ax.plot(xy[mask, 0], xy[mask, 1], ".", ms=ms, color=colour, alpha=0.5, zorder=4, label=label)
+
+
 def plot_map(
     omap: OcclusionMap,
     path=None,
@@ -348,6 +366,7 @@ def plot_map(
     candidates=None,
     zones: Sequence[Zone] = (),
     obstacles: Sequence[Obstacle] = (),
+    markers=None,
     scale: str = schema.default("--scale"),
     title: str | None = None,
     dpi: int = 150,
@@ -375,6 +394,9 @@ def plot_map(
     obstacles : sequence of Obstacle
         The lab's obstacles: their footprint on the floor (and the ceiling, when they
         reach it) and their cross-section on the walls they touch.
+    markers : (n, 3) array, optional
+        Marker samples [m] (a sparse sample of the trials): on the floor from above, on
+        each wall from the side, red where they lie outside the room.
     scale : {'linear', 'sqrt', 'log'}
         Gray level as a function of the occlusion; ``linear`` is the paper's.
     title : str, optional
@@ -426,6 +448,8 @@ def plot_map(
             draw_zone(ax, zone, box, up)
         for obstacle in obstacles:
             draw_obstacle(ax, obstacle, box, up)
+        if markers is not None:
+            draw_markers(ax, markers, box, up)
 
     im = _draw_box_map(axes[0], omap, omap.room, "", vmax, scale, cameras, kinds, overlay)
     axes[0].set_title("laboratory volume: floor in the middle, walls folded out, ceiling at the right", fontsize=9)
