@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from camplace.cli import main
-from camplace.commands import TrialSelection, run_preview
+from camplace.commands import TrialSelection, run_info, run_preview
 from camplace.errors import CamplaceWarning
 from camplace.io.c3d import load_trial
 from camplace.io.lab import load_lab
-from camplace.mapping.room import marker_sample
+from camplace.mapping.room import marker_sample, room_fit
 
 pytest.importorskip("ezc3d")
 
@@ -137,3 +137,29 @@ def test_marker_sample_goes_round_every_marker():
     assert len(p) <= trial.n_markers * 10 + 1
     # samples of many markers, not every so many frames of one: a body's height, not a point's
     assert np.ptp(p[:, 2]) > 1.0
+
+
+def test_info_with_a_small_room_warns_with_the_same_share(small_lab):
+    with pytest.warns(CamplaceWarning, match="marker samples lie outside the room") as caught:
+        r = run_info(TRIALS[:1], lab=small_lab)
+    n, out_room, out_volume = expected(TRIALS[0], small_lab)
+    fit = r.fits[0]
+    assert (fit.samples, fit.outside_room, fit.outside_volume) == (n, out_room, out_volume)
+    assert f"  in the lab: {out_room:,} of {n:,} marker samples ({100.0 * out_room / n:.1f}%) outside the room" in r.text[0]
+    assert f"{TRIALS[0].stem} {100.0 * out_room / n:.1f}% of {n:,}" in str(caught[0].message)
+    # the same figure as preview's, from the same helper
+    assert fit == room_fit(load_trial(TRIALS[0], load_lab(small_lab)), load_lab(small_lab))
+
+
+def test_info_on_the_command_line_warns(small_lab, capsys):
+    assert main(["info", "--lab", str(small_lab), str(TRIALS[0])]) == 0
+    out, err = capsys.readouterr()
+    assert "in the lab:" in out and "outside the room" in out
+    assert any(x.startswith("camplace: warning:") and "outside the room" in x for x in err.splitlines())
+
+
+def test_info_without_a_lab_says_nothing_of_a_room():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CamplaceWarning)
+        r = run_info(TRIALS[:1])
+    assert r.fits == () and "in the lab:" not in r.text[0]

@@ -94,7 +94,7 @@ the file and says why; no ezc3d exception escapes.
 """
 
 from camplace.io.c3d.header import BLOCK, Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
-from camplace.io.c3d.info import MarkerInfo, TrialInfo, format_info, trial_info
+from camplace.io.c3d.info import MarkerInfo, TrialInfo, format_info, trial_and_info, trial_info
 from camplace.io.c3d.parameters import MAX_DIMENSIONS, Parameter, ParameterSection, check_data_section, parse_parameters
 from camplace.io.c3d.parsing import (
     MASK_NOT_READ,
@@ -113,6 +113,7 @@ __all__ = [
     "load_trial",
     "load_trials",
     "trial_info",
+    "trial_and_info",
     "format_info",
     "decode_fourth_word",
     "TrialInfo",

@@ -114,12 +114,18 @@ def trial_info(path, lab: Lab | None = None, frames=None) -> TrialInfo:
     Unlike :func:`load_trial`, a file with no usable marker is reported (with every
     label's reason), not refused; unreadable files still raise :class:`C3DError`.
     """
+    return trial_and_info(path, lab, frames, stacklevel=3)[1]
+
+
+def trial_and_info(path, lab: Lab | None = None, frames=None, *, stacklevel: int = 2) -> tuple[Trial, TrialInfo]:
+    """The trial read from a C3D file (a file with no usable marker gives a trial of no
+    marker) and its :func:`trial_info`, from one reading of the file."""
     raw = read_raw(path)
-    trial, parsed = parse_trial(raw, lab, frames=frames, stacklevel=2)
+    trial, parsed = parse_trial(raw, lab, frames=frames, stacklevel=stacklevel)
     h = raw.header
     sel = frame_slice(frames if frames is not None else lab_value(lab, "frames"))
     n_stored = raw.xyz.shape[0]
-    return TrialInfo(
+    info = TrialInfo(
         name=raw.name,
         source=raw.source,
         format=f"{PROCESSOR_NAMES[h.processor]} {'REAL' if h.is_float else 'INT'}",
@@ -141,6 +147,7 @@ def trial_info(path, lab: Lab | None = None, frames=None) -> TrialInfo:
         notes=raw.notes,
         body=_body_info(trial, lab),
     )
+    return trial, info
 
 
 def _software(manufacturer) -> str:
