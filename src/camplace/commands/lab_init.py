@@ -145,7 +145,9 @@ def _capital(text: str) -> str:
 
 
 def _f(x: float) -> str:
-    return f"{float(x):.2f}".rstrip("0").rstrip(".") if float(x) != 0 else "0.0"
+    """A length to the centimetre, with at least one decimal: ``2.0``, ``-1.25``."""
+    text = f"{round(float(x), 2) + 0.0:.2f}".rstrip("0")
+    return text + "0" if text.endswith(".") else text
 
 
 def _header(lab: Lab, trials: Sequence[Trial], sources: Sequence[str], select: TrialSelection) -> list[str]:
@@ -166,7 +168,7 @@ def _header(lab: Lab, trials: Sequence[Trial], sources: Sequence[str], select: T
     if chosen:
         out.append(f"# with {'; '.join(chosen)}.")
     out += _comment(
-        "It is the lab map, solve and the other commands use when no --lab is given (written by camplace lab init). "
+        "It is the lab that map, solve and the other commands use when no --lab is given (written by camplace lab init). "
         + _capital(room_words(lab, trials))
         + f"; the capture volume is the movement grown by {DEFAULT_VOLUME_MARGIN:g} m each side, from the floor to "
         f"{DEFAULT_VOLUME_MARGIN:g} m above the highest marker; cameras on every wall, {DEFAULT_MOUNT_HEIGHT:g} m above "
