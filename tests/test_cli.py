@@ -22,9 +22,11 @@ def trial_file(tmp_path):
     return _walker(tmp_path / "walk01.c3d")
 
 
-def test_no_command_prints_help(capsys):
-    assert main([]) == 0
-    assert "usage: camplace" in capsys.readouterr().out
+def test_no_command_prints_the_usage(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([])
+    assert exc.value.code == 2
+    assert "usage: camplace" in capsys.readouterr().err
 
 
 def test_help_exits_zero(capsys):

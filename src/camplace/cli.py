@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
+import os
 import re
 import signal
 import sys
@@ -28,9 +30,27 @@ from camplace.config.units import clock_text
 from camplace.errors import CamplaceError, CamplaceWarning, ConfigError
 
 EXIT_OK = 0
+#: An error in the inputs or in the run: a file that cannot be read, a folder that cannot
+#: be written, out of memory (:class:`~camplace.errors.CamplaceError`'s exit code).
+EXIT_ERROR = CamplaceError.exit_code
+#: A usage error: an unknown flag, a missing argument, a bad option or config value, an
+#: impossible request (argparse's own code, and :class:`~camplace.errors.ConfigError`'s).
+EXIT_USAGE = ConfigError.exit_code
 #: 128 + the signal number, as shells report a process the signal stopped.
 EXIT_INTERRUPTED = 128 + signal.SIGINT
 EXIT_TERMINATED = 128 + signal.SIGTERM
+
+#: The exit codes, as ``camplace --help`` lists them (README.md shows the same table).
+EXIT_CODES = f"""\
+exit codes:
+  {EXIT_OK:<3}  done
+  {EXIT_ERROR:<3}  an error in the inputs or the run: a file that cannot be read, a folder
+       that cannot be written, out of memory (one line on stderr)
+  {EXIT_USAGE:<3}  a usage error: an unknown flag, a missing argument, a bad option or
+       config value, an impossible request (one line on stderr)
+  {EXIT_INTERRUPTED:<3}  interrupted by Ctrl-C (the outputs stay as they were)
+  {EXIT_TERMINATED:<3}  stopped by SIGTERM (the outputs stay as they were)
+"""
 
 
 # ----------------------------------------------------------------------------- output
@@ -247,16 +267,31 @@ def _add_out(p: argparse.ArgumentParser, default: str) -> None:
         p.add_argument("--out", default=default, metavar="DIR", help=f"output folder (default: {default}/)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with camplace's one error format: the usage, then one line
+    ``camplace: error: COMMAND: message`` (exit code 2, as argparse's).  ``commands``:
+    the top-level parser's command names."""
+
+    commands: tuple[str, ...] = ()
+
+    def error(self, message: str):
+        command = self.prog.partition(" ")[2]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, _printable(f"camplace: error: {command + ': ' if command else ''}{message}\n", sys.stderr))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="camplace",
         description="Where to put motion-capture cameras: ray-projection occlusion maps from C3D trials "
         "(Manal & Gardinier, 2006) and camera layouts that avoid them.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"camplace {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or notes")
     # -q also after the command (``camplace map -q ...``); SUPPRESS keeps the top-level value
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="no progress bar or notes")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     # ``rest``: the list positional that takes positionals given after options
@@ -343,7 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("layout", parents=[common], help="layout files: convert a calibration file into one")
     actions = p.add_subparsers(dest="layout_action", metavar="ACTION")
-    p.set_defaults(func=lambda args, p=p: p.print_help() or EXIT_OK, rest=None, command_parser=p)
+    p.set_defaults(
+        func=lambda args, p=p: p.error(f"no action given; expected one of {', '.join(actions.choices)}"), rest=None, command_parser=p
+    )
     c = actions.add_parser(
         "convert",
         parents=[common],
@@ -365,6 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
     p.set_defaults(func=cmd_info, rest="trials", command_parser=p)
+    parser.commands = tuple(sub.choices)
     return parser
 
 
@@ -1001,17 +1039,33 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, old if old is not None else signal.SIG_DFL)
 
 
+def _stdout_closed() -> int:
+    """The reader of stdout went away (``camplace info FILE | head -1``): nothing more to
+    say, and nothing to say about it.  stdout points at the null device from here on, so
+    the interpreter's own flush at exit finds no broken pipe either."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout is no file (a test's capture)
+        pass
+    return EXIT_OK
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parse_args(parser, argv)
     if args.command is None:
-        parser.print_help()
-        return EXIT_OK
+        parser.error(f"no command given; expected one of {', '.join(parser.commands)}")
     with warnings.catch_warnings(), _sigterm_as_interrupt():
         warnings.simplefilter("default", CamplaceWarning)
         warnings.showwarning = _show_warning
         try:
-            return args.func(args)
+            code = args.func(args)
+            sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+            return code
+        except BrokenPipeError:
+            return _stdout_closed()
         except CamplaceError as exc:
             note(f"error: {exc}")
             return exc.exit_code
@@ -1019,14 +1073,15 @@ def main(argv=None) -> int:
             note("interrupted")
             return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
         except OSError as exc:  # a folder we cannot write, a disk full...
+            if exc.errno == errno.EPIPE:
+                return _stdout_closed()
             note(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": :", ":"))
-            return 1
+            return EXIT_ERROR
         except MemoryError as exc:  # the sizes are checked first; this is the machine's own limit
             detail = f" ({exc})" if str(exc) else ""
             note(f"error: out of memory{detail}; expected a smaller job: fewer frames (--frames ::N), a larger grid.cell or a smaller room")
-            return 1
+            return EXIT_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover
-    with contextlib.suppress(BrokenPipeError):
-        sys.exit(main())
+    sys.exit(main())
