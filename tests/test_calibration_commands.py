@@ -535,12 +535,13 @@ def test_layout_convert_refuses_to_overwrite_what_it_did_not_write(tmp_path, lab
     cal = _calibration(tmp_path, "vicon")
     mine = tmp_path / "mine.yaml"
     mine.write_text("cameras:\n  - {name: a, position: [4.5, 0.0, 2.5]}\n")
+    (tmp_path / "afile").write_text("not a folder")
     for target, needle in (
         (mine, "mine.yaml exists and camplace did not write it"),
         (lab_file, "lab.yaml is one of the inputs"),
         (cal, "lab.xcp is one of the inputs"),
         (tmp_path, "is a folder"),
-        (tmp_path / "nowhere" / "x.yaml", "the folder"),
+        (tmp_path / "afile" / "x.yaml", "afile is a file, not a folder"),
     ):
         before = target.read_bytes() if target.is_file() else None
         code, _, err = _run(["layout", "convert", str(cal), "--lab", str(lab_file), "-o", str(target)], capsys)

@@ -8,7 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+from support.c3dfactory import fourth_word, write_c3d
 
 from camplace.cli import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE, main
 
@@ -114,3 +116,57 @@ def test_a_pipe_closed_after_the_first_byte_ends_quietly():
     proc.stderr.close()
     assert proc.wait(timeout=60) == 0
     assert err == b""
+
+
+# ----------------------------------------------------------------------------- one-file outputs
+
+
+def test_preview_takes_o_and_makes_the_missing_folder(tmp_path, capsys):
+    out = tmp_path / "new" / "deeper" / "preview.png"
+    assert main(["preview", "--lab", str(GAIT_LAB), "-o", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    assert f"wrote {out}" in capsys.readouterr().out
+
+
+def _masked(path):
+    """A small trial whose samples carry a camera mask (cameras 1 and 2 of 7)."""
+    masks = [[3, 3, 1], [1, 3, 1], [3, 2, 1]]
+    pos = np.zeros((3, 3, 3))
+    pos[:, :, 0] = np.arange(3)[:, None] * 10.0 + 100.0
+    pos[:, :, 1] = np.arange(3)[None, :] * 200.0 + 300.0
+    pos[:, :, 2] = 900.0
+    words = np.array([[fourth_word(m, 7) for m in row] for row in masks])
+    return write_c3d(path, ["A", "B", "C"], pos, fourth_words=words)
+
+
+@pytest.fixture
+def masked(tmp_path):
+    return _masked(tmp_path / "masked.c3d")
+
+
+def test_masks_takes_o_and_makes_the_missing_folder(masked, tmp_path, capsys):
+    out = tmp_path / "new" / "masks.png"
+    assert main(["masks", str(masked), "--marker", "A", "-o", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_layout_convert_makes_the_missing_folder(tmp_path, capsys):
+    out = tmp_path / "new" / "current.yaml"
+    assert main(["layout", "convert", str(CALIBRATION / "gait-lab.xcp"), "--lab", str(CALIBRATION / "lab.yaml"), "-o", str(out)]) == 0
+    assert out.read_text(encoding="utf-8").startswith("# camplace layout")
+
+
+@pytest.mark.parametrize("name", ["new/x.unknownext", "afile/new/x.png"])
+def test_a_refused_picture_leaves_no_new_folder(tmp_path, capsys, name):
+    (tmp_path / "afile").write_text("not a folder")
+    out = tmp_path / name
+    assert main(["preview", "--lab", str(GAIT_LAB), "-o", str(out)]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.startswith("camplace: error: --out: ") and err.count("\n") == 1
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_failed_masks_run_leaves_no_new_folder(masked, tmp_path, capsys):
+    out = tmp_path / "new" / "masks.png"
+    assert main(["masks", str(masked), "--marker", "NOSUCH", "-o", str(out)]) == EXIT_USAGE
+    assert not (tmp_path / "new").exists()

@@ -350,23 +350,20 @@ def test_numbers_out_of_range_are_one_line_errors(files, capsys, argv, message):
         ),
         ("noext", "--out: {dir}/noext: no suffix is not a picture type matplotlib writes; expected one of .png, .pdf, .svg"),
         (
-            "/nonexistent-dir/x.png",
-            "--out: /nonexistent-dir/x.png: the folder /nonexistent-dir does not exist; expected a picture file in an existing folder",
+            "afile/x.png",
+            "--out: {dir}/afile/x.png: {dir}/afile is a file, not a folder; expected a picture file in a folder",
         ),
         (".", "--out: {dir} is a folder; expected a picture file name such as {dir}/picture.png"),
     ],
 )
 def test_a_picture_out_that_cannot_be_written_is_one_line(files, capsys, monkeypatch, command, out, expected):
-    if out.startswith("/"):
-        path = out
-    else:
-        path = str(files["dir"] / out) if out != "." else str(files["dir"])
+    (files["dir"] / "afile").write_text("not a folder")
+    path = str(files["dir"] / out) if out != "." else str(files["dir"])
     argv = ["preview", "--lab", str(files["lab"])] if command == "preview" else ["masks", str(files["trial"])]
     code = main([*argv, "--out", path])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
     assert err.startswith("camplace: error: " + expected.format(dir=files["dir"]))
-    assert not Path("/nonexistent-dir").exists()
 
 
 def test_positionals_on_both_sides_of_the_options(files, capsys):

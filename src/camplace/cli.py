@@ -261,8 +261,16 @@ def _add_coverage_options(p: argparse.ArgumentParser) -> None:
 
 
 def _add_out(p: argparse.ArgumentParser, default: str) -> None:
+    """``--out DIR`` for a command that writes a set of files, ``-o/--out FILE`` for one
+    that writes one file (its folder is made if missing)."""
     if Path(default).suffix:
-        p.add_argument("--out", default=default, metavar="FILE.png", help=f"picture to write (default: {default})")
+        p.add_argument(
+            "-o",
+            "--out",
+            default=default,
+            metavar="FILE.png",
+            help=f"picture to write, its suffix the format; a missing folder is made (default: {default})",
+        )
     else:
         p.add_argument("--out", default=default, metavar="DIR", help=f"output folder (default: {default}/)")
 
@@ -393,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         required=True,
         metavar="LAYOUT.yaml",
-        help="the layout file to write (a new file, or one camplace wrote: it is replaced)",
+        help="the layout file to write (a new file, or one camplace wrote: it is replaced; a missing folder is made)",
     )
     c.set_defaults(func=cmd_layout_convert, rest=None, command_parser=c)
     _add_view_parser(sub, common)

@@ -47,9 +47,30 @@ def lab_default_text(lab) -> str:
     return "# camplace default lab, derived from the recorded movement: edit and pass with --lab\n" + dump_lab(lab)
 
 
+def check_parent(path: Path, flag: str, what: str = "a file") -> None:
+    """Refuse, before any work, a one-file output whose folder cannot be made: the nearest
+    part of its path that exists is a file, not a folder.  A missing folder is fine:
+    :func:`make_parent` makes it when the run writes."""
+    parent = path.parent if str(path.parent) else Path(".")
+    for folder in (parent, *parent.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                raise ConfigError(f"{flag}: {path}: {folder} is a file, not a folder; expected {what} in a folder")
+            return
+
+
+def make_parent(path) -> Path:
+    """The folder of a one-file output, made (with its parents) if missing, as the run is
+    about to write the file."""
+    path = Path(os.fspath(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def check_picture_path(out, flag: str = "--out") -> Path:
     """Refuse, before any work, a picture path the figures cannot be written to: a
-    folder, a missing folder, an unknown suffix."""
+    folder, a folder that cannot be made, an unknown suffix (a missing folder is made
+    when the picture is written: :func:`make_parent`)."""
     from camplace.render.plots import picture_types
 
     path = Path(os.fspath(out))
@@ -57,9 +78,7 @@ def check_picture_path(out, flag: str = "--out") -> Path:
     suffix = path.suffix[1:].lower()
     if path.is_dir():
         raise ConfigError(f"{flag}: {path} is a folder; expected a picture file name such as {path / 'picture.png'}")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise ConfigError(f"{flag}: {path}: the folder {parent} does not exist; expected a picture file in an existing folder")
+    check_parent(path, flag, "a picture file")
     if suffix not in kinds:
         raise ConfigError(
             f"{flag}: {path}: {'no suffix' if not suffix else repr('.' + suffix)} is not a picture type matplotlib writes; "

@@ -15,6 +15,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from camplace.commands._outputs import check_parent, make_parent
 from camplace.errors import ConfigError
 from camplace.io.atomic import write_text
 from camplace.io.calibration import sniff
@@ -46,14 +47,13 @@ class ConvertResult:
 
 def check_layout_output(out, inputs=(), flag: str = "-o") -> Path:
     """Refuse, before any work, an output path camplace must not write: a folder, a
-    missing folder, one of the inputs, or an existing file camplace did not write (a
-    layout file camplace wrote is replaced, as results folders replace their own files)."""
+    folder that cannot be made (a missing one is made as the file is written), one of the
+    inputs, or an existing file camplace did not write (a layout file camplace wrote is
+    replaced, as results folders replace their own files)."""
     path = Path(os.fspath(out))
     if path.is_dir():
         raise ConfigError(f"{flag}: {path} is a folder; expected a file name such as {path / 'current.yaml'}")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise ConfigError(f"{flag}: {path}: the folder {parent} does not exist; expected a file in an existing folder")
+    check_parent(path, flag, "a layout file")
     for given in inputs:
         if given is not None and not isinstance(given, (Lab, Layout)) and path.exists() and os.path.samefile(path, os.fspath(given)):
             raise ConfigError(f"{flag}: {path} is one of the inputs; expected another file name for the layout")
@@ -134,6 +134,6 @@ def run_layout_convert(calibration, *, lab, out=None) -> ConvertResult:
     text = converted_text(got.layout, labo, got.calibration)
     written = None
     if out is not None:
-        written = Path(os.fspath(out))
+        written = make_parent(out)
         write_text(written, text)
     return ConvertResult(got.layout, got.calibration, labo, text, written, got.notes)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from camplace.assess.masks import observed_contributions
 from camplace.commands._inputs import read_lab
-from camplace.commands._outputs import check_picture_path
+from camplace.commands._outputs import check_picture_path, make_parent
 from camplace.commands.options import TrialSelection
 
 
@@ -25,12 +25,13 @@ class MasksResult:
 def run_masks(trial, *, marker: str | None = None, lab=None, select: TrialSelection = TrialSelection(), out=None) -> MasksResult:
     """What ``camplace masks`` does: read which cameras contributed to ``marker`` (None:
     the one whose camera count changes most) and, given ``out``, draw the bars there
-    (one picture, written atomically; its suffix says the format)."""
+    (one picture, written atomically; its suffix says the format; a missing folder is
+    made)."""
     from camplace.render.plots import plot_observed_bars
 
     if out is not None:
         check_picture_path(out)
     contrib = observed_contributions(trial, marker, read_lab(lab), frames=select.frames, include=select.include, exclude=select.exclude)
     if out is not None:
-        plot_observed_bars(contrib, path=out)
+        plot_observed_bars(contrib, path=make_parent(out))
     return MasksResult(contrib, contrib.summary(), None if out is None else Path(os.fspath(out)))

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from camplace.commands._inputs import read_lab
-from camplace.commands._outputs import check_picture_path
+from camplace.commands._outputs import check_picture_path, make_parent
 from camplace.commands.options import ScoreOptions
 from camplace.errors import ConfigError
 from camplace.model import Lab, OcclusionMap, SurfaceMap
@@ -52,7 +52,8 @@ def blank_map(lab: Lab) -> tuple[Lab, OcclusionMap]:
 def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult:
     """What ``camplace preview`` does: the room, capture volume, mountable regions with
     their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones,
-    obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically)."""
+    obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically; a
+    missing folder is made)."""
     from camplace.render.plots import plot_map
 
     t0 = time.perf_counter()
@@ -67,6 +68,7 @@ def run_preview(lab, *, spacing: float | None = None, out=None) -> PreviewResult
     cands = build_candidates(blank, coarse, score.spacing)
     if out is not None:
         name = labo.name or (os.fspath(lab) if not isinstance(lab, Lab) else "lab")
+        make_parent(out)
         plot_map(
             # every camera the lab lists is an existing one: drawn solid
             blank,
