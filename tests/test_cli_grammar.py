@@ -170,3 +170,66 @@ def test_a_failed_masks_run_leaves_no_new_folder(masked, tmp_path, capsys):
     out = tmp_path / "new" / "masks.png"
     assert main(["masks", str(masked), "--marker", "NOSUCH", "-o", str(out)]) == EXIT_USAGE
     assert not (tmp_path / "new").exists()
+
+
+# ----------------------------------------------------------------------------- --fov DEG or H,V
+
+
+def _explain(capsys, *extra, lab=CALIBRATION / "lab.yaml") -> dict:
+    import json
+
+    argv = ["-q", "explain", str(WALK), "--lab", str(lab), "--at", "2.0,-2.0,2.9", "--frames", "0:40", "--json", *extra]
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_fov_h_v_means_the_labs_camera_fov(tmp_path, capsys):
+    lab = (CALIBRATION / "lab.yaml").read_text(encoding="utf-8")
+    assert "fov: [60.0, 34.1]" in lab
+    no_camera = tmp_path / "lab.yaml"  # the same lab with the default lens
+    no_camera.write_text("\n".join(line for line in lab.splitlines() if not line.startswith(("camera:", "  fov:"))), encoding="utf-8")
+    own = _explain(capsys)
+    assert _explain(capsys, "--fov", "60,34.1") == own
+    default_lens = _explain(capsys, lab=no_camera)
+    assert _explain(capsys, "--fov", "44.8,33.7") == default_lens
+    assert default_lens["causes"]["outside"] != own["causes"]["outside"]
+    # one number keeps its meaning: a cone; 360 sees in every direction
+    assert _explain(capsys, "--fov", "360", lab=no_camera)["causes"]["outside"] == 0
+
+
+def test_fov_h_v_replaces_the_labs_lens_at_the_options_level():
+    from camplace.commands._inputs import load_inputs
+    from camplace.commands.options import ScoreOptions, TrialSelection, VisibilityOptions, parse_fov
+    from camplace.config import schema
+
+    assert parse_fov("44.8,33.7") == schema.DEFAULT_LENS and parse_fov("60") == 60.0
+    score = ScoreOptions(fov="44.8,33.7")
+    assert score.fov is None and score.lens == schema.DEFAULT_LENS
+    assert VisibilityOptions(fov="30, 20").lens == (30.0, 20.0)
+    inputs = load_inputs([], CALIBRATION / "lab.yaml", TrialSelection(), fov=score.fov, lens=score.lens)
+    assert inputs.lab.camera.fov_deg == schema.DEFAULT_LENS
+
+
+@pytest.mark.parametrize(
+    "value, words",
+    [
+        ("40,x", "--fov: '40,x' is not a field of view; expected DEG"),
+        ("1,2,3", "--fov: '1,2,3' is not a field of view (3 numbers); expected DEG"),
+        ("200,30", "--fov: '200,30' is not allowed: a lens's angles are each > 0 and < 180 [degrees]"),
+        ("0", "--fov: 0.0 is not allowed; expected an angle > 0 and <= 360 [degrees]"),
+        ("400", "--fov: 400.0 is not allowed"),
+    ],
+)
+@pytest.mark.parametrize("command", ["solve", "evaluate", "compare", "explain"])
+def test_a_bad_fov_is_one_line(tmp_path, capsys, command, value, words):
+    argv = {
+        "solve": ["solve", "-k", "2", str(WALK)],
+        "evaluate": ["evaluate", str(CALIBRATION / "gait-lab.xcp"), str(WALK)],
+        "compare": ["compare", str(CALIBRATION / "gait-lab.xcp"), str(WALK)],
+        "explain": ["explain", str(WALK), "--at", "2,0,2"],
+    }[command]
+    extra = [] if command == "explain" else ["--out", str(tmp_path / "out")]
+    assert main([*argv, "--lab", str(CALIBRATION / "lab.yaml"), "--fov", value, *extra]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.startswith(f"camplace: error: {words}") and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()

@@ -272,7 +272,9 @@ def test_the_parsers_defaults_choices_and_help_are_the_schemas():
             else:
                 assert a.default == (None if f.required else f.default), (name, flag)
                 assert a.help.startswith(f.doc), (name, flag)
-            if f.kind in ("whole", "number", "length"):
+            if flag == "--fov":  # one number or two: options.parse_fov reads the text
+                assert a.type is str, (name, flag)
+            elif f.kind in ("whole", "number", "length"):
                 assert a.type is (int if f.kind == "whole" else float), (name, flag)
             if f.lab:
                 assert f"(default: the lab's {f.lab}" in a.help, (name, flag)
@@ -391,7 +393,7 @@ def test_unknown_arguments_are_still_errors(capsys, argv, message):
         main(argv)
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert f"camplace {argv[0]}: error: {message}" in err and "Traceback" not in err
+    assert f"camplace: error: {argv[0]}: {message}" in err and "Traceback" not in err
 
 
 def _readme_commands() -> list[str]:

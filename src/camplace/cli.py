@@ -246,7 +246,11 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bo
         _option(p, "--time-limit", metavar="S")
     if fov:
         _option(
-            p, "--fov", metavar="DEG", extra="each position also pays for the marker samples outside it (with --map, give the trials too)"
+            p,
+            "--fov",
+            metavar="DEG|H,V",
+            type=str,
+            extra="each position also pays for the marker samples outside it (with --map, give the trials too)",
         )
 
 
@@ -361,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     _option(p, "--merge-margin-deg", metavar="DEG", default=None)
     _option(p, "--merge-margin-px", metavar="PX")
     _option(p, "--resolution", metavar="PX")
-    _option(p, "--fov", metavar="DEG")
+    _option(p, "--fov", metavar="DEG|H,V", type=str)
     _option(p, "--lost", metavar="RULE")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
     _add_out(p, "cmp")
@@ -378,7 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("explain", parents=[common], help="which markers a camera at a given place loses, and why")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     p.add_argument("--at", required=True, metavar="X,Y,Z", help="the camera's position [m] in lab coordinates")
-    _option(p, "--fov", metavar="DEG")
+    _option(p, "--fov", metavar="DEG|H,V", type=str)
     _add_trial_options(p)
     p.add_argument("--top", type=int, default=10, metavar="N", help="markers listed (default 10; --json lists all)")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
@@ -957,7 +961,7 @@ def _add_view_parser(sub, common) -> None:
     _add_trial_options(p)
     _add_map_options(p)
     _add_solve_options(p, keep=False, fov=False)
-    _option(p, "--fov", metavar="DEG")
+    _option(p, "--fov", metavar="DEG|H,V", type=str)
     _option(p, "--merge-margin-deg", metavar="DEG", default=None)
     _option(p, "--lost", metavar="RULE")
     p.add_argument(

@@ -59,11 +59,14 @@ def given_lab(lab_arg, mapping: MapOptions | None = None) -> Lab | None:
     return None if lab is None else with_volume(lab, mapping or MapOptions(), lab_arg)
 
 
-def with_fov(lab: Lab, fov: float | None) -> Lab:
+def with_fov(lab: Lab, fov: float | None, lens: tuple[float, float] | None = None) -> Lab:
     """``--fov DEG`` in place of the default lens: the lab without its ``camera.fov`` when
     that is :data:`~camplace.config.schema.DEFAULT_LENS` (the lens a lab has when its file
     gives none), so the cone asked for is the cameras' view; another lens the lab gives
-    stays, and the cone applies on top of it."""
+    stays, and the cone applies on top of it.  ``--fov H,V`` (``lens``): the lab with
+    ``camera.fov`` [H, V], as if its file said ``camera: {fov: [H, V]}``."""
+    if lens is not None:
+        lab = replace(lab, camera=replace(lab.camera, fov_deg=(float(lens[0]), float(lens[1]))))
     if fov is None or lab.camera.fov_deg is None or tuple(lab.camera.fov_deg) != schema.DEFAULT_LENS:
         return lab
     return replace(lab, camera=replace(lab.camera, fov_deg=None))
@@ -122,12 +125,13 @@ def load_inputs(
     map_file=None,
     folder: bool = True,
     fov: float | None = None,
+    lens: tuple[float, float] | None = None,
 ) -> Inputs:
     """The inputs of a command, read once: the lab given (``--volume`` applied), the map
     made earlier with it (``map_file``, checked against it), the trials and, when no lab
     was given, the default lab around them with the note that says so (``folder``: the
     command writes ``lab-default.yaml``, the note points at it).  ``fov`` (``--fov DEG``)
-    replaces the default lens (:func:`with_fov`)."""
+    replaces the default lens, ``lens`` (``--fov H,V``) the lab's (:func:`with_fov`)."""
     mapping = mapping or MapOptions()
     lab = given_lab(lab_arg, mapping)
     omap = read_map(map_file, lab, mapping.layers) if map_file is not None else None
@@ -136,7 +140,7 @@ def load_inputs(
         lab = with_volume(lab_for(loaded), mapping, None)
     elif loaded:
         check_up(loaded, lab)
-    lab = with_fov(lab, fov)
+    lab = with_fov(lab, fov, lens)
     return Inputs(lab=lab, trials=loaded, notes=lab_notes(lab_arg, lab, loaded, folder=folder), omap=omap)
 
 
@@ -171,13 +175,13 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
         lab = given_lab(lab_arg, mapping)
         omap = read_map(map_arg, lab, mapping.layers)
         score.check_for(lab)
-        fov = getattr(score, "fov", None)
-        needs = fov is not None or lab.camera.is_set
-        inputs = load_inputs(trials if needs else (), lab, select, mapping, fov=fov)
+        fov, lens = getattr(score, "fov", None), getattr(score, "lens", None)
+        needs = fov is not None or lens is not None or lab.camera.is_set
+        inputs = load_inputs(trials if needs else (), lab, select, mapping, fov=fov, lens=lens)
         return replace(inputs, omap=omap), omap
     if not trials:
         raise ConfigError("no trials given; expected C3D files (or --map occlusion.npz)")
-    inputs = load_inputs(trials, lab_arg, select, mapping, fov=getattr(score, "fov", None))
+    inputs = load_inputs(trials, lab_arg, select, mapping, fov=getattr(score, "fov", None), lens=getattr(score, "lens", None))
     score.check_for(inputs.lab)
     return map_trials(inputs, select, mapping, progress)
 

@@ -76,7 +76,7 @@ def run_compare(
     """
     if not trials:
         raise ConfigError("compare: no trials given; expected C3D files")
-    inputs = load_inputs(trials, lab, select, mapping, map_file=map_file, fov=predict.fov)
+    inputs = load_inputs(trials, lab, select, mapping, map_file=map_file, fov=predict.fov, lens=predict.lens)
     # the spacing is checked on the lab given, or on the default room before it grows to hold the cameras
     score.check_for(inputs.lab)
     t0 = time.perf_counter()
@@ -101,7 +101,13 @@ def run_compare(
         "trials": ", ".join(trial_words(trials)),
         **select.report(),
         "merge margin [°]": f"{comparison.visibility[0].merge_margin_deg:.4g}",
-        "field of view [°]": predict.fov if predict.fov is not None else "unlimited",
+        "field of view [°]": (
+            f"{predict.lens[0]:g} x {predict.lens[1]:g} (--fov: the lab's camera.fov replaced)"
+            if predict.lens is not None
+            else predict.fov
+            if predict.fov is not None
+            else "unlimited"
+        ),
         "merged pairs lose": "both markers" if predict.lost == lost_rules()[0] else "the farther marker only",
         "map": _map_words(map_file) or f"computed from the trials ({comparison.omap.n_cones:,} cones)",
         "layers counted": ", ".join(comparison.omap.layers),

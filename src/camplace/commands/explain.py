@@ -9,8 +9,7 @@ from dataclasses import dataclass
 from camplace.assess.explain import explain
 from camplace.body import segments_for
 from camplace.commands._inputs import load_inputs
-from camplace.commands.options import TrialSelection
-from camplace.config.validate import check_option
+from camplace.commands.options import TrialSelection, split_fov
 from camplace.errors import ConfigError
 from camplace.mapping.counts import body_notes
 from camplace.model import Lab, Trial
@@ -48,20 +47,22 @@ def run_explain(
     at,
     lab=None,
     select: TrialSelection = TrialSelection(),
-    fov: float | None = None,
+    fov: float | tuple[float, float] | str | None = None,
 ) -> ExplainResult:
     """What ``camplace explain --at X,Y,Z`` does: per marker, the % of its frames a
     camera at ``at`` [m] loses and by which cause (merged, hidden by a marker, outside
     the view, the body, an obstacle), and the worst segments and obstacles.
 
     ``at``: ``"X,Y,Z"`` or three numbers [m], inside the room; ``fov``: the camera's
-    field of view [degrees], aimed at the lab's target (None: every direction).
+    circular field of view [degrees], aimed at the lab's target, in place of the default
+    lens (None: the lab's camera model); two numbers (``"H,V"``) are its lens instead, in
+    place of the lab's ``camera.fov`` (:func:`camplace.commands.options.parse_fov`).
     """
     point = parse_point(at)
-    fov = check_option("--fov", fov)
+    fov, lens = split_fov(fov)
     if not trials:
         raise ConfigError("explain: no trials given; expected C3D files")
-    inputs = load_inputs(trials, lab, select, fov=fov)
+    inputs = load_inputs(trials, lab, select, fov=fov, lens=lens)
     used = inputs.lab
     import numpy as np
 

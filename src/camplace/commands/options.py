@@ -73,6 +73,49 @@ def parse_frames(text: str | None):
     return tuple(values)
 
 
+#: What ``--fov`` takes, as its errors say it.
+FOV_EXPECTED = (
+    "DEG, a cone's full angle > 0 and <= 360, or H,V, a lens's horizontal and vertical angles "
+    "as the lab's camera.fov, each > 0 and < 180 [degrees]"
+)
+
+
+def parse_fov(value) -> float | tuple[float, float] | None:
+    """``--fov``: one number (``"60"``, 60) is a circular cone of that full angle [degrees]
+    in (0, 360], aimed at the target; two (``"44.8,33.7"``, (44.8, 33.7)) are a lens, the
+    horizontal and vertical field of view [degrees], each in (0, 180): what ``camera:
+    {fov: [h, v]}`` in a lab file means.  None: not given.
+
+    >>> parse_fov("60"), parse_fov("44.8, 33.7"), parse_fov(None)
+    (60.0, (44.8, 33.7), None)
+    """
+    if value is None:
+        return None
+    if isinstance(value, str):
+        parts = [t.strip() for t in value.split(",")]
+    elif isinstance(value, (list, tuple)):
+        parts = list(value)
+    else:
+        return check_option("--fov", value)
+    try:
+        numbers_ = [float(t) for t in parts]
+    except (TypeError, ValueError):
+        raise ConfigError(f"--fov: {value!r} is not a field of view; expected {FOV_EXPECTED}") from None
+    if len(numbers_) == 1 and isinstance(value, str):
+        return check_option("--fov", numbers_[0])
+    if len(numbers_) != 2:
+        raise ConfigError(f"--fov: {value!r} is not a field of view ({len(numbers_)} numbers); expected {FOV_EXPECTED}")
+    if not all(math.isfinite(a) and 0 < a < 180 for a in numbers_) or any(isinstance(t, bool) for t in parts):
+        raise ConfigError(f"--fov: {value!r} is not allowed: a lens's angles are each > 0 and < 180 [degrees]; expected {FOV_EXPECTED}")
+    return numbers_[0], numbers_[1]
+
+
+def split_fov(value) -> tuple[float | None, tuple[float, float] | None]:
+    """``--fov`` as (cone, lens): one number is the cone, two the lens (:func:`parse_fov`)."""
+    fov = parse_fov(value)
+    return (None, fov) if isinstance(fov, tuple) else (fov, None)
+
+
 def frames_text(frames) -> str:
     """A frame selection as the user would type it (``0:10:2``; ``all`` for None)."""
     if frames is None:
@@ -100,6 +143,21 @@ def _globs(value, flag: str) -> tuple[str, ...]:
 
 def _set(obj, name: str, value) -> None:
     object.__setattr__(obj, name, value)
+
+
+def _set_fov(obj) -> None:
+    """An option object's ``fov`` (one number: the cone) and ``lens`` (two: the lens,
+    given as ``lens`` or as a two-number ``fov``)."""
+    cone, lens = split_fov(obj.fov)
+    if obj.lens is not None:
+        given = split_fov(tuple(obj.lens) if isinstance(obj.lens, (list, tuple)) else obj.lens)[1]
+        if given is None:
+            raise ConfigError(f"--fov: lens {obj.lens!r} is not a lens; expected H,V, each > 0 and < 180 [degrees]")
+        if lens is not None and lens != given:
+            raise ConfigError(f"--fov: {obj.fov!r} and lens {obj.lens!r} are two lenses; expected one")
+        lens = given
+    _set(obj, "fov", cone)
+    _set(obj, "lens", lens)
 
 
 # ----------------------------------------------------------------------------- options
@@ -201,9 +259,12 @@ class ScoreOptions:
     ``spacing`` [m] > 0; ``statistic`` one of :data:`STATISTICS` (None: the schema's
     default, mean); ``separation`` one of :func:`separation_measures`;
     ``min_separation`` [degrees] in [0, 180]; ``fov`` [degrees] in (0, 360]: the
-    cameras' field of view, each candidate aimed at the target paying for the marker
-    samples outside it (None: unlimited; solve and evaluate).  The ranges are the
-    schema's ``--spacing``, ``--min-separation`` and ``--fov`` fields.
+    cameras' circular field of view, each candidate aimed at the target paying for the
+    marker samples outside it, in place of the lab's default lens (None: unlimited; solve
+    and evaluate); ``lens``: (h, v) [degrees], each in (0, 180), in place of the lab's
+    ``camera.fov`` (None: the lab's).  ``fov`` given as two numbers (``"44.8,33.7"``,
+    ``--fov H,V``) is the lens (:func:`parse_fov`).  The ranges are the schema's
+    ``--spacing``, ``--min-separation`` and ``--fov`` fields.
     """
 
     spacing: float | None = None
@@ -211,6 +272,7 @@ class ScoreOptions:
     separation: str | None = None
     min_separation: float | None = None
     fov: float | None = None
+    lens: tuple[float, float] | None = None
 
     def __post_init__(self):
         _set(self, "spacing", check_option("--spacing", self.spacing))
@@ -218,7 +280,7 @@ class ScoreOptions:
         _set(self, "statistic", check_option("--statistic", statistic))
         check_option("--separation", self.separation)
         _set(self, "min_separation", check_option("--min-separation", self.min_separation))
-        _set(self, "fov", check_option("--fov", self.fov))
+        _set_fov(self)
 
     def check_for(self, lab) -> None:
         """Refuse a spacing that would make more than :data:`MAX_CANDIDATES` candidates
@@ -304,7 +366,8 @@ class VisibilityOptions:
     ``marker``: the marker the bar graph follows (None: the one lost most);
     ``merge_margin_deg`` [degrees] or ``merge_margin_px`` [pixels] with ``resolution``
     [pixels] and ``fov`` [degrees]; ``lost`` one of :data:`camplace.visibility.LOST_RULES`
-    (None: the first, both).
+    (None: the first, both).  ``fov`` is a circular cone as in :class:`ScoreOptions`;
+    ``lens`` (or ``fov`` as two numbers) replaces the lab's ``camera.fov``.
     """
 
     marker: str | None = None
@@ -313,9 +376,11 @@ class VisibilityOptions:
     resolution: float | None = None
     fov: float | None = None
     lost: str | None = None
+    lens: tuple[float, float] | None = None
 
     def __post_init__(self):
         _set(self, "lost", check_option("--lost", schema.default("--lost") if self.lost is None else self.lost))
+        _set_fov(self)
         # the numbers fail here, before any mapping (visibility checks them again)
         for flag in ("--merge-margin-deg", "--merge-margin-px", "--resolution", "--fov"):
             check_option(flag, getattr(self, flag[2:].replace("-", "_")))

@@ -65,7 +65,7 @@ def run_view(
     if not trials:
         raise ConfigError("view: no trials given; expected C3D files (the view shows what the cameras lose on them)")
     # the view writes no results folder: the default lab's note points at none
-    inputs = load_inputs(trials, lab, select, mapping, map_file=map_file, folder=False, fov=predict.fov)
+    inputs = load_inputs(trials, lab, select, mapping, map_file=map_file, folder=False, fov=predict.fov, lens=predict.lens)
     used = inputs.lab
     score.check_for(used)
     segments = tuple(body_segments(t, used.body) for t in inputs.trials)

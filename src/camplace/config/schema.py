@@ -794,12 +794,13 @@ OPTION_FIELDS: tuple[Field, ...] = (
     Field(
         "--fov",
         "number",
-        "cameras' field of view [degrees], aimed at the target",
+        "cameras' field of view [degrees], aimed at the target: H,V a lens as the lab's camera.fov (horizontal, vertical, "
+        "each below 180) in place of the lab's, or DEG a circular cone of that full angle in place of the default lens",
         default=None,
         unit="degrees",
         check="(0, 360]",
         noun="an angle",
-        unset="unlimited",
+        unset="the lab's camera.fov",
     ),
     Field(
         "--merge-margin-deg", "number", "blobs closer than this also merge", default=0.0, unit="degrees", check="[0, 90)", noun="an angle"
