@@ -233,3 +233,51 @@ def test_a_bad_fov_is_one_line(tmp_path, capsys, command, value, words):
     err = capsys.readouterr().err
     assert err.startswith(f"camplace: error: {words}") and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+# ----------------------------------------------------------------------------- --json
+
+
+def _json_out(capsys, argv) -> dict:
+    import json
+
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_info_json(capsys):
+    data = _json_out(capsys, ["info", str(WALK), "--frames", "0:40", "--json"])
+    (f,) = data["files"]
+    assert f["file"].endswith("walk01.c3d") and f["frames"] == 40 and f["rate"] == 100.0 and f["units"] == "mm"
+    assert f["markers_count"] == len(f["markers"]) > 0 and {"label", "n_valid", "gap_fraction", "longest_gap"} <= set(f["markers"][0])
+    assert f["movement"]["up"] == "z"
+
+
+SMALL = ["--lab", str(CALIBRATION / "lab.yaml"), "--frames", "0:40", "--layers", "merges"]
+
+
+def test_map_json(tmp_path, capsys):
+    out = tmp_path / "maps"
+    data = _json_out(capsys, ["-q", "map", str(WALK), *SMALL, "--out", str(out), "--json"])
+    assert data["trials"] == ["walk01"] and data["frames"] == 40 and data["cones"] > 0 and data["layers"] == ["merges"]
+    floor = next(s for s in data["surfaces"] if s["surface"] == "floor")
+    assert len(floor["cells"]) == 2 and 0 < floor["reached_pct"] <= 100 and floor["max_occlusion"] > 0 and len(floor["max_at"]) == 3
+    assert {Path(p).name for p in data["outputs"]} == {"map.png", "occlusion.npz"}
+    assert (out / "occlusion.npz").is_file()
+
+
+def test_solve_json(tmp_path, capsys):
+    out = tmp_path / "results"
+    data = _json_out(capsys, ["-q", "solve", "-k", "2", str(WALK), *SMALL, "--alternatives", "0", "--out", str(out), "--json"])
+    assert data["status"] == "optimal" and data["objective"] is not None and data["gap"] is not None and data["time_s"] >= 0
+    assert len(data["cameras"]) == 2
+    assert {"name", "position", "surface", "score", "percentile"} <= set(data["cameras"][0])
+    assert "layout.yaml" in {Path(p).name for p in data["outputs"]}
+
+
+def test_layout_convert_json(tmp_path, capsys):
+    out = tmp_path / "current.yaml"
+    argv = ["-q", "layout", "convert", str(CALIBRATION / "gait-lab.xcp"), "--lab", str(CALIBRATION / "lab.yaml"), "-o", str(out), "--json"]
+    data = _json_out(capsys, argv)
+    assert data["output"] == str(out) and out.is_file() and data["vendor"] == "vicon"
+    assert len(data["cameras"]) == 10 and {"name", "position", "surface", "pan_deg", "tilt_deg", "fov_deg"} <= set(data["cameras"][0])

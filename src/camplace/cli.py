@@ -264,6 +264,38 @@ def _add_coverage_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robust", action="store_true", help="coverage: minimise the worst single camera failure first")
 
 
+def _add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
+
+
+def _json(data) -> None:
+    """``--json``: plain data on stdout, one JSON document."""
+    import json
+
+    say(json.dumps(_plain(data), indent=1))
+
+
+def _plain(x):
+    """``x`` as JSON's plain types: dataclasses as mappings, tuples as lists, NumPy values
+    as Python's, paths as text, a number that is not finite as null."""
+    import dataclasses
+    import math
+
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, Path):
+        return str(x)
+    if hasattr(x, "tolist"):  # a NumPy array or scalar
+        return _plain(x.tolist())
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    return x
+
+
 def _add_out(p: argparse.ArgumentParser, default: str) -> None:
     """``--out DIR`` for a command that writes a set of files, ``-o/--out FILE`` for one
     that writes one file (its folder is made if missing)."""
@@ -313,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
     _add_map_options(p)
+    _add_json(p)
     _add_out(p, "maps")
     p.set_defaults(func=cmd_map, rest="trials", command_parser=p)
 
@@ -324,6 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_options(p)
     _option(p, "--alternatives", metavar="N")
     _add_coverage_options(p)
+    _add_json(p)
     _add_out(p, "results")
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
 
@@ -407,12 +441,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="LAYOUT.yaml",
         help="the layout file to write (a new file, or one camplace wrote: it is replaced; a missing folder is made)",
     )
+    _add_json(c)
     c.set_defaults(func=cmd_layout_convert, rest=None, command_parser=c)
     _add_view_parser(sub, common)
 
     p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
+    _add_json(p)
     p.set_defaults(func=cmd_info, rest="trials", command_parser=p)
     parser.commands = tuple(sub.choices)
     return parser
@@ -521,31 +557,68 @@ def cmd_map(args) -> int:
     with _progress(args) as bar:
         r = run_map(args.trials, lab=args.lab, select=select, mapping=mapping, out=args.out, progress=bar)
     _notes(args, r.notes)
+    if args.json:
+        _json(_map_summary(r.omap, r.trials, r.elapsed, r.written))
+        return EXIT_OK
     _summarise_map(r.omap, r.trials, r.elapsed, Path(args.out))
     return EXIT_OK
 
 
-def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
+def _surface_figures(omap) -> list[dict]:
+    """Per mapped surface: its cells, the share reached by a cone, the largest occlusion
+    and where it is [m]."""
     import numpy as np
 
-    say(f"{len(trials)} trial(s), {sum(t.n_frames for t in trials)} frames, {omap.n_cones:,} cones, mapped in {elapsed:.1f} s")
+    rows = []
     for name, smap in omap.surfaces.items():
         occ = smap.occlusion
         r, c = np.unravel_index(int(np.argmax(occ)), occ.shape)
         where = smap.surface.cell_centres(r, c)
-        covered = np.count_nonzero(smap.counts) / smap.counts.size
+        rows.append(
+            {
+                "surface": name,
+                "cells": [int(smap.counts.shape[0]), int(smap.counts.shape[1])],
+                "reached_pct": round(100.0 * np.count_nonzero(smap.counts) / smap.counts.size, 3),
+                "max_occlusion": float(occ.max()),
+                "max_at": [round(float(v), 4) for v in where],
+            }
+        )
+    return rows
+
+
+def _body_templates(omap) -> list[str]:
+    return sorted(set(b for b in omap.body if b))
+
+
+def _map_summary(omap, trials, elapsed: float, written) -> dict:
+    """``map --json``: the figures the table shows, the layers counted and the files written."""
+    return {
+        "trials": [t.name for t in trials],
+        "frames": sum(t.n_frames for t in trials),
+        "cones": int(omap.n_cones),
+        "elapsed_s": round(elapsed, 3),
+        "surfaces": _surface_figures(omap),
+        "layers": list(omap.layers),
+        "body_templates": _body_templates(omap),
+        "outputs": [str(p) for p in written],
+    }
+
+
+def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
+    say(f"{len(trials)} trial(s), {sum(t.n_frames for t in trials)} frames, {omap.n_cones:,} cones, mapped in {elapsed:.1f} s")
+    for row in _surface_figures(omap):
+        rows, cols = row["cells"]
+        where = row["max_at"]
         say(
-            f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
-            f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
+            f"  {row['surface']:<16} {rows:>5} x {cols:<5} cells, "
+            f"{row['reached_pct']:5.1f}% reached, max {row['max_occlusion']:.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
     from camplace.render.plots import busy_layers
 
     panels = busy_layers(omap)
     extra = f" (the total, and {', '.join(panels)} alone below it)" if panels else ""
-    say(
-        f"layers counted: {', '.join(omap.layers)}"
-        + (f"; body template {', '.join(sorted(set(b for b in omap.body if b)))}" if any(omap.body) else "")
-    )
+    body = _body_templates(omap)
+    say(f"layers counted: {', '.join(omap.layers)}" + (f"; body template {', '.join(body)}" if body else ""))
     say(f"wrote {out / 'map.png'}{extra} and {out / 'occlusion.npz'}")
 
 
@@ -616,6 +689,11 @@ def cmd_solve(args) -> int:
             keep_from=args.keep_from,
         )
     _notes(args, r.notes)
+    if args.json:
+        from camplace.commands.evaluate import solve_summary
+
+        _json(solve_summary(r) | {"outputs": [str(p) for p in r.written]})
+        return EXIT_OK
     layout, out = r.layout, Path(args.out)
     s = layout.info
     if s.objective_kind == "coverage":
@@ -920,6 +998,24 @@ def cmd_layout_convert(args) -> int:
     r = run_layout_convert(args.calibration, lab=args.lab, out=args.out)
     _notes(args, r.notes)
     cal = r.calibration
+    if args.json:
+        from camplace.commands.evaluate import cameras_summary
+
+        cams = cameras_summary(r.layout)
+        for row, cam in zip(cams, r.layout.cameras):
+            pan, tilt, roll = rotation_angles(cam.rotation, r.lab.up)
+            row.update(pan_deg=round(float(pan), 2), tilt_deg=round(float(tilt), 2), roll_deg=round(float(roll), 2))
+        _json(
+            {
+                "calibration": str(args.calibration),
+                "vendor": cal.vendor,
+                "convention": cal.convention,
+                "cameras": cams,
+                "notes": list(r.notes),
+                "output": str(r.written),
+            }
+        )
+        return EXIT_OK
     say(f"{args.calibration}: {len(r.layout.cameras)} cameras ({cal.vendor}, rotations read as {cal.convention})")
     for cam in r.layout.cameras:
         pan, tilt, roll = rotation_angles(cam.rotation, r.lab.up)
@@ -932,10 +1028,20 @@ def cmd_layout_convert(args) -> int:
     return EXIT_OK
 
 
+def _info_summary(info) -> dict:
+    """``info --json``: one file's facts, as the text shows them (file, frames, rate,
+    units, markers with their gaps, the movement and its up axis, the camera mask, the
+    body), with the frame count as ``frames``."""
+    return {"file": info.source or info.name, "frames": info.n_frames, "markers_count": info.n_markers} | _plain(info)
+
+
 def cmd_info(args) -> int:
     from camplace.commands import run_info
 
     r = run_info(args.trials, lab=args.lab, select=_selection(args))
+    if args.json:
+        _json({"files": [_info_summary(i) for i in r.infos]})
+        return EXIT_OK
     for i, text in enumerate(r.text):
         if i:
             say()

@@ -107,25 +107,20 @@ def _agreement(given, layout, inputs, score):
     return mask_agreement(layout, inputs.trials, given.mask_order, lab=inputs.lab, fov_deg=score.fov)
 
 
-def evaluate_summary(result: SolveResult) -> dict:
-    """Plain data (JSON-ready) of an evaluation: the layout's cameras (position, surface,
-    score, percentile, optical axis, field of view, residual), the summed score, the
-    separation violations, the calibration it came from, the agreement with the
-    camera mask (None when there is none) and, with trials, the failure of one camera
-    (:func:`camplace.optimise.failure.single_failures`; None without trials)."""
+def _num(x, nd=4):
     import math
 
-    from camplace.commands.solve import calibration_summary
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return None
+    return round(x, nd) if math.isfinite(x) else None
 
-    def num(x, nd=4):
-        try:
-            x = float(x)
-        except (TypeError, ValueError):
-            return None
-        return round(x, nd) if math.isfinite(x) else None
 
-    layout = result.layout
-    s = layout.info
+def cameras_summary(layout: Layout) -> list[dict]:
+    """Plain data (JSON-ready) of a layout's cameras: name, position, surface, kept,
+    score, percentile, optical axis, field of view and residual."""
+    num = _num
     cams = []
     for cam in layout.cameras:
         axis = None if cam.rotation is None else [num(v) for v in cam.rotation[:, 2]]
@@ -142,6 +137,20 @@ def evaluate_summary(result: SolveResult) -> dict:
                 "residual_mm": num(cam.residual_mm),
             }
         )
+    return cams
+
+
+def evaluate_summary(result: SolveResult) -> dict:
+    """Plain data (JSON-ready) of an evaluation: the layout's cameras (position, surface,
+    score, percentile, optical axis, field of view, residual), the summed score, the
+    separation violations, the calibration it came from, the agreement with the
+    camera mask (None when there is none) and, with trials, the failure of one camera
+    (:func:`camplace.optimise.failure.single_failures`; None without trials)."""
+    from camplace.commands.solve import calibration_summary
+
+    num = _num
+    layout = result.layout
+    s = layout.info
     return {
         "layout": layout.name,
         "lab": result.lab.source or result.lab.name or "default lab",
@@ -149,9 +158,34 @@ def evaluate_summary(result: SolveResult) -> dict:
         "min_separation_deg": num(s.min_separation_deg, 1),
         "min_separation_found": num(s.min_separation_found, 1),
         "violations": [{"cameras": list(v.cameras), "deg": num(v.deg, 1)} for v in s.violations],
-        "cameras": cams,
+        "cameras": cameras_summary(layout),
         "calibration": calibration_summary(result.calibration),
         "agreement": None if result.agreement is None else result.agreement.summary(),
         "failure": None if s.failure is None else s.failure.to_dict(),
+        "notes": list(result.notes),
+    }
+
+
+def solve_summary(result: SolveResult) -> dict:
+    """Plain data (JSON-ready) of a solve, in the shape of :func:`evaluate_summary`: the
+    layout's cameras, the solver's status, objective, gap and time, the candidates, the
+    separations, the next best layouts and the notes."""
+    num = _num
+    layout = result.layout
+    s = layout.info
+    return {
+        "layout": layout.name,
+        "lab": result.lab.source or result.lab.name or "default lab",
+        "objective_kind": getattr(s, "objective_kind", None),
+        "status": s.status,
+        "objective": num(s.objective, 6),
+        "gap": num(s.gap, 6),
+        "time_s": num(result.elapsed, 3),
+        "solver": s.solver,
+        "n_candidates": int(s.n_candidates),
+        "min_separation_deg": num(s.min_separation_deg, 1),
+        "min_separation_found": num(s.min_separation_found, 1),
+        "cameras": cameras_summary(layout),
+        "alternatives": [{"cost": num(a.cost, 6), "relative": num(a.relative, 6), "moved": list(a.moved)} for a in s.alternatives],
         "notes": list(result.notes),
     }
