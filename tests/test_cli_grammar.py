@@ -281,3 +281,23 @@ def test_layout_convert_json(tmp_path, capsys):
     data = _json_out(capsys, argv)
     assert data["output"] == str(out) and out.is_file() and data["vendor"] == "vicon"
     assert len(data["cameras"]) == 10 and {"name", "position", "surface", "pan_deg", "tilt_deg", "fov_deg"} <= set(data["cameras"][0])
+
+
+# ----------------------------------------------------------------------------- each command's help
+
+
+def _help(capsys, command) -> str:
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    return capsys.readouterr().out
+
+
+def test_compare_shows_no_parallel_mapping_options(capsys):
+    """compare maps the trials itself, in this process: --jobs and --scheduler would do nothing."""
+    text = _help(capsys, "compare")
+    assert "--jobs" not in text and "--scheduler" not in text
+    assert "--jobs" in _help(capsys, "map")
+
+
+def test_evaluate_says_what_spacing_does_there(capsys):
+    assert "percentile ranks it among" in " ".join(_help(capsys, "evaluate").split())

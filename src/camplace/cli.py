@@ -217,17 +217,20 @@ def _add_trial_options(p: argparse.ArgumentParser, *, lab: bool = True) -> None:
     p.add_argument("--exclude", metavar="GLOB[,GLOB]", help="leave these markers out (label globs)")
 
 
-def _add_map_options(p: argparse.ArgumentParser) -> None:
+def _add_map_options(p: argparse.ArgumentParser, *, parallel: bool = True) -> None:
+    """The map's options; ``parallel``: ``--jobs`` and ``--scheduler`` too (the commands
+    that map trials through :func:`camplace.commands._inputs.map_trials`)."""
     p.add_argument("--trial-weights", metavar="W", help="weights per trial: 1,2,0.5 or walk*=1,stairs*=2")
     p.add_argument("--normalise", action="store_true", help="divide each trial's counts by its frame count")
     p.add_argument("--volume", action="store_true", help="also map the capture volume's surfaces")
     _option(p, "--scale", metavar="SCALE")
     p.add_argument("--layers", metavar="KIND[,KIND]", help=_HELP_LAYERS)
-    _option(p, "--jobs", "-j", metavar="N")
-    _option(p, "--scheduler", metavar="ADDRESS")
+    if parallel:
+        _option(p, "--jobs", "-j", metavar="N")
+        _option(p, "--scheduler", metavar="ADDRESS")
 
 
-def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True) -> None:
+def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True, spacing: str = "") -> None:
     if keep:
         p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are (with --keep-from: the file's)")
         p.add_argument(
@@ -239,7 +242,7 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bo
     p.add_argument("--map", metavar="occlusion.npz", help="reuse a map from 'camplace map' instead of the trials")
     _option(p, "--min-separation", metavar="DEG")
     _option(p, "--separation", metavar="MEASURE")
-    _option(p, "--spacing", metavar="M")
+    _option(p, "--spacing", metavar="M", extra=spacing)
     _option(p, "--statistic", metavar="STAT")
     if keep:
         p.add_argument("--solver", metavar="NAME", help="cvxpy MILP solver (default: HIGHS)")
@@ -370,8 +373,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
     _add_trial_options(p)
     _add_map_options(p)
-    _add_solve_options(p, keep=False)
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
+    _add_solve_options(
+        p, keep=False, spacing="the patch of map cells each camera's score is taken over, and the candidates its percentile ranks it among"
+    )
+    _add_json(p)
     _add_out(p, "results")
     p.set_defaults(func=cmd_evaluate, rest="trials", command_parser=p)
 
@@ -392,7 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
         ".mcal), then the trials (.c3d)",
     )
     _add_trial_options(p)
-    _add_map_options(p)
+    _add_map_options(p, parallel=False)  # compare maps the trials itself, in this process
     _add_solve_options(p, keep=False, fov=False)
     p.add_argument("--marker", metavar="LABEL", help="marker the bar graph follows (default: the one lost most)")
     # None: not given (the visibility takes the schema's 0, or the margin in pixels)
@@ -487,8 +492,8 @@ def _mapping(args):
         volume=args.volume,
         scale=args.scale,
         layers=args.layers,
-        jobs=args.jobs,
-        scheduler=args.scheduler,
+        jobs=getattr(args, "jobs", None),
+        scheduler=getattr(args, "scheduler", None),
     )
 
 
