@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
+import os
 import re
 import signal
 import sys
@@ -29,9 +31,27 @@ from camplace.config.units import clock_text
 from camplace.errors import CamplaceError, CamplaceWarning, ConfigError
 
 EXIT_OK = 0
+#: An error in the inputs or in the run: a file that cannot be read, a folder that cannot
+#: be written, out of memory (:class:`~camplace.errors.CamplaceError`'s exit code).
+EXIT_ERROR = CamplaceError.exit_code
+#: A usage error: an unknown flag, a missing argument, a bad option or config value, an
+#: impossible request (argparse's own code, and :class:`~camplace.errors.ConfigError`'s).
+EXIT_USAGE = ConfigError.exit_code
 #: 128 + the signal number, as shells report a process the signal stopped.
 EXIT_INTERRUPTED = 128 + signal.SIGINT
 EXIT_TERMINATED = 128 + signal.SIGTERM
+
+#: The exit codes, as ``camplace --help`` lists them (README.md shows the same table).
+EXIT_CODES = f"""\
+exit codes:
+  {EXIT_OK:<3}  done
+  {EXIT_ERROR:<3}  an error in the inputs or the run: a file that cannot be read, a folder
+       that cannot be written, out of memory (one line on stderr)
+  {EXIT_USAGE:<3}  a usage error: an unknown flag, a missing argument, a bad option or
+       config value, an impossible request (one line on stderr)
+  {EXIT_INTERRUPTED:<3}  interrupted by Ctrl-C (the outputs stay as they were)
+  {EXIT_TERMINATED:<3}  stopped by SIGTERM (the outputs stay as they were)
+"""
 
 
 # ----------------------------------------------------------------------------- output
@@ -198,17 +218,20 @@ def _add_trial_options(p: argparse.ArgumentParser, *, lab: bool = True) -> None:
     p.add_argument("--exclude", metavar="GLOB[,GLOB]", help="leave these markers out (label globs)")
 
 
-def _add_map_options(p: argparse.ArgumentParser) -> None:
+def _add_map_options(p: argparse.ArgumentParser, *, parallel: bool = True) -> None:
+    """The map's options; ``parallel``: ``--jobs`` and ``--scheduler`` too (the commands
+    that map trials through :func:`camplace.commands._inputs.map_trials`)."""
     p.add_argument("--trial-weights", metavar="W", help="weights per trial: 1,2,0.5 or walk*=1,stairs*=2")
     p.add_argument("--normalise", action="store_true", help="divide each trial's counts by its frame count")
     p.add_argument("--volume", action="store_true", help="also map the capture volume's surfaces")
     _option(p, "--scale", metavar="SCALE")
     p.add_argument("--layers", metavar="KIND[,KIND]", help=_HELP_LAYERS)
-    _option(p, "--jobs", "-j", metavar="N")
-    _option(p, "--scheduler", metavar="ADDRESS")
+    if parallel:
+        _option(p, "--jobs", "-j", metavar="N")
+        _option(p, "--scheduler", metavar="ADDRESS")
 
 
-def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True) -> None:
+def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True, spacing: str = "") -> None:
     if keep:
         p.add_argument("--keep", metavar="NAME[,NAME]", help="lab cameras that stay where they are (with --keep-from: the file's)")
         p.add_argument(
@@ -220,14 +243,18 @@ def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bo
     p.add_argument("--map", metavar="occlusion.npz", help="reuse a map from 'camplace map' instead of the trials")
     _option(p, "--min-separation", metavar="DEG")
     _option(p, "--separation", metavar="MEASURE")
-    _option(p, "--spacing", metavar="M")
+    _option(p, "--spacing", metavar="M", extra=spacing)
     _option(p, "--statistic", metavar="STAT")
     if keep:
         p.add_argument("--solver", metavar="NAME", help="cvxpy MILP solver (default: HIGHS)")
         _option(p, "--time-limit", metavar="S")
     if fov:
         _option(
-            p, "--fov", metavar="DEG", extra="each position also pays for the marker samples outside it (with --map, give the trials too)"
+            p,
+            "--fov",
+            metavar="DEG|H,V",
+            type=str,
+            extra="each position also pays for the marker samples outside it (with --map, give the trials too)",
         )
 
 
@@ -241,25 +268,80 @@ def _add_coverage_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robust", action="store_true", help="coverage: minimise the worst single camera failure first")
 
 
+def _add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
+
+
+def _json(data) -> None:
+    """``--json``: plain data on stdout, one JSON document."""
+    import json
+
+    say(json.dumps(_plain(data), indent=1))
+
+
+def _plain(x):
+    """``x`` as JSON's plain types: dataclasses as mappings, tuples as lists, NumPy values
+    as Python's, paths as text, a number that is not finite as null."""
+    import dataclasses
+    import math
+
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, Path):
+        return str(x)
+    if hasattr(x, "tolist"):  # a NumPy array or scalar
+        return _plain(x.tolist())
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    return x
+
+
 def _add_out(p: argparse.ArgumentParser, default: str, *, force: bool = False) -> None:
+    """``--out DIR`` for a command that writes a set of files, ``-o/--out FILE`` for one
+    that writes one file (its folder is made if missing)."""
     if Path(default).suffix:
-        p.add_argument("--out", default=default, metavar="FILE.png", help=f"picture to write (default: {default})")
+        p.add_argument(
+            "-o",
+            "--out",
+            default=default,
+            metavar="FILE.png",
+            help=f"picture to write, its suffix the format; a missing folder is made (default: {default})",
+        )
     else:
         p.add_argument("--out", default=default, metavar="DIR", help=f"output folder (default: {default}/)")
     if force:
         p.add_argument("--force", action="store_true", help="replace the results another command wrote in --out (refused by default)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with camplace's one error format: the usage, then one line
+    ``camplace: error: COMMAND: message`` (exit code 2, as argparse's).  ``commands``:
+    the top-level parser's command names."""
+
+    commands: tuple[str, ...] = ()
+
+    def error(self, message: str):
+        command = self.prog.partition(" ")[2]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, _printable(f"camplace: error: {command + ': ' if command else ''}{message}\n", sys.stderr))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="camplace",
         description="Where to put motion-capture cameras: ray-projection occlusion maps from C3D trials "
         "(Manal & Gardinier, 2006) and camera layouts that avoid them.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"camplace {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or notes")
     # -q also after the command (``camplace map -q ...``); SUPPRESS keeps the top-level value
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="no progress bar or notes")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     # ``rest``: the list positional that takes positionals given after options
@@ -269,6 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
     _add_map_options(p)
+    _add_json(p)
     _add_out(p, "maps", force=True)
     p.set_defaults(func=cmd_map, rest="trials", command_parser=p)
 
@@ -280,6 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_options(p)
     _option(p, "--alternatives", metavar="N")
     _add_coverage_options(p)
+    _add_json(p)
     _add_out(p, "results", force=True)
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
 
@@ -292,8 +376,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trials", nargs="*", metavar="TRIAL.c3d")
     _add_trial_options(p)
     _add_map_options(p)
-    _add_solve_options(p, keep=False)
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
+    _add_solve_options(
+        p, keep=False, spacing="the patch of map cells each camera's score is taken over, and the candidates its percentile ranks it among"
+    )
+    _add_json(p)
     _add_out(p, "evaluation", force=True)
     p.set_defaults(func=cmd_evaluate, rest="trials", command_parser=p)
 
@@ -320,14 +406,14 @@ def build_parser() -> argparse.ArgumentParser:
         ".mcal), then the trials (.c3d)",
     )
     _add_trial_options(p)
-    _add_map_options(p)
+    _add_map_options(p, parallel=False)  # compare maps the trials itself, in this process
     _add_solve_options(p, keep=False, fov=False)
     p.add_argument("--marker", metavar="LABEL", help="marker the bar graph follows (default: the one lost most)")
     # None: not given (the visibility takes the schema's 0, or the margin in pixels)
     _option(p, "--merge-margin-deg", metavar="DEG", default=None)
     _option(p, "--merge-margin-px", metavar="PX")
     _option(p, "--resolution", metavar="PX")
-    _option(p, "--fov", metavar="DEG")
+    _option(p, "--fov", metavar="DEG|H,V", type=str)
     _option(p, "--lost", metavar="RULE")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
     _add_out(p, "cmp", force=True)
@@ -344,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("explain", parents=[common], help="which markers a camera at a given place loses, and why")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     p.add_argument("--at", required=True, metavar="X,Y,Z", help="the camera's position [m] in lab coordinates")
-    _option(p, "--fov", metavar="DEG")
+    _option(p, "--fov", metavar="DEG|H,V", type=str)
     _add_trial_options(p)
     p.add_argument("--top", type=int, default=10, metavar="N", help="markers listed (default 10; --json lists all)")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
@@ -352,7 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("layout", parents=[common], help="layout files: convert a calibration file into one")
     actions = p.add_subparsers(dest="layout_action", metavar="ACTION")
-    p.set_defaults(func=lambda args, p=p: p.print_help() or EXIT_OK, rest=None, command_parser=p)
+    p.set_defaults(
+        func=lambda args, p=p: p.error(f"no action given; expected one of {', '.join(actions.choices)}"), rest=None, command_parser=p
+    )
     c = actions.add_parser(
         "convert",
         parents=[common],
@@ -365,8 +453,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         required=True,
         metavar="LAYOUT.yaml",
-        help="the layout file to write (a new file, or one camplace wrote: it is replaced)",
+        help="the layout file to write (a new file, or one camplace wrote: it is replaced; a missing folder is made)",
     )
+    _add_json(c)
     c.set_defaults(func=cmd_layout_convert, rest=None, command_parser=c)
     _add_view_parser(sub, common)
     _add_lab_parser(sub, common)
@@ -374,7 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("info", parents=[common], help="what camplace sees in a C3D file")
     p.add_argument("trials", nargs="+", metavar="TRIAL.c3d")
     _add_trial_options(p)
+    _add_json(p)
     p.set_defaults(func=cmd_info, rest="trials", command_parser=p)
+    parser.commands = tuple(sub.choices)
     return parser
 
 
@@ -411,8 +502,8 @@ def _mapping(args):
         volume=args.volume,
         scale=args.scale,
         layers=args.layers,
-        jobs=args.jobs,
-        scheduler=args.scheduler,
+        jobs=getattr(args, "jobs", None),
+        scheduler=getattr(args, "scheduler", None),
     )
 
 
@@ -481,31 +572,68 @@ def cmd_map(args) -> int:
     with _progress(args) as bar:
         r = run_map(args.trials, lab=args.lab, select=select, mapping=mapping, out=args.out, progress=bar, force=args.force)
     _notes(args, r.notes)
+    if args.json:
+        _json(_map_summary(r.omap, r.trials, r.elapsed, r.written))
+        return EXIT_OK
     _summarise_map(r.omap, r.trials, r.elapsed, Path(args.out))
     return EXIT_OK
 
 
-def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
+def _surface_figures(omap) -> list[dict]:
+    """Per mapped surface: its cells, the share reached by a cone, the largest occlusion
+    and where it is [m]."""
     import numpy as np
 
-    say(f"{len(trials)} trial(s), {sum(t.n_frames for t in trials)} frames, {omap.n_cones:,} cones, mapped in {elapsed:.1f} s")
+    rows = []
     for name, smap in omap.surfaces.items():
         occ = smap.occlusion
         r, c = np.unravel_index(int(np.argmax(occ)), occ.shape)
         where = smap.surface.cell_centres(r, c)
-        covered = np.count_nonzero(smap.counts) / smap.counts.size
+        rows.append(
+            {
+                "surface": name,
+                "cells": [int(smap.counts.shape[0]), int(smap.counts.shape[1])],
+                "reached_pct": round(100.0 * np.count_nonzero(smap.counts) / smap.counts.size, 3),
+                "max_occlusion": float(occ.max()),
+                "max_at": [round(float(v), 4) for v in where],
+            }
+        )
+    return rows
+
+
+def _body_templates(omap) -> list[str]:
+    return sorted(set(b for b in omap.body if b))
+
+
+def _map_summary(omap, trials, elapsed: float, written) -> dict:
+    """``map --json``: the figures the table shows, the layers counted and the files written."""
+    return {
+        "trials": [t.name for t in trials],
+        "frames": sum(t.n_frames for t in trials),
+        "cones": int(omap.n_cones),
+        "elapsed_s": round(elapsed, 3),
+        "surfaces": _surface_figures(omap),
+        "layers": list(omap.layers),
+        "body_templates": _body_templates(omap),
+        "outputs": [str(p) for p in written],
+    }
+
+
+def _summarise_map(omap, trials, elapsed: float, out: Path) -> None:
+    say(f"{len(trials)} trial(s), {sum(t.n_frames for t in trials)} frames, {omap.n_cones:,} cones, mapped in {elapsed:.1f} s")
+    for row in _surface_figures(omap):
+        rows, cols = row["cells"]
+        where = row["max_at"]
         say(
-            f"  {name:<16} {smap.counts.shape[0]:>5} x {smap.counts.shape[1]:<5} cells, "
-            f"{100 * covered:5.1f}% reached, max {occ.max():.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
+            f"  {row['surface']:<16} {rows:>5} x {cols:<5} cells, "
+            f"{row['reached_pct']:5.1f}% reached, max {row['max_occlusion']:.4g} at ({where[0]:.2f}, {where[1]:.2f}, {where[2]:.2f}) m"
         )
     from camplace.render.plots import busy_layers
 
     panels = busy_layers(omap)
     extra = f" (the total, and {', '.join(panels)} alone below it)" if panels else ""
-    say(
-        f"layers counted: {', '.join(omap.layers)}"
-        + (f"; body template {', '.join(sorted(set(b for b in omap.body if b)))}" if any(omap.body) else "")
-    )
+    body = _body_templates(omap)
+    say(f"layers counted: {', '.join(omap.layers)}" + (f"; body template {', '.join(body)}" if body else ""))
     say(f"wrote {out / 'map.png'}{extra} and {out / 'occlusion.npz'}")
 
 
@@ -577,6 +705,11 @@ def cmd_solve(args) -> int:
             keep_from=args.keep_from,
         )
     _notes(args, r.notes)
+    if args.json:
+        from camplace.commands.evaluate import solve_summary
+
+        _json(solve_summary(r) | {"outputs": [str(p) for p in r.written]})
+        return EXIT_OK
     layout, out = r.layout, Path(args.out)
     s = layout.info
     if s.objective_kind == "coverage":
@@ -885,6 +1018,24 @@ def cmd_layout_convert(args) -> int:
     r = run_layout_convert(args.calibration, lab=args.lab, out=args.out)
     _notes(args, r.notes)
     cal = r.calibration
+    if args.json:
+        from camplace.commands.evaluate import cameras_summary
+
+        cams = cameras_summary(r.layout)
+        for row, cam in zip(cams, r.layout.cameras):
+            pan, tilt, roll = rotation_angles(cam.rotation, r.lab.up)
+            row.update(pan_deg=round(float(pan), 2), tilt_deg=round(float(tilt), 2), roll_deg=round(float(roll), 2))
+        _json(
+            {
+                "calibration": str(args.calibration),
+                "vendor": cal.vendor,
+                "convention": cal.convention,
+                "cameras": cams,
+                "notes": list(r.notes),
+                "output": str(r.written),
+            }
+        )
+        return EXIT_OK
     say(f"{args.calibration}: {len(r.layout.cameras)} cameras ({cal.vendor}, rotations read as {cal.convention})")
     for cam in r.layout.cameras:
         pan, tilt, roll = rotation_angles(cam.rotation, r.lab.up)
@@ -897,10 +1048,20 @@ def cmd_layout_convert(args) -> int:
     return EXIT_OK
 
 
+def _info_summary(info) -> dict:
+    """``info --json``: one file's facts, as the text shows them (file, frames, rate,
+    units, markers with their gaps, the movement and its up axis, the camera mask, the
+    body), with the frame count as ``frames``."""
+    return {"file": info.source or info.name, "frames": info.n_frames, "markers_count": info.n_markers} | _plain(info)
+
+
 def cmd_info(args) -> int:
     from camplace.commands import run_info
 
     r = run_info(args.trials, lab=args.lab, select=_selection(args))
+    if args.json:
+        _json({"files": [_info_summary(i) for i in r.infos]})
+        return EXIT_OK
     for i, text in enumerate(r.text):
         if i:
             say()
@@ -963,7 +1124,7 @@ def _add_view_parser(sub, common) -> None:
     _add_trial_options(p)
     _add_map_options(p)
     _add_solve_options(p, keep=False, fov=False)
-    _option(p, "--fov", metavar="DEG")
+    _option(p, "--fov", metavar="DEG|H,V", type=str)
     _option(p, "--merge-margin-deg", metavar="DEG", default=None)
     _option(p, "--lost", metavar="RULE")
     p.add_argument(
@@ -1053,18 +1214,42 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, old if old is not None else signal.SIG_DFL)
 
 
+def _stdout_closed() -> int:
+    """The reader of stdout went away (``camplace info FILE | head -1``): nothing more to
+    say, and nothing to say about it.  stdout points at the null device from here on, so
+    the interpreter's own flush at exit finds no broken pipe either."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout is no file (a test's capture)
+        pass
+    return EXIT_OK
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parse_args(parser, argv)
-    COMMAND_LINE.set(("camplace", *(sys.argv[1:] if argv is None else argv)))
     if args.command is None:
-        parser.print_help()
-        return EXIT_OK
+        parser.error(f"no command given; expected one of {', '.join(parser.commands)}")
+    # the results folders' manifests record the command line, for this run only
+    token = COMMAND_LINE.set(("camplace", *(sys.argv[1:] if argv is None else argv)))
+    try:
+        return _run(args)
+    finally:
+        COMMAND_LINE.reset(token)
+
+
+def _run(args) -> int:
     with warnings.catch_warnings(), _sigterm_as_interrupt():
         warnings.simplefilter("default", CamplaceWarning)
         warnings.showwarning = _show_warning
         try:
-            return args.func(args)
+            code = args.func(args)
+            sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+            return code
+        except BrokenPipeError:
+            return _stdout_closed()
         except CamplaceError as exc:
             note(f"error: {exc}")
             return exc.exit_code
@@ -1072,14 +1257,15 @@ def main(argv=None) -> int:
             note("interrupted")
             return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
         except OSError as exc:  # a folder we cannot write, a disk full...
+            if exc.errno == errno.EPIPE:
+                return _stdout_closed()
             note(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": :", ":"))
-            return 1
+            return EXIT_ERROR
         except MemoryError as exc:  # the sizes are checked first; this is the machine's own limit
             detail = f" ({exc})" if str(exc) else ""
             note(f"error: out of memory{detail}; expected a smaller job: fewer frames (--frames ::N), a larger grid.cell or a smaller room")
-            return 1
+            return EXIT_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover
-    with contextlib.suppress(BrokenPipeError):
-        sys.exit(main())
+    sys.exit(main())

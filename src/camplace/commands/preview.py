@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from camplace.commands._inputs import load_inputs, read_lab
-from camplace.commands._outputs import check_picture_path
+from camplace.commands._outputs import check_picture_path, make_parent
 from camplace.commands.options import ScoreOptions, TrialSelection
 from camplace.errors import ConfigError
 from camplace.mapping.room import RoomFit, centroid_path, marker_sample, room_fit, warn_outside_room
@@ -66,7 +66,8 @@ def run_preview(
 ) -> PreviewResult:
     """What ``camplace preview`` does: the room, capture volume, mountable regions with
     their candidate positions (at ``spacing`` [m], default the lab's), exclusion zones,
-    obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically).
+    obstacles and cameras of ``lab``, drawn to ``out`` (one picture, written atomically;
+    a missing folder is made).
 
     Given ``trials`` (read against the lab, with ``select``), the picture also shows the
     movement (its centroid path and a sparse sample of the marker samples, red outside the
@@ -93,6 +94,7 @@ def run_preview(
     cands = build_candidates(blank, coarse, score.spacing)
     if out is not None:
         name = labo.name or (os.fspath(lab) if not isinstance(lab, Lab) else "lab")
+        make_parent(out)
         plot_map(
             # every camera the lab lists is an existing one: drawn solid
             blank,
