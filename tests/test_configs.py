@@ -3,6 +3,7 @@ its separation rule, and the gait lab takes an 8-camera request."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -69,3 +70,18 @@ def test_eight_cameras_fit_in_the_gait_lab():
     )
     assert not problem.tiered  # eight cameras at the lab's minimum go round the target in one ring
     assert len(fitting(problem)) > 0  # no InfeasibleError: the six new cameras fit beside the kept two
+
+
+@pytest.mark.parametrize("calibration", ["gait-lab.xcp", "gait-lab.qca.txt", "gait-lab.mcal"])
+def test_the_example_calibration_keeps_its_labs_rules(calibration, tmp_path):
+    """The bundled calibration lab (examples/calibration/lab.yaml) and its ten cameras: no
+    separation violation and no mounting problem, so the worked example starts clean."""
+    root = CONFIGS.parent / "examples" / "calibration"
+    lab = load_lab(root / "lab.yaml")
+    assert run_preview(lab).candidates.n > 0
+    trial = small_trial(tmp_path / "walk01.c3d", lab)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a mounting problem is a warning
+        result = run_evaluate(root / calibration, [trial], lab=replace(lab, obstacles=()), score=ScoreOptions(fov=None))
+    assert len(result.layout.cameras) == 10
+    assert result.layout.info.violations == ()
