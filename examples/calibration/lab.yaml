@@ -25,6 +25,7 @@ mounting:
   surfaces: [x_min, x_max, y_min, y_max]
   height: [2.0, 3.0]
   spacing: 0.2
+  setback: 0.1           # wall brackets: a camera's centre 10 cm in front of the wall, as the lab's ten are
 
 separation:              # ten cameras round the walkway (gait-lab.xcp): 10 x 30 degrees fits in 360
   min_deg: 30

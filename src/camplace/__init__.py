@@ -96,6 +96,7 @@ _EXPORTS = {
     "run_preview": "camplace.commands",
     "run_layout_convert": "camplace.commands",
     "run_lab_init": "camplace.commands",
+    "run_layout_install": "camplace.commands",
     "TrialSelection": "camplace.commands",
     "MapOptions": "camplace.commands",
     "ScoreOptions": "camplace.commands",

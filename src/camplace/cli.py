@@ -436,7 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
     p.set_defaults(func=cmd_explain, rest="trials", command_parser=p)
 
-    p = sub.add_parser("layout", parents=[common], help="layout files: convert a calibration file into one")
+    p = sub.add_parser("layout", parents=[common], help="layout files: convert a calibration file into one; the installer's sheet")
     actions = p.add_subparsers(dest="layout_action", metavar="ACTION")
     p.set_defaults(
         func=lambda args, p=p: p.error(f"no action given; expected one of {', '.join(actions.choices)}"), rest=None, command_parser=p
@@ -457,6 +457,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_json(c)
     c.set_defaults(func=cmd_layout_convert, rest=None, command_parser=c)
+    c = actions.add_parser(
+        "install",
+        parents=[common],
+        help="the installer's sheet: each camera's wall, corner distance, height, pan and tilt (printed; -o for .csv or .md)",
+    )
+    c.add_argument("layout", metavar="LAYOUT", help="layout or lab YAML file, or a Vicon/Qualisys/OptiTrack calibration file")
+    c.add_argument("--lab", required=True, metavar="LAB.yaml", help="the lab: its walls, floor and target")
+    c.add_argument(
+        "-o", "--out", metavar="SHEET.csv", help="also write the sheet: .csv (a spreadsheet) or .md (a table); a missing folder is made"
+    )
+    _add_json(c)
+    c.set_defaults(func=cmd_layout_install, rest=None, command_parser=c)
     _add_view_parser(sub, common)
     _add_lab_parser(sub, common)
 
@@ -1006,6 +1018,21 @@ def cmd_explain(args) -> int:
             say(f"  {m.label:<10} {m.lost_pct:5.1f}%  {cells}  {blame}")
     for name, kind, n in e.occluders[:5]:
         say(f"  {kind} {name}: hides {n:,} samples by itself")
+    return EXIT_OK
+
+
+def cmd_layout_install(args) -> int:
+    from camplace.commands.install import run_layout_install
+
+    r = run_layout_install(args.layout, lab=args.lab, out=args.out)
+    if args.json:
+        _json({"layout": str(args.layout), "cameras": list(r.rows), "problems": list(r.problems), "output": r.written})
+        return EXIT_OK
+    say(f"{args.layout}: {len(r.rows)} cameras in {r.lab.source or 'the lab'} (heights above the floor, pan from straight out)")
+    for row in r.rows:
+        say(f"  {row['text']}")
+    if r.written is not None:
+        say(f"wrote {r.written}")
     return EXIT_OK
 
 

@@ -38,6 +38,8 @@ _EXPORTS = {
     "ExplainResult": "explain",
     "run_layout_convert": "convert",
     "ConvertResult": "convert",
+    "run_layout_install": "install",
+    "InstallResult": "install",
     "run_lab_init": "lab_init",
     "LabInitResult": "lab_init",
     "TrialSelection": "options",
