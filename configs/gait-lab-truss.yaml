@@ -4,7 +4,7 @@
 #
 # Coordinates are the C3D's own, in the convention of most gait labs: Z up, walking
 # along +X, the origin on the floor at the corner of the first force plate, a third of
-# the way along the walkway.  The real walks in ../shared/data/c3d (c3d.org samples,
+# the way along the walkway.  Typical clinical walks (the c3d.org samples,
 # Qualisys and Vicon clinical trials) have their markers between x = -2.7 and 4.0 m,
 # y = -0.6 and 1.3 m, and below z = 1.8 m: this room and capture volume enclose them.
 # Reference for every key: docs/config.md.
