@@ -64,7 +64,7 @@ def test_bare_camplace_is_a_usage_error(capsys):
 
 
 def test_bare_layout_is_a_usage_error(capsys):
-    assert _usage_error(capsys, ["layout"]) == "camplace: error: layout: no action given; expected one of convert"
+    assert _usage_error(capsys, ["layout"]) == "camplace: error: layout: no action given; expected one of convert, install"
 
 
 # ----------------------------------------------------------------------------- the exit codes

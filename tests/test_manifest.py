@@ -205,3 +205,20 @@ def test_trial_weight_globs_ignore_case_and_unmatched_ones_are_said():
         assert list(trial_weights(_named("Gait - CGM2 1"), lab)) == [1.0]
     with pytest.warns(CamplaceWarning, match="trials.weights of .*gait-lab.yaml: .* none of the trials"):
         trial_weights(_named("jump01"), lab)
+
+
+def test_a_free_standing_camera_is_held_to_the_zones_only():
+    """A camera on a tripod (more than the setback plus 5 cm from its surface) has no
+    surface's rules, but a door is a door."""
+    lab = read_lab(GAIT_LAB)
+    _, blank = blank_map(lab)
+    y_min = float(lab.room.lo[1])
+    cams = _layout(
+        ("tripod", (0.0, y_min + 1.0, 1.2), "y_min"),  # low, but free-standing
+        ("in-door", (2.6, y_min + 0.05, 1.2), "y_min"),  # on the wall, in the door
+    ).cameras
+    problems = mounting_problems(cams, blank, lab)
+    assert problems == [
+        f"camera in-door is mounted 1.20 m above the floor, outside the mounting band 1.8-2.9 m of {lab.source} (mounting.height)",
+        f"camera in-door is inside the exclusion zone 'door' of {lab.source} (mounting.exclude)",
+    ]

@@ -554,6 +554,11 @@ def _no_candidate_message(omap, lab, names, band, n_grid, n_band, zone_hits, spa
 #: millimetres a calibration file or a hand-written layout rounds to are not a violation.
 MOUNTING_TOL = 0.01
 
+#: A camera farther than this [m] beyond the setback from the surface it is nearest
+#: stands free (a tripod): the installer's sheet says so, and the mounting rules of a
+#: surface (which surfaces, the band) do not apply to it; the exclusion zones do.
+FREE_STANDING = 0.05
+
 
 def mounting_problems(cameras, omap: OcclusionMap, lab: Lab) -> list[str]:
     """What the lab's mounting rules say of each given camera (a layout's, a calibration
@@ -562,8 +567,9 @@ def mounting_problems(cameras, omap: OcclusionMap, lab: Lab) -> list[str]:
 
     As for candidates, the band and the zones are tested at the camera's mounting point:
     its centre projected onto its surface (and, for a zone, the centre itself too: a
-    camera standing in a door's box is in the door).  A camera on no surface of the map
-    is tested for the zones only.
+    camera standing in a door's box is in the door).  A camera on no surface of the map,
+    or standing free of it (more than :data:`FREE_STANDING` beyond the setback), is
+    tested for the zones only.
     """
     k = AXES.index(lab.up)
     try:
@@ -576,24 +582,26 @@ def mounting_problems(cameras, omap: OcclusionMap, lab: Lab) -> list[str]:
     for cam in cameras:
         p = np.asarray(cam.position, dtype=float)
         name = cam.surface or ""
-        smap = omap.surfaces.get(name)
         points = [p]
+        smap = omap.surfaces.get(name)
         if smap is not None:
-            surf = smap.surface
-            n = _inward_normal(surf, lab)
-            mount = p - float(np.dot(p - surf.origin, n)) * n
-            points.append(mount)
-            if mountable and name not in mountable:
-                out.append(
-                    f"camera {cam.name} is on the {name}, not a mountable surface of {source} "
-                    f"(mounting.surfaces: {', '.join(sorted(mountable))})"
-                )
-            height = float(mount[k] - lab.floor_level)
-            if band is not None and (not mountable or name in mountable) and not band[0] - MOUNTING_TOL <= height <= band[1] + MOUNTING_TOL:
-                out.append(
-                    f"camera {cam.name} is mounted {height:.2f} m above the floor, outside the mounting band "
-                    f"{band[0]:g}-{band[1]:g} m of {source} (mounting.height)"
-                )
+            n = _inward_normal(smap.surface, lab)
+            offset = float(np.dot(p - smap.surface.origin, n))
+            if abs(offset) <= lab.mounting.setback + FREE_STANDING:  # on its surface, not a tripod
+                mount = p - offset * n
+                points.append(mount)
+                if mountable and name not in mountable:
+                    out.append(
+                        f"camera {cam.name} is on the {name}, not a mountable surface of {source} "
+                        f"(mounting.surfaces: {', '.join(sorted(mountable))})"
+                    )
+                elif band is not None:
+                    height = float(mount[k] - lab.floor_level)
+                    if not band[0] - MOUNTING_TOL <= height <= band[1] + MOUNTING_TOL:
+                        out.append(
+                            f"camera {cam.name} is mounted {height:.2f} m above the floor, outside the mounting band "
+                            f"{band[0]:g}-{band[1]:g} m of {source} (mounting.height)"
+                        )
         for zone in lab.mounting.exclude:
             if any(bool(zone.contains(q, surface=name)) for q in points):
                 out.append(f"camera {cam.name} is inside the exclusion zone {zone.name!r} of {source} (mounting.exclude)")

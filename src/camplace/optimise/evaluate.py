@@ -40,6 +40,7 @@ from camplace.model import (
 )
 from camplace.optimise import separation as sep
 from camplace.optimise.candidates import (
+    FREE_STANDING,
     Candidates,
     azimuth_deg,
     build_candidates,
@@ -420,7 +421,7 @@ def installer_info(camera: Camera, lab: Lab, target: np.ndarray | None = None) -
         info["fov_deg"] = [float(x) for x in camera.fov_deg]
     if camera.max_range is not None:
         info["max_range_m"] = float(camera.max_range)
-    stand = f"free-standing {offset:.2f} m in front of {surface}, " if offset > lab.mounting.setback + 0.05 else ""
+    stand = f"free-standing {offset:.2f} m in front of {surface}, " if offset > lab.mounting.setback + FREE_STANDING else ""
     if face.is_wall:
         # the nearer of the two walls this one meets at its corners (the lower end on a tie)
         end = min((w for w in walls if w.axis == face.u_axis), key=lambda w: float(w.distance(p)))
