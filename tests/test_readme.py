@@ -46,7 +46,9 @@ def test_readme_results_folder_from_python(tmp_path, monkeypatch, capsys):
     }
     result = namespace["result"]
     assert len(result.layout.cameras) == 3 and len(result.layout.info.alternatives) == 2
-    assert capsys.readouterr().out.startswith("optimal ['map.png', 'plan.png', 'occlusion.npz', 'layout.yaml', 'report.html', 'manifest.json']")
+    assert capsys.readouterr().out.startswith(
+        "optimal ['map.png', 'plan.png', 'occlusion.npz', 'layout.yaml', 'report.html', 'manifest.json']"
+    )
     cmp = tmp_path / "cmp"
     assert {"report.html", "comparison.json", "bars.png", "plan.png", "map-gait-lab.png", "map-recommended.png"} <= {
         p.name for p in cmp.iterdir()
