@@ -26,6 +26,13 @@ comparison while N busy processes compete for the cores (they are started for it
 stopped after it), to show how each kernel holds up on a shared machine.
 ``--compare-only`` skips everything else.
 
+``--end-to-end``: ``camplace.occlusion_map`` of the trial (merges only, the same room and
+cell, from the positions: cones, counts, the map) against the reference end to end,
+``reference_scanline.reference_map`` (its own cones, in numba, then the plain kernel),
+alternately, ``--runs`` times each: the medians, their ratio (goal <= 1) and the median of
+the per-run ratios; the counts must be identical.  It runs after the comparison of the
+kernels in a whole run.
+
 ``--layer facing`` times the facing layer's cones instead (one per frame and marker with
 an outward normal, :func:`camplace.mapping.facing.facing_cones`, the lab's default delta
 or ``--facing-deg``): the comparison with the reference only, on the same trial and room.
@@ -227,6 +234,44 @@ def compare_with_reference(cones, surfaces, runs: int, checked: bool, n_load: in
     return harness.ratio(median(wall["count_cones"]), ref_med)
 
 
+def compare_end_to_end(path: Path, runs: int) -> float:
+    """Time occlusion_map and the reference end to end alternately; return the ratio of medians."""
+    from reference_scanline import reference_map
+
+    from camplace.io.c3d import load_trial
+    from camplace.mapping.occlusion import occlusion_map
+    from camplace.model import Lab
+
+    trial = load_trial(path)
+    lab = Lab(room=room_around(trial.positions), cell=CELL)
+    surfaces = lab.surfaces()
+    omap = occlusion_map(trial, lab, layers="merges")
+    ref = reference_map(trial.positions, trial.radius, surfaces)
+    same = all(np.array_equal(omap[s.name].counts, r) for s, r in zip(surfaces, ref))
+    print(f"end to end: occlusion_map (merges) and reference_map, counts identical: {'yes' if same else 'NO'}")
+    assert same, "the reference map's counts differ from occlusion_map's"
+    ways = {
+        "occlusion_map": lambda: occlusion_map(trial, lab, layers="merges"),
+        "reference_map": lambda: reference_map(trial.positions, trial.radius, surfaces),
+    }
+    wall: dict[str, list[float]] = {k: [] for k in ways}
+    for _ in range(runs):
+        for name, fn in ways.items():
+            t = time.perf_counter()
+            fn()
+            wall[name].append(time.perf_counter() - t)
+        print(
+            f"  round {len(wall['reference_map'])}: occlusion_map {wall['occlusion_map'][-1]:.3f} s, "
+            f"reference_map {wall['reference_map'][-1]:.3f} s; load average {loadavg()}"
+        )
+    a, b = median(wall["occlusion_map"]), median(wall["reference_map"])
+    per_run = median(x / y for x, y in zip(wall["occlusion_map"], wall["reference_map"]))
+    r = harness.ratio(a, b)
+    print(f"  end to end: occlusion_map median {a:.3f} s, reference_map {b:.3f} s: ratio {r:.2f} (per-run median {per_run:.2f})")
+    harness.emit("end to end", occlusion_map_s=a, reference_map_s=b, ratio_to_reference=r, per_run_ratio=per_run, load=loadavg())
+    return r
+
+
 def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
@@ -243,6 +288,9 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--checked", action="store_true", help="also time the reference with predicate-checked ends")
     parser.add_argument("--compare-only", action="store_true", help="only the comparison with the reference")
+    parser.add_argument(
+        "--end-to-end", action="store_true", help="only occlusion_map against the reference end to end (cones from the positions)"
+    )
     parser.add_argument("--layer", choices=("merges", "facing"), default="merges", help="the cones timed (default merges)")
     parser.add_argument("--facing-deg", type=float, default=None, help="the facing rule's delta [degrees] (default: the lab's)")
     args = harness.parse(parser, argv)
@@ -250,6 +298,13 @@ def main(argv=None) -> int:
 
     if args.clear_cache:
         print(f"cleared {clear_kernel_cache()} cache files of camplace.mapping.raster._kernel")
+
+    if args.end_to_end:
+        print(f"load average at start: {loadavg()}")
+        ratio = compare_end_to_end(args.trial, args.runs)
+        print(f"  {'PASS' if ratio <= TARGET_RATIO else 'MISS'}  end-to-end ratio to reference {ratio:.2f} <= {TARGET_RATIO}")
+        harness.emit("verdict: end to end", ratio_to_reference=ratio, target=TARGET_RATIO, passed=ratio <= TARGET_RATIO)
+        return 0
 
     import_s, imported_numba = import_check()
 
@@ -347,9 +402,11 @@ def main(argv=None) -> int:
     harness.emit("numpy baseline", extrapolated_s=full, ratio_to_kernel=harness.ratio(full, warm))
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     ratio = compare_with_reference(cones, surfaces, args.runs, args.checked, args.load)
+    e2e = compare_end_to_end(args.trial, args.runs)
 
     verdict = [
         ("ratio to reference", ratio <= TARGET_RATIO, f"{ratio:.2f} <= {TARGET_RATIO}"),
+        ("end-to-end ratio to reference", e2e <= TARGET_RATIO, f"{e2e:.2f} <= {TARGET_RATIO}"),
         ("warm median", warm <= TARGET_WARM, f"{warm:.3f} s <= {TARGET_WARM} s"),
         ("peak memory", peak <= TARGET_PEAK_MB, f"{peak:.0f} MB <= {TARGET_PEAK_MB:.0f} MB"),
         ("import free of numba", not imported_numba, ""),

@@ -429,3 +429,57 @@ def count_cones_reference(cones, surfaces, n_threads=None, checked=False):
         out.append(flat[at : at + r * c].reshape(int(r), int(c)))
         at += int(r * c)
     return out, int(visited), int(intervals)
+
+
+@ngjit_parallel
+def _reference_cone_slots(pos, radius, apex, axis, cos_half, keep):
+    """Every frame's cone of every ordered pair (i, j), i != j, in slot ``f m (m - 1) + p``
+    (p counts the ordered pairs in (i, j) order): apex at the midpoint, axis towards j,
+    ``cos = sqrt(1 - (r_j / d)^2)`` with d half the distance; ``keep`` says whether it
+    exists (both markers seen, spheres apart, the apex outside marker j)."""
+    n_frames, m = pos.shape[0], pos.shape[1]
+    per = m * (m - 1)
+    for f in prange(n_frames):
+        p = f * per
+        for i in range(m):
+            for j in range(m):
+                if i == j:
+                    continue
+                dx = pos[f, j, 0] - pos[f, i, 0]
+                dy = pos[f, j, 1] - pos[f, i, 1]
+                dz = pos[f, j, 2] - pos[f, i, 2]
+                d = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
+                ok = d == d and d < np.inf and 2.0 * d >= radius[i] + radius[j] and d > radius[j]
+                keep[p] = ok
+                if ok:
+                    apex[p, 0] = 0.5 * (pos[f, i, 0] + pos[f, j, 0])
+                    apex[p, 1] = 0.5 * (pos[f, i, 1] + pos[f, j, 1])
+                    apex[p, 2] = 0.5 * (pos[f, i, 2] + pos[f, j, 2])
+                    axis[p, 0] = 0.5 * dx / d
+                    axis[p, 1] = 0.5 * dy / d
+                    axis[p, 2] = 0.5 * dz / d
+                    s = radius[j] / d
+                    cos_half[p] = math.sqrt(1.0 - s * s)
+                p += 1
+
+
+def reference_cones(positions, radius):
+    """The merges layer's cones of ``positions`` (n_frames, n_markers, 3; NaN: not seen),
+    built here with no camplace code: one slot per frame and ordered pair, filled in
+    parallel over the frames, then the existing ones taken (a plain ``Cones``)."""
+    from camplace.model import Cones
+
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    r = np.ascontiguousarray(radius, dtype=np.float64)
+    n = pos.shape[0] * pos.shape[1] * (pos.shape[1] - 1)
+    apex, axis, cos_half, keep = np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.zeros(n, dtype=np.bool_)
+    _reference_cone_slots(pos, r, apex, axis, cos_half, keep)
+    return Cones(apex[keep], axis[keep], cos_half[keep])
+
+
+def reference_map(positions, radius, surfaces, n_threads=None):
+    """The merges layer end to end, as :func:`camplace.occlusion_map` makes it from a
+    trial: :func:`reference_cones`, then :func:`count_cones_reference`.  Returns the
+    counts per surface (the baseline ``bench_map.py --end-to-end`` times the production
+    map against)."""
+    return count_cones_reference(reference_cones(positions, radius), surfaces, n_threads)[0]

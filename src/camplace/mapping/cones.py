@@ -43,37 +43,19 @@ def cones_from_positions(positions: np.ndarray, radius: np.ndarray) -> tuple[Con
         Frame-major; within a frame, pair (i, j) then (j, i) for each i < j.
     n_overlapping : int
         Ordered pairs skipped because the markers' spheres overlap.
-    """
-    pos = np.asarray(positions, dtype=np.float64)
-    r = np.asarray(radius, dtype=np.float64)
-    i, j = pair_indices(pos.shape[1])
-    pi, pj = pos[:, i], pos[:, j]  # (F, P, 3)
-    apex = 0.5 * (pi + pj)
-    half = 0.5 * (pj - pi)  # from apex to marker j; its negative points to marker i
-    d = np.sqrt(np.einsum("fpk,fpk->fp", half, half))
-    ri, rj = r[i][None, :], r[j][None, :]
-    with np.errstate(invalid="ignore"):
-        seen = np.isfinite(d)
-        apart = seen & (2.0 * d >= ri + rj)
-        # the ordered cone towards j exists when the apex lies outside j's sphere, and
-        # symmetrically towards i
-        to_j = apart & (d > rj)
-        to_i = apart & (d > ri)
-    n_overlapping = int(2 * np.count_nonzero(seen) - np.count_nonzero(to_j) - np.count_nonzero(to_i))
 
-    # interleave (i -> j) and (j -> i) so that each frame's cones stay together
-    keep = np.stack([to_j, to_i], axis=-1)  # (F, P, 2)
-    apex2 = np.broadcast_to(apex[:, :, None, :], keep.shape + (3,))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        unit = half / d[..., None]
-        axis2 = np.stack([unit, -unit], axis=2)
-        sin2 = np.stack([(rj / d) ** 2, (ri / d) ** 2], axis=-1)
-    cones = Cones(
-        apex=apex2[keep],
-        axis=axis2[keep],
-        cos_half=np.sqrt(1.0 - sin2[keep]),
-    )
-    return cones, n_overlapping
+    Built by a numba kernel, frame by frame on numba's threads
+    (:func:`camplace.mapping.raster.cone_arrays`).
+    """
+    from camplace._jit import readonly
+    from camplace.mapping.raster import cone_arrays
+
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    r = np.ascontiguousarray(radius, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3 or r.shape != pos.shape[1:2]:
+        raise ValueError(f"positions must be (n_frames, n_markers, 3) and radius (n_markers,), got {pos.shape} and {r.shape}")
+    apex, axis, cos_half, n_overlapping = cone_arrays(*readonly(pos, r))
+    return Cones(apex=apex, axis=axis, cos_half=cos_half), int(n_overlapping)
 
 
 def make_cones(trial: Trial, frames: slice | None = None, *, warn: bool = True) -> Cones:

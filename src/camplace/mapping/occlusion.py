@@ -138,8 +138,10 @@ def occlusion_map(
     given = given_segments(trials, segments) if {"body", "facing"} & set(layers) else None
     surfaces = lab.surfaces()
 
-    counts = {k: [np.zeros(s.shape, dtype=np.int64) for s in surfaces] for k in layers}
-    occlusion = {k: [np.zeros(s.shape, dtype=np.float64) for s in surfaces] for k in layers}
+    # per layer and surface: the counts and the weighted composite, summed over the trials
+    # in their order (the first trial's arrays are taken as they come: no zeros to add to)
+    counts: dict[str, list] = {k: [None] * len(surfaces) for k in layers}
+    occlusion: dict[str, list] = {k: [None] * len(surfaces) for k in layers}
     notes: list[str] = []
     body: list[str] = []
     for i, trial in enumerate(trials):
@@ -152,17 +154,29 @@ def occlusion_map(
         body.append(plan.template if plan.n_segments else "")
     n_cones = 0
     for trial, weight, result in zip(trials, w, map_trials(trials, lab, layers, given, jobs=jobs, scheduler=scheduler, progress=progress)):
-        scale = weight / trial.n_frames if (normalise and trial.n_frames) else weight
+        # + 0.0: a weight of -0.0 adds +0.0, as a sum started from zeros did
+        scale = (weight / trial.n_frames if (normalise and trial.n_frames) else weight) + 0.0
         n_cones += result.n_cones
         for kind in layers:
-            for acc, occ, c in zip(counts[kind], occlusion[kind], result.counts[kind]):
-                acc += c
-                occ += scale * c
+            acc, occ = counts[kind], occlusion[kind]
+            for k, c in enumerate(result.counts[kind]):
+                if acc[k] is None:  # the trial's own arrays, made for this map (read-only ones from Dask: a copy)
+                    acc[k] = c if c.flags.writeable else c.copy()
+                    occ[k] = c.astype(np.float64) if scale == 1.0 else scale * c
+                else:
+                    acc[k] += c
+                    occ[k] += scale * c
+    for kind in layers:  # no trial (cannot happen: at least one is given) leaves zeros
+        for k, s in enumerate(surfaces):
+            if counts[kind][k] is None:
+                counts[kind][k] = np.zeros(s.shape, dtype=np.int64)
+                occlusion[kind][k] = np.zeros(s.shape, dtype=np.float64)
     path = np.concatenate([np.vstack([centroid_path(t), np.full((1, 3), np.nan)]) for t in trials])[:-1]
     radii = np.concatenate([t.radius for t in trials])
     return OcclusionMap(
         surfaces={
-            s.name: SurfaceMap.from_layers(s, {k: counts[k][i] for k in layers}, {k: occlusion[k][i] for k in layers})
+            # the arrays were made here and are handed over: read-only views, no copies
+            s.name: SurfaceMap.from_layers(s, {k: counts[k][i] for k in layers}, {k: occlusion[k][i] for k in layers}, copy=False)
             for i, s in enumerate(surfaces)
         },
         trials=tuple((t.name, t.source, t.n_frames, float(wt)) for t, wt in zip(trials, w)),

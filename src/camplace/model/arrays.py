@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 
-def frozen_array(a, dtype=np.float64, shape=None) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
+def frozen_array(a, dtype=np.float64, shape=None, copy: bool = True) -> np.ndarray:
+    """A read-only array of ``a``: a copy, or with ``copy=False`` a read-only view of
+    ``a`` itself when it is an array of ``dtype`` already (for an array the caller made
+    and hands over: nothing else may write to it)."""
+    if not copy and isinstance(a, np.ndarray) and a.dtype == dtype:
+        arr = a.view()
+    else:
+        arr = np.array(a, dtype=dtype, copy=True)
     if shape is not None and arr.shape != shape:
         raise ValueError(f"expected an array of shape {shape}, got {arr.shape}")
     arr.setflags(write=False)

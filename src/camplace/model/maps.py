@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import InitVar, dataclass
 
 import numpy as np
 
@@ -57,6 +57,9 @@ class SurfaceMap(ArrayEq):
     layer_occlusion : mapping of str to (rows, cols) ndarray of float64
         The weighted composite of each layer; default the layers themselves when
         ``layers`` is given, ``{"merges": occlusion}`` otherwise.
+
+    ``copy=False`` (not a field): the arrays given are the caller's to hand over (freshly
+    made, written by nothing else): the map holds read-only views of them, not copies.
     """
 
     surface: Surface
@@ -64,11 +67,12 @@ class SurfaceMap(ArrayEq):
     occlusion: np.ndarray
     layers: Mapping[str, np.ndarray] | None = None
     layer_occlusion: Mapping[str, np.ndarray] | None = None
+    copy: InitVar[bool] = True
 
-    def __post_init__(self):
+    def __post_init__(self, copy: bool = True):
         shape = self.surface.shape
-        object.__setattr__(self, "counts", frozen_array(self.counts, dtype=np.int64, shape=shape))
-        object.__setattr__(self, "occlusion", frozen_array(self.occlusion, dtype=np.float64, shape=shape))
+        object.__setattr__(self, "counts", frozen_array(self.counts, dtype=np.int64, shape=shape, copy=copy))
+        object.__setattr__(self, "occlusion", frozen_array(self.occlusion, dtype=np.float64, shape=shape, copy=copy))
         layers, occ = self.layers, self.layer_occlusion
         if layers is None:
             layers = {"merges": self.counts}
@@ -80,24 +84,44 @@ class SurfaceMap(ArrayEq):
         if set(occ) != set(layers):
             raise ValueError(f"layer_occlusion has layers {sorted(occ)}, layers has {sorted(layers)}; expected the same")
         order = [k for k in LAYERS if k in layers]
-        object.__setattr__(self, "layers", {k: frozen_array(layers[k], dtype=np.int64, shape=shape) for k in order})
-        object.__setattr__(self, "layer_occlusion", {k: frozen_array(occ[k], dtype=np.float64, shape=shape) for k in order})
+        object.__setattr__(self, "layers", {k: frozen_array(layers[k], dtype=np.int64, shape=shape, copy=copy) for k in order})
+        object.__setattr__(self, "layer_occlusion", {k: frozen_array(occ[k], dtype=np.float64, shape=shape, copy=copy) for k in order})
 
     @classmethod
-    def from_layers(cls, surface: Surface, layers: Mapping[str, np.ndarray], layer_occlusion=None, counted=None) -> SurfaceMap:
+    def from_layers(
+        cls, surface: Surface, layers: Mapping[str, np.ndarray], layer_occlusion=None, counted=None, *, copy: bool = True
+    ) -> SurfaceMap:
         """A surface map whose ``counts`` and ``occlusion`` are the sums of the
-        ``counted`` layers (default: all of ``layers``)."""
+        ``counted`` layers (default: all of ``layers``).
+
+        ``copy=False``: the arrays given are handed over (freshly made, or read-only
+        and owned by another map): the map holds views of them, and with one counted
+        layer its ``counts`` and ``occlusion`` are that layer's arrays."""
         counted = tuple(layers) if counted is None else tuple(counted)
         occ = layers if layer_occlusion is None else layer_occlusion
         missing = [k for k in counted if k not in layers]
         if missing:
             raise KeyError(missing[0])
-        counts = np.zeros(surface.shape, dtype=np.int64)
-        total = np.zeros(surface.shape, dtype=np.float64)
-        for k in counted:
-            counts += np.asarray(layers[k], dtype=np.int64)
-            total += np.asarray(occ[k], dtype=np.float64)
-        return cls(surface, counts, total, layers, occ)
+        if not copy and len(counted) == 1:
+            counts = np.asarray(layers[counted[0]], dtype=np.int64)
+            total = np.asarray(occ[counted[0]], dtype=np.float64)
+        else:
+            counts = np.zeros(surface.shape, dtype=np.int64)
+            total = np.zeros(surface.shape, dtype=np.float64)
+            for k in counted:
+                counts += np.asarray(layers[k], dtype=np.int64)
+                total += np.asarray(occ[k], dtype=np.float64)
+        # counts and total are made here (or handed over): never copied again
+        return cls(surface, counts, total, layers, occ, copy=False) if not copy else cls._made(surface, counts, total, layers, occ)
+
+    @classmethod
+    def _made(cls, surface, counts, total, layers, occ) -> SurfaceMap:
+        """The map of ``counts`` and ``total`` made by :meth:`from_layers` (held as they
+        are) and of copies of the caller's ``layers`` and ``occ``."""
+        shape = surface.shape
+        layers = {k: frozen_array(a, dtype=np.int64, shape=shape) for k, a in layers.items()}
+        occ = {k: frozen_array(a, dtype=np.float64, shape=shape) for k, a in occ.items()} if occ is not layers else None
+        return cls(surface, counts, total, layers, layers if occ is None else occ, copy=False)
 
     @property
     def name(self) -> str:
@@ -187,7 +211,9 @@ class OcclusionMap(ArrayEq):
         if wanted == self.layers:
             return self
         surfaces = {
-            name: SurfaceMap.from_layers(s.surface, s.layers or {}, s.layer_occlusion, counted=wanted) for name, s in self.surfaces.items()
+            # the layers are this map's read-only arrays: shared, not copied
+            name: SurfaceMap.from_layers(s.surface, s.layers or {}, s.layer_occlusion, counted=wanted, copy=False)
+            for name, s in self.surfaces.items()
         }
         return replace(self, surfaces=surfaces, layers=wanted)
 

@@ -32,7 +32,8 @@ repeats the measurement.
 
 from __future__ import annotations
 
+from camplace.mapping.raster._cones import cone_arrays
 from camplace.mapping.raster.count import count_cones
 from camplace.mapping.raster.shadows import count_obstacle_shadows, count_segment_shadows, samples_inside
 
-__all__ = ["count_cones", "count_obstacle_shadows", "count_segment_shadows", "samples_inside"]
+__all__ = ["cone_arrays", "count_cones", "count_obstacle_shadows", "count_segment_shadows", "samples_inside"]
