@@ -106,7 +106,7 @@ def test_save_is_atomic(tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(np, "savez_compressed", boom)
+    monkeypatch.setattr(np.lib.format, "write_array", boom)
     with pytest.raises(RuntimeError):
         save_map(_map(), target)
     assert target.read_bytes() == b"the user's previous map"
@@ -124,3 +124,31 @@ def test_outputs_get_the_usual_permissions(tmp_path):
     finally:
         os.umask(umask)
     assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o644
+
+
+def test_occlusion_equal_to_counts_is_not_written_and_reads_back(tmp_path):
+    omap = _map()
+    unweighted = {n: s for n, s in omap.surfaces.items() if np.array_equal(s.occlusion, s.counts)}
+    path = save_map(omap, tmp_path / "occlusion.npz")
+    with np.load(path, allow_pickle=False) as z:
+        for name in omap.surfaces:
+            assert (f"{name}/occlusion" in z.files) == (name not in unweighted)
+    back = load_map(path)
+    for name, smap in omap.surfaces.items():
+        np.testing.assert_array_equal(back[name].occlusion, smap.occlusion)
+        assert back[name].occlusion.dtype == np.float64
+
+
+def test_files_of_np_savez_compressed_still_load(tmp_path):
+    """Format 2, as camplace wrote it before: every array, np.savez_compressed."""
+    from camplace.io.mapfile import map_arrays
+
+    omap = _map()
+    arrays = map_arrays(omap)
+    for name, smap in omap.surfaces.items():
+        arrays[f"{name}/occlusion"] = np.asarray(smap.occlusion, dtype=np.float64)
+    arrays["format"] = np.int64(2)
+    old = tmp_path / "old.npz"
+    np.savez_compressed(old, **arrays)
+    back = load_map(old)
+    assert back == load_map(save_map(omap, tmp_path / "new.npz"))

@@ -13,7 +13,9 @@ Arrays, for each surface NAME listed in ``surfaces``:
 ``NAME/counts`` int64 (rows, cols)
     events at the cell centre, summed over the counted layers and the trials.
 ``NAME/occlusion`` float64 (rows, cols)
-    the weighted (and optionally frame-normalised) composite that is drawn and optimised.
+    the weighted (and optionally frame-normalised) composite that is drawn and optimised;
+    written only when it differs from ``NAME/counts`` (weighted or normalised maps, from
+    format 3 on): otherwise it is ``counts`` as float64.
 ``NAME/layers/KIND`` int64 (rows, cols), for each layer KIND the map holds
     (``merges``, ``body``, ``facing``, ``obstacles``): that layer's events; ``NAME/counts`` is the sum
     of the counted ones (``layers``).
@@ -27,10 +29,13 @@ Metadata: ``surfaces`` (names, drawing order), ``trials``, ``trial_sources``,
 ``marker_radius`` [m], ``n_cones``, ``normalised`` (bool), ``up`` (axis letter),
 ``room`` (2, 3) lo/hi corners [m], ``volume`` (2, 3) or empty, ``path`` (n, 3) movement
 centroid path [m], ``layers`` (the counted layers), ``held_layers`` (every layer
-stored), ``trial_body`` (body template of each trial), ``notes``, ``format`` (2) and
+stored), ``trial_body`` (body template of each trial), ``notes``, ``format`` (3) and
 ``version`` (camplace version).  A file without ``layers`` (format 1) holds the merges
 layer only: its ``counts`` are read as that layer.
-All arrays are plain (no pickles): ``np.load(..., allow_pickle=False)`` works.
+All arrays are plain (no pickles): ``np.load(..., allow_pickle=False)`` works.  The
+archive is a zip of ``.npy`` members as ``np.savez`` writes them, deflated at level 1
+(:data:`COMPRESSLEVEL`): about the disk's speed, against 6x slower for
+``np.savez_compressed``'s level 6 (docs/design-notes.md, section 11).
 """
 
 from __future__ import annotations
@@ -45,8 +50,14 @@ from camplace.errors import CamplaceError
 from camplace.io.atomic import atomic_path
 from camplace.model import LAYERS, Box, OcclusionMap, Surface, SurfaceMap
 
-#: 2: layers (``NAME/layers/KIND``); files of format 1 (no layers) still load.
-FORMAT = 2
+#: 3: ``NAME/occlusion`` only where it differs from ``NAME/counts``; 2: layers
+#: (``NAME/layers/KIND``); files of formats 1 (no layers) and 2 still load.
+FORMAT = 3
+
+#: The archive's deflate level: 1 writes the bundled example's 59 MB of arrays in about
+#: 0.4 s (8 MB on disk), level 6 (``np.savez_compressed``) in 2.6 s (10 MB), none
+#: (stored) in 0.1 s (40 MB).
+COMPRESSLEVEL = 1
 
 
 class MapFileError(CamplaceError):
@@ -59,7 +70,8 @@ def map_arrays(omap: OcclusionMap) -> dict[str, np.ndarray]:
     for name, smap in omap.surfaces.items():
         s = smap.surface
         out[f"{name}/counts"] = np.asarray(smap.counts, dtype=np.int64)
-        out[f"{name}/occlusion"] = np.asarray(smap.occlusion, dtype=np.float64)
+        if not np.array_equal(smap.occlusion, smap.counts):
+            out[f"{name}/occlusion"] = np.asarray(smap.occlusion, dtype=np.float64)
         out[f"{name}/origin"] = s.origin
         out[f"{name}/u"] = s.u
         out[f"{name}/v"] = s.v
@@ -95,8 +107,17 @@ def save_map(omap: OcclusionMap, path) -> Path:
     """Write ``omap`` to ``path`` (an ``.npz`` archive), atomically."""
     path = Path(path)
     with atomic_path(path, suffix=".npz") as tmp:
-        np.savez_compressed(tmp, **map_arrays(omap))
+        write_npz(tmp, map_arrays(omap))
     return path
+
+
+def write_npz(path, arrays: dict[str, np.ndarray], compresslevel: int = COMPRESSLEVEL) -> None:
+    """``arrays`` as an ``.npz`` archive (what ``np.savez_compressed`` writes: one
+    ``KEY.npy`` member each, with its CRC-32), deflated at ``compresslevel``."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=compresslevel, allowZip64=True) as zf:
+        for key, a in arrays.items():
+            with zf.open(f"{key}.npy", "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
 
 
 def load_map(path) -> OcclusionMap:
@@ -141,7 +162,10 @@ def _parse(data: dict) -> OcclusionMap:
             _check_shapes(name, counts.shape, layers, layer_occ)
         else:  # format 1: the paper's map, merges only
             layers, layer_occ = None, None
-        surfaces[name] = SurfaceMap(surface=surface, counts=counts, occlusion=occlusion, layers=layers, layer_occlusion=layer_occ)
+        # the arrays were just read: the map holds them, not copies
+        surfaces[name] = SurfaceMap(
+            surface=surface, counts=counts, occlusion=occlusion, layers=layers, layer_occlusion=layer_occ, copy=False
+        )
     trials = tuple(
         (str(n), str(s), int(f), float(w))
         for n, s, f, w in zip(data["trials"], data["trial_sources"], data["trial_frames"], data["trial_weights"])
@@ -179,4 +203,4 @@ def _check_shapes(name, shape, layers, layer_occ) -> None:
                 raise _Bad(f"{name}/{what}/{kind} has shape {a.shape}, {name}/counts {shape}; expected the same")
 
 
-__all__ = ["save_map", "load_map", "map_arrays", "MapFileError", "FORMAT"]
+__all__ = ["save_map", "load_map", "map_arrays", "write_npz", "MapFileError", "FORMAT", "COMPRESSLEVEL"]
