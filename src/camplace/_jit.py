@@ -66,6 +66,7 @@ def readonly(*arrays) -> list:
 #: (its parallel loops only call plain functions, which numba compiles once); a loaded
 #: machine takes several times longer).
 STAGES = {
+    "camplace.mapping.raster._cones": ("the cone builder", 5),
     "camplace.mapping.raster._kernel": ("the rasteriser", 10),
     "camplace.mapping.raster._shadow_kernel": ("the body and obstacle shadows", 25),
     "camplace.visibility._kernel": ("the visibility kernels", 10),

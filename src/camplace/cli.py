@@ -548,7 +548,7 @@ def _kernel_modules(mapping, *, mapped: bool = True, visibility: bool = False) -
     layers = mapping.layers if mapping is not None and mapping.layers is not None else LAYERS
     out = []
     if mapped:
-        out.append("camplace.mapping.raster._kernel")
+        out += ["camplace.mapping.raster._cones", "camplace.mapping.raster._kernel"]
         if set(layers) & {"body", "obstacles"}:
             out.append("camplace.mapping.raster._shadow_kernel")
     if visibility:

@@ -240,7 +240,7 @@ def kernels_cold(layers=None) -> bool:
     never compiles it, so its empty cache must not hide the ``--frames`` note)."""
     from camplace._jit import is_cold
 
-    if is_cold("camplace.mapping.raster._kernel"):
+    if is_cold("camplace.mapping.raster._kernel") or is_cold("camplace.mapping.raster._cones"):
         return True
     shadows = layers is None or bool({"body", "obstacles"} & set(layer_names(layers)))
     return shadows and is_cold("camplace.mapping.raster._shadow_kernel")
