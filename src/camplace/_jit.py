@@ -66,7 +66,7 @@ def readonly(*arrays) -> list:
 #: (its parallel loops only call plain functions, which numba compiles once); a loaded
 #: machine takes several times longer).
 STAGES = {
-    "camplace.mapping.raster._cones": ("the cone builder", 5),
+    "camplace.mapping.raster._cones": ("the rasteriser", 5),  # its cones: part of the rasteriser to the user
     "camplace.mapping.raster._kernel": ("the rasteriser", 10),
     "camplace.mapping.raster._shadow_kernel": ("the body and obstacle shadows", 25),
     "camplace.visibility._kernel": ("the visibility kernels", 10),
@@ -107,6 +107,6 @@ def compile_notice(module_names) -> str | None:
     cold = [name for name in module_names if is_cold(name)]
     if not cold:
         return None
-    what = " and ".join(STAGES[n][0] for n in cold)
+    what = " and ".join(dict.fromkeys(STAGES[n][0] for n in cold))
     seconds = sum(STAGES[n][1] for n in cold)
     return f"compiling {what}, once per install (about {seconds} s)…"
