@@ -30,9 +30,6 @@ from camplace.errors import ConfigError
 from camplace.mapping.occlusion import trial_weights
 from camplace.model import Camera, CameraModel, Trial, horizontal_axes
 
-#: candidates per block of the vectorised test (bounds memory: block x samples floats)
-_BLOCK = 64
-
 
 @dataclass(frozen=True, eq=False)
 class ViewCost:
@@ -129,32 +126,29 @@ class ViewCost:
         return float(self._events(np.asarray(camera.position, dtype=float)[None], rot, fov, reach)[0])
 
     def _events(self, positions, frames, fov_rect, max_range) -> np.ndarray:
-        """positions (n, 3), frames (n, 3, 3) camera-to-lab rotations."""
-        out = np.zeros(len(positions))
+        """positions (n, 3), frames (n, 3, 3) camera-to-lab rotations.  The samples of
+        each weight (one trial's) are counted whole by a numba kernel
+        (:func:`camplace.optimise._view_kernel.outside_counts`), then weighted."""
         circle = self.fov_deg is not None and self.fov_deg < 360
-        if not len(self.points) or not (circle or fov_rect is not None or max_range is not None):
-            return out
+        if not len(positions) or not len(self.points) or not (circle or fov_rect is not None or max_range is not None):
+            return np.zeros(len(positions))
+        from camplace._jit import readonly
+        from camplace.optimise._view_kernel import outside_counts
+
         cos_half = math.cos(math.radians(self.fov_deg) / 2.0) if circle else -2.0
+        tan_h = tan_v = -1.0
         if fov_rect is not None:
             tan_h, tan_v = (math.tan(math.radians(float(a)) / 2.0) for a in fov_rect)
-        for a in range(0, len(positions), _BLOCK):
-            b = min(len(positions), a + _BLOCK)
-            ray = self.points[None, :, :] - positions[a:b, None, :]  # (block, N, 3)
-            d = np.linalg.norm(ray, axis=2)
-            z = np.einsum("bnk,bk->bn", ray, frames[a:b, :, 2])
-            outside = np.zeros(d.shape, dtype=bool)
-            if circle:
-                # the angle to the axis exceeds half the view (cos < cos_half); a marker
-                # exactly at the camera is not outside
-                outside |= z < cos_half * d
-            if fov_rect is not None:
-                x = np.einsum("bnk,bk->bn", ray, frames[a:b, :, 0])
-                y = np.einsum("bnk,bk->bn", ray, frames[a:b, :, 1])
-                outside |= ~((z > 0) & (np.abs(x) <= tan_h * z) & (np.abs(y) <= tan_v * z))
-            if max_range is not None:
-                outside |= d > max_range
-            out[a:b] = outside.astype(np.float64) @ self.weight
-        return out
+        values, group = np.unique(self.weight, return_inverse=True)
+        args = readonly(
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(frames, dtype=np.float64),
+            np.ascontiguousarray(self.points, dtype=np.float64),
+            np.ascontiguousarray(group.reshape(-1), dtype=np.int64),
+        )
+        reach = -1.0 if max_range is None else float(max_range)
+        counts = outside_counts(*args, len(values), cos_half, tan_h, tan_v, reach)
+        return counts @ values
 
 
 def _level_frames(axis: np.ndarray, up: str) -> np.ndarray:
