@@ -676,7 +676,7 @@ ERRORS = [
     (ROOM + "grid: {cell: true}", "lab.yaml: grid.cell: true is a boolean; expected a positive number [m]"),
     (ROOM + "grid: {cell: }", "lab.yaml: grid.cell: null is empty; expected a positive number [m]"),
     (ROOM + "grid: {cell: [0.01]}", "lab.yaml: grid.cell: [0.01] is a list; expected a positive number [m]"),
-    (ROOM + "grid: 0.01", "lab.yaml: grid: 0.01 is a number; expected a mapping with keys cell, max_cells"),
+    (ROOM + "grid: 0.01", "lab.yaml: grid: 0.01 is a number; expected a mapping with keys cell, shadow_cell, max_cells"),
     (
         ROOM + "markers: [radius]",
         "lab.yaml: markers: ['radius'] is a list; expected a mapping with keys radius, radius_overrides, include, exclude, zero_is_gap",

@@ -156,7 +156,7 @@ units: m
 up: y
 room: {x: [0, 10], y: [0, 3], z: [0, 8]}
 volume: {x: [1, 9], y: [0, 2], z: [1, 7], map: true}
-grid: {cell: 0.05, max_cells: 123456789}
+grid: {cell: 0.05, shadow_cell: 0.15, max_cells: 123456789}
 markers: {radius: 0.008, radius_overrides: {"*TOE": 0.005}, include: ["*ASI"], exclude: [C7], zero_is_gap: false}
 frames: "10:500:2"
 mounting:

@@ -15,7 +15,7 @@ Key paths are written ``section.key``; the keys of list items are under ``list[]
 >>> default("grid.cell"), choices("separation.measure")
 (0.01, ('azimuth', '3d'))
 >>> keys("grid")
-('cell', 'max_cells')
+('cell', 'shadow_cell', 'max_cells')
 
 This module is pure Python: no NumPy, no YAML.
 """
@@ -352,6 +352,18 @@ LAB_FIELDS: tuple[Field, ...] = (
         check="positive",
         attr="cell",
         comment="map cell side [m]",
+    ),
+    Field(
+        "grid.shadow_cell",
+        "length",
+        "Side of the cells the body, facing and obstacle layers are counted on, exactly at their centres: a whole number "
+        "of map cells (rounded to one; the map cell when smaller), each map cell taking its shadow cell's count.  The "
+        "merges layer is always counted on the map cell; grid.shadow_cell equal to grid.cell counts every layer there.",
+        default=0.04,
+        unit="length",
+        check="positive",
+        attr="shadow_cell",
+        comment="cell of the body, facing and obstacle layers [m]: shadows are wide, a candidate averages its patch",
     ),
     Field(
         "grid.max_cells",

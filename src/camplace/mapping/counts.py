@@ -64,17 +64,30 @@ def trial_counts(
             if n_overlap:
                 overlap_warning(trial.name, n_overlap, count_pairs(trial))
         else:
+            # the shadow layers on their own cell, exact at its centres, then on the map's
+            grids = lab.shadow_surfaces(surfaces)
+            into = per_trial if grids is surfaces else [np.zeros(g.shape, dtype=np.int64) for g in grids]
             if kind == "body":
-                count = body_chunks(trial, lab, segments, surfaces)
+                count = body_chunks(trial, lab, segments, grids)
             elif kind == "facing":
-                count = facing_chunks(trial, lab, segments, surfaces)
+                count = facing_chunks(trial, lab, segments, grids)
             else:
-                count = obstacle_chunks(trial, lab, surfaces)
-            for n_done in count(per_trial):
+                count = obstacle_chunks(trial, lab, grids)
+            for n_done in count(into):
                 if advance is not None:
                     advance(n_done, f"{trial.name} ({kind})")
+            if into is not per_trial:
+                for fine, coarse in zip(per_trial, into):
+                    fine += to_map_cells(coarse, lab.shadow_ratio(), fine.shape)
         counts[kind] = per_trial
     return TrialCounts(counts, n_cones)
+
+
+def to_map_cells(coarse: np.ndarray, ratio: int, shape: tuple[int, int]) -> np.ndarray:
+    """A shadow layer's counts on the map's cells: each map cell takes the count of the
+    shadow cell it lies in (``ratio`` map cells along each side of a shadow cell, from the
+    same origin), cropped to ``shape``."""
+    return np.repeat(np.repeat(coarse, ratio, axis=0), ratio, axis=1)[: shape[0], : shape[1]]
 
 
 def given_segments(trials: Sequence[Trial], segments) -> list[Segments] | None:

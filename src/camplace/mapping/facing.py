@@ -58,7 +58,8 @@ def facing_chunks(trial: Trial, lab: Lab, segs: Segments | None, surfaces):
     def run(out):
         from camplace.mapping.raster import count_cones
 
-        if (segs is not None and not segs.facing) or (segs is None and (lab.body.facing_deg < 0 or lab.body.template == "none")):
+        no_segments = lab.body.template == "none" and not lab.body.segments
+        if (segs is not None and not segs.facing) or (segs is None and (lab.body.facing_deg < 0 or no_segments)):
             yield trial.n_frames  # the rule is off
             return
         body = hosted_body(trial, lab.body) if segs is None else None

@@ -272,6 +272,10 @@ class Lab(ArrayEq):
         Vertical axis of the data.
     cell : float
         Map cell side [m] (default 0.01).
+    shadow_cell : float
+        Cell side [m] the body, facing and obstacle layers are counted on (a whole number
+        of map cells, :meth:`shadow_ratio`; default 0.04), brought to the map cell for the
+        composite (:meth:`shadow_surfaces`).
     max_cells : int
         Most map cells :meth:`surfaces` makes (all mapped surfaces together); above it,
         :meth:`surfaces` refuses before anything is allocated (default 500 million).
@@ -343,6 +347,7 @@ class Lab(ArrayEq):
     source: str = ""
     is_default: bool = False
     max_cells: int = schema.default("grid.max_cells")
+    shadow_cell: float = schema.default("grid.shadow_cell")
     body: Body = field(default_factory=Body)
     obstacles: tuple[Obstacle, ...] = ()
     camera: CameraModel = field(default_factory=CameraModel)
@@ -372,6 +377,21 @@ class Lab(ArrayEq):
         if self.map_volume and self.volume is not None:
             out = out + self.volume.surfaces(self.cell, self.up, prefix=VOLUME_PREFIX)
         return out
+
+    def shadow_ratio(self) -> int:
+        """How many map cells a shadow cell spans along each side: ``shadow_cell / cell``
+        rounded to a whole number, at least 1."""
+        return max(1, int(round(float(self.shadow_cell) / float(self.cell))))
+
+    def shadow_surfaces(self, surfaces: tuple[Surface, ...] | None = None) -> tuple[Surface, ...]:
+        """The grids the shadow layers are counted on: each of :meth:`surfaces` with cells
+        :meth:`shadow_ratio` times as wide, from the same origin, covering it (the last
+        row and column may reach past its edge).  The map's own surfaces when the ratio is 1."""
+        surfaces = self.surfaces() if surfaces is None else surfaces
+        k = self.shadow_ratio()
+        if k == 1:
+            return surfaces
+        return tuple(Surface(s.name, s.origin, s.u, s.v, s.cell * k, (-(-s.shape[0] // k), -(-s.shape[1] // k))) for s in surfaces)
 
     def mapped_boxes(self) -> tuple[Box, ...]:
         """The boxes whose surfaces :meth:`surfaces` maps: the room, and the capture volume

@@ -148,6 +148,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     grid = r.mapping(top.get("grid", schema.default("grid")), "grid", "grid")
     cell, cell_raw = r.value(grid, "grid.cell")
     max_cells, _ = r.value(grid, "grid.max_cells")
+    shadow_cell, _ = r.value(grid, "grid.shadow_cell")
     shortest = float(np.min(room.size))
     if cell_raw is not None and cell > shortest:  # one cell wider than the room maps nothing (and draws at absurd scales)
         raise r.error(
@@ -201,6 +202,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         name=name,
         source=source,
         max_cells=max_cells,
+        shadow_cell=shadow_cell,
         body=body,
         obstacles=obstacles,
         camera=camera,
