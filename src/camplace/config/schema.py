@@ -359,7 +359,7 @@ LAB_FIELDS: tuple[Field, ...] = (
         "Side of the cells the body, facing and obstacle layers are counted on, exactly at their centres: a whole number "
         "of map cells (rounded to one; the map cell when smaller), each map cell taking its shadow cell's count.  The "
         "merges layer is always counted on the map cell; grid.shadow_cell equal to grid.cell counts every layer there.",
-        default=0.04,
+        default=0.05,
         unit="length",
         check="positive",
         attr="shadow_cell",

@@ -274,7 +274,7 @@ class Lab(ArrayEq):
         Map cell side [m] (default 0.01).
     shadow_cell : float
         Cell side [m] the body, facing and obstacle layers are counted on (a whole number
-        of map cells, :meth:`shadow_ratio`; default 0.04), brought to the map cell for the
+        of map cells, :meth:`shadow_ratio`; default 0.05), brought to the map cell for the
         composite (:meth:`shadow_surfaces`).
     max_cells : int
         Most map cells :meth:`surfaces` makes (all mapped surfaces together); above it,
