@@ -179,3 +179,40 @@ def test_fov_with_a_map_file_needs_the_trials(tmp_path):
         score=ScoreOptions(fov=60),
     )
     assert r.layout.info.fov_deg == 60.0 and r.layout.info.layers == ("merges",)
+
+
+def _same(a, b):
+    assert a.markers == b.markers and a.occluders == b.occluders and a.causes == b.causes
+    assert a.samples == b.samples and a.trials == b.trials and a.body == b.body
+    np.testing.assert_array_equal(a.position, b.position)
+
+
+@pytest.mark.parametrize("fov", [None, 70.0])
+def test_every_camera_at_once_is_each_camera_alone(fov):
+    """``explain_cameras`` (one visibility run over the layout, as the reports use it)
+    gives each camera what ``explain`` of that camera alone gives: cameras with their own
+    aim, field of view and range, and the lab's default, on the body, the skin, an
+    obstacle, merges and the lens."""
+    from camplace.assess.explain import explain, explain_cameras
+    from camplace.model import Camera, CameraModel, Layout
+
+    rng = np.random.default_rng(3)
+    pos = _positions() + rng.uniform(-0.05, 0.05, size=(N, 3, 3))
+    trial = replace(_trial(), positions=pos)
+    lab = replace(LAB, camera=CameraModel(fov_deg=(60.0, 40.0), max_range=None), body=replace(LAB.body, facing_deg=10.0))
+    target = np.array([0.5, 0.0, 1.0])
+    cams = (
+        Camera("front", np.array([0.5, -3.5, 2.0])),
+        Camera("behind", np.array([3.5, 0.0, 1.5]), aim=np.array([0.0, 0.0, 1.0]), fov_deg=(40.0, 30.0)),
+        Camera("crate", np.array([-3.5, 0.2, 1.0]), max_range=3.6),
+        Camera("above", np.array([0.4, 0.3, 2.9])),
+    )
+    layout = Layout(cameras=cams, target=target)
+    many = explain_cameras(layout, [trial, trial], lab, target=target, fov_deg=fov)
+    assert list(many) == [c.name for c in cams]
+    lost = 0
+    for cam in cams:
+        one = explain(cam.position, [trial, trial], lab, target=target, fov_deg=fov, camera=cam)
+        _same(many[cam.name], one)
+        lost += one.lost
+    assert lost > 0

@@ -199,7 +199,6 @@ def explain(
     views = camera_views(Layout((cam,)), lab, target, fov_deg)
     if fov_deg is not None:
         aims = views.aims  # about the camera's own optical axis (towards the target without an aim)
-    cams = p[None]
     kw = dict(
         aims=aims,
         fov_deg=fov_deg,
@@ -209,78 +208,149 @@ def explain(
         fov_rect_deg=views.fov_rect_deg,
         max_range=views.max_range,
     )
-    causes = [c for c in CAUSES]
+    return _explanations(p[None], kw, trials, segments, obstacles, target, fov_deg)[0]
 
-    labels: list[str] = []
-    index: dict[str, int] = {}
-    frames, lost_n = [], []
-    by_cause: list[dict] = []
-    blame: list[dict] = []
-    occ_total: dict[tuple[str, str], int] = {}
-    n_samples = 0
+
+def explain_cameras(
+    layout: Layout,
+    trials: Trial | Sequence[Trial],
+    lab: Lab | None = None,
+    *,
+    segments: Sequence[Segments] | None = None,
+    target=None,
+    fov_deg: float | None = None,
+) -> dict[str, Explanation]:
+    """:func:`explain` for every camera of ``layout`` at once (camera name ->
+    :class:`Explanation`): one visibility run over all the cameras, and one per occluder
+    alone, instead of those runs for each camera.  Each camera keeps its own model (aim or
+    rotation, field of view, range), else the lab's default aimed at ``target`` (else the
+    layout's, else the lab's aim point); the same figures as :func:`explain` of each
+    camera with ``camera=`` it."""
+    if isinstance(trials, Trial):
+        trials = [trials]
+    trials = list(trials)
+    if not trials:
+        raise ConfigError("explain: no trials given; expected C3D files")
+    if not layout.cameras:
+        return {}
+    if segments is None:
+        body = lab.body if lab is not None else None
+        segments = [segments_for(t, body) for t in trials]
+    segments = list(segments)
+    if target is None:
+        target = layout.target if layout.target is not None else (lab.aim_point() if lab is not None else None)
+    obstacles = tuple(lab.obstacles) if lab is not None else ()
+    views = camera_views(layout, lab, target, fov_deg)
+    kw = dict(
+        aims=views.aims if fov_deg is not None else None,
+        fov_deg=fov_deg,
+        margin_rad=0.0,
+        lost="both",
+        rotations=views.rotations,
+        fov_rect_deg=views.fov_rect_deg,
+        max_range=views.max_range,
+    )
+    positions = np.array([np.asarray(c.position, dtype=float) for c in layout.cameras])
+    found = _explanations(positions, kw, trials, segments, obstacles, target, fov_deg)
+    return {cam.name: e for cam, e in zip(layout.cameras, found)}
+
+
+class _Tally:
+    """One camera's sums over the trials, marker by marker."""
+
+    def __init__(self):
+        self.labels: list[str] = []
+        self.index: dict[str, int] = {}
+        self.frames: list[int] = []
+        self.lost: list[int] = []
+        self.by_cause: list[dict] = []
+        self.blame: list[dict] = []
+        self.occluders: dict[tuple[str, str], int] = {}
+        self.samples = 0
+
+    def row(self, label: str) -> int:
+        if label not in self.index:
+            self.index[label] = len(self.labels)
+            self.labels.append(label)
+            self.frames.append(0)
+            self.lost.append(0)
+            self.by_cause.append({c: 0 for c in CAUSES})
+            self.blame.append({})
+        return self.index[label]
+
+
+def _explanations(positions, kw, trials, segments, obstacles, target, fov_deg) -> list[Explanation]:
+    """The explanation of each camera at ``positions`` (K, 3), its views in ``kw`` (the
+    keywords of :func:`camplace.visibility.predict_states`)."""
+    if len(segments) != len(trials):
+        raise ConfigError(f"segments: got {len(segments)} for {len(trials)} trials; expected one per trial")
+    causes = list(CAUSES)
+    every = sum(CAUSES.values())
+    tallies = [_Tally() for _ in range(len(positions))]
     for trial, segs in zip(trials, segments):
-        state = predict_states(cams, trial.positions, trial.radius, segments=segs, obstacles=obstacles, **kw)[0]  # (F, M)
+        state = predict_states(positions, trial.positions, trial.radius, segments=segs, obstacles=obstacles, **kw)  # (K, F, M)
         present = np.all(np.isfinite(trial.positions), axis=2)
-        n_samples += int(present.sum())
-        remaining = present.copy()
-        cause_frames = {}
-        for c in causes:
-            hit = remaining & ((state & CAUSES[c]) != 0)
-            cause_frames[c] = hit.sum(axis=0)
-            remaining &= ~hit
-        lost_m = present & ((state & sum(CAUSES.values())) != 0)
-        # each occluder alone: the samples it hides by itself
+        # each occluder alone: the samples it hides by itself, for every camera at once
         alone = []
         for s in range(segs.n_segments):
-            st = predict_states(cams, trial.positions, trial.radius, segments=_one_segment(segs, s), obstacles=(), **kw)[0]
-            alone.append((segs.names[s], "segment", present & ((st & CAUSES["body"]) != 0)))
+            st = predict_states(positions, trial.positions, trial.radius, segments=_one_segment(segs, s), obstacles=(), **kw)
+            alone.append((segs.names[s], "segment", present[None] & ((st & CAUSES["body"]) != 0)))
         for ob in obstacles:
-            st = predict_states(cams, trial.positions, trial.radius, segments=None, obstacles=(ob,), **kw)[0]
-            alone.append((ob.name, "obstacle", present & ((st & CAUSES["obstacle"]) != 0)))
+            st = predict_states(positions, trial.positions, trial.radius, segments=None, obstacles=(ob,), **kw)
+            alone.append((ob.name, "obstacle", present[None] & ((st & CAUSES["obstacle"]) != 0)))
         if segs.facing and segs.host is not None:
             # the facing rule: each sample behind its skin is hidden by its host segment alone
-            behind = present & ((state & CAUSES["facing"]) != 0)
+            behind = present[None] & ((state & CAUSES["facing"]) != 0)
             for s in range(segs.n_segments):
                 on = segs.host == s
                 if on.any():
-                    alone.append((f"skin of {segs.names[s]}", "facing", behind & on[None, :]))
-        for m, label in enumerate(trial.labels):
-            if label not in index:
-                index[label] = len(labels)
-                labels.append(label)
-                frames.append(0)
-                lost_n.append(0)
-                by_cause.append({c: 0 for c in causes})
-                blame.append({})
-            i = index[label]
-            frames[i] += int(present[:, m].sum())
-            lost_n[i] += int(lost_m[:, m].sum())
+                    alone.append((f"skin of {segs.names[s]}", "facing", behind & on[None, None, :]))
+        for k, tally in enumerate(tallies):
+            tally.samples += int(present.sum())
+            remaining = present.copy()
+            cause_frames = {}
             for c in causes:
-                by_cause[i][c] += int(cause_frames[c][m])
-            for name, _, hid in alone:
-                k = int(hid[:, m].sum())
-                if k:
-                    blame[i][name] = blame[i].get(name, 0) + k
-        for name, kind, hid in alone:
-            occ_total[(name, kind)] = occ_total.get((name, kind), 0) + int(hid.sum())
-    markers = [
-        MarkerLoss(label, frames[i], lost_n[i], by_cause[i], tuple(sorted(blame[i].items(), key=lambda kv: -kv[1])))
-        for i, label in enumerate(labels)
-    ]
-    markers.sort(key=lambda m: (-(m.lost_pct if m.frames else 0.0), m.label))
-    occluders = sorted(((n, k, c) for (n, k), c in occ_total.items() if c), key=lambda t: -t[2])
-    totals = {c: sum(m.causes[c] for m in markers) for c in causes}
-    return Explanation(
-        position=p,
-        target=None if target is None else np.asarray(target, dtype=float),
-        fov_deg=None if fov_deg is None else float(fov_deg),
-        trials=tuple(t.name for t in trials),
-        samples=n_samples,
-        markers=tuple(markers),
-        occluders=tuple(occluders),
-        causes=totals,
-        body=tuple(s.template for s in segments),
-    )
+                hit = remaining & ((state[k] & CAUSES[c]) != 0)
+                cause_frames[c] = hit.sum(axis=0)
+                remaining &= ~hit
+            lost_m = (present & ((state[k] & every) != 0)).sum(axis=0)
+            hidden = [(name, kind, hid[k].sum(axis=0)) for name, kind, hid in alone]
+            for m, label in enumerate(trial.labels):
+                i = tally.row(label)
+                tally.frames[i] += int(present[:, m].sum())
+                tally.lost[i] += int(lost_m[m])
+                for c in causes:
+                    tally.by_cause[i][c] += int(cause_frames[c][m])
+                for name, _, per_marker in hidden:
+                    n = int(per_marker[m])
+                    if n:
+                        tally.blame[i][name] = tally.blame[i].get(name, 0) + n
+            for name, kind, per_marker in hidden:
+                tally.occluders[(name, kind)] = tally.occluders.get((name, kind), 0) + int(per_marker.sum())
+    out = []
+    for p, tally in zip(positions, tallies):
+        markers = [
+            MarkerLoss(
+                label, tally.frames[i], tally.lost[i], tally.by_cause[i], tuple(sorted(tally.blame[i].items(), key=lambda kv: -kv[1]))
+            )
+            for i, label in enumerate(tally.labels)
+        ]
+        markers.sort(key=lambda m: (-(m.lost_pct if m.frames else 0.0), m.label))
+        occluders = sorted(((n, k, c) for (n, k), c in tally.occluders.items() if c), key=lambda t: -t[2])
+        out.append(
+            Explanation(
+                position=np.asarray(p, dtype=float),
+                target=None if target is None else np.asarray(target, dtype=float),
+                fov_deg=None if fov_deg is None else float(fov_deg),
+                trials=tuple(t.name for t in trials),
+                samples=tally.samples,
+                markers=tuple(markers),
+                occluders=tuple(occluders),
+                causes={c: sum(m.causes[c] for m in markers) for c in causes},
+                body=tuple(sg.template for sg in segments),
+            )
+        )
+    return out
 
 
-__all__ = ["CAUSE_WORDS", "Explanation", "MarkerLoss", "explain"]
+__all__ = ["CAUSE_WORDS", "Explanation", "MarkerLoss", "explain", "explain_cameras"]

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from camplace import __version__
-from camplace.assess.explain import explain
+from camplace.assess.explain import explain_cameras
 from camplace.body import segments_for
 from camplace.commands._inputs import map_inputs, read_lab, view_cost
 from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
@@ -287,10 +287,7 @@ def camera_losses(layout: Layout, trials: Sequence[Trial], lab: Lab, fov=None) -
 
     segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
-    return {
-        cam.name: explain(cam.position, list(trials), lab, segments=segments, target=target, fov_deg=fov, camera=cam)
-        for cam in layout.cameras
-    }
+    return explain_cameras(layout, list(trials), lab, segments=segments, target=target, fov_deg=fov)
 
 
 def calibration_summary(calibration) -> dict | None:
