@@ -343,3 +343,49 @@ def test_violations_under_the_tier_rule_name_the_rule_they_break():
     cams[4] = cam("c4", 36.0 * 1, 1.8)  # about 11 degrees above c1's line of sight
     got = violations(cams, target, "z", "azimuth", 45.0, lab)
     assert any(v.rule == "lines of sight" and set(v.cameras) == {"c1", "c4"} for v in got)
+
+
+# ----------------------------------------------------------------------------- running sums
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_window_runs_are_the_windows_over_running_sums(seed):
+    rng = np.random.default_rng(seed)
+    az = np.unique(rng.uniform(0, 360, int(rng.integers(3, 60))))
+    for width in (10.0, 45.0, 170.0, 400.0):
+        w = sep.azimuth_windows(az, width)
+        runs = sep.window_runs(w)
+        assert np.all(np.diff(runs.indptr) <= 4)  # a run, or two when it wraps round
+        z = rng.random((len(az), 5))
+        assert np.allclose(w @ z, runs @ np.cumsum(z, axis=0))
+        assert np.allclose(sep.running_sums(len(az)) @ np.cumsum(z, axis=0), z)
+
+
+@pytest.fixture
+def running_sums_always(monkeypatch):
+    # the running-sum form of the windows on every model, however small
+    monkeypatch.setattr(sep, "use_runs", lambda windows, runs=None: windows is not None and windows.nnz > 0)
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(16))
+def test_tiered_milp_over_running_sums_matches_brute_force(seed, running_sums_always):
+    cands, k_total, rng = _instance(seed)
+    min_sep = (100.0, 120.0, 150.0, 100.0)[seed % 4]
+    min_sight = (15.0, 10.0, 25.0, 0.0)[seed % 4]
+    sets, costs = brute_force_tiers(cands, k_total, Fixed(), np.zeros(0), TIERS, min_sep, min_sight)
+    kw = dict(min_separation_deg=min_sep, height_tiers=TIERS, min_sight_deg=min_sight)
+    if not sets:
+        with pytest.raises(InfeasibleError):
+            place(cands, k_total, **kw)
+        return
+    result = place(cands, k_total, **kw)
+    assert result.status == "optimal"
+    assert result.cost == pytest.approx(costs.min(), rel=1e-6, abs=1e-9)
+    assert tuple(result.chosen) in sets
+
+
+@pytest.mark.twins
+@pytest.mark.parametrize("seed", range(4))
+def test_coverage_milp_over_running_sums_matches_brute_force(seed, running_sums_always):
+    test_coverage_milp_with_tiers_matches_brute_force(seed)

@@ -28,6 +28,7 @@ import numpy as np
 from scipy import sparse
 
 from camplace.errors import CamplaceError, ConfigError
+from camplace.optimise import separation as sep
 
 DEFAULT_SOLVER = "HIGHS"
 
@@ -165,14 +166,10 @@ def solve_binary(
         constraints.append(sparse.csr_matrix(rows) @ x <= np.asarray(rhs, dtype=float))
         n_rows += rows.shape[0]
     if windows is not None and windows.shape[0]:
-        if groups is None:
-            constraints.append(sparse.csr_matrix(windows) @ x <= 1)
-        else:
-            z = cp.Variable(groups.shape[0])
-            constraints += [z == sparse.csr_matrix(groups) @ x, sparse.csr_matrix(windows) @ z <= 1]
-            n_rows += groups.shape[0]
-            n_vars += groups.shape[0]
-        n_rows += windows.shape[0]
+        more, extra_rows, extra_vars, _ = _window_constraints(x, groups, windows)
+        constraints += more
+        n_rows += extra_rows
+        n_vars += extra_vars
     problem = cp.Problem(cp.Minimize(cost @ x), constraints)
 
     options = _solver_options(solver, time_limit)
@@ -291,16 +288,11 @@ def solve_cover(
     n_rows = 1 + r1 + r2
     n_vars = n + r1 + r2
     if windows is not None and windows.shape[0]:
-        if groups is None:
-            constraints.append(sparse.csr_matrix(windows) @ x <= 1)
-        else:
-            z = cp.Variable(groups.shape[0])
-            constraints += [z == sparse.csr_matrix(groups) @ x, sparse.csr_matrix(windows) @ z <= 1]
-            n_rows += groups.shape[0]
-            n_vars += groups.shape[0]
-            nnz += groups.nnz
-        n_rows += windows.shape[0]
-        nnz += windows.nnz
+        more, extra_rows, extra_vars, extra_nnz = _window_constraints(x, groups, windows)
+        constraints += more
+        n_rows += extra_rows
+        n_vars += extra_vars
+        nnz += extra_nnz
     if cliques is not None and cliques.shape[0]:
         constraints.append(sparse.csr_matrix(cliques) @ x <= 1)
         n_rows += cliques.shape[0]
@@ -338,6 +330,29 @@ def solve_cover(
     else:
         raise CamplaceError(f"the MILP solver {solver} returned status {status!r} without a solution")
     return CoverResult(chosen, kind, value, bound, elapsed, n_rows, n_vars, nnz)
+
+
+def _window_constraints(x, groups, windows):
+    """The constraints "at most one chosen item per window of groups" (``z == G @ x``,
+    ``W @ z <= 1``; without ``groups`` the windows are over ``x``), with the model's added
+    rows, variables and nonzeros.  Wide windows over many groups are written over the
+    running sums of ``z`` (:func:`camplace.optimise.separation.window_runs`): the same
+    relaxation in a fraction of the nonzeros."""
+    import cvxpy as cp
+
+    w = sparse.csr_matrix(windows)
+    if sep.use_runs(w):
+        runs = sep.window_runs(w)
+        n_g = w.shape[1]
+        p = cp.Variable(n_g)
+        link = x if groups is None else sparse.csr_matrix(groups) @ x
+        steps = sep.running_sums(n_g)
+        nnz = runs.nnz + steps.nnz + (n_g if groups is None else groups.nnz)
+        return [steps @ p == link, runs @ p <= 1], n_g + w.shape[0], n_g, nnz
+    if groups is None:
+        return [w @ x <= 1], w.shape[0], 0, w.nnz
+    z = cp.Variable(groups.shape[0])
+    return [z == sparse.csr_matrix(groups) @ x, w @ z <= 1], groups.shape[0] + w.shape[0], groups.shape[0], groups.nnz + w.nnz
 
 
 #: How often [s] the waiting thread looks up from a MILP solve (for Ctrl-C and SIGTERM).

@@ -393,3 +393,63 @@ def widest_fit(fits, k: int, hi: float = 360.0, resolution: float = 0.01) -> flo
     while got + resolution <= hi + 1e-9 and fits(got + resolution) >= k:
         got = round(got + resolution, 9)
     return got
+
+
+# ----------------------------------------------------------------------------- runs of windows
+#
+# A window row of ``W @ z <= 1`` holds a run of consecutive azimuth groups (two runs when
+# it wraps round past 360 degrees).  With the running sums ``p_g = z_0 + ... + z_g`` a run
+# from group a to group b is ``p_b - p_(a-1)``, so the whole row is two to four entries of
+# +-1 over ``p``, whatever the window's width: on the ceiling of a big hall (thousands of
+# distinct azimuths, each window a tenth of them) the windows held 1.4 M nonzeros, their
+# running-sum form 37 thousand, and the solver's time per lazy round fell from 9.4 to
+# 0.6 s.  The two forms are linear images of each other, so their relaxations are the same.
+
+#: The running-sum form is used when the windows hold at least this many nonzeros and
+#: four times the running form's: small models keep their plain rows (and their solves).
+RUNS_MIN_NONZEROS = 20_000
+
+
+def window_runs(windows: sparse.spmatrix) -> sparse.csr_matrix:
+    """(m, G) matrix R with ``W @ z == R @ p`` for the running sums ``p = cumsum(z)``.
+
+    Each maximal run of consecutive columns ``a..b`` of a row of ``windows`` (0/1) gives
+    +1 at column b and -1 at column a - 1 (none when a = 0); a row of r runs has at most
+    2 r entries.  Entries of other values than 1 in ``windows`` are not allowed.
+    """
+    w = sparse.csr_matrix(windows)
+    w.sort_indices()
+    m, g = w.shape
+    if w.nnz == 0:
+        return sparse.csr_matrix((m, g))
+    if np.any(w.data != 1):
+        raise ValueError("window_runs: the windows must be 0/1")
+    cols = w.indices.astype(np.int64)
+    row = np.repeat(np.arange(m), np.diff(w.indptr))
+    first = np.ones(len(cols), dtype=bool)
+    first[1:] = (row[1:] != row[:-1]) | (cols[1:] != cols[:-1] + 1)
+    last = np.ones(len(cols), dtype=bool)
+    last[:-1] = first[1:]
+    end_r, end_c = row[last], cols[last]
+    starts = first & (cols > 0)
+    start_r, start_c = row[starts], cols[starts] - 1
+    r = np.concatenate([end_r, start_r])
+    c = np.concatenate([end_c, start_c])
+    v = np.concatenate([np.ones(len(end_r)), -np.ones(len(start_r))])
+    out = sparse.csr_matrix((v, (r, c)), shape=(m, g))
+    out.eliminate_zeros()
+    return out
+
+
+def use_runs(windows: sparse.spmatrix | None, runs: sparse.spmatrix | None = None) -> bool:
+    """Whether the running-sum form pays: the windows hold at least
+    :data:`RUNS_MIN_NONZEROS` nonzeros and four times its own."""
+    if windows is None or windows.nnz < RUNS_MIN_NONZEROS:
+        return False
+    runs = window_runs(windows) if runs is None else runs
+    return 4 * (runs.nnz + 2 * windows.shape[1]) <= windows.nnz
+
+
+def running_sums(n: int) -> sparse.csr_matrix:
+    """(n, n) D with ``D @ p == z`` for ``p = cumsum(z)``: ``p_0`` and ``p_g - p_(g-1)``."""
+    return sparse.csr_matrix(sparse.eye(n) - sparse.eye(n, k=-1))
