@@ -363,6 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_options(p)
     _option(p, "--alternatives", metavar="N")
     _add_coverage_options(p)
+    p.add_argument("--verbose", action="store_true", help="let the MILP solver print its log (default: camplace's own lines only)")
     _add_json(p)
     _add_out(p, "results", force=True)
     p.set_defaults(func=cmd_solve, rest="trials", command_parser=p)
@@ -698,6 +699,7 @@ def cmd_solve(args) -> int:
         expected=args.expected,
         perturb=args.perturb,
         robust=args.robust,
+        verbose=args.verbose,
     )
     select, mapping, score = _selection(args), _mapping(args), _score(args)
     # the report's per-camera losses run the visibility kernels on the trials
@@ -1262,9 +1264,31 @@ def main(argv=None) -> int:
     # the results folders' manifests record the command line, for this run only
     token = COMMAND_LINE.set(("camplace", *(sys.argv[1:] if argv is None else argv)))
     try:
-        return _run(args)
+        code = _run(args)
     finally:
         COMMAND_LINE.reset(token)
+    if argv is None:
+        _leave_abandoned_solves(code)
+    return code
+
+
+def _leave_abandoned_solves(code: int) -> None:
+    """The process ends at once after a signal, or with a MILP solve left running on its
+    thread (abandoned past its time limit): the interpreter's own exit would wait for, or
+    be aborted by, C++ threads still at work (a solver's or a kernel's: SIGABRT,
+    "terminate called without an active exception", in place of exit 143).  Everything
+    the command writes is committed or rolled back by then.  Only when ``main`` is the
+    process's entry (``argv`` None)."""
+    milp = sys.modules.get("camplace.optimise.milp")
+    left = milp is not None and milp.solves_left()
+    if code not in (EXIT_INTERRUPTED, EXIT_TERMINATED) and not left:
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 def _run(args) -> int:

@@ -322,7 +322,8 @@ class SolveOptions:
     (None: the lab's); ``stride`` frames >= 1; ``margin`` and ``expected`` weights >= 0
     and ``perturb`` the generalisation terms of :mod:`camplace.optimise.coverage`;
     ``robust``: minimise the worst single camera failure first
-    (:mod:`camplace.optimise.failure`; coverage objective only).
+    (:mod:`camplace.optimise.failure`; coverage objective only); ``verbose``: let the MILP
+    solver print its log (:func:`camplace.optimise.milp.solver_output`).
     """
 
     cameras: int
@@ -339,6 +340,8 @@ class SolveOptions:
     perturb: bool = False
     # the worst single camera failure first (camplace.optimise.failure)
     robust: bool = False
+    # the MILP solver's log on the console (camplace.optimise.milp.solver_output)
+    verbose: bool = False
 
     def __post_init__(self):
         for flag in ("--cameras", "--alternatives", "--stride"):
@@ -351,6 +354,8 @@ class SolveOptions:
             raise ConfigError(f"--perturb: {self.perturb!r} is not allowed; expected True or False")
         if not isinstance(self.robust, bool):
             raise ConfigError(f"--robust: {self.robust!r} is not allowed; expected True or False")
+        if not isinstance(self.verbose, bool):
+            raise ConfigError(f"--verbose: {self.verbose!r} is not allowed; expected True or False")
         _set(self, "keep", _globs(self.keep, "--keep"))
         _set(self, "time_limit", check_option("--time-limit", self.time_limit))
         if self.solver is not None and not isinstance(self.solver, str):

@@ -163,6 +163,7 @@ def run_solve(
         statistic=score.statistic,
         solver=request.solver,
         time_limit=request.time_limit,
+        verbose=request.verbose,
     )
     if objective == "coverage":
         if not inputs.trials and trials:  # with --map the trials are read only when needed

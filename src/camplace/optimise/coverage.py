@@ -89,6 +89,8 @@ from camplace.optimise.evaluate import layout_tiers, scored_camera, separation_t
 from camplace.optimise.milp import resolve_solver, solve_cover
 from camplace.optimise.problem import Fixed, Problem, check_request, separation_model
 from camplace.optimise.search import (
+    LAST_ROUND_S,
+    POLISH_S,
     TOL,
     Rows,
     compatible,
@@ -433,7 +435,7 @@ def _bin_bound(
         return constant, None, 0, True
     while True:
         remaining = None if time_limit is None else float(time_limit) - (time.perf_counter() - t0)
-        if remaining is not None and remaining <= 0.05:
+        if remaining is not None and remaining <= LAST_ROUND_S:
             break
         rounds += 1
         which = np.flatnonzero(active)
@@ -677,7 +679,7 @@ def place_coverage(
             s1, s2, need, weight = _model_rows(rows, idx, model)
             groups, windows, cliques = separation_model(problem, model, caps)
             remaining = None if deadline is None else deadline - time.perf_counter()
-            if remaining is not None and remaining <= 0.05:
+            if remaining is not None and remaining <= LAST_ROUND_S:
                 break
             res = solve_cover(
                 s1,
@@ -730,9 +732,7 @@ def place_coverage(
 
     # tiers 2-4: a local search that never worsens tier 1
     if tiers >= 2:
-        polished, _ = local_search(
-            keys, problem, allowed, best, tiers=2, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0)
-        )
+        polished, _ = local_search(keys, problem, allowed, best, tiers=2, deadline=None if deadline is None else deadline + POLISH_S)
         if tier1(rows, polished, lin1) <= best_u + TOL * max(1.0, best_u):
             best = polished
             best_u = min(best_u, tier1(rows, polished, lin1))

@@ -7,6 +7,7 @@ from camplace.errors import ConfigError
 from camplace.mapping.occlusion import Progress, map_for
 from camplace.model import Lab, Layout, OcclusionMap, Trial
 from camplace.optimise.coverage import solve_coverage
+from camplace.optimise.milp import solver_output
 from camplace.optimise.robust import solve_robust
 from camplace.optimise.summed import solve_layout
 
@@ -51,13 +52,19 @@ def solve(
         :func:`~camplace.optimise.coverage.solve_coverage` (``min_cameras``, ``fov_deg``,
         ``stride``, ``margin``, ``expected``, ``perturb``, ...), and with ``robust``
         (the worst single camera failure first) to
-        :func:`~camplace.optimise.robust.solve_robust`.
+        :func:`~camplace.optimise.robust.solve_robust`; ``verbose=True`` lets the MILP
+        solver print its log (default: nothing on stdout or stderr from the solvers).
 
     Returns
     -------
     Layout
     """
     lab, omap = map_for(map_or_trials, lab, weights=weights, normalise=normalise, layers=layers, progress=progress)
+    with solver_output(bool(options.pop("verbose", False))):
+        return _solve(map_or_trials, lab, omap, cameras, weights, objective, trials, options)
+
+
+def _solve(map_or_trials, lab, omap, cameras, weights, objective, trials, options) -> Layout:
     if objective is None:
         objective = lab.objective
     robust = options.pop("robust", False)

@@ -19,6 +19,10 @@ numbers.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import sys
 import threading
 import time
 import warnings
@@ -180,6 +184,8 @@ def solve_binary(
             # "Solution may be inaccurate" after a time limit: the status says it.
             warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
             solve_interruptibly(problem, solver=solver, verbose=False, **options)
+    except _Abandoned:
+        return MilpResult(None, "time_limit", np.nan, np.inf, time.perf_counter() - t0, n_rows, n_vars)
     except cp.error.SolverError as exc:
         if time_limit is not None:
             # Some interfaces fail instead of reporting "no solution within the limit".
@@ -305,6 +311,8 @@ def solve_cover(
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
             solve_interruptibly(problem, solver=solver, verbose=False, **options)
+    except _Abandoned:
+        return CoverResult(None, "time_limit", np.nan, -np.inf, time.perf_counter() - t0, n_rows, n_vars, nnz)
     except cp.error.SolverError as exc:
         if time_limit is not None:
             return CoverResult(None, "time_limit", np.nan, -np.inf, time.perf_counter() - t0, n_rows, n_vars, nnz)
@@ -358,30 +366,144 @@ def _window_constraints(x, groups, windows):
 #: How often [s] the waiting thread looks up from a MILP solve (for Ctrl-C and SIGTERM).
 _POLL_S = 0.1
 
+#: Seconds a solve may run past its time limit before it is abandoned (a solver's own
+#: limit is checked between its steps, and one step of a big model can take seconds).
+GRACE_S = 0.5
 
-def solve_interruptibly(problem, **options) -> None:
-    """``problem.solve(**options)``, stoppable at once by Ctrl-C and SIGTERM.
+_verbose = False
+
+
+@contextlib.contextmanager
+def solver_output(verbose: bool = True):
+    """Within the block the MILP solvers print their logs (``verbose=True``) or nothing
+    at all (the default everywhere: camplace's own lines only on stdout and stderr)."""
+    global _verbose
+    old, _verbose = _verbose, bool(verbose)
+    try:
+        yield
+    finally:
+        _verbose = old
+
+
+def solvers_verbose() -> bool:
+    """Whether the solvers may print (:func:`solver_output`)."""
+    return _verbose
+
+
+@contextlib.contextmanager
+def _quiet():
+    """File descriptors 1 and 2 on the null device, unless the solvers may print: HiGHS
+    writes some lines from C whatever its options say (its banner, a line of the MIP
+    solver), which no Python-level redirection catches."""
+    if _verbose:
+        yield
+        return
+    saved = []
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (AttributeError, ValueError, OSError):
+                pass
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            for fd in (1, 2):
+                saved.append((fd, os.dup(fd)))
+                os.dup2(devnull, fd)
+        finally:
+            os.close(devnull)
+    except OSError:  # no such descriptor (an embedding without a console): nothing to hide
+        pass
+    try:
+        yield
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+#: The name of the threads MILP solves run on.
+SOLVER_THREAD = "camplace-milp"
+
+
+_left_behind = False
+
+
+def solves_left() -> bool:
+    """Whether a MILP solve was left on its thread (interrupted by a signal or abandoned
+    past its time limit): the solver's own threads may still be at work, or in a state
+    that aborts the interpreter's exit (HiGHS: "terminate called without an active
+    exception"), even once the thread is done."""
+    return _left_behind or any(t.name == SOLVER_THREAD and t.is_alive() for t in threading.enumerate())
+
+
+def _block_signals() -> None:
+    # SIGINT and SIGTERM go to the main thread (which turns them into KeyboardInterrupt),
+    # never to this one or the solver's worker threads it starts (they inherit the mask):
+    # a signal landing in a HiGHS worker aborted the process ("terminate called without
+    # an active exception", exit -6 in place of 143)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
+class _Abandoned(Exception):
+    """The solve ran :data:`GRACE_S` past its time limit and was left to finish alone."""
+
+
+def _interruptibly(run, time_limit: float | None = None):
+    """``run()`` on a daemon thread, its result returned here; stoppable at once by
+    Ctrl-C and SIGTERM, and abandoned (:class:`_Abandoned`) :data:`GRACE_S` after
+    ``time_limit`` [s].
 
     A solver's C code does not return to Python until it is done, so a signal would wait
     for it (for the whole time limit).  The solve runs on a daemon thread instead (HiGHS
     releases the GIL while it works) and this thread waits in short steps, where Python
     delivers the signal: the ``KeyboardInterrupt`` propagates at once, and the abandoned
-    solve ends with the process.  The solver's exceptions are raised here.
+    solve ends with the process (or at its own time limit).  The solver's exceptions are
+    raised here.  File descriptors 1 and 2 are on the null device meanwhile (:func:`_quiet`).
     """
     box: dict = {}
 
-    def run():
+    def work():
+        _block_signals()
         try:
-            problem.solve(**options)
+            box["value"] = run()
         except BaseException as exc:  # handed to the waiting thread
             box["error"] = exc
 
-    worker = threading.Thread(target=run, name="camplace-milp", daemon=True)
-    worker.start()
-    while worker.is_alive():
-        worker.join(_POLL_S)
+    global _left_behind
+    give_up = None if time_limit is None else time.perf_counter() + _seconds(time_limit) + GRACE_S
+    with _quiet():
+        worker = threading.Thread(target=work, name=SOLVER_THREAD, daemon=True)
+        worker.start()
+        try:
+            while worker.is_alive():
+                worker.join(_POLL_S)
+                if give_up is not None and worker.is_alive() and time.perf_counter() > give_up:
+                    raise _Abandoned()
+        except BaseException:
+            _left_behind = _left_behind or worker.is_alive()
+            raise
     if "error" in box:
         raise box["error"]
+    return box.get("value")
+
+
+def solve_interruptibly(problem, **options) -> None:
+    """``problem.solve(**options)``, stoppable at once by Ctrl-C and SIGTERM, silent
+    unless :func:`solver_output` says otherwise, and abandoned (:class:`_Abandoned`) if it
+    runs :data:`GRACE_S` past the time limit in ``options`` (HiGHS's ``time_limit``)."""
+    if _verbose:
+        options["verbose"] = True
+
+    def run():
+        # cvxpy warns "Solution may be inaccurate" after a time limit (the status says
+        # it), on this thread, also after the caller stopped waiting for it
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+            problem.solve(**options)
+
+    _interruptibly(run, options.get("time_limit"))
 
 
 def _solver_options(solver: str, time_limit: float | None) -> dict:
@@ -449,19 +571,27 @@ def solve_highs(
 ) -> HighsResult:
     """Minimise ``cost @ x`` subject to ``row_lower <= matrix @ x <= row_upper`` and
     ``lower <= x <= upper``, ``x`` integral where ``integrality`` is 1: HiGHS through
-    :func:`scipy.optimize.milp`, to the relative gap ``rel_gap``, silent."""
+    :func:`scipy.optimize.milp`, to the relative gap ``rel_gap``, silent (unless
+    :func:`solver_output`), stoppable by a signal and abandoned past its time limit as
+    :func:`solve_interruptibly` is."""
     from scipy.optimize import Bounds, LinearConstraint, milp
 
-    options = {"mip_rel_gap": rel_gap, "disp": False}
+    options = {"mip_rel_gap": rel_gap, "disp": _verbose}
     if time_limit is not None:
         options["time_limit"] = _seconds(time_limit)
-    res = milp(
-        cost,
-        integrality=integrality,
-        bounds=Bounds(lower, upper),
-        constraints=LinearConstraint(matrix, row_lower, row_upper),
-        options=options,
-    )
+    try:
+        res = _interruptibly(
+            lambda: milp(
+                cost,
+                integrality=integrality,
+                bounds=Bounds(lower, upper),
+                constraints=LinearConstraint(matrix, row_lower, row_upper),
+                options=options,
+            ),
+            time_limit,
+        )
+    except _Abandoned:
+        return HighsResult(None, np.nan, 1, -np.inf)
     bound = getattr(res, "mip_dual_bound", None)
     bound = float(bound) if bound is not None and np.isfinite(bound) else -np.inf
     objective = float(res.fun) if res.x is not None and res.fun is not None else np.nan

@@ -62,7 +62,19 @@ from camplace.optimise.coverage import (
 from camplace.optimise.failure import MIN_CAMERAS, check_min_cameras, layout_failures
 from camplace.optimise.milp import resolve_solver, solve_highs
 from camplace.optimise.problem import Fixed, check_request, separation_model
-from camplace.optimise.search import TOL, descend, dominated, merge_rows, random_restarts, score, set_up, swap_scores, tier1
+from camplace.optimise.search import (
+    LAST_ROUND_S,
+    POLISH_S,
+    TOL,
+    descend,
+    dominated,
+    merge_rows,
+    random_restarts,
+    score,
+    set_up,
+    swap_scores,
+    tier1,
+)
 
 #: At most this many rows added per camera per lazy round.
 _ADD_ROWS = 2000
@@ -543,7 +555,7 @@ def place_robust(
         best_bound = avg_bound
         while True:
             remaining = None if deadline is None else deadline - time.perf_counter()
-            if remaining is not None and remaining <= 0.05:
+            if remaining is not None and remaining <= LAST_ROUND_S:
                 break
             rounds += 1
             sep_model = separation_model(problem, model, caps)
@@ -582,9 +594,7 @@ def place_robust(
         if status != "optimal":
             notes.append("the robust programme stopped at the time limit: the layout may not be optimal (see the gap)")
     # the coverage solve's keys among layouts no worse in the first
-    polished, _ = _robust_search(
-        frows, keys, problem, allowed, best, deadline=None if deadline is None else max(deadline, time.perf_counter() + 1.0)
-    )
+    polished, _ = _robust_search(frows, keys, problem, allowed, best, deadline=None if deadline is None else deadline + POLISH_S)
     if worst_failure(frows, polished)[0] <= best_w + TOL * max(1.0, best_w):
         best = polished
     best = np.sort(best)

@@ -29,6 +29,15 @@ BIT_CLASSES = 12
 #: Relative tolerance of the lexicographic comparisons of the local search.
 TOL = 1e-9
 
+#: Seconds the polish of the lower keys (a local search that never worsens the first)
+#: may run past the time limit: none, as one of its swap steps can take a second on a
+#: big model; out of time, the layout keeps the keys it has.
+POLISH_S = 0.0
+
+#: Seconds a lazy round of a MILP needs at least to start: with less left, the model's
+#: build alone (a second or two on a big one) would overrun the time limit.
+LAST_ROUND_S = 0.3
+
 
 # ----------------------------------------------------------------------------- rows
 
