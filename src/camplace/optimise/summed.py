@@ -141,6 +141,8 @@ def solve_layout(
     fixed = kept_fixed(kept_scored, target, lab)
     if k_total > len(fixed):
         _equal_cost_warning(cands)
+    # the budget is the whole solve's: the candidates' and kept cameras' costs come out of it
+    remaining = None if time_limit is None else max(1e-3, float(time_limit) - (time.perf_counter() - t0))
     result = place(
         cands,
         k_total,
@@ -148,7 +150,7 @@ def solve_layout(
         measure=measure,
         min_separation_deg=min_sep,
         solver=solver,
-        time_limit=time_limit,
+        time_limit=remaining,
         tie_tolerance=tie_tolerance,
         spread=spread,
         alternatives=alternatives,
