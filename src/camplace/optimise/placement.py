@@ -329,19 +329,25 @@ class Stages(Problem):
             n_bad = bad.sum(axis=1)
             worst = np.flatnonzero(n_bad == n_bad.max())
             chosen.pop(int(worst[np.argmax(c.cost[ch[worst]])]))
-        for i in idx[np.argsort(c.cost[idx], kind="stable")]:
-            if len(chosen) >= k:
-                break
-            if int(i) in chosen:
-                continue
-            ch = np.array(chosen, dtype=np.int64)
-            if (
-                not len(ch)
-                or not sep.tier_conflicts(
-                    c.azimuth[[i]], c.sight[[i]], self.tier[[i]], c.azimuth[ch], c.sight[ch], self.tier[ch], width, self.min_sight
-                ).any()
-            ):
-                chosen.append(int(i))
+        # the cheapest candidates that fit, in cost order: one conflict test of every
+        # candidate per camera added (a test per candidate took 6 s on 40,000)
+        order = idx[np.argsort(c.cost[idx], kind="stable")]
+        free = ~np.isin(order, chosen)
+
+        def clear(cams):
+            cams = np.asarray(cams, dtype=np.int64)
+            bad = sep.tier_conflicts(
+                c.azimuth[order], c.sight[order], self.tier[order], c.azimuth[cams], c.sight[cams], self.tier[cams], width, self.min_sight
+            )
+            return ~bad.any(axis=1)
+
+        if chosen:
+            free &= clear(chosen)
+        while len(chosen) < k and free.any():
+            i = int(order[np.argmax(free)])
+            chosen.append(i)
+            free &= clear([i])
+            free[order == i] = False
         if len(chosen) < k:
             return None, res
         chosen = np.sort(np.array(chosen, dtype=np.int64))
