@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from support.c3dfactory import write_c3d
+from support.walkers import to_y_up, walk_z_up, write
 
 import camplace
 from camplace.cli import main
@@ -23,29 +23,10 @@ pytest.importorskip("ezc3d")
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "trials"
 TRIALS = sorted(EXAMPLES.glob("*.c3d"))
 
-# A person walking 1 m along +x, Z up [m]: head, shoulders, pelvis, knees, ankles.
-BODY = np.array(
-    [
-        [0.0, 0.0, 1.70],
-        [0.0, 0.2, 1.45],
-        [0.0, -0.2, 1.45],
-        [0.05, 0.12, 1.0],
-        [0.05, -0.12, 1.0],
-        [0.05, 0.1, 0.5],
-        [0.05, -0.1, 0.5],
-        [0.0, 0.1, 0.08],
-        [0.0, -0.1, 0.08],
-    ]
-)
-LABELS = ["HEAD", "LSHO", "RSHO", "LASI", "RASI", "LKNE", "RKNE", "LANK", "RANK"]
-
 
 def y_up_walk(path, n: int = 50) -> Path:
     """A C3D file of the walk in Motive's frame: Y up, (x, y, z) -> (x, z, -y) [mm]."""
-    t = np.linspace(0.0, 1.0, n)[:, None, None]
-    p = BODY[None] + t * np.array([1.0, 0.0, 0.0]) + np.array([0.5, 0.3, 0.0])
-    y_up = np.stack([p[..., 0], p[..., 2], -p[..., 1]], axis=-1)
-    return write_c3d(path, LABELS, y_up * 1000.0, units="mm")
+    return write(path, to_y_up(walk_z_up(n)))
 
 
 def assert_same_lab(read, lab):
