@@ -416,7 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     _option(p, "--resolution", metavar="PX")
     _option(p, "--fov", metavar="DEG|H,V", type=str)
     _option(p, "--lost", metavar="RULE")
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout instead of the table")
+    _add_json(p)
     _add_out(p, "cmp", force=True)
     p.set_defaults(func=cmd_compare, rest="inputs", command_parser=p)
 
@@ -424,7 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trial", metavar="TRIAL.c3d")
     p.add_argument("--marker", metavar="LABEL", help="the marker (default: the one whose camera count changes most)")
     _add_trial_options(p)
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
+    _add_json(p)
     _add_out(p, "masks.png")
     p.set_defaults(func=cmd_masks, rest=None, command_parser=p)
 
@@ -434,7 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
     _option(p, "--fov", metavar="DEG|H,V", type=str)
     _add_trial_options(p)
     p.add_argument("--top", type=int, default=10, metavar="N", help="markers listed (default 10; --json lists all)")
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
+    _add_json(p)
     p.set_defaults(func=cmd_explain, rest="trials", command_parser=p)
 
     p = sub.add_parser("layout", parents=[common], help="layout files: convert a calibration file into one; the installer's sheet")
