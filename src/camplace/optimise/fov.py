@@ -20,6 +20,7 @@ the feet, or too far for its lens, pays for what it misses.  See docs/method.md.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -125,6 +126,14 @@ class ViewCost:
         reach = camera.max_range if camera.max_range is not None else self.max_range
         return float(self._events(np.asarray(camera.position, dtype=float)[None], rot, fov, reach)[0])
 
+    @functools.cached_property
+    def _groups(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The distinct weights, the samples as the kernel takes them, and each sample's
+        weight group (made once: a view session scores one camera at a time)."""
+        values, group = np.unique(self.weight, return_inverse=True)
+        points = np.ascontiguousarray(self.points, dtype=np.float64)
+        return values, points, np.ascontiguousarray(group.reshape(-1), dtype=np.int64)
+
     def _events(self, positions, frames, fov_rect, max_range) -> np.ndarray:
         """positions (n, 3), frames (n, 3, 3) camera-to-lab rotations.  The samples of
         each weight (one trial's) are counted whole by a numba kernel
@@ -139,13 +148,8 @@ class ViewCost:
         tan_h = tan_v = -1.0
         if fov_rect is not None:
             tan_h, tan_v = (math.tan(math.radians(float(a)) / 2.0) for a in fov_rect)
-        values, group = np.unique(self.weight, return_inverse=True)
-        args = readonly(
-            np.ascontiguousarray(positions, dtype=np.float64),
-            np.ascontiguousarray(frames, dtype=np.float64),
-            np.ascontiguousarray(self.points, dtype=np.float64),
-            np.ascontiguousarray(group.reshape(-1), dtype=np.int64),
-        )
+        values, points, group = self._groups
+        args = readonly(np.ascontiguousarray(positions, dtype=np.float64), np.ascontiguousarray(frames, dtype=np.float64), points, group)
         reach = -1.0 if max_range is None else float(max_range)
         counts = outside_counts(*args, len(values), cos_half, tan_h, tan_v, reach)
         return counts @ values
