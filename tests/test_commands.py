@@ -204,9 +204,9 @@ def test_the_package_docstring_example_runs():
         (lambda: SolveOptions(cameras=2.5), "--cameras: 2.5 is not allowed; expected a whole number >= 1"),
         (lambda: SolveOptions(cameras=3, alternatives=21), "--alternatives: 21 is not allowed; expected a whole number from 0 to 20"),
         (lambda: SolveOptions(cameras=3, alternatives=-1), "--alternatives: -1 is not allowed; expected a whole number from 0 to 20"),
-        (lambda: SolveOptions(cameras=3, time_limit=float("nan")), "--time-limit: nan is not allowed; expected a time > 0 [s]"),
-        (lambda: SolveOptions(cameras=3, time_limit=0), "--time-limit: 0 is not allowed; expected a time > 0 [s]"),
-        (lambda: SolveOptions(cameras=3, time_limit="soon"), "--time-limit: 'soon' is not a number; expected a time > 0 [s]"),
+        (lambda: SolveOptions(cameras=3, time_limit=float("nan")), "--time-limit: nan is not allowed; expected a time >= 0 [s]"),
+        (lambda: SolveOptions(cameras=3, time_limit=-0.5), "--time-limit: -0.5 is not allowed; expected a time >= 0 [s]"),
+        (lambda: SolveOptions(cameras=3, time_limit="soon"), "--time-limit: 'soon' is not a number; expected a time >= 0 [s]"),
         (lambda: ScoreOptions(spacing=float("inf")), "--spacing: inf is not allowed; expected a candidate spacing > 0 [m]"),
         (lambda: ScoreOptions(spacing=-0.1), "--spacing: -0.1 is not allowed; expected a candidate spacing > 0 [m]"),
         (
@@ -325,7 +325,7 @@ def _subparsers():
             "--alternatives: 50 is not allowed; expected a whole number from 0 to 20",
         ),
         (["solve", "-k", "3", "{trial}", "--spacing", "nan"], "--spacing: nan is not allowed; expected a candidate spacing > 0 [m]"),
-        (["solve", "-k", "3", "{trial}", "--time-limit", "inf"], "--time-limit: inf is not allowed; expected a time > 0 [s]"),
+        (["solve", "-k", "3", "{trial}", "--time-limit", "inf"], "--time-limit: inf is not allowed; expected a time >= 0 [s]"),
         (
             ["solve", "-k", "3", "{trial}", "--min-separation", "-5"],
             "--min-separation: -5.0 is not allowed; expected an angle from 0 to 180 [degrees]",

@@ -311,7 +311,7 @@ def test_the_docs_limits_are_the_schemas():
         ("--fov", 0, "--fov: 0 is not allowed; expected an angle > 0 and <= 360 [degrees]"),
         ("--merge-margin-deg", 90, "--merge-margin-deg: 90 is not allowed; expected an angle >= 0 and < 90 [degrees]"),
         ("--merge-margin-px", -0.5, "--merge-margin-px: -0.5 is not allowed; expected a margin >= 0 [pixels]"),
-        ("--time-limit", -1, "--time-limit: -1 is not allowed; expected a time > 0 [s]"),
+        ("--time-limit", -1, "--time-limit: -1 is not allowed; expected a time >= 0 [s]"),
         ("--scale", "loud", "--scale: 'loud' is not allowed; expected one of linear, sqrt, log"),
         ("--lost", "near", "--lost: 'near' is not allowed; expected one of both, far"),
     ],

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from camplace.errors import ConfigError
 from camplace.optimise import Candidates, place
 from camplace.optimise import coverage as cv
 from camplace.optimise import robust as rb
@@ -91,10 +92,13 @@ def test_a_quiet_solve_prints_only_camplaces_lines(tmp_path):
         assert word not in out and word not in err, (word, out, err)
 
 
-def test_sigterm_stops_a_solve_inside_the_milp(tmp_path):
-    # --verbose: HiGHS's log says when the MILP has started; SIGTERM then
-    args = ["-q", "solve", "-k", "6", "--objective", "coverage", "--robust", "--verbose", "--frames", "0:30", "--alternatives", "0"]
-    p = _camplace([*args, "--time-limit", "120", str(TRIAL), "--out", str(tmp_path / "r")])
+@pytest.mark.parametrize("how", [["--robust"], ["--margin", "0.25"]], ids=["robust", "margin"])
+def test_sigterm_stops_a_solve_inside_the_milp_with_no_time_limit(tmp_path, how):
+    # --verbose: HiGHS's log says when the MILP has started; SIGTERM then.  --time-limit 0:
+    # no limit at all, so nothing but the signal can end the solve (scipy's HiGHS for the
+    # robust programme, cvxpy's for the margin one)
+    args = ["-q", "solve", "-k", "6", "--objective", "coverage", *how, "--verbose", "--frames", "0:30", "--alternatives", "0"]
+    p = _camplace([*args, "--time-limit", "0", str(TRIAL), "--out", str(tmp_path / "r")])
     started = False
     for line in p.stdout:
         if line.startswith("MIP has"):
@@ -110,3 +114,13 @@ def test_sigterm_stops_a_solve_inside_the_milp(tmp_path):
     assert code == 143, err[-500:]
     assert elapsed <= 2.5, f"{elapsed:.2f} s after SIGTERM (load {os.getloadavg()})"
     assert "camplace: interrupted" in err and "terminate called" not in err
+
+
+def test_a_time_limit_of_zero_means_none():
+    from camplace.commands.options import SolveOptions
+
+    assert SolveOptions(cameras=3, time_limit=0).time_limit is None
+    assert SolveOptions(cameras=3, time_limit=0.0).time_limit is None
+    assert SolveOptions(cameras=3, time_limit=5).time_limit == 5.0
+    with pytest.raises(ConfigError, match="expected a time >= 0"):
+        SolveOptions(cameras=3, time_limit=-1)

@@ -313,7 +313,7 @@ class SolveOptions:
 
     ``cameras``: total number, kept ones included (>= 1); ``keep``: names or globs of lab
     cameras that stay; ``solver``: a cvxpy MILP solver (None: HiGHS); ``time_limit`` [s]
-    > 0; ``alternatives``: next-best distinct layouts to report, 0 to
+    > 0 (0 or None: none); ``alternatives``: next-best distinct layouts to report, 0 to
     :data:`MAX_ALTERNATIVES`.
 
     The coverage objective (``--objective``, ``--min-cameras``, ``--stride``,
@@ -357,7 +357,8 @@ class SolveOptions:
         if not isinstance(self.verbose, bool):
             raise ConfigError(f"--verbose: {self.verbose!r} is not allowed; expected True or False")
         _set(self, "keep", _globs(self.keep, "--keep"))
-        _set(self, "time_limit", check_option("--time-limit", self.time_limit))
+        limit = check_option("--time-limit", self.time_limit)
+        _set(self, "time_limit", None if limit == 0 else limit)  # 0: no limit
         if self.solver is not None and not isinstance(self.solver, str):
             raise ConfigError(f"--solver: {self.solver!r} is not a solver name; expected e.g. HIGHS")
 
