@@ -43,6 +43,24 @@ CONVENTIONS: Mapping[str, tuple[bool, int]] = {
 #: How many of each unit make a metre.
 UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 
+#: No number in a calibration file is larger than this in size (a coordinate of 1,000 km
+#: in millimetres, a focal length of a billion pixels): checked as each number is read,
+#: before any arithmetic, so nothing downstream can overflow.
+MAX_NUMBER = 1e9
+#: A camera is at most this far from the lab's origin [m]: no capture room is a kilometre
+#: across.
+MAX_DISTANCE_M = 1000.0
+#: A sensor has at most this many pixels a side.
+MAX_SENSOR_PX = 100_000.0
+#: The fields of view a focal length and sensor may give [degrees]: motion-capture lenses
+#: run from about 10° to 120°; beyond these a focal length is a typing or unit error.
+FOV_RANGE_DEG = (1.0, 175.0)
+#: The largest 3-D residual a calibration may report [mm].
+MAX_RESIDUAL_MM = 1000.0
+#: The longest camera name or identifier a calibration may give [characters]: a name is
+#: shown in tables, pictures and layout files.
+MAX_NAME_CHARS = 100
+
 
 class CalibrationError(ConfigError):
     """A calibration file cannot be read, or holds no camera camplace can use.
@@ -457,6 +475,8 @@ def numbers(elem, attr: str, count: int, where: Where, *, required: bool = True,
             raise where.error(f"{attr}={raw!r}: {part!r} is not a number", expected) from None
         if not math.isfinite(value):
             raise where.error(f"{attr}={raw!r} is not finite", f"{expected} (finite)")
+        if abs(value) > MAX_NUMBER:
+            raise where.error(f"{attr}={raw!r}: {part} is out of range", f"{expected}, {'each ' if count > 1 else ''}at most {MAX_NUMBER:g} in size")
         values.append(value)
     return tuple(values)
 
@@ -472,6 +492,46 @@ def positive(value: float, attr: str, where: Where, what: str) -> float:
     if not value > 0:
         raise where.error(f"{attr}={value:g} is not above zero", what)
     return value
+
+
+def name_text(value: str, attr: str, where: Where) -> str:
+    """A camera's name or identifier from ``attr``, at most :data:`MAX_NAME_CHARS` long."""
+    if len(value) > MAX_NAME_CHARS:
+        raise where.error(f"{attr} is {len(value):,} characters long", f"a {attr} of at most {MAX_NAME_CHARS} characters")
+    return value
+
+
+def check_physical(cam: RawCamera, units: str, where: Where) -> None:
+    """Refuse a usable camera whose numbers no real camera has: a position more than
+    :data:`MAX_DISTANCE_M` from the origin, a sensor over :data:`MAX_SENSOR_PX`, a focal
+    length that makes a field of view outside :data:`FOV_RANGE_DEG`, a residual below 0 or
+    over :data:`MAX_RESIDUAL_MM`.  One line naming the file, the camera and the value."""
+    if not cam.usable:
+        return
+    where = where.of(cam.name)
+    assert cam.position is not None
+    distance = float(np.sqrt(np.sum((np.asarray(cam.position, dtype=float) / UNITS[units]) ** 2)))
+    if distance > MAX_DISTANCE_M:
+        shown = ", ".join(f"{x:g}" for x in cam.position)
+        raise where.error(
+            f"position ({shown}) {units} is {distance:,.0f} m from the lab's origin",
+            f"a camera within {MAX_DISTANCE_M:,.0f} m of the origin (is the file's unit {units}?)",
+        )
+    lo, hi = FOV_RANGE_DEG
+    for axis, focal, size in zip(("horizontal", "vertical"), cam.focal_px, cam.sensor_px):
+        if not size <= MAX_SENSOR_PX:
+            raise where.error(f"the sensor is {size:g} px {'wide' if axis == 'horizontal' else 'high'}", f"a sensor of at most {MAX_SENSOR_PX:,.0f} px a side")
+        fov = math.degrees(2.0 * math.atan(size / (2.0 * focal)))
+        if not lo <= fov <= hi:
+            raise where.error(
+                f"the {axis} focal length {focal:g} px on a {size:g} px sensor gives a field of view of {fov:.3g}°",
+                f"a focal length that gives {lo:g}° to {hi:g}° (from {size / (2 * math.tan(math.radians(hi) / 2)):.4g} to "
+                f"{size / (2 * math.tan(math.radians(lo) / 2)):.4g} px on this sensor)",
+            )
+    if cam.residual_mm == cam.residual_mm and not 0 <= cam.residual_mm <= MAX_RESIDUAL_MM:
+        raise where.error(f"a 3-D residual of {cam.residual_mm:g} mm", f"a residual from 0 to {MAX_RESIDUAL_MM:g} mm")
+    if cam.residual_px == cam.residual_px and not 0 <= cam.residual_px <= MAX_SENSOR_PX:
+        raise where.error(f"an image residual of {cam.residual_px:g} px", f"a residual from 0 to {MAX_SENSOR_PX:,.0f} px")
 
 
 def flag(elem, attr: str, default: bool = True) -> bool:

@@ -35,6 +35,8 @@ from camplace.io.calibration.common import (
     CalibrationError,
     RawCamera,
     VendorData,
+    Where,
+    check_physical,
     decode,
     local,
     parse_xml,
@@ -164,6 +166,8 @@ def _assemble(raw: VendorData, source: str, *, up: str, units: str, convention: 
     doubts = list(raw.warnings)
     if not raw.cameras:
         raise CalibrationError(f"{source}: holds no camera; expected {raw.what} with at least one camera")
+    for cam in raw.cameras:  # before any arithmetic on their numbers
+        check_physical(cam, units, Where(source))
     _unique_ids(raw.cameras, source)
     _unique_names(raw.cameras)
 

@@ -14,7 +14,7 @@ import re
 
 import numpy as np
 
-from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, check_rotation, flag, local, number, positive
+from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, check_rotation, flag, local, name_text, number, positive
 
 VENDOR = "optitrack"
 WHAT = "an OptiTrack .mcal calibration"
@@ -52,8 +52,8 @@ def read(root, source: str) -> VendorData:
 def _camera(elem, index: int, where: Where) -> RawCamera:
     children = {local(c.tag): c for c in elem}
     props = children.get("Properties")
-    ident = (elem.get("Serial") or "").strip() or f"#{index + 1}"
-    number_id = (props.get("CameraID") or "").strip() if props is not None else ""
+    ident = name_text((elem.get("Serial") or "").strip(), "Serial", where.of(f"#{index + 1}")) or f"#{index + 1}"
+    number_id = name_text((props.get("CameraID") or "").strip(), "CameraID", where.of(ident)) if props is not None else ""
     name = f"cam{number_id}" if number_id else f"cam{index + 1}"
     where = where.of(name)
     active = flag(props, "Enabled", default=True) if props is not None else True

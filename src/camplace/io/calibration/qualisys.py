@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, check_rotation, flag, local, number, positive
+from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, check_rotation, flag, local, name_text, number, positive
 
 VENDOR = "qualisys"
 WHAT = "a Qualisys calibration"
@@ -59,8 +59,8 @@ def read(root, source: str) -> VendorData:
 
 
 def _camera(elem, index: int, where: Where) -> RawCamera:
-    ident = (elem.get("serial") or "").strip() or f"#{index + 1}"
     name = f"cam{index + 1}"
+    ident = name_text((elem.get("serial") or "").strip(), "serial", where.of(name)) or f"#{index + 1}"
     where = where.of(name)
     kind = VIDEO if "video" in (elem.get("model") or "").lower() else MARKER
     active = flag(elem, "active", default=True)

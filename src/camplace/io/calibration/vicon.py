@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, local, number, numbers, positive, quaternion_matrix
+from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, local, name_text, number, numbers, positive, quaternion_matrix
 
 VENDOR = "vicon"
 WHAT = "a Vicon .xcp calibration"
@@ -41,11 +41,11 @@ def read(root, source: str) -> VendorData:
 
 
 def _camera(elem, index: int, where: Where, notes: list[str]) -> RawCamera:
-    ident = (elem.get("DEVICEID") or "").strip()
+    ident = name_text((elem.get("DEVICEID") or "").strip(), "DEVICEID", where.of(f"#{index + 1}"))
     if not ident:
         raise where.of(f"#{index + 1}").error("has no DEVICEID attribute", 'DEVICEID="<the camera\'s id>"')
-    user = (elem.get("USERID") or "").strip()
-    name = (elem.get("NAME") or "").strip() or (f"cam{user}" if user else f"cam{ident}")
+    user = name_text((elem.get("USERID") or "").strip(), "USERID", where.of(ident))
+    name = name_text((elem.get("NAME") or "").strip(), "NAME", where.of(ident)) or (f"cam{user}" if user else f"cam{ident}")
     where = where.of(name)
     kind = VIDEO if "VIDEO" in (elem.get("TYPE") or "").upper() else MARKER
     frames = [k for f in elem if local(f.tag) == "KeyFrames" for k in f if local(k.tag) == "KeyFrame"]
