@@ -1039,13 +1039,13 @@ def test_errors_are_config_errors_with_exit_code_2():
 WARNINGS = [
     (
         ROOM + "grid: {cell: 0.001}",
-        "lab.yaml: grid.cell: 0.001 m makes 268,000,000 map cells on the room's surfaces (about 4.3 GB for the counts "
-        "and the occlusion map alone); more than about 50,000,000 may not fit in memory: use a larger cell",
+        "lab.yaml: grid.cell: 0.001 m makes 268,000,000 map cells on the room's surfaces (about 25.7 GB for the map's "
+        "layers at their peak); more than about 50,000,000 may not fit in memory: use a larger cell",
     ),
     (
         "room: {x: [0, 100], y: [0, 80], z: [0, 20]}\nvolume: {x: [0, 50], y: [0, 50], z: [0, 10], map: true}",
         "lab.yaml: grid.cell: the default 0.01 m makes 302,000,000 map cells on the room's and the capture volume's "
-        "surfaces (about 4.8 GB for the counts and the occlusion map alone); more than about 50,000,000 may not fit "
+        "surfaces (about 29.0 GB for the map's layers at their peak); more than about 50,000,000 may not fit "
         "in memory: use a larger cell",
     ),
     (
@@ -1118,7 +1118,8 @@ WARNINGS = [
 
 
 @pytest.mark.parametrize("text, message", WARNINGS, ids=[m.split(": ", 2)[1] for _, m in WARNINGS])
-def test_odd_but_valid_values_warn(text, message):
+def test_odd_but_valid_values_warn(text, message, monkeypatch):
+    monkeypatch.setattr("camplace.model.lab.memory_budget", lambda: (float("inf"), ""))  # warnings, whatever the machine
     with pytest.warns(CamplaceWarning) as record:
         lab = parse_lab(text, "lab.yaml")
     assert isinstance(lab, Lab)

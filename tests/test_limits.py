@@ -28,6 +28,13 @@ ROOM = "room: {x: [0, 10], y: [0, 8], z: [0, 3]}\n"
 LIMIT = "expected at most 500,000,000 cells (grid.max_cells): use a larger grid.cell, or raise grid.max_cells on a machine with the memory"
 
 
+@pytest.fixture(autouse=True)
+def plenty_of_memory(monkeypatch):
+    """The grid limits tested on their own, whatever memory the machine running the tests
+    has (the memory check has tests of its own below)."""
+    monkeypatch.setattr("camplace.model.lab.memory_budget", lambda: (float("inf"), ""))
+
+
 def error(text: str, source: str = "lab.yaml") -> str:
     with pytest.raises(ConfigError) as info:
         with warnings.catch_warnings():
@@ -46,8 +53,8 @@ def error(text: str, source: str = "lab.yaml") -> str:
     [
         (
             ROOM + "grid: {cell: 1e-6}",
-            "lab.yaml: grid.cell: 1.0e-06 m makes 268,000,000,000,000 map cells on the room's surfaces (about 4,288 TB "
-            f"for the counts and the occlusion map alone); {LIMIT}",
+            "lab.yaml: grid.cell: 1.0e-06 m makes 268,000,000,000,000 map cells on the room's surfaces (about 25,728 TB "
+            f"for the map's layers at their peak); {LIMIT}",
         ),
         (
             ROOM + "grid: {cell: 1e-300}",
@@ -56,28 +63,27 @@ def error(text: str, source: str = "lab.yaml") -> str:
         ),
         (
             "room: {x: [0, 1e300], y: [0, 8], z: [0, 3]}",
-            "lab.yaml: grid.cell: the default 0.01 m makes 2.2e+305 map cells on the room's surfaces (about 3.5e+294 TB "
-            f"for the counts and the occlusion map alone); {LIMIT}",
+            "lab.yaml: room.x[1]: 1.0e+300 is out of range; expected a number [m], from -1e+06 to 1e+06",
         ),
         (
             "room: {x: [-1e308, 1e308], y: [0, 8], z: [0, 3]}",
-            "lab.yaml: room.x: [-1.0e+308, 1.0e+308] spans more than a number can hold; expected [low, high] [m] of a room",
+            "lab.yaml: room.x[0]: -1.0e+308 is out of range; expected a number [m], from -1e+06 to 1e+06",
         ),
         (
             ROOM + "grid: {cell: 0.0001, max_cells: 1000}",
-            "lab.yaml: grid.cell: 0.0001 m makes 26,800,000,000 map cells on the room's surfaces (about 428.8 GB for the "
-            "counts and the occlusion map alone); expected at most 1,000 cells (grid.max_cells): use a larger grid.cell, "
+            "lab.yaml: grid.cell: 0.0001 m makes 26,800,000,000 map cells on the room's surfaces (about 2.6 TB for the "
+            "map's layers at their peak); expected at most 1,000 cells (grid.max_cells): use a larger grid.cell, "
             "or raise grid.max_cells on a machine with the memory",
         ),
         (
             "units: mm\nroom: {x: [0, 10000], y: [0, 8000], z: [0, 3000]}\ngrid: {cell: 0.001}",
-            "lab.yaml: grid.cell: 0.001 mm makes 268,000,000,000,000 map cells on the room's surfaces (about 4,288 TB "
-            f"for the counts and the occlusion map alone); {LIMIT}",
+            "lab.yaml: grid.cell: 0.001 mm makes 268,000,000,000,000 map cells on the room's surfaces (about 25,728 TB "
+            f"for the map's layers at their peak); {LIMIT}",
         ),
         (
             ROOM + "volume: {x: [1, 9], y: [1, 7], z: [0, 2], map: true}\ngrid: {cell: 1e-5}",
             "lab.yaml: grid.cell: 1.0e-05 m makes 4,200,000,000,000 map cells on the room's and the capture volume's "
-            f"surfaces (about 67 TB for the counts and the occlusion map alone); {LIMIT}",
+            f"surfaces (about 403 TB for the map's layers at their peak); {LIMIT}",
         ),
         (ROOM + "grid: {max_cells: 0}", "lab.yaml: grid.max_cells: 0 is not positive; expected a positive whole number"),
         (
@@ -138,8 +144,8 @@ def test_a_lab_built_in_python_is_guarded_too():
     with pytest.raises(ConfigError) as info:
         lab.surfaces()
     assert str(info.value) == (
-        "the lab: grid.cell: 1e-06 m makes 268,000,000,000,000 map cells on the room's surfaces (about 4,288 TB "
-        f"for the counts and the occlusion map alone); {LIMIT}"
+        "the lab: grid.cell: 1e-06 m makes 268,000,000,000,000 map cells on the room's surfaces (about 25,728 TB "
+        f"for the map's layers at their peak); {LIMIT}"
     )
     named = dataclasses.replace(lab, cell=1e-300, source="my lab")
     with pytest.raises(ConfigError, match=r"^my lab: grid.cell: 1e-300 m makes more than 1e308 map cells"):
@@ -353,7 +359,7 @@ def test_too_many_obstacles_or_segments_are_refused_in_one_line():
         (
             "1.0e+300",
             "m",
-            "lab.yaml: grid.cell: 1.0e+300 m is wider than the room's shortest side (3.0 m); expected a cell side of at most 3.0 m (the default is 0.01 m)",
+            "lab.yaml: grid.cell: 1.0e+300 is out of range; expected a positive number [m], at most 1e+06",
         ),
         (
             "5000",
@@ -367,3 +373,32 @@ def test_a_cell_wider_than_the_room_is_refused(cell, unit, expected):
     room = f"units: {unit}\nroom: {{x: [0, {10 * scale}], y: [0, {8 * scale}], z: [0, {3 * scale}]}}\n"
     assert error(room + f"grid: {{cell: {cell}}}\n") == expected
     parse_lab(room + f"grid: {{cell: {3 * scale}}}\nmounting: {{spacing: {3 * scale}}}\n")  # one cell as wide as the room is allowed
+
+
+# ----------------------------------------------------------------------------- the machine's memory
+
+
+def test_a_grid_beyond_the_memory_left_is_refused_with_what_limits_it(monkeypatch):
+    monkeypatch.setattr("camplace.model.lab.memory_budget", lambda: (2e9, "this machine's memory"))
+    # 10 x 8 x 3 m at 5 mm: 10.72 M cells, about 1 GB: fits; at 2 mm 67 M cells, 6.4 GB: does not
+    parse_lab(ROOM + "grid: {cell: 0.005}")
+    assert error(ROOM + "grid: {cell: 0.002}") == (
+        "lab.yaml: grid.cell: 0.002 m makes 67,000,000 map cells on the room's surfaces (about 6.4 GB for the map's "
+        "layers at their peak); expected at most 2.0 GB, this machine's memory: use a larger grid.cell"
+    )
+
+
+def test_the_memory_budget_is_the_machine_and_the_address_space_limit():
+    # in a child process of its own: the limit set there must not bind this one
+    code = (
+        "import resource; from camplace.model.sizes import memory_budget, _status_kb\n"
+        "free, what = memory_budget(); print(what)\n"
+        "used = _status_kb('VmSize') * 1024\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (int(used + 3e9), resource.RLIM_INFINITY))\n"
+        "left, what = memory_budget(); print(what); print(2.5e9 < left <= 3e9)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] in ("this machine's memory", "this container's memory limit"), lines
+    assert lines[1:] == ["what this process's address-space limit (ulimit -v) leaves", "True"], lines

@@ -157,8 +157,11 @@ MAX_DEPTH = 64
 #: Above this many map cells (all mapped surfaces together) loading warns about memory.
 WARN_CELLS = 50_000_000
 
-#: Bytes held per map cell: the int64 counts and the float64 occlusion.
-BYTES_PER_CELL = 16
+#: Bytes per map cell at the peak of a map with the default layers: each layer's int64
+#: counts and float64 occlusion and the composite's (80 bytes held, measured with
+#: tracemalloc on the gait room), plus the kernels' own buffers (89 bytes of resident
+#: memory a cell at 0.004 m); merges alone peak at 41.
+BYTES_PER_CELL = 96
 
 #: Most candidate camera positions built (before the height band and the zones).
 MAX_CANDIDATES = 1_000_000
@@ -186,6 +189,23 @@ FACING_DEG = 10.0
 
 #: Most body segments a lab file declares (a full-body template has about 15).
 MAX_SEGMENTS = 200
+
+#: No number in a lab or layout file is larger than this in size: checked as each is
+#: read, before any arithmetic, so nothing downstream overflows.
+MAX_NUMBER = 1e9
+
+#: No coordinate or length in a lab or layout file is further than this from zero [m]:
+#: no capture room is a kilometre across.
+MAX_LENGTH_M = 1000.0
+
+#: No angle in a lab or layout file (a camera's pan and roll) is larger than this in size
+#: [degrees]: one full turn each way.
+MAX_TURN_DEG = 360.0
+
+#: The longest name, label, glob or address in a lab or layout file, and the longest
+#: camera name in a calibration [characters]: names are shown in tables, pictures and
+#: file names.
+MAX_TEXT_CHARS = 256
 
 _SIDES = "xyz"
 
@@ -797,10 +817,10 @@ OPTION_FIELDS: tuple[Field, ...] = (
     Field(
         "--time-limit",
         "number",
-        "solver time budget: the best layout found by then, with its gap (status time_limit)",
+        "solver time budget: the best layout found by then, with its gap (status time_limit); 0: none",
         default=600.0,
         unit="s",
-        check="positive",
+        check="non-negative",
         noun="a time",
     ),
     Field(

@@ -413,7 +413,7 @@ class Checker:
 
     # -- scalars
 
-    def number(self, value, path: str, expected: str) -> float:
+    def number(self, value, path: str, expected: str, *, limit: float = schema.MAX_NUMBER) -> float:
         if not is_real(value):
             raise self.wrong_type(value, path, expected)
         try:
@@ -422,17 +422,34 @@ class Checker:
             raise self.error(path, f"{show(value)} is too large", expected) from None
         if not math.isfinite(x):
             raise self.error(path, f"{show(value)} is not finite", expected)
+        if abs(x) > limit:
+            signed = not expected.startswith(("a positive", "a non-negative"))
+            raise self.error(path, f"{show(value)} is out of range", f"{expected}, {f'from -{limit:g} to' if signed else 'at most'} {limit:g}")
         return x
 
     def length(self, value, path: str, check: str = "") -> float:
         """A length in file units meeting ``check`` (``positive``, ``non-negative`` or ``""``)."""
         expected = f"a {'positive ' if check == 'positive' else 'non-negative ' if check == 'non-negative' else ''}number {self.u}"
-        x = self.number(value, path, expected)
+        x = self.number(value, path, expected, limit=self.reach)
         if check == "positive" and not x > 0:
             raise self.error(path, f"{show(value)} is not positive", expected)
         if check == "non-negative" and x < 0:
             raise self.error(path, f"{show(value)} is negative", expected)
         return x
+
+    @property
+    def reach(self) -> float:
+        """The largest coordinate or length read, in file units: 1,000 times
+        :data:`~camplace.config.schema.MAX_LENGTH_M`, so that a length written in the
+        unit 1,000 times apart (a room or a camera in millimetres without ``units: mm``)
+        still reads and its own check can say which unit was meant; the room itself is
+        then held to ``MAX_LENGTH_M``, and every position to the room."""
+        return 1000.0 * schema.MAX_LENGTH_M * UNITS[self.unit]
+
+    def turn(self, value, path: str, expected: str) -> float:
+        """An angle [degrees] of at most one turn each way
+        (:data:`~camplace.config.schema.MAX_TURN_DEG`)."""
+        return self.number(value, path, expected, limit=schema.MAX_TURN_DEG)
 
     def angle(self, value, path: str, check: str) -> float:
         """An angle [degrees] in the interval ``check`` (``[0, 180)``)."""
@@ -448,11 +465,13 @@ class Checker:
 
     def string(self, value, path: str, what: str, allow_empty: bool = False) -> str:
         if is_whole(value):
-            return str(int(value))
+            value = str(int(value))
         if not isinstance(value, str):
             raise self.wrong_type(value, path, f"{what} (a string; quote it)")
         if not value and not allow_empty:
             raise self.error(path, "'' is empty", what)
+        if len(value) > schema.MAX_TEXT_CHARS:
+            raise self.error(path, f"a text of {len(value):,} characters", f"{what} of at most {schema.MAX_TEXT_CHARS} characters")
         return value
 
     def boolean(self, value, path: str) -> bool:
@@ -471,7 +490,7 @@ class Checker:
 
     # -- vectors, in file units
 
-    def numbers(self, value, path: str, n: int, expected: str, nullable: bool = False) -> list:
+    def numbers(self, value, path: str, n: int, expected: str, nullable: bool = False, limit: float | None = None) -> list:
         if not isinstance(value, (list, tuple)):
             raise self.wrong_type(value, path, expected)
         if len(value) != n:
@@ -483,13 +502,15 @@ class Checker:
             elif nullable and isinstance(x, numbers.Real) and not is_whole(x) and math.isinf(x):
                 out.append(float(x))
             else:
-                out.append(self.number(x, f"{path}[{i}]", f"a number {self.u}" + (" or null" if nullable else "")))
+                expected_i = f"a number {self.u}" + (" or null" if nullable else "")
+                out.append(self.number(x, f"{path}[{i}]", expected_i, limit=self.reach if limit is None else limit))
         return out
 
-    def span(self, value, path: str) -> tuple[float, float]:
-        """[low, high] with low < high, in file units."""
+    def span(self, value, path: str, limit: float | None = None) -> tuple[float, float]:
+        """[low, high] with low < high, in file units (each within ``limit``, default
+        :attr:`reach`)."""
         expected = f"[low, high] {self.u} with low < high"
-        lo, hi = self.numbers(value, path, 2, expected)
+        lo, hi = self.numbers(value, path, 2, expected, limit=limit)
         if lo > hi:
             raise self.error(path, f"{show(value)} is inverted", "[low, high] with low < high")
         if lo == hi:

@@ -12,7 +12,7 @@ from camplace.errors import ConfigError
 from camplace.model.arrays import ArrayEq, frozen_array
 from camplace.model.camera import Camera, CameraModel
 from camplace.model.geometry import AXES, VOLUME_PREFIX, Box, Surface
-from camplace.model.sizes import cells_along, cells_message, metres_text
+from camplace.model.sizes import cells_along, cells_message, memory_budget, memory_text, metres_text
 
 
 @dataclass(frozen=True, eq=False)
@@ -431,6 +431,12 @@ class Lab(ArrayEq):
                 f"{where}: grid.cell: {cells_message(n, shown_cell or metres_text(cell), self.map_volume and self.volume is not None)}; "
                 f"expected at most {int(self.max_cells):,} cells (grid.max_cells): use a larger grid.cell, "
                 f"or raise grid.max_cells on a machine with the memory"
+            )
+        budget, what = memory_budget()
+        if n * schema.BYTES_PER_CELL > budget:
+            raise ConfigError(
+                f"{where}: grid.cell: {cells_message(n, shown_cell or metres_text(cell), self.map_volume and self.volume is not None)}; "
+                f"expected at most {memory_text(budget)}, {what}: use a larger grid.cell"
             )
         return n
 

@@ -143,6 +143,8 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
 
     room_raw = _boxes(r, top["room"], "room", "room")
     r.check_room_units("room", room_raw)
+    for a, (lo, hi) in room_raw.items():  # no unit slipped: the room within a kilometre
+        r.span([lo, hi], f"room.{a}", limit=schema.MAX_LENGTH_M * UNITS[r.unit])
     room = _box(r, room_raw)
     volume, map_volume = _volume(r, top.get("volume"), room_raw)
     grid = r.mapping(top.get("grid", schema.default("grid")), "grid", "grid")
@@ -523,7 +525,7 @@ def _camera_model(r: Checker, m: dict, path: str, position: list[float], up: str
     out: dict = {}
     roll = 0.0
     if m.get("roll") is not None:
-        roll = r.number(m["roll"], f"{path}.roll", "an angle [degrees] about the optical axis")
+        roll = r.turn(m["roll"], f"{path}.roll", "an angle [degrees] about the optical axis")
     aim = m.get("aim")
     if isinstance(aim, dict):
         pan, tilt = _pan_tilt(r, aim, f"{path}.aim")
@@ -558,7 +560,7 @@ def _pan_tilt(r: Checker, aim: dict, path: str) -> tuple[float, float]:
     for key in ("pan", "tilt"):
         if key not in aim:
             raise r.error(f"{path}.{key}", "missing", expected)
-    pan = r.number(aim["pan"], f"{path}.pan", "an angle [degrees]")
+    pan = r.turn(aim["pan"], f"{path}.pan", "an angle [degrees]")
     tilt = r.number(aim["tilt"], f"{path}.tilt", "an angle in [-90, 90] [degrees], negative looking down")
     if not -90 <= tilt <= 90:
         raise r.error(f"{path}.tilt", f"{show(aim['tilt'])} is outside [-90, 90]", "an angle in [-90, 90] [degrees], negative looking down")
