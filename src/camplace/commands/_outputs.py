@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
+import tempfile
 from pathlib import Path
 
 from camplace.commands.manifest import MANIFEST, Manifest, check_replace
@@ -60,15 +62,67 @@ def lab_default_text(lab) -> str:
 
 
 def check_parent(path: Path, flag: str, what: str = "a file") -> None:
-    """Refuse, before any work, a one-file output whose folder cannot be made: the nearest
-    part of its path that exists is a file, not a folder.  A missing folder is fine:
-    :func:`make_parent` makes it when the run writes."""
+    """Refuse, before any work, a one-file output camplace cannot write: an existing path
+    that is not a regular file (a FIFO, a device, a socket: opening one could block or
+    write to hardware), or a folder that cannot be made or written (the nearest part of
+    its path that exists is a file, or a folder this user cannot write in).  A missing
+    folder is fine: :func:`make_parent` makes it when the run writes."""
+    if os.path.lexists(path) and not path.is_dir() and not path.is_file():
+        raise ConfigError(f"{flag}: {path} is {file_kind(path)}, not a regular file; expected {what}")
     parent = path.parent if str(path.parent) else Path(".")
+    _check_writable(path, _nearest_folder(path, parent, flag, what), flag)
+
+
+def check_folder(out, flag: str = "--out") -> None:
+    """Refuse, before any loading or mapping, a results folder camplace cannot write: an
+    existing path that is not a folder (a file, a FIFO, a device), or a folder (or the
+    nearest existing folder above a missing one) this user cannot write in."""
+    if out is None:
+        return
+    path = Path(os.fspath(out))
+    if os.path.lexists(path) and not path.is_dir():
+        raise ConfigError(f"{flag}: {path} is {file_kind(path)}, not a folder; expected a folder for the results")
+    _check_writable(path, path if path.is_dir() else _nearest_folder(path, path.parent, flag, "a results folder"), flag)
+
+
+def file_kind(path: Path) -> str:
+    """What a path is, for messages: ``a file``, ``a folder``, ``a FIFO (named pipe)``,
+    ``a device``, ``a socket``, ``a broken link``."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return "a broken link" if os.path.islink(path) else "missing"
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISREG(mode):
+        return "a file"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "not a file"  # pragma: no cover - no other kind on the systems camplace runs on
+
+
+def _nearest_folder(path: Path, parent: Path, flag: str, what: str) -> Path:
     for folder in (parent, *parent.parents):
-        if folder.exists():
+        if os.path.lexists(folder):
             if not folder.is_dir():
-                raise ConfigError(f"{flag}: {path}: {folder} is a file, not a folder; expected {what} in a folder")
-            return
+                raise ConfigError(f"{flag}: {path}: {folder} is {file_kind(folder)}, not a folder; expected {what} in a folder")
+            return folder
+    return Path(".")  # pragma: no cover - the root exists
+
+
+def _check_writable(path: Path, folder: Path, flag: str) -> None:
+    # a probe file, not os.access: root, read-only mounts and ACLs all answer truly
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".camplace-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ConfigError(f"{flag}: {path}: cannot write in {folder} ({reason.lower()}); expected a place this user can write") from None
 
 
 def make_parent(path) -> Path:

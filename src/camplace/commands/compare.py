@@ -14,7 +14,7 @@ from pathlib import Path
 from camplace import __version__
 from camplace.assess.compare import Comparison, compare
 from camplace.commands._inputs import DEFAULT_LAB_WORDS, lab_notes, lab_words, load_inputs, trial_words
-from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
+from camplace.commands._outputs import LAB_DEFAULT, body_words, check_folder, lab_default_text, results
 from camplace.commands.manifest import MANIFEST, Manifest, check_replace, manifest_for
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions, lost_rules
 from camplace.config import schema
@@ -82,6 +82,7 @@ def run_compare(
     """
     if not trials:
         raise ConfigError("compare: no trials given; expected C3D files")
+    check_folder(out)
     check_replace(out, "compare", force)
     manifest = manifest_for("compare", {"layout": list(layouts), "trial": list(trials), "lab": lab, "map": map_file})
     inputs = load_inputs(trials, lab, select, mapping, map_file=map_file, fov=predict.fov, lens=predict.lens)

@@ -9,6 +9,7 @@ from dataclasses import replace
 
 from camplace.assess.masks import mask_agreement
 from camplace.commands._inputs import map_inputs, read_lab, read_layout_input, view_cost
+from camplace.commands._outputs import check_folder
 from camplace.commands.manifest import check_replace, manifest_for
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection
 from camplace.commands.solve import SolveResult, report_inputs, write_solve_outputs
@@ -49,6 +50,7 @@ def run_evaluate(
     and, with trials, the failure of one camera.  ``force`` replaces the results of
     another command in ``out`` (refused by default).
     """
+    check_folder(out)
     check_replace(out, "evaluate", force)
     manifest = manifest_for("evaluate", {"layout": layout, "trial": list(trials), "lab": lab, "map": map_file})
     # with a lab, the layout is read (and refused) before any mapping

@@ -19,6 +19,7 @@ import numpy as np
 from camplace.body import describe
 from camplace.body.movement import body_extents, clear_vertical_axis
 from camplace.commands._inputs import load_inputs, trial_words
+from camplace.commands._outputs import check_parent
 from camplace.commands.options import TrialSelection
 from camplace.errors import ConfigError
 from camplace.io.atomic import write_text
@@ -56,6 +57,7 @@ def check_lab_path(out, *, force: bool = False) -> Path:
     path = Path(os.fspath(out))
     if path.is_dir():
         raise ConfigError(f"--out: {path} is a folder; expected a lab file name such as {path / 'lab.yaml'}")
+    check_parent(path, "--out", "a lab file")
     if path.exists() and not force:
         raise ConfigError(f"--out: {path} already exists; expected a new file name, or --force to replace it")
     return path

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from camplace.commands._inputs import load_inputs
-from camplace.commands._outputs import LAB_DEFAULT, lab_default_text, results
+from camplace.commands._outputs import LAB_DEFAULT, check_folder, lab_default_text, results
 from camplace.commands.manifest import MANIFEST, Manifest, check_replace, manifest_for
 from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
 from camplace.io.mapfile import save_map
@@ -65,6 +65,7 @@ def run_map(
     force : bool
         Replace the results of another command in ``out`` (refused by default).
     """
+    check_folder(out)
     check_replace(out, "map", force)
     manifest = manifest_for("map", {"trial": list(trials), "lab": lab})
     inputs = load_inputs(trials, lab, select, mapping)

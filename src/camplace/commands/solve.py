@@ -11,7 +11,7 @@ from camplace import __version__
 from camplace.assess.explain import explain_cameras
 from camplace.body import segments_for
 from camplace.commands._inputs import map_inputs, read_lab, view_cost
-from camplace.commands._outputs import LAB_DEFAULT, body_words, lab_default_text, results
+from camplace.commands._outputs import LAB_DEFAULT, body_words, check_folder, lab_default_text, results
 from camplace.commands.manifest import MANIFEST, Manifest, check_replace, manifest_for
 from camplace.commands.options import STATISTICS, MapOptions, ScoreOptions, SolveOptions, TrialSelection
 from camplace.errors import ConfigError
@@ -132,6 +132,7 @@ def run_solve(
     force : bool
         Replace the results of another command in ``out`` (refused by default).
     """
+    check_folder(out)
     check_replace(out, "solve", force)
     manifest = manifest_for("solve", {"trial": list(trials), "lab": lab, "map": map_file, "keep-from": keep_from})
     kept_from = None
