@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from camplace.errors import C3DError, CamplaceWarning
-from camplace.io.c3d.header import Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
+from camplace.io.c3d.header import BLOCK, Header, decode_fourth_word, frames_in_file, parse_header, read_point_block
 from camplace.io.c3d.parameters import check_data_section, parse_parameters
 
 __all__ = ["RawC3D", "read_raw", "MODEL_OUTPUT_GROUPS"]
@@ -37,6 +37,17 @@ MODEL_OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REAC
 #: trial's reading memory would grow with its length.  The own reader gives what ezc3d
 #: gives on every real file (tests/test_c3d_hostile.py) and holds arrays only.
 OWN_READER_SAMPLES = 500_000
+
+#: Bytes a file may hold past the end of the data its header and parameters declare: the
+#: real recordings of ../shared/data/c3d end at most one 512-byte block past it.  A file
+#: longer than this (a damaged size, a huge tail of zeros) is refused unread past the
+#: declared data.
+TAIL_BYTES = 64 * 1024
+#: ... or this share of the declared size, when that is more.
+TAIL_SHARE = 0.05
+#: The first read of a file [bytes]: smaller files are read in one go; a larger one has its
+#: declared size checked on this first part (header and parameters) before the rest.
+_FIRST_READ = 1 << 24
 
 
 @dataclass(frozen=True)
@@ -136,14 +147,18 @@ def _open_regular(path: Path, name: str):
         try:
             chunks, left = [], st.st_size
             while left > 0:
-                chunk = os.read(fd, min(left, 1 << 24))
+                chunk = os.read(fd, min(left, _FIRST_READ))
                 if not chunk:
                     break  # the file shrank meanwhile: what is there is read
                 chunks.append(chunk)
                 left -= len(chunk)
                 if len(chunks) == 1 and len(chunk) >= 2 and chunk[1] != 0x50:
                     break  # not a C3D file: the first bytes say so, read no further
+                if len(chunks) == 1 and left > 0:
+                    _check_declared_size(chunk, st.st_size, name)  # before reading the rest
             buf = b"".join(chunks)
+        except C3DError:
+            raise
         except OSError as e:
             raise _os_error(e, name) from None
         except MemoryError:
@@ -221,6 +236,30 @@ def _model_groups(point: dict) -> tuple[dict, bool]:
     return groups, bool(groups) or bool(type_groups)
 
 
+def _declared_end(header: Header, layout: dict) -> int:
+    """Where the data the header and parameters declare ends [bytes]."""
+    return (max(header.data_start, 1) - 1) * BLOCK + layout["frames"] * layout["frame_bytes"]
+
+
+def _refuse_tail(size: int, end: int, name: str) -> None:
+    if size > end + max(TAIL_BYTES, TAIL_SHARE * end):
+        raise C3DError(
+            f"{name}: cannot read: the file is {size:,} bytes but its header and parameters declare {end:,}; "
+            "expected a C3D file of the size it declares (is it damaged, or joined to other data?)"
+        )
+
+
+def _check_declared_size(head: bytes, size: int, name: str) -> None:
+    """Refuse a file larger than its first part (header and parameters) declares, before
+    the rest is read; a first part that cannot be parsed is left to the full parse."""
+    try:
+        header = parse_header(head, name)
+        layout = check_data_section(parse_parameters(head, header, name), header, size, name)
+    except C3DError:
+        return
+    _refuse_tail(size, _declared_end(header, layout), name)
+
+
 def read_raw(path) -> RawC3D:
     """Read a C3D file: refuse what is not a regular file, then :func:`parse_raw`."""
     path = Path(path)
@@ -243,6 +282,7 @@ def parse_raw(buf: bytes, name: str = "file", source: str = "", ezc3d=None) -> R
         raise C3DError(f"{name}: cannot read: file is truncated (point data for {fit} of {header.n_frames} frames)")
     section = parse_parameters(buf, header, name)
     layout = check_data_section(section, header, len(buf), name)
+    _refuse_tail(len(buf), _declared_end(header, layout), name)
     long_trial = layout["frames"] * max(header.n_points, 0) > OWN_READER_SAMPLES
     own_words = None
     if ezc3d is None or header.processor == "mips" or long_trial:
