@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
+import math
 import os
 import re
 import signal
@@ -433,7 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--at", required=True, metavar="X,Y,Z", help="the camera's position [m] in lab coordinates")
     _option(p, "--fov", metavar="DEG|H,V", type=str)
     _add_trial_options(p)
-    p.add_argument("--top", type=int, default=10, metavar="N", help="markers listed (default 10; --json lists all)")
+    _option(p, "--top", metavar="N")
     _add_json(p)
     p.set_defaults(func=cmd_explain, rest="trials", command_parser=p)
 
@@ -671,11 +672,16 @@ def _say_layout(layout, lab) -> None:
             gaps = ", ".join(f"{g:.0f}" for g in tier.gaps_deg) or "-"
             say(f"  tier {tier.label:<11} {', '.join(tier.cameras) or 'none'}  (azimuth to the next: {gaps}°)")
         say(
-            f"  smallest separation {s.min_separation_found:.0f}° in azimuth within a tier (minimum {s.min_separation_deg:.0f}°); "
-            f"lines of sight {t.min_sight_found:.0f}° (minimum {t.min_sight_deg:.0f}°)"
+            f"  smallest separation {_degrees(s.min_separation_found)} in azimuth within a tier (minimum {s.min_separation_deg:.0f}°); "
+            f"lines of sight {_degrees(t.min_sight_found)} (minimum {t.min_sight_deg:.0f}°)"
         )
     else:
-        say(f"  smallest separation {s.min_separation_found:.0f}° ({s.separation}, minimum {s.min_separation_deg:.0f}°)")
+        say(f"  smallest separation {_degrees(s.min_separation_found)} ({s.separation}, minimum {s.min_separation_deg:.0f}°)")
+
+
+def _degrees(x) -> str:
+    """An angle for the console: ``52°``; ``n/a`` where there is none (one camera: no pair)."""
+    return f"{x:.0f}°" if x is not None and math.isfinite(x) else "n/a"
 
 
 def cmd_solve(args) -> int:
@@ -899,7 +905,7 @@ def _compare_table(comparison) -> list[str]:
             return "-" if x is None else f"{x:.1f}"
 
         score = "-" if r["occlusion_score"] is None else f"{r['occlusion_score']:.4g}"
-        sep = "-" if r["min_separation_deg"] is None else f"{r['min_separation_deg']:.0f}"
+        sep = _degrees(r["min_separation_deg"]).rstrip("°")
         lost = r["lost_samples_pct"]
         lines.append(
             f"{r['layout']:<{width}}  {r['cameras']:>4}  {score:>9}  {sep:>7}  {pct(r['frames_losing_a_marker_pct_mean'])}% / "
@@ -998,6 +1004,7 @@ def cmd_explain(args) -> int:
     from camplace.assess.explain import CAUSE_WORDS
     from camplace.commands import run_explain
 
+    options.check_option("--top", args.top)
     r = run_explain(args.trials, at=args.at, lab=args.lab, select=_selection(args), fov=args.fov)
     _notes(args, r.notes)
     if args.json:
@@ -1011,7 +1018,7 @@ def cmd_explain(args) -> int:
     causes = [c for c in e.causes if e.causes[c]]
     if causes:
         say("  by cause: " + ", ".join(f"{CAUSE_WORDS.get(c, c)} {e.causes[c]:,}" for c in causes))
-    worst = e.worst(max(0, args.top))
+    worst = e.worst(args.top)
     if worst:
         say(f"  {'marker':<10} {'lost':>6}  " + "  ".join(f"{c:>8}" for c in causes) + "  worst occluder")
         for m in worst:

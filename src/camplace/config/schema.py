@@ -177,6 +177,9 @@ MAX_SOLVE_CANDIDATES = 200_000
 #: Most alternative layouts reported (each one is a further solve).
 MAX_ALTERNATIVES = 20
 
+#: Most rows a console list prints (``explain --top``).
+MAX_LISTED = 10_000
+
 #: Most obstacles a lab file declares: each one is a shadow per marker sample and a test
 #: per candidate, and a lab has a handful.
 MAX_OBSTACLES = 1000
@@ -201,6 +204,12 @@ MAX_LENGTH_M = 1000.0
 #: No angle in a lab or layout file (a camera's pan and roll) is larger than this in size
 #: [degrees]: one full turn each way.
 MAX_TURN_DEG = 360.0
+
+#: Most cameras a lab, layout or calibration file holds: gait and sports labs use 6 to 40,
+#: and 256 leaves room for the largest studios while bounding the work, since every
+#: camera is one more visibility pass over every marker sample (about 60 ms on the bundled
+#: example, seconds on a long trial) and the one-camera failure analysis repeats each.
+MAX_CAMERAS = 256
 
 #: The longest name, label, glob or address in a lab or layout file, and the longest
 #: camera name in a calibration [characters]: names are shown in tables, pictures and
@@ -806,6 +815,7 @@ OPTION_FIELDS: tuple[Field, ...] = (
         lab="mounting.spacing",
     ),
     Field("--alternatives", "whole", "also report the N next best distinct layouts", default=3, check=f"[0, {MAX_ALTERNATIVES}]"),
+    Field("--top", "whole", "markers listed (--json lists all)", default=10, check=f"[0, {MAX_LISTED}]"),
     Field(
         "--cameras",
         "whole",

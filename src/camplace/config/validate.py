@@ -424,7 +424,9 @@ class Checker:
             raise self.error(path, f"{show(value)} is not finite", expected)
         if abs(x) > limit:
             signed = not expected.startswith(("a positive", "a non-negative"))
-            raise self.error(path, f"{show(value)} is out of range", f"{expected}, {f'from -{limit:g} to' if signed else 'at most'} {limit:g}")
+            raise self.error(
+                path, f"{show(value)} is out of range", f"{expected}, {f'from -{limit:g} to' if signed else 'at most'} {limit:g}"
+            )
         return x
 
     def length(self, value, path: str, check: str = "") -> float:

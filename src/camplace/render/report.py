@@ -31,6 +31,13 @@ def png_bytes(fig, dpi: int = 130) -> bytes:
 # ----------------------------------------------------------------------------- filters
 
 
+def _deg(x) -> str:
+    """An angle in whole degrees (``52°``); ``n/a`` where there is none (one camera has no
+    pair to be separated from)."""
+    text = _num(x, 0, "°")
+    return "n/a" if text == "–" else text
+
+
 def _num(x, nd: int = 2, unit: str = "") -> str:
     """A number with ``nd`` decimals (and ``unit``); '–' when not finite; anything that is
     not a number as its text (escaped by the template)."""
@@ -74,7 +81,7 @@ def _environment():
         lstrip_blocks=True,
         keep_trailing_newline=True,
     )
-    env.filters.update(num=_num, pct=_pct, position=_position, increase=_increase, png_data_uri=_png_data_uri)
+    env.filters.update(num=_num, deg=_deg, pct=_pct, position=_position, increase=_increase, png_data_uri=_png_data_uri)
     env.globals["nan"] = float("nan")
     return env
 

@@ -476,7 +476,9 @@ def numbers(elem, attr: str, count: int, where: Where, *, required: bool = True,
         if not math.isfinite(value):
             raise where.error(f"{attr}={raw!r} is not finite", f"{expected} (finite)")
         if abs(value) > MAX_NUMBER:
-            raise where.error(f"{attr}={raw!r}: {part} is out of range", f"{expected}, {'each ' if count > 1 else ''}at most {MAX_NUMBER:g} in size")
+            raise where.error(
+                f"{attr}={raw!r}: {part} is out of range", f"{expected}, {'each ' if count > 1 else ''}at most {MAX_NUMBER:g} in size"
+            )
         values.append(value)
     return tuple(values)
 
@@ -520,7 +522,10 @@ def check_physical(cam: RawCamera, units: str, where: Where) -> None:
     lo, hi = FOV_RANGE_DEG
     for axis, focal, size in zip(("horizontal", "vertical"), cam.focal_px, cam.sensor_px):
         if not size <= MAX_SENSOR_PX:
-            raise where.error(f"the sensor is {size:g} px {'wide' if axis == 'horizontal' else 'high'}", f"a sensor of at most {MAX_SENSOR_PX:,.0f} px a side")
+            raise where.error(
+                f"the sensor is {size:g} px {'wide' if axis == 'horizontal' else 'high'}",
+                f"a sensor of at most {MAX_SENSOR_PX:,.0f} px a side",
+            )
         fov = math.degrees(2.0 * math.atan(size / (2.0 * focal)))
         if not lo <= fov <= hi:
             raise where.error(

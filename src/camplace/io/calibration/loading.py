@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from camplace.config import schema
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.calibration import optitrack, qualisys, vicon
 from camplace.io.calibration.common import (
@@ -166,6 +167,8 @@ def _assemble(raw: VendorData, source: str, *, up: str, units: str, convention: 
     doubts = list(raw.warnings)
     if not raw.cameras:
         raise CalibrationError(f"{source}: holds no camera; expected {raw.what} with at least one camera")
+    if len(raw.cameras) > schema.MAX_CAMERAS:
+        raise CalibrationError(f"{source}: holds {len(raw.cameras):,} cameras; expected at most {schema.MAX_CAMERAS} (schema.MAX_CAMERAS)")
     for cam in raw.cameras:  # before any arithmetic on their numbers
         check_physical(cam, units, Where(source))
     _unique_ids(raw.cameras, source)

@@ -14,7 +14,19 @@ import re
 
 import numpy as np
 
-from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, check_rotation, flag, local, name_text, number, positive
+from camplace.io.calibration.common import (
+    MARKER,
+    VIDEO,
+    RawCamera,
+    VendorData,
+    Where,
+    check_rotation,
+    flag,
+    local,
+    name_text,
+    number,
+    positive,
+)
 
 VENDOR = "optitrack"
 WHAT = "an OptiTrack .mcal calibration"

@@ -12,7 +12,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, check_rotation, flag, local, name_text, number, positive
+from camplace.io.calibration.common import (
+    MARKER,
+    VIDEO,
+    RawCamera,
+    VendorData,
+    Where,
+    check_rotation,
+    flag,
+    local,
+    name_text,
+    number,
+    positive,
+)
 
 VENDOR = "qualisys"
 WHAT = "a Qualisys calibration"

@@ -11,7 +11,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from camplace.io.calibration.common import MARKER, VIDEO, RawCamera, VendorData, Where, local, name_text, number, numbers, positive, quaternion_matrix
+from camplace.io.calibration.common import (
+    MARKER,
+    VIDEO,
+    RawCamera,
+    VendorData,
+    Where,
+    local,
+    name_text,
+    number,
+    numbers,
+    positive,
+    quaternion_matrix,
+)
 
 VENDOR = "vicon"
 WHAT = "a Vicon .xcp calibration"

@@ -486,6 +486,8 @@ def parse_cameras(
     lab); ``setback`` [m]: warn about a camera far from its surface (None: do not).
     """
     items = r.items(value, "cameras", schema.field("cameras", "layout").missing)
+    if len(items) > schema.MAX_CAMERAS:
+        raise r.error("cameras", f"{len(items):,} cameras", f"at most {schema.MAX_CAMERAS} (schema.MAX_CAMERAS)")
     cameras: list[Camera] = []
     first: dict[str, int] = {}
     for i, item in enumerate(items):
