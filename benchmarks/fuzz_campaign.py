@@ -1,5 +1,5 @@
-"""Hostile-input campaign: many seeded mutations of C3D, lab and layout files, bad flags and
-special files, run through camplace's command line in separate driver processes.
+"""Hostile-input campaign: many seeded mutations of C3D, lab, layout and calibration files,
+bad flags, special files and outputs in odd places, run through camplace's command line in separate driver processes.
 
     python benchmarks/fuzz_campaign.py                       # the repo's generated files only
     python benchmarks/fuzz_campaign.py --real ../shared/data/c3d -n 100
@@ -46,7 +46,12 @@ def build(n: int, seed0: int, real: dict[str, bytes], n_yaml: int) -> list[fuzzi
             cases.append(fuzzing.yaml_case(mutator, seed0 + k, src, inputs[src], role="lab"))
         for k in range(max(1, n_yaml // 3)):
             cases.append(fuzzing.yaml_case(mutator, seed0 + k, "layout", fuzzing.FAST_LAYOUT, role="layout"))
-    return cases + fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases()
+    calibrations = fuzzing.read_calibrations()
+    for mutator in fuzzing.CAL_MUTATORS:
+        for src in fuzzing.CALIBRATION_FILES:
+            for k in range(n_yaml):
+                cases.append(fuzzing.cal_case(mutator, seed0 + k, src, calibrations[src], calibrations["lab.yaml"]))
+    return cases + fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases() + fuzzing.output_cases()
 
 
 def signature(r: fuzzing.Result) -> tuple[str, str, str]:
@@ -81,7 +86,10 @@ def one_case(mutator: str, seed: int, source: str, real: dict[str, bytes]) -> fu
         name, _, role = source.partition(" as ")
         data = fuzzing.FAST_LAYOUT if name == "layout" else inputs[name]
         return fuzzing.yaml_case(mutator, seed, name, data, role=role or "lab")
-    for case in fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases():
+    if mutator in fuzzing.CAL_MUTATORS:
+        calibrations = fuzzing.read_calibrations()
+        return fuzzing.cal_case(mutator, seed, source, calibrations[source], calibrations["lab.yaml"])
+    for case in fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases() + fuzzing.output_cases():
         if case.mutator == mutator:
             return case
     raise SystemExit(f"unknown mutator {mutator!r}")

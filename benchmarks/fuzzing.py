@@ -682,6 +682,14 @@ def layout_cases() -> list[Case]:
         "layout-cameras-mapping": b"cameras: {name: cam1}\n",
         "layout-duplicate-names": b"cameras:\n  - {name: a, position: [-1.4, 0.5, 2.5]}\n  - {name: a, position: [5.9, 0.5, 2.5]}\n",
         "layout-target-outside": b"target: [1e9, 0, 0]\ncameras:\n  - {name: a, position: [-1.4, 0.5, 2.5]}\n",
+        "layout-name-huge": b"cameras:\n  - name: " + b"c" * 100_000 + b"\n    position: [-1.4, 0.5, 2.5]\n",
+        "layout-layout-name-huge": b"layout: " + b"L" * 2_000_000 + b"\ncameras:\n  - {name: a, position: [-1.4, 0.5, 2.5]}\n",
+        "layout-roll-huge": b"cameras:\n  - {name: a, position: [-1.4, 0.5, 2.5], roll: 1e300}\n",
+        "layout-pan-huge": b"cameras:\n  - {name: a, position: [-1.4, 0.5, 2.5], aim: {pan: 1e300, tilt: 0}}\n",
+        "layout-fov-tiny": b"cameras:\n  - {name: a, position: [-1.4, 0.5, 2.5], fov: [1e-300, 1e-300]}\n",
+        "layout-focal-huge": b"cameras:\n  - {name: a, position: [-1.4, 0.5, 2.5], focal_px: [1e300, 1e300], sensor_px: [1000, 1000]}\n",
+        "layout-aliases-5000": b"c: &c {name: a, position: [-1.4, 0.5, 2.5]}\ncameras: [" + b", ".join([b"*c"] * 5000) + b"]\n",
+        "layout-cameras-300": b"cameras:\n" + b"".join(b"  - {name: c%d, position: [-1.4, 0.5, 2.5]}\n" % i for i in range(300)),
     }
     cases = []
     for mutator, body in bodies.items():
@@ -839,6 +847,212 @@ def flag_cases() -> list[Case]:
     return [Case(name, 0, argv, dict(base), names=spelled(names), must_fail=must, source="flags") for name, argv, names, must in rows]
 
 
+# ============================================================================ calibration files
+# Text mutators of the three vendors' calibration files (the repository's generated
+# examples: Vicon .xcp, Qualisys .qca.txt, OptiTrack .mcal in UTF-16), read by
+# ``layout convert`` and ``evaluate``.
+
+CALIBRATIONS = REPO / "examples" / "calibration"
+CALIBRATION_FILES = ("gait-lab.xcp", "gait-lab.qca.txt", "gait-lab.mcal")
+#: numbers no calibration holds, and numbers at the edge of what one may
+_CAL_NUMBERS = ("1e308", "-1e308", "1e309", "nan", "inf", "0", "-0", "1e-300", "1e9", "1000000001", "-2e9", "", "x", "1 2 3", "1e8", "0.5")
+#: attributes that name a camera
+_CAL_NAMES = ("NAME", "USERID", "DEVICEID", "serial", "Serial", "CameraID")
+_ATTR = re.compile(r'([A-Za-z_][\w.-]*)="([^"]*)"')
+
+
+def _cal_text(data: bytes) -> tuple[str, str]:
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        return data.decode("utf-16"), "utf-16"
+    return data.decode("utf-8"), "utf-8"
+
+
+def _cal_bytes(text: str, encoding: str) -> bytes:
+    return text.encode(encoding)
+
+
+_NUMBERS_TEXT = re.compile(r"\s*-?[\d.]+(?:[eE][-+]?\d+)?(?:\s+-?[\d.]+(?:[eE][-+]?\d+)?)*\s*")
+
+
+def _numeric_attrs(text: str) -> list[re.Match]:
+    return [m for m in _ATTR.finditer(text) if _NUMBERS_TEXT.fullmatch(m.group(2))]
+
+
+def cal_number(rng: np.random.Generator, data: bytes) -> bytes:
+    """One number of one numeric attribute replaced by an extreme or a broken value."""
+    text, enc = _cal_text(data)
+    spots = _numeric_attrs(text)
+    m = spots[int(rng.integers(len(spots)))]
+    parts = m.group(2).split()
+    parts[int(rng.integers(len(parts)))] = str(rng.choice(_CAL_NUMBERS))
+    return _cal_bytes(text[: m.start(2)] + " ".join(parts) + text[m.end(2) :], enc)
+
+
+def cal_scale(rng: np.random.Generator, data: bytes) -> bytes:
+    """Every number of one attribute kind scaled by a power of ten (a unit slip, a wild lens)."""
+    text, enc = _cal_text(data)
+    spots = _numeric_attrs(text)
+    attr = spots[int(rng.integers(len(spots)))].group(1)
+    factor = float(10.0 ** rng.choice([-12, -6, -3, 3, 6, 12, 300]))
+
+    def scaled(m):
+        if m.group(1) != attr or not _NUMBERS_TEXT.fullmatch(m.group(2)):
+            return m.group(0)
+        return f'{attr}="' + " ".join(repr(float(x) * factor) for x in m.group(2).split()) + '"'
+
+    return _cal_bytes(_ATTR.sub(scaled, text), enc)
+
+
+def cal_name(rng: np.random.Generator, data: bytes) -> bytes:
+    """A camera's name or id made huge, empty, a duplicate, or full of control and path characters."""
+    text, enc = _cal_text(data)
+    spots = [m for m in _ATTR.finditer(text) if m.group(1) in _CAL_NAMES]
+    m = spots[int(rng.integers(len(spots)))]
+    value = str(
+        rng.choice(["x" * int(rng.choice([300, 100_000, 2_000_000])), "", "cam1", "../../etc/passwd", "a\tb&#10;c", "&#0;", "é" * 50])
+    )
+    return _cal_bytes(text[: m.start(2)] + value + text[m.end(2) :], enc)
+
+
+def cal_cameras(rng: np.random.Generator, data: bytes) -> bytes:
+    """The first camera element copied many times (fresh ids), or every camera removed."""
+    text, enc = _cal_text(data)
+    tag = re.search(r"<(Camera|camera)\b", text).group(1)
+    start = text.index(f"<{tag} ")
+    end = text.index(f"</{tag}>", start) + len(f"</{tag}>")
+    last = text.rindex(f"</{tag}>") + len(f"</{tag}>")
+    n = int(rng.choice([0, 2, 257, 400, 5000]))
+    one = text[start:end]
+    copies = "".join(re.sub(r'(DEVICEID|serial|Serial)="[^"]*"', lambda m, i=i: f'{m.group(1)}="{900000 + i}"', one) for i in range(n))
+    return _cal_bytes(text[:start] + copies + text[last:], enc)
+
+
+def cal_drop(rng: np.random.Generator, data: bytes) -> bytes:
+    """One element (with what it holds) or one attribute removed."""
+    text, enc = _cal_text(data)
+    if rng.random() < 0.5:
+        m = list(_ATTR.finditer(text))[int(rng.integers(len(list(_ATTR.finditer(text)))))]
+        return _cal_bytes(text[: m.start()] + text[m.end() :], enc)
+    elems = list(re.finditer(r"<([A-Za-z]+)\b[^>]*?/>", text))
+    m = elems[int(rng.integers(len(elems)))]
+    return _cal_bytes(text[: m.start()] + text[m.end() :], enc)
+
+
+def cal_truncate(rng: np.random.Generator, data: bytes) -> bytes:
+    """The file cut anywhere (in the middle of a UTF-16 character too)."""
+    return data[: int(rng.integers(0, len(data)))]
+
+
+def cal_garbage(rng: np.random.Generator, data: bytes) -> bytes:
+    """A run of random bytes written over the file."""
+    b = bytearray(data)
+    at = int(rng.integers(0, len(b)))
+    n = int(rng.integers(1, 64))
+    b[at : at + n] = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+    return bytes(b)
+
+
+CAL_MUTATORS: dict[str, Callable[[np.random.Generator, bytes], bytes]] = {
+    "cal-number": cal_number,
+    "cal-scale": cal_scale,
+    "cal-name": cal_name,
+    "cal-cameras": cal_cameras,
+    "cal-drop": cal_drop,
+    "cal-truncate": cal_truncate,
+    "cal-garbage": cal_garbage,
+}
+
+
+def read_calibrations() -> dict[str, bytes]:
+    """The example calibration files of the three vendors and their lab."""
+    files = {}
+    for name in (*CALIBRATION_FILES, "lab.yaml"):
+        path = CALIBRATIONS / name
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"{path}: the example calibrations are part of the repository; regenerate with examples/make_calibration.py"
+            )
+        files[name] = path.read_bytes()
+    return files
+
+
+def cal_case(mutator: str, seed: int, source_name: str, source: bytes, lab: bytes | None = None) -> Case:
+    """A mutated calibration file converted (``layout convert``) or scored (``evaluate``)."""
+    rng = _seed_rng(mutator, seed, source_name)
+    data = CAL_MUTATORS[mutator](rng, source)
+    name = "m-" + source_name
+    lab = lab if lab is not None else (CALIBRATIONS / "lab.yaml").read_bytes()
+    files = {name: data, "lab.yaml": lab}
+    if rng.random() < 0.5:
+        argv = ["layout", "convert", name, "--lab", "lab.yaml", "-o", "converted.yaml", "-q"]
+    else:
+        files["walk01.c3d"] = (EXAMPLE_TRIALS / "walk01.c3d").read_bytes()
+        argv = ["evaluate", name, "--lab", "lab.yaml", "walk01.c3d", "--frames", "::20", "--out", "out", "-q"]
+    return Case(mutator, seed, argv, files, names=(name, "lab.yaml"), source=source_name)
+
+
+# ============================================================================ outputs in odd places
+
+
+def output_cases() -> list[Case]:
+    """Outputs that are a FIFO, a link to a device, a folder, one of the inputs, or under
+    a place nobody can write (``/proc``): each refused in one line before any work, no
+    hang (a FIFO opened for writing blocks until a reader comes)."""
+    trial = (EXAMPLE_TRIALS / "walk01.c3d").read_bytes()
+    cal = read_calibrations()
+    base = {"walk01.c3d": trial, "lab.yaml": FAST_LAB, "cal.xcp": cal["gait-lab.xcp"], "cal-lab.yaml": cal["lab.yaml"]}
+    convert = ["layout", "convert", "cal.xcp", "--lab", "cal-lab.yaml", "-o"]
+    install = ["layout", "install", "cal.xcp", "--lab", "cal-lab.yaml", "-o"]
+    rows = [
+        # (name, argv, specials)
+        ("out-fifo-convert", convert + ["out.yaml"], {"out.yaml": "fifo"}),
+        ("out-device-convert", convert + ["out.yaml"], {"out.yaml": "zero-link"}),
+        ("out-dir-convert", convert + ["out.yaml"], {"out.yaml": "dir"}),
+        ("out-input-convert", convert + ["cal.xcp"], {}),
+        ("out-proc-convert", convert + ["/proc/camplace-fuzz/out.yaml"], {}),
+        ("out-fifo-install", install + ["sheet.csv"], {"sheet.csv": "fifo"}),
+        ("out-device-install", install + ["sheet.csv"], {"sheet.csv": "zero-link"}),
+        ("out-fifo-lab-init", ["lab", "init", "walk01.c3d", "-o", "new.yaml"], {"new.yaml": "fifo"}),
+        ("out-device-lab-init", ["lab", "init", "walk01.c3d", "-o", "new.yaml"], {"new.yaml": "zero-link"}),
+        ("out-fifo-preview", ["preview", "--lab", "lab.yaml", "-o", "p.png", "-q"], {"p.png": "fifo"}),
+        ("out-fifo-map", ["map", "walk01.c3d", "--lab", "lab.yaml", "--out", "out", "-q"], {"out": "fifo"}),
+        ("out-device-map", ["map", "walk01.c3d", "--lab", "lab.yaml", "--out", "out", "-q"], {"out": "zero-link"}),
+        ("out-proc-map", ["map", "walk01.c3d", "--lab", "lab.yaml", "--out", "/proc/camplace-fuzz", "-q"], {}),
+        ("out-fifo-solve", ["solve", "-k", "2", "walk01.c3d", "--lab", "lab.yaml", "--out", "out", "-q"], {"out": "fifo"}),
+        ("out-proc-solve", ["solve", "-k", "2", "walk01.c3d", "--lab", "lab.yaml", "--out", "/proc/camplace-fuzz", "-q"], {}),
+        (
+            "out-fifo-evaluate",
+            ["evaluate", "cal.xcp", "--lab", "cal-lab.yaml", "walk01.c3d", "--frames", "::20", "--out", "out", "-q"],
+            {"out": "fifo"},
+        ),
+    ]
+    return [
+        Case(
+            name,
+            0,
+            argv,
+            dict(base),
+            specials=specials,
+            names=("out", "-o", "--out", "/proc"),
+            must_fail=True,
+            source="outputs",
+            timeout=15.0,
+        )
+        for name, argv, specials in rows
+    ]
+
+
+def cal_default_cases(per_mutator: int = 2, seed0: int = 0) -> list[Case]:
+    """Every calibration mutator on each vendor's file, ``per_mutator`` seeds each."""
+    cal = read_calibrations()
+    return [
+        cal_case(mutator, seed0 + k, src, cal[src], cal["lab.yaml"])
+        for mutator in CAL_MUTATORS
+        for src in CALIBRATION_FILES
+        for k in range(per_mutator)
+    ]
+
+
 def default_cases(per_mutator: int = 2, seed0: int = 0) -> list[Case]:
     """The seeded set of the default test run: every mutator a few times on the repo's
     generated files, plus the layout, special-file and flag cases."""
@@ -855,7 +1069,7 @@ def default_cases(per_mutator: int = 2, seed0: int = 0) -> list[Case]:
             src = labs[(i + k) % len(labs)]
             cases.append(yaml_case(mutator, seed0 + k, src, inputs[src], role="lab"))
         cases.append(yaml_case(mutator, seed0, "layout", FAST_LAYOUT, role="layout"))
-    return cases + layout_cases() + special_file_cases() + flag_cases()
+    return cases + layout_cases() + special_file_cases() + flag_cases() + cal_default_cases(1, seed0) + output_cases()
 
 
 # ============================================================================ harness
@@ -906,6 +1120,8 @@ def classify(case: Case, rc: int | None, stderr: str, *, timed_out=False, signal
         if exc == "MemoryError" or any(w in stderr for w in memory_words):
             return "memory", f"{exc or 'MemoryError'} escaped"
         return "traceback", f"{exc or 'an exception'} escaped"
+    if any(w in stderr for w in ("RuntimeWarning", " encountered in ")):
+        return "messy-error", "a numpy warning reached the user"
     if rc == 0:
         return ("accepted-bad-input", "exit status 0 for an input that cannot be valid") if case.must_fail else ("ok", "")
     lines = [ln for ln in stderr.splitlines() if ln.strip()]

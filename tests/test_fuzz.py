@@ -95,6 +95,7 @@ def test_harness_gives_no_stdin(tmp_path):
         ("camplace: error: x.c3d: MemoryError\n", 1, False, "memory"),
         ("", 0, False, "ok"),
         ("", 0, True, "accepted-bad-input"),
+        ("camplace: warning: RuntimeWarning: overflow encountered in multiply\n", 0, False, "messy-error"),
     ],
 )
 def test_classify(stderr, rc, must_fail, outcome):
@@ -209,7 +210,24 @@ def test_default_set_covers_every_mutator():
         "flag-cameras-negative",
         "flag-out-preview-unsupported",
         "flag-out-masks-unsupported",
+        "layout-aliases-5000",
+        "layout-cameras-300",
+        "out-fifo-convert",
+        "out-proc-solve",
     } <= mutators
+    assert set(fuzzing.CAL_MUTATORS) <= mutators
+    assert {c.source for c in DEFAULT_CASES if c.mutator in fuzzing.CAL_MUTATORS} == set(fuzzing.CALIBRATION_FILES)
+
+
+@pytest.mark.parametrize("name", list(fuzzing.CAL_MUTATORS))
+def test_calibration_mutators_are_seeded_pure_and_change_every_vendors_file(name):
+    files = fuzzing.read_calibrations()
+    mutate = fuzzing.CAL_MUTATORS[name]
+    for src in fuzzing.CALIBRATION_FILES:
+        data = files[src]
+        outs = [mutate(np.random.default_rng(seed), data) for seed in range(6)]
+        assert outs == [mutate(np.random.default_rng(seed), data) for seed in range(6)], src
+        assert sum(o != data for o in outs) >= 5, f"{name} left {src} as it was for most seeds"
 
 
 # ============================================================================ the slow, larger set
@@ -230,6 +248,7 @@ def _slow_cases(n_seeds: int, real: dict[str, bytes]) -> list[fuzzing.Case]:
                     cases.append(fuzzing.yaml_case(mutator, seed, name, inputs[name]))
             for seed in range(100, 100 + n_seeds):
                 cases.append(fuzzing.yaml_case(mutator, seed, "layout", fuzzing.FAST_LAYOUT, role="layout"))
+        cases += fuzzing.cal_default_cases(2 * n_seeds, 100)
     return cases
 
 
