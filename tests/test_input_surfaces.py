@@ -310,3 +310,10 @@ def test_one_camera_has_no_separation_and_says_n_a(converted, tmp_path, capsys):
     assert "smallest separation n/a" in out and "nan" not in out
     report = (tmp_path / "ev" / "report.html").read_text()
     assert "smallest separation n/a" in report and "nan°" not in report
+
+
+def test_long_scoring_is_announced_before_it_starts(converted, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr("camplace.commands.evaluate.LONG_SCORING_S", 0.0)  # every scoring is long
+    assert main(["evaluate", str(converted), "--lab", str(LAB), str(WALK), "--out", str(tmp_path / "ev")]) == 0
+    err = capsys.readouterr().err
+    assert f"camplace: warning: {converted}: scoring 10 cameras on 10,920 marker samples takes about 1 s" in err, err  # 0.6 s

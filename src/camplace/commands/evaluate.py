@@ -63,6 +63,7 @@ def run_evaluate(
         for text in mounting_problems(given.layout.cameras, omap, inputs.lab):
             warnings.warn(f"{given.source}: {text}", CamplaceWarning, stacklevel=2)
     view = view_cost(score, mapping, inputs, omap)
+    _warn_if_long(given, inputs.trials)
     t0 = time.perf_counter()
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
     agreement = _agreement(given, scored, inputs, score)
@@ -110,6 +111,26 @@ def run_evaluate(
         calibration=given.calibration,
         agreement=agreement,
     )
+
+
+#: What scoring costs a camera and a marker sample [s], the one-camera failure included:
+#: about 60 ms a camera on the 10,920 samples of the bundled walk01.c3d (2-core machine).
+SECONDS_PER_CAMERA_SAMPLE = 5.5e-6
+#: Scoring longer than this is announced before it starts [s].
+LONG_SCORING_S = 30.0
+
+
+def _warn_if_long(given, trials) -> None:
+    """Say before it starts when scoring will take a while: many cameras on long trials."""
+    samples = sum(int(t.positions.shape[0]) * int(t.positions.shape[1]) for t in trials)
+    seconds = SECONDS_PER_CAMERA_SAMPLE * len(given.layout.cameras) * samples
+    if seconds > LONG_SCORING_S:
+        warnings.warn(
+            f"{given.source}: scoring {len(given.layout.cameras)} cameras on {samples:,} marker samples takes about "
+            f"{seconds:.0f} s; fewer trials or --frames (a stride) make it quicker",
+            CamplaceWarning,
+            stacklevel=3,
+        )
 
 
 def _agreement(given, layout, inputs, score):
