@@ -27,7 +27,6 @@ from camplace.io.mapfile import load_map
 from camplace.mapping.occlusion import frame_step_hint, kernels_cold, lab_for, map_for
 from camplace.mapping.room import check_up, default_up
 from camplace.model import Lab, OcclusionMap, Trial
-from camplace.optimise.fov import ViewCost
 
 DEFAULT_LAB_WORDS = "default lab around the recorded movement"
 
@@ -218,4 +217,6 @@ def view_cost(score, mapping: MapOptions, inputs: Inputs, omap: OcclusionMap):
         if score.fov is None:
             return None
         raise ConfigError("--fov: needs the trials (a map file holds no marker positions); give the C3D files as well as --map")
+    from camplace.optimise.fov import ViewCost  # scipy.sparse with the optimiser: not for map
+
     return ViewCost.of_lab(inputs.trials, inputs.lab, score.fov, mapping.weights, omap.normalised)
