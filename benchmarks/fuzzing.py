@@ -871,7 +871,8 @@ def _cal_bytes(text: str, encoding: str) -> bytes:
     return text.encode(encoding)
 
 
-_NUMBERS_TEXT = re.compile(r"\s*-?[\d.]+(?:[eE][-+]?\d+)?(?:\s+-?[\d.]+(?:[eE][-+]?\d+)?)*\s*")
+_NUMBER = r"-?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_NUMBERS_TEXT = re.compile(rf"\s*{_NUMBER}(?:\s+{_NUMBER})*\s*")
 
 
 def _numeric_attrs(text: str) -> list[re.Match]:
