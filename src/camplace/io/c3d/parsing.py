@@ -174,7 +174,10 @@ class _Parsed:
 
 def _positions_m(raw: RawC3D, zero_is_gap: bool):
     """Positions [m] with every gap as NaN; and the decoded fourth words (or None)."""
-    xyz = raw.xyz * unit_scale(raw.units, raw.name)
+    xyz = np.asarray(raw.xyz, dtype=np.float64) * unit_scale(raw.units, raw.name)
+    # a damaged sample (an infinite or NaN coordinate, as garbage bytes decode) is a gap
+    # whole, so that no arithmetic on it can warn
+    xyz[~np.all(np.isfinite(xyz), axis=-1)] = np.nan
     decoded = None
     if raw.words is not None:
         decoded = decode_fourth_word(raw.words, raw.scale)
