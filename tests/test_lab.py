@@ -642,7 +642,7 @@ ERRORS = [
     # keys
     (
         ROOM + "rooms: 1",
-        "lab.yaml: rooms: unknown key (did you mean 'room'?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+        "lab.yaml: rooms: unknown key (did you mean 'room'?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler, scheduler_timeout",
     ),
     (
         ROOM + "markers: {raduis: 0.007}",
@@ -650,15 +650,15 @@ ERRORS = [
     ),
     (
         ROOM + "cell: 0.01",
-        "lab.yaml: cell: unknown key (did you mean grid.cell?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+        "lab.yaml: cell: unknown key (did you mean grid.cell?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler, scheduler_timeout",
     ),
     (
         ROOM + "exclude: [C7]",
-        "lab.yaml: exclude: unknown key (did you mean markers.exclude or mounting.exclude?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+        "lab.yaml: exclude: unknown key (did you mean markers.exclude or mounting.exclude?); expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler, scheduler_timeout",
     ),
     (
         ROOM + "colour: red",
-        "lab.yaml: colour: unknown key; expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler",
+        "lab.yaml: colour: unknown key; expected one of name, units, up, room, volume, grid, markers, frames, mounting, camera, cameras, target, separation, trials, body, obstacles, scheduler, scheduler_timeout",
     ),
     (
         ROOM + "trials: {normalize: true}",

@@ -52,6 +52,7 @@ def test_accessors():
         "body",
         "obstacles",
         "scheduler",
+        "scheduler_timeout",
     )
     assert schema.keys("cameras[]") == (
         "name",
@@ -183,6 +184,7 @@ obstacles:
   - {name: stairs, box: {x: [1, 2.2], y: [0, 0.7], z: [1, 2]}}
   - {name: pillar, cylinder: {centre: [8.1, 6.3], radius: 0.3, y: [0, 3]}}
 scheduler: tcp://10.0.0.5:8786
+scheduler_timeout: 2.5
 """
     lab = parse_lab(text, "every.yaml")
     dumped = dump_lab(lab)

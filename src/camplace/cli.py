@@ -229,6 +229,7 @@ def _add_map_options(p: argparse.ArgumentParser, *, parallel: bool = True) -> No
     if parallel:
         _option(p, "--jobs", "-j", metavar="N")
         _option(p, "--scheduler", metavar="ADDRESS")
+        _option(p, "--scheduler-timeout", metavar="S")
 
 
 def _add_solve_options(p: argparse.ArgumentParser, *, keep: bool = True, fov: bool = True, spacing: str = "") -> None:
@@ -517,6 +518,7 @@ def _mapping(args):
         layers=args.layers,
         jobs=getattr(args, "jobs", None),
         scheduler=getattr(args, "scheduler", None),
+        scheduler_timeout=getattr(args, "scheduler_timeout", None),
     )
 
 

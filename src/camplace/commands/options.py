@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from camplace.config import schema
-from camplace.config.validate import check_option
+from camplace.config.validate import check_option, check_scheduler
 from camplace.errors import ConfigError
 
 
@@ -218,7 +218,9 @@ class MapOptions:
     ``jobs`` (``--jobs``): trials mapped at once in processes of their own (None: every
     core when the trials are big enough to gain from it, else 1); ``scheduler``
     (``--scheduler``): a Dask scheduler's address, or a ``distributed.Client``, that
-    maps the trials on its cluster (None: the lab's ``scheduler``, else this machine).
+    maps the trials on its cluster (None: the lab's ``scheduler``, else this machine);
+    ``scheduler_timeout`` (``--scheduler-timeout``): the seconds it has to take the
+    connection and answer (None: the lab's ``scheduler_timeout``).
     """
 
     weights: Sequence[float] | Mapping[str, float] | None = None
@@ -228,6 +230,7 @@ class MapOptions:
     layers: tuple[str, ...] | str | None = None
     jobs: int | None = None
     scheduler: object = None
+    scheduler_timeout: float | None = None
 
     def __post_init__(self):
         if self.layers is not None:
@@ -236,8 +239,9 @@ class MapOptions:
             _set(self, "layers", check_layers(self.layers, "--layers"))
         _set(self, "scale", check_option("--scale", schema.default("--scale") if self.scale is None else self.scale))
         check_option("--jobs", self.jobs)
-        if isinstance(self.scheduler, str) and not self.scheduler.strip():
-            raise ConfigError("--scheduler: '' is empty; expected a Dask scheduler's address, e.g. tcp://10.0.0.5:8786")
+        if isinstance(self.scheduler, str):
+            _set(self, "scheduler", check_scheduler(self.scheduler, "--scheduler"))
+        _set(self, "scheduler_timeout", check_option("--scheduler-timeout", self.scheduler_timeout))
         if isinstance(self.weights, Mapping):
             _set(self, "weights", dict(self.weights))
         elif self.weights is not None:
@@ -248,6 +252,14 @@ def scheduler_for(mapping: MapOptions, lab):
     """Where the trials are mapped: ``--scheduler``, else the lab's ``scheduler`` (None:
     on this machine)."""
     return mapping.scheduler if mapping.scheduler is not None else getattr(lab, "scheduler", None)
+
+
+def scheduler_timeout_for(mapping: MapOptions, lab) -> float:
+    """The seconds a Dask scheduler has to answer: ``--scheduler-timeout``, else the
+    lab's ``scheduler_timeout``."""
+    if mapping.scheduler_timeout is not None:
+        return mapping.scheduler_timeout
+    return getattr(lab, "scheduler_timeout", schema.default("scheduler_timeout"))
 
 
 @dataclass(frozen=True)

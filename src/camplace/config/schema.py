@@ -714,6 +714,17 @@ LAB_FIELDS: tuple[Field, ...] = (
         attr="scheduler",
         comment="a Dask scheduler's address; null = map on this machine",
     ),
+    Field(
+        "scheduler_timeout",
+        "number",
+        "Seconds the Dask scheduler has to take the connection and answer before the command "
+        "stops with an error; --scheduler-timeout overrides it.",
+        default=10.0,
+        unit="s",
+        check="(0, 3600]",
+        attr="scheduler_timeout",
+        comment="seconds the scheduler has to answer",
+    ),
 )
 
 # ----------------------------------------------------------------------------- layout files
@@ -874,6 +885,16 @@ OPTION_FIELDS: tuple[Field, ...] = (
         default=None,
         lab="scheduler",
         unset='else this machine; needs pip install "camplace[dask]"',
+    ),
+    Field(
+        "--scheduler-timeout",
+        "number",
+        "time the Dask scheduler has to take the connection and answer",
+        default=None,
+        unit="s",
+        check="(0, 3600]",
+        noun="a time",
+        lab="scheduler_timeout",
     ),
 )
 

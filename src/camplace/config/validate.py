@@ -19,8 +19,10 @@ reads it): a NumPy boolean is recognised without importing NumPy.
 from __future__ import annotations
 
 import difflib
+import ipaddress
 import math
 import numbers
+import re
 import sys
 from typing import Any
 
@@ -45,6 +47,10 @@ __all__ = [
     "is_whole",
     "join",
     "suggest",
+    "SCHEDULER_SCHEMES",
+    "SCHEDULER_EXPECTED",
+    "scheduler_problem",
+    "check_scheduler",
 ]
 
 #: Unit name -> how many of them make a metre (divide by it: exact for whole numbers).
@@ -138,6 +144,83 @@ def check_option(flag: str, value):
     if is_bool(value) or not (math.isfinite(x) and within(f.check, x)):
         raise ConfigError(f"{flag}: {value!r} is not allowed; expected {expected}")
     return x
+
+
+# ----------------------------------------------------------------------------- scheduler addresses
+
+#: The schemes of a Dask scheduler's address: four that reach another machine, and
+#: ``inproc`` for a cluster in this process (from Python; ``ucx://`` needs packages Dask
+#: does not install).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "inproc")
+
+#: What a scheduler's address is expected to be, in every message about one.
+SCHEDULER_EXPECTED = "a Dask scheduler's address SCHEME://HOST:PORT, e.g. tcp://10.0.0.5:8786"
+
+# A host name's label (RFC 1123, with the underscore some container networks use).
+_LABEL = re.compile(r"[A-Za-z0-9_](?:[A-Za-z0-9_-]{0,61}[A-Za-z0-9_])?")
+
+
+def scheduler_problem(address: str) -> str:
+    """What is wrong with a Dask scheduler's address as Dask reads it (``host:port``
+    means ``tcp://host:port``), in a few words; ``""`` when nothing is.  Only its form is
+    checked here, never the network, so a lab file is checked as it is read.
+
+    >>> scheduler_problem("tcp://10.0.0.5:8786"), scheduler_problem("[::1]:8786")
+    ('', '')
+    >>> scheduler_problem("garbage"), scheduler_problem("foo://h:1")
+    ('no port', "the scheme 'foo' is not one of tcp, tls, ws, wss, inproc")
+    """
+    text = address.strip()
+    if not text:
+        return "it is empty"
+    if len(text) > 300:
+        return f"{len(text):,} characters long; a host name has at most 253"
+    if any(c.isspace() or not c.isprintable() for c in text):
+        return "a space or a control character in it"
+    scheme, sep, loc = text.partition("://")
+    if not sep:
+        scheme, loc = "tcp", text
+    if scheme.lower() not in SCHEDULER_SCHEMES:
+        return f"the scheme {show(scheme, 20)} is not one of {', '.join(SCHEDULER_SCHEMES)}"
+    if scheme.lower() == "inproc":  # inproc://HOST/PID/N, made by Dask in this process
+        return "" if loc else "no address after inproc://"
+    if loc.startswith("["):  # an IPv6 literal: [::1]:8786
+        host, _, rest = loc[1:].partition("]")
+        if not rest.startswith(":"):
+            return "no port" if not rest else "text after the IPv6 host's ']' that is not :PORT"
+        port = rest[1:]
+        try:
+            ipaddress.IPv6Address(host)
+        except ValueError:
+            return f"[{show(host, 40)[1:-1]}] is not an IPv6 address"
+    else:
+        host, sep, port = loc.rpartition(":")
+        if not sep:
+            return "no port"
+        if ":" in host:
+            return "an IPv6 host must be in brackets, e.g. tcp://[::1]:8786"
+        if not host:
+            return "no host"
+        if len(host) > 253:
+            return f"its host is {len(host):,} characters long; a host name has at most 253"
+        if not all(_LABEL.fullmatch(label) for label in host.removesuffix(".").split(".")):
+            return f"{show(host, 40)} is not a host name or an IP address"
+    if not (port.isdigit() and port.isascii() and 1 <= int(port) <= 65535):
+        return f"its port {show(port, 20)} is not a port from 1 to 65535" if port else "no port"
+    return ""
+
+
+def check_scheduler(address, where: str = "--scheduler") -> str:
+    """``address`` stripped, or the one-line error that names ``where`` (the flag, or
+    ``lab.yaml: scheduler``) and says what is wrong with it."""
+    if not isinstance(address, str):
+        raise ConfigError(f"{where}: {show(address)} is {kind_of(address)}; expected {SCHEDULER_EXPECTED}")
+    problem = scheduler_problem(address)
+    if problem:
+        raise ConfigError(
+            f"{where}: {show(address.strip() or address)} is not a scheduler address ({problem}); expected {SCHEDULER_EXPECTED}"
+        )
+    return address.strip()
 
 
 # ----------------------------------------------------------------------------- values in messages

@@ -320,6 +320,8 @@ class Lab(ArrayEq):
     scheduler : str or None
         Address of a Dask scheduler that maps the trials (:mod:`camplace.mapping.parallel`);
         None = on this machine.
+    scheduler_timeout : float
+        Seconds that scheduler has to take the connection and answer [s].
     """
 
     room: Box
@@ -352,6 +354,7 @@ class Lab(ArrayEq):
     obstacles: tuple[Obstacle, ...] = ()
     camera: CameraModel = field(default_factory=CameraModel)
     scheduler: str | None = schema.default("scheduler")
+    scheduler_timeout: float = schema.default("scheduler_timeout")
 
     def __post_init__(self):
         if self.up not in AXES:

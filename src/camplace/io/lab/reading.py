@@ -29,13 +29,17 @@ import numpy as np
 from camplace.body import template_names
 from camplace.config import schema
 from camplace.config.validate import (
+    SCHEDULER_EXPECTED,
     UNITS,
     Checker,
+    check_scheduler,
     is_real,
     is_whole,
     kind_of,
     number_text,
+    range_words,
     show,
+    within,
 )
 from camplace.errors import CamplaceWarning, ConfigError
 from camplace.io.yamlfile import load_yaml, read_text
@@ -173,7 +177,8 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
     obstacles = _obstacles(r, top.get("obstacles", schema.default("obstacles")), room_raw, up)
     scheduler = top.get("scheduler", schema.default("scheduler"))
     if scheduler is not None:
-        scheduler = r.string(scheduler, "scheduler", "a Dask scheduler's address, e.g. tcp://10.0.0.5:8786")
+        scheduler = check_scheduler(r.string(scheduler, "scheduler", SCHEDULER_EXPECTED), f"{r.source}: scheduler")
+    scheduler_timeout = _scheduler_timeout(r, top)
     for i, cam in enumerate(cameras):
         for ob in obstacles_around(cam.position, obstacles):
             r.warn(
@@ -207,6 +212,7 @@ def _parse(data, source: str) -> tuple[Lab, list[str]]:
         obstacles=obstacles,
         camera=camera,
         scheduler=scheduler,
+        scheduler_timeout=scheduler_timeout,
         **markers,
     )
     _check_cells(r, lab, cell_raw, n_cells)
@@ -656,6 +662,17 @@ def _trials(r: Checker, value) -> tuple[tuple[tuple[str, float], ...], bool]:
             raise r.error(path, f"{show(v)} is negative", "a weight (a number >= 0)")
         weights.append((glob, w))
     return tuple(weights), r.value(m, "trials.normalise")[0]
+
+
+def _scheduler_timeout(r: Checker, top: dict) -> float:
+    f = schema.field("scheduler_timeout")
+    if f.name not in top:
+        return f.default
+    expected = f"a number of seconds {range_words(f.check)}"
+    x = r.number(top[f.name], f.key, expected)
+    if not within(f.check, x):
+        raise r.error(f.key, f"{show(top[f.name])} is outside {f.check}", expected)
+    return x
 
 
 def _body(r: Checker, value) -> Body:
