@@ -17,7 +17,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
+from camplace.commands.options import MapOptions, TrialSelection, scheduler_for, scheduler_timeout_for
 from camplace.config import schema
 from camplace.errors import ConfigError
 from camplace.io.c3d import load_trial
@@ -25,6 +25,7 @@ from camplace.io.calibration import LayoutInput, read_layout
 from camplace.io.lab import load_lab
 from camplace.io.mapfile import load_map
 from camplace.mapping.occlusion import frame_step_hint, kernels_cold, lab_for, map_for
+from camplace.mapping.parallel import check_scheduler_answers
 from camplace.mapping.room import check_up, default_up
 from camplace.model import Lab, OcclusionMap, Trial
 from camplace.optimise.fov import ViewCost
@@ -166,6 +167,15 @@ def read_map(map_arg, lab: Lab | None, layers=None) -> OcclusionMap:
     return map_for(omap, lab, source=source, layers=layers)[1]
 
 
+def check_unused_scheduler(mapping: MapOptions, lab: Lab | None) -> None:
+    """``--scheduler`` given with ``--map``: there is nothing to map, but the address is
+    checked as ``map`` checks it (one connection and Dask's handshake within
+    ``--scheduler-timeout``), so a wrong one is refused, not silently ignored.  The lab's
+    ``scheduler`` key is not: a lab file serves commands that map and commands that do not."""
+    if isinstance(mapping.scheduler, str):
+        check_scheduler_answers(mapping.scheduler, scheduler_timeout_for(mapping, lab))
+
+
 def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mapping: MapOptions, score, progress):
     """Lab, map and trials for ``solve`` and ``evaluate``: the map read with ``--map``
     (then the trials are read only when a field of view needs their samples), else
@@ -174,6 +184,7 @@ def map_inputs(trials: Sequence, lab_arg, map_arg, select: TrialSelection, mappi
     if map_arg is not None:
         lab = given_lab(lab_arg, mapping)
         omap = read_map(map_arg, lab, mapping.layers)
+        check_unused_scheduler(mapping, lab)
         score.check_for(lab)
         fov, lens = getattr(score, "fov", None), getattr(score, "lens", None)
         needs = fov is not None or lens is not None or lab.camera.is_set
@@ -202,6 +213,7 @@ def map_trials(inputs: Inputs, select: TrialSelection, mapping: MapOptions, prog
         progress=progress,
         jobs=mapping.jobs,
         scheduler=scheduler_for(mapping, inputs.lab),
+        scheduler_timeout=scheduler_timeout_for(mapping, inputs.lab),
     )
     hint = frame_step_hint(inputs.trials, time.perf_counter() - t0, select.frames or inputs.lab.frames, cold=cold)
     return replace(inputs, notes=inputs.notes + omap.notes + ((hint,) if hint else ()), omap=omap), omap

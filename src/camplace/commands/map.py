@@ -10,7 +10,7 @@ from pathlib import Path
 from camplace.commands._inputs import load_inputs
 from camplace.commands._outputs import LAB_DEFAULT, lab_default_text, results
 from camplace.commands.manifest import MANIFEST, Manifest, check_replace, manifest_for
-from camplace.commands.options import MapOptions, TrialSelection, scheduler_for
+from camplace.commands.options import MapOptions, TrialSelection, scheduler_for, scheduler_timeout_for
 from camplace.io.mapfile import save_map
 from camplace.mapping.occlusion import frame_step_hint, kernels_cold, occlusion_map
 from camplace.model import Lab, OcclusionMap, Trial
@@ -79,6 +79,7 @@ def run_map(
         progress=progress,
         jobs=mapping.jobs,
         scheduler=scheduler_for(mapping, inputs.lab),
+        scheduler_timeout=scheduler_timeout_for(mapping, inputs.lab),
     )
     elapsed = time.perf_counter() - t0
     hint = frame_step_hint(inputs.trials, elapsed, select.frames or inputs.lab.frames, cold=cold)

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from camplace.assess.compare import body_segments, load_layouts
-from camplace.commands._inputs import load_inputs, map_trials, view_cost
+from camplace.commands._inputs import check_unused_scheduler, load_inputs, map_trials, view_cost
 from camplace.commands.options import MapOptions, ScoreOptions, TrialSelection, VisibilityOptions
 from camplace.errors import ConfigError
 from camplace.model import Lab, Layout, OcclusionMap, Segments, Trial
@@ -74,6 +74,7 @@ def run_view(
         given = list(segments) if all(s is not None for s in segments) else None
         inputs, omap = map_trials(inputs, select, mapping, progress, segments=given)
     else:
+        check_unused_scheduler(mapping, used)
         omap = inputs.omap
         inputs = replace(inputs, notes=inputs.notes + omap.notes)
     notes = inputs.notes

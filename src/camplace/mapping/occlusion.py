@@ -81,6 +81,7 @@ def occlusion_map(
     progress: Progress | None = None,
     jobs: int | None = 1,
     scheduler=None,
+    scheduler_timeout: float | None = None,
 ) -> OcclusionMap:
     """The ray projection method: occlusion maps of the lab's surfaces from trials,
     one layer per kind of occluder.
@@ -114,6 +115,9 @@ def occlusion_map(
     scheduler : str or dask.distributed.Client, optional
         A Dask scheduler's address (``tcp://host:8786``) or client: the trials are
         mapped on that cluster instead (needs ``pip install "camplace[dask]"``).
+    scheduler_timeout : float, optional
+        Seconds that scheduler has to take the connection and answer [s]; default the
+        lab's ``scheduler_timeout``.
 
     Returns
     -------
@@ -153,7 +157,20 @@ def occlusion_map(
         notes.extend(body_notes(trial.name, plan, lab.body.template if given is None else "given"))
         body.append(plan.template if plan.n_segments else "")
     n_cones = 0
-    for trial, weight, result in zip(trials, w, map_trials(trials, lab, layers, given, jobs=jobs, scheduler=scheduler, progress=progress)):
+    for trial, weight, result in zip(
+        trials,
+        w,
+        map_trials(
+            trials,
+            lab,
+            layers,
+            given,
+            jobs=jobs,
+            scheduler=scheduler,
+            scheduler_timeout=lab.scheduler_timeout if scheduler_timeout is None else scheduler_timeout,
+            progress=progress,
+        ),
+    ):
         # + 0.0: a weight of -0.0 adds +0.0, as a sum started from zeros did
         scale = (weight / trial.n_frames if (normalise and trial.n_frames) else weight) + 0.0
         n_cones += result.n_cones
@@ -265,6 +282,7 @@ def map_for(
     source: str = "the map",
     jobs: int | None = 1,
     scheduler=None,
+    scheduler_timeout: float | None = None,
 ) -> tuple[Lab, OcclusionMap]:
     """The lab and the map a layout is solved or scored on.
 
@@ -272,7 +290,7 @@ def map_for(
     mounting rules) and made to count ``layers`` (None: every layer it holds); trials
     are mapped, on ``lab`` or on the default lab around them (:func:`lab_for`), counting ``layers``
     (None: all three), with the body ``segments`` of each trial if given.  ``source``
-    names the map in errors; ``jobs`` and ``scheduler`` say where the trials are mapped
+    names the map in errors; ``jobs``, ``scheduler`` and ``scheduler_timeout`` say where the trials are mapped
     (:func:`occlusion_map`).
     """
     if isinstance(map_or_trials, OcclusionMap):
@@ -292,6 +310,7 @@ def map_for(
         progress=progress,
         jobs=jobs,
         scheduler=scheduler,
+        scheduler_timeout=scheduler_timeout,
     )
 
 

@@ -31,14 +31,17 @@ import os
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 
+from camplace.config import schema
+from camplace.config.validate import SCHEDULER_EXPECTED, check_scheduler
 from camplace.errors import ConfigError
 from camplace.mapping.counts import trial_counts
 
 #: The pip extra that brings Dask in.
 DASK_EXTRA = 'pip install "camplace[dask]"'
 
-#: Seconds to wait for a Dask scheduler to answer before giving up.
-CONNECT_TIMEOUT = 10.0
+#: Seconds a Dask scheduler has to take the connection and answer, unless told otherwise
+#: (the lab's ``scheduler_timeout``, ``--scheduler-timeout``).
+CONNECT_TIMEOUT = schema.default("scheduler_timeout")
 
 #: With ``jobs=None``, a worker process is started for about every this many cones of
 #: the merges layer (about 10 s of one core's work; a process takes 2-5 s to start and
@@ -74,6 +77,7 @@ def map_trials(
     *,
     jobs: int | None = 1,
     scheduler=None,
+    scheduler_timeout: float | None = None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> Iterator:
     """Per-trial counts (:class:`camplace.mapping.counts.TrialCounts`), in the order of
@@ -91,6 +95,9 @@ def map_trials(
         work, up to every core; 1 maps here, one trial after the other.
     scheduler : str or distributed.Client, optional
         A Dask scheduler's address or a client; overrides ``jobs``.
+    scheduler_timeout : float, optional
+        Seconds the scheduler has to take the connection and answer [s] (None:
+        :data:`CONNECT_TIMEOUT`).
     progress : callable(done, total, what), optional
         Frames done of all trials' frames times the layers.
     """
@@ -99,7 +106,7 @@ def map_trials(
     total = sum(t.n_frames for t in trials) * len(layers)
     tracker = _Progress(progress, total)
     if scheduler is not None:
-        return _on_dask(trials, lab, layers, segs, scheduler, tracker)
+        return _on_dask(trials, lab, layers, segs, scheduler, scheduler_timeout, tracker)
     n = min(resolve_jobs(jobs), len(trials))
     if jobs is None:
         work = sum(t.n_frames * t.n_markers * (t.n_markers - 1) for t in trials)
@@ -247,37 +254,143 @@ def _run_on_dask(trial, lab, layers, segments, origin: int):
     return _run(trial, lab, layers, segments, capture=os.getpid() != origin)
 
 
-def dask_client(scheduler):
+def dask_client(scheduler, timeout: float | None = None):
     """A ``distributed.Client`` for ``scheduler`` (an address, a client or a cluster),
-    and whether we made it (then we close it)."""
+    and whether we made it (then we close it).
+
+    An address is checked in three steps, each ending in a one-line :class:`ConfigError`
+    that names it: its form (:func:`camplace.config.validate.check_scheduler`), then one
+    connection and Dask's handshake, all within ``timeout`` seconds (None:
+    :data:`CONNECT_TIMEOUT`; :func:`check_scheduler_answers`), then the client itself.
+    Dask retries a refused connection until its timeout and waits for the handshake
+    without one (a server that takes the connection and never answers would hang the
+    command); the check answers at once for a refused port and within ``timeout`` for a
+    silent one.
+    """
+    distributed = _distributed()
+    if isinstance(scheduler, distributed.Client):
+        return scheduler, False
+    if hasattr(scheduler, "scheduler_address"):  # a cluster object (LocalCluster, ...)
+        return distributed.Client(scheduler, set_as_default=False), True
+    address = check_scheduler(scheduler, "--scheduler")
+    timeout = CONNECT_TIMEOUT if timeout is None else float(timeout)
+    if not address.startswith("inproc://"):  # a cluster in this process answers as it can
+        check_scheduler_answers(address, timeout)
+    error = None
+    try:
+        client = distributed.Client(address, timeout=timeout, set_as_default=False)
+    except Exception as exc:  # noqa: BLE001 - the handshake passed: whatever fails now is named in one line
+        error = _unreachable(address, _first_line(exc))
+    if error is not None:
+        # raised here, not in the except clause: the half-made client, held by the
+        # traceback, is closed now, while its event loop runs (not at exit, where closing
+        # it would time out and print a traceback)
+        raise error
+    return client, True
+
+
+def _distributed():
     try:
         import distributed
     except ImportError:
         raise ConfigError(
             f"--scheduler: mapping on a Dask cluster needs Dask's distributed scheduler; install it with {DASK_EXTRA}"
         ) from None
-    if isinstance(scheduler, distributed.Client):
-        return scheduler, False
-    if hasattr(scheduler, "scheduler_address"):  # a cluster object (LocalCluster, ...)
-        return distributed.Client(scheduler, set_as_default=False), True
-    if not isinstance(scheduler, str) or not scheduler.strip():
-        raise ConfigError(f"--scheduler: {scheduler!r} is not a scheduler address; expected e.g. tcp://10.0.0.5:8786")
-    try:
-        return distributed.Client(scheduler.strip(), timeout=CONNECT_TIMEOUT, set_as_default=False), True
-    except (OSError, TimeoutError, ValueError) as exc:
-        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return distributed
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0][:200] if text else type(exc).__name__
+
+
+def _unreachable(address: str, detail: str) -> ConfigError:
+    return ConfigError(
+        f"--scheduler: cannot reach a Dask scheduler at {address} ({detail}); expected the address of a "
+        "running scheduler, e.g. tcp://10.0.0.5:8786 (start one with 'dask scheduler')"
+    )
+
+
+def check_scheduler_answers(address: str, timeout: float | None = None) -> None:
+    """Raise a one-line :class:`ConfigError` unless a Dask scheduler at ``address`` (its
+    form already checked) takes one connection and answers Dask's handshake within
+    ``timeout`` seconds (None: :data:`CONNECT_TIMEOUT`).  Runs on an event loop of its
+    own, in a thread of its own, so it works under a running loop too (a notebook)."""
+    import threading
+
+    distributed = _distributed()
+    timeout = CONNECT_TIMEOUT if timeout is None else float(timeout)
+    scheme = address.partition("://")[0] if "://" in address else "tcp"
+    args = distributed.Security().get_connection_args("client")
+    if scheme in ("tls", "wss") and args.get("ssl_context") is None:
         raise ConfigError(
-            f"--scheduler: cannot reach a Dask scheduler at {scheduler.strip()} ({detail}); expected the address of a "
-            "running scheduler, e.g. tcp://10.0.0.5:8786 (start one with 'dask scheduler')"
-        ) from None
+            f"--scheduler: {address} needs Dask's TLS settings (distributed.comm.tls.ca-file, .client.cert and "
+            f".client.key in Dask's configuration); expected them set, or {SCHEDULER_EXPECTED}"
+        )
+    outcome: list = []
+    thread = threading.Thread(target=lambda: outcome.append(_handshake(address, timeout, args)), daemon=True)
+    thread.start()
+    thread.join(timeout + 5.0)  # the attempt is bounded by ``timeout`` itself; this is a margin
+    error = outcome[0] if outcome else _unreachable(address, f"no answer within {timeout:g} s")
+    if error is not None:
+        raise error
 
 
-def _on_dask(trials, lab, layers, segs, scheduler, tracker) -> Iterator:
-    client, own = dask_client(scheduler)
+def _handshake(address: str, timeout: float, args: dict) -> ConfigError | None:
+    """One connection to ``address`` and Dask's handshake within ``timeout`` seconds;
+    what went wrong, as the error to raise (None: nothing)."""
+    import asyncio
+
+    from distributed.comm import registry
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.core import CommClosedError
+
+    async def attempt() -> None:
+        scheme, loc = parse_address(address)
+        connector = registry.get_backend(scheme).get_connector()
+        comm = await connector.connect(loc, deserialize=False, **args)  # once: a refused port is an answer
+        try:
+            await comm.write(comm.handshake_info())
+            reply = await comm.read()
+        finally:
+            comm.abort()
+        if not isinstance(reply, dict):
+            raise ValueError(f"a {type(reply).__name__} for a handshake")
+
+    loop = asyncio.new_event_loop()
+    try:
+        loop.run_until_complete(asyncio.wait_for(attempt(), timeout))
+        return None
+    except asyncio.TimeoutError:
+        return _unreachable(address, f"no answer within {timeout:g} s; a busy scheduler may need a longer --scheduler-timeout")
+    except OSError as exc:
+        if "refused" in str(exc).lower() or isinstance(exc, ConnectionRefusedError):
+            return _unreachable(address, "connection refused")
+        if isinstance(exc, CommClosedError):
+            return _unreachable(address, "it closed the connection without answering")
+        return _unreachable(address, exc.strerror if getattr(exc, "strerror", None) else _first_line(exc))
+    except Exception:  # noqa: BLE001 - bytes that are not Dask's handshake: any decoding error
+        return ConfigError(
+            f"--scheduler: {address} answered, but not as a Dask scheduler does; expected the address of a running "
+            "scheduler, e.g. tcp://10.0.0.5:8786 (start one with 'dask scheduler')"
+        )
+    finally:
+        loop.close()
+
+
+def _on_dask(trials, lab, layers, segs, scheduler, timeout, tracker) -> Iterator:
+    client, own = dask_client(scheduler, timeout)
     try:
         workers = max(1, sum(client.nthreads().values()))
         origin = os.getpid()
-        [lab_future] = client.scatter([lab], broadcast=True)
+        try:
+            [lab_future] = client.scatter([lab], broadcast=True, timeout=CONNECT_TIMEOUT if timeout is None else timeout)
+        except OSError as exc:  # TimeoutError("No valid workers found") among them
+            where = getattr(client.scheduler, "address", "the scheduler")
+            raise ConfigError(
+                f"--scheduler: the Dask scheduler at {where} gives no worker to map on ({_first_line(exc)}); "
+                f"expected workers started with 'dask worker {where}'"
+            ) from None
         futures = {}
         submitted = 0
         for i in range(len(trials)):
