@@ -1177,47 +1177,55 @@ def cmd_view(args) -> int:
     require()  # before any work: the one-line message naming the extra
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port: {args.port} is not a port; expected 0 (a free one) to 65535")
-    from camplace.app import build_app, serve
+    from camplace.app import build_app, listen, serve
     from camplace.app.session import open_session
     from camplace.commands.view import run_view
 
-    select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
-    predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)
-    layouts, trials = _split_inputs(args.inputs)
-    if not trials:
-        raise ConfigError("view: no trials given; expected C3D files after the layouts")
-    with _progress(args) as bar:
-        session = open_session(
-            run_view(
-                layouts,
-                trials,
-                lab=args.lab,
-                map_file=args.map,
-                select=select,
-                mapping=mapping,
-                score=score,
-                predict=predict,
-                cameras=args.cameras,
-                progress=bar,
-            )
-        )
-    _notes(args, session.notes)
-    app = build_app(session, scale=mapping.scale)
-
-    def ready(url: str) -> None:
-        say(f"camplace view: {url} (Ctrl-C stops it)")
-        sys.stdout.flush()
-        if not args.no_browser:
-            import webbrowser
-
-            webbrowser.open(url)
+    try:  # the port first: a busy one is said before the minutes of work
+        sock = listen("127.0.0.1", args.port)
+    except OSError as exc:
+        raise ConfigError(
+            f"--port: cannot listen on 127.0.0.1:{args.port} ({exc.strerror or exc}); expected a free port, or --port 0 for any free one"
+        ) from None
 
     try:
-        serve(app, "127.0.0.1", args.port, on_ready=ready)
-    except KeyboardInterrupt:  # the server itself stops on Ctrl-C; this is one between requests
-        pass
-    except OSError as exc:
-        raise ConfigError(f"--port: cannot listen on 127.0.0.1:{args.port} ({exc.strerror or exc}); expected a free port, or 0") from None
+        select, mapping, score = _selection(args), _mapping(args), _score(args, fov=False)
+        predict = options.VisibilityOptions(merge_margin_deg=args.merge_margin_deg, fov=args.fov, lost=args.lost)
+        layouts, trials = _split_inputs(args.inputs)
+        if not trials:
+            raise ConfigError("view: no trials given; expected C3D files after the layouts")
+        with _progress(args) as bar:
+            session = open_session(
+                run_view(
+                    layouts,
+                    trials,
+                    lab=args.lab,
+                    map_file=args.map,
+                    select=select,
+                    mapping=mapping,
+                    score=score,
+                    predict=predict,
+                    cameras=args.cameras,
+                    progress=bar,
+                )
+            )
+        _notes(args, session.notes)
+        app = build_app(session, scale=mapping.scale)
+
+        def ready(url: str) -> None:
+            say(f"camplace view: {url} (Ctrl-C stops it)")
+            sys.stdout.flush()
+            if not args.no_browser:
+                import webbrowser
+
+                webbrowser.open(url)
+
+        try:
+            serve(app, "127.0.0.1", args.port, on_ready=ready, sock=sock)
+        except KeyboardInterrupt:  # the server itself stops on Ctrl-C; this is one between requests
+            pass
+    finally:
+        sock.close()  # served or not: closing it again is harmless
     say("camplace view: stopped")
     return EXIT_OK
 

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from camplace.app import scene
+from camplace.app import requests, scene
 from camplace.app._extra import require
 from camplace.app.session import ViewSession, panel_figures
 from camplace.errors import CamplaceError
@@ -35,6 +35,9 @@ document.addEventListener('keydown', function (e) {
 
 #: Where the viewer starts: above a corner of the room, looking across it.
 EYE = {"x": -0.95, "y": -1.05, "z": 0.75}
+
+#: Most cameras "solve from here" adds in one press.
+MAX_EXTRA = 100
 
 CAUSE_COLOURS = {
     "merged": "#000000",
@@ -83,7 +86,9 @@ def _fmt(x, nd=1, unit=""):
 def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camplace view"):
     """The Dash app for ``session`` (call ``app.run`` or serve ``app.server``)."""
     require()
+    import flask
     from dash import Dash, Input, Output, Patch, State, ctx, dcc, html, no_update
+    from dash.exceptions import PreventUpdate
 
     lock = threading.Lock()
     lab, omap = session.lab, session.figures.omap
@@ -329,6 +334,40 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         style={"display": "flex"},
     )
 
+    # ------------------------------------------------------------------ requests
+
+    # Every POST to a callback is checked before Dash reads it: a malformed one is a 400
+    # with a short reason, never a traceback in the log (app.requests).
+    server = app.server
+    server.config["MAX_CONTENT_LENGTH"] = requests.MAX_BODY
+    update_route = app.config.routes_pathname_prefix + "_dash-update-component"
+    shapes: dict = {}
+
+    @server.before_request
+    def check_request():
+        if flask.request.path != update_route or flask.request.method != "POST":
+            return None
+        if not shapes:
+            shapes.update(requests.callback_shapes(app.callback_map))
+        if flask.request.mimetype != "application/json" or flask.request.headers.get("Content-Encoding", "identity") != "identity":
+            return _bad("expected an uncompressed application/json body")
+        try:
+            problem = requests.update_problem(requests.parse_body(flask.request.get_data(cache=True)), shapes)
+        except ValueError as exc:
+            problem = str(exc)
+        return _bad(problem) if problem else None
+
+    def _bad(reason: str):
+        return flask.Response(f"bad request: {reason}\n", status=400, mimetype="text/plain")
+
+    camera_names = lambda: [c.name for c in session.current.cameras]  # noqa: E731 - the layout changes
+
+    def frame_index(value) -> int:
+        i = requests.whole(0 if value is None else value, 0, max(0, len(frames) - 1))
+        if i is None:
+            raise PreventUpdate
+        return i
+
     # ------------------------------------------------------------------ callbacks
 
     def patch_cameras(p, frame):
@@ -366,16 +405,21 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
     def edit(click, *args):
         save_path, extra, moved = args[-3:]
         trigger = ctx.triggered_id
+        moved = requests.whole(moved or 0, 0, 2**53) or 0
+        value = ctx.triggered[0]["value"] if ctx.triggered else None
         with lock:
             changed = False
             try:
                 if trigger == "scene":
-                    pt = (click or {}).get("points", [{}])[0]
-                    if pt.get("curveNumber") == index["cameras"] and pt.get("customdata"):
-                        session.select(pt["customdata"])
+                    points = click.get("points") if isinstance(click, dict) else None
+                    pt = points[0] if isinstance(points, list) and points and isinstance(points[0], dict) else {}
+                    name = requests.one_of(pt.get("customdata"), camera_names())
+                    where = requests.point([pt.get("x"), pt.get("y"), pt.get("z")])
+                    if pt.get("curveNumber") == index["cameras"] and name is not None:
+                        session.select(name)
                         session.message = f"selected {session.selected}"
-                    elif "x" in pt:
-                        changed = session.move_to([pt["x"], pt["y"], pt["z"]])
+                    elif where is not None:
+                        changed = session.move_to(where)
                     else:
                         return (no_update,) * 6
                 elif trigger and trigger.startswith("nudge-"):
@@ -386,20 +430,37 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
                     session.reset()
                     changed = True
                 elif trigger == "save":
-                    session.save(save_path or "layout-view.yaml")
+                    path = requests.text(save_path or "layout-view.yaml")
+                    if path is None:
+                        raise PreventUpdate
+                    session.save(path)
                 elif trigger == "solve":
-                    session.solve_from_here(int(extra or 0))
+                    n = requests.whole(extra or 0, 0, MAX_EXTRA)
+                    if n is None:
+                        raise PreventUpdate
+                    session.solve_from_here(n)
                     changed = True
                 elif trigger == "camera":
-                    if ctx.triggered[0]["value"] is not None:
-                        session.select(ctx.triggered[0]["value"])
+                    if value is not None:
+                        name = requests.one_of(value, camera_names())
+                        if name is None:
+                            raise PreventUpdate
+                        session.select(name)
                         session.message = f"selected {session.selected}"
                 elif trigger == "layout-choice":
-                    session.choose(int(ctx.triggered[0]["value"]))
+                    choice = requests.whole(value, 0, len(session.layouts) - 1)
+                    if choice is None:
+                        raise PreventUpdate
+                    session.choose(choice)
                     changed = True
                 elif trigger == "marker":
-                    state["marker"] = ctx.triggered[0]["value"]
+                    marker = requests.one_of(value, state["vis"].labels)
+                    if marker is None:
+                        raise PreventUpdate
+                    state["marker"] = marker
                     changed = True
+                else:
+                    raise PreventUpdate
             except CamplaceError as exc:  # a one-line message in the status, as on the command line
                 session.message = f"error: {exc}"
                 return no_update, no_update, no_update, session.message, no_update, no_update
@@ -420,8 +481,9 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         Output("scene", "figure", allow_duplicate=True), Input("moved", "data"), State("frame", "value"), prevent_initial_call=True
     )
     def redraw_cameras(_, frame):
+        i = frame_index(frame)
         with lock:
-            return patch_cameras(Patch(), frame)
+            return patch_cameras(Patch(), i)
 
     @app.callback(
         Output("scene", "figure", allow_duplicate=True),
@@ -430,8 +492,9 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         prevent_initial_call=True,
     )
     def show_frame(frame):
+        i = frame_index(frame)
         with lock:
-            (segs, marks), label = subject_part(frame or 0)
+            (segs, marks), label = subject_part(i)
         p = Patch()
         p["data"][index["segments"]] = segs
         p["data"][index["markers"]] = marks
@@ -445,14 +508,18 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
         prevent_initial_call=True,
     )
     def play(_, disabled):
+        if not isinstance(disabled, bool):
+            raise PreventUpdate
         return (not disabled), ("▶ play" if not disabled else "⏸ pause")
 
     @app.callback(Output("frame", "value"), Input("tick", "n_intervals"), State("frame", "value"), prevent_initial_call=True)
     def step(_, frame):
-        return ((frame or 0) + 1) % max(1, len(frames))
+        return (frame_index(frame) + 1) % max(1, len(frames))
 
     @app.callback(Output("scene", "figure", allow_duplicate=True), Input("layer", "value"), prevent_initial_call=True)
     def layer(name):
+        if requests.one_of(name, layers) is None:
+            raise PreventUpdate
         values, top = scene.display_values(omap, name, scale)
         p = Patch()
         for k, s in enumerate(surface_names):
@@ -462,10 +529,11 @@ def build_app(session: ViewSession, *, scale: str = "linear", title: str = "camp
 
     @app.callback(Output("scene", "figure", allow_duplicate=True), Input("scene", "relayoutData"), prevent_initial_call=True)
     def cutaway(relayout):
-        cam = (relayout or {}).get("scene.camera")
-        if not cam or "eye" not in cam:
+        cam = relayout.get("scene.camera") if isinstance(relayout, dict) else None
+        eye = requests.point(cam.get("eye")) if isinstance(cam, dict) else None
+        if eye is None:
             return no_update
-        gone = scene.hidden_walls(cam["eye"], lab, surface_names)
+        gone = scene.hidden_walls(dict(zip("xyz", eye)), lab, surface_names)
         p = Patch()
         for k, s in enumerate(surface_names):
             p["data"][k]["visible"] = s not in gone
