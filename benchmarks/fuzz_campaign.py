@@ -4,6 +4,7 @@ special files, run through camplace's command line in separate driver processes.
     python benchmarks/fuzz_campaign.py                       # the repo's generated files only
     python benchmarks/fuzz_campaign.py --real ../shared/data/c3d -n 100
     python benchmarks/fuzz_campaign.py --case c3d-params-ff 3 walk01.c3d --workdir /tmp/case
+    python benchmarks/fuzz_campaign.py -n 2 --view 2000            # and malformed view requests
 
 Prints a table of mutator x outcome counts, the total and the wall time, then each distinct
 failure once (grouped by mutator, outcome and the last line of standard error, numbers
@@ -46,7 +47,8 @@ def build(n: int, seed0: int, real: dict[str, bytes], n_yaml: int) -> list[fuzzi
             cases.append(fuzzing.yaml_case(mutator, seed0 + k, src, inputs[src], role="lab"))
         for k in range(max(1, n_yaml // 3)):
             cases.append(fuzzing.yaml_case(mutator, seed0 + k, "layout", fuzzing.FAST_LAYOUT, role="layout"))
-    return cases + fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases()
+    extra = fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases()
+    return cases + extra + fuzzing.scheduler_cases(seeds=range(seed0, seed0 + max(1, n_yaml)))
 
 
 def signature(r: fuzzing.Result) -> tuple[str, str, str]:
@@ -81,7 +83,7 @@ def one_case(mutator: str, seed: int, source: str, real: dict[str, bytes]) -> fu
         name, _, role = source.partition(" as ")
         data = fuzzing.FAST_LAYOUT if name == "layout" else inputs[name]
         return fuzzing.yaml_case(mutator, seed, name, data, role=role or "lab")
-    for case in fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases():
+    for case in fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases() + fuzzing.scheduler_cases(seeds=(seed,)):
         if case.mutator == mutator:
             return case
     raise SystemExit(f"unknown mutator {mutator!r}")
@@ -115,6 +117,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workdir", help="keep the case folders here (default: a temporary folder)")
     ap.add_argument("--save", metavar="FILE", help="write every result to this file (JSON)")
     ap.add_argument("--from-json", metavar="FILE", help="print the table and failures of a saved run (--save) again")
+    ap.add_argument("--view", type=int, default=0, metavar="N", help="also send N malformed requests to a camplace view (default 0)")
     ap.add_argument("--case", nargs=3, metavar=("MUTATOR", "SEED", "SOURCE"), help="rebuild and run one case")
     args = harness.parse(ap, argv)
 
@@ -177,7 +180,22 @@ def main(argv=None) -> int:
                 indent=1,
             )
         )
-    return 0 if not groups else 1
+    broken = view_requests(args.view, args.seed, workdir / "view") if args.view else False
+    return 0 if not groups and not broken else 1
+
+
+def view_requests(n: int, seed: int, folder: Path) -> bool:
+    """``n`` malformed requests to a ``camplace view``; whether it broke the promise (a
+    traceback in its log, or no longer serving)."""
+    t0 = time.perf_counter()
+    run = fuzzing.run_view_requests(n, seed, folder)
+    wall = time.perf_counter() - t0
+    print(
+        f"\nview: {n} malformed requests, statuses {dict(sorted(run.statuses.items()))}, still serving: {run.served_after}, "
+        f"exit {run.rc}, {len(run.tracebacks)} traceback line(s), {wall:.0f} s"
+    )
+    harness.emit("view-requests", requests=n, served_after=run.served_after, tracebacks=len(run.tracebacks), wall_s=wall)
+    return bool(run.tracebacks) or not run.served_after or run.rc != 0
 
 
 if __name__ == "__main__":

@@ -518,6 +518,240 @@ def yaml_mutate(name: str, rng: np.random.Generator, data: bytes) -> tuple[bytes
     return YAML_MUTATORS[name](rng, data)
 
 
+# ============================================================================ scheduler stubs
+# Loopback listeners that stand where a Dask scheduler should be.  Only 127.0.0.1: the
+# campaign never sends a byte to another address.
+
+#: what each stub does with a connection
+STUB_KINDS = {
+    "closed": "nothing listens on the port: the connection is refused",
+    "silent": "takes the connection, reads what it is sent and never answers",
+    "garbage": "takes the connection and answers random bytes (seeded)",
+    "hangup": "takes the connection and closes it at once",
+}
+
+
+class SchedulerStub:
+    """A loopback listener of one :data:`STUB_KINDS` kind, serving in a daemon thread
+    until :meth:`close`; ``address`` is its ``tcp://127.0.0.1:PORT``.  ``seed`` makes the
+    garbage answers reproducible."""
+
+    def __init__(self, kind: str, seed: int = 0):
+        import socket
+        import threading
+
+        if kind not in STUB_KINDS:
+            raise ValueError(f"unknown stub kind {kind!r}; expected one of {', '.join(STUB_KINDS)}")
+        self.kind, self.seed, self._held, self._closed = kind, seed, [], False
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self._sock.bind(("127.0.0.1", 0))
+        self.port = self._sock.getsockname()[1]
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        if kind == "closed":
+            self._sock.close()  # bound, then let go: nothing listens there now
+            return
+        self._sock.listen(16)
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        rng = np.random.default_rng(self.seed)
+        while not self._closed:
+            try:
+                conn, _ = self._sock.accept()
+            except OSError:
+                return
+            if self.kind == "hangup":
+                conn.close()
+                continue
+            self._held.append(conn)  # kept open: a silent server never closes either
+            if self.kind == "garbage":
+                n = int(rng.integers(1, 4096))
+                try:
+                    conn.sendall(rng.integers(0, 256, size=n, dtype=np.uint8).tobytes())
+                except OSError:
+                    pass
+
+    def close(self) -> None:
+        self._closed = True
+        for conn in self._held:
+            conn.close()
+        try:
+            self._sock.close()
+        except OSError:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def start_stubs(kinds, seed: int = 0) -> dict[str, SchedulerStub]:
+    """One running stub per kind in ``kinds``, by kind."""
+    return {kind: SchedulerStub(kind, seed) for kind in dict.fromkeys(kinds)}
+
+
+# ============================================================================ view requests
+# Malformed POSTs to a running ``camplace view``'s callback route, built from the app's
+# own callback list (``/_dash-dependencies``), so every callback and input is reached.
+
+#: values no input of the page sends (none is a path ending in .yaml, a small count of
+#: cameras to add, or anything that would make the server do long work)
+HOSTILE_VALUES = (
+    None,
+    float("nan"),
+    float("inf"),
+    -float("inf"),
+    1e308,
+    -1,
+    -(2**63),
+    2**64,
+    1.5,
+    True,
+    False,
+    "",
+    "[[[[]]]]",
+    "a" * 10_000,
+    "\x00",
+    "../",
+    [],
+    [[[[]]]],
+    {},
+    {"x": "y"},
+    {"points": [{"x": "a", "y": None, "z": []}]},
+    {"points": [None]},
+    {"points": "x"},
+    {"scene.camera": {"eye": {"x": float("nan"), "y": 1, "z": 1}}},
+    {"scene.camera": []},
+)
+
+VIEW_KINDS = ("raw", "null", "scalar", "deep", "big", "output", "outputs", "inputs", "changed", "value", "value", "value")
+
+
+def _deep(n: int) -> bytes:
+    return b"[" * n + b"]" * n
+
+
+def view_request(rng: np.random.Generator, deps: list[dict]) -> tuple[str, bytes]:
+    """One malformed callback request (its kind, its body) against the callbacks
+    ``deps`` (``/_dash-dependencies``): not JSON, JSON that is not a request, nested
+    100,000 deep, too big, an unknown output, wrong inputs, or a well-formed request
+    whose one input or state has a hostile value."""
+    kind = VIEW_KINDS[int(rng.integers(0, len(VIEW_KINDS)))]
+    if kind == "raw":
+        return kind, rng.integers(0, 256, size=int(rng.integers(1, 500)), dtype=np.uint8).tobytes()
+    if kind == "null":
+        return kind, b"null"
+    if kind == "scalar":
+        return kind, [b"42", b'"x"', b"[]", b"true", b"NaN", b'{"output": 1}', b'{"output": null}'][int(rng.integers(0, 7))]
+    if kind == "deep":
+        return kind, _deep(int(rng.choice([1000, 100_000])))
+    if kind == "big":
+        return kind, b'{"output": "' + b"a" * 1_100_000 + b'"}'
+    cb = deps[int(rng.integers(0, len(deps)))]
+    inputs = [{"id": i["id"], "property": i["property"], "value": None} for i in cb["inputs"]]
+    state = [{"id": i["id"], "property": i["property"], "value": None} for i in cb.get("state", [])]
+    key = cb["output"]
+    if key.startswith(".."):  # several outputs: a list of them, as Dash's page sends
+        outputs = [dict(zip(("id", "property"), part.rsplit(".", 1))) for part in key[2:-2].split("...")]
+    else:
+        outputs = dict(zip(("id", "property"), key.rsplit(".", 1)))
+    body = {"output": key, "outputs": outputs, "inputs": inputs, "state": state}
+    body["changedPropIds"] = [f"{inputs[0]['id']}.{inputs[0]['property']}"]
+    if kind == "output":
+        body["output"] = str(rng.choice(["..x.y..", cb["output"] + "@0", "", "scene.figure"]))
+    elif kind == "outputs":
+        body["outputs"] = [] if rng.random() < 0.5 else {"id": "scene", "property": 3}
+    elif kind == "inputs":
+        body["inputs"] = inputs[:-1] if rng.random() < 0.5 else inputs + [{"id": "x", "property": "y"}]
+    elif kind == "changed":
+        body["changedPropIds"] = ["nope.value"] if rng.random() < 0.5 else "scene.clickData"
+    else:
+        items = inputs + state
+        k = int(rng.integers(0, len(items)))
+        items[k]["value"] = HOSTILE_VALUES[int(rng.integers(0, len(HOSTILE_VALUES)))]
+        trigger = inputs[int(rng.integers(0, len(inputs)))]
+        body["changedPropIds"] = [f"{trigger['id']}.{trigger['property']}"]
+    return kind, json.dumps(body).encode()
+
+
+@dataclasses.dataclass
+class ViewRun:
+    """What a run of malformed requests did to a ``camplace view`` process."""
+
+    statuses: dict  #: HTTP status -> count, over the malformed requests
+    served_after: bool  #: the page and a good request still answered afterwards
+    rc: int | None  #: the exit status after Ctrl-C
+    stderr: str
+
+    @property
+    def tracebacks(self) -> list[str]:
+        return [ln for ln in self.stderr.splitlines() if "Traceback" in ln or ln.startswith("Exception")]
+
+
+def _post(url: str, body: bytes, timeout: float = 30.0) -> int:
+    import urllib.error
+    import urllib.request
+
+    req = urllib.request.Request(url, data=body, headers={"Content-Type": "application/json"}, method="POST")
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r:
+            r.read()
+            return r.status
+    except urllib.error.HTTPError as e:
+        return e.code
+
+
+def run_view_requests(n: int, seed: int, workdir: Path, *, timeout: float = 120.0) -> ViewRun:
+    """Start ``camplace view`` on 127.0.0.1 (a free port) in ``workdir`` on the fast lab,
+    send ``n`` seeded malformed requests (:func:`view_request`), check that the page and
+    a good request still answer, stop it with Ctrl-C."""
+    import urllib.request
+
+    workdir.mkdir(parents=True, exist_ok=True)
+    (workdir / "lab.yaml").write_bytes(FAST_LAB + FAST_LAYOUT)
+    (workdir / "walk01.c3d").write_bytes((EXAMPLE_TRIALS / "walk01.c3d").read_bytes())
+    cmd = [sys.executable, "-m", "camplace", "view", "--no-browser", "--port", "0", "--lab", "lab.yaml", "--frames", "::20"]
+    cmd += ["--layers", "merges", "walk01.c3d"]
+    err = open(workdir / ".stderr", "w+")
+    proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=err, text=True, env=_driver_env() | {"PYTHONUNBUFFERED": "1"})
+    statuses: dict[int, int] = {}
+    served = False
+    try:
+        deadline, line = time.monotonic() + timeout, ""
+        while "http://" not in line:
+            ready, _, _ = select.select([proc.stdout], [], [], max(0.1, deadline - time.monotonic()))
+            line = proc.stdout.readline() if ready else ""
+            if (not ready and time.monotonic() > deadline) or (not line and proc.poll() is not None):
+                raise RuntimeError(f"camplace view did not start: {open(workdir / '.stderr').read()[-2000:]}")
+        url = line.split()[2]
+        update = url + "_dash-update-component"
+        deps = json.loads(urllib.request.urlopen(url + "_dash-dependencies", timeout=30).read())
+        rng = np.random.default_rng(seed)
+        for _ in range(n):
+            _, body = view_request(rng, deps)
+            code = _post(update, body)
+            statuses[code] = statuses.get(code, 0) + 1
+        layer = next(d for d in deps if d["inputs"][0]["id"] == "layer")
+        good = {"output": layer["output"], "outputs": {"id": "scene", "property": "figure"}, "changedPropIds": ["layer.value"]}
+        good["inputs"] = [{"id": "layer", "property": "value", "value": "total"}]
+        page = urllib.request.urlopen(url, timeout=30).read()
+        served = b"_dash-config" in page and _post(update, json.dumps(good).encode()) == 200
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdout.close()
+    err.seek(0)
+    stderr = err.read()
+    err.close()
+    return ViewRun(statuses, served, proc.returncode, stderr)
+
+
 # ============================================================================ cases
 
 
@@ -530,6 +764,8 @@ class Case:
     ``"dir"``.  A clean error must mention one of ``names`` (the file, the key or the flag).
     ``must_fail``: exit status 0 breaks the promise too (the input cannot be valid).
     ``kill``: the harness itself kills the driver this way (its own self-tests only).
+    An argument ``{stub:KIND}`` or ``{stub:KIND:SEED}`` is the address of a loopback
+    :class:`SchedulerStub` that :func:`run_cases` runs for the cases' time.
     """
 
     mutator: str
@@ -839,6 +1075,40 @@ def flag_cases() -> list[Case]:
     return [Case(name, 0, argv, dict(base), names=spelled(names), must_fail=must, source="flags") for name, argv, names, must in rows]
 
 
+_STUB_ARG = re.compile(r"\{stub:([a-z]+)(?::(\d+))?\}")
+
+
+def scheduler_cases(seeds=(0,)) -> list[Case]:
+    """Bad Dask schedulers: the address's form (flag and lab key), the timeout's value,
+    and the loopback stubs (a closed port, a silent server, garbage answers, a hang-up)
+    for ``map`` and ``solve``; the garbage stub once per seed."""
+    trial = (EXAMPLE_TRIALS / "walk01.c3d").read_bytes()
+    base = {"walk01.c3d": trial, "lab.yaml": FAST_LAB}
+    run = ["map", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--out", "out", "-q"]
+    solve = ["solve", "walk01.c3d", "--lab", "lab.yaml", "--frames", "::20", "--cameras", "2", "--out", "out", "-q"]
+    names = ("--scheduler", "scheduler", "--scheduler-timeout")
+    rows = [
+        ("sched-form-garbage", run + ["--scheduler", "!!!garbage!!!"]),
+        ("sched-form-scheme", run + ["--scheduler", "foo://127.0.0.1:1"]),
+        ("sched-form-no-port", run + ["--scheduler", "tcp://127.0.0.1"]),
+        ("sched-form-long-host", run + ["--scheduler", "tcp://" + "h" * 5000 + ":1"]),
+        ("sched-tls-unset", run + ["--scheduler", "tls://127.0.0.1:1"]),
+        ("sched-timeout-nan", run + ["--scheduler", "{stub:silent}", "--scheduler-timeout", "nan"]),
+        ("sched-timeout-zero", run + ["--scheduler", "{stub:silent}", "--scheduler-timeout", "0"]),
+        ("sched-closed", run + ["--scheduler", "{stub:closed}"]),
+        ("sched-silent", run + ["--scheduler", "{stub:silent}", "--scheduler-timeout", "2"]),
+        ("sched-hangup", run + ["--scheduler", "{stub:hangup}"]),
+        ("sched-solve-silent", solve + ["--scheduler", "{stub:silent}", "--scheduler-timeout", "2"]),
+    ]
+    rows += [(f"sched-garbage-{seed}", run + ["--scheduler", f"{{stub:garbage:{seed}}}"]) for seed in seeds]
+    cases = [Case(name, 0, argv, dict(base), names=names, must_fail=True, source="scheduler") for name, argv in rows]
+    lab = FAST_LAB + b"scheduler: garbage\n"
+    cases.append(
+        Case("sched-lab-key", 0, run, {"walk01.c3d": trial, "lab.yaml": lab}, names=("lab.yaml",), must_fail=True, source="scheduler")
+    )
+    return cases
+
+
 def default_cases(per_mutator: int = 2, seed0: int = 0) -> list[Case]:
     """The seeded set of the default test run: every mutator a few times on the repo's
     generated files, plus the layout, special-file and flag cases."""
@@ -855,7 +1125,7 @@ def default_cases(per_mutator: int = 2, seed0: int = 0) -> list[Case]:
             src = labs[(i + k) % len(labs)]
             cases.append(yaml_case(mutator, seed0 + k, src, inputs[src], role="lab"))
         cases.append(yaml_case(mutator, seed0, "layout", FAST_LAYOUT, role="layout"))
-    return cases + layout_cases() + special_file_cases() + flag_cases()
+    return cases + layout_cases() + special_file_cases() + flag_cases() + scheduler_cases()
 
 
 # ============================================================================ harness
@@ -928,6 +1198,9 @@ def _driver_env() -> dict[str, str]:
     # one thread each: the campaign must not take over a shared machine
     env.update(NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", MPLBACKEND="Agg")
     env.pop("PYTHONSTARTUP", None)
+    # this repository's camplace, whatever another checkout installed, and whatever a
+    # relative PYTHONPATH meant in the folder the harness was started from
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO / "src"), *(p for p in env.get("PYTHONPATH", "").split(os.pathsep) if os.path.isabs(p))])
     return env
 
 
@@ -957,11 +1230,17 @@ def run_cases(
     """
     workdir = Path(workdir or tempfile.mkdtemp(prefix="camplace-fuzz-"))
     workdir.mkdir(parents=True, exist_ok=True)
+    wanted = {(m[1], int(m[2] or 0)) for case in cases for a in case.argv for m in _STUB_ARG.finditer(a)}
+    stubs = {key: SchedulerStub(*key) for key in sorted(wanted)}
+
+    def address(m) -> str:
+        return stubs[(m[1], int(m[2] or 0))].address
+
     specs, digests = [], []
     for i, case in enumerate(cases):
         folder = workdir / f"{i:04d}"
         digests.append(_materialise(case, folder))
-        specs.append({"id": i, "cwd": str(folder), "argv": case.argv})
+        specs.append({"id": i, "cwd": str(folder), "argv": [_STUB_ARG.sub(address, a) for a in case.argv]})
     spec_file = workdir / "cases.json"
     spec_file.write_text(json.dumps(specs))
     results: list[Result | None] = [None] * len(cases)
@@ -1054,6 +1333,8 @@ def run_cases(
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
             proc.stdout.close()
+    for stub in stubs.values():
+        stub.close()
     return [r for r in results if r is not None]
 
 

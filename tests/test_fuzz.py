@@ -209,6 +209,10 @@ def test_default_set_covers_every_mutator():
         "flag-cameras-negative",
         "flag-out-preview-unsupported",
         "flag-out-masks-unsupported",
+        "sched-closed",
+        "sched-silent",
+        "sched-garbage-0",
+        "sched-lab-key",
     } <= mutators
 
 
@@ -230,6 +234,7 @@ def _slow_cases(n_seeds: int, real: dict[str, bytes]) -> list[fuzzing.Case]:
                     cases.append(fuzzing.yaml_case(mutator, seed, name, inputs[name]))
             for seed in range(100, 100 + n_seeds):
                 cases.append(fuzzing.yaml_case(mutator, seed, "layout", fuzzing.FAST_LAYOUT, role="layout"))
+        cases += [c for c in fuzzing.scheduler_cases(seeds=range(100, 100 + 4 * n_seeds)) if c.mutator.startswith("sched-garbage")]
     return cases
 
 
