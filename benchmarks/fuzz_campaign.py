@@ -4,6 +4,7 @@ bad flags, special files and outputs in odd places, run through camplace's comma
     python benchmarks/fuzz_campaign.py                       # the repo's generated files only
     python benchmarks/fuzz_campaign.py --real ../shared/data/c3d -n 100
     python benchmarks/fuzz_campaign.py --case c3d-params-ff 3 walk01.c3d --workdir /tmp/case
+    python benchmarks/fuzz_campaign.py -n 2 --view 2000            # and malformed view requests
 
 Prints a table of mutator x outcome counts, the total and the wall time, then each distinct
 failure once (grouped by mutator, outcome and the last line of standard error, numbers
@@ -51,7 +52,8 @@ def build(n: int, seed0: int, real: dict[str, bytes], n_yaml: int) -> list[fuzzi
         for src in fuzzing.CALIBRATION_FILES:
             for k in range(n_yaml):
                 cases.append(fuzzing.cal_case(mutator, seed0 + k, src, calibrations[src], calibrations["lab.yaml"]))
-    return cases + fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases() + fuzzing.output_cases()
+    extra = fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases() + fuzzing.output_cases()
+    return cases + extra + fuzzing.scheduler_cases(seeds=range(seed0, seed0 + max(1, n_yaml)))
 
 
 def signature(r: fuzzing.Result) -> tuple[str, str, str]:
@@ -89,7 +91,13 @@ def one_case(mutator: str, seed: int, source: str, real: dict[str, bytes]) -> fu
     if mutator in fuzzing.CAL_MUTATORS:
         calibrations = fuzzing.read_calibrations()
         return fuzzing.cal_case(mutator, seed, source, calibrations[source], calibrations["lab.yaml"])
-    for case in fuzzing.layout_cases() + fuzzing.special_file_cases() + fuzzing.flag_cases() + fuzzing.output_cases():
+    for case in (
+        fuzzing.layout_cases()
+        + fuzzing.special_file_cases()
+        + fuzzing.flag_cases()
+        + fuzzing.output_cases()
+        + fuzzing.scheduler_cases(seeds=(seed,))
+    ):
         if case.mutator == mutator:
             return case
     raise SystemExit(f"unknown mutator {mutator!r}")
@@ -123,6 +131,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workdir", help="keep the case folders here (default: a temporary folder)")
     ap.add_argument("--save", metavar="FILE", help="write every result to this file (JSON)")
     ap.add_argument("--from-json", metavar="FILE", help="print the table and failures of a saved run (--save) again")
+    ap.add_argument("--view", type=int, default=0, metavar="N", help="also send N malformed requests to a camplace view (default 0)")
     ap.add_argument("--case", nargs=3, metavar=("MUTATOR", "SEED", "SOURCE"), help="rebuild and run one case")
     args = harness.parse(ap, argv)
 
@@ -185,7 +194,22 @@ def main(argv=None) -> int:
                 indent=1,
             )
         )
-    return 0 if not groups else 1
+    broken = view_requests(args.view, args.seed, workdir / "view") if args.view else False
+    return 0 if not groups and not broken else 1
+
+
+def view_requests(n: int, seed: int, folder: Path) -> bool:
+    """``n`` malformed requests to a ``camplace view``; whether it broke the promise (a
+    traceback in its log, or no longer serving)."""
+    t0 = time.perf_counter()
+    run = fuzzing.run_view_requests(n, seed, folder)
+    wall = time.perf_counter() - t0
+    print(
+        f"\nview: {n} malformed requests, statuses {dict(sorted(run.statuses.items()))}, still serving: {run.served_after}, "
+        f"exit {run.rc}, {len(run.tracebacks)} traceback line(s), {wall:.0f} s"
+    )
+    harness.emit("view-requests", requests=n, served_after=run.served_after, tracebacks=len(run.tracebacks), wall_s=wall)
+    return bool(run.tracebacks) or not run.served_after or run.rc != 0
 
 
 if __name__ == "__main__":

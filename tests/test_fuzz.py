@@ -214,6 +214,10 @@ def test_default_set_covers_every_mutator():
         "layout-cameras-300",
         "out-fifo-convert",
         "out-proc-solve",
+        "sched-closed",
+        "sched-silent",
+        "sched-garbage-0",
+        "sched-lab-key",
     } <= mutators
     assert set(fuzzing.CAL_MUTATORS) <= mutators
     assert {c.source for c in DEFAULT_CASES if c.mutator in fuzzing.CAL_MUTATORS} == set(fuzzing.CALIBRATION_FILES)
@@ -249,6 +253,7 @@ def _slow_cases(n_seeds: int, real: dict[str, bytes]) -> list[fuzzing.Case]:
             for seed in range(100, 100 + n_seeds):
                 cases.append(fuzzing.yaml_case(mutator, seed, "layout", fuzzing.FAST_LAYOUT, role="layout"))
         cases += fuzzing.cal_default_cases(2 * n_seeds, 100)
+        cases += [c for c in fuzzing.scheduler_cases(seeds=range(100, 100 + 4 * n_seeds)) if c.mutator.startswith("sched-garbage")]
     return cases
 
 
