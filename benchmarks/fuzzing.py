@@ -46,6 +46,8 @@ import numpy as np
 
 BLOCK = 512  #: C3D block size [bytes]
 REPO = Path(__file__).resolve().parents[1]
+#: the camplace sources the drivers run (``fuzz_campaign.py --src`` runs another checkout's)
+SRC = REPO / "src"
 EXAMPLE_TRIALS = REPO / "examples" / "trials"
 CONFIGS = REPO / "configs"
 
@@ -1417,7 +1419,7 @@ def _driver_env() -> dict[str, str]:
     env.pop("PYTHONSTARTUP", None)
     # this repository's camplace, whatever another checkout installed, and whatever a
     # relative PYTHONPATH meant in the folder the harness was started from
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO / "src"), *(p for p in env.get("PYTHONPATH", "").split(os.pathsep) if os.path.isabs(p))])
+    env["PYTHONPATH"] = os.pathsep.join([str(SRC), *(p for p in env.get("PYTHONPATH", "").split(os.pathsep) if os.path.isabs(p))])
     return env
 
 
