@@ -25,6 +25,7 @@ Python, slowly, which is how their lines are measured for coverage (see
 from __future__ import annotations
 
 import numba
+from numba.core.cpu_options import ParallelOptions
 
 _FLAGS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
@@ -35,8 +36,18 @@ ngjit = numba.njit(**_FLAGS)
 #: reference counting (an array argument of an ordinary call is increfed and decrefed).
 ngjit_inline = numba.njit(inline="always", **_FLAGS)
 
-#: Kernels that use ``numba.prange``; each thread must own what it writes.
-ngjit_parallel = numba.njit(parallel=True, **_FLAGS)
+#: Kernels that use ``numba.prange``; each thread must own what it writes.  Only the
+#: ``prange`` loops are made parallel: numba's other conversions (``np.zeros``, ``.sum()``
+#: and array expressions turned into parallel loops of their own) would each be one more
+#: parallel region to outline and compile, for work that is small against the loops.
+ngjit_parallel = numba.njit(
+    parallel=ParallelOptions(
+        dict(
+            comprehension=False, reduction=False, inplace_binop=False, setitem=False, numpy=False, stencil=False, fusion=False, prange=True
+        )
+    ),
+    **_FLAGS,
+)
 
 
 # ----------------------------------------------------------------------------- cold start
@@ -50,6 +61,14 @@ def readonly(*arrays) -> list:
     with a fresh array (``segments=None``, one camera's broadcast margin, a caller's
     list) would compile, and cache, the kernel again.  Passing every input read-only
     keeps one specialisation per kernel whatever the caller holds.
+
+    The same holds between kernels: a constant argument (``0``, ``True``, a module-level
+    int such as ``CAPSULE``, or a variable first set to one) is typed as a literal, and
+    numba compiles the callee once for the literal and again for the variable's type at
+    the other call sites; a ``prange`` index is ``int64`` where the kernel is typed and
+    ``uint64`` in the outlined loop body, two more.  The kernels pass such values as
+    ``np.int64(...)`` or ``np.bool_(...)``, which numba types as plain ``int64`` and
+    ``bool``.
     """
     out = []
     for a in arrays:

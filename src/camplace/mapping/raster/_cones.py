@@ -94,7 +94,7 @@ def cone_arrays(pos, radius):
     per_frame = np.zeros(n_frames, dtype=np.int64)
     skipped = np.zeros(n_frames, dtype=np.int64)
     for f in prange(n_frames):
-        n, s = _frame_cones(pos, radius, f, dummy3, dummy3, dummy1, 0, False)
+        n, s = _frame_cones(pos, radius, np.int64(f), dummy3, dummy3, dummy1, np.int64(0), np.bool_(False))
         per_frame[f] = n
         skipped[f] = s
     start = np.zeros(n_frames + 1, dtype=np.int64)
@@ -105,5 +105,5 @@ def cone_arrays(pos, radius):
     axis = np.empty((n_cones, 3))
     cos_half = np.empty(n_cones)
     for f in prange(n_frames):
-        _frame_cones(pos, radius, f, apex, axis, cos_half, start[f], True)
+        _frame_cones(pos, radius, np.int64(f), apex, axis, cos_half, start[f], np.bool_(True))
     return apex, axis, cos_half, skipped.sum()
