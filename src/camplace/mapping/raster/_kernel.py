@@ -28,7 +28,7 @@ of columns.  Per cone and surface the kernel (:func:`_cones_on_surface`)
 
 The counts are therefore those of step 4 on every row, which agree with the predicate
 wherever it is convex along the row.  Work per cone grows with the rows it touches, not
-with the cells it covers.  One ``prange`` iteration per worker, each with a private int32
+with the cells it covers.  One thread per worker, each with a private int32
 difference buffer; workers claim (surface, chunk of cones) items from a shared atomic
 counter (:mod:`camplace.mapping.raster._atomic`) surface by surface, so that a thread slowed by
 the rest of the machine takes fewer chunks instead of holding up the others, and then
@@ -40,11 +40,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import prange
 
-from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
-from camplace.mapping.raster._atomic import fetch_add
-from camplace.mapping.raster._rowsum import sum_rows
+from camplace._jit import ngjit, ngjit_inline
+from camplace.mapping.raster._atomic import fetch_add, run_workers
+from camplace.mapping.raster._rowsum import sum_claimed_rows
 
 # Slack, in cells, when deciding whether a boundary point found by the row-range search
 # lies on the rectangle: the row range only has to contain the true one, so erring wide
@@ -53,9 +52,6 @@ _EDGE_SLACK = 1.0
 
 # Rows per block of the fast rows (:func:`_fast_rows`): their buffers stay in L1.
 _BLOCK = 64
-
-# Rows of the final sum claimed at a time.
-_ROWS_PER_CLAIM = 8
 
 
 @ngjit_inline
@@ -646,7 +642,64 @@ def _cones_on_surface(apex, axis, cos_half, start, stop, o, u, v, nrm, cell, row
     return total
 
 
-@ngjit_parallel
+@ngjit
+def count_worker(
+    apex,
+    axis,
+    cos_half,
+    origins,
+    us,
+    vs,
+    normals,
+    cells,
+    n_rows,
+    n_cols,
+    col_points,
+    col_offsets,
+    diff_offsets,
+    chunk,
+    counter,
+    buf,
+):
+    """One worker of :func:`count_kernel`: claim (surface, chunk of ``chunk`` cones) items
+    from ``counter[0]`` until none is left and add their runs to ``buf`` (the worker's
+    flat int32 difference buffer).  Returns the (cone, row) pairs visited."""
+    n = apex.shape[0]
+    n_surfaces = origins.shape[0]
+    n_chunks = (n + chunk - 1) // chunk
+    total = 0
+    while True:
+        # Claims go surface by surface (all chunks of surface 0, then of surface 1,
+        # ...): a worker's writes then stay within one surface's block, which
+        # measured 1.5x faster than taking every surface for each chunk.
+        claim = fetch_add(counter, 0, 1)
+        if claim >= n_chunks * n_surfaces:
+            break
+        si = claim // n_chunks
+        start = (claim - si * n_chunks) * chunk
+        stop = min(start + chunk, n)
+        if n_rows[si] == 0 or n_cols[si] == 0:
+            continue
+        total += _cones_on_surface(
+            apex,
+            axis,
+            cos_half,
+            start,
+            stop,
+            origins[si],
+            us[si],
+            vs[si],
+            normals[si],
+            cells[si],
+            n_rows[si],
+            n_cols[si],
+            col_points[col_offsets[si] : col_offsets[si + 1]],
+            buf,
+            diff_offsets[si],
+        )
+    return total
+
+
 def count_kernel(
     apex,
     axis,
@@ -677,68 +730,36 @@ def count_kernel(
     where its (rows, cols) counts start in ``out``; global row g is row ``row_index[g]``
     of surface ``row_surface[g]``.
 
-    ``n_workers`` workers, one ``prange`` iteration each with a private int32 difference
-    buffer, claim chunks of ``chunk`` cones from ``counter[0]`` (and then blocks of rows
-    to sum from ``counter[1]``) until none is left; ``counter`` (int64, two zeros) is
-    the caller's, so that the claims are seen by every thread.
+    ``n_workers`` workers (:func:`~camplace.mapping.raster._atomic.run_workers`: one
+    thread each), each with a private int32 difference buffer, claim chunks of ``chunk``
+    cones from ``counter[0]`` (:func:`count_worker`, and then blocks of rows to sum from
+    ``counter[1]``, :func:`~camplace.mapping.raster._rowsum.sum_claimed_rows`) until
+    none is left; ``counter`` (int64, two zeros) is the caller's.
     Returns the number of (cone, row) pairs visited.
     """
-    n = apex.shape[0]
-    n_surfaces = origins.shape[0]
     # int32 halves the private buffers; a worker adds at most one per cone to an entry,
     # and the caller keeps calls below 2**31 cones.
-    diff = np.zeros((n_workers, diff_offsets[n_surfaces]), dtype=np.int32)
-    visited = np.zeros(n_workers, dtype=np.int64)
-    n_chunks = (n + chunk - 1) // chunk
-    for k in prange(n_workers):
-        total = 0
-        buf = diff[k]
-        while True:
-            # Claims go surface by surface (all chunks of surface 0, then of surface 1,
-            # ...): a worker's writes then stay within one surface's block, which
-            # measured 1.5x faster than taking every surface for each chunk.
-            claim = fetch_add(counter, 0, 1)
-            if claim >= n_chunks * n_surfaces:
-                break
-            si = claim // n_chunks
-            start = (claim - si * n_chunks) * chunk
-            stop = min(start + chunk, n)
-            if n_rows[si] == 0 or n_cols[si] == 0:
-                continue
-            total += _cones_on_surface(
-                apex,
-                axis,
-                cos_half,
-                start,
-                stop,
-                origins[si],
-                us[si],
-                vs[si],
-                normals[si],
-                cells[si],
-                n_rows[si],
-                n_cols[si],
-                col_points[col_offsets[si] : col_offsets[si + 1]],
-                buf,
-                diff_offsets[si],
-            )
-        visited[k] = total
-    n_all = row_surface.shape[0]
-    n_blocks = (n_all + _ROWS_PER_CLAIM - 1) // _ROWS_PER_CLAIM
-    for k in prange(n_workers):
-        while True:
-            claim = fetch_add(counter, 1, 1)
-            if claim >= n_blocks:
-                break
-            sum_rows(
-                diff,
-                row_surface,
-                row_index,
-                n_cols,
-                diff_offsets,
-                out_offsets,
-                claim * _ROWS_PER_CLAIM,
-                min((claim + 1) * _ROWS_PER_CLAIM, n_all),
-                out,
-            )
-    return visited.sum()
+    diff = np.zeros((n_workers, diff_offsets[origins.shape[0]]), dtype=np.int32)
+    visited = run_workers(
+        n_workers,
+        lambda k: count_worker(
+            apex,
+            axis,
+            cos_half,
+            origins,
+            us,
+            vs,
+            normals,
+            cells,
+            n_rows,
+            n_cols,
+            col_points,
+            col_offsets,
+            diff_offsets,
+            chunk,
+            counter,
+            diff[k],
+        ),
+    )
+    run_workers(n_workers, lambda k: sum_claimed_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets, counter, out))
+    return sum(visited)

@@ -11,6 +11,7 @@ every worker's row of ``diff``, its (rows, cols) int64 counts at ``out_offsets[s
 from __future__ import annotations
 
 from camplace._jit import ngjit
+from camplace.mapping.raster._atomic import fetch_add
 
 
 @ngjit
@@ -30,3 +31,31 @@ def sum_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets, g0
             for j in range(n_workers):
                 running += diff[j, src + col]
             out[dst + col] += running
+
+
+# Rows of the final sum claimed at a time.
+ROWS_PER_CLAIM = 8
+
+
+@ngjit
+def sum_claimed_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets, counter, out):
+    """One worker of the final pass: claim blocks of ``ROWS_PER_CLAIM`` global rows from
+    ``counter[1]`` and :func:`sum_rows` them until none is left."""
+    n_all = row_surface.shape[0]
+    n_blocks = (n_all + ROWS_PER_CLAIM - 1) // ROWS_PER_CLAIM
+    while True:
+        claim = fetch_add(counter, 1, 1)
+        if claim >= n_blocks:
+            break
+        sum_rows(
+            diff,
+            row_surface,
+            row_index,
+            n_cols,
+            diff_offsets,
+            out_offsets,
+            claim * ROWS_PER_CLAIM,
+            min((claim + 1) * ROWS_PER_CLAIM, n_all),
+            out,
+        )
+    return 0

@@ -58,12 +58,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import prange
 
-from camplace._jit import ngjit, ngjit_inline, ngjit_parallel
-from camplace.mapping.raster._atomic import fetch_add
+from camplace._jit import ngjit, ngjit_inline
+from camplace.mapping.raster._atomic import fetch_add, run_workers
 from camplace.mapping.raster._kernel import line_interval, row_range, to_columns
-from camplace.mapping.raster._rowsum import sum_rows
+from camplace.mapping.raster._rowsum import sum_claimed_rows
 
 CAPSULE = 0
 BOX = 1
@@ -75,9 +74,6 @@ N_SIDES = 16
 # Slack [cells] around the rectangle when clipping the polygons of the row ranges and row
 # intervals: they only have to hold the true ones.
 _SLACK = 1.0
-
-# Rows of the final sum claimed at a time.
-_ROWS_PER_CLAIM = 8
 
 # Largest polygon the clipper sees: 4 corners plus one vertex per half-plane (also holds
 # the 2 N_SIDES projected corners of a cylinder's prism).
@@ -437,7 +433,7 @@ def _planes_rows(planes, wx, wy, wz, ux, uy, uz, vx, vy, vz, cell, rows, cols, x
     ya[2] = sv
     xa[3] = -slack
     ya[3] = sv
-    n = 4
+    n = np.int64(4)  # not a literal 4: one specialisation of _clip (see camplace._jit)
     for k in range(4):
         nx = planes[k, 0]
         ny = planes[k, 1]
@@ -888,7 +884,7 @@ def _polygon_interval(w0x, w0y, w0z, ux, uy, uz, mx, my, mz, cons, n_cons, su, s
     ya[1] = -slack
     xa[2] = 1.0
     ya[2] = su + slack
-    n = 3
+    n = np.int64(3)
     for k in range(n_cons):
         cx = cons[k, 0]
         cy = cons[k, 1]
@@ -971,7 +967,7 @@ def _prepare(kind, p, st, planes, ray, pk):
         st[7] = b3
         has_planes = _tangent_planes(p, planes, ray)
         if has_planes and a3 > 0.0 and b3 > 0.0:
-            fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, True)
+            fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, np.bool_(True))
         end = -1
         inner = False
         if not has_planes:
@@ -989,7 +985,7 @@ def _prepare(kind, p, st, planes, ray, pk):
             st[10] = a2
             st[11] = a3
             if inner and a3 > 0.0:
-                fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, False)
+                fast, eps_ang, r_far = _fast_setup(p, planes, ray, pk, np.bool_(False))
                 single = fast
             a0, a1, a2, a3 = _ball_cone(mx, my, mz, p[e3], p[e3 + 1], p[e3 + 2], rho * (1.0 + 1e-6))
             st[0] = a0
@@ -1224,7 +1220,7 @@ def _capsule_row(row, cell, wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, has_plan
     t = (row + 0.5) * cell
     lo_s, hi_s = _capsule_interval(wx + t * vx, wy + t * vy, wz + t * vz, ux, uy, uz, ca, cb, has_planes, planes)
     lo, hi = to_columns(lo_s, hi_s, inv_cell, cols)
-    return _settle(lo, hi, CAPSULE, p, cp, cols, t * vx, t * vy, t * vz)
+    return _settle(lo, hi, np.int64(CAPSULE), p, cp, cols, t * vx, t * vy, t * vz)
 
 
 @ngjit
@@ -1332,11 +1328,11 @@ def _shadow_on_surface(
     width = cols + 1
     if single:
         fast_here = _surface_constants(
-            wx, wy, wz, ux, uy, uz, vx, vy, vz, ce, ce, planes, o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, False
+            wx, wy, wz, ux, uy, uz, vx, vy, vz, ce, ce, planes, o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, np.bool_(False)
         )
     else:
         fast_here = fast and _surface_constants(
-            wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, True
+            wx, wy, wz, ux, uy, uz, vx, vy, vz, ca, cb, planes, o, mx, my, mz, su, rows * cell, cc, pc, sc, eps_ang, pk, np.bool_(True)
         )
     r_far2 = r_far * r_far * (1.0 + 1e-6) + 1e-12
     if fast_here:
@@ -1414,7 +1410,7 @@ def _shadow_on_surface(
 
 
 @ngjit
-def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets, diff_offsets, chunk, counter, buf):
+def shadow_worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets, diff_offsets, chunk, counter, buf):
     """One worker of :func:`shadow_kernel`: claim chunks of ``chunk`` shadows from
     ``counter[0]`` until none is left; per chunk, set every shadow up once, then take
     the surfaces one by one (a worker's writes stay within one surface's block for a
@@ -1498,7 +1494,6 @@ def _worker(kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_poi
     return total
 
 
-@ngjit_parallel
 def shadow_kernel(
     kinds,
     prm,
@@ -1524,37 +1519,20 @@ def shadow_kernel(
 
     ``kinds[i]`` and ``prm[i]`` describe shadow i (see the module docstring); the surface
     arrays are those of :func:`camplace.mapping.raster._kernel.count_kernel`.  ``n_workers``
-    workers, one ``prange`` iteration each with a private int32 difference buffer, claim
-    chunks of ``chunk`` shadows from ``counter[0]`` (then blocks of rows to sum from
-    ``counter[1]``) until none is left; ``counter`` (int64, two zeros) is the caller's.
-    The parallel loops only call plain jitted functions (:func:`_worker`,
-    :func:`camplace.mapping.raster._rowsum.sum_rows`), which keeps numba's parallel lowering,
-    the bulk of a cold start, small.  Returns the number of (shadow, row) pairs visited.
+    workers (:func:`~camplace.mapping.raster._atomic.run_workers`: one thread each), each
+    with a private int32 difference buffer, claim chunks of ``chunk`` shadows from
+    ``counter[0]`` (:func:`shadow_worker`, then blocks of rows to sum from ``counter[1]``,
+    :func:`~camplace.mapping.raster._rowsum.sum_claimed_rows`) until none is left;
+    ``counter`` (int64, two zeros) is the caller's.  Returns the number of (shadow, row)
+    pairs visited.
     """
-    n_surfaces = origins.shape[0]
     # int32 halves the private buffers; the caller keeps calls below 2**31 shadows.
-    diff = np.zeros((n_workers, diff_offsets[n_surfaces]), dtype=np.int32)
-    visited = np.zeros(n_workers, dtype=np.int64)
-    for k in prange(n_workers):
-        visited[k] = _worker(
+    diff = np.zeros((n_workers, diff_offsets[origins.shape[0]]), dtype=np.int32)
+    visited = run_workers(
+        n_workers,
+        lambda k: shadow_worker(
             kinds, prm, origins, us, vs, normals, cells, n_rows, n_cols, col_points, col_offsets, diff_offsets, chunk, counter, diff[k]
-        )
-    n_all = row_surface.shape[0]
-    n_blocks = (n_all + _ROWS_PER_CLAIM - 1) // _ROWS_PER_CLAIM
-    for k in prange(n_workers):
-        while True:
-            claim = fetch_add(counter, 1, 1)
-            if claim >= n_blocks:
-                break
-            sum_rows(
-                diff,
-                row_surface,
-                row_index,
-                n_cols,
-                diff_offsets,
-                out_offsets,
-                claim * _ROWS_PER_CLAIM,
-                min((claim + 1) * _ROWS_PER_CLAIM, n_all),
-                out,
-            )
-    return visited.sum()
+        ),
+    )
+    run_workers(n_workers, lambda k: sum_claimed_rows(diff, row_surface, row_index, n_cols, diff_offsets, out_offsets, counter, out))
+    return sum(visited)

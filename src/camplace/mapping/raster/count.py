@@ -7,7 +7,6 @@ the numba kernel in :mod:`camplace.mapping.raster._kernel`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numba
@@ -78,8 +77,8 @@ def count_cones(cones: Cones, surfaces: Sequence[Surface], *, out: list[np.ndarr
     to the cells it covers.  The result is exactly that of evaluating the predicate on
     every cell, except where rounding makes the predicate itself non-convex along a
     row, which takes centres lying exactly on a cone's boundary (see
-    :mod:`camplace.mapping.raster`).  Runs on numba's thread pool (``numba.set_num_threads``);
-    small jobs run on one thread.
+    :mod:`camplace.mapping.raster`).  Runs on as many threads as numba may use
+    (``numba.set_num_threads``); small jobs run on one thread.
 
     Examples
     --------
@@ -185,20 +184,8 @@ def count_in_batches(n: int, packed: dict, call, batching: Batching, n_threads: 
         n_workers = max(1, min(n_threads, stop - start))
         per_chunk = -(-(stop - start) // (batching.chunks_per_worker * n_workers))
         size = chunk or min(batching.max_chunk, max(batching.min_chunk, per_chunk))
-        with thread_pool(min(n_workers, pool)):
-            visited += int(call(start, stop, n_workers, size, flat))
+        visited += int(call(start, stop, n_workers, size, flat))
     return flat, visited
-
-
-@contextmanager
-def thread_pool(n: int):
-    """Run numba's parallel regions on ``n`` threads (numba's setting is per thread)."""
-    before = numba.get_num_threads()
-    numba.set_num_threads(n)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(before)
 
 
 def _check_cones(cones: Cones) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
