@@ -54,13 +54,17 @@ _EDGE_SLACK = 1.0
 _BLOCK = 64
 
 
-@ngjit_inline
+@ngjit
 def _inside(cp, col, yvx, yvy, yvz, px, py, pz, ax, ay, az, c2):
     """The membership predicate for the centre of cell ``col`` of a row.
 
     ``cp[col]`` = origin + ((col + 0.5) * cell) * u (see :func:`column_points`), ``yv`` =
     ((row + 0.5) * cell) * v, ``p`` the apex, ``a`` the axis and ``c2`` = c * c: the
     centre is ``cp[col] + yv``, summed in the order of ``Surface.cell_centres``.
+
+    An ordinary call, not inlined in numba's IR: the checked rows (:func:`_settle_run`,
+    :func:`_probe`) call it eleven times, and eleven inlined copies were a large part of
+    the kernel's first compile (LLVM still inlines it).
     """
     wx = (cp[col, 0] + yvx) - px
     wy = (cp[col, 1] + yvy) - py
