@@ -11,8 +11,10 @@ shared machine); for the last cold run, the first-compile time of each kernel mo
 (its top-level compiles, helpers inside), and every function compiled with the number
 of its type specialisations, its own compile time (nested compiles, numba's
 ``numba:compile`` events inside it, taken out) and its time with its helpers.
-``--baseline`` runs another checkout's sources (a copy of ``main``'s ``src``) alternately
-in the same invocation and prints the ratio of the cold wall times.  The load average
+The compile CPU time is the cold run's CPU time less the warm run's (what the command
+itself does costs the same in both).  ``--baseline`` runs another checkout's sources (a
+copy of ``main``'s ``src``) alternately in the same invocation and prints the ratios of
+the cold wall, cold CPU and compile CPU times.  The load average
 is printed at the start, after each cold/warm pair and at the end.
 """
 
@@ -134,11 +136,23 @@ def main() -> int:
                 if args.signatures or len(items) > 1:
                     for incl, excl, sig in items:
                         print(f"        {excl:6.1f} s  {sig[:200]}")
+        for name, _ in sources:
+            # What the kernels' first compile costs: the cold run's CPU time less the warm
+            # run's (the command's own work, the same in both), per pair, then the median.
+            compile_cpu = _median([c["cpu"] - w["cpu"] for c, w, _ in results[name]])
+            print(f"\n{name}: compile CPU (cold less warm, median) {compile_cpu:.1f} s")
+            harness.emit(f"{name} compile", cpu_s=compile_cpu)
         if args.baseline:
-            a = _median([c["process_wall"] for c, _, _ in results["this"]])
-            b = _median([c["process_wall"] for c, _, _ in results["baseline"]])
-            print(f"\ncold wall, this / baseline: {a / b:.2f}")
-            harness.emit("cold wall ratio", this_over_baseline=harness.ratio(a, b))
+            print()
+            for label, figure in (
+                ("cold wall", lambda c, w: c["process_wall"]),
+                ("cold CPU", lambda c, w: c["cpu"]),
+                ("compile CPU (cold less warm)", lambda c, w: c["cpu"] - w["cpu"]),
+            ):
+                a = _median([figure(c, w) for c, w, _ in results["this"]])
+                b = _median([figure(c, w) for c, w, _ in results["baseline"]])
+                print(f"{label}, this / baseline: {a / b:.2f}")
+                harness.emit(f"{label} ratio", this_over_baseline=harness.ratio(a, b))
         print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 
