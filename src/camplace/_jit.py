@@ -80,15 +80,14 @@ def readonly(*arrays) -> list:
 
 #: What a first call compiles, by kernel module, and about how long it takes [s] of one
 #: core on the project's 2-core machine (``benchmarks/bench_cold.py``, an empty
-#: NUMBA_CACHE_DIR: the rasteriser 9 s at a load average of 3, the visibility kernels
-#: about 10 s (their prange body is a function of its own), the shadow kernel about 22 s
-#: (its parallel loops only call plain functions, which numba compiles once); a loaded
-#: machine takes several times longer).
+#: NUMBA_CACHE_DIR, load average 3: the cones 2 s, the rest of the rasteriser 5 s, the
+#: shadow kernel 17 s, the visibility kernels 7.5 s; a loaded machine takes several times
+#: longer).
 STAGES = {
-    "camplace.mapping.raster._cones": ("the rasteriser", 5),  # its cones: part of the rasteriser to the user
-    "camplace.mapping.raster._kernel": ("the rasteriser", 10),
-    "camplace.mapping.raster._shadow_kernel": ("the body and obstacle shadows", 25),
-    "camplace.visibility._kernel": ("the visibility kernels", 10),
+    "camplace.mapping.raster._cones": ("the rasteriser", 2),  # its cones: part of the rasteriser to the user
+    "camplace.mapping.raster._kernel": ("the rasteriser", 5),
+    "camplace.mapping.raster._shadow_kernel": ("the body and obstacle shadows", 17),
+    "camplace.visibility._kernel": ("the visibility kernels", 8),
 }
 
 
@@ -122,7 +121,7 @@ def is_cold(module_name: str) -> bool:
 
 def compile_notice(module_names) -> str | None:
     """What to tell the user before kernels are compiled, or None when they are cached:
-    ``compiling the rasteriser, once per install (about 10 s)…``."""
+    ``compiling the rasteriser, once per install (about 7 s)…``."""
     cold = [name for name in module_names if is_cold(name)]
     if not cold:
         return None
