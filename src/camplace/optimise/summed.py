@@ -131,6 +131,7 @@ def solve_layout(
         A bad option.
     """
     t0 = time.perf_counter()
+    resolve_solver(solver, time_limit)  # a bad solver or limit before any work (the limit is then shortened by it)
     measure = lab.separation if separation is None else separation
     min_sep = lab.min_separation_deg if min_separation_deg is None else min_separation_deg
     k_total, min_sep, measure = check_request(cameras, min_sep, measure)
