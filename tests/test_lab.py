@@ -666,7 +666,7 @@ ERRORS = [
     ),
     (
         ROOM + "cameras: [{name: a, position: [0, 0, 1], kept: true}]",
-        "lab.yaml: cameras[0].kept: unknown key (did you mean 'keep'?); expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm",
+        "lab.yaml: cameras[0].kept: unknown key (did you mean 'keep'?); expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm, ray_error_deg",
     ),
     ("grid: {cell: 0.01}", "lab.yaml: room: missing; expected the laboratory volume, a mapping with x, y, z: [low, high] [m]"),
     ("room: {x: [0, 1], y: [0, 1]}", "lab.yaml: room.z: missing; expected [low, high] [m]"),
@@ -708,7 +708,7 @@ ERRORS = [
     (ROOM + "cameras: {name: a}", "lab.yaml: cameras: {'name': 'a'} is a mapping; expected a list of cameras, each with name and position"),
     (
         ROOM + "cameras: [cam1]",
-        "lab.yaml: cameras[0]: 'cam1' is a string; expected a mapping with keys name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm",
+        "lab.yaml: cameras[0]: 'cam1' is a string; expected a mapping with keys name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm, ray_error_deg",
     ),
     (ROOM + "cameras: [{name: a, position: [0, 0, 1], keep: 1}]", "lab.yaml: cameras[0].keep: 1 is a number; expected true or false"),
     (

@@ -101,7 +101,7 @@ ROOM_OF = "outside the room of lab.yaml"
         ),
         (
             {"cameras": [{"name": "a", "position": [1, 0, 1], "zoom": 2}]},
-            "l.yaml: cameras[0].zoom: unknown key; expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm",
+            "l.yaml: cameras[0].zoom: unknown key; expected one of name, position, surface, keep, aim, roll, fov, focal_px, sensor_px, max_range, residual_mm, ray_error_deg",
         ),
         (
             {"cameras": [{"name": "a", "position": [1, 0, 1], "keep": "yes"}]},

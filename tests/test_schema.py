@@ -66,8 +66,9 @@ def test_accessors():
         "sensor_px",
         "max_range",
         "residual_mm",
+        "ray_error_deg",
     )
-    assert schema.keys("camera") == ("fov", "focal_px", "sensor_px", "max_range")
+    assert schema.keys("camera") == ("fov", "focal_px", "sensor_px", "max_range", "ray_error_px", "resolution_px")
     assert schema.required("cameras[]") == ("name", "position")
     assert schema.field("cameras", "layout").required and not schema.field("cameras").required
     with pytest.raises(KeyError, match="required"):
@@ -167,10 +168,10 @@ mounting:
   setback: 0.1
   tiers: [[1.5, 2.2], [2.2, 3.0], ceiling]
   exclude: [{name: door, surface: x_min, x: [null, 1], y: [1, 2], z: [0, 2]}]
-camera: {fov: [56, 42], max_range: 14}
+camera: {fov: [56, 42], max_range: 14, ray_error_px: 0.35, resolution_px: 1920}
 cameras:
   - {name: c, position: [0.1, 2.5, 4], surface: x_min, keep: true, aim: [5, 1, 4], roll: 2.5, fov: [60, 45],
-     max_range: 11, residual_mm: 0.25}
+     max_range: 11, residual_mm: 0.25, ray_error_deg: 0.004}
   - {name: d, position: [9.9, 2.5, 4], aim: {pan: 170, tilt: -25}, roll: -4, focal_px: [1100, 1100], sensor_px: [1280, 1024]}
 target: [5, 1, 4]
 separation: {min_deg: 60, min_sight_deg: 20, measure: 3d, objective: coverage, min_cameras: 3}

@@ -233,6 +233,16 @@ _DEFAULT_LENS_DOC = (
     "none (or null) = every direction, the paper's all-seeing camera."
 )
 
+#: ``camera.ray_error_px``: a marker's image-centre error [px].  A calibration reports
+#: the RMS reprojection error of the wand's markers (Vicon's IMAGE_ERROR: 0.09-0.12 px on
+#: the bundled example, examples/calibration/gait-lab.xcp); a marker on a moving subject,
+#: smaller and partly occluded, is centred less well, so the default is about twice that.
+#: An assumption to replace by your own system's figure.
+RAY_ERROR_PX = 0.2
+#: ``camera.resolution_px``: pixels across the default lens's horizontal field of view,
+#: the MX40+'s sensor width (2352 x 1728 px).
+RESOLUTION_PX = 2352.0
+
 #: ``camera.fov`` for a camera without a lens (the paper's all-seeing camera), as lab
 #: files write it; YAML's ``null`` reads the same.
 NO_LENS = "none"
@@ -329,6 +339,14 @@ _CAMERA = (
         "cameras[].residual_mm",
         "number",
         "The calibration's 3-D residual [mm], shown in reports; null = none.",
+        default=None,
+        check="non-negative",
+    ),
+    Field(
+        "cameras[].ray_error_deg",
+        "number",
+        "The angular error of the camera's rays [degrees] (from a Vicon calibration's IMAGE_ERROR), "
+        "for the predicted trajectory jumps; null = the lab's (camera.ray_error_px).",
         default=None,
         check="non-negative",
     ),
@@ -541,6 +559,26 @@ LAB_FIELDS: tuple[Field, ...] = (
             doc=_DEFAULT_LENS_DOC if f.name == "fov" else f.doc,
         )
         for f in _LENS("camera", "each camera's")
+    ),
+    Field(
+        "camera.ray_error_px",
+        "number",
+        "The error of a marker's image centre [px] (the RMS of the 2-D error, both image axes together) "
+        "of every camera without its own (cameras[].ray_error_deg): what the predicted "
+        "trajectory jumps at each camera drop-in and drop-out follow from.",
+        default=RAY_ERROR_PX,
+        check="positive",
+        attr="camera.ray_error_px",
+        comment="a marker's image-centre error [px]",
+    ),
+    Field(
+        "camera.resolution_px",
+        "number",
+        "Pixels across the horizontal field of view: with it, ray_error_px becomes an angle.",
+        default=RESOLUTION_PX,
+        check="positive",
+        attr="camera.resolution_px",
+        comment="pixels across the horizontal field of view",
     ),
     Field("cameras", "list", "The cameras the lab has now.", default=(), attr="cameras"),
     *_CAMERA,

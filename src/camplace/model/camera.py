@@ -28,6 +28,8 @@ class Camera(ArrayEq):
     ``fov_deg`` the full horizontal and vertical field of view [degrees];
     ``max_range`` [m] beyond which the camera sees no marker;
     ``residual_mm`` the calibration's 3-D residual [mm] (NaN when not from a calibration);
+    ``ray_error_deg`` the angular error of its rays [degrees] (NaN: the lab's
+    ``camera.ray_error_px``), from a calibration's image residual where it has one;
     ``roll_deg`` the turn [degrees] about the optical axis when there is no ``rotation``
     (0: image rows parallel to the floor; see :func:`look_rotation`).
 
@@ -48,6 +50,7 @@ class Camera(ArrayEq):
     max_range: float | None = None
     residual_mm: float = float("nan")
     roll_deg: float = 0.0
+    ray_error_deg: float = float("nan")
 
     def __post_init__(self):
         object.__setattr__(self, "position", frozen_array(self.position, shape=(3,)))
@@ -62,6 +65,7 @@ class Camera(ArrayEq):
         if self.max_range is not None:
             object.__setattr__(self, "max_range", float(self.max_range))
         object.__setattr__(self, "roll_deg", float(self.roll_deg))
+        object.__setattr__(self, "ray_error_deg", float(self.ray_error_deg))
 
     @property
     def has_model(self) -> bool:
@@ -106,7 +110,10 @@ class CameraModel(ArrayEq):
     ``fov_deg``: full horizontal and vertical field of view [degrees]; by default the
     schema's lens (:data:`camplace.config.schema.DEFAULT_LENS`, a camera has a lens),
     None: every direction (the paper's all-seeing camera, ``camera: {fov: none}``);
-    ``max_range`` [m] beyond which no marker is seen (None: no limit).  Candidates and
+    ``max_range`` [m] beyond which no marker is seen (None: no limit);
+    ``ray_error_px`` a marker's image-centre error [px] and ``resolution_px`` the pixels
+    across the horizontal field of view, which make it an angle (the ray-error model of
+    the predicted trajectory jumps, :mod:`camplace.visibility.jumps`).  Candidates and
     cameras without an aim look at the target with roll 0.
 
     >>> CameraModel().fov_deg, CameraModel(fov_deg=None).is_set
@@ -115,12 +122,16 @@ class CameraModel(ArrayEq):
 
     fov_deg: tuple[float, float] | None = schema.default("camera.fov")
     max_range: float | None = schema.default("camera.max_range")
+    ray_error_px: float = schema.default("camera.ray_error_px")
+    resolution_px: float = schema.default("camera.resolution_px")
 
     def __post_init__(self):
         if self.fov_deg is not None:
             object.__setattr__(self, "fov_deg", tuple(float(v) for v in self.fov_deg))
         if self.max_range is not None:
             object.__setattr__(self, "max_range", float(self.max_range))
+        object.__setattr__(self, "ray_error_px", float(self.ray_error_px))
+        object.__setattr__(self, "resolution_px", float(self.resolution_px))
 
     @property
     def is_set(self) -> bool:

@@ -6,7 +6,7 @@ layout scored against a map) and :class:`RecordedInfo` (what a layout file recor
 the solve that wrote it).  Each ``to_dict()`` gives the plain mapping the layout file,
 the JSON outputs and the reports show, its keys in a fixed order; nested blocks
 (:class:`TierTable`, :class:`Violation`, :class:`Alternative`, :class:`CoverageFigures`,
-:class:`FailureFigures`) are records of their own.  The separation table (per camera:
+:class:`FailureFigures`, :class:`JumpFigures`) are records of their own.  The separation table (per camera:
 azimuth, elevation, neighbours) is a mapping of camera name to :class:`SeparationRow`.
 """
 
@@ -191,6 +191,77 @@ class FailureFigures:
         }
         if self.trials is not None:
             out["trials"] = {name: f.to_dict() for name, f in self.trials.items()}
+        return out
+
+
+@dataclass(frozen=True)
+class MarkerJumps:
+    """One marker's predicted trajectory jumps (:mod:`camplace.visibility.jumps`):
+    ``transitions`` the frames at which the set of cameras seeing it changes with at
+    least 2 cameras on both sides (each has a predicted RMS jump), ``unreconstructed``
+    the changes to or from fewer than 2 (the trajectory starts or ends a gap there: no
+    jump is defined), ``above`` the jumps above the threshold, and the jumps' median,
+    95th percentile and largest [mm] (None without a transition)."""
+
+    label: str
+    transitions: int
+    unreconstructed: int
+    above: int
+    median_mm: float | None
+    p95_mm: float | None
+    max_mm: float | None
+
+    def to_dict(self) -> dict:
+        return {
+            "label": self.label,
+            "transitions": self.transitions,
+            "unreconstructed": self.unreconstructed,
+            "above": self.above,
+            "median_mm": self.median_mm,
+            "p95_mm": self.p95_mm,
+            "max_mm": self.max_mm,
+        }
+
+
+@dataclass(frozen=True)
+class JumpFigures:
+    """A layout's predicted trajectory jumps at every camera drop-in and drop-out
+    (:func:`camplace.visibility.jumps.layout_jumps`): the threshold [mm], the
+    marker-frames with a jump (``transitions``) and without one (``unreconstructed``:
+    to or from fewer than 2 cameras), ``above``: (threshold [mm], marker-frames with a
+    larger jump) for 0.5, 1 and 2 mm and the threshold, the jumps' median, 95th
+    percentile, largest and RMS [mm] (None without a transition), and per marker."""
+
+    threshold_mm: float
+    transitions: int
+    unreconstructed: int
+    above: tuple[tuple[float, int], ...]
+    median_mm: float | None
+    p95_mm: float | None
+    max_mm: float | None
+    rms_mm: float | None
+    markers: tuple[MarkerJumps, ...] = ()
+
+    @property
+    def above_threshold(self) -> int:
+        """Marker-frames whose predicted jump exceeds ``threshold_mm``."""
+        return dict(self.above)[self.threshold_mm]
+
+    def to_dict(self, markers: bool = True) -> dict:
+        """Plain data; ``markers=False`` leaves out the per-marker figures (layout files)."""
+        out = {
+            "threshold_mm": self.threshold_mm,
+            "transitions": self.transitions,
+            "unreconstructed": self.unreconstructed,
+            "above_threshold": self.above_threshold,
+            "above_mm": {f"{mm:g}": n for mm, n in self.above},
+            "median_mm": self.median_mm,
+            "p95_mm": self.p95_mm,
+            "max_mm": self.max_mm,
+            "rms_mm": self.rms_mm,
+        }
+        if markers:
+            out["markers"] = [m.to_dict() for m in self.markers]
         return out
 
 
@@ -409,7 +480,9 @@ class EvaluationInfo:
     """A given layout scored against a map (:func:`camplace.optimise.evaluate_layout`):
     the summed score of its cameras, its separations, the pairs closer than the minimum,
     the tier table when the tier rule applies and, with trials, the failure of one
-    camera (:func:`camplace.optimise.failure.layout_failures`)."""
+    camera (:func:`camplace.optimise.failure.layout_failures`) and the predicted
+    trajectory jumps (:func:`camplace.visibility.jumps.layout_jumps`; the layout file
+    keeps their totals)."""
 
     objective: float
     statistic: str
@@ -426,6 +499,7 @@ class EvaluationInfo:
     failure: FailureFigures | None = None
     solved_on: tuple[str, ...] = ()
     objective_kind: str = "evaluated"
+    jumps: JumpFigures | None = None
     alternatives: tuple[Alternative, ...] = ()
     notes: tuple[str, ...] = ()
 
@@ -446,6 +520,7 @@ class EvaluationInfo:
             "cameras": _table(self.cameras),
             **_tiers_entry(self.tiers),
             **({} if self.failure is None else {"failure": self.failure.to_dict()}),
+            **({} if self.jumps is None else {"jumps": self.jumps.to_dict(markers=False)}),
         }
 
 

@@ -82,7 +82,9 @@ packs the inputs (:func:`predict_states` for arrays, :func:`visibility` for a la
 and trials); the numba kernel in :mod:`camplace.visibility._kernel` sees only arrays and
 scalars and runs in parallel over (camera, frame) tasks that each own their output row;
 :mod:`~camplace.visibility.result` holds the :class:`Visibility` result and its
-figures; :mod:`~camplace.visibility.states` the state flags.  ``benchmarks/naive_visibility.py``
+figures; :mod:`~camplace.visibility.states` the state flags;
+:mod:`~camplace.visibility.jumps` the predicted trajectory jump at each change of a
+marker's camera set (the ray-error model and the least-squares point's covariance).  ``benchmarks/naive_visibility.py``
 is the kernel's slow, obvious twin (``atan2`` angles and ``asin`` radii, pair by pair;
 segment distances from end-point distances and the lines' closest points; slab tests).
 """

@@ -197,6 +197,19 @@ class Visibility(ArrayEq):
         n = self.n_seeing()
         return ((n[1:] != n[:-1]) & both).sum(axis=0)
 
+    def set_changes(self) -> np.ndarray:
+        """(n_frames, n_markers) bool: the set of cameras seeing the marker differs from
+        the previous frame's (same trial, the marker in the data in both; False in each
+        trial's first frame).  A camera joining and another leaving in one frame is one
+        change; a change to or from fewer than 2 cameras is one too."""
+        out = np.zeros((self.n_frames, self.n_markers), dtype=bool)
+        if self.n_frames < 2 or self.n_cameras == 0:
+            return out
+        both = self._continues()[1:, None] & self.valid[1:] & self.valid[:-1]
+        seen = self.seen
+        out[1:] = (seen[:, 1:] != seen[:, :-1]).any(axis=0) & both
+        return out
+
     def longest_gap(self) -> np.ndarray:
         """(n_cameras, n_markers) longest run of consecutive frames [frames] in which the
         camera loses the marker (runs end at data gaps and at trial boundaries)."""

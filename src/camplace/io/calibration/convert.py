@@ -11,6 +11,7 @@ cameras in one way.
 
 from __future__ import annotations
 
+import math
 import os
 import stat
 import warnings
@@ -117,7 +118,8 @@ def to_layout(calibration: Calibration, lab=None, *, name: str | None = None, ke
         ``position`` [m], ``rotation`` (camera to lab; columns image right, image down,
         optical axis), ``aim`` (the point of the optical axis nearest the target),
         ``fov_deg`` (horizontal, vertical) [degrees] from ``2 atan(sensor_px / (2 focal_px))``
-        and ``residual_mm`` (NaN when the file has none).
+        ``residual_mm`` (NaN when the file has none) and ``ray_error_deg``
+        (:func:`ray_error_deg`).
     """
     if calibration.cameras and lab is not None and calibration.up != lab.up:
         raise CalibrationError(
@@ -138,10 +140,22 @@ def to_layout(calibration: Calibration, lab=None, *, name: str | None = None, ke
                 rotation=c.rotation,
                 fov_deg=c.fov_deg,
                 residual_mm=float(c.residual_mm),
+                ray_error_deg=ray_error_deg(c),
             )
         )
     stem = Path(calibration.source).name.split(".")[0] or "calibration"
     return Layout(cameras=tuple(cams), target=target, name=name or stem)
+
+
+def ray_error_deg(camera) -> float:
+    """The angular error of a calibrated camera's rays [degrees]: its 2-D image residual
+    [px] (Vicon ``IMAGE_ERROR``) over its focal length [px], NaN when the file gives no
+    image residual (Qualisys and OptiTrack files: their cameras take the lab's
+    ``camera.ray_error_px``)."""
+    px = float(camera.residual_px)
+    if not math.isfinite(px):
+        return float("nan")
+    return math.degrees(math.atan(px / float(np.mean(camera.focal_px))))
 
 
 #: ``camplace.calibration_layout``: :func:`to_layout` under a name that says what it takes.

@@ -557,6 +557,12 @@ def _camera_model(r: Checker, m: dict, path: str, position: list[float], up: str
         if res < 0:
             raise r.error(f"{path}.residual_mm", f"{show(m['residual_mm'])} is negative", expected)
         out["residual_mm"] = res
+    if m.get("ray_error_deg") is not None:
+        expected = "an angle [degrees] >= 0"
+        err = r.number(m["ray_error_deg"], f"{path}.ray_error_deg", expected)
+        if not 0 <= err < 90:
+            raise r.error(f"{path}.ray_error_deg", f"{show(m['ray_error_deg'])} is outside [0, 90)", expected + " and below 90")
+        out["ray_error_deg"] = err
     return out
 
 
@@ -640,7 +646,16 @@ def _camera_section(r: Checker, value) -> CameraModel:
         fov = schema.default("camera.fov")
     elif fov == schema.NO_LENS:
         fov = None
-    return CameraModel(fov_deg=fov, max_range=lens["max_range"])
+    pixels = {}
+    for key in ("ray_error_px", "resolution_px"):
+        pixels[key] = schema.default(f"camera.{key}")
+        if m.get(key) is not None:
+            expected = "a number of pixels > 0"
+            x = r.number(m[key], f"camera.{key}", expected)
+            if not x > 0:
+                raise r.error(f"camera.{key}", f"{show(m[key])} is not positive", expected)
+            pixels[key] = x
+    return CameraModel(fov_deg=fov, max_range=lens["max_range"], **pixels)
 
 
 def _separation(r: Checker, value) -> tuple[float, str, str, int, float]:

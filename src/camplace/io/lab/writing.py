@@ -196,7 +196,7 @@ def camera_model_entries(camera: Camera, up: str = "z") -> dict:
     """A camera's model as the keys of its file entry, full precision (so that reading
     them back gives the same model; angles from a rotation to 1e-10 degrees): ``aim`` (a point, or ``{pan, tilt}`` [degrees] when
     the camera has a ``rotation``, then with its ``roll``), ``roll`` [degrees], ``fov``
-    [degrees], ``max_range`` [m], ``residual_mm``; keys left out where not given.
+    [degrees], ``max_range`` [m], ``residual_mm``, ``ray_error_deg``; keys left out where not given.
 
     A camera with both a rotation and an aim point is written by its rotation (which
     overrides the aim).
@@ -219,6 +219,8 @@ def camera_model_entries(camera: Camera, up: str = "z") -> dict:
         out["max_range"] = float(camera.max_range)
     if math.isfinite(camera.residual_mm):
         out["residual_mm"] = float(camera.residual_mm)
+    if math.isfinite(camera.ray_error_deg):
+        out["ray_error_deg"] = float(camera.ray_error_deg)
     return out
 
 
@@ -231,7 +233,10 @@ def camera_model_yaml(camera: Camera, up: str = "z") -> list[tuple[str, str]]:
         elif isinstance(value, list):
             text = _list(float_text(x) for x in value) + ("  # [h, v] [degrees]" if key == "fov" else "  # [m]")
         else:
-            text = float_text(value) + {"roll": "  # [degrees]", "max_range": "  # [m]", "residual_mm": "  # [mm]"}[key]
+            text = (
+                float_text(value)
+                + {"roll": "  # [degrees]", "max_range": "  # [m]", "residual_mm": "  # [mm]", "ray_error_deg": "  # [degrees]"}[key]
+            )
         rows.append((key, text))
     return rows
 
