@@ -5,7 +5,9 @@ twin (support.twins.jumps) that reconstructs noisy rays and never uses the formu
 
 from __future__ import annotations
 
+import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -316,3 +318,55 @@ def test_evaluate_figures_come_from_the_one_visibility_run():
     fig = jp.layout_jumps(vis, layout, trials, lab)
     assert fig.transitions + fig.unreconstructed == int(vis.set_changes().sum()) > 0
     assert fig.transitions > 0 and 0 < fig.median_mm < fig.max_mm
+
+
+# ----------------------------------------------------------------------------- the commands
+
+CAL = EXAMPLES / "calibration"
+
+
+def test_evaluate_reports_the_jumps_in_its_json_text_and_report(tmp_path, capsys):
+    from camplace.cli import main
+
+    args = ["-q", "evaluate", str(CAL / "gait-lab.xcp"), str(EXAMPLES / "trials" / "walk01.c3d"), "--lab", str(CAL / "lab.yaml")]
+    assert main([*args, "--jump-mm", "0.4", "--out", str(tmp_path / "e"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    j = out["jumps"]
+    assert j["threshold_mm"] == 0.4 and set(j["above_mm"]) == {"0.5", "1", "2", "0.4"}
+    assert j["above_mm"]["0.4"] == j["above_threshold"] >= j["above_mm"]["0.5"] >= j["above_mm"]["1"]
+    assert sum(m["transitions"] for m in j["markers"]) == j["transitions"] > 0
+    assert "Trajectory jumps at camera drop-in and drop-out" in (tmp_path / "e" / "report.html").read_text(encoding="utf-8")
+    saved = (tmp_path / "e" / "layout.yaml").read_text(encoding="utf-8")
+    assert "jumps:" in saved and "ray_error_deg:" in saved
+    assert main([*args, "--out", str(tmp_path / "f")]) == 0
+    assert "trajectory jumps: " in capsys.readouterr().out
+
+
+def test_evaluate_and_compare_refuse_a_bad_threshold(tmp_path, capsys):
+    from camplace.cli import main
+
+    trial = str(EXAMPLES / "trials" / "walk01.c3d")
+    for cmd in (["evaluate", str(CAL / "gait-lab.xcp"), trial], ["compare", str(CAL / "gait-lab.xcp"), trial]):
+        assert main(["-q", *cmd, "--lab", str(CAL / "lab.yaml"), "--jump-mm", "0", "--out", str(tmp_path / "x")]) == 2
+        assert "--jump-mm: " in capsys.readouterr().err
+
+
+def test_compare_puts_the_jumps_beside_the_transitions(tmp_path):
+    from camplace.assess.compare import compare as run
+
+    lab = camplace.load_lab(CAL / "lab.yaml")
+    trial = camplace.load_trial(EXAMPLES / "trials" / "walk01.c3d", lab)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cmp = run([str(CAL / "gait-lab.xcp"), str(CAL / "gait-lab.qca.txt")], [trial], lab, jump_mm=0.5)
+    rows = cmp.headline()
+    for row, jumps, vis, layout in zip(rows, cmp.jumps, cmp.visibility, cmp.layouts):
+        assert row["jump_mm"] == 0.5 and row["jumps_above"] == jumps.above_threshold == dict(jumps.above)[0.5]
+        keys = list(row)
+        assert keys.index("jumps_above") == keys.index("transitions") + 2
+        assert jumps == jp.layout_jumps(vis, layout, [trial], lab, 0.5)
+    # the same cameras: the Vicon file's own, smaller image error, against the lab's 0.2 px for the Qualisys file
+    vicon, qualisys = cmp.jumps
+    assert vicon.transitions == qualisys.transitions and vicon.median_mm < qualisys.median_mm
+    summary = cmp.summary()
+    assert summary["layouts"][0]["jumps"]["threshold_mm"] == 0.5 and summary["table"][0]["jumps_above"] == rows[0]["jumps_above"]

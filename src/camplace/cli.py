@@ -382,6 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_options(
         p, keep=False, spacing="the patch of map cells each camera's score is taken over, and the candidates its percentile ranks it among"
     )
+    _option(p, "--jump-mm", metavar="MM")
     _add_json(p)
     _add_out(p, "evaluation", force=True)
     p.set_defaults(func=cmd_evaluate, rest="trials", command_parser=p)
@@ -418,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     _option(p, "--resolution", metavar="PX")
     _option(p, "--fov", metavar="DEG|H,V", type=str)
     _option(p, "--lost", metavar="RULE")
+    _option(p, "--jump-mm", metavar="MM")
     _add_json(p)
     _add_out(p, "cmp", force=True)
     p.set_defaults(func=cmd_compare, rest="inputs", command_parser=p)
@@ -530,6 +532,7 @@ def _score(args, *, fov: bool = True):
         separation=args.separation,
         min_separation=args.min_separation,
         fov=getattr(args, "fov", None) if fov else None,
+        jump_mm=getattr(args, "jump_mm", None),
     )
 
 
@@ -797,6 +800,8 @@ def cmd_evaluate(args) -> int:
     _say_layout(layout, r.lab)
     if s.failure:
         say("  one camera failing: " + _failure_words(*_worst(s.failure), s.failure.min_cameras))
+    if s.jumps is not None:
+        say("  trajectory jumps: " + _jump_words(s.jumps))
     for v in s.violations:
         rule = f", {v.rule}" if v.rule in ("within a tier", "lines of sight") else ""
         say(f"  too close: {v.cameras[0]} and {v.cameras[1]} are {v.deg:.0f}° apart (minimum {v.min_deg:.0f}°{rule})")
@@ -882,6 +887,19 @@ def _worst(f) -> tuple:
     return f.worst, f.below, f.worst_below, f.worst_loss
 
 
+def _jump_words(j) -> str:
+    """The predicted trajectory jumps (:class:`~camplace.model.JumpFigures`) in words."""
+    if not j.transitions:
+        head = "no change of camera set with 2 or more cameras on both sides"
+    else:
+        others = ", ".join(f"{mm:g} mm: {n}" for mm, n in j.above if mm != j.threshold_mm)
+        head = (
+            f"{j.transitions} changes of camera set, median {j.median_mm:.2f} mm, 95% {j.p95_mm:.2f} mm, largest {j.max_mm:.2f} mm; "
+            f"{j.above_threshold} above {j.threshold_mm:g} mm ({others})"
+        )
+    return head + f"; {j.unreconstructed} to or from fewer than 2 cameras"
+
+
 def _failure_words(worst, below, worst_below, worst_loss, n: int) -> str:
     """The worst single camera failure (:class:`~camplace.model.FailureFigures`) in words."""
     if worst is None:
@@ -889,13 +907,18 @@ def _failure_words(worst, below, worst_below, worst_loss, n: int) -> str:
     return f"worst {worst}, {worst_below} marker-frames below {n} without it (+{worst_loss} on {below} with all working)"
 
 
+def _jump_head(rows) -> str:
+    mm = rows[0].get("jump_mm") if rows else None
+    return "" if mm is None else f"{mm:g} mm"
+
+
 def _compare_table(comparison) -> list[str]:
     rows = comparison.headline()
     width = max(8, max(len(r["layout"]) for r in rows))
     lines = [
-        f"{'layout':<{width}}  cams  occlusion  min sep  lose>=1 marker  marker-frames  marker-frames  transitions  longest  "
+        f"{'layout':<{width}}  cams  occlusion  min sep  lose>=1 marker  marker-frames  marker-frames  transitions  jumps     longest  "
         "samples lost [%]",
-        f"{'':<{width}}        score      [deg]    mean / worst     seen by <2     seen by <3                 <2 [frames]  "
+        f"{'':<{width}}        score      [deg]    mean / worst     seen by <2     seen by <3               >{_jump_head(rows):<7}  <2 [frames]  "
         "merged hidden body obstacle outside facing",
     ]
     for r in rows:
@@ -912,7 +935,7 @@ def _compare_table(comparison) -> list[str]:
         lines.append(
             f"{r['layout']:<{width}}  {r['cameras']:>4}  {score:>9}  {sep:>7}  {pct(r['frames_losing_a_marker_pct_mean'])}% / "
             f"{pct(r['frames_losing_a_marker_pct_max'])}%  {r['marker_frames_below_2']:>13}  {r['marker_frames_below_3']:>13}  "
-            f"{r['transitions']:>11}  {r['longest_unreconstructed']:>7}  "
+            f"{r['transitions']:>11}  {'-' if r['jumps_above'] is None else r['jumps_above']:>8}  {r['longest_unreconstructed']:>7}  "
             f"{share(lost['merged']):>6} {share(lost['hidden']):>6} {share(lost['body']):>4} {share(lost['obstacle']):>8} "
             f"{share(lost['outside']):>7} {share(lost.get('facing')):>6}"
         )
@@ -933,6 +956,7 @@ def cmd_compare(args) -> int:
         resolution=args.resolution,
         fov=args.fov,
         lost=args.lost,
+        jump_mm=args.jump_mm,
     )
     layout_paths, trial_paths = _split_compare_inputs(args.inputs)
     _compile_notice(args, _kernel_modules(mapping, mapped=args.map is None, visibility=True))

@@ -27,12 +27,13 @@ from camplace.io.calibration import read_layout
 from camplace.io.lab import camera_model_entries
 from camplace.io.layout import check_layout
 from camplace.mapping.occlusion import lab_for, map_for
-from camplace.model import Body, Box, Lab, Layout, OcclusionMap, Segments, Trial
+from camplace.model import Body, Box, JumpFigures, Lab, Layout, OcclusionMap, Segments, Trial
 from camplace.optimise import evaluate_layout, installer_info
 from camplace.optimise.coverage import widest_angles
 from camplace.optimise.failure import single_failures
 from camplace.optimise.fov import ViewCost
 from camplace.visibility import CAUSES, MIN_CAMERAS, Visibility, label_index, visibility
+from camplace.visibility.jumps import JUMP_MM, check_jump_mm, layout_jumps
 from camplace.visibility.predict import camera_model_text
 
 #: Metres: a default lab's room is grown to this much beyond the layouts' cameras.
@@ -50,7 +51,8 @@ class Comparison:
     over all ``trials``, ``marker`` the marker the bar graphs follow, ``lab`` the lab
     used (a default one, grown to hold the cameras, when none was given), ``body`` per
     trial the body segments tested (template, segment names, segments not formed; None
-    for a trial without body segments).
+    for a trial without body segments), ``jumps`` per layout the predicted trajectory
+    jumps at every change of a marker's camera set (from the same visibility).
     """
 
     layouts: tuple[Layout, ...]
@@ -65,6 +67,8 @@ class Comparison:
     # held-out trials and triangulation angles (the coverage objective's figures)
     solved_on: tuple[tuple[str, ...], ...] = field(default_factory=tuple)
     angles: tuple[np.ndarray, ...] = field(default_factory=tuple)
+    # the predicted trajectory jumps of each layout (camplace.visibility.jumps)
+    jumps: tuple[JumpFigures, ...] = field(default_factory=tuple)
 
     def by_trial(self) -> list[dict]:
         """Per layout and trial: whether the layout was solved on the trial ("solved on")
@@ -160,6 +164,7 @@ class Comparison:
                     "lost_samples": {k: int(v.sum()) for k, v in reasons.items()},
                     "lost_samples_pct": {k: _num(100.0 * v.sum() / n_samples) if n_samples else None for k, v in reasons.items()},
                     "transitions": int(tr.sum()),
+                    **_jump_columns(self.jumps[len(rows)] if len(rows) < len(self.jumps) else None),
                     "longest_unreconstructed": int(hole.max()) if len(hole) else 0,
                     "marker": self.marker,
                     "marker_frames_below_2_chosen": int(below[m]),
@@ -219,6 +224,7 @@ class Comparison:
                     "cameras": cams,
                     "markers": v["markers"],
                     "totals": v["totals"],
+                    "jumps": self.jumps[len(layouts)].to_dict() if len(layouts) < len(self.jumps) else None,
                 }
             )
         vis0 = self.visibility[0]
@@ -360,6 +366,7 @@ def compare(
     layers=None,
     progress=None,
     segments: Sequence[Segments | None] | None = None,
+    jump_mm: float = JUMP_MM,
 ) -> Comparison:
     """Score and predict the drop-out of several layouts on the same trials.
 
@@ -389,11 +396,14 @@ def compare(
     segments : sequence of (Segments or None), optional
         The body segments of each trial; by default made from ``lab.body``
         (:func:`body_segments`).  The lab's obstacles are always tested.
+    jump_mm : float
+        Threshold [mm] of a large predicted trajectory jump (``--jump-mm``).
 
     Returns
     -------
     Comparison
     """
+    jump_mm = check_jump_mm(jump_mm)  # before any mapping
     if isinstance(trials, Trial):
         trials = [trials]
     trials = list(trials)
@@ -475,7 +485,23 @@ def compare(
     for name, k in vis[0].inside_obstacles:
         if k:
             notes.append(f"obstacle {name}: {k} marker samples are inside it and were left out of its shadow")
-    return comparison_of(scored, sources, vis, trials, lab, omap, segments, marker=marker, notes=notes, solved_on=solved_on)
+    return comparison_of(
+        scored, sources, vis, trials, lab, omap, segments, marker=marker, notes=notes, solved_on=solved_on, jump_mm=jump_mm
+    )
+
+
+def _jump_columns(jumps: JumpFigures | None) -> dict:
+    """The comparison table's jump figures: the threshold, the marker-frames above it
+    and the changes with a predicted jump, their median and 95th percentile [mm]."""
+    if jumps is None:
+        return {"jump_mm": None, "jumps_above": None, "jump_transitions": None, "jump_median_mm": None, "jump_p95_mm": None}
+    return {
+        "jump_mm": jumps.threshold_mm,
+        "jumps_above": jumps.above_threshold,
+        "jump_transitions": jumps.transitions,
+        "jump_median_mm": jumps.median_mm,
+        "jump_p95_mm": jumps.p95_mm,
+    }
 
 
 def comparison_of(
@@ -491,13 +517,15 @@ def comparison_of(
     notes: Sequence[str] = (),
     solved_on: Sequence[tuple[str, ...]] = (),
     triangulation: bool = True,
+    jump_mm: float = JUMP_MM,
 ) -> Comparison:
     """The :class:`Comparison` of ``layouts`` as scored on ``omap``
     (:func:`camplace.optimise.evaluate_layout`), with their predicted ``visibilities``
     over ``trials`` (tested with the body ``segments`` of each): the marker the bar
     graphs follow (``marker``, default the one lost most over every layout's cameras),
     the widest triangulation angles (``triangulation``; without them the
-    triangulation figures are left empty) and the body segments tested.
+    triangulation figures are left empty), the body segments tested and the predicted
+    trajectory jumps (threshold ``jump_mm`` [mm]).
     :func:`compare` ends here, and so does ``camplace view`` for the layout being
     edited (its panel shows no triangulation figure)."""
     vis = tuple(visibilities)
@@ -526,4 +554,5 @@ def comparison_of(
         body=tuple(_body_info(s) for s in segments),
         solved_on=tuple(solved_on),
         angles=angles,
+        jumps=tuple(layout_jumps(v, layout, list(trials), lab, jump_mm) for layout, v in zip(layouts, vis)),
     )

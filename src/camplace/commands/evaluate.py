@@ -16,7 +16,8 @@ from camplace.commands.solve import SolveResult, report_inputs, write_solve_outp
 from camplace.errors import CamplaceWarning
 from camplace.model import Layout
 from camplace.optimise import evaluate_layout, mounting_problems
-from camplace.optimise.failure import layout_failures
+from camplace.optimise.failure import layout_visibility, single_failures
+from camplace.visibility.jumps import layout_jumps
 
 
 def run_evaluate(
@@ -47,7 +48,9 @@ def run_evaluate(
 
     The result's ``layout.info`` (an :class:`~camplace.model.EvaluationInfo`) holds the
     summed score, the separations, the pairs closer than the minimum (``violations``)
-    and, with trials, the failure of one camera.  ``force`` replaces the results of
+    and, with trials, the failure of one camera and the predicted trajectory jump at
+    every change of a marker's camera set (``jumps``, threshold ``score.jump_mm``), both
+    from one visibility run.  ``force`` replaces the results of
     another command in ``out`` (refused by default).
     """
     check_folder(out)
@@ -67,9 +70,12 @@ def run_evaluate(
     t0 = time.perf_counter()
     scored = evaluate_layout(given.layout, omap, inputs.lab, **score.evaluate_kwargs(), view=view)
     agreement = _agreement(given, scored, inputs, score)
-    if inputs.trials and scored.cameras:  # the failure of one camera (one visibility run over the layout's cameras)
-        failure = layout_failures(scored, list(inputs.trials), inputs.lab, fov_deg=score.fov, min_cameras=inputs.lab.min_cameras)
-        scored = replace(scored, info=replace(scored.info, failure=failure))
+    if inputs.trials and scored.cameras:  # the failure of one camera and the jumps, from one visibility run
+        trials = list(inputs.trials)
+        vis = layout_visibility(scored, trials, inputs.lab, fov_deg=score.fov)
+        failure = single_failures(vis, inputs.lab.min_cameras)
+        jumps = layout_jumps(vis, scored, trials, inputs.lab, score.jump_mm)
+        scored = replace(scored, info=replace(scored.info, failure=failure, jumps=jumps))
     elapsed = time.perf_counter() - t0
     table = report_inputs(inputs.lab, omap, select, map_file, score.fov)
     notes = inputs.notes + given.notes
@@ -180,7 +186,8 @@ def evaluate_summary(result: SolveResult) -> dict:
     score, percentile, optical axis, field of view, residual), the summed score, the
     separation violations, the calibration it came from, the agreement with the
     camera mask (None when there is none) and, with trials, the failure of one camera
-    (:func:`camplace.optimise.failure.single_failures`; None without trials)."""
+    (:func:`camplace.optimise.failure.single_failures`) and the predicted trajectory
+    jumps (:func:`camplace.visibility.jumps.layout_jumps`; both None without trials)."""
     from camplace.commands.solve import calibration_summary
 
     num = _num
@@ -197,6 +204,7 @@ def evaluate_summary(result: SolveResult) -> dict:
         "calibration": calibration_summary(result.calibration),
         "agreement": None if result.agreement is None else result.agreement.summary(),
         "failure": None if s.failure is None else s.failure.to_dict(),
+        "jumps": None if s.jumps is None else s.jumps.to_dict(),
         "notes": list(result.notes),
     }
 

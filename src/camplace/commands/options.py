@@ -265,8 +265,9 @@ def scheduler_timeout_for(mapping: MapOptions, lab) -> float:
 @dataclass(frozen=True)
 class ScoreOptions:
     """How candidate positions are laid out and layouts scored (``--spacing``,
-    ``--statistic``, ``--separation``, ``--min-separation``, ``--fov``); None: the lab's
-    setting.
+    ``--statistic``, ``--separation``, ``--min-separation``, ``--fov``, ``--jump-mm``);
+    None: the lab's setting.  ``jump_mm`` [mm] > 0: the threshold of a large predicted
+    trajectory jump (``evaluate``; None: the schema's 1 mm).
 
     ``spacing`` [m] > 0; ``statistic`` one of :data:`STATISTICS` (None: the schema's
     default, mean); ``separation`` one of :func:`separation_measures`;
@@ -285,9 +286,11 @@ class ScoreOptions:
     min_separation: float | None = None
     fov: float | None = None
     lens: tuple[float, float] | None = None
+    jump_mm: float | None = None
 
     def __post_init__(self):
         _set(self, "spacing", check_option("--spacing", self.spacing))
+        _set(self, "jump_mm", check_option("--jump-mm", schema.default("--jump-mm") if self.jump_mm is None else self.jump_mm))
         statistic = schema.default("--statistic") if self.statistic is None else self.statistic
         _set(self, "statistic", check_option("--statistic", statistic))
         check_option("--separation", self.separation)
@@ -385,7 +388,8 @@ class VisibilityOptions:
     ``merge_margin_deg`` [degrees] or ``merge_margin_px`` [pixels] with ``resolution``
     [pixels] and ``fov`` [degrees]; ``lost`` one of :data:`camplace.visibility.LOST_RULES`
     (None: the first, both).  ``fov`` is a circular cone as in :class:`ScoreOptions`;
-    ``lens`` (or ``fov`` as two numbers) replaces the lab's ``camera.fov``.
+    ``lens`` (or ``fov`` as two numbers) replaces the lab's ``camera.fov``; ``jump_mm``
+    [mm] the threshold of a large predicted trajectory jump (None: 1 mm).
     """
 
     marker: str | None = None
@@ -395,9 +399,11 @@ class VisibilityOptions:
     fov: float | None = None
     lost: str | None = None
     lens: tuple[float, float] | None = None
+    jump_mm: float | None = None
 
     def __post_init__(self):
         _set(self, "lost", check_option("--lost", schema.default("--lost") if self.lost is None else self.lost))
+        _set(self, "jump_mm", check_option("--jump-mm", schema.default("--jump-mm") if self.jump_mm is None else self.jump_mm))
         _set_fov(self)
         # the numbers fail here, before any mapping (visibility checks them again)
         for flag in ("--merge-margin-deg", "--merge-margin-px", "--resolution", "--fov"):
@@ -414,6 +420,7 @@ class VisibilityOptions:
             "resolution_px": self.resolution,
             "fov_deg": self.fov,
             "lost": self.lost,
+            "jump_mm": self.jump_mm,
         }
 
 

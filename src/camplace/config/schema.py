@@ -914,6 +914,14 @@ OPTION_FIELDS: tuple[Field, ...] = (
         noun="a number of pixels",
     ),
     Field(
+        "--jump-mm",
+        "number",
+        "a predicted trajectory jump larger than this at a camera drop-in or drop-out is counted as large [mm]",
+        default=1.0,
+        check="positive",
+        noun="a number of millimetres",
+    ),
+    Field(
         "--objective",
         "choice",
         "what the solve optimises",

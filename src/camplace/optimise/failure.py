@@ -26,7 +26,7 @@ import numpy as np
 from camplace.body import segments_for
 from camplace.errors import ConfigError
 from camplace.model import CameraFailure, FailureFigures
-from camplace.visibility import visibility
+from camplace.visibility import Visibility, visibility
 
 #: Default number of cameras that must see a marker for it to count as reconstructed.
 MIN_CAMERAS = 2
@@ -146,11 +146,18 @@ def single_failures(visibility, min_cameras: int = MIN_CAMERAS, *, by_trial: boo
     return out
 
 
-def layout_failures(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None) -> FailureFigures:
-    """:func:`single_failures` of ``layout`` over every frame of ``trials`` (the exact
-    visibility test, once, with the lab's body segments and obstacles)."""
+def layout_visibility(layout, trials: Sequence, lab, *, fov_deg=None, segments=None) -> Visibility:
+    """The exact visibility test of ``layout`` over every frame of ``trials``, once, with
+    the lab's body segments and obstacles: what :func:`layout_failures` and the
+    predicted trajectory jumps (:func:`camplace.visibility.jumps.layout_jumps`) share."""
     if segments is None:
         segments = [segments_for(t, lab.body) for t in trials]
     target = layout.target if layout.target is not None else lab.aim_point()
-    vis = visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments, obstacles=lab.obstacles, warn=False)
-    return single_failures(vis, min_cameras)
+    return visibility(layout, list(trials), lab=lab, target=target, fov_deg=fov_deg, segments=segments, obstacles=lab.obstacles, warn=False)
+
+
+def layout_failures(layout, trials: Sequence, lab, *, fov_deg=None, min_cameras: int = MIN_CAMERAS, segments=None) -> FailureFigures:
+    """:func:`single_failures` of ``layout`` over every frame of ``trials`` (the exact
+    visibility test, once, with the lab's body segments and obstacles:
+    :func:`layout_visibility`)."""
+    return single_failures(layout_visibility(layout, trials, lab, fov_deg=fov_deg, segments=segments), min_cameras)

@@ -191,7 +191,24 @@ def solve_report(
         calibration=None if calibration is None else _none_as_nan(calibration),
         agreement=None if agreement is None else _none_as_nan(agreement),
         coverage=list(coverage),
+        jumps=_jump_rows(getattr(layout.info, "jumps", None)),
     )
+
+
+def _jump_rows(jumps, top: int = 15) -> dict | None:
+    """The report's trajectory-jump section: the totals and the ``top`` markers with the
+    most jumps above the threshold (then the largest), from a
+    :class:`~camplace.model.JumpFigures` (None: no section)."""
+    if jumps is None:
+        return None
+    out = _none_as_nan(jumps.to_dict(markers=False))
+    moved = [m for m in jumps.markers if m.transitions]
+    moved.sort(key=lambda m: (-m.above, -(m.max_mm or 0.0), m.label))
+    out["markers"] = [_none_as_nan(m.to_dict()) for m in moved[:top]]
+    out["n_markers"] = len(moved)
+    out["above"] = [(mm, n) for mm, n in jumps.above]
+    out["above_heads"] = [f"marker-frames above {mm:g} mm" for mm, _ in jumps.above]
+    return out
 
 
 def _none_as_nan(value):
