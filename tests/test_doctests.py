@@ -10,6 +10,7 @@ MODULES = [
     "camplace.model.camera",
     "camplace.mapping.raster.count",
     "camplace.visibility.predict",
+    "camplace.visibility.jumps",
     "camplace.optimise.candidates",
     "camplace.optimise.failure",
     "camplace.io.c3d.header",

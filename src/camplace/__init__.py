@@ -73,6 +73,9 @@ _EXPORTS = {
     # the failure of one camera
     "single_failures": "camplace.optimise.failure",
     "layout_failures": "camplace.optimise.failure",
+    # the predicted trajectory jump at each camera drop-in and drop-out
+    "layout_jumps": "camplace.visibility.jumps",
+    "layout_visibility": "camplace.optimise.failure",
     "save_layout": "camplace.io.layout",
     "load_layout": "camplace.io.layout",
     "plot_top_view": "camplace.render.plots",

@@ -75,6 +75,10 @@ from camplace.optimise import (
 from camplace.optimise.failure import (
     single_failures as single_failures,
     layout_failures as layout_failures,
+    layout_visibility as layout_visibility,
+)
+from camplace.visibility.jumps import (
+    layout_jumps as layout_jumps,
 )
 from camplace.io.layout import (
     save_layout as save_layout,
@@ -155,6 +159,8 @@ __all__ = [
     "evaluate_layout",
     "installer_info",
     "layout_failures",
+    "layout_jumps",
+    "layout_visibility",
     "load_calibration",
     "load_lab",
     "load_layout",

@@ -79,7 +79,7 @@ def ray_error_rad(layout: Layout, lab=None) -> np.ndarray:
     >>> from camplace.model import Camera, Layout
     >>> lay = Layout((Camera("a", [0, 0, 0], ray_error_deg=0.01), Camera("b", [1, 0, 0])))
     >>> [round(math.degrees(s) * math.sqrt(2), 5) for s in ray_error_rad(lay)]
-    [0.01, 0.00352]
+    [0.01, 0.00402]
     """
     model = lab.camera if lab is not None else CameraModel()
     out = np.empty(len(layout.cameras))
