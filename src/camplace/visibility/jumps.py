@@ -58,11 +58,11 @@ from camplace.visibility.result import MIN_CAMERAS, Visibility
 JUMP_MM = 1.0
 #: Thresholds [mm] whose counts every report gives, beside ``--jump-mm``.
 REPORTED_MM = (0.5, 1.0, 2.0)
-#: Marker-frames per block of the batched 3 x 3 algebra (memory: about 150 bytes per
-#: camera and marker-frame).
-_BLOCK = 4096
+#: (camera, marker-frame) pairs per block of the batched 3 x 3 algebra: a few hundred
+#: bytes each, so a block takes some 50 MB whatever the number of cameras.
+_BLOCK_PAIRS = 2**18
 #: A normal matrix whose determinant is below this fraction of (trace / 3)^3 is taken as
-#: singular (rays within about 0.1 degree of parallel).
+#: singular (two rays within about 0.002 degrees of parallel).
 _SINGULAR = 1e-9
 
 
@@ -215,8 +215,9 @@ def predicted_jumps(vis: Visibility, points: np.ndarray, cameras: np.ndarray, si
     after = seen[:, frame, marker].T  # (T, C)
     before = seen[:, frame - 1, marker].T
     rms = np.full(len(frame), np.nan)
-    for lo in range(0, len(frame), _BLOCK):
-        sl = slice(lo, lo + _BLOCK)
+    block = max(1, _BLOCK_PAIRS // max(len(cams), 1))
+    for lo in range(0, len(frame), block):
+        sl = slice(lo, lo + block)
         rms[sl] = _block_rms(pts[sl], cams, sigma, after[sl], before[sl])
     return Jumps(frame, marker, before.sum(axis=1), after.sum(axis=1), rms * 1000.0, vis.labels)
 
