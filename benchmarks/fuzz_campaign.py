@@ -132,7 +132,9 @@ def main(argv=None) -> int:
     ap.add_argument("--save", metavar="FILE", help="write every result to this file (JSON)")
     ap.add_argument("--from-json", metavar="FILE", help="print the table and failures of a saved run (--save) again")
     ap.add_argument("--view", type=int, default=0, metavar="N", help="also send N malformed requests to a camplace view (default 0)")
-    ap.add_argument("--src", metavar="SRC", help="run another checkout's camplace sources (e.g. a copy of an older src), for before/after figures")
+    ap.add_argument(
+        "--src", metavar="SRC", help="run another checkout's camplace sources (e.g. a copy of an older src), for before/after figures"
+    )
     ap.add_argument("--case", nargs=3, metavar=("MUTATOR", "SEED", "SOURCE"), help="rebuild and run one case")
     args = harness.parse(ap, argv)
 

@@ -329,8 +329,14 @@ ERRORS = [
         "lab.yaml: camera.fov[1]: 180 is outside (0, 180); expected [h, v]: the full horizontal and vertical field of view, each in (0, 180) [degrees], or none (every direction)",
     ),
     (ROOM + "camera: {max_range: -3}", "lab.yaml: camera.max_range: -3 is not positive; expected a positive number [m]"),
-    (ROOM + "camera: {aim: [0, 0, 1]}", "lab.yaml: camera.aim: unknown key; expected one of fov, focal_px, sensor_px, max_range, ray_error_px, resolution_px"),
-    (ROOM + "camera: 60", "lab.yaml: camera: 60 is a number; expected a mapping with keys fov, focal_px, sensor_px, max_range, ray_error_px, resolution_px"),
+    (
+        ROOM + "camera: {aim: [0, 0, 1]}",
+        "lab.yaml: camera.aim: unknown key; expected one of fov, focal_px, sensor_px, max_range, ray_error_px, resolution_px",
+    ),
+    (
+        ROOM + "camera: 60",
+        "lab.yaml: camera: 60 is a number; expected a mapping with keys fov, focal_px, sensor_px, max_range, ray_error_px, resolution_px",
+    ),
 ]
 
 
