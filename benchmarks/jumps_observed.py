@@ -379,6 +379,7 @@ def correlation_table(rows: list[tuple[str, str, Correlation]]) -> str:
         "p",
         "rho, count only",
         "n nearby",
+        "median nearby",
         "rho with nearby",
         "partial rho",
         "shuffled 95 %",
@@ -393,7 +394,7 @@ def correlation_table(rows: list[tuple[str, str, Correlation]]) -> str:
         lines.append(
             f"| {trial} | {what} | {c.n:,} | {c.median_predicted:.2f} mm | {c.median_observed:.2f} mm "
             f"| {f(c.rho)} | {f(c.control_mean)} | {f(c.control_lo)} to {f(c.control_hi)} | {c.p:.3f} | {f(c.rho_count)} "
-            f"| {c.n_nearby:,} | {f(c.rho_nearby)} | {f(c.partial)} | {f(c.partial_lo)} to {f(c.partial_hi)} | {c.partial_p:.3f} |"
+            f"| {c.n_nearby:,} | {c.median_nearby:.2f} mm | {f(c.rho_nearby)} | {f(c.partial)} | {f(c.partial_lo)} to {f(c.partial_hi)} | {c.partial_p:.3f} |"
         )
     return "\n".join(lines)
 
