@@ -46,8 +46,21 @@ import numpy as np
 
 BLOCK = 512  #: C3D block size [bytes]
 REPO = Path(__file__).resolve().parents[1]
-#: the camplace sources the drivers run (``fuzz_campaign.py --src`` runs another checkout's)
-SRC = REPO / "src"
+def _camplace_root() -> Path:
+    """The folder holding the camplace package this process would import (a checkout's
+    ``src``, or site-packages of a plain install), found without importing it."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("camplace")
+    if spec is None or spec.origin is None:
+        return REPO / "src"
+    return Path(spec.origin).resolve().parents[1]
+
+
+#: the camplace sources the drivers run: the very package the harness's caller tests (its
+#: numba cache included: a driver on another copy would compile the kernels afresh), or,
+#: with ``fuzz_campaign.py --src``, another checkout's
+SRC = _camplace_root()
 EXAMPLE_TRIALS = REPO / "examples" / "trials"
 CONFIGS = REPO / "configs"
 
@@ -1417,8 +1430,8 @@ def _driver_env() -> dict[str, str]:
     # one thread each: the campaign must not take over a shared machine
     env.update(NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", MPLBACKEND="Agg")
     env.pop("PYTHONSTARTUP", None)
-    # this repository's camplace, whatever another checkout installed, and whatever a
-    # relative PYTHONPATH meant in the folder the harness was started from
+    # the camplace the caller imports (SRC), whatever another checkout installed, and
+    # whatever a relative PYTHONPATH meant in the folder the harness was started from
     env["PYTHONPATH"] = os.pathsep.join([str(SRC), *(p for p in env.get("PYTHONPATH", "").split(os.pathsep) if os.path.isabs(p))])
     return env
 
