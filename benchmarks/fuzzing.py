@@ -46,6 +46,8 @@ import numpy as np
 
 BLOCK = 512  #: C3D block size [bytes]
 REPO = Path(__file__).resolve().parents[1]
+
+
 def _camplace_root() -> Path:
     """The folder holding the camplace package this process would import (a checkout's
     ``src``, or site-packages of a plain install), found without importing it."""
