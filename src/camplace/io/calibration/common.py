@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from camplace.config import schema
 from camplace.errors import ConfigError
 
 __all__ = ["CalibratedCamera", "Calibration", "CalibrationError", "RawCamera", "VendorData", "MARKER", "VIDEO", "CONVENTIONS"]
@@ -43,13 +44,12 @@ CONVENTIONS: Mapping[str, tuple[bool, int]] = {
 #: How many of each unit make a metre.
 UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 
-#: No number in a calibration file is larger than this in size (a coordinate of 1,000 km
-#: in millimetres, a focal length of a billion pixels): checked as each number is read,
-#: before any arithmetic, so nothing downstream can overflow.
-MAX_NUMBER = 1e9
-#: A camera is at most this far from the lab's origin [m]: no capture room is a kilometre
-#: across.
-MAX_DISTANCE_M = 1000.0
+#: Numbers are held to the lab files' bounds (:mod:`camplace.config.schema`): each at
+#: most ``MAX_NUMBER`` in size as it is read, before any arithmetic (a coordinate of
+#: 1,000 km in millimetres, a focal length of a billion pixels), and a camera at most
+#: ``MAX_LENGTH_M`` from the lab's origin (no capture room is a kilometre across).
+MAX_NUMBER = schema.MAX_NUMBER
+MAX_DISTANCE_M = schema.MAX_LENGTH_M
 #: A sensor has at most this many pixels a side.
 MAX_SENSOR_PX = 100_000.0
 #: The fields of view a focal length and sensor may give [degrees]: motion-capture lenses
