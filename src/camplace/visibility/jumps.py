@@ -55,7 +55,7 @@ from camplace.model import CameraModel, JumpFigures, Layout, MarkerJumps, Trial,
 from camplace.visibility.result import MIN_CAMERAS, Visibility
 
 #: Default threshold of a large jump [mm] (``--jump-mm``).
-JUMP_MM = 1.0
+JUMP_MM: float = schema.default("--jump-mm")
 #: Thresholds [mm] whose counts every report gives, beside ``--jump-mm``.
 REPORTED_MM = (0.5, 1.0, 2.0)
 #: (camera, marker-frame) pairs per block of the batched 3 x 3 algebra: a few hundred
